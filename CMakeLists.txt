@@ -1,0 +1,49 @@
+cmake_minimum_required(VERSION 3.25)
+project(deltatune VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(DELTATUNE_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
+option(DELTATUNE_TESTS "Build the test suite" ON)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(NLopt REQUIRED)
+find_package(Ceres REQUIRED)
+find_package(fmt REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(benchmark REQUIRED)
+
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+if(DELTATUNE_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# The library: everything a test needs. The CLI only parses, calls and prints.
+add_library(deltatune_core
+  src/robot/delta_model.cpp
+  src/trajectory/trajectory.cpp
+  src/control/controller.cpp
+  src/sim/simulator.cpp
+  src/io/problem_io.cpp
+  src/sim/experiment.cpp
+)
+target_include_directories(deltatune_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(deltatune_core PUBLIC Eigen3::Eigen fmt::fmt PRIVATE yaml-cpp)
+add_library(deltatune::core ALIAS deltatune_core)
+
+add_executable(deltatune src/cli/main.cpp src/cli/bench.cpp)
+target_link_libraries(deltatune PRIVATE deltatune::core CLI11::CLI11 nlohmann_json::nlohmann_json benchmark::benchmark)
+
+if(DELTATUNE_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+target_compile_definitions(deltatune PRIVATE DELTATUNE_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")

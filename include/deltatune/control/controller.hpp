@@ -1,0 +1,81 @@
+#pragma once
+// The model-free control laws of the paper and its baselines (DESIGN §5).
+//
+// NPD-SMC (10):  tau = K_p(q~) q~ + K_d(q~') q~' + H sgn(q~' + lambda q~),   q~ = q_d - q,  s = q~' + lambda q~
+// Gain functions (13)-(14), per joint, read as
+//   K_pi = clamp(K_p0 max(|q~_i|, delta_1)^(alpha_1 - 1), K_pmin, K_pmax)
+//   K_di = clamp(K_d0 max(|q~'_i|, delta_2)^(alpha_2 - 1), K_dmin, K_dmax)
+// Note (DESIGN §5): with alpha < 1 the formula gives the LARGEST gain at small errors (capped at
+// K_p0 delta^(alpha-1)), the opposite of the paper's Remark 3. We implement the formula.
+// NPD = (10) without H; PD-SMC = (10) with K_p = K_p0, K_d = K_d0; PD = K_p0 q~ + K_d0 q~'.
+// Remark 5: Switching::sat replaces sgn(s) by sat(s / phi).
+
+#include <deltatune/robot/delta_model.hpp>
+
+#include <string>
+#include <string_view>
+
+namespace deltatune {
+
+enum class ControllerType { pd, npd, pdsmc, npdsmc };
+enum class Switching { sgn, sat };
+
+const char* to_string(ControllerType c);
+/// Parses "pd", "npd", "pdsmc", "npdsmc"; throws std::invalid_argument listing the valid names.
+ControllerType parse_controller(std::string_view name);
+
+/// Gains of (10), (13), (14). In SI joint-side units unless stated otherwise.
+struct Gains {
+  double K_p0 = 0;     ///< [N m / rad^alpha_1]
+  double K_d0 = 0;     ///< [N m s^alpha_2 / rad^alpha_2]
+  double K_pmin = 0;   ///< [N m / rad]
+  double K_pmax = 0;   ///< [N m / rad]
+  double K_dmin = 0;   ///< [N m s / rad]
+  double K_dmax = 0;   ///< [N m s / rad]
+  double lambda = 0;   ///< [1/s], > 0
+  double alpha_1 = 1;  ///< [-], > 0
+  double alpha_2 = 1;  ///< [-], > 0
+  double delta_1 = 0;  ///< [rad], > 0
+  double delta_2 = 0;  ///< [rad/s], > 0
+  double H = 0;        ///< [N m], >= 0
+  Switching switching = Switching::sgn;
+  double phi = 0;      ///< boundary layer of s [rad/s], > 0 when switching = sat
+
+  /// Checks signs and orderings (K_pmin <= K_pmax, K_dmin <= K_dmax). Names the key in *error.
+  bool is_valid(std::string* error) const;
+};
+
+/// Names of the twelve tunable gains, in the order of Gains' members.
+inline constexpr const char* kGainNames[12] = {"K_p0", "K_d0", "K_pmin", "K_pmax", "K_dmin", "K_dmax",
+                                               "lambda", "alpha_1", "alpha_2", "delta_1", "delta_2", "H"};
+double& gain_ref(Gains& g, int index);
+double gain_value(const Gains& g, int index);
+/// Index in kGainNames, or -1.
+int gain_index(std::string_view name);
+
+/// Units of a gains file (DESIGN §5). e_user = position_scale * e_SI (user units per rad, also per rad/s for
+/// velocities) and tau_SI = torque_scale * tau_user (joint N m per user torque unit).
+struct GainUnits {
+  std::string position = "joint_rad";  ///< joint_rad | joint_deg | motor_rad | motor_deg
+  std::string torque = "joint_Nm";     ///< joint_Nm | motor_Nm
+  double position_scale = 1.0;         ///< s_e
+  double torque_scale = 1.0;           ///< s_o
+  /// Builds the scales from unit names and the gear ratio; throws std::invalid_argument on an unknown name.
+  static GainUnits from_names(const std::string& position, const std::string& torque, double gear_ratio);
+};
+
+/// Exact conversion of user-unit gains to SI joint side (DESIGN §5):
+/// K_p0 -> s_o s_e^alpha_1 K_p0, delta_1 -> delta_1 / s_e, K_pmin/max -> s_o s_e K, likewise for d-gains with
+/// alpha_2, delta_2; H -> s_o H; lambda, alpha unchanged; phi -> phi / s_e.
+Gains to_si(const Gains& user, const GainUnits& units);
+
+/// (13) and (14) for one joint.
+double kp_gain(const Gains& g, double q_tilde);
+double kd_gain(const Gains& g, double qdot_tilde);
+/// sgn(s) or sat(s / phi) per the gains' switching option.
+double switching_term(const Gains& g, double s);
+
+/// The control law of the given type. Allocation-free, model-free.
+Vec3 control_torque(ControllerType type, const Gains& g, const Vec3& q_tilde, const Vec3& qdot_tilde);
+
+}  // namespace deltatune

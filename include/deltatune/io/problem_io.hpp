@@ -1,0 +1,66 @@
+#pragma once
+// Problem and gains files (YAML), with validation that names the file, line and key of every error.
+// Every key is documented with its unit in problems/README.md. Unknown keys are rejected.
+
+#include <deltatune/control/controller.hpp>
+#include <deltatune/robot/delta_model.hpp>
+#include <deltatune/sim/simulator.hpp>
+#include <deltatune/trajectory/trajectory.hpp>
+
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace deltatune {
+
+/// A bad input: the message is one line, "FILE:LINE: KEY: what was expected". CLI maps it to exit code 2.
+class InputError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// A joint-space box [lo, hi] per joint [rad], for the theorem's bounds region.
+struct JointBox {
+  Vec3 lo = Vec3::Zero(), hi = Vec3::Zero();
+};
+
+struct Problem {
+  std::string name;          ///< from the file's `name:` key
+  std::string path;          ///< file it was read from
+  DeltaParams robot;
+  PlantSpec plant;           ///< the base plant; scenarios override its keys
+  std::vector<Scenario> scenarios;  ///< at least one; the first is the nominal scenario
+  SimOptions sim;            ///< period, substeps, integrator from `control:` and `simulation:`
+  TrajectorySpec trajectory;
+  std::optional<JointBox> joint_box;  ///< optional `region: box:` for `bounds --region box`
+
+  const Scenario& scenario(const std::string& name) const;  ///< throws InputError listing valid names
+};
+
+/// Reads and validates a problem file, including trajectory feasibility (throws InputError).
+Problem load_problem(const std::string& path);
+
+struct GainsFile {
+  std::string path;
+  std::optional<ControllerType> controller;  ///< which law the gains are for, if stated
+  GainUnits units;
+  Gains user;   ///< as written
+  Gains si;     ///< converted to SI joint side
+  std::string note;  ///< free-text `note:` (the unit assumption and its justification)
+};
+
+/// Reads a gains file; gear_ratio is the problem robot's (for motor-side units). Throws InputError.
+GainsFile load_gains(const std::string& path, double gear_ratio);
+
+/// Gains file text (SI units) in exactly the format of configs/: load_gains reads it back unchanged.
+std::string gains_to_yaml(const Gains& si, std::optional<ControllerType> controller, const std::string& note);
+
+/// Writes content to path through a temporary file in the same folder and a rename, so a reader never
+/// sees a half-written file. Throws InputError naming the path when it cannot be written.
+void write_file_atomic(const std::string& path, const std::string& content);
+
+/// trace.csv: t, xd,yd,zd, x,y,z, q1..q3, qd1..qd3 (desired), dq1..dq3, tau1..tau3, d1..d3, s1..s3.
+std::string trace_to_csv(const Trace& trace);
+
+}  // namespace deltatune

@@ -1,0 +1,41 @@
+#pragma once
+// Runs built from a problem: the nominal model and the sampled trajectory together, and the controller
+// comparison behind `compare` (the analogue of the paper's Tables 2 and 3).
+
+#include <deltatune/io/problem_io.hpp>
+#include <deltatune/sim/simulator.hpp>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace deltatune {
+
+/// What every simulation of one problem shares: the nominal model and the sampled trajectory (read-only).
+struct ProblemSetup {
+  Problem problem;
+  DeltaModel model;
+  Trajectory trajectory;
+  explicit ProblemSetup(Problem p);
+};
+
+struct ControllerRun {
+  std::string label;        ///< e.g. "NPD-SMC"
+  ControllerType type;
+  std::string gains_path;   ///< where the gains came from
+  Gains gains_si;
+  SimResult result;
+};
+
+/// Paper-style display name: "NPD", "PD-SMC", "NPD-SMC", "PD".
+const char* display_name(ControllerType c);
+
+/// Relative RMSE improvement of `better` over `other`, (other - better) / other, in percent.
+double improvement_percent(double better_rmse, double other_rmse);
+
+/// One run per (controller, gains) pair on the given scenario.
+std::vector<ControllerRun> compare_controllers(const ProblemSetup& setup, const Scenario& scenario,
+                                               const std::vector<std::pair<ControllerType, GainsFile>>& sets,
+                                               SimOptions options);
+
+}  // namespace deltatune

@@ -1,0 +1,59 @@
+# Paper case 1 (Boudjedir, Boukhetala, Bouri, NPD plus sliding mode control on a Delta robot, §4):
+# "nominal" trajectory with v_max = 7.5 m/s and a_max = 15 m/s^2, 1 ms control period.
+# Every key and its unit: problems/README.md. All values SI, joint side.
+name: paper-case1
+description: Paper case 1 (a_max 15 m/s^2), default robot with the swapped reading of Table 1's arm lengths
+
+robot:
+  # Table 1 prints upper arm 0.380 m and forearm 0.205 m. Read literally, the paper's path lies next to a parallel
+  # singularity (see paper-case1-literal.yaml). We use the swapped reading (DESIGN §4): L_A = 0.205 m, L_B = 0.380 m,
+  # which is well conditioned and matches the usual Delta proportion L_B / L_A ~ 2.
+  base_radius: 0.165        # R [m]: not in the paper; DESIGN §4 default (R - r = 0.13 m)
+  plate_radius: 0.035       # r [m]: not in the paper; DESIGN §4 default
+  upper_arm_length: 0.205   # L_A [m]
+  forearm_length: 0.380     # L_B [m]
+  plate_mass: 0.042         # m_n [kg], Table 1
+  upper_arm_mass: 0.098     # m_br [kg], Table 1
+  forearm_mass: 0.028       # m_fb [kg] per arm (parallelogram pair), Table 1
+  elbow_mass: 0.015         # m_c [kg], Table 1
+  forearm_split: 0.6666666666666666  # rho: 2/3 of m_fb lumped at the elbow, 1/3 at the plate (Codourey)
+  # Yaskawa Minertia UGTMEM-03 (30 W): rotor inertia of order 1.7e-6 kg m^2 (DESIGN §4; not given in the paper)
+  motor_inertia: 1.7e-6     # I_m [kg m^2], motor side; reflected I_m r_g^2 = 2.45e-4 kg m^2
+  gear_ratio: 12            # r_g, belt transmission (paper §4)
+  payload: 0.0              # [kg]
+  gravity: 9.81             # [m/s^2]
+
+control:
+  period: 0.001             # T_s [s], paper §4: 1 ms
+  substeps: 1               # integration steps per control period (see README: chosen on measured accuracy)
+  integrator: rk4
+
+plant:                      # the actual robot of the "nominal" scenario: the nominal model, motors saturating
+  torque_limit: 3.4         # [N m] joint side: ~0.29 N m motor peak x r_g = 12 (DESIGN §4)
+
+trajectory:
+  # Our documented reading of Fig. 2 (DESIGN §6): from (0, 0, -0.37) m to (0, 0, -0.43) m through a line, a
+  # semi-ellipse bulging upward and a line, moving in x, y and z; each segment rest to rest with a parabolic
+  # (constant-acceleration) position profile. Path length about 0.31 m.
+  start: [0.0, 0.0, -0.37]
+  v_max: 7.5                # [m/s] cap (never reached on segments this short)
+  a_max: 15.0               # [m/s^2]
+  profile: parabolic
+  hold_start: 0.0
+  hold_end: 0.2             # [s] rest at the end so that the final error settles
+  max_condition: 10
+  segments:
+    - {type: line, to: [-0.06, -0.03, -0.40]}
+    - {type: semi_ellipse, to: [0.06, 0.03, -0.40], height: 0.04, bulge: [0, 0, 1]}
+    - {type: line, to: [0.0, 0.0, -0.43]}
+
+scenarios:                  # plant variants for robust tuning and certification; the first is the nominal one
+  - name: nominal
+  - name: payload_30g
+    plant: {payload: 0.030}
+  - name: friction
+    plant: {viscous: 0.01, coulomb: 0.05}
+  - name: sine_disturbance
+    plant: {disturbance: {kind: sine, amplitude: 0.2, frequency: 2.0}}
+  - name: noise_encoder
+    plant: {encoder_counts: 4096, disturbance: {kind: noise, amplitude: 0.05, bandwidth: 20, seed: 7}}

@@ -1,0 +1,94 @@
+// `deltatune bench`: throughput figures measured with Google Benchmark, one run, one thread.
+#include <deltatune/sim/experiment.hpp>
+
+#include <benchmark/benchmark.h>
+#include <fmt/format.h>
+#include <map>
+#include <nlohmann/json.hpp>
+
+#include "cli_common.hpp"
+
+namespace deltatune {
+
+namespace {
+
+// Collects per-benchmark real time (ns per iteration) and passes output on to the console when wanted.
+class Collector : public benchmark::ConsoleReporter {
+ public:
+  explicit Collector(bool echo) : echo_(echo) {}
+  bool ReportContext(const Context& c) override { return echo_ ? ConsoleReporter::ReportContext(c) : true; }
+  void ReportRuns(const std::vector<Run>& runs) override {
+    for (const auto& r : runs) {
+      if (r.run_type != Run::RT_Iteration) continue;
+      ns_[r.benchmark_name()] = r.GetAdjustedRealTime();  // in the benchmark's time unit, set to ns below
+    }
+    if (echo_) ConsoleReporter::ReportRuns(runs);
+  }
+  std::map<std::string, double> ns_;
+
+ private:
+  bool echo_;
+};
+
+}  // namespace
+
+int run_bench(const BenchArgs& args) {
+  const ProblemSetup setup(load_problem(resolve_data_path(args.problem)));
+  const GainsFile gf = load_gains(resolve_data_path("configs/paper-npdsmc.yaml"), setup.problem.robot.gear_ratio);
+  const Scenario& sc = setup.problem.scenarios.front();
+  const auto& samples = setup.trajectory.samples();
+
+  benchmark::RegisterBenchmark("dynamics", [&](benchmark::State& st) {
+    DeltaData d;
+    std::size_t k = 0;
+    const Vec3 tau(0.1, -0.2, 0.3);
+    for (auto _ : st) {
+      const TrajectorySample& s = samples[k];
+      compute_dynamics(setup.model, d, s.q, s.qdot);
+      Vec3 qdd = forward_dynamics(d, s.qdot, tau);
+      benchmark::DoNotOptimize(qdd);
+      k = (k + 1) % samples.size();
+    }
+  })->Unit(benchmark::kNanosecond);
+
+  SimOptions opt = setup.problem.sim;
+  opt.record_trace = false;
+  benchmark::RegisterBenchmark("simulate", [&](benchmark::State& st) {
+    for (auto _ : st) {
+      SimResult r = simulate(setup.model, setup.trajectory, ControllerType::npdsmc, gf.si, sc, opt);
+      benchmark::DoNotOptimize(r.metrics.rmse);
+    }
+  })->Unit(benchmark::kNanosecond);
+
+  int bargc = 1;
+  char name[] = "deltatune-bench";
+  char* bargv[] = {name, nullptr};
+  benchmark::Initialize(&bargc, bargv);
+  Collector rep(!args.json);
+  benchmark::RunSpecifiedBenchmarks(&rep);
+
+  const double dyn_ns = rep.ns_["dynamics"];
+  const double sim_ns = rep.ns_["simulate"];
+  const double steps = static_cast<double>(setup.trajectory.size());
+  const double step_us = sim_ns / steps * 1e-3;
+  const double rtf = setup.trajectory.duration() / (sim_ns * 1e-9);
+  if (args.json) {
+    nlohmann::ordered_json j{{"problem", setup.problem.name},
+                             {"integrator", to_string(opt.integrator)},
+                             {"substeps", opt.substeps},
+                             {"compute_disturbance", opt.compute_disturbance},
+                             {"dynamics_ns", dyn_ns},
+                             {"step_us", step_us},
+                             {"realtime_factor", rtf}};
+    fmt::print("{}\n", j.dump(2));
+  } else {
+    fmt::print("\nProblem {} under NPD-SMC (paper gains), {} x {} sub-steps per {} ms, one thread:\n", setup.problem.name,
+               to_string(opt.integrator), opt.substeps, opt.period * 1e3);
+    fmt::print("  full dynamics evaluation (FK, J, Jdot, M, C, G, solve for qddot): {:.1f} ns\n", dyn_ns);
+    fmt::print("  control step (controller, sensors, integration, metrics, d(t)):    {:.3f} us\n", step_us);
+    fmt::print("  real-time factor (simulated s per wall s):                          {:.0f}\n", rtf);
+  }
+  return 0;
+}
+
+}  // namespace deltatune

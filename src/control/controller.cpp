@@ -1,0 +1,127 @@
+#include <deltatune/control/controller.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <fmt/format.h>
+#include <stdexcept>
+
+namespace deltatune {
+
+const char* to_string(ControllerType c) {
+  switch (c) {
+    case ControllerType::pd: return "pd";
+    case ControllerType::npd: return "npd";
+    case ControllerType::pdsmc: return "pdsmc";
+    case ControllerType::npdsmc: return "npdsmc";
+  }
+  return "?";
+}
+
+ControllerType parse_controller(std::string_view name) {
+  if (name == "pd") return ControllerType::pd;
+  if (name == "npd") return ControllerType::npd;
+  if (name == "pdsmc") return ControllerType::pdsmc;
+  if (name == "npdsmc") return ControllerType::npdsmc;
+  throw std::invalid_argument(fmt::format("unknown controller '{}': expected one of npdsmc, npd, pdsmc, pd", name));
+}
+
+double& gain_ref(Gains& g, int i) {
+  double* p[12] = {&g.K_p0, &g.K_d0, &g.K_pmin, &g.K_pmax, &g.K_dmin, &g.K_dmax,
+                   &g.lambda, &g.alpha_1, &g.alpha_2, &g.delta_1, &g.delta_2, &g.H};
+  return *p[i];
+}
+double gain_value(const Gains& g, int i) { return gain_ref(const_cast<Gains&>(g), i); }
+int gain_index(std::string_view name) {
+  for (int i = 0; i < 12; ++i)
+    if (name == kGainNames[i]) return i;
+  return -1;
+}
+
+bool Gains::is_valid(std::string* error) const {
+  auto fail = [&](const std::string& msg) {
+    if (error) *error = msg;
+    return false;
+  };
+  for (int i = 0; i < 12; ++i)
+    if (!std::isfinite(gain_value(*this, i))) return fail(fmt::format("{}: expected a finite number", kGainNames[i]));
+  const char* nonneg[] = {"K_p0", "K_d0", "K_pmin", "K_pmax", "K_dmin", "K_dmax", "H"};
+  for (const char* n : nonneg)
+    if (gain_value(*this, gain_index(n)) < 0) return fail(fmt::format("{} = {}: expected a gain >= 0", n, gain_value(*this, gain_index(n))));
+  if (!(lambda > 0)) return fail(fmt::format("lambda = {}: expected lambda > 0 1/s", lambda));
+  if (!(alpha_1 > 0)) return fail(fmt::format("alpha_1 = {}: expected an exponent > 0", alpha_1));
+  if (!(alpha_2 > 0)) return fail(fmt::format("alpha_2 = {}: expected an exponent > 0", alpha_2));
+  if (!(delta_1 > 0)) return fail(fmt::format("delta_1 = {}: expected a threshold > 0", delta_1));
+  if (!(delta_2 > 0)) return fail(fmt::format("delta_2 = {}: expected a threshold > 0", delta_2));
+  if (K_pmin > K_pmax) return fail(fmt::format("K_pmin = {} > K_pmax = {}: expected K_pmin <= K_pmax", K_pmin, K_pmax));
+  if (K_dmin > K_dmax) return fail(fmt::format("K_dmin = {} > K_dmax = {}: expected K_dmin <= K_dmax", K_dmin, K_dmax));
+  if (switching == Switching::sat && !(phi > 0))
+    return fail(fmt::format("boundary_layer = {}: expected phi > 0 with switching: sat", phi));
+  return true;
+}
+
+GainUnits GainUnits::from_names(const std::string& position, const std::string& torque, double gear_ratio) {
+  GainUnits u;
+  u.position = position;
+  u.torque = torque;
+  const double deg = 180.0 / M_PI;
+  if (position == "joint_rad") u.position_scale = 1.0;
+  else if (position == "joint_deg") u.position_scale = deg;
+  else if (position == "motor_rad") u.position_scale = gear_ratio;
+  else if (position == "motor_deg") u.position_scale = gear_ratio * deg;
+  else
+    throw std::invalid_argument(
+        fmt::format("units.position: unknown unit '{}': expected joint_rad, joint_deg, motor_rad or motor_deg", position));
+  if (torque == "joint_Nm") u.torque_scale = 1.0;
+  else if (torque == "motor_Nm") u.torque_scale = gear_ratio;
+  else throw std::invalid_argument(fmt::format("units.torque: unknown unit '{}': expected joint_Nm or motor_Nm", torque));
+  return u;
+}
+
+Gains to_si(const Gains& u, const GainUnits& un) {
+  // tau_SI = s_o tau_user and e_user = s_e e_SI, so K_user e_user^alpha = (s_o s_e^alpha K_user) e_SI^alpha.
+  const double se = un.position_scale, so = un.torque_scale;
+  Gains g = u;
+  g.K_p0 = so * std::pow(se, u.alpha_1) * u.K_p0;
+  g.K_d0 = so * std::pow(se, u.alpha_2) * u.K_d0;
+  g.K_pmin = so * se * u.K_pmin;
+  g.K_pmax = so * se * u.K_pmax;
+  g.K_dmin = so * se * u.K_dmin;
+  g.K_dmax = so * se * u.K_dmax;
+  g.delta_1 = u.delta_1 / se;
+  g.delta_2 = u.delta_2 / se;
+  g.H = so * u.H;
+  g.phi = u.phi / se;
+  return g;
+}
+
+double kp_gain(const Gains& g, double e) {
+  // (13): K_p0 |e|^(alpha_1 - 1) above delta_1, K_p0 delta_1^(alpha_1 - 1) below, clamped to [K_pmin, K_pmax].
+  const double k = g.K_p0 * std::pow(std::max(std::abs(e), g.delta_1), g.alpha_1 - 1.0);
+  return std::clamp(k, g.K_pmin, g.K_pmax);
+}
+
+double kd_gain(const Gains& g, double ed) {
+  // (14), same shape with K_d0, alpha_2, delta_2, K_dmin, K_dmax.
+  const double k = g.K_d0 * std::pow(std::max(std::abs(ed), g.delta_2), g.alpha_2 - 1.0);
+  return std::clamp(k, g.K_dmin, g.K_dmax);
+}
+
+double switching_term(const Gains& g, double s) {
+  if (g.switching == Switching::sat) return std::clamp(s / g.phi, -1.0, 1.0);
+  return (s > 0.0) ? 1.0 : (s < 0.0 ? -1.0 : 0.0);
+}
+
+Vec3 control_torque(ControllerType type, const Gains& g, const Vec3& e, const Vec3& ed) {
+  Vec3 tau;
+  for (int i = 0; i < 3; ++i) {
+    const bool nonlinear = (type == ControllerType::npd || type == ControllerType::npdsmc);
+    const double kp = nonlinear ? kp_gain(g, e[i]) : g.K_p0;
+    const double kd = nonlinear ? kd_gain(g, ed[i]) : g.K_d0;
+    tau[i] = kp * e[i] + kd * ed[i];
+    if (type == ControllerType::pdsmc || type == ControllerType::npdsmc)
+      tau[i] += g.H * switching_term(g, ed[i] + g.lambda * e[i]);
+  }
+  return tau;
+}
+
+}  // namespace deltatune

@@ -1,0 +1,425 @@
+#include <deltatune/io/problem_io.hpp>
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fmt/format.h>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <unistd.h>
+
+namespace deltatune {
+
+namespace {
+
+// Reads typed values out of a YAML tree; every failure names file, line and dotted key.
+class Reader {
+ public:
+  explicit Reader(std::string file) : file_(std::move(file)) {}
+
+  [[noreturn]] void fail(const YAML::Node& at, const std::string& key, const std::string& msg) const {
+    const int line = at.IsDefined() ? at.Mark().line + 1 : 0;
+    if (line > 0) throw InputError(fmt::format("{}:{}: {}: {}", file_, line, key, msg));
+    throw InputError(fmt::format("{}: {}: {}", file_, key, msg));
+  }
+  [[noreturn]] void fail_msg(const std::string& msg) const { throw InputError(fmt::format("{}: {}", file_, msg)); }
+
+  void require_map(const YAML::Node& n, const std::string& key) const {
+    if (!n.IsMap()) fail(n, key, "expected a mapping of keys");
+  }
+  void check_keys(const YAML::Node& map, const std::string& prefix, std::initializer_list<const char*> allowed) const {
+    require_map(map, prefix.empty() ? "(top level)" : prefix);
+    for (const auto& kv : map) {
+      const std::string k = kv.first.as<std::string>();
+      bool ok = false;
+      for (const char* a : allowed) ok = ok || k == a;
+      if (!ok) {
+        std::string list;
+        for (const char* a : allowed) list += (list.empty() ? "" : ", ") + std::string(a);
+        fail(kv.first, join(prefix, k), "unknown key: expected one of " + list);
+      }
+    }
+  }
+  static std::string join(const std::string& p, const std::string& k) { return p.empty() ? k : p + "." + k; }
+
+  YAML::Node child(const YAML::Node& map, const char* key, const std::string& prefix, bool required) const {
+    YAML::Node c = map[key];
+    if (!c.IsDefined() && required) fail(map, join(prefix, key), "missing required key");
+    return c;
+  }
+  double number(const YAML::Node& n, const std::string& key) const {
+    if (!n.IsScalar()) fail(n, key, "expected a number");
+    double v;
+    try {
+      v = n.as<double>();
+    } catch (const YAML::Exception&) {
+      fail(n, key, fmt::format("expected a number, got '{}'", n.Scalar()));
+    }
+    if (!std::isfinite(v)) fail(n, key, "expected a finite number");
+    return v;
+  }
+  double num(const YAML::Node& map, const char* key, const std::string& prefix, std::optional<double> def) const {
+    YAML::Node c = child(map, key, prefix, !def.has_value());
+    if (!c.IsDefined()) return *def;
+    return number(c, join(prefix, key));
+  }
+  double positive(const YAML::Node& map, const char* key, const std::string& prefix, std::optional<double> def,
+                  const char* what) const {
+    const double v = num(map, key, prefix, def);
+    if (!(v > 0)) fail(map[key].IsDefined() ? map[key] : map, join(prefix, key), fmt::format("{} must be > 0, got {}", what, v));
+    return v;
+  }
+  double non_negative(const YAML::Node& map, const char* key, const std::string& prefix, std::optional<double> def,
+                      const char* what) const {
+    const double v = num(map, key, prefix, def);
+    if (!(v >= 0)) fail(map[key].IsDefined() ? map[key] : map, join(prefix, key), fmt::format("{} must be >= 0, got {}", what, v));
+    return v;
+  }
+  long integer(const YAML::Node& map, const char* key, const std::string& prefix, long def) const {
+    YAML::Node c = child(map, key, prefix, false);
+    if (!c.IsDefined()) return def;
+    const double v = number(c, join(prefix, key));
+    if (v != std::floor(v)) fail(c, join(prefix, key), fmt::format("expected an integer, got {}", v));
+    return static_cast<long>(v);
+  }
+  std::string str(const YAML::Node& map, const char* key, const std::string& prefix, std::optional<std::string> def) const {
+    YAML::Node c = child(map, key, prefix, !def.has_value());
+    if (!c.IsDefined()) return *def;
+    if (!c.IsScalar()) fail(c, join(prefix, key), "expected a string");
+    return c.Scalar();
+  }
+  // A 3-vector, or a scalar broadcast to all three joints / axes.
+  Vec3 vec3(const YAML::Node& map, const char* key, const std::string& prefix, std::optional<Vec3> def,
+            bool allow_scalar) const {
+    YAML::Node c = child(map, key, prefix, !def.has_value());
+    if (!c.IsDefined()) return *def;
+    const std::string k = join(prefix, key);
+    if (c.IsScalar() && allow_scalar) {
+      const double v = number(c, k);
+      return Vec3::Constant(v);
+    }
+    if (!c.IsSequence() || c.size() != 3) fail(c, k, allow_scalar ? "expected a number or a list of 3 numbers" : "expected a list of 3 numbers");
+    Vec3 v;
+    for (int i = 0; i < 3; ++i) v[i] = number(c[i], fmt::format("{}[{}]", k, i));
+    return v;
+  }
+  const std::string& file() const { return file_; }
+
+ private:
+  std::string file_;
+};
+
+YAML::Node load_yaml(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(fmt::format("{}: cannot open file for reading", path));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  try {
+    YAML::Node root = YAML::Load(ss.str());
+    if (!root.IsMap()) throw InputError(fmt::format("{}: expected a YAML mapping at the top level", path));
+    return root;
+  } catch (const YAML::ParserException& e) {
+    throw InputError(fmt::format("{}:{}: malformed YAML: {}", path, e.mark.line + 1, e.msg));
+  }
+}
+
+DeltaParams read_robot(const Reader& r, const YAML::Node& n) {
+  const std::string p = "robot";
+  r.check_keys(n, p, {"base_radius", "plate_radius", "upper_arm_length", "forearm_length", "plate_mass", "upper_arm_mass",
+                      "forearm_mass", "elbow_mass", "forearm_split", "upper_arm_inertia", "motor_inertia", "gear_ratio",
+                      "payload", "gravity"});
+  DeltaParams d;
+  d.base_radius = r.positive(n, "base_radius", p, std::nullopt, "a length [m]");
+  d.plate_radius = r.non_negative(n, "plate_radius", p, std::nullopt, "a length [m]");
+  d.upper_arm_length = r.positive(n, "upper_arm_length", p, std::nullopt, "a length [m]");
+  d.forearm_length = r.positive(n, "forearm_length", p, std::nullopt, "a length [m]");
+  d.plate_mass = r.positive(n, "plate_mass", p, std::nullopt, "a mass [kg]");
+  d.upper_arm_mass = r.positive(n, "upper_arm_mass", p, std::nullopt, "a mass [kg]");
+  d.forearm_mass = r.non_negative(n, "forearm_mass", p, std::nullopt, "a mass [kg]");
+  d.elbow_mass = r.non_negative(n, "elbow_mass", p, std::nullopt, "a mass [kg]");
+  d.forearm_split = r.num(n, "forearm_split", p, 2.0 / 3.0);
+  if (n["upper_arm_inertia"].IsDefined())
+    d.upper_arm_inertia = r.non_negative(n, "upper_arm_inertia", p, std::nullopt, "an inertia [kg m^2]");
+  d.motor_inertia = r.non_negative(n, "motor_inertia", p, std::nullopt, "an inertia [kg m^2]");
+  d.gear_ratio = r.positive(n, "gear_ratio", p, std::nullopt, "a ratio");
+  d.payload = r.non_negative(n, "payload", p, 0.0, "a mass [kg]");
+  d.gravity = r.non_negative(n, "gravity", p, 9.81, "an acceleration [m/s^2]");
+  std::string err;
+  if (!d.is_valid(&err)) r.fail(n, "robot", err);
+  return d;
+}
+
+// Reads plant keys over `base` (scenarios override only what they name).
+PlantSpec read_plant(const Reader& r, const YAML::Node& n, const std::string& p, PlantSpec base) {
+  r.check_keys(n, p, {"payload", "plate_mass_scale", "arm_mass_scale", "forearm_mass_scale", "motor_inertia_scale", "viscous",
+                      "coulomb", "coulomb_velocity", "disturbance", "torque_limit", "encoder_counts", "delay_steps"});
+  PlantSpec s = base;
+  s.payload = r.non_negative(n, "payload", p, base.payload, "a mass [kg]");
+  s.plate_mass_scale = r.positive(n, "plate_mass_scale", p, base.plate_mass_scale, "a factor");
+  s.arm_mass_scale = r.positive(n, "arm_mass_scale", p, base.arm_mass_scale, "a factor");
+  s.forearm_mass_scale = r.positive(n, "forearm_mass_scale", p, base.forearm_mass_scale, "a factor");
+  s.motor_inertia_scale = r.positive(n, "motor_inertia_scale", p, base.motor_inertia_scale, "a factor");
+  s.viscous = r.vec3(n, "viscous", p, base.viscous, true);
+  s.coulomb = r.vec3(n, "coulomb", p, base.coulomb, true);
+  s.coulomb_velocity = r.positive(n, "coulomb_velocity", p, base.coulomb_velocity, "a speed [rad/s]");
+  s.torque_limit = r.positive(n, "torque_limit", p, base.torque_limit, "a torque [N m]");
+  s.encoder_counts = static_cast<int>(r.integer(n, "encoder_counts", p, base.encoder_counts));
+  s.delay_steps = static_cast<int>(r.integer(n, "delay_steps", p, base.delay_steps));
+  if (YAML::Node d = n["disturbance"]; d.IsDefined()) {
+    const std::string dp = p + ".disturbance";
+    r.check_keys(d, dp, {"kind", "amplitude", "start", "frequency", "bandwidth", "seed"});
+    const std::string kind = r.str(d, "kind", dp, std::nullopt);
+    if (kind == "none") s.disturbance.kind = DisturbanceKind::none;
+    else if (kind == "step") s.disturbance.kind = DisturbanceKind::step;
+    else if (kind == "sine") s.disturbance.kind = DisturbanceKind::sine;
+    else if (kind == "noise") s.disturbance.kind = DisturbanceKind::noise;
+    else r.fail(d["kind"], dp + ".kind", fmt::format("unknown kind '{}': expected none, step, sine or noise", kind));
+    s.disturbance.amplitude = r.vec3(d, "amplitude", dp, base.disturbance.amplitude, true);
+    s.disturbance.start = r.non_negative(d, "start", dp, base.disturbance.start, "a time [s]");
+    s.disturbance.frequency = r.positive(d, "frequency", dp, base.disturbance.frequency, "a frequency [Hz]");
+    s.disturbance.bandwidth = r.positive(d, "bandwidth", dp, base.disturbance.bandwidth, "a frequency [Hz]");
+    s.disturbance.seed = static_cast<std::uint64_t>(r.integer(d, "seed", dp, static_cast<long>(base.disturbance.seed)));
+  }
+  try {
+    validate_plant(s, p);
+  } catch (const std::invalid_argument& e) {
+    r.fail(n, p, e.what());
+  }
+  return s;
+}
+
+TrajectorySpec read_trajectory(const Reader& r, const YAML::Node& n) {
+  const std::string p = "trajectory";
+  r.check_keys(n, p, {"start", "segments", "v_max", "a_max", "profile", "hold_start", "hold_end", "max_condition"});
+  TrajectorySpec t;
+  t.start = r.vec3(n, "start", p, std::nullopt, false);
+  t.v_max = r.positive(n, "v_max", p, std::nullopt, "a speed [m/s]");
+  t.a_max = r.positive(n, "a_max", p, std::nullopt, "an acceleration [m/s^2]");
+  const std::string prof = r.str(n, "profile", p, std::string("parabolic"));
+  if (prof == "parabolic") t.profile = TimeProfile::parabolic;
+  else if (prof == "trapezoidal") t.profile = TimeProfile::trapezoidal;
+  else r.fail(n["profile"], p + ".profile", fmt::format("unknown profile '{}': expected parabolic or trapezoidal", prof));
+  t.hold_start = r.non_negative(n, "hold_start", p, 0.0, "a time [s]");
+  t.hold_end = r.non_negative(n, "hold_end", p, 0.2, "a time [s]");
+  t.max_condition = r.positive(n, "max_condition", p, 10.0, "a condition number");
+  YAML::Node segs = r.child(n, "segments", p, true);
+  if (!segs.IsSequence()) r.fail(segs, p + ".segments", "expected a list of segments");
+  for (std::size_t i = 0; i < segs.size(); ++i) {
+    const YAML::Node s = segs[i];
+    const std::string sp = fmt::format("{}.segments[{}]", p, i);
+    r.check_keys(s, sp, {"type", "to", "height", "bulge", "dwell"});
+    SegmentSpec sg;
+    const std::string type = r.str(s, "type", sp, std::nullopt);
+    if (type == "line") sg.type = SegmentType::line;
+    else if (type == "semi_ellipse") sg.type = SegmentType::semi_ellipse;
+    else r.fail(s["type"], sp + ".type", fmt::format("unknown segment type '{}': expected line or semi_ellipse", type));
+    sg.to = r.vec3(s, "to", sp, std::nullopt, false);
+    if (sg.type == SegmentType::semi_ellipse) {
+      sg.height = r.positive(s, "height", sp, std::nullopt, "a length [m]");
+      sg.bulge = r.vec3(s, "bulge", sp, Vec3(0, 0, 1), false);
+    } else if (s["height"].IsDefined() || s["bulge"].IsDefined()) {
+      r.fail(s, sp, "height and bulge apply only to type semi_ellipse");
+    }
+    sg.dwell = r.non_negative(s, "dwell", sp, 0.0, "a time [s]");
+    t.segments.push_back(sg);
+  }
+  return t;
+}
+
+}  // namespace
+
+const Scenario& Problem::scenario(const std::string& n) const {
+  std::string list;
+  for (const auto& s : scenarios) {
+    if (s.name == n) return s;
+    list += (list.empty() ? "" : ", ") + s.name;
+  }
+  throw InputError(fmt::format("{}: scenarios: no scenario named '{}': expected one of {}", path, n, list));
+}
+
+Problem load_problem(const std::string& path) {
+  const YAML::Node root = load_yaml(path);
+  const Reader r(path);
+  r.check_keys(root, "", {"name", "description", "robot", "control", "simulation", "plant", "trajectory", "scenarios", "region"});
+  Problem pb;
+  pb.path = path;
+  pb.name = r.str(root, "name", "", std::nullopt);
+  pb.robot = read_robot(r, r.child(root, "robot", "", true));
+
+  if (YAML::Node c = root["control"]; c.IsDefined()) {
+    r.check_keys(c, "control", {"period", "substeps", "integrator"});
+    pb.sim.period = r.positive(c, "period", "control", 1e-3, "a period [s]");
+    const long sub = r.integer(c, "substeps", "control", pb.sim.substeps);
+    if (sub < 1 || sub > 1000) r.fail(c["substeps"], "control.substeps", fmt::format("expected an integer in 1..1000, got {}", sub));
+    pb.sim.substeps = static_cast<int>(sub);
+    const std::string integ = r.str(c, "integrator", "control", std::string(to_string(pb.sim.integrator)));
+    try {
+      pb.sim.integrator = parse_integrator(integ);
+    } catch (const std::invalid_argument& e) {
+      r.fail(c["integrator"], "control.integrator", e.what());
+    }
+  }
+  if (YAML::Node s = root["simulation"]; s.IsDefined()) {
+    r.check_keys(s, "simulation", {"max_joint_speed", "max_tracking_error"});
+    pb.sim.max_joint_speed = r.positive(s, "max_joint_speed", "simulation", pb.sim.max_joint_speed, "a speed [rad/s]");
+    pb.sim.max_tracking_error = r.positive(s, "max_tracking_error", "simulation", pb.sim.max_tracking_error, "an angle [rad]");
+  }
+  if (YAML::Node pl = root["plant"]; pl.IsDefined()) pb.plant = read_plant(r, pl, "plant", PlantSpec{});
+
+  pb.trajectory = read_trajectory(r, r.child(root, "trajectory", "", true));
+
+  if (YAML::Node sc = root["scenarios"]; sc.IsDefined()) {
+    if (!sc.IsSequence() || sc.size() == 0) r.fail(sc, "scenarios", "expected a non-empty list of scenarios");
+    std::set<std::string> seen;
+    for (std::size_t i = 0; i < sc.size(); ++i) {
+      const std::string sp = fmt::format("scenarios[{}]", i);
+      r.check_keys(sc[i], sp, {"name", "plant"});
+      Scenario s;
+      s.name = r.str(sc[i], "name", sp, std::nullopt);
+      if (!seen.insert(s.name).second) r.fail(sc[i]["name"], sp + ".name", fmt::format("duplicate scenario name '{}'", s.name));
+      s.plant = sc[i]["plant"].IsDefined() ? read_plant(r, sc[i]["plant"], sp + ".plant", pb.plant) : pb.plant;
+      pb.scenarios.push_back(s);
+    }
+  } else {
+    pb.scenarios.push_back(Scenario{"nominal", pb.plant});
+  }
+
+  if (YAML::Node rg = root["region"]; rg.IsDefined()) {
+    r.check_keys(rg, "region", {"box"});
+    if (YAML::Node b = rg["box"]; b.IsDefined()) {
+      r.check_keys(b, "region.box", {"lo", "hi"});
+      JointBox box;
+      box.lo = r.vec3(b, "lo", "region.box", std::nullopt, true);
+      box.hi = r.vec3(b, "hi", "region.box", std::nullopt, true);
+      for (int i = 0; i < 3; ++i)
+        if (!(box.lo[i] < box.hi[i])) r.fail(b, "region.box", fmt::format("expected lo < hi for joint {}", i + 1));
+      pb.joint_box = box;
+    }
+  }
+
+  // Feasibility of the path (every sample reachable, not singular, cond(J) under the limit).
+  try {
+    const DeltaModel model(pb.robot);
+    const Trajectory traj(model, pb.trajectory, pb.sim.period);
+    (void)traj;
+  } catch (const std::invalid_argument& e) {
+    r.fail_msg(e.what());
+  }
+  return pb;
+}
+
+GainsFile load_gains(const std::string& path, double gear_ratio) {
+  const YAML::Node root = load_yaml(path);
+  const Reader r(path);
+  r.check_keys(root, "", {"controller", "note", "units", "gains", "switching", "boundary_layer"});
+  GainsFile gf;
+  gf.path = path;
+  if (root["controller"].IsDefined()) {
+    try {
+      gf.controller = parse_controller(r.str(root, "controller", "", std::nullopt));
+    } catch (const std::invalid_argument& e) {
+      r.fail(root["controller"], "controller", e.what());
+    }
+  }
+  gf.note = r.str(root, "note", "", std::string());
+  std::string pos = "joint_rad", trq = "joint_Nm";
+  if (YAML::Node u = root["units"]; u.IsDefined()) {
+    r.check_keys(u, "units", {"position", "torque"});
+    pos = r.str(u, "position", "units", std::nullopt);
+    trq = r.str(u, "torque", "units", std::nullopt);
+  }
+  try {
+    gf.units = GainUnits::from_names(pos, trq, gear_ratio);
+  } catch (const std::invalid_argument& e) {
+    r.fail(root["units"], "units", e.what());
+  }
+  const YAML::Node g = r.child(root, "gains", "", true);
+  r.check_keys(g, "gains", {"K_p0", "K_d0", "K_pmin", "K_pmax", "K_dmin", "K_dmax", "lambda", "alpha_1", "alpha_2", "delta_1",
+                            "delta_2", "H"});
+  for (int i = 0; i < 12; ++i) gain_ref(gf.user, i) = r.num(g, kGainNames[i], "gains", std::nullopt);
+  const std::string sw = r.str(root, "switching", "", std::string("sgn"));
+  if (sw == "sgn") gf.user.switching = Switching::sgn;
+  else if (sw == "sat") gf.user.switching = Switching::sat;
+  else r.fail(root["switching"], "switching", fmt::format("unknown switching '{}': expected sgn or sat", sw));
+  gf.user.phi = r.num(root, "boundary_layer", "", 0.0);
+  std::string err;
+  if (!gf.user.is_valid(&err)) {
+    const std::string key = err.substr(0, err.find(' '));
+    const YAML::Node at = g[key].IsDefined() ? g[key] : (root[key].IsDefined() ? root[key] : g);
+    r.fail(at, key == "boundary_layer" ? key : "gains." + key, err);
+  }
+  if (gf.controller && (*gf.controller == ControllerType::pd || *gf.controller == ControllerType::pdsmc) &&
+      (gf.user.alpha_1 != 1.0 || gf.user.alpha_2 != 1.0))
+    r.fail(g, "gains.alpha_1", fmt::format("controller {} uses K_p0, K_d0 as fixed linear gains: alpha_1 and alpha_2 must be 1",
+                                            to_string(*gf.controller)));
+  gf.si = to_si(gf.user, gf.units);
+  return gf;
+}
+
+std::string gains_to_yaml(const Gains& g, std::optional<ControllerType> controller, const std::string& note) {
+  std::string s;
+  if (controller) s += fmt::format("controller: {}\n", to_string(*controller));
+  if (!note.empty()) {
+    std::string esc;
+    for (char c : note) esc += (c == '"' ? std::string("\\\"") : (c == '\n' ? std::string(" ") : std::string(1, c)));
+    s += fmt::format("note: \"{}\"\n", esc);
+  }
+  s += "units:\n  position: joint_rad   # errors in joint-side rad, velocities in rad/s\n  torque: joint_Nm      # joint-side N m\n";
+  s += "gains:\n";
+  const char* units[12] = {"N m/rad^alpha_1", "N m s^alpha_2/rad^alpha_2", "N m/rad", "N m/rad", "N m s/rad", "N m s/rad",
+                           "1/s", "-", "-", "rad", "rad/s", "N m"};
+  for (int i = 0; i < 12; ++i) s += fmt::format("  {}: {:.17g}   # {}\n", kGainNames[i], gain_value(g, i), units[i]);
+  s += fmt::format("switching: {}\n", g.switching == Switching::sat ? "sat" : "sgn");
+  s += fmt::format("boundary_layer: {:.17g}   # phi [rad/s]\n", g.phi);
+  return s;
+}
+
+void write_file_atomic(const std::string& path, const std::string& content) {
+  namespace fs = std::filesystem;
+  const fs::path target(path);
+  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  const fs::path tmp = dir / fmt::format(".{}.tmp.{}", target.filename().string(), ::getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw InputError(fmt::format("{}: cannot write (is the folder there and writable?)", path));
+    out << content;
+    out.flush();
+    if (!out) {
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      throw InputError(fmt::format("{}: write failed", path));
+    }
+  }
+  std::error_code ec;
+  fs::rename(tmp, target, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw InputError(fmt::format("{}: cannot write: {}", path, ec.message()));
+  }
+}
+
+std::string trace_to_csv(const Trace& tr) {
+  std::string s =
+      "t,xd,yd,zd,x,y,z,q1,q2,q3,qd1,qd2,qd3,dqd1,dqd2,dqd3,dq1,dq2,dq3,tau1,tau2,tau3,d1,d2,d3,s1,s2,s3\n";
+  s.reserve(tr.t.size() * 400);
+  auto v3 = [&](const Vec3& v) { s += fmt::format(",{:.9g},{:.9g},{:.9g}", v[0], v[1], v[2]); };
+  for (std::size_t k = 0; k < tr.t.size(); ++k) {
+    s += fmt::format("{:.6f}", tr.t[k]);
+    v3(tr.x_d[k]);
+    v3(tr.x[k]);
+    v3(tr.q[k]);
+    v3(tr.q_d[k]);
+    v3(tr.qdot_d[k]);
+    v3(tr.qdot[k]);
+    v3(tr.tau[k]);
+    v3(tr.d[k]);
+    v3(tr.s[k]);
+    s += '\n';
+  }
+  return s;
+}
+
+}  // namespace deltatune

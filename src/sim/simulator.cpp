@@ -1,0 +1,301 @@
+#include <deltatune/sim/simulator.hpp>
+
+#include <array>
+#include <cmath>
+#include <fmt/format.h>
+#include <random>
+#include <stdexcept>
+
+namespace deltatune {
+
+const char* to_string(Integrator i) {
+  switch (i) {
+    case Integrator::rk4: return "rk4";
+    case Integrator::rk2: return "rk2";
+    case Integrator::semi_implicit_euler: return "semi_implicit_euler";
+  }
+  return "?";
+}
+
+Integrator parse_integrator(const std::string& n) {
+  if (n == "rk4") return Integrator::rk4;
+  if (n == "rk2") return Integrator::rk2;
+  if (n == "semi_implicit_euler") return Integrator::semi_implicit_euler;
+  throw std::invalid_argument(fmt::format("unknown integrator '{}': expected one of rk4, rk2, semi_implicit_euler", n));
+}
+
+const char* to_string(SimStatus s) {
+  switch (s) {
+    case SimStatus::ok: return "ok";
+    case SimStatus::diverged: return "diverged";
+    case SimStatus::singular: return "singular";
+    case SimStatus::left_workspace: return "left_workspace";
+  }
+  return "?";
+}
+
+void Trace::reserve(std::size_t n) {
+  t.reserve(n);
+  for (auto* v : {&x_d, &x, &q_d, &qdot_d, &qddot_d, &q, &qdot, &tau, &d, &s}) v->reserve(n);
+}
+
+double SimResult::rmse_or_penalty(double duration) const {
+  if (status == SimStatus::ok && std::isfinite(metrics.rmse)) return metrics.rmse;
+  const double done = duration > 0 ? std::clamp(end_time / duration, 0.0, 1.0) : 0.0;
+  return 1.0 + (1.0 - done);
+}
+
+DeltaParams plant_params(const DeltaParams& n, const PlantSpec& p) {
+  DeltaParams a = n;
+  a.payload = n.payload + p.payload;
+  a.plate_mass = n.plate_mass * p.plate_mass_scale;
+  a.upper_arm_mass = n.upper_arm_mass * p.arm_mass_scale;
+  a.elbow_mass = n.elbow_mass * p.arm_mass_scale;
+  if (n.upper_arm_inertia) a.upper_arm_inertia = *n.upper_arm_inertia * p.arm_mass_scale;
+  a.forearm_mass = n.forearm_mass * p.forearm_mass_scale;
+  a.motor_inertia = n.motor_inertia * p.motor_inertia_scale;
+  return a;
+}
+
+void validate_plant(const PlantSpec& p, const std::string& w) {
+  auto need = [&](bool ok, const char* key, const char* expected, double v) {
+    if (!ok) throw std::invalid_argument(fmt::format("{}.{} = {}: expected {}", w, key, v, expected));
+  };
+  need(std::isfinite(p.payload) && p.payload >= 0, "payload", "a mass >= 0 kg", p.payload);
+  need(p.plate_mass_scale > 0, "plate_mass_scale", "a factor > 0", p.plate_mass_scale);
+  need(p.arm_mass_scale > 0, "arm_mass_scale", "a factor > 0", p.arm_mass_scale);
+  need(p.forearm_mass_scale > 0, "forearm_mass_scale", "a factor > 0", p.forearm_mass_scale);
+  need(p.motor_inertia_scale > 0, "motor_inertia_scale", "a factor > 0", p.motor_inertia_scale);
+  for (int i = 0; i < 3; ++i) {
+    need(p.viscous[i] >= 0, "viscous", "values >= 0 N m s/rad", p.viscous[i]);
+    need(p.coulomb[i] >= 0, "coulomb", "values >= 0 N m", p.coulomb[i]);
+  }
+  need(p.coulomb_velocity > 0, "coulomb_velocity", "a speed > 0 rad/s", p.coulomb_velocity);
+  need(p.torque_limit > 0, "torque_limit", "a torque > 0 N m", p.torque_limit);
+  need(p.encoder_counts >= 0, "encoder_counts", "a count >= 0 (0 = ideal)", p.encoder_counts);
+  need(p.delay_steps >= 0 && p.delay_steps <= 15, "delay_steps", "an integer in 0..15", p.delay_steps);
+  if (p.disturbance.kind == DisturbanceKind::sine)
+    need(p.disturbance.frequency > 0, "disturbance.frequency", "a frequency > 0 Hz", p.disturbance.frequency);
+  if (p.disturbance.kind == DisturbanceKind::noise)
+    need(p.disturbance.bandwidth > 0, "disturbance.bandwidth", "a frequency > 0 Hz", p.disturbance.bandwidth);
+}
+
+namespace {
+
+// State of the actual robot's ODE: M_a qddot + C_a qdot + G_a + friction + w = tau (1).
+struct PlantOde {
+  const DeltaModel& model;
+  const PlantSpec& spec;
+  DeltaData& data;
+  Vec3 w = Vec3::Zero();  // disturbance, held over the control period for noise, evaluated per stage otherwise
+  double t_base = 0.0;
+
+  Vec3 disturbance(double t, const Vec3& noise) const {
+    const Disturbance& d = spec.disturbance;
+    if (t < d.start) return Vec3::Zero();
+    switch (d.kind) {
+      case DisturbanceKind::none: return Vec3::Zero();
+      case DisturbanceKind::step: return d.amplitude;
+      case DisturbanceKind::sine: return d.amplitude * std::sin(2.0 * M_PI * d.frequency * (t - d.start));
+      case DisturbanceKind::noise: return noise;
+    }
+    return Vec3::Zero();
+  }
+  Vec3 friction(const Vec3& qd) const {
+    Vec3 f;
+    for (int i = 0; i < 3; ++i) f[i] = spec.viscous[i] * qd[i] + spec.coulomb[i] * std::tanh(qd[i] / spec.coulomb_velocity);
+    return f;
+  }
+  // Returns false when the state left the model's domain.
+  bool accel(double t, const Vec3& q, const Vec3& qd, const Vec3& tau, const Vec3& noise, Vec3& qdd) {
+    const KinStatus st = compute_dynamics(model, data, q, qd);
+    if (st == KinStatus::unreachable || st == KinStatus::parallel_singular) return false;
+    qdd = forward_dynamics(data, qd, tau - friction(qd) - disturbance(t, noise));
+    return true;
+  }
+};
+
+}  // namespace
+
+SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, ControllerType type, const Gains& g,
+                   const Scenario& scenario, const SimOptions& opt) {
+  SimResult res;
+  const PlantSpec& ps = scenario.plant;
+  const DeltaModel plant(plant_params(nominal.params(), ps));
+  DeltaData pdata, ndata;
+  PlantOde ode{plant, ps, pdata};
+
+  const std::size_t N = traj.size();
+  const double T = opt.period;
+  const int nsub = std::max(1, opt.substeps);
+  const double h = T / nsub;
+  if (opt.record_trace) {
+    res.trace.emplace();
+    res.trace->reserve(N);
+  }
+
+  // Sensors.
+  const double enc_res = ps.encoder_counts > 0 ? 2.0 * M_PI / (ps.encoder_counts * nominal.params().gear_ratio) : 0.0;
+  std::array<Vec3, 16> q_hist, qd_hist;  // ring buffer for the measurement delay
+  std::mt19937_64 rng(ps.disturbance.seed);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  const double a_noise = std::exp(-2.0 * M_PI * ps.disturbance.bandwidth * T);
+  const double b_noise = std::sqrt(1.0 - a_noise * a_noise);
+  Vec3 noise = Vec3::Zero();
+  if (ps.disturbance.kind == DisturbanceKind::noise)
+    for (int i = 0; i < 3; ++i) noise[i] = ps.disturbance.amplitude[i] * normal(rng);
+
+  Vec3 q = traj[0].q, qd = Vec3::Zero();
+  Vec3 tau_prev = Vec3::Zero(), q_meas_prev = Vec3::Zero();
+  double se_x = 0, se_y = 0, se_z = 0, sum_tau2 = 0, sum_dtau = 0;
+  std::size_t n_sat = 0, n = 0;
+  Metrics& m = res.metrics;
+
+  auto fail = [&](SimStatus st, double t, std::string msg) {
+    res.status = st;
+    res.end_time = t;
+    res.message = std::move(msg);
+  };
+
+  for (std::size_t k = 0; k < N; ++k) {
+    const double t = static_cast<double>(k) * T;
+    const TrajectorySample& des = traj[k];
+
+    // Measurement: delay, then quantisation; velocity by backward difference of quantised positions.
+    q_hist[k % 16] = q;
+    qd_hist[k % 16] = qd;
+    const std::size_t kd = k >= static_cast<std::size_t>(ps.delay_steps) ? k - ps.delay_steps : 0;
+    Vec3 q_meas = q_hist[kd % 16];
+    Vec3 qd_meas = qd_hist[kd % 16];
+    if (enc_res > 0.0) {
+      q_meas = (q_meas.array() / enc_res).round() * enc_res;
+      qd_meas = k == 0 ? Vec3::Zero() : Vec3((q_meas - q_meas_prev) / T);
+    }
+    q_meas_prev = q_meas;
+
+    const Vec3 e = des.q - q_meas, ed = des.qdot - qd_meas;
+    Vec3 tau = control_torque(type, g, e, ed);
+    bool sat = false;
+    for (int i = 0; i < 3; ++i) {
+      if (std::abs(tau[i]) >= ps.torque_limit) {
+        tau[i] = std::copysign(ps.torque_limit, tau[i]);
+        sat = true;
+      }
+    }
+
+    // Plant at the sample instant: position for the metrics and the first integration stage.
+    Vec3 qdd = Vec3::Zero();
+    if (!ode.accel(t, q, qd, tau, noise, qdd)) {
+      fail(pdata.status == KinStatus::unreachable ? SimStatus::left_workspace : SimStatus::singular, t,
+           fmt::format("plant reached a {} at t = {:.4f} s", to_string(pdata.status), t));
+      break;
+    }
+    if (pdata.status == KinStatus::serial_singular) {
+      fail(SimStatus::singular, t, fmt::format("plant reached a serial singularity at t = {:.4f} s", t));
+      break;
+    }
+    if (!qdd.allFinite() || !q.allFinite() || qd.norm() > opt.max_joint_speed ||
+        (des.q - q).cwiseAbs().maxCoeff() > opt.max_tracking_error) {
+      fail(SimStatus::diverged, t,
+           fmt::format("diverged at t = {:.4f} s (|qdot| = {:.3g} rad/s, max |q~| = {:.3g} rad)", t, qd.norm(),
+                       (des.q - q).cwiseAbs().maxCoeff()));
+      break;
+    }
+
+    const Vec3 ex = pdata.x - des.x;
+    se_x += ex.x() * ex.x();
+    se_y += ex.y() * ex.y();
+    se_z += ex.z() * ex.z();
+    m.max_error = std::max(m.max_error, ex.norm());
+    m.final_error = ex.norm();
+    sum_tau2 += tau.squaredNorm();
+    m.peak_torque = std::max(m.peak_torque, tau.cwiseAbs().maxCoeff());
+    if (k > 0) sum_dtau += (tau - tau_prev).cwiseAbs().sum();
+    n_sat += sat ? 1 : 0;
+    m.max_qdot_norm = std::max(m.max_qdot_norm, qd.norm());
+    tau_prev = tau;
+    ++n;
+
+    Vec3 d = Vec3::Zero();
+    if (opt.compute_disturbance) {
+      // (3): d = tau - (M_n qddot + C_n qdot + G_n), exact because qddot is the plant's true acceleration.
+      compute_dynamics(nominal, ndata, q, qd);
+      d = tau - inverse_dynamics(ndata, qd, qdd);
+      m.max_d_norm = std::max(m.max_d_norm, d.norm());
+    }
+    if (res.trace) {
+      Trace& tr = *res.trace;
+      tr.t.push_back(t);
+      tr.x_d.push_back(des.x);
+      tr.x.push_back(pdata.x);
+      tr.q_d.push_back(des.q);
+      tr.qdot_d.push_back(des.qdot);
+      tr.qddot_d.push_back(des.qddot);
+      tr.q.push_back(q);
+      tr.qdot.push_back(qd);
+      tr.tau.push_back(tau);
+      tr.d.push_back(d);
+      tr.s.push_back(ed + g.lambda * e);
+    }
+    res.end_time = t;
+    if (k + 1 == N) break;
+
+    // Integrate over [t, t + T] with tau held (zero-order hold).
+    bool ok = true;
+    for (int j = 0; j < nsub && ok; ++j) {
+      const double ts = t + j * h;
+      Vec3 a1 = qdd;
+      if (j > 0) ok = ode.accel(ts, q, qd, tau, noise, a1);
+      if (!ok) break;
+      switch (opt.integrator) {
+        case Integrator::semi_implicit_euler: {
+          qd += h * a1;
+          q += h * qd;
+          break;
+        }
+        case Integrator::rk2: {  // explicit midpoint
+          Vec3 a2 = Vec3::Zero();
+          ok = ode.accel(ts + 0.5 * h, q + 0.5 * h * qd, qd + 0.5 * h * a1, tau, noise, a2);
+          q += h * (qd + 0.5 * h * a1);
+          qd += h * a2;
+          break;
+        }
+        case Integrator::rk4: {
+          Vec3 a2 = Vec3::Zero(), a3 = Vec3::Zero(), a4 = Vec3::Zero();
+          const Vec3 v1 = qd;
+          const Vec3 v2 = qd + 0.5 * h * a1;
+          ok = ode.accel(ts + 0.5 * h, q + 0.5 * h * v1, v2, tau, noise, a2);
+          const Vec3 v3 = qd + 0.5 * h * a2;
+          ok = ok && ode.accel(ts + 0.5 * h, q + 0.5 * h * v2, v3, tau, noise, a3);
+          const Vec3 v4 = qd + h * a3;
+          ok = ok && ode.accel(ts + h, q + h * v3, v4, tau, noise, a4);
+          q += h / 6.0 * (v1 + 2.0 * v2 + 2.0 * v3 + v4);
+          qd += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
+          break;
+        }
+      }
+    }
+    if (!ok) {
+      fail(pdata.status == KinStatus::unreachable ? SimStatus::left_workspace : SimStatus::singular, t,
+           fmt::format("plant reached a {} between t = {:.4f} s and {:.4f} s", to_string(pdata.status), t, t + T));
+      break;
+    }
+    if (ps.disturbance.kind == DisturbanceKind::noise)  // band-limited noise: first-order AR(1), held per period
+      for (int i = 0; i < 3; ++i) noise[i] = a_noise * noise[i] + b_noise * ps.disturbance.amplitude[i] * normal(rng);
+  }
+
+  res.steps = n;
+  if (n > 0) {
+    const double dn = static_cast<double>(n);
+    m.rmse_x = std::sqrt(se_x / dn);
+    m.rmse_y = std::sqrt(se_y / dn);
+    m.rmse_z = std::sqrt(se_z / dn);
+    m.rmse = std::sqrt(m.rmse_x * m.rmse_x + m.rmse_y * m.rmse_y + m.rmse_z * m.rmse_z);  // (34)
+    m.rms_torque = std::sqrt(sum_tau2 / (3.0 * dn));
+    m.chattering = n > 1 ? sum_dtau / (3.0 * (dn - 1.0)) : 0.0;
+    m.saturated_fraction = static_cast<double>(n_sat) / dn;
+  }
+  return res;
+}
+
+}  // namespace deltatune
