@@ -27,19 +27,16 @@ if(DELTATUNE_SANITIZE)
 endif()
 
 # The library: everything a test needs. The CLI only parses, calls and prints.
-add_library(deltatune_core
-  src/robot/delta_model.cpp
-  src/trajectory/trajectory.cpp
-  src/control/controller.cpp
-  src/sim/simulator.cpp
-  src/io/problem_io.cpp
-  src/sim/experiment.cpp
-)
+# Library sources: every .cpp under src/ except the CLI (one folder per module, DESIGN §2).
+file(GLOB_RECURSE DELTATUNE_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+list(FILTER DELTATUNE_CORE_SOURCES EXCLUDE REGEX "/src/cli/")
+file(GLOB DELTATUNE_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/*.cpp)
+add_library(deltatune_core ${DELTATUNE_CORE_SOURCES})
 target_include_directories(deltatune_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(deltatune_core PUBLIC Eigen3::Eigen fmt::fmt PRIVATE yaml-cpp)
+target_link_libraries(deltatune_core PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json PRIVATE yaml-cpp NLopt::nlopt Ceres::ceres)
 add_library(deltatune::core ALIAS deltatune_core)
 
-add_executable(deltatune src/cli/main.cpp src/cli/bench.cpp)
+add_executable(deltatune ${DELTATUNE_CLI_SOURCES})
 target_link_libraries(deltatune PRIVATE deltatune::core CLI11::CLI11 nlohmann_json::nlohmann_json benchmark::benchmark)
 
 if(DELTATUNE_TESTS)

@@ -1,8 +1,9 @@
 find_package(Catch2 2 REQUIRED)
-add_executable(deltatune_tests
-  test_main.cpp
-)
-target_link_libraries(deltatune_tests PRIVATE deltatune::core Catch2::Catch2)
+# Every tests/test_*.cpp joins the one test binary (tests mirror modules: test_robot, test_sim, ...).
+file(GLOB DELTATUNE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+add_executable(deltatune_tests ${DELTATUNE_TEST_SOURCES})
+target_link_libraries(deltatune_tests PRIVATE deltatune::core Catch2::Catch2 yaml-cpp)
+add_dependencies(deltatune_tests deltatune)
 target_compile_definitions(deltatune_tests PRIVATE DELTATUNE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   DELTATUNE_BINARY="$<TARGET_FILE:deltatune>")
 include(Catch)

@@ -2,6 +2,12 @@
 // Small helpers shared by the subcommands: option validation and default data paths.
 
 #include <deltatune/io/problem_io.hpp>
+#include <deltatune/sim/simulator.hpp>
+
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <vector>
 
 #include <filesystem>
 #include <fmt/format.h>
@@ -48,10 +54,48 @@ inline void check_out_dir(const std::string& dir) {
     throw InputError(fmt::format("--out {}: cannot create or write to this folder", dir));
 }
 
-struct BenchArgs {
-  std::string problem = "problems/paper-case1.yaml";
-  bool json = false;
+using json = nlohmann::ordered_json;
+
+/// A parsed subcommand and what to run when it was given.
+struct Command {
+  CLI::App* app;
+  std::function<int()> run;
 };
-int run_bench(const BenchArgs& args);
+using Commands = std::vector<Command>;
+using CommandSetup = std::function<void(CLI::App&, Commands&)>;
+/// Called from a static initialiser in each cmd_*.cpp; order sets the --help listing order.
+bool register_command(int order, CommandSetup setup);
+
+/// JSON of the common types, shared by every command's --json output.
+inline json vec_json(const Vec3& v) { return json::array({v[0], v[1], v[2]}); }
+inline json mat_json(const Mat3& m) {
+  json a = json::array();
+  for (int i = 0; i < 3; ++i) a.push_back({m(i, 0), m(i, 1), m(i, 2)});
+  return a;
+}
+inline json gains_json(const Gains& g) {
+  json j;
+  for (int i = 0; i < 12; ++i) j[kGainNames[i]] = gain_value(g, i);
+  j["switching"] = g.switching == Switching::sat ? "sat" : "sgn";
+  j["boundary_layer"] = g.phi;
+  return j;
+}
+inline json metrics_json(const Metrics& m) {
+  return json{{"rmse_x", m.rmse_x}, {"rmse_y", m.rmse_y}, {"rmse_z", m.rmse_z}, {"rmse", m.rmse},
+              {"max_error", m.max_error}, {"final_error", m.final_error}, {"rms_torque", m.rms_torque},
+              {"peak_torque", m.peak_torque}, {"chattering", m.chattering}, {"saturated_fraction", m.saturated_fraction},
+              {"max_qdot_norm", m.max_qdot_norm}, {"max_d_norm", m.max_d_norm}};
+}
+
+/// The paper's gain set for a controller (configs/paper-*.yaml).
+inline std::string default_gains_path(ControllerType c) {
+  switch (c) {
+    case ControllerType::npd: return resolve_data_path("configs/paper-npd.yaml");
+    case ControllerType::pdsmc: return resolve_data_path("configs/paper-pdsmc.yaml");
+    case ControllerType::pd: return resolve_data_path("configs/paper-pdsmc.yaml");
+    case ControllerType::npdsmc: return resolve_data_path("configs/paper-npdsmc.yaml");
+  }
+  return {};
+}
 
 }  // namespace deltatune

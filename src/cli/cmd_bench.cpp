@@ -4,6 +4,7 @@
 #include <benchmark/benchmark.h>
 #include <fmt/format.h>
 #include <map>
+#include <memory>
 #include <nlohmann/json.hpp>
 
 #include "cli_common.hpp"
@@ -31,6 +32,11 @@ class Collector : public benchmark::ConsoleReporter {
 };
 
 }  // namespace
+
+struct BenchArgs {
+  std::string problem = "problems/paper-case1.yaml";
+  bool json = false;
+};
 
 int run_bench(const BenchArgs& args) {
   const ProblemSetup setup(load_problem(resolve_data_path(args.problem)));
@@ -90,5 +96,15 @@ int run_bench(const BenchArgs& args) {
   }
   return 0;
 }
+
+namespace {
+const bool registered = register_command(90, [](CLI::App& app, Commands& cmds) {
+  auto a = std::make_shared<BenchArgs>();
+  auto* b = app.add_subcommand("bench", "Throughput: dynamics evaluation, control step, real-time factor (Google Benchmark)");
+  b->add_option("--problem", a->problem, "Problem file")->capture_default_str();
+  b->add_flag("--json", a->json, "Print JSON {dynamics_ns, step_us, realtime_factor}");
+  cmds.push_back({b, [a] { return run_bench(*a); }});
+});
+}  // namespace
 
 }  // namespace deltatune

@@ -1,0 +1,51 @@
+#pragma once
+// Bounds files: the model and disturbance constants of the theorem (15)-(17), written by `fit` (and by
+// `bounds --out`), read by `certify --bounds` and `tune --bounds`. SI, joint side.
+//
+// Format (YAML):
+//   kind: deltatune-bounds
+//   bounds:                      # any subset; each entry has value, unit, source and an optional note
+//     mu:  {value: 0.012, unit: "N m s/rad", source: fitted, note: "max ||C(q, qdot)|| along the log"}
+//     K_c: {value: 0.004, unit: "kg m^2/rad", source: fitted}
+//     l_d: {value: 0.31,  unit: "N m", source: fitted, note: "max ||d(t)||; q0.999 = 0.29 N m"}
+//     V_m: {value: 12.0,  unit: "rad/s", source: fitted}
+//     beta_1, beta_2 [kg m^2], K_G [N m] likewise
+//   provenance: {...}            # free mapping: log file, samples, options, identified parameters ...
+// Units are checked on reading: a value given with another unit than the one below is rejected.
+
+#include <map>
+#include <optional>
+#include <string>
+
+namespace deltatune {
+
+/// Where a bound came from: estimated from the model (sampling + refinement), fitted from a log, or given.
+enum class BoundSource { estimated, fitted, given };
+const char* to_string(BoundSource s);
+
+struct BoundValue {
+  double value = 0;
+  BoundSource source = BoundSource::given;
+  std::string note;  ///< method, sample count, where found, quantile ...
+};
+
+/// The names a bounds file may hold and their SI units.
+inline constexpr const char* kBoundNames[7] = {"beta_1", "beta_2", "K_c", "K_G", "V_m", "mu", "l_d"};
+inline constexpr const char* kBoundUnits[7] = {"kg m^2", "kg m^2", "kg m^2/rad", "N m", "rad/s", "N m s/rad", "N m"};
+const char* bound_unit(const std::string& name);  ///< nullptr for an unknown name
+
+struct BoundsFile {
+  std::string path;
+  std::map<std::string, BoundValue> values;  ///< keyed by kBoundNames
+  std::string provenance_yaml;               ///< the provenance block, re-emitted verbatim-ish as YAML text
+  std::optional<BoundValue> get(const std::string& name) const;
+};
+
+/// Reads and validates a bounds file: unknown names, wrong units, missing, negative or non-finite values are
+/// an InputError naming the file, line and key.
+BoundsFile load_bounds(const std::string& path);
+
+/// YAML text of a bounds file; provenance_yaml (already YAML, e.g. from YAML::Emitter) is nested under provenance.
+std::string bounds_to_yaml(const BoundsFile& b);
+
+}  // namespace deltatune

@@ -1,0 +1,195 @@
+// `simulate`, `compare` and `model`: single runs of the foundation.
+#include <deltatune/io/problem_io.hpp>
+#include <deltatune/sim/experiment.hpp>
+
+#include <filesystem>
+#include <fmt/format.h>
+#include <memory>
+#include <sstream>
+
+#include "cli_common.hpp"
+
+namespace fs = std::filesystem;
+using namespace deltatune;
+
+namespace {
+
+std::vector<double> parse_list3(const std::string& s, const char* opt) {
+  std::vector<double> v;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    try {
+      std::size_t pos = 0;
+      v.push_back(std::stod(item, &pos));
+      if (pos != item.size()) throw std::invalid_argument("");
+    } catch (const std::exception&) {
+      throw InputError(fmt::format("{}: expected three comma-separated numbers, got '{}'", opt, s));
+    }
+  }
+  if (v.size() != 3) throw InputError(fmt::format("{}: expected three comma-separated numbers, got '{}'", opt, s));
+  return v;
+}
+
+
+
+
+
+std::string status_text(const SimResult& r) {
+  return r.status == SimStatus::ok ? std::string("ok") : fmt::format("{} ({})", to_string(r.status), r.message);
+}
+
+void print_metrics_table(const std::vector<ControllerRun>& runs) {
+  fmt::print("{:<9} {:>12} {:>12} {:>12} {:>12} {:>12} {:>11} {:>10}  {}\n", "", "RMSE_x [m]", "RMSE_y [m]", "RMSE_z [m]",
+             "RMSE [m]", "max err [m]", "peak [N m]", "chat [N m]", "status");
+  for (const auto& r : runs) {
+    const Metrics& m = r.result.metrics;
+    fmt::print("{:<9} {:>12.4e} {:>12.4e} {:>12.4e} {:>12.4e} {:>12.4e} {:>11.3f} {:>10.4f}  {}\n", r.label, m.rmse_x,
+               m.rmse_y, m.rmse_z, m.rmse, m.max_error, m.peak_torque, m.chattering, status_text(r.result));
+  }
+}
+
+int cmd_simulate(const std::string& problem_path, const std::string& gains_path_in, const std::string& controller,
+                 const std::string& scenario_name, const std::string& out_dir, bool as_json) {
+  ProblemSetup setup(load_problem(problem_path));
+  const ControllerType type = parse_controller_option(controller);
+  const std::string gains_path = gains_path_in.empty() ? default_gains_path(type) : gains_path_in;
+  const GainsFile gf = load_gains_for(gains_path, setup.problem.robot.gear_ratio, type);
+  const Scenario& sc = scenario_name.empty() ? setup.problem.scenarios.front() : setup.problem.scenario(scenario_name);
+  SimOptions opt = setup.problem.sim;
+  opt.record_trace = !out_dir.empty();
+  if (!out_dir.empty()) check_out_dir(out_dir);
+  const SimResult res = simulate(setup.model, setup.trajectory, type, gf.si, sc, opt);
+
+  json summary{{"problem", setup.problem.name},
+               {"problem_file", problem_path},
+               {"controller", to_string(type)},
+               {"gains_file", gains_path},
+               {"gains_si", gains_json(gf.si)},
+               {"scenario", sc.name},
+               {"disturbance_seed", sc.plant.disturbance.seed},
+               {"period_s", opt.period},
+               {"substeps", opt.substeps},
+               {"integrator", to_string(opt.integrator)},
+               {"status", to_string(res.status)},
+               {"message", res.message},
+               {"end_time_s", res.end_time},
+               {"duration_s", setup.trajectory.duration()},
+               {"metrics", metrics_json(res.metrics)}};
+  if (!out_dir.empty()) {
+    write_file_atomic((fs::path(out_dir) / "trace.csv").string(), trace_to_csv(*res.trace));
+    write_file_atomic((fs::path(out_dir) / "summary.json").string(), summary.dump(2) + "\n");
+  }
+  if (as_json) {
+    fmt::print("{}\n", summary.dump(2));
+  } else {
+    fmt::print("Problem {} ({}), scenario {}, controller {}, gains {}\n", setup.problem.name, problem_path, sc.name,
+               display_name(type), gains_path);
+    fmt::print("Control period {} ms, {} x {} sub-steps, trajectory {:.3f} s, path {:.3f} m, peak speed {:.2f} m/s\n",
+               opt.period * 1e3, to_string(opt.integrator), opt.substeps, setup.trajectory.duration(),
+               setup.trajectory.path_length(), setup.trajectory.peak_speed());
+    std::vector<ControllerRun> runs{{display_name(type), type, gains_path, gf.si, res}};
+    print_metrics_table(runs);
+    fmt::print("RMS torque {:.3f} N m, saturated {:.1f}% of steps, max ||qdot|| {:.3f} rad/s, max ||d|| {:.3f} N m\n",
+               res.metrics.rms_torque, 100.0 * res.metrics.saturated_fraction, res.metrics.max_qdot_norm,
+               res.metrics.max_d_norm);
+    if (!out_dir.empty()) fmt::print("Wrote {}/trace.csv and {}/summary.json\n", out_dir, out_dir);
+  }
+  return 0;
+}
+
+int cmd_compare(const std::string& problem_path, const std::string& scenario_name, const std::string& npd_path,
+                const std::string& pdsmc_path, const std::string& npdsmc_path, bool as_json) {
+  ProblemSetup setup(load_problem(problem_path));
+  const double rg = setup.problem.robot.gear_ratio;
+  std::vector<std::pair<ControllerType, GainsFile>> sets;
+  sets.emplace_back(ControllerType::npd, load_gains_for(npd_path.empty() ? default_gains_path(ControllerType::npd) : npd_path, rg, ControllerType::npd));
+  sets.emplace_back(ControllerType::pdsmc, load_gains_for(pdsmc_path.empty() ? default_gains_path(ControllerType::pdsmc) : pdsmc_path, rg, ControllerType::pdsmc));
+  sets.emplace_back(ControllerType::npdsmc, load_gains_for(npdsmc_path.empty() ? default_gains_path(ControllerType::npdsmc) : npdsmc_path, rg, ControllerType::npdsmc));
+  const Scenario& sc = scenario_name.empty() ? setup.problem.scenarios.front() : setup.problem.scenario(scenario_name);
+  const auto runs = compare_controllers(setup, sc, sets, setup.problem.sim);
+
+  if (as_json) {
+    json j{{"problem", setup.problem.name}, {"scenario", sc.name}, {"controllers", json::array()}};
+    for (const auto& r : runs) {
+      const Metrics& m = r.result.metrics;
+      j["controllers"].push_back({{"name", to_string(r.type)}, {"gains_file", r.gains_path},
+                                  {"status", to_string(r.result.status)}, {"rmse_x", m.rmse_x}, {"rmse_y", m.rmse_y},
+                                  {"rmse_z", m.rmse_z}, {"rmse", m.rmse}, {"peak_torque", m.peak_torque},
+                                  {"rms_torque", m.rms_torque}, {"chattering", m.chattering}});
+    }
+    fmt::print("{}\n", j.dump(2));
+    return 0;
+  }
+  fmt::print("Tracking performance, problem {} ({}), scenario {}\n", setup.problem.name, problem_path, sc.name);
+  fmt::print("Trajectory {:.3f} s, path {:.3f} m, peak speed {:.2f} m/s, a_max {} m/s^2; control {} ms, {} x {}\n",
+             setup.trajectory.duration(), setup.trajectory.path_length(), setup.trajectory.peak_speed(),
+             setup.problem.trajectory.a_max, setup.problem.sim.period * 1e3, to_string(setup.problem.sim.integrator),
+             setup.problem.sim.substeps);
+  for (const auto& r : runs) fmt::print("  {:<8} gains {}\n", r.label, r.gains_path);
+  print_metrics_table(runs);
+  const double n = runs[2].result.metrics.rmse;
+  if (runs[0].result.status == SimStatus::ok && runs[1].result.status == SimStatus::ok && runs[2].result.status == SimStatus::ok) {
+    fmt::print("NPD-SMC changes RMSE by {:+.1f}% vs NPD and {:+.1f}% vs PD-SMC (positive = NPD-SMC better; paper: "
+               "case 1 +16% and +33%, case 2 +11% and +44%)\n",
+               improvement_percent(n, runs[0].result.metrics.rmse), improvement_percent(n, runs[1].result.metrics.rmse));
+  } else {
+    fmt::print("At least one run did not finish, so no improvement percentages are given.\n");
+  }
+  return 0;
+}
+
+int cmd_model(const std::string& problem_path, const std::string& q_s, const std::string& qd_s) {
+  const Problem pb = load_problem(problem_path);
+  const DeltaModel model(pb.robot);
+  const auto qv = parse_list3(q_s, "--q");
+  const auto qdv = qd_s.empty() ? std::vector<double>{0, 0, 0} : parse_list3(qd_s, "--qdot");
+  const Vec3 q(qv[0], qv[1], qv[2]), qd(qdv[0], qdv[1], qdv[2]);
+  DeltaData d;
+  const KinStatus st = compute_dynamics(model, d, q, qd);
+  if (st == KinStatus::unreachable || st == KinStatus::parallel_singular)
+    throw InputError(fmt::format("--q: the model is not defined at q = ({}, {}, {}) rad: {}", q[0], q[1], q[2], to_string(st)));
+  json j{{"q", vec_json(q)}, {"qdot", vec_json(qd)}, {"status", to_string(st)}, {"x", vec_json(d.x)},
+         {"J", mat_json(d.J)}, {"Jdot", mat_json(d.Jdot)}, {"M", mat_json(d.M)}, {"C", mat_json(d.C)},
+         {"G", vec_json(d.G)},
+         {"units", {{"x", "m"}, {"J", "m/rad"}, {"Jdot", "m/(rad s)"}, {"M", "kg m^2"}, {"C", "kg m^2/s"}, {"G", "N m"}}}};
+  fmt::print("{}\n", j.dump(2));
+  return 0;
+}
+
+}  // namespace
+
+
+namespace {
+struct SimArgs {
+  std::string problem, gains, controller = "npdsmc", scenario, out, q, qdot, npd, pdsmc, npdsmc;
+  bool json = false;
+};
+
+const bool registered = register_command(10, [](CLI::App& app, Commands& cmds) {
+  auto a = std::make_shared<SimArgs>();
+  auto* sim = app.add_subcommand("simulate", "One closed-loop run: metrics, and trace.csv + summary.json with --out");
+  sim->add_option("problem", a->problem, "Problem file (YAML)")->required();
+  sim->add_option("--gains", a->gains, "Gains file (YAML); default: the paper's set for the controller");
+  sim->add_option("--controller", a->controller, "npdsmc | npd | pdsmc | pd")->capture_default_str();
+  sim->add_option("--scenario", a->scenario, "Scenario name from the problem (default: the first)");
+  sim->add_option("--out", a->out, "Output folder for trace.csv and summary.json");
+  sim->add_flag("--json", a->json, "Print the summary as JSON");
+  cmds.push_back({sim, [a] { return cmd_simulate(a->problem, a->gains, a->controller, a->scenario, a->out, a->json); }});
+
+  auto* cmp = app.add_subcommand("compare", "NPD vs PD-SMC vs NPD-SMC with the paper's gains (Tables 2 and 3)");
+  cmp->add_option("problem", a->problem, "Problem file (YAML)")->required();
+  cmp->add_option("--scenario", a->scenario, "Scenario name (default: the first)");
+  cmp->add_option("--npd", a->npd, "NPD gains file (default configs/paper-npd.yaml)");
+  cmp->add_option("--pdsmc", a->pdsmc, "PD-SMC gains file (default configs/paper-pdsmc.yaml)");
+  cmp->add_option("--npdsmc", a->npdsmc, "NPD-SMC gains file (default configs/paper-npdsmc.yaml)");
+  cmp->add_flag("--json", a->json, "Print JSON");
+  cmds.push_back({cmp, [a] { return cmd_compare(a->problem, a->scenario, a->npd, a->pdsmc, a->npdsmc, a->json); }});
+
+  auto* mdl = app.add_subcommand("model", "Evaluate x, J, Jdot, M, C, G of the nominal model at a state (JSON, SI)");
+  mdl->add_option("problem", a->problem, "Problem file (YAML)")->required();
+  mdl->add_option("--q", a->q, "Joint angles a,b,c [rad]")->required();
+  mdl->add_option("--qdot", a->qdot, "Joint speeds a,b,c [rad/s] (default 0)");
+  cmds.push_back({mdl, [a] { return cmd_model(a->problem, a->q, a->qdot); }});
+});
+}  // namespace
