@@ -33,6 +33,8 @@ list(FILTER DELTATUNE_CORE_SOURCES EXCLUDE REGEX "/src/cli/")
 file(GLOB DELTATUNE_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/*.cpp)
 add_library(deltatune_core ${DELTATUNE_CORE_SOURCES})
 target_include_directories(deltatune_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+# Lets tests forbid Eigen heap allocation (Eigen::internal::set_is_malloc_allowed(false)) around a simulation.
+target_compile_definitions(deltatune_core PUBLIC EIGEN_RUNTIME_NO_MALLOC)
 target_link_libraries(deltatune_core PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json PRIVATE yaml-cpp NLopt::nlopt Ceres::ceres)
 add_library(deltatune::core ALIAS deltatune_core)
 

@@ -26,7 +26,7 @@ robot:
 control:
   period: 0.001             # T_s [s], paper §4: 1 ms
   substeps: 1               # integration steps per control period (see README: chosen on measured accuracy)
-  integrator: rk4
+  integrator: verlet        # velocity Verlet, one dynamics evaluation per period: RMSE within 0.01% of rk4 x 10 (README)
 
 plant:                      # the actual robot of the "nominal" scenario: the nominal model, motors saturating
   torque_limit: 3.4         # [N m] joint side: ~0.29 N m motor peak x r_g = 12 (DESIGN §4)

@@ -190,6 +190,50 @@ KinStatus compute_dynamics(const DeltaModel& m, DeltaData& d, const Vec3& q, con
   return st;
 }
 
+KinStatus dynamics_terms(const DeltaModel& m, const Vec3& q, const Vec3& qd, DynamicsTerms& out) {
+  std::array<Vec3, 3> E, b;
+  Vec3 cq, sq;
+  elbows(m, q, E, &b, &cq, &sq);
+  out.status = plate_from_elbows(m, E, out.x);
+  if (out.status != KinStatus::ok) return out.status;
+  Mat3 A;
+  Vec3 Bd;
+  std::array<Vec3, 3> s;
+  double serial = 1.0;
+  for (int i = 0; i < 3; ++i) {
+    s[i] = out.x + m.r() * m.u(i) - E[i];
+    A.row(i) = s[i].transpose();
+    Bd[i] = s[i].dot(b[i]);
+    serial = std::min(serial, std::abs(Bd[i]) / (m.L_A() * m.L_B()));
+  }
+  const double LB = m.L_B();
+  const double det = A.determinant();
+  if (std::abs(det) / (LB * LB * LB) < DeltaModel::kParallelSingularTol) return out.status = KinStatus::parallel_singular;
+  if (serial < DeltaModel::kSerialSingularTol) out.status = KinStatus::serial_singular;
+  const Mat3 Ainv = A.inverse();
+  const Mat3 J = Ainv * Bd.asDiagonal();
+  const Vec3 xdot = J * qd;
+  // Bdot qdot - Adot xdot, row i: (sdot_i . b_i + s_i . bdot_i) qdot_i - sdot_i . xdot.
+  Vec3 r;
+  for (int i = 0; i < 3; ++i) {
+    const Vec3 sdot = xdot - b[i] * qd[i];
+    const Vec3 bdot = m.L_A() * (-cq[i] * m.u(i) + sq[i] * kEz) * qd[i];
+    r[i] = (sdot.dot(b[i]) + s[i].dot(bdot)) * qd[i] - sdot.dot(xdot);
+  }
+  const Vec3 Jdot_qd = Ainv * r;
+  out.JtJ.noalias() = J.transpose() * J;
+  out.Jt_Jdot_qdot.noalias() = J.transpose() * Jdot_qd;
+  out.Jt_ez = J.row(2).transpose();
+  out.cos_q = cq;
+  return out.status;
+}
+
+void DynamicsTerms::assemble(const DeltaModel& m, Mat3& M, Vec3& h) const {
+  M = m.m_nt() * JtJ;
+  M.diagonal().array() += m.I_b();
+  h = m.m_nt() * (Jt_Jdot_qdot + m.gravity() * Jt_ez) - m.arm_gravity_lever() * cos_q;
+}
+
 Vec3 forward_dynamics(const DeltaData& d, const Vec3& qdot, const Vec3& tau) {
   const Vec3 rhs = tau - d.C * qdot - d.G;
   return d.M.llt().solve(rhs);

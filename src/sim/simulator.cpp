@@ -1,5 +1,6 @@
 #include <deltatune/sim/simulator.hpp>
 
+#include <Eigen/LU>
 #include <array>
 #include <cmath>
 #include <fmt/format.h>
@@ -13,6 +14,7 @@ const char* to_string(Integrator i) {
     case Integrator::rk4: return "rk4";
     case Integrator::rk2: return "rk2";
     case Integrator::semi_implicit_euler: return "semi_implicit_euler";
+    case Integrator::verlet: return "verlet";
   }
   return "?";
 }
@@ -21,7 +23,8 @@ Integrator parse_integrator(const std::string& n) {
   if (n == "rk4") return Integrator::rk4;
   if (n == "rk2") return Integrator::rk2;
   if (n == "semi_implicit_euler") return Integrator::semi_implicit_euler;
-  throw std::invalid_argument(fmt::format("unknown integrator '{}': expected one of rk4, rk2, semi_implicit_euler", n));
+  if (n == "verlet") return Integrator::verlet;
+  throw std::invalid_argument(fmt::format("unknown integrator '{}': expected one of verlet, rk2, rk4, semi_implicit_euler", n));
 }
 
 const char* to_string(SimStatus s) {
@@ -82,13 +85,10 @@ void validate_plant(const PlantSpec& p, const std::string& w) {
 
 namespace {
 
-// State of the actual robot's ODE: M_a qddot + C_a qdot + G_a + friction + w = tau (1).
+// The actual robot's ODE (1): M_a qddot + C_a qdot + G_a + friction(qdot) + w(t) = tau.
 struct PlantOde {
   const DeltaModel& model;
   const PlantSpec& spec;
-  DeltaData& data;
-  Vec3 w = Vec3::Zero();  // disturbance, held over the control period for noise, evaluated per stage otherwise
-  double t_base = 0.0;
 
   Vec3 disturbance(double t, const Vec3& noise) const {
     const Disturbance& d = spec.disturbance;
@@ -103,14 +103,30 @@ struct PlantOde {
   }
   Vec3 friction(const Vec3& qd) const {
     Vec3 f;
-    for (int i = 0; i < 3; ++i) f[i] = spec.viscous[i] * qd[i] + spec.coulomb[i] * std::tanh(qd[i] / spec.coulomb_velocity);
+    for (int i = 0; i < 3; ++i) {
+      f[i] = spec.viscous[i] * qd[i];
+      if (spec.coulomb[i] != 0.0) f[i] += spec.coulomb[i] * std::tanh(qd[i] / spec.coulomb_velocity);
+    }
     return f;
   }
-  // Returns false when the state left the model's domain.
-  bool accel(double t, const Vec3& q, const Vec3& qd, const Vec3& tau, const Vec3& noise, Vec3& qdd) {
-    const KinStatus st = compute_dynamics(model, data, q, qd);
+  // The plant's M, M^-1 and h = C qdot + G at the last evaluated state.
+  struct Eval {
+    DynamicsTerms terms;
+    Mat3 M, Minv;
+    Vec3 h;
+  };
+  // qddot from the evaluated terms, with friction at qd.
+  Vec3 accel(const Eval& e, double t, const Vec3& qd, const Vec3& tau, const Vec3& noise) const {
+    return e.Minv * (tau - friction(qd) - disturbance(t, noise) - e.h);
+  }
+  // Evaluates the terms and qddot at (q, qd); false when the state left the model's domain.
+  bool eval(double t, const Vec3& q, const Vec3& qd, const Vec3& tau, const Vec3& noise, Eval& e, Vec3& qdd) const {
+    const KinStatus st = dynamics_terms(model, q, qd, e.terms);
     if (st == KinStatus::unreachable || st == KinStatus::parallel_singular) return false;
-    qdd = forward_dynamics(data, qd, tau - friction(qd) - disturbance(t, noise));
+    e.terms.assemble(model, e.M, e.h);
+    // M is symmetric positive definite and well conditioned away from singularities: closed-form 3x3 inverse.
+    e.Minv = e.M.inverse();
+    qdd = accel(e, t, qd, tau, noise);
     return true;
   }
 };
@@ -122,8 +138,8 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
   SimResult res;
   const PlantSpec& ps = scenario.plant;
   const DeltaModel plant(plant_params(nominal.params(), ps));
-  DeltaData pdata, ndata;
-  PlantOde ode{plant, ps, pdata};
+  PlantOde::Eval cur, tmp;  // cur: plant terms at the current sample
+  const PlantOde ode{plant, ps};
 
   const std::size_t N = traj.size();
   const double T = opt.period;
@@ -183,14 +199,18 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
       }
     }
 
-    // Plant at the sample instant: position for the metrics and the first integration stage.
+    // Plant at the sample instant: position for the metrics and the first integration stage. The verlet
+    // integrator reuses the terms it evaluated at the end of the previous period (q exact, qdot predicted).
     Vec3 qdd = Vec3::Zero();
-    if (!ode.accel(t, q, qd, tau, noise, qdd)) {
-      fail(pdata.status == KinStatus::unreachable ? SimStatus::left_workspace : SimStatus::singular, t,
-           fmt::format("plant reached a {} at t = {:.4f} s", to_string(pdata.status), t));
+    const bool reuse = opt.integrator == Integrator::verlet && k > 0;
+    if (reuse) {
+      qdd = ode.accel(cur, t, qd, tau, noise);
+    } else if (!ode.eval(t, q, qd, tau, noise, cur, qdd)) {
+      fail(cur.terms.status == KinStatus::unreachable ? SimStatus::left_workspace : SimStatus::singular, t,
+           fmt::format("plant reached a {} at t = {:.4f} s", to_string(cur.terms.status), t));
       break;
     }
-    if (pdata.status == KinStatus::serial_singular) {
+    if (cur.terms.status == KinStatus::serial_singular) {
       fail(SimStatus::singular, t, fmt::format("plant reached a serial singularity at t = {:.4f} s", t));
       break;
     }
@@ -202,7 +222,7 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
       break;
     }
 
-    const Vec3 ex = pdata.x - des.x;
+    const Vec3 ex = cur.terms.x - des.x;
     se_x += ex.x() * ex.x();
     se_y += ex.y() * ex.y();
     se_z += ex.z() * ex.z();
@@ -219,15 +239,18 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
     Vec3 d = Vec3::Zero();
     if (opt.compute_disturbance) {
       // (3): d = tau - (M_n qddot + C_n qdot + G_n), exact because qddot is the plant's true acceleration.
-      compute_dynamics(nominal, ndata, q, qd);
-      d = tau - inverse_dynamics(ndata, qd, qdd);
+      // Plant and nominal model share the geometry, so the plant's terms give M_n and h_n too.
+      Mat3 Mn;
+      Vec3 hn;
+      cur.terms.assemble(nominal, Mn, hn);
+      d = tau - (Mn * qdd + hn);
       m.max_d_norm = std::max(m.max_d_norm, d.norm());
     }
     if (res.trace) {
       Trace& tr = *res.trace;
       tr.t.push_back(t);
       tr.x_d.push_back(des.x);
-      tr.x.push_back(pdata.x);
+      tr.x.push_back(cur.terms.x);
       tr.q_d.push_back(des.q);
       tr.qdot_d.push_back(des.qdot);
       tr.qddot_d.push_back(des.qddot);
@@ -242,42 +265,51 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
 
     // Integrate over [t, t + T] with tau held (zero-order hold).
     bool ok = true;
-    for (int j = 0; j < nsub && ok; ++j) {
-      const double ts = t + j * h;
+    for (int jsub = 0; jsub < nsub && ok; ++jsub) {
+      const double ts = t + jsub * h;
       Vec3 a1 = qdd;
-      if (j > 0) ok = ode.accel(ts, q, qd, tau, noise, a1);
-      if (!ok) break;
+      if (jsub > 0) a1 = ode.accel(cur, ts, qd, tau, noise);  // cur was evaluated at this sub-step's start
+      Vec3 a2 = Vec3::Zero(), a3 = Vec3::Zero(), a4 = Vec3::Zero();
       switch (opt.integrator) {
-        case Integrator::semi_implicit_euler: {
+        case Integrator::semi_implicit_euler:
           qd += h * a1;
           q += h * qd;
+          if (jsub + 1 < nsub) ok = ode.eval(ts + h, q, qd, tau, noise, cur, a2);
+          break;
+        case Integrator::verlet: {
+          // Velocity Verlet with a predicted velocity: q+ = q + h v + h^2/2 a, v* = v + h a,
+          // v+ = v + h/2 (a + a(q+, v*)). One evaluation per step, second order; its terms start the next step.
+          q += h * qd + 0.5 * h * h * a1;
+          const Vec3 v_pred = qd + h * a1;
+          ok = ode.eval(ts + h, q, v_pred, tau, noise, cur, a2);
+          qd += 0.5 * h * (a1 + a2);
           break;
         }
-        case Integrator::rk2: {  // explicit midpoint
-          Vec3 a2 = Vec3::Zero();
-          ok = ode.accel(ts + 0.5 * h, q + 0.5 * h * qd, qd + 0.5 * h * a1, tau, noise, a2);
+        case Integrator::rk2:  // explicit midpoint
+          ok = ode.eval(ts + 0.5 * h, q + 0.5 * h * qd, qd + 0.5 * h * a1, tau, noise, tmp, a2);
           q += h * (qd + 0.5 * h * a1);
           qd += h * a2;
+          if (ok && jsub + 1 < nsub) ok = ode.eval(ts + h, q, qd, tau, noise, cur, a1);
           break;
-        }
         case Integrator::rk4: {
-          Vec3 a2 = Vec3::Zero(), a3 = Vec3::Zero(), a4 = Vec3::Zero();
           const Vec3 v1 = qd;
           const Vec3 v2 = qd + 0.5 * h * a1;
-          ok = ode.accel(ts + 0.5 * h, q + 0.5 * h * v1, v2, tau, noise, a2);
+          ok = ode.eval(ts + 0.5 * h, q + 0.5 * h * v1, v2, tau, noise, tmp, a2);
           const Vec3 v3 = qd + 0.5 * h * a2;
-          ok = ok && ode.accel(ts + 0.5 * h, q + 0.5 * h * v2, v3, tau, noise, a3);
+          ok = ok && ode.eval(ts + 0.5 * h, q + 0.5 * h * v2, v3, tau, noise, tmp, a3);
           const Vec3 v4 = qd + h * a3;
-          ok = ok && ode.accel(ts + h, q + h * v3, v4, tau, noise, a4);
+          ok = ok && ode.eval(ts + h, q + h * v3, v4, tau, noise, tmp, a4);
           q += h / 6.0 * (v1 + 2.0 * v2 + 2.0 * v3 + v4);
           qd += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
+          if (ok && jsub + 1 < nsub) ok = ode.eval(ts + h, q, qd, tau, noise, cur, a1);
           break;
         }
       }
     }
     if (!ok) {
-      fail(pdata.status == KinStatus::unreachable ? SimStatus::left_workspace : SimStatus::singular, t,
-           fmt::format("plant reached a {} between t = {:.4f} s and {:.4f} s", to_string(pdata.status), t, t + T));
+      const KinStatus st = (cur.terms.status != KinStatus::ok) ? cur.terms.status : tmp.terms.status;
+      fail(st == KinStatus::unreachable ? SimStatus::left_workspace : SimStatus::singular, t,
+           fmt::format("plant reached a {} between t = {:.4f} s and {:.4f} s", to_string(st), t, t + T));
       break;
     }
     if (ps.disturbance.kind == DisturbanceKind::noise)  // band-limited noise: first-order AR(1), held per period

@@ -109,6 +109,24 @@ Vec3 forward_dynamics(const DeltaData& data, const Vec3& qdot, const Vec3& tau);
 /// tau = M q_ddot + C qdot + G. Call after compute_dynamics.
 Vec3 inverse_dynamics(const DeltaData& data, const Vec3& qdot, const Vec3& qddot);
 
+/// The configuration-dependent pieces of (1), without forming J, Jdot or C as matrices: the hot-loop path.
+/// They depend on the geometry only, so one evaluation serves every model with the same geometry (the plant
+/// and the nominal model differ only in masses): M = I_b I + m_nt J^T J, h = C qdot + G
+/// = -k_b cos q + m_nt J^T (Jdot qdot + g e_z).
+struct DynamicsTerms {
+  Vec3 x = Vec3::Zero();         ///< plate position [m]
+  Mat3 JtJ = Mat3::Zero();       ///< J^T J [m^2/rad^2]
+  Vec3 Jt_Jdot_qdot = Vec3::Zero();  ///< J^T Jdot qdot [m^2/s^2 per rad]
+  Vec3 Jt_ez = Vec3::Zero();     ///< J^T e_z [m/rad]
+  Vec3 cos_q = Vec3::Zero();
+  KinStatus status = KinStatus::ok;
+  /// M and h = C qdot + G for a model with this geometry.
+  void assemble(const DeltaModel& model, Mat3& M, Vec3& h) const;
+};
+/// Computes the terms with Jdot qdot = A^-1 (Bdot qdot - Adot xdot) formed as a vector (DESIGN §4).
+/// Tested against compute_dynamics.
+KinStatus dynamics_terms(const DeltaModel& model, const Vec3& q, const Vec3& qdot, DynamicsTerms& out);
+
 /// Kinetic energy 1/2 qdot^T M qdot [J] (after compute_dynamics) and potential energy U(q) with G = dU/dq [J].
 double kinetic_energy(const DeltaData& data, const Vec3& qdot);
 double potential_energy(const DeltaModel& model, const DeltaData& data, const Vec3& q);

@@ -49,7 +49,9 @@ struct Scenario {
   PlantSpec plant;
 };
 
-enum class Integrator { rk4, rk2, semi_implicit_euler };
+/// Plant integrators (fixed step). verlet: velocity Verlet with a predicted velocity, one dynamics evaluation per
+/// step, second order. rk2: explicit midpoint (2 evaluations). rk4: classic (4). semi_implicit_euler: first order (1).
+enum class Integrator { verlet, rk2, rk4, semi_implicit_euler };
 const char* to_string(Integrator i);
 Integrator parse_integrator(const std::string& name);  ///< throws listing valid names
 

@@ -1,0 +1,219 @@
+// Simulator: allocation-free steps, integrator accuracy, the exact lumped disturbance (3), statuses.
+#include <deltatune/sim/experiment.hpp>
+
+#include <Eigen/Core>
+#include <atomic>
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <cstdlib>
+#include <new>
+
+using namespace deltatune;
+
+// Counts every heap allocation of the process (the whole test binary), so a test can see whether the number of
+// allocations of a simulation grows with its length.
+static std::atomic<long> g_allocations{0};
+void* operator new(std::size_t n) {
+  ++g_allocations;
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace {
+
+std::string problem_path(const char* name) { return std::string(DELTATUNE_SOURCE_DIR) + "/problems/" + name; }
+
+// A well-behaved SI gain set of the scale DESIGN §5 reports (K_p ~ 100-400 N m/rad, K_d ~ 2-8 N m s/rad, H ~ 1 N m).
+Gains test_gains(Switching sw) {
+  Gains g;
+  g.K_p0 = 60; g.K_d0 = 3; g.K_pmin = 150; g.K_pmax = 400; g.K_dmin = 2; g.K_dmax = 6;
+  g.lambda = 20; g.alpha_1 = 0.6; g.alpha_2 = 0.8; g.delta_1 = 0.002; g.delta_2 = 0.05; g.H = 0.8;
+  g.switching = sw;
+  g.phi = 0.5;
+  return g;
+}
+
+TrajectorySpec short_path(double dx) {
+  TrajectorySpec t;
+  t.start = Vec3(0, 0, -0.37);
+  t.segments.push_back({SegmentType::line, Vec3(dx, 0.0, -0.38), 0, Vec3(0, 0, 1), 0});
+  t.a_max = 15;
+  t.hold_end = 0.05;
+  return t;
+}
+
+}  // namespace
+
+TEST_CASE("A simulation step allocates nothing: allocations do not grow with the run length", "[sim]") {
+  const Problem pb = load_problem(problem_path("paper-case1.yaml"));
+  const DeltaModel model(pb.robot);
+  const Trajectory short_traj(model, short_path(0.02), 1e-3), long_traj(model, short_path(0.08), 1e-3);
+  REQUIRE(long_traj.size() > short_traj.size() + 50);
+  for (bool trace : {false, true}) {
+    for (Integrator integ : {Integrator::verlet, Integrator::rk2, Integrator::rk4, Integrator::semi_implicit_euler}) {
+      SimOptions opt = pb.sim;
+      opt.integrator = integ;
+      opt.record_trace = trace;
+      Scenario sc = pb.scenario("noise_encoder");  // exercises noise, quantisation and the velocity estimate
+      sc.plant.viscous = Vec3::Constant(0.01);
+      sc.plant.coulomb = Vec3::Constant(0.05);
+      const long a0 = g_allocations.load();
+      const SimResult r1 = simulate(model, short_traj, ControllerType::npdsmc, test_gains(Switching::sat), sc, opt);
+      const long a1 = g_allocations.load();
+      const SimResult r2 = simulate(model, long_traj, ControllerType::npdsmc, test_gains(Switching::sat), sc, opt);
+      const long a2 = g_allocations.load();
+      INFO("integrator " << to_string(integ) << ", trace " << trace);
+      REQUIRE(r1.status == SimStatus::ok);
+      REQUIRE(r2.status == SimStatus::ok);
+      CHECK(a2 - a1 == a1 - a0);  // only set-up allocations, the same for both lengths
+    }
+  }
+}
+
+TEST_CASE("A simulation makes no Eigen heap allocation (EIGEN_RUNTIME_NO_MALLOC)", "[sim]") {
+  const Problem pb = load_problem(problem_path("paper-case1.yaml"));
+  const DeltaModel model(pb.robot);
+  const Trajectory traj(model, pb.trajectory, pb.sim.period);
+  Eigen::internal::set_is_malloc_allowed(false);  // an Eigen heap allocation now aborts the test
+  const SimResult r = simulate(model, traj, ControllerType::npdsmc, test_gains(Switching::sat), pb.scenarios.front(), pb.sim);
+  Eigen::internal::set_is_malloc_allowed(true);
+  CHECK(r.status == SimStatus::ok);
+}
+
+TEST_CASE("Default integration keeps every RMSE within 1% of a run with 10x finer sub-steps (NPD-SMC, boundary layer)",
+          "[sim]") {
+  for (const char* name : {"paper-case1.yaml", "paper-case2.yaml"}) {
+    const ProblemSetup s(load_problem(problem_path(name)));
+    SimOptions fine = s.problem.sim;
+    fine.integrator = Integrator::rk4;
+    fine.substeps = 10 * s.problem.sim.substeps;
+    for (const Scenario& sc : s.problem.scenarios) {
+      // Encoder quantisation maps a 1e-9 rad difference of state to a whole count (2 pi / (4096 r_g) = 1.3e-4 rad),
+      // so two integrators' runs part ways there whatever their accuracy: such scenarios measure sensitivity, not
+      // integration error, and are left out of this claim.
+      if (sc.plant.encoder_counts > 0) continue;
+      const SimResult a = simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), sc, s.problem.sim);
+      const SimResult b = simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), sc, fine);
+      INFO(name << " scenario " << sc.name);
+      REQUIRE(a.status == SimStatus::ok);
+      REQUIRE(b.status == SimStatus::ok);
+      const double pairs[4][2] = {{a.metrics.rmse_x, b.metrics.rmse_x}, {a.metrics.rmse_y, b.metrics.rmse_y},
+                                  {a.metrics.rmse_z, b.metrics.rmse_z}, {a.metrics.rmse, b.metrics.rmse}};
+      for (const auto& p : pairs) CHECK(std::abs(p[0] - p[1]) <= 0.01 * p[1]);
+    }
+  }
+}
+
+TEST_CASE("The semi-implicit Euler integrator is measurably less accurate than the default (the choice is evidence-based)",
+          "[sim]") {
+  const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
+  SimOptions fine = s.problem.sim, euler = s.problem.sim;
+  fine.integrator = Integrator::rk4;
+  fine.substeps = 10;
+  euler.integrator = Integrator::semi_implicit_euler;
+  euler.substeps = 1;
+  const Scenario& sc = s.problem.scenarios.front();
+  const double ref = simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), sc, fine).metrics.rmse;
+  const double def = simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), sc, s.problem.sim).metrics.rmse;
+  const double eul = simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), sc, euler).metrics.rmse;
+  CHECK(std::abs(def - ref) < 0.001 * ref);
+  CHECK(std::abs(eul - ref) > 0.05 * ref);
+}
+
+TEST_CASE("RMSE follows (34)-(35) and the trace holds the run", "[sim]") {
+  const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
+  SimOptions opt = s.problem.sim;
+  opt.record_trace = true;
+  const SimResult r = simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), s.problem.scenarios.front(), opt);
+  REQUIRE(r.status == SimStatus::ok);
+  REQUIRE(r.trace);
+  const Trace& tr = *r.trace;
+  REQUIRE(tr.t.size() == s.trajectory.size());
+  double sx = 0, sy = 0, sz = 0, peak = 0;
+  for (std::size_t k = 0; k < tr.t.size(); ++k) {
+    const Vec3 e = tr.x[k] - tr.x_d[k];
+    sx += e.x() * e.x();
+    sy += e.y() * e.y();
+    sz += e.z() * e.z();
+    peak = std::max(peak, tr.tau[k].cwiseAbs().maxCoeff());
+    Vec3 xfk;
+    REQUIRE(forward_kinematics(s.model, tr.q[k], xfk) == KinStatus::ok);
+    CHECK((xfk - tr.x[k]).norm() < 1e-12);  // the traced position is FK of the traced joints
+  }
+  const double n = static_cast<double>(tr.t.size());
+  CHECK(r.metrics.rmse_x == Approx(std::sqrt(sx / n)).epsilon(1e-12));
+  CHECK(r.metrics.rmse_y == Approx(std::sqrt(sy / n)).epsilon(1e-12));
+  CHECK(r.metrics.rmse_z == Approx(std::sqrt(sz / n)).epsilon(1e-12));
+  CHECK(r.metrics.rmse == Approx(std::sqrt((sx + sy + sz) / n)).epsilon(1e-12));
+  CHECK(r.metrics.peak_torque == Approx(peak));
+  CHECK(r.metrics.rmse > 0);
+}
+
+TEST_CASE("The lumped disturbance d(t) of (3) is zero for the nominal plant and equals w(t) when only w differs", "[sim]") {
+  const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
+  SimOptions opt = s.problem.sim;
+  opt.record_trace = true;
+  Scenario nominal;
+  nominal.plant.torque_limit = 100;
+  const SimResult r0 = simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), nominal, opt);
+  REQUIRE(r0.status == SimStatus::ok);
+  CHECK(r0.metrics.max_d_norm < 1e-9);  // roundoff only (torques ~1 N m)
+
+  Scenario step = nominal;
+  step.plant.disturbance.kind = DisturbanceKind::step;
+  step.plant.disturbance.amplitude = Vec3(0.1, -0.2, 0.3);
+  step.plant.disturbance.start = 0.1;
+  const SimResult r1 = simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), step, opt);
+  REQUIRE(r1.status == SimStatus::ok);
+  for (std::size_t k = 0; k < r1.trace->t.size(); ++k) {
+    const Vec3 w = r1.trace->t[k] < 0.1 ? Vec3::Zero() : step.plant.disturbance.amplitude;
+    CHECK((r1.trace->d[k] - w).norm() < 1e-9);
+  }
+
+  // A payload changes M and G: d = Delta M qddot + Delta C qdot + Delta G, and its norm is of order the payload's weight torque.
+  Scenario payload = nominal;
+  payload.plant.payload = 0.03;
+  const SimResult r2 = simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), payload, opt);
+  REQUIRE(r2.status == SimStatus::ok);
+  CHECK(r2.metrics.max_d_norm > 0.03 * 9.81 * 0.05);  // > weight times a small lever (|J| ~ 0.1-0.2 m/rad)
+}
+
+TEST_CASE("A diverging run ends early with a status and a finite penalty, never an exception or NaN", "[sim]") {
+  const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
+  Gains g = test_gains(Switching::sgn);
+  g.K_dmin = g.K_dmax = g.K_d0 = 200;  // K_d T / M >> 2: the sampled derivative loop is unstable
+  Scenario sc;
+  sc.plant.torque_limit = 1e6;
+  SimResult r;
+  REQUIRE_NOTHROW(r = simulate(s.model, s.trajectory, ControllerType::npdsmc, g, sc, s.problem.sim));
+  CHECK(r.status != SimStatus::ok);
+  CHECK(r.end_time < s.trajectory.duration());
+  const double cost = r.rmse_or_penalty(s.trajectory.duration());
+  CHECK(std::isfinite(cost));
+  CHECK(cost >= 1.0);
+  CHECK(std::isfinite(r.metrics.rmse));
+  CHECK_FALSE(r.message.empty());
+}
+
+TEST_CASE("Torque saturation caps every torque at the limit and reports the saturated fraction", "[sim]") {
+  const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
+  Scenario sc;
+  sc.plant.torque_limit = 0.3;  // far below what the path needs
+  const SimResult r = simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), sc, s.problem.sim);
+  CHECK(r.metrics.peak_torque <= 0.3 + 1e-15);
+  CHECK(r.metrics.saturated_fraction > 0.05);
+}
+
+TEST_CASE("Seeded noise is reproducible and the seed matters", "[sim]") {
+  const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
+  Scenario sc = s.problem.scenario("noise_encoder");
+  const auto run = [&](std::uint64_t seed) {
+    Scenario c = sc;
+    c.plant.disturbance.seed = seed;
+    return simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), c, s.problem.sim).metrics.rmse;
+  };
+  CHECK(run(7) == run(7));
+  CHECK(run(7) != run(8));
+}
