@@ -1,0 +1,146 @@
+#pragma once
+// `fit`: model parameters and the theorem's bounds (15)-(17) from an experiment log (DESIGN §10, issue 5).
+//
+// 1. Derivatives (Savitzky-Golay, savgol.hpp): q, qdot, qddot from the logged q; the torque through the kernel
+//    matched to the acceleration filter, so both sides of (1) see the same smoothing.
+// 2. Identification (Ceres, identify.hpp). Codourey's model (DESIGN §4) plus joint friction is linear in
+//      theta = (I_b, m_nt, k_b, f_v1, f_v2, f_v3, f_c1, f_c2, f_c3):
+//      tau = I_b qddot + m_nt (J^T J qddot + J^T Jdot qdot + g J^T e_z) - k_b cos q
+//            + diag(f_v) qdot + diag(f_c) tanh(qdot / v_c)                                     (R1)
+//    (M = I_b I + m_nt J^T J, C = m_nt J^T Jdot, G = -k_b cos q + m_nt g J^T e_z; J and Jdot depend on the
+//    geometry only). Coulomb friction is fitted in the simulator's tanh form with v_c = coulomb_velocity.
+//    Robust loss, physical bounds, standard errors from the covariance; parameters the log does not excite
+//    (zero regressor column, near-collinear columns, relative standard error above max_relative_se) are held at
+//    their nominal value and reported as not excited.
+// 3. Bounds along the log, with the reference model (the problem's nominal model by default):
+//      d(t) = tau - M(q) qddot - C(q, qdot) qdot - G(q)                                       (3)
+//      l_d = max ||d(t)||, and its Q-quantile;  mu = max ||C(q, qdot)||;  K_c = max ||C(q, qdot)|| / ||qdot||;
+//      V_m = max ||qdot||.  (||.|| of a matrix is the induced 2-norm, DESIGN §8.)
+//    With reference = identified, beta_1, beta_2 (eigenvalues of M) and K_G = max ||G|| are written too, so that
+//    every model constant of (15)-(17) refers to the same model as d(t).
+
+#include <deltatune/fit/identify.hpp>
+#include <deltatune/fit/log.hpp>
+#include <deltatune/fit/savgol.hpp>
+#include <deltatune/io/bounds_io.hpp>
+#include <deltatune/robot/delta_model.hpp>
+
+#include <array>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace deltatune {
+
+/// The nine parameters of (R1), in this order.
+inline constexpr int kFitParams = 9;
+inline constexpr const char* kFitParamNames[kFitParams] = {"I_b",      "m_nt",     "k_b",      "viscous1", "viscous2",
+                                                           "viscous3", "coulomb1", "coulomb2", "coulomb3"};
+inline constexpr const char* kFitParamUnits[kFitParams] = {"kg m^2",    "kg",        "N m",       "N m s/rad", "N m s/rad",
+                                                           "N m s/rad", "N m",       "N m",       "N m"};
+/// Groups a user selects with --identify (viscous and coulomb cover the three joints).
+inline constexpr const char* kFitGroups[5] = {"I_b", "m_nt", "k_b", "viscous", "coulomb"};
+
+/// Which model the bounds refer to (the "nominal model" M_n, C_n, G_n of (2)).
+enum class ReferenceModel {
+  nominal,    ///< the problem's model: consistent with certify's beta_1, beta_2, K_c, K_G from the problem
+  identified  ///< the identified masses: the file then also carries beta_1, beta_2, K_G observed along the log
+};
+const char* to_string(ReferenceModel r);
+
+struct FitOptions {
+  SavGolSpec filter;                       ///< window [samples] and polynomial order of every filter
+  InputHold torque_hold = InputHold::zoh;  ///< how logged torques relate to the samples (zoh for `simulate` logs)
+  /// Groups to identify, a subset of kFitGroups; empty = keep the nominal model (`--identify none`).
+  std::vector<std::string> identify = {"I_b", "m_nt", "k_b", "viscous", "coulomb"};
+  ReferenceModel reference = ReferenceModel::nominal;
+  double quantile = 0.999;                 ///< Q of the l_d quantile, in (0, 1)
+  double coulomb_velocity = 0.05;          ///< v_c of tanh(qdot / v_c) [rad/s], > 0 (the problem's plant value)
+  RobustLoss loss = RobustLoss::huber;
+  double loss_scale = 0.0;                 ///< [N m], > 0, or 0 = automatic (1.345 x MAD of the LS residuals)
+  int max_iterations = 100;                ///< LM iterations per solve, >= 1
+  double rank_tolerance = 1e-7;            ///< singular value of the column-scaled regressor, relative to the
+                                           ///< largest, below which a direction counts as not excited, in (0, 1)
+  double max_relative_se = 0.3;            ///< SE / |value| above this: not excited (at 0.3 the 95% interval
+                                           ///< spans +-60% of the value), > 0
+  double mass_bound_factor = 10.0;         ///< I_b, m_nt, k_b bounded to [0, factor x nominal], > 1
+  double torque_limit = 3.4;               ///< drive limit [N m], > 0: Coulomb <= limit, viscous <= limit / (1 rad/s)
+
+  /// Returns false and names the field in *error when an option is out of range.
+  bool IsValid(std::string* error) const;
+};
+
+/// One identified parameter.
+struct FitParameter {
+  std::string name, unit;
+  double nominal = 0;                 ///< the problem's value (friction: 0, the model has none)
+  double value = 0;                   ///< estimate, or nominal when not identified
+  std::optional<double> std_error;    ///< sigma-scaled standard error; nullopt when not estimated
+  enum class Status { identified, at_bound, not_excited, not_requested, no_torque } status = Status::not_requested;
+  std::string note;                   ///< why it is not excited, which bound ...
+};
+const char* to_string(FitParameter::Status s);
+
+/// The lumped parameters that define M, C, G given the geometry (DESIGN §4).
+struct LumpedParams {
+  double I_b = 0, m_nt = 0, k_b = 0;
+};
+
+struct FitBound {
+  double value = 0;
+  std::string note;  ///< method and source
+};
+
+struct FitSummary {
+  enum class Termination { success, identification_failed };
+  Termination termination = Termination::success;
+  std::string message;  ///< one line: what happened
+
+  // The log.
+  std::string log_path;
+  std::size_t samples = 0;
+  double t_start = 0, t_end = 0, period = 0, jitter = 0;  ///< [s], [s], [s], [-]
+  bool has_torque = false, has_velocity = false;
+  LogUnits units;
+  std::optional<double> velocity_check_rms;  ///< RMS of (logged dq - filtered qdot) [rad/s], when dq is logged
+
+  // Identification.
+  std::vector<FitParameter> parameters;  ///< kFitParams entries, in kFitParamNames order
+  bool identification_run = false;
+  SolveTermination solver = SolveTermination::failure;
+  std::string solver_message;
+  int iterations = 0;
+  double residual_rms = 0;        ///< RMS of the torque residual of (R1) [N m]
+  double sigma = 0;               ///< sqrt(2 cost / (N - p)) [N m]
+  double loss_scale = 0;          ///< [N m]
+  double condition_number = 0;    ///< of the column-scaled regressor of the identified parameters [-]
+  LumpedParams nominal_model, reference_model;
+
+  // Bounds (SI joint side). l_d only when the log has torques.
+  FitBound mu, K_c, V_m;
+  std::optional<FitBound> l_d, beta_1, beta_2, K_G;
+  std::optional<double> l_d_quantile;        ///< Q-quantile of ||d|| [N m]
+  std::optional<double> l_d_quantile_upper;  ///< approximate 95% upper confidence value of that quantile [N m]
+  std::vector<std::string> notes;            ///< what a reader must know (quantile meaning, missing torques ...)
+
+  // Timing [s] (wall clock).
+  double time_filter = 0, time_identify = 0, time_bounds = 0, time_total = 0;
+
+  FitOptions options;
+  std::string BriefReport() const;  ///< one line
+  std::string FullReport() const;   ///< the text report `fit` prints
+};
+const char* to_string(FitSummary::Termination t);
+
+/// Runs the whole fit on a validated log with the problem's nominal model. Throws InputError (naming the log's
+/// file and line) when a sample is outside the robot's workspace; throws std::invalid_argument for invalid options.
+FitSummary fit_log(const LogData& log, const DeltaModel& nominal, const FitOptions& options);
+
+/// The bounds file of a fit: the values (source: fitted) and a provenance block with the log, options and
+/// identified parameters. `problem` names the problem file in the provenance.
+BoundsFile fit_bounds_file(const FitSummary& s, const std::string& problem);
+
+/// Selection parsing for --identify: "all", "none", or a comma list of kFitGroups. Throws std::invalid_argument.
+std::vector<std::string> parse_identify_list(const std::string& list);
+
+}  // namespace deltatune

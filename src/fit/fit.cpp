@@ -1,0 +1,559 @@
+#include <deltatune/fit/fit.hpp>
+#include <deltatune/io/problem_io.hpp>
+
+#include <yaml-cpp/yaml.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fmt/format.h>
+#include <numeric>
+#include <set>
+#include <stdexcept>
+
+namespace deltatune {
+
+const char* to_string(ReferenceModel r) { return r == ReferenceModel::nominal ? "nominal" : "identified"; }
+
+const char* to_string(FitParameter::Status s) {
+  switch (s) {
+    case FitParameter::Status::identified: return "identified";
+    case FitParameter::Status::at_bound: return "at_bound";
+    case FitParameter::Status::not_excited: return "not_excited";
+    case FitParameter::Status::not_requested: return "not_requested";
+    case FitParameter::Status::no_torque: return "no_torque";
+  }
+  return "?";
+}
+
+const char* to_string(FitSummary::Termination t) {
+  return t == FitSummary::Termination::success ? "success" : "identification_failed";
+}
+
+bool FitOptions::IsValid(std::string* error) const {
+  auto fail = [&](std::string m) {
+    if (error) *error = std::move(m);
+    return false;
+  };
+  std::string e;
+  if (!filter.IsValid(&e, 2)) return fail("filter " + e);
+  std::set<std::string> seen;
+  for (const auto& g : identify) {
+    if (std::find(std::begin(kFitGroups), std::end(kFitGroups), g) == std::end(kFitGroups))
+      return fail(fmt::format("identify: unknown parameter '{}': expected a subset of I_b, m_nt, k_b, viscous, coulomb", g));
+    if (!seen.insert(g).second) return fail(fmt::format("identify: '{}' is listed twice", g));
+  }
+  if (!(quantile > 0 && quantile < 1)) return fail(fmt::format("quantile = {}: expected a value in (0, 1)", quantile));
+  if (!(coulomb_velocity > 0) || !std::isfinite(coulomb_velocity))
+    return fail(fmt::format("coulomb_velocity = {} rad/s: expected > 0", coulomb_velocity));
+  if (!(loss_scale >= 0) || !std::isfinite(loss_scale))
+    return fail(fmt::format("loss_scale = {} N m: expected >= 0 (0 = automatic)", loss_scale));
+  if (max_iterations < 1) return fail(fmt::format("max_iterations = {}: expected >= 1", max_iterations));
+  if (!(rank_tolerance > 0 && rank_tolerance < 1))
+    return fail(fmt::format("rank_tolerance = {}: expected a value in (0, 1)", rank_tolerance));
+  if (!(max_relative_se > 0)) return fail(fmt::format("max_relative_se = {}: expected > 0", max_relative_se));
+  if (!(mass_bound_factor > 1)) return fail(fmt::format("mass_bound_factor = {}: expected > 1", mass_bound_factor));
+  if (!(torque_limit > 0)) return fail(fmt::format("torque_limit = {} N m: expected > 0", torque_limit));
+  if (reference == ReferenceModel::identified && identify.empty())
+    return fail("reference = identified needs identification (identify is none)");
+  return true;
+}
+
+std::vector<std::string> parse_identify_list(const std::string& list) {
+  if (list == "none") return {};
+  if (list == "all") return {std::begin(kFitGroups), std::end(kFitGroups)};
+  std::vector<std::string> out;
+  std::size_t s = 0;
+  while (s <= list.size()) {
+    std::size_t c = list.find(',', s);
+    if (c == std::string::npos) c = list.size();
+    std::string item = list.substr(s, c - s);
+    item.erase(0, item.find_first_not_of(' '));
+    item.erase(item.find_last_not_of(' ') + 1);
+    if (std::find(std::begin(kFitGroups), std::end(kFitGroups), item) == std::end(kFitGroups))
+      throw std::invalid_argument(fmt::format(
+          "unknown parameter '{}' in '{}': expected all, none, or a comma list of I_b, m_nt, k_b, viscous, coulomb", item,
+          list));
+    if (std::find(out.begin(), out.end(), item) != out.end())
+      throw std::invalid_argument(fmt::format("'{}' is listed twice in '{}'", item, list));
+    out.push_back(item);
+    s = c + 1;
+  }
+  return out;
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+// Per-sample geometry of (R1): everything that does not depend on the lumped parameters.
+struct SampleGeometry {
+  Mat3 JtJ, JtJdot;
+  Vec3 Jtez;
+};
+
+// M, C, G of DESIGN §4 from the geometry and lumped parameters.
+void lumped_dynamics(const LumpedParams& p, double g, const SampleGeometry& s, const Vec3& q, Mat3& M, Mat3& C, Vec3& G) {
+  M = p.m_nt * s.JtJ;
+  M.diagonal().array() += p.I_b;
+  C = p.m_nt * s.JtJdot;
+  for (int i = 0; i < 3; ++i) G[i] = -p.k_b * std::cos(q[i]);
+  G += p.m_nt * g * s.Jtez;
+}
+
+// Which of the nine parameters a group selects.
+std::vector<int> group_indices(const std::string& g) {
+  if (g == "I_b") return {0};
+  if (g == "m_nt") return {1};
+  if (g == "k_b") return {2};
+  if (g == "viscous") return {3, 4, 5};
+  return {6, 7, 8};
+}
+
+// Q-quantile by nearest rank of sorted values.
+double nearest_rank(const std::vector<double>& sorted, double Q) {
+  const double n = static_cast<double>(sorted.size());
+  std::size_t idx = static_cast<std::size_t>(std::max(1.0, std::ceil(Q * n))) - 1;
+  return sorted[std::min(idx, sorted.size() - 1)];
+}
+
+// Schafer (2011), "What is a Savitzky-Golay filter?", IEEE Signal Processing Magazine 28(4), eq. (10): the
+// smoothing filter's -3 dB frequency is about (p + 1) / (3.2 m - 4.6) of the Nyquist frequency (m = half width).
+double savgol_cutoff_hz(const SavGolSpec& s, double period) {
+  const double m = s.window / 2;
+  const double frac = (s.order + 1) / std::max(3.2 * m - 4.6, 1.0);
+  return std::min(1.0, frac) * 0.5 / period;
+}
+
+}  // namespace
+
+FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions& opt) {
+  const auto t_total = Clock::now();
+  std::string err;
+  if (!opt.IsValid(&err)) throw std::invalid_argument("fit options: " + err);
+  const std::size_t N = log.size();
+  if (N < static_cast<std::size_t>(opt.filter.window))
+    throw InputError(fmt::format("{}:{}:1: the log has {} samples, fewer than the filter window of {} (--window)",
+                                 log.path, log.line.empty() ? log.header_line : log.line.back(), N, opt.filter.window));
+  FitSummary S;
+  S.options = opt;
+  S.log_path = log.path;
+  S.samples = N;
+  S.t_start = log.t.front();
+  S.t_end = log.t.back();
+  S.period = log.period;
+  S.jitter = log.jitter;
+  S.units = log.units;
+  S.has_torque = log.tau.has_value();
+  S.has_velocity = log.qdot.has_value();
+  S.nominal_model = {model.I_b(), model.m_nt(), model.arm_gravity_lever()};
+  const double g = model.gravity();
+  const double h = log.period;
+
+  // 1. Filters: q, qdot, qddot by Savitzky-Golay; torque by the kernel matched to qddot.
+  auto t0 = Clock::now();
+  std::vector<Vec3> q(N), qd(N), qdd(N), tau;
+  {
+    std::vector<double> y(N);
+    for (int j = 0; j < 3; ++j) {
+      for (std::size_t k = 0; k < N; ++k) y[k] = log.q[k][j];
+      const auto a = savgol_filter(y, opt.filter, 0, h), b = savgol_filter(y, opt.filter, 1, h),
+                 c = savgol_filter(y, opt.filter, 2, h);
+      for (std::size_t k = 0; k < N; ++k) q[k][j] = a[k], qd[k][j] = b[k], qdd[k][j] = c[k];
+    }
+    if (S.has_torque) {
+      tau.resize(N);
+      for (int j = 0; j < 3; ++j) {
+        for (std::size_t k = 0; k < N; ++k) y[k] = (*log.tau)[k][j];
+        const auto a = savgol_matched_input(y, opt.filter, opt.torque_hold);
+        for (std::size_t k = 0; k < N; ++k) tau[k][j] = a[k];
+      }
+    }
+  }
+  if (S.has_velocity) {
+    double s2 = 0;
+    for (std::size_t k = 0; k < N; ++k) s2 += ((*log.qdot)[k] - qd[k]).squaredNorm();
+    S.velocity_check_rms = std::sqrt(s2 / (3.0 * static_cast<double>(N)));
+  }
+
+  // Geometry per sample (J and Jdot depend on the lengths only, not on the masses being identified).
+  std::vector<SampleGeometry> geo(N);
+  {
+    DeltaData data;
+    for (std::size_t k = 0; k < N; ++k) {
+      const KinStatus st = compute_kinematics(model, data, q[k], qd[k]);
+      if (st == KinStatus::unreachable || st == KinStatus::parallel_singular) {
+        const Vec3& r = log.q[k];
+        throw InputError(fmt::format("{}:{}: q = ({:.6g}, {:.6g}, {:.6g}) rad (joint side) is {} for the problem's "
+                                     "robot: check the units line and the problem file",
+                                     log.path, log.line[k], r[0], r[1], r[2],
+                                     st == KinStatus::unreachable ? "outside the workspace" : "at a parallel singularity"));
+      }
+      const Mat3 Jt = data.J.transpose();
+      geo[k].JtJ = Jt * data.J;
+      geo[k].JtJdot = Jt * data.Jdot;
+      geo[k].Jtez = Jt.col(2);
+    }
+  }
+  S.time_filter = seconds_since(t0);
+
+  // 2. Identification.
+  t0 = Clock::now();
+  const double nominal_theta[kFitParams] = {model.I_b(), model.m_nt(), model.arm_gravity_lever(), 0, 0, 0, 0, 0, 0};
+  S.parameters.resize(kFitParams);
+  for (int j = 0; j < kFitParams; ++j) {
+    FitParameter& P = S.parameters[j];
+    P.name = kFitParamNames[j];
+    P.unit = kFitParamUnits[j];
+    P.nominal = nominal_theta[j];
+    P.value = nominal_theta[j];
+    P.status = FitParameter::Status::not_requested;
+  }
+  std::vector<bool> requested(kFitParams, false);
+  for (const auto& grp : opt.identify)
+    for (int j : group_indices(grp)) requested[j] = true;
+  S.reference_model = S.nominal_model;
+  if (!S.has_torque) {
+    for (int j = 0; j < kFitParams; ++j)
+      if (requested[j]) {
+        S.parameters[j].status = FitParameter::Status::no_torque;
+        S.parameters[j].note = "the log has no tau1..tau3 columns";
+      }
+    if (!opt.identify.empty())
+      S.notes.push_back("No identification: it needs the torque columns tau1, tau2, tau3; the nominal model is kept.");
+  } else if (!opt.identify.empty()) {
+    S.identification_run = true;
+    const Eigen::Index rows = static_cast<Eigen::Index>(3 * N);
+    Regressor Y(rows, kFitParams);
+    Eigen::VectorXd y(rows);
+    Y.setZero();
+    for (std::size_t k = 0; k < N; ++k) {
+      // (R1): tau_i = Y_i theta.
+      const Vec3 mcol = geo[k].JtJ * qdd[k] + geo[k].JtJdot * qd[k] + g * geo[k].Jtez;
+      for (int i = 0; i < 3; ++i) {
+        const Eigen::Index r = static_cast<Eigen::Index>(3 * k + i);
+        Y(r, 0) = qdd[k][i];
+        Y(r, 1) = mcol[i];
+        Y(r, 2) = -std::cos(q[k][i]);
+        Y(r, 3 + i) = qd[k][i];
+        Y(r, 6 + i) = std::tanh(qd[k][i] / opt.coulomb_velocity);
+        y[r] = tau[k][i];
+      }
+    }
+    LinearFitOptions lo;
+    lo.free = requested;
+    lo.theta0 = Eigen::Map<const Eigen::VectorXd>(nominal_theta, kFitParams);
+    lo.lower = Eigen::VectorXd::Zero(kFitParams);  // masses, lever and friction are physically >= 0
+    lo.upper.resize(kFitParams);
+    for (int j = 0; j < 3; ++j) lo.upper[j] = opt.mass_bound_factor * nominal_theta[j];
+    // A joint whose friction exceeded the drive limit at 1 rad/s (viscous) or at rest (Coulomb) could not move.
+    for (int j = 3; j < 6; ++j) lo.upper[j] = opt.torque_limit / 1.0;
+    for (int j = 6; j < 9; ++j) lo.upper[j] = opt.torque_limit;
+    lo.loss = opt.loss;
+    lo.loss_scale = opt.loss_scale;
+    lo.max_iterations = opt.max_iterations;
+
+    auto hold = [&](int j, std::string why) {
+      lo.free[j] = false;
+      S.parameters[j].status = FitParameter::Status::not_excited;
+      S.parameters[j].note = std::move(why);
+    };
+    // Excitation, before solving: zero columns, then near-collinear directions of the column-scaled regressor.
+    Eigen::VectorXd colnorm = Y.colwise().norm().transpose();
+    for (int j = 0; j < kFitParams; ++j)
+      if (lo.free[j] && !(colnorm[j] > 0)) hold(j, "its regressor column is zero along the log (no motion to excite it)");
+    for (int pass = 0; pass < kFitParams; ++pass) {
+      std::vector<int> F;
+      for (int j = 0; j < kFitParams; ++j)
+        if (lo.free[j]) F.push_back(j);
+      if (F.empty()) break;
+      Eigen::MatrixXd Gm(F.size(), F.size());
+      for (std::size_t a = 0; a < F.size(); ++a)
+        for (std::size_t b = 0; b <= a; ++b)
+          Gm(a, b) = Gm(b, a) = Y.col(F[a]).dot(Y.col(F[b])) / (colnorm[F[a]] * colnorm[F[b]]);
+      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Gm);
+      const Eigen::VectorXd sv = es.eigenvalues().cwiseMax(0.0).cwiseSqrt();  // ascending
+      S.condition_number = sv[0] > 0 ? sv[sv.size() - 1] / sv[0] : std::numeric_limits<double>::infinity();
+      if (sv[0] >= opt.rank_tolerance * sv[sv.size() - 1]) break;
+      // The weakest direction: hold the parameter that dominates it, name the ones it is confused with.
+      const Eigen::VectorXd v = es.eigenvectors().col(0);
+      Eigen::Index worst = 0;
+      v.cwiseAbs().maxCoeff(&worst);
+      std::string with;
+      for (Eigen::Index a = 0; a < v.size(); ++a)
+        if (a != worst && std::abs(v[a]) > 0.1) with += (with.empty() ? "" : ", ") + std::string(kFitParamNames[F[a]]);
+      hold(F[worst], fmt::format("collinear with {} along the log (scaled singular value {:.1e} of the largest); held "
+                                 "at nominal",
+                                 with.empty() ? "the other parameters" : with, sv[0] / sv[sv.size() - 1]));
+    }
+    if (!std::isfinite(S.condition_number)) S.condition_number = 0;
+
+    LinearFitResult fr;
+    bool any_free = std::any_of(lo.free.begin(), lo.free.end(), [](bool b) { return b; });
+    // Solve; a parameter whose relative standard error is too large is held at nominal and the rest re-solved,
+    // worst first, so no estimate is given a precision the log does not support.
+    while (any_free) {
+      fr = solve_linear_robust(Y, y, lo);
+      if (fr.termination == SolveTermination::failure || !fr.covariance_ok) break;
+      int worst = -1;
+      double worst_rel = opt.max_relative_se;
+      for (int j = 0; j < kFitParams; ++j) {
+        if (!lo.free[j] || !fr.std_error[j]) continue;
+        const double rel = *fr.std_error[j] / std::max(std::abs(fr.theta[j]), 1e-300);
+        if (rel > worst_rel) worst_rel = rel, worst = j;
+      }
+      if (worst < 0) break;
+      hold(worst, fmt::format("relative standard error {:.0f}% (estimate {:.3g} +- {:.2g} {}) is above {:.0f}%: the log "
+                              "does not excite it; held at nominal",
+                              100 * worst_rel, fr.theta[worst], *fr.std_error[worst], kFitParamUnits[worst],
+                              100 * opt.max_relative_se));
+      any_free = std::any_of(lo.free.begin(), lo.free.end(), [](bool b) { return b; });
+    }
+    if (any_free) {
+      S.solver = fr.termination;
+      S.solver_message = fr.message;
+      S.iterations = fr.iterations;
+      S.residual_rms = fr.rms_residual;
+      S.sigma = std::sqrt(fr.sigma2);
+      S.loss_scale = fr.loss_scale;
+      if (fr.termination == SolveTermination::failure) {
+        S.termination = FitSummary::Termination::identification_failed;
+        S.message = "identification failed: " + fr.message;
+      } else {
+        for (int j = 0; j < kFitParams; ++j) {
+          if (!lo.free[j]) continue;
+          FitParameter& P = S.parameters[j];
+          P.value = fr.theta[j];
+          P.std_error = fr.std_error[j];
+          P.status = fr.at_bound[j] ? FitParameter::Status::at_bound : FitParameter::Status::identified;
+          if (fr.at_bound[j])
+            P.note = fmt::format("on its bound [{:.4g}, {:.4g}] {}: the standard error ignores the bound", lo.lower[j],
+                                 lo.upper[j], P.unit);
+          if (!fr.covariance_ok) P.note += (P.note.empty() ? "" : "; ") + std::string("covariance not computable");
+        }
+        if (opt.reference == ReferenceModel::identified)
+          S.reference_model = {S.parameters[0].value, S.parameters[1].value, S.parameters[2].value};
+      }
+    } else {
+      S.notes.push_back("No parameter was excited enough to identify: the nominal model is kept.");
+    }
+  }
+  S.time_identify = seconds_since(t0);
+
+  // 3. Bounds along the log with the reference model.
+  t0 = Clock::now();
+  const LumpedParams& ref = S.reference_model;
+  const std::string model_name =
+      opt.reference == ReferenceModel::nominal ? std::string("the problem's nominal model") : std::string("the identified model");
+  double mu = 0, kc = 0, vm = 0, b1 = std::numeric_limits<double>::infinity(), b2 = 0, kg = 0;
+  std::size_t k_mu = 0, k_kc = 0, k_vm = 0, k_d = 0;
+  std::vector<double> dn;
+  if (S.has_torque) dn.reserve(N);
+  Mat3 M, C;
+  Vec3 G;
+  for (std::size_t k = 0; k < N; ++k) {
+    lumped_dynamics(ref, g, geo[k], q[k], M, C, G);
+    const double cn = spectral_norm(C), vn = qd[k].norm();
+    if (cn > mu) mu = cn, k_mu = k;
+    // C is linear in qdot, so ||C(q, qdot)|| / ||qdot|| = ||C(q, qdot / ||qdot||)|| (P2): defined for any qdot != 0.
+    if (vn > 0 && cn / vn > kc) kc = cn / vn, k_kc = k;
+    if (vn > vm) vm = vn, k_vm = k;
+    if (opt.reference == ReferenceModel::identified) {
+      Eigen::SelfAdjointEigenSolver<Mat3> es(M, Eigen::EigenvaluesOnly);
+      b1 = std::min(b1, es.eigenvalues()[0]);
+      b2 = std::max(b2, es.eigenvalues()[2]);
+      kg = std::max(kg, G.norm());
+    }
+    if (S.has_torque) {
+      const Vec3 d = tau[k] - M * qdd[k] - C * qd[k] - G;  // (3) with the filtered signals
+      dn.push_back(d.norm());
+      if (dn.back() >= dn[k_d]) k_d = k;
+    }
+  }
+  const std::string along = fmt::format("{} samples of {}, {}", N, std::filesystem::path(log.path).filename().string(), model_name);
+  S.mu = {mu, fmt::format("max ||C(q, qdot)|| along the log (at t = {:.4f} s; {})", log.t[k_mu], along)};
+  S.K_c = {kc, fmt::format("max ||C(q, qdot)|| / ||qdot|| along the log (at t = {:.4f} s; {})", log.t[k_kc], along)};
+  S.V_m = {vm, fmt::format("max ||qdot|| along the log (at t = {:.4f} s), Savitzky-Golay window {}, order {}", log.t[k_vm],
+                           opt.filter.window, opt.filter.order)};
+  if (opt.reference == ReferenceModel::identified) {
+    S.beta_1 = FitBound{b1, "min eigenvalue of M(q) along the log, identified model"};
+    S.beta_2 = FitBound{b2, "max eigenvalue of M(q) along the log, identified model"};
+    S.K_G = FitBound{kg, "max ||G(q)|| along the log, identified model"};
+  }
+  if (S.has_torque) {
+    std::vector<double> sorted = dn;
+    std::sort(sorted.begin(), sorted.end());
+    const double Q = opt.quantile;
+    S.l_d_quantile = nearest_rank(sorted, Q);
+    // Order-statistic upper confidence value under a normal approximation of the binomial rank, with the filter's
+    // correlation counted as one independent sample per window (an approximation, said so in the note).
+    const double n_eff = std::max(1.0, static_cast<double>(N) / opt.filter.window);
+    const double Q_hi = Q + 1.645 * std::sqrt(Q * (1 - Q) / n_eff);
+    std::string upper_txt;
+    if (Q_hi < 1.0 && std::ceil(Q_hi * static_cast<double>(N)) <= static_cast<double>(N)) {
+      S.l_d_quantile_upper = nearest_rank(sorted, Q_hi);
+      upper_txt = fmt::format(", 95% upper confidence value {:.4g} N m", *S.l_d_quantile_upper);
+    } else {
+      upper_txt = ", the log is too short for a 95% upper confidence value of this quantile";
+    }
+    S.l_d = FitBound{sorted.back(), fmt::format("max ||d(t)|| along the log (at t = {:.4f} s; {}); q{} = {:.4g} N m{}",
+                                                log.t[k_d], along, Q, *S.l_d_quantile, upper_txt)};
+    S.notes.push_back(fmt::format(
+        "l_d is the max of ||d(t)|| over the log. The {} quantile ({:.4g} N m) is the level that {:.4g}% of this log's "
+        "samples stay below: a statistic of this log, not a bound; the theorem's (8) asks ||d(t)|| <= l_d at all times.",
+        Q, *S.l_d_quantile, 100 * Q));
+  } else {
+    S.notes.push_back("l_d needs torques: the log has no tau1..tau3 columns, so only mu, K_c and V_m are given.");
+  }
+  S.notes.push_back(fmt::format(
+      "mu, K_c and V_m are observed along this log only, not over a region: certify's own estimates cover the "
+      "trajectory's tube. Signals are Savitzky-Golay filtered (window {} samples = {:.1f} ms, order {}, cut-off about "
+      "{:.0f} Hz): content above the cut-off, such as torque chattering at the sample rate, is smoothed out of d(t).",
+      opt.filter.window, opt.filter.window * h * 1e3, opt.filter.order, savgol_cutoff_hz(opt.filter, h)));
+  if (S.identification_run)
+    S.notes.push_back("Standard errors are sigma-scaled from ceres::Covariance and assume independent residuals; the "
+                      "filters correlate neighbouring samples, so read them as lower bounds on the uncertainty.");
+  S.time_bounds = seconds_since(t0);
+  S.time_total = seconds_since(t_total);
+  if (S.message.empty())
+    S.message = fmt::format("fitted {} samples ({:.3f} s of log){}", N, S.t_end - S.t_start,
+                            S.identification_run ? ", parameters identified" : "");
+  return S;
+}
+
+std::string FitSummary::BriefReport() const {
+  std::string s = fmt::format("fit {}: {} samples, mu {:.5g} N m s/rad, K_c {:.5g} kg m^2/rad, V_m {:.5g} rad/s", to_string(termination),
+                              samples, mu.value, K_c.value, V_m.value);
+  if (l_d) s += fmt::format(", l_d {:.5g} N m", l_d->value);
+  else s += ", l_d not estimated (no torques)";
+  return s + fmt::format(", {:.3f} s", time_total);
+}
+
+std::string FitSummary::FullReport() const {
+  std::string s;
+  s += fmt::format("Log {}: {} samples, t = {:.4f} .. {:.4f} s, period {:.4g} ms (jitter {:.2g}%), units t={}, q={}, tau={}{}\n",
+                   log_path, samples, t_start, t_end, period * 1e3, 100 * jitter, units.t, units.q, units.tau,
+                   units.line ? fmt::format(" (line {})", units.line) : std::string(" (no units line: SI joint side)"));
+  s += fmt::format("  torques: {}; logged velocities: {}\n", has_torque ? "yes" : "no",
+                   velocity_check_rms ? fmt::format("yes, RMS |dq - qdot_SG| = {:.4g} rad/s", *velocity_check_rms) : std::string("no"));
+  s += fmt::format("Filters: Savitzky-Golay, window {} samples ({:.1f} ms), order {}, cut-off about {:.0f} Hz (Schafer 2011); "
+                   "torque through the kernel matched to qddot ({})\n",
+                   options.filter.window, options.filter.window * period * 1e3, options.filter.order,
+                   savgol_cutoff_hz(options.filter, period), options.torque_hold == InputHold::zoh ? "zero-order hold" : "samples");
+  if (identification_run) {
+    s += fmt::format("Identification (R1) with Ceres: {} residuals, {} loss{}, {} in {} iterations, condition number {:.3g}\n",
+                     3 * samples, to_string(options.loss),
+                     options.loss != RobustLoss::none ? fmt::format(" (scale {:.3g} N m)", loss_scale) : std::string(),
+                     to_string(solver), iterations, condition_number);
+    s += fmt::format("  Coulomb friction fitted as f_c tanh(qdot / {:.3g} rad/s); residual RMS {:.4g} N m, sigma {:.4g} N m\n",
+                     options.coulomb_velocity, residual_rms, sigma);
+  } else {
+    s += "Identification: not run (" +
+         std::string(!has_torque ? "the log has no torques" : "--identify none") + "): nominal model kept\n";
+  }
+  s += fmt::format("  {:<10} {:<10} {:>12} {:>12} {:>11}  {}\n", "parameter", "unit", "nominal", "value", "std error", "status");
+  for (const auto& p : parameters) {
+    const std::string se = p.std_error ? fmt::format("{:.3g}", *p.std_error) : std::string("-");
+    std::string st = to_string(p.status);
+    if (p.std_error && std::abs(p.value) > 0) st += fmt::format(" (+-{:.2g}%)", 100 * *p.std_error / std::abs(p.value));
+    if (!p.note.empty()) st += ": " + p.note;
+    s += fmt::format("  {:<10} {:<10} {:>12.5g} {:>12.5g} {:>11}  {}\n", p.name, p.unit, p.nominal, p.value, se, st);
+  }
+  s += fmt::format("Bounds along the log (reference: {} model, I_b {:.5g} kg m^2, m_nt {:.5g} kg, k_b {:.5g} N m):\n",
+                   to_string(options.reference), reference_model.I_b, reference_model.m_nt, reference_model.k_b);
+  s += fmt::format("  mu     = {:<12.5g} N m s/rad   {}\n", mu.value, mu.note);
+  s += fmt::format("  K_c    = {:<12.5g} kg m^2/rad  {}\n", K_c.value, K_c.note);
+  s += fmt::format("  V_m    = {:<12.5g} rad/s       {}\n", V_m.value, V_m.note);
+  if (l_d) s += fmt::format("  l_d    = {:<12.5g} N m         {}\n", l_d->value, l_d->note);
+  else s += "  l_d    not estimated: it needs the torque columns tau1..tau3\n";
+  if (beta_1) s += fmt::format("  beta_1 = {:<12.5g} kg m^2      {}\n", beta_1->value, beta_1->note);
+  if (beta_2) s += fmt::format("  beta_2 = {:<12.5g} kg m^2      {}\n", beta_2->value, beta_2->note);
+  if (K_G) s += fmt::format("  K_G    = {:<12.5g} N m         {}\n", K_G->value, K_G->note);
+  for (const auto& n : notes) s += "Note: " + n + "\n";
+  s += fmt::format("Fit wall time {:.3f} s (filters and kinematics {:.3f} s, identification {:.3f} s, bounds {:.3f} s)\n",
+                   time_total, time_filter, time_identify, time_bounds);
+  return s;
+}
+
+BoundsFile fit_bounds_file(const FitSummary& s, const std::string& problem) {
+  BoundsFile b;
+  b.values["mu"] = {s.mu.value, BoundSource::fitted, s.mu.note};
+  b.values["K_c"] = {s.K_c.value, BoundSource::fitted, s.K_c.note};
+  b.values["V_m"] = {s.V_m.value, BoundSource::fitted, s.V_m.note};
+  if (s.l_d) b.values["l_d"] = {s.l_d->value, BoundSource::fitted, s.l_d->note};
+  if (s.beta_1) b.values["beta_1"] = {s.beta_1->value, BoundSource::fitted, s.beta_1->note};
+  if (s.beta_2) b.values["beta_2"] = {s.beta_2->value, BoundSource::fitted, s.beta_2->note};
+  if (s.K_G) b.values["K_G"] = {s.K_G->value, BoundSource::fitted, s.K_G->note};
+
+  const FitOptions& o = s.options;
+  YAML::Emitter e;
+  e << YAML::Precision(10) << YAML::BeginMap;
+  e << YAML::Key << "tool" << YAML::Value << "deltatune fit";
+  e << YAML::Key << "problem" << YAML::Value << problem;
+  e << YAML::Key << "log" << YAML::Value << YAML::BeginMap;
+  e << YAML::Key << "file" << YAML::Value << s.log_path;
+  e << YAML::Key << "name" << YAML::Value << std::filesystem::path(s.log_path).filename().string();
+  e << YAML::Key << "samples" << YAML::Value << s.samples;
+  e << YAML::Key << "t_start_s" << YAML::Value << s.t_start;
+  e << YAML::Key << "t_end_s" << YAML::Value << s.t_end;
+  e << YAML::Key << "time_span_s" << YAML::Value << (s.t_end - s.t_start);
+  e << YAML::Key << "period_s" << YAML::Value << s.period;
+  e << YAML::Key << "jitter" << YAML::Value << s.jitter;
+  e << YAML::Key << "units" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "t" << YAML::Value << s.units.t
+    << YAML::Key << "q" << YAML::Value << s.units.q << YAML::Key << "tau" << YAML::Value << s.units.tau << YAML::EndMap;
+  e << YAML::Key << "torques" << YAML::Value << s.has_torque;
+  e << YAML::EndMap;
+  e << YAML::Key << "options" << YAML::Value << YAML::BeginMap;
+  e << YAML::Key << "window" << YAML::Value << o.filter.window;
+  e << YAML::Key << "order" << YAML::Value << o.filter.order;
+  e << YAML::Key << "torque_hold" << YAML::Value << (o.torque_hold == InputHold::zoh ? "zoh" : "sample");
+  e << YAML::Key << "identify" << YAML::Value << YAML::Flow << o.identify;
+  e << YAML::Key << "reference_model" << YAML::Value << to_string(o.reference);
+  e << YAML::Key << "quantile" << YAML::Value << o.quantile;
+  e << YAML::Key << "coulomb_model" << YAML::Value << "f_c tanh(qdot / coulomb_velocity)";
+  e << YAML::Key << "coulomb_velocity_rad_s" << YAML::Value << o.coulomb_velocity;
+  e << YAML::Key << "loss" << YAML::Value << to_string(o.loss);
+  e << YAML::Key << "loss_scale_Nm" << YAML::Value << s.loss_scale;
+  e << YAML::Key << "max_relative_se" << YAML::Value << o.max_relative_se;
+  e << YAML::Key << "rank_tolerance" << YAML::Value << o.rank_tolerance;
+  e << YAML::EndMap;
+  e << YAML::Key << "reference_model" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "I_b_kg_m2"
+    << YAML::Value << s.reference_model.I_b << YAML::Key << "m_nt_kg" << YAML::Value << s.reference_model.m_nt
+    << YAML::Key << "k_b_Nm" << YAML::Value << s.reference_model.k_b << YAML::EndMap;
+  e << YAML::Key << "identification" << YAML::Value << YAML::BeginMap;
+  e << YAML::Key << "run" << YAML::Value << s.identification_run;
+  if (s.identification_run) {
+    e << YAML::Key << "solver" << YAML::Value << to_string(s.solver);
+    e << YAML::Key << "iterations" << YAML::Value << s.iterations;
+    e << YAML::Key << "residual_rms_Nm" << YAML::Value << s.residual_rms;
+    e << YAML::Key << "sigma_Nm" << YAML::Value << s.sigma;
+    e << YAML::Key << "condition_number" << YAML::Value << s.condition_number;
+  }
+  e << YAML::Key << "parameters" << YAML::Value << YAML::BeginMap;
+  for (const auto& p : s.parameters) {
+    e << YAML::Key << p.name << YAML::Value << YAML::Flow << YAML::BeginMap;
+    e << YAML::Key << "value" << YAML::Value << p.value << YAML::Key << "unit" << YAML::Value << p.unit;
+    if (p.std_error) e << YAML::Key << "std_error" << YAML::Value << *p.std_error;
+    e << YAML::Key << "nominal" << YAML::Value << p.nominal << YAML::Key << "status" << YAML::Value << to_string(p.status);
+    if (!p.note.empty()) e << YAML::Key << "note" << YAML::Value << p.note;
+    e << YAML::EndMap;
+  }
+  e << YAML::EndMap << YAML::EndMap;
+  if (s.l_d_quantile) {
+    e << YAML::Key << "l_d_quantile" << YAML::Value << YAML::BeginMap;
+    e << YAML::Key << "q" << YAML::Value << o.quantile << YAML::Key << "value_Nm" << YAML::Value << *s.l_d_quantile;
+    if (s.l_d_quantile_upper) e << YAML::Key << "upper_95_Nm" << YAML::Value << *s.l_d_quantile_upper;
+    e << YAML::Key << "meaning" << YAML::Value
+      << "the level a fraction q of this log's samples of ||d(t)|| stay below; not a bound (l_d above is the max)";
+    e << YAML::EndMap;
+  }
+  e << YAML::Key << "notes" << YAML::Value << s.notes;
+  e << YAML::EndMap;
+  b.provenance_yaml = e.c_str();
+  return b;
+}
+
+}  // namespace deltatune
