@@ -77,9 +77,15 @@ void PathPiece::geometry(double sigma, Vec3& x, Vec3& dx, Vec3& ddx) const {
   int k = std::clamp(static_cast<int>(it - arc_table.begin()) - 1, 0, n - 2);
   const double f = (sigma - arc_table[k]) / std::max(arc_table[k + 1] - arc_table[k], 1e-300);
   double th = (k + f) * h;
-  // One Newton step on sigma(theta) - sigma using |x'(theta)| as the derivative.
-  const double s_lin = arc_table[k] + (arc_table[k + 1] - arc_table[k]) * f;
-  th += (sigma - s_lin) / std::max(ellipse_d1(*this, th).norm(), 1e-300);
+  // One Newton step on sigma(theta) - sigma using |x'(theta)| as the derivative, with sigma(theta) from the table
+  // node plus Simpson on [theta_k, theta] (the table's own rule, so it is continuous at the nodes). The linear
+  // interpolation alone leaves ~5e-8 rad, which makes x, xdot and xddot inconsistent by ~1e-4 relative; the step
+  // squares that error away. (Comparing with the linearly interpolated sigma itself would be a no-op.)
+  const double tk = k * h;
+  const double s_th = arc_table[k] + (th - tk) / 6.0 *
+                                         (ellipse_d1(*this, tk).norm() + 4.0 * ellipse_d1(*this, 0.5 * (tk + th)).norm() +
+                                          ellipse_d1(*this, th).norm());
+  th += (sigma - s_th) / std::max(ellipse_d1(*this, th).norm(), 1e-300);
   x = ellipse_point(*this, th);
   const Vec3 d1 = ellipse_d1(*this, th), d2 = ellipse_d2(*this, th);
   const double n2 = d1.squaredNorm();
