@@ -1,0 +1,239 @@
+// `tune`: search gains with NLopt under the theorem's constraints (issue 4), and `compare --tuned`'s engine.
+#include <deltatune/io/tune_config_io.hpp>
+#include <deltatune/theorem/certificate.hpp>
+#include <deltatune/tune/tuner.hpp>
+
+#include <atomic>
+#include <csignal>
+#include <filesystem>
+#include <fmt/format.h>
+#include <memory>
+#include <unistd.h>
+
+#include "cli_common.hpp"
+
+namespace fs = std::filesystem;
+
+namespace deltatune {
+
+namespace {
+
+std::atomic<bool> g_interrupted{false};
+extern "C" void on_sigint(int) { g_interrupted.store(true); }
+
+struct TuneArgs {
+  std::string problem, config, bounds, controller, out, history;
+  long budget = 0;
+  int threads = 1;
+  std::uint64_t seed = 1;
+  bool json = false;
+  bool quiet = false;
+};
+
+void check_writable_file(const std::string& path, const char* opt) {
+  const fs::path p(path);
+  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (!fs::is_directory(dir) || ::access(dir.c_str(), W_OK) != 0)
+    throw InputError(fmt::format("{} {}: cannot write there (folder missing or not writable)", opt, path));
+}
+
+std::string history_csv(const TuneSummary& s, const TuneConfig& cfg) {
+  std::string out = "eval,phase";
+  for (const FreeGain& f : cfg.free) out += fmt::format(",{}", kGainNames[f.index]);
+  out += ",cost";
+  for (const auto& n : s.constraint_names) out += "," + n;
+  out += ",feasible,wall_s\n";
+  for (const Evaluation& e : s.history) {
+    out += fmt::format("{},{}", e.index, e.phase);
+    for (double v : e.values) out += fmt::format(",{:.10g}", v);
+    out += fmt::format(",{:.10g}", e.cost);
+    for (double c : e.constraints) out += fmt::format(",{:.6g}", c);
+    out += fmt::format(",{},{:.4f}\n", e.feasible ? 1 : 0, e.wall_s);
+  }
+  return out;
+}
+
+}  // namespace
+
+/// Everything `tune` computes, for printing and for compare --tuned.
+struct TuneRun {
+  TuneConfig cfg;
+  TheoremBounds bounds;
+  std::optional<double> fixed_l_d;
+  TuneSummary summary;
+  Certificate certificate;
+  SimulationEvidence evidence;
+};
+
+TuneRun run_tune(const ProblemSetup& setup, const std::string& config_path, const std::string& bounds_path,
+                 std::optional<ControllerType> controller, long budget, int threads, std::uint64_t seed, bool progress) {
+  TuneRun run;
+  run.cfg = load_tune_config(config_path, setup.problem.robot.gear_ratio);
+  if (controller) run.cfg.controller = *controller;
+  if (budget != 0 && budget < 1) throw InputError(fmt::format("--budget {}: expected at least 1 evaluation", budget));
+  if (threads < 1) throw InputError(fmt::format("--threads {}: expected at least 1", threads));
+  for (const auto& n : run.cfg.scenarios) {
+    try {
+      (void)setup.problem.scenario(n);
+    } catch (const InputError&) {
+      std::string list;
+      for (const auto& s : setup.problem.scenarios) list += (list.empty() ? "" : ", ") + s.name;
+      throw InputError(fmt::format("{}: objective.scenarios: no scenario named '{}' in {}: expected one of {}", config_path, n,
+                                   setup.problem.path, list));
+    }
+  }
+  try {
+    run.bounds = estimate_bounds(setup.model, setup.trajectory, run.cfg.bounds, setup.problem.joint_box);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(fmt::format("{}: bounds: {}", config_path, e.what()));
+  }
+  if (!bounds_path.empty()) {
+    const BoundsFile bf = load_bounds(bounds_path);
+    apply_bounds_file(run.bounds, bf);
+  }
+  if (run.cfg.l_d) run.fixed_l_d = *run.cfg.l_d;
+  else if (run.bounds.l_d) run.fixed_l_d = run.bounds.l_d->value;
+
+  TuneOptions o;
+  o.seed = seed;
+  o.threads = threads;
+  if (budget > 0) o.budget = static_cast<int>(budget);
+  o.stop = &g_interrupted;
+  if (progress) {
+    auto last = std::make_shared<double>(-1.0);
+    o.progress = [last](long evals, long total, double best, bool feasible, double wall) {
+      if (wall - *last < 0.1 && evals < total) return;
+      *last = wall;
+      const double eta = evals > 0 ? wall / static_cast<double>(evals) * static_cast<double>(total - evals) : 0.0;
+      fmt::print(stderr, "\r  tune: {:>5}/{} evaluations, best {} {:.4e} m, {:.1f} s, ETA {:.1f} s   ", evals, total,
+                 feasible ? "feasible" : "(infeasible)", best, wall, eta);
+    };
+  }
+  g_interrupted.store(false);
+  auto* previous = std::signal(SIGINT, on_sigint);
+  run.summary = tune(setup, run.cfg, run.bounds, run.fixed_l_d, o);
+  std::signal(SIGINT, previous);
+  if (progress) fmt::print(stderr, "\n");
+
+  // Re-check the result with certify's own code, with the l_d the constraints used.
+  TheoremBounds b = run.bounds;
+  if (!b.l_d) {
+    BoundEstimate ld;
+    ld.value = ld.raw = run.summary.best_result.l_d_used;
+    ld.unit = "N m";
+    ld.source = "simulated";
+    ld.method = fmt::format("{} x max ||d(t)|| over the scenario runs of these gains", run.cfg.l_d_safety);
+    b.l_d = ld;
+  }
+  const Gains tg = theorem_gains(run.cfg.controller, run.summary.best);
+  run.certificate = check_theorem(tg, b, alpha_traj(setup.trajectory, tg.lambda));
+  std::vector<Scenario> scs;
+  if (run.cfg.scenarios.empty()) scs = setup.problem.scenarios;
+  else for (const auto& n : run.cfg.scenarios) scs.push_back(setup.problem.scenario(n));
+  run.evidence = collect_evidence(setup.model, setup.trajectory, run.cfg.controller, run.summary.best, scs, b, setup.problem.sim);
+  run.bounds = b;
+  return run;
+}
+
+namespace {
+
+int cmd_tune(const TuneArgs& a) {
+  const ProblemSetup setup(load_problem(a.problem));
+  const std::string config = a.config.empty() ? resolve_data_path("configs/tune-default.yaml") : a.config;
+  std::optional<ControllerType> ctl;
+  if (!a.controller.empty()) ctl = parse_controller_option(a.controller);
+  const std::string out =
+      a.out.empty() ? fmt::format("out/tune-{}-{}.yaml", setup.problem.name, ctl ? to_string(*ctl) : "npdsmc") : a.out;
+  check_writable_file(out, "--out");
+  if (!a.history.empty()) check_writable_file(a.history, "--history");
+
+  const bool tty = ::isatty(2) && !a.quiet && !a.json;
+  if (!a.json)
+    fmt::print("Tuning {} for {} ({}), seed {}, {} thread(s), config {}\n", ctl ? display_name(*ctl) : "NPD-SMC",
+               setup.problem.name, a.problem, a.seed, a.threads, config);
+  const TuneRun run = run_tune(setup, config, a.bounds, ctl, a.budget, a.threads, a.seed, tty);
+  const TuneSummary& s = run.summary;
+  const bool interrupted = s.termination == TuneTermination::interrupted;
+
+  // Outputs: gains only when a feasible set exists (or when constraints are off).
+  bool wrote = false;
+  if (s.feasible) {
+    const std::string note = fmt::format(
+        "tuned by deltatune tune on {} (seed {}, {} evaluations, {} thread(s), l_d {:.4g} N m {}, termination {})",
+        setup.problem.name, s.seed, s.evaluations, s.threads, run.summary.best_result.l_d_used, s.l_d_source,
+        to_string(s.termination));
+    write_file_atomic(out, gains_to_yaml(s.best, run.cfg.controller, note));
+    wrote = true;
+  }
+  if (!a.history.empty()) write_file_atomic(a.history, history_csv(s, run.cfg));
+
+  if (a.json) {
+    json j{{"problem", setup.problem.name}, {"controller", to_string(run.cfg.controller)}, {"seed", s.seed},
+           {"threads", s.threads}, {"evaluations", s.evaluations}, {"wall_s", s.wall_s},
+           {"evaluations_per_s", s.wall_s > 0 ? s.evaluations / s.wall_s : 0.0}, {"termination", to_string(s.termination)},
+           {"message", s.message}, {"feasible", s.feasible}, {"gains_file", wrote ? out : ""}, {"gains_si", gains_json(s.best)},
+           {"cost", s.best_result.cost}, {"start_cost", s.start_result.cost}, {"l_d", s.best_result.l_d_used},
+           {"l_d_source", s.l_d_source}, {"tightest", s.tightest}, {"certificate_holds", run.certificate.holds},
+           {"evidence_holds", run.evidence.holds()}, {"scenarios", json::array()}};
+    for (std::size_t i = 0; i < s.best_result.scenarios.size(); ++i) {
+      const auto& af = s.best_result.scenarios[i];
+      const auto& bf = s.start_result.scenarios[i];
+      j["scenarios"].push_back({{"name", af.scenario}, {"before", metrics_json(bf.metrics)}, {"before_status", to_string(bf.status)},
+                                {"after", metrics_json(af.metrics)}, {"after_status", to_string(af.status)}});
+    }
+    fmt::print("{}\n", j.dump(2));
+  } else {
+    fmt::print("Bounds: beta_2 {:.4g} kg m^2, K_c {:.4g} kg m^2/rad, K_G {:.4g} N m, V_m {:.4g} rad/s, mu {:.4g} N m s/rad "
+               "({}); l_d {:.4g} N m ({})\n",
+               run.bounds.beta_2.value, run.bounds.K_c.value, run.bounds.K_G.value, run.bounds.V_m.value, run.bounds.mu.value,
+               run.bounds.mu.source, s.best_result.l_d_used, s.l_d_source);
+    fmt::print("{} evaluations in {:.2f} s ({:.0f} per s), termination: {}\n", s.evaluations, s.wall_s,
+               s.wall_s > 0 ? s.evaluations / s.wall_s : 0.0, to_string(s.termination));
+    fmt::print("  {}\n", s.message);
+    fmt::print("\n{:<18} {:>13} {:>13} {:>11} {:>11}  {}\n", "scenario", "RMSE before", "RMSE after", "peak after", "chat after", "status after");
+    for (std::size_t i = 0; i < s.best_result.scenarios.size(); ++i) {
+      const auto& af = s.best_result.scenarios[i];
+      const auto& bf = s.start_result.scenarios[i];
+      fmt::print("{:<18} {:>11.4e} m {:>11.4e} m {:>7.3f} N m {:>7.4f} N m  {}\n", af.scenario, bf.metrics.rmse, af.metrics.rmse,
+                 af.metrics.peak_torque, af.metrics.chattering, to_string(af.status));
+    }
+    fmt::print("\nTuned gains (SI, joint side):");
+    for (int i = 0; i < 12; ++i) fmt::print("{}{} {:.5g}", i % 6 == 0 ? "\n  " : ", ", kGainNames[i], gain_value(s.best, i));
+    fmt::print("\n\nCertificate of the result (certify's own code, l_d {:.4g} N m {}):\n", s.best_result.l_d_used, s.l_d_source);
+    for (const auto& q : run.certificate.inequalities)
+      fmt::print("  ({}) {:<16} {:>10.4g} > {:>10.4g}   margin {:>+10.4g} {}  {}\n", q.id, q.lhs_name, q.lhs, q.rhs, q.margin, q.unit,
+                 q.holds ? "holds" : "FAILS");
+    fmt::print("  Assumption 1 (max ||qdot|| {:.4g} <= V_m {:.4g} rad/s): {}; Assumption 2 (max ||d|| {:.4g} <= l_d {:.4g} N m): {}\n",
+               run.evidence.max_qdot_norm, run.bounds.V_m.value, run.evidence.assumption_1 ? "holds" : "FAILS",
+               run.evidence.max_d_norm, run.bounds.l_d->value,
+               run.evidence.assumption_2.value_or(false) ? "holds" : "FAILS");
+    if (wrote) fmt::print("\nWrote {} (SI gains; `deltatune certify {} --gains {} --ld {:.6g}` re-checks it)\n", out, a.problem, out,
+                          s.best_result.l_d_used);
+    else fmt::print("\nNo gains file written: {}\n", s.feasible ? "" : "no feasible gain set found; tightest: " + s.tightest);
+    if (!a.history.empty()) fmt::print("Wrote history {} ({} rows)\n", a.history, s.history.size());
+  }
+  if (interrupted) return 130;
+  return s.feasible && run.certificate.holds && run.evidence.holds() ? 0 : 1;
+}
+
+const bool registered = register_command(20, [](CLI::App& app, Commands& cmds) {
+  auto a = std::make_shared<TuneArgs>();
+  auto* t = app.add_subcommand("tune", "Search NPD-SMC gains with NLopt under the theorem's constraints (15)-(17)");
+  t->add_option("problem", a->problem, "Problem file (YAML)")->required();
+  t->add_option("--config", a->config, "Tuning config (default configs/tune-default.yaml)");
+  t->add_option("--bounds", a->bounds, "Bounds file (from `fit` or `bounds --out`): fitted/given values override estimates");
+  t->add_option("--controller", a->controller, "npdsmc | npd | pdsmc | pd (default: the config's)");
+  t->add_option("--budget", a->budget, "Evaluations (each simulates every scenario); default: the config's");
+  t->add_option("--threads", a->threads, "Worker threads")->capture_default_str();
+  t->add_option("--seed", a->seed, "Random seed (printed and stored in the gains file)")->capture_default_str();
+  t->add_option("--out", a->out, "Gains file to write (default out/tune-PROBLEM-CONTROLLER.yaml)");
+  t->add_option("--history", a->history, "CSV with one row per evaluation");
+  t->add_flag("--json", a->json, "Print a JSON summary");
+  t->add_flag("--quiet", a->quiet, "No progress line");
+  cmds.push_back({t, [a] { return cmd_tune(*a); }});
+});
+
+}  // namespace
+}  // namespace deltatune

@@ -1,0 +1,152 @@
+#include <deltatune/io/tune_config_io.hpp>
+
+#include <filesystem>
+
+#include "yaml_reader.hpp"
+
+namespace deltatune {
+
+using io_detail::load_yaml;
+using io_detail::Reader;
+
+TuneConfig load_tune_config(const std::string& path, double gear_ratio) {
+  const YAML::Node root = load_yaml(path);
+  const Reader r(path);
+  r.check_keys(root, "", {"controller", "start", "switching", "boundary_layer", "free", "objective", "constraints", "bounds",
+                          "algorithm"});
+  TuneConfig c;
+  try {
+    c.controller = parse_controller(r.str(root, "controller", "", std::string("npdsmc")));
+  } catch (const std::invalid_argument& e) {
+    r.fail(root["controller"], "controller", e.what());
+  }
+  // Start point: a gains file (any units; converted to SI).
+  const std::string start = r.str(root, "start", "", std::nullopt);
+  std::filesystem::path sp(start);
+  if (sp.is_relative()) sp = std::filesystem::path(path).parent_path() / sp;
+  try {
+    c.start = load_gains(sp.string(), gear_ratio).si;
+  } catch (const InputError& e) {
+    r.fail(root["start"], "start", std::string("cannot use the start gains: ") + e.what());
+  }
+  c.start_source = sp.string();
+  if (root["switching"].IsDefined()) {
+    const std::string sw = r.str(root, "switching", "", std::nullopt);
+    if (sw == "sgn") c.start.switching = Switching::sgn;
+    else if (sw == "sat") c.start.switching = Switching::sat;
+    else r.fail(root["switching"], "switching", fmt::format("unknown switching '{}': expected sgn or sat", sw));
+  }
+  c.start.phi = r.num(root, "boundary_layer", "", c.start.phi);
+  if (c.start.switching == Switching::sat && !(c.start.phi > 0))
+    r.fail(root["boundary_layer"].IsDefined() ? root["boundary_layer"] : root, "boundary_layer",
+           "expected phi > 0 rad/s with switching: sat");
+
+  const YAML::Node fr = r.child(root, "free", "", true);
+  r.require_map(fr, "free");
+  for (const auto& kv : fr) {
+    const std::string name = kv.first.as<std::string>();
+    const std::string key = "free." + name;
+    const int idx = gain_index(name);
+    if (idx < 0)
+      r.fail(kv.first, key, "unknown gain: expected one of K_p0, K_d0, K_pmin, K_pmax, K_dmin, K_dmax, lambda, alpha_1, "
+                            "alpha_2, delta_1, delta_2, H");
+    r.check_keys(kv.second, key, {"range", "scale"});
+    const YAML::Node rg = r.child(kv.second, "range", key, true);
+    if (!rg.IsSequence() || rg.size() != 2) r.fail(rg, key + ".range", "expected [lower, upper] in SI units");
+    FreeGain f;
+    f.index = idx;
+    f.lo = r.number(rg[0], key + ".range[0]");
+    f.hi = r.number(rg[1], key + ".range[1]");
+    if (!(f.lo < f.hi)) r.fail(rg, key + ".range", fmt::format("lower {} > upper {}: expected lower < upper", f.lo, f.hi));
+    const std::string scale = r.str(kv.second, "scale", key, std::string("log"));
+    if (scale == "log") f.log_scale = true;
+    else if (scale == "linear") f.log_scale = false;
+    else r.fail(kv.second["scale"], key + ".scale", fmt::format("unknown scale '{}': expected log or linear", scale));
+    if (f.log_scale && !(f.lo > 0)) r.fail(rg, key + ".range", "a log-scale range needs a lower bound > 0");
+    c.free.push_back(f);
+  }
+
+  if (YAML::Node ob = root["objective"]; ob.IsDefined()) {
+    const std::string p = "objective";
+    r.check_keys(ob, p, {"torque_weight", "chattering_weight", "aggregation", "cvar_fraction", "scenarios"});
+    c.torque_weight = r.non_negative(ob, "torque_weight", p, c.torque_weight, "a weight [m per N m]");
+    c.chattering_weight = r.non_negative(ob, "chattering_weight", p, c.chattering_weight, "a weight [m per N m]");
+    const std::string ag = r.str(ob, "aggregation", p, std::string("mean"));
+    if (ag == "mean") c.aggregation = Aggregation::mean;
+    else if (ag == "max") c.aggregation = Aggregation::max;
+    else if (ag == "cvar") c.aggregation = Aggregation::cvar;
+    else r.fail(ob["aggregation"], p + ".aggregation", fmt::format("unknown aggregation '{}': expected mean, max or cvar", ag));
+    c.cvar_fraction = r.positive(ob, "cvar_fraction", p, c.cvar_fraction, "a fraction");
+    if (c.cvar_fraction > 1) r.fail(ob["cvar_fraction"], p + ".cvar_fraction", "expected a fraction in (0, 1]");
+    if (YAML::Node sc = ob["scenarios"]; sc.IsDefined()) {
+      if (!sc.IsSequence()) r.fail(sc, p + ".scenarios", "expected a list of scenario names");
+      for (std::size_t i = 0; i < sc.size(); ++i) c.scenarios.push_back(sc[i].as<std::string>());
+    }
+  }
+  if (YAML::Node cn = root["constraints"]; cn.IsDefined()) {
+    const std::string p = "constraints";
+    r.check_keys(cn, p, {"mode", "max_saturated_fraction", "assumption_1", "l_d", "l_d_safety"});
+    const std::string mode = r.str(cn, "mode", p, std::string("theorem"));
+    if (mode == "theorem") c.constraints = ConstraintMode::theorem;
+    else if (mode == "off") c.constraints = ConstraintMode::off;
+    else r.fail(cn["mode"], p + ".mode", fmt::format("unknown mode '{}': expected theorem or off", mode));
+    c.max_saturated_fraction = r.non_negative(cn, "max_saturated_fraction", p, c.max_saturated_fraction, "a fraction");
+    if (cn["assumption_1"].IsDefined()) {
+      try {
+        c.assumption_1 = cn["assumption_1"].as<bool>();
+      } catch (const YAML::Exception&) {
+        r.fail(cn["assumption_1"], p + ".assumption_1", "expected true or false");
+      }
+    }
+    if (YAML::Node ld = cn["l_d"]; ld.IsDefined()) {
+      if (!(ld.IsScalar() && ld.Scalar() == "simulated")) c.l_d = r.non_negative(cn, "l_d", p, std::nullopt, "a torque [N m]");
+    }
+    c.l_d_safety = r.positive(cn, "l_d_safety", p, c.l_d_safety, "a factor");
+  }
+  if (YAML::Node b = root["bounds"]; b.IsDefined()) {
+    const std::string p = "bounds";
+    r.check_keys(b, p, {"region", "tube_margin", "velocity_margin", "safety", "samples", "directions", "refine_starts"});
+    const std::string reg = r.str(b, "region", p, std::string("tube"));
+    try {
+      c.bounds.region = parse_region(reg);
+    } catch (const std::invalid_argument& e) {
+      r.fail(b["region"], p + ".region", e.what());
+    }
+    c.bounds.tube_margin = r.non_negative(b, "tube_margin", p, c.bounds.tube_margin, "an angle [rad]");
+    c.bounds.velocity_margin = r.positive(b, "velocity_margin", p, c.bounds.velocity_margin, "a factor");
+    c.bounds.safety = r.positive(b, "safety", p, c.bounds.safety, "a factor");
+    c.bounds.samples = static_cast<int>(r.integer(b, "samples", p, c.bounds.samples));
+    c.bounds.directions = static_cast<int>(r.integer(b, "directions", p, c.bounds.directions));
+    c.bounds.refine_starts = static_cast<int>(r.integer(b, "refine_starts", p, c.bounds.refine_starts));
+  }
+  if (YAML::Node a = root["algorithm"]; a.IsDefined()) {
+    const std::string p = "algorithm";
+    r.check_keys(a, p, {"global", "local", "budget", "global_fraction", "time_limit", "batch"});
+    c.global_algorithm = r.str(a, "global", p, c.global_algorithm);
+    c.local_algorithm = r.str(a, "local", p, c.local_algorithm);
+    c.budget = static_cast<int>(r.integer(a, "budget", p, c.budget));
+    if (c.budget < 1) r.fail(a["budget"], p + ".budget", fmt::format("expected at least 1 evaluation, got {}", c.budget));
+    c.global_fraction = r.non_negative(a, "global_fraction", p, c.global_fraction, "a fraction");
+    c.time_limit = r.non_negative(a, "time_limit", p, c.time_limit, "a time [s]");
+    c.batch = static_cast<int>(r.integer(a, "batch", p, c.batch));
+  }
+  std::string err;
+  if (!c.is_valid(&err)) {
+    // Point at the key the message names where we can.
+    const std::string key = err.substr(0, err.find(':'));
+    YAML::Node at = root;
+    std::size_t pos = 0;
+    std::string rest = key;
+    while (!rest.empty()) {
+      pos = rest.find('.');
+      const std::string part = rest.substr(0, pos);
+      if (at.IsMap() && at[part].IsDefined()) at = at[part];
+      else break;
+      rest = pos == std::string::npos ? "" : rest.substr(pos + 1);
+    }
+    r.fail(at, key, err.substr(err.find(':') + 2));
+  }
+  return c;
+}
+
+}  // namespace deltatune
