@@ -1,0 +1,467 @@
+// `bounds` and `certify`: the theorem's constants for a problem, and a gain set checked against (15)-(17)
+// (DESIGN §8, issue 3). Parsing, calling the theorem library, printing and exit codes only.
+//
+// Exit codes: 0 everything holds, 1 an inequality or (with --simulate) an assumption fails, 2 bad input.
+// The --json schema is documented in include/deltatune/theorem/certificate.hpp.
+#include <deltatune/io/bounds_io.hpp>
+#include <deltatune/io/problem_io.hpp>
+#include <deltatune/sim/experiment.hpp>
+#include <deltatune/theorem/bounds.hpp>
+#include <deltatune/theorem/certificate.hpp>
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fmt/format.h>
+#include <memory>
+
+#include "cli_common.hpp"
+
+namespace fs = std::filesystem;
+
+namespace deltatune {
+namespace {
+
+constexpr const char* kGainUnits[12] = {"N m/rad^alpha_1", "N m s^alpha_2/rad^alpha_2", "N m/rad", "N m/rad", "N m s/rad",
+                                        "N m s/rad", "1/s", "-", "-", "rad", "rad/s", "N m"};
+
+struct TheoremArgs {
+  std::string problem, gains, bounds, region = "tube", out, controller;
+  double tube_margin = 0.05, velocity_margin = 1.2, safety = 1.0, ld = 0, vm = 0, lambda = 0;
+  int samples = BoundsOptions{}.samples;
+  bool simulate = false, json = false;
+  CLI::Option *ld_opt = nullptr, *vm_opt = nullptr, *lambda_opt = nullptr;
+};
+
+// Printing helpers: never print a non-finite number (the library should not produce one; say so if it does).
+std::string num(double v, int prec = 6) {
+  if (!std::isfinite(v)) return "(non-finite)";
+  return fmt::format("{:.{}g}", v, prec);
+}
+json jnum(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+std::string qtext(const Vec3& q) { return fmt::format("({:.4f}, {:.4f}, {:.4f}) rad", q[0], q[1], q[2]); }
+
+/// An output file's folder must exist and be writable before any work is done (nothing half-written after).
+void check_out_file(const std::string& path, const char* opt) {
+  if (path.empty()) return;
+  const fs::path p(path);
+  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec) || ::access(dir.c_str(), W_OK) != 0)
+    throw InputError(fmt::format("{} {}: the folder {} does not exist or is not writable", opt, path, dir.string()));
+  if (fs::is_directory(p, ec)) throw InputError(fmt::format("{} {}: is a folder, expected a file path", opt, path));
+}
+
+BoundsOptions bounds_options(const TheoremArgs& a) {
+  BoundsOptions o;
+  try {
+    o.region = parse_region(a.region);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(std::string("--region: ") + e.what());
+  }
+  o.tube_margin = a.tube_margin;
+  o.velocity_margin = a.velocity_margin;
+  o.samples = a.samples;
+  o.safety = a.safety;
+  std::string err;
+  if (!o.is_valid(&err)) {
+    std::string key = err.substr(0, err.find(' '));
+    std::string opt = "--" + key;
+    for (char& c : opt) c = c == '_' ? '-' : c;
+    throw InputError(fmt::format("{}: {}", opt, err));
+  }
+  return o;
+}
+
+/// Estimates the bounds, then applies --bounds, --vm and --ld (in that order: explicit options win).
+TheoremBounds build_bounds(const ProblemSetup& setup, const TheoremArgs& a, const BoundsOptions& o,
+                           const std::optional<BoundsFile>& bf) {
+  TheoremBounds b;
+  try {
+    b = estimate_bounds(setup.model, setup.trajectory, o, setup.problem.joint_box);
+  } catch (const std::invalid_argument& e) {
+    const std::string m = e.what();
+    if (m.rfind("tube_margin:", 0) == 0)
+      throw InputError(fmt::format("{}: --tube-margin {}: {}", setup.problem.path, a.tube_margin, m.substr(13)));
+    throw InputError(fmt::format("{}: {}", setup.problem.path, m));
+  }
+  if (bf) apply_bounds_file(b, *bf);
+  try {
+    if (a.vm_opt && a.vm_opt->count() > 0) give_bound(b, "V_m", a.vm, "--vm");
+    if (a.ld_opt && a.ld_opt->count() > 0) {
+      if (b.l_d && bf && bf->get("l_d")) b.notes.push_back(fmt::format("--ld overrides l_d of {}", bf->path));
+      give_bound(b, "l_d", a.ld, "--ld");
+    }
+  } catch (const std::invalid_argument& e) {
+    throw InputError(e.what());
+  }
+  return b;
+}
+
+json bound_json(const BoundEstimate& e) {
+  return json{{"value", jnum(e.value)},   {"unit", e.unit},     {"source", e.source},
+              {"method", e.method},       {"samples", e.samples}, {"safety", jnum(e.safety)},
+              {"raw", jnum(e.raw)},
+              {"argmax_q", e.has_argmax ? vec_json(e.argmax_q) : json(nullptr)},
+              {"argmax_t", e.has_argmax && e.argmax_t >= 0 ? json(e.argmax_t) : json(nullptr)}};
+}
+
+json bounds_json(const TheoremBounds& b, std::optional<double> alpha, double alpha_t, std::optional<double> lambda) {
+  json j;
+  j["beta_1"] = bound_json(b.beta_1);
+  j["beta_2"] = bound_json(b.beta_2);
+  j["K_c"] = bound_json(b.K_c);
+  j["K_G"] = bound_json(b.K_G);
+  j["V_m"] = bound_json(b.V_m);
+  j["mu"] = bound_json(b.mu);
+  j["l_d"] = b.l_d ? bound_json(*b.l_d) : json(nullptr);
+  if (alpha)
+    j["alpha_traj"] = json{{"value", jnum(*alpha)}, {"unit", "rad/s^2"}, {"source", "estimated"},
+                           {"method", fmt::format("max ||qddot_d + lambda qdot_d|| over the trajectory samples, lambda = {} 1/s",
+                                                  num(*lambda))},
+                           {"lambda", jnum(*lambda)}, {"safety", 1.0}, {"argmax_t", alpha_t}};
+  else
+    j["alpha_traj"] = nullptr;
+  return j;
+}
+
+json region_json(const TheoremBounds& b) {
+  return json{{"kind", to_string(b.region)},
+              {"tube_margin_rad", b.region == Region::tube ? json(b.tube_margin) : json(nullptr)},
+              {"box_lo_rad", b.box ? vec_json(b.box->lo) : json(nullptr)},
+              {"box_hi_rad", b.box ? vec_json(b.box->hi) : json(nullptr)},
+              {"joint_lo_rad", vec_json(b.region_lo)},
+              {"joint_hi_rad", vec_json(b.region_hi)}};
+}
+
+std::string region_text(const TheoremBounds& b) {
+  if (b.region == Region::tube)
+    return fmt::format("tube around q_d(t), margin {} rad (inf-norm); joints span {} to {}", num(b.tube_margin),
+                       qtext(b.region_lo), qtext(b.region_hi));
+  return fmt::format("joint box region.box from {} to {}", qtext(b.box->lo), qtext(b.box->hi));
+}
+
+void print_bounds(const TheoremBounds& b, std::optional<double> alpha, double alpha_t, std::optional<double> lambda) {
+  fmt::print("Region: {}\n", region_text(b));
+  fmt::print("Bounds (SI, joint side). Safety factor {} multiplies every upper bound and divides beta_1; not alpha_traj.\n",
+             num(b.safety));
+  fmt::print("  {:<10} {:>13}  {:<11} {:<10} {:>6}  {}\n", "bound", "value", "unit", "source", "safety", "where found / how");
+  auto row = [&](const char* name, const BoundEstimate& e) {
+    std::string where;
+    if (e.has_argmax) {
+      where = fmt::format("q = {}", qtext(e.argmax_q));
+      if (e.argmax_t >= 0) where += fmt::format(", t = {:.3f} s", e.argmax_t);
+    }
+    fmt::print("  {:<10} {:>13}  {:<11} {:<10} {:>6}  {}\n", name, num(e.value), e.unit, e.source, num(e.safety, 3), where);
+    fmt::print("  {:<10} {:>13}  {}{}\n", "", "", e.method, e.samples > 0 ? fmt::format(" [{} evaluations]", e.samples) : "");
+  };
+  row("beta_1", b.beta_1);
+  row("beta_2", b.beta_2);
+  row("K_c", b.K_c);
+  row("K_G", b.K_G);
+  row("V_m", b.V_m);
+  row("mu", b.mu);
+  if (b.l_d) row("l_d", *b.l_d);
+  else fmt::print("  {:<10} {:>13}  {:<11} {:<10} {:>6}  {}\n", "l_d", "unknown", "N m", "-", "-",
+                  "not estimable from the model: give --ld VALUE or --bounds FILE (from `fit`)");
+  if (alpha)
+    fmt::print("  {:<10} {:>13}  {:<11} {:<10} {:>6}  max ||qddot_d + lambda qdot_d|| over the trajectory samples, "
+               "lambda = {} 1/s, t = {:.3f} s\n",
+               "alpha_traj", num(*alpha), "rad/s^2", "estimated", "1", num(*lambda), alpha_t);
+  else
+    fmt::print("  {:<10} {:>13}  {:<11} {:<10} {:>6}  depends on lambda: give --gains FILE or --lambda VALUE\n", "alpha_traj",
+               "n/a", "rad/s^2", "-", "-");
+  for (const auto& n : b.notes) fmt::print("  note: {}\n", n);
+}
+
+void print_gains(const Gains& g, const GainsFile& gf, ControllerType type, const Gains& tg) {
+  fmt::print("Gains {} (controller {}, file units position {} / torque {}), converted to SI joint side:\n", gf.path,
+             to_string(type), gf.units.position, gf.units.torque);
+  for (int i = 0; i < 12; ++i)
+    fmt::print("  {:<8} {:>12} {:<26}{}", kGainNames[i], num(gain_value(g, i)), kGainUnits[i], i % 3 == 2 ? "\n" : "");
+  fmt::print("  switching {}{}\n", g.switching == Switching::sat ? "sat" : "sgn",
+             g.switching == Switching::sat ? fmt::format(", boundary layer phi = {} rad/s", num(g.phi)) : "");
+  if (type != ControllerType::npdsmc)
+    fmt::print("  The theorem is stated for NPD-SMC; for {} it sees K_pmin = K_pmax = {} N m/rad, K_dmin = K_dmax = {} N m s/rad, "
+               "H = {} N m.\n",
+               to_string(type), num(tg.K_pmin), num(tg.K_dmin), num(tg.H));
+}
+
+void print_inequality(const InequalityCheck& c) {
+  fmt::print("({}) {}    [{}]\n", c.id, c.expression, c.unit);
+  fmt::print("     left   {:<20} {:>14}\n", c.lhs_name, num(c.lhs));
+  bool first = true;
+  for (const auto& [name, v] : c.terms) {
+    fmt::print("     {:<6} {:<20} {:>14}\n", first ? "right" : "", name, num(v));
+    first = false;
+  }
+  fmt::print("     {:<6} {:<20} {:>14}{}\n", "", "= right side", num(c.rhs), c.checkable ? "" : "   (without l_d: unknown)");
+  const char* verdict = c.holds ? "HOLDS" : (c.checkable ? "FAILS" : "NOT CHECKABLE");
+  fmt::print("     margin {} {} ({:+.3g} % of the right side)   {}\n", num(c.margin), c.unit, 100.0 * c.relative_margin,
+             verdict);
+  if (!c.holds) {
+    if (!c.suggestion.empty()) fmt::print("     fix:   {}\n", c.suggestion);
+    for (std::size_t i = 1; i < c.changes.size(); ++i) {
+      const GainChange& g = c.changes[i];
+      fmt::print("     or:    {} {} {} {} (now {} {}){}{}\n", g.gain, g.relation, num(g.threshold), g.unit, num(g.current),
+                 g.unit, g.valid_alone ? "" : " [not valid alone]", g.note.empty() ? "" : "; " + g.note);
+    }
+  }
+}
+
+json inequality_json(const InequalityCheck& c) {
+  json terms = json::array();
+  for (const auto& [n, v] : c.terms) terms.push_back({{"name", n}, {"value", jnum(v)}});
+  json ch = json::array();
+  for (const auto& g : c.changes)
+    ch.push_back({{"gain", g.gain}, {"relation", g.relation}, {"threshold", jnum(g.threshold)}, {"current", jnum(g.current)},
+                  {"unit", g.unit}, {"relative_change", jnum(g.relative_change)}, {"valid_alone", g.valid_alone},
+                  {"note", g.note}});
+  return json{{"id", c.id},       {"expression", c.expression}, {"unit", c.unit},
+              {"lhs_name", c.lhs_name}, {"lhs", jnum(c.lhs)}, {"rhs", jnum(c.rhs)},
+              {"terms", terms},   {"margin", jnum(c.margin)}, {"relative_margin", jnum(c.relative_margin)},
+              {"holds", c.holds}, {"checkable", c.checkable}, {"suggestion", c.suggestion},
+              {"changes", ch}};
+}
+
+json evidence_json(const SimulationEvidence& ev) {
+  json sc = json::array();
+  for (const auto& s : ev.scenarios)
+    sc.push_back({{"scenario", s.scenario},
+                  {"status", to_string(s.status)},
+                  {"message", s.message},
+                  {"steps", s.steps},
+                  {"max_qdot_norm", jnum(s.max_qdot_norm)},
+                  {"t_max_qdot", jnum(s.t_max_qdot)},
+                  {"assumption_1_holds", s.assumption_1},
+                  {"max_d_norm", jnum(s.max_d_norm)},
+                  {"t_max_d", jnum(s.t_max_d)},
+                  {"assumption_2_holds", s.assumption_2 ? json(*s.assumption_2) : json(nullptr)},
+                  {"vdot_positive_fraction", jnum(s.vdot_positive_fraction)},
+                  {"max_vdot", jnum(s.max_vdot)},
+                  {"t_max_vdot", jnum(s.t_max_vdot)},
+                  {"V_start", jnum(s.V_start)},
+                  {"V_max", jnum(s.V_max)},
+                  {"V_end", jnum(s.V_end)},
+                  {"rmse_m", jnum(s.rmse_m)},
+                  {"final_error_m", jnum(s.final_error_m)},
+                  {"rms_joint_error_rad", jnum(s.rms_joint_error_rad)},
+                  {"final_joint_error_rad", jnum(s.final_joint_error_rad)},
+                  {"holds", s.holds()}});
+  return json{{"scenarios", sc},
+              {"assumption_1_holds", ev.assumption_1},
+              {"assumption_2_holds", ev.assumption_2 ? json(*ev.assumption_2) : json(nullptr)},
+              {"all_finished", ev.all_finished},
+              {"max_qdot_norm", jnum(ev.max_qdot_norm)},
+              {"max_qdot_scenario", ev.max_qdot_scenario},
+              {"max_d_norm", jnum(ev.max_d_norm)},
+              {"max_d_scenario", ev.max_d_scenario},
+              {"holds", ev.holds()},
+              {"units", {{"qdot", "rad/s"}, {"d", "N m"}, {"V", "J"}, {"vdot", "W"}, {"t", "s"}, {"error_m", "m"}, {"error_rad", "rad"}}}};
+}
+
+void print_evidence(const SimulationEvidence& ev, const TheoremBounds& b, const SimOptions& so) {
+  fmt::print("Simulation evidence: {} scenario(s), {:.3g} ms control period, {} x {} sub-steps; d(t) from (3) exactly, V from "
+             "(18), Vdot by central differences\n",
+             ev.scenarios.size(), 1e3 * so.period, to_string(so.integrator), so.substeps);
+  const std::string ld = b.l_d ? num(b.l_d->value, 4) : std::string("?");
+  fmt::print("  {:<18} {:<9} {:>14} {:>5} {:>11} {:>5} {:>9} {:>11} {:>11} {:>13} {:>13}\n", "scenario", "status",
+             "max|qdot| rad/s", "A1", "max|d| N m", "A2", "Vdot>0 %", "RMSE m", "final m", "RMS|q~| rad", "final|q~| rad");
+  for (const auto& s : ev.scenarios) {
+    fmt::print("  {:<18} {:<9} {:>14} {:>5} {:>11} {:>5} {:>9} {:>11} {:>11} {:>13} {:>13}\n", s.scenario, to_string(s.status),
+               num(s.max_qdot_norm, 4), s.assumption_1 ? "ok" : "FAIL", num(s.max_d_norm, 4),
+               s.assumption_2 ? (*s.assumption_2 ? "ok" : "FAIL") : "?", num(100.0 * s.vdot_positive_fraction, 3),
+               num(s.rmse_m, 3), num(s.final_error_m, 3), num(s.rms_joint_error_rad, 3), num(s.final_joint_error_rad, 3));
+    if (s.status != SimStatus::ok) fmt::print("  {:<18} {}\n", "", s.message);
+  }
+  fmt::print("  Assumption 1 (||qdot|| <= V_m = {} rad/s, {}): max {} rad/s on {} -> {}\n", num(b.V_m.value, 4), b.V_m.source,
+             num(ev.max_qdot_norm, 4), ev.max_qdot_scenario, ev.assumption_1 ? "holds" : "VIOLATED");
+  fmt::print("  Assumption 2 (||d|| <= l_d = {} N m{}): max {} N m on {} -> {}\n", ld,
+             b.l_d ? ", " + b.l_d->source : std::string(", unknown"), num(ev.max_d_norm, 4), ev.max_d_scenario,
+             ev.assumption_2 ? (*ev.assumption_2 ? "holds" : "VIOLATED") : "not checkable (l_d unknown)");
+  if (!ev.all_finished) fmt::print("  At least one run did not finish (see status): the motion itself failed.\n");
+}
+
+std::string verdict_text(const Certificate& c, const TheoremBounds& b) {
+  std::string fails;
+  for (const auto& q : c.inequalities) {
+    if (q.holds) continue;
+    if (!fails.empty()) fails += "; ";
+    fails += q.checkable ? fmt::format("({}) fails by {} {}", q.id, num(-q.margin, 4), q.unit)
+                         : fmt::format("({}) not checkable without l_d", q.id);
+  }
+  std::string sim;
+  if (c.assumptions) {
+    const auto& ev = *c.assumptions;
+    std::vector<std::string> v;
+    if (!ev.all_finished) v.push_back("a simulated run did not finish");
+    if (!ev.assumption_1)
+      v.push_back(fmt::format("Assumption 1 (max ||qdot|| = {} rad/s > V_m = {} rad/s on {})", num(ev.max_qdot_norm, 4),
+                              num(b.V_m.value, 4), ev.max_qdot_scenario));
+    if (ev.assumption_2 && !*ev.assumption_2)
+      v.push_back(fmt::format("Assumption 2 (max ||d|| = {} N m > l_d = {} N m on {})", num(ev.max_d_norm, 4),
+                              num(b.l_d->value, 4), ev.max_d_scenario));
+    if (!ev.assumption_2) v.push_back(fmt::format("Assumption 2 is unchecked (l_d unknown; the simulation saw max ||d|| = {} N m)",
+                                                  num(ev.max_d_norm, 4)));
+    for (const auto& s : v) sim += (sim.empty() ? "" : ", ") + s;
+  }
+  if (c.holds && (!c.assumptions || c.assumptions->holds()))
+    return c.assumptions ? "CERTIFIED: (15), (16) and (17) hold, and the simulation satisfied Assumptions 1 and 2 on every scenario."
+                         : "CERTIFIED: (15), (16) and (17) hold (algebra only; run --simulate for the assumptions).";
+  if (c.holds)
+    return "NOT CERTIFIED: the algebra (15)-(17) holds, but the simulation violates " + sim +
+           ": the theorem's assumptions do not hold along this motion.";
+  return "NOT CERTIFIED: " + fails + (sim.empty() ? "" : "; simulation: " + sim) + ".";
+}
+
+int run_bounds(const TheoremArgs& a) {
+  check_out_file(a.out, "--out");
+  ProblemSetup setup(load_problem(a.problem));
+  const BoundsOptions o = bounds_options(a);
+  std::optional<double> lambda;
+  std::optional<GainsFile> gf;
+  if (!a.gains.empty()) {
+    gf = load_gains(a.gains, setup.problem.robot.gear_ratio);
+    lambda = gf->si.lambda;
+  }
+  if (a.lambda_opt && a.lambda_opt->count() > 0) {
+    if (!(std::isfinite(a.lambda) && a.lambda > 0)) throw InputError(fmt::format("--lambda: expected lambda > 0 1/s, got {}", a.lambda));
+    lambda = a.lambda;
+  }
+  std::optional<BoundsFile> bf;
+  if (!a.bounds.empty()) bf = load_bounds(a.bounds);
+  const TheoremBounds b = build_bounds(setup, a, o, bf);
+  std::optional<double> alpha;
+  double alpha_t = 0;
+  if (lambda) alpha = alpha_traj(setup.trajectory, *lambda, &alpha_t);
+
+  if (!a.out.empty()) {
+    YAML::Emitter em;
+    em << YAML::BeginMap << YAML::Key << "command" << YAML::Value << "deltatune bounds";
+    em << YAML::Key << "problem" << YAML::Value << a.problem;
+    em << YAML::Key << "region" << YAML::Value << to_string(b.region);
+    if (b.region == Region::tube) em << YAML::Key << "tube_margin_rad" << YAML::Value << b.tube_margin;
+    em << YAML::Key << "velocity_margin" << YAML::Value << b.velocity_margin;
+    em << YAML::Key << "samples" << YAML::Value << o.samples;
+    em << YAML::Key << "values" << YAML::Value << "raw, before any safety factor";
+    if (a.safety != 1.0) em << YAML::Key << "safety_not_applied" << YAML::Value << a.safety;
+    em << YAML::EndMap;
+    write_file_atomic(a.out, bounds_to_yaml(to_bounds_file(b, em.c_str())));
+  }
+  if (a.json) {
+    json j{{"schema", "deltatune-bounds/1"}, {"problem", setup.problem.name}, {"problem_file", a.problem},
+           {"region", region_json(b)}, {"safety", b.safety}, {"max_qdot_d", b.max_qdot_d},
+           {"bounds", bounds_json(b, alpha, alpha_t, lambda)}, {"notes", b.notes}};
+    fmt::print("{}\n", j.dump(2));
+    return 0;
+  }
+  fmt::print("Theorem bounds for problem {} ({}), trajectory {:.3f} s, {} samples at {:.3g} ms\n", setup.problem.name, a.problem,
+             setup.trajectory.duration(), setup.trajectory.size(), 1e3 * setup.trajectory.period());
+  print_bounds(b, alpha, alpha_t, lambda);
+  if (!a.out.empty()) fmt::print("Wrote {} (raw values, before the safety factor)\n", a.out);
+  return 0;
+}
+
+int run_certify(const TheoremArgs& a) {
+  check_out_file(a.out, "--out");
+  ProblemSetup setup(load_problem(a.problem));
+  const double rg = setup.problem.robot.gear_ratio;
+  GainsFile gf = load_gains(a.gains, rg);
+  const ControllerType type = !a.controller.empty() ? parse_controller_option(a.controller)
+                                                    : gf.controller.value_or(ControllerType::npdsmc);
+  gf = load_gains_for(a.gains, rg, type);
+  const BoundsOptions o = bounds_options(a);
+  std::optional<BoundsFile> bf;
+  if (!a.bounds.empty()) bf = load_bounds(a.bounds);
+  const TheoremBounds b = build_bounds(setup, a, o, bf);
+
+  const Gains tg = theorem_gains(type, gf.si);
+  double alpha_t = 0;
+  const double alpha = alpha_traj(setup.trajectory, tg.lambda, &alpha_t);
+  Certificate cert = check_theorem(tg, b, alpha);
+  if (a.simulate)
+    cert.assumptions = collect_evidence(setup.model, setup.trajectory, type, gf.si, setup.problem.scenarios, b, setup.problem.sim);
+  std::vector<std::string> notes = standard_notes(tg, setup.problem.sim.period);
+  notes.insert(notes.end(), cert.notes.begin(), cert.notes.end());
+  notes.insert(notes.end(), b.notes.begin(), b.notes.end());
+  if (type != ControllerType::npdsmc)
+    notes.push_back(fmt::format("the theorem is stated for NPD-SMC (10); {} gains were mapped with theorem_gains", to_string(type)));
+  const std::string verdict = verdict_text(cert, b);
+  const bool ok = cert.overall_holds();
+
+  json j{{"schema", "deltatune-certificate/1"},
+         {"problem", setup.problem.name},
+         {"problem_file", a.problem},
+         {"gains_file", a.gains},
+         {"controller", to_string(type)},
+         {"gains_units", {{"position", gf.units.position}, {"torque", gf.units.torque}}},
+         {"gains_si", gains_json(tg)},
+         {"bounds", bounds_json(b, alpha, alpha_t, tg.lambda)},
+         {"region", region_json(b)},
+         {"inequalities", json::array()},
+         {"algebra_holds", cert.holds}};
+  for (const auto& c : cert.inequalities) j["inequalities"].push_back(inequality_json(c));
+  if (cert.assumptions) j["assumptions"] = evidence_json(*cert.assumptions);
+  j["holds"] = ok;
+  j["verdict"] = verdict;
+  j["notes"] = notes;
+  if (!a.out.empty()) write_file_atomic(a.out, j.dump(2) + "\n");
+
+  if (a.json) {
+    fmt::print("{}\n", j.dump(2));
+    return ok ? 0 : 1;
+  }
+  fmt::print("Certificate of the NPD-SMC stability theorem (15)-(17) for problem {} ({})\n", setup.problem.name, a.problem);
+  fmt::print("Trajectory {:.3f} s, {} samples at {:.3g} ms\n\n", setup.trajectory.duration(), setup.trajectory.size(),
+             1e3 * setup.trajectory.period());
+  print_gains(gf.si, gf, type, tg);
+  fmt::print("\n");
+  print_bounds(b, alpha, alpha_t, tg.lambda);
+  fmt::print("\n");
+  for (const auto& c : cert.inequalities) print_inequality(c);
+  if (cert.assumptions) {
+    fmt::print("\n");
+    print_evidence(*cert.assumptions, b, setup.problem.sim);
+  }
+  fmt::print("\nVERDICT: {}\n", verdict);
+  fmt::print("Notes:\n");
+  for (const auto& n : notes) fmt::print("  - {}\n", n);
+  if (!a.out.empty()) fmt::print("Wrote {} (JSON certificate)\n", a.out);
+  return ok ? 0 : 1;
+}
+
+void add_common(CLI::App* c, TheoremArgs& a) {
+  c->add_option("problem", a.problem, "Problem file (YAML)")->required();
+  c->add_option("--region", a.region, "tube (joint tube swept by q_d, widened) | box (problem's region.box)")->capture_default_str();
+  c->add_option("--tube-margin", a.tube_margin, "Tube half-width around q_d [rad]")->capture_default_str();
+  c->add_option("--velocity-margin", a.velocity_margin, "V_m = margin x max ||qdot_d|| [-]")->capture_default_str();
+  c->add_option("--samples", a.samples, "Configurations of the dense sampling stage")->capture_default_str();
+  c->add_option("--safety", a.safety, "Safety factor >= 1: multiplies every upper bound, divides beta_1")->capture_default_str();
+  c->add_option("--bounds", a.bounds, "Bounds file (from `fit` or `bounds --out`): its values override the estimates");
+  a.ld_opt = c->add_option("--ld", a.ld, "l_d, bound on the lumped disturbance ||d(t)|| (8) [N m]");
+  a.vm_opt = c->add_option("--vm", a.vm, "V_m, bound on ||qdot|| (7) [rad/s] (instead of the trajectory estimate)");
+  c->add_flag("--json", a.json, "Print JSON");
+}
+
+const bool registered = register_command(30, [](CLI::App& app, Commands& cmds) {
+  auto ab = std::make_shared<TheoremArgs>();
+  auto* bnd = app.add_subcommand("bounds", "Estimate the theorem's constants beta_1, beta_2, K_c, K_G, V_m, mu, alpha_traj");
+  add_common(bnd, *ab);
+  bnd->add_option("--gains", ab->gains, "Gains file: its lambda gives alpha_traj");
+  ab->lambda_opt = bnd->add_option("--lambda", ab->lambda, "lambda for alpha_traj [1/s] (instead of --gains)");
+  bnd->add_option("--out", ab->out, "Write the bounds as a bounds file (raw values, YAML)");
+  cmds.push_back({bnd, [ab] { return run_bounds(*ab); }});
+
+  auto ac = std::make_shared<TheoremArgs>();
+  auto* cer = app.add_subcommand("certify", "Check a gain set against the theorem (15)-(17); exit 0 holds, 1 fails, 2 bad input");
+  add_common(cer, *ac);
+  cer->add_option("--gains", ac->gains, "Gains file (YAML, any units: block)")->required();
+  cer->add_option("--controller", ac->controller, "npdsmc | pdsmc | npd | pd (default: the gains file's controller)");
+  cer->add_flag("--simulate", ac->simulate, "Simulate every scenario: Assumptions 1, 2 and Vdot of (18) along the run");
+  cer->add_option("--out", ac->out, "Also write the JSON certificate to this file");
+  cmds.push_back({cer, [ac] { return run_certify(*ac); }});
+});
+
+}  // namespace
+}  // namespace deltatune
