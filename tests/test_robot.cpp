@@ -455,7 +455,7 @@ TEST_CASE("A zero or negative length or mass in DeltaParams is rejected naming t
       {"upper_arm_length", [](DeltaParams& p) { p.upper_arm_length = -0.205; }},
       {"forearm_length", [](DeltaParams& p) { p.forearm_length = -0.38; }},
       {"forearm_length", [](DeltaParams& p) { p.forearm_length = std::nan(""); }},
-      {"plate_mass", [](DeltaParams& p) { p.plate_mass = 0.0; }},
+      {"plate_mass", [](DeltaParams& p) { p.plate_mass = -0.042; }},
       {"upper_arm_mass", [](DeltaParams& p) { p.upper_arm_mass = -0.098; }},
       {"forearm_mass", [](DeltaParams& p) { p.forearm_mass = -0.028; }},
       {"elbow_mass", [](DeltaParams& p) { p.elbow_mass = -0.015; }},

@@ -70,7 +70,9 @@ bool DeltaParams::is_valid(std::string* error) const {
   if (plate_radius >= base_radius) return fail("plate_radius", "less than base_radius", plate_radius);
   if (!positive(upper_arm_length)) return fail("upper_arm_length", "a length > 0 m", upper_arm_length);
   if (!positive(forearm_length)) return fail("forearm_length", "a length > 0 m", forearm_length);
-  if (!positive(plate_mass)) return fail("plate_mass", "a mass > 0 kg", plate_mass);
+  // >= 0: a massless plate (with massless forearms) is the C = 0 limit the theorem tests use (issue 3);
+  // M = I_b I + m_nt J^T J stays positive definite through I_b.
+  if (!non_negative(plate_mass)) return fail("plate_mass", "a mass >= 0 kg", plate_mass);
   if (!positive(upper_arm_mass)) return fail("upper_arm_mass", "a mass > 0 kg", upper_arm_mass);
   if (!non_negative(forearm_mass)) return fail("forearm_mass", "a mass >= 0 kg", forearm_mass);
   if (!non_negative(elbow_mass)) return fail("elbow_mass", "a mass >= 0 kg", elbow_mass);

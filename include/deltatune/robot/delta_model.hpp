@@ -26,7 +26,7 @@ struct DeltaParams {
   double plate_radius = 0.035;       ///< r [m], distance plate centre -> forearm joint, >= 0, < R
   double upper_arm_length = 0.205;   ///< L_A [m], > 0 (DESIGN §4: swapped reading of Table 1)
   double forearm_length = 0.380;     ///< L_B [m], > 0
-  double plate_mass = 0.042;         ///< m_n [kg], > 0
+  double plate_mass = 0.042;         ///< m_n [kg], >= 0
   double upper_arm_mass = 0.098;     ///< m_br [kg], > 0
   double forearm_mass = 0.028;       ///< m_fb [kg] per arm (parallelogram pair), >= 0
   double elbow_mass = 0.015;         ///< m_c [kg], >= 0
