@@ -1,0 +1,298 @@
+// The `bounds` and `certify` commands end to end (issue 3 §1, §2, §4): report contents, exit codes 0/1/2, the JSON
+// schema, --simulate catching a violated assumption, unit-independence of the verdict, and bad inputs (one-line
+// error naming the file and key, exit 2, nothing written).
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "test_helpers.hpp"
+
+using deltatune::test::CliResult;
+using deltatune::test::data_path;
+using deltatune::test::read_text;
+using deltatune::test::replace_once;
+using deltatune::test::run_cli;
+using deltatune::test::TempDir;
+using Catch::Matchers::Contains;
+using json = nlohmann::json;
+
+namespace {
+
+// The robot block of the shipped case-1 problem, reused so that the test problems are the default robot.
+std::string robot_block() {
+  const std::string text = read_text(data_path("problems/paper-case1.yaml"));
+  const auto a = text.find("\nrobot:");
+  const auto b = text.find("\ncontrol:");
+  REQUIRE(a != std::string::npos);
+  REQUIRE(b != std::string::npos);
+  return text.substr(a + 1, b - a);
+}
+
+// A slow 2.2 cm move (a_max 0.5 m/s^2), motors that do not saturate (20 N m), and a 0.3 N m step disturbance per
+// joint from t = 0.1 s in the second scenario: ||d|| = 0.3 sqrt(3) = 0.520 N m there, exactly (the plant is the
+// nominal model plus w, so d = w, (3)).
+std::string slow_problem() {
+  return "name: slow-step\n" + robot_block() +
+         "control: {period: 0.001, substeps: 1, integrator: rk4}\n"
+         "plant: {torque_limit: 20}\n"
+         "trajectory:\n  start: [0.0, 0.0, -0.37]\n  v_max: 1.0\n  a_max: 0.5\n  hold_end: 0.3\n"
+         "  segments:\n    - {type: line, to: [0.02, 0.0, -0.38]}\n"
+         "scenarios:\n  - name: nominal\n  - name: step\n    plant: {disturbance: {kind: step, amplitude: 0.3, start: 0.1}}\n";
+}
+
+// SI gains that meet (15)-(17) on the slow problem with l_d up to ~1 N m and V_m = 5 rad/s (margins ~1 N m, ~98,
+// ~2: see the hand arithmetic in the test), and keep the 1 ms loop well damped (K_dmax T / beta_1 ~ 0.8 < 2).
+std::string good_gains(double H = 1.5) {
+  return "controller: npdsmc\nunits: {position: joint_rad, torque: joint_Nm}\n"
+         "gains: {K_p0: 200, K_d0: 3, K_pmin: 100, K_pmax: 300, K_dmin: 2, K_dmax: 4, lambda: 0.5, alpha_1: 1, "
+         "alpha_2: 1, delta_1: 0.01, delta_2: 0.01, H: " +
+         std::to_string(H) + "}\n";
+}
+
+json parse(const CliResult& r) {
+  INFO(r.describe());
+  json j;
+  REQUIRE_NOTHROW(j = json::parse(r.out));
+  return j;
+}
+
+// A bad input: exit 2, one line on stderr that names every needle, no stdout report, and `out` (if any) not created.
+void expect_input_error(const std::vector<std::string>& args, const std::vector<std::string>& needles,
+                        const std::string& out = "") {
+  const CliResult r = run_cli(args);
+  INFO(r.describe());
+  CHECK(r.exit_code == 2);
+  CHECK(r.err_lines() == 1);
+  for (const auto& n : needles) CHECK_THAT(r.err, Contains(n));
+  CHECK(r.out.empty());
+  if (!out.empty()) CHECK_FALSE(std::filesystem::exists(out));
+}
+
+}  // namespace
+
+TEST_CASE("certify reports every term, bound source and a verdict, and exits 1 without l_d", "[certify]") {
+  const CliResult r = run_cli({"certify", data_path("problems/paper-case1.yaml"), "--gains", data_path("configs/paper-npdsmc.yaml")});
+  INFO(r.describe());
+  CHECK(r.exit_code == 1);
+  for (const char* s : {"(15)", "(16)", "(17)", "alpha_traj beta_2", "K_c V_m^2", "lambda beta_2 V_m", "K_G", "2 lambda mu",
+                        "2 lambda^2 mu", "lambda K_dmax", "2 mu", "margin", "HOLDS", "NOT CHECKABLE", "VERDICT: NOT CERTIFIED",
+                        "estimated", "kg m^2/rad", "N m s/rad", "rad/s^2", "K_pmin", "68.7549 N m/rad", "continuous time",
+                        "||qdot|| <= V_m"})
+    CHECK_THAT(r.out, Contains(s));
+  CHECK(r.out.find("nan") == std::string::npos);
+  CHECK(r.out.find("inf ") == std::string::npos);
+  CHECK(r.err.empty());
+}
+
+TEST_CASE("certify --json has the documented top-level keys and consistent inequality entries", "[certify]") {
+  TempDir dir;
+  const std::string out = dir.file("cert.json");
+  const CliResult r = run_cli({"certify", data_path("problems/paper-case1.yaml"), "--gains", data_path("configs/paper-npdsmc.yaml"),
+                               "--ld", "0.4", "--simulate", "--json", "--out", out});
+  const json j = parse(r);
+  CHECK(r.exit_code == (j["holds"].get<bool>() ? 0 : 1));
+  for (const char* k : {"inequalities", "bounds", "gains_si", "assumptions", "holds", "verdict", "notes", "region"})
+    CHECK(j.contains(k));
+  REQUIRE(j["inequalities"].size() == 3);
+  const char* ids[3] = {"15", "16", "17"};
+  for (int i = 0; i < 3; ++i) {
+    const json& q = j["inequalities"][i];
+    CHECK(q["id"] == ids[i]);
+    double sum = 0;
+    for (const auto& t : q["terms"]) sum += t["value"].get<double>();
+    // rhs is the sum of its terms (same order of summation: exact up to 1 ulp-level rounding).
+    CHECK(q["rhs"].get<double>() == Approx(sum).epsilon(1e-14));
+    CHECK(q["margin"].get<double>() == Approx(q["lhs"].get<double>() - q["rhs"].get<double>()).margin(1e-14));
+    CHECK(q["holds"].get<bool>() == (q["margin"].get<double>() > 0));
+  }
+  CHECK(j["bounds"]["l_d"]["source"] == "given");
+  CHECK(j["bounds"]["l_d"]["value"].get<double>() == 0.4);
+  CHECK(j["bounds"]["K_c"]["source"] == "estimated");
+  CHECK(j["bounds"]["K_c"]["samples"].get<long>() > 1000);
+  CHECK(j["gains_si"]["K_pmin"].get<double>() == Approx(1.2 * 180 / M_PI).epsilon(1e-15));
+  CHECK(j["assumptions"]["scenarios"].size() == 5);
+  // --out holds the same document.
+  CHECK(json::parse(read_text(out)) == j);
+}
+
+TEST_CASE("certify exits 0 for gains that meet (15)-(17), 1 below the suggested H, and 0 again at it", "[certify]") {
+  TempDir dir;
+  const std::string pb = dir.write("slow.yaml", slow_problem());
+  const std::string good = dir.write("good.yaml", good_gains(1.5));
+  const CliResult ok = run_cli({"certify", pb, "--gains", good, "--ld", "0.6", "--vm", "5"});
+  {
+    INFO(ok.describe());
+    CHECK(ok.exit_code == 0);
+    CHECK_THAT(ok.out, Contains("VERDICT: CERTIFIED"));
+  }
+  // l_d = 1.5 N m pushes the right side of (15) above H = 1.5 N m: it fails, and the fix names H.
+  const CliResult bad = run_cli({"certify", pb, "--gains", good, "--ld", "1.5", "--vm", "5", "--json"});
+  const json j = parse(bad);
+  CHECK(bad.exit_code == 1);
+  const json& c15 = j["inequalities"][0];
+  CHECK_FALSE(c15["holds"].get<bool>());
+  REQUIRE(c15["changes"].size() >= 1);
+  CHECK(c15["changes"][0]["gain"] == "H");
+  CHECK(c15["changes"][0]["unit"] == "N m");
+  const double H = c15["changes"][0]["threshold"].get<double>();
+  CHECK(H == Approx(c15["rhs"].get<double>()).epsilon(1e-15));
+  CHECK_THAT(c15["suggestion"].get<std::string>(), Contains("H > "));
+  // Apply the suggestion (rounded up in the 7th digit, as a user would type it): it holds again.
+  const std::string fixed = dir.write("fixed.yaml", good_gains(H * (1 + 1e-6)));
+  const CliResult again = run_cli({"certify", pb, "--gains", fixed, "--ld", "1.5", "--vm", "5"});
+  INFO(again.describe());
+  CHECK(again.exit_code == 0);
+}
+
+TEST_CASE("certify --simulate catches a gain set that passes the algebra with an l_d below the true disturbance",
+          "[certify]") {
+  TempDir dir;
+  const std::string pb = dir.write("slow.yaml", slow_problem());
+  const std::string good = dir.write("good.yaml", good_gains(1.5));
+  // Algebra alone: l_d = 0.05 N m passes (15) easily.
+  const CliResult alg = run_cli({"certify", pb, "--gains", good, "--ld", "0.05", "--vm", "5"});
+  CHECK(alg.exit_code == 0);
+  // The step scenario has ||d|| = 0.520 N m > 0.05 N m: Assumption 2 fails, reported as exactly that.
+  const CliResult sim = run_cli({"certify", pb, "--gains", good, "--ld", "0.05", "--vm", "5", "--simulate"});
+  INFO(sim.describe());
+  CHECK(sim.exit_code == 1);
+  CHECK_THAT(sim.out, Contains("the algebra (15)-(17) holds, but the simulation violates Assumption 2"));
+  CHECK_THAT(sim.out, Contains("on step"));
+  const CliResult js = run_cli({"certify", pb, "--gains", good, "--ld", "0.05", "--vm", "5", "--simulate", "--json"});
+  const json j = parse(js);
+  CHECK(j["algebra_holds"].get<bool>());
+  CHECK_FALSE(j["holds"].get<bool>());
+  CHECK_FALSE(j["assumptions"]["assumption_2_holds"].get<bool>());
+  CHECK(j["assumptions"]["assumption_1_holds"].get<bool>());
+  // d = w exactly on this plant: 0.3 sqrt(3) N m, to the rounding of tau - (M qddot + C qdot + G).
+  CHECK(j["assumptions"]["max_d_norm"].get<double>() == Approx(0.3 * std::sqrt(3.0)).epsilon(1e-9));
+  CHECK(j["assumptions"]["max_d_scenario"] == "step");
+  // With l_d above the true disturbance every assumption holds and the certificate stands.
+  const CliResult okr = run_cli({"certify", pb, "--gains", good, "--ld", "0.6", "--vm", "5", "--simulate"});
+  INFO(okr.describe());
+  CHECK(okr.exit_code == 0);
+  CHECK_THAT(okr.out, Contains("satisfied Assumptions 1 and 2"));
+}
+
+TEST_CASE("Gains written in joint degrees and the same gains in SI get the same certificate", "[certify]") {
+  TempDir dir;
+  const std::string pb = data_path("problems/paper-case1.yaml");
+  const std::string deg = data_path("configs/paper-npdsmc.yaml");
+  // The SI copy, written by hand from the DESIGN §5 conversion with s_e = 180/pi (joint degrees), s_o = 1.
+  const double s = 180.0 / M_PI;
+  const std::string si = dir.write(
+      "si.yaml", fmt::format("controller: npdsmc\nunits: {{position: joint_rad, torque: joint_Nm}}\n"
+                             "gains: {{K_p0: {:.17g}, K_d0: {:.17g}, K_pmin: {:.17g}, K_pmax: {:.17g}, K_dmin: {:.17g}, "
+                             "K_dmax: {:.17g}, lambda: 0.5, alpha_1: 0.4, alpha_2: 0.6, delta_1: {:.17g}, delta_2: {:.17g}, "
+                             "H: 2.0}}\n",
+                             2.2 * std::pow(s, 0.4), 0.5 * std::pow(s, 0.6), 1.2 * s, 3.0 * s, 0.3 * s, 0.7 * s, 0.2 / s,
+                             0.7 / s));
+  for (const char* ld : {"0", "0.4"}) {
+    const json a = parse(run_cli({"certify", pb, "--gains", deg, "--ld", ld, "--json"}));
+    const json b = parse(run_cli({"certify", pb, "--gains", si, "--ld", ld, "--json"}));
+    CHECK(a["holds"] == b["holds"]);
+    for (int i = 0; i < 3; ++i) {
+      CHECK(a["inequalities"][i]["holds"] == b["inequalities"][i]["holds"]);
+      // The two files agree to the 17th digit of each gain; margins then agree far below 1e-12 relative.
+      CHECK(a["inequalities"][i]["margin"].get<double>() ==
+            Approx(b["inequalities"][i]["margin"].get<double>()).epsilon(1e-12));
+    }
+  }
+}
+
+TEST_CASE("bounds prints every constant with unit, source and method, and --out round-trips through certify",
+          "[certify]") {
+  TempDir dir;
+  const std::string pb = data_path("problems/paper-case1.yaml");
+  const std::string out = dir.file("bounds.yaml");
+  const CliResult r = run_cli({"bounds", pb, "--gains", data_path("configs/paper-npdsmc.yaml"), "--out", out});
+  INFO(r.describe());
+  CHECK(r.exit_code == 0);
+  for (const char* s : {"beta_1", "beta_2", "K_c", "K_G", "V_m", "mu", "l_d", "alpha_traj", "kg m^2", "LN_BOBYQA", "estimated",
+                        "q = ("})
+    CHECK_THAT(r.out, Contains(s));
+  REQUIRE(std::filesystem::exists(out));
+  CHECK_THAT(read_text(out), Contains("kind: deltatune-bounds"));
+  // certify with the written file and the same estimates: identical verdict and margins.
+  const json a = parse(run_cli({"certify", pb, "--gains", data_path("configs/paper-npdsmc.yaml"), "--ld", "0", "--json"}));
+  const json b = parse(run_cli({"certify", pb, "--gains", data_path("configs/paper-npdsmc.yaml"), "--ld", "0", "--bounds", out,
+                                "--json"}));
+  for (int i = 0; i < 3; ++i)  // the file stores 17 significant digits
+    CHECK(a["inequalities"][i]["margin"].get<double>() == Approx(b["inequalities"][i]["margin"].get<double>()).epsilon(1e-12));
+  // A single-point path: V_m = alpha_traj = 0 through the command line too.
+  const std::string still = dir.write(
+      "still.yaml", "name: still\n" + robot_block() + "trajectory:\n  start: [0.0, 0.0, -0.4]\n  v_max: 1\n  a_max: 1\n  segments: []\n");
+  const json sj = parse(run_cli({"bounds", still, "--lambda", "3", "--json"}));
+  CHECK(sj["bounds"]["V_m"]["value"].get<double>() == 0.0);
+  CHECK(sj["bounds"]["alpha_traj"]["value"].get<double>() == 0.0);
+  CHECK(sj["bounds"]["mu"]["value"].get<double>() == 0.0);
+}
+
+TEST_CASE("Bad inputs to bounds and certify: one-line error naming file and key, exit 2, nothing written",
+          "[certify]") {
+  TempDir dir;
+  const std::string pb = data_path("problems/paper-case1.yaml");
+  const std::string gains = data_path("configs/paper-npdsmc.yaml");
+  const std::string out = dir.file("never.json");
+  const std::string bout = dir.file("never.yaml");
+
+  SECTION("a bounds file with a missing value") {
+    const std::string bf = dir.write("b.yaml", "kind: deltatune-bounds\nbounds:\n  mu: {unit: \"N m s/rad\", source: fitted}\n");
+    expect_input_error({"certify", pb, "--gains", gains, "--bounds", bf, "--out", out}, {bf, "bounds.mu.value"}, out);
+    expect_input_error({"bounds", pb, "--bounds", bf, "--out", bout}, {bf, "bounds.mu.value"}, bout);
+  }
+  SECTION("a bounds file with a negative value") {
+    const std::string bf = dir.write("b.yaml", "kind: deltatune-bounds\nbounds:\n  l_d: {value: -0.2, unit: \"N m\"}\n");
+    expect_input_error({"certify", pb, "--gains", gains, "--bounds", bf, "--out", out}, {bf, "bounds.l_d.value", ">= 0"}, out);
+  }
+  SECTION("lambda <= 0") {
+    const std::string text = read_text(gains);
+    const std::string g = dir.write("g.yaml", replace_once(text, "lambda: 0.5", "lambda: 0.0"));
+    expect_input_error({"certify", pb, "--gains", g, "--out", out}, {g, "gains.lambda"}, out);
+    const std::string gn = dir.write("gn.yaml", replace_once(text, "lambda: 0.5", "lambda: -1"));
+    expect_input_error({"certify", pb, "--gains", gn}, {gn, "gains.lambda"});
+    expect_input_error({"bounds", pb, "--lambda", "0", "--out", bout}, {"--lambda"}, bout);
+  }
+  SECTION("gains with K_dmin > K_dmax") {
+    const std::string g = dir.write("g.yaml", replace_once(read_text(gains), "K_dmin: 0.3", "K_dmin: 0.9"));
+    expect_input_error({"certify", pb, "--gains", g, "--out", out}, {g, "gains.K_dmin", "K_dmax"}, out);
+  }
+  SECTION("a region that contains a singularity") {
+    // A joint box from -1.5 to 1.5 rad holds folded and stretched arms: singular or outside the workspace.
+    const std::string p = dir.write("box.yaml", read_text(pb) + "region:\n  box: {lo: -1.5, hi: 1.5}\n");
+    expect_input_error({"certify", p, "--gains", gains, "--region", "box", "--out", out}, {p, "region.box", "q = ("}, out);
+    expect_input_error({"bounds", p, "--region", "box", "--out", bout}, {p, "region.box"}, bout);
+    // The tube widened to 1 rad reaches them too; the key is the option that set it.
+    expect_input_error({"certify", pb, "--gains", gains, "--tube-margin", "1", "--out", out}, {pb, "--tube-margin"}, out);
+    // --region box without a box in the problem.
+    expect_input_error({"bounds", pb, "--region", "box"}, {pb, "region.box"});
+  }
+  SECTION("bad options") {
+    expect_input_error({"certify", pb, "--gains", gains, "--safety", "0.5"}, {"--safety"});
+    expect_input_error({"certify", pb, "--gains", gains, "--ld", "-1"}, {"--ld"});
+    expect_input_error({"certify", pb, "--gains", gains, "--region", "ball"}, {"--region", "tube or box"});
+    expect_input_error({"certify", pb, "--gains", gains, "--out", dir.file("no/such/dir/x.json")}, {"--out"});
+  }
+  for (const auto& e : dir.entries()) CHECK(e.find("never") == std::string::npos);  // no output, no temporary
+}
+
+TEST_CASE("The shipped paper gain sets get a certificate on both paper cases", "[certify]") {
+  // l_d = 0.4 N m: just above the largest disturbance of the shipped scenarios other than the payload one
+  // (sine 0.35 N m); the verdict for the NPD-SMC set is the one stated in the README: (15) fails.
+  for (const char* pb : {"problems/paper-case1.yaml", "problems/paper-case2.yaml"}) {
+    for (const char* g : {"configs/paper-npdsmc.yaml", "configs/paper-pdsmc.yaml", "configs/paper-npd.yaml"}) {
+      const CliResult r = run_cli({"certify", data_path(pb), "--gains", data_path(g), "--ld", "0.4", "--json"});
+      const json j = parse(r);
+      INFO(pb << " " << g << "\n" << r.describe());
+      CHECK(r.exit_code == 1);
+      CHECK_FALSE(j["inequalities"][0]["holds"].get<bool>());  // (15): H = 2 N m is below the right side
+      CHECK(j["inequalities"][1]["holds"].get<bool>());         // (16) and (17) hold with wide margins
+      CHECK(j["inequalities"][2]["holds"].get<bool>());
+      CHECK_THAT(j["verdict"].get<std::string>(), Contains("(15) fails by"));
+    }
+  }
+}
