@@ -1,0 +1,246 @@
+// Problem and gains files (issue 2 §3 and §7): the shipped files load to what their comments say, and every kind
+// of bad input gives one InputError line "FILE:LINE: KEY: what was expected" (or "FILE: KEY ..." where no line
+// applies). Broken inputs are derived from problems/paper-case1.yaml and configs/paper-npdsmc.yaml by replacing
+// one piece of text, so they track the shipped files.
+
+#include <deltatune/io/problem_io.hpp>
+
+#include <cmath>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "test_helpers.hpp"
+
+using namespace deltatune;
+using namespace deltatune::test;
+using Catch::Matchers::Contains;
+using Catch::Matchers::StartsWith;
+
+namespace {
+
+const std::string kProblem = "problems/paper-case1.yaml";
+const std::string kGains = "configs/paper-npdsmc.yaml";
+
+// The message of the InputError thrown by f, or "" when none was thrown (so a CHECK on it fails visibly).
+template <class F>
+std::string input_error(F f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+struct BrokenCase {
+  const char* what;  // section name
+  std::string from, to;
+  std::string key;   // the dotted key the message must name
+  bool has_line;     // whether the message must give the line of the replaced text (where `from` starts)
+};
+
+}  // namespace
+
+TEST_CASE("The shipped problems and gains files load to the values their comments state", "[io]") {
+  const Problem p1 = load_problem(data_path(kProblem));
+  CHECK(p1.name == "paper-case1");
+  // The default robot of DESIGN §4 (test_robot relies on this: DeltaParams' defaults are paper-case1's robot).
+  const DeltaParams d;
+  CHECK(p1.robot.base_radius == d.base_radius);
+  CHECK(p1.robot.plate_radius == d.plate_radius);
+  CHECK(p1.robot.upper_arm_length == d.upper_arm_length);
+  CHECK(p1.robot.forearm_length == d.forearm_length);
+  CHECK(p1.robot.plate_mass == d.plate_mass);
+  CHECK(p1.robot.upper_arm_mass == d.upper_arm_mass);
+  CHECK(p1.robot.forearm_mass == d.forearm_mass);
+  CHECK(p1.robot.elbow_mass == d.elbow_mass);
+  CHECK(p1.robot.forearm_split == Approx(2.0 / 3.0).epsilon(1e-15));
+  CHECK(p1.robot.motor_inertia == d.motor_inertia);
+  CHECK(p1.robot.gear_ratio == d.gear_ratio);
+  CHECK(p1.sim.period == 1e-3);
+  CHECK(p1.trajectory.a_max == 15.0);
+  CHECK(p1.trajectory.v_max == 7.5);
+  CHECK(p1.trajectory.start == Vec3(0, 0, -0.37));
+  REQUIRE(p1.trajectory.segments.size() == 3);
+  CHECK(p1.trajectory.segments.back().to == Vec3(0, 0, -0.43));  // DESIGN §6: ends at (0, 0, -0.43) m
+  REQUIRE(p1.scenarios.size() >= 1);
+  CHECK(p1.scenarios.front().name == "nominal");
+  CHECK(p1.scenario("friction").plant.viscous == Vec3::Constant(0.01));
+
+  const Problem p2 = load_problem(data_path("problems/paper-case2.yaml"));
+  CHECK(p2.trajectory.a_max == 20.0);
+  CHECK(p2.trajectory.v_max == 10.0);
+
+  // Table 1 read literally (DESIGN §4): only the arm lengths differ from the default robot.
+  const Problem pl = load_problem(data_path("problems/paper-case1-literal.yaml"));
+  CHECK(pl.robot.upper_arm_length == 0.380);
+  CHECK(pl.robot.forearm_length == 0.205);
+  CHECK(pl.robot.base_radius == d.base_radius);
+  CHECK(pl.robot.plate_mass == d.plate_mass);
+  CHECK(pl.trajectory.a_max == 15.0);
+
+  // Gains: joint-side degrees and N m (the files' stated assumption), converted exactly to SI.
+  const GainsFile g = load_gains(data_path(kGains), p1.robot.gear_ratio);
+  REQUIRE(g.controller.has_value());
+  CHECK(*g.controller == ControllerType::npdsmc);
+  CHECK(g.units.position == "joint_deg");
+  CHECK(g.user.K_pmin == 1.2);
+  CHECK(g.si.K_pmin == Approx(1.2 * 180.0 / M_PI).epsilon(1e-14));  // 68.75 N m/rad
+  CHECK(g.si.delta_1 == Approx(0.2 * M_PI / 180.0).epsilon(1e-14));
+  CHECK(g.si.H == 2.0);
+  for (const char* f : {"configs/paper-npd.yaml", "configs/paper-pdsmc.yaml"})
+    CHECK_NOTHROW(load_gains(data_path(f), p1.robot.gear_ratio));
+}
+
+TEST_CASE("A broken problem file gives one InputError line naming the file, the line and the key", "[io]") {
+  const std::string text = read_text(data_path(kProblem));
+  const std::vector<BrokenCase> cases = {
+      {"missing key", "  forearm_length: 0.380", "  # forearm_length removed", "robot.forearm_length", false},
+      {"missing top-level key", "name: paper-case1\n", "", "name", false},
+      {"missing trajectory key", "  a_max: 15.0 ", "  # a_max removed ", "trajectory.a_max", false},
+      {"unknown key", "  forearm_length: 0.380", "  forearm_lenght: 0.380", "robot.forearm_lenght", true},
+      {"unknown top-level key", "control:\n", "controls:\n", "controls", true},
+      {"unknown segment key", "height: 0.04,", "heigth: 0.04,", "trajectory.segments[1].heigth", true},
+      {"unknown scenario plant key", "plant: {payload: 0.030}", "plant: {paylaod: 0.030}", "scenarios[1].plant.paylaod", true},
+      {"wrongly typed number", "  plate_mass: 0.042", "  plate_mass: heavy", "robot.plate_mass", true},
+      {"a list where a number is expected", "  gear_ratio: 12", "  gear_ratio: [12]", "robot.gear_ratio", true},
+      {"a number where a list is expected", "start: [0.0, 0.0, -0.37]", "start: -0.37", "trajectory.start", true},
+      {"a list of the wrong length", "start: [0.0, 0.0, -0.37]", "start: [0.0, -0.37]", "trajectory.start", true},
+      {"a fraction where an integer is expected", "  substeps: ", "  substeps: 2.5 #", "control.substeps", true},
+      {"negative length", "  upper_arm_length: 0.205", "  upper_arm_length: -0.205", "robot.upper_arm_length", true},
+      {"zero length", "  forearm_length: 0.380", "  forearm_length: 0", "robot.forearm_length", true},
+      {"zero base radius", "  base_radius: 0.165", "  base_radius: 0.0", "robot.base_radius", true},
+      {"zero mass", "  plate_mass: 0.042", "  plate_mass: 0.0", "robot.plate_mass", true},
+      {"negative mass", "  upper_arm_mass: 0.098", "  upper_arm_mass: -0.098", "robot.upper_arm_mass", true},
+      {"negative forearm mass", "  forearm_mass: 0.028", "  forearm_mass: -0.028", "robot.forearm_mass", true},
+      {"zero gear ratio", "  gear_ratio: 12", "  gear_ratio: 0", "robot.gear_ratio", true},
+      {"zero a_max", "  a_max: 15.0 ", "  a_max: 0.0 ", "trajectory.a_max", true},
+      {"unknown segment type", "{type: line, to: [0.0, 0.0, -0.43]}", "{type: spline, to: [0.0, 0.0, -0.43]}",
+       "trajectory.segments[2].type", true},
+      {"unknown disturbance kind", "kind: sine", "kind: square", "scenarios[3].plant.disturbance.kind", true},
+      {"duplicate scenario", "  - name: friction", "  - name: nominal", "scenarios[2].name", true},
+  };
+  TempDir dir;
+  for (const auto& c : cases) {
+    SECTION(c.what) {
+      const std::string broken = replace_once(text, c.from, c.to);
+      const std::string path = dir.write("broken.yaml", broken);
+      const std::string msg = input_error([&] { load_problem(path); });
+      INFO("message: " << msg);
+      REQUIRE_FALSE(msg.empty());
+      CHECK(msg.find('\n') == std::string::npos);  // one line
+      CHECK_THAT(msg, StartsWith(path + ":"));
+      CHECK_THAT(msg, Contains(c.key + ":"));
+      if (c.has_line) CHECK_THAT(msg, StartsWith(path + ":" + std::to_string(line_of(text, c.from)) + ": "));
+    }
+  }
+}
+
+TEST_CASE("Malformed YAML names the file and the line where parsing failed", "[io]") {
+  const std::string text = read_text(data_path(kProblem));
+  TempDir dir;
+  const std::string broken = replace_once(text, "start: [0.0, 0.0, -0.37]", "start: [0.0, 0.0, -0.37");
+  const std::string path = dir.write("malformed.yaml", broken);
+  const std::string msg = input_error([&] { load_problem(path); });
+  INFO("message: " << msg);
+  CHECK(msg.find('\n') == std::string::npos);
+  CHECK_THAT(msg, Contains("malformed YAML"));
+  // The parser notices the unclosed flow sequence on the broken line or the next one.
+  const int line = line_of(broken, "start: [0.0, 0.0, -0.37");
+  CHECK((Catch::Matchers::StartsWith(path + ":" + std::to_string(line) + ":").match(msg) ||
+         Catch::Matchers::StartsWith(path + ":" + std::to_string(line + 1) + ":").match(msg)));
+  // A file that is YAML but not a mapping, and a file that does not exist.
+  const std::string seq = dir.write("list.yaml", "- 1\n- 2\n");
+  CHECK_THAT(input_error([&] { load_problem(seq); }), StartsWith(seq + ":") && Contains("mapping"));
+  const std::string none = dir.file("absent.yaml");
+  CHECK_THAT(input_error([&] { load_problem(none); }), StartsWith(none + ":") && Contains("cannot open"));
+}
+
+TEST_CASE("An unreachable or ill-conditioned point on the path names the segment", "[io]") {
+  const std::string text = read_text(data_path(kProblem));
+  TempDir dir;
+  SECTION("unreachable") {
+    const std::string path =
+        dir.write("p.yaml", replace_once(text, "to: [0.0, 0.0, -0.43]}", "to: [0.0, 0.0, -0.90]}"));
+    const std::string msg = input_error([&] { load_problem(path); });
+    INFO("message: " << msg);
+    CHECK(msg.find('\n') == std::string::npos);
+    CHECK_THAT(msg, StartsWith(path + ": trajectory.segments[2]") && Contains("unreachable"));
+  }
+  SECTION("cond J over trajectory.max_condition") {
+    const std::string path = dir.write("p.yaml", replace_once(text, "  max_condition: 10", "  max_condition: 1.05"));
+    const std::string msg = input_error([&] { load_problem(path); });
+    INFO("message: " << msg);
+    CHECK(msg.find('\n') == std::string::npos);
+    CHECK_THAT(msg, StartsWith(path + ": trajectory.segments[") && Contains("trajectory.max_condition"));
+  }
+}
+
+TEST_CASE("A broken gains file gives one InputError line naming the file, the line and the key", "[io]") {
+  const std::string text = read_text(data_path(kGains));
+  const std::vector<BrokenCase> cases = {
+      {"K_pmin > K_pmax", "  K_pmin: 1.2", "  K_pmin: 5.0", "gains.K_pmin", true},
+      {"K_dmin > K_dmax", "  K_dmin: 0.3", "  K_dmin: 0.9", "gains.K_dmin", true},
+      {"missing gain", "  H: 2.0\n", "", "gains.H", false},
+      {"unknown gain", "  H: 2.0", "  Hh: 2.0", "gains.Hh", true},
+      {"wrongly typed gain", "  K_p0: 2.2", "  K_p0: [2.2]", "gains.K_p0", true},
+      {"negative gain", "  K_d0: 0.5", "  K_d0: -0.5", "gains.K_d0", true},
+      {"unknown controller", "controller: npdsmc", "controller: smc", "controller", true},
+      {"unknown switching", "switching: sgn", "switching: tanh", "switching", true},
+      {"unknown position unit", "  position: joint_deg", "  position: joint_grad", "units", false},
+      {"unknown top-level key", "boundary_layer: 0.0", "boundary_layr: 0.0", "boundary_layr", true},
+      {"sat without a boundary layer", "switching: sgn", "switching: sat", "boundary_layer", false},
+  };
+  TempDir dir;
+  for (const auto& c : cases) {
+    SECTION(c.what) {
+      const std::string broken = replace_once(text, c.from, c.to);
+      const std::string path = dir.write("gains.yaml", broken);
+      const std::string msg = input_error([&] { load_gains(path, 12.0); });
+      INFO("message: " << msg);
+      REQUIRE_FALSE(msg.empty());
+      CHECK(msg.find('\n') == std::string::npos);
+      CHECK_THAT(msg, StartsWith(path + ":"));
+      CHECK_THAT(msg, Contains(c.key + ":"));
+      if (c.has_line) CHECK_THAT(msg, StartsWith(path + ":" + std::to_string(line_of(text, c.from)) + ": "));
+    }
+  }
+}
+
+TEST_CASE("An unknown scenario name is rejected listing the valid names", "[io]") {
+  const Problem p = load_problem(data_path(kProblem));
+  const std::string msg = input_error([&] { p.scenario("windy"); });
+  CHECK(msg.find('\n') == std::string::npos);
+  CHECK_THAT(msg, StartsWith(data_path(kProblem) + ":") && Contains("scenarios") && Contains("windy") &&
+                      Contains("nominal") && Contains("friction"));
+}
+
+TEST_CASE("write_file_atomic leaves either the whole file or nothing", "[io]") {
+  TempDir dir;
+  const std::string target = dir.file("out.txt");
+  write_file_atomic(target, "hello\n");
+  CHECK(read_text(target) == "hello\n");
+  write_file_atomic(target, "replaced\n");
+  CHECK(read_text(target) == "replaced\n");
+  CHECK(dir.entries() == std::vector<std::string>{"out.txt"});  // no temporary left behind
+  // Into a folder that does not exist (its parent is a regular file): an InputError naming the path, no file.
+  const std::string bad = dir.file("out.txt") + "/sub/file.csv";
+  const std::string msg = input_error([&] { write_file_atomic(bad, "x"); });
+  CHECK_THAT(msg, StartsWith(bad + ":"));
+  CHECK(msg.find('\n') == std::string::npos);
+  CHECK(dir.entries() == std::vector<std::string>{"out.txt"});
+}
+
+TEST_CASE("gains_to_yaml writes a file that load_gains reads back unchanged", "[io]") {
+  const GainsFile g = load_gains(data_path(kGains), 12.0);
+  TempDir dir;
+  const std::string path = dir.write("si.yaml", gains_to_yaml(g.si, g.controller, g.note));
+  const GainsFile back = load_gains(path, 12.0);
+  for (int i = 0; i < 12; ++i) {
+    INFO(kGainNames[i]);
+    CHECK(gain_value(back.si, i) == gain_value(g.si, i));  // %.17g round-trips doubles exactly
+  }
+  CHECK(back.controller == g.controller);
+  CHECK(back.units.position == "joint_rad");
+}
