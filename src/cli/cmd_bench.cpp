@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_common.hpp"
+#include "tune_run.hpp"
 
 namespace deltatune {
 
@@ -36,9 +37,52 @@ class Collector : public benchmark::ConsoleReporter {
 struct BenchArgs {
   std::string problem = "problems/paper-case1.yaml";
   bool json = false;
+  bool tune = false;
+  long tune_budget = 0;
 };
 
+// `bench --tune`: the default tune on one and on two threads, in one run of the benchmark library.
+int run_tune_bench(const BenchArgs& args) {
+  const ProblemSetup setup(load_problem(resolve_data_path(args.problem)));
+  const std::string config = resolve_data_path("configs/tune-default.yaml");
+  std::map<int, TuneSummary> results;
+  for (int threads : {1, 2}) {
+    benchmark::RegisterBenchmark(fmt::format("tune/threads:{}", threads).c_str(), [&, threads](benchmark::State& st) {
+      for (auto _ : st) {
+        TuneRun r = run_tune(setup, config, "", std::nullopt, args.tune_budget, threads, 1, false, false);
+        results[threads] = r.summary;
+      }
+    })->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
+  }
+  int bargc = 1;
+  char name[] = "deltatune-bench";
+  char* bargv[] = {name, nullptr};
+  benchmark::Initialize(&bargc, bargv);
+  Collector rep(!args.json);
+  benchmark::RunSpecifiedBenchmarks(&rep);
+  const TuneSummary& one = results[1];
+  const TuneSummary& two = results[2];
+  const double eps1 = one.evaluations / std::max(one.wall_s, 1e-9), eps2 = two.evaluations / std::max(two.wall_s, 1e-9);
+  const bool same = one.best_result.cost == two.best_result.cost && one.evaluations == two.evaluations;
+  if (args.json) {
+    nlohmann::ordered_json j{{"problem", setup.problem.name}, {"evaluations_1", one.evaluations}, {"wall_s_1", one.wall_s},
+                             {"evals_per_s_1", eps1}, {"evaluations_2", two.evaluations}, {"wall_s_2", two.wall_s},
+                             {"evals_per_s_2", eps2}, {"speedup_2_threads", eps2 / eps1}, {"same_result", same},
+                             {"feasible", two.feasible}, {"best_cost_m", two.best_result.cost}};
+    fmt::print("{}\n", j.dump(2));
+  } else {
+    fmt::print("\nDefault tune of {} (configs/tune-default.yaml, {} scenarios per evaluation):\n", setup.problem.name,
+               setup.problem.scenarios.size());
+    fmt::print("  1 thread:  {} evaluations in {:.2f} s wall ({:.0f} evaluations/s)\n", one.evaluations, one.wall_s, eps1);
+    fmt::print("  2 threads: {} evaluations in {:.2f} s wall ({:.0f} evaluations/s)\n", two.evaluations, two.wall_s, eps2);
+    fmt::print("  speed-up with 2 threads: {:.2f}x; same result on both: {}; best cost {:.4e} m ({})\n", eps2 / eps1,
+               same ? "yes" : "NO", two.best_result.cost, two.feasible ? "feasible" : "infeasible");
+  }
+  return 0;
+}
+
 int run_bench(const BenchArgs& args) {
+  if (args.tune) return run_tune_bench(args);
   const ProblemSetup setup(load_problem(resolve_data_path(args.problem)));
   const GainsFile gf = load_gains(resolve_data_path("configs/paper-npdsmc.yaml"), setup.problem.robot.gear_ratio);
   const Scenario& sc = setup.problem.scenarios.front();
@@ -103,6 +147,8 @@ const bool registered = register_command(90, [](CLI::App& app, Commands& cmds) {
   auto* b = app.add_subcommand("bench", "Throughput: dynamics evaluation, control step, real-time factor (Google Benchmark)");
   b->add_option("--problem", a->problem, "Problem file")->capture_default_str();
   b->add_flag("--json", a->json, "Print JSON {dynamics_ns, step_us, realtime_factor}");
+  b->add_flag("--tune", a->tune, "Time the default tune on 1 and 2 threads instead");
+  b->add_option("--tune-budget", a->tune_budget, "Budget for --tune (default: the config's)");
   cmds.push_back({b, [a] { return run_bench(*a); }});
 });
 }  // namespace

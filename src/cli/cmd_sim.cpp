@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "cli_common.hpp"
+#include "tune_run.hpp"
 
 namespace fs = std::filesystem;
 using namespace deltatune;
@@ -139,6 +140,50 @@ int cmd_compare(const std::string& problem_path, const std::string& scenario_nam
   return 0;
 }
 
+// compare --tuned: each law tuned with the same config, budget and seed, then run on the same scenario.
+int cmd_compare_tuned(const std::string& problem_path, const std::string& scenario_name, const std::string& config_in,
+                      long budget, int threads, std::uint64_t seed, bool as_json) {
+  const ProblemSetup setup(load_problem(problem_path));
+  const std::string config = config_in.empty() ? resolve_data_path("configs/tune-default.yaml") : config_in;
+  const Scenario& sc = scenario_name.empty() ? setup.problem.scenarios.front() : setup.problem.scenario(scenario_name);
+  std::vector<ControllerRun> runs;
+  std::vector<TuneRun> tunes;
+  for (ControllerType t : {ControllerType::npd, ControllerType::pdsmc, ControllerType::npdsmc}) {
+    if (!as_json) fmt::print(stderr, "tuning {} ...\n", display_name(t));
+    TuneRun tr = run_tune(setup, config, "", t, budget, threads, seed, false, false);
+    ControllerRun r{display_name(t), t, "(tuned)", tr.summary.best, {}};
+    r.result = simulate(setup.model, setup.trajectory, t, tr.summary.best, sc, setup.problem.sim);
+    runs.push_back(std::move(r));
+    tunes.push_back(std::move(tr));
+  }
+  if (as_json) {
+    json j{{"problem", setup.problem.name}, {"scenario", sc.name}, {"tuned", true}, {"seed", seed}, {"controllers", json::array()}};
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      const Metrics& m = runs[i].result.metrics;
+      const TuneSummary& ts = tunes[i].summary;
+      j["controllers"].push_back({{"name", to_string(runs[i].type)}, {"status", to_string(runs[i].result.status)},
+                                  {"feasible", ts.feasible}, {"evaluations", ts.evaluations}, {"rmse_x", m.rmse_x},
+                                  {"rmse_y", m.rmse_y}, {"rmse_z", m.rmse_z}, {"rmse", m.rmse}, {"peak_torque", m.peak_torque},
+                                  {"rms_torque", m.rms_torque}, {"chattering", m.chattering}, {"gains_si", gains_json(ts.best)}});
+    }
+    fmt::print("{}\n", j.dump(2));
+    return 0;
+  }
+  fmt::print("Tracking performance with TUNED gains, problem {} ({}), scenario {}\n", setup.problem.name, problem_path, sc.name);
+  fmt::print("Each law tuned by `tune` with config {}, the same budget and seed {}, constraints as its structure allows:\n",
+             config, seed);
+  fmt::print("NPD-SMC (15)-(17); PD-SMC (15)-(17) with K_p = K_p0, K_d = K_d0; NPD (16)-(17) only (it has no H for (15)).\n");
+  for (std::size_t i = 0; i < runs.size(); ++i)
+    fmt::print("  {:<8} {} evaluations, {}, tuned over all {} scenarios (mean cost {:.4e} m)\n", runs[i].label,
+               tunes[i].summary.evaluations, tunes[i].summary.feasible ? "feasible" : "NO feasible set found",
+               setup.problem.scenarios.size(), tunes[i].summary.best_result.cost);
+  print_metrics_table(runs);
+  const double n = runs[2].result.metrics.rmse;
+  fmt::print("NPD-SMC changes RMSE by {:+.1f}% vs NPD and {:+.1f}% vs PD-SMC (positive = NPD-SMC better)\n",
+             improvement_percent(n, runs[0].result.metrics.rmse), improvement_percent(n, runs[1].result.metrics.rmse));
+  return 0;
+}
+
 int cmd_model(const std::string& problem_path, const std::string& q_s, const std::string& qd_s) {
   const Problem pb = load_problem(problem_path);
   const DeltaModel model(pb.robot);
@@ -162,8 +207,11 @@ int cmd_model(const std::string& problem_path, const std::string& q_s, const std
 
 namespace {
 struct SimArgs {
-  std::string problem, gains, controller = "npdsmc", scenario, out, q, qdot, npd, pdsmc, npdsmc;
-  bool json = false;
+  std::string problem, gains, controller = "npdsmc", scenario, out, q, qdot, npd, pdsmc, npdsmc, config;
+  bool json = false, tuned = false;
+  long budget = 0;
+  int threads = 1;
+  std::uint64_t seed = 1;
 };
 
 const bool registered = register_command(10, [](CLI::App& app, Commands& cmds) {
@@ -184,7 +232,15 @@ const bool registered = register_command(10, [](CLI::App& app, Commands& cmds) {
   cmp->add_option("--pdsmc", a->pdsmc, "PD-SMC gains file (default configs/paper-pdsmc.yaml)");
   cmp->add_option("--npdsmc", a->npdsmc, "NPD-SMC gains file (default configs/paper-npdsmc.yaml)");
   cmp->add_flag("--json", a->json, "Print JSON");
-  cmds.push_back({cmp, [a] { return cmd_compare(a->problem, a->scenario, a->npd, a->pdsmc, a->npdsmc, a->json); }});
+  cmp->add_flag("--tuned", a->tuned, "Tune each law first (same config, budget and seed) and compare the tuned gains");
+  cmp->add_option("--config", a->config, "With --tuned: tuning config (default configs/tune-default.yaml)");
+  cmp->add_option("--budget", a->budget, "With --tuned: evaluations per law (default: the config's)");
+  cmp->add_option("--threads", a->threads, "With --tuned: worker threads")->capture_default_str();
+  cmp->add_option("--seed", a->seed, "With --tuned: random seed")->capture_default_str();
+  cmds.push_back({cmp, [a] {
+                    if (a->tuned) return cmd_compare_tuned(a->problem, a->scenario, a->config, a->budget, a->threads, a->seed, a->json);
+                    return cmd_compare(a->problem, a->scenario, a->npd, a->pdsmc, a->npdsmc, a->json);
+                  }});
 
   auto* mdl = app.add_subcommand("model", "Evaluate x, J, Jdot, M, C, G of the nominal model at a state (JSON, SI)");
   mdl->add_option("problem", a->problem, "Problem file (YAML)")->required();

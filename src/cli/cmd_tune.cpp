@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include "cli_common.hpp"
+#include "tune_run.hpp"
 
 namespace fs = std::filesystem;
 
@@ -57,18 +58,9 @@ std::string history_csv(const TuneSummary& s, const TuneConfig& cfg) {
 
 }  // namespace
 
-/// Everything `tune` computes, for printing and for compare --tuned.
-struct TuneRun {
-  TuneConfig cfg;
-  TheoremBounds bounds;
-  std::optional<double> fixed_l_d;
-  TuneSummary summary;
-  Certificate certificate;
-  SimulationEvidence evidence;
-};
-
 TuneRun run_tune(const ProblemSetup& setup, const std::string& config_path, const std::string& bounds_path,
-                 std::optional<ControllerType> controller, long budget, int threads, std::uint64_t seed, bool progress) {
+                 std::optional<ControllerType> controller, long budget, int threads, std::uint64_t seed, bool progress,
+                 bool with_evidence) {
   TuneRun run;
   run.cfg = load_tune_config(config_path, setup.problem.robot.gear_ratio);
   if (controller) run.cfg.controller = *controller;
@@ -132,7 +124,7 @@ TuneRun run_tune(const ProblemSetup& setup, const std::string& config_path, cons
   std::vector<Scenario> scs;
   if (run.cfg.scenarios.empty()) scs = setup.problem.scenarios;
   else for (const auto& n : run.cfg.scenarios) scs.push_back(setup.problem.scenario(n));
-  run.evidence = collect_evidence(setup.model, setup.trajectory, run.cfg.controller, run.summary.best, scs, b, setup.problem.sim);
+  if (with_evidence) run.evidence = collect_evidence(setup.model, setup.trajectory, run.cfg.controller, run.summary.best, scs, b, setup.problem.sim);
   run.bounds = b;
   return run;
 }
@@ -153,7 +145,7 @@ int cmd_tune(const TuneArgs& a) {
   if (!a.json)
     fmt::print("Tuning {} for {} ({}), seed {}, {} thread(s), config {}\n", ctl ? display_name(*ctl) : "NPD-SMC",
                setup.problem.name, a.problem, a.seed, a.threads, config);
-  const TuneRun run = run_tune(setup, config, a.bounds, ctl, a.budget, a.threads, a.seed, tty);
+  const TuneRun run = run_tune(setup, config, a.bounds, ctl, a.budget, a.threads, a.seed, tty, true);
   const TuneSummary& s = run.summary;
   const bool interrupted = s.termination == TuneTermination::interrupted;
 

@@ -549,31 +549,45 @@ TuneSummary tune(const ProblemSetup& setup, const TuneConfig& cfg_in, const Theo
   sum.feasible = sum.best_result.feasible;
   sum.termination = stop_reason;
   if (!sum.feasible && stop_reason != TuneTermination::interrupted) sum.termination = TuneTermination::no_feasible;
-  // Tightest constraint of the returned point.
+  // Every violated constraint of the returned point, in its own units; the tightest is the largest scaled one.
   const auto& c = sum.best_result.constraints;
-  std::size_t worst = 0;
-  for (std::size_t i = 1; i < c.size(); ++i)
-    if (c[i] > c[worst]) worst = i;
-  if (!c.empty()) {
-    const std::string nm = sum.constraint_names[worst];
-    sum.tightest = fmt::format("{} = {:.4g} (scaled; > 0 violated, <= 0 holds)", nm, c[worst]);
-    if (worst < 3 && cfg.constraints == ConstraintMode::theorem) {
-      // Name the inequality and by how much it fails, in its own units.
-      TheoremBounds b = bounds;
-      BoundEstimate ld;
-      ld.value = ld.raw = sum.best_result.l_d_used;
-      ld.unit = "N m";
-      ld.source = sum.l_d_source;
-      b.l_d = ld;
-      const Gains tg = theorem_gains(cfg.controller, sum.best);
-      const Certificate cert = check_theorem(tg, b, alpha_traj(setup.trajectory, tg.lambda));
-      const InequalityCheck& q = cert.inequalities[worst];
-      sum.tightest = fmt::format("({}) {} = {:.4g} vs {:.4g}: short by {:.4g} {}", q.id, q.lhs_name, q.lhs, q.rhs, -q.margin, q.unit);
-    }
+  std::optional<Certificate> cert;
+  if (cfg.constraints == ConstraintMode::theorem) {
+    TheoremBounds b = bounds;
+    BoundEstimate ld;
+    ld.value = ld.raw = sum.best_result.l_d_used;
+    ld.unit = "N m";
+    ld.source = sum.l_d_source;
+    b.l_d = ld;
+    const Gains tg = theorem_gains(cfg.controller, sum.best);
+    cert = check_theorem(tg, b, alpha_traj(setup.trajectory, tg.lambda));
   }
+  auto describe = [&](std::size_t i) -> std::string {
+    if (i < 3 && cert) {
+      const InequalityCheck& q = cert->inequalities[i];
+      return fmt::format("({}) {} = {:.4g} vs {:.4g}: short by {:.4g} {}", q.id, q.lhs_name, q.lhs, q.rhs, -q.margin, q.unit);
+    }
+    const std::string& nm = sum.constraint_names[i];
+    if (nm == "order_p") return fmt::format("K_pmin = {:.4g} > K_pmax = {:.4g} N m/rad", sum.best.K_pmin, sum.best.K_pmax);
+    if (nm == "order_d") return fmt::format("K_dmin = {:.4g} > K_dmax = {:.4g} N m s/rad", sum.best.K_dmin, sum.best.K_dmax);
+    if (nm == "saturation")
+      return fmt::format("torque at the limit in {:.1f}% of steps (allowed {:.1f}%)",
+                         100.0 * (c[i] + cfg.max_saturated_fraction), 100.0 * cfg.max_saturated_fraction);
+    if (nm == "assumption_1")
+      return fmt::format("Assumption 1: max ||qdot|| = {:.4g} > V_m = {:.4g} rad/s", (c[i] + 1.0) * bounds.V_m.value, bounds.V_m.value);
+    return fmt::format("{} = {:.4g}", nm, c[i]);
+  };
+  std::string violated;
+  std::size_t worst = 0;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    if (c[i] > c[worst]) worst = i;
+    if (c[i] > 0) violated += (violated.empty() ? "" : "; ") + describe(i);
+  }
+  if (!c.empty()) sum.tightest = describe(worst);
   sum.message = phase_msg;
   if (!sum.feasible)
-    sum.message += fmt::format("; no feasible gain set found in {} evaluations; tightest constraint {}", sum.evaluations, sum.tightest);
+    sum.message += fmt::format("; no feasible gain set found in {} evaluations; tightest: {}; violated: {}", sum.evaluations,
+                               sum.tightest, violated.empty() ? "(a scenario run did not finish)" : violated);
   return sum;
 }
 
