@@ -565,7 +565,11 @@ TEST_CASE("Simulation evidence: a decaying error has Vdot <= 0 everywhere, a gro
     }
     return tr;
   };
+  b.region = Region::tube;
+  b.tube_margin = 0.05;  // the synthetic error starts at ||q~||_inf = 0.02 rad and decays: inside
   const ScenarioEvidence dec = evidence_from_trace(s.model, g, make(-5.0), T, b);
+  CHECK(dec.max_q_tilde_inf == Approx(0.02).epsilon(1e-15));
+  CHECK(dec.inside_region);
   CHECK(dec.vdot_positive_fraction == 0.0);
   CHECK(dec.V_end < dec.V_start);
   CHECK(dec.max_d_norm == Approx(0.5).epsilon(1e-15));
@@ -574,6 +578,7 @@ TEST_CASE("Simulation evidence: a decaying error has Vdot <= 0 everywhere, a gro
   CHECK_FALSE(*dec.assumption_2);  // 0.5 N m > l_d = 0.3 N m
   CHECK(dec.assumption_1);         // ||qdot|| = 5 ||e|| < 0.2 rad/s << V_m = 10 rad/s
   const ScenarioEvidence grow = evidence_from_trace(s.model, g, make(+3.0), T, b);
+  CHECK_FALSE(grow.inside_region);  // 0.02 exp(3 * 0.399) = 0.066 rad > 0.05 rad
   CHECK(grow.vdot_positive_fraction == 1.0);
   CHECK(grow.max_vdot > 0);
   CHECK(grow.final_joint_error_rad == Approx(Vec3(0.01, -0.02, 0.015).norm() * std::exp(3.0 * 0.399)).epsilon(1e-12));

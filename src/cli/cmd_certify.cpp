@@ -248,11 +248,14 @@ json evidence_json(const SimulationEvidence& ev) {
                   {"final_error_m", jnum(s.final_error_m)},
                   {"rms_joint_error_rad", jnum(s.rms_joint_error_rad)},
                   {"final_joint_error_rad", jnum(s.final_joint_error_rad)},
+                  {"max_q_tilde_inf_rad", jnum(s.max_q_tilde_inf)},
+                  {"inside_region", s.inside_region},
                   {"holds", s.holds()}});
   return json{{"scenarios", sc},
               {"assumption_1_holds", ev.assumption_1},
               {"assumption_2_holds", ev.assumption_2 ? json(*ev.assumption_2) : json(nullptr)},
               {"all_finished", ev.all_finished},
+              {"inside_region", ev.inside_region},
               {"max_qdot_norm", jnum(ev.max_qdot_norm)},
               {"max_qdot_scenario", ev.max_qdot_scenario},
               {"max_d_norm", jnum(ev.max_d_norm)},
@@ -266,13 +269,15 @@ void print_evidence(const SimulationEvidence& ev, const TheoremBounds& b, const 
              "(18), Vdot by central differences\n",
              ev.scenarios.size(), 1e3 * so.period, to_string(so.integrator), so.substeps);
   const std::string ld = b.l_d ? num(b.l_d->value, 4) : std::string("?");
-  fmt::print("  {:<18} {:<9} {:>14} {:>5} {:>11} {:>5} {:>9} {:>11} {:>11} {:>13} {:>13}\n", "scenario", "status",
-             "max|qdot| rad/s", "A1", "max|d| N m", "A2", "Vdot>0 %", "RMSE m", "final m", "RMS|q~| rad", "final|q~| rad");
+  fmt::print("  {:<18} {:<9} {:>15} {:>4} {:>11} {:>4} {:>9} {:>10} {:>10} {:>12} {:>13} {:>14}\n", "scenario", "status",
+             "max|qdot| rad/s", "A1", "max|d| N m", "A2", "Vdot>0 %", "RMSE m", "final m", "RMS|q~| rad", "final|q~| rad",
+             "max|q~|inf rad");
   for (const auto& s : ev.scenarios) {
-    fmt::print("  {:<18} {:<9} {:>14} {:>5} {:>11} {:>5} {:>9} {:>11} {:>11} {:>13} {:>13}\n", s.scenario, to_string(s.status),
-               num(s.max_qdot_norm, 4), s.assumption_1 ? "ok" : "FAIL", num(s.max_d_norm, 4),
+    fmt::print("  {:<18} {:<9} {:>15} {:>4} {:>11} {:>4} {:>9} {:>10} {:>10} {:>12} {:>13} {:>14}\n", s.scenario,
+               to_string(s.status), num(s.max_qdot_norm, 4), s.assumption_1 ? "ok" : "FAIL", num(s.max_d_norm, 4),
                s.assumption_2 ? (*s.assumption_2 ? "ok" : "FAIL") : "?", num(100.0 * s.vdot_positive_fraction, 3),
-               num(s.rmse_m, 3), num(s.final_error_m, 3), num(s.rms_joint_error_rad, 3), num(s.final_joint_error_rad, 3));
+               num(s.rmse_m, 3), num(s.final_error_m, 3), num(s.rms_joint_error_rad, 3), num(s.final_joint_error_rad, 3),
+               num(s.max_q_tilde_inf, 3) + (s.inside_region ? "" : "*"));
     if (s.status != SimStatus::ok) fmt::print("  {:<18} {}\n", "", s.message);
   }
   fmt::print("  Assumption 1 (||qdot|| <= V_m = {} rad/s, {}): max {} rad/s on {} -> {}\n", num(b.V_m.value, 4), b.V_m.source,
@@ -281,6 +286,10 @@ void print_evidence(const SimulationEvidence& ev, const TheoremBounds& b, const 
              b.l_d ? ", " + b.l_d->source : std::string(", unknown"), num(ev.max_d_norm, 4), ev.max_d_scenario,
              ev.assumption_2 ? (*ev.assumption_2 ? "holds" : "VIOLATED") : "not checkable (l_d unknown)");
   if (!ev.all_finished) fmt::print("  At least one run did not finish (see status): the motion itself failed.\n");
+  if (!ev.inside_region)
+    fmt::print("  * q left the region the bounds were estimated over ({}): the bounds do not cover the whole motion.\n",
+               b.region == Region::tube ? fmt::format("tracking error above the tube margin {} rad", num(b.tube_margin))
+                                        : std::string("outside region.box"));
 }
 
 std::string verdict_text(const Certificate& c, const TheoremBounds& b) {
@@ -386,7 +395,22 @@ int run_certify(const TheoremArgs& a) {
   notes.insert(notes.end(), cert.notes.begin(), cert.notes.end());
   notes.insert(notes.end(), b.notes.begin(), b.notes.end());
   if (type != ControllerType::npdsmc)
-    notes.push_back(fmt::format("the theorem is stated for NPD-SMC (10); {} gains were mapped with theorem_gains", to_string(type)));
+    notes.push_back(fmt::format("The theorem is stated for NPD-SMC (10); the {} gains were mapped to it as printed above.",
+                                to_string(type)));
+  if (type == ControllerType::npd || type == ControllerType::pd)
+    notes.push_back(fmt::format("{} has no switching term (H = 0), so (15) can never hold: the H fix applies to the law "
+                                "with sgn (NPD-SMC or PD-SMC).", to_string(type)));
+  if (cert.assumptions) {
+    double worst = 0;
+    for (const auto& s : cert.assumptions->scenarios) worst = std::max(worst, s.vdot_positive_fraction);
+    notes.push_back(fmt::format(
+        "Vdot > 0 on up to {:.3g} % of the control steps: the proof's Vdot <= 0 is a continuous-time statement; {} "
+        "Read it as evidence, not as pass/fail.",
+        100.0 * worst,
+        tg.H > 0 ? fmt::format("with sgn sampled at {:.3g} ms, s chatters around 0 and V rises between switchings.",
+                               1e3 * setup.problem.sim.period)
+                 : fmt::format("the loop is sampled at {:.3g} ms with a zero-order hold.", 1e3 * setup.problem.sim.period)));
+  }
   const std::string verdict = verdict_text(cert, b);
   const bool ok = cert.overall_holds();
 

@@ -188,7 +188,7 @@ std::vector<std::string> standard_notes(const Gains& si, double period_s) {
       "chatters and the guarantee only bounds the error near zero, not its exact convergence.",
       1e3 * period_s, si.switching == Switching::sat ? " and a boundary layer" : ""));
   n.push_back("The proof needs ||qdot|| <= V_m (Assumption 1) and ||d|| <= l_d (Assumption 2) along the whole motion, "
-              "and q inside the region the bounds were estimated over; --simulate checks the first two.");
+              "and q inside the region the bounds were estimated over; --simulate checks all three along the simulated runs.");
   n.push_back("(16) and (17) come from Young's inequality (28) with weight 1, which adds terms of different units: they hold "
               "as SI numbers (seconds) and would change with the time unit.");
   n.push_back("Region bounds are maxima found by dense sampling plus local refinement: lower estimates of the true "
@@ -262,6 +262,9 @@ ScenarioEvidence evidence_from_trace(const DeltaModel& nominal, const Gains& g, 
     compute_dynamics(nominal, d, tr.q[k], Vec3::Zero());
     V[k] = lyapunov_V(d.M, s, g, qt);
     se += qt.squaredNorm();
+    ev.max_q_tilde_inf = std::max(ev.max_q_tilde_inf, qt.cwiseAbs().maxCoeff());
+    if (b.region == Region::box && b.box)
+      ev.inside_region = ev.inside_region && (tr.q[k] - b.box->lo).minCoeff() >= 0 && (b.box->hi - tr.q[k]).minCoeff() >= 0;
     const double qn = tr.qdot[k].norm(), dn = tr.d[k].norm();
     if (qn > ev.max_qdot_norm) ev.max_qdot_norm = qn, ev.t_max_qdot = tr.t[k];
     if (dn > ev.max_d_norm) ev.max_d_norm = dn, ev.t_max_d = tr.t[k];
@@ -283,6 +286,7 @@ ScenarioEvidence evidence_from_trace(const DeltaModel& nominal, const Gains& g, 
   }
   if (interior == 0) ev.max_vdot = 0;
   ev.vdot_positive_fraction = interior > 0 ? static_cast<double>(pos) / static_cast<double>(interior) : 0.0;
+  if (b.region == Region::tube) ev.inside_region = ev.max_q_tilde_inf <= b.tube_margin;
   ev.assumption_1 = ev.max_qdot_norm <= b.V_m.value;
   if (b.l_d) ev.assumption_2 = ev.max_d_norm <= b.l_d->value;
   return ev;
@@ -305,6 +309,7 @@ SimulationEvidence collect_evidence(const DeltaModel& nominal, const Trajectory&
     ev.final_error_m = r.metrics.final_error;
     all.all_finished = all.all_finished && r.status == SimStatus::ok;
     all.assumption_1 = all.assumption_1 && ev.assumption_1;
+    all.inside_region = all.inside_region && ev.inside_region;
     if (ev.assumption_2) all.assumption_2 = all.assumption_2.value_or(true) && *ev.assumption_2;
     if (ev.max_qdot_norm >= all.max_qdot_norm) all.max_qdot_norm = ev.max_qdot_norm, all.max_qdot_scenario = sc.name;
     if (ev.max_d_norm >= all.max_d_norm) all.max_d_norm = ev.max_d_norm, all.max_d_scenario = sc.name;

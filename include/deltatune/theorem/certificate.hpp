@@ -26,7 +26,10 @@
 //                   holds, checkable, suggestion, changes [{gain, relation, threshold, current, unit,
 //                   relative_change, valid_alone, note}]} ],
 //   algebra_holds, assumptions (only with --simulate: {scenarios [...], assumption_1_holds, assumption_2_holds
-//   (null when l_d unknown), all_finished, max_qdot_norm, max_d_norm, holds}), holds, verdict, notes [..].
+//   (null when l_d unknown), all_finished, inside_region, max_qdot_norm, max_d_norm, holds}), holds, verdict, notes.
+// Exit code 0 needs algebra_holds and, with --simulate, assumptions.holds (every run finished, Assumptions 1 and 2
+// held). The Vdot > 0 fraction and inside_region are evidence to read, not pass/fail: with sgn at 1 ms, Vdot > 0
+// on many steps is expected (chattering) even when the theorem's conditions hold.
 
 #include <deltatune/control/controller.hpp>
 #include <deltatune/sim/simulator.hpp>
@@ -82,6 +85,10 @@ struct ScenarioEvidence {
   double V_start = 0, V_max = 0, V_end = 0;  ///< V of (18) [J]
   double rmse_m = 0, final_error_m = 0;      ///< Cartesian RMSE (34) and final |x - x_d| [m]
   double rms_joint_error_rad = 0, final_joint_error_rad = 0;  ///< RMS and final ||q~|| [rad]
+  double max_q_tilde_inf = 0;  ///< max_t ||q~(t)||_inf [rad]
+  /// q(t) stayed in the region the bounds hold on (tube: ||q~||_inf <= margin, a sufficient test; box: q in the
+  /// box). Informational: not part of holds(), since the region is the user's choice.
+  bool inside_region = true;
   /// Finished, Assumption 1 held and Assumption 2 held (false when l_d is unknown).
   bool holds() const;
 };
@@ -93,6 +100,7 @@ struct SimulationEvidence {
   std::optional<bool> assumption_2;  ///< on every scenario; empty when l_d is unknown
   double max_qdot_norm = 0, max_d_norm = 0;
   std::string max_qdot_scenario, max_d_scenario;
+  bool inside_region = true;  ///< on every scenario (informational)
   bool holds() const;  ///< all_finished && assumption_1 && assumption_2 == true
 };
 
