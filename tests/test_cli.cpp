@@ -1,0 +1,284 @@
+// The built `deltatune` executable (issue 2 §5 and §7): bad input gives exit code 2, exactly one line on stderr
+// naming the file and key (or option), nothing on stdout and no output files; the happy paths write and print
+// what the README documents.
+
+#include <deltatune/io/problem_io.hpp>
+#include <deltatune/robot/delta_model.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <filesystem>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "test_helpers.hpp"
+
+using namespace deltatune;
+using namespace deltatune::test;
+using Catch::Matchers::Contains;
+using json = nlohmann::json;
+
+namespace {
+
+const std::string kProblem = "problems/paper-case1.yaml";
+const std::string kGains = "configs/paper-npdsmc.yaml";
+
+// Checks the contract of issue 2 §7 on one failed run: exit code 2, one line on stderr containing every needle,
+// nothing on stdout.
+void check_bad_input(const CliResult& r, const std::vector<std::string>& needles) {
+  INFO(r.describe());
+  CHECK(r.exit_code == 2);
+  CHECK(r.err_lines() == 1);
+  CHECK(r.out.empty());
+  for (const auto& n : needles) CHECK_THAT(r.err, Contains(n));
+  CHECK_THAT(r.err, !Contains("internal error"));
+}
+
+std::vector<std::string> split(const std::string& line, char sep) {
+  std::vector<std::string> out;
+  std::stringstream ss(line);
+  std::string item;
+  while (std::getline(ss, item, sep)) out.push_back(item);
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("simulate rejects each bad problem file with exit code 2, one stderr line and no output", "[cli]") {
+  const std::string text = read_text(data_path(kProblem));
+  struct Case {
+    const char* what;
+    std::string from, to, key;
+  };
+  const std::vector<Case> cases = {
+      {"malformed YAML", "start: [0.0, 0.0, -0.37]", "start: [0.0, 0.0, -0.37", "malformed YAML"},
+      {"missing key", "  forearm_length: 0.380", "  # forearm_length removed", "robot.forearm_length"},
+      {"unknown key", "  forearm_length: 0.380", "  forearm_lenght: 0.380", "robot.forearm_lenght"},
+      {"wrongly typed key", "  plate_mass: 0.042", "  plate_mass: heavy", "robot.plate_mass"},
+      {"negative length", "  upper_arm_length: 0.205", "  upper_arm_length: -0.205", "robot.upper_arm_length"},
+      {"zero length", "  forearm_length: 0.380", "  forearm_length: 0.0", "robot.forearm_length"},
+      {"zero mass", "  plate_mass: 0.042", "  plate_mass: 0", "robot.plate_mass"},
+      {"negative mass", "  elbow_mass: 0.015", "  elbow_mass: -0.015", "robot.elbow_mass"},
+      {"unreachable point on the path", "to: [0.0, 0.0, -0.43]}", "to: [0.0, 0.0, -0.90]}", "trajectory.segments[2]"},
+      {"ill-conditioned path", "  max_condition: 10", "  max_condition: 1.05", "trajectory.max_condition"},
+  };
+  TempDir dir;
+  for (const auto& c : cases) {
+    SECTION(c.what) {
+      const std::string problem = dir.write("broken.yaml", replace_once(text, c.from, c.to));
+      const std::string out = dir.file("out");
+      const CliResult r = run_cli({"simulate", problem, "--gains", data_path(kGains), "--out", out});
+      check_bad_input(r, {problem, c.key});
+      CHECK(dir.entries("out").empty());  // no partial output: the folder was not even filled
+    }
+  }
+}
+
+TEST_CASE("compare and model reject a bad problem file the same way", "[cli]") {
+  const std::string text = read_text(data_path(kProblem));
+  TempDir dir;
+  const std::string problem = dir.write("broken.yaml", replace_once(text, "  gear_ratio: 12", "  gear_ratio: twelve"));
+  check_bad_input(run_cli({"compare", problem}), {problem, "robot.gear_ratio"});
+  check_bad_input(run_cli({"compare", problem, "--json"}), {problem, "robot.gear_ratio"});
+  check_bad_input(run_cli({"model", problem, "--q", "0.5,0.5,0.5"}), {problem, "robot.gear_ratio"});
+  // A file that is not there at all.
+  const std::string absent = dir.file("absent.yaml");
+  check_bad_input(run_cli({"simulate", absent}), {absent});
+}
+
+TEST_CASE("simulate rejects K_pmin > K_pmax in the gains file naming the file and key", "[cli]") {
+  TempDir dir;
+  const std::string gains = dir.write("gains.yaml", replace_once(read_text(data_path(kGains)), "  K_pmin: 1.2", "  K_pmin: 5.0"));
+  const CliResult r = run_cli({"simulate", data_path(kProblem), "--gains", gains, "--out", dir.file("out")});
+  check_bad_input(r, {gains, "gains.K_pmin", "K_pmax"});
+  CHECK(dir.entries("out").empty());
+  // compare reads three gains files: the broken one is named.
+  check_bad_input(run_cli({"compare", data_path(kProblem), "--npdsmc", gains}), {gains, "gains.K_pmin"});
+}
+
+TEST_CASE("simulate rejects an unknown controller or scenario listing the valid names", "[cli]") {
+  TempDir dir;
+  const std::string out = dir.file("out");
+  SECTION("unknown controller") {
+    const CliResult r = run_cli({"simulate", data_path(kProblem), "--controller", "smc", "--out", out});
+    check_bad_input(r, {"--controller", "smc", "npdsmc", "pdsmc"});
+    CHECK(dir.entries("out").empty());
+  }
+  SECTION("unknown scenario") {
+    const CliResult r =
+        run_cli({"simulate", data_path(kProblem), "--gains", data_path(kGains), "--scenario", "windy", "--out", out});
+    check_bad_input(r, {data_path(kProblem), "scenario", "windy", "nominal"});
+    CHECK(dir.entries("out").empty());
+  }
+  SECTION("unknown scenario in compare") {
+    check_bad_input(run_cli({"compare", data_path(kProblem), "--scenario", "windy"}), {data_path(kProblem), "windy"});
+  }
+}
+
+TEST_CASE("simulate rejects an unwritable --out with exit code 2 and one line", "[cli]") {
+  TempDir dir;
+  // A folder below a regular file can never be created, not even by root (the tests may run as root, which
+  // ignores permission bits, so a read-only folder would not do).
+  const std::string file = dir.write("plain-file", "x");
+  const std::string out = file + "/out";
+  const CliResult r = run_cli({"simulate", data_path(kProblem), "--gains", data_path(kGains), "--out", out});
+  check_bad_input(r, {"--out", out});
+  CHECK(dir.entries() == std::vector<std::string>{"plain-file"});
+}
+
+TEST_CASE("model rejects malformed --q and --qdot naming the option", "[cli]") {
+  check_bad_input(run_cli({"model", data_path(kProblem), "--q", "0.5,0.5"}), {"--q"});
+  check_bad_input(run_cli({"model", data_path(kProblem), "--q", "0.5,x,0.5"}), {"--q"});
+  check_bad_input(run_cli({"model", data_path(kProblem), "--q", "0.5,0.5,0.5", "--qdot", "1,2,3,4"}), {"--qdot"});
+  // An unknown option is a command-line error: exit code 2 as well.
+  const CliResult r = run_cli({"simulate", data_path(kProblem), "--no-such-option"});
+  INFO(r.describe());
+  CHECK(r.exit_code == 2);
+}
+
+TEST_CASE("simulate --out writes trace.csv with the documented columns and summary.json", "[cli]") {
+  TempDir dir;
+  const std::string out = dir.file("run");
+  const CliResult r = run_cli({"simulate", data_path(kProblem), "--gains", data_path(kGains), "--out", out});
+  INFO(r.describe());
+  REQUIRE(r.exit_code == 0);
+  CHECK(r.err.empty());
+  // Exactly the two outputs: no temporary files left behind by the write-and-rename.
+  std::vector<std::string> entries = dir.entries("run");
+  std::sort(entries.begin(), entries.end());
+  CHECK(entries == std::vector<std::string>{"summary.json", "trace.csv"});
+
+  // trace.csv: the columns of issue 2 §5 are all there, every row is complete and finite.
+  const std::string csv = read_text(out + "/trace.csv");
+  std::stringstream ss(csv);
+  std::string header_line;
+  std::getline(ss, header_line);
+  const std::vector<std::string> header = split(header_line, ',');
+  const std::set<std::string> have(header.begin(), header.end());
+  for (const char* col : {"t", "xd", "yd", "zd", "x", "y", "z", "q1", "q2", "q3", "qd1", "qd2", "qd3", "dq1", "dq2", "dq3",
+                          "tau1", "tau2", "tau3", "d1", "d2", "d3"}) {
+    INFO("column " << col << " in header: " << header_line);
+    CHECK(have.count(col) == 1);
+  }
+  CHECK(header.front() == "t");
+  auto col = [&](const std::string& name) {
+    return static_cast<std::size_t>(std::find(header.begin(), header.end(), name) - header.begin());
+  };
+  std::string line;
+  std::size_t rows = 0;
+  double prev_t = -1, se[3] = {0, 0, 0};
+  bool complete = true, finite = true, increasing = true;
+  while (std::getline(ss, line)) {
+    const auto f = split(line, ',');
+    complete = complete && f.size() == header.size();
+    if (f.size() != header.size()) break;
+    std::vector<double> v;
+    for (const auto& s : f) v.push_back(std::stod(s));
+    for (double x : v) finite = finite && std::isfinite(x);
+    increasing = increasing && v[col("t")] > prev_t;
+    prev_t = v[col("t")];
+    se[0] += std::pow(v[col("x")] - v[col("xd")], 2);
+    se[1] += std::pow(v[col("y")] - v[col("yd")], 2);
+    se[2] += std::pow(v[col("z")] - v[col("zd")], 2);
+    ++rows;
+  }
+  CHECK(complete);
+  CHECK(finite);
+  CHECK(increasing);
+
+  // summary.json: parseable, and its metrics agree with the trace it came with.
+  const json s = json::parse(read_text(out + "/summary.json"));
+  for (const char* k : {"problem", "controller", "scenario", "status", "metrics", "gains_si", "disturbance_seed"}) {
+    INFO("key " << k);
+    CHECK(s.contains(k));
+  }
+  CHECK(s["problem"] == "paper-case1");
+  CHECK(s["controller"] == "npdsmc");
+  CHECK(s["status"] == "ok");
+  const double duration = s["duration_s"].get<double>(), period = s["period_s"].get<double>();
+  CHECK(rows == static_cast<std::size_t>(std::lround(duration / period)) + 1);  // one row per control step
+  CHECK(prev_t == Approx(duration).margin(1e-6));
+  // RMSE per axis (34) recomputed from the trace columns: 2e-4 relative covers the 9 significant digits of the
+  // CSV on positions of ~0.4 m (5e-10 m) against errors of ~1e-3 m.
+  const json& m = s["metrics"];
+  const char* axes[3] = {"rmse_x", "rmse_y", "rmse_z"};
+  double sum = 0;
+  for (int i = 0; i < 3; ++i) {
+    INFO(axes[i]);
+    const double rmse_trace = std::sqrt(se[i] / rows);
+    CHECK(m[axes[i]].get<double>() == Approx(rmse_trace).epsilon(2e-4));
+    sum += std::pow(m[axes[i]].get<double>(), 2);
+  }
+  CHECK(m["rmse"].get<double>() == Approx(std::sqrt(sum)).epsilon(1e-12));  // (35)
+  CHECK(m["peak_torque"].get<double>() <= 3.4 + 1e-12);  // plant.torque_limit of paper-case1.yaml
+}
+
+TEST_CASE("model --q prints JSON with x, J, Jdot, M, C and G equal to the library's", "[cli]") {
+  const CliResult r = run_cli({"model", data_path(kProblem), "--q", "0.5,0.6,0.7", "--qdot", "1,-2,0.5"});
+  INFO(r.describe());
+  REQUIRE(r.exit_code == 0);
+  const json j = json::parse(r.out);
+  for (const char* k : {"x", "J", "Jdot", "M", "C", "G"}) {
+    INFO("key " << k);
+    CHECK(j.contains(k));
+  }
+  const DeltaModel model(load_problem(data_path(kProblem)).robot);
+  DeltaData d;
+  REQUIRE(compute_dynamics(model, d, Vec3(0.5, 0.6, 0.7), Vec3(1, -2, 0.5)) == KinStatus::ok);
+  auto vec = [](const json& a) {
+    REQUIRE(a.is_array());
+    REQUIRE(a.size() == 3);
+    return Vec3(a[0].get<double>(), a[1].get<double>(), a[2].get<double>());
+  };
+  auto mat = [&](const json& a) {  // nested row-major arrays
+    REQUIRE(a.is_array());
+    REQUIRE(a.size() == 3);
+    Mat3 M;
+    for (int i = 0; i < 3; ++i) M.row(i) = vec(a[i]).transpose();
+    return M;
+  };
+  // Exact: the JSON writer prints doubles round-trip exactly and both sides run the same code.
+  CHECK_MATRIX_NEAR(vec(j["x"]), d.x, 0.0);
+  CHECK_MATRIX_NEAR(mat(j["J"]), d.J, 0.0);
+  CHECK_MATRIX_NEAR(mat(j["Jdot"]), d.Jdot, 0.0);
+  CHECK_MATRIX_NEAR(mat(j["M"]), d.M, 0.0);
+  CHECK_MATRIX_NEAR(mat(j["C"]), d.C, 0.0);
+  CHECK_MATRIX_NEAR(vec(j["G"]), d.G, 0.0);
+  // Row-major, not transposed: J is not symmetric at this asymmetric q, so a transposed print would fail.
+  REQUIRE((d.J - d.J.transpose()).cwiseAbs().maxCoeff() > 1e-3);
+  // Default --qdot is zero: C = 0 and Jdot = 0.
+  const CliResult r0 = run_cli({"model", data_path(kProblem), "--q", "0.5,0.6,0.7"});
+  REQUIRE(r0.exit_code == 0);
+  const json j0 = json::parse(r0.out);
+  CHECK_MATRIX_NEAR(mat(j0["C"]), Mat3::Zero(), 0.0);
+  CHECK_MATRIX_NEAR(mat(j0["M"]), d.M, 0.0);
+}
+
+TEST_CASE("compare --json has problem and controllers with name and RMSE and peak torque", "[cli]") {
+  const CliResult r = run_cli({"compare", data_path(kProblem), "--json"});
+  INFO(r.describe());
+  REQUIRE(r.exit_code == 0);
+  const json j = json::parse(r.out);
+  REQUIRE(j.contains("problem"));
+  CHECK(j["problem"] == "paper-case1");
+  REQUIRE(j.contains("controllers"));
+  REQUIRE(j["controllers"].is_array());
+  std::set<std::string> names;
+  for (const auto& c : j["controllers"]) {
+    for (const char* k : {"name", "rmse_x", "rmse_y", "rmse_z", "rmse", "peak_torque"}) {
+      INFO("key " << k << " in " << c.dump());
+      REQUIRE(c.contains(k));
+    }
+    names.insert(c["name"].get<std::string>());
+    const double rx = c["rmse_x"], ry = c["rmse_y"], rz = c["rmse_z"], rmse = c["rmse"], peak = c["peak_torque"];
+    CHECK(rmse == Approx(std::sqrt(rx * rx + ry * ry + rz * rz)).epsilon(1e-12));  // (35)
+    CHECK(rmse > 0);
+    CHECK(rmse < 0.1);  // a finished run on a 0.3 m path, not a penalty value
+    CHECK(peak > 0);
+    CHECK(peak <= 3.4 + 1e-12);  // torque limit of paper-case1.yaml
+  }
+  CHECK(names == std::set<std::string>{"npd", "pdsmc", "npdsmc"});
+}
