@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <new>
+#include <random>
 
 using namespace deltatune;
 
@@ -216,4 +217,31 @@ TEST_CASE("Seeded noise is reproducible and the seed matters", "[sim]") {
   };
   CHECK(run(7) == run(7));
   CHECK(run(7) != run(8));
+}
+
+TEST_CASE("The prepared gain schedule gives the same gains as (13)-(14) evaluated directly", "[sim][control]") {
+  // Random gain sets with alpha below, at and above 1, and errors spanning the clamps and delta.
+  std::mt19937_64 rng(42);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  for (int trial = 0; trial < 200; ++trial) {
+    Gains g;
+    g.K_p0 = std::exp(std::log(1.0) + U(rng) * std::log(1000.0));
+    g.K_d0 = std::exp(U(rng) * std::log(50.0));
+    g.K_pmin = 10 * U(rng) * 20;
+    g.K_pmax = g.K_pmin + 1 + 500 * U(rng);
+    g.K_dmin = U(rng) * 5;
+    g.K_dmax = g.K_dmin + 0.1 + 10 * U(rng);
+    const double alphas[3] = {0.2 + 0.7 * U(rng), 1.0, 1.0 + U(rng)};
+    g.alpha_1 = alphas[trial % 3];
+    g.alpha_2 = alphas[(trial / 3) % 3];
+    g.delta_1 = 1e-4 + 0.05 * U(rng);
+    g.delta_2 = 1e-3 + U(rng);
+    const GainSchedule sched(g);
+    for (int k = 0; k < 50; ++k) {
+      const double e = (U(rng) - 0.5) * std::pow(10.0, -5 + 5 * U(rng));
+      // Relative 1e-12: the two paths differ only by the rounding of pow at the clamp thresholds.
+      CHECK(sched.kp(e) == Approx(kp_gain(g, e)).epsilon(1e-12));
+      CHECK(sched.kd(e) == Approx(kd_gain(g, e)).epsilon(1e-12));
+    }
+  }
 }

@@ -124,4 +124,51 @@ Vec3 control_torque(ControllerType type, const Gains& g, const Vec3& e, const Ve
   return tau;
 }
 
+GainSchedule::Piece GainSchedule::make(double K0, double alpha, double delta, double kmin, double kmax) {
+  Piece p;
+  p.K0 = K0; p.alpha = alpha; p.delta = delta; p.kmin = kmin; p.kmax = kmax;
+  // The unclamped gain at x = max(|e|, delta) is K0 x^(alpha - 1): constant when alpha = 1 or K0 = 0, else monotone.
+  if (alpha == 1.0 || K0 == 0.0) {
+    p.constant = true;
+    p.k_below = p.k_above = std::clamp(K0 * std::pow(delta, alpha - 1.0), kmin, kmax);
+    return p;
+  }
+  const double e = 1.0 / (alpha - 1.0);
+  // Where the unclamped gain crosses each clamp: K0 x^(alpha-1) = k  <=>  x = (k / K0)^(1/(alpha-1)).
+  const double x_at_max = kmax > 0 ? std::pow(kmax / K0, e) : (alpha < 1 ? HUGE_VAL : 0.0);
+  const double x_at_min = kmin > 0 ? std::pow(kmin / K0, e) : (alpha < 1 ? HUGE_VAL : 0.0);
+  if (alpha < 1.0) {  // decreasing in x: K_max for small x, K_min for large x
+    p.x_lo = x_at_max; p.k_below = kmax;
+    p.x_hi = x_at_min; p.k_above = kmin;
+  } else {            // increasing in x
+    p.x_lo = x_at_min; p.k_below = kmin;
+    p.x_hi = x_at_max; p.k_above = kmax;
+  }
+  return p;
+}
+
+double GainSchedule::Piece::gain(double x) const {
+  if (constant) return k_below;
+  x = std::max(x, delta);
+  if (x <= x_lo) return k_below;
+  if (x >= x_hi) return k_above;
+  return std::clamp(K0 * std::pow(x, alpha - 1.0), kmin, kmax);
+}
+
+GainSchedule::GainSchedule(const Gains& g)
+    : p_(make(g.K_p0, g.alpha_1, g.delta_1, g.K_pmin, g.K_pmax)), d_(make(g.K_d0, g.alpha_2, g.delta_2, g.K_dmin, g.K_dmax)) {}
+
+Vec3 control_torque(ControllerType type, const Gains& g, const GainSchedule& sched, const Vec3& e, const Vec3& ed) {
+  Vec3 tau;
+  const bool nonlinear = (type == ControllerType::npd || type == ControllerType::npdsmc);
+  const bool smc = (type == ControllerType::pdsmc || type == ControllerType::npdsmc);
+  for (int i = 0; i < 3; ++i) {
+    const double kp = nonlinear ? sched.kp(e[i]) : g.K_p0;
+    const double kd = nonlinear ? sched.kd(ed[i]) : g.K_d0;
+    tau[i] = kp * e[i] + kd * ed[i];
+    if (smc) tau[i] += g.H * switching_term(g, ed[i] + g.lambda * e[i]);
+  }
+  return tau;
+}
+
 }  // namespace deltatune

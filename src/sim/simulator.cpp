@@ -140,6 +140,7 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
   const DeltaModel plant(plant_params(nominal.params(), ps));
   PlantOde::Eval cur, tmp;  // cur: plant terms at the current sample
   const PlantOde ode{plant, ps};
+  const GainSchedule schedule(g);  // clamp thresholds of (13)-(14), once per run
 
   const std::size_t N = traj.size();
   const double T = opt.period;
@@ -190,7 +191,7 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
     q_meas_prev = q_meas;
 
     const Vec3 e = des.q - q_meas, ed = des.qdot - qd_meas;
-    Vec3 tau = control_torque(type, g, e, ed);
+    Vec3 tau = control_torque(type, g, schedule, e, ed);
     bool sat = false;
     for (int i = 0; i < 3; ++i) {
       if (std::abs(tau[i]) >= ps.torque_limit) {

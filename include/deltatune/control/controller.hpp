@@ -78,4 +78,28 @@ double switching_term(const Gains& g, double s);
 /// The control law of the given type. Allocation-free, model-free.
 Vec3 control_torque(ControllerType type, const Gains& g, const Vec3& q_tilde, const Vec3& qdot_tilde);
 
+/// (13)-(14) with the clamp thresholds worked out once: for |e| beyond a threshold a clamp binds and no power is
+/// computed. Gives kp_gain/kd_gain's values (to rounding at the thresholds). Built once per simulation.
+class GainSchedule {
+ public:
+  explicit GainSchedule(const Gains& g);
+  double kp(double e) const { return p_.gain(std::abs(e)); }
+  double kd(double ed) const { return d_.gain(std::abs(ed)); }
+
+ private:
+  struct Piece {
+    double K0 = 0, alpha = 1, delta = 0, kmin = 0, kmax = 0;
+    double x_lo = 0, x_hi = 0;       // below x_lo the gain is k_below, above x_hi it is k_above
+    double k_below = 0, k_above = 0;
+    bool constant = false;
+    double gain(double x) const;
+  };
+  static Piece make(double K0, double alpha, double delta, double kmin, double kmax);
+  Piece p_, d_;
+};
+
+/// control_torque using a prepared schedule (the simulator's hot path).
+Vec3 control_torque(ControllerType type, const Gains& g, const GainSchedule& sched, const Vec3& q_tilde,
+                    const Vec3& qdot_tilde);
+
 }  // namespace deltatune
