@@ -3,6 +3,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <chrono>
@@ -216,6 +217,7 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
   for (const auto& grp : opt.identify)
     for (int j : group_indices(grp)) requested[j] = true;
   S.reference_model = S.nominal_model;
+  S.identified_model = S.nominal_model;
   if (!S.has_torque) {
     for (int j = 0; j < kFitParams; ++j)
       if (requested[j]) {
@@ -226,21 +228,26 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
       S.notes.push_back("No identification: it needs the torque columns tau1, tau2, tau3; the nominal model is kept.");
   } else if (!opt.identify.empty()) {
     S.identification_run = true;
-    const Eigen::Index rows = static_cast<Eigen::Index>(3 * N);
+    Eigen::Index rows = 0;
+    for (std::size_t k = 0; k < N; ++k)
+      for (int i = 0; i < 3; ++i) rows += std::abs(qd[k][i]) >= opt.min_speed ? 1 : 0;
+    S.identification_rows = static_cast<std::size_t>(rows);
     Regressor Y(rows, kFitParams);
     Eigen::VectorXd y(rows);
     Y.setZero();
+    Eigen::Index r = 0;
     for (std::size_t k = 0; k < N; ++k) {
       // (R1): tau_i = Y_i theta.
       const Vec3 mcol = geo[k].JtJ * qdd[k] + geo[k].JtJdot * qd[k] + g * geo[k].Jtez;
       for (int i = 0; i < 3; ++i) {
-        const Eigen::Index r = static_cast<Eigen::Index>(3 * k + i);
+        if (std::abs(qd[k][i]) < opt.min_speed) continue;
         Y(r, 0) = qdd[k][i];
         Y(r, 1) = mcol[i];
         Y(r, 2) = -std::cos(q[k][i]);
         Y(r, 3 + i) = qd[k][i];
         Y(r, 6 + i) = std::tanh(qd[k][i] / opt.coulomb_velocity);
         y[r] = tau[k][i];
+        ++r;
       }
     }
     LinearFitOptions lo;
@@ -291,26 +298,20 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
     }
     if (!std::isfinite(S.condition_number)) S.condition_number = 0;
 
+    // Solve; inside, a parameter whose relative standard error is above max_relative_se is held at nominal and the
+    // rest re-solved, worst first, so no estimate is given a precision the log does not support.
+    lo.max_relative_se = opt.max_relative_se;
     LinearFitResult fr;
-    bool any_free = std::any_of(lo.free.begin(), lo.free.end(), [](bool b) { return b; });
-    // Solve; a parameter whose relative standard error is too large is held at nominal and the rest re-solved,
-    // worst first, so no estimate is given a precision the log does not support.
-    while (any_free) {
+    const bool any_free = std::any_of(lo.free.begin(), lo.free.end(), [](bool b) { return b; });
+    if (any_free) {
       fr = solve_linear_robust(Y, y, lo);
-      if (fr.termination == SolveTermination::failure || !fr.covariance_ok) break;
-      int worst = -1;
-      double worst_rel = opt.max_relative_se;
-      for (int j = 0; j < kFitParams; ++j) {
-        if (!lo.free[j] || !fr.std_error[j]) continue;
-        const double rel = *fr.std_error[j] / std::max(std::abs(fr.theta[j]), 1e-300);
-        if (rel > worst_rel) worst_rel = rel, worst = j;
-      }
-      if (worst < 0) break;
-      hold(worst, fmt::format("relative standard error {:.0f}% (estimate {:.3g} +- {:.2g} {}) is above {:.0f}%: the log "
-                              "does not excite it; held at nominal",
-                              100 * worst_rel, fr.theta[worst], *fr.std_error[worst], kFitParamUnits[worst],
-                              100 * opt.max_relative_se));
-      any_free = std::any_of(lo.free.begin(), lo.free.end(), [](bool b) { return b; });
+      S.time_ceres_setup = fr.time_setup;
+      S.time_ceres_solve = fr.time_solve;
+      S.time_covariance = fr.time_covariance;
+      for (int j = 0; j < kFitParams; ++j)
+        if (!fr.held_reason[j].empty())
+          hold(j, fmt::format("{}: the log does not excite it; held at the nominal {:.5g} {}", fr.held_reason[j],
+                              nominal_theta[j], kFitParamUnits[j]));
     }
     if (any_free) {
       S.solver = fr.termination;
@@ -319,7 +320,9 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
       S.residual_rms = fr.rms_residual;
       S.sigma = std::sqrt(fr.sigma2);
       S.loss_scale = fr.loss_scale;
-      if (fr.termination == SolveTermination::failure) {
+      if (fr.termination == SolveTermination::failure && std::none_of(fr.free.begin(), fr.free.end(), [](bool b) { return b; })) {
+        S.notes.push_back("No parameter was excited enough to identify: the nominal model is kept.");
+      } else if (fr.termination == SolveTermination::failure) {
         S.termination = FitSummary::Termination::identification_failed;
         S.message = "identification failed: " + fr.message;
       } else {
@@ -334,8 +337,18 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
                                  lo.upper[j], P.unit);
           if (!fr.covariance_ok) P.note += (P.note.empty() ? "" : "; ") + std::string("covariance not computable");
         }
-        if (opt.reference == ReferenceModel::identified)
-          S.reference_model = {S.parameters[0].value, S.parameters[1].value, S.parameters[2].value};
+        S.identified_model = {S.parameters[0].value, S.parameters[1].value, S.parameters[2].value};
+        S.torque_rms = std::sqrt(y.squaredNorm() / static_cast<double>(y.size()));
+        // A residual this large is torque the model does not explain (an external disturbance, unmodelled dynamics).
+        // If it correlates with the motion, the estimates are biased beyond their standard errors.
+        if (S.residual_rms > 0.1 * S.torque_rms)
+          S.notes.push_back(fmt::format(
+              "The identification leaves a residual of RMS {:.3g} N m, {:.0f}% of the torque RMS {:.3g} N m: torque the "
+              "model (R1) does not explain, such as an external disturbance. Where it correlates with the motion, the "
+              "parameters are biased beyond their standard errors; identify on a log without external disturbance "
+              "(the bounds do not depend on it with the nominal reference).",
+              S.residual_rms, 100 * S.residual_rms / S.torque_rms, S.torque_rms));
+        if (opt.reference == ReferenceModel::identified) S.reference_model = S.identified_model;
       }
     } else {
       S.notes.push_back("No parameter was excited enough to identify: the nominal model is kept.");
@@ -354,6 +367,10 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
   if (S.has_torque) dn.reserve(N);
   Mat3 M, C;
   Vec3 G;
+  // The correction is zero when the reference is the identified model itself, or when no inertia was identified.
+  const bool hf = opt.torque_hf_correction && S.has_torque &&
+                  (S.identified_model.I_b != ref.I_b || S.identified_model.m_nt != ref.m_nt);
+  S.hf_correction_applied = hf;
   for (std::size_t k = 0; k < N; ++k) {
     lumped_dynamics(ref, g, geo[k], q[k], M, C, G);
     const double cn = spectral_norm(C), vn = qd[k].norm();
@@ -368,7 +385,14 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
       kg = std::max(kg, G.norm());
     }
     if (S.has_torque) {
-      const Vec3 d = tau[k] - M * qdd[k] - C * qd[k] - G;  // (3) with the filtered signals
+      Vec3 d = tau[k] - M * qdd[k] - C * qd[k] - G;  // (3) with the filtered signals
+      if (hf) {
+        // Torque content above the filter's cut-off, through the identified inertia (header, step 3).
+        Mat3 Mh = S.identified_model.m_nt * geo[k].JtJ;
+        Mh.diagonal().array() += S.identified_model.I_b;
+        const Vec3 tau_hf = (*log.tau)[k] - tau[k];
+        d += tau_hf - M * Mh.llt().solve(tau_hf);
+      }
       dn.push_back(d.norm());
       if (dn.back() >= dn[k_d]) k_d = k;
     }
@@ -408,11 +432,21 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
   } else {
     S.notes.push_back("l_d needs torques: the log has no tau1..tau3 columns, so only mu, K_c and V_m are given.");
   }
-  S.notes.push_back(fmt::format(
+  S.notes.push_back(
       "mu, K_c and V_m are observed along this log only, not over a region: certify's own estimates cover the "
-      "trajectory's tube. Signals are Savitzky-Golay filtered (window {} samples = {:.1f} ms, order {}, cut-off about "
-      "{:.0f} Hz): content above the cut-off, such as torque chattering at the sample rate, is smoothed out of d(t).",
-      opt.filter.window, opt.filter.window * h * 1e3, opt.filter.order, savgol_cutoff_hz(opt.filter, h)));
+      "trajectory's tube.");
+  if (S.has_torque)
+    S.notes.push_back(
+        hf ? fmt::format("d(t) is computed from filtered signals (cut-off about {:.0f} Hz); the torque content above "
+                         "the cut-off (chattering) is added back through the identified inertia, "
+                         "(I - M_ref M_hat^-1)(tau - tau_filtered).",
+                         savgol_cutoff_hz(opt.filter, h))
+           : fmt::format("d(t) is computed from filtered signals (cut-off about {:.0f} Hz): torque content above the "
+                         "cut-off (chattering) is not in it{}.",
+                         savgol_cutoff_hz(opt.filter, h),
+                         opt.reference == ReferenceModel::identified
+                             ? std::string(" (with the identified model as reference it cancels exactly)")
+                             : std::string(": without identified masses there is no inertia to attribute it with")));
   if (S.identification_run)
     S.notes.push_back("Standard errors are sigma-scaled from ceres::Covariance and assume independent residuals; the "
                       "filters correlate neighbouring samples, so read them as lower bounds on the uncertainty.");
@@ -445,7 +479,7 @@ std::string FitSummary::FullReport() const {
                    savgol_cutoff_hz(options.filter, period), options.torque_hold == InputHold::zoh ? "zero-order hold" : "samples");
   if (identification_run) {
     s += fmt::format("Identification (R1) with Ceres: {} residuals, {} loss{}, {} in {} iterations, condition number {:.3g}\n",
-                     3 * samples, to_string(options.loss),
+                     identification_rows, to_string(options.loss),
                      options.loss != RobustLoss::none ? fmt::format(" (scale {:.3g} N m)", loss_scale) : std::string(),
                      to_string(solver), iterations, condition_number);
     s += fmt::format("  Coulomb friction fitted as f_c tanh(qdot / {:.3g} rad/s); residual RMS {:.4g} N m, sigma {:.4g} N m\n",
@@ -517,6 +551,8 @@ BoundsFile fit_bounds_file(const FitSummary& s, const std::string& problem) {
   e << YAML::Key << "coulomb_velocity_rad_s" << YAML::Value << o.coulomb_velocity;
   e << YAML::Key << "loss" << YAML::Value << to_string(o.loss);
   e << YAML::Key << "loss_scale_Nm" << YAML::Value << s.loss_scale;
+  e << YAML::Key << "min_speed_rad_s" << YAML::Value << o.min_speed;
+  e << YAML::Key << "hf_correction" << YAML::Value << s.hf_correction_applied;
   e << YAML::Key << "max_relative_se" << YAML::Value << o.max_relative_se;
   e << YAML::Key << "rank_tolerance" << YAML::Value << o.rank_tolerance;
   e << YAML::EndMap;

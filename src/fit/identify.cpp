@@ -4,6 +4,7 @@
 #include <ceres/ceres.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <fmt/format.h>
 #include <memory>
@@ -38,22 +39,28 @@ const char* to_string(SolveTermination t) {
 
 namespace {
 
-// One scalar residual r = Y_row theta - y of the linear model. Templated so Ceres differentiates it (STYLE); the
-// parameter count is a template argument.
-template <int P>
-struct LinearResidual {
-  const double* row;
-  double y;
-  template <typename T>
-  bool operator()(const T* theta, T* r) const {
-    T s = T(-y);
-    for (int j = 0; j < P; ++j) s += row[j] * theta[j];
-    r[0] = s;
+constexpr int kMaxParams = 9;  // the fit's parameter vector (I_b, m_nt, k_b, 3 viscous, 3 Coulomb)
+
+// One scalar residual r = Y_row theta - y of the linear model. The Jacobian is the regressor row itself, so it is
+// written out rather than differentiated: exact, and several times cheaper than automatic differentiation for the
+// ~10^5 residuals of a minute-long log (the speed target of issue 5).
+class LinearResidual final : public ceres::SizedCostFunction<1, kMaxParams> {
+ public:
+  LinearResidual(const double* row, double y) : row_(row), y_(y) {}
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    const double* theta = parameters[0];
+    double s = -y_;
+    for (int j = 0; j < kMaxParams; ++j) s += row_[j] * theta[j];
+    residuals[0] = s;
+    if (jacobians && jacobians[0])
+      for (int j = 0; j < kMaxParams; ++j) jacobians[0][j] = row_[j];
     return true;
   }
-};
 
-constexpr int kMaxParams = 9;  // the fit's parameter vector (I_b, m_nt, k_b, 3 viscous, 3 Coulomb)
+ private:
+  const double* row_;
+  double y_;
+};
 
 ceres::LossFunction* make_loss(RobustLoss l, double a) {
   switch (l) {
@@ -72,63 +79,89 @@ SolveTermination map_termination(ceres::TerminationType t) {
   }
 }
 
-struct SolveOut {
-  ceres::Solver::Summary summary;
-  bool cov_ok = false;
-  Eigen::MatrixXd cov;
-};
-
-SolveOut solve_once(const Regressor& Y, const Eigen::VectorXd& y, const LinearFitOptions& o, RobustLoss loss,
-                    double a, double* theta, bool with_covariance) {
-  const int p = static_cast<int>(Y.cols());
-  ceres::Problem::Options po;
-  po.loss_function_ownership = ceres::TAKE_OWNERSHIP;
-  ceres::Problem problem(po);
-  // One loss object shared by every residual: the problem owns it once (ownership of shared losses is by pointer).
-  ceres::LossFunction* lf = make_loss(loss, a);
-  for (Eigen::Index r = 0; r < Y.rows(); ++r) {
-    auto* cf = new ceres::AutoDiffCostFunction<LinearResidual<kMaxParams>, 1, kMaxParams>(
-        new LinearResidual<kMaxParams>{Y.row(r).data(), y[r]});
-    problem.AddResidualBlock(cf, lf, theta);
-  }
-  std::vector<int> held;
-  for (int j = 0; j < p; ++j) {
-    if (!o.free[j]) {
-      held.push_back(j);
-      continue;
+// The whole problem, built once: the residuals' loss sits behind a LossFunctionWrapper so the least-squares and
+// robust solves (and the re-solves after holding a parameter) share one ceres::Problem of ~10^5 residual blocks.
+class Solver {
+ public:
+  Solver(const Regressor& Y, const Eigen::VectorXd& y, const LinearFitOptions& o, double* theta)
+      : o_(o), theta_(theta), p_(static_cast<int>(Y.cols())), problem_(problem_options()) {
+    loss_ = new ceres::LossFunctionWrapper(nullptr, ceres::TAKE_OWNERSHIP);  // null inner loss = plain squares
+    for (Eigen::Index r = 0; r < Y.rows(); ++r) problem_.AddResidualBlock(new LinearResidual(Y.row(r).data(), y[r]), loss_, theta_);
+    for (int j = 0; j < p_; ++j) {
+      problem_.SetParameterLowerBound(theta_, j, o.lower[j]);
+      problem_.SetParameterUpperBound(theta_, j, o.upper[j]);
     }
-    problem.SetParameterLowerBound(theta, j, o.lower[j]);
-    problem.SetParameterUpperBound(theta, j, o.upper[j]);
   }
-  if (!held.empty()) problem.SetManifold(theta, new ceres::SubsetManifold(p, held));
 
-  ceres::Solver::Options so;
-  so.linear_solver_type = ceres::DENSE_QR;  // p <= 9 columns: QR of the (rows x 9) Jacobian is cheap and stable
-  so.max_num_iterations = o.max_iterations;
-  so.num_threads = 1;                      // the machine is shared; a 60 s log solves in well under a second
-  so.logging_type = ceres::SILENT;
-  so.function_tolerance = 1e-12;
-  so.parameter_tolerance = 1e-12;
-  so.gradient_tolerance = 1e-14;
-  SolveOut out;
-  ceres::Solve(so, &problem, &out.summary);
-  if (with_covariance && out.summary.IsSolutionUsable()) {
+  void set_loss(RobustLoss l, double a) { loss_->Reset(make_loss(l, a), ceres::TAKE_OWNERSHIP); }
+
+  void hold(const std::vector<bool>& free) {
+    std::vector<int> held;
+    for (int j = 0; j < p_; ++j)
+      if (!free[j]) held.push_back(j);
+    problem_.SetManifold(theta_, held.empty() ? nullptr : new ceres::SubsetManifold(p_, held));
+  }
+
+  ceres::Solver::Summary solve() {
+    ceres::Solver::Options so;
+    so.linear_solver_type = ceres::DENSE_QR;  // p <= 9 columns: QR of the (rows x 9) Jacobian is cheap and stable
+    so.max_num_iterations = o_.max_iterations;
+    so.num_threads = 1;                       // the machine is shared; a 60 s log solves in about a second
+    so.logging_type = ceres::SILENT;
+    so.function_tolerance = 1e-12;
+    so.parameter_tolerance = 1e-12;
+    so.gradient_tolerance = 1e-14;
+    // The residuals are linear in theta: a Gauss-Newton step is exact for least squares, so the trust region starts
+    // wide open (LM then needs one step for LS and a few for the robust loss, instead of growing the region).
+    so.initial_trust_region_radius = 1e12;
+    ceres::Solver::Summary sum;
+    ceres::Solve(so, &problem_, &sum);
+    return sum;
+  }
+
+  // sigma-free covariance (J^T J)^-1 in the ambient space; false when rank deficient.
+  bool covariance(Eigen::MatrixXd& cov) {
     ceres::Covariance::Options co;
     co.algorithm_type = ceres::DENSE_SVD;  // reports rank deficiency instead of failing obscurely
     co.num_threads = 1;
     co.null_space_rank = 0;                // a rank-deficient Jacobian is a failure, not a pseudo-inverse
-    ceres::Covariance cov(co);
-    std::vector<std::pair<const double*, const double*>> blocks{{theta, theta}};
-    if (cov.Compute(blocks, &problem)) {
-      out.cov.resize(p, p);
-      // Row-major p x p block, in the ambient space (held coordinates get zero rows and columns).
-      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> c(p, p);
-      out.cov_ok = cov.GetCovarianceBlock(theta, theta, c.data());
-      out.cov = c;
-    }
+    ceres::Covariance c(co);
+    std::vector<std::pair<const double*, const double*>> blocks{{theta_, theta_}};
+    if (!c.Compute(blocks, &problem_)) return false;
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> m(p_, p_);
+    if (!c.GetCovarianceBlock(theta_, theta_, m.data())) return false;
+    cov = m;
+    return true;
   }
-  return out;
+
+ private:
+  static ceres::Problem::Options problem_options() {
+    ceres::Problem::Options po;
+    po.loss_function_ownership = ceres::TAKE_OWNERSHIP;  // one shared wrapper, deleted once
+    po.disable_all_safety_checks = true;                 // sizes are fixed by construction above
+    return po;
+  }
+  const LinearFitOptions& o_;
+  double* theta_;
+  int p_;
+  ceres::Problem problem_;
+  ceres::LossFunctionWrapper* loss_ = nullptr;
+};
+
+double mad_scale(const Eigen::VectorXd& r) {
+  // MAD scale sigma = 1.4826 median |r - median r| (consistent for Gaussian noise).
+  std::vector<double> v(r.data(), r.data() + r.size());
+  auto median = [](std::vector<double>& w) {
+    std::nth_element(w.begin(), w.begin() + w.size() / 2, w.end());
+    return w[w.size() / 2];
+  };
+  const double med = median(v);
+  for (auto& x : v) x = std::abs(x - med);
+  return 1.4826 * median(v);
 }
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 }  // namespace
 
@@ -142,59 +175,95 @@ LinearFitResult solve_linear_robust(const Regressor& Y, const Eigen::VectorXd& y
   res.theta = o.theta0;
   res.std_error.assign(p, std::nullopt);
   res.at_bound.assign(p, false);
-  int p_free = 0;
-  for (int j = 0; j < p; ++j) {
-    p_free += o.free[j] ? 1 : 0;
-    if (o.free[j]) res.theta[j] = std::clamp(res.theta[j], o.lower[j], o.upper[j]);
-  }
-  if (p_free == 0 || Y.rows() <= p_free) {
+  res.held_reason.assign(p, std::string());
+  std::vector<bool> free = o.free;
+  auto n_free = [&] { return static_cast<int>(std::count(free.begin(), free.end(), true)); };
+  if (n_free() == 0 || Y.rows() <= n_free()) {
     res.termination = SolveTermination::failure;
-    res.message = p_free == 0 ? "no free parameter" : fmt::format("{} residuals for {} parameters", Y.rows(), p_free);
+    res.message = n_free() == 0 ? "no free parameter" : fmt::format("{} residuals for {} parameters", Y.rows(), n_free());
     return res;
   }
+  for (int j = 0; j < p; ++j) res.theta[j] = std::clamp(res.theta[j], o.lower[j], o.upper[j]);
 
-  // 1) Least squares: the start of the robust solve and the residual scale for the automatic loss scale.
+  auto t0 = Clock::now();
+  Solver solver(Y, y, o, res.theta.data());
+  res.time_setup = seconds_since(t0);
   const bool robust = o.loss != RobustLoss::none;
-  SolveOut ls = solve_once(Y, y, o, RobustLoss::none, 1.0, res.theta.data(), !robust);
-  res.iterations = static_cast<int>(ls.summary.iterations.size());
-  SolveOut fin = std::move(ls);
-  if (robust && fin.summary.IsSolutionUsable()) {
-    double a = o.loss_scale;
-    if (!(a > 0)) {
-      // MAD scale sigma = 1.4826 median |r - median r| (consistent for Gaussian noise); Huber's k = 1.345 sigma.
-      Eigen::VectorXd r = Y * res.theta - y;
-      std::vector<double> v(r.data(), r.data() + r.size());
-      auto median = [](std::vector<double>& w) {
-        std::nth_element(w.begin(), w.begin() + w.size() / 2, w.end());
-        return w[w.size() / 2];
-      };
-      const double med = median(v);
-      for (auto& x : v) x = std::abs(x - med);
-      const double mad = 1.4826 * median(v);
-      a = 1.345 * mad;
-      if (!(a > 0)) a = 1e-12 + 1.345 * std::sqrt(r.squaredNorm() / static_cast<double>(r.size()));
+  ceres::Solver::Summary sum;
+  Eigen::MatrixXd cov;
+  bool cov_ok = false;
+  while (true) {
+    solver.hold(free);
+    for (int j = 0; j < p; ++j)
+      if (!free[j]) res.theta[j] = o.theta0[j];
+    // 1) Least squares: the start of the robust solve and the residual scale for the automatic loss scale.
+    t0 = Clock::now();
+    solver.set_loss(RobustLoss::none, 1.0);
+    sum = solver.solve();
+    res.iterations += static_cast<int>(sum.iterations.size());
+    if (robust && sum.IsSolutionUsable()) {
+      double a = o.loss_scale;
+      if (!(a > 0)) {
+        const Eigen::VectorXd r = Y * res.theta - y;
+        a = 1.345 * mad_scale(r);  // Huber's k = 1.345 sigma: 95% efficiency under Gaussian noise
+        if (!(a > 0)) a = 1e-12 + 1.345 * std::sqrt(r.squaredNorm() / static_cast<double>(r.size()));
+      }
+      res.loss_scale = a;
+      solver.set_loss(o.loss, a);
+      sum = solver.solve();
+      res.iterations += static_cast<int>(sum.iterations.size());
     }
-    res.loss_scale = a;
-    fin = solve_once(Y, y, o, o.loss, a, res.theta.data(), true);
-    res.iterations += static_cast<int>(fin.summary.iterations.size());
+    res.time_solve += seconds_since(t0);
+    if (!sum.IsSolutionUsable()) break;
+    t0 = Clock::now();
+    cov_ok = solver.covariance(cov);
+    res.time_covariance += seconds_since(t0);
+    if (!cov_ok || !(o.max_relative_se > 0)) break;
+    // 2) Hold the free parameter with the largest relative standard error above the limit, and solve again.
+    const double sigma2 = 2.0 * sum.final_cost / static_cast<double>(Y.rows() - n_free());
+    int worst = -1;
+    double worst_rel = o.max_relative_se;
+    for (int j = 0; j < p; ++j) {
+      if (!free[j]) continue;
+      const double se = std::sqrt(std::max(0.0, sigma2 * cov(j, j)));
+      // An estimate of exactly 0 sits on its bound: its relative error is unbounded, it is the worst.
+      const double rel = std::abs(res.theta[j]) > 0 ? se / std::abs(res.theta[j]) : std::numeric_limits<double>::infinity();
+      if (rel > worst_rel) worst_rel = rel, worst = j;
+    }
+    if (worst < 0) break;
+    const double se = std::sqrt(std::max(0.0, sigma2 * cov(worst, worst)));
+    res.held_reason[worst] =
+        std::isfinite(worst_rel)
+            ? fmt::format("relative standard error {:.0f}% (estimate {:.3g} +- {:.2g}) is above {:.0f}%", 100 * worst_rel,
+                          res.theta[worst], se, 100 * o.max_relative_se)
+            : fmt::format("estimate {:.3g} +- {:.2g} on its bound: not distinguishable from it", res.theta[worst], se);
+    free[worst] = false;
+    if (n_free() == 0) {
+      res.free = free;
+      res.termination = SolveTermination::failure;
+      res.message = "every parameter was held: the log excites none of them";
+      res.theta = o.theta0;
+      return res;
+    }
   }
-  res.termination = map_termination(fin.summary.termination_type);
-  res.message = fin.summary.message;
-  res.cost = fin.summary.final_cost;
+  res.free = free;
+  res.termination = map_termination(sum.termination_type);
+  res.message = sum.message;
+  res.cost = sum.final_cost;
   res.residual = Y * res.theta - y;
   res.rms_residual = std::sqrt(res.residual.squaredNorm() / static_cast<double>(res.residual.size()));
-  res.sigma2 = 2.0 * res.cost / static_cast<double>(Y.rows() - p_free);
-  res.covariance_ok = fin.cov_ok;
+  res.sigma2 = 2.0 * res.cost / static_cast<double>(Y.rows() - n_free());
+  res.covariance_ok = cov_ok;
   for (int j = 0; j < p; ++j) {
-    if (!o.free[j]) continue;
+    if (!free[j]) continue;
     const double span = std::max(1.0, std::abs(o.upper[j] - o.lower[j]));
     res.at_bound[j] = std::abs(res.theta[j] - o.lower[j]) <= 1e-10 * span || std::abs(res.theta[j] - o.upper[j]) <= 1e-10 * span;
-    if (fin.cov_ok) {
-      const double var = res.sigma2 * fin.cov(j, j);
+    if (cov_ok) {
+      const double var = res.sigma2 * cov(j, j);
       if (std::isfinite(var) && var >= 0) res.std_error[j] = std::sqrt(var);
     }
   }
-  if (!fin.cov_ok && res.termination != SolveTermination::failure)
+  if (!cov_ok && res.termination != SolveTermination::failure)
     res.message += "; covariance not computable (rank-deficient Jacobian at the solution)";
   return res;
 }

@@ -16,6 +16,10 @@
 //      d(t) = tau - M(q) qddot - C(q, qdot) qdot - G(q)                                       (3)
 //      l_d = max ||d(t)||, and its Q-quantile;  mu = max ||C(q, qdot)||;  K_c = max ||C(q, qdot)|| / ||qdot||;
 //      V_m = max ||qdot||.  (||.|| of a matrix is the induced 2-norm, DESIGN §8.)
+//    The filters remove torque content above their cut-off (chattering, quantisation-driven switching). Within a
+//    window the slow terms (C qdot, G, friction, w) barely change, so that content accelerates the actual robot as
+//    qddot_hf = M_hat^-1 tau_hf, with M_hat the identified inertia and tau_hf = tau - tau_filtered; its share of (3)
+//    is (I - M_ref M_hat^-1) tau_hf, which is added to d(t) (torque_hf_correction).
 //    With reference = identified, beta_1, beta_2 (eigenvalues of M) and K_G = max ||G|| are written too, so that
 //    every model constant of (15)-(17) refers to the same model as d(t).
 
@@ -65,6 +69,15 @@ struct FitOptions {
                                            ///< spans +-60% of the value), > 0
   double mass_bound_factor = 10.0;         ///< I_b, m_nt, k_b bounded to [0, factor x nominal], > 1
   double torque_limit = 3.4;               ///< drive limit [N m], > 0: Coulomb <= limit, viscous <= limit / (1 rad/s)
+  /// Rows (sample k, joint i) with |qdot_i| below this [rad/s] are left out of the identification (not of the
+  /// bounds), >= 0. Near rest, tanh(qdot / v_c) turns the velocity estimate's noise into large regressor errors
+  /// (errors in variables), and a stuck joint says nothing about the masses that the moving samples do not.
+  /// The default 0.3 rad/s is 6 v_c at the default v_c = 0.05 rad/s, where tanh(6) = 1 - 1.2e-5: the kept rows see
+  /// a saturated Coulomb term, so a tanh or a sign model of it give the same estimate.
+  double min_speed = 0.3;
+  /// Recover the part of d(t) above the filter's cut-off through the identified inertia (see fit_log). Needs
+  /// identified masses; with --identify none there is no inertia estimate and the term is zero.
+  bool torque_hf_correction = true;
 
   /// Returns false and names the field in *error when an option is out of range.
   bool IsValid(std::string* error) const;
@@ -111,10 +124,15 @@ struct FitSummary {
   std::string solver_message;
   int iterations = 0;
   double residual_rms = 0;        ///< RMS of the torque residual of (R1) [N m]
+  double torque_rms = 0;          ///< RMS of the filtered torques the identification fits [N m]
   double sigma = 0;               ///< sqrt(2 cost / (N - p)) [N m]
   double loss_scale = 0;          ///< [N m]
   double condition_number = 0;    ///< of the column-scaled regressor of the identified parameters [-]
-  LumpedParams nominal_model, reference_model;
+  std::size_t identification_rows = 0;  ///< residuals used (rows with |qdot_i| >= min_speed)
+  LumpedParams nominal_model;    ///< the problem's
+  LumpedParams identified_model; ///< identified values, nominal where not identified
+  LumpedParams reference_model;  ///< the one the bounds refer to
+  bool hf_correction_applied = false;  ///< d(t) includes the high-frequency torque term (fit_log step 3)
 
   // Bounds (SI joint side). l_d only when the log has torques.
   FitBound mu, K_c, V_m;
@@ -125,6 +143,7 @@ struct FitSummary {
 
   // Timing [s] (wall clock).
   double time_filter = 0, time_identify = 0, time_bounds = 0, time_total = 0;
+  double time_ceres_setup = 0, time_ceres_solve = 0, time_covariance = 0;  ///< parts of time_identify
 
   FitOptions options;
   std::string BriefReport() const;  ///< one line

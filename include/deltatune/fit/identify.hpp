@@ -34,6 +34,10 @@ struct LinearFitOptions {
   double loss_scale = 0.0;           ///< a [unit of y], > 0; 0 = automatic: 1.345 x the MAD scale of the
                                      ///< least-squares residuals (Huber's 95%-efficiency constant)
   int max_iterations = 100;          ///< Levenberg-Marquardt iterations per solve, >= 1
+  /// > 0: after each solve, the free parameter with the largest SE / |value| above this is held at theta0 and the
+  /// problem re-solved, until none is above (so no estimate is given a precision the data do not support).
+  /// 0 = no such holding.
+  double max_relative_se = 0.0;
 };
 
 struct LinearFitResult {
@@ -42,6 +46,8 @@ struct LinearFitResult {
   Eigen::VectorXd theta;                        ///< solution (held entries = theta0)
   std::vector<std::optional<double>> std_error; ///< per parameter; nullopt when held or not computable
   std::vector<bool> at_bound;                   ///< free parameter ended on a bound
+  std::vector<bool> free;                       ///< free at the end (options.free minus the held ones)
+  std::vector<std::string> held_reason;         ///< non-empty for parameters held by max_relative_se
   bool covariance_ok = false;
   double cost = 0;                              ///< final robustified cost, 1/2 sum rho [unit of y ^2]
   double sigma2 = 0;                            ///< 2 cost / (rows - p_free)
@@ -49,10 +55,12 @@ struct LinearFitResult {
   double rms_residual = 0;                      ///< sqrt(mean r^2) at the solution, unrobustified
   int iterations = 0;                           ///< total LM iterations over both solves
   Eigen::VectorXd residual;                     ///< Y theta - y at the solution
+  double time_setup = 0, time_solve = 0, time_covariance = 0;  ///< wall clock [s]
 };
 
 /// Solves the problem above. A least-squares solve (no loss) runs first, to fix the automatic loss scale and to
-/// start the robust solve. Never throws for numerical trouble: termination says what happened.
+/// start the robust solve. Never throws for numerical trouble: termination says what happened. Throws
+/// std::invalid_argument for inconsistent sizes (Y must have 9 columns: the fit's parameter vector).
 LinearFitResult solve_linear_robust(const Regressor& Y, const Eigen::VectorXd& y, const LinearFitOptions& options);
 
 }  // namespace deltatune

@@ -16,7 +16,7 @@ namespace deltatune {
 
 /// Window and order of one Savitzky-Golay filter.
 struct SavGolSpec {
-  int window = 31;  ///< n [samples], odd, >= order + 2 (so that the fit is over-determined)
+  int window = 25;  ///< n [samples], odd, >= order + 2 (so that the fit is over-determined)
   int order = 4;    ///< p [-], 1..8, and >= the highest derivative asked for
 
   /// Returns false and fills *error naming the field when the spec is unusable for derivatives up to max_deriv.

@@ -1,0 +1,179 @@
+// `fit`: model parameters and the theorem's bounds from an experiment log (DESIGN §10, issue 5).
+// Parsing, calling the fit library, printing and exit codes only.
+//
+//   deltatune fit LOG.csv --problem PROBLEM [--out bounds.yaml] [--identify PARAMS|none] [--quantile Q]
+//                 [--window N] [--order P] [--min-speed V] [--loss huber|cauchy|none] [--reference nominal|identified]
+//                 [--torque-hold zoh|sample] [--coulomb-velocity V] [--no-hf-correction] [--json]
+//
+// Exit codes: 0 fitted (and written with --out), 1 the identification failed (nothing written), 2 bad input
+// (nothing written).
+#include <deltatune/fit/fit.hpp>
+#include <deltatune/io/bounds_io.hpp>
+#include <deltatune/io/problem_io.hpp>
+
+#include <cmath>
+#include <filesystem>
+#include <fmt/format.h>
+#include <memory>
+
+#include "cli_common.hpp"
+
+namespace fs = std::filesystem;
+
+namespace deltatune {
+namespace {
+
+struct FitArgs {
+  std::string log, problem, out, identify = "all", loss = "huber", reference = "nominal", torque_hold = "zoh";
+  double quantile = 0.999, min_speed = FitOptions{}.min_speed, coulomb_velocity = 0;
+  int window = SavGolSpec{}.window, order = SavGolSpec{}.order;
+  bool no_hf = false, json = false;
+  CLI::Option* coulomb_opt = nullptr;
+};
+
+json jnum(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+json bound_json(const FitBound& b, const char* unit) { return json{{"value", jnum(b.value)}, {"unit", unit}, {"note", b.note}}; }
+
+json summary_json(const FitSummary& s, const FitArgs& a) {
+  json params = json::array();
+  for (const auto& p : s.parameters)
+    params.push_back({{"name", p.name}, {"unit", p.unit}, {"nominal", jnum(p.nominal)}, {"value", jnum(p.value)},
+                      {"std_error", p.std_error ? jnum(*p.std_error) : json(nullptr)}, {"status", to_string(p.status)},
+                      {"note", p.note}});
+  json bounds{{"mu", bound_json(s.mu, "N m s/rad")}, {"K_c", bound_json(s.K_c, "kg m^2/rad")}, {"V_m", bound_json(s.V_m, "rad/s")},
+              {"l_d", s.l_d ? bound_json(*s.l_d, "N m") : json(nullptr)}};
+  if (s.beta_1) bounds["beta_1"] = bound_json(*s.beta_1, "kg m^2");
+  if (s.beta_2) bounds["beta_2"] = bound_json(*s.beta_2, "kg m^2");
+  if (s.K_G) bounds["K_G"] = bound_json(*s.K_G, "N m");
+  const FitOptions& o = s.options;
+  return json{
+      {"schema", "deltatune-fit/1"},
+      {"termination", to_string(s.termination)},
+      {"message", s.message},
+      {"problem_file", a.problem},
+      {"log", {{"file", s.log_path}, {"samples", s.samples}, {"t_start_s", s.t_start}, {"t_end_s", s.t_end},
+               {"period_s", s.period}, {"jitter", s.jitter}, {"units", {{"t", s.units.t}, {"q", s.units.q}, {"tau", s.units.tau}}},
+               {"torques", s.has_torque}, {"velocities", s.has_velocity},
+               {"velocity_check_rms_rad_s", s.velocity_check_rms ? jnum(*s.velocity_check_rms) : json(nullptr)}}},
+      {"options", {{"window", o.filter.window}, {"order", o.filter.order}, {"torque_hold", a.torque_hold},
+                   {"identify", o.identify}, {"reference", to_string(o.reference)}, {"quantile", o.quantile},
+                   {"coulomb_velocity_rad_s", o.coulomb_velocity}, {"min_speed_rad_s", o.min_speed},
+                   {"loss", to_string(o.loss)}, {"hf_correction", o.torque_hf_correction}}},
+      {"identification", {{"run", s.identification_run}, {"solver", to_string(s.solver)}, {"iterations", s.iterations},
+                          {"residuals", s.identification_rows}, {"residual_rms_Nm", jnum(s.residual_rms)},
+                          {"sigma_Nm", jnum(s.sigma)}, {"loss_scale_Nm", jnum(s.loss_scale)},
+                          {"condition_number", jnum(s.condition_number)}, {"parameters", params}}},
+      {"reference_model", {{"I_b", s.reference_model.I_b}, {"m_nt", s.reference_model.m_nt}, {"k_b", s.reference_model.k_b}}},
+      {"bounds", bounds},
+      {"l_d_quantile", s.l_d_quantile ? json{{"q", o.quantile}, {"value", *s.l_d_quantile},
+                                             {"upper_95", s.l_d_quantile_upper ? json(*s.l_d_quantile_upper) : json(nullptr)}}
+                                      : json(nullptr)},
+      {"hf_correction_applied", s.hf_correction_applied},
+      {"notes", s.notes},
+      {"out", a.out.empty() ? json(nullptr) : json(a.out)},
+      {"wall_time_s", {{"total", s.time_total}, {"filters", s.time_filter}, {"identification", s.time_identify},
+                       {"ceres_setup", s.time_ceres_setup}, {"ceres_solve", s.time_ceres_solve},
+                       {"covariance", s.time_covariance}, {"bounds", s.time_bounds}}}};
+}
+
+int run_fit(FitArgs& a) {
+  const Problem pb = load_problem(a.problem);
+  const DeltaModel model(pb.robot);
+
+  FitOptions o;
+  o.filter = {a.window, a.order};
+  try {
+    o.identify = parse_identify_list(a.identify);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(fmt::format("--identify: {}", e.what()));
+  }
+  try {
+    o.loss = parse_robust_loss(a.loss);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(fmt::format("--loss: {}", e.what()));
+  }
+  if (a.reference == "nominal") o.reference = ReferenceModel::nominal;
+  else if (a.reference == "identified") o.reference = ReferenceModel::identified;
+  else throw InputError(fmt::format("--reference {}: expected nominal or identified", a.reference));
+  if (a.torque_hold == "zoh") o.torque_hold = InputHold::zoh;
+  else if (a.torque_hold == "sample") o.torque_hold = InputHold::sample;
+  else throw InputError(fmt::format("--torque-hold {}: expected zoh or sample", a.torque_hold));
+  o.quantile = a.quantile;
+  o.min_speed = a.min_speed;
+  o.coulomb_velocity = a.coulomb_opt && a.coulomb_opt->count() > 0 ? a.coulomb_velocity : pb.plant.coulomb_velocity;
+  o.torque_limit = pb.plant.torque_limit;
+  o.torque_hf_correction = !a.no_hf;
+  std::string err;
+  if (!o.IsValid(&err)) {
+    // Name the option the user typed.
+    const std::string key = err.substr(0, err.find_first_of(" :"));
+    std::string opt = key == "filter" ? (err.find("order") != std::string::npos ? "--order" : "--window") : "--" + key;
+    for (char& c : opt) c = c == '_' ? '-' : c;
+    throw InputError(fmt::format("{}: {}", opt, err));
+  }
+  if (!(a.min_speed >= 0)) throw InputError(fmt::format("--min-speed {}: expected a speed >= 0 rad/s", a.min_speed));
+  if (!a.out.empty()) {
+    const fs::path p(a.out);
+    const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+    std::error_code ec;
+    if (!fs::is_directory(dir, ec) || ::access(dir.c_str(), W_OK) != 0)
+      throw InputError(fmt::format("--out {}: the folder {} does not exist or is not writable", a.out, dir.string()));
+    if (fs::is_directory(p, ec)) throw InputError(fmt::format("--out {}: is a folder, expected a file path", a.out));
+  }
+
+  LogReadOptions lo;
+  lo.gear_ratio = pb.robot.gear_ratio;
+  lo.min_samples = static_cast<std::size_t>(a.window);
+  // A torque above twice the drive's peak is not physical: the usual cause is a units mistake (motor vs joint side
+  // differ by r_g = 12).
+  lo.max_abs_tau = 2.0 * pb.plant.torque_limit;
+  lo.max_abs_qdot = pb.sim.max_joint_speed;
+  const LogData log = read_log(a.log, lo);
+  const FitSummary s = fit_log(log, model, o);
+
+  if (s.termination != FitSummary::Termination::success) {
+    if (a.json) fmt::print("{}\n", summary_json(s, a).dump(2));
+    else fmt::print("{}{}\nNo bounds file written.\n", s.FullReport(), s.message);
+    return 1;
+  }
+  if (!a.out.empty()) write_file_atomic(a.out, bounds_to_yaml(fit_bounds_file(s, a.problem)));
+  if (a.json) {
+    fmt::print("{}\n", summary_json(s, a).dump(2));
+    return 0;
+  }
+  fmt::print("deltatune fit: problem {} ({}), gear ratio {} (motor-side units)\n", pb.name, a.problem, pb.robot.gear_ratio);
+  fmt::print("{}", s.FullReport());
+  if (!a.out.empty())
+    fmt::print("Wrote {} (bounds file for certify --bounds and tune --bounds)\n", a.out);
+  else
+    fmt::print("No --out given: no bounds file written.\n");
+  return 0;
+}
+
+const bool registered = register_command(40, [](CLI::App& app, Commands& cmds) {
+  auto a = std::make_shared<FitArgs>();
+  auto* c = app.add_subcommand("fit", "Identify model parameters and fit the bounds mu, K_c, V_m, l_d from a log (Ceres)");
+  c->add_option("log", a->log, "Log CSV: t, q1..q3 [+ tau1..tau3, dq1..dq3, qd1..qd3]; '# units: q=deg, tau=motor_Nm'")
+      ->required();
+  c->add_option("--problem", a->problem, "Problem file (YAML): the nominal model, gear ratio, drive limit")->required();
+  c->add_option("--out", a->out, "Write the bounds file (YAML) here");
+  c->add_option("--identify", a->identify, "all | none | comma list of I_b, m_nt, k_b, viscous, coulomb")->capture_default_str();
+  c->add_option("--quantile", a->quantile, "Q of the reported l_d quantile, in (0, 1)")->capture_default_str();
+  c->add_option("--window", a->window, "Savitzky-Golay window [samples], odd")->capture_default_str();
+  c->add_option("--order", a->order, "Savitzky-Golay polynomial order, 2..8")->capture_default_str();
+  c->add_option("--min-speed", a->min_speed, "Rows with |qdot_i| below this are left out of the identification [rad/s]")
+      ->capture_default_str();
+  c->add_option("--loss", a->loss, "Robust loss of the identification: huber | cauchy | none")->capture_default_str();
+  c->add_option("--reference", a->reference, "Model the bounds refer to: nominal (the problem's) | identified")
+      ->capture_default_str();
+  c->add_option("--torque-hold", a->torque_hold, "Logged torque is zoh (held over the period) | sample")->capture_default_str();
+  a->coulomb_opt = c->add_option("--coulomb-velocity", a->coulomb_velocity,
+                                 "v_c of the Coulomb model tanh(qdot / v_c) [rad/s] (default: the problem's plant value)");
+  c->add_flag("--no-hf-correction", a->no_hf, "Do not add the torque content above the filter cut-off to d(t)");
+  c->add_flag("--json", a->json, "Print the summary as JSON");
+  cmds.push_back({c, [a] { return run_fit(*a); }});
+});
+
+}  // namespace
+}  // namespace deltatune
