@@ -5,8 +5,11 @@
 
 #include <deltatune/io/problem_io.hpp>
 
+#include <yaml-cpp/yaml.h>
+
 #include <cmath>
 #include <filesystem>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -243,4 +246,49 @@ TEST_CASE("gains_to_yaml writes a file that load_gains reads back unchanged", "[
   }
   CHECK(back.controller == g.controller);
   CHECK(back.units.position == "joint_rad");
+}
+
+namespace {
+// Every mapping key that occurs anywhere in a YAML tree.
+void collect_keys(const YAML::Node& n, std::set<std::string>& keys) {
+  if (n.IsMap()) {
+    for (const auto& kv : n) {
+      keys.insert(kv.first.as<std::string>());
+      collect_keys(kv.second, keys);
+    }
+  } else if (n.IsSequence()) {
+    for (const auto& c : n) collect_keys(c, keys);
+  }
+}
+}  // namespace
+
+TEST_CASE("problems/README.md documents every key the shipped files and the reader use", "[io]") {
+  const std::string readme = read_text(data_path("problems/README.md"));
+  std::set<std::string> keys = {
+      // The reader's key lists (src/io/problem_io.cpp), including keys no shipped file uses.
+      "name", "description", "robot", "control", "simulation", "plant", "trajectory", "scenarios", "region",
+      "base_radius", "plate_radius", "upper_arm_length", "forearm_length", "plate_mass", "upper_arm_mass",
+      "forearm_mass", "elbow_mass", "forearm_split", "upper_arm_inertia", "motor_inertia", "gear_ratio", "payload",
+      "gravity", "period", "substeps", "integrator", "max_joint_speed", "max_tracking_error", "plate_mass_scale",
+      "arm_mass_scale", "forearm_mass_scale", "motor_inertia_scale", "viscous", "coulomb", "coulomb_velocity",
+      "disturbance", "torque_limit", "encoder_counts", "delay_steps", "kind", "amplitude", "start", "frequency",
+      "bandwidth", "seed", "segments", "v_max", "a_max", "profile", "hold_start", "hold_end", "max_condition", "type",
+      "to", "height", "bulge", "dwell", "box", "controller", "note", "units", "gains", "switching", "boundary_layer",
+      "position", "torque", "lo", "hi"};
+  for (const char* g : kGainNames) keys.insert(g);
+  namespace fs = std::filesystem;
+  int files = 0;
+  for (const char* dir : {"problems", "configs"})
+    for (const auto& e : fs::directory_iterator(data_path(dir))) {
+      if (e.path().extension() != ".yaml") continue;
+      const std::string name = e.path().filename().string();
+      if (std::string(dir) == "configs" && name.rfind("paper-", 0) != 0) continue;  // other configs: configs/README.md
+      collect_keys(YAML::LoadFile(e.path().string()), keys);
+      ++files;
+    }
+  CHECK(files >= 6);  // three problems and three gains files at least
+  for (const auto& k : keys) {
+    INFO("key `" << k << "`");
+    CHECK_THAT(readme, Contains("`" + k + "`") || Contains("`" + k + ":") || Contains("`box." + k + "`"));
+  }
 }
