@@ -292,3 +292,30 @@ TEST_CASE("problems/README.md documents every key the shipped files and the read
     CHECK_THAT(readme, Contains("`" + k + "`") || Contains("`" + k + ":") || Contains("`box." + k + "`"));
   }
 }
+
+TEST_CASE("paper-case1-literal moves the path because paper-case1's path crosses a singularity of that robot", "[io]") {
+  // The claims in the header of problems/paper-case1-literal.yaml, checked.
+  const Problem lit = load_problem(data_path("problems/paper-case1-literal.yaml"));
+  const DeltaModel model(lit.robot);
+  const Trajectory traj(model, lit.trajectory, lit.sim.period);
+  CHECK(traj.max_condition_seen() == Approx(19.5).margin(0.5));  // "max cond J = 19.5"
+  CHECK(traj.max_condition_seen() <= lit.trajectory.max_condition);
+  // The shifted path is paper-case1's path 20 mm lower: same start offset, same shape.
+  const Problem p1 = load_problem(data_path(kProblem));
+  REQUIRE(lit.trajectory.segments.size() == p1.trajectory.segments.size());
+  CHECK_MATRIX_NEAR(lit.trajectory.start, p1.trajectory.start + Vec3(0, 0, -0.02), 1e-15);
+  for (std::size_t i = 0; i < p1.trajectory.segments.size(); ++i) {
+    CHECK_MATRIX_NEAR(lit.trajectory.segments[i].to, p1.trajectory.segments[i].to + Vec3(0, 0, -0.02), 1e-15);
+    CHECK(lit.trajectory.segments[i].height == p1.trajectory.segments[i].height);
+  }
+  // The literal robot on the unshifted path fails however large max_condition is.
+  std::string text = read_text(data_path(kProblem));
+  text = replace_once(text, "  upper_arm_length: 0.205", "  upper_arm_length: 0.380");
+  text = replace_once(text, "  forearm_length: 0.380", "  forearm_length: 0.205");
+  text = replace_once(text, "  max_condition: 10", "  max_condition: 1e9");
+  TempDir dir;
+  const std::string path = dir.write("literal-unshifted.yaml", text);
+  const std::string msg = input_error([&] { load_problem(path); });
+  INFO("message: " << msg);
+  CHECK_THAT(msg, StartsWith(path + ": trajectory.segments[") && Contains("parallel singularity"));
+}
