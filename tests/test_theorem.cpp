@@ -496,7 +496,7 @@ TEST_CASE("The paper's gains in joint degrees and the same gains written in SI g
   CHECK(deg.si.K_pmin == Approx(1.2 * 180.0 / M_PI).epsilon(1e-15));
 }
 
-TEST_CASE("PD-SMC gains are seen by the theorem as fixed K_p0 and K_d0; NPD has H = 0", "[theorem]") {
+TEST_CASE("PD-SMC gains are seen by the theorem as fixed K_p0 and K_d0, and NPD has H = 0", "[theorem]") {
   Gains g = hand_gains();
   const Gains p = theorem_gains(ControllerType::pdsmc, g);
   CHECK(p.K_pmin == g.K_p0);

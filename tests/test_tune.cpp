@@ -118,7 +118,7 @@ TEST_CASE("A box with no feasible gain set ends with a message naming the tighte
   CHECK_THAT(s.message, Catch::Contains("no feasible gain set"));
 }
 
-TEST_CASE("The same seed gives the same result, whatever the thread count; another seed explores differently", "[tune]") {
+TEST_CASE("The same seed gives the same result, whatever the thread count, and another seed explores differently", "[tune]") {
   TuneConfig cfg = base_config();
   cfg.scenarios = {"nominal", "friction", "sine_disturbance"};
   cfg.budget = 120;

@@ -122,6 +122,29 @@ int run_bench(const BenchArgs& args) {
   const double steps = static_cast<double>(setup.trajectory.size());
   const double step_us = sim_ns / steps * 1e-3;
   const double rtf = setup.trajectory.duration() / (sim_ns * 1e-9);
+
+  // Accuracy of the default integration (not timed): every RMSE against rk4 with 10x the sub-steps, for the
+  // shipped tuned NPD-SMC gains with their boundary layer and with sgn instead.
+  struct Accuracy {
+    const char* switching;
+    double worst_rel = 0;
+  };
+  std::vector<Accuracy> acc;
+  const GainsFile tuned = load_gains(resolve_data_path("configs/tuned-paper-case1.yaml"), setup.problem.robot.gear_ratio);
+  for (Switching sw : {Switching::sat, Switching::sgn}) {
+    Gains g = tuned.si;
+    g.switching = sw;
+    SimOptions fine = opt;
+    fine.integrator = Integrator::rk4;
+    fine.substeps = 10 * opt.substeps;
+    Accuracy a{sw == Switching::sat ? "sat (boundary layer)" : "sgn"};
+    const SimResult r0 = simulate(setup.model, setup.trajectory, ControllerType::npdsmc, g, sc, opt);
+    const SimResult r1 = simulate(setup.model, setup.trajectory, ControllerType::npdsmc, g, sc, fine);
+    const double p[4][2] = {{r0.metrics.rmse_x, r1.metrics.rmse_x}, {r0.metrics.rmse_y, r1.metrics.rmse_y},
+                            {r0.metrics.rmse_z, r1.metrics.rmse_z}, {r0.metrics.rmse, r1.metrics.rmse}};
+    for (const auto& q : p) a.worst_rel = std::max(a.worst_rel, std::abs(q[0] - q[1]) / q[1]);
+    acc.push_back(a);
+  }
   if (args.json) {
     nlohmann::ordered_json j{{"problem", setup.problem.name},
                              {"integrator", to_string(opt.integrator)},
@@ -129,7 +152,9 @@ int run_bench(const BenchArgs& args) {
                              {"compute_disturbance", opt.compute_disturbance},
                              {"dynamics_ns", dyn_ns},
                              {"step_us", step_us},
-                             {"realtime_factor", rtf}};
+                             {"realtime_factor", rtf},
+                             {"rmse_rel_error_sat", acc[0].worst_rel},
+                             {"rmse_rel_error_sgn", acc[1].worst_rel}};
     fmt::print("{}\n", j.dump(2));
   } else {
     fmt::print("\nProblem {} under NPD-SMC (paper gains), {} x {} sub-steps per {} ms, one thread:\n", setup.problem.name,
@@ -137,6 +162,9 @@ int run_bench(const BenchArgs& args) {
     fmt::print("  full dynamics evaluation (FK, J, Jdot, M, C, G, solve for qddot): {:.1f} ns\n", dyn_ns);
     fmt::print("  control step (controller, sensors, integration, metrics, d(t)):    {:.3f} us\n", step_us);
     fmt::print("  real-time factor (simulated s per wall s):                          {:.0f}\n", rtf);
+    fmt::print("Accuracy of the default integration vs rk4 x {} (configs/tuned-paper-case1.yaml, scenario {}):\n",
+               10 * opt.substeps, sc.name);
+    for (const auto& a : acc) fmt::print("  worst relative RMSE difference, {}: {:.2e}\n", a.switching, a.worst_rel);
   }
   return 0;
 }
