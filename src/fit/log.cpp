@@ -151,9 +151,9 @@ LogData parse_log(const std::string& text, const std::string& path, const LogRea
       auto need = [&](const std::string& name) {
         const int i = find_col(log.header, name);
         if (i < 0)
-          throw InputError(fmt::format("{}:{}:{}: missing required column '{}' (the header needs t, q1, q2, q3; "
+          throw InputError(fmt::format("{}:{}: missing required column '{}' (the header needs t, q1, q2, q3; "
                                        "tau1..tau3 for l_d and identification)",
-                                       path, lineno, ncols + 1, name));
+                                       path, lineno, name));
         return i;
       };
       idx_t = need("t");
@@ -165,8 +165,8 @@ LogData parse_log(const std::string& text, const std::string& path, const LogRea
         if (found != 0 && found != 3)
           for (int j = 0; j < 3; ++j)
             if (idx[j] < 0)
-              throw InputError(fmt::format("{}:{}:{}: missing column '{}{}': {}1..{}3 come as a set of three", path,
-                                           lineno, ncols + 1, stem, j + 1, stem, stem));
+              throw InputError(fmt::format("{}:{}: missing column '{}{}': {}1..{}3 come as a set of three", path,
+                                           lineno, stem, j + 1, stem, stem));
         return found == 3;
       };
       have_tau = triple("tau", idx_tau);
@@ -203,7 +203,7 @@ LogData parse_log(const std::string& text, const std::string& path, const LogRea
     };
     const double t = log.units.t_scale * num(idx_t);
     if (!log.t.empty() && !(t > log.t.back()))
-      throw InputError(fmt::format("{}:{}:{}: t = {} s is not after the previous sample's t = {} s (line {}): time must "
+      throw InputError(fmt::format("{}:{}:{}: t = {:.9g} s is not after the previous sample's t = {:.9g} s (line {}): time must "
                                    "increase strictly",
                                    path, lineno, idx_t + 1, t, log.t.back(), log.line.back()));
     log.t.push_back(t);
@@ -240,7 +240,7 @@ LogData parse_log(const std::string& text, const std::string& path, const LogRea
   if (log.jitter > opt.max_jitter) {
     const std::size_t k = static_cast<std::size_t>(
         std::find(log.line.begin(), log.line.end(), log.jitter_line) - log.line.begin());
-    throw InputError(fmt::format("{}:{}:{}: sample period {} s against the median {} s ({:.0f}% jitter, more than the "
+    throw InputError(fmt::format("{}:{}:{}: sample period {:.6g} s against the median {:.6g} s ({:.0f}% jitter, more than the "
                                  "{:.0f}% the Savitzky-Golay filters tolerate): resample the log uniformly",
                                  path, log.jitter_line, idx_t + 1, log.t[k] - log.t[k - 1], log.period,
                                  100.0 * log.jitter, 100.0 * opt.max_jitter));

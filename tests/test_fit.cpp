@@ -1,0 +1,742 @@
+// `fit` (issue 5): Savitzky-Golay filters, the log reader, identification with Ceres and the bounds from logs.
+//
+// Most tests run on logs that the library's own `simulate` makes with a plant that differs from the nominal model
+// (payload 30 g, viscous and Coulomb friction, sine disturbance: issue 5 §3), written with trace_to_csv to a temp file
+// and read back, exactly as `deltatune simulate --out` then `deltatune fit` would. The truth is taken from the same
+// run: the plant's parameters (plant_params + DeltaModel), the trace's exact d(t) of (3), and the nominal model's
+// C(q, qdot) evaluated on the trace's true states.
+#include <deltatune/fit/fit.hpp>
+#include <deltatune/fit/savgol.hpp>
+#include <deltatune/io/bounds_io.hpp>
+#include <deltatune/io/problem_io.hpp>
+#include <deltatune/sim/experiment.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fmt/format.h>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <random>
+
+#include "test_helpers.hpp"
+
+using namespace deltatune;
+using deltatune::test::TempDir;
+
+namespace {
+
+// ------------------------------------------------------------------------------------------------------------------
+// Simulated experiments
+
+// A 2.4 s excitation path through the workspace (2.6 s with the final rest): ten segments with rests, moving every joint in both directions at
+// a_max = 15 m/s^2 (paper case 1). The paper's own path is 0.69 s and mostly symmetric, too little to separate nine
+// parameters; identification experiments use richer motion, as a user would.
+std::vector<SegmentSpec> excitation_path(int repeats) {
+  auto line = [](double x, double y, double z, double dwell) {
+    SegmentSpec s;
+    s.type = SegmentType::line;
+    s.to = Vec3(x, y, z);
+    s.dwell = dwell;
+    return s;
+  };
+  SegmentSpec arc;
+  arc.type = SegmentType::semi_ellipse;
+  arc.to = Vec3(0.08, 0, -0.40);
+  arc.height = 0.05;
+  arc.bulge = Vec3(0, 1, 0);
+  const std::vector<SegmentSpec> once = {line(0.08, 0, -0.40, 0.1),  line(-0.05, 0.07, -0.34, 0),   line(-0.05, -0.07, -0.44, 0.2),
+                                         line(0.0, 0.0, -0.37, 0),   line(0.06, 0.06, -0.42, 0.1),  line(-0.08, 0.0, -0.36, 0),
+                                         line(0.03, -0.08, -0.45, 0.15), line(0, 0, -0.40, 0),     arc,
+                                         line(0, 0, -0.37, 0)};
+  std::vector<SegmentSpec> all;
+  for (int r = 0; r < repeats; ++r) all.insert(all.end(), once.begin(), once.end());
+  return all;
+}
+
+// NPD-SMC with SI gains in the range DESIGN §5 reports as tracking well (K_p ~ 100-400 N m/rad, K_d ~ 2-8 N m s/rad,
+// H ~ 1 N m) and a boundary layer (Remark 5): a smooth identification experiment. The paper's sgn gains are used in
+// a separate test, where the torque chatters at the sample rate.
+Gains smooth_gains() {
+  Gains g;
+  g.K_p0 = 200, g.K_d0 = 4, g.K_pmin = 100, g.K_pmax = 400, g.K_dmin = 2, g.K_dmax = 8, g.lambda = 20;
+  g.alpha_1 = 1, g.alpha_2 = 1, g.delta_1 = 0.01, g.delta_2 = 0.1, g.H = 1;
+  g.switching = Switching::sat;
+  g.phi = 0.5;
+  return g;
+}
+
+// The issue's test plant. Friction differs per joint so that a mix-up of joints would show; the sine is the problem
+// file's `sine_disturbance` scenario (0.2 N m, 2 Hz).
+PlantSpec test_plant(bool sine, int encoder_counts) {
+  PlantSpec p;
+  p.payload = 0.030;
+  p.viscous = Vec3(0.010, 0.012, 0.008);
+  p.coulomb = Vec3(0.050, 0.040, 0.060);
+  if (sine) {
+    p.disturbance.kind = DisturbanceKind::sine;
+    p.disturbance.amplitude = Vec3::Constant(0.2);
+    p.disturbance.frequency = 2.0;
+  }
+  p.encoder_counts = encoder_counts;
+  return p;
+}
+
+struct Experiment {
+  std::unique_ptr<ProblemSetup> setup;
+  PlantSpec plant;
+  Trace trace;
+  double truth[kFitParams] = {};  // the plant's I_b, m_nt, k_b, viscous, Coulomb
+  double max_d = 0;               // max ||d(t)|| from the trace's d columns, (3)
+  double max_C = 0;               // max ||C_n(q, qdot)|| on the true states
+  double max_Kc = 0;              // max ||C_n(q, qdot)|| / ||qdot|| on the true states
+  double max_qdot = 0;            // max ||qdot|| on the true states
+};
+
+Experiment run_experiment(const PlantSpec& plant, bool paper_gains = false, int repeats = 1) {
+  Problem pb = load_problem(test::data_path("problems/paper-case1.yaml"));
+  pb.trajectory.segments = excitation_path(repeats);
+  Experiment e;
+  e.setup = std::make_unique<ProblemSetup>(pb);
+  e.plant = plant;
+  e.plant.torque_limit = pb.plant.torque_limit;
+  Scenario sc;
+  sc.plant = e.plant;
+  SimOptions so = pb.sim;
+  so.record_trace = true;
+  const Gains g = paper_gains ? load_gains(test::data_path("configs/paper-npdsmc.yaml"), pb.robot.gear_ratio).si : smooth_gains();
+  const SimResult r = simulate(e.setup->model, e.setup->trajectory, ControllerType::npdsmc, g, sc, so);
+  REQUIRE(r.status == SimStatus::ok);
+  e.trace = *r.trace;
+  const DeltaModel actual(plant_params(e.setup->model.params(), e.plant));
+  const double truth[kFitParams] = {actual.I_b(), actual.m_nt(), actual.arm_gravity_lever(), plant.viscous[0], plant.viscous[1],
+                                    plant.viscous[2], plant.coulomb[0], plant.coulomb[1], plant.coulomb[2]};
+  std::copy(std::begin(truth), std::end(truth), e.truth);
+  DeltaData d;
+  for (std::size_t k = 0; k < e.trace.t.size(); ++k) {
+    e.max_d = std::max(e.max_d, e.trace.d[k].norm());
+    compute_dynamics(e.setup->model, d, e.trace.q[k], e.trace.qdot[k]);
+    const double c = spectral_norm(d.C), v = e.trace.qdot[k].norm();
+    e.max_C = std::max(e.max_C, c);
+    if (v > 0) e.max_Kc = std::max(e.max_Kc, c / v);
+    e.max_qdot = std::max(e.max_qdot, v);
+  }
+  return e;
+}
+
+// What an encoder log holds: positions rounded to the counts (motor side, through r_g), velocities as backward
+// differences of those, like the simulated controller sees them (simulator.cpp). The trace itself records the true q.
+Trace encoder_log(Trace tr, int counts, double gear_ratio, double period) {
+  const double res = 2.0 * M_PI / (counts * gear_ratio);
+  for (auto& q : tr.q) q = (q.array() / res).round() * res;
+  for (std::size_t k = 0; k < tr.q.size(); ++k) tr.qdot[k] = k == 0 ? Vec3::Zero() : Vec3((tr.q[k] - tr.q[k - 1]) / period);
+  return tr;
+}
+
+FitSummary fit_trace(const Trace& tr, const Experiment& e, const TempDir& dir, FitOptions o = FitOptions{}) {
+  const std::string path = dir.write("trace.csv", trace_to_csv(tr));
+  LogReadOptions lo;
+  lo.gear_ratio = e.setup->problem.robot.gear_ratio;
+  lo.min_samples = static_cast<std::size_t>(o.filter.window);
+  const LogData log = read_log(path, lo);
+  o.coulomb_velocity = e.plant.coulomb_velocity;
+  return fit_log(log, e.setup->model, o);
+}
+
+double rel_err(double est, double truth) { return std::abs(est / truth - 1.0); }
+
+std::string param_table(const FitSummary& s, const double* truth) {
+  std::string t;
+  for (int j = 0; j < kFitParams; ++j)
+    t += fmt::format("{:<9} {:>12.6g} true {:>12.6g} ({:+.2f}%) {}\n", s.parameters[j].name, s.parameters[j].value, truth[j],
+                     100.0 * (s.parameters[j].value / truth[j] - 1.0), to_string(s.parameters[j].status));
+  return t;
+}
+
+bool contains(const std::string& s, const std::string& sub) { return s.find(sub) != std::string::npos; }
+
+}  // namespace
+
+// ------------------------------------------------------------------------------------------------------------------
+// Savitzky-Golay
+
+TEST_CASE("Savitzky-Golay filters are exact on polynomials of their order, at the centre and at both ends", "[fit]") {
+  const double h = 1e-3;
+  const std::size_t N = 200;
+  std::vector<double> y(N), dy(N), ddy(N);
+  for (std::size_t k = 0; k < N; ++k) {
+    const double t = k * h;  // a quartic: order 4 reproduces it exactly
+    y[k] = 0.3 - 2 * t + 5 * t * t - 40 * t * t * t + 100 * t * t * t * t;
+    dy[k] = -2 + 10 * t - 120 * t * t + 400 * t * t * t;
+    ddy[k] = 10 - 240 * t + 1200 * t * t;
+  }
+  const SavGolSpec spec{25, 4};
+  const auto f0 = savgol_filter(y, spec, 0, h), f1 = savgol_filter(y, spec, 1, h), f2 = savgol_filter(y, spec, 2, h);
+  for (std::size_t k = 0; k < N; ++k) {
+    // Exact in exact arithmetic; 1e-8 absolute covers the rounding of the least-squares weights amplified by 1/h^2.
+    INFO("sample " << k);
+    CHECK(f0[k] == Approx(y[k]).margin(1e-10));
+    CHECK(f1[k] == Approx(dy[k]).margin(1e-7));
+    CHECK(f2[k] == Approx(ddy[k]).margin(1e-4));
+  }
+}
+
+TEST_CASE("The torque kernel matches the acceleration filter exactly under a zero-order hold", "[fit]") {
+  // Piecewise-constant accelerations a_k on [t_k, t_k+1), integrated exactly: the second differences of q are then
+  // h^2 (a_(k-1) + a_k) / 2, and savgol_matched_input(a) must equal the second-derivative filter of q to rounding,
+  // even though a_k here is white noise (nothing smooth about it).
+  const double h = 1e-3;
+  const std::size_t N = 400;
+  std::mt19937_64 rng(42);
+  std::normal_distribution<double> n(0.0, 100.0);
+  std::vector<double> a(N), q(N);
+  double p = 0.1, v = 0.5;
+  for (std::size_t k = 0; k < N; ++k) {
+    a[k] = n(rng);
+    q[k] = p;
+    p += h * v + 0.5 * h * h * a[k];
+    v += h * a[k];
+  }
+  for (const SavGolSpec spec : {SavGolSpec{25, 4}, SavGolSpec{31, 3}, SavGolSpec{9, 2}}) {
+    const auto acc = savgol_filter(q, spec, 2, h);
+    const auto tau = savgol_matched_input(a, spec, InputHold::zoh);
+    double worst = 0;
+    for (std::size_t k = 0; k < N; ++k) worst = std::max(worst, std::abs(acc[k] - tau[k]));
+    INFO("window " << spec.window << " order " << spec.order << ": max |qddot_SG - K a| = " << worst << " rad/s^2");
+    CHECK(worst < 1e-6);  // rounding of q ~ 1e-16 rad amplified by 1/h^2 = 1e6 and the weights: ~1e-9..1e-7
+    const auto K = savgol_accel_kernel(spec, 0);
+    double sum = 0;
+    for (double k : K) sum += k;
+    CHECK(sum == Approx(1.0).margin(1e-9));  // unit gain at DC: a constant torque is a constant acceleration
+  }
+}
+
+TEST_CASE("Savitzky-Golay options are validated with the field named", "[fit]") {
+  std::string err;
+  CHECK_FALSE(SavGolSpec{24, 4}.IsValid(&err, 2));
+  CHECK(contains(err, "window = 24"));
+  CHECK_FALSE(SavGolSpec{25, 1}.IsValid(&err, 2));
+  CHECK(contains(err, "order = 1"));
+  CHECK_FALSE(SavGolSpec{5, 4}.IsValid(&err, 2));
+  CHECK(contains(err, "window = 5"));
+  FitOptions o;
+  o.quantile = 1.0;
+  CHECK_FALSE(o.IsValid(&err));
+  CHECK(contains(err, "quantile"));
+  o = FitOptions{};
+  o.identify = {"I_b", "mass"};
+  CHECK_FALSE(o.IsValid(&err));
+  CHECK(contains(err, "'mass'"));
+  CHECK_THROWS_WITH(parse_identify_list("I_b,foo"), Catch::Contains("unknown parameter 'foo'"));
+  CHECK(parse_identify_list("none").empty());
+  CHECK(parse_identify_list("all").size() == 5);
+}
+
+// ------------------------------------------------------------------------------------------------------------------
+// Identification on a synthetic log with a known answer (independent of the simulator)
+
+TEST_CASE("Identification recovers known parameters from a log whose torques are the model's own (R1)", "[fit]") {
+  // Smooth joint motion (sums of sines, every joint at its own frequencies), torques from the model's inverse dynamics
+  // with a heavier plate and friction, sampled at 1 kHz: the only error left is the filters'.
+  const Problem pb = load_problem(test::data_path("problems/paper-case1.yaml"));
+  DeltaParams actual_p = pb.robot;
+  actual_p.payload = 0.05;
+  const DeltaModel nominal(pb.robot), actual(actual_p);
+  const Vec3 fv(0.02, 0.015, 0.01), fc(0.03, 0.05, 0.04);
+  const double vc = 0.05, h = 1e-3;
+  Vec3 q0;
+  REQUIRE(inverse_kinematics(nominal, Vec3(0, 0, -0.40), q0) == KinStatus::ok);
+  std::string csv = "t,q1,q2,q3,tau1,tau2,tau3\n";
+  DeltaData d;
+  for (int k = 0; k <= 4000; ++k) {
+    const double t = k * h;
+    Vec3 q, qd, qdd;
+    for (int i = 0; i < 3; ++i) {
+      const double w1 = 2 * M_PI * (0.7 + 0.3 * i), w2 = 2 * M_PI * (1.9 + 0.45 * i);
+      q[i] = q0[i] + 0.15 * std::sin(w1 * t) + 0.05 * std::sin(w2 * t + i);
+      qd[i] = 0.15 * w1 * std::cos(w1 * t) + 0.05 * w2 * std::cos(w2 * t + i);
+      qdd[i] = -0.15 * w1 * w1 * std::sin(w1 * t) - 0.05 * w2 * w2 * std::sin(w2 * t + i);
+    }
+    REQUIRE(compute_dynamics(actual, d, q, qd) == KinStatus::ok);
+    Vec3 tau = inverse_dynamics(d, qd, qdd);
+    for (int i = 0; i < 3; ++i) tau[i] += fv[i] * qd[i] + fc[i] * std::tanh(qd[i] / vc);
+    csv += fmt::format("{:.6f},{:.12g},{:.12g},{:.12g},{:.12g},{:.12g},{:.12g}\n", t, q[0], q[1], q[2], tau[0], tau[1], tau[2]);
+  }
+  LogData log = parse_log(csv, "synthetic.csv", LogReadOptions{});
+  FitOptions o;
+  o.torque_hold = InputHold::sample;  // the torques are samples of a smooth signal here, not held
+  o.coulomb_velocity = vc;
+  const FitSummary s = fit_log(log, nominal, o);
+  const double truth[kFitParams] = {actual.I_b(), actual.m_nt(), actual.arm_gravity_lever(), fv[0], fv[1], fv[2], fc[0], fc[1], fc[2]};
+  INFO(param_table(s, truth) << s.FullReport());
+  REQUIRE(s.identification_run);
+  for (int j = 0; j < kFitParams; ++j) {
+    CHECK(s.parameters[j].status == FitParameter::Status::identified);
+    // 0.5%: the SG filter error on this smooth motion is ~1e-4 relative; friction, the smallest torques, sets it.
+    CHECK(rel_err(s.parameters[j].value, truth[j]) < 0.005);
+  }
+  // The standard errors are small and positive, as for a nearly exact fit.
+  for (const auto& p : s.parameters) CHECK((p.std_error && *p.std_error > 0 && *p.std_error < 0.01 * p.value));
+}
+
+// ------------------------------------------------------------------------------------------------------------------
+// The issue's acceptance tests on simulated closed-loop logs
+
+TEST_CASE("fit identifies the plant's parameters within 5% from a disturbance-free closed-loop log", "[fit]") {
+  // Payload 30 g and friction, no sine: with the sine on, see the next test (it biases identification, as any
+  // unmodelled torque correlated with the motion does).
+  const Experiment e = run_experiment(test_plant(false, 0));
+  TempDir dir;
+  const FitSummary s = fit_trace(e.trace, e, dir);
+  INFO(param_table(s, e.truth) << s.FullReport());
+  REQUIRE(s.termination == FitSummary::Termination::success);
+  for (int j = 0; j < kFitParams; ++j) {
+    CHECK(s.parameters[j].status == FitParameter::Status::identified);
+    CHECK(rel_err(s.parameters[j].value, e.truth[j]) < 0.05);  // issue 5 §3
+  }
+  CHECK(s.l_d);
+  CHECK(rel_err(s.l_d->value, e.max_d) < 0.10);  // issue 5 §3
+  CHECK(rel_err(s.mu.value, e.max_C) < 0.05);    // issue 5 §3
+  // The standard errors are honest about what a noise-free log gives: below 1% for every parameter.
+  for (const auto& p : s.parameters) CHECK((p.std_error && *p.std_error < 0.01 * p.value));
+}
+
+TEST_CASE("On the log with the sine disturbance, l_d is within 10% and mu within 5% of the run's true values", "[fit]") {
+  const Experiment e = run_experiment(test_plant(true, 0));
+  TempDir dir;
+  const FitSummary s = fit_trace(e.trace, e, dir);
+  INFO(param_table(s, e.truth) << s.FullReport() << "true max||d|| " << e.max_d << " N m, max||C|| " << e.max_C
+                                << ", K_c " << e.max_Kc << ", V_m " << e.max_qdot);
+  REQUIRE(s.l_d);
+  CHECK(rel_err(s.l_d->value, e.max_d) < 0.10);        // issue 5 §3
+  CHECK(rel_err(s.mu.value, e.max_C) < 0.05);          // issue 5 §3
+  CHECK(rel_err(s.K_c.value, e.max_Kc) < 0.05);        // same filter error as mu
+  CHECK(rel_err(s.V_m.value, e.max_qdot) < 0.05);      // same
+  REQUIRE(s.l_d_quantile);
+  CHECK(*s.l_d_quantile <= s.l_d->value);
+  // The identification on this log is NOT within 5%: over 2.6 s the 2 Hz sine correlates with the regressors and
+  // part of it is absorbed, mostly by the friction parameters (measured: friction off by 100-360%, k_b by -7%; I_b and
+  // m_nt within 1%). The bounds above do not depend on it (nominal reference). What the fit must do is say so: the
+  // residual is far above the filter noise (here ~0.11 N m, of the sine's 0.14 N m RMS) and the report warns.
+  CHECK(s.residual_rms > 0.1 * s.torque_rms);
+  bool warned = false;
+  for (const auto& n : s.notes) warned = warned || contains(n, "biased beyond their standard errors");
+  CHECK(warned);
+}
+
+TEST_CASE("With encoder quantisation every fitted value is within 15%", "[fit]") {
+  TempDir dir;
+  SECTION("bounds on the log with the sine disturbance") {
+    const Experiment e = run_experiment(test_plant(true, 4096));
+    const Trace log = encoder_log(e.trace, 4096, e.setup->problem.robot.gear_ratio, e.setup->problem.sim.period);
+    const FitSummary s = fit_trace(log, e, dir);
+    INFO(s.FullReport() << "true max||d|| " << e.max_d << " N m, max||C|| " << e.max_C);
+    REQUIRE(s.l_d);
+    CHECK(rel_err(s.l_d->value, e.max_d) < 0.15);  // issue 5 §3
+    CHECK(rel_err(s.mu.value, e.max_C) < 0.15);
+    CHECK(rel_err(s.K_c.value, e.max_Kc) < 0.15);
+    CHECK(rel_err(s.V_m.value, e.max_qdot) < 0.15);
+  }
+  SECTION("parameters on the disturbance-free log") {
+    const Experiment e = run_experiment(test_plant(false, 4096));
+    const Trace log = encoder_log(e.trace, 4096, e.setup->problem.robot.gear_ratio, e.setup->problem.sim.period);
+    const FitSummary s = fit_trace(log, e, dir);
+    INFO(param_table(s, e.truth) << s.FullReport());
+    for (int j = 0; j < kFitParams; ++j) CHECK(rel_err(s.parameters[j].value, e.truth[j]) < 0.15);  // issue 5 §3
+    REQUIRE(s.l_d);
+    CHECK(rel_err(s.l_d->value, e.max_d) < 0.15);
+    CHECK(rel_err(s.mu.value, e.max_C) < 0.15);
+  }
+}
+
+TEST_CASE("With the paper's sgn gains, torque chattering at the sample rate does not spoil identification or l_d",
+          "[fit]") {
+  // The paper's NPD-SMC gains switch H sgn(s) every millisecond (mean |delta tau| of several N m per step): the
+  // torque kernel matched to the acceleration filter and the high-frequency term of d keep the fit consistent.
+  const Experiment e = run_experiment(test_plant(false, 0), true);
+  TempDir dir;
+  const FitSummary s = fit_trace(e.trace, e, dir);
+  INFO(param_table(s, e.truth) << s.FullReport() << "true max||d|| " << e.max_d);
+  for (int j = 0; j < kFitParams; ++j) CHECK(rel_err(s.parameters[j].value, e.truth[j]) < 0.05);
+  REQUIRE(s.l_d);
+  CHECK(s.hf_correction_applied);
+  CHECK(rel_err(s.l_d->value, e.max_d) < 0.10);
+  // Without the high-frequency term, d(t) misses the chattering share (I - M_n M^-1) tau_hf: measurably lower.
+  FitOptions no_hf;
+  no_hf.torque_hf_correction = false;
+  const FitSummary s2 = fit_trace(e.trace, e, dir, no_hf);
+  REQUIRE(s2.l_d);
+  CHECK(s2.l_d->value < s.l_d->value);
+}
+
+TEST_CASE("A log without torques still gives mu, K_c and V_m, and says that l_d needs torques", "[fit]") {
+  const Experiment e = run_experiment(test_plant(true, 0));
+  TempDir dir;
+  const FitSummary full = fit_trace(e.trace, e, dir);
+  std::string csv = "t,q1,q2,q3\n";
+  for (std::size_t k = 0; k < e.trace.t.size(); ++k)
+    csv += fmt::format("{:.6f},{:.9g},{:.9g},{:.9g}\n", e.trace.t[k], e.trace.q[k][0], e.trace.q[k][1], e.trace.q[k][2]);
+  const std::string path = dir.write("no_tau.csv", csv);
+  const LogData log = read_log(path, LogReadOptions{});
+  const FitSummary s = fit_log(log, e.setup->model, FitOptions{});
+  INFO(s.FullReport());
+  CHECK_FALSE(s.l_d);
+  CHECK_FALSE(s.identification_run);
+  // With the nominal reference, mu, K_c and V_m depend on the positions only: the same as with torques.
+  CHECK(s.mu.value == Approx(full.mu.value).epsilon(1e-12));
+  CHECK(s.K_c.value == Approx(full.K_c.value).epsilon(1e-12));
+  CHECK(s.V_m.value == Approx(full.V_m.value).epsilon(1e-12));
+  CHECK(rel_err(s.mu.value, e.max_C) < 0.05);
+  for (const auto& p : s.parameters) CHECK(p.status == FitParameter::Status::no_torque);
+  CHECK(contains(s.FullReport(), "l_d needs torques"));
+  const BoundsFile bf = fit_bounds_file(s, "problem.yaml");
+  CHECK(bf.values.count("l_d") == 0);
+  CHECK(bf.values.count("mu") == 1);
+
+  // The CLI: exit 0, the text and the JSON say so, and the file has no l_d.
+  const std::string out = dir.file("b.yaml");
+  const auto r = test::run_cli({"fit", path, "--problem", test::data_path("problems/paper-case1.yaml"), "--out", out});
+  INFO(r.describe());
+  CHECK(r.exit_code == 0);
+  CHECK(contains(r.out, "l_d needs torques"));
+  CHECK(load_bounds(out).values.count("l_d") == 0);
+  const auto rj = test::run_cli({"fit", path, "--problem", test::data_path("problems/paper-case1.yaml"), "--json"});
+  const auto j = nlohmann::json::parse(rj.out);
+  CHECK(j["bounds"]["l_d"].is_null());
+  CHECK(j["bounds"]["mu"]["value"].get<double>() == Approx(s.mu.value).epsilon(1e-12));
+}
+
+TEST_CASE("--identify none keeps the nominal model; a subset identifies only that subset", "[fit]") {
+  const Experiment e = run_experiment(test_plant(false, 0));
+  TempDir dir;
+  FitOptions none;
+  none.identify = {};
+  const FitSummary s = fit_trace(e.trace, e, dir, none);
+  CHECK_FALSE(s.identification_run);
+  CHECK_FALSE(s.hf_correction_applied);  // no inertia estimate, no high-frequency term
+  for (const auto& p : s.parameters) {
+    CHECK(p.status == FitParameter::Status::not_requested);
+    CHECK(p.value == p.nominal);
+  }
+  REQUIRE(s.l_d);
+  CHECK(rel_err(s.l_d->value, e.max_d) < 0.10);  // smooth controller: little above the cut-off
+
+  FitOptions masses;
+  masses.identify = {"I_b", "m_nt", "k_b"};
+  const FitSummary m = fit_trace(e.trace, e, dir, masses);
+  INFO(param_table(m, e.truth));
+  for (int j = 3; j < kFitParams; ++j) CHECK(m.parameters[j].status == FitParameter::Status::not_requested);
+  // Friction left out is unmodelled torque: the masses absorb part of it, but m_nt (30 g of payload) still shows.
+  CHECK(m.parameters[1].value > 1.2 * m.parameters[1].nominal);
+}
+
+TEST_CASE("A parameter the log does not excite is reported as such, not given a precision", "[fit]") {
+  // Joint 3 never moves: its viscous and Coulomb columns are zero (every |qdot_3| is below min_speed as well).
+  const Problem pb = load_problem(test::data_path("problems/paper-case1.yaml"));
+  const DeltaModel model(pb.robot);
+  Vec3 q0;
+  REQUIRE(inverse_kinematics(model, Vec3(0, 0, -0.40), q0) == KinStatus::ok);
+  std::string csv = "t,q1,q2,q3,tau1,tau2,tau3\n";
+  DeltaData d;
+  for (int k = 0; k <= 3000; ++k) {
+    const double t = k * 1e-3;
+    Vec3 q = q0, qd = Vec3::Zero(), qdd = Vec3::Zero();
+    for (int i = 0; i < 2; ++i) {
+      const double w = 2 * M_PI * (0.8 + 0.5 * i);
+      q[i] += 0.2 * std::sin(w * t);
+      qd[i] = 0.2 * w * std::cos(w * t);
+      qdd[i] = -0.2 * w * w * std::sin(w * t);
+    }
+    REQUIRE(compute_dynamics(model, d, q, qd) == KinStatus::ok);
+    Vec3 tau = inverse_dynamics(d, qd, qdd);
+    for (int i = 0; i < 2; ++i) tau[i] += 0.01 * qd[i] + 0.05 * std::tanh(qd[i] / 0.05);
+    csv += fmt::format("{:.6f},{:.12g},{:.12g},{:.12g},{:.12g},{:.12g},{:.12g}\n", t, q[0], q[1], q[2], tau[0], tau[1], tau[2]);
+  }
+  const LogData log = parse_log(csv, "joint3_still.csv", LogReadOptions{});
+  FitOptions o;
+  o.torque_hold = InputHold::sample;
+  const FitSummary s = fit_log(log, model, o);
+  INFO(s.FullReport());
+  for (int j : {5, 8}) {  // viscous3, coulomb3
+    CHECK(s.parameters[j].status == FitParameter::Status::not_excited);
+    CHECK_FALSE(s.parameters[j].std_error);
+    CHECK(s.parameters[j].value == s.parameters[j].nominal);
+    CHECK_FALSE(s.parameters[j].note.empty());
+  }
+  for (int j : {0, 1, 2, 3, 4, 6, 7}) CHECK(s.parameters[j].status == FitParameter::Status::identified);
+  CHECK(contains(s.FullReport(), "not_excited"));
+}
+
+// ------------------------------------------------------------------------------------------------------------------
+// Bounds file and round trip
+
+TEST_CASE("Round trip: the bounds file of fit is read back with the same values, and certify --bounds uses them",
+          "[fit]") {
+  const Experiment e = run_experiment(test_plant(true, 0));
+  TempDir dir;
+  const std::string log = dir.write("trace.csv", trace_to_csv(e.trace));
+  const std::string out = dir.file("fitted.yaml");
+  const std::string problem = test::data_path("problems/paper-case1.yaml");
+  const auto r = test::run_cli({"fit", log, "--problem", problem, "--out", out, "--json"});
+  INFO(r.describe());
+  REQUIRE(r.exit_code == 0);
+  const auto j = nlohmann::json::parse(r.out);
+  const BoundsFile bf = load_bounds(out);
+  for (const char* name : {"mu", "K_c", "V_m", "l_d"}) {
+    INFO(name);
+    REQUIRE(bf.get(name));
+    CHECK(bf.get(name)->source == BoundSource::fitted);
+    // 17 significant digits in the file: the value read back is the double that was fitted.
+    CHECK(bf.get(name)->value == j["bounds"][name]["value"].get<double>());
+  }
+  // Provenance: log name, sample count, time span, options and the identified parameters with standard errors.
+  const std::string prov = bf.provenance_yaml;
+  CHECK(contains(prov, "trace.csv"));
+  CHECK(contains(prov, fmt::format("samples: {}", e.trace.t.size())));
+  CHECK(contains(prov, "time_span_s"));
+  CHECK(contains(prov, "window: 25"));
+  CHECK(contains(prov, "std_error"));
+  CHECK(contains(prov, "coulomb_velocity_rad_s"));
+
+  const auto c = test::run_cli({"certify", problem, "--gains", test::data_path("configs/paper-npdsmc.yaml"), "--bounds", out, "--json"});
+  INFO(c.describe());
+  REQUIRE((c.exit_code == 0 || c.exit_code == 1));  // the verdict does not matter here, only which values it used
+  const auto cj = nlohmann::json::parse(c.out);
+  for (const char* name : {"mu", "K_c", "V_m", "l_d"}) {
+    INFO(name);
+    CHECK(cj["bounds"][name]["source"].get<std::string>() == "fitted");
+    // certify's default safety factor is 1, so it uses the fitted value itself.
+    CHECK(cj["bounds"][name]["value"].get<double>() == Approx(bf.get(name)->value).epsilon(1e-12));
+  }
+}
+
+TEST_CASE("--reference identified writes every model constant of (15)-(17) from the identified model", "[fit]") {
+  const Experiment e = run_experiment(test_plant(false, 0));
+  TempDir dir;
+  FitOptions o;
+  o.reference = ReferenceModel::identified;
+  const FitSummary s = fit_trace(e.trace, e, dir, o);
+  INFO(s.FullReport());
+  REQUIRE(s.beta_1);
+  REQUIRE(s.beta_2);
+  REQUIRE(s.K_G);
+  CHECK(s.reference_model.m_nt == s.parameters[1].value);
+  // The identified model is (within 5%) the plant, so d(t) is then the friction alone: max ||f(qdot)|| along the run.
+  double max_f = 0;
+  for (std::size_t k = 0; k < e.trace.t.size(); ++k) {
+    Vec3 f;
+    for (int i = 0; i < 3; ++i)
+      f[i] = e.plant.viscous[i] * e.trace.qdot[k][i] + e.plant.coulomb[i] * std::tanh(e.trace.qdot[k][i] / e.plant.coulomb_velocity);
+    max_f = std::max(max_f, f.norm());
+  }
+  REQUIRE(s.l_d);
+  CHECK(rel_err(s.l_d->value, max_f) < 0.10);
+  const BoundsFile bf = fit_bounds_file(s, "p.yaml");
+  for (const char* name : {"beta_1", "beta_2", "K_G", "K_c", "mu", "V_m", "l_d"}) CHECK(bf.values.count(name) == 1);
+  std::string err;
+  FitOptions bad;
+  bad.reference = ReferenceModel::identified;
+  bad.identify = {};
+  CHECK_FALSE(bad.IsValid(&err));
+}
+
+// ------------------------------------------------------------------------------------------------------------------
+// The log reader: units and bad input
+
+namespace {
+// A small valid log (t, q, tau) from a short simulated run.
+std::string small_log(std::size_t rows) {
+  static const Experiment e = run_experiment(test_plant(false, 0));
+  std::string csv = "t,q1,q2,q3,tau1,tau2,tau3\n";
+  for (std::size_t k = 0; k < rows; ++k)
+    csv += fmt::format("{:.6f},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}\n", e.trace.t[k], e.trace.q[k][0], e.trace.q[k][1],
+                       e.trace.q[k][2], e.trace.tau[k][0], e.trace.tau[k][1], e.trace.tau[k][2]);
+  return csv;
+}
+}  // namespace
+
+TEST_CASE("Units lines are converted exactly with the gear ratio", "[fit]") {
+  const double rg = 12.0;
+  const std::string body =
+      "t,q1,q2,q3,dq1,dq2,dq3,tau1,tau2,tau3\n0,10,20,30,1,2,3,0.5,1,2\n0.001,11,21,31,1,2,3,0.5,1,2\n0.002,12,22,32,1,2,3,0.5,1,2\n";
+  LogReadOptions o;
+  o.gear_ratio = rg;
+  o.max_abs_q = 0;  // raw values here are not angles of this robot; only the conversion is tested
+  struct Case {
+    std::string line;
+    double q_scale, tau_scale, t_scale;
+  } cases[] = {{"", 1.0, 1.0, 1.0},
+               {"# units: q=deg, tau=motor_Nm\n", M_PI / 180.0, rg, 1.0},
+               {"# units: q=motor_rad\n", 1.0 / rg, 1.0, 1.0},
+               {"# units: q=motor_deg, tau=Nm, t=ms\n", M_PI / 180.0 / rg, 1.0, 1e-3}};
+  for (const auto& c : cases) {
+    INFO(c.line);
+    const LogData log = parse_log("# a comment\n" + c.line + body, "u.csv", o);
+    CHECK(log.q[1][2] == Approx(31.0 * c.q_scale).epsilon(1e-15));
+    CHECK((*log.tau)[0][0] == Approx(0.5 * c.tau_scale).epsilon(1e-15));
+    CHECK((*log.qdot)[0][1] == Approx(2.0 * c.q_scale / c.t_scale).epsilon(1e-15));  // dq follows q, per second
+    CHECK(log.t[1] == Approx(0.001 * c.t_scale).epsilon(1e-15));
+  }
+}
+
+TEST_CASE("A log in degrees and motor-side torque fits to the same bounds as its SI twin", "[fit]") {
+  const Experiment e = run_experiment(test_plant(true, 0));
+  TempDir dir;
+  const double rg = e.setup->problem.robot.gear_ratio;
+  std::string si = "t,q1,q2,q3,tau1,tau2,tau3\n", user = "# units: q=deg, tau=motor_Nm\nt,q1,q2,q3,tau1,tau2,tau3\n";
+  for (std::size_t k = 0; k < e.trace.t.size(); ++k) {
+    const Vec3& q = e.trace.q[k];
+    const Vec3& tau = e.trace.tau[k];
+    si += fmt::format("{:.6f},{:.15g},{:.15g},{:.15g},{:.15g},{:.15g},{:.15g}\n", e.trace.t[k], q[0], q[1], q[2], tau[0], tau[1], tau[2]);
+    const Vec3 qd = q * 180.0 / M_PI, tm = tau / rg;
+    user += fmt::format("{:.6f},{:.15g},{:.15g},{:.15g},{:.15g},{:.15g},{:.15g}\n", e.trace.t[k], qd[0], qd[1], qd[2], tm[0], tm[1], tm[2]);
+  }
+  LogReadOptions lo;
+  lo.gear_ratio = rg;
+  const FitSummary a = fit_log(read_log(dir.write("si.csv", si), lo), e.setup->model, FitOptions{});
+  const FitSummary b = fit_log(read_log(dir.write("user.csv", user), lo), e.setup->model, FitOptions{});
+  REQUIRE(a.l_d);
+  REQUIRE(b.l_d);
+  // 15 printed digits and one rounding of each conversion: agreement to 1e-9 relative.
+  CHECK(b.l_d->value == Approx(a.l_d->value).epsilon(1e-9));
+  CHECK(b.mu.value == Approx(a.mu.value).epsilon(1e-9));
+  CHECK(b.parameters[1].value == Approx(a.parameters[1].value).epsilon(1e-6));
+  CHECK(b.units.q == "deg");
+  CHECK(b.units.tau == "motor_Nm");
+}
+
+TEST_CASE("Bad logs are errors naming the file, line and column, exit code 2 and no bounds file written", "[fit]") {
+  TempDir dir;
+  const std::string problem = test::data_path("problems/paper-case1.yaml");
+  const std::string good = small_log(200);
+  struct Bad {
+    const char* what;
+    std::string text;
+    std::string expect;  // substring of the message after "FILE:"
+  };
+  // Line numbers: the header is line 1, sample k is line k + 2.
+  std::string non_numeric = good, nan_cell = good, backwards = good;
+  {
+    const int l = 6;  // sample 4
+    std::vector<std::string> lines;
+    std::stringstream ss(good);
+    for (std::string s; std::getline(ss, s);) lines.push_back(s);
+    auto join = [](const std::vector<std::string>& v) {
+      std::string o;
+      for (const auto& s : v) o += s + "\n";
+      return o;
+    };
+    auto cells = [](const std::string& s) {
+      std::vector<std::string> c;
+      std::stringstream cs(s);
+      for (std::string x; std::getline(cs, x, ',');) c.push_back(x);
+      return c;
+    };
+    auto row = [](const std::vector<std::string>& c) {
+      std::string o;
+      for (std::size_t i = 0; i < c.size(); ++i) o += (i ? "," : "") + c[i];
+      return o;
+    };
+    auto v = lines;
+    auto c = cells(v[l - 1]);
+    c[2] = "abc";  // q2, column 3
+    v[l - 1] = row(c);
+    non_numeric = join(v);
+    v = lines;
+    c = cells(v[l - 1]);
+    c[5] = "nan";  // tau2, column 6
+    v[l - 1] = row(c);
+    nan_cell = join(v);
+    v = lines;
+    std::swap(v[l - 1], v[l]);  // line 7 (sample 5) now has the earlier time
+    backwards = join(v);
+  }
+  const std::string missing = test::replace_once(good, "t,q1,q2,q3,", "t,q1,qx,q3,");
+  const Bad bad[] = {
+      {"missing column", missing, ":1: missing required column 'q2'"},
+      {"non-numeric cell", non_numeric, ":6:3: q2 = 'abc': expected a number"},
+      {"NaN cell", nan_cell, ":6:6: tau2 = 'nan': expected a finite number"},
+      {"time backwards", backwards, ":7:1: t = "},
+      {"shorter than the window", small_log(20), ":21:1: the log has 20 samples, fewer than the 25"},
+      {"unknown unit", "# units: q=degrees, tau=Nm\n" + good, ":1:12: units: unknown unit 'degrees' for q"},
+      {"unknown torque unit", "# units: tau=kNm\n" + good, ":1:14: units: unknown unit 'kNm' for tau"},
+  };
+  SECTION("each bad input of issue 5 §4") for (const auto& b : bad) {
+    INFO(b.what);
+    const std::string log = dir.write("bad.csv", b.text);
+    const std::string out = dir.file("never.yaml");
+    const auto r = test::run_cli({"fit", log, "--problem", problem, "--out", out});
+    INFO(r.describe());
+    CHECK(r.exit_code == 2);
+    CHECK(contains(r.err, log + b.expect));
+    CHECK_FALSE(std::filesystem::exists(out));
+    CHECK(r.err_lines() == 1);
+  }
+  SECTION("a physically impossible value names its cell: degrees read as radians") {
+    std::string deg = "t,q1,q2,q3\n";
+    for (int k = 0; k < 50; ++k) deg += fmt::format("{:.3f},38.0,38.0,38.0\n", k * 1e-3);
+    const std::string log = dir.write("deg.csv", deg);
+    const auto r = test::run_cli({"fit", log, "--problem", problem});
+    INFO(r.describe());
+    CHECK(r.exit_code == 2);
+    CHECK(contains(r.err, log + ":2:2: q1 = 38 rad"));
+    CHECK(contains(r.err, "units"));
+  }
+  SECTION("a dropped sample is reported as jitter at its line") {
+    std::vector<std::string> lines;
+    std::stringstream ss(good);
+    for (std::string s; std::getline(ss, s);) lines.push_back(s);
+    lines.erase(lines.begin() + 50);  // drop sample 49 (line 51): line 51 now holds sample 50, 2 ms after line 50
+    std::string t;
+    for (const auto& s : lines) t += s + "\n";
+    const std::string log = dir.write("gap.csv", t);
+    const auto r = test::run_cli({"fit", log, "--problem", problem});
+    INFO(r.describe());
+    CHECK(r.exit_code == 2);
+    CHECK(contains(r.err, log + ":51:1: sample period 0.002 s"));
+  }
+  SECTION("bad options are named") {
+    const std::string log = dir.write("ok.csv", good);
+    auto r = test::run_cli({"fit", log, "--problem", problem, "--window", "24"});
+    CHECK(r.exit_code == 2);
+    CHECK(contains(r.err, "--window"));
+    r = test::run_cli({"fit", log, "--problem", problem, "--identify", "mass"});
+    CHECK(r.exit_code == 2);
+    CHECK(contains(r.err, "--identify"));
+    r = test::run_cli({"fit", log, "--problem", problem, "--out", dir.file("no/such/dir/b.yaml")});
+    CHECK(r.exit_code == 2);
+    CHECK(contains(r.err, "--out"));
+  }
+}
+
+TEST_CASE("The fit report prints every number with its unit, and no NaN", "[fit]") {
+  TempDir dir;
+  const std::string log = dir.write("ok.csv", small_log(600));
+  const auto r = test::run_cli({"fit", log, "--problem", test::data_path("problems/paper-case1.yaml"), "--out", dir.file("b.yaml")});
+  INFO(r.describe());
+  REQUIRE(r.exit_code == 0);
+  for (const char* s : {"nan", "NaN", "inf"}) CHECK_FALSE(contains(r.out, s));
+  CHECK(contains(r.out, "mu     = "));
+  CHECK(contains(r.out, "N m s/rad"));
+  CHECK(contains(r.out, "l_d    = "));
+  CHECK(contains(r.out, "Fit wall time"));
+  CHECK(contains(r.out, "Wrote "));
+}
+
+// Speed (issue 5): a 60 s log at 1 kHz in <= 5 s. Hidden from the default run because a shared, loaded machine can
+// make any wall-clock assertion flaky; run it with  deltatune_tests "[.fit-speed]".
+TEST_CASE("Fitting a 60 s log at 1 kHz takes at most 5 s", "[.fit-speed]") {
+  const Experiment e = run_experiment(test_plant(true, 0), false, 26);  // 26 x 2.39 s + 0.2 s = 62 s
+  TempDir dir;
+  const std::string path = dir.write("long.csv", trace_to_csv(e.trace));
+  const auto t0 = std::chrono::steady_clock::now();
+  const LogData log = read_log(path, LogReadOptions{});
+  const FitSummary s = fit_log(log, e.setup->model, FitOptions{});
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  WARN(fmt::format("{} samples ({:.1f} s of log): read + fit {:.3f} s (fit alone {:.3f} s: filters {:.3f}, Ceres setup {:.3f}, "
+                   "solve {:.3f}, covariance {:.3f}, bounds {:.3f})",
+                   s.samples, s.t_end - s.t_start, wall, s.time_total, s.time_filter, s.time_ceres_setup, s.time_ceres_solve,
+                   s.time_covariance, s.time_bounds));
+  CHECK(s.t_end - s.t_start >= 59.0);
+  CHECK(wall <= 5.0);
+}
