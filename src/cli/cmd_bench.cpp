@@ -32,6 +32,18 @@ class Collector : public benchmark::ConsoleReporter {
   bool echo_;
 };
 
+// Runs every registered benchmark once through the library (no command-line flags of its own).
+Collector run_registered(bool echo) {
+  int bargc = 1;
+  char name[] = "deltatune-bench";
+  char* bargv[] = {name, nullptr};
+  benchmark::Initialize(&bargc, bargv);
+  Collector rep(echo);
+  benchmark::RunSpecifiedBenchmarks(&rep);
+  benchmark::ClearRegisteredBenchmarks();
+  return rep;
+}
+
 }  // namespace
 
 struct BenchArgs {
@@ -54,12 +66,7 @@ int run_tune_bench(const BenchArgs& args) {
       }
     })->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
   }
-  int bargc = 1;
-  char name[] = "deltatune-bench";
-  char* bargv[] = {name, nullptr};
-  benchmark::Initialize(&bargc, bargv);
-  Collector rep(!args.json);
-  benchmark::RunSpecifiedBenchmarks(&rep);
+  const Collector rep = run_registered(!args.json);
   const TuneSummary& one = results[1];
   const TuneSummary& two = results[2];
   const double eps1 = one.evaluations / std::max(one.wall_s, 1e-9), eps2 = two.evaluations / std::max(two.wall_s, 1e-9);
@@ -110,15 +117,10 @@ int run_bench(const BenchArgs& args) {
     }
   })->Unit(benchmark::kNanosecond);
 
-  int bargc = 1;
-  char name[] = "deltatune-bench";
-  char* bargv[] = {name, nullptr};
-  benchmark::Initialize(&bargc, bargv);
-  Collector rep(!args.json);
-  benchmark::RunSpecifiedBenchmarks(&rep);
+  const Collector rep = run_registered(!args.json);
 
-  const double dyn_ns = rep.ns_["dynamics"];
-  const double sim_ns = rep.ns_["simulate"];
+  const double dyn_ns = rep.ns_.at("dynamics");
+  const double sim_ns = rep.ns_.at("simulate");
   const double steps = static_cast<double>(setup.trajectory.size());
   const double step_us = sim_ns / steps * 1e-3;
   const double rtf = setup.trajectory.duration() / (sim_ns * 1e-9);

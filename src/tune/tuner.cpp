@@ -424,6 +424,45 @@ TuneSummary tune(const ProblemSetup& setup, const TuneConfig& cfg_in, const Theo
   std::mt19937_64 rng(o.seed);
   const long n_global = n == 0 ? 0 : std::min(budget - 1, static_cast<long>(std::llround(cfg.global_fraction * budget)));
   std::string phase_msg;
+  // Runs an NLopt search on [0, 1]^n from the best point so far. The objective and the constraints of one x
+  // come from one evaluation (NLopt asks for them separately): the last one is cached.
+  auto run_nlopt = [&](nlopt::opt& opt, const char* phase, bool penalty) {
+    struct Ctx {
+      std::function<CandidateResult(const double*)> eval;
+      std::vector<double> last_x;
+      CandidateResult last;
+      bool penalty = false;
+    } ctx;
+    ctx.penalty = penalty;
+    ctx.eval = [&](const double* x) {
+      if (check_stop()) throw nlopt::forced_stop();
+      std::vector<double> xv(x, x + n);
+      if (ctx.last_x == xv) return ctx.last;
+      ctx.last = eval_batch({xv}, phase).front();
+      ctx.last_x = xv;
+      return ctx.last;
+    };
+    opt.set_lower_bounds(std::vector<double>(n, 0.0));
+    opt.set_upper_bounds(std::vector<double>(n, 1.0));
+    opt.set_min_objective(
+        [](unsigned, const double* x, double*, void* d) {
+          auto* c = static_cast<Ctx*>(d);
+          const CandidateResult& r = c->eval(x);
+          // Exact penalty: 1 m per unit of scaled violation.
+          return c->penalty ? r.cost + violation(r.constraints) : r.cost;
+        },
+        &ctx);
+    if (!penalty)
+      opt.add_inequality_mconstraint(
+          [](unsigned m, double* res, unsigned, const double* x, double*, void* d) {
+            const CandidateResult r = static_cast<Ctx*>(d)->eval(x);
+            for (unsigned i = 0; i < m; ++i) res[i] = r.constraints[i];
+          },
+          &ctx, std::vector<double>(7, 0.0));
+    std::vector<double> x = best_x;
+    double f = 0;
+    return opt.optimize(x, f);
+  };
   try {
     // ---- global phase
     if (n_global > 0 && !check_stop()) {
@@ -449,33 +488,8 @@ TuneSummary tune(const ProblemSetup& setup, const TuneConfig& cfg_in, const Theo
       } else if (cfg.global_algorithm != "none") {
         nlopt::srand(o.seed);
         nlopt::opt opt(cfg.global_algorithm == "isres" ? nlopt::GN_ISRES : nlopt::GN_ORIG_DIRECT, static_cast<unsigned>(n));
-        opt.set_lower_bounds(std::vector<double>(n, 0.0));
-        opt.set_upper_bounds(std::vector<double>(n, 1.0));
         opt.set_maxeval(static_cast<int>(n_global));
-        struct Ctx {
-          std::function<CandidateResult(const double*)> eval;
-          std::vector<double> last_x;
-          CandidateResult last;
-        } ctx;
-        ctx.eval = [&](const double* x) {
-          if (check_stop()) throw nlopt::forced_stop();
-          std::vector<double> xv(x, x + n);
-          if (ctx.last_x == xv) return ctx.last;
-          const auto r = eval_batch({xv}, "global").front();
-          ctx.last_x = xv;
-          ctx.last = r;
-          return r;
-        };
-        opt.set_min_objective([](unsigned, const double* x, double*, void* d) { return static_cast<Ctx*>(d)->eval(x).cost; }, &ctx);
-        opt.add_inequality_mconstraint(
-            [](unsigned m, double* res, unsigned, const double* x, double*, void* d) {
-              const auto r = static_cast<Ctx*>(d)->eval(x);
-              for (unsigned i = 0; i < m; ++i) res[i] = r.constraints[i];
-            },
-            &ctx, std::vector<double>(7, 0.0));
-        std::vector<double> x = best_x;
-        double f = 0;
-        const nlopt::result res = opt.optimize(x, f);
+        const nlopt::result res = run_nlopt(opt, "global", false);
         phase_msg = fmt::format("{} global phase: NLopt result {}", cfg.global_algorithm, static_cast<int>(res));
       }
     }
@@ -487,47 +501,12 @@ TuneSummary tune(const ProblemSetup& setup, const TuneConfig& cfg_in, const Theo
         nlopt::algorithm alg = cfg.local_algorithm == "cobyla" ? nlopt::LN_COBYLA
                                : cfg.local_algorithm == "bobyqa" ? nlopt::LN_BOBYQA : nlopt::LN_NELDERMEAD;
         nlopt::opt opt(alg, static_cast<unsigned>(n));
-        opt.set_lower_bounds(std::vector<double>(n, 0.0));
-        opt.set_upper_bounds(std::vector<double>(n, 1.0));
         opt.set_maxeval(static_cast<int>(remaining));
         opt.set_xtol_rel(1e-6);
         opt.set_ftol_rel(1e-7);
         opt.set_initial_step(std::vector<double>(n, 0.05));
-        const bool penalty = alg != nlopt::LN_COBYLA;  // BOBYQA and Nelder-Mead take bounds only: exact penalty
-        struct Ctx {
-          std::function<CandidateResult(const double*)> eval;
-          std::vector<double> last_x;
-          CandidateResult last;
-          bool penalty;
-        } ctx;
-        ctx.penalty = penalty;
-        ctx.eval = [&](const double* x) {
-          if (check_stop()) throw nlopt::forced_stop();
-          std::vector<double> xv(x, x + n);
-          if (ctx.last_x == xv) return ctx.last;
-          const auto r = eval_batch({xv}, "local").front();
-          ctx.last_x = xv;
-          ctx.last = r;
-          return r;
-        };
-        opt.set_min_objective(
-            [](unsigned, const double* x, double*, void* d) {
-              auto* c = static_cast<Ctx*>(d);
-              const auto r = c->eval(x);
-              // Exact penalty (1 m per unit of scaled violation) for the bound-only methods.
-              return c->penalty ? r.cost + violation(r.constraints) : r.cost;
-            },
-            &ctx);
-        if (!penalty)
-          opt.add_inequality_mconstraint(
-              [](unsigned m, double* res, unsigned, const double* x, double*, void* d) {
-                const auto r = static_cast<Ctx*>(d)->eval(x);
-                for (unsigned i = 0; i < m; ++i) res[i] = r.constraints[i];
-              },
-              &ctx, std::vector<double>(7, 0.0));
-        std::vector<double> x = best_x;
-        double f = 0;
-        const nlopt::result res = opt.optimize(x, f);
+        // BOBYQA and Nelder-Mead take bounds only: they minimise an exact penalty instead.
+        const nlopt::result res = run_nlopt(opt, "local", alg != nlopt::LN_COBYLA);
         phase_msg += fmt::format("; {} local phase: NLopt result {}", cfg.local_algorithm, static_cast<int>(res));
         if (res != nlopt::MAXEVAL_REACHED && res != nlopt::MAXTIME_REACHED) stop_reason = TuneTermination::converged;
       }
