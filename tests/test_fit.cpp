@@ -93,9 +93,10 @@ struct Experiment {
   double max_qdot = 0;            // max ||qdot|| on the true states
 };
 
+// repeats = 0: the problem's own (paper) path instead of the excitation path.
 Experiment run_experiment(const PlantSpec& plant, bool paper_gains = false, int repeats = 1) {
   Problem pb = load_problem(test::data_path("problems/paper-case1.yaml"));
-  pb.trajectory.segments = excitation_path(repeats);
+  if (repeats > 0) pb.trajectory.segments = excitation_path(repeats);
   Experiment e;
   e.setup = std::make_unique<ProblemSetup>(pb);
   e.plant = plant;
@@ -148,8 +149,9 @@ double rel_err(double est, double truth) { return std::abs(est / truth - 1.0); }
 std::string param_table(const FitSummary& s, const double* truth) {
   std::string t;
   for (int j = 0; j < kFitParams; ++j)
-    t += fmt::format("{:<9} {:>12.6g} true {:>12.6g} ({:+.2f}%) {}\n", s.parameters[j].name, s.parameters[j].value, truth[j],
-                     100.0 * (s.parameters[j].value / truth[j] - 1.0), to_string(s.parameters[j].status));
+    t += fmt::format("{:<9} {:>12.6g} true {:>12.6g} ({}) {}\n", s.parameters[j].name, s.parameters[j].value, truth[j],
+                     truth[j] != 0 ? fmt::format("{:+.2f}%", 100.0 * (s.parameters[j].value / truth[j] - 1.0)) : "n/a",
+                     to_string(s.parameters[j].status));
   return t;
 }
 
@@ -367,6 +369,29 @@ TEST_CASE("With the paper's sgn gains, torque chattering at the sample rate does
   const FitSummary s2 = fit_trace(e.trace, e, dir, no_hf);
   REQUIRE(s2.l_d);
   CHECK(s2.l_d->value < s.l_d->value);
+}
+
+TEST_CASE("A poorly identified inertia does not enter d(t): the high-frequency term needs a well-known inertia",
+          "[fit]") {
+  // `deltatune simulate problems/paper-case1.yaml --scenario sine_disturbance`: the plant is the nominal model plus a
+  // 0.2 N m sine, on the paper's 0.69 s path with the paper's chattering sgn gains. Over so short a log the sine
+  // biases the identified inertia by tens of percent; applying the high-frequency term with it would put a
+  // spurious share of the +-2 N m chattering into d(t) (measured: l_d 0.92 N m against a true 0.35 N m).
+  PlantSpec p;
+  p.disturbance.kind = DisturbanceKind::sine;
+  p.disturbance.amplitude = Vec3::Constant(0.2);
+  p.disturbance.frequency = 2.0;
+  const Experiment e = run_experiment(p, true, 0);
+  TempDir dir;
+  const FitSummary s = fit_trace(e.trace, e, dir);
+  INFO(param_table(s, e.truth) << s.FullReport() << "true max||d|| " << e.max_d);
+  REQUIRE(s.hf_inertia_relative_se);
+  CHECK(*s.hf_inertia_relative_se > FitOptions{}.hf_max_relative_se);
+  CHECK_FALSE(s.hf_correction_applied);
+  REQUIRE(s.l_d);
+  CHECK(rel_err(s.l_d->value, e.max_d) < 0.10);  // issue 5 §3
+  // (mu is not checked here: with sgn switching every millisecond the true velocity ripples at the sample rate, and
+  // the filtered velocity misses that ripple; measured mu -5.7% on this run, -4.6% on the next test's.)
 }
 
 TEST_CASE("A log without torques still gives mu, K_c and V_m, and says that l_d needs torques", "[fit]") {

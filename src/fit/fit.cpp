@@ -57,6 +57,8 @@ bool FitOptions::IsValid(std::string* error) const {
   if (!(max_relative_se > 0)) return fail(fmt::format("max_relative_se = {}: expected > 0", max_relative_se));
   if (!(mass_bound_factor > 1)) return fail(fmt::format("mass_bound_factor = {}: expected > 1", mass_bound_factor));
   if (!(torque_limit > 0)) return fail(fmt::format("torque_limit = {} N m: expected > 0", torque_limit));
+  if (!(min_speed >= 0) || !std::isfinite(min_speed)) return fail(fmt::format("min_speed = {} rad/s: expected >= 0", min_speed));
+  if (!(hf_max_relative_se > 0)) return fail(fmt::format("hf_max_relative_se = {}: expected > 0", hf_max_relative_se));
   if (reference == ReferenceModel::identified && identify.empty())
     return fail("reference = identified needs identification (identify is none)");
   return true;
@@ -368,8 +370,21 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
   Mat3 M, C;
   Vec3 G;
   // The correction is zero when the reference is the identified model itself, or when no inertia was identified.
-  const bool hf = opt.torque_hf_correction && S.has_torque &&
-                  (S.identified_model.I_b != ref.I_b || S.identified_model.m_nt != ref.m_nt);
+  bool hf = opt.torque_hf_correction && S.has_torque &&
+            (S.identified_model.I_b != ref.I_b || S.identified_model.m_nt != ref.m_nt);
+  if (hf) {
+    // The term carries the identified inertia's relative error onto the high-frequency torque: with I_b and m_nt
+    // known to hf_max_relative_se (1 sigma) it is known to about twice that; with a worse inertia (a short or poorly
+    // exciting log, or one biased by an external disturbance) it could add more error than it removes.
+    double worst = 0;
+    for (int j : {0, 1}) {
+      const FitParameter& P = S.parameters[j];
+      const double rel = P.std_error && P.value > 0 ? *P.std_error / P.value : std::numeric_limits<double>::infinity();
+      worst = std::max(worst, rel);
+    }
+    S.hf_inertia_relative_se = worst;
+    hf = worst <= opt.hf_max_relative_se;
+  }
   S.hf_correction_applied = hf;
   for (std::size_t k = 0; k < N; ++k) {
     lumped_dynamics(ref, g, geo[k], q[k], M, C, G);
@@ -421,7 +436,11 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
       S.l_d_quantile_upper = nearest_rank(sorted, Q_hi);
       upper_txt = fmt::format(", 95% upper confidence value {:.4g} N m", *S.l_d_quantile_upper);
     } else {
-      upper_txt = ", the log is too short for a 95% upper confidence value of this quantile";
+      // Q_hi < 1 needs n_eff > 1.645^2 Q / (1 - Q) independent samples.
+      const double n_needed = 1.645 * 1.645 * Q / (1 - Q) * opt.filter.window;
+      upper_txt = fmt::format(", the log is too short for a 95% upper confidence value of this quantile (that needs "
+                              "more than about {:.0f} samples at window {})",
+                              n_needed, opt.filter.window);
     }
     S.l_d = FitBound{sorted.back(), fmt::format("max ||d(t)|| along the log (at t = {:.4f} s; {}); q{} = {:.4g} N m{}",
                                                 log.t[k_d], along, Q, *S.l_d_quantile, upper_txt)};
@@ -435,6 +454,16 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
   S.notes.push_back(
       "mu, K_c and V_m are observed along this log only, not over a region: certify's own estimates cover the "
       "trajectory's tube.");
+  if (S.hf_inertia_relative_se)
+    S.notes.push_back(
+        hf ? fmt::format("The high-frequency term of d(t) uses the identified inertia (largest relative standard error of "
+                         "I_b, m_nt: {:.2g}%, limit {:.2g}%).",
+                         100 * *S.hf_inertia_relative_se, 100 * opt.hf_max_relative_se)
+           : std::isfinite(*S.hf_inertia_relative_se)
+                 ? fmt::format("The high-frequency term of d(t) is not applied: the identified inertia is not known well "
+                               "enough (largest relative standard error of I_b, m_nt: {:.2g}%, limit {:.2g}%).",
+                               100 * *S.hf_inertia_relative_se, 100 * opt.hf_max_relative_se)
+                 : std::string("The high-frequency term of d(t) is not applied: I_b or m_nt was not identified."));
   if (S.has_torque)
     S.notes.push_back(
         hf ? fmt::format("d(t) is computed from filtered signals (cut-off about {:.0f} Hz); the torque content above "
@@ -446,7 +475,7 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
                          savgol_cutoff_hz(opt.filter, h),
                          opt.reference == ReferenceModel::identified
                              ? std::string(" (with the identified model as reference it cancels exactly)")
-                             : std::string(": without identified masses there is no inertia to attribute it with")));
+                             : std::string(": it needs an identified inertia known to the limit above")));
   if (S.identification_run)
     S.notes.push_back("Standard errors are sigma-scaled from ceres::Covariance and assume independent residuals; the "
                       "filters correlate neighbouring samples, so read them as lower bounds on the uncertainty.");

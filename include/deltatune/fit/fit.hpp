@@ -19,7 +19,8 @@
 //    The filters remove torque content above their cut-off (chattering, quantisation-driven switching). Within a
 //    window the slow terms (C qdot, G, friction, w) barely change, so that content accelerates the actual robot as
 //    qddot_hf = M_hat^-1 tau_hf, with M_hat the identified inertia and tau_hf = tau - tau_filtered; its share of (3)
-//    is (I - M_ref M_hat^-1) tau_hf, which is added to d(t) (torque_hf_correction).
+//    is (I - M_ref M_hat^-1) tau_hf, which is added to d(t) (torque_hf_correction) provided I_b and m_nt were
+//    identified to hf_max_relative_se (the term inherits the inertia's relative error).
 //    With reference = identified, beta_1, beta_2 (eigenvalues of M) and K_G = max ||G|| are written too, so that
 //    every model constant of (15)-(17) refers to the same model as d(t).
 
@@ -78,6 +79,10 @@ struct FitOptions {
   /// Recover the part of d(t) above the filter's cut-off through the identified inertia (see fit_log). Needs
   /// identified masses; with --identify none there is no inertia estimate and the term is zero.
   bool torque_hf_correction = true;
+  /// The term is used only when SE / value of the identified I_b and m_nt are both at most this [-], > 0: it carries
+  /// their relative error onto the high-frequency torque, so at 5% (1 sigma) it is known to about 10%, the accuracy
+  /// l_d aims at (issue 5 §3).
+  double hf_max_relative_se = 0.05;
 
   /// Returns false and names the field in *error when an option is out of range.
   bool IsValid(std::string* error) const;
@@ -133,6 +138,8 @@ struct FitSummary {
   LumpedParams identified_model; ///< identified values, nominal where not identified
   LumpedParams reference_model;  ///< the one the bounds refer to
   bool hf_correction_applied = false;  ///< d(t) includes the high-frequency torque term (fit_log step 3)
+  /// Largest SE / value of the identified I_b and m_nt, when the high-frequency term was considered [-].
+  std::optional<double> hf_inertia_relative_se;
 
   // Bounds (SI joint side). l_d only when the log has torques.
   FitBound mu, K_c, V_m;
