@@ -7,7 +7,11 @@
 #include <memory>
 #include <sstream>
 
+#include <deltatune/report/reports.hpp>
+#include <deltatune/report/tables.hpp>
+
 #include "cli_common.hpp"
+#include "report_option.hpp"
 #include "tune_run.hpp"
 
 namespace fs = std::filesystem;
@@ -36,29 +40,19 @@ std::vector<double> parse_list3(const std::string& s, const char* opt) {
 
 
 
-std::string status_text(const SimResult& r) {
-  return r.status == SimStatus::ok ? std::string("ok") : fmt::format("{} ({})", to_string(r.status), r.message);
-}
-
-void print_metrics_table(const std::vector<ControllerRun>& runs) {
-  fmt::print("{:<9} {:>12} {:>12} {:>12} {:>12} {:>12} {:>11} {:>10}  {}\n", "", "RMSE_x [m]", "RMSE_y [m]", "RMSE_z [m]",
-             "RMSE [m]", "max err [m]", "peak [N m]", "chat [N m]", "status");
-  for (const auto& r : runs) {
-    const Metrics& m = r.result.metrics;
-    fmt::print("{:<9} {:>12.4e} {:>12.4e} {:>12.4e} {:>12.4e} {:>12.4e} {:>11.3f} {:>10.4f}  {}\n", r.label, m.rmse_x,
-               m.rmse_y, m.rmse_z, m.rmse, m.max_error, m.peak_torque, m.chattering, status_text(r.result));
-  }
-}
+// The table is built by the report module, so that a report shows exactly these cells (issue 6).
+void print_metrics_table(const std::vector<ControllerRun>& runs) { fmt::print("{}", report::metrics_table(runs).to_text()); }
 
 int cmd_simulate(const std::string& problem_path, const std::string& gains_path_in, const std::string& controller,
-                 const std::string& scenario_name, const std::string& out_dir, bool as_json) {
+                 const std::string& scenario_name, const std::string& out_dir, bool as_json, const ReportFlag& report_flag) {
   ProblemSetup setup(load_problem(problem_path));
   const ControllerType type = parse_controller_option(controller);
   const std::string gains_path = gains_path_in.empty() ? default_gains_path(type) : gains_path_in;
   const GainsFile gf = load_gains_for(gains_path, setup.problem.robot.gear_ratio, type);
   const Scenario& sc = scenario_name.empty() ? setup.problem.scenarios.front() : setup.problem.scenario(scenario_name);
   SimOptions opt = setup.problem.sim;
-  opt.record_trace = !out_dir.empty();
+  const std::string report_dir = prepare_report_dir(report_flag, setup.problem.name, "simulate");
+  opt.record_trace = !out_dir.empty() || !report_dir.empty();
   if (!out_dir.empty()) check_out_dir(out_dir);
   const SimResult res = simulate(setup.model, setup.trajectory, type, gf.si, sc, opt);
 
@@ -91,24 +85,59 @@ int cmd_simulate(const std::string& problem_path, const std::string& gains_path_
                setup.trajectory.path_length(), setup.trajectory.peak_speed());
     std::vector<ControllerRun> runs{{display_name(type), type, gains_path, gf.si, res}};
     print_metrics_table(runs);
-    fmt::print("RMS torque {:.3f} N m, saturated {:.1f}% of steps, max ||qdot|| {:.3f} rad/s, max ||d|| {:.3f} N m\n",
-               res.metrics.rms_torque, 100.0 * res.metrics.saturated_fraction, res.metrics.max_qdot_norm,
-               res.metrics.max_d_norm);
+    fmt::print("{}\n", report::metrics_line(res.metrics));
     if (!out_dir.empty()) fmt::print("Wrote {}/trace.csv and {}/summary.json\n", out_dir, out_dir);
+  }
+  if (!report_dir.empty()) {
+    report::RunReportInput in;
+    in.command = "simulate";
+    in.command_line = command_text({"deltatune simulate", problem_path, gains_path_in.empty() ? "" : "--gains " + gains_path_in,
+                                    "--controller " + controller, scenario_name.empty() ? "" : "--scenario " + scenario_name,
+                                    "--report " + report_dir});
+    in.setup = &setup;
+    in.scenario = sc.name;
+    in.runs.push_back({display_name(type), type, gains_path, gf.si, res});
+    in.notes.push_back(fmt::format("Disturbance seed {}", sc.plant.disturbance.seed));
+    write_cli_report(report::run_report(in), report_dir, as_json);
   }
   return 0;
 }
 
 int cmd_compare(const std::string& problem_path, const std::string& scenario_name, const std::string& npd_path,
-                const std::string& pdsmc_path, const std::string& npdsmc_path, bool as_json) {
+                const std::string& pdsmc_path, const std::string& npdsmc_path, bool as_json, const ReportFlag& report_flag) {
   ProblemSetup setup(load_problem(problem_path));
+  const std::string report_dir = prepare_report_dir(report_flag, setup.problem.name, "compare");
   const double rg = setup.problem.robot.gear_ratio;
   std::vector<std::pair<ControllerType, GainsFile>> sets;
   sets.emplace_back(ControllerType::npd, load_gains_for(npd_path.empty() ? default_gains_path(ControllerType::npd) : npd_path, rg, ControllerType::npd));
   sets.emplace_back(ControllerType::pdsmc, load_gains_for(pdsmc_path.empty() ? default_gains_path(ControllerType::pdsmc) : pdsmc_path, rg, ControllerType::pdsmc));
   sets.emplace_back(ControllerType::npdsmc, load_gains_for(npdsmc_path.empty() ? default_gains_path(ControllerType::npdsmc) : npdsmc_path, rg, ControllerType::npdsmc));
   const Scenario& sc = scenario_name.empty() ? setup.problem.scenarios.front() : setup.problem.scenario(scenario_name);
-  const auto runs = compare_controllers(setup, sc, sets, setup.problem.sim);
+  SimOptions sim_opt = setup.problem.sim;
+  sim_opt.record_trace = !report_dir.empty();
+  const auto runs = compare_controllers(setup, sc, sets, sim_opt);
+  std::string result_line;  // the line under the table, also in the report
+  if (runs[0].result.status == SimStatus::ok && runs[1].result.status == SimStatus::ok && runs[2].result.status == SimStatus::ok) {
+    result_line = fmt::format("NPD-SMC changes RMSE by {:+.1f}% vs NPD and {:+.1f}% vs PD-SMC (positive = NPD-SMC better; paper: "
+                              "case 1 +16% and +33%, case 2 +11% and +44%)",
+                              improvement_percent(runs[2].result.metrics.rmse, runs[0].result.metrics.rmse),
+                              improvement_percent(runs[2].result.metrics.rmse, runs[1].result.metrics.rmse));
+  } else {
+    result_line = "At least one run did not finish, so no improvement percentages are given.";
+  }
+  auto write_report = [&] {
+    if (report_dir.empty()) return;
+    report::RunReportInput in;
+    in.command = "compare";
+    in.command_line = command_text({"deltatune compare", problem_path, scenario_name.empty() ? "" : "--scenario " + scenario_name,
+                                    npd_path.empty() ? "" : "--npd " + npd_path, pdsmc_path.empty() ? "" : "--pdsmc " + pdsmc_path,
+                                    npdsmc_path.empty() ? "" : "--npdsmc " + npdsmc_path, "--report " + report_dir});
+    in.setup = &setup;
+    in.scenario = sc.name;
+    in.runs = runs;
+    in.result_lines.push_back(result_line);
+    write_cli_report(report::run_report(in), report_dir, as_json);
+  };
 
   if (as_json) {
     json j{{"problem", setup.problem.name}, {"scenario", sc.name}, {"controllers", json::array()}};
@@ -120,6 +149,7 @@ int cmd_compare(const std::string& problem_path, const std::string& scenario_nam
                                   {"rms_torque", m.rms_torque}, {"chattering", m.chattering}});
     }
     fmt::print("{}\n", j.dump(2));
+    write_report();
     return 0;
   }
   fmt::print("Tracking performance, problem {} ({}), scenario {}\n", setup.problem.name, problem_path, sc.name);
@@ -129,30 +159,45 @@ int cmd_compare(const std::string& problem_path, const std::string& scenario_nam
              setup.problem.sim.substeps);
   for (const auto& r : runs) fmt::print("  {:<8} gains {}\n", r.label, r.gains_path);
   print_metrics_table(runs);
-  const double n = runs[2].result.metrics.rmse;
-  if (runs[0].result.status == SimStatus::ok && runs[1].result.status == SimStatus::ok && runs[2].result.status == SimStatus::ok) {
-    fmt::print("NPD-SMC changes RMSE by {:+.1f}% vs NPD and {:+.1f}% vs PD-SMC (positive = NPD-SMC better; paper: "
-               "case 1 +16% and +33%, case 2 +11% and +44%)\n",
-               improvement_percent(n, runs[0].result.metrics.rmse), improvement_percent(n, runs[1].result.metrics.rmse));
-  } else {
-    fmt::print("At least one run did not finish, so no improvement percentages are given.\n");
-  }
+  fmt::print("{}\n", result_line);
+  write_report();
   return 0;
 }
 
 // compare --tuned: each law tuned with the same config, budget and seed, then run on the same scenario.
 int cmd_compare_tuned(const std::string& problem_path, const std::string& scenario_name, const std::string& config_in,
-                      long budget, int threads, std::uint64_t seed, bool as_json) {
+                      long budget, int threads, std::uint64_t seed, bool as_json, const ReportFlag& report_flag) {
   const ProblemSetup setup(load_problem(problem_path));
+  const std::string report_dir = prepare_report_dir(report_flag, setup.problem.name, "compare-tuned");
+  SimOptions sim_opt = setup.problem.sim;
+  sim_opt.record_trace = !report_dir.empty();
   const std::string config = config_in.empty() ? resolve_data_path("configs/tune-default.yaml") : config_in;
   const Scenario& sc = scenario_name.empty() ? setup.problem.scenarios.front() : setup.problem.scenario(scenario_name);
   std::vector<ControllerRun> runs;
   std::vector<TuneRun> tunes;
+  std::string result_line;  // the line under the table, also in the report
+  auto write_report = [&] {
+    if (report_dir.empty()) return;
+    report::RunReportInput in;
+    in.command = "compare --tuned";
+    in.command_line = command_text({"deltatune compare", problem_path, "--tuned", scenario_name.empty() ? "" : "--scenario " + scenario_name,
+                                    config_in.empty() ? "" : "--config " + config_in, budget ? fmt::format("--budget {}", budget) : "",
+                                    fmt::format("--seed {}", seed), "--report " + report_dir});
+    in.setup = &setup;
+    in.scenario = sc.name;
+    in.runs = runs;
+    for (std::size_t i = 0; i < runs.size(); ++i)
+      in.notes.push_back(fmt::format("{} tuned with config {}, seed {}: {} evaluations, {}, mean cost {:.4e} m", runs[i].label,
+                                     config, seed, tunes[i].summary.evaluations,
+                                     tunes[i].summary.feasible ? "feasible" : "NO feasible set found", tunes[i].summary.best_result.cost));
+    if (!result_line.empty()) in.result_lines.push_back(result_line);
+    write_cli_report(report::run_report(in), report_dir, as_json);
+  };
   for (ControllerType t : {ControllerType::npd, ControllerType::pdsmc, ControllerType::npdsmc}) {
     if (!as_json) fmt::print(stderr, "tuning {} ...\n", display_name(t));
     TuneRun tr = run_tune(setup, config, "", t, budget, threads, seed, false, false);
     ControllerRun r{display_name(t), t, "(tuned)", tr.summary.best, {}};
-    r.result = simulate(setup.model, setup.trajectory, t, tr.summary.best, sc, setup.problem.sim);
+    r.result = simulate(setup.model, setup.trajectory, t, tr.summary.best, sc, sim_opt);
     runs.push_back(std::move(r));
     tunes.push_back(std::move(tr));
   }
@@ -167,6 +212,7 @@ int cmd_compare_tuned(const std::string& problem_path, const std::string& scenar
                                   {"rms_torque", m.rms_torque}, {"chattering", m.chattering}, {"gains_si", gains_json(ts.best)}});
     }
     fmt::print("{}\n", j.dump(2));
+    write_report();
     return 0;
   }
   fmt::print("Tracking performance with TUNED gains, problem {} ({}), scenario {}\n", setup.problem.name, problem_path, sc.name);
@@ -179,8 +225,10 @@ int cmd_compare_tuned(const std::string& problem_path, const std::string& scenar
                setup.problem.scenarios.size(), tunes[i].summary.best_result.cost);
   print_metrics_table(runs);
   const double n = runs[2].result.metrics.rmse;
-  fmt::print("NPD-SMC changes RMSE by {:+.1f}% vs NPD and {:+.1f}% vs PD-SMC (positive = NPD-SMC better)\n",
-             improvement_percent(n, runs[0].result.metrics.rmse), improvement_percent(n, runs[1].result.metrics.rmse));
+  result_line = fmt::format("NPD-SMC changes RMSE by {:+.1f}% vs NPD and {:+.1f}% vs PD-SMC (positive = NPD-SMC better)",
+                            improvement_percent(n, runs[0].result.metrics.rmse), improvement_percent(n, runs[1].result.metrics.rmse));
+  fmt::print("{}\n", result_line);
+  write_report();
   return 0;
 }
 
@@ -212,6 +260,7 @@ struct SimArgs {
   long budget = 0;
   int threads = 1;
   std::uint64_t seed = 1;
+  ReportFlag report_sim, report_cmp;
 };
 
 const bool registered = register_command(10, [](CLI::App& app, Commands& cmds) {
@@ -223,7 +272,8 @@ const bool registered = register_command(10, [](CLI::App& app, Commands& cmds) {
   sim->add_option("--scenario", a->scenario, "Scenario name from the problem (default: the first)");
   sim->add_option("--out", a->out, "Output folder for trace.csv and summary.json");
   sim->add_flag("--json", a->json, "Print the summary as JSON");
-  cmds.push_back({sim, [a] { return cmd_simulate(a->problem, a->gains, a->controller, a->scenario, a->out, a->json); }});
+  add_report_option(sim, a->report_sim);
+  cmds.push_back({sim, [a] { return cmd_simulate(a->problem, a->gains, a->controller, a->scenario, a->out, a->json, a->report_sim); }});
 
   auto* cmp = app.add_subcommand("compare", "NPD vs PD-SMC vs NPD-SMC with the paper's gains (Tables 2 and 3)");
   cmp->add_option("problem", a->problem, "Problem file (YAML)")->required();
@@ -237,9 +287,11 @@ const bool registered = register_command(10, [](CLI::App& app, Commands& cmds) {
   cmp->add_option("--budget", a->budget, "With --tuned: evaluations per law (default: the config's)");
   cmp->add_option("--threads", a->threads, "With --tuned: worker threads")->capture_default_str();
   cmp->add_option("--seed", a->seed, "With --tuned: random seed")->capture_default_str();
+  add_report_option(cmp, a->report_cmp);
   cmds.push_back({cmp, [a] {
-                    if (a->tuned) return cmd_compare_tuned(a->problem, a->scenario, a->config, a->budget, a->threads, a->seed, a->json);
-                    return cmd_compare(a->problem, a->scenario, a->npd, a->pdsmc, a->npdsmc, a->json);
+                    if (a->tuned)
+                      return cmd_compare_tuned(a->problem, a->scenario, a->config, a->budget, a->threads, a->seed, a->json, a->report_cmp);
+                    return cmd_compare(a->problem, a->scenario, a->npd, a->pdsmc, a->npdsmc, a->json, a->report_cmp);
                   }});
 
   auto* mdl = app.add_subcommand("model", "Evaluate x, J, Jdot, M, C, G of the nominal model at a state (JSON, SI)");

@@ -1,0 +1,33 @@
+#pragma once
+// The tables that the console and the reports both show, built once from the result structs (issue 6: "tables in
+// the report match the console output exactly"). The console prints TextTable::to_text(); a report renders the
+// same cells as HTML and Markdown tables.
+
+#include <deltatune/report/report.hpp>
+#include <deltatune/sim/experiment.hpp>
+#include <deltatune/theorem/certificate.hpp>
+#include <deltatune/tune/tuner.hpp>
+
+#include <string>
+#include <vector>
+
+namespace deltatune::report {
+
+/// "ok", or "diverged (reason)" for a run that did not finish.
+std::string sim_status_text(const SimResult& r);
+
+/// `simulate` / `compare`: one row per run with RMSE_x, RMSE_y, RMSE_z, RMSE, max error [m] (%.4e), peak torque
+/// [N m] (%.3f), chattering [N m] (%.4f) and the status.
+TextTable metrics_table(const std::vector<ControllerRun>& runs);
+
+/// `simulate`'s line under the table: RMS torque, saturated share, max ||qdot||, max ||d||.
+std::string metrics_line(const Metrics& m);
+
+/// `tune`: per scenario, RMSE with the start gains and the tuned gains, peak torque and chattering after, status.
+TextTable tune_scenario_table(const TuneSummary& s);
+
+/// `tune`: the certificate of the result, one line per inequality (lhs > rhs, margin, unit, holds/FAILS).
+/// The console prints it without a header.
+TextTable certificate_lines_table(const Certificate& c);
+
+}  // namespace deltatune::report

@@ -1,0 +1,63 @@
+#include <deltatune/report/tables.hpp>
+
+#include <fmt/format.h>
+
+namespace deltatune::report {
+
+std::string sim_status_text(const SimResult& r) {
+  return r.status == SimStatus::ok ? std::string("ok") : fmt::format("{} ({})", to_string(r.status), r.message);
+}
+
+TextTable metrics_table(const std::vector<ControllerRun>& runs) {
+  // Widths and separators reproduce the console layout that `compare` has always printed.
+  TextTable t;
+  t.name = "metrics";
+  t.caption = "Tracking metrics (34)-(35) of the end-effector position, peak torque and chattering (mean |delta tau| per step)";
+  t.columns = {{"", 9, true, ""},           {"RMSE_x [m]", 12},  {"RMSE_y [m]", 12}, {"RMSE_z [m]", 12},
+               {"RMSE [m]", 12},            {"max err [m]", 12}, {"peak [N m]", 11}, {"chat [N m]", 10},
+               {"status", 0, true, "  "}};
+  for (const auto& r : runs) {
+    const Metrics& m = r.result.metrics;
+    t.rows.push_back({r.label, fmt::format("{:.4e}", m.rmse_x), fmt::format("{:.4e}", m.rmse_y), fmt::format("{:.4e}", m.rmse_z),
+                      fmt::format("{:.4e}", m.rmse), fmt::format("{:.4e}", m.max_error), fmt::format("{:.3f}", m.peak_torque),
+                      fmt::format("{:.4f}", m.chattering), sim_status_text(r.result)});
+  }
+  return t;
+}
+
+std::string metrics_line(const Metrics& m) {
+  return fmt::format("RMS torque {:.3f} N m, saturated {:.1f}% of steps, max ||qdot|| {:.3f} rad/s, max ||d|| {:.3f} N m",
+                     m.rms_torque, 100.0 * m.saturated_fraction, m.max_qdot_norm, m.max_d_norm);
+}
+
+TextTable tune_scenario_table(const TuneSummary& s) {
+  TextTable t;
+  t.name = "tune_scenarios";
+  t.caption = "Per scenario: tracking RMSE with the start gains (before) and the tuned gains (after)";
+  t.columns = {{"scenario", 18, true, ""}, {"RMSE before", 13}, {"RMSE after", 13}, {"peak after", 11}, {"chat after", 11},
+               {"status after", 0, true, "  "}};
+  for (std::size_t i = 0; i < s.best_result.scenarios.size(); ++i) {
+    const auto& af = s.best_result.scenarios[i];
+    const auto* bf = i < s.start_result.scenarios.size() ? &s.start_result.scenarios[i] : nullptr;
+    t.rows.push_back({af.scenario, bf ? fmt::format("{:.4e} m", bf->metrics.rmse) : std::string("-"),
+                      fmt::format("{:.4e} m", af.metrics.rmse), fmt::format("{:.3f} N m", af.metrics.peak_torque),
+                      fmt::format("{:.4f} N m", af.metrics.chattering), to_string(af.status)});
+  }
+  return t;
+}
+
+TextTable certificate_lines_table(const Certificate& c) {
+  // Console layout: "  (15) H                    2.5 >       1.93   margin     +0.566 N m  holds"
+  TextTable t;
+  t.name = "certificate";
+  t.caption = "Certificate of the result: the theorem's inequalities (15)-(17), lhs > rhs";
+  t.show_header = false;
+  t.columns = {{"inequality", 0, true, "  "}, {"left side", 16, true, " "}, {"lhs", 10, false, " "}, {"rhs", 10, false, " > "},
+               {"margin", 10, false, "   margin "}, {"unit", 0, true, " "}, {"verdict", 0, true, "  "}};
+  for (const auto& q : c.inequalities)
+    t.rows.push_back({"(" + q.id + ")", q.lhs_name, fmt::format("{:.4g}", q.lhs), fmt::format("{:.4g}", q.rhs),
+                      fmt::format("{:+.4g}", q.margin), q.unit, q.holds ? "holds" : "FAILS"});
+  return t;
+}
+
+}  // namespace deltatune::report
