@@ -10,7 +10,11 @@
 #include <memory>
 #include <unistd.h>
 
+#include <deltatune/report/reports.hpp>
+#include <deltatune/report/tables.hpp>
+
 #include "cli_common.hpp"
+#include "report_option.hpp"
 #include "tune_run.hpp"
 
 namespace fs = std::filesystem;
@@ -29,6 +33,7 @@ struct TuneArgs {
   std::uint64_t seed = 1;
   bool json = false;
   bool quiet = false;
+  ReportFlag report;
 };
 
 void check_writable_file(const std::string& path, const char* opt) {
@@ -140,6 +145,7 @@ int cmd_tune(const TuneArgs& a) {
       a.out.empty() ? fmt::format("out/tune-{}-{}.yaml", setup.problem.name, ctl ? to_string(*ctl) : "npdsmc") : a.out;
   check_writable_file(out, "--out");
   if (!a.history.empty()) check_writable_file(a.history, "--history");
+  const std::string report_dir = prepare_report_dir(a.report, setup.problem.name, "tune");
 
   const bool tty = ::isatty(2) && !a.quiet && !a.json;
   if (!a.json)
@@ -184,19 +190,12 @@ int cmd_tune(const TuneArgs& a) {
     fmt::print("{} evaluations in {:.2f} s ({:.0f} per s), termination: {}\n", s.evaluations, s.wall_s,
                s.wall_s > 0 ? s.evaluations / s.wall_s : 0.0, to_string(s.termination));
     fmt::print("  {}\n", s.message);
-    fmt::print("\n{:<18} {:>13} {:>13} {:>11} {:>11}  {}\n", "scenario", "RMSE before", "RMSE after", "peak after", "chat after", "status after");
-    for (std::size_t i = 0; i < s.best_result.scenarios.size(); ++i) {
-      const auto& af = s.best_result.scenarios[i];
-      const auto& bf = s.start_result.scenarios[i];
-      fmt::print("{:<18} {:>11.4e} m {:>11.4e} m {:>7.3f} N m {:>7.4f} N m  {}\n", af.scenario, bf.metrics.rmse, af.metrics.rmse,
-                 af.metrics.peak_torque, af.metrics.chattering, to_string(af.status));
-    }
+    // Tables from the report module: a --report shows the same cells (issue 6).
+    fmt::print("\n{}", report::tune_scenario_table(s).to_text());
     fmt::print("\nTuned gains (SI, joint side):");
     for (int i = 0; i < 12; ++i) fmt::print("{}{} {:.5g}", i % 6 == 0 ? "\n  " : ", ", kGainNames[i], gain_value(s.best, i));
     fmt::print("\n\nCertificate of the result (certify's own code, l_d {:.4g} N m {}):\n", s.best_result.l_d_used, s.l_d_source);
-    for (const auto& q : run.certificate.inequalities)
-      fmt::print("  ({}) {:<16} {:>10.4g} > {:>10.4g}   margin {:>+10.4g} {}  {}\n", q.id, q.lhs_name, q.lhs, q.rhs, q.margin, q.unit,
-                 q.holds ? "holds" : "FAILS");
+    fmt::print("{}", report::certificate_lines_table(run.certificate).to_text());
     fmt::print("  Assumption 1 (max ||qdot|| {:.4g} <= V_m {:.4g} rad/s): {}; Assumption 2 (max ||d|| {:.4g} <= l_d {:.4g} N m): {}\n",
                run.evidence.max_qdot_norm, run.bounds.V_m.value, run.evidence.assumption_1 ? "holds" : "FAILS",
                run.evidence.max_d_norm, run.bounds.l_d->value,
@@ -205,6 +204,23 @@ int cmd_tune(const TuneArgs& a) {
                           s.best_result.l_d_used);
     else fmt::print("\nNo gains file written: {}\n", s.feasible ? "" : "no feasible gain set found; tightest: " + s.tightest);
     if (!a.history.empty()) fmt::print("Wrote history {} ({} rows)\n", a.history, s.history.size());
+  }
+  if (!report_dir.empty()) {
+    report::TuneReportInput in;
+    in.command_line = command_text({"deltatune tune", a.problem, a.config.empty() ? "" : "--config " + a.config,
+                                    a.bounds.empty() ? "" : "--bounds " + a.bounds, a.controller.empty() ? "" : "--controller " + a.controller,
+                                    a.budget ? fmt::format("--budget {}", a.budget) : "",
+                                    a.threads != 1 ? fmt::format("--threads {}", a.threads) : "", fmt::format("--seed {}", a.seed),
+                                    "--report " + report_dir});
+    in.setup = &setup;
+    in.config = &run.cfg;
+    in.config_path = config;
+    in.summary = &s;
+    in.bounds = &run.bounds;
+    in.certificate = &run.certificate;
+    in.evidence = &run.evidence;
+    in.gains_written = wrote ? out : "";
+    write_cli_report(report::tune_report(in), report_dir, a.json);
   }
   if (interrupted) return 130;
   return s.feasible && run.certificate.holds && run.evidence.holds() ? 0 : 1;
@@ -224,6 +240,7 @@ const bool registered = register_command(20, [](CLI::App& app, Commands& cmds) {
   t->add_option("--history", a->history, "CSV with one row per evaluation");
   t->add_flag("--json", a->json, "Print a JSON summary");
   t->add_flag("--quiet", a->quiet, "No progress line");
+  add_report_option(t, a->report);
   cmds.push_back({t, [a] { return cmd_tune(*a); }});
 });
 
