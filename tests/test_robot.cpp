@@ -475,3 +475,35 @@ TEST_CASE("A zero or negative length or mass in DeltaParams is rejected naming t
   CHECK(default_robot().is_valid(&err));
   CHECK(literal_robot().is_valid(&err));
 }
+
+TEST_CASE("The hot-loop dynamics terms assemble to the same M and C qdot + G as compute_dynamics", "[robot]") {
+  const DeltaModel m(default_robot());
+  DeltaParams heavy = default_robot();
+  heavy.payload = 0.05;  // same geometry, other masses: one evaluation of the terms serves both models
+  heavy.elbow_mass = 0.03;
+  const DeltaModel mh(heavy);
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  int checked = 0;
+  for (int k = 0; k < 300; ++k) {
+    const Vec3 x(0.08 * U(rng), 0.08 * U(rng), -0.40 + 0.05 * U(rng));
+    Vec3 q;
+    if (inverse_kinematics(m, x, q) != KinStatus::ok) continue;
+    const Vec3 qd(5 * U(rng), 5 * U(rng), 5 * U(rng));
+    DynamicsTerms t;
+    REQUIRE(dynamics_terms(m, q, qd, t) == KinStatus::ok);
+    for (const DeltaModel* model : {&m, &mh}) {
+      DeltaData d;
+      REQUIRE(compute_dynamics(*model, d, q, qd) == KinStatus::ok);
+      Mat3 M;
+      Vec3 h;
+      t.assemble(*model, M, h);
+      // Both paths evaluate the same closed forms in a different order: agreement to ~1e-12 relative is roundoff.
+      CHECK_MATRIX_NEAR(M, d.M, 1e-14, 1e-11);
+      CHECK_MATRIX_NEAR(h, Vec3(d.C * qd + d.G), 1e-13, 1e-11);
+      CHECK_MATRIX_NEAR(t.x, d.x, 1e-15, 1e-12);
+    }
+    ++checked;
+  }
+  CHECK(checked > 200);
+}

@@ -209,10 +209,15 @@ KinStatus dynamics_terms(const DeltaModel& m, const Vec3& q, const Vec3& qd, Dyn
     serial = std::min(serial, std::abs(Bd[i]) / (m.L_A() * m.L_B()));
   }
   const double LB = m.L_B();
-  const double det = A.determinant();
+  // Inverse by cofactors, sharing them with the determinant: A^-1 = adj(A) / det A, rows s_i^T.
+  Mat3 adj;
+  adj.col(0) = A.row(1).transpose().cross(A.row(2).transpose());
+  adj.col(1) = A.row(2).transpose().cross(A.row(0).transpose());
+  adj.col(2) = A.row(0).transpose().cross(A.row(1).transpose());
+  const double det = A.row(0).dot(adj.col(0).transpose());
   if (std::abs(det) / (LB * LB * LB) < DeltaModel::kParallelSingularTol) return out.status = KinStatus::parallel_singular;
   if (serial < DeltaModel::kSerialSingularTol) out.status = KinStatus::serial_singular;
-  const Mat3 Ainv = A.inverse();
+  const Mat3 Ainv = adj / det;
   const Mat3 J = Ainv * Bd.asDiagonal();
   const Vec3 xdot = J * qd;
   // Bdot qdot - Adot xdot, row i: (sdot_i . b_i + s_i . bdot_i) qdot_i - sdot_i . xdot.
