@@ -1,0 +1,509 @@
+// Reports and plots (issue 6): every report writes its files; every image referenced from index.html exists and is
+// a valid PNG of plausible size; every plot's CSV has the expected columns and row count; the report tables are
+// the console tables; a missing (or failing) gnuplot leaves tables, CSVs and scripts and says why, no crash.
+#include "test_helpers.hpp"
+
+#include <deltatune/io/problem_io.hpp>
+#include <deltatune/report/plot.hpp>
+#include <deltatune/report/report.hpp>
+#include <deltatune/report/reports.hpp>
+#include <deltatune/report/tables.hpp>
+#include <deltatune/sim/experiment.hpp>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <regex>
+#include <set>
+#include <sys/stat.h>
+
+namespace fs = std::filesystem;
+using namespace deltatune;
+using namespace deltatune::test;
+
+namespace {
+
+std::vector<std::string> split(const std::string& s, char sep) {
+  std::vector<std::string> out;
+  std::string cur;
+  for (char c : s) {
+    if (c == sep) {
+      out.push_back(cur);
+      cur.clear();
+    } else {
+      cur += c;
+    }
+  }
+  out.push_back(cur);
+  return out;
+}
+
+std::vector<std::string> lines_of(const std::string& s) {
+  auto v = split(s, '\n');
+  if (!v.empty() && v.back().empty()) v.pop_back();
+  return v;
+}
+
+struct Csv {
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
+};
+
+Csv read_csv(const std::string& path) {
+  Csv c;
+  const auto ls = lines_of(read_text(path));
+  REQUIRE_FALSE(ls.empty());
+  c.header = split(ls[0], ',');
+  for (std::size_t i = 1; i < ls.size(); ++i) c.rows.push_back(split(ls[i], ','));
+  return c;
+}
+
+std::vector<std::string> matches(const std::string& text, const std::string& re) {
+  std::vector<std::string> out;
+  const std::regex r(re);
+  for (auto it = std::sregex_iterator(text.begin(), text.end(), r); it != std::sregex_iterator(); ++it) out.push_back((*it)[1]);
+  return out;
+}
+
+/// Every <img src> of index.html: a relative path to an existing, valid PNG (8-byte signature, IHDR with a
+/// plausible size: 200-4000 px each side; > 1 kB). Returns the image names.
+std::set<std::string> check_images(const std::string& dir) {
+  const std::string html = read_text((fs::path(dir) / "index.html").string());
+  std::set<std::string> names;
+  for (const auto& src : matches(html, "<img src=\"([^\"]+)\"")) {
+    INFO("image " << src);
+    CHECK(src.find('/') == std::string::npos);  // beside index.html: relative, offline
+    const std::string p = (fs::path(dir) / src).string();
+    REQUIRE(fs::exists(p));
+    CHECK(fs::file_size(p) > 1024);
+    int w = 0, h = 0;
+    REQUIRE(report::read_png_size(p, &w, &h));
+    CHECK(w >= 200);
+    CHECK(w <= 4000);
+    CHECK(h >= 200);
+    CHECK(h <= 4000);
+    names.insert(src);
+  }
+  return names;
+}
+
+/// index.html uses nothing from the network and no scripts; report.md shows the same images.
+void check_self_contained(const std::string& dir) {
+  const std::string html = read_text((fs::path(dir) / "index.html").string());
+  CHECK(html.find("<script") == std::string::npos);
+  CHECK(html.find("<link") == std::string::npos);
+  CHECK(html.find("http://") == std::string::npos);
+  CHECK(html.find("https://") == std::string::npos);
+  CHECK(html.find("@import") == std::string::npos);
+  CHECK(html.find("url(") == std::string::npos);
+  const std::string md = read_text((fs::path(dir) / "report.md").string());
+  const auto hi = matches(html, "<img src=\"([^\"]+)\"");
+  const auto mi = matches(md, "!\\[[^\\]]*\\]\\(([^)]+)\\)");
+  CHECK(std::set<std::string>(hi.begin(), hi.end()) == std::set<std::string>(mi.begin(), mi.end()));
+  CHECK(hi.size() == mi.size());
+}
+
+bool gnuplot_available() { return report::find_gnuplot().found; }
+
+/// Runs the CLI with PATH replaced (execve with an environment built before the fork), for "gnuplot missing".
+CliResult run_cli_with_path(const std::vector<std::string>& args, const std::string& path_value, const std::string& cwd = "") {
+  TempDir io;
+  const std::string out_path = io.file("stdout"), err_path = io.file("stderr");
+  std::vector<std::string> argv_s{cli_binary()};
+  argv_s.insert(argv_s.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : argv_s) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  std::vector<std::string> env_s;
+  for (char** e = environ; *e; ++e)
+    if (std::string(*e).rfind("PATH=", 0) != 0) env_s.emplace_back(*e);
+  env_s.push_back("PATH=" + path_value);
+  std::vector<char*> envp;
+  for (auto& e : env_s) envp.push_back(e.data());
+  envp.push_back(nullptr);
+  std::fflush(nullptr);
+  const pid_t pid = ::fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    const int fo = ::open(out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+    const int fe = ::open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+    if (fo < 0 || fe < 0) ::_exit(126);
+    ::dup2(fo, STDOUT_FILENO);
+    ::dup2(fe, STDERR_FILENO);
+    if (!cwd.empty() && ::chdir(cwd.c_str()) != 0) ::_exit(126);
+    ::execve(argv[0], argv.data(), envp.data());
+    ::_exit(127);
+  }
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0) {
+  }
+  CliResult r;
+  if (WIFEXITED(status)) r.exit_code = WEXITSTATUS(status);
+  else if (WIFSIGNALED(status)) r.exit_code = 128 + WTERMSIG(status);
+  r.out = read_text(out_path);
+  r.err = read_text(err_path);
+  return r;
+}
+
+/// The three paper gain sets on paper-case1's nominal scenario, traced.
+std::vector<ControllerRun> paper_runs(const ProblemSetup& setup) {
+  const double rg = setup.problem.robot.gear_ratio;
+  std::vector<std::pair<ControllerType, GainsFile>> sets{
+      {ControllerType::npd, load_gains(data_path("configs/paper-npd.yaml"), rg)},
+      {ControllerType::pdsmc, load_gains(data_path("configs/paper-pdsmc.yaml"), rg)},
+      {ControllerType::npdsmc, load_gains(data_path("configs/paper-npdsmc.yaml"), rg)}};
+  SimOptions o = setup.problem.sim;
+  o.record_trace = true;
+  return compare_controllers(setup, setup.problem.scenarios.front(), sets, o);
+}
+
+std::size_t ceil_div(std::size_t n, std::size_t k) { return (n + k - 1) / k; }
+
+}  // namespace
+
+TEST_CASE("A data table writes its header and rows as CSV, a NaN as an empty field", "[report]") {
+  report::DataTable t;
+  t.columns = {"t_s", "a_mm", "b_mm"};
+  t.rows = {{0.0, 1.5, 2.0}, {0.001, std::numeric_limits<double>::quiet_NaN(), -3.25}};
+  CHECK(t.to_csv() == "t_s,a_mm,b_mm\n0,1.5,2\n0.001,,-3.25\n");
+  CHECK(t.column("b_mm") == 2);
+  CHECK_THROWS_AS(t.column("nope"), std::invalid_argument);
+}
+
+TEST_CASE("The metrics table prints exactly the console layout compare has always used", "[report]") {
+  const ProblemSetup setup(load_problem(data_path("problems/paper-case1.yaml")));
+  const auto runs = paper_runs(setup);
+  std::string expected = fmt::format("{:<9} {:>12} {:>12} {:>12} {:>12} {:>12} {:>11} {:>10}  {}\n", "", "RMSE_x [m]", "RMSE_y [m]",
+                                     "RMSE_z [m]", "RMSE [m]", "max err [m]", "peak [N m]", "chat [N m]", "status");
+  for (const auto& r : runs) {
+    const Metrics& m = r.result.metrics;
+    expected += fmt::format("{:<9} {:>12.4e} {:>12.4e} {:>12.4e} {:>12.4e} {:>12.4e} {:>11.3f} {:>10.4f}  {}\n", r.label, m.rmse_x,
+                            m.rmse_y, m.rmse_z, m.rmse, m.max_error, m.peak_torque, m.chattering, "ok");
+  }
+  CHECK(report::metrics_table(runs).to_text() == expected);
+}
+
+TEST_CASE("A gnuplot script reads its CSV, skips the header and draws every series with its title and colour", "[report]") {
+  report::Figure f;
+  f.name = "demo";
+  f.title = "Demo \"quoted\"";
+  f.data.columns = {"t_s", "y_mm"};
+  f.data.rows = {{0, 1}, {1, 2}};
+  report::Panel p;
+  p.xlabel = "t [s]";
+  p.ylabel = "y [mm]";
+  report::Series s;
+  s.title = "NPD";
+  s.color = report::series_color("NPD");
+  s.x = 0;
+  s.y = 1;
+  p.series.push_back(s);
+  report::RefLine l;
+  l.title = "l_d";
+  l.value = 1.5;
+  p.lines.push_back(l);
+  f.panels.push_back(p);
+  std::string err;
+  REQUIRE(report::is_valid(f, &err));
+  const std::string gp = report::gnuplot_script(f);
+  CHECK(gp.find("plot \"demo.csv\" skip 1 using 1:2") != std::string::npos);
+  CHECK(gp.find("title \"NPD\"") != std::string::npos);
+  CHECK(gp.find("lc rgb \"#2ca02c\"") == std::string::npos);       // NPD is blue, not NPD-SMC's green
+  CHECK(gp.find(report::series_color("NPD")) != std::string::npos);
+  CHECK(gp.find("set xlabel \"t [s]\"") != std::string::npos);
+  CHECK(gp.find("Demo \\\"quoted\\\"") != std::string::npos);
+  CHECK(gp.find("1.5 with lines") != std::string::npos);  // the reference line and its legend entry
+  // Column out of range: invalid, named.
+  f.panels[0].series[0].y = 5;
+  CHECK_FALSE(report::is_valid(f, &err));
+  CHECK(err.find("demo") != std::string::npos);
+  // Each controller keeps one colour everywhere, and they differ.
+  const std::set<std::string> colors{report::series_color("NPD"), report::series_color("PD-SMC"), report::series_color("NPD-SMC"),
+                                     report::series_color("PD")};
+  CHECK(colors.size() == 4);
+}
+
+TEST_CASE("A compare report writes tables, CSVs with the expected columns and rows, scripts and valid PNGs", "[report]") {
+  const ProblemSetup setup(load_problem(data_path("problems/paper-case1.yaml")));
+  report::RunReportInput in;
+  in.setup = &setup;
+  in.scenario = setup.problem.scenarios.front().name;
+  in.runs = paper_runs(setup);
+  in.stride = 3;
+  const std::size_t n = in.runs.front().result.trace->t.size();
+  REQUIRE(n > 100);
+  TempDir dir;
+  const auto sum = report::write_report(report::run_report(in), dir.path(), {});
+
+  for (const char* f : {"index.html", "report.md", "metrics.csv"}) CHECK(fs::exists(dir.file(f)));
+  CHECK(sum.figures == 7);
+  for (const char* name : {"error_x", "error_y", "error_z", "torques", "path_3d", "path_xz", "sliding"}) {
+    INFO(name);
+    CHECK(fs::exists(dir.file(std::string(name) + ".csv")));
+    CHECK(fs::exists(dir.file(std::string(name) + ".gp")));
+  }
+  // Error figures: t_s and one column per controller, every 3rd sample.
+  for (const char* ax : {"x", "y", "z"}) {
+    const Csv c = read_csv(dir.file(std::string("error_") + ax + ".csv"));
+    CHECK(c.header == std::vector<std::string>{"t_s", fmt::format("NPD_e_{}_mm", ax), fmt::format("PD-SMC_e_{}_mm", ax),
+                                               fmt::format("NPD-SMC_e_{}_mm", ax)});
+    CHECK(c.rows.size() == ceil_div(n, 3));
+    // Row k is sample 3k: its time and its error, in mm.
+    const auto& tr = *in.runs[0].result.trace;
+    const std::size_t k = c.rows.size() / 2;
+    const int a = ax[0] - 'x';
+    CHECK(std::stod(c.rows[k][0]) == Approx(tr.t[3 * k]).margin(1e-9));  // 9 significant digits in the CSV
+    CHECK(std::stod(c.rows[k][1]) == Approx(1e3 * (tr.x_d[3 * k][a] - tr.x[3 * k][a])).epsilon(1e-7).margin(1e-9));
+  }
+  // Path figures: desired then each controller's x, y, z in mm.
+  for (const char* f : {"path_3d", "path_xz"}) {
+    const Csv c = read_csv(dir.file(std::string(f) + ".csv"));
+    CHECK(c.header.size() == 1 + 3 + 3 * 3);
+    CHECK(c.header[1] == "desired_x_mm");
+    CHECK(c.header[12] == "NPD-SMC_z_mm");
+    CHECK(c.rows.size() == ceil_div(n, 3));
+  }
+  // Torques and s: mean, min, max per controller and joint over windows of an even number of samples.
+  for (const char* f : {"torques", "sliding"}) {
+    const Csv c = read_csv(dir.file(std::string(f) + ".csv"));
+    CHECK(c.header.size() == 1 + 3 * 3 * 3);
+    const std::size_t rows = c.rows.size();
+    CHECK(rows >= n / 40);
+    CHECK(rows <= n / 2 + 1);
+    for (const auto& r : c.rows) {
+      REQUIRE(r.size() == c.header.size());
+      for (std::size_t i = 1; i + 2 < r.size(); i += 3) {
+        const double mean = std::stod(r[i]), lo = std::stod(r[i + 1]), hi = std::stod(r[i + 2]);
+        CHECK(lo <= mean + 1e-9);  // 9 significant digits
+        CHECK(mean <= hi + 1e-9);
+      }
+    }
+  }
+  CHECK(read_csv(dir.file("torques.csv")).header[1] == "NPD_tau1_Nm_mean");
+  CHECK(read_csv(dir.file("sliding.csv")).header[3] == "NPD_s1_radps_max");
+  check_self_contained(dir.path());
+  if (!gnuplot_available()) {
+    WARN("gnuplot not installed: PNG checks skipped (scripts/bootstrap installs gnuplot-nox)");
+    CHECK(sum.plots_skipped);
+    return;
+  }
+  CHECK(sum.plots_made == 7);
+  CHECK(sum.plot_errors.empty());
+  CHECK(check_images(dir.path()).size() == 7);
+}
+
+TEST_CASE("Without gnuplot a report keeps its tables, CSVs and scripts and says plots were skipped and why", "[report]") {
+  const ProblemSetup setup(load_problem(data_path("problems/paper-case1.yaml")));
+  report::RunReportInput in;
+  in.setup = &setup;
+  in.scenario = "nominal";
+  in.runs = paper_runs(setup);
+  TempDir dir;
+  report::ReportOptions o;
+  o.gnuplot = dir.file("no-such-gnuplot");
+  const auto sum = report::write_report(report::run_report(in), dir.path(), o);
+  CHECK(sum.plots_skipped);
+  CHECK(sum.plots_made == 0);
+  CHECK(sum.plot_note.find("plots skipped: gnuplot not found") != std::string::npos);
+  CHECK(sum.console_line().find("plots skipped: gnuplot not found") != std::string::npos);
+  for (const auto& e : dir.entries()) CHECK(fs::path(e).extension() != ".png");
+  for (const char* f : {"index.html", "report.md", "metrics.csv", "error_x.csv", "error_x.gp", "torques.csv", "sliding.csv"})
+    CHECK(fs::exists(dir.file(f)));
+  const std::string html = read_text(dir.file("index.html")), md = read_text(dir.file("report.md"));
+  CHECK(html.find("<img") == std::string::npos);
+  CHECK(html.find("plots skipped: gnuplot not found") != std::string::npos);
+  CHECK(md.find("plots skipped: gnuplot not found") != std::string::npos);
+  CHECK(html.find("<td>") != std::string::npos);  // the tables are still there
+  CHECK(html.find("error_x.csv") != std::string::npos);
+}
+
+TEST_CASE("A gnuplot that fails on a figure is reported per figure and leaves no broken PNG", "[report]") {
+  TempDir bin;
+  // A stand-in that starts (--version) but fails on every script, as a broken installation would.
+  const std::string fake = bin.write("gnuplot", "#!/bin/sh\nif [ \"$1\" = \"--version\" ]; then echo 'gnuplot 0.0 (fake)'; exit 0; fi\n"
+                                                "echo 'line 1: fake error: unknown terminal' >&2\nexit 1\n");
+  ::chmod(fake.c_str(), 0755);
+  const ProblemSetup setup(load_problem(data_path("problems/paper-case1.yaml")));
+  report::RunReportInput in;
+  in.setup = &setup;
+  in.scenario = "nominal";
+  in.runs = paper_runs(setup);
+  in.runs.resize(1);
+  TempDir dir;
+  report::ReportOptions o;
+  o.gnuplot = fake;
+  const auto sum = report::write_report(report::run_report(in), dir.path(), o);
+  CHECK_FALSE(sum.plots_skipped);
+  CHECK(sum.plots_made == 0);
+  CHECK(sum.plot_errors.size() == 7);
+  CHECK(sum.plot_errors.front().find("fake error") != std::string::npos);
+  for (const auto& e : dir.entries()) {
+    CHECK(fs::path(e).extension() != ".png");
+    CHECK(e.find(".part") == std::string::npos);
+  }
+  CHECK(read_text(dir.file("index.html")).find("not drawn: gnuplot exit code 1") != std::string::npos);
+}
+
+TEST_CASE("compare --report: the report's table is the console table, cell for cell, and the plots are valid", "[report]") {
+  TempDir dir;
+  const std::string out = dir.file("cmp");
+  const auto r = run_cli({"compare", data_path("problems/paper-case1.yaml"), "--report", out});
+  INFO(r.describe());
+  REQUIRE(r.exit_code == 0);
+  CHECK(r.out.find("Report: " + out + "/index.html") != std::string::npos);
+  const std::string md = read_text(out + "/report.md"), html = read_text(out + "/index.html");
+  int rows = 0;
+  for (const auto& line : lines_of(r.out)) {
+    if (line.rfind("NPD ", 0) != 0 && line.rfind("PD-SMC ", 0) != 0 && line.rfind("NPD-SMC ", 0) != 0) continue;
+    if (line.find("changes RMSE") != std::string::npos) continue;
+    std::istringstream is(line);
+    std::vector<std::string> cells;
+    for (std::string c; is >> c;) cells.push_back(c);
+    REQUIRE(cells.size() == 9);
+    std::string md_row = "|", html_row = "<tr>";
+    for (std::size_t i = 0; i < cells.size(); ++i) {
+      md_row += " " + cells[i] + " |";
+      html_row += (i == 0 || i == 8 ? "<td class=\"l\">" : "<td>") + cells[i] + "</td>";
+    }
+    INFO(md_row);
+    CHECK(md.find(md_row + "\n") != std::string::npos);
+    CHECK(html.find(html_row + "</tr>") != std::string::npos);
+    ++rows;
+  }
+  CHECK(rows == 3);
+  // The line under the console table is in the report too.
+  const auto pos = r.out.find("NPD-SMC changes RMSE by");
+  REQUIRE(pos != std::string::npos);
+  CHECK(md.find(r.out.substr(pos, r.out.find('\n', pos) - pos)) != std::string::npos);
+  check_self_contained(out);
+  if (gnuplot_available()) CHECK(check_images(out).size() == 7);
+}
+
+TEST_CASE("simulate --report: one curve per figure, CSV rows match the trace of --out", "[report]") {
+  TempDir dir;
+  const auto r = run_cli({"simulate", data_path("problems/paper-case1.yaml"), "--controller", "npdsmc", "--out", dir.file("o"),
+                          "--report", dir.file("rep")});
+  INFO(r.describe());
+  REQUIRE(r.exit_code == 0);
+  const std::size_t n = lines_of(read_text(dir.file("o/trace.csv"))).size() - 1;
+  const int k = report::auto_stride(n);
+  const Csv c = read_csv(dir.file("rep/error_z.csv"));
+  CHECK(c.header == std::vector<std::string>{"t_s", "NPD-SMC_e_z_mm"});
+  CHECK(c.rows.size() == ceil_div(n, static_cast<std::size_t>(k)));
+  CHECK(read_csv(dir.file("rep/path_3d.csv")).header.size() == 7);
+  CHECK(read_csv(dir.file("rep/torques.csv")).header.size() == 10);
+  // The RMS torque line under the console table is in the report.
+  const auto pos = r.out.find("RMS torque");
+  REQUIRE(pos != std::string::npos);
+  CHECK(read_text(dir.file("rep/report.md")).find(r.out.substr(pos, r.out.find('\n', pos) - pos)) != std::string::npos);
+  if (gnuplot_available()) CHECK(check_images(dir.file("rep")).size() == 7);
+}
+
+TEST_CASE("compare --report with gnuplot missing from PATH still writes tables and CSVs and says why", "[report]") {
+  TempDir empty, dir;
+  const std::string out = dir.file("cmp");
+  const auto r = run_cli_with_path({"compare", data_path("problems/paper-case1.yaml"), "--report", out}, empty.path());
+  INFO(r.describe());
+  REQUIRE(r.exit_code == 0);
+  CHECK(r.out.find("plots skipped: gnuplot not found: no executable 'gnuplot' on PATH") != std::string::npos);
+  for (const char* f : {"index.html", "report.md", "metrics.csv", "error_x.csv", "error_y.csv", "error_z.csv", "torques.csv",
+                        "path_3d.csv", "path_xz.csv", "sliding.csv", "sliding.gp"})
+    CHECK(fs::exists(out + "/" + f));
+  CHECK_FALSE(fs::exists(out + "/error_x.png"));
+  CHECK(read_text(out + "/index.html").find("plots skipped") != std::string::npos);
+  CHECK(read_csv(out + "/metrics.csv").rows.size() == 3);
+}
+
+TEST_CASE("--report without a folder writes reports/PROBLEM-COMMAND under the working folder", "[report]") {
+  TempDir cwd;
+  const auto r = run_cli({"compare", data_path("problems/paper-case1.yaml"), "--report"}, cwd.path());
+  INFO(r.describe());
+  REQUIRE(r.exit_code == 0);
+  CHECK(fs::exists(cwd.file("reports/paper-case1-compare/index.html")));
+  CHECK(fs::exists(cwd.file("reports/paper-case1-compare/report.md")));
+}
+
+TEST_CASE("tune --report: cost and constraint CSVs have one row per evaluation, and the before/after plot", "[report]") {
+  TempDir dir;
+  const auto r = run_cli({"tune", data_path("problems/paper-case1.yaml"), "--budget", "24", "--json", "--out", dir.file("g.yaml"),
+                          "--report", dir.file("rep")});
+  INFO(r.describe());
+  REQUIRE((r.exit_code == 0 || r.exit_code == 1));  // 1: no certified set in so few evaluations, still a report
+  const auto j = nlohmann::json::parse(r.out);      // stdout stays pure JSON; the report line goes to stderr
+  CHECK(r.err.find("Report: " + dir.file("rep") + "/index.html") != std::string::npos);
+  const long evals = j["evaluations"].get<long>();
+  const Csv cost = read_csv(dir.file("rep/tune_cost.csv"));
+  CHECK(cost.header == std::vector<std::string>{"eval", "cost_m", "feasible", "cost_feasible_m", "cost_infeasible_m", "best_feasible_m"});
+  CHECK(static_cast<long>(cost.rows.size()) == evals);
+  const Csv cons = read_csv(dir.file("rep/tune_constraints.csv"));
+  CHECK(cons.header.size() == 8);  // eval + (15), (16), (17), two orderings, saturation, Assumption 1
+  CHECK(cons.header[1] == "margin_c15");
+  CHECK(static_cast<long>(cons.rows.size()) == evals);
+  const Csv err = read_csv(dir.file("rep/tune_error.csv"));
+  CHECK(err.header.size() == 1 + 2 * 3);
+  CHECK(err.header[1] == "before__start_gains__e_x_mm");
+  for (const char* f : {"tune_scenarios.csv", "tune_gains.csv", "certificate.csv"}) CHECK(fs::exists(dir.file("rep/") + f));
+  CHECK(read_csv(dir.file("rep/tune_gains.csv")).rows.size() == 12);
+  check_self_contained(dir.file("rep"));
+  if (gnuplot_available()) CHECK(check_images(dir.file("rep")).size() == 3);
+}
+
+TEST_CASE("tune --report: the console's scenario table and certificate lines are the report's cells", "[report]") {
+  TempDir dir;
+  const auto r = run_cli({"tune", data_path("problems/paper-case1.yaml"), "--budget", "16", "--quiet", "--out", dir.file("g.yaml"),
+                          "--report", dir.file("rep")});
+  INFO(r.describe());
+  REQUIRE((r.exit_code == 0 || r.exit_code == 1));
+  const std::string md = read_text(dir.file("rep/report.md"));
+  const std::regex cert(R"(^  \((\d+)\) (.{16}) +(\S+) > +(\S+)   margin +(\S+) (.+)  (holds|FAILS)$)");
+  int scenarios = 0, inequalities = 0;
+  for (const auto& line : lines_of(r.out)) {
+    std::smatch m;
+    if (std::regex_match(line, m, cert)) {
+      std::string name = m[2];
+      name.erase(name.find_last_not_of(' ') + 1);
+      const std::string row = fmt::format("| ({}) | {} | {} | {} | {} | {} | {} |", m[1].str(), name, m[3].str(), m[4].str(), m[5].str(),
+                                          m[6].str(), m[7].str());
+      INFO(row);
+      CHECK(md.find(row + "\n") != std::string::npos);
+      ++inequalities;
+      continue;
+    }
+    // "nominal   2.9815e-03 m  1.0546e-04 m   0.707 N m  0.0074 N m  ok": 12 words per scenario row
+    std::istringstream is(line);
+    std::vector<std::string> w;
+    for (std::string c; is >> c;) w.push_back(c);
+    if (w.size() != 12 || w[2] != "m" || w[4] != "m") continue;
+    const std::string row = fmt::format("| {} | {} {} | {} {} | {} {} {} | {} {} {} | {} |", w[0], w[1], w[2], w[3], w[4], w[5], w[6],
+                                        w[7], w[8], w[9], w[10], w[11]);
+    INFO(row);
+    CHECK(md.find(row + "\n") != std::string::npos);
+    ++scenarios;
+  }
+  CHECK(scenarios == 5);  // the five scenarios of paper-case1.yaml
+  CHECK(inequalities == 3);
+}
+
+TEST_CASE("--report naming something that is not a writable folder is bad input naming the option, exit 2", "[report]") {
+  TempDir dir;
+  const std::string file = dir.write("a-file", "x");
+  for (const std::string& bad : {file, file + "/sub"}) {
+    for (const std::vector<std::string>& cmd :
+         {std::vector<std::string>{"compare", data_path("problems/paper-case1.yaml")},
+          std::vector<std::string>{"simulate", data_path("problems/paper-case1.yaml")},
+          std::vector<std::string>{"tune", data_path("problems/paper-case1.yaml"), "--budget", "2", "--out", dir.file("g.yaml")}}) {
+      auto args = cmd;
+      args.push_back("--report");
+      args.push_back(bad);
+      const auto r = run_cli(args);
+      INFO(r.describe());
+      CHECK(r.exit_code == 2);
+      CHECK(r.err_lines() == 1);
+      CHECK(r.err.find("--report " + bad) != std::string::npos);
+      CHECK(r.out.find("RMSE") == std::string::npos);  // checked before any work
+    }
+  }
+}
