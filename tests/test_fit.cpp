@@ -431,7 +431,7 @@ TEST_CASE("A log without torques still gives mu, K_c and V_m, and says that l_d 
   CHECK(j["bounds"]["mu"]["value"].get<double>() == Approx(s.mu.value).epsilon(1e-12));
 }
 
-TEST_CASE("--identify none keeps the nominal model; a subset identifies only that subset", "[fit]") {
+TEST_CASE("--identify none keeps the nominal model, and a subset identifies only that subset", "[fit]") {
   const Experiment e = run_experiment(test_plant(false, 0));
   TempDir dir;
   FitOptions none;
@@ -746,22 +746,4 @@ TEST_CASE("The fit report prints every number with its unit, and no NaN", "[fit]
   CHECK(contains(r.out, "l_d    = "));
   CHECK(contains(r.out, "Fit wall time"));
   CHECK(contains(r.out, "Wrote "));
-}
-
-// Speed (issue 5): a 60 s log at 1 kHz in <= 5 s. Hidden from the default run because a shared, loaded machine can
-// make any wall-clock assertion flaky; run it with  deltatune_tests "[.fit-speed]".
-TEST_CASE("Fitting a 60 s log at 1 kHz takes at most 5 s", "[.fit-speed]") {
-  const Experiment e = run_experiment(test_plant(true, 0), false, 26);  // 26 x 2.39 s + 0.2 s = 62 s
-  TempDir dir;
-  const std::string path = dir.write("long.csv", trace_to_csv(e.trace));
-  const auto t0 = std::chrono::steady_clock::now();
-  const LogData log = read_log(path, LogReadOptions{});
-  const FitSummary s = fit_log(log, e.setup->model, FitOptions{});
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  WARN(fmt::format("{} samples ({:.1f} s of log): read + fit {:.3f} s (fit alone {:.3f} s: filters {:.3f}, Ceres setup {:.3f}, "
-                   "solve {:.3f}, covariance {:.3f}, bounds {:.3f})",
-                   s.samples, s.t_end - s.t_start, wall, s.time_total, s.time_filter, s.time_ceres_setup, s.time_ceres_solve,
-                   s.time_covariance, s.time_bounds));
-  CHECK(s.t_end - s.t_start >= 59.0);
-  CHECK(wall <= 5.0);
 }

@@ -7,6 +7,12 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 
+#include <deltatune/fit/fit.hpp>
+#include <deltatune/fit/log.hpp>
+
+#include <filesystem>
+#include <unistd.h>
+
 #include "cli_common.hpp"
 #include "tune_run.hpp"
 
@@ -22,7 +28,7 @@ class Collector : public benchmark::ConsoleReporter {
   void ReportRuns(const std::vector<Run>& runs) override {
     for (const auto& r : runs) {
       if (r.run_type != Run::RT_Iteration) continue;
-      ns_[r.benchmark_name()] = r.GetAdjustedRealTime();  // in the benchmark's time unit, set to ns below
+      ns_[r.run_name.function_name] = r.GetAdjustedRealTime();  // in the benchmark's time unit, set to ns below
     }
     if (echo_) ConsoleReporter::ReportRuns(runs);
   }
@@ -51,7 +57,59 @@ struct BenchArgs {
   bool json = false;
   bool tune = false;
   long tune_budget = 0;
+  bool fit = false;
 };
+
+// `bench --fit`: read and fit a 60 s, 1 kHz log made by simulating the problem's path back and forth with the shipped
+// tuned gains on a plant with payload and friction (issue 5 speed target: <= 5 s).
+int run_fit_bench(const BenchArgs& args) {
+  Problem pb = load_problem(resolve_data_path(args.problem));
+  const std::vector<SegmentSpec> there = pb.trajectory.segments;
+  std::vector<SegmentSpec> loop = there;
+  for (std::size_t i = there.size(); i-- > 0;) {  // the same segments in reverse, back to the start
+    SegmentSpec back = there[i];
+    back.to = i == 0 ? pb.trajectory.start : there[i - 1].to;
+    loop.push_back(back);
+  }
+  pb.trajectory.segments.clear();
+  double duration = 0;
+  while (duration < 60.0) {
+    pb.trajectory.segments.insert(pb.trajectory.segments.end(), loop.begin(), loop.end());
+    duration = Trajectory(DeltaModel(pb.robot), pb.trajectory, pb.sim.period).duration();
+  }
+  const ProblemSetup setup(pb);
+  const GainsFile gf = load_gains(resolve_data_path("configs/tuned-paper-case1.yaml"), pb.robot.gear_ratio);
+  Scenario sc;
+  sc.plant.payload = 0.03;
+  sc.plant.viscous = Vec3::Constant(0.01);
+  sc.plant.coulomb = Vec3::Constant(0.05);
+  SimOptions so = pb.sim;
+  so.record_trace = true;
+  const SimResult r = simulate(setup.model, setup.trajectory, ControllerType::npdsmc, gf.si, sc, so);
+  if (r.status != SimStatus::ok) throw std::runtime_error("bench --fit: the log simulation did not finish: " + r.message);
+  const std::string path = (std::filesystem::temp_directory_path() / fmt::format("deltatune-bench-fit-{}.csv", ::getpid())).string();
+  write_file_atomic(path, trace_to_csv(*r.trace));
+  FitSummary last;
+  benchmark::RegisterBenchmark("fit/read+fit 60s log", [&](benchmark::State& st) {
+    for (auto _ : st) {
+      LogReadOptions lo;
+      lo.gear_ratio = pb.robot.gear_ratio;
+      const LogData log = read_log(path, lo);
+      last = fit_log(log, setup.model, FitOptions{});
+    }
+  })->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
+  const Collector rep = run_registered(!args.json);
+  std::filesystem::remove(path);
+  const double ms = rep.ns_.at("fit/read+fit 60s log");
+  if (args.json) {
+    nlohmann::ordered_json j{{"log_seconds", r.trace->t.back()}, {"samples", r.trace->t.size()}, {"fit_wall_s", ms * 1e-3}};
+    fmt::print("{}\n", j.dump(2));
+  } else {
+    fmt::print("\nFit of a {:.1f} s log ({} samples at 1 kHz, payload + friction plant): {:.3f} s wall per read + fit "
+               "(mean of 3)\n", r.trace->t.back(), r.trace->t.size(), ms * 1e-3);
+  }
+  return 0;
+}
 
 // `bench --tune`: the default tune on one and on two threads, in one run of the benchmark library.
 int run_tune_bench(const BenchArgs& args) {
@@ -90,6 +148,7 @@ int run_tune_bench(const BenchArgs& args) {
 
 int run_bench(const BenchArgs& args) {
   if (args.tune) return run_tune_bench(args);
+  if (args.fit) return run_fit_bench(args);
   const ProblemSetup setup(load_problem(resolve_data_path(args.problem)));
   const GainsFile gf = load_gains(resolve_data_path("configs/paper-npdsmc.yaml"), setup.problem.robot.gear_ratio);
   const Scenario& sc = setup.problem.scenarios.front();
@@ -179,6 +238,7 @@ const bool registered = register_command(90, [](CLI::App& app, Commands& cmds) {
   b->add_flag("--json", a->json, "Print JSON {dynamics_ns, step_us, realtime_factor}");
   b->add_flag("--tune", a->tune, "Time the default tune on 1 and 2 threads instead");
   b->add_option("--tune-budget", a->tune_budget, "Budget for --tune (default: the config's)");
+  b->add_flag("--fit", a->fit, "Time reading and fitting a 60 s, 1 kHz log instead");
   cmds.push_back({b, [a] { return run_bench(*a); }});
 });
 }  // namespace
