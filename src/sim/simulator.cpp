@@ -215,11 +215,10 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
       fail(SimStatus::singular, t, fmt::format("plant reached a serial singularity at t = {:.4f} s", t));
       break;
     }
-    if (!qdd.allFinite() || !q.allFinite() || qd.norm() > opt.max_joint_speed ||
-        (des.q - q).cwiseAbs().maxCoeff() > opt.max_tracking_error) {
+    const double qd_norm = qd.norm(), q_err = (des.q - q).cwiseAbs().maxCoeff();
+    if (!qdd.allFinite() || !q.allFinite() || !(qd_norm <= opt.max_joint_speed) || !(q_err <= opt.max_tracking_error)) {
       fail(SimStatus::diverged, t,
-           fmt::format("diverged at t = {:.4f} s (|qdot| = {:.3g} rad/s, max |q~| = {:.3g} rad)", t, qd.norm(),
-                       (des.q - q).cwiseAbs().maxCoeff()));
+           fmt::format("diverged at t = {:.4f} s (|qdot| = {:.3g} rad/s, max |q~| = {:.3g} rad)", t, qd_norm, q_err));
       break;
     }
 
@@ -227,13 +226,14 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
     se_x += ex.x() * ex.x();
     se_y += ex.y() * ex.y();
     se_z += ex.z() * ex.z();
-    m.max_error = std::max(m.max_error, ex.norm());
-    m.final_error = ex.norm();
+    const double ex_norm = ex.norm();
+    m.max_error = std::max(m.max_error, ex_norm);
+    m.final_error = ex_norm;
     sum_tau2 += tau.squaredNorm();
     m.peak_torque = std::max(m.peak_torque, tau.cwiseAbs().maxCoeff());
     if (k > 0) sum_dtau += (tau - tau_prev).cwiseAbs().sum();
     n_sat += sat ? 1 : 0;
-    m.max_qdot_norm = std::max(m.max_qdot_norm, qd.norm());
+    m.max_qdot_norm = std::max(m.max_qdot_norm, qd_norm);
     tau_prev = tau;
     ++n;
 
