@@ -431,7 +431,7 @@ TEST_CASE("A log without torques still gives mu, K_c and V_m, and says that l_d 
   CHECK(j["bounds"]["mu"]["value"].get<double>() == Approx(s.mu.value).epsilon(1e-12));
 }
 
-TEST_CASE("--identify none keeps the nominal model, and a subset identifies only that subset", "[fit]") {
+TEST_CASE("fit --identify none keeps the nominal model, and a subset identifies only that subset", "[fit]") {
   const Experiment e = run_experiment(test_plant(false, 0));
   TempDir dir;
   FitOptions none;
@@ -535,7 +535,7 @@ TEST_CASE("Round trip: the bounds file of fit is read back with the same values,
   }
 }
 
-TEST_CASE("--reference identified writes every model constant of (15)-(17) from the identified model", "[fit]") {
+TEST_CASE("fit --reference identified writes every model constant of (15)-(17) from the identified model", "[fit]") {
   const Experiment e = run_experiment(test_plant(false, 0));
   TempDir dir;
   FitOptions o;
