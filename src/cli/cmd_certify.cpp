@@ -16,7 +16,10 @@
 #include <fmt/format.h>
 #include <memory>
 
+#include <deltatune/report/reports.hpp>
+
 #include "cli_common.hpp"
+#include "report_option.hpp"
 
 namespace fs = std::filesystem;
 
@@ -32,6 +35,7 @@ struct TheoremArgs {
   int samples = BoundsOptions{}.samples;
   bool simulate = false, json = false;
   CLI::Option *ld_opt = nullptr, *vm_opt = nullptr, *lambda_opt = nullptr;
+  ReportFlag report;  // certify --report [DIR] (issue 6)
 };
 
 // Printing helpers: never print a non-finite number (the library should not produce one; say so if it does).
@@ -375,6 +379,7 @@ int run_bounds(const TheoremArgs& a) {
 int run_certify(const TheoremArgs& a) {
   check_out_file(a.out, "--out");
   ProblemSetup setup(load_problem(a.problem));
+  const std::string report_dir = prepare_report_dir(a.report, setup.problem.name, "certify");
   const double rg = setup.problem.robot.gear_ratio;
   GainsFile gf = load_gains(a.gains, rg);
   const ControllerType type = !a.controller.empty() ? parse_controller_option(a.controller)
@@ -431,9 +436,28 @@ int run_certify(const TheoremArgs& a) {
   j["verdict"] = verdict;
   j["notes"] = notes;
   if (!a.out.empty()) write_file_atomic(a.out, j.dump(2) + "\n");
+  const auto write_report = [&] {
+    if (report_dir.empty()) return;
+    report::CertifyReportInput in;
+    in.command_line = command_text({"deltatune certify", a.problem, "--gains " + a.gains, a.controller.empty() ? "" : "--controller " + a.controller,
+                                    a.bounds.empty() ? "" : "--bounds " + a.bounds,
+                                    a.ld_opt && a.ld_opt->count() ? fmt::format("--ld {}", a.ld) : "",
+                                    a.vm_opt && a.vm_opt->count() ? fmt::format("--vm {}", a.vm) : "", a.simulate ? "--simulate" : "",
+                                    "--report " + report_dir});
+    in.setup = &setup;
+    in.gains_path = a.gains;
+    in.controller = type;
+    in.gains_si = gf.si;
+    in.certificate = &cert;
+    in.bounds = &b;
+    in.verdict = verdict;
+    in.notes = notes;
+    write_cli_report(report::certify_report(in), report_dir, a.json);
+  };
 
   if (a.json) {
     fmt::print("{}\n", j.dump(2));
+    write_report();
     return ok ? 0 : 1;
   }
   fmt::print("Certificate of the NPD-SMC stability theorem (15)-(17) for problem {} ({})\n", setup.problem.name, a.problem);
@@ -452,6 +476,7 @@ int run_certify(const TheoremArgs& a) {
   fmt::print("Notes:\n");
   for (const auto& n : notes) fmt::print("  - {}\n", n);
   if (!a.out.empty()) fmt::print("Wrote {} (JSON certificate)\n", a.out);
+  write_report();
   return ok ? 0 : 1;
 }
 
@@ -484,6 +509,7 @@ const bool registered = register_command(30, [](CLI::App& app, Commands& cmds) {
   cer->add_option("--controller", ac->controller, "npdsmc | pdsmc | npd | pd (default: the gains file's controller)");
   cer->add_flag("--simulate", ac->simulate, "Simulate every scenario: Assumptions 1, 2 and Vdot of (18) along the run");
   cer->add_option("--out", ac->out, "Also write the JSON certificate to this file");
+  add_report_option(cer, ac->report);
   cmds.push_back({cer, [ac] { return run_certify(*ac); }});
 });
 

@@ -137,19 +137,23 @@ std::string gnuplot_script(const Figure& f) {
       "  set terminal png size {},{} noenhanced\n"
       "}}\n",
       f.width_px, h, f.width_px, h);
-  s += "set output outfile\nset datafile separator comma\nset style fill solid 0.55 border -1\nset boxwidth 0.6\n";
+  s += "set output outfile\nset datafile separator comma\nset style fill solid 0.55 border -1\n";
   if (n > 1) s += fmt::format("set multiplot layout {},1 title {}\n", n, q(f.title));
   for (const auto& p : f.panels) {
     s += "\n";
     s += fmt::format("set title {}\n", q(n > 1 ? p.title : (p.title.empty() ? f.title : f.title + "\n" + p.title)));
-    s += "unset arrow\nunset logscale\nset size noratio\nset xtics autofreq\nset grid\n";
-    s += fmt::format("set xlabel {}\nset ylabel {}\n", q(p.xlabel), q(p.ylabel));
+    s += "unset arrow\nunset logscale\nset size noratio\nset xtics autofreq\nset grid\nunset bmargin\n";
+    s += p.box_width > 0 ? fmt::format("set boxwidth {} absolute\n", num(p.box_width)) : std::string("set boxwidth 0.6 relative\n");
+    // Two-line text tics (bar charts) need the x label moved down below them.
+    s += fmt::format("set xlabel {}{}\nset ylabel {}\n", q(p.xlabel), p.xtics.empty() ? "" : " offset 0,-1.2", q(p.ylabel));
     s += fmt::format("set key {} box opaque samplen 2\n", p.key);
     if (p.logscale_y) s += "set logscale y\n";
+    s += p.y_min < p.y_max ? fmt::format("set yrange [{}:{}]\n", num(p.y_min), num(p.y_max)) : std::string("set autoscale y\n");
     if (!p.xtics.empty()) {
       s += "set xtics (";
       for (std::size_t i = 0; i < p.xtics.size(); ++i) s += fmt::format("{}{} {}", i ? ", " : "", q(p.xtics[i].second), num(p.xtics[i].first));
       s += ")\nset xrange [" + num(p.xtics.front().first - 0.7) + ":" + num(p.xtics.back().first + 0.7) + "]\n";
+      s += "set bmargin 6\n";  // room for two-line tic labels and the x label
     } else {
       s += "set autoscale x\n";
     }

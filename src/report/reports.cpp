@@ -2,10 +2,12 @@
 
 #include <deltatune/report/tables.hpp>
 
+#include <Eigen/Cholesky>
 #include <fmt/format.h>
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <functional>
 #include <limits>
 #include <stdexcept>
@@ -510,6 +512,437 @@ Document tune_report(const TuneReportInput& in) {
        "tune_scenarios.csv, tune_gains.csv, certificate.csv: the tables above.",
        "tune_cost.csv and tune_constraints.csv: one row per evaluation (the tuning history).",
        "NAME.png, NAME.csv, NAME.gp per figure: the image, its numbers and the gnuplot script that draws it."});
+  return doc;
+}
+
+// ---------------------------------------------------------------------------------------------------------------
+// certify
+
+namespace {
+
+std::string g6(double v) { return std::isfinite(v) ? fmt::format("{:.6g}", v) : std::string("(non-finite)"); }
+
+/// Colours of scenarios (not controllers): a fixed order, so scenario k has one colour in every figure.
+std::string scenario_color(std::size_t k) {
+  static const char* const c[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"};
+  return c[k % 9];
+}
+
+}  // namespace
+
+Document certify_report(const CertifyReportInput& in) {
+  if (!in.setup || !in.certificate || !in.bounds) throw std::invalid_argument("certify_report: setup, certificate and bounds are required");
+  const ProblemSetup& setup = *in.setup;
+  const Certificate& cert = *in.certificate;
+  const TheoremBounds& b = *in.bounds;
+  const std::string law = display_name(in.controller);
+
+  Document doc;
+  doc.title = fmt::format("deltatune certify: {} gains {} for {}", law, in.gains_path, setup.problem.name);
+  doc.command = in.command_line;
+
+  Section& v = doc.add_section("Verdict");
+  v.paragraph(in.verdict.empty() ? std::string(cert.overall_holds() ? "CERTIFIED" : "NOT CERTIFIED") : in.verdict);
+  if (!in.notes.empty()) v.list(in.notes);
+
+  Section& iq = doc.add_section("Inequalities (15)-(17)");
+  {
+    TextTable t;
+    t.name = "certify_inequalities";
+    t.caption = "Each inequality with its two sides (SI, joint side) and the margin lhs - rhs";
+    t.columns = {{"inequality", 0, true, ""}, {"expression", 0, true, "  "}, {"left side", 0, true, "  "}, {"lhs", 12}, {"rhs", 12},
+                 {"margin", 12}, {"unit", 0, true, "  "}, {"margin / rhs", 12}, {"verdict", 0, true, "  "}};
+    for (const auto& q : cert.inequalities)
+      t.rows.push_back({"(" + q.id + ")", q.expression, q.lhs_name, g6(q.lhs), g6(q.rhs), g6(q.margin), q.unit,
+                        fmt::format("{:+.3g} %", 100.0 * q.relative_margin), q.holds ? "HOLDS" : (q.checkable ? "FAILS" : "NOT CHECKABLE")});
+    iq.table(t);
+    TextTable terms;
+    terms.name = "certify_terms";
+    terms.caption = "Right-side terms, in the paper's order (their sum is rhs)";
+    terms.columns = {{"inequality", 0, true, ""}, {"term", 0, true, "  "}, {"value", 12}};
+    for (const auto& q : cert.inequalities)
+      for (const auto& [name, val] : q.terms) terms.rows.push_back({"(" + q.id + ")", name, g6(val)});
+    iq.table(terms);
+    std::vector<std::string> fixes;
+    for (const auto& q : cert.inequalities)
+      if (!q.holds && !q.suggestion.empty()) fixes.push_back(fmt::format("({}) fix: {}", q.id, q.suggestion));
+    if (!fixes.empty()) iq.list(fixes);
+  }
+  {
+    // Scaled margin (lhs - rhs) / (|lhs| + |rhs|), in [-1, 1]: the same scaling as tune's constraints c15-c17 (with the
+    // sign flipped), so one bar chart shows (16) at +99 % next to (15) at +20 % without one flattening the other.
+    Figure f;
+    f.name = "certify_margins";
+    f.title = fmt::format("Margins of the theorem's inequalities, {} gains, {}", law, setup.problem.name);
+    f.caption = "margin lhs - rhs of (15), (16), (17) scaled by |lhs| + |rhs| (as tune's constraints), in percent: above zero the "
+                "inequality holds (green), below it fails (red); grey: (15) without l_d, whose margin is then the l_d budget";
+    f.data.columns = {"index", "scaled_margin_pct", "holds_pct", "fails_pct", "unchecked_pct", "margin_si", "lhs_si", "rhs_si"};
+    Panel p;
+    bool any[3] = {false, false, false};
+    for (std::size_t i = 0; i < cert.inequalities.size(); ++i) {
+      const auto& q = cert.inequalities[i];
+      const double den = std::abs(q.lhs) + std::abs(q.rhs);
+      const double pct = den > 0 ? 100.0 * q.margin / den : 0.0;
+      const int kind = q.holds ? 0 : (q.checkable ? 1 : 2);
+      any[kind] = true;
+      f.data.rows.push_back({static_cast<double>(i + 1), pct, kind == 0 ? pct : kNaN, kind == 1 ? pct : kNaN, kind == 2 ? pct : kNaN,
+                             q.margin, q.lhs, q.rhs});
+      p.xtics.push_back({static_cast<double>(i + 1), fmt::format("({})\n{:+.4g} {}", q.id, q.margin, q.unit)});
+    }
+    p.ylabel = "(lhs - rhs) / (|lhs| + |rhs|) [%]";
+    p.y_min = -100;
+    p.y_max = 100;
+    const char* titles[3] = {"holds", "fails", "not checkable (l_d unknown)"};
+    const char* colors[3] = {"#2ca02c", kBoundColor, "#999999"};
+    for (int kind = 0; kind < 3; ++kind)
+      if (any[kind]) {
+        Series bar = line(titles[kind], colors[kind], 0, 2 + kind);
+        bar.style = SeriesStyle::boxes;
+        p.series.push_back(bar);
+      }
+    RefLine z;
+    z.title = "0 (boundary)";
+    p.lines.push_back(z);
+    p.key = "outside right top";
+    p.xlabel = "inequality and its margin lhs - rhs";
+    f.panels.push_back(p);
+    f.height_px = 460;
+    iq.figure(f);
+  }
+
+  Section& bs = doc.add_section("Bounds");
+  {
+    TextTable t;
+    t.name = "certify_bounds";
+    t.caption = "The theorem's constants over the region, as certify used them";
+    t.columns = {{"bound", 0, true, ""}, {"value", 12}, {"unit", 0, true, "  "}, {"source", 0, true, "  "}, {"safety", 0, false, "  "},
+                 {"how", 0, true, "  "}};
+    auto row = [&](const char* n, const BoundEstimate& e) {
+      t.rows.push_back({n, g6(e.value), e.unit, e.source, fmt::format("{:.3g}", e.safety), e.method});
+    };
+    row("beta_1", b.beta_1);
+    row("beta_2", b.beta_2);
+    row("K_c", b.K_c);
+    row("K_G", b.K_G);
+    row("V_m", b.V_m);
+    row("mu", b.mu);
+    if (b.l_d) row("l_d", *b.l_d);
+    else t.rows.push_back({"l_d", "unknown", "N m", "-", "-", "give --ld VALUE or --bounds FILE (from `fit`)"});
+    t.rows.push_back({"alpha_traj", g6(cert.alpha_traj), "rad/s^2", "estimated", "1", "max ||qddot_d + lambda qdot_d|| over the trajectory"});
+    bs.table(t);
+  }
+
+  if (cert.assumptions) {
+    const SimulationEvidence& ev = *cert.assumptions;
+    Section& es = doc.add_section("Simulation evidence");
+    TextTable t;
+    t.name = "certify_evidence";
+    t.caption = "Assumptions 1 and 2 along every simulated scenario (d(t) from (3) exactly, V from (18))";
+    t.columns = {{"scenario", 0, true, ""}, {"status", 0, true, "  "}, {"max ||qdot|| [rad/s]", 0}, {"A1", 0, true, "  "},
+                 {"max ||d|| [N m]", 0}, {"A2", 0, true, "  "}, {"Vdot > 0 [%]", 0}, {"RMSE [m]", 0}, {"max ||q~||_inf [rad]", 0}};
+    for (const auto& e : ev.scenarios)
+      t.rows.push_back({e.scenario, to_string(e.status), g6(e.max_qdot_norm), e.assumption_1 ? "ok" : "FAIL", g6(e.max_d_norm),
+                        e.assumption_2 ? (*e.assumption_2 ? "ok" : "FAIL") : "?", fmt::format("{:.3g}", 100.0 * e.vdot_positive_fraction),
+                        fmt::format("{:.3g}", e.rmse_m), fmt::format("{:.3g}", e.max_q_tilde_inf)});
+    es.table(t);
+
+    // The traces behind the evidence: the same runs as collect_evidence (deterministic, so the same numbers).
+    SimOptions so = setup.problem.sim;
+    so.record_trace = true;
+    so.compute_disturbance = true;
+    std::vector<SimResult> runs;
+    std::vector<Curve> curves;
+    for (const Scenario& sc : setup.problem.scenarios) runs.push_back(simulate(setup.model, setup.trajectory, in.controller, in.gains_si, sc, so));
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      if (!runs[i].trace) continue;
+      curves.push_back({setup.problem.scenarios[i].name, scenario_color(i), &*runs[i].trace});
+      n = std::max(n, runs[i].trace->t.size());
+    }
+    const int k = in.stride > 0 ? in.stride : auto_stride(n);
+    const int w = envelope_window(n, so.period);
+    es.paragraph(fmt::format("Assumption 1 asks ||qdot(t)|| <= V_m = {} rad/s along the motion and Assumption 2 ||d(t)|| <= l_d{}. "
+                             "||qdot|| is shown at every {} control sample; ||d||, which switches with the torque, as the maximum "
+                             "over {} ms windows (line) with the window's min-max band.",
+                             g6(b.V_m.value), b.l_d ? " = " + g6(b.l_d->value) + " N m" : std::string(" (l_d unknown)"), ordinal(k),
+                             w * so.period * 1e3));
+    {
+      std::vector<std::vector<int>> cols;
+      Figure f;
+      f.name = "certify_qdot";
+      f.title = fmt::format("Assumption 1: ||qdot(t)|| against V_m, {} gains, {}", law, setup.problem.name);
+      f.caption = "joint speed norm per scenario and the bound V_m";
+      f.data = time_table(curves, {{"qdot_norm_radps", [](const Trace& tr, std::size_t i) { return tr.qdot[i].norm(); }}}, k, cols);
+      Panel p;
+      p.xlabel = "t [s]";
+      p.ylabel = "||qdot|| [rad/s]";
+      p.key = "outside right top";
+      for (std::size_t c = 0; c < curves.size(); ++c) p.series.push_back(line(curves[c].label, curves[c].color, 0, cols[c][0]));
+      RefLine vm;
+      vm.title = fmt::format("V_m = {:.4g} rad/s", b.V_m.value);
+      vm.color = kBoundColor;
+      vm.value = b.V_m.value;
+      p.lines.push_back(vm);
+      f.panels.push_back(p);
+      f.height_px = 440;
+      es.figure(f);
+    }
+    {
+      std::vector<std::vector<int>> cols;
+      Figure f;
+      f.name = "certify_d";
+      f.title = fmt::format("Assumption 2: ||d(t)|| against l_d, {} gains, {}", law, setup.problem.name);
+      f.caption = b.l_d ? "lumped disturbance norm per scenario (window max and min-max band) and the bound l_d"
+                        : "lumped disturbance norm per scenario (window max and min-max band); l_d is unknown, so no bound is drawn";
+      f.data = window_table(curves, {{"d_norm_Nm", [](const Trace& tr, std::size_t i) { return tr.d[i].norm(); }}}, w, cols);
+      Panel p;
+      p.xlabel = "t [s]";
+      p.ylabel = "||d|| [N m]";
+      p.key = "outside right top";
+      for (std::size_t c = 0; c < curves.size(); ++c) {
+        Series band = line("", curves[c].color, 0, cols[c][0] + 1);
+        band.style = SeriesStyle::band;
+        band.y2 = cols[c][0] + 2;
+        p.series.push_back(band);
+      }
+      for (std::size_t c = 0; c < curves.size(); ++c) p.series.push_back(line(curves[c].label, curves[c].color, 0, cols[c][0] + 2, 1.3));
+      if (b.l_d) {
+        RefLine ld;
+        ld.title = fmt::format("l_d = {:.4g} N m", b.l_d->value);
+        ld.color = kBoundColor;
+        ld.value = b.l_d->value;
+        p.lines.push_back(ld);
+      }
+      f.panels.push_back(p);
+      f.height_px = 440;
+      es.figure(f);
+    }
+  }
+  doc.add_section("Files").list(
+      {"index.html and report.md: this report (the same content).",
+       "certify_inequalities.csv, certify_terms.csv, certify_bounds.csv (and certify_evidence.csv with --simulate): the tables.",
+       "NAME.png, NAME.csv, NAME.gp per figure: the image, its numbers and the gnuplot script that draws it."});
+  return doc;
+}
+
+// ---------------------------------------------------------------------------------------------------------------
+// fit
+
+FitSeries fit_series(const LogData& log, const DeltaModel& model, const FitSummary& s) {
+  FitSeries out;
+  const std::size_t N = log.t.size();
+  const FitOptions& opt = s.options;
+  const double h = log.period, g = model.gravity();
+  out.t = log.t;
+  std::vector<Vec3> q(N), qd(N), qdd(N), tau;
+  std::vector<double> y(N);
+  for (int j = 0; j < 3; ++j) {
+    for (std::size_t k = 0; k < N; ++k) y[k] = log.q[k][j];
+    const auto a = savgol_filter(y, opt.filter, 0, h), b1 = savgol_filter(y, opt.filter, 1, h), c = savgol_filter(y, opt.filter, 2, h);
+    for (std::size_t k = 0; k < N; ++k) q[k][j] = a[k], qd[k][j] = b1[k], qdd[k][j] = c[k];
+  }
+  const bool has_tau = log.tau.has_value();
+  if (has_tau) {
+    tau.resize(N);
+    for (int j = 0; j < 3; ++j) {
+      for (std::size_t k = 0; k < N; ++k) y[k] = (*log.tau)[k][j];
+      const auto a = savgol_matched_input(y, opt.filter, opt.torque_hold);
+      for (std::size_t k = 0; k < N; ++k) tau[k][j] = a[k];
+    }
+  }
+  // M, C, G of DESIGN §4 from lumped parameters: M = I_b I + m_nt J^T J, C = m_nt J^T Jdot,
+  // G = -k_b cos q + m_nt g J^T e_z (as fit_log evaluates them).
+  auto lumped = [&](const LumpedParams& p, const Mat3& JtJ, const Mat3& JtJd, const Vec3& Jtez, const Vec3& qk, Mat3& M, Mat3& C, Vec3& G) {
+    M = p.m_nt * JtJ;
+    M.diagonal().array() += p.I_b;
+    C = p.m_nt * JtJd;
+    for (int i = 0; i < 3; ++i) G[i] = -p.k_b * std::cos(qk[i]);
+    G += p.m_nt * g * Jtez;
+  };
+  Vec3 fv = Vec3::Zero(), fc = Vec3::Zero();
+  if (s.parameters.size() == static_cast<std::size_t>(kFitParams))
+    for (int i = 0; i < 3; ++i) fv[i] = s.parameters[3 + i].value, fc[i] = s.parameters[6 + i].value;
+  DeltaData data;
+  Mat3 M, C, Mi, Ci;
+  Vec3 G, Gi;
+  for (std::size_t k = 0; k < N; ++k) {
+    compute_kinematics(model, data, q[k], qd[k]);
+    const Mat3 Jt = data.J.transpose();
+    const Mat3 JtJ = Jt * data.J, JtJd = Jt * data.Jdot;
+    const Vec3 Jtez = Jt.col(2);
+    lumped(s.reference_model, JtJ, JtJd, Jtez, q[k], M, C, G);
+    lumped(s.identified_model, JtJ, JtJd, Jtez, q[k], Mi, Ci, Gi);
+    out.c_norm.push_back(spectral_norm(C));
+    out.qdot_norm.push_back(qd[k].norm());
+    Vec3 fr;
+    for (int i = 0; i < 3; ++i) fr[i] = fv[i] * qd[k][i] + fc[i] * std::tanh(qd[k][i] / opt.coulomb_velocity);
+    out.tau_model.push_back(Mi * qdd[k] + Ci * qd[k] + Gi + fr);
+    if (has_tau) {
+      out.tau_measured.push_back(tau[k]);
+      Vec3 d = tau[k] - M * qdd[k] - C * qd[k] - G;  // (3) with the filtered signals
+      if (s.hf_correction_applied) {
+        const Vec3 tau_hf = (*log.tau)[k] - tau[k];
+        d += tau_hf - M * Mi.llt().solve(tau_hf);
+      }
+      out.d_norm.push_back(d.norm());
+    }
+  }
+  return out;
+}
+
+Document fit_report(const FitReportInput& in) {
+  if (!in.model || !in.log || !in.summary) throw std::invalid_argument("fit_report: model, log and summary are required");
+  const FitSummary& s = *in.summary;
+  const FitSeries fs = fit_series(*in.log, *in.model, s);
+  const std::size_t N = fs.t.size();
+  const std::string logname = std::filesystem::path(s.log_path).filename().string();
+
+  Document doc;
+  doc.title = fmt::format("deltatune fit: {} with {}", logname, in.problem_name);
+  doc.command = in.command_line;
+  Section& run = doc.add_section("Fit");
+  run.list({fmt::format("Problem {} ({}); log {}: {} samples, {:.4g} s to {:.4g} s, period {:.4g} ms", in.problem_name, in.problem_file,
+                        s.log_path, s.samples, s.t_start, s.t_end, 1e3 * s.period),
+            fmt::format("Savitzky-Golay window {}, order {}; bounds with {} model; termination: {}", s.options.filter.window,
+                        s.options.filter.order, to_string(s.options.reference), to_string(s.termination)),
+            s.message,
+            in.bounds_written.empty() ? std::string("No bounds file written.") : "Bounds file written: " + in.bounds_written});
+  if (!in.console_text.empty()) doc.add_section("Console report").pre(in.console_text);
+
+  Section& par = doc.add_section("Parameters and bounds");
+  {
+    TextTable t;
+    t.name = "fit_parameters";
+    t.caption = "Identified parameters of (R1): nominal value, estimate and standard error";
+    t.columns = {{"parameter", 0, true, ""}, {"unit", 0, true, "  "}, {"nominal", 12}, {"value", 12}, {"std error", 12},
+                 {"status", 0, true, "  "}, {"note", 0, true, "  "}};
+    for (const auto& p : s.parameters)
+      t.rows.push_back({p.name, p.unit, g6(p.nominal), g6(p.value), p.std_error ? g6(*p.std_error) : std::string("-"), to_string(p.status), p.note});
+    par.table(t);
+    TextTable bt;
+    bt.name = "fit_bounds";
+    bt.caption = "Bounds along the log (SI, joint side)";
+    bt.columns = {{"bound", 0, true, ""}, {"value", 12}, {"unit", 0, true, "  "}, {"how", 0, true, "  "}};
+    bt.rows.push_back({"mu", g6(s.mu.value), "N m s/rad", s.mu.note});
+    bt.rows.push_back({"K_c", g6(s.K_c.value), "kg m^2/rad", s.K_c.note});
+    bt.rows.push_back({"V_m", g6(s.V_m.value), "rad/s", s.V_m.note});
+    if (s.l_d) bt.rows.push_back({"l_d", g6(s.l_d->value), "N m", s.l_d->note});
+    if (s.l_d_quantile) bt.rows.push_back({fmt::format("l_d q{}", s.options.quantile), g6(*s.l_d_quantile), "N m", "quantile of ||d(t)|| (a statistic, not a bound)"});
+    if (s.beta_1) bt.rows.push_back({"beta_1", g6(s.beta_1->value), "kg m^2", s.beta_1->note});
+    if (s.beta_2) bt.rows.push_back({"beta_2", g6(s.beta_2->value), "kg m^2", s.beta_2->note});
+    if (s.K_G) bt.rows.push_back({"K_G", g6(s.K_G->value), "N m", s.K_G->note});
+    par.table(bt);
+    if (!s.notes.empty()) par.list(s.notes);
+  }
+
+  const int k = auto_stride(N);
+  if (!fs.tau_measured.empty()) {
+    Section& ts = doc.add_section("Measured and model torque");
+    ts.paragraph(fmt::format("Logged torque through the filter matched to the acceleration (what the identification fits) and the "
+                             "identified model (R1) with friction, per joint. Residual RMS {:.4g} N m. {}",
+                             s.residual_rms, stride_text(k, s.period)));
+    Figure f;
+    f.name = "fit_torque";
+    f.title = "Measured and model torque, " + logname;
+    f.caption = "tau_1, tau_2, tau_3 in N m against time: measured (filtered, black) and identified model (blue)";
+    f.data.add_column("t_s");
+    for (int j = 0; j < 3; ++j) {
+      f.data.add_column(fmt::format("tau{}_measured_Nm", j + 1));
+      f.data.add_column(fmt::format("tau{}_model_Nm", j + 1));
+    }
+    for (std::size_t i = 0; i < N; i += static_cast<std::size_t>(k)) {
+      std::vector<double> r{fs.t[i]};
+      for (int j = 0; j < 3; ++j) r.insert(r.end(), {fs.tau_measured[i][j], fs.tau_model[i][j]});
+      f.data.rows.push_back(std::move(r));
+    }
+    for (int j = 0; j < 3; ++j) {
+      Panel p;
+      p.title = fmt::format("joint {}", j + 1);
+      p.xlabel = "t [s]";
+      p.ylabel = fmt::format("tau_{} [N m]", j + 1);
+      p.series = {line("measured (filtered)", kDesiredColor, 0, 1 + 2 * j, 1.2), line("identified model", "#1f77b4", 0, 2 + 2 * j, 1.2, 1)};
+      f.panels.push_back(p);
+    }
+    ts.figure(f);
+  }
+  if (!fs.d_norm.empty()) {
+    Section& ds = doc.add_section("Lumped disturbance d(t)");
+    const double dmax = *std::max_element(fs.d_norm.begin(), fs.d_norm.end());
+    std::string check;
+    if (s.l_d && std::abs(dmax - s.l_d->value) > 1e-9 * std::max(1.0, s.l_d->value))
+      check = fmt::format(" Note: the report's recomputation of max ||d(t)|| ({:.6g} N m) differs from the fit's l_d ({:.6g} N m).", dmax,
+                          s.l_d->value);
+    ds.paragraph(fmt::format("Histogram of ||d(t)|| over the {} samples of the log, d from (3) with the {} model; l_d is its maximum.{}", N,
+                             to_string(s.options.reference), check));
+    const int bins = 40;
+    const double top = std::max(dmax, s.l_d ? s.l_d->value : 0.0) * 1.05 + 1e-12;
+    std::vector<double> count(bins, 0.0);
+    for (double v : fs.d_norm) count[std::min(bins - 1, static_cast<int>(v / top * bins))] += 1;
+    Figure f;
+    f.name = "fit_d_histogram";
+    f.title = "Histogram of ||d(t)|| along " + logname;
+    f.caption = "samples per bin of the lumped disturbance norm, with l_d (max, red) and its quantile (dashed)";
+    f.data.columns = {"bin_center_Nm", "samples", "bin_lo_Nm", "bin_hi_Nm"};
+    for (int i = 0; i < bins; ++i)
+      f.data.rows.push_back({(i + 0.5) * top / bins, count[i], i * top / bins, (i + 1) * top / bins});
+    Panel p;
+    p.xlabel = "||d|| [N m]";
+    p.ylabel = "samples [-]";
+    Series bx = line("||d(t)|| samples", "#1f77b4", 0, 1);
+    bx.style = SeriesStyle::boxes;
+    p.series.push_back(bx);
+    if (s.l_d) {
+      RefLine l;
+      l.title = fmt::format("l_d = {:.4g} N m (max)", s.l_d->value);
+      l.color = kBoundColor;
+      l.value = s.l_d->value;
+      l.vertical = true;
+      l.dash = 0;
+      p.lines.push_back(l);
+    }
+    if (s.l_d_quantile) {
+      RefLine l;
+      l.title = fmt::format("q{} = {:.4g} N m", s.options.quantile, *s.l_d_quantile);
+      l.color = "#ff7f0e";
+      l.value = *s.l_d_quantile;
+      l.vertical = true;
+      p.lines.push_back(l);
+    }
+    p.box_width = top / bins;  // bars of one bin width touch
+    f.panels.push_back(p);
+    f.height_px = 440;
+    ds.figure(f);
+  }
+  {
+    Section& cs = doc.add_section("Coriolis bound");
+    const double cmax = fs.c_norm.empty() ? 0.0 : *std::max_element(fs.c_norm.begin(), fs.c_norm.end());
+    cs.paragraph(fmt::format("||C(q, qdot)|| along the log with the {} model; mu is its maximum ({} N m s/rad).{}",
+                             to_string(s.options.reference), g6(s.mu.value),
+                             std::abs(cmax - s.mu.value) > 1e-9 * std::max(1.0, s.mu.value)
+                                 ? fmt::format(" Note: the report's recomputation gives {:.6g}.", cmax)
+                                 : std::string()));
+    Figure f;
+    f.name = "fit_c_norm";
+    f.title = "||C(q, qdot)|| along " + logname;
+    f.caption = "Coriolis matrix norm against time and the fitted mu";
+    f.data.columns = {"t_s", "C_norm_Nms_per_rad", "qdot_norm_radps"};
+    for (std::size_t i = 0; i < N; i += static_cast<std::size_t>(k)) f.data.rows.push_back({fs.t[i], fs.c_norm[i], fs.qdot_norm[i]});
+    Panel p;
+    p.xlabel = "t [s]";
+    p.ylabel = "||C(q, qdot)|| [N m s/rad]";
+    p.series.push_back(line("||C(q, qdot)||", "#1f77b4", 0, 1, 1.4));
+    RefLine mu;
+    mu.title = fmt::format("mu = {:.4g} N m s/rad", s.mu.value);
+    mu.color = kBoundColor;
+    mu.value = s.mu.value;
+    p.lines.push_back(mu);
+    f.panels.push_back(p);
+    f.height_px = 420;
+    cs.figure(f);
+  }
+  doc.add_section("Files").list({"index.html and report.md: this report (the same content).",
+                                 "fit_parameters.csv, fit_bounds.csv: the tables.",
+                                 "NAME.png, NAME.csv, NAME.gp per figure: the image, its numbers and the gnuplot script that draws it."});
   return doc;
 }
 

@@ -65,6 +65,8 @@ struct Panel {
   bool three_d = false;                    ///< splot with x, y, z columns
   bool equal_scale = false;                ///< same scale on x and y (a path in a plane)
   std::string key = "top right";           ///< gnuplot `set key` position
+  double box_width = 0;                    ///< boxes: width in x units (a histogram's bin); 0 = 0.6 of the spacing
+  double y_min = 0, y_max = 0;             ///< fixed y range when y_min < y_max; else autoscaled
 };
 
 struct Figure {

@@ -12,8 +12,15 @@
 //   tune:               tune_cost                  cost of every evaluation and the best feasible so far
 //                       tune_constraints           scaled margin -c of every constraint per evaluation (> 0 holds)
 //                       tune_error                 tracking error per axis with the start gains and the tuned gains
+//   certify:            certify_margins            margins of (15)-(17) relative to their right sides, as bars
+//                       certify_qdot, certify_d    (--simulate) ||qdot(t)|| against V_m and ||d(t)|| against l_d,
+//                                                  one curve per scenario
+//   fit:                fit_torque                 measured (filtered) and identified-model torque per joint
+//                       fit_d_histogram            histogram of ||d(t)|| with l_d (and its quantile) marked
+//                       fit_c_norm                 ||C(q, qdot)|| along the log with mu marked
 // Traces are plotted at every `stride`-th control sample (row k of a CSV is sample k * stride of the run).
 
+#include <deltatune/fit/fit.hpp>
 #include <deltatune/report/report.hpp>
 #include <deltatune/sim/experiment.hpp>
 #include <deltatune/theorem/certificate.hpp>
@@ -57,5 +64,48 @@ struct TuneReportInput {
 /// `tune`: simulates the start gains and the tuned gains once on the first tuned scenario (traced) for the
 /// before/after figure.
 Document tune_report(const TuneReportInput& in);
+
+struct CertifyReportInput {
+  std::string command_line;
+  const ProblemSetup* setup = nullptr;
+  std::string gains_path;
+  ControllerType controller = ControllerType::npdsmc;
+  Gains gains_si;                            ///< the law's SI gains (as simulated; the certificate has the theorem's)
+  const Certificate* certificate = nullptr;  ///< with assumptions when --simulate ran
+  const TheoremBounds* bounds = nullptr;
+  std::string verdict;                       ///< the console's VERDICT line text
+  std::vector<std::string> notes;            ///< the console's notes
+  int stride = 0;
+};
+
+/// `certify`: the margins as bars; with evidence (certificate->assumptions), every scenario is simulated once more
+/// exactly as collect_evidence does (traced, exact d(t)) for the ||qdot|| and ||d|| figures.
+Document certify_report(const CertifyReportInput& in);
+
+struct FitReportInput {
+  std::string command_line;
+  std::string problem_name, problem_file;
+  const DeltaModel* model = nullptr;   ///< the problem's nominal model (geometry; masses of the nominal reference)
+  const LogData* log = nullptr;
+  const FitSummary* summary = nullptr;
+  std::string console_text;            ///< the console report (FitSummary::FullReport()), shown verbatim
+  std::string bounds_written;          ///< the bounds file written, empty when none
+};
+
+/// Series along a log that the fit report plots, evaluated the way fit_log evaluates its bounds (DESIGN §10):
+/// Savitzky-Golay q, qdot, qddot; the torque through the matched kernel; (3) with the reference model, plus the
+/// high-frequency term when the summary says it was applied; ||C|| with the reference model.
+struct FitSeries {
+  std::vector<double> t;
+  std::vector<Vec3> tau_measured;  ///< filtered (matched kernel) [N m]; empty without torques
+  std::vector<Vec3> tau_model;     ///< identified model (R1) with friction, filtered signals [N m]
+  std::vector<double> d_norm;      ///< ||d(t)|| [N m]; empty without torques
+  std::vector<double> c_norm;      ///< ||C(q, qdot)|| [N m s/rad]
+  std::vector<double> qdot_norm;   ///< ||qdot|| [rad/s]
+};
+FitSeries fit_series(const LogData& log, const DeltaModel& model, const FitSummary& s);
+
+/// `fit`. Throws std::invalid_argument when a required input is missing.
+Document fit_report(const FitReportInput& in);
 
 }  // namespace deltatune::report
