@@ -3,6 +3,7 @@
 // the console tables; a missing (or failing) gnuplot leaves tables, CSVs and scripts and says why, no crash.
 #include "test_helpers.hpp"
 
+#include <deltatune/fit/fit.hpp>
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/report/plot.hpp>
 #include <deltatune/report/report.hpp>
@@ -13,6 +14,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -506,4 +508,102 @@ TEST_CASE("--report naming something that is not a writable folder is bad input 
       CHECK(r.out.find("RMSE") == std::string::npos);  // checked before any work
     }
   }
+}
+
+TEST_CASE("certify --report: the margins bar chart has one bar per inequality and the tables", "[report]") {
+  TempDir dir;
+  const auto r = run_cli({"certify", data_path("problems/paper-case1.yaml"), "--gains", data_path("configs/paper-npdsmc.yaml"), "--ld",
+                          "0.3", "--report", dir.file("rep")});
+  INFO(r.describe());
+  REQUIRE((r.exit_code == 0 || r.exit_code == 1));  // the verdict does not matter here, the report does
+  CHECK(r.out.find("Report: " + dir.file("rep") + "/index.html") != std::string::npos);
+  const Csv m = read_csv(dir.file("rep/certify_margins.csv"));
+  CHECK(m.header == std::vector<std::string>{"index", "scaled_margin_pct", "holds_pct", "fails_pct", "unchecked_pct", "margin_si",
+                                             "lhs_si", "rhs_si"});
+  REQUIRE(m.rows.size() == 3);
+  for (const auto& row : m.rows) {
+    // scaled margin = 100 (lhs - rhs) / (|lhs| + |rhs|), in [-100, 100]; exactly one of holds/fails/unchecked is set
+    const double lhs = std::stod(row[6]), rhs = std::stod(row[7]), pct = std::stod(row[1]);
+    CHECK(pct == Approx(100.0 * (lhs - rhs) / (std::abs(lhs) + std::abs(rhs))).epsilon(1e-6));  // 9 digits in the CSV
+    CHECK(((row[2].empty() ? 0 : 1) + (row[3].empty() ? 0 : 1) + (row[4].empty() ? 0 : 1)) == 1);
+  }
+  for (const char* f : {"certify_inequalities.csv", "certify_terms.csv", "certify_bounds.csv"}) CHECK(fs::exists(dir.file("rep/") + f));
+  CHECK_FALSE(fs::exists(dir.file("rep/certify_qdot.csv")));  // evidence figures only with --simulate
+  check_self_contained(dir.file("rep"));
+  if (gnuplot_available()) CHECK(check_images(dir.file("rep")).size() == 1);
+}
+
+TEST_CASE("certify --simulate --report: ||qdot|| and ||d|| per scenario, and the window maxima are the evidence's maxima",
+          "[report]") {
+  TempDir dir;
+  const auto r = run_cli({"certify", data_path("problems/paper-case1.yaml"), "--gains", data_path("configs/paper-npdsmc.yaml"), "--ld",
+                          "0.3", "--simulate", "--json", "--report", dir.file("rep")});
+  INFO(r.describe());
+  REQUIRE((r.exit_code == 0 || r.exit_code == 1));
+  const auto j = nlohmann::json::parse(r.out);
+  const auto& sc = j["assumptions"]["scenarios"];
+  REQUIRE(sc.size() == 5);  // paper-case1.yaml's scenarios
+  const Csv q = read_csv(dir.file("rep/certify_qdot.csv"));
+  REQUIRE(q.header.size() == 1 + 3 * 5);
+  CHECK(q.header[1] == "nominal_qdot_norm_radps_mean");
+  const Csv d = read_csv(dir.file("rep/certify_d.csv"));
+  REQUIRE(d.header.size() == 1 + 3 * 5);
+  for (std::size_t s = 0; s < 5; ++s) {
+    double dmax = 0, qmax = 0;
+    for (const auto& row : d.rows) dmax = std::max(dmax, std::stod(row[1 + 3 * s + 2]));
+    for (const auto& row : q.rows) qmax = std::max(qmax, std::stod(row[1 + 3 * s + 2]));
+    INFO(sc[s]["scenario"].get<std::string>());
+    // The windows cover every sample, so their max is the run's max (same deterministic run, 9 digits in the CSV).
+    CHECK(dmax == Approx(sc[s]["max_d_norm"].get<double>()).epsilon(1e-7).margin(1e-12));
+    CHECK(qmax == Approx(sc[s]["max_qdot_norm"].get<double>()).epsilon(1e-7).margin(1e-12));
+  }
+  CHECK(read_text(dir.file("rep/report.md")).find("l\\_d = 0.3 N m") != std::string::npos);  // the l_d line's legend
+  if (gnuplot_available()) CHECK(check_images(dir.file("rep")).size() == 3);
+}
+
+TEST_CASE("fit --report: model torque, d(t) histogram and ||C|| from the same evaluation as the fit's l_d and mu", "[report]") {
+  TempDir dir;
+  const std::string problem = data_path("problems/paper-case1.yaml");
+  auto r = run_cli({"simulate", problem, "--scenario", "friction", "--out", dir.file("sim")});
+  REQUIRE(r.exit_code == 0);
+  const std::string log = dir.file("sim/trace.csv");
+  r = run_cli({"fit", log, "--problem", problem, "--json", "--report", dir.file("rep")});
+  INFO(r.describe());
+  REQUIRE(r.exit_code == 0);
+  const auto j = nlohmann::json::parse(r.out);
+  const std::size_t n = j["log"]["samples"].get<std::size_t>();
+  const Csv t = read_csv(dir.file("rep/fit_torque.csv"));
+  CHECK(t.header == std::vector<std::string>{"t_s", "tau1_measured_Nm", "tau1_model_Nm", "tau2_measured_Nm", "tau2_model_Nm",
+                                             "tau3_measured_Nm", "tau3_model_Nm"});
+  CHECK(t.rows.size() == ceil_div(n, static_cast<std::size_t>(report::auto_stride(n))));
+  const Csv h = read_csv(dir.file("rep/fit_d_histogram.csv"));
+  CHECK(h.header == std::vector<std::string>{"bin_center_Nm", "samples", "bin_lo_Nm", "bin_hi_Nm"});
+  CHECK(h.rows.size() == 40);
+  double total = 0;
+  for (const auto& row : h.rows) total += std::stod(row[1]);
+  CHECK(total == Approx(static_cast<double>(n)));  // every sample in one bin
+  const Csv c = read_csv(dir.file("rep/fit_c_norm.csv"));
+  CHECK(c.header == std::vector<std::string>{"t_s", "C_norm_Nms_per_rad", "qdot_norm_radps"});
+  const std::string md = read_text(dir.file("rep/report.md"));
+  CHECK(md.find("differs from the fit's l_d") == std::string::npos);  // the report recomputes d(t) exactly as fit_log
+  CHECK(md.find("recomputation gives") == std::string::npos);
+  for (const char* f : {"fit_parameters.csv", "fit_bounds.csv"}) CHECK(fs::exists(dir.file("rep/") + f));
+  check_self_contained(dir.file("rep"));
+  if (gnuplot_available()) CHECK(check_images(dir.file("rep")).size() == 3);
+
+  // Library: the series' maxima are the fit's l_d and mu (the same evaluation; 1e-12 covers summation order only).
+  const Problem pb = load_problem(problem);
+  const DeltaModel model(pb.robot);
+  LogReadOptions lo;
+  lo.gear_ratio = pb.robot.gear_ratio;
+  const LogData data = read_log(log, lo);
+  FitOptions fo;
+  fo.coulomb_velocity = pb.plant.coulomb_velocity;
+  fo.torque_limit = pb.plant.torque_limit;
+  const FitSummary s = fit_log(data, model, fo);
+  const report::FitSeries fs = report::fit_series(data, model, s);
+  REQUIRE(s.l_d);
+  CHECK(*std::max_element(fs.d_norm.begin(), fs.d_norm.end()) == Approx(s.l_d->value).epsilon(1e-12));
+  CHECK(*std::max_element(fs.c_norm.begin(), fs.c_norm.end()) == Approx(s.mu.value).epsilon(1e-12));
+  CHECK(fs.tau_model.size() == data.t.size());
 }

@@ -16,7 +16,10 @@
 #include <fmt/format.h>
 #include <memory>
 
+#include <deltatune/report/reports.hpp>
+
 #include "cli_common.hpp"
+#include "report_option.hpp"
 
 namespace fs = std::filesystem;
 
@@ -29,6 +32,7 @@ struct FitArgs {
   int window = SavGolSpec{}.window, order = SavGolSpec{}.order;
   bool no_hf = false, json = false;
   CLI::Option* coulomb_opt = nullptr;
+  ReportFlag report;  // fit --report [DIR] (issue 6)
 };
 
 json jnum(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
@@ -79,6 +83,7 @@ json summary_json(const FitSummary& s, const FitArgs& a) {
 
 int run_fit(FitArgs& a) {
   const Problem pb = load_problem(a.problem);
+  const std::string report_dir = prepare_report_dir(a.report, pb.name, "fit");
   const DeltaModel model(pb.robot);
 
   FitOptions o;
@@ -131,15 +136,32 @@ int run_fit(FitArgs& a) {
   lo.max_abs_qdot = pb.sim.max_joint_speed;
   const LogData log = read_log(a.log, lo);
   const FitSummary s = fit_log(log, model, o);
+  const auto write_report = [&] {
+    if (report_dir.empty()) return;
+    report::FitReportInput in;
+    in.command_line = command_text({"deltatune fit", a.log, "--problem " + a.problem, a.out.empty() ? "" : "--out " + a.out,
+                                    a.identify != "all" ? "--identify " + a.identify : "", a.reference != "nominal" ? "--reference " + a.reference : "",
+                                    "--report " + report_dir});
+    in.problem_name = pb.name;
+    in.problem_file = a.problem;
+    in.model = &model;
+    in.log = &log;
+    in.summary = &s;
+    in.console_text = s.FullReport();
+    in.bounds_written = s.termination == FitSummary::Termination::success ? a.out : "";
+    write_cli_report(report::fit_report(in), report_dir, a.json);
+  };
 
   if (s.termination != FitSummary::Termination::success) {
     if (a.json) fmt::print("{}\n", summary_json(s, a).dump(2));
     else fmt::print("{}{}\nNo bounds file written.\n", s.FullReport(), s.message);
+    write_report();
     return 1;
   }
   if (!a.out.empty()) write_file_atomic(a.out, bounds_to_yaml(fit_bounds_file(s, a.problem)));
   if (a.json) {
     fmt::print("{}\n", summary_json(s, a).dump(2));
+    write_report();
     return 0;
   }
   fmt::print("deltatune fit: problem {} ({}), gear ratio {} (motor-side units)\n", pb.name, a.problem, pb.robot.gear_ratio);
@@ -148,6 +170,7 @@ int run_fit(FitArgs& a) {
     fmt::print("Wrote {} (bounds file for certify --bounds and tune --bounds)\n", a.out);
   else
     fmt::print("No --out given: no bounds file written.\n");
+  write_report();
   return 0;
 }
 
@@ -172,6 +195,7 @@ const bool registered = register_command(40, [](CLI::App& app, Commands& cmds) {
                                  "v_c of the Coulomb model tanh(qdot / v_c) [rad/s] (default: the problem's plant value)");
   c->add_flag("--no-hf-correction", a->no_hf, "Do not add the torque content above the filter cut-off to d(t)");
   c->add_flag("--json", a->json, "Print the summary as JSON");
+  add_report_option(c, a->report);
   cmds.push_back({c, [a] { return run_fit(*a); }});
 });
 

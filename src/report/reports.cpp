@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <functional>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 
 namespace deltatune::report {
@@ -659,45 +660,26 @@ Document certify_report(const CertifyReportInput& in) {
       curves.push_back({setup.problem.scenarios[i].name, scenario_color(i), &*runs[i].trace});
       n = std::max(n, runs[i].trace->t.size());
     }
-    const int k = in.stride > 0 ? in.stride : auto_stride(n);
     const int w = envelope_window(n, so.period);
     es.paragraph(fmt::format("Assumption 1 asks ||qdot(t)|| <= V_m = {} rad/s along the motion and Assumption 2 ||d(t)|| <= l_d{}. "
-                             "||qdot|| is shown at every {} control sample; ||d||, which switches with the torque, as the maximum "
-                             "over {} ms windows (line) with the window's min-max band.",
-                             g6(b.V_m.value), b.l_d ? " = " + g6(b.l_d->value) + " N m" : std::string(" (l_d unknown)"), ordinal(k),
+                             "Both are shown as the maximum over consecutive {} ms windows (line, so no peak is skipped) with the "
+                             "window's min-max band.",
+                             g6(b.V_m.value), b.l_d ? " = " + g6(b.l_d->value) + " N m" : std::string(" (l_d unknown)"),
                              w * so.period * 1e3));
-    {
+    // Both norms as window maxima (line) with the window's min-max band: the assumptions are about the maximum, and
+    // a plotting stride could step over a peak (the joint speed ripples at the control rate under sgn switching).
+    auto norm_figure = [&](const std::string& name, const std::string& title, const std::string& caption, const std::string& col,
+                           const std::string& ylabel, const std::function<double(const Trace&, std::size_t)>& get,
+                           const std::optional<RefLine>& bound) {
       std::vector<std::vector<int>> cols;
       Figure f;
-      f.name = "certify_qdot";
-      f.title = fmt::format("Assumption 1: ||qdot(t)|| against V_m, {} gains, {}", law, setup.problem.name);
-      f.caption = "joint speed norm per scenario and the bound V_m";
-      f.data = time_table(curves, {{"qdot_norm_radps", [](const Trace& tr, std::size_t i) { return tr.qdot[i].norm(); }}}, k, cols);
+      f.name = name;
+      f.title = title;
+      f.caption = caption;
+      f.data = window_table(curves, {{col, get}}, w, cols);
       Panel p;
       p.xlabel = "t [s]";
-      p.ylabel = "||qdot|| [rad/s]";
-      p.key = "outside right top";
-      for (std::size_t c = 0; c < curves.size(); ++c) p.series.push_back(line(curves[c].label, curves[c].color, 0, cols[c][0]));
-      RefLine vm;
-      vm.title = fmt::format("V_m = {:.4g} rad/s", b.V_m.value);
-      vm.color = kBoundColor;
-      vm.value = b.V_m.value;
-      p.lines.push_back(vm);
-      f.panels.push_back(p);
-      f.height_px = 440;
-      es.figure(f);
-    }
-    {
-      std::vector<std::vector<int>> cols;
-      Figure f;
-      f.name = "certify_d";
-      f.title = fmt::format("Assumption 2: ||d(t)|| against l_d, {} gains, {}", law, setup.problem.name);
-      f.caption = b.l_d ? "lumped disturbance norm per scenario (window max and min-max band) and the bound l_d"
-                        : "lumped disturbance norm per scenario (window max and min-max band); l_d is unknown, so no bound is drawn";
-      f.data = window_table(curves, {{"d_norm_Nm", [](const Trace& tr, std::size_t i) { return tr.d[i].norm(); }}}, w, cols);
-      Panel p;
-      p.xlabel = "t [s]";
-      p.ylabel = "||d|| [N m]";
+      p.ylabel = ylabel;
       p.key = "outside right top";
       for (std::size_t c = 0; c < curves.size(); ++c) {
         Series band = line("", curves[c].color, 0, cols[c][0] + 1);
@@ -706,17 +688,30 @@ Document certify_report(const CertifyReportInput& in) {
         p.series.push_back(band);
       }
       for (std::size_t c = 0; c < curves.size(); ++c) p.series.push_back(line(curves[c].label, curves[c].color, 0, cols[c][0] + 2, 1.3));
-      if (b.l_d) {
-        RefLine ld;
-        ld.title = fmt::format("l_d = {:.4g} N m", b.l_d->value);
-        ld.color = kBoundColor;
-        ld.value = b.l_d->value;
-        p.lines.push_back(ld);
-      }
+      if (bound) p.lines.push_back(*bound);
       f.panels.push_back(p);
       f.height_px = 440;
-      es.figure(f);
+      return f;
+    };
+    RefLine vm;
+    vm.title = fmt::format("V_m = {:.4g} rad/s", b.V_m.value);
+    vm.color = kBoundColor;
+    vm.value = b.V_m.value;
+    es.figure(norm_figure("certify_qdot", fmt::format("Assumption 1: ||qdot(t)|| against V_m, {} gains, {}", law, setup.problem.name),
+                          "joint speed norm per scenario (window max and min-max band) and the bound V_m", "qdot_norm_radps",
+                          "||qdot|| [rad/s]", [](const Trace& tr, std::size_t i) { return tr.qdot[i].norm(); }, vm));
+    std::optional<RefLine> ld;
+    if (b.l_d) {
+      ld = RefLine{};
+      ld->title = fmt::format("l_d = {:.4g} N m", b.l_d->value);
+      ld->color = kBoundColor;
+      ld->value = b.l_d->value;
     }
+    es.figure(norm_figure("certify_d", fmt::format("Assumption 2: ||d(t)|| against l_d, {} gains, {}", law, setup.problem.name),
+                          b.l_d ? "lumped disturbance norm per scenario (window max and min-max band) and the bound l_d"
+                                : "lumped disturbance norm per scenario (window max and min-max band); l_d is unknown, so no bound "
+                                  "is drawn",
+                          "d_norm_Nm", "||d|| [N m]", [](const Trace& tr, std::size_t i) { return tr.d[i].norm(); }, ld));
   }
   doc.add_section("Files").list(
       {"index.html and report.md: this report (the same content).",
