@@ -138,11 +138,12 @@ Figure error_figure(const std::vector<Curve>& curves, int axis, int stride, cons
   return f;
 }
 
-/// The envelope window for n samples at the control period: 10 ms, longer when needed to keep at most 400
-/// windows, and always an even number of samples: discrete-time chattering typically alternates sign every control
-/// step (period 2 samples), and an even window averages it out exactly instead of aliasing it into a zigzag.
+/// The envelope window for n samples at the control period: 6 ms (short enough to follow a smooth torque, long
+/// enough to summarise switching), longer when needed to keep at most 400 windows, and always an even number of
+/// samples: discrete-time chattering typically alternates sign every control step (period 2 samples), and an even
+/// window averages it out exactly instead of aliasing it into a zigzag.
 int envelope_window(std::size_t n, double period) {
-  int w = std::max({2, static_cast<int>(std::lround(0.010 / period)), static_cast<int>((n + 399) / 400)});
+  int w = std::max({2, static_cast<int>(std::lround(0.006 / period)), static_cast<int>((n + 399) / 400)});
   return w + (w % 2);
 }
 
