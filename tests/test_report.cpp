@@ -607,3 +607,33 @@ TEST_CASE("fit --report: model torque, d(t) histogram and ||C|| from the same ev
   CHECK(*std::max_element(fs.c_norm.begin(), fs.c_norm.end()) == Approx(s.mu.value).epsilon(1e-12));
   CHECK(fs.tau_model.size() == data.t.size());
 }
+
+TEST_CASE("A run that ended early leaves empty CSV fields after its end and still plots", "[report]") {
+  const ProblemSetup setup(load_problem(data_path("problems/paper-case1.yaml")));
+  report::RunReportInput in;
+  in.setup = &setup;
+  in.scenario = "nominal";
+  in.runs = paper_runs(setup);
+  in.stride = 2;
+  const std::size_t n = in.runs[0].result.trace->t.size();
+  // As if PD-SMC had diverged half-way (a SimStatus::diverged run keeps the trace up to the failure).
+  Trace& tr = *in.runs[1].result.trace;
+  const std::size_t half = n / 2;
+  for (auto* v : {&tr.x_d, &tr.x, &tr.q_d, &tr.qdot_d, &tr.qddot_d, &tr.q, &tr.qdot, &tr.tau, &tr.d, &tr.s}) v->resize(half);
+  tr.t.resize(half);
+  in.runs[1].result.status = SimStatus::diverged;
+  in.runs[1].result.message = "test: truncated";
+  TempDir dir;
+  const auto sum = report::write_report(report::run_report(in), dir.path(), {});
+  const Csv c = read_csv(dir.file("error_x.csv"));
+  REQUIRE(c.rows.size() == ceil_div(n, 2));
+  CHECK_FALSE(c.rows[half / 2 - 1][2].empty());   // PD-SMC before its end
+  CHECK(c.rows.back().size() == 4);
+  CHECK(c.rows.back()[2].empty());                  // and empty after it
+  CHECK_FALSE(c.rows.back()[3].empty());            // NPD-SMC ran to the end
+  CHECK(read_text(dir.file("metrics.csv")).find("diverged (test: truncated)") != std::string::npos);
+  if (gnuplot_available()) {
+    CHECK(sum.plot_errors.empty());
+    CHECK(check_images(dir.path()).size() == 7);
+  }
+}
