@@ -419,7 +419,7 @@ TEST_CASE("compare --report with gnuplot missing from PATH still writes tables a
   CHECK(read_csv(out + "/metrics.csv").rows.size() == 3);
 }
 
-TEST_CASE("--report without a folder writes reports/PROBLEM-COMMAND under the working folder", "[report]") {
+TEST_CASE("A bare --report writes reports/PROBLEM-COMMAND under the working folder", "[report]") {
   TempDir cwd;
   const auto r = run_cli({"compare", data_path("problems/paper-case1.yaml"), "--report"}, cwd.path());
   INFO(r.describe());
@@ -489,7 +489,7 @@ TEST_CASE("tune --report: the console's scenario table and certificate lines are
   CHECK(inequalities == 3);
 }
 
-TEST_CASE("--report naming something that is not a writable folder is bad input naming the option, exit 2", "[report]") {
+TEST_CASE("A --report naming something that is not a writable folder is bad input naming the option, exit 2", "[report]") {
   TempDir dir;
   const std::string file = dir.write("a-file", "x");
   for (const std::string& bad : {file, file + "/sub"}) {
