@@ -637,3 +637,41 @@ TEST_CASE("A run that ended early leaves empty CSV fields after its end and stil
     CHECK(check_images(dir.path()).size() == 7);
   }
 }
+
+TEST_CASE("certify --report: the console's summary table of (15)-(17) has the report's cells", "[report]") {
+  TempDir dir;
+  const auto r = run_cli({"certify", data_path("problems/paper-case1.yaml"), "--gains", data_path("configs/tuned-paper-case1.yaml"),
+                          "--ld", "0.4157", "--report", dir.file("rep")});
+  INFO(r.describe());
+  REQUIRE(r.exit_code == 0);
+  const std::string csv = read_text(dir.file("rep/certify_inequalities.csv"));
+  int rows = 0;
+  for (const auto& row : lines_of(csv)) {
+    if (row.rfind("(1", 0) != 0) continue;  // data rows start with the inequality id
+    // The CSV cells (quotes aside) appear, in order, on one console line of the summary table.
+    std::vector<std::string> cells;
+    std::string cell;
+    bool quoted = false;
+    for (char ch : row) {
+      if (ch == '"') quoted = !quoted;
+      else if (ch == ',' && !quoted) { cells.push_back(cell); cell.clear(); }
+      else cell += ch;
+    }
+    cells.push_back(cell);
+    bool found = false;
+    for (const auto& line : lines_of(r.out)) {
+      std::size_t pos = 0;
+      bool all = true;
+      for (const auto& c : cells) {
+        pos = line.find(c, pos);
+        if (pos == std::string::npos) { all = false; break; }
+        pos += c.size();
+      }
+      found = found || all;
+    }
+    INFO(row);
+    CHECK(found);
+    ++rows;
+  }
+  CHECK(rows == 3);
+}

@@ -17,6 +17,7 @@
 #include <memory>
 
 #include <deltatune/report/reports.hpp>
+#include <deltatune/report/tables.hpp>
 
 #include "cli_common.hpp"
 #include "report_option.hpp"
@@ -468,6 +469,7 @@ int run_certify(const TheoremArgs& a) {
   print_bounds(b, alpha, alpha_t, tg.lambda);
   fmt::print("\n");
   for (const auto& c : cert.inequalities) print_inequality(c);
+  fmt::print("\nSummary of (15)-(17):\n{}", report::certify_inequalities_table(cert).to_text());
   if (cert.assumptions) {
     fmt::print("\n");
     print_evidence(*cert.assumptions, b, setup.problem.sim);

@@ -549,22 +549,8 @@ Document certify_report(const CertifyReportInput& in) {
 
   Section& iq = doc.add_section("Inequalities (15)-(17)");
   {
-    TextTable t;
-    t.name = "certify_inequalities";
-    t.caption = "Each inequality with its two sides (SI, joint side) and the margin lhs - rhs";
-    t.columns = {{"inequality", 0, true, ""}, {"expression", 0, true, "  "}, {"left side", 0, true, "  "}, {"lhs", 12}, {"rhs", 12},
-                 {"margin", 12}, {"unit", 0, true, "  "}, {"margin / rhs", 12}, {"verdict", 0, true, "  "}};
-    for (const auto& q : cert.inequalities)
-      t.rows.push_back({"(" + q.id + ")", q.expression, q.lhs_name, g6(q.lhs), g6(q.rhs), g6(q.margin), q.unit,
-                        fmt::format("{:+.3g} %", 100.0 * q.relative_margin), q.holds ? "HOLDS" : (q.checkable ? "FAILS" : "NOT CHECKABLE")});
-    iq.table(t);
-    TextTable terms;
-    terms.name = "certify_terms";
-    terms.caption = "Right-side terms, in the paper's order (their sum is rhs)";
-    terms.columns = {{"inequality", 0, true, ""}, {"term", 0, true, "  "}, {"value", 12}};
-    for (const auto& q : cert.inequalities)
-      for (const auto& [name, val] : q.terms) terms.rows.push_back({"(" + q.id + ")", name, g6(val)});
-    iq.table(terms);
+    iq.table(certify_inequalities_table(cert));
+    iq.table(certify_terms_table(cert));
     std::vector<std::string> fixes;
     for (const auto& q : cert.inequalities)
       if (!q.holds && !q.suggestion.empty()) fixes.push_back(fmt::format("({}) fix: {}", q.id, q.suggestion));

@@ -1,5 +1,6 @@
 #include <deltatune/report/tables.hpp>
 
+#include <cmath>
 #include <fmt/format.h>
 
 namespace deltatune::report {
@@ -58,6 +59,33 @@ TextTable certificate_lines_table(const Certificate& c) {
     t.rows.push_back({"(" + q.id + ")", q.lhs_name, fmt::format("{:.4g}", q.lhs), fmt::format("{:.4g}", q.rhs),
                       fmt::format("{:+.4g}", q.margin), q.unit, q.holds ? "holds" : "FAILS"});
   return t;
+}
+
+namespace {
+std::string g6(double v) { return std::isfinite(v) ? fmt::format("{:.6g}", v) : std::string("(non-finite)"); }
+}  // namespace
+
+TextTable certify_inequalities_table(const Certificate& cert) {
+  TextTable t;
+  t.name = "certify_inequalities";
+  t.caption = "Each inequality with its two sides (SI, joint side) and the margin lhs - rhs";
+  t.columns = {{"inequality", 10, true, "  "}, {"left side", 16, true, "  "}, {"lhs", 12}, {"rhs", 12},
+               {"margin", 12}, {"unit", 13, true, "  "}, {"margin / rhs", 12}, {"verdict", 13, true, "  "}, {"expression", 0, true, "  "}};
+  for (const auto& q : cert.inequalities)
+    t.rows.push_back({"(" + q.id + ")", q.lhs_name, g6(q.lhs), g6(q.rhs), g6(q.margin), q.unit,
+                      fmt::format("{:+.3g} %", 100.0 * q.relative_margin), q.holds ? "HOLDS" : (q.checkable ? "FAILS" : "NOT CHECKABLE"),
+                      q.expression});
+  return t;
+}
+
+TextTable certify_terms_table(const Certificate& cert) {
+  TextTable terms;
+  terms.name = "certify_terms";
+  terms.caption = "Right-side terms, in the paper's order (their sum is rhs)";
+  terms.columns = {{"inequality", 0, true, ""}, {"term", 0, true, "  "}, {"value", 12}};
+  for (const auto& q : cert.inequalities)
+    for (const auto& [name, val] : q.terms) terms.rows.push_back({"(" + q.id + ")", name, g6(val)});
+  return terms;
 }
 
 }  // namespace deltatune::report

@@ -30,4 +30,10 @@ TextTable tune_scenario_table(const TuneSummary& s);
 /// The console prints it without a header.
 TextTable certificate_lines_table(const Certificate& c);
 
+/// `certify`: the summary table of (15)-(17) (sides, margin, unit, relative margin, verdict, expression); the
+/// console prints it after the term-by-term listing and the report shows the same cells.
+TextTable certify_inequalities_table(const Certificate& c);
+/// `certify` report: the right-side terms of each inequality.
+TextTable certify_terms_table(const Certificate& c);
+
 }  // namespace deltatune::report
