@@ -37,6 +37,8 @@ target_include_directories(deltatune_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inc
 target_compile_definitions(deltatune_core PUBLIC EIGEN_RUNTIME_NO_MALLOC)
 target_link_libraries(deltatune_core PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json PRIVATE yaml-cpp NLopt::nlopt Ceres::ceres)
 add_library(deltatune::core ALIAS deltatune_core)
+# Precompiled headers: Eigen, fmt and the standard library dominate the compile time of every file (2-core machines).
+target_precompile_headers(deltatune_core PRIVATE <Eigen/Core> <Eigen/LU> <fmt/format.h> <string> <vector> <optional>)
 
 add_executable(deltatune ${DELTATUNE_CLI_SOURCES})
 target_link_libraries(deltatune PRIVATE deltatune::core CLI11::CLI11 nlohmann_json::nlohmann_json benchmark::benchmark)
