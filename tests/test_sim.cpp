@@ -12,8 +12,13 @@
 using namespace deltatune;
 
 // Counts every heap allocation of the process (the whole test binary), so a test can see whether the number of
-// allocations of a simulation grows with its length.
+// allocations of a simulation grows with its length. AddressSanitizer replaces operator new itself, so under it
+// the counter is off and that test says so (the Release suite runs it).
 static std::atomic<long> g_allocations{0};
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kCountAllocations = false;
+#else
+constexpr bool kCountAllocations = true;
 void* operator new(std::size_t n) {
   ++g_allocations;
   if (void* p = std::malloc(n ? n : 1)) return p;
@@ -24,11 +29,11 @@ void* operator new[](std::size_t n) {
   if (void* p = std::malloc(n ? n : 1)) return p;
   throw std::bad_alloc();
 }
-// Every form of delete pairs with the malloc above (AddressSanitizer checks that allocation and release match).
 void operator delete(void* p) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 void operator delete[](void* p) noexcept { std::free(p); }
 void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+#endif
 
 namespace {
 
@@ -56,6 +61,10 @@ TrajectorySpec short_path(double dx) {
 }  // namespace
 
 TEST_CASE("A simulation step allocates nothing: allocations do not grow with the run length", "[sim]") {
+  if (!kCountAllocations) {
+    WARN("allocation counting is off under AddressSanitizer; the Release suite runs this test");
+    return;
+  }
   const Problem pb = load_problem(problem_path("paper-case1.yaml"));
   const DeltaModel model(pb.robot);
   const Trajectory short_traj(model, short_path(0.02), 1e-3), long_traj(model, short_path(0.08), 1e-3);
