@@ -22,6 +22,10 @@ find_package(benchmark REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 if(DELTATUNE_SANITIZE)
+  # Under ASan, Eigen stops trusting glibc's 16-byte malloc alignment and switches to its own offset allocator,
+  # while Debian's static libceres.a (not instrumented) keeps plain malloc/free: Eigen buffers crossing that
+  # boundary would then be freed by the wrong allocator. Keep Eigen on plain malloc, as in the Release build.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
