@@ -187,8 +187,10 @@ struct CliResult {
 };
 
 /// Runs the built deltatune with the given arguments (no shell: arguments are passed as they are), capturing
-/// stdout and stderr through temporary files (no pipe deadlock on long outputs) and the exit code.
-inline CliResult run_cli(const std::vector<std::string>& args, const std::string& cwd = "") {
+/// stdout and stderr through temporary files (no pipe deadlock on long outputs) and the exit code. A non-null
+/// path_value replaces PATH in the child's environment (built before the fork), e.g. to hide gnuplot.
+inline CliResult run_cli(const std::vector<std::string>& args, const std::string& cwd = "",
+                         const std::string* path_value = nullptr) {
   TempDir io;
   const std::string out_path = io.file("stdout"), err_path = io.file("stderr");
   std::vector<std::string> argv_s{cli_binary()};
@@ -196,6 +198,13 @@ inline CliResult run_cli(const std::vector<std::string>& args, const std::string
   std::vector<char*> argv;
   for (auto& a : argv_s) argv.push_back(a.data());
   argv.push_back(nullptr);
+  std::vector<std::string> env_s;
+  for (char** e = environ; *e; ++e)
+    if (!path_value || std::string(*e).rfind("PATH=", 0) != 0) env_s.emplace_back(*e);
+  if (path_value) env_s.push_back("PATH=" + *path_value);
+  std::vector<char*> envp;
+  for (auto& e : env_s) envp.push_back(e.data());
+  envp.push_back(nullptr);
 
   std::fflush(nullptr);
   const pid_t pid = ::fork();
@@ -209,7 +218,7 @@ inline CliResult run_cli(const std::vector<std::string>& args, const std::string
     ::close(fo);
     ::close(fe);
     if (!cwd.empty() && ::chdir(cwd.c_str()) != 0) ::_exit(126);
-    ::execv(argv[0], argv.data());
+    ::execve(argv[0], argv.data(), envp.data());
     ::_exit(127);  // exec failed
   }
   int status = 0;

@@ -110,44 +110,9 @@ void check_self_contained(const std::string& dir) {
 
 bool gnuplot_available() { return report::find_gnuplot().found; }
 
-/// Runs the CLI with PATH replaced (execve with an environment built before the fork), for "gnuplot missing".
+/// Runs the CLI with PATH replaced, for "gnuplot missing".
 CliResult run_cli_with_path(const std::vector<std::string>& args, const std::string& path_value, const std::string& cwd = "") {
-  TempDir io;
-  const std::string out_path = io.file("stdout"), err_path = io.file("stderr");
-  std::vector<std::string> argv_s{cli_binary()};
-  argv_s.insert(argv_s.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& a : argv_s) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  std::vector<std::string> env_s;
-  for (char** e = environ; *e; ++e)
-    if (std::string(*e).rfind("PATH=", 0) != 0) env_s.emplace_back(*e);
-  env_s.push_back("PATH=" + path_value);
-  std::vector<char*> envp;
-  for (auto& e : env_s) envp.push_back(e.data());
-  envp.push_back(nullptr);
-  std::fflush(nullptr);
-  const pid_t pid = ::fork();
-  REQUIRE(pid >= 0);
-  if (pid == 0) {
-    const int fo = ::open(out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
-    const int fe = ::open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
-    if (fo < 0 || fe < 0) ::_exit(126);
-    ::dup2(fo, STDOUT_FILENO);
-    ::dup2(fe, STDERR_FILENO);
-    if (!cwd.empty() && ::chdir(cwd.c_str()) != 0) ::_exit(126);
-    ::execve(argv[0], argv.data(), envp.data());
-    ::_exit(127);
-  }
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0) {
-  }
-  CliResult r;
-  if (WIFEXITED(status)) r.exit_code = WEXITSTATUS(status);
-  else if (WIFSIGNALED(status)) r.exit_code = 128 + WTERMSIG(status);
-  r.out = read_text(out_path);
-  r.err = read_text(err_path);
-  return r;
+  return run_cli(args, cwd, &path_value);
 }
 
 /// The three paper gain sets on paper-case1's nominal scenario, traced.

@@ -36,6 +36,14 @@ std::string col_prefix(const std::string& label) {
   return s;
 }
 
+/// The curve with the most samples (the time base of a table), or nullptr.
+const Trace* longest_trace(const std::vector<Curve>& curves) {
+  const Trace* longest = nullptr;
+  for (const auto& c : curves)
+    if (!longest || c.trace->t.size() > longest->t.size()) longest = c.trace;
+  return longest;
+}
+
 /// Wide time-series table: t_s, then for every curve every quantity (column "<label>_<suffix>"). Row i holds
 /// sample i * stride of the longest trace; a shorter trace (a run that ended early) leaves empty fields.
 /// Returns the column index of each (curve, quantity) through cols[c][q].
@@ -43,9 +51,7 @@ DataTable time_table(const std::vector<Curve>& curves, const std::vector<std::pa
                      std::vector<std::vector<int>>& cols) {
   DataTable t;
   t.add_column("t_s");
-  const Trace* longest = nullptr;
-  for (const auto& c : curves)
-    if (!longest || c.trace->t.size() > longest->t.size()) longest = c.trace;
+  const Trace* longest = longest_trace(curves);
   cols.assign(curves.size(), {});
   for (std::size_t c = 0; c < curves.size(); ++c)
     for (const auto& q : qs) cols[c].push_back(t.add_column(col_prefix(curves[c].label) + "_" + q.first));
@@ -66,9 +72,7 @@ DataTable window_table(const std::vector<Curve>& curves, const std::vector<std::
                        std::vector<std::vector<int>>& cols) {
   DataTable t;
   t.add_column("t_s");
-  const Trace* longest = nullptr;
-  for (const auto& c : curves)
-    if (!longest || c.trace->t.size() > longest->t.size()) longest = c.trace;
+  const Trace* longest = longest_trace(curves);
   cols.assign(curves.size(), {});
   for (std::size_t c = 0; c < curves.size(); ++c)
     for (const auto& q : qs) {
