@@ -284,31 +284,33 @@ TEST_CASE("Identification recovers known parameters from a log whose torques are
 // ------------------------------------------------------------------------------------------------------------------
 // The issue's acceptance tests on simulated closed-loop logs
 
-TEST_CASE("fit identifies the plant's parameters within 5% from a disturbance-free closed-loop log", "[fit]") {
-  // Payload 30 g and friction, no sine: with the sine on, see the next test (it biases identification, as any
-  // unmodelled torque correlated with the motion does).
-  const Experiment e = run_experiment(test_plant(false, 0));
-  TempDir dir;
-  const FitSummary s = fit_trace(e.trace, e, dir);
-  INFO(param_table(s, e.truth) << s.FullReport());
-  REQUIRE(s.termination == FitSummary::Termination::success);
-  for (int j = 0; j < kFitParams; ++j) {
-    CHECK(s.parameters[j].status == FitParameter::Status::identified);
-    CHECK(rel_err(s.parameters[j].value, e.truth[j]) < 0.05);  // issue 5 §3
+// The sine's truth: w_i(t) = 0.2 sin(2 pi 2 t) N m on every joint (test_plant), i.e. amplitude 0.2, phase 0.
+void check_sine_found(const FitSummary& s, double tol) {
+  REQUIRE(s.periodic.size() == 1);
+  const PeriodicComponent& pc = s.periodic[0];
+  CHECK(pc.detected);
+  CHECK(pc.frequency == Approx(2.0).epsilon(0.005));
+  for (int i = 0; i < 3; ++i) {
+    CHECK(rel_err(pc.amplitude[i], 0.2) < tol);
+    CHECK(std::abs(pc.phase[i]) < 0.05);
+    CHECK((pc.amplitude_se[i] && *pc.amplitude_se[i] > 0));
   }
-  CHECK(s.l_d);
-  CHECK(rel_err(s.l_d->value, e.max_d) < 0.10);  // issue 5 §3
-  CHECK(rel_err(s.mu.value, e.max_C) < 0.05);    // issue 5 §3
-  // The standard errors are honest about what a noise-free log gives: below 1% for every parameter.
-  for (const auto& p : s.parameters) CHECK((p.std_error && *p.std_error < 0.01 * p.value));
 }
 
-TEST_CASE("On the log with the sine disturbance, l_d is within 10% and mu within 5% of the run's true values", "[fit]") {
+TEST_CASE("fit identifies the test plant's parameters within 5%: payload, friction and sine disturbance", "[fit]") {
+  // Issue 5 §3's test plant. The sine correlates with the motion over the log; --periodic auto finds it in the
+  // residual and models it with nuisance terms, so the nine parameters are not biased by it.
   const Experiment e = run_experiment(test_plant(true, 0));
   TempDir dir;
   const FitSummary s = fit_trace(e.trace, e, dir);
   INFO(param_table(s, e.truth) << s.FullReport() << "true max||d|| " << e.max_d << " N m, max||C|| " << e.max_C
                                 << ", K_c " << e.max_Kc << ", V_m " << e.max_qdot);
+  REQUIRE(s.termination == FitSummary::Termination::success);
+  for (int j = 0; j < kFitParams; ++j) {
+    CHECK(s.parameters[j].status == FitParameter::Status::identified);
+    CHECK(rel_err(s.parameters[j].value, e.truth[j]) < 0.05);  // issue 5 §3
+  }
+  check_sine_found(s, 0.01);
   REQUIRE(s.l_d);
   CHECK(rel_err(s.l_d->value, e.max_d) < 0.10);        // issue 5 §3
   CHECK(rel_err(s.mu.value, e.max_C) < 0.05);          // issue 5 §3
@@ -316,10 +318,57 @@ TEST_CASE("On the log with the sine disturbance, l_d is within 10% and mu within
   CHECK(rel_err(s.V_m.value, e.max_qdot) < 0.05);      // same
   REQUIRE(s.l_d_quantile);
   CHECK(*s.l_d_quantile <= s.l_d->value);
-  // The identification on this log is NOT within 5%: over 2.6 s the 2 Hz sine correlates with the regressors and
-  // part of it is absorbed, mostly by the friction parameters (measured: friction off by 100-360%, k_b by -7%; I_b and
-  // m_nt within 1%). The bounds above do not depend on it (nominal reference). What the fit must do is say so: the
-  // residual is far above the filter noise (here ~0.11 N m, of the sine's 0.14 N m RMS) and the report warns.
+  // The model explains the torque down to the filters' error once the sine is in it.
+  CHECK(s.residual_rms < 0.01 * s.torque_rms);
+  // Naming the frequency instead of detecting it gives the same parameters.
+  FitOptions given;
+  given.periodic = FitOptions::Periodic::given;
+  given.periodic_frequencies = {2.0};
+  const FitSummary g = fit_trace(e.trace, e, dir, given);
+  REQUIRE(g.periodic.size() == 1);
+  CHECK_FALSE(g.periodic[0].detected);
+  for (int j = 0; j < kFitParams; ++j) CHECK(rel_err(g.parameters[j].value, e.truth[j]) < 0.05);
+}
+
+TEST_CASE("On a disturbance-free log fit finds no periodic disturbance and the parameters within 5%", "[fit]") {
+  const Experiment e = run_experiment(test_plant(false, 0));
+  TempDir dir;
+  const FitSummary s = fit_trace(e.trace, e, dir);
+  INFO(param_table(s, e.truth) << s.FullReport());
+  REQUIRE(s.termination == FitSummary::Termination::success);
+  CHECK(s.periodic.empty());  // detection does not invent a disturbance from the filters' error
+  for (int j = 0; j < kFitParams; ++j) {
+    CHECK(s.parameters[j].status == FitParameter::Status::identified);
+    CHECK(rel_err(s.parameters[j].value, e.truth[j]) < 0.05);  // issue 5 §3
+  }
+  REQUIRE(s.l_d);
+  CHECK(rel_err(s.l_d->value, e.max_d) < 0.10);  // issue 5 §3
+  CHECK(rel_err(s.mu.value, e.max_C) < 0.05);    // issue 5 §3
+  // The standard errors are honest about what a noise-free log gives: below 1% for every parameter.
+  for (const auto& p : s.parameters) CHECK((p.std_error && *p.std_error < 0.01 * p.value));
+}
+
+TEST_CASE("With --periodic none the sine biases the parameters, the bounds do not move, and the report warns", "[fit]") {
+  const Experiment e = run_experiment(test_plant(true, 0));
+  TempDir dir;
+  FitOptions none;
+  none.periodic = FitOptions::Periodic::none;
+  const FitSummary s = fit_trace(e.trace, e, dir, none);
+  const FitSummary a = fit_trace(e.trace, e, dir);
+  INFO(param_table(s, e.truth) << s.FullReport());
+  CHECK(s.periodic.empty());
+  // Over 2.6 s the 2 Hz sine correlates with the regressors and part of it is absorbed, mostly by the friction
+  // parameters (measured: friction off by 100-360%, k_b by -7%). The bounds use the nominal reference: the same as
+  // with the sine modelled, to the high-frequency term's share (which uses the identified inertia).
+  double worst = 0;
+  for (int j = 0; j < kFitParams; ++j) worst = std::max(worst, rel_err(s.parameters[j].value, e.truth[j]));
+  CHECK(worst > 0.5);
+  REQUIRE(s.l_d);
+  REQUIRE(a.l_d);
+  CHECK(s.mu.value == Approx(a.mu.value).epsilon(1e-12));
+  CHECK(s.l_d->value == Approx(a.l_d->value).epsilon(0.01));
+  // What the fit must do without the periodic model is say so: the residual is far above the filter noise (here
+  // ~0.11 N m, of the sine's 0.14 N m RMS) and the report warns.
   CHECK(s.residual_rms > 0.1 * s.torque_rms);
   bool warned = false;
   for (const auto& n : s.notes) warned = warned || contains(n, "biased beyond their standard errors");
@@ -328,26 +377,19 @@ TEST_CASE("On the log with the sine disturbance, l_d is within 10% and mu within
 
 TEST_CASE("With encoder quantisation every fitted value is within 15%", "[fit]") {
   TempDir dir;
-  SECTION("bounds on the log with the sine disturbance") {
-    const Experiment e = run_experiment(test_plant(true, 4096));
+  for (const bool sine : {true, false}) {
+    const Experiment e = run_experiment(test_plant(sine, 4096));
     const Trace log = encoder_log(e.trace, 4096, e.setup->problem.robot.gear_ratio, e.setup->problem.sim.period);
     const FitSummary s = fit_trace(log, e, dir);
-    INFO(s.FullReport() << "true max||d|| " << e.max_d << " N m, max||C|| " << e.max_C);
+    INFO((sine ? "with" : "without") << " the sine\n" << param_table(s, e.truth) << s.FullReport() << "true max||d|| "
+                                     << e.max_d << " N m, max||C|| " << e.max_C);
+    for (int j = 0; j < kFitParams; ++j) CHECK(rel_err(s.parameters[j].value, e.truth[j]) < 0.15);  // issue 5 §3
     REQUIRE(s.l_d);
     CHECK(rel_err(s.l_d->value, e.max_d) < 0.15);  // issue 5 §3
     CHECK(rel_err(s.mu.value, e.max_C) < 0.15);
     CHECK(rel_err(s.K_c.value, e.max_Kc) < 0.15);
     CHECK(rel_err(s.V_m.value, e.max_qdot) < 0.15);
-  }
-  SECTION("parameters on the disturbance-free log") {
-    const Experiment e = run_experiment(test_plant(false, 4096));
-    const Trace log = encoder_log(e.trace, 4096, e.setup->problem.robot.gear_ratio, e.setup->problem.sim.period);
-    const FitSummary s = fit_trace(log, e, dir);
-    INFO(param_table(s, e.truth) << s.FullReport());
-    for (int j = 0; j < kFitParams; ++j) CHECK(rel_err(s.parameters[j].value, e.truth[j]) < 0.15);  // issue 5 §3
-    REQUIRE(s.l_d);
-    CHECK(rel_err(s.l_d->value, e.max_d) < 0.15);
-    CHECK(rel_err(s.mu.value, e.max_C) < 0.15);
+    if (sine) check_sine_found(s, 0.15);
   }
 }
 
@@ -728,6 +770,12 @@ TEST_CASE("Bad logs are errors naming the file, line and column, exit code 2 and
     r = test::run_cli({"fit", log, "--problem", problem, "--identify", "mass"});
     CHECK(r.exit_code == 2);
     CHECK(contains(r.err, "--identify"));
+    r = test::run_cli({"fit", log, "--problem", problem, "--periodic", "2Hz"});
+    CHECK(r.exit_code == 2);
+    CHECK(contains(r.err, "--periodic: '2Hz'"));
+    r = test::run_cli({"fit", log, "--problem", problem, "--periodic", "600"});  // the log samples at 1 kHz
+    CHECK(r.exit_code == 2);
+    CHECK(contains(r.err, "Nyquist"));
     r = test::run_cli({"fit", log, "--problem", problem, "--out", dir.file("no/such/dir/b.yaml")});
     CHECK(r.exit_code == 2);
     CHECK(contains(r.err, "--out"));

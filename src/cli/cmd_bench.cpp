@@ -61,7 +61,7 @@ struct BenchArgs {
 };
 
 // `bench --fit`: read and fit a 60 s, 1 kHz log made by simulating the problem's path back and forth with the shipped
-// tuned gains on a plant with payload and friction (issue 5 speed target: <= 5 s).
+// tuned gains on issue 5's test plant: payload, friction and a 0.2 N m, 2 Hz sine (issue 5 speed target: <= 5 s).
 int run_fit_bench(const BenchArgs& args) {
   Problem pb = load_problem(resolve_data_path(args.problem));
   const std::vector<SegmentSpec> there = pb.trajectory.segments;
@@ -83,6 +83,9 @@ int run_fit_bench(const BenchArgs& args) {
   sc.plant.payload = 0.03;
   sc.plant.viscous = Vec3::Constant(0.01);
   sc.plant.coulomb = Vec3::Constant(0.05);
+  sc.plant.disturbance.kind = DisturbanceKind::sine;  // issue 5's test plant: the fit also detects and models it
+  sc.plant.disturbance.amplitude = Vec3::Constant(0.2);
+  sc.plant.disturbance.frequency = 2.0;
   SimOptions so = pb.sim;
   so.record_trace = true;
   const SimResult r = simulate(setup.model, setup.trajectory, ControllerType::npdsmc, gf.si, sc, so);
@@ -102,11 +105,14 @@ int run_fit_bench(const BenchArgs& args) {
   std::filesystem::remove(path);
   const double ms = rep.ns_.at("fit/read+fit 60s log");
   if (args.json) {
-    nlohmann::ordered_json j{{"log_seconds", r.trace->t.back()}, {"samples", r.trace->t.size()}, {"fit_wall_s", ms * 1e-3}};
+    nlohmann::ordered_json j{{"log_seconds", r.trace->t.back()}, {"samples", r.trace->t.size()}, {"fit_wall_s", ms * 1e-3},
+                             {"periodic_components", last.periodic.size()}};
     fmt::print("{}\n", j.dump(2));
   } else {
-    fmt::print("\nFit of a {:.1f} s log ({} samples at 1 kHz, payload + friction plant): {:.3f} s wall per read + fit "
-               "(mean of 3)\n", r.trace->t.back(), r.trace->t.size(), ms * 1e-3);
+    fmt::print("\nFit of a {:.1f} s log ({} samples at 1 kHz, payload + friction + 2 Hz sine plant): {:.3f} s wall per read + "
+               "fit (mean of 3); {} periodic disturbance component(s) found{}\n",
+               r.trace->t.back(), r.trace->t.size(), ms * 1e-3, last.periodic.size(),
+               last.periodic.empty() ? std::string() : fmt::format(", the first at {:.4f} Hz", last.periodic[0].frequency));
   }
   return 0;
 }

@@ -3,7 +3,8 @@
 //
 //   deltatune fit LOG.csv --problem PROBLEM [--out bounds.yaml] [--identify PARAMS|none] [--quantile Q]
 //                 [--window N] [--order P] [--min-speed V] [--loss huber|cauchy|none] [--reference nominal|identified]
-//                 [--torque-hold zoh|sample] [--coulomb-velocity V] [--no-hf-correction] [--json]
+//                 [--torque-hold zoh|sample] [--coulomb-velocity V] [--periodic auto|none|F,...] [--no-hf-correction]
+//                 [--json]
 //
 // Exit codes: 0 fitted (and written with --out), 1 the identification failed (nothing written), 2 bad input
 // (nothing written).
@@ -27,7 +28,8 @@ namespace deltatune {
 namespace {
 
 struct FitArgs {
-  std::string log, problem, out, identify = "all", loss = "huber", reference = "nominal", torque_hold = "zoh";
+  std::string log, problem, out, identify = "all", loss = "huber", reference = "nominal", torque_hold = "zoh",
+      periodic = "auto";
   double quantile = 0.999, min_speed = FitOptions{}.min_speed, coulomb_velocity = 0;
   int window = SavGolSpec{}.window, order = SavGolSpec{}.order;
   bool no_hf = false, json = false;
@@ -45,6 +47,15 @@ json summary_json(const FitSummary& s, const FitArgs& a) {
     params.push_back({{"name", p.name}, {"unit", p.unit}, {"nominal", jnum(p.nominal)}, {"value", jnum(p.value)},
                       {"std_error", p.std_error ? jnum(*p.std_error) : json(nullptr)}, {"status", to_string(p.status)},
                       {"note", p.note}});
+  json periodic = json::array();
+  for (const auto& pc : s.periodic) {
+    json se = json::array();
+    for (const auto& v : pc.amplitude_se) se.push_back(v ? jnum(*v) : json(nullptr));
+    periodic.push_back({{"frequency_Hz", pc.frequency}, {"detected", pc.detected},
+                        {"residual_share", jnum(pc.residual_share)},
+                        {"amplitude_Nm", {pc.amplitude[0], pc.amplitude[1], pc.amplitude[2]}},
+                        {"amplitude_std_error_Nm", se}, {"phase_rad", {pc.phase[0], pc.phase[1], pc.phase[2]}}});
+  }
   json bounds{{"mu", bound_json(s.mu, "N m s/rad")}, {"K_c", bound_json(s.K_c, "kg m^2/rad")}, {"V_m", bound_json(s.V_m, "rad/s")},
               {"l_d", s.l_d ? bound_json(*s.l_d, "N m") : json(nullptr)}};
   if (s.beta_1) bounds["beta_1"] = bound_json(*s.beta_1, "kg m^2");
@@ -63,11 +74,12 @@ json summary_json(const FitSummary& s, const FitArgs& a) {
       {"options", {{"window", o.filter.window}, {"order", o.filter.order}, {"torque_hold", a.torque_hold},
                    {"identify", o.identify}, {"reference", to_string(o.reference)}, {"quantile", o.quantile},
                    {"coulomb_velocity_rad_s", o.coulomb_velocity}, {"min_speed_rad_s", o.min_speed},
-                   {"loss", to_string(o.loss)}, {"hf_correction", o.torque_hf_correction}}},
+                   {"loss", to_string(o.loss)}, {"hf_correction", o.torque_hf_correction}, {"periodic", a.periodic}}},
       {"identification", {{"run", s.identification_run}, {"solver", to_string(s.solver)}, {"iterations", s.iterations},
                           {"residuals", s.identification_rows}, {"residual_rms_Nm", jnum(s.residual_rms)},
                           {"sigma_Nm", jnum(s.sigma)}, {"loss_scale_Nm", jnum(s.loss_scale)},
-                          {"condition_number", jnum(s.condition_number)}, {"parameters", params}}},
+                          {"condition_number", jnum(s.condition_number)}, {"parameters", params},
+                          {"periodic_disturbance", periodic}}},
       {"reference_model", {{"I_b", s.reference_model.I_b}, {"m_nt", s.reference_model.m_nt}, {"k_b", s.reference_model.k_b}}},
       {"bounds", bounds},
       {"l_d_quantile", s.l_d_quantile ? json{{"q", o.quantile}, {"value", *s.l_d_quantile},
@@ -97,6 +109,11 @@ int run_fit(FitArgs& a) {
     o.loss = parse_robust_loss(a.loss);
   } catch (const std::invalid_argument& e) {
     throw InputError(fmt::format("--loss: {}", e.what()));
+  }
+  try {
+    parse_periodic(a.periodic, o);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(fmt::format("--periodic: {}", e.what()));
   }
   if (a.reference == "nominal") o.reference = ReferenceModel::nominal;
   else if (a.reference == "identified") o.reference = ReferenceModel::identified;
@@ -193,6 +210,9 @@ const bool registered = register_command(40, [](CLI::App& app, Commands& cmds) {
   c->add_option("--torque-hold", a->torque_hold, "Logged torque is zoh (held over the period) | sample")->capture_default_str();
   a->coulomb_opt = c->add_option("--coulomb-velocity", a->coulomb_velocity,
                                  "v_c of the Coulomb model tanh(qdot / v_c) [rad/s] (default: the problem's plant value)");
+  c->add_option("--periodic", a->periodic,
+                "Periodic disturbance modelled in the identification: auto (found in the residual) | none | list of Hz")
+      ->capture_default_str();
   c->add_flag("--no-hf-correction", a->no_hf, "Do not add the torque content above the filter cut-off to d(t)");
   c->add_flag("--json", a->json, "Print the summary as JSON");
   add_report_option(c, a->report);

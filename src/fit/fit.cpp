@@ -5,9 +5,12 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/QR>
+#include <unsupported/Eigen/FFT>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <complex>
 #include <limits>
 #include <filesystem>
 #include <fmt/format.h>
@@ -60,6 +63,14 @@ bool FitOptions::IsValid(std::string* error) const {
   if (!(torque_limit > 0)) return fail(fmt::format("torque_limit = {} N m: expected > 0", torque_limit));
   if (!(min_speed >= 0) || !std::isfinite(min_speed)) return fail(fmt::format("min_speed = {} rad/s: expected >= 0", min_speed));
   if (!(hf_max_relative_se > 0)) return fail(fmt::format("hf_max_relative_se = {}: expected > 0", hf_max_relative_se));
+  if (periodic == Periodic::given) {
+    if (periodic_frequencies.empty()) return fail("periodic: no frequency given (expected auto, none or a list of Hz)");
+    for (double f : periodic_frequencies)
+      if (!(f > 0) || !std::isfinite(f)) return fail(fmt::format("periodic: frequency {} Hz: expected > 0", f));
+  }
+  if (max_periodic < 1 || max_periodic > 4) return fail(fmt::format("max_periodic = {}: expected 1..4", max_periodic));
+  if (!(periodic_min_share > 0 && periodic_min_share < 1))
+    return fail(fmt::format("periodic_min_share = {}: expected a value in (0, 1)", periodic_min_share));
   if (reference == ReferenceModel::identified && identify.empty())
     return fail("reference = identified needs identification (identify is none)");
   return true;
@@ -86,6 +97,37 @@ std::vector<std::string> parse_identify_list(const std::string& list) {
     s = c + 1;
   }
   return out;
+}
+
+void parse_periodic(const std::string& text, FitOptions& o) {
+  o.periodic_frequencies.clear();
+  if (text == "auto") {
+    o.periodic = FitOptions::Periodic::automatic;
+    return;
+  }
+  if (text == "none") {
+    o.periodic = FitOptions::Periodic::none;
+    return;
+  }
+  o.periodic = FitOptions::Periodic::given;
+  std::size_t s = 0;
+  while (s <= text.size()) {
+    std::size_t c = text.find(',', s);
+    if (c == std::string::npos) c = text.size();
+    const std::string item = text.substr(s, c - s);
+    std::size_t used = 0;
+    double f = 0;
+    try {
+      f = std::stod(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used == 0 || item.find_first_not_of(' ', used) != std::string::npos || !(f > 0) || !std::isfinite(f))
+      throw std::invalid_argument(
+          fmt::format("'{}' in '{}': expected auto, none, or a comma list of frequencies > 0 Hz", item, text));
+    o.periodic_frequencies.push_back(f);
+    s = c + 1;
+  }
 }
 
 namespace {
@@ -130,6 +172,150 @@ double savgol_cutoff_hz(const SavGolSpec& s, double period) {
   const double m = s.window / 2;
   const double frac = (s.order + 1) / std::max(3.2 * m - 4.6, 1.0);
   return std::min(1.0, frac) * 0.5 / period;
+}
+
+// ---- Periodic disturbance components (FitOptions::periodic) ----------------------------------------------------
+
+// Sample k and joint i of each identification row.
+struct RowRef {
+  std::size_t k;
+  int i;
+};
+
+// The six columns of one periodic component at f [Hz]: sin and cos of 2 pi f t on joint i's rows (columns 2 i and
+// 2 i + 1), zero on the other joints' rows.
+void periodic_columns(double f, const std::vector<RowRef>& rows, const std::vector<double>& t, Regressor& Y, Eigen::Index col) {
+  const double w = 2.0 * M_PI * f;
+  for (std::size_t r = 0; r < rows.size(); ++r) {
+    const Eigen::Index row = static_cast<Eigen::Index>(r);
+    for (int c = 0; c < 6; ++c) Y(row, col + c) = 0.0;
+    Y(row, col + 2 * rows[r].i) = std::sin(w * t[rows[r].k]);
+    Y(row, col + 2 * rows[r].i + 1) = std::cos(w * t[rows[r].k]);
+  }
+}
+
+// Least-squares residual of y on the columns of X (column-pivoting QR: robust to poorly scaled columns).
+Eigen::VectorXd ls_residual(const Eigen::MatrixXd& X, const Eigen::VectorXd& y) {
+  return y - X * X.colPivHouseholderQr().solve(y);
+}
+
+// What adding a component at f to the design X (whose least-squares residual is r) explains, by Frisch-Waugh-Lovell:
+// with S the component's six columns, K = S^T (I - P_X) S and c = S^T r, the residual sum of squares drops by
+// c^T K^-1 c. separability = the smallest eigenvalue of K v = lambda S^T S v (1 - the largest squared canonical
+// correlation between S and X): near 0 when the component lies in the span of the motion's regressors.
+struct Candidate {
+  double explained = 0, separability = 0;
+};
+Candidate evaluate_component(double f, const std::vector<RowRef>& rows, const std::vector<double>& t, const Eigen::MatrixXd& Xs,
+                             const Eigen::LDLT<Eigen::MatrixXd>& XtX, const Eigen::VectorXd& r) {
+  const double w = 2.0 * M_PI * f;
+  Eigen::MatrixXd B = Eigen::MatrixXd::Zero(6, Xs.cols());
+  Eigen::Matrix<double, 6, 6> D = Eigen::Matrix<double, 6, 6>::Zero();
+  Eigen::Matrix<double, 6, 1> c = Eigen::Matrix<double, 6, 1>::Zero();
+  for (std::size_t n = 0; n < rows.size(); ++n) {
+    const double sn = std::sin(w * t[rows[n].k]), cs = std::cos(w * t[rows[n].k]);
+    const int a = 2 * rows[n].i;
+    const Eigen::Index row = static_cast<Eigen::Index>(n);
+    B.row(a) += sn * Xs.row(row);
+    B.row(a + 1) += cs * Xs.row(row);
+    D(a, a) += sn * sn;
+    D(a, a + 1) += sn * cs;
+    D(a + 1, a + 1) += cs * cs;
+    c[a] += sn * r[row];
+    c[a + 1] += cs * r[row];
+  }
+  for (int a = 0; a < 6; a += 2) D(a + 1, a) = D(a, a + 1);
+  const Eigen::Matrix<double, 6, 6> K = D - B * XtX.solve(B.transpose());
+  Candidate out;
+  Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> ges(K, D, Eigen::EigenvaluesOnly);
+  if (ges.info() != Eigen::Success) return out;
+  out.separability = ges.eigenvalues()[0];
+  if (!(out.separability > 0)) return out;
+  out.explained = c.dot(K.ldlt().solve(c));
+  return out;
+}
+
+struct PeriodicSearch {
+  std::vector<double> frequencies, shares;  // accepted components, in the order found
+  std::vector<std::string> notes;           // rejected peaks, for the report
+};
+
+// Automatic detection (FitOptions::periodic): the periodogram of the residual (per joint, zero-padded 8x, summed over
+// the joints) gives a peak; its frequency is refined by maximising the explained sum of squares (golden section over
+// one padded bin each side); the component is kept if it explains periodic_min_share of the residual and is
+// separable from the motion. Repeats with the new residual, excluding the band around components already kept.
+PeriodicSearch detect_periodic(const Regressor& Y, const Eigen::VectorXd& y, const std::vector<bool>& free,
+                               const std::vector<RowRef>& rows, const std::vector<double>& t, std::size_t N, double h,
+                               double f_max, const FitOptions& opt) {
+  PeriodicSearch out;
+  const double T = t.back() - t.front();
+  const double f_min = 2.0 / T;  // at least two periods in the log
+  if (!(f_max > f_min)) return out;
+  std::vector<int> F;
+  for (int j = 0; j < static_cast<int>(free.size()); ++j)
+    if (free[j]) F.push_back(j);
+  const Eigen::Index R = Y.rows();
+  // Design X: free physical columns, then each kept component's six, all scaled to unit norm.
+  Eigen::MatrixXd X(R, static_cast<Eigen::Index>(F.size()));
+  for (std::size_t a = 0; a < F.size(); ++a) X.col(static_cast<Eigen::Index>(a)) = Y.col(F[a]);
+  std::size_t npad = 1;
+  while (npad < 8 * N) npad <<= 1;
+  Eigen::FFT<double> fft;
+  std::vector<double> series(npad);
+  std::vector<std::complex<double>> spectrum;
+  const double ss_start = ls_residual(X, y).squaredNorm();
+  for (int m = 0; m < opt.max_periodic; ++m) {
+    for (Eigen::Index c = 0; c < X.cols(); ++c) X.col(c) /= std::max(X.col(c).norm(), 1e-300);
+    const Eigen::VectorXd r = ls_residual(X, y);
+    const double ss = r.squaredNorm();
+    if (!(ss > 0)) break;
+    std::vector<double> power(npad / 2 + 1, 0.0);
+    for (int i = 0; i < 3; ++i) {
+      std::fill(series.begin(), series.end(), 0.0);
+      for (std::size_t n = 0; n < rows.size(); ++n)
+        if (rows[n].i == i) series[rows[n].k] = r[static_cast<Eigen::Index>(n)];
+      fft.fwd(spectrum, series);
+      for (std::size_t b = 0; b < power.size(); ++b) power[b] += std::norm(spectrum[b]);
+    }
+    const double df = 1.0 / (static_cast<double>(npad) * h);
+    std::size_t best = 0;
+    for (std::size_t b = 1; b < power.size(); ++b) {
+      const double f = static_cast<double>(b) * df;
+      if (f < f_min || f > f_max) continue;
+      bool near_kept = false;
+      for (double g : out.frequencies) near_kept = near_kept || std::abs(f - g) < 2.0 / T;
+      if (!near_kept && (best == 0 || power[b] > power[best])) best = b;
+    }
+    if (best == 0) break;
+    const Eigen::LDLT<Eigen::MatrixXd> XtX(X.transpose() * X);
+    auto score = [&](double f) { return evaluate_component(f, rows, t, X, XtX, r).explained; };
+    double lo = (static_cast<double>(best) - 1.0) * df, hi = (static_cast<double>(best) + 1.0) * df;
+    const double g = 0.5 * (std::sqrt(5.0) - 1.0);
+    double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo), s1 = score(x1), s2 = score(x2);
+    for (int it = 0; it < 40 && hi - lo > 1e-6 * df; ++it) {
+      if (s1 < s2) lo = x1, x1 = x2, s1 = s2, x2 = lo + g * (hi - lo), s2 = score(x2);
+      else hi = x2, x2 = x1, s2 = s1, x1 = hi - g * (hi - lo), s1 = score(x1);
+    }
+    const double f = 0.5 * (lo + hi);
+    const Candidate cand = evaluate_component(f, rows, t, X, XtX, r);
+    const double share = cand.explained / ss;
+    if (cand.separability < 1e-2) {
+      out.notes.push_back(fmt::format(
+          "A periodic residual component at {:.4g} Hz cannot be told apart from the motion's own regressors (largest "
+          "canonical correlation {:.4f}): it is not modelled, and if it is an external disturbance it biases the "
+          "parameters.",
+          f, std::sqrt(std::max(0.0, 1.0 - cand.separability))));
+      break;
+    }
+    if (share < opt.periodic_min_share) break;  // the largest peak left is not a dominant periodic component
+    out.frequencies.push_back(f);
+    out.shares.push_back(cand.explained / ss_start);
+    Regressor S(R, 6);
+    periodic_columns(f, rows, t, S, 0);
+    X.conservativeResize(Eigen::NoChange, X.cols() + 6);
+    X.rightCols(6) = S;
+  }
+  return out;
 }
 
 }  // namespace
@@ -238,6 +424,8 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
     Regressor Y(rows, kFitParams);
     Eigen::VectorXd y(rows);
     Y.setZero();
+    std::vector<RowRef> row_ref;
+    row_ref.reserve(static_cast<std::size_t>(rows));
     Eigen::Index r = 0;
     for (std::size_t k = 0; k < N; ++k) {
       // (R1): tau_i = Y_i theta.
@@ -250,6 +438,7 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
         Y(r, 3 + i) = qd[k][i];
         Y(r, 6 + i) = std::tanh(qd[k][i] / opt.coulomb_velocity);
         y[r] = tau[k][i];
+        row_ref.push_back({k, i});
         ++r;
       }
     }
@@ -301,11 +490,43 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
     }
     if (!std::isfinite(S.condition_number)) S.condition_number = 0;
 
+    const bool any_free = std::any_of(lo.free.begin(), lo.free.end(), [](bool b) { return b; });
+
+    // Periodic disturbance components (FitOptions::periodic): six nuisance columns each, after the nine.
+    std::vector<double> freqs, shares;
+    if (any_free && opt.periodic == FitOptions::Periodic::given) {
+      for (double f : opt.periodic_frequencies)
+        if (!(f < 0.5 / h))
+          throw std::invalid_argument(fmt::format("periodic: {} Hz is not below the log's Nyquist frequency {:.6g} Hz", f, 0.5 / h));
+      freqs = opt.periodic_frequencies;
+      shares.assign(freqs.size(), std::numeric_limits<double>::quiet_NaN());
+    } else if (any_free && opt.periodic == FitOptions::Periodic::automatic) {
+      const PeriodicSearch ps = detect_periodic(Y, y, lo.free, row_ref, log.t, N, h, savgol_cutoff_hz(opt.filter, h), opt);
+      freqs = ps.frequencies;
+      shares = ps.shares;
+      S.notes.insert(S.notes.end(), ps.notes.begin(), ps.notes.end());
+    }
+    const Eigen::Index p_all = kFitParams + 6 * static_cast<Eigen::Index>(freqs.size());
+    if (!freqs.empty()) {
+      Y.conservativeResize(Eigen::NoChange, p_all);
+      for (std::size_t m = 0; m < freqs.size(); ++m)
+        periodic_columns(freqs[m], row_ref, log.t, Y, kFitParams + 6 * static_cast<Eigen::Index>(m));
+      lo.free.resize(p_all, true);
+      lo.nuisance.assign(p_all, false);
+      std::fill(lo.nuisance.begin() + kFitParams, lo.nuisance.end(), true);
+      lo.theta0.conservativeResize(p_all);
+      lo.lower.conservativeResize(p_all);
+      lo.upper.conservativeResize(p_all);
+      // A disturbance amplitude beyond twice the drive limit would have stalled the robot.
+      lo.theta0.tail(p_all - kFitParams).setZero();
+      lo.lower.tail(p_all - kFitParams).setConstant(-2.0 * opt.torque_limit);
+      lo.upper.tail(p_all - kFitParams).setConstant(2.0 * opt.torque_limit);
+    }
+
     // Solve; inside, a parameter whose relative standard error is above max_relative_se is held at nominal and the
     // rest re-solved, worst first, so no estimate is given a precision the log does not support.
     lo.max_relative_se = opt.max_relative_se;
     LinearFitResult fr;
-    const bool any_free = std::any_of(lo.free.begin(), lo.free.end(), [](bool b) { return b; });
     if (any_free) {
       fr = solve_linear_robust(Y, y, lo);
       S.time_ceres_setup = fr.time_setup;
@@ -339,6 +560,35 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
             P.note = fmt::format("on its bound [{:.4g}, {:.4g}] {}: the standard error ignores the bound", lo.lower[j],
                                  lo.upper[j], P.unit);
           if (!fr.covariance_ok) P.note += (P.note.empty() ? "" : "; ") + std::string("covariance not computable");
+        }
+        for (std::size_t m = 0; m < freqs.size(); ++m) {
+          PeriodicComponent pc;
+          pc.frequency = freqs[m];
+          pc.detected = opt.periodic == FitOptions::Periodic::automatic;
+          pc.residual_share = shares[m];
+          for (int i = 0; i < 3; ++i) {
+            const int ja = kFitParams + 6 * static_cast<int>(m) + 2 * i, jb = ja + 1;
+            const double a = fr.theta[ja], b = fr.theta[jb], A = std::hypot(a, b);
+            pc.sin_coef[i] = a;
+            pc.cos_coef[i] = b;
+            pc.amplitude[i] = A;
+            pc.phase[i] = std::atan2(b, a);
+            // Delta method; the sin and cos columns are nearly orthogonal over >= 2 periods, so their covariance is
+            // neglected.
+            if (fr.std_error[ja] && fr.std_error[jb] && A > 0)
+              pc.amplitude_se[i] = std::hypot(a * *fr.std_error[ja], b * *fr.std_error[jb]) / A;
+          }
+          S.periodic.push_back(pc);
+        }
+        if (!S.periodic.empty()) {
+          std::string list;
+          for (const auto& pc : S.periodic)
+            list += fmt::format("{}{:.4g} Hz (amplitude {:.3g}, {:.3g}, {:.3g} N m)", list.empty() ? "" : "; ", pc.frequency,
+                                pc.amplitude[0], pc.amplitude[1], pc.amplitude[2]);
+          S.notes.push_back(fmt::format(
+              "Periodic disturbance modelled in the identification ({}): {}. Its sine and cosine terms are nuisance "
+              "parameters, so that it does not bias (R1)'s; it stays part of d(t) and l_d.",
+              opt.periodic == FitOptions::Periodic::automatic ? "found in the residual, --periodic auto" : "--periodic", list));
         }
         S.identified_model = {S.parameters[0].value, S.parameters[1].value, S.parameters[2].value};
         S.torque_rms = std::sqrt(y.squaredNorm() / static_cast<double>(y.size()));
@@ -526,6 +776,16 @@ std::string FitSummary::FullReport() const {
     if (!p.note.empty()) st += ": " + p.note;
     s += fmt::format("  {:<10} {:<10} {:>12.5g} {:>12.5g} {:>11}  {}\n", p.name, p.unit, p.nominal, p.value, se, st);
   }
+  for (const auto& pc : periodic) {
+    s += fmt::format("  periodic disturbance {:.5g} Hz ({}{}): w_i = A_i sin(2 pi f t + phi_i)\n", pc.frequency,
+                     pc.detected ? "found in the residual" : "given",
+                     std::isfinite(pc.residual_share) ? fmt::format(", explains {:.0f}% of the (R1) residual", 100 * pc.residual_share)
+                                                      : std::string());
+    for (int i = 0; i < 3; ++i)
+      s += fmt::format("    joint {}: A = {:.4g} N m{}, phi = {:+.3f} rad\n", i + 1, pc.amplitude[i],
+                       pc.amplitude_se[i] ? fmt::format(" (std error {:.2g})", *pc.amplitude_se[i]) : std::string(),
+                       pc.phase[i]);
+  }
   s += fmt::format("Bounds along the log (reference: {} model, I_b {:.5g} kg m^2, m_nt {:.5g} kg, k_b {:.5g} N m):\n",
                    to_string(options.reference), reference_model.I_b, reference_model.m_nt, reference_model.k_b);
   s += fmt::format("  mu     = {:<12.5g} N m s/rad   {}\n", mu.value, mu.note);
@@ -583,6 +843,10 @@ BoundsFile fit_bounds_file(const FitSummary& s, const std::string& problem) {
   e << YAML::Key << "loss_scale_Nm" << YAML::Value << s.loss_scale;
   e << YAML::Key << "min_speed_rad_s" << YAML::Value << o.min_speed;
   e << YAML::Key << "hf_correction" << YAML::Value << s.hf_correction_applied;
+  e << YAML::Key << "periodic" << YAML::Value
+    << (o.periodic == FitOptions::Periodic::automatic ? "auto" : o.periodic == FitOptions::Periodic::none ? "none" : "given");
+  if (o.periodic == FitOptions::Periodic::given)
+    e << YAML::Key << "periodic_frequencies_Hz" << YAML::Value << YAML::Flow << o.periodic_frequencies;
   e << YAML::Key << "max_relative_se" << YAML::Value << o.max_relative_se;
   e << YAML::Key << "rank_tolerance" << YAML::Value << o.rank_tolerance;
   e << YAML::EndMap;
@@ -607,7 +871,20 @@ BoundsFile fit_bounds_file(const FitSummary& s, const std::string& problem) {
     if (!p.note.empty()) e << YAML::Key << "note" << YAML::Value << p.note;
     e << YAML::EndMap;
   }
-  e << YAML::EndMap << YAML::EndMap;
+  e << YAML::EndMap;
+  if (!s.periodic.empty()) {
+    e << YAML::Key << "periodic_disturbance" << YAML::Value << YAML::BeginSeq;
+    for (const auto& pc : s.periodic) {
+      e << YAML::Flow << YAML::BeginMap << YAML::Key << "frequency_Hz" << YAML::Value << pc.frequency;
+      e << YAML::Key << "detected" << YAML::Value << pc.detected;
+      e << YAML::Key << "amplitude_Nm" << YAML::Value << YAML::Flow
+        << std::vector<double>{pc.amplitude[0], pc.amplitude[1], pc.amplitude[2]};
+      e << YAML::Key << "phase_rad" << YAML::Value << YAML::Flow << std::vector<double>{pc.phase[0], pc.phase[1], pc.phase[2]};
+      e << YAML::EndMap;
+    }
+    e << YAML::EndSeq;
+  }
+  e << YAML::EndMap;
   if (s.l_d_quantile) {
     e << YAML::Key << "l_d_quantile" << YAML::Value << YAML::BeginMap;
     e << YAML::Key << "q" << YAML::Value << o.quantile << YAML::Key << "value_Nm" << YAML::Value << *s.l_d_quantile;

@@ -40,26 +40,28 @@ const char* to_string(SolveTermination t) {
 
 namespace {
 
-constexpr int kMaxParams = 9;  // the fit's parameter vector (I_b, m_nt, k_b, 3 viscous, 3 Coulomb)
-
 // One scalar residual r = Y_row theta - y of the linear model. The Jacobian is the regressor row itself, so it is
 // written out rather than differentiated: exact, and several times cheaper than automatic differentiation for the
 // ~10^5 residuals of a minute-long log (the speed target of issue 5).
-class LinearResidual final : public ceres::SizedCostFunction<1, kMaxParams> {
+class LinearResidual final : public ceres::CostFunction {
  public:
-  LinearResidual(const double* row, double y) : row_(row), y_(y) {}
+  LinearResidual(const double* row, int p, double y) : row_(row), p_(p), y_(y) {
+    set_num_residuals(1);
+    mutable_parameter_block_sizes()->push_back(p);
+  }
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
     const double* theta = parameters[0];
     double s = -y_;
-    for (int j = 0; j < kMaxParams; ++j) s += row_[j] * theta[j];
+    for (int j = 0; j < p_; ++j) s += row_[j] * theta[j];
     residuals[0] = s;
     if (jacobians && jacobians[0])
-      for (int j = 0; j < kMaxParams; ++j) jacobians[0][j] = row_[j];
+      for (int j = 0; j < p_; ++j) jacobians[0][j] = row_[j];
     return true;
   }
 
  private:
   const double* row_;
+  int p_;
   double y_;
 };
 
@@ -87,7 +89,7 @@ class Solver {
   Solver(const Regressor& Y, const Eigen::VectorXd& y, const LinearFitOptions& o, double* theta)
       : o_(o), theta_(theta), p_(static_cast<int>(Y.cols())), problem_(problem_options()) {
     loss_ = new ceres::LossFunctionWrapper(nullptr, ceres::TAKE_OWNERSHIP);  // null inner loss = plain squares
-    for (Eigen::Index r = 0; r < Y.rows(); ++r) problem_.AddResidualBlock(new LinearResidual(Y.row(r).data(), y[r]), loss_, theta_);
+    for (Eigen::Index r = 0; r < Y.rows(); ++r) problem_.AddResidualBlock(new LinearResidual(Y.row(r).data(), p_, y[r]), loss_, theta_);
     for (int j = 0; j < p_; ++j) {
       problem_.SetParameterLowerBound(theta_, j, o.lower[j]);
       problem_.SetParameterUpperBound(theta_, j, o.upper[j]);
@@ -105,7 +107,7 @@ class Solver {
 
   ceres::Solver::Summary solve() {
     ceres::Solver::Options so;
-    so.linear_solver_type = ceres::DENSE_QR;  // p <= 9 columns: QR of the (rows x 9) Jacobian is cheap and stable
+    so.linear_solver_type = ceres::DENSE_QR;  // a few tens of columns at most: QR of the Jacobian is cheap and stable
     so.max_num_iterations = o_.max_iterations;
     so.num_threads = 1;                       // the machine is shared; a 60 s log solves in about a second
     so.logging_type = ceres::SILENT;
@@ -168,9 +170,8 @@ double seconds_since(Clock::time_point t0) { return std::chrono::duration<double
 
 LinearFitResult solve_linear_robust(const Regressor& Y, const Eigen::VectorXd& y, const LinearFitOptions& o) {
   const int p = static_cast<int>(Y.cols());
-  if (p != kMaxParams) throw std::invalid_argument(fmt::format("solve_linear_robust: {} columns, expected {}", p, kMaxParams));
-  if (Y.rows() != y.size() || static_cast<int>(o.free.size()) != p || o.theta0.size() != p || o.lower.size() != p ||
-      o.upper.size() != p)
+  if (p < 1 || Y.rows() != y.size() || static_cast<int>(o.free.size()) != p || o.theta0.size() != p || o.lower.size() != p ||
+      o.upper.size() != p || (!o.nuisance.empty() && static_cast<int>(o.nuisance.size()) != p))
     throw std::invalid_argument("solve_linear_robust: inconsistent sizes");
   LinearFitResult res;
   res.theta = o.theta0;
@@ -225,7 +226,7 @@ LinearFitResult solve_linear_robust(const Regressor& Y, const Eigen::VectorXd& y
     int worst = -1;
     double worst_rel = o.max_relative_se;
     for (int j = 0; j < p; ++j) {
-      if (!free[j]) continue;
+      if (!free[j] || (!o.nuisance.empty() && o.nuisance[j])) continue;
       const double se = std::sqrt(std::max(0.0, sigma2 * cov(j, j)));
       // An estimate of exactly 0 sits on its bound: its relative error is unbounded, it is the worst.
       const double rel = std::abs(res.theta[j]) > 0 ? se / std::abs(res.theta[j]) : std::numeric_limits<double>::infinity();

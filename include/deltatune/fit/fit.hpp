@@ -11,7 +11,9 @@
 //    geometry only). Coulomb friction is fitted in the simulator's tanh form with v_c = coulomb_velocity.
 //    Robust loss, physical bounds, standard errors from the covariance; parameters the log does not excite
 //    (zero regressor column, near-collinear columns, relative standard error above max_relative_se) are held at
-//    their nominal value and reported as not excited.
+//    their nominal value and reported as not excited. A periodic external disturbance is modelled alongside
+//    (FitOptions::periodic): sine and cosine nuisance columns per joint at each frequency found in the residual's
+//    periodogram (or given), so that it does not bias theta; it remains part of d(t) below.
 // 3. Bounds along the log, with the reference model (the problem's nominal model by default):
 //      d(t) = tau - M(q) qddot - C(q, qdot) qdot - G(q)                                       (3)
 //      l_d = max ||d(t)||, and its Q-quantile;  mu = max ||C(q, qdot)||;  K_c = max ||C(q, qdot)|| / ||qdot||;
@@ -84,6 +86,22 @@ struct FitOptions {
   /// l_d aims at (issue 5 §3).
   double hf_max_relative_se = 0.05;
 
+  /// A periodic external disturbance (the issue's test plant has a sine) correlates with the motion over a finite
+  /// log and biases (R1)'s parameters. Its components w_i(t) = a_i sin(2 pi f t) + b_i cos(2 pi f t), per joint, can
+  /// be modelled in the identification as nuisance parameters (six per frequency; never held for their relative
+  /// error). They stay part of d(t) and l_d: they are disturbance, not model.
+  ///   automatic: found in the residual of (R1) (periodogram peak, refined by least squares over f), at most
+  ///              max_periodic of them, each kept only if it explains at least periodic_min_share of the residual
+  ///              sum of squares, can be told apart from the motion's own regressors, and has at least two periods
+  ///              in the log below the filter's cut-off;
+  ///   given:     the frequencies in periodic_frequencies [Hz];
+  ///   none:      no such model (the report then warns when the residual is large).
+  enum class Periodic { automatic, given, none };
+  Periodic periodic = Periodic::automatic;
+  std::vector<double> periodic_frequencies;  ///< [Hz], each > 0 and below the log's Nyquist frequency (given)
+  int max_periodic = 2;                      ///< automatic: at most this many components, 1..4
+  double periodic_min_share = 0.2;           ///< automatic: share of the residual sum of squares, in (0, 1)
+
   /// Returns false and names the field in *error when an option is out of range.
   bool IsValid(std::string* error) const;
 };
@@ -98,6 +116,17 @@ struct FitParameter {
   std::string note;                   ///< why it is not excited, which bound ...
 };
 const char* to_string(FitParameter::Status s);
+
+/// A periodic disturbance component modelled in the identification (FitOptions::periodic).
+struct PeriodicComponent {
+  double frequency = 0;                       ///< [Hz]
+  bool detected = false;                      ///< found in the residual (automatic), not given
+  double residual_share = 0;  ///< share of the (R1)-only residual sum of squares it explains [-]; NaN when given
+  Vec3 sin_coef = Vec3::Zero(), cos_coef = Vec3::Zero();  ///< a_i, b_i of a_i sin(2 pi f t) + b_i cos(2 pi f t) [N m]
+  Vec3 amplitude = Vec3::Zero();              ///< sqrt(a_i^2 + b_i^2) [N m]
+  Vec3 phase = Vec3::Zero();                  ///< atan2(b_i, a_i): w_i = amplitude_i sin(2 pi f t + phase_i) [rad]
+  std::array<std::optional<double>, 3> amplitude_se;  ///< [N m], from the a_i, b_i standard errors
+};
 
 /// The lumped parameters that define M, C, G given the geometry (DESIGN §4).
 struct LumpedParams {
@@ -134,6 +163,7 @@ struct FitSummary {
   double loss_scale = 0;          ///< [N m]
   double condition_number = 0;    ///< of the column-scaled regressor of the identified parameters [-]
   std::size_t identification_rows = 0;  ///< residuals used (rows with |qdot_i| >= min_speed)
+  std::vector<PeriodicComponent> periodic;  ///< modelled periodic disturbance components (nuisance parameters)
   LumpedParams nominal_model;    ///< the problem's
   LumpedParams identified_model; ///< identified values, nominal where not identified
   LumpedParams reference_model;  ///< the one the bounds refer to
@@ -165,6 +195,10 @@ FitSummary fit_log(const LogData& log, const DeltaModel& nominal, const FitOptio
 /// The bounds file of a fit: the values (source: fitted) and a provenance block with the log, options and
 /// identified parameters. `problem` names the problem file in the provenance.
 BoundsFile fit_bounds_file(const FitSummary& s, const std::string& problem);
+
+/// --periodic: "auto", "none", or a comma list of frequencies [Hz] (> 0). Sets o.periodic and
+/// o.periodic_frequencies; throws std::invalid_argument naming the bad item.
+void parse_periodic(const std::string& text, FitOptions& o);
 
 /// Selection parsing for --identify: "all", "none", or a comma list of kFitGroups. Throws std::invalid_argument.
 std::vector<std::string> parse_identify_list(const std::string& list);

@@ -38,6 +38,9 @@ struct LinearFitOptions {
   /// problem re-solved, until none is above (so no estimate is given a precision the data do not support).
   /// 0 = no such holding.
   double max_relative_se = 0.0;
+  /// Per parameter (size p, or empty = none): a nuisance parameter (for example a disturbance's sine amplitude,
+  /// whose true value may be near 0) is never held for its relative standard error.
+  std::vector<bool> nuisance;
 };
 
 struct LinearFitResult {
@@ -60,7 +63,7 @@ struct LinearFitResult {
 
 /// Solves the problem above. A least-squares solve (no loss) runs first, to fix the automatic loss scale and to
 /// start the robust solve. Never throws for numerical trouble: termination says what happened. Throws
-/// std::invalid_argument for inconsistent sizes (Y must have 9 columns: the fit's parameter vector).
+/// std::invalid_argument for inconsistent sizes (free, theta0, lower, upper and nuisance must have Y.cols() entries).
 LinearFitResult solve_linear_robust(const Regressor& Y, const Eigen::VectorXd& y, const LinearFitOptions& options);
 
 }  // namespace deltatune
