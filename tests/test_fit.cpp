@@ -434,6 +434,19 @@ TEST_CASE("A poorly identified inertia does not enter d(t): the high-frequency t
   CHECK(rel_err(s.l_d->value, e.max_d) < 0.10);  // issue 5 §3
   // (mu is not checked here: with sgn switching every millisecond the true velocity ripples at the sample rate, and
   // the filtered velocity misses that ripple; measured mu -5.7% on this run, -4.6% on the next test's.)
+  // 1.4 periods are too few for --periodic auto to claim a sine (it needs four), and it says how to name one.
+  CHECK(s.periodic.empty());
+  CHECK(contains(s.FullReport(), "--periodic F models one at F Hz"));
+  // Named, the 2 Hz is modelled even on this short log: the inertia is then exact and the high-frequency term applies.
+  FitOptions given;
+  given.periodic = FitOptions::Periodic::given;
+  given.periodic_frequencies = {2.0};
+  const FitSummary g = fit_trace(e.trace, e, dir, given);
+  INFO(param_table(g, e.truth) << g.FullReport());
+  for (int j : {0, 1, 2}) CHECK(rel_err(g.parameters[j].value, e.truth[j]) < 0.01);
+  CHECK(g.hf_correction_applied);
+  REQUIRE(g.l_d);
+  CHECK(rel_err(g.l_d->value, e.max_d) < 0.10);
 }
 
 TEST_CASE("A log without torques still gives mu, K_c and V_m, and says that l_d needs torques", "[fit]") {

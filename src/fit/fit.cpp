@@ -249,7 +249,9 @@ PeriodicSearch detect_periodic(const Regressor& Y, const Eigen::VectorXd& y, con
                                double f_max, const FitOptions& opt) {
   PeriodicSearch out;
   const double T = t.back() - t.front();
-  const double f_min = 2.0 / T;  // at least two periods in the log
+  // At least four periods in the log: over fewer, a sinusoid of almost any frequency fits part of a residual that is
+  // not periodic at all (measured on the paper's 0.69 s path, where a 2 Hz sine gave spurious 2.8 and 6.3 Hz terms).
+  const double f_min = 4.0 / T;
   if (!(f_max > f_min)) return out;
   std::vector<int> F;
   for (int j = 0; j < static_cast<int>(free.size()); ++j)
@@ -289,7 +291,7 @@ PeriodicSearch detect_periodic(const Regressor& Y, const Eigen::VectorXd& y, con
     if (best == 0) break;
     const Eigen::LDLT<Eigen::MatrixXd> XtX(X.transpose() * X);
     auto score = [&](double f) { return evaluate_component(f, rows, t, X, XtX, r).explained; };
-    double lo = (static_cast<double>(best) - 1.0) * df, hi = (static_cast<double>(best) + 1.0) * df;
+    double lo = std::max(f_min, (static_cast<double>(best) - 1.0) * df), hi = std::min(f_max, (static_cast<double>(best) + 1.0) * df);
     const double g = 0.5 * (std::sqrt(5.0) - 1.0);
     double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo), s1 = score(x1), s2 = score(x2);
     for (int it = 0; it < 40 && hi - lo > 1e-6 * df; ++it) {
@@ -599,8 +601,12 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
               "The identification leaves a residual of RMS {:.3g} N m, {:.0f}% of the torque RMS {:.3g} N m: torque the "
               "model (R1) does not explain, such as an external disturbance. Where it correlates with the motion, the "
               "parameters are biased beyond their standard errors; identify on a log without external disturbance "
-              "(the bounds do not depend on it with the nominal reference).",
-              S.residual_rms, 100 * S.residual_rms / S.torque_rms, S.torque_rms));
+              "(the bounds do not depend on it with the nominal reference){}.",
+              S.residual_rms, 100 * S.residual_rms / S.torque_rms, S.torque_rms,
+              opt.periodic == FitOptions::Periodic::automatic && S.periodic.empty()
+                  ? "; --periodic auto found no periodic component that explains it (a periodic one needs at least four "
+                    "periods in the log), --periodic F models one at F Hz"
+                  : ""));
         if (opt.reference == ReferenceModel::identified) S.reference_model = S.identified_model;
       }
     } else {

@@ -92,7 +92,7 @@ struct FitOptions {
   /// error). They stay part of d(t) and l_d: they are disturbance, not model.
   ///   automatic: found in the residual of (R1) (periodogram peak, refined by least squares over f), at most
   ///              max_periodic of them, each kept only if it explains at least periodic_min_share of the residual
-  ///              sum of squares, can be told apart from the motion's own regressors, and has at least two periods
+  ///              sum of squares, can be told apart from the motion's own regressors, and has at least four periods
   ///              in the log below the filter's cut-off;
   ///   given:     the frequencies in periodic_frequencies [Hz];
   ///   none:      no such model (the report then warns when the residual is large).
@@ -100,7 +100,10 @@ struct FitOptions {
   Periodic periodic = Periodic::automatic;
   std::vector<double> periodic_frequencies;  ///< [Hz], each > 0 and below the log's Nyquist frequency (given)
   int max_periodic = 2;                      ///< automatic: at most this many components, 1..4
-  double periodic_min_share = 0.2;           ///< automatic: share of the residual sum of squares, in (0, 1)
+  /// automatic: share of the residual sum of squares a component must explain, in (0, 1). A periodic disturbance
+  /// the model lacks dominates the residual (the test plant's sine: 100%); a partial fit of a non-periodic residual
+  /// explains less (spurious terms measured at 18-35% on short logs).
+  double periodic_min_share = 0.5;
 
   /// Returns false and names the field in *error when an option is out of range.
   bool IsValid(std::string* error) const;
