@@ -526,7 +526,7 @@ TEST_CASE("certify --simulate --report: ||qdot|| and ||d|| per scenario, and the
   if (gnuplot_available()) CHECK(check_images(dir.file("rep")).size() == 3);
 }
 
-TEST_CASE("fit --report: model torque, d(t) histogram and ||C|| from the same evaluation as the fit's l_d and mu", "[report]") {
+TEST_CASE("fit --report: model torque, d(t) histogram and ||C|| plot the fit's own series", "[report]") {
   TempDir dir;
   const std::string problem = data_path("problems/paper-case1.yaml");
   auto r = run_cli({"simulate", problem, "--scenario", "friction", "--out", dir.file("sim")});
@@ -549,14 +549,12 @@ TEST_CASE("fit --report: model torque, d(t) histogram and ||C|| from the same ev
   CHECK(total == Approx(static_cast<double>(n)));  // every sample in one bin
   const Csv c = read_csv(dir.file("rep/fit_c_norm.csv"));
   CHECK(c.header == std::vector<std::string>{"t_s", "C_norm_Nms_per_rad", "qdot_norm_radps"});
-  const std::string md = read_text(dir.file("rep/report.md"));
-  CHECK(md.find("differs from the fit's l_d") == std::string::npos);  // the report recomputes d(t) exactly as fit_log
-  CHECK(md.find("recomputation gives") == std::string::npos);
   for (const char* f : {"fit_parameters.csv", "fit_bounds.csv"}) CHECK(fs::exists(dir.file("rep/") + f));
   check_self_contained(dir.file("rep"));
   if (gnuplot_available()) CHECK(check_images(dir.file("rep")).size() == 3);
 
-  // Library: the series' maxima are the fit's l_d and mu (the same evaluation; 1e-12 covers summation order only).
+  // The figures plot the fit's own series: the C-norm CSV is FitSummary::series at the report's stride, and the
+  // series' maxima are the fit's l_d and mu.
   const Problem pb = load_problem(problem);
   const DeltaModel model(pb.robot);
   LogReadOptions lo;
@@ -566,11 +564,31 @@ TEST_CASE("fit --report: model torque, d(t) histogram and ||C|| from the same ev
   fo.coulomb_velocity = pb.plant.coulomb_velocity;
   fo.torque_limit = pb.plant.torque_limit;
   const FitSummary s = fit_log(data, model, fo);
-  const report::FitSeries fs = report::fit_series(data, model, s);
+  const FitSeries& fs = s.series;
   REQUIRE(s.l_d);
-  CHECK(*std::max_element(fs.d_norm.begin(), fs.d_norm.end()) == Approx(s.l_d->value).epsilon(1e-12));
-  CHECK(*std::max_element(fs.c_norm.begin(), fs.c_norm.end()) == Approx(s.mu.value).epsilon(1e-12));
-  CHECK(fs.tau_model.size() == data.t.size());
+  REQUIRE(fs.c_norm.size() == n);
+  CHECK(fs.d_norm.size() == n);
+  CHECK(fs.tau_model.size() == n);
+  CHECK(*std::max_element(fs.d_norm.begin(), fs.d_norm.end()) == s.l_d->value);
+  CHECK(*std::max_element(fs.c_norm.begin(), fs.c_norm.end()) == s.mu.value);
+  const int k = report::auto_stride(n);
+  for (std::size_t r = 0; r < c.rows.size(); ++r) {
+    CHECK(std::stod(c.rows[r][0]) == Approx(fs.t[r * k]).epsilon(1e-9));
+    CHECK(std::stod(c.rows[r][1]) == Approx(fs.c_norm[r * k]).epsilon(1e-6));
+  }
+  // The model torque is what the identification fits: it explains the measured one to a few percent over the whole
+  // log (measured 6%; most of it near rest, where the identification leaves rows out and tanh(qdot / v_c) of a
+  // filtered velocity differs from the plant's), and at least as well as the nominal model, which lacks the friction.
+  double ss = 0, ss_nominal = 0;
+  FitOptions nominal = fo;
+  nominal.identify = {};
+  const FitSummary sn = fit_log(data, model, nominal);
+  for (std::size_t i = 0; i < n; ++i) {
+    ss += (fs.tau_model[i] - fs.tau_measured[i]).squaredNorm();
+    ss_nominal += (sn.series.tau_model[i] - sn.series.tau_measured[i]).squaredNorm();
+  }
+  CHECK(std::sqrt(ss / (3.0 * n)) < 0.1 * s.torque_rms);
+  CHECK(ss < 0.5 * ss_nominal);
 }
 
 TEST_CASE("A run that ended early leaves empty CSV fields after its end and still plots", "[report]") {

@@ -161,8 +161,6 @@ int run_fit(FitArgs& a) {
                                     "--report " + report_dir});
     in.problem_name = pb.name;
     in.problem_file = a.problem;
-    in.model = &model;
-    in.log = &log;
     in.summary = &s;
     in.console_text = s.FullReport();
     in.bounds_written = s.termination == FitSummary::Termination::success ? a.out : "";

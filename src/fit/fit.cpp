@@ -643,9 +643,23 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
     hf = worst <= opt.hf_max_relative_se;
   }
   S.hf_correction_applied = hf;
+  FitSeries& ser = S.series;
+  ser.t = log.t;
+  ser.c_norm.reserve(N);
+  ser.qdot_norm.reserve(N);
+  if (S.has_torque) {
+    ser.tau_measured = tau;
+    ser.tau_model.reserve(N);
+  }
+  Vec3 fv = Vec3::Zero(), fc = Vec3::Zero();
+  for (int i = 0; i < 3; ++i) fv[i] = S.parameters[3 + i].value, fc[i] = S.parameters[6 + i].value;
+  Mat3 Mi, Ci;
+  Vec3 Gi;
   for (std::size_t k = 0; k < N; ++k) {
     lumped_dynamics(ref, g, geo[k], q[k], M, C, G);
     const double cn = spectral_norm(C), vn = qd[k].norm();
+    ser.c_norm.push_back(cn);
+    ser.qdot_norm.push_back(vn);
     if (cn > mu) mu = cn, k_mu = k;
     // C is linear in qdot, so ||C(q, qdot)|| / ||qdot|| = ||C(q, qdot / ||qdot||)|| (P2): defined for any qdot != 0.
     if (vn > 0 && cn / vn > kc) kc = cn / vn, k_kc = k;
@@ -667,6 +681,15 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
       }
       dn.push_back(d.norm());
       if (dn.back() >= dn[k_d]) k_d = k;
+      // What the identification fits: (R1) with the identified model, friction and periodic terms.
+      lumped_dynamics(S.identified_model, g, geo[k], q[k], Mi, Ci, Gi);
+      Vec3 model_tau = Mi * qdd[k] + Ci * qd[k] + Gi;
+      for (int i = 0; i < 3; ++i) model_tau[i] += fv[i] * qd[k][i] + fc[i] * std::tanh(qd[k][i] / opt.coulomb_velocity);
+      for (const auto& pc : S.periodic) {
+        const double w = 2.0 * M_PI * pc.frequency * log.t[k];
+        model_tau += pc.sin_coef * std::sin(w) + pc.cos_coef * std::cos(w);
+      }
+      ser.tau_model.push_back(model_tau);
     }
   }
   const std::string along = fmt::format("{} samples of {}, {}", N, std::filesystem::path(log.path).filename().string(), model_name);
@@ -680,7 +703,8 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
     S.K_G = FitBound{kg, "max ||G(q)|| along the log, identified model"};
   }
   if (S.has_torque) {
-    std::vector<double> sorted = dn;
+    ser.d_norm = dn;
+    std::vector<double> sorted = std::move(dn);
     std::sort(sorted.begin(), sorted.end());
     const double Q = opt.quantile;
     S.l_d_quantile = nearest_rank(sorted, Q);

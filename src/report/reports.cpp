@@ -609,17 +609,10 @@ Document certify_report(const CertifyReportInput& in) {
     t.caption = "The theorem's constants over the region, as certify used them";
     t.columns = {{"bound", 0, true, ""}, {"value", 12}, {"unit", 0, true, "  "}, {"source", 0, true, "  "}, {"safety", 0, false, "  "},
                  {"how", 0, true, "  "}};
-    auto row = [&](const char* n, const BoundEstimate& e) {
-      t.rows.push_back({n, g6(e.value), e.unit, e.source, fmt::format("{:.3g}", e.safety), e.method});
-    };
-    row("beta_1", b.beta_1);
-    row("beta_2", b.beta_2);
-    row("K_c", b.K_c);
-    row("K_G", b.K_G);
-    row("V_m", b.V_m);
-    row("mu", b.mu);
-    if (b.l_d) row("l_d", *b.l_d);
-    else t.rows.push_back({"l_d", "unknown", "N m", "-", "-", "give --ld VALUE or --bounds FILE (from `fit`)"});
+    for_each_bound(b, [&](const char* n, const BoundEstimate* e) {
+      if (e) t.rows.push_back({n, g6(e->value), e->unit, e->source, fmt::format("{:.3g}", e->safety), e->method});
+      else t.rows.push_back({n, "unknown", "N m", "-", "-", kUnknownLdHint});
+    });
     t.rows.push_back({"alpha_traj", g6(cert.alpha_traj), "rad/s^2", "estimated", "1", "max ||qddot_d + lambda qdot_d|| over the trajectory"});
     bs.table(t);
   }
@@ -714,72 +707,10 @@ Document certify_report(const CertifyReportInput& in) {
 // ---------------------------------------------------------------------------------------------------------------
 // fit
 
-FitSeries fit_series(const LogData& log, const DeltaModel& model, const FitSummary& s) {
-  FitSeries out;
-  const std::size_t N = log.t.size();
-  const FitOptions& opt = s.options;
-  const double h = log.period, g = model.gravity();
-  out.t = log.t;
-  std::vector<Vec3> q(N), qd(N), qdd(N), tau;
-  std::vector<double> y(N);
-  for (int j = 0; j < 3; ++j) {
-    for (std::size_t k = 0; k < N; ++k) y[k] = log.q[k][j];
-    const auto a = savgol_filter(y, opt.filter, 0, h), b1 = savgol_filter(y, opt.filter, 1, h), c = savgol_filter(y, opt.filter, 2, h);
-    for (std::size_t k = 0; k < N; ++k) q[k][j] = a[k], qd[k][j] = b1[k], qdd[k][j] = c[k];
-  }
-  const bool has_tau = log.tau.has_value();
-  if (has_tau) {
-    tau.resize(N);
-    for (int j = 0; j < 3; ++j) {
-      for (std::size_t k = 0; k < N; ++k) y[k] = (*log.tau)[k][j];
-      const auto a = savgol_matched_input(y, opt.filter, opt.torque_hold);
-      for (std::size_t k = 0; k < N; ++k) tau[k][j] = a[k];
-    }
-  }
-  // M, C, G of DESIGN §4 from lumped parameters: M = I_b I + m_nt J^T J, C = m_nt J^T Jdot,
-  // G = -k_b cos q + m_nt g J^T e_z (as fit_log evaluates them).
-  auto lumped = [&](const LumpedParams& p, const Mat3& JtJ, const Mat3& JtJd, const Vec3& Jtez, const Vec3& qk, Mat3& M, Mat3& C, Vec3& G) {
-    M = p.m_nt * JtJ;
-    M.diagonal().array() += p.I_b;
-    C = p.m_nt * JtJd;
-    for (int i = 0; i < 3; ++i) G[i] = -p.k_b * std::cos(qk[i]);
-    G += p.m_nt * g * Jtez;
-  };
-  Vec3 fv = Vec3::Zero(), fc = Vec3::Zero();
-  if (s.parameters.size() == static_cast<std::size_t>(kFitParams))
-    for (int i = 0; i < 3; ++i) fv[i] = s.parameters[3 + i].value, fc[i] = s.parameters[6 + i].value;
-  DeltaData data;
-  Mat3 M, C, Mi, Ci;
-  Vec3 G, Gi;
-  for (std::size_t k = 0; k < N; ++k) {
-    compute_kinematics(model, data, q[k], qd[k]);
-    const Mat3 Jt = data.J.transpose();
-    const Mat3 JtJ = Jt * data.J, JtJd = Jt * data.Jdot;
-    const Vec3 Jtez = Jt.col(2);
-    lumped(s.reference_model, JtJ, JtJd, Jtez, q[k], M, C, G);
-    lumped(s.identified_model, JtJ, JtJd, Jtez, q[k], Mi, Ci, Gi);
-    out.c_norm.push_back(spectral_norm(C));
-    out.qdot_norm.push_back(qd[k].norm());
-    Vec3 fr;
-    for (int i = 0; i < 3; ++i) fr[i] = fv[i] * qd[k][i] + fc[i] * std::tanh(qd[k][i] / opt.coulomb_velocity);
-    out.tau_model.push_back(Mi * qdd[k] + Ci * qd[k] + Gi + fr);
-    if (has_tau) {
-      out.tau_measured.push_back(tau[k]);
-      Vec3 d = tau[k] - M * qdd[k] - C * qd[k] - G;  // (3) with the filtered signals
-      if (s.hf_correction_applied) {
-        const Vec3 tau_hf = (*log.tau)[k] - tau[k];
-        d += tau_hf - M * Mi.llt().solve(tau_hf);
-      }
-      out.d_norm.push_back(d.norm());
-    }
-  }
-  return out;
-}
-
 Document fit_report(const FitReportInput& in) {
-  if (!in.model || !in.log || !in.summary) throw std::invalid_argument("fit_report: model, log and summary are required");
+  if (!in.summary) throw std::invalid_argument("fit_report: the summary is required");
   const FitSummary& s = *in.summary;
-  const FitSeries fs = fit_series(*in.log, *in.model, s);
+  const FitSeries& fs = s.series;
   const std::size_t N = fs.t.size();
   const std::string logname = std::filesystem::path(s.log_path).filename().string();
 
@@ -825,7 +756,7 @@ Document fit_report(const FitReportInput& in) {
   if (!fs.tau_measured.empty()) {
     Section& ts = doc.add_section("Measured and model torque");
     ts.paragraph(fmt::format("Logged torque through the filter matched to the acceleration (what the identification fits) and the "
-                             "identified model (R1) with friction, per joint. Residual RMS {:.4g} N m. {}",
+                             "identified model (R1) with friction and any modelled periodic disturbance, per joint. Residual RMS {:.4g} N m. {}",
                              s.residual_rms, stride_text(k, s.period)));
     Figure f;
     f.name = "fit_torque";
@@ -854,12 +785,8 @@ Document fit_report(const FitReportInput& in) {
   if (!fs.d_norm.empty()) {
     Section& ds = doc.add_section("Lumped disturbance d(t)");
     const double dmax = *std::max_element(fs.d_norm.begin(), fs.d_norm.end());
-    std::string check;
-    if (s.l_d && std::abs(dmax - s.l_d->value) > 1e-9 * std::max(1.0, s.l_d->value))
-      check = fmt::format(" Note: the report's recomputation of max ||d(t)|| ({:.6g} N m) differs from the fit's l_d ({:.6g} N m).", dmax,
-                          s.l_d->value);
-    ds.paragraph(fmt::format("Histogram of ||d(t)|| over the {} samples of the log, d from (3) with the {} model; l_d is its maximum.{}", N,
-                             to_string(s.options.reference), check));
+    ds.paragraph(fmt::format("Histogram of ||d(t)|| over the {} samples of the log, d from (3) with the {} model; l_d is its maximum.", N,
+                             to_string(s.options.reference)));
     const int bins = 40;
     const double top = std::max(dmax, s.l_d ? s.l_d->value : 0.0) * 1.05 + 1e-12;
     std::vector<double> count(bins, 0.0);
@@ -901,12 +828,8 @@ Document fit_report(const FitReportInput& in) {
   }
   {
     Section& cs = doc.add_section("Coriolis bound");
-    const double cmax = fs.c_norm.empty() ? 0.0 : *std::max_element(fs.c_norm.begin(), fs.c_norm.end());
-    cs.paragraph(fmt::format("||C(q, qdot)|| along the log with the {} model; mu is its maximum ({} N m s/rad).{}",
-                             to_string(s.options.reference), g6(s.mu.value),
-                             std::abs(cmax - s.mu.value) > 1e-9 * std::max(1.0, s.mu.value)
-                                 ? fmt::format(" Note: the report's recomputation gives {:.6g}.", cmax)
-                                 : std::string()));
+    cs.paragraph(fmt::format("||C(q, qdot)|| along the log with the {} model; mu is its maximum ({} N m s/rad).",
+                             to_string(s.options.reference), g6(s.mu.value)));
     Figure f;
     f.name = "fit_c_norm";
     f.title = "||C(q, qdot)|| along " + logname;

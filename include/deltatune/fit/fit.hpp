@@ -141,6 +141,16 @@ struct FitBound {
   std::string note;  ///< method and source
 };
 
+/// Series along the log as fit_log evaluated them (the fit report plots these).
+struct FitSeries {
+  std::vector<double> t;           ///< [s]
+  std::vector<Vec3> tau_measured;  ///< logged torque through the matched kernel [N m]; empty without torques
+  std::vector<Vec3> tau_model;     ///< identified (R1) with friction and the modelled periodic terms [N m]; same
+  std::vector<double> d_norm;      ///< ||d(t)|| of (3), reference model (+ high-frequency term if applied) [N m]; same
+  std::vector<double> c_norm;      ///< ||C(q, qdot)||, reference model [N m s/rad]
+  std::vector<double> qdot_norm;   ///< ||qdot|| [rad/s]
+};
+
 struct FitSummary {
   enum class Termination { success, identification_failed };
   Termination termination = Termination::success;
@@ -180,6 +190,7 @@ struct FitSummary {
   std::optional<double> l_d_quantile;        ///< Q-quantile of ||d|| [N m]
   std::optional<double> l_d_quantile_upper;  ///< approximate 95% upper confidence value of that quantile [N m]
   std::vector<std::string> notes;            ///< what a reader must know (quantile meaning, missing torques ...)
+  FitSeries series;                          ///< the signals behind the bounds, per sample
 
   // Timing [s] (wall clock).
   double time_filter = 0, time_identify = 0, time_bounds = 0, time_total = 0;

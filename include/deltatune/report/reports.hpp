@@ -85,25 +85,10 @@ Document certify_report(const CertifyReportInput& in);
 struct FitReportInput {
   std::string command_line;
   std::string problem_name, problem_file;
-  const DeltaModel* model = nullptr;   ///< the problem's nominal model (geometry; masses of the nominal reference)
-  const LogData* log = nullptr;
-  const FitSummary* summary = nullptr;
+  const FitSummary* summary = nullptr;  ///< with its series (FitSummary::series), which the figures plot
   std::string console_text;            ///< the console report (FitSummary::FullReport()), shown verbatim
   std::string bounds_written;          ///< the bounds file written, empty when none
 };
-
-/// Series along a log that the fit report plots, evaluated the way fit_log evaluates its bounds (DESIGN §10):
-/// Savitzky-Golay q, qdot, qddot; the torque through the matched kernel; (3) with the reference model, plus the
-/// high-frequency term when the summary says it was applied; ||C|| with the reference model.
-struct FitSeries {
-  std::vector<double> t;
-  std::vector<Vec3> tau_measured;  ///< filtered (matched kernel) [N m]; empty without torques
-  std::vector<Vec3> tau_model;     ///< identified model (R1) with friction, filtered signals [N m]
-  std::vector<double> d_norm;      ///< ||d(t)|| [N m]; empty without torques
-  std::vector<double> c_norm;      ///< ||C(q, qdot)|| [N m s/rad]
-  std::vector<double> qdot_norm;   ///< ||qdot|| [rad/s]
-};
-FitSeries fit_series(const LogData& log, const DeltaModel& model, const FitSummary& s);
 
 /// `fit`. Throws std::invalid_argument when a required input is missing.
 Document fit_report(const FitReportInput& in);
