@@ -139,6 +139,10 @@ TEST_CASE("model rejects malformed --q and --qdot naming the option", "[cli]") {
   CHECK(r.exit_code == 2);
 }
 
+TEST_CASE("bench rejects a negative --tune-budget naming that option", "[cli]") {
+  check_bad_input(run_cli({"bench", "--tune", "--tune-budget", "-1"}), {"--tune-budget -1"});
+}
+
 TEST_CASE("simulate --out writes trace.csv with the documented columns and summary.json", "[cli]") {
   TempDir dir;
   const std::string out = dir.file("run");

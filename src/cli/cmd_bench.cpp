@@ -119,6 +119,8 @@ int run_fit_bench(const BenchArgs& args) {
 
 // `bench --tune`: the default tune on one and on two threads, in one run of the benchmark library.
 int run_tune_bench(const BenchArgs& args) {
+  if (args.tune_budget < 0)
+    throw InputError(fmt::format("--tune-budget {}: expected at least 1 evaluation (or 0: the config's)", args.tune_budget));
   const ProblemSetup setup(load_problem(resolve_data_path(args.problem)));
   const std::string config = resolve_data_path("configs/tune-default.yaml");
   std::map<int, TuneSummary> results;

@@ -152,24 +152,20 @@ void print_bounds(const TheoremBounds& b, std::optional<double> alpha, double al
   fmt::print("Bounds (SI, joint side). Safety factor {} multiplies every upper bound and divides beta_1; not alpha_traj.\n",
              num(b.safety));
   fmt::print("  {:<10} {:>13}  {:<11} {:<10} {:>6}  {}\n", "bound", "value", "unit", "source", "safety", "where found / how");
-  auto row = [&](const char* name, const BoundEstimate& e) {
-    std::string where;
-    if (e.has_argmax) {
-      where = fmt::format("q = {}", qtext(e.argmax_q));
-      if (e.argmax_t >= 0) where += fmt::format(", t = {:.3f} s", e.argmax_t);
+  for_each_bound(b, [](const char* name, const BoundEstimate* e) {
+    if (!e) {
+      fmt::print("  {:<10} {:>13}  {:<11} {:<10} {:>6}  not estimable from the model: {}\n", name, "unknown", "N m", "-", "-",
+                 kUnknownLdHint);
+      return;
     }
-    fmt::print("  {:<10} {:>13}  {:<11} {:<10} {:>6}  {}\n", name, num(e.value), e.unit, e.source, num(e.safety, 3), where);
-    fmt::print("  {:<10} {:>13}  {}{}\n", "", "", e.method, e.samples > 0 ? fmt::format(" [{} evaluations]", e.samples) : "");
-  };
-  row("beta_1", b.beta_1);
-  row("beta_2", b.beta_2);
-  row("K_c", b.K_c);
-  row("K_G", b.K_G);
-  row("V_m", b.V_m);
-  row("mu", b.mu);
-  if (b.l_d) row("l_d", *b.l_d);
-  else fmt::print("  {:<10} {:>13}  {:<11} {:<10} {:>6}  {}\n", "l_d", "unknown", "N m", "-", "-",
-                  "not estimable from the model: give --ld VALUE or --bounds FILE (from `fit`)");
+    std::string where;
+    if (e->has_argmax) {
+      where = fmt::format("q = {}", qtext(e->argmax_q));
+      if (e->argmax_t >= 0) where += fmt::format(", t = {:.3f} s", e->argmax_t);
+    }
+    fmt::print("  {:<10} {:>13}  {:<11} {:<10} {:>6}  {}\n", name, num(e->value), e->unit, e->source, num(e->safety, 3), where);
+    fmt::print("  {:<10} {:>13}  {}{}\n", "", "", e->method, e->samples > 0 ? fmt::format(" [{} evaluations]", e->samples) : "");
+  });
   if (alpha)
     fmt::print("  {:<10} {:>13}  {:<11} {:<10} {:>6}  max ||qddot_d + lambda qdot_d|| over the trajectory samples, "
                "lambda = {} 1/s, t = {:.3f} s\n",

@@ -87,6 +87,22 @@ struct TheoremBounds {
   std::vector<std::string> notes;     ///< provenance remarks (bounds file overrides, rederived mu, ...)
 };
 
+/// What every bounds table says of an unknown l_d.
+inline constexpr const char* kUnknownLdHint = "give --ld VALUE or --bounds FILE (from `fit`)";
+
+/// Calls f(name, estimate) for each bound in report order (beta_1, beta_2, K_c, K_G, V_m, mu, l_d); the estimate is
+/// nullptr for an unknown l_d. One list for every table that shows them (certify's console and report).
+template <class F>
+void for_each_bound(const TheoremBounds& b, F&& f) {
+  f("beta_1", &b.beta_1);
+  f("beta_2", &b.beta_2);
+  f("K_c", &b.K_c);
+  f("K_G", &b.K_G);
+  f("V_m", &b.V_m);
+  f("mu", &b.mu);
+  f("l_d", b.l_d ? &*b.l_d : static_cast<const BoundEstimate*>(nullptr));
+}
+
 /// Estimates beta_1, beta_2, K_c, K_G over the region, V_m from the trajectory, mu = K_c V_m. l_d stays empty.
 /// box is required for Region::box (pass the problem's joint_box). Throws std::invalid_argument with a one-line
 /// message starting with the key ("region.box: ..." or "tube_margin: ...") for invalid options, a missing box, or
