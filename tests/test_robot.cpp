@@ -2,9 +2,12 @@
 // FK and of J, the physics of energy, and the structural property (P3). Every tolerance states its reason.
 
 #include <deltatune/robot/delta_model.hpp>
+#include <deltatune/robot/sincos.hpp>
 
 #include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <functional>
 #include <random>
 #include <vector>
@@ -502,8 +505,53 @@ TEST_CASE("The hot-loop dynamics terms assemble to the same M and C qdot + G as 
       CHECK_MATRIX_NEAR(M, d.M, 1e-14, 1e-11);
       CHECK_MATRIX_NEAR(h, Vec3(d.C * qd + d.G), 1e-13, 1e-11);
       CHECK_MATRIX_NEAR(t.x, d.x, 1e-15, 1e-12);
+      // torque() is M qddot + h without forming M: the same as inverse_dynamics to roundoff.
+      const Vec3 qdd(40 * U(rng), 40 * U(rng), 40 * U(rng));
+      CHECK_MATRIX_NEAR(t.torque(*model, qdd), inverse_dynamics(d, qd, qdd), 1e-13, 1e-11);
     }
     ++checked;
   }
   CHECK(checked > 200);
+}
+
+TEST_CASE("sin_cos is within 1 ulp of std::sin and std::cos, keeps -0 and passes NaN and inf on", "[robot]") {
+  // The kernels are below 1 ulp on [-pi/4, pi/4] and the reduction is exact to ~1e-26 for |n| < 2^13, so against
+  // glibc's (correctly rounded in practice) sin and cos the difference is at most one unit in the last place.
+  const auto ulp_diff = [](double a, double b) {
+    if (a == b) return 0.0;
+    return std::abs(a - b) / std::abs(std::nextafter(b, INFINITY) - b);
+  };
+  std::mt19937_64 rng(11);
+  double worst = 0.0;
+  for (const double range : {1.0, 4.0, 100.0, 12000.0, 1e6}) {  // the last beyond the reduction limit
+    std::uniform_real_distribution<double> U(-range, range);
+    for (int k = 0; k < 200000; ++k) {
+      const double x = U(rng);
+      double s, c;
+      sin_cos(x, s, c);
+      worst = std::max({worst, ulp_diff(s, std::sin(x)), ulp_diff(c, std::cos(x))});
+    }
+  }
+  CHECK(worst <= 1.0);
+  // Next to multiples of pi/2, where the reduced argument is tiny: the result near 0 agrees absolutely (its ulp
+  // measures the reduction's last bits, which are good to ~1e-26), the one near +-1 within 1 ulp.
+  const auto close = [&](double a, double b) { return std::abs(a - b) < 1e-24 || ulp_diff(a, b) <= 1.0; };
+  for (int n = -8; n <= 8; ++n) {
+    double x = n * M_PI / 2;
+    for (int j = 0; j < 50; ++j, x = std::nextafter(x, 100.0)) {
+      double s, c;
+      sin_cos(x, s, c);
+      CHECK(close(s, std::sin(x)));
+      CHECK(close(c, std::cos(x)));
+    }
+  }
+  double s, c;
+  sin_cos(-0.0, s, c);
+  CHECK((s == 0.0 && std::signbit(s) && c == 1.0));
+  sin_cos(1e-30, s, c);
+  CHECK((s == 1e-30 && c == 1.0));
+  sin_cos(std::numeric_limits<double>::quiet_NaN(), s, c);
+  CHECK((std::isnan(s) && std::isnan(c)));
+  sin_cos(std::numeric_limits<double>::infinity(), s, c);
+  CHECK((std::isnan(s) && std::isnan(c)));
 }

@@ -1,4 +1,5 @@
 #include <deltatune/robot/delta_model.hpp>
+#include <deltatune/robot/sincos.hpp>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
@@ -15,13 +16,10 @@ const Vec3 kEz(0.0, 0.0, 1.0);
 bool positive(double v) { return std::isfinite(v) && v > 0.0; }
 bool non_negative(double v) { return std::isfinite(v) && v >= 0.0; }
 
-// Plate position from the three elbow positions: the plate point x lies at distance L_B from
-// c_i = E_i - r u_i for every arm. Subtracting sphere 1 from spheres 2 and 3 gives two planes whose
-// intersection line x0 + t n meets sphere 1 in at most two points; the plate hangs below (smaller z).
-KinStatus plate_from_elbows(const DeltaModel& m, const std::array<Vec3, 3>& E, Vec3& x) {
-  const Vec3 c1 = E[0] - m.r() * m.u(0);
-  const Vec3 c2 = E[1] - m.r() * m.u(1);
-  const Vec3 c3 = E[2] - m.r() * m.u(2);
+// Plate position from the three sphere centres c_i = E_i - r u_i: the plate point x lies at distance L_B from
+// every c_i. Subtracting sphere 1 from spheres 2 and 3 gives two planes whose intersection line x0 + t n meets
+// sphere 1 in at most two points; the plate hangs below (smaller z).
+KinStatus plate_from_centres(const DeltaModel& m, const Vec3& c1, const Vec3& c2, const Vec3& c3, Vec3& x) {
   const Vec3 a = c2 - c1, b = c3 - c1;
   const Vec3 n = a.cross(b);
   const double nn = n.squaredNorm();
@@ -33,15 +31,20 @@ KinStatus plate_from_elbows(const DeltaModel& m, const std::array<Vec3, 3>& E, V
   const double rad = L_B * L_B - d.squaredNorm();
   if (rad < 0.0) return KinStatus::unreachable;
   const double t = std::sqrt(rad / nn);
-  const Vec3 p1 = c1 + d + t * n, p2 = c1 + d - t * n;
-  x = (p1.z() < p2.z()) ? p1 : p2;
+  // The lower of c1 + d +- t n: the sign that makes t n_z negative.
+  x = c1 + d + (n.z() < 0.0 ? t : -t) * n;
   return KinStatus::ok;
+}
+
+KinStatus plate_from_elbows(const DeltaModel& m, const std::array<Vec3, 3>& E, Vec3& x) {
+  return plate_from_centres(m, E[0] - m.r() * m.u(0), E[1] - m.r() * m.u(1), E[2] - m.r() * m.u(2), x);
 }
 
 void elbows(const DeltaModel& m, const Vec3& q, std::array<Vec3, 3>& E, std::array<Vec3, 3>* b,
             Vec3* cq, Vec3* sq) {
   for (int i = 0; i < 3; ++i) {
-    const double c = std::cos(q[i]), s = std::sin(q[i]);
+    double s, c;
+    sin_cos(q[i], s, c);
     E[i] = m.R() * m.u(i) + m.L_A() * (c * m.u(i) - s * kEz);
     if (b) (*b)[i] = m.L_A() * (-s * m.u(i) - c * kEz);
     if (cq) (*cq)[i] = c;
@@ -193,42 +196,52 @@ KinStatus compute_dynamics(const DeltaModel& m, DeltaData& d, const Vec3& q, con
 }
 
 KinStatus dynamics_terms(const DeltaModel& m, const Vec3& q, const Vec3& qd, DynamicsTerms& out) {
-  std::array<Vec3, 3> E, b;
+  const double LA = m.L_A(), LB = m.L_B();
+  // Per arm, written out because u_i has no z component: the sphere centre of FK c_i = E_i - r u_i
+  // = (R - r + L_A cos q_i) u_i - L_A sin q_i e_z, and b_i = dE_i/dq_i = L_A (-sin q_i u_i - cos q_i e_z) (DESIGN §4).
+  std::array<Vec3, 3> c, b;
   Vec3 cq, sq;
-  elbows(m, q, E, &b, &cq, &sq);
-  out.status = plate_from_elbows(m, E, out.x);
+  for (int i = 0; i < 3; ++i) {
+    sin_cos(q[i], sq[i], cq[i]);
+    const Vec3& u = m.u(i);
+    const double radial = (m.R() - m.r()) + LA * cq[i], lever = LA * sq[i];
+    c[i] = Vec3(radial * u.x(), radial * u.y(), -lever);
+    b[i] = Vec3(-lever * u.x(), -lever * u.y(), -LA * cq[i]);
+  }
+  out.status = plate_from_centres(m, c[0], c[1], c[2], out.x);
   if (out.status != KinStatus::ok) return out.status;
-  Mat3 A;
-  Vec3 Bd;
+  // s_i = P_i - E_i = x - c_i, the rows of A; B = diag(s_i^T b_i).
   std::array<Vec3, 3> s;
+  Vec3 Bd;
   double serial = 1.0;
   for (int i = 0; i < 3; ++i) {
-    s[i] = out.x + m.r() * m.u(i) - E[i];
-    A.row(i) = s[i].transpose();
+    s[i] = out.x - c[i];
     Bd[i] = s[i].dot(b[i]);
-    serial = std::min(serial, std::abs(Bd[i]) / (m.L_A() * m.L_B()));
+    serial = std::min(serial, std::abs(Bd[i]) / (LA * LB));
   }
-  const double LB = m.L_B();
-  // Inverse by cofactors, sharing them with the determinant: A^-1 = adj(A) / det A, rows s_i^T.
-  Mat3 adj;
-  adj.col(0) = A.row(1).transpose().cross(A.row(2).transpose());
-  adj.col(1) = A.row(2).transpose().cross(A.row(0).transpose());
-  adj.col(2) = A.row(0).transpose().cross(A.row(1).transpose());
-  const double det = A.row(0).dot(adj.col(0).transpose());
+  // A^-1 = adj(A) / det A, and the columns of adj(A) are k_0 = s_1 x s_2, k_1 = s_2 x s_0, k_2 = s_0 x s_1.
+  const std::array<Vec3, 3> k{s[1].cross(s[2]), s[2].cross(s[0]), s[0].cross(s[1])};
+  const double det = s[0].dot(k[0]);
   if (std::abs(det) / (LB * LB * LB) < DeltaModel::kParallelSingularTol) return out.status = KinStatus::parallel_singular;
   if (serial < DeltaModel::kSerialSingularTol) out.status = KinStatus::serial_singular;
-  const Mat3 Ainv = adj / det;
-  const Mat3 J = Ainv * Bd.asDiagonal();
+  const double inv_det = 1.0 / det;
+  // J = A^-1 B: column j is k_j s_j^T b_j / det.
+  Mat3 J;
+  for (int j = 0; j < 3; ++j) J.col(j) = k[j] * (Bd[j] * inv_det);
   const Vec3 xdot = J * qd;
-  // Bdot qdot - Adot xdot, row i: (sdot_i . b_i + s_i . bdot_i) qdot_i - sdot_i . xdot.
+  // Jdot qdot = A^-1 (Bdot qdot - Adot xdot), row i of the bracket: (sdot_i . b_i + s_i . bdot_i) qdot_i - sdot_i . xdot
+  // with sdot_i = xdot - b_i qdot_i and bdot_i = L_A (-cos q_i u_i + sin q_i e_z) qdot_i (DESIGN §4).
   Vec3 r;
   for (int i = 0; i < 3; ++i) {
     const Vec3 sdot = xdot - b[i] * qd[i];
-    const Vec3 bdot = m.L_A() * (-cq[i] * m.u(i) + sq[i] * kEz) * qd[i];
-    r[i] = (sdot.dot(b[i]) + s[i].dot(bdot)) * qd[i] - sdot.dot(xdot);
+    const Vec3& u = m.u(i);
+    const double s_bdot = LA * (sq[i] * s[i].z() - cq[i] * (s[i].x() * u.x() + s[i].y() * u.y())) * qd[i];
+    r[i] = (sdot.dot(b[i]) + s_bdot) * qd[i] - sdot.dot(xdot);
   }
-  const Vec3 Jdot_qd = Ainv * r;
-  out.JtJ.noalias() = J.transpose() * J;
+  const Vec3 Jdot_qd = (k[0] * r[0] + k[1] * r[1] + k[2] * r[2]) * inv_det;
+  // J^T J is symmetric: six dot products of columns.
+  for (int i = 0; i < 3; ++i)
+    for (int j = i; j < 3; ++j) out.JtJ(i, j) = out.JtJ(j, i) = J.col(i).dot(J.col(j));
   out.Jt_Jdot_qdot.noalias() = J.transpose() * Jdot_qd;
   out.Jt_ez = J.row(2).transpose();
   out.cos_q = cq;
@@ -239,6 +252,10 @@ void DynamicsTerms::assemble(const DeltaModel& m, Mat3& M, Vec3& h) const {
   M = m.m_nt() * JtJ;
   M.diagonal().array() += m.I_b();
   h = m.m_nt() * (Jt_Jdot_qdot + m.gravity() * Jt_ez) - m.arm_gravity_lever() * cos_q;
+}
+
+Vec3 DynamicsTerms::torque(const DeltaModel& m, const Vec3& qdd) const {
+  return m.I_b() * qdd + m.m_nt() * (JtJ * qdd + Jt_Jdot_qdot + m.gravity() * Jt_ez) - m.arm_gravity_lever() * cos_q;
 }
 
 Vec3 forward_dynamics(const DeltaData& d, const Vec3& qdot, const Vec3& tau) {

@@ -89,6 +89,9 @@ namespace {
 struct PlantOde {
   const DeltaModel& model;
   const PlantSpec& spec;
+  // Which terms of (1) the plant has: a plant without friction or w(t) skips them (they are exactly zero).
+  const bool has_friction = spec.viscous != Vec3::Zero() || spec.coulomb != Vec3::Zero();
+  const bool has_disturbance = spec.disturbance.kind != DisturbanceKind::none;
 
   Vec3 disturbance(double t, const Vec3& noise) const {
     const Disturbance& d = spec.disturbance;
@@ -117,7 +120,10 @@ struct PlantOde {
   };
   // qddot from the evaluated terms, with friction at qd.
   Vec3 accel(const Eval& e, double t, const Vec3& qd, const Vec3& tau, const Vec3& noise) const {
-    return e.Minv * (tau - friction(qd) - disturbance(t, noise) - e.h);
+    Vec3 rhs = tau;
+    if (has_friction) rhs -= friction(qd);
+    if (has_disturbance) rhs -= disturbance(t, noise);
+    return e.Minv * (rhs - e.h);
   }
   // Evaluates the terms and qddot at (q, qd); false when the state left the model's domain.
   bool eval(double t, const Vec3& q, const Vec3& qd, const Vec3& tau, const Vec3& noise, Eval& e, Vec3& qdd) const {
@@ -125,9 +131,22 @@ struct PlantOde {
     if (st == KinStatus::unreachable || st == KinStatus::parallel_singular) return false;
     e.terms.assemble(model, e.M, e.h);
     // M is symmetric positive definite and well conditioned away from singularities: closed-form 3x3 inverse.
-    e.Minv = e.M.inverse();
+    e.Minv = symmetric_inverse(e.M);
     qdd = accel(e, t, qd, tau, noise);
     return true;
+  }
+  // Inverse of a symmetric 3x3 matrix by cofactors (the six distinct ones), M^-1 = adj(M) / det M.
+  static Mat3 symmetric_inverse(const Mat3& M) {
+    const double c00 = M(1, 1) * M(2, 2) - M(1, 2) * M(1, 2);
+    const double c01 = M(0, 2) * M(1, 2) - M(0, 1) * M(2, 2);
+    const double c02 = M(0, 1) * M(1, 2) - M(0, 2) * M(1, 1);
+    const double c11 = M(0, 0) * M(2, 2) - M(0, 2) * M(0, 2);
+    const double c12 = M(0, 1) * M(0, 2) - M(0, 0) * M(1, 2);
+    const double c22 = M(0, 0) * M(1, 1) - M(0, 1) * M(0, 1);
+    const double inv_det = 1.0 / (M(0, 0) * c00 + M(0, 1) * c01 + M(0, 2) * c02);
+    Mat3 Minv;
+    Minv << c00, c01, c02, c01, c11, c12, c02, c12, c22;
+    return Minv * inv_det;
   }
 };
 
@@ -165,6 +184,9 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
   Vec3 q = traj[0].q, qd = Vec3::Zero();
   Vec3 tau_prev = Vec3::Zero(), q_meas_prev = Vec3::Zero();
   double se_x = 0, se_y = 0, se_z = 0, sum_tau2 = 0, sum_dtau = 0;
+  // Maxima of the squared norms; sqrt is monotonic, so one sqrt after the run gives the maxima of the norms exactly.
+  double max_ex2 = 0, last_ex2 = 0, max_qd2 = 0, max_d2 = 0;
+  const double max_qd2_allowed = opt.max_joint_speed * opt.max_joint_speed;
   std::size_t n_sat = 0, n = 0;
   Metrics& m = res.metrics;
 
@@ -215,10 +237,10 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
       fail(SimStatus::singular, t, fmt::format("plant reached a serial singularity at t = {:.4f} s", t));
       break;
     }
-    const double qd_norm = qd.norm(), q_err = (des.q - q).cwiseAbs().maxCoeff();
-    if (!qdd.allFinite() || !q.allFinite() || !(qd_norm <= opt.max_joint_speed) || !(q_err <= opt.max_tracking_error)) {
+    const double qd2 = qd.squaredNorm(), q_err = (des.q - q).cwiseAbs().maxCoeff();
+    if (!qdd.allFinite() || !q.allFinite() || !(qd2 <= max_qd2_allowed) || !(q_err <= opt.max_tracking_error)) {
       fail(SimStatus::diverged, t,
-           fmt::format("diverged at t = {:.4f} s (|qdot| = {:.3g} rad/s, max |q~| = {:.3g} rad)", t, qd_norm, q_err));
+           fmt::format("diverged at t = {:.4f} s (|qdot| = {:.3g} rad/s, max |q~| = {:.3g} rad)", t, std::sqrt(qd2), q_err));
       break;
     }
 
@@ -226,14 +248,13 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
     se_x += ex.x() * ex.x();
     se_y += ex.y() * ex.y();
     se_z += ex.z() * ex.z();
-    const double ex_norm = ex.norm();
-    m.max_error = std::max(m.max_error, ex_norm);
-    m.final_error = ex_norm;
+    last_ex2 = ex.squaredNorm();
+    max_ex2 = std::max(max_ex2, last_ex2);
     sum_tau2 += tau.squaredNorm();
     m.peak_torque = std::max(m.peak_torque, tau.cwiseAbs().maxCoeff());
     if (k > 0) sum_dtau += (tau - tau_prev).cwiseAbs().sum();
     n_sat += sat ? 1 : 0;
-    m.max_qdot_norm = std::max(m.max_qdot_norm, qd_norm);
+    max_qd2 = std::max(max_qd2, qd2);
     tau_prev = tau;
     ++n;
 
@@ -241,11 +262,8 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
     if (opt.compute_disturbance) {
       // (3): d = tau - (M_n qddot + C_n qdot + G_n), exact because qddot is the plant's true acceleration.
       // Plant and nominal model share the geometry, so the plant's terms give M_n and h_n too.
-      Mat3 Mn;
-      Vec3 hn;
-      cur.terms.assemble(nominal, Mn, hn);
-      d = tau - (Mn * qdd + hn);
-      m.max_d_norm = std::max(m.max_d_norm, d.norm());
+      d = tau - cur.terms.torque(nominal, qdd);
+      max_d2 = std::max(max_d2, d.squaredNorm());
     }
     if (res.trace) {
       Trace& tr = *res.trace;
@@ -318,6 +336,10 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
   }
 
   res.steps = n;
+  m.max_error = std::sqrt(max_ex2);
+  m.final_error = std::sqrt(last_ex2);
+  m.max_qdot_norm = std::sqrt(max_qd2);
+  m.max_d_norm = std::sqrt(max_d2);
   if (n > 0) {
     const double dn = static_cast<double>(n);
     m.rmse_x = std::sqrt(se_x / dn);

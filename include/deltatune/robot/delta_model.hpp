@@ -122,6 +122,9 @@ struct DynamicsTerms {
   KinStatus status = KinStatus::ok;
   /// M and h = C qdot + G for a model with this geometry.
   void assemble(const DeltaModel& model, Mat3& M, Vec3& h) const;
+  /// M qddot + C qdot + G for a model with this geometry, without forming M:
+  /// I_b qddot + m_nt (J^T J qddot + J^T Jdot qdot + g J^T e_z) - k_b cos q.
+  Vec3 torque(const DeltaModel& model, const Vec3& qddot) const;
 };
 /// Computes the terms with Jdot qdot = A^-1 (Bdot qdot - Adot xdot) formed as a vector (DESIGN §4).
 /// Tested against compute_dynamics.
