@@ -25,12 +25,14 @@ KinStatus plate_from_centres(const DeltaModel& m, const Vec3& c1, const Vec3& c2
   const double nn = n.squaredNorm();
   if (!(nn > 1e-24)) return KinStatus::unreachable;
   // x0 is the point of the line closest to c1: (x0 - c1) . a = |a|^2/2, (x0 - c1) . b = |b|^2/2, (x0 - c1) . n = 0.
+  // 1/nn once, ahead of the cross products that need it: two dependent divisions less on the hot path.
+  const double inv_nn = 1.0 / nn;
   const double ha = 0.5 * a.squaredNorm(), hb = 0.5 * b.squaredNorm();
-  const Vec3 d = (ha * b.cross(n) + hb * n.cross(a)) / nn;  // x0 - c1
+  const Vec3 d = (ha * b.cross(n) + hb * n.cross(a)) * inv_nn;  // x0 - c1
   const double L_B = m.L_B();
   const double rad = L_B * L_B - d.squaredNorm();
   if (rad < 0.0) return KinStatus::unreachable;
-  const double t = std::sqrt(rad / nn);
+  const double t = std::sqrt(rad * inv_nn);
   // The lower of c1 + d +- t n: the sign that makes t n_z negative.
   x = c1 + d + (n.z() < 0.0 ? t : -t) * n;
   return KinStatus::ok;
@@ -213,22 +215,23 @@ KinStatus dynamics_terms(const DeltaModel& m, const Vec3& q, const Vec3& qd, Dyn
   // s_i = P_i - E_i = x - c_i, the rows of A; B = diag(s_i^T b_i).
   std::array<Vec3, 3> s;
   Vec3 Bd;
-  double serial = 1.0;
   for (int i = 0; i < 3; ++i) {
     s[i] = out.x - c[i];
     Bd[i] = s[i].dot(b[i]);
-    serial = std::min(serial, std::abs(Bd[i]) / (LA * LB));
   }
   // A^-1 = adj(A) / det A, and the columns of adj(A) are k_0 = s_1 x s_2, k_1 = s_2 x s_0, k_2 = s_0 x s_1.
   const std::array<Vec3, 3> k{s[1].cross(s[2]), s[2].cross(s[0]), s[0].cross(s[1])};
   const double det = s[0].dot(k[0]);
-  if (std::abs(det) / (LB * LB * LB) < DeltaModel::kParallelSingularTol) return out.status = KinStatus::parallel_singular;
-  if (serial < DeltaModel::kSerialSingularTol) out.status = KinStatus::serial_singular;
+  // The singularity tests of compute_kinematics (|det A| / L_B^3 and min |s_i^T b_i| / (L_A L_B) against their
+  // tolerances) with the scales moved to the right-hand side: no divisions competing with 1 / det below.
+  if (std::abs(det) < DeltaModel::kParallelSingularTol * (LB * LB * LB)) return out.status = KinStatus::parallel_singular;
+  if (Bd.cwiseAbs().minCoeff() < DeltaModel::kSerialSingularTol * (LA * LB)) out.status = KinStatus::serial_singular;
   const double inv_det = 1.0 / det;
   // J = A^-1 B: column j is k_j s_j^T b_j / det.
   Mat3 J;
   for (int j = 0; j < 3; ++j) J.col(j) = k[j] * (Bd[j] * inv_det);
-  const Vec3 xdot = J * qd;
+  // xdot = J qdot = adj(A) B qdot / det: the product with adj(A) does not wait for the division.
+  const Vec3 xdot = (k[0] * (Bd[0] * qd[0]) + k[1] * (Bd[1] * qd[1]) + k[2] * (Bd[2] * qd[2])) * inv_det;
   // Jdot qdot = A^-1 (Bdot qdot - Adot xdot), row i of the bracket: (sdot_i . b_i + s_i . bdot_i) qdot_i - sdot_i . xdot
   // with sdot_i = xdot - b_i qdot_i and bdot_i = L_A (-cos q_i u_i + sin q_i e_z) qdot_i (DESIGN §4).
   Vec3 r;
