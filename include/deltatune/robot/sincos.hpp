@@ -30,10 +30,16 @@ inline void sin_cos(double x, double& sin_x, double& cos_x) {
     return;
   }
   // rint(x 2/pi) in round-to-nearest without a library call: adding 1.5 * 2^52 leaves no fraction bits.
+  // For |x| <= pi/4, n = 0 and y = x exactly, so the reduction is skipped (same result, shorter dependency chain).
   constexpr double kShift = 6755399441055744.0;  // 1.5 * 2^52
-  const double fn = (x * kInvPio2 + kShift) - kShift;
-  const double y = (x - fn * kPio2Hi) - fn * kPio2Lo;
-  const int n = static_cast<int>(fn) & 3;
+  constexpr double kPio4 = 7.85398163397448278999e-01;
+  double y = x;
+  int n = 0;
+  if (ax > kPio4) {
+    const double fn = (x * kInvPio2 + kShift) - kShift;
+    y = (x - fn * kPio2Hi) - fn * kPio2Lo;
+    n = static_cast<int>(fn) & 3;
+  }
 
   // k_sin.c: sin y = y + y^3 (S1 + y^2 r), |error| < 2^-58.78 relative on [-pi/4, pi/4].
   constexpr double S1 = -1.66666666666666324348e-01, S2 = 8.33333333332248946124e-03,
