@@ -8,6 +8,11 @@
 // 1 ulp there), and the quadrant n mod 4 picks signs. The result is within about 1 ulp of the correctly rounded
 // value (tests/test_robot.cpp checks against std::sin/std::cos). Beyond |x| = 2^13 pi/2 (never a joint angle) the
 // rounding of n kPio2Lo would cost more than an ulp, so std::sin/std::cos answer.
+//
+// The reduction constants and kernel coefficients are those of fdlibm's e_rem_pio2.c, k_sin.c and k_cos.c, whose
+// notice reads: "Copyright (C) 1993 by Sun Microsystems, Inc. All rights reserved. Developed at SunSoft, a Sun
+// Microsystems, Inc. business. Permission to use, copy, modify, and distribute this software is freely granted,
+// provided that this notice is preserved."
 
 #include <cmath>
 
