@@ -789,6 +789,15 @@ TEST_CASE("Bad logs are errors naming the file, line and column, exit code 2 and
     r = test::run_cli({"fit", log, "--problem", problem, "--periodic", "600"});  // the log samples at 1 kHz
     CHECK(r.exit_code == 2);
     CHECK(contains(r.err, "Nyquist"));
+    r = test::run_cli({"fit", log, "--problem", problem, "--periodic", "2,2"});
+    CHECK(r.exit_code == 2);
+    CHECK(contains(r.err, "--periodic: periodic: 2 Hz is listed twice"));
+    r = test::run_cli({"fit", log, "--problem", problem, "--periodic", "1"});  // 0.2 s of log: a fifth of a period
+    CHECK(r.exit_code == 2);
+    CHECK(contains(r.err, "(--periodic): 1 Hz has 0.199 periods"));
+    r = test::run_cli({"fit", log, "--problem", problem, "--periodic", "100,102"});
+    CHECK(r.exit_code == 2);
+    CHECK(contains(r.err, "closer than 1/T"));
     r = test::run_cli({"fit", log, "--problem", problem, "--out", dir.file("no/such/dir/b.yaml")});
     CHECK(r.exit_code == 2);
     CHECK(contains(r.err, "--out"));

@@ -65,8 +65,12 @@ bool FitOptions::IsValid(std::string* error) const {
   if (!(hf_max_relative_se > 0)) return fail(fmt::format("hf_max_relative_se = {}: expected > 0", hf_max_relative_se));
   if (periodic == Periodic::given) {
     if (periodic_frequencies.empty()) return fail("periodic: no frequency given (expected auto, none or a list of Hz)");
-    for (double f : periodic_frequencies)
+    for (std::size_t a = 0; a < periodic_frequencies.size(); ++a) {
+      const double f = periodic_frequencies[a];
       if (!(f > 0) || !std::isfinite(f)) return fail(fmt::format("periodic: frequency {} Hz: expected > 0", f));
+      for (std::size_t b = 0; b < a; ++b)
+        if (periodic_frequencies[b] == f) return fail(fmt::format("periodic: {} Hz is listed twice", f));
+    }
   }
   if (max_periodic < 1 || max_periodic > 4) return fail(fmt::format("max_periodic = {}: expected 1..4", max_periodic));
   if (!(periodic_min_share > 0 && periodic_min_share < 1))
@@ -76,9 +80,10 @@ bool FitOptions::IsValid(std::string* error) const {
   return true;
 }
 
-std::vector<std::string> parse_identify_list(const std::string& list) {
-  if (list == "none") return {};
-  if (list == "all") return {std::begin(kFitGroups), std::end(kFitGroups)};
+namespace {
+
+// The items of a comma list, each trimmed of spaces ("a, b" -> {"a", "b"}; "a," -> {"a", ""}).
+std::vector<std::string> comma_items(const std::string& list) {
   std::vector<std::string> out;
   std::size_t s = 0;
   while (s <= list.size()) {
@@ -87,6 +92,19 @@ std::vector<std::string> parse_identify_list(const std::string& list) {
     std::string item = list.substr(s, c - s);
     item.erase(0, item.find_first_not_of(' '));
     item.erase(item.find_last_not_of(' ') + 1);
+    out.push_back(std::move(item));
+    s = c + 1;
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<std::string> parse_identify_list(const std::string& list) {
+  if (list == "none") return {};
+  if (list == "all") return {std::begin(kFitGroups), std::end(kFitGroups)};
+  std::vector<std::string> out;
+  for (const std::string& item : comma_items(list)) {
     if (std::find(std::begin(kFitGroups), std::end(kFitGroups), item) == std::end(kFitGroups))
       throw std::invalid_argument(fmt::format(
           "unknown parameter '{}' in '{}': expected all, none, or a comma list of I_b, m_nt, k_b, viscous, coulomb", item,
@@ -94,27 +112,17 @@ std::vector<std::string> parse_identify_list(const std::string& list) {
     if (std::find(out.begin(), out.end(), item) != out.end())
       throw std::invalid_argument(fmt::format("'{}' is listed twice in '{}'", item, list));
     out.push_back(item);
-    s = c + 1;
   }
   return out;
 }
 
 void parse_periodic(const std::string& text, FitOptions& o) {
   o.periodic_frequencies.clear();
-  if (text == "auto") {
-    o.periodic = FitOptions::Periodic::automatic;
-    return;
-  }
-  if (text == "none") {
-    o.periodic = FitOptions::Periodic::none;
-    return;
-  }
-  o.periodic = FitOptions::Periodic::given;
-  std::size_t s = 0;
-  while (s <= text.size()) {
-    std::size_t c = text.find(',', s);
-    if (c == std::string::npos) c = text.size();
-    const std::string item = text.substr(s, c - s);
+  o.periodic = text == "auto" ? FitOptions::Periodic::automatic
+               : text == "none" ? FitOptions::Periodic::none
+                                : FitOptions::Periodic::given;
+  if (o.periodic != FitOptions::Periodic::given) return;
+  for (const std::string& item : comma_items(text)) {
     std::size_t used = 0;
     double f = 0;
     try {
@@ -122,11 +130,10 @@ void parse_periodic(const std::string& text, FitOptions& o) {
     } catch (const std::exception&) {
       used = 0;
     }
-    if (used == 0 || item.find_first_not_of(' ', used) != std::string::npos || !(f > 0) || !std::isfinite(f))
+    if (used == 0 || used != item.size() || !(f > 0) || !std::isfinite(f))
       throw std::invalid_argument(
           fmt::format("'{}' in '{}': expected auto, none, or a comma list of frequencies > 0 Hz", item, text));
     o.periodic_frequencies.push_back(f);
-    s = c + 1;
   }
 }
 
@@ -497,9 +504,24 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
     // Periodic disturbance components (FitOptions::periodic): six nuisance columns each, after the nine.
     std::vector<double> freqs, shares;
     if (any_free && opt.periodic == FitOptions::Periodic::given) {
-      for (double f : opt.periodic_frequencies)
+      // Over less than a period a sinusoid is a slow trend that (R1)'s gravity and friction terms also fit, and two
+      // frequencies closer than 1/T cannot be told apart over the log (the periodogram's resolution).
+      const double T = log.t.back() - log.t.front();
+      for (std::size_t a = 0; a < opt.periodic_frequencies.size(); ++a) {
+        const double f = opt.periodic_frequencies[a];
         if (!(f < 0.5 / h))
-          throw std::invalid_argument(fmt::format("periodic: {} Hz is not below the log's Nyquist frequency {:.6g} Hz", f, 0.5 / h));
+          throw std::invalid_argument(
+              fmt::format("periodic (--periodic): {} Hz is not below the log's Nyquist frequency {:.6g} Hz", f, 0.5 / h));
+        if (f * T < 1.0)
+          throw std::invalid_argument(fmt::format(
+              "periodic (--periodic): {} Hz has {:.3g} periods in the {:.4g} s log: expected at least one ({:.4g} Hz or more)",
+              f, f * T, T, 1.0 / T));
+        for (std::size_t b = 0; b < a; ++b)
+          if (std::abs(f - opt.periodic_frequencies[b]) * T < 1.0)
+            throw std::invalid_argument(fmt::format(
+                "periodic (--periodic): {} Hz and {} Hz are closer than 1/T = {:.4g} Hz: not separable over this log", f,
+                opt.periodic_frequencies[b], 1.0 / T));
+      }
       freqs = opt.periodic_frequencies;
       shares.assign(freqs.size(), std::numeric_limits<double>::quiet_NaN());
     } else if (any_free && opt.periodic == FitOptions::Periodic::automatic) {

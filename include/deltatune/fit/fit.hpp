@@ -98,7 +98,9 @@ struct FitOptions {
   ///   none:      no such model (the report then warns when the residual is large).
   enum class Periodic { automatic, given, none };
   Periodic periodic = Periodic::automatic;
-  std::vector<double> periodic_frequencies;  ///< [Hz], each > 0 and below the log's Nyquist frequency (given)
+  /// [Hz] (given): distinct, each > 0, below the log's Nyquist frequency, with at least one period in the log, and
+  /// at least 1/T apart (T the log's span); fit_log throws std::invalid_argument naming --periodic otherwise.
+  std::vector<double> periodic_frequencies;
   int max_periodic = 2;                      ///< automatic: at most this many components, 1..4
   /// automatic: share of the residual sum of squares a component must explain, in (0, 1). A periodic disturbance
   /// the model lacks dominates the residual (the test plant's sine: 100%); a partial fit of a non-periodic residual
