@@ -29,55 +29,18 @@ namespace {
 // ------------------------------------------------------------------------------------------------------------------
 // Simulated experiments
 
-// A 2.4 s excitation path through the workspace (2.6 s with the final rest): ten segments with rests, moving every joint in both directions at
-// a_max = 15 m/s^2 (paper case 1). The paper's own path is 0.69 s and mostly symmetric, too little to separate nine
-// parameters; identification experiments use richer motion, as a user would.
-std::vector<SegmentSpec> excitation_path(int repeats) {
-  auto line = [](double x, double y, double z, double dwell) {
-    SegmentSpec s;
-    s.type = SegmentType::line;
-    s.to = Vec3(x, y, z);
-    s.dwell = dwell;
-    return s;
-  };
-  SegmentSpec arc;
-  arc.type = SegmentType::semi_ellipse;
-  arc.to = Vec3(0.08, 0, -0.40);
-  arc.height = 0.05;
-  arc.bulge = Vec3(0, 1, 0);
-  const std::vector<SegmentSpec> once = {line(0.08, 0, -0.40, 0.1),  line(-0.05, 0.07, -0.34, 0),   line(-0.05, -0.07, -0.44, 0.2),
-                                         line(0.0, 0.0, -0.37, 0),   line(0.06, 0.06, -0.42, 0.1),  line(-0.08, 0.0, -0.36, 0),
-                                         line(0.03, -0.08, -0.45, 0.15), line(0, 0, -0.40, 0),     arc,
-                                         line(0, 0, -0.37, 0)};
-  std::vector<SegmentSpec> all;
-  for (int r = 0; r < repeats; ++r) all.insert(all.end(), once.begin(), once.end());
-  return all;
-}
+// The identification experiment of problems/fit-excitation.yaml: a 2.6 s path (ten segments with rests, every joint
+// in both directions, a_max = 15 m/s^2) on the paper-case1 robot, tracked by the smooth NPD-SMC of
+// configs/fit-excitation-gains.yaml (boundary layer). The paper's own path is 0.69 s and mostly symmetric, too little
+// to separate nine parameters; identification experiments use richer motion, as a user would. The paper's sgn gains
+// are used in a separate test, where the torque chatters at the sample rate.
+const char* const kExcitationProblem = "problems/fit-excitation.yaml";
 
-// NPD-SMC with SI gains in the range DESIGN §5 reports as tracking well (K_p ~ 100-400 N m/rad, K_d ~ 2-8 N m s/rad,
-// H ~ 1 N m) and a boundary layer (Remark 5): a smooth identification experiment. The paper's sgn gains are used in
-// a separate test, where the torque chatters at the sample rate.
-Gains smooth_gains() {
-  Gains g;
-  g.K_p0 = 200, g.K_d0 = 4, g.K_pmin = 100, g.K_pmax = 400, g.K_dmin = 2, g.K_dmax = 8, g.lambda = 20;
-  g.alpha_1 = 1, g.alpha_2 = 1, g.delta_1 = 0.01, g.delta_2 = 0.1, g.H = 1;
-  g.switching = Switching::sat;
-  g.phi = 0.5;
-  return g;
-}
-
-// The issue's test plant. Friction differs per joint so that a mix-up of joints would show; the sine is the problem
-// file's `sine_disturbance` scenario (0.2 N m, 2 Hz).
+// The issue's test plant: the problem file's `test_plant` scenario (payload 30 g, per-joint viscous and Coulomb
+// friction, so that a mix-up of joints would show, and a 0.2 N m 2 Hz sine), or `test_plant_no_sine`.
 PlantSpec test_plant(bool sine, int encoder_counts) {
-  PlantSpec p;
-  p.payload = 0.030;
-  p.viscous = Vec3(0.010, 0.012, 0.008);
-  p.coulomb = Vec3(0.050, 0.040, 0.060);
-  if (sine) {
-    p.disturbance.kind = DisturbanceKind::sine;
-    p.disturbance.amplitude = Vec3::Constant(0.2);
-    p.disturbance.frequency = 2.0;
-  }
+  static const Problem pb = load_problem(test::data_path(kExcitationProblem));
+  PlantSpec p = pb.scenario(sine ? "test_plant" : "test_plant_no_sine").plant;
   p.encoder_counts = encoder_counts;
   return p;
 }
@@ -93,10 +56,9 @@ struct Experiment {
   double max_qdot = 0;            // max ||qdot|| on the true states
 };
 
-// repeats = 0: the problem's own (paper) path instead of the excitation path.
-Experiment run_experiment(const PlantSpec& plant, bool paper_gains = false, int repeats = 1) {
-  Problem pb = load_problem(test::data_path("problems/paper-case1.yaml"));
-  if (repeats > 0) pb.trajectory.segments = excitation_path(repeats);
+// excitation = false: problems/paper-case1.yaml's own (paper) path instead (same robot).
+Experiment run_experiment(const PlantSpec& plant, bool paper_gains = false, bool excitation = true) {
+  const Problem pb = load_problem(test::data_path(excitation ? kExcitationProblem : "problems/paper-case1.yaml"));
   Experiment e;
   e.setup = std::make_unique<ProblemSetup>(pb);
   e.plant = plant;
@@ -105,7 +67,9 @@ Experiment run_experiment(const PlantSpec& plant, bool paper_gains = false, int 
   sc.plant = e.plant;
   SimOptions so = pb.sim;
   so.record_trace = true;
-  const Gains g = paper_gains ? load_gains(test::data_path("configs/paper-npdsmc.yaml"), pb.robot.gear_ratio).si : smooth_gains();
+  const Gains g = load_gains(test::data_path(paper_gains ? "configs/paper-npdsmc.yaml" : "configs/fit-excitation-gains.yaml"),
+                             pb.robot.gear_ratio)
+                      .si;
   const SimResult r = simulate(e.setup->model, e.setup->trajectory, ControllerType::npdsmc, g, sc, so);
   REQUIRE(r.status == SimStatus::ok);
   e.trace = *r.trace;
@@ -423,7 +387,7 @@ TEST_CASE("A poorly identified inertia does not enter d(t): the high-frequency t
   p.disturbance.kind = DisturbanceKind::sine;
   p.disturbance.amplitude = Vec3::Constant(0.2);
   p.disturbance.frequency = 2.0;
-  const Experiment e = run_experiment(p, true, 0);
+  const Experiment e = run_experiment(p, true, false);
   TempDir dir;
   const FitSummary s = fit_trace(e.trace, e, dir);
   INFO(param_table(s, e.truth) << s.FullReport() << "true max||d|| " << e.max_d);
