@@ -58,6 +58,7 @@ struct BenchArgs {
   bool tune = false;
   long tune_budget = 0;
   bool fit = false;
+  bool integrators = false;
 };
 
 // `bench --fit`: read and fit a 60 s, 1 kHz log made by simulating the problem's path back and forth with the shipped
@@ -154,9 +155,86 @@ int run_tune_bench(const BenchArgs& args) {
   return 0;
 }
 
+// Worst relative difference of RMSE_x, RMSE_y, RMSE_z and RMSE between two runs [-].
+double worst_rmse_difference(const SimResult& a, const SimResult& ref) {
+  const double p[4][2] = {{a.metrics.rmse_x, ref.metrics.rmse_x}, {a.metrics.rmse_y, ref.metrics.rmse_y},
+                          {a.metrics.rmse_z, ref.metrics.rmse_z}, {a.metrics.rmse, ref.metrics.rmse}};
+  double w = 0;
+  for (const auto& q : p) w = std::max(w, std::abs(q[0] - q[1]) / q[1]);
+  return w;
+}
+
+// `bench --integrators`: the evidence behind the default integrator. For each candidate with one sub-step, the time
+// per control step (nominal scenario) and the worst relative RMSE difference against rk4 with 10 sub-steps on every
+// scenario of the problem, for the shipped tuned NPD-SMC gains (boundary layer).
+int run_integrator_bench(const BenchArgs& args) {
+  const ProblemSetup setup(load_problem(resolve_data_path(args.problem)));
+  const GainsFile tuned = load_gains(resolve_data_path("configs/tuned-paper-case1.yaml"), setup.problem.robot.gear_ratio);
+  SimOptions base = setup.problem.sim;
+  base.record_trace = false;
+  const Integrator candidates[] = {Integrator::verlet, Integrator::semi_implicit_euler, Integrator::rk2, Integrator::rk4};
+  auto options = [&](Integrator i, int substeps) {
+    SimOptions o = base;
+    o.integrator = i;
+    o.substeps = substeps;
+    return o;
+  };
+  for (Integrator i : candidates) {
+    const SimOptions o = options(i, 1);
+    benchmark::RegisterBenchmark(to_string(i), [&setup, &tuned, o](benchmark::State& st) {
+      for (auto _ : st) {
+        SimResult r = simulate(setup.model, setup.trajectory, ControllerType::npdsmc, tuned.si, setup.problem.scenarios.front(), o);
+        benchmark::DoNotOptimize(r.metrics.rmse);
+      }
+    })->Unit(benchmark::kNanosecond);
+  }
+  const Collector rep = run_registered(!args.json);
+  const double steps = static_cast<double>(setup.trajectory.size());
+  const SimOptions reference = options(Integrator::rk4, 10);
+  struct Row {
+    Integrator integrator;
+    double step_us = 0;
+    std::vector<double> diff;  // per scenario
+  };
+  std::vector<Row> rows;
+  for (Integrator i : candidates) {
+    Row r{i, rep.ns_.at(to_string(i)) / steps * 1e-3, {}};
+    for (const Scenario& sc : setup.problem.scenarios)
+      r.diff.push_back(worst_rmse_difference(
+          simulate(setup.model, setup.trajectory, ControllerType::npdsmc, tuned.si, sc, options(i, 1)),
+          simulate(setup.model, setup.trajectory, ControllerType::npdsmc, tuned.si, sc, reference)));
+    rows.push_back(r);
+  }
+  const auto& scenarios = setup.problem.scenarios;
+  if (args.json) {
+    nlohmann::ordered_json j{{"problem", setup.problem.name}, {"reference", "rk4 x 10"}, {"integrators", nlohmann::ordered_json::array()}};
+    for (const auto& r : rows) {
+      nlohmann::ordered_json d;
+      for (std::size_t k = 0; k < scenarios.size(); ++k) d[scenarios[k].name] = r.diff[k];
+      j["integrators"].push_back({{"integrator", to_string(r.integrator)}, {"substeps", 1}, {"step_us", r.step_us},
+                                  {"cost_vs_verlet", r.step_us / rows.front().step_us}, {"worst_rmse_rel_error", d}});
+    }
+    fmt::print("{}\n", j.dump(2));
+  } else {
+    fmt::print("\nIntegrators on {} (configs/tuned-paper-case1.yaml, NPD-SMC, boundary layer), one sub-step per {} ms.\n"
+               "Worst relative difference of RMSE_x, RMSE_y, RMSE_z, RMSE against rk4 x 10, per scenario:\n",
+               setup.problem.name, base.period * 1e3);
+    std::string head = fmt::format("  {:<20} {:>9} {:>7}", "integrator", "step [us]", "cost");
+    for (const auto& sc : scenarios) head += fmt::format(" {:>16}", sc.name);
+    fmt::print("{}\n", head);
+    for (const auto& r : rows) {
+      std::string line = fmt::format("  {:<20} {:>9.3f} {:>6.2f}x", to_string(r.integrator), r.step_us, r.step_us / rows.front().step_us);
+      for (double d : r.diff) line += fmt::format(" {:>16.2e}", d);
+      fmt::print("{}\n", line);
+    }
+  }
+  return 0;
+}
+
 int run_bench(const BenchArgs& args) {
   if (args.tune) return run_tune_bench(args);
   if (args.fit) return run_fit_bench(args);
+  if (args.integrators) return run_integrator_bench(args);
   const ProblemSetup setup(load_problem(resolve_data_path(args.problem)));
   const GainsFile gf = load_gains(resolve_data_path("configs/paper-npdsmc.yaml"), setup.problem.robot.gear_ratio);
   const Scenario& sc = setup.problem.scenarios.front();
@@ -207,11 +285,8 @@ int run_bench(const BenchArgs& args) {
     fine.integrator = Integrator::rk4;
     fine.substeps = 10 * opt.substeps;
     Accuracy a{sw == Switching::sat ? "sat (boundary layer)" : "sgn"};
-    const SimResult r0 = simulate(setup.model, setup.trajectory, ControllerType::npdsmc, g, sc, opt);
-    const SimResult r1 = simulate(setup.model, setup.trajectory, ControllerType::npdsmc, g, sc, fine);
-    const double p[4][2] = {{r0.metrics.rmse_x, r1.metrics.rmse_x}, {r0.metrics.rmse_y, r1.metrics.rmse_y},
-                            {r0.metrics.rmse_z, r1.metrics.rmse_z}, {r0.metrics.rmse, r1.metrics.rmse}};
-    for (const auto& q : p) a.worst_rel = std::max(a.worst_rel, std::abs(q[0] - q[1]) / q[1]);
+    a.worst_rel = worst_rmse_difference(simulate(setup.model, setup.trajectory, ControllerType::npdsmc, g, sc, opt),
+                                        simulate(setup.model, setup.trajectory, ControllerType::npdsmc, g, sc, fine));
     acc.push_back(a);
   }
   if (args.json) {
@@ -247,6 +322,8 @@ const bool registered = register_command(90, [](CLI::App& app, Commands& cmds) {
   b->add_flag("--tune", a->tune, "Time the default tune on 1 and 2 threads instead");
   b->add_option("--tune-budget", a->tune_budget, "Budget for --tune (default: the config's)");
   b->add_flag("--fit", a->fit, "Time reading and fitting a 60 s, 1 kHz log instead");
+  b->add_flag("--integrators", a->integrators,
+              "Cost and accuracy (vs rk4 x 10, every scenario) of each integrator with one sub-step instead");
   cmds.push_back({b, [a] { return run_bench(*a); }});
 });
 }  // namespace
