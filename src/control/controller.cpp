@@ -111,19 +111,6 @@ double switching_term(const Gains& g, double s) {
   return (s > 0.0) ? 1.0 : (s < 0.0 ? -1.0 : 0.0);
 }
 
-Vec3 control_torque(ControllerType type, const Gains& g, const Vec3& e, const Vec3& ed) {
-  Vec3 tau;
-  for (int i = 0; i < 3; ++i) {
-    const bool nonlinear = (type == ControllerType::npd || type == ControllerType::npdsmc);
-    const double kp = nonlinear ? kp_gain(g, e[i]) : g.K_p0;
-    const double kd = nonlinear ? kd_gain(g, ed[i]) : g.K_d0;
-    tau[i] = kp * e[i] + kd * ed[i];
-    if (type == ControllerType::pdsmc || type == ControllerType::npdsmc)
-      tau[i] += g.H * switching_term(g, ed[i] + g.lambda * e[i]);
-  }
-  return tau;
-}
-
 GainSchedule::Piece GainSchedule::make(double K0, double alpha, double delta, double kmin, double kmax) {
   Piece p;
   p.K0 = K0; p.alpha = alpha; p.delta = delta; p.kmin = kmin; p.kmax = kmax;
@@ -169,6 +156,10 @@ Vec3 control_torque(ControllerType type, const Gains& g, const GainSchedule& sch
     if (smc) tau[i] += g.H * switching_term(g, ed[i] + g.lambda * e[i]);
   }
   return tau;
+}
+
+Vec3 control_torque(ControllerType type, const Gains& g, const Vec3& e, const Vec3& ed) {
+  return control_torque(type, g, GainSchedule(g), e, ed);
 }
 
 }  // namespace deltatune

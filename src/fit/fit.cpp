@@ -693,18 +693,16 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
       kg = std::max(kg, G.norm());
     }
     if (S.has_torque) {
+      lumped_dynamics(S.identified_model, g, geo[k], q[k], Mi, Ci, Gi);
       Vec3 d = tau[k] - M * qdd[k] - C * qd[k] - G;  // (3) with the filtered signals
       if (hf) {
         // Torque content above the filter's cut-off, through the identified inertia (header, step 3).
-        Mat3 Mh = S.identified_model.m_nt * geo[k].JtJ;
-        Mh.diagonal().array() += S.identified_model.I_b;
         const Vec3 tau_hf = (*log.tau)[k] - tau[k];
-        d += tau_hf - M * Mh.llt().solve(tau_hf);
+        d += tau_hf - M * Mi.llt().solve(tau_hf);
       }
       dn.push_back(d.norm());
       if (dn.back() >= dn[k_d]) k_d = k;
       // What the identification fits: (R1) with the identified model, friction and periodic terms.
-      lumped_dynamics(S.identified_model, g, geo[k], q[k], Mi, Ci, Gi);
       Vec3 model_tau = Mi * qdd[k] + Ci * qd[k] + Gi;
       for (int i = 0; i < 3; ++i) model_tau[i] += fv[i] * qd[k][i] + fc[i] * std::tanh(qd[k][i] / opt.coulomb_velocity);
       for (const auto& pc : S.periodic) {

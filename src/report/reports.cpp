@@ -526,8 +526,6 @@ Document tune_report(const TuneReportInput& in) {
 
 namespace {
 
-std::string g6(double v) { return std::isfinite(v) ? fmt::format("{:.6g}", v) : std::string("(non-finite)"); }
-
 /// Colours of scenarios (not controllers): a fixed order, so scenario k has one colour in every figure.
 std::string scenario_color(std::size_t k) {
   static const char* const c[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"};

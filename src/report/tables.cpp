@@ -61,9 +61,7 @@ TextTable certificate_lines_table(const Certificate& c) {
   return t;
 }
 
-namespace {
 std::string g6(double v) { return std::isfinite(v) ? fmt::format("{:.6g}", v) : std::string("(non-finite)"); }
-}  // namespace
 
 TextTable certify_inequalities_table(const Certificate& cert) {
   TextTable t;

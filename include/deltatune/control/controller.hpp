@@ -75,7 +75,8 @@ double kd_gain(const Gains& g, double qdot_tilde);
 /// sgn(s) or sat(s / phi) per the gains' switching option.
 double switching_term(const Gains& g, double s);
 
-/// The control law of the given type. Allocation-free, model-free.
+/// The control law of the given type. Allocation-free, model-free. Builds the GainSchedule of g on each call: for
+/// repeated calls with the same gains use the overload below.
 Vec3 control_torque(ControllerType type, const Gains& g, const Vec3& q_tilde, const Vec3& qdot_tilde);
 
 /// (13)-(14) with the clamp thresholds worked out once: for |e| beyond a threshold a clamp binds and no power is

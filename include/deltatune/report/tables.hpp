@@ -13,6 +13,9 @@
 
 namespace deltatune::report {
 
+/// A table cell: 6 significant digits, or "(non-finite)" (never NaN in a report).
+std::string g6(double v);
+
 /// "ok", or "diverged (reason)" for a run that did not finish.
 std::string sim_status_text(const SimResult& r);
 
