@@ -4,6 +4,7 @@
 // one piece of text, so they track the shipped files.
 
 #include <deltatune/io/problem_io.hpp>
+#include <deltatune/io/tune_config_io.hpp>
 
 #include <yaml-cpp/yaml.h>
 
@@ -136,6 +137,73 @@ TEST_CASE("A broken problem file gives one InputError line naming the file, the 
       CHECK_THAT(msg, StartsWith(path + ":"));
       CHECK_THAT(msg, Contains(c.key + ":"));
       if (c.has_line) CHECK_THAT(msg, StartsWith(path + ":" + std::to_string(line_of(text, c.from)) + ": "));
+    }
+  }
+}
+
+TEST_CASE("An integer key out of its range is rejected naming the key and the value as written, never wrapped", "[io]") {
+  const std::string text = read_text(data_path(kProblem));
+  const std::string enc = "plant: {encoder_counts: 4096,";
+  const std::string seed = "bandwidth: 20, seed: 7}";
+  const std::vector<BrokenCase> cases = {
+      // 2^32 + 1 would run as 1 after a cast to int.
+      {"delay_steps past int", enc, "plant: {encoder_counts: 4096, delay_steps: 4294967297,", "scenarios[4].plant.delay_steps", true},
+      {"encoder_counts past int", enc, "plant: {encoder_counts: 4294967296,", "scenarios[4].plant.encoder_counts", true},
+      {"negative encoder_counts", enc, "plant: {encoder_counts: -4096,", "scenarios[4].plant.encoder_counts", true},
+      // -1 would become 2^64 - 1 as a uint64 seed.
+      {"negative seed", seed, "bandwidth: 20, seed: -1}", "scenarios[4].plant.disturbance.seed", true},
+      {"seed past int64", seed, "bandwidth: 20, seed: 99999999999999999999}", "scenarios[4].plant.disturbance.seed", true},
+      {"seed past int64 in exponent form", seed, "bandwidth: 20, seed: 1e19}", "scenarios[4].plant.disturbance.seed", true},
+      {"substeps past its range", "  substeps: ", "  substeps: 4294967297 #", "control.substeps", true},
+  };
+  TempDir dir;
+  for (const auto& c : cases) {
+    SECTION(c.what) {
+      const std::string path = dir.write("broken.yaml", replace_once(text, c.from, c.to));
+      const std::string msg = input_error([&] { load_problem(path); });
+      INFO("message: " << msg);
+      REQUIRE_FALSE(msg.empty());
+      CHECK(msg.find('\n') == std::string::npos);
+      CHECK_THAT(msg, StartsWith(path + ":" + std::to_string(line_of(text, c.from)) + ": "));
+      CHECK_THAT(msg, Contains(c.key + ": expected an integer in "));
+      // The value as the file wrote it, not a converted or wrapped one.
+      const std::string written = c.to.substr(c.to.rfind(": ") + 2);
+      CHECK_THAT(msg, Contains("got " + written.substr(0, written.find_first_of(",} #"))));
+    }
+  }
+  SECTION("in range, an exact large seed and the exponent form still load") {
+    const std::string path = dir.write("ok.yaml", replace_once(text, seed, "bandwidth: 20, seed: 9007199254740993}"));
+    CHECK(load_problem(path).scenario("noise_encoder").plant.disturbance.seed == 9007199254740993ull);  // 2^53 + 1: no double
+    const std::string path2 = dir.write("ok2.yaml", replace_once(text, enc, "plant: {encoder_counts: 4.096e3,"));
+    CHECK(load_problem(path2).scenario("noise_encoder").plant.encoder_counts == 4096);
+  }
+}
+
+TEST_CASE("A tune config integer out of range or a non-name in objective.scenarios names the key", "[io]") {
+  const std::string base = replace_once(read_text(data_path("configs/tune-default.yaml")), "start: paper-npdsmc.yaml",
+                                        "start: " + data_path(kGains));
+  const std::vector<BrokenCase> cases = {
+      {"budget past int", "budget: 2000 ", "budget: 3e9 ", "algorithm.budget: expected an integer in 1..2147483647, got 3e9", true},
+      {"budget wrapping to 1", "budget: 2000 ", "budget: 4294967297 ", "algorithm.budget: expected an integer in 1..", true},
+      {"budget zero", "budget: 2000 ", "budget: 0 ", "algorithm.budget: expected an integer in 1..", true},
+      {"batch past int", "batch: 32", "batch: 4294967328", "algorithm.batch: expected an integer in 1..", true},
+      {"samples past int", "  safety: 1.0", "  safety: 1.0\n  samples: 4294967304", "bounds.samples: expected an integer in ", false},
+      {"a fraction for an integer", "batch: 32", "batch: 3.5", "algorithm.batch: expected an integer, got 3.5", true},
+      {"a mapping in objective.scenarios", "scenarios: []", "scenarios: [nominal, {a: 1}]",
+       "objective.scenarios[1]: expected a scenario name", true},
+      {"a list in objective.scenarios", "scenarios: []", "scenarios: [[nominal]]", "objective.scenarios[0]: expected a scenario name", true},
+  };
+  TempDir dir;
+  for (const auto& c : cases) {
+    SECTION(c.what) {
+      const std::string path = dir.write("tune.yaml", replace_once(base, c.from, c.to));
+      const std::string msg = input_error([&] { load_tune_config(path, 12.0); });
+      INFO("message: " << msg);
+      REQUIRE_FALSE(msg.empty());
+      CHECK(msg.find('\n') == std::string::npos);
+      CHECK_THAT(msg, StartsWith(path + ":"));
+      CHECK_THAT(msg, Contains(c.key));
+      if (c.has_line) CHECK_THAT(msg, StartsWith(path + ":" + std::to_string(line_of(base, c.from)) + ": "));
     }
   }
 }

@@ -59,8 +59,9 @@ PlantSpec read_plant(const Reader& r, const YAML::Node& n, const std::string& p,
   s.coulomb = r.vec3(n, "coulomb", p, base.coulomb, true);
   s.coulomb_velocity = r.positive(n, "coulomb_velocity", p, base.coulomb_velocity, "a speed [rad/s]");
   s.torque_limit = r.positive(n, "torque_limit", p, base.torque_limit, "a torque [N m]");
-  s.encoder_counts = static_cast<int>(r.integer(n, "encoder_counts", p, base.encoder_counts));
-  s.delay_steps = static_cast<int>(r.integer(n, "delay_steps", p, base.delay_steps));
+  // Ranges here only keep the casts exact; validate_plant below checks the domain (delay_steps 0..15).
+  s.encoder_counts = r.int_in(n, "encoder_counts", p, base.encoder_counts, 0);
+  s.delay_steps = r.int_in(n, "delay_steps", p, base.delay_steps, 0);
   if (YAML::Node d = n["disturbance"]; d.IsDefined()) {
     const std::string dp = p + ".disturbance";
     r.check_keys(d, dp, {"kind", "amplitude", "start", "frequency", "bandwidth", "seed"});
@@ -74,7 +75,8 @@ PlantSpec read_plant(const Reader& r, const YAML::Node& n, const std::string& p,
     s.disturbance.start = r.non_negative(d, "start", dp, base.disturbance.start, "a time [s]");
     s.disturbance.frequency = r.positive(d, "frequency", dp, base.disturbance.frequency, "a frequency [Hz]");
     s.disturbance.bandwidth = r.positive(d, "bandwidth", dp, base.disturbance.bandwidth, "a frequency [Hz]");
-    s.disturbance.seed = static_cast<std::uint64_t>(r.integer(d, "seed", dp, static_cast<long>(base.disturbance.seed)));
+    s.disturbance.seed = static_cast<std::uint64_t>(r.integer(d, "seed", dp, static_cast<std::int64_t>(base.disturbance.seed), 0,
+                                                              std::numeric_limits<std::int64_t>::max()));
   }
   try {
     validate_plant(s, p);
@@ -145,9 +147,7 @@ Problem load_problem(const std::string& path) {
   if (YAML::Node c = root["control"]; c.IsDefined()) {
     r.check_keys(c, "control", {"period", "substeps", "integrator"});
     pb.sim.period = r.positive(c, "period", "control", 1e-3, "a period [s]");
-    const long sub = r.integer(c, "substeps", "control", pb.sim.substeps);
-    if (sub < 1 || sub > 1000) r.fail(c["substeps"], "control.substeps", fmt::format("expected an integer in 1..1000, got {}", sub));
-    pb.sim.substeps = static_cast<int>(sub);
+    pb.sim.substeps = r.int_in(c, "substeps", "control", pb.sim.substeps, 1, 1000);
     const std::string integ = r.str(c, "integrator", "control", std::string(to_string(pb.sim.integrator)));
     try {
       pb.sim.integrator = parse_integrator(integ);

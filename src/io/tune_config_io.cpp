@@ -80,7 +80,10 @@ TuneConfig load_tune_config(const std::string& path, double gear_ratio) {
     if (c.cvar_fraction > 1) r.fail(ob["cvar_fraction"], p + ".cvar_fraction", "expected a fraction in (0, 1]");
     if (YAML::Node sc = ob["scenarios"]; sc.IsDefined()) {
       if (!sc.IsSequence()) r.fail(sc, p + ".scenarios", "expected a list of scenario names");
-      for (std::size_t i = 0; i < sc.size(); ++i) c.scenarios.push_back(sc[i].as<std::string>());
+      for (std::size_t i = 0; i < sc.size(); ++i) {
+        if (!sc[i].IsScalar()) r.fail(sc[i], fmt::format("{}.scenarios[{}]", p, i), "expected a scenario name");
+        c.scenarios.push_back(sc[i].Scalar());
+      }
     }
   }
   if (YAML::Node cn = root["constraints"]; cn.IsDefined()) {
@@ -115,20 +118,19 @@ TuneConfig load_tune_config(const std::string& path, double gear_ratio) {
     c.bounds.tube_margin = r.non_negative(b, "tube_margin", p, c.bounds.tube_margin, "an angle [rad]");
     c.bounds.velocity_margin = r.positive(b, "velocity_margin", p, c.bounds.velocity_margin, "a factor");
     c.bounds.safety = r.positive(b, "safety", p, c.bounds.safety, "a factor");
-    c.bounds.samples = static_cast<int>(r.integer(b, "samples", p, c.bounds.samples));
-    c.bounds.directions = static_cast<int>(r.integer(b, "directions", p, c.bounds.directions));
-    c.bounds.refine_starts = static_cast<int>(r.integer(b, "refine_starts", p, c.bounds.refine_starts));
+    c.bounds.samples = r.int_in(b, "samples", p, c.bounds.samples);
+    c.bounds.directions = r.int_in(b, "directions", p, c.bounds.directions);
+    c.bounds.refine_starts = r.int_in(b, "refine_starts", p, c.bounds.refine_starts);
   }
   if (YAML::Node a = root["algorithm"]; a.IsDefined()) {
     const std::string p = "algorithm";
     r.check_keys(a, p, {"global", "local", "budget", "global_fraction", "time_limit", "batch"});
     c.global_algorithm = r.str(a, "global", p, c.global_algorithm);
     c.local_algorithm = r.str(a, "local", p, c.local_algorithm);
-    c.budget = static_cast<int>(r.integer(a, "budget", p, c.budget));
-    if (c.budget < 1) r.fail(a["budget"], p + ".budget", fmt::format("expected at least 1 evaluation, got {}", c.budget));
+    c.budget = r.int_in(a, "budget", p, c.budget, 1);
     c.global_fraction = r.non_negative(a, "global_fraction", p, c.global_fraction, "a fraction");
     c.time_limit = r.non_negative(a, "time_limit", p, c.time_limit, "a time [s]");
-    c.batch = static_cast<int>(r.integer(a, "batch", p, c.batch));
+    c.batch = r.int_in(a, "batch", p, c.batch, 1);
   }
   std::string err;
   if (!c.is_valid(&err)) {

@@ -4,10 +4,13 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <charconv>
 #include <cmath>
+#include <cstdint>
 #include <fmt/format.h>
 #include <fstream>
 #include <initializer_list>
+#include <limits>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -77,12 +80,38 @@ class Reader {
     if (!(v >= 0)) fail(map[key].IsDefined() ? map[key] : map, join(prefix, key), fmt::format("{} must be >= 0, got {}", what, v));
     return v;
   }
-  long integer(const YAML::Node& map, const char* key, const std::string& prefix, long def) const {
+  // A whole number in [lo, hi] (check before any cast to a narrower or unsigned type). Digit strings are read
+  // exactly; other number forms (3e9, 4.0) go through double. Failures name the key and the value as written.
+  std::int64_t integer(const YAML::Node& map, const char* key, const std::string& prefix, std::int64_t def,
+                       std::int64_t lo, std::int64_t hi) const {
     YAML::Node c = child(map, key, prefix, false);
     if (!c.IsDefined()) return def;
-    const double v = number(c, join(prefix, key));
-    if (v != std::floor(v)) fail(c, join(prefix, key), fmt::format("expected an integer, got {}", v));
-    return static_cast<long>(v);
+    const std::string k = join(prefix, key);
+    auto out_of_range = [&] { fail(c, k, fmt::format("expected an integer in {}..{}, got {}", lo, hi, c.Scalar())); };
+    if (!c.IsScalar()) fail(c, k, "expected an integer");
+    const std::string& text = c.Scalar();
+    const char* b = text.data();
+    const char* e = b + text.size();
+    if (b != e && *b == '+') ++b;
+    std::int64_t exact = 0;
+    const auto [ptr, ec] = std::from_chars(b, e, exact);
+    if (ptr == e && b != e && ec == std::errc::result_out_of_range) out_of_range();
+    if (ptr == e && b != e && ec == std::errc()) {
+      if (exact < lo || exact > hi) out_of_range();
+      return exact;
+    }
+    const double v = number(c, k);
+    if (v != std::floor(v)) fail(c, k, fmt::format("expected an integer, got {}", text));
+    // 2^63 is exact in double; anything at or past it (either sign) cannot be an int64.
+    if (!(v >= -9223372036854775808.0 && v < 9223372036854775808.0)) out_of_range();
+    const auto iv = static_cast<std::int64_t>(v);
+    if (iv < lo || iv > hi) out_of_range();
+    return iv;
+  }
+  // An integer key stored in an int field: [lo, hi] defaults to everything an int holds.
+  int int_in(const YAML::Node& map, const char* key, const std::string& prefix, int def,
+             int lo = std::numeric_limits<int>::min(), int hi = std::numeric_limits<int>::max()) const {
+    return static_cast<int>(integer(map, key, prefix, def, lo, hi));
   }
   std::string str(const YAML::Node& map, const char* key, const std::string& prefix, std::optional<std::string> def) const {
     YAML::Node c = child(map, key, prefix, !def.has_value());
