@@ -133,6 +133,10 @@ TEST_CASE("model rejects malformed --q and --qdot naming the option", "[cli]") {
   check_bad_input(run_cli({"model", data_path(kProblem), "--q", "0.5,0.5"}), {"--q"});
   check_bad_input(run_cli({"model", data_path(kProblem), "--q", "0.5,x,0.5"}), {"--q"});
   check_bad_input(run_cli({"model", data_path(kProblem), "--q", "0.5,0.5,0.5", "--qdot", "1,2,3,4"}), {"--qdot"});
+  // Non-finite values parse as numbers but are not joint states: named as such, not "unreachable" or a null.
+  check_bad_input(run_cli({"model", data_path(kProblem), "--q", "0.5,0.5,0.5", "--qdot", "inf,0,0"}), {"--qdot", "finite"});
+  check_bad_input(run_cli({"model", data_path(kProblem), "--q", "nan,0.5,0.5"}), {"--q", "finite"});
+  check_bad_input(run_cli({"model", data_path(kProblem), "--q", "0.5,-inf,0.5"}), {"--q", "finite"});
   // An unknown option is a command-line error: exit code 2 as well.
   const CliResult r = run_cli({"simulate", data_path(kProblem), "--no-such-option"});
   INFO(r.describe());
@@ -141,6 +145,15 @@ TEST_CASE("model rejects malformed --q and --qdot naming the option", "[cli]") {
 
 TEST_CASE("bench rejects a negative --tune-budget naming that option", "[cli]") {
   check_bad_input(run_cli({"bench", "--tune", "--tune-budget", "-1"}), {"--tune-budget -1"});
+}
+
+TEST_CASE("tune and compare --tuned reject a --budget past INT_MAX naming the option, before any work", "[cli]") {
+  TempDir dir;
+  const std::string out = dir.file("g.yaml");
+  // 2^32 - 1 would have been narrowed to -1 and reported against algorithm.budget.
+  check_bad_input(run_cli({"tune", data_path(kProblem), "--budget", "4294967295", "--out", out}), {"--budget 4294967295"});
+  check_bad_input(run_cli({"compare", data_path(kProblem), "--tuned", "--budget", "4294967295"}), {"--budget 4294967295"});
+  CHECK(dir.entries().empty());
 }
 
 TEST_CASE("simulate --out writes trace.csv with the documented columns and summary.json", "[cli]") {

@@ -11,6 +11,7 @@
 
 #include <filesystem>
 #include <fmt/format.h>
+#include <limits>
 #include <string>
 #include <unistd.h>
 
@@ -43,6 +44,15 @@ inline GainsFile load_gains_for(const std::string& path, double gear_ratio, Cont
                                  "file must have alpha_1 = alpha_2 = 1 (it has {} and {})",
                                  path, to_string(type), gf.user.alpha_1, gf.user.alpha_2));
   return gf;
+}
+
+/// --budget (0: the config's) and --threads of tune and compare --tuned, checked before anything is printed.
+/// TuneOptions::budget is an int, so a larger --budget is refused rather than narrowed.
+inline void check_tune_options(long budget, int threads) {
+  if (budget != 0 && budget < 1) throw InputError(fmt::format("--budget {}: expected at least 1 evaluation", budget));
+  if (budget > std::numeric_limits<int>::max())
+    throw InputError(fmt::format("--budget {}: expected at most {} evaluations", budget, std::numeric_limits<int>::max()));
+  if (threads < 1) throw InputError(fmt::format("--threads {}: expected at least 1", threads));
 }
 
 /// Creates the output folder if needed and checks that it is writable, before any work is done.

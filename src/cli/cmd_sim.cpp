@@ -2,6 +2,7 @@
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/sim/experiment.hpp>
 
+#include <cmath>
 #include <filesystem>
 #include <fmt/format.h>
 #include <memory>
@@ -33,6 +34,8 @@ std::vector<double> parse_list3(const std::string& s, const char* opt) {
     }
   }
   if (v.size() != 3) throw InputError(fmt::format("{}: expected three comma-separated numbers, got '{}'", opt, s));
+  for (double x : v)
+    if (!std::isfinite(x)) throw InputError(fmt::format("{}: expected three finite numbers, got '{}'", opt, s));
   return v;
 }
 
@@ -167,6 +170,7 @@ int cmd_compare(const std::string& problem_path, const std::string& scenario_nam
 // compare --tuned: each law tuned with the same config, budget and seed, then run on the same scenario.
 int cmd_compare_tuned(const std::string& problem_path, const std::string& scenario_name, const std::string& config_in,
                       long budget, int threads, std::uint64_t seed, bool as_json, const ReportFlag& report_flag) {
+  check_tune_options(budget, threads);
   const ProblemSetup setup(load_problem(problem_path));
   const std::string report_dir = prepare_report_dir(report_flag, setup.problem.name, "compare-tuned");
   SimOptions sim_opt = setup.problem.sim;

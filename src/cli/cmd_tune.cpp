@@ -66,11 +66,10 @@ std::string history_csv(const TuneSummary& s, const TuneConfig& cfg) {
 TuneRun run_tune(const ProblemSetup& setup, const std::string& config_path, const std::string& bounds_path,
                  std::optional<ControllerType> controller, long budget, int threads, std::uint64_t seed, bool progress,
                  bool with_evidence) {
+  check_tune_options(budget, threads);
   TuneRun run;
   run.cfg = load_tune_config(config_path, setup.problem.robot.gear_ratio);
   if (controller) run.cfg.controller = *controller;
-  if (budget != 0 && budget < 1) throw InputError(fmt::format("--budget {}: expected at least 1 evaluation", budget));
-  if (threads < 1) throw InputError(fmt::format("--threads {}: expected at least 1", threads));
   for (const auto& n : run.cfg.scenarios) {
     try {
       (void)setup.problem.scenario(n);
@@ -137,6 +136,7 @@ TuneRun run_tune(const ProblemSetup& setup, const std::string& config_path, cons
 namespace {
 
 int cmd_tune(const TuneArgs& a) {
+  check_tune_options(a.budget, a.threads);
   const ProblemSetup setup(load_problem(a.problem));
   const std::string config = a.config.empty() ? resolve_data_path("configs/tune-default.yaml") : a.config;
   std::optional<ControllerType> ctl;
