@@ -156,6 +156,22 @@ TEST_CASE("tune and compare --tuned reject a --budget past INT_MAX naming the op
   CHECK(dir.entries().empty());
 }
 
+TEST_CASE("A file output in a folder that does not exist is refused and no folder is created", "[cli]") {
+  TempDir dir;
+  const std::string missing = dir.file("no-such-folder");
+  const std::string gains = data_path(kGains);
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"tune", data_path(kProblem), "--budget", "2", "--out", missing + "/g.yaml"},
+        std::vector<std::string>{"tune", data_path(kProblem), "--budget", "2", "--out", dir.file("g.yaml"), "--history",
+                                 missing + "/h.csv"},
+        std::vector<std::string>{"certify", data_path(kProblem), "--gains", gains, "--out", missing + "/c.json"},
+        std::vector<std::string>{"bounds", data_path(kProblem), "--gains", gains, "--out", missing + "/b.yaml"}}) {
+    const CliResult r = run_cli(args);
+    check_bad_input(r, {missing, "does not exist"});
+    CHECK(dir.entries().empty());
+  }
+}
+
 TEST_CASE("simulate --out writes trace.csv with the documented columns and summary.json", "[cli]") {
   TempDir dir;
   const std::string out = dir.file("run");

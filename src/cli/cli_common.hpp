@@ -55,13 +55,28 @@ inline void check_tune_options(long budget, int threads) {
   if (threads < 1) throw InputError(fmt::format("--threads {}: expected at least 1", threads));
 }
 
-/// Creates the output folder if needed and checks that it is writable, before any work is done.
-inline void check_out_dir(const std::string& dir) {
+/// The one up-front check of a file output (--out FILE of tune, fit, certify and bounds; tune --history): the
+/// file's folder must already exist and be writable, and the path must not name a folder. Nothing is created, so
+/// a typo in the folder is bad input (exit 2) rather than a new folder. Empty path: no output, nothing to check.
+inline void check_out_file(const std::string& path, const char* opt) {
+  namespace fs = std::filesystem;
+  if (path.empty()) return;
+  const fs::path p(path);
+  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec) || ::access(dir.c_str(), W_OK | X_OK) != 0)
+    throw InputError(fmt::format("{} {}: the folder {} does not exist or is not writable", opt, path, dir.string()));
+  if (fs::is_directory(p, ec)) throw InputError(fmt::format("{} {}: is a folder, expected a file path", opt, path));
+}
+
+/// A folder output (simulate --out DIR): unlike a file output the folder is the output, so it is created if
+/// missing (as --report DIR is), then checked for writing, before any work is done.
+inline void check_out_dir(const std::string& dir, const char* opt = "--out") {
   namespace fs = std::filesystem;
   std::error_code ec;
   fs::create_directories(dir, ec);
-  if (ec || !fs::is_directory(dir) || ::access(dir.c_str(), W_OK) != 0)
-    throw InputError(fmt::format("--out {}: cannot create or write to this folder", dir));
+  if (ec || !fs::is_directory(dir, ec) || ::access(dir.c_str(), W_OK | X_OK) != 0)
+    throw InputError(fmt::format("{} {}: cannot create or write to this folder", opt, dir));
 }
 
 using json = nlohmann::ordered_json;

@@ -47,17 +47,6 @@ std::string num(double v, int prec = 6) {
 json jnum(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 std::string qtext(const Vec3& q) { return fmt::format("({:.4f}, {:.4f}, {:.4f}) rad", q[0], q[1], q[2]); }
 
-/// An output file's folder must exist and be writable before any work is done (nothing half-written after).
-void check_out_file(const std::string& path, const char* opt) {
-  if (path.empty()) return;
-  const fs::path p(path);
-  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec) || ::access(dir.c_str(), W_OK) != 0)
-    throw InputError(fmt::format("{} {}: the folder {} does not exist or is not writable", opt, path, dir.string()));
-  if (fs::is_directory(p, ec)) throw InputError(fmt::format("{} {}: is a folder, expected a file path", opt, path));
-}
-
 BoundsOptions bounds_options(const TheoremArgs& a) {
   BoundsOptions o;
   try {

@@ -135,14 +135,7 @@ int run_fit(FitArgs& a) {
     throw InputError(fmt::format("{}: {}", opt, err));
   }
   if (!(a.min_speed >= 0)) throw InputError(fmt::format("--min-speed {}: expected a speed >= 0 rad/s", a.min_speed));
-  if (!a.out.empty()) {
-    const fs::path p(a.out);
-    const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
-    std::error_code ec;
-    if (!fs::is_directory(dir, ec) || ::access(dir.c_str(), W_OK) != 0)
-      throw InputError(fmt::format("--out {}: the folder {} does not exist or is not writable", a.out, dir.string()));
-    if (fs::is_directory(p, ec)) throw InputError(fmt::format("--out {}: is a folder, expected a file path", a.out));
-  }
+  check_out_file(a.out, "--out");
 
   LogReadOptions lo;
   lo.gear_ratio = pb.robot.gear_ratio;

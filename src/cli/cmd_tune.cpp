@@ -36,15 +36,6 @@ struct TuneArgs {
   ReportFlag report;
 };
 
-void check_writable_file(const std::string& path, const char* opt) {
-  const fs::path p(path);
-  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (!fs::is_directory(dir) || ::access(dir.c_str(), W_OK) != 0)
-    throw InputError(fmt::format("{} {}: cannot write there (folder missing or not writable)", opt, path));
-}
-
 std::string history_csv(const TuneSummary& s, const TuneConfig& cfg) {
   std::string out = "eval,phase";
   for (const FreeGain& f : cfg.free) out += fmt::format(",{}", kGainNames[f.index]);
@@ -143,8 +134,14 @@ int cmd_tune(const TuneArgs& a) {
   if (!a.controller.empty()) ctl = parse_controller_option(a.controller);
   const std::string out =
       a.out.empty() ? fmt::format("out/tune-{}-{}.yaml", setup.problem.name, ctl ? to_string(*ctl) : "npdsmc") : a.out;
-  check_writable_file(out, "--out");
-  if (!a.history.empty()) check_writable_file(a.history, "--history");
+  // The default out/ folder is this command's own choice (and git-ignored, so absent in a fresh checkout): make
+  // it. A folder the user names must already exist (check_out_file).
+  if (a.out.empty()) {
+    std::error_code ec;
+    fs::create_directories(fs::path(out).parent_path(), ec);
+  }
+  check_out_file(out, "--out");
+  check_out_file(a.history, "--history");
   const std::string report_dir = prepare_report_dir(a.report, setup.problem.name, "tune");
 
   const bool tty = ::isatty(2) && !a.quiet && !a.json;
