@@ -75,7 +75,8 @@ json summary_json(const FitSummary& s, const FitArgs& a) {
                    {"identify", o.identify}, {"reference", to_string(o.reference)}, {"quantile", o.quantile},
                    {"coulomb_velocity_rad_s", o.coulomb_velocity}, {"min_speed_rad_s", o.min_speed},
                    {"loss", to_string(o.loss)}, {"hf_correction", o.torque_hf_correction}, {"periodic", a.periodic}}},
-      {"identification", {{"run", s.identification_run}, {"solver", to_string(s.solver)}, {"iterations", s.iterations},
+      {"identification", {{"run", s.identification_run}, {"solver", to_string(s.solver)},
+                          {"solver_message", s.solver_message}, {"iterations", s.iterations},
                           {"residuals", s.identification_rows}, {"residual_rms_Nm", jnum(s.residual_rms)},
                           {"sigma_Nm", jnum(s.sigma)}, {"loss_scale_Nm", jnum(s.loss_scale)},
                           {"condition_number", jnum(s.condition_number)}, {"parameters", params},
@@ -134,7 +135,6 @@ int run_fit(FitArgs& a) {
     for (char& c : opt) c = c == '_' ? '-' : c;
     throw InputError(fmt::format("{}: {}", opt, err));
   }
-  if (!(a.min_speed >= 0)) throw InputError(fmt::format("--min-speed {}: expected a speed >= 0 rad/s", a.min_speed));
   check_out_file(a.out, "--out");
 
   LogReadOptions lo;

@@ -39,10 +39,6 @@ std::vector<double> parse_list3(const std::string& s, const char* opt) {
   return v;
 }
 
-
-
-
-
 // The table is built by the report module, so that a report shows exactly these cells (issue 6).
 void print_metrics_table(const std::vector<ControllerRun>& runs) { fmt::print("{}", report::metrics_table(runs).to_text()); }
 

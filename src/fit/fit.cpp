@@ -788,14 +788,6 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
   return S;
 }
 
-std::string FitSummary::BriefReport() const {
-  std::string s = fmt::format("fit {}: {} samples, mu {:.5g} N m s/rad, K_c {:.5g} kg m^2/rad, V_m {:.5g} rad/s", to_string(termination),
-                              samples, mu.value, K_c.value, V_m.value);
-  if (l_d) s += fmt::format(", l_d {:.5g} N m", l_d->value);
-  else s += ", l_d not estimated (no torques)";
-  return s + fmt::format(", {:.3f} s", time_total);
-}
-
 std::string FitSummary::FullReport() const {
   std::string s;
   s += fmt::format("Log {}: {} samples, t = {:.4f} .. {:.4f} s, period {:.4g} ms (jitter {:.2g}%), units t={}, q={}, tau={}{}\n",

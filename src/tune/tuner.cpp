@@ -324,12 +324,6 @@ struct StopSearch {};  // thrown inside our own loops; NLopt gets nlopt::forced_
 
 }  // namespace
 
-CandidateResult evaluate_candidate(const ProblemSetup& setup, const TuneConfig& cfg, const TheoremBounds& bounds,
-                                   const std::optional<double>& fixed_l_d, const Gains& si, int threads) {
-  Evaluator ev(setup, cfg, bounds, fixed_l_d, threads, {});
-  return ev.evaluate({si}).front();
-}
-
 TuneSummary tune(const ProblemSetup& setup, const TuneConfig& cfg_in, const TheoremBounds& bounds,
                  const std::optional<double>& fixed_l_d, const TuneOptions& o) {
   TuneConfig cfg = cfg_in;

@@ -170,7 +170,7 @@ struct FitSummary {
   std::vector<FitParameter> parameters;  ///< kFitParams entries, in kFitParamNames order
   bool identification_run = false;
   SolveTermination solver = SolveTermination::failure;
-  std::string solver_message;
+  std::string solver_message;  ///< the solver's reason for stopping (Ceres' message; JSON identification.solver_message)
   int iterations = 0;
   double residual_rms = 0;        ///< RMS of the torque residual of (R1) [N m]
   double torque_rms = 0;          ///< RMS of the filtered torques the identification fits [N m]
@@ -199,7 +199,6 @@ struct FitSummary {
   double time_ceres_setup = 0, time_ceres_solve = 0, time_covariance = 0;  ///< parts of time_identify
 
   FitOptions options;
-  std::string BriefReport() const;  ///< one line
   std::string FullReport() const;   ///< the text report `fit` prints
 };
 const char* to_string(FitSummary::Termination t);

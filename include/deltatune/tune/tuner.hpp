@@ -130,10 +130,6 @@ struct TuneOptions {
 /// The constraint names in the order of CandidateResult::constraints.
 std::vector<std::string> constraint_names(const TuneConfig& cfg);
 
-/// Evaluates one gain set on the configured scenarios (the tuner's objective and constraints).
-CandidateResult evaluate_candidate(const ProblemSetup& setup, const TuneConfig& cfg, const TheoremBounds& bounds,
-                                   const std::optional<double>& fixed_l_d, const Gains& si, int threads);
-
 /// Runs the two-phase search. Never throws for an optimiser failure: it is reported in the summary.
 /// Throws std::invalid_argument for an invalid configuration (names the key).
 TuneSummary tune(const ProblemSetup& setup, const TuneConfig& cfg, const TheoremBounds& bounds,
