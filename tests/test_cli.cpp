@@ -172,6 +172,21 @@ TEST_CASE("A file output in a folder that does not exist is refused and no folde
   }
 }
 
+TEST_CASE("fit --json reports the solver's own stopping message under identification", "[cli]") {
+  TempDir dir;
+  const std::string run = dir.file("run");
+  const CliResult sim = run_cli({"simulate", data_path(kProblem), "--scenario", "payload_30g", "--gains",
+                                 data_path("configs/tuned-paper-case1.yaml"), "--out", run});
+  INFO(sim.describe());
+  REQUIRE(sim.exit_code == 0);
+  const CliResult r = run_cli({"fit", run + "/trace.csv", "--problem", data_path(kProblem), "--json"});
+  INFO(r.describe());
+  REQUIRE(r.exit_code == 0);
+  const json id = json::parse(r.out).at("identification");
+  REQUIRE(id.at("run").get<bool>());
+  CHECK_FALSE(id.at("solver_message").get<std::string>().empty());
+}
+
 TEST_CASE("simulate --out writes trace.csv with the documented columns and summary.json", "[cli]") {
   TempDir dir;
   const std::string out = dir.file("run");
