@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <new>
 #include <random>
+#include <utility>
 
 using namespace deltatune;
 
@@ -107,6 +108,7 @@ TEST_CASE("Default integration keeps every RMSE within 1% of a run with 10x fine
     SimOptions fine = s.problem.sim;
     fine.integrator = Integrator::rk4;
     fine.substeps = 10 * s.problem.sim.substeps;
+    int checked = 0;
     for (const Scenario& sc : s.problem.scenarios) {
       // Encoder quantisation maps a 1e-9 rad difference of state to a whole count (2 pi / (4096 r_g) = 1.3e-4 rad),
       // so two integrators' runs part ways there whatever their accuracy: such scenarios measure sensitivity, not
@@ -120,7 +122,11 @@ TEST_CASE("Default integration keeps every RMSE within 1% of a run with 10x fine
       const double pairs[4][2] = {{a.metrics.rmse_x, b.metrics.rmse_x}, {a.metrics.rmse_y, b.metrics.rmse_y},
                                   {a.metrics.rmse_z, b.metrics.rmse_z}, {a.metrics.rmse, b.metrics.rmse}};
       for (const auto& p : pairs) CHECK(std::abs(p[0] - p[1]) <= 0.01 * p[1]);
+      ++checked;
     }
+    // nominal, payload_30g, friction and sine_disturbance: every shipped scenario but noise_encoder.
+    INFO(name);
+    REQUIRE(checked >= 4);
   }
 }
 
@@ -169,7 +175,8 @@ TEST_CASE("RMSE follows (34)-(35) and the trace holds the run", "[sim]") {
   CHECK(r.metrics.rmse > 0);
 }
 
-TEST_CASE("The lumped disturbance d(t) of (3) is zero for the nominal plant and equals w(t) when only w differs", "[sim]") {
+TEST_CASE("The lumped disturbance d(t) of (3) is zero for the nominal plant, w(t) when only w differs, Delta m J^T (xddot + g e_z) for a payload",
+          "[sim]") {
   const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
   SimOptions opt = s.problem.sim;
   opt.record_trace = true;
@@ -196,6 +203,59 @@ TEST_CASE("The lumped disturbance d(t) of (3) is zero for the nominal plant and 
   const SimResult r2 = simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), payload, opt);
   REQUIRE(r2.status == SimStatus::ok);
   CHECK(r2.metrics.max_d_norm > 0.03 * 9.81 * 0.05);  // > weight times a small lever (|J| ~ 0.1-0.2 m/rad)
+
+  // Closed form (DESIGN §4, Codourey): M = I_b I + m_nt J^T J, C = m_nt J^T Jdot, G = -k_b cos q + m_nt g J^T e_z, and a
+  // payload changes only m_nt, by Delta m. So d = Delta m J^T (J qddot + Jdot qdot + g e_z) = Delta m J^T (xddot + g e_z)
+  // with xddot the plate's acceleration (gravity is (0, 0, -g), z up: DESIGN §3). Here xddot comes from the traced
+  // motion alone, J from compute_kinematics at the traced joints: nothing of the simulator's dynamics is reused.
+  //
+  // Difference scheme: the torque is held over each period [t_k, t_k + T], and the traced d_k uses the acceleration
+  // just after t_k (under tau_k). A central difference across t_k would mix in the acceleration under tau_(k-1),
+  // wrong by half the jump where tau jumps (measured: 0.08 N m of max ||d|| 0.15 N m where the path's acceleration
+  // switches). So xddot(t_k+) is taken from the period that follows t_k only, by the cubic Hermite interpolant of
+  // x and xdot = J qdot at both ends of it: xddot(t_k+) = (6 (x_(k+1) - x_k) - T (4 xdot_k + 2 xdot_(k+1))) / T^2,
+  // exact for a cubic, error ~ T^2 |d4x/dt4| / 6 within a period where tau is constant and the motion smooth.
+  // This is the truth when the traced motion solves the ODE within each period: with RK4 and 4 sub-steps it does
+  // (measured worst 2.3e-6 N m, 1.5e-5 of max ||d||; tolerance 0.1 %). The default velocity Verlet runs too: its
+  // step is a parabola in q with the start acceleration while its end velocity averages two accelerations, an O(T)
+  // mismatch the Hermite scheme reads as acceleration (measured worst 0.8 % of max ||d||; tolerance 2 %).
+  const DeltaModel plant(plant_params(s.model.params(), payload.plant));
+  const double dm = plant.m_nt() - s.model.m_nt();
+  REQUIRE(dm == Approx(0.03).epsilon(1e-12));
+  REQUIRE(plant.I_b() == s.model.I_b());
+  REQUIRE(plant.arm_gravity_lever() == s.model.arm_gravity_lever());
+  SimOptions rk4 = opt;
+  rk4.integrator = Integrator::rk4;
+  rk4.substeps = 4;
+  const std::pair<const SimOptions*, double> runs[2] = {{&rk4, 1e-3}, {&opt, 0.02}};
+  for (const auto& [o, rel_tol] : runs) {
+    const SimResult r3 = simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), payload, *o);
+    REQUIRE(r3.status == SimStatus::ok);
+    const Trace& tr = *r3.trace;
+    REQUIRE(tr.t.size() == s.trajectory.size());
+    REQUIRE(tr.t.size() > 100);
+    const double T = o->period;
+    double worst = 0, max_d = 0;
+    std::size_t checked = 0, worst_k = 0;
+    DeltaData d0, d1;
+    for (std::size_t k = 0; k + 1 < tr.t.size(); ++k) {
+      REQUIRE(compute_kinematics(s.model, d0, tr.q[k], tr.qdot[k]) == KinStatus::ok);
+      REQUIRE(compute_kinematics(s.model, d1, tr.q[k + 1], tr.qdot[k + 1]) == KinStatus::ok);
+      const Vec3 xddot = (6.0 * (tr.x[k + 1] - tr.x[k]) - T * (4.0 * d0.xdot + 2.0 * d1.xdot)) / (T * T);
+      const Vec3 expected = dm * d0.J.transpose() * (xddot + s.model.gravity() * Vec3::UnitZ());
+      const double err = (tr.d[k] - expected).norm();
+      if (err > worst) worst = err, worst_k = k;
+      max_d = std::max(max_d, tr.d[k].norm());
+      ++checked;
+    }
+    INFO("integrator " << to_string(o->integrator) << " x " << o->substeps << ": worst |d - Delta m J^T (xddot + g e_z)| = "
+         << worst << " N m at t = " << tr.t[worst_k] << " s, d = " << tr.d[worst_k].transpose() << ", max ||d|| = " << max_d
+         << " N m");
+    REQUIRE(checked == tr.t.size() - 1);
+    CHECK(std::max(max_d, tr.d.back().norm()) == Approx(r3.metrics.max_d_norm).epsilon(1e-12));
+    CHECK(max_d > 0.03 * 9.81 * 0.05);
+    CHECK(worst < rel_tol * max_d);
+  }
 }
 
 TEST_CASE("A diverging run ends early with a status and a finite penalty, never an exception or NaN", "[sim]") {
