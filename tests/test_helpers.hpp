@@ -32,7 +32,8 @@ namespace deltatune::test {
 // ---------------------------------------------------------------------------------------------------------------
 // Matrix comparison
 
-/// Result of comparing two matrices entry by entry: ok when max |a_ij - b_ij| <= abs_tol + rel_tol * max |b_ij|.
+/// Result of comparing two matrices entry by entry: ok when both have the same non-zero size, every entry is finite
+/// and max |a_ij - b_ij| <= abs_tol + rel_tol * max |b_ij|.
 struct MatrixComparison {
   bool ok = false;
   std::string message;  ///< both matrices, the worst entry and the tolerance: shown by Catch when the check fails
@@ -50,13 +51,19 @@ MatrixComparison compare_matrices(const Eigen::MatrixBase<A>& actual, const Eige
     c.message = os.str();
     return c;
   }
+  // Every caller compares fixed-size vectors or matrices (or parsed ones of the expected size): an empty pair means
+  // the value under test was never filled (e.g. a JSON key missing on both sides) and must not pass as "equal".
+  if (expected.size() == 0) {
+    os << "empty matrices (" << actual.rows() << "x" << actual.cols() << "): nothing compared";
+    c.message = os.str();
+    return c;
+  }
   const Eigen::MatrixXd a = actual.template cast<double>(), b = expected.template cast<double>();
   const bool finite = a.allFinite() && b.allFinite();
-  const double scale = b.size() ? b.cwiseAbs().maxCoeff() : 0.0;
+  const double scale = b.cwiseAbs().maxCoeff();
   const double tol = abs_tol + rel_tol * scale;
-  double worst = 0.0;
   Eigen::Index wi = 0, wj = 0;
-  if (a.size()) worst = (a - b).cwiseAbs().maxCoeff(&wi, &wj);
+  const double worst = (a - b).cwiseAbs().maxCoeff(&wi, &wj);
   c.ok = finite && worst <= tol;
   os << "actual =\n" << a << "\nexpected =\n" << b << "\nmax |actual - expected| = " << worst << " at (" << wi << ", "
      << wj << "), tolerance = " << tol << " (abs " << abs_tol << " + rel " << rel_tol << " x max|expected| " << scale

@@ -93,6 +93,22 @@ std::vector<RobotCase> robot_cases() {
 
 }  // namespace
 
+TEST_CASE("The test helper compare_matrices rejects size mismatches, empty matrices and NaN", "[robot][helpers]") {
+  using deltatune::test::compare_matrices;
+  const Mat3 A = Mat3::Identity();
+  CHECK(compare_matrices(A, A, 0.0).ok);
+  CHECK(compare_matrices(Mat3(A + 1e-10 * Mat3::Ones()), A, 1e-9).ok);
+  CHECK_FALSE(compare_matrices(Mat3(A + 1e-8 * Mat3::Ones()), A, 1e-9).ok);
+  CHECK(compare_matrices(Mat3(2.0 * A), A, 0.0, 1.0).ok);  // |2 - 1| <= 1 x max|expected|
+  CHECK_FALSE(compare_matrices(Vec3(1, 0, 0), A, 1.0).ok);
+  CHECK_FALSE(compare_matrices(Eigen::VectorXd(), Eigen::VectorXd(), 1.0).ok);
+  CHECK_THAT(compare_matrices(Eigen::MatrixXd(), Eigen::MatrixXd(), 1.0).message, Contains("empty"));
+  Mat3 N = A;
+  N(1, 2) = std::numeric_limits<double>::quiet_NaN();
+  CHECK_FALSE(compare_matrices(N, A, 1e300).ok);
+  CHECK_FALSE(compare_matrices(A, N, 1e300).ok);
+}
+
 TEST_CASE("FK(IK(x)) returns x over a workspace grid of the default robot", "[robot]") {
   const DeltaParams p = default_robot();
   const DeltaModel m(p);
@@ -415,15 +431,45 @@ TEST_CASE("An unreachable point gives KinStatus::unreachable and writes no NaN",
     Vec3 x = sentinel;
     CHECK(forward_kinematics(short_arms, Vec3::Zero(), x) == KinStatus::unreachable);
     CHECK(x == sentinel);
+    // Evaluate one DeltaData first at a valid state, so every member holds a non-zero value, then poison the members
+    // with NaN: the failed evaluation must overwrite what it reports, not leave a fresh object's zeros in place.
     DeltaData d;
+    REQUIRE(compute_dynamics(m, d, Vec3::Constant(0.6), Vec3(1, 2, 3)) == KinStatus::ok);
+    REQUIRE(d.J.norm() > 0.0);
+    REQUIRE(d.Jdot.norm() > 0.0);
+    REQUIRE(d.xdot.norm() > 0.0);
+    REQUIRE(d.C.norm() > 0.0);
+    REQUIRE(d.parallel_index > 0.0);
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    d.J.setConstant(nan);
+    d.Jdot.setConstant(nan);
+    d.xdot.setConstant(nan);
+    d.M.setConstant(nan);
+    d.C.setConstant(nan);
+    d.G.setConstant(nan);
+    d.parallel_index = d.serial_index = nan;
     CHECK(compute_dynamics(short_arms, d, Vec3::Zero(), Vec3(1, 2, 3)) == KinStatus::unreachable);
     CHECK(d.status == KinStatus::unreachable);
-    CHECK(d.J.allFinite());
-    CHECK(d.Jdot.allFinite());
-    CHECK(d.M.allFinite());
-    CHECK(d.C.allFinite());
-    CHECK(d.G.allFinite());
-    CHECK(d.xdot.allFinite());
+    // What the evaluation promises on failure (delta_model.hpp: "Never NaN: a failed evaluation says why"; the
+    // implementation zeroes J, Jdot and xdot, sets M = I_b I, C = 0, G = 0 and both indices to 0).
+    CHECK(d.J == Mat3::Zero());
+    CHECK(d.Jdot == Mat3::Zero());
+    CHECK(d.xdot == Vec3::Zero());
+    CHECK(d.M == short_arms.I_b() * Mat3::Identity());
+    CHECK(d.C == Mat3::Zero());
+    CHECK(d.G == Vec3::Zero());
+    CHECK(d.parallel_index == 0.0);
+    CHECK(d.serial_index == 0.0);
+    // The same through compute_kinematics alone.
+    REQUIRE(compute_kinematics(m, d, Vec3::Constant(0.6), Vec3(1, 2, 3)) == KinStatus::ok);
+    d.J.setConstant(nan);
+    d.Jdot.setConstant(nan);
+    d.xdot.setConstant(nan);
+    CHECK(compute_kinematics(short_arms, d, Vec3::Zero(), Vec3(1, 2, 3)) == KinStatus::unreachable);
+    CHECK(d.status == KinStatus::unreachable);
+    CHECK(d.J == Mat3::Zero());
+    CHECK(d.Jdot == Mat3::Zero());
+    CHECK(d.xdot == Vec3::Zero());
   }
 
   SECTION("a parallel singularity is reported as a status with finite outputs") {
