@@ -97,7 +97,52 @@ TEST_CASE("An infeasible start still reaches a feasible result (real simulations
   CHECK_FALSE(s.start_result.feasible);
   REQUIRE(s.feasible);
   CHECK(s.best_result.cost < s.start_result.cost);
+  REQUIRE(s.constraint_names == constraint_names(cfg));
+  REQUIRE(s.best_result.constraints.size() == s.constraint_names.size());
+  REQUIRE(s.start_result.constraints.size() == s.constraint_names.size());
   for (double c : s.best_result.constraints) CHECK(c <= 0.0);
+
+  // Feasibility recomputed from the returned gains and runs, not from the tuner's constraint vector.
+  REQUIRE(cfg.controller == ControllerType::npdsmc);
+  const Gains& g = s.best;
+  REQUIRE(s.best_result.scenarios.size() == cfg.scenarios.size());
+  double max_d = 0, max_qdot = 0, max_sat = 0;
+  for (const auto& sm : s.best_result.scenarios) {
+    INFO("scenario " << sm.scenario);
+    CHECK(sm.status == SimStatus::ok);
+    max_d = std::max(max_d, sm.metrics.max_d_norm);
+    max_qdot = std::max(max_qdot, sm.metrics.max_qdot_norm);
+    max_sat = std::max(max_sat, sm.metrics.saturated_fraction);
+  }
+  const TheoremBounds& b = s.bounds;
+  // l_d is simulated (no fixed l_d): the safety factor times the largest ||d|| of the runs (tuner.hpp).
+  const double l_d = cfg.l_d_safety * max_d;
+  CHECK(s.best_result.l_d_used == Approx(l_d).epsilon(1e-12));
+  CHECK(l_d > 0);
+  const double lam = g.lambda, mu = b.mu.value, b2 = b.beta_2.value, Vm = b.V_m.value;
+  const double alpha = alpha_traj(case1().trajectory, lam);
+  // (15)-(17) as the paper writes them (certificate.hpp), with the returned gains.
+  const double m15 = g.H - (alpha * b2 + b.K_c.value * Vm * Vm + lam * b2 * Vm + b.K_G.value + l_d);
+  const double m16 = 2 * lam * g.K_pmin - (2 * lam * mu + 2 * lam * lam * mu + lam * g.K_dmax);
+  const double m17 = 2 * g.K_dmin - (2 * lam * mu + 2 * mu + lam * g.K_dmax);
+  INFO("margins (15) " << m15 << " N m, (16) " << m16 << ", (17) " << m17 << "; l_d " << l_d << " N m");
+  CHECK(m15 > 0);
+  CHECK(m16 > 0);
+  CHECK(m17 > 0);
+  // The library's allocation-free margins agree with the hand computation.
+  TheoremBounds bb = b;
+  BoundEstimate ld;
+  ld.value = ld.raw = l_d;
+  bb.l_d = ld;
+  const auto m = theorem_margins(theorem_gains(ControllerType::npdsmc, g), bb, alpha);
+  CHECK(m[0] == Approx(m15).margin(1e-12));
+  CHECK(m[1] == Approx(m16).margin(1e-12));
+  CHECK(m[2] == Approx(m17).margin(1e-12));
+  CHECK(g.K_pmin <= g.K_pmax);
+  CHECK(g.K_dmin <= g.K_dmax);
+  CHECK(max_sat <= cfg.max_saturated_fraction);
+  CHECK(max_qdot <= Vm);  // Assumption 1 (cfg.assumption_1 is on in tune-default.yaml)
+  CHECK(cfg.assumption_1);
 }
 
 TEST_CASE("A box with no feasible gain set ends with a message naming the tightest inequality", "[tune]") {
