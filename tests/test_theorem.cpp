@@ -212,12 +212,26 @@ TEST_CASE("A robot with zero plate and forearm mass has C = 0, so K_c = mu = 0 e
   // M = I_b I exactly, so both eigenvalue bounds are I_b (to the eigen-solver's rounding).
   CHECK(b.beta_1.value == Approx(m.I_b()).epsilon(1e-14));
   CHECK(b.beta_2.value == Approx(m.I_b()).epsilon(1e-14));
-  // With mu = 0 and K_dmax = 0, (16) and (17) reduce to K_pmin > 0 and K_dmin > 0.
+  // With mu = 0 every mu term of (16) and (17) vanishes, so (16) reduces to 2 lambda K_pmin > lambda K_dmax and (17)
+  // to 2 K_dmin > lambda K_dmax (certificate.cpp: terms 2 lambda mu, 2 lambda^2 mu | 2 mu, then lambda K_dmax); with
+  // K_dmax -> 0 these approach K_pmin > 0 and K_dmin > 0.
   Gains g = hand_gains();
   g.K_dmin = g.K_dmax = 1e-6;
   const Certificate c = check_theorem(g, b, 1.0);
-  CHECK(c.inequalities[1].terms[0].second == 0.0);
-  CHECK(c.inequalities[2].terms[1].second == 0.0);
+  for (int i : {1, 2}) {
+    const InequalityCheck& q = c.inequalities[i];
+    INFO("(" << q.id << ")");
+    REQUIRE(q.terms.size() == 3);
+    CHECK(q.terms[0].second == 0.0);
+    CHECK(q.terms[1].second == 0.0);
+    CHECK(q.terms[2].first == "lambda K_dmax");
+    CHECK(q.rhs == g.lambda * g.K_dmax);  // 0 + 0 + lambda K_dmax: exact
+    CHECK(q.holds);
+  }
+  CHECK(c.inequalities[1].lhs == 2 * g.lambda * g.K_pmin);
+  CHECK(c.inequalities[2].lhs == 2 * g.K_dmin);
+  CHECK(c.inequalities[1].margin == 2 * g.lambda * g.K_pmin - g.lambda * g.K_dmax);
+  CHECK(c.inequalities[2].margin == 2 * g.K_dmin - g.lambda * g.K_dmax);
 }
 
 TEST_CASE("A single-point path gives V_m = alpha_traj = 0", "[theorem]") {
@@ -249,9 +263,16 @@ TEST_CASE("alpha_traj is the largest ||qddot_d + lambda qdot_d|| over the sample
     double best = 0;
     for (const auto& smp : s.trajectory.samples()) best = std::max(best, (smp.qddot + lambda * smp.qdot).norm());
     double t = -1;
-    CHECK(alpha_traj(s.trajectory, lambda, &t) == best);
+    const double a = alpha_traj(s.trajectory, lambda, &t);
+    CHECK(a == best);
     CHECK(t >= 0);
     CHECK(t <= s.trajectory.duration());
+    // The returned time is a sample time, and the sample there attains the maximum.
+    const double kt = t / s.trajectory.period();
+    const auto k = static_cast<std::size_t>(std::llround(kt));
+    CHECK(std::abs(kt - static_cast<double>(k)) < 1e-9);
+    REQUIRE(k < s.trajectory.size());
+    CHECK((s.trajectory[k].qddot + lambda * s.trajectory[k].qdot).norm() == a);
   }
   CHECK(alpha_traj(s.trajectory, 50.0) > alpha_traj(s.trajectory, 0.5));
 }
@@ -385,6 +406,7 @@ TEST_CASE("(16) alone fails by a small margin and holds after the suggested K_pm
   CHECK_FALSE(c.inequalities[1].holds);
   CHECK(c.inequalities[2].holds);
   CHECK(c.inequalities[1].margin == Approx(-0.01).epsilon(1e-9));
+  REQUIRE_FALSE(c.inequalities[1].changes.empty());
   const GainChange& ch = c.inequalities[1].changes.front();  // smallest relative change: K_pmin +0.2 %
   CHECK(ch.gain == "K_pmin");
   // K_pmin > mu (1 + lambda) + K_dmax / 2 = 0.03 + 5 = 5.03 N m/rad.
@@ -394,13 +416,16 @@ TEST_CASE("(16) alone fails by a small margin and holds after the suggested K_pm
   CHECK(check_theorem(applied(g, ch), b, kHandAlpha).holds);
   // The alternatives (K_dmax below 2 (K_pmin - mu (1 + lambda)) = 9.98, lambda below ...) fix (16) too.
   bool saw_kdmax = false;
+  int n_valid = 0;
   for (const auto& alt : c.inequalities[1].changes) {
     if (!alt.valid_alone) continue;
+    ++n_valid;
     saw_kdmax = saw_kdmax || alt.gain == "K_dmax";
     if (alt.gain == "K_dmax") CHECK(alt.threshold == Approx(9.98).epsilon(1e-12));
     CHECK(check_theorem(applied(g, alt), b, kHandAlpha).inequalities[1].holds);
   }
   CHECK(saw_kdmax);
+  CHECK(n_valid >= 2);  // K_pmin and K_dmax at least
 }
 
 TEST_CASE("(17) alone fails by a small margin and holds after the suggested K_dmin", "[theorem]") {
@@ -412,6 +437,7 @@ TEST_CASE("(17) alone fails by a small margin and holds after the suggested K_dm
   CHECK(c.inequalities[1].holds);
   CHECK_FALSE(c.inequalities[2].holds);
   CHECK(c.inequalities[2].margin == Approx(-0.02).epsilon(1e-9));
+  REQUIRE_FALSE(c.inequalities[2].changes.empty());
   const GainChange& ch = c.inequalities[2].changes.front();
   CHECK(ch.gain == "K_dmin");
   // K_dmin > mu (1 + lambda) + lambda K_dmax / 2 = 0.03 + 2.5 = 2.53 N m s/rad.
@@ -419,8 +445,13 @@ TEST_CASE("(17) alone fails by a small margin and holds after the suggested K_dm
   CHECK(ch.unit == "N m s/rad");
   CHECK_THAT(c.inequalities[2].suggestion, Contains("K_dmin > 2.53 N m s/rad"));
   CHECK(check_theorem(applied(g, ch), b, kHandAlpha).holds);
-  for (const auto& alt : c.inequalities[2].changes)
-    if (alt.valid_alone) CHECK(check_theorem(applied(g, alt), b, kHandAlpha).inequalities[2].holds);
+  int n_valid = 0;
+  for (const auto& alt : c.inequalities[2].changes) {
+    if (!alt.valid_alone) continue;
+    ++n_valid;
+    CHECK(check_theorem(applied(g, alt), b, kHandAlpha).inequalities[2].holds);
+  }
+  CHECK(n_valid > 0);
 }
 
 TEST_CASE("Every valid single-gain suggestion makes its inequality hold, over 500 random gain sets", "[theorem]") {
