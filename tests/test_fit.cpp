@@ -11,6 +11,7 @@
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/sim/experiment.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -18,6 +19,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <random>
+#include <vector>
 
 #include "test_helpers.hpp"
 
@@ -282,6 +284,20 @@ TEST_CASE("fit identifies the test plant's parameters within 5%: payload, fricti
   CHECK(rel_err(s.V_m.value, e.max_qdot) < 0.05);      // same
   REQUIRE(s.l_d_quantile);
   CHECK(*s.l_d_quantile <= s.l_d->value);
+  // The 0.999 quantile of the true ||d(t)|| (nearest rank: the ceil(Q n)-th smallest of the n traced samples),
+  // computed here from the simulator's exact d of (3): the fit's quantile, from filtered signals and the identified
+  // model, is within 10% of it (the same tolerance as l_d itself, issue 5 §3).
+  REQUIRE(FitOptions{}.quantile == 0.999);
+  std::vector<double> true_dn;
+  for (const Vec3& d : e.trace.d) true_dn.push_back(d.norm());
+  REQUIRE(true_dn.size() > 1000);  // enough samples that the 0.999 quantile is not the maximum
+  std::sort(true_dn.begin(), true_dn.end());
+  const auto rank = static_cast<std::size_t>(std::ceil(0.999 * static_cast<double>(true_dn.size())));
+  const double true_q = true_dn[rank - 1];
+  INFO("fit's 0.999 quantile of ||d|| " << *s.l_d_quantile << " N m, true " << true_q << " N m (rank " << rank << " of "
+                                         << true_dn.size() << "), true max " << true_dn.back() << " N m");
+  CHECK(true_q > 0);
+  CHECK(rel_err(*s.l_d_quantile, true_q) < 0.10);
   // The model explains the torque down to the filters' error once the sine is in it.
   CHECK(s.residual_rms < 0.01 * s.torque_rms);
   // Naming the frequency instead of detecting it gives the same parameters.
