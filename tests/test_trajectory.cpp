@@ -217,9 +217,14 @@ TEST_CASE("Desired joint trajectory is consistent with FK: x = FK(q_d), xdot = d
           "[trajectory]") {
   const DeltaModel model{DeltaParams{}};
   const Trajectory traj(model, paper_path(), 1e-3);
-  double worst_x = 0, worst_v = 0, worst_a = 0;
+  // The path takes about 0.5 s plus the 0.2 s hold: several hundred 1 ms samples, every third one checked.
+  REQUIRE(traj.size() > 500);
+  double worst_x = 0, worst_v = 0, worst_a = 0, max_a = 0;
+  std::size_t checked = 0;
   for (std::size_t k = 0; k < traj.size(); k += 3) {
     const TrajectorySample& s = traj[k];
+    ++checked;
+    max_a = std::max(max_a, s.xddot.norm());
     // Along the joint-space curve q(t) = q_d + t qdot_d + t^2/2 qddot_d, the plate moves as FK(q(t)); its
     // derivatives at t = 0 must be xdot_d and xddot_d (this uses FK only, not the library's J or Jdot).
     auto x_of = [&](double t) {
@@ -234,6 +239,8 @@ TEST_CASE("Desired joint trajectory is consistent with FK: x = FK(q_d), xdot = d
     worst_a = std::max(worst_a, ((xp - 2 * x0 + xm) / (ha * ha) - s.xddot).norm());
   }
   INFO("worst errors: x " << worst_x << " m, xdot " << worst_v << " m/s, xddot " << worst_a << " m/s^2");
+  REQUIRE(checked > 160);
+  CHECK(max_a > 10.0);  // the checked samples include the accelerating phases, not only the rests
   CHECK(worst_x < 1e-12);  // IK then FK in doubles (see test_robot: FK(IK(x)) = x)
   // 1e-7 m/s: truncation hv^2 |x'''| / 6 with |x'''| ~ 400 m/s^3 along this joint curve (measured with h = 1e-4),
   // ~7e-9; rounding eps |x| / hv ~ 1e-11. The peak speed is 1.6 m/s.
