@@ -98,6 +98,32 @@ TEST_CASE("certify --json has the documented top-level keys and consistent inequ
   for (const char* k : {"inequalities", "bounds", "gains_si", "assumptions", "holds", "verdict", "notes", "region"})
     CHECK(j.contains(k));
   REQUIRE(j["inequalities"].size() == 3);
+  // These are the paper's gains, whose answer is known (README, "Certifying the paper's gains"): NOT CERTIFIED,
+  // exit 1, because (15) fails (H = 2 N m against a right side of about 2.38 N m with l_d = 0.4 N m) while (16)
+  // and (17) hold; the simulation also finds Assumption 2 violated (max ||d|| ~ 1.15 N m on payload_30g > 0.4 N m).
+  CHECK(r.exit_code == 1);
+  CHECK_FALSE(j["holds"].get<bool>());
+  CHECK_FALSE(j["algebra_holds"].get<bool>());
+  CHECK_THAT(j["verdict"].get<std::string>(), Contains("NOT CERTIFIED"));
+  CHECK_FALSE(j["inequalities"][0]["holds"].get<bool>());
+  CHECK(j["inequalities"][0]["checkable"].get<bool>());
+  CHECK(j["inequalities"][0]["margin"].get<double>() < 0);
+  CHECK(j["inequalities"][1]["holds"].get<bool>());
+  CHECK(j["inequalities"][2]["holds"].get<bool>());
+  CHECK(j["assumptions"]["assumption_1_holds"].get<bool>());
+  CHECK_FALSE(j["assumptions"]["assumption_2_holds"].get<bool>());
+  {
+    // (15) recomputed from the reported bounds and gains: H < alpha_traj beta_2 + K_c V_m^2 + lambda beta_2 V_m + K_G + l_d.
+    const json& bd = j["bounds"];
+    auto v = [&](const char* k) { return bd[k]["value"].get<double>(); };
+    const double H = j["gains_si"]["H"].get<double>(), lam = j["gains_si"]["lambda"].get<double>();
+    const double rhs = v("alpha_traj") * v("beta_2") + v("K_c") * v("V_m") * v("V_m") + lam * v("beta_2") * v("V_m") +
+                       v("K_G") + v("l_d");
+    CHECK(H == 2.0);
+    CHECK(j["inequalities"][0]["lhs"].get<double>() == H);
+    CHECK(j["inequalities"][0]["rhs"].get<double>() == Approx(rhs).epsilon(1e-12));
+    CHECK(H < rhs);
+  }
   const char* ids[3] = {"15", "16", "17"};
   for (int i = 0; i < 3; ++i) {
     const json& q = j["inequalities"][i];
