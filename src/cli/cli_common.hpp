@@ -1,4 +1,5 @@
 #pragma once
+#include <cmath>
 // Small helpers shared by the subcommands: option validation and default data paths.
 
 #include <deltatune/io/problem_io.hpp>
@@ -93,6 +94,8 @@ bool register_command(int order, CommandSetup setup);
 
 /// JSON of the common types, shared by every command's --json output.
 inline json vec_json(const Vec3& v) { return json::array({v[0], v[1], v[2]}); }
+/// A JSON number, or null for a non-finite value (JSON has no NaN; no NaN is ever printed as a result).
+inline json jnum(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 inline json mat_json(const Mat3& m) {
   json a = json::array();
   for (int i = 0; i < 3; ++i) a.push_back({m(i, 0), m(i, 1), m(i, 2)});

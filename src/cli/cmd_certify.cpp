@@ -44,7 +44,6 @@ std::string num(double v, int prec = 6) {
   if (!std::isfinite(v)) return "(non-finite)";
   return fmt::format("{:.{}g}", v, prec);
 }
-json jnum(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 std::string qtext(const Vec3& q) { return fmt::format("({:.4f}, {:.4f}, {:.4f}) rad", q[0], q[1], q[2]); }
 
 BoundsOptions bounds_options(const TheoremArgs& a) {

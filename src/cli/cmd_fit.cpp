@@ -37,8 +37,6 @@ struct FitArgs {
   ReportFlag report;  // fit --report [DIR] (issue 6)
 };
 
-json jnum(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
-
 json bound_json(const FitBound& b, const char* unit) { return json{{"value", jnum(b.value)}, {"unit", unit}, {"note", b.note}}; }
 
 json summary_json(const FitSummary& s, const FitArgs& a) {
