@@ -46,6 +46,8 @@ target_precompile_headers(deltatune_core PRIVATE <Eigen/Core> <Eigen/LU> <fmt/fo
 
 add_executable(deltatune ${DELTATUNE_CLI_SOURCES})
 target_link_libraries(deltatune PRIVATE deltatune::core CLI11::CLI11 nlohmann_json::nlohmann_json benchmark::benchmark)
+# CLI11 and nlohmann/json are header-only and heavy: every subcommand file includes them (through cli_common.hpp).
+target_precompile_headers(deltatune PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp> <Eigen/Core> <fmt/format.h> <string> <vector>)
 
 if(DELTATUNE_TESTS)
   enable_testing()
