@@ -38,7 +38,7 @@ struct TuneArgs {
 
 std::string history_csv(const TuneSummary& s, const TuneConfig& cfg) {
   std::string out = "eval,phase";
-  for (const FreeGain& f : cfg.free) out += fmt::format(",{}", kGainNames[f.index]);
+  for (const FreeGain& f : cfg.free) out += fmt::format(",{}", tunable_name(f.index));
   out += ",cost";
   for (const auto& n : s.constraint_names) out += "," + n;
   out += ",feasible,wall_s\n";

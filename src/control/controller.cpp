@@ -26,14 +26,16 @@ ControllerType parse_controller(std::string_view name) {
 }
 
 double& gain_ref(Gains& g, int i) {
-  double* p[12] = {&g.K_p0, &g.K_d0, &g.K_pmin, &g.K_pmax, &g.K_dmin, &g.K_dmax,
-                   &g.lambda, &g.alpha_1, &g.alpha_2, &g.delta_1, &g.delta_2, &g.H};
+  double* p[13] = {&g.K_p0, &g.K_d0, &g.K_pmin, &g.K_pmax, &g.K_dmin, &g.K_dmax,
+                   &g.lambda, &g.alpha_1, &g.alpha_2, &g.delta_1, &g.delta_2, &g.H, &g.phi};
   return *p[i];
 }
 double gain_value(const Gains& g, int i) { return gain_ref(const_cast<Gains&>(g), i); }
+const char* tunable_name(int index) { return index == kPhiIndex ? "phi" : kGainNames[index]; }
 int gain_index(std::string_view name) {
   for (int i = 0; i < 12; ++i)
     if (name == kGainNames[i]) return i;
+  if (name == "phi") return kPhiIndex;
   return -1;
 }
 

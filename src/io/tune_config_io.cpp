@@ -49,7 +49,7 @@ TuneConfig load_tune_config(const std::string& path, double gear_ratio) {
     const int idx = gain_index(name);
     if (idx < 0)
       r.fail(kv.first, key, "unknown gain: expected one of K_p0, K_d0, K_pmin, K_pmax, K_dmin, K_dmax, lambda, alpha_1, "
-                            "alpha_2, delta_1, delta_2, H");
+                            "alpha_2, delta_1, delta_2, H, phi");
     r.check_keys(kv.second, key, {"range", "scale"});
     const YAML::Node rg = r.child(kv.second, "range", key, true);
     if (!rg.IsSequence() || rg.size() != 2) r.fail(rg, key + ".range", "expected [lower, upper] in SI units");

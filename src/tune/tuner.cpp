@@ -50,7 +50,7 @@ bool TuneConfig::is_valid(std::string* error) const {
   if (!start.is_valid(&e)) return fail("start: " + e);
   for (std::size_t i = 0; i < free.size(); ++i) {
     const FreeGain& f = free[i];
-    const char* n = kGainNames[f.index];
+    const char* n = tunable_name(f.index);
     if (!(std::isfinite(f.lo) && std::isfinite(f.hi)) || !(f.lo < f.hi))
       return fail(fmt::format("free.{}: range [{}, {}]: expected lower < upper", n, f.lo, f.hi));
     if (f.log_scale && !(f.lo > 0)) return fail(fmt::format("free.{}: log scale needs a lower bound > 0, got {}", n, f.lo));
@@ -160,11 +160,11 @@ class WorkerPool {
 
 // Which gains a law uses (the others do not change its torque).
 bool law_uses(ControllerType t, int index) {
-  const std::string n = kGainNames[index];
+  const std::string n = tunable_name(index);
   switch (t) {
     case ControllerType::npdsmc: return true;
     case ControllerType::npd: return n != "H";
-    case ControllerType::pdsmc: return n == "K_p0" || n == "K_d0" || n == "lambda" || n == "H";
+    case ControllerType::pdsmc: return n == "K_p0" || n == "K_d0" || n == "lambda" || n == "H" || n == "phi";
     case ControllerType::pd: return n == "K_p0" || n == "K_d0";
   }
   return true;

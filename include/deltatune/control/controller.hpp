@@ -48,9 +48,14 @@ struct Gains {
 /// Names of the twelve tunable gains, in the order of Gains' members.
 inline constexpr const char* kGainNames[12] = {"K_p0", "K_d0", "K_pmin", "K_pmax", "K_dmin", "K_dmax",
                                                "lambda", "alpha_1", "alpha_2", "delta_1", "delta_2", "H"};
+/// The boundary layer phi is tunable too: index 12 (after the twelve gains of (10), (13), (14)).
+inline constexpr int kPhiIndex = 12;
+/// Index 0..11: the gain of kGainNames; kPhiIndex: phi.
 double& gain_ref(Gains& g, int index);
 double gain_value(const Gains& g, int index);
-/// Index in kGainNames, or -1.
+/// kGainNames[index], or "phi" for kPhiIndex.
+const char* tunable_name(int index);
+/// Index in kGainNames, kPhiIndex for "phi", or -1.
 int gain_index(std::string_view name);
 
 /// Units of a gains file (DESIGN §5). e_user = position_scale * e_SI (user units per rad, also per rad/s for
