@@ -25,6 +25,7 @@
 #include <deltatune/control/controller.hpp>
 #include <deltatune/sim/simulator.hpp>
 
+#include <complex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -78,10 +79,7 @@ struct LoopMargins {
 LoopMargins loop_margins(const SampledLoop& loop, double J, double k_p, double k_d, int extra_delay);
 
 /// L(exp(j w T)) of one loop, for plots and tests.
-struct Complex2 {
-  double re = 0, im = 0;
-};
-Complex2 loop_response(const SampledLoop& loop, double J, double k_p, double k_d, double w);
+std::complex<double> loop_response(const SampledLoop& loop, double J, double k_p, double k_d, double w);
 
 /// Closed-loop characteristic polynomial of one loop (coefficients, highest power first) and its roots' largest
 /// modulus. For tests and reports.
@@ -124,6 +122,13 @@ struct MarginAnalysis {
 struct MarginSearch {
   int grid = 5;  ///< points per axis of the (k_p/J, k_d/J) grid, >= 2; corners are always included
 };
+
+/// The range of the incremental gain d(K(e) e)/de of (13) (or (14)) over every error e >= 0, exactly: K_delta
+/// for |e| < delta, the clamp value where a clamp binds, alpha K(e) where it does not.
+struct SlopeRange {
+  double lo = 0, hi = 0, at_zero = 0;  ///< at_zero = K_delta = clamp(K_0 delta^(alpha - 1), K_min, K_max)
+};
+SlopeRange incremental_gain_range(double K0, double alpha, double delta, double kmin, double kmax);
 
 /// Runs the analysis for a law and its SI gains, with J in [beta_1, beta_2].
 MarginAnalysis analyse_margins(ControllerType type, const Gains& si, double beta_1, double beta_2,
