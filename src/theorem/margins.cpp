@@ -14,46 +14,81 @@ namespace {
 using cd = std::complex<double>;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kRadToDeg = 180.0 / M_PI;
-constexpr int kGridPoints = 300;  // log-spaced frequencies from 0.01 rad/s to pi/T
-constexpr int kBisections = 48;   // crossing refinement: the bracket shrinks by 2^-48
+constexpr int kMaxPoints = 400;
+constexpr int kMaxDegree = 40;  // characteristic polynomial: delay (<= 15 + 15 extra) + 3
 
-// The frequency grid and z^-d on it, shared by every loop of one analysis (the loop's delay only).
+// How finely one analysis resolves the figures. Full: certify and reports. Fast: the tuner's per-candidate check
+// (fewer frequencies, parabolic peaks, looser root tolerances: figures to about 1e-6 relative).
+struct Precision {
+  int points;         // log-spaced frequencies from 0.01 rad/s (or 1e-4 pi/T) to pi/T
+  double root_tol;    // crossing refinement, relative to the frequency
+  bool golden;        // golden-section peak refinement, else a parabola through the grid's top three
+  double radius_tol;  // spectral radius bisection, relative
+};
+constexpr Precision kFull{400, 1e-14, true, 1e-14};
+constexpr Precision kFast{120, 1e-10, false, 1e-9};
+
+// L(z) of one loop at z with zd = z^-d. The double pole at z = 1 is outside the grid (w > 0).
+// num / den without the inf/NaN handling of the library's complex division (den is never 0 on the grid).
+inline cd divide(cd num, cd den) { return num * std::conj(den) / std::norm(den); }
+
+cd loop_at_z(const SampledLoop& lp, double J, double kp, double kd, cd z, cd zd) {
+  const double T = lp.period;
+  const cd zm1 = z - 1.0;
+  if (!lp.backward_difference) return divide(zd * (kp * T * T * (z + 1.0) + 2.0 * kd * T * zm1), 2.0 * J * zm1 * zm1);
+  return divide(zd * T * (z + 1.0) * (kp * T * z + kd * zm1), 2.0 * J * z * zm1 * zm1);
+}
+
+cd loop_at(const SampledLoop& lp, double J, double kp, double kd, double w) {
+  return loop_at_z(lp, J, kp, kd, std::polar(1.0, w * lp.period), std::polar(1.0, -w * lp.period * lp.delay));
+}
+
+// The frequency grid with z and z^-d on it, shared by every loop of one analysis.
 struct FrequencyGrid {
-  double T = 1e-3;
-  std::array<double, kGridPoints> w{};
-  explicit FrequencyGrid(double period) : T(period) {
-    const double w_hi = M_PI / T, w_lo = std::min(1e-2, 1e-4 * w_hi);
-    for (int k = 0; k < kGridPoints; ++k)
-      w[k] = w_lo * std::pow(w_hi / w_lo, static_cast<double>(k) / (kGridPoints - 1));
-    w[kGridPoints - 1] = w_hi;
+  Precision prec;
+  int n;
+  std::array<double, kMaxPoints> w{};
+  std::array<cd, kMaxPoints> z{}, zd{};
+  double period = 0;
+  int delay = -1;
+  FrequencyGrid() : prec(kFast), n(0) {}
+  FrequencyGrid(const SampledLoop& lp, const Precision& p) : prec(p), n(p.points), period(lp.period), delay(lp.delay) {
+    const double T = lp.period, w_hi = M_PI / T, w_lo = std::min(1e-2, 1e-4 * w_hi);
+    for (int k = 0; k < n; ++k) {
+      w[k] = k + 1 == n ? w_hi : w_lo * std::pow(w_hi / w_lo, static_cast<double>(k) / (n - 1));
+      z[k] = std::polar(1.0, w[k] * T);
+      zd[k] = std::polar(1.0, -w[k] * T * lp.delay);
+    }
   }
 };
 
-// L(z) of one loop at z = exp(j w T). The double pole at z = 1 is outside the grid (w > 0).
-cd loop_at(const SampledLoop& lp, double J, double kp, double kd, double w) {
-  const double T = lp.period;
-  const cd z = std::polar(1.0, w * T);
-  const cd zd = std::polar(1.0, -w * T * lp.delay);
-  const cd zm1 = z - 1.0;
-  if (!lp.backward_difference)
-    return zd * (kp * T * T * (z + 1.0) + 2.0 * kd * T * zm1) / (2.0 * J * zm1 * zm1);
-  return zd * T * (z + 1.0) * (kp * T * z + kd * zm1) / (2.0 * J * z * zm1 * zm1);
+// The tuner analyses thousands of candidates of one loop: its grid is built once per thread.
+const FrequencyGrid& fast_grid(const SampledLoop& lp) {
+  thread_local FrequencyGrid cached;
+  if (cached.n == 0 || cached.period != lp.period || cached.delay != lp.delay) cached = FrequencyGrid(lp, kFast);
+  return cached;
 }
 
-// Bisection of f on [a, b] where f(a) and f(b) differ in sign; returns the root's abscissa.
+// A root of f on [a, b], where f(a) and f(b) differ in sign: regula falsi with the Illinois modification
+// (superlinear), stopped when the bracket is below tol relative to its end.
 template <class F>
-double bisect(F&& f, double a, double b) {
-  double fa = f(a);
-  for (int i = 0; i < kBisections; ++i) {
-    const double m = 0.5 * (a + b), fm = f(m);
-    if ((fm < 0) == (fa < 0)) {
-      a = m;
-      fa = fm;
+double bracket_root(F&& f, double a, double b, double tol) {
+  double fa = f(a), fb = f(b);
+  for (int i = 0; i < 100; ++i) {
+    if (fb == fa) break;
+    const double c = (a * fb - b * fa) / (fb - fa), fc = f(c);
+    if (fc == 0) return c;
+    if ((fc < 0) == (fb < 0)) {
+      fa *= 0.5;
     } else {
-      b = m;
+      a = b;
+      fa = fb;
     }
+    b = c;
+    fb = fc;
+    if (std::abs(b - a) <= tol * std::abs(b)) break;
   }
-  return 0.5 * (a + b);
+  return b;
 }
 
 // Golden-section maximisation of f on [a, b].
@@ -61,7 +96,7 @@ template <class F>
 double golden_max(F&& f, double a, double b, double* arg) {
   const double r = 0.5 * (std::sqrt(5.0) - 1.0);
   double c = b - r * (b - a), d = a + r * (b - a), fc = f(c), fd = f(d);
-  for (int i = 0; i < 40; ++i) {
+  for (int i = 0; i < 40 && b - a > 1e-12 * b; ++i) {
     if (fc > fd) {
       b = d;
       d = c;
@@ -83,7 +118,7 @@ double golden_max(F&& f, double a, double b, double* arg) {
 // Largest root modulus of a real polynomial (coefficients highest power first), by bisection on rho with the
 // Schur-Cohn test of p(rho z): all roots of p lie in |z| < rho exactly when those of p(rho z) lie in |z| < 1.
 bool schur_stable(const double* c, int n) {  // c[0..n], highest first
-  std::array<double, 40> a{}, b{};
+  std::array<double, kMaxDegree + 1> a{}, b{};
   for (int i = 0; i <= n; ++i) a[i] = c[n - i];  // a[i]: coefficient of z^i
   for (int deg = n; deg >= 1; --deg) {
     const double an = a[deg], a0 = a[0];
@@ -97,14 +132,14 @@ bool schur_stable(const double* c, int n) {  // c[0..n], highest first
   return true;
 }
 
-double root_radius(const std::vector<double>& c) {
-  const int n = static_cast<int>(c.size()) - 1;
+double root_radius(const double* c, int n, double tol) {
   if (n < 1) return 0.0;
-  double bound = 0;  // Cauchy: every root has |z| < 1 + max |c_i / c_0|
+  // Every root has |z| <= 1 + max |c_i / c_0| (Cauchy) and the largest is at least the geometric mean.
+  double bound = 0;
   for (int i = 1; i <= n; ++i) bound = std::max(bound, std::abs(c[i] / c[0]));
-  double lo = 0, hi = 1.0 + bound;
-  std::array<double, 40> s{};
-  for (int it = 0; it < 60 && hi - lo > 1e-14 * hi; ++it) {
+  double lo = std::pow(std::abs(c[n] / c[0]), 1.0 / n) * (1 - 1e-12), hi = 1.0 + bound;
+  std::array<double, kMaxDegree + 1> s{};
+  for (int it = 0; it < 200 && hi - lo > tol * hi; ++it) {
     const double rho = 0.5 * (lo + hi);
     double p = 1;
     for (int i = n; i >= 0; --i, p *= rho) s[i] = c[i] * p;  // coefficient of z^(n-i) times rho^(n-i)
@@ -113,19 +148,31 @@ double root_radius(const std::vector<double>& c) {
   return hi;
 }
 
-// Polynomial product, highest power first.
-std::vector<double> poly_mul(const std::vector<double>& a, const std::vector<double>& b) {
-  std::vector<double> r(a.size() + b.size() - 1, 0.0);
-  for (std::size_t i = 0; i < a.size(); ++i)
-    for (std::size_t j = 0; j < b.size(); ++j) r[i + j] += a[i] * b[j];
-  return r;
+// The characteristic polynomial D + N of 1 + L = 0 (see the header for L = N / D), highest power first, into
+// c[0..degree]; returns the degree. No allocation.
+int char_poly(const SampledLoop& lp, double J, double kp, double kd, double* c) {
+  const double T = lp.period;
+  const int shift = lp.delay + (lp.backward_difference ? 1 : 0);  // D = 2 J z^shift (z - 1)^2
+  const int n = shift + 2;
+  for (int i = 0; i <= n; ++i) c[i] = 0.0;
+  c[0] = 2.0 * J;
+  c[1] = -4.0 * J;
+  c[2] = 2.0 * J;
+  if (!lp.backward_difference) {  // N = (k_p T^2 + 2 k_d T) z + (k_p T^2 - 2 k_d T)
+    c[n - 1] += kp * T * T + 2.0 * kd * T;
+    c[n] += kp * T * T - 2.0 * kd * T;
+  } else {  // N = T (z + 1)(k_p T z + k_d (z - 1)) = T ((k_p T + k_d) z^2 + k_p T z - k_d)
+    c[n - 2] += T * (kp * T + kd);
+    c[n - 1] += T * kp * T;
+    c[n] += -T * kd;
+  }
+  return n;
 }
 
-std::vector<double> poly_add(std::vector<double> a, const std::vector<double>& b) {
-  if (b.size() > a.size()) a.insert(a.begin(), b.size() - a.size(), 0.0);
-  const std::size_t off = a.size() - b.size();
-  for (std::size_t i = 0; i < b.size(); ++i) a[off + i] += b[i];
-  return a;
+double radius_of(const SampledLoop& lp, double J, double kp, double kd, double tol) {
+  std::array<double, kMaxDegree + 1> c{};
+  const int n = char_poly(lp, J, kp, kd, c.data());
+  return root_radius(c.data(), n, tol);
 }
 
 double wrap_deg(double d) {
@@ -141,8 +188,8 @@ LoopMargins analyse_loop(const SampledLoop& lp, const FrequencyGrid& grid, doubl
   m.k_p = kp;
   m.k_d = kd;
   auto L = [&](double w) { return loop_at(lp, J, kp, kd, w); };
-  std::array<cd, kGridPoints> Lg;
-  for (int k = 0; k < kGridPoints; ++k) Lg[k] = L(grid.w[k]);
+  std::array<cd, kMaxPoints> Lg;
+  for (int k = 0; k < grid.n; ++k) Lg[k] = loop_at_z(lp, J, kp, kd, grid.z[k], grid.zd[k]);
 
   // Gain crossovers: |L| = 1.
   m.pm_deg = kInf;
@@ -172,21 +219,23 @@ LoopMargins analyse_loop(const SampledLoop& lp, const FrequencyGrid& grid, doubl
       w_down = w;
     }
   };
-  for (int k = 0; k + 1 < kGridPoints; ++k) {
+  const int n = grid.n;
+  const double tol = grid.prec.root_tol;
+  for (int k = 0; k + 1 < n; ++k) {
     const double a = grid.w[k], b = grid.w[k + 1];
-    const double ma = std::abs(Lg[k]) - 1.0, mb = std::abs(Lg[k + 1]) - 1.0;
-    if ((ma < 0) != (mb < 0)) on_crossover(bisect([&](double w) { return std::abs(L(w)) - 1.0; }, a, b));
+    const double ma = std::norm(Lg[k]) - 1.0, mb = std::norm(Lg[k + 1]) - 1.0;
+    if ((ma < 0) != (mb < 0)) on_crossover(bracket_root([&](double w) { return std::norm(L(w)) - 1.0; }, a, b, tol));
     const double ia = Lg[k].imag(), ib = Lg[k + 1].imag();
     // The last point is z = -1, where L is real: it is checked below as a crossing of its own.
-    if (k + 2 < kGridPoints && (ia < 0) != (ib < 0)) {
-      const double w = bisect([&](double x) { return L(x).imag(); }, a, b);
+    if (k + 2 < n && (ia < 0) != (ib < 0)) {
+      const double w = bracket_root([&](double x) { return L(x).imag(); }, a, b, tol);
       on_phase_crossover(w, L(w));
     }
   }
-  on_phase_crossover(grid.w[kGridPoints - 1], cd(Lg[kGridPoints - 1].real(), 0.0));
+  on_phase_crossover(grid.w[n - 1], cd(Lg[n - 1].real(), 0.0));
   if (!any_crossover) {  // |L| > 1 up to the Nyquist frequency (or below 1 from the start): no phase margin
     m.pm_deg = -180.0;
-    m.wc = grid.w[kGridPoints - 1];
+    m.wc = grid.w[n - 1];
     m.delay_margin_s = 0.0;
   }
   m.delay_margin_periods = m.delay_margin_s / lp.period;
@@ -202,36 +251,41 @@ LoopMargins analyse_loop(const SampledLoop& lp, const FrequencyGrid& grid, doubl
     m.w_gm = w_down;
   }
 
-  // Peak sensitivity and the symmetric disk margin: grid maximum, then golden section around it.
-  auto S = [&](double w) { return 1.0 / std::abs(1.0 + L(w)); };
-  auto D = [&](double w) {
-    const cd l = L(w);
-    return std::abs((1.0 - l) / (2.0 * (1.0 + l)));
-  };
+  // Peak sensitivity and the symmetric disk margin: the grid's maximum, refined around it (golden section, or a
+  // parabola in log w through the three top points).
+  // Squared magnitudes while searching (monotone in the magnitude), one square root at the end.
+  auto S = [](cd l) { return 1.0 / std::norm(1.0 + l); };
+  auto D = [](cd l) { return std::norm(1.0 - l) / (4.0 * std::norm(1.0 + l)); };
   auto peak = [&](auto&& f, double* where) {
     int kb = 0;
     double best = -1;
-    for (int k = 0; k < kGridPoints; ++k) {
-      const double v = f(grid.w[k]);
+    for (int k = 0; k < n; ++k) {
+      const double v = f(Lg[k]);
       if (v > best) {
         best = v;
         kb = k;
       }
     }
-    const double a = grid.w[std::max(0, kb - 1)], b = grid.w[std::min(kGridPoints - 1, kb + 1)];
-    double arg = grid.w[kb];
-    const double refined = golden_max(f, a, b, &arg);
+    *where = grid.w[kb];
+    if (kb == 0 || kb + 1 == n) return best;
+    double arg = grid.w[kb], refined;
+    if (grid.prec.golden) {
+      refined = golden_max([&](double w) { return f(L(w)); }, grid.w[kb - 1], grid.w[kb + 1], &arg);
+    } else {
+      const double y0 = f(Lg[kb - 1]), y1 = best, y2 = f(Lg[kb + 1]), den = y0 - 2 * y1 + y2;
+      const double x = den < 0 ? std::clamp(0.5 * (y0 - y2) / den, -1.0, 1.0) : 0.0;  // in grid steps
+      arg = grid.w[kb] * std::pow(grid.w[kb + 1] / grid.w[kb], x);
+      refined = f(L(arg));
+    }
     if (refined > best) {
       best = refined;
-    } else {
-      arg = grid.w[kb];
+      *where = arg;
     }
-    *where = arg;
     return best;
   };
-  m.ms = peak(S, &m.w_ms);
+  m.ms = std::sqrt(peak(S, &m.w_ms));
   double w_disk = 0;
-  const double dpeak = peak(D, &w_disk);
+  const double dpeak = std::sqrt(peak(D, &w_disk));
   m.disk_alpha = dpeak > 0 ? 1.0 / dpeak : kInf;
   if (m.disk_alpha < 2.0) {
     m.disk_gain_lo = (2.0 - m.disk_alpha) / (2.0 + m.disk_alpha);
@@ -242,10 +296,10 @@ LoopMargins analyse_loop(const SampledLoop& lp, const FrequencyGrid& grid, doubl
   }
   m.disk_phase_deg = 2.0 * std::atan(m.disk_alpha / 2.0) * kRadToDeg;
 
-  m.spectral_radius = spectral_radius(lp, J, kp, kd);
+  m.spectral_radius = radius_of(lp, J, kp, kd, grid.prec.radius_tol);
   SampledLoop more = lp;
   more.delay = lp.delay + std::max(0, extra);
-  m.spectral_radius_extra = spectral_radius(more, J, kp, kd);
+  m.spectral_radius_extra = extra > 0 ? radius_of(more, J, kp, kd, grid.prec.radius_tol) : m.spectral_radius;
   return m;
 }
 
@@ -285,13 +339,14 @@ ChatterPrediction predict_chatter(const SampledLoop& lp, const FrequencyGrid& gr
     c.torque_index = 4.0 * H * c.frequency_hz * T;
   };
   cd prev = G(grid.w[0]);
-  for (int k = 1; k < kGridPoints; ++k) {
-    const cd cur = k + 1 == kGridPoints ? cd(G(grid.w[k]).real(), 0.0) : G(grid.w[k]);
-    const bool last = k + 1 == kGridPoints;
+  for (int k = 1; k < grid.n; ++k) {
+    const bool last = k + 1 == grid.n;
+    const cd cur = last ? cd(G(grid.w[k]).real(), 0.0) : G(grid.w[k]);
     if ((prev.imag() < 0) != (cur.imag() < 0) || last) {
       const double w = last && !((prev.imag() < 0) != (cur.imag() < 0))
                            ? grid.w[k]
-                           : bisect([&](double x) { return G(x).imag(); }, grid.w[k - 1], grid.w[k]);
+                           : bracket_root([&](double x) { return G(x).imag(); }, grid.w[k - 1], grid.w[k],
+                                          grid.prec.root_tol);
       const cd g = last ? cur : G(w);
       if (g.real() < 0) {
         report(w, g);
@@ -330,25 +385,17 @@ std::complex<double> loop_response(const SampledLoop& loop, double J, double k_p
 }
 
 std::vector<double> characteristic_polynomial(const SampledLoop& lp, double J, double kp, double kd) {
-  // 1 + N/D = 0 with D, N from L = N/D (see the header), i.e. D + N = 0.
-  const double T = lp.period;
-  std::vector<double> zpow(static_cast<std::size_t>(lp.delay + (lp.backward_difference ? 1 : 0)) + 1, 0.0);
-  zpow[0] = 1.0;  // z^(d) or z^(d+1)
-  std::vector<double> D = poly_mul(poly_mul({2.0 * J}, zpow), poly_mul({1.0, -1.0}, {1.0, -1.0}));
-  std::vector<double> N;
-  if (!lp.backward_difference)
-    N = {kp * T * T + 2.0 * kd * T, kp * T * T - 2.0 * kd * T};
-  else
-    N = poly_mul({T, T}, {kp * T + kd, -kd});
-  return poly_add(D, N);
+  std::array<double, kMaxDegree + 1> c{};
+  const int n = char_poly(lp, J, kp, kd, c.data());
+  return {c.begin(), c.begin() + n + 1};
 }
 
 double spectral_radius(const SampledLoop& loop, double J, double k_p, double k_d) {
-  return root_radius(characteristic_polynomial(loop, J, k_p, k_d));
+  return radius_of(loop, J, k_p, k_d, kFull.radius_tol);
 }
 
 LoopMargins loop_margins(const SampledLoop& loop, double J, double k_p, double k_d, int extra_delay) {
-  const FrequencyGrid grid(loop.period);
+  const FrequencyGrid grid(loop, kFull);
   return analyse_loop(loop, grid, J, k_p, k_d, extra_delay);
 }
 
@@ -400,12 +447,18 @@ MarginAnalysis analyse_margins(ControllerType type, const Gains& g, double beta_
   a.kp_op = p.at_zero + add_p;
   a.kd_op = d.at_zero + add_d;
 
-  const FrequencyGrid grid(loop.period);
+  // Corners only (the tuner): fast precision, and of the box's eight corners the six that map to distinct vertices
+  // of the (k_p/J, k_d/J) region L depends on (the two others, all-low and all-high, lie inside it).
+  const bool fast = search.grid <= 2;
+  std::optional<FrequencyGrid> full;
+  if (!fast) full.emplace(loop, kFull);
+  const FrequencyGrid& grid = fast ? fast_grid(loop) : *full;
   const int extra = targets.extra_delay;
-  a.operating_point.push_back(analyse_loop(loop, grid, a.J_lo, a.kp_op, a.kd_op, extra));
-  if (a.J_hi > a.J_lo) a.operating_point.push_back(analyse_loop(loop, grid, a.J_hi, a.kp_op, a.kd_op, extra));
+  if (!fast) {
+    a.operating_point.push_back(analyse_loop(loop, grid, a.J_lo, a.kp_op, a.kd_op, extra));
+    if (a.J_hi > a.J_lo) a.operating_point.push_back(analyse_loop(loop, grid, a.J_hi, a.kp_op, a.kd_op, extra));
+  }
 
-  // The box: every corner, plus an n x n x n grid (log-spaced) when asked for.
   const int n = std::max(2, search.grid);
   auto axis = [&](double lo, double hi, int i) {
     if (!(hi > lo) || lo <= 0) return i == 0 ? lo : hi;
@@ -436,12 +489,14 @@ MarginAnalysis analyse_margins(ControllerType type, const Gains& g, double beta_
     a.worst_spectral_radius_extra = std::max(a.worst_spectral_radius_extra, m.spectral_radius_extra);
   };
   for (const LoopMargins& m : a.operating_point) consider(m);
-  const bool grid_search = search.grid > 2;
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < n; ++j)
       for (int k = 0; k < n; ++k) {
-        const bool corner = (i == 0 || i == n - 1) && (j == 0 || j == n - 1) && (k == 0 || k == n - 1);
-        if (!corner && !grid_search) continue;
+        const bool ei = i == 0 || i == n - 1, ej = j == 0 || j == n - 1, ek = k == 0 || k == n - 1;
+        if (fast && !(ei && ej && ek)) continue;
+        // Light inertia with low gains, or heavy inertia with high gains: inside the region when J varies.
+        const bool inner = (i == 0 && j == 0 && k == 0) || (i == n - 1 && j == n - 1 && k == n - 1);
+        if (fast && inner && a.J_hi > a.J_lo) continue;
         consider(analyse_loop(loop, grid, axis(a.J_lo, a.J_hi, i), axis(a.kp_lo, a.kp_hi, j),
                               axis(a.kd_lo, a.kd_hi, k), extra));
       }
