@@ -322,11 +322,12 @@ struct Scaling {
 
 struct StopSearch {};  // thrown inside our own loops; NLopt gets nlopt::forced_stop
 
-}  // namespace
+// ---- set-up: the configuration as searched
 
-TuneSummary tune(const ProblemSetup& setup, const TuneConfig& cfg_in, const TheoremBounds& bounds,
-                 const std::optional<double>& fixed_l_d, const TuneOptions& o) {
-  TuneConfig cfg = cfg_in;
+// Applies the budget override, drops the gains the law does not use, fixes the structure of the simpler laws,
+// and validates. Throws std::invalid_argument naming the key.
+TuneConfig searched_config(const TuneConfig& in, const TuneOptions& o) {
+  TuneConfig cfg = in;
   if (o.budget) cfg.budget = *o.budget;
   // Gains the law does not use are not searched.
   cfg.free.erase(std::remove_if(cfg.free.begin(), cfg.free.end(), [&](const FreeGain& f) { return !law_uses(cfg.controller, f.index); }),
@@ -340,104 +341,198 @@ TuneSummary tune(const ProblemSetup& setup, const TuneConfig& cfg_in, const Theo
   std::string err;
   if (!cfg.is_valid(&err)) throw std::invalid_argument(err);
   if (o.threads < 1) throw std::invalid_argument("--threads: expected at least 1");
+  return cfg;
+}
 
-  TuneSummary sum;
-  sum.seed = o.seed;
-  sum.threads = o.threads;
-  sum.constraint_names = constraint_names(cfg);
-  sum.bounds = bounds;
-  sum.l_d_source = fixed_l_d ? (cfg.l_d ? "given" : "fitted") : "simulated";
-  const auto t0 = Clock::now();
-  auto wall = [&] { return std::chrono::duration<double>(Clock::now() - t0).count(); };
+std::string l_d_source(const TuneConfig& cfg, const std::optional<double>& fixed_l_d) {
+  return fixed_l_d ? (cfg.l_d ? "given" : "fitted") : "simulated";
+}
 
-  Evaluator ev(setup, cfg, bounds, fixed_l_d, o.threads, o.surrogate);
-  const Scaling sc{cfg};
-  const std::size_t n = cfg.free.size();
-  const long budget = cfg.budget;
+// The ranking of two evaluations: feasible first, then the lower cost; among infeasible ones the smaller total
+// violation, then the lower cost.
+bool better(const CandidateResult& a, const CandidateResult& b) {
+  if (a.feasible != b.feasible) return a.feasible;
+  if (a.feasible) return a.cost < b.cost;
+  const double va = violation(a.constraints), vb = violation(b.constraints);
+  return va < vb || (va == vb && a.cost < b.cost);
+}
 
-  bool have_best = false;
-  std::vector<double> best_x;
-  auto better = [](const CandidateResult& a, const CandidateResult& b) {
-    if (a.feasible != b.feasible) return a.feasible;
-    if (a.feasible) return a.cost < b.cost;
-    const double va = violation(a.constraints), vb = violation(b.constraints);
-    return va < vb || (va == vb && a.cost < b.cost);
-  };
-  TuneTermination stop_reason = TuneTermination::budget;
-  bool stopped = false;
-  auto check_stop = [&]() {
-    if (o.stop && o.stop->load()) {
-      stop_reason = TuneTermination::interrupted;
+// ---- global and local phases
+
+// What the search hands on to the re-check and the summary.
+struct SearchOutcome {
+  std::vector<Evaluation> history;
+  Gains best;                         ///< the best evaluation's gains (better() order)
+  CandidateResult best_result, start_result;
+  TuneTermination termination = TuneTermination::budget;
+  std::string message;                ///< what each phase did
+  double wall_s = 0;
+};
+
+// The search: evaluates candidates, keeps the record (history and best so far), checks the stop conditions, and
+// runs the start point, the global phase and the local phase in that order.
+class Search {
+ public:
+  Search(const ProblemSetup& setup, const TuneConfig& cfg, const TheoremBounds& bounds, const std::optional<double>& fixed_l_d,
+         const TuneOptions& o)
+      : cfg_(cfg), o_(o), t0_(Clock::now()), ev_(setup, cfg, bounds, fixed_l_d, o.threads, o.surrogate), sc_{cfg},
+        n_(cfg.free.size()), budget_(cfg.budget), rng_(o.seed) {}
+
+  // Never throws for an optimiser failure: it ends the search and is told in the message.
+  SearchOutcome run() && {
+    evaluate_start();
+    try {
+      global_phase();
+      local_phase();
+      if (evaluations() >= budget_) out_.termination = TuneTermination::budget;
+    } catch (const StopSearch&) {
+    } catch (const nlopt::forced_stop&) {
+    } catch (const std::exception& e) {
+      // NLopt's roundoff-limited and other failures: keep the best so far, say what happened.
+      out_.message += fmt::format("; optimiser stopped: {}", e.what());
+      if (out_.termination == TuneTermination::budget && evaluations() < budget_) out_.termination = TuneTermination::converged;
+    }
+    out_.wall_s = wall();
+    return std::move(out_);
+  }
+
+ private:
+  double wall() const { return std::chrono::duration<double>(Clock::now() - t0_).count(); }
+  long evaluations() const { return static_cast<long>(out_.history.size()); }
+
+  // True when the search must end (interrupt, time limit, budget); sets the termination accordingly.
+  bool check_stop() {
+    if (o_.stop && o_.stop->load()) {
+      out_.termination = TuneTermination::interrupted;
       return true;
     }
-    if (cfg.time_limit > 0 && wall() > cfg.time_limit) {
-      stop_reason = TuneTermination::time_limit;
+    if (cfg_.time_limit > 0 && wall() > cfg_.time_limit) {
+      out_.termination = TuneTermination::time_limit;
       return true;
     }
-    if (static_cast<long>(sum.history.size()) >= budget) {
-      stop_reason = TuneTermination::budget;
+    if (evaluations() >= budget_) {
+      out_.termination = TuneTermination::budget;
       return true;
     }
     return false;
-  };
-  auto record = [&](const std::vector<double>& x, const Gains& g, const CandidateResult& r, const char* phase) {
+  }
+
+  void record(const std::vector<double>& x, const Gains& g, const CandidateResult& r, const char* phase) {
     Evaluation e;
-    e.index = static_cast<long>(sum.history.size());
-    for (const FreeGain& f : cfg.free) e.values.push_back(gain_value(g, f.index));
+    e.index = evaluations();
+    for (const FreeGain& f : cfg_.free) e.values.push_back(gain_value(g, f.index));
     e.cost = r.cost;
     e.constraints = r.constraints;
     e.feasible = r.feasible;
     e.wall_s = wall();
     e.phase = phase;
-    sum.history.push_back(std::move(e));
-    if (!have_best || better(r, sum.best_result)) {
-      have_best = true;
-      sum.best_result = r;
-      sum.best = g;
-      best_x = x;
+    out_.history.push_back(std::move(e));
+    if (!have_best_ || better(r, out_.best_result)) {
+      have_best_ = true;
+      out_.best_result = r;
+      out_.best = g;
+      best_x_ = x;
     }
-    if (o.progress) o.progress(static_cast<long>(sum.history.size()), budget, sum.best_result.cost, sum.best_result.feasible, wall());
-  };
-  auto eval_batch = [&](const std::vector<std::vector<double>>& xs, const char* phase) {
-    std::vector<Gains> gs;
-    for (const auto& x : xs) gs.push_back(sc.decode(x.data()));
-    const auto rs = ev.evaluate(gs);
-    for (std::size_t i = 0; i < xs.size(); ++i) record(xs[i], gs[i], rs[i], phase);
-    return rs;
-  };
-
-  // Evaluation 0: the start point (so the result is never worse than where the user started).
-  {
-    const std::vector<double> x0 = sc.encode(cfg.start);
-    const Gains g0 = cfg.start;
-    const auto r0 = ev.evaluate({g0}).front();
-    sum.start_result = r0;
-    record(x0, g0, r0, "start");
+    if (o_.progress) o_.progress(evaluations(), budget_, out_.best_result.cost, out_.best_result.feasible, wall());
   }
 
-  std::mt19937_64 rng(o.seed);
-  const long n_global = n == 0 ? 0 : std::min(budget - 1, static_cast<long>(std::llround(cfg.global_fraction * budget)));
-  std::string phase_msg;
+  std::vector<CandidateResult> eval_batch(const std::vector<std::vector<double>>& xs, const char* phase) {
+    std::vector<Gains> gs;
+    for (const auto& x : xs) gs.push_back(sc_.decode(x.data()));
+    const auto rs = ev_.evaluate(gs);
+    for (std::size_t i = 0; i < xs.size(); ++i) record(xs[i], gs[i], rs[i], phase);
+    return rs;
+  }
+
+  // Evaluation 0: the start point (so the result is never worse than where the user started).
+  void evaluate_start() {
+    const std::vector<double> x0 = sc_.encode(cfg_.start);
+    const auto r0 = ev_.evaluate({cfg_.start}).front();
+    out_.start_result = r0;
+    record(x0, cfg_.start, r0, "start");
+  }
+
+  long global_samples() const {
+    return n_ == 0 ? 0 : std::min(budget_ - 1, static_cast<long>(std::llround(cfg_.global_fraction * budget_)));
+  }
+
+  void global_phase() {
+    const long n_global = global_samples();
+    if (n_global <= 0 || check_stop()) return;
+    if (cfg_.global_algorithm == "lhs" || cfg_.global_algorithm == "random") sample_phase(n_global);
+    else if (cfg_.global_algorithm != "none") nlopt_global_phase(n_global);
+  }
+
+  // Latin hypercube: each variable's [0, 1] cut into n_global strata, one sample per stratum, strata shuffled
+  // independently per variable (seeded); or uniform random samples. Evaluated in parallel batches.
+  void sample_phase(long n_global) {
+    std::vector<std::vector<double>> pts(n_global, std::vector<double>(n_));
+    std::uniform_real_distribution<double> U(0.0, 1.0);
+    for (std::size_t j = 0; j < n_; ++j) {
+      std::vector<long> perm(n_global);
+      std::iota(perm.begin(), perm.end(), 0);
+      std::shuffle(perm.begin(), perm.end(), rng_);
+      for (long i = 0; i < n_global; ++i)
+        pts[i][j] = cfg_.global_algorithm == "lhs" ? (static_cast<double>(perm[i]) + U(rng_)) / static_cast<double>(n_global) : U(rng_);
+    }
+    for (long i = 0; i < n_global; i += cfg_.batch) {
+      if (check_stop()) throw StopSearch{};
+      const long m = std::min<long>(cfg_.batch, std::min(n_global - i, budget_ - evaluations()));
+      if (m <= 0) break;
+      eval_batch(std::vector<std::vector<double>>(pts.begin() + i, pts.begin() + i + m), "global");
+    }
+    out_.message = fmt::format("{} global phase: {} samples", cfg_.global_algorithm, n_global);
+  }
+
+  void nlopt_global_phase(long n_global) {
+    nlopt::srand(o_.seed);
+    nlopt::opt opt(cfg_.global_algorithm == "isres" ? nlopt::GN_ISRES : nlopt::GN_ORIG_DIRECT, static_cast<unsigned>(n_));
+    opt.set_maxeval(static_cast<int>(n_global));
+    const nlopt::result res = run_nlopt(opt, "global", false);
+    out_.message = fmt::format("{} global phase: NLopt result {}", cfg_.global_algorithm, static_cast<int>(res));
+  }
+
+  // From the best point so far, with the remaining budget.
+  void local_phase() {
+    if (n_ == 0 || cfg_.local_algorithm == "none" || check_stop()) return;
+    const long remaining = budget_ - evaluations();
+    if (remaining <= 0) return;
+    const nlopt::algorithm alg = cfg_.local_algorithm == "cobyla" ? nlopt::LN_COBYLA
+                                 : cfg_.local_algorithm == "bobyqa" ? nlopt::LN_BOBYQA : nlopt::LN_NELDERMEAD;
+    nlopt::opt opt(alg, static_cast<unsigned>(n_));
+    opt.set_maxeval(static_cast<int>(remaining));
+    opt.set_xtol_rel(1e-6);
+    opt.set_ftol_rel(1e-7);
+    opt.set_initial_step(std::vector<double>(n_, 0.05));
+    // BOBYQA and Nelder-Mead take bounds only: they minimise an exact penalty instead.
+    const nlopt::result res = run_nlopt(opt, "local", alg != nlopt::LN_COBYLA);
+    out_.message += fmt::format("; {} local phase: NLopt result {}", cfg_.local_algorithm, static_cast<int>(res));
+    if (res != nlopt::MAXEVAL_REACHED && res != nlopt::MAXTIME_REACHED) out_.termination = TuneTermination::converged;
+  }
+
   // Runs an NLopt search on [0, 1]^n from the best point so far. The objective and the constraints of one x
   // come from one evaluation (NLopt asks for them separately): the last one is cached.
-  auto run_nlopt = [&](nlopt::opt& opt, const char* phase, bool penalty) {
+  nlopt::result run_nlopt(nlopt::opt& opt, const char* phase, bool penalty) {
     struct Ctx {
-      std::function<CandidateResult(const double*)> eval;
+      Search* search = nullptr;
+      const char* phase = "";
       std::vector<double> last_x;
       CandidateResult last;
       bool penalty = false;
+      const CandidateResult& eval(const double* x) {
+        if (search->check_stop()) throw nlopt::forced_stop();
+        std::vector<double> xv(x, x + search->n_);
+        if (last_x == xv) return last;
+        last = search->eval_batch({xv}, phase).front();
+        last_x = xv;
+        return last;
+      }
     } ctx;
+    ctx.search = this;
+    ctx.phase = phase;
     ctx.penalty = penalty;
-    ctx.eval = [&](const double* x) {
-      if (check_stop()) throw nlopt::forced_stop();
-      std::vector<double> xv(x, x + n);
-      if (ctx.last_x == xv) return ctx.last;
-      ctx.last = eval_batch({xv}, phase).front();
-      ctx.last_x = xv;
-      return ctx.last;
-    };
-    opt.set_lower_bounds(std::vector<double>(n, 0.0));
-    opt.set_upper_bounds(std::vector<double>(n, 1.0));
+    opt.set_lower_bounds(std::vector<double>(n_, 0.0));
+    opt.set_upper_bounds(std::vector<double>(n_, 1.0));
     opt.set_min_objective(
         [](unsigned, const double* x, double*, void* d) {
           auto* c = static_cast<Ctx*>(d);
@@ -452,116 +547,105 @@ TuneSummary tune(const ProblemSetup& setup, const TuneConfig& cfg_in, const Theo
             const CandidateResult r = static_cast<Ctx*>(d)->eval(x);
             for (unsigned i = 0; i < m; ++i) res[i] = r.constraints[i];
           },
-          &ctx, std::vector<double>(7, 0.0));
-    std::vector<double> x = best_x;
+          &ctx, std::vector<double>(constraint_names(cfg_).size(), 0.0));
+    std::vector<double> x = best_x_;
     double f = 0;
     return opt.optimize(x, f);
-  };
-  try {
-    // ---- global phase
-    if (n_global > 0 && !check_stop()) {
-      if (cfg.global_algorithm == "lhs" || cfg.global_algorithm == "random") {
-        // Latin hypercube: each variable's [0, 1] cut into n_global strata, one sample per stratum, strata shuffled
-        // independently per variable (seeded).
-        std::vector<std::vector<double>> pts(n_global, std::vector<double>(n));
-        std::uniform_real_distribution<double> U(0.0, 1.0);
-        for (std::size_t j = 0; j < n; ++j) {
-          std::vector<long> perm(n_global);
-          std::iota(perm.begin(), perm.end(), 0);
-          std::shuffle(perm.begin(), perm.end(), rng);
-          for (long i = 0; i < n_global; ++i)
-            pts[i][j] = cfg.global_algorithm == "lhs" ? (static_cast<double>(perm[i]) + U(rng)) / static_cast<double>(n_global) : U(rng);
-        }
-        for (long i = 0; i < n_global; i += cfg.batch) {
-          if (check_stop()) throw StopSearch{};
-          const long m = std::min<long>(cfg.batch, std::min(n_global - i, budget - static_cast<long>(sum.history.size())));
-          if (m <= 0) break;
-          eval_batch(std::vector<std::vector<double>>(pts.begin() + i, pts.begin() + i + m), "global");
-        }
-        phase_msg = fmt::format("{} global phase: {} samples", cfg.global_algorithm, n_global);
-      } else if (cfg.global_algorithm != "none") {
-        nlopt::srand(o.seed);
-        nlopt::opt opt(cfg.global_algorithm == "isres" ? nlopt::GN_ISRES : nlopt::GN_ORIG_DIRECT, static_cast<unsigned>(n));
-        opt.set_maxeval(static_cast<int>(n_global));
-        const nlopt::result res = run_nlopt(opt, "global", false);
-        phase_msg = fmt::format("{} global phase: NLopt result {}", cfg.global_algorithm, static_cast<int>(res));
-      }
-    }
-
-    // ---- local phase from the best point so far
-    if (n > 0 && cfg.local_algorithm != "none" && !check_stop()) {
-      const long remaining = budget - static_cast<long>(sum.history.size());
-      if (remaining > 0) {
-        nlopt::algorithm alg = cfg.local_algorithm == "cobyla" ? nlopt::LN_COBYLA
-                               : cfg.local_algorithm == "bobyqa" ? nlopt::LN_BOBYQA : nlopt::LN_NELDERMEAD;
-        nlopt::opt opt(alg, static_cast<unsigned>(n));
-        opt.set_maxeval(static_cast<int>(remaining));
-        opt.set_xtol_rel(1e-6);
-        opt.set_ftol_rel(1e-7);
-        opt.set_initial_step(std::vector<double>(n, 0.05));
-        // BOBYQA and Nelder-Mead take bounds only: they minimise an exact penalty instead.
-        const nlopt::result res = run_nlopt(opt, "local", alg != nlopt::LN_COBYLA);
-        phase_msg += fmt::format("; {} local phase: NLopt result {}", cfg.local_algorithm, static_cast<int>(res));
-        if (res != nlopt::MAXEVAL_REACHED && res != nlopt::MAXTIME_REACHED) stop_reason = TuneTermination::converged;
-      }
-    }
-    if (!stopped && static_cast<long>(sum.history.size()) >= budget) stop_reason = TuneTermination::budget;
-  } catch (const StopSearch&) {
-    stopped = true;
-  } catch (const nlopt::forced_stop&) {
-    stopped = true;
-  } catch (const std::exception& e) {
-    // NLopt's roundoff-limited and other failures: keep the best so far, say what happened.
-    phase_msg += fmt::format("; optimiser stopped: {}", e.what());
-    if (stop_reason == TuneTermination::budget && static_cast<long>(sum.history.size()) < budget)
-      stop_reason = TuneTermination::converged;
   }
 
-  sum.evaluations = static_cast<long>(sum.history.size());
-  sum.wall_s = wall();
-  sum.feasible = sum.best_result.feasible;
-  sum.termination = stop_reason;
-  if (!sum.feasible && stop_reason != TuneTermination::interrupted) sum.termination = TuneTermination::no_feasible;
-  // Every violated constraint of the returned point, in its own units; the tightest is the largest scaled one.
+  const TuneConfig& cfg_;
+  const TuneOptions& o_;
+  const Clock::time_point t0_;
+  Evaluator ev_;
+  const Scaling sc_;
+  const std::size_t n_;
+  const long budget_;
+  std::mt19937_64 rng_;
+  SearchOutcome out_;
+  bool have_best_ = false;
+  std::vector<double> best_x_;
+};
+
+// ---- re-check: the returned point with certify's code
+
+// check_theorem on the best gains with the l_d its constraints used; none when the theorem is off.
+std::optional<Certificate> recheck_theorem(const ProblemSetup& setup, const TuneConfig& cfg, const TheoremBounds& bounds,
+                                           const std::string& l_d_source, const Gains& best, const CandidateResult& best_result) {
+  if (cfg.constraints != ConstraintMode::theorem) return std::nullopt;
+  TheoremBounds b = bounds;
+  BoundEstimate ld;
+  ld.value = ld.raw = best_result.l_d_used;
+  ld.unit = "N m";
+  ld.source = l_d_source;
+  b.l_d = ld;
+  const Gains tg = theorem_gains(cfg.controller, best);
+  return check_theorem(tg, b, alpha_traj(setup.trajectory, tg.lambda));
+}
+
+// ---- summary
+
+// One constraint of the returned point in its own units, e.g. "(16) 2 lambda K_pmin = ...: short by 3.2 N m/rad".
+std::string describe_constraint(std::size_t i, const TuneSummary& sum, const TuneConfig& cfg, const std::optional<Certificate>& cert) {
   const auto& c = sum.best_result.constraints;
-  std::optional<Certificate> cert;
-  if (cfg.constraints == ConstraintMode::theorem) {
-    TheoremBounds b = bounds;
-    BoundEstimate ld;
-    ld.value = ld.raw = sum.best_result.l_d_used;
-    ld.unit = "N m";
-    ld.source = sum.l_d_source;
-    b.l_d = ld;
-    const Gains tg = theorem_gains(cfg.controller, sum.best);
-    cert = check_theorem(tg, b, alpha_traj(setup.trajectory, tg.lambda));
+  if (i < 3 && cert) {
+    const InequalityCheck& q = cert->inequalities[i];
+    return fmt::format("({}) {} = {:.4g} vs {:.4g}: short by {:.4g} {}", q.id, q.lhs_name, q.lhs, q.rhs, -q.margin, q.unit);
   }
-  auto describe = [&](std::size_t i) -> std::string {
-    if (i < 3 && cert) {
-      const InequalityCheck& q = cert->inequalities[i];
-      return fmt::format("({}) {} = {:.4g} vs {:.4g}: short by {:.4g} {}", q.id, q.lhs_name, q.lhs, q.rhs, -q.margin, q.unit);
-    }
-    const std::string& nm = sum.constraint_names[i];
-    if (nm == "order_p") return fmt::format("K_pmin = {:.4g} > K_pmax = {:.4g} N m/rad", sum.best.K_pmin, sum.best.K_pmax);
-    if (nm == "order_d") return fmt::format("K_dmin = {:.4g} > K_dmax = {:.4g} N m s/rad", sum.best.K_dmin, sum.best.K_dmax);
-    if (nm == "saturation")
-      return fmt::format("torque at the limit in {:.1f}% of steps (allowed {:.1f}%)",
-                         100.0 * (c[i] + cfg.max_saturated_fraction), 100.0 * cfg.max_saturated_fraction);
-    if (nm == "assumption_1")
-      return fmt::format("Assumption 1: max ||qdot|| = {:.4g} > V_m = {:.4g} rad/s", (c[i] + 1.0) * bounds.V_m.value, bounds.V_m.value);
-    return fmt::format("{} = {:.4g}", nm, c[i]);
-  };
+  const std::string& nm = sum.constraint_names[i];
+  if (nm == "order_p") return fmt::format("K_pmin = {:.4g} > K_pmax = {:.4g} N m/rad", sum.best.K_pmin, sum.best.K_pmax);
+  if (nm == "order_d") return fmt::format("K_dmin = {:.4g} > K_dmax = {:.4g} N m s/rad", sum.best.K_dmin, sum.best.K_dmax);
+  if (nm == "saturation")
+    return fmt::format("torque at the limit in {:.1f}% of steps (allowed {:.1f}%)", 100.0 * (c[i] + cfg.max_saturated_fraction),
+                       100.0 * cfg.max_saturated_fraction);
+  if (nm == "assumption_1")
+    return fmt::format("Assumption 1: max ||qdot|| = {:.4g} > V_m = {:.4g} rad/s", (c[i] + 1.0) * sum.bounds.V_m.value,
+                       sum.bounds.V_m.value);
+  return fmt::format("{} = {:.4g}", nm, c[i]);
+}
+
+// The termination as reported, the tightest constraint (the largest scaled one) and the message with every
+// violated constraint of an infeasible result.
+TuneSummary summarise(SearchOutcome out, const TuneConfig& cfg, const TheoremBounds& bounds, const TuneOptions& o,
+                      const std::string& l_d_source, const std::optional<Certificate>& cert) {
+  TuneSummary sum;
+  sum.seed = o.seed;
+  sum.threads = o.threads;
+  sum.constraint_names = constraint_names(cfg);
+  sum.bounds = bounds;
+  sum.l_d_source = l_d_source;
+  sum.evaluations = static_cast<long>(out.history.size());
+  sum.history = std::move(out.history);
+  sum.wall_s = out.wall_s;
+  sum.best = out.best;
+  sum.best_result = std::move(out.best_result);
+  sum.start_result = std::move(out.start_result);
+  sum.feasible = sum.best_result.feasible;
+  sum.termination = out.termination;
+  if (!sum.feasible && out.termination != TuneTermination::interrupted) sum.termination = TuneTermination::no_feasible;
+  const auto& c = sum.best_result.constraints;
   std::string violated;
   std::size_t worst = 0;
   for (std::size_t i = 0; i < c.size(); ++i) {
     if (c[i] > c[worst]) worst = i;
-    if (c[i] > 0) violated += (violated.empty() ? "" : "; ") + describe(i);
+    if (c[i] > 0) violated += (violated.empty() ? "" : "; ") + describe_constraint(i, sum, cfg, cert);
   }
-  if (!c.empty()) sum.tightest = describe(worst);
-  sum.message = phase_msg;
+  if (!c.empty()) sum.tightest = describe_constraint(worst, sum, cfg, cert);
+  sum.message = out.message;
   if (!sum.feasible)
     sum.message += fmt::format("; no feasible gain set found in {} evaluations; tightest: {}; violated: {}", sum.evaluations,
                                sum.tightest, violated.empty() ? "(a scenario run did not finish)" : violated);
   return sum;
+}
+
+}  // namespace
+
+TuneSummary tune(const ProblemSetup& setup, const TuneConfig& cfg_in, const TheoremBounds& bounds,
+                 const std::optional<double>& fixed_l_d, const TuneOptions& o) {
+  const TuneConfig cfg = searched_config(cfg_in, o);
+  SearchOutcome out = Search(setup, cfg, bounds, fixed_l_d, o).run();
+  const std::string source = l_d_source(cfg, fixed_l_d);
+  const std::optional<Certificate> cert = recheck_theorem(setup, cfg, bounds, source, out.best, out.best_result);
+  return summarise(std::move(out), cfg, bounds, o, source, cert);
 }
 
 }  // namespace deltatune
