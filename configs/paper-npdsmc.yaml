@@ -1,20 +1,28 @@
-# The paper's NPD-SMC gains (Boudjedir et al., §4: "The controller gains are selected as ...").
+# The paper's NPD-SMC gains (Boudjedir, Boukhetala, Bouri, "Nonlinear PD plus sliding mode control with
+# application to a parallel delta robot", §4: "The controller gains are selected as ...").
 #
-# Unit assumption (the paper states none; DESIGN §5 shows they cannot be SI joint side):
-#   position errors in joint-side DEGREES (velocity errors in deg/s), torques in joint-side N m.
-# Why, from the paper's own numbers and not from our simulation:
-#   * torque: H = 2 must be a torque the drives can deliver. In joint-side N m it is below the motors' peak
-#     (about 0.29 N m x r_g 12 = 3.4 N m); in motor-side N m it would be 24 N m joint side, 7x the peak.
-#   * position: Table 2 gives NPD an RMSE of 0.6 mm, i.e. a joint error of order 0.6 mm / 0.2 m = 3 mrad, while
-#     gravity loads each joint with |G| ~ 0.2 N m. NPD has no integral action, so K_p ~ 0.2 / 0.003 ~ 70 N m/rad
-#     is needed; K_pmin = 1.2 N m/deg = 69 N m/rad gives exactly that. Joint radians give 1.2 N m/rad (70 mrad sag),
-#     motor-side radians 14 N m/rad (14 mrad), motor-side degrees 825 N m/rad.
-# The same reading is applied to every gain, velocities included (DESIGN §5 conversion), with no adjustment.
+# Unit reading (the paper states none). Inferred from Table 2: this is a calibration of an unstated unit, not of
+# the model. Of the readings we tried (`deltatune compare problems/paper-case1.yaml --readings` prints them with
+# the paper's Tables 2 and 3), this one reproduces Table 2's size and ranking on our simulator:
+#   proportional channel per joint-side DEGREE: K_p0 in N m/deg^alpha_1, K_pmin, K_pmax in N m/deg, delta_1 in deg;
+#   derivative channel per joint-side rad/s, SI as printed: K_d0 in N m s^alpha_2/rad^alpha_2, K_dmin, K_dmax in
+#     N m s/rad, delta_2 in rad/s;
+#   lambda = 0.5 1/s and H = 2 N m as printed, torques joint-side N m.
+# The sliding variable s = q~' + lambda q~ is formed in the velocity channel's angle unit (rad), so lambda stays in
+# 1/s (problems/README.md, gains file). Converting lambda by the degree/radian ratio too (28.6 1/s) breaks the
+# ranking, so lambda acts on consistently scaled errors.
+# Why degrees for the proportional channel, from the paper's own numbers: Table 2 gives NPD an RMSE of 0.6 mm, a
+# joint error of order 0.6 mm / 0.2 m = 3 mrad, while gravity loads each joint with |G| ~ 0.2 N m; NPD has no
+# integral action, so K_p ~ 0.2 / 0.003 ~ 70 N m/rad, which K_pmin = 1.2 N m/deg = 69 N m/rad gives. H = 2 N m
+# joint side is below the drives' 3.4 N m peak (about 0.29 N m motor side x r_g 12).
+# The other readings, kept for checking: configs/paper-*-degrees.yaml (every gain per joint-side degree, which
+# makes the sampled loop chatter at the torque limit) and the same numbers read as SI (built by `--readings`).
 controller: npdsmc
-note: "Paper gains, assumed joint-side degrees and joint-side N m (see file comments)"
+note: "Paper NPD-SMC gains: proportional channel per joint deg, derivative channel per joint rad/s, joint N m (reading inferred from Table 2; see file comments)"
 units:
-  position: joint_deg
-  torque: joint_Nm
+  position: joint_deg       # K_p0 [N m/deg^alpha_1], K_pmin, K_pmax [N m/deg], delta_1 [deg]
+  velocity: joint_rad_s     # K_d0 [N m s^alpha_2/rad^alpha_2], K_dmin, K_dmax [N m s/rad], delta_2 [rad/s]
+  torque: joint_Nm          # H [N m]
 gains:
   K_p0: 2.2
   K_d0: 0.5

@@ -1,13 +1,31 @@
-# The paper's PD-SMC gains: "The gains K_p0 and K_d0 are selected for the PD-SMC controller" (§4), i.e. fixed
-# K_p = K_p0 = 2.2 and K_d = K_d0 = 0.5, with the same lambda = 0.5 and H = 2.
-# Unit assumption: the same as configs/paper-npdsmc.yaml (joint-side degrees, joint-side N m); see its comments.
-# alpha_1 = alpha_2 = 1 because K_p0 and K_d0 are linear gains here (N m/deg, N m s/deg); the clamps then
-# contain K_p0 and K_d0 and do not act.
+# The paper's PD-SMC gains: "The gains K_p0 and K_d0 are selected for the PD-SMC controller" (§4 of Boudjedir,
+# Boukhetala, Bouri, "Nonlinear PD plus sliding mode control with application to a parallel delta robot"), i.e.
+# fixed K_p = K_p0 = 2.2 N m/deg and K_d = K_d0 = 0.5 N m s/rad, with the same lambda = 0.5 1/s and H = 2 N m.
+# alpha_1 = alpha_2 = 1 because K_p0 and K_d0 are linear gains here; the clamps then contain K_p0 and K_d0 and do
+# not act.
+#
+# Unit reading (the paper states none). Inferred from Table 2: this is a calibration of an unstated unit, not of
+# the model. Of the readings we tried (`deltatune compare problems/paper-case1.yaml --readings` prints them with
+# the paper's Tables 2 and 3), this one reproduces Table 2's size and ranking on our simulator:
+#   proportional channel per joint-side DEGREE: K_p0 in N m/deg^alpha_1, K_pmin, K_pmax in N m/deg, delta_1 in deg;
+#   derivative channel per joint-side rad/s, SI as printed: K_d0 in N m s^alpha_2/rad^alpha_2, K_dmin, K_dmax in
+#     N m s/rad, delta_2 in rad/s;
+#   lambda = 0.5 1/s and H = 2 N m as printed, torques joint-side N m.
+# The sliding variable s = q~' + lambda q~ is formed in the velocity channel's angle unit (rad), so lambda stays in
+# 1/s (problems/README.md, gains file). Converting lambda by the degree/radian ratio too (28.6 1/s) breaks the
+# ranking, so lambda acts on consistently scaled errors.
+# Why degrees for the proportional channel, from the paper's own numbers: Table 2 gives NPD an RMSE of 0.6 mm, a
+# joint error of order 0.6 mm / 0.2 m = 3 mrad, while gravity loads each joint with |G| ~ 0.2 N m; NPD has no
+# integral action, so K_p ~ 0.2 / 0.003 ~ 70 N m/rad, which K_pmin = 1.2 N m/deg = 69 N m/rad gives. H = 2 N m
+# joint side is below the drives' 3.4 N m peak (about 0.29 N m motor side x r_g 12).
+# The other readings, kept for checking: configs/paper-*-degrees.yaml (every gain per joint-side degree, which
+# makes the sampled loop chatter at the torque limit) and the same numbers read as SI (built by `--readings`).
 controller: pdsmc
-note: "Paper PD-SMC gains, assumed joint-side degrees and joint-side N m (see configs/paper-npdsmc.yaml)"
+note: "Paper PD-SMC gains: proportional channel per joint deg, derivative channel per joint rad/s, joint N m (reading inferred from Table 2; see configs/paper-npdsmc.yaml)"
 units:
-  position: joint_deg
-  torque: joint_Nm
+  position: joint_deg       # K_p0 [N m/deg^alpha_1], K_pmin, K_pmax [N m/deg], delta_1 [deg]
+  velocity: joint_rad_s     # K_d0 [N m s^alpha_2/rad^alpha_2], K_dmin, K_dmax [N m s/rad], delta_2 [rad/s]
+  torque: joint_Nm          # H [N m]
 gains:
   K_p0: 2.2
   K_d0: 0.5

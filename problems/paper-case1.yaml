@@ -4,6 +4,14 @@
 name: paper-case1
 description: Paper case 1 (a_max 15 m/s^2), default robot with the swapped reading of Table 1's arm lengths
 
+# The paper's measured tracking errors on its robot (Boudjedir, Boukhetala, Bouri, Table 2 (case 1)), in m, with its
+# gains (configs/paper-*.yaml). `compare --readings` prints them beside our simulation; see problems/README.md.
+paper_results:
+  source: "Boudjedir, Boukhetala, Bouri, Table 2 (case 1), measured"
+  npd:    {rmse_x: 4.3980e-4, rmse_y: 2.9400e-4, rmse_z: 2.9315e-4, rmse: 6.0481e-4}
+  pdsmc:  {rmse_x: 5.5766e-4, rmse_y: 3.5341e-4, rmse_z: 3.6034e-4, rmse: 7.5214e-4}
+  npdsmc: {rmse_x: 3.7585e-4, rmse_y: 2.2682e-4, rmse_z: 2.9430e-4, rmse: 5.0485e-4}
+
 robot:
   # Table 1 prints upper arm 0.380 m and forearm 0.205 m. Read literally, the paper's path lies next to a parallel
   # singularity (see paper-case1-literal.yaml). We use the swapped reading (DESIGN §4): L_A = 0.205 m, L_B = 0.380 m,

@@ -4,6 +4,14 @@
 name: paper-case2
 description: Paper case 2 (a_max 20 m/s^2), default robot with the swapped reading of Table 1's arm lengths
 
+# The paper's measured tracking errors on its robot (Boudjedir, Boukhetala, Bouri, Table 3 (case 2)), in m, with its
+# gains (configs/paper-*.yaml). `compare --readings` prints them beside our simulation; see problems/README.md.
+paper_results:
+  source: "Boudjedir, Boukhetala, Bouri, Table 3 (case 2), measured"
+  npd:    {rmse_x: 1.4292e-3, rmse_y: 3.0272e-4, rmse_z: 5.5946e-4, rmse: 1.5643e-3}
+  pdsmc:  {rmse_x: 2.3538e-3, rmse_y: 3.6037e-4, rmse_z: 6.6297e-4, rmse: 2.4718e-3}
+  npdsmc: {rmse_x: 1.2946e-3, rmse_y: 2.1189e-4, rmse_z: 4.6069e-4, rmse: 1.3903e-3}
+
 robot:
   # Table 1 prints upper arm 0.380 m and forearm 0.205 m. Read literally, the paper's path lies next to a parallel
   # singularity (see paper-case1-literal.yaml). We use the swapped reading (DESIGN §4): L_A = 0.205 m, L_B = 0.380 m,

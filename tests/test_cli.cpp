@@ -5,10 +5,13 @@
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/robot/delta_model.hpp>
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <map>
 #include <set>
 #include <sstream>
 #include <string>
@@ -329,4 +332,154 @@ TEST_CASE("compare --json has problem and controllers with name and RMSE and pea
     CHECK(peak <= 3.4 + 1e-12);  // torque limit of paper-case1.yaml
   }
   CHECK(names == std::set<std::string>{"npd", "pdsmc", "npdsmc"});
+}
+
+namespace {
+// compare --json's RMSE per law name.
+std::map<std::string, double> compare_rmse(const std::vector<std::string>& args) {
+  const CliResult r = run_cli(args);
+  INFO(r.describe());
+  REQUIRE(r.exit_code == 0);
+  const json j = json::parse(r.out);
+  std::map<std::string, double> m;
+  for (const auto& c : j["controllers"]) m[c["name"].get<std::string>()] = c["rmse"].get<double>();
+  REQUIRE(m.size() == 3);
+  return m;
+}
+
+// "NPD-SMC < NPD < PD-SMC" from RMSE per law name, computed here.
+std::string ranking_of(const std::map<std::string, double>& rmse) {
+  const std::map<std::string, std::string> display{{"npd", "NPD"}, {"pdsmc", "PD-SMC"}, {"npdsmc", "NPD-SMC"}};
+  std::vector<std::pair<double, std::string>> v;
+  for (const auto& [k, x] : rmse) v.emplace_back(x, display.at(k));
+  std::sort(v.begin(), v.end());
+  return v[0].second + " < " + v[1].second + " < " + v[2].second;
+}
+
+std::map<std::string, double> reading_rmse(const json& reading) {
+  std::map<std::string, double> m;
+  for (const auto& c : reading["controllers"]) m[c["name"].get<std::string>()] = c["rmse"].get<double>();
+  return m;
+}
+}  // namespace
+
+TEST_CASE("compare --readings runs each reading of the paper's gains, equal to compare on the same gains", "[cli]") {
+  const std::string pb = data_path(kProblem);
+  const CliResult r = run_cli({"compare", pb, "--readings", "--json"});
+  INFO(r.describe());
+  REQUIRE(r.exit_code == 0);
+  const json j = json::parse(r.out);
+  CHECK(j["problem"] == "paper-case1");
+  REQUIRE(j["readings"].size() == 3);
+  CHECK(j["readings"][0]["name"] == "all joint degrees");
+  CHECK(j["readings"][1]["name"] == "proportional per degree, derivative per rad/s");
+  CHECK(j["readings"][2]["name"] == "all SI");
+
+  // Each reading against `compare` on gains files written independently of --readings (runs are deterministic).
+  std::map<std::string, double> expected[3];
+  expected[0] = compare_rmse({"compare", pb, "--json", "--npd", data_path("configs/paper-npd-degrees.yaml"), "--pdsmc",
+                              data_path("configs/paper-pdsmc-degrees.yaml"), "--npdsmc", data_path("configs/paper-npdsmc-degrees.yaml")});
+  expected[1] = compare_rmse({"compare", pb, "--json"});  // the shipped defaults: configs/paper-*.yaml
+  TempDir dir;
+  std::vector<std::string> si_args{"compare", pb, "--json"};
+  for (const char* law : {"npd", "pdsmc", "npdsmc"}) {
+    // The same numbers with the units block replaced by SI joint side.
+    std::string text = read_text(data_path(std::string("configs/paper-") + law + ".yaml"));
+    text = replace_once(text, "  position: joint_deg ", "  position: joint_rad ");
+    const std::string path = dir.write(std::string(law) + "-si.yaml", text);
+    si_args.push_back(std::string("--") + law);
+    si_args.push_back(path);
+  }
+  expected[2] = compare_rmse(si_args);
+  for (int k = 0; k < 3; ++k) {
+    INFO("reading " << j["readings"][k]["name"]);
+    const auto got = reading_rmse(j["readings"][k]);
+    REQUIRE(got.size() == 3);
+    for (const auto& [law, x] : expected[k]) CHECK(got.at(law) == x);
+    CHECK(j["readings"][k]["ranking"] == ranking_of(got));
+    for (const auto& c : j["readings"][k]["controllers"]) {
+      CHECK(c["status"] == "ok");
+      CHECK(c["chattering"].get<double>() >= 0);
+    }
+  }
+  // The three readings are different gain sets: their RMSEs differ.
+  CHECK(expected[0].at("npdsmc") != expected[1].at("npdsmc"));
+  CHECK(expected[1].at("npdsmc") != expected[2].at("npdsmc"));
+
+  // The paper's figures come from the problem file's paper_results (Table 2).
+  const json& p = j["paper_results"];
+  REQUIRE(p.is_object());
+  CHECK_THAT(p["source"].get<std::string>(), Contains("Table 2"));
+  std::map<std::string, double> paper;
+  for (const auto& c : p["controllers"]) paper[c["name"].get<std::string>()] = c["rmse"].get<double>();
+  CHECK(paper == std::map<std::string, double>{{"npd", 6.0481e-4}, {"pdsmc", 7.5214e-4}, {"npdsmc", 5.0485e-4}});
+  CHECK(p["ranking"] == "NPD-SMC < NPD < PD-SMC");
+
+  // The text table: the paper row in mm and each reading's RMSE in mm.
+  const CliResult t = run_cli({"compare", pb, "--readings"});
+  INFO(t.describe());
+  REQUIRE(t.exit_code == 0);
+  CHECK_THAT(t.out, Contains("RMSE [mm]") && Contains("chattering [N m]") && Contains("Table 2"));
+  CHECK_THAT(t.out, Contains("0.605") && Contains("0.752") && Contains("0.505") && Contains("NPD-SMC < NPD < PD-SMC"));
+  CHECK_THAT(t.out, Contains(fmt::format("{:.3f}", expected[1].at("npdsmc") * 1e3)));
+  CHECK_THAT(t.out, Contains(fmt::format("{:.3f}", expected[0].at("npd") * 1e3)));
+}
+
+TEST_CASE("compare --readings prints '-' for the paper when the problem has no paper_results", "[cli]") {
+  // paper-case1-literal.yaml has no paper_results block.
+  const std::string pb = data_path("problems/paper-case1-literal.yaml");
+  const CliResult r = run_cli({"compare", pb, "--readings", "--json"});
+  INFO(r.describe());
+  REQUIRE(r.exit_code == 0);
+  CHECK(json::parse(r.out)["paper_results"].is_null());
+  const CliResult t = run_cli({"compare", pb, "--readings"});
+  REQUIRE(t.exit_code == 0);
+  std::string paper_row;
+  std::istringstream lines(t.out);
+  for (std::string line; std::getline(lines, line);)
+    if (line.rfind("paper, measured", 0) == 0) paper_row = line;
+  INFO(t.out);
+  REQUIRE_FALSE(paper_row.empty());
+  const auto cells = [&] {
+    std::vector<std::string> v;
+    std::istringstream ss(paper_row.substr(std::string("paper, measured").size()));
+    for (std::string c; ss >> c;) v.push_back(c);
+    return v;
+  }();
+  CHECK(cells == std::vector<std::string>(7, "-"));  // three RMSE, three chattering, the ranking
+}
+
+TEST_CASE("compare --readings refuses options it does not use, with exit code 2 and one line", "[cli]") {
+  const std::string pb = data_path(kProblem);
+  check_bad_input(run_cli({"compare", pb, "--readings", "--tuned"}), {"--readings", "--tuned"});
+  check_bad_input(run_cli({"compare", pb, "--readings", "--npd", data_path("configs/paper-npd.yaml")}), {"--readings", "--npd"});
+}
+
+TEST_CASE("The shipped paper reading puts NPD-SMC first and near Table 2; the all-degrees reading is far off", "[cli]") {
+  // Two scenarios added to a copy of paper-case1.yaml that set the measurement delay explicitly, so the test does
+  // not depend on the shipped plant's delay (a base-plant delay of another kind would have to be zeroed here too).
+  TempDir dir;
+  const std::string text = read_text(data_path(kProblem));
+  const std::string pb = dir.write("p.yaml", replace_once(text, "\n  - name: nominal\n",
+                                                          "\n  - name: delay0\n    plant: {delay_steps: 0}\n"
+                                                          "  - name: delay1\n    plant: {delay_steps: 1}\n  - name: nominal\n"));
+  const double table2_npdsmc = 5.0485e-4;  // m, Table 2
+  for (const char* sc : {"delay0", "delay1"}) {
+    INFO("scenario " << sc);
+    const bool no_delay = std::string(sc) == "delay0";
+    const CliResult r = run_cli({"compare", pb, "--readings", "--scenario", sc, "--json"});
+    INFO(r.describe());
+    REQUIRE(r.exit_code == 0);
+    const json j = json::parse(r.out);
+    CHECK(j["delay_steps"] == (no_delay ? 0 : 1));
+    REQUIRE(j["readings"][1]["name"] == "proportional per degree, derivative per rad/s");
+    const auto paper_reading = reading_rmse(j["readings"][1]);
+    CHECK(ranking_of(paper_reading).rfind("NPD-SMC < ", 0) == 0);  // NPD-SMC has the lowest RMSE, as in Table 2
+    if (no_delay) {
+      CHECK(std::abs(paper_reading.at("npdsmc") - table2_npdsmc) < 0.15 * table2_npdsmc);
+      // The all-degrees reading chatters at the torque limit: its NPD-SMC error is several times Table 2's.
+      REQUIRE(j["readings"][0]["name"] == "all joint degrees");
+      CHECK(reading_rmse(j["readings"][0]).at("npdsmc") > 5 * table2_npdsmc);
+    }
+  }
 }

@@ -323,3 +323,129 @@ TEST_CASE("Unit conversion of gains is exact for the documented formulas and rej
   CHECK_THROWS_WITH(GainUnits::from_names("joint_grad", "joint_Nm", 12.0), Contains("units.position") && Contains("joint_grad"));
   CHECK_THROWS_WITH(GainUnits::from_names("joint_rad", "kgf_m", 12.0), Contains("units.torque") && Contains("kgf_m"));
 }
+
+TEST_CASE("With a separate velocity unit the SI law gives the user-unit law's torque for random errors", "[control]") {
+  // Every position unit x every velocity unit x both torque units, sgn and sat. The user-unit law, by hand from
+  // the user-unit gains, with s_e, s_v, s_o derived here from the unit names (independently of GainUnits):
+  //   e_u = s_e e,  ed_u = s_v ed,  s_u = ed_u + lambda (s_v e)   (s is formed in the velocity channel's angle unit)
+  //   tau_u = K_p(e_u) e_u + K_d(ed_u) ed_u + H sw(s_u),  tau_SI = s_o tau_u
+  Gains user;
+  user.K_p0 = 2.2;
+  user.K_d0 = 0.5;
+  user.K_pmin = 1.2;
+  user.K_pmax = 3.0;
+  user.K_dmin = 0.3;
+  user.K_dmax = 0.55;  // below K_d0 delta_2^(alpha_2 - 1) = 0.577, so the upper clamp of (14) binds too
+  user.lambda = 0.5;
+  user.alpha_1 = 0.4;
+  user.alpha_2 = 0.6;
+  user.delta_1 = 0.2;
+  user.delta_2 = 0.7;
+  user.H = 2.0;
+  const double r_g = 12.0, deg = 180.0 / M_PI;
+  struct Unit {
+    const char* name;
+    double scale;
+  };
+  const Unit positions[] = {{"joint_rad", 1.0}, {"joint_deg", deg}, {"motor_rad", r_g}, {"motor_deg", r_g * deg}};
+  const Unit velocities[] = {{"joint_rad_s", 1.0}, {"joint_deg_s", deg}, {"motor_rad_s", r_g}, {"motor_deg_s", r_g * deg}};
+  const Unit torques[] = {{"joint_Nm", 1.0}, {"motor_Nm", r_g}};
+  for (Switching sw : {Switching::sgn, Switching::sat}) {
+    Gains u = user;
+    u.switching = sw;
+    u.phi = 0.8;  // velocity units; unused with sgn
+    for (const Unit& p : positions)
+      for (const Unit& v : velocities)
+        for (const Unit& t : torques) {
+          INFO(p.name << " / " << v.name << " / " << t.name << (sw == Switching::sat ? ", sat" : ", sgn"));
+          const GainUnits units = GainUnits::from_names(p.name, t.name, r_g, v.name);
+          CHECK(units.velocity == v.name);
+          CHECK(units.velocity_scale == Approx(v.scale).epsilon(1e-15));
+          const Gains si = to_si(u, units);
+          CHECK(si.lambda == u.lambda);  // lambda keeps its value in 1/s
+          std::mt19937 rng(7);
+          std::uniform_real_distribution<double> le(std::log(1e-5), std::log(4.0)), led(std::log(1e-5), std::log(10.0)),
+              coin(0.0, 1.0);
+          int d_below = 0, d_min = 0, d_max = 0, sat_linear = 0;
+          for (int k = 0; k < 200; ++k) {
+            Vec3 e, ed;
+            for (int i = 0; i < 3; ++i) {
+              e[i] = std::exp(le(rng)) * (coin(rng) < 0.5 ? -1 : 1);
+              ed[i] = std::exp(led(rng)) * (coin(rng) < 0.5 ? -1 : 1);
+            }
+            const Vec3 tau_si = control_torque(ControllerType::npdsmc, si, e, ed);
+            for (int i = 0; i < 3; ++i) {
+              const double eu = p.scale * e[i], edu = v.scale * ed[i];
+              const double Kp = std::clamp(u.K_p0 * std::pow(std::max(std::abs(eu), u.delta_1), u.alpha_1 - 1), u.K_pmin, u.K_pmax);
+              const double kd_raw = u.K_d0 * std::pow(std::max(std::abs(edu), u.delta_2), u.alpha_2 - 1);
+              const double Kd = std::clamp(kd_raw, u.K_dmin, u.K_dmax);
+              const double su = edu + u.lambda * v.scale * e[i];
+              const double swu = sw == Switching::sat ? std::clamp(su / u.phi, -1.0, 1.0) : sgn(su);
+              const double tau_u = Kp * eu + Kd * edu + u.H * swu;
+              d_below += std::abs(edu) < u.delta_2;
+              d_min += kd_raw < u.K_dmin;
+              d_max += kd_raw > u.K_dmax;
+              sat_linear += std::abs(su) < u.phi;
+              // 1e-12 relative + 1e-14 N m: the two routes differ only by rounding in pow and the scalings.
+              CHECK(tau_si[i] == Approx(t.scale * tau_u).epsilon(1e-12).margin(1e-14));
+            }
+          }
+          // The sample exercised every branch of (14) and, with sat, the linear part of the boundary layer.
+          CHECK(d_below > 0);
+          CHECK(d_min > 0);
+          CHECK(d_max > 0);
+          if (sw == Switching::sat) CHECK(sat_linear > 0);
+        }
+  }
+}
+
+TEST_CASE("A velocity unit converts the derivative channel and phi by s_v, and defaults to the position unit per second",
+          "[control]") {
+  Gains u;
+  u.K_p0 = 2.2;
+  u.alpha_1 = 0.4;
+  u.K_d0 = 0.5;
+  u.alpha_2 = 0.6;
+  u.K_pmin = 1.2;
+  u.K_pmax = 3.0;
+  u.K_dmin = 0.3;
+  u.K_dmax = 0.7;
+  u.delta_1 = 0.2;
+  u.delta_2 = 0.7;
+  u.H = 2.0;
+  u.lambda = 0.5;
+  u.phi = 0.1;
+  const double deg = 180.0 / M_PI, r_g = 12.0;
+  // The paper files' reading: proportional channel per joint degree, derivative channel per joint rad/s.
+  const GainUnits paper = GainUnits::from_names("joint_deg", "joint_Nm", r_g, "joint_rad_s");
+  const Gains g = to_si(u, paper);
+  CHECK(g.K_p0 == Approx(std::pow(deg, 0.4) * 2.2).epsilon(1e-14));
+  CHECK(g.K_pmin == Approx(deg * 1.2).epsilon(1e-14));
+  CHECK(g.K_pmax == Approx(deg * 3.0).epsilon(1e-14));
+  CHECK(g.delta_1 == Approx(0.2 / deg).epsilon(1e-14));
+  CHECK(g.K_d0 == 0.5);  // SI as written
+  CHECK(g.K_dmin == 0.3);
+  CHECK(g.K_dmax == 0.7);
+  CHECK(g.delta_2 == 0.7);
+  CHECK(g.phi == 0.1);
+  CHECK(g.lambda == 0.5);
+  CHECK(g.H == 2.0);
+  // Motor degrees per second for velocities, motor N m: s_v = r_g 180/pi, s_o = r_g.
+  const GainUnits mm = GainUnits::from_names("joint_rad", "motor_Nm", r_g, "motor_deg_s");
+  const double sv = r_g * deg, so = r_g;
+  const Gains h = to_si(u, mm);
+  CHECK(h.K_p0 == Approx(so * 2.2).epsilon(1e-14));
+  CHECK(h.K_d0 == Approx(so * std::pow(sv, 0.6) * 0.5).epsilon(1e-14));
+  CHECK(h.K_dmin == Approx(so * sv * 0.3).epsilon(1e-14));
+  CHECK(h.K_dmax == Approx(so * sv * 0.7).epsilon(1e-14));
+  CHECK(h.delta_2 == Approx(0.7 / sv).epsilon(1e-14));
+  CHECK(h.phi == Approx(0.1 / sv).epsilon(1e-14));
+  // Default: the position unit per second.
+  for (const char* pos : {"joint_rad", "joint_deg", "motor_rad", "motor_deg"}) {
+    const GainUnits d = GainUnits::from_names(pos, "joint_Nm", r_g);
+    CHECK(d.velocity == std::string(pos) + "_s");
+    CHECK(d.velocity_scale == d.position_scale);
+  }
+  CHECK_THROWS_WITH(GainUnits::from_names("joint_deg", "joint_Nm", r_g, "joint_deg"), Contains("units.velocity") && Contains("'joint_deg'"));
+  CHECK_THROWS_WITH(GainUnits::from_names("joint_deg", "joint_Nm", r_g, "rpm"), Contains("units.velocity") && Contains("rpm"));
+}

@@ -84,17 +84,57 @@ TEST_CASE("The shipped problems and gains files load to the values their comment
   CHECK(pl.robot.plate_mass == d.plate_mass);
   CHECK(pl.trajectory.a_max == 15.0);
 
-  // Gains: joint-side degrees and N m (the files' stated assumption), converted exactly to SI.
+  // Gains: the proportional channel per joint degree, the derivative channel per joint rad/s (SI as printed),
+  // joint N m (the files' stated reading), converted exactly to SI.
+  const double deg = 180.0 / M_PI;
   const GainsFile g = load_gains(data_path(kGains), p1.robot.gear_ratio);
   REQUIRE(g.controller.has_value());
   CHECK(*g.controller == ControllerType::npdsmc);
   CHECK(g.units.position == "joint_deg");
+  CHECK(g.units.velocity == "joint_rad_s");
+  CHECK(g.units.torque == "joint_Nm");
   CHECK(g.user.K_pmin == 1.2);
-  CHECK(g.si.K_pmin == Approx(1.2 * 180.0 / M_PI).epsilon(1e-14));  // 68.75 N m/rad
-  CHECK(g.si.delta_1 == Approx(0.2 * M_PI / 180.0).epsilon(1e-14));
+  CHECK(g.si.K_pmin == Approx(1.2 * deg).epsilon(1e-14));  // 68.75 N m/rad
+  CHECK(g.si.K_p0 == Approx(2.2 * std::pow(deg, 0.4)).epsilon(1e-14));
+  CHECK(g.si.delta_1 == Approx(0.2 / deg).epsilon(1e-14));
+  CHECK(g.si.K_d0 == 0.5);
+  CHECK(g.si.K_dmin == 0.3);
+  CHECK(g.si.K_dmax == 0.7);
+  CHECK(g.si.delta_2 == 0.7);
+  CHECK(g.si.lambda == 0.5);
   CHECK(g.si.H == 2.0);
-  for (const char* f : {"configs/paper-npd.yaml", "configs/paper-pdsmc.yaml"})
-    CHECK_NOTHROW(load_gains(data_path(f), p1.robot.gear_ratio));
+  // The all-degrees reading, kept for checking: the derivative channel per deg/s too.
+  const GainsFile gd = load_gains(data_path("configs/paper-npdsmc-degrees.yaml"), p1.robot.gear_ratio);
+  CHECK(gd.units.velocity == "joint_deg_s");
+  CHECK(gd.si.K_dmin == Approx(0.3 * deg).epsilon(1e-14));
+  CHECK(gd.si.K_d0 == Approx(0.5 * std::pow(deg, 0.6)).epsilon(1e-14));
+  CHECK(gd.si.delta_2 == Approx(0.7 / deg).epsilon(1e-14));
+  CHECK(gd.si.K_pmin == g.si.K_pmin);
+  // Every paper file holds the paper's numbers; the two readings differ only in the units block.
+  for (const char* law : {"npd", "pdsmc", "npdsmc"}) {
+    INFO(law);
+    const GainsFile a = load_gains(data_path(std::string("configs/paper-") + law + ".yaml"), p1.robot.gear_ratio);
+    const GainsFile b = load_gains(data_path(std::string("configs/paper-") + law + "-degrees.yaml"), p1.robot.gear_ratio);
+    for (int i = 0; i < 12; ++i) CHECK(gain_value(a.user, i) == gain_value(b.user, i));
+    CHECK(a.units.velocity == "joint_rad_s");
+    CHECK(b.units.velocity == "joint_deg_s");
+  }
+
+  // paper_results: the paper's Tables 2 and 3 (RMSE per law, m).
+  REQUIRE(p1.paper_results.has_value());
+  CHECK_THAT(p1.paper_results->source, Contains("Table 2"));
+  REQUIRE(p1.paper_results->find(ControllerType::npdsmc) != nullptr);
+  CHECK(p1.paper_results->find(ControllerType::npd)->rmse == 6.0481e-4);
+  CHECK(p1.paper_results->find(ControllerType::pdsmc)->rmse == 7.5214e-4);
+  CHECK(p1.paper_results->find(ControllerType::npdsmc)->rmse == 5.0485e-4);
+  CHECK(p1.paper_results->find(ControllerType::npdsmc)->rmse_x == 3.7585e-4);
+  CHECK(p1.paper_results->find(ControllerType::pd) == nullptr);
+  REQUIRE(p2.paper_results.has_value());
+  CHECK_THAT(p2.paper_results->source, Contains("Table 3"));
+  CHECK(p2.paper_results->find(ControllerType::npd)->rmse == 1.5643e-3);
+  CHECK(p2.paper_results->find(ControllerType::pdsmc)->rmse == 2.4718e-3);
+  CHECK(p2.paper_results->find(ControllerType::npdsmc)->rmse == 1.3903e-3);
+  CHECK_FALSE(pl.paper_results.has_value());
 }
 
 TEST_CASE("A broken problem file gives one InputError line naming the file, the line and the key", "[io]") {
@@ -124,6 +164,11 @@ TEST_CASE("A broken problem file gives one InputError line naming the file, the 
        "trajectory.segments[2].type", true},
       {"unknown disturbance kind", "kind: sine", "kind: square", "scenarios[3].plant.disturbance.kind", true},
       {"duplicate scenario", "  - name: friction", "  - name: nominal", "scenarios[2].name", true},
+      {"unknown law in paper_results", "  npdsmc: {rmse_x", "  npd_smc: {rmse_x", "paper_results.npd_smc", true},
+      {"negative paper RMSE", "rmse: 5.0485e-4}", "rmse: -5.0485e-4}", "paper_results.npdsmc.rmse", true},
+      {"paper RMSE not a number", "rmse: 5.0485e-4}", "rmse: small}", "paper_results.npdsmc.rmse", true},
+      {"unknown key in a paper result", "rmse: 5.0485e-4}", "rmse: 5.0485e-4, rmse_w: 1e-4}", "paper_results.npdsmc.rmse_w", true},
+      {"paper_results without source", "  source: \"Boudjedir", "  # source: \"Boudjedir", "paper_results.source", false},
   };
   TempDir dir;
   for (const auto& c : cases) {
@@ -259,7 +304,11 @@ TEST_CASE("A broken gains file gives one InputError line naming the file, the li
       {"negative gain", "  K_d0: 0.5", "  K_d0: -0.5", "gains.K_d0", true},
       {"unknown controller", "controller: npdsmc", "controller: smc", "controller", true},
       {"unknown switching", "switching: sgn", "switching: tanh", "switching", true},
-      {"unknown position unit", "  position: joint_deg", "  position: joint_grad", "units", false},
+      {"unknown position unit", "  position: joint_deg", "  position: joint_grad", "units.position", true},
+      {"unknown velocity unit", "  velocity: joint_rad_s", "  velocity: joint_rad_per_s", "units.velocity", true},
+      {"a position unit as the velocity unit", "  velocity: joint_rad_s", "  velocity: joint_rad", "units.velocity", true},
+      {"unknown torque unit", "  torque: joint_Nm", "  torque: kgf_m", "units.torque", true},
+      {"unknown units key", "  velocity: joint_rad_s", "  speed: joint_rad_s", "units.speed", true},
       {"unknown top-level key", "boundary_layer: 0.0", "boundary_layr: 0.0", "boundary_layr", true},
       {"sat without a boundary layer", "switching: sgn", "switching: sat", "boundary_layer", false},
   };
@@ -314,6 +363,8 @@ TEST_CASE("gains_to_yaml writes a file that load_gains reads back unchanged", "[
   }
   CHECK(back.controller == g.controller);
   CHECK(back.units.position == "joint_rad");
+  CHECK(back.units.velocity == "joint_rad_s");
+  CHECK(back.units.torque == "joint_Nm");
 }
 
 namespace {
@@ -342,7 +393,8 @@ TEST_CASE("problems/README.md documents every key the shipped files and the read
       "disturbance", "torque_limit", "encoder_counts", "delay_steps", "kind", "amplitude", "start", "frequency",
       "bandwidth", "seed", "segments", "v_max", "a_max", "profile", "hold_start", "hold_end", "max_condition", "type",
       "to", "height", "bulge", "dwell", "box", "controller", "note", "units", "gains", "switching", "boundary_layer",
-      "position", "torque", "lo", "hi"};
+      "position", "velocity", "torque", "lo", "hi", "paper_results", "source", "npd", "pdsmc", "npdsmc", "pd", "rmse",
+      "rmse_x", "rmse_y", "rmse_z"};
   for (const char* g : kGainNames) keys.insert(g);
   namespace fs = std::filesystem;
   int files = 0;

@@ -165,8 +165,8 @@ void print_bounds(const TheoremBounds& b, std::optional<double> alpha, double al
 }
 
 void print_gains(const Gains& g, const GainsFile& gf, ControllerType type, const Gains& tg) {
-  fmt::print("Gains {} (controller {}, file units position {} / torque {}), converted to SI joint side:\n", gf.path,
-             to_string(type), gf.units.position, gf.units.torque);
+  fmt::print("Gains {} (controller {}, file units position {} / velocity {} / torque {}), converted to SI joint side:\n",
+             gf.path, to_string(type), gf.units.position, gf.units.velocity, gf.units.torque);
   for (int i = 0; i < 12; ++i)
     fmt::print("  {:<8} {:>12} {:<26}{}", kGainNames[i], num(gain_value(g, i)), kGainUnits[i], i % 3 == 2 ? "\n" : "");
   fmt::print("  switching {}{}\n", g.switching == Switching::sat ? "sat" : "sgn",
@@ -409,7 +409,7 @@ int run_certify(const TheoremArgs& a) {
          {"problem_file", a.problem},
          {"gains_file", a.gains},
          {"controller", to_string(type)},
-         {"gains_units", {{"position", gf.units.position}, {"torque", gf.units.torque}}},
+         {"gains_units", {{"position", gf.units.position}, {"velocity", gf.units.velocity}, {"torque", gf.units.torque}}},
          {"gains_si", gains_json(tg)},
          {"bounds", bounds_json(b, alpha, alpha_t, tg.lambda)},
          {"region", region_json(b)},

@@ -2,6 +2,8 @@
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/sim/experiment.hpp>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <fmt/format.h>
@@ -102,6 +104,146 @@ int cmd_simulate(const std::string& problem_path, const std::string& gains_path_
   return 0;
 }
 
+// "; paper (SOURCE): +16.5% and +32.9%" from the problem's paper_results, or "" when it has no NPD, PD-SMC and
+// NPD-SMC entries.
+std::string paper_improvements(const Problem& pb) {
+  if (!pb.paper_results) return "";
+  const PaperResult* npd = pb.paper_results->find(ControllerType::npd);
+  const PaperResult* pdsmc = pb.paper_results->find(ControllerType::pdsmc);
+  const PaperResult* npdsmc = pb.paper_results->find(ControllerType::npdsmc);
+  if (!npd || !pdsmc || !npdsmc) return "";
+  return fmt::format("; paper ({}): {:+.1f}% and {:+.1f}%", pb.paper_results->source, improvement_percent(npdsmc->rmse, npd->rmse),
+                     improvement_percent(npdsmc->rmse, pdsmc->rmse));
+}
+
+// The laws of a readings table, in the paper's column order.
+constexpr ControllerType kPaperLaws[3] = {ControllerType::npd, ControllerType::pdsmc, ControllerType::npdsmc};
+
+// "NPD-SMC < NPD < PD-SMC": the laws sorted by RMSE, lowest first.
+std::string ranking(const std::array<double, 3>& rmse) {
+  std::array<int, 3> idx{0, 1, 2};
+  std::stable_sort(idx.begin(), idx.end(), [&](int a, int b) { return rmse[a] < rmse[b]; });
+  return fmt::format("{} < {} < {}", display_name(kPaperLaws[idx[0]]), display_name(kPaperLaws[idx[1]]),
+                     display_name(kPaperLaws[idx[2]]));
+}
+
+// compare --readings: the paper's three gain sets under each unit reading, on the problem's nominal plant (or
+// --scenario), beside the paper's measured RMSE from the problem's `paper_results:`.
+int cmd_compare_readings(const std::string& problem_path, const std::string& scenario_name, bool as_json) {
+  ProblemSetup setup(load_problem(problem_path));
+  const double rg = setup.problem.robot.gear_ratio;
+  struct Reading {
+    const char* name;
+    const char* files;    // where the gains come from
+    const char* suffix;   // configs/paper-LAW{suffix}.yaml
+    bool numbers_as_si;   // use the file's user numbers as SI joint side (joint_rad, joint_rad_s, joint_Nm)
+  };
+  const Reading readings[] = {
+      {"all joint degrees", "configs/paper-*-degrees.yaml", "-degrees", false},
+      {"proportional per degree, derivative per rad/s", "configs/paper-*.yaml", "", false},
+      {"all SI", "configs/paper-*.yaml numbers as joint_rad, joint_rad_s, joint_Nm", "", true},
+  };
+  const Scenario& sc = scenario_name.empty() ? setup.problem.scenarios.front() : setup.problem.scenario(scenario_name);
+  SimOptions sim_opt = setup.problem.sim;
+  sim_opt.record_trace = false;
+  struct Row {
+    const Reading* reading;
+    std::vector<ControllerRun> runs;
+  };
+  std::vector<Row> rows;
+  for (const Reading& rd : readings) {
+    std::vector<std::pair<ControllerType, GainsFile>> sets;
+    for (ControllerType t : kPaperLaws) {
+      GainsFile gf = load_gains_for(resolve_data_path(fmt::format("configs/paper-{}{}.yaml", to_string(t), rd.suffix)), rg, t);
+      if (rd.numbers_as_si) {
+        gf.units = GainUnits{};  // joint_rad, joint_rad_s, joint_Nm: every scale 1
+        gf.si = to_si(gf.user, gf.units);
+      }
+      sets.emplace_back(t, std::move(gf));
+    }
+    rows.push_back({&rd, compare_controllers(setup, sc, sets, sim_opt)});
+  }
+  const std::optional<PaperResults>& paper = setup.problem.paper_results;
+  auto all_ok = [](const std::vector<ControllerRun>& runs) {
+    for (const auto& r : runs)
+      if (r.result.status != SimStatus::ok) return false;
+    return true;
+  };
+  auto rmse3 = [](const std::vector<ControllerRun>& runs) {
+    return std::array<double, 3>{runs[0].result.metrics.rmse, runs[1].result.metrics.rmse, runs[2].result.metrics.rmse};
+  };
+  const PaperResult* pres[3] = {nullptr, nullptr, nullptr};
+  if (paper)
+    for (int i = 0; i < 3; ++i) pres[i] = paper->find(kPaperLaws[i]);
+  const bool paper_complete = pres[0] && pres[1] && pres[2];
+
+  if (as_json) {
+    json j{{"problem", setup.problem.name},
+           {"problem_file", problem_path},
+           {"scenario", sc.name},
+           {"delay_steps", sc.plant.delay_steps},
+           {"units", {{"rmse", "m"}, {"peak_torque", "N m"}, {"chattering", "N m"}}},
+           {"readings", json::array()}};
+    for (const Row& row : rows) {
+      json r{{"name", row.reading->name}, {"gains", row.reading->files}, {"controllers", json::array()}};
+      for (const auto& run : row.runs) {
+        const Metrics& m = run.result.metrics;
+        r["controllers"].push_back({{"name", to_string(run.type)}, {"gains_file", run.gains_path},
+                                    {"status", to_string(run.result.status)}, {"rmse_x", m.rmse_x}, {"rmse_y", m.rmse_y},
+                                    {"rmse_z", m.rmse_z}, {"rmse", m.rmse}, {"peak_torque", m.peak_torque},
+                                    {"chattering", m.chattering}});
+      }
+      r["ranking"] = all_ok(row.runs) ? json(ranking(rmse3(row.runs))) : json(nullptr);
+      j["readings"].push_back(r);
+    }
+    if (paper) {
+      json pj{{"source", paper->source}, {"controllers", json::array()}};
+      for (const auto& [type, res] : paper->laws) {
+        json c{{"name", to_string(type)}, {"rmse", res.rmse}};
+        if (res.rmse_x) c["rmse_x"] = *res.rmse_x;
+        if (res.rmse_y) c["rmse_y"] = *res.rmse_y;
+        if (res.rmse_z) c["rmse_z"] = *res.rmse_z;
+        pj["controllers"].push_back(c);
+      }
+      pj["ranking"] = paper_complete ? json(ranking({pres[0]->rmse, pres[1]->rmse, pres[2]->rmse})) : json(nullptr);
+      j["paper_results"] = pj;
+    } else {
+      j["paper_results"] = nullptr;
+    }
+    fmt::print("{}\n", j.dump(2));
+    return 0;
+  }
+
+  fmt::print("Readings of the paper's gains, problem {} ({}), scenario {} (measurement delay {} control periods)\n",
+             setup.problem.name, problem_path, sc.name, sc.plant.delay_steps);
+  for (const Row& row : rows) fmt::print("  {:<46} {}\n", row.reading->name, row.reading->files);
+  fmt::print("  {:<46} {}\n", "paper", paper ? paper->source : std::string("- (the problem has no paper_results:)"));
+  fmt::print("{:<46} {:>27}  {:>27}\n", "", "RMSE [mm]", "chattering [N m]");
+  fmt::print("{:<46} {:>9}{:>9}{:>9}  {:>9}{:>9}{:>9}  {}\n", "reading", "NPD", "PD-SMC", "NPD-SMC", "NPD", "PD-SMC", "NPD-SMC",
+             "ranking (lowest RMSE first)");
+  bool any_failed = false;
+  for (const Row& row : rows) {
+    std::string line = fmt::format("{:<46} ", row.reading->name);
+    for (const auto& run : row.runs) {
+      const bool ok = run.result.status == SimStatus::ok;
+      any_failed = any_failed || !ok;
+      line += fmt::format("{:>9}", fmt::format("{:.3f}{}", run.result.metrics.rmse * 1e3, ok ? "" : "*"));
+    }
+    line += "  ";
+    for (const auto& run : row.runs) line += fmt::format("{:>9.3f}", run.result.metrics.chattering);
+    line += "  " + (all_ok(row.runs) ? ranking(rmse3(row.runs)) : std::string("-"));
+    fmt::print("{}\n", line);
+  }
+  std::string pl = fmt::format("{:<46} ", "paper, measured");
+  for (const PaperResult* r : pres) pl += fmt::format("{:>9}", r ? fmt::format("{:.3f}", r->rmse * 1e3) : std::string("-"));
+  pl += fmt::format("  {:>9}{:>9}{:>9}  {}", "-", "-", "-",
+                    paper_complete ? ranking({pres[0]->rmse, pres[1]->rmse, pres[2]->rmse}) : std::string("-"));
+  fmt::print("{}\n", pl);
+  if (any_failed) fmt::print("* the run did not finish (diverged or left the model); its RMSE is up to the end of the run\n");
+  fmt::print("Chattering index: mean |delta tau| per control step. The paper does not report one.\n");
+  return 0;
+}
+
 int cmd_compare(const std::string& problem_path, const std::string& scenario_name, const std::string& npd_path,
                 const std::string& pdsmc_path, const std::string& npdsmc_path, bool as_json, const ReportFlag& report_flag) {
   ProblemSetup setup(load_problem(problem_path));
@@ -117,10 +259,10 @@ int cmd_compare(const std::string& problem_path, const std::string& scenario_nam
   const auto runs = compare_controllers(setup, sc, sets, sim_opt);
   std::string result_line;  // the line under the table, also in the report
   if (runs[0].result.status == SimStatus::ok && runs[1].result.status == SimStatus::ok && runs[2].result.status == SimStatus::ok) {
-    result_line = fmt::format("NPD-SMC changes RMSE by {:+.1f}% vs NPD and {:+.1f}% vs PD-SMC (positive = NPD-SMC better; paper: "
-                              "case 1 +16% and +33%, case 2 +11% and +44%)",
+    result_line = fmt::format("NPD-SMC changes RMSE by {:+.1f}% vs NPD and {:+.1f}% vs PD-SMC (positive = NPD-SMC better{})",
                               improvement_percent(runs[2].result.metrics.rmse, runs[0].result.metrics.rmse),
-                              improvement_percent(runs[2].result.metrics.rmse, runs[1].result.metrics.rmse));
+                              improvement_percent(runs[2].result.metrics.rmse, runs[1].result.metrics.rmse),
+                              paper_improvements(setup.problem));
   } else {
     result_line = "At least one run did not finish, so no improvement percentages are given.";
   }
@@ -256,7 +398,7 @@ int cmd_model(const std::string& problem_path, const std::string& q_s, const std
 namespace {
 struct SimArgs {
   std::string problem, gains, controller = "npdsmc", scenario, out, q, qdot, npd, pdsmc, npdsmc, config;
-  bool json = false, tuned = false;
+  bool json = false, tuned = false, readings = false;
   long budget = 0;
   int threads = 1;
   std::uint64_t seed = 1;
@@ -283,12 +425,22 @@ const bool registered = register_command(10, [](CLI::App& app, Commands& cmds) {
   cmp->add_option("--npdsmc", a->npdsmc, "NPD-SMC gains file (default configs/paper-npdsmc.yaml)");
   cmp->add_flag("--json", a->json, "Print JSON");
   cmp->add_flag("--tuned", a->tuned, "Tune each law first (same config, budget and seed) and compare the tuned gains");
+  cmp->add_flag("--readings", a->readings,
+                "Run the paper's gain sets under each unit reading (configs/paper-*-degrees.yaml, configs/paper-*.yaml, "
+                "the same numbers as SI) beside the problem's paper_results");
   cmp->add_option("--config", a->config, "With --tuned: tuning config (default configs/tune-default.yaml)");
   cmp->add_option("--budget", a->budget, "With --tuned: evaluations per law (default: the config's)");
   cmp->add_option("--threads", a->threads, "With --tuned: worker threads")->capture_default_str();
   cmp->add_option("--seed", a->seed, "With --tuned: random seed")->capture_default_str();
   add_report_option(cmp, a->report_cmp);
   cmds.push_back({cmp, [a] {
+                    if (a->readings) {
+                      if (a->tuned) throw InputError("--readings: cannot be combined with --tuned");
+                      if (!a->npd.empty() || !a->pdsmc.empty() || !a->npdsmc.empty())
+                        throw InputError("--readings: runs the shipped configs/paper-*.yaml files; --npd, --pdsmc and --npdsmc do not apply");
+                      if (a->report_cmp.given()) throw InputError("--readings: --report is not available with --readings");
+                      return cmd_compare_readings(a->problem, a->scenario, a->json);
+                    }
                     if (a->tuned)
                       return cmd_compare_tuned(a->problem, a->scenario, a->config, a->budget, a->threads, a->seed, a->json, a->report_cmp);
                     return cmd_compare(a->problem, a->scenario, a->npd, a->pdsmc, a->npdsmc, a->json, a->report_cmp);

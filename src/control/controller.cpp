@@ -61,18 +61,32 @@ bool Gains::is_valid(std::string* error) const {
   return true;
 }
 
-GainUnits GainUnits::from_names(const std::string& position, const std::string& torque, double gear_ratio) {
+namespace {
+// User angle units per joint rad for an angle unit name (without the "_s" of a velocity unit); false if unknown.
+bool angle_scale(const std::string& name, double gear_ratio, double* scale) {
+  const double deg = 180.0 / M_PI;
+  if (name == "joint_rad") *scale = 1.0;
+  else if (name == "joint_deg") *scale = deg;
+  else if (name == "motor_rad") *scale = gear_ratio;
+  else if (name == "motor_deg") *scale = gear_ratio * deg;
+  else return false;
+  return true;
+}
+}  // namespace
+
+GainUnits GainUnits::from_names(const std::string& position, const std::string& torque, double gear_ratio,
+                                const std::string& velocity) {
   GainUnits u;
   u.position = position;
   u.torque = torque;
-  const double deg = 180.0 / M_PI;
-  if (position == "joint_rad") u.position_scale = 1.0;
-  else if (position == "joint_deg") u.position_scale = deg;
-  else if (position == "motor_rad") u.position_scale = gear_ratio;
-  else if (position == "motor_deg") u.position_scale = gear_ratio * deg;
-  else
+  if (!angle_scale(position, gear_ratio, &u.position_scale))
     throw std::invalid_argument(
         fmt::format("units.position: unknown unit '{}': expected joint_rad, joint_deg, motor_rad or motor_deg", position));
+  u.velocity = velocity.empty() ? position + "_s" : velocity;
+  const bool per_s = u.velocity.size() > 2 && u.velocity.compare(u.velocity.size() - 2, 2, "_s") == 0;
+  if (!per_s || !angle_scale(u.velocity.substr(0, u.velocity.size() - 2), gear_ratio, &u.velocity_scale))
+    throw std::invalid_argument(fmt::format(
+        "units.velocity: unknown unit '{}': expected joint_rad_s, joint_deg_s, motor_rad_s or motor_deg_s", u.velocity));
   if (torque == "joint_Nm") u.torque_scale = 1.0;
   else if (torque == "motor_Nm") u.torque_scale = gear_ratio;
   else throw std::invalid_argument(fmt::format("units.torque: unknown unit '{}': expected joint_Nm or motor_Nm", torque));
@@ -80,19 +94,21 @@ GainUnits GainUnits::from_names(const std::string& position, const std::string& 
 }
 
 Gains to_si(const Gains& u, const GainUnits& un) {
-  // tau_SI = s_o tau_user and e_user = s_e e_SI, so K_user e_user^alpha = (s_o s_e^alpha K_user) e_SI^alpha.
-  const double se = un.position_scale, so = un.torque_scale;
+  // tau_SI = s_o tau_user, e_user = s_e e_SI, edot_user = s_v edot_SI, so K_user e_user^alpha = (s_o s_e^alpha K_user)
+  // e_SI^alpha and likewise with s_v. s_user = s_v s_SI (s is formed in the velocity channel's angle unit), so
+  // sgn(s) is unit-free and sat(s_user / phi_user) = sat(s_SI / (phi_user / s_v)).
+  const double se = un.position_scale, sv = un.velocity_scale, so = un.torque_scale;
   Gains g = u;
   g.K_p0 = so * std::pow(se, u.alpha_1) * u.K_p0;
-  g.K_d0 = so * std::pow(se, u.alpha_2) * u.K_d0;
+  g.K_d0 = so * std::pow(sv, u.alpha_2) * u.K_d0;
   g.K_pmin = so * se * u.K_pmin;
   g.K_pmax = so * se * u.K_pmax;
-  g.K_dmin = so * se * u.K_dmin;
-  g.K_dmax = so * se * u.K_dmax;
+  g.K_dmin = so * sv * u.K_dmin;
+  g.K_dmax = so * sv * u.K_dmax;
   g.delta_1 = u.delta_1 / se;
-  g.delta_2 = u.delta_2 / se;
+  g.delta_2 = u.delta_2 / sv;
   g.H = so * u.H;
-  g.phi = u.phi / se;
+  g.phi = u.phi / sv;
   return g;
 }
 

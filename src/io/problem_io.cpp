@@ -48,7 +48,8 @@ DeltaParams read_robot(const Reader& r, const YAML::Node& n) {
 // Reads plant keys over `base` (scenarios override only what they name).
 PlantSpec read_plant(const Reader& r, const YAML::Node& n, const std::string& p, PlantSpec base) {
   r.check_keys(n, p, {"payload", "plate_mass_scale", "arm_mass_scale", "forearm_mass_scale", "motor_inertia_scale", "viscous",
-                      "coulomb", "coulomb_velocity", "disturbance", "torque_limit", "encoder_counts", "delay_steps"});
+                      "coulomb", "coulomb_velocity", "disturbance", "torque_limit", "encoder_counts", "delay_steps",
+                      "delay_kind"});
   PlantSpec s = base;
   s.payload = r.non_negative(n, "payload", p, base.payload, "a mass [kg]");
   s.plate_mass_scale = r.positive(n, "plate_mass_scale", p, base.plate_mass_scale, "a factor");
@@ -62,6 +63,12 @@ PlantSpec read_plant(const Reader& r, const YAML::Node& n, const std::string& p,
   // Ranges here only keep the casts exact; validate_plant below checks the domain (delay_steps 0..15).
   s.encoder_counts = r.int_in(n, "encoder_counts", p, base.encoder_counts, 0);
   s.delay_steps = r.int_in(n, "delay_steps", p, base.delay_steps, 0);
+  if (n["delay_kind"].IsDefined()) {
+    const std::string kind = r.str(n, "delay_kind", p, std::nullopt);
+    if (kind == "computation") s.delay_kind = DelayKind::computation;
+    else if (kind == "measurement") s.delay_kind = DelayKind::measurement;
+    else r.fail(n["delay_kind"], p + ".delay_kind", fmt::format("unknown delay kind '{}': expected computation or measurement", kind));
+  }
   if (YAML::Node d = n["disturbance"]; d.IsDefined()) {
     const std::string dp = p + ".disturbance";
     r.check_keys(d, dp, {"kind", "amplitude", "start", "frequency", "bandwidth", "seed"});
@@ -124,7 +131,34 @@ TrajectorySpec read_trajectory(const Reader& r, const YAML::Node& n) {
   return t;
 }
 
+PaperResults read_paper_results(const Reader& r, const YAML::Node& n) {
+  const std::string p = "paper_results";
+  r.check_keys(n, p, {"source", "npd", "pdsmc", "npdsmc", "pd"});
+  PaperResults pr;
+  pr.source = r.str(n, "source", p, std::nullopt);
+  for (const auto& kv : n) {
+    const std::string law = kv.first.as<std::string>();
+    if (law == "source") continue;
+    const std::string lp = p + "." + law;
+    const YAML::Node l = kv.second;
+    r.check_keys(l, lp, {"rmse", "rmse_x", "rmse_y", "rmse_z"});
+    PaperResult res;
+    res.rmse = r.positive(l, "rmse", lp, std::nullopt, "an RMSE [m]");
+    if (l["rmse_x"].IsDefined()) res.rmse_x = r.positive(l, "rmse_x", lp, std::nullopt, "an RMSE [m]");
+    if (l["rmse_y"].IsDefined()) res.rmse_y = r.positive(l, "rmse_y", lp, std::nullopt, "an RMSE [m]");
+    if (l["rmse_z"].IsDefined()) res.rmse_z = r.positive(l, "rmse_z", lp, std::nullopt, "an RMSE [m]");
+    pr.laws.emplace_back(parse_controller(law), res);
+  }
+  return pr;
+}
+
 }  // namespace
+
+const PaperResult* PaperResults::find(ControllerType c) const {
+  for (const auto& [type, res] : laws)
+    if (type == c) return &res;
+  return nullptr;
+}
 
 const Scenario& Problem::scenario(const std::string& n) const {
   std::string list;
@@ -138,7 +172,8 @@ const Scenario& Problem::scenario(const std::string& n) const {
 Problem load_problem(const std::string& path) {
   const YAML::Node root = load_yaml(path);
   const Reader r(path);
-  r.check_keys(root, "", {"name", "description", "robot", "control", "simulation", "plant", "trajectory", "scenarios", "region"});
+  r.check_keys(root, "", {"name", "description", "robot", "control", "simulation", "plant", "trajectory", "scenarios", "region",
+                          "paper_results"});
   Problem pb;
   pb.path = path;
   pb.name = r.str(root, "name", "", std::nullopt);
@@ -193,6 +228,8 @@ Problem load_problem(const std::string& path) {
     }
   }
 
+  if (YAML::Node pr = root["paper_results"]; pr.IsDefined()) pb.paper_results = read_paper_results(r, pr);
+
   // Feasibility of the path (every sample reachable, not singular, cond(J) under the limit).
   try {
     const DeltaModel model(pb.robot);
@@ -218,16 +255,24 @@ GainsFile load_gains(const std::string& path, double gear_ratio) {
     }
   }
   gf.note = r.str(root, "note", "", std::string());
-  std::string pos = "joint_rad", trq = "joint_Nm";
-  if (YAML::Node u = root["units"]; u.IsDefined()) {
-    r.check_keys(u, "units", {"position", "torque"});
+  std::string pos = "joint_rad", trq = "joint_Nm", vel;  // vel empty: the position unit per second
+  const YAML::Node u = root["units"];
+  if (u.IsDefined()) {
+    r.check_keys(u, "units", {"position", "velocity", "torque"});
     pos = r.str(u, "position", "units", std::nullopt);
     trq = r.str(u, "torque", "units", std::nullopt);
+    vel = r.str(u, "velocity", "units", std::string());
   }
   try {
-    gf.units = GainUnits::from_names(pos, trq, gear_ratio);
+    gf.units = GainUnits::from_names(pos, trq, gear_ratio, vel);
   } catch (const std::invalid_argument& e) {
-    r.fail(root["units"], "units", e.what());
+    // from_names names the key ("units.velocity: ..."): report it at that key's line.
+    const std::string msg = e.what();
+    for (const char* k : {"position", "velocity", "torque"}) {
+      const std::string key = std::string("units.") + k;
+      if (msg.rfind(key + ": ", 0) == 0) r.fail(u.IsDefined() && u[k].IsDefined() ? u[k] : u, key, msg.substr(key.size() + 2));
+    }
+    r.fail(u, "units", msg);
   }
   const YAML::Node g = r.child(root, "gains", "", true);
   r.check_keys(g, "gains", {"K_p0", "K_d0", "K_pmin", "K_pmax", "K_dmin", "K_dmax", "lambda", "alpha_1", "alpha_2", "delta_1",
@@ -260,7 +305,8 @@ std::string gains_to_yaml(const Gains& g, std::optional<ControllerType> controll
     for (char c : note) esc += (c == '"' ? std::string("\\\"") : (c == '\n' ? std::string(" ") : std::string(1, c)));
     s += fmt::format("note: \"{}\"\n", esc);
   }
-  s += "units:\n  position: joint_rad   # errors in joint-side rad, velocities in rad/s\n  torque: joint_Nm      # joint-side N m\n";
+  s += "units:\n  position: joint_rad     # errors in joint-side rad\n  velocity: joint_rad_s   # velocity errors in joint-side "
+       "rad/s\n  torque: joint_Nm        # joint-side N m\n";
   s += "gains:\n";
   const char* units[12] = {"N m/rad^alpha_1", "N m s^alpha_2/rad^alpha_2", "N m/rad", "N m/rad", "N m s/rad", "N m s/rad",
                            "1/s", "-", "-", "rad", "rad/s", "N m"};

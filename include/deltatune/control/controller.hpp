@@ -58,20 +58,31 @@ const char* tunable_name(int index);
 /// Index in kGainNames, kPhiIndex for "phi", or -1.
 int gain_index(std::string_view name);
 
-/// Units of a gains file (DESIGN §5). e_user = position_scale * e_SI (user units per rad, also per rad/s for
-/// velocities) and tau_SI = torque_scale * tau_user (joint N m per user torque unit).
+/// Units of a gains file (DESIGN §5). Two angle channels and a torque unit:
+///   e_user = position_scale * e_SI         (user position units per joint rad: K_p0, K_pmin, K_pmax, delta_1)
+///   edot_user = velocity_scale * edot_SI    (user velocity units per joint rad/s: K_d0, K_dmin, K_dmax, delta_2)
+///   tau_SI = torque_scale * tau_user         (joint N m per user torque unit)
+/// The sliding variable is formed in the velocity channel's angle unit, s_user = edot_user + lambda e_v with
+/// e_v = velocity_scale * e_SI, so s_user = velocity_scale * s_SI: lambda keeps its value in 1/s and phi is in the
+/// velocity unit. By default the velocity unit is the position unit per second (velocity_scale = position_scale).
 struct GainUnits {
   std::string position = "joint_rad";  ///< joint_rad | joint_deg | motor_rad | motor_deg
+  std::string velocity = "joint_rad_s";  ///< joint_rad_s | joint_deg_s | motor_rad_s | motor_deg_s (angle unit per s)
   std::string torque = "joint_Nm";     ///< joint_Nm | motor_Nm
   double position_scale = 1.0;         ///< s_e
+  double velocity_scale = 1.0;         ///< s_v
   double torque_scale = 1.0;           ///< s_o
-  /// Builds the scales from unit names and the gear ratio; throws std::invalid_argument on an unknown name.
-  static GainUnits from_names(const std::string& position, const std::string& torque, double gear_ratio);
+  /// Builds the scales from unit names and the gear ratio; an empty velocity means the position unit per second
+  /// (position + "_s"). Throws std::invalid_argument naming units.position, units.velocity or units.torque on an
+  /// unknown name.
+  static GainUnits from_names(const std::string& position, const std::string& torque, double gear_ratio,
+                              const std::string& velocity = "");
 };
 
-/// Exact conversion of user-unit gains to SI joint side (DESIGN §5):
-/// K_p0 -> s_o s_e^alpha_1 K_p0, delta_1 -> delta_1 / s_e, K_pmin/max -> s_o s_e K, likewise for d-gains with
-/// alpha_2, delta_2; H -> s_o H; lambda, alpha unchanged; phi -> phi / s_e.
+/// Exact conversion of user-unit gains to SI joint side (DESIGN §5), s_e, s_v, s_o as in GainUnits:
+/// K_p0 -> s_o s_e^alpha_1 K_p0, K_pmin/max -> s_o s_e K, delta_1 -> delta_1 / s_e;
+/// K_d0 -> s_o s_v^alpha_2 K_d0, K_dmin/max -> s_o s_v K, delta_2 -> delta_2 / s_v;
+/// H -> s_o H; phi -> phi / s_v; lambda, alpha unchanged.
 Gains to_si(const Gains& user, const GainUnits& units);
 
 /// (13) and (14) for one joint.

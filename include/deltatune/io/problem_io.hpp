@@ -25,6 +25,19 @@ struct JointBox {
   Vec3 lo = Vec3::Zero(), hi = Vec3::Zero();
 };
 
+/// A published result for one law on this problem (e.g. the paper's Table 2), all in m.
+struct PaperResult {
+  double rmse = 0;                               ///< RMSE (34) [m]
+  std::optional<double> rmse_x, rmse_y, rmse_z;  ///< (35) per axis [m], when given
+};
+
+/// The optional `paper_results:` block: where the figures come from, and the RMSE per law.
+struct PaperResults {
+  std::string source;  ///< free text naming the publication and table
+  std::vector<std::pair<ControllerType, PaperResult>> laws;  ///< in file order, each law at most once
+  const PaperResult* find(ControllerType c) const;            ///< nullptr when the block has no entry for c
+};
+
 struct Problem {
   std::string name;          ///< from the file's `name:` key
   std::string path;          ///< file it was read from
@@ -34,6 +47,7 @@ struct Problem {
   SimOptions sim;            ///< period, substeps, integrator from `control:` and `simulation:`
   TrajectorySpec trajectory;
   std::optional<JointBox> joint_box;  ///< optional `region: box:` for `bounds --region box`
+  std::optional<PaperResults> paper_results;  ///< optional `paper_results:`: published figures to compare against
 
   const Scenario& scenario(const std::string& name) const;  ///< throws InputError listing valid names
 };
