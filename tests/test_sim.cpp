@@ -1,5 +1,7 @@
 // Simulator: allocation-free steps, integrator accuracy, the exact lumped disturbance (3), statuses.
 #include <deltatune/sim/experiment.hpp>
+#include <deltatune/theorem/bounds.hpp>
+#include <deltatune/theorem/margins.hpp>
 
 #include <Eigen/Core>
 #include <atomic>
@@ -321,4 +323,93 @@ TEST_CASE("The prepared gain schedule gives the same gains as (13)-(14) evaluate
       CHECK(sched.kd(e) == Approx(kd_gain(g, e)).epsilon(1e-12));
     }
   }
+}
+
+namespace {
+
+Gains pd_gains(double kp, double kd) {
+  Gains g;
+  g.K_p0 = g.K_pmin = g.K_pmax = kp;
+  g.K_d0 = g.K_dmin = g.K_dmax = kd;
+  g.lambda = 1;
+  g.delta_1 = 0.01;
+  g.delta_2 = 0.1;
+  return g;
+}
+
+}  // namespace
+
+TEST_CASE("Delay kinds: the measurement kind chases a phantom error qdot_d d T on a constant-velocity path, the "
+          "computation kind does not", "[sim]") {
+  Problem pb = load_problem(problem_path("paper-case1.yaml"));
+  pb.trajectory.segments = {SegmentSpec{SegmentType::line, Vec3(0.10, 0.0, -0.37)}};
+  pb.trajectory.start = Vec3(-0.10, 0.0, -0.37);
+  pb.trajectory.profile = TimeProfile::trapezoidal;
+  pb.trajectory.v_max = 0.25;  // cruise at 0.25 m/s for 0.75 s
+  pb.trajectory.a_max = 5.0;
+  const ProblemSetup s(pb);
+  const Gains g = pd_gains(139, 1.5);  // PM 46 deg, GM 9.6 dB at delay 1: stable up to delay 3
+  auto run = [&](int d, DelayKind kind) {
+    Scenario sc;
+    sc.plant.delay_steps = d;
+    sc.plant.delay_kind = kind;
+    SimOptions o = s.problem.sim;
+    o.record_trace = true;
+    SimResult r = simulate(s.model, s.trajectory, ControllerType::pd, g, sc, o);
+    REQUIRE(r.status == SimStatus::ok);
+    return r;
+  };
+  const SimResult r0 = run(0, DelayKind::computation);
+  const std::size_t k = static_cast<std::size_t>(0.45 / s.problem.sim.period);  // mid-cruise
+  REQUIRE(k < r0.trace->t.size());
+  const Vec3 qdot_d = r0.trace->qdot_d[k];
+  REQUIRE(qdot_d.cwiseAbs().maxCoeff() > 0.5);  // rad/s: the phantom error is well above the rounding
+  const Vec3 e0 = r0.trace->q_d[k] - r0.trace->q[k];
+  int checked = 0;
+  for (int d : {1, 2}) {
+    const double T = s.problem.sim.period;
+    const SimResult rc = run(d, DelayKind::computation), rm = run(d, DelayKind::measurement);
+    const Vec3 ec = rc.trace->q_d[k] - rc.trace->q[k], em = rm.trace->q_d[k] - rm.trace->q[k];
+    const Vec3 phantom = qdot_d * d * T;
+    for (int i = 0; i < 3; ++i) {
+      if (std::abs(phantom[i]) < 2e-4) continue;
+      CHECK(std::abs(ec[i] - e0[i]) < 0.1 * std::abs(phantom[i]));
+      CHECK(std::abs(em[i] - e0[i] + phantom[i]) < 0.2 * std::abs(phantom[i]));
+      ++checked;
+    }
+  }
+  REQUIRE(checked >= 4);
+}
+
+TEST_CASE("The nonlinear loop agrees with the linear margins: unstable by the spectral radius at delay d diverges or "
+          "saturates there, inside the margins it does not", "[sim][margins]") {
+  const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
+  const TheoremBounds b = estimate_bounds(s.model, s.trajectory, BoundsOptions{}, std::nullopt);
+  const double J_lo = b.beta_1.value, J_hi = b.beta_2.value;
+  int checked = 0;
+  for (int d : {1, 2}) {
+    for (DelayKind kind : {DelayKind::computation, DelayKind::measurement}) {
+      Scenario sc;
+      sc.plant.delay_steps = d;
+      sc.plant.delay_kind = kind;
+      SampledLoop lp;
+      lp.period = s.problem.sim.period;
+      lp.delay = d;
+      // Inside: a PD with margins at this delay. Outside: scaled until every inertia of [beta_1, beta_2] is unstable.
+      const double kp = d == 1 ? 139 : 70, kd = d == 1 ? 1.5 : 0.9;
+      const MarginAnalysis in = analyse_margins(ControllerType::pd, pd_gains(kp, kd), J_lo, J_hi, lp, MarginTargets{}, {5});
+      REQUIRE(in.worst_spectral_radius < 1.0);
+      const SimResult ok = simulate(s.model, s.trajectory, ControllerType::pd, pd_gains(kp, kd), sc, s.problem.sim);
+      CHECK(ok.status == SimStatus::ok);
+      CHECK(ok.metrics.saturated_fraction == 0.0);
+      double f = 1.0;
+      while (spectral_radius(lp, J_hi, f * kp, f * kd) < 1.0) f *= 1.1;
+      f *= 1.1;
+      REQUIRE(spectral_radius(lp, J_lo, f * kp, f * kd) > 1.0);
+      const SimResult bad = simulate(s.model, s.trajectory, ControllerType::pd, pd_gains(f * kp, f * kd), sc, s.problem.sim);
+      CHECK((bad.status != SimStatus::ok || bad.metrics.saturated_fraction > 0.05));
+      ++checked;
+    }
+  }
+  REQUIRE(checked == 4);
 }

@@ -27,6 +27,8 @@ Integrator parse_integrator(const std::string& n) {
   throw std::invalid_argument(fmt::format("unknown integrator '{}': expected one of verlet, rk2, rk4, semi_implicit_euler", n));
 }
 
+const char* to_string(DelayKind k) { return k == DelayKind::computation ? "computation" : "measurement"; }
+
 const char* to_string(SimStatus s) {
   switch (s) {
     case SimStatus::ok: return "ok";
@@ -200,7 +202,8 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
     const double t = static_cast<double>(k) * T;
     const TrajectorySample& des = traj[k];
 
-    // Measurement: delay, then quantisation; velocity by backward difference of quantised positions.
+    // Measurement: delay, then quantisation; velocity by backward difference of quantised positions. With a
+    // computation delay the law works on sample kd as a whole (its reference too) and its torque acts now.
     q_hist[k % 16] = q;
     qd_hist[k % 16] = qd;
     const std::size_t kd = k >= static_cast<std::size_t>(ps.delay_steps) ? k - ps.delay_steps : 0;
@@ -212,7 +215,8 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
     }
     q_meas_prev = q_meas;
 
-    const Vec3 e = des.q - q_meas, ed = des.qdot - qd_meas;
+    const TrajectorySample& ref = ps.delay_kind == DelayKind::computation ? traj[kd] : des;
+    const Vec3 e = ref.q - q_meas, ed = ref.qdot - qd_meas;
     Vec3 tau = control_torque(type, g, schedule, e, ed);
     bool sat = false;
     for (int i = 0; i < 3; ++i) {

@@ -28,6 +28,13 @@ struct Disturbance {
   std::uint64_t seed = 1;         ///< noise: random seed (printed and stored in every output)
 };
 
+/// What a delay of d periods means (docs/design.md, "Delay kinds"). computation: the law compares q(k - d) with
+/// the reference of that same sample, q_d(k - d), and its torque takes effect d periods later (a controller that
+/// knows when it sampled). measurement: the law compares q(k - d) with q_d(k), a late measurement without a time
+/// stamp, which adds a phantom error qdot_d d T. Both put z^-d in the loop: the margins are the same.
+enum class DelayKind { computation, measurement };
+const char* to_string(DelayKind k);
+
 /// How the actual robot differs from the nominal model (DESIGN §7).
 struct PlantSpec {
   double payload = 0.0;            ///< extra plate mass [kg], >= 0
@@ -41,7 +48,8 @@ struct PlantSpec {
   Disturbance disturbance;
   double torque_limit = 3.4;       ///< joint-side saturation [N m], > 0 (DESIGN §4: 0.29 N m peak x r_g 12)
   int encoder_counts = 0;          ///< motor-side counts per revolution, 0 = ideal position sensor
-  int delay_steps = 0;             ///< measurement delay in control periods, 0..15
+  int delay_steps = 0;             ///< delay between a sample and its torque taking effect [periods], 0..15
+  DelayKind delay_kind = DelayKind::computation;
 };
 
 struct Scenario {
