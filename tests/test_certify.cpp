@@ -207,7 +207,7 @@ TEST_CASE("certify --simulate catches a gain set that passes the algebra with an
 TEST_CASE("Gains written in joint degrees and the same gains in SI get the same certificate", "[certify]") {
   TempDir dir;
   const std::string pb = data_path("problems/paper-case1.yaml");
-  const std::string deg = data_path("configs/paper-npdsmc.yaml");
+  const std::string deg = data_path("configs/paper-npdsmc-degrees.yaml");  // every gain per joint degree
   // The SI copy, written by hand from the DESIGN §5 conversion with s_e = 180/pi (joint degrees), s_o = 1.
   const double s = 180.0 / M_PI;
   const std::string si = dir.write(
