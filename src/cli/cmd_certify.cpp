@@ -35,6 +35,8 @@ struct TheoremArgs {
   double tube_margin = 0.05, velocity_margin = 1.2, safety = 1.0, ld = 0, vm = 0, lambda = 0;
   int samples = BoundsOptions{}.samples;
   bool simulate = false, json = false;
+  std::string margins = "on";  // certify --margins on|off
+  MarginTargets targets;       // --pm, --gm, --ms, --extra-delay
   CLI::Option *ld_opt = nullptr, *vm_opt = nullptr, *lambda_opt = nullptr;
   ReportFlag report;  // certify --report [DIR] (issue 6)
 };
@@ -281,6 +283,143 @@ void print_evidence(const SimulationEvidence& ev, const TheoremBounds& b, const 
                                         : std::string("outside region.box"));
 }
 
+// A margin figure: +-inf means "no such crossing below the Nyquist frequency".
+std::string mnum(double v, int prec = 4) {
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  return num(v, prec);
+}
+
+MarginTargets margin_targets(const TheoremArgs& a) {
+  std::string err;
+  if (!a.targets.is_valid(&err, "margins")) {
+    // "margins.KEY = V: expected ..." -> the option that set KEY.
+    const std::string key = err.substr(8, err.find(' ') - 8);
+    const std::string opt = key == "pm_deg" ? "--pm" : key == "gm_db" ? "--gm" : key == "ms" ? "--ms" : "--extra-delay";
+    throw InputError(fmt::format("{}: {}", opt, err.substr(err.find('=') + 2)));
+  }
+  return a.targets;
+}
+
+std::string loop_text(const SampledLoop& l, DelayKind kind) {
+  return fmt::format("T = {:.3g} ms, delay {} period(s) ({} kind), velocity {}", 1e3 * l.period, l.delay, to_string(kind),
+                     l.backward_difference ? "by backward difference (encoder)" : "measured");
+}
+
+void print_margins(const MarginAnalysis& m, DelayKind kind) {
+  const MarginTargets& t = m.targets;
+  fmt::print("Sampled-data margins of the linearised loop: {}; J in [{}, {}] kg m^2 (beta_1, beta_2)\n",
+             loop_text(m.loop, kind), num(m.J_lo, 4), num(m.J_hi, 4));
+  fmt::print("  incremental gains: k_p in [{}, {}] N m/rad (operating point {}), k_d in [{}, {}] N m s/rad (operating "
+             "point {}){}\n",
+             num(m.kp_lo, 4), num(m.kp_hi, 4), num(m.kp_op, 4), num(m.kd_lo, 4), num(m.kd_hi, 4), num(m.kd_op, 4),
+             m.relay ? "; sgn: H has no linear slope (relay, chattering predicted below)" : "");
+  fmt::print("  {:<12} {:>10} {:>9} {:>9} {:>8} {:>8} {:>9} {:>9} {:>9} {:>6} {:>6} {:>8} {:>8}\n", "loop", "J kg m^2",
+             "k_p", "k_d", "GM dB", "PM deg", "w_c rad/s", "DM ms", "DM per.", "M_s", "disk", "rho", "rho+" + std::to_string(t.extra_delay));
+  auto row = [&](const std::string& name, const LoopMargins& l) {
+    fmt::print("  {:<12} {:>10} {:>9} {:>9} {:>8} {:>8} {:>9} {:>9} {:>9} {:>6} {:>6} {:>8} {:>8}\n", name, num(l.J, 4),
+               num(l.k_p, 4), num(l.k_d, 4), mnum(l.gm_db, 3), num(l.pm_deg, 3), num(l.wc, 4),
+               num(1e3 * l.delay_margin_s, 3), num(l.delay_margin_periods, 3), num(l.ms, 3), mnum(l.disk_alpha, 3),
+               num(l.spectral_radius, 4), num(l.spectral_radius_extra, 4));
+  };
+  for (const LoopMargins& l : m.operating_point) row("operating", l);
+  row("binding", m.where);
+  fmt::print("  {:<12} {:>10} {:>9} {:>9} {:>8} {:>8} {:>9} {:>9} {:>9} {:>6} {:>6} {:>8} {:>8}\n", "worst of box", "", "", "",
+             mnum(m.worst_gm_db, 3), num(m.worst_pm_deg, 3), num(m.worst_wc, 4), num(1e3 * m.worst_delay_margin_s, 3),
+             num(m.worst_delay_margin_periods, 3), num(m.worst_ms, 3), mnum(m.worst_disk_alpha, 3),
+             num(m.worst_spectral_radius, 4), num(m.worst_spectral_radius_extra, 4));
+  fmt::print("  (worst of box: each figure's worst over the J x k_p x k_d box, its corners and a grid; binding: the loop of "
+             "the figure with the least margin, {})\n", m.binding);
+  if (std::isfinite(m.where.disk_alpha) && m.where.disk_alpha < 2)
+    fmt::print("  disk margin {} at the binding loop: gains x[{}, {}] or phase +-{} deg together, guaranteed\n",
+               num(m.where.disk_alpha, 3), num(m.where.disk_gain_lo, 3), num(m.where.disk_gain_hi, 3),
+               num(m.where.disk_phase_deg, 3));
+  if (m.chatter) {
+    if (m.chatter->predicted)
+      fmt::print("  sgn chattering predicted (describing function 4H/(pi a), J = {} kg m^2): {} Hz, |s| amplitude {} rad/s, "
+                 "|q~| {} rad, relay torque chattering index {} N m per step\n",
+                 num(std::sqrt(m.J_lo * m.J_hi), 4), num(m.chatter->frequency_hz, 4), num(m.chatter->amplitude_s, 3),
+                 num(m.chatter->amplitude_q, 3), num(m.chatter->torque_index, 3));
+    else
+      fmt::print("  sgn chattering: the relay loop never reaches -180 deg below the Nyquist frequency (no limit cycle "
+                 "predicted)\n");
+  }
+  fmt::print("  targets: PM >= {} deg, GM >= {} dB, M_s <= {}, stable at delay {} + {}: {}\n", num(t.pm_deg), num(t.gm_db),
+             num(t.ms), m.loop.delay, t.extra_delay, m.holds ? "MET" : "MISSED");
+  for (const auto& f : m.failures) fmt::print("    missed: {}\n", f);
+}
+
+json loop_json(const LoopMargins& l) {
+  return json{{"J", jnum(l.J)}, {"k_p", jnum(l.k_p)}, {"k_d", jnum(l.k_d)}, {"gm_db", jnum(l.gm_db)},
+              {"gm_up_db", jnum(l.gm_up_db)}, {"gm_down_db", jnum(l.gm_down_db)}, {"pm_deg", jnum(l.pm_deg)},
+              {"wc", jnum(l.wc)}, {"delay_margin_s", jnum(l.delay_margin_s)},
+              {"delay_margin_periods", jnum(l.delay_margin_periods)}, {"ms", jnum(l.ms)},
+              {"disk_alpha", jnum(l.disk_alpha)}, {"disk_gain_range", {jnum(l.disk_gain_lo), jnum(l.disk_gain_hi)}},
+              {"disk_phase_deg", jnum(l.disk_phase_deg)}, {"spectral_radius", jnum(l.spectral_radius)},
+              {"spectral_radius_extra", jnum(l.spectral_radius_extra)}};
+}
+
+json margins_json(const MarginAnalysis& m, DelayKind kind) {
+  json op = json::array();
+  for (const auto& l : m.operating_point) op.push_back(loop_json(l));
+  json j{{"targets", {{"pm_deg", m.targets.pm_deg}, {"gm_db", m.targets.gm_db}, {"ms", m.targets.ms},
+                      {"extra_delay", m.targets.extra_delay}}},
+         {"loop", {{"period_s", m.loop.period}, {"delay_steps", m.loop.delay}, {"delay_kind", to_string(kind)},
+                   {"velocity", m.loop.backward_difference ? "backward_difference" : "measured"}}},
+         {"box", {{"J", {m.J_lo, m.J_hi}}, {"k_p", {jnum(m.kp_lo), jnum(m.kp_hi)}}, {"k_d", {jnum(m.kd_lo), jnum(m.kd_hi)}},
+                  {"k_p_operating", jnum(m.kp_op)}, {"k_d_operating", jnum(m.kd_op)}}},
+         {"operating_point", op},
+         {"worst", {{"gm_db", jnum(m.worst_gm_db)}, {"pm_deg", jnum(m.worst_pm_deg)}, {"wc", jnum(m.worst_wc)},
+                    {"delay_margin_s", jnum(m.worst_delay_margin_s)},
+                    {"delay_margin_periods", jnum(m.worst_delay_margin_periods)}, {"ms", jnum(m.worst_ms)},
+                    {"disk_alpha", jnum(m.worst_disk_alpha)}, {"spectral_radius", jnum(m.worst_spectral_radius)},
+                    {"spectral_radius_extra", jnum(m.worst_spectral_radius_extra)}, {"binding", m.binding},
+                    {"where", {{"J", jnum(m.where.J)}, {"k_p", jnum(m.where.k_p)}, {"k_d", jnum(m.where.k_d)}}}}},
+         {"holds", m.holds},
+         {"failures", m.failures},
+         {"units", {{"J", "kg m^2"}, {"k_p", "N m/rad"}, {"k_d", "N m s/rad"}, {"wc", "rad/s"}, {"delay_margin_s", "s"}}}};
+  if (m.chatter)
+    j["chatter"] = {{"predicted", m.chatter->predicted}, {"frequency_hz", jnum(m.chatter->frequency_hz)},
+                    {"amplitude_s", jnum(m.chatter->amplitude_s)}, {"amplitude_q_rad", jnum(m.chatter->amplitude_q)},
+                    {"torque_index", jnum(m.chatter->torque_index)}};
+  else
+    j["chatter"] = nullptr;
+  return j;
+}
+
+void print_delay_sweep(const DelaySweep& sw, const MarginAnalysis& m) {
+  fmt::print("Delay sweep (nonlinear simulation, each scenario's delay raised one period at a time; an event is RMSE "
+             "doubled, a step at the torque limit, or a run that does not finish):\n");
+  fmt::print("  predicted first unstable delay {} periods (worst-case delay margin {} periods beyond {}); required: no "
+             "event up to delay {}\n",
+             sw.predicted_first_unstable, num(m.worst_delay_margin_periods, 3), m.loop.delay, sw.required_delay);
+  for (const auto& s : sw.scenarios) {
+    std::string curve;
+    for (std::size_t i = 0; i < s.delays.size(); ++i)
+      curve += fmt::format("{}d={}: {} mm", i ? ", " : "", s.delays[i],
+                           s.status[i] == SimStatus::ok ? num(1e3 * s.rmse[i], 3) : std::string(to_string(s.status[i])));
+    fmt::print("  {:<18} {}  -> {}\n", s.scenario, curve,
+               s.first_event_delay < 0 ? std::string("no event")
+                                       : fmt::format("{} at delay {}", s.event, s.first_event_delay));
+  }
+  fmt::print("  -> {}\n", sw.holds ? "every scenario holds up to the required delay" : "FAILS: an event at or below the required delay");
+}
+
+json delay_sweep_json(const DelaySweep& sw) {
+  json sc = json::array();
+  for (const auto& s : sw.scenarios) {
+    json st = json::array();
+    for (auto x : s.status) st.push_back(to_string(x));
+    json rm = json::array();
+    for (double r : s.rmse) rm.push_back(jnum(r));
+    sc.push_back({{"scenario", s.scenario}, {"base_delay", s.base_delay}, {"delays", s.delays}, {"rmse_m", rm},
+                  {"saturated_fraction", s.saturated_fraction}, {"status", st},
+                  {"first_event_delay", s.first_event_delay < 0 ? json(nullptr) : json(s.first_event_delay)},
+                  {"event", s.event}});
+  }
+  return json{{"scenarios", sc}, {"predicted_first_unstable", sw.predicted_first_unstable},
+              {"required_delay", sw.required_delay}, {"holds", sw.holds}};
+}
+
 std::string verdict_text(const Certificate& c, const TheoremBounds& b) {
   std::string fails;
   for (const auto& q : c.inequalities) {
@@ -304,13 +443,26 @@ std::string verdict_text(const Certificate& c, const TheoremBounds& b) {
                                                   num(ev.max_d_norm, 4)));
     for (const auto& s : v) sim += (sim.empty() ? "" : ", ") + s;
   }
-  if (c.holds && (!c.assumptions || c.assumptions->holds()))
-    return c.assumptions ? "CERTIFIED: (15), (16) and (17) hold, and the simulation satisfied Assumptions 1 and 2 on every scenario."
-                         : "CERTIFIED: (15), (16) and (17) hold (algebra only; run --simulate for the assumptions).";
-  if (c.holds)
-    return "NOT CERTIFIED: the algebra (15)-(17) holds, but the simulation violates " + sim +
-           ": the theorem's assumptions do not hold along this motion.";
-  return "NOT CERTIFIED: " + fails + (sim.empty() ? "" : "; simulation: " + sim) + ".";
+  std::string margins;
+  if (c.margins && !c.margins->holds)
+    for (const auto& f : c.margins->failures) margins += (margins.empty() ? "" : ", ") + f;
+  if (c.delay_sweep && !c.delay_sweep->holds)
+    margins += std::string(margins.empty() ? "" : ", ") +
+               fmt::format("the delay sweep has an event at or below delay {}", c.delay_sweep->required_delay);
+  const std::string with_margins = c.margins ? ", the sampled-data margins are met" : "";
+  const std::string sweep = c.delay_sweep ? ", every scenario survives the delay sweep" : "";
+  if (c.overall_holds())
+    return c.assumptions ? "CERTIFIED: (15), (16) and (17) hold" + with_margins +
+                               ", and the simulation satisfied Assumptions 1 and 2 on every scenario" + sweep + "."
+                         : "CERTIFIED: (15), (16) and (17) hold" + with_margins +
+                               " (run --simulate for the assumptions and the delay sweep).";
+  std::string why;
+  if (!c.holds) why = fails;
+  if (!sim.empty() && !(c.assumptions && c.assumptions->holds()))
+    why += std::string(why.empty() ? "" : "; ") + "simulation: " + sim;
+  if (!margins.empty()) why += std::string(why.empty() ? "" : "; ") + "margins: " + margins;
+  if (c.holds && why.empty()) why = "see above";
+  return "NOT CERTIFIED: " + why + ".";
 }
 
 int run_bounds(const TheoremArgs& a) {
@@ -379,8 +531,18 @@ int run_certify(const TheoremArgs& a) {
   double alpha_t = 0;
   const double alpha = alpha_traj(setup.trajectory, tg.lambda, &alpha_t);
   Certificate cert = check_theorem(tg, b, alpha);
+  if (a.margins != "on" && a.margins != "off") throw InputError(fmt::format("--margins {}: expected on or off", a.margins));
+  const SampledLoop loop = sampled_loop_of(setup.problem.plant, setup.problem.sim.period);
+  if (a.margins == "on")
+    cert.margins = analyse_margins(type, gf.si, b.beta_1.value, b.beta_2.value, loop, margin_targets(a), MarginSearch{5});
   if (a.simulate)
     cert.assumptions = collect_evidence(setup.model, setup.trajectory, type, gf.si, setup.problem.scenarios, b, setup.problem.sim);
+  if (a.simulate && cert.margins) {
+    const int upto = std::max(loop.delay + cert.margins->targets.extra_delay,
+                              loop.delay + static_cast<int>(std::ceil(cert.margins->worst_delay_margin_periods))) + 1;
+    cert.delay_sweep = delay_sweep(setup.model, setup.trajectory, type, gf.si, setup.problem.scenarios, setup.problem.sim,
+                                   *cert.margins, std::min(15, upto));
+  }
   std::vector<std::string> notes = standard_notes(tg, setup.problem.sim.period);
   notes.insert(notes.end(), cert.notes.begin(), cert.notes.end());
   notes.insert(notes.end(), b.notes.begin(), b.notes.end());
@@ -417,6 +579,8 @@ int run_certify(const TheoremArgs& a) {
          {"algebra_holds", cert.holds}};
   for (const auto& c : cert.inequalities) j["inequalities"].push_back(inequality_json(c));
   if (cert.assumptions) j["assumptions"] = evidence_json(*cert.assumptions);
+  j["margins"] = cert.margins ? margins_json(*cert.margins, setup.problem.plant.delay_kind) : json(nullptr);
+  j["delay_sweep"] = cert.delay_sweep ? delay_sweep_json(*cert.delay_sweep) : json(nullptr);
   j["holds"] = ok;
   j["verdict"] = verdict;
   j["notes"] = notes;
@@ -428,6 +592,7 @@ int run_certify(const TheoremArgs& a) {
                                     a.bounds.empty() ? "" : "--bounds " + a.bounds,
                                     a.ld_opt && a.ld_opt->count() ? fmt::format("--ld {}", a.ld) : "",
                                     a.vm_opt && a.vm_opt->count() ? fmt::format("--vm {}", a.vm) : "", a.simulate ? "--simulate" : "",
+                                    a.margins == "off" ? "--margins off" : "",
                                     "--report " + report_dir});
     in.setup = &setup;
     in.gains_path = a.gains;
@@ -454,9 +619,17 @@ int run_certify(const TheoremArgs& a) {
   fmt::print("\n");
   for (const auto& c : cert.inequalities) print_inequality(c);
   fmt::print("\nSummary of (15)-(17):\n{}", report::certify_inequalities_table(cert).to_text());
+  if (cert.margins) {
+    fmt::print("\n");
+    print_margins(*cert.margins, setup.problem.plant.delay_kind);
+  }
   if (cert.assumptions) {
     fmt::print("\n");
     print_evidence(*cert.assumptions, b, setup.problem.sim);
+  }
+  if (cert.delay_sweep) {
+    fmt::print("\n");
+    print_delay_sweep(*cert.delay_sweep, *cert.margins);
   }
   fmt::print("\nVERDICT: {}\n", verdict);
   fmt::print("Notes:\n");
@@ -493,7 +666,14 @@ const bool registered = register_command(30, [](CLI::App& app, Commands& cmds) {
   add_common(cer, *ac);
   cer->add_option("--gains", ac->gains, "Gains file (YAML, any units: block)")->required();
   cer->add_option("--controller", ac->controller, "npdsmc | pdsmc | npd | pd (default: the gains file's controller)");
-  cer->add_flag("--simulate", ac->simulate, "Simulate every scenario: Assumptions 1, 2 and Vdot of (18) along the run");
+  cer->add_flag("--simulate", ac->simulate,
+                "Simulate every scenario: Assumptions 1, 2 and Vdot of (18) along the run, and the delay sweep");
+  cer->add_option("--margins", ac->margins, "on | off: the sampled-data margins are part of the verdict")->capture_default_str();
+  cer->add_option("--pm", ac->targets.pm_deg, "Phase margin target [deg]")->capture_default_str();
+  cer->add_option("--gm", ac->targets.gm_db, "Gain margin target [dB]")->capture_default_str();
+  cer->add_option("--ms", ac->targets.ms, "Peak sensitivity target [-]")->capture_default_str();
+  cer->add_option("--extra-delay", ac->targets.extra_delay, "Periods of delay beyond the plant's that must stay stable")
+      ->capture_default_str();
   cer->add_option("--out", ac->out, "Also write the JSON certificate to this file");
   add_report_option(cer, ac->report);
   cmds.push_back({cer, [ac] { return run_certify(*ac); }});

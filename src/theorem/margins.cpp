@@ -523,3 +523,47 @@ MarginAnalysis analyse_margins(ControllerType type, const Gains& g, double beta_
 }
 
 }  // namespace deltatune
+
+namespace deltatune {
+
+DelaySweep delay_sweep(const DeltaModel& nominal, const Trajectory& traj, ControllerType type, const Gains& si,
+                       const std::vector<Scenario>& scenarios, const SimOptions& options, const MarginAnalysis& margins,
+                       int max_delay) {
+  DelaySweep sw;
+  const int d0 = margins.loop.delay;
+  sw.required_delay = d0 + margins.targets.extra_delay;
+  const double dm = margins.worst_delay_margin_periods;
+  sw.predicted_first_unstable = margins.worst_spectral_radius >= 1.0 ? d0 : d0 + static_cast<int>(std::ceil(dm - 1e-12));
+  if (margins.worst_spectral_radius < 1.0 && dm == std::floor(dm)) sw.predicted_first_unstable = d0 + static_cast<int>(dm) + 1;
+  SimOptions o = options;
+  o.record_trace = false;
+  o.compute_disturbance = false;
+  const double duration = traj.duration();
+  for (const Scenario& base : scenarios) {
+    DelaySweepScenario s;
+    s.scenario = base.name;
+    s.base_delay = base.plant.delay_steps;
+    for (int d = s.base_delay; d <= std::max(s.base_delay, std::min(15, max_delay)); ++d) {
+      Scenario sc = base;
+      sc.plant.delay_steps = d;
+      const SimResult r = simulate(nominal, traj, type, si, sc, o);
+      s.delays.push_back(d);
+      s.rmse.push_back(r.rmse_or_penalty(duration));
+      s.saturated_fraction.push_back(r.metrics.saturated_fraction);
+      s.status.push_back(r.status);
+      if (r.status != SimStatus::ok) s.event = to_string(r.status);
+      else if (d == s.base_delay) continue;
+      else if (r.metrics.rmse >= 2.0 * s.rmse.front()) s.event = "rmse doubled";
+      else if (r.metrics.saturated_fraction > 0 && s.saturated_fraction.front() == 0) s.event = "saturated";
+      if (!s.event.empty()) {
+        s.first_event_delay = d;
+        break;
+      }
+    }
+    if (s.first_event_delay >= 0 && s.first_event_delay <= std::max(sw.required_delay, s.base_delay)) sw.holds = false;
+    sw.scenarios.push_back(std::move(s));
+  }
+  return sw;
+}
+
+}  // namespace deltatune

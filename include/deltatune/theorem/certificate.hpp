@@ -34,6 +34,7 @@
 #include <deltatune/control/controller.hpp>
 #include <deltatune/sim/simulator.hpp>
 #include <deltatune/theorem/bounds.hpp>
+#include <deltatune/theorem/margins.hpp>
 
 #include <array>
 #include <optional>
@@ -111,8 +112,14 @@ struct Certificate {
   Gains gains_si;            ///< the SI gains that were checked
   std::vector<std::string> notes;               ///< situation-specific remarks (l_d unknown, boundary layer, ...)
   std::optional<SimulationEvidence> assumptions;  ///< set by certify --simulate
-  /// The verdict behind exit code 0: the algebra holds and, when simulated, the evidence holds.
-  bool overall_holds() const { return holds && (!assumptions || assumptions->holds()); }
+  std::optional<MarginAnalysis> margins;          ///< sampled-data margins (unless certify --margins off)
+  std::optional<DelaySweep> delay_sweep;          ///< with margins and --simulate
+  /// The verdict behind exit code 0: the algebra holds, the margins hold (when analysed) and, when simulated, the
+  /// evidence holds and no scenario breaks down within the targets' extra delay.
+  bool overall_holds() const {
+    return holds && (!assumptions || assumptions->holds()) && (!margins || margins->holds) &&
+           (!delay_sweep || delay_sweep->holds);
+  }
 };
 
 /// Checks (15)-(17). Pure algebra; only the small vectors and, for failing inequalities, the suggestion strings

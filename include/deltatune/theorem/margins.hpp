@@ -143,3 +143,33 @@ struct MarginConstraints {
 MarginConstraints margin_constraints(const MarginAnalysis& a);
 
 }  // namespace deltatune
+
+namespace deltatune {
+
+/// The nonlinear evidence beside the predicted delay margin: every scenario simulated with its delay raised one
+/// period at a time, until its RMSE doubles against its own delay, a step reaches the torque limit (when none did
+/// at its own delay), or it does not finish.
+struct DelaySweepScenario {
+  std::string scenario;
+  int base_delay = 0;                      ///< the scenario's own delay_steps [periods]
+  std::vector<int> delays;                 ///< simulated delays, base first [periods]
+  std::vector<double> rmse;                ///< RMSE (34) at each [m]
+  std::vector<double> saturated_fraction;  ///< at each [-]
+  std::vector<SimStatus> status;
+  int first_event_delay = -1;              ///< first delay with an event, -1 when none within the sweep
+  std::string event;                       ///< "rmse doubled", "saturated", "diverged", ... or "" for none
+};
+
+struct DelaySweep {
+  std::vector<DelaySweepScenario> scenarios;
+  int predicted_first_unstable = -1;  ///< the plant's delay + ceil(worst delay margin in periods), linear analysis
+  int required_delay = 0;             ///< the delay every scenario must survive (plant delay + extra_delay)
+  bool holds = true;                  ///< no scenario has an event at or below required_delay
+};
+
+/// Runs the sweep up to `max_delay` (<= 15) or the first event of each scenario.
+DelaySweep delay_sweep(const DeltaModel& nominal, const Trajectory& traj, ControllerType type, const Gains& si,
+                       const std::vector<Scenario>& scenarios, const SimOptions& options, const MarginAnalysis& margins,
+                       int max_delay);
+
+}  // namespace deltatune
