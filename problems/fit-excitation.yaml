@@ -34,7 +34,12 @@ control:
   integrator: verlet        # velocity Verlet, one dynamics evaluation per period: RMSE within 0.01% of rk4 x 10 (README)
 
 plant:                      # the actual robot of the "nominal" scenario: the nominal model, motors saturating
-  torque_limit: 3.4         # [N m] joint side: ~0.29 N m motor peak x r_g = 12 (DESIGN §4)
+  torque_limit: 3.4         # [N m] joint side: ~0.29 N m motor peak x r_g = 12 (docs/design.md, "Motor")
+  # One period of computation delay: a real 1 kHz servo computes the torque from the sample it has just read, and
+  # that torque acts from the next period on. Gains tuned without it sit on the stability edge of the real loop
+  # (see README, "Robust gains"). The law compares q(k - 1) with q_d(k - 1) (problems/README.md, delay_kind).
+  delay_steps: 1            # [control periods]
+  delay_kind: computation
 
 trajectory:
   start: [0.0, 0.0, -0.37]

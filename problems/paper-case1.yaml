@@ -37,7 +37,12 @@ control:
   integrator: verlet        # velocity Verlet, one dynamics evaluation per period: RMSE within 0.01% of rk4 x 10 (README)
 
 plant:                      # the actual robot of the "nominal" scenario: the nominal model, motors saturating
-  torque_limit: 3.4         # [N m] joint side: ~0.29 N m motor peak x r_g = 12 (DESIGN §4)
+  torque_limit: 3.4         # [N m] joint side: ~0.29 N m motor peak x r_g = 12 (docs/design.md, "Motor")
+  # One period of computation delay: a real 1 kHz servo computes the torque from the sample it has just read, and
+  # that torque acts from the next period on. Gains tuned without it sit on the stability edge of the real loop
+  # (see README, "Robust gains"). The law compares q(k - 1) with q_d(k - 1) (problems/README.md, delay_kind).
+  delay_steps: 1            # [control periods]
+  delay_kind: computation
 
 trajectory:
   # Our documented reading of Fig. 2 (DESIGN §6): from (0, 0, -0.37) m to (0, 0, -0.43) m through a line, a
@@ -65,3 +70,5 @@ scenarios:                  # plant variants for robust tuning and certification
     plant: {disturbance: {kind: sine, amplitude: 0.2, frequency: 2.0}}
   - name: noise_encoder
     plant: {encoder_counts: 4096, disturbance: {kind: noise, amplitude: 0.05, bandwidth: 20, seed: 7}}
+  - name: one_more_delay    # the nominal robot with one period more delay than the plant: gains must not be fragile
+    plant: {delay_steps: 2}
