@@ -3,10 +3,11 @@
 #
 # Unit reading (the paper states none). Inferred from Table 2: this is a calibration of an unstated unit, not of
 # the model. Of the readings we tried (`deltatune compare problems/paper-case1.yaml --readings` prints them beside
-# the paper's Tables 2 and 3), this one comes closest to Table 2: on paper-case1 without delay NPD / PD-SMC /
-# NPD-SMC give 0.648 / 0.619 / 0.536 mm against the measured 0.605 / 0.752 / 0.505 mm (NPD-SMC best and within
-# 7 %, but PD-SMC ahead of NPD, unlike the paper); every gain per degree gives 2.36 / 4.99 / 4.43 mm, chattering at
-# the torque limit, and the numbers read as SI 15.1 / 3.94 / 4.67 mm. The reading:
+# the paper's Tables 2 and 3), this one comes closest to Table 2. On paper-case1 with one period of computation
+# delay NPD / PD-SMC / NPD-SMC give 0.669 / 0.730 / 0.581 mm against the measured 0.605 / 0.752 / 0.505 mm, Table
+# 2's ranking; without delay 0.648 / 0.619 / 0.536 mm (NPD-SMC best and within 7 %, but PD-SMC ahead of NPD).
+# Every gain per degree gives 2.36 / 4.99 / 4.43 mm without delay, chattering at the torque limit, and the numbers
+# read as SI 15.1 / 3.94 / 4.67 mm. The reading:
 #   proportional channel per joint-side DEGREE: K_p0 in N m/deg^alpha_1, K_pmin, K_pmax in N m/deg, delta_1 in deg;
 #   derivative channel per joint-side rad/s, SI as printed: K_d0 in N m s^alpha_2/rad^alpha_2, K_dmin, K_dmax in
 #     N m s/rad, delta_2 in rad/s;

@@ -455,14 +455,16 @@ TEST_CASE("compare --readings refuses options it does not use, with exit code 2 
   check_bad_input(run_cli({"compare", pb, "--readings", "--npd", data_path("configs/paper-npd.yaml")}), {"--readings", "--npd"});
 }
 
-TEST_CASE("The shipped paper reading puts NPD-SMC first and near Table 2; the all-degrees reading is far off", "[cli]") {
-  // Two scenarios added to a copy of paper-case1.yaml that set the measurement delay explicitly, so the test does
-  // not depend on the shipped plant's delay (a base-plant delay of another kind would have to be zeroed here too).
+TEST_CASE("The shipped paper reading puts NPD-SMC first and near Table 2, with Table 2's ranking at one period of "
+          "computation delay; the all-degrees reading is far off", "[cli]") {
+  // Two scenarios added to a copy of paper-case1.yaml that set the delay explicitly, so the test does not depend
+  // on the shipped plant's delay.
   TempDir dir;
   const std::string text = read_text(data_path(kProblem));
   const std::string pb = dir.write("p.yaml", replace_once(text, "\n  - name: nominal\n",
                                                           "\n  - name: delay0\n    plant: {delay_steps: 0}\n"
-                                                          "  - name: delay1\n    plant: {delay_steps: 1}\n  - name: nominal\n"));
+                                                          "  - name: delay1\n    plant: {delay_steps: 1, delay_kind: computation}\n"
+                                                          "  - name: nominal\n"));
   const double table2_npdsmc = 5.0485e-4;  // m, Table 2
   for (const char* sc : {"delay0", "delay1"}) {
     INFO("scenario " << sc);
@@ -472,9 +474,13 @@ TEST_CASE("The shipped paper reading puts NPD-SMC first and near Table 2; the al
     REQUIRE(r.exit_code == 0);
     const json j = json::parse(r.out);
     CHECK(j["delay_steps"] == (no_delay ? 0 : 1));
+    CHECK(j["delay_kind"] == "computation");
     REQUIRE(j["readings"][1]["name"] == "proportional per degree, derivative per rad/s");
     const auto paper_reading = reading_rmse(j["readings"][1]);
     CHECK(ranking_of(paper_reading).rfind("NPD-SMC < ", 0) == 0);  // NPD-SMC has the lowest RMSE, as in Table 2
+    // With one period of computation delay the whole of Table 2's ranking; without delay PD-SMC edges NPD (0.619
+    // against 0.648 mm), which the README states.
+    if (!no_delay) CHECK(ranking_of(paper_reading) == "NPD-SMC < NPD < PD-SMC");
     if (no_delay) {
       CHECK(std::abs(paper_reading.at("npdsmc") - table2_npdsmc) < 0.15 * table2_npdsmc);
       // The all-degrees reading chatters at the torque limit: its NPD-SMC error is several times Table 2's.

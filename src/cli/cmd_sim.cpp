@@ -182,6 +182,7 @@ int cmd_compare_readings(const std::string& problem_path, const std::string& sce
            {"problem_file", problem_path},
            {"scenario", sc.name},
            {"delay_steps", sc.plant.delay_steps},
+           {"delay_kind", to_string(sc.plant.delay_kind)},
            {"units", {{"rmse", "m"}, {"peak_torque", "N m"}, {"chattering", "N m"}}},
            {"readings", json::array()}};
     for (const Row& row : rows) {
@@ -214,8 +215,8 @@ int cmd_compare_readings(const std::string& problem_path, const std::string& sce
     return 0;
   }
 
-  fmt::print("Readings of the paper's gains, problem {} ({}), scenario {} (measurement delay {} control periods)\n",
-             setup.problem.name, problem_path, sc.name, sc.plant.delay_steps);
+  fmt::print("Readings of the paper's gains, problem {} ({}), scenario {} (delay {} control periods, {})\n", setup.problem.name,
+             problem_path, sc.name, sc.plant.delay_steps, to_string(sc.plant.delay_kind));
   for (const Row& row : rows) fmt::print("  {:<46} {}\n", row.reading->name, row.reading->files);
   fmt::print("  {:<46} {}\n", "paper", paper ? paper->source : std::string("- (the problem has no paper_results:)"));
   fmt::print("{:<46} {:>27}  {:>27}\n", "", "RMSE [mm]", "chattering [N m]");
