@@ -140,7 +140,7 @@ TEST_CASE("certify --json has the documented top-level keys and consistent inequ
   CHECK(j["bounds"]["K_c"]["source"] == "estimated");
   CHECK(j["bounds"]["K_c"]["samples"].get<long>() > 1000);
   CHECK(j["gains_si"]["K_pmin"].get<double>() == Approx(1.2 * 180 / M_PI).epsilon(1e-15));
-  CHECK(j["assumptions"]["scenarios"].size() == 5);
+  CHECK(j["assumptions"]["scenarios"].size() == 6);  // paper-case1.yaml's scenarios
   // --out holds the same document.
   CHECK(json::parse(read_text(out)) == j);
 }

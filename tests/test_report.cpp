@@ -450,7 +450,7 @@ TEST_CASE("tune --report: the console's scenario table and certificate lines are
     CHECK(md.find(row + "\n") != std::string::npos);
     ++scenarios;
   }
-  CHECK(scenarios == 5);  // the five scenarios of paper-case1.yaml
+  CHECK(scenarios == 6);  // the six scenarios of paper-case1.yaml
   CHECK(inequalities == 3);
 }
 
@@ -507,7 +507,7 @@ TEST_CASE("certify --simulate --report: ||qdot|| and ||d|| per scenario, and the
   REQUIRE((r.exit_code == 0 || r.exit_code == 1));
   const auto j = nlohmann::json::parse(r.out);
   const auto& sc = j["assumptions"]["scenarios"];
-  REQUIRE(sc.size() == 5);  // paper-case1.yaml's scenarios
+  REQUIRE(sc.size() == 6);  // paper-case1.yaml's scenarios
   const Csv q = read_csv(dir.file("rep/certify_qdot.csv"));
   REQUIRE(q.header.size() == 1 + 3 * 5);
   CHECK(q.header[1] == "nominal_qdot_norm_radps_mean");

@@ -456,12 +456,15 @@ std::string verdict_text(const Certificate& c, const TheoremBounds& b) {
                                ", and the simulation satisfied Assumptions 1 and 2 on every scenario" + sweep + "."
                          : "CERTIFIED: (15), (16) and (17) hold" + with_margins +
                                " (run --simulate for the assumptions and the delay sweep).";
+  const bool sim_fails = c.assumptions && !c.assumptions->holds();
   std::string why;
-  if (!c.holds) why = fails;
-  if (!sim.empty() && !(c.assumptions && c.assumptions->holds()))
-    why += std::string(why.empty() ? "" : "; ") + "simulation: " + sim;
-  if (!margins.empty()) why += std::string(why.empty() ? "" : "; ") + "margins: " + margins;
-  if (c.holds && why.empty()) why = "see above";
+  if (!c.holds) {
+    why = fails + (sim_fails ? "; simulation: " + sim : "");
+  } else if (sim_fails) {
+    why = "the algebra (15)-(17) holds, but the simulation violates " + sim +
+          ": the theorem's assumptions do not hold along this motion";
+  }
+  if (!margins.empty()) why += std::string(why.empty() ? "the algebra (15)-(17) holds, but " : "; ") + "margins: " + margins;
   return "NOT CERTIFIED: " + why + ".";
 }
 
