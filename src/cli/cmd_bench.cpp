@@ -1,5 +1,7 @@
 // `deltatune bench`: throughput figures measured with Google Benchmark, one run, one thread.
 #include <deltatune/sim/experiment.hpp>
+#include <deltatune/theorem/bounds.hpp>
+#include <deltatune/theorem/margins.hpp>
 
 #include <benchmark/benchmark.h>
 #include <fmt/format.h>
@@ -262,9 +264,27 @@ int run_bench(const BenchArgs& args) {
     }
   })->Unit(benchmark::kNanosecond);
 
+  // The tuner's per-candidate margin check (corners of the J x k_p x k_d box, fast precision) and certify's
+  // (corners, a 5 x 5 x 5 grid and the operating point, full precision), on the shipped tuned gains.
+  const GainsFile robust = load_gains(resolve_data_path("configs/tuned-paper-case1.yaml"), setup.problem.robot.gear_ratio);
+  const TheoremBounds tb = estimate_bounds(setup.model, setup.trajectory, BoundsOptions{}, setup.problem.joint_box);
+  const SampledLoop loop = sampled_loop_of(sc.plant, setup.problem.sim.period);
+  for (const auto& [name, grid] : {std::pair{"margins/tuner (corners)", 2}, std::pair{"margins/certify (grid 5)", 5}}) {
+    const int n = grid;
+    benchmark::RegisterBenchmark(name, [&, n](benchmark::State& st) {
+      for (auto _ : st) {
+        MarginAnalysis m = analyse_margins(ControllerType::npdsmc, robust.si, tb.beta_1.value, tb.beta_2.value, loop,
+                                           MarginTargets{}, MarginSearch{n});
+        benchmark::DoNotOptimize(m.worst_pm_deg);
+      }
+    })->Unit(benchmark::kMicrosecond);
+  }
+
   const Collector rep = run_registered(!args.json);
 
   const double dyn_ns = rep.ns_.at("dynamics");
+  const double margins_tuner_us = rep.ns_.at("margins/tuner (corners)");  // registered in microseconds
+  const double margins_certify_us = rep.ns_.at("margins/certify (grid 5)");
   const double sim_ns = rep.ns_.at("simulate");
   const double steps = static_cast<double>(setup.trajectory.size());
   const double step_us = sim_ns / steps * 1e-3;
@@ -297,6 +317,8 @@ int run_bench(const BenchArgs& args) {
                              {"dynamics_ns", dyn_ns},
                              {"step_us", step_us},
                              {"realtime_factor", rtf},
+                             {"margins_tuner_us", margins_tuner_us},
+                             {"margins_certify_us", margins_certify_us},
                              {"rmse_rel_error_sat", acc[0].worst_rel},
                              {"rmse_rel_error_sgn", acc[1].worst_rel}};
     fmt::print("{}\n", j.dump(2));
@@ -306,6 +328,8 @@ int run_bench(const BenchArgs& args) {
     fmt::print("  full dynamics evaluation (FK, J, Jdot, M, C, G, solve for qddot): {:.1f} ns\n", dyn_ns);
     fmt::print("  control step (controller, sensors, integration, metrics, d(t)):    {:.3f} us\n", step_us);
     fmt::print("  real-time factor (simulated s per wall s):                          {:.0f}\n", rtf);
+    fmt::print("  margin analysis of one candidate, tuner (6 corners, fast):          {:.1f} us\n", margins_tuner_us);
+    fmt::print("  margin analysis, certify (corners, 5x5x5 grid, operating point):    {:.0f} us\n", margins_certify_us);
     fmt::print("Accuracy of the default integration vs rk4 x {} (configs/tuned-paper-case1.yaml, scenario {}):\n",
                10 * opt.substeps, sc.name);
     for (const auto& a : acc) fmt::print("  worst relative RMSE difference, {}: {:.2e}\n", a.switching, a.worst_rel);
