@@ -31,7 +31,7 @@ if(DELTATUNE_SANITIZE)
 endif()
 
 # The library: everything a test needs. The CLI only parses, calls and prints.
-# Library sources: every .cpp under src/ except the CLI (one folder per module, DESIGN §2).
+# Library sources: every .cpp under src/ except the CLI (one folder per module, docs/design.md §2).
 file(GLOB_RECURSE DELTATUNE_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 list(FILTER DELTATUNE_CORE_SOURCES EXCLUDE REGEX "/src/cli/")
 file(GLOB DELTATUNE_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/*.cpp)

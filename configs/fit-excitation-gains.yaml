@@ -1,5 +1,5 @@
 # NPD-SMC gains for identification experiments (problems/fit-excitation.yaml, tests/test_fit.cpp): SI values in the
-# range DESIGN §5 reports as tracking well (K_p ~ 100-400 N m/rad, K_d ~ 2-8 N m s/rad, H ~ 1 N m) with a boundary
+# range docs/design.md §5 reports as tracking well (K_p ~ 100-400 N m/rad, K_d ~ 2-8 N m s/rad, H ~ 1 N m) with a boundary
 # layer (Remark 5), so that the logged torque is smooth. Hand-chosen, not tuned, and not certified: the point is a
 # clean experiment, not the best tracking.
 controller: npdsmc

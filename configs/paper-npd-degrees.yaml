@@ -4,9 +4,9 @@
 # With this reading the derivative gains (17-40 N m s/rad) exceed the 1 ms sampled-derivative stability limit
 # 2M/T ~ 10 N m s/rad, and in simulation the three paper laws chatter at the 3.4 N m torque limit.
 #
-# The paper's NPD gains: the NPD-SMC set of §4 without the sliding term (NPD = (10) without H, DESIGN §5).
+# The paper's NPD gains: the NPD-SMC set of §4 without the sliding term (NPD = (10) without H, docs/design.md §5).
 #
-# Unit assumption (the paper states none; DESIGN §5 shows they cannot be SI joint side):
+# Unit assumption (the paper states none; docs/design.md §5 shows they cannot be SI joint side):
 #   position errors in joint-side DEGREES (velocity errors in deg/s), torques in joint-side N m.
 # Why, from the paper's own numbers and not from our simulation:
 #   * torque: H = 2 must be a torque the drives can deliver. In joint-side N m it is below the motors' peak
@@ -15,7 +15,7 @@
 #     gravity loads each joint with |G| ~ 0.2 N m. NPD has no integral action, so K_p ~ 0.2 / 0.003 ~ 70 N m/rad
 #     is needed; K_pmin = 1.2 N m/deg = 69 N m/rad gives exactly that. Joint radians give 1.2 N m/rad (70 mrad sag),
 #     motor-side radians 14 N m/rad (14 mrad), motor-side degrees 825 N m/rad.
-# The same reading is applied to every gain, velocities included (DESIGN §5 conversion), with no adjustment.
+# The same reading is applied to every gain, velocities included (docs/design.md §5 conversion), with no adjustment.
 controller: npd
 note: "All-degrees reading of the paper NPD gains (H unused), assumed joint-side degrees and joint-side N m (see file comments)"
 units:

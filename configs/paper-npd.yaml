@@ -1,4 +1,4 @@
-# The paper's NPD gains: the NPD-SMC set of §4 without the sliding term (NPD = (10) without H, DESIGN §5), from
+# The paper's NPD gains: the NPD-SMC set of §4 without the sliding term (NPD = (10) without H, docs/design.md §5), from
 # Boudjedir, Boukhetala, Bouri, "Nonlinear PD plus sliding mode control with application to a parallel delta robot".
 #
 # Unit reading (the paper states none). Inferred from Table 2: this is a calibration of an unstated unit, not of

@@ -1,4 +1,4 @@
-# Paper case 1 with Table 1 read LITERALLY (DESIGN §4): upper arm L_A = 0.380 m, forearm L_B = 0.205 m.
+# Paper case 1 with Table 1 read LITERALLY (docs/design.md §4): upper arm L_A = 0.380 m, forearm L_B = 0.205 m.
 # Compare with paper-case1.yaml (the swapped reading, our default). Every key and its unit: problems/README.md.
 #
 # What differs from paper-case1.yaml, and why (found by trying, not by taste):
@@ -11,7 +11,7 @@
 #      stops with "parallel singularity". Scanning vertical offsets in 5 mm steps (then 1 mm), the path loads
 #      for offsets of -15 mm (max cond J = 59) or lower, and for +60 mm (cond 57) or higher. The closest offset
 #      with cond J <= 40 is -16 mm (cond 42 is just over); we take the round -20 mm, where max cond J = 19.5.
-#      (DESIGN §4's "cond J up to 30 at z = -0.37" is of this order; with our radii the singular surface lies
+#      (docs/design.md §4's "cond J up to 30 at z = -0.37" is of this order; with our radii the singular surface lies
 #      exactly on the paper's start height.) Changing the radii instead does not help: R from 0.12 to 0.30 m
 #      with r = 0.035 m all put a singularity on the unshifted path; only R - r ~ 0.065 m clears it (cond 22),
 #      an implausibly small base.
@@ -26,8 +26,8 @@ description: Paper case 1 (a_max 15 m/s^2) with Table 1's arm lengths read liter
 
 robot:
   # Table 1 as printed: upper arm 0.380 m, forearm 0.205 m (L_B / L_A = 0.54, unusual for a Delta robot).
-  base_radius: 0.165        # R [m]: not in the paper; DESIGN §4 default, as in paper-case1.yaml
-  plate_radius: 0.035       # r [m]: not in the paper; DESIGN §4 default
+  base_radius: 0.165        # R [m]: not in the paper; docs/design.md §4 default, as in paper-case1.yaml
+  plate_radius: 0.035       # r [m]: not in the paper; docs/design.md §4 default
   upper_arm_length: 0.380   # L_A [m], Table 1 "upper arm" read literally
   forearm_length: 0.205     # L_B [m], Table 1 "forearm" read literally
   plate_mass: 0.042         # m_n [kg], Table 1
@@ -35,7 +35,7 @@ robot:
   forearm_mass: 0.028       # m_fb [kg] per arm (parallelogram pair), Table 1
   elbow_mass: 0.015         # m_c [kg], Table 1
   forearm_split: 0.6666666666666666  # rho: 2/3 of m_fb lumped at the elbow, 1/3 at the plate (Codourey)
-  # Yaskawa Minertia UGTMEM-03 (30 W): rotor inertia of order 1.7e-6 kg m^2 (DESIGN §4; not given in the paper)
+  # Yaskawa Minertia UGTMEM-03 (30 W): rotor inertia of order 1.7e-6 kg m^2 (docs/design.md §4; not given in the paper)
   motor_inertia: 1.7e-6     # I_m [kg m^2], motor side; reflected I_m r_g^2 = 2.45e-4 kg m^2
   gear_ratio: 12            # r_g, belt transmission (paper §4)
   payload: 0.0              # [kg]
@@ -47,7 +47,7 @@ control:
   integrator: verlet        # as paper-case1.yaml
 
 plant:                      # the actual robot of the "nominal" scenario: the nominal model, motors saturating
-  torque_limit: 3.4         # [N m] joint side: ~0.29 N m motor peak x r_g = 12 (docs/design.md, "Motor")
+  torque_limit: 3.4         # [N m] joint side: ~0.29 N m motor peak x r_g = 12 (docs/design.md §4, "Motor")
   # One period of computation delay: a real 1 kHz servo computes the torque from the sample it has just read, and
   # that torque acts from the next period on. Gains tuned without it sit on the stability edge of the real loop
   # (see README, "Robust gains"). The law compares q(k - 1) with q_d(k - 1) (problems/README.md, delay_kind).

@@ -14,10 +14,10 @@ paper_results:
 
 robot:
   # Table 1 prints upper arm 0.380 m and forearm 0.205 m. Read literally, the paper's path lies next to a parallel
-  # singularity (see paper-case1-literal.yaml). We use the swapped reading (DESIGN §4): L_A = 0.205 m, L_B = 0.380 m,
+  # singularity (see paper-case1-literal.yaml). We use the swapped reading (docs/design.md §4): L_A = 0.205 m, L_B = 0.380 m,
   # which is well conditioned and matches the usual Delta proportion L_B / L_A ~ 2.
-  base_radius: 0.165        # R [m]: not in the paper; DESIGN §4 default (R - r = 0.13 m)
-  plate_radius: 0.035       # r [m]: not in the paper; DESIGN §4 default
+  base_radius: 0.165        # R [m]: not in the paper; docs/design.md §4 default (R - r = 0.13 m)
+  plate_radius: 0.035       # r [m]: not in the paper; docs/design.md §4 default
   upper_arm_length: 0.205   # L_A [m]
   forearm_length: 0.380     # L_B [m]
   plate_mass: 0.042         # m_n [kg], Table 1
@@ -25,7 +25,7 @@ robot:
   forearm_mass: 0.028       # m_fb [kg] per arm (parallelogram pair), Table 1
   elbow_mass: 0.015         # m_c [kg], Table 1
   forearm_split: 0.6666666666666666  # rho: 2/3 of m_fb lumped at the elbow, 1/3 at the plate (Codourey)
-  # Yaskawa Minertia UGTMEM-03 (30 W): rotor inertia of order 1.7e-6 kg m^2 (DESIGN §4; not given in the paper)
+  # Yaskawa Minertia UGTMEM-03 (30 W): rotor inertia of order 1.7e-6 kg m^2 (docs/design.md §4; not given in the paper)
   motor_inertia: 1.7e-6     # I_m [kg m^2], motor side; reflected I_m r_g^2 = 2.45e-4 kg m^2
   gear_ratio: 12            # r_g, belt transmission (paper §4)
   payload: 0.0              # [kg]
@@ -37,7 +37,7 @@ control:
   integrator: verlet        # velocity Verlet, one dynamics evaluation per period: RMSE within 0.01% of rk4 x 10 (README)
 
 plant:                      # the actual robot of the "nominal" scenario: the nominal model, motors saturating
-  torque_limit: 3.4         # [N m] joint side: ~0.29 N m motor peak x r_g = 12 (docs/design.md, "Motor")
+  torque_limit: 3.4         # [N m] joint side: ~0.29 N m motor peak x r_g = 12 (docs/design.md §4, "Motor")
   # One period of computation delay: a real 1 kHz servo computes the torque from the sample it has just read, and
   # that torque acts from the next period on. Gains tuned without it sit on the stability edge of the real loop
   # (see README, "Robust gains"). The law compares q(k - 1) with q_d(k - 1) (problems/README.md, delay_kind).
@@ -45,7 +45,7 @@ plant:                      # the actual robot of the "nominal" scenario: the no
   delay_kind: computation
 
 trajectory:
-  # Our documented reading of Fig. 2 (DESIGN §6): from (0, 0, -0.37) m to (0, 0, -0.43) m through a line, a
+  # Our documented reading of Fig. 2 (docs/design.md §6): from (0, 0, -0.37) m to (0, 0, -0.43) m through a line, a
   # semi-ellipse bulging upward and a line, moving in x, y and z; each segment rest to rest with a parabolic
   # (constant-acceleration) position profile. Path length about 0.31 m.
   start: [0.0, 0.0, -0.37]
