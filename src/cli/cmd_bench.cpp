@@ -64,7 +64,7 @@ struct BenchArgs {
 };
 
 // `bench --fit`: read and fit a 60 s, 1 kHz log made by simulating the problem's path back and forth with the shipped
-// tuned gains on issue 5's test plant: payload, friction and a 0.2 N m, 2 Hz sine (issue 5 speed target: <= 5 s).
+// tuned gains on the fit's test plant: payload, friction and a 0.2 N m, 2 Hz sine (speed target: <= 5 s).
 int run_fit_bench(const BenchArgs& args) {
   Problem pb = load_problem(resolve_data_path(args.problem));
   const std::vector<SegmentSpec> there = pb.trajectory.segments;
@@ -86,7 +86,7 @@ int run_fit_bench(const BenchArgs& args) {
   sc.plant.payload = 0.03;
   sc.plant.viscous = Vec3::Constant(0.01);
   sc.plant.coulomb = Vec3::Constant(0.05);
-  sc.plant.disturbance.kind = DisturbanceKind::sine;  // issue 5's test plant: the fit also detects and models it
+  sc.plant.disturbance.kind = DisturbanceKind::sine;  // as in the fit's test plant: the fit also detects and models it
   sc.plant.disturbance.amplitude = Vec3::Constant(0.2);
   sc.plant.disturbance.frequency = 2.0;
   SimOptions so = pb.sim;

@@ -1,5 +1,5 @@
 // `bounds` and `certify`: the theorem's constants for a problem, and a gain set checked against (15)-(17)
-// (DESIGN §8, issue 3). Parsing, calling the theorem library, printing and exit codes only.
+// (docs/design.md §8, §11). Parsing, calling the theorem library, printing and exit codes only.
 //
 // Exit codes: 0 everything holds, 1 an inequality or (with --simulate) an assumption fails, 2 bad input.
 // The --json schema is documented in include/deltatune/theorem/certificate.hpp.
@@ -38,7 +38,7 @@ struct TheoremArgs {
   std::string margins = "on";  // certify --margins on|off
   MarginTargets targets;       // --pm, --gm, --ms, --extra-delay
   CLI::Option *ld_opt = nullptr, *vm_opt = nullptr, *lambda_opt = nullptr;
-  ReportFlag report;  // certify --report [DIR] (issue 6)
+  ReportFlag report;  // certify --report [DIR]
 };
 
 // Printing helpers: never print a non-finite number (the library should not produce one; say so if it does).

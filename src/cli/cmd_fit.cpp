@@ -1,4 +1,4 @@
-// `fit`: model parameters and the theorem's bounds from an experiment log (DESIGN §10, issue 5).
+// `fit`: model parameters and the theorem's bounds from an experiment log (docs/design.md §10).
 // Parsing, calling the fit library, printing and exit codes only.
 //
 //   deltatune fit LOG.csv --problem PROBLEM [--out bounds.yaml] [--identify PARAMS|none] [--quantile Q]
@@ -34,7 +34,7 @@ struct FitArgs {
   int window = SavGolSpec{}.window, order = SavGolSpec{}.order;
   bool no_hf = false, json = false;
   CLI::Option* coulomb_opt = nullptr;
-  ReportFlag report;  // fit --report [DIR] (issue 6)
+  ReportFlag report;  // fit --report [DIR]
 };
 
 json bound_json(const FitBound& b, const char* unit) { return json{{"value", jnum(b.value)}, {"unit", unit}, {"note", b.note}}; }

@@ -148,7 +148,7 @@ struct SampleGeometry {
   Vec3 Jtez;
 };
 
-// M, C, G of DESIGN §4 from the geometry and lumped parameters.
+// M, C, G of docs/design.md §4 from the geometry and lumped parameters.
 void lumped_dynamics(const LumpedParams& p, double g, const SampleGeometry& s, const Vec3& q, Mat3& M, Mat3& C, Vec3& G) {
   M = p.m_nt * s.JtJ;
   M.diagonal().array() += p.I_b;

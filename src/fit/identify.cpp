@@ -42,7 +42,7 @@ namespace {
 
 // One scalar residual r = Y_row theta - y of the linear model. The Jacobian is the regressor row itself, so it is
 // written out rather than differentiated: exact, and several times cheaper than automatic differentiation for the
-// ~10^5 residuals of a minute-long log (the speed target of issue 5).
+// ~10^5 residuals of a minute-long log (`bench --fit` targets <= 5 s for a 60 s log).
 class LinearResidual final : public ceres::CostFunction {
  public:
   LinearResidual(const double* row, int p, double y) : row_(row), p_(p), y_(y) {

@@ -26,7 +26,7 @@ LogUnits LogUnits::from_names(const std::string& t, const std::string& q, const 
   else if (q == "motor_rad") u.q_scale = 1.0 / rg;
   else if (q == "motor_deg") u.q_scale = kDeg / rg;
   else throw std::invalid_argument(fmt::format("unknown unit '{}' for q: expected rad, deg, motor_rad or motor_deg", q));
-  // DESIGN §3: tau_joint = r_g tau_motor.
+  // docs/design.md §3: tau_joint = r_g tau_motor.
   if (tau == "Nm") u.tau_scale = 1.0;
   else if (tau == "motor_Nm") u.tau_scale = rg;
   else throw std::invalid_argument(fmt::format("unknown unit '{}' for tau: expected Nm or motor_Nm", tau));

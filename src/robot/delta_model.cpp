@@ -75,7 +75,7 @@ bool DeltaParams::is_valid(std::string* error) const {
   if (plate_radius >= base_radius) return fail("plate_radius", "less than base_radius", plate_radius);
   if (!positive(upper_arm_length)) return fail("upper_arm_length", "a length > 0 m", upper_arm_length);
   if (!positive(forearm_length)) return fail("forearm_length", "a length > 0 m", forearm_length);
-  // >= 0: a massless plate (with massless forearms) is the C = 0 limit the theorem tests use (issue 3);
+  // >= 0: a massless plate (with massless forearms) is the C = 0 limit the theorem tests use;
   // M = I_b I + m_nt J^T J stays positive definite through I_b.
   if (!non_negative(plate_mass)) return fail("plate_mass", "a mass >= 0 kg", plate_mass);
   if (!positive(upper_arm_mass)) return fail("upper_arm_mass", "a mass > 0 kg", upper_arm_mass);
@@ -164,7 +164,7 @@ KinStatus compute_kinematics(const DeltaModel& m, DeltaData& d, const Vec3& q, c
     return d.status;
   }
   // J = A^-1 B; Jdot = A^-1 (Bdot - Adot J), with sdot_i = xdot - b_i qdot_i and
-  // Bdot_ii = sdot_i^T b_i + s_i^T bdot_i, bdot_i = L_A (-cos q_i u_i + sin q_i e_z) qdot_i (DESIGN §4).
+  // Bdot_ii = sdot_i^T b_i + s_i^T bdot_i, bdot_i = L_A (-cos q_i u_i + sin q_i e_z) qdot_i (docs/design.md §4).
   const Mat3 Ainv = d.A.inverse();
   d.J = Ainv * d.B;
   d.xdot = d.J * qdot;
@@ -187,7 +187,7 @@ KinStatus compute_dynamics(const DeltaModel& m, DeltaData& d, const Vec3& q, con
     d.G.setZero();
     return st;
   }
-  // M = I_b I + m_nt J^T J,  C = m_nt J^T Jdot,  G = -k_b cos q + m_nt g J^T e_z (DESIGN §4, paper §4).
+  // M = I_b I + m_nt J^T J,  C = m_nt J^T Jdot,  G = -k_b cos q + m_nt g J^T e_z (docs/design.md §4, paper §4).
   const Mat3 Jt = d.J.transpose();
   d.M.noalias() = m.m_nt() * Jt * d.J;
   d.M.diagonal().array() += m.I_b();
@@ -200,7 +200,7 @@ KinStatus compute_dynamics(const DeltaModel& m, DeltaData& d, const Vec3& q, con
 KinStatus dynamics_terms(const DeltaModel& m, const Vec3& q, const Vec3& qd, DynamicsTerms& out) {
   const double LA = m.L_A(), LB = m.L_B();
   // Per arm, written out because u_i has no z component: the sphere centre of FK c_i = E_i - r u_i
-  // = (R - r + L_A cos q_i) u_i - L_A sin q_i e_z, and b_i = dE_i/dq_i = L_A (-sin q_i u_i - cos q_i e_z) (DESIGN §4).
+  // = (R - r + L_A cos q_i) u_i - L_A sin q_i e_z, and b_i = dE_i/dq_i = L_A (-sin q_i u_i - cos q_i e_z) (docs/design.md §4).
   std::array<Vec3, 3> c, b;
   Vec3 cq, sq;
   for (int i = 0; i < 3; ++i) {
@@ -233,7 +233,7 @@ KinStatus dynamics_terms(const DeltaModel& m, const Vec3& q, const Vec3& qd, Dyn
   // xdot = J qdot = adj(A) B qdot / det: the product with adj(A) does not wait for the division.
   const Vec3 xdot = (k[0] * (Bd[0] * qd[0]) + k[1] * (Bd[1] * qd[1]) + k[2] * (Bd[2] * qd[2])) * inv_det;
   // Jdot qdot = A^-1 (Bdot qdot - Adot xdot), row i of the bracket: (sdot_i . b_i + s_i . bdot_i) qdot_i - sdot_i . xdot
-  // with sdot_i = xdot - b_i qdot_i and bdot_i = L_A (-cos q_i u_i + sin q_i e_z) qdot_i (DESIGN §4).
+  // with sdot_i = xdot - b_i qdot_i and bdot_i = L_A (-cos q_i u_i + sin q_i e_z) qdot_i (docs/design.md §4).
   Vec3 r;
   for (int i = 0; i < 3; ++i) {
     const Vec3 sdot = xdot - b[i] * qd[i];

@@ -1,5 +1,5 @@
 // Bound estimation for the theorem (15)-(17): dense sampling of the region, then local refinement with NLopt's
-// LN_BOBYQA (DESIGN §8). NLopt is used here only as a local maximiser behind this file; no NLopt type leaves it.
+// LN_BOBYQA (docs/design.md §8). NLopt is used here only as a local maximiser behind this file; no NLopt type leaves it.
 #include <deltatune/theorem/bounds.hpp>
 
 #include <Eigen/Eigenvalues>

@@ -1,4 +1,4 @@
-// The inequalities (15)-(17) with their terms, margins and single-gain fixes (DESIGN §8).
+// The inequalities (15)-(17) with their terms, margins and single-gain fixes (docs/design.md §8).
 #include <deltatune/theorem/certificate.hpp>
 
 #include <algorithm>

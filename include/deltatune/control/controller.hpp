@@ -1,11 +1,11 @@
 #pragma once
-// The model-free control laws of the paper and its baselines (DESIGN §5).
+// The model-free control laws of the paper and its baselines (docs/design.md §5).
 //
 // NPD-SMC (10):  tau = K_p(q~) q~ + K_d(q~') q~' + H sgn(q~' + lambda q~),   q~ = q_d - q,  s = q~' + lambda q~
 // Gain functions (13)-(14), per joint, read as
 //   K_pi = clamp(K_p0 max(|q~_i|, delta_1)^(alpha_1 - 1), K_pmin, K_pmax)
 //   K_di = clamp(K_d0 max(|q~'_i|, delta_2)^(alpha_2 - 1), K_dmin, K_dmax)
-// Note (DESIGN §5): with alpha < 1 the formula gives the LARGEST gain at small errors (capped at
+// Note (docs/design.md §5): with alpha < 1 the formula gives the LARGEST gain at small errors (capped at
 // K_p0 delta^(alpha-1)), the opposite of the paper's Remark 3. We implement the formula.
 // NPD = (10) without H; PD-SMC = (10) with K_p = K_p0, K_d = K_d0; PD = K_p0 q~ + K_d0 q~'.
 // Remark 5: Switching::sat replaces sgn(s) by sat(s / phi).
@@ -58,7 +58,7 @@ const char* tunable_name(int index);
 /// Index in kGainNames, kPhiIndex for "phi", or -1.
 int gain_index(std::string_view name);
 
-/// Units of a gains file (DESIGN §5). Two angle channels and a torque unit:
+/// Units of a gains file (docs/design.md §5). Two angle channels and a torque unit:
 ///   e_user = position_scale * e_SI         (user position units per joint rad: K_p0, K_pmin, K_pmax, delta_1)
 ///   edot_user = velocity_scale * edot_SI    (user velocity units per joint rad/s: K_d0, K_dmin, K_dmax, delta_2)
 ///   tau_SI = torque_scale * tau_user         (joint N m per user torque unit)
@@ -79,7 +79,7 @@ struct GainUnits {
                               const std::string& velocity = "");
 };
 
-/// Exact conversion of user-unit gains to SI joint side (DESIGN §5), s_e, s_v, s_o as in GainUnits:
+/// Exact conversion of user-unit gains to SI joint side (docs/design.md §5), s_e, s_v, s_o as in GainUnits:
 /// K_p0 -> s_o s_e^alpha_1 K_p0, K_pmin/max -> s_o s_e K, delta_1 -> delta_1 / s_e;
 /// K_d0 -> s_o s_v^alpha_2 K_d0, K_dmin/max -> s_o s_v K, delta_2 -> delta_2 / s_v;
 /// H -> s_o H; phi -> phi / s_v; lambda, alpha unchanged.

@@ -1,9 +1,9 @@
 #pragma once
-// `fit`: model parameters and the theorem's bounds (15)-(17) from an experiment log (DESIGN §10, issue 5).
+// `fit`: model parameters and the theorem's bounds (15)-(17) from an experiment log (docs/design.md §10).
 //
 // 1. Derivatives (Savitzky-Golay, savgol.hpp): q, qdot, qddot from the logged q; the torque through the kernel
 //    matched to the acceleration filter, so both sides of (1) see the same smoothing.
-// 2. Identification (Ceres, identify.hpp). Codourey's model (DESIGN §4) plus joint friction is linear in
+// 2. Identification (Ceres, identify.hpp). Codourey's model (docs/design.md §4) plus joint friction is linear in
 //      theta = (I_b, m_nt, k_b, f_v1, f_v2, f_v3, f_c1, f_c2, f_c3):
 //      tau = I_b qddot + m_nt (J^T J qddot + J^T Jdot qdot + g J^T e_z) - k_b cos q
 //            + diag(f_v) qdot + diag(f_c) tanh(qdot / v_c)                                     (R1)
@@ -17,7 +17,7 @@
 // 3. Bounds along the log, with the reference model (the problem's nominal model by default):
 //      d(t) = tau - M(q) qddot - C(q, qdot) qdot - G(q)                                       (3)
 //      l_d = max ||d(t)||, and its Q-quantile;  mu = max ||C(q, qdot)||;  K_c = max ||C(q, qdot)|| / ||qdot||;
-//      V_m = max ||qdot||.  (||.|| of a matrix is the induced 2-norm, DESIGN §8.)
+//      V_m = max ||qdot||.  (||.|| of a matrix is the induced 2-norm, docs/design.md §8.)
 //    The filters remove torque content above their cut-off (chattering, quantisation-driven switching). Within a
 //    window the slow terms (C qdot, G, friction, w) barely change, so that content accelerates the actual robot as
 //    qddot_hf = M_hat^-1 tau_hf, with M_hat the identified inertia and tau_hf = tau - tau_filtered; its share of (3)
@@ -83,10 +83,10 @@ struct FitOptions {
   bool torque_hf_correction = true;
   /// The term is used only when SE / value of the identified I_b and m_nt are both at most this [-], > 0: it carries
   /// their relative error onto the high-frequency torque, so at 5% (1 sigma) it is known to about 10%, the accuracy
-  /// l_d aims at (issue 5 §3).
+  /// l_d aims at (tests/test_fit.cpp checks it).
   double hf_max_relative_se = 0.05;
 
-  /// A periodic external disturbance (the issue's test plant has a sine) correlates with the motion over a finite
+  /// A periodic external disturbance (the test plant of tests/test_fit.cpp has a sine) correlates with the motion over a finite
   /// log and biases (R1)'s parameters. Its components w_i(t) = a_i sin(2 pi f t) + b_i cos(2 pi f t), per joint, can
   /// be modelled in the identification as nuisance parameters (six per frequency; never held for their relative
   /// error). They stay part of d(t) and l_d: they are disturbance, not model.
@@ -133,7 +133,7 @@ struct PeriodicComponent {
   std::array<std::optional<double>, 3> amplitude_se;  ///< [N m], from the a_i, b_i standard errors
 };
 
-/// The lumped parameters that define M, C, G given the geometry (DESIGN §4).
+/// The lumped parameters that define M, C, G given the geometry (docs/design.md §4).
 struct LumpedParams {
   double I_b = 0, m_nt = 0, k_b = 0;
 };

@@ -1,5 +1,5 @@
 #pragma once
-// Robust bounded linear least squares with standard errors: the Ceres adapter behind `fit` (DESIGN §10).
+// Robust bounded linear least squares with standard errors: the Ceres adapter behind `fit` (docs/design.md §10).
 // This header does not include Ceres; only src/fit/identify.cpp does (STYLE: wrap third-party result codes).
 //
 // Problem: minimise  sum_r rho( (Y_r theta - y_r)^2 )  subject to  lo <= theta <= hi,

@@ -1,5 +1,5 @@
 #pragma once
-// Experiment logs for `fit` (DESIGN §10, issue 5 §1): a CSV file with a header row.
+// Experiment logs for `fit` (docs/design.md §10): a CSV file with a header row.
 //
 //   required       t [s], q1, q2, q3 [rad, joint side]
 //   for l_d / id   tau1, tau2, tau3 [N m, joint side]

@@ -1,5 +1,5 @@
 #pragma once
-// Savitzky-Golay smoothing and differentiation of uniformly sampled signals (DESIGN §10).
+// Savitzky-Golay smoothing and differentiation of uniformly sampled signals (docs/design.md §10).
 //
 // For a window of n = 2m + 1 samples and polynomial order p, the filter fits
 //   y(x) = sum_{j=0..p} a_j x^j   (x in samples, x = 0 at the window centre)

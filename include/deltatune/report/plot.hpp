@@ -1,5 +1,5 @@
 #pragma once
-// A small plotting module (issue 6): a figure is a table of numbers (written as NAME.csv), a description of what to
+// A small plotting module: a figure is a table of numbers (written as NAME.csv), a description of what to
 // draw from its columns (written as a gnuplot script NAME.gp) and, when gnuplot is available, NAME.png made by
 // running that script. The script is self-contained and relocatable: `gnuplot NAME.gp` in the report folder
 // redraws the PNG from the CSV beside it, so users can restyle a figure or re-plot the CSV in their own tools.

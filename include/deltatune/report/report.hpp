@@ -1,5 +1,5 @@
 #pragma once
-// Reports (issue 6): a Document of sections (paragraphs, lists, tables, figures, preformatted text) written into a
+// Reports: a Document of sections (paragraphs, lists, tables, figures, preformatted text) written into a
 // folder as index.html (offline and self-contained: inline CSS, no scripts, no fonts, images by relative path)
 // and report.md with the same content, plus NAME.csv / NAME.gp / NAME.png per figure and NAME.csv per table.
 //

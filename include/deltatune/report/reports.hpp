@@ -1,5 +1,5 @@
 #pragma once
-// The report of each command (issue 6), as a Document ready for write_report. Builders only assemble tables and
+// The report of each command, as a Document ready for write_report. Builders only assemble tables and
 // figures from results the command already has (plus, for `tune`, the two traced runs of its before/after plot);
 // they print nothing.
 //

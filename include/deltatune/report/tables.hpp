@@ -1,6 +1,6 @@
 #pragma once
-// The tables that the console and the reports both show, built once from the result structs (issue 6: "tables in
-// the report match the console output exactly"). The console prints TextTable::to_text(); a report renders the
+// The tables that the console and the reports both show, built once from the result structs, so that the
+// tables in a report match the console output exactly. The console prints TextTable::to_text(); a report renders the
 // same cells as HTML and Markdown tables.
 
 #include <deltatune/report/report.hpp>

@@ -1,7 +1,7 @@
 #pragma once
-// Delta robot kinematics and Codourey's simplified dynamics (DESIGN §3-4, paper §4).
+// Delta robot kinematics and Codourey's simplified dynamics (docs/design.md §3-4, paper §4).
 //
-// Conventions (DESIGN §3): world frame at the base centre, z up, gravity (0,0,-g).
+// Conventions (docs/design.md §3): world frame at the base centre, z up, gravity (0,0,-g).
 // Arm i sits at azimuth phi_i = (i-1)*120 deg, u_i = (cos phi_i, sin phi_i, 0).
 // q_i = 0: upper arm horizontal pointing outward; q_i > 0 lowers the elbow.
 //   E_i = R u_i + L_A (cos q_i u_i - sin q_i e_z),  P_i = x + r u_i,  |P_i - E_i| = L_B.
@@ -20,11 +20,11 @@ namespace deltatune {
 using Vec3 = Eigen::Vector3d;
 using Mat3 = Eigen::Matrix3d;
 
-/// Geometric and inertial parameters (paper Table 1 plus the DESIGN §4 resolutions). SI units.
+/// Geometric and inertial parameters (paper Table 1 plus the docs/design.md §4 resolutions). SI units.
 struct DeltaParams {
   double base_radius = 0.165;        ///< R [m], distance base centre -> motor axis, > 0
   double plate_radius = 0.035;       ///< r [m], distance plate centre -> forearm joint, >= 0, < R
-  double upper_arm_length = 0.205;   ///< L_A [m], > 0 (DESIGN §4: swapped reading of Table 1)
+  double upper_arm_length = 0.205;   ///< L_A [m], > 0 (docs/design.md §4: swapped reading of Table 1)
   double forearm_length = 0.380;     ///< L_B [m], > 0
   double plate_mass = 0.042;         ///< m_n [kg], >= 0
   double upper_arm_mass = 0.098;     ///< m_br [kg], > 0
@@ -100,7 +100,7 @@ KinStatus forward_kinematics(const DeltaModel& model, const Vec3& q, Vec3& x);
 /// FK, A, B, J, xdot, Jdot at (q, qdot). data.status says whether J is usable.
 KinStatus compute_kinematics(const DeltaModel& model, DeltaData& data, const Vec3& q, const Vec3& qdot);
 
-/// compute_kinematics plus M, C, G (DESIGN §4). All share the same intermediates.
+/// compute_kinematics plus M, C, G (docs/design.md §4). All share the same intermediates.
 KinStatus compute_dynamics(const DeltaModel& model, DeltaData& data, const Vec3& q, const Vec3& qdot);
 
 /// q_ddot = M^-1 (tau - C qdot - G), dynamics (1) with w folded into tau. Call after compute_dynamics.
@@ -126,7 +126,7 @@ struct DynamicsTerms {
   /// I_b qddot + m_nt (J^T J qddot + J^T Jdot qdot + g J^T e_z) - k_b cos q.
   Vec3 torque(const DeltaModel& model, const Vec3& qddot) const;
 };
-/// Computes the terms with Jdot qdot = A^-1 (Bdot qdot - Adot xdot) formed as a vector (DESIGN §4).
+/// Computes the terms with Jdot qdot = A^-1 (Bdot qdot - Adot xdot) formed as a vector (docs/design.md §4).
 /// Tested against compute_dynamics.
 KinStatus dynamics_terms(const DeltaModel& model, const Vec3& q, const Vec3& qdot, DynamicsTerms& out);
 

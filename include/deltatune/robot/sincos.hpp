@@ -1,6 +1,6 @@
 #pragma once
 // sin and cos of one angle together, for the hot loop: every dynamics evaluation needs both for each of the
-// three joints (E_i, b_i, G of DESIGN §4), and glibc's sincos was about a quarter of a simulation step.
+// three joints (E_i, b_i, G of docs/design.md §4), and glibc's sincos was about a quarter of a simulation step.
 //
 // Method (fdlibm / FreeBSD msun): reduce x = n pi/2 + y with |y| <= pi/4, n = rint(x 2/pi), subtracting n pi/2 in
 // two parts (Cody-Waite: pi/2 = kPio2Hi + kPio2Lo, kPio2Hi with 33 significant bits, so n kPio2Hi and x - n kPio2Hi

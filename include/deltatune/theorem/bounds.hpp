@@ -1,5 +1,5 @@
 #pragma once
-// The model and trajectory constants of the stability theorem (15)-(17) (DESIGN §8), estimated over a region of
+// The model and trajectory constants of the stability theorem (15)-(17) (docs/design.md §8), estimated over a region of
 // joint space. All values SI, joint side.
 //
 //   beta_1 = min over the region of lambda_min(M_n(q))        (P1), (4)      [kg m^2]

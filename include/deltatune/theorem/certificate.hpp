@@ -1,5 +1,5 @@
 #pragma once
-// The theorem's three conditions on the gains (paper §3.2, DESIGN §8), with every term, margins and the smallest
+// The theorem's three conditions on the gains (paper §3.2, docs/design.md §8), with every term, margins and the smallest
 // single-gain change that would make a failing one hold; and the simulation evidence behind Assumptions 1 and 2
 // and the Lyapunov function (18). All quantities SI, joint side; lambda, K_pmin, K_dmin, K_dmax and H from the gains.
 //

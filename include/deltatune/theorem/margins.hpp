@@ -1,5 +1,5 @@
 #pragma once
-// Sampled-data robustness margins of the linearised loop (docs/design.md, "Sampled-data margins").
+// Sampled-data robustness margins of the linearised loop (docs/design.md §11).
 //
 // The theorem (15)-(17) is continuous-time; the controller runs every T behind a zero-order hold and its torque
 // takes effect `delay` periods after the sample it was computed from. Near the trajectory (small errors) the gain
@@ -86,8 +86,8 @@ std::complex<double> loop_response(const SampledLoop& loop, double J, double k_p
 std::vector<double> characteristic_polynomial(const SampledLoop& loop, double J, double k_p, double k_d);
 double spectral_radius(const SampledLoop& loop, double J, double k_p, double k_d);
 
-/// Relay (sgn) chattering predicted by the describing function N(a) = 4H/(pi a) (DESIGN-style analysis of the
-/// loop that the relay on s = e' + lambda e sees with the linear PD part closed).
+/// Relay (sgn) chattering predicted by the describing function N(a) = 4H/(pi a) (docs/design.md §11), from the
+/// loop that the relay on s = e' + lambda e sees with the linear PD part closed.
 struct ChatterPrediction {
   bool predicted = false;   ///< false when the relay loop never reaches -180 deg
   double frequency_hz = 0;  ///< oscillation frequency [Hz]

@@ -1,6 +1,6 @@
 #pragma once
 // Cartesian paths made of segments, time-scaled rest to rest, sampled at the control period and mapped to
-// joint space with IK, J and Jdot (DESIGN §6): qdot_d = J^-1 xdot_d, qddot_d = J^-1 (xddot_d - Jdot qdot_d).
+// joint space with IK, J and Jdot (docs/design.md §6): qdot_d = J^-1 xdot_d, qddot_d = J^-1 (xddot_d - Jdot qdot_d).
 
 #include <deltatune/robot/delta_model.hpp>
 
