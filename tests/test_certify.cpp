@@ -1,4 +1,4 @@
-// The `bounds` and `certify` commands end to end (issue 3 §1, §2, §4): report contents, exit codes 0/1/2, the JSON
+// The `bounds` and `certify` commands end to end (docs/design.md §8, §11): report contents, exit codes 0/1/2, the JSON
 // schema, --simulate catching a violated assumption, unit-independence of the verdict, and bad inputs (one-line
 // error naming the file and key, exit 2, nothing written).
 
@@ -208,7 +208,7 @@ TEST_CASE("Gains written in joint degrees and the same gains in SI get the same 
   TempDir dir;
   const std::string pb = data_path("problems/paper-case1.yaml");
   const std::string deg = data_path("configs/paper-npdsmc-degrees.yaml");  // every gain per joint degree
-  // The SI copy, written by hand from the DESIGN §5 conversion with s_e = 180/pi (joint degrees), s_o = 1.
+  // The SI copy, written by hand from the docs/design.md §5 conversion with s_e = 180/pi (joint degrees), s_o = 1.
   const double s = 180.0 / M_PI;
   const std::string si = dir.write(
       "si.yaml", fmt::format("controller: npdsmc\nunits: {{position: joint_rad, torque: joint_Nm}}\n"

@@ -1,4 +1,4 @@
-// The built `deltatune` executable (issue 2 §5 and §7): bad input gives exit code 2, exactly one line on stderr
+// The built `deltatune` executable: bad input gives exit code 2, exactly one line on stderr
 // naming the file and key (or option), nothing on stdout and no output files; the happy paths write and print
 // what the README documents.
 
@@ -29,7 +29,7 @@ namespace {
 const std::string kProblem = "problems/paper-case1.yaml";
 const std::string kGains = "configs/paper-npdsmc.yaml";
 
-// Checks the contract of issue 2 §7 on one failed run: exit code 2, one line on stderr containing every needle,
+// Checks the bad-input contract on one failed run: exit code 2, one line on stderr containing every needle,
 // nothing on stdout.
 void check_bad_input(const CliResult& r, const std::vector<std::string>& needles) {
   INFO(r.describe());
@@ -202,7 +202,7 @@ TEST_CASE("simulate --out writes trace.csv with the documented columns and summa
   std::sort(entries.begin(), entries.end());
   CHECK(entries == std::vector<std::string>{"summary.json", "trace.csv"});
 
-  // trace.csv: the columns of issue 2 §5 are all there, every row is complete and finite.
+  // trace.csv: the columns the README documents are all there, every row is complete and finite.
   const std::string csv = read_text(out + "/trace.csv");
   std::stringstream ss(csv);
   std::string header_line;

@@ -1,4 +1,4 @@
-// Controllers (issue 2 §3, DESIGN §5): the gain functions (13)-(14), the structure of the four laws, sgn vs sat,
+// Controllers (docs/design.md §5): the gain functions (13)-(14), the structure of the four laws, sgn vs sat,
 // and the exact unit conversion of gains files to SI joint side.
 
 #include <deltatune/control/controller.hpp>
@@ -53,7 +53,7 @@ TEST_CASE("K_p (13) is K_p0 delta_1^(alpha_1 - 1) at and below delta_1 and K_p0 
   }
   // Continuous across delta: one-sided values 1e-9 away differ by ~|dK/de| 1e-9 = 1e-6 at most.
   CHECK(std::abs(kp_gain(g, 0.01 * (1 + 1e-9)) - kp_gain(g, 0.01 * (1 - 1e-9))) < 1e-6);
-  // With alpha < 1 the largest gain is at small errors (DESIGN §5: we implement the formula, not Remark 3).
+  // With alpha < 1 the largest gain is at small errors (docs/design.md §5: we implement the formula, not Remark 3).
   CHECK(kp_gain(g, 0.001) > kp_gain(g, 0.05));
 }
 
@@ -216,7 +216,7 @@ TEST_CASE("The SI law gives the same torque as the user-unit law for random erro
   // The paper's NPD-SMC gains as written in configs/paper-npdsmc.yaml, read in each unit system in turn. The
   // user-unit torque is computed here by hand from the user-unit gains:
   //   e_u = s_e e, ed_u = s_e ed, tau_u = K_p(e_u) e_u + K_d(ed_u) ed_u + H sw(ed_u + lambda e_u),  tau_SI = s_o tau_u
-  // with s_e and s_o derived here from the unit names (DESIGN §5), independently of GainUnits.
+  // with s_e and s_o derived here from the unit names (docs/design.md §5), independently of GainUnits.
   Gains user;
   user.K_p0 = 2.2;
   user.K_d0 = 0.5;

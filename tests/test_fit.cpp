@@ -1,7 +1,7 @@
-// `fit` (issue 5): Savitzky-Golay filters, the log reader, identification with Ceres and the bounds from logs.
+// `fit` (docs/design.md §10): Savitzky-Golay filters, the log reader, identification with Ceres and the bounds from logs.
 //
 // Most tests run on logs that the library's own `simulate` makes with a plant that differs from the nominal model
-// (payload 30 g, viscous and Coulomb friction, sine disturbance: issue 5 §3), written with trace_to_csv to a temp file
+// (payload 30 g, viscous and Coulomb friction, sine disturbance: the test plant below), written with trace_to_csv to a temp file
 // and read back, exactly as `deltatune simulate --out` then `deltatune fit` would. The truth is taken from the same
 // run: the plant's parameters (plant_params + DeltaModel), the trace's exact d(t) of (3), and the nominal model's
 // C(q, qdot) evaluated on the trace's true states.
@@ -38,7 +38,7 @@ namespace {
 // are used in a separate test, where the torque chatters at the sample rate.
 const char* const kExcitationProblem = "problems/fit-excitation.yaml";
 
-// The issue's test plant: the problem file's `test_plant` scenario (payload 30 g, per-joint viscous and Coulomb
+// The test plant: problems/fit-excitation.yaml's `test_plant` scenario (payload 30 g, per-joint viscous and Coulomb
 // friction, so that a mix-up of joints would show, and a 0.2 N m 2 Hz sine), or `test_plant_no_sine`.
 PlantSpec test_plant(bool sine, int encoder_counts) {
   static const Problem pb = load_problem(test::data_path(kExcitationProblem));
@@ -248,7 +248,7 @@ TEST_CASE("Identification recovers known parameters from a log whose torques are
 }
 
 // ------------------------------------------------------------------------------------------------------------------
-// The issue's acceptance tests on simulated closed-loop logs
+// The fit's accuracy targets on simulated closed-loop logs: parameters and mu within 5%, l_d within 10%
 
 // The sine's truth: w_i(t) = 0.2 sin(2 pi 2 t) N m on every joint (test_plant), i.e. amplitude 0.2, phase 0.
 void check_sine_found(const FitSummary& s, double tol) {
@@ -264,7 +264,7 @@ void check_sine_found(const FitSummary& s, double tol) {
 }
 
 TEST_CASE("fit identifies the test plant's parameters within 5%: payload, friction and sine disturbance", "[fit]") {
-  // Issue 5 §3's test plant. The sine correlates with the motion over the log; --periodic auto finds it in the
+  // The test plant. The sine correlates with the motion over the log; --periodic auto finds it in the
   // residual and models it with nuisance terms, so the nine parameters are not biased by it.
   const Experiment e = run_experiment(test_plant(true, 0));
   TempDir dir;
@@ -274,19 +274,19 @@ TEST_CASE("fit identifies the test plant's parameters within 5%: payload, fricti
   REQUIRE(s.termination == FitSummary::Termination::success);
   for (int j = 0; j < kFitParams; ++j) {
     CHECK(s.parameters[j].status == FitParameter::Status::identified);
-    CHECK(rel_err(s.parameters[j].value, e.truth[j]) < 0.05);  // issue 5 §3
+    CHECK(rel_err(s.parameters[j].value, e.truth[j]) < 0.05);  // target: 5%
   }
   check_sine_found(s, 0.01);
   REQUIRE(s.l_d);
-  CHECK(rel_err(s.l_d->value, e.max_d) < 0.10);        // issue 5 §3
-  CHECK(rel_err(s.mu.value, e.max_C) < 0.05);          // issue 5 §3
+  CHECK(rel_err(s.l_d->value, e.max_d) < 0.10);        // target: 10%
+  CHECK(rel_err(s.mu.value, e.max_C) < 0.05);          // target: 5%
   CHECK(rel_err(s.K_c.value, e.max_Kc) < 0.05);        // same filter error as mu
   CHECK(rel_err(s.V_m.value, e.max_qdot) < 0.05);      // same
   REQUIRE(s.l_d_quantile);
   CHECK(*s.l_d_quantile <= s.l_d->value);
   // The 0.999 quantile of the true ||d(t)|| (nearest rank: the ceil(Q n)-th smallest of the n traced samples),
   // computed here from the simulator's exact d of (3): the fit's quantile, from filtered signals and the identified
-  // model, is within 10% of it (the same tolerance as l_d itself, issue 5 §3).
+  // model, is within 10% of it (the same tolerance as l_d itself).
   REQUIRE(FitOptions{}.quantile == 0.999);
   std::vector<double> true_dn;
   for (const Vec3& d : e.trace.d) true_dn.push_back(d.norm());
@@ -319,11 +319,11 @@ TEST_CASE("On a disturbance-free log fit finds no periodic disturbance and the p
   CHECK(s.periodic.empty());  // detection does not invent a disturbance from the filters' error
   for (int j = 0; j < kFitParams; ++j) {
     CHECK(s.parameters[j].status == FitParameter::Status::identified);
-    CHECK(rel_err(s.parameters[j].value, e.truth[j]) < 0.05);  // issue 5 §3
+    CHECK(rel_err(s.parameters[j].value, e.truth[j]) < 0.05);  // target: 5%
   }
   REQUIRE(s.l_d);
-  CHECK(rel_err(s.l_d->value, e.max_d) < 0.10);  // issue 5 §3
-  CHECK(rel_err(s.mu.value, e.max_C) < 0.05);    // issue 5 §3
+  CHECK(rel_err(s.l_d->value, e.max_d) < 0.10);  // target: 10%
+  CHECK(rel_err(s.mu.value, e.max_C) < 0.05);    // target: 5%
   // The standard errors are honest about what a noise-free log gives: below 1% for every parameter.
   for (const auto& p : s.parameters) CHECK((p.std_error && *p.std_error < 0.01 * p.value));
 }
@@ -363,9 +363,9 @@ TEST_CASE("With encoder quantisation every fitted value is within 15%", "[fit]")
     const FitSummary s = fit_trace(log, e, dir);
     INFO((sine ? "with" : "without") << " the sine\n" << param_table(s, e.truth) << s.FullReport() << "true max||d|| "
                                      << e.max_d << " N m, max||C|| " << e.max_C);
-    for (int j = 0; j < kFitParams; ++j) CHECK(rel_err(s.parameters[j].value, e.truth[j]) < 0.15);  // issue 5 §3
+    for (int j = 0; j < kFitParams; ++j) CHECK(rel_err(s.parameters[j].value, e.truth[j]) < 0.15);  // 15% with an encoder
     REQUIRE(s.l_d);
-    CHECK(rel_err(s.l_d->value, e.max_d) < 0.15);  // issue 5 §3
+    CHECK(rel_err(s.l_d->value, e.max_d) < 0.15);  // 15% with an encoder
     CHECK(rel_err(s.mu.value, e.max_C) < 0.15);
     CHECK(rel_err(s.K_c.value, e.max_Kc) < 0.15);
     CHECK(rel_err(s.V_m.value, e.max_qdot) < 0.15);
@@ -411,7 +411,7 @@ TEST_CASE("A poorly identified inertia does not enter d(t): the high-frequency t
   CHECK(*s.hf_inertia_relative_se > FitOptions{}.hf_max_relative_se);
   CHECK_FALSE(s.hf_correction_applied);
   REQUIRE(s.l_d);
-  CHECK(rel_err(s.l_d->value, e.max_d) < 0.10);  // issue 5 §3
+  CHECK(rel_err(s.l_d->value, e.max_d) < 0.10);  // target: 10%
   // (mu is not checked here: with sgn switching every millisecond the true velocity ripples at the sample rate, and
   // the filtered velocity misses that ripple; measured mu -5.7% on this run, -4.6% on the next test's.)
   // 1.4 periods are too few for --periodic auto to claim a sine (it needs four), and it says how to name one.

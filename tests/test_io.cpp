@@ -1,4 +1,4 @@
-// Problem and gains files (issue 2 §3 and §7): the shipped files load to what their comments say, and every kind
+// Problem and gains files: the shipped files load to what their comments say, and every kind
 // of bad input gives one InputError line "FILE:LINE: KEY: what was expected" (or "FILE: KEY ..." where no line
 // applies). Broken inputs are derived from problems/paper-case1.yaml and configs/paper-npdsmc.yaml by replacing
 // one piece of text, so they track the shipped files.
@@ -49,7 +49,7 @@ struct BrokenCase {
 TEST_CASE("The shipped problems and gains files load to the values their comments state", "[io]") {
   const Problem p1 = load_problem(data_path(kProblem));
   CHECK(p1.name == "paper-case1");
-  // The default robot of DESIGN §4 (test_robot relies on this: DeltaParams' defaults are paper-case1's robot).
+  // The default robot of docs/design.md §4 (test_robot relies on this: DeltaParams' defaults are paper-case1's robot).
   const DeltaParams d;
   CHECK(p1.robot.base_radius == d.base_radius);
   CHECK(p1.robot.plate_radius == d.plate_radius);
@@ -67,7 +67,7 @@ TEST_CASE("The shipped problems and gains files load to the values their comment
   CHECK(p1.trajectory.v_max == 7.5);
   CHECK(p1.trajectory.start == Vec3(0, 0, -0.37));
   REQUIRE(p1.trajectory.segments.size() == 3);
-  CHECK(p1.trajectory.segments.back().to == Vec3(0, 0, -0.43));  // DESIGN §6: ends at (0, 0, -0.43) m
+  CHECK(p1.trajectory.segments.back().to == Vec3(0, 0, -0.43));  // docs/design.md §6: ends at (0, 0, -0.43) m
   REQUIRE(p1.scenarios.size() >= 1);
   CHECK(p1.scenarios.front().name == "nominal");
   CHECK(p1.scenario("friction").plant.viscous == Vec3::Constant(0.01));
@@ -76,7 +76,7 @@ TEST_CASE("The shipped problems and gains files load to the values their comment
   CHECK(p2.trajectory.a_max == 20.0);
   CHECK(p2.trajectory.v_max == 10.0);
 
-  // Table 1 read literally (DESIGN §4): only the arm lengths differ from the default robot.
+  // Table 1 read literally (docs/design.md §4): only the arm lengths differ from the default robot.
   const Problem pl = load_problem(data_path("problems/paper-case1-literal.yaml"));
   CHECK(pl.robot.upper_arm_length == 0.380);
   CHECK(pl.robot.forearm_length == 0.205);

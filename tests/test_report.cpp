@@ -1,4 +1,4 @@
-// Reports and plots (issue 6): every report writes its files; every image referenced from index.html exists and is
+// Reports and plots: every report writes its files; every image referenced from index.html exists and is
 // a valid PNG of plausible size; every plot's CSV has the expected columns and row count; the report tables are
 // the console tables; a missing (or failing) gnuplot leaves tables, CSVs and scripts and says why, no crash.
 #include "test_helpers.hpp"

@@ -1,4 +1,4 @@
-// Delta model against independent truth (issue 2 §2, DESIGN §3-4): the defining geometry, finite differences of
+// Delta model against independent truth (docs/design.md §3-4): the defining geometry, finite differences of
 // FK and of J, the physics of energy, and the structural property (P3). Every tolerance states its reason.
 
 #include <deltatune/robot/delta_model.hpp>
@@ -24,7 +24,7 @@ const Vec3 kEz(0, 0, 1);
 // The robot of problems/paper-case1.yaml: DeltaParams' defaults (test_io checks that the file loads to these).
 DeltaParams default_robot() { return DeltaParams{}; }
 
-// Table 1 read literally (DESIGN §4): a different geometry so that symmetric coincidences of the default cannot
+// Table 1 read literally (docs/design.md §4): a different geometry so that symmetric coincidences of the default cannot
 // hide a mix-up of R, r, L_A and L_B; also a non-zero payload and an explicit arm inertia.
 DeltaParams literal_robot() {
   DeltaParams p;
@@ -35,7 +35,7 @@ DeltaParams literal_robot() {
   return p;
 }
 
-// Elbow E_i from the definition of DESIGN §3, written out here rather than taken from the library.
+// Elbow E_i from the definition of docs/design.md §3, written out here rather than taken from the library.
 Vec3 elbow(const DeltaParams& p, int i, double qi) {
   const double phi = i * 2.0 * M_PI / 3.0;
   const Vec3 u(std::cos(phi), std::sin(phi), 0.0);
@@ -139,7 +139,7 @@ TEST_CASE("FK(IK(x)) returns x over a workspace grid of the default robot", "[ro
 
 TEST_CASE("IK picks the elbow-out branch among the two closure solutions", "[robot]") {
   // Independent truth: scan q_i over a full turn for every root of f(q) = |P_i - E_i(q)|^2 - L_B^2 and check that
-  // the IK angle is the root with the largest radial elbow coordinate R + L_A cos q (DESIGN §3).
+  // the IK angle is the root with the largest radial elbow coordinate R + L_A cos q (docs/design.md §3).
   const DeltaParams p = default_robot();
   const DeltaModel m(p);
   for (const Vec3& x : {Vec3(0, 0, -0.37), Vec3(0.08, -0.05, -0.30), Vec3(-0.09, 0.07, -0.45)}) {
@@ -269,7 +269,7 @@ TEST_CASE("G equals the gradient of potential_energy", "[robot]") {
 }
 
 TEST_CASE("Kinetic and potential energy equal the sums over the lumped bodies", "[robot]") {
-  // Independent truth from the parameters (DESIGN §4), not from the model's derived I_b, m_nt, k_b:
+  // Independent truth from the parameters (docs/design.md §4), not from the model's derived I_b, m_nt, k_b:
   //   T = sum_i 1/2 (I_m r_g^2 + I_arm + (m_c + rho m_fb) L_A^2) qdot_i^2 + 1/2 (m_n + m_payload + 3 (1-rho) m_fb) |xdot|^2
   //   U = g sum_i [ m_br z(arm centre_i) + (m_c + rho m_fb) z(E_i) ] + g (m_n + m_payload + 3 (1-rho) m_fb) z(plate)
   // with xdot from a finite difference of FK along qdot and heights from the elbow formula.

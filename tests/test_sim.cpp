@@ -42,7 +42,7 @@ namespace {
 
 std::string problem_path(const char* name) { return std::string(DELTATUNE_SOURCE_DIR) + "/problems/" + name; }
 
-// A well-behaved SI gain set of the scale DESIGN §5 reports (K_p ~ 100-400 N m/rad, K_d ~ 2-8 N m s/rad, H ~ 1 N m).
+// A well-behaved SI gain set of the scale docs/design.md §5 reports (K_p ~ 100-400 N m/rad, K_d ~ 2-8 N m s/rad, H ~ 1 N m).
 Gains test_gains(Switching sw) {
   Gains g;
   g.K_p0 = 60; g.K_d0 = 3; g.K_pmin = 150; g.K_pmax = 400; g.K_dmin = 2; g.K_dmax = 6;
@@ -206,9 +206,9 @@ TEST_CASE("The lumped disturbance d(t) of (3) is zero for the nominal plant, w(t
   REQUIRE(r2.status == SimStatus::ok);
   CHECK(r2.metrics.max_d_norm > 0.03 * 9.81 * 0.05);  // > weight times a small lever (|J| ~ 0.1-0.2 m/rad)
 
-  // Closed form (DESIGN §4, Codourey): M = I_b I + m_nt J^T J, C = m_nt J^T Jdot, G = -k_b cos q + m_nt g J^T e_z, and a
+  // Closed form (docs/design.md §4, Codourey): M = I_b I + m_nt J^T J, C = m_nt J^T Jdot, G = -k_b cos q + m_nt g J^T e_z, and a
   // payload changes only m_nt, by Delta m. So d = Delta m J^T (J qddot + Jdot qdot + g e_z) = Delta m J^T (xddot + g e_z)
-  // with xddot the plate's acceleration (gravity is (0, 0, -g), z up: DESIGN §3). Here xddot comes from the traced
+  // with xddot the plate's acceleration (gravity is (0, 0, -g), z up: docs/design.md §3). Here xddot comes from the traced
   // motion alone, J from compute_kinematics at the traced joints: nothing of the simulator's dynamics is reused.
   //
   // Difference scheme: the torque is held over each period [t_k, t_k + T], and the traced d_k uses the acceleration

@@ -1,4 +1,4 @@
-// The theorem module (issue 3, DESIGN §8): bound estimation against independent evaluations of the model, the
+// The theorem module (docs/design.md §8): bound estimation against independent evaluations of the model, the
 // algebra of (15)-(17) on hand-computed cases, the single-gain suggestions, the Lyapunov function (18) and the
 // simulation evidence. Every tolerance states its reason.
 
@@ -179,7 +179,7 @@ TEST_CASE("Bound estimates agree with a brute-force fine grid to 0.1% on a small
   INFO("beta_1 " << b.beta_1.value << " grid " << lmin << "; beta_2 " << b.beta_2.value << " grid " << lmax << "; K_G "
                  << b.K_G.value << " grid " << gmax << "; K_c " << b.K_c.value << " grid " << cmax);
   // Never worse than the grid (up to rounding; computeDirect for C is accurate to ~1e-13 relative here), and
-  // within 0.1% of it (the issue's requirement; the grid itself approaches the true extremum from its side).
+  // within 0.1% of it (the required accuracy; the grid itself approaches the true extremum from its side).
   CHECK(b.beta_1.value <= lmin * (1 + kRoundRel));
   CHECK(b.beta_1.value >= lmin * (1 - 1e-3));
   CHECK(b.beta_2.value >= lmax * (1 - kRoundRel));
@@ -523,7 +523,7 @@ TEST_CASE("The paper's gains in joint degrees and the same gains written in SI g
     // gains_to_yaml writes 17 significant digits, so the SI values round-trip to the last bit or two.
     CHECK(a.inequalities[i].margin == Approx(c.inequalities[i].margin).epsilon(1e-14));
   }
-  // And the conversion is the DESIGN §5 one: K_pmin 1.2 N m/deg = 1.2 * 180/pi N m/rad.
+  // And the conversion is the docs/design.md §5 one: K_pmin 1.2 N m/deg = 1.2 * 180/pi N m/rad.
   CHECK(deg.si.K_pmin == Approx(1.2 * 180.0 / M_PI).epsilon(1e-15));
 }
 

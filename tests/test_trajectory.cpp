@@ -1,4 +1,4 @@
-// Trajectory (issue 2 §3, DESIGN §6): time scaling against its closed forms, sampled derivatives against finite
+// Trajectory (docs/design.md §6): time scaling against its closed forms, sampled derivatives against finite
 // differences, the joint-side mapping against FK, path geometry against known arc lengths, and feasibility errors.
 
 #include <deltatune/trajectory/trajectory.hpp>
@@ -90,7 +90,7 @@ double ellipse_perimeter(double a, double b) {
 TEST_CASE("Parabolic scaling peaks at sqrt(a L) and lasts 2 sqrt(L / a)", "[trajectory]") {
   const double L = 0.3, a = 15.0;
   const TimeScaling ts = TimeScaling::make(L, 7.5, a, TimeProfile::parabolic);
-  // Closed forms of a rest-to-rest bang-bang profile (DESIGN §6); 1e-12 is rounding on O(1) numbers.
+  // Closed forms of a rest-to-rest bang-bang profile (docs/design.md §6); 1e-12 is rounding on O(1) numbers.
   CHECK(ts.v_peak == Approx(std::sqrt(a * L)).epsilon(1e-12));
   CHECK(ts.T == Approx(2.0 * std::sqrt(L / a)).epsilon(1e-12));
   double s, sd, sdd;
@@ -374,7 +374,7 @@ TEST_CASE("An unreachable segment throws a message naming trajectory.segments[i]
 
   SECTION("an ill-conditioned point names the segment and the limit") {
     TrajectorySpec tight = paper_path();
-    tight.max_condition = 1.05;  // the paper path reaches cond J ~ 1.3 (DESIGN §4: 1.1-2)
+    tight.max_condition = 1.05;  // the paper path reaches cond J ~ 1.3 (docs/design.md §4: 1.1-2)
     CHECK_THROWS_WITH(Trajectory(model, tight, 1e-3),
                       Contains("trajectory.segments[") && Contains("trajectory.max_condition"));
   }
