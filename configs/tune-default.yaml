@@ -17,6 +17,8 @@ free:                         # ranges in SI (DESIGN §5: good gains are of orde
   delta_1: {range: [1.0e-4, 0.05], scale: log}   # rad
   delta_2: {range: [1.0e-3, 1.0], scale: log}    # rad/s
   H:       {range: [0.05, 3.4],   scale: log}    # N m
+  phi:     {range: [0.5, 100.0],  scale: log}    # rad/s, the boundary layer (start: boundary_layer); its slope H/phi
+                                                 # adds to K_d in the sampled loop, so the margins bound it from below
 
 objective:
   torque_weight: 0.0          # m per N m of RMS torque
@@ -26,11 +28,16 @@ objective:
   scenarios: []               # empty: every scenario of the problem
 
 constraints:
-  mode: theorem               # (15)-(17) enforced; `off` drops them (and Assumption 1)
+  mode: theorem               # (15)-(17) enforced; `off` drops them (and Assumption 1), not the margins below
   max_saturated_fraction: 0.0 # no control step at the torque limit
   assumption_1: true          # max ||qdot|| <= V_m on every run
   l_d: simulated              # max ||d(t)|| over the scenario runs of each candidate, times l_d_safety
   l_d_safety: 1.2
+  margins:                    # sampled-data margins of the linearised loop (`off` drops them); any law, any mode
+    pm_deg: 45.0              # phase margin >= 45 deg
+    gm_db: 7.6                # gain margin >= 7.6 dB (both ways)
+    ms: 2.0                   # peak sensitivity M_s <= 2
+    extra_delay: 1            # still stable with this many periods more delay than the plant has
 
 bounds:                       # how beta_1, beta_2, K_c, K_G, V_m are estimated (see `deltatune bounds`)
   region: tube

@@ -1,8 +1,10 @@
 // tune: known optimum through the objective interface, feasibility handling, determinism, interruption, bad input.
+#include <deltatune/io/problem_io.hpp>
 #include <deltatune/io/tune_config_io.hpp>
 #include <deltatune/theorem/certificate.hpp>
 #include <deltatune/tune/tuner.hpp>
 
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <csignal>
@@ -45,6 +47,7 @@ FreeGain free_gain(const char* name, double lo, double hi, bool log = true) { re
 TEST_CASE("The tuner finds a known optimum injected through the objective interface", "[tune]") {
   TuneConfig cfg = base_config();
   cfg.constraints = ConstraintMode::off;
+  cfg.margins.reset();  // unconstrained: the margins are their own switch
   cfg.free = {free_gain("K_pmin", 10, 1000), free_gain("K_dmin", 0.2, 12), free_gain("lambda", 0.05, 5)};
   cfg.start.K_pmax = 2000;
   cfg.start.K_dmax = 50;
@@ -67,6 +70,7 @@ TEST_CASE("The tuner finds a known optimum injected through the objective interf
 TEST_CASE("A constrained optimum on the boundary of (17) is found and is feasible", "[tune]") {
   // The surrogate pulls K_dmin to 0.2 N m s/rad, below what (17) allows, so the best feasible point lies on (17).
   TuneConfig cfg = base_config();
+  cfg.margins.reset();  // (15)-(17) only: the margins (their own switch) are tested below
   cfg.free = {free_gain("K_dmin", 0.2, 12), free_gain("H", 0.05, 3.4)};
   cfg.budget = 400;
   TuneOptions o;
@@ -88,6 +92,7 @@ TEST_CASE("A constrained optimum on the boundary of (17) is found and is feasibl
 
 TEST_CASE("An infeasible start still reaches a feasible result (real simulations)", "[tune]") {
   TuneConfig cfg = base_config();
+  cfg.margins.reset();  // (15)-(17) only: the margins (their own switch) are tested below
   cfg.scenarios = {"nominal", "payload_30g"};
   cfg.start.H = 0.06;  // (15) fails by far at the start
   cfg.budget = 200;
@@ -147,6 +152,7 @@ TEST_CASE("An infeasible start still reaches a feasible result (real simulations
 
 TEST_CASE("A box with no feasible gain set ends with a message naming the tightest inequality", "[tune]") {
   TuneConfig cfg = base_config();
+  cfg.margins.reset();  // a box that only (15) rules out: the margins (their own switch) are tested below
   cfg.scenarios = {"nominal"};
   // Non-saturating fixed gains (DESIGN §5 scale), and H far below what (15) needs.
   cfg.start.K_p0 = 60; cfg.start.K_d0 = 3; cfg.start.K_pmin = 150; cfg.start.K_pmax = 400; cfg.start.K_dmin = 2;
@@ -249,4 +255,289 @@ TEST_CASE("tune rejects bad input with one line naming the file and key, exit 2,
     CHECK_THAT(r.err, Catch::Contains(c.expect));
     CHECK_FALSE(std::filesystem::exists(out));
   }
+}
+
+// ---------------------------------------------------------------------------------------------------------------
+// Sampled-data margins as constraints (constraints.margins), and phi as a tuned variable
+
+namespace {
+
+SampledLoop case1_loop() { return sampled_loop_of(case1().problem.plant, case1().problem.sim.period); }
+
+// The range over e >= 0 of the incremental slope d(K(e) e)/de of a gain function, by central differences of the
+// law's own gain (kp_gain / kd_gain) on a dense log grid of errors: independent of margins.cpp's closed form.
+std::pair<double, double> numeric_slope_range(const Gains& g, bool proportional) {
+  auto f = [&](double e) { return (proportional ? kp_gain(g, e) : kd_gain(g, e)) * e; };
+  double lo = 1e300, hi = -1e300;
+  for (double le = -9; le <= 1; le += 0.002) {
+    const double e = std::pow(10.0, le), h = 1e-7 * e;
+    const double slope = (f(e + h) - f(e - h)) / (2 * h);
+    lo = std::min(lo, slope);
+    hi = std::max(hi, slope);
+  }
+  return {lo, hi};
+}
+
+}  // namespace
+
+TEST_CASE("With the margins on, the tuned gains meet the targets on a fine grid and stay stable with one more period of delay",
+          "[tune]") {
+  TuneConfig cfg = base_config();
+  REQUIRE(cfg.margins);  // on by default, with the default targets
+  CHECK(cfg.margins->pm_deg == 45.0);
+  CHECK(cfg.margins->gm_db == 7.6);
+  CHECK(cfg.margins->ms == 2.0);
+  CHECK(cfg.margins->extra_delay == 1);
+  REQUIRE(gain_index("phi") == kPhiIndex);
+  bool phi_free = false;
+  for (const FreeGain& f : cfg.free) phi_free = phi_free || f.index == kPhiIndex;
+  CHECK(phi_free);  // the default searches the boundary layer
+  cfg.scenarios = {"nominal", "payload_30g"};
+  cfg.budget = 300;
+  TuneOptions o;
+  o.seed = 5;
+  const TheoremBounds b = case1_bounds();
+  const TuneSummary s = tune(case1(), cfg, b, std::nullopt, o);
+  INFO(s.message);
+  REQUIRE(s.feasible);
+  REQUIRE(s.constraint_names.size() == 12);
+  CHECK(s.constraint_names[7] == "pm");
+  CHECK(s.constraint_names[11] == "extra_delay");
+  for (double c : s.best_result.constraints) CHECK(c <= 0.0);
+
+  // The result's own analysis on a finer grid than the tuner's corners (certify uses 5 points per axis).
+  const SampledLoop loop = case1_loop();
+  const MarginAnalysis a = analyse_margins(ControllerType::npdsmc, s.best, b.beta_1.value, b.beta_2.value, loop, MarginTargets{},
+                                           MarginSearch{7});
+  INFO("PM " << a.worst_pm_deg << " deg, GM " << a.worst_gm_db << " dB, M_s " << a.worst_ms << ", rho " << a.worst_spectral_radius
+             << ", rho+1 " << a.worst_spectral_radius_extra << ", binding " << a.binding);
+  CHECK(a.worst_pm_deg >= 45.0);
+  CHECK(a.worst_gm_db >= 7.6);
+  CHECK(a.worst_ms <= 2.0);
+  CHECK(a.worst_spectral_radius < 1.0);
+  CHECK(a.holds);
+  // The summary carries the margins of the result.
+  REQUIRE(s.margins);
+  CHECK(s.margins->holds);
+
+  // Stability with one more period of delay, from slopes derived here: the boundary layer's H/phi and lambda H/phi
+  // plus the incremental gains of (13)-(14), differentiated numerically; every corner of J x k_p x k_d.
+  const Gains& g = s.best;
+  REQUIRE(g.switching == Switching::sat);
+  const auto [p_lo, p_hi] = numeric_slope_range(g, true);
+  const auto [d_lo, d_hi] = numeric_slope_range(g, false);
+  const double bl = g.H / g.phi;
+  SampledLoop more = loop;
+  more.delay = loop.delay + 1;
+  double worst = 0;
+  for (double J : {b.beta_1.value, b.beta_2.value})
+    for (double kp : {p_lo + g.lambda * bl, p_hi + g.lambda * bl})
+      for (double kd : {d_lo + bl, d_hi + bl}) worst = std::max(worst, spectral_radius(more, J, kp, kd));
+  INFO("derivative slope up to " << d_hi + bl << " N m s/rad, proportional up to " << p_hi + g.lambda * bl << " N m/rad");
+  CHECK(worst < 1.0);
+  CHECK(worst > 0.0);
+}
+
+TEST_CASE("A candidate unstable at the plant's delay is not simulated: the objective never sees it", "[tune]") {
+  // PD: the loop's slopes are K_p0 and K_d0 exactly. K_d0 spans stable values and ones far above the sampled
+  // derivative limit (about 2 J/T ~ 9.5 N m s/rad at J = beta_1, T = 1 ms).
+  TuneConfig cfg = base_config();
+  cfg.controller = ControllerType::pd;
+  cfg.constraints = ConstraintMode::off;
+  cfg.start.K_p0 = 30;
+  cfg.start.K_d0 = 0.4;
+  cfg.free = {free_gain("K_p0", 5, 200), free_gain("K_d0", 0.1, 100)};
+  cfg.global_algorithm = "random";
+  cfg.local_algorithm = "none";
+  cfg.global_fraction = 1.0;
+  cfg.budget = 60;
+  const TheoremBounds b = case1_bounds();
+  const SampledLoop loop = case1_loop();
+  auto unstable = [&](const Gains& g) {  // at the plant's own delay, for some J in [beta_1, beta_2]
+    return spectral_radius(loop, b.beta_1.value, g.K_p0, g.K_d0) >= 1.0 || spectral_radius(loop, b.beta_2.value, g.K_p0, g.K_d0) >= 1.0;
+  };
+  std::vector<Gains> seen;  // every candidate the objective was asked about
+  TuneOptions o;
+  o.seed = 9;
+  o.surrogate = [&](const Gains& g) {
+    seen.push_back(g);
+    return std::log(g.K_p0);
+  };
+  const TuneSummary s = tune(case1(), cfg, b, 0.3, o);
+  REQUIRE(s.history.size() == 60);
+  long n_unstable = 0;
+  for (const Evaluation& e : s.history) {
+    REQUIRE(e.values.size() == 2);
+    Gains g = cfg.start;
+    g.K_p0 = e.values[0];
+    g.K_d0 = e.values[1];
+    if (e.phase == "start" || !unstable(g)) continue;
+    ++n_unstable;
+    INFO("evaluation " << e.index << ": K_p0 " << g.K_p0 << ", K_d0 " << g.K_d0);
+    CHECK(e.skipped);
+    CHECK_FALSE(e.feasible);
+    CHECK(e.cost == kSkippedCost);
+  }
+  CHECK(n_unstable >= 10);  // the box is mostly unstable: the test has something to check
+  // The objective saw exactly the simulated candidates, and none of the unstable ones.
+  CHECK(static_cast<long>(seen.size()) == s.evaluations - s.skipped);
+  CHECK(s.skipped >= n_unstable);
+  REQUIRE_FALSE(unstable(cfg.start));
+  for (const Gains& g : seen) CHECK_FALSE(unstable(g));
+  CHECK(s.best_result.feasible);
+  CHECK_FALSE(s.best_result.skipped);
+
+  // The start point is always simulated, even when it fails the margins by far.
+  cfg.start.K_d0 = 80;
+  REQUIRE(unstable(cfg.start));
+  seen.clear();
+  cfg.budget = 5;
+  const TuneSummary s2 = tune(case1(), cfg, b, 0.3, o);
+  REQUIRE_FALSE(s2.history.empty());
+  CHECK_FALSE(s2.history.front().skipped);
+  REQUIRE_FALSE(seen.empty());
+  CHECK(seen.front().K_d0 == 80);
+}
+
+TEST_CASE("A skipped candidate in a real tune is not simulated and is counted", "[tune]") {
+  TuneConfig cfg = base_config();
+  cfg.scenarios = {"nominal"};
+  cfg.free = {free_gain("K_dmin", 20, 40), free_gain("K_dmax", 40, 80)};  // far above the sampled limit
+  cfg.budget = 8;
+  TuneOptions o;
+  const TuneSummary s = tune(case1(), cfg, case1_bounds(), std::nullopt, o);
+  REQUIRE(s.history.size() == 8);
+  CHECK(s.skipped == 7);  // every candidate but the start
+  CHECK_FALSE(s.feasible);
+  CHECK(s.termination == TuneTermination::no_feasible);
+  // The least infeasible point is the (simulated, stable) start: its margins are what the message names.
+  CHECK_FALSE(s.best_result.skipped);
+  CHECK(s.best_result.constraints[10] <= 0);
+  CHECK_THAT(s.message, Catch::Contains("no feasible gain set"));
+  for (std::size_t k = 1; k < s.history.size(); ++k) {
+    CHECK(s.history[k].skipped);
+    CHECK(s.history[k].cost == kSkippedCost);
+    CHECK(s.history[k].constraints[10] > 0);  // stability
+  }
+  CHECK(s.start_result.scenarios.size() == 1);  // the start was simulated
+}
+
+TEST_CASE("constraints.margins: off drops the margin constraints, a mapping sets the targets", "[tune]") {
+  TempDir tmp;
+  const std::string base = deltatune::test::read_text(data_path("configs/tune-default.yaml"));
+  const std::string start = data_path("configs/paper-npdsmc.yaml");
+  const std::string base_abs = deltatune::test::replace_once(base, "start: paper-npdsmc.yaml", "start: " + start);
+  const double rg = case1().problem.robot.gear_ratio;
+  const std::string block = "  margins:                    # sampled-data margins of the linearised loop (`off` drops them); any law, any mode\n"
+                            "    pm_deg: 45.0              # phase margin >= 45 deg\n"
+                            "    gm_db: 7.6                # gain margin >= 7.6 dB (both ways)\n"
+                            "    ms: 2.0                   # peak sensitivity M_s <= 2\n"
+                            "    extra_delay: 1            # still stable with this many periods more delay than the plant has\n";
+  REQUIRE(base_abs.find(block) != std::string::npos);  // the default file states the defaults
+
+  const TuneConfig off = load_tune_config(tmp.write("off.yaml", deltatune::test::replace_once(base_abs, block, "  margins: off\n")), rg);
+  CHECK_FALSE(off.margins);
+  CHECK(constraint_names(off).size() == 7);
+  const TuneConfig some = load_tune_config(
+      tmp.write("some.yaml", deltatune::test::replace_once(base_abs, block, "  margins: {pm_deg: 60, extra_delay: 2}\n")), rg);
+  REQUIRE(some.margins);
+  CHECK(some.margins->pm_deg == 60.0);
+  CHECK(some.margins->gm_db == 7.6);  // unset keys keep the defaults
+  CHECK(some.margins->ms == 2.0);
+  CHECK(some.margins->extra_delay == 2);
+
+  // With the margins off, nothing is skipped and the constraint vector has the seven of (15)-(17) and the runs.
+  TuneConfig c = off;
+  c.scenarios = {"nominal"};
+  c.free = {free_gain("K_dmin", 20, 40), free_gain("K_dmax", 40, 80)};
+  c.budget = 4;
+  TuneOptions o;
+  const TuneSummary s = tune(case1(), c, case1_bounds(), std::nullopt, o);
+  CHECK(s.skipped == 0);
+  for (const Evaluation& e : s.history) CHECK(e.constraints.size() == 7);
+  REQUIRE(s.margins);  // still shown for the result, against the default targets
+  CHECK_FALSE(s.margins->holds);
+}
+
+TEST_CASE("Bad margin targets in a config file exit 2 with one line naming the file, line and key", "[tune][cli]") {
+  TempDir tmp;
+  const std::string base = deltatune::test::read_text(data_path("configs/tune-default.yaml"));
+  const std::string start = data_path("configs/paper-npdsmc.yaml");
+  const std::string base_abs = deltatune::test::replace_once(base, "start: paper-npdsmc.yaml", "start: " + start);
+  struct Case {
+    const char* from;
+    const char* to;
+    const char* key;
+  };
+  const std::vector<Case> cases = {
+      {"pm_deg: 45.0 ", "pm_deg: 0 ", "constraints.margins.pm_deg"},
+      {"pm_deg: 45.0 ", "pm_deg: -10 ", "constraints.margins.pm_deg"},
+      {"gm_db: 7.6 ", "gm_db: -1 ", "constraints.margins.gm_db"},
+      {"ms: 2.0 ", "ms: 0.5 ", "constraints.margins.ms"},
+      {"extra_delay: 1 ", "extra_delay: -1 ", "constraints.margins.extra_delay"},
+      {"extra_delay: 1 ", "extra_delay: 1.5 ", "constraints.margins.extra_delay"},
+      {"ms: 2.0 ", "m_s: 2.0 ", "constraints.margins.m_s"},
+      {nullptr, "  margins: on\n", "constraints.margins"},
+  };
+  const std::string block = "  margins:                    # sampled-data margins of the linearised loop (`off` drops them); any law, any mode\n"
+                            "    pm_deg: 45.0              # phase margin >= 45 deg\n"
+                            "    gm_db: 7.6                # gain margin >= 7.6 dB (both ways)\n"
+                            "    ms: 2.0                   # peak sensitivity M_s <= 2\n"
+                            "    extra_delay: 1            # still stable with this many periods more delay than the plant has\n";
+  for (const Case& c : cases) {
+    const std::string text = deltatune::test::replace_once(base_abs, c.from ? c.from : block, c.to);
+    const std::string cfg = tmp.write("cfg.yaml", text);
+    const std::string out = tmp.file("never.yaml");
+    const auto r = run_cli({"tune", data_path("problems/paper-case1.yaml"), "--config", cfg, "--out", out, "--quiet"});
+    INFO(c.to << "\n" << r.describe());
+    CHECK(r.exit_code == 2);
+    CHECK(r.err_lines() == 1);
+    CHECK_THAT(r.err, Catch::Contains(c.key));
+    // The line of the offending key (1-based).
+    const std::size_t at = text.find(c.to);
+    REQUIRE(at != std::string::npos);
+    const long line = 1 + std::count(text.begin(), text.begin() + static_cast<long>(at), '\n');
+    CHECK_THAT(r.err, Catch::Contains("cfg.yaml:" + std::to_string(line) + ":"));
+    CHECK_FALSE(std::filesystem::exists(out));
+  }
+}
+
+TEST_CASE("phi is tuned and written to the gains file; it is not searched with sgn switching or for NPD", "[tune]") {
+  TuneConfig cfg = base_config();
+  cfg.scenarios = {"nominal"};
+  cfg.budget = 40;
+  const TheoremBounds b = case1_bounds();
+  TuneOptions o;
+  o.seed = 2;
+  const TuneSummary s = tune(case1(), cfg, b, std::nullopt, o);
+  REQUIRE(s.history.size() > 2);
+  REQUIRE(s.history[1].values.size() == 13);  // the twelve gains and phi
+  const FreeGain* fphi = nullptr;
+  for (const FreeGain& f : cfg.free)
+    if (f.index == kPhiIndex) fphi = &f;
+  REQUIRE(fphi);
+  bool moved = false;
+  for (const Evaluation& e : s.history) {
+    CHECK(e.values[12] >= fphi->lo);
+    CHECK(e.values[12] <= fphi->hi);
+    moved = moved || e.values[12] != cfg.start.phi;
+  }
+  CHECK(moved);
+  // The gains file stores the tuned phi as boundary_layer.
+  TempDir tmp;
+  const std::string path = tmp.write("g.yaml", gains_to_yaml(s.best, ControllerType::npdsmc, "test"));
+  const GainsFile gf = load_gains(path, case1().problem.robot.gear_ratio);
+  CHECK(gf.si.phi == Approx(s.best.phi).epsilon(1e-14));
+  CHECK(gf.si.switching == Switching::sat);
+
+  TuneConfig sgn = cfg;
+  sgn.start.switching = Switching::sgn;
+  sgn.budget = 3;
+  const TuneSummary s_sgn = tune(case1(), sgn, b, std::nullopt, o);
+  for (const Evaluation& e : s_sgn.history) CHECK(e.values.size() == 12);
+  TuneConfig npd = cfg;
+  npd.controller = ControllerType::npd;
+  npd.budget = 3;
+  const TuneSummary s_npd = tune(case1(), npd, b, std::nullopt, o);
+  for (const Evaluation& e : s_npd.history) CHECK(e.values.size() == 11);  // neither H nor phi
 }

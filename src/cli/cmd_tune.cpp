@@ -41,15 +41,34 @@ std::string history_csv(const TuneSummary& s, const TuneConfig& cfg) {
   for (const FreeGain& f : cfg.free) out += fmt::format(",{}", tunable_name(f.index));
   out += ",cost";
   for (const auto& n : s.constraint_names) out += "," + n;
-  out += ",feasible,wall_s\n";
+  out += ",feasible,skipped,wall_s\n";
   for (const Evaluation& e : s.history) {
     out += fmt::format("{},{}", e.index, e.phase);
     for (double v : e.values) out += fmt::format(",{:.10g}", v);
     out += fmt::format(",{:.10g}", e.cost);
     for (double c : e.constraints) out += fmt::format(",{:.6g}", c);
-    out += fmt::format(",{},{:.4f}\n", e.feasible ? 1 : 0, e.wall_s);
+    out += fmt::format(",{},{},{:.4f}\n", e.feasible ? 1 : 0, e.skipped ? 1 : 0, e.wall_s);
   }
   return out;
+}
+
+// One line on the sampled-data margins of the result: the worst case over J x the gain box.
+std::string margins_line(const MarginAnalysis& m, bool enforced) {
+  const int d = m.loop.delay, x = m.targets.extra_delay;
+  return fmt::format("worst PM {:.1f} deg, GM {:.2f} dB, M_s {:.3f}, delay margin {:.2f} periods; stable at delay {} + {}: {} "
+                     "(targets PM >= {:.0f} deg, GM >= {:.1f} dB, M_s <= {:.2g}; {})",
+                     m.worst_pm_deg, m.worst_gm_db, m.worst_ms, m.worst_delay_margin_periods, d, x,
+                     m.worst_spectral_radius_extra < 1.0 ? "yes" : "NO", m.targets.pm_deg, m.targets.gm_db, m.targets.ms,
+                     enforced ? (m.holds ? "met" : "MISSED") : "not enforced: constraints.margins off");
+}
+
+json margins_json(const MarginAnalysis& m, bool enforced) {
+  return {{"enforced", enforced}, {"holds", m.holds}, {"delay", m.loop.delay}, {"extra_delay", m.targets.extra_delay},
+          {"worst_pm_deg", jnum(m.worst_pm_deg)}, {"worst_gm_db", jnum(m.worst_gm_db)}, {"worst_ms", jnum(m.worst_ms)},
+          {"worst_delay_margin_periods", jnum(m.worst_delay_margin_periods)},
+          {"worst_spectral_radius", jnum(m.worst_spectral_radius)},
+          {"worst_spectral_radius_extra", jnum(m.worst_spectral_radius_extra)}, {"binding", m.binding},
+          {"failures", m.failures}};
 }
 
 }  // namespace
@@ -166,12 +185,14 @@ int cmd_tune(const TuneArgs& a) {
 
   if (a.json) {
     json j{{"problem", setup.problem.name}, {"controller", to_string(run.cfg.controller)}, {"seed", s.seed},
-           {"threads", s.threads}, {"evaluations", s.evaluations}, {"wall_s", s.wall_s},
+           {"threads", s.threads}, {"evaluations", s.evaluations}, {"skipped", s.skipped}, {"wall_s", s.wall_s},
            {"evaluations_per_s", s.wall_s > 0 ? s.evaluations / s.wall_s : 0.0}, {"termination", to_string(s.termination)},
            {"message", s.message}, {"feasible", s.feasible}, {"gains_file", wrote ? out : ""}, {"gains_si", gains_json(s.best)},
            {"cost", s.best_result.cost}, {"start_cost", s.start_result.cost}, {"l_d", s.best_result.l_d_used},
            {"l_d_source", s.l_d_source}, {"tightest", s.tightest}, {"certificate_holds", run.certificate.holds},
-           {"evidence_holds", run.evidence.holds()}, {"scenarios", json::array()}};
+           {"evidence_holds", run.evidence.holds()},
+           {"margins", s.margins ? margins_json(*s.margins, run.cfg.margins.has_value()) : json(nullptr)},
+           {"scenarios", json::array()}};
     for (std::size_t i = 0; i < s.best_result.scenarios.size(); ++i) {
       const auto& af = s.best_result.scenarios[i];
       const auto& bf = s.start_result.scenarios[i];
@@ -184,19 +205,23 @@ int cmd_tune(const TuneArgs& a) {
                "({}); l_d {:.4g} N m ({})\n",
                run.bounds.beta_2.value, run.bounds.K_c.value, run.bounds.K_G.value, run.bounds.V_m.value, run.bounds.mu.value,
                run.bounds.mu.source, s.best_result.l_d_used, s.l_d_source);
-    fmt::print("{} evaluations in {:.2f} s ({:.0f} per s), termination: {}\n", s.evaluations, s.wall_s,
+    fmt::print("{} evaluations{} in {:.2f} s ({:.0f} per s), termination: {}\n", s.evaluations,
+               run.cfg.margins ? fmt::format(" ({} not simulated: margins failed by far)", s.skipped) : "", s.wall_s,
                s.wall_s > 0 ? s.evaluations / s.wall_s : 0.0, to_string(s.termination));
     fmt::print("  {}\n", s.message);
     // Tables from the report module: a --report shows the same cells (issue 6).
     fmt::print("\n{}", report::tune_scenario_table(s).to_text());
     fmt::print("\nTuned gains (SI, joint side):");
-    for (int i = 0; i < 12; ++i) fmt::print("{}{} {:.5g}", i % 6 == 0 ? "\n  " : ", ", kGainNames[i], gain_value(s.best, i));
+    for (int i = 0; i <= kPhiIndex; ++i) fmt::print("{}{} {:.5g}", i % 6 == 0 ? "\n  " : ", ", tunable_name(i), gain_value(s.best, i));
+    fmt::print(" ({})", s.best.switching == Switching::sat ? "sat(s/phi)" : "sgn(s): phi unused");
     fmt::print("\n\nCertificate of the result (certify's own code, l_d {:.4g} N m {}):\n", s.best_result.l_d_used, s.l_d_source);
     fmt::print("{}", report::certificate_lines_table(run.certificate).to_text());
     fmt::print("  Assumption 1 (max ||qdot|| {:.4g} <= V_m {:.4g} rad/s): {}; Assumption 2 (max ||d|| {:.4g} <= l_d {:.4g} N m): {}\n",
                run.evidence.max_qdot_norm, run.bounds.V_m.value, run.evidence.assumption_1 ? "holds" : "FAILS",
                run.evidence.max_d_norm, run.bounds.l_d->value,
                run.evidence.assumption_2.value_or(false) ? "holds" : "FAILS");
+    if (s.margins) fmt::print("  Margins (sampled loop, T {:.3g} ms): {}\n", 1e3 * s.margins->loop.period,
+                              margins_line(*s.margins, run.cfg.margins.has_value()));
     if (wrote) fmt::print("\nWrote {} (SI gains; `deltatune certify {} --gains {} --ld {:.6g}` re-checks it)\n", out, a.problem, out,
                           s.best_result.l_d_used);
     else fmt::print("\nNo gains file written: {}\n", s.feasible ? "" : "no feasible gain set found; tightest: " + s.tightest);
@@ -220,7 +245,9 @@ int cmd_tune(const TuneArgs& a) {
     write_cli_report(report::tune_report(in), report_dir, a.json);
   }
   if (interrupted) return 130;
-  return s.feasible && run.certificate.holds && run.evidence.holds() ? 0 : 1;
+  // Enforced margins must also hold on certify's finer grid (the search checks the corners of the gain box).
+  const bool margins_ok = !run.cfg.margins || !s.margins || s.margins->holds;
+  return s.feasible && run.certificate.holds && run.evidence.holds() && margins_ok ? 0 : 1;
 }
 
 const bool registered = register_command(20, [](CLI::App& app, Commands& cmds) {

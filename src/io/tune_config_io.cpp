@@ -9,6 +9,30 @@ namespace deltatune {
 using io_detail::load_yaml;
 using io_detail::Reader;
 
+namespace {
+
+// constraints.margins: `off`, or a mapping of targets (missing keys keep the defaults of MarginTargets).
+std::optional<MarginTargets> read_margins(const Reader& r, const YAML::Node& mg, const std::string& p) {
+  if (mg.IsScalar() && mg.Scalar() == "off") return std::nullopt;
+  if (!mg.IsMap()) r.fail(mg, p, "expected off or a mapping with pm_deg, gm_db, ms, extra_delay");
+  r.check_keys(mg, p, {"pm_deg", "gm_db", "ms", "extra_delay"});
+  MarginTargets t;
+  t.pm_deg = r.num(mg, "pm_deg", p, t.pm_deg);
+  t.gm_db = r.num(mg, "gm_db", p, t.gm_db);
+  t.ms = r.num(mg, "ms", p, t.ms);
+  t.extra_delay = r.int_in(mg, "extra_delay", p, t.extra_delay);
+  std::string err;
+  if (!t.is_valid(&err, p)) {
+    // err: "<p>.<key> = <value>: expected ..."; point at that key's line.
+    const std::string key = err.substr(0, err.find(' '));
+    const YAML::Node at = mg[key.substr(p.size() + 1)];
+    r.fail(at, key, fmt::format("{}, got {}", err.substr(err.find(": ") + 2), at.IsDefined() ? at.Scalar() : std::string("?")));
+  }
+  return t;
+}
+
+}  // namespace
+
 TuneConfig load_tune_config(const std::string& path, double gear_ratio) {
   const YAML::Node root = load_yaml(path);
   const Reader r(path);
@@ -88,7 +112,7 @@ TuneConfig load_tune_config(const std::string& path, double gear_ratio) {
   }
   if (YAML::Node cn = root["constraints"]; cn.IsDefined()) {
     const std::string p = "constraints";
-    r.check_keys(cn, p, {"mode", "max_saturated_fraction", "assumption_1", "l_d", "l_d_safety"});
+    r.check_keys(cn, p, {"mode", "max_saturated_fraction", "assumption_1", "l_d", "l_d_safety", "margins"});
     const std::string mode = r.str(cn, "mode", p, std::string("theorem"));
     if (mode == "theorem") c.constraints = ConstraintMode::theorem;
     else if (mode == "off") c.constraints = ConstraintMode::off;
@@ -105,6 +129,7 @@ TuneConfig load_tune_config(const std::string& path, double gear_ratio) {
       if (!(ld.IsScalar() && ld.Scalar() == "simulated")) c.l_d = r.non_negative(cn, "l_d", p, std::nullopt, "a torque [N m]");
     }
     c.l_d_safety = r.positive(cn, "l_d_safety", p, c.l_d_safety, "a factor");
+    if (YAML::Node mg = cn["margins"]; mg.IsDefined()) c.margins = read_margins(r, mg, p + ".margins");
   }
   if (YAML::Node b = root["bounds"]; b.IsDefined()) {
     const std::string p = "bounds";

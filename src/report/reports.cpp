@@ -398,6 +398,17 @@ Document tune_report(const TuneReportInput& in) {
             s.feasible ? (in.gains_written.empty() ? std::string("A feasible gain set was found.")
                                                    : "Tuned gains written to " + in.gains_written)
                        : "No feasible gain set found; tightest: " + s.tightest});
+  if (s.margins) {
+    const MarginAnalysis& m = *s.margins;
+    run.list({fmt::format("Sampled-data margins of the result (T {:.3g} ms, delay {} periods, J in [{:.4g}, {:.4g}] kg m^2, "
+                          "worst case over the gain box): PM {:.1f} deg, GM {:.2f} dB, M_s {:.3f}, delay margin {:.2f} periods, "
+                          "stable at delay {} + {}: {}. Targets PM >= {:.0f} deg, GM >= {:.1f} dB, M_s <= {:.2g}: {}.",
+                          1e3 * m.loop.period, m.loop.delay, m.J_lo, m.J_hi, m.worst_pm_deg, m.worst_gm_db, m.worst_ms,
+                          m.worst_delay_margin_periods, m.loop.delay, m.targets.extra_delay,
+                          m.worst_spectral_radius_extra < 1.0 ? "yes" : "no", m.targets.pm_deg, m.targets.gm_db, m.targets.ms,
+                          cfg.margins ? (m.holds ? "met" : "missed") : "not enforced (constraints.margins: off)"),
+              fmt::format("{} of {} evaluations were not simulated: their margins failed by far.", s.skipped, s.evaluations)});
+  }
 
   Section& res = doc.add_section("Results");
   res.table(tune_scenario_table(s));
@@ -406,11 +417,11 @@ Document tune_report(const TuneReportInput& in) {
     g.name = "tune_gains";
     g.caption = "Gains, SI joint side: the start point and the result";
     g.columns = {{"gain", 8, true, ""}, {"start", 12}, {"tuned", 12}, {"range", 0, true, "  "}};
-    for (int i = 0; i < 12; ++i) {
+    for (int i = 0; i <= kPhiIndex; ++i) {
       std::string range = "fixed";
       for (const FreeGain& fg : cfg.free)
         if (fg.index == i) range = fmt::format("[{:.4g}, {:.4g}] {}", fg.lo, fg.hi, fg.log_scale ? "log" : "linear");
-      g.rows.push_back({kGainNames[i], fmt::format("{:.5g}", gain_value(cfg.start, i)), fmt::format("{:.5g}", gain_value(s.best, i)),
+      g.rows.push_back({tunable_name(i), fmt::format("{:.5g}", gain_value(cfg.start, i)), fmt::format("{:.5g}", gain_value(s.best, i)),
                         range});
     }
     res.table(g);
@@ -456,7 +467,8 @@ Document tune_report(const TuneReportInput& in) {
     f.name = "tune_constraints";
     f.title = fmt::format("Constraint margins against evaluations, {}", where);
     f.caption = "scaled margin -c of each constraint (c <= 0 is feasible, so points above the zero line satisfy it); "
-                "(15)-(17) are scaled by |lhs| + |rhs|";
+                "(15)-(17) are scaled by |lhs| + |rhs|; pm, gm, ms by their targets, stability and extra_delay are "
+                "1 - spectral radius (configs/README.md)";
     DataTable& t = f.data;
     t.add_column("eval");
     for (const auto& nme : s.constraint_names) t.add_column("margin_" + nme);
@@ -471,8 +483,9 @@ Document tune_report(const TuneReportInput& in) {
     p.key = "outside right top";
     for (std::size_t i = 0; i < s.constraint_names.size(); ++i) {
       // Distinct colours per constraint (these are not controllers, so the controller palette does not apply).
-      static const char* const cc[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22"};
-      Series sr = line(s.constraint_names[i], cc[i % 8], 0, static_cast<int>(i) + 1);
+      static const char* const cc[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2",
+                                       "#17becf", "#bcbd22", "#d62728", "#7f7f7f", "#aec7e8", "#ffbb78"};
+      Series sr = line(s.constraint_names[i], cc[i % 12], 0, static_cast<int>(i) + 1);
       sr.style = SeriesStyle::points;
       p.series.push_back(sr);
     }

@@ -64,6 +64,7 @@ bool TuneConfig::is_valid(std::string* error) const {
     return fail("constraints.max_saturated_fraction: expected a fraction in [0, 1]");
   if (l_d && !(*l_d >= 0)) return fail("constraints.l_d: expected a bound >= 0 N m");
   if (!(l_d_safety >= 1)) return fail("constraints.l_d_safety: expected a factor >= 1");
+  if (margins && !margins->is_valid(&e, "constraints.margins")) return fail(e);
   if (!bounds.is_valid(&e)) return fail("bounds." + e);
   const std::string g = global_algorithm, l = local_algorithm;
   if (g != "lhs" && g != "random" && g != "isres" && g != "direct" && g != "none")
@@ -77,8 +78,10 @@ bool TuneConfig::is_valid(std::string* error) const {
   return true;
 }
 
-std::vector<std::string> constraint_names(const TuneConfig&) {
-  return {"c15", "c16", "c17", "order_p", "order_d", "saturation", "assumption_1"};
+std::vector<std::string> constraint_names(const TuneConfig& cfg) {
+  std::vector<std::string> n{"c15", "c16", "c17", "order_p", "order_d", "saturation", "assumption_1"};
+  if (cfg.margins) n.insert(n.end(), {"pm", "gm", "ms", "stability", "extra_delay"});
+  return n;
 }
 
 namespace {
@@ -158,12 +161,13 @@ class WorkerPool {
   bool quit_ = false;
 };
 
-// Which gains a law uses (the others do not change its torque).
-bool law_uses(ControllerType t, int index) {
+// Which gains a law uses (the others do not change its torque). phi only matters with sat switching.
+bool law_uses(ControllerType t, Switching sw, int index) {
   const std::string n = tunable_name(index);
+  if (n == "phi" && sw != Switching::sat) return false;
   switch (t) {
     case ControllerType::npdsmc: return true;
-    case ControllerType::npd: return n != "H";
+    case ControllerType::npd: return n != "H" && n != "phi";
     case ControllerType::pdsmc: return n == "K_p0" || n == "K_d0" || n == "lambda" || n == "H" || n == "phi";
     case ControllerType::pd: return n == "K_p0" || n == "K_d0";
   }
@@ -198,12 +202,41 @@ double violation(const std::vector<double>& c) {
   return v;
 }
 
-// The objective and constraints of many candidates at once, scenario runs spread over the pool.
+// The sampled-data margins of candidates, before they are simulated (theorem/margins.hpp): the loop of the problem's
+// plant and period, J over [beta_1, beta_2] of the bounds, the corners of the gain box (MarginSearch{2}).
+class MarginCheck {
+ public:
+  MarginCheck(const ProblemSetup& setup, const TuneConfig& cfg, const TheoremBounds& bounds)
+      : cfg_(cfg), loop_(sampled_loop_of(setup.problem.plant, setup.problem.sim.period)), J_lo_(bounds.beta_1.value),
+        J_hi_(bounds.beta_2.value) {
+    if (cfg.margins && !(J_lo_ > 0 && J_hi_ >= J_lo_))
+      throw std::invalid_argument(fmt::format("constraints.margins: need 0 < beta_1 <= beta_2, got beta_1 {} and beta_2 {} kg m^2",
+                                              J_lo_, J_hi_));
+  }
+  bool enabled() const { return cfg_.margins.has_value(); }
+
+  MarginConstraints constraints(const Gains& g) const {
+    return margin_constraints(analyse_margins(cfg_.controller, g, J_lo_, J_hi_, loop_, *cfg_.margins, MarginSearch{2}));
+  }
+  // Failed by far: not worth simulating (kSkipMargin, tuner.hpp).
+  static bool fails_by_far(const MarginConstraints& m) {
+    return m.stability > 0 || std::max({m.pm, m.gm, m.ms, m.extra_delay}) > kSkipMargin;
+  }
+
+ private:
+  const TuneConfig& cfg_;
+  SampledLoop loop_;
+  double J_lo_, J_hi_;
+};
+
+// The objective and constraints of many candidates at once, scenario runs spread over the pool. The margins come
+// first; a candidate that fails them by far is not simulated.
 class Evaluator {
  public:
   Evaluator(const ProblemSetup& setup, const TuneConfig& cfg, const TheoremBounds& bounds,
             const std::optional<double>& fixed_l_d, int threads, const std::function<double(const Gains&)>& surrogate)
-      : setup_(setup), cfg_(cfg), bounds_(bounds), fixed_l_d_(fixed_l_d), pool_(std::max(1, threads)), surrogate_(surrogate) {
+      : setup_(setup), cfg_(cfg), bounds_(bounds), fixed_l_d_(fixed_l_d), pool_(std::max(1, threads)), surrogate_(surrogate),
+        margins_(setup, cfg, bounds) {
     if (cfg.scenarios.empty()) {
       for (const auto& s : setup.problem.scenarios) scenarios_.push_back(&s);
     } else {
@@ -214,15 +247,27 @@ class Evaluator {
     opt_.compute_disturbance = !fixed_l_d_.has_value();
   }
 
-  std::vector<CandidateResult> evaluate(const std::vector<Gains>& cands) {
-    std::vector<CandidateResult> out(cands.size());
+  /// may_skip = false simulates every candidate whatever its margins (the start point).
+  std::vector<CandidateResult> evaluate(const std::vector<Gains>& cands, bool may_skip = true) {
+    std::vector<MarginConstraints> mc(cands.size());
+    if (margins_.enabled()) pool_.run(cands.size(), [&](std::size_t c) { mc[c] = margins_.constraints(cands[c]); });
+    std::vector<std::size_t> simulated;  // candidates to simulate, in order
+    for (std::size_t c = 0; c < cands.size(); ++c)
+      if (!(may_skip && margins_.enabled() && MarginCheck::fails_by_far(mc[c]))) simulated.push_back(c);
     const std::size_t ns = surrogate_ ? 0 : scenarios_.size();
-    std::vector<SimResult> runs(cands.size() * ns);
+    std::vector<SimResult> runs(simulated.size() * ns);
     pool_.run(runs.size(), [&](std::size_t k) {
-      const std::size_t c = k / ns, s = k % ns;
+      const std::size_t c = simulated[k / ns], s = k % ns;
       runs[k] = simulate(setup_.model, setup_.trajectory, cfg_.controller, cands[c], *scenarios_[s], opt_);
     });
-    for (std::size_t c = 0; c < cands.size(); ++c) out[c] = finish(cands[c], runs.data() + c * ns, ns);
+    std::vector<CandidateResult> out(cands.size());
+    std::size_t next = 0;  // position in `simulated`
+    for (std::size_t c = 0; c < cands.size(); ++c) {
+      const bool run = next < simulated.size() && simulated[next] == c;
+      out[c] = run ? finish(cands[c], runs.data() + next * ns, ns) : skipped(cands[c]);
+      if (run) ++next;
+      if (margins_.enabled()) append(mc[c], out[c]);
+    }
     return out;
   }
 
@@ -251,7 +296,33 @@ class Evaluator {
     }
     if (!std::isfinite(r.cost)) r.cost = 10.0;
     r.l_d_used = fixed_l_d_ ? *fixed_l_d_ : cfg_.l_d_safety * max_d;
+    theorem_constraints(g, r);
+    if (!surrogate_) {
+      r.constraints[5] = max_sat - cfg_.max_saturated_fraction;
+      if (cfg_.constraints == ConstraintMode::theorem && cfg_.assumption_1)
+        r.constraints[6] = max_qdot / std::max(bounds_.V_m.value, 1e-300) - 1.0;
+    }
+    bool all_ok = true;
+    for (std::size_t s = 0; s < ns; ++s) all_ok = all_ok && runs[s].status == SimStatus::ok;
+    r.feasible = all_ok && violation(r.constraints) == 0.0;
+    return r;
+  }
 
+  // Not simulated: the cost of runs that never start, (15) with the given l_d or l_d = 0 (simulated l_d unknown:
+  // a lower bound of the true right side), saturation and Assumption 1 not measured (0). Never feasible.
+  CandidateResult skipped(const Gains& g) const {
+    CandidateResult r;
+    r.skipped = true;
+    r.cost = kSkippedCost;
+    r.l_d_used = fixed_l_d_ ? *fixed_l_d_ : 0.0;
+    theorem_constraints(g, r);
+    r.constraints[5] = r.constraints[6] = 0.0;
+    r.feasible = false;
+    return r;
+  }
+
+  // The first seven constraints: (15)-(17) (theorem mode) and the gain orderings; 5 and 6 left at -1 (met).
+  void theorem_constraints(const Gains& g, CandidateResult& r) const {
     r.constraints.assign(7, -1.0);
     const bool theorem = cfg_.constraints == ConstraintMode::theorem;
     const ControllerType t = cfg_.controller;
@@ -277,14 +348,12 @@ class Evaluator {
       r.constraints[3] = (g.K_pmin - g.K_pmax) / std::max(g.K_pmax, 1e-300);
       r.constraints[4] = (g.K_dmin - g.K_dmax) / std::max(g.K_dmax, 1e-300);
     }
-    if (!surrogate_) {
-      r.constraints[5] = max_sat - cfg_.max_saturated_fraction;
-      if (theorem && cfg_.assumption_1) r.constraints[6] = max_qdot / std::max(bounds_.V_m.value, 1e-300) - 1.0;
-    }
-    bool all_ok = true;
-    for (std::size_t s = 0; s < ns; ++s) all_ok = all_ok && runs[s].status == SimStatus::ok;
-    r.feasible = all_ok && violation(r.constraints) == 0.0;
-    return r;
+  }
+
+  // The margin constraints after the first seven (constraint_names order).
+  static void append(const MarginConstraints& m, CandidateResult& r) {
+    r.constraints.insert(r.constraints.end(), {m.pm, m.gm, m.ms, m.stability, m.extra_delay});
+    if (violation({m.pm, m.gm, m.ms, m.stability, m.extra_delay}) > 0) r.feasible = false;
   }
 
   const ProblemSetup& setup_;
@@ -293,6 +362,7 @@ class Evaluator {
   std::optional<double> fixed_l_d_;
   WorkerPool pool_;
   std::function<double(const Gains&)> surrogate_;
+  MarginCheck margins_;
   std::vector<const Scenario*> scenarios_;
   SimOptions opt_;
 };
@@ -330,7 +400,7 @@ TuneConfig searched_config(const TuneConfig& in, const TuneOptions& o) {
   TuneConfig cfg = in;
   if (o.budget) cfg.budget = *o.budget;
   // Gains the law does not use are not searched.
-  cfg.free.erase(std::remove_if(cfg.free.begin(), cfg.free.end(), [&](const FreeGain& f) { return !law_uses(cfg.controller, f.index); }),
+  cfg.free.erase(std::remove_if(cfg.free.begin(), cfg.free.end(), [&](const FreeGain& f) { return !law_uses(cfg.controller, cfg.start.switching, f.index); }),
                  cfg.free.end());
   if (cfg.controller == ControllerType::pdsmc || cfg.controller == ControllerType::pd) {
     cfg.start.alpha_1 = cfg.start.alpha_2 = 1.0;  // fixed linear gains
@@ -424,6 +494,7 @@ class Search {
     e.cost = r.cost;
     e.constraints = r.constraints;
     e.feasible = r.feasible;
+    e.skipped = r.skipped;
     e.wall_s = wall();
     e.phase = phase;
     out_.history.push_back(std::move(e));
@@ -444,10 +515,11 @@ class Search {
     return rs;
   }
 
-  // Evaluation 0: the start point (so the result is never worse than where the user started).
+  // Evaluation 0: the start point (so the result is never worse than where the user started), always simulated
+  // so that the summary can compare before and after.
   void evaluate_start() {
     const std::vector<double> x0 = sc_.encode(cfg_.start);
-    const auto r0 = ev_.evaluate({cfg_.start}).front();
+    const auto r0 = ev_.evaluate({cfg_.start}, false).front();
     out_.start_result = r0;
     record(x0, cfg_.start, r0, "start");
   }
@@ -582,10 +654,32 @@ std::optional<Certificate> recheck_theorem(const ProblemSetup& setup, const Tune
   return check_theorem(tg, b, alpha_traj(setup.trajectory, tg.lambda));
 }
 
+// The margins of the best gains with certify's grid (MarginSearch{}), against the configured targets or, when the
+// margins are off, the defaults (shown, not enforced).
+std::optional<MarginAnalysis> recheck_margins(const ProblemSetup& setup, const TuneConfig& cfg, const TheoremBounds& bounds,
+                                              const Gains& best) {
+  if (!(bounds.beta_1.value > 0 && bounds.beta_2.value >= bounds.beta_1.value)) return std::nullopt;
+  return analyse_margins(cfg.controller, best, bounds.beta_1.value, bounds.beta_2.value,
+                         sampled_loop_of(setup.problem.plant, setup.problem.sim.period), cfg.margins.value_or(MarginTargets{}),
+                         MarginSearch{});
+}
+
 // ---- summary
 
+// A margin constraint in its own units, recovered from its graded value (margin_constraints, margins.hpp).
+std::optional<std::string> describe_margin(const std::string& name, double c, const MarginTargets& t, int delay) {
+  if (name == "pm") return fmt::format("phase margin {:.1f} deg < {:.1f} deg", t.pm_deg * (1.0 - c), t.pm_deg);
+  if (name == "gm") return fmt::format("gain margin {:.2f} dB < {:.2f} dB", t.gm_db - c * std::max(t.gm_db, 1.0), t.gm_db);
+  if (name == "ms") return fmt::format("peak sensitivity M_s {:.3f} > {:.3f}", t.ms * (1.0 + c), t.ms);
+  if (name == "stability") return fmt::format("unstable at the plant's delay {}: spectral radius {:.4f}", delay, c + 1.0 - 1e-9);
+  if (name == "extra_delay")
+    return fmt::format("unstable at delay {} + {}: spectral radius {:.4f}", delay, t.extra_delay, c + 1.0 - 1e-9);
+  return std::nullopt;
+}
+
 // One constraint of the returned point in its own units, e.g. "(16) 2 lambda K_pmin = ...: short by 3.2 N m/rad".
-std::string describe_constraint(std::size_t i, const TuneSummary& sum, const TuneConfig& cfg, const std::optional<Certificate>& cert) {
+std::string describe_constraint(std::size_t i, const TuneSummary& sum, const TuneConfig& cfg, const std::optional<Certificate>& cert,
+                                int delay) {
   const auto& c = sum.best_result.constraints;
   if (i < 3 && cert) {
     const InequalityCheck& q = cert->inequalities[i];
@@ -600,13 +694,16 @@ std::string describe_constraint(std::size_t i, const TuneSummary& sum, const Tun
   if (nm == "assumption_1")
     return fmt::format("Assumption 1: max ||qdot|| = {:.4g} > V_m = {:.4g} rad/s", (c[i] + 1.0) * sum.bounds.V_m.value,
                        sum.bounds.V_m.value);
+  if (cfg.margins)
+    if (auto m = describe_margin(nm, c[i], *cfg.margins, delay)) return *m;
   return fmt::format("{} = {:.4g}", nm, c[i]);
 }
 
 // The termination as reported, the tightest constraint (the largest scaled one) and the message with every
 // violated constraint of an infeasible result.
 TuneSummary summarise(SearchOutcome out, const TuneConfig& cfg, const TheoremBounds& bounds, const TuneOptions& o,
-                      const std::string& l_d_source, const std::optional<Certificate>& cert) {
+                      const std::string& l_d_source, const std::optional<Certificate>& cert,
+                      std::optional<MarginAnalysis> margins, int delay) {
   TuneSummary sum;
   sum.seed = o.seed;
   sum.threads = o.threads;
@@ -614,6 +711,8 @@ TuneSummary summarise(SearchOutcome out, const TuneConfig& cfg, const TheoremBou
   sum.bounds = bounds;
   sum.l_d_source = l_d_source;
   sum.evaluations = static_cast<long>(out.history.size());
+  sum.skipped = std::count_if(out.history.begin(), out.history.end(), [](const Evaluation& e) { return e.skipped; });
+  sum.margins = std::move(margins);
   sum.history = std::move(out.history);
   sum.wall_s = out.wall_s;
   sum.best = out.best;
@@ -627,9 +726,9 @@ TuneSummary summarise(SearchOutcome out, const TuneConfig& cfg, const TheoremBou
   std::size_t worst = 0;
   for (std::size_t i = 0; i < c.size(); ++i) {
     if (c[i] > c[worst]) worst = i;
-    if (c[i] > 0) violated += (violated.empty() ? "" : "; ") + describe_constraint(i, sum, cfg, cert);
+    if (c[i] > 0) violated += (violated.empty() ? "" : "; ") + describe_constraint(i, sum, cfg, cert, delay);
   }
-  if (!c.empty()) sum.tightest = describe_constraint(worst, sum, cfg, cert);
+  if (!c.empty()) sum.tightest = describe_constraint(worst, sum, cfg, cert, delay);
   sum.message = out.message;
   if (!sum.feasible)
     sum.message += fmt::format("; no feasible gain set found in {} evaluations; tightest: {}; violated: {}", sum.evaluations,
@@ -645,7 +744,8 @@ TuneSummary tune(const ProblemSetup& setup, const TuneConfig& cfg_in, const Theo
   SearchOutcome out = Search(setup, cfg, bounds, fixed_l_d, o).run();
   const std::string source = l_d_source(cfg, fixed_l_d);
   const std::optional<Certificate> cert = recheck_theorem(setup, cfg, bounds, source, out.best, out.best_result);
-  return summarise(std::move(out), cfg, bounds, o, source, cert);
+  std::optional<MarginAnalysis> margins = recheck_margins(setup, cfg, bounds, out.best);
+  return summarise(std::move(out), cfg, bounds, o, source, cert, std::move(margins), setup.problem.plant.delay_steps);
 }
 
 }  // namespace deltatune

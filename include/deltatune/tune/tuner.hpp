@@ -2,7 +2,7 @@
 // Gain tuning (DESIGN §9): minimise the tracking error over a seeded scenario set by simulation, subject to the
 // theorem's inequalities (15)-(17) as graded constraints, with NLopt. Only src/tune/ includes nlopt.hpp.
 //
-// Decision variables: any subset of the twelve gains, each scaled to [0, 1] (log or linear). Objective:
+// Decision variables: any subset of the twelve gains and the boundary layer phi (kPhiIndex), each scaled to [0, 1] (log or linear). Objective:
 //   J = agg_s RMSE_s + w_tau agg_s RMS_tau_s + w_chat agg_s chattering_s       (agg = mean, max or CVaR)
 // where a run that does not finish costs 1 m plus its unfinished fraction (finite, never NaN).
 // Constraints, each scaled to about [-1, 1] and feasible when <= 0:
@@ -10,12 +10,18 @@
 //   c_order_p = (K_pmin - K_pmax) / K_pmax,  c_order_d = (K_dmin - K_dmax) / K_dmax
 //   c_sat     = max_s saturated_fraction_s - max_saturated_fraction        (peak torque within the limit)
 //   c_A1      = max_s max ||qdot||_s / V_m - 1                               (Assumption 1 along every run)
+//   pm, gm, ms, stability, extra_delay: margin_constraints() of the sampled-data margins (theorem/margins.hpp) of
+//             the linearised loop over J in [beta_1, beta_2], when TuneConfig::margins is set (its own switch,
+//             independent of the theorem mode, for every law). They are computed before any simulation: a
+//             candidate unstable at the plant's delay, or with any other margin constraint above kSkipMargin, is
+//             not simulated (cost kSkippedCost, infeasible, counted in TuneSummary::skipped).
 // l_d in (15) is given, fitted (bounds file) or, by default, simulated: max_s max ||d(t)||_s of the candidate
 // times l_d_safety, so that Assumption 2 holds on the scenario set by construction.
 
 #include <deltatune/control/controller.hpp>
 #include <deltatune/sim/experiment.hpp>
 #include <deltatune/theorem/bounds.hpp>
+#include <deltatune/theorem/margins.hpp>
 
 #include <atomic>
 #include <cstdint>
@@ -31,7 +37,7 @@ enum class ConstraintMode { theorem, off };
 const char* to_string(Aggregation a);
 const char* to_string(ConstraintMode c);
 
-/// One free gain: its index in kGainNames and its SI range.
+/// One free gain: its index in kGainNames (or kPhiIndex for phi) and its SI range.
 struct FreeGain {
   int index = 0;
   double lo = 0, hi = 0;   ///< SI range, lo < hi (lo > 0 for log scale)
@@ -54,6 +60,8 @@ struct TuneConfig {
   bool assumption_1 = true;            ///< constrain max ||qdot|| <= V_m on every run
   std::optional<double> l_d;           ///< given l_d [N m]; else fitted (--bounds) or simulated
   double l_d_safety = 1.2;             ///< simulated l_d = safety * max ||d||, >= 1
+  /// Sampled-data margin targets (constraints.margins); nullopt = off. Independent of `constraints`.
+  std::optional<MarginTargets> margins = MarginTargets{};
   BoundsOptions bounds;                ///< how beta, K_c, K_G, V_m are estimated
   std::string global_algorithm = "lhs";   ///< lhs | random | isres | direct | none
   std::string local_algorithm = "cobyla"; ///< cobyla | bobyqa | neldermead | none
@@ -79,6 +87,7 @@ struct Evaluation {
   bool feasible = false;
   double wall_s = 0;                ///< since the start of the tune
   std::string phase;                ///< "start", "global", "local"
+  bool skipped = false;             ///< failed the margins by far: not simulated
 };
 
 struct ScenarioMetrics {
@@ -92,9 +101,18 @@ struct CandidateResult {
   double cost = 0;
   std::vector<double> constraints;
   bool feasible = false;
-  double l_d_used = 0;              ///< [N m] the l_d (15) used
+  double l_d_used = 0;              ///< [N m] the l_d (15) used (0 when simulated and the candidate was skipped)
+  bool skipped = false;             ///< failed the margins by far: not simulated (no scenarios)
   std::vector<ScenarioMetrics> scenarios;
 };
+
+/// A candidate is skipped (not simulated) when it is unstable at the plant's own delay or any other graded margin
+/// constraint exceeds kSkipMargin (PM below half its target, GM below half, M_s above 1.5 times its target, or a
+/// spectral radius above 1.5 with the extra delay). The start point is always simulated.
+inline constexpr double kSkipMargin = 0.5;
+/// The cost of a skipped candidate [m]: what a run that does not finish costs (1 m plus its unfinished fraction),
+/// with nothing simulated, on every scenario.
+inline constexpr double kSkippedCost = 2.0;
 
 enum class TuneTermination { converged, budget, time_limit, interrupted, no_feasible, failed };
 const char* to_string(TuneTermination t);
@@ -106,6 +124,7 @@ struct TuneSummary {
   Gains best;                       ///< SI gains: the best feasible, else the least infeasible
   CandidateResult best_result, start_result;
   long evaluations = 0;
+  long skipped = 0;                 ///< evaluations not simulated (failed the margins by far)
   double wall_s = 0;
   std::uint64_t seed = 0;
   int threads = 1;
@@ -115,6 +134,9 @@ struct TuneSummary {
   std::string l_d_source;           ///< "given", "fitted" or "simulated"
   /// The tightest constraint of the least infeasible point, e.g. "(16): 2 lambda K_pmin short by 3.2 N m/rad".
   std::string tightest;
+  /// The sampled-data margins of `best` (certify's grid), against TuneConfig::margins or, when the margins are
+  /// off, the default targets (shown, not enforced). Empty when beta_1 is not positive.
+  std::optional<MarginAnalysis> margins;
 };
 
 struct TuneOptions {
