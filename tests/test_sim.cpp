@@ -413,3 +413,285 @@ TEST_CASE("The nonlinear loop agrees with the linear margins: unstable by the sp
   }
   REQUIRE(checked == 4);
 }
+
+// ---- Model-based feedforward (sim/feedforward.hpp): tau = sat(tau_ff + (10)) ----
+
+namespace {
+
+// RMSE (34) of the traced plate position over samples k >= k0 [m].
+double rmse_from(const Trace& tr, std::size_t k0) {
+  double se = 0;
+  std::size_t n = 0;
+  for (std::size_t k = k0; k < tr.t.size(); ++k, ++n) se += (tr.x[k] - tr.x_d[k]).squaredNorm();
+  return n > 0 ? std::sqrt(se / static_cast<double>(n)) : 0.0;
+}
+
+Feedforward inverse_dynamics_ff(std::optional<FeedforwardModel> model = std::nullopt,
+                                FeedforwardTiming timing = FeedforwardTiming::midpoint) {
+  Feedforward ff;
+  ff.kind = FeedforwardKind::inverse_dynamics;
+  ff.model = std::move(model);
+  ff.source = ff.model ? "test model" : "nominal";
+  ff.timing = timing;
+  return ff;
+}
+
+}  // namespace
+
+TEST_CASE("Feedforward from the exact plant model, no disturbance: the RMSE is below 2% of the feedback-only RMSE "
+          "(robust PD, one and two periods of computation delay)", "[sim][feedforward]") {
+  const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
+  const Gains g = pd_gains(139, 1.5);  // PM 46 deg, GM 9.6 dB at delay 1 (the delay-kinds test above)
+  const std::size_t k0 = 20;           // after the first periods (20 ms)
+  int checked = 0;
+  for (int d : {1, 2}) {
+    Scenario sc = s.problem.scenarios.front();
+    REQUIRE(sc.plant.delay_kind == DelayKind::computation);
+    sc.plant.delay_steps = d;
+    SimOptions fb = s.problem.sim;
+    fb.record_trace = true;
+    SimOptions ff = fb;
+    ff.feedforward = inverse_dynamics_ff();  // the nominal model is the plant here
+    const SimResult a = simulate(s.model, s.trajectory, ControllerType::pd, g, sc, fb);
+    const SimResult b = simulate(s.model, s.trajectory, ControllerType::pd, g, sc, ff);
+    REQUIRE(a.status == SimStatus::ok);
+    REQUIRE(b.status == SimStatus::ok);
+    const double ea = rmse_from(*a.trace, k0), eb = rmse_from(*b.trace, k0);
+    INFO("delay " << d << ": feedback only " << ea * 1e3 << " mm, with feedforward " << eb * 1e3 << " mm");
+    CHECK(ea > 5e-4);  // the feedback alone is of order 0.7 mm on this path
+    CHECK(eb < 0.02 * ea);
+    CHECK(b.metrics.rmse < 0.02 * a.metrics.rmse);  // over the whole run too
+    CHECK(b.metrics.saturated_fraction == 0.0);
+    // The trace holds the feedforward part; with the exact model it is the torque the path needs.
+    REQUIRE(b.trace->tau_ff.size() == b.trace->t.size());
+    CHECK(a.trace->tau_ff.empty());
+    ++checked;
+  }
+  REQUIRE(checked == 2);
+}
+
+TEST_CASE("Feedforward timing: the zero-order hold's mean torque (midpoint) tracks better than the sample at the "
+          "start of the hold", "[sim][feedforward]") {
+  const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
+  const Gains g = pd_gains(139, 1.5);
+  const Scenario& sc = s.problem.scenarios.front();
+  SimOptions mid = s.problem.sim, start = s.problem.sim;
+  mid.feedforward = inverse_dynamics_ff(std::nullopt, FeedforwardTiming::midpoint);
+  start.feedforward = inverse_dynamics_ff(std::nullopt, FeedforwardTiming::sample);
+  const SimResult a = simulate(s.model, s.trajectory, ControllerType::pd, g, sc, mid);
+  const SimResult b = simulate(s.model, s.trajectory, ControllerType::pd, g, sc, start);
+  REQUIRE(a.status == SimStatus::ok);
+  REQUIRE(b.status == SimStatus::ok);
+  INFO("midpoint " << a.metrics.rmse * 1e3 << " mm, sample " << b.metrics.rmse * 1e3 << " mm");
+  CHECK(a.metrics.rmse < 0.8 * b.metrics.rmse);  // measured 0.0080 against 0.0129 mm on paper-case1
+  CHECK(Feedforward{}.timing == FeedforwardTiming::midpoint);  // the default is the better one
+}
+
+TEST_CASE("A payload the feedforward model does not know: the RMSE lies between feedback only and feedforward from "
+          "the model that knows the payload", "[sim][feedforward]") {
+  const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
+  const Gains g = pd_gains(139, 1.5);
+  const Scenario& sc = s.problem.scenario("payload_30g");
+  REQUIRE(sc.plant.payload == Approx(0.030));
+  const DeltaModel plant(plant_params(s.model.params(), sc.plant));
+  SimOptions none = s.problem.sim, nominal = s.problem.sim, knows = s.problem.sim;
+  nominal.feedforward = inverse_dynamics_ff();
+  knows.feedforward = inverse_dynamics_ff(FeedforwardModel::of(plant));
+  CHECK(knows.feedforward.model->m_nt == Approx(FeedforwardModel::of(s.model).m_nt + 0.030));
+  const SimResult a = simulate(s.model, s.trajectory, ControllerType::pd, g, sc, none);
+  const SimResult b = simulate(s.model, s.trajectory, ControllerType::pd, g, sc, nominal);
+  const SimResult c = simulate(s.model, s.trajectory, ControllerType::pd, g, sc, knows);
+  REQUIRE(a.status == SimStatus::ok);
+  REQUIRE(b.status == SimStatus::ok);
+  REQUIRE(c.status == SimStatus::ok);
+  INFO("feedback only " << a.metrics.rmse * 1e3 << " mm, nominal feedforward " << b.metrics.rmse * 1e3
+                        << " mm, payload-aware feedforward " << c.metrics.rmse * 1e3 << " mm");
+  CHECK(c.metrics.rmse < b.metrics.rmse);
+  CHECK(b.metrics.rmse < a.metrics.rmse);
+  // The model that knows the payload is exact here: as good as the nominal model on the nominal plant (< 2%).
+  CHECK(c.metrics.rmse < 0.02 * a.metrics.rmse);
+  // The model error costs something measurable: the nominal feedforward keeps more than 5% of the error.
+  CHECK(b.metrics.rmse > 0.05 * a.metrics.rmse);
+}
+
+TEST_CASE("Gravity feedforward adds G^(q_d) only; inverse dynamics with identified friction cancels the plant's "
+          "friction", "[sim][feedforward]") {
+  const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
+  const Gains g = pd_gains(139, 1.5);
+  // Gravity alone: on the nominal plant it removes the static droop G / K_p, so it lies between.
+  {
+    const Scenario& sc = s.problem.scenarios.front();
+    SimOptions none = s.problem.sim, grav = s.problem.sim, full = s.problem.sim;
+    grav.feedforward.kind = FeedforwardKind::gravity;
+    full.feedforward = inverse_dynamics_ff();
+    const double a = simulate(s.model, s.trajectory, ControllerType::pd, g, sc, none).metrics.rmse;
+    const double b = simulate(s.model, s.trajectory, ControllerType::pd, g, sc, grav).metrics.rmse;
+    const double c = simulate(s.model, s.trajectory, ControllerType::pd, g, sc, full).metrics.rmse;
+    INFO("none " << a * 1e3 << " mm, gravity " << b * 1e3 << " mm, inverse dynamics " << c * 1e3 << " mm");
+    CHECK(b < a);
+    CHECK(c < b);
+  }
+  // On a rest hold the gravity feedforward is the whole torque: tau_ff = G(q_d) exactly, the error stays ~0.
+  {
+    Problem pb = load_problem(problem_path("paper-case1.yaml"));
+    pb.trajectory.segments = {SegmentSpec{SegmentType::line, Vec3(0.0, 0.0, -0.371)}};  // 1 mm, then rest
+    pb.trajectory.hold_end = 0.3;
+    const ProblemSetup h(pb);
+    SimOptions o = h.problem.sim;
+    o.record_trace = true;
+    o.feedforward.kind = FeedforwardKind::gravity;
+    const SimResult r = simulate(h.model, h.trajectory, ControllerType::pd, g, h.problem.scenarios.front(), o);
+    REQUIRE(r.status == SimStatus::ok);
+    const std::size_t k = r.trace->t.size() - 1;
+    DeltaData dd;
+    REQUIRE(compute_dynamics(h.model, dd, r.trace->q_d[k], Vec3::Zero()) == KinStatus::ok);
+    CHECK((r.trace->tau_ff[k] - dd.G).norm() < 1e-12);
+    SimOptions fb = h.problem.sim;
+    const SimResult r0 = simulate(h.model, h.trajectory, ControllerType::pd, g, h.problem.scenarios.front(), fb);
+    INFO("final error with gravity feedforward " << r.metrics.final_error * 1e6 << " um, without "
+                                                 << r0.metrics.final_error * 1e6 << " um");
+    CHECK(r.metrics.final_error < 0.01 * r0.metrics.final_error);
+  }
+  // Friction: a model with the plant's viscous and Coulomb friction (as fit identifies them) does better than one
+  // without, and matches the frictionless case.
+  {
+    const Scenario& sc = s.problem.scenario("friction");
+    REQUIRE(sc.plant.viscous != Vec3::Zero());
+    FeedforwardModel with = FeedforwardModel::of(s.model);
+    with.viscous = sc.plant.viscous;
+    with.coulomb = sc.plant.coulomb;
+    with.coulomb_velocity = sc.plant.coulomb_velocity;
+    SimOptions a = s.problem.sim, b = s.problem.sim;
+    a.feedforward = inverse_dynamics_ff();
+    b.feedforward = inverse_dynamics_ff(with);
+    const double ra = simulate(s.model, s.trajectory, ControllerType::pd, g, sc, a).metrics.rmse;
+    const double rb = simulate(s.model, s.trajectory, ControllerType::pd, g, sc, b).metrics.rmse;
+    const double r_nominal = simulate(s.model, s.trajectory, ControllerType::pd, g, s.problem.scenarios.front(), a).metrics.rmse;
+    INFO("friction plant: frictionless model " << ra * 1e3 << " mm, model with friction " << rb * 1e3 << " mm");
+    CHECK(rb < 0.2 * ra);
+    CHECK(rb < 2.0 * r_nominal);
+  }
+}
+
+TEST_CASE("Saturation applies to the sum of feedforward and feedback", "[sim][feedforward]") {
+  const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
+  Scenario sc = s.problem.scenarios.front();
+  // First measure the feedforward torque the path needs, then cap below its peak.
+  SimOptions o = s.problem.sim;
+  o.record_trace = true;
+  o.feedforward = inverse_dynamics_ff();
+  const SimResult free_run = simulate(s.model, s.trajectory, ControllerType::pd, pd_gains(139, 1.5), sc, o);
+  REQUIRE(free_run.status == SimStatus::ok);
+  double ff_peak = 0;
+  for (const Vec3& v : free_run.trace->tau_ff) ff_peak = std::max(ff_peak, v.cwiseAbs().maxCoeff());
+  REQUIRE(ff_peak > 0.3);
+  sc.plant.torque_limit = 0.6 * ff_peak;
+  // With no feedback, tau must be exactly sat(tau_ff) at every traced sample.
+  const SimResult r = simulate(s.model, s.trajectory, ControllerType::pd, pd_gains(0, 0), sc, o);
+  REQUIRE(r.trace);
+  REQUIRE(r.trace->t.size() > 10);
+  int clipped = 0;
+  for (std::size_t k = 0; k < r.trace->t.size(); ++k)
+    for (int i = 0; i < 3; ++i) {
+      const double ff = r.trace->tau_ff[k][i];
+      const double expected = std::max(-sc.plant.torque_limit, std::min(ff, sc.plant.torque_limit));
+      CHECK(r.trace->tau[k][i] == expected);
+      clipped += std::abs(ff) > sc.plant.torque_limit ? 1 : 0;
+    }
+  CHECK(clipped > 0);
+  CHECK(r.metrics.peak_torque <= sc.plant.torque_limit);
+  CHECK(r.metrics.saturated_fraction > 0.0);
+  // With feedback too, every torque stays within the limit and the steps at the limit are counted.
+  const SimResult rf = simulate(s.model, s.trajectory, ControllerType::pd, pd_gains(139, 1.5), sc, o);
+  CHECK(rf.metrics.peak_torque <= sc.plant.torque_limit);
+  CHECK(rf.metrics.saturated_fraction > 0.0);
+}
+
+TEST_CASE("Delay kinds with feedforward: the feedforward is not delayed; the measurement kind still chases the "
+          "phantom error qdot_d d T, the computation kind does not", "[sim][feedforward]") {
+  Problem pb = load_problem(problem_path("paper-case1.yaml"));
+  pb.trajectory.segments = {SegmentSpec{SegmentType::line, Vec3(0.10, 0.0, -0.37)}};
+  pb.trajectory.start = Vec3(-0.10, 0.0, -0.37);
+  pb.trajectory.profile = TimeProfile::trapezoidal;
+  pb.trajectory.v_max = 0.25;
+  pb.trajectory.a_max = 5.0;
+  const ProblemSetup s(pb);
+  const Gains g = pd_gains(139, 1.5);
+  const double T = s.problem.sim.period;
+  auto run = [&](int d, DelayKind kind) {
+    Scenario sc;
+    sc.plant.delay_steps = d;
+    sc.plant.delay_kind = kind;
+    SimOptions o = s.problem.sim;
+    o.record_trace = true;
+    o.feedforward = inverse_dynamics_ff();
+    SimResult r = simulate(s.model, s.trajectory, ControllerType::pd, g, sc, o);
+    REQUIRE(r.status == SimStatus::ok);
+    return r;
+  };
+  const std::size_t k = static_cast<std::size_t>(0.45 / T);  // mid-cruise
+  const SimResult r0 = run(0, DelayKind::computation);
+  REQUIRE(k < r0.trace->t.size());
+  const Vec3 qdot_d = r0.trace->qdot_d[k];
+  int checked = 0;
+  for (int d : {1, 2}) {
+    const SimResult rc = run(d, DelayKind::computation), rm = run(d, DelayKind::measurement);
+    // The feedforward is the same series whatever the delay (the reference is known ahead).
+    for (std::size_t j = 0; j < r0.trace->t.size(); ++j) {
+      REQUIRE(rc.trace->tau_ff[j] == r0.trace->tau_ff[j]);
+      REQUIRE(rm.trace->tau_ff[j] == r0.trace->tau_ff[j]);
+    }
+    const Vec3 ec = rc.trace->q_d[k] - rc.trace->q[k], em = rm.trace->q_d[k] - rm.trace->q[k];
+    const Vec3 phantom = qdot_d * d * T;
+    for (int i = 0; i < 3; ++i) {
+      if (std::abs(phantom[i]) < 2e-4) continue;
+      // With the exact model the computation kind tracks to well below the phantom error; the measurement kind's
+      // law nulls q_d(k) - q(k - d), so q runs ahead by qdot_d d T: q_d - q = -qdot_d d T, as without feedforward.
+      CHECK(std::abs(ec[i]) < 0.05 * std::abs(phantom[i]));
+      CHECK(std::abs(em[i] + phantom[i]) < 0.2 * std::abs(phantom[i]));
+      ++checked;
+    }
+  }
+  REQUIRE(checked >= 4);
+}
+
+TEST_CASE("A simulation step with feedforward allocates nothing", "[sim][feedforward]") {
+  if (!kCountAllocations) {
+    WARN("allocation counting is off under AddressSanitizer; the Release suite runs this test");
+    return;
+  }
+  const Problem pb = load_problem(problem_path("paper-case1.yaml"));
+  const DeltaModel model(pb.robot);
+  const Trajectory short_traj(model, short_path(0.02), 1e-3), long_traj(model, short_path(0.08), 1e-3);
+  FeedforwardModel fm = FeedforwardModel::of(model);
+  fm.viscous = Vec3::Constant(0.01);
+  fm.coulomb = Vec3::Constant(0.05);
+  for (FeedforwardKind kind : {FeedforwardKind::gravity, FeedforwardKind::inverse_dynamics}) {
+    for (FeedforwardTiming timing : {FeedforwardTiming::sample, FeedforwardTiming::midpoint}) {
+      for (bool trace : {false, true}) {
+        SimOptions opt = pb.sim;
+        opt.record_trace = trace;
+        opt.feedforward = inverse_dynamics_ff(fm, timing);
+        opt.feedforward.kind = kind;
+        Scenario sc = pb.scenario("noise_encoder");
+        const long a0 = g_allocations.load();
+        const SimResult r1 = simulate(model, short_traj, ControllerType::npdsmc, test_gains(Switching::sat), sc, opt);
+        const long a1 = g_allocations.load();
+        const SimResult r2 = simulate(model, long_traj, ControllerType::npdsmc, test_gains(Switching::sat), sc, opt);
+        const long a2 = g_allocations.load();
+        INFO(to_string(kind) << ", " << to_string(timing) << ", trace " << trace);
+        REQUIRE(r1.status == SimStatus::ok);
+        REQUIRE(r2.status == SimStatus::ok);
+        CHECK(a2 - a1 == a1 - a0);
+      }
+    }
+  }
+  // And no Eigen heap allocation.
+  const Trajectory traj(model, pb.trajectory, pb.sim.period);
+  SimOptions opt = pb.sim;
+  opt.feedforward = inverse_dynamics_ff(fm);
+  Eigen::internal::set_is_malloc_allowed(false);
+  const SimResult r = simulate(model, traj, ControllerType::npdsmc, test_gains(Switching::sat), pb.scenarios.front(), opt);
+  Eigen::internal::set_is_malloc_allowed(true);
+  CHECK(r.status == SimStatus::ok);
+}

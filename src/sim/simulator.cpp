@@ -39,9 +39,10 @@ const char* to_string(SimStatus s) {
   return "?";
 }
 
-void Trace::reserve(std::size_t n) {
+void Trace::reserve(std::size_t n, bool feedforward) {
   t.reserve(n);
   for (auto* v : {&x_d, &x, &q_d, &qdot_d, &qddot_d, &q, &qdot, &tau, &d, &s}) v->reserve(n);
+  if (feedforward) tau_ff.reserve(n);
 }
 
 double SimResult::rmse_or_penalty(double duration) const {
@@ -169,8 +170,9 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
   const double h = T / nsub;
   if (opt.record_trace) {
     res.trace.emplace();
-    res.trace->reserve(N);
+    res.trace->reserve(N, opt.feedforward.enabled());
   }
+
 
   // Sensors.
   const double enc_res = ps.encoder_counts > 0 ? 2.0 * M_PI / (ps.encoder_counts * nominal.params().gear_ratio) : 0.0;
@@ -198,6 +200,26 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
     res.message = std::move(msg);
   };
 
+  // Feedforward (sim/feedforward.hpp): evaluated on the reference at the nominal geometry (the plant's too), for the
+  // period [kT, (k+1)T] the torque of step k is held over, whatever the feedback's delay. Midpoint timing averages
+  // the samples k and k+1; the k+1 evaluation is kept for the next step, so either timing costs one evaluation
+  // per step and nothing is allocated.
+  const Feedforward& ff = opt.feedforward;
+  const FeedforwardModel ff_model = ff.model ? *ff.model : FeedforwardModel::of(nominal);
+  DynamicsTerms ff_terms;
+  auto ff_at = [&](std::size_t j, Vec3& out) {
+    const TrajectorySample& r = traj[std::min(j, N - 1)];
+    const KinStatus st = dynamics_terms(nominal, r.q, r.qdot, ff_terms);
+    if (st == KinStatus::unreachable || st == KinStatus::parallel_singular) return false;
+    out = feedforward_torque(ff.kind, ff_model, nominal.gravity(), ff_terms, r.qdot, r.qddot);
+    return true;
+  };
+  Vec3 ff_next = Vec3::Zero();  // tau_ff at sample k (for step k); midpoint: evaluated by the previous step
+  if (ff.enabled() && N > 0 && !ff_at(0, ff_next)) {
+    fail(SimStatus::singular, 0.0, "feedforward: the reference reached a singularity at t = 0 s");
+    return res;
+  }
+
   for (std::size_t k = 0; k < N; ++k) {
     const double t = static_cast<double>(k) * T;
     const TrajectorySample& des = traj[k];
@@ -218,6 +240,16 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
     const TrajectorySample& ref = ps.delay_kind == DelayKind::computation ? traj[kd] : des;
     const Vec3 e = ref.q - q_meas, ed = ref.qdot - qd_meas;
     Vec3 tau = control_torque(type, g, schedule, e, ed);
+    Vec3 tau_ff = Vec3::Zero();
+    if (ff.enabled()) {
+      tau_ff = ff_next;  // sample k
+      if (!ff_at(k + 1, ff_next)) {  // sample k + 1 (the last sample again at the end)
+        fail(SimStatus::singular, t, fmt::format("feedforward: the reference reached a singularity at t = {:.4f} s", t + T));
+        break;
+      }
+      if (ff.timing == FeedforwardTiming::midpoint) tau_ff = 0.5 * (tau_ff + ff_next);
+      tau += tau_ff;  // saturation below applies to the sum
+    }
     bool sat = false;
     for (int i = 0; i < 3; ++i) {
       if (std::abs(tau[i]) >= ps.torque_limit) {
@@ -280,6 +312,7 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
       tr.q.push_back(q);
       tr.qdot.push_back(qd);
       tr.tau.push_back(tau);
+      if (ff.enabled()) tr.tau_ff.push_back(tau_ff);
       tr.d.push_back(d);
       tr.s.push_back(ed + g.lambda * e);
     }

@@ -1,12 +1,14 @@
 #pragma once
 // Closed-loop simulation of the actual robot (nominal model plus deviations) under a model-free controller
-// (DESIGN §7): control period T_s with zero-order hold, fixed-step integration sub-steps on the plant,
-// sensors (encoder quantisation, delay), torque saturation. The lumped disturbance d(t) of (3) is known exactly:
+// (DESIGN §7), optionally with model-based feedforward (sim/feedforward.hpp, SimOptions::feedforward): control period
+// T_s with zero-order hold, fixed-step integration sub-steps on the plant, sensors (encoder quantisation, delay),
+// torque saturation (of the sum of feedback and feedforward). The lumped disturbance d(t) of (3) is known exactly:
 //   d = tau - (M_n qddot + C_n qdot + G_n)  with qddot the plant's true acceleration under the applied tau.
 // One simulation = one SimWorkspace; a control step allocates nothing.
 
 #include <deltatune/control/controller.hpp>
 #include <deltatune/robot/delta_model.hpp>
+#include <deltatune/sim/feedforward.hpp>
 #include <deltatune/trajectory/trajectory.hpp>
 
 #include <cstdint>
@@ -71,6 +73,9 @@ struct SimOptions {
   double max_tracking_error = 0.5;       ///< |q~| beyond this (any joint) counts as divergence [rad]
   bool record_trace = false;
   bool compute_disturbance = true;       ///< evaluate d(t) of (3) each control step (one extra dynamics call)
+  /// Model-based feedforward added to the law's torque (sim/feedforward.hpp); none by default. Its model's
+  /// geometry is the nominal model's. It costs one kinematic evaluation at the reference per control step.
+  Feedforward feedforward;
 };
 
 enum class SimStatus { ok, diverged, singular, left_workspace };
@@ -93,7 +98,8 @@ struct Metrics {
 struct Trace {
   std::vector<double> t;
   std::vector<Vec3> x_d, x, q_d, qdot_d, qddot_d, q, qdot, tau, d, s;
-  void reserve(std::size_t n);
+  std::vector<Vec3> tau_ff;  ///< the feedforward part of tau (before saturation) [N m]; empty without feedforward
+  void reserve(std::size_t n, bool feedforward = false);
 };
 
 struct SimResult {
