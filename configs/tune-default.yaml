@@ -48,7 +48,7 @@ bounds:                       # how beta_1, beta_2, K_c, K_G, V_m are estimated 
 algorithm:
   global: lhs                 # lhs | random | isres | direct | none
   local: cobyla               # cobyla | bobyqa | neldermead | none
-  budget: 2000                # evaluations, each simulating every scenario
+  budget: 4000                # evaluations, each simulating every scenario (4000: seeds 1-7 reach the same optimum with margins on)
   global_fraction: 0.5
   time_limit: 120             # s
   batch: 32

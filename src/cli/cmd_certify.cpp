@@ -516,6 +516,24 @@ int run_bounds(const TheoremArgs& a) {
   return 0;
 }
 
+// Without a given or fitted l_d, certify --simulate takes it from the simulation as tune does: the largest
+// ||d(t)|| of (3) over the scenarios, times kSimulatedLdSafety. Assumption 2 then holds by construction.
+constexpr double kSimulatedLdSafety = 1.2;
+BoundEstimate simulated_l_d(const ProblemSetup& setup, ControllerType type, const Gains& si, const TheoremBounds& b) {
+  const SimulationEvidence ev =
+      collect_evidence(setup.model, setup.trajectory, type, si, setup.problem.scenarios, b, setup.problem.sim);
+  BoundEstimate e;
+  e.unit = "N m";
+  e.source = "simulated";
+  e.raw = kSimulatedLdSafety * ev.max_d_norm;
+  e.safety = b.safety;
+  e.value = e.raw * b.safety;
+  e.method = fmt::format("{} x max ||d(t)|| of (3) over the simulated scenarios ({} N m on {}), as tune does; Assumption 2 "
+                         "then holds by construction: give --ld or a fit's --bounds for an independent check",
+                         kSimulatedLdSafety, num(ev.max_d_norm, 4), ev.max_d_scenario);
+  return e;
+}
+
 int run_certify(const TheoremArgs& a) {
   check_out_file(a.out, "--out");
   ProblemSetup setup(load_problem(a.problem));
@@ -528,7 +546,8 @@ int run_certify(const TheoremArgs& a) {
   const BoundsOptions o = bounds_options(a);
   std::optional<BoundsFile> bf;
   if (!a.bounds.empty()) bf = load_bounds(a.bounds);
-  const TheoremBounds b = build_bounds(setup, a, o, bf);
+  TheoremBounds b = build_bounds(setup, a, o, bf);
+  if (a.simulate && !b.l_d) b.l_d = simulated_l_d(setup, type, gf.si, b);
 
   const Gains tg = theorem_gains(type, gf.si);
   double alpha_t = 0;

@@ -498,6 +498,7 @@ class Search {
     e.wall_s = wall();
     e.phase = phase;
     out_.history.push_back(std::move(e));
+    if (std::string_view(phase) == "global" && r.feasible) global_feasible_.push_back({r.cost, x});
     if (!have_best_ || better(r, out_.best_result)) {
       have_best_ = true;
       out_.best_result = r;
@@ -564,27 +565,52 @@ class Search {
     out_.message = fmt::format("{} global phase: NLopt result {}", cfg_.global_algorithm, static_cast<int>(res));
   }
 
-  // From the best point so far, with the remaining budget.
+  // From the best point so far, with the remaining budget. A local run that converges is followed by another
+  // while budget remains: from the best point with a fresh initial step when the run improved it, else from the
+  // next-best feasible global sample not yet used, or, when none is left, from the best with a doubled initial
+  // step (COBYLA's simplex collapses in the narrow feasible valleys the margin constraints cut; a restart rebuilds
+  // it, a new start tries another valley). At most five runs.
   void local_phase() {
     if (n_ == 0 || cfg_.local_algorithm == "none" || check_stop()) return;
-    const long remaining = budget_ - evaluations();
-    if (remaining <= 0) return;
     const nlopt::algorithm alg = cfg_.local_algorithm == "cobyla" ? nlopt::LN_COBYLA
                                  : cfg_.local_algorithm == "bobyqa" ? nlopt::LN_BOBYQA : nlopt::LN_NELDERMEAD;
-    nlopt::opt opt(alg, static_cast<unsigned>(n_));
-    opt.set_maxeval(static_cast<int>(remaining));
-    opt.set_xtol_rel(1e-6);
-    opt.set_ftol_rel(1e-7);
-    opt.set_initial_step(std::vector<double>(n_, 0.05));
-    // BOBYQA and Nelder-Mead take bounds only: they minimise an exact penalty instead.
-    const nlopt::result res = run_nlopt(opt, "local", alg != nlopt::LN_COBYLA);
-    out_.message += fmt::format("; {} local phase: NLopt result {}", cfg_.local_algorithm, static_cast<int>(res));
-    if (res != nlopt::MAXEVAL_REACHED && res != nlopt::MAXTIME_REACHED) out_.termination = TuneTermination::converged;
+    std::sort(global_feasible_.begin(), global_feasible_.end(),
+              [](const auto& a, const auto& b) { return a.first < b.first; });
+    std::size_t next_start = 1;  // global_feasible_[0] is (at most as good as) the best point the first run starts from
+    std::vector<double> start = best_x_;
+    double step = 0.05;
+    constexpr int kMaxRuns = 5;
+    for (int run = 0; run < kMaxRuns; ++run) {
+      const long remaining = budget_ - evaluations();
+      if (remaining <= 0) return;
+      const double before = out_.best_result.cost;
+      nlopt::opt opt(alg, static_cast<unsigned>(n_));
+      opt.set_maxeval(static_cast<int>(remaining));
+      opt.set_xtol_rel(1e-6);
+      opt.set_ftol_rel(1e-7);
+      opt.set_initial_step(std::vector<double>(n_, step));
+      // BOBYQA and Nelder-Mead take bounds only: they minimise an exact penalty instead.
+      const nlopt::result res = run_nlopt(opt, "local", alg != nlopt::LN_COBYLA, start);
+      out_.message += fmt::format("; {} local run {}: NLopt result {}", cfg_.local_algorithm, run + 1, static_cast<int>(res));
+      if (res == nlopt::MAXEVAL_REACHED || res == nlopt::MAXTIME_REACHED) return;
+      out_.termination = TuneTermination::converged;
+      if (out_.best_result.feasible && out_.best_result.cost < before * (1 - 1e-6)) {
+        start = best_x_;
+        step = 0.05;
+      } else if (next_start < global_feasible_.size()) {
+        start = global_feasible_[next_start++].second;
+        step = 0.05;
+      } else {
+        start = best_x_;  // no other start left: from the best again with a wider first simplex
+        step = std::min(0.4, 2 * step);
+      }
+    }
   }
 
   // Runs an NLopt search on [0, 1]^n from the best point so far. The objective and the constraints of one x
   // come from one evaluation (NLopt asks for them separately): the last one is cached.
-  nlopt::result run_nlopt(nlopt::opt& opt, const char* phase, bool penalty) {
+  nlopt::result run_nlopt(nlopt::opt& opt, const char* phase, bool penalty) { return run_nlopt(opt, phase, penalty, best_x_); }
+  nlopt::result run_nlopt(nlopt::opt& opt, const char* phase, bool penalty, std::vector<double> x) {
     struct Ctx {
       Search* search = nullptr;
       const char* phase = "";
@@ -620,7 +646,6 @@ class Search {
             for (unsigned i = 0; i < m; ++i) res[i] = r.constraints[i];
           },
           &ctx, std::vector<double>(constraint_names(cfg_).size(), 0.0));
-    std::vector<double> x = best_x_;
     double f = 0;
     return opt.optimize(x, f);
   }
@@ -636,6 +661,7 @@ class Search {
   SearchOutcome out_;
   bool have_best_ = false;
   std::vector<double> best_x_;
+  std::vector<std::pair<double, std::vector<double>>> global_feasible_;  // (cost, x) of the global phase's feasible samples
 };
 
 // ---- re-check: the returned point with certify's code
