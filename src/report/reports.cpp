@@ -1,3 +1,4 @@
+#include <deltatune/report/margin_figures.hpp>
 #include <deltatune/report/reports.hpp>
 
 #include <deltatune/report/tables.hpp>
@@ -408,6 +409,15 @@ Document tune_report(const TuneReportInput& in) {
                           m.worst_spectral_radius_extra < 1.0 ? "yes" : "no", m.targets.pm_deg, m.targets.gm_db, m.targets.ms,
                           cfg.margins ? (m.holds ? "met" : "missed") : "not enforced (constraints.margins: off)"),
               fmt::format("{} of {} evaluations were not simulated: their margins failed by far.", s.skipped, s.evaluations)});
+    run.figure(nyquist_figure(m, "tune_nyquist", fmt::format("Nyquist curve of the tuned {} loop at its binding case, {}", law,
+                                                             setup.problem.name)));
+    // The nonlinear check beside it: the tuned gains with each scenario's delay raised one period at a time.
+    std::vector<Scenario> tuned;
+    for (const auto& r : s.best_result.scenarios) tuned.push_back(setup.problem.scenario(r.scenario));
+    const int upto = std::min(15, m.loop.delay + std::max(m.targets.extra_delay,
+                                                          static_cast<int>(std::ceil(m.worst_delay_margin_periods))) + 1);
+    run.figure(delay_sweep_figure(delay_sweep(setup.model, setup.trajectory, cfg.controller, s.best, tuned, setup.problem.sim, m, upto),
+                                  "tune_delay_sweep", fmt::format("Delay sweep of the tuned {} gains, {}", law, setup.problem.name)));
   }
 
   Section& res = doc.add_section("Results");
@@ -611,6 +621,25 @@ Document certify_report(const CertifyReportInput& in) {
     f.panels.push_back(p);
     f.height_px = 460;
     iq.figure(f);
+  }
+
+  if (cert.margins) {
+    const MarginAnalysis& m = *cert.margins;
+    Section& ms = doc.add_section("Sampled-data margins");
+    ms.paragraph(fmt::format(
+        "Linearised loop at T = {:.3g} ms, delay {} period(s), J in [{:.4g}, {:.4g}] kg m^2, incremental gains k_p in [{:.4g}, "
+        "{:.4g}] N m/rad and k_d in [{:.4g}, {:.4g}] N m s/rad. Worst over the box: GM {:.2f} dB, PM {:.1f} deg at {:.4g} rad/s, "
+        "delay margin {:.2f} periods, M_s {:.3f}, disk margin {:.3f}, spectral radius {:.4f} (with {} more period(s): {:.4f}). "
+        "Targets PM >= {:.3g} deg, GM >= {:.3g} dB, M_s <= {:.3g}: {}.",
+        1e3 * m.loop.period, m.loop.delay, m.J_lo, m.J_hi, m.kp_lo, m.kp_hi, m.kd_lo, m.kd_hi, m.worst_gm_db, m.worst_pm_deg,
+        m.worst_wc, m.worst_delay_margin_periods, m.worst_ms, m.worst_disk_alpha, m.worst_spectral_radius, m.targets.extra_delay,
+        m.worst_spectral_radius_extra, m.targets.pm_deg, m.targets.gm_db, m.targets.ms, m.holds ? "met" : "missed"));
+    if (!m.failures.empty()) ms.list(m.failures);
+    ms.figure(nyquist_figure(m, "certify_nyquist", fmt::format("Nyquist curve of the binding loop, {} gains, {}", law,
+                                                               setup.problem.name)));
+    if (cert.delay_sweep)
+      ms.figure(delay_sweep_figure(*cert.delay_sweep, "certify_delay_sweep",
+                                   fmt::format("Delay sweep, {} gains, {}", law, setup.problem.name)));
   }
 
   Section& bs = doc.add_section("Bounds");
