@@ -439,3 +439,197 @@ TEST_CASE("paper-case1-literal moves the path because paper-case1's path crosses
   INFO("message: " << msg);
   CHECK_THAT(msg, StartsWith(path + ": trajectory.segments[") && Contains("parallel singularity"));
 }
+
+// ---- Feedforward keys of gains files (sim/feedforward.hpp) and the model a bounds file from `fit --out` carries ----
+
+#include <deltatune/fit/fit.hpp>
+#include <deltatune/sim/experiment.hpp>
+
+namespace {
+
+const std::string kFfGains = "configs/robust-ff-example.yaml";
+
+// A bounds file as `fit --out` writes it, with the given lumped parameters and friction (fit_bounds_file).
+std::string fit_like_bounds(const FeedforwardModel& m, double coulomb_velocity) {
+  FitSummary s;
+  s.log_path = "run/trace.csv";
+  s.options.coulomb_velocity = coulomb_velocity;
+  const double values[kFitParams] = {m.I_b,          m.m_nt,         m.k_b,          m.viscous[0], m.viscous[1],
+                                     m.viscous[2],   m.coulomb[0],   m.coulomb[1],   m.coulomb[2]};
+  for (int i = 0; i < kFitParams; ++i) {
+    FitParameter p;
+    p.name = kFitParamNames[i];
+    p.unit = kFitParamUnits[i];
+    p.value = values[i];
+    p.status = FitParameter::Status::identified;
+    s.parameters.push_back(p);
+  }
+  s.mu = {0.01, "test"};
+  s.K_c = {0.002, "test"};
+  s.V_m = {8.0, "test"};
+  return bounds_to_yaml(fit_bounds_file(s, "problems/paper-case1.yaml"));
+}
+
+}  // namespace
+
+TEST_CASE("Gains files: feedforward and feedforward_model load, default to none and nominal, and resolve the model "
+          "file relative to the gains file", "[io][feedforward]") {
+  const GainsFile plain = load_gains(data_path(kGains), 12.0);
+  CHECK(plain.feedforward.kind == FeedforwardKind::none);
+  CHECK_FALSE(plain.feedforward.model);
+  CHECK(plain.feedforward.source == "nominal");
+  const GainsFile ex = load_gains(data_path(kFfGains), 12.0);
+  CHECK(ex.feedforward.kind == FeedforwardKind::inverse_dynamics);
+  CHECK_FALSE(ex.feedforward.model);
+  CHECK(ex.feedforward.describe() == "inverse_dynamics from the nominal model");
+
+  const DeltaModel nominal(load_problem(data_path(kProblem)).robot);
+  FeedforwardModel fm = FeedforwardModel::of(nominal);
+  fm.m_nt += 0.030;
+  fm.viscous = Vec3(0.01, 0.02, 0.03);
+  fm.coulomb = Vec3(0.05, 0.04, 0.03);
+  fm.coulomb_velocity = 0.07;
+  TempDir dir;
+  std::filesystem::create_directories(dir.file("fit"));
+  dir.write("fit/bounds.yaml", fit_like_bounds(fm, 0.07));
+  const std::string text = replace_once(read_text(data_path(kFfGains)), "feedforward_model: nominal", "feedforward_model: fit/bounds.yaml");
+  const std::string path = dir.write("gains.yaml", text);
+  const GainsFile g = load_gains(path, 12.0);
+  REQUIRE(g.feedforward.model);
+  CHECK(g.feedforward.source == dir.file("fit/bounds.yaml"));
+  // fit writes 10 significant digits.
+  CHECK(g.feedforward.model->I_b == Approx(fm.I_b).epsilon(1e-9));
+  CHECK(g.feedforward.model->m_nt == Approx(fm.m_nt).epsilon(1e-9));
+  CHECK(g.feedforward.model->k_b == Approx(fm.k_b).epsilon(1e-9));
+  for (int i = 0; i < 3; ++i) {
+    CHECK(g.feedforward.model->viscous[i] == Approx(fm.viscous[i]).epsilon(1e-9));
+    CHECK(g.feedforward.model->coulomb[i] == Approx(fm.coulomb[i]).epsilon(1e-9));
+  }
+  CHECK(g.feedforward.model->coulomb_velocity == Approx(0.07).epsilon(1e-9));
+  CHECK_THAT(g.feedforward.describe(), StartsWith("inverse_dynamics from " + dir.file("fit/bounds.yaml") + " (I_b = "));
+
+  // gains_to_yaml writes both keys, the model path relative to the file written, and load_gains reads it back.
+  std::filesystem::create_directories(dir.file("out"));
+  const std::string out = dir.file("out/tuned.yaml");
+  write_file_atomic(out, gains_to_yaml(g.si, g.controller, g.note, g.feedforward, out));
+  CHECK_THAT(read_text(out), Contains("feedforward: inverse_dynamics") && Contains("feedforward_model: \"../fit/bounds.yaml\""));
+  const GainsFile back = load_gains(out, 12.0);
+  CHECK(back.feedforward.kind == FeedforwardKind::inverse_dynamics);
+  REQUIRE(back.feedforward.model);
+  CHECK(back.feedforward.model->m_nt == g.feedforward.model->m_nt);
+  CHECK(back.feedforward.source == dir.file("fit/bounds.yaml"));
+  // Without feedforward the text is what it was (no feedforward keys).
+  CHECK_THAT(gains_to_yaml(plain.si, plain.controller, plain.note), !Contains("feedforward"));
+}
+
+TEST_CASE("A bounds file built from the nominal parameters feeds forward the nominal torque to rounding", "[io][feedforward]") {
+  const ProblemSetup s(load_problem(data_path(kProblem)));
+  const FeedforwardModel nom = FeedforwardModel::of(s.model);
+  TempDir dir;
+  const std::string bpath = dir.write("nominal-bounds.yaml", fit_like_bounds(nom, 0.05));
+  const FeedforwardModel loaded = load_feedforward_model(bpath);
+  CHECK_FALSE(loaded.has_friction());
+  int checked = 0;
+  double worst = 0;
+  for (std::size_t k = 0; k < s.trajectory.size(); k += 7) {
+    const TrajectorySample& r = s.trajectory[k];
+    DynamicsTerms t;
+    REQUIRE(dynamics_terms(s.model, r.q, r.qdot, t) == KinStatus::ok);
+    DeltaData dd;
+    REQUIRE(compute_dynamics(s.model, dd, r.q, r.qdot) == KinStatus::ok);
+    const Vec3 exact = inverse_dynamics(dd, r.qdot, r.qddot);  // M qddot + C qdot + G of the nominal model
+    const Vec3 a = feedforward_torque(FeedforwardKind::inverse_dynamics, loaded, s.model.gravity(), t, r.qdot, r.qddot);
+    const Vec3 b = feedforward_torque(FeedforwardKind::inverse_dynamics, nom, s.model.gravity(), t, r.qdot, r.qddot);
+    CHECK((b - exact).norm() <= 1e-12 * (1.0 + exact.norm()));
+    worst = std::max(worst, (a - exact).norm() / (1e-3 + exact.norm()));
+    const Vec3 gr = feedforward_torque(FeedforwardKind::gravity, loaded, s.model.gravity(), t, r.qdot, r.qddot);
+    CHECK((gr - dd.G).norm() <= 1e-9 * (1.0 + dd.G.norm()));
+    ++checked;
+  }
+  INFO("worst relative difference " << worst);
+  CHECK(worst < 1e-9);  // 10 significant digits in the file
+  CHECK(checked > 50);
+  // And the simulation with it equals the nominal feedforward to rounding.
+  SimOptions a = s.problem.sim, b = s.problem.sim;
+  a.feedforward.kind = b.feedforward.kind = FeedforwardKind::inverse_dynamics;
+  b.feedforward.model = loaded;
+  Gains g;
+  g.K_p0 = g.K_pmin = g.K_pmax = 139;
+  g.K_d0 = g.K_dmin = g.K_dmax = 1.5;
+  const double ra = simulate(s.model, s.trajectory, ControllerType::pd, g, s.problem.scenarios.front(), a).metrics.rmse;
+  const double rb = simulate(s.model, s.trajectory, ControllerType::pd, g, s.problem.scenarios.front(), b).metrics.rmse;
+  CHECK(rb == Approx(ra).epsilon(1e-4));
+}
+
+TEST_CASE("Bad feedforward keys give one InputError line naming the file, the line and the key; the CLI exits 2",
+          "[io][feedforward]") {
+  const std::string text = read_text(data_path(kFfGains));
+  TempDir dir;
+  // A bounds file without model parameters (as `bounds --out` writes), and ones with a wrong unit or value.
+  dir.write("no-model.yaml", "kind: deltatune-bounds\nbounds:\n  mu: {value: 0.01, unit: \"N m s/rad\", source: given}\n");
+  const DeltaModel nominal(load_problem(data_path(kProblem)).robot);
+  const std::string good = fit_like_bounds(FeedforwardModel::of(nominal), 0.05);
+  dir.write("bad-unit.yaml", replace_once(good, "unit: kg m^2, nominal", "unit: g cm^2, nominal"));
+  FeedforwardModel neg = FeedforwardModel::of(nominal);
+  neg.m_nt = -0.1;
+  dir.write("negative.yaml", fit_like_bounds(neg, 0.05));
+  struct Case {
+    const char* what;
+    std::string from, to;
+    std::string key;           // the gains file's key the message names
+    std::string also;          // and something from the bounds file, when it is about that file
+  };
+  const std::vector<Case> cases = {
+      {"unknown kind", "feedforward: inverse_dynamics", "feedforward: inverse", "feedforward", "none, gravity or inverse_dynamics"},
+      {"misspelt key", "feedforward: inverse_dynamics", "feed_forward: inverse_dynamics", "feed_forward", "unknown key"},
+      {"missing model file", "feedforward_model: nominal", "feedforward_model: nowhere.yaml", "feedforward_model", "nowhere.yaml"},
+      {"model without parameters", "feedforward_model: nominal", "feedforward_model: no-model.yaml", "feedforward_model",
+       "provenance.identification.parameters"},
+      {"model with a wrong unit", "feedforward_model: nominal", "feedforward_model: bad-unit.yaml", "feedforward_model",
+       "provenance.identification.parameters.I_b.unit"},
+      {"model with a negative mass", "feedforward_model: nominal", "feedforward_model: negative.yaml", "feedforward_model",
+       "provenance.identification.parameters.m_nt.value"},
+      {"model not a string", "feedforward_model: nominal", "feedforward_model: [a, b]", "feedforward_model", ""},
+  };
+  for (const auto& c : cases) {
+    SECTION(c.what) {
+      const std::string broken = replace_once(text, c.from, c.to);
+      const std::string path = dir.write("gains.yaml", broken);
+      const std::string msg = input_error([&] { load_gains(path, 12.0); });
+      INFO("message: " << msg);
+      REQUIRE_FALSE(msg.empty());
+      CHECK(msg.find('\n') == std::string::npos);
+      CHECK_THAT(msg, StartsWith(path + ":" + std::to_string(line_of(text, c.from)) + ": " + c.key + ":"));
+      if (!c.also.empty()) CHECK_THAT(msg, Contains(c.also));
+      // The CLI: exit 2, the same one line on stderr.
+      const CliResult r = run_cli({"simulate", data_path(kProblem), "--gains", path, "--controller", "pd"});
+      INFO(r.describe());
+      CHECK(r.exit_code == 2);
+      CHECK_THAT(r.err, Contains(c.key + ":"));
+    }
+  }
+}
+
+TEST_CASE("problems/README.md and configs/README.md document the feedforward keys", "[io][feedforward]") {
+  const std::string readme = read_text(data_path("problems/README.md"));
+  for (const char* k : {"`feedforward`", "`feedforward_model`", "`none`", "`gravity`", "`inverse_dynamics`"}) {
+    INFO(k);
+    CHECK_THAT(readme, Contains(k));
+  }
+  CHECK_THAT(read_text(data_path("configs/README.md")), Contains("`robust-ff-example.yaml`"));
+}
+
+TEST_CASE("simulate prints and stores which model fed forward", "[io][feedforward][cli]") {
+  TempDir dir;
+  const CliResult r = run_cli({"simulate", data_path(kProblem), "--gains", data_path(kFfGains), "--controller", "pd",
+                               "--out", dir.file("run")});
+  INFO(r.describe());
+  REQUIRE(r.exit_code == 0);
+  CHECK_THAT(r.out, Contains("Feedforward: inverse_dynamics from the nominal model, midpoint timing"));
+  const std::string summary = read_text(dir.file("run/summary.json"));
+  CHECK_THAT(summary, Contains("\"feedforward\"") && Contains("\"inverse_dynamics\"") && Contains("\"nominal\""));
+  CHECK_THAT(read_text(dir.file("run/trace.csv")), Contains(",tauff1,tauff2,tauff3\n"));
+  const CliResult plain = run_cli({"simulate", data_path(kProblem), "--gains", data_path(kGains)});
+  REQUIRE(plain.exit_code == 0);
+  CHECK_THAT(plain.out, Contains("Feedforward: none (feedback (10) only)"));
+}

@@ -41,6 +41,29 @@ std::vector<double> parse_list3(const std::string& s, const char* opt) {
   return v;
 }
 
+// "none (feedback (10) only)", or what fed forward and from which model (one line).
+std::string feedforward_line(const Feedforward& ff) {
+  if (!ff.enabled()) return "none (feedback (10) only)";
+  return ff.describe() + fmt::format(", {} timing; tau = tau_ff + (10), saturated as a sum", to_string(ff.timing));
+}
+
+// The feedforward of a run for summary.json / --json: kind, model ("nominal" or the bounds file) and its parameters.
+json feedforward_json(const Feedforward& ff) {
+  json j{{"kind", to_string(ff.kind)}, {"model", ff.source}, {"timing", to_string(ff.timing)}};
+  if (ff.model) {
+    const FeedforwardModel& m = *ff.model;
+    j["parameters"] = {{"I_b", m.I_b},
+                       {"m_nt", m.m_nt},
+                       {"k_b", m.k_b},
+                       {"viscous", {m.viscous[0], m.viscous[1], m.viscous[2]}},
+                       {"coulomb", {m.coulomb[0], m.coulomb[1], m.coulomb[2]}},
+                       {"coulomb_velocity", m.coulomb_velocity}};
+    j["units"] = {{"I_b", "kg m^2"}, {"m_nt", "kg"}, {"k_b", "N m"}, {"viscous", "N m s/rad"}, {"coulomb", "N m"},
+                  {"coulomb_velocity", "rad/s"}};
+  }
+  return j;
+}
+
 // The table is built by the report module, so that a report shows exactly these cells (issue 6).
 void print_metrics_table(const std::vector<ControllerRun>& runs) { fmt::print("{}", report::metrics_table(runs).to_text()); }
 
@@ -54,6 +77,7 @@ int cmd_simulate(const std::string& problem_path, const std::string& gains_path_
   SimOptions opt = setup.problem.sim;
   const std::string report_dir = prepare_report_dir(report_flag, setup.problem.name, "simulate");
   opt.record_trace = !out_dir.empty() || !report_dir.empty();
+  opt.feedforward = gf.feedforward;
   if (!out_dir.empty()) check_out_dir(out_dir);
   const SimResult res = simulate(setup.model, setup.trajectory, type, gf.si, sc, opt);
 
@@ -62,6 +86,7 @@ int cmd_simulate(const std::string& problem_path, const std::string& gains_path_
                {"controller", to_string(type)},
                {"gains_file", gains_path},
                {"gains_si", gains_json(gf.si)},
+               {"feedforward", feedforward_json(gf.feedforward)},
                {"scenario", sc.name},
                {"disturbance_seed", sc.plant.disturbance.seed},
                {"period_s", opt.period},
@@ -84,7 +109,8 @@ int cmd_simulate(const std::string& problem_path, const std::string& gains_path_
     fmt::print("Control period {} ms, {} x {} sub-steps, trajectory {:.3f} s, path {:.3f} m, peak speed {:.2f} m/s\n",
                opt.period * 1e3, to_string(opt.integrator), opt.substeps, setup.trajectory.duration(),
                setup.trajectory.path_length(), setup.trajectory.peak_speed());
-    std::vector<ControllerRun> runs{{display_name(type), type, gains_path, gf.si, res}};
+    fmt::print("Feedforward: {}\n", feedforward_line(gf.feedforward));
+    std::vector<ControllerRun> runs{{display_name(type), type, gains_path, gf.si, res, gf.feedforward}};
     print_metrics_table(runs);
     fmt::print("{}\n", report::metrics_line(res.metrics));
     if (!out_dir.empty()) fmt::print("Wrote {}/trace.csv and {}/summary.json\n", out_dir, out_dir);
@@ -97,8 +123,9 @@ int cmd_simulate(const std::string& problem_path, const std::string& gains_path_
                                     "--report " + report_dir});
     in.setup = &setup;
     in.scenario = sc.name;
-    in.runs.push_back({display_name(type), type, gains_path, gf.si, res});
+    in.runs.push_back({display_name(type), type, gains_path, gf.si, res, gf.feedforward});
     in.notes.push_back(fmt::format("Disturbance seed {}", sc.plant.disturbance.seed));
+    in.notes.push_back("Feedforward: " + feedforward_line(gf.feedforward));
     write_cli_report(report::run_report(in), report_dir, as_json);
   }
   return 0;
@@ -286,6 +313,7 @@ int cmd_compare(const std::string& problem_path, const std::string& scenario_nam
     for (const auto& r : runs) {
       const Metrics& m = r.result.metrics;
       j["controllers"].push_back({{"name", to_string(r.type)}, {"gains_file", r.gains_path},
+                                  {"feedforward", feedforward_json(r.feedforward)},
                                   {"status", to_string(r.result.status)}, {"rmse_x", m.rmse_x}, {"rmse_y", m.rmse_y},
                                   {"rmse_z", m.rmse_z}, {"rmse", m.rmse}, {"peak_torque", m.peak_torque},
                                   {"rms_torque", m.rms_torque}, {"chattering", m.chattering}});
@@ -299,7 +327,8 @@ int cmd_compare(const std::string& problem_path, const std::string& scenario_nam
              setup.trajectory.duration(), setup.trajectory.path_length(), setup.trajectory.peak_speed(),
              setup.problem.trajectory.a_max, setup.problem.sim.period * 1e3, to_string(setup.problem.sim.integrator),
              setup.problem.sim.substeps);
-  for (const auto& r : runs) fmt::print("  {:<8} gains {}\n", r.label, r.gains_path);
+  for (const auto& r : runs)
+    fmt::print("  {:<8} gains {}; feedforward: {}\n", r.label, r.gains_path, feedforward_line(r.feedforward));
   print_metrics_table(runs);
   fmt::print("{}\n", result_line);
   write_report();
@@ -339,7 +368,7 @@ int cmd_compare_tuned(const std::string& problem_path, const std::string& scenar
   for (ControllerType t : {ControllerType::npd, ControllerType::pdsmc, ControllerType::npdsmc}) {
     if (!as_json) fmt::print(stderr, "tuning {} ...\n", display_name(t));
     TuneRun tr = run_tune(setup, config, "", t, budget, threads, seed, false, false);
-    ControllerRun r{display_name(t), t, "(tuned)", tr.summary.best, {}};
+    ControllerRun r{display_name(t), t, "(tuned)", tr.summary.best, {}, {}};
     r.result = simulate(setup.model, setup.trajectory, t, tr.summary.best, sc, sim_opt);
     runs.push_back(std::move(r));
     tunes.push_back(std::move(tr));

@@ -98,6 +98,67 @@ BoundsFile load_bounds(const std::string& path) {
   return bf;
 }
 
+FeedforwardModel load_feedforward_model(const std::string& path) {
+  load_bounds(path);  // the format as a whole (kind, bounds, units); throws InputError naming the key
+  const YAML::Node root = YAML::LoadFile(path);
+  auto fail = [&](const YAML::Node& at, const std::string& key, const std::string& msg) {
+    if (at.IsDefined()) throw InputError(fmt::format("{}:{}: {}: {}", path, at.Mark().line + 1, key, msg));
+    throw InputError(fmt::format("{}: {}: {}", path, key, msg));
+  };
+  // A missing key of a const node is an invalid node, whose IsMap() throws: ask IsDefined() first.
+  auto is_map = [](const YAML::Node& n) { return n.IsDefined() && n.IsMap(); };
+  const YAML::Node prov = root["provenance"];
+  const YAML::Node params = is_map(prov) && is_map(prov["identification"]) ? prov["identification"]["parameters"] : YAML::Node(YAML::NodeType::Undefined);
+  if (!is_map(params))
+    fail(prov.IsDefined() ? prov : root, "provenance.identification.parameters",
+         "no model parameters in this bounds file: feedforward needs a file written by `deltatune fit --out`");
+  const std::string pp = "provenance.identification.parameters.";
+  // One parameter's value in its SI unit; std::nullopt when absent and not required.
+  auto param = [&](const char* name, const char* unit, bool required) -> std::optional<double> {
+    const YAML::Node e = params[name];
+    if (!e.IsDefined()) {
+      if (required) fail(params, pp + name, "missing required parameter");
+      return std::nullopt;
+    }
+    if (!e.IsMap() || !e["value"].IsDefined()) fail(e, pp + name, fmt::format("expected {{value, unit}} with unit '{}'", unit));
+    if (e["unit"].IsDefined() && (!e["unit"].IsScalar() || e["unit"].Scalar() != unit))
+      fail(e["unit"], pp + name + ".unit",
+           fmt::format("expected '{}' (SI, joint side), got '{}'", unit, e["unit"].IsScalar() ? e["unit"].Scalar() : "?"));
+    double v = 0;
+    try {
+      v = e["value"].as<double>();
+    } catch (const YAML::Exception&) {
+      fail(e["value"], pp + name + ".value", "expected a number");
+    }
+    if (!std::isfinite(v) || v < 0) fail(e["value"], pp + name + ".value", fmt::format("expected a finite value >= 0 {}, got {}", unit, v));
+    return v;
+  };
+  FeedforwardModel m;
+  m.I_b = *param("I_b", "kg m^2", true);
+  m.m_nt = *param("m_nt", "kg", true);
+  m.k_b = *param("k_b", "N m", true);
+  const char* vn[3] = {"viscous1", "viscous2", "viscous3"};
+  const char* cn[3] = {"coulomb1", "coulomb2", "coulomb3"};
+  for (int i = 0; i < 3; ++i) {
+    m.viscous[i] = param(vn[i], "N m s/rad", false).value_or(0.0);
+    m.coulomb[i] = param(cn[i], "N m", false).value_or(0.0);
+  }
+  if (m.coulomb != Vec3::Zero()) {
+    const YAML::Node opts = prov["options"];
+    const YAML::Node vc = is_map(opts) ? opts["coulomb_velocity_rad_s"] : YAML::Node(YAML::NodeType::Undefined);
+    if (!vc.IsDefined()) fail(opts.IsDefined() ? opts : prov, "provenance.options.coulomb_velocity_rad_s",
+                              "missing: the Coulomb smoothing speed of f_c tanh(qdot / v_c) [rad/s]");
+    try {
+      m.coulomb_velocity = vc.as<double>();
+    } catch (const YAML::Exception&) {
+      fail(vc, "provenance.options.coulomb_velocity_rad_s", "expected a speed [rad/s]");
+    }
+    if (!(std::isfinite(m.coulomb_velocity) && m.coulomb_velocity > 0))
+      fail(vc, "provenance.options.coulomb_velocity_rad_s", fmt::format("expected a speed > 0 rad/s, got {}", m.coulomb_velocity));
+  }
+  return m;
+}
+
 std::string bounds_to_yaml(const BoundsFile& b) {
   YAML::Emitter em;
   em << YAML::BeginMap << YAML::Key << "kind" << YAML::Value << "deltatune-bounds";

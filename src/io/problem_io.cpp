@@ -1,4 +1,5 @@
 #include <deltatune/io/problem_io.hpp>
+#include <deltatune/io/bounds_io.hpp>
 
 #include <yaml-cpp/yaml.h>
 
@@ -244,7 +245,8 @@ Problem load_problem(const std::string& path) {
 GainsFile load_gains(const std::string& path, double gear_ratio) {
   const YAML::Node root = load_yaml(path);
   const Reader r(path);
-  r.check_keys(root, "", {"controller", "note", "units", "gains", "switching", "boundary_layer"});
+  r.check_keys(root, "", {"controller", "note", "units", "gains", "switching", "boundary_layer", "feedforward",
+                          "feedforward_model"});
   GainsFile gf;
   gf.path = path;
   if (root["controller"].IsDefined()) {
@@ -294,10 +296,35 @@ GainsFile load_gains(const std::string& path, double gear_ratio) {
     r.fail(g, "gains.alpha_1", fmt::format("controller {} uses K_p0, K_d0 as fixed linear gains: alpha_1 and alpha_2 must be 1",
                                             to_string(*gf.controller)));
   gf.si = to_si(gf.user, gf.units);
+
+  // Feedforward (sim/feedforward.hpp): the kind, and the model it reads.
+  try {
+    gf.feedforward.kind = parse_feedforward_kind(r.str(root, "feedforward", "", std::string("none")));
+  } catch (const std::invalid_argument& e) {
+    r.fail(root["feedforward"], "feedforward", e.what());
+  }
+  const std::string model = r.str(root, "feedforward_model", "", std::string("nominal"));
+  if (model.empty()) r.fail(root["feedforward_model"], "feedforward_model", "expected nominal or the path of a bounds file from `fit --out`");
+  if (model != "nominal") {
+    namespace fs = std::filesystem;
+    const fs::path mp(model);
+    const std::string resolved = mp.is_absolute() ? mp.string() : (fs::path(path).parent_path() / mp).lexically_normal().string();
+    std::error_code ec;
+    if (!fs::is_regular_file(resolved, ec))
+      r.fail(root["feedforward_model"], "feedforward_model",
+             fmt::format("no bounds file at {} (expected nominal or a path relative to this file's folder)", resolved));
+    try {
+      gf.feedforward.model = load_feedforward_model(resolved);
+    } catch (const InputError& e) {
+      r.fail(root["feedforward_model"], "feedforward_model", fmt::format("cannot use {} as the model: {}", resolved, e.what()));
+    }
+    gf.feedforward.source = resolved;
+  }
   return gf;
 }
 
-std::string gains_to_yaml(const Gains& g, std::optional<ControllerType> controller, const std::string& note) {
+std::string gains_to_yaml(const Gains& g, std::optional<ControllerType> controller, const std::string& note,
+                          const Feedforward& ff, const std::string& out_path) {
   std::string s;
   if (controller) s += fmt::format("controller: {}\n", to_string(*controller));
   if (!note.empty()) {
@@ -313,6 +340,21 @@ std::string gains_to_yaml(const Gains& g, std::optional<ControllerType> controll
   for (int i = 0; i < 12; ++i) s += fmt::format("  {}: {:.17g}   # {}\n", kGainNames[i], gain_value(g, i), units[i]);
   s += fmt::format("switching: {}\n", g.switching == Switching::sat ? "sat" : "sgn");
   s += fmt::format("boundary_layer: {:.17g}   # phi [rad/s]\n", g.phi);
+  if (ff.enabled()) {
+    s += fmt::format("feedforward: {}   # tau = tau_ff + (10), saturated as a sum\n", to_string(ff.kind));
+    std::string model = "nominal";
+    if (ff.model) {
+      namespace fs = std::filesystem;
+      model = ff.source;
+      if (!out_path.empty()) {
+        std::error_code ec;
+        const fs::path base = fs::absolute(fs::path(out_path), ec).parent_path();
+        const fs::path rel = fs::absolute(fs::path(ff.source), ec).lexically_relative(base);
+        if (!ec && !rel.empty()) model = rel.string();
+      }
+    }
+    s += fmt::format("feedforward_model: \"{}\"   # nominal, or a bounds file from `fit --out` (relative to this file)\n", model);
+  }
   return s;
 }
 
@@ -341,8 +383,9 @@ void write_file_atomic(const std::string& path, const std::string& content) {
 }
 
 std::string trace_to_csv(const Trace& tr) {
-  std::string s =
-      "t,xd,yd,zd,x,y,z,q1,q2,q3,qd1,qd2,qd3,dqd1,dqd2,dqd3,dq1,dq2,dq3,tau1,tau2,tau3,d1,d2,d3,s1,s2,s3\n";
+  const bool ff = !tr.tau_ff.empty();  // feedforward runs add its part of tau as the last three columns
+  std::string s = std::string("t,xd,yd,zd,x,y,z,q1,q2,q3,qd1,qd2,qd3,dqd1,dqd2,dqd3,dq1,dq2,dq3,tau1,tau2,tau3,d1,d2,d3,s1,s2,s3") +
+                  (ff ? ",tauff1,tauff2,tauff3\n" : "\n");
   s.reserve(tr.t.size() * 400);
   auto v3 = [&](const Vec3& v) { s += fmt::format(",{:.9g},{:.9g},{:.9g}", v[0], v[1], v[2]); };
   for (std::size_t k = 0; k < tr.t.size(); ++k) {
@@ -356,6 +399,7 @@ std::string trace_to_csv(const Trace& tr) {
     v3(tr.tau[k]);
     v3(tr.d[k]);
     v3(tr.s[k]);
+    if (ff) v3(tr.tau_ff[k]);
     s += '\n';
   }
   return s;

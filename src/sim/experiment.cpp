@@ -22,7 +22,8 @@ std::vector<ControllerRun> compare_controllers(const ProblemSetup& setup, const 
                                                SimOptions options) {
   std::vector<ControllerRun> runs;
   for (const auto& [type, gf] : sets) {
-    ControllerRun r{display_name(type), type, gf.path, gf.si, {}};
+    ControllerRun r{display_name(type), type, gf.path, gf.si, {}, gf.feedforward};
+    options.feedforward = gf.feedforward;
     r.result = simulate(setup.model, setup.trajectory, type, gf.si, scenario, options);
     runs.push_back(std::move(r));
   }

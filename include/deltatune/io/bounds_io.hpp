@@ -13,6 +13,8 @@
 //   provenance: {...}            # free mapping: log file, samples, options, identified parameters ...
 // Units are checked on reading: a value given with another unit than the one below is rejected.
 
+#include <deltatune/sim/feedforward.hpp>
+
 #include <map>
 #include <optional>
 #include <string>
@@ -44,6 +46,16 @@ struct BoundsFile {
 /// Reads and validates a bounds file: unknown names, wrong units, missing, negative or non-finite values are
 /// an InputError naming the file, line and key.
 BoundsFile load_bounds(const std::string& path);
+
+/// The dynamic model a bounds file written by `fit --out` carries, for feedforward (sim/feedforward.hpp): the
+/// parameters of (R1) in provenance.identification.parameters, each {value, unit, ...} (the identified value, or the
+/// nominal one where fit held it: that is the model fit's d(t) was measured against), i.e. I_b [kg m^2], m_nt [kg],
+/// k_b [N m] (required) and viscous1..3 [N m s/rad], coulomb1..3 [N m] (0 when absent), with the Coulomb smoothing
+/// provenance.options.coulomb_velocity_rad_s [rad/s] (required when a Coulomb value is not 0). The file is validated
+/// as by load_bounds first. A file without identified parameters (e.g. from `bounds --out`), a missing key, a wrong
+/// unit or a negative or non-finite value is an InputError naming the file, line and key. The geometry is not in the
+/// file: the model is evaluated on the problem's (the robot `fit` identified it on).
+FeedforwardModel load_feedforward_model(const std::string& path);
 
 /// YAML text of a bounds file; provenance_yaml (already YAML, e.g. from YAML::Emitter) is nested under provenance.
 std::string bounds_to_yaml(const BoundsFile& b);

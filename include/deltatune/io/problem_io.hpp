@@ -62,19 +62,27 @@ struct GainsFile {
   Gains user;   ///< as written
   Gains si;     ///< converted to SI joint side
   std::string note;  ///< free-text `note:` (the unit assumption and its justification)
+  /// `feedforward:` and `feedforward_model:` (nominal, or a bounds file from `fit --out`, relative to this file's
+  /// folder; source then holds the resolved path and model its parameters). Default none.
+  Feedforward feedforward;
 };
 
-/// Reads a gains file; gear_ratio is the problem robot's (for motor-side units). Throws InputError.
+/// Reads a gains file; gear_ratio is the problem robot's (for motor-side units). Throws InputError, also for a
+/// feedforward_model bounds file that cannot be read as a model (naming the gains file's line and that file's).
 GainsFile load_gains(const std::string& path, double gear_ratio);
 
-/// Gains file text (SI units) in exactly the format of configs/: load_gains reads it back unchanged.
-std::string gains_to_yaml(const Gains& si, std::optional<ControllerType> controller, const std::string& note);
+/// Gains file text (SI units) in exactly the format of configs/: load_gains reads it back unchanged. With a
+/// feedforward (kind not none) it writes `feedforward:` and `feedforward_model:`; a model file's path is written
+/// relative to the folder of out_path when given (the file being written), else as in ff.source.
+std::string gains_to_yaml(const Gains& si, std::optional<ControllerType> controller, const std::string& note,
+                          const Feedforward& ff = {}, const std::string& out_path = "");
 
 /// Writes content to path through a temporary file in the same folder and a rename, so a reader never
 /// sees a half-written file. Throws InputError naming the path when it cannot be written.
 void write_file_atomic(const std::string& path, const std::string& content);
 
-/// trace.csv: t, xd,yd,zd, x,y,z, q1..q3, qd1..qd3 (desired), dq1..dq3, tau1..tau3, d1..d3, s1..s3.
+/// trace.csv: t, xd,yd,zd, x,y,z, q1..q3, qd1..qd3 (desired), dq1..dq3, tau1..tau3, d1..d3, s1..s3, and with
+/// feedforward tauff1..tauff3 (its part of tau, before saturation).
 std::string trace_to_csv(const Trace& trace);
 
 }  // namespace deltatune

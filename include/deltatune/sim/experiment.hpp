@@ -25,6 +25,7 @@ struct ControllerRun {
   std::string gains_path;   ///< where the gains came from
   Gains gains_si;
   SimResult result;
+  Feedforward feedforward;  ///< what fed forward in this run (the gains file's; none by default)
 };
 
 /// Paper-style display name: "NPD", "PD-SMC", "NPD-SMC", "PD".
@@ -33,7 +34,8 @@ const char* display_name(ControllerType c);
 /// Relative RMSE improvement of `better` over `other`, (other - better) / other, in percent.
 double improvement_percent(double better_rmse, double other_rmse);
 
-/// One run per (controller, gains) pair on the given scenario.
+/// One run per (controller, gains) pair on the given scenario; each run feeds forward as its gains file says
+/// (GainsFile::feedforward replaces options.feedforward).
 std::vector<ControllerRun> compare_controllers(const ProblemSetup& setup, const Scenario& scenario,
                                                const std::vector<std::pair<ControllerType, GainsFile>>& sets,
                                                SimOptions options);

@@ -1,6 +1,6 @@
 #pragma once
 // Closed-loop simulation of the actual robot (nominal model plus deviations) under a model-free controller
-// (DESIGN §7), optionally with model-based feedforward (sim/feedforward.hpp, SimOptions::feedforward): control period
+// (docs/design.md §7), optionally with model-based feedforward (sim/feedforward.hpp, SimOptions::feedforward): control period
 // T_s with zero-order hold, fixed-step integration sub-steps on the plant, sensors (encoder quantisation, delay),
 // torque saturation (of the sum of feedback and feedforward). The lumped disturbance d(t) of (3) is known exactly:
 //   d = tau - (M_n qddot + C_n qdot + G_n)  with qddot the plant's true acceleration under the applied tau.
@@ -37,7 +37,7 @@ struct Disturbance {
 enum class DelayKind { computation, measurement };
 const char* to_string(DelayKind k);
 
-/// How the actual robot differs from the nominal model (DESIGN §7).
+/// How the actual robot differs from the nominal model (docs/design.md §7).
 struct PlantSpec {
   double payload = 0.0;            ///< extra plate mass [kg], >= 0
   double plate_mass_scale = 1.0;   ///< multiplies m_n [-], > 0
@@ -48,7 +48,7 @@ struct PlantSpec {
   Vec3 coulomb = Vec3::Zero();     ///< Coulomb friction [N m], >= 0
   double coulomb_velocity = 0.05;  ///< Coulomb smoothing: tanh(qdot / v) [rad/s], > 0
   Disturbance disturbance;
-  double torque_limit = 3.4;       ///< joint-side saturation [N m], > 0 (DESIGN §4: 0.29 N m peak x r_g 12)
+  double torque_limit = 3.4;       ///< joint-side saturation [N m], > 0 (docs/design.md §4: 0.29 N m peak x r_g 12)
   int encoder_counts = 0;          ///< motor-side counts per revolution, 0 = ideal position sensor
   int delay_steps = 0;             ///< delay between a sample and its torque taking effect [periods], 0..15
   DelayKind delay_kind = DelayKind::computation;
@@ -81,7 +81,7 @@ struct SimOptions {
 enum class SimStatus { ok, diverged, singular, left_workspace };
 const char* to_string(SimStatus s);
 
-/// Metrics per DESIGN §7; RMSEs follow (34)-(35) over every control sample of the run.
+/// Metrics per docs/design.md §7; RMSEs follow (34)-(35) over every control sample of the run.
 struct Metrics {
   double rmse_x = 0, rmse_y = 0, rmse_z = 0, rmse = 0;  ///< [m]
   double max_error = 0;            ///< max |x - x_d| [m]
