@@ -406,16 +406,18 @@ TEST_CASE("tune --report: cost and constraint CSVs have one row per evaluation, 
   CHECK(cost.header == std::vector<std::string>{"eval", "cost_m", "feasible", "cost_feasible_m", "cost_infeasible_m", "best_feasible_m"});
   CHECK(static_cast<long>(cost.rows.size()) == evals);
   const Csv cons = read_csv(dir.file("rep/tune_constraints.csv"));
-  CHECK(cons.header.size() == 8);  // eval + (15), (16), (17), two orderings, saturation, Assumption 1
+  // eval + (15), (16), (17), two orderings, saturation, Assumption 1, and the margins: pm, gm, ms, stability, extra delay
+  CHECK(cons.header.size() == 13);
   CHECK(cons.header[1] == "margin_c15");
   CHECK(static_cast<long>(cons.rows.size()) == evals);
   const Csv err = read_csv(dir.file("rep/tune_error.csv"));
   CHECK(err.header.size() == 1 + 2 * 3);
   CHECK(err.header[1] == "before__start_gains__e_x_mm");
   for (const char* f : {"tune_scenarios.csv", "tune_gains.csv", "certificate.csv"}) CHECK(fs::exists(dir.file("rep/") + f));
-  CHECK(read_csv(dir.file("rep/tune_gains.csv")).rows.size() == 12);
+  CHECK(read_csv(dir.file("rep/tune_gains.csv")).rows.size() == 13);  // the twelve gains of (10), (13), (14) and phi
   check_self_contained(dir.file("rep"));
-  if (gnuplot_available()) CHECK(check_images(dir.file("rep")).size() == 3);
+  // cost, constraints, error; and with the margins of the result its Nyquist curve and delay sweep
+  if (gnuplot_available()) CHECK(check_images(dir.file("rep")).size() == (j.contains("margins") && !j["margins"].is_null() ? 5 : 3));
 }
 
 TEST_CASE("tune --report: the console's scenario table and certificate lines are the report's cells", "[report]") {
@@ -495,7 +497,7 @@ TEST_CASE("certify --report: the margins bar chart has one bar per inequality an
   for (const char* f : {"certify_inequalities.csv", "certify_terms.csv", "certify_bounds.csv"}) CHECK(fs::exists(dir.file("rep/") + f));
   CHECK_FALSE(fs::exists(dir.file("rep/certify_qdot.csv")));  // evidence figures only with --simulate
   check_self_contained(dir.file("rep"));
-  if (gnuplot_available()) CHECK(check_images(dir.file("rep")).size() == 1);
+  if (gnuplot_available()) CHECK(check_images(dir.file("rep")).size() == 2);  // the margins bars and the Nyquist curve
 }
 
 TEST_CASE("certify --simulate --report: ||qdot|| and ||d|| per scenario, and the window maxima are the evidence's maxima",
@@ -509,10 +511,10 @@ TEST_CASE("certify --simulate --report: ||qdot|| and ||d|| per scenario, and the
   const auto& sc = j["assumptions"]["scenarios"];
   REQUIRE(sc.size() == 6);  // paper-case1.yaml's scenarios
   const Csv q = read_csv(dir.file("rep/certify_qdot.csv"));
-  REQUIRE(q.header.size() == 1 + 3 * 5);
+  REQUIRE(q.header.size() == 1 + 3 * 6);
   CHECK(q.header[1] == "nominal_qdot_norm_radps_mean");
   const Csv d = read_csv(dir.file("rep/certify_d.csv"));
-  REQUIRE(d.header.size() == 1 + 3 * 5);
+  REQUIRE(d.header.size() == 1 + 3 * 6);
   for (std::size_t s = 0; s < 5; ++s) {
     double dmax = 0, qmax = 0;
     for (const auto& row : d.rows) dmax = std::max(dmax, std::stod(row[1 + 3 * s + 2]));

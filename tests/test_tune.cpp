@@ -239,7 +239,7 @@ TEST_CASE("tune rejects bad input with one line naming the file and key, exit 2,
       {"unknown gain", deltatune::test::replace_once(base_abs, "  K_p0:    {range", "  K_q0:    {range"), {}, "free.K_q0"},
       {"unknown global algorithm", deltatune::test::replace_once(base_abs, "global: lhs ", "global: annealing "), {}, "algorithm.global"},
       {"unknown local algorithm", deltatune::test::replace_once(base_abs, "local: cobyla ", "local: newton "), {}, "algorithm.local"},
-      {"budget < 1 in the config", deltatune::test::replace_once(base_abs, "budget: 2000 ", "budget: 0 "), {}, "algorithm.budget"},
+      {"budget < 1 in the config", deltatune::test::replace_once(base_abs, "budget: 4000 ", "budget: 0 "), {}, "algorithm.budget"},
       {"budget < 1 on the command line", base_abs, {"--budget", "-3"}, "--budget"},
       {"unknown scenario", deltatune::test::replace_once(base_abs, "scenarios: []", "scenarios: [nominal, moonbase]"), {}, "objective.scenarios"},
   };
