@@ -228,9 +228,9 @@ TEST_CASE("A tune config integer out of range or a non-name in objective.scenari
   const std::string base = replace_once(read_text(data_path("configs/tune-default.yaml")), "start: paper-npdsmc.yaml",
                                         "start: " + data_path(kGains));
   const std::vector<BrokenCase> cases = {
-      {"budget past int", "budget: 2000 ", "budget: 3e9 ", "algorithm.budget: expected an integer in 1..2147483647, got 3e9", true},
-      {"budget wrapping to 1", "budget: 2000 ", "budget: 4294967297 ", "algorithm.budget: expected an integer in 1..", true},
-      {"budget zero", "budget: 2000 ", "budget: 0 ", "algorithm.budget: expected an integer in 1..", true},
+      {"budget past int", "budget: 4000 ", "budget: 3e9 ", "algorithm.budget: expected an integer in 1..2147483647, got 3e9", true},
+      {"budget wrapping to 1", "budget: 4000 ", "budget: 4294967297 ", "algorithm.budget: expected an integer in 1..", true},
+      {"budget zero", "budget: 4000 ", "budget: 0 ", "algorithm.budget: expected an integer in 1..", true},
       {"batch past int", "batch: 32", "batch: 4294967328", "algorithm.batch: expected an integer in 1..", true},
       {"samples past int", "  safety: 1.0", "  safety: 1.0\n  samples: 4294967304", "bounds.samples: expected an integer in ", false},
       {"a fraction for an integer", "batch: 32", "batch: 3.5", "algorithm.batch: expected an integer, got 3.5", true},
@@ -445,6 +445,8 @@ TEST_CASE("paper-case1-literal moves the path because paper-case1's path crosses
 #include <deltatune/fit/fit.hpp>
 #include <deltatune/sim/experiment.hpp>
 
+#include <nlohmann/json.hpp>
+
 namespace {
 
 const std::string kFfGains = "configs/robust-ff-example.yaml";
@@ -632,4 +634,28 @@ TEST_CASE("simulate prints and stores which model fed forward", "[io][feedforwar
   const CliResult plain = run_cli({"simulate", data_path(kProblem), "--gains", data_path(kGains)});
   REQUIRE(plain.exit_code == 0);
   CHECK_THAT(plain.out, Contains("Feedforward: none (feedback (10) only)"));
+}
+
+TEST_CASE("certify states what the theorem covers with feedforward on (a note, the verdict and a JSON field)",
+          "[io][feedforward][cli]") {
+  const CliResult r = run_cli({"certify", data_path(kProblem), "--gains", data_path(kFfGains), "--controller", "pd", "--json"});
+  INFO(r.describe());
+  REQUIRE((r.exit_code == 0 || r.exit_code == 1));  // 1: not certified (a PD has no H for (15))
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  REQUIRE(j.contains("feedforward"));
+  CHECK(j["feedforward"]["kind"] == "inverse_dynamics");
+  CHECK(j["feedforward"]["model"] == "nominal");
+  CHECK_THAT(j["feedforward"]["theorem_scope"].get<std::string>(), Contains("not covered"));
+  const std::string statement = j["feedforward"]["statement"].get<std::string>();
+  CHECK_THAT(statement, Contains("||d(t) - tau_ff(t)||") && Contains("margins"));
+  bool in_notes = false;
+  for (const auto& n : j["notes"]) in_notes = in_notes || n.get<std::string>() == statement;
+  CHECK(in_notes);
+  CHECK_THAT(j["verdict"].get<std::string>(), Contains("feedforward is on"));
+  // Without feedforward: no statement, the verdict as before.
+  const CliResult p = run_cli({"certify", data_path(kProblem), "--gains", data_path(kGains), "--json"});
+  const nlohmann::json jp = nlohmann::json::parse(p.out);
+  CHECK(jp["feedforward"]["kind"] == "none");
+  CHECK(jp["feedforward"]["statement"].is_null());
+  CHECK_THAT(jp["verdict"].get<std::string>(), !Contains("feedforward"));
 }

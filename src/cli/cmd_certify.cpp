@@ -543,6 +543,7 @@ int run_certify(const TheoremArgs& a) {
   const ControllerType type = !a.controller.empty() ? parse_controller_option(a.controller)
                                                     : gf.controller.value_or(ControllerType::npdsmc);
   gf = load_gains_for(a.gains, rg, type);
+  setup.problem.sim.feedforward = gf.feedforward;  // the simulation evidence runs the loop the gains file describes
   const BoundsOptions o = bounds_options(a);
   std::optional<BoundsFile> bf;
   if (!a.bounds.empty()) bf = load_bounds(a.bounds);
@@ -585,7 +586,21 @@ int run_certify(const TheoremArgs& a) {
                                1e3 * setup.problem.sim.period)
                  : fmt::format("the loop is sampled at {:.3g} ms with a zero-order hold.", 1e3 * setup.problem.sim.period)));
   }
-  const std::string verdict = verdict_text(cert, b);
+  // Feedforward: what the theorem does and does not cover with it on.
+  std::string ff_statement;
+  if (gf.feedforward.enabled()) {
+    ff_statement = fmt::format(
+        "Feedforward is on ({}). The theorem (15)-(17) is proved for tau = (10) alone; with feedforward tau = tau_ff + "
+        "(10), and tau_ff(t) is a torque the proof does not have: read into (1) as part of the disturbance, the loop with "
+        "feedforward is covered only if l_d bounds ||d(t) - tau_ff(t)||. The l_d used here does not include tau_ff: the "
+        "verdict on (15)-(17) is about the feedback alone, not a certificate of the loop with feedforward. What carries "
+        "over: the sampled-data margins (feedforward does not change the linearised loop){}.",
+        gf.feedforward.describe(),
+        a.simulate ? " and the simulation evidence above, which ran with the feedforward on" : "; run --simulate for evidence with it on");
+    notes.push_back(ff_statement);
+  }
+  const std::string verdict =
+      verdict_text(cert, b) + (gf.feedforward.enabled() ? " (for the law (10) alone: feedforward is on, see the notes)" : "");
   const bool ok = cert.overall_holds();
 
   json j{{"schema", "deltatune-certificate/1"},
@@ -606,6 +621,11 @@ int run_certify(const TheoremArgs& a) {
   j["holds"] = ok;
   j["verdict"] = verdict;
   j["notes"] = notes;
+  j["feedforward"] = {{"kind", to_string(gf.feedforward.kind)},
+                      {"model", gf.feedforward.source},
+                      {"theorem_scope", gf.feedforward.enabled() ? "tau = (10) alone: the loop with feedforward is not covered"
+                                                                 : "tau = (10): the loop that runs"},
+                      {"statement", gf.feedforward.enabled() ? json(ff_statement) : json(nullptr)}};
   if (!a.out.empty()) write_file_atomic(a.out, j.dump(2) + "\n");
   const auto write_report = [&] {
     if (report_dir.empty()) return;

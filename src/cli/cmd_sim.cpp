@@ -304,6 +304,7 @@ int cmd_compare(const std::string& problem_path, const std::string& scenario_nam
     in.setup = &setup;
     in.scenario = sc.name;
     in.runs = runs;
+    for (const auto& r : runs) in.notes.push_back(fmt::format("{} feedforward: {}", r.label, feedforward_line(r.feedforward)));
     in.result_lines.push_back(result_line);
     write_cli_report(report::run_report(in), report_dir, as_json);
   };
