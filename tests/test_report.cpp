@@ -525,7 +525,7 @@ TEST_CASE("certify --simulate --report: ||qdot|| and ||d|| per scenario, and the
     CHECK(qmax == Approx(sc[s]["max_qdot_norm"].get<double>()).epsilon(1e-7).margin(1e-12));
   }
   CHECK(read_text(dir.file("rep/report.md")).find("l\\_d = 0.3 N m") != std::string::npos);  // the l_d line's legend
-  if (gnuplot_available()) CHECK(check_images(dir.file("rep")).size() == 3);
+  if (gnuplot_available()) CHECK(check_images(dir.file("rep")).size() == 5);  // margins bars, Nyquist, delay sweep, ||qdot||, ||d||
 }
 
 TEST_CASE("fit --report: model torque, d(t) histogram and ||C|| plot the fit's own series", "[report]") {

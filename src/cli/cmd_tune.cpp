@@ -1,4 +1,5 @@
 // `tune`: search gains with NLopt under the theorem's constraints (issue 4), and `compare --tuned`'s engine.
+#include <deltatune/io/bounds_io.hpp>
 #include <deltatune/io/tune_config_io.hpp>
 #include <deltatune/theorem/certificate.hpp>
 #include <deltatune/tune/tuner.hpp>
@@ -27,7 +28,7 @@ std::atomic<bool> g_interrupted{false};
 extern "C" void on_sigint(int) { g_interrupted.store(true); }
 
 struct TuneArgs {
-  std::string problem, config, bounds, controller, out, history;
+  std::string problem, config, bounds, controller, out, history, feedforward, feedforward_model;
   long budget = 0;
   int threads = 1;
   std::uint64_t seed = 1;
@@ -75,11 +76,33 @@ json margins_json(const MarginAnalysis& m, bool enforced) {
 
 TuneRun run_tune(const ProblemSetup& setup, const std::string& config_path, const std::string& bounds_path,
                  std::optional<ControllerType> controller, long budget, int threads, std::uint64_t seed, bool progress,
-                 bool with_evidence) {
+                 bool with_evidence, const std::string& feedforward, const std::string& feedforward_model) {
   check_tune_options(budget, threads);
   TuneRun run;
   run.cfg = load_tune_config(config_path, setup.problem.robot.gear_ratio);
   if (controller) run.cfg.controller = *controller;
+  // --feedforward and --feedforward-model override the config's (and its start file's) feedforward.
+  if (!feedforward.empty()) {
+    try {
+      run.cfg.feedforward.kind = parse_feedforward_kind(feedforward);
+    } catch (const std::invalid_argument& e) {
+      throw InputError(std::string("--feedforward: ") + e.what());
+    }
+  }
+  if (!feedforward_model.empty() && feedforward_model != "nominal") {
+    if (!fs::is_regular_file(feedforward_model))
+      throw InputError(fmt::format("--feedforward-model {}: no such file (expected nominal or a bounds file from `fit --out`)",
+                                   feedforward_model));
+    try {
+      run.cfg.feedforward.model = load_feedforward_model(feedforward_model);
+    } catch (const InputError& e) {
+      throw InputError(fmt::format("--feedforward-model: {}", e.what()));
+    }
+    run.cfg.feedforward.source = feedforward_model;
+  } else if (feedforward_model == "nominal") {
+    run.cfg.feedforward.model.reset();
+    run.cfg.feedforward.source = "nominal";
+  }
   for (const auto& n : run.cfg.scenarios) {
     try {
       (void)setup.problem.scenario(n);
@@ -138,7 +161,9 @@ TuneRun run_tune(const ProblemSetup& setup, const std::string& config_path, cons
   std::vector<Scenario> scs;
   if (run.cfg.scenarios.empty()) scs = setup.problem.scenarios;
   else for (const auto& n : run.cfg.scenarios) scs.push_back(setup.problem.scenario(n));
-  if (with_evidence) run.evidence = collect_evidence(setup.model, setup.trajectory, run.cfg.controller, run.summary.best, scs, b, setup.problem.sim);
+  SimOptions so = setup.problem.sim;
+  so.feedforward = run.cfg.feedforward;  // the evidence runs the loop that was tuned, feedforward included
+  if (with_evidence) run.evidence = collect_evidence(setup.model, setup.trajectory, run.cfg.controller, run.summary.best, scs, b, so);
   run.bounds = b;
   return run;
 }
@@ -167,7 +192,8 @@ int cmd_tune(const TuneArgs& a) {
   if (!a.json)
     fmt::print("Tuning {} for {} ({}), seed {}, {} thread(s), config {}\n", ctl ? display_name(*ctl) : "NPD-SMC",
                setup.problem.name, a.problem, a.seed, a.threads, config);
-  const TuneRun run = run_tune(setup, config, a.bounds, ctl, a.budget, a.threads, a.seed, tty, true);
+  const TuneRun run = run_tune(setup, config, a.bounds, ctl, a.budget, a.threads, a.seed, tty, true, a.feedforward,
+                               a.feedforward_model);
   const TuneSummary& s = run.summary;
   const bool interrupted = s.termination == TuneTermination::interrupted;
 
@@ -178,7 +204,7 @@ int cmd_tune(const TuneArgs& a) {
         "tuned by deltatune tune on {} (seed {}, {} evaluations, {} thread(s), l_d {:.4g} N m {}, termination {})",
         setup.problem.name, s.seed, s.evaluations, s.threads, run.summary.best_result.l_d_used, s.l_d_source,
         to_string(s.termination));
-    write_file_atomic(out, gains_to_yaml(s.best, run.cfg.controller, note));
+    write_file_atomic(out, gains_to_yaml(s.best, run.cfg.controller, note, run.cfg.feedforward, out));
     wrote = true;
   }
   if (!a.history.empty()) write_file_atomic(a.history, history_csv(s, run.cfg));
@@ -211,6 +237,8 @@ int cmd_tune(const TuneArgs& a) {
     fmt::print("  {}\n", s.message);
     // Tables from the report module: a --report shows the same cells (issue 6).
     fmt::print("\n{}", report::tune_scenario_table(s).to_text());
+    if (run.cfg.feedforward.kind != FeedforwardKind::none)
+      fmt::print("\nFeedforward under the tuned feedback: {}\n", run.cfg.feedforward.describe());
     fmt::print("\nTuned gains (SI, joint side):");
     for (int i = 0; i <= kPhiIndex; ++i) fmt::print("{}{} {:.5g}", i % 6 == 0 ? "\n  " : ", ", tunable_name(i), gain_value(s.best, i));
     fmt::print(" ({})", s.best.switching == Switching::sat ? "sat(s/phi)" : "sgn(s): phi unused");
@@ -234,7 +262,10 @@ int cmd_tune(const TuneArgs& a) {
                                     a.budget ? fmt::format("--budget {}", a.budget) : "",
                                     a.threads != 1 ? fmt::format("--threads {}", a.threads) : "", fmt::format("--seed {}", a.seed),
                                     "--report " + report_dir});
-    in.setup = &setup;
+    // The report's runs (before/after, delay sweep) use the tuned loop's feedforward too.
+    ProblemSetup with_ff = setup;
+    with_ff.problem.sim.feedforward = run.cfg.feedforward;
+    in.setup = &with_ff;
     in.config = &run.cfg;
     in.config_path = config;
     in.summary = &s;
@@ -256,6 +287,9 @@ const bool registered = register_command(20, [](CLI::App& app, Commands& cmds) {
   t->add_option("problem", a->problem, "Problem file (YAML)")->required();
   t->add_option("--config", a->config, "Tuning config (default configs/tune-default.yaml)");
   t->add_option("--bounds", a->bounds, "Bounds file (from `fit` or `bounds --out`): fitted/given values override estimates");
+  t->add_option("--feedforward", a->feedforward, "none | gravity | inverse_dynamics under the tuned feedback (default: the config's)");
+  t->add_option("--feedforward-model", a->feedforward_model,
+                "nominal | a bounds file from `fit --out`: the model the feedforward evaluates (default: the config's)");
   t->add_option("--controller", a->controller, "npdsmc | npd | pdsmc | pd (default: the config's)");
   t->add_option("--budget", a->budget, "Evaluations (each simulates every scenario); default: the config's");
   t->add_option("--threads", a->threads, "Worker threads")->capture_default_str();

@@ -23,6 +23,6 @@ struct TuneRun {
 /// certify's code. budget 0 keeps the config's. SIGINT stops the search and keeps the best so far.
 TuneRun run_tune(const ProblemSetup& setup, const std::string& config_path, const std::string& bounds_path,
                  std::optional<ControllerType> controller, long budget, int threads, std::uint64_t seed, bool progress,
-                 bool with_evidence);
+                 bool with_evidence, const std::string& feedforward = "", const std::string& feedforward_model = "");
 
 }  // namespace deltatune

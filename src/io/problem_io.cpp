@@ -242,6 +242,33 @@ Problem load_problem(const std::string& path) {
   return pb;
 }
 
+Feedforward io_detail::read_feedforward_keys(const Reader& r, const YAML::Node& root, const std::string& path) {
+  Feedforward ff;
+  try {
+    ff.kind = parse_feedforward_kind(r.str(root, "feedforward", "", std::string("none")));
+  } catch (const std::invalid_argument& e) {
+    r.fail(root["feedforward"], "feedforward", e.what());
+  }
+  const std::string model = r.str(root, "feedforward_model", "", std::string("nominal"));
+  if (model.empty()) r.fail(root["feedforward_model"], "feedforward_model", "expected nominal or the path of a bounds file from `fit --out`");
+  if (model != "nominal") {
+    namespace fs = std::filesystem;
+    const fs::path mp(model);
+    const std::string resolved = mp.is_absolute() ? mp.string() : (fs::path(path).parent_path() / mp).lexically_normal().string();
+    std::error_code ec;
+    if (!fs::is_regular_file(resolved, ec))
+      r.fail(root["feedforward_model"], "feedforward_model",
+             fmt::format("no bounds file at {} (expected nominal or a path relative to this file's folder)", resolved));
+    try {
+      ff.model = load_feedforward_model(resolved);
+    } catch (const InputError& e) {
+      r.fail(root["feedforward_model"], "feedforward_model", fmt::format("cannot use {} as the model: {}", resolved, e.what()));
+    }
+    ff.source = resolved;
+  }
+  return ff;
+}
+
 GainsFile load_gains(const std::string& path, double gear_ratio) {
   const YAML::Node root = load_yaml(path);
   const Reader r(path);
@@ -297,29 +324,7 @@ GainsFile load_gains(const std::string& path, double gear_ratio) {
                                             to_string(*gf.controller)));
   gf.si = to_si(gf.user, gf.units);
 
-  // Feedforward (sim/feedforward.hpp): the kind, and the model it reads.
-  try {
-    gf.feedforward.kind = parse_feedforward_kind(r.str(root, "feedforward", "", std::string("none")));
-  } catch (const std::invalid_argument& e) {
-    r.fail(root["feedforward"], "feedforward", e.what());
-  }
-  const std::string model = r.str(root, "feedforward_model", "", std::string("nominal"));
-  if (model.empty()) r.fail(root["feedforward_model"], "feedforward_model", "expected nominal or the path of a bounds file from `fit --out`");
-  if (model != "nominal") {
-    namespace fs = std::filesystem;
-    const fs::path mp(model);
-    const std::string resolved = mp.is_absolute() ? mp.string() : (fs::path(path).parent_path() / mp).lexically_normal().string();
-    std::error_code ec;
-    if (!fs::is_regular_file(resolved, ec))
-      r.fail(root["feedforward_model"], "feedforward_model",
-             fmt::format("no bounds file at {} (expected nominal or a path relative to this file's folder)", resolved));
-    try {
-      gf.feedforward.model = load_feedforward_model(resolved);
-    } catch (const InputError& e) {
-      r.fail(root["feedforward_model"], "feedforward_model", fmt::format("cannot use {} as the model: {}", resolved, e.what()));
-    }
-    gf.feedforward.source = resolved;
-  }
+  gf.feedforward = io_detail::read_feedforward_keys(r, root, path);
   return gf;
 }
 

@@ -36,8 +36,8 @@ std::optional<MarginTargets> read_margins(const Reader& r, const YAML::Node& mg,
 TuneConfig load_tune_config(const std::string& path, double gear_ratio) {
   const YAML::Node root = load_yaml(path);
   const Reader r(path);
-  r.check_keys(root, "", {"controller", "start", "switching", "boundary_layer", "free", "objective", "constraints", "bounds",
-                          "algorithm"});
+  r.check_keys(root, "", {"controller", "start", "switching", "boundary_layer", "feedforward", "feedforward_model", "free",
+                          "objective", "constraints", "bounds", "algorithm"});
   TuneConfig c;
   try {
     c.controller = parse_controller(r.str(root, "controller", "", std::string("npdsmc")));
@@ -49,11 +49,15 @@ TuneConfig load_tune_config(const std::string& path, double gear_ratio) {
   std::filesystem::path sp(start);
   if (sp.is_relative()) sp = std::filesystem::path(path).parent_path() / sp;
   try {
-    c.start = load_gains(sp.string(), gear_ratio).si;
+    const GainsFile start_file = load_gains(sp.string(), gear_ratio);
+    c.start = start_file.si;
+    c.feedforward = start_file.feedforward;  // the start file's feedforward, unless the config names its own
   } catch (const InputError& e) {
     r.fail(root["start"], "start", std::string("cannot use the start gains: ") + e.what());
   }
   c.start_source = sp.string();
+  if (root["feedforward"].IsDefined() || root["feedforward_model"].IsDefined())
+    c.feedforward = io_detail::read_feedforward_keys(r, root, path);
   if (root["switching"].IsDefined()) {
     const std::string sw = r.str(root, "switching", "", std::nullopt);
     if (sw == "sgn") c.start.switching = Switching::sgn;

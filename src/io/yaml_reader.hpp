@@ -155,4 +155,8 @@ inline YAML::Node load_yaml(const std::string& path) {
 }
 
 
+/// `feedforward:` and `feedforward_model:` of a mapping (a gains file or a tune config) in the file `path`:
+/// the kind (default none) and the model (nominal, or a bounds file from `fit --out` relative to the file).
+Feedforward read_feedforward_keys(const Reader& r, const YAML::Node& root, const std::string& path);
+
 }  // namespace deltatune::io_detail

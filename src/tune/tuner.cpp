@@ -243,6 +243,7 @@ class Evaluator {
       for (const auto& n : cfg.scenarios) scenarios_.push_back(&setup.problem.scenario(n));
     }
     opt_ = setup.problem.sim;
+    opt_.feedforward = cfg.feedforward;
     opt_.record_trace = false;
     opt_.compute_disturbance = !fixed_l_d_.has_value();
   }

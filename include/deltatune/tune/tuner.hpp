@@ -49,6 +49,9 @@ struct TuneConfig {
   ControllerType controller = ControllerType::npdsmc;
   Gains start;                         ///< SI: the start point and the values of the fixed gains
   std::string start_source;            ///< where start came from (file or "config")
+  /// Model-based feedforward under the tuned feedback (the start file's, or the config's `feedforward:` keys): every
+  /// candidate is simulated with it; the margins do not depend on it.
+  Feedforward feedforward;
   std::vector<FreeGain> free;          ///< free gains; the others stay at start
   double torque_weight = 0.0;          ///< w_tau [m per N m], >= 0
   double chattering_weight = 0.0;      ///< w_chat [m per N m], >= 0
