@@ -456,7 +456,7 @@ TEST_CASE("compare --readings refuses options it does not use, with exit code 2 
 }
 
 TEST_CASE("The shipped paper reading puts NPD-SMC first and near Table 2, with Table 2's ranking at one period of "
-          "computation delay; the all-degrees reading is far off", "[cli]") {
+          "computation delay, and the all-degrees reading is far off", "[cli]") {
   // Two scenarios added to a copy of paper-case1.yaml that set the delay explicitly, so the test does not depend
   // on the shipped plant's delay.
   TempDir dir;

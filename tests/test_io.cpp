@@ -563,7 +563,7 @@ TEST_CASE("A bounds file built from the nominal parameters feeds forward the nom
   CHECK(rb == Approx(ra).epsilon(1e-4));
 }
 
-TEST_CASE("Bad feedforward keys give one InputError line naming the file, the line and the key; the CLI exits 2",
+TEST_CASE("Bad feedforward keys give one InputError line naming the file, the line and the key, and the CLI exits 2",
           "[io][feedforward]") {
   const std::string text = read_text(data_path(kFfGains));
   TempDir dir;

@@ -514,7 +514,7 @@ TEST_CASE("A payload the feedforward model does not know: the RMSE lies between 
   CHECK(b.metrics.rmse > 0.05 * a.metrics.rmse);
 }
 
-TEST_CASE("Gravity feedforward adds G^(q_d) only; inverse dynamics with identified friction cancels the plant's "
+TEST_CASE("Gravity feedforward adds G^(q_d) only, and inverse dynamics with identified friction cancels the plant's "
           "friction", "[sim][feedforward]") {
   const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
   const Gains g = pd_gains(139, 1.5);
@@ -607,7 +607,7 @@ TEST_CASE("Saturation applies to the sum of feedforward and feedback", "[sim][fe
   CHECK(rf.metrics.saturated_fraction > 0.0);
 }
 
-TEST_CASE("Delay kinds with feedforward: the feedforward is not delayed; the measurement kind still chases the "
+TEST_CASE("Delay kinds with feedforward: the feedforward is not delayed, and the measurement kind still chases the "
           "phantom error qdot_d d T, the computation kind does not", "[sim][feedforward]") {
   Problem pb = load_problem(problem_path("paper-case1.yaml"));
   pb.trajectory.segments = {SegmentSpec{SegmentType::line, Vec3(0.10, 0.0, -0.37)}};

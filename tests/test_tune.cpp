@@ -502,7 +502,7 @@ TEST_CASE("Bad margin targets in a config file exit 2 with one line naming the f
   }
 }
 
-TEST_CASE("phi is tuned and written to the gains file; it is not searched with sgn switching or for NPD", "[tune]") {
+TEST_CASE("phi is tuned and written to the gains file, and it is not searched with sgn switching or for NPD", "[tune]") {
   TuneConfig cfg = base_config();
   cfg.scenarios = {"nominal"};
   cfg.budget = 40;
