@@ -7,7 +7,7 @@ feedforward_model: nominal    # or a bounds file from `fit --out` (relative to t
 switching: sat                # Remark 5: sat(s/phi) instead of sgn(s); see configs/README.md for why
 boundary_layer: 1.0           # phi [rad/s]
 
-free:                         # ranges in SI (DESIGN §5: good gains are of order K_p 100-400, K_d 2-8, H ~ 1)
+free:                         # ranges in SI (docs/design.md §5: good gains are of order K_p 100-400, K_d 2-8, H ~ 1)
   K_p0:    {range: [5.0, 2000.0], scale: log}    # N m/rad^alpha_1
   K_d0:    {range: [0.1, 50.0],   scale: log}    # N m s^alpha_2/rad^alpha_2
   K_pmin:  {range: [10.0, 1000.0], scale: log}   # N m/rad

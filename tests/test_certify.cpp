@@ -322,3 +322,26 @@ TEST_CASE("The shipped paper gain sets get a certificate on both paper cases", "
     }
   }
 }
+
+TEST_CASE("certify: the margins are part of the verdict, --margins off drops them, and bad targets name their option",
+          "[certify]") {
+  // The previous release's zero-delay gains: (15)-(17) hold, but the loop is unstable at the default plant's delay.
+  const std::string pb = data_path("problems/paper-case1.yaml"), g = data_path("tests/data/tuned-paper-case1-zero-delay.yaml");
+  const CliResult on = run_cli({"certify", pb, "--gains", g, "--ld", "0.4157", "--json"});
+  INFO(on.describe());
+  CHECK(on.exit_code == 1);
+  const json j = parse(on);
+  CHECK(j["algebra_holds"].get<bool>());
+  CHECK_FALSE(j["margins"]["holds"].get<bool>());
+  CHECK(j["margins"]["worst"]["spectral_radius_extra"].get<double>() > 1.0);
+  const CliResult off = run_cli({"certify", pb, "--gains", g, "--ld", "0.4157", "--margins", "off"});
+  CHECK(off.exit_code == 0);
+  CHECK_THAT(off.out, !Contains("Sampled-data margins"));
+  for (const auto& [opt, val] : {std::pair{"--pm", "0"}, std::pair{"--gm", "-1"}, std::pair{"--ms", "0.5"},
+                                 std::pair{"--extra-delay", "-1"}, std::pair{"--margins", "maybe"}}) {
+    const CliResult bad = run_cli({"certify", pb, "--gains", g, "--ld", "0.4157", opt, val});
+    INFO(opt << " " << val << "\n" << bad.describe());
+    CHECK(bad.exit_code == 2);
+    CHECK_THAT(bad.err, Contains(opt));
+  }
+}

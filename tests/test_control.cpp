@@ -139,7 +139,7 @@ TEST_CASE("sgn switches between -1, 0 and 1 while sat is linear inside the bound
   CHECK(control_torque(ControllerType::pdsmc, g, e, ed)[0] == Approx(pd + g.H).epsilon(kRel));
 }
 
-TEST_CASE("PD, PD-SMC, NPD and NPD-SMC have the structure of DESIGN §5, joint by joint", "[control]") {
+TEST_CASE("PD, PD-SMC, NPD and NPD-SMC have the structure of docs/design.md §5, joint by joint", "[control]") {
   const Gains g = test_gains();
   std::mt19937 rng(21);
   std::uniform_real_distribution<double> ue(-0.2, 0.2), ued(-2.0, 2.0);

@@ -721,7 +721,7 @@ TEST_CASE("Bad logs are errors naming the file, line and column, exit code 2 and
       {"unknown unit", "# units: q=degrees, tau=Nm\n" + good, ":1:12: units: unknown unit 'degrees' for q"},
       {"unknown torque unit", "# units: tau=kNm\n" + good, ":1:14: units: unknown unit 'kNm' for tau"},
   };
-  SECTION("each bad input of issue 5 §4") for (const auto& b : bad) {
+  SECTION("each bad input of the log reader") for (const auto& b : bad) {
     INFO(b.what);
     const std::string log = dir.write("bad.csv", b.text);
     const std::string out = dir.file("never.yaml");

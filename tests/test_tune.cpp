@@ -154,7 +154,7 @@ TEST_CASE("A box with no feasible gain set ends with a message naming the tighte
   TuneConfig cfg = base_config();
   cfg.margins.reset();  // a box that only (15) rules out: the margins (their own switch) are tested below
   cfg.scenarios = {"nominal"};
-  // Non-saturating fixed gains (DESIGN §5 scale), and H far below what (15) needs.
+  // Non-saturating fixed gains (the scale of docs/design.md §5), and H far below what (15) needs.
   cfg.start.K_p0 = 60; cfg.start.K_d0 = 3; cfg.start.K_pmin = 150; cfg.start.K_pmax = 400; cfg.start.K_dmin = 2;
   cfg.start.K_dmax = 6; cfg.start.lambda = 1.0; cfg.start.alpha_1 = 0.6; cfg.start.alpha_2 = 0.8;
   cfg.start.delta_1 = 0.002; cfg.start.delta_2 = 0.05; cfg.start.H = 0.08;

@@ -64,7 +64,7 @@ json feedforward_json(const Feedforward& ff) {
   return j;
 }
 
-// The table is built by the report module, so that a report shows exactly these cells (issue 6).
+// The table is built by the report module, so that a report shows exactly these cells (one builder for the console and the report).
 void print_metrics_table(const std::vector<ControllerRun>& runs) { fmt::print("{}", report::metrics_table(runs).to_text()); }
 
 int cmd_simulate(const std::string& problem_path, const std::string& gains_path_in, const std::string& controller,

@@ -1,4 +1,4 @@
-// `tune`: search gains with NLopt under the theorem's constraints (issue 4), and `compare --tuned`'s engine.
+// `tune`: search gains with NLopt under the theorem's constraints and the sampled-data margins, and `compare --tuned`'s engine.
 #include <deltatune/io/bounds_io.hpp>
 #include <deltatune/io/tune_config_io.hpp>
 #include <deltatune/theorem/certificate.hpp>
@@ -235,7 +235,7 @@ int cmd_tune(const TuneArgs& a) {
                run.cfg.margins ? fmt::format(" ({} not simulated: margins failed by far)", s.skipped) : "", s.wall_s,
                s.wall_s > 0 ? s.evaluations / s.wall_s : 0.0, to_string(s.termination));
     fmt::print("  {}\n", s.message);
-    // Tables from the report module: a --report shows the same cells (issue 6).
+    // Tables from the report module: a --report shows the same cells (one builder for both).
     fmt::print("\n{}", report::tune_scenario_table(s).to_text());
     if (run.cfg.feedforward.kind != FeedforwardKind::none)
       fmt::print("\nFeedforward under the tuned feedback: {}\n", run.cfg.feedforward.describe());

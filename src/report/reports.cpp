@@ -409,6 +409,9 @@ Document tune_report(const TuneReportInput& in) {
                           m.worst_spectral_radius_extra < 1.0 ? "yes" : "no", m.targets.pm_deg, m.targets.gm_db, m.targets.ms,
                           cfg.margins ? (m.holds ? "met" : "missed") : "not enforced (constraints.margins: off)"),
               fmt::format("{} of {} evaluations were not simulated: their margins failed by far.", s.skipped, s.evaluations)});
+    if (cfg.feedforward.kind != FeedforwardKind::none)
+      run.paragraph("Feedforward under the tuned feedback (every candidate was simulated with it; it does not change the "
+                    "margins): " + cfg.feedforward.describe() + ".");
     run.figure(nyquist_figure(m, "tune_nyquist", fmt::format("Nyquist curve of the tuned {} loop at its binding case, {}", law,
                                                              setup.problem.name)));
     // The nonlinear check beside it: the tuned gains with each scenario's delay raised one period at a time.

@@ -1,4 +1,4 @@
-// The NLopt adapter and the tuning loop (DESIGN §9). The only file that includes nlopt.hpp.
+// The NLopt adapter and the tuning loop (docs/design.md §9). The only file that includes nlopt.hpp.
 #include <deltatune/theorem/certificate.hpp>
 #include <deltatune/tune/tuner.hpp>
 
@@ -368,7 +368,7 @@ class Evaluator {
   SimOptions opt_;
 };
 
-// Maps [0, 1]^n to gains and back (log scale for gains, DESIGN §9).
+// Maps [0, 1]^n to gains and back (log scale for gains, docs/design.md §9).
 struct Scaling {
   const TuneConfig& cfg;
   Gains decode(const double* x) const {

@@ -30,7 +30,7 @@ struct Disturbance {
   std::uint64_t seed = 1;         ///< noise: random seed (printed and stored in every output)
 };
 
-/// What a delay of d periods means (docs/design.md, "Delay kinds"). computation: the law compares q(k - d) with
+/// What a delay of d periods means (docs/design.md §7, "Delay kinds"). computation: the law compares q(k - d) with
 /// the reference of that same sample, q_d(k - d), and its torque takes effect d periods later (a controller that
 /// knows when it sampled). measurement: the law compares q(k - d) with q_d(k), a late measurement without a time
 /// stamp, which adds a phantom error qdot_d d T. Both put z^-d in the loop: the margins are the same.

@@ -1,5 +1,5 @@
 #pragma once
-// Gain tuning (DESIGN §9): minimise the tracking error over a seeded scenario set by simulation, subject to the
+// Gain tuning (docs/design.md §9): minimise the tracking error over a seeded scenario set by simulation, subject to the
 // theorem's inequalities (15)-(17) as graded constraints, with NLopt. Only src/tune/ includes nlopt.hpp.
 //
 // Decision variables: any subset of the twelve gains and the boundary layer phi (kPhiIndex), each scaled to [0, 1] (log or linear). Objective:
