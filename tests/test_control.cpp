@@ -289,7 +289,9 @@ TEST_CASE("The SI law gives the same torque as the user-unit law for random erro
   }
 }
 
-TEST_CASE("Unit conversion of gains is exact for the documented formulas and rejects unknown unit names", "[control]") {
+namespace {
+// The paper's NPD-SMC numbers as written (user units), with a boundary layer of 0.1: the unit-conversion cases.
+Gains paper_numbers() {
   Gains u;
   u.K_p0 = 2.2;
   u.alpha_1 = 0.4;
@@ -304,6 +306,12 @@ TEST_CASE("Unit conversion of gains is exact for the documented formulas and rej
   u.H = 2.0;
   u.lambda = 0.5;
   u.phi = 0.1;
+  return u;
+}
+}  // namespace
+
+TEST_CASE("Unit conversion of gains is exact for the documented formulas and rejects unknown unit names", "[control]") {
+  const Gains u = paper_numbers();
   const GainUnits units = GainUnits::from_names("motor_deg", "motor_Nm", 12.0);
   const double se = 12.0 * 180.0 / M_PI, so = 12.0;
   const Gains g = to_si(u, units);
@@ -401,20 +409,7 @@ TEST_CASE("With a separate velocity unit the SI law gives the user-unit law's to
 
 TEST_CASE("A velocity unit converts the derivative channel and phi by s_v, and defaults to the position unit per second",
           "[control]") {
-  Gains u;
-  u.K_p0 = 2.2;
-  u.alpha_1 = 0.4;
-  u.K_d0 = 0.5;
-  u.alpha_2 = 0.6;
-  u.K_pmin = 1.2;
-  u.K_pmax = 3.0;
-  u.K_dmin = 0.3;
-  u.K_dmax = 0.7;
-  u.delta_1 = 0.2;
-  u.delta_2 = 0.7;
-  u.H = 2.0;
-  u.lambda = 0.5;
-  u.phi = 0.1;
+  const Gains u = paper_numbers();
   const double deg = 180.0 / M_PI, r_g = 12.0;
   // The paper files' reading: proportional channel per joint degree, derivative channel per joint rad/s.
   const GainUnits paper = GainUnits::from_names("joint_deg", "joint_Nm", r_g, "joint_rad_s");
