@@ -61,6 +61,19 @@ TrajectorySpec short_path(double dx) {
   return t;
 }
 
+// Allocations of a short and a long run of the same set-up: equal when a step allocates nothing.
+std::pair<long, long> allocations_short_long(const DeltaModel& model, const Trajectory& short_traj, const Trajectory& long_traj,
+                                             const Scenario& sc, const SimOptions& opt) {
+  const long a0 = g_allocations.load();
+  const SimResult r1 = simulate(model, short_traj, ControllerType::npdsmc, test_gains(Switching::sat), sc, opt);
+  const long a1 = g_allocations.load();
+  const SimResult r2 = simulate(model, long_traj, ControllerType::npdsmc, test_gains(Switching::sat), sc, opt);
+  const long a2 = g_allocations.load();
+  REQUIRE(r1.status == SimStatus::ok);
+  REQUIRE(r2.status == SimStatus::ok);
+  return {a1 - a0, a2 - a1};
+}
+
 }  // namespace
 
 TEST_CASE("A simulation step allocates nothing: allocations do not grow with the run length", "[sim]") {
@@ -80,15 +93,9 @@ TEST_CASE("A simulation step allocates nothing: allocations do not grow with the
       Scenario sc = pb.scenario("noise_encoder");  // exercises noise, quantisation and the velocity estimate
       sc.plant.viscous = Vec3::Constant(0.01);
       sc.plant.coulomb = Vec3::Constant(0.05);
-      const long a0 = g_allocations.load();
-      const SimResult r1 = simulate(model, short_traj, ControllerType::npdsmc, test_gains(Switching::sat), sc, opt);
-      const long a1 = g_allocations.load();
-      const SimResult r2 = simulate(model, long_traj, ControllerType::npdsmc, test_gains(Switching::sat), sc, opt);
-      const long a2 = g_allocations.load();
       INFO("integrator " << to_string(integ) << ", trace " << trace);
-      REQUIRE(r1.status == SimStatus::ok);
-      REQUIRE(r2.status == SimStatus::ok);
-      CHECK(a2 - a1 == a1 - a0);  // only set-up allocations, the same for both lengths
+      const auto [short_run, long_run] = allocations_short_long(model, short_traj, long_traj, sc, opt);
+      CHECK(long_run == short_run);  // only set-up allocations, the same for both lengths
     }
   }
 }
@@ -674,15 +681,9 @@ TEST_CASE("A simulation step with feedforward allocates nothing", "[sim][feedfor
         opt.feedforward = inverse_dynamics_ff(fm, timing);
         opt.feedforward.kind = kind;
         Scenario sc = pb.scenario("noise_encoder");
-        const long a0 = g_allocations.load();
-        const SimResult r1 = simulate(model, short_traj, ControllerType::npdsmc, test_gains(Switching::sat), sc, opt);
-        const long a1 = g_allocations.load();
-        const SimResult r2 = simulate(model, long_traj, ControllerType::npdsmc, test_gains(Switching::sat), sc, opt);
-        const long a2 = g_allocations.load();
         INFO(to_string(kind) << ", " << to_string(timing) << ", trace " << trace);
-        REQUIRE(r1.status == SimStatus::ok);
-        REQUIRE(r2.status == SimStatus::ok);
-        CHECK(a2 - a1 == a1 - a0);
+        const auto [short_run, long_run] = allocations_short_long(model, short_traj, long_traj, sc, opt);
+        CHECK(long_run == short_run);
       }
     }
   }
