@@ -9,6 +9,8 @@
 #include <chrono>
 #include <csignal>
 #include <fcntl.h>
+#include <fstream>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <thread>
 #include <unistd.h>
@@ -540,4 +542,66 @@ TEST_CASE("phi is tuned and written to the gains file, and it is not searched wi
   npd.budget = 3;
   const TuneSummary s_npd = tune(case1(), npd, b, std::nullopt, o);
   for (const Evaluation& e : s_npd.history) CHECK(e.values.size() == 11);  // neither H nor phi
+}
+
+TEST_CASE("A thread count out of 1..256 exits 2 with one line naming the option, before any output", "[tune][cli]") {
+  TempDir tmp;  // the working folder: the default out/ must not appear
+  const std::string problem = data_path("problems/paper-case1.yaml");
+  const std::vector<std::vector<std::string>> cmds = {
+      {"tune", problem, "--threads", "1000", "--budget", "2"},
+      {"tune", problem, "--threads", "257", "--budget", "2"},
+      {"tune", problem, "--threads", "0", "--budget", "2"},
+      {"compare", problem, "--tuned", "--threads", "1000", "--budget", "2"},
+  };
+  for (const auto& args : cmds) {
+    const std::string n = *(std::find(args.begin(), args.end(), "--threads") + 1);
+    const auto r = run_cli(args, tmp.path());
+    INFO(args[0] << " --threads " << n << "\n" << r.describe());
+    CHECK(r.exit_code == 2);
+    CHECK(r.err_lines() == 1);
+    CHECK_THAT(r.err, Catch::Contains("--threads " + n) && Catch::Contains("expected 1 to 256"));
+    CHECK(r.out.empty());
+    CHECK(tmp.entries().empty());
+  }
+  TuneOptions o;
+  o.threads = 1000;
+  CHECK_THROWS_AS(tune(case1(), base_config(), case1_bounds(), std::nullopt, o), std::invalid_argument);
+}
+
+TEST_CASE("Worker threads that cannot start give one clear error instead of a hang", "[tune]") {
+  // A child process with little address space: most of the 256 thread stacks cannot be mapped. The pool must join
+  // the threads it started and throw; a hang is caught by alarm() (SIGALRM kills the child).
+  TuneConfig cfg = base_config();
+  cfg.budget = 2;
+  const TheoremBounds b = case1_bounds();
+  std::fflush(nullptr);
+  const pid_t pid = ::fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    ::alarm(60);
+    long pages = 0, page = ::sysconf(_SC_PAGESIZE);
+    {
+      std::ifstream statm("/proc/self/statm");
+      statm >> pages;
+    }
+    const rlim_t limit = static_cast<rlim_t>(pages) * page + (rlim_t(256) << 20);  // 256 MB more than now
+    struct rlimit rl{limit, limit};
+    if (::setrlimit(RLIMIT_AS, &rl) != 0) ::_exit(10);
+    TuneOptions o;
+    o.threads = 256;
+    try {
+      tune(case1(), cfg, b, std::nullopt, o);
+      ::_exit(11);  // every thread started: the limit did not bite, the test proves nothing
+    } catch (const std::runtime_error& e) {
+      const std::string m = e.what();
+      ::_exit(m.find("threads 256: could not start worker thread") != std::string::npos ? 0 : 12);
+    } catch (...) {
+      ::_exit(13);
+    }
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  INFO("child status " << status << (WIFSIGNALED(status) ? " (killed by a signal: hung or crashed)" : ""));
+  REQUIRE(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == 0);
 }

@@ -4,6 +4,7 @@
 
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/sim/simulator.hpp>
+#include <deltatune/tune/tuner.hpp>
 
 #include <CLI/CLI.hpp>
 #include <functional>
@@ -53,7 +54,8 @@ inline void check_tune_options(long budget, int threads) {
   if (budget != 0 && budget < 1) throw InputError(fmt::format("--budget {}: expected at least 1 evaluation", budget));
   if (budget > std::numeric_limits<int>::max())
     throw InputError(fmt::format("--budget {}: expected at most {} evaluations", budget, std::numeric_limits<int>::max()));
-  if (threads < 1) throw InputError(fmt::format("--threads {}: expected at least 1", threads));
+  if (threads < 1 || threads > kMaxTuneThreads)
+    throw InputError(fmt::format("--threads {}: expected 1 to {}", threads, kMaxTuneThreads));
 }
 
 /// The one up-front check of a file output (--out FILE of tune, fit, certify and bounds; tune --history): the

@@ -92,17 +92,19 @@ using Clock = std::chrono::steady_clock;
 // by index, so the outcome does not depend on the thread count or scheduling.
 class WorkerPool {
  public:
+  // A thread that cannot start (std::system_error, e.g. under a memory or process limit) stops and joins the ones
+  // already running before the error leaves: the destructor never runs for a half-built pool.
   explicit WorkerPool(int threads) {
-    for (int i = 1; i < threads; ++i) workers_.emplace_back([this] { loop(); });
-  }
-  ~WorkerPool() {
-    {
-      std::lock_guard<std::mutex> lk(m_);
-      quit_ = true;
+    try {
+      for (int i = 1; i < threads; ++i) workers_.emplace_back([this] { loop(); });
+    } catch (const std::exception& e) {
+      const std::size_t started = workers_.size();
+      stop_all();
+      throw std::runtime_error(fmt::format("threads {}: could not start worker thread {} ({}); use fewer threads",
+                                           threads, started + 1, e.what()));
     }
-    cv_.notify_all();
-    for (auto& t : workers_) t.join();
   }
+  ~WorkerPool() { stop_all(); }
   void run(std::size_t n, const std::function<void(std::size_t)>& f) {
     if (workers_.empty() || n <= 1) {
       for (std::size_t i = 0; i < n; ++i) f(i);
@@ -140,6 +142,16 @@ class WorkerPool {
         if (++done_ == n_) done_cv_.notify_all();
       }
     }
+  }
+  void stop_all() {
+    {
+      std::lock_guard<std::mutex> lk(m_);
+      quit_ = true;
+    }
+    cv_.notify_all();
+    for (auto& t : workers_)
+      if (t.joinable()) t.join();
+    workers_.clear();
   }
   void loop() {
     std::size_t seen = 0;
@@ -411,7 +423,8 @@ TuneConfig searched_config(const TuneConfig& in, const TuneOptions& o) {
   if (cfg.controller == ControllerType::npd || cfg.controller == ControllerType::pd) cfg.start.H = 0.0;
   std::string err;
   if (!cfg.is_valid(&err)) throw std::invalid_argument(err);
-  if (o.threads < 1) throw std::invalid_argument("--threads: expected at least 1");
+  if (o.threads < 1 || o.threads > kMaxTuneThreads)
+    throw std::invalid_argument(fmt::format("--threads {}: expected 1 to {}", o.threads, kMaxTuneThreads));
   return cfg;
 }
 

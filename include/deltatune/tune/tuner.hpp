@@ -142,9 +142,12 @@ struct TuneSummary {
   std::optional<MarginAnalysis> margins;
 };
 
+/// The most worker threads a tune accepts (TuneOptions::threads, --threads): more only adds start-up cost and risk.
+inline constexpr int kMaxTuneThreads = 256;
+
 struct TuneOptions {
   std::uint64_t seed = 1;
-  int threads = 1;                         ///< worker threads for scenario and batch parallelism, >= 1
+  int threads = 1;                         ///< worker threads for scenario and batch parallelism, 1..kMaxTuneThreads
   std::optional<int> budget;               ///< overrides TuneConfig::budget
   const std::atomic<bool>* stop = nullptr; ///< set (e.g. by SIGINT) to stop and keep the best so far
   std::function<void(long evals, long budget, double best_cost, bool feasible, double wall_s)> progress;
