@@ -195,8 +195,13 @@ TEST_CASE("Ctrl-C (SIGINT) stops tune and leaves a valid gains file with the bes
   TempDir tmp;
   const std::string out = tmp.file("gains.yaml");
   const std::string err_path = tmp.file("stderr");
-  std::vector<std::string> args{deltatune::test::cli_binary(), "tune", data_path("problems/paper-case1.yaml"), "--budget",
-                                "1000000", "--out", out, "--quiet"};
+  // Start from the shipped tuned gains, which meet every constraint: a feasible best exists from the first
+  // evaluation on, however slowly the build runs (the paper's start point misses the margins).
+  const std::string config = tmp.write(
+      "tune.yaml", deltatune::test::replace_once(deltatune::test::read_text(data_path("configs/tune-default.yaml")),
+                                                 "start: paper-npdsmc.yaml", "start: " + data_path("configs/tuned-paper-case1.yaml")));
+  std::vector<std::string> args{deltatune::test::cli_binary(), "tune", data_path("problems/paper-case1.yaml"), "--config", config,
+                                "--budget", "1000000", "--out", out, "--quiet"};
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
