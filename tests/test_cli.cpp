@@ -489,3 +489,31 @@ TEST_CASE("The shipped paper reading puts NPD-SMC first and near Table 2, with T
     }
   }
 }
+
+TEST_CASE("A file output on a full device exits 2 with one line naming the path and writes nothing", "[cli]") {
+  // /dev/full refuses every write (ENOSPC): the write must be checked, not reported as "Wrote /dev/full".
+  TempDir dir;
+  const std::string gains = data_path(kGains);
+  const CliResult sim = run_cli({"simulate", data_path(kProblem), "--out", dir.file("sim")});
+  REQUIRE(sim.exit_code == 0);
+  const std::string log = dir.file("sim/trace.csv");
+  const std::vector<std::vector<std::string>> cases = {
+      {"certify", data_path(kProblem), "--gains", gains, "--out", "/dev/full"},
+      {"bounds", data_path(kProblem), "--gains", gains, "--out", "/dev/full"},
+      {"fit", log, "--problem", data_path(kProblem), "--out", "/dev/full"},
+      {"tune", data_path(kProblem), "--budget", "2", "--quiet", "--out", dir.file("g.yaml"), "--history", "/dev/full"},
+  };
+  for (const auto& args : cases) {
+    const CliResult r = run_cli(args, dir.path());
+    INFO(args[0] << "\n" << r.describe());
+    CHECK(r.exit_code == 2);
+    CHECK(r.err_lines() == 1);
+    CHECK_THAT(r.err, Contains("/dev/full: cannot write: ") && !Contains("internal error"));
+    CHECK_THAT(r.out, !Contains("Wrote"));
+    // Nothing beside the simulation's folder: no gains file (tune writes it with the history or not at all), no
+    // temporary, no out/ folder.
+    CHECK(dir.entries() == std::vector<std::string>{"sim"});
+  }
+  std::error_code ec;
+  CHECK(std::filesystem::is_character_file("/dev/full", ec));  // the device itself is never replaced by a rename
+}

@@ -3,6 +3,7 @@
 // applies). Broken inputs are derived from problems/paper-case1.yaml and configs/paper-npdsmc.yaml by replacing
 // one piece of text, so they track the shipped files.
 
+#include <algorithm>
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/io/tune_config_io.hpp>
 
@@ -350,6 +351,29 @@ TEST_CASE("write_file_atomic leaves either the whole file or nothing", "[io]") {
   CHECK_THAT(msg, StartsWith(bad + ":"));
   CHECK(msg.find('\n') == std::string::npos);
   CHECK(dir.entries() == std::vector<std::string>{"out.txt"});
+}
+
+TEST_CASE("write_files_atomic writes all the files or none, and a full device is an error naming it", "[io]") {
+  TempDir dir;
+  const std::string a = dir.file("a.txt"), b = dir.file("b.txt");
+  write_files_atomic({{a, "one\n"}, {b, "two\n"}});
+  CHECK(read_text(a) == "one\n");
+  CHECK(read_text(b) == "two\n");
+  // The second file fails: the first keeps its old content and no temporary is left.
+  const std::string bad = dir.file("a.txt") + "/sub.txt";
+  std::string msg = input_error([&] { write_files_atomic({{b, "changed\n"}, {bad, "x"}}); });
+  CHECK_THAT(msg, StartsWith(bad + ": cannot write: "));
+  CHECK(read_text(b) == "two\n");
+  auto names = dir.entries();
+  std::sort(names.begin(), names.end());
+  CHECK(names == std::vector<std::string>{"a.txt", "b.txt"});
+  // A device is written in place (no temporary in /dev, no rename over it); /dev/full refuses the write.
+  msg = input_error([&] { write_file_atomic("/dev/full", "x"); });
+  CHECK(msg == "/dev/full: cannot write: No space left on device");
+  write_file_atomic("/dev/null", "discarded\n");
+  std::error_code ec;
+  CHECK(std::filesystem::is_character_file("/dev/full", ec));
+  CHECK(std::filesystem::is_character_file("/dev/null", ec));
 }
 
 TEST_CASE("gains_to_yaml writes a file that load_gains reads back unchanged", "[io]") {

@@ -198,16 +198,19 @@ int cmd_tune(const TuneArgs& a) {
   const bool interrupted = s.termination == TuneTermination::interrupted;
 
   // Outputs: gains only when a feasible set exists (or when constraints are off).
+  // The gains file and --history are one output: neither is written unless both can be.
   bool wrote = false;
+  std::vector<std::pair<std::string, std::string>> files;
   if (s.feasible) {
     const std::string note = fmt::format(
         "tuned by deltatune tune on {} (seed {}, {} evaluations, {} thread(s), l_d {:.4g} N m {}, termination {})",
         setup.problem.name, s.seed, s.evaluations, s.threads, run.summary.best_result.l_d_used, s.l_d_source,
         to_string(s.termination));
-    write_file_atomic(out, gains_to_yaml(s.best, run.cfg.controller, note, run.cfg.feedforward, out));
+    files.emplace_back(out, gains_to_yaml(s.best, run.cfg.controller, note, run.cfg.feedforward, out));
     wrote = true;
   }
-  if (!a.history.empty()) write_file_atomic(a.history, history_csv(s, run.cfg));
+  if (!a.history.empty()) files.emplace_back(a.history, history_csv(s, run.cfg));
+  write_files_atomic(files);
 
   if (a.json) {
     json j{{"problem", setup.problem.name}, {"controller", to_string(run.cfg.controller)}, {"seed", s.seed},

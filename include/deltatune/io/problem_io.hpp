@@ -10,6 +10,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace deltatune {
@@ -78,8 +79,13 @@ std::string gains_to_yaml(const Gains& si, std::optional<ControllerType> control
                           const Feedforward& ff = {}, const std::string& out_path = "");
 
 /// Writes content to path through a temporary file in the same folder and a rename, so a reader never
-/// sees a half-written file. Throws InputError naming the path when it cannot be written.
+/// sees a half-written file; every write, the close and the rename are checked. An existing device or FIFO
+/// (/dev/null, /dev/stdout) is written in place. Throws InputError "PATH: cannot write: REASON" when it cannot be
+/// written, leaving no temporary behind.
 void write_file_atomic(const std::string& path, const std::string& content);
+/// Several files (path, content) as one output: all are written to temporaries first and renamed only when every
+/// one was written, so a failure in one leaves none of them written.
+void write_files_atomic(const std::vector<std::pair<std::string, std::string>>& files);
 
 /// trace.csv: t, xd,yd,zd, x,y,z, q1..q3, qd1..qd3 (desired), dq1..dq3, tau1..tau3, d1..d3, s1..s3, and with
 /// feedforward tauff1..tauff3 (its part of tau, before saturation).
