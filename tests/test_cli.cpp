@@ -517,3 +517,42 @@ TEST_CASE("A file output on a full device exits 2 with one line naming the path 
   std::error_code ec;
   CHECK(std::filesystem::is_character_file("/dev/full", ec));  // the device itself is never replaced by a rename
 }
+
+TEST_CASE("A problem name with path parts cannot move the default outputs out of the working folder", "[cli]") {
+  namespace fs = std::filesystem;
+  TempDir dir;
+  const std::string text = deltatune::test::read_text(data_path(kProblem));
+  const std::string problem =
+      dir.write("escape.yaml", deltatune::test::replace_once(text, "name: paper-case1", "name: \"../../../../ESCAPED\""));
+  const fs::path work = fs::path(dir.path()) / "w1" / "w2" / "work";
+  fs::create_directories(work);
+  // The default gains file out/tune-NAME-npdsmc.yaml and the default report folder reports/NAME-tune/.
+  const CliResult r = run_cli({"tune", problem, "--budget", "2", "--quiet", "--report"}, work.string());
+  INFO(r.describe());
+  REQUIRE((r.exit_code == 0 || r.exit_code == 1));  // 1: no feasible set in two evaluations, still a report
+  CHECK(dir.entries("w1") == std::vector<std::string>{"w2"});
+  CHECK(dir.entries("w1/w2") == std::vector<std::string>{"work"});
+  auto top = dir.entries();
+  std::sort(top.begin(), top.end());
+  CHECK(top == std::vector<std::string>{"escape.yaml", "w1"});
+  const auto reports = dir.entries("w1/w2/work/reports");
+  REQUIRE(reports.size() == 1);
+  CHECK(reports[0].find("..") == std::string::npos);
+  CHECK(reports[0].find('/') == std::string::npos);
+  CHECK_THAT(reports[0], Contains("ESCAPED-tune"));
+  CHECK(fs::exists(work / "reports" / reports[0] / "index.html"));
+  if (r.exit_code == 0) {
+    const auto outs = dir.entries("w1/w2/work/out");
+    REQUIRE(outs.size() == 1);
+    CHECK_THAT(outs[0], Contains("ESCAPED-npdsmc.yaml") && !Contains(".."));
+  } else {
+    CHECK_FALSE(fs::exists(work / "out"));  // no gains file: the out/ folder tune made is removed again
+  }
+}
+
+TEST_CASE("A failed tune removes the empty default out folder it created", "[cli]") {
+  TempDir dir;
+  const CliResult r = run_cli({"tune", data_path(kProblem), "--budget", "2", "--history", dir.file("no-such/h.csv")}, dir.path());
+  check_bad_input(r, {"--history", "does not exist"});
+  CHECK(dir.entries().empty());
+}

@@ -58,6 +58,22 @@ inline void check_tune_options(long budget, int threads) {
     throw InputError(fmt::format("--threads {}: expected 1 to {}", threads, kMaxTuneThreads));
 }
 
+/// A problem's `name:` made safe as one component of a default file or folder name (out/tune-NAME-LAW.yaml,
+/// reports/NAME-COMMAND/): every character outside [A-Za-z0-9._-] (path separators included) becomes '_', and a
+/// run of dots becomes '_' too, so the result never contains ".." nor leaves the folder it is put in.
+inline std::string safe_file_name(const std::string& name) {
+  std::string s;
+  for (std::size_t i = 0; i < name.size(); ++i) {
+    const char c = name[i];
+    const bool ok = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '.' || c == '_' ||
+                    c == '-';
+    if (c == '.' && ((i + 1 < name.size() && name[i + 1] == '.') || (i > 0 && name[i - 1] == '.'))) s += '_';
+    else s += ok ? c : '_';
+  }
+  if (s.empty() || s == ".") s = "_";
+  return s;
+}
+
 /// The one up-front check of a file output (--out FILE of tune, fit, certify and bounds; tune --history): the
 /// file's folder must already exist and be writable, and the path must not name a folder. Nothing is created, so
 /// a typo in the folder is bad input (exit 2) rather than a new folder. Empty path: no output, nothing to check.

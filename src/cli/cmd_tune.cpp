@@ -177,12 +177,22 @@ int cmd_tune(const TuneArgs& a) {
   std::optional<ControllerType> ctl;
   if (!a.controller.empty()) ctl = parse_controller_option(a.controller);
   const std::string out =
-      a.out.empty() ? fmt::format("out/tune-{}-{}.yaml", setup.problem.name, ctl ? to_string(*ctl) : "npdsmc") : a.out;
+      a.out.empty() ? fmt::format("out/tune-{}-{}.yaml", safe_file_name(setup.problem.name), ctl ? to_string(*ctl) : "npdsmc")
+                    : a.out;
   // The default out/ folder is this command's own choice (and git-ignored, so absent in a fresh checkout): make
-  // it. A folder the user names must already exist (check_out_file).
+  // it, and remove it again if the command ends (by an error or without a gains file) leaving it empty. A folder
+  // the user names must already exist (check_out_file).
+  struct RemoveIfEmpty {
+    fs::path dir;
+    ~RemoveIfEmpty() {
+      std::error_code ec;
+      if (!dir.empty() && fs::is_empty(dir, ec) && !ec) fs::remove(dir, ec);
+    }
+  } created_out;
   if (a.out.empty()) {
     std::error_code ec;
-    fs::create_directories(fs::path(out).parent_path(), ec);
+    const fs::path dir = fs::path(out).parent_path();
+    if (!fs::exists(dir, ec) && fs::create_directories(dir, ec)) created_out.dir = dir;
   }
   check_out_file(out, "--out");
   check_out_file(a.history, "--history");

@@ -2,7 +2,7 @@
 // `--report [DIR]` for simulate, compare, tune, fit and certify: the option, the default folder, the
 // up-front folder check (bad folder: one line naming the option, exit 2) and the console line after writing.
 //
-// DIR is optional: `--report` alone writes into reports/PROBLEM-COMMAND/ (PROBLEM is the problem file's `name:`).
+// DIR is optional: `--report` alone writes into reports/PROBLEM-COMMAND/ (PROBLEM is the problem file's `name:`, made safe by safe_file_name).
 // CLI11 lets an optional value swallow the next word, so put `--report` after the problem file, or write
 // `--report=DIR`.
 
@@ -37,7 +37,7 @@ inline void add_report_option(CLI::App* app, ReportFlag& f) {
 /// command does its work; empty when --report was not given. Throws InputError "--report DIR: ...".
 inline std::string prepare_report_dir(const ReportFlag& f, const std::string& problem_name, const std::string& command) {
   if (!f.given()) return {};
-  const std::string dir = f.dir.empty() ? fmt::format("reports/{}-{}", problem_name, command) : f.dir;
+  const std::string dir = f.dir.empty() ? fmt::format("reports/{}-{}", safe_file_name(problem_name), command) : f.dir;
   try {
     report::check_report_dir(dir);
   } catch (const std::invalid_argument& e) {
