@@ -556,3 +556,21 @@ TEST_CASE("A failed tune removes the empty default out folder it created", "[cli
   check_bad_input(r, {"--history", "does not exist"});
   CHECK(dir.entries().empty());
 }
+
+TEST_CASE("simulate exits 1 when the run does not finish and warns when it sits at the torque limit", "[cli]") {
+  TempDir dir;
+  const std::string pb = data_path("problems/paper-case1.yaml");
+  // The previous release's zero-delay gains: at delay 2 the loop diverges, at delay 1 it saturates on most steps.
+  const std::string fragile = data_path("tests/data/tuned-paper-case1-zero-delay.yaml");
+  const CliResult div = run_cli({"simulate", pb, "--gains", fragile, "--scenario", "one_more_delay", "--out", dir.file("d")});
+  INFO(div.describe());
+  CHECK(div.exit_code == 1);
+  CHECK_THAT(div.err, Contains("did not finish: diverged"));
+  CHECK(nlohmann::json::parse(read_text(dir.file("d/summary.json")))["status"] == "diverged");
+  const CliResult sat = run_cli({"simulate", pb, "--gains", fragile});
+  CHECK(sat.exit_code == 0);
+  CHECK_THAT(sat.err, Contains("at the torque limit"));
+  const CliResult ok = run_cli({"simulate", pb, "--gains", data_path("configs/tuned-paper-case1.yaml")});
+  CHECK(ok.exit_code == 0);
+  CHECK(ok.err.empty());
+}
