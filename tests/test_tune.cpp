@@ -197,9 +197,12 @@ TEST_CASE("Ctrl-C (SIGINT) stops tune and leaves a valid gains file with the bes
   const std::string err_path = tmp.file("stderr");
   // Start from the shipped tuned gains, which meet every constraint: a feasible best exists from the first
   // evaluation on, however slowly the build runs (the paper's start point misses the margins).
-  const std::string config = tmp.write(
-      "tune.yaml", deltatune::test::replace_once(deltatune::test::read_text(data_path("configs/tune-default.yaml")),
-                                                 "start: paper-npdsmc.yaml", "start: " + data_path("configs/tuned-paper-case1.yaml")));
+  // The config's boundary_layer would override the start file's phi: keep the tuned one.
+  const std::string tuned = data_path("configs/tuned-paper-case1.yaml");
+  std::string text = deltatune::test::read_text(data_path("configs/tune-default.yaml"));
+  text = deltatune::test::replace_once(text, "start: paper-npdsmc.yaml", "start: " + tuned);
+  text = deltatune::test::replace_once(text, "boundary_layer: 1.0", fmt::format("boundary_layer: {:.17g}", load_gains(tuned, 12.0).si.phi));
+  const std::string config = tmp.write("tune.yaml", text);
   std::vector<std::string> args{deltatune::test::cli_binary(), "tune", data_path("problems/paper-case1.yaml"), "--config", config,
                                 "--budget", "1000000", "--out", out, "--quiet"};
   std::vector<char*> argv;
@@ -216,8 +219,14 @@ TEST_CASE("Ctrl-C (SIGINT) stops tune and leaves a valid gains file with the bes
     ::execv(argv[0], argv.data());
     ::_exit(127);
   }
-  // Enough time for the first feasible candidates (hundreds of evaluations per second), far less than the budget.
-  std::this_thread::sleep_for(std::chrono::seconds(4));
+  // Enough time for the set-up (bounds estimation) and the first evaluations, far less than the budget. Under
+  // AddressSanitizer the set-up alone takes several seconds.
+#if defined(__SANITIZE_ADDRESS__)
+  constexpr int kWaitSeconds = 20;
+#else
+  constexpr int kWaitSeconds = 4;
+#endif
+  std::this_thread::sleep_for(std::chrono::seconds(kWaitSeconds));
   ::kill(pid, SIGINT);
   int status = 0;
   ::waitpid(pid, &status, 0);
