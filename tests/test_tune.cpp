@@ -10,6 +10,7 @@
 #include <csignal>
 #include <fcntl.h>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <thread>
@@ -515,6 +516,44 @@ TEST_CASE("Bad margin targets in a config file exit 2 with one line naming the f
     const long line = 1 + std::count(text.begin(), text.begin() + static_cast<long>(at), '\n');
     CHECK_THAT(r.err, Catch::Contains("cfg.yaml:" + std::to_string(line) + ":"));
     CHECK_FALSE(std::filesystem::exists(out));
+  }
+}
+
+TEST_CASE("tune --pm, --gm, --ms replace the config's targets: the result meets them, and bad values exit 2 naming the option",
+          "[tune][cli]") {
+  TempDir tmp;
+  const std::string out = tmp.file("pm55.yaml");
+  // PM >= 55 deg is well above what the default target leaves (45.0 deg at the optimum): the override must bite.
+  const auto r = run_cli({"tune", data_path("problems/paper-case1.yaml"), "--pm", "55", "--gm", "8", "--ms", "1.9", "--budget",
+                          "300", "--quiet", "--json", "--out", out});
+  INFO(r.describe());
+  REQUIRE(r.exit_code == 0);
+  const auto j = nlohmann::json::parse(r.out);
+  CHECK(j["margins"]["targets"]["pm_deg"] == 55.0);
+  CHECK(j["margins"]["targets"]["gm_db"] == 8.0);
+  CHECK(j["margins"]["targets"]["ms"] == 1.9);
+  CHECK(j["margins"]["worst_pm_deg"].get<double>() >= 55.0);
+  CHECK(j["margins"]["worst_gm_db"].get<double>() >= 8.0);
+  CHECK(j["margins"]["worst_ms"].get<double>() <= 1.9);
+  // certify's own analysis agrees, with the same targets; with PM >= 70 deg the same gains miss.
+  const std::string l_d = std::to_string(j["l_d"].get<double>());
+  const auto c = run_cli({"certify", data_path("problems/paper-case1.yaml"), "--gains", out, "--ld", l_d, "--pm", "55", "--gm", "8",
+                          "--ms", "1.9"});
+  INFO(c.describe());
+  CHECK(c.exit_code == 0);
+  const auto c75 = run_cli({"certify", data_path("problems/paper-case1.yaml"), "--gains", out, "--ld", l_d, "--pm", "70"});
+  CHECK(c75.exit_code == 1);
+  CHECK_THAT(c75.out, Catch::Contains("missed: phase margin"));
+
+  for (const auto& [opt, value] : std::vector<std::pair<std::string, std::string>>{
+           {"--pm", "0"}, {"--pm", "180"}, {"--gm", "-1"}, {"--ms", "0.5"}, {"--extra-delay", "-1"}}) {
+    const std::string never = tmp.file("never.yaml");
+    const auto b = run_cli({"tune", data_path("problems/paper-case1.yaml"), opt, value, "--quiet", "--out", never});
+    INFO(opt << " " << value << "\n" << b.describe());
+    CHECK(b.exit_code == 2);
+    CHECK(b.err_lines() == 1);
+    CHECK_THAT(b.err, Catch::StartsWith("deltatune: " + opt + ": "));
+    CHECK_FALSE(std::filesystem::exists(never));
   }
 }
 

@@ -58,6 +58,16 @@ inline void check_tune_options(long budget, int threads) {
     throw InputError(fmt::format("--threads {}: expected 1 to {}", threads, kMaxTuneThreads));
 }
 
+// Margin targets from --pm, --gm, --ms, --extra-delay: out of range names the option that set the key.
+inline void check_margin_options(const MarginTargets& t) {
+  std::string err;
+  if (t.is_valid(&err, "margins")) return;
+  // "margins.KEY = V: expected ..." -> the option that set KEY.
+  const std::string key = err.substr(8, err.find(' ') - 8);
+  const std::string opt = key == "pm_deg" ? "--pm" : key == "gm_db" ? "--gm" : key == "ms" ? "--ms" : "--extra-delay";
+  throw InputError(fmt::format("{}: {}", opt, err.substr(err.find('=') + 2)));
+}
+
 /// A problem's `name:` made safe as one component of a default file or folder name (out/tune-NAME-LAW.yaml,
 /// reports/NAME-COMMAND/): every character outside [A-Za-z0-9._-] (path separators included) becomes '_', and a
 /// run of dots becomes '_' too, so the result never contains ".." nor leaves the folder it is put in.

@@ -130,7 +130,11 @@ int run_tune_bench(const BenchArgs& args) {
   for (int threads : {1, 2}) {
     benchmark::RegisterBenchmark(fmt::format("tune/threads:{}", threads).c_str(), [&, threads](benchmark::State& st) {
       for (auto _ : st) {
-        TuneRun r = run_tune(setup, config, "", std::nullopt, args.tune_budget, threads, 1, false, false);
+        TuneRequest req;
+        req.config_path = config;
+        req.budget = args.tune_budget;
+        req.threads = threads;
+        TuneRun r = run_tune(setup, req);
         results[threads] = r.summary;
       }
     })->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();

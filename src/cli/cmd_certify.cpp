@@ -290,13 +290,7 @@ std::string mnum(double v, int prec = 4) {
 }
 
 MarginTargets margin_targets(const TheoremArgs& a) {
-  std::string err;
-  if (!a.targets.is_valid(&err, "margins")) {
-    // "margins.KEY = V: expected ..." -> the option that set KEY.
-    const std::string key = err.substr(8, err.find(' ') - 8);
-    const std::string opt = key == "pm_deg" ? "--pm" : key == "gm_db" ? "--gm" : key == "ms" ? "--ms" : "--extra-delay";
-    throw InputError(fmt::format("{}: {}", opt, err.substr(err.find('=') + 2)));
-  }
+  check_margin_options(a.targets);
   return a.targets;
 }
 

@@ -378,7 +378,13 @@ int cmd_compare_tuned(const std::string& problem_path, const std::string& scenar
   };
   for (ControllerType t : {ControllerType::npd, ControllerType::pdsmc, ControllerType::npdsmc}) {
     if (!as_json) fmt::print(stderr, "tuning {} ...\n", display_name(t));
-    TuneRun tr = run_tune(setup, config, "", t, budget, threads, seed, false, false);
+    TuneRequest req;
+    req.config_path = config;
+    req.controller = t;
+    req.budget = budget;
+    req.threads = threads;
+    req.seed = seed;
+    TuneRun tr = run_tune(setup, req);
     ControllerRun r{display_name(t), t, "(tuned)", tr.summary.best, {}, {}};
     r.result = simulate(setup.model, setup.trajectory, t, tr.summary.best, sc, sim_opt);
     runs.push_back(std::move(r));

@@ -32,6 +32,8 @@ struct TuneArgs {
   long budget = 0;
   int threads = 1;
   std::uint64_t seed = 1;
+  std::optional<double> pm_deg, gm_db, ms;  // margin targets replacing the config's
+  std::optional<int> extra_delay;
   bool json = false;
   bool quiet = false;
   ReportFlag report;
@@ -64,7 +66,9 @@ std::string margins_line(const MarginAnalysis& m, bool enforced) {
 }
 
 json margins_json(const MarginAnalysis& m, bool enforced) {
-  return {{"enforced", enforced}, {"holds", m.holds}, {"delay", m.loop.delay}, {"extra_delay", m.targets.extra_delay},
+  const json targets{{"pm_deg", m.targets.pm_deg}, {"gm_db", m.targets.gm_db}, {"ms", m.targets.ms},
+                     {"extra_delay", m.targets.extra_delay}};
+  return {{"enforced", enforced}, {"holds", m.holds}, {"targets", targets}, {"delay", m.loop.delay}, {"extra_delay", m.targets.extra_delay},
           {"worst_pm_deg", jnum(m.worst_pm_deg)}, {"worst_gm_db", jnum(m.worst_gm_db)}, {"worst_ms", jnum(m.worst_ms)},
           {"worst_delay_margin_periods", jnum(m.worst_delay_margin_periods)},
           {"worst_spectral_radius", jnum(m.worst_spectral_radius)},
@@ -74,13 +78,31 @@ json margins_json(const MarginAnalysis& m, bool enforced) {
 
 }  // namespace
 
-TuneRun run_tune(const ProblemSetup& setup, const std::string& config_path, const std::string& bounds_path,
-                 std::optional<ControllerType> controller, long budget, int threads, std::uint64_t seed, bool progress,
-                 bool with_evidence, const std::string& feedforward, const std::string& feedforward_model) {
-  check_tune_options(budget, threads);
+namespace {
+
+// --pm, --gm, --ms, --extra-delay replace the config's margin targets; checked as certify checks its own.
+void apply_margin_overrides(const TuneRequest& r, TuneConfig& cfg) {
+  if (!r.pm_deg && !r.gm_db && !r.ms && !r.extra_delay) return;
+  MarginTargets t = cfg.margins.value_or(MarginTargets{});
+  if (r.pm_deg) t.pm_deg = *r.pm_deg;
+  if (r.gm_db) t.gm_db = *r.gm_db;
+  if (r.ms) t.ms = *r.ms;
+  if (r.extra_delay) t.extra_delay = *r.extra_delay;
+  check_margin_options(t);
+  cfg.margins = t;
+}
+
+}  // namespace
+
+TuneRun run_tune(const ProblemSetup& setup, const TuneRequest& req) {
+  const std::string& config_path = req.config_path;
+  const std::string& feedforward = req.feedforward;
+  const std::string& feedforward_model = req.feedforward_model;
+  check_tune_options(req.budget, req.threads);
   TuneRun run;
   run.cfg = load_tune_config(config_path, setup.problem.robot.gear_ratio);
-  if (controller) run.cfg.controller = *controller;
+  if (req.controller) run.cfg.controller = *req.controller;
+  apply_margin_overrides(req, run.cfg);
   // --feedforward and --feedforward-model override the config's (and its start file's) feedforward.
   if (!feedforward.empty()) {
     try {
@@ -118,19 +140,19 @@ TuneRun run_tune(const ProblemSetup& setup, const std::string& config_path, cons
   } catch (const std::invalid_argument& e) {
     throw InputError(fmt::format("{}: bounds: {}", config_path, e.what()));
   }
-  if (!bounds_path.empty()) {
-    const BoundsFile bf = load_bounds(bounds_path);
+  if (!req.bounds_path.empty()) {
+    const BoundsFile bf = load_bounds(req.bounds_path);
     apply_bounds_file(run.bounds, bf);
   }
   if (run.cfg.l_d) run.fixed_l_d = *run.cfg.l_d;
   else if (run.bounds.l_d) run.fixed_l_d = run.bounds.l_d->value;
 
   TuneOptions o;
-  o.seed = seed;
-  o.threads = threads;
-  if (budget > 0) o.budget = static_cast<int>(budget);
+  o.seed = req.seed;
+  o.threads = req.threads;
+  if (req.budget > 0) o.budget = static_cast<int>(req.budget);
   o.stop = &g_interrupted;
-  if (progress) {
+  if (req.progress) {
     auto last = std::make_shared<double>(-1.0);
     o.progress = [last](long evals, long total, double best, bool feasible, double wall) {
       if (wall - *last < 0.1 && evals < total) return;
@@ -144,7 +166,7 @@ TuneRun run_tune(const ProblemSetup& setup, const std::string& config_path, cons
   auto* previous = std::signal(SIGINT, on_sigint);
   run.summary = tune(setup, run.cfg, run.bounds, run.fixed_l_d, o);
   std::signal(SIGINT, previous);
-  if (progress) fmt::print(stderr, "\n");
+  if (req.progress) fmt::print(stderr, "\n");
 
   // Re-check the result with certify's own code, with the l_d the constraints used.
   TheoremBounds b = run.bounds;
@@ -163,7 +185,7 @@ TuneRun run_tune(const ProblemSetup& setup, const std::string& config_path, cons
   else for (const auto& n : run.cfg.scenarios) scs.push_back(setup.problem.scenario(n));
   SimOptions so = setup.problem.sim;
   so.feedforward = run.cfg.feedforward;  // the evidence runs the loop that was tuned, feedforward included
-  if (with_evidence) run.evidence = collect_evidence(setup.model, setup.trajectory, run.cfg.controller, run.summary.best, scs, b, so);
+  if (req.with_evidence) run.evidence = collect_evidence(setup.model, setup.trajectory, run.cfg.controller, run.summary.best, scs, b, so);
   run.bounds = b;
   return run;
 }
@@ -202,8 +224,22 @@ int cmd_tune(const TuneArgs& a) {
   if (!a.json)
     fmt::print("Tuning {} for {} ({}), seed {}, {} thread(s), config {}\n", ctl ? display_name(*ctl) : "NPD-SMC",
                setup.problem.name, a.problem, a.seed, a.threads, config);
-  const TuneRun run = run_tune(setup, config, a.bounds, ctl, a.budget, a.threads, a.seed, tty, true, a.feedforward,
-                               a.feedforward_model);
+  TuneRequest req;
+  req.config_path = config;
+  req.bounds_path = a.bounds;
+  req.controller = ctl;
+  req.budget = a.budget;
+  req.threads = a.threads;
+  req.seed = a.seed;
+  req.progress = tty;
+  req.with_evidence = true;
+  req.feedforward = a.feedforward;
+  req.feedforward_model = a.feedforward_model;
+  req.pm_deg = a.pm_deg;
+  req.gm_db = a.gm_db;
+  req.ms = a.ms;
+  req.extra_delay = a.extra_delay;
+  const TuneRun run = run_tune(setup, req);
   const TuneSummary& s = run.summary;
   const bool interrupted = s.termination == TuneTermination::interrupted;
 
@@ -307,6 +343,11 @@ const bool registered = register_command(20, [](CLI::App& app, Commands& cmds) {
   t->add_option("--budget", a->budget, "Evaluations (each simulates every scenario); default: the config's");
   t->add_option("--threads", a->threads, "Worker threads")->capture_default_str();
   t->add_option("--seed", a->seed, "Random seed (printed and stored in the gains file)")->capture_default_str();
+  t->add_option("--pm", a->pm_deg, "Phase margin target [deg] (default: the config's constraints.margins.pm_deg)");
+  t->add_option("--gm", a->gm_db, "Gain margin target [dB] (default: the config's constraints.margins.gm_db)");
+  t->add_option("--ms", a->ms, "Peak sensitivity target [-] (default: the config's constraints.margins.ms)");
+  t->add_option("--extra-delay", a->extra_delay,
+                "Periods of delay beyond the plant's that must stay stable (default: the config's constraints.margins.extra_delay)");
   t->add_option("--out", a->out, "Gains file to write (default out/tune-PROBLEM-CONTROLLER.yaml)");
   t->add_option("--history", a->history, "CSV with one row per evaluation");
   t->add_flag("--json", a->json, "Print a JSON summary");

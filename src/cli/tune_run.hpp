@@ -19,10 +19,26 @@ struct TuneRun {
   SimulationEvidence evidence;      ///< certify --simulate's evidence on the result (when with_evidence)
 };
 
+/// What one tune job is asked to do: the config and the command line's overrides of it.
+struct TuneRequest {
+  std::string config_path;
+  std::string bounds_path;                  ///< empty: none
+  std::optional<ControllerType> controller; ///< nullopt: the config's
+  long budget = 0;                          ///< 0: the config's
+  int threads = 1;
+  std::uint64_t seed = 1;
+  bool progress = false;                    ///< progress line on stderr
+  bool with_evidence = false;               ///< certify --simulate's evidence on the result
+  std::string feedforward;                  ///< empty: the config's
+  std::string feedforward_model;            ///< empty: the config's
+  /// --pm, --gm, --ms, --extra-delay: each replaces the config's constraints.margins target (and switches the
+  /// margins on when the config had them off).
+  std::optional<double> pm_deg, gm_db, ms;
+  std::optional<int> extra_delay;
+};
+
 /// Loads the config, estimates the bounds (a bounds file overrides), tunes, and re-checks the result with
-/// certify's code. budget 0 keeps the config's. SIGINT stops the search and keeps the best so far.
-TuneRun run_tune(const ProblemSetup& setup, const std::string& config_path, const std::string& bounds_path,
-                 std::optional<ControllerType> controller, long budget, int threads, std::uint64_t seed, bool progress,
-                 bool with_evidence, const std::string& feedforward = "", const std::string& feedforward_model = "");
+/// certify's code. SIGINT stops the search and keeps the best so far.
+TuneRun run_tune(const ProblemSetup& setup, const TuneRequest& request);
 
 }  // namespace deltatune
