@@ -1,5 +1,6 @@
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/io/bounds_io.hpp>
+#include <deltatune/io/trajectory_csv.hpp>
 
 #include <yaml-cpp/yaml.h>
 
@@ -26,30 +27,73 @@ namespace {
 using io_detail::Reader;
 using io_detail::load_yaml;
 
-DeltaParams read_robot(const Reader& r, const YAML::Node& n) {
+namespace fs = std::filesystem;
+
+// A path written in a file, relative to that file's folder unless absolute.
+std::string relative_to(const std::string& file, const std::string& written) {
+  const fs::path wp(written);
+  return wp.is_absolute() ? wp.lexically_normal().string() : (fs::path(file).parent_path() / wp).lexically_normal().string();
+}
+
+// The keys of `robot:` over `base` (a robot included with `from:`), or all required ones without a base.
+DeltaParams read_robot_keys(const Reader& r, const YAML::Node& n, const std::optional<DeltaParams>& base) {
   const std::string p = "robot";
-  r.check_keys(n, p, {"base_radius", "plate_radius", "upper_arm_length", "forearm_length", "plate_mass", "upper_arm_mass",
-                      "forearm_mass", "elbow_mass", "forearm_split", "upper_arm_inertia", "motor_inertia", "gear_ratio",
-                      "payload", "gravity"});
-  DeltaParams d;
-  d.base_radius = r.positive(n, "base_radius", p, std::nullopt, "a length [m]");
-  d.plate_radius = r.non_negative(n, "plate_radius", p, std::nullopt, "a length [m]");
-  d.upper_arm_length = r.positive(n, "upper_arm_length", p, std::nullopt, "a length [m]");
-  d.forearm_length = r.positive(n, "forearm_length", p, std::nullopt, "a length [m]");
-  d.plate_mass = r.positive(n, "plate_mass", p, std::nullopt, "a mass [kg]");
-  d.upper_arm_mass = r.positive(n, "upper_arm_mass", p, std::nullopt, "a mass [kg]");
-  d.forearm_mass = r.non_negative(n, "forearm_mass", p, std::nullopt, "a mass [kg]");
-  d.elbow_mass = r.non_negative(n, "elbow_mass", p, std::nullopt, "a mass [kg]");
-  d.forearm_split = r.num(n, "forearm_split", p, 2.0 / 3.0);
+  r.check_keys(n, p, {"from", "base_radius", "plate_radius", "upper_arm_length", "forearm_length", "plate_mass",
+                      "upper_arm_mass", "forearm_mass", "elbow_mass", "forearm_split", "upper_arm_inertia", "motor_inertia",
+                      "gear_ratio", "payload", "gravity"});
+  // Without a base every geometric and mass key is required; with one, a key not written keeps the base's value.
+  auto def = [&](double DeltaParams::*field) -> std::optional<double> {
+    if (base) return (*base).*field;
+    return std::nullopt;
+  };
+  DeltaParams d = base.value_or(DeltaParams{});
+  d.base_radius = r.positive(n, "base_radius", p, def(&DeltaParams::base_radius), "a length [m]");
+  d.plate_radius = r.non_negative(n, "plate_radius", p, def(&DeltaParams::plate_radius), "a length [m]");
+  d.upper_arm_length = r.positive(n, "upper_arm_length", p, def(&DeltaParams::upper_arm_length), "a length [m]");
+  d.forearm_length = r.positive(n, "forearm_length", p, def(&DeltaParams::forearm_length), "a length [m]");
+  d.plate_mass = r.positive(n, "plate_mass", p, def(&DeltaParams::plate_mass), "a mass [kg]");
+  d.upper_arm_mass = r.positive(n, "upper_arm_mass", p, def(&DeltaParams::upper_arm_mass), "a mass [kg]");
+  d.forearm_mass = r.non_negative(n, "forearm_mass", p, def(&DeltaParams::forearm_mass), "a mass [kg]");
+  d.elbow_mass = r.non_negative(n, "elbow_mass", p, def(&DeltaParams::elbow_mass), "a mass [kg]");
+  d.forearm_split = r.num(n, "forearm_split", p, base ? base->forearm_split : 2.0 / 3.0);
   if (n["upper_arm_inertia"].IsDefined())
     d.upper_arm_inertia = r.non_negative(n, "upper_arm_inertia", p, std::nullopt, "an inertia [kg m^2]");
-  d.motor_inertia = r.non_negative(n, "motor_inertia", p, std::nullopt, "an inertia [kg m^2]");
-  d.gear_ratio = r.positive(n, "gear_ratio", p, std::nullopt, "a ratio");
-  d.payload = r.non_negative(n, "payload", p, 0.0, "a mass [kg]");
-  d.gravity = r.non_negative(n, "gravity", p, 9.81, "an acceleration [m/s^2]");
+  d.motor_inertia = r.non_negative(n, "motor_inertia", p, def(&DeltaParams::motor_inertia), "an inertia [kg m^2]");
+  d.gear_ratio = r.positive(n, "gear_ratio", p, def(&DeltaParams::gear_ratio), "a ratio");
+  d.payload = r.non_negative(n, "payload", p, base ? base->payload : 0.0, "a mass [kg]");
+  d.gravity = r.non_negative(n, "gravity", p, base ? base->gravity : 9.81, "an acceleration [m/s^2]");
   std::string err;
   if (!d.is_valid(&err)) r.fail(n, "robot", err);
   return d;
+}
+
+// `robot:`, following `from: FILE` (the robot block of another problem file, relative to this file's folder) and
+// applying this block's keys over it. `chain` holds the files being read, outermost first: a cycle is refused.
+DeltaParams read_robot(const Reader& r, const YAML::Node& n, std::vector<std::string>& chain) {
+  r.require_map(n, "robot");
+  std::optional<DeltaParams> base;
+  if (const YAML::Node from = n["from"]; from.IsDefined()) {
+    const std::string written = r.str(n, "from", "robot", std::nullopt);
+    const std::string target = relative_to(r.file(), written);
+    std::error_code ec;
+    if (fs::is_directory(target, ec)) r.fail(from, "robot.from", fmt::format("{} is a folder: expected a problem file", target));
+    if (!fs::is_regular_file(target, ec))
+      r.fail(from, "robot.from", fmt::format("no file at {} (paths are relative to this file's folder)", target));
+    const std::string canonical = fs::weakly_canonical(target, ec).string();
+    for (const std::string& c : chain)
+      if (c == canonical) {
+        std::string loop;
+        for (const std::string& f : chain) loop += f + " -> ";
+        r.fail(from, "robot.from", fmt::format("include cycle: {}{}", loop, canonical));
+      }
+    if (chain.size() >= 16) r.fail(from, "robot.from", "more than 16 nested robot includes");
+    const YAML::Node other = load_yaml(target);
+    const Reader ro(target);
+    chain.push_back(canonical);
+    base = read_robot(ro, ro.child(other, "robot", "", true), chain);
+    chain.pop_back();
+  }
+  return read_robot_keys(r, n, base);
 }
 
 // Reads plant keys over `base` (scenarios override only what they name).
@@ -100,11 +144,46 @@ PlantSpec read_plant(const Reader& r, const YAML::Node& n, const std::string& p,
   return s;
 }
 
+bool read_bool(const Reader& r, const YAML::Node& n, const char* key, const std::string& p, bool def) {
+  const YAML::Node c = n[key];
+  if (!c.IsDefined()) return def;
+  try {
+    return c.as<bool>();
+  } catch (const YAML::Exception&) {
+    r.fail(c, p + "." + key, "expected true or false");
+  }
+}
+
+// `trajectory: {file: F, space: cartesian | joint}`: the samples of a planner, F relative to the problem's folder.
+TrajectorySpec read_tabulated_trajectory(const Reader& r, const YAML::Node& n) {
+  const std::string p = "trajectory";
+  r.check_keys(n, p, {"file", "space", "hold_start", "hold_end", "max_condition", "torque_check"});
+  TrajectorySpec t;
+  const std::string file = relative_to(r.file(), r.str(n, "file", p, std::nullopt));
+  const std::string space = r.str(n, "space", p, std::string("cartesian"));
+  if (space != "cartesian" && space != "joint")
+    r.fail(n["space"], p + ".space", fmt::format("unknown space '{}': expected cartesian or joint", space));
+  std::error_code ec;
+  if (!std::filesystem::exists(file, ec))
+    r.fail(n["file"], p + ".file", fmt::format("no file at {} (paths are relative to this file's folder)", file));
+  t.table = read_trajectory_csv(file, space);
+  t.start = t.table->p.front();  // the first sample (joint angles for a joint-space table; unused then)
+  // The samples are the motion: rests before and after are off unless asked for.
+  t.hold_start = r.non_negative(n, "hold_start", p, 0.0, "a time [s]");
+  t.hold_end = r.non_negative(n, "hold_end", p, 0.0, "a time [s]");
+  t.max_condition = r.positive(n, "max_condition", p, 10.0, "a condition number");
+  t.torque_check = read_bool(r, n, "torque_check", p, true);
+  return t;
+}
+
 TrajectorySpec read_trajectory(const Reader& r, const YAML::Node& n) {
   const std::string p = "trajectory";
-  r.check_keys(n, p, {"start", "segments", "v_max", "a_max", "profile", "hold_start", "hold_end", "max_condition"});
+  r.require_map(n, p);
+  if (n["file"].IsDefined()) return read_tabulated_trajectory(r, n);
+  r.check_keys(n, p, {"start", "segments", "v_max", "a_max", "profile", "hold_start", "hold_end", "max_condition", "blend_radius", "torque_check"});
   TrajectorySpec t;
   t.start = r.vec3(n, "start", p, std::nullopt, false);
+  t.blend_radius = r.non_negative(n, "blend_radius", p, 0.0, "a length [m]");
   t.v_max = r.positive(n, "v_max", p, std::nullopt, "a speed [m/s]");
   t.a_max = r.positive(n, "a_max", p, std::nullopt, "an acceleration [m/s^2]");
   const std::string prof = r.str(n, "profile", p, std::string("parabolic"));
@@ -114,6 +193,7 @@ TrajectorySpec read_trajectory(const Reader& r, const YAML::Node& n) {
   t.hold_start = r.non_negative(n, "hold_start", p, 0.0, "a time [s]");
   t.hold_end = r.non_negative(n, "hold_end", p, 0.2, "a time [s]");
   t.max_condition = r.positive(n, "max_condition", p, 10.0, "a condition number");
+  t.torque_check = read_bool(r, n, "torque_check", p, true);
   YAML::Node segs = r.child(n, "segments", p, true);
   if (!segs.IsSequence()) r.fail(segs, p + ".segments", "expected a list of segments");
   for (std::size_t i = 0; i < segs.size(); ++i) {
@@ -159,6 +239,22 @@ PaperResults read_paper_results(const Reader& r, const YAML::Node& n) {
   return pr;
 }
 
+// The nominal inverse-dynamics torque along the desired trajectory against the torque limit (joint side).
+void check_nominal_torque(const DeltaModel& model, const Trajectory& traj, double limit) {
+  DeltaData d;
+  for (std::size_t k = 0; k < traj.size(); ++k) {
+    const TrajectorySample& s = traj[k];
+    if (compute_dynamics(model, d, s.q, s.qdot) != KinStatus::ok) continue;  // the trajectory check reports those
+    const Vec3 tau = inverse_dynamics(d, s.qdot, s.qddot);
+    Eigen::Index j = 0;
+    if (tau.cwiseAbs().maxCoeff(&j) > limit)
+      throw std::invalid_argument(fmt::format(
+          "trajectory at t = {:.3f} s, x = ({:.4f}, {:.4f}, {:.4f}) m: the nominal model needs {:.3g} N m at joint {} to follow it, "
+          "above plant.torque_limit {:.3g} N m (lower a_max or v_max, or set trajectory.torque_check: false to study it)",
+          static_cast<double>(k) * traj.period(), s.x.x(), s.x.y(), s.x.z(), tau[j], j + 1, limit));
+  }
+}
+
 }  // namespace
 
 const PaperResult* PaperResults::find(ControllerType c) const {
@@ -184,7 +280,9 @@ Problem load_problem(const std::string& path) {
   Problem pb;
   pb.path = path;
   pb.name = r.str(root, "name", "", std::nullopt);
-  pb.robot = read_robot(r, r.child(root, "robot", "", true));
+  std::error_code ec;
+  std::vector<std::string> chain{fs::weakly_canonical(path, ec).string()};
+  pb.robot = read_robot(r, r.child(root, "robot", "", true), chain);
 
   if (YAML::Node c = root["control"]; c.IsDefined()) {
     r.check_keys(c, "control", {"period", "substeps", "integrator"});
@@ -237,11 +335,12 @@ Problem load_problem(const std::string& path) {
 
   if (YAML::Node pr = root["paper_results"]; pr.IsDefined()) pb.paper_results = read_paper_results(r, pr);
 
-  // Feasibility of the path (every sample reachable, not singular, cond(J) under the limit).
+  // Feasibility of the path (every sample reachable, not singular, cond(J) under the limit), and the torque the
+  // nominal model needs to follow it (inverse dynamics M qddot + C qdot + G) under the plant's limit.
   try {
     const DeltaModel model(pb.robot);
     const Trajectory traj(model, pb.trajectory, pb.sim.period);
-    (void)traj;
+    if (pb.trajectory.torque_check) check_nominal_torque(model, traj, pb.plant.torque_limit);
   } catch (const std::invalid_argument& e) {
     r.fail_msg(e.what());
   }
@@ -258,9 +357,7 @@ Feedforward io_detail::read_feedforward_keys(const Reader& r, const YAML::Node& 
   const std::string model = r.str(root, "feedforward_model", "", std::string("nominal"));
   if (model.empty()) r.fail(root["feedforward_model"], "feedforward_model", "expected nominal or the path of a bounds file from `fit --out`");
   if (model != "nominal") {
-    namespace fs = std::filesystem;
-    const fs::path mp(model);
-    const std::string resolved = mp.is_absolute() ? mp.string() : (fs::path(path).parent_path() / mp).lexically_normal().string();
+    const std::string resolved = relative_to(path, model);
     std::error_code ec;
     if (!fs::is_regular_file(resolved, ec))
       r.fail(root["feedforward_model"], "feedforward_model",

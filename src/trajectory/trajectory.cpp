@@ -99,22 +99,33 @@ Trajectory::Trajectory(const DeltaModel& model, const TrajectorySpec& spec, doub
   if (!(spec.v_max > 0.0)) throw std::invalid_argument("trajectory.v_max: expected a speed > 0 m/s");
   if (!(spec.hold_start >= 0.0) || !(spec.hold_end >= 0.0))
     throw std::invalid_argument("trajectory.hold_start/hold_end: expected a time >= 0 s");
+  if (!(spec.blend_radius >= 0.0)) throw std::invalid_argument("trajectory.blend_radius: expected a length >= 0 m");
+  if (spec.table) build_table(spec);
+  else if (spec.blend_radius > 0.0) build_blended(spec);
+  else build_segments(spec);
+  sample(model, spec);
+  if (spec.table && spec.table->joint_space) fk_model_ = std::make_shared<const DeltaModel>(model);
+}
 
-  double t = 0.0;
-  auto add_rest = [&](const Vec3& p, double dur) {
-    if (!(dur > 0.0)) return;
-    PathPiece r;
-    r.t0 = t; r.p0 = r.p1 = p; r.scaling.T = dur;
-    pieces_.push_back(r);
-    t += dur;
-  };
+void Trajectory::add_rest(const Vec3& p, double dur) {
+  if (!(dur > 0.0)) return;
+  PathPiece r;
+  r.t0 = total_time_;
+  r.p0 = r.p1 = p;
+  r.scaling.T = dur;
+  pieces_.push_back(r);
+  total_time_ += dur;
+}
+
+// Each segment rest to rest under its own time scaling (docs/design.md §6).
+void Trajectory::build_segments(const TrajectorySpec& spec) {
   Vec3 cur = spec.start;
   add_rest(cur, spec.hold_start);
   for (std::size_t i = 0; i < spec.segments.size(); ++i) {
     const SegmentSpec& sg = spec.segments[i];
     PathPiece pc;
     pc.type = sg.type;
-    pc.t0 = t;
+    pc.t0 = total_time_;
     pc.segment = static_cast<int>(i);
     pc.p0 = cur;
     pc.p1 = sg.to;
@@ -146,59 +157,210 @@ Trajectory::Trajectory(const DeltaModel& model, const TrajectorySpec& spec, doub
     length_ += L;
     if (L > 0.0) {
       pieces_.push_back(pc);
-      t += pc.scaling.T;
+      total_time_ += pc.scaling.T;
     }
     cur = sg.to;
     add_rest(cur, sg.dwell);
   }
   add_rest(cur, spec.hold_end);
-  if (pieces_.empty()) add_rest(cur, period_s);  // a single point still gives a valid, resting trajectory
-  total_time_ = t;
+}
 
-  const std::size_t n = static_cast<std::size_t>(std::floor(total_time_ / period_s + 1e-9)) + 1;
+// Line segments as non-stop stretches: corners rounded with blend_radius, a stop only where a segment dwells.
+void Trajectory::build_blended(const TrajectorySpec& spec) {
+  if (spec.profile != TimeProfile::parabolic)
+    throw std::invalid_argument("trajectory.profile: a blended path (blend_radius > 0) is time-optimal under v_max and a_max: "
+                                "leave profile out or set it to parabolic");
+  Vec3 cur = spec.start;
+  add_rest(cur, spec.hold_start);
+  std::vector<Vec3> points{cur};
+  std::size_t first = 0;  // first segment of the current stretch
+  auto close_stretch = [&](std::size_t last) {
+    BlendedChain chain = [&] {
+      try {
+        return BlendedChain(points, spec.blend_radius);
+      } catch (const BlendError& e) {
+        // Waypoint k of the stretch is the end of segment first + k - 1.
+        throw std::invalid_argument(fmt::format("trajectory.segments[{}].to: corner with segments[{}]: {}", first + e.corner - 1,
+                                                first + e.corner, e.what()));
+      }
+    }();
+    if (chain.length() > 0.0) {
+      PathPiece pc;
+      pc.t0 = total_time_;
+      pc.segment = static_cast<int>(first);
+      pc.last_segment = static_cast<int>(last);
+      pc.p0 = points.front();
+      pc.p1 = points.back();
+      auto c = std::make_shared<const BlendedChain>(std::move(chain));
+      pc.speed = std::make_shared<const SpeedProfile>(*c, spec.v_max, spec.a_max);
+      pc.chain = std::move(c);
+      pc.scaling.L = pc.chain->length();
+      pc.scaling.T = pc.speed->duration();
+      length_ += pc.scaling.L;
+      total_time_ += pc.scaling.T;
+      pieces_.push_back(std::move(pc));
+    }
+    points = {points.back()};
+    first = last + 1;
+  };
+  for (std::size_t i = 0; i < spec.segments.size(); ++i) {
+    const SegmentSpec& sg = spec.segments[i];
+    if (sg.type != SegmentType::line)
+      throw std::invalid_argument(fmt::format("trajectory.segments[{}].type: a blended path (blend_radius > 0) takes line segments", i));
+    if (!(sg.dwell >= 0.0)) throw std::invalid_argument(fmt::format("trajectory.segments[{}].dwell: expected a time >= 0 s", i));
+    points.push_back(sg.to);
+    cur = sg.to;
+    if (sg.dwell > 0.0 || i + 1 == spec.segments.size()) {
+      close_stretch(i);
+      add_rest(cur, sg.dwell);
+    }
+  }
+  add_rest(cur, spec.hold_end);
+}
+
+// Samples of a planner: C2 interpolation (docs/design.md §6), rests before and after only where it is at rest.
+void Trajectory::build_table(const TrajectorySpec& spec) {
+  const TabulatedPath& tp = *spec.table;
+  const std::size_t n = tp.t.size();
+  if (tp.v.empty() && n < 4)
+    throw std::invalid_argument(fmt::format("{}: {} sample(s): a path of positions needs at least 4 rows (2 with velocities)", tp.file, n));
+  if (n < 2) throw std::invalid_argument(fmt::format("{}: {} sample(s): a path needs at least 2 rows", tp.file, n));
+  try {
+    table_ = tp.v.empty() ? SampledPath::cubic(tp.t, tp.p) : SampledPath::quintic(tp.t, tp.p, tp.v, tp.a);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(fmt::format("{}: {}", tp.file, e.what()));
+  }
+  const char* unit = tp.joint_space ? "rad/s" : "m/s";
+  auto check_rest = [&](double t, const char* key, double hold, int line) {
+    Vec3 p, v, a;
+    table_->eval(t, p, v, a);
+    if (hold > 0.0 && v.norm() > 1e-6)
+      throw std::invalid_argument(fmt::format("trajectory.{}: {} line {} moves at {:.4g} {}: a rest there would jump in velocity; "
+                                              "set {}: 0 or make the path start and end at rest",
+                                              key, tp.file, line, v.norm(), unit, key));
+  };
+  check_rest(tp.t.front(), "hold_start", spec.hold_start, tp.lines.front());
+  check_rest(tp.t.back(), "hold_end", spec.hold_end, tp.lines.back());
+  table_spec_ = tp;
+  table_t0_ = tp.t.front();
+  hold_start_ = spec.hold_start;
+  total_time_ = spec.hold_start + (tp.t.back() - tp.t.front()) + spec.hold_end;
+  length_ = 0.0;
+}
+
+void Trajectory::joint_table(double t, Vec3& q, Vec3& qdot, Vec3& qddot) const {
+  const double tt = t - hold_start_ + table_t0_;
+  table_->eval(tt, q, qdot, qddot);
+  if (tt <= table_->t_begin() || tt >= table_->t_end()) {  // the rests
+    qdot.setZero();
+    qddot.setZero();
+  }
+}
+
+std::string Trajectory::where(double t, const Vec3& x) const {
+  const std::string at = fmt::format("at t = {:.3f} s, x = ({:.4f}, {:.4f}, {:.4f}) m", t, x.x(), x.y(), x.z());
+  if (table_spec_) {
+    const auto& ts = table_spec_->t;
+    const double tt = std::clamp(t - hold_start_ + table_t0_, ts.front(), ts.back());
+    const auto it = std::lower_bound(ts.begin(), ts.end(), tt);
+    std::size_t i = static_cast<std::size_t>(it - ts.begin());
+    if (i > 0 && (i == ts.size() || tt - ts[i - 1] < ts[i] - tt)) --i;
+    return fmt::format("trajectory.file {} line {} {}", table_spec_->file, table_spec_->lines[i], at);
+  }
+  const auto it = std::upper_bound(pieces_.begin(), pieces_.end(), t, [](double v, const PathPiece& p) { return v < p.t0; });
+  const PathPiece& p = *std::prev(it == pieces_.begin() ? std::next(it) : it);
+  if (p.segment < 0) return "trajectory (rest) " + at;
+  if (p.chain) return fmt::format("trajectory.segments[{}..{}] (blended) {}", p.segment, p.last_segment, at);
+  return fmt::format("trajectory.segments[{}] {}", p.segment, at);
+}
+
+void Trajectory::sample(const DeltaModel& model, const TrajectorySpec& spec) {
+  if (pieces_.empty() && !table_) add_rest(spec.start, period_);  // a single point still gives a valid, resting trajectory
+  const double count = std::floor(total_time_ / period_ + 1e-9) + 1.0;
+  if (!(count <= kMaxSamples))
+    throw std::invalid_argument(fmt::format("trajectory: {:.4g} s at control.period {:.4g} s is {:.4g} samples, more than the limit of "
+                                            "{:.0f} (check the path length, v_max, a_max, hold_start, hold_end and control.period)",
+                                            total_time_, period_, count, kMaxSamples));
+  if (count < 2.0)
+    throw std::invalid_argument(fmt::format("control.period: {:.4g} s leaves {:.0f} sample(s) of a {:.4g} s trajectory: expected a "
+                                            "period shorter than half the trajectory",
+                                            period_, count, total_time_));
+  const auto n = static_cast<std::size_t>(count);
   samples_.resize(n);
+  const bool joint = table_spec_ && table_spec_->joint_space;
   DeltaData data;
   for (std::size_t k = 0; k < n; ++k) {
     TrajectorySample& smp = samples_[k];
-    const double tk = static_cast<double>(k) * period_s;
-    cartesian(tk, smp.x, smp.xdot, smp.xddot);
-    peak_speed_ = std::max(peak_speed_, smp.xdot.norm());
-    auto where = [&]() {
-      std::size_t p = 0;
-      while (p + 1 < pieces_.size() && tk >= pieces_[p + 1].t0) ++p;
-      const int seg = pieces_[p].segment;
-      const std::string name = seg >= 0 ? fmt::format("trajectory.segments[{}]", seg) : std::string("trajectory (rest)");
-      return fmt::format("{} at t = {:.3f} s, x = ({:.4f}, {:.4f}, {:.4f}) m", name, tk, smp.x.x(), smp.x.y(), smp.x.z());
-    };
-    if (inverse_kinematics(model, smp.x, smp.q) != KinStatus::ok)
-      throw std::invalid_argument(where() + ": point is unreachable for this robot");
+    const double tk = static_cast<double>(k) * period_;
+    if (joint) {
+      joint_table(tk, smp.q, smp.qdot, smp.qddot);
+      if (forward_kinematics(model, smp.q, smp.x) != KinStatus::ok)
+        throw std::invalid_argument(where(tk, smp.x) + ": joint angles out of the robot's assembly");
+    } else {
+      cartesian(tk, smp.x, smp.xdot, smp.xddot);
+      if (inverse_kinematics(model, smp.x, smp.q) != KinStatus::ok)
+        throw std::invalid_argument(where(tk, smp.x) + ": point is unreachable for this robot");
+    }
     const KinStatus st = compute_kinematics(model, data, smp.q, Vec3::Zero());
-    if (st != KinStatus::ok) throw std::invalid_argument(where() + ": " + to_string(st));
+    if (st != KinStatus::ok) throw std::invalid_argument(where(tk, smp.x) + ": " + to_string(st));
     const double cond = condition_number(data.J);
     max_cond_ = std::max(max_cond_, cond);
     if (!(cond <= spec.max_condition))
       throw std::invalid_argument(
-          where() + fmt::format(": cond(J) = {:.3g} exceeds trajectory.max_condition = {:.3g}", cond, spec.max_condition));
-    const Eigen::PartialPivLU<Mat3> lu(data.J);
-    smp.qdot = lu.solve(smp.xdot);
-    compute_kinematics(model, data, smp.q, smp.qdot);
-    smp.qddot = lu.solve(smp.xddot - data.Jdot * smp.qdot);
+          where(tk, smp.x) + fmt::format(": cond(J) = {:.3g} exceeds trajectory.max_condition = {:.3g}", cond, spec.max_condition));
+    if (joint) {
+      // xdot = J qdot, xddot = J qddot + Jdot qdot (docs/design.md §6, the other way round).
+      compute_kinematics(model, data, smp.q, smp.qdot);
+      smp.xdot = data.J * smp.qdot;
+      smp.xddot = data.J * smp.qddot + data.Jdot * smp.qdot;
+    } else {
+      const Eigen::PartialPivLU<Mat3> lu(data.J);
+      smp.qdot = lu.solve(smp.xdot);
+      compute_kinematics(model, data, smp.q, smp.qdot);
+      smp.qddot = lu.solve(smp.xddot - data.Jdot * smp.qdot);
+    }
+    peak_speed_ = std::max(peak_speed_, smp.xdot.norm());
+    if (k > 0 && table_spec_) length_ += (smp.x - samples_[k - 1].x).norm();
   }
 }
 
 void Trajectory::cartesian(double t, Vec3& x, Vec3& xdot, Vec3& xddot) const {
   t = std::clamp(t, 0.0, total_time_);
-  std::size_t i = 0;
-  while (i + 1 < pieces_.size() && t >= pieces_[i + 1].t0) ++i;
-  const PathPiece& p = pieces_[i];
-  double s, sd, sdd;
-  p.scaling.eval(t - p.t0, s, sd, sdd);
-  if (p.scaling.L == 0.0) {  // rest
-    x = p.p0; xdot.setZero(); xddot.setZero();
+  if (table_) {
+    if (!fk_model_) {
+      table_->eval(t - hold_start_ + table_t0_, x, xdot, xddot);
+      const double tt = t - hold_start_ + table_t0_;
+      if (tt <= table_->t_begin() || tt >= table_->t_end()) {
+        xdot.setZero();
+        xddot.setZero();
+      }
+      return;
+    }
+    Vec3 q, qd, qdd;
+    joint_table(t, q, qd, qdd);
+    DeltaData d;
+    forward_kinematics(*fk_model_, q, x);
+    compute_kinematics(*fk_model_, d, q, qd);
+    xdot = d.J * qd;
+    xddot = d.J * qdd + d.Jdot * qd;
     return;
   }
+  // The piece with t0 <= t (binary search: a long path has many pieces).
+  const auto it = std::upper_bound(pieces_.begin(), pieces_.end(), t, [](double v, const PathPiece& p) { return v < p.t0; });
+  const PathPiece& p = *std::prev(it == pieces_.begin() ? std::next(it) : it);
+  double s, sd, sdd;
   Vec3 dx, ddx;
-  p.geometry(s, x, dx, ddx);
+  if (p.chain) {
+    p.speed->eval(t - p.t0, s, sd, sdd);
+    p.chain->geometry(s, x, dx, ddx);
+  } else {
+    p.scaling.eval(t - p.t0, s, sd, sdd);
+    if (p.scaling.L == 0.0) {  // rest
+      x = p.p0; xdot.setZero(); xddot.setZero();
+      return;
+    }
+    p.geometry(s, x, dx, ddx);
+  }
   // Chain rule: xdot = x' sd, xddot = x'' sd^2 + x' sdd.
   xdot = dx * sd;
   xddot = ddx * sd * sd + dx * sdd;

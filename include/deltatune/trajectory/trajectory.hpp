@@ -3,7 +3,11 @@
 // joint space with IK, J and Jdot (docs/design.md §6): qdot_d = J^-1 xdot_d, qddot_d = J^-1 (xddot_d - Jdot qdot_d).
 
 #include <deltatune/robot/delta_model.hpp>
+#include <deltatune/trajectory/blend.hpp>
+#include <deltatune/trajectory/spline.hpp>
 
+#include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -23,15 +27,32 @@ struct SegmentSpec {
   double dwell = 0.0;             ///< rest after the segment [s], >= 0
 };
 
+/// A path given as samples (`trajectory.file`, a planner's CSV), in SI: times [s] and positions [m] (Cartesian)
+/// or joint angles [rad], with velocities and accelerations when the file has them.
+struct TabulatedPath {
+  std::string file;                  ///< for messages
+  bool joint_space = false;          ///< q1..q3 instead of x, y, z
+  std::vector<double> t;             ///< strictly increasing
+  std::vector<Vec3> p, v, a;         ///< v and a empty when not given (a may be empty while v is not)
+  std::vector<int> lines;            ///< file line of each sample
+};
+
 struct TrajectorySpec {
-  Vec3 start = Vec3(0, 0, -0.37);     ///< [m]
+  Vec3 start = Vec3(0, 0, -0.37);     ///< [m]; for a tabulated path, its first point
   std::vector<SegmentSpec> segments;
+  /// > 0: consecutive line segments form one non-stop path, each corner rounded by an arc of this radius [m],
+  /// time-optimal under v_max and a_max on the whole acceleration; a segment's dwell stops the path there.
+  double blend_radius = 0.0;
+  std::optional<TabulatedPath> table; ///< set: the path is these samples (segments empty), C2-interpolated
   double v_max = 7.5;                 ///< path speed cap [m/s], > 0
   double a_max = 15.0;                ///< path (tangential) acceleration [m/s^2], > 0
   TimeProfile profile = TimeProfile::parabolic;
   double hold_start = 0.0;            ///< rest before the first segment [s]
   double hold_end = 0.2;              ///< rest after the last segment [s]
   double max_condition = 10.0;        ///< feasibility: cond(J) must stay below this along the path
+  /// Feasibility (load_problem): the nominal inverse-dynamics torque along the path stays under the plant's
+  /// torque limit. Off only to study a path that saturates on purpose.
+  bool torque_check = true;
 };
 
 /// One desired sample, Cartesian and joint side.
@@ -56,6 +77,11 @@ struct PathPiece {
   Vec3 p0 = Vec3::Zero(), p1 = Vec3::Zero();
   Vec3 centre = Vec3::Zero(), axis_a = Vec3::Zero(), axis_b = Vec3::Zero();  ///< ellipse: c + cos th a + sin th b
   std::vector<double> arc_table;  ///< ellipse: arc length at uniformly spaced theta in [0, pi]
+  /// A non-stop stretch of a blended path: its geometry and speed replace p0, p1 and scaling (scaling.T holds
+  /// its duration).
+  std::shared_ptr<const BlendedChain> chain;
+  std::shared_ptr<const SpeedProfile> speed;
+  int last_segment = -1;          ///< blended stretch: index of its last segment
   /// Point and its first two derivatives with respect to arc length sigma.
   void geometry(double sigma, Vec3& x, Vec3& dx, Vec3& ddx) const;
 };
@@ -64,8 +90,12 @@ struct PathPiece {
 class Trajectory {
  public:
   /// Samples spec every period_s seconds and maps to joint space. Throws std::invalid_argument with a message
-  /// naming the segment (segments[i]) and time when a point is unreachable, singular or ill-conditioned.
+  /// naming the segment (segments[i]) or the file line, and the time, when a point is unreachable, singular or
+  /// ill-conditioned, and when the trajectory would have fewer than 2 or more than kMaxSamples samples.
   Trajectory(const DeltaModel& model, const TrajectorySpec& spec, double period_s);
+
+  /// At most this many samples (1000 s at 1 kHz; 144 MB): a longer trajectory is refused before allocating.
+  static constexpr double kMaxSamples = 1e6;
 
   std::size_t size() const { return samples_.size(); }
   const TrajectorySample& operator[](std::size_t k) const { return samples_[k]; }
@@ -76,12 +106,26 @@ class Trajectory {
   double max_condition_seen() const { return max_cond_; }
   double peak_speed() const { return peak_speed_; }   ///< max |xdot_d| [m/s]
 
-  /// Cartesian desired state at an arbitrary time t (for tests); clamps t to [0, duration].
+  /// Cartesian desired state at an arbitrary time t (for tests); clamps t to [0, duration]. For a joint-space
+  /// table, through forward kinematics.
   void cartesian(double t, Vec3& x, Vec3& xdot, Vec3& xddot) const;
 
  private:
+  void build_segments(const TrajectorySpec& spec);
+  void build_blended(const TrajectorySpec& spec);
+  void build_table(const TrajectorySpec& spec);
+  void add_rest(const Vec3& p, double duration);
+  void sample(const DeltaModel& model, const TrajectorySpec& spec);
+  std::string where(double t, const Vec3& x) const;  ///< the segment or file line at time t, for messages
+  /// The desired joint state of a joint-space table at time t (rests included).
+  void joint_table(double t, Vec3& q, Vec3& qdot, Vec3& qddot) const;
+
   std::vector<TrajectorySample> samples_;
   std::vector<PathPiece> pieces_;
+  std::optional<SampledPath> table_;        ///< a tabulated path
+  std::optional<TabulatedPath> table_spec_; ///< its samples (for messages)
+  std::shared_ptr<const DeltaModel> fk_model_;  ///< joint-space table: for cartesian()
+  double table_t0_ = 0, hold_start_ = 0;    ///< table: first sample time, rest before it
   double period_ = 0, length_ = 0, max_cond_ = 0, peak_speed_ = 0, total_time_ = 0;
 };
 

@@ -1,0 +1,274 @@
+#include <deltatune/io/trajectory_csv.hpp>
+#include <deltatune/io/problem_io.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <fmt/format.h>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <optional>
+#include <sstream>
+#include <string_view>
+#include <vector>
+
+namespace deltatune {
+
+namespace {
+
+constexpr std::size_t kMaxLine = 65536;   // bytes per line
+constexpr std::size_t kMaxRows = 2000000; // samples per file
+
+std::string lower(std::string_view s) {
+  std::string o(s);
+  for (char& c : o) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return o;
+}
+
+std::string_view trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t' || s.front() == '\r')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
+  return s;
+}
+
+// Field separator of the header line: the first of tab, ';' or ',' that it contains (',' by default).
+char separator_of(std::string_view header) {
+  if (header.find('\t') != std::string_view::npos) return '\t';
+  if (header.find(';') != std::string_view::npos) return ';';
+  return ',';
+}
+
+std::vector<std::string_view> split(std::string_view line, char sep) {
+  std::vector<std::string_view> out;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t end = line.find(sep, start);
+    out.push_back(trim(line.substr(start, end == std::string_view::npos ? std::string_view::npos : end - start)));
+    if (end == std::string_view::npos) break;
+    start = end + 1;
+  }
+  return out;
+}
+
+// Scale of a unit to SI for one kind of quantity; nullopt when unknown.
+struct UnitTable {
+  const char* kind;
+  std::vector<std::pair<const char*, double>> units;
+};
+const UnitTable& table_for(char kind, bool joint) {
+  constexpr double kDeg = M_PI / 180.0;
+  static const UnitTable time{"t", {{"s", 1.0}, {"ms", 1e-3}}};
+  static const UnitTable length{"x", {{"m", 1.0}, {"mm", 1e-3}}};
+  static const UnitTable angle{"q", {{"rad", 1.0}, {"deg", kDeg}}};
+  static const UnitTable speed{"v", {{"m/s", 1.0}, {"mm/s", 1e-3}}};
+  static const UnitTable rate{"v", {{"rad/s", 1.0}, {"deg/s", kDeg}}};
+  static const UnitTable accel{"a", {{"m/s^2", 1.0}, {"mm/s^2", 1e-3}}};
+  static const UnitTable angular_accel{"a", {{"rad/s^2", 1.0}, {"deg/s^2", kDeg}}};
+  switch (kind) {
+    case 't': return time;
+    case 'p': return joint ? angle : length;
+    case 'v': return joint ? rate : speed;
+    default: return joint ? angular_accel : accel;
+  }
+}
+
+std::string unit_list(const UnitTable& t) {
+  std::string s;
+  for (const auto& [n, f] : t.units) s += (s.empty() ? "" : ", ") + std::string(n);
+  return s;
+}
+
+std::optional<double> unit_scale(const UnitTable& t, const std::string& unit) {
+  for (const auto& [n, f] : t.units)
+    if (unit == n) return f;
+  return std::nullopt;
+}
+
+// The columns a space needs, in their order: kind (t, p, v, a) and name.
+struct Column {
+  char kind;
+  int axis;  // 0..2, -1 for t
+  std::string name;
+};
+std::vector<Column> columns_of(bool joint) {
+  std::vector<Column> c{{'t', -1, "t"}};
+  const std::array<std::string, 3> p = joint ? std::array<std::string, 3>{"q1", "q2", "q3"} : std::array<std::string, 3>{"x", "y", "z"};
+  for (int i = 0; i < 3; ++i) c.push_back({'p', i, p[i]});
+  for (int i = 0; i < 3; ++i) c.push_back({'v', i, joint ? "d" + p[i] : "v" + p[i]});
+  for (int i = 0; i < 3; ++i) c.push_back({'a', i, joint ? "dd" + p[i] : "a" + p[i]});
+  return c;
+}
+
+struct Units {
+  std::map<char, double> scale{{'t', 1.0}, {'p', 1.0}, {'v', 1.0}, {'a', 1.0}};
+  std::map<char, bool> set;
+};
+
+// "# units: t=ms, x=mm" (the part after '#'): sets units; false when the comment is not a units line.
+bool parse_units_comment(std::string_view body, bool joint, const std::string& path, int line, Units& u) {
+  body = trim(body);
+  if (lower(body.substr(0, 6)) != "units:") return false;
+  for (std::string_view item : split(body.substr(6), ',')) {
+    if (item.empty()) continue;
+    const std::size_t eq = item.find('=');
+    if (eq == std::string_view::npos)
+      throw InputError(fmt::format("{}:{}: units: '{}': expected NAME=UNIT", path, line, item));
+    const std::string name = lower(trim(item.substr(0, eq)));
+    const std::string unit = lower(trim(item.substr(eq + 1)));
+    const char kind = name == "t" ? 't' : (name == (joint ? "q" : "x")) ? 'p' : name == "v" ? 'v' : name == "a" ? 'a' : '?';
+    if (kind == '?')
+      throw InputError(fmt::format("{}:{}: units: unknown name '{}': expected t, {}, v or a", path, line, name, joint ? "q" : "x"));
+    const UnitTable& tb = table_for(kind, joint);
+    const auto f = unit_scale(tb, unit);
+    if (!f) throw InputError(fmt::format("{}:{}: units: {}={}: expected one of {}", path, line, name, unit, unit_list(tb)));
+    u.scale[kind] = *f;
+    u.set[kind] = true;
+  }
+  return true;
+}
+
+// A header cell: `"name"`, `name[unit]` or `name (unit)`, case-insensitive.
+std::pair<std::string, std::string> header_cell(std::string_view cell) {
+  if (cell.size() >= 2 && (cell.front() == '"' || cell.front() == '\'') && cell.back() == cell.front())
+    cell = trim(cell.substr(1, cell.size() - 2));
+  for (const auto& [open, close] : {std::pair{'[', ']'}, std::pair{'(', ')'}}) {
+    const std::size_t a = cell.find(open);
+    if (a != std::string_view::npos && cell.back() == close)
+      return {lower(trim(cell.substr(0, a))), lower(trim(cell.substr(a + 1, cell.size() - a - 2)))};
+  }
+  return {lower(cell), ""};
+}
+
+double parse_number(std::string_view cell, const std::string& path, int line, const std::string& column) {
+  if (cell.size() >= 2 && cell.front() == '"' && cell.back() == '"') cell = cell.substr(1, cell.size() - 2);
+  if (!cell.empty() && cell.front() == '+') cell.remove_prefix(1);
+  double v = 0;
+  const auto [ptr, ec] = std::from_chars(cell.data(), cell.data() + cell.size(), v);
+  if (cell.empty() || ec != std::errc() || ptr != cell.data() + cell.size())
+    throw InputError(fmt::format("{}:{}: column {}: expected a number, got '{}'", path, line, column, cell));
+  if (!std::isfinite(v)) throw InputError(fmt::format("{}:{}: column {}: expected a finite number, got '{}'", path, line, column, cell));
+  return v;
+}
+
+}  // namespace
+
+TabulatedPath parse_trajectory_csv(const std::string& text, const std::string& path, const std::string& space) {
+  if (space != "cartesian" && space != "joint")
+    throw InputError(fmt::format("{}: trajectory.space: '{}': expected cartesian or joint", path, space));
+  const bool joint = space == "joint";
+  TabulatedPath tp;
+  tp.file = path;
+  tp.joint_space = joint;
+  Units units;
+  const std::vector<Column> wanted = columns_of(joint);
+  std::vector<int> where(wanted.size(), -1);  // file column of each wanted column
+  char sep = ',';
+  bool have_header = false;
+  std::size_t n_fields = 0;
+  std::string_view rest(text);
+  if (rest.substr(0, 3) == "\xEF\xBB\xBF") rest.remove_prefix(3);
+  int line = 0;
+  while (!rest.empty()) {
+    ++line;
+    const std::size_t nl = rest.find('\n');
+    const std::string_view raw = rest.substr(0, nl);
+    rest = nl == std::string_view::npos ? std::string_view{} : rest.substr(nl + 1);
+    if (raw.size() > kMaxLine)
+      throw InputError(fmt::format("{}:{}: line longer than {} bytes: expected a CSV line", path, line, kMaxLine));
+    const std::string_view l = trim(raw);
+    if (l.empty()) continue;
+    if (l.front() == '#') {
+      if (!have_header) parse_units_comment(l.substr(1), joint, path, line, units);
+      continue;
+    }
+    if (!have_header) {
+      sep = separator_of(l);
+      const auto cells = split(l, sep);
+      n_fields = cells.size();
+      for (std::size_t c = 0; c < cells.size(); ++c) {
+        const auto [name, unit] = header_cell(cells[c]);
+        for (std::size_t w = 0; w < wanted.size(); ++w) {
+          if (name != wanted[w].name) continue;
+          if (where[w] >= 0) throw InputError(fmt::format("{}:{}: column {} appears twice", path, line, name));
+          where[w] = static_cast<int>(c);
+          if (unit.empty()) continue;
+          const UnitTable& tb = table_for(wanted[w].kind, joint);
+          const auto f = unit_scale(tb, unit);
+          if (!f) throw InputError(fmt::format("{}:{}: column {}: unit '{}': expected one of {}", path, line, name, unit, unit_list(tb)));
+          units.scale[wanted[w].kind] = *f;
+        }
+      }
+      std::string found;
+      for (const auto& c : cells) found += (found.empty() ? "" : ", ") + std::string(c);
+      for (std::size_t w = 0; w < 4; ++w)
+        if (where[w] < 0)
+          throw InputError(fmt::format("{}:{}: missing column '{}': a {} trajectory needs {}, {}, {}, {}; the header has {}", path, line,
+                                       wanted[w].name, space, wanted[0].name, wanted[1].name, wanted[2].name, wanted[3].name, found));
+      // Velocities and accelerations come in threes, accelerations only with velocities.
+      for (std::size_t group : {4u, 7u}) {
+        const int got = (where[group] >= 0) + (where[group + 1] >= 0) + (where[group + 2] >= 0);
+        if (got != 0 && got != 3)
+          throw InputError(fmt::format("{}:{}: columns {}, {}, {}: give all three or none", path, line, wanted[group].name,
+                                       wanted[group + 1].name, wanted[group + 2].name));
+      }
+      if (where[7] >= 0 && where[4] < 0)
+        throw InputError(fmt::format("{}:{}: acceleration columns need the velocity columns too", path, line));
+      have_header = true;
+      continue;
+    }
+    if (tp.t.size() >= kMaxRows) throw InputError(fmt::format("{}:{}: more than {} rows", path, line, kMaxRows));
+    const auto cells = split(l, sep);
+    if (cells.size() != n_fields)
+      throw InputError(fmt::format("{}:{}: {} field(s): expected {} as in the header", path, line, cells.size(), n_fields));
+    std::array<double, 10> v{};
+    for (std::size_t w = 0; w < wanted.size(); ++w)
+      if (where[w] >= 0) v[w] = parse_number(cells[static_cast<std::size_t>(where[w])], path, line, wanted[w].name) * units.scale[wanted[w].kind];
+    if (!tp.t.empty() && !(v[0] > tp.t.back()))
+      throw InputError(fmt::format("{}:{}: column t: {} s does not come after the previous row's {} s: expected strictly increasing times",
+                                   path, line, v[0], tp.t.back()));
+    tp.t.push_back(v[0]);
+    tp.p.emplace_back(v[1], v[2], v[3]);
+    if (where[4] >= 0) tp.v.emplace_back(v[4], v[5], v[6]);
+    if (where[7] >= 0) tp.a.emplace_back(v[7], v[8], v[9]);
+    tp.lines.push_back(line);
+  }
+  if (!have_header) throw InputError(fmt::format("{}: no header line: expected {} columns", path, joint ? "t, q1, q2, q3" : "t, x, y, z"));
+  if (tp.t.size() < (tp.v.empty() ? 4u : 2u))
+    throw InputError(fmt::format("{}:{}: {} row(s): a trajectory needs at least {} rows{}", path, line, tp.t.size(), tp.v.empty() ? 4 : 2,
+                                 tp.v.empty() ? " (2 with velocity columns)" : ""));
+  return tp;
+}
+
+TabulatedPath read_trajectory_csv(const std::string& path, const std::string& space) {
+  std::error_code ec;
+  namespace fs = std::filesystem;
+  if (fs::is_directory(path, ec)) throw InputError(fmt::format("{}: is a folder: expected a CSV file", path));
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(fmt::format("{}: cannot open file for reading", path));
+  // Bounded read: a trajectory file larger than kMaxRows lines of kMaxLine bytes cannot be valid anyway.
+  constexpr std::streamsize kMaxBytes = 512LL << 20;
+  // A line longer than kMaxLine stops the read at once (a device such as /dev/zero never ends a line).
+  std::string text;
+  std::array<char, 1 << 16> buf{};
+  std::size_t line_start = 0, lines = 1;
+  while (in) {
+    in.read(buf.data(), buf.size());
+    const std::size_t from = text.size();
+    text.append(buf.data(), static_cast<std::size_t>(in.gcount()));
+    for (std::size_t i = from; i < text.size(); ++i)
+      if (text[i] == '\n') {
+        line_start = i + 1;
+        ++lines;
+      }
+    if (text.size() - line_start > kMaxLine + 3)  // + a byte-order mark
+      throw InputError(fmt::format("{}:{}: line longer than {} bytes: expected a CSV line", path, lines, kMaxLine));
+    if (static_cast<std::streamsize>(text.size()) > kMaxBytes)
+      throw InputError(fmt::format("{}: larger than {} MiB: expected a trajectory CSV", path, kMaxBytes >> 20));
+  }
+  return parse_trajectory_csv(text, path, space);
+}
+
+}  // namespace deltatune
