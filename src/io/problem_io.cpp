@@ -249,9 +249,9 @@ void check_nominal_torque(const DeltaModel& model, const Trajectory& traj, doubl
     Eigen::Index j = 0;
     if (tau.cwiseAbs().maxCoeff(&j) > limit)
       throw std::invalid_argument(fmt::format(
-          "trajectory at t = {:.3f} s, x = ({:.4f}, {:.4f}, {:.4f}) m: the nominal model needs {:.3g} N m at joint {} to follow it, "
+          "trajectory at t = {:.3f} s, x = ({:.4f}, {:.4f}, {:.4f}) m: the nominal model needs |tau| = {:.3g} N m at joint {} to follow it, "
           "above plant.torque_limit {:.3g} N m (lower a_max or v_max, or set trajectory.torque_check: false to study it)",
-          static_cast<double>(k) * traj.period(), s.x.x(), s.x.y(), s.x.z(), tau[j], j + 1, limit));
+          static_cast<double>(k) * traj.period(), s.x.x(), s.x.y(), s.x.z(), std::abs(tau[j]), j + 1, limit));
   }
 }
 

@@ -104,7 +104,6 @@ std::vector<Column> columns_of(bool joint) {
 
 struct Units {
   std::map<char, double> scale{{'t', 1.0}, {'p', 1.0}, {'v', 1.0}, {'a', 1.0}};
-  std::map<char, bool> set;
 };
 
 // "# units: t=ms, x=mm" (the part after '#'): sets units; false when the comment is not a units line.
@@ -125,7 +124,6 @@ bool parse_units_comment(std::string_view body, bool joint, const std::string& p
     const auto f = unit_scale(tb, unit);
     if (!f) throw InputError(fmt::format("{}:{}: units: {}={}: expected one of {}", path, line, name, unit, unit_list(tb)));
     u.scale[kind] = *f;
-    u.set[kind] = true;
   }
   return true;
 }
@@ -165,6 +163,7 @@ TabulatedPath parse_trajectory_csv(const std::string& text, const std::string& p
   Units units;
   const std::vector<Column> wanted = columns_of(joint);
   std::vector<int> where(wanted.size(), -1);  // file column of each wanted column
+  std::vector<double> header_scale(wanted.size(), 0.0);  // a unit in the header cell (0: none, the units line's)
   char sep = ',';
   bool have_header = false;
   std::size_t n_fields = 0;
@@ -198,7 +197,7 @@ TabulatedPath parse_trajectory_csv(const std::string& text, const std::string& p
           const UnitTable& tb = table_for(wanted[w].kind, joint);
           const auto f = unit_scale(tb, unit);
           if (!f) throw InputError(fmt::format("{}:{}: column {}: unit '{}': expected one of {}", path, line, name, unit, unit_list(tb)));
-          units.scale[wanted[w].kind] = *f;
+          header_scale[w] = *f;
         }
       }
       std::string found;
@@ -225,7 +224,9 @@ TabulatedPath parse_trajectory_csv(const std::string& text, const std::string& p
       throw InputError(fmt::format("{}:{}: {} field(s): expected {} as in the header", path, line, cells.size(), n_fields));
     std::array<double, 10> v{};
     for (std::size_t w = 0; w < wanted.size(); ++w)
-      if (where[w] >= 0) v[w] = parse_number(cells[static_cast<std::size_t>(where[w])], path, line, wanted[w].name) * units.scale[wanted[w].kind];
+      if (where[w] >= 0)
+        v[w] = parse_number(cells[static_cast<std::size_t>(where[w])], path, line, wanted[w].name) *
+               (header_scale[w] > 0.0 ? header_scale[w] : units.scale[wanted[w].kind]);
     if (!tp.t.empty() && !(v[0] > tp.t.back()))
       throw InputError(fmt::format("{}:{}: column t: {} s does not come after the previous row's {} s: expected strictly increasing times",
                                    path, line, v[0], tp.t.back()));
