@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -80,6 +81,9 @@ const char* dash_type(int d) { return d == 1 ? "dt 2" : d == 2 ? "dt 3" : "dt 1"
 
 std::string series_clause(const Figure& f, const Series& s, bool three_d, bool first) {
   std::string src = first ? q(f.name + ".csv") : std::string("''");
+  if (s.style == SeriesStyle::heatmap)
+    return fmt::format("{} skip 1 using {}:{}:{} with points pt 5 ps {} lc palette {}", src, s.x + 1, s.y + 1, s.z + 1, s.point_size,
+                       s.title.empty() ? std::string("notitle") : "title " + q(s.title));
   std::string use = three_d ? fmt::format("{}:{}:{}", s.x + 1, s.y + 1, s.z + 1)
                   : s.style == SeriesStyle::band ? fmt::format("{}:{}:{}", s.x + 1, s.y + 1, s.y2 + 1)
                                                  : fmt::format("{}:{}", s.x + 1, s.y + 1);
@@ -90,6 +94,7 @@ std::string series_clause(const Figure& f, const Series& s, bool three_d, bool f
     case SeriesStyle::points: with = fmt::format("points pt 7 ps {}", s.point_size); break;
     case SeriesStyle::boxes: with = "boxes"; break;
     case SeriesStyle::band: with = "filledcurves fs transparent solid 0.22 noborder"; break;
+    case SeriesStyle::heatmap: break;  // returned above
   }
   return fmt::format("{} skip 1 using {} with {} lc rgb {} {}", src, use, with, q(s.color),
                      s.title.empty() ? std::string("notitle") : "title " + q(s.title));
@@ -114,7 +119,8 @@ bool is_valid(const Figure& f, std::string* error) {
     if (p.series.empty()) return fail(fmt::format("panel '{}' has no series", p.title));
     for (const auto& s : p.series) {
       const bool ok = s.x >= 0 && s.x < nc && s.y >= 0 && s.y < nc && (!p.three_d || (s.z >= 0 && s.z < nc)) &&
-                      (s.style != SeriesStyle::band || (s.y2 >= 0 && s.y2 < nc && !p.three_d));
+                      (s.style != SeriesStyle::band || (s.y2 >= 0 && s.y2 < nc && !p.three_d)) &&
+                      (s.style != SeriesStyle::heatmap || (s.z >= 0 && s.z < nc && !p.three_d));
       if (!ok) return fail(fmt::format("series '{}' uses a column outside the {} columns", s.title, nc));
     }
   }
@@ -148,6 +154,13 @@ std::string gnuplot_script(const Figure& f) {
     s += fmt::format("set xlabel {}{}\nset ylabel {}\n", q(p.xlabel), p.xtics.empty() ? "" : " offset 0,-1.2", q(p.ylabel));
     s += fmt::format("set key {} box opaque samplen 2\n", p.key);
     if (p.logscale_y) s += "set logscale y\n";
+    const bool heat = std::any_of(p.series.begin(), p.series.end(), [](const Series& x) { return x.style == SeriesStyle::heatmap; });
+    if (heat) {
+      s += fmt::format("set palette rgbformulae 33,13,10\nset colorbox\nset cblabel {}\n", q(p.cblabel));
+      s += p.cb_min < p.cb_max ? fmt::format("set cbrange [{}:{}]\n", num(p.cb_min), num(p.cb_max)) : std::string("set autoscale cb\n");
+    } else {
+      s += "unset colorbox\n";
+    }
     s += p.y_min < p.y_max ? fmt::format("set yrange [{}:{}]\n", num(p.y_min), num(p.y_max)) : std::string("set autoscale y\n");
     if (!p.xtics.empty()) {
       s += "set xtics (";

@@ -30,13 +30,14 @@ struct DataTable {
 };
 
 /// band: the area between columns y and y2 (a min-max envelope), drawn lightly behind the lines.
-enum class SeriesStyle { lines, points, steps, boxes, band };
+/// heatmap: squares at (x, y) coloured by column z through the panel's palette (a map on a grid; empty z = blank).
+enum class SeriesStyle { lines, points, steps, boxes, band, heatmap };
 
 /// One curve of a panel: columns of the figure's table (0-based), a legend title and a colour.
 struct Series {
   std::string title;          ///< legend entry; empty = no legend entry
   std::string color;          ///< "#rrggbb"
-  int x = 0, y = 1, z = -1;   ///< column indices; z >= 0 only in a 3D panel
+  int x = 0, y = 1, z = -1;   ///< column indices; z >= 0 only in a 3D panel or for a heatmap
   int y2 = -1;                ///< band only: the upper edge column (y is the lower edge)
   SeriesStyle style = SeriesStyle::lines;
   double line_width = 1.2;    ///< [gnuplot line width units]
@@ -67,6 +68,8 @@ struct Panel {
   std::string key = "top right";           ///< gnuplot `set key` position
   double box_width = 0;                    ///< boxes: width in x units (a histogram's bin); 0 = 0.6 of the spacing
   double y_min = 0, y_max = 0;             ///< fixed y range when y_min < y_max; else autoscaled
+  std::string cblabel;                     ///< heatmap: the colour bar's label, with its unit
+  double cb_min = 0, cb_max = 0;           ///< heatmap: fixed colour range when cb_min < cb_max
 };
 
 struct Figure {
