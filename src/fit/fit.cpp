@@ -327,81 +327,69 @@ PeriodicSearch detect_periodic(const Regressor& Y, const Eigen::VectorXd& y, con
   return out;
 }
 
-}  // namespace
+// ---- fit_log's stages ------------------------------------------------------------------------------------------
 
-FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions& opt) {
-  const auto t_total = Clock::now();
-  std::string err;
-  if (!opt.IsValid(&err)) throw std::invalid_argument("fit options: " + err);
+// Step 1 of fit.hpp: the Savitzky-Golay estimates of q, qdot, qddot and the torque through the matched kernel.
+struct FilteredSignals {
+  std::vector<Vec3> q, qd, qdd, tau;  // [rad], [rad/s], [rad/s^2], [N m] (tau empty without torques)
+};
+
+FilteredSignals filter_signals(const LogData& log, const FitOptions& opt) {
   const std::size_t N = log.size();
-  if (N < static_cast<std::size_t>(opt.filter.window))
-    throw InputError(fmt::format("{}:{}:1: the log has {} samples, fewer than the filter window of {} (--window)",
-                                 log.path, log.line.empty() ? log.header_line : log.line.back(), N, opt.filter.window));
-  FitSummary S;
-  S.options = opt;
-  S.log_path = log.path;
-  S.samples = N;
-  S.t_start = log.t.front();
-  S.t_end = log.t.back();
-  S.period = log.period;
-  S.jitter = log.jitter;
-  S.units = log.units;
-  S.has_torque = log.tau.has_value();
-  S.has_velocity = log.qdot.has_value();
-  S.nominal_model = {model.I_b(), model.m_nt(), model.arm_gravity_lever()};
-  const double g = model.gravity();
   const double h = log.period;
-
-  // 1. Filters: q, qdot, qddot by Savitzky-Golay; torque by the kernel matched to qddot.
-  auto t0 = Clock::now();
-  std::vector<Vec3> q(N), qd(N), qdd(N), tau;
-  {
-    std::vector<double> y(N);
+  FilteredSignals f;
+  f.q.resize(N);
+  f.qd.resize(N);
+  f.qdd.resize(N);
+  std::vector<double> y(N);
+  for (int j = 0; j < 3; ++j) {
+    for (std::size_t k = 0; k < N; ++k) y[k] = log.q[k][j];
+    const auto a = savgol_filter(y, opt.filter, 0, h), b = savgol_filter(y, opt.filter, 1, h),
+               c = savgol_filter(y, opt.filter, 2, h);
+    for (std::size_t k = 0; k < N; ++k) f.q[k][j] = a[k], f.qd[k][j] = b[k], f.qdd[k][j] = c[k];
+  }
+  if (log.tau) {
+    f.tau.resize(N);
     for (int j = 0; j < 3; ++j) {
-      for (std::size_t k = 0; k < N; ++k) y[k] = log.q[k][j];
-      const auto a = savgol_filter(y, opt.filter, 0, h), b = savgol_filter(y, opt.filter, 1, h),
-                 c = savgol_filter(y, opt.filter, 2, h);
-      for (std::size_t k = 0; k < N; ++k) q[k][j] = a[k], qd[k][j] = b[k], qdd[k][j] = c[k];
-    }
-    if (S.has_torque) {
-      tau.resize(N);
-      for (int j = 0; j < 3; ++j) {
-        for (std::size_t k = 0; k < N; ++k) y[k] = (*log.tau)[k][j];
-        const auto a = savgol_matched_input(y, opt.filter, opt.torque_hold);
-        for (std::size_t k = 0; k < N; ++k) tau[k][j] = a[k];
-      }
+      for (std::size_t k = 0; k < N; ++k) y[k] = (*log.tau)[k][j];
+      const auto a = savgol_matched_input(y, opt.filter, opt.torque_hold);
+      for (std::size_t k = 0; k < N; ++k) f.tau[k][j] = a[k];
     }
   }
-  if (S.has_velocity) {
-    double s2 = 0;
-    for (std::size_t k = 0; k < N; ++k) s2 += ((*log.qdot)[k] - qd[k]).squaredNorm();
-    S.velocity_check_rms = std::sqrt(s2 / (3.0 * static_cast<double>(N)));
-  }
+  return f;
+}
 
-  // Geometry per sample (J and Jdot depend on the lengths only, not on the masses being identified).
-  std::vector<SampleGeometry> geo(N);
-  {
-    DeltaData data;
-    for (std::size_t k = 0; k < N; ++k) {
-      const KinStatus st = compute_kinematics(model, data, q[k], qd[k]);
-      if (st == KinStatus::unreachable || st == KinStatus::parallel_singular) {
-        const Vec3& r = log.q[k];
-        throw InputError(fmt::format("{}:{}: q = ({:.6g}, {:.6g}, {:.6g}) rad (joint side) is {} for the problem's "
-                                     "robot: check the units line and the problem file",
-                                     log.path, log.line[k], r[0], r[1], r[2],
-                                     st == KinStatus::unreachable ? "outside the workspace" : "at a parallel singularity"));
-      }
-      const Mat3 Jt = data.J.transpose();
-      geo[k].JtJ = Jt * data.J;
-      geo[k].JtJdot = Jt * data.Jdot;
-      geo[k].Jtez = Jt.col(2);
-    }
-  }
-  S.time_filter = seconds_since(t0);
+// RMS of (logged dq - filtered qdot) [rad/s]: how well the filter's velocity matches a measured one.
+double velocity_check_rms(const std::vector<Vec3>& logged, const std::vector<Vec3>& filtered) {
+  double s2 = 0;
+  for (std::size_t k = 0; k < logged.size(); ++k) s2 += (logged[k] - filtered[k]).squaredNorm();
+  return std::sqrt(s2 / (3.0 * static_cast<double>(logged.size())));
+}
 
-  // 2. Identification.
-  t0 = Clock::now();
-  const double nominal_theta[kFitParams] = {model.I_b(), model.m_nt(), model.arm_gravity_lever(), 0, 0, 0, 0, 0, 0};
+// Geometry per sample (J and Jdot depend on the lengths only, not on the masses being identified). Throws InputError
+// naming the log's line when a sample is outside the workspace or singular.
+std::vector<SampleGeometry> sample_geometry(const LogData& log, const DeltaModel& model, const FilteredSignals& f) {
+  std::vector<SampleGeometry> geo(log.size());
+  DeltaData data;
+  for (std::size_t k = 0; k < log.size(); ++k) {
+    const KinStatus st = compute_kinematics(model, data, f.q[k], f.qd[k]);
+    if (st == KinStatus::unreachable || st == KinStatus::parallel_singular) {
+      const Vec3& r = log.q[k];
+      throw InputError(fmt::format("{}:{}: q = ({:.6g}, {:.6g}, {:.6g}) rad (joint side) is {} for the problem's "
+                                   "robot: check the units line and the problem file",
+                                   log.path, log.line[k], r[0], r[1], r[2],
+                                   st == KinStatus::unreachable ? "outside the workspace" : "at a parallel singularity"));
+    }
+    const Mat3 Jt = data.J.transpose();
+    geo[k].JtJ = Jt * data.J;
+    geo[k].JtJdot = Jt * data.Jdot;
+    geo[k].Jtez = Jt.col(2);
+  }
+  return geo;
+}
+
+// The nine parameters at their nominal values, not requested.
+void init_parameters(FitSummary& S, const double (&nominal_theta)[kFitParams]) {
   S.parameters.resize(kFitParams);
   for (int j = 0; j < kFitParams; ++j) {
     FitParameter& P = S.parameters[j];
@@ -411,347 +399,397 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
     P.value = nominal_theta[j];
     P.status = FitParameter::Status::not_requested;
   }
-  std::vector<bool> requested(kFitParams, false);
-  for (const auto& grp : opt.identify)
-    for (int j : group_indices(grp)) requested[j] = true;
-  S.reference_model = S.nominal_model;
-  S.identified_model = S.nominal_model;
-  if (!S.has_torque) {
-    for (int j = 0; j < kFitParams; ++j)
-      if (requested[j]) {
-        S.parameters[j].status = FitParameter::Status::no_torque;
-        S.parameters[j].note = "the log has no tau1..tau3 columns";
-      }
-    if (!opt.identify.empty())
-      S.notes.push_back("No identification: it needs the torque columns tau1, tau2, tau3; the nominal model is kept.");
-  } else if (!opt.identify.empty()) {
-    S.identification_run = true;
-    Eigen::Index rows = 0;
-    for (std::size_t k = 0; k < N; ++k)
-      for (int i = 0; i < 3; ++i) rows += std::abs(qd[k][i]) >= opt.min_speed ? 1 : 0;
-    S.identification_rows = static_cast<std::size_t>(rows);
-    Regressor Y(rows, kFitParams);
-    Eigen::VectorXd y(rows);
-    Y.setZero();
-    std::vector<RowRef> row_ref;
-    row_ref.reserve(static_cast<std::size_t>(rows));
-    Eigen::Index r = 0;
-    for (std::size_t k = 0; k < N; ++k) {
-      // (R1): tau_i = Y_i theta.
-      const Vec3 mcol = geo[k].JtJ * qdd[k] + geo[k].JtJdot * qd[k] + g * geo[k].Jtez;
-      for (int i = 0; i < 3; ++i) {
-        if (std::abs(qd[k][i]) < opt.min_speed) continue;
-        Y(r, 0) = qdd[k][i];
-        Y(r, 1) = mcol[i];
-        Y(r, 2) = -std::cos(q[k][i]);
-        Y(r, 3 + i) = qd[k][i];
-        Y(r, 6 + i) = std::tanh(qd[k][i] / opt.coulomb_velocity);
-        y[r] = tau[k][i];
-        row_ref.push_back({k, i});
-        ++r;
-      }
-    }
-    LinearFitOptions lo;
-    lo.free = requested;
-    lo.theta0 = Eigen::Map<const Eigen::VectorXd>(nominal_theta, kFitParams);
-    lo.lower = Eigen::VectorXd::Zero(kFitParams);  // masses, lever and friction are physically >= 0
-    lo.upper.resize(kFitParams);
-    for (int j = 0; j < 3; ++j) lo.upper[j] = opt.mass_bound_factor * nominal_theta[j];
-    // A joint whose friction exceeded the drive limit at 1 rad/s (viscous) or at rest (Coulomb) could not move.
-    for (int j = 3; j < 6; ++j) lo.upper[j] = opt.torque_limit / 1.0;
-    for (int j = 6; j < 9; ++j) lo.upper[j] = opt.torque_limit;
-    lo.loss = opt.loss;
-    lo.loss_scale = opt.loss_scale;
-    lo.max_iterations = opt.max_iterations;
+}
 
-    auto hold = [&](int j, std::string why) {
-      lo.free[j] = false;
-      S.parameters[j].status = FitParameter::Status::not_excited;
-      S.parameters[j].note = std::move(why);
-    };
-    // Excitation, before solving: zero columns, then near-collinear directions of the column-scaled regressor.
-    Eigen::VectorXd colnorm = Y.colwise().norm().transpose();
-    for (int j = 0; j < kFitParams; ++j)
-      if (lo.free[j] && !(colnorm[j] > 0)) hold(j, "its regressor column is zero along the log (no motion to excite it)");
-    for (int pass = 0; pass < kFitParams; ++pass) {
-      std::vector<int> F;
-      for (int j = 0; j < kFitParams; ++j)
-        if (lo.free[j]) F.push_back(j);
-      if (F.empty()) break;
-      Eigen::MatrixXd Gm(F.size(), F.size());
-      for (std::size_t a = 0; a < F.size(); ++a)
-        for (std::size_t b = 0; b <= a; ++b)
-          Gm(a, b) = Gm(b, a) = Y.col(F[a]).dot(Y.col(F[b])) / (colnorm[F[a]] * colnorm[F[b]]);
-      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Gm);
-      const Eigen::VectorXd sv = es.eigenvalues().cwiseMax(0.0).cwiseSqrt();  // ascending
-      S.condition_number = sv[0] > 0 ? sv[sv.size() - 1] / sv[0] : std::numeric_limits<double>::infinity();
-      if (sv[0] >= opt.rank_tolerance * sv[sv.size() - 1]) break;
-      // The weakest direction: hold the parameter that dominates it, name the ones it is confused with.
-      const Eigen::VectorXd v = es.eigenvectors().col(0);
-      Eigen::Index worst = 0;
-      v.cwiseAbs().maxCoeff(&worst);
-      std::string with;
-      for (Eigen::Index a = 0; a < v.size(); ++a)
-        if (a != worst && std::abs(v[a]) > 0.1) with += (with.empty() ? "" : ", ") + std::string(kFitParamNames[F[a]]);
-      hold(F[worst], fmt::format("collinear with {} along the log (scaled singular value {:.1e} of the largest); held "
-                                 "at nominal",
-                                 with.empty() ? "the other parameters" : with, sv[0] / sv[sv.size() - 1]));
-    }
-    if (!std::isfinite(S.condition_number)) S.condition_number = 0;
+// The linear regression tau_i = Y_i theta of (R1), one row per (sample k, joint i) with |qdot_i| >= min_speed.
+struct Regression {
+  Regressor Y;
+  Eigen::VectorXd y;
+  std::vector<RowRef> rows;
+};
 
-    const bool any_free = std::any_of(lo.free.begin(), lo.free.end(), [](bool b) { return b; });
-
-    // Periodic disturbance components (FitOptions::periodic): six nuisance columns each, after the nine.
-    std::vector<double> freqs, shares;
-    if (any_free && opt.periodic == FitOptions::Periodic::given) {
-      // Over less than a period a sinusoid is a slow trend that (R1)'s gravity and friction terms also fit, and two
-      // frequencies closer than 1/T cannot be told apart over the log (the periodogram's resolution).
-      const double T = log.t.back() - log.t.front();
-      for (std::size_t a = 0; a < opt.periodic_frequencies.size(); ++a) {
-        const double f = opt.periodic_frequencies[a];
-        if (!(f < 0.5 / h))
-          throw std::invalid_argument(
-              fmt::format("periodic (--periodic): {} Hz is not below the log's Nyquist frequency {:.6g} Hz", f, 0.5 / h));
-        if (f * T < 1.0)
-          throw std::invalid_argument(fmt::format(
-              "periodic (--periodic): {} Hz has {:.3g} periods in the {:.4g} s log: expected at least one ({:.4g} Hz or more)",
-              f, f * T, T, 1.0 / T));
-        for (std::size_t b = 0; b < a; ++b)
-          if (std::abs(f - opt.periodic_frequencies[b]) * T < 1.0)
-            throw std::invalid_argument(fmt::format(
-                "periodic (--periodic): {} Hz and {} Hz are closer than 1/T = {:.4g} Hz: not separable over this log", f,
-                opt.periodic_frequencies[b], 1.0 / T));
-      }
-      freqs = opt.periodic_frequencies;
-      shares.assign(freqs.size(), std::numeric_limits<double>::quiet_NaN());
-    } else if (any_free && opt.periodic == FitOptions::Periodic::automatic) {
-      const PeriodicSearch ps = detect_periodic(Y, y, lo.free, row_ref, log.t, N, h, savgol_cutoff_hz(opt.filter, h), opt);
-      freqs = ps.frequencies;
-      shares = ps.shares;
-      S.notes.insert(S.notes.end(), ps.notes.begin(), ps.notes.end());
-    }
-    const Eigen::Index p_all = kFitParams + 6 * static_cast<Eigen::Index>(freqs.size());
-    if (!freqs.empty()) {
-      Y.conservativeResize(Eigen::NoChange, p_all);
-      for (std::size_t m = 0; m < freqs.size(); ++m)
-        periodic_columns(freqs[m], row_ref, log.t, Y, kFitParams + 6 * static_cast<Eigen::Index>(m));
-      lo.free.resize(p_all, true);
-      lo.nuisance.assign(p_all, false);
-      std::fill(lo.nuisance.begin() + kFitParams, lo.nuisance.end(), true);
-      lo.theta0.conservativeResize(p_all);
-      lo.lower.conservativeResize(p_all);
-      lo.upper.conservativeResize(p_all);
-      // A disturbance amplitude beyond twice the drive limit would have stalled the robot.
-      lo.theta0.tail(p_all - kFitParams).setZero();
-      lo.lower.tail(p_all - kFitParams).setConstant(-2.0 * opt.torque_limit);
-      lo.upper.tail(p_all - kFitParams).setConstant(2.0 * opt.torque_limit);
-    }
-
-    // Solve; inside, a parameter whose relative standard error is above max_relative_se is held at nominal and the
-    // rest re-solved, worst first, so no estimate is given a precision the log does not support.
-    lo.max_relative_se = opt.max_relative_se;
-    LinearFitResult fr;
-    if (any_free) {
-      fr = solve_linear_robust(Y, y, lo);
-      S.time_ceres_setup = fr.time_setup;
-      S.time_ceres_solve = fr.time_solve;
-      S.time_covariance = fr.time_covariance;
-      for (int j = 0; j < kFitParams; ++j)
-        if (!fr.held_reason[j].empty())
-          hold(j, fmt::format("{}: the log does not excite it; held at the nominal {:.5g} {}", fr.held_reason[j],
-                              nominal_theta[j], kFitParamUnits[j]));
-    }
-    if (any_free) {
-      S.solver = fr.termination;
-      S.solver_message = fr.message;
-      S.iterations = fr.iterations;
-      S.residual_rms = fr.rms_residual;
-      S.sigma = std::sqrt(fr.sigma2);
-      S.loss_scale = fr.loss_scale;
-      if (fr.termination == SolveTermination::failure && std::none_of(fr.free.begin(), fr.free.end(), [](bool b) { return b; })) {
-        S.notes.push_back("No parameter was excited enough to identify: the nominal model is kept.");
-      } else if (fr.termination == SolveTermination::failure) {
-        S.termination = FitSummary::Termination::identification_failed;
-        S.message = "identification failed: " + fr.message;
-      } else {
-        for (int j = 0; j < kFitParams; ++j) {
-          if (!lo.free[j]) continue;
-          FitParameter& P = S.parameters[j];
-          P.value = fr.theta[j];
-          P.std_error = fr.std_error[j];
-          P.status = fr.at_bound[j] ? FitParameter::Status::at_bound : FitParameter::Status::identified;
-          if (fr.at_bound[j])
-            P.note = fmt::format("on its bound [{:.4g}, {:.4g}] {}: the standard error ignores the bound", lo.lower[j],
-                                 lo.upper[j], P.unit);
-          if (!fr.covariance_ok) P.note += (P.note.empty() ? "" : "; ") + std::string("covariance not computable");
-        }
-        for (std::size_t m = 0; m < freqs.size(); ++m) {
-          PeriodicComponent pc;
-          pc.frequency = freqs[m];
-          pc.detected = opt.periodic == FitOptions::Periodic::automatic;
-          pc.residual_share = shares[m];
-          for (int i = 0; i < 3; ++i) {
-            const int ja = kFitParams + 6 * static_cast<int>(m) + 2 * i, jb = ja + 1;
-            const double a = fr.theta[ja], b = fr.theta[jb], A = std::hypot(a, b);
-            pc.sin_coef[i] = a;
-            pc.cos_coef[i] = b;
-            pc.amplitude[i] = A;
-            pc.phase[i] = std::atan2(b, a);
-            // Delta method; the sin and cos columns are nearly orthogonal over >= 2 periods, so their covariance is
-            // neglected.
-            if (fr.std_error[ja] && fr.std_error[jb] && A > 0)
-              pc.amplitude_se[i] = std::hypot(a * *fr.std_error[ja], b * *fr.std_error[jb]) / A;
-          }
-          S.periodic.push_back(pc);
-        }
-        if (!S.periodic.empty()) {
-          std::string list;
-          for (const auto& pc : S.periodic)
-            list += fmt::format("{}{:.4g} Hz (amplitude {:.3g}, {:.3g}, {:.3g} N m)", list.empty() ? "" : "; ", pc.frequency,
-                                pc.amplitude[0], pc.amplitude[1], pc.amplitude[2]);
-          S.notes.push_back(fmt::format(
-              "Periodic disturbance modelled in the identification ({}): {}. Its sine and cosine terms are nuisance "
-              "parameters, so that it does not bias (R1)'s; it stays part of d(t) and l_d.",
-              opt.periodic == FitOptions::Periodic::automatic ? "found in the residual, --periodic auto" : "--periodic", list));
-        }
-        S.identified_model = {S.parameters[0].value, S.parameters[1].value, S.parameters[2].value};
-        S.torque_rms = std::sqrt(y.squaredNorm() / static_cast<double>(y.size()));
-        // A residual this large is torque the model does not explain (an external disturbance, unmodelled dynamics).
-        // If it correlates with the motion, the estimates are biased beyond their standard errors.
-        if (S.residual_rms > 0.1 * S.torque_rms)
-          S.notes.push_back(fmt::format(
-              "The identification leaves a residual of RMS {:.3g} N m, {:.0f}% of the torque RMS {:.3g} N m: torque the "
-              "model (R1) does not explain, such as an external disturbance. Where it correlates with the motion, the "
-              "parameters are biased beyond their standard errors; identify on a log without external disturbance "
-              "(the bounds do not depend on it with the nominal reference){}.",
-              S.residual_rms, 100 * S.residual_rms / S.torque_rms, S.torque_rms,
-              opt.periodic == FitOptions::Periodic::automatic && S.periodic.empty()
-                  ? "; --periodic auto found no periodic component that explains it (a periodic one needs at least four "
-                    "periods in the log), --periodic F models one at F Hz"
-                  : ""));
-        if (opt.reference == ReferenceModel::identified) S.reference_model = S.identified_model;
-      }
-    } else {
-      S.notes.push_back("No parameter was excited enough to identify: the nominal model is kept.");
+Regression build_regression(const FilteredSignals& f, const std::vector<SampleGeometry>& geo, double g, const FitOptions& opt) {
+  const std::size_t N = f.q.size();
+  Eigen::Index rows = 0;
+  for (std::size_t k = 0; k < N; ++k)
+    for (int i = 0; i < 3; ++i) rows += std::abs(f.qd[k][i]) >= opt.min_speed ? 1 : 0;
+  Regression R;
+  R.Y.resize(rows, kFitParams);
+  R.y.resize(rows);
+  R.Y.setZero();
+  R.rows.reserve(static_cast<std::size_t>(rows));
+  Eigen::Index r = 0;
+  for (std::size_t k = 0; k < N; ++k) {
+    // (R1): tau_i = Y_i theta.
+    const Vec3 mcol = geo[k].JtJ * f.qdd[k] + geo[k].JtJdot * f.qd[k] + g * geo[k].Jtez;
+    for (int i = 0; i < 3; ++i) {
+      if (std::abs(f.qd[k][i]) < opt.min_speed) continue;
+      R.Y(r, 0) = f.qdd[k][i];
+      R.Y(r, 1) = mcol[i];
+      R.Y(r, 2) = -std::cos(f.q[k][i]);
+      R.Y(r, 3 + i) = f.qd[k][i];
+      R.Y(r, 6 + i) = std::tanh(f.qd[k][i] / opt.coulomb_velocity);
+      R.y[r] = f.tau[k][i];
+      R.rows.push_back({k, i});
+      ++r;
     }
   }
-  S.time_identify = seconds_since(t0);
+  return R;
+}
 
-  // 3. Bounds along the log with the reference model.
-  t0 = Clock::now();
+// Solver options: the requested parameters free, physical bounds, the robust loss.
+LinearFitOptions solver_options(const std::vector<bool>& requested, const double (&nominal_theta)[kFitParams],
+                                const FitOptions& opt) {
+  LinearFitOptions lo;
+  lo.free = requested;
+  lo.theta0 = Eigen::Map<const Eigen::VectorXd>(nominal_theta, kFitParams);
+  lo.lower = Eigen::VectorXd::Zero(kFitParams);  // masses, lever and friction are physically >= 0
+  lo.upper.resize(kFitParams);
+  for (int j = 0; j < 3; ++j) lo.upper[j] = opt.mass_bound_factor * nominal_theta[j];
+  // A joint whose friction exceeded the drive limit at 1 rad/s (viscous) or at rest (Coulomb) could not move.
+  for (int j = 3; j < 6; ++j) lo.upper[j] = opt.torque_limit / 1.0;
+  for (int j = 6; j < 9; ++j) lo.upper[j] = opt.torque_limit;
+  lo.loss = opt.loss;
+  lo.loss_scale = opt.loss_scale;
+  lo.max_iterations = opt.max_iterations;
+  return lo;
+}
+
+// Holds parameter j at its nominal value, reported as not excited for the reason given.
+void hold_parameter(FitSummary& S, LinearFitOptions& lo, int j, std::string why) {
+  lo.free[j] = false;
+  S.parameters[j].status = FitParameter::Status::not_excited;
+  S.parameters[j].note = std::move(why);
+}
+
+// Excitation, before solving: zero columns, then near-collinear directions of the column-scaled regressor. Sets
+// S.condition_number (0 when not finite).
+void hold_unexcited(const Regressor& Y, LinearFitOptions& lo, FitSummary& S, const FitOptions& opt) {
+  Eigen::VectorXd colnorm = Y.colwise().norm().transpose();
+  for (int j = 0; j < kFitParams; ++j)
+    if (lo.free[j] && !(colnorm[j] > 0))
+      hold_parameter(S, lo, j, "its regressor column is zero along the log (no motion to excite it)");
+  for (int pass = 0; pass < kFitParams; ++pass) {
+    std::vector<int> F;
+    for (int j = 0; j < kFitParams; ++j)
+      if (lo.free[j]) F.push_back(j);
+    if (F.empty()) break;
+    Eigen::MatrixXd Gm(F.size(), F.size());
+    for (std::size_t a = 0; a < F.size(); ++a)
+      for (std::size_t b = 0; b <= a; ++b)
+        Gm(a, b) = Gm(b, a) = Y.col(F[a]).dot(Y.col(F[b])) / (colnorm[F[a]] * colnorm[F[b]]);
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Gm);
+    const Eigen::VectorXd sv = es.eigenvalues().cwiseMax(0.0).cwiseSqrt();  // ascending
+    S.condition_number = sv[0] > 0 ? sv[sv.size() - 1] / sv[0] : std::numeric_limits<double>::infinity();
+    if (sv[0] >= opt.rank_tolerance * sv[sv.size() - 1]) break;
+    // The weakest direction: hold the parameter that dominates it, name the ones it is confused with.
+    const Eigen::VectorXd v = es.eigenvectors().col(0);
+    Eigen::Index worst = 0;
+    v.cwiseAbs().maxCoeff(&worst);
+    std::string with;
+    for (Eigen::Index a = 0; a < v.size(); ++a)
+      if (a != worst && std::abs(v[a]) > 0.1) with += (with.empty() ? "" : ", ") + std::string(kFitParamNames[F[a]]);
+    hold_parameter(S, lo, F[worst],
+                   fmt::format("collinear with {} along the log (scaled singular value {:.1e} of the largest); held "
+                               "at nominal",
+                               with.empty() ? "the other parameters" : with, sv[0] / sv[sv.size() - 1]));
+  }
+  if (!std::isfinite(S.condition_number)) S.condition_number = 0;
+}
+
+// --periodic F,...: each frequency below Nyquist, with a period in the log, and 1/T from the others. Over less than
+// a period a sinusoid is a slow trend that (R1)'s gravity and friction terms also fit, and two frequencies closer
+// than 1/T cannot be told apart over the log (the periodogram's resolution).
+void check_given_frequencies(const std::vector<double>& freqs, double T, double h) {
+  for (std::size_t a = 0; a < freqs.size(); ++a) {
+    const double f = freqs[a];
+    if (!(f < 0.5 / h))
+      throw std::invalid_argument(
+          fmt::format("periodic (--periodic): {} Hz is not below the log's Nyquist frequency {:.6g} Hz", f, 0.5 / h));
+    if (f * T < 1.0)
+      throw std::invalid_argument(fmt::format(
+          "periodic (--periodic): {} Hz has {:.3g} periods in the {:.4g} s log: expected at least one ({:.4g} Hz or more)",
+          f, f * T, T, 1.0 / T));
+    for (std::size_t b = 0; b < a; ++b)
+      if (std::abs(f - freqs[b]) * T < 1.0)
+        throw std::invalid_argument(fmt::format(
+            "periodic (--periodic): {} Hz and {} Hz are closer than 1/T = {:.4g} Hz: not separable over this log", f,
+            freqs[b], 1.0 / T));
+  }
+}
+
+// The periodic components to model (FitOptions::periodic): given, or found in the residual (notes of rejected
+// peaks go to S.notes). shares: of the (R1)-only residual, NaN when given.
+void select_periodic(const Regression& R, const LinearFitOptions& lo, const LogData& log, const FitOptions& opt,
+                     FitSummary& S, std::vector<double>& freqs, std::vector<double>& shares) {
+  const double h = log.period;
+  if (opt.periodic == FitOptions::Periodic::given) {
+    check_given_frequencies(opt.periodic_frequencies, log.t.back() - log.t.front(), h);
+    freqs = opt.periodic_frequencies;
+    shares.assign(freqs.size(), std::numeric_limits<double>::quiet_NaN());
+  } else if (opt.periodic == FitOptions::Periodic::automatic) {
+    const PeriodicSearch ps =
+        detect_periodic(R.Y, R.y, lo.free, R.rows, log.t, log.size(), h, savgol_cutoff_hz(opt.filter, h), opt);
+    freqs = ps.frequencies;
+    shares = ps.shares;
+    S.notes.insert(S.notes.end(), ps.notes.begin(), ps.notes.end());
+  }
+}
+
+// Six nuisance columns per periodic component, after the nine, free and bounded by twice the drive limit (a
+// disturbance amplitude beyond that would have stalled the robot).
+void add_periodic_columns(const std::vector<double>& freqs, const std::vector<RowRef>& rows, const std::vector<double>& t,
+                          double torque_limit, Regressor& Y, LinearFitOptions& lo) {
+  if (freqs.empty()) return;
+  const Eigen::Index p_all = kFitParams + 6 * static_cast<Eigen::Index>(freqs.size());
+  Y.conservativeResize(Eigen::NoChange, p_all);
+  for (std::size_t m = 0; m < freqs.size(); ++m)
+    periodic_columns(freqs[m], rows, t, Y, kFitParams + 6 * static_cast<Eigen::Index>(m));
+  lo.free.resize(p_all, true);
+  lo.nuisance.assign(p_all, false);
+  std::fill(lo.nuisance.begin() + kFitParams, lo.nuisance.end(), true);
+  lo.theta0.conservativeResize(p_all);
+  lo.lower.conservativeResize(p_all);
+  lo.upper.conservativeResize(p_all);
+  lo.theta0.tail(p_all - kFitParams).setZero();
+  lo.lower.tail(p_all - kFitParams).setConstant(-2.0 * torque_limit);
+  lo.upper.tail(p_all - kFitParams).setConstant(2.0 * torque_limit);
+}
+
+// The solved physical parameters into S.parameters: value, standard error, identified or at its bound.
+void record_parameters(const LinearFitResult& fr, const LinearFitOptions& lo, FitSummary& S) {
+  for (int j = 0; j < kFitParams; ++j) {
+    if (!lo.free[j]) continue;
+    FitParameter& P = S.parameters[j];
+    P.value = fr.theta[j];
+    P.std_error = fr.std_error[j];
+    P.status = fr.at_bound[j] ? FitParameter::Status::at_bound : FitParameter::Status::identified;
+    if (fr.at_bound[j])
+      P.note = fmt::format("on its bound [{:.4g}, {:.4g}] {}: the standard error ignores the bound", lo.lower[j],
+                           lo.upper[j], P.unit);
+    if (!fr.covariance_ok) P.note += (P.note.empty() ? "" : "; ") + std::string("covariance not computable");
+  }
+}
+
+// The solved periodic components: amplitude and phase per joint, w_i = A_i sin(2 pi f t + phi_i), and a note.
+void record_periodic(const LinearFitResult& fr, const std::vector<double>& freqs, const std::vector<double>& shares,
+                     const FitOptions& opt, FitSummary& S) {
+  for (std::size_t m = 0; m < freqs.size(); ++m) {
+    PeriodicComponent pc;
+    pc.frequency = freqs[m];
+    pc.detected = opt.periodic == FitOptions::Periodic::automatic;
+    pc.residual_share = shares[m];
+    for (int i = 0; i < 3; ++i) {
+      const int ja = kFitParams + 6 * static_cast<int>(m) + 2 * i, jb = ja + 1;
+      const double a = fr.theta[ja], b = fr.theta[jb], A = std::hypot(a, b);
+      pc.sin_coef[i] = a;
+      pc.cos_coef[i] = b;
+      pc.amplitude[i] = A;
+      pc.phase[i] = std::atan2(b, a);
+      // Delta method; the sin and cos columns are nearly orthogonal over >= 2 periods, so their covariance is
+      // neglected.
+      if (fr.std_error[ja] && fr.std_error[jb] && A > 0)
+        pc.amplitude_se[i] = std::hypot(a * *fr.std_error[ja], b * *fr.std_error[jb]) / A;
+    }
+    S.periodic.push_back(pc);
+  }
+  if (S.periodic.empty()) return;
+  std::string list;
+  for (const auto& pc : S.periodic)
+    list += fmt::format("{}{:.4g} Hz (amplitude {:.3g}, {:.3g}, {:.3g} N m)", list.empty() ? "" : "; ", pc.frequency,
+                        pc.amplitude[0], pc.amplitude[1], pc.amplitude[2]);
+  S.notes.push_back(fmt::format(
+      "Periodic disturbance modelled in the identification ({}): {}. Its sine and cosine terms are nuisance "
+      "parameters, so that it does not bias (R1)'s; it stays part of d(t) and l_d.",
+      opt.periodic == FitOptions::Periodic::automatic ? "found in the residual, --periodic auto" : "--periodic", list));
+}
+
+// A residual this large is torque the model does not explain (an external disturbance, unmodelled dynamics). If it
+// correlates with the motion, the estimates are biased beyond their standard errors.
+void note_large_residual(const FitOptions& opt, FitSummary& S) {
+  if (!(S.residual_rms > 0.1 * S.torque_rms)) return;
+  S.notes.push_back(fmt::format(
+      "The identification leaves a residual of RMS {:.3g} N m, {:.0f}% of the torque RMS {:.3g} N m: torque the "
+      "model (R1) does not explain, such as an external disturbance. Where it correlates with the motion, the "
+      "parameters are biased beyond their standard errors; identify on a log without external disturbance "
+      "(the bounds do not depend on it with the nominal reference){}.",
+      S.residual_rms, 100 * S.residual_rms / S.torque_rms, S.torque_rms,
+      opt.periodic == FitOptions::Periodic::automatic && S.periodic.empty()
+          ? "; --periodic auto found no periodic component that explains it (a periodic one needs at least four "
+            "periods in the log), --periodic F models one at F Hz"
+          : ""));
+}
+
+// Step 2 of fit.hpp: identification of (R1) with Ceres, on a log with torques and a non-empty --identify.
+void identify(const LogData& log, const FilteredSignals& f, const std::vector<SampleGeometry>& geo, double g,
+              const std::vector<bool>& requested, const double (&nominal_theta)[kFitParams], const FitOptions& opt,
+              FitSummary& S) {
+  S.identification_run = true;
+  Regression R = build_regression(f, geo, g, opt);
+  S.identification_rows = R.rows.size();
+  LinearFitOptions lo = solver_options(requested, nominal_theta, opt);
+  hold_unexcited(R.Y, lo, S, opt);
+  if (std::none_of(lo.free.begin(), lo.free.end(), [](bool b) { return b; })) {
+    S.notes.push_back("No parameter was excited enough to identify: the nominal model is kept.");
+    return;
+  }
+  std::vector<double> freqs, shares;
+  select_periodic(R, lo, log, opt, S, freqs, shares);
+  add_periodic_columns(freqs, R.rows, log.t, opt.torque_limit, R.Y, lo);
+
+  // Solve; inside, a parameter whose relative standard error is above max_relative_se is held at nominal and the
+  // rest re-solved, worst first, so no estimate is given a precision the log does not support.
+  lo.max_relative_se = opt.max_relative_se;
+  const LinearFitResult fr = solve_linear_robust(R.Y, R.y, lo);
+  S.time_ceres_setup = fr.time_setup;
+  S.time_ceres_solve = fr.time_solve;
+  S.time_covariance = fr.time_covariance;
+  for (int j = 0; j < kFitParams; ++j)
+    if (!fr.held_reason[j].empty())
+      hold_parameter(S, lo, j,
+                     fmt::format("{}: the log does not excite it; held at the nominal {:.5g} {}", fr.held_reason[j],
+                                 nominal_theta[j], kFitParamUnits[j]));
+  S.solver = fr.termination;
+  S.solver_message = fr.message;
+  S.iterations = fr.iterations;
+  S.residual_rms = fr.rms_residual;
+  S.sigma = std::sqrt(fr.sigma2);
+  S.loss_scale = fr.loss_scale;
+  if (fr.termination == SolveTermination::failure && std::none_of(fr.free.begin(), fr.free.end(), [](bool b) { return b; })) {
+    S.notes.push_back("No parameter was excited enough to identify: the nominal model is kept.");
+    return;
+  }
+  if (fr.termination == SolveTermination::failure) {
+    S.termination = FitSummary::Termination::identification_failed;
+    S.message = "identification failed: " + fr.message;
+    return;
+  }
+  record_parameters(fr, lo, S);
+  record_periodic(fr, freqs, shares, opt, S);
+  S.identified_model = {S.parameters[0].value, S.parameters[1].value, S.parameters[2].value};
+  S.torque_rms = std::sqrt(R.y.squaredNorm() / static_cast<double>(R.y.size()));
+  note_large_residual(opt, S);
+  if (opt.reference == ReferenceModel::identified) S.reference_model = S.identified_model;
+}
+
+// Whether d(t) gets the high-frequency torque term (fit.hpp, step 3); sets S.hf_inertia_relative_se when considered.
+// The correction is zero when the reference is the identified model itself, or when no inertia was identified.
+bool decide_hf_correction(const FitOptions& opt, FitSummary& S) {
   const LumpedParams& ref = S.reference_model;
-  const std::string model_name =
-      opt.reference == ReferenceModel::nominal ? std::string("the problem's nominal model") : std::string("the identified model");
+  if (!(opt.torque_hf_correction && S.has_torque &&
+        (S.identified_model.I_b != ref.I_b || S.identified_model.m_nt != ref.m_nt)))
+    return false;
+  // The term carries the identified inertia's relative error onto the high-frequency torque: with I_b and m_nt
+  // known to hf_max_relative_se (1 sigma) it is known to about twice that; with a worse inertia (a short or poorly
+  // exciting log, or one biased by an external disturbance) it could add more error than it removes.
+  double worst = 0;
+  for (int j : {0, 1}) {
+    const FitParameter& P = S.parameters[j];
+    const double rel = P.std_error && P.value > 0 ? *P.std_error / P.value : std::numeric_limits<double>::infinity();
+    worst = std::max(worst, rel);
+  }
+  S.hf_inertia_relative_se = worst;
+  return worst <= opt.hf_max_relative_se;
+}
+
+// The maxima along the log of step 3 and the samples where they occur.
+struct BoundsScan {
   double mu = 0, kc = 0, vm = 0, b1 = std::numeric_limits<double>::infinity(), b2 = 0, kg = 0;
   std::size_t k_mu = 0, k_kc = 0, k_vm = 0, k_d = 0;
-  std::vector<double> dn;
-  if (S.has_torque) dn.reserve(N);
-  Mat3 M, C;
-  Vec3 G;
-  // The correction is zero when the reference is the identified model itself, or when no inertia was identified.
-  bool hf = opt.torque_hf_correction && S.has_torque &&
-            (S.identified_model.I_b != ref.I_b || S.identified_model.m_nt != ref.m_nt);
-  if (hf) {
-    // The term carries the identified inertia's relative error onto the high-frequency torque: with I_b and m_nt
-    // known to hf_max_relative_se (1 sigma) it is known to about twice that; with a worse inertia (a short or poorly
-    // exciting log, or one biased by an external disturbance) it could add more error than it removes.
-    double worst = 0;
-    for (int j : {0, 1}) {
-      const FitParameter& P = S.parameters[j];
-      const double rel = P.std_error && P.value > 0 ? *P.std_error / P.value : std::numeric_limits<double>::infinity();
-      worst = std::max(worst, rel);
-    }
-    S.hf_inertia_relative_se = worst;
-    hf = worst <= opt.hf_max_relative_se;
-  }
-  S.hf_correction_applied = hf;
+  std::vector<double> dn;  // ||d(t)|| per sample, with torques
+};
+
+// Evaluates (3), ||C||, ||C|| / ||qdot||, ||qdot|| (and with the identified reference the eigenvalues of M and
+// ||G||) per sample with the reference model; fills S.series.
+BoundsScan scan_bounds(const LogData& log, const FilteredSignals& f, const std::vector<SampleGeometry>& geo, double g,
+                       bool hf, const FitOptions& opt, FitSummary& S) {
+  const std::size_t N = log.size();
+  const LumpedParams& ref = S.reference_model;
+  BoundsScan b;
+  if (S.has_torque) b.dn.reserve(N);
   FitSeries& ser = S.series;
   ser.t = log.t;
   ser.c_norm.reserve(N);
   ser.qdot_norm.reserve(N);
   if (S.has_torque) {
-    ser.tau_measured = tau;
+    ser.tau_measured = f.tau;
     ser.tau_model.reserve(N);
   }
   Vec3 fv = Vec3::Zero(), fc = Vec3::Zero();
   for (int i = 0; i < 3; ++i) fv[i] = S.parameters[3 + i].value, fc[i] = S.parameters[6 + i].value;
-  Mat3 Mi, Ci;
-  Vec3 Gi;
+  Mat3 M, C, Mi, Ci;
+  Vec3 G, Gi;
   for (std::size_t k = 0; k < N; ++k) {
-    lumped_dynamics(ref, g, geo[k], q[k], M, C, G);
-    const double cn = spectral_norm(C), vn = qd[k].norm();
+    lumped_dynamics(ref, g, geo[k], f.q[k], M, C, G);
+    const double cn = spectral_norm(C), vn = f.qd[k].norm();
     ser.c_norm.push_back(cn);
     ser.qdot_norm.push_back(vn);
-    if (cn > mu) mu = cn, k_mu = k;
+    if (cn > b.mu) b.mu = cn, b.k_mu = k;
     // C is linear in qdot, so ||C(q, qdot)|| / ||qdot|| = ||C(q, qdot / ||qdot||)|| (P2): defined for any qdot != 0.
-    if (vn > 0 && cn / vn > kc) kc = cn / vn, k_kc = k;
-    if (vn > vm) vm = vn, k_vm = k;
+    if (vn > 0 && cn / vn > b.kc) b.kc = cn / vn, b.k_kc = k;
+    if (vn > b.vm) b.vm = vn, b.k_vm = k;
     if (opt.reference == ReferenceModel::identified) {
       Eigen::SelfAdjointEigenSolver<Mat3> es(M, Eigen::EigenvaluesOnly);
-      b1 = std::min(b1, es.eigenvalues()[0]);
-      b2 = std::max(b2, es.eigenvalues()[2]);
-      kg = std::max(kg, G.norm());
+      b.b1 = std::min(b.b1, es.eigenvalues()[0]);
+      b.b2 = std::max(b.b2, es.eigenvalues()[2]);
+      b.kg = std::max(b.kg, G.norm());
     }
-    if (S.has_torque) {
-      lumped_dynamics(S.identified_model, g, geo[k], q[k], Mi, Ci, Gi);
-      Vec3 d = tau[k] - M * qdd[k] - C * qd[k] - G;  // (3) with the filtered signals
-      if (hf) {
-        // Torque content above the filter's cut-off, through the identified inertia (header, step 3).
-        const Vec3 tau_hf = (*log.tau)[k] - tau[k];
-        d += tau_hf - M * Mi.llt().solve(tau_hf);
-      }
-      dn.push_back(d.norm());
-      if (dn.back() >= dn[k_d]) k_d = k;
-      // What the identification fits: (R1) with the identified model, friction and periodic terms.
-      Vec3 model_tau = Mi * qdd[k] + Ci * qd[k] + Gi;
-      for (int i = 0; i < 3; ++i) model_tau[i] += fv[i] * qd[k][i] + fc[i] * std::tanh(qd[k][i] / opt.coulomb_velocity);
-      for (const auto& pc : S.periodic) {
-        const double w = 2.0 * M_PI * pc.frequency * log.t[k];
-        model_tau += pc.sin_coef * std::sin(w) + pc.cos_coef * std::cos(w);
-      }
-      ser.tau_model.push_back(model_tau);
+    if (!S.has_torque) continue;
+    lumped_dynamics(S.identified_model, g, geo[k], f.q[k], Mi, Ci, Gi);
+    Vec3 d = f.tau[k] - M * f.qdd[k] - C * f.qd[k] - G;  // (3) with the filtered signals
+    if (hf) {
+      // Torque content above the filter's cut-off, through the identified inertia (fit.hpp, step 3).
+      const Vec3 tau_hf = (*log.tau)[k] - f.tau[k];
+      d += tau_hf - M * Mi.llt().solve(tau_hf);
     }
+    b.dn.push_back(d.norm());
+    if (b.dn.back() >= b.dn[b.k_d]) b.k_d = k;
+    // What the identification fits: (R1) with the identified model, friction and periodic terms.
+    Vec3 model_tau = Mi * f.qdd[k] + Ci * f.qd[k] + Gi;
+    for (int i = 0; i < 3; ++i) model_tau[i] += fv[i] * f.qd[k][i] + fc[i] * std::tanh(f.qd[k][i] / opt.coulomb_velocity);
+    for (const auto& pc : S.periodic) {
+      const double w = 2.0 * M_PI * pc.frequency * log.t[k];
+      model_tau += pc.sin_coef * std::sin(w) + pc.cos_coef * std::cos(w);
+    }
+    ser.tau_model.push_back(model_tau);
   }
-  const std::string along = fmt::format("{} samples of {}, {}", N, std::filesystem::path(log.path).filename().string(), model_name);
-  S.mu = {mu, fmt::format("max ||C(q, qdot)|| along the log (at t = {:.4f} s; {})", log.t[k_mu], along)};
-  S.K_c = {kc, fmt::format("max ||C(q, qdot)|| / ||qdot|| along the log (at t = {:.4f} s; {})", log.t[k_kc], along)};
-  S.V_m = {vm, fmt::format("max ||qdot|| along the log (at t = {:.4f} s), Savitzky-Golay window {}, order {}", log.t[k_vm],
-                           opt.filter.window, opt.filter.order)};
-  if (opt.reference == ReferenceModel::identified) {
-    S.beta_1 = FitBound{b1, "min eigenvalue of M(q) along the log, identified model"};
-    S.beta_2 = FitBound{b2, "max eigenvalue of M(q) along the log, identified model"};
-    S.K_G = FitBound{kg, "max ||G(q)|| along the log, identified model"};
-  }
-  if (S.has_torque) {
-    ser.d_norm = dn;
-    std::vector<double> sorted = std::move(dn);
-    std::sort(sorted.begin(), sorted.end());
-    const double Q = opt.quantile;
-    S.l_d_quantile = nearest_rank(sorted, Q);
-    // Order-statistic upper confidence value under a normal approximation of the binomial rank, with the filter's
-    // correlation counted as one independent sample per window (an approximation, said so in the note).
-    const double n_eff = std::max(1.0, static_cast<double>(N) / opt.filter.window);
-    const double Q_hi = Q + 1.645 * std::sqrt(Q * (1 - Q) / n_eff);
-    std::string upper_txt;
-    if (Q_hi < 1.0 && std::ceil(Q_hi * static_cast<double>(N)) <= static_cast<double>(N)) {
-      S.l_d_quantile_upper = nearest_rank(sorted, Q_hi);
-      upper_txt = fmt::format(", 95% upper confidence value {:.4g} N m", *S.l_d_quantile_upper);
-    } else {
-      // Q_hi < 1 needs n_eff > 1.645^2 Q / (1 - Q) independent samples.
-      const double n_needed = 1.645 * 1.645 * Q / (1 - Q) * opt.filter.window;
-      upper_txt = fmt::format(", the log is too short for a 95% upper confidence value of this quantile (that needs "
-                              "more than about {:.0f} samples at window {})",
-                              n_needed, opt.filter.window);
-    }
-    S.l_d = FitBound{sorted.back(), fmt::format("max ||d(t)|| along the log (at t = {:.4f} s; {}); q{} = {:.4g} N m{}",
-                                                log.t[k_d], along, Q, *S.l_d_quantile, upper_txt)};
-    S.notes.push_back(fmt::format(
-        "l_d is the max of ||d(t)|| over the log. The {} quantile ({:.4g} N m) is the level that {:.4g}% of this log's "
-        "samples stay below: a statistic of this log, not a bound; the theorem's (8) asks ||d(t)|| <= l_d at all times.",
-        Q, *S.l_d_quantile, 100 * Q));
+  return b;
+}
+
+// l_d (max of ||d(t)||), its Q-quantile and an approximate upper confidence value of that quantile, and the note.
+void set_disturbance_bound(const LogData& log, const BoundsScan& b, const std::string& along, const FitOptions& opt,
+                           FitSummary& S) {
+  const std::size_t N = log.size();
+  S.series.d_norm = b.dn;
+  std::vector<double> sorted = b.dn;
+  std::sort(sorted.begin(), sorted.end());
+  const double Q = opt.quantile;
+  S.l_d_quantile = nearest_rank(sorted, Q);
+  // Order-statistic upper confidence value under a normal approximation of the binomial rank, with the filter's
+  // correlation counted as one independent sample per window (an approximation, said so in the note).
+  const double n_eff = std::max(1.0, static_cast<double>(N) / opt.filter.window);
+  const double Q_hi = Q + 1.645 * std::sqrt(Q * (1 - Q) / n_eff);
+  std::string upper_txt;
+  if (Q_hi < 1.0 && std::ceil(Q_hi * static_cast<double>(N)) <= static_cast<double>(N)) {
+    S.l_d_quantile_upper = nearest_rank(sorted, Q_hi);
+    upper_txt = fmt::format(", 95% upper confidence value {:.4g} N m", *S.l_d_quantile_upper);
   } else {
-    S.notes.push_back("l_d needs torques: the log has no tau1..tau3 columns, so only mu, K_c and V_m are given.");
+    // Q_hi < 1 needs n_eff > 1.645^2 Q / (1 - Q) independent samples.
+    const double n_needed = 1.645 * 1.645 * Q / (1 - Q) * opt.filter.window;
+    upper_txt = fmt::format(", the log is too short for a 95% upper confidence value of this quantile (that needs "
+                            "more than about {:.0f} samples at window {})",
+                            n_needed, opt.filter.window);
   }
+  S.l_d = FitBound{sorted.back(), fmt::format("max ||d(t)|| along the log (at t = {:.4f} s; {}); q{} = {:.4g} N m{}",
+                                              log.t[b.k_d], along, Q, *S.l_d_quantile, upper_txt)};
+  S.notes.push_back(fmt::format(
+      "l_d is the max of ||d(t)|| over the log. The {} quantile ({:.4g} N m) is the level that {:.4g}% of this log's "
+      "samples stay below: a statistic of this log, not a bound; the theorem's (8) asks ||d(t)|| <= l_d at all times.",
+      Q, *S.l_d_quantile, 100 * Q));
+}
+
+// The notes that explain the bounds: what they cover, the high-frequency term, the filters, the standard errors.
+void note_bounds(bool hf, double h, const FitOptions& opt, FitSummary& S) {
   S.notes.push_back(
       "mu, K_c and V_m are observed along this log only, not over a region: certify's own estimates cover the "
       "trajectory's tube.");
@@ -780,6 +818,93 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
   if (S.identification_run)
     S.notes.push_back("Standard errors are sigma-scaled from ceres::Covariance and assume independent residuals; the "
                       "filters correlate neighbouring samples, so read them as lower bounds on the uncertainty.");
+}
+
+// Step 3 of fit.hpp: the bounds along the log with the reference model.
+void compute_bounds(const LogData& log, const FilteredSignals& f, const std::vector<SampleGeometry>& geo, double g,
+                    const FitOptions& opt, FitSummary& S) {
+  const bool hf = decide_hf_correction(opt, S);
+  S.hf_correction_applied = hf;
+  const BoundsScan b = scan_bounds(log, f, geo, g, hf, opt, S);
+  const std::string model_name =
+      opt.reference == ReferenceModel::nominal ? std::string("the problem's nominal model") : std::string("the identified model");
+  const std::string along =
+      fmt::format("{} samples of {}, {}", log.size(), std::filesystem::path(log.path).filename().string(), model_name);
+  S.mu = {b.mu, fmt::format("max ||C(q, qdot)|| along the log (at t = {:.4f} s; {})", log.t[b.k_mu], along)};
+  S.K_c = {b.kc, fmt::format("max ||C(q, qdot)|| / ||qdot|| along the log (at t = {:.4f} s; {})", log.t[b.k_kc], along)};
+  S.V_m = {b.vm, fmt::format("max ||qdot|| along the log (at t = {:.4f} s), Savitzky-Golay window {}, order {}",
+                             log.t[b.k_vm], opt.filter.window, opt.filter.order)};
+  if (opt.reference == ReferenceModel::identified) {
+    S.beta_1 = FitBound{b.b1, "min eigenvalue of M(q) along the log, identified model"};
+    S.beta_2 = FitBound{b.b2, "max eigenvalue of M(q) along the log, identified model"};
+    S.K_G = FitBound{b.kg, "max ||G(q)|| along the log, identified model"};
+  }
+  if (S.has_torque) set_disturbance_bound(log, b, along, opt, S);
+  else S.notes.push_back("l_d needs torques: the log has no tau1..tau3 columns, so only mu, K_c and V_m are given.");
+  note_bounds(hf, log.period, opt, S);
+}
+
+// What the summary says about the log itself.
+void describe_log(const LogData& log, const DeltaModel& model, FitSummary& S) {
+  S.log_path = log.path;
+  S.samples = log.size();
+  S.t_start = log.t.front();
+  S.t_end = log.t.back();
+  S.period = log.period;
+  S.jitter = log.jitter;
+  S.units = log.units;
+  S.has_torque = log.tau.has_value();
+  S.has_velocity = log.qdot.has_value();
+  S.nominal_model = {model.I_b(), model.m_nt(), model.arm_gravity_lever()};
+}
+
+}  // namespace
+
+FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions& opt) {
+  const auto t_total = Clock::now();
+  std::string err;
+  if (!opt.IsValid(&err)) throw std::invalid_argument("fit options: " + err);
+  const std::size_t N = log.size();
+  if (N < static_cast<std::size_t>(opt.filter.window))
+    throw InputError(fmt::format("{}:{}:1: the log has {} samples, fewer than the filter window of {} (--window)",
+                                 log.path, log.line.empty() ? log.header_line : log.line.back(), N, opt.filter.window));
+  FitSummary S;
+  S.options = opt;
+  describe_log(log, model, S);
+  const double g = model.gravity();
+
+  // 1. Filters and geometry.
+  auto t0 = Clock::now();
+  const FilteredSignals f = filter_signals(log, opt);
+  if (S.has_velocity) S.velocity_check_rms = velocity_check_rms(*log.qdot, f.qd);
+  const std::vector<SampleGeometry> geo = sample_geometry(log, model, f);
+  S.time_filter = seconds_since(t0);
+
+  // 2. Identification.
+  t0 = Clock::now();
+  const double nominal_theta[kFitParams] = {model.I_b(), model.m_nt(), model.arm_gravity_lever(), 0, 0, 0, 0, 0, 0};
+  init_parameters(S, nominal_theta);
+  std::vector<bool> requested(kFitParams, false);
+  for (const auto& grp : opt.identify)
+    for (int j : group_indices(grp)) requested[j] = true;
+  S.reference_model = S.nominal_model;
+  S.identified_model = S.nominal_model;
+  if (!S.has_torque) {
+    for (int j = 0; j < kFitParams; ++j)
+      if (requested[j]) {
+        S.parameters[j].status = FitParameter::Status::no_torque;
+        S.parameters[j].note = "the log has no tau1..tau3 columns";
+      }
+    if (!opt.identify.empty())
+      S.notes.push_back("No identification: it needs the torque columns tau1, tau2, tau3; the nominal model is kept.");
+  } else if (!opt.identify.empty()) {
+    identify(log, f, geo, g, requested, nominal_theta, opt, S);
+  }
+  S.time_identify = seconds_since(t0);
+
+  // 3. Bounds along the log with the reference model.
+  t0 = Clock::now();
+  compute_bounds(log, f, geo, g, opt, S);
   S.time_bounds = seconds_since(t0);
   S.time_total = seconds_since(t_total);
   if (S.message.empty())
