@@ -6,6 +6,7 @@
 // run: the plant's parameters (plant_params + DeltaModel), the trace's exact d(t) of (3), and the nominal model's
 // C(q, qdot) evaluated on the trace's true states.
 #include <deltatune/fit/fit.hpp>
+#include <deltatune/fit/log_repair.hpp>
 #include <deltatune/fit/savgol.hpp>
 #include <deltatune/io/bounds_io.hpp>
 #include <deltatune/io/problem_io.hpp>
@@ -634,7 +635,8 @@ TEST_CASE("Units lines are converted exactly with the gear ratio", "[fit]") {
     const LogData log = parse_log("# a comment\n" + c.line + body, "u.csv", o);
     CHECK(log.q[1][2] == Approx(31.0 * c.q_scale).epsilon(1e-15));
     CHECK((*log.tau)[0][0] == Approx(0.5 * c.tau_scale).epsilon(1e-15));
-    CHECK((*log.qdot)[0][1] == Approx(2.0 * c.q_scale / c.t_scale).epsilon(1e-15));  // dq follows q, per second
+    // Without a dq unit, dq is q's unit per t's unit (per ms with t=ms).
+    CHECK((*log.qdot)[0][1] == Approx(2.0 * c.q_scale / c.t_scale).epsilon(1e-15));
     CHECK(log.t[1] == Approx(0.001 * c.t_scale).epsilon(1e-15));
   }
 }
@@ -796,4 +798,390 @@ TEST_CASE("The fit report prints every number with its unit, and no NaN", "[fit]
   CHECK(contains(r.out, "l_d    = "));
   CHECK(contains(r.out, "Fit wall time"));
   CHECK(contains(r.out, "Wrote "));
+}
+
+// ------------------------------------------------------------------------------------------------------------------
+// Logs as robots write them: header forms, separators, units, glitches, sampling
+
+namespace {
+
+// The plain log of a run: t, q1..q3, dq1..dq3, tau1..tau3, SI joint side, every double printed exactly (shortest
+// round trip), comma-separated. The variants below rewrite its header and separators only.
+std::string plain_log(const Trace& tr, std::size_t every = 1) {
+  std::string csv = "t,q1,q2,q3,dq1,dq2,dq3,tau1,tau2,tau3\n";
+  for (std::size_t k = 0; k < tr.t.size(); k += every)
+    csv += fmt::format("{},{},{},{},{},{},{},{},{},{}\n", tr.t[k], tr.q[k][0], tr.q[k][1], tr.q[k][2], tr.qdot[k][0],
+                       tr.qdot[k][1], tr.qdot[k][2], tr.tau[k][0], tr.tau[k][1], tr.tau[k][2]);
+  return csv;
+}
+
+std::vector<std::string> csv_lines(const std::string& text) {
+  std::vector<std::string> lines;
+  std::stringstream ss(text);
+  for (std::string s; std::getline(ss, s);) lines.push_back(s);
+  return lines;
+}
+
+std::string join_lines(const std::vector<std::string>& v) {
+  std::string o;
+  for (const auto& s : v) o += s + "\n";
+  return o;
+}
+
+// The plain log with a new header line, its commas replaced by sep, and (decimal_comma) decimal points by commas.
+std::string rewrite_log(const std::string& plain, const std::string& header, char sep, bool decimal_comma = false,
+                        const std::string& prefix = "") {
+  std::vector<std::string> lines = csv_lines(plain);
+  lines[0] = header;
+  for (std::size_t i = 1; i < lines.size(); ++i) {
+    std::string& l = lines[i];
+    for (char& c : l) c = c == ',' ? sep : (decimal_comma && c == '.') ? ',' : c;
+  }
+  return prefix + join_lines(lines);
+}
+
+// A cell of a data line (0-based column) replaced by text.
+std::string set_cell(const std::string& line, int col, const std::string& text) {
+  std::vector<std::string> c;
+  std::stringstream cs(line);
+  for (std::string x; std::getline(cs, x, ',');) c.push_back(x);
+  c[col] = text;
+  std::string o;
+  for (std::size_t i = 0; i < c.size(); ++i) o += (i ? "," : "") + c[i];
+  return o;
+}
+
+double cell_value(const std::string& line, int col) {
+  std::stringstream cs(line);
+  std::string x;
+  for (int i = 0; i <= col; ++i) std::getline(cs, x, ',');
+  return std::stod(x);
+}
+
+void check_same_fit(const FitSummary& a, const FitSummary& b, double tol) {
+  REQUIRE(a.l_d);
+  REQUIRE(b.l_d);
+  CHECK(b.samples == a.samples);
+  CHECK(b.l_d->value == Approx(a.l_d->value).epsilon(tol));
+  CHECK(b.mu.value == Approx(a.mu.value).epsilon(tol));
+  CHECK(b.K_c.value == Approx(a.K_c.value).epsilon(tol));
+  CHECK(b.V_m.value == Approx(a.V_m.value).epsilon(tol));
+  for (int j = 0; j < kFitParams; ++j) {
+    INFO(a.parameters[j].name);
+    CHECK(b.parameters[j].value == Approx(a.parameters[j].value).epsilon(tol).margin(1e-15));
+  }
+}
+
+bool has_warning(const std::vector<std::string>& w, const std::string& sub) {
+  return std::any_of(w.begin(), w.end(), [&](const std::string& s) { return contains(s, sub); });
+}
+
+const Experiment& excitation_run() {
+  static const Experiment e = run_experiment(test_plant(true, 0));
+  return e;
+}
+
+}  // namespace
+
+TEST_CASE("fit reads a log with a BOM, quotes, units in the header, any case and , or tab separators as the plain log",
+          "[fit]") {
+  const Experiment& e = excitation_run();
+  TempDir dir;
+  const std::string plain = plain_log(e.trace);
+  LogReadOptions lo;
+  lo.gear_ratio = e.setup->problem.robot.gear_ratio;
+  FitOptions o;
+  o.coulomb_velocity = e.plant.coulomb_velocity;
+  const FitSummary ref = fit_log(parse_log(plain, "plain.csv", lo), e.setup->model, o);
+  struct Variant {
+    const char* what;
+    std::string text;
+  };
+  const Variant variants[] = {
+      {"UTF-8 byte order mark", "\xEF\xBB\xBF" + plain},
+      {"quoted header", rewrite_log(plain, R"("t","q1","q2","q3","dq1","dq2","dq3","tau1","tau2","tau3")", ',')},
+      {"name[unit] header", rewrite_log(plain, "t[s],q1[rad],q2[rad],q3[rad],dq1[rad/s],dq2[rad/s],dq3[rad/s],tau1[Nm],"
+                                               "tau2[Nm],tau3[Nm]", ',')},
+      {"name (unit) header, N m spelled out",
+       rewrite_log(plain, "t (s),q1 (rad),q2 (rad),q3 (rad),dq1 (rad/s),dq2 (rad/s),dq3 (rad/s),tau1 (N m),tau2 (N m),"
+                          "tau3 (N m)", ',')},
+      {"upper-case names", rewrite_log(plain, "T,Q1,Q2,Q3,DQ1,DQ2,DQ3,TAU1,TAU2,TAU3", ',')},
+      {"semicolons", rewrite_log(plain, "t;q1;q2;q3;dq1;dq2;dq3;tau1;tau2;tau3", ';')},
+      {"semicolons and decimal commas", rewrite_log(plain, "t;q1;q2;q3;dq1;dq2;dq3;tau1;tau2;tau3", ';', true)},
+      {"tabs, quoted, units, CRLF-free", rewrite_log(plain, "\"t [s]\"\t\"Q1 [rad]\"\t\"Q2 [rad]\"\t\"Q3 [rad]\"\tdq1\tdq2\tdq3\t"
+                                                           "Tau1\tTau2\tTau3", '\t')},
+      {"everything at once: BOM, quoted, upper case, units, semicolons",
+       rewrite_log(plain, R"("T[s]";"Q1[rad]";"Q2[rad]";"Q3[rad]";"DQ1[rad/s]";"DQ2[rad/s]";"DQ3[rad/s]";"TAU1[Nm]";"TAU2[Nm]";"TAU3[Nm]")",
+                   ';', false, "\xEF\xBB\xBF")},
+  };
+  for (const auto& v : variants) {
+    INFO(v.what);
+    const LogData log = parse_log(v.text, "variant.csv", lo);
+    CHECK(log.warnings.empty());
+    const FitSummary s = fit_log(log, e.setup->model, o);
+    check_same_fit(ref, s, 1e-9);
+  }
+  // Units in the header convert like a units line: t in ms, q in degrees, tau motor side (the numbers rewritten).
+  std::string conv = "t[ms],q1[deg],q2[deg],q3[deg],dq1[deg/s],dq2[deg/s],dq3[deg/s],tau1[motor_Nm],tau2[motor_Nm],tau3[motor_Nm]\n";
+  const double rg = lo.gear_ratio, d = 180.0 / M_PI;
+  for (std::size_t k = 0; k < e.trace.t.size(); ++k) {
+    const Vec3 &q = e.trace.q[k], &v = e.trace.qdot[k], &t = e.trace.tau[k];
+    conv += fmt::format("{},{},{},{},{},{},{},{},{},{}\n", e.trace.t[k] * 1e3, q[0] * d, q[1] * d, q[2] * d, v[0] * d, v[1] * d,
+                        v[2] * d, t[0] / rg, t[1] / rg, t[2] / rg);
+  }
+  const LogData cl = parse_log(conv, "units.csv", lo);
+  CHECK(cl.units.t == "ms");
+  CHECK(cl.units.q == "deg");
+  CHECK(cl.units.dq == "deg/s");
+  CHECK(cl.units.tau == "motor_Nm");
+  CHECK(cl.units.from_header);
+  // One rounding per conversion and per printed digit: 1e-9 relative.
+  check_same_fit(ref, fit_log(cl, e.setup->model, o), 1e-9);
+}
+
+TEST_CASE("A log whose header lacks a required column lists the columns it has", "[fit]") {
+  TempDir dir;
+  const std::string plain = plain_log(excitation_run().trace, 10);
+  const std::string log = dir.write("time.csv", rewrite_log(plain, "Time,q1,q2,q3,dq1,dq2,dq3,tau1,tau2,tau3", ','));
+  const auto r = test::run_cli({"fit", log, "--problem", test::data_path(kExcitationProblem)});
+  INFO(r.describe());
+  CHECK(r.exit_code == 2);
+  CHECK(r.err_lines() == 1);
+  CHECK(contains(r.err, log + ":1: missing required column 't': the header has 10 columns: Time, q1, q2, q3, dq1, dq2, dq3, "
+                              "tau1, tau2, tau3"));
+  // A column twice (names are case-insensitive) and a unit stated twice differently are errors at their cell.
+  CHECK_THROWS_WITH(parse_log(rewrite_log(plain, "t,q1,q2,Q1,dq1,dq2,dq3,tau1,tau2,tau3", ','), "dup.csv", LogReadOptions{}),
+                    Catch::Contains("dup.csv:1:4: column 'q1' appears twice"));
+  CHECK_THROWS_WITH(parse_log("# units: q=deg\n" + rewrite_log(plain, "t,q1[rad],q2,q3,dq1,dq2,dq3,tau1,tau2,tau3", ','), "two.csv",
+                              LogReadOptions{}),
+                    Catch::Contains("two.csv:2:2: header column 'q1[rad]' says rad, the units line (line 1) says deg"));
+  CHECK_THROWS_WITH(parse_log(rewrite_log(plain, "t,q1[rad],q2[deg],q3,dq1,dq2,dq3,tau1,tau2,tau3", ','), "mix.csv", LogReadOptions{}),
+                    Catch::Contains("mix.csv:1:3: header column 'q2[deg]' says deg, header column 'q1[rad]' (line 1) says rad"));
+  CHECK_THROWS_WITH(parse_log(rewrite_log(plain, "t[h],q1,q2,q3,dq1,dq2,dq3,tau1,tau2,tau3", ','), "hour.csv", LogReadOptions{}),
+                    Catch::Contains("hour.csv:1:1: unknown unit 'h' for t: expected s or ms"));
+  CHECK_THROWS_WITH(parse_log("\"t,q1,q2,q3\n0,0,0,0\n", "quote.csv", LogReadOptions{}),
+                    Catch::Contains("quote.csv:1:1: a quote opened here is not closed"));
+}
+
+TEST_CASE("A line without a line break is refused at its line, not read forever", "[fit]") {
+  TempDir dir;
+  const std::string huge = dir.write("noline.csv", "t,q1,q2,q3\n" + std::string(70000, '1'));
+  CHECK_THROWS_WITH(read_log(huge, LogReadOptions{}), Catch::Contains("noline.csv:2: the line is longer than 65536 bytes"));
+  CHECK_THROWS_WITH(parse_log("t,q1,q2,q3\n" + std::string(70000, '1'), "p.csv", LogReadOptions{}),
+                    Catch::Contains("p.csv:2: the line is longer than 65536 bytes"));
+  // A device that never ends a line: the first 64 KiB are enough to refuse it.
+  const auto t0 = std::chrono::steady_clock::now();
+  CHECK_THROWS_WITH(read_log("/dev/zero", LogReadOptions{}), Catch::Contains("/dev/zero:1: the line is longer than 65536 bytes"));
+  CHECK(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < 5.0);
+  const auto r = test::run_cli({"fit", "/dev/zero", "--problem", test::data_path(kExcitationProblem)});
+  CHECK(r.exit_code == 2);
+  CHECK(r.err_lines() == 1);
+  CHECK_THROWS_WITH(parse_log(std::string("t,q1,q2,q3\n0,0,\0,0\n", 19), "nul.csv", LogReadOptions{}),
+                    Catch::Contains("nul.csv:2:5: a NUL byte"));
+  CHECK_THROWS_WITH(parse_log("\xFF\xFEt", "u16.csv", LogReadOptions{}), Catch::Contains("u16.csv:1:1: the file is UTF-16"));
+}
+
+TEST_CASE("A 100 Hz log warns that the window spans too much of the motion; --window-s sets the window in seconds", "[fit]") {
+  const Experiment& e = excitation_run();
+  TempDir dir;
+  FitOptions o;
+  o.coulomb_velocity = e.plant.coulomb_velocity;
+  const FitSummary fast = fit_log(parse_log(plain_log(e.trace), "1kHz.csv", LogReadOptions{}), e.setup->model, o);
+  INFO(fast.FullReport());
+  CHECK_FALSE(has_warning(fast.warnings, "filter window"));
+  CHECK(fast.window_share < o.max_window_share);
+  // Decimated to 100 Hz: the default 25-sample window is 250 ms.
+  const std::string slow_text = plain_log(e.trace, 10);
+  const FitSummary slow = fit_log(parse_log(slow_text, "100Hz.csv", LogReadOptions{}), e.setup->model, o);
+  INFO(slow.FullReport());
+  CHECK(slow.period == Approx(0.01).epsilon(1e-9));
+  CHECK(slow.window_share > o.max_window_share);
+  CHECK(has_warning(slow.warnings, "100Hz.csv: the filter window of 25 samples (250 ms at the log's 10 ms period) spans"));
+  // The CLI prints it on stderr and in --json.
+  const std::string path = dir.write("100Hz.csv", slow_text);
+  const auto r = test::run_cli({"fit", path, "--problem", test::data_path(kExcitationProblem), "--json"});
+  INFO(r.describe());
+  REQUIRE(r.exit_code == 0);
+  CHECK(contains(r.err, "deltatune fit: warning: " + path + ": the filter window of 25 samples"));
+  const auto j = nlohmann::json::parse(r.out);
+  REQUIRE(j["warnings"].is_array());
+  bool in_json = false;
+  for (const auto& w : j["warnings"]) in_json = in_json || contains(w.get<std::string>(), "the filter window of 25 samples");
+  CHECK(in_json);
+  // --window-s: 25 ms at 1 kHz is the default window; 70 ms at 100 Hz is 7 samples.
+  const std::string fast_path = dir.write("1kHz.csv", plain_log(e.trace));
+  const auto a = test::run_cli({"fit", fast_path, "--problem", test::data_path(kExcitationProblem), "--json"});
+  const auto b = test::run_cli({"fit", fast_path, "--problem", test::data_path(kExcitationProblem), "--json", "--window-s", "0.025"});
+  REQUIRE(a.exit_code == 0);
+  REQUIRE(b.exit_code == 0);
+  const auto ja = nlohmann::json::parse(a.out), jb = nlohmann::json::parse(b.out);
+  CHECK(jb["options"]["window"] == 25);
+  CHECK(jb["bounds"]["l_d"]["value"].get<double>() == ja["bounds"]["l_d"]["value"].get<double>());
+  const auto c = test::run_cli({"fit", path, "--problem", test::data_path(kExcitationProblem), "--json", "--window-s", "0.07"});
+  INFO(c.describe());
+  CHECK(nlohmann::json::parse(c.out)["options"]["window"] == 7);
+  const auto bad = test::run_cli({"fit", path, "--problem", test::data_path(kExcitationProblem), "--window-s", "-1"});
+  CHECK(bad.exit_code == 2);
+  CHECK(contains(bad.err, "--window-s -1: expected a duration > 0 s"));
+}
+
+TEST_CASE("One glitch sample is reported with its row: rejected by default, excluded on request, never used", "[fit]") {
+  const Experiment& e = excitation_run();
+  TempDir dir;
+  const std::string problem = test::data_path(kExcitationProblem);
+  const std::string plain = plain_log(e.trace);
+  std::vector<std::string> lines = csv_lines(plain);
+  const int glitch_line = 1201;  // file line; column 3 is q2
+  const double true_q2 = cell_value(lines[glitch_line - 1], 2);
+  lines[glitch_line - 1] = set_cell(lines[glitch_line - 1], 2, fmt::format("{}", true_q2 + 0.2));
+  const std::string glitched = join_lines(lines);
+  // Used as is, the glitch inflates l_d many times (what the screening prevents).
+  FitOptions o;
+  o.coulomb_velocity = e.plant.coulomb_velocity;
+  const FitSummary clean = fit_log(parse_log(plain, "clean.csv", LogReadOptions{}), e.setup->model, o);
+  const FitSummary used = fit_log(parse_log(glitched, "glitch.csv", LogReadOptions{}), e.setup->model, o);
+  REQUIRE(clean.l_d);
+  REQUIRE(used.l_d);
+  INFO("l_d clean " << clean.l_d->value << " N m, with the glitch used " << used.l_d->value << " N m");
+  CHECK(used.l_d->value > 3 * clean.l_d->value);
+
+  const std::string path = dir.write("glitch.csv", glitched);
+  const std::string out = dir.file("never.yaml");
+  const auto r = test::run_cli({"fit", path, "--problem", problem, "--out", out});
+  INFO(r.describe());
+  CHECK(r.exit_code == 2);
+  CHECK(r.err_lines() == 1);
+  CHECK(contains(r.err, fmt::format("{}:{}:3: q2 = ", path, glitch_line)));
+  CHECK(contains(r.err, "is a glitch"));
+  CHECK_FALSE(std::filesystem::exists(out));
+
+  const auto x = test::run_cli({"fit", path, "--problem", problem, "--outliers", "exclude", "--json"});
+  INFO(x.describe());
+  REQUIRE(x.exit_code == 0);
+  CHECK(contains(x.err, fmt::format("warning: {}:{}:3: q2 = ", path, glitch_line)));
+  const auto j = nlohmann::json::parse(x.out);
+  CHECK(contains(j["warnings"][0].get<std::string>(), "excluded"));
+  const double ld = j["bounds"]["l_d"]["value"].get<double>();
+  CHECK(rel_err(ld, clean.l_d->value) < 0.02);
+  CHECK(rel_err(ld, e.max_d) < 0.10);  // the fit's target against the run's true max ||d||
+
+  // A torque glitch (a spike well inside the range check) is found the same way.
+  lines = csv_lines(plain);
+  lines[800] = set_cell(lines[800], 8, "4.5");  // line 801, tau2
+  const auto t = test::run_cli({"fit", dir.write("tau.csv", join_lines(lines)), "--problem", problem});
+  CHECK(t.exit_code == 2);
+  CHECK(contains(t.err, ":801:9: tau2 = 4.5 N m (SI joint side) is a glitch"));
+
+  // No glitch is found on clean logs: this one, the chattering paper gains', and an encoder log.
+  GlitchOptions go;
+  go.max_accel_step = 2.0 * e.setup->problem.plant.torque_limit / e.setup->model.I_b();
+  go.torque_floor = 0.5 * e.setup->problem.plant.torque_limit;
+  CHECK(find_glitches(parse_log(plain, "clean.csv", LogReadOptions{}), go).empty());
+  const Experiment chatter = run_experiment(test_plant(false, 0), true);
+  CHECK(find_glitches(parse_log(plain_log(chatter.trace), "chatter.csv", LogReadOptions{}), go).empty());
+  const Trace enc = encoder_log(excitation_run().trace, 4096, e.setup->problem.robot.gear_ratio, e.setup->problem.sim.period);
+  CHECK(find_glitches(parse_log(plain_log(enc), "encoder.csv", LogReadOptions{}), go).empty());
+}
+
+TEST_CASE("Mislabelled units are warned about, naming the unit the data look like", "[fit]") {
+  const Experiment& e = excitation_run();
+  TempDir dir;
+  const std::string problem = test::data_path(kExcitationProblem);
+  const std::string plain = plain_log(e.trace);
+  const double rg = e.setup->problem.robot.gear_ratio;
+  // Radians labelled degrees.
+  const LogData deg = parse_log("# units: q=deg\n" + plain, "deg.csv", LogReadOptions{});
+  CHECK(has_warning(deg.warnings, "deg.csv: q1..q3 are labelled deg but every value is within +-pi"));
+  CHECK(has_warning(deg.warnings, "they look like rad"));
+  CHECK(parse_log(plain, "rad.csv", LogReadOptions{}).warnings.empty());
+  const auto rd = test::run_cli({"fit", dir.write("deg.csv", "# units: q=deg, dq=rad/s\n" + plain), "--problem", problem});
+  INFO(rd.describe());
+  CHECK(contains(rd.err, "they look like rad"));
+  // Joint-side N m labelled motor_Nm: twelve times the torque. The CLI's range check refuses it, naming Nm ...
+  const auto rt = test::run_cli({"fit", dir.write("motor.csv", "# units: tau=motor_Nm\n" + plain), "--problem", problem});
+  INFO(rt.describe());
+  CHECK(rt.exit_code == 2);
+  CHECK(rt.err_lines() == 1);
+  CHECK(contains(rt.err, "read as Nm it would be in range: if that is its unit, state tau=Nm"));
+  // ... and without the range check the fit warns, comparing the torques with the nominal model's.
+  LogReadOptions lo;
+  lo.gear_ratio = rg;
+  FitOptions o;
+  o.coulomb_velocity = e.plant.coulomb_velocity;
+  const FitSummary m = fit_log(parse_log("# units: tau=motor_Nm\n" + plain, "motor.csv", lo), e.setup->model, o);
+  REQUIRE(m.torque_scale);
+  CHECK(*m.torque_scale == Approx(rg).epsilon(0.3));
+  CHECK(has_warning(m.warnings, "they look like Nm"));
+  const FitSummary ok = fit_log(parse_log(plain, "plain.csv", lo), e.setup->model, o);
+  REQUIRE(ok.torque_scale);
+  CHECK(*ok.torque_scale == Approx(1.0).epsilon(0.5));
+  CHECK(ok.warnings.empty());
+}
+
+TEST_CASE("With t in ms, dq is read in the log's angle unit per ms unless its unit is stated", "[fit]") {
+  // The rule (README, log.hpp): without a dq unit, dq is the derivative of the logged q with respect to the logged
+  // t. A robot logging t in ms and dq in rad/s states dq=rad/s (or dq1 [rad/s]); if it does not, the fit says so.
+  const Experiment& e = excitation_run();
+  const std::string plain = plain_log(e.trace);
+  std::vector<std::string> lines = csv_lines(plain);
+  for (std::size_t i = 1; i < lines.size(); ++i)
+    lines[i] = set_cell(lines[i], 0, fmt::format("{}", e.trace.t[i - 1] * 1e3));
+  const std::string ms = join_lines(lines);
+  FitOptions o;
+  o.coulomb_velocity = e.plant.coulomb_velocity;
+  const FitSummary ref = fit_log(parse_log(plain, "s.csv", LogReadOptions{}), e.setup->model, o);
+  const LogData stated = parse_log("# units: t=ms, dq=rad/s\n" + ms, "ms.csv", LogReadOptions{});
+  CHECK(stated.units.dq == "rad/s");
+  CHECK((*stated.qdot)[100][0] == e.trace.qdot[100][0]);
+  const FitSummary s = fit_log(stated, e.setup->model, o);
+  check_same_fit(ref, s, 1e-9);
+  REQUIRE(s.velocity_scale);
+  CHECK(*s.velocity_scale == Approx(1.0).epsilon(0.05));
+  CHECK(s.warnings.empty());
+  // Not stated: dq is read per ms, 1000 times the derivative of q; the fit names rad/s.
+  const LogData unstated = parse_log("# units: t=ms\n" + ms, "ms.csv", LogReadOptions{});
+  CHECK(unstated.units.dq == "rad/ms");
+  CHECK((*unstated.qdot)[100][0] == Approx(1e3 * e.trace.qdot[100][0]).epsilon(1e-12));
+  const FitSummary u = fit_log(unstated, e.setup->model, o);
+  REQUIRE(u.velocity_scale);
+  CHECK(*u.velocity_scale == Approx(1000.0).epsilon(0.05));
+  CHECK(has_warning(u.warnings, "they look like rad/s"));
+  // The CLI's speed range check refuses it first, with the same advice.
+  TempDir dir;
+  const auto r = test::run_cli({"fit", dir.write("ms.csv", "# units: t=ms\n" + ms), "--problem", test::data_path(kExcitationProblem)});
+  INFO(r.describe());
+  CHECK(r.exit_code == 2);
+  CHECK(contains(r.err, "state dq=rad/s"));
+}
+
+TEST_CASE("--resample fits a log with a dropped sample like the full log", "[fit]") {
+  const Experiment& e = excitation_run();
+  TempDir dir;
+  const std::string problem = test::data_path(kExcitationProblem);
+  const std::string plain = plain_log(e.trace);
+  std::vector<std::string> lines = csv_lines(plain);
+  lines.erase(lines.begin() + 1000);  // line 1001 dropped: 2 ms between lines 1000 and 1001
+  const std::string gap = dir.write("gap.csv", join_lines(lines));
+  const auto r = test::run_cli({"fit", gap, "--problem", problem});
+  CHECK(r.exit_code == 2);
+  CHECK(contains(r.err, gap + ":1001:1: sample period 0.002 s"));
+  CHECK(contains(r.err, "--resample"));
+  const auto a = test::run_cli({"fit", dir.write("full.csv", plain), "--problem", problem, "--json"});
+  const auto b = test::run_cli({"fit", gap, "--problem", problem, "--json", "--resample"});
+  INFO(b.describe());
+  REQUIRE(a.exit_code == 0);
+  REQUIRE(b.exit_code == 0);
+  CHECK(contains(b.err, "resampled onto a uniform 1 ms grid: 2581 samples from 2580 (largest gap 2 ms, ending at line 1001"));
+  const auto ja = nlohmann::json::parse(a.out), jb = nlohmann::json::parse(b.out);
+  CHECK(jb["log"]["samples"] == ja["log"]["samples"]);
+  for (const char* k : {"l_d", "mu", "K_c", "V_m"}) {
+    INFO(k);
+    CHECK(rel_err(jb["bounds"][k]["value"].get<double>(), ja["bounds"][k]["value"].get<double>()) < 0.01);
+  }
+  for (int j = 0; j < kFitParams; ++j) {
+    const double pa = ja["identification"]["parameters"][j]["value"].get<double>();
+    const double pb = jb["identification"]["parameters"][j]["value"].get<double>();
+    INFO(kFitParamNames[j] << ": full " << pa << ", resampled " << pb);
+    CHECK(rel_err(pb, pa) < 0.01);
+  }
 }

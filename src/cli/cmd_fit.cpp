@@ -4,16 +4,22 @@
 //   deltatune fit LOG.csv --problem PROBLEM [--out bounds.yaml] [--identify PARAMS|none] [--quantile Q]
 //                 [--window N] [--order P] [--min-speed V] [--loss huber|cauchy|none] [--reference nominal|identified]
 //                 [--torque-hold zoh|sample] [--coulomb-velocity V] [--periodic auto|none|F,...] [--no-hf-correction]
-//                 [--json]
+//                 [--window-s S] [--resample] [--outliers reject|exclude] [--json]
+//
+// Warnings (a window too long for the motion, units that look mislabelled, a resampling, excluded glitches) go to
+// stderr, one line each, and into --json's "warnings" and the bounds file's provenance.
 //
 // Exit codes: 0 fitted (and written with --out), 1 the identification failed (nothing written), 2 bad input
 // (nothing written).
 #include <deltatune/fit/fit.hpp>
+#include <deltatune/fit/log_repair.hpp>
 #include <deltatune/io/bounds_io.hpp>
 #include <deltatune/io/problem_io.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <fmt/format.h>
 #include <memory>
 
@@ -29,11 +35,12 @@ namespace {
 
 struct FitArgs {
   std::string log, problem, out, identify = "all", loss = "huber", reference = "nominal", torque_hold = "zoh",
-      periodic = "auto";
-  double quantile = 0.999, min_speed = FitOptions{}.min_speed, coulomb_velocity = 0;
+      periodic = "auto", outliers = "reject";
+  double quantile = 0.999, min_speed = FitOptions{}.min_speed, coulomb_velocity = 0, window_s = 0;
   int window = SavGolSpec{}.window, order = SavGolSpec{}.order;
-  bool no_hf = false, json = false;
+  bool no_hf = false, json = false, resample = false;
   CLI::Option* coulomb_opt = nullptr;
+  CLI::Option* window_s_opt = nullptr;
   ReportFlag report;  // fit --report [DIR]
 };
 
@@ -86,10 +93,63 @@ json summary_json(const FitSummary& s, const FitArgs& a) {
                                       : json(nullptr)},
       {"hf_correction_applied", s.hf_correction_applied},
       {"notes", s.notes},
+      {"warnings", s.warnings},
+      {"checks", {{"motion_time_s", jnum(s.motion_time)}, {"window_motion_share", jnum(s.window_share)},
+                  {"torque_model_ratio", s.torque_scale ? jnum(*s.torque_scale) : json(nullptr)},
+                  {"velocity_derivative_ratio", s.velocity_scale ? jnum(*s.velocity_scale) : json(nullptr)}}},
       {"out", a.out.empty() ? json(nullptr) : json(a.out)},
       {"wall_time_s", {{"total", s.time_total}, {"filters", s.time_filter}, {"identification", s.time_identify},
                        {"ceres_setup", s.time_ceres_setup}, {"ceres_solve", s.time_ceres_solve},
                        {"covariance", s.time_covariance}, {"bounds", s.time_bounds}}}};
+}
+
+// The odd number of samples closest to a window of S seconds at period T (at least 3).
+int window_samples(double S, double T) {
+  const double n = std::round((S / T - 1.0) / 2.0);
+  return 2 * static_cast<int>(std::clamp(n, 1.0, 1e6)) + 1;
+}
+
+// Glitches on q and tau: rejected (exit 2 naming the first) or, with --outliers exclude, replaced and warned about.
+void screen_glitches(LogData& log, const FitArgs& a, const Problem& pb) {
+  GlitchOptions go;
+  // A reversal of the whole drive range on the arm inertia: the largest acceleration step the robot can make.
+  go.max_accel_step = 2.0 * pb.plant.torque_limit / DeltaModel(pb.robot).I_b();
+  // A torque peak can be a single sample at a low sample rate: a spike below half the drive limit is not called a
+  // glitch.
+  go.torque_floor = 0.5 * pb.plant.torque_limit;
+  const std::vector<LogGlitch> g = find_glitches(log, go);
+  if (g.empty()) return;
+  if (a.outliers == "exclude" && g.size() <= go.max_glitches) {
+    exclude_glitches(log, g);
+    return;
+  }
+  std::string more;
+  for (std::size_t i = 1; i < g.size() && i <= 5; ++i) more += fmt::format("{}{}", i == 1 ? "" : ", ", g[i].line);
+  if (g.size() > 6) more += ", ...";
+  throw InputError(fmt::format(
+      "{}{}: {}", describe_glitch(log, g[0]),
+      g.size() > 1 ? fmt::format(" (and {}{} more, lines {})", g.size() > go.max_glitches ? "at least " : "", g.size() - 1, more)
+                   : std::string(),
+      g.size() > go.max_glitches ? std::string("too many to be glitches: the channel is noisy or not a position/torque")
+                                 : std::string("expected a sample consistent with its neighbours: fix the row, or pass "
+                                               "--outliers exclude to replace it by its neighbours' value")));
+}
+
+// Reads the log with the problem's physical ranges, resamples it (--resample) and screens it for glitches.
+LogData read_fit_log(const FitArgs& a, const Problem& pb) {
+  LogReadOptions lo;
+  lo.gear_ratio = pb.robot.gear_ratio;
+  // With --window-s the window in samples is known only once the period is: fit_log checks the length then.
+  lo.min_samples = a.window_s_opt && a.window_s_opt->count() > 0 ? 5 : static_cast<std::size_t>(a.window);
+  // A torque above twice the drive's peak is not physical: the usual cause is a units mistake (motor vs joint side
+  // differ by r_g = 12).
+  lo.max_abs_tau = 2.0 * pb.plant.torque_limit;
+  lo.max_abs_qdot = pb.sim.max_joint_speed;
+  if (a.resample) lo.max_jitter = std::numeric_limits<double>::infinity();
+  LogData log = read_log(a.log, lo);
+  if (a.resample && log.jitter > 1e-6) log = resample_log(log, a.torque_hold == "zoh" ? InputHold::zoh : InputHold::sample);
+  screen_glitches(log, a, pb);
+  return log;
 }
 
 int run_fit(FitArgs& a) {
@@ -134,16 +194,20 @@ int run_fit(FitArgs& a) {
     throw InputError(fmt::format("{}: {}", opt, err));
   }
   check_out_file(a.out, "--out");
+  if (a.outliers != "reject" && a.outliers != "exclude")
+    throw InputError(fmt::format("--outliers {}: expected reject or exclude", a.outliers));
+  if (a.window_s_opt && a.window_s_opt->count() > 0 && !(a.window_s > 0 && std::isfinite(a.window_s)))
+    throw InputError(fmt::format("--window-s {}: expected a duration > 0 s", a.window_s));
 
-  LogReadOptions lo;
-  lo.gear_ratio = pb.robot.gear_ratio;
-  lo.min_samples = static_cast<std::size_t>(a.window);
-  // A torque above twice the drive's peak is not physical: the usual cause is a units mistake (motor vs joint side
-  // differ by r_g = 12).
-  lo.max_abs_tau = 2.0 * pb.plant.torque_limit;
-  lo.max_abs_qdot = pb.sim.max_joint_speed;
-  const LogData log = read_log(a.log, lo);
+  const LogData log = read_fit_log(a, pb);
+  if (a.window_s_opt && a.window_s_opt->count() > 0) {
+    o.filter.window = window_samples(a.window_s, log.period);
+    if (!o.IsValid(&err))
+      throw InputError(fmt::format("--window-s {}: {} samples at the log's {:.6g} ms period: {}", a.window_s,
+                                   o.filter.window, log.period * 1e3, err));
+  }
   const FitSummary s = fit_log(log, model, o);
+  for (const auto& w : s.warnings) fmt::print(stderr, "deltatune fit: warning: {}\n", w);
   const auto write_report = [&] {
     if (report_dir.empty()) return;
     report::FitReportInput in;
@@ -183,13 +247,22 @@ int run_fit(FitArgs& a) {
 const bool registered = register_command(40, [](CLI::App& app, Commands& cmds) {
   auto a = std::make_shared<FitArgs>();
   auto* c = app.add_subcommand("fit", "Identify model parameters and fit the bounds mu, K_c, V_m, l_d from a log (Ceres)");
-  c->add_option("log", a->log, "Log CSV: t, q1..q3 [+ tau1..tau3, dq1..dq3, qd1..qd3]; '# units: q=deg, tau=motor_Nm'")
+  c->add_option("log", a->log,
+                "Log CSV (, ; or tab): t, q1..q3 [+ tau1..tau3, dq1..dq3, qd1..qd3]; units as q1[deg] in the header or "
+                "'# units: q=deg, tau=motor_Nm'")
       ->required();
   c->add_option("--problem", a->problem, "Problem file (YAML): the nominal model, gear ratio, drive limit")->required();
   c->add_option("--out", a->out, "Write the bounds file (YAML) here");
   c->add_option("--identify", a->identify, "all | none | comma list of I_b, m_nt, k_b, viscous, coulomb")->capture_default_str();
   c->add_option("--quantile", a->quantile, "Q of the reported l_d quantile, in (0, 1)")->capture_default_str();
-  c->add_option("--window", a->window, "Savitzky-Golay window [samples], odd")->capture_default_str();
+  auto* win = c->add_option("--window", a->window, "Savitzky-Golay window [samples], odd")->capture_default_str();
+  a->window_s_opt = c->add_option("--window-s", a->window_s,
+                                  "Savitzky-Golay window [s], rounded to the nearest odd number of samples")
+                        ->excludes(win);
+  c->add_flag("--resample", a->resample, "Resample a log with dropped samples or jitter onto its median period");
+  c->add_option("--outliers", a->outliers,
+                "A glitch in q or tau (one sample off its neighbours): reject (exit 2) | exclude (replace, warn)")
+      ->capture_default_str();
   c->add_option("--order", a->order, "Savitzky-Golay polynomial order, 2..8")->capture_default_str();
   c->add_option("--min-speed", a->min_speed, "Rows with |qdot_i| below this are left out of the identification [rad/s]")
       ->capture_default_str();

@@ -75,6 +75,8 @@ bool FitOptions::IsValid(std::string* error) const {
   if (max_periodic < 1 || max_periodic > 4) return fail(fmt::format("max_periodic = {}: expected 1..4", max_periodic));
   if (!(periodic_min_share > 0 && periodic_min_share < 1))
     return fail(fmt::format("periodic_min_share = {}: expected a value in (0, 1)", periodic_min_share));
+  if (!(max_window_share > 0 && max_window_share < 1))
+    return fail(fmt::format("max_window_share = {}: expected a value in (0, 1)", max_window_share));
   if (reference == ReferenceModel::identified && identify.empty())
     return fail("reference = identified needs identification (identify is none)");
   return true;
@@ -844,6 +846,75 @@ void compute_bounds(const LogData& log, const FilteredSignals& f, const std::vec
   note_bounds(hf, log.period, opt, S);
 }
 
+// The window's share of the log's motion (FitOptions::max_window_share): warns when the filters span too much of it.
+void check_window(const LogData& log, const FilteredSignals& f, const FitOptions& opt, FitSummary& S) {
+  double vmax = 0;
+  for (const Vec3& v : f.qd) vmax = std::max(vmax, v.norm());
+  std::size_t moving = 0;
+  for (const Vec3& v : f.qd) moving += v.norm() > 0.05 * vmax ? 1 : 0;
+  S.motion_time = static_cast<double>(moving) * log.period;
+  const double window_s = opt.filter.window * log.period;
+  S.window_share = S.motion_time > 0 ? window_s / S.motion_time : std::numeric_limits<double>::infinity();
+  if (S.window_share <= opt.max_window_share) return;
+  // The odd window that spans max_window_share of the motion.
+  const int w = std::max(opt.filter.order + 2 + (opt.filter.order % 2 == 0 ? 1 : 0),
+                         2 * static_cast<int>(std::floor((opt.max_window_share * S.motion_time / log.period - 1) / 2)) + 1);
+  S.warnings.push_back(fmt::format(
+      "{}: the filter window of {} samples ({:.4g} ms at the log's {:.4g} ms period) spans {:.3g}% of the log's {:.4g} s of "
+      "motion, more than {:.3g}%: the filters smooth the motion itself, so the parameters are biased beyond their "
+      "standard errors; use a window of at most {} samples ({:.4g} ms, --window-s) or a log sampled faster",
+      log.path, opt.filter.window, window_s * 1e3, log.period * 1e3, 100 * S.window_share, S.motion_time,
+      100 * opt.max_window_share, w, w * log.period * 1e3));
+}
+
+// Units sanity (torques): the filtered torque against the nominal model's inverse dynamics M qddot + C qdot + G along
+// the log. A factor near r_g or 1 / r_g is a motor/joint-side mix-up, a negative one a sign convention.
+void check_torque_units(const LogData& log, const FilteredSignals& f, const std::vector<SampleGeometry>& geo,
+                        const DeltaModel& model, FitSummary& S) {
+  const LumpedParams nom = S.nominal_model;
+  double num = 0, den = 0;
+  Mat3 M, C;
+  Vec3 G;
+  for (std::size_t k = 0; k < log.size(); ++k) {
+    lumped_dynamics(nom, model.gravity(), geo[k], f.q[k], M, C, G);
+    const Vec3 tn = M * f.qdd[k] + C * f.qd[k] + G;
+    num += f.tau[k].dot(tn);
+    den += tn.squaredNorm();
+  }
+  if (!(den > 0)) return;
+  const double s = num / den;
+  S.torque_scale = s;
+  if (s >= 0.5 && s <= 2.0) return;
+  const double rg = model.params().gear_ratio;
+  const std::string suspect = log.units.suspect_torque_unit(s, rg);
+  S.warnings.push_back(fmt::format(
+      "{}: the logged torques (read as {}) are {:.3g} times the nominal model's M qddot + C qdot + G along the log "
+      "(expected about 1): {}",
+      log.path, log.units.tau, s,
+      s < 0 ? std::string("the torque sign convention is the opposite of the model's")
+      : !suspect.empty() && suspect != log.units.tau
+          ? fmt::format("they look like {} (state tau={} in the units line, or tau1 [{}] in the header)", suspect, suspect, suspect)
+          : std::string("check the torque unit and the problem file")));
+}
+
+// Units sanity (velocities): the logged dq against the filtered derivative of q. A factor of 1000 (per ms against
+// per s), 57.3 (deg against rad) or r_g names the unit the column looks like.
+void check_velocity_units(const LogData& log, const FilteredSignals& f, const DeltaModel& model, FitSummary& S) {
+  double num = 0, den = 0;
+  for (std::size_t k = 0; k < log.size(); ++k) num += (*log.qdot)[k].dot(f.qd[k]), den += f.qd[k].squaredNorm();
+  if (!(den > 0)) return;
+  const double s = num / den;
+  S.velocity_scale = s;
+  if (s >= 0.8 && s <= 1.25) return;
+  const std::string suspect = log.units.suspect_speed_unit(s, model.params().gear_ratio);
+  S.warnings.push_back(fmt::format(
+      "{}: the logged dq1..dq3 (read as {}{}) are {:.3g} times the derivative of q1..q3 (expected 1): {}", log.path,
+      log.units.dq, log.units.dq_default ? ", the log's angle unit per its time unit" : "", s,
+      !suspect.empty() && suspect != log.units.dq
+          ? fmt::format("they look like {} (state dq={} in the units line, or dq1 [{}] in the header)", suspect, suspect, suspect)
+          : std::string("check their unit and sign")));
+}
+
 // What the summary says about the log itself.
 void describe_log(const LogData& log, const DeltaModel& model, FitSummary& S) {
   S.log_path = log.path;
@@ -856,6 +927,7 @@ void describe_log(const LogData& log, const DeltaModel& model, FitSummary& S) {
   S.has_torque = log.tau.has_value();
   S.has_velocity = log.qdot.has_value();
   S.nominal_model = {model.I_b(), model.m_nt(), model.arm_gravity_lever()};
+  S.warnings = log.warnings;
 }
 
 }  // namespace
@@ -878,6 +950,9 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
   const FilteredSignals f = filter_signals(log, opt);
   if (S.has_velocity) S.velocity_check_rms = velocity_check_rms(*log.qdot, f.qd);
   const std::vector<SampleGeometry> geo = sample_geometry(log, model, f);
+  check_window(log, f, opt, S);
+  if (S.has_velocity) check_velocity_units(log, f, model, S);
+  if (S.has_torque) check_torque_units(log, f, geo, model, S);
   S.time_filter = seconds_since(t0);
 
   // 2. Identification.
@@ -1061,6 +1136,7 @@ BoundsFile fit_bounds_file(const FitSummary& s, const std::string& problem) {
     e << YAML::EndMap;
   }
   e << YAML::Key << "notes" << YAML::Value << s.notes;
+  if (!s.warnings.empty()) e << YAML::Key << "warnings" << YAML::Value << s.warnings;
   e << YAML::EndMap;
   b.provenance_yaml = e.c_str();
   return b;

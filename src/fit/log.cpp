@@ -2,35 +2,124 @@
 #include <deltatune/io/problem_io.hpp>
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <fmt/format.h>
 #include <fstream>
-#include <sstream>
 #include <stdexcept>
 
 namespace deltatune {
 
-LogUnits LogUnits::from_names(const std::string& t, const std::string& q, const std::string& tau, double rg) {
-  constexpr double kDeg = M_PI / 180.0;  // exact definition of the degree
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;  // exact definition of the degree
+
+std::string lower(std::string_view s) {
+  std::string o(s);
+  for (char& c : o) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return o;
+}
+
+// Unit names are matched without regard to case and spacing ("N m", "N·m", "nm" are all N m).
+std::string unit_key(std::string_view s) {
+  std::string o;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const unsigned char c = static_cast<unsigned char>(s[i]);
+    if (c == ' ' || c == '*' || c == '.') continue;
+    if (c == 0xC2 && i + 1 < s.size() && static_cast<unsigned char>(s[i + 1]) == 0xB7) {  // U+00B7 middle dot
+      ++i;
+      continue;
+    }
+    o += static_cast<char>(std::tolower(c));
+  }
+  return o;
+}
+
+// The factor to SI of a time unit (s, ms), 0 if unknown; canonical name in *name.
+double time_scale(std::string_view u, std::string* name) {
+  const std::string k = unit_key(u);
+  if (k == "s" || k == "sec") return *name = "s", 1.0;
+  if (k == "ms") return *name = "ms", 1e-3;
+  return 0.0;
+}
+
+// The factor to SI joint side of an angle unit, 0 if unknown (q_joint = q_motor / r_g).
+double angle_scale(std::string_view u, double rg, std::string* name) {
+  const std::string k = unit_key(u);
+  if (k == "rad") return *name = "rad", 1.0;
+  if (k == "deg") return *name = "deg", kDeg;
+  if (k == "motor_rad") return *name = "motor_rad", 1.0 / rg;
+  if (k == "motor_deg") return *name = "motor_deg", kDeg / rg;
+  return 0.0;
+}
+
+// The factor to SI joint side of a torque unit, 0 if unknown (docs/design.md §3: tau_joint = r_g tau_motor).
+double torque_scale(std::string_view u, double rg, std::string* name) {
+  const std::string k = unit_key(u);
+  if (k == "nm") return *name = "Nm", 1.0;
+  if (k == "motor_nm") return *name = "motor_Nm", rg;
+  return 0.0;
+}
+
+// The factor to SI joint side of an angular speed "ANGLE/TIME" (rad/s, deg/s, rad/ms ...), 0 if unknown.
+double speed_scale(std::string_view u, double rg, std::string* name) {
+  const std::size_t slash = u.find('/');
+  if (slash == std::string_view::npos) return 0.0;
+  std::string a, t;
+  const double sa = angle_scale(u.substr(0, slash), rg, &a), st = time_scale(u.substr(slash + 1), &t);
+  if (sa == 0 || st == 0) return 0.0;
+  *name = a + "/" + t;
+  return sa / st;
+}
+
+}  // namespace
+
+LogUnits LogUnits::from_names(const std::string& t, const std::string& q, const std::string& tau, double rg,
+                              const std::string& dq) {
   LogUnits u;
-  u.t = t;
-  u.q = q;
-  u.tau = tau;
-  if (t == "s") u.t_scale = 1.0;
-  else if (t == "ms") u.t_scale = 1e-3;
-  else throw std::invalid_argument(fmt::format("unknown unit '{}' for t: expected s or ms", t));
-  // Motor-side angles are r_g times the joint angle: q_joint = q_motor / r_g.
-  if (q == "rad") u.q_scale = 1.0;
-  else if (q == "deg") u.q_scale = kDeg;
-  else if (q == "motor_rad") u.q_scale = 1.0 / rg;
-  else if (q == "motor_deg") u.q_scale = kDeg / rg;
-  else throw std::invalid_argument(fmt::format("unknown unit '{}' for q: expected rad, deg, motor_rad or motor_deg", q));
-  // docs/design.md §3: tau_joint = r_g tau_motor.
-  if (tau == "Nm") u.tau_scale = 1.0;
-  else if (tau == "motor_Nm") u.tau_scale = rg;
-  else throw std::invalid_argument(fmt::format("unknown unit '{}' for tau: expected Nm or motor_Nm", tau));
+  if ((u.t_scale = time_scale(t, &u.t)) == 0)
+    throw std::invalid_argument(fmt::format("unknown unit '{}' for t: expected s or ms", t));
+  if ((u.q_scale = angle_scale(q, rg, &u.q)) == 0)
+    throw std::invalid_argument(fmt::format("unknown unit '{}' for q: expected rad, deg, motor_rad or motor_deg", q));
+  if ((u.tau_scale = torque_scale(tau, rg, &u.tau)) == 0)
+    throw std::invalid_argument(fmt::format("unknown unit '{}' for tau: expected Nm or motor_Nm", tau));
+  if (dq.empty()) {
+    // dq is the derivative of the logged q with respect to the logged t: the log's angle unit per its time unit.
+    u.dq = u.q + "/" + u.t;
+    u.dq_scale = u.q_scale / u.t_scale;
+  } else if ((u.dq_scale = speed_scale(dq, rg, &u.dq)) == 0) {
+    throw std::invalid_argument(
+        fmt::format("unknown unit '{}' for dq: expected ANGLE/TIME with ANGLE rad, deg, motor_rad or motor_deg and TIME "
+                    "s or ms (for example rad/s)",
+                    dq));
+  }
   return u;
+}
+
+std::string LogUnits::suspect_speed_unit(double factor, double rg) const {
+  return closest_unit(dq_scale / factor, rg, 's');
+}
+
+std::string LogUnits::suspect_torque_unit(double factor, double rg) const {
+  return closest_unit(tau_scale / factor, rg, 't');
+}
+
+std::string LogUnits::closest_unit(double scale, double rg, char kind) {
+  std::vector<std::string> names;
+  if (kind == 't') names = {"Nm", "motor_Nm"};
+  else
+    for (const char* a : {"rad", "deg", "motor_rad", "motor_deg"})
+      for (const char* t : {"s", "ms"}) names.push_back(fmt::format("{}/{}", a, t));
+  std::string best;
+  double best_err = std::log(1.25);  // within 25%: a unit mix-up is a factor 12, 57.3 or 1000, not a modelling error
+  for (const auto& n : names) {
+    std::string c;
+    const double s = kind == 't' ? torque_scale(n, rg, &c) : speed_scale(n, rg, &c);
+    const double e = std::abs(std::log(s / scale));
+    if (scale > 0 && e < best_err) best_err = e, best = c;
+  }
+  return best;
 }
 
 namespace {
@@ -41,16 +130,39 @@ std::string_view trim(std::string_view s) {
   return s;
 }
 
+// A units statement of one quantity, with where it was made (for messages).
+struct UnitClaim {
+  std::string unit;
+  int line = 0, col = 0;     // file line and 1-based column (character on a units line, cell in the header)
+  std::string where;         // "the units line" or "header column 'q1 [deg]'"
+};
+struct UnitClaims {
+  UnitClaim t, q, tau, dq;
+  UnitClaim* get(const std::string& key) {
+    return key == "t" ? &t : key == "q" ? &q : key == "tau" ? &tau : key == "dq" ? &dq : nullptr;
+  }
+};
+
+// Checks one quantity's unit, throwing InputError at its position.
+void check_unit(const std::string& key, const UnitClaim& c, const std::string& path, double rg) {
+  if (c.unit.empty()) return;
+  try {
+    (void)LogUnits::from_names(key == "t" ? c.unit : "s", key == "q" ? c.unit : "rad", key == "tau" ? c.unit : "Nm", rg,
+                               key == "dq" ? c.unit : "");
+  } catch (const std::invalid_argument& e) {
+    throw InputError(fmt::format("{}:{}:{}: {}{}", path, c.line, c.col, c.where == "the units line" ? "units: " : "",
+                                 e.what()));
+  }
+}
+
 // Parses "# units: q=deg, tau=motor_Nm" (the part after '#'). Returns false if the comment is not a units line.
-bool parse_units_line(std::string_view line, const std::string& path, int lineno, double rg, LogUnits& out) {
+bool parse_units_line(std::string_view line, const std::string& path, int lineno, double rg, UnitClaims& out) {
   // Column numbers below are 1-based character positions in the original line.
   std::size_t pos = line.find_first_not_of(" \t#");
   if (pos == std::string_view::npos) return false;
   std::string_view rest = line.substr(pos);
-  if (rest.size() < 6 || (rest.substr(0, 6) != "units:" && rest.substr(0, 6) != "Units:")) return false;
+  if (rest.size() < 6 || lower(rest.substr(0, 6)) != "units:") return false;
   pos += 6;
-  std::string t = "s", q = "rad", tau = "Nm";
-  int col_t = 0, col_q = 0, col_tau = 0;
   while (pos < line.size()) {
     const std::size_t start = line.find_first_not_of(" \t,\r", pos);
     if (start == std::string_view::npos) break;
@@ -61,159 +173,395 @@ bool parse_units_line(std::string_view line, const std::string& path, int lineno
     if (eq == std::string_view::npos)
       throw InputError(fmt::format("{}:{}:{}: units: expected key=unit (for example q=deg, tau=motor_Nm), got '{}'",
                                    path, lineno, start + 1, tok));
-    const std::string key(trim(tok.substr(0, eq)));
+    const std::string key = lower(trim(tok.substr(0, eq)));
     const std::string val(trim(tok.substr(eq + 1)));
     const std::size_t vcol = line.find(val, start + eq + 1) + 1;
-    if (key == "t") t = val, col_t = static_cast<int>(vcol);
-    else if (key == "q") q = val, col_q = static_cast<int>(vcol);
-    else if (key == "tau") tau = val, col_tau = static_cast<int>(vcol);
-    else
-      throw InputError(fmt::format("{}:{}:{}: units: unknown quantity '{}': expected t, q or tau (dq and qd follow q)",
+    UnitClaim* c = out.get(key);
+    if (!c)
+      throw InputError(fmt::format("{}:{}:{}: units: unknown quantity '{}': expected t, q, tau or dq (qd follows q)",
                                    path, lineno, start + 1, key));
+    *c = {val, lineno, static_cast<int>(vcol), "the units line"};
     pos = end + 1;
   }
   // Validate each quantity separately so that the error points at the offending token.
-  auto check = [&](const std::string& tt, const std::string& qq, const std::string& ta, int col) {
-    try {
-      (void)LogUnits::from_names(tt, qq, ta, rg);
-    } catch (const std::invalid_argument& e) {
-      throw InputError(fmt::format("{}:{}:{}: units: {}", path, lineno, col, e.what()));
-    }
-  };
-  check(t, "rad", "Nm", col_t);
-  check("s", q, "Nm", col_q);
-  check("s", "rad", tau, col_tau);
-  out = LogUnits::from_names(t, q, tau, rg);
-  out.line = lineno;
+  for (const char* k : {"t", "q", "tau", "dq"}) check_unit(k, *out.get(k), path, rg);
   return true;
 }
 
-// Column index of a name in the header, -1 if absent.
-int find_col(const std::vector<std::string>& h, const std::string& name) {
-  for (std::size_t i = 0; i < h.size(); ++i)
-    if (h[i] == name) return static_cast<int>(i);
-  return -1;
+// Splits a line into cells on sep; a cell may be quoted ("q1 [rad]"), its quotes removed. Cells are trimmed.
+void split_cells(std::string_view line, char sep, const std::string& path, int lineno, std::vector<std::string_view>& cells) {
+  cells.clear();
+  std::size_t s = 0;
+  while (true) {
+    std::size_t c = s;
+    while (c < line.size() && (line[c] == ' ' || line[c] == '\t') && line[c] != sep) ++c;
+    if (c < line.size() && line[c] == '"') {
+      const std::size_t close = line.find('"', c + 1);
+      if (close == std::string_view::npos)
+        throw InputError(fmt::format("{}:{}:{}: a quote opened here is not closed: expected \"...\" around a cell", path,
+                                     lineno, c + 1));
+      std::size_t after = close + 1;
+      while (after < line.size() && line[after] != sep && (line[after] == ' ' || line[after] == '\t' || line[after] == '\r'))
+        ++after;
+      if (after < line.size() && line[after] != sep)
+        throw InputError(fmt::format("{}:{}:{}: text after a closing quote: expected the separator '{}'", path, lineno,
+                                     after + 1, sep == '\t' ? std::string("tab") : std::string(1, sep)));
+      cells.push_back(line.substr(c + 1, close - c - 1));
+      if (after >= line.size()) break;
+      s = after + 1;
+      continue;
+    }
+    const std::size_t e = line.find(sep, s);
+    cells.push_back(trim(line.substr(s, e == std::string_view::npos ? std::string_view::npos : e - s)));
+    if (e == std::string_view::npos) break;
+    s = e + 1;
+  }
+}
+
+// The separator of the header line: whichever of ',', ';', tab occurs most often outside quotes (',' if none).
+char detect_separator(std::string_view header) {
+  std::size_t n[3] = {0, 0, 0};
+  bool quoted = false;
+  for (char c : header) {
+    if (c == '"') quoted = !quoted;
+    else if (!quoted) n[0] += c == ',', n[1] += c == ';', n[2] += c == '\t';
+  }
+  if (n[1] > n[0] && n[1] >= n[2]) return ';';
+  if (n[2] > n[0] && n[2] > n[1]) return '\t';
+  return ',';
+}
+
+// A header cell "name", "name[unit]", "name [unit]" or "name (unit)": the name and the unit ("" if none).
+void split_header_cell(std::string_view cell, std::string& name, std::string& unit) {
+  cell = trim(cell);
+  unit.clear();
+  for (const auto& [open, close] : {std::pair{'[', ']'}, std::pair{'(', ')'}}) {
+    if (cell.empty() || cell.back() != close) continue;
+    const std::size_t o = cell.rfind(open);
+    if (o == std::string_view::npos || o == 0) continue;
+    unit = std::string(trim(cell.substr(o + 1, cell.size() - o - 2)));
+    cell = trim(cell.substr(0, o));
+    break;
+  }
+  name = std::string(cell);
+}
+
+using ColumnMap = LogColumns;
+
+std::string header_list(const std::vector<std::string>& h) {
+  std::string s;
+  for (const auto& c : h) s += (s.empty() ? "" : ", ") + c;
+  return s;
+}
+
+// Column index of a name (case-insensitive) among the header's names, -1 if absent; two matches are an error.
+int find_col(const std::vector<std::string>& names, const std::vector<std::string>& header, const std::string& name,
+             const std::string& path, int lineno) {
+  int found = -1;
+  for (std::size_t i = 0; i < names.size(); ++i)
+    if (lower(names[i]) == name) {
+      if (found >= 0)
+        throw InputError(fmt::format("{}:{}:{}: column '{}' appears twice ('{}' in column {} and '{}' in column {}): "
+                                     "expected each name once",
+                                     path, lineno, i + 1, name, header[found], found + 1, header[i], i + 1));
+      found = static_cast<int>(i);
+    }
+  return found;
+}
+
+// Maps the required and optional columns, throwing InputError with the columns found when one is missing.
+ColumnMap map_columns(const std::vector<std::string>& names, const std::vector<std::string>& header,
+                      const std::string& path, int lineno) {
+  ColumnMap m;
+  auto need = [&](const std::string& name) {
+    const int i = find_col(names, header, name, path, lineno);
+    if (i < 0)
+      throw InputError(fmt::format("{}:{}: missing required column '{}': the header has {} column{}: {} (expected t, "
+                                   "q1, q2, q3, and tau1..tau3 for l_d and identification; names are case-insensitive)",
+                                   path, lineno, name, header.size(), header.size() == 1 ? "" : "s", header_list(header)));
+    return i;
+  };
+  m.t = need("t");
+  for (int j = 0; j < 3; ++j) m.q[j] = need(fmt::format("q{}", j + 1));
+  // Optional triples: all three or none.
+  auto triple = [&](const char* stem, std::array<int, 3>& idx) {
+    int found = 0;
+    for (int j = 0; j < 3; ++j) found += (idx[j] = find_col(names, header, fmt::format("{}{}", stem, j + 1), path, lineno)) >= 0;
+    if (found != 0 && found != 3)
+      for (int j = 0; j < 3; ++j)
+        if (idx[j] < 0)
+          throw InputError(fmt::format("{}:{}: missing column '{}{}': {}1..{}3 come as a set of three (the header has: {})",
+                                       path, lineno, stem, j + 1, stem, stem, header_list(header)));
+  };
+  triple("tau", m.tau);
+  triple("dq", m.dq);
+  triple("qd", m.qd);
+  return m;
+}
+
+// Adds a statement of a quantity's unit: it must agree with an earlier one (header cells of a triple, the units
+// line), compared by canonical name.
+void merge_claim(const std::string& key, UnitClaim& have, const UnitClaim& c, const std::string& path, double rg) {
+  if (have.unit.empty()) {
+    have = c;
+    return;
+  }
+  const auto canon = [&](const std::string& u) {
+    std::string n;
+    (void)(key == "t" ? time_scale(u, &n) : key == "q" ? angle_scale(u, rg, &n) : key == "tau" ? torque_scale(u, rg, &n)
+                                                                                                : speed_scale(u, rg, &n));
+    return n;
+  };
+  const std::string a = canon(have.unit), b = canon(c.unit);
+  if (a != b)
+    throw InputError(fmt::format("{}:{}:{}: {} says {}, {} (line {}) says {}: expected one unit per quantity", path,
+                                 c.line, c.col, c.where, b, have.where, have.line, a));
+}
+
+// Units given in the header cells ("q1 [deg]"): one unit per quantity, the same over a triple, agreeing with a units
+// line; qd follows q.
+void header_units(const ColumnMap& m, const std::vector<std::string>& units, const std::vector<std::string>& header,
+                  const std::string& path, int lineno, double rg, UnitClaims& claims) {
+  auto claim = [&](const std::string& key, int col) {
+    if (col < 0 || units[col].empty()) return;
+    UnitClaim c{units[col], lineno, col + 1, fmt::format("header column '{}'", header[col])};
+    check_unit(key, c, path, rg);
+    merge_claim(key, *claims.get(key), c, path, rg);
+  };
+  claim("t", m.t);
+  for (int j = 0; j < 3; ++j) claim("q", m.q[j]);
+  for (int j = 0; j < 3; ++j) claim("q", m.qd[j]);
+  for (int j = 0; j < 3; ++j) claim("tau", m.tau[j]);
+  for (int j = 0; j < 3; ++j) claim("dq", m.dq[j]);
+}
+
+// Reads a number from a cell: an optional '+', a decimal comma when the separator is not ',', finite.
+double cell_number(std::string_view c, char sep, const std::string& path, int lineno, int col, const std::string& name) {
+  const std::string_view raw = c;
+  if (!c.empty() && c.front() == '+') c.remove_prefix(1);
+  char buf[64];
+  if (sep != ',' && c.size() < sizeof(buf) && std::count(c.begin(), c.end(), ',') == 1 && c.find('.') == std::string_view::npos) {
+    std::copy(c.begin(), c.end(), buf);
+    *std::find(buf, buf + c.size(), ',') = '.';
+    c = std::string_view(buf, c.size());
+  }
+  double v = 0;
+  const auto r = std::from_chars(c.data(), c.data() + c.size(), v);
+  if (c.empty() || r.ec != std::errc() || r.ptr != c.data() + c.size())
+    throw InputError(fmt::format("{}:{}:{}: {} = '{}': expected a number", path, lineno, col + 1, name, raw));
+  if (!std::isfinite(v))
+    throw InputError(fmt::format("{}:{}:{}: {} = '{}': expected a finite number (NaN and Inf are not allowed)", path,
+                                 lineno, col + 1, name, raw));
+  return v;
+}
+
+// Iterates over the lines of a text, enforcing the line-length limit and refusing NUL bytes.
+class LineReader {
+ public:
+  LineReader(const std::string& text, const std::string& path, std::size_t max_len)
+      : text_(text), path_(path), max_(max_len) {
+    if (text_.size() >= 2 && ((text_[0] == '\xFF' && text_[1] == '\xFE') || (text_[0] == '\xFE' && text_[1] == '\xFF')))
+      throw InputError(fmt::format("{}:1:1: the file is UTF-16 encoded: expected a UTF-8 or ASCII text log", path_));
+    if (text_.compare(0, 3, "\xEF\xBB\xBF") == 0) p_ = 3;  // UTF-8 byte order mark
+  }
+  // The next line without its line break; false at the end.
+  bool next(std::string_view& line) {
+    if (p_ > text_.size() || (p_ == text_.size() && lineno_ > 0)) return false;
+    std::size_t e = text_.find('\n', p_);
+    if (e == std::string::npos) e = text_.size();
+    ++lineno_;
+    if (e - p_ > max_)
+      throw InputError(fmt::format("{}:{}: the line is longer than {} bytes (a binary file, or no line breaks?): expected "
+                                   "a CSV text log, one sample per line",
+                                   path_, lineno_, max_));
+    line = std::string_view(text_.data() + p_, e - p_);
+    const std::size_t nul = line.find('\0');
+    if (nul != std::string_view::npos)
+      throw InputError(fmt::format("{}:{}:{}: a NUL byte (a binary file?): expected a CSV text log", path_, lineno_, nul + 1));
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    p_ = e + 1;
+    return true;
+  }
+  int lineno() const { return lineno_; }
+
+ private:
+  const std::string& text_;
+  const std::string& path_;
+  std::size_t max_, p_ = 0;
+  int lineno_ = 0;
+};
+
+// The triple of a row at the given columns, scaled to SI joint side and range-checked (limit 0: no check).
+Vec3 row_vec(const std::vector<std::string_view>& cells, const std::array<int, 3>& idx, double scale, double limit,
+             const char* what, const char* unit, const std::string& hint, char sep, const LogData& log, int lineno,
+             Vec3* raw) {
+  Vec3 v;
+  for (int j = 0; j < 3; ++j) {
+    const double x = cell_number(cells[idx[j]], sep, log.path, lineno, idx[j], log.header[idx[j]]);
+    if (raw) (*raw)[j] = x;
+    v[j] = scale * x;
+    if (limit > 0 && std::abs(v[j]) > limit)
+      throw InputError(fmt::format("{}:{}:{}: {} = {} {} (SI joint side) is outside the physical range |{}| <= {} {}: {}",
+                                   log.path, lineno, idx[j] + 1, log.header[idx[j]], v[j], unit, what, limit, unit, hint));
+  }
+  return v;
+}
+
+// What a range error suggests: the unit that would bring the value in range, or the units line in general.
+std::string range_hint(double value_si, double limit, const LogUnits& u, char kind, double rg) {
+  const std::string generic = "check the units (# units: ... or NAME [UNIT] in the header)";
+  // Candidate units and the value each would give.
+  std::vector<std::string> alts;
+  if (kind == 'q') alts = {"rad", "deg", "motor_rad", "motor_deg"};
+  else if (kind == 't') alts = {"Nm", "motor_Nm"};
+  else
+    for (const char* a : {"rad", "deg", "motor_rad", "motor_deg"})
+      for (const char* t : {"s", "ms"}) alts.push_back(fmt::format("{}/{}", a, t));
+  const double cur = kind == 'q' ? u.q_scale : kind == 't' ? u.tau_scale : u.dq_scale;
+  const std::string& cur_name = kind == 'q' ? u.q : kind == 't' ? u.tau : u.dq;
+  for (const auto& a : alts) {
+    std::string n;
+    const double s = kind == 'q' ? angle_scale(a, rg, &n) : kind == 't' ? torque_scale(a, rg, &n) : speed_scale(a, rg, &n);
+    if (n == cur_name || std::abs(value_si / cur * s) > limit) continue;
+    const char* key = kind == 'q' ? "q" : kind == 't' ? "tau" : "dq";
+    return fmt::format("read as {} it would be in range: if that is its unit, state {}={} ({})", n, key, n,
+                       kind == 'd' && u.dq_default ? fmt::format("without a dq unit, dq is read in the log's {}", u.dq)
+                                                   : generic);
+  }
+  return generic;
+}
+
+// The sampling of a log: median period, largest relative deviation from it, and where.
+void measure_sampling(LogData& log) {
+  std::vector<double> dt(log.t.size() - 1);
+  for (std::size_t k = 1; k < log.t.size(); ++k) dt[k - 1] = log.t[k] - log.t[k - 1];
+  std::vector<double> sorted = dt;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  log.period = sorted[sorted.size() / 2];
+  log.jitter = 0;
+  log.jitter_line = 0;
+  for (std::size_t k = 0; k < dt.size(); ++k) {
+    const double j = std::abs(dt[k] - log.period) / log.period;
+    if (j > log.jitter) {
+      log.jitter = j;
+      log.jitter_line = log.line[k + 1];
+    }
+  }
+}
+
+// Warns when angles labelled in degrees all lie within +-pi: radians mislabelled (the fit would read a motion 57 times
+// smaller than the robot's).
+void check_degree_label(LogData& log, double max_raw_q) {
+  if (log.units.q != "deg" && log.units.q != "motor_deg") return;
+  if (!(max_raw_q > 0) || max_raw_q > M_PI) return;
+  const std::string suspect = log.units.q == "deg" ? "rad" : "motor_rad";
+  log.warnings.push_back(fmt::format(
+      "{}: q1..q3 are labelled {} but every value is within +-pi (largest |q| = {:.4g}): they look like {} (read as {}, "
+      "the largest joint angle is {:.3g} rad, a motion too small for a fit)",
+      log.path, log.units.q, max_raw_q, suspect, log.units.q, max_raw_q * log.units.q_scale));
+}
+
+// The units of the log from what the header and the units line state (SI joint side where nothing is stated). A
+// units line after the header (before the data) must agree with the header's units as well.
+LogUnits combine_units(const UnitClaims& c, int units_line, int header_line, double rg) {
+  LogUnits u = LogUnits::from_names(c.t.unit.empty() ? "s" : c.t.unit, c.q.unit.empty() ? "rad" : c.q.unit,
+                                    c.tau.unit.empty() ? "Nm" : c.tau.unit, rg, c.dq.unit);
+  u.dq_default = c.dq.unit.empty();
+  u.line = units_line;
+  u.from_header = c.t.line == header_line || c.q.line == header_line || c.tau.line == header_line ||
+                  c.dq.line == header_line;
+  return u;
 }
 
 }  // namespace
 
 LogData parse_log(const std::string& text, const std::string& path, const LogReadOptions& opt) {
   if (!(opt.gear_ratio > 0)) throw std::invalid_argument(fmt::format("log options: gear_ratio = {}: expected > 0", opt.gear_ratio));
+  const double rg = opt.gear_ratio;
   LogData log;
   log.path = path;
-  std::vector<int> idx_q(3, -1), idx_tau(3, -1), idx_dq(3, -1), idx_qd(3, -1);
-  int idx_t = -1;
+  LineReader lines(text, path, opt.max_line_length);
+  UnitClaims claims;
+  int units_line = 0;
+  ColumnMap m;
   bool have_tau = false, have_dq = false, have_qd = false;
   std::vector<Vec3> tau, dq, qd;
   std::vector<std::string_view> cells;
   std::size_t ncols = 0;
-  int lineno = 0;
   int last_data_line = 0;
-  std::size_t p = 0;
-  while (p <= text.size()) {
-    std::size_t e = text.find('\n', p);
-    if (e == std::string::npos) e = text.size();
-    std::string_view line(text.data() + p, e - p);
-    ++lineno;
-    p = e + 1;
-    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+  double max_raw_q = 0;
+  std::string_view line;
+  while (lines.next(line)) {
+    const int lineno = lines.lineno();
     const std::string_view tl = trim(line);
-    if (tl.empty()) {
-      if (e == text.size()) break;
-      continue;
-    }
+    if (tl.empty()) continue;
     if (tl.front() == '#') {
-      LogUnits u;
-      if (parse_units_line(line, path, lineno, opt.gear_ratio, u)) {
-        if (log.units.line != 0)
+      UnitClaims u;
+      if (parse_units_line(line, path, lineno, rg, u)) {
+        if (units_line != 0)
           throw InputError(fmt::format("{}:{}:1: a second units line (the first is line {}): state all units in one line",
-                                       path, lineno, log.units.line));
+                                       path, lineno, units_line));
         if (!log.t.empty())
           throw InputError(fmt::format("{}:{}:1: the units line must come before the first data row (line {})", path,
                                        lineno, log.line.front()));
-        log.units = u;
+        for (const char* k : {"t", "q", "tau", "dq"})
+          if (!u.get(k)->unit.empty()) merge_claim(k, *claims.get(k), *u.get(k), path, rg);
+        units_line = lineno;
       }
       continue;
-    }
-    // Split on commas.
-    cells.clear();
-    std::size_t s = 0;
-    while (true) {
-      const std::size_t c = line.find(',', s);
-      cells.push_back(trim(line.substr(s, c == std::string_view::npos ? std::string_view::npos : c - s)));
-      if (c == std::string_view::npos) break;
-      s = c + 1;
     }
     if (log.header_line == 0) {
       log.header_line = lineno;
-      for (auto c : cells) log.header.emplace_back(c);
+      log.separator = detect_separator(line);
+      split_cells(line, log.separator, path, lineno, cells);
+      std::vector<std::string> names, units;
+      for (auto c : cells) {
+        log.header.emplace_back(c);
+        names.emplace_back();
+        units.emplace_back();
+        split_header_cell(c, names.back(), units.back());
+      }
       ncols = cells.size();
-      auto need = [&](const std::string& name) {
-        const int i = find_col(log.header, name);
-        if (i < 0)
-          throw InputError(fmt::format("{}:{}: missing required column '{}' (the header needs t, q1, q2, q3; "
-                                       "tau1..tau3 for l_d and identification)",
-                                       path, lineno, name));
-        return i;
-      };
-      idx_t = need("t");
-      for (int j = 0; j < 3; ++j) idx_q[j] = need(fmt::format("q{}", j + 1));
-      // Optional triples: all three or none.
-      auto triple = [&](const char* stem, std::vector<int>& idx) {
-        int found = 0;
-        for (int j = 0; j < 3; ++j) found += (idx[j] = find_col(log.header, fmt::format("{}{}", stem, j + 1))) >= 0;
-        if (found != 0 && found != 3)
-          for (int j = 0; j < 3; ++j)
-            if (idx[j] < 0)
-              throw InputError(fmt::format("{}:{}: missing column '{}{}': {}1..{}3 come as a set of three", path,
-                                           lineno, stem, j + 1, stem, stem));
-        return found == 3;
-      };
-      have_tau = triple("tau", idx_tau);
-      have_dq = triple("dq", idx_dq);
-      have_qd = triple("qd", idx_qd);
+      m = map_columns(names, log.header, path, lineno);
+      header_units(m, units, log.header, path, lineno, rg, claims);
+      have_tau = m.tau[0] >= 0;
+      have_dq = m.dq[0] >= 0;
+      have_qd = m.qd[0] >= 0;
+      log.columns = m;
       continue;
     }
+    if (log.t.empty()) log.units = combine_units(claims, units_line, log.header_line, rg);
+    split_cells(line, log.separator, path, lineno, cells);
     if (cells.size() != ncols)
       throw InputError(fmt::format("{}:{}:{}: expected {} cells as in the header (line {}), found {}", path, lineno,
                                    std::min(cells.size(), ncols) + 1, ncols, log.header_line, cells.size()));
-    auto num = [&](int col) {
-      std::string_view c = cells[col];
-      if (!c.empty() && c.front() == '+') c.remove_prefix(1);
-      double v = 0;
-      const auto r = std::from_chars(c.data(), c.data() + c.size(), v);
-      if (c.empty() || r.ec != std::errc() || r.ptr != c.data() + c.size())
-        throw InputError(fmt::format("{}:{}:{}: {} = '{}': expected a number", path, lineno, col + 1, log.header[col],
-                                     cells[col]));
-      if (!std::isfinite(v))
-        throw InputError(fmt::format("{}:{}:{}: {} = '{}': expected a finite number (NaN and Inf are not allowed)",
-                                     path, lineno, col + 1, log.header[col], cells[col]));
-      return v;
-    };
-    auto vec = [&](const std::vector<int>& idx, double scale, double limit, const char* what, const char* unit) {
-      Vec3 v;
-      for (int j = 0; j < 3; ++j) {
-        v[j] = scale * num(idx[j]);
-        if (limit > 0 && std::abs(v[j]) > limit)
-          throw InputError(fmt::format("{}:{}:{}: {} = {} {} (SI joint side) is outside the physical range |{}| <= {} {}: "
-                                       "check the units line (# units: ...)",
-                                       path, lineno, idx[j] + 1, log.header[idx[j]], v[j], unit, what, limit, unit));
-      }
-      return v;
-    };
-    const double t = log.units.t_scale * num(idx_t);
+    const double t = log.units.t_scale * cell_number(cells[m.t], log.separator, path, lineno, m.t, log.header[m.t]);
     if (!log.t.empty() && !(t > log.t.back()))
       throw InputError(fmt::format("{}:{}:{}: t = {:.9g} s is not after the previous sample's t = {:.9g} s (line {}): time must "
                                    "increase strictly",
-                                   path, lineno, idx_t + 1, t, log.t.back(), log.line.back()));
+                                   path, lineno, m.t + 1, t, log.t.back(), log.line.back()));
+    auto vec = [&](const std::array<int, 3>& idx, double scale, double limit, const char* what, const char* unit, char kind,
+                   Vec3* raw) {
+      try {
+        return row_vec(cells, idx, scale, limit, what, unit, "", log.separator, log, lineno, raw);
+      } catch (const InputError&) {
+        // Again, with the hint (built only on the error path).
+        Vec3 v;
+        for (int j = 0; j < 3; ++j) v[j] = scale * cell_number(cells[idx[j]], log.separator, path, lineno, idx[j], log.header[idx[j]]);
+        const double worst = v.cwiseAbs().maxCoeff();
+        return row_vec(cells, idx, scale, limit, what, unit, range_hint(worst, limit, log.units, kind, rg), log.separator,
+                       log, lineno, raw);
+      }
+    };
+    Vec3 raw;
     log.t.push_back(t);
-    log.q.push_back(vec(idx_q, log.units.q_scale, opt.max_abs_q, "q", "rad"));
-    if (have_tau) tau.push_back(vec(idx_tau, log.units.tau_scale, opt.max_abs_tau, "tau", "N m"));
-    if (have_dq) dq.push_back(vec(idx_dq, log.units.q_scale / log.units.t_scale, opt.max_abs_qdot, "dq", "rad/s"));
-    if (have_qd) qd.push_back(vec(idx_qd, log.units.q_scale, opt.max_abs_q, "qd", "rad"));
+    log.q.push_back(vec(m.q, log.units.q_scale, opt.max_abs_q, "q", "rad", 'q', &raw));
+    max_raw_q = std::max(max_raw_q, raw.cwiseAbs().maxCoeff());
+    if (have_tau) tau.push_back(vec(m.tau, log.units.tau_scale, opt.max_abs_tau, "tau", "N m", 't', nullptr));
+    if (have_dq) dq.push_back(vec(m.dq, log.units.dq_scale, opt.max_abs_qdot, "dq", "rad/s", 'd', nullptr));
+    if (have_qd) qd.push_back(vec(m.qd, log.units.q_scale, opt.max_abs_q, "qd", "rad", 'q', nullptr));
     log.line.push_back(lineno);
     last_data_line = lineno;
-    if (e == text.size()) break;
   }
   if (log.header_line == 0) throw InputError(fmt::format("{}: no header row: expected a CSV header with t, q1, q2, q3", path));
   if (log.t.size() < std::max<std::size_t>(opt.min_samples, 2))
@@ -223,26 +571,16 @@ LogData parse_log(const std::string& text, const std::string& path, const LogRea
   if (have_tau) log.tau = std::move(tau);
   if (have_dq) log.qdot = std::move(dq);
   if (have_qd) log.q_desired = std::move(qd);
+  check_degree_label(log, max_raw_q);
 
   // Sampling: the filters assume a uniform period; report the jitter and reject a log far from uniform.
-  std::vector<double> dt(log.t.size() - 1);
-  for (std::size_t k = 1; k < log.t.size(); ++k) dt[k - 1] = log.t[k] - log.t[k - 1];
-  std::vector<double> sorted = dt;
-  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-  log.period = sorted[sorted.size() / 2];
-  for (std::size_t k = 0; k < dt.size(); ++k) {
-    const double j = std::abs(dt[k] - log.period) / log.period;
-    if (j > log.jitter) {
-      log.jitter = j;
-      log.jitter_line = log.line[k + 1];
-    }
-  }
+  measure_sampling(log);
   if (log.jitter > opt.max_jitter) {
     const std::size_t k = static_cast<std::size_t>(
         std::find(log.line.begin(), log.line.end(), log.jitter_line) - log.line.begin());
     throw InputError(fmt::format("{}:{}:{}: sample period {:.6g} s against the median {:.6g} s ({:.0f}% jitter, more than the "
-                                 "{:.0f}% the Savitzky-Golay filters tolerate): resample the log uniformly",
-                                 path, log.jitter_line, idx_t + 1, log.t[k] - log.t[k - 1], log.period,
+                                 "{:.0f}% the Savitzky-Golay filters tolerate): resample the log uniformly (--resample)",
+                                 path, log.jitter_line, m.t + 1, log.t[k] - log.t[k - 1], log.period,
                                  100.0 * log.jitter, 100.0 * opt.max_jitter));
   }
   return log;
@@ -251,9 +589,30 @@ LogData parse_log(const std::string& text, const std::string& path, const LogRea
 LogData read_log(const std::string& path, const LogReadOptions& options) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(fmt::format("{}: cannot open the log for reading", path));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parse_log(ss.str(), path, options);
+  // Read in chunks, refusing a line longer than the limit as soon as it is seen (a device like /dev/zero never ends
+  // a line) and a file larger than max_file_size.
+  std::string text;
+  char buf[1 << 16];
+  std::size_t line_start = 0;
+  int lineno = 1;
+  while (in) {
+    in.read(buf, sizeof(buf));
+    const std::size_t n = static_cast<std::size_t>(in.gcount());
+    if (n == 0) break;
+    const std::size_t old = text.size();
+    text.append(buf, n);
+    for (std::size_t i = old; i < text.size(); ++i)
+      if (text[i] == '\n') line_start = i + 1, ++lineno;
+    if (text.size() - line_start > options.max_line_length + 1)  // + 1: a CR before the line break
+      throw InputError(fmt::format("{}:{}: the line is longer than {} bytes (a binary file, or no line breaks?): expected "
+                                   "a CSV text log, one sample per line",
+                                   path, lineno, options.max_line_length));
+    if (text.size() > options.max_file_size)
+      throw InputError(fmt::format("{}: the file is larger than {} MiB: expected a log of at most that size (split it)",
+                                   path, options.max_file_size >> 20));
+  }
+  if (in.bad()) throw InputError(fmt::format("{}: read error", path));
+  return parse_log(text, path, options);
 }
 
 }  // namespace deltatune

@@ -107,6 +107,13 @@ struct FitOptions {
   /// explains less (spurious terms measured at 18-35% on short logs).
   double periodic_min_share = 0.5;
 
+  /// A filter window longer than this share of the time the robot moves (samples with ||qdot|| above 5% of its
+  /// maximum) smooths the motion itself, so the estimates can be biased beyond their standard errors: fit_log warns.
+  /// Measured: the README's 1 kHz logs of the paper's path are at 5.5% (window 25 = 25 ms; parameters exact to
+  /// 0.003%), the fit-excitation log decimated to 100 Hz at 12.5% (window 25 = 250 ms; viscous friction 4 times off
+  /// while reported identified to +-4%). In (0, 1).
+  double max_window_share = 0.08;
+
   /// Returns false and names the field in *error when an option is out of range.
   bool IsValid(std::string* error) const;
 };
@@ -165,6 +172,13 @@ struct FitSummary {
   bool has_torque = false, has_velocity = false;
   LogUnits units;
   std::optional<double> velocity_check_rms;  ///< RMS of (logged dq - filtered qdot) [rad/s], when dq is logged
+  /// Least-squares factor of the logged dq on the filtered qdot [-] (1 when the dq unit is right), when dq is logged.
+  std::optional<double> velocity_scale;
+  /// Least-squares factor of the filtered torque on the nominal model's M qddot + C qdot + G [-] (about 1 when the
+  /// torque unit and sign are right; friction and payload move it by tens of percent), with torques.
+  std::optional<double> torque_scale;
+  double motion_time = 0;     ///< time with ||qdot|| above 5% of its maximum [s]
+  double window_share = 0;    ///< filter window duration / motion_time [-]
 
   // Identification.
   std::vector<FitParameter> parameters;  ///< kFitParams entries, in kFitParamNames order
@@ -192,6 +206,9 @@ struct FitSummary {
   std::optional<double> l_d_quantile;        ///< Q-quantile of ||d|| [N m]
   std::optional<double> l_d_quantile_upper;  ///< approximate 95% upper confidence value of that quantile [N m]
   std::vector<std::string> notes;            ///< what a reader must know (quantile meaning, missing torques ...)
+  /// What may make the result wrong, one line each: the log reader's (LogData::warnings) and the fit's (a window
+  /// too long for the motion, torques or velocities in a unit that looks mislabelled). `fit` prints them on stderr.
+  std::vector<std::string> warnings;
   FitSeries series;                          ///< the signals behind the bounds, per sample
 
   // Timing [s] (wall clock).
