@@ -858,7 +858,9 @@ double cell_value(const std::string& line, int col) {
   return std::stod(x);
 }
 
-void check_same_fit(const FitSummary& a, const FitSummary& b, double tol) {
+// Bounds to tol; parameters to param_tol (the identification stops at Ceres' tolerances, so a rounding of the
+// inputs can move the parameters by more than the bounds).
+void check_same_fit(const FitSummary& a, const FitSummary& b, double tol, double param_tol) {
   REQUIRE(a.l_d);
   REQUIRE(b.l_d);
   CHECK(b.samples == a.samples);
@@ -868,7 +870,7 @@ void check_same_fit(const FitSummary& a, const FitSummary& b, double tol) {
   CHECK(b.V_m.value == Approx(a.V_m.value).epsilon(tol));
   for (int j = 0; j < kFitParams; ++j) {
     INFO(a.parameters[j].name);
-    CHECK(b.parameters[j].value == Approx(a.parameters[j].value).epsilon(tol).margin(1e-15));
+    CHECK(b.parameters[j].value == Approx(a.parameters[j].value).epsilon(param_tol).margin(1e-15));
   }
 }
 
@@ -919,7 +921,7 @@ TEST_CASE("fit reads a log with a BOM, quotes, units in the header, any case and
     const LogData log = parse_log(v.text, "variant.csv", lo);
     CHECK(log.warnings.empty());
     const FitSummary s = fit_log(log, e.setup->model, o);
-    check_same_fit(ref, s, 1e-9);
+    check_same_fit(ref, s, 1e-9, 1e-9);  // the same numbers: the same fit
   }
   // Units in the header convert like a units line: t in ms, q in degrees, tau motor side (the numbers rewritten).
   std::string conv = "t[ms],q1[deg],q2[deg],q3[deg],dq1[deg/s],dq2[deg/s],dq3[deg/s],tau1[motor_Nm],tau2[motor_Nm],tau3[motor_Nm]\n";
@@ -935,8 +937,9 @@ TEST_CASE("fit reads a log with a BOM, quotes, units in the header, any case and
   CHECK(cl.units.dq == "deg/s");
   CHECK(cl.units.tau == "motor_Nm");
   CHECK(cl.units.from_header);
-  // One rounding per conversion and per printed digit: 1e-9 relative.
-  check_same_fit(ref, fit_log(cl, e.setup->model, o), 1e-9);
+  // One rounding per conversion and per printed digit: 1e-9 relative on the bounds; measured 3e-7 on the parameters
+  // (Coulomb friction), so 1e-6 as in the degrees test above.
+  check_same_fit(ref, fit_log(cl, e.setup->model, o), 1e-9, 1e-6);
 }
 
 TEST_CASE("A log whose header lacks a required column lists the columns it has", "[fit]") {
@@ -1134,7 +1137,7 @@ TEST_CASE("With t in ms, dq is read in the log's angle unit per ms unless its un
   CHECK(stated.units.dq == "rad/s");
   CHECK((*stated.qdot)[100][0] == e.trace.qdot[100][0]);
   const FitSummary s = fit_log(stated, e.setup->model, o);
-  check_same_fit(ref, s, 1e-9);
+  check_same_fit(ref, s, 1e-9, 1e-6);
   REQUIRE(s.velocity_scale);
   CHECK(*s.velocity_scale == Approx(1.0).epsilon(0.05));
   CHECK(s.warnings.empty());
