@@ -1157,7 +1157,7 @@ TEST_CASE("With t in ms, dq is read in the log's angle unit per ms unless its un
   CHECK(contains(r.err, "state dq=rad/s"));
 }
 
-TEST_CASE("--resample fits a log with a dropped sample like the full log", "[fit]") {
+TEST_CASE("A log with a dropped sample fits like the full log with the resample option", "[fit]") {
   const Experiment& e = excitation_run();
   TempDir dir;
   const std::string problem = test::data_path(kExcitationProblem);
