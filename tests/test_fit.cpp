@@ -1187,4 +1187,12 @@ TEST_CASE("A log with a dropped sample fits like the full log with the resample 
     INFO(kFitParamNames[j] << ": full " << pa << ", resampled " << pb);
     CHECK(rel_err(pb, pa) < 0.01);
   }
+  // A gap of 100 periods is a pause or a time stamp error, not dropped samples: refused at its line.
+  lines = csv_lines(plain);
+  lines.erase(lines.begin() + 1000, lines.begin() + 1100);
+  const auto p = test::run_cli({"fit", dir.write("pause.csv", join_lines(lines)), "--problem", problem, "--resample"});
+  INFO(p.describe());
+  CHECK(p.exit_code == 2);
+  CHECK(p.err_lines() == 1);
+  CHECK(contains(p.err, "pause.csv:1001:1: a gap of 0.101 s (101 sample periods of 1 ms) before this line"));
 }

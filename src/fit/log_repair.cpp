@@ -1,4 +1,5 @@
 #include <deltatune/fit/log_repair.hpp>
+#include <deltatune/io/problem_io.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -7,6 +8,10 @@
 namespace deltatune {
 
 namespace {
+
+// Resampling fills gaps up to this many periods (a few dropped samples, a stall of the logger); a longer gap is a
+// pause of the experiment or a time stamp error, not something to interpolate.
+constexpr double kMaxGapPeriods = 50;
 
 // Cubic Hermite interpolation at t in [t0, t1] with values y0, y1 and slopes m0, m1.
 double hermite(double t, double t0, double t1, double y0, double y1, double m0, double m1) {
@@ -120,14 +125,19 @@ LogData resample_log(const LogData& log, InputHold torque_hold) {
   const std::size_t N = log.size();
   const double T = log.period;
   LogData out = log;
-  const std::size_t M = static_cast<std::size_t>(std::floor((log.t.back() - log.t.front()) / T + 1e-6)) + 1;
-  out.t.resize(M);
-  out.line.resize(M);
-  std::vector<std::size_t> seg(M);
   double largest_gap = 0;
   int gap_line = 0;
   for (std::size_t k = 1; k < N; ++k)
     if (log.t[k] - log.t[k - 1] > largest_gap) largest_gap = log.t[k] - log.t[k - 1], gap_line = log.line[k];
+  if (largest_gap > kMaxGapPeriods * T)
+    throw InputError(fmt::format("{}:{}:{}: a gap of {:.6g} s ({:.0f} sample periods of {:.6g} ms) before this line: "
+                                 "expected at most {:.0f} periods to fill by resampling (split the log at the gap)",
+                                 log.path, gap_line, log.columns.t + 1, largest_gap, largest_gap / T, T * 1e3,
+                                 kMaxGapPeriods));
+  const std::size_t M = static_cast<std::size_t>(std::floor((log.t.back() - log.t.front()) / T + 1e-6)) + 1;
+  out.t.resize(M);
+  out.line.resize(M);
+  std::vector<std::size_t> seg(M);
   std::size_t i = 0;
   for (std::size_t k = 0; k < M; ++k) {
     const double tk = log.t.front() + static_cast<double>(k) * T;

@@ -16,7 +16,7 @@ namespace deltatune {
 /// logged velocities are interpolated by cubic Hermite segments with three-point slopes (exact for quadratics);
 /// torques are held (zoh: the value of the last sample at or before the grid time) or interpolated linearly
 /// (sample). Each new sample carries the file line of the original sample at or before it. Adds one warning naming
-/// the largest gap and its line.
+/// the largest gap and its line. Throws InputError naming the line when a gap exceeds 50 periods.
 LogData resample_log(const LogData& log, InputHold torque_hold);
 
 /// One glitch: a sample of one channel far off what its neighbours predict.
