@@ -901,6 +901,11 @@ TEST_CASE("fit reads a log with a BOM, quotes, units in the header, any case and
   };
   const Variant variants[] = {
       {"UTF-8 byte order mark", "\xEF\xBB\xBF" + plain},
+      {"CRLF line ends", [&] {
+         std::string c;
+         for (char ch : plain) c += ch == '\n' ? std::string("\r\n") : std::string(1, ch);
+         return c;
+       }()},
       {"quoted header", rewrite_log(plain, R"("t","q1","q2","q3","dq1","dq2","dq3","tau1","tau2","tau3")", ',')},
       {"name[unit] header", rewrite_log(plain, "t[s],q1[rad],q2[rad],q3[rad],dq1[rad/s],dq2[rad/s],dq3[rad/s],tau1[Nm],"
                                                "tau2[Nm],tau3[Nm]", ',')},
@@ -910,7 +915,7 @@ TEST_CASE("fit reads a log with a BOM, quotes, units in the header, any case and
       {"upper-case names", rewrite_log(plain, "T,Q1,Q2,Q3,DQ1,DQ2,DQ3,TAU1,TAU2,TAU3", ',')},
       {"semicolons", rewrite_log(plain, "t;q1;q2;q3;dq1;dq2;dq3;tau1;tau2;tau3", ';')},
       {"semicolons and decimal commas", rewrite_log(plain, "t;q1;q2;q3;dq1;dq2;dq3;tau1;tau2;tau3", ';', true)},
-      {"tabs, quoted, units, CRLF-free", rewrite_log(plain, "\"t [s]\"\t\"Q1 [rad]\"\t\"Q2 [rad]\"\t\"Q3 [rad]\"\tdq1\tdq2\tdq3\t"
+      {"tabs, quoted, units", rewrite_log(plain, "\"t [s]\"\t\"Q1 [rad]\"\t\"Q2 [rad]\"\t\"Q3 [rad]\"\tdq1\tdq2\tdq3\t"
                                                            "Tau1\tTau2\tTau3", '\t')},
       {"everything at once: BOM, quoted, upper case, units, semicolons",
        rewrite_log(plain, R"("T[s]";"Q1[rad]";"Q2[rad]";"Q3[rad]";"DQ1[rad/s]";"DQ2[rad/s]";"DQ3[rad/s]";"TAU1[Nm]";"TAU2[Nm]";"TAU3[Nm]")",

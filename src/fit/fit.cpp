@@ -850,11 +850,12 @@ void compute_bounds(const LogData& log, const FilteredSignals& f, const std::vec
 void check_window(const LogData& log, const FilteredSignals& f, const FitOptions& opt, FitSummary& S) {
   double vmax = 0;
   for (const Vec3& v : f.qd) vmax = std::max(vmax, v.norm());
+  if (!(vmax > 0)) return;  // no motion at all: the identification says what is not excited
   std::size_t moving = 0;
   for (const Vec3& v : f.qd) moving += v.norm() > 0.05 * vmax ? 1 : 0;
   S.motion_time = static_cast<double>(moving) * log.period;
   const double window_s = opt.filter.window * log.period;
-  S.window_share = S.motion_time > 0 ? window_s / S.motion_time : std::numeric_limits<double>::infinity();
+  S.window_share = window_s / S.motion_time;  // motion_time >= one period: the sample at vmax moves
   if (S.window_share <= opt.max_window_share) return;
   // The odd window that spans max_window_share of the motion.
   const int w = std::max(opt.filter.order + 2 + (opt.filter.order % 2 == 0 ? 1 : 0),
