@@ -118,6 +118,17 @@ TEST_CASE("The not-a-knot spline reproduces a cubic and the quintic Hermite curv
     hv.eval(ti, x, xd, xdd);
     CHECK((xdd - cubic_a(ti)).norm() < 1e-9);
   }
+  // Three samples: the parabola through the velocities, exact for a quadratic v; two: the line.
+  const std::vector<double> t3 = {0.0, 0.3, 1.0};
+  // As velocities: quintic_a's y (3.6 t^2) and z (-6 t) are a quadratic and a line.
+  const auto a3 = SampledPath::knot_accelerations(t3, {quintic_a(0.0), quintic_a(0.3), quintic_a(1.0)});
+  for (int i = 0; i < 3; ++i) {
+    CHECK(a3[static_cast<std::size_t>(i)].y() == Approx(7.2 * t3[static_cast<std::size_t>(i)]).margin(1e-12));  // d/dt 3.6 t^2
+    CHECK(a3[static_cast<std::size_t>(i)].z() == Approx(-6.0).margin(1e-12));                                    // d/dt -6 t
+  }
+  const auto a2 = SampledPath::knot_accelerations({0.0, 0.5}, {Vec3(1, 2, 3), Vec3(2, 2, 2)});
+  CHECK((a2[0] - Vec3(2, 0, -2)).norm() < 1e-12);
+  CHECK((a2[1] - Vec3(2, 0, -2)).norm() < 1e-12);
   CHECK_THROWS_WITH(SampledPath::cubic({0, 1, 2}, {Vec3::Zero(), Vec3::Zero(), Vec3::Zero()}), Contains("at least 4"));
   CHECK_THROWS_WITH(SampledPath::cubic({0, 1, 1, 2}, std::vector<Vec3>(4, Vec3::Zero())), Contains("increase strictly"));
 }

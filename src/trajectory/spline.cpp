@@ -51,6 +51,28 @@ void check_times(const std::vector<double>& t) {
 
 }  // namespace
 
+// Accelerations at the knots from the velocities: the derivative of the not-a-knot spline through them (4 or more
+// samples), of the parabola through them (3), of the line (2).
+std::vector<Vec3> SampledPath::knot_accelerations(const std::vector<double>& t, const std::vector<Vec3>& v) {
+  const std::size_t n = t.size();
+  std::vector<Vec3> a(n);
+  if (n >= 4) {
+    const SampledPath vs = cubic(t, v);
+    Vec3 value, curvature;  // of the velocity spline: v itself, and its second derivative (unused)
+    for (std::size_t i = 0; i < n; ++i) vs.eval(t[i], value, a[i], curvature);
+  } else if (n == 3) {
+    // Lagrange parabola through (t_k, v_k): derivative at each knot.
+    const double h0 = t[1] - t[0], h1 = t[2] - t[1];
+    const Vec3 d0 = (v[1] - v[0]) / h0, d1 = (v[2] - v[1]) / h1, c = (d1 - d0) / (h0 + h1);
+    a[0] = d0 - c * h0;
+    a[1] = d0 + c * h0;
+    a[2] = d1 + c * h1;
+  } else {
+    a.assign(n, (v[1] - v[0]) / (t[1] - t[0]));
+  }
+  return a;
+}
+
 SampledPath SampledPath::cubic(std::vector<double> t, std::vector<Vec3> p) {
   if (t.size() != p.size()) throw std::invalid_argument("one position per sample time expected");
   check_times(t);
@@ -66,13 +88,7 @@ SampledPath SampledPath::quintic(std::vector<double> t, std::vector<Vec3> p, std
     throw std::invalid_argument("one position, velocity (and acceleration) per sample time expected");
   if (t.size() < 2) throw std::invalid_argument("a path needs at least 2 samples");
   check_times(t);
-  if (a.empty()) {
-    // Accelerations at the knots: the derivative of the not-a-knot spline through the velocities.
-    const SampledPath vs = cubic(t, v);
-    a.resize(t.size());
-    Vec3 value, curvature;  // of the velocity spline: v itself, and its second derivative (unused)
-    for (std::size_t i = 0; i < t.size(); ++i) vs.eval(t[i], value, a[i], curvature);
-  }
+  if (a.empty()) a = knot_accelerations(t, v);
   SampledPath s;
   s.t_ = std::move(t);
   s.p_ = std::move(p);

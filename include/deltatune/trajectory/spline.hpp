@@ -13,11 +13,15 @@ class SampledPath {
   /// Not-a-knot cubic spline through (t_i, p_i): C2, exact for cubic polynomials. Needs at least 4 samples.
   static SampledPath cubic(std::vector<double> t, std::vector<Vec3> p);
   /// Quintic Hermite through positions, velocities and accelerations: C2, each sample reproduced exactly.
-  /// Without accelerations (a empty) they are those of the not-a-knot spline through the velocities (4 samples).
+  /// Without accelerations (a empty) they are knot_accelerations(t, v). At least 2 samples.
   static SampledPath quintic(std::vector<double> t, std::vector<Vec3> p, std::vector<Vec3> v, std::vector<Vec3> a);
 
   /// Position and its first two time derivatives at t, clamped to [t_begin, t_end].
   void eval(double t, Vec3& p, Vec3& v, Vec3& a) const;
+  /// The derivative at each knot of the not-a-knot spline through v (4 or more samples), of the parabola (3), of
+  /// the line (2).
+  static std::vector<Vec3> knot_accelerations(const std::vector<double>& t, const std::vector<Vec3>& v);
+
   double t_begin() const { return t_.front(); }
   double t_end() const { return t_.back(); }
   std::size_t size() const { return t_.size(); }
