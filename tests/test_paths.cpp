@@ -219,6 +219,22 @@ TEST_CASE("Trajectory CSV variants (BOM, quotes, header units, separators, case)
   }
 }
 
+TEST_CASE("Velocity and acceleration columns are in the file's position unit per its time unit unless stated", "[paths]") {
+  // t in ms, x in mm: vx in mm/ms = m/s, ax in mm/ms^2 = 1000 m/s^2; with `v=mm/s, a=mm/s^2` as stated.
+  const std::string rows = "0,0,0,-370,1,0,0,0.002,0,0\n1,1,0,-370,1,0,0,0.002,0,0\n";
+  const TabulatedPath per_file = parse_trajectory_csv("# units: t=ms, x=mm\nt,x,y,z,vx,vy,vz,ax,ay,az\n" + rows, "a.csv", "cartesian");
+  REQUIRE(per_file.v.size() == 2);
+  CHECK(per_file.v[0].x() == Approx(1.0));       // 1 mm/ms = 1 m/s
+  CHECK(per_file.a[0].x() == Approx(2.0));       // 0.002 mm/ms^2 = 2 m/s^2
+  const TabulatedPath stated =
+      parse_trajectory_csv("# units: t=ms, x=mm, v=mm/s, a=mm/s^2\nt,x,y,z,vx,vy,vz,ax,ay,az\n" + rows, "b.csv", "cartesian");
+  CHECK(stated.v[0].x() == Approx(1e-3));
+  CHECK(stated.a[0].x() == Approx(2e-6));
+  const TabulatedPath header = parse_trajectory_csv("t[ms],x[mm],y[mm],z[mm],vx[m/s],vy,vz,ax,ay,az\n" + rows, "c.csv", "cartesian");
+  CHECK(header.v[0].x() == Approx(1.0));         // stated in its cell
+  CHECK(header.a[0].x() == Approx(2.0));         // mm/ms^2 from the positions' and time's header units
+}
+
 TEST_CASE("A bad trajectory CSV exits 2 with one line naming the file, the line and the column", "[paths][cli]") {
   TempDir tmp;
   struct Case {

@@ -104,6 +104,7 @@ std::vector<Column> columns_of(bool joint) {
 
 struct Units {
   std::map<char, double> scale{{'t', 1.0}, {'p', 1.0}, {'v', 1.0}, {'a', 1.0}};
+  std::map<char, bool> given;  ///< stated in the units line
 };
 
 // "# units: t=ms, x=mm" (the part after '#'): sets units; false when the comment is not a units line.
@@ -124,6 +125,7 @@ bool parse_units_comment(std::string_view body, bool joint, const std::string& p
     const auto f = unit_scale(tb, unit);
     if (!f) throw InputError(fmt::format("{}:{}: units: {}={}: expected one of {}", path, line, name, unit, unit_list(tb)));
     u.scale[kind] = *f;
+    u.given[kind] = true;
   }
   return true;
 }
@@ -138,6 +140,22 @@ std::pair<std::string, std::string> header_cell(std::string_view cell) {
       return {lower(trim(cell.substr(0, a))), lower(trim(cell.substr(a + 1, cell.size() - a - 2)))};
   }
   return {lower(cell), ""};
+}
+
+// To SI per column: the header cell's unit, else the units line's, else SI for t and positions, and for
+// velocities (accelerations) the position unit per time unit (squared) of the file, as in fit's logs.
+std::vector<double> column_scales(const std::vector<Column>& wanted, const std::vector<double>& header, const Units& u) {
+  std::vector<double> sc(wanted.size());
+  for (std::size_t w = 0; w < wanted.size(); ++w) {
+    const char k = wanted[w].kind;
+    if (header[w] > 0.0) sc[w] = header[w];
+    else if (k == 't' || k == 'p' || u.given.count(k)) sc[w] = u.scale.at(k);
+    else {
+      const double pos = sc[1 + static_cast<std::size_t>(wanted[w].axis)], t = sc[0];
+      sc[w] = k == 'v' ? pos / t : pos / (t * t);
+    }
+  }
+  return sc;
 }
 
 double parse_number(std::string_view cell, const std::string& path, int line, const std::string& column) {
@@ -164,6 +182,7 @@ TabulatedPath parse_trajectory_csv(const std::string& text, const std::string& p
   const std::vector<Column> wanted = columns_of(joint);
   std::vector<int> where(wanted.size(), -1);  // file column of each wanted column
   std::vector<double> header_scale(wanted.size(), 0.0);  // a unit in the header cell (0: none, the units line's)
+  std::vector<double> col_scale;                         // to SI, per wanted column
   char sep = ',';
   bool have_header = false;
   std::size_t n_fields = 0;
@@ -215,6 +234,7 @@ TabulatedPath parse_trajectory_csv(const std::string& text, const std::string& p
       }
       if (where[7] >= 0 && where[4] < 0)
         throw InputError(fmt::format("{}:{}: acceleration columns need the velocity columns too", path, line));
+      col_scale = column_scales(wanted, header_scale, units);
       have_header = true;
       continue;
     }
@@ -226,7 +246,7 @@ TabulatedPath parse_trajectory_csv(const std::string& text, const std::string& p
     for (std::size_t w = 0; w < wanted.size(); ++w)
       if (where[w] >= 0)
         v[w] = parse_number(cells[static_cast<std::size_t>(where[w])], path, line, wanted[w].name) *
-               (header_scale[w] > 0.0 ? header_scale[w] : units.scale[wanted[w].kind]);
+               col_scale[w];
     if (!tp.t.empty() && !(v[0] > tp.t.back()))
       throw InputError(fmt::format("{}:{}: column t: {} s does not come after the previous row's {} s: expected strictly increasing times",
                                    path, line, v[0], tp.t.back()));

@@ -7,8 +7,8 @@
 // Separators `,` `;` or tab; a UTF-8 byte-order mark, quoted names and `#` comment lines are accepted. Units
 // default to SI (s, m or rad, per second); a comment line `# units: t=ms, x=mm, v=mm/s, a=mm/s^2` (joint:
 // `q=deg, v=deg/s, a=deg/s^2`) or a unit in the header (`t[ms]`, `x (mm)`) changes them. Velocity and
-// acceleration columns are in their own stated units, by default the position unit per second (per second^2),
-// whatever the time unit.
+// acceleration columns are in their own stated units, by default the position unit per time unit of the file
+// (squared), as for fit's logs: with `t=ms, x=mm` a column vx is in mm/ms = m/s.
 
 #include <deltatune/trajectory/trajectory.hpp>
 
