@@ -10,6 +10,7 @@ endif()
 
 option(DELTATUNE_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(DELTATUNE_TESTS "Build the test suite" ON)
+option(DELTATUNE_FUZZ "Build the libFuzzer targets of fuzz/ (clang; scripts/fuzz)" OFF)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(NLopt REQUIRED)
@@ -49,6 +50,9 @@ target_link_libraries(deltatune PRIVATE deltatune::core CLI11::CLI11 nlohmann_js
 # CLI11 and nlohmann/json are header-only and heavy: every subcommand file includes them (through cli_common.hpp).
 target_precompile_headers(deltatune PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp> <Eigen/Core> <fmt/format.h> <string> <vector>)
 
+if(DELTATUNE_FUZZ)
+  add_subdirectory(fuzz)
+endif()
 if(DELTATUNE_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -345,3 +345,91 @@ TEST_CASE("certify: the margins are part of the verdict, --margins off drops the
     CHECK_THAT(bad.err, Contains(opt));
   }
 }
+
+namespace {
+// Bad input to certify: exit 2, one line on stderr with every needle, nothing on stdout (no verdict at all).
+void check_refused(const CliResult& r, const std::vector<std::string>& needles) {
+  INFO(r.describe());
+  CHECK(r.exit_code == 2);
+  CHECK(r.err_lines() == 1);
+  CHECK(r.out.empty());
+  for (const auto& n : needles) CHECK_THAT(r.err, Contains(n));
+}
+// The reference's peak joint speed max ||qdot_d|| [rad/s]: bounds' V_m with velocity margin 1 and safety 1.
+double peak_reference_speed(const std::string& problem) {
+  const CliResult r = run_cli({"bounds", problem, "--velocity-margin", "1", "--json"});
+  REQUIRE(r.exit_code == 0);
+  return parse(r)["bounds"]["V_m"]["value"].get<double>();
+}
+}  // namespace
+
+TEST_CASE("certify refuses a V_m below the reference's own peak joint speed, from --vm or a bounds file", "[certify]") {
+  TempDir dir;
+  const std::string problem = dir.write("p.yaml", slow_problem());
+  const std::string gains = dir.write("g.yaml", good_gains());
+  const double peak = peak_reference_speed(problem);
+  REQUIRE(peak > 0);
+  check_refused(run_cli({"certify", problem, "--gains", gains, "--ld", "0.6", "--vm", "0"}),
+                {"--vm 0: expected V_m >= ", " rad/s, the peak joint speed"});
+  check_refused(run_cli({"certify", problem, "--gains", gains, "--ld", "0.6", "--vm", fmt::format("{:.17g}", 0.99 * peak)}),
+                {"--vm ", "expected V_m >= "});
+  check_refused(run_cli({"certify", problem, "--gains", gains, "--ld", "0.6", "--vm", "2e6"}),
+                {"--vm 2e+06: expected a bound >= 0 and <= 1e+06 rad/s"});
+  const std::string bounds = dir.write("b.yaml", "kind: deltatune-bounds\nbounds:\n  V_m: {value: 1.0e-9, unit: rad/s}\n");
+  check_refused(run_cli({"certify", problem, "--gains", gains, "--ld", "0.6", "--bounds", bounds}),
+                {bounds + ": bounds.V_m.value 1e-09: expected V_m >= "});
+  // Just above the peak the certificate is computed (holding or not: exit 0 or 1).
+  const CliResult ok = run_cli({"certify", problem, "--gains", gains, "--ld", "0.6", "--vm", fmt::format("{:.17g}", 1.01 * peak)});
+  INFO(ok.describe());
+  CHECK((ok.exit_code == 0 || ok.exit_code == 1));
+}
+
+TEST_CASE("certify refuses a gain beyond 1e6 in SI naming the key", "[certify]") {
+  TempDir dir;
+  const std::string problem = dir.write("p.yaml", slow_problem());
+  const std::string gains = dir.write("g.yaml", replace_once(good_gains(), "K_p0: 200", "K_p0: 1.0e308"));
+  check_refused(run_cli({"certify", problem, "--gains", gains, "--ld", "0.6"}),
+                {gains + ": gains.K_p0 = 1e+308", "expected |K_p0| <= 1e+06"});
+}
+
+TEST_CASE("certify prints its suggested fixes in the gains file's own units", "[certify]") {
+  TempDir dir;
+  const std::string problem = dir.write("p.yaml", slow_problem());
+  // good_gains with H far too small, written per motor-side N m (the SI values over r_g = 12).
+  const std::string gains = dir.write(
+      "g.yaml", "controller: npdsmc\nunits: {position: joint_rad, torque: motor_Nm}\n"
+                "gains: {K_p0: 16.5, K_d0: 0.25, K_pmin: 8.5, K_pmax: 25, K_dmin: 0.5, K_dmax: 0.5, lambda: 0.5, alpha_1: 1, "
+                "alpha_2: 1, delta_1: 0.01, delta_2: 0.01, H: 0.01}\n");
+  const std::vector<std::string> args{"certify", problem, "--gains", gains, "--ld", "0.6", "--margins", "off"};
+  std::vector<std::string> json_args = args;
+  json_args.push_back("--json");
+  const CliResult rj = run_cli(json_args);
+  REQUIRE(rj.exit_code == 1);
+  const json j = parse(rj);
+  const json& c15 = j["inequalities"][0];
+  REQUIRE(c15["holds"] == false);
+  const json& fix = c15["changes"][0];
+  REQUIRE(fix["gain"] == "H");
+  CHECK(fix["unit"] == "N m");  // the JSON stays SI
+  const double per_file_unit = j["gains_si"]["H"].get<double>() / 0.01;  // SI N m per motor_Nm of this file
+  CHECK(per_file_unit == Approx(12.0));
+  const CliResult r = run_cli(args);
+  INFO(r.describe());
+  CHECK(r.exit_code == 1);
+  CHECK_THAT(r.out, Contains(fmt::format("fix:   H > {:.6g} motor_Nm (now 0.01 motor_Nm",
+                                         fix["threshold"].get<double>() / per_file_unit)));
+  CHECK_THAT(r.out, !Contains("(now 0.12 N m"));
+}
+
+TEST_CASE("certify explains sgn chatter only for gains that switch with sgn", "[certify]") {
+  TempDir dir;
+  const std::string problem = dir.write("p.yaml", slow_problem());
+  const std::string sgn = dir.write("sgn.yaml", good_gains());
+  const std::string sat = dir.write("sat.yaml", good_gains() + "switching: sat\nboundary_layer: 5\n");
+  const CliResult rs = run_cli({"certify", problem, "--gains", sgn, "--ld", "0.6", "--simulate", "--json"});
+  const CliResult rt = run_cli({"certify", problem, "--gains", sat, "--ld", "0.6", "--simulate", "--json"});
+  const std::string notes_sgn = parse(rs)["notes"].dump(), notes_sat = parse(rt)["notes"].dump();
+  CHECK_THAT(notes_sgn, Contains("sgn(s) chatters") && Contains("with sgn sampled at"));
+  CHECK_THAT(notes_sat, !Contains("chatters") && !Contains("with sgn sampled at"));
+  CHECK_THAT(notes_sat, Contains("sat(s / phi), phi = 5 rad/s"));
+}

@@ -574,3 +574,73 @@ TEST_CASE("simulate exits 1 when the run does not finish and warns when it sits 
   CHECK(ok.exit_code == 0);
   CHECK(ok.err.empty());
 }
+
+TEST_CASE("A mistyped subcommand is named, with the nearest subcommand suggested", "[cli]") {
+  check_bad_input(run_cli({"simulat", data_path(kProblem)}),
+                  {"unknown subcommand 'simulat': expected one of simulate, compare", "(did you mean 'simulate'?)"});
+  const CliResult far = run_cli({"frobnicate"});
+  check_bad_input(far, {"unknown subcommand 'frobnicate': expected one of "});
+  CHECK_THAT(far.err, !Contains("did you mean"));
+  CHECK(run_cli({"--help"}).exit_code == 0);  // options before a subcommand still reach the parser
+}
+
+TEST_CASE("A folder given as the problem or gains file is named as a folder", "[cli]") {
+  TempDir dir;
+  check_bad_input(run_cli({"simulate", dir.path()}), {dir.path() + ": is a folder, expected a YAML file"});
+  check_bad_input(run_cli({"certify", data_path(kProblem), "--gains", dir.path(), "--ld", "1"}),
+                  {dir.path() + ": is a folder, expected a YAML file"});
+}
+
+TEST_CASE("Control bytes of a key or value are escaped in the one-line error", "[cli]") {
+  TempDir dir;
+  const std::string text = read_text(data_path(kGains));
+  // An unknown key with a bell and a newline in it (YAML double-quoted escapes), and a value with ESC.
+  const std::string bad_key = dir.write("k.yaml", replace_once(text, "gains:", "\"be\\x07l\\nl\": 1\ngains:"));
+  const CliResult rk = run_cli({"simulate", data_path(kProblem), "--gains", bad_key});
+  check_bad_input(rk, {"be\\x07l\\x0al: unknown key"});
+  CHECK(rk.err.find('\x07') == std::string::npos);
+  const std::string bad_value = dir.write("v.yaml", replace_once(text, "gains:", "switching: \"s\\e[2Jgn\"\ngains:"));
+  const CliResult rv = run_cli({"simulate", data_path(kProblem), "--gains", bad_value});
+  check_bad_input(rv, {"unknown switching 's\\x1b[2Jgn'"});
+  CHECK(rv.err.find('\x1b') == std::string::npos);
+}
+
+TEST_CASE("--budget 0 and a budget above 10^6 are refused before any work", "[cli][tune]") {
+  TempDir dir;
+  for (const std::string v : {"0", "-5", "1000001", "100000000"}) {
+    INFO(v);
+    check_bad_input(run_cli({"tune", data_path(kProblem), "--budget", v, "--quiet"}, dir.path()),
+                    {"--budget", v + ": expected 1 to 1000000 evaluations"});
+    check_bad_input(run_cli({"compare", data_path(kProblem), "--tuned", "--budget", v}, dir.path()),
+                    {"--budget", v + ": expected 1 to 1000000 evaluations"});
+    CHECK(dir.entries().empty());
+  }
+}
+
+TEST_CASE("tune --out /dev/full exits 2 with one line naming the path and writes nothing", "[cli][tune]") {
+  TempDir dir;
+  // Constraints and margins off, so the start point is feasible and tune has a gains file to write.
+  std::string config = read_text(data_path("configs/tune-default.yaml"));
+  config = replace_once(config, "start: paper-npdsmc.yaml", "start: " + data_path(kGains));
+  config = replace_once(config, "  mode: theorem", "  mode: off");
+  config = replace_once(config, "  max_saturated_fraction: 0.0", "  max_saturated_fraction: 1.0");
+  // The margins block ends with its extra_delay line.
+  const std::size_t m = config.find("  margins:");
+  REQUIRE(m != std::string::npos);
+  const std::size_t stop = config.find('\n', config.find("extra_delay:", m));
+  config = config.substr(0, m) + "  margins: off" + config.substr(stop);
+  const std::string cfg = dir.write("c.yaml", config);
+  const CliResult ok = run_cli({"tune", data_path(kProblem), "--config", cfg, "--budget", "1", "--quiet", "--out",
+                                dir.file("g.yaml")}, dir.path());
+  INFO(ok.describe());
+  REQUIRE(ok.exit_code == 0);  // the same run writes its gains file to a real path
+  std::filesystem::remove(dir.file("g.yaml"));
+  const CliResult r = run_cli({"tune", data_path(kProblem), "--config", cfg, "--budget", "1", "--quiet", "--out", "/dev/full"},
+                              dir.path());
+  INFO(r.describe());
+  CHECK(r.exit_code == 2);
+  CHECK(r.err_lines() == 1);
+  CHECK_THAT(r.err, Contains("/dev/full: cannot write: ") && !Contains("internal error"));
+  CHECK_THAT(r.out, !Contains("Wrote"));
+  CHECK(dir.entries() == std::vector<std::string>{"c.yaml"});
+}

@@ -4,14 +4,19 @@
 // one piece of text, so they track the shipped files.
 
 #include <algorithm>
+#include <deltatune/io/bounds_io.hpp>
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/io/tune_config_io.hpp>
 
 #include <yaml-cpp/yaml.h>
 
+#include <cctype>
 #include <cmath>
 #include <filesystem>
+#include <fmt/format.h>
+#include <functional>
 #include <set>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -682,4 +687,117 @@ TEST_CASE("certify states what the theorem covers with feedforward on (a note, t
   CHECK(jp["feedforward"]["kind"] == "none");
   CHECK(jp["feedforward"]["statement"].is_null());
   CHECK_THAT(jp["verdict"].get<std::string>(), !Contains("feedforward"));
+}
+
+namespace {
+// 1-based number of the line a text would give to one more line appended after it.
+int next_line(const std::string& text) {
+  return static_cast<int>(std::count(text.begin(), text.end(), '\n')) + (text.empty() || text.back() == '\n' ? 1 : 2);
+}
+// The four YAML inputs, each read by its own loader (gains at the paper robot's gear ratio).
+struct YamlInput {
+  const char* name;
+  std::string text;
+  std::function<void(const std::string&)> load;
+};
+std::vector<YamlInput> yaml_inputs() {
+  const std::string bounds = "kind: deltatune-bounds\nbounds:\n  l_d: {value: 1.5, unit: N m}\n";
+  return {{"problem", read_text(data_path(kProblem)), [](const std::string& p) { (void)load_problem(p); }},
+          {"gains", read_text(data_path(kGains)), [](const std::string& p) { (void)load_gains(p, 12.0); }},
+          {"config",
+           replace_once(read_text(data_path("configs/tune-default.yaml")), "start: paper-npdsmc.yaml",
+                        "start: " + data_path(kGains)),
+           [](const std::string& p) { (void)load_tune_config(p, 12.0); }},
+          {"bounds", bounds, [](const std::string& p) { (void)load_bounds(p); }}};
+}
+// The first top-level "key: value" line of a YAML text and its 1-based line number.
+std::pair<std::string, int> first_top_level_line(const std::string& text) {
+  std::istringstream in(text);
+  std::string line;
+  for (int n = 1; std::getline(in, line); ++n)
+    if (!line.empty() && std::isalpha(static_cast<unsigned char>(line[0])) && line.find(':') != std::string::npos)
+      return {line, n};
+  return {"", 0};
+}
+}  // namespace
+
+TEST_CASE("A duplicate key is an error at its second line naming the key and the line of the first", "[io]") {
+  TempDir dir;
+  for (const auto& in : yaml_inputs()) {
+    INFO(in.name);
+    REQUIRE(input_error([&] { in.load(dir.write(std::string(in.name) + "-ok.yaml", in.text)); }).empty());
+    const auto [line, n] = first_top_level_line(in.text);
+    REQUIRE(n > 0);
+    const std::string key = line.substr(0, line.find(':'));
+    const std::string path = dir.write(std::string(in.name) + "-dup.yaml", in.text + line + "\n");
+    CHECK(input_error([&] { in.load(path); }) ==
+          fmt::format("{}:{}: {}: duplicate key (first given at line {})", path, next_line(in.text), key, n));
+  }
+}
+
+TEST_CASE("A duplicate nested key names its dotted path", "[io]") {
+  TempDir dir;
+  const std::string text = read_text(data_path(kGains));
+  const std::size_t at = text.find("  H:");
+  REQUIRE(at != std::string::npos);
+  const std::string h_line = text.substr(at, text.find('\n', at) - at + 1);
+  const int first = static_cast<int>(std::count(text.begin(), text.begin() + static_cast<long>(at), '\n')) + 1;
+  // The H line once more right after itself: line first + 1.
+  const std::string path = dir.write("dup.yaml", replace_once(text, h_line, h_line + h_line));
+  CHECK(input_error([&] { (void)load_gains(path, 12.0); }) ==
+        fmt::format("{}:{}: gains.H: duplicate key (first given at line {})", path, first + 1, first));
+}
+
+TEST_CASE("A second YAML document is an error at its '---' line", "[io]") {
+  TempDir dir;
+  for (const auto& in : yaml_inputs()) {
+    INFO(in.name);
+    for (const std::string second : {"---\n", "---\nname: again\n", "--- {a: 1}\n"}) {
+      INFO(second);
+      const std::string path = dir.write(std::string(in.name) + "-two.yaml", in.text + second);
+      CHECK(input_error([&] { in.load(path); }) ==
+            fmt::format("{}:{}: a second YAML document ('---'): expected one document per file", path, next_line(in.text)));
+    }
+  }
+}
+
+TEST_CASE("A folder given as an input file is named as a folder", "[io]") {
+  TempDir dir;
+  for (const auto& in : yaml_inputs()) {
+    INFO(in.name);
+    CHECK(input_error([&] { in.load(dir.path()); }) == dir.path() + ": is a folder, expected a YAML file");
+  }
+}
+
+TEST_CASE("A bounds file value outside the physical range names the key and the range", "[io][bounds]") {
+  TempDir dir;
+  for (const std::string& bad : {"beta_1: {value: 0", "V_m: {value: 2.0e6", "K_G: {value: 1.0e308"}) {
+    const std::string name = bad.substr(0, bad.find(':'));
+    const std::string unit = bound_unit(name);
+    const std::string path = dir.write("b.yaml", "kind: deltatune-bounds\nbounds:\n  " + bad + ", unit: " + unit + "}\n");
+    const std::string err = input_error([&] { (void)load_bounds(path); });
+    INFO(err);
+    CHECK_THAT(err, StartsWith(path + ":3: bounds." + name + ".value: expected a bound "));
+    CHECK_THAT(err, Contains("<= 1e+06 " + unit + " (SI, joint side), got " + bad.substr(bad.find("value: ") + 7)));
+  }
+  // The edges are accepted.
+  const std::string ok = dir.write("ok.yaml", "kind: deltatune-bounds\nbounds:\n  V_m: {value: 1.0e6, unit: rad/s}\n"
+                                              "  K_c: {value: 0, unit: kg m^2/rad}\n");
+  CHECK(input_error([&] { (void)load_bounds(ok); }).empty());
+}
+
+TEST_CASE("A tune config budget above 10^6 evaluations is refused naming the key and the range", "[io][tune]") {
+  TempDir dir;
+  const std::string text = replace_once(read_text(data_path("configs/tune-default.yaml")), "start: paper-npdsmc.yaml",
+                                        "start: " + data_path(kGains));
+  REQUIRE(text.find("  budget:") != std::string::npos);
+  const std::string line = text.substr(text.find("  budget:"), text.find('\n', text.find("  budget:")) - text.find("  budget:"));
+  const int n = static_cast<int>(std::count(text.begin(), text.begin() + static_cast<long>(text.find("  budget:")), '\n')) + 1;
+  for (const std::string v : {"1000001", "100000000"}) {
+    const std::string path = dir.write("c.yaml", replace_once(text, line, "  budget: " + v));
+    CHECK(input_error([&] { (void)load_tune_config(path, 12.0); }) ==
+          fmt::format("{}:{}: algorithm.budget: expected an integer in 1..1000000, got {}", path, n, v));
+  }
+  const std::string path = dir.write("c.yaml", replace_once(text, line, "  budget: 1000000"));
+  CHECK(input_error([&] { (void)load_tune_config(path, 12.0); }).empty());
 }

@@ -48,14 +48,32 @@ inline GainsFile load_gains_for(const std::string& path, double gear_ratio, Cont
   return gf;
 }
 
-/// --budget (0: the config's) and --threads of tune and compare --tuned, checked before anything is printed.
-/// TuneOptions::budget is an int, so a larger --budget is refused rather than narrowed.
+/// --budget and --threads of tune and compare --tuned, checked before anything is printed. budget 0 is the
+/// internal "the config's" (the option not given: a given --budget 0 is refused by budget_check at parsing).
 inline void check_tune_options(long budget, int threads) {
-  if (budget != 0 && budget < 1) throw InputError(fmt::format("--budget {}: expected at least 1 evaluation", budget));
-  if (budget > std::numeric_limits<int>::max())
-    throw InputError(fmt::format("--budget {}: expected at most {} evaluations", budget, std::numeric_limits<int>::max()));
+  if (budget != 0 && (budget < 1 || budget > kMaxTuneBudget))
+    throw InputError(fmt::format("--budget {}: expected 1 to {} evaluations", budget, kMaxTuneBudget));
   if (threads < 1 || threads > kMaxTuneThreads)
     throw InputError(fmt::format("--threads {}: expected 1 to {}", threads, kMaxTuneThreads));
+}
+
+/// The validator of a given --budget: a whole number of evaluations in 1..kMaxTuneBudget (0 included in the
+/// refusal: leave the option out for the config's budget). Text that is not a number is left to CLI11's message.
+inline CLI::Validator budget_check() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        long v = 0;
+        std::size_t used = 0;
+        try {
+          v = std::stol(text, &used);
+        } catch (const std::exception&) {
+          return {};
+        }
+        if (used != text.size() || (v >= 1 && v <= kMaxTuneBudget)) return {};
+        return fmt::format("{}: expected 1 to {} evaluations (leave --budget out for the config's budget)", text,
+                           kMaxTuneBudget);
+      },
+      "1.." + std::to_string(kMaxTuneBudget));
 }
 
 // Margin targets from --pm, --gm, --ms, --extra-delay: out of range names the option that set the key.

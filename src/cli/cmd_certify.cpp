@@ -69,6 +69,36 @@ BoundsOptions bounds_options(const TheoremArgs& a) {
   return o;
 }
 
+/// Every SI gain within +-kMaxBoundValue: beyond, no Delta robot's torque limit is near, and the products of
+/// (15)-(17) with the bounds (up to kMaxBoundValue too) would leave the range where the algebra is meaningful.
+void check_gain_magnitudes(const GainsFile& gf) {
+  for (int i = 0; i < 12; ++i) {
+    const double v = gain_value(gf.si, i);
+    if (std::abs(v) > kMaxBoundValue)
+      throw InputError(fmt::format("{}: gains.{} = {:g} ({:g} {} SI, joint side): expected |{}| <= {:g} {} in SI units",
+                                   gf.path, kGainNames[i], gain_value(gf.user, i), v, kGainUnits[i], kGainNames[i],
+                                   kMaxBoundValue, kGainUnits[i]));
+  }
+}
+
+/// --vm or --ld: a finite bound in [0, kMaxBoundValue] (the range a bounds file may give).
+double checked_option_bound(const char* opt, double v, const char* unit) {
+  if (!(std::isfinite(v) && v >= 0 && v <= kMaxBoundValue))
+    throw InputError(fmt::format("{} {}: expected a bound >= 0 and <= {:g} {} (SI, joint side)", opt, v, kMaxBoundValue, unit));
+  return v;
+}
+
+/// Assumption 1 (||qdot|| <= V_m) must hold along the reference itself, so a given V_m below max ||qdot_d|| is not a
+/// bound of this motion (it would make (15) hold by algebra only). Names --vm or the bounds file's key.
+void check_v_m_covers_reference(const TheoremBounds& b, const TheoremArgs& a, const std::optional<BoundsFile>& bf) {
+  if (b.V_m.raw >= b.max_qdot_d) return;
+  const std::string who = a.vm_opt && a.vm_opt->count() > 0 ? fmt::format("--vm {}", a.vm)
+                                                             : fmt::format("{}: bounds.V_m.value {}", bf ? bf->path : "", b.V_m.raw);
+  throw InputError(fmt::format("{}: expected V_m >= {:.6g} rad/s, the peak joint speed ||qdot_d|| of the reference (Assumption 1 "
+                               "must hold along it), and <= {:g} rad/s",
+                               who, b.max_qdot_d, kMaxBoundValue));
+}
+
 /// Estimates the bounds, then applies --bounds, --vm and --ld (in that order: explicit options win).
 TheoremBounds build_bounds(const ProblemSetup& setup, const TheoremArgs& a, const BoundsOptions& o,
                            const std::optional<BoundsFile>& bf) {
@@ -83,14 +113,15 @@ TheoremBounds build_bounds(const ProblemSetup& setup, const TheoremArgs& a, cons
   }
   if (bf) apply_bounds_file(b, *bf);
   try {
-    if (a.vm_opt && a.vm_opt->count() > 0) give_bound(b, "V_m", a.vm, "--vm");
+    if (a.vm_opt && a.vm_opt->count() > 0) give_bound(b, "V_m", checked_option_bound("--vm", a.vm, "rad/s"), "--vm");
     if (a.ld_opt && a.ld_opt->count() > 0) {
       if (b.l_d && bf && bf->get("l_d")) b.notes.push_back(fmt::format("--ld overrides l_d of {}", bf->path));
-      give_bound(b, "l_d", a.ld, "--ld");
+      give_bound(b, "l_d", checked_option_bound("--ld", a.ld, "N m"), "--ld");
     }
   } catch (const std::invalid_argument& e) {
     throw InputError(e.what());
   }
+  check_v_m_covers_reference(b, a, bf);
   return b;
 }
 
@@ -537,6 +568,7 @@ int run_certify(const TheoremArgs& a) {
   const ControllerType type = !a.controller.empty() ? parse_controller_option(a.controller)
                                                     : gf.controller.value_or(ControllerType::npdsmc);
   gf = load_gains_for(a.gains, rg, type);
+  check_gain_magnitudes(gf);
   setup.problem.sim.feedforward = gf.feedforward;  // the simulation evidence runs the loop the gains file describes
   const BoundsOptions o = bounds_options(a);
   std::optional<BoundsFile> bf;
@@ -576,7 +608,7 @@ int run_certify(const TheoremArgs& a) {
         "Vdot > 0 on up to {:.3g} % of the control steps: the proof's Vdot <= 0 is a continuous-time statement; {} "
         "Read it as evidence, not as pass/fail.",
         100.0 * worst,
-        tg.H > 0 ? fmt::format("with sgn sampled at {:.3g} ms, s chatters around 0 and V rises between switchings.",
+        tg.H > 0 && tg.switching == Switching::sgn ? fmt::format("with sgn sampled at {:.3g} ms, s chatters around 0 and V rises between switchings.",
                                1e3 * setup.problem.sim.period)
                  : fmt::format("the loop is sampled at {:.3g} ms with a zero-order hold.", 1e3 * setup.problem.sim.period)));
   }
@@ -653,7 +685,9 @@ int run_certify(const TheoremArgs& a) {
   fmt::print("\n");
   print_bounds(b, alpha, alpha_t, tg.lambda);
   fmt::print("\n");
-  for (const auto& c : cert.inequalities) print_inequality(c);
+  Certificate in_file_units = cert;  // the fixes in the gains file's own units (the JSON keeps SI)
+  express_changes_in(in_file_units, gf.units);
+  for (const auto& c : in_file_units.inequalities) print_inequality(c);
   fmt::print("\nSummary of (15)-(17):\n{}", report::certify_inequalities_table(cert).to_text());
   if (cert.margins) {
     fmt::print("\n");

@@ -4,7 +4,10 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <fmt/format.h>
 #include <iostream>
+#include <string>
+#include <vector>
 
 #include "cli_common.hpp"
 
@@ -13,6 +16,50 @@ namespace {
 std::vector<std::pair<int, CommandSetup>>& registry() {
   static std::vector<std::pair<int, CommandSetup>> r;
   return r;
+}
+/// An error message as one printable line: control bytes (a newline, a bell, ESC from a key or value of an input
+/// file, say) become \\xNN, so a message always stays on one line and cannot drive the terminal.
+std::string one_line(const std::string& msg) {
+  std::string s;
+  for (const char c : msg) {
+    const auto u = static_cast<unsigned char>(c);
+    if (u < 0x20 || u == 0x7f) s += fmt::format("\\x{:02x}", u);
+    else s += c;
+  }
+  return s;
+}
+
+/// Edit distance (insertions, deletions, substitutions) between a and b.
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diag = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diag = up;
+    }
+  }
+  return row[b.size()];
+}
+
+/// The first argument when it is neither an option nor a subcommand: the message names it, lists the subcommands
+/// and suggests the nearest one (at most 2 edits away). Empty when the first argument is fine.
+std::string unknown_subcommand(const CLI::App& app, int argc, char** argv) {
+  if (argc < 2 || argv[1][0] == '-') return {};
+  const std::string given = argv[1];
+  std::string list, nearest;
+  std::size_t best = 3;
+  for (const CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; })) {
+    if (sub->check_name(given)) return {};
+    list += (list.empty() ? "" : ", ") + sub->get_name();
+    const std::size_t d = edit_distance(given, sub->get_name());
+    if (d < best) best = d, nearest = sub->get_name();
+  }
+  return fmt::format("unknown subcommand '{}': expected one of {}{}", given, list,
+                     nearest.empty() ? "" : fmt::format(" (did you mean '{}'?)", nearest));
 }
 }  // namespace
 bool register_command(int order, CommandSetup setup) {
@@ -30,6 +77,10 @@ int main(int argc, char** argv) {
   Commands cmds;
   for (auto& [order, setup] : reg) setup(app, cmds);
 
+  if (const std::string bad = unknown_subcommand(app, argc, argv); !bad.empty()) {
+    std::cerr << "deltatune: " << one_line(bad) << "\n";
+    return 2;
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -37,20 +88,20 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForAllHelp& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    std::cerr << "deltatune: " << e.what() << "\n";
+    std::cerr << "deltatune: " << one_line(e.what()) << "\n";
     return 2;
   }
   try {
     for (auto& c : cmds)
       if (c.app->parsed()) return c.run();
   } catch (const InputError& e) {
-    std::cerr << "deltatune: " << e.what() << "\n";
+    std::cerr << "deltatune: " << one_line(e.what()) << "\n";
     return 2;
   } catch (const std::invalid_argument& e) {
-    std::cerr << "deltatune: " << e.what() << "\n";
+    std::cerr << "deltatune: " << one_line(e.what()) << "\n";
     return 2;
   } catch (const std::exception& e) {
-    std::cerr << "deltatune: internal error: " << e.what() << "\n";
+    std::cerr << "deltatune: internal error: " << one_line(e.what()) << "\n";
     return 3;
   }
   return 0;

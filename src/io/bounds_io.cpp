@@ -5,8 +5,8 @@
 
 #include <cmath>
 #include <fmt/format.h>
-#include <fstream>
-#include <sstream>
+
+#include "yaml_reader.hpp"
 
 namespace deltatune {
 
@@ -32,16 +32,7 @@ std::optional<BoundValue> BoundsFile::get(const std::string& name) const {
 }
 
 BoundsFile load_bounds(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(fmt::format("{}: cannot open bounds file for reading", path));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  YAML::Node root;
-  try {
-    root = YAML::Load(ss.str());
-  } catch (const YAML::ParserException& e) {
-    throw InputError(fmt::format("{}:{}: malformed YAML: {}", path, e.mark.line + 1, e.msg));
-  }
+  const YAML::Node root = io_detail::parse_yaml_file(path);
   auto fail = [&](const YAML::Node& at, const std::string& key, const std::string& msg) {
     if (at.IsDefined()) throw InputError(fmt::format("{}:{}: {}: {}", path, at.Mark().line + 1, key, msg));
     throw InputError(fmt::format("{}: {}: {}", path, key, msg));
@@ -79,7 +70,12 @@ BoundsFile load_bounds(const std::string& path) {
       fail(val, key + ".value", fmt::format("expected a number, got '{}'", val.IsScalar() ? val.Scalar() : "?"));
     }
     if (!std::isfinite(v.value)) fail(val, key + ".value", "expected a finite number");
-    if (v.value < 0) fail(val, key + ".value", fmt::format("expected a bound >= 0, got {}", v.value));
+    // kMaxBoundValue: far above any Delta robot's constants in SI, and low enough that the products of (15)-(17)
+    // (at most three factors) stay finite. beta_1 bounds the mass matrix's eigenvalues from below: M is positive definite.
+    const bool positive = name == "beta_1";
+    if (!(v.value >= 0 && v.value <= kMaxBoundValue) || (positive && v.value == 0))
+      fail(val, key + ".value", fmt::format("expected a bound {} {} and <= {:g} {} (SI, joint side), got {}",
+                                            positive ? ">" : ">=", 0, kMaxBoundValue, unit, val.Scalar()));
     if (e["unit"].IsDefined() && e["unit"].Scalar() != unit)
       fail(e["unit"], key + ".unit", fmt::format("expected '{}' (SI, joint side), got '{}'", unit, e["unit"].Scalar()));
     const std::string src = e["source"].IsDefined() ? e["source"].Scalar() : "given";
@@ -100,7 +96,7 @@ BoundsFile load_bounds(const std::string& path) {
 
 FeedforwardModel load_feedforward_model(const std::string& path) {
   load_bounds(path);  // the format as a whole (kind, bounds, units); throws InputError naming the key
-  const YAML::Node root = YAML::LoadFile(path);
+  const YAML::Node root = io_detail::parse_yaml_file(path);
   auto fail = [&](const YAML::Node& at, const std::string& key, const std::string& msg) {
     if (at.IsDefined()) throw InputError(fmt::format("{}:{}: {}: {}", path, at.Mark().line + 1, key, msg));
     throw InputError(fmt::format("{}: {}: {}", path, key, msg));

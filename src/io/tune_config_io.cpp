@@ -156,7 +156,7 @@ TuneConfig load_tune_config(const std::string& path, double gear_ratio) {
     r.check_keys(a, p, {"global", "local", "budget", "global_fraction", "time_limit", "batch"});
     c.global_algorithm = r.str(a, "global", p, c.global_algorithm);
     c.local_algorithm = r.str(a, "local", p, c.local_algorithm);
-    c.budget = r.int_in(a, "budget", p, c.budget, 1);
+    c.budget = r.int_in(a, "budget", p, c.budget, 1, kMaxTuneBudget);
     c.global_fraction = r.non_negative(a, "global_fraction", p, c.global_fraction, "a fraction");
     c.time_limit = r.non_negative(a, "time_limit", p, c.time_limit, "a time [s]");
     c.batch = r.int_in(a, "batch", p, c.batch, 1);

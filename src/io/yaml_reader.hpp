@@ -7,6 +7,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
 #include <fmt/format.h>
 #include <fstream>
 #include <initializer_list>
@@ -14,6 +15,9 @@
 #include <optional>
 #include <sstream>
 #include <string>
+#include <unordered_map>
+#include <utility>
+#include <vector>
 
 namespace deltatune::io_detail {
 
@@ -140,18 +144,74 @@ class Reader {
   std::string file_;
 };
 
-inline YAML::Node load_yaml(const std::string& path) {
-  std::ifstream in(path);
+/// Largest input file read [bytes]: the shipped problems and configs are a few kB; a bigger "YAML file" is a wrong
+/// path (a log, a device such as /dev/zero), and reading it whole would only exhaust memory.
+inline constexpr std::size_t kMaxYamlBytes = std::size_t{16} << 20;
+
+/// The text of an input file: a folder, an unreadable path or a file over kMaxYamlBytes is an InputError.
+inline std::string read_input_text(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw InputError(fmt::format("{}: is a folder, expected a YAML file", path));
+  std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(fmt::format("{}: cannot open file for reading", path));
-  std::stringstream ss;
-  ss << in.rdbuf();
+  std::string text;
+  char chunk[1 << 16];
+  while (text.size() <= kMaxYamlBytes && in.read(chunk, sizeof chunk).gcount() > 0)
+    text.append(chunk, static_cast<std::size_t>(in.gcount()));
+  if (in.bad()) throw InputError(fmt::format("{}: cannot read the file", path));
+  if (text.size() > kMaxYamlBytes)
+    throw InputError(fmt::format("{}: larger than {} MiB, expected a deltatune YAML file", path, kMaxYamlBytes >> 20));
+  return text;
+}
+
+/// Most YAML nodes a file may have, counting aliased nodes at each use: a bound on the work of walking the tree,
+/// which alias chains (`b: [*a, *a]`, `c: [*b, *b]`, ...) would otherwise make exponential in the file size.
+inline constexpr std::size_t kMaxYamlNodes = std::size_t{1} << 22;
+
+/// Duplicate keys anywhere in the tree (yaml-cpp keeps both and lookups see the first): the second one is an
+/// InputError at its line, naming the dotted key and the line of the first. `visited` counts nodes against
+/// kMaxYamlNodes.
+inline void reject_duplicate_keys(const Reader& r, const YAML::Node& n, const std::string& prefix, std::size_t& visited) {
+  if (++visited > kMaxYamlNodes)
+    r.fail_msg(fmt::format("more than {} YAML nodes (aliases counted at each use): expected a deltatune file", kMaxYamlNodes));
+  if (n.IsSequence()) {
+    for (std::size_t i = 0; i < n.size(); ++i) reject_duplicate_keys(r, n[i], fmt::format("{}[{}]", prefix, i), visited);
+    return;
+  }
+  if (!n.IsMap()) return;
+  std::unordered_map<std::string, int> first_line;
+  for (const auto& kv : n) {
+    const std::string k = kv.first.IsScalar() ? kv.first.Scalar() : "(non-scalar key)";
+    const std::string key = Reader::join(prefix, k);
+    const auto [it, fresh] = first_line.emplace(k, kv.first.Mark().line + 1);
+    if (!fresh) r.fail(kv.first, key, fmt::format("duplicate key (first given at line {})", it->second));
+    reject_duplicate_keys(r, kv.second, key, visited);
+  }
+}
+
+/// Parses a whole YAML input file: exactly one document, no duplicate keys; any top-level type.
+inline YAML::Node parse_yaml_file(const std::string& path) {
+  const std::string text = read_input_text(path);
+  std::vector<YAML::Node> docs;
   try {
-    YAML::Node root = YAML::Load(ss.str());
-    if (!root.IsMap()) throw InputError(fmt::format("{}: expected a YAML mapping at the top level", path));
-    return root;
+    docs = YAML::LoadAll(text);
   } catch (const YAML::ParserException& e) {
     throw InputError(fmt::format("{}:{}: malformed YAML: {}", path, e.mark.line + 1, e.msg));
   }
+  if (docs.size() > 1)
+    throw InputError(fmt::format("{}:{}: a second YAML document ('---'): expected one document per file", path,
+                                 docs[1].Mark().line + 1));
+  const YAML::Node root = docs.empty() ? YAML::Node() : docs.front();
+  std::size_t visited = 0;
+  reject_duplicate_keys(Reader(path), root, "", visited);
+  return root;
+}
+
+/// parse_yaml_file for the files whose top level is a mapping of keys (problems, gains, tune configs).
+inline YAML::Node load_yaml(const std::string& path) {
+  YAML::Node root = parse_yaml_file(path);
+  if (!root.IsMap()) throw InputError(fmt::format("{}: expected a YAML mapping at the top level", path));
+  return root;
 }
 
 

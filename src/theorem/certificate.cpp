@@ -43,6 +43,15 @@ std::string change_text(const GainChange& c) {
   return s;
 }
 
+// (15) without l_d: how much l_d it tolerates, or the H it needs even with l_d = 0. Values SI divided by
+// torque_scale, in torque_unit (the SI text with 1 and "N m").
+std::string ld_unknown_suggestion(double margin, double rhs, double H, double torque_scale, const std::string& torque_unit) {
+  if (margin > 0)
+    return fmt::format("l_d unknown: give --ld or a bounds file with l_d; (15) holds for any l_d < {:.6g} N m", margin);
+  return fmt::format("l_d unknown: give --ld or a bounds file with l_d; even with l_d = 0 it needs H > {:.6g} {} (now {:.6g} {})",
+                     rhs / torque_scale, torque_unit, H / torque_scale, torque_unit);
+}
+
 void finish(InequalityCheck& c) {
   c.rhs = 0;
   for (const auto& t : c.terms) c.rhs += t.second;
@@ -89,12 +98,7 @@ Certificate check_theorem(const Gains& g, const TheoremBounds& b, double alpha) 
   if (b.l_d) c15.terms.emplace_back("l_d", b.l_d->value);
   finish(c15);
   if (!c15.checkable) {
-    c15.suggestion = c15.margin > 0
-                         ? fmt::format("l_d unknown: give --ld or a bounds file with l_d; (15) holds for any l_d < {:.6g} N m",
-                                       c15.margin)
-                         : fmt::format("l_d unknown: give --ld or a bounds file with l_d; even with l_d = 0 it needs H > {:.6g} N m "
-                                       "(now {:.6g} N m)",
-                                       c15.rhs, g.H);
+    c15.suggestion = ld_unknown_suggestion(c15.margin, c15.rhs, g.H, 1.0, kUnitH);
     cert.notes.push_back("l_d (Assumption 2) is unknown, so (15) cannot be checked and counts as failing");
   }
   if (!c15.holds)
@@ -170,6 +174,24 @@ Certificate check_theorem(const Gains& g, const TheoremBounds& b, double alpha) 
   return cert;
 }
 
+void express_changes_in(Certificate& cert, const GainUnits& u) {
+  const std::string torque = u.torque, kp = u.torque + "/" + u.position, kd = u.torque + "/" + u.velocity;
+  for (InequalityCheck& c : cert.inequalities) {
+    const bool derived = !c.changes.empty() && c.suggestion == change_text(c.changes.front());
+    for (GainChange& g : c.changes) {
+      double scale = 1.0;  // SI = scale * file value (docs/design.md §5)
+      if (g.gain == "H") scale = u.torque_scale, g.unit = torque;
+      else if (g.gain == "K_pmin" || g.gain == "K_pmax") scale = u.torque_scale * u.position_scale, g.unit = kp;
+      else if (g.gain == "K_dmin" || g.gain == "K_dmax") scale = u.torque_scale * u.velocity_scale, g.unit = kd;
+      g.threshold /= scale;
+      g.current /= scale;
+    }
+    if (derived) c.suggestion = change_text(c.changes.front());
+    else if (c.id == "15" && !c.checkable)
+      c.suggestion = ld_unknown_suggestion(c.margin, c.rhs, c.lhs, u.torque_scale, torque);
+  }
+}
+
 Gains theorem_gains(ControllerType type, const Gains& si) {
   Gains g = si;
   if (type == ControllerType::pdsmc || type == ControllerType::pd) {
@@ -183,10 +205,17 @@ Gains theorem_gains(ControllerType type, const Gains& si) {
 
 std::vector<std::string> standard_notes(const Gains& si, double period_s) {
   std::vector<std::string> n;
-  n.push_back(fmt::format(
-      "The theorem is for continuous time and sgn. The controller runs at {:.3g} ms with a zero-order hold{}, so sgn(s) "
-      "chatters and the guarantee only bounds the error near zero, not its exact convergence.",
-      1e3 * period_s, si.switching == Switching::sat ? " and a boundary layer" : ""));
+  if (si.switching == Switching::sgn)
+    n.push_back(fmt::format(
+        "The theorem is for continuous time and sgn. The controller runs at {:.3g} ms with a zero-order hold, so sgn(s) "
+        "chatters and the guarantee only bounds the error near zero, not its exact convergence.",
+        1e3 * period_s));
+  else
+    n.push_back(fmt::format(
+        "The theorem is for continuous time and sgn; these gains switch with sat(s / phi), phi = {:.6g} rad/s, which "
+        "does not chatter but gives up exact convergence inside the boundary layer. The controller runs at {:.3g} ms "
+        "with a zero-order hold, so the guarantee only bounds the error near zero.",
+        si.phi, 1e3 * period_s));
   n.push_back("The proof needs ||qdot|| <= V_m (Assumption 1) and ||d|| <= l_d (Assumption 2) along the whole motion, "
               "and q inside the region the bounds were estimated over; --simulate checks all three along the simulated runs.");
   n.push_back("(16) and (17) come from Young's inequality (28) with weight 1, which adds terms of different units: they hold "

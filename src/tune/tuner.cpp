@@ -71,7 +71,8 @@ bool TuneConfig::is_valid(std::string* error) const {
     return fail(fmt::format("algorithm.global: unknown algorithm '{}': expected one of {}", g, kGlobalAlgorithms));
   if (l != "cobyla" && l != "bobyqa" && l != "neldermead" && l != "none")
     return fail(fmt::format("algorithm.local: unknown algorithm '{}': expected one of {}", l, kLocalAlgorithms));
-  if (budget < 1) return fail(fmt::format("algorithm.budget: expected at least 1 evaluation, got {}", budget));
+  if (budget < 1 || budget > kMaxTuneBudget)
+    return fail(fmt::format("algorithm.budget: expected 1 to {} evaluations, got {}", kMaxTuneBudget, budget));
   if (!(global_fraction >= 0 && global_fraction <= 1)) return fail("algorithm.global_fraction: expected a fraction in [0, 1]");
   if (!(time_limit >= 0)) return fail("algorithm.time_limit: expected a time >= 0 s");
   if (batch < 1) return fail("algorithm.batch: expected at least 1");
@@ -551,22 +552,33 @@ class Search {
   }
 
   // Latin hypercube: each variable's [0, 1] cut into n_global strata, one sample per stratum, strata shuffled
-  // independently per variable (seeded); or uniform random samples. Evaluated in parallel batches.
+  // independently per variable (seeded); or uniform random samples. The table is one flat block (n_global x n
+  // doubles, bounded through kMaxTuneBudget) drawn in the order the seed has always fixed, with the time limit and
+  // interrupt checked while it is drawn. Evaluated in batches; with a time limit a batch is one candidate per
+  // thread, so the limit is honoured to within one evaluation.
   void sample_phase(long n_global) {
-    std::vector<std::vector<double>> pts(n_global, std::vector<double>(n_));
+    const std::size_t rows = static_cast<std::size_t>(n_global);
+    std::vector<double> pts(rows * n_);
     std::uniform_real_distribution<double> U(0.0, 1.0);
+    std::vector<long> perm(rows);
     for (std::size_t j = 0; j < n_; ++j) {
-      std::vector<long> perm(n_global);
+      if (check_stop()) throw StopSearch{};
       std::iota(perm.begin(), perm.end(), 0);
       std::shuffle(perm.begin(), perm.end(), rng_);
-      for (long i = 0; i < n_global; ++i)
-        pts[i][j] = cfg_.global_algorithm == "lhs" ? (static_cast<double>(perm[i]) + U(rng_)) / static_cast<double>(n_global) : U(rng_);
+      for (std::size_t i = 0; i < rows; ++i)
+        pts[i * n_ + j] = cfg_.global_algorithm == "lhs" ? (static_cast<double>(perm[i]) + U(rng_)) / static_cast<double>(n_global) : U(rng_);
     }
-    for (long i = 0; i < n_global; i += cfg_.batch) {
+    const long step = cfg_.time_limit > 0 ? std::min<long>(cfg_.batch, std::max(1, o_.threads)) : cfg_.batch;
+    for (long i = 0; i < n_global; i += step) {
       if (check_stop()) throw StopSearch{};
-      const long m = std::min<long>(cfg_.batch, std::min(n_global - i, budget_ - evaluations()));
+      const long m = std::min<long>(step, std::min(n_global - i, budget_ - evaluations()));
       if (m <= 0) break;
-      eval_batch(std::vector<std::vector<double>>(pts.begin() + i, pts.begin() + i + m), "global");
+      std::vector<std::vector<double>> batch(static_cast<std::size_t>(m));
+      for (long k = 0; k < m; ++k) {
+        const auto row = pts.begin() + static_cast<std::ptrdiff_t>((static_cast<std::size_t>(i + k)) * n_);
+        batch[static_cast<std::size_t>(k)].assign(row, row + static_cast<std::ptrdiff_t>(n_));
+      }
+      eval_batch(batch, "global");
     }
     out_.message = fmt::format("{} global phase: {} samples", cfg_.global_algorithm, n_global);
   }

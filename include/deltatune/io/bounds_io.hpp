@@ -33,6 +33,8 @@ struct BoundValue {
 
 /// The names a bounds file may hold and their SI units.
 inline constexpr const char* kBoundNames[7] = {"beta_1", "beta_2", "K_c", "K_G", "V_m", "mu", "l_d"};
+/// Largest bound value a bounds file may give, SI joint side (every bound is in [0, kMaxBoundValue]; beta_1 > 0).
+inline constexpr double kMaxBoundValue = 1e6;
 inline constexpr const char* kBoundUnits[7] = {"kg m^2", "kg m^2", "kg m^2/rad", "N m", "rad/s", "N m s/rad", "N m"};
 const char* bound_unit(const std::string& name);  ///< nullptr for an unknown name
 

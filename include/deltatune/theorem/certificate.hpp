@@ -126,6 +126,11 @@ struct Certificate {
 /// allocate. gains_si must be valid (Gains::is_valid).
 Certificate check_theorem(const Gains& si, const TheoremBounds& b, double alpha_traj);
 
+/// Rewrites the suggested changes of a certificate (each GainChange's threshold, current value and unit, and the
+/// suggestion texts) in a gains file's units, for printing beside that file: H in the torque unit, K_pmin/K_pmax
+/// per the position unit, K_dmin/K_dmax per the velocity unit, lambda unchanged. Notes keep their SI figures.
+void express_changes_in(Certificate& cert, const GainUnits& units);
+
 /// lhs - rhs of (15), (16), (17), allocation-free, for optimiser constraints (> 0 means it holds). (15) leaves out
 /// l_d when it is unknown (the l_d budget): test b.l_d before trusting margins[0].
 std::array<double, 3> theorem_margins(const Gains& si, const TheoremBounds& b, double alpha_traj);

@@ -144,6 +144,10 @@ struct TuneSummary {
 
 /// The most worker threads a tune accepts (TuneOptions::threads, --threads): more only adds start-up cost and risk.
 inline constexpr int kMaxTuneThreads = 256;
+/// Most evaluations one tune may be given (algorithm.budget, --budget): each evaluation simulates every scenario,
+/// so a budget above 10^6 is a typo rather than a plan, and the global phase's sample table grows with the budget
+/// (budget x free gains doubles: 104 MB at 10^6 and 13 free gains).
+inline constexpr long kMaxTuneBudget = 1000000;
 
 struct TuneOptions {
   std::uint64_t seed = 1;
