@@ -1,18 +1,24 @@
 # libFuzzer targets for the input readers (scripts/fuzz builds and runs them; fuzz/README.md).
-# Built with clang into their own tree: the library sources are compiled once more with coverage
+# Built with clang into their own tree: the library sources the readers need are compiled once more with coverage
 # instrumentation (-fsanitize=fuzzer-no-link) plus ASan and UBSan, and the command line is not built.
 if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "DELTATUNE_FUZZ needs clang (libFuzzer): configure with -DCMAKE_CXX_COMPILER=clang++")
 endif()
 set(DELTATUNE_FUZZ_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
-# The instrumented library: everything under src/ but the command line, as deltatune_core (Eigen on plain malloc
-# for the reason given at DELTATUNE_SANITIZE).
-add_library(deltatune_fuzz_core STATIC ${DELTATUNE_CORE_SOURCES})
+# The instrumented library: the modules the readers link against (whole folders, so new files join; the linker
+# map shows which objects each target pulls in), without report/ and fit/'s Ceres-heavy identification, which no
+# reader needs and which take most of the compile time. Eigen on plain malloc as for DELTATUNE_SANITIZE.
+set(DELTATUNE_FUZZ_SOURCES ${PROJECT_SOURCE_DIR}/src/fit/log.cpp)
+foreach(module io robot trajectory control sim theorem tune)
+  file(GLOB module_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/${module}/*.cpp)
+  list(APPEND DELTATUNE_FUZZ_SOURCES ${module_sources})
+endforeach()
+add_library(deltatune_fuzz_core STATIC ${DELTATUNE_FUZZ_SOURCES})
 target_include_directories(deltatune_fuzz_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_compile_definitions(deltatune_fuzz_core PUBLIC EIGEN_RUNTIME_NO_MALLOC EIGEN_MALLOC_ALREADY_ALIGNED=1)
 target_compile_options(deltatune_fuzz_core PUBLIC ${DELTATUNE_FUZZ_FLAGS} -fsanitize=fuzzer-no-link)
 target_link_libraries(deltatune_fuzz_core PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json yaml-cpp
-                      PRIVATE NLopt::nlopt Ceres::ceres)
+                      PRIVATE NLopt::nlopt)
 target_precompile_headers(deltatune_fuzz_core PRIVATE <Eigen/Core> <Eigen/LU> <fmt/format.h> <string> <vector> <optional>)
 
 add_custom_target(fuzz)

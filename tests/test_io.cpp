@@ -801,3 +801,17 @@ TEST_CASE("A tune config budget above 10^6 evaluations is refused naming the key
   const std::string path = dir.write("c.yaml", replace_once(text, line, "  budget: 1000000"));
   CHECK(input_error([&] { (void)load_tune_config(path, 12.0); }).empty());
 }
+
+TEST_CASE("A text yaml-cpp cannot start a document on is malformed YAML, not a hang", "[io]") {
+  // yaml-cpp 0.7's LoadAll never returns on these (found by fuzz_gains; fuzz/regressions/*/lone-comma.yaml).
+  TempDir dir;
+  for (const auto& in : yaml_inputs()) {
+    INFO(in.name);
+    for (const std::string text : {",", ", 7x the peak.", "# a comment\n, x\n"}) {
+      const std::string path = dir.write("comma.yaml", text);
+      const int line = text[0] == '#' ? 2 : 1;
+      CHECK(input_error([&] { in.load(path); }) ==
+            fmt::format("{}:{}: malformed YAML: unexpected text where a document should start", path, line));
+    }
+  }
+}

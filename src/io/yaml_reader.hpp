@@ -2,6 +2,8 @@
 // Private to the io module: typed YAML reading whose every failure names the file, line and dotted key.
 #include <deltatune/io/problem_io.hpp>
 
+#include <yaml-cpp/eventhandler.h>
+#include <yaml-cpp/parser.h>
 #include <yaml-cpp/yaml.h>
 
 #include <charconv>
@@ -169,7 +171,8 @@ inline std::string read_input_text(const std::string& path) {
 inline constexpr std::size_t kMaxYamlNodes = std::size_t{1} << 22;
 
 /// Duplicate keys anywhere in the tree (yaml-cpp keeps both and lookups see the first): the second one is an
-/// InputError at its line, naming the dotted key and the line of the first. `visited` counts nodes against
+/// InputError at its line, naming the dotted key and the line of the first. A key that is not a name (a list,
+/// a mapping, null) is an InputError too, so the readers can take every key as a string. `visited` counts nodes against
 /// kMaxYamlNodes.
 inline void reject_duplicate_keys(const Reader& r, const YAML::Node& n, const std::string& prefix, std::size_t& visited) {
   if (++visited > kMaxYamlNodes)
@@ -181,7 +184,8 @@ inline void reject_duplicate_keys(const Reader& r, const YAML::Node& n, const st
   if (!n.IsMap()) return;
   std::unordered_map<std::string, int> first_line;
   for (const auto& kv : n) {
-    const std::string k = kv.first.IsScalar() ? kv.first.Scalar() : "(non-scalar key)";
+    if (!kv.first.IsScalar()) r.fail(kv.first, Reader::join(prefix, "?"), "expected a key name, got a list, mapping or null");
+    const std::string& k = kv.first.Scalar();
     const std::string key = Reader::join(prefix, k);
     const auto [it, fresh] = first_line.emplace(k, kv.first.Mark().line + 1);
     if (!fresh) r.fail(kv.first, key, fmt::format("duplicate key (first given at line {})", it->second));
@@ -189,19 +193,61 @@ inline void reject_duplicate_keys(const Reader& r, const YAML::Node& n, const st
   }
 }
 
+/// Records where each document starts (the events inside are not needed).
+class DocumentStarts : public YAML::EventHandler {
+ public:
+  std::vector<YAML::Mark> starts;
+  void OnDocumentStart(const YAML::Mark& m) override { starts.push_back(m); }
+  void OnDocumentEnd() override {}
+  void OnNull(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnAlias(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t, const std::string&) override {}
+  void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {}
+  void OnSequenceEnd() override {}
+  void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {}
+  void OnMapEnd() override {}
+};
+
+/// The 1-based line of the '---' that starts the second document: the last line beginning with "---" after the
+/// first document's start and up to the second's (0-based lines first, second); the second's own line when there
+/// is none (a bare document after "...").
+inline int document_start_line(const std::string& text, int first, int second) {
+  int marker = -1, line = 0;
+  for (std::size_t i = 0; i < text.size() && line <= second; ++line) {
+    if (line > first && text.compare(i, 3, "---") == 0) marker = line;
+    const std::size_t nl = text.find('\n', i);
+    if (nl == std::string::npos) break;
+    i = nl + 1;
+  }
+  return (marker >= 0 ? marker : second) + 1;
+}
+
+/// A text holding more than one YAML document is an InputError at the second's '---'. The parser is asked for two
+/// documents at most (yaml-cpp's LoadAll never returns on some malformed texts such as a lone ','); a second
+/// document starting where the first did is text the parser cannot consume: malformed.
+inline void reject_second_document(const std::string& path, const std::string& text) {
+  std::istringstream in(text);
+  YAML::Parser parser(in);
+  DocumentStarts docs;
+  if (!parser.HandleNextDocument(docs) || !parser.HandleNextDocument(docs) || docs.starts.size() < 2) return;
+  const YAML::Mark& first = docs.starts[0];
+  const YAML::Mark& second = docs.starts[1];
+  if (second.pos == first.pos)
+    throw InputError(fmt::format("{}:{}: malformed YAML: unexpected text where a document should start", path, second.line + 1));
+  throw InputError(fmt::format("{}:{}: a second YAML document ('---'): expected one document per file", path,
+                               document_start_line(text, first.line, second.line)));
+}
+
 /// Parses a whole YAML input file: exactly one document, no duplicate keys; any top-level type.
 inline YAML::Node parse_yaml_file(const std::string& path) {
   const std::string text = read_input_text(path);
-  std::vector<YAML::Node> docs;
+  YAML::Node root;
   try {
-    docs = YAML::LoadAll(text);
+    root = YAML::Load(text);
+    reject_second_document(path, text);
   } catch (const YAML::ParserException& e) {
     throw InputError(fmt::format("{}:{}: malformed YAML: {}", path, e.mark.line + 1, e.msg));
   }
-  if (docs.size() > 1)
-    throw InputError(fmt::format("{}:{}: a second YAML document ('---'): expected one document per file", path,
-                                 docs[1].Mark().line + 1));
-  const YAML::Node root = docs.empty() ? YAML::Node() : docs.front();
   std::size_t visited = 0;
   reject_duplicate_keys(Reader(path), root, "", visited);
   return root;

@@ -1,0 +1,1 @@
+, 7x the peak.
