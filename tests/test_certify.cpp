@@ -374,7 +374,7 @@ TEST_CASE("certify refuses a V_m below the reference's own peak joint speed, fro
   check_refused(run_cli({"certify", problem, "--gains", gains, "--ld", "0.6", "--vm", fmt::format("{:.17g}", 0.99 * peak)}),
                 {"--vm ", "expected V_m >= "});
   check_refused(run_cli({"certify", problem, "--gains", gains, "--ld", "0.6", "--vm", "2e6"}),
-                {"--vm 2e+06: expected a bound >= 0 and <= 1e+06 rad/s"});
+                {"--vm 2000000: expected a bound >= 0 and <= 1e+06 rad/s"});
   const std::string bounds = dir.write("b.yaml", "kind: deltatune-bounds\nbounds:\n  V_m: {value: 1.0e-9, unit: rad/s}\n");
   check_refused(run_cli({"certify", problem, "--gains", gains, "--ld", "0.6", "--bounds", bounds}),
                 {bounds + ": bounds.V_m.value 1e-09: expected V_m >= "});

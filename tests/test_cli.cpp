@@ -595,11 +595,11 @@ TEST_CASE("Control bytes of a key or value are escaped in the one-line error", "
   TempDir dir;
   const std::string text = read_text(data_path(kGains));
   // An unknown key with a bell and a newline in it (YAML double-quoted escapes), and a value with ESC.
-  const std::string bad_key = dir.write("k.yaml", replace_once(text, "gains:", "\"be\\x07l\\nl\": 1\ngains:"));
+  const std::string bad_key = dir.write("k.yaml", text + "\"be\\x07l\\nl\": 1\n");
   const CliResult rk = run_cli({"simulate", data_path(kProblem), "--gains", bad_key});
   check_bad_input(rk, {"be\\x07l\\x0al: unknown key"});
   CHECK(rk.err.find('\x07') == std::string::npos);
-  const std::string bad_value = dir.write("v.yaml", replace_once(text, "gains:", "switching: \"s\\e[2Jgn\"\ngains:"));
+  const std::string bad_value = dir.write("v.yaml", replace_once(text, "switching: sgn", "switching: \"s\\e[2Jgn\""));
   const CliResult rv = run_cli({"simulate", data_path(kProblem), "--gains", bad_value});
   check_bad_input(rv, {"unknown switching 's\\x1b[2Jgn'"});
   CHECK(rv.err.find('\x1b') == std::string::npos);
@@ -610,9 +610,9 @@ TEST_CASE("--budget 0 and a budget above 10^6 are refused before any work", "[cl
   for (const std::string v : {"0", "-5", "1000001", "100000000"}) {
     INFO(v);
     check_bad_input(run_cli({"tune", data_path(kProblem), "--budget", v, "--quiet"}, dir.path()),
-                    {"--budget", v + ": expected 1 to 1000000 evaluations"});
+                    {"--budget " + v + ": expected 1 to 1000000 evaluations"});
     check_bad_input(run_cli({"compare", data_path(kProblem), "--tuned", "--budget", v}, dir.path()),
-                    {"--budget", v + ": expected 1 to 1000000 evaluations"});
+                    {"--budget " + v + ": expected 1 to 1000000 evaluations"});
     CHECK(dir.entries().empty());
   }
 }
@@ -633,7 +633,9 @@ TEST_CASE("tune --out /dev/full exits 2 with one line naming the path and writes
   const CliResult ok = run_cli({"tune", data_path(kProblem), "--config", cfg, "--budget", "1", "--quiet", "--out",
                                 dir.file("g.yaml")}, dir.path());
   INFO(ok.describe());
-  REQUIRE(ok.exit_code == 0);  // the same run writes its gains file to a real path
+  // The same run writes its gains file to a real path (exit 1: its certificate may fail, the file is written).
+  REQUIRE((ok.exit_code == 0 || ok.exit_code == 1));
+  REQUIRE(std::filesystem::is_regular_file(dir.file("g.yaml")));
   std::filesystem::remove(dir.file("g.yaml"));
   const CliResult r = run_cli({"tune", data_path(kProblem), "--config", cfg, "--budget", "1", "--quiet", "--out", "/dev/full"},
                               dir.path());

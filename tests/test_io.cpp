@@ -234,7 +234,7 @@ TEST_CASE("A tune config integer out of range or a non-name in objective.scenari
   const std::string base = replace_once(read_text(data_path("configs/tune-default.yaml")), "start: paper-npdsmc.yaml",
                                         "start: " + data_path(kGains));
   const std::vector<BrokenCase> cases = {
-      {"budget past int", "budget: 4000 ", "budget: 3e9 ", "algorithm.budget: expected an integer in 1..2147483647, got 3e9", true},
+      {"budget past int", "budget: 4000 ", "budget: 3e9 ", "algorithm.budget: expected an integer in 1..1000000, got 3e9", true},
       {"budget wrapping to 1", "budget: 4000 ", "budget: 4294967297 ", "algorithm.budget: expected an integer in 1..", true},
       {"budget zero", "budget: 4000 ", "budget: 0 ", "algorithm.budget: expected an integer in 1..", true},
       {"batch past int", "batch: 32", "batch: 4294967328", "algorithm.batch: expected an integer in 1..", true},
@@ -771,7 +771,7 @@ TEST_CASE("A folder given as an input file is named as a folder", "[io]") {
 
 TEST_CASE("A bounds file value outside the physical range names the key and the range", "[io][bounds]") {
   TempDir dir;
-  for (const std::string& bad : {"beta_1: {value: 0", "V_m: {value: 2.0e6", "K_G: {value: 1.0e308"}) {
+  for (const std::string bad : {"beta_1: {value: 0", "V_m: {value: 2.0e6", "K_G: {value: 1.0e308"}) {
     const std::string name = bad.substr(0, bad.find(':'));
     const std::string unit = bound_unit(name);
     const std::string path = dir.write("b.yaml", "kind: deltatune-bounds\nbounds:\n  " + bad + ", unit: " + unit + "}\n");

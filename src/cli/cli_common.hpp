@@ -49,7 +49,7 @@ inline GainsFile load_gains_for(const std::string& path, double gear_ratio, Cont
 }
 
 /// --budget and --threads of tune and compare --tuned, checked before anything is printed. budget 0 is the
-/// internal "the config's" (the option not given: a given --budget 0 is refused by budget_check at parsing).
+/// internal "the config's" (the option not given: a given --budget 0 is refused by add_budget_option).
 inline void check_tune_options(long budget, int threads) {
   if (budget != 0 && (budget < 1 || budget > kMaxTuneBudget))
     throw InputError(fmt::format("--budget {}: expected 1 to {} evaluations", budget, kMaxTuneBudget));
@@ -57,23 +57,18 @@ inline void check_tune_options(long budget, int threads) {
     throw InputError(fmt::format("--threads {}: expected 1 to {}", threads, kMaxTuneThreads));
 }
 
-/// The validator of a given --budget: a whole number of evaluations in 1..kMaxTuneBudget (0 included in the
-/// refusal: leave the option out for the config's budget). Text that is not a number is left to CLI11's message.
-inline CLI::Validator budget_check() {
-  return CLI::Validator(
-      [](std::string& text) -> std::string {
-        long v = 0;
-        std::size_t used = 0;
-        try {
-          v = std::stol(text, &used);
-        } catch (const std::exception&) {
-          return {};
-        }
-        if (used != text.size() || (v >= 1 && v <= kMaxTuneBudget)) return {};
-        return fmt::format("{}: expected 1 to {} evaluations (leave --budget out for the config's budget)", text,
-                           kMaxTuneBudget);
+/// --budget of tune and compare --tuned: a given value must be 1..kMaxTuneBudget (0 too is refused: leave the
+/// option out for the config's budget, which `budget` keeps as 0). Checked as the option is parsed (InputError).
+inline CLI::Option* add_budget_option(CLI::App* app, long& budget, const std::string& help) {
+  return app->add_option_function<long>(
+      "--budget",
+      [&budget](const long& v) {
+        if (v < 1 || v > kMaxTuneBudget)
+          throw InputError(fmt::format("--budget {}: expected 1 to {} evaluations (leave --budget out for the config's "
+                                       "budget)", v, kMaxTuneBudget));
+        budget = v;
       },
-      "1.." + std::to_string(kMaxTuneBudget));
+      help);
 }
 
 // Margin targets from --pm, --gm, --ms, --extra-delay: out of range names the option that set the key.

@@ -476,7 +476,7 @@ const bool registered = register_command(10, [](CLI::App& app, Commands& cmds) {
                 "Run the paper's gain sets under each unit reading (configs/paper-*-degrees.yaml, configs/paper-*.yaml, "
                 "the same numbers as SI) beside the problem's paper_results");
   cmp->add_option("--config", a->config, "With --tuned: tuning config (default configs/tune-default.yaml)");
-  cmp->add_option("--budget", a->budget, "With --tuned: evaluations per law (default: the config's)")->check(budget_check());
+  add_budget_option(cmp, a->budget, "With --tuned: evaluations per law (default: the config's)");
   cmp->add_option("--threads", a->threads, "With --tuned: worker threads")->capture_default_str();
   cmp->add_option("--seed", a->seed, "With --tuned: random seed")->capture_default_str();
   add_report_option(cmp, a->report_cmp);

@@ -340,8 +340,7 @@ const bool registered = register_command(20, [](CLI::App& app, Commands& cmds) {
   t->add_option("--feedforward-model", a->feedforward_model,
                 "nominal | a bounds file from `fit --out`: the model the feedforward evaluates (default: the config's)");
   t->add_option("--controller", a->controller, "npdsmc | npd | pdsmc | pd (default: the config's)");
-  t->add_option("--budget", a->budget, "Evaluations (each simulates every scenario); default: the config's")
-      ->check(budget_check());
+  add_budget_option(t, a->budget, "Evaluations (each simulates every scenario); default: the config's");
   t->add_option("--threads", a->threads, "Worker threads")->capture_default_str();
   t->add_option("--seed", a->seed, "Random seed (printed and stored in the gains file)")->capture_default_str();
   t->add_option("--pm", a->pm_deg, "Phase margin target [deg] (default: the config's constraints.margins.pm_deg)");

@@ -90,6 +90,9 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     std::cerr << "deltatune: " << one_line(e.what()) << "\n";
     return 2;
+  } catch (const InputError& e) {  // an option's own check (add_budget_option)
+    std::cerr << "deltatune: " << one_line(e.what()) << "\n";
+    return 2;
   }
   try {
     for (auto& c : cmds)
