@@ -605,7 +605,7 @@ TEST_CASE("Control bytes of a key or value are escaped in the one-line error", "
   CHECK(rv.err.find('\x1b') == std::string::npos);
 }
 
-TEST_CASE("--budget 0 and a budget above 10^6 are refused before any work", "[cli][tune]") {
+TEST_CASE("A given --budget of 0 or above 10^6 is refused before any work", "[cli][tune]") {
   TempDir dir;
   for (const std::string v : {"0", "-5", "1000001", "100000000"}) {
     INFO(v);
