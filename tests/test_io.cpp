@@ -815,3 +815,17 @@ TEST_CASE("A text yaml-cpp cannot start a document on is malformed YAML, not a h
     }
   }
 }
+
+TEST_CASE("An alias chain that would expand past 2^20 nodes is refused, not walked", "[io]") {
+  // Seven levels of ten aliases each: 10^7 nodes once expanded, from a file of a few hundred bytes.
+  std::string text = "l0: &l0 [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]\n";
+  for (int k = 1; k <= 7; ++k) {
+    std::string list;
+    for (int i = 0; i < 10; ++i) list += fmt::format("{}*l{}", i ? ", " : "", k - 1);
+    text += fmt::format("l{}: &l{} [{}]\n", k, k, list);
+  }
+  TempDir dir;
+  const std::string path = dir.write("bomb.yaml", text);
+  CHECK(input_error([&] { (void)load_problem(path); }) ==
+        path + ": more than 1048576 YAML nodes (aliases counted at each use): expected a deltatune file");
+}

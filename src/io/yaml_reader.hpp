@@ -168,7 +168,7 @@ inline std::string read_input_text(const std::string& path) {
 
 /// Most YAML nodes a file may have, counting aliased nodes at each use: a bound on the work of walking the tree,
 /// which alias chains (`b: [*a, *a]`, `c: [*b, *b]`, ...) would otherwise make exponential in the file size.
-inline constexpr std::size_t kMaxYamlNodes = std::size_t{1} << 22;
+inline constexpr std::size_t kMaxYamlNodes = std::size_t{1} << 20;
 
 /// Duplicate keys anywhere in the tree (yaml-cpp keeps both and lookups see the first): the second one is an
 /// InputError at its line, naming the dotted key and the line of the first. A key that is not a name (a list,
