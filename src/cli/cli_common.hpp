@@ -48,14 +48,27 @@ inline GainsFile load_gains_for(const std::string& path, double gear_ratio, Cont
   return gf;
 }
 
-/// --budget (0: the config's) and --threads of tune and compare --tuned, checked before anything is printed.
-/// TuneOptions::budget is an int, so a larger --budget is refused rather than narrowed.
+/// --budget and --threads of tune and compare --tuned, checked before anything is printed. budget 0 is the
+/// internal "the config's" (the option not given: a given --budget 0 is refused by add_budget_option).
 inline void check_tune_options(long budget, int threads) {
-  if (budget != 0 && budget < 1) throw InputError(fmt::format("--budget {}: expected at least 1 evaluation", budget));
-  if (budget > std::numeric_limits<int>::max())
-    throw InputError(fmt::format("--budget {}: expected at most {} evaluations", budget, std::numeric_limits<int>::max()));
+  if (budget != 0 && (budget < 1 || budget > kMaxTuneBudget))
+    throw InputError(fmt::format("--budget {}: expected 1 to {} evaluations", budget, kMaxTuneBudget));
   if (threads < 1 || threads > kMaxTuneThreads)
     throw InputError(fmt::format("--threads {}: expected 1 to {}", threads, kMaxTuneThreads));
+}
+
+/// --budget of tune and compare --tuned: a given value must be 1..kMaxTuneBudget (0 too is refused: leave the
+/// option out for the config's budget, which `budget` keeps as 0). Checked as the option is parsed (InputError).
+inline CLI::Option* add_budget_option(CLI::App* app, long& budget, const std::string& help) {
+  return app->add_option_function<long>(
+      "--budget",
+      [&budget](const long& v) {
+        if (v < 1 || v > kMaxTuneBudget)
+          throw InputError(fmt::format("--budget {}: expected 1 to {} evaluations (leave --budget out for the config's "
+                                       "budget)", v, kMaxTuneBudget));
+        budget = v;
+      },
+      help);
 }
 
 // Margin targets from --pm, --gm, --ms, --extra-delay: out of range names the option that set the key.
