@@ -989,7 +989,7 @@ TEST_CASE("A line without a line break is refused at its line, not read forever"
   CHECK_THROWS_WITH(parse_log("\xFF\xFEt", "u16.csv", LogReadOptions{}), Catch::Contains("u16.csv:1:1: the file is UTF-16"));
 }
 
-TEST_CASE("A 100 Hz log warns that the window spans too much of the motion; --window-s sets the window in seconds", "[fit]") {
+TEST_CASE("A 100 Hz log warns that the window spans too much of the motion, and a window given in seconds sets it", "[fit]") {
   const Experiment& e = excitation_run();
   TempDir dir;
   FitOptions o;

@@ -274,7 +274,7 @@ TEST_CASE("A bad trajectory CSV exits 2 with one line naming the file, the line 
     INFO(r.describe());
     CHECK(r.exit_code == 2);
     CHECK(r.err_lines() == 1);
-    CHECK_THAT(r.err, Contains(f == "/dev/zero" ? "line longer than 65536 bytes" : "is a folder"));
+    CHECK_THAT(r.err, Contains(f == "/dev/zero" ? "the line is longer than 65536 bytes" : "is a folder"));
   }
 }
 
@@ -362,7 +362,7 @@ TEST_CASE("Blended corners too tight for the radius, a reversal or a non-line se
   CHECK_THROWS_WITH(Trajectory(model, spec, 1e-3), Contains("segments[1].type") && Contains("line segments"));
 }
 
-TEST_CASE("robot: from another problem file takes its robot, with overrides; cycles and missing files are refused",
+TEST_CASE("robot: from another problem file takes its robot, with overrides, and cycles and missing files are refused",
           "[paths][io]") {
   TempDir tmp;
   const Problem base = load_problem(data_path("problems/paper-case1.yaml"));

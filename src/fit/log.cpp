@@ -1,4 +1,5 @@
 #include <deltatune/fit/log.hpp>
+#include <deltatune/io/text_file.hpp>
 #include <deltatune/io/problem_io.hpp>
 
 #include <algorithm>
@@ -587,31 +588,7 @@ LogData parse_log(const std::string& text, const std::string& path, const LogRea
 }
 
 LogData read_log(const std::string& path, const LogReadOptions& options) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(fmt::format("{}: cannot open the log for reading", path));
-  // Read in chunks, refusing a line longer than the limit as soon as it is seen (a device like /dev/zero never ends
-  // a line) and a file larger than max_file_size.
-  std::string text;
-  char buf[1 << 16];
-  std::size_t line_start = 0;
-  int lineno = 1;
-  while (in) {
-    in.read(buf, sizeof(buf));
-    const std::size_t n = static_cast<std::size_t>(in.gcount());
-    if (n == 0) break;
-    const std::size_t old = text.size();
-    text.append(buf, n);
-    for (std::size_t i = old; i < text.size(); ++i)
-      if (text[i] == '\n') line_start = i + 1, ++lineno;
-    if (text.size() - line_start > options.max_line_length + 1)  // + 1: a CR before the line break
-      throw InputError(fmt::format("{}:{}: the line is longer than {} bytes (a binary file, or no line breaks?): expected "
-                                   "a CSV text log, one sample per line",
-                                   path, lineno, options.max_line_length));
-    if (text.size() > options.max_file_size)
-      throw InputError(fmt::format("{}: the file is larger than {} MiB: expected a log of at most that size (split it)",
-                                   path, options.max_file_size >> 20));
-  }
-  if (in.bad()) throw InputError(fmt::format("{}: read error", path));
+  const std::string text = read_text_file(path, options.max_line_length, options.max_file_size, "a CSV text log, one sample per line");
   return parse_log(text, path, options);
 }
 

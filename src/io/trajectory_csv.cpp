@@ -1,3 +1,4 @@
+#include <deltatune/io/text_file.hpp>
 #include <deltatune/io/trajectory_csv.hpp>
 #include <deltatune/io/problem_io.hpp>
 
@@ -264,31 +265,8 @@ TabulatedPath parse_trajectory_csv(const std::string& text, const std::string& p
 }
 
 TabulatedPath read_trajectory_csv(const std::string& path, const std::string& space) {
-  std::error_code ec;
-  namespace fs = std::filesystem;
-  if (fs::is_directory(path, ec)) throw InputError(fmt::format("{}: is a folder: expected a CSV file", path));
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(fmt::format("{}: cannot open file for reading", path));
-  // Bounded read: a trajectory file larger than kMaxRows lines of kMaxLine bytes cannot be valid anyway.
-  constexpr std::streamsize kMaxBytes = 512LL << 20;
-  // A line longer than kMaxLine stops the read at once (a device such as /dev/zero never ends a line).
-  std::string text;
-  std::array<char, 1 << 16> buf{};
-  std::size_t line_start = 0, lines = 1;
-  while (in) {
-    in.read(buf.data(), buf.size());
-    const std::size_t from = text.size();
-    text.append(buf.data(), static_cast<std::size_t>(in.gcount()));
-    for (std::size_t i = from; i < text.size(); ++i)
-      if (text[i] == '\n') {
-        line_start = i + 1;
-        ++lines;
-      }
-    if (text.size() - line_start > kMaxLine + 3)  // + a byte-order mark
-      throw InputError(fmt::format("{}:{}: line longer than {} bytes: expected a CSV line", path, lines, kMaxLine));
-    if (static_cast<std::streamsize>(text.size()) > kMaxBytes)
-      throw InputError(fmt::format("{}: larger than {} MiB: expected a trajectory CSV", path, kMaxBytes >> 20));
-  }
+  // A file larger than kMaxRows lines cannot be valid anyway: 512 MiB is far above that.
+  const std::string text = read_text_file(path, kMaxLine, std::size_t{512} << 20, "a trajectory CSV, one sample per line");
   return parse_trajectory_csv(text, path, space);
 }
 
