@@ -100,7 +100,7 @@ DeltaParams read_robot(const Reader& r, const YAML::Node& n, std::vector<std::st
 PlantSpec read_plant(const Reader& r, const YAML::Node& n, const std::string& p, PlantSpec base) {
   r.check_keys(n, p, {"payload", "plate_mass_scale", "arm_mass_scale", "forearm_mass_scale", "motor_inertia_scale", "viscous",
                       "coulomb", "coulomb_velocity", "disturbance", "torque_limit", "encoder_counts", "delay_steps",
-                      "delay_kind"});
+                      "delay_kind", "initial_error"});
   PlantSpec s = base;
   s.payload = r.non_negative(n, "payload", p, base.payload, "a mass [kg]");
   s.plate_mass_scale = r.positive(n, "plate_mass_scale", p, base.plate_mass_scale, "a factor");
@@ -114,6 +114,7 @@ PlantSpec read_plant(const Reader& r, const YAML::Node& n, const std::string& p,
   // Ranges here only keep the casts exact; validate_plant below checks the domain (delay_steps 0..15).
   s.encoder_counts = r.int_in(n, "encoder_counts", p, base.encoder_counts, 0);
   s.delay_steps = r.int_in(n, "delay_steps", p, base.delay_steps, 0);
+  s.initial_error = r.vec3(n, "initial_error", p, base.initial_error, true);
   if (n["delay_kind"].IsDefined()) {
     const std::string kind = r.str(n, "delay_kind", p, std::nullopt);
     if (kind == "computation") s.delay_kind = DelayKind::computation;
@@ -122,7 +123,7 @@ PlantSpec read_plant(const Reader& r, const YAML::Node& n, const std::string& p,
   }
   if (YAML::Node d = n["disturbance"]; d.IsDefined()) {
     const std::string dp = p + ".disturbance";
-    r.check_keys(d, dp, {"kind", "amplitude", "start", "frequency", "bandwidth", "seed"});
+    r.check_keys(d, dp, {"kind", "amplitude", "start", "frequency", "phase", "bandwidth", "seed"});
     const std::string kind = r.str(d, "kind", dp, std::nullopt);
     if (kind == "none") s.disturbance.kind = DisturbanceKind::none;
     else if (kind == "step") s.disturbance.kind = DisturbanceKind::step;
@@ -132,6 +133,7 @@ PlantSpec read_plant(const Reader& r, const YAML::Node& n, const std::string& p,
     s.disturbance.amplitude = r.vec3(d, "amplitude", dp, base.disturbance.amplitude, true);
     s.disturbance.start = r.non_negative(d, "start", dp, base.disturbance.start, "a time [s]");
     s.disturbance.frequency = r.positive(d, "frequency", dp, base.disturbance.frequency, "a frequency [Hz]");
+    s.disturbance.phase = r.num(d, "phase", dp, base.disturbance.phase);
     s.disturbance.bandwidth = r.positive(d, "bandwidth", dp, base.disturbance.bandwidth, "a frequency [Hz]");
     s.disturbance.seed = static_cast<std::uint64_t>(r.integer(d, "seed", dp, static_cast<std::int64_t>(base.disturbance.seed), 0,
                                                               std::numeric_limits<std::int64_t>::max()));
@@ -276,7 +278,7 @@ Problem load_problem(const std::string& path) {
   const YAML::Node root = load_yaml(path);
   const Reader r(path);
   r.check_keys(root, "", {"name", "description", "robot", "control", "simulation", "plant", "trajectory", "scenarios", "region",
-                          "paper_results"});
+                          "paper_results", "uncertainty", "spec"});
   Problem pb;
   pb.path = path;
   pb.name = r.str(root, "name", "", std::nullopt);
@@ -334,6 +336,8 @@ Problem load_problem(const std::string& path) {
   }
 
   if (YAML::Node pr = root["paper_results"]; pr.IsDefined()) pb.paper_results = read_paper_results(r, pr);
+  if (YAML::Node u = root["uncertainty"]; u.IsDefined()) pb.uncertainty = io_detail::read_uncertainty(r, u);
+  if (YAML::Node sp = root["spec"]; sp.IsDefined()) pb.spec = io_detail::read_spec(r, sp);
 
   // Feasibility of the path (every sample reachable, not singular, cond(J) under the limit), and the torque the
   // nominal model needs to follow it (inverse dynamics M qddot + C qdot + G) under the plant's limit.
@@ -341,6 +345,9 @@ Problem load_problem(const std::string& path) {
     const DeltaModel model(pb.robot);
     const Trajectory traj(model, pb.trajectory, pb.sim.period);
     if (pb.trajectory.torque_check) check_nominal_torque(model, traj, pb.plant.torque_limit);
+    if (pb.spec.max_error && !(pb.spec.settle_time < traj.duration()))
+      r.fail(root["spec"]["settle_time"], "spec.settle_time",
+             fmt::format("{} s is not before the end of the trajectory ({:.4g} s)", pb.spec.settle_time, traj.duration()));
   } catch (const std::invalid_argument& e) {
     r.fail_msg(e.what());
   }

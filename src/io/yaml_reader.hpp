@@ -265,4 +265,10 @@ inline YAML::Node load_yaml(const std::string& path) {
 /// the kind (default none) and the model (nominal, or a bounds file from `fit --out` relative to the file).
 Feedforward read_feedforward_keys(const Reader& r, const YAML::Node& root, const std::string& path);
 
+/// A problem's `uncertainty:` block (src/io/uncertainty_io.cpp): the dimensions in the order of
+/// problems/README.md; a key not written adds no dimension.
+UncertaintySet read_uncertainty(const Reader& r, const YAML::Node& n);
+/// A problem's `spec:` block; `assumption_2: {bounds: FILE}` is read relative to the problem file's folder.
+Spec read_spec(const Reader& r, const YAML::Node& n);
+
 }  // namespace deltatune::io_detail

@@ -80,8 +80,13 @@ void validate_plant(const PlantSpec& p, const std::string& w) {
   need(p.torque_limit > 0, "torque_limit", "a torque > 0 N m", p.torque_limit);
   need(p.encoder_counts >= 0, "encoder_counts", "a count >= 0 (0 = ideal)", p.encoder_counts);
   need(p.delay_steps >= 0 && p.delay_steps <= 15, "delay_steps", "an integer in 0..15", p.delay_steps);
-  if (p.disturbance.kind == DisturbanceKind::sine)
+  for (int i = 0; i < 3; ++i)
+    need(std::isfinite(p.initial_error[i]) && std::abs(p.initial_error[i]) <= 0.5, "initial_error", "angles within +-0.5 rad",
+         p.initial_error[i]);
+  if (p.disturbance.kind == DisturbanceKind::sine) {
     need(p.disturbance.frequency > 0, "disturbance.frequency", "a frequency > 0 Hz", p.disturbance.frequency);
+    need(std::isfinite(p.disturbance.phase), "disturbance.phase", "a finite angle [rad]", p.disturbance.phase);
+  }
   if (p.disturbance.kind == DisturbanceKind::noise)
     need(p.disturbance.bandwidth > 0, "disturbance.bandwidth", "a frequency > 0 Hz", p.disturbance.bandwidth);
 }
@@ -102,7 +107,7 @@ struct PlantOde {
     switch (d.kind) {
       case DisturbanceKind::none: return Vec3::Zero();
       case DisturbanceKind::step: return d.amplitude;
-      case DisturbanceKind::sine: return d.amplitude * std::sin(2.0 * M_PI * d.frequency * (t - d.start));
+      case DisturbanceKind::sine: return d.amplitude * std::sin(2.0 * M_PI * d.frequency * (t - d.start) + d.phase);
       case DisturbanceKind::noise: return noise;
     }
     return Vec3::Zero();
@@ -185,11 +190,11 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
   if (ps.disturbance.kind == DisturbanceKind::noise)
     for (int i = 0; i < 3; ++i) noise[i] = ps.disturbance.amplitude[i] * normal(rng);
 
-  Vec3 q = traj[0].q, qd = Vec3::Zero();
+  Vec3 q = traj[0].q + ps.initial_error, qd = Vec3::Zero();
   Vec3 tau_prev = Vec3::Zero(), q_meas_prev = Vec3::Zero();
   double se_x = 0, se_y = 0, se_z = 0, sum_tau2 = 0, sum_dtau = 0;
   // Maxima of the squared norms; sqrt is monotonic, so one sqrt after the run gives the maxima of the norms exactly.
-  double max_ex2 = 0, last_ex2 = 0, max_qd2 = 0, max_d2 = 0;
+  double max_ex2 = 0, max_settled2 = 0, last_ex2 = 0, max_qd2 = 0, max_d2 = 0;
   const double max_qd2_allowed = opt.max_joint_speed * opt.max_joint_speed;
   std::size_t n_sat = 0, n = 0;
   Metrics& m = res.metrics;
@@ -286,6 +291,7 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
     se_z += ex.z() * ex.z();
     last_ex2 = ex.squaredNorm();
     max_ex2 = std::max(max_ex2, last_ex2);
+    if (t >= opt.settle_time) max_settled2 = std::max(max_settled2, last_ex2);
     sum_tau2 += tau.squaredNorm();
     m.peak_torque = std::max(m.peak_torque, tau.cwiseAbs().maxCoeff());
     if (k > 0) sum_dtau += (tau - tau_prev).cwiseAbs().sum();
@@ -374,6 +380,7 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
 
   res.steps = n;
   m.max_error = std::sqrt(max_ex2);
+  m.max_settled_error = std::sqrt(max_settled2);
   m.final_error = std::sqrt(last_ex2);
   m.max_qdot_norm = std::sqrt(max_qd2);
   m.max_d_norm = std::sqrt(max_d2);

@@ -5,6 +5,7 @@
 #include <deltatune/control/controller.hpp>
 #include <deltatune/robot/delta_model.hpp>
 #include <deltatune/sim/simulator.hpp>
+#include <deltatune/sim/uncertainty.hpp>
 #include <deltatune/trajectory/trajectory.hpp>
 
 #include <optional>
@@ -49,6 +50,8 @@ struct Problem {
   TrajectorySpec trajectory;
   std::optional<JointBox> joint_box;  ///< optional `region: box:` for `bounds --region box`
   std::optional<PaperResults> paper_results;  ///< optional `paper_results:`: published figures to compare against
+  UncertaintySet uncertainty;  ///< optional `uncertainty:`: what `falsify` searches (empty when absent)
+  Spec spec;                   ///< optional `spec:`: what `falsify` checks (empty when absent)
 
   const Scenario& scenario(const std::string& name) const;  ///< throws InputError listing valid names
 };

@@ -26,6 +26,7 @@ struct Disturbance {
   Vec3 amplitude = Vec3::Zero();  ///< step value, sine amplitude, or noise standard deviation [N m]
   double start = 0.0;             ///< onset time [s]
   double frequency = 1.0;         ///< sine frequency [Hz], > 0
+  double phase = 0.0;             ///< sine phase [rad]: w = a sin(2 pi f (t - start) + phase) from the onset on
   double bandwidth = 20.0;        ///< noise: first-order low-pass corner [Hz], > 0
   std::uint64_t seed = 1;         ///< noise: random seed (printed and stored in every output)
 };
@@ -51,6 +52,7 @@ struct PlantSpec {
   double torque_limit = 3.4;       ///< joint-side saturation [N m], > 0 (docs/design.md §4: 0.29 N m peak x r_g 12)
   int encoder_counts = 0;          ///< motor-side counts per revolution, 0 = ideal position sensor
   int delay_steps = 0;             ///< delay between a sample and its torque taking effect [periods], 0..15
+  Vec3 initial_error = Vec3::Zero();///< q(0) - q_d(0) [rad], each |.| <= 0.5; the robot starts at rest
   DelayKind delay_kind = DelayKind::computation;
 };
 
@@ -73,6 +75,7 @@ struct SimOptions {
   double max_tracking_error = 0.5;       ///< |q~| beyond this (any joint) counts as divergence [rad]
   bool record_trace = false;
   bool compute_disturbance = true;       ///< evaluate d(t) of (3) each control step (one extra dynamics call)
+  double settle_time = 0.0;              ///< Metrics::max_settled_error counts samples from this time on [s], >= 0
   /// Model-based feedforward added to the law's torque (sim/feedforward.hpp); none by default. Its model's
   /// geometry is the nominal model's. It costs one kinematic evaluation at the reference per control step.
   Feedforward feedforward;
@@ -85,6 +88,7 @@ const char* to_string(SimStatus s);
 struct Metrics {
   double rmse_x = 0, rmse_y = 0, rmse_z = 0, rmse = 0;  ///< [m]
   double max_error = 0;            ///< max |x - x_d| [m]
+  double max_settled_error = 0;    ///< max |x - x_d| over the samples at t >= SimOptions::settle_time [m]
   double rms_torque = 0;           ///< sqrt(mean over samples and joints tau_i^2) [N m]
   double peak_torque = 0;          ///< max |tau_i| [N m]
   double chattering = 0;           ///< mean over steps and joints |tau_k - tau_(k-1)| [N m]

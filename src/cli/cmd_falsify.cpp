@@ -1,0 +1,205 @@
+// `falsify`: search the problem's uncertainty set for the plant on which a gain set breaks the specification.
+#include <deltatune/falsify/falsifier.hpp>
+#include <deltatune/report/falsify_report.hpp>
+
+#include <atomic>
+#include <csignal>
+#include <fmt/format.h>
+#include <memory>
+#include <unistd.h>
+
+#include "cli_common.hpp"
+#include "falsify_run.hpp"
+#include "report_option.hpp"
+
+namespace deltatune {
+
+namespace {
+
+std::atomic<bool> g_interrupted{false};
+extern "C" void on_sigint_falsify(int) { g_interrupted.store(true); }
+
+struct FalsifyArgs {
+  std::string problem, gains, controller, method = "nlopt", out;
+  long budget = 2000;
+  int threads = 1;
+  std::uint64_t seed = 1;
+  bool json = false, quiet = false;
+  ReportFlag report;
+};
+
+FalsifyOptions options_of(const FalsifyArgs& a, FalsifyMethod m, bool progress) {
+  FalsifyOptions o;
+  o.budget = a.budget;
+  o.seed = a.seed;
+  o.threads = a.threads;
+  o.method = m;
+  o.stop = &g_interrupted;
+  if (progress) {
+    auto last = std::make_shared<double>(-1.0);
+    const char* label = to_string(m);
+    o.progress = [last, label](long evals, long total, double worst, double wall) {
+      if (wall - *last < 0.1 && evals < total) return;
+      *last = wall;
+      fmt::print(stderr, "\r  falsify ({}): {:>6}/{} evaluations, lowest rho {:+.4f}, {:.1f} s   ", label, evals, total, worst, wall);
+    };
+  }
+  return o;
+}
+
+void print_set(const FalsifyTarget& t) {
+  fmt::print("Uncertainty set ({} dimensions, over the problem's plant):\n", t.set.dims.size());
+  for (const UncertainDimension& d : t.set.dims) {
+    if (d.param == UncertainParam::disturbance_family) {
+      std::string kinds;
+      for (double c : d.choices) kinds += (kinds.empty() ? "" : ", ") + dimension_value(d, c).substr(d.name.size() + 1);
+      fmt::print("  {:<34} one of {{{}}}\n", d.name, kinds);
+    } else if (!d.choices.empty()) {
+      std::string vals;
+      for (double c : d.choices) vals += fmt::format("{}{:.0f}", vals.empty() ? "" : ", ", c);
+      fmt::print("  {:<34} one of {{{}}} {}\n", d.name, vals, d.unit);
+    } else if (d.is_integer()) {
+      fmt::print("  {:<34} {:.0f} .. {:.0f} {}\n", d.name, d.lo, d.hi, d.unit);
+    } else {
+      fmt::print("  {:<34} [{:.6g}, {:.6g}] {}\n", d.name, d.lo, d.hi, d.unit);
+    }
+  }
+  const Spec& s = t.spec;
+  std::string clauses;
+  auto add = [&](const std::string& c) { clauses += (clauses.empty() ? "" : "; ") + c; };
+  if (s.max_error) add(fmt::format("max_error {:.4g} m after {:.4g} s", *s.max_error, s.settle_time));
+  if (s.rmse) add(fmt::format("rmse {:.4g} m", *s.rmse));
+  if (s.max_saturated_fraction) add(fmt::format("max_saturated_fraction {:.4g}", *s.max_saturated_fraction));
+  if (s.l_d) add(fmt::format("assumption_2 ||d|| <= {:.4g} N m ({})", *s.l_d, s.l_d_source));
+  fmt::print("Spec: {}; every run must complete\n", clauses);
+}
+
+json clauses_json(const std::vector<ClauseValue>& cs) {
+  json a = json::array();
+  for (const ClauseValue& c : cs)
+    a.push_back({{"clause", c.name}, {"unit", c.unit}, {"value", jnum(c.value)}, {"bound", c.bound}, {"rho", jnum(c.rho)}});
+  return a;
+}
+
+json result_json(const FalsifyTarget& t, const FalsifyResult& r) {
+  json point = json::object();
+  for (std::size_t i = 0; i < t.set.dims.size(); ++i) point[t.set.dims[i].name] = r.worst.values[i];
+  return {{"method", to_string(r.method)}, {"seed", r.seed}, {"threads", r.threads}, {"evaluations", r.evaluations},
+          {"wall_s", r.wall_s}, {"termination", to_string(r.termination)}, {"message", r.message},
+          {"counterexample", r.counterexample()}, {"worst_rho", jnum(r.worst.rho)}, {"binding", r.worst.binding},
+          {"worst_point", point}, {"worst_status", to_string(r.worst.run.status)}, {"clauses", clauses_json(r.worst.clauses)}};
+}
+
+int cmd_falsify(const FalsifyArgs& a) {
+  check_falsify_options(a.budget, a.threads);
+  const FalsifyMethod method = [&] {
+    try {
+      return parse_falsify_method(a.method);
+    } catch (const std::invalid_argument& e) {
+      throw InputError(std::string("--method: ") + e.what());
+    }
+  }();
+  check_out_file(a.out, "--out");
+  const ProblemSetup setup(load_problem(a.problem));
+  const double rg = setup.problem.robot.gear_ratio;
+  GainsFile gf = load_gains(a.gains, rg);
+  const ControllerType type = !a.controller.empty() ? parse_controller_option(a.controller)
+                                                    : gf.controller.value_or(ControllerType::npdsmc);
+  gf = load_gains_for(a.gains, rg, type);
+  const FalsifyTarget target = falsify_target(setup, type, gf.si, gf.feedforward);
+  const std::string report_dir = prepare_report_dir(a.report, setup.problem.name, "falsify");
+
+  const bool tty = ::isatty(2) && !a.quiet && !a.json;
+  if (!a.json) {
+    fmt::print("Falsifying {} ({}) on {} ({}): method {}, budget {}, seed {}, {} thread(s)\n", a.gains, display_name(type),
+               setup.problem.name, a.problem, to_string(method), a.budget, a.seed, a.threads);
+    print_set(target);
+  }
+  g_interrupted.store(false);
+  auto* previous = std::signal(SIGINT, on_sigint_falsify);
+  const FalsifyResult r = falsify(target, options_of(a, method, tty));
+  if (tty) fmt::print(stderr, "\n");
+  // The report compares with the random baseline at the same budget and seed (not when interrupted).
+  std::optional<FalsifyResult> baseline;
+  if (!report_dir.empty() && method == FalsifyMethod::optimiser && r.termination != FalsifyTermination::interrupted) {
+    baseline = falsify(target, options_of(a, FalsifyMethod::random, tty));
+    if (tty) fmt::print(stderr, "\n");
+  }
+  std::signal(SIGINT, previous);
+  const bool interrupted = r.termination == FalsifyTermination::interrupted;
+
+  if (!a.out.empty()) {
+    const std::string header = fmt::format(
+        "# deltatune falsify {} --gains {} --budget {} --seed {} --method {}\n"
+        "# The worst case of {} evaluations ({}): rho {:+.6f}, binding clause {}. Paste the entry below into the\n"
+        "# problem's `scenarios:` list (its plant keys are written over the problem's `plant:`).\n",
+        a.problem, a.gains, a.budget, a.seed, to_string(method), r.evaluations, to_string(r.termination), r.worst.rho,
+        r.worst.binding);
+    write_file_atomic(a.out, scenario_yaml(target, r, fmt::format("falsified_seed{}", a.seed), header));
+  }
+
+  if (a.json) {
+    json j{{"problem", setup.problem.name}, {"problem_file", a.problem}, {"gains_file", a.gains}, {"controller", to_string(type)},
+           {"budget", a.budget}, {"result", result_json(target, r)}, {"out", a.out}};
+    if (baseline) j["random_baseline"] = result_json(target, *baseline);
+    fmt::print("{}\n", j.dump(2));
+  } else {
+    fmt::print("\n{} evaluations in {:.2f} s ({:.0f} per s), termination {}: {}\n", r.evaluations, r.wall_s,
+               r.wall_s > 0 ? r.evaluations / r.wall_s : 0.0, to_string(r.termination), r.message);
+    fmt::print("Worst case: {}\n", point_text(target.set, r.worst.values));
+    fmt::print("  run {}{}\n", to_string(r.worst.run.status), r.worst.run.message.empty() ? "" : ": " + r.worst.run.message);
+    fmt::print("{}", report::falsify_clause_table(r.worst.clauses).to_text());
+    if (baseline)
+      fmt::print("Random baseline (same budget and seed): lowest rho {:+.4f} ({}); optimiser {:+.4f}\n", baseline->worst.rho,
+                 baseline->worst.binding, r.worst.rho);
+    if (r.counterexample())
+      fmt::print("\nCOUNTEREXAMPLE: rho {:+.4f} < 0, clause {} violated{}\n", r.worst.rho, r.worst.binding,
+                 a.out.empty() ? " (--out FILE writes it as a scenario)" : "");
+    else
+      fmt::print("\nNo counterexample in {} evaluations: lowest rho {:+.4f} ({}). A finite search, not a proof.\n",
+                 r.evaluations, r.worst.rho, r.worst.binding);
+    if (!a.out.empty()) fmt::print("Wrote {} (the worst case as a scenario, seed {})\n", a.out, a.seed);
+  }
+
+  if (!report_dir.empty()) {
+    report::FalsifyReportInput in;
+    in.command_line = command_text({"deltatune falsify", a.problem, "--gains " + a.gains,
+                                    a.controller.empty() ? "" : "--controller " + a.controller, fmt::format("--budget {}", a.budget),
+                                    fmt::format("--seed {}", a.seed), a.threads != 1 ? fmt::format("--threads {}", a.threads) : "",
+                                    "--method " + a.method, a.out.empty() ? "" : "--out " + a.out, "--report " + report_dir});
+    in.gains_path = a.gains;
+    in.target = &target;
+    in.result = &r;
+    in.baseline = baseline ? &*baseline : nullptr;
+    SimOptions so = setup.problem.sim;
+    so.feedforward = gf.feedforward;
+    so.record_trace = true;
+    in.nominal = simulate(setup.model, setup.trajectory, type, gf.si, setup.problem.scenarios.front(), so);
+    in.nominal_name = setup.problem.scenarios.front().name;
+    in.worst = evaluate_point(target, r.worst.values, a.seed, true).run;
+    in.worst_file = a.out;
+    write_cli_report(report::falsify_report(in), report_dir, a.json);
+  }
+  if (r.counterexample()) return 1;
+  return interrupted ? 130 : 0;
+}
+
+const bool registered = register_command(35, [](CLI::App& app, Commands& cmds) {
+  auto a = std::make_shared<FalsifyArgs>();
+  auto* f = app.add_subcommand("falsify", "Search the problem's uncertainty set for a plant on which the gains break its spec");
+  f->add_option("problem", a->problem, "Problem file (YAML) with `uncertainty:` and `spec:` blocks")->required();
+  f->add_option("--gains", a->gains, "Gains file (YAML)")->required();
+  f->add_option("--controller", a->controller, "npdsmc | npd | pdsmc | pd (default: the gains file's controller)");
+  f->add_option("--budget", a->budget, "Evaluations (one simulation each)")->capture_default_str();
+  f->add_option("--seed", a->seed, "Random seed of the search and of the noise family (printed and stored)")->capture_default_str();
+  f->add_option("--threads", a->threads, "Worker threads (random batches and the discrete sweep)")->capture_default_str();
+  f->add_option("--method", a->method, "nlopt (global CRS2-LM, discrete sweep, local Nelder-Mead) | random")->capture_default_str();
+  f->add_option("--out", a->out, "Write the worst case as a `scenarios:` entry (YAML)");
+  f->add_flag("--json", a->json, "Print a JSON summary");
+  f->add_flag("--quiet", a->quiet, "No progress line");
+  add_report_option(f, a->report);
+  cmds.push_back({f, [a] { return cmd_falsify(*a); }});
+});
+
+}  // namespace
+}  // namespace deltatune
