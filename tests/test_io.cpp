@@ -423,7 +423,8 @@ TEST_CASE("problems/README.md documents every key the shipped files and the read
       "bandwidth", "seed", "segments", "v_max", "a_max", "profile", "hold_start", "hold_end", "max_condition", "type",
       "to", "height", "bulge", "dwell", "box", "controller", "note", "units", "gains", "switching", "boundary_layer",
       "position", "velocity", "torque", "lo", "hi", "paper_results", "source", "npd", "pdsmc", "npdsmc", "pd", "rmse",
-      "rmse_x", "rmse_y", "rmse_z"};
+      "rmse_x", "rmse_y", "rmse_z", "uncertainty", "spec", "initial_error", "phase", "onset", "sine", "step", "noise",
+      "max_error", "settle_time", "max_saturated_fraction", "assumption_2", "l_d", "bounds"};
   for (const char* g : kGainNames) keys.insert(g);
   namespace fs = std::filesystem;
   int files = 0;

@@ -16,6 +16,7 @@
 #include <unistd.h>
 
 #include "cli_common.hpp"
+#include "falsify_run.hpp"
 #include "tune_run.hpp"
 
 namespace deltatune {
@@ -61,7 +62,42 @@ struct BenchArgs {
   long tune_budget = 0;
   bool fit = false;
   bool integrators = false;
+  bool falsify = false;
 };
+
+// `bench --falsify`: a 2000-evaluation falsify of the shipped tuned gains over the problem's uncertainty set, on 1 and
+// 2 threads, mean of 3 runs each (speed target: <= 30 s on a 2-core machine).
+int run_falsify_bench(const BenchArgs& args) {
+  const ProblemSetup setup(load_problem(resolve_data_path(args.problem)));
+  const GainsFile gf = load_gains(resolve_data_path("configs/tuned-paper-case1.yaml"), setup.problem.robot.gear_ratio);
+  const FalsifyTarget t = falsify_target(setup, gf.controller.value_or(ControllerType::npdsmc), gf.si, gf.feedforward);
+  std::map<int, FalsifyResult> last;
+  for (int threads : {1, 2}) {
+    benchmark::RegisterBenchmark(fmt::format("falsify/2000 evaluations/{} thread(s)", threads).c_str(),
+                                 [&, threads](benchmark::State& st) {
+                                   for (auto _ : st) {
+                                     FalsifyOptions o;
+                                     o.budget = 2000;
+                                     o.threads = threads;
+                                     last[threads] = falsify(t, o);
+                                   }
+                                 })
+        ->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
+  }
+  const Collector rep = run_registered(!args.json);
+  auto mean_s = [&](int threads) { return rep.ns_.at(fmt::format("falsify/2000 evaluations/{} thread(s)", threads)) * 1e-3; };
+  const double s1 = mean_s(1), s2 = mean_s(2);
+  if (args.json) {
+    nlohmann::ordered_json j{{"problem", setup.problem.name}, {"evaluations", 2000}, {"wall_s_1_thread", s1},
+                             {"wall_s_2_threads", s2}, {"worst_rho", last[1].worst.rho}, {"binding", last[1].worst.binding}};
+    fmt::print("{}\n", j.dump(2));
+  } else {
+    fmt::print("\nfalsify of configs/tuned-paper-case1.yaml on {} ({} dimensions), 2000 evaluations, mean of 3: {:.3f} s on 1 "
+               "thread, {:.3f} s on 2 (target <= 30 s); lowest rho {:+.4f} ({})\n",
+               setup.problem.name, t.set.dims.size(), s1, s2, last[1].worst.rho, last[1].worst.binding);
+  }
+  return 0;
+}
 
 // `bench --fit`: read and fit a 60 s, 1 kHz log made by simulating the problem's path back and forth with the shipped
 // tuned gains on the fit's test plant: payload, friction and a 0.2 N m, 2 Hz sine (speed target: <= 5 s).
@@ -241,6 +277,7 @@ int run_bench(const BenchArgs& args) {
   if (args.tune) return run_tune_bench(args);
   if (args.fit) return run_fit_bench(args);
   if (args.integrators) return run_integrator_bench(args);
+  if (args.falsify) return run_falsify_bench(args);
   const ProblemSetup setup(load_problem(resolve_data_path(args.problem)));
   const GainsFile gf = load_gains(resolve_data_path("configs/paper-npdsmc.yaml"), setup.problem.robot.gear_ratio);
   const Scenario& sc = setup.problem.scenarios.front();
@@ -350,6 +387,7 @@ const bool registered = register_command(90, [](CLI::App& app, Commands& cmds) {
   b->add_flag("--tune", a->tune, "Time the default tune on 1 and 2 threads instead");
   b->add_option("--tune-budget", a->tune_budget, "Budget for --tune (default: the config's)");
   b->add_flag("--fit", a->fit, "Time reading and fitting a 60 s, 1 kHz log instead");
+  b->add_flag("--falsify", a->falsify, "Time a 2000-evaluation falsify of the shipped tuned gains on 1 and 2 threads instead");
   b->add_flag("--integrators", a->integrators,
               "Cost and accuracy (vs rk4 x 10, every scenario) of each integrator with one sub-step instead");
   cmds.push_back({b, [a] { return run_bench(*a); }});

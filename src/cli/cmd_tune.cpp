@@ -15,6 +15,7 @@
 #include <deltatune/report/tables.hpp>
 
 #include "cli_common.hpp"
+#include "falsify_run.hpp"
 #include "report_option.hpp"
 #include "tune_run.hpp"
 
@@ -34,6 +35,8 @@ struct TuneArgs {
   std::uint64_t seed = 1;
   std::optional<double> pm_deg, gm_db, ms;  // margin targets replacing the config's
   std::optional<int> extra_delay;
+  int falsify_rounds = 0;      // counterexample-guided rounds; 0 = off
+  long falsify_budget = 500;   // evaluations of each round's falsify
   bool json = false;
   bool quiet = false;
   ReportFlag report;
@@ -103,6 +106,12 @@ TuneRun run_tune(const ProblemSetup& setup, const TuneRequest& req) {
   run.cfg = load_tune_config(config_path, setup.problem.robot.gear_ratio);
   if (req.controller) run.cfg.controller = *req.controller;
   apply_margin_overrides(req, run.cfg);
+  if (req.start) {
+    run.cfg.start = *req.start;
+    run.cfg.start_source = "the previous round's tuned gains";
+  }
+  if (!run.cfg.scenarios.empty())
+    run.cfg.scenarios.insert(run.cfg.scenarios.end(), req.extra_scenarios.begin(), req.extra_scenarios.end());
   // --feedforward and --feedforward-model override the config's (and its start file's) feedforward.
   if (!feedforward.empty()) {
     try {
@@ -192,9 +201,66 @@ TuneRun run_tune(const ProblemSetup& setup, const TuneRequest& req) {
 
 namespace {
 
+/// The most counterexample-guided rounds (--falsify-rounds): each is a whole tune.
+constexpr int kMaxFalsifyRounds = 20;
+
+// Counterexample-guided tuning: tune; falsify the result over the problem's uncertainty set; add the worst case to
+// the scenarios (setup's problem) and tune again from the last gains; stop when falsify finds nothing, after
+// a.falsify_rounds rounds, or on Ctrl-C. Returns the last round's run; *falsified says whether its gains were
+// still falsified.
+TuneRun run_tune_rounds(ProblemSetup& setup, TuneRequest req, const TuneArgs& a, std::vector<report::FalsifyRound>& rounds,
+                        bool* falsified) {
+  TuneRun run;
+  *falsified = false;
+  for (int k = 1; k <= a.falsify_rounds; ++k) {
+    run = run_tune(setup, req);
+    report::FalsifyRound fr;
+    fr.round = k;
+    fr.tune_evaluations = run.summary.evaluations;
+    fr.feasible = run.summary.feasible;
+    if (!run.summary.best_result.scenarios.empty()) fr.nominal_rmse = run.summary.best_result.scenarios.front().metrics.rmse;
+    if (!fr.feasible || run.summary.termination == TuneTermination::interrupted) {
+      rounds.push_back(fr);
+      if (!a.json) fmt::print("Round {}: {}: the rounds stop here\n", k, fr.feasible ? "interrupted" : "no feasible gain set");
+      break;
+    }
+    FalsifyOptions o;
+    o.budget = a.falsify_budget;
+    o.seed = a.seed;
+    o.threads = a.threads;
+    o.stop = &g_interrupted;
+    const FalsifyTarget t = falsify_target(setup, run.cfg.controller, run.summary.best, run.cfg.feedforward);
+    const FalsifyResult r = falsify(t, o);
+    fr.falsify_evaluations = r.evaluations;
+    fr.worst_rho = r.worst.rho;
+    fr.binding = r.worst.binding;
+    fr.point = point_text(t.set, r.worst.values);
+    *falsified = r.counterexample();
+    const bool stop = !r.counterexample() || k == a.falsify_rounds || r.termination == FalsifyTermination::interrupted;
+    if (!stop) {
+      fr.added = fmt::format("falsified_round{}", k);
+      setup.problem.scenarios.push_back(Scenario{fr.added, r.worst.plant});
+      req.extra_scenarios.push_back(fr.added);
+      req.start = run.summary.best;
+    }
+    rounds.push_back(fr);
+    if (!a.json)
+      fmt::print("Round {}: nominal RMSE {:.4f} mm ({} evaluations); falsify ({} evaluations): lowest rho {:+.4f} ({}){}\n", k,
+                 1e3 * fr.nominal_rmse, fr.tune_evaluations, fr.falsify_evaluations, fr.worst_rho, fr.binding,
+                 !fr.added.empty() ? fmt::format(" -> scenario {} added: {}", fr.added, fr.point)
+                 : r.counterexample() ? " -> still falsified after the last round" : " -> no counterexample");
+    if (stop) break;
+  }
+  return run;
+}
+
 int cmd_tune(const TuneArgs& a) {
   check_tune_options(a.budget, a.threads);
-  const ProblemSetup setup(load_problem(a.problem));
+  if (a.falsify_rounds < 0 || a.falsify_rounds > kMaxFalsifyRounds)
+    throw InputError(fmt::format("--falsify-rounds {}: expected 0 (off) to {}", a.falsify_rounds, kMaxFalsifyRounds));
+  if (a.falsify_rounds > 0) check_falsify_options(a.falsify_budget, a.threads, "--falsify-budget");
+  ProblemSetup setup(load_problem(a.problem));
+  if (a.falsify_rounds > 0) (void)falsify_target(setup, ControllerType::npdsmc, Gains{}, Feedforward{});  // has a set and a spec
   const std::string config = a.config.empty() ? resolve_data_path("configs/tune-default.yaml") : a.config;
   std::optional<ControllerType> ctl;
   if (!a.controller.empty()) ctl = parse_controller_option(a.controller);
@@ -239,7 +305,9 @@ int cmd_tune(const TuneArgs& a) {
   req.gm_db = a.gm_db;
   req.ms = a.ms;
   req.extra_delay = a.extra_delay;
-  const TuneRun run = run_tune(setup, req);
+  std::vector<report::FalsifyRound> rounds;
+  bool falsified = false;
+  const TuneRun run = a.falsify_rounds > 0 ? run_tune_rounds(setup, req, a, rounds, &falsified) : run_tune(setup, req);
   const TuneSummary& s = run.summary;
   const bool interrupted = s.termination == TuneTermination::interrupted;
 
@@ -251,7 +319,9 @@ int cmd_tune(const TuneArgs& a) {
     const std::string note = fmt::format(
         "tuned by deltatune tune on {} (seed {}, {} evaluations, {} thread(s), l_d {:.4g} N m {}, termination {})",
         setup.problem.name, s.seed, s.evaluations, s.threads, run.summary.best_result.l_d_used, s.l_d_source,
-        to_string(s.termination));
+        to_string(s.termination)) +
+        (rounds.empty() ? "" : fmt::format("; round {} of counterexample-guided tuning, {}", rounds.size(),
+                                           falsified ? "still falsified" : "no counterexample in the last falsify"));
     files.emplace_back(out, gains_to_yaml(s.best, run.cfg.controller, note, run.cfg.feedforward, out));
     wrote = true;
   }
@@ -267,7 +337,11 @@ int cmd_tune(const TuneArgs& a) {
            {"l_d_source", s.l_d_source}, {"tightest", s.tightest}, {"certificate_holds", run.certificate.holds},
            {"evidence_holds", run.evidence.holds()},
            {"margins", s.margins ? margins_json(*s.margins, run.cfg.margins.has_value()) : json(nullptr)},
-           {"scenarios", json::array()}};
+           {"scenarios", json::array()}, {"falsify_rounds", json::array()}};
+    for (const report::FalsifyRound& r : rounds)
+      j["falsify_rounds"].push_back({{"round", r.round}, {"feasible", r.feasible}, {"nominal_rmse", r.nominal_rmse},
+                                     {"tune_evaluations", r.tune_evaluations}, {"falsify_evaluations", r.falsify_evaluations},
+                                     {"worst_rho", jnum(r.worst_rho)}, {"binding", r.binding}, {"added", r.added}, {"point", r.point}});
     for (std::size_t i = 0; i < s.best_result.scenarios.size(); ++i) {
       const auto& af = s.best_result.scenarios[i];
       const auto& bf = s.start_result.scenarios[i];
@@ -285,6 +359,7 @@ int cmd_tune(const TuneArgs& a) {
                s.wall_s > 0 ? s.evaluations / s.wall_s : 0.0, to_string(s.termination));
     fmt::print("  {}\n", s.message);
     // Tables from the report module: a --report shows the same cells (one builder for both).
+    if (!rounds.empty()) fmt::print("\n{}", report::falsify_rounds_table(rounds).to_text());
     fmt::print("\n{}", report::tune_scenario_table(s).to_text());
     if (run.cfg.feedforward.kind != FeedforwardKind::none)
       fmt::print("\nFeedforward under the tuned feedback: {}\n", run.cfg.feedforward.describe());
@@ -322,12 +397,13 @@ int cmd_tune(const TuneArgs& a) {
     in.certificate = &run.certificate;
     in.evidence = &run.evidence;
     in.gains_written = wrote ? out : "";
+    in.rounds = rounds;
     write_cli_report(report::tune_report(in), report_dir, a.json);
   }
   if (interrupted) return 130;
   // Enforced margins must also hold on certify's finer grid (the search checks the corners of the gain box).
   const bool margins_ok = !run.cfg.margins || !s.margins || s.margins->holds;
-  return s.feasible && run.certificate.holds && run.evidence.holds() && margins_ok ? 0 : 1;
+  return s.feasible && run.certificate.holds && run.evidence.holds() && margins_ok && !falsified ? 0 : 1;
 }
 
 const bool registered = register_command(20, [](CLI::App& app, Commands& cmds) {
@@ -348,6 +424,10 @@ const bool registered = register_command(20, [](CLI::App& app, Commands& cmds) {
   t->add_option("--ms", a->ms, "Peak sensitivity target [-] (default: the config's constraints.margins.ms)");
   t->add_option("--extra-delay", a->extra_delay,
                 "Periods of delay beyond the plant's that must stay stable (default: the config's constraints.margins.extra_delay)");
+  t->add_option("--falsify-rounds", a->falsify_rounds,
+                "Counterexample-guided rounds: falsify each result over the problem's uncertainty set, add the worst case "
+                "as a scenario, tune again from the last gains (0 = off)")->capture_default_str();
+  t->add_option("--falsify-budget", a->falsify_budget, "Evaluations of each round's falsify")->capture_default_str();
   t->add_option("--out", a->out, "Gains file to write (default out/tune-PROBLEM-CONTROLLER.yaml)");
   t->add_option("--history", a->history, "CSV with one row per evaluation");
   t->add_flag("--json", a->json, "Print a JSON summary");

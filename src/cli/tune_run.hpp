@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace deltatune {
 
@@ -35,6 +36,10 @@ struct TuneRequest {
   /// margins on when the config had them off).
   std::optional<double> pm_deg, gm_db, ms;
   std::optional<int> extra_delay;
+  /// Counterexample-guided rounds: the gains to start from (replacing the config's start point), and scenarios
+  /// of the problem (counterexamples added to it) that join the config's objective.scenarios when it lists any.
+  std::optional<Gains> start;
+  std::vector<std::string> extra_scenarios;
 };
 
 /// Loads the config, estimates the bounds (a bounds file overrides), tunes, and re-checks the result with

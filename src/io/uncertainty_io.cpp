@@ -107,7 +107,7 @@ UncertaintySet read_uncertainty(const Reader& r, const YAML::Node& n) {
     UncertainDimension d{UncertainParam::delay_steps, "delay_steps", "periods", 0, 0, {}};
     read_range(r, n, "delay_steps", p, {0, 15, "whole numbers of periods in 0..15"}, d);
     if (d.lo != std::floor(d.lo) || d.hi != std::floor(d.hi))
-      r.fail(c, d.name, fmt::format("expected an integer range [lo, hi] in 0..15, got [{}, {}]", d.lo, d.hi));
+      r.fail(c, p + ".delay_steps", fmt::format("expected an integer range [lo, hi] in 0..15, got [{}, {}]", d.lo, d.hi));
     set.dims.push_back(d);
   }
   if (const YAML::Node c = n["encoder_counts"]; c.IsDefined()) {

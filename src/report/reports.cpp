@@ -368,6 +368,21 @@ Document run_report(const RunReportInput& in) {
 // ---------------------------------------------------------------------------------------------------------------
 // tune
 
+TextTable falsify_rounds_table(const std::vector<FalsifyRound>& rounds) {
+  TextTable t;
+  t.name = "tune_falsify_rounds";
+  t.caption = "Counterexample-guided rounds: tune, falsify the result over the problem's uncertainty set, add the worst "
+              "case to the scenarios, tune again from the last gains";
+  t.columns = {{"round", 5, false, "  "}, {"nominal RMSE [mm]", 17}, {"tune evals", 10}, {"falsify evals", 13},
+               {"lowest rho", 10}, {"clause", 22, true, "  "}, {"scenario added", 0, true, "  "}};
+  for (const FalsifyRound& r : rounds)
+    t.rows.push_back({fmt::format("{}", r.round), r.feasible ? fmt::format("{:.4f}", 1e3 * r.nominal_rmse) : "infeasible",
+                      fmt::format("{}", r.tune_evaluations), fmt::format("{}", r.falsify_evaluations),
+                      r.feasible ? fmt::format("{:+.4f}", r.worst_rho) : "-", r.feasible ? r.binding : "-",
+                      r.added.empty() ? "(none)" : r.added});
+  return t;
+}
+
 Document tune_report(const TuneReportInput& in) {
   if (!in.setup || !in.config || !in.summary || !in.bounds || !in.certificate)
     throw std::invalid_argument("tune_report: setup, config, summary, bounds and certificate are required");
@@ -421,6 +436,15 @@ Document tune_report(const TuneReportInput& in) {
                                                           static_cast<int>(std::ceil(m.worst_delay_margin_periods))) + 1);
     run.figure(delay_sweep_figure(delay_sweep(setup.model, setup.trajectory, cfg.controller, s.best, tuned, setup.problem.sim, m, upto),
                                   "tune_delay_sweep", fmt::format("Delay sweep of the tuned {} gains, {}", law, setup.problem.name)));
+  }
+
+  if (!in.rounds.empty()) {
+    Section& cg = doc.add_section("Counterexample-guided rounds");
+    cg.table(falsify_rounds_table(in.rounds));
+    std::vector<std::string> points;
+    for (const FalsifyRound& r : in.rounds)
+      if (r.feasible) points.push_back(fmt::format("Round {}: lowest rho {:+.4f} at {}", r.round, r.worst_rho, r.point));
+    cg.list(points);
   }
 
   Section& res = doc.add_section("Results");

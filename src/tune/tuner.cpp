@@ -1,4 +1,4 @@
-// The NLopt adapter and the tuning loop (docs/design.md §9). The only file that includes nlopt.hpp.
+// The NLopt adapter and the tuning loop (docs/design.md §9). With src/falsify/, the only code that includes nlopt.hpp.
 #include <deltatune/theorem/certificate.hpp>
 #include <deltatune/tune/tuner.hpp>
 

@@ -48,6 +48,21 @@ struct RunReportInput {
 /// `simulate` and `compare`. Throws std::invalid_argument when a run has no trace.
 Document run_report(const RunReportInput& in);
 
+/// One round of counterexample-guided tuning (tune --falsify-rounds): tune, then falsify the result.
+struct FalsifyRound {
+  int round = 0;
+  double nominal_rmse = 0;        ///< [m] the tuned gains on the first tuned scenario
+  long tune_evaluations = 0;
+  bool feasible = false;          ///< the tune found a feasible set (else the round ends the loop unfalsified)
+  long falsify_evaluations = 0;
+  double worst_rho = 0;           ///< falsify's lowest rho on the round's gains
+  std::string binding;            ///< its clause
+  std::string added;              ///< the scenario added for the next round; empty when none
+  std::string point;              ///< the worst point, dimension by dimension
+};
+/// The rounds as one table (console and report).
+TextTable falsify_rounds_table(const std::vector<FalsifyRound>& rounds);
+
 struct TuneReportInput {
   std::string command_line;
   const ProblemSetup* setup = nullptr;
@@ -59,6 +74,7 @@ struct TuneReportInput {
   const SimulationEvidence* evidence = nullptr;   ///< may be null
   std::string gains_written;                      ///< the gains file written, empty when none
   int stride = 0;
+  std::vector<FalsifyRound> rounds;               ///< tune --falsify-rounds: one per round; empty otherwise
 };
 
 /// `tune`: simulates the start gains and the tuned gains once on the first tuned scenario (traced) for the

@@ -1,6 +1,6 @@
 #pragma once
 // Gain tuning (docs/design.md §9): minimise the tracking error over a seeded scenario set by simulation, subject to the
-// theorem's inequalities (15)-(17) as graded constraints, with NLopt. Only src/tune/ includes nlopt.hpp.
+// theorem's inequalities (15)-(17) as graded constraints, with NLopt. Only src/tune/ and src/falsify/ include nlopt.hpp.
 //
 // Decision variables: any subset of the twelve gains and the boundary layer phi (kPhiIndex), each scaled to [0, 1] (log or linear). Objective:
 //   J = agg_s RMSE_s + w_tau agg_s RMS_tau_s + w_chat agg_s chattering_s       (agg = mean, max or CVaR)
