@@ -73,7 +73,7 @@ scenarios:                  # plant variants for robust tuning and certification
   - name: one_more_delay    # the nominal robot with one period more delay than the plant: gains must not be fragile
     plant: {delay_steps: 2}
 
-# What `deltatune falsify` searches, over the plant above (problems/README.md, "Uncertainty set and specification").
+# What `deltatune falsify` searches, over the plant above (problems/README.md, "uncertainty set and specification").
 # Each range says what the robot of the paper may meet that the nominal model does not have.
 uncertainty:
   payload: [0.0, 0.05]            # [kg] a picked part or a tool up to 50 g (the plate alone is 42 g)
@@ -90,7 +90,8 @@ uncertainty:
     noise: {amplitude: [0.0, 0.05], bandwidth: [5.0, 50.0]}                        # [N m] std, [Hz]
   initial_error: [-0.005, 0.005]  # [rad] per joint: homing error at the start (0.3 deg)
 
-# What every plant of the set must give. The paper measured 0.50-0.75 mm RMSE on its robot (Table 2).
+# What every plant of the set must give: an RMSE within twice the paper's best measured on case 1 (NPD-SMC, 0.50 mm,
+# Table 2), and no more than 2 mm error once the start transient is over.
 spec:
   rmse: 0.001                     # [m] RMSE (34) over the run
   max_error: 0.002                # [m] after the first 0.1 s (the initial error's transient)

@@ -72,3 +72,28 @@ scenarios:                  # plant variants for robust tuning and certification
     plant: {encoder_counts: 4096, disturbance: {kind: noise, amplitude: 0.05, bandwidth: 20, seed: 7}}
   - name: one_more_delay    # the nominal robot with one period more delay than the plant: gains must not be fragile
     plant: {delay_steps: 2}
+
+# What `deltatune falsify` searches, over the plant above (problems/README.md, "uncertainty set and specification").
+# Each range says what the robot of the paper may meet that the nominal model does not have.
+uncertainty:
+  payload: [0.0, 0.05]            # [kg] a picked part or a tool up to 50 g (the plate alone is 42 g)
+  plate_mass_scale: [0.8, 1.2]    # [-] Table 1 masses +-20 %: screws, bearings, glue not weighed
+  arm_mass_scale: [0.8, 1.2]      # [-] same for the upper arms and elbows
+  motor_inertia_scale: [0.5, 2.0] # [-] the rotor inertia is not in the paper: a factor 2 either way
+  viscous: [0.0, 0.02]            # [N m s/rad] joint side, every joint: belt and bearing drag
+  coulomb: [0.0, 0.1]             # [N m] joint side, every joint: up to 3 % of the torque limit
+  delay_steps: [1, 2]             # [periods] the computation delay, and one more (a late servo cycle)
+  encoder_counts: [0, 4096]       # ideal sensor, or a 4096-count incremental encoder on the motor
+  disturbance:                    # one family at a time, joint side, the same on every joint
+    sine: {amplitude: [0.0, 0.2], frequency: [0.5, 10.0], phase: [0.0, 6.2832]}   # [N m], [Hz], [rad]
+    step: {amplitude: [-0.2, 0.2], onset: [0.0, 0.5]}                              # [N m], [s]
+    noise: {amplitude: [0.0, 0.05], bandwidth: [5.0, 50.0]}                        # [N m] std, [Hz]
+  initial_error: [-0.005, 0.005]  # [rad] per joint: homing error at the start (0.3 deg)
+
+# What every plant of the set must give: at least the paper's best measured RMSE on case 2 (NPD-SMC, 1.39 mm, Table 3),
+# and no more than 3 mm error once the start transient is over.
+spec:
+  rmse: 0.0015                    # [m] RMSE (34) over the run
+  max_error: 0.003                # [m] after the first 0.1 s (the initial error's transient)
+  settle_time: 0.1                # [s]
+  max_saturated_fraction: 0.01    # [-] at most 1 % of the control steps at the torque limit

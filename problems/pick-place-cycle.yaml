@@ -50,3 +50,28 @@ scenarios:                  # the first is the nominal one
     plant: {encoder_counts: 4096, disturbance: {kind: noise, amplitude: 0.05, bandwidth: 20, seed: 7}}
   - name: one_more_delay    # one period more delay than the plant: gains must not be fragile
     plant: {delay_steps: 2}
+
+# What `deltatune falsify` searches, over the plant above (problems/README.md, "uncertainty set and specification").
+# Each range says what the robot of the paper may meet that the nominal model does not have.
+uncertainty:
+  payload: [0.0, 0.06]            # [kg] the product (50 g) and 20 % more: a heavier batch or a wet gripper
+  plate_mass_scale: [0.8, 1.2]    # [-] Table 1 masses +-20 %: screws, bearings, glue not weighed
+  arm_mass_scale: [0.8, 1.2]      # [-] same for the upper arms and elbows
+  motor_inertia_scale: [0.5, 2.0] # [-] the rotor inertia is not in the paper: a factor 2 either way
+  viscous: [0.0, 0.02]            # [N m s/rad] joint side, every joint: belt and bearing drag
+  coulomb: [0.0, 0.1]             # [N m] joint side, every joint: up to 3 % of the torque limit
+  delay_steps: [1, 2]             # [periods] the computation delay, and one more (a late servo cycle)
+  encoder_counts: [0, 4096]       # ideal sensor, or a 4096-count incremental encoder on the motor
+  disturbance:                    # one family at a time, joint side, the same on every joint
+    sine: {amplitude: [0.0, 0.2], frequency: [0.5, 10.0], phase: [0.0, 6.2832]}   # [N m], [Hz], [rad]
+    step: {amplitude: [-0.2, 0.2], onset: [0.0, 0.5]}                              # [N m], [s]
+    noise: {amplitude: [0.0, 0.05], bandwidth: [5.0, 50.0]}                        # [N m] std, [Hz]
+  initial_error: [-0.005, 0.005]  # [rad] per joint: homing error at the start (0.3 deg)
+
+# What every plant of the set must give: a placing error of at most 2 mm anywhere on the cycle after the start
+# transient (a 2 mm gripper tolerance), and an RMSE of at most 1.5 mm.
+spec:
+  rmse: 0.0015                    # [m] RMSE (34) over the run
+  max_error: 0.002                # [m] after the first 0.1 s (the initial error's transient)
+  settle_time: 0.1                # [s] the start transient of the initial error
+  max_saturated_fraction: 0.01    # [-] at most 1 % of the control steps at the torque limit

@@ -4,6 +4,7 @@
 #include <deltatune/theorem/certificate.hpp>
 #include <deltatune/tune/tuner.hpp>
 
+#include <algorithm>
 #include <atomic>
 #include <csignal>
 #include <filesystem>
@@ -204,6 +205,13 @@ namespace {
 /// The most counterexample-guided rounds (--falsify-rounds): each is a whole tune.
 constexpr int kMaxFalsifyRounds = 20;
 
+// Every tunable (the twelve gains and phi) equal.
+bool same_tunables(const Gains& a, const Gains& b) {
+  for (int i = 0; i <= kPhiIndex; ++i)
+    if (gain_value(a, i) != gain_value(b, i)) return false;
+  return true;
+}
+
 // Counterexample-guided tuning: tune; falsify the result over the problem's uncertainty set; add the worst case to
 // the scenarios (setup's problem) and tune again from the last gains; stop when falsify finds nothing, after
 // a.falsify_rounds rounds, or on Ctrl-C. Returns the last round's run; *falsified says whether its gains were
@@ -212,6 +220,7 @@ TuneRun run_tune_rounds(ProblemSetup& setup, TuneRequest req, const TuneArgs& a,
                         bool* falsified) {
   TuneRun run;
   *falsified = false;
+  std::optional<Gains> previous;
   for (int k = 1; k <= a.falsify_rounds; ++k) {
     run = run_tune(setup, req);
     report::FalsifyRound fr;
@@ -236,7 +245,19 @@ TuneRun run_tune_rounds(ProblemSetup& setup, TuneRequest req, const TuneArgs& a,
     fr.binding = r.worst.binding;
     fr.point = point_text(t.set, r.worst.values);
     *falsified = r.counterexample();
-    const bool stop = !r.counterexample() || k == a.falsify_rounds || r.termination == FalsifyTermination::interrupted;
+    // A counterexample the set already holds, or gains the re-tune did not change, would only repeat the round:
+    // the tune's constraints (or its objective's aggregation) keep it from the worst case.
+    const bool repeated = std::any_of(rounds.begin(), rounds.end(), [&](const report::FalsifyRound& p) { return p.point == fr.point; });
+    const bool unchanged = previous && same_tunables(*previous, run.summary.best);
+    if (r.counterexample() && (repeated || unchanged))
+      fr.note = fmt::format("{}: the rounds stop{}; feedforward, other margin targets or objective.aggregation max may reach it",
+                            unchanged ? "the re-tune returned the same gains" : "this worst case is already a scenario",
+                            run.summary.margins ? fmt::format(" (the result's worst PM {:.1f} deg against the target {:.0f} deg)",
+                                                              run.summary.margins->worst_pm_deg, run.summary.margins->targets.pm_deg)
+                                                : "");
+    previous = run.summary.best;
+    const bool stop = !r.counterexample() || k == a.falsify_rounds || r.termination == FalsifyTermination::interrupted ||
+                      !fr.note.empty();
     if (!stop) {
       fr.added = fmt::format("falsified_round{}", k);
       setup.problem.scenarios.push_back(Scenario{fr.added, r.worst.plant});
@@ -248,6 +269,7 @@ TuneRun run_tune_rounds(ProblemSetup& setup, TuneRequest req, const TuneArgs& a,
       fmt::print("Round {}: nominal RMSE {:.4f} mm ({} evaluations); falsify ({} evaluations): lowest rho {:+.4f} ({}){}\n", k,
                  1e3 * fr.nominal_rmse, fr.tune_evaluations, fr.falsify_evaluations, fr.worst_rho, fr.binding,
                  !fr.added.empty() ? fmt::format(" -> scenario {} added: {}", fr.added, fr.point)
+                 : !fr.note.empty() ? " -> " + fr.note
                  : r.counterexample() ? " -> still falsified after the last round" : " -> no counterexample");
     if (stop) break;
   }
@@ -341,7 +363,8 @@ int cmd_tune(const TuneArgs& a) {
     for (const report::FalsifyRound& r : rounds)
       j["falsify_rounds"].push_back({{"round", r.round}, {"feasible", r.feasible}, {"nominal_rmse", r.nominal_rmse},
                                      {"tune_evaluations", r.tune_evaluations}, {"falsify_evaluations", r.falsify_evaluations},
-                                     {"worst_rho", jnum(r.worst_rho)}, {"binding", r.binding}, {"added", r.added}, {"point", r.point}});
+                                     {"worst_rho", jnum(r.worst_rho)}, {"binding", r.binding}, {"added", r.added}, {"point", r.point},
+                                     {"note", r.note}});
     for (std::size_t i = 0; i < s.best_result.scenarios.size(); ++i) {
       const auto& af = s.best_result.scenarios[i];
       const auto& bf = s.start_result.scenarios[i];

@@ -15,10 +15,10 @@ inline FalsifyTarget falsify_target(const ProblemSetup& setup, ControllerType ty
   const Problem& pb = setup.problem;
   if (pb.uncertainty.empty())
     throw InputError(fmt::format("{}: uncertainty: the problem has no `uncertainty:` block: expected the ranges to search "
-                                 "(problems/README.md, \"Uncertainty set and specification\")", pb.path));
+                                 "(problems/README.md, \"uncertainty set and specification\")", pb.path));
   if (pb.spec.empty())
     throw InputError(fmt::format("{}: spec: the problem has no `spec:` block: expected the clauses to check "
-                                 "(problems/README.md, \"Uncertainty set and specification\")", pb.path));
+                                 "(problems/README.md, \"uncertainty set and specification\")", pb.path));
   FalsifyTarget t;
   t.setup = &setup;
   t.controller = type;

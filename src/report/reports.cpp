@@ -443,7 +443,9 @@ Document tune_report(const TuneReportInput& in) {
     cg.table(falsify_rounds_table(in.rounds));
     std::vector<std::string> points;
     for (const FalsifyRound& r : in.rounds)
-      if (r.feasible) points.push_back(fmt::format("Round {}: lowest rho {:+.4f} at {}", r.round, r.worst_rho, r.point));
+      if (r.feasible)
+        points.push_back(fmt::format("Round {}: lowest rho {:+.4f} at {}{}", r.round, r.worst_rho, r.point,
+                                     r.note.empty() ? "" : ". " + r.note));
     cg.list(points);
   }
 

@@ -59,6 +59,7 @@ struct FalsifyRound {
   std::string binding;            ///< its clause
   std::string added;              ///< the scenario added for the next round; empty when none
   std::string point;              ///< the worst point, dimension by dimension
+  std::string note;               ///< why the rounds stopped with a counterexample left, when they did
 };
 /// The rounds as one table (console and report).
 TextTable falsify_rounds_table(const std::vector<FalsifyRound>& rounds);
