@@ -146,7 +146,7 @@ int cmd_falsify(const FalsifyArgs& a) {
   } else {
     fmt::print("\n{} evaluations in {:.2f} s ({:.0f} per s), termination {}: {}\n", r.evaluations, r.wall_s,
                r.wall_s > 0 ? r.evaluations / r.wall_s : 0.0, to_string(r.termination), r.message);
-    fmt::print("Worst case: {}\n", point_text(target.set, r.worst.values));
+    fmt::print("Worst case:\n  {}\n", point_text(target.set, r.worst.values, "\n  "));
     fmt::print("  run {}{}\n", to_string(r.worst.run.status), r.worst.run.message.empty() ? "" : ": " + r.worst.run.message);
     fmt::print("{}", report::falsify_clause_table(r.worst.clauses).to_text());
     if (baseline)
