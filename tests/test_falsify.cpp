@@ -415,3 +415,20 @@ TEST_CASE("Ctrl-C (SIGINT) stops falsify and writes the worst case found so far"
   for (const auto& e : std::filesystem::directory_iterator(tmp.path()))
     CHECK(e.path().filename().string().find(".tmp.") == std::string::npos);
 }
+
+TEST_CASE("falsify --report draws rho against evaluations for the optimiser and the random baseline", "[falsify][cli][report]") {
+  TempDir dir;
+  const std::string rep = dir.file("rep");
+  const CliResult r = run_cli({"falsify", data_path(kCase1), "--gains", data_path(kTuned), "--budget", "80", "--report=" + rep});
+  INFO(r.describe());
+  CHECK(r.exit_code == 1);
+  CHECK_THAT(r.out, Contains("Random baseline (same budget and seed)"));
+  const std::string csv = read_text(rep + "/falsify_rho.csv");
+  CHECK_THAT(csv, Contains("evaluation,nlopt_rho,random_rho"));
+  int rows = 0;
+  for (char c : csv) rows += c == '\n';
+  CHECK(rows == 81);  // the header and one row per evaluation
+  const std::string md = read_text(rep + "/report.md");
+  CHECK_THAT(md, Contains("COUNTEREXAMPLE") && Contains("falsify_error") && Contains("falsify_torque"));
+  CHECK_THAT(read_text(rep + "/falsify_error.csv"), Contains("nominal_e_mm,worst_e_mm"));
+}
