@@ -424,7 +424,8 @@ TEST_CASE("problems/README.md documents every key the shipped files and the read
       "to", "height", "bulge", "dwell", "box", "controller", "note", "units", "gains", "switching", "boundary_layer",
       "position", "velocity", "torque", "lo", "hi", "paper_results", "source", "npd", "pdsmc", "npdsmc", "pd", "rmse",
       "rmse_x", "rmse_y", "rmse_z", "uncertainty", "spec", "initial_error", "phase", "onset", "sine", "step", "noise",
-      "max_error", "settle_time", "max_saturated_fraction", "assumption_2", "l_d", "bounds"};
+      "max_error", "settle_time", "max_saturated_fraction", "assumption_2", "l_d", "bounds", "monte_carlo", "count",
+      "uniform", "normal", "truncate", "choice", "weights"};
   for (const char* g : kGainNames) keys.insert(g);
   namespace fs = std::filesystem;
   int files = 0;

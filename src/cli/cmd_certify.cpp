@@ -7,10 +7,12 @@
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/sim/experiment.hpp>
 #include <deltatune/theorem/bounds.hpp>
+#include <deltatune/falsify/sample_statistics.hpp>
 #include <deltatune/theorem/certificate.hpp>
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fmt/format.h>
@@ -286,6 +288,34 @@ json evidence_json(const SimulationEvidence& ev) {
               {"units", {{"qdot", "rad/s"}, {"d", "N m"}, {"V", "J"}, {"vdot", "W"}, {"t", "s"}, {"error_m", "m"}, {"error_rad", "rad"}}}};
 }
 
+// The value of rank ceil(q n) of the sampled plants' RMSE [m].
+double sampled_rmse_quantile(const SampleStatistics& st, double q) {
+  std::vector<double> v;
+  for (const SampledOutcome& o : st.runs) v.push_back(o.rmse);
+  const std::size_t k = std::clamp<std::size_t>(static_cast<std::size_t>(std::ceil(q * v.size() - 1e-12)), 1, v.size());
+  std::nth_element(v.begin(), v.begin() + static_cast<long>(k - 1), v.end());
+  return v[k - 1];
+}
+
+void print_samples(const SampleStatistics& st, const Problem& pb) {
+  fmt::print("Sampled plants (monte_carlo: count {}, seed {}): {} of {} {}: {:.2f} %, 95 % Wilson interval [{:.2f}, {:.2f}] %; "
+             "RMSE median {} m, 99th percentile {} m, worst {} m\n",
+             pb.monte_carlo.count, pb.monte_carlo.seed, st.meeting, st.runs.size(),
+             st.has_spec ? "meet the problem's spec" : "finish (the problem has no spec)", 100.0 * st.fraction, 100.0 * st.ci_lo,
+             100.0 * st.ci_hi, num(sampled_rmse_quantile(st, 0.5), 4), num(sampled_rmse_quantile(st, 0.99), 4),
+             num(sampled_rmse_quantile(st, 1.0), 4));
+}
+
+json samples_json(const SampleStatistics& st, const Problem& pb) {
+  json runs = json::array();
+  for (const SampledOutcome& o : st.runs)
+    runs.push_back({{"scenario", o.scenario}, {"status", to_string(o.status)}, {"rmse", o.rmse}, {"peak_torque", o.peak_torque},
+                    {"rho", jnum(o.rho)}, {"binding", o.binding}});
+  return {{"count", pb.monte_carlo.count}, {"seed", pb.monte_carlo.seed}, {"spec", st.has_spec}, {"meeting", st.meeting},
+          {"fraction", st.fraction}, {"wilson_95", {st.ci_lo, st.ci_hi}}, {"rmse_median", sampled_rmse_quantile(st, 0.5)},
+          {"rmse_p99", sampled_rmse_quantile(st, 0.99)}, {"runs", runs}};
+}
+
 void print_evidence(const SimulationEvidence& ev, const TheoremBounds& b, const SimOptions& so) {
   fmt::print("Simulation evidence: {} scenario(s), {:.3g} ms control period, {} x {} sub-steps; d(t) from (3) exactly, V from "
              "(18), Vdot by central differences\n",
@@ -294,7 +324,15 @@ void print_evidence(const SimulationEvidence& ev, const TheoremBounds& b, const 
   fmt::print("  {:<18} {:<9} {:>15} {:>4} {:>11} {:>4} {:>9} {:>10} {:>10} {:>12} {:>13} {:>14}\n", "scenario", "status",
              "max|qdot| rad/s", "A1", "max|d| N m", "A2", "Vdot>0 %", "RMSE m", "final m", "RMS|q~| rad", "final|q~| rad",
              "max|q~|inf rad");
+  std::size_t sampled = 0, sampled_held = 0;
+  const ScenarioEvidence* worst_sampled = nullptr;
   for (const auto& s : ev.scenarios) {
+    if (s.sampled) {  // Monte Carlo scenarios: one summary line below (every one is in --json)
+      ++sampled;
+      sampled_held += s.holds() || (!s.assumption_2 && s.status == SimStatus::ok && s.assumption_1) ? 1 : 0;
+      if (!worst_sampled || s.rmse_m > worst_sampled->rmse_m || s.status != SimStatus::ok) worst_sampled = &s;
+      continue;
+    }
     fmt::print("  {:<18} {:<9} {:>15} {:>4} {:>11} {:>4} {:>9} {:>10} {:>10} {:>12} {:>13} {:>14}\n", s.scenario,
                to_string(s.status), num(s.max_qdot_norm, 4), s.assumption_1 ? "ok" : "FAIL", num(s.max_d_norm, 4),
                s.assumption_2 ? (*s.assumption_2 ? "ok" : "FAIL") : "?", num(100.0 * s.vdot_positive_fraction, 3),
@@ -302,6 +340,10 @@ void print_evidence(const SimulationEvidence& ev, const TheoremBounds& b, const 
                num(s.max_q_tilde_inf, 3) + (s.inside_region ? "" : "*"));
     if (s.status != SimStatus::ok) fmt::print("  {:<18} {}\n", "", s.message);
   }
+  if (sampled > 0)
+    fmt::print("  {} sampled (Monte Carlo) scenarios: {} finished with Assumption 1{} holding; the largest RMSE {} m on {} "
+               "(each one is in --json)\n",
+               sampled, sampled_held, b.l_d ? " and 2" : "", num(worst_sampled->rmse_m, 3), worst_sampled->scenario);
   fmt::print("  Assumption 1 (||qdot|| <= V_m = {} rad/s, {}): max {} rad/s on {} -> {}\n", num(b.V_m.value, 4), b.V_m.source,
              num(ev.max_qdot_norm, 4), ev.max_qdot_scenario, ev.assumption_1 ? "holds" : "VIOLATED");
   fmt::print("  Assumption 2 (||d|| <= l_d = {} N m{}): max {} N m on {} -> {}\n", ld,
@@ -417,7 +459,13 @@ void print_delay_sweep(const DelaySweep& sw, const MarginAnalysis& m) {
   fmt::print("  predicted first unstable delay {} periods (worst-case delay margin {} periods beyond {}); required: no "
              "event up to delay {}\n",
              sw.predicted_first_unstable, num(m.worst_delay_margin_periods, 3), m.loop.delay, sw.required_delay);
+  std::size_t sampled = 0, sampled_events = 0;
   for (const auto& s : sw.scenarios) {
+    if (s.sampled) {
+      ++sampled;
+      sampled_events += s.first_event_delay >= 0 && s.first_event_delay <= sw.required_delay ? 1 : 0;
+      continue;
+    }
     std::string curve;
     for (std::size_t i = 0; i < s.delays.size(); ++i)
       curve += fmt::format("{}d={}: {} mm", i ? ", " : "", s.delays[i],
@@ -426,6 +474,9 @@ void print_delay_sweep(const DelaySweep& sw, const MarginAnalysis& m) {
                s.first_event_delay < 0 ? std::string("no event")
                                        : fmt::format("{} at delay {}", s.event, s.first_event_delay));
   }
+  if (sampled > 0)
+    fmt::print("  {} sampled (Monte Carlo) scenarios: {} with an event at or below delay {} (each one is in --json)\n", sampled,
+               sampled_events, sw.required_delay);
   fmt::print("  -> {}\n", sw.holds ? "every scenario holds up to the required delay" : "FAILS: an event at or below the required delay");
 }
 
@@ -592,6 +643,10 @@ int run_certify(const TheoremArgs& a) {
     cert.delay_sweep = delay_sweep(setup.model, setup.trajectory, type, gf.si, setup.problem.scenarios, setup.problem.sim,
                                    *cert.margins, std::min(15, upto));
   }
+  // The sampled (Monte Carlo) plants against the problem's spec: the share that meets it, with its interval.
+  std::optional<SampleStatistics> samples;
+  if (a.simulate && setup.problem.monte_carlo.count > 0)
+    samples = sample_statistics(setup, type, gf.si, gf.feedforward, setup.problem.spec);
   std::vector<std::string> notes = standard_notes(tg, setup.problem.sim.period);
   notes.insert(notes.end(), cert.notes.begin(), cert.notes.end());
   notes.insert(notes.end(), b.notes.begin(), b.notes.end());
@@ -644,6 +699,7 @@ int run_certify(const TheoremArgs& a) {
   if (cert.assumptions) j["assumptions"] = evidence_json(*cert.assumptions);
   j["margins"] = cert.margins ? margins_json(*cert.margins, setup.problem.plant.delay_kind) : json(nullptr);
   j["delay_sweep"] = cert.delay_sweep ? delay_sweep_json(*cert.delay_sweep) : json(nullptr);
+  j["sampled_plants"] = samples ? samples_json(*samples, setup.problem) : json(nullptr);
   j["holds"] = ok;
   j["verdict"] = verdict;
   j["notes"] = notes;
@@ -670,6 +726,7 @@ int run_certify(const TheoremArgs& a) {
     in.bounds = &b;
     in.verdict = verdict;
     in.notes = notes;
+    in.samples = samples ? &*samples : nullptr;
     write_cli_report(report::certify_report(in), report_dir, a.json);
   };
 
@@ -697,6 +754,7 @@ int run_certify(const TheoremArgs& a) {
     fmt::print("\n");
     print_evidence(*cert.assumptions, b, setup.problem.sim);
   }
+  if (samples) print_samples(*samples, setup.problem);
   if (cert.delay_sweep) {
     fmt::print("\n");
     print_delay_sweep(*cert.delay_sweep, *cert.margins);

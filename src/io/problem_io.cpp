@@ -278,7 +278,7 @@ Problem load_problem(const std::string& path) {
   const YAML::Node root = load_yaml(path);
   const Reader r(path);
   r.check_keys(root, "", {"name", "description", "robot", "control", "simulation", "plant", "trajectory", "scenarios", "region",
-                          "paper_results", "uncertainty", "spec"});
+                          "paper_results", "uncertainty", "spec", "monte_carlo"});
   Problem pb;
   pb.path = path;
   pb.name = r.str(root, "name", "", std::nullopt);
@@ -320,6 +320,18 @@ Problem load_problem(const std::string& path) {
     }
   } else {
     pb.scenarios.push_back(Scenario{"nominal", pb.plant});
+  }
+
+  if (YAML::Node mc = root["monte_carlo"]; mc.IsDefined()) {
+    pb.monte_carlo = io_detail::read_monte_carlo(r, mc);
+    // Named scenarios first (the first stays the nominal one), then the sampled plants; a name clash is an error.
+    std::set<std::string> names;
+    for (const Scenario& s : pb.scenarios) names.insert(s.name);
+    for (Scenario& s : pb.monte_carlo.scenarios(pb.plant)) {
+      if (names.count(s.name))
+        r.fail(mc, "monte_carlo", fmt::format("the sampled scenario name '{}' is already a scenario's: rename that one", s.name));
+      pb.scenarios.push_back(std::move(s));
+    }
   }
 
   if (YAML::Node rg = root["region"]; rg.IsDefined()) {

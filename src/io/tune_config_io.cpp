@@ -96,16 +96,19 @@ TuneConfig load_tune_config(const std::string& path, double gear_ratio) {
 
   if (YAML::Node ob = root["objective"]; ob.IsDefined()) {
     const std::string p = "objective";
-    r.check_keys(ob, p, {"torque_weight", "chattering_weight", "aggregation", "cvar_fraction", "scenarios"});
+    r.check_keys(ob, p, {"torque_weight", "chattering_weight", "aggregation", "cvar_fraction", "quantile", "scenarios"});
     c.torque_weight = r.non_negative(ob, "torque_weight", p, c.torque_weight, "a weight [m per N m]");
     c.chattering_weight = r.non_negative(ob, "chattering_weight", p, c.chattering_weight, "a weight [m per N m]");
     const std::string ag = r.str(ob, "aggregation", p, std::string("mean"));
     if (ag == "mean") c.aggregation = Aggregation::mean;
     else if (ag == "max") c.aggregation = Aggregation::max;
     else if (ag == "cvar") c.aggregation = Aggregation::cvar;
-    else r.fail(ob["aggregation"], p + ".aggregation", fmt::format("unknown aggregation '{}': expected mean, max or cvar", ag));
+    else if (ag == "quantile") c.aggregation = Aggregation::quantile;
+    else r.fail(ob["aggregation"], p + ".aggregation", fmt::format("unknown aggregation '{}': expected mean, max, cvar or quantile", ag));
     c.cvar_fraction = r.positive(ob, "cvar_fraction", p, c.cvar_fraction, "a fraction");
     if (c.cvar_fraction > 1) r.fail(ob["cvar_fraction"], p + ".cvar_fraction", "expected a fraction in (0, 1]");
+    c.quantile = r.positive(ob, "quantile", p, c.quantile, "a fraction");
+    if (c.quantile > 1) r.fail(ob["quantile"], p + ".quantile", "expected a fraction in (0, 1]");
     if (YAML::Node sc = ob["scenarios"]; sc.IsDefined()) {
       if (!sc.IsSequence()) r.fail(sc, p + ".scenarios", "expected a list of scenario names");
       for (std::size_t i = 0; i < sc.size(); ++i) {

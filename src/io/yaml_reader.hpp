@@ -268,6 +268,8 @@ Feedforward read_feedforward_keys(const Reader& r, const YAML::Node& root, const
 /// A problem's `uncertainty:` block (src/io/uncertainty_io.cpp): the dimensions in the order of
 /// problems/README.md; a key not written adds no dimension.
 UncertaintySet read_uncertainty(const Reader& r, const YAML::Node& n);
+/// A problem's `monte_carlo:` block (src/io/monte_carlo_io.cpp).
+MonteCarloSpec read_monte_carlo(const Reader& r, const YAML::Node& n);
 /// A problem's `spec:` block; `assumption_2: {bounds: FILE}` is read relative to the problem file's folder.
 Spec read_spec(const Reader& r, const YAML::Node& n);
 

@@ -586,6 +586,51 @@ std::string scenario_color(std::size_t k) {
 
 }  // namespace
 
+Figure sampled_cdf_figure(const SampleStatistics& st, const Spec& spec, const std::string& name, const std::string& title) {
+  std::vector<double> rmse, peak;
+  for (const SampledOutcome& o : st.runs) {
+    rmse.push_back(1e3 * o.rmse);
+    peak.push_back(o.peak_torque);
+  }
+  std::sort(rmse.begin(), rmse.end());
+  std::sort(peak.begin(), peak.end());
+  Figure f;
+  f.name = name;
+  f.title = title;
+  f.caption = "Empirical distribution over the sampled plants: the share of plants at or below each value (a run that did "
+              "not finish counts at its partial value).";
+  f.data.columns = {"share", "rmse_mm", "peak_torque_Nm"};
+  const double n = static_cast<double>(rmse.size());
+  for (std::size_t i = 0; i < rmse.size(); ++i) f.data.rows.push_back({(static_cast<double>(i) + 1.0) / n, rmse[i], peak[i]});
+  Panel a;
+  a.title = "RMSE (34)";
+  a.xlabel = "RMSE [mm]";
+  a.ylabel = "share of plants [-]";
+  a.key = "bottom right";
+  Series sa = line("RMSE", "#1f77b4", 1, 0);
+  sa.style = SeriesStyle::steps;
+  a.series.push_back(sa);
+  if (spec.rmse) {
+    RefLine l;
+    l.title = fmt::format("spec rmse {:.4g} mm", 1e3 * *spec.rmse);
+    l.value = 1e3 * *spec.rmse;
+    l.vertical = true;
+    l.color = kBoundColor;
+    a.lines.push_back(l);
+  }
+  Panel b;
+  b.title = "peak joint torque";
+  b.xlabel = "peak |tau| [N m]";
+  b.ylabel = "share of plants [-]";
+  b.key = "bottom right";
+  Series sb = line("peak torque", "#d62728", 2, 0);
+  sb.style = SeriesStyle::steps;
+  b.series.push_back(sb);
+  f.panels = {a, b};
+  f.height_px = 640;
+  return f;
+}
+
 Document certify_report(const CertifyReportInput& in) {
   if (!in.setup || !in.certificate || !in.bounds) throw std::invalid_argument("certify_report: setup, certificate and bounds are required");
   const ProblemSetup& setup = *in.setup;
@@ -695,6 +740,7 @@ Document certify_report(const CertifyReportInput& in) {
     t.columns = {{"scenario", 0, true, ""}, {"status", 0, true, "  "}, {"max ||qdot|| [rad/s]", 0}, {"A1", 0, true, "  "},
                  {"max ||d|| [N m]", 0}, {"A2", 0, true, "  "}, {"Vdot > 0 [%]", 0}, {"RMSE [m]", 0}, {"max ||q~||_inf [rad]", 0}};
     for (const auto& e : ev.scenarios)
+      if (!e.sampled)  // the sampled (Monte Carlo) plants: the "Sampled plants" section
       t.rows.push_back({e.scenario, to_string(e.status), g6(e.max_qdot_norm), e.assumption_1 ? "ok" : "FAIL", g6(e.max_d_norm),
                         e.assumption_2 ? (*e.assumption_2 ? "ok" : "FAIL") : "?", fmt::format("{:.3g}", 100.0 * e.vdot_positive_fraction),
                         fmt::format("{:.3g}", e.rmse_m), fmt::format("{:.3g}", e.max_q_tilde_inf)});
@@ -706,11 +752,14 @@ Document certify_report(const CertifyReportInput& in) {
     so.compute_disturbance = true;
     std::vector<SimResult> runs;
     std::vector<Curve> curves;
-    for (const Scenario& sc : setup.problem.scenarios) runs.push_back(simulate(setup.model, setup.trajectory, in.controller, in.gains_si, sc, so));
+    std::vector<const Scenario*> named;
+    for (const Scenario& sc : setup.problem.scenarios)
+      if (!sc.sampled) named.push_back(&sc);
+    for (const Scenario* sc : named) runs.push_back(simulate(setup.model, setup.trajectory, in.controller, in.gains_si, *sc, so));
     std::size_t n = 0;
     for (std::size_t i = 0; i < runs.size(); ++i) {
       if (!runs[i].trace) continue;
-      curves.push_back({setup.problem.scenarios[i].name, scenario_color(i), &*runs[i].trace});
+      curves.push_back({named[i]->name, scenario_color(i), &*runs[i].trace});
       n = std::max(n, runs[i].trace->t.size());
     }
     const int w = envelope_window(n, so.period);
@@ -765,6 +814,18 @@ Document certify_report(const CertifyReportInput& in) {
                                 : "lumped disturbance norm per scenario (window max and min-max band); l_d is unknown, so no bound "
                                   "is drawn",
                           "d_norm_Nm", "||d|| [N m]", [](const Trace& tr, std::size_t i) { return tr.d[i].norm(); }, ld));
+  }
+  if (in.samples && !in.samples->runs.empty()) {
+    const SampleStatistics& st = *in.samples;
+    Section& ms = doc.add_section("Sampled plants (Monte Carlo)");
+    ms.paragraph(fmt::format("{} of {} sampled plants ({}) {}: {:.2f} %, {:.0f} % Wilson interval [{:.2f}, {:.2f}] % (problem's "
+                             "monte_carlo: count {}, seed {}).",
+                             st.meeting, st.runs.size(), st.has_spec ? "simulated once each" : "no spec: counting finished runs",
+                             st.has_spec ? "meet the problem's spec" : "finish", 100.0 * st.fraction, 100.0 * st.confidence,
+                             100.0 * st.ci_lo, 100.0 * st.ci_hi, setup.problem.monte_carlo.count, setup.problem.monte_carlo.seed));
+    ms.figure(sampled_cdf_figure(st, setup.problem.spec, "certify_sampled_cdf",
+                                 fmt::format("RMSE and peak torque over {} sampled plants, {} gains, {}", st.runs.size(), law,
+                                             setup.problem.name)));
   }
   doc.add_section("Files").list(
       {"index.html and report.md: this report (the same content).",

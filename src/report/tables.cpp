@@ -1,5 +1,6 @@
 #include <deltatune/report/tables.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <fmt/format.h>
 
@@ -31,18 +32,47 @@ std::string metrics_line(const Metrics& m) {
                      m.rms_torque, 100.0 * m.saturated_fraction, m.max_qdot_norm, m.max_d_norm);
 }
 
+namespace {
+
+// The value of rank ceil(q n) of v (v not empty).
+double rank_quantile(std::vector<double> v, double q) {
+  const std::size_t k = std::clamp<std::size_t>(static_cast<std::size_t>(std::ceil(q * v.size() - 1e-12)), 1, v.size());
+  std::nth_element(v.begin(), v.begin() + static_cast<long>(k - 1), v.end());
+  return v[k - 1];
+}
+
+}  // namespace
+
 TextTable tune_scenario_table(const TuneSummary& s) {
   TextTable t;
   t.name = "tune_scenarios";
-  t.caption = "Per scenario: tracking RMSE with the start gains (before) and the tuned gains (after)";
+  t.caption = "Per scenario: tracking RMSE with the start gains (before) and the tuned gains (after); sampled (Monte "
+              "Carlo) scenarios as their median, 99th percentile and worst value of each column";
   t.columns = {{"scenario", 18, true, ""}, {"RMSE before", 13}, {"RMSE after", 13}, {"peak after", 11}, {"chat after", 11},
                {"status after", 0, true, "  "}};
+  std::vector<double> before, after, peak, chat;
+  std::size_t sampled_ok = 0;
   for (std::size_t i = 0; i < s.best_result.scenarios.size(); ++i) {
     const auto& af = s.best_result.scenarios[i];
     const auto* bf = i < s.start_result.scenarios.size() ? &s.start_result.scenarios[i] : nullptr;
+    if (af.sampled) {
+      if (bf) before.push_back(bf->metrics.rmse);
+      after.push_back(af.metrics.rmse);
+      peak.push_back(af.metrics.peak_torque);
+      chat.push_back(af.metrics.chattering);
+      sampled_ok += af.status == SimStatus::ok ? 1 : 0;
+      continue;
+    }
     t.rows.push_back({af.scenario, bf ? fmt::format("{:.4e} m", bf->metrics.rmse) : std::string("-"),
                       fmt::format("{:.4e} m", af.metrics.rmse), fmt::format("{:.3f} N m", af.metrics.peak_torque),
                       fmt::format("{:.4f} N m", af.metrics.chattering), to_string(af.status)});
+  }
+  if (!after.empty()) {
+    const std::size_t n = after.size();
+    for (const auto& [label, q] : {std::pair<const char*, double>{"median", 0.5}, {"p99", 0.99}, {"worst", 1.0}})
+      t.rows.push_back({fmt::format("mc x{} {}", n, label), before.empty() ? std::string("-") : fmt::format("{:.4e} m", rank_quantile(before, q)),
+                        fmt::format("{:.4e} m", rank_quantile(after, q)), fmt::format("{:.3f} N m", rank_quantile(peak, q)),
+                        fmt::format("{:.4f} N m", rank_quantile(chat, q)), fmt::format("{} of {} ok", sampled_ok, n)});
   }
   return t;
 }

@@ -332,6 +332,7 @@ SimulationEvidence collect_evidence(const DeltaModel& nominal, const Trajectory&
     const SimResult r = simulate(nominal, traj, type, si, sc, opt);
     ScenarioEvidence ev = r.trace ? evidence_from_trace(nominal, tg, *r.trace, opt.period, b) : ScenarioEvidence{};
     ev.scenario = sc.name;
+    ev.sampled = sc.sampled;
     ev.status = r.status;
     ev.message = r.message;
     ev.rmse_m = r.metrics.rmse;

@@ -542,6 +542,7 @@ DelaySweep delay_sweep(const DeltaModel& nominal, const Trajectory& traj, Contro
   for (const Scenario& base : scenarios) {
     DelaySweepScenario s;
     s.scenario = base.name;
+    s.sampled = base.sampled;
     s.base_delay = base.plant.delay_steps;
     for (int d = s.base_delay; d <= std::max(s.base_delay, std::min(15, max_delay)); ++d) {
       Scenario sc = base;

@@ -27,6 +27,7 @@ const char* to_string(Aggregation a) {
     case Aggregation::mean: return "mean";
     case Aggregation::max: return "max";
     case Aggregation::cvar: return "cvar";
+    case Aggregation::quantile: return "quantile";
   }
   return "?";
 }
@@ -62,6 +63,7 @@ bool TuneConfig::is_valid(std::string* error) const {
   if (!(torque_weight >= 0)) return fail("objective.torque_weight: expected a weight >= 0");
   if (!(chattering_weight >= 0)) return fail("objective.chattering_weight: expected a weight >= 0");
   if (!(cvar_fraction > 0 && cvar_fraction <= 1)) return fail("objective.cvar_fraction: expected a fraction in (0, 1]");
+  if (!(quantile > 0 && quantile <= 1)) return fail("objective.quantile: expected a fraction in (0, 1]");
   if (!(max_saturated_fraction >= 0 && max_saturated_fraction <= 1))
     return fail("constraints.max_saturated_fraction: expected a fraction in [0, 1]");
   if (l_d && !(*l_d >= 0)) return fail("constraints.l_d: expected a bound >= 0 N m");
@@ -87,6 +89,28 @@ std::vector<std::string> constraint_names(const TuneConfig& cfg) {
   return n;
 }
 
+double aggregate_scenarios(std::vector<double> v, const TuneConfig& cfg) {
+  if (v.empty()) return 0.0;
+  const double cvar_fraction = cfg.cvar_fraction;
+  switch (cfg.aggregation) {
+    case Aggregation::mean: return std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
+    case Aggregation::max: return *std::max_element(v.begin(), v.end());
+    case Aggregation::cvar: {
+      // Conditional value at risk: the mean of the worst ceil(fraction * n) scenarios.
+      std::sort(v.begin(), v.end(), std::greater<>());
+      const std::size_t k = std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(cvar_fraction * v.size() - 1e-12)));
+      return std::accumulate(v.begin(), v.begin() + static_cast<long>(k), 0.0) / static_cast<double>(k);
+    }
+    case Aggregation::quantile: {
+      // The order statistic of rank ceil(q n): at least a share q of the scenarios are at or below it.
+      const std::size_t k = std::clamp<std::size_t>(static_cast<std::size_t>(std::ceil(cfg.quantile * v.size() - 1e-12)), 1, v.size());
+      std::nth_element(v.begin(), v.begin() + static_cast<long>(k - 1), v.end());
+      return v[k - 1];
+    }
+  }
+  return 0.0;
+}
+
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -106,20 +130,6 @@ bool law_uses(ControllerType t, Switching sw, int index) {
   return true;
 }
 
-double aggregate(std::vector<double> v, Aggregation a, double cvar_fraction) {
-  if (v.empty()) return 0.0;
-  switch (a) {
-    case Aggregation::mean: return std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
-    case Aggregation::max: return *std::max_element(v.begin(), v.end());
-    case Aggregation::cvar: {
-      // Conditional value at risk: the mean of the worst ceil(fraction * n) scenarios.
-      std::sort(v.begin(), v.end(), std::greater<>());
-      const std::size_t k = std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(cvar_fraction * v.size() - 1e-12)));
-      return std::accumulate(v.begin(), v.begin() + static_cast<long>(k), 0.0) / static_cast<double>(k);
-    }
-  }
-  return 0.0;
-}
 
 double graded(double lhs, double rhs) {
   // -(lhs - rhs) / (|lhs| + |rhs|): in [-1, 1], <= 0 exactly when the inequality holds (ties count as failing
@@ -212,7 +222,7 @@ class Evaluator {
     double max_sat = 0, max_qdot = 0, max_d = 0;
     for (std::size_t s = 0; s < ns; ++s) {
       const SimResult& sr = runs[s];
-      r.scenarios.push_back({scenarios_[s]->name, sr.status, sr.metrics});
+      r.scenarios.push_back({scenarios_[s]->name, sr.status, sr.metrics, scenarios_[s]->sampled});
       rmse.push_back(sr.rmse_or_penalty(dur));
       torque.push_back(sr.metrics.rms_torque);
       chat.push_back(sr.metrics.chattering);
@@ -223,9 +233,8 @@ class Evaluator {
     if (surrogate_) {
       r.cost = surrogate_(g);
     } else {
-      r.cost = aggregate(rmse, cfg_.aggregation, cfg_.cvar_fraction) +
-               cfg_.torque_weight * aggregate(torque, cfg_.aggregation, cfg_.cvar_fraction) +
-               cfg_.chattering_weight * aggregate(chat, cfg_.aggregation, cfg_.cvar_fraction);
+      r.cost = aggregate_scenarios(rmse, cfg_) + cfg_.torque_weight * aggregate_scenarios(torque, cfg_) +
+               cfg_.chattering_weight * aggregate_scenarios(chat, cfg_);
     }
     if (!std::isfinite(r.cost)) r.cost = 10.0;
     r.l_d_used = fixed_l_d_ ? *fixed_l_d_ : cfg_.l_d_safety * max_d;

@@ -5,6 +5,7 @@
 #include <deltatune/control/controller.hpp>
 #include <deltatune/robot/delta_model.hpp>
 #include <deltatune/sim/simulator.hpp>
+#include <deltatune/sim/monte_carlo.hpp>
 #include <deltatune/sim/uncertainty.hpp>
 #include <deltatune/trajectory/trajectory.hpp>
 
@@ -45,7 +46,8 @@ struct Problem {
   std::string path;          ///< file it was read from
   DeltaParams robot;
   PlantSpec plant;           ///< the base plant; scenarios override its keys
-  std::vector<Scenario> scenarios;  ///< at least one; the first is the nominal scenario
+  std::vector<Scenario> scenarios;  ///< at least one; the first is the nominal scenario; sampled ones last
+  MonteCarloSpec monte_carlo;       ///< optional `monte_carlo:` (count 0 when absent); its scenarios are in `scenarios`
   SimOptions sim;            ///< period, substeps, integrator from `control:` and `simulation:`
   TrajectorySpec trajectory;
   std::optional<JointBox> joint_box;  ///< optional `region: box:` for `bounds --region box`

@@ -20,6 +20,7 @@
 //                       fit_c_norm                 ||C(q, qdot)|| along the log with mu marked
 // Traces are plotted at every `stride`-th control sample (row k of a CSV is sample k * stride of the run).
 
+#include <deltatune/falsify/sample_statistics.hpp>
 #include <deltatune/fit/fit.hpp>
 #include <deltatune/report/report.hpp>
 #include <deltatune/sim/experiment.hpp>
@@ -93,7 +94,12 @@ struct CertifyReportInput {
   std::string verdict;                       ///< the console's VERDICT line text
   std::vector<std::string> notes;            ///< the console's notes
   int stride = 0;
+  const SampleStatistics* samples = nullptr; ///< the sampled (Monte Carlo) plants, when simulated; may be null
 };
+
+/// The distribution of RMSE and peak torque over sampled plants (empirical CDFs, two panels), with the spec's
+/// rmse bound marked when given.
+Figure sampled_cdf_figure(const SampleStatistics& st, const Spec& spec, const std::string& name, const std::string& title);
 
 /// `certify`: the margins as bars; with evidence (certificate->assumptions), every scenario is simulated once more
 /// exactly as collect_evidence does (traced, exact d(t)) for the ||qdot|| and ||d|| figures.

@@ -59,6 +59,7 @@ struct PlantSpec {
 struct Scenario {
   std::string name = "nominal";
   PlantSpec plant;
+  bool sampled = false;  ///< drawn by a `monte_carlo:` block (tables summarise these instead of listing each)
 };
 
 /// Plant integrators (fixed step). verlet: velocity Verlet with a predicted velocity, one dynamics evaluation per

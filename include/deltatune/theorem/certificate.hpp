@@ -74,6 +74,7 @@ struct InequalityCheck {
 /// Assumption and Lyapunov evidence of one simulated scenario (certify --simulate).
 struct ScenarioEvidence {
   std::string scenario;
+  bool sampled = false;  ///< a `monte_carlo:` scenario (the console summarises these)
   SimStatus status = SimStatus::ok;
   std::string message;
   long steps = 0;

@@ -151,6 +151,7 @@ namespace deltatune {
 /// at its own delay), or it does not finish.
 struct DelaySweepScenario {
   std::string scenario;
+  bool sampled = false;                    ///< a `monte_carlo:` scenario
   int base_delay = 0;                      ///< the scenario's own delay_steps [periods]
   std::vector<int> delays;                 ///< simulated delays, base first [periods]
   std::vector<double> rmse;                ///< RMSE (34) at each [m]

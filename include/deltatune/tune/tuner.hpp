@@ -3,7 +3,7 @@
 // theorem's inequalities (15)-(17) as graded constraints, with NLopt. Only src/tune/ and src/falsify/ include nlopt.hpp.
 //
 // Decision variables: any subset of the twelve gains and the boundary layer phi (kPhiIndex), each scaled to [0, 1] (log or linear). Objective:
-//   J = agg_s RMSE_s + w_tau agg_s RMS_tau_s + w_chat agg_s chattering_s       (agg = mean, max or CVaR)
+//   J = agg_s RMSE_s + w_tau agg_s RMS_tau_s + w_chat agg_s chattering_s       (agg = mean, max, CVaR or quantile)
 // where a run that does not finish costs 1 m plus its unfinished fraction (finite, never NaN).
 // Constraints, each scaled to about [-1, 1] and feasible when <= 0:
 //   c15, c16, c17 = -(lhs - rhs) / (|lhs| + |rhs|) of (15)-(17), lambda-dependent terms recomputed per candidate
@@ -32,7 +32,7 @@
 
 namespace deltatune {
 
-enum class Aggregation { mean, max, cvar };
+enum class Aggregation { mean, max, cvar, quantile };
 enum class ConstraintMode { theorem, off };
 const char* to_string(Aggregation a);
 const char* to_string(ConstraintMode c);
@@ -57,6 +57,7 @@ struct TuneConfig {
   double chattering_weight = 0.0;      ///< w_chat [m per N m], >= 0
   Aggregation aggregation = Aggregation::mean;
   double cvar_fraction = 0.5;          ///< CVaR: mean over this worst fraction of scenarios, in (0, 1]
+  double quantile = 0.99;              ///< quantile: the value of rank ceil(q n) among the n scenarios, q in (0, 1]
   std::vector<std::string> scenarios;  ///< scenario names; empty = all of the problem
   ConstraintMode constraints = ConstraintMode::theorem;
   double max_saturated_fraction = 0.0; ///< allowed fraction of steps at the torque limit, in [0, 1]
@@ -97,6 +98,7 @@ struct ScenarioMetrics {
   std::string scenario;
   SimStatus status = SimStatus::ok;
   Metrics metrics;
+  bool sampled = false;  ///< a `monte_carlo:` scenario
 };
 
 /// Everything one evaluation of a gain set gives.
@@ -158,6 +160,10 @@ struct TuneOptions {
   /// Test hook: replaces the simulation-based objective (cost and extra constraints come from here).
   std::function<double(const Gains&)> surrogate;
 };
+
+/// One term of the objective over the scenarios' values: their mean, max, CVaR (mean of the worst
+/// ceil(cvar_fraction n)) or quantile (the value of rank ceil(quantile n)), as cfg.aggregation says; 0 for none.
+double aggregate_scenarios(std::vector<double> values, const TuneConfig& cfg);
 
 /// The constraint names in the order of CandidateResult::constraints.
 std::vector<std::string> constraint_names(const TuneConfig& cfg);
