@@ -58,6 +58,23 @@ monte_carlo:
     frequency: {uniform: [0.5, 10.0]}                              # [Hz]
     phase: {uniform: [0.0, 6.2832]}                                # [rad]
 
+# What `deltatune falsify` searches (the corners of the spread above, and more), over the plant above (problems/README.md, "uncertainty set and specification").
+# Each range says what the robot of the paper may meet that the nominal model does not have.
+uncertainty:
+  payload: [0.0, 0.05]            # [kg] a picked part or a tool up to 50 g (the plate alone is 42 g)
+  plate_mass_scale: [0.8, 1.2]    # [-] Table 1 masses +-20 %: screws, bearings, glue not weighed
+  arm_mass_scale: [0.8, 1.2]      # [-] same for the upper arms and elbows
+  motor_inertia_scale: [0.5, 2.0] # [-] the rotor inertia is not in the paper: a factor 2 either way
+  viscous: [0.0, 0.02]            # [N m s/rad] joint side, every joint: belt and bearing drag
+  coulomb: [0.0, 0.1]             # [N m] joint side, every joint: up to 3 % of the torque limit
+  delay_steps: [1, 2]             # [periods] the computation delay, and one more (a late servo cycle)
+  encoder_counts: [0, 4096]       # ideal sensor, or a 4096-count incremental encoder on the motor
+  disturbance:                    # one family at a time, joint side, the same on every joint
+    sine: {amplitude: [0.0, 0.2], frequency: [0.5, 10.0], phase: [0.0, 6.2832]}   # [N m], [Hz], [rad]
+    step: {amplitude: [-0.2, 0.2], onset: [0.0, 0.5]}                              # [N m], [s]
+    noise: {amplitude: [0.0, 0.05], bandwidth: [5.0, 50.0]}                        # [N m] std, [Hz]
+  initial_error: [-0.005, 0.005]  # [rad] per joint: homing error at the start (0.3 deg)
+
 # What every plant should give (the share that does is what certify --simulate reports): an RMSE within twice the paper's best measured on case 1 (NPD-SMC, 0.50 mm,
 # Table 2), and no more than 2 mm error once the start transient is over.
 spec:

@@ -214,4 +214,9 @@ TEST_CASE("certify --simulate reports the share of sampled plants meeting the sp
   const CliResult c = run_cli({"certify", problem, "--gains", gains, "--simulate"});
   CHECK_THAT(c.out, Contains(fmt::format("{} of 40 meet the problem's spec", meeting)));
   CHECK_THAT(c.out, !Contains("mc0007 "));
+  // falsify reports the same share beside its search.
+  const CliResult f = run_cli({"falsify", problem, "--gains", gains, "--budget", "20", "--json"});
+  INFO(f.describe());
+  const json fj = json::parse(f.out);
+  CHECK(fj["sampled_plants"]["meeting"].get<std::size_t>() == meeting);
 }

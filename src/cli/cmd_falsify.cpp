@@ -1,5 +1,6 @@
 // `falsify`: search the problem's uncertainty set for the plant on which a gain set breaks the specification.
 #include <deltatune/falsify/falsifier.hpp>
+#include <deltatune/falsify/sample_statistics.hpp>
 #include <deltatune/report/falsify_report.hpp>
 
 #include <atomic>
@@ -127,6 +128,9 @@ int cmd_falsify(const FalsifyArgs& a) {
   }
   std::signal(SIGINT, previous);
   const bool interrupted = r.termination == FalsifyTermination::interrupted;
+  // The problem's sampled (Monte Carlo) plants, beside the search: the share of them the spec holds on.
+  std::optional<SampleStatistics> samples;
+  if (setup.problem.monte_carlo.count > 0 && !interrupted) samples = sample_statistics(setup, type, gf.si, gf.feedforward, target.spec);
 
   if (!a.out.empty()) {
     const std::string header = fmt::format(
@@ -142,6 +146,9 @@ int cmd_falsify(const FalsifyArgs& a) {
     json j{{"problem", setup.problem.name}, {"problem_file", a.problem}, {"gains_file", a.gains}, {"controller", to_string(type)},
            {"budget", a.budget}, {"result", result_json(target, r)}, {"out", a.out}};
     if (baseline) j["random_baseline"] = result_json(target, *baseline);
+    if (samples)
+      j["sampled_plants"] = {{"count", samples->runs.size()}, {"meeting", samples->meeting}, {"fraction", samples->fraction},
+                             {"wilson_95", {samples->ci_lo, samples->ci_hi}}};
     fmt::print("{}\n", j.dump(2));
   } else {
     fmt::print("\n{} evaluations in {:.2f} s ({:.0f} per s), termination {}: {}\n", r.evaluations, r.wall_s,
@@ -152,6 +159,10 @@ int cmd_falsify(const FalsifyArgs& a) {
     if (baseline)
       fmt::print("Random baseline (same budget and seed): lowest rho {:+.4f} ({}); optimiser {:+.4f}\n", baseline->worst.rho,
                  baseline->worst.binding, r.worst.rho);
+    if (samples)
+      fmt::print("Sampled plants (monte_carlo: {} of them, seed {}): {} meet the spec: {:.2f} %, 95 % Wilson interval [{:.2f}, "
+                 "{:.2f}] %\n", samples->runs.size(), setup.problem.monte_carlo.seed, samples->meeting, 100.0 * samples->fraction,
+                 100.0 * samples->ci_lo, 100.0 * samples->ci_hi);
     if (r.counterexample())
       fmt::print("\nCOUNTEREXAMPLE: rho {:+.4f} < 0, clause {} violated{}\n", r.worst.rho, r.worst.binding,
                  a.out.empty() ? " (--out FILE writes it as a scenario)" : "");
