@@ -340,6 +340,19 @@ TEST_CASE("falsify rejects a bad uncertainty or spec key with exit code 2 naming
     CHECK(r.exit_code == 2);
     CHECK_THAT(r.err, Contains("uncertainty"));
   }
+  SECTION("tune --falsify-rounds on a problem without a set, or out of range") {
+    const CliResult a = run_cli({"tune", data_path("problems/paper-case1-literal.yaml"), "--falsify-rounds", "2"});
+    INFO(a.describe());
+    CHECK(a.exit_code == 2);
+    CHECK(a.err_lines() == 1);
+    CHECK_THAT(a.err, Contains("uncertainty"));
+    const CliResult b = run_cli({"tune", data_path(kCase1), "--falsify-rounds", "21"});
+    CHECK(b.exit_code == 2);
+    CHECK_THAT(b.err, Contains("--falsify-rounds 21"));
+    const CliResult c = run_cli({"tune", data_path(kCase1), "--falsify-rounds", "1", "--falsify-budget", "0"});
+    CHECK(c.exit_code == 2);
+    CHECK_THAT(c.err, Contains("--falsify-budget 0"));
+  }
   SECTION("options out of range") {
     for (const std::vector<std::string>& extra : {std::vector<std::string>{"--budget", "0"}, {"--threads", "0"}, {"--method", "grid"}}) {
       std::vector<std::string> args{"falsify", data_path(kCase1), "--gains", data_path(kTuned)};

@@ -87,9 +87,11 @@ class Search {
         }
       }
     } catch (const StopSearch&) {
+      out_.message += fmt::format("; stopped in the {} phase", phase_);
     } catch (const nlopt::forced_stop&) {
+      out_.message += fmt::format("; stopped in the {} phase", phase_);
     } catch (const std::exception& e) {
-      out_.message += fmt::format("; optimiser stopped: {}", e.what());
+      out_.message += fmt::format("; optimiser stopped in the {} phase: {}", phase_, e.what());
     }
     if (o_.stop && o_.stop->load()) out_.termination = FalsifyTermination::interrupted;
     else if (evaluations() >= o_.budget) out_.termination = FalsifyTermination::budget;
@@ -107,6 +109,7 @@ class Search {
 
   // Evaluates unit-cube points (as many as the budget allows) in parallel; records them in order.
   std::vector<double> eval_batch(const std::vector<std::vector<double>>& us, const char* phase) {
+    phase_ = phase;
     if (should_stop()) throw StopSearch{};
     const std::size_t n = std::min<std::size_t>(us.size(), static_cast<std::size_t>(o_.budget - evaluations()));
     std::vector<FalsifyCase> cases(n);
@@ -246,6 +249,7 @@ class Search {
   const Clock::time_point t0_;
   FalsifyResult out_;
   std::vector<double> worst_u_;
+  const char* phase_ = "start";  // the phase of the last evaluation asked for
 };
 
 void check(const FalsifyTarget& t, const FalsifyOptions& o) {
