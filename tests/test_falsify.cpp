@@ -395,33 +395,11 @@ TEST_CASE("tune --falsify-rounds ends with gains that falsify no longer breaks",
 TEST_CASE("Ctrl-C (SIGINT) stops falsify and writes the worst case found so far", "[falsify][cli]") {
   TempDir tmp;
   const std::string out = tmp.file("worst.yaml");
-  std::vector<std::string> args{cli_binary(), "falsify", data_path(kCase1), "--gains", data_path(kTuned), "--budget", "1000000",
-                                "--out", out, "--quiet"};
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  std::fflush(nullptr);
-  const pid_t pid = ::fork();
-  REQUIRE(pid >= 0);
-  if (pid == 0) {
-    const int nul = ::open("/dev/null", O_WRONLY);
-    ::dup2(nul, STDOUT_FILENO);
-    ::dup2(nul, STDERR_FILENO);
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
   // Long enough for a few hundred evaluations (the shipped set is falsified within 120), far less than the budget.
-#if defined(__SANITIZE_ADDRESS__)
-  constexpr int kWaitSeconds = 15;
-#else
-  constexpr int kWaitSeconds = 3;
-#endif
-  std::this_thread::sleep_for(std::chrono::seconds(kWaitSeconds));
-  ::kill(pid, SIGINT);
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  REQUIRE(WIFEXITED(status));
-  CHECK(WEXITSTATUS(status) == 1);  // a counterexample was found before the interruption
+  const CliResult r = run_cli({"falsify", data_path(kCase1), "--gains", data_path(kTuned), "--budget", "1000000", "--out", out,
+                               "--quiet"}, "", nullptr, kInterruptWaitSeconds);
+  INFO(r.describe());
+  CHECK(r.exit_code == 1);  // a counterexample was found before the interruption
   const std::string text = read_text(out);
   CHECK_THAT(text, Contains("(interrupted)"));
   CHECK_THAT(text, Contains("  - name: falsified_seed1"));

@@ -7,6 +7,8 @@
 
 #include <Eigen/Core>
 
+#include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -15,6 +17,7 @@
 #include <stdexcept>
 #include <string>
 #include <sys/wait.h>
+#include <thread>
 #include <unistd.h>
 #include <vector>
 
@@ -196,8 +199,9 @@ struct CliResult {
 /// Runs the built deltatune with the given arguments (no shell: arguments are passed as they are), capturing
 /// stdout and stderr through temporary files (no pipe deadlock on long outputs) and the exit code. A non-null
 /// path_value replaces PATH in the child's environment (built before the fork), e.g. to hide gnuplot.
+/// interrupt_after_s > 0: the child gets SIGINT (as from Ctrl-C) that many seconds after it started.
 inline CliResult run_cli(const std::vector<std::string>& args, const std::string& cwd = "",
-                         const std::string* path_value = nullptr) {
+                         const std::string* path_value = nullptr, int interrupt_after_s = 0) {
   TempDir io;
   const std::string out_path = io.file("stdout"), err_path = io.file("stderr");
   std::vector<std::string> argv_s{cli_binary()};
@@ -228,6 +232,10 @@ inline CliResult run_cli(const std::vector<std::string>& args, const std::string
     ::execve(argv[0], argv.data(), envp.data());
     ::_exit(127);  // exec failed
   }
+  if (interrupt_after_s > 0) {
+    std::this_thread::sleep_for(std::chrono::seconds(interrupt_after_s));
+    ::kill(pid, SIGINT);
+  }
   int status = 0;
   while (::waitpid(pid, &status, 0) < 0) {
   }
@@ -238,5 +246,13 @@ inline CliResult run_cli(const std::vector<std::string>& args, const std::string
   r.err = read_text(err_path);
   return r;
 }
+
+/// The seconds a Ctrl-C test waits before the SIGINT: long enough for the set-up and the first evaluations of
+/// a long job, several times longer under AddressSanitizer.
+#if defined(__SANITIZE_ADDRESS__)
+inline constexpr int kInterruptWaitSeconds = 20;
+#else
+inline constexpr int kInterruptWaitSeconds = 4;
+#endif
 
 }  // namespace deltatune::test

@@ -195,7 +195,6 @@ TEST_CASE("The same seed gives the same result, whatever the thread count, and a
 TEST_CASE("Ctrl-C (SIGINT) stops tune and leaves a valid gains file with the best feasible gains", "[tune][cli]") {
   TempDir tmp;
   const std::string out = tmp.file("gains.yaml");
-  const std::string err_path = tmp.file("stderr");
   // Start from the shipped tuned gains, which meet every constraint: a feasible best exists from the first
   // evaluation on, however slowly the build runs (the paper's start point misses the margins).
   // The config's boundary_layer would override the start file's phi: keep the tuned one.
@@ -204,35 +203,12 @@ TEST_CASE("Ctrl-C (SIGINT) stops tune and leaves a valid gains file with the bes
   text = deltatune::test::replace_once(text, "start: paper-npdsmc.yaml", "start: " + tuned);
   text = deltatune::test::replace_once(text, "boundary_layer: 1.0", fmt::format("boundary_layer: {:.17g}", load_gains(tuned, 12.0).si.phi));
   const std::string config = tmp.write("tune.yaml", text);
-  std::vector<std::string> args{deltatune::test::cli_binary(), "tune", data_path("problems/paper-case1.yaml"), "--config", config,
-                                "--budget", "1000000", "--out", out, "--quiet"};
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  std::fflush(nullptr);
-  const pid_t pid = ::fork();
-  REQUIRE(pid >= 0);
-  if (pid == 0) {
-    const int fd = ::open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
-    ::dup2(fd, STDERR_FILENO);
-    const int nul = ::open("/dev/null", O_WRONLY);
-    ::dup2(nul, STDOUT_FILENO);
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
-  // Enough time for the set-up (bounds estimation) and the first evaluations, far less than the budget. Under
-  // AddressSanitizer the set-up alone takes several seconds.
-#if defined(__SANITIZE_ADDRESS__)
-  constexpr int kWaitSeconds = 20;
-#else
-  constexpr int kWaitSeconds = 4;
-#endif
-  std::this_thread::sleep_for(std::chrono::seconds(kWaitSeconds));
-  ::kill(pid, SIGINT);
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  REQUIRE(WIFEXITED(status));
-  CHECK(WEXITSTATUS(status) == 130);
+  // Interrupted long before the budget ends.
+  const deltatune::test::CliResult r = deltatune::test::run_cli({"tune", data_path("problems/paper-case1.yaml"), "--config", config, "--budget",
+                                                "1000000", "--out", out, "--quiet"}, "", nullptr,
+                                               deltatune::test::kInterruptWaitSeconds);
+  INFO(r.describe());
+  CHECK(r.exit_code == 130);
   const GainsFile gf = load_gains(out, 12.0);  // throws (fails the test) if missing or malformed
   CHECK(gf.si.is_valid(nullptr));
   CHECK_THAT(gf.note, Catch::Contains("interrupted"));

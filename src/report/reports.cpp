@@ -602,14 +602,18 @@ Figure sampled_cdf_figure(const SampleStatistics& st, const Spec& spec, const st
   f.data.columns = {"share", "rmse_mm", "peak_torque_Nm"};
   const double n = static_cast<double>(rmse.size());
   for (std::size_t i = 0; i < rmse.size(); ++i) f.data.rows.push_back({(static_cast<double>(i) + 1.0) / n, rmse[i], peak[i]});
-  Panel a;
-  a.title = "RMSE (34)";
-  a.xlabel = "RMSE [mm]";
-  a.ylabel = "share of plants [-]";
-  a.key = "bottom right";
-  Series sa = line("RMSE", "#1f77b4", 1, 0);
-  sa.style = SeriesStyle::steps;
-  a.series.push_back(sa);
+  auto cdf_panel = [](const char* title, const char* xlabel, const char* curve, const char* color, int column) {
+    Panel p;
+    p.title = title;
+    p.xlabel = xlabel;
+    p.ylabel = "share of plants [-]";
+    p.key = "bottom right";
+    Series s = line(curve, color, column, 0);
+    s.style = SeriesStyle::steps;
+    p.series.push_back(s);
+    return p;
+  };
+  Panel a = cdf_panel("RMSE (34)", "RMSE [mm]", "RMSE", "#1f77b4", 1);
   if (spec.rmse) {
     RefLine l;
     l.title = fmt::format("spec rmse {:.4g} mm", 1e3 * *spec.rmse);
@@ -618,15 +622,7 @@ Figure sampled_cdf_figure(const SampleStatistics& st, const Spec& spec, const st
     l.color = kBoundColor;
     a.lines.push_back(l);
   }
-  Panel b;
-  b.title = "peak joint torque";
-  b.xlabel = "peak |tau| [N m]";
-  b.ylabel = "share of plants [-]";
-  b.key = "bottom right";
-  Series sb = line("peak torque", "#d62728", 2, 0);
-  sb.style = SeriesStyle::steps;
-  b.series.push_back(sb);
-  f.panels = {a, b};
+  f.panels = {a, cdf_panel("peak joint torque", "peak |tau| [N m]", "peak torque", "#d62728", 2)};
   f.height_px = 640;
   return f;
 }

@@ -9,15 +9,19 @@
 //                       torques                    tau_1..3 per joint, one curve per controller (Figs. 6-8)
 //                       path_3d, path_xz           desired and actual end-effector path, in 3D and in the x-z plane
 //                       sliding                    s = q~' + lambda q~ per joint
-//   tune:               tune_cost                  cost of every evaluation and the best feasible so far
+//   tune:               (tune --falsify-rounds) the rounds table tune_falsify_rounds
+//                       tune_cost                  cost of every evaluation and the best feasible so far
 //                       tune_constraints           scaled margin -c of every constraint per evaluation (> 0 holds)
 //                       tune_error                 tracking error per axis with the start gains and the tuned gains
 //   certify:            certify_margins            margins of (15)-(17) relative to their right sides, as bars
 //                       certify_qdot, certify_d    (--simulate) ||qdot(t)|| against V_m and ||d(t)|| against l_d,
 //                                                  one curve per scenario
+//                       certify_sampled_cdf        (--simulate, a `monte_carlo:` problem) the distributions of RMSE and peak
+//                                                  torque over the sampled plants, with the spec's rmse bound
 //   fit:                fit_torque                 measured (filtered) and identified-model torque per joint
 //                       fit_d_histogram            histogram of ||d(t)|| with l_d (and its quantile) marked
 //                       fit_c_norm                 ||C(q, qdot)|| along the log with mu marked
+// falsify's figures: report/falsify_report.hpp.
 // Traces are plotted at every `stride`-th control sample (row k of a CSV is sample k * stride of the run).
 
 #include <deltatune/falsify/sample_statistics.hpp>
