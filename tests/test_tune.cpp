@@ -634,3 +634,31 @@ TEST_CASE("Worker threads that cannot start give one clear error instead of a ha
   REQUIRE(WIFEXITED(status));
   CHECK(WEXITSTATUS(status) == 0);
 }
+
+TEST_CASE("algorithm.time_limit stops a long tune at an evaluation boundary with the best so far", "[tune]") {
+  // A surrogate that takes 20 ms per evaluation: a budget of 10^6 would take hours, the limit of 1 s ends it
+  // after some tens of evaluations in the sampling phase (checked before every batch) or the local phase.
+  for (const char* global : {"lhs", "none"}) {
+    TuneConfig cfg = base_config();
+    cfg.constraints = ConstraintMode::off;
+    cfg.margins.reset();
+    cfg.free = {free_gain("K_pmin", 10, 1000), free_gain("K_dmin", 0.2, 12)};
+    cfg.start.K_pmax = 2000;
+    cfg.start.K_dmax = 50;
+    cfg.global_algorithm = global;
+    cfg.budget = 1000000;
+    cfg.time_limit = 1.0;
+    TuneOptions o;
+    o.surrogate = [](const Gains& g) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      return std::pow(std::log(g.K_pmin / 300.0), 2) + std::pow(std::log(g.K_dmin / 4.0), 2);
+    };
+    const TuneSummary s = tune(case1(), cfg, case1_bounds(), 0.3, o);
+    INFO("global " << global << ": " << s.evaluations << " evaluations in " << s.wall_s << " s, " << s.message);
+    CHECK(s.termination == TuneTermination::time_limit);
+    CHECK(s.evaluations >= 2);
+    CHECK(s.evaluations < 1000);  // nowhere near the budget
+    CHECK(s.wall_s >= 1.0);       // it ran up to the limit
+    CHECK(s.feasible);            // constraints off: the best so far is kept and returned
+  }
+}
