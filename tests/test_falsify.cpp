@@ -68,7 +68,7 @@ TEST_CASE("an uncertain dimension maps the unit cube onto its range, integers an
   for (int i = 0; i < s.count(); ++i) CHECK(s.value_at(s.coordinate_of(s.value_of(i))) == s.value_of(i));  // round trip
 }
 
-TEST_CASE("a point of the set becomes the plant it names; a disturbance family acts only when chosen", "[falsify]") {
+TEST_CASE("a point of the set becomes the plant it names, and a disturbance family acts only when chosen", "[falsify]") {
   UncertaintySet set;
   set.dims = {range_dim(UncertainParam::payload, "payload", 0, 1), range_dim(UncertainParam::viscous, "viscous", 0, 1),
               range_dim(UncertainParam::delay_steps, "delay_steps", 0, 4),
@@ -202,7 +202,7 @@ TEST_CASE("falsify finds the one violating payload region a sweep predicts", "[f
   CHECK(r.evaluations <= 60);
 }
 
-TEST_CASE("the zero-delay gains are falsified by delay in [0, 2]; the robust shipped gains survive their own set", "[falsify]") {
+TEST_CASE("the zero-delay gains are falsified by a delay of 0 to 2 periods while the robust shipped gains survive their own set", "[falsify]") {
   const ProblemSetup setup(load_problem(data_path(kCase1)));
   FalsifyOptions o;
   o.budget = 100;
@@ -397,7 +397,7 @@ TEST_CASE("Ctrl-C (SIGINT) stops falsify and writes the worst case found so far"
   const std::string out = tmp.file("worst.yaml");
   // Long enough for a few hundred evaluations (the shipped set is falsified within 120), far less than the budget.
   const CliResult r = run_cli({"falsify", data_path(kCase1), "--gains", data_path(kTuned), "--budget", "1000000", "--out", out,
-                               "--quiet"}, "", nullptr, kInterruptWaitSeconds);
+                               "--quiet"}, "", nullptr, kInterruptWaitSeconds >= 20 ? 8 : 3);
   INFO(r.describe());
   CHECK(r.exit_code == 1);  // a counterexample was found before the interruption
   const std::string text = read_text(out);
