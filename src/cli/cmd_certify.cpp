@@ -292,9 +292,7 @@ json evidence_json(const SimulationEvidence& ev) {
 double sampled_rmse_quantile(const SampleStatistics& st, double q) {
   std::vector<double> v;
   for (const SampledOutcome& o : st.runs) v.push_back(o.rmse);
-  const std::size_t k = std::clamp<std::size_t>(static_cast<std::size_t>(std::ceil(q * v.size() - 1e-12)), 1, v.size());
-  std::nth_element(v.begin(), v.begin() + static_cast<long>(k - 1), v.end());
-  return v[k - 1];
+  return rank_quantile(std::move(v), q);
 }
 
 void print_samples(const SampleStatistics& st, const Problem& pb) {

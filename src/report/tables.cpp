@@ -32,17 +32,6 @@ std::string metrics_line(const Metrics& m) {
                      m.rms_torque, 100.0 * m.saturated_fraction, m.max_qdot_norm, m.max_d_norm);
 }
 
-namespace {
-
-// The value of rank ceil(q n) of v (v not empty).
-double rank_quantile(std::vector<double> v, double q) {
-  const std::size_t k = std::clamp<std::size_t>(static_cast<std::size_t>(std::ceil(q * v.size() - 1e-12)), 1, v.size());
-  std::nth_element(v.begin(), v.begin() + static_cast<long>(k - 1), v.end());
-  return v[k - 1];
-}
-
-}  // namespace
-
 TextTable tune_scenario_table(const TuneSummary& s) {
   TextTable t;
   t.name = "tune_scenarios";

@@ -99,6 +99,14 @@ double Distribution::max_value() const {
   return truncate ? truncate->second : HUGE_VAL;
 }
 
+double rank_quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  const double rank = std::ceil(q * static_cast<double>(v.size()) - 1e-12);
+  const std::size_t k = std::clamp<std::size_t>(rank > 1 ? static_cast<std::size_t>(rank) : 1, 1, v.size());
+  std::nth_element(v.begin(), v.begin() + static_cast<long>(k - 1), v.end());
+  return v[k - 1];
+}
+
 std::mt19937_64 scenario_rng(std::uint64_t seed, std::uint64_t i) {
   return std::mt19937_64(splitmix64(splitmix64(seed) ^ (i + 1) * 0xD1B54A32D192ED03ull));
 }

@@ -101,12 +101,7 @@ double aggregate_scenarios(std::vector<double> v, const TuneConfig& cfg) {
       const std::size_t k = std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(cvar_fraction * v.size() - 1e-12)));
       return std::accumulate(v.begin(), v.begin() + static_cast<long>(k), 0.0) / static_cast<double>(k);
     }
-    case Aggregation::quantile: {
-      // The order statistic of rank ceil(q n): at least a share q of the scenarios are at or below it.
-      const std::size_t k = std::clamp<std::size_t>(static_cast<std::size_t>(std::ceil(cfg.quantile * v.size() - 1e-12)), 1, v.size());
-      std::nth_element(v.begin(), v.begin() + static_cast<long>(k - 1), v.end());
-      return v[k - 1];
-    }
+    case Aggregation::quantile: return rank_quantile(std::move(v), cfg.quantile);
   }
   return 0.0;
 }

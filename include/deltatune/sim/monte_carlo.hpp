@@ -78,6 +78,10 @@ struct MonteCarloSpec {
   std::vector<Scenario> scenarios(const PlantSpec& base) const;
 };
 
+/// The value of rank ceil(q n) among n values (q in (0, 1]; rank 1 for smaller q): at least a share q of the
+/// values are at or below it. The quantile every table, the tune objective and certify use. 0 for no values.
+double rank_quantile(std::vector<double> values, double q);
+
 /// The generator of scenario i: mt19937_64 seeded with a splitmix64 mix of (seed, i).
 std::mt19937_64 scenario_rng(std::uint64_t seed, std::uint64_t i);
 
