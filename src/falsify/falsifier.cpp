@@ -175,7 +175,8 @@ class Search {
           if (c->s->should_stop()) throw nlopt::forced_stop();
           std::vector<double> u = c->base;
           for (unsigned i = 0; i < m; ++i) u[static_cast<std::size_t>((*c->free)[i])] = x[i];
-          return c->s->eval_one(u, c->phase);
+          // Finite for NLopt whatever the run did (rho is -inf only for a non-finite metric).
+          return std::max(-1e9, c->s->eval_one(u, c->phase));
         },
         &ctx);
     double f = 0;
