@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -370,7 +371,7 @@ TEST_CASE("tune --falsify-rounds ends with gains that falsify no longer breaks",
   const std::string problem = data_path("tests/data/falsify-delay.yaml"), config = data_path("tests/data/tune-cegis.yaml");
   const std::string out = dir.file("gains.yaml");
   const CliResult r = run_cli({"tune", problem, "--config", config, "--falsify-rounds", "4", "--falsify-budget", "40", "--out",
-                               out, "--json"});
+                               out, "--json", "--report=" + dir.file("rep")});
   INFO(r.describe());
   const json j = json::parse(r.out);
   const json& rounds = j["falsify_rounds"];
@@ -380,6 +381,10 @@ TEST_CASE("tune --falsify-rounds ends with gains that falsify no longer breaks",
   CHECK(rounds.back()["worst_rho"].get<double>() > 0);
   CHECK(rounds.back()["added"] == "");
   CHECK(r.exit_code == 0);
+  // The tune report keeps the rounds: one CSV row per round after the header.
+  const std::string csv = read_text(dir.file("rep") + "/tune_falsify_rounds.csv");
+  CHECK(static_cast<std::size_t>(std::count(csv.begin(), csv.end(), '\n')) == rounds.size() + 1);
+  CHECK_THAT(csv, Contains("falsified_round1"));
   // Independent check: falsify itself on the written gains, with a larger budget and another seed.
   const CliResult f = run_cli({"falsify", problem, "--gains", out, "--budget", "60", "--seed", "5"});
   INFO(f.describe());
