@@ -23,7 +23,6 @@ struct McKey {
   const char* what;   // "masses >= 0 kg"
 };
 
-constexpr double kInf = HUGE_VAL;
 
 const McKey kPlantKeys[] = {
     {"payload", McParam::payload, 0, 1e3, false, false, "masses in 0..1000 kg"},
