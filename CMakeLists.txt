@@ -11,6 +11,7 @@ endif()
 option(DELTATUNE_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(DELTATUNE_TESTS "Build the test suite" ON)
 option(DELTATUNE_FUZZ "Build the libFuzzer targets of fuzz/ (clang; scripts/fuzz)" OFF)
+option(DELTATUNE_MPI "Spread tune and falsify over MPI ranks when Open MPI is found (mpirun -np N deltatune ...)" ON)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(NLopt REQUIRED)
@@ -20,6 +21,10 @@ find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(benchmark REQUIRED)
+if(DELTATUNE_MPI)
+  set(MPI_CXX_SKIP_MPICXX ON)  # the C API only (the C++ bindings are deprecated)
+  find_package(MPI COMPONENTS CXX)
+endif()
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 if(DELTATUNE_SANITIZE)
@@ -42,6 +47,14 @@ target_include_directories(deltatune_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inc
 target_compile_definitions(deltatune_core PUBLIC EIGEN_RUNTIME_NO_MALLOC)
 target_link_libraries(deltatune_core PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json PRIVATE yaml-cpp NLopt::nlopt Ceres::ceres)
 add_library(deltatune::core ALIAS deltatune_core)
+if(MPI_CXX_FOUND)
+  # Only src/parallel/cluster.cpp includes mpi.h; without MPI the same file builds the one-process Cluster.
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/parallel/cluster.cpp PROPERTIES COMPILE_DEFINITIONS DELTATUNE_HAVE_MPI)
+  target_link_libraries(deltatune_core PRIVATE MPI::MPI_CXX)
+  message(STATUS "deltatune: MPI back-end on (${MPIEXEC_EXECUTABLE})")
+else()
+  message(STATUS "deltatune: MPI back-end off (no Open MPI found, or DELTATUNE_MPI=OFF): the MPI tests are skipped")
+endif()
 # Precompiled headers: Eigen, fmt and the standard library dominate the compile time of every file (2-core machines).
 target_precompile_headers(deltatune_core PRIVATE <Eigen/Core> <Eigen/LU> <fmt/format.h> <string> <vector> <optional>)
 

@@ -133,6 +133,12 @@ using CommandSetup = std::function<void(CLI::App&, Commands&)>;
 /// Called from a static initialiser in each cmd_*.cpp; order sets the --help listing order.
 bool register_command(int order, CommandSetup setup);
 
+/// The MPI job this process runs in (one process without mpirun). Only tune and falsify spread their work over it;
+/// under mpirun every other subcommand runs on rank 0 alone. Only rank 0 prints and writes files.
+const Cluster& cli_cluster();
+/// The cluster for a command that spreads its work: null when this process runs alone.
+inline const Cluster* spread_cluster() { return cli_cluster().size() > 1 ? &cli_cluster() : nullptr; }
+
 /// JSON of the common types, shared by every command's --json output.
 inline json vec_json(const Vec3& v) { return json::array({v[0], v[1], v[2]}); }
 /// A JSON number, or null for a non-finite value (JSON has no NaN; no NaN is ever printed as a result).

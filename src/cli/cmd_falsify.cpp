@@ -36,6 +36,7 @@ FalsifyOptions options_of(const FalsifyArgs& a, FalsifyMethod m, bool progress) 
   o.threads = a.threads;
   o.method = m;
   o.stop = &g_interrupted;
+  o.cluster = spread_cluster();
   if (progress) {
     auto last = std::make_shared<double>(-1.0);
     const char* label = to_string(m);
@@ -127,6 +128,7 @@ int cmd_falsify(const FalsifyArgs& a) {
     if (tty) fmt::print(stderr, "\n");
   }
   std::signal(SIGINT, previous);
+  if (!cli_cluster().leader()) return 0;  // an MPI worker: rank 0 prints and writes
   const bool interrupted = r.termination == FalsifyTermination::interrupted;
   // The problem's sampled (Monte Carlo) plants, beside the search: the share of them the spec holds on.
   std::optional<SampleStatistics> samples;

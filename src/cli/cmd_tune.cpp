@@ -162,6 +162,7 @@ TuneRun run_tune(const ProblemSetup& setup, const TuneRequest& req) {
   o.threads = req.threads;
   if (req.budget > 0) o.budget = static_cast<int>(req.budget);
   o.stop = &g_interrupted;
+  o.cluster = spread_cluster();
   if (req.progress) {
     auto last = std::make_shared<double>(-1.0);
     o.progress = [last](long evals, long total, double best, bool feasible, double wall) {
@@ -238,6 +239,7 @@ TuneRun run_tune_rounds(ProblemSetup& setup, TuneRequest req, const TuneArgs& a,
     o.seed = a.seed;
     o.threads = a.threads;
     o.stop = &g_interrupted;
+    o.cluster = spread_cluster();
     const FalsifyTarget t = falsify_target(setup, run.cfg.controller, run.summary.best, run.cfg.feedforward);
     const FalsifyResult r = falsify(t, o);
     fr.falsify_evaluations = r.evaluations;
@@ -299,7 +301,7 @@ int cmd_tune(const TuneArgs& a) {
       if (!dir.empty() && fs::is_empty(dir, ec) && !ec) fs::remove(dir, ec);
     }
   } created_out;
-  if (a.out.empty()) {
+  if (a.out.empty() && cli_cluster().leader()) {
     std::error_code ec;
     const fs::path dir = fs::path(out).parent_path();
     if (!fs::exists(dir, ec) && fs::create_directories(dir, ec)) created_out.dir = dir;
@@ -320,7 +322,7 @@ int cmd_tune(const TuneArgs& a) {
   req.threads = a.threads;
   req.seed = a.seed;
   req.progress = tty;
-  req.with_evidence = true;
+  req.with_evidence = cli_cluster().leader();
   req.feedforward = a.feedforward;
   req.feedforward_model = a.feedforward_model;
   req.pm_deg = a.pm_deg;
@@ -330,6 +332,7 @@ int cmd_tune(const TuneArgs& a) {
   std::vector<report::FalsifyRound> rounds;
   bool falsified = false;
   const TuneRun run = a.falsify_rounds > 0 ? run_tune_rounds(setup, req, a, rounds, &falsified) : run_tune(setup, req);
+  if (!cli_cluster().leader()) return 0;  // an MPI worker: rank 0 prints and writes
   const TuneSummary& s = run.summary;
   const bool interrupted = s.termination == TuneTermination::interrupted;
 

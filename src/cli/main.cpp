@@ -4,9 +4,11 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <fcntl.h>
 #include <fmt/format.h>
 #include <iostream>
 #include <string>
+#include <unistd.h>
 #include <vector>
 
 #include "cli_common.hpp"
@@ -16,6 +18,20 @@ namespace {
 std::vector<std::pair<int, CommandSetup>>& registry() {
   static std::vector<std::pair<int, CommandSetup>> r;
   return r;
+}
+const Cluster* g_cluster = nullptr;
+const Cluster g_alone;
+
+/// The subcommands that spread their work over MPI ranks (the others run on rank 0 alone).
+bool spreads_work(const std::string& subcommand) { return subcommand == "tune" || subcommand == "falsify"; }
+
+/// A worker rank's standard output and error go to /dev/null: rank 0 prints for the job.
+void silence_worker() {
+  const int fd = ::open("/dev/null", O_WRONLY);
+  if (fd < 0) return;
+  ::dup2(fd, STDOUT_FILENO);
+  ::dup2(fd, STDERR_FILENO);
+  ::close(fd);
 }
 /// An error message as one printable line: control bytes (a newline, a bell, ESC from a key or value of an input
 /// file, say) become \\xNN, so a message always stays on one line and cannot drive the terminal.
@@ -62,13 +78,37 @@ std::string unknown_subcommand(const CLI::App& app, int argc, char** argv) {
                      nearest.empty() ? "" : fmt::format(" (did you mean '{}'?)", nearest));
 }
 }  // namespace
+const Cluster& cli_cluster() { return g_cluster ? *g_cluster : g_alone; }
 bool register_command(int order, CommandSetup setup) {
   registry().emplace_back(order, std::move(setup));
   return true;
 }
 }  // namespace deltatune
 
+namespace {
+int run_main(int argc, char** argv);
+}
+
 int main(int argc, char** argv) {
+  using namespace deltatune;
+  std::unique_ptr<Cluster> cluster;
+  try {
+    cluster = Cluster::join(&argc, &argv);
+  } catch (const std::exception& e) {
+    std::cerr << "deltatune: " << one_line(e.what()) << "\n";
+    return 2;
+  }
+  g_cluster = cluster.get();
+  if (!cluster->leader()) silence_worker();
+  const int code = run_main(argc, argv);
+  // A failing rank may have left the others inside a collective (an output folder only rank 0 checks, say):
+  // under mpirun a failure ends the whole job instead of leaving it waiting.
+  if (code >= 2 && cluster->size() > 1) cluster->abort(code);
+  return code;
+}
+
+namespace {
+int run_main(int argc, char** argv) {
   using namespace deltatune;
   CLI::App app{"deltatune: tune, certify and fit NPD-SMC gains for Delta parallel robots"};
   app.require_subcommand(1);
@@ -95,8 +135,15 @@ int main(int argc, char** argv) {
     return 2;
   }
   try {
-    for (auto& c : cmds)
-      if (c.app->parsed()) return c.run();
+    for (auto& c : cmds) {
+      if (!c.app->parsed()) continue;
+      if (cli_cluster().size() > 1 && !spreads_work(c.app->get_name())) {
+        if (!cli_cluster().leader()) return 0;
+        std::cerr << "deltatune: " << c.app->get_name() << " does not spread its work over MPI ranks: rank 0 runs it alone\n";
+        g_cluster = nullptr;
+      }
+      return c.run();
+    }
   } catch (const InputError& e) {
     std::cerr << "deltatune: " << one_line(e.what()) << "\n";
     return 2;
@@ -109,3 +156,4 @@ int main(int argc, char** argv) {
   }
   return 0;
 }
+}  // namespace

@@ -3,7 +3,7 @@
 
 #include <nlopt.hpp>
 
-#include "../common/worker_pool.hpp"
+#include "../common/spread.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -40,19 +40,38 @@ std::vector<double> FalsifyResult::worst_so_far() const {
   return out;
 }
 
-FalsifyCase evaluate_point(const FalsifyTarget& t, const std::vector<double>& values, std::uint64_t seed, bool record_trace) {
-  const ProblemSetup& s = *t.setup;
+namespace {
+
+// The plant at a point, before it is simulated.
+FalsifyCase case_at(const FalsifyTarget& t, const std::vector<double>& values, std::uint64_t seed) {
   FalsifyCase c;
   c.values = values;
   c.plant = t.set.plant_at(t.base, values, seed);
+  return c;
+}
+
+SimResult simulate_case(const FalsifyTarget& t, const FalsifyCase& c, bool record_trace) {
+  const ProblemSetup& s = *t.setup;
   SimOptions o = s.problem.sim;
   o.feedforward = t.feedforward;
   o.settle_time = t.spec.settle_time;
   o.compute_disturbance = t.spec.l_d.has_value();
   o.record_trace = record_trace;
-  c.run = simulate(s.model, s.trajectory, t.controller, t.gains, Scenario{"falsify", c.plant}, o);
-  c.clauses = evaluate_spec(t.spec, c.run, s.trajectory.duration());
+  return simulate(s.model, s.trajectory, t.controller, t.gains, Scenario{"falsify", c.plant}, o);
+}
+
+// The spec's clauses and rho of a simulated case.
+void judge(const FalsifyTarget& t, FalsifyCase& c) {
+  c.clauses = evaluate_spec(t.spec, c.run, t.setup->trajectory.duration());
   c.rho = robustness(c.clauses, &c.binding);
+}
+
+}  // namespace
+
+FalsifyCase evaluate_point(const FalsifyTarget& t, const std::vector<double>& values, std::uint64_t seed, bool record_trace) {
+  FalsifyCase c = case_at(t, values, seed);
+  c.run = simulate_case(t, c, record_trace);
+  judge(t, c);
   return c;
 }
 
@@ -93,7 +112,7 @@ class Search {
     } catch (const std::exception& e) {
       out_.message += fmt::format("; optimiser stopped in the {} phase: {}", phase_, e.what());
     }
-    if (o_.stop && o_.stop->load()) out_.termination = FalsifyTermination::interrupted;
+    if (interrupted_) out_.termination = FalsifyTermination::interrupted;
     else if (evaluations() >= o_.budget) out_.termination = FalsifyTermination::budget;
     else out_.termination = FalsifyTermination::converged;
     if (!out_.message.empty() && out_.message.rfind("; ", 0) == 0) out_.message.erase(0, 2);
@@ -105,7 +124,14 @@ class Search {
  private:
   long evaluations() const { return static_cast<long>(out_.history.size()); }
   double wall() const { return std::chrono::duration<double>(Clock::now() - t0_).count(); }
-  bool should_stop() const { return (o_.stop && o_.stop->load()) || evaluations() >= o_.budget; }
+  // The budget, or the stop flag (rank 0's on a cluster, told to every rank: a collective, called in the same
+  // order on every rank).
+  bool should_stop() {
+    bool stop = o_.stop && o_.stop->load();
+    if (o_.cluster) stop = o_.cluster->from_leader(stop) != 0;
+    interrupted_ = interrupted_ || stop;
+    return stop || evaluations() >= o_.budget;
+  }
 
   // Evaluates unit-cube points (as many as the budget allows) in parallel; records them in order.
   std::vector<double> eval_batch(const std::vector<std::vector<double>>& us, const char* phase) {
@@ -113,7 +139,17 @@ class Search {
     if (should_stop()) throw StopSearch{};
     const std::size_t n = std::min<std::size_t>(us.size(), static_cast<std::size_t>(o_.budget - evaluations()));
     std::vector<FalsifyCase> cases(n);
-    pool_.run(n, [&](std::size_t i) { cases[i] = evaluate_point(t_, t_.set.values_at(us[i]), o_.seed); });
+    detail::Fingerprint fp;
+    for (std::size_t i = 0; i < n; ++i) {
+      cases[i] = case_at(t_, t_.set.values_at(us[i]), o_.seed);
+      for (double u : us[i]) fp.add(u);
+    }
+    const std::vector<SimResult> runs = detail::spread<SimResult>(
+        o_.cluster, pool_, n, [&](std::size_t i) { return simulate_case(t_, cases[i], false); }, fp.value());
+    for (std::size_t i = 0; i < n; ++i) {
+      cases[i].run = runs[i];
+      judge(t_, cases[i]);
+    }
     std::vector<double> rhos;
     for (std::size_t i = 0; i < n; ++i) {
       FalsifyCase& c = cases[i];
@@ -251,6 +287,7 @@ class Search {
   FalsifyResult out_;
   std::vector<double> worst_u_;
   const char* phase_ = "start";  // the phase of the last evaluation asked for
+  bool interrupted_ = false;     // should_stop saw the (agreed) stop flag
 };
 
 void check(const FalsifyTarget& t, const FalsifyOptions& o) {

@@ -4,7 +4,7 @@
 
 #include <nlopt.hpp>
 
-#include "../common/worker_pool.hpp"
+#include "../common/spread.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -171,9 +171,9 @@ class MarginCheck {
 class Evaluator {
  public:
   Evaluator(const ProblemSetup& setup, const TuneConfig& cfg, const TheoremBounds& bounds,
-            const std::optional<double>& fixed_l_d, int threads, const std::function<double(const Gains&)>& surrogate)
-      : setup_(setup), cfg_(cfg), bounds_(bounds), fixed_l_d_(fixed_l_d), pool_(std::max(1, threads)), surrogate_(surrogate),
-        margins_(setup, cfg, bounds) {
+            const std::optional<double>& fixed_l_d, const TuneOptions& o)
+      : setup_(setup), cfg_(cfg), bounds_(bounds), fixed_l_d_(fixed_l_d), pool_(std::max(1, o.threads)), cluster_(o.cluster),
+        surrogate_(o.surrogate), margins_(setup, cfg, bounds) {
     if (cfg.scenarios.empty()) {
       for (const auto& s : setup.problem.scenarios) scenarios_.push_back(&s);
     } else {
@@ -186,18 +186,26 @@ class Evaluator {
   }
 
   /// may_skip = false simulates every candidate whatever its margins (the start point).
+  /// The margins and the scenario runs are spread over the cluster's ranks and the pool's threads (spread.hpp).
   std::vector<CandidateResult> evaluate(const std::vector<Gains>& cands, bool may_skip = true) {
+    detail::Fingerprint fp;
+    for (const Gains& g : cands)
+      for (int i = 0; i <= kPhiIndex; ++i) fp.add(gain_value(g, i));
     std::vector<MarginConstraints> mc(cands.size());
-    if (margins_.enabled()) pool_.run(cands.size(), [&](std::size_t c) { mc[c] = margins_.constraints(cands[c]); });
+    if (margins_.enabled())
+      mc = detail::spread<MarginConstraints>(cluster_, pool_, cands.size(), [&](std::size_t c) { return margins_.constraints(cands[c]); },
+                                             fp.value());
     std::vector<std::size_t> simulated;  // candidates to simulate, in order
     for (std::size_t c = 0; c < cands.size(); ++c)
       if (!(may_skip && margins_.enabled() && MarginCheck::fails_by_far(mc[c]))) simulated.push_back(c);
     const std::size_t ns = surrogate_ ? 0 : scenarios_.size();
-    std::vector<SimResult> runs(simulated.size() * ns);
-    pool_.run(runs.size(), [&](std::size_t k) {
-      const std::size_t c = simulated[k / ns], s = k % ns;
-      runs[k] = simulate(setup_.model, setup_.trajectory, cfg_.controller, cands[c], *scenarios_[s], opt_);
-    });
+    const std::vector<SimResult> runs = detail::spread<SimResult>(
+        cluster_, pool_, simulated.size() * ns,
+        [&](std::size_t k) {
+          const std::size_t c = simulated[k / ns], s = k % ns;
+          return simulate(setup_.model, setup_.trajectory, cfg_.controller, cands[c], *scenarios_[s], opt_);
+        },
+        fp.add(simulated.size()).value());
     std::vector<CandidateResult> out(cands.size());
     std::size_t next = 0;  // position in `simulated`
     for (std::size_t c = 0; c < cands.size(); ++c) {
@@ -298,6 +306,7 @@ class Evaluator {
   const TheoremBounds& bounds_;
   std::optional<double> fixed_l_d_;
   WorkerPool pool_;
+  const Cluster* cluster_;
   std::function<double(const Gains&)> surrogate_;
   MarginCheck margins_;
   std::vector<const Scenario*> scenarios_;
@@ -383,7 +392,7 @@ class Search {
  public:
   Search(const ProblemSetup& setup, const TuneConfig& cfg, const TheoremBounds& bounds, const std::optional<double>& fixed_l_d,
          const TuneOptions& o)
-      : cfg_(cfg), o_(o), t0_(Clock::now()), ev_(setup, cfg, bounds, fixed_l_d, o.threads, o.surrogate), sc_{cfg},
+      : cfg_(cfg), o_(o), t0_(Clock::now()), ev_(setup, cfg, bounds, fixed_l_d, o), sc_{cfg},
         n_(cfg.free.size()), budget_(cfg.budget), rng_(o.seed) {}
 
   // Never throws for an optimiser failure: it ends the search and is told in the message.
@@ -408,13 +417,17 @@ class Search {
   double wall() const { return std::chrono::duration<double>(Clock::now() - t0_).count(); }
   long evaluations() const { return static_cast<long>(out_.history.size()); }
 
-  // True when the search must end (interrupt, time limit, budget); sets the termination accordingly.
+  // True when the search must end (interrupt, time limit, budget); sets the termination accordingly. On a
+  // cluster the interrupt and the time limit are rank 0's (its clock and its signal), told to every rank.
   bool check_stop() {
-    if (o_.stop && o_.stop->load()) {
+    enum : std::int64_t { go = 0, interrupted = 1, timed_out = 2 };
+    std::int64_t why = (o_.stop && o_.stop->load()) ? interrupted : (cfg_.time_limit > 0 && wall() > cfg_.time_limit) ? timed_out : go;
+    if (o_.cluster) why = o_.cluster->from_leader(why);
+    if (why == interrupted) {
       out_.termination = TuneTermination::interrupted;
       return true;
     }
-    if (cfg_.time_limit > 0 && wall() > cfg_.time_limit) {
+    if (why == timed_out) {
       out_.termination = TuneTermination::time_limit;
       return true;
     }

@@ -16,6 +16,7 @@
 // Every evaluation is a pure function of its point, and the optimiser phases are sequential: the same seed gives
 // the same worst case for any thread count (threads only share out the random batches and the sweep).
 
+#include <deltatune/parallel/cluster.hpp>
 #include <deltatune/sim/experiment.hpp>
 #include <deltatune/sim/uncertainty.hpp>
 
@@ -52,6 +53,9 @@ struct FalsifyOptions {
   FalsifyMethod method = FalsifyMethod::optimiser;
   const std::atomic<bool>* stop = nullptr;  ///< set (e.g. by SIGINT) to stop and keep the worst so far
   std::function<void(long evals, long budget, double worst_rho, double wall_s)> progress;
+  /// The MPI ranks the batches are spread over (parallel/cluster.hpp); null = this process alone. Every rank calls
+  /// falsify() with the same arguments and gets the same result; `stop` is rank 0's.
+  const Cluster* cluster = nullptr;
 };
 
 struct FalsifyEvaluation {

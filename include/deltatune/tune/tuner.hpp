@@ -19,6 +19,7 @@
 // times l_d_safety, so that Assumption 2 holds on the scenario set by construction.
 
 #include <deltatune/control/controller.hpp>
+#include <deltatune/parallel/cluster.hpp>
 #include <deltatune/sim/experiment.hpp>
 #include <deltatune/theorem/bounds.hpp>
 #include <deltatune/theorem/margins.hpp>
@@ -159,6 +160,9 @@ struct TuneOptions {
   std::function<void(long evals, long budget, double best_cost, bool feasible, double wall_s)> progress;
   /// Test hook: replaces the simulation-based objective (cost and extra constraints come from here).
   std::function<double(const Gains&)> surrogate;
+  /// The MPI ranks the batches are spread over (parallel/cluster.hpp); null = this process alone. Every rank calls
+  /// tune() with the same arguments and returns the same summary; stops (time limit, `stop`) are rank 0's.
+  const Cluster* cluster = nullptr;
 };
 
 /// One term of the objective over the scenarios' values: their mean, max, CVaR (mean of the worst

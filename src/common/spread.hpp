@@ -1,0 +1,113 @@
+#pragma once
+// Index-parallel loops spread over a Cluster's ranks and each rank's threads (tune's and falsify's batches).
+// Header-only, internal. Run i goes to rank i mod size; every rank receives every result, in index order, so the
+// reductions that follow see the same numbers in the same order on every rank and in a single process.
+#include <deltatune/parallel/cluster.hpp>
+#include <deltatune/sim/simulator.hpp>
+
+#include "worker_pool.hpp"
+
+#include <cstdint>
+#include <cstring>
+#include <fmt/format.h>
+#include <functional>
+#include <stdexcept>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+namespace deltatune::detail {
+
+// ---- byte codecs: a trivially copyable value as its bytes; a SimResult without its trace
+
+template <class T>
+  requires std::is_trivially_copyable_v<T>
+void encode(std::string& out, const T& v) {
+  out.append(reinterpret_cast<const char*>(&v), sizeof(T));
+}
+template <class T>
+  requires std::is_trivially_copyable_v<T>
+void decode(const std::string& in, std::size_t& pos, T& v) {
+  if (pos + sizeof(T) > in.size()) throw std::runtime_error("MPI: a result message ended early");
+  std::memcpy(&v, in.data() + pos, sizeof(T));
+  pos += sizeof(T);
+}
+
+inline void encode(std::string& out, const SimResult& r) {
+  static_assert(std::is_trivially_copyable_v<Metrics>);
+  encode(out, static_cast<std::int32_t>(r.status));
+  encode(out, r.end_time);
+  encode(out, static_cast<std::uint64_t>(r.steps));
+  encode(out, r.metrics);
+  encode(out, static_cast<std::uint64_t>(r.message.size()));
+  out += r.message;
+}
+inline void decode(const std::string& in, std::size_t& pos, SimResult& r) {
+  std::int32_t status = 0;
+  std::uint64_t steps = 0, len = 0;
+  decode(in, pos, status);
+  decode(in, pos, r.end_time);
+  decode(in, pos, steps);
+  decode(in, pos, r.metrics);
+  decode(in, pos, len);
+  if (pos + len > in.size()) throw std::runtime_error("MPI: a result message ended early");
+  r.status = static_cast<SimStatus>(status);
+  r.steps = static_cast<std::size_t>(steps);
+  r.message.assign(in, pos, static_cast<std::size_t>(len));
+  pos += static_cast<std::size_t>(len);
+}
+
+/// FNV-1a over the bytes of what a batch computes (the candidates' gains, the points): every rank must hash the
+/// same, or its search has left rank 0's.
+class Fingerprint {
+ public:
+  template <class T>
+    requires std::is_trivially_copyable_v<T>
+  Fingerprint& add(const T& v) {
+    const auto* p = reinterpret_cast<const unsigned char*>(&v);
+    for (std::size_t i = 0; i < sizeof(T); ++i) h_ = (h_ ^ p[i]) * 1099511628211ull;
+    return *this;
+  }
+  std::uint64_t value() const { return h_; }
+
+ private:
+  std::uint64_t h_ = 14695981039346656037ull;
+};
+
+/// results[i] = f(i) for i in [0, n). On one process (cluster null or of size 1) every i runs on the pool. On a
+/// cluster this rank runs its share (i = rank, rank + size, ...) on its pool and the shares are exchanged, so every
+/// rank returns all n results in index order. `fingerprint` must be the same on every rank: a rank whose batch
+/// differs (a search that left rank 0's) ends the command with an error rather than a wrong result. The byte
+/// codecs drop a SimResult's trace: the batches run without one.
+template <class T>
+std::vector<T> spread(const Cluster* cluster, WorkerPool& pool, std::size_t n, const std::function<T(std::size_t)>& f,
+                      std::uint64_t fingerprint) {
+  std::vector<T> results(n);
+  if (!cluster || cluster->size() == 1) {
+    pool.run(n, [&](std::size_t i) { results[i] = f(i); });
+    return results;
+  }
+  const auto size = static_cast<std::size_t>(cluster->size()), rank = static_cast<std::size_t>(cluster->rank());
+  const std::size_t mine = n > rank ? (n - rank + size - 1) / size : 0;
+  std::vector<T> local(mine);
+  pool.run(mine, [&](std::size_t j) { local[j] = f(rank + j * size); });
+  std::string bytes;
+  encode(bytes, fingerprint);
+  encode(bytes, static_cast<std::uint64_t>(n));
+  for (const T& r : local) encode(bytes, r);
+  const std::vector<std::string> all = cluster->allgather(bytes);
+  for (std::size_t r = 0; r < all.size(); ++r) {
+    std::size_t pos = 0;
+    std::uint64_t their_fp = 0, their_n = 0;
+    decode(all[r], pos, their_fp);
+    decode(all[r], pos, their_n);
+    if (their_fp != fingerprint || their_n != n)
+      throw std::runtime_error(fmt::format("MPI rank {} computed a different batch from rank {} ({} runs against {}): the "
+                                           "ranks must read the same files with the same deltatune build",
+                                           r, rank, their_n, n));
+    for (std::size_t i = r; i < n; i += size) decode(all[r], pos, results[i]);
+  }
+  return results;
+}
+
+}  // namespace deltatune::detail
