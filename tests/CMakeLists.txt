@@ -11,3 +11,20 @@ target_compile_definitions(deltatune_tests PRIVATE DELTATUNE_SOURCE_DIR="${PROJE
   DELTATUNE_BINARY="$<TARGET_FILE:deltatune>")
 include(Catch)
 catch_discover_tests(deltatune_tests)
+# The MPI tests (tests/test_mpi.cpp, hidden from the discovery above) start mpirun themselves: one ctest entry
+# each when the build has the MPI back-end, else one entry that says why they are skipped.
+if(MPI_CXX_FOUND)
+  target_compile_definitions(deltatune_tests PRIVATE DELTATUNE_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+  foreach(name "mpi: tune on 2 ranks gives the single-process gains and history to the last digit"
+               "mpi: more ranks than scenario runs gives the same tune"
+               "mpi: falsify on 2 ranks finds the single-process worst case"
+               "mpi: Ctrl-C on mpirun stops every rank and rank 0 keeps the best so far")
+    add_test(NAME "${name}" COMMAND deltatune_tests "${name}")
+    # Open MPI's own start-up allocations are not ours to report (and its libraries are not instrumented).
+    set_tests_properties("${name}" PROPERTIES ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0" TIMEOUT 300)
+  endforeach()
+else()
+  add_test(NAME "mpi: skipped (built without the MPI back-end)"
+           COMMAND sh -c "echo 'MPI tests skipped: this build has no MPI back-end (Open MPI not found or DELTATUNE_MPI=OFF)'; exit 77")
+  set_tests_properties("mpi: skipped (built without the MPI back-end)" PROPERTIES SKIP_RETURN_CODE 77)
+endif()

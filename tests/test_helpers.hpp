@@ -200,12 +200,11 @@ struct CliResult {
 /// stdout and stderr through temporary files (no pipe deadlock on long outputs) and the exit code. A non-null
 /// path_value replaces PATH in the child's environment (built before the fork), e.g. to hide gnuplot.
 /// interrupt_after_s > 0: the child gets SIGINT (as from Ctrl-C) that many seconds after it started.
-inline CliResult run_cli(const std::vector<std::string>& args, const std::string& cwd = "",
-                         const std::string* path_value = nullptr, int interrupt_after_s = 0) {
+/// run_program runs any program (argv[0] a path) the same way: mpirun, for the MPI tests.
+inline CliResult run_program(std::vector<std::string> argv_s, const std::string& cwd = "", const std::string* path_value = nullptr,
+                             int interrupt_after_s = 0) {
   TempDir io;
   const std::string out_path = io.file("stdout"), err_path = io.file("stderr");
-  std::vector<std::string> argv_s{cli_binary()};
-  argv_s.insert(argv_s.end(), args.begin(), args.end());
   std::vector<char*> argv;
   for (auto& a : argv_s) argv.push_back(a.data());
   argv.push_back(nullptr);
@@ -245,6 +244,13 @@ inline CliResult run_cli(const std::vector<std::string>& args, const std::string
   r.out = read_text(out_path);
   r.err = read_text(err_path);
   return r;
+}
+
+inline CliResult run_cli(const std::vector<std::string>& args, const std::string& cwd = "",
+                         const std::string* path_value = nullptr, int interrupt_after_s = 0) {
+  std::vector<std::string> argv_s{cli_binary()};
+  argv_s.insert(argv_s.end(), args.begin(), args.end());
+  return run_program(std::move(argv_s), cwd, path_value, interrupt_after_s);
 }
 
 /// The seconds a Ctrl-C test waits before the SIGINT: long enough for the set-up and the first evaluations of

@@ -7,6 +7,7 @@
 #include <deltatune/tune/tuner.hpp>
 
 #include <CLI/CLI.hpp>
+#include <atomic>
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <vector>
@@ -136,6 +137,22 @@ bool register_command(int order, CommandSetup setup);
 /// The MPI job this process runs in (one process without mpirun). Only tune and falsify spread their work over it;
 /// under mpirun every other subcommand runs on rank 0 alone. Only rank 0 prints and writes files.
 const Cluster& cli_cluster();
+/// Set by Ctrl-C (SIGINT) or SIGTERM while a StopOnSignals lives: a long search stops and keeps its best result.
+/// SIGTERM counts too: it is what mpirun sends every rank when Ctrl-C reaches it, and what a batch system sends
+/// at a job's time limit.
+std::atomic<bool>& stop_requested();
+/// Clears stop_requested() and routes SIGINT and SIGTERM to it; the destructor puts the previous handlers back.
+class StopOnSignals {
+ public:
+  StopOnSignals();
+  ~StopOnSignals();
+  StopOnSignals(const StopOnSignals&) = delete;
+  StopOnSignals& operator=(const StopOnSignals&) = delete;
+
+ private:
+  void (*previous_int_)(int);
+  void (*previous_term_)(int);
+};
 /// The cluster for a command that spreads its work: null when this process runs alone.
 inline const Cluster* spread_cluster() { return cli_cluster().size() > 1 ? &cli_cluster() : nullptr; }
 

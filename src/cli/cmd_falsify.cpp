@@ -17,8 +17,6 @@ namespace deltatune {
 
 namespace {
 
-std::atomic<bool> g_interrupted{false};
-extern "C" void on_sigint_falsify(int) { g_interrupted.store(true); }
 
 struct FalsifyArgs {
   std::string problem, gains, controller, method = "nlopt", out;
@@ -35,7 +33,7 @@ FalsifyOptions options_of(const FalsifyArgs& a, FalsifyMethod m, bool progress) 
   o.seed = a.seed;
   o.threads = a.threads;
   o.method = m;
-  o.stop = &g_interrupted;
+  o.stop = &stop_requested();
   o.cluster = spread_cluster();
   if (progress) {
     auto last = std::make_shared<double>(-1.0);
@@ -117,8 +115,7 @@ int cmd_falsify(const FalsifyArgs& a) {
                setup.problem.name, a.problem, to_string(method), a.budget, a.seed, a.threads);
     print_set(target);
   }
-  g_interrupted.store(false);
-  auto* previous = std::signal(SIGINT, on_sigint_falsify);
+  std::optional<StopOnSignals> stop_on_signals(std::in_place);
   const FalsifyResult r = falsify(target, options_of(a, method, tty));
   if (tty) fmt::print(stderr, "\n");
   // The report compares with the random baseline at the same budget and seed (not when interrupted).
@@ -127,7 +124,7 @@ int cmd_falsify(const FalsifyArgs& a) {
     baseline = falsify(target, options_of(a, FalsifyMethod::random, tty));
     if (tty) fmt::print(stderr, "\n");
   }
-  std::signal(SIGINT, previous);
+  stop_on_signals.reset();
   if (!cli_cluster().leader()) return 0;  // an MPI worker: rank 0 prints and writes
   const bool interrupted = r.termination == FalsifyTermination::interrupted;
   // The problem's sampled (Monte Carlo) plants, beside the search: the share of them the spec holds on.

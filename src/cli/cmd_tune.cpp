@@ -26,8 +26,6 @@ namespace deltatune {
 
 namespace {
 
-std::atomic<bool> g_interrupted{false};
-extern "C" void on_sigint(int) { g_interrupted.store(true); }
 
 struct TuneArgs {
   std::string problem, config, bounds, controller, out, history, feedforward, feedforward_model;
@@ -161,7 +159,7 @@ TuneRun run_tune(const ProblemSetup& setup, const TuneRequest& req) {
   o.seed = req.seed;
   o.threads = req.threads;
   if (req.budget > 0) o.budget = static_cast<int>(req.budget);
-  o.stop = &g_interrupted;
+  o.stop = &stop_requested();
   o.cluster = spread_cluster();
   if (req.progress) {
     auto last = std::make_shared<double>(-1.0);
@@ -173,10 +171,10 @@ TuneRun run_tune(const ProblemSetup& setup, const TuneRequest& req) {
                  feasible ? "feasible" : "(infeasible)", best, wall, eta);
     };
   }
-  g_interrupted.store(false);
-  auto* previous = std::signal(SIGINT, on_sigint);
-  run.summary = tune(setup, run.cfg, run.bounds, run.fixed_l_d, o);
-  std::signal(SIGINT, previous);
+  {
+    const StopOnSignals stop_on_signals;
+    run.summary = tune(setup, run.cfg, run.bounds, run.fixed_l_d, o);
+  }
   if (req.progress) fmt::print(stderr, "\n");
 
   // Re-check the result with certify's own code, with the l_d the constraints used.
@@ -238,10 +236,13 @@ TuneRun run_tune_rounds(ProblemSetup& setup, TuneRequest req, const TuneArgs& a,
     o.budget = a.falsify_budget;
     o.seed = a.seed;
     o.threads = a.threads;
-    o.stop = &g_interrupted;
+    o.stop = &stop_requested();
     o.cluster = spread_cluster();
     const FalsifyTarget t = falsify_target(setup, run.cfg.controller, run.summary.best, run.cfg.feedforward);
-    const FalsifyResult r = falsify(t, o);
+    const FalsifyResult r = [&] {
+      const StopOnSignals stop_on_signals;
+      return falsify(t, o);
+    }();
     fr.falsify_evaluations = r.evaluations;
     fr.worst_rho = r.worst.rho;
     fr.binding = r.worst.binding;

@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <csignal>
 #include <fcntl.h>
 #include <fmt/format.h>
 #include <iostream>
@@ -79,6 +80,21 @@ std::string unknown_subcommand(const CLI::App& app, int argc, char** argv) {
 }
 }  // namespace
 const Cluster& cli_cluster() { return g_cluster ? *g_cluster : g_alone; }
+
+std::atomic<bool>& stop_requested() {
+  static std::atomic<bool> flag{false};
+  return flag;
+}
+extern "C" void deltatune_on_stop_signal(int) { stop_requested().store(true); }
+StopOnSignals::StopOnSignals() {
+  stop_requested().store(false);
+  previous_int_ = std::signal(SIGINT, deltatune_on_stop_signal);
+  previous_term_ = std::signal(SIGTERM, deltatune_on_stop_signal);
+}
+StopOnSignals::~StopOnSignals() {
+  std::signal(SIGINT, previous_int_);
+  std::signal(SIGTERM, previous_term_);
+}
 bool register_command(int order, CommandSetup setup) {
   registry().emplace_back(order, std::move(setup));
   return true;

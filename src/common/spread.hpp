@@ -7,7 +7,9 @@
 
 #include "worker_pool.hpp"
 
+#include <atomic>
 #include <cstdint>
+#include <optional>
 #include <cstring>
 #include <fmt/format.h>
 #include <functional>
@@ -79,34 +81,50 @@ class Fingerprint {
 /// rank returns all n results in index order. `fingerprint` must be the same on every rank: a rank whose batch
 /// differs (a search that left rank 0's) ends the command with an error rather than a wrong result. The byte
 /// codecs drop a SimResult's trace: the batches run without one.
+/// When `stop` is set while the batch runs, the runs not yet started are skipped and the batch is abandoned:
+/// nullopt, on every rank (a rank that stopped tells the others in the exchange), so a Ctrl-C or the SIGTERM of
+/// mpirun or a batch system is answered within one run instead of one batch.
 template <class T>
-std::vector<T> spread(const Cluster* cluster, WorkerPool& pool, std::size_t n, const std::function<T(std::size_t)>& f,
-                      std::uint64_t fingerprint) {
+std::optional<std::vector<T>> spread(const Cluster* cluster, WorkerPool& pool, std::size_t n,
+                                     const std::function<T(std::size_t)>& f, std::uint64_t fingerprint,
+                                     const std::atomic<bool>* stop = nullptr) {
+  std::atomic<bool> abandoned{false};
+  auto run = [&](std::size_t i) {
+    if (stop && stop->load()) abandoned.store(true);
+    return abandoned.load() ? T{} : f(i);
+  };
   std::vector<T> results(n);
   if (!cluster || cluster->size() == 1) {
-    pool.run(n, [&](std::size_t i) { results[i] = f(i); });
+    pool.run(n, [&](std::size_t i) { results[i] = run(i); });
+    if (abandoned.load()) return std::nullopt;
     return results;
   }
   const auto size = static_cast<std::size_t>(cluster->size()), rank = static_cast<std::size_t>(cluster->rank());
   const std::size_t mine = n > rank ? (n - rank + size - 1) / size : 0;
   std::vector<T> local(mine);
-  pool.run(mine, [&](std::size_t j) { local[j] = f(rank + j * size); });
+  pool.run(mine, [&](std::size_t j) { local[j] = run(rank + j * size); });
   std::string bytes;
   encode(bytes, fingerprint);
   encode(bytes, static_cast<std::uint64_t>(n));
+  encode(bytes, static_cast<std::uint8_t>(abandoned.load()));
   for (const T& r : local) encode(bytes, r);
   const std::vector<std::string> all = cluster->allgather(bytes);
+  bool any_abandoned = false;
   for (std::size_t r = 0; r < all.size(); ++r) {
     std::size_t pos = 0;
     std::uint64_t their_fp = 0, their_n = 0;
+    std::uint8_t their_abandoned = 0;
     decode(all[r], pos, their_fp);
     decode(all[r], pos, their_n);
+    decode(all[r], pos, their_abandoned);
     if (their_fp != fingerprint || their_n != n)
       throw std::runtime_error(fmt::format("MPI rank {} computed a different batch from rank {} ({} runs against {}): the "
                                            "ranks must read the same files with the same deltatune build",
                                            r, rank, their_n, n));
+    any_abandoned = any_abandoned || their_abandoned != 0;
     for (std::size_t i = r; i < n; i += size) decode(all[r], pos, results[i]);
   }
+  if (any_abandoned) return std::nullopt;
   return results;
 }
 

@@ -144,10 +144,14 @@ class Search {
       cases[i] = case_at(t_, t_.set.values_at(us[i]), o_.seed);
       for (double u : us[i]) fp.add(u);
     }
-    const std::vector<SimResult> runs = detail::spread<SimResult>(
-        o_.cluster, pool_, n, [&](std::size_t i) { return simulate_case(t_, cases[i], false); }, fp.value());
+    const auto runs = detail::spread<SimResult>(
+        o_.cluster, pool_, n, [&](std::size_t i) { return simulate_case(t_, cases[i], false); }, fp.value(), o_.stop);
+    if (!runs) {  // a stop request abandoned the batch
+      interrupted_ = true;
+      throw nlopt::forced_stop();
+    }
     for (std::size_t i = 0; i < n; ++i) {
-      cases[i].run = runs[i];
+      cases[i].run = (*runs)[i];
       judge(t_, cases[i]);
     }
     std::vector<double> rhos;

@@ -173,7 +173,7 @@ class Evaluator {
   Evaluator(const ProblemSetup& setup, const TuneConfig& cfg, const TheoremBounds& bounds,
             const std::optional<double>& fixed_l_d, const TuneOptions& o)
       : setup_(setup), cfg_(cfg), bounds_(bounds), fixed_l_d_(fixed_l_d), pool_(std::max(1, o.threads)), cluster_(o.cluster),
-        surrogate_(o.surrogate), margins_(setup, cfg, bounds) {
+        stop_(o.stop), surrogate_(o.surrogate), margins_(setup, cfg, bounds) {
     if (cfg.scenarios.empty()) {
       for (const auto& s : setup.problem.scenarios) scenarios_.push_back(&s);
     } else {
@@ -185,27 +185,34 @@ class Evaluator {
     opt_.compute_disturbance = !fixed_l_d_.has_value();
   }
 
-  /// may_skip = false simulates every candidate whatever its margins (the start point).
-  /// The margins and the scenario runs are spread over the cluster's ranks and the pool's threads (spread.hpp).
-  std::vector<CandidateResult> evaluate(const std::vector<Gains>& cands, bool may_skip = true) {
+  /// may_skip = false simulates every candidate whatever its margins (the start point), and runs to the end;
+  /// otherwise a stop request abandons the batch (nullopt). The margins and the scenario runs are spread over the
+  /// cluster's ranks and the pool's threads (spread.hpp).
+  std::optional<std::vector<CandidateResult>> evaluate(const std::vector<Gains>& cands, bool may_skip = true) {
+    const std::atomic<bool>* stop = may_skip ? stop_ : nullptr;
     detail::Fingerprint fp;
     for (const Gains& g : cands)
       for (int i = 0; i <= kPhiIndex; ++i) fp.add(gain_value(g, i));
     std::vector<MarginConstraints> mc(cands.size());
-    if (margins_.enabled())
-      mc = detail::spread<MarginConstraints>(cluster_, pool_, cands.size(), [&](std::size_t c) { return margins_.constraints(cands[c]); },
-                                             fp.value());
+    if (margins_.enabled()) {
+      auto m = detail::spread<MarginConstraints>(
+          cluster_, pool_, cands.size(), [&](std::size_t c) { return margins_.constraints(cands[c]); }, fp.value(), stop);
+      if (!m) return std::nullopt;
+      mc = std::move(*m);
+    }
     std::vector<std::size_t> simulated;  // candidates to simulate, in order
     for (std::size_t c = 0; c < cands.size(); ++c)
       if (!(may_skip && margins_.enabled() && MarginCheck::fails_by_far(mc[c]))) simulated.push_back(c);
     const std::size_t ns = surrogate_ ? 0 : scenarios_.size();
-    const std::vector<SimResult> runs = detail::spread<SimResult>(
+    const auto spread_runs = detail::spread<SimResult>(
         cluster_, pool_, simulated.size() * ns,
         [&](std::size_t k) {
           const std::size_t c = simulated[k / ns], s = k % ns;
           return simulate(setup_.model, setup_.trajectory, cfg_.controller, cands[c], *scenarios_[s], opt_);
         },
-        fp.add(simulated.size()).value());
+        fp.add(simulated.size()).value(), stop);
+    if (!spread_runs) return std::nullopt;
+    const std::vector<SimResult>& runs = *spread_runs;
     std::vector<CandidateResult> out(cands.size());
     std::size_t next = 0;  // position in `simulated`
     for (std::size_t c = 0; c < cands.size(); ++c) {
@@ -307,6 +314,7 @@ class Evaluator {
   std::optional<double> fixed_l_d_;
   WorkerPool pool_;
   const Cluster* cluster_;
+  const std::atomic<bool>* stop_;
   std::function<double(const Gains&)> surrogate_;
   MarginCheck margins_;
   std::vector<const Scenario*> scenarios_;
@@ -463,15 +471,19 @@ class Search {
     std::vector<Gains> gs;
     for (const auto& x : xs) gs.push_back(sc_.decode(x.data()));
     const auto rs = ev_.evaluate(gs);
-    for (std::size_t i = 0; i < xs.size(); ++i) record(xs[i], gs[i], rs[i], phase);
-    return rs;
+    if (!rs) {  // a stop request abandoned the batch
+      out_.termination = TuneTermination::interrupted;
+      throw nlopt::forced_stop();
+    }
+    for (std::size_t i = 0; i < xs.size(); ++i) record(xs[i], gs[i], (*rs)[i], phase);
+    return *rs;
   }
 
   // Evaluation 0: the start point (so the result is never worse than where the user started), always simulated
   // so that the summary can compare before and after.
   void evaluate_start() {
     const std::vector<double> x0 = sc_.encode(cfg_.start);
-    const auto r0 = ev_.evaluate({cfg_.start}, false).front();
+    const auto r0 = ev_.evaluate({cfg_.start}, false)->front();
     out_.start_result = r0;
     record(x0, cfg_.start, r0, "start");
   }
