@@ -71,3 +71,6 @@ if(DELTATUNE_TESTS)
   add_subdirectory(tests)
 endif()
 target_compile_definitions(deltatune PRIVATE DELTATUNE_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+if(MPI_CXX_FOUND)
+  target_compile_definitions(deltatune PRIVATE DELTATUNE_MPIEXEC="${MPIEXEC_EXECUTABLE}")  # bench --scale starts it
+endif()

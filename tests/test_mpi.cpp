@@ -120,7 +120,7 @@ TEST_CASE("mpi: Ctrl-C on mpirun stops every rank and rank 0 keeps the best so f
   const CliResult r = run_mpi(2,
                               {"tune", problem, "--config", src("configs/tune-monte-carlo.yaml"), "--budget", "100000", "--seed", "1",
                                "--out", dir.file("best.yaml")},
-                              {"--mca", "odls_base_sigkill_timeout", "20"}, kInterruptWaitSeconds + 2);
+                              {"--mca", "odls_base_sigkill_timeout", "5"}, kInterruptWaitSeconds + 2);
   INFO(r.describe());
   CHECK(r.out.find("termination: interrupted") != std::string::npos);
   CHECK(r.exit_code < 128);  // the ranks ended by themselves, not by SIGKILL

@@ -12,7 +12,11 @@
 #include <deltatune/fit/fit.hpp>
 #include <deltatune/fit/log.hpp>
 
+#include <fcntl.h>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include "cli_common.hpp"
@@ -63,7 +67,130 @@ struct BenchArgs {
   bool fit = false;
   bool integrators = false;
   bool falsify = false;
+  bool scale = false;
 };
+
+// ---- bench --scale
+
+namespace fs = std::filesystem;
+
+// A fresh folder under $TMPDIR (or /tmp), removed with everything in it at the end of the scope.
+class TempFolder {
+ public:
+  explicit TempFolder(const std::string& stem) {
+    const char* base = std::getenv("TMPDIR");
+    std::string templ = std::string(base && *base ? base : "/tmp") + "/" + stem + "-XXXXXX";
+    if (!::mkdtemp(templ.data())) throw std::runtime_error(fmt::format("cannot create a temporary folder {}", templ));
+    path_ = templ;
+  }
+  ~TempFolder() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  TempFolder(const TempFolder&) = delete;
+  TempFolder& operator=(const TempFolder&) = delete;
+  std::string file(const std::string& name) const { return (fs::path(path_) / name).string(); }
+
+ private:
+  std::string path_;
+};
+
+// One child command's exit code and standard output (stderr to /dev/null), run without a shell.
+std::pair<int, std::string> run_child(const std::vector<std::string>& args, const std::string& out_path) {
+  std::vector<std::string> a = args;
+  std::vector<char*> argv;
+  for (auto& s : a) argv.push_back(s.data());
+  argv.push_back(nullptr);
+  std::fflush(nullptr);
+  const pid_t pid = ::fork();
+  if (pid < 0) throw std::runtime_error("bench --scale: fork failed");
+  if (pid == 0) {
+    const int fo = ::open(out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+    const int fe = ::open("/dev/null", O_WRONLY);
+    if (fo < 0 || fe < 0) ::_exit(126);
+    ::dup2(fo, STDOUT_FILENO);
+    ::dup2(fe, STDERR_FILENO);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0) {
+  }
+  std::ifstream in(out_path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status), ss.str()};
+}
+
+// `bench --scale`: the Monte Carlo tune (problems/paper-case1-monte-carlo.yaml, 1001 scenarios per evaluation,
+// configs/tune-monte-carlo.yaml) with a fixed budget as separate processes: 1 rank with 1 and 2 threads, and under
+// mpirun 2 ranks of 1 thread. Evaluations per second from each run's own wall clock (JSON wall_s: the search,
+// not the start-up), the speed-up against 1 rank x 1 thread, and whether every run returned the same gains.
+int run_scale_bench(const BenchArgs& args) {
+#ifndef DELTATUNE_MPIEXEC
+  throw InputError("bench --scale: this deltatune was built without the MPI back-end: install libopenmpi-dev and "
+                   "rebuild (scripts/bootstrap)");
+#else
+  if (Cluster::launched_by_mpi())
+    throw InputError("bench --scale: run it without mpirun (it starts mpirun itself, with 1 and 2 ranks)");
+  if (args.tune_budget < 0) throw InputError(fmt::format("--tune-budget {}: expected at least 1 evaluation", args.tune_budget));
+  const long budget = args.tune_budget > 0 ? args.tune_budget : 150;
+  const std::string self = fs::read_symlink("/proc/self/exe").string();
+  const std::string problem = resolve_data_path("problems/paper-case1-monte-carlo.yaml");
+  const std::string config = resolve_data_path("configs/tune-monte-carlo.yaml");
+  const ProblemSetup setup(load_problem(problem));
+  const TempFolder tmp("deltatune-scale");
+  struct Row {
+    int ranks = 1, threads = 1;
+    double wall_s = 0, evals_per_s = 0;
+    long evaluations = 0;
+    nlohmann::json gains;
+  };
+  std::vector<Row> rows(3);
+  rows[0].ranks = 1, rows[0].threads = 1;
+  rows[1].ranks = 1, rows[1].threads = 2;
+  rows[2].ranks = 2, rows[2].threads = 1;
+  for (Row& r : rows) {
+    std::vector<std::string> cmd;
+    if (r.ranks > 1) {
+      cmd = {DELTATUNE_MPIEXEC, "--oversubscribe", "-np", std::to_string(r.ranks)};
+      if (::geteuid() == 0) cmd.insert(cmd.begin() + 1, "--allow-run-as-root");
+    }
+    const std::string tag = fmt::format("r{}t{}", r.ranks, r.threads);
+    cmd.insert(cmd.end(), {self, "tune", problem, "--config", config, "--budget", std::to_string(budget), "--seed", "1",
+                           "--threads", std::to_string(r.threads), "--json", "--out", tmp.file(tag + ".yaml")});
+    if (!args.json) fmt::print(stderr, "  bench --scale: {} rank(s) x {} thread(s), {} evaluations ...\n", r.ranks, r.threads, budget);
+    const auto [code, out] = run_child(cmd, tmp.file(tag + ".json"));
+    const auto brace = out.find('{');
+    if (code > 1 || brace == std::string::npos)
+      throw std::runtime_error(fmt::format("bench --scale: the {} run exited with {} and no result", tag, code));
+    const nlohmann::json j = nlohmann::json::parse(out.substr(brace));
+    r.wall_s = j["wall_s"].get<double>();
+    r.evaluations = j["evaluations"].get<long>();
+    r.evals_per_s = r.evaluations / std::max(r.wall_s, 1e-9);
+    r.gains = j["gains_si"];
+  }
+  const double base = rows.front().evals_per_s;
+  bool same = true;
+  for (const Row& r : rows) same = same && r.gains == rows.front().gains && r.evaluations == rows.front().evaluations;
+  if (args.json) {
+    nlohmann::ordered_json j{{"problem", setup.problem.name}, {"scenarios", setup.problem.scenarios.size()}, {"budget", budget},
+                             {"same_gains", same}, {"runs", nlohmann::ordered_json::array()}};
+    for (const Row& r : rows)
+      j["runs"].push_back({{"ranks", r.ranks}, {"threads", r.threads}, {"evaluations", r.evaluations}, {"wall_s", r.wall_s},
+                           {"evaluations_per_s", r.evals_per_s}, {"speedup", r.evals_per_s / base}});
+    fmt::print("{}\n", j.dump(2));
+  } else {
+    fmt::print("Monte Carlo tune of {} ({} scenarios per evaluation, configs/tune-monte-carlo.yaml, seed 1), {} evaluations:\n",
+               setup.problem.name, setup.problem.scenarios.size(), budget);
+    for (const Row& r : rows)
+      fmt::print("  {} rank(s) x {} thread(s): {:.2f} s, {:.2f} evaluations/s, speed-up {:.2f}x (efficiency {:.0f} %)\n", r.ranks,
+                 r.threads, r.wall_s, r.evals_per_s, r.evals_per_s / base, 100.0 * r.evals_per_s / base / (r.ranks * r.threads));
+    fmt::print("  same gains from every run: {}\n", same ? "yes" : "NO");
+  }
+  return same ? 0 : 1;
+#endif
+}
 
 // `bench --falsify`: a 2000-evaluation falsify of the shipped tuned gains over the problem's uncertainty set, on 1 and
 // 2 threads, mean of 3 runs each (speed target: <= 30 s on a 2-core machine).
@@ -278,6 +405,7 @@ int run_bench(const BenchArgs& args) {
   if (args.fit) return run_fit_bench(args);
   if (args.integrators) return run_integrator_bench(args);
   if (args.falsify) return run_falsify_bench(args);
+  if (args.scale) return run_scale_bench(args);
   const ProblemSetup setup(load_problem(resolve_data_path(args.problem)));
   const GainsFile gf = load_gains(resolve_data_path("configs/paper-npdsmc.yaml"), setup.problem.robot.gear_ratio);
   const Scenario& sc = setup.problem.scenarios.front();
@@ -388,6 +516,9 @@ const bool registered = register_command(90, [](CLI::App& app, Commands& cmds) {
   b->add_option("--tune-budget", a->tune_budget, "Budget for --tune (default: the config's)");
   b->add_flag("--fit", a->fit, "Time reading and fitting a 60 s, 1 kHz log instead");
   b->add_flag("--falsify", a->falsify, "Time a 2000-evaluation falsify of the shipped tuned gains on 1 and 2 threads instead");
+  b->add_flag("--scale", a->scale,
+              "Evaluations per second of the Monte Carlo tune on 1 rank (1 and 2 threads) and 2 MPI ranks instead "
+              "(--tune-budget sets the evaluations, default 150)");
   b->add_flag("--integrators", a->integrators,
               "Cost and accuracy (vs rk4 x 10, every scenario) of each integrator with one sub-step instead");
   cmds.push_back({b, [a] { return run_bench(*a); }});
