@@ -122,10 +122,21 @@ TEST_CASE("mpi: Ctrl-C on mpirun stops every rank and rank 0 keeps the best so f
                                "--out", dir.file("best.yaml")},
                               {"--mca", "odls_base_sigkill_timeout", "5"}, kInterruptWaitSeconds + 2);
   INFO(r.describe());
+  CHECK(r.out.find("1 thread(s) x 2 MPI ranks") != std::string::npos);
   CHECK(r.out.find("termination: interrupted") != std::string::npos);
   CHECK(r.exit_code < 128);  // the ranks ended by themselves, not by SIGKILL
   if (r.out.find("Wrote ") != std::string::npos) {
     const std::string g = read_text(dir.file("best.yaml"));
     CHECK(g.find("termination interrupted") != std::string::npos);
   }
+}
+
+TEST_CASE("mpi: a command that does not spread its work runs once on rank 0", "[.mpi]") {
+  const CliResult one = run_cli({"bounds", src("problems/paper-case1.yaml")});
+  const CliResult two = run_mpi(2, {"bounds", src("problems/paper-case1.yaml")});
+  INFO(one.describe() << "\n" << two.describe());
+  REQUIRE(one.exit_code == 0);
+  CHECK(two.exit_code == 0);
+  CHECK(two.out == one.out);  // printed once, the same as alone
+  CHECK(two.err.find("bounds does not spread its work over MPI ranks: rank 0 runs it alone") != std::string::npos);
 }

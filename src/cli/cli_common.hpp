@@ -153,6 +153,10 @@ class StopOnSignals {
   void (*previous_int_)(int);
   void (*previous_term_)(int);
 };
+/// " x N MPI ranks" under mpirun with N > 1 ranks, else empty: for the header lines beside the thread count.
+inline std::string ranks_text() {
+  return cli_cluster().size() > 1 ? fmt::format(" x {} MPI ranks", cli_cluster().size()) : std::string();
+}
 /// The cluster for a command that spreads its work: null when this process runs alone.
 inline const Cluster* spread_cluster() { return cli_cluster().size() > 1 ? &cli_cluster() : nullptr; }
 

@@ -111,8 +111,8 @@ int cmd_falsify(const FalsifyArgs& a) {
 
   const bool tty = ::isatty(2) && !a.quiet && !a.json;
   if (!a.json) {
-    fmt::print("Falsifying {} ({}) on {} ({}): method {}, budget {}, seed {}, {} thread(s)\n", a.gains, display_name(type),
-               setup.problem.name, a.problem, to_string(method), a.budget, a.seed, a.threads);
+    fmt::print("Falsifying {} ({}) on {} ({}): method {}, budget {}, seed {}, {} thread(s){}\n", a.gains, display_name(type),
+               setup.problem.name, a.problem, to_string(method), a.budget, a.seed, a.threads, ranks_text());
     print_set(target);
   }
   std::optional<StopOnSignals> stop_on_signals(std::in_place);

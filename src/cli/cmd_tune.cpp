@@ -313,8 +313,8 @@ int cmd_tune(const TuneArgs& a) {
 
   const bool tty = ::isatty(2) && !a.quiet && !a.json;
   if (!a.json)
-    fmt::print("Tuning {} for {} ({}), seed {}, {} thread(s), config {}\n", ctl ? display_name(*ctl) : "NPD-SMC",
-               setup.problem.name, a.problem, a.seed, a.threads, config);
+    fmt::print("Tuning {} for {} ({}), seed {}, {} thread(s){}, config {}\n", ctl ? display_name(*ctl) : "NPD-SMC",
+               setup.problem.name, a.problem, a.seed, a.threads, ranks_text(), config);
   TuneRequest req;
   req.config_path = config;
   req.bounds_path = a.bounds;
