@@ -45,7 +45,7 @@ class Cluster {
 
  private:
   int rank_ = 0, size_ = 1;
-  bool mpi_ = false;
+  [[maybe_unused]] bool mpi_ = false;  // MPI initialised by join (unused in a build without MPI)
 };
 
 }  // namespace deltatune
