@@ -19,6 +19,8 @@ if(MPI_CXX_FOUND)
                "mpi: more ranks than scenario runs gives the same tune"
                "mpi: falsify on 2 ranks finds the single-process worst case"
                "mpi: Ctrl-C on mpirun stops every rank and rank 0 keeps the best so far"
+               "mpi: certify --simulate on 2 ranks gives the single-process certificate"
+               "mpi: compare --tuned on 2 ranks gives the single-process table"
                "mpi: a command that does not spread its work runs once on rank 0")
     add_test(NAME "${name}" COMMAND deltatune_tests "${name}")
     # Open MPI's own start-up allocations are not ours to report (and its libraries are not instrumented).

@@ -131,6 +131,30 @@ TEST_CASE("mpi: Ctrl-C on mpirun stops every rank and rank 0 keeps the best so f
   }
 }
 
+TEST_CASE("mpi: certify --simulate on 2 ranks gives the single-process certificate", "[.mpi]") {
+  TempDir dir;
+  const std::vector<std::string> args{"certify", monte_carlo_problem(dir, 25), "--gains", src("configs/tuned-paper-case1.yaml"),
+                                      "--simulate", "--json"};
+  const CliResult one = run_cli(args);
+  const CliResult two = run_mpi(2, args);
+  INFO(one.describe() << "\n" << two.describe());
+  REQUIRE(one.exit_code <= 1);
+  REQUIRE(two.exit_code == one.exit_code);
+  const json a = tune_json(one), b = tune_json(two);
+  CHECK(a["assumptions"]["scenarios"].size() == 26);
+  CHECK(a == b);  // evidence of all 26 scenarios, the delay sweep and the sampled share, to the last digit
+}
+
+TEST_CASE("mpi: compare --tuned on 2 ranks gives the single-process table", "[.mpi]") {
+  const std::vector<std::string> args{"compare", src("problems/paper-case1.yaml"), "--tuned", "--budget", "40", "--seed", "4", "--json"};
+  const CliResult one = run_cli(args);
+  const CliResult two = run_mpi(2, args);
+  INFO(one.describe() << "\n" << two.describe());
+  REQUIRE(one.exit_code == 0);
+  REQUIRE(two.exit_code == 0);
+  CHECK(tune_json(one) == tune_json(two));
+}
+
 TEST_CASE("mpi: a command that does not spread its work runs once on rank 0", "[.mpi]") {
   const CliResult one = run_cli({"bounds", src("problems/paper-case1.yaml")});
   const CliResult two = run_mpi(2, {"bounds", src("problems/paper-case1.yaml")});

@@ -595,7 +595,7 @@ int run_bounds(const TheoremArgs& a) {
 constexpr double kSimulatedLdSafety = 1.2;
 BoundEstimate simulated_l_d(const ProblemSetup& setup, ControllerType type, const Gains& si, const TheoremBounds& b) {
   const SimulationEvidence ev =
-      collect_evidence(setup.model, setup.trajectory, type, si, setup.problem.scenarios, b, setup.problem.sim);
+      collect_evidence(setup.model, setup.trajectory, type, si, setup.problem.scenarios, b, setup.problem.sim, spread_cluster());
   BoundEstimate e;
   e.unit = "N m";
   e.source = "simulated";
@@ -634,17 +634,19 @@ int run_certify(const TheoremArgs& a) {
   if (a.margins == "on")
     cert.margins = analyse_margins(type, gf.si, b.beta_1.value, b.beta_2.value, loop, margin_targets(a), MarginSearch{5});
   if (a.simulate)
-    cert.assumptions = collect_evidence(setup.model, setup.trajectory, type, gf.si, setup.problem.scenarios, b, setup.problem.sim);
+    cert.assumptions =
+        collect_evidence(setup.model, setup.trajectory, type, gf.si, setup.problem.scenarios, b, setup.problem.sim, spread_cluster());
   if (a.simulate && cert.margins) {
     const int upto = std::max(loop.delay + cert.margins->targets.extra_delay,
                               loop.delay + static_cast<int>(std::ceil(cert.margins->worst_delay_margin_periods))) + 1;
     cert.delay_sweep = delay_sweep(setup.model, setup.trajectory, type, gf.si, setup.problem.scenarios, setup.problem.sim,
-                                   *cert.margins, std::min(15, upto));
+                                   *cert.margins, std::min(15, upto), spread_cluster());
   }
   // The sampled (Monte Carlo) plants against the problem's spec: the share that meets it, with its interval.
   std::optional<SampleStatistics> samples;
   if (a.simulate && setup.problem.monte_carlo.count > 0)
-    samples = sample_statistics(setup, type, gf.si, gf.feedforward, setup.problem.spec);
+    samples = sample_statistics(setup, type, gf.si, gf.feedforward, setup.problem.spec, spread_cluster());
+  if (!cli_cluster().leader()) return 0;  // an MPI worker: rank 0 prints and writes
   std::vector<std::string> notes = standard_notes(tg, setup.problem.sim.period);
   notes.insert(notes.end(), cert.notes.begin(), cert.notes.end());
   notes.insert(notes.end(), b.notes.begin(), b.notes.end());

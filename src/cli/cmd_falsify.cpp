@@ -125,11 +125,11 @@ int cmd_falsify(const FalsifyArgs& a) {
     if (tty) fmt::print(stderr, "\n");
   }
   stop_on_signals.reset();
-  if (!cli_cluster().leader()) return 0;  // an MPI worker: rank 0 prints and writes
   const bool interrupted = r.termination == FalsifyTermination::interrupted;
   // The problem's sampled (Monte Carlo) plants, beside the search: the share of them the spec holds on.
   std::optional<SampleStatistics> samples;
-  if (setup.problem.monte_carlo.count > 0 && !interrupted) samples = sample_statistics(setup, type, gf.si, gf.feedforward, target.spec);
+  if (setup.problem.monte_carlo.count > 0 && !interrupted) samples = sample_statistics(setup, type, gf.si, gf.feedforward, target.spec, spread_cluster());
+  if (!cli_cluster().leader()) return 0;  // an MPI worker: rank 0 prints and writes
 
   if (!a.out.empty()) {
     const std::string header = fmt::format(

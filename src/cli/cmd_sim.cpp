@@ -167,6 +167,7 @@ std::string ranking(const std::array<double, 3>& rmse) {
 // compare --readings: the paper's three gain sets under each unit reading, on the problem's nominal plant (or
 // --scenario), beside the paper's measured RMSE from the problem's `paper_results:`.
 int cmd_compare_readings(const std::string& problem_path, const std::string& scenario_name, bool as_json) {
+  if (!cli_cluster().leader()) return 0;  // a few runs: rank 0 alone
   ProblemSetup setup(load_problem(problem_path));
   const double rg = setup.problem.robot.gear_ratio;
   struct Reading {
@@ -284,6 +285,7 @@ int cmd_compare_readings(const std::string& problem_path, const std::string& sce
 
 int cmd_compare(const std::string& problem_path, const std::string& scenario_name, const std::string& npd_path,
                 const std::string& pdsmc_path, const std::string& npdsmc_path, bool as_json, const ReportFlag& report_flag) {
+  if (!cli_cluster().leader()) return 0;  // a few runs: rank 0 alone
   ProblemSetup setup(load_problem(problem_path));
   const std::string report_dir = prepare_report_dir(report_flag, setup.problem.name, "compare");
   const double rg = setup.problem.robot.gear_ratio;
@@ -390,6 +392,7 @@ int cmd_compare_tuned(const std::string& problem_path, const std::string& scenar
     runs.push_back(std::move(r));
     tunes.push_back(std::move(tr));
   }
+  if (!cli_cluster().leader()) return 0;  // an MPI worker: the tunes are done, rank 0 prints and writes
   if (as_json) {
     json j{{"problem", setup.problem.name}, {"scenario", sc.name}, {"tuned", true}, {"seed", seed}, {"controllers", json::array()}};
     for (std::size_t i = 0; i < runs.size(); ++i) {

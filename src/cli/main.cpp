@@ -23,8 +23,11 @@ std::vector<std::pair<int, CommandSetup>>& registry() {
 const Cluster* g_cluster = nullptr;
 const Cluster g_alone;
 
-/// The subcommands that spread their work over MPI ranks (the others run on rank 0 alone).
-bool spreads_work(const std::string& subcommand) { return subcommand == "tune" || subcommand == "falsify"; }
+/// The subcommands that take part in an MPI job (the others run on rank 0 alone): tune, falsify, certify
+/// --simulate and compare --tuned spread their runs; plain certify and compare end at once on the other ranks.
+bool spreads_work(const std::string& subcommand) {
+  return subcommand == "tune" || subcommand == "falsify" || subcommand == "certify" || subcommand == "compare";
+}
 
 /// A worker rank's standard output and error go to /dev/null: rank 0 prints for the job.
 void silence_worker() {

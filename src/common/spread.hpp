@@ -4,6 +4,8 @@
 // reductions that follow see the same numbers in the same order on every rank and in a single process.
 #include <deltatune/parallel/cluster.hpp>
 #include <deltatune/sim/simulator.hpp>
+#include <deltatune/theorem/certificate.hpp>
+#include <deltatune/theorem/margins.hpp>
 
 #include "worker_pool.hpp"
 
@@ -35,6 +37,40 @@ void decode(const std::string& in, std::size_t& pos, T& v) {
   pos += sizeof(T);
 }
 
+inline void encode(std::string& out, const std::string& s) {
+  encode(out, static_cast<std::uint64_t>(s.size()));
+  out += s;
+}
+inline void decode(const std::string& in, std::size_t& pos, std::string& s) {
+  std::uint64_t len = 0;
+  decode(in, pos, len);
+  if (pos + len > in.size()) throw std::runtime_error("MPI: a result message ended early");
+  s.assign(in, pos, static_cast<std::size_t>(len));
+  pos += static_cast<std::size_t>(len);
+}
+template <class T>
+  requires std::is_trivially_copyable_v<T>
+void encode(std::string& out, const std::vector<T>& v) {
+  encode(out, static_cast<std::uint64_t>(v.size()));
+  if (!v.empty()) out.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+}
+template <class T>
+  requires std::is_trivially_copyable_v<T>
+void decode(const std::string& in, std::size_t& pos, std::vector<T>& v) {
+  std::uint64_t n = 0;
+  decode(in, pos, n);
+  if (n > (in.size() - pos) / sizeof(T)) throw std::runtime_error("MPI: a result message ended early");
+  v.resize(static_cast<std::size_t>(n));
+  if (n) std::memcpy(v.data(), in.data() + pos, static_cast<std::size_t>(n) * sizeof(T));
+  pos += static_cast<std::size_t>(n) * sizeof(T);
+}
+inline void encode(std::string& out, const std::optional<bool>& b) { encode(out, static_cast<std::int8_t>(b ? (*b ? 1 : 0) : -1)); }
+inline void decode(const std::string& in, std::size_t& pos, std::optional<bool>& b) {
+  std::int8_t v = 0;
+  decode(in, pos, v);
+  b = v < 0 ? std::nullopt : std::optional<bool>(v == 1);
+}
+
 inline void encode(std::string& out, const SimResult& r) {
   static_assert(std::is_trivially_copyable_v<Metrics>);
   encode(out, static_cast<std::int32_t>(r.status));
@@ -57,6 +93,58 @@ inline void decode(const std::string& in, std::size_t& pos, SimResult& r) {
   r.steps = static_cast<std::size_t>(steps);
   r.message.assign(in, pos, static_cast<std::size_t>(len));
   pos += static_cast<std::size_t>(len);
+}
+
+// ScenarioEvidence and DelaySweepScenario field by field (they hold strings and vectors).
+inline void encode(std::string& out, const ScenarioEvidence& e) {
+  encode(out, e.scenario);
+  encode(out, e.sampled);
+  encode(out, e.status);
+  encode(out, e.message);
+  encode(out, e.steps);
+  for (double v : {e.max_qdot_norm, e.t_max_qdot, e.max_d_norm, e.t_max_d, e.vdot_positive_fraction, e.max_vdot, e.t_max_vdot,
+                   e.V_start, e.V_max, e.V_end, e.rmse_m, e.final_error_m, e.rms_joint_error_rad, e.final_joint_error_rad,
+                   e.max_q_tilde_inf})
+    encode(out, v);
+  encode(out, e.assumption_1);
+  encode(out, e.assumption_2);
+  encode(out, e.inside_region);
+}
+inline void decode(const std::string& in, std::size_t& pos, ScenarioEvidence& e) {
+  decode(in, pos, e.scenario);
+  decode(in, pos, e.sampled);
+  decode(in, pos, e.status);
+  decode(in, pos, e.message);
+  decode(in, pos, e.steps);
+  for (double* v : {&e.max_qdot_norm, &e.t_max_qdot, &e.max_d_norm, &e.t_max_d, &e.vdot_positive_fraction, &e.max_vdot,
+                    &e.t_max_vdot, &e.V_start, &e.V_max, &e.V_end, &e.rmse_m, &e.final_error_m, &e.rms_joint_error_rad,
+                    &e.final_joint_error_rad, &e.max_q_tilde_inf})
+    decode(in, pos, *v);
+  decode(in, pos, e.assumption_1);
+  decode(in, pos, e.assumption_2);
+  decode(in, pos, e.inside_region);
+}
+inline void encode(std::string& out, const DelaySweepScenario& s) {
+  encode(out, s.scenario);
+  encode(out, s.sampled);
+  encode(out, s.base_delay);
+  encode(out, s.delays);
+  encode(out, s.rmse);
+  encode(out, s.saturated_fraction);
+  encode(out, s.status);
+  encode(out, s.first_event_delay);
+  encode(out, s.event);
+}
+inline void decode(const std::string& in, std::size_t& pos, DelaySweepScenario& s) {
+  decode(in, pos, s.scenario);
+  decode(in, pos, s.sampled);
+  decode(in, pos, s.base_delay);
+  decode(in, pos, s.delays);
+  decode(in, pos, s.rmse);
+  decode(in, pos, s.saturated_fraction);
+  decode(in, pos, s.status);
+  decode(in, pos, s.first_event_delay);
+  decode(in, pos, s.event);
 }
 
 /// FNV-1a over the bytes of what a batch computes (the candidates' gains, the points): every rank must hash the

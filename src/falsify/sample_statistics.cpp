@@ -1,5 +1,7 @@
 #include <deltatune/falsify/sample_statistics.hpp>
 
+#include "../common/spread.hpp"
+
 #include <cmath>
 #include <limits>
 #include <tuple>
@@ -15,16 +17,25 @@ std::pair<double, double> wilson_interval(std::size_t k, std::size_t n, double z
 }
 
 SampleStatistics sample_statistics(const ProblemSetup& setup, ControllerType type, const Gains& g, const Feedforward& ff,
-                                   const Spec& spec) {
+                                   const Spec& spec, const Cluster* cluster) {
   SampleStatistics st;
   st.has_spec = !spec.empty();
   SimOptions o = setup.problem.sim;
   o.feedforward = ff;
   o.settle_time = spec.settle_time;
   const double duration = setup.trajectory.duration();
-  for (const Scenario& sc : setup.problem.scenarios) {
-    if (!sc.sampled) continue;
-    const SimResult r = simulate(setup.model, setup.trajectory, type, g, sc, o);
+  std::vector<const Scenario*> sampled;
+  for (const Scenario& sc : setup.problem.scenarios)
+    if (sc.sampled) sampled.push_back(&sc);
+  detail::WorkerPool pool(1);
+  detail::Fingerprint fp;
+  for (int i = 0; i <= kPhiIndex; ++i) fp.add(gain_value(g, i));
+  const auto runs = detail::spread<SimResult>(
+      cluster, pool, sampled.size(), [&](std::size_t i) { return simulate(setup.model, setup.trajectory, type, g, *sampled[i], o); },
+      fp.value());
+  for (std::size_t i = 0; i < sampled.size(); ++i) {
+    const Scenario& sc = *sampled[i];
+    const SimResult& r = (*runs)[i];
     SampledOutcome out{sc.name, r.status, r.metrics.rmse, r.metrics.peak_torque, std::numeric_limits<double>::infinity(), ""};
     if (st.has_spec) out.rho = robustness(evaluate_spec(spec, r, duration), &out.binding);
     const bool meets = st.has_spec ? out.rho >= 0 : r.status == SimStatus::ok;

@@ -1,6 +1,8 @@
 // The inequalities (15)-(17) with their terms, margins and single-gain fixes (docs/design.md §8).
 #include <deltatune/theorem/certificate.hpp>
 
+#include "../common/spread.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <fmt/format.h>
@@ -323,26 +325,36 @@ ScenarioEvidence evidence_from_trace(const DeltaModel& nominal, const Gains& g, 
 
 SimulationEvidence collect_evidence(const DeltaModel& nominal, const Trajectory& traj, ControllerType type,
                                     const Gains& si, const std::vector<Scenario>& scenarios, const TheoremBounds& b,
-                                    SimOptions opt) {
+                                    SimOptions opt, const Cluster* cluster) {
   opt.record_trace = true;
   opt.compute_disturbance = true;
   const Gains tg = theorem_gains(type, si);
+  detail::WorkerPool pool(1);
+  detail::Fingerprint fp;
+  for (int i = 0; i <= kPhiIndex; ++i) fp.add(gain_value(si, i));
+  const auto evidence = detail::spread<ScenarioEvidence>(
+      cluster, pool, scenarios.size(),
+      [&](std::size_t i) {
+        const Scenario& sc = scenarios[i];
+        const SimResult r = simulate(nominal, traj, type, si, sc, opt);
+        ScenarioEvidence ev = r.trace ? evidence_from_trace(nominal, tg, *r.trace, opt.period, b) : ScenarioEvidence{};
+        ev.scenario = sc.name;
+        ev.sampled = sc.sampled;
+        ev.status = r.status;
+        ev.message = r.message;
+        ev.rmse_m = r.metrics.rmse;
+        ev.final_error_m = r.metrics.final_error;
+        return ev;
+      },
+      fp.value());
   SimulationEvidence all;
-  for (const Scenario& sc : scenarios) {
-    const SimResult r = simulate(nominal, traj, type, si, sc, opt);
-    ScenarioEvidence ev = r.trace ? evidence_from_trace(nominal, tg, *r.trace, opt.period, b) : ScenarioEvidence{};
-    ev.scenario = sc.name;
-    ev.sampled = sc.sampled;
-    ev.status = r.status;
-    ev.message = r.message;
-    ev.rmse_m = r.metrics.rmse;
-    ev.final_error_m = r.metrics.final_error;
-    all.all_finished = all.all_finished && r.status == SimStatus::ok;
+  for (ScenarioEvidence ev : *evidence) {
+    all.all_finished = all.all_finished && ev.status == SimStatus::ok;
     all.assumption_1 = all.assumption_1 && ev.assumption_1;
     all.inside_region = all.inside_region && ev.inside_region;
     if (ev.assumption_2) all.assumption_2 = all.assumption_2.value_or(true) && *ev.assumption_2;
-    if (ev.max_qdot_norm >= all.max_qdot_norm) all.max_qdot_norm = ev.max_qdot_norm, all.max_qdot_scenario = sc.name;
-    if (ev.max_d_norm >= all.max_d_norm) all.max_d_norm = ev.max_d_norm, all.max_d_scenario = sc.name;
+    if (ev.max_qdot_norm >= all.max_qdot_norm) all.max_qdot_norm = ev.max_qdot_norm, all.max_qdot_scenario = ev.scenario;
+    if (ev.max_d_norm >= all.max_d_norm) all.max_d_norm = ev.max_d_norm, all.max_d_scenario = ev.scenario;
     all.scenarios.push_back(std::move(ev));
   }
   return all;

@@ -1,6 +1,8 @@
 // Sampled-data margins of the linearised loop (see margins.hpp for the loop and the figures).
 #include <deltatune/theorem/margins.hpp>
 
+#include "../common/spread.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -528,7 +530,7 @@ namespace deltatune {
 
 DelaySweep delay_sweep(const DeltaModel& nominal, const Trajectory& traj, ControllerType type, const Gains& si,
                        const std::vector<Scenario>& scenarios, const SimOptions& options, const MarginAnalysis& margins,
-                       int max_delay) {
+                       int max_delay, const Cluster* cluster) {
   DelaySweep sw;
   const int d0 = margins.loop.delay;
   sw.required_delay = d0 + margins.targets.extra_delay;
@@ -539,7 +541,11 @@ DelaySweep delay_sweep(const DeltaModel& nominal, const Trajectory& traj, Contro
   o.record_trace = false;
   o.compute_disturbance = false;
   const double duration = traj.duration();
-  for (const Scenario& base : scenarios) {
+  detail::WorkerPool pool(1);
+  detail::Fingerprint fp;
+  for (int i = 0; i <= kPhiIndex; ++i) fp.add(gain_value(si, i));
+  const auto swept = detail::spread<DelaySweepScenario>(cluster, pool, scenarios.size(), [&](std::size_t i) {
+    const Scenario& base = scenarios[i];
     DelaySweepScenario s;
     s.scenario = base.name;
     s.sampled = base.sampled;
@@ -561,6 +567,9 @@ DelaySweep delay_sweep(const DeltaModel& nominal, const Trajectory& traj, Contro
         break;
       }
     }
+    return s;
+  }, fp.add(max_delay).value());
+  for (DelaySweepScenario s : *swept) {
     if (s.first_event_delay >= 0 && s.first_event_delay <= std::max(sw.required_delay, s.base_delay)) sw.holds = false;
     sw.scenarios.push_back(std::move(s));
   }

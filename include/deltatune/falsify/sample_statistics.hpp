@@ -13,6 +13,8 @@
 
 namespace deltatune {
 
+class Cluster;  // parallel/cluster.hpp
+
 struct SampledOutcome {
   std::string scenario;
   SimStatus status = SimStatus::ok;
@@ -35,8 +37,9 @@ struct SampleStatistics {
 std::pair<double, double> wilson_interval(std::size_t k, std::size_t n, double z = 1.959963984540054);
 
 /// Simulates every sampled scenario of the problem (Scenario::sampled) with the gains and the feedforward. With
-/// an empty spec a plant "meets" it when its run finishes. Empty `runs` when the problem has none.
+/// an empty spec a plant "meets" it when its run finishes. Empty `runs` when the problem has none. With a cluster
+/// (every rank calling) the plants are shared out as collect_evidence does.
 SampleStatistics sample_statistics(const ProblemSetup& setup, ControllerType type, const Gains& gains_si, const Feedforward& ff,
-                                   const Spec& spec);
+                                   const Spec& spec, const Cluster* cluster = nullptr);
 
 }  // namespace deltatune

@@ -44,6 +44,8 @@
 
 namespace deltatune {
 
+class Cluster;  // parallel/cluster.hpp
+
 /// One single-gain change that makes one inequality hold, all other gains and bounds unchanged.
 struct GainChange {
   std::string gain;            ///< "H", "K_pmin", "K_dmin", "K_dmax" or "lambda"
@@ -155,9 +157,10 @@ double lyapunov_V(const Mat3& M_n, const Vec3& s, const Gains& g, const Vec3& q_
 ScenarioEvidence evidence_from_trace(const DeltaModel& nominal, const Gains& theorem_si, const Trace& trace,
                                      double period_s, const TheoremBounds& b);
 
-/// Runs every scenario with record_trace and the exact d(t), and collects the evidence.
+/// Runs every scenario with record_trace and the exact d(t), and collects the evidence. With a cluster of more
+/// than one rank (every rank calling), scenario i is simulated on rank i mod size and every rank gets it all.
 SimulationEvidence collect_evidence(const DeltaModel& nominal, const Trajectory& traj, ControllerType type,
                                     const Gains& si, const std::vector<Scenario>& scenarios, const TheoremBounds& b,
-                                    SimOptions options);
+                                    SimOptions options, const Cluster* cluster = nullptr);
 
 }  // namespace deltatune

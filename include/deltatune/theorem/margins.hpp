@@ -168,9 +168,12 @@ struct DelaySweep {
   bool holds = true;                  ///< no scenario has an event at or below required_delay
 };
 
-/// Runs the sweep up to `max_delay` (<= 15) or the first event of each scenario.
+class Cluster;  // parallel/cluster.hpp
+
+/// Runs the sweep up to `max_delay` (<= 15) or the first event of each scenario; with a cluster (every rank
+/// calling) the scenarios are shared out as collect_evidence does.
 DelaySweep delay_sweep(const DeltaModel& nominal, const Trajectory& traj, ControllerType type, const Gains& si,
                        const std::vector<Scenario>& scenarios, const SimOptions& options, const MarginAnalysis& margins,
-                       int max_delay);
+                       int max_delay, const Cluster* cluster = nullptr);
 
 }  // namespace deltatune
