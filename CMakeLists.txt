@@ -1,5 +1,7 @@
 cmake_minimum_required(VERSION 3.25)
 project(deltatune VERSION 0.1.0 LANGUAGES CXX)
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -42,7 +44,9 @@ file(GLOB_RECURSE DELTATUNE_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURC
 list(FILTER DELTATUNE_CORE_SOURCES EXCLUDE REGEX "/src/cli/")
 file(GLOB DELTATUNE_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/*.cpp)
 add_library(deltatune_core ${DELTATUNE_CORE_SOURCES})
-target_include_directories(deltatune_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(deltatune_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                                 $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+set_target_properties(deltatune_core PROPERTIES EXPORT_NAME core)
 # Lets tests forbid Eigen heap allocation (Eigen::internal::set_is_malloc_allowed(false)) around a simulation.
 target_compile_definitions(deltatune_core PUBLIC EIGEN_RUNTIME_NO_MALLOC)
 target_link_libraries(deltatune_core PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json PRIVATE yaml-cpp NLopt::nlopt Ceres::ceres)
@@ -62,6 +66,18 @@ add_executable(deltatune ${DELTATUNE_CLI_SOURCES})
 target_link_libraries(deltatune PRIVATE deltatune::core CLI11::CLI11 nlohmann_json::nlohmann_json benchmark::benchmark)
 # CLI11 and nlohmann/json are header-only and heavy: every subcommand file includes them (through cli_common.hpp).
 target_precompile_headers(deltatune PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp> <Eigen/Core> <fmt/format.h> <string> <vector>)
+
+# `cmake --install build --prefix P`: the headers, the static library, the CLI and a CMake package, so that another
+# project's find_package(deltatune CONFIG REQUIRED) and target_link_libraries(... deltatune::core) work.
+install(TARGETS deltatune_core EXPORT deltatuneTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS deltatune RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY include/deltatune DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT deltatuneTargets NAMESPACE deltatune:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/deltatune)
+configure_package_config_file(cmake/deltatuneConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/deltatuneConfig.cmake
+                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/deltatune)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/deltatuneConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/deltatuneConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/deltatuneConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/deltatune)
 
 if(DELTATUNE_FUZZ)
   add_subdirectory(fuzz)

@@ -31,3 +31,14 @@ else()
            COMMAND sh -c "echo 'MPI tests skipped: this build has no MPI back-end (Open MPI not found or DELTATUNE_MPI=OFF)'; exit 77")
   set_tests_properties("mpi: skipped (built without the MPI back-end)" PROPERTIES SKIP_RETURN_CODE 77)
 endif()
+# The installed package, used from a separate project (tests/consumer). Not in the sanitized build: its library is
+# instrumented, and a consumer would need the sanitizer flags too.
+if(NOT DELTATUNE_SANITIZE)
+  add_test(NAME "install: a separate project finds deltatune and runs the real-time controller"
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+  set_tests_properties("install: a separate project finds deltatune and runs the real-time controller" PROPERTIES TIMEOUT 600)
+else()
+  add_test(NAME "install: skipped in the sanitized build"
+           COMMAND sh -c "echo 'install test skipped: the sanitized library would need the sanitizer flags in the consumer'; exit 77")
+  set_tests_properties("install: skipped in the sanitized build" PROPERTIES SKIP_RETURN_CODE 77)
+endif()

@@ -181,6 +181,11 @@ class TempDir {
 // ---------------------------------------------------------------------------------------------------------------
 // Running the CLI
 
+/// Heap allocations of the whole test binary so far (operator new is counted in test_sim.cpp), and whether they
+/// are counted at all (not under AddressSanitizer, which replaces operator new itself).
+long heap_allocations();
+bool counting_heap_allocations();
+
 struct CliResult {
   int exit_code = -1;  ///< the process's exit status; 128 + signal number when it was killed by a signal
   std::string out, err;

@@ -124,7 +124,10 @@ TEST_CASE("mpi: Ctrl-C on mpirun stops every rank and rank 0 keeps the best so f
   INFO(r.describe());
   CHECK(r.out.find("1 thread(s) x 2 MPI ranks") != std::string::npos);
   CHECK(r.out.find("termination: interrupted") != std::string::npos);
-  CHECK(r.exit_code < 128);  // the ranks ended by themselves, not by SIGKILL
+  // The ranks ended by themselves (not by SIGKILL, not by MPI_Abort): rank 0's code, 130 when no feasible set was
+  // found before the interrupt, 0 or 1 when a gains file was written.
+  CHECK((r.exit_code == 0 || r.exit_code == 1 || r.exit_code == 130));
+  CHECK(r.err.find("MPI_ABORT") == std::string::npos);
   if (r.out.find("Wrote ") != std::string::npos) {
     const std::string g = read_text(dir.file("best.yaml"));
     CHECK(g.find("termination interrupted") != std::string::npos);

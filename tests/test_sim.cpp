@@ -10,6 +10,8 @@
 #include <cstdlib>
 #include <new>
 #include <random>
+
+#include "test_helpers.hpp"
 #include <utility>
 
 using namespace deltatune;
@@ -37,6 +39,8 @@ void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 void operator delete[](void* p) noexcept { std::free(p); }
 void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 #endif
+long deltatune::test::heap_allocations() { return g_allocations.load(); }
+bool deltatune::test::counting_heap_allocations() { return kCountAllocations; }
 
 namespace {
 

@@ -141,7 +141,8 @@ const Cluster& cli_cluster();
 /// SIGTERM counts too: it is what mpirun sends every rank when Ctrl-C reaches it, and what a batch system sends
 /// at a job's time limit.
 std::atomic<bool>& stop_requested();
-/// Clears stop_requested() and routes SIGINT and SIGTERM to it; the destructor puts the previous handlers back.
+/// Routes SIGINT and SIGTERM to stop_requested() (which, once set, stays set for the process: one command per
+/// process); the destructor puts the previous handlers back. Nested objects restore each other in turn.
 class StopOnSignals {
  public:
   StopOnSignals();

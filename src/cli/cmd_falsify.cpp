@@ -91,6 +91,8 @@ json result_json(const FalsifyTarget& t, const FalsifyResult& r) {
 }
 
 int cmd_falsify(const FalsifyArgs& a) {
+  // From the start: a Ctrl-C (or mpirun's SIGTERM) during the set-up stops the search at its first check.
+  const StopOnSignals stop_on_signals;
   check_falsify_options(a.budget, a.threads);
   const FalsifyMethod method = [&] {
     try {
@@ -115,7 +117,6 @@ int cmd_falsify(const FalsifyArgs& a) {
                setup.problem.name, a.problem, to_string(method), a.budget, a.seed, a.threads, ranks_text());
     print_set(target);
   }
-  std::optional<StopOnSignals> stop_on_signals(std::in_place);
   const FalsifyResult r = falsify(target, options_of(a, method, tty));
   if (tty) fmt::print(stderr, "\n");
   // The report compares with the random baseline at the same budget and seed (not when interrupted).
@@ -124,7 +125,6 @@ int cmd_falsify(const FalsifyArgs& a) {
     baseline = falsify(target, options_of(a, FalsifyMethod::random, tty));
     if (tty) fmt::print(stderr, "\n");
   }
-  stop_on_signals.reset();
   const bool interrupted = r.termination == FalsifyTermination::interrupted;
   // The problem's sampled (Monte Carlo) plants, beside the search: the share of them the spec holds on.
   std::optional<SampleStatistics> samples;

@@ -280,6 +280,8 @@ TuneRun run_tune_rounds(ProblemSetup& setup, TuneRequest req, const TuneArgs& a,
 }
 
 int cmd_tune(const TuneArgs& a) {
+  // From the start: a Ctrl-C (or mpirun's SIGTERM) during the set-up stops the search at its first check.
+  const StopOnSignals stop_on_signals;
   check_tune_options(a.budget, a.threads);
   if (a.falsify_rounds < 0 || a.falsify_rounds > kMaxFalsifyRounds)
     throw InputError(fmt::format("--falsify-rounds {}: expected 0 (off) to {}", a.falsify_rounds, kMaxFalsifyRounds));

@@ -22,6 +22,7 @@ std::vector<std::pair<int, CommandSetup>>& registry() {
 }
 const Cluster* g_cluster = nullptr;
 const Cluster g_alone;
+bool g_internal_error = false;  // the command ended by an unexpected exception (exit code 3)
 
 /// The subcommands that take part in an MPI job (the others run on rank 0 alone): tune, falsify, certify
 /// --simulate and compare --tuned spread their runs; plain certify and compare end at once on the other ranks.
@@ -90,7 +91,6 @@ std::atomic<bool>& stop_requested() {
 }
 extern "C" void deltatune_on_stop_signal(int) { stop_requested().store(true); }
 StopOnSignals::StopOnSignals() {
-  stop_requested().store(false);
   previous_int_ = std::signal(SIGINT, deltatune_on_stop_signal);
   previous_term_ = std::signal(SIGTERM, deltatune_on_stop_signal);
 }
@@ -120,9 +120,10 @@ int main(int argc, char** argv) {
   g_cluster = cluster.get();
   if (!cluster->leader()) silence_worker();
   const int code = run_main(argc, argv);
-  // A failing rank may have left the others inside a collective (an output folder only rank 0 checks, say):
-  // under mpirun a failure ends the whole job instead of leaving it waiting.
-  if (code >= 2 && cluster->size() > 1) cluster->abort(code);
+  // An internal error may be one rank's alone and leave the others inside a collective: under mpirun it ends the
+  // whole job instead of leaving it waiting. Bad input fails on every rank alike (they all read the same files),
+  // and a result's exit code (1, 130) is every rank's decision in step: those end normally.
+  if (g_internal_error && cluster->size() > 1) cluster->abort(code);
   return code;
 }
 
@@ -171,6 +172,7 @@ int run_main(int argc, char** argv) {
     return 2;
   } catch (const std::exception& e) {
     std::cerr << "deltatune: internal error: " << one_line(e.what()) << "\n";
+    g_internal_error = true;
     return 3;
   }
   return 0;
