@@ -66,6 +66,11 @@ add_executable(deltatune ${DELTATUNE_CLI_SOURCES})
 target_link_libraries(deltatune PRIVATE deltatune::core CLI11::CLI11 nlohmann_json::nlohmann_json benchmark::benchmark)
 # CLI11 and nlohmann/json are header-only and heavy: every subcommand file includes them (through cli_common.hpp).
 target_precompile_headers(deltatune PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp> <Eigen/Core> <fmt/format.h> <string> <vector>)
+if(DELTATUNE_SANITIZE)
+  # The sanitized build checks the command line's behaviour, not its speed: its parse-and-print code at -O1
+  # compiles in about half the time (the library stays at -O3, where the tests' simulations run).
+  target_compile_options(deltatune PRIVATE -O1)
+endif()
 
 # `cmake --install build --prefix P`: the headers, the static library, the CLI and a CMake package, so that another
 # project's find_package(deltatune CONFIG REQUIRED) and target_link_libraries(... deltatune::core) work.

@@ -5,6 +5,9 @@ add_executable(deltatune_tests ${DELTATUNE_TEST_SOURCES})
 target_link_libraries(deltatune_tests PRIVATE deltatune::core Catch2::Catch2 yaml-cpp)
 add_dependencies(deltatune_tests deltatune)
 target_precompile_headers(deltatune_tests PRIVATE <catch2/catch.hpp> <Eigen/Core> <fmt/format.h> <string> <vector>)
+# The tests' own code is checks and set-up, the simulations run in the library (-O3): -O1 halves the compile time of
+# these Catch-heavy files (measured on test_cli.cpp: 39.6 s at -O3, 21.1 s at -O1), which CI pays twice.
+target_compile_options(deltatune_tests PRIVATE -O1)
 # test_main.cpp defines CATCH_CONFIG_MAIN before including Catch: it must not see the precompiled header.
 set_source_files_properties(test_main.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 target_compile_definitions(deltatune_tests PRIVATE DELTATUNE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
