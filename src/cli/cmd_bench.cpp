@@ -79,7 +79,7 @@ class TempFolder {
  public:
   explicit TempFolder(const std::string& stem) {
     const char* base = std::getenv("TMPDIR");
-    std::string templ = std::string(base && *base ? base : "/tmp") + "/" + stem + "-XXXXXX";
+    std::string templ = std::string(base && *base ? base : "/tmp") + "/" + stem + "-" + std::string(6, 'X');  // mkdtemp's template
     if (!::mkdtemp(templ.data())) throw std::runtime_error(fmt::format("cannot create a temporary folder {}", templ));
     path_ = templ;
   }
