@@ -23,6 +23,7 @@ find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(benchmark REQUIRED)
+find_package(hwy REQUIRED)  # Google Highway: the batched simulator's SIMD lanes, dispatched at run time
 if(DELTATUNE_MPI)
   set(MPI_CXX_SKIP_MPICXX ON)  # the C API only (the C++ bindings are deprecated)
   find_package(MPI COMPONENTS CXX)
@@ -49,7 +50,12 @@ target_include_directories(deltatune_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRE
 set_target_properties(deltatune_core PROPERTIES EXPORT_NAME core)
 # Lets tests forbid Eigen heap allocation (Eigen::internal::set_is_malloc_allowed(false)) around a simulation.
 target_compile_definitions(deltatune_core PUBLIC EIGEN_RUNTIME_NO_MALLOC)
-target_link_libraries(deltatune_core PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json PRIVATE yaml-cpp NLopt::nlopt Ceres::ceres)
+target_link_libraries(deltatune_core PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json PRIVATE yaml-cpp NLopt::nlopt Ceres::ceres hwy::hwy)
+# No fused multiply-add anywhere in the library: the batched simulator (src/sim/batch_kernel.cpp) must compute what
+# the scalar one computes, operation for operation, on every instruction set it is compiled for.
+target_compile_options(deltatune_core PRIVATE -ffp-contract=off)
+# batch_kernel.cpp includes itself once per Highway target (HWY_TARGET_INCLUDE "sim/batch_kernel.cpp").
+target_include_directories(deltatune_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 add_library(deltatune::core ALIAS deltatune_core)
 if(MPI_CXX_FOUND)
   # Only src/parallel/cluster.cpp includes mpi.h; without MPI the same file builds the one-process Cluster.

@@ -1,5 +1,7 @@
 #include <deltatune/sim/simulator.hpp>
 
+#include "run_record.hpp"
+
 #include <Eigen/LU>
 #include <array>
 #include <cmath>
@@ -192,18 +194,9 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
 
   Vec3 q = traj[0].q + ps.initial_error, qd = Vec3::Zero();
   Vec3 tau_prev = Vec3::Zero(), q_meas_prev = Vec3::Zero();
-  double se_x = 0, se_y = 0, se_z = 0, sum_tau2 = 0, sum_dtau = 0;
-  // Maxima of the squared norms; sqrt is monotonic, so one sqrt after the run gives the maxima of the norms exactly.
-  double max_ex2 = 0, max_settled2 = 0, last_ex2 = 0, max_qd2 = 0, max_d2 = 0;
+  detail::RunSums sums;
   const double max_qd2_allowed = opt.max_joint_speed * opt.max_joint_speed;
-  std::size_t n_sat = 0, n = 0;
-  Metrics& m = res.metrics;
-
-  auto fail = [&](SimStatus st, double t, std::string msg) {
-    res.status = st;
-    res.end_time = t;
-    res.message = std::move(msg);
-  };
+  auto fail = [&](SimStatus st, double t, std::string msg) { detail::fail_run(res, st, t, std::move(msg)); };
 
   // Feedforward (sim/feedforward.hpp): evaluated on the reference at the nominal geometry (the plant's too), for the
   // period [kT, (k+1)T] the torque of step k is held over, whatever the feedback's delay. Midpoint timing averages
@@ -221,7 +214,7 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
   };
   Vec3 ff_next = Vec3::Zero();  // tau_ff at sample k (for step k); midpoint: evaluated by the previous step
   if (ff.enabled() && N > 0 && !ff_at(0, ff_next)) {
-    fail(SimStatus::singular, 0.0, "feedforward: the reference reached a singularity at t = 0 s");
+    fail(SimStatus::singular, 0.0, detail::feedforward_singular_message(0.0));
     return res;
   }
 
@@ -249,7 +242,7 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
     if (ff.enabled()) {
       tau_ff = ff_next;  // sample k
       if (!ff_at(k + 1, ff_next)) {  // sample k + 1 (the last sample again at the end)
-        fail(SimStatus::singular, t, fmt::format("feedforward: the reference reached a singularity at t = {:.4f} s", t + T));
+        fail(SimStatus::singular, t, detail::feedforward_singular_message(t + T));
         break;
       }
       if (ff.timing == FeedforwardTiming::midpoint) tau_ff = 0.5 * (tau_ff + ff_next);
@@ -270,42 +263,40 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
     if (reuse) {
       qdd = ode.accel(cur, t, qd, tau, noise);
     } else if (!ode.eval(t, q, qd, tau, noise, cur, qdd)) {
-      fail(cur.terms.status == KinStatus::unreachable ? SimStatus::left_workspace : SimStatus::singular, t,
-           fmt::format("plant reached a {} at t = {:.4f} s", to_string(cur.terms.status), t));
+      fail(detail::plant_failure(cur.terms.status), t, detail::plant_at_message(cur.terms.status, t));
       break;
     }
     if (cur.terms.status == KinStatus::serial_singular) {
-      fail(SimStatus::singular, t, fmt::format("plant reached a serial singularity at t = {:.4f} s", t));
+      fail(SimStatus::singular, t, detail::serial_message(t));
       break;
     }
     const double qd2 = qd.squaredNorm(), q_err = (des.q - q).cwiseAbs().maxCoeff();
     if (!qdd.allFinite() || !q.allFinite() || !(qd2 <= max_qd2_allowed) || !(q_err <= opt.max_tracking_error)) {
-      fail(SimStatus::diverged, t,
-           fmt::format("diverged at t = {:.4f} s (|qdot| = {:.3g} rad/s, max |q~| = {:.3g} rad)", t, std::sqrt(qd2), q_err));
+      fail(SimStatus::diverged, t, detail::diverged_message(t, qd2, q_err));
       break;
     }
 
     const Vec3 ex = cur.terms.x - des.x;
-    se_x += ex.x() * ex.x();
-    se_y += ex.y() * ex.y();
-    se_z += ex.z() * ex.z();
-    last_ex2 = ex.squaredNorm();
-    max_ex2 = std::max(max_ex2, last_ex2);
-    if (t >= opt.settle_time) max_settled2 = std::max(max_settled2, last_ex2);
-    sum_tau2 += tau.squaredNorm();
-    m.peak_torque = std::max(m.peak_torque, tau.cwiseAbs().maxCoeff());
-    if (k > 0) sum_dtau += (tau - tau_prev).cwiseAbs().sum();
-    n_sat += sat ? 1 : 0;
-    max_qd2 = std::max(max_qd2, qd2);
+    sums.se_x += ex.x() * ex.x();
+    sums.se_y += ex.y() * ex.y();
+    sums.se_z += ex.z() * ex.z();
+    sums.last_ex2 = ex.squaredNorm();
+    sums.max_ex2 = std::max(sums.max_ex2, sums.last_ex2);
+    if (t >= opt.settle_time) sums.max_settled2 = std::max(sums.max_settled2, sums.last_ex2);
+    sums.sum_tau2 += tau.squaredNorm();
+    sums.peak_torque = std::max(sums.peak_torque, tau.cwiseAbs().maxCoeff());
+    if (k > 0) sums.sum_dtau += (tau - tau_prev).cwiseAbs().sum();
+    sums.n_sat += sat ? 1 : 0;
+    sums.max_qd2 = std::max(sums.max_qd2, qd2);
     tau_prev = tau;
-    ++n;
+    ++sums.n;
 
     Vec3 d = Vec3::Zero();
     if (opt.compute_disturbance) {
       // (3): d = tau - (M_n qddot + C_n qdot + G_n), exact because qddot is the plant's true acceleration.
       // Plant and nominal model share the geometry, so the plant's terms give M_n and h_n too.
       d = tau - cur.terms.torque(nominal, qdd);
-      max_d2 = std::max(max_d2, d.squaredNorm());
+      sums.max_d2 = std::max(sums.max_d2, d.squaredNorm());
     }
     if (res.trace) {
       Trace& tr = *res.trace;
@@ -370,30 +361,14 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
     }
     if (!ok) {
       const KinStatus st = (cur.terms.status != KinStatus::ok) ? cur.terms.status : tmp.terms.status;
-      fail(st == KinStatus::unreachable ? SimStatus::left_workspace : SimStatus::singular, t,
-           fmt::format("plant reached a {} between t = {:.4f} s and {:.4f} s", to_string(st), t, t + T));
+      fail(detail::plant_failure(st), t, detail::plant_between_message(st, t, T));
       break;
     }
     if (ps.disturbance.kind == DisturbanceKind::noise)  // band-limited noise: first-order AR(1), held per period
       for (int i = 0; i < 3; ++i) noise[i] = a_noise * noise[i] + b_noise * ps.disturbance.amplitude[i] * normal(rng);
   }
 
-  res.steps = n;
-  m.max_error = std::sqrt(max_ex2);
-  m.max_settled_error = std::sqrt(max_settled2);
-  m.final_error = std::sqrt(last_ex2);
-  m.max_qdot_norm = std::sqrt(max_qd2);
-  m.max_d_norm = std::sqrt(max_d2);
-  if (n > 0) {
-    const double dn = static_cast<double>(n);
-    m.rmse_x = std::sqrt(se_x / dn);
-    m.rmse_y = std::sqrt(se_y / dn);
-    m.rmse_z = std::sqrt(se_z / dn);
-    m.rmse = std::sqrt(m.rmse_x * m.rmse_x + m.rmse_y * m.rmse_y + m.rmse_z * m.rmse_z);  // (34)
-    m.rms_torque = std::sqrt(sum_tau2 / (3.0 * dn));
-    m.chattering = n > 1 ? sum_dtau / (3.0 * (dn - 1.0)) : 0.0;
-    m.saturated_fraction = static_cast<double>(n_sat) / dn;
-  }
+  sums.finish(res);
   return res;
 }
 

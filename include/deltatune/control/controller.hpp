@@ -103,14 +103,19 @@ class GainSchedule {
   double kp(double e) const { return p_.gain(std::abs(e)); }
   double kd(double ed) const { return d_.gain(std::abs(ed)); }
 
- private:
+  /// One gain function, x = |e| (or |e'|): gain(x) below.
   struct Piece {
     double K0 = 0, alpha = 1, delta = 0, kmin = 0, kmax = 0;
-    double x_lo = 0, x_hi = 0;       // below x_lo the gain is k_below, above x_hi it is k_above
+    double x_lo = 0, x_hi = 0;       ///< for max(x, delta) <= x_lo the gain is k_below, >= x_hi it is k_above
     double k_below = 0, k_above = 0;
-    bool constant = false;
+    bool constant = false;           ///< the gain is k_below for every x
+    /// constant: k_below; else with x' = max(x, delta): k_below, k_above, or clamp(K0 x'^(alpha - 1), kmin, kmax).
     double gain(double x) const;
   };
+  const Piece& proportional() const { return p_; }  ///< (13)
+  const Piece& derivative() const { return d_; }    ///< (14)
+
+ private:
   static Piece make(double K0, double alpha, double delta, double kmin, double kmax);
   Piece p_, d_;
 };

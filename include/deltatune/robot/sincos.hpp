@@ -18,26 +18,40 @@
 
 namespace deltatune {
 
+/// The constants of sin_cos below, shared with the batched simulator's vector form of the same method.
+namespace sin_cos_constants {
+inline constexpr double kInvPio2 = 6.36619772367581382433e-01;  // 2/pi
+inline constexpr double kPio2Hi = 1.57079632673412561417e+00;   // first 33 bits of pi/2
+inline constexpr double kPio2Lo = 6.07710050650619224932e-11;   // pi/2 - kPio2Hi
+inline constexpr double kReduceLimit = 12867.963509103793;       // 2^13 pi/2
+inline constexpr double kTiny = 0x1p-27;                         // below: sin x = x, cos x = 1 to rounding
+inline constexpr double kShift = 6755399441055744.0;             // 1.5 * 2^52
+inline constexpr double kPio4 = 7.85398163397448278999e-01;
+// k_sin.c: sin y = y + y^3 (S1 + y^2 r), |error| < 2^-58.78 relative on [-pi/4, pi/4].
+inline constexpr double S1 = -1.66666666666666324348e-01, S2 = 8.33333333332248946124e-03,
+                        S3 = -1.98412698298579493134e-04, S4 = 2.75573137070700676789e-06,
+                        S5 = -2.50507602534068634195e-08, S6 = 1.58969099521155010221e-10;
+// k_cos.c: cos y = 1 - y^2/2 + y^4 r, with 1 - y^2/2 split so that its rounding error is recovered.
+inline constexpr double C1 = 4.16666666666666019037e-02, C2 = -1.38888888888741095749e-03,
+                        C3 = 2.48015872894767294178e-05, C4 = -2.75573143513906633035e-07,
+                        C5 = 2.08757232129817482790e-09, C6 = -1.13596475577881948265e-11;
+}  // namespace sin_cos_constants
+
 inline void sin_cos(double x, double& sin_x, double& cos_x) {
-  constexpr double kInvPio2 = 6.36619772367581382433e-01;  // 2/pi
-  constexpr double kPio2Hi = 1.57079632673412561417e+00;   // first 33 bits of pi/2
-  constexpr double kPio2Lo = 6.07710050650619224932e-11;   // pi/2 - kPio2Hi
-  constexpr double kReduceLimit = 12867.963509103793;       // 2^13 pi/2
+  using namespace sin_cos_constants;
   const double ax = std::abs(x);
   if (!(ax < kReduceLimit)) {  // also NaN and inf, which std::sin/std::cos turn into NaN
     sin_x = std::sin(x);
     cos_x = std::cos(x);
     return;
   }
-  if (ax < 0x1p-27) {  // sin x = x and cos x = 1 to rounding (keeps the sign of -0)
+  if (ax < kTiny) {  // sin x = x and cos x = 1 to rounding (keeps the sign of -0)
     sin_x = x;
     cos_x = 1.0;
     return;
   }
-  // rint(x 2/pi) in round-to-nearest without a library call: adding 1.5 * 2^52 leaves no fraction bits.
+  // rint(x 2/pi) in round-to-nearest without a library call: adding 1.5 * 2^52 (kShift) leaves no fraction bits.
   // For |x| <= pi/4, n = 0 and y = x exactly, so the reduction is skipped (same result, shorter dependency chain).
-  constexpr double kShift = 6755399441055744.0;  // 1.5 * 2^52
-  constexpr double kPio4 = 7.85398163397448278999e-01;
   double y = x;
   int n = 0;
   if (ax > kPio4) {
@@ -46,14 +60,6 @@ inline void sin_cos(double x, double& sin_x, double& cos_x) {
     n = static_cast<int>(fn) & 3;
   }
 
-  // k_sin.c: sin y = y + y^3 (S1 + y^2 r), |error| < 2^-58.78 relative on [-pi/4, pi/4].
-  constexpr double S1 = -1.66666666666666324348e-01, S2 = 8.33333333332248946124e-03,
-                   S3 = -1.98412698298579493134e-04, S4 = 2.75573137070700676789e-06,
-                   S5 = -2.50507602534068634195e-08, S6 = 1.58969099521155010221e-10;
-  // k_cos.c: cos y = 1 - y^2/2 + y^4 r, with 1 - y^2/2 split so that its rounding error is recovered.
-  constexpr double C1 = 4.16666666666666019037e-02, C2 = -1.38888888888741095749e-03,
-                   C3 = 2.48015872894767294178e-05, C4 = -2.75573143513906633035e-07,
-                   C5 = 2.08757232129817482790e-09, C6 = -1.13596475577881948265e-11;
   const double z = y * y, w = z * z;
   const double rs = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
   const double ks = y + z * y * (S1 + z * rs);

@@ -1,0 +1,40 @@
+#include <deltatune/sim/batch.hpp>
+
+#include "batch_kernel.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+
+namespace deltatune {
+
+int batch_lanes(int width) { return detail::batch_kernel_lanes(width == 0 ? 8 : width); }
+
+const char* batch_target() { return detail::batch_kernel_target(); }
+
+std::vector<SimResult> simulate_batch(const DeltaModel& nominal, const Trajectory& traj, ControllerType type,
+                                      const Gains& gains_si, std::span<const Scenario* const> scenarios,
+                                      const SimOptions& options, int width) {
+  if (width == 0) width = 8;
+  if (width != 1 && width != 4 && width != 8)
+    throw std::invalid_argument("simulate_batch: width must be 1, 4 or 8 (0: 8)");
+  std::vector<SimResult> out(scenarios.size());
+  if (width == 1) {
+    for (std::size_t i = 0; i < scenarios.size(); ++i) out[i] = simulate(nominal, traj, type, gains_si, *scenarios[i], options);
+    return out;
+  }
+  const std::size_t lanes = static_cast<std::size_t>(detail::batch_kernel_lanes(width));
+  for (std::size_t first = 0; first < scenarios.size(); first += lanes) {
+    detail::BatchJob job;
+    job.nominal = &nominal;
+    job.trajectory = &traj;
+    job.type = type;
+    job.gains = &gains_si;
+    job.options = &options;
+    job.lanes = static_cast<int>(std::min(lanes, scenarios.size() - first));
+    for (int l = 0; l < job.lanes; ++l) job.scenarios[l] = scenarios[first + l];
+    detail::run_batch_kernel(job, width, out.data() + first);
+  }
+  return out;
+}
+
+}  // namespace deltatune

@@ -1,0 +1,803 @@
+// The batched closed loop behind simulate_batch (sim/batch.hpp): up to one vector register's width of scenarios
+// advance together, one control step at a time, one run per SIMD lane (structure of arrays). It is simulate()
+// (simulator.cpp) operation for operation: the same IEEE operations on each lane in the same order, no fused
+// multiply-add (this file compiles with -ffp-contract=off), the same polynomial sin/cos (robot/sincos.hpp), and
+// the library's own pow, tanh, sin and round called lane by lane where simulate() calls them. So every lane's
+// result equals simulate() of its scenario bit for bit (tests/test_batch.cpp), whichever instruction set runs it.
+//
+// Google Highway compiles this file once per x86 target (foreach_target.h re-includes it) and HWY_DYNAMIC_DISPATCH
+// picks the best one the processor has at run time: AVX-512 (8 doubles), AVX2 (4), SSE4 (2), or an emulated
+// 128-bit target everywhere else.
+//
+// Lanes whose run has ended (diverged, singular, left the workspace) are recorded at once, then ride along on the
+// reference state so that they stay finite and cheap; unused lanes of a partial batch do the same from the start.
+#include "batch_kernel.hpp"
+#include "run_record.hpp"
+
+#include <deltatune/robot/sincos.hpp>
+#include <deltatune/sim/feedforward.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <random>
+
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "sim/batch_kernel.cpp"
+// SSSE3 adds nothing over SSE4 for doubles; the scalable vector targets (their vectors are sizeless and cannot be
+// held in arrays, as this file does) fall back to the 128-bit ones on ARM and RISC-V.
+#ifndef HWY_DISABLED_TARGETS
+#define HWY_DISABLED_TARGETS (HWY_SSSE3 | HWY_SVE | HWY_SVE2 | HWY_SVE_256 | HWY_SVE2_128 | HWY_RVV)
+#endif
+#include <hwy/foreach_target.h>  // must come before highway.h
+#include <hwy/highway.h>
+
+HWY_BEFORE_NAMESPACE();
+namespace deltatune::detail::HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+
+namespace {
+
+constexpr int L = kMaxBatchLanes;
+using Lanes = double[L];  // one value per lane, aligned for whole-register loads
+
+// ---- small helpers over three lanes-vectors (a Vec3 per lane)
+
+template <class D>
+using V = hn::Vec<D>;
+template <class D>
+using M = hn::Mask<D>;
+
+// Row i of a plain 3x3 matrix times a 3-vector, as Eigen 3.4 evaluates `Mat3 * Vec3` here (SSE2, two doubles per
+// packet): rows 0 and 1 as one packet, accumulated in order, (m_i0 v0 + m_i1 v1) + m_i2 v2; row 2, the tail, as a
+// coefficient redux that splits in halves, m_20 v0 + (m_21 v1 + m_22 v2). tests/test_batch.cpp holds both to it.
+template <class D>
+HWY_INLINE V<D> MatRow(int i, V<D> m0, V<D> m1, V<D> m2, const V<D>* v) {
+  return i < 2 ? (m0 * v[0] + m1 * v[1]) + m2 * v[2] : m0 * v[0] + (m1 * v[1] + m2 * v[2]);
+}
+template <class D>
+HWY_INLINE V<D> Dot(const V<D>* a, const V<D>* b) {
+  return (a[0] * b[0] + a[1] * b[1]) + a[2] * b[2];  // Eigen's order for a 3-vector: (a0 b0 + a1 b1) + a2 b2
+}
+template <class D>
+HWY_INLINE void Cross(const V<D>* a, const V<D>* b, V<D>* out) {
+  out[0] = a[1] * b[2] - a[2] * b[1];
+  out[1] = a[2] * b[0] - a[0] * b[2];
+  out[2] = a[0] * b[1] - a[1] * b[0];
+}
+// std::max(a, b) lane by lane: (a < b) ? b : a.
+template <class D>
+HWY_INLINE V<D> StdMax(V<D> a, V<D> b) {
+  return hn::IfThenElse(a < b, b, a);
+}
+// std::clamp(v, lo, hi): v < lo ? lo : (hi < v ? hi : v).
+template <class D>
+HWY_INLINE V<D> StdClamp(V<D> v, V<D> lo, V<D> hi) {
+  return hn::IfThenElse(v < lo, lo, hn::IfThenElse(hi < v, hi, v));
+}
+template <class D>
+HWY_INLINE std::uint64_t Bits(D d, M<D> m) {
+  std::uint8_t b[8] = {};
+  hn::StoreMaskBits(d, m, b);
+  return b[0];
+}
+
+// robot/sincos.hpp's sin_cos on every lane: the same reduction, polynomials and quadrant signs, as selects.
+template <class D>
+HWY_INLINE void SinCos(D d, V<D> x, V<D>& s, V<D>& c) {
+  using namespace sin_cos_constants;
+  const V<D> ax = hn::Abs(x);
+  const M<D> big = ax > hn::Set(d, kPio4);
+  const V<D> fn = (x * hn::Set(d, kInvPio2) + hn::Set(d, kShift)) - hn::Set(d, kShift);
+  const V<D> y = hn::IfThenElse(big, (x - fn * hn::Set(d, kPio2Hi)) - fn * hn::Set(d, kPio2Lo), x);
+  const V<D> fq = hn::IfThenElseZero(big, fn);
+  const V<D> n = fq - hn::Set(d, 4.0) * hn::Floor(fq * hn::Set(d, 0.25));  // static_cast<int>(fn) & 3, exactly
+  const V<D> z = y * y, w = z * z;
+  const V<D> rs = (hn::Set(d, S2) + z * (hn::Set(d, S3) + z * hn::Set(d, S4))) + z * w * (hn::Set(d, S5) + z * hn::Set(d, S6));
+  const V<D> ks = y + z * y * (hn::Set(d, S1) + z * rs);
+  const V<D> rc = z * (hn::Set(d, C1) + z * (hn::Set(d, C2) + z * hn::Set(d, C3))) +
+                  w * w * (hn::Set(d, C4) + z * (hn::Set(d, C5) + z * hn::Set(d, C6)));
+  const V<D> one = hn::Set(d, 1.0);
+  const V<D> hz = hn::Set(d, 0.5) * z, one_minus_hz = one - hz;
+  const V<D> kc = one_minus_hz + (((one - one_minus_hz) - hz) + z * rc);
+  const M<D> n0 = n == hn::Zero(d), n1 = n == one, n2 = n == hn::Set(d, 2.0);
+  s = hn::IfThenElse(n0, ks, hn::IfThenElse(n1, kc, hn::IfThenElse(n2, hn::Neg(ks), hn::Neg(kc))));
+  c = hn::IfThenElse(n0, kc, hn::IfThenElse(n1, hn::Neg(ks), hn::IfThenElse(n2, hn::Neg(kc), ks)));
+  const M<D> tiny = ax < hn::Set(d, kTiny);
+  s = hn::IfThenElse(tiny, x, s);
+  c = hn::IfThenElse(tiny, one, c);
+  const M<D> in_range = ax < hn::Set(d, kReduceLimit);
+  if (HWY_UNLIKELY(!hn::AllTrue(d, in_range))) {  // beyond the reduction's range, NaN, inf: the library's
+    alignas(64) Lanes xs, ss, cs;
+    hn::Store(x, d, xs);
+    hn::Store(s, d, ss);
+    hn::Store(c, d, cs);
+    for (size_t l = 0; l < hn::Lanes(d); ++l)
+      if (!(std::abs(xs[l]) < kReduceLimit)) {
+        ss[l] = std::sin(xs[l]);
+        cs[l] = std::cos(xs[l]);
+      }
+    s = hn::Load(d, ss);
+    c = hn::Load(d, cs);
+  }
+}
+
+// ---- the geometry all lanes share and the masses each lane has
+
+template <class D>
+struct Geometry {
+  V<D> Rr, LA, LB2, par_tol, ser_tol, tiny_nn;
+  V<D> ux[3], uy[3];
+  Geometry(D d, const DeltaModel& m) {
+    const double LA_ = m.L_A(), LB_ = m.L_B();
+    Rr = hn::Set(d, m.R() - m.r());
+    LA = hn::Set(d, LA_);
+    LB2 = hn::Set(d, LB_ * LB_);
+    par_tol = hn::Set(d, DeltaModel::kParallelSingularTol * (LB_ * LB_ * LB_));
+    ser_tol = hn::Set(d, DeltaModel::kSerialSingularTol * (LA_ * LB_));
+    tiny_nn = hn::Set(d, 1e-24);
+    for (int i = 0; i < 3; ++i) {
+      ux[i] = hn::Set(d, m.u(i).x());
+      uy[i] = hn::Set(d, m.u(i).y());
+    }
+  }
+};
+
+// KinStatus as a lane value (its enumerator), so that statuses can be selected like numbers.
+constexpr double kOk = static_cast<double>(KinStatus::ok), kUnreachable = static_cast<double>(KinStatus::unreachable),
+                 kSerial = static_cast<double>(KinStatus::serial_singular),
+                 kParallel = static_cast<double>(KinStatus::parallel_singular);
+KinStatus status_of(double code) { return static_cast<KinStatus>(static_cast<int>(code)); }
+
+// DynamicsTerms of delta_model.hpp plus the plant's M^-1 and h, for every lane (PlantOde::Eval of simulator.cpp).
+template <class D>
+struct Eval {
+  V<D> x[3], JtJ[6], JJq[3], Jtez[3], cq[3];  // JtJ: 00 01 02 11 12 22
+  V<D> Minv[6], h[3];
+  V<D> status;
+};
+constexpr int kSym[3][3] = {{0, 1, 2}, {1, 3, 4}, {2, 4, 5}};
+
+// dynamics_terms (delta_model.cpp) on every lane.
+template <class D>
+HWY_INLINE void Terms(D d, const Geometry<D>& g, const V<D>* q, const V<D>* qd, Eval<D>& e) {
+  V<D> c[3][3], b[3][3], sq[3];
+  for (int i = 0; i < 3; ++i) {
+    SinCos(d, q[i], sq[i], e.cq[i]);
+    const V<D> radial = g.Rr + g.LA * e.cq[i], lever = g.LA * sq[i];
+    c[i][0] = radial * g.ux[i];
+    c[i][1] = radial * g.uy[i];
+    c[i][2] = hn::Neg(lever);
+    b[i][0] = hn::Neg(lever) * g.ux[i];
+    b[i][1] = hn::Neg(lever) * g.uy[i];
+    b[i][2] = hn::Neg(g.LA) * e.cq[i];
+  }
+  // plate_from_centres
+  V<D> a[3], bb[3], n[3], bxn[3], nxa[3], dv[3];
+  for (int j = 0; j < 3; ++j) {
+    a[j] = c[1][j] - c[0][j];
+    bb[j] = c[2][j] - c[0][j];
+  }
+  Cross<D>(a, bb, n);
+  const V<D> nn = Dot<D>(n, n);
+  M<D> unreachable = hn::Not(nn > g.tiny_nn);
+  const V<D> inv_nn = hn::Set(d, 1.0) / nn;
+  const V<D> ha = hn::Set(d, 0.5) * Dot<D>(a, a), hb = hn::Set(d, 0.5) * Dot<D>(bb, bb);
+  Cross<D>(bb, n, bxn);
+  Cross<D>(n, a, nxa);
+  for (int j = 0; j < 3; ++j) dv[j] = (ha * bxn[j] + hb * nxa[j]) * inv_nn;
+  const V<D> rad = g.LB2 - Dot<D>(dv, dv);
+  unreachable = hn::Or(unreachable, rad < hn::Zero(d));
+  const V<D> t = hn::Sqrt(rad * inv_nn);
+  const V<D> tt = hn::IfThenElse(n[2] < hn::Zero(d), t, hn::Neg(t));
+  for (int j = 0; j < 3; ++j) e.x[j] = (c[0][j] + dv[j]) + tt * n[j];
+  // s_i = x - c_i, B = diag(s_i . b_i), adj(A) columns k_j, det A.
+  V<D> s[3][3], Bd[3], k[3][3];
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) s[i][j] = e.x[j] - c[i][j];
+    Bd[i] = Dot<D>(s[i], b[i]);
+  }
+  Cross<D>(s[1], s[2], k[0]);
+  Cross<D>(s[2], s[0], k[1]);
+  Cross<D>(s[0], s[1], k[2]);
+  const V<D> det = Dot<D>(s[0], k[0]);
+  const M<D> parallel = hn::AndNot(unreachable, hn::Abs(det) < g.par_tol);
+  const V<D> min_bd = hn::Min(hn::Min(hn::Abs(Bd[0]), hn::Abs(Bd[1])), hn::Abs(Bd[2]));
+  const M<D> serial = min_bd < g.ser_tol;
+  e.status = hn::IfThenElse(unreachable, hn::Set(d, kUnreachable),
+                            hn::IfThenElse(parallel, hn::Set(d, kParallel),
+                                           hn::IfThenElse(serial, hn::Set(d, kSerial), hn::Set(d, kOk))));
+  const V<D> inv_det = hn::Set(d, 1.0) / det;
+  V<D> J[3][3];  // J[r][j]
+  for (int j = 0; j < 3; ++j) {
+    const V<D> w = Bd[j] * inv_det;
+    for (int r = 0; r < 3; ++r) J[r][j] = k[j][r] * w;
+  }
+  V<D> xdot[3];
+  const V<D> bq0 = Bd[0] * qd[0], bq1 = Bd[1] * qd[1], bq2 = Bd[2] * qd[2];
+  for (int r = 0; r < 3; ++r) xdot[r] = ((k[0][r] * bq0 + k[1][r] * bq1) + k[2][r] * bq2) * inv_det;
+  V<D> rr[3];
+  for (int i = 0; i < 3; ++i) {
+    V<D> sdot[3];
+    for (int j = 0; j < 3; ++j) sdot[j] = xdot[j] - b[i][j] * qd[i];
+    const V<D> s_bdot = g.LA * (sq[i] * s[i][2] - e.cq[i] * (s[i][0] * g.ux[i] + s[i][1] * g.uy[i])) * qd[i];
+    rr[i] = (Dot<D>(sdot, b[i]) + s_bdot) * qd[i] - Dot<D>(sdot, xdot);
+  }
+  V<D> Jdq[3];
+  for (int r = 0; r < 3; ++r) Jdq[r] = ((k[0][r] * rr[0] + k[1][r] * rr[1]) + k[2][r] * rr[2]) * inv_det;
+  for (int i = 0; i < 3; ++i) {
+    const V<D> Ji[3] = {J[0][i], J[1][i], J[2][i]};
+    for (int j = i; j < 3; ++j) {
+      const V<D> Jj[3] = {J[0][j], J[1][j], J[2][j]};
+      e.JtJ[kSym[i][j]] = Dot<D>(Ji, Jj);
+    }
+    e.JJq[i] = Dot<D>(Ji, Jdq);
+    e.Jtez[i] = J[2][i];
+  }
+}
+
+// Per-lane masses of the plant (plant_params) and of the nominal model, and the plant's other terms.
+struct LaneData {
+  alignas(64) Lanes I_b, m_nt, k_b, torque_limit;
+  const PlantSpec* spec[L] = {};
+  bool has_friction[L] = {}, has_disturbance[L] = {};
+  bool any_friction = false, any_disturbance = false;
+};
+
+// assemble + symmetric_inverse (simulator.cpp) with the lanes' masses.
+template <class D>
+HWY_INLINE void Assemble(D d, const LaneData& ld, V<D> gravity, Eval<D>& e) {
+  const V<D> Ib = hn::Load(d, ld.I_b), mnt = hn::Load(d, ld.m_nt), kb = hn::Load(d, ld.k_b);
+  V<D> Mm[6];
+  for (int i = 0; i < 6; ++i) Mm[i] = mnt * e.JtJ[i];
+  for (int i : {0, 3, 5}) Mm[i] = Mm[i] + Ib;
+  for (int i = 0; i < 3; ++i) e.h[i] = mnt * (e.JJq[i] + gravity * e.Jtez[i]) - kb * e.cq[i];
+  const V<D> M00 = Mm[0], M01 = Mm[1], M02 = Mm[2], M11 = Mm[3], M12 = Mm[4], M22 = Mm[5];
+  const V<D> c00 = M11 * M22 - M12 * M12, c01 = M02 * M12 - M01 * M22, c02 = M01 * M12 - M02 * M11;
+  const V<D> c11 = M00 * M22 - M02 * M02, c12 = M01 * M02 - M00 * M12, c22 = M00 * M11 - M01 * M01;
+  const V<D> inv_det = hn::Set(d, 1.0) / ((M00 * c00 + M01 * c01) + M02 * c02);
+  e.Minv[0] = c00 * inv_det;
+  e.Minv[1] = c01 * inv_det;
+  e.Minv[2] = c02 * inv_det;
+  e.Minv[3] = c11 * inv_det;
+  e.Minv[4] = c12 * inv_det;
+  e.Minv[5] = c22 * inv_det;
+}
+
+// PlantOde::disturbance of simulator.cpp for one lane.
+Vec3 lane_disturbance(const PlantSpec& spec, double t, const Vec3& noise) {
+  const Disturbance& w = spec.disturbance;
+  if (t < w.start) return Vec3::Zero();
+  switch (w.kind) {
+    case DisturbanceKind::none: return Vec3::Zero();
+    case DisturbanceKind::step: return w.amplitude;
+    case DisturbanceKind::sine: return w.amplitude * std::sin(2.0 * M_PI * w.frequency * (t - w.start) + w.phase);
+    case DisturbanceKind::noise: return noise;
+  }
+  return Vec3::Zero();
+}
+
+// PlantOde::accel: qddot = M^-1 (tau - friction(qd) - w(t) - h), friction and w lane by lane where a lane has them.
+template <class D>
+HWY_INLINE void Accel(D d, const LaneData& ld, const Eval<D>& e, double t, const V<D>* qd, const V<D>* tau,
+                      const Vec3* noise, V<D>* qdd) {
+  V<D> rhs[3] = {tau[0], tau[1], tau[2]};
+  if (ld.any_friction || ld.any_disturbance) {
+    alignas(64) Lanes r[3], v[3];
+    for (int j = 0; j < 3; ++j) {
+      hn::Store(rhs[j], d, r[j]);
+      hn::Store(qd[j], d, v[j]);
+    }
+    for (size_t l = 0; l < hn::Lanes(d); ++l) {
+      const PlantSpec* ps = ld.spec[l];
+      if (ld.has_friction[l])
+        for (int j = 0; j < 3; ++j) {
+          double f = ps->viscous[j] * v[j][l];
+          if (ps->coulomb[j] != 0.0) f += ps->coulomb[j] * std::tanh(v[j][l] / ps->coulomb_velocity);
+          r[j][l] -= f;
+        }
+      if (ld.has_disturbance[l]) {
+        const Vec3 w = lane_disturbance(*ps, t, noise[l]);
+        for (int j = 0; j < 3; ++j) r[j][l] -= w[j];
+      }
+    }
+    for (int j = 0; j < 3; ++j) rhs[j] = hn::Load(d, r[j]);
+  }
+  V<D> v[3];
+  for (int j = 0; j < 3; ++j) v[j] = rhs[j] - e.h[j];
+  for (int i = 0; i < 3; ++i)
+    qdd[i] = MatRow<D>(i, e.Minv[kSym[i][0]], e.Minv[kSym[i][1]], e.Minv[kSym[i][2]], v);
+}
+
+// (13)-(14) on every lane: GainSchedule::Piece::gain, the library's pow lane by lane inside the clamps' band.
+template <class D>
+HWY_INLINE V<D> Gain(D d, const GainSchedule::Piece& p, V<D> e) {
+  if (p.constant) return hn::Set(d, p.k_below);
+  V<D> x = hn::Abs(e);
+  const V<D> delta = hn::Set(d, p.delta);
+  x = hn::IfThenElse(x < delta, delta, x);
+  const M<D> below = x <= hn::Set(d, p.x_lo), above = x >= hn::Set(d, p.x_hi);
+  const V<D> k = hn::IfThenElse(below, hn::Set(d, p.k_below), hn::Set(d, p.k_above));
+  const M<D> band = hn::Not(hn::Or(below, above));
+  if (hn::AllFalse(d, band)) return k;
+  alignas(64) Lanes xs, ks;
+  hn::Store(x, d, xs);
+  hn::Store(k, d, ks);
+  const std::uint64_t bits = Bits(d, band);
+  for (size_t l = 0; l < hn::Lanes(d); ++l)
+    if (bits >> l & 1) ks[l] = std::clamp(p.K0 * std::pow(xs[l], p.alpha - 1.0), p.kmin, p.kmax);
+  return hn::Load(d, ks);
+}
+
+// control_torque (controller.cpp) on every lane.
+template <class D>
+HWY_INLINE void Law(D d, ControllerType type, const Gains& g, const GainSchedule& sched, const V<D>* e, const V<D>* ed,
+                    V<D>* tau) {
+  const bool nonlinear = (type == ControllerType::npd || type == ControllerType::npdsmc);
+  const bool smc = (type == ControllerType::pdsmc || type == ControllerType::npdsmc);
+  for (int i = 0; i < 3; ++i) {
+    const V<D> kp = nonlinear ? Gain(d, sched.proportional(), e[i]) : hn::Set(d, g.K_p0);
+    const V<D> kd = nonlinear ? Gain(d, sched.derivative(), ed[i]) : hn::Set(d, g.K_d0);
+    tau[i] = kp * e[i] + kd * ed[i];
+    if (smc) {
+      const V<D> s = ed[i] + hn::Set(d, g.lambda) * e[i];
+      V<D> sw;
+      if (g.switching == Switching::sat) {
+        sw = StdClamp<D>(s / hn::Set(d, g.phi), hn::Set(d, -1.0), hn::Set(d, 1.0));
+      } else {
+        sw = hn::IfThenElse(s > hn::Zero(d), hn::Set(d, 1.0), hn::IfThenElse(s < hn::Zero(d), hn::Set(d, -1.0), hn::Zero(d)));
+      }
+      tau[i] = tau[i] + hn::Set(d, g.H) * sw;
+    }
+  }
+}
+
+// Per lane: the sums of run_record.hpp, one register each.
+template <class D>
+struct Sums {
+  V<D> se_x, se_y, se_z, sum_tau2, sum_dtau, max_ex2, max_settled2, last_ex2, max_qd2, max_d2, peak, n_sat;
+  explicit Sums(D d)
+      : se_x(hn::Zero(d)), se_y(se_x), se_z(se_x), sum_tau2(se_x), sum_dtau(se_x), max_ex2(se_x), max_settled2(se_x),
+        last_ex2(se_x), max_qd2(se_x), max_d2(se_x), peak(se_x), n_sat(se_x) {}
+  RunSums lane(D d, size_t l, std::size_t n) const {
+    auto at = [&](V<D> v) {
+      alignas(64) Lanes a;
+      hn::Store(v, d, a);
+      return a[l];
+    };
+    RunSums r;
+    r.se_x = at(se_x);
+    r.se_y = at(se_y);
+    r.se_z = at(se_z);
+    r.sum_tau2 = at(sum_tau2);
+    r.sum_dtau = at(sum_dtau);
+    r.max_ex2 = at(max_ex2);
+    r.max_settled2 = at(max_settled2);
+    r.last_ex2 = at(last_ex2);
+    r.max_qd2 = at(max_qd2);
+    r.max_d2 = at(max_d2);
+    r.peak_torque = at(peak);
+    r.n_sat = static_cast<std::size_t>(at(n_sat));
+    r.n = n;
+    return r;
+  }
+};
+
+template <class D>
+HWY_INLINE V<D> Lane3(D d, const Vec3 (&per_lane)[L], int j) {
+  alignas(64) Lanes a;
+  for (size_t l = 0; l < hn::Lanes(d); ++l) a[l] = per_lane[l][j];
+  return hn::Load(d, a);
+}
+template <class D>
+HWY_INLINE Vec3 LaneOf(D d, const V<D>* v, size_t l) {
+  alignas(64) Lanes a[3];
+  for (int j = 0; j < 3; ++j) hn::Store(v[j], d, a[j]);
+  return Vec3(a[0][l], a[1][l], a[2][l]);
+}
+
+template <class D>
+void Run(D d, const BatchJob& job, SimResult* out) {
+  const size_t W = hn::Lanes(d);
+  const DeltaModel& nominal = *job.nominal;
+  const Trajectory& traj = *job.trajectory;
+  const Gains& g = *job.gains;
+  const SimOptions& opt = *job.options;
+  const GainSchedule schedule(g);
+  const Geometry<D> geo(d, nominal);
+  const V<D> gravity = hn::Set(d, nominal.gravity());
+  const std::size_t N = traj.size();
+  const double T = opt.period;
+  const int nsub = std::max(1, opt.substeps);
+  const double h = T / nsub;
+
+  // Lanes: the job's scenarios, the unused ones on the first scenario's plant (never reported).
+  LaneData ld;
+  SimResult res[L];
+  bool alive[L] = {}, noise_on[L] = {};
+  double enc_res[L] = {}, a_noise[L] = {}, b_noise[L] = {};
+  int delay[L] = {};
+  bool computation[L] = {};
+  Vec3 noise[L];
+  std::unique_ptr<std::mt19937_64[]> rng(new std::mt19937_64[W]);
+  std::unique_ptr<std::normal_distribution<double>[]> normal(new std::normal_distribution<double>[W]);
+  bool any_measurement = false;  // a lane with a delay or an encoder
+  for (size_t l = 0; l < W; ++l) {
+    const bool used = static_cast<int>(l) < job.lanes;
+    const PlantSpec& ps = job.scenarios[used ? l : 0]->plant;
+    const DeltaModel plant(plant_params(nominal.params(), ps));
+    ld.I_b[l] = plant.I_b();
+    ld.m_nt[l] = plant.m_nt();
+    ld.k_b[l] = plant.arm_gravity_lever();
+    ld.torque_limit[l] = ps.torque_limit;
+    ld.spec[l] = &ps;
+    ld.has_friction[l] = ps.viscous != Vec3::Zero() || ps.coulomb != Vec3::Zero();
+    ld.has_disturbance[l] = ps.disturbance.kind != DisturbanceKind::none;
+    ld.any_friction = ld.any_friction || ld.has_friction[l];
+    ld.any_disturbance = ld.any_disturbance || ld.has_disturbance[l];
+    alive[l] = used;
+    enc_res[l] = ps.encoder_counts > 0 ? 2.0 * M_PI / (ps.encoder_counts * nominal.params().gear_ratio) : 0.0;
+    delay[l] = ps.delay_steps;
+    computation[l] = ps.delay_kind == DelayKind::computation;
+    any_measurement = any_measurement || enc_res[l] > 0.0 || delay[l] > 0;
+    rng[l].seed(ps.disturbance.seed);
+    a_noise[l] = std::exp(-2.0 * M_PI * ps.disturbance.bandwidth * T);
+    b_noise[l] = std::sqrt(1.0 - a_noise[l] * a_noise[l]);
+    noise[l] = Vec3::Zero();
+    noise_on[l] = ps.disturbance.kind == DisturbanceKind::noise;
+    if (noise_on[l])
+      for (int i = 0; i < 3; ++i) noise[l][i] = ps.disturbance.amplitude[i] * normal[l](rng[l]);
+    if (used && opt.record_trace) {
+      res[l].trace.emplace();
+      res[l].trace->reserve(N, opt.feedforward.enabled());
+    }
+  }
+  const V<D> torque_limit = hn::Load(d, ld.torque_limit);
+
+  alignas(64) Lanes qh[16][3], qdh[16][3];  // ring buffers for the measurement delay
+  alignas(64) Lanes qm_prev[3] = {};
+  V<D> q[3], qd[3], tau_prev[3];
+  {
+    Vec3 e0[L];
+    for (size_t l = 0; l < W; ++l) e0[l] = job.scenarios[static_cast<int>(l) < job.lanes ? l : 0]->plant.initial_error;
+    for (int j = 0; j < 3; ++j) {
+      q[j] = hn::Set(d, traj[0].q[j]) + Lane3(d, e0, j);
+      qd[j] = hn::Zero(d);
+      tau_prev[j] = hn::Zero(d);
+    }
+  }
+  // The lanes' own statuses of the last evaluation into `cur` and into `tmp` (simulator.cpp reports them).
+  V<D> cur_status = hn::Set(d, kOk), tmp_status = hn::Set(d, kOk);
+  Eval<D> cur, tmp;
+  Sums<D> sums(d);
+  std::size_t n_done = 0;  // control samples every live lane has accumulated
+  const double max_qd2_allowed = opt.max_joint_speed * opt.max_joint_speed;
+
+  auto end_lane = [&](size_t l, SimStatus st, double t, std::string msg) {
+    sums.lane(d, l, n_done).finish(res[l]);
+    fail_run(res[l], st, t, std::move(msg));
+    alive[l] = false;
+  };
+  auto live_mask = [&] {
+    alignas(64) Lanes a;
+    for (size_t l = 0; l < W; ++l) a[l] = alive[l] ? 1.0 : 0.0;
+    return hn::Load(d, a) != hn::Zero(d);
+  };
+  auto end_all = [&](SimStatus st, double t, const std::string& msg) {
+    for (size_t l = 0; l < W; ++l)
+      if (alive[l]) end_lane(l, st, t, msg);
+  };
+
+  // Feedforward: one evaluation on the reference per step, the same for every lane (simulator.cpp).
+  const Feedforward& ff = opt.feedforward;
+  const FeedforwardModel ff_model = ff.model ? *ff.model : FeedforwardModel::of(nominal);
+  DynamicsTerms ff_terms;
+  auto ff_at = [&](std::size_t j, Vec3& o) {
+    const TrajectorySample& r = traj[std::min(j, N - 1)];
+    const KinStatus st = dynamics_terms(nominal, r.q, r.qdot, ff_terms);
+    if (st == KinStatus::unreachable || st == KinStatus::parallel_singular) return false;
+    o = feedforward_torque(ff.kind, ff_model, nominal.gravity(), ff_terms, r.qdot, r.qddot);
+    return true;
+  };
+  Vec3 ff_next = Vec3::Zero();
+  if (ff.enabled() && N > 0 && !ff_at(0, ff_next)) end_all(SimStatus::singular, 0.0, feedforward_singular_message(0.0));
+
+  for (std::size_t k = 0; k < N; ++k) {
+    M<D> live = live_mask();
+    if (hn::AllFalse(d, live)) break;
+    const double t = static_cast<double>(k) * T;
+    const TrajectorySample& des = traj[k];
+    V<D> dq[3], dqd[3];
+    for (int j = 0; j < 3; ++j) {  // ended lanes ride on the reference
+      dq[j] = hn::Set(d, des.q[j]);
+      dqd[j] = hn::Set(d, des.qdot[j]);
+      q[j] = hn::IfThenElse(live, q[j], dq[j]);
+      qd[j] = hn::IfThenElse(live, qd[j], dqd[j]);
+    }
+
+    // Measurement and reference, lane by lane where a lane has a delay or an encoder.
+    V<D> e[3], ed[3];
+    if (!any_measurement) {
+      for (int j = 0; j < 3; ++j) {
+        e[j] = dq[j] - q[j];
+        ed[j] = dqd[j] - qd[j];
+      }
+    } else {
+      for (int j = 0; j < 3; ++j) {
+        hn::Store(q[j], d, qh[k % 16][j]);
+        hn::Store(qd[j], d, qdh[k % 16][j]);
+      }
+      alignas(64) Lanes ea[3], eda[3];
+      for (size_t l = 0; l < W; ++l) {
+        const std::size_t kd = k >= static_cast<std::size_t>(delay[l]) ? k - delay[l] : 0;
+        Vec3 qm(qh[kd % 16][0][l], qh[kd % 16][1][l], qh[kd % 16][2][l]);
+        Vec3 qdm(qdh[kd % 16][0][l], qdh[kd % 16][1][l], qdh[kd % 16][2][l]);
+        const Vec3 prev(qm_prev[0][l], qm_prev[1][l], qm_prev[2][l]);
+        if (enc_res[l] > 0.0) {
+          qm = (qm.array() / enc_res[l]).round() * enc_res[l];
+          qdm = k == 0 ? Vec3::Zero() : Vec3((qm - prev) / T);
+        }
+        const TrajectorySample& ref = computation[l] ? traj[kd] : des;
+        const Vec3 el = ref.q - qm, edl = ref.qdot - qdm;
+        for (int j = 0; j < 3; ++j) {
+          qm_prev[j][l] = qm[j];
+          ea[j][l] = el[j];
+          eda[j][l] = edl[j];
+        }
+      }
+      for (int j = 0; j < 3; ++j) {
+        e[j] = hn::Load(d, ea[j]);
+        ed[j] = hn::Load(d, eda[j]);
+      }
+    }
+
+    V<D> tau[3];
+    Law(d, job.type, g, schedule, e, ed, tau);
+    Vec3 tau_ff = Vec3::Zero();
+    if (ff.enabled()) {
+      tau_ff = ff_next;
+      if (!ff_at(k + 1, ff_next)) {
+        end_all(SimStatus::singular, t, feedforward_singular_message(t + T));
+        break;
+      }
+      if (ff.timing == FeedforwardTiming::midpoint) tau_ff = 0.5 * (tau_ff + ff_next);
+      for (int j = 0; j < 3; ++j) tau[j] = tau[j] + hn::Set(d, tau_ff[j]);
+    }
+    M<D> sat = hn::Not(hn::Zero(d) == hn::Zero(d));  // all false
+    for (int j = 0; j < 3; ++j) {
+      const M<D> at_limit = hn::Abs(tau[j]) >= torque_limit;
+      tau[j] = hn::IfThenElse(at_limit, hn::CopySign(torque_limit, tau[j]), tau[j]);
+      sat = hn::Or(sat, at_limit);
+    }
+
+    // Plant at the sample instant (verlet reuses the end of the previous period).
+    V<D> qdd[3];
+    if (opt.integrator == Integrator::verlet && k > 0) {
+      Accel(d, ld, cur, t, qd, tau, noise, qdd);
+    } else {
+      Terms(d, geo, q, qd, cur);
+      cur_status = hn::IfThenElse(live, cur.status, cur_status);
+      Assemble(d, ld, gravity, cur);
+      Accel(d, ld, cur, t, qd, tau, noise, qdd);
+      const M<D> failed = hn::And(live, hn::Or(cur_status == hn::Set(d, kUnreachable), cur_status == hn::Set(d, kParallel)));
+      if (!hn::AllFalse(d, failed)) {
+        alignas(64) Lanes st;
+        hn::Store(cur_status, d, st);
+        const std::uint64_t bits = Bits(d, failed);
+        for (size_t l = 0; l < W; ++l)
+          if (bits >> l & 1) end_lane(l, plant_failure(status_of(st[l])), t, plant_at_message(status_of(st[l]), t));
+        live = live_mask();
+      }
+    }
+    const M<D> serial = hn::And(live, cur_status == hn::Set(d, kSerial));
+    if (!hn::AllFalse(d, serial)) {
+      const std::uint64_t bits = Bits(d, serial);
+      for (size_t l = 0; l < W; ++l)
+        if (bits >> l & 1) end_lane(l, SimStatus::singular, t, serial_message(t));
+      live = live_mask();
+    }
+    const V<D> qd2 = Dot<D>(qd, qd);
+    V<D> q_err = hn::Abs(dq[0] - q[0]);
+    q_err = StdMax<D>(q_err, hn::Abs(dq[1] - q[1]));
+    q_err = StdMax<D>(q_err, hn::Abs(dq[2] - q[2]));
+    M<D> finite = hn::And(qd2 <= hn::Set(d, max_qd2_allowed), q_err <= hn::Set(d, opt.max_tracking_error));
+    for (int j = 0; j < 3; ++j) finite = hn::And(finite, hn::And(hn::IsFinite(qdd[j]), hn::IsFinite(q[j])));
+    const M<D> diverged = hn::AndNot(finite, live);
+    if (!hn::AllFalse(d, diverged)) {
+      const std::uint64_t bits = Bits(d, diverged);
+      const Vec3 dqv = des.q;
+      for (size_t l = 0; l < W; ++l)
+        if (bits >> l & 1) {
+          const Vec3 ql = LaneOf(d, q, l), qdl = LaneOf(d, qd, l);
+          end_lane(l, SimStatus::diverged, t, diverged_message(t, qdl.squaredNorm(), (dqv - ql).cwiseAbs().maxCoeff()));
+        }
+      live = live_mask();
+    }
+    if (hn::AllFalse(d, live)) break;
+
+    // Metrics (run_record.hpp), every lane; an ended lane's sums were taken when it ended.
+    V<D> ex[3];
+    for (int j = 0; j < 3; ++j) ex[j] = cur.x[j] - hn::Set(d, des.x[j]);
+    sums.se_x = sums.se_x + ex[0] * ex[0];
+    sums.se_y = sums.se_y + ex[1] * ex[1];
+    sums.se_z = sums.se_z + ex[2] * ex[2];
+    sums.last_ex2 = Dot<D>(ex, ex);
+    sums.max_ex2 = StdMax<D>(sums.max_ex2, sums.last_ex2);
+    if (t >= opt.settle_time) sums.max_settled2 = StdMax<D>(sums.max_settled2, sums.last_ex2);
+    sums.sum_tau2 = sums.sum_tau2 + Dot<D>(tau, tau);
+    const V<D> peak = hn::Max(hn::Max(hn::Abs(tau[0]), hn::Abs(tau[1])), hn::Abs(tau[2]));
+    sums.peak = StdMax<D>(sums.peak, peak);
+    if (k > 0)
+      sums.sum_dtau = sums.sum_dtau + ((hn::Abs(tau[0] - tau_prev[0]) + hn::Abs(tau[1] - tau_prev[1])) + hn::Abs(tau[2] - tau_prev[2]));
+    sums.n_sat = sums.n_sat + hn::IfThenElseZero(sat, hn::Set(d, 1.0));
+    sums.max_qd2 = StdMax<D>(sums.max_qd2, qd2);
+    for (int j = 0; j < 3; ++j) tau_prev[j] = tau[j];
+    ++n_done;
+
+    V<D> dist[3] = {hn::Zero(d), hn::Zero(d), hn::Zero(d)};
+    if (opt.compute_disturbance) {
+      // (3) with the nominal masses: DynamicsTerms::torque.
+      const V<D> Ib = hn::Set(d, nominal.I_b()), mnt = hn::Set(d, nominal.m_nt()), kb = hn::Set(d, nominal.arm_gravity_lever());
+      for (int i = 0; i < 3; ++i) {
+        const V<D> JtJq = MatRow<D>(i, cur.JtJ[kSym[i][0]], cur.JtJ[kSym[i][1]], cur.JtJ[kSym[i][2]], qdd);
+        const V<D> torque = (Ib * qdd[i] + mnt * ((JtJq + cur.JJq[i]) + gravity * cur.Jtez[i])) - kb * cur.cq[i];
+        dist[i] = tau[i] - torque;
+      }
+      sums.max_d2 = StdMax<D>(sums.max_d2, Dot<D>(dist, dist));
+    }
+    if (opt.record_trace) {
+      for (size_t l = 0; l < W; ++l) {
+        if (!alive[l]) continue;
+        Trace& tr = *res[l].trace;
+        const Vec3 el = LaneOf(d, e, l), edl = LaneOf(d, ed, l), taul = LaneOf(d, tau, l);
+        tr.t.push_back(t);
+        tr.x_d.push_back(des.x);
+        tr.x.push_back(LaneOf(d, cur.x, l));
+        tr.q_d.push_back(des.q);
+        tr.qdot_d.push_back(des.qdot);
+        tr.qddot_d.push_back(des.qddot);
+        tr.q.push_back(LaneOf(d, q, l));
+        tr.qdot.push_back(LaneOf(d, qd, l));
+        tr.tau.push_back(taul);
+        if (ff.enabled()) tr.tau_ff.push_back(tau_ff);
+        tr.d.push_back(LaneOf(d, dist, l));
+        tr.s.push_back(edl + g.lambda * el);
+      }
+    }
+    for (size_t l = 0; l < W; ++l)
+      if (alive[l]) res[l].end_time = t;
+    if (k + 1 == N) break;
+
+    // Integrate over [t, t + T] with tau held; `ok` per lane as simulator.cpp's, statuses only where it evaluates.
+    M<D> ok = live;
+    const V<D> vh = hn::Set(d, h), half_h = hn::Set(d, 0.5 * h);
+    auto eval = [&](double te, const V<D>* qe, const V<D>* qde, Eval<D>& ev, V<D>& status, V<D>* acc) {
+      Terms(d, geo, qe, qde, ev);
+      status = hn::IfThenElse(ok, ev.status, status);
+      ok = hn::And(ok, hn::Not(hn::Or(ev.status == hn::Set(d, kUnreachable), ev.status == hn::Set(d, kParallel))));
+      Assemble(d, ld, gravity, ev);
+      Accel(d, ld, ev, te, qde, tau, noise, acc);
+    };
+    for (int jsub = 0; jsub < nsub && !hn::AllFalse(d, ok); ++jsub) {
+      const double ts = t + jsub * h;
+      V<D> a1[3] = {qdd[0], qdd[1], qdd[2]};
+      if (jsub > 0) Accel(d, ld, cur, ts, qd, tau, noise, a1);
+      switch (opt.integrator) {
+        case Integrator::semi_implicit_euler:
+          for (int j = 0; j < 3; ++j) {
+            qd[j] = qd[j] + vh * a1[j];
+            q[j] = q[j] + vh * qd[j];
+          }
+          if (jsub + 1 < nsub) eval(ts + h, q, qd, cur, cur_status, qdd);
+          break;
+        case Integrator::verlet: {
+          const V<D> hh = hn::Set(d, 0.5 * h * h);
+          V<D> v_pred[3], a2[3];
+          for (int j = 0; j < 3; ++j) {
+            q[j] = q[j] + (vh * qd[j] + hh * a1[j]);
+            v_pred[j] = qd[j] + vh * a1[j];
+          }
+          eval(ts + h, q, v_pred, cur, cur_status, a2);
+          for (int j = 0; j < 3; ++j) qd[j] = qd[j] + half_h * (a1[j] + a2[j]);
+          break;
+        }
+        case Integrator::rk2: {
+          V<D> qm[3], vm[3], a2[3];
+          for (int j = 0; j < 3; ++j) {
+            qm[j] = q[j] + half_h * qd[j];
+            vm[j] = qd[j] + half_h * a1[j];
+          }
+          eval(ts + 0.5 * h, qm, vm, tmp, tmp_status, a2);
+          for (int j = 0; j < 3; ++j) {
+            q[j] = q[j] + vh * (qd[j] + half_h * a1[j]);
+            qd[j] = qd[j] + vh * a2[j];
+          }
+          if (jsub + 1 < nsub) eval(ts + h, q, qd, cur, cur_status, qdd);
+          break;
+        }
+        case Integrator::rk4: {
+          V<D> v2[3], v3[3], v4[3], qs[3], a2[3], a3[3], a4[3];
+          for (int j = 0; j < 3; ++j) {
+            v2[j] = qd[j] + half_h * a1[j];
+            qs[j] = q[j] + half_h * qd[j];
+          }
+          eval(ts + 0.5 * h, qs, v2, tmp, tmp_status, a2);
+          for (int j = 0; j < 3; ++j) {
+            v3[j] = qd[j] + half_h * a2[j];
+            qs[j] = q[j] + half_h * v2[j];
+          }
+          eval(ts + 0.5 * h, qs, v3, tmp, tmp_status, a3);
+          for (int j = 0; j < 3; ++j) {
+            v4[j] = qd[j] + vh * a3[j];
+            qs[j] = q[j] + vh * v3[j];
+          }
+          eval(ts + h, qs, v4, tmp, tmp_status, a4);
+          const V<D> h6 = hn::Set(d, h / 6.0), two = hn::Set(d, 2.0);
+          for (int j = 0; j < 3; ++j) {
+            q[j] = q[j] + h6 * (((qd[j] + two * v2[j]) + two * v3[j]) + v4[j]);
+            qd[j] = qd[j] + h6 * (((a1[j] + two * a2[j]) + two * a3[j]) + a4[j]);
+          }
+          if (jsub + 1 < nsub) eval(ts + h, q, qd, cur, cur_status, qdd);
+          break;
+        }
+      }
+    }
+    const M<D> failed = hn::AndNot(ok, live);
+    if (!hn::AllFalse(d, failed)) {
+      alignas(64) Lanes cs, ts_;
+      hn::Store(cur_status, d, cs);
+      hn::Store(tmp_status, d, ts_);
+      const std::uint64_t bits = Bits(d, failed);
+      for (size_t l = 0; l < W; ++l)
+        if (bits >> l & 1) {
+          const KinStatus st = cs[l] != kOk ? status_of(cs[l]) : status_of(ts_[l]);
+          end_lane(l, plant_failure(st), t, plant_between_message(st, t, T));
+        }
+    }
+    for (size_t l = 0; l < W; ++l)  // band-limited noise: first-order AR(1), held per period
+      if (alive[l] && noise_on[l])
+        for (int i = 0; i < 3; ++i)
+          noise[l][i] = a_noise[l] * noise[l][i] + b_noise[l] * ld.spec[l]->disturbance.amplitude[i] * normal[l](rng[l]);
+  }
+  for (size_t l = 0; l < W; ++l)
+    if (alive[l]) sums.lane(d, l, n_done).finish(res[l]);
+  for (int l = 0; l < job.lanes; ++l) out[l] = std::move(res[l]);
+}
+
+}  // namespace
+
+void RunWidth4(const BatchJob& job, SimResult* out) { Run(hn::CappedTag<double, 4>(), job, out); }
+void RunWidth8(const BatchJob& job, SimResult* out) { Run(hn::CappedTag<double, 8>(), job, out); }
+int LanesWidth4() { return static_cast<int>(hn::Lanes(hn::CappedTag<double, 4>())); }
+int LanesWidth8() { return static_cast<int>(hn::Lanes(hn::CappedTag<double, 8>())); }
+const char* TargetHere() { return hwy::TargetName(HWY_TARGET); }
+
+}  // namespace deltatune::detail::HWY_NAMESPACE
+HWY_AFTER_NAMESPACE();
+
+#if HWY_ONCE
+namespace deltatune::detail {
+
+HWY_EXPORT(RunWidth4);
+HWY_EXPORT(RunWidth8);
+HWY_EXPORT(LanesWidth4);
+HWY_EXPORT(LanesWidth8);
+HWY_EXPORT(TargetHere);
+
+int batch_kernel_lanes(int width) {
+  return width <= 4 ? HWY_DYNAMIC_DISPATCH(LanesWidth4)() : HWY_DYNAMIC_DISPATCH(LanesWidth8)();
+}
+
+const char* batch_kernel_target() {
+  return HWY_DYNAMIC_DISPATCH(TargetHere)();
+}
+
+void run_batch_kernel(const BatchJob& job, int width, SimResult* out) {
+  if (width <= 4) HWY_DYNAMIC_DISPATCH(RunWidth4)(job, out);
+  else HWY_DYNAMIC_DISPATCH(RunWidth8)(job, out);
+}
+
+}  // namespace deltatune::detail
+#endif

@@ -1,0 +1,31 @@
+#pragma once
+// The SIMD kernel behind simulate_batch (sim/batch.hpp): one closed-loop run per vector lane, compiled for every
+// x86 instruction set Google Highway targets (batch_kernel.cpp) and chosen at run time. Internal.
+#include <deltatune/control/controller.hpp>
+#include <deltatune/robot/delta_model.hpp>
+#include <deltatune/sim/simulator.hpp>
+#include <deltatune/trajectory/trajectory.hpp>
+
+namespace deltatune::detail {
+
+inline constexpr int kMaxBatchLanes = 8;
+
+/// One batch: the shared law, gains, trajectory and options, and up to the kernel's width of scenarios.
+struct BatchJob {
+  const DeltaModel* nominal = nullptr;
+  const Trajectory* trajectory = nullptr;
+  ControllerType type = ControllerType::npdsmc;
+  const Gains* gains = nullptr;
+  const SimOptions* options = nullptr;
+  int lanes = 0;  ///< scenarios in use, 1..width
+  const Scenario* scenarios[kMaxBatchLanes] = {};
+};
+
+/// Lanes of the kernel of the given width (4 or 8) on this machine: min(width, doubles per vector register).
+int batch_kernel_lanes(int width);
+/// Name of the instruction set the kernels run with here (e.g. "AVX3", "AVX2", "SSE4", "EMU128").
+const char* batch_kernel_target();
+/// Runs job (job.lanes <= batch_kernel_lanes(width)) and writes one SimResult per lane into out[0 .. lanes).
+void run_batch_kernel(const BatchJob& job, int width, SimResult* out);
+
+}  // namespace deltatune::detail

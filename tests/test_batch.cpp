@@ -1,0 +1,222 @@
+// Batched simulator (sim/batch.hpp): every lane equals simulate() of its scenario, bit for bit, whatever the lane
+// does (finishes, saturates, diverges, leaves the workspace), for every integrator, law and kernel width.
+#include <deltatune/sim/batch.hpp>
+#include <deltatune/sim/experiment.hpp>
+
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <cstring>
+#include <fmt/format.h>
+
+#include "test_helpers.hpp"
+
+using namespace deltatune;
+
+namespace {
+
+std::string problem_path(const char* name) { return std::string(DELTATUNE_SOURCE_DIR) + "/problems/" + name; }
+
+Gains test_gains(Switching sw) {
+  Gains g;
+  g.K_p0 = 60; g.K_d0 = 3; g.K_pmin = 150; g.K_pmax = 400; g.K_dmin = 2; g.K_dmax = 6;
+  g.lambda = 20; g.alpha_1 = 0.6; g.alpha_2 = 0.8; g.delta_1 = 0.002; g.delta_2 = 0.05; g.H = 0.8;
+  g.switching = sw;
+  g.phi = 0.5;
+  return g;
+}
+
+// The problem's own scenarios and one of each kind of plant the simulator models, including lanes that saturate,
+// diverge (seven periods of delay) and start far from the path.
+std::vector<Scenario> scenario_zoo(const Problem& pb) {
+  std::vector<Scenario> z = pb.scenarios;
+  auto add = [&](const std::string& name, auto&& edit) {
+    Scenario s = pb.scenarios.front();
+    s.name = name;
+    edit(s.plant);
+    z.push_back(s);
+  };
+  add("friction", [](PlantSpec& p) { p.viscous = Vec3(0.02, 0.01, 0.03); p.coulomb = Vec3(0.05, 0.0, 0.08); });
+  add("step", [](PlantSpec& p) { p.disturbance.kind = DisturbanceKind::step; p.disturbance.amplitude = Vec3(0.3, -0.2, 0.1); p.disturbance.start = 0.1; });
+  add("sine", [](PlantSpec& p) { p.disturbance.kind = DisturbanceKind::sine; p.disturbance.amplitude = Vec3::Constant(0.2); p.disturbance.frequency = 3; p.disturbance.phase = 0.4; });
+  add("noise", [](PlantSpec& p) { p.disturbance.kind = DisturbanceKind::noise; p.disturbance.amplitude = Vec3::Constant(0.1); p.disturbance.seed = 7; });
+  add("encoder", [](PlantSpec& p) { p.encoder_counts = 2048; });
+  add("delay 3 measurement", [](PlantSpec& p) { p.delay_steps = 3; p.delay_kind = DelayKind::measurement; });
+  add("masses", [](PlantSpec& p) { p.payload = 0.2; p.plate_mass_scale = 1.3; p.arm_mass_scale = 0.8; p.forearm_mass_scale = 1.2; p.motor_inertia_scale = 1.5; });
+  add("saturating", [](PlantSpec& p) { p.torque_limit = 0.6; });
+  add("diverging", [](PlantSpec& p) { p.delay_steps = 12; p.torque_limit = 50; });
+  add("far start", [](PlantSpec& p) { p.initial_error = Vec3(0.5, 0.5, 0.5); p.delay_steps = 0; });
+  add("initial error", [](PlantSpec& p) { p.initial_error = Vec3(0.3, -0.25, 0.2); p.delay_steps = 0; });
+  return z;
+}
+
+bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+// Largest |a - b| / max(|b|, 1e-300) over the trace's joint and plate positions (0 when identical); -1 when the
+// traces differ in length.
+double worst_position_difference(const Trace& a, const Trace& b) {
+  if (a.q.size() != b.q.size() || a.x.size() != b.x.size()) return -1;
+  double w = 0;
+  for (std::size_t k = 0; k < a.q.size(); ++k)
+    for (int j = 0; j < 3; ++j) {
+      w = std::max(w, std::abs(a.q[k][j] - b.q[k][j]) / std::max(std::abs(b.q[k][j]), 1e-300));
+      w = std::max(w, std::abs(a.x[k][j] - b.x[k][j]) / std::max(std::abs(b.x[k][j]), 1e-300));
+    }
+  return w;
+}
+
+// Every field of two runs, exactly: status, message, steps, end time, every metric, every trace column.
+void require_same_run(const SimResult& lane, const SimResult& ref, const std::string& what) {
+  INFO(what << ": lane '" << lane.message << "' vs reference '" << ref.message << "'");
+  REQUIRE(lane.status == ref.status);
+  REQUIRE(lane.message == ref.message);
+  REQUIRE(lane.steps == ref.steps);
+  REQUIRE(same_bits(lane.end_time, ref.end_time));
+  const Metrics& a = lane.metrics;
+  const Metrics& b = ref.metrics;
+  const double pa[] = {a.rmse_x, a.rmse_y, a.rmse_z, a.rmse, a.max_error, a.max_settled_error, a.rms_torque, a.peak_torque,
+                       a.chattering, a.saturated_fraction, a.max_qdot_norm, a.max_d_norm, a.final_error};
+  const double pb[] = {b.rmse_x, b.rmse_y, b.rmse_z, b.rmse, b.max_error, b.max_settled_error, b.rms_torque, b.peak_torque,
+                       b.chattering, b.saturated_fraction, b.max_qdot_norm, b.max_d_norm, b.final_error};
+  for (std::size_t i = 0; i < std::size(pa); ++i) {
+    INFO("metric " << i << ": " << fmt::format("{:.17g} vs {:.17g}", pa[i], pb[i]));
+    REQUIRE(same_bits(pa[i], pb[i]));
+  }
+  REQUIRE(lane.trace.has_value() == ref.trace.has_value());
+  if (!ref.trace) return;
+  const Trace& x = *lane.trace;
+  const Trace& y = *ref.trace;
+  INFO("worst relative position difference " << worst_position_difference(x, y));
+  REQUIRE(x.t == y.t);
+  for (auto [u, v] : {std::pair{&x.x_d, &y.x_d}, {&x.x, &y.x}, {&x.q_d, &y.q_d}, {&x.qdot_d, &y.qdot_d}, {&x.qddot_d, &y.qddot_d},
+                      {&x.q, &y.q}, {&x.qdot, &y.qdot}, {&x.tau, &y.tau}, {&x.d, &y.d}, {&x.s, &y.s}, {&x.tau_ff, &y.tau_ff}}) {
+    REQUIRE(u->size() == v->size());
+    for (std::size_t k = 0; k < u->size(); ++k) REQUIRE(std::memcmp((*u)[k].data(), (*v)[k].data(), 3 * sizeof(double)) == 0);
+  }
+}
+
+struct Outcomes {
+  int ok = 0, diverged = 0, other = 0, saturated = 0;
+};
+
+// The zoo through simulate() and through simulate_batch at widths 4 and 8; every lane must equal its reference.
+Outcomes check_zoo(const ProblemSetup& s, const std::vector<Scenario>& zoo, ControllerType type, const Gains& g,
+                   const SimOptions& opt, const std::string& what) {
+  std::vector<const Scenario*> ptrs;
+  for (const Scenario& sc : zoo) ptrs.push_back(&sc);
+  std::vector<SimResult> ref;
+  Outcomes o;
+  for (const Scenario* sc : ptrs) {
+    ref.push_back(simulate(s.model, s.trajectory, type, g, *sc, opt));
+    const SimResult& r = ref.back();
+    (r.status == SimStatus::ok ? o.ok : r.status == SimStatus::diverged ? o.diverged : o.other) += 1;
+    o.saturated += r.metrics.saturated_fraction > 0 ? 1 : 0;
+    UNSCOPED_INFO(sc->name << ": " << to_string(r.status) << " " << r.message);
+  }
+  for (int width : {4, 8}) {
+    const std::vector<SimResult> batch = simulate_batch(s.model, s.trajectory, type, g, ptrs, opt, width);
+    REQUIRE(batch.size() == ref.size());
+    for (std::size_t i = 0; i < ref.size(); ++i)
+      require_same_run(batch[i], ref[i], fmt::format("{}, width {}, scenario {}", what, width, zoo[i].name));
+  }
+  return o;
+}
+
+}  // namespace
+
+TEST_CASE("Every lane of a batch equals simulate() bit for bit, trace included, for every integrator and sub-step count",
+          "[sim][batch]") {
+  const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
+  const std::vector<Scenario> zoo = scenario_zoo(s.problem);
+  INFO("batch kernels run " << batch_target() << " with " << batch_lanes(8) << " lanes");
+  for (Integrator integ : {Integrator::verlet, Integrator::rk2, Integrator::rk4, Integrator::semi_implicit_euler})
+    for (int substeps : {1, 3}) {
+      SimOptions opt = s.problem.sim;
+      opt.integrator = integ;
+      opt.substeps = substeps;
+      opt.record_trace = true;
+      opt.settle_time = 0.3;
+      const Outcomes o = check_zoo(s, zoo, ControllerType::npdsmc, test_gains(Switching::sat), opt,
+                                   fmt::format("{} x {}", to_string(integ), substeps));
+      // The zoo covers the lanes the issue names: finished, saturated, diverged.
+      CHECK(o.ok >= 5);
+      CHECK(o.diverged >= 1);
+      CHECK(o.saturated >= 1);
+    }
+}
+
+TEST_CASE("Every lane equals simulate() for each law, sgn and boundary layer, with and without feedforward and d(t)",
+          "[sim][batch]") {
+  const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
+  const std::vector<Scenario> zoo = scenario_zoo(s.problem);
+  for (ControllerType type : {ControllerType::pd, ControllerType::npd, ControllerType::pdsmc, ControllerType::npdsmc})
+    for (Switching sw : {Switching::sgn, Switching::sat}) {
+      SimOptions opt = s.problem.sim;
+      opt.record_trace = type == ControllerType::npdsmc;
+      check_zoo(s, zoo, type, test_gains(sw), opt, fmt::format("{} {}", to_string(type), sw == Switching::sat ? "sat" : "sgn"));
+    }
+  SimOptions ff = s.problem.sim;
+  ff.feedforward.kind = FeedforwardKind::inverse_dynamics;
+  ff.record_trace = true;
+  for (FeedforwardTiming timing : {FeedforwardTiming::sample, FeedforwardTiming::midpoint}) {
+    ff.feedforward.timing = timing;
+    check_zoo(s, zoo, ControllerType::npdsmc, test_gains(Switching::sat), ff, "feedforward");
+  }
+  SimOptions no_d = s.problem.sim;
+  no_d.compute_disturbance = false;
+  check_zoo(s, zoo, ControllerType::npdsmc, test_gains(Switching::sgn), no_d, "without d(t)");
+}
+
+TEST_CASE("A batch of any size gives the same runs: one scenario, a partial batch, several batches", "[sim][batch]") {
+  const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
+  const std::vector<Scenario> zoo = scenario_zoo(s.problem);
+  SimOptions opt = s.problem.sim;
+  std::vector<const Scenario*> all;
+  for (const Scenario& sc : zoo) all.push_back(&sc);
+  const std::vector<SimResult> ref = simulate_batch(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), all, opt, 1);
+  for (std::size_t n : {std::size_t{1}, std::size_t{3}, all.size()}) {
+    const std::vector<const Scenario*> some(all.end() - n, all.end());
+    const auto b = simulate_batch(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), some, opt);
+    REQUIRE(b.size() == n);
+    for (std::size_t i = 0; i < n; ++i) require_same_run(b[i], ref[all.size() - n + i], fmt::format("{} scenarios", n));
+  }
+  CHECK(simulate_batch(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), {}, opt).empty());
+  CHECK_THROWS_WITH(simulate_batch(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), all, opt, 3),
+                    Catch::Contains("width must be 1, 4 or 8"));
+}
+
+TEST_CASE("The batch kernels report their lanes and instruction set", "[sim][batch]") {
+  const int l4 = batch_lanes(4), l8 = batch_lanes(8);
+  CHECK(l4 >= 1);
+  CHECK(l4 <= 4);
+  CHECK(l8 >= l4);
+  CHECK(l8 <= 8);
+  CHECK(batch_lanes() == l8);
+  CHECK(std::string(batch_target()).size() > 0);
+}
+
+TEST_CASE("Lanes that reach a serial or a parallel singularity end with simulate()'s status and message while the "
+          "others go on", "[sim][batch]") {
+  const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
+  // Motors too weak to hold the arms (0.05 N m) from a start far off the path, with the divergence limits opened so
+  // that the plant falls until its kinematics fail.
+  std::vector<Scenario> zoo;
+  for (const auto& [e, lim] : {std::pair{Vec3(-0.5, -0.5, 0.5), 0.05}, std::pair{Vec3(-0.3, -0.5, 0.5), 0.05},
+                               std::pair{Vec3(0.5, 0.0, 0.0), 0.05}, std::pair{Vec3(0.3, 0.0, 0.0), 3.4}}) {
+    Scenario sc = s.problem.scenarios.front();
+    sc.name = fmt::format("start {} {} {}, limit {}", e.x(), e.y(), e.z(), lim);
+    sc.plant.initial_error = e;
+    sc.plant.torque_limit = lim;
+    sc.plant.delay_steps = 0;
+    zoo.push_back(sc);
+  }
+  for (Integrator integ : {Integrator::verlet, Integrator::rk4}) {
+    SimOptions opt = s.problem.sim;
+    opt.integrator = integ;
+    opt.max_tracking_error = 10;
+    opt.max_joint_speed = 1e4;
+    opt.record_trace = true;
+    const Outcomes o = check_zoo(s, zoo, ControllerType::npdsmc, test_gains(Switching::sat), opt, to_string(integ));
+    CHECK(o.other >= 2);  // singular
+    CHECK(o.ok >= 1);
+  }
+}
