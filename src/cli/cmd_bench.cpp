@@ -1,4 +1,5 @@
 // `deltatune bench`: throughput figures measured with Google Benchmark, one run, one thread.
+#include <deltatune/sim/batch.hpp>
 #include <deltatune/sim/experiment.hpp>
 #include <deltatune/theorem/bounds.hpp>
 #include <deltatune/theorem/margins.hpp>
@@ -433,6 +434,22 @@ int run_bench(const BenchArgs& args) {
     }
   })->Unit(benchmark::kNanosecond);
 
+  // The problem's scenarios through the batched simulator: W = 1 is simulate() one scenario at a time, 4 and 8 the
+  // SIMD kernels (sim/batch.hpp), on the shipped tuned gains (the gains a tune evaluates look like these).
+  const GainsFile tuned_gains = load_gains(resolve_data_path("configs/tuned-paper-case1.yaml"), setup.problem.robot.gear_ratio);
+  std::vector<const Scenario*> all_scenarios;
+  for (const Scenario& s : setup.problem.scenarios) all_scenarios.push_back(&s);
+  const int widths[] = {1, 4, 8};
+  for (int w : widths) {
+    benchmark::RegisterBenchmark(fmt::format("batch/W={}", w).c_str(), [&, w](benchmark::State& st) {
+      for (auto _ : st) {
+        std::vector<SimResult> r = simulate_batch(setup.model, setup.trajectory, ControllerType::npdsmc, tuned_gains.si,
+                                                  all_scenarios, opt, w);
+        benchmark::DoNotOptimize(r.front().metrics.rmse);
+      }
+    })->Unit(benchmark::kNanosecond);
+  }
+
   // The tuner's per-candidate margin check (corners of the J x k_p x k_d box, fast precision) and certify's
   // (corners, a 5 x 5 x 5 grid and the operating point, full precision), on the shipped tuned gains.
   const GainsFile robust = load_gains(resolve_data_path("configs/tuned-paper-case1.yaml"), setup.problem.robot.gear_ratio);
@@ -458,6 +475,10 @@ int run_bench(const BenchArgs& args) {
   const double steps = static_cast<double>(setup.trajectory.size());
   const double step_us = sim_ns / steps * 1e-3;
   const double rtf = setup.trajectory.duration() / (sim_ns * 1e-9);
+  // Aggregate real-time factor of a batch: scenario-seconds simulated per wall second, on one core.
+  const double scenario_seconds = setup.trajectory.duration() * static_cast<double>(all_scenarios.size());
+  std::map<int, double> batch_rtf;
+  for (int w : widths) batch_rtf[w] = scenario_seconds / (rep.ns_.at(fmt::format("batch/W={}", w)) * 1e-9);
 
   // Accuracy of the default integration (not timed): every RMSE against rk4 with 10x the sub-steps, for the
   // shipped tuned NPD-SMC gains with their boundary layer and with sgn instead.
@@ -486,6 +507,13 @@ int run_bench(const BenchArgs& args) {
                              {"dynamics_ns", dyn_ns},
                              {"step_us", step_us},
                              {"realtime_factor", rtf},
+                             {"batch_target", batch_target()},
+                             {"batch_scenarios", all_scenarios.size()},
+                             {"batch_lanes_4", batch_lanes(4)},
+                             {"batch_lanes_8", batch_lanes(8)},
+                             {"batch_realtime_factor_1", batch_rtf[1]},
+                             {"batch_realtime_factor_4", batch_rtf[4]},
+                             {"batch_realtime_factor_8", batch_rtf[8]},
                              {"margins_tuner_us", margins_tuner_us},
                              {"margins_certify_us", margins_certify_us},
                              {"rmse_rel_error_sat", acc[0].worst_rel},
@@ -497,6 +525,12 @@ int run_bench(const BenchArgs& args) {
     fmt::print("  full dynamics evaluation (FK, J, Jdot, M, C, G, solve for qddot): {:.1f} ns\n", dyn_ns);
     fmt::print("  control step (controller, sensors, integration, metrics, d(t)):    {:.3f} us\n", step_us);
     fmt::print("  real-time factor (simulated s per wall s):                          {:.0f}\n", rtf);
+    fmt::print("  the problem's {} scenarios at once (configs/tuned-paper-case1.yaml), aggregate real-time factor per core\n"
+               "  (scenario-seconds per wall second), batch kernels on {}:\n", all_scenarios.size(), batch_target());
+    for (int w : widths)
+      fmt::print("    W = {} ({}):{:>{}}{:.0f} ({:.2f}x W = 1)\n", w,
+                 w == 1 ? std::string("simulate(), one scenario at a time") : fmt::format("{} lanes per run", batch_lanes(w)),
+                 "", w == 1 ? 15 : 34, batch_rtf[w], batch_rtf[w] / batch_rtf[1]);
     fmt::print("  margin analysis of one candidate, tuner (6 corners, fast):          {:.1f} us\n", margins_tuner_us);
     fmt::print("  margin analysis, certify (corners, 5x5x5 grid, operating point):    {:.0f} us\n", margins_certify_us);
     fmt::print("Accuracy of the default integration vs rk4 x {} (configs/tuned-paper-case1.yaml, scenario {}):\n",

@@ -3,6 +3,7 @@
 // Header-only, internal. Run i goes to rank i mod size; every rank receives every result, in index order, so the
 // reductions that follow see the same numbers in the same order on every rank and in a single process.
 #include <deltatune/parallel/cluster.hpp>
+#include <deltatune/sim/batch.hpp>
 #include <deltatune/sim/simulator.hpp>
 #include <deltatune/theorem/certificate.hpp>
 #include <deltatune/theorem/margins.hpp>
@@ -64,6 +65,12 @@ void decode(const std::string& in, std::size_t& pos, std::vector<T>& v) {
   if (n) std::memcpy(v.data(), in.data() + pos, static_cast<std::size_t>(n) * sizeof(T));
   pos += static_cast<std::size_t>(n) * sizeof(T);
 }
+template <class T>
+  requires(!std::is_trivially_copyable_v<T>)
+void encode(std::string& out, const std::vector<T>& v);
+template <class T>
+  requires(!std::is_trivially_copyable_v<T>)
+void decode(const std::string& in, std::size_t& pos, std::vector<T>& v);
 inline void encode(std::string& out, const std::optional<bool>& b) { encode(out, static_cast<std::int8_t>(b ? (*b ? 1 : 0) : -1)); }
 inline void decode(const std::string& in, std::size_t& pos, std::optional<bool>& b) {
   std::int8_t v = 0;
@@ -147,6 +154,23 @@ inline void decode(const std::string& in, std::size_t& pos, DelaySweepScenario& 
   decode(in, pos, s.event);
 }
 
+// A vector of values with their own codecs (a batch's results), element by element.
+template <class T>
+  requires(!std::is_trivially_copyable_v<T>)
+void encode(std::string& out, const std::vector<T>& v) {
+  encode(out, static_cast<std::uint64_t>(v.size()));
+  for (const T& x : v) encode(out, x);
+}
+template <class T>
+  requires(!std::is_trivially_copyable_v<T>)
+void decode(const std::string& in, std::size_t& pos, std::vector<T>& v) {
+  std::uint64_t n = 0;
+  decode(in, pos, n);
+  if (n > in.size() - pos) throw std::runtime_error("MPI: a result message ended early");  // every element is >= 1 byte
+  v.resize(static_cast<std::size_t>(n));
+  for (T& x : v) decode(in, pos, x);
+}
+
 /// FNV-1a over the bytes of what a batch computes (the candidates' gains, the points): every rank must hash the
 /// same, or its search has left rank 0's.
 class Fingerprint {
@@ -213,6 +237,77 @@ std::optional<std::vector<T>> spread(const Cluster* cluster, WorkerPool& pool, s
     for (std::size_t i = r; i < n; i += size) decode(all[r], pos, results[i]);
   }
   if (any_abandoned) return std::nullopt;
+  return results;
+}
+
+/// What a batched spread simulates: the law, trajectory and options its runs share.
+struct SimCall {
+  const DeltaModel* nominal = nullptr;
+  const Trajectory* trajectory = nullptr;
+  ControllerType type = ControllerType::npdsmc;
+  const SimOptions* options = nullptr;
+};
+/// One run of a batched spread: its gains and its scenario.
+struct SimRun {
+  const Gains* gains = nullptr;
+  const Scenario* scenario = nullptr;
+};
+
+/// Groups of consecutive runs with the same gains, cut into batches of at most batch_lanes() runs, and into more
+/// (smaller) batches when there are fewer batches than `workers` so that every thread has one. [first, last) each.
+inline std::vector<std::pair<std::size_t, std::size_t>> plan_batches(const std::vector<SimRun>& runs, std::size_t workers) {
+  std::vector<std::pair<std::size_t, std::size_t>> groups;
+  for (std::size_t i = 0; i < runs.size();) {
+    std::size_t j = i + 1;
+    while (j < runs.size() && runs[j].gains == runs[i].gains) ++j;
+    groups.emplace_back(i, j);
+    i = j;
+  }
+  const std::size_t lanes = static_cast<std::size_t>(std::max(1, batch_lanes()));
+  std::size_t batches = 0;
+  for (const auto& [a, b] : groups) batches += (b - a + lanes - 1) / lanes;
+  const std::size_t per_group = groups.empty() ? 1 : (workers + groups.size() - 1) / groups.size();
+  std::vector<std::pair<std::size_t, std::size_t>> plan;
+  for (const auto& [a, b] : groups) {
+    const std::size_t g = b - a;
+    std::size_t chunks = (g + lanes - 1) / lanes;
+    if (batches < workers) chunks = std::min(g, std::max(chunks, per_group));
+    const std::size_t size = (g + chunks - 1) / chunks;
+    for (std::size_t f = a; f < b; f += size) plan.emplace_back(f, std::min(b, f + size));
+  }
+  return plan;
+}
+
+/// results[i] = finish(i, simulate(call, runs[i])) for every run, as spread() would give them, with the runs that
+/// share gains simulated together in SIMD lanes (sim/batch.hpp, bit-identical to simulate()) and the batches spread
+/// over the cluster's ranks and the pool's threads. A stop abandons the batch as in spread().
+template <class T>
+std::optional<std::vector<T>> spread_simulations(const Cluster* cluster, WorkerPool& pool, const SimCall& call,
+                                                 const std::vector<SimRun>& runs,
+                                                 const std::function<T(std::size_t, SimResult&&)>& finish,
+                                                 std::uint64_t fingerprint, const std::atomic<bool>* stop = nullptr) {
+  const std::size_t workers = pool.threads() * static_cast<std::size_t>(cluster ? cluster->size() : 1);
+  const auto plan = plan_batches(runs, workers);
+  auto batches = spread<std::vector<T>>(
+      cluster, pool, plan.size(),
+      [&](std::size_t b) {
+        const auto [first, last] = plan[b];
+        std::vector<const Scenario*> scenarios;
+        for (std::size_t i = first; i < last; ++i) scenarios.push_back(runs[i].scenario);
+        const int width = last - first <= static_cast<std::size_t>(batch_lanes(4)) ? 4 : 8;
+        std::vector<SimResult> sims = simulate_batch(*call.nominal, *call.trajectory, call.type, *runs[first].gains,
+                                                     scenarios, *call.options, width);
+        std::vector<T> out;
+        out.reserve(sims.size());
+        for (std::size_t i = first; i < last; ++i) out.push_back(finish(i, std::move(sims[i - first])));
+        return out;
+      },
+      fingerprint, stop);
+  if (!batches) return std::nullopt;
+  std::vector<T> results;
+  results.reserve(runs.size());
+  for (auto& b : *batches)
+    for (T& r : b) results.push_back(std::move(r));
   return results;
 }
 

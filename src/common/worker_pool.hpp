@@ -27,6 +27,8 @@ class WorkerPool {
     }
   }
   ~WorkerPool() { stop_all(); }
+  /// Threads that run a loop, the calling one included.
+  std::size_t threads() const { return workers_.size() + 1; }
   void run(std::size_t n, const std::function<void(std::size_t)>& f) {
     if (workers_.empty() || n <= 1) {
       for (std::size_t i = 0; i < n; ++i) f(i);

@@ -244,6 +244,9 @@ struct LaneData {
   const PlantSpec* spec[L] = {};
   bool has_friction[L] = {}, has_disturbance[L] = {};
   bool any_friction = false, any_disturbance = false;
+  // A sine w(t) at the time it was last evaluated: the next period's first evaluation is at the same time.
+  mutable double sine_t[L];
+  mutable Vec3 sine_w[L];
 };
 
 // assemble + symmetric_inverse (simulator.cpp) with the lanes' masses.
@@ -299,7 +302,12 @@ HWY_INLINE void Accel(D d, const LaneData& ld, const Eval<D>& e, double t, const
           r[j][l] -= f;
         }
       if (ld.has_disturbance[l]) {
-        const Vec3 w = lane_disturbance(*ps, t, noise[l]);
+        const bool sine = ps->disturbance.kind == DisturbanceKind::sine;
+        if (!sine || ld.sine_t[l] != t) {
+          ld.sine_w[l] = lane_disturbance(*ps, t, noise[l]);
+          ld.sine_t[l] = sine ? t : std::nan("");
+        }
+        const Vec3& w = ld.sine_w[l];
         for (int j = 0; j < 3; ++j) r[j][l] -= w[j];
       }
     }
@@ -398,6 +406,74 @@ HWY_INLINE Vec3 LaneOf(D d, const V<D>* v, size_t l) {
   return Vec3(a[0][l], a[1][l], a[2][l]);
 }
 
+// std::round (half away from zero) on every lane, exactly: x - trunc(x) is exact.
+template <class D>
+HWY_INLINE V<D> RoundHalfAway(D d, V<D> x) {
+  const V<D> t = hn::Trunc(x);
+  return hn::IfThenElse(hn::Abs(x - t) >= hn::Set(d, 0.5), t + hn::CopySign(hn::Set(d, 1.0), x), t);
+}
+
+// The sensors of simulator.cpp on every lane: a ring buffer for each lane's delay (gathered by lane), encoder
+// quantisation and the backward-difference velocity where a lane has an encoder, and each lane's reference sample
+// (its own delayed sample for a computation delay).
+template <class D>
+struct Measurement {
+  using DI = hn::RebindToSigned<D>;
+  alignas(64) double qh[16][3][L], qdh[16][3][L];
+  alignas(64) Lanes enc, qm_prev[3] = {};
+  std::int64_t delay[L] = {};
+  bool computation[L] = {};
+  M<D> has_encoder;
+  Measurement(D d, const int* delays, const bool* comp, const double* enc_res) {
+    for (size_t l = 0; l < hn::Lanes(d); ++l) {
+      delay[l] = delays[l];
+      computation[l] = comp[l];
+      enc[l] = enc_res[l];
+    }
+    has_encoder = hn::Load(d, enc) > hn::Zero(d);
+  }
+};
+
+template <class D>
+HWY_INLINE void Measure(D d, std::size_t k, double T, const Trajectory& traj, const V<D>* q, const V<D>* qd,
+                        Measurement<D>& mc, V<D>* e, V<D>* ed) {
+  static_assert(sizeof(TrajectorySample) == 18 * sizeof(double), "TrajectorySample: six Vec3, packed");
+  using DI = typename Measurement<D>::DI;
+  const DI di;
+  const size_t W = hn::Lanes(d);
+  for (int j = 0; j < 3; ++j) {
+    hn::Store(q[j], d, mc.qh[k % 16][j]);
+    hn::Store(qd[j], d, mc.qdh[k % 16][j]);
+  }
+  alignas(64) std::int64_t slot[L], ref[L];
+  bool all_now = true;  // no lane reads an older sample: q and qd as they are
+  for (size_t l = 0; l < W; ++l) {
+    const std::size_t kd = k >= static_cast<std::size_t>(mc.delay[l]) ? k - mc.delay[l] : 0;
+    slot[l] = static_cast<std::int64_t>((kd % 16) * 3 * L + l);
+    ref[l] = static_cast<std::int64_t>((mc.computation[l] ? kd : k) * 18);
+    all_now = all_now && kd == k;
+  }
+  const auto slot_v = hn::Load(di, slot), ref_v = hn::Load(di, ref);
+  const double* samples = traj.samples().front().x.data();
+  for (int j = 0; j < 3; ++j) {
+    const auto at_j = slot_v + hn::Set(di, static_cast<std::int64_t>(j * L));
+    V<D> qm = all_now ? q[j] : hn::GatherIndex(d, &mc.qh[0][0][0], at_j);
+    V<D> qdm = all_now ? qd[j] : hn::GatherIndex(d, &mc.qdh[0][0][0], at_j);
+    if (!hn::AllFalse(d, mc.has_encoder)) {
+      const V<D> enc = hn::Load(d, mc.enc);
+      const V<D> quantised = RoundHalfAway(d, qm / enc) * enc;
+      const V<D> velocity = k == 0 ? hn::Zero(d) : (quantised - hn::Load(d, mc.qm_prev[j])) / hn::Set(d, T);
+      qm = hn::IfThenElse(mc.has_encoder, quantised, qm);
+      qdm = hn::IfThenElse(mc.has_encoder, velocity, qdm);
+    }
+    hn::Store(qm, d, mc.qm_prev[j]);
+    const V<D> rq = hn::GatherIndex(d, samples, ref_v + hn::Set(di, static_cast<std::int64_t>(9 + j)));
+    const V<D> rqd = hn::GatherIndex(d, samples, ref_v + hn::Set(di, static_cast<std::int64_t>(12 + j)));
+    e[j] = rq - qm;
+    ed[j] = rqd - qdm;
+  }
+}
+
 template <class D>
 void Run(D d, const BatchJob& job, SimResult* out) {
   const size_t W = hn::Lanes(d);
@@ -437,6 +513,7 @@ void Run(D d, const BatchJob& job, SimResult* out) {
     ld.has_disturbance[l] = ps.disturbance.kind != DisturbanceKind::none;
     ld.any_friction = ld.any_friction || ld.has_friction[l];
     ld.any_disturbance = ld.any_disturbance || ld.has_disturbance[l];
+    ld.sine_t[l] = std::nan("");
     alive[l] = used;
     enc_res[l] = ps.encoder_counts > 0 ? 2.0 * M_PI / (ps.encoder_counts * nominal.params().gear_ratio) : 0.0;
     delay[l] = ps.delay_steps;
@@ -456,8 +533,7 @@ void Run(D d, const BatchJob& job, SimResult* out) {
   }
   const V<D> torque_limit = hn::Load(d, ld.torque_limit);
 
-  alignas(64) Lanes qh[16][3], qdh[16][3];  // ring buffers for the measurement delay
-  alignas(64) Lanes qm_prev[3] = {};
+  Measurement<D> mc(d, delay, computation, enc_res);
   V<D> q[3], qd[3], tau_prev[3];
   {
     Vec3 e0[L];
@@ -525,32 +601,7 @@ void Run(D d, const BatchJob& job, SimResult* out) {
         ed[j] = dqd[j] - qd[j];
       }
     } else {
-      for (int j = 0; j < 3; ++j) {
-        hn::Store(q[j], d, qh[k % 16][j]);
-        hn::Store(qd[j], d, qdh[k % 16][j]);
-      }
-      alignas(64) Lanes ea[3], eda[3];
-      for (size_t l = 0; l < W; ++l) {
-        const std::size_t kd = k >= static_cast<std::size_t>(delay[l]) ? k - delay[l] : 0;
-        Vec3 qm(qh[kd % 16][0][l], qh[kd % 16][1][l], qh[kd % 16][2][l]);
-        Vec3 qdm(qdh[kd % 16][0][l], qdh[kd % 16][1][l], qdh[kd % 16][2][l]);
-        const Vec3 prev(qm_prev[0][l], qm_prev[1][l], qm_prev[2][l]);
-        if (enc_res[l] > 0.0) {
-          qm = (qm.array() / enc_res[l]).round() * enc_res[l];
-          qdm = k == 0 ? Vec3::Zero() : Vec3((qm - prev) / T);
-        }
-        const TrajectorySample& ref = computation[l] ? traj[kd] : des;
-        const Vec3 el = ref.q - qm, edl = ref.qdot - qdm;
-        for (int j = 0; j < 3; ++j) {
-          qm_prev[j][l] = qm[j];
-          ea[j][l] = el[j];
-          eda[j][l] = edl[j];
-        }
-      }
-      for (int j = 0; j < 3; ++j) {
-        e[j] = hn::Load(d, ea[j]);
-        ed[j] = hn::Load(d, eda[j]);
-      }
+      Measure(d, k, T, traj, q, qd, mc, e, ed);
     }
 
     V<D> tau[3];

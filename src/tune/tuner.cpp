@@ -204,12 +204,13 @@ class Evaluator {
     for (std::size_t c = 0; c < cands.size(); ++c)
       if (!(may_skip && margins_.enabled() && MarginCheck::fails_by_far(mc[c]))) simulated.push_back(c);
     const std::size_t ns = surrogate_ ? 0 : scenarios_.size();
-    const auto spread_runs = detail::spread<SimResult>(
-        cluster_, pool_, simulated.size() * ns,
-        [&](std::size_t k) {
-          const std::size_t c = simulated[k / ns], s = k % ns;
-          return simulate(setup_.model, setup_.trajectory, cfg_.controller, cands[c], *scenarios_[s], opt_);
-        },
+    // A candidate's scenario runs share its gains: they go through the batched simulator together.
+    std::vector<detail::SimRun> sim_runs;
+    for (std::size_t c : simulated)
+      for (std::size_t s = 0; s < ns; ++s) sim_runs.push_back({&cands[c], scenarios_[s]});
+    const detail::SimCall call{&setup_.model, &setup_.trajectory, cfg_.controller, &opt_};
+    const auto spread_runs = detail::spread_simulations<SimResult>(
+        cluster_, pool_, call, sim_runs, [](std::size_t, SimResult&& r) { return std::move(r); },
         fp.add(simulated.size()).value(), stop);
     if (!spread_runs) return std::nullopt;
     const std::vector<SimResult>& runs = *spread_runs;
