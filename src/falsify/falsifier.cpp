@@ -50,14 +50,18 @@ FalsifyCase case_at(const FalsifyTarget& t, const std::vector<double>& values, s
   return c;
 }
 
-SimResult simulate_case(const FalsifyTarget& t, const FalsifyCase& c, bool record_trace) {
-  const ProblemSetup& s = *t.setup;
-  SimOptions o = s.problem.sim;
+SimOptions case_options(const FalsifyTarget& t, bool record_trace) {
+  SimOptions o = t.setup->problem.sim;
   o.feedforward = t.feedforward;
   o.settle_time = t.spec.settle_time;
   o.compute_disturbance = t.spec.l_d.has_value();
   o.record_trace = record_trace;
-  return simulate(s.model, s.trajectory, t.controller, t.gains, Scenario{"falsify", c.plant}, o);
+  return o;
+}
+
+SimResult simulate_case(const FalsifyTarget& t, const FalsifyCase& c, bool record_trace) {
+  const ProblemSetup& s = *t.setup;
+  return simulate(s.model, s.trajectory, t.controller, t.gains, Scenario{"falsify", c.plant}, case_options(t, record_trace));
 }
 
 // The spec's clauses and rho of a simulated case.
@@ -144,8 +148,17 @@ class Search {
       cases[i] = case_at(t_, t_.set.values_at(us[i]), o_.seed);
       for (double u : us[i]) fp.add(u);
     }
-    const auto runs = detail::spread<SimResult>(
-        o_.cluster, pool_, n, [&](std::size_t i) { return simulate_case(t_, cases[i], false); }, fp.value(), o_.stop);
+    // Every case has the target's gains: the batch goes through the batched simulator.
+    std::vector<Scenario> scenarios(n);
+    std::vector<detail::SimRun> sim_runs(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      scenarios[i] = Scenario{"falsify", cases[i].plant};
+      sim_runs[i] = {&t_.gains, &scenarios[i]};
+    }
+    const SimOptions options = case_options(t_, false);
+    const detail::SimCall call{&t_.setup->model, &t_.setup->trajectory, t_.controller, &options};
+    const auto runs = detail::spread_simulations<SimResult>(
+        o_.cluster, pool_, call, sim_runs, [](std::size_t, SimResult&& r) { return std::move(r); }, fp.value(), o_.stop);
     if (!runs) {  // a stop request abandoned the batch
       interrupted_ = true;
       throw nlopt::forced_stop();

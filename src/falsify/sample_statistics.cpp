@@ -30,9 +30,11 @@ SampleStatistics sample_statistics(const ProblemSetup& setup, ControllerType typ
   detail::WorkerPool pool(1);
   detail::Fingerprint fp;
   for (int i = 0; i <= kPhiIndex; ++i) fp.add(gain_value(g, i));
-  const auto runs = detail::spread<SimResult>(
-      cluster, pool, sampled.size(), [&](std::size_t i) { return simulate(setup.model, setup.trajectory, type, g, *sampled[i], o); },
-      fp.value());
+  std::vector<detail::SimRun> sim_runs;
+  for (const Scenario* sc : sampled) sim_runs.push_back({&g, sc});
+  const detail::SimCall call{&setup.model, &setup.trajectory, type, &o};
+  const auto runs = detail::spread_simulations<SimResult>(
+      cluster, pool, call, sim_runs, [](std::size_t, SimResult&& r) { return std::move(r); }, fp.value());
   for (std::size_t i = 0; i < sampled.size(); ++i) {
     const Scenario& sc = *sampled[i];
     const SimResult& r = (*runs)[i];

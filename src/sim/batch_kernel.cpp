@@ -2,7 +2,7 @@
 // advance together, one control step at a time, one run per SIMD lane (structure of arrays). It is simulate()
 // (simulator.cpp) operation for operation: the same IEEE operations on each lane in the same order, no fused
 // multiply-add (this file compiles with -ffp-contract=off), the same polynomial sin/cos (robot/sincos.hpp), and
-// the library's own pow, tanh, sin and round called lane by lane where simulate() calls them. So every lane's
+// the plant's own tanh (plant_tanh.hpp), and the library's pow called lane by lane where simulate() calls it. So every lane's
 // result equals simulate() of its scenario bit for bit (tests/test_batch.cpp), whichever instruction set runs it.
 //
 // Google Highway compiles this file once per x86 target (foreach_target.h re-includes it) and HWY_DYNAMIC_DISPATCH
@@ -12,6 +12,7 @@
 // Lanes whose run has ended (diverged, singular, left the workspace) are recorded at once, then ride along on the
 // reference state so that they stay finite and cheap; unused lanes of a partial batch do the same from the start.
 #include "batch_kernel.hpp"
+#include "plant_tanh.hpp"
 #include "run_record.hpp"
 
 #include <deltatune/robot/sincos.hpp>
@@ -238,20 +239,84 @@ HWY_INLINE void Terms(D d, const Geometry<D>& g, const V<D>* q, const V<D>* qd, 
   }
 }
 
-// Per-lane masses of the plant (plant_params) and of the nominal model, and the plant's other terms.
+// plant_tanh.hpp's tanh on every lane.
+template <class D>
+HWY_INLINE V<D> Expm1Small(D d, V<D> y) {
+  using namespace tanh_constants;
+  V<D> p = hn::Set(d, kInvFact[12]);
+  for (int i = 11; i >= 0; --i) p = hn::Set(d, kInvFact[i]) + y * p;
+  return y * (hn::Set(d, 1.0) + y * p);
+}
+template <class D>
+HWY_INLINE V<D> Tanh(D d, V<D> x) {
+  using namespace tanh_constants;
+  const hn::RebindToSigned<D> di;
+  const V<D> a = hn::Abs(x), sat = hn::Set(d, kSaturate);
+  const V<D> y = hn::Set(d, 2.0) * hn::IfThenElse(sat < a, sat, a);
+  const V<D> fn = (y * hn::Set(d, kInvLn2) + hn::Set(d, kShift)) - hn::Set(d, kShift);
+  const V<D> r = (y - fn * hn::Set(d, kLn2Hi)) - fn * hn::Set(d, kLn2Lo);
+  const V<D> p = hn::BitCast(d, hn::ShiftLeft<52>(hn::ConvertTo(di, fn) + hn::Set(di, std::int64_t{1023})));  // 2^fn
+  const M<D> small = y < hn::Set(d, kHalfLn2);
+  const V<D> em = Expm1Small(d, hn::IfThenElse(small, y, r));  // expm1(y), or expm1(r) to be scaled
+  const V<D> e = hn::IfThenElse(small, em, p * em + (p - hn::Set(d, 1.0)));
+  const V<D> t = hn::IfThenElse(a > sat, hn::Set(d, 1.0), e / (e + hn::Set(d, 2.0)));
+  return hn::CopySign(t, x);
+}
+
+// Per-lane masses of the plant (plant_params), torque limits, friction and disturbance w(t) of (1).
+template <class D>
 struct LaneData {
   alignas(64) Lanes I_b, m_nt, k_b, torque_limit;
-  const PlantSpec* spec[L] = {};
-  bool has_friction[L] = {}, has_disturbance[L] = {};
-  bool any_friction = false, any_disturbance = false;
-  // A sine w(t) at the time it was last evaluated: the next period's first evaluation is at the same time.
-  mutable double sine_t[L];
-  mutable Vec3 sine_w[L];
+  alignas(64) Lanes viscous[3], coulomb[3], coulomb_velocity;
+  alignas(64) Lanes w_start, w_omega, w_phase, w_amplitude[3];  // w_omega = 2 pi f
+  alignas(64) Lanes noise[3];                                    // the noise kind's w, held per period
+  M<D> friction, coulomb_on[3], disturbance, step, sine, noise_kind;
+  bool any_friction = false, any_coulomb[3] = {}, any_disturbance = false, any_sine = false;
+
+  LaneData(D d, const DeltaModel& nominal, const Scenario* const* lanes) {
+    alignas(64) Lanes has_f, has_c[3], has_w, is_step, is_sine, is_noise;
+    for (size_t l = 0; l < hn::Lanes(d); ++l) {
+      const PlantSpec& ps = lanes[l]->plant;
+      const DeltaModel plant(plant_params(nominal.params(), ps));
+      I_b[l] = plant.I_b();
+      m_nt[l] = plant.m_nt();
+      k_b[l] = plant.arm_gravity_lever();
+      torque_limit[l] = ps.torque_limit;
+      for (int j = 0; j < 3; ++j) {
+        viscous[j][l] = ps.viscous[j];
+        coulomb[j][l] = ps.coulomb[j];
+        has_c[j][l] = ps.coulomb[j] != 0.0;
+        any_coulomb[j] = any_coulomb[j] || ps.coulomb[j] != 0.0;
+        w_amplitude[j][l] = ps.disturbance.amplitude[j];
+        noise[j][l] = 0.0;
+      }
+      coulomb_velocity[l] = ps.coulomb_velocity;
+      has_f[l] = ps.viscous != Vec3::Zero() || ps.coulomb != Vec3::Zero();
+      const DisturbanceKind kind = ps.disturbance.kind;
+      has_w[l] = kind != DisturbanceKind::none;
+      is_step[l] = kind == DisturbanceKind::step;
+      is_sine[l] = kind == DisturbanceKind::sine;
+      is_noise[l] = kind == DisturbanceKind::noise;
+      w_start[l] = ps.disturbance.start;
+      w_omega[l] = 2.0 * M_PI * ps.disturbance.frequency;
+      w_phase[l] = ps.disturbance.phase;
+      any_friction = any_friction || has_f[l] != 0.0;
+      any_disturbance = any_disturbance || has_w[l] != 0.0;
+      any_sine = any_sine || is_sine[l] != 0.0;
+    }
+    auto mask = [&](const Lanes& a) { return hn::Load(d, a) != hn::Zero(d); };
+    friction = mask(has_f);
+    for (int j = 0; j < 3; ++j) coulomb_on[j] = mask(has_c[j]);
+    disturbance = mask(has_w);
+    step = mask(is_step);
+    sine = mask(is_sine);
+    noise_kind = mask(is_noise);
+  }
 };
 
 // assemble + symmetric_inverse (simulator.cpp) with the lanes' masses.
 template <class D>
-HWY_INLINE void Assemble(D d, const LaneData& ld, V<D> gravity, Eval<D>& e) {
+HWY_INLINE void Assemble(D d, const LaneData<D>& ld, V<D> gravity, Eval<D>& e) {
   const V<D> Ib = hn::Load(d, ld.I_b), mnt = hn::Load(d, ld.m_nt), kb = hn::Load(d, ld.k_b);
   V<D> Mm[6];
   for (int i = 0; i < 6; ++i) Mm[i] = mnt * e.JtJ[i];
@@ -269,49 +334,32 @@ HWY_INLINE void Assemble(D d, const LaneData& ld, V<D> gravity, Eval<D>& e) {
   e.Minv[5] = c22 * inv_det;
 }
 
-// PlantOde::disturbance of simulator.cpp for one lane.
-Vec3 lane_disturbance(const PlantSpec& spec, double t, const Vec3& noise) {
-  const Disturbance& w = spec.disturbance;
-  if (t < w.start) return Vec3::Zero();
-  switch (w.kind) {
-    case DisturbanceKind::none: return Vec3::Zero();
-    case DisturbanceKind::step: return w.amplitude;
-    case DisturbanceKind::sine: return w.amplitude * std::sin(2.0 * M_PI * w.frequency * (t - w.start) + w.phase);
-    case DisturbanceKind::noise: return noise;
-  }
-  return Vec3::Zero();
-}
-
-// PlantOde::accel: qddot = M^-1 (tau - friction(qd) - w(t) - h), friction and w lane by lane where a lane has them.
+// PlantOde::accel: qddot = M^-1 (tau - friction(qd) - w(t) - h) on every lane; friction and w subtracted only where a
+// lane has them, as simulate() does (w = 0 before its onset: subtracting it changes nothing).
 template <class D>
-HWY_INLINE void Accel(D d, const LaneData& ld, const Eval<D>& e, double t, const V<D>* qd, const V<D>* tau,
-                      const Vec3* noise, V<D>* qdd) {
+HWY_INLINE void Accel(D d, const LaneData<D>& ld, const Eval<D>& e, double t, const V<D>* qd, const V<D>* tau, V<D>* qdd) {
   V<D> rhs[3] = {tau[0], tau[1], tau[2]};
-  if (ld.any_friction || ld.any_disturbance) {
-    alignas(64) Lanes r[3], v[3];
+  if (ld.any_friction) {
+    const V<D> cv = hn::Load(d, ld.coulomb_velocity);
     for (int j = 0; j < 3; ++j) {
-      hn::Store(rhs[j], d, r[j]);
-      hn::Store(qd[j], d, v[j]);
+      V<D> f = hn::Load(d, ld.viscous[j]) * qd[j];
+      if (ld.any_coulomb[j]) f = hn::IfThenElse(ld.coulomb_on[j], f + hn::Load(d, ld.coulomb[j]) * Tanh(d, qd[j] / cv), f);
+      rhs[j] = hn::IfThenElse(ld.friction, rhs[j] - f, rhs[j]);
     }
-    for (size_t l = 0; l < hn::Lanes(d); ++l) {
-      const PlantSpec* ps = ld.spec[l];
-      if (ld.has_friction[l])
-        for (int j = 0; j < 3; ++j) {
-          double f = ps->viscous[j] * v[j][l];
-          if (ps->coulomb[j] != 0.0) f += ps->coulomb[j] * std::tanh(v[j][l] / ps->coulomb_velocity);
-          r[j][l] -= f;
-        }
-      if (ld.has_disturbance[l]) {
-        const bool sine = ps->disturbance.kind == DisturbanceKind::sine;
-        if (!sine || ld.sine_t[l] != t) {
-          ld.sine_w[l] = lane_disturbance(*ps, t, noise[l]);
-          ld.sine_t[l] = sine ? t : std::nan("");
-        }
-        const Vec3& w = ld.sine_w[l];
-        for (int j = 0; j < 3; ++j) r[j][l] -= w[j];
-      }
+  }
+  if (ld.any_disturbance) {
+    const V<D> tv = hn::Set(d, t), start = hn::Load(d, ld.w_start);
+    const M<D> on = hn::AndNot(tv < start, ld.disturbance);
+    V<D> s = hn::Zero(d);
+    if (ld.any_sine) {
+      V<D> c;
+      SinCos(d, hn::Load(d, ld.w_omega) * (tv - start) + hn::Load(d, ld.w_phase), s, c);
     }
-    for (int j = 0; j < 3; ++j) rhs[j] = hn::Load(d, r[j]);
+    for (int j = 0; j < 3; ++j) {
+      const V<D> a = hn::Load(d, ld.w_amplitude[j]);
+      const V<D> w = hn::IfThenElse(ld.step, a, hn::IfThenElse(ld.sine, a * s, hn::Load(d, ld.noise[j])));
+      rhs[j] = hn::IfThenElse(on, rhs[j] - w, rhs[j]);
+    }
   }
   V<D> v[3];
   for (int j = 0; j < 3; ++j) v[j] = rhs[j] - e.h[j];
@@ -413,64 +461,99 @@ HWY_INLINE V<D> RoundHalfAway(D d, V<D> x) {
   return hn::IfThenElse(hn::Abs(x - t) >= hn::Set(d, 0.5), t + hn::CopySign(hn::Set(d, 1.0), x), t);
 }
 
-// The sensors of simulator.cpp on every lane: a ring buffer for each lane's delay (gathered by lane), encoder
-// quantisation and the backward-difference velocity where a lane has an encoder, and each lane's reference sample
-// (its own delayed sample for a computation delay).
+// The sensors of simulator.cpp on every lane: each lane's delayed sample, encoder quantisation and the
+// backward-difference velocity where a lane has an encoder, and each lane's reference sample (its own delayed sample
+// for a computation delay). The delay line is written ahead instead of read behind: at step k lane l stores its
+// state in the slot step k + d_l will read, so that every step reads one aligned register per coordinate (a
+// gather would be several times slower). The lanes' reference samples are taken per distinct delay and blended.
 template <class D>
 struct Measurement {
-  using DI = hn::RebindToSigned<D>;
   alignas(64) double qh[16][3][L], qdh[16][3][L];
   alignas(64) Lanes enc, qm_prev[3] = {};
-  std::int64_t delay[L] = {};
-  bool computation[L] = {};
-  M<D> has_encoder;
-  Measurement(D d, const int* delays, const bool* comp, const double* enc_res) {
+  std::size_t delay[L] = {};
+  M<D> has_encoder, now;  // lanes with an encoder; lanes without delay
+  bool any_delay = false;
+  // Distinct delays and their lanes (the write ahead is one masked store per group and coordinate).
+  int delay_groups = 0;
+  std::size_t group_delay[L] = {};
+  M<D> group_mask[L];
+  // Distinct reference delays (0 for the measurement kind) and the lanes that have each.
+  int ref_groups = 0;
+  std::size_t ref_delay[L] = {};
+  M<D> ref_mask[L];
+  Measurement(D d, const int* delays, const bool* computation, const double* enc_res) {
+    alignas(64) Lanes zero_delay;
     for (size_t l = 0; l < hn::Lanes(d); ++l) {
-      delay[l] = delays[l];
-      computation[l] = comp[l];
+      delay[l] = static_cast<std::size_t>(delays[l]);
       enc[l] = enc_res[l];
+      zero_delay[l] = delays[l] == 0 ? 1.0 : 0.0;
+      any_delay = any_delay || delays[l] > 0;
     }
     has_encoder = hn::Load(d, enc) > hn::Zero(d);
+    now = hn::Load(d, zero_delay) > hn::Zero(d);
+    for (size_t l = 0; l < hn::Lanes(d); ++l) {
+      int gidx = 0;
+      while (gidx < delay_groups && group_delay[gidx] != delay[l]) ++gidx;
+      if (gidx < delay_groups) continue;
+      alignas(64) Lanes in_group;
+      for (size_t m = 0; m < hn::Lanes(d); ++m) in_group[m] = delay[m] == delay[l] ? 1.0 : 0.0;
+      group_delay[delay_groups] = delay[l];
+      group_mask[delay_groups++] = hn::Load(d, in_group) > hn::Zero(d);
+    }
+    for (size_t l = 0; l < hn::Lanes(d); ++l) {
+      const std::size_t rd = computation[l] ? delay[l] : 0;
+      int gidx = 0;
+      while (gidx < ref_groups && ref_delay[gidx] != rd) ++gidx;
+      alignas(64) Lanes in_group;
+      for (size_t m = 0; m < hn::Lanes(d); ++m) in_group[m] = (computation[m] ? delay[m] : 0) == rd ? 1.0 : 0.0;
+      if (gidx == ref_groups) {
+        ref_delay[ref_groups] = rd;
+        ref_mask[ref_groups++] = hn::Load(d, in_group) > hn::Zero(d);
+      }
+    }
   }
 };
 
 template <class D>
 HWY_INLINE void Measure(D d, std::size_t k, double T, const Trajectory& traj, const V<D>* q, const V<D>* qd,
                         Measurement<D>& mc, V<D>* e, V<D>* ed) {
-  static_assert(sizeof(TrajectorySample) == 18 * sizeof(double), "TrajectorySample: six Vec3, packed");
-  using DI = typename Measurement<D>::DI;
-  const DI di;
-  const size_t W = hn::Lanes(d);
-  for (int j = 0; j < 3; ++j) {
-    hn::Store(q[j], d, mc.qh[k % 16][j]);
-    hn::Store(qd[j], d, mc.qdh[k % 16][j]);
+  if (mc.any_delay) {  // write ahead: slot (k + d_l) mod 16 of lane l; at k = 0 every slot up to d_l (kd = 0 until then)
+    for (int gi = 0; gi < mc.delay_groups; ++gi) {
+      const std::size_t dl = mc.group_delay[gi];
+      for (std::size_t s = k == 0 ? 0 : dl; s <= dl; ++s)
+        for (int j = 0; j < 3; ++j) {
+          hn::BlendedStore(q[j], mc.group_mask[gi], d, mc.qh[(k + s) % 16][j]);
+          hn::BlendedStore(qd[j], mc.group_mask[gi], d, mc.qdh[(k + s) % 16][j]);
+        }
+    }
   }
-  alignas(64) std::int64_t slot[L], ref[L];
-  bool all_now = true;  // no lane reads an older sample: q and qd as they are
-  for (size_t l = 0; l < W; ++l) {
-    const std::size_t kd = k >= static_cast<std::size_t>(mc.delay[l]) ? k - mc.delay[l] : 0;
-    slot[l] = static_cast<std::int64_t>((kd % 16) * 3 * L + l);
-    ref[l] = static_cast<std::int64_t>((mc.computation[l] ? kd : k) * 18);
-    all_now = all_now && kd == k;
+  // The reference of each lane: sample max(k - d, 0) for its group's delay d.
+  V<D> rq[3], rqd[3];
+  for (int gi = 0; gi < mc.ref_groups; ++gi) {
+    const std::size_t rd = mc.ref_delay[gi];
+    const TrajectorySample& r = traj[k >= rd ? k - rd : 0];
+    for (int j = 0; j < 3; ++j) {
+      rq[j] = gi == 0 ? hn::Set(d, r.q[j]) : hn::IfThenElse(mc.ref_mask[gi], hn::Set(d, r.q[j]), rq[j]);
+      rqd[j] = gi == 0 ? hn::Set(d, r.qdot[j]) : hn::IfThenElse(mc.ref_mask[gi], hn::Set(d, r.qdot[j]), rqd[j]);
+    }
   }
-  const auto slot_v = hn::Load(di, slot), ref_v = hn::Load(di, ref);
-  const double* samples = traj.samples().front().x.data();
+  const bool any_encoder = !hn::AllFalse(d, mc.has_encoder);
   for (int j = 0; j < 3; ++j) {
-    const auto at_j = slot_v + hn::Set(di, static_cast<std::int64_t>(j * L));
-    V<D> qm = all_now ? q[j] : hn::GatherIndex(d, &mc.qh[0][0][0], at_j);
-    V<D> qdm = all_now ? qd[j] : hn::GatherIndex(d, &mc.qdh[0][0][0], at_j);
-    if (!hn::AllFalse(d, mc.has_encoder)) {
+    V<D> qm = q[j], qdm = qd[j];
+    if (mc.any_delay) {
+      qm = hn::IfThenElse(mc.now, q[j], hn::Load(d, mc.qh[k % 16][j]));
+      qdm = hn::IfThenElse(mc.now, qd[j], hn::Load(d, mc.qdh[k % 16][j]));
+    }
+    if (any_encoder) {
       const V<D> enc = hn::Load(d, mc.enc);
       const V<D> quantised = RoundHalfAway(d, qm / enc) * enc;
       const V<D> velocity = k == 0 ? hn::Zero(d) : (quantised - hn::Load(d, mc.qm_prev[j])) / hn::Set(d, T);
       qm = hn::IfThenElse(mc.has_encoder, quantised, qm);
       qdm = hn::IfThenElse(mc.has_encoder, velocity, qdm);
+      hn::Store(qm, d, mc.qm_prev[j]);
     }
-    hn::Store(qm, d, mc.qm_prev[j]);
-    const V<D> rq = hn::GatherIndex(d, samples, ref_v + hn::Set(di, static_cast<std::int64_t>(9 + j)));
-    const V<D> rqd = hn::GatherIndex(d, samples, ref_v + hn::Set(di, static_cast<std::int64_t>(12 + j)));
-    e[j] = rq - qm;
-    ed[j] = rqd - qdm;
+    e[j] = rq[j] - qm;
+    ed[j] = rqd[j] - qdm;
   }
 }
 
@@ -490,30 +573,20 @@ void Run(D d, const BatchJob& job, SimResult* out) {
   const double h = T / nsub;
 
   // Lanes: the job's scenarios, the unused ones on the first scenario's plant (never reported).
-  LaneData ld;
+  const Scenario* lane_scenario[L];
+  for (size_t l = 0; l < W; ++l) lane_scenario[l] = job.scenarios[static_cast<int>(l) < job.lanes ? l : 0];
+  LaneData<D> ld(d, nominal, lane_scenario);
   SimResult res[L];
   bool alive[L] = {}, noise_on[L] = {};
   double enc_res[L] = {}, a_noise[L] = {}, b_noise[L] = {};
   int delay[L] = {};
   bool computation[L] = {};
-  Vec3 noise[L];
   std::unique_ptr<std::mt19937_64[]> rng(new std::mt19937_64[W]);
   std::unique_ptr<std::normal_distribution<double>[]> normal(new std::normal_distribution<double>[W]);
   bool any_measurement = false;  // a lane with a delay or an encoder
   for (size_t l = 0; l < W; ++l) {
     const bool used = static_cast<int>(l) < job.lanes;
-    const PlantSpec& ps = job.scenarios[used ? l : 0]->plant;
-    const DeltaModel plant(plant_params(nominal.params(), ps));
-    ld.I_b[l] = plant.I_b();
-    ld.m_nt[l] = plant.m_nt();
-    ld.k_b[l] = plant.arm_gravity_lever();
-    ld.torque_limit[l] = ps.torque_limit;
-    ld.spec[l] = &ps;
-    ld.has_friction[l] = ps.viscous != Vec3::Zero() || ps.coulomb != Vec3::Zero();
-    ld.has_disturbance[l] = ps.disturbance.kind != DisturbanceKind::none;
-    ld.any_friction = ld.any_friction || ld.has_friction[l];
-    ld.any_disturbance = ld.any_disturbance || ld.has_disturbance[l];
-    ld.sine_t[l] = std::nan("");
+    const PlantSpec& ps = lane_scenario[l]->plant;
     alive[l] = used;
     enc_res[l] = ps.encoder_counts > 0 ? 2.0 * M_PI / (ps.encoder_counts * nominal.params().gear_ratio) : 0.0;
     delay[l] = ps.delay_steps;
@@ -522,10 +595,9 @@ void Run(D d, const BatchJob& job, SimResult* out) {
     rng[l].seed(ps.disturbance.seed);
     a_noise[l] = std::exp(-2.0 * M_PI * ps.disturbance.bandwidth * T);
     b_noise[l] = std::sqrt(1.0 - a_noise[l] * a_noise[l]);
-    noise[l] = Vec3::Zero();
     noise_on[l] = ps.disturbance.kind == DisturbanceKind::noise;
     if (noise_on[l])
-      for (int i = 0; i < 3; ++i) noise[l][i] = ps.disturbance.amplitude[i] * normal[l](rng[l]);
+      for (int i = 0; i < 3; ++i) ld.noise[i][l] = ps.disturbance.amplitude[i] * normal[l](rng[l]);
     if (used && opt.record_trace) {
       res[l].trace.emplace();
       res[l].trace->reserve(N, opt.feedforward.enabled());
@@ -580,8 +652,9 @@ void Run(D d, const BatchJob& job, SimResult* out) {
   Vec3 ff_next = Vec3::Zero();
   if (ff.enabled() && N > 0 && !ff_at(0, ff_next)) end_all(SimStatus::singular, 0.0, feedforward_singular_message(0.0));
 
+  M<D> live = live_mask();
+  double last_t = 0.0;  // the last control sample every live lane reached
   for (std::size_t k = 0; k < N; ++k) {
-    M<D> live = live_mask();
     if (hn::AllFalse(d, live)) break;
     const double t = static_cast<double>(k) * T;
     const TrajectorySample& des = traj[k];
@@ -626,12 +699,12 @@ void Run(D d, const BatchJob& job, SimResult* out) {
     // Plant at the sample instant (verlet reuses the end of the previous period).
     V<D> qdd[3];
     if (opt.integrator == Integrator::verlet && k > 0) {
-      Accel(d, ld, cur, t, qd, tau, noise, qdd);
+      Accel(d, ld, cur, t, qd, tau, qdd);
     } else {
       Terms(d, geo, q, qd, cur);
       cur_status = hn::IfThenElse(live, cur.status, cur_status);
       Assemble(d, ld, gravity, cur);
-      Accel(d, ld, cur, t, qd, tau, noise, qdd);
+      Accel(d, ld, cur, t, qd, tau, qdd);
       const M<D> failed = hn::And(live, hn::Or(cur_status == hn::Set(d, kUnreachable), cur_status == hn::Set(d, kParallel)));
       if (!hn::AllFalse(d, failed)) {
         alignas(64) Lanes st;
@@ -717,8 +790,7 @@ void Run(D d, const BatchJob& job, SimResult* out) {
         tr.s.push_back(edl + g.lambda * el);
       }
     }
-    for (size_t l = 0; l < W; ++l)
-      if (alive[l]) res[l].end_time = t;
+    last_t = t;
     if (k + 1 == N) break;
 
     // Integrate over [t, t + T] with tau held; `ok` per lane as simulator.cpp's, statuses only where it evaluates.
@@ -729,12 +801,12 @@ void Run(D d, const BatchJob& job, SimResult* out) {
       status = hn::IfThenElse(ok, ev.status, status);
       ok = hn::And(ok, hn::Not(hn::Or(ev.status == hn::Set(d, kUnreachable), ev.status == hn::Set(d, kParallel))));
       Assemble(d, ld, gravity, ev);
-      Accel(d, ld, ev, te, qde, tau, noise, acc);
+      Accel(d, ld, ev, te, qde, tau, acc);
     };
     for (int jsub = 0; jsub < nsub && !hn::AllFalse(d, ok); ++jsub) {
       const double ts = t + jsub * h;
       V<D> a1[3] = {qdd[0], qdd[1], qdd[2]};
-      if (jsub > 0) Accel(d, ld, cur, ts, qd, tau, noise, a1);
+      if (jsub > 0) Accel(d, ld, cur, ts, qd, tau, a1);
       switch (opt.integrator) {
         case Integrator::semi_implicit_euler:
           for (int j = 0; j < 3; ++j) {
@@ -806,14 +878,18 @@ void Run(D d, const BatchJob& job, SimResult* out) {
           const KinStatus st = cs[l] != kOk ? status_of(cs[l]) : status_of(ts_[l]);
           end_lane(l, plant_failure(st), t, plant_between_message(st, t, T));
         }
+      live = live_mask();
     }
     for (size_t l = 0; l < W; ++l)  // band-limited noise: first-order AR(1), held per period
       if (alive[l] && noise_on[l])
         for (int i = 0; i < 3; ++i)
-          noise[l][i] = a_noise[l] * noise[l][i] + b_noise[l] * ld.spec[l]->disturbance.amplitude[i] * normal[l](rng[l]);
+          ld.noise[i][l] = a_noise[l] * ld.noise[i][l] + b_noise[l] * ld.w_amplitude[i][l] * normal[l](rng[l]);
   }
   for (size_t l = 0; l < W; ++l)
-    if (alive[l]) sums.lane(d, l, n_done).finish(res[l]);
+    if (alive[l]) {
+      sums.lane(d, l, n_done).finish(res[l]);
+      res[l].end_time = last_t;
+    }
   for (int l = 0; l < job.lanes; ++l) out[l] = std::move(res[l]);
 }
 

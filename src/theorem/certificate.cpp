@@ -332,11 +332,13 @@ SimulationEvidence collect_evidence(const DeltaModel& nominal, const Trajectory&
   detail::WorkerPool pool(1);
   detail::Fingerprint fp;
   for (int i = 0; i <= kPhiIndex; ++i) fp.add(gain_value(si, i));
-  const auto evidence = detail::spread<ScenarioEvidence>(
-      cluster, pool, scenarios.size(),
-      [&](std::size_t i) {
+  std::vector<detail::SimRun> sim_runs;
+  for (const Scenario& sc : scenarios) sim_runs.push_back({&si, &sc});
+  const detail::SimCall call{&nominal, &traj, type, &opt};
+  const auto evidence = detail::spread_simulations<ScenarioEvidence>(
+      cluster, pool, call, sim_runs,
+      [&](std::size_t i, SimResult&& r) {
         const Scenario& sc = scenarios[i];
-        const SimResult r = simulate(nominal, traj, type, si, sc, opt);
         ScenarioEvidence ev = r.trace ? evidence_from_trace(nominal, tg, *r.trace, opt.period, b) : ScenarioEvidence{};
         ev.scenario = sc.name;
         ev.sampled = sc.sampled;

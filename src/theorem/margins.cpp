@@ -544,32 +544,49 @@ DelaySweep delay_sweep(const DeltaModel& nominal, const Trajectory& traj, Contro
   detail::WorkerPool pool(1);
   detail::Fingerprint fp;
   for (int i = 0; i <= kPhiIndex; ++i) fp.add(gain_value(si, i));
-  const auto swept = detail::spread<DelaySweepScenario>(cluster, pool, scenarios.size(), [&](std::size_t i) {
-    const Scenario& base = scenarios[i];
-    DelaySweepScenario s;
-    s.scenario = base.name;
-    s.sampled = base.sampled;
-    s.base_delay = base.plant.delay_steps;
-    for (int d = s.base_delay; d <= std::max(s.base_delay, std::min(15, max_delay)); ++d) {
-      Scenario sc = base;
-      sc.plant.delay_steps = d;
-      const SimResult r = simulate(nominal, traj, type, si, sc, o);
+  // Round r runs every scenario still sweeping at its base delay + r, all through the batched simulator together.
+  std::vector<DelaySweepScenario> swept(scenarios.size());
+  std::vector<int> last_delay(scenarios.size());
+  std::vector<std::size_t> open;
+  for (std::size_t i = 0; i < scenarios.size(); ++i) {
+    swept[i].scenario = scenarios[i].name;
+    swept[i].sampled = scenarios[i].sampled;
+    swept[i].base_delay = scenarios[i].plant.delay_steps;
+    last_delay[i] = std::max(swept[i].base_delay, std::min(15, max_delay));
+    open.push_back(i);
+  }
+  fp.add(max_delay);
+  for (int round = 0; !open.empty(); ++round) {
+    std::vector<Scenario> at;
+    at.reserve(open.size());
+    for (std::size_t i : open) {
+      at.push_back(scenarios[i]);
+      at.back().plant.delay_steps = swept[i].base_delay + round;
+    }
+    std::vector<detail::SimRun> runs;
+    for (const Scenario& sc : at) runs.push_back({&si, &sc});
+    const detail::SimCall call{&nominal, &traj, type, &o};
+    const auto results = detail::spread_simulations<SimResult>(
+        cluster, pool, call, runs, [](std::size_t, SimResult&& r) { return std::move(r); }, fp.add(round).value());
+    std::vector<std::size_t> still_open;
+    for (std::size_t k = 0; k < open.size(); ++k) {
+      DelaySweepScenario& s = swept[open[k]];
+      const int d = s.base_delay + round;
+      const SimResult& r = (*results)[k];
       s.delays.push_back(d);
       s.rmse.push_back(r.rmse_or_penalty(duration));
       s.saturated_fraction.push_back(r.metrics.saturated_fraction);
       s.status.push_back(r.status);
       if (r.status != SimStatus::ok) s.event = to_string(r.status);
-      else if (d == s.base_delay) continue;
+      else if (d == s.base_delay) s.event.clear();
       else if (r.metrics.rmse >= 2.0 * s.rmse.front()) s.event = "rmse doubled";
       else if (r.metrics.saturated_fraction > 0 && s.saturated_fraction.front() == 0) s.event = "saturated";
-      if (!s.event.empty()) {
-        s.first_event_delay = d;
-        break;
-      }
+      if (!s.event.empty()) s.first_event_delay = d;
+      else if (d < last_delay[open[k]]) still_open.push_back(open[k]);
     }
-    return s;
-  }, fp.add(max_delay).value());
-  for (DelaySweepScenario s : *swept) {
+    open = std::move(still_open);
+  }
+  for (DelaySweepScenario& s : swept) {
     if (s.first_event_delay >= 0 && s.first_event_delay <= std::max(sw.required_delay, s.base_delay)) sw.holds = false;
     sw.scenarios.push_back(std::move(s));
   }
