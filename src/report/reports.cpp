@@ -1,7 +1,8 @@
-#include <deltatune/report/margin_figures.hpp>
 #include <deltatune/report/reports.hpp>
 
+#include <deltatune/report/margin_figures.hpp>
 #include <deltatune/report/tables.hpp>
+#include <deltatune/sim/batch.hpp>
 
 #include <Eigen/Cholesky>
 #include <fmt/format.h>
@@ -751,7 +752,7 @@ Document certify_report(const CertifyReportInput& in) {
     std::vector<const Scenario*> named;
     for (const Scenario& sc : setup.problem.scenarios)
       if (!sc.sampled) named.push_back(&sc);
-    for (const Scenario* sc : named) runs.push_back(simulate(setup.model, setup.trajectory, in.controller, in.gains_si, *sc, so));
+    runs = simulate_batch(setup.model, setup.trajectory, in.controller, in.gains_si, named, so);
     std::size_t n = 0;
     for (std::size_t i = 0; i < runs.size(); ++i) {
       if (!runs[i].trace) continue;

@@ -2,8 +2,8 @@
 // advance together, one control step at a time, one run per SIMD lane (structure of arrays). It is simulate()
 // (simulator.cpp) operation for operation: the same IEEE operations on each lane in the same order, no fused
 // multiply-add (this file compiles with -ffp-contract=off), the same polynomial sin/cos (robot/sincos.hpp), and
-// the plant's own tanh (plant_tanh.hpp), and the library's pow called lane by lane where simulate() calls it. So every lane's
-// result equals simulate() of its scenario bit for bit (tests/test_batch.cpp), whichever instruction set runs it.
+// the C library's pow, tanh, sin called lane by lane where simulate() calls them. So every lane's result equals
+// simulate() of its scenario bit for bit (tests/test_batch.cpp), whichever instruction set runs it.
 //
 // Google Highway compiles this file once per x86 target (foreach_target.h re-includes it) and HWY_DYNAMIC_DISPATCH
 // picks the best one the processor has at run time: AVX-512 (8 doubles), AVX2 (4), SSE4 (2), or an emulated
@@ -12,7 +12,6 @@
 // Lanes whose run has ended (diverged, singular, left the workspace) are recorded at once, then ride along on the
 // reference state so that they stay finite and cheap; unused lanes of a partial batch do the same from the start.
 #include "batch_kernel.hpp"
-#include "plant_tanh.hpp"
 #include "run_record.hpp"
 
 #include <deltatune/robot/sincos.hpp>
@@ -239,28 +238,16 @@ HWY_INLINE void Terms(D d, const Geometry<D>& g, const V<D>* q, const V<D>* qd, 
   }
 }
 
-// plant_tanh.hpp's tanh on every lane.
-template <class D>
-HWY_INLINE V<D> Expm1Small(D d, V<D> y) {
-  using namespace tanh_constants;
-  V<D> p = hn::Set(d, kInvFact[12]);
-  for (int i = 11; i >= 0; --i) p = hn::Set(d, kInvFact[i]) + y * p;
-  return y * (hn::Set(d, 1.0) + y * p);
-}
-template <class D>
-HWY_INLINE V<D> Tanh(D d, V<D> x) {
-  using namespace tanh_constants;
-  const hn::RebindToSigned<D> di;
-  const V<D> a = hn::Abs(x), sat = hn::Set(d, kSaturate);
-  const V<D> y = hn::Set(d, 2.0) * hn::IfThenElse(sat < a, sat, a);
-  const V<D> fn = (y * hn::Set(d, kInvLn2) + hn::Set(d, kShift)) - hn::Set(d, kShift);
-  const V<D> r = (y - fn * hn::Set(d, kLn2Hi)) - fn * hn::Set(d, kLn2Lo);
-  const V<D> p = hn::BitCast(d, hn::ShiftLeft<52>(hn::ConvertTo(di, fn) + hn::Set(di, std::int64_t{1023})));  // 2^fn
-  const M<D> small = y < hn::Set(d, kHalfLn2);
-  const V<D> em = Expm1Small(d, hn::IfThenElse(small, y, r));  // expm1(y), or expm1(r) to be scaled
-  const V<D> e = hn::IfThenElse(small, em, p * em + (p - hn::Set(d, 1.0)));
-  const V<D> t = hn::IfThenElse(a > sat, hn::Set(d, 1.0), e / (e + hn::Set(d, 2.0)));
-  return hn::CopySign(t, x);
+// f(x) lane by lane for the lanes of mask m (the others keep x): the C library's tanh and sin, as simulate() calls
+// them (their results depend on the library and the processor, so only the library can give the same bits).
+template <class D, class F>
+HWY_INLINE V<D> PerLane(D d, M<D> m, V<D> x, F f) {
+  alignas(64) Lanes a;
+  hn::Store(x, d, a);
+  const std::uint64_t bits = Bits(d, m);
+  for (size_t l = 0; l < hn::Lanes(d); ++l)
+    if (bits >> l & 1) a[l] = f(a[l]);
+  return hn::Load(d, a);
 }
 
 // Per-lane masses of the plant (plant_params), torque limits, friction and disturbance w(t) of (1).
@@ -343,7 +330,10 @@ HWY_INLINE void Accel(D d, const LaneData<D>& ld, const Eval<D>& e, double t, co
     const V<D> cv = hn::Load(d, ld.coulomb_velocity);
     for (int j = 0; j < 3; ++j) {
       V<D> f = hn::Load(d, ld.viscous[j]) * qd[j];
-      if (ld.any_coulomb[j]) f = hn::IfThenElse(ld.coulomb_on[j], f + hn::Load(d, ld.coulomb[j]) * Tanh(d, qd[j] / cv), f);
+      if (ld.any_coulomb[j]) {
+        const V<D> th = PerLane(d, ld.coulomb_on[j], qd[j] / cv, [](double x) { return std::tanh(x); });
+        f = hn::IfThenElse(ld.coulomb_on[j], f + hn::Load(d, ld.coulomb[j]) * th, f);
+      }
       rhs[j] = hn::IfThenElse(ld.friction, rhs[j] - f, rhs[j]);
     }
   }
@@ -351,10 +341,8 @@ HWY_INLINE void Accel(D d, const LaneData<D>& ld, const Eval<D>& e, double t, co
     const V<D> tv = hn::Set(d, t), start = hn::Load(d, ld.w_start);
     const M<D> on = hn::AndNot(tv < start, ld.disturbance);
     V<D> s = hn::Zero(d);
-    if (ld.any_sine) {
-      V<D> c;
-      SinCos(d, hn::Load(d, ld.w_omega) * (tv - start) + hn::Load(d, ld.w_phase), s, c);
-    }
+    if (ld.any_sine)
+      s = PerLane(d, ld.sine, hn::Load(d, ld.w_omega) * (tv - start) + hn::Load(d, ld.w_phase), [](double x) { return std::sin(x); });
     for (int j = 0; j < 3; ++j) {
       const V<D> a = hn::Load(d, ld.w_amplitude[j]);
       const V<D> w = hn::IfThenElse(ld.step, a, hn::IfThenElse(ld.sine, a * s, hn::Load(d, ld.noise[j])));

@@ -1,9 +1,6 @@
 #include <deltatune/sim/simulator.hpp>
 
-#include "plant_tanh.hpp"
 #include "run_record.hpp"
-
-#include <deltatune/robot/sincos.hpp>
 
 #include <Eigen/LU>
 #include <array>
@@ -98,15 +95,7 @@ void validate_plant(const PlantSpec& p, const std::string& w) {
 
 namespace {
 
-// sin of the sine disturbance by robot/sincos.hpp, as the batched simulator computes it (and independent of libm).
-double plant_sin(double x) {
-  double s, c;
-  sin_cos(x, s, c);
-  return s;
-}
-
-// The actual robot's ODE (1): M_a qddot + C_a qdot + G_a + friction(qdot) + w(t) = tau. Its tanh and sin are the
-// library's own (plant_tanh.hpp, robot/sincos.hpp), so that the batched simulator can reproduce them on every lane.
+// The actual robot's ODE (1): M_a qddot + C_a qdot + G_a + friction(qdot) + w(t) = tau.
 struct PlantOde {
   const DeltaModel& model;
   const PlantSpec& spec;
@@ -120,7 +109,7 @@ struct PlantOde {
     switch (d.kind) {
       case DisturbanceKind::none: return Vec3::Zero();
       case DisturbanceKind::step: return d.amplitude;
-      case DisturbanceKind::sine: return d.amplitude * plant_sin(2.0 * M_PI * d.frequency * (t - d.start) + d.phase);
+      case DisturbanceKind::sine: return d.amplitude * std::sin(2.0 * M_PI * d.frequency * (t - d.start) + d.phase);
       case DisturbanceKind::noise: return noise;
     }
     return Vec3::Zero();
@@ -129,7 +118,7 @@ struct PlantOde {
     Vec3 f;
     for (int i = 0; i < 3; ++i) {
       f[i] = spec.viscous[i] * qd[i];
-      if (spec.coulomb[i] != 0.0) f[i] += spec.coulomb[i] * detail::plant_tanh(qd[i] / spec.coulomb_velocity);
+      if (spec.coulomb[i] != 0.0) f[i] += spec.coulomb[i] * std::tanh(qd[i] / spec.coulomb_velocity);
     }
     return f;
   }
