@@ -8,6 +8,7 @@
 #include <cstring>
 #include <fmt/format.h>
 
+#include "../src/common/spread.hpp"
 #include "test_helpers.hpp"
 
 using namespace deltatune;
@@ -219,4 +220,37 @@ TEST_CASE("Lanes that reach a serial or a parallel singularity end with simulate
     CHECK(o.other >= 2);  // singular
     CHECK(o.ok >= 1);
   }
+}
+
+TEST_CASE("Batch plans: runs with the same gains share a batch of at most the lane count, split further when threads "
+          "would idle", "[sim][batch]") {
+  Gains a, b;
+  Scenario sc;
+  std::vector<detail::SimRun> runs;
+  for (int i = 0; i < 6; ++i) runs.push_back({&a, &sc});
+  for (int i = 0; i < 11; ++i) runs.push_back({&b, &sc});
+  using Plan = std::vector<std::pair<std::size_t, std::size_t>>;
+  // One thread, 8 lanes: candidate a in one batch, b in two (6 + 5); no batch mixes the two gain sets.
+  CHECK(detail::plan_batches(runs, 1, 8) == Plan{{0, 6}, {6, 12}, {12, 17}});
+  // Lanes of 1: one run per batch (the scalar reference).
+  CHECK(detail::plan_batches(runs, 1, 1).size() == 17);
+  // One candidate of 6 runs on 2 threads: two batches of 3 rather than one of 6 and an idle thread.
+  const std::vector<detail::SimRun> one(runs.begin(), runs.begin() + 6);
+  CHECK(detail::plan_batches(one, 2, 8) == Plan{{0, 3}, {3, 6}});
+  CHECK(detail::plan_batches(one, 1, 8) == Plan{{0, 6}});
+  CHECK(detail::plan_batches({}, 2, 8).empty());
+  // Every run is in exactly one batch, in order.
+  for (std::size_t workers : {1, 2, 3, 16})
+    for (std::size_t lanes : {1, 2, 4, 8}) {
+      const Plan p = detail::plan_batches(runs, workers, lanes);
+      std::size_t next = 0;
+      for (const auto& [first, last] : p) {
+        CHECK(first == next);
+        CHECK(last > first);
+        CHECK(last - first <= lanes);
+        CHECK(runs[first].gains == runs[last - 1].gains);
+        next = last;
+      }
+      CHECK(next == runs.size());
+    }
 }

@@ -192,6 +192,32 @@ TEST_CASE("The same seed gives the same result, whatever the thread count, and a
   CHECK(a.history[1].values != c.history[1].values);
 }
 
+TEST_CASE("The batched simulator changes nothing in a tune: every evaluation as with simulate() one scenario at a time",
+          "[tune][batch]") {
+  TuneConfig cfg = base_config();
+  cfg.budget = 150;
+  const TheoremBounds b = case1_bounds();
+  auto run = [&](int width, int threads) {
+    TuneOptions o;
+    o.seed = 5;
+    o.threads = threads;
+    o.batch_width = width;
+    return tune(case1(), cfg, b, std::nullopt, o);
+  };
+  const TuneSummary scalar = run(1, 1);
+  for (const auto& [width, threads] : {std::pair{0, 1}, std::pair{4, 2}, std::pair{8, 2}}) {
+    INFO("batch width " << width << ", " << threads << " thread(s)");
+    const TuneSummary batched = run(width, threads);
+    REQUIRE(batched.history.size() == scalar.history.size());
+    for (std::size_t k = 0; k < scalar.history.size(); ++k) {
+      REQUIRE(batched.history[k].cost == scalar.history[k].cost);
+      REQUIRE(batched.history[k].constraints == scalar.history[k].constraints);
+    }
+    for (int i = 0; i <= kPhiIndex; ++i) CHECK(gain_value(batched.best, i) == gain_value(scalar.best, i));
+    CHECK(batched.best_result.l_d_used == scalar.best_result.l_d_used);
+  }
+}
+
 TEST_CASE("Ctrl-C (SIGINT) stops tune and leaves a valid gains file with the best feasible gains", "[tune][cli]") {
   TempDir tmp;
   const std::string out = tmp.file("gains.yaml");

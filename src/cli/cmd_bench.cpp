@@ -284,43 +284,76 @@ int run_fit_bench(const BenchArgs& args) {
   return 0;
 }
 
-// `bench --tune`: the default tune on one and on two threads, in one run of the benchmark library.
+// `bench --tune`: the default tune on one and on two threads, each with the batched simulator (the default) and
+// with simulate() one scenario at a time (the reference), in one run of the benchmark library.
 int run_tune_bench(const BenchArgs& args) {
   if (args.tune_budget < 0)
     throw InputError(fmt::format("--tune-budget {}: expected at least 1 evaluation (or 0: the config's)", args.tune_budget));
   const ProblemSetup setup(load_problem(resolve_data_path(args.problem)));
   const std::string config = resolve_data_path("configs/tune-default.yaml");
-  std::map<int, TuneSummary> results;
-  for (int threads : {1, 2}) {
-    benchmark::RegisterBenchmark(fmt::format("tune/threads:{}", threads).c_str(), [&, threads](benchmark::State& st) {
-      for (auto _ : st) {
-        TuneRequest req;
-        req.config_path = config;
-        req.budget = args.tune_budget;
-        req.threads = threads;
-        TuneRun r = run_tune(setup, req);
-        results[threads] = r.summary;
-      }
-    })->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
-  }
+  std::map<std::pair<int, int>, TuneSummary> results;  // (threads, batch width)
+  const int threads_list[] = {1, 2}, widths[] = {1, 0};
+  auto name = [](int threads, int width) {
+    return fmt::format("tune/threads:{}/{}", threads, width == 1 ? "scalar" : "batched");
+  };
+  for (int threads : threads_list)
+    for (int width : widths)
+      benchmark::RegisterBenchmark(name(threads, width).c_str(), [&, threads, width](benchmark::State& st) {
+        for (auto _ : st) {
+          TuneRequest req;
+          req.config_path = config;
+          req.budget = args.tune_budget;
+          req.threads = threads;
+          req.batch_width = width;
+          TuneRun r = run_tune(setup, req);
+          results[{threads, width}] = r.summary;
+        }
+      })->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
   const Collector rep = run_registered(!args.json);
-  const TuneSummary& one = results[1];
-  const TuneSummary& two = results[2];
-  const double eps1 = one.evaluations / std::max(one.wall_s, 1e-9), eps2 = two.evaluations / std::max(two.wall_s, 1e-9);
-  const bool same = one.best_result.cost == two.best_result.cost && one.evaluations == two.evaluations;
+  auto eps = [&](int threads, int width) {
+    const TuneSummary& t = results[{threads, width}];
+    return t.evaluations / std::max(t.wall_s, 1e-9);
+  };
+  // The same search: every evaluation count, best cost and best gain equal, whatever the threads and the lanes.
+  const TuneSummary& ref = results[{1, 1}];
+  bool same = true;
+  for (const auto& [key, t] : results) {
+    same = same && t.evaluations == ref.evaluations && t.best_result.cost == ref.best_result.cost;
+    for (int i = 0; i <= kPhiIndex; ++i) same = same && gain_value(t.best, i) == gain_value(ref.best, i);
+  }
+  const TuneSummary& best = results[{2, 0}];
   if (args.json) {
-    nlohmann::ordered_json j{{"problem", setup.problem.name}, {"evaluations_1", one.evaluations}, {"wall_s_1", one.wall_s},
-                             {"evals_per_s_1", eps1}, {"evaluations_2", two.evaluations}, {"wall_s_2", two.wall_s},
-                             {"evals_per_s_2", eps2}, {"speedup_2_threads", eps2 / eps1}, {"same_result", same},
-                             {"feasible", two.feasible}, {"best_cost_m", two.best_result.cost}};
+    nlohmann::ordered_json j{{"problem", setup.problem.name}, {"batch_target", batch_target()}, {"batch_lanes", batch_lanes()}};
+    for (int threads : threads_list)
+      for (int width : widths) {
+        const TuneSummary& t = results[{threads, width}];
+        const std::string key = fmt::format("{}_{}", width == 1 ? "scalar" : "batched", threads);
+        j["evaluations_" + key] = t.evaluations;
+        j["wall_s_" + key] = t.wall_s;
+        j["evals_per_s_" + key] = eps(threads, width);
+      }
+    j["speedup_batched_1_thread"] = eps(1, 0) / eps(1, 1);
+    j["speedup_batched_2_threads"] = eps(2, 0) / eps(2, 1);
+    j["speedup_2_threads_scalar"] = eps(2, 1) / eps(1, 1);
+    j["speedup_2_threads_batched"] = eps(2, 0) / eps(1, 0);
+    j["same_result"] = same;
+    j["feasible"] = best.feasible;
+    j["best_cost_m"] = best.best_result.cost;
     fmt::print("{}\n", j.dump(2));
   } else {
-    fmt::print("\nDefault tune of {} (configs/tune-default.yaml, {} scenarios per evaluation):\n", setup.problem.name,
-               setup.problem.scenarios.size());
-    fmt::print("  1 thread:  {} evaluations in {:.2f} s wall ({:.0f} evaluations/s)\n", one.evaluations, one.wall_s, eps1);
-    fmt::print("  2 threads: {} evaluations in {:.2f} s wall ({:.0f} evaluations/s)\n", two.evaluations, two.wall_s, eps2);
-    fmt::print("  speed-up with 2 threads: {:.2f}x; same result on both: {}; best cost {:.4e} m ({})\n", eps2 / eps1,
-               same ? "yes" : "NO", two.best_result.cost, two.feasible ? "feasible" : "infeasible");
+    fmt::print("\nDefault tune of {} (configs/tune-default.yaml, {} scenarios per evaluation), batched simulator on {} "
+               "({} lanes) against simulate() one scenario at a time:\n",
+               setup.problem.name, setup.problem.scenarios.size(), batch_target(), batch_lanes());
+    for (int threads : threads_list)
+      for (int width : widths) {
+        const TuneSummary& t = results[{threads, width}];
+        fmt::print("  {} thread{}, {:<8} {} evaluations in {:.2f} s wall ({:.0f} evaluations/s)\n", threads,
+                   threads == 1 ? " " : "s", width == 1 ? "scalar:" : "batched:", t.evaluations, t.wall_s, eps(threads, width));
+      }
+    fmt::print("  batched against scalar: {:.2f}x on 1 thread, {:.2f}x on 2 threads; 2 threads against 1: {:.2f}x scalar, "
+               "{:.2f}x batched\n", eps(1, 0) / eps(1, 1), eps(2, 0) / eps(2, 1), eps(2, 1) / eps(1, 1), eps(2, 0) / eps(1, 0));
+    fmt::print("  same result on all four: {}; best cost {:.4e} m ({})\n", same ? "yes" : "NO", best.best_result.cost,
+               best.feasible ? "feasible" : "infeasible");
   }
   return 0;
 }
@@ -546,7 +579,7 @@ const bool registered = register_command(90, [](CLI::App& app, Commands& cmds) {
   auto* b = app.add_subcommand("bench", "Throughput: dynamics evaluation, control step, real-time factor (Google Benchmark)");
   b->add_option("--problem", a->problem, "Problem file")->capture_default_str();
   b->add_flag("--json", a->json, "Print JSON {dynamics_ns, step_us, realtime_factor}");
-  b->add_flag("--tune", a->tune, "Time the default tune on 1 and 2 threads instead");
+  b->add_flag("--tune", a->tune, "Time the default tune on 1 and 2 threads, batched and scalar, instead");
   b->add_option("--tune-budget", a->tune_budget, "Budget for --tune (default: the config's)");
   b->add_flag("--fit", a->fit, "Time reading and fitting a 60 s, 1 kHz log instead");
   b->add_flag("--falsify", a->falsify, "Time a 2000-evaluation falsify of the shipped tuned gains on 1 and 2 threads instead");

@@ -158,6 +158,7 @@ TuneRun run_tune(const ProblemSetup& setup, const TuneRequest& req) {
   TuneOptions o;
   o.seed = req.seed;
   o.threads = req.threads;
+  o.batch_width = req.batch_width;
   if (req.budget > 0) o.budget = static_cast<int>(req.budget);
   o.stop = &stop_requested();
   o.cluster = spread_cluster();

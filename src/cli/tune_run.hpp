@@ -27,6 +27,7 @@ struct TuneRequest {
   std::optional<ControllerType> controller; ///< nullopt: the config's
   long budget = 0;                          ///< 0: the config's
   int threads = 1;
+  int batch_width = 0;                      ///< TuneOptions::batch_width (bench --tune compares 1 with 0)
   std::uint64_t seed = 1;
   bool progress = false;                    ///< progress line on stderr
   bool with_evidence = false;               ///< certify --simulate's evidence on the result

@@ -246,6 +246,7 @@ struct SimCall {
   const Trajectory* trajectory = nullptr;
   ControllerType type = ControllerType::npdsmc;
   const SimOptions* options = nullptr;
+  int width = 0;  ///< simulate_batch's width: 0 = the widest, 1 = simulate() one run at a time, 4 or 8
 };
 /// One run of a batched spread: its gains and its scenario.
 struct SimRun {
@@ -253,9 +254,10 @@ struct SimRun {
   const Scenario* scenario = nullptr;
 };
 
-/// Groups of consecutive runs with the same gains, cut into batches of at most batch_lanes() runs, and into more
+/// Groups of consecutive runs with the same gains, cut into batches of at most `lanes` runs, and into more
 /// (smaller) batches when there are fewer batches than `workers` so that every thread has one. [first, last) each.
-inline std::vector<std::pair<std::size_t, std::size_t>> plan_batches(const std::vector<SimRun>& runs, std::size_t workers) {
+inline std::vector<std::pair<std::size_t, std::size_t>> plan_batches(const std::vector<SimRun>& runs, std::size_t workers,
+                                                                      std::size_t lanes) {
   std::vector<std::pair<std::size_t, std::size_t>> groups;
   for (std::size_t i = 0; i < runs.size();) {
     std::size_t j = i + 1;
@@ -263,7 +265,7 @@ inline std::vector<std::pair<std::size_t, std::size_t>> plan_batches(const std::
     groups.emplace_back(i, j);
     i = j;
   }
-  const std::size_t lanes = static_cast<std::size_t>(std::max(1, batch_lanes()));
+  lanes = std::max<std::size_t>(lanes, 1);
   std::size_t batches = 0;
   for (const auto& [a, b] : groups) batches += (b - a + lanes - 1) / lanes;
   const std::size_t per_group = groups.empty() ? 1 : (workers + groups.size() - 1) / groups.size();
@@ -287,14 +289,15 @@ std::optional<std::vector<T>> spread_simulations(const Cluster* cluster, WorkerP
                                                  const std::function<T(std::size_t, SimResult&&)>& finish,
                                                  std::uint64_t fingerprint, const std::atomic<bool>* stop = nullptr) {
   const std::size_t workers = pool.threads() * static_cast<std::size_t>(cluster ? cluster->size() : 1);
-  const auto plan = plan_batches(runs, workers);
+  const std::size_t lanes = call.width == 1 ? 1 : static_cast<std::size_t>(batch_lanes(call.width));
+  const auto plan = plan_batches(runs, workers, lanes);
   auto batches = spread<std::vector<T>>(
       cluster, pool, plan.size(),
       [&](std::size_t b) {
         const auto [first, last] = plan[b];
         std::vector<const Scenario*> scenarios;
         for (std::size_t i = first; i < last; ++i) scenarios.push_back(runs[i].scenario);
-        const int width = last - first <= static_cast<std::size_t>(batch_lanes(4)) ? 4 : 8;
+        const int width = call.width == 1 ? 1 : last - first <= static_cast<std::size_t>(batch_lanes(4)) ? 4 : 8;
         std::vector<SimResult> sims = simulate_batch(*call.nominal, *call.trajectory, call.type, *runs[first].gains,
                                                      scenarios, *call.options, width);
         std::vector<T> out;

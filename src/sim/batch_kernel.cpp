@@ -460,7 +460,7 @@ struct Measurement {
   alignas(64) Lanes enc, qm_prev[3] = {};
   std::size_t delay[L] = {};
   M<D> has_encoder, now;  // lanes with an encoder; lanes without delay
-  bool any_delay = false;
+  bool any_delay = false, any_now = false;
   // Distinct delays and their lanes (the write ahead is one masked store per group and coordinate).
   int delay_groups = 0;
   std::size_t group_delay[L] = {};
@@ -479,6 +479,7 @@ struct Measurement {
     }
     has_encoder = hn::Load(d, enc) > hn::Zero(d);
     now = hn::Load(d, zero_delay) > hn::Zero(d);
+    any_now = !hn::AllFalse(d, now);
     for (size_t l = 0; l < hn::Lanes(d); ++l) {
       int gidx = 0;
       while (gidx < delay_groups && group_delay[gidx] != delay[l]) ++gidx;
@@ -529,8 +530,12 @@ HWY_INLINE void Measure(D d, std::size_t k, double T, const Trajectory& traj, co
   for (int j = 0; j < 3; ++j) {
     V<D> qm = q[j], qdm = qd[j];
     if (mc.any_delay) {
-      qm = hn::IfThenElse(mc.now, q[j], hn::Load(d, mc.qh[k % 16][j]));
-      qdm = hn::IfThenElse(mc.now, qd[j], hn::Load(d, mc.qdh[k % 16][j]));
+      qm = hn::Load(d, mc.qh[k % 16][j]);
+      qdm = hn::Load(d, mc.qdh[k % 16][j]);
+      if (mc.any_now) {
+        qm = hn::IfThenElse(mc.now, q[j], qm);
+        qdm = hn::IfThenElse(mc.now, qd[j], qdm);
+      }
     }
     if (any_encoder) {
       const V<D> enc = hn::Load(d, mc.enc);
@@ -647,9 +652,11 @@ void Run(D d, const BatchJob& job, SimResult* out) {
     const double t = static_cast<double>(k) * T;
     const TrajectorySample& des = traj[k];
     V<D> dq[3], dqd[3];
+    const bool all_live = hn::AllTrue(d, live);
     for (int j = 0; j < 3; ++j) {  // ended lanes ride on the reference
       dq[j] = hn::Set(d, des.q[j]);
       dqd[j] = hn::Set(d, des.qdot[j]);
+      if (all_live) continue;
       q[j] = hn::IfThenElse(live, q[j], dq[j]);
       qd[j] = hn::IfThenElse(live, qd[j], dqd[j]);
     }

@@ -173,7 +173,7 @@ class Evaluator {
   Evaluator(const ProblemSetup& setup, const TuneConfig& cfg, const TheoremBounds& bounds,
             const std::optional<double>& fixed_l_d, const TuneOptions& o)
       : setup_(setup), cfg_(cfg), bounds_(bounds), fixed_l_d_(fixed_l_d), pool_(std::max(1, o.threads)), cluster_(o.cluster),
-        stop_(o.stop), surrogate_(o.surrogate), margins_(setup, cfg, bounds) {
+        stop_(o.stop), surrogate_(o.surrogate), margins_(setup, cfg, bounds), batch_width_(o.batch_width) {
     if (cfg.scenarios.empty()) {
       for (const auto& s : setup.problem.scenarios) scenarios_.push_back(&s);
     } else {
@@ -208,7 +208,7 @@ class Evaluator {
     std::vector<detail::SimRun> sim_runs;
     for (std::size_t c : simulated)
       for (std::size_t s = 0; s < ns; ++s) sim_runs.push_back({&cands[c], scenarios_[s]});
-    const detail::SimCall call{&setup_.model, &setup_.trajectory, cfg_.controller, &opt_};
+    const detail::SimCall call{&setup_.model, &setup_.trajectory, cfg_.controller, &opt_, batch_width_};
     const auto spread_runs = detail::spread_simulations<SimResult>(
         cluster_, pool_, call, sim_runs, [](std::size_t, SimResult&& r) { return std::move(r); },
         fp.add(simulated.size()).value(), stop);
@@ -318,6 +318,7 @@ class Evaluator {
   const std::atomic<bool>* stop_;
   std::function<double(const Gains&)> surrogate_;
   MarginCheck margins_;
+  int batch_width_;
   std::vector<const Scenario*> scenarios_;
   SimOptions opt_;
 };
