@@ -254,3 +254,42 @@ TEST_CASE("Batch plans: runs with the same gains share a batch of at most the la
       CHECK(next == runs.size());
     }
 }
+
+TEST_CASE("A batched step allocates nothing: allocations do not grow with the run length, no Eigen heap allocation",
+          "[sim][batch]") {
+  const Problem pb = load_problem(problem_path("paper-case1.yaml"));
+  const DeltaModel model(pb.robot);
+  auto path = [](double dx) {
+    TrajectorySpec t;
+    t.start = Vec3(0, 0, -0.37);
+    t.segments.push_back({SegmentType::line, Vec3(dx, 0.0, -0.38), 0, Vec3(0, 0, 1), 0});
+    t.a_max = 15;
+    t.hold_end = 0.05;
+    return t;
+  };
+  const Trajectory short_traj(model, path(0.02), 1e-3), long_traj(model, path(0.08), 1e-3);
+  REQUIRE(long_traj.size() > short_traj.size() + 50);
+  std::vector<const Scenario*> lanes;
+  for (const Scenario& sc : pb.scenarios) lanes.push_back(&sc);  // friction, sine, noise, encoder, delays
+  for (bool trace : {false, true}) {
+    SimOptions opt = pb.sim;
+    opt.record_trace = trace;
+    INFO("trace " << trace);
+    if (test::counting_heap_allocations()) {
+      const long a0 = test::heap_allocations();
+      const auto r1 = simulate_batch(model, short_traj, ControllerType::npdsmc, test_gains(Switching::sat), lanes, opt);
+      const long a1 = test::heap_allocations();
+      const auto r2 = simulate_batch(model, long_traj, ControllerType::npdsmc, test_gains(Switching::sat), lanes, opt);
+      const long a2 = test::heap_allocations();
+      for (const SimResult& r : r1) REQUIRE(r.status == SimStatus::ok);
+      for (const SimResult& r : r2) REQUIRE(r.status == SimStatus::ok);
+      CHECK(a2 - a1 == a1 - a0);  // only set-up allocations (results, traces reserved once), the same for both lengths
+    } else {
+      WARN("allocation counting is off under AddressSanitizer; the Release suite runs this part");
+    }
+    Eigen::internal::set_is_malloc_allowed(false);  // an Eigen heap allocation now aborts the test
+    const auto r = simulate_batch(model, long_traj, ControllerType::npdsmc, test_gains(Switching::sat), lanes, opt);
+    Eigen::internal::set_is_malloc_allowed(true);
+    CHECK(r.size() == lanes.size());
+  }
+}
