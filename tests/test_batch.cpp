@@ -17,17 +17,10 @@ namespace {
 
 std::string problem_path(const char* name) { return std::string(DELTATUNE_SOURCE_DIR) + "/problems/" + name; }
 
-Gains test_gains(Switching sw) {
-  Gains g;
-  g.K_p0 = 60; g.K_d0 = 3; g.K_pmin = 150; g.K_pmax = 400; g.K_dmin = 2; g.K_dmax = 6;
-  g.lambda = 20; g.alpha_1 = 0.6; g.alpha_2 = 0.8; g.delta_1 = 0.002; g.delta_2 = 0.05; g.H = 0.8;
-  g.switching = sw;
-  g.phi = 0.5;
-  return g;
-}
+Gains test_gains(Switching sw) { return test::moderate_gains(sw); }
 
 // The problem's own scenarios and one of each kind of plant the simulator models, including lanes that saturate,
-// diverge (seven periods of delay) and start far from the path.
+// diverge (twelve periods of delay with a generous torque limit) and start far from the path.
 std::vector<Scenario> scenario_zoo(const Problem& pb) {
   std::vector<Scenario> z = pb.scenarios;
   auto add = [&](const std::string& name, auto&& edit) {
@@ -259,15 +252,7 @@ TEST_CASE("A batched step allocates nothing: allocations do not grow with the ru
           "[sim][batch]") {
   const Problem pb = load_problem(problem_path("paper-case1.yaml"));
   const DeltaModel model(pb.robot);
-  auto path = [](double dx) {
-    TrajectorySpec t;
-    t.start = Vec3(0, 0, -0.37);
-    t.segments.push_back({SegmentType::line, Vec3(dx, 0.0, -0.38), 0, Vec3(0, 0, 1), 0});
-    t.a_max = 15;
-    t.hold_end = 0.05;
-    return t;
-  };
-  const Trajectory short_traj(model, path(0.02), 1e-3), long_traj(model, path(0.08), 1e-3);
+  const Trajectory short_traj(model, test::short_line(0.02), 1e-3), long_traj(model, test::short_line(0.08), 1e-3);
   REQUIRE(long_traj.size() > short_traj.size() + 50);
   std::vector<const Scenario*> lanes;
   for (const Scenario& sc : pb.scenarios) lanes.push_back(&sc);  // friction, sine, noise, encoder, delays

@@ -5,6 +5,9 @@
 
 #include <catch2/catch.hpp>
 
+#include <deltatune/control/controller.hpp>
+#include <deltatune/trajectory/trajectory.hpp>
+
 #include <Eigen/Core>
 
 #include <chrono>
@@ -31,6 +34,28 @@
 #endif
 
 namespace deltatune::test {
+
+/// A well-behaved SI gain set of the scale docs/design.md §5 reports (K_p ~ 100-400 N m/rad, K_d ~ 2-8 N m s/rad,
+/// H ~ 1 N m), with the given switching (boundary layer phi 0.5 rad/s for sat).
+inline Gains moderate_gains(Switching sw) {
+  Gains g;
+  g.K_p0 = 60; g.K_d0 = 3; g.K_pmin = 150; g.K_pmax = 400; g.K_dmin = 2; g.K_dmax = 6;
+  g.lambda = 20; g.alpha_1 = 0.6; g.alpha_2 = 0.8; g.delta_1 = 0.002; g.delta_2 = 0.05; g.H = 0.8;
+  g.switching = sw;
+  g.phi = 0.5;
+  return g;
+}
+
+/// A short rest-to-rest line from (0, 0, -0.37) m to (dx, 0, -0.38) m at 15 m/s^2 with 50 ms rest at the end: runs of
+/// different lengths of the same set-up.
+inline TrajectorySpec short_line(double dx) {
+  TrajectorySpec t;
+  t.start = Vec3(0, 0, -0.37);
+  t.segments.push_back({SegmentType::line, Vec3(dx, 0.0, -0.38), 0, Vec3(0, 0, 1), 0});
+  t.a_max = 15;
+  t.hold_end = 0.05;
+  return t;
+}
 
 // ---------------------------------------------------------------------------------------------------------------
 // Matrix comparison

@@ -46,24 +46,9 @@ namespace {
 
 std::string problem_path(const char* name) { return std::string(DELTATUNE_SOURCE_DIR) + "/problems/" + name; }
 
-// A well-behaved SI gain set of the scale docs/design.md §5 reports (K_p ~ 100-400 N m/rad, K_d ~ 2-8 N m s/rad, H ~ 1 N m).
-Gains test_gains(Switching sw) {
-  Gains g;
-  g.K_p0 = 60; g.K_d0 = 3; g.K_pmin = 150; g.K_pmax = 400; g.K_dmin = 2; g.K_dmax = 6;
-  g.lambda = 20; g.alpha_1 = 0.6; g.alpha_2 = 0.8; g.delta_1 = 0.002; g.delta_2 = 0.05; g.H = 0.8;
-  g.switching = sw;
-  g.phi = 0.5;
-  return g;
-}
+Gains test_gains(Switching sw) { return test::moderate_gains(sw); }
 
-TrajectorySpec short_path(double dx) {
-  TrajectorySpec t;
-  t.start = Vec3(0, 0, -0.37);
-  t.segments.push_back({SegmentType::line, Vec3(dx, 0.0, -0.38), 0, Vec3(0, 0, 1), 0});
-  t.a_max = 15;
-  t.hold_end = 0.05;
-  return t;
-}
+TrajectorySpec short_path(double dx) { return test::short_line(dx); }
 
 // Allocations of a short and a long run of the same set-up: equal when a step allocates nothing.
 std::pair<long, long> allocations_short_long(const DeltaModel& model, const Trajectory& short_traj, const Trajectory& long_traj,

@@ -633,15 +633,8 @@ void Run(D d, const BatchJob& job, SimResult* out) {
 
   // Feedforward: one evaluation on the reference per step, the same for every lane (simulator.cpp).
   const Feedforward& ff = opt.feedforward;
-  const FeedforwardModel ff_model = ff.model ? *ff.model : FeedforwardModel::of(nominal);
-  DynamicsTerms ff_terms;
-  auto ff_at = [&](std::size_t j, Vec3& o) {
-    const TrajectorySample& r = traj[std::min(j, N - 1)];
-    const KinStatus st = dynamics_terms(nominal, r.q, r.qdot, ff_terms);
-    if (st == KinStatus::unreachable || st == KinStatus::parallel_singular) return false;
-    o = feedforward_torque(ff.kind, ff_model, nominal.gravity(), ff_terms, r.qdot, r.qddot);
-    return true;
-  };
+  ReferenceFeedforward ff_eval(nominal, traj, ff);
+  auto ff_at = [&](std::size_t j, Vec3& o) { return ff_eval.at(j, o); };
   Vec3 ff_next = Vec3::Zero();
   if (ff.enabled() && N > 0 && !ff_at(0, ff_next)) end_all(SimStatus::singular, 0.0, feedforward_singular_message(0.0));
 

@@ -2,7 +2,11 @@
 // What the scalar simulator (simulator.cpp) and the batched one (batch_kernel.cpp) share so that a lane of a batch
 // reports exactly what simulate() reports for its scenario: the running sums behind Metrics, and the wording of
 // every failure. Internal.
+#include <deltatune/sim/feedforward.hpp>
 #include <deltatune/sim/simulator.hpp>
+#include <deltatune/trajectory/trajectory.hpp>
+
+#include <algorithm>
 
 #include <cmath>
 #include <fmt/format.h>
@@ -36,6 +40,28 @@ struct RunSums {
     m.chattering = n > 1 ? sum_dtau / (3.0 * (dn - 1.0)) : 0.0;
     m.saturated_fraction = static_cast<double>(n_sat) / dn;
   }
+};
+
+/// The feedforward torque of a reference sample (sim/feedforward.hpp), evaluated at the nominal geometry; at(j)
+/// past the end gives the last sample's. Allocation-free; false when the reference is at a singularity.
+class ReferenceFeedforward {
+ public:
+  ReferenceFeedforward(const DeltaModel& nominal, const Trajectory& traj, const Feedforward& ff)
+      : nominal_(nominal), traj_(traj), ff_(ff), model_(ff.model ? *ff.model : FeedforwardModel::of(nominal)) {}
+  bool at(std::size_t j, Vec3& out) {
+    const TrajectorySample& r = traj_[std::min(j, traj_.size() - 1)];
+    const KinStatus st = dynamics_terms(nominal_, r.q, r.qdot, terms_);
+    if (st == KinStatus::unreachable || st == KinStatus::parallel_singular) return false;
+    out = feedforward_torque(ff_.kind, model_, nominal_.gravity(), terms_, r.qdot, r.qddot);
+    return true;
+  }
+
+ private:
+  const DeltaModel& nominal_;
+  const Trajectory& traj_;
+  const Feedforward& ff_;
+  const FeedforwardModel model_;
+  DynamicsTerms terms_;
 };
 
 inline void fail_run(SimResult& res, SimStatus st, double t, std::string msg) {

@@ -203,15 +203,8 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
   // the samples k and k+1; the k+1 evaluation is kept for the next step, so either timing costs one evaluation
   // per step and nothing is allocated.
   const Feedforward& ff = opt.feedforward;
-  const FeedforwardModel ff_model = ff.model ? *ff.model : FeedforwardModel::of(nominal);
-  DynamicsTerms ff_terms;
-  auto ff_at = [&](std::size_t j, Vec3& out) {
-    const TrajectorySample& r = traj[std::min(j, N - 1)];
-    const KinStatus st = dynamics_terms(nominal, r.q, r.qdot, ff_terms);
-    if (st == KinStatus::unreachable || st == KinStatus::parallel_singular) return false;
-    out = feedforward_torque(ff.kind, ff_model, nominal.gravity(), ff_terms, r.qdot, r.qddot);
-    return true;
-  };
+  detail::ReferenceFeedforward ff_eval(nominal, traj, ff);
+  auto ff_at = [&](std::size_t j, Vec3& out) { return ff_eval.at(j, out); };
   Vec3 ff_next = Vec3::Zero();  // tau_ff at sample k (for step k); midpoint: evaluated by the previous step
   if (ff.enabled() && N > 0 && !ff_at(0, ff_next)) {
     fail(SimStatus::singular, 0.0, detail::feedforward_singular_message(0.0));
