@@ -14,11 +14,13 @@ foreach(module io robot trajectory control sim theorem tune parallel)
   list(APPEND DELTATUNE_FUZZ_SOURCES ${module_sources})
 endforeach()
 add_library(deltatune_fuzz_core STATIC ${DELTATUNE_FUZZ_SOURCES})
-target_include_directories(deltatune_fuzz_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
+target_include_directories(deltatune_fuzz_core PUBLIC ${PROJECT_SOURCE_DIR}/include PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_compile_definitions(deltatune_fuzz_core PUBLIC EIGEN_RUNTIME_NO_MALLOC EIGEN_MALLOC_ALREADY_ALIGNED=1)
 target_compile_options(deltatune_fuzz_core PUBLIC ${DELTATUNE_FUZZ_FLAGS} -fsanitize=fuzzer-no-link)
 target_link_libraries(deltatune_fuzz_core PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json yaml-cpp
-                      PRIVATE NLopt::nlopt)
+                      PRIVATE NLopt::nlopt hwy::hwy)
+# As the library itself (CMakeLists.txt): no contracted multiply-add, so the batched simulator matches the scalar one.
+target_compile_options(deltatune_fuzz_core PRIVATE -ffp-contract=off)
 target_precompile_headers(deltatune_fuzz_core PRIVATE <Eigen/Core> <Eigen/LU> <fmt/format.h> <string> <vector> <optional>)
 
 add_custom_target(fuzz)

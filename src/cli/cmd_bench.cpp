@@ -483,6 +483,18 @@ int run_bench(const BenchArgs& args) {
     })->Unit(benchmark::kNanosecond);
   }
 
+  // Each scenario alone in a full 8-lane batch (its own plant in every lane): which plant terms cost lanes.
+  std::vector<std::vector<const Scenario*>> full_of;
+  for (const Scenario& sc : setup.problem.scenarios) full_of.emplace_back(static_cast<std::size_t>(batch_lanes(8)), &sc);
+  for (std::size_t i = 0; i < full_of.size(); ++i)
+    benchmark::RegisterBenchmark(fmt::format("batch/full/{}", i).c_str(), [&, i](benchmark::State& st) {
+      for (auto _ : st) {
+        std::vector<SimResult> r = simulate_batch(setup.model, setup.trajectory, ControllerType::npdsmc, tuned_gains.si,
+                                                  full_of[i], opt, 8);
+        benchmark::DoNotOptimize(r.front().metrics.rmse);
+      }
+    })->Unit(benchmark::kNanosecond);
+
   // The tuner's per-candidate margin check (corners of the J x k_p x k_d box, fast precision) and certify's
   // (corners, a 5 x 5 x 5 grid and the operating point, full precision), on the shipped tuned gains.
   const GainsFile robust = load_gains(resolve_data_path("configs/tuned-paper-case1.yaml"), setup.problem.robot.gear_ratio);
@@ -512,6 +524,10 @@ int run_bench(const BenchArgs& args) {
   const double scenario_seconds = setup.trajectory.duration() * static_cast<double>(all_scenarios.size());
   std::map<int, double> batch_rtf;
   for (int w : widths) batch_rtf[w] = scenario_seconds / (rep.ns_.at(fmt::format("batch/W={}", w)) * 1e-9);
+  std::vector<double> full_rtf;
+  for (std::size_t i = 0; i < full_of.size(); ++i)
+    full_rtf.push_back(setup.trajectory.duration() * static_cast<double>(full_of[i].size()) /
+                       (rep.ns_.at(fmt::format("batch/full/{}", i)) * 1e-9));
 
   // Accuracy of the default integration (not timed): every RMSE against rk4 with 10x the sub-steps, for the
   // shipped tuned NPD-SMC gains with their boundary layer and with sgn instead.
@@ -547,6 +563,11 @@ int run_bench(const BenchArgs& args) {
                              {"batch_realtime_factor_1", batch_rtf[1]},
                              {"batch_realtime_factor_4", batch_rtf[4]},
                              {"batch_realtime_factor_8", batch_rtf[8]},
+                             {"batch_realtime_factor_8_full", [&] {
+                                nlohmann::ordered_json f;
+                                for (std::size_t i = 0; i < full_rtf.size(); ++i) f[setup.problem.scenarios[i].name] = full_rtf[i];
+                                return f;
+                              }()},
                              {"margins_tuner_us", margins_tuner_us},
                              {"margins_certify_us", margins_certify_us},
                              {"rmse_rel_error_sat", acc[0].worst_rel},
@@ -564,6 +585,9 @@ int run_bench(const BenchArgs& args) {
       fmt::print("    W = {} ({}):{:>{}}{:.0f} ({:.2f}x W = 1)\n", w,
                  w == 1 ? std::string("simulate(), one scenario at a time") : fmt::format("{} lanes per run", batch_lanes(w)),
                  "", w == 1 ? 15 : 34, batch_rtf[w], batch_rtf[w] / batch_rtf[1]);
+    fmt::print("  each scenario in all {} lanes (W = 8), aggregate real-time factor:\n   ", batch_lanes(8));
+    for (std::size_t i = 0; i < full_rtf.size(); ++i) fmt::print(" {} {:.0f}", setup.problem.scenarios[i].name, full_rtf[i]);
+    fmt::print("\n");
     fmt::print("  margin analysis of one candidate, tuner (6 corners, fast):          {:.1f} us\n", margins_tuner_us);
     fmt::print("  margin analysis, certify (corners, 5x5x5 grid, operating point):    {:.0f} us\n", margins_certify_us);
     fmt::print("Accuracy of the default integration vs rk4 x {} (configs/tuned-paper-case1.yaml, scenario {}):\n",
