@@ -6,6 +6,8 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstring>
+#include <limits>
+#include <random>
 #include <fmt/format.h>
 
 #include "../src/common/spread.hpp"
@@ -277,4 +279,21 @@ TEST_CASE("A batched step allocates nothing: allocations do not grow with the ru
     Eigen::internal::set_is_malloc_allowed(true);
     CHECK(r.size() == lanes.size());
   }
+}
+
+TEST_CASE("The C library's tanh is exactly +-1 from |x| = 19.5 on (the batch skips the call there)", "[sim][batch]") {
+  // 1 - 2 / (expm1(2|x|) + 2) is within half an ulp of 1 for |x| > 18.7; 19.5 leaves a margin. Every double of
+  // [19.5, 19.5 + 2e-10], a dense random sample up to 50, and the large and infinite values.
+  long not_one = 0, n = 0;
+  for (double x = 19.5; x < 19.5 + 2e-10; x = std::nextafter(x, 100.0), ++n) not_one += std::tanh(x) != 1.0 || std::tanh(-x) != -1.0;
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> u(19.5, 50.0);
+  for (int i = 0; i < 200000; ++i, ++n) {
+    const double x = u(rng);
+    not_one += std::tanh(x) != 1.0 || std::tanh(-x) != -1.0;
+  }
+  for (double x : {22.0, 1e3, 1e300, std::numeric_limits<double>::infinity()}) not_one += std::tanh(x) != 1.0;
+  CHECK(n > 1000);
+  CHECK(not_one == 0);
+  CHECK(std::tanh(18.0) < 1.0);  // and the threshold is not vacuous
 }

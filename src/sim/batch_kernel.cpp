@@ -241,14 +241,16 @@ HWY_INLINE void Terms(D d, const Geometry<D>& g, const V<D>* q, const V<D>* qd, 
 // f(x) lane by lane for the lanes of mask m (the others keep x): the C library's tanh and sin, as simulate() calls
 // them (their results depend on the library and the processor, so only the library can give the same bits).
 template <class D, class F>
-HWY_INLINE V<D> PerLane(D d, M<D> m, V<D> x, F f) {
-  alignas(64) Lanes a;
+HWY_INLINE V<D> PerLane(D d, M<D> m, V<D> others, V<D> x, F f) {
+  alignas(64) Lanes a, out;
   hn::Store(x, d, a);
+  hn::Store(others, d, out);
   const std::uint64_t bits = Bits(d, m);
   for (size_t l = 0; l < hn::Lanes(d); ++l)
-    if (bits >> l & 1) a[l] = f(a[l]);
-  return hn::Load(d, a);
+    if (bits >> l & 1) out[l] = f(a[l]);
+  return hn::Load(d, out);
 }
+constexpr double kTanhOne = 19.5;
 
 // Per-lane masses of the plant (plant_params), torque limits, friction and disturbance w(t) of (1).
 template <class D>
@@ -259,6 +261,8 @@ struct LaneData {
   alignas(64) Lanes noise[3];                                    // the noise kind's w, held per period
   M<D> friction, coulomb_on[3], disturbance, step, sine, noise_kind;
   bool any_friction = false, any_coulomb[3] = {}, any_disturbance = false, any_sine = false;
+  mutable double sine_t = std::nan("");  // the time of sine_value, the sine lanes' sin(omega (t - start) + phase)
+  mutable V<D> sine_value;
 
   LaneData(D d, const DeltaModel& nominal, const Scenario* const* lanes) {
     alignas(64) Lanes has_f, has_c[3], has_w, is_step, is_sine, is_noise;
@@ -291,6 +295,7 @@ struct LaneData {
       any_disturbance = any_disturbance || has_w[l] != 0.0;
       any_sine = any_sine || is_sine[l] != 0.0;
     }
+    sine_value = hn::Zero(d);
     auto mask = [&](const Lanes& a) { return hn::Load(d, a) != hn::Zero(d); };
     friction = mask(has_f);
     for (int j = 0; j < 3; ++j) coulomb_on[j] = mask(has_c[j]);
@@ -331,7 +336,12 @@ HWY_INLINE void Accel(D d, const LaneData<D>& ld, const Eval<D>& e, double t, co
     for (int j = 0; j < 3; ++j) {
       V<D> f = hn::Load(d, ld.viscous[j]) * qd[j];
       if (ld.any_coulomb[j]) {
-        const V<D> th = PerLane(d, ld.coulomb_on[j], qd[j] / cv, [](double x) { return std::tanh(x); });
+        // glibc's tanh is exactly +-1 for |x| >= 19.5 (1 - 2 / (expm1(2|x|) + 2) is then within half an ulp of 1;
+        // tests/test_batch.cpp checks it): the library is called for the other lanes only.
+        const V<D> x = qd[j] / cv;
+        const M<D> call = hn::AndNot(hn::Abs(x) >= hn::Set(d, kTanhOne), ld.coulomb_on[j]);
+        V<D> th = hn::CopySign(hn::Set(d, 1.0), x);
+        if (!hn::AllFalse(d, call)) th = PerLane(d, call, th, x, [](double v) { return std::tanh(v); });
         f = hn::IfThenElse(ld.coulomb_on[j], f + hn::Load(d, ld.coulomb[j]) * th, f);
       }
       rhs[j] = hn::IfThenElse(ld.friction, rhs[j] - f, rhs[j]);
@@ -341,8 +351,16 @@ HWY_INLINE void Accel(D d, const LaneData<D>& ld, const Eval<D>& e, double t, co
     const V<D> tv = hn::Set(d, t), start = hn::Load(d, ld.w_start);
     const M<D> on = hn::AndNot(tv < start, ld.disturbance);
     V<D> s = hn::Zero(d);
-    if (ld.any_sine)
-      s = PerLane(d, ld.sine, hn::Load(d, ld.w_omega) * (tv - start) + hn::Load(d, ld.w_phase), [](double x) { return std::sin(x); });
+    if (ld.any_sine) {
+      // The library's sin per sine lane, cached by time: a period's last evaluation and the next period's first
+      // are often at the same t (k T + T == (k + 1) T for about three steps in four).
+      if (t != ld.sine_t) {
+        ld.sine_t = t;
+        ld.sine_value = PerLane(d, ld.sine, hn::Zero(d), hn::Load(d, ld.w_omega) * (tv - start) + hn::Load(d, ld.w_phase),
+                                [](double x) { return std::sin(x); });
+      }
+      s = ld.sine_value;
+    }
     for (int j = 0; j < 3; ++j) {
       const V<D> a = hn::Load(d, ld.w_amplitude[j]);
       const V<D> w = hn::IfThenElse(ld.step, a, hn::IfThenElse(ld.sine, a * s, hn::Load(d, ld.noise[j])));
