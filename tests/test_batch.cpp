@@ -11,6 +11,7 @@
 #include <fmt/format.h>
 
 #include "../src/common/spread.hpp"
+#include "../src/sim/batch_kernel.hpp"
 #include "test_helpers.hpp"
 
 using namespace deltatune;
@@ -296,4 +297,29 @@ TEST_CASE("The C library's tanh is exactly +-1 from |x| = 19.5 on (the batch ski
   CHECK(n > 1000);
   CHECK(not_one == 0);
   CHECK(std::tanh(18.0) < 1.0);  // and the threshold is not vacuous
+}
+
+TEST_CASE("Every instruction set's kernel gives simulate()'s runs: the dispatch picks each in turn", "[sim][batch]") {
+  const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
+  const std::vector<Scenario> zoo = scenario_zoo(s.problem);
+  const std::vector<std::string> targets = detail::batch_kernel_targets();
+  REQUIRE(!targets.empty());
+  CHECK(targets.front() == batch_target());  // the best is the default
+  struct Restore {
+    ~Restore() { detail::restrict_batch_kernel_target_for_test(-1); }
+  } restore;
+  for (std::size_t i = 0; i < targets.size(); ++i) {
+    detail::restrict_batch_kernel_target_for_test(static_cast<int>(i));
+    INFO("kernel " << targets[i] << ", " << batch_lanes(8) << " lanes");
+    REQUIRE(std::string(batch_target()) == targets[i]);
+    for (Integrator integ : {Integrator::verlet, Integrator::rk4}) {
+      SimOptions opt = s.problem.sim;
+      opt.integrator = integ;
+      opt.substeps = integ == Integrator::rk4 ? 2 : 1;
+      opt.record_trace = true;
+      check_zoo(s, zoo, ControllerType::npdsmc, test_gains(Switching::sat), opt, targets[i] + " " + to_string(integ));
+    }
+  }
+  detail::restrict_batch_kernel_target_for_test(-1);
+  CHECK(std::string(batch_target()) == targets.front());
 }

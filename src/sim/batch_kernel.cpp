@@ -927,6 +927,18 @@ const char* batch_kernel_target() {
   return HWY_DYNAMIC_DISPATCH(TargetHere)();
 }
 
+std::vector<std::string> batch_kernel_targets() {
+  std::vector<std::string> names;
+  for (const std::int64_t t : hwy::SupportedAndGeneratedTargets()) names.emplace_back(hwy::TargetName(t));
+  return names;
+}
+
+void restrict_batch_kernel_target_for_test(int index) {
+  hwy::SetSupportedTargetsForTest(0);  // the list of every target, not of the current restriction
+  const std::vector<std::int64_t> targets = hwy::SupportedAndGeneratedTargets();
+  hwy::SetSupportedTargetsForTest(index < 0 ? 0 : targets.at(static_cast<std::size_t>(index)));
+}
+
 void run_batch_kernel(const BatchJob& job, int width, SimResult* out) {
   if (width <= 4) HWY_DYNAMIC_DISPATCH(RunWidth4)(job, out);
   else HWY_DYNAMIC_DISPATCH(RunWidth8)(job, out);

@@ -6,6 +6,9 @@
 #include <deltatune/sim/simulator.hpp>
 #include <deltatune/trajectory/trajectory.hpp>
 
+#include <string>
+#include <vector>
+
 namespace deltatune::detail {
 
 inline constexpr int kMaxBatchLanes = 8;
@@ -25,6 +28,10 @@ struct BatchJob {
 int batch_kernel_lanes(int width);
 /// Name of the instruction set the kernels run with here (e.g. "AVX3", "AVX2", "SSE4", "EMU128").
 const char* batch_kernel_target();
+/// The instruction sets this build has kernels for and this processor runs, best first (Highway's names).
+std::vector<std::string> batch_kernel_targets();
+/// Tests: restricts the kernels to batch_kernel_targets()[index], or lifts the restriction (index -1).
+void restrict_batch_kernel_target_for_test(int index);
 /// Runs job (job.lanes <= batch_kernel_lanes(width)) and writes one SimResult per lane into out[0 .. lanes).
 void run_batch_kernel(const BatchJob& job, int width, SimResult* out);
 
