@@ -250,13 +250,12 @@ HWY_INLINE V<D> PerLane(D d, M<D> m, V<D> others, V<D> x, F f) {
     if (bits >> l & 1) out[l] = f(a[l]);
   return hn::Load(d, out);
 }
-constexpr double kTanhOne = 19.5;
 
 // Per-lane masses of the plant (plant_params), torque limits, friction and disturbance w(t) of (1).
 template <class D>
 struct LaneData {
   alignas(64) Lanes I_b, m_nt, k_b, torque_limit;
-  alignas(64) Lanes viscous[3], coulomb[3], coulomb_velocity;
+  alignas(64) Lanes viscous[3], coulomb[3], coulomb_velocity, tanh_one_speed;  // 19.6 v_c
   alignas(64) Lanes w_start, w_omega, w_phase, w_amplitude[3];  // w_omega = 2 pi f
   alignas(64) Lanes noise[3];                                    // the noise kind's w, held per period
   M<D> friction, coulomb_on[3], disturbance, step, sine, noise_kind;
@@ -282,6 +281,7 @@ struct LaneData {
         noise[j][l] = 0.0;
       }
       coulomb_velocity[l] = ps.coulomb_velocity;
+      tanh_one_speed[l] = 19.6 * ps.coulomb_velocity;
       has_f[l] = ps.viscous != Vec3::Zero() || ps.coulomb != Vec3::Zero();
       const DisturbanceKind kind = ps.disturbance.kind;
       has_w[l] = kind != DisturbanceKind::none;
@@ -332,16 +332,23 @@ template <class D>
 HWY_INLINE void Accel(D d, const LaneData<D>& ld, const Eval<D>& e, double t, const V<D>* qd, const V<D>* tau, V<D>* qdd) {
   V<D> rhs[3] = {tau[0], tau[1], tau[2]};
   if (ld.any_friction) {
-    const V<D> cv = hn::Load(d, ld.coulomb_velocity);
     for (int j = 0; j < 3; ++j) {
       V<D> f = hn::Load(d, ld.viscous[j]) * qd[j];
       if (ld.any_coulomb[j]) {
-        // glibc's tanh is exactly +-1 for |x| >= 19.5 (1 - 2 / (expm1(2|x|) + 2) is then within half an ulp of 1;
-        // tests/test_batch.cpp checks it): the library is called for the other lanes only.
-        const V<D> x = qd[j] / cv;
-        const M<D> call = hn::AndNot(hn::Abs(x) >= hn::Set(d, kTanhOne), ld.coulomb_on[j]);
-        V<D> th = hn::CopySign(hn::Set(d, 1.0), x);
-        if (!hn::AllFalse(d, call)) th = PerLane(d, call, th, x, [](double v) { return std::tanh(v); });
+        // tanh(qdot / v_c) by the C library for the lanes that need it; glibc's tanh is exactly +-1 for |x| >= 19.5
+        // (1 - 2 / (expm1(2|x|) + 2) is then within half an ulp of 1; tests/test_batch.cpp checks it), and
+        // |qdot| >= 19.6 v_c guarantees that, so those lanes skip the call (and the division).
+        const M<D> call = hn::AndNot(hn::Abs(qd[j]) >= hn::Load(d, ld.tanh_one_speed), ld.coulomb_on[j]);
+        V<D> th = hn::CopySign(hn::Set(d, 1.0), qd[j]);
+        if (!hn::AllFalse(d, call)) {
+          alignas(64) Lanes v, out;
+          hn::Store(qd[j], d, v);
+          hn::Store(th, d, out);
+          const std::uint64_t bits = Bits(d, call);
+          for (size_t l = 0; l < hn::Lanes(d); ++l)
+            if (bits >> l & 1) out[l] = std::tanh(v[l] / ld.coulomb_velocity[l]);
+          th = hn::Load(d, out);
+        }
         f = hn::IfThenElse(ld.coulomb_on[j], f + hn::Load(d, ld.coulomb[j]) * th, f);
       }
       rhs[j] = hn::IfThenElse(ld.friction, rhs[j] - f, rhs[j]);
@@ -460,13 +467,6 @@ HWY_INLINE Vec3 LaneOf(D d, const V<D>* v, size_t l) {
   return Vec3(a[0][l], a[1][l], a[2][l]);
 }
 
-// std::round (half away from zero) on every lane, exactly: x - trunc(x) is exact.
-template <class D>
-HWY_INLINE V<D> RoundHalfAway(D d, V<D> x) {
-  const V<D> t = hn::Trunc(x);
-  return hn::IfThenElse(hn::Abs(x - t) >= hn::Set(d, 0.5), t + hn::CopySign(hn::Set(d, 1.0), x), t);
-}
-
 // The sensors of simulator.cpp on every lane: each lane's delayed sample, encoder quantisation and the
 // backward-difference velocity where a lane has an encoder, and each lane's reference sample (its own delayed sample
 // for a computation delay). The delay line is written ahead instead of read behind: at step k lane l stores its
@@ -555,13 +555,18 @@ HWY_INLINE void Measure(D d, std::size_t k, double T, const Trajectory& traj, co
         qdm = hn::IfThenElse(mc.now, qd[j], qdm);
       }
     }
-    if (any_encoder) {
-      const V<D> enc = hn::Load(d, mc.enc);
-      const V<D> quantised = RoundHalfAway(d, qm / enc) * enc;
-      const V<D> velocity = k == 0 ? hn::Zero(d) : (quantised - hn::Load(d, mc.qm_prev[j])) / hn::Set(d, T);
-      qm = hn::IfThenElse(mc.has_encoder, quantised, qm);
-      qdm = hn::IfThenElse(mc.has_encoder, velocity, qdm);
-      hn::Store(qm, d, mc.qm_prev[j]);
+    if (any_encoder) {  // lane by lane where a lane has one: simulate()'s round(q / r) r and backward difference
+      alignas(64) Lanes a, v;
+      hn::Store(qm, d, a);
+      hn::Store(qdm, d, v);
+      for (size_t l = 0; l < hn::Lanes(d); ++l) {
+        if (!(mc.enc[l] > 0.0)) continue;
+        a[l] = std::round(a[l] / mc.enc[l]) * mc.enc[l];
+        v[l] = k == 0 ? 0.0 : (a[l] - mc.qm_prev[j][l]) / T;
+        mc.qm_prev[j][l] = a[l];
+      }
+      qm = hn::Load(d, a);
+      qdm = hn::Load(d, v);
     }
     e[j] = rq[j] - qm;
     ed[j] = rqd[j] - qdm;
