@@ -87,7 +87,10 @@ void require_same_run(const SimResult& lane, const SimResult& ref, const std::st
   for (auto [u, v] : {std::pair{&x.x_d, &y.x_d}, {&x.x, &y.x}, {&x.q_d, &y.q_d}, {&x.qdot_d, &y.qdot_d}, {&x.qddot_d, &y.qddot_d},
                       {&x.q, &y.q}, {&x.qdot, &y.qdot}, {&x.tau, &y.tau}, {&x.d, &y.d}, {&x.s, &y.s}, {&x.tau_ff, &y.tau_ff}}) {
     REQUIRE(u->size() == v->size());
-    for (std::size_t k = 0; k < u->size(); ++k) REQUIRE(std::memcmp((*u)[k].data(), (*v)[k].data(), 3 * sizeof(double)) == 0);
+    std::size_t first_difference = u->size();  // one check per column: the first sample that differs in any bit
+    for (std::size_t k = 0; k < u->size() && first_difference == u->size(); ++k)
+      if (std::memcmp((*u)[k].data(), (*v)[k].data(), 3 * sizeof(double)) != 0) first_difference = k;
+    REQUIRE(first_difference == u->size());
   }
 }
 
