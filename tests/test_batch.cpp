@@ -161,6 +161,17 @@ TEST_CASE("Every lane equals simulate() for each law, sgn and boundary layer, wi
     ff.feedforward.timing = timing;
     check_zoo(s, zoo, ControllerType::npdsmc, test_gains(Switching::sat), ff, "feedforward");
   }
+  // Most lanes with an encoder (the kernel quantises at full width then) and with friction.
+  std::vector<Scenario> sensors = zoo;
+  for (std::size_t i = 0; i < sensors.size(); i += 4) sensors[i].plant.encoder_counts = 0;
+  for (std::size_t i = 0; i < sensors.size(); ++i)
+    if (i % 4 != 0) {
+      sensors[i].plant.encoder_counts = 1024 << (i % 3);
+      sensors[i].plant.coulomb = Vec3::Constant(0.04);
+    }
+  SimOptions traced = s.problem.sim;
+  traced.record_trace = true;
+  check_zoo(s, sensors, ControllerType::npdsmc, test_gains(Switching::sat), traced, "encoders and friction on most lanes");
   SimOptions no_d = s.problem.sim;
   no_d.compute_disturbance = false;
   check_zoo(s, zoo, ControllerType::npdsmc, test_gains(Switching::sgn), no_d, "without d(t)");

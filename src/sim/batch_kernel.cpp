@@ -22,6 +22,7 @@
 #include <cmath>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <random>
 
 #undef HWY_TARGET_INCLUDE
@@ -432,7 +433,7 @@ struct Sums {
         last_ex2(se_x), max_qd2(se_x), max_d2(se_x), peak(se_x), n_sat(se_x) {}
   RunSums lane(D d, size_t l, std::size_t n) const {
     auto at = [&](V<D> v) {
-      alignas(64) Lanes a;
+      alignas(64) Lanes a = {};
       hn::Store(v, d, a);
       return a[l];
     };
@@ -456,7 +457,7 @@ struct Sums {
 
 template <class D>
 HWY_INLINE V<D> Lane3(D d, const Vec3 (&per_lane)[L], int j) {
-  alignas(64) Lanes a;
+  alignas(64) Lanes a = {};
   for (size_t l = 0; l < hn::Lanes(d); ++l) a[l] = per_lane[l][j];
   return hn::Load(d, a);
 }
@@ -465,6 +466,13 @@ HWY_INLINE Vec3 LaneOf(D d, const V<D>* v, size_t l) {
   alignas(64) Lanes a[3];
   for (int j = 0; j < 3; ++j) hn::Store(v[j], d, a[j]);
   return Vec3(a[0][l], a[1][l], a[2][l]);
+}
+
+// std::round (half away from zero) on every lane, exactly: x - trunc(x) is exact.
+template <class D>
+HWY_INLINE V<D> RoundHalfAway(D d, V<D> x) {
+  const V<D> t = hn::Trunc(x);
+  return hn::IfThenElse(hn::Abs(x - t) >= hn::Set(d, 0.5), t + hn::CopySign(hn::Set(d, 1.0), x), t);
 }
 
 // The sensors of simulator.cpp on every lane: each lane's delayed sample, encoder quantisation and the
@@ -479,6 +487,9 @@ struct Measurement {
   std::size_t delay[L] = {};
   M<D> has_encoder, now;  // lanes with an encoder; lanes without delay
   bool any_delay = false, any_now = false;
+  // More than a quarter of the lanes with an encoder: quantise every lane at full width (its divisions cost less
+  // than as many library calls); fewer: lane by lane.
+  bool vector_encoder = false;
   // Distinct delays and their lanes (the write ahead is one masked store per group and coordinate).
   int delay_groups = 0;
   std::size_t group_delay[L] = {};
@@ -496,6 +507,7 @@ struct Measurement {
       any_delay = any_delay || delays[l] > 0;
     }
     has_encoder = hn::Load(d, enc) > hn::Zero(d);
+    vector_encoder = 4 * hn::CountTrue(d, has_encoder) > hn::Lanes(d);
     now = hn::Load(d, zero_delay) > hn::Zero(d);
     any_now = !hn::AllFalse(d, now);
     for (size_t l = 0; l < hn::Lanes(d); ++l) {
@@ -555,7 +567,14 @@ HWY_INLINE void Measure(D d, std::size_t k, double T, const Trajectory& traj, co
         qdm = hn::IfThenElse(mc.now, qd[j], qdm);
       }
     }
-    if (any_encoder) {  // lane by lane where a lane has one: simulate()'s round(q / r) r and backward difference
+    if (any_encoder && mc.vector_encoder) {  // many lanes with one: every lane, then kept where a lane has one
+      const V<D> enc = hn::Load(d, mc.enc);
+      const V<D> quantised = RoundHalfAway(d, qm / enc) * enc;
+      const V<D> velocity = k == 0 ? hn::Zero(d) : (quantised - hn::Load(d, mc.qm_prev[j])) / hn::Set(d, T);
+      qm = hn::IfThenElse(mc.has_encoder, quantised, qm);
+      qdm = hn::IfThenElse(mc.has_encoder, velocity, qdm);
+      hn::Store(qm, d, mc.qm_prev[j]);
+    } else if (any_encoder) {  // lane by lane where a lane has one: simulate()'s round(q / r) r and backward difference
       alignas(64) Lanes a, v;
       hn::Store(qm, d, a);
       hn::Store(qdm, d, v);
@@ -573,267 +592,285 @@ HWY_INLINE void Measure(D d, std::size_t k, double T, const Trajectory& traj, co
   }
 }
 
+// One batch from start to end: simulate()'s loop (simulator.cpp) on every lane, stage by stage.
 template <class D>
-void Run(D d, const BatchJob& job, SimResult* out) {
-  const size_t W = hn::Lanes(d);
-  const DeltaModel& nominal = *job.nominal;
-  const Trajectory& traj = *job.trajectory;
-  const Gains& g = *job.gains;
-  const SimOptions& opt = *job.options;
-  const GainSchedule schedule(g);
-  const Geometry<D> geo(d, nominal);
-  const V<D> gravity = hn::Set(d, nominal.gravity());
-  const std::size_t N = traj.size();
-  const double T = opt.period;
-  const int nsub = std::max(1, opt.substeps);
-  const double h = T / nsub;
-
-  // Lanes: the job's scenarios, the unused ones on the first scenario's plant (never reported).
-  const Scenario* lane_scenario[L];
-  for (size_t l = 0; l < W; ++l) lane_scenario[l] = job.scenarios[static_cast<int>(l) < job.lanes ? l : 0];
-  LaneData<D> ld(d, nominal, lane_scenario);
-  SimResult res[L];
-  bool alive[L] = {}, noise_on[L] = {};
-  double enc_res[L] = {}, a_noise[L] = {}, b_noise[L] = {};
-  int delay[L] = {};
-  bool computation[L] = {};
-  std::unique_ptr<std::mt19937_64[]> rng(new std::mt19937_64[W]);
-  std::unique_ptr<std::normal_distribution<double>[]> normal(new std::normal_distribution<double>[W]);
-  bool any_measurement = false;  // a lane with a delay or an encoder
-  for (size_t l = 0; l < W; ++l) {
-    const bool used = static_cast<int>(l) < job.lanes;
-    const PlantSpec& ps = lane_scenario[l]->plant;
-    alive[l] = used;
-    enc_res[l] = ps.encoder_counts > 0 ? 2.0 * M_PI / (ps.encoder_counts * nominal.params().gear_ratio) : 0.0;
-    delay[l] = ps.delay_steps;
-    computation[l] = ps.delay_kind == DelayKind::computation;
-    any_measurement = any_measurement || enc_res[l] > 0.0 || delay[l] > 0;
-    rng[l].seed(ps.disturbance.seed);
-    a_noise[l] = std::exp(-2.0 * M_PI * ps.disturbance.bandwidth * T);
-    b_noise[l] = std::sqrt(1.0 - a_noise[l] * a_noise[l]);
-    noise_on[l] = ps.disturbance.kind == DisturbanceKind::noise;
-    if (noise_on[l])
-      for (int i = 0; i < 3; ++i) ld.noise[i][l] = ps.disturbance.amplitude[i] * normal[l](rng[l]);
-    if (used && opt.record_trace) {
-      res[l].trace.emplace();
-      res[l].trace->reserve(N, opt.feedforward.enabled());
-    }
+class BatchRun {
+ public:
+  BatchRun(D d, const BatchJob& job)
+      : d_(d), W_(hn::Lanes(d)), job_(job), nominal_(*job.nominal), traj_(*job.trajectory), g_(*job.gains),
+        opt_(*job.options), schedule_(g_), geo_(d, nominal_), gravity_(hn::Set(d, nominal_.gravity())),
+        N_(traj_.size()), T_(opt_.period), nsub_(std::max(1, opt_.substeps)), h_(T_ / nsub_),
+        ld_(d, nominal_, lane_scenarios(job, lane_scenario_)), rng_(new std::mt19937_64[W_]),
+        normal_(new std::normal_distribution<double>[W_]), ff_(nominal_, traj_, opt_.feedforward), sums_(d) {
+    start_lanes();
   }
-  const V<D> torque_limit = hn::Load(d, ld.torque_limit);
 
-  Measurement<D> mc(d, delay, computation, enc_res);
-  V<D> q[3], qd[3], tau_prev[3];
-  {
+  void run(SimResult* out) {
+    if (opt_.feedforward.enabled() && N_ > 0 && !ff_.at(0, ff_next_))
+      end_all(SimStatus::singular, 0.0, feedforward_singular_message(0.0));
+    live_ = live_mask();
+    for (std::size_t k = 0; k < N_ && !hn::AllFalse(d_, live_); ++k)
+      if (!step(k)) break;
+    for (size_t l = 0; l < W_; ++l)
+      if (alive_[l]) {
+        sums_.lane(d_, l, n_done_).finish(res_[l]);
+        res_[l].end_time = last_t_;
+      }
+    for (int l = 0; l < job_.lanes; ++l) out[l] = std::move(res_[l]);
+  }
+
+ private:
+  // The job's scenarios, the unused lanes on the first scenario's plant (never reported).
+  static const Scenario* const* lane_scenarios(const BatchJob& job, const Scenario** lanes) {
+    for (int l = 0; l < L; ++l) lanes[l] = job.scenarios[l < job.lanes ? l : 0];
+    return lanes;
+  }
+
+  // Per-lane sensors, noise streams, traces and the initial state.
+  void start_lanes() {
+    int delay[L] = {};
+    bool computation[L] = {};
+    double enc_res[L] = {};
     Vec3 e0[L];
-    for (size_t l = 0; l < W; ++l) e0[l] = job.scenarios[static_cast<int>(l) < job.lanes ? l : 0]->plant.initial_error;
+    for (size_t l = 0; l < W_; ++l) {
+      const bool used = static_cast<int>(l) < job_.lanes;
+      const PlantSpec& ps = lane_scenario_[l]->plant;
+      alive_[l] = used;
+      enc_res[l] = ps.encoder_counts > 0 ? 2.0 * M_PI / (ps.encoder_counts * nominal_.params().gear_ratio) : 0.0;
+      delay[l] = ps.delay_steps;
+      computation[l] = ps.delay_kind == DelayKind::computation;
+      any_measurement_ = any_measurement_ || enc_res[l] > 0.0 || delay[l] > 0;
+      rng_[l].seed(ps.disturbance.seed);
+      a_noise_[l] = std::exp(-2.0 * M_PI * ps.disturbance.bandwidth * T_);
+      b_noise_[l] = std::sqrt(1.0 - a_noise_[l] * a_noise_[l]);
+      noise_on_[l] = ps.disturbance.kind == DisturbanceKind::noise;
+      if (noise_on_[l])
+        for (int i = 0; i < 3; ++i) ld_.noise[i][l] = ps.disturbance.amplitude[i] * normal_[l](rng_[l]);
+      if (used && opt_.record_trace) {
+        res_[l].trace.emplace();
+        res_[l].trace->reserve(N_, opt_.feedforward.enabled());
+      }
+      e0[l] = ps.initial_error;
+    }
+    mc_.emplace(d_, delay, computation, enc_res);
     for (int j = 0; j < 3; ++j) {
-      q[j] = hn::Set(d, traj[0].q[j]) + Lane3(d, e0, j);
-      qd[j] = hn::Zero(d);
-      tau_prev[j] = hn::Zero(d);
+      q_[j] = hn::Set(d_, traj_[0].q[j]) + Lane3(d_, e0, j);
+      qd_[j] = hn::Zero(d_);
+      tau_prev_[j] = hn::Zero(d_);
     }
   }
-  // The lanes' own statuses of the last evaluation into `cur` and into `tmp` (simulator.cpp reports them).
-  V<D> cur_status = hn::Set(d, kOk), tmp_status = hn::Set(d, kOk);
-  Eval<D> cur, tmp;
-  Sums<D> sums(d);
-  std::size_t n_done = 0;  // control samples every live lane has accumulated
-  const double max_qd2_allowed = opt.max_joint_speed * opt.max_joint_speed;
 
-  auto end_lane = [&](size_t l, SimStatus st, double t, std::string msg) {
-    sums.lane(d, l, n_done).finish(res[l]);
-    fail_run(res[l], st, t, std::move(msg));
-    alive[l] = false;
-  };
-  auto live_mask = [&] {
-    alignas(64) Lanes a;
-    for (size_t l = 0; l < W; ++l) a[l] = alive[l] ? 1.0 : 0.0;
-    return hn::Load(d, a) != hn::Zero(d);
-  };
-  auto end_all = [&](SimStatus st, double t, const std::string& msg) {
-    for (size_t l = 0; l < W; ++l)
-      if (alive[l]) end_lane(l, st, t, msg);
-  };
+  M<D> live_mask() const {
+    alignas(64) Lanes a = {};
+    for (size_t l = 0; l < W_; ++l) a[l] = alive_[l] ? 1.0 : 0.0;
+    return hn::Load(d_, a) != hn::Zero(d_);
+  }
+  void end_lane(size_t l, SimStatus st, double t, std::string msg) {
+    sums_.lane(d_, l, n_done_).finish(res_[l]);
+    fail_run(res_[l], st, t, std::move(msg));
+    alive_[l] = false;
+  }
+  void end_all(SimStatus st, double t, const std::string& msg) {
+    for (size_t l = 0; l < W_; ++l)
+      if (alive_[l]) end_lane(l, st, t, msg);
+  }
+  // Ends the lanes of `which` with message(lane), then updates the live mask.
+  template <class F>
+  void end_lanes(M<D> which, F message_of) {
+    if (hn::AllFalse(d_, which)) return;
+    const std::uint64_t bits = Bits(d_, which);
+    for (size_t l = 0; l < W_; ++l)
+      if (bits >> l & 1) message_of(l);
+    live_ = live_mask();
+  }
 
-  // Feedforward: one evaluation on the reference per step, the same for every lane (simulator.cpp).
-  const Feedforward& ff = opt.feedforward;
-  ReferenceFeedforward ff_eval(nominal, traj, ff);
-  auto ff_at = [&](std::size_t j, Vec3& o) { return ff_eval.at(j, o); };
-  Vec3 ff_next = Vec3::Zero();
-  if (ff.enabled() && N > 0 && !ff_at(0, ff_next)) end_all(SimStatus::singular, 0.0, feedforward_singular_message(0.0));
-
-  M<D> live = live_mask();
-  double last_t = 0.0;  // the last control sample every live lane reached
-  for (std::size_t k = 0; k < N; ++k) {
-    if (hn::AllFalse(d, live)) break;
-    const double t = static_cast<double>(k) * T;
-    const TrajectorySample& des = traj[k];
+  // One control step; false when the run ends here for every lane.
+  bool step(std::size_t k) {
+    const double t = static_cast<double>(k) * T_;
+    const TrajectorySample& des = traj_[k];
     V<D> dq[3], dqd[3];
-    const bool all_live = hn::AllTrue(d, live);
+    const bool all_live = hn::AllTrue(d_, live_);
     for (int j = 0; j < 3; ++j) {  // ended lanes ride on the reference
-      dq[j] = hn::Set(d, des.q[j]);
-      dqd[j] = hn::Set(d, des.qdot[j]);
+      dq[j] = hn::Set(d_, des.q[j]);
+      dqd[j] = hn::Set(d_, des.qdot[j]);
       if (all_live) continue;
-      q[j] = hn::IfThenElse(live, q[j], dq[j]);
-      qd[j] = hn::IfThenElse(live, qd[j], dqd[j]);
+      q_[j] = hn::IfThenElse(live_, q_[j], dq[j]);
+      qd_[j] = hn::IfThenElse(live_, qd_[j], dqd[j]);
     }
+    V<D> e[3], ed[3], tau[3], qdd[3];
+    M<D> sat;
+    Vec3 tau_ff = Vec3::Zero();
+    if (!control(k, t, dq, dqd, e, ed, tau, sat, tau_ff)) return false;
+    plant_at_sample(k, t, tau, qdd);
+    const V<D> qd2 = Dot<D>(qd_, qd_);
+    end_diverged(t, des, dq, qd2, qdd);
+    if (hn::AllFalse(d_, live_)) return false;
+    V<D> dist[3];
+    accumulate(k, t, des, tau, sat, qd2, qdd, dist);
+    if (opt_.record_trace) record(t, des, e, ed, tau, tau_ff, dist);
+    last_t_ = t;
+    if (k + 1 == N_) return false;
+    integrate(t, tau, qdd);
+    advance_noise();
+    return true;
+  }
 
-    // Measurement and reference, lane by lane where a lane has a delay or an encoder.
-    V<D> e[3], ed[3];
-    if (!any_measurement) {
+  // Sensors, the law, the feedforward and the saturation; false when the feedforward's reference is singular.
+  bool control(std::size_t k, double t, const V<D>* dq, const V<D>* dqd, V<D>* e, V<D>* ed, V<D>* tau, M<D>& sat,
+               Vec3& tau_ff) {
+    if (!any_measurement_) {
       for (int j = 0; j < 3; ++j) {
-        e[j] = dq[j] - q[j];
-        ed[j] = dqd[j] - qd[j];
+        e[j] = dq[j] - q_[j];
+        ed[j] = dqd[j] - qd_[j];
       }
     } else {
-      Measure(d, k, T, traj, q, qd, mc, e, ed);
+      Measure(d_, k, T_, traj_, q_, qd_, *mc_, e, ed);
     }
-
-    V<D> tau[3];
-    Law(d, job.type, g, schedule, e, ed, tau);
-    Vec3 tau_ff = Vec3::Zero();
+    Law(d_, job_.type, g_, schedule_, e, ed, tau);
+    const Feedforward& ff = opt_.feedforward;
     if (ff.enabled()) {
-      tau_ff = ff_next;
-      if (!ff_at(k + 1, ff_next)) {
-        end_all(SimStatus::singular, t, feedforward_singular_message(t + T));
-        break;
+      tau_ff = ff_next_;
+      if (!ff_.at(k + 1, ff_next_)) {
+        end_all(SimStatus::singular, t, feedforward_singular_message(t + T_));
+        return false;
       }
-      if (ff.timing == FeedforwardTiming::midpoint) tau_ff = 0.5 * (tau_ff + ff_next);
-      for (int j = 0; j < 3; ++j) tau[j] = tau[j] + hn::Set(d, tau_ff[j]);
+      if (ff.timing == FeedforwardTiming::midpoint) tau_ff = 0.5 * (tau_ff + ff_next_);
+      for (int j = 0; j < 3; ++j) tau[j] = tau[j] + hn::Set(d_, tau_ff[j]);
     }
-    M<D> sat = hn::Not(hn::Zero(d) == hn::Zero(d));  // all false
+    const V<D> limit = hn::Load(d_, ld_.torque_limit);
+    sat = hn::Not(hn::Zero(d_) == hn::Zero(d_));  // all false
     for (int j = 0; j < 3; ++j) {
-      const M<D> at_limit = hn::Abs(tau[j]) >= torque_limit;
-      tau[j] = hn::IfThenElse(at_limit, hn::CopySign(torque_limit, tau[j]), tau[j]);
+      const M<D> at_limit = hn::Abs(tau[j]) >= limit;
+      tau[j] = hn::IfThenElse(at_limit, hn::CopySign(limit, tau[j]), tau[j]);
       sat = hn::Or(sat, at_limit);
     }
+    return true;
+  }
 
-    // Plant at the sample instant (verlet reuses the end of the previous period).
-    V<D> qdd[3];
-    if (opt.integrator == Integrator::verlet && k > 0) {
-      Accel(d, ld, cur, t, qd, tau, qdd);
+  // The plant at the sample instant (verlet reuses the end of the previous period); ends the lanes whose
+  // kinematics failed there, and those at a serial singularity.
+  void plant_at_sample(std::size_t k, double t, const V<D>* tau, V<D>* qdd) {
+    if (opt_.integrator == Integrator::verlet && k > 0) {
+      Accel(d_, ld_, cur_, t, qd_, tau, qdd);
     } else {
-      Terms(d, geo, q, qd, cur);
-      cur_status = hn::IfThenElse(live, cur.status, cur_status);
-      Assemble(d, ld, gravity, cur);
-      Accel(d, ld, cur, t, qd, tau, qdd);
-      const M<D> failed = hn::And(live, hn::Or(cur_status == hn::Set(d, kUnreachable), cur_status == hn::Set(d, kParallel)));
-      if (!hn::AllFalse(d, failed)) {
-        alignas(64) Lanes st;
-        hn::Store(cur_status, d, st);
-        const std::uint64_t bits = Bits(d, failed);
-        for (size_t l = 0; l < W; ++l)
-          if (bits >> l & 1) end_lane(l, plant_failure(status_of(st[l])), t, plant_at_message(status_of(st[l]), t));
-        live = live_mask();
-      }
+      Terms(d_, geo_, q_, qd_, cur_);
+      cur_status_ = hn::IfThenElse(live_, cur_.status, cur_status_);
+      Assemble(d_, ld_, gravity_, cur_);
+      Accel(d_, ld_, cur_, t, qd_, tau, qdd);
+      alignas(64) Lanes st;
+      hn::Store(cur_status_, d_, st);
+      end_lanes(hn::And(live_, failed_status(cur_status_)), [&](size_t l) {
+        end_lane(l, plant_failure(status_of(st[l])), t, plant_at_message(status_of(st[l]), t));
+      });
     }
-    const M<D> serial = hn::And(live, cur_status == hn::Set(d, kSerial));
-    if (!hn::AllFalse(d, serial)) {
-      const std::uint64_t bits = Bits(d, serial);
-      for (size_t l = 0; l < W; ++l)
-        if (bits >> l & 1) end_lane(l, SimStatus::singular, t, serial_message(t));
-      live = live_mask();
-    }
-    const V<D> qd2 = Dot<D>(qd, qd);
-    V<D> q_err = hn::Abs(dq[0] - q[0]);
-    q_err = StdMax<D>(q_err, hn::Abs(dq[1] - q[1]));
-    q_err = StdMax<D>(q_err, hn::Abs(dq[2] - q[2]));
-    M<D> finite = hn::And(qd2 <= hn::Set(d, max_qd2_allowed), q_err <= hn::Set(d, opt.max_tracking_error));
-    for (int j = 0; j < 3; ++j) finite = hn::And(finite, hn::And(hn::IsFinite(qdd[j]), hn::IsFinite(q[j])));
-    const M<D> diverged = hn::AndNot(finite, live);
-    if (!hn::AllFalse(d, diverged)) {
-      const std::uint64_t bits = Bits(d, diverged);
-      const Vec3 dqv = des.q;
-      for (size_t l = 0; l < W; ++l)
-        if (bits >> l & 1) {
-          const Vec3 ql = LaneOf(d, q, l), qdl = LaneOf(d, qd, l);
-          end_lane(l, SimStatus::diverged, t, diverged_message(t, qdl.squaredNorm(), (dqv - ql).cwiseAbs().maxCoeff()));
-        }
-      live = live_mask();
-    }
-    if (hn::AllFalse(d, live)) break;
+    end_lanes(hn::And(live_, cur_status_ == hn::Set(d_, kSerial)),
+              [&](size_t l) { end_lane(l, SimStatus::singular, t, serial_message(t)); });
+  }
+  M<D> failed_status(V<D> status) const {
+    return hn::Or(status == hn::Set(d_, kUnreachable), status == hn::Set(d_, kParallel));
+  }
 
-    // Metrics (run_record.hpp), every lane; an ended lane's sums were taken when it ended.
+  void end_diverged(double t, const TrajectorySample& des, const V<D>* dq, V<D> qd2, const V<D>* qdd) {
+    V<D> q_err = hn::Abs(dq[0] - q_[0]);
+    q_err = StdMax<D>(q_err, hn::Abs(dq[1] - q_[1]));
+    q_err = StdMax<D>(q_err, hn::Abs(dq[2] - q_[2]));
+    const double max_qd2 = opt_.max_joint_speed * opt_.max_joint_speed;
+    M<D> fine = hn::And(qd2 <= hn::Set(d_, max_qd2), q_err <= hn::Set(d_, opt_.max_tracking_error));
+    for (int j = 0; j < 3; ++j) fine = hn::And(fine, hn::And(hn::IsFinite(qdd[j]), hn::IsFinite(q_[j])));
+    end_lanes(hn::AndNot(fine, live_), [&](size_t l) {
+      const Vec3 ql = LaneOf(d_, q_, l), qdl = LaneOf(d_, qd_, l);
+      end_lane(l, SimStatus::diverged, t, diverged_message(t, qdl.squaredNorm(), (des.q - ql).cwiseAbs().maxCoeff()));
+    });
+  }
+
+  // The metrics' sums (run_record.hpp) on every lane (an ended lane's were taken when it ended), and d(t) of (3).
+  void accumulate(std::size_t k, double t, const TrajectorySample& des, const V<D>* tau, M<D> sat, V<D> qd2,
+                  const V<D>* qdd, V<D>* dist) {
+    Sums<D>& s = sums_;
     V<D> ex[3];
-    for (int j = 0; j < 3; ++j) ex[j] = cur.x[j] - hn::Set(d, des.x[j]);
-    sums.se_x = sums.se_x + ex[0] * ex[0];
-    sums.se_y = sums.se_y + ex[1] * ex[1];
-    sums.se_z = sums.se_z + ex[2] * ex[2];
-    sums.last_ex2 = Dot<D>(ex, ex);
-    sums.max_ex2 = StdMax<D>(sums.max_ex2, sums.last_ex2);
-    if (t >= opt.settle_time) sums.max_settled2 = StdMax<D>(sums.max_settled2, sums.last_ex2);
-    sums.sum_tau2 = sums.sum_tau2 + Dot<D>(tau, tau);
-    const V<D> peak = hn::Max(hn::Max(hn::Abs(tau[0]), hn::Abs(tau[1])), hn::Abs(tau[2]));
-    sums.peak = StdMax<D>(sums.peak, peak);
+    for (int j = 0; j < 3; ++j) ex[j] = cur_.x[j] - hn::Set(d_, des.x[j]);
+    s.se_x = s.se_x + ex[0] * ex[0];
+    s.se_y = s.se_y + ex[1] * ex[1];
+    s.se_z = s.se_z + ex[2] * ex[2];
+    s.last_ex2 = Dot<D>(ex, ex);
+    s.max_ex2 = StdMax<D>(s.max_ex2, s.last_ex2);
+    if (t >= opt_.settle_time) s.max_settled2 = StdMax<D>(s.max_settled2, s.last_ex2);
+    s.sum_tau2 = s.sum_tau2 + Dot<D>(tau, tau);
+    s.peak = StdMax<D>(s.peak, hn::Max(hn::Max(hn::Abs(tau[0]), hn::Abs(tau[1])), hn::Abs(tau[2])));
     if (k > 0)
-      sums.sum_dtau = sums.sum_dtau + ((hn::Abs(tau[0] - tau_prev[0]) + hn::Abs(tau[1] - tau_prev[1])) + hn::Abs(tau[2] - tau_prev[2]));
-    sums.n_sat = sums.n_sat + hn::IfThenElseZero(sat, hn::Set(d, 1.0));
-    sums.max_qd2 = StdMax<D>(sums.max_qd2, qd2);
-    for (int j = 0; j < 3; ++j) tau_prev[j] = tau[j];
-    ++n_done;
-
-    V<D> dist[3] = {hn::Zero(d), hn::Zero(d), hn::Zero(d)};
-    if (opt.compute_disturbance) {
-      // (3) with the nominal masses: DynamicsTerms::torque.
-      const V<D> Ib = hn::Set(d, nominal.I_b()), mnt = hn::Set(d, nominal.m_nt()), kb = hn::Set(d, nominal.arm_gravity_lever());
-      for (int i = 0; i < 3; ++i) {
-        const V<D> JtJq = MatRow<D>(i, cur.JtJ[kSym[i][0]], cur.JtJ[kSym[i][1]], cur.JtJ[kSym[i][2]], qdd);
-        const V<D> torque = (Ib * qdd[i] + mnt * ((JtJq + cur.JJq[i]) + gravity * cur.Jtez[i])) - kb * cur.cq[i];
-        dist[i] = tau[i] - torque;
-      }
-      sums.max_d2 = StdMax<D>(sums.max_d2, Dot<D>(dist, dist));
+      s.sum_dtau = s.sum_dtau + ((hn::Abs(tau[0] - tau_prev_[0]) + hn::Abs(tau[1] - tau_prev_[1])) + hn::Abs(tau[2] - tau_prev_[2]));
+    s.n_sat = s.n_sat + hn::IfThenElseZero(sat, hn::Set(d_, 1.0));
+    s.max_qd2 = StdMax<D>(s.max_qd2, qd2);
+    for (int j = 0; j < 3; ++j) tau_prev_[j] = tau[j];
+    ++n_done_;
+    for (int j = 0; j < 3; ++j) dist[j] = hn::Zero(d_);
+    if (!opt_.compute_disturbance) return;
+    // (3) with the nominal masses: DynamicsTerms::torque.
+    const V<D> Ib = hn::Set(d_, nominal_.I_b()), mnt = hn::Set(d_, nominal_.m_nt()), kb = hn::Set(d_, nominal_.arm_gravity_lever());
+    for (int i = 0; i < 3; ++i) {
+      const V<D> JtJq = MatRow<D>(i, cur_.JtJ[kSym[i][0]], cur_.JtJ[kSym[i][1]], cur_.JtJ[kSym[i][2]], qdd);
+      const V<D> torque = (Ib * qdd[i] + mnt * ((JtJq + cur_.JJq[i]) + gravity_ * cur_.Jtez[i])) - kb * cur_.cq[i];
+      dist[i] = tau[i] - torque;
     }
-    if (opt.record_trace) {
-      for (size_t l = 0; l < W; ++l) {
-        if (!alive[l]) continue;
-        Trace& tr = *res[l].trace;
-        const Vec3 el = LaneOf(d, e, l), edl = LaneOf(d, ed, l), taul = LaneOf(d, tau, l);
-        tr.t.push_back(t);
-        tr.x_d.push_back(des.x);
-        tr.x.push_back(LaneOf(d, cur.x, l));
-        tr.q_d.push_back(des.q);
-        tr.qdot_d.push_back(des.qdot);
-        tr.qddot_d.push_back(des.qddot);
-        tr.q.push_back(LaneOf(d, q, l));
-        tr.qdot.push_back(LaneOf(d, qd, l));
-        tr.tau.push_back(taul);
-        if (ff.enabled()) tr.tau_ff.push_back(tau_ff);
-        tr.d.push_back(LaneOf(d, dist, l));
-        tr.s.push_back(edl + g.lambda * el);
-      }
-    }
-    last_t = t;
-    if (k + 1 == N) break;
+    s.max_d2 = StdMax<D>(s.max_d2, Dot<D>(dist, dist));
+  }
 
-    // Integrate over [t, t + T] with tau held; `ok` per lane as simulator.cpp's, statuses only where it evaluates.
-    M<D> ok = live;
-    const V<D> vh = hn::Set(d, h), half_h = hn::Set(d, 0.5 * h);
+  void record(double t, const TrajectorySample& des, const V<D>* e, const V<D>* ed, const V<D>* tau, const Vec3& tau_ff,
+              const V<D>* dist) {
+    for (size_t l = 0; l < W_; ++l) {
+      if (!alive_[l]) continue;
+      Trace& tr = *res_[l].trace;
+      const Vec3 el = LaneOf(d_, e, l), edl = LaneOf(d_, ed, l);
+      tr.t.push_back(t);
+      tr.x_d.push_back(des.x);
+      tr.x.push_back(LaneOf(d_, cur_.x, l));
+      tr.q_d.push_back(des.q);
+      tr.qdot_d.push_back(des.qdot);
+      tr.qddot_d.push_back(des.qddot);
+      tr.q.push_back(LaneOf(d_, q_, l));
+      tr.qdot.push_back(LaneOf(d_, qd_, l));
+      tr.tau.push_back(LaneOf(d_, tau, l));
+      if (opt_.feedforward.enabled()) tr.tau_ff.push_back(tau_ff);
+      tr.d.push_back(LaneOf(d_, dist, l));
+      tr.s.push_back(edl + g_.lambda * el);
+    }
+  }
+
+  // Integrates over [t, t + T] with tau held; `ok` per lane as simulator.cpp's, statuses only where it evaluates.
+  // Ends the lanes whose kinematics failed on the way.
+  void integrate(double t, const V<D>* tau, V<D>* qdd) {
+    M<D> ok = live_;
+    const double h = h_;
+    const V<D> vh = hn::Set(d_, h), half_h = hn::Set(d_, 0.5 * h);
+    V<D>* q = q_;
+    V<D>* qd = qd_;
     auto eval = [&](double te, const V<D>* qe, const V<D>* qde, Eval<D>& ev, V<D>& status, V<D>* acc) {
-      Terms(d, geo, qe, qde, ev);
+      Terms(d_, geo_, qe, qde, ev);
       status = hn::IfThenElse(ok, ev.status, status);
-      ok = hn::And(ok, hn::Not(hn::Or(ev.status == hn::Set(d, kUnreachable), ev.status == hn::Set(d, kParallel))));
-      Assemble(d, ld, gravity, ev);
-      Accel(d, ld, ev, te, qde, tau, acc);
+      ok = hn::AndNot(failed_status(ev.status), ok);
+      Assemble(d_, ld_, gravity_, ev);
+      Accel(d_, ld_, ev, te, qde, tau, acc);
     };
-    for (int jsub = 0; jsub < nsub && !hn::AllFalse(d, ok); ++jsub) {
+    for (int jsub = 0; jsub < nsub_ && !hn::AllFalse(d_, ok); ++jsub) {
       const double ts = t + jsub * h;
       V<D> a1[3] = {qdd[0], qdd[1], qdd[2]};
-      if (jsub > 0) Accel(d, ld, cur, ts, qd, tau, a1);
-      switch (opt.integrator) {
+      if (jsub > 0) Accel(d_, ld_, cur_, ts, qd, tau, a1);
+      switch (opt_.integrator) {
         case Integrator::semi_implicit_euler:
           for (int j = 0; j < 3; ++j) {
             qd[j] = qd[j] + vh * a1[j];
             q[j] = q[j] + vh * qd[j];
           }
-          if (jsub + 1 < nsub) eval(ts + h, q, qd, cur, cur_status, qdd);
+          if (jsub + 1 < nsub_) eval(ts + h, q, qd, cur_, cur_status_, qdd);
           break;
         case Integrator::verlet: {
-          const V<D> hh = hn::Set(d, 0.5 * h * h);
+          const V<D> hh = hn::Set(d_, 0.5 * h * h);
           V<D> v_pred[3], a2[3];
           for (int j = 0; j < 3; ++j) {
             q[j] = q[j] + (vh * qd[j] + hh * a1[j]);
             v_pred[j] = qd[j] + vh * a1[j];
           }
-          eval(ts + h, q, v_pred, cur, cur_status, a2);
+          eval(ts + h, q, v_pred, cur_, cur_status_, a2);
           for (int j = 0; j < 3; ++j) qd[j] = qd[j] + half_h * (a1[j] + a2[j]);
           break;
         }
@@ -843,12 +880,12 @@ void Run(D d, const BatchJob& job, SimResult* out) {
             qm[j] = q[j] + half_h * qd[j];
             vm[j] = qd[j] + half_h * a1[j];
           }
-          eval(ts + 0.5 * h, qm, vm, tmp, tmp_status, a2);
+          eval(ts + 0.5 * h, qm, vm, tmp_, tmp_status_, a2);
           for (int j = 0; j < 3; ++j) {
             q[j] = q[j] + vh * (qd[j] + half_h * a1[j]);
             qd[j] = qd[j] + vh * a2[j];
           }
-          if (jsub + 1 < nsub) eval(ts + h, q, qd, cur, cur_status, qdd);
+          if (jsub + 1 < nsub_) eval(ts + h, q, qd, cur_, cur_status_, qdd);
           break;
         }
         case Integrator::rk4: {
@@ -857,51 +894,81 @@ void Run(D d, const BatchJob& job, SimResult* out) {
             v2[j] = qd[j] + half_h * a1[j];
             qs[j] = q[j] + half_h * qd[j];
           }
-          eval(ts + 0.5 * h, qs, v2, tmp, tmp_status, a2);
+          eval(ts + 0.5 * h, qs, v2, tmp_, tmp_status_, a2);
           for (int j = 0; j < 3; ++j) {
             v3[j] = qd[j] + half_h * a2[j];
             qs[j] = q[j] + half_h * v2[j];
           }
-          eval(ts + 0.5 * h, qs, v3, tmp, tmp_status, a3);
+          eval(ts + 0.5 * h, qs, v3, tmp_, tmp_status_, a3);
           for (int j = 0; j < 3; ++j) {
             v4[j] = qd[j] + vh * a3[j];
             qs[j] = q[j] + vh * v3[j];
           }
-          eval(ts + h, qs, v4, tmp, tmp_status, a4);
-          const V<D> h6 = hn::Set(d, h / 6.0), two = hn::Set(d, 2.0);
+          eval(ts + h, qs, v4, tmp_, tmp_status_, a4);
+          const V<D> h6 = hn::Set(d_, h / 6.0), two = hn::Set(d_, 2.0);
           for (int j = 0; j < 3; ++j) {
             q[j] = q[j] + h6 * (((qd[j] + two * v2[j]) + two * v3[j]) + v4[j]);
             qd[j] = qd[j] + h6 * (((a1[j] + two * a2[j]) + two * a3[j]) + a4[j]);
           }
-          if (jsub + 1 < nsub) eval(ts + h, q, qd, cur, cur_status, qdd);
+          if (jsub + 1 < nsub_) eval(ts + h, q, qd, cur_, cur_status_, qdd);
           break;
         }
       }
     }
-    const M<D> failed = hn::AndNot(ok, live);
-    if (!hn::AllFalse(d, failed)) {
-      alignas(64) Lanes cs, ts_;
-      hn::Store(cur_status, d, cs);
-      hn::Store(tmp_status, d, ts_);
-      const std::uint64_t bits = Bits(d, failed);
-      for (size_t l = 0; l < W; ++l)
-        if (bits >> l & 1) {
-          const KinStatus st = cs[l] != kOk ? status_of(cs[l]) : status_of(ts_[l]);
-          end_lane(l, plant_failure(st), t, plant_between_message(st, t, T));
-        }
-      live = live_mask();
-    }
-    for (size_t l = 0; l < W; ++l)  // band-limited noise: first-order AR(1), held per period
-      if (alive[l] && noise_on[l])
-        for (int i = 0; i < 3; ++i)
-          ld.noise[i][l] = a_noise[l] * ld.noise[i][l] + b_noise[l] * ld.w_amplitude[i][l] * normal[l](rng[l]);
+    alignas(64) Lanes cs, ts;
+    hn::Store(cur_status_, d_, cs);
+    hn::Store(tmp_status_, d_, ts);
+    end_lanes(hn::AndNot(ok, live_), [&](size_t l) {
+      const KinStatus st = cs[l] != kOk ? status_of(cs[l]) : status_of(ts[l]);
+      end_lane(l, plant_failure(st), t, plant_between_message(st, t, T_));
+    });
   }
-  for (size_t l = 0; l < W; ++l)
-    if (alive[l]) {
-      sums.lane(d, l, n_done).finish(res[l]);
-      res[l].end_time = last_t;
-    }
-  for (int l = 0; l < job.lanes; ++l) out[l] = std::move(res[l]);
+
+  void advance_noise() {  // band-limited noise: first-order AR(1), held per period
+    for (size_t l = 0; l < W_; ++l)
+      if (alive_[l] && noise_on_[l])
+        for (int i = 0; i < 3; ++i)
+          ld_.noise[i][l] = a_noise_[l] * ld_.noise[i][l] + b_noise_[l] * ld_.w_amplitude[i][l] * normal_[l](rng_[l]);
+  }
+
+  D d_;
+  const size_t W_;
+  const BatchJob& job_;
+  const DeltaModel& nominal_;
+  const Trajectory& traj_;
+  const Gains& g_;
+  const SimOptions& opt_;
+  const GainSchedule schedule_;
+  const Geometry<D> geo_;
+  const V<D> gravity_;
+  const std::size_t N_;
+  const double T_;
+  const int nsub_;
+  const double h_;
+  const Scenario* lane_scenario_[L] = {};
+  LaneData<D> ld_;
+  std::unique_ptr<std::mt19937_64[]> rng_;
+  std::unique_ptr<std::normal_distribution<double>[]> normal_;
+  ReferenceFeedforward ff_;
+  Vec3 ff_next_ = Vec3::Zero();  // tau_ff at the next sample
+  std::optional<Measurement<D>> mc_;
+  bool any_measurement_ = false;  // a lane with a delay or an encoder
+  SimResult res_[L];
+  bool alive_[L] = {}, noise_on_[L] = {};
+  double a_noise_[L] = {}, b_noise_[L] = {};
+  V<D> q_[3], qd_[3], tau_prev_[3];
+  // The lanes' own statuses of the last evaluation into `cur` and into `tmp` (simulator.cpp reports them).
+  Eval<D> cur_, tmp_;
+  V<D> cur_status_ = hn::Set(d_, kOk), tmp_status_ = hn::Set(d_, kOk);
+  Sums<D> sums_;
+  std::size_t n_done_ = 0;  // control samples every live lane has accumulated
+  M<D> live_;
+  double last_t_ = 0.0;     // the last control sample every live lane reached
+};
+
+template <class D>
+void Run(D d, const BatchJob& job, SimResult* out) {
+  BatchRun<D>(d, job).run(out);
 }
 
 }  // namespace
