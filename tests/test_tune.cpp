@@ -216,6 +216,9 @@ TEST_CASE("The batched simulator changes nothing in a tune: every evaluation as 
     for (int i = 0; i <= kPhiIndex; ++i) CHECK(gain_value(batched.best, i) == gain_value(scalar.best, i));
     CHECK(batched.best_result.l_d_used == scalar.best_result.l_d_used);
   }
+  TuneOptions bad;
+  bad.batch_width = 3;
+  CHECK_THROWS_WITH(tune(case1(), cfg, b, std::nullopt, bad), Catch::Contains("batch_width 3"));
 }
 
 TEST_CASE("Ctrl-C (SIGINT) stops tune and leaves a valid gains file with the best feasible gains", "[tune][cli]") {

@@ -368,6 +368,8 @@ TuneConfig searched_config(const TuneConfig& in, const TuneOptions& o) {
   if (!cfg.is_valid(&err)) throw std::invalid_argument(err);
   if (o.threads < 1 || o.threads > kMaxTuneThreads)
     throw std::invalid_argument(fmt::format("--threads {}: expected 1 to {}", o.threads, kMaxTuneThreads));
+  if (o.batch_width != 0 && o.batch_width != 1 && o.batch_width != 4 && o.batch_width != 8)
+    throw std::invalid_argument(fmt::format("batch_width {}: expected 0 (the widest), 1 (scalar), 4 or 8", o.batch_width));
   return cfg;
 }
 
