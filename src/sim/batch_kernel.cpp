@@ -239,17 +239,34 @@ HWY_INLINE void Terms(D d, const Geometry<D>& g, const V<D>* q, const V<D>* qd, 
   }
 }
 
-// f(x) lane by lane for the lanes of mask m (the others keep x): the C library's tanh and sin, as simulate() calls
-// them (their results depend on the library and the processor, so only the library can give the same bits).
+// One mask per lane: lane l alone. A lane's new value goes in by a broadcast and a masked blend, all in registers:
+// writing it into a stored copy of the vector and loading that back would stall the load until the narrow store
+// reaches the cache (a failed store-to-load forward, tens of cycles on the run's critical path).
+template <class D>
+struct LaneSet {
+  M<D> at[L];
+  explicit LaneSet(D d) {
+    for (size_t l = 0; l < hn::Lanes(d); ++l) at[l] = hn::Iota(d, 0.0) == hn::Set(d, static_cast<double>(l));
+  }
+  // v with lane l replaced by x.
+  HWY_INLINE V<D> put(D d, V<D> v, size_t l, double x) const { return hn::IfThenElse(at[l], hn::Set(d, x), v); }
+};
+
+// Calls f(l, x_l) for every lane l of mask m, in increasing order.
 template <class D, class F>
-HWY_INLINE V<D> PerLane(D d, M<D> m, V<D> others, V<D> x, F f) {
-  alignas(64) Lanes a, out;
-  hn::Store(x, d, a);
-  hn::Store(others, d, out);
-  const std::uint64_t bits = Bits(d, m);
-  for (size_t l = 0; l < hn::Lanes(d); ++l)
-    if (bits >> l & 1) out[l] = f(a[l]);
-  return hn::Load(d, out);
+HWY_INLINE void ForLanes(D d, M<D> m, F f) {
+  for (std::uint64_t bits = Bits(d, m); bits != 0; bits &= bits - 1) f(hwy::Num0BitsBelowLS1Bit_Nonzero64(bits));
+}
+
+// f(x) lane by lane for the lanes of mask m (the others keep `others`): the C library's tanh and sin, as simulate()
+// calls them (their results depend on the library and the processor, so only the library can give the same bits).
+template <class D, class F>
+HWY_INLINE V<D> PerLane(D d, const LaneSet<D>& lanes, M<D> m, V<D> others, V<D> x, F f) {
+  alignas(64) Lanes a;
+  hn::Store(x, d, a);  // read back one lane at a time: a narrow load forwards from the wide store
+  V<D> out = others;
+  ForLanes(d, m, [&](size_t l) { out = lanes.put(d, out, l, f(l, a[l])); });
+  return out;
 }
 
 // Per-lane masses of the plant (plant_params), torque limits, friction and disturbance w(t) of (1).
@@ -258,16 +275,18 @@ struct LaneData {
   alignas(64) Lanes I_b, m_nt, k_b, torque_limit;
   alignas(64) Lanes viscous[3], coulomb[3], coulomb_velocity, tanh_one_speed;  // 19.6 v_c
   alignas(64) Lanes w_start, w_omega, w_phase, w_amplitude[3];  // w_omega = 2 pi f
-  alignas(64) Lanes noise[3];                                    // the noise kind's w, held per period
+  alignas(64) Lanes noise[3];  // the noise kind's w, held per period (the lanes' values; `noise_w` holds them too)
+  V<D> noise_w[3];
+  LaneSet<D> lanes;
   M<D> friction, coulomb_on[3], disturbance, step, sine, noise_kind;
   bool any_friction = false, any_coulomb[3] = {}, any_disturbance = false, any_sine = false;
   mutable double sine_t = std::nan("");  // the time of sine_value, the sine lanes' sin(omega (t - start) + phase)
   mutable V<D> sine_value;
 
-  LaneData(D d, const DeltaModel& nominal, const Scenario* const* lanes) {
+  LaneData(D d, const DeltaModel& nominal, const Scenario* const* scenarios) : lanes(d) {
     alignas(64) Lanes has_f, has_c[3], has_w, is_step, is_sine, is_noise;
     for (size_t l = 0; l < hn::Lanes(d); ++l) {
-      const PlantSpec& ps = lanes[l]->plant;
+      const PlantSpec& ps = scenarios[l]->plant;
       const DeltaModel plant(plant_params(nominal.params(), ps));
       I_b[l] = plant.I_b();
       m_nt[l] = plant.m_nt();
@@ -297,6 +316,7 @@ struct LaneData {
       any_sine = any_sine || is_sine[l] != 0.0;
     }
     sine_value = hn::Zero(d);
+    for (int j = 0; j < 3; ++j) noise_w[j] = hn::Zero(d);
     auto mask = [&](const Lanes& a) { return hn::Load(d, a) != hn::Zero(d); };
     friction = mask(has_f);
     for (int j = 0; j < 3; ++j) coulomb_on[j] = mask(has_c[j]);
@@ -327,11 +347,19 @@ HWY_INLINE void Assemble(D d, const LaneData<D>& ld, V<D> gravity, Eval<D>& e) {
   e.Minv[5] = c22 * inv_det;
 }
 
-// PlantOde::accel: qddot = M^-1 (tau - friction(qd) - w(t) - h) on every lane; friction and w subtracted only where a
-// lane has them, as simulate() does (w = 0 before its onset: subtracting it changes nothing).
+// The plant's torques besides the law's, friction(qd) and w(t) of (1), for every lane: they depend on the velocity
+// and the time only, not on the configuration, so they are computed before the dynamics terms of the same state.
+// The C library calls they need then run while the long dependency chain of Terms is in flight instead of after it.
 template <class D>
-HWY_INLINE void Accel(D d, const LaneData<D>& ld, const Eval<D>& e, double t, const V<D>* qd, const V<D>* tau, V<D>* qdd) {
-  V<D> rhs[3] = {tau[0], tau[1], tau[2]};
+struct PlantLoad {
+  V<D> friction[3], w[3];
+  M<D> w_on;
+};
+
+// PlantOde::friction and PlantOde::disturbance (simulator.cpp) on every lane (zero, unused, where a lane has none).
+template <class D>
+HWY_INLINE PlantLoad<D> Load(D d, const LaneData<D>& ld, double t, const V<D>* qd) {
+  PlantLoad<D> pl;
   if (ld.any_friction) {
     for (int j = 0; j < 3; ++j) {
       V<D> f = hn::Load(d, ld.viscous[j]) * qd[j];
@@ -341,49 +369,54 @@ HWY_INLINE void Accel(D d, const LaneData<D>& ld, const Eval<D>& e, double t, co
         // |qdot| >= 19.6 v_c guarantees that, so those lanes skip the call (and the division).
         const M<D> call = hn::AndNot(hn::Abs(qd[j]) >= hn::Load(d, ld.tanh_one_speed), ld.coulomb_on[j]);
         V<D> th = hn::CopySign(hn::Set(d, 1.0), qd[j]);
-        if (!hn::AllFalse(d, call)) {
-          alignas(64) Lanes v, out;
-          hn::Store(qd[j], d, v);
-          hn::Store(th, d, out);
-          const std::uint64_t bits = Bits(d, call);
-          for (size_t l = 0; l < hn::Lanes(d); ++l)
-            if (bits >> l & 1) out[l] = std::tanh(v[l] / ld.coulomb_velocity[l]);
-          th = hn::Load(d, out);
-        }
+        if (!hn::AllFalse(d, call))
+          th = PerLane(d, ld.lanes, call, th, qd[j], [&](size_t l, double v) { return std::tanh(v / ld.coulomb_velocity[l]); });
         f = hn::IfThenElse(ld.coulomb_on[j], f + hn::Load(d, ld.coulomb[j]) * th, f);
       }
-      rhs[j] = hn::IfThenElse(ld.friction, rhs[j] - f, rhs[j]);
+      pl.friction[j] = f;
     }
   }
   if (ld.any_disturbance) {
     const V<D> tv = hn::Set(d, t), start = hn::Load(d, ld.w_start);
-    const M<D> on = hn::AndNot(tv < start, ld.disturbance);
+    pl.w_on = hn::AndNot(tv < start, ld.disturbance);
     V<D> s = hn::Zero(d);
     if (ld.any_sine) {
       // The library's sin per sine lane, cached by time: a period's last evaluation and the next period's first
       // are often at the same t (k T + T == (k + 1) T for about three steps in four).
       if (t != ld.sine_t) {
         ld.sine_t = t;
-        ld.sine_value = PerLane(d, ld.sine, hn::Zero(d), hn::Load(d, ld.w_omega) * (tv - start) + hn::Load(d, ld.w_phase),
-                                [](double x) { return std::sin(x); });
+        ld.sine_value = PerLane(d, ld.lanes, ld.sine, hn::Zero(d),
+                                hn::Load(d, ld.w_omega) * (tv - start) + hn::Load(d, ld.w_phase),
+                                [](size_t, double x) { return std::sin(x); });
       }
       s = ld.sine_value;
     }
     for (int j = 0; j < 3; ++j) {
       const V<D> a = hn::Load(d, ld.w_amplitude[j]);
-      const V<D> w = hn::IfThenElse(ld.step, a, hn::IfThenElse(ld.sine, a * s, hn::Load(d, ld.noise[j])));
-      rhs[j] = hn::IfThenElse(on, rhs[j] - w, rhs[j]);
+      pl.w[j] = hn::IfThenElse(ld.step, a, hn::IfThenElse(ld.sine, a * s, ld.noise_w[j]));
     }
   }
+  return pl;
+}
+
+// PlantOde::accel: qddot = M^-1 (tau - friction(qd) - w(t) - h) on every lane; friction and w subtracted only where a
+// lane has them, as simulate() does (w = 0 before its onset: subtracting it changes nothing).
+template <class D>
+HWY_INLINE void Accel(const LaneData<D>& ld, const Eval<D>& e, const PlantLoad<D>& pl, const V<D>* tau, V<D>* qdd) {
   V<D> v[3];
-  for (int j = 0; j < 3; ++j) v[j] = rhs[j] - e.h[j];
+  for (int j = 0; j < 3; ++j) {
+    V<D> rhs = tau[j];
+    if (ld.any_friction) rhs = hn::IfThenElse(ld.friction, rhs - pl.friction[j], rhs);
+    if (ld.any_disturbance) rhs = hn::IfThenElse(pl.w_on, rhs - pl.w[j], rhs);
+    v[j] = rhs - e.h[j];
+  }
   for (int i = 0; i < 3; ++i)
     qdd[i] = MatRow<D>(i, e.Minv[kSym[i][0]], e.Minv[kSym[i][1]], e.Minv[kSym[i][2]], v);
 }
 
 // (13)-(14) on every lane: GainSchedule::Piece::gain, the library's pow lane by lane inside the clamps' band.
 template <class D>
-HWY_INLINE V<D> Gain(D d, const GainSchedule::Piece& p, V<D> e) {
+HWY_INLINE V<D> Gain(D d, const LaneSet<D>& lanes, const GainSchedule::Piece& p, V<D> e) {
   if (p.constant) return hn::Set(d, p.k_below);
   V<D> x = hn::Abs(e);
   const V<D> delta = hn::Set(d, p.delta);
@@ -392,24 +425,19 @@ HWY_INLINE V<D> Gain(D d, const GainSchedule::Piece& p, V<D> e) {
   const V<D> k = hn::IfThenElse(below, hn::Set(d, p.k_below), hn::Set(d, p.k_above));
   const M<D> band = hn::Not(hn::Or(below, above));
   if (hn::AllFalse(d, band)) return k;
-  alignas(64) Lanes xs, ks;
-  hn::Store(x, d, xs);
-  hn::Store(k, d, ks);
-  const std::uint64_t bits = Bits(d, band);
-  for (size_t l = 0; l < hn::Lanes(d); ++l)
-    if (bits >> l & 1) ks[l] = std::clamp(p.K0 * std::pow(xs[l], p.alpha - 1.0), p.kmin, p.kmax);
-  return hn::Load(d, ks);
+  return PerLane(d, lanes, band, k, x,
+                 [&](size_t, double xl) { return std::clamp(p.K0 * std::pow(xl, p.alpha - 1.0), p.kmin, p.kmax); });
 }
 
 // control_torque (controller.cpp) on every lane.
 template <class D>
-HWY_INLINE void Law(D d, ControllerType type, const Gains& g, const GainSchedule& sched, const V<D>* e, const V<D>* ed,
-                    V<D>* tau) {
+HWY_INLINE void Law(D d, const LaneSet<D>& lanes, ControllerType type, const Gains& g, const GainSchedule& sched,
+                    const V<D>* e, const V<D>* ed, V<D>* tau) {
   const bool nonlinear = (type == ControllerType::npd || type == ControllerType::npdsmc);
   const bool smc = (type == ControllerType::pdsmc || type == ControllerType::npdsmc);
   for (int i = 0; i < 3; ++i) {
-    const V<D> kp = nonlinear ? Gain(d, sched.proportional(), e[i]) : hn::Set(d, g.K_p0);
-    const V<D> kd = nonlinear ? Gain(d, sched.derivative(), ed[i]) : hn::Set(d, g.K_d0);
+    const V<D> kp = nonlinear ? Gain(d, lanes, sched.proportional(), e[i]) : hn::Set(d, g.K_p0);
+    const V<D> kd = nonlinear ? Gain(d, lanes, sched.derivative(), ed[i]) : hn::Set(d, g.K_d0);
     tau[i] = kp * e[i] + kd * ed[i];
     if (smc) {
       const V<D> s = ed[i] + hn::Set(d, g.lambda) * e[i];
@@ -534,8 +562,8 @@ struct Measurement {
 };
 
 template <class D>
-HWY_INLINE void Measure(D d, std::size_t k, double T, const Trajectory& traj, const V<D>* q, const V<D>* qd,
-                        Measurement<D>& mc, V<D>* e, V<D>* ed) {
+HWY_INLINE void Measure(D d, const LaneSet<D>& lanes, std::size_t k, double T, const Trajectory& traj, const V<D>* q,
+                        const V<D>* qd, Measurement<D>& mc, V<D>* e, V<D>* ed) {
   if (mc.any_delay) {  // write ahead: slot (k + d_l) mod 16 of lane l; at k = 0 every slot up to d_l (kd = 0 until then)
     for (int gi = 0; gi < mc.delay_groups; ++gi) {
       const std::size_t dl = mc.group_delay[gi];
@@ -575,17 +603,14 @@ HWY_INLINE void Measure(D d, std::size_t k, double T, const Trajectory& traj, co
       qdm = hn::IfThenElse(mc.has_encoder, velocity, qdm);
       hn::Store(qm, d, mc.qm_prev[j]);
     } else if (any_encoder) {  // lane by lane where a lane has one: simulate()'s round(q / r) r and backward difference
-      alignas(64) Lanes a, v;
+      alignas(64) Lanes a;
       hn::Store(qm, d, a);
-      hn::Store(qdm, d, v);
-      for (size_t l = 0; l < hn::Lanes(d); ++l) {
-        if (!(mc.enc[l] > 0.0)) continue;
-        a[l] = std::round(a[l] / mc.enc[l]) * mc.enc[l];
-        v[l] = k == 0 ? 0.0 : (a[l] - mc.qm_prev[j][l]) / T;
-        mc.qm_prev[j][l] = a[l];
-      }
-      qm = hn::Load(d, a);
-      qdm = hn::Load(d, v);
+      ForLanes(d, mc.has_encoder, [&](size_t l) {
+        const double quantised = std::round(a[l] / mc.enc[l]) * mc.enc[l];
+        qm = lanes.put(d, qm, l, quantised);
+        qdm = lanes.put(d, qdm, l, k == 0 ? 0.0 : (quantised - mc.qm_prev[j][l]) / T);
+        mc.qm_prev[j][l] = quantised;
+      });
     }
     e[j] = rq[j] - qm;
     ed[j] = rqd[j] - qdm;
@@ -644,8 +669,12 @@ class BatchRun {
       a_noise_[l] = std::exp(-2.0 * M_PI * ps.disturbance.bandwidth * T_);
       b_noise_[l] = std::sqrt(1.0 - a_noise_[l] * a_noise_[l]);
       noise_on_[l] = ps.disturbance.kind == DisturbanceKind::noise;
+      any_noise_ = any_noise_ || noise_on_[l];
       if (noise_on_[l])
-        for (int i = 0; i < 3; ++i) ld_.noise[i][l] = ps.disturbance.amplitude[i] * normal_[l](rng_[l]);
+        for (int i = 0; i < 3; ++i) {
+          ld_.noise[i][l] = ps.disturbance.amplitude[i] * normal_[l](rng_[l]);
+          ld_.noise_w[i] = ld_.lanes.put(d_, ld_.noise_w[i], l, ld_.noise[i][l]);
+        }
       if (used && opt_.record_trace) {
         res_[l].trace.emplace();
         res_[l].trace->reserve(N_, opt_.feedforward.enabled());
@@ -697,11 +726,12 @@ class BatchRun {
       q_[j] = hn::IfThenElse(live_, q_[j], dq[j]);
       qd_[j] = hn::IfThenElse(live_, qd_[j], dqd[j]);
     }
+    const PlantLoad<D> load = Load(d_, ld_, t, qd_);  // before the law: it needs qd only
     V<D> e[3], ed[3], tau[3], qdd[3];
     M<D> sat;
     Vec3 tau_ff = Vec3::Zero();
     if (!control(k, t, dq, dqd, e, ed, tau, sat, tau_ff)) return false;
-    plant_at_sample(k, t, tau, qdd);
+    plant_at_sample(k, t, tau, load, qdd);
     const V<D> qd2 = Dot<D>(qd_, qd_);
     end_diverged(t, des, dq, qd2, qdd);
     if (hn::AllFalse(d_, live_)) return false;
@@ -724,9 +754,9 @@ class BatchRun {
         ed[j] = dqd[j] - qd_[j];
       }
     } else {
-      Measure(d_, k, T_, traj_, q_, qd_, *mc_, e, ed);
+      Measure(d_, ld_.lanes, k, T_, traj_, q_, qd_, *mc_, e, ed);
     }
-    Law(d_, job_.type, g_, schedule_, e, ed, tau);
+    Law(d_, ld_.lanes, job_.type, g_, schedule_, e, ed, tau);
     const Feedforward& ff = opt_.feedforward;
     if (ff.enabled()) {
       tau_ff = ff_next_;
@@ -749,14 +779,14 @@ class BatchRun {
 
   // The plant at the sample instant (verlet reuses the end of the previous period); ends the lanes whose
   // kinematics failed there, and those at a serial singularity.
-  void plant_at_sample(std::size_t k, double t, const V<D>* tau, V<D>* qdd) {
+  void plant_at_sample(std::size_t k, double t, const V<D>* tau, const PlantLoad<D>& load, V<D>* qdd) {
     if (opt_.integrator == Integrator::verlet && k > 0) {
-      Accel(d_, ld_, cur_, t, qd_, tau, qdd);
+      Accel(ld_, cur_, load, tau, qdd);
     } else {
       Terms(d_, geo_, q_, qd_, cur_);
       cur_status_ = hn::IfThenElse(live_, cur_.status, cur_status_);
       Assemble(d_, ld_, gravity_, cur_);
-      Accel(d_, ld_, cur_, t, qd_, tau, qdd);
+      Accel(ld_, cur_, load, tau, qdd);
       alignas(64) Lanes st;
       hn::Store(cur_status_, d_, st);
       end_lanes(hn::And(live_, failed_status(cur_status_)), [&](size_t l) {
@@ -845,16 +875,17 @@ class BatchRun {
     V<D>* q = q_;
     V<D>* qd = qd_;
     auto eval = [&](double te, const V<D>* qe, const V<D>* qde, Eval<D>& ev, V<D>& status, V<D>* acc) {
+      const PlantLoad<D> load = Load(d_, ld_, te, qde);  // first: its library calls overlap with Terms
       Terms(d_, geo_, qe, qde, ev);
       status = hn::IfThenElse(ok, ev.status, status);
       ok = hn::AndNot(failed_status(ev.status), ok);
       Assemble(d_, ld_, gravity_, ev);
-      Accel(d_, ld_, ev, te, qde, tau, acc);
+      Accel(ld_, ev, load, tau, acc);
     };
     for (int jsub = 0; jsub < nsub_ && !hn::AllFalse(d_, ok); ++jsub) {
       const double ts = t + jsub * h;
       V<D> a1[3] = {qdd[0], qdd[1], qdd[2]};
-      if (jsub > 0) Accel(d_, ld_, cur_, ts, qd, tau, a1);
+      if (jsub > 0) Accel(ld_, cur_, Load(d_, ld_, ts, qd), tau, a1);
       switch (opt_.integrator) {
         case Integrator::semi_implicit_euler:
           for (int j = 0; j < 3; ++j) {
@@ -925,10 +956,13 @@ class BatchRun {
   }
 
   void advance_noise() {  // band-limited noise: first-order AR(1), held per period
+    if (!any_noise_) return;
     for (size_t l = 0; l < W_; ++l)
       if (alive_[l] && noise_on_[l])
-        for (int i = 0; i < 3; ++i)
+        for (int i = 0; i < 3; ++i) {
           ld_.noise[i][l] = a_noise_[l] * ld_.noise[i][l] + b_noise_[l] * ld_.w_amplitude[i][l] * normal_[l](rng_[l]);
+          ld_.noise_w[i] = ld_.lanes.put(d_, ld_.noise_w[i], l, ld_.noise[i][l]);
+        }
   }
 
   D d_;
@@ -954,7 +988,7 @@ class BatchRun {
   std::optional<Measurement<D>> mc_;
   bool any_measurement_ = false;  // a lane with a delay or an encoder
   SimResult res_[L];
-  bool alive_[L] = {}, noise_on_[L] = {};
+  bool alive_[L] = {}, noise_on_[L] = {}, any_noise_ = false;
   double a_noise_[L] = {}, b_noise_[L] = {};
   V<D> q_[3], qd_[3], tau_prev_[3];
   // The lanes' own statuses of the last evaluation into `cur` and into `tmp` (simulator.cpp reports them).
