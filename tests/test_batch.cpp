@@ -12,6 +12,7 @@
 
 #include "../src/common/spread.hpp"
 #include "../src/sim/batch_kernel.hpp"
+#include "../src/sim/disturbance_signal.hpp"
 #include "test_helpers.hpp"
 
 using namespace deltatune;
@@ -278,14 +279,20 @@ TEST_CASE("A batched step allocates nothing: allocations do not grow with the ru
     opt.record_trace = trace;
     INFO("trace " << trace);
     if (test::counting_heap_allocations()) {
-      const long a0 = test::heap_allocations();
-      const auto r1 = simulate_batch(model, short_traj, ControllerType::npdsmc, test_gains(Switching::sat), lanes, opt);
-      const long a1 = test::heap_allocations();
-      const auto r2 = simulate_batch(model, long_traj, ControllerType::npdsmc, test_gains(Switching::sat), lanes, opt);
-      const long a2 = test::heap_allocations();
-      for (const SimResult& r : r1) REQUIRE(r.status == SimStatus::ok);
-      for (const SimResult& r : r2) REQUIRE(r.status == SimStatus::ok);
-      CHECK(a2 - a1 == a1 - a0);  // only set-up allocations (results, traces reserved once), the same for both lengths
+      // fresh: the runs make their disturbance signals (sim/disturbance_signal.hpp); else they find them made.
+      for (bool fresh : {true, false}) {
+        auto allocations = [&](const Trajectory& traj) {
+          (void)simulate_batch(model, traj, ControllerType::npdsmc, test_gains(Switching::sat), lanes, opt);
+          if (fresh) detail::clear_disturbance_signals();  // the memo's own tables stay grown: not per step
+          const long a0 = test::heap_allocations();
+          const auto r = simulate_batch(model, traj, ControllerType::npdsmc, test_gains(Switching::sat), lanes, opt);
+          const long a1 = test::heap_allocations();
+          for (const SimResult& run : r) REQUIRE(run.status == SimStatus::ok);
+          return a1 - a0;
+        };
+        INFO("fresh " << fresh);
+        CHECK(allocations(long_traj) == allocations(short_traj));  // set-up only (results, traces reserved once)
+      }
     } else {
       WARN("allocation counting is off under AddressSanitizer; the Release suite runs this part");
     }

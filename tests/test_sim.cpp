@@ -11,6 +11,7 @@
 #include <new>
 #include <random>
 
+#include "../src/sim/disturbance_signal.hpp"
 #include "test_helpers.hpp"
 #include <utility>
 
@@ -50,17 +51,20 @@ Gains test_gains(Switching sw) { return test::moderate_gains(sw); }
 
 TrajectorySpec short_path(double dx) { return test::short_line(dx); }
 
-// Allocations of a short and a long run of the same set-up: equal when a step allocates nothing.
+// Allocations of a short and a long run of the same set-up: equal when a step allocates nothing. fresh: each run
+// makes its disturbance signals (sim/disturbance_signal.hpp) anew; otherwise it finds them made by a run before.
 std::pair<long, long> allocations_short_long(const DeltaModel& model, const Trajectory& short_traj, const Trajectory& long_traj,
-                                             const Scenario& sc, const SimOptions& opt) {
-  const long a0 = g_allocations.load();
-  const SimResult r1 = simulate(model, short_traj, ControllerType::npdsmc, test_gains(Switching::sat), sc, opt);
-  const long a1 = g_allocations.load();
-  const SimResult r2 = simulate(model, long_traj, ControllerType::npdsmc, test_gains(Switching::sat), sc, opt);
-  const long a2 = g_allocations.load();
-  REQUIRE(r1.status == SimStatus::ok);
-  REQUIRE(r2.status == SimStatus::ok);
-  return {a1 - a0, a2 - a1};
+                                             const Scenario& sc, const SimOptions& opt, bool fresh) {
+  auto allocations = [&](const Trajectory& traj) {
+    (void)simulate(model, traj, ControllerType::npdsmc, test_gains(Switching::sat), sc, opt);
+    if (fresh) detail::clear_disturbance_signals();  // the memo's own tables stay grown: that is not per step
+    const long a0 = g_allocations.load();
+    const SimResult r = simulate(model, traj, ControllerType::npdsmc, test_gains(Switching::sat), sc, opt);
+    const long a1 = g_allocations.load();
+    REQUIRE(r.status == SimStatus::ok);
+    return a1 - a0;
+  };
+  return {allocations(short_traj), allocations(long_traj)};
 }
 
 }  // namespace
@@ -79,12 +83,15 @@ TEST_CASE("A simulation step allocates nothing: allocations do not grow with the
       SimOptions opt = pb.sim;
       opt.integrator = integ;
       opt.record_trace = trace;
-      Scenario sc = pb.scenario("noise_encoder");  // exercises noise, quantisation and the velocity estimate
-      sc.plant.viscous = Vec3::Constant(0.01);
-      sc.plant.coulomb = Vec3::Constant(0.05);
-      INFO("integrator " << to_string(integ) << ", trace " << trace);
-      const auto [short_run, long_run] = allocations_short_long(model, short_traj, long_traj, sc, opt);
-      CHECK(long_run == short_run);  // only set-up allocations, the same for both lengths
+      Scenario noise = pb.scenario("noise_encoder");  // exercises noise, quantisation and the velocity estimate
+      noise.plant.viscous = Vec3::Constant(0.01);
+      noise.plant.coulomb = Vec3::Constant(0.05);
+      for (const Scenario& sc : {noise, pb.scenario("sine_disturbance")})
+        for (bool fresh : {true, false}) {
+          INFO("integrator " << to_string(integ) << ", trace " << trace << ", " << sc.name << ", fresh " << fresh);
+          const auto [short_run, long_run] = allocations_short_long(model, short_traj, long_traj, sc, opt, fresh);
+          CHECK(long_run == short_run);  // only set-up allocations, the same for both lengths
+        }
     }
   }
 }
@@ -671,8 +678,10 @@ TEST_CASE("A simulation step with feedforward allocates nothing", "[sim][feedfor
         opt.feedforward.kind = kind;
         Scenario sc = pb.scenario("noise_encoder");
         INFO(to_string(kind) << ", " << to_string(timing) << ", trace " << trace);
-        const auto [short_run, long_run] = allocations_short_long(model, short_traj, long_traj, sc, opt);
-        CHECK(long_run == short_run);
+        for (bool fresh : {true, false}) {
+          const auto [short_run, long_run] = allocations_short_long(model, short_traj, long_traj, sc, opt, fresh);
+          CHECK(long_run == short_run);
+        }
       }
     }
   }

@@ -12,6 +12,7 @@
 // Lanes whose run has ended (diverged, singular, left the workspace) are recorded at once, then ride along on the
 // reference state so that they stay finite and cheap; unused lanes of a partial batch do the same from the start.
 #include "batch_kernel.hpp"
+#include "disturbance_signal.hpp"
 #include "run_record.hpp"
 
 #include <deltatune/robot/sincos.hpp>
@@ -23,7 +24,6 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
-#include <random>
 
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "sim/batch_kernel.cpp"
@@ -274,14 +274,13 @@ template <class D>
 struct LaneData {
   alignas(64) Lanes I_b, m_nt, k_b, torque_limit;
   alignas(64) Lanes viscous[3], coulomb[3], coulomb_velocity, tanh_one_speed;  // 19.6 v_c
-  alignas(64) Lanes w_start, w_omega, w_phase, w_amplitude[3];  // w_omega = 2 pi f
-  alignas(64) Lanes noise[3];  // the noise kind's w, held per period (the lanes' values; `noise_w` holds them too)
-  V<D> noise_w[3];
+  alignas(64) Lanes w_start, w_amplitude[3];
+  V<D> noise_w[3];  // the noise kind's w, held per period
   LaneSet<D> lanes;
   M<D> friction, coulomb_on[3], disturbance, step, sine, noise_kind;
   bool any_friction = false, any_coulomb[3] = {}, any_disturbance = false, any_sine = false;
-  mutable double sine_t = std::nan("");  // the time of sine_value, the sine lanes' sin(omega (t - start) + phase)
-  mutable V<D> sine_value;
+  const SineSignal* sine_of[L] = {};  // the sine lanes' sin(2 pi f (t - start) + phase) and their cursors
+  mutable std::size_t sine_cursor[L] = {};
 
   LaneData(D d, const DeltaModel& nominal, const Scenario* const* scenarios) : lanes(d) {
     alignas(64) Lanes has_f, has_c[3], has_w, is_step, is_sine, is_noise;
@@ -298,7 +297,6 @@ struct LaneData {
         has_c[j][l] = ps.coulomb[j] != 0.0;
         any_coulomb[j] = any_coulomb[j] || ps.coulomb[j] != 0.0;
         w_amplitude[j][l] = ps.disturbance.amplitude[j];
-        noise[j][l] = 0.0;
       }
       coulomb_velocity[l] = ps.coulomb_velocity;
       tanh_one_speed[l] = 19.6 * ps.coulomb_velocity;
@@ -309,13 +307,10 @@ struct LaneData {
       is_sine[l] = kind == DisturbanceKind::sine;
       is_noise[l] = kind == DisturbanceKind::noise;
       w_start[l] = ps.disturbance.start;
-      w_omega[l] = 2.0 * M_PI * ps.disturbance.frequency;
-      w_phase[l] = ps.disturbance.phase;
       any_friction = any_friction || has_f[l] != 0.0;
       any_disturbance = any_disturbance || has_w[l] != 0.0;
       any_sine = any_sine || is_sine[l] != 0.0;
     }
-    sine_value = hn::Zero(d);
     for (int j = 0; j < 3; ++j) noise_w[j] = hn::Zero(d);
     auto mask = [&](const Lanes& a) { return hn::Load(d, a) != hn::Zero(d); };
     friction = mask(has_f);
@@ -380,17 +375,8 @@ HWY_INLINE PlantLoad<D> Load(D d, const LaneData<D>& ld, double t, const V<D>* q
     const V<D> tv = hn::Set(d, t), start = hn::Load(d, ld.w_start);
     pl.w_on = hn::AndNot(tv < start, ld.disturbance);
     V<D> s = hn::Zero(d);
-    if (ld.any_sine) {
-      // The library's sin per sine lane, cached by time: a period's last evaluation and the next period's first
-      // are often at the same t (k T + T == (k + 1) T for about three steps in four).
-      if (t != ld.sine_t) {
-        ld.sine_t = t;
-        ld.sine_value = PerLane(d, ld.lanes, ld.sine, hn::Zero(d),
-                                hn::Load(d, ld.w_omega) * (tv - start) + hn::Load(d, ld.w_phase),
-                                [](size_t, double x) { return std::sin(x); });
-      }
-      s = ld.sine_value;
-    }
+    if (ld.any_sine)
+      ForLanes(d, ld.sine, [&](size_t l) { s = ld.lanes.put(d, s, l, ld.sine_of[l]->at(t, ld.sine_cursor[l])); });
     for (int j = 0; j < 3; ++j) {
       const V<D> a = hn::Load(d, ld.w_amplitude[j]);
       pl.w[j] = hn::IfThenElse(ld.step, a, hn::IfThenElse(ld.sine, a * s, ld.noise_w[j]));
@@ -625,8 +611,7 @@ class BatchRun {
       : d_(d), W_(hn::Lanes(d)), job_(job), nominal_(*job.nominal), traj_(*job.trajectory), g_(*job.gains),
         opt_(*job.options), schedule_(g_), geo_(d, nominal_), gravity_(hn::Set(d, nominal_.gravity())),
         N_(traj_.size()), T_(opt_.period), nsub_(std::max(1, opt_.substeps)), h_(T_ / nsub_),
-        ld_(d, nominal_, lane_scenarios(job, lane_scenario_)), rng_(new std::mt19937_64[W_]),
-        normal_(new std::normal_distribution<double>[W_]), ff_(nominal_, traj_, opt_.feedforward), sums_(d) {
+        ld_(d, nominal_, lane_scenarios(job, lane_scenario_)), ff_(nominal_, traj_, opt_.feedforward), sums_(d) {
     start_lanes();
   }
 
@@ -665,16 +650,16 @@ class BatchRun {
       delay[l] = ps.delay_steps;
       computation[l] = ps.delay_kind == DelayKind::computation;
       any_measurement_ = any_measurement_ || enc_res[l] > 0.0 || delay[l] > 0;
-      rng_[l].seed(ps.disturbance.seed);
-      a_noise_[l] = std::exp(-2.0 * M_PI * ps.disturbance.bandwidth * T_);
-      b_noise_[l] = std::sqrt(1.0 - a_noise_[l] * a_noise_[l]);
-      noise_on_[l] = ps.disturbance.kind == DisturbanceKind::noise;
-      any_noise_ = any_noise_ || noise_on_[l];
-      if (noise_on_[l])
-        for (int i = 0; i < 3; ++i) {
-          ld_.noise[i][l] = ps.disturbance.amplitude[i] * normal_[l](rng_[l]);
-          ld_.noise_w[i] = ld_.lanes.put(d_, ld_.noise_w[i], l, ld_.noise[i][l]);
-        }
+      // The disturbance's time-only parts, made once for every run of this scenario (disturbance_signal.hpp).
+      if (ps.disturbance.kind == DisturbanceKind::sine) {
+        sine_of_[l] = sine_signal(ps.disturbance, T_, nsub_, opt_.integrator, N_);
+        ld_.sine_of[l] = sine_of_[l].get();
+      }
+      if (ps.disturbance.kind == DisturbanceKind::noise && N_ > 0) {
+        noise_of_[l] = noise_realisation(ps.disturbance, T_, N_);
+        any_noise_ = true;
+        for (int i = 0; i < 3; ++i) ld_.noise_w[i] = ld_.lanes.put(d_, ld_.noise_w[i], l, (*noise_of_[l])[0][i]);
+      }
       if (used && opt_.record_trace) {
         res_[l].trace.emplace();
         res_[l].trace->reserve(N_, opt_.feedforward.enabled());
@@ -741,7 +726,7 @@ class BatchRun {
     last_t_ = t;
     if (k + 1 == N_) return false;
     integrate(t, tau, qdd);
-    advance_noise();
+    advance_noise(k + 1);
     return true;
   }
 
@@ -955,14 +940,11 @@ class BatchRun {
     });
   }
 
-  void advance_noise() {  // band-limited noise: first-order AR(1), held per period
+  void advance_noise(std::size_t k) {  // the noise lanes' w of sample k
     if (!any_noise_) return;
     for (size_t l = 0; l < W_; ++l)
-      if (alive_[l] && noise_on_[l])
-        for (int i = 0; i < 3; ++i) {
-          ld_.noise[i][l] = a_noise_[l] * ld_.noise[i][l] + b_noise_[l] * ld_.w_amplitude[i][l] * normal_[l](rng_[l]);
-          ld_.noise_w[i] = ld_.lanes.put(d_, ld_.noise_w[i], l, ld_.noise[i][l]);
-        }
+      if (noise_of_[l])
+        for (int i = 0; i < 3; ++i) ld_.noise_w[i] = ld_.lanes.put(d_, ld_.noise_w[i], l, (*noise_of_[l])[k][i]);
   }
 
   D d_;
@@ -981,15 +963,14 @@ class BatchRun {
   const double h_;
   const Scenario* lane_scenario_[L] = {};
   LaneData<D> ld_;
-  std::unique_ptr<std::mt19937_64[]> rng_;
-  std::unique_ptr<std::normal_distribution<double>[]> normal_;
+  std::shared_ptr<const SineSignal> sine_of_[L];
+  std::shared_ptr<const std::vector<Vec3>> noise_of_[L];
   ReferenceFeedforward ff_;
   Vec3 ff_next_ = Vec3::Zero();  // tau_ff at the next sample
   std::optional<Measurement<D>> mc_;
   bool any_measurement_ = false;  // a lane with a delay or an encoder
   SimResult res_[L];
-  bool alive_[L] = {}, noise_on_[L] = {}, any_noise_ = false;
-  double a_noise_[L] = {}, b_noise_[L] = {};
+  bool alive_[L] = {}, any_noise_ = false;
   V<D> q_[3], qd_[3], tau_prev_[3];
   // The lanes' own statuses of the last evaluation into `cur` and into `tmp` (simulator.cpp reports them).
   Eval<D> cur_, tmp_;

@@ -1,12 +1,12 @@
 #include <deltatune/sim/simulator.hpp>
 
+#include "disturbance_signal.hpp"
 #include "run_record.hpp"
 
 #include <Eigen/LU>
 #include <array>
 #include <cmath>
 #include <fmt/format.h>
-#include <random>
 #include <stdexcept>
 
 namespace deltatune {
@@ -102,6 +102,8 @@ struct PlantOde {
   // Which terms of (1) the plant has: a plant without friction or w(t) skips them (they are exactly zero).
   const bool has_friction = spec.viscous != Vec3::Zero() || spec.coulomb != Vec3::Zero();
   const bool has_disturbance = spec.disturbance.kind != DisturbanceKind::none;
+  const detail::SineSignal* sine = nullptr;  // the sine kind's sin(2 pi f (t - start) + phase), made once
+  mutable std::size_t sine_cursor = 0;
 
   Vec3 disturbance(double t, const Vec3& noise) const {
     const Disturbance& d = spec.disturbance;
@@ -109,7 +111,7 @@ struct PlantOde {
     switch (d.kind) {
       case DisturbanceKind::none: return Vec3::Zero();
       case DisturbanceKind::step: return d.amplitude;
-      case DisturbanceKind::sine: return d.amplitude * std::sin(2.0 * M_PI * d.frequency * (t - d.start) + d.phase);
+      case DisturbanceKind::sine: return d.amplitude * sine->at(t, sine_cursor);
       case DisturbanceKind::noise: return noise;
     }
     return Vec3::Zero();
@@ -168,13 +170,19 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
   const PlantSpec& ps = scenario.plant;
   const DeltaModel plant(plant_params(nominal.params(), ps));
   PlantOde::Eval cur, tmp;  // cur: plant terms at the current sample
-  const PlantOde ode{plant, ps};
   const GainSchedule schedule(g);  // clamp thresholds of (13)-(14), once per run
 
   const std::size_t N = traj.size();
   const double T = opt.period;
   const int nsub = std::max(1, opt.substeps);
   const double h = T / nsub;
+  // The disturbance's time-only parts (disturbance_signal.hpp): the noise realisation, the sine's values.
+  std::shared_ptr<const detail::SineSignal> sine;
+  std::shared_ptr<const std::vector<Vec3>> noise_of;
+  if (ps.disturbance.kind == DisturbanceKind::sine) sine = detail::sine_signal(ps.disturbance, T, nsub, opt.integrator, N);
+  if (ps.disturbance.kind == DisturbanceKind::noise) noise_of = detail::noise_realisation(ps.disturbance, T, N);
+  PlantOde ode{plant, ps};
+  ode.sine = sine.get();
   if (opt.record_trace) {
     res.trace.emplace();
     res.trace->reserve(N, opt.feedforward.enabled());
@@ -184,13 +192,7 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
   // Sensors.
   const double enc_res = ps.encoder_counts > 0 ? 2.0 * M_PI / (ps.encoder_counts * nominal.params().gear_ratio) : 0.0;
   std::array<Vec3, 16> q_hist, qd_hist;  // ring buffer for the measurement delay
-  std::mt19937_64 rng(ps.disturbance.seed);
-  std::normal_distribution<double> normal(0.0, 1.0);
-  const double a_noise = std::exp(-2.0 * M_PI * ps.disturbance.bandwidth * T);
-  const double b_noise = std::sqrt(1.0 - a_noise * a_noise);
-  Vec3 noise = Vec3::Zero();
-  if (ps.disturbance.kind == DisturbanceKind::noise)
-    for (int i = 0; i < 3; ++i) noise[i] = ps.disturbance.amplitude[i] * normal(rng);
+  Vec3 noise = Vec3::Zero();  // the noise kind's w, held per period
 
   Vec3 q = traj[0].q + ps.initial_error, qd = Vec3::Zero();
   Vec3 tau_prev = Vec3::Zero(), q_meas_prev = Vec3::Zero();
@@ -214,6 +216,7 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
   for (std::size_t k = 0; k < N; ++k) {
     const double t = static_cast<double>(k) * T;
     const TrajectorySample& des = traj[k];
+    if (noise_of) noise = (*noise_of)[k];
 
     // Measurement: delay, then quantisation; velocity by backward difference of quantised positions. With a
     // computation delay the law works on sample kd as a whole (its reference too) and its torque acts now.
@@ -357,8 +360,6 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
       fail(detail::plant_failure(st), t, detail::plant_between_message(st, t, T));
       break;
     }
-    if (ps.disturbance.kind == DisturbanceKind::noise)  // band-limited noise: first-order AR(1), held per period
-      for (int i = 0; i < 3; ++i) noise[i] = a_noise * noise[i] + b_noise * ps.disturbance.amplitude[i] * normal(rng);
   }
 
   sums.finish(res);
