@@ -4,8 +4,10 @@
 #include <deltatune/sim/experiment.hpp>
 
 #include <catch2/catch.hpp>
+#include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <gnu/libc-version.h>
 #include <limits>
 #include <random>
 #include <fmt/format.h>
@@ -320,6 +322,48 @@ TEST_CASE("The C library's tanh is exactly +-1 from |x| = 19.5 on (the batch ski
   CHECK(std::tanh(18.0) < 1.0);  // and the threshold is not vacuous
 }
 
+TEST_CASE("The kernels' copy of the C library's tanh gives its bits on the whole domain, on each instruction set",
+          "[sim][batch]") {
+  // Independent of the copy's own start-up check: other arguments (fixed seed), many more of them.
+  std::mt19937_64 rng(77);
+  std::uniform_real_distribution<double> u(-19.0, 19.0), lg(-55.0, std::log2(19.0));
+  std::vector<double> xs;
+  for (int i = 0; i < 400000; ++i) {
+    xs.push_back(u(rng));
+    xs.push_back(std::copysign(std::exp2(lg(rng)), u(rng)));
+  }
+  const std::vector<std::string> targets = detail::batch_kernel_targets();
+  struct Restore {
+    ~Restore() { detail::restrict_batch_kernel_target_for_test(-1); }
+  } restore;
+  int with_copy = 0;
+  for (std::size_t i = 0; i < targets.size(); ++i) {
+    detail::restrict_batch_kernel_target_for_test(static_cast<int>(i));
+    INFO("kernel " << targets[i]);
+    if (!detail::batch_kernel_vector_tanh()) continue;  // the library lane by lane: exact by construction
+    ++with_copy;
+    std::vector<double> out(xs.size());
+    detail::batch_kernel_tanh_for_test(xs.data(), out.data(), xs.size());
+    long differ = 0, outside = 0;
+    for (std::size_t k = 0; k < xs.size(); ++k) {
+      if (std::isnan(out[k])) {
+        ++outside;
+        continue;
+      }
+      const double ref = std::tanh(xs[k]);
+      differ += std::memcmp(&ref, &out[k], sizeof(double)) != 0;
+    }
+    CHECK(differ == 0);
+    CHECK(outside == 0);  // every argument drawn is inside the domain 2^-55 <= |x| < 19
+  }
+  // The copy is of GNU libc 2.36's tanh and FMA expm1: with that library, an FMA target (AVX2, AVX-512) has it.
+  const bool fma_target = std::find_if(targets.begin(), targets.end(), [](const std::string& t) {
+                            return t.rfind("AVX", 0) == 0;
+                          }) != targets.end();
+  if (fma_target && std::string(gnu_get_libc_version()) == "2.36") CHECK(with_copy > 0);
+  else WARN("no kernel here uses the copy (C library " << gnu_get_libc_version() << "): friction calls the library");
+}
+
 TEST_CASE("Every instruction set's kernel gives simulate()'s runs: the dispatch picks each in turn", "[sim][batch]") {
   const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
   const std::vector<Scenario> zoo = scenario_zoo(s.problem);
@@ -340,6 +384,12 @@ TEST_CASE("Every instruction set's kernel gives simulate()'s runs: the dispatch 
       opt.record_trace = true;
       check_zoo(s, zoo, ControllerType::npdsmc, test_gains(Switching::sat), opt, targets[i] + " " + to_string(integ));
     }
+    // Coulomb friction on every lane: each joint's tanh through the kernel's copy where this target has one.
+    std::vector<Scenario> friction = zoo;
+    for (Scenario& sc : friction) sc.plant.coulomb = Vec3(0.05, 0.02, 0.08);
+    SimOptions traced = s.problem.sim;
+    traced.record_trace = true;
+    check_zoo(s, friction, ControllerType::npdsmc, test_gains(Switching::sat), traced, targets[i] + " friction everywhere");
   }
   detail::restrict_batch_kernel_target_for_test(-1);
   CHECK(std::string(batch_target()) == targets.front());

@@ -35,6 +35,8 @@
 #include <hwy/foreach_target.h>  // must come before highway.h
 #include <hwy/highway.h>
 
+#include "libm_tanh-inl.h"  // per target, like this file
+
 HWY_BEFORE_NAMESPACE();
 namespace deltatune::detail::HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
@@ -279,6 +281,7 @@ struct LaneData {
   LaneSet<D> lanes;
   M<D> friction, coulomb_on[3], disturbance, step, sine, noise_kind;
   bool any_friction = false, any_coulomb[3] = {}, any_disturbance = false, any_sine = false;
+  bool vector_tanh = false;  // libm_tanh::Tanh is the C library's tanh here
   const SineSignal* sine_of[L] = {};  // the sine lanes' sin(2 pi f (t - start) + phase) and their cursors
   mutable std::size_t sine_cursor[L] = {};
 
@@ -314,6 +317,7 @@ struct LaneData {
     for (int j = 0; j < 3; ++j) noise_w[j] = hn::Zero(d);
     auto mask = [&](const Lanes& a) { return hn::Load(d, a) != hn::Zero(d); };
     friction = mask(has_f);
+    vector_tanh = any_friction && libm_tanh::tanh_matches_library();
     for (int j = 0; j < 3; ++j) coulomb_on[j] = mask(has_c[j]);
     disturbance = mask(has_w);
     step = mask(is_step);
@@ -351,23 +355,48 @@ struct PlantLoad {
   M<D> w_on;
 };
 
+// tanh(qdot_j / v_c), the division simulate() makes, for the (joint, lane) pairs of call[j], into th[j].
+// libm_tanh-inl.h's copy of the C library's tanh costs about one library call per vector, whatever the number of
+// lanes it serves, and its latency sits on the step's critical path like a call's: it is used for a joint whose
+// tanh two or more lanes need (a Monte Carlo or falsify batch, where most plants have friction). One lane, lanes
+// outside the copy's domain, and processors where the copy is not the library's (checked once per process) call
+// the library, lane by lane. (Packing one lane's three joints into a vector measured no faster than three calls.)
+template <class D>
+HWY_INLINE void CoulombTanh(D d, const LaneData<D>& ld, const V<D>* qd, const M<D>* call, V<D>* th) {
+  for (int j = 0; j < 3; ++j) {
+    if (hn::AllFalse(d, call[j])) continue;
+    const V<D> x = qd[j] / hn::Load(d, ld.coulomb_velocity);
+    M<D> rest = call[j];
+    if (ld.vector_tanh && hn::CountTrue(d, rest) >= 2) {
+      const M<D> vec = hn::And(rest, libm_tanh::InDomain(d, x));
+      th[j] = hn::IfThenElse(vec, libm_tanh::Tanh(d, x), th[j]);
+      rest = hn::AndNot(vec, rest);
+    }
+    if (!hn::AllFalse(d, rest)) th[j] = PerLane(d, ld.lanes, rest, th[j], x, [](size_t, double v) { return std::tanh(v); });
+  }
+}
+
 // PlantOde::friction and PlantOde::disturbance (simulator.cpp) on every lane (zero, unused, where a lane has none).
 template <class D>
 HWY_INLINE PlantLoad<D> Load(D d, const LaneData<D>& ld, double t, const V<D>* qd) {
   PlantLoad<D> pl;
   if (ld.any_friction) {
+    // tanh(qdot / v_c) where a lane has Coulomb friction: glibc's tanh is exactly +-1 for |x| >= 19.5
+    // (1 - 2 / (expm1(2|x|) + 2) is then within half an ulp of 1; tests/test_batch.cpp checks it), and
+    // |qdot| >= 19.6 v_c guarantees that, so those lanes skip it.
+    V<D> th[3];
+    M<D> call[3];
+    bool any_call = false;
+    for (int j = 0; j < 3; ++j) {
+      th[j] = hn::CopySign(hn::Set(d, 1.0), qd[j]);
+      call[j] = ld.any_coulomb[j] ? hn::AndNot(hn::Abs(qd[j]) >= hn::Load(d, ld.tanh_one_speed), ld.coulomb_on[j])
+                                  : hn::FirstN(d, 0);
+      any_call = any_call || !hn::AllFalse(d, call[j]);
+    }
+    if (any_call) CoulombTanh(d, ld, qd, call, th);
     for (int j = 0; j < 3; ++j) {
       V<D> f = hn::Load(d, ld.viscous[j]) * qd[j];
-      if (ld.any_coulomb[j]) {
-        // tanh(qdot / v_c) by the C library for the lanes that need it; glibc's tanh is exactly +-1 for |x| >= 19.5
-        // (1 - 2 / (expm1(2|x|) + 2) is then within half an ulp of 1; tests/test_batch.cpp checks it), and
-        // |qdot| >= 19.6 v_c guarantees that, so those lanes skip the call (and the division).
-        const M<D> call = hn::AndNot(hn::Abs(qd[j]) >= hn::Load(d, ld.tanh_one_speed), ld.coulomb_on[j]);
-        V<D> th = hn::CopySign(hn::Set(d, 1.0), qd[j]);
-        if (!hn::AllFalse(d, call))
-          th = PerLane(d, ld.lanes, call, th, qd[j], [&](size_t l, double v) { return std::tanh(v / ld.coulomb_velocity[l]); });
-        f = hn::IfThenElse(ld.coulomb_on[j], f + hn::Load(d, ld.coulomb[j]) * th, f);
-      }
+      if (ld.any_coulomb[j]) f = hn::IfThenElse(ld.coulomb_on[j], f + hn::Load(d, ld.coulomb[j]) * th[j], f);
       pl.friction[j] = f;
     }
   }
@@ -860,7 +889,7 @@ class BatchRun {
     V<D>* q = q_;
     V<D>* qd = qd_;
     auto eval = [&](double te, const V<D>* qe, const V<D>* qde, Eval<D>& ev, V<D>& status, V<D>* acc) {
-      const PlantLoad<D> load = Load(d_, ld_, te, qde);  // first: its library calls overlap with Terms
+      const PlantLoad<D> load = Load(d_, ld_, te, qde);  // first: its tanh overlaps with Terms
       Terms(d_, geo_, qe, qde, ev);
       status = hn::IfThenElse(ok, ev.status, status);
       ok = hn::AndNot(failed_status(ev.status), ok);
@@ -993,6 +1022,19 @@ void RunWidth8(const BatchJob& job, SimResult* out) { Run(hn::CappedTag<double, 
 int LanesWidth4() { return static_cast<int>(hn::Lanes(hn::CappedTag<double, 4>())); }
 int LanesWidth8() { return static_cast<int>(hn::Lanes(hn::CappedTag<double, 8>())); }
 const char* TargetHere() { return hwy::TargetName(HWY_TARGET); }
+bool VectorTanhHere() { return libm_tanh::tanh_matches_library(); }
+void TanhForTest(const double* x, double* out, std::size_t n) {
+  const hn::ScalableTag<double> d;
+  const size_t W = hn::Lanes(d);
+  alignas(64) Lanes in = {}, res = {};
+  for (std::size_t i = 0; i < n; i += W) {
+    const std::size_t m = std::min<std::size_t>(W, n - i);
+    for (size_t l = 0; l < W; ++l) in[l] = l < m ? x[i + l] : 1.0;
+    const V<decltype(d)> v = hn::Load(d, in);
+    hn::Store(hn::IfThenElse(libm_tanh::InDomain(d, v), libm_tanh::Tanh(d, v), hn::Set(d, std::nan(""))), d, res);
+    for (size_t l = 0; l < m; ++l) out[i + l] = res[l];
+  }
+}
 
 }  // namespace deltatune::detail::HWY_NAMESPACE
 HWY_AFTER_NAMESPACE();
@@ -1005,6 +1047,8 @@ HWY_EXPORT(RunWidth8);
 HWY_EXPORT(LanesWidth4);
 HWY_EXPORT(LanesWidth8);
 HWY_EXPORT(TargetHere);
+HWY_EXPORT(VectorTanhHere);
+HWY_EXPORT(TanhForTest);
 
 int batch_kernel_lanes(int width) {
   return width <= 4 ? HWY_DYNAMIC_DISPATCH(LanesWidth4)() : HWY_DYNAMIC_DISPATCH(LanesWidth8)();
@@ -1012,6 +1056,12 @@ int batch_kernel_lanes(int width) {
 
 const char* batch_kernel_target() {
   return HWY_DYNAMIC_DISPATCH(TargetHere)();
+}
+
+bool batch_kernel_vector_tanh() { return HWY_DYNAMIC_DISPATCH(VectorTanhHere)(); }
+
+void batch_kernel_tanh_for_test(const double* x, double* out, std::size_t n) {
+  HWY_DYNAMIC_DISPATCH(TanhForTest)(x, out, n);
 }
 
 std::vector<std::string> batch_kernel_targets() {

@@ -6,6 +6,7 @@
 #include <deltatune/sim/simulator.hpp>
 #include <deltatune/trajectory/trajectory.hpp>
 
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,11 @@ int batch_kernel_lanes(int width);
 const char* batch_kernel_target();
 /// The instruction sets this build has kernels for and this processor runs, best first (Highway's names).
 std::vector<std::string> batch_kernel_targets();
+/// Whether the kernels here compute Coulomb friction's tanh with their copy of the C library's (libm_tanh-inl.h):
+/// true where that copy gave the library's bits on every argument of its check (this process, this instruction set).
+bool batch_kernel_vector_tanh();
+/// Tests: the kernels' copy of the C library's tanh on x[0 .. n); NaN where an argument is outside its domain.
+void batch_kernel_tanh_for_test(const double* x, double* out, std::size_t n);
 /// Tests: restricts the kernels to batch_kernel_targets()[index], or lifts the restriction (index -1).
 void restrict_batch_kernel_target_for_test(int index);
 /// Runs job (job.lanes <= batch_kernel_lanes(width)) and writes one SimResult per lane into out[0 .. lanes).
