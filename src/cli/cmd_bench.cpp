@@ -557,6 +557,7 @@ int run_bench(const BenchArgs& args) {
                              {"step_us", step_us},
                              {"realtime_factor", rtf},
                              {"batch_target", batch_target()},
+                             {"batch_vectorised_tanh", batch_vectorised_tanh()},
                              {"batch_scenarios", all_scenarios.size()},
                              {"batch_lanes_4", batch_lanes(4)},
                              {"batch_lanes_8", batch_lanes(8)},
@@ -587,7 +588,9 @@ int run_bench(const BenchArgs& args) {
                  "", w == 1 ? 15 : 34, batch_rtf[w], batch_rtf[w] / batch_rtf[1]);
     fmt::print("  each scenario in all {} lanes (W = 8), aggregate real-time factor:\n   ", batch_lanes(8));
     for (std::size_t i = 0; i < full_rtf.size(); ++i) fmt::print(" {} {:.0f}", setup.problem.scenarios[i].name, full_rtf[i]);
-    fmt::print("\n");
+    fmt::print("\n  Coulomb friction's tanh in the batch: {}\n",
+               batch_vectorised_tanh() ? "the kernel's vectorised copy of the C library's (checked at start-up)"
+                                       : "the C library's, lane by lane (the kernel's copy is not this library's)");
     fmt::print("  margin analysis of one candidate, tuner (6 corners, fast):          {:.1f} us\n", margins_tuner_us);
     fmt::print("  margin analysis, certify (corners, 5x5x5 grid, operating point):    {:.0f} us\n", margins_certify_us);
     fmt::print("Accuracy of the default integration vs rk4 x {} (configs/tuned-paper-case1.yaml, scenario {}):\n",

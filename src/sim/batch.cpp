@@ -10,6 +10,7 @@ namespace deltatune {
 int batch_lanes(int width) { return detail::batch_kernel_lanes(width == 0 ? 8 : width); }
 
 const char* batch_target() { return detail::batch_kernel_target(); }
+bool batch_vectorised_tanh() { return detail::batch_kernel_vector_tanh(); }
 
 std::vector<SimResult> simulate_batch(const DeltaModel& nominal, const Trajectory& traj, ControllerType type,
                                       const Gains& gains_si, std::span<const Scenario* const> scenarios,

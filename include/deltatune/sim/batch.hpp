@@ -21,6 +21,9 @@ namespace deltatune {
 int batch_lanes(int width = 0);
 /// The instruction set the batched runs use on this machine, in Highway's names ("AVX3" is AVX-512).
 const char* batch_target();
+/// Whether the batched runs compute Coulomb friction's tanh with their own vectorised copy of the C library's
+/// (used only where it gave the library's bits in a check at start-up; otherwise the library, lane by lane).
+bool batch_vectorised_tanh();
 
 /// simulate() of every scenario with the same law, gains, trajectory and options; scenarios are taken
 /// batch_lanes(width) at a time and each group is one vectorised run. width 1 runs simulate() one scenario at a
