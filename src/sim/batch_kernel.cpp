@@ -517,6 +517,11 @@ HWY_INLINE V<D> RoundHalfAway(D d, V<D> x) {
   const V<D> t = hn::Trunc(x);
   return hn::IfThenElse(hn::Abs(x - t) >= hn::Set(d, 0.5), t + hn::CopySign(hn::Set(d, 1.0), x), t);
 }
+// The same on one lane, inline (a call to the library's round inside the step would spill the live registers).
+HWY_INLINE double RoundHalfAway(double x) {
+  const double t = std::trunc(x);
+  return std::abs(x - t) >= 0.5 ? t + std::copysign(1.0, x) : t;
+}
 
 // The sensors of simulator.cpp on every lane: each lane's delayed sample, encoder quantisation and the
 // backward-difference velocity where a lane has an encoder, and each lane's reference sample (its own delayed sample
@@ -621,7 +626,7 @@ HWY_INLINE void Measure(D d, const LaneSet<D>& lanes, std::size_t k, double T, c
       alignas(64) Lanes a;
       hn::Store(qm, d, a);
       ForLanes(d, mc.has_encoder, [&](size_t l) {
-        const double quantised = std::round(a[l] / mc.enc[l]) * mc.enc[l];
+        const double quantised = RoundHalfAway(a[l] / mc.enc[l]) * mc.enc[l];
         qm = lanes.put(d, qm, l, quantised);
         qdm = lanes.put(d, qdm, l, k == 0 ? 0.0 : (quantised - mc.qm_prev[j][l]) / T);
         mc.qm_prev[j][l] = quantised;
