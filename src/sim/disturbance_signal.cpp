@@ -50,7 +50,7 @@ Key key_of(int kind, const Disturbance& d, double period, std::size_t samples) {
 // shared_ptr even when the memo lets them go.
 class Memo {
  public:
-  static constexpr std::size_t kBudget = std::size_t{64} << 20;
+  static constexpr std::size_t kBudget = kDisturbanceSignalsBudget;
   template <class T, class Make>
   std::shared_ptr<const T> get(const Key& key, Make make, std::size_t (*bytes)(const T&)) {
     {
@@ -72,6 +72,10 @@ class Memo {
     order_.push_back(key);
     used_ += size;
     return made;
+  }
+  std::size_t used() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return used_;
   }
   void clear() {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -154,5 +158,6 @@ std::shared_ptr<const SineSignal> sine_signal(const Disturbance& d, double perio
 }
 
 void clear_disturbance_signals() { memo().clear(); }
+std::size_t disturbance_signals_bytes() { return memo().used(); }
 
 }  // namespace deltatune::detail

@@ -55,5 +55,8 @@ std::shared_ptr<const SineSignal> sine_signal(const Disturbance& d, double perio
 
 /// Empties the memo (tests: a signal made afresh equals one found).
 void clear_disturbance_signals();
+/// Bytes the memo holds now, and the most it holds (tests).
+std::size_t disturbance_signals_bytes();
+inline constexpr std::size_t kDisturbanceSignalsBudget = std::size_t{64} << 20;
 
 }  // namespace deltatune::detail
