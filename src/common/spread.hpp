@@ -297,7 +297,10 @@ std::optional<std::vector<T>> spread_simulations(const Cluster* cluster, WorkerP
         const auto [first, last] = plan[b];
         std::vector<const Scenario*> scenarios;
         for (std::size_t i = first; i < last; ++i) scenarios.push_back(runs[i].scenario);
-        const int width = call.width == 1 ? 1 : last - first <= static_cast<std::size_t>(batch_lanes(4)) ? 4 : 8;
+        // One run alone: simulate() itself (the same bits; a kernel with one lane in use is no faster and pays for
+        // its set-up). A few: the 4-lane kernel; more: the 8-lane one.
+        const std::size_t n = last - first;
+        const int width = call.width == 1 || n == 1 ? 1 : n <= static_cast<std::size_t>(batch_lanes(4)) ? 4 : 8;
         std::vector<SimResult> sims = simulate_batch(*call.nominal, *call.trajectory, call.type, *runs[first].gains,
                                                      scenarios, *call.options, width);
         std::vector<T> out;
