@@ -164,8 +164,11 @@ struct Eval {
 constexpr int kSym[3][3] = {{0, 1, 2}, {1, 3, 4}, {2, 4, 5}};
 
 // dynamics_terms (delta_model.cpp) on every lane.
-template <class D>
-HWY_INLINE void Terms(D d, const Geometry<D>& g, const V<D>* q, const V<D>* qd, Eval<D>& e) {
+// `between` runs once the joints' sin/cos are issued: work that does not depend on the terms (the plant's friction
+// and w(t)) placed there overlaps with the rest of the chain; placed before, its library calls delay the chain's start
+// (measured: 17 ns less per 8-lane step with a friction lane; later in Terms is slower again).
+template <class D, class Between = void (*)()>
+HWY_INLINE void Terms(D d, const Geometry<D>& g, const V<D>* q, const V<D>* qd, Eval<D>& e, Between between = [] {}) {
   V<D> c[3][3], b[3][3], sq[3];
   for (int i = 0; i < 3; ++i) {
     SinCos(d, q[i], sq[i], e.cq[i]);
@@ -177,6 +180,7 @@ HWY_INLINE void Terms(D d, const Geometry<D>& g, const V<D>* q, const V<D>* qd, 
     b[i][1] = hn::Neg(lever) * g.uy[i];
     b[i][2] = hn::Neg(g.LA) * e.cq[i];
   }
+  between();
   // plate_from_centres
   V<D> a[3], bb[3], n[3], bxn[3], nxa[3], dv[3];
   for (int j = 0; j < 3; ++j) {
@@ -347,8 +351,8 @@ HWY_INLINE void Assemble(D d, const LaneData<D>& ld, V<D> gravity, Eval<D>& e) {
 }
 
 // The plant's torques besides the law's, friction(qd) and w(t) of (1), for every lane: they depend on the velocity
-// and the time only, not on the configuration, so they are computed before the dynamics terms of the same state.
-// The C library calls they need then run while the long dependency chain of Terms is in flight instead of after it.
+// and the time only, not on the configuration, so they are computed inside Terms of the same state (its `between`)
+// or before the law: the C library calls they need then run while a long dependency chain is in flight.
 template <class D>
 struct PlantLoad {
   V<D> friction[3], w[3];
@@ -894,8 +898,8 @@ class BatchRun {
     V<D>* q = q_;
     V<D>* qd = qd_;
     auto eval = [&](double te, const V<D>* qe, const V<D>* qde, Eval<D>& ev, V<D>& status, V<D>* acc) {
-      const PlantLoad<D> load = Load(d_, ld_, te, qde);  // first: its tanh overlaps with Terms
-      Terms(d_, geo_, qe, qde, ev);
+      PlantLoad<D> load;
+      Terms(d_, geo_, qe, qde, ev, [&] { load = Load(d_, ld_, te, qde); });
       status = hn::IfThenElse(ok, ev.status, status);
       ok = hn::AndNot(failed_status(ev.status), ok);
       Assemble(d_, ld_, gravity_, ev);
