@@ -1,9 +1,10 @@
 // The batched closed loop behind simulate_batch (sim/batch.hpp): up to one vector register's width of scenarios
 // advance together, one control step at a time, one run per SIMD lane (structure of arrays). It is simulate()
 // (simulator.cpp) operation for operation: the same IEEE operations on each lane in the same order, no fused
-// multiply-add (this file compiles with -ffp-contract=off), the same polynomial sin/cos (robot/sincos.hpp), and
-// the C library's pow, tanh, sin called lane by lane where simulate() calls them. So every lane's result equals
-// simulate() of its scenario bit for bit (tests/test_batch.cpp), whichever instruction set runs it.
+// multiply-add (this file compiles with -ffp-contract=off), the same polynomial sin/cos (robot/sincos.hpp), the C
+// library's pow and tanh called lane by lane where simulate() calls them (or, for tanh, a vectorised copy checked to
+// be the library's, libm_tanh-inl.h), and the same disturbance signals (disturbance_signal.hpp). So every lane's
+// result equals simulate() of its scenario bit for bit (tests/test_batch.cpp), whichever instruction set runs it.
 //
 // Google Highway compiles this file once per x86 target (foreach_target.h re-includes it) and HWY_DYNAMIC_DISPATCH
 // picks the best one the processor has at run time: AVX-512 (8 doubles), AVX2 (4), SSE4 (2), or an emulated
@@ -264,7 +265,7 @@ HWY_INLINE void ForLanes(D d, M<D> m, F f) {
   for (std::uint64_t bits = Bits(d, m); bits != 0; bits &= bits - 1) f(hwy::Num0BitsBelowLS1Bit_Nonzero64(bits));
 }
 
-// f(x) lane by lane for the lanes of mask m (the others keep `others`): the C library's tanh and sin, as simulate()
+// f(x) lane by lane for the lanes of mask m (the others keep `others`): the C library's tanh and pow, as simulate()
 // calls them (their results depend on the library and the processor, so only the library can give the same bits).
 template <class D, class F>
 HWY_INLINE V<D> PerLane(D d, const LaneSet<D>& lanes, M<D> m, V<D> others, V<D> x, F f) {
