@@ -127,8 +127,13 @@ inline bool tanh_matches_library() {
       xs.push_back(std::copysign(std::exp2(lg(rng)), u(rng)));
     }
     std::vector<double> edges = {1.0, 0x1p-55, 18.999999999999996};
-    const double expm1_edges[] = {0.34657359027997264, 1.0397207708399179};  // 0.5 ln 2, 1.5 ln 2
-    for (double y : expm1_edges) edges.push_back(y / 2.0);
+    // expm1's reduction ranges start where the high word of |y| passes 0x3fd62e42 (0.5 ln 2) and 0x3ff0a2b1
+    // (1.5 ln 2); its argument is 2|x|.
+    for (std::uint64_t bits : {0x3fd62e4300000000ull, 0x3ff0a2b200000000ull}) {
+      double y;
+      std::memcpy(&y, &bits, sizeof y);
+      edges.push_back(y / 2.0);
+    }
     for (int k = 2; k <= 56; ++k) edges.push_back((k - 0.5) / kInvLn2 / 2.0);  // where k changes
     for (double e : edges) {
       double v = e;
@@ -141,7 +146,8 @@ inline bool tanh_matches_library() {
     const hn::ScalableTag<double> d;
     const size_t N = hn::Lanes(d);
     std::vector<double> in(N), out(N);
-    for (size_t i = 0; i + N <= xs.size(); i += N) {
+    while (xs.size() % N != 0) xs.push_back(1.0);  // whole vectors (89,601 arguments, then padding)
+    for (size_t i = 0; i < xs.size(); i += N) {
       for (size_t l = 0; l < N; ++l) in[l] = xs[i + l];
       const auto x = hn::LoadU(d, in.data());
       hn::StoreU(Tanh(d, x), d, out.data());
