@@ -164,7 +164,7 @@ TEST_CASE("Every lane equals simulate() for each law, sgn and boundary layer, wi
     ff.feedforward.timing = timing;
     check_zoo(s, zoo, ControllerType::npdsmc, test_gains(Switching::sat), ff, "feedforward");
   }
-  // Most lanes with an encoder (the kernel quantises at full width then) and with friction.
+  // Most lanes with an encoder and with friction (the zoo has one encoder lane in a batch).
   std::vector<Scenario> sensors = zoo;
   for (std::size_t i = 0; i < sensors.size(); i += 4) sensors[i].plant.encoder_counts = 0;
   for (std::size_t i = 0; i < sensors.size(); ++i)

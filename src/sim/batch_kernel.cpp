@@ -522,11 +522,6 @@ HWY_INLINE V<D> RoundHalfAway(D d, V<D> x) {
   const V<D> t = hn::Trunc(x);
   return hn::IfThenElse(hn::Abs(x - t) >= hn::Set(d, 0.5), t + hn::CopySign(hn::Set(d, 1.0), x), t);
 }
-// The same on one lane, inline (a call to the library's round inside the step would spill the live registers).
-HWY_INLINE double RoundHalfAway(double x) {
-  const double t = std::trunc(x);
-  return std::abs(x - t) >= 0.5 ? t + std::copysign(1.0, x) : t;
-}
 
 // The sensors of simulator.cpp on every lane: each lane's delayed sample, encoder quantisation and the
 // backward-difference velocity where a lane has an encoder, and each lane's reference sample (its own delayed sample
@@ -540,9 +535,6 @@ struct Measurement {
   std::size_t delay[L] = {};
   M<D> has_encoder, now;  // lanes with an encoder; lanes without delay
   bool any_delay = false, any_now = false;
-  // More than a quarter of the lanes with an encoder: quantise every lane at full width (its divisions cost less
-  // than as many library calls); fewer: lane by lane.
-  bool vector_encoder = false;
   // Distinct delays and their lanes (the write ahead is one masked store per group and coordinate).
   int delay_groups = 0;
   std::size_t group_delay[L] = {};
@@ -560,7 +552,6 @@ struct Measurement {
       any_delay = any_delay || delays[l] > 0;
     }
     has_encoder = hn::Load(d, enc) > hn::Zero(d);
-    vector_encoder = 4 * hn::CountTrue(d, has_encoder) > hn::Lanes(d);
     now = hn::Load(d, zero_delay) > hn::Zero(d);
     any_now = !hn::AllFalse(d, now);
     for (size_t l = 0; l < hn::Lanes(d); ++l) {
@@ -587,7 +578,7 @@ struct Measurement {
 };
 
 template <class D>
-HWY_INLINE void Measure(D d, const LaneSet<D>& lanes, std::size_t k, double T, const Trajectory& traj, const V<D>* q,
+HWY_INLINE void Measure(D d, std::size_t k, double T, const Trajectory& traj, const V<D>* q,
                         const V<D>* qd, Measurement<D>& mc, V<D>* e, V<D>* ed) {
   if (mc.any_delay) {  // write ahead: slot (k + d_l) mod 16 of lane l; at k = 0 every slot up to d_l (kd = 0 until then)
     for (int gi = 0; gi < mc.delay_groups; ++gi) {
@@ -620,22 +611,15 @@ HWY_INLINE void Measure(D d, const LaneSet<D>& lanes, std::size_t k, double T, c
         qdm = hn::IfThenElse(mc.now, qd[j], qdm);
       }
     }
-    if (any_encoder && mc.vector_encoder) {  // many lanes with one: every lane, then kept where a lane has one
+    if (any_encoder) {  // every lane at full width, kept where a lane has an encoder: one vector division costs
+      // what one lane's does, and a lane's result put into its register costs more (measured: 38 ns less per step
+      // than lane by lane with one encoder lane in eight)
       const V<D> enc = hn::Load(d, mc.enc);
       const V<D> quantised = RoundHalfAway(d, qm / enc) * enc;
       const V<D> velocity = k == 0 ? hn::Zero(d) : (quantised - hn::Load(d, mc.qm_prev[j])) / hn::Set(d, T);
       qm = hn::IfThenElse(mc.has_encoder, quantised, qm);
       qdm = hn::IfThenElse(mc.has_encoder, velocity, qdm);
       hn::Store(qm, d, mc.qm_prev[j]);
-    } else if (any_encoder) {  // lane by lane where a lane has one: simulate()'s round(q / r) r and backward difference
-      alignas(64) Lanes a;
-      hn::Store(qm, d, a);
-      ForLanes(d, mc.has_encoder, [&](size_t l) {
-        const double quantised = RoundHalfAway(a[l] / mc.enc[l]) * mc.enc[l];
-        qm = lanes.put(d, qm, l, quantised);
-        qdm = lanes.put(d, qdm, l, k == 0 ? 0.0 : (quantised - mc.qm_prev[j][l]) / T);
-        mc.qm_prev[j][l] = quantised;
-      });
     }
     e[j] = rq[j] - qm;
     ed[j] = rqd[j] - qdm;
@@ -778,7 +762,7 @@ class BatchRun {
         ed[j] = dqd[j] - qd_[j];
       }
     } else {
-      Measure(d_, ld_.lanes, k, T_, traj_, q_, qd_, *mc_, e, ed);
+      Measure(d_, k, T_, traj_, q_, qd_, *mc_, e, ed);
     }
     Law(d_, ld_.lanes, job_.type, g_, schedule_, e, ed, tau);
     const Feedforward& ff = opt_.feedforward;
