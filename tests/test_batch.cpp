@@ -235,16 +235,19 @@ TEST_CASE("Lanes that reach a serial or a parallel singularity end with simulate
   }
 }
 
-TEST_CASE("Batch plans: runs with the same gains share a batch of at most the lane count, split further when threads "
-          "would idle", "[sim][batch]") {
+TEST_CASE("Batch plans: consecutive runs in batches of at most the lane count, split further when threads would idle",
+          "[sim][batch]") {
   Gains a, b;
   Scenario sc;
   std::vector<detail::SimRun> runs;
   for (int i = 0; i < 6; ++i) runs.push_back({&a, &sc});
   for (int i = 0; i < 11; ++i) runs.push_back({&b, &sc});
   using Plan = std::vector<std::pair<std::size_t, std::size_t>>;
-  // One thread, 8 lanes: candidate a in one batch, b in two (6 + 5); no batch mixes the two gain sets.
+  // One thread, 8 lanes: 17 runs of two candidates in the fewest batches (3), of near-equal sizes; the second
+  // batch holds both candidates' runs.
   CHECK(detail::plan_batches(runs, 1, 8) == Plan{{0, 6}, {6, 12}, {12, 17}});
+  const std::vector<detail::SimRun> sixteen(runs.begin(), runs.begin() + 16);
+  CHECK(detail::plan_batches(sixteen, 1, 8) == Plan{{0, 8}, {8, 16}});
   // Lanes of 1: one run per batch (the scalar reference).
   CHECK(detail::plan_batches(runs, 1, 1).size() == 17);
   // One candidate of 6 runs on 2 threads: two batches of 3 rather than one of 6 and an idle thread.
@@ -252,20 +255,86 @@ TEST_CASE("Batch plans: runs with the same gains share a batch of at most the la
   CHECK(detail::plan_batches(one, 2, 8) == Plan{{0, 3}, {3, 6}});
   CHECK(detail::plan_batches(one, 1, 8) == Plan{{0, 6}});
   CHECK(detail::plan_batches({}, 2, 8).empty());
-  // Every run is in exactly one batch, in order.
+  // Every run is in exactly one batch, in order; the fewest batches that give every worker one (or every run its
+  // own when there are fewer runs than workers), their sizes within one of each other.
   for (std::size_t workers : {1, 2, 3, 16})
     for (std::size_t lanes : {1, 2, 4, 8}) {
       const Plan p = detail::plan_batches(runs, workers, lanes);
-      std::size_t next = 0;
+      CHECK(p.size() == std::min(runs.size(), std::max(workers, (runs.size() + lanes - 1) / lanes)));
+      std::size_t next = 0, smallest = runs.size(), largest = 0;
       for (const auto& [first, last] : p) {
         CHECK(first == next);
         CHECK(last > first);
         CHECK(last - first <= lanes);
-        CHECK(runs[first].gains == runs[last - 1].gains);
+        smallest = std::min(smallest, last - first);
+        largest = std::max(largest, last - first);
         next = last;
       }
       CHECK(next == runs.size());
+      CHECK(largest - smallest <= 1);
     }
+}
+
+TEST_CASE("A batch of several candidates' runs: every lane equals simulate() with its own gains, for each law",
+          "[sim][batch]") {
+  const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
+  const std::vector<Scenario> zoo = scenario_zoo(s.problem);
+  // Gain sets that differ in every constant of the law and in the shape of the gain functions: power laws inside
+  // their clamps' band (the library's pow), constant functions (alpha = 1), clamps that always bind, sgn and
+  // the boundary layer side by side in one batch.
+  std::vector<Gains> sets;
+  sets.push_back(test_gains(Switching::sat));
+  sets.push_back(test_gains(Switching::sgn));
+  Gains g = test_gains(Switching::sat);
+  g.alpha_1 = 1.0;  // k_p constant
+  g.lambda = 35;
+  g.phi = 0.2;
+  sets.push_back(g);
+  g = test_gains(Switching::sgn);
+  g.alpha_2 = 1.0;  // k_d constant
+  g.H = 1.5;
+  g.K_p0 = 90;
+  sets.push_back(g);
+  g = test_gains(Switching::sat);
+  g.K_p0 = 4000;  // k_p pinned at K_pmax, k_d at K_dmin
+  g.K_d0 = 0.5;
+  g.phi = 1.1;
+  sets.push_back(g);
+  g = test_gains(Switching::sat);
+  g.alpha_1 = 1.0;
+  g.alpha_2 = 1.0;  // both constant
+  g.K_d0 = 4;
+  sets.push_back(g);
+  SimOptions opt = s.problem.sim;
+  opt.record_trace = true;
+  for (ControllerType type : {ControllerType::pd, ControllerType::npd, ControllerType::pdsmc, ControllerType::npdsmc}) {
+    // Each scenario of the zoo with each gain set in turn, so every batch mixes gain sets and plants.
+    std::vector<const Scenario*> scenarios;
+    std::vector<const Gains*> gains;
+    for (std::size_t i = 0; i < zoo.size(); ++i)
+      for (std::size_t k = 0; k < 2; ++k) {
+        scenarios.push_back(&zoo[i]);
+        gains.push_back(&sets[(i + k * 3) % sets.size()]);
+      }
+    std::vector<SimResult> ref;
+    for (std::size_t i = 0; i < scenarios.size(); ++i)
+      ref.push_back(simulate(s.model, s.trajectory, type, *gains[i], *scenarios[i], opt));
+    for (int width : {4, 8}) {
+      const std::vector<SimResult> batch = simulate_batch(s.model, s.trajectory, type, gains, scenarios, opt, width);
+      REQUIRE(batch.size() == ref.size());
+      for (std::size_t i = 0; i < ref.size(); ++i)
+        require_same_run(batch[i], ref[i], fmt::format("{}, width {}, run {} ({}, gain set {})", to_string(type), width, i,
+                                                       scenarios[i]->name, (gains[i] - sets.data())));
+    }
+  }
+  // Distinct gain sets give distinct runs (the lanes do use their own gains).
+  const Scenario* nominal[] = {&zoo.front(), &zoo.front()};
+  const Gains* two[] = {&sets[0], &sets[2]};
+  const auto r = simulate_batch(s.model, s.trajectory, ControllerType::npdsmc, two, nominal, opt, 8);
+  CHECK(r[0].metrics.rmse != r[1].metrics.rmse);
+  const Gains* one_set[] = {&sets[0]};
+  CHECK_THROWS_WITH(simulate_batch(s.model, s.trajectory, ControllerType::npdsmc, one_set, nominal, opt),
+                    "simulate_batch: one gain set per scenario expected");
 }
 
 TEST_CASE("A batched step allocates nothing: allocations do not grow with the run length, no Eigen heap allocation",

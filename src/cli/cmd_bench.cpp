@@ -31,28 +31,34 @@ namespace {
 // Collects per-benchmark real time (ns per iteration) and passes output on to the console when wanted.
 class Collector : public benchmark::ConsoleReporter {
  public:
-  explicit Collector(bool echo) : echo_(echo) {}
+  Collector(bool echo, bool cpu) : echo_(echo), cpu_(cpu) {}
   bool ReportContext(const Context& c) override { return echo_ ? ConsoleReporter::ReportContext(c) : true; }
   void ReportRuns(const std::vector<Run>& runs) override {
-    for (const auto& r : runs) {
-      if (r.run_type != Run::RT_Iteration) continue;
-      ns_[r.run_name.function_name] = r.GetAdjustedRealTime();  // in the benchmark's time unit, set to ns below
+    for (const auto& r : runs) {  // a single run's time, or the median of a benchmark's repetitions
+      if (r.run_type == Run::RT_Iteration || (r.run_type == Run::RT_Aggregate && r.aggregate_name == "median"))
+        ns_[r.run_name.function_name] = cpu_ ? r.GetAdjustedCPUTime() : r.GetAdjustedRealTime();  // the benchmark's unit
     }
     if (echo_) ConsoleReporter::ReportRuns(runs);
   }
   std::map<std::string, double> ns_;
 
  private:
-  bool echo_;
+  bool echo_, cpu_;
 };
 
-// Runs every registered benchmark once through the library (no command-line flags of its own).
-Collector run_registered(bool echo) {
-  int bargc = 1;
+// Runs every registered benchmark through the library (no command-line flags of its own): once each, wall time; or
+// `interleaved`, for single-threaded benchmarks: 9 repetitions of 0.1 s each, the repetitions of all benchmarks in
+// random order, the median of each benchmark's kept, in CPU time of the thread (a spell of load on a shared machine
+// then touches every benchmark alike, the ratios between them hold, and time the thread spends descheduled does not
+// count; on an idle machine CPU and wall time agree).
+Collector run_registered(bool echo, bool interleaved = false) {
   char name[] = "deltatune-bench";
-  char* bargv[] = {name, nullptr};
+  char f1[] = "--benchmark_enable_random_interleaving=true", f2[] = "--benchmark_repetitions=9",
+       f3[] = "--benchmark_min_time=0.1", f4[] = "--benchmark_report_aggregates_only=true";
+  char* bargv[] = {name, f1, f2, f3, f4, nullptr};
+  int bargc = interleaved ? 5 : 1;
   benchmark::Initialize(&bargc, bargv);
-  Collector rep(echo);
+  Collector rep(echo, interleaved);
   benchmark::RunSpecifiedBenchmarks(&rep);
   benchmark::ClearRegisteredBenchmarks();
   return rep;
@@ -483,6 +489,27 @@ int run_bench(const BenchArgs& args) {
     })->Unit(benchmark::kNanosecond);
   }
 
+  // The problem's scenarios for four candidates at once, 24 runs, as a tune's sampling phase hands them to the
+  // batches (each lane its own gains, every lane in use): the shipped tuned gains with lambda 0, 3, 6 and 9 % higher.
+  std::vector<Gains> candidates(4, tuned_gains.si);
+  for (std::size_t c = 0; c < candidates.size(); ++c) candidates[c].lambda *= 1.0 + 0.03 * static_cast<double>(c);
+  std::vector<const Scenario*> candidate_scenarios;
+  std::vector<const Gains*> candidate_gains;
+  for (const Gains& g : candidates)
+    for (const Scenario* s : all_scenarios) {
+      candidate_scenarios.push_back(s);
+      candidate_gains.push_back(&g);
+    }
+  for (int w : widths) {
+    benchmark::RegisterBenchmark(fmt::format("batch/candidates/W={}", w).c_str(), [&, w](benchmark::State& st) {
+      for (auto _ : st) {
+        std::vector<SimResult> r = simulate_batch(setup.model, setup.trajectory, ControllerType::npdsmc, candidate_gains,
+                                                  candidate_scenarios, opt, w);
+        benchmark::DoNotOptimize(r.front().metrics.rmse);
+      }
+    })->Unit(benchmark::kNanosecond);
+  }
+
   // Each scenario alone in a full 8-lane batch (its own plant in every lane): which plant terms cost lanes.
   std::vector<std::vector<const Scenario*>> full_of;
   for (const Scenario& sc : setup.problem.scenarios) full_of.emplace_back(static_cast<std::size_t>(batch_lanes(8)), &sc);
@@ -511,7 +538,7 @@ int run_bench(const BenchArgs& args) {
     })->Unit(benchmark::kMicrosecond);
   }
 
-  const Collector rep = run_registered(!args.json);
+  const Collector rep = run_registered(!args.json, true);
 
   const double dyn_ns = rep.ns_.at("dynamics");
   const double margins_tuner_us = rep.ns_.at("margins/tuner (corners)");  // registered in microseconds
@@ -523,7 +550,12 @@ int run_bench(const BenchArgs& args) {
   // Aggregate real-time factor of a batch: scenario-seconds simulated per wall second, on one core.
   const double scenario_seconds = setup.trajectory.duration() * static_cast<double>(all_scenarios.size());
   std::map<int, double> batch_rtf;
-  for (int w : widths) batch_rtf[w] = scenario_seconds / (rep.ns_.at(fmt::format("batch/W={}", w)) * 1e-9);
+  std::map<int, double> candidates_rtf;
+  for (int w : widths) {
+    batch_rtf[w] = scenario_seconds / (rep.ns_.at(fmt::format("batch/W={}", w)) * 1e-9);
+    candidates_rtf[w] = static_cast<double>(candidates.size()) * scenario_seconds /
+                        (rep.ns_.at(fmt::format("batch/candidates/W={}", w)) * 1e-9);
+  }
   std::vector<double> full_rtf;
   for (std::size_t i = 0; i < full_of.size(); ++i)
     full_rtf.push_back(setup.trajectory.duration() * static_cast<double>(full_of[i].size()) /
@@ -564,6 +596,10 @@ int run_bench(const BenchArgs& args) {
                              {"batch_realtime_factor_1", batch_rtf[1]},
                              {"batch_realtime_factor_4", batch_rtf[4]},
                              {"batch_realtime_factor_8", batch_rtf[8]},
+                             {"batch_candidates", candidates.size()},
+                             {"batch_candidates_realtime_factor_1", candidates_rtf[1]},
+                             {"batch_candidates_realtime_factor_4", candidates_rtf[4]},
+                             {"batch_candidates_realtime_factor_8", candidates_rtf[8]},
                              {"batch_realtime_factor_8_full", [&] {
                                 nlohmann::ordered_json f;
                                 for (std::size_t i = 0; i < full_rtf.size(); ++i) f[setup.problem.scenarios[i].name] = full_rtf[i];
@@ -577,6 +613,7 @@ int run_bench(const BenchArgs& args) {
   } else {
     fmt::print("\nProblem {} under NPD-SMC (paper gains), {} x {} sub-steps per {} ms, one thread:\n", setup.problem.name,
                to_string(opt.integrator), opt.substeps, opt.period * 1e3);
+    fmt::print("  (each time: the thread's CPU time, median of 9 repetitions, all benchmarks' repetitions interleaved)\n");
     fmt::print("  full dynamics evaluation (FK, J, Jdot, M, C, G, solve for qddot): {:.1f} ns\n", dyn_ns);
     fmt::print("  control step (controller, sensors, integration, metrics, d(t)):    {:.3f} us\n", step_us);
     fmt::print("  real-time factor (simulated s per wall s):                          {:.0f}\n", rtf);
@@ -586,6 +623,12 @@ int run_bench(const BenchArgs& args) {
       fmt::print("    W = {} ({}):{:>{}}{:.0f} ({:.2f}x W = 1)\n", w,
                  w == 1 ? std::string("simulate(), one scenario at a time") : fmt::format("{} lanes per run", batch_lanes(w)),
                  "", w == 1 ? 15 : 34, batch_rtf[w], batch_rtf[w] / batch_rtf[1]);
+    fmt::print("  the same for {} candidates at once ({} runs; each lane its own gains, as a tune's sampling phase packs\n"
+               "  them):\n", candidates.size(), candidate_scenarios.size());
+    for (int w : widths)
+      fmt::print("    W = {} ({}):{:>{}}{:.0f} ({:.2f}x W = 1)\n", w,
+                 w == 1 ? std::string("simulate(), one run at a time") : fmt::format("{} lanes per run", batch_lanes(w)),
+                 "", w == 1 ? 20 : 34, candidates_rtf[w], candidates_rtf[w] / candidates_rtf[1]);
     fmt::print("  each scenario in all {} lanes (W = 8), aggregate real-time factor:\n   ", batch_lanes(8));
     for (std::size_t i = 0; i < full_rtf.size(); ++i) fmt::print(" {} {:.0f}", setup.problem.scenarios[i].name, full_rtf[i]);
     fmt::print("\n  Coulomb friction's tanh in the batch: {}\n",

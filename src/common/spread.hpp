@@ -254,35 +254,27 @@ struct SimRun {
   const Scenario* scenario = nullptr;
 };
 
-/// Groups of consecutive runs with the same gains, cut into batches of at most `lanes` runs, and into more
-/// (smaller) batches when there are fewer batches than `workers` so that every thread has one. [first, last) each.
+/// Consecutive runs cut into batches of at most `lanes` runs (a batch may mix candidates: each lane has its own
+/// gains), and into more (smaller, of near-equal size) batches when there are fewer batches than `workers`, so that
+/// every thread has one. [first, last) each.
 inline std::vector<std::pair<std::size_t, std::size_t>> plan_batches(const std::vector<SimRun>& runs, std::size_t workers,
                                                                       std::size_t lanes) {
-  std::vector<std::pair<std::size_t, std::size_t>> groups;
-  for (std::size_t i = 0; i < runs.size();) {
-    std::size_t j = i + 1;
-    while (j < runs.size() && runs[j].gains == runs[i].gains) ++j;
-    groups.emplace_back(i, j);
-    i = j;
-  }
   lanes = std::max<std::size_t>(lanes, 1);
-  std::size_t batches = 0;
-  for (const auto& [a, b] : groups) batches += (b - a + lanes - 1) / lanes;
-  const std::size_t per_group = groups.empty() ? 1 : (workers + groups.size() - 1) / groups.size();
+  const std::size_t n = runs.size();
+  std::size_t batches = (n + lanes - 1) / lanes;
+  if (batches < workers) batches = std::min(n, workers);
   std::vector<std::pair<std::size_t, std::size_t>> plan;
-  for (const auto& [a, b] : groups) {
-    const std::size_t g = b - a;
-    std::size_t chunks = (g + lanes - 1) / lanes;
-    if (batches < workers) chunks = std::min(g, std::max(chunks, per_group));
-    const std::size_t size = (g + chunks - 1) / chunks;
-    for (std::size_t f = a; f < b; f += size) plan.emplace_back(f, std::min(b, f + size));
+  for (std::size_t b = 0, first = 0; b < batches; ++b) {  // sizes differ by at most one, the larger first
+    const std::size_t size = n / batches + (b < n % batches ? 1 : 0);
+    plan.emplace_back(first, first + size);
+    first += size;
   }
   return plan;
 }
 
-/// results[i] = finish(i, simulate(call, runs[i])) for every run, as spread() would give them, with the runs that
-/// share gains simulated together in SIMD lanes (sim/batch.hpp, bit-identical to simulate()) and the batches spread
-/// over the cluster's ranks and the pool's threads. A stop abandons the batch as in spread().
+/// results[i] = finish(i, simulate(call, runs[i])) for every run, as spread() would give them, with consecutive
+/// runs simulated together in SIMD lanes (sim/batch.hpp, bit-identical to simulate()) and the batches spread over the
+/// cluster's ranks and the pool's threads. A stop abandons the batch as in spread().
 template <class T>
 std::optional<std::vector<T>> spread_simulations(const Cluster* cluster, WorkerPool& pool, const SimCall& call,
                                                  const std::vector<SimRun>& runs,
@@ -296,13 +288,17 @@ std::optional<std::vector<T>> spread_simulations(const Cluster* cluster, WorkerP
       [&](std::size_t b) {
         const auto [first, last] = plan[b];
         std::vector<const Scenario*> scenarios;
-        for (std::size_t i = first; i < last; ++i) scenarios.push_back(runs[i].scenario);
+        std::vector<const Gains*> gains;
+        for (std::size_t i = first; i < last; ++i) {
+          scenarios.push_back(runs[i].scenario);
+          gains.push_back(runs[i].gains);
+        }
         // One run alone: simulate() itself (the same bits; a kernel with one lane in use is no faster and pays for
         // its set-up). A few: the 4-lane kernel; more: the 8-lane one.
         const std::size_t n = last - first;
         const int width = call.width == 1 || n == 1 ? 1 : n <= static_cast<std::size_t>(batch_lanes(4)) ? 4 : 8;
-        std::vector<SimResult> sims = simulate_batch(*call.nominal, *call.trajectory, call.type, *runs[first].gains,
-                                                     scenarios, *call.options, width);
+        std::vector<SimResult> sims = simulate_batch(*call.nominal, *call.trajectory, call.type, gains, scenarios,
+                                                     *call.options, width);
         std::vector<T> out;
         out.reserve(sims.size());
         for (std::size_t i = first; i < last; ++i) out.push_back(finish(i, std::move(sims[i - first])));

@@ -434,40 +434,98 @@ HWY_INLINE void Accel(const LaneData<D>& ld, const Eval<D>& e, const PlantLoad<D
     qdd[i] = MatRow<D>(i, e.Minv[kSym[i][0]], e.Minv[kSym[i][1]], e.Minv[kSym[i][2]], v);
 }
 
-// (13)-(14) on every lane: GainSchedule::Piece::gain, the library's pow lane by lane inside the clamps' band.
+// Each lane's gains (a batch may hold several candidates' runs): the law's constants and the two gain functions'
+// thresholds (GainSchedule), one value per lane.
 template <class D>
-HWY_INLINE V<D> Gain(D d, const LaneSet<D>& lanes, const GainSchedule::Piece& p, V<D> e) {
-  if (p.constant) return hn::Set(d, p.k_below);
+struct LaneGains {
+  // One gain function of (13)-(14) per lane (GainSchedule::Piece).
+  struct Pieces {
+    GainSchedule::Piece piece[L];
+    alignas(64) Lanes delta, x_lo, x_hi, k_below, k_above;
+    M<D> constant;
+    bool all_constant = true, any_constant = false;
+  };
+  alignas(64) Lanes K_p0, K_d0, lambda, phi, H;
+  Pieces p, d;
+  M<D> sat;  // lanes whose switching is the boundary layer sat(s / phi); the others sgn(s)
+  bool any_sat = false, any_sgn = false;
+
+  LaneGains(D dd, const BatchJob& job) {  // the unused lanes of a partial batch on the first lane's gains
+    alignas(64) Lanes is_sat, p_const, d_const;
+    for (size_t l = 0; l < hn::Lanes(dd); ++l) {
+      const Gains& g = *job.gains[static_cast<int>(l) < job.lanes ? l : 0];
+      K_p0[l] = g.K_p0;
+      K_d0[l] = g.K_d0;
+      lambda[l] = g.lambda;
+      phi[l] = g.phi;
+      H[l] = g.H;
+      is_sat[l] = g.switching == Switching::sat ? 1.0 : 0.0;
+      any_sat = any_sat || g.switching == Switching::sat;
+      any_sgn = any_sgn || g.switching != Switching::sat;
+      const GainSchedule sched(g);
+      fill(p, l, sched.proportional(), p_const[l]);
+      fill(d, l, sched.derivative(), d_const[l]);
+    }
+    sat = hn::Load(dd, is_sat) != hn::Zero(dd);
+    p.constant = hn::Load(dd, p_const) != hn::Zero(dd);
+    d.constant = hn::Load(dd, d_const) != hn::Zero(dd);
+  }
+
+ private:
+  static void fill(Pieces& ps, size_t l, const GainSchedule::Piece& piece, double& is_constant) {
+    ps.piece[l] = piece;
+    ps.delta[l] = piece.delta;
+    ps.x_lo[l] = piece.x_lo;
+    ps.x_hi[l] = piece.x_hi;
+    ps.k_below[l] = piece.k_below;
+    ps.k_above[l] = piece.k_above;
+    is_constant = piece.constant ? 1.0 : 0.0;
+    ps.all_constant = ps.all_constant && piece.constant;
+    ps.any_constant = ps.any_constant || piece.constant;
+  }
+};
+
+// (13)-(14) on every lane, each with its own gain function: GainSchedule::Piece::gain, the library's pow lane by lane
+// inside the clamps' band.
+template <class D>
+HWY_INLINE V<D> Gain(D d, const LaneSet<D>& lanes, const typename LaneGains<D>::Pieces& p, V<D> e) {
+  if (p.all_constant) return hn::Load(d, p.k_below);
   V<D> x = hn::Abs(e);
-  const V<D> delta = hn::Set(d, p.delta);
+  const V<D> delta = hn::Load(d, p.delta);
   x = hn::IfThenElse(x < delta, delta, x);
-  const M<D> below = x <= hn::Set(d, p.x_lo), above = x >= hn::Set(d, p.x_hi);
-  const V<D> k = hn::IfThenElse(below, hn::Set(d, p.k_below), hn::Set(d, p.k_above));
-  const M<D> band = hn::Not(hn::Or(below, above));
+  const M<D> below = x <= hn::Load(d, p.x_lo), above = x >= hn::Load(d, p.x_hi);
+  V<D> k = hn::IfThenElse(below, hn::Load(d, p.k_below), hn::Load(d, p.k_above));
+  M<D> band = hn::Not(hn::Or(below, above));
+  if (p.any_constant) {
+    k = hn::IfThenElse(p.constant, hn::Load(d, p.k_below), k);
+    band = hn::AndNot(p.constant, band);
+  }
   if (hn::AllFalse(d, band)) return k;
-  return PerLane(d, lanes, band, k, x,
-                 [&](size_t, double xl) { return std::clamp(p.K0 * std::pow(xl, p.alpha - 1.0), p.kmin, p.kmax); });
+  return PerLane(d, lanes, band, k, x, [&](size_t l, double xl) {
+    const GainSchedule::Piece& q = p.piece[l];
+    return std::clamp(q.K0 * std::pow(xl, q.alpha - 1.0), q.kmin, q.kmax);
+  });
 }
 
-// control_torque (controller.cpp) on every lane.
+// control_torque (controller.cpp) on every lane, with each lane's gains.
 template <class D>
-HWY_INLINE void Law(D d, const LaneSet<D>& lanes, ControllerType type, const Gains& g, const GainSchedule& sched,
-                    const V<D>* e, const V<D>* ed, V<D>* tau) {
+HWY_INLINE void Law(D d, const LaneSet<D>& lanes, ControllerType type, const LaneGains<D>& g, const V<D>* e,
+                    const V<D>* ed, V<D>* tau) {
   const bool nonlinear = (type == ControllerType::npd || type == ControllerType::npdsmc);
   const bool smc = (type == ControllerType::pdsmc || type == ControllerType::npdsmc);
   for (int i = 0; i < 3; ++i) {
-    const V<D> kp = nonlinear ? Gain(d, lanes, sched.proportional(), e[i]) : hn::Set(d, g.K_p0);
-    const V<D> kd = nonlinear ? Gain(d, lanes, sched.derivative(), ed[i]) : hn::Set(d, g.K_d0);
+    const V<D> kp = nonlinear ? Gain<D>(d, lanes, g.p, e[i]) : hn::Load(d, g.K_p0);
+    const V<D> kd = nonlinear ? Gain<D>(d, lanes, g.d, ed[i]) : hn::Load(d, g.K_d0);
     tau[i] = kp * e[i] + kd * ed[i];
     if (smc) {
-      const V<D> s = ed[i] + hn::Set(d, g.lambda) * e[i];
-      V<D> sw;
-      if (g.switching == Switching::sat) {
-        sw = StdClamp<D>(s / hn::Set(d, g.phi), hn::Set(d, -1.0), hn::Set(d, 1.0));
-      } else {
-        sw = hn::IfThenElse(s > hn::Zero(d), hn::Set(d, 1.0), hn::IfThenElse(s < hn::Zero(d), hn::Set(d, -1.0), hn::Zero(d)));
+      const V<D> s = ed[i] + hn::Load(d, g.lambda) * e[i];
+      V<D> sw = hn::Zero(d);
+      if (g.any_sat) sw = StdClamp<D>(s / hn::Load(d, g.phi), hn::Set(d, -1.0), hn::Set(d, 1.0));
+      if (g.any_sgn) {
+        const V<D> sgn = hn::IfThenElse(s > hn::Zero(d), hn::Set(d, 1.0), hn::IfThenElse(s < hn::Zero(d), hn::Set(d, -1.0), hn::Zero(d)));
+        sw = g.any_sat ? hn::IfThenElse(g.sat, sw, sgn) : sgn;
       }
-      tau[i] = tau[i] + hn::Set(d, g.H) * sw;
+      tau[i] = tau[i] + hn::Load(d, g.H) * sw;
     }
   }
 }
@@ -631,8 +689,8 @@ template <class D>
 class BatchRun {
  public:
   BatchRun(D d, const BatchJob& job)
-      : d_(d), W_(hn::Lanes(d)), job_(job), nominal_(*job.nominal), traj_(*job.trajectory), g_(*job.gains),
-        opt_(*job.options), schedule_(g_), geo_(d, nominal_), gravity_(hn::Set(d, nominal_.gravity())),
+      : d_(d), W_(hn::Lanes(d)), job_(job), nominal_(*job.nominal), traj_(*job.trajectory), g_(d, job),
+        opt_(*job.options), geo_(d, nominal_), gravity_(hn::Set(d, nominal_.gravity())),
         N_(traj_.size()), T_(opt_.period), nsub_(std::max(1, opt_.substeps)), h_(T_ / nsub_),
         ld_(d, nominal_, lane_scenarios(job, lane_scenario_)), ff_(nominal_, traj_, opt_.feedforward), sums_(d) {
     start_lanes();
@@ -764,7 +822,7 @@ class BatchRun {
     } else {
       Measure(d_, k, T_, traj_, q_, qd_, *mc_, e, ed);
     }
-    Law(d_, ld_.lanes, job_.type, g_, schedule_, e, ed, tau);
+    Law(d_, ld_.lanes, job_.type, g_, e, ed, tau);
     const Feedforward& ff = opt_.feedforward;
     if (ff.enabled()) {
       tau_ff = ff_next_;
@@ -870,7 +928,7 @@ class BatchRun {
       tr.tau.push_back(LaneOf(d_, tau, l));
       if (opt_.feedforward.enabled()) tr.tau_ff.push_back(tau_ff);
       tr.d.push_back(LaneOf(d_, dist, l));
-      tr.s.push_back(edl + g_.lambda * el);
+      tr.s.push_back(edl + g_.lambda[l] * el);
     }
   }
 
@@ -975,9 +1033,8 @@ class BatchRun {
   const BatchJob& job_;
   const DeltaModel& nominal_;
   const Trajectory& traj_;
-  const Gains& g_;
+  const LaneGains<D> g_;
   const SimOptions& opt_;
-  const GainSchedule schedule_;
   const Geometry<D> geo_;
   const V<D> gravity_;
   const std::size_t N_;

@@ -14,15 +14,16 @@ namespace deltatune::detail {
 
 inline constexpr int kMaxBatchLanes = 8;
 
-/// One batch: the shared law, gains, trajectory and options, and up to the kernel's width of scenarios.
+/// One batch: the shared law, trajectory and options, and up to the kernel's width of runs, each with its
+/// scenario and its gains.
 struct BatchJob {
   const DeltaModel* nominal = nullptr;
   const Trajectory* trajectory = nullptr;
   ControllerType type = ControllerType::npdsmc;
-  const Gains* gains = nullptr;
   const SimOptions* options = nullptr;
-  int lanes = 0;  ///< scenarios in use, 1..width
+  int lanes = 0;  ///< runs in use, 1..width
   const Scenario* scenarios[kMaxBatchLanes] = {};
+  const Gains* gains[kMaxBatchLanes] = {};
 };
 
 /// Lanes of the kernel of the given width (4 or 8) on this machine: min(width, doubles per vector register).

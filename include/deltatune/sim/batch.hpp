@@ -1,9 +1,9 @@
 #pragma once
-// Many scenarios under one law and one gain set, simulated together in SIMD lanes (structure of arrays): the
-// scenarios of a tune candidate, a Monte Carlo sample, a certificate's evidence differ only in the plant and run in
-// lockstep over the same trajectory, so one vector instruction advances several of them. Each lane has its own plant
-// (masses, friction, disturbance, encoder, delay, torque limit, initial error) and its own status: a lane that
-// diverges stops contributing and the others go on.
+// Many runs under one law, simulated together in SIMD lanes (structure of arrays): the scenarios of a tune
+// candidate, a Monte Carlo sample, a certificate's evidence differ only in the plant, and a tune's sampled candidates
+// only in the gains; all run in lockstep over the same trajectory, so one vector instruction advances several of
+// them. Each lane has its own plant (masses, friction, disturbance, encoder, delay, torque limit, initial error), its
+// own gains and its own status: a lane that diverges stops contributing and the others go on.
 //
 // The lanes compute exactly what simulate() computes (the same operations in the same order, no fused
 // multiply-add): every result equals simulate()'s for that scenario bit for bit; simulate() stays the reference.
@@ -30,6 +30,11 @@ bool batch_vectorised_tanh();
 /// time (the reference); 4 or 8 pick the kernel; 0 is 8. Results are in the scenarios' order.
 std::vector<SimResult> simulate_batch(const DeltaModel& nominal, const Trajectory& traj, ControllerType type,
                                       const Gains& gains_si, std::span<const Scenario* const> scenarios,
+                                      const SimOptions& options, int width = 0);
+/// The same with each run's own gains, gains[i] for scenarios[i] (equal sizes): a batch may hold the runs of several
+/// candidates, so that a tune's sample of candidates fills every lane.
+std::vector<SimResult> simulate_batch(const DeltaModel& nominal, const Trajectory& traj, ControllerType type,
+                                      std::span<const Gains* const> gains, std::span<const Scenario* const> scenarios,
                                       const SimOptions& options, int width = 0);
 
 }  // namespace deltatune
