@@ -243,11 +243,15 @@ TEST_CASE("Batch plans: consecutive runs in batches of at most the lane count, s
   for (int i = 0; i < 6; ++i) runs.push_back({&a, &sc});
   for (int i = 0; i < 11; ++i) runs.push_back({&b, &sc});
   using Plan = std::vector<std::pair<std::size_t, std::size_t>>;
-  // One thread, 8 lanes: 17 runs of two candidates in the fewest batches (3), of near-equal sizes; the second
-  // batch holds both candidates' runs.
-  CHECK(detail::plan_batches(runs, 1, 8) == Plan{{0, 6}, {6, 12}, {12, 17}});
+  // One thread, 8 lanes: 17 runs of two candidates in full batches and the rest; the first holds both candidates'
+  // runs.
+  CHECK(detail::plan_batches(runs, 1, 8) == Plan{{0, 8}, {8, 16}, {16, 17}});
   const std::vector<detail::SimRun> sixteen(runs.begin(), runs.begin() + 16);
   CHECK(detail::plan_batches(sixteen, 1, 8) == Plan{{0, 8}, {8, 16}});
+  // Two threads, 9 runs: a full batch and the last run already give each thread one; three threads: 3 + 3 + 3.
+  const std::vector<detail::SimRun> nine(runs.begin(), runs.begin() + 9);
+  CHECK(detail::plan_batches(nine, 2, 8) == Plan{{0, 8}, {8, 9}});
+  CHECK(detail::plan_batches(nine, 3, 8) == Plan{{0, 3}, {3, 6}, {6, 9}});
   // Lanes of 1: one run per batch (the scalar reference).
   CHECK(detail::plan_batches(runs, 1, 1).size() == 17);
   // One candidate of 6 runs on 2 threads: two batches of 3 rather than one of 6 and an idle thread.
@@ -256,22 +260,25 @@ TEST_CASE("Batch plans: consecutive runs in batches of at most the lane count, s
   CHECK(detail::plan_batches(one, 1, 8) == Plan{{0, 6}});
   CHECK(detail::plan_batches({}, 2, 8).empty());
   // Every run is in exactly one batch, in order; the fewest batches that give every worker one (or every run its
-  // own when there are fewer runs than workers), their sizes within one of each other.
+  // own when there are fewer runs than workers): full batches and a last one, or near-equal ones.
   for (std::size_t workers : {1, 2, 3, 16})
     for (std::size_t lanes : {1, 2, 4, 8}) {
       const Plan p = detail::plan_batches(runs, workers, lanes);
-      CHECK(p.size() == std::min(runs.size(), std::max(workers, (runs.size() + lanes - 1) / lanes)));
+      const std::size_t full = (runs.size() + lanes - 1) / lanes;
+      CHECK(p.size() == std::min(runs.size(), std::max(workers, full)));
       std::size_t next = 0, smallest = runs.size(), largest = 0;
-      for (const auto& [first, last] : p) {
+      for (std::size_t b = 0; b < p.size(); ++b) {
+        const auto [first, last] = p[b];
         CHECK(first == next);
         CHECK(last > first);
         CHECK(last - first <= lanes);
+        if (full >= workers && b + 1 < p.size()) CHECK(last - first == lanes);
         smallest = std::min(smallest, last - first);
         largest = std::max(largest, last - first);
         next = last;
       }
       CHECK(next == runs.size());
-      CHECK(largest - smallest <= 1);
+      if (full < workers) CHECK(largest - smallest <= 1);
     }
 }
 

@@ -254,16 +254,20 @@ struct SimRun {
   const Scenario* scenario = nullptr;
 };
 
-/// Consecutive runs cut into batches of at most `lanes` runs (a batch may mix candidates: each lane has its own
-/// gains), and into more (smaller, of near-equal size) batches when there are fewer batches than `workers`, so that
-/// every thread has one. [first, last) each.
+/// Consecutive runs cut into batches of `lanes` runs and a last, smaller one (a batch may mix candidates: each lane
+/// has its own gains; a last batch of up to half the lanes runs on the narrower kernel), or, when that gives fewer
+/// batches than `workers`, into one batch per worker of near-equal sizes, so that every thread has one. [first, last)
+/// each.
 inline std::vector<std::pair<std::size_t, std::size_t>> plan_batches(const std::vector<SimRun>& runs, std::size_t workers,
                                                                       std::size_t lanes) {
   lanes = std::max<std::size_t>(lanes, 1);
   const std::size_t n = runs.size();
-  std::size_t batches = (n + lanes - 1) / lanes;
-  if (batches < workers) batches = std::min(n, workers);
   std::vector<std::pair<std::size_t, std::size_t>> plan;
+  if ((n + lanes - 1) / lanes >= workers) {
+    for (std::size_t first = 0; first < n; first += lanes) plan.emplace_back(first, std::min(n, first + lanes));
+    return plan;
+  }
+  const std::size_t batches = std::min(n, workers);
   for (std::size_t b = 0, first = 0; b < batches; ++b) {  // sizes differ by at most one, the larger first
     const std::size_t size = n / batches + (b < n % batches ? 1 : 0);
     plan.emplace_back(first, first + size);
