@@ -547,7 +547,7 @@ int run_bench(const BenchArgs& args) {
   const double steps = static_cast<double>(setup.trajectory.size());
   const double step_us = sim_ns / steps * 1e-3;
   const double rtf = setup.trajectory.duration() / (sim_ns * 1e-9);
-  // Aggregate real-time factor of a batch: scenario-seconds simulated per wall second, on one core.
+  // Aggregate real-time factor of a batch: scenario-seconds simulated per second of the thread's CPU time, on one core.
   const double scenario_seconds = setup.trajectory.duration() * static_cast<double>(all_scenarios.size());
   std::map<int, double> batch_rtf;
   std::map<int, double> candidates_rtf;
@@ -616,9 +616,9 @@ int run_bench(const BenchArgs& args) {
     fmt::print("  (each time: the thread's CPU time, median of 9 repetitions, all benchmarks' repetitions interleaved)\n");
     fmt::print("  full dynamics evaluation (FK, J, Jdot, M, C, G, solve for qddot): {:.1f} ns\n", dyn_ns);
     fmt::print("  control step (controller, sensors, integration, metrics, d(t)):    {:.3f} us\n", step_us);
-    fmt::print("  real-time factor (simulated s per wall s):                          {:.0f}\n", rtf);
+    fmt::print("  real-time factor (simulated s per CPU s of the thread):             {:.0f}\n", rtf);
     fmt::print("  the problem's {} scenarios at once (configs/tuned-paper-case1.yaml), aggregate real-time factor per core\n"
-               "  (scenario-seconds per wall second), batch kernels on {}:\n", all_scenarios.size(), batch_target());
+               "  (scenario-seconds per CPU second), batch kernels on {}:\n", all_scenarios.size(), batch_target());
     for (int w : widths)
       fmt::print("    W = {} ({}):{:>{}}{:.0f} ({:.2f}x W = 1)\n", w,
                  w == 1 ? std::string("simulate(), one scenario at a time") : fmt::format("{} lanes per run", batch_lanes(w)),
