@@ -1,10 +1,11 @@
-// The batched closed loop behind simulate_batch (sim/batch.hpp): up to one vector register's width of scenarios
-// advance together, one control step at a time, one run per SIMD lane (structure of arrays). It is simulate()
-// (simulator.cpp) operation for operation: the same IEEE operations on each lane in the same order, no fused
-// multiply-add (this file compiles with -ffp-contract=off), the same polynomial sin/cos (robot/sincos.hpp), the C
-// library's pow and tanh called lane by lane where simulate() calls them (or, for tanh, a vectorised copy checked to
-// be the library's, libm_tanh-inl.h), and the same disturbance signals (disturbance_signal.hpp). So every lane's
-// result equals simulate() of its scenario bit for bit (tests/test_batch.cpp), whichever instruction set runs it.
+// The batched closed loop behind simulate_batch (sim/batch.hpp): up to one vector register's width of runs, each
+// with its own scenario and gains, advance together, one control step at a time, one run per SIMD lane (structure
+// of arrays). It is simulate() (simulator.cpp) operation for operation: the same IEEE operations on each lane in
+// the same order, no fused multiply-add (this file compiles with -ffp-contract=off), the same polynomial sin/cos
+// (robot/sincos.hpp), the C library's pow and tanh called lane by lane where simulate() calls them (or, for tanh, a
+// vectorised copy checked to be the library's, libm_tanh-inl.h), and the same disturbance signals
+// (disturbance_signal.hpp). So every lane's result equals simulate() of its scenario and gains bit for bit
+// (tests/test_batch.cpp), whichever instruction set runs it.
 //
 // Google Highway compiles this file once per x86 target (foreach_target.h re-includes it) and HWY_DYNAMIC_DISPATCH
 // picks the best one the processor has at run time: AVX-512 (8 doubles), AVX2 (4), SSE4 (2), or an emulated

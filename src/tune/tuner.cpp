@@ -204,7 +204,7 @@ class Evaluator {
     for (std::size_t c = 0; c < cands.size(); ++c)
       if (!(may_skip && margins_.enabled() && MarginCheck::fails_by_far(mc[c]))) simulated.push_back(c);
     const std::size_t ns = surrogate_ ? 0 : scenarios_.size();
-    // A candidate's scenario runs share its gains: they go through the batched simulator together.
+    // Every candidate's scenario runs, in order: they fill the batched simulator's lanes (spread_simulations).
     std::vector<detail::SimRun> sim_runs;
     for (std::size_t c : simulated)
       for (std::size_t s = 0; s < ns; ++s) sim_runs.push_back({&cands[c], scenarios_[s]});
