@@ -31,26 +31,25 @@ namespace {
 // Collects per-benchmark real time (ns per iteration) and passes output on to the console when wanted.
 class Collector : public benchmark::ConsoleReporter {
  public:
-  Collector(bool echo, bool cpu) : echo_(echo), cpu_(cpu) {}
+  explicit Collector(bool echo) : echo_(echo) {}
   bool ReportContext(const Context& c) override { return echo_ ? ConsoleReporter::ReportContext(c) : true; }
   void ReportRuns(const std::vector<Run>& runs) override {
     for (const auto& r : runs) {  // a single run's time, or the median of a benchmark's repetitions
       if (r.run_type == Run::RT_Iteration || (r.run_type == Run::RT_Aggregate && r.aggregate_name == "median"))
-        ns_[r.run_name.function_name] = cpu_ ? r.GetAdjustedCPUTime() : r.GetAdjustedRealTime();  // the benchmark's unit
+        ns_[r.run_name.function_name] = r.GetAdjustedRealTime();  // wall time, in the benchmark's time unit
     }
     if (echo_) ConsoleReporter::ReportRuns(runs);
   }
   std::map<std::string, double> ns_;
 
  private:
-  bool echo_, cpu_;
+  bool echo_;
 };
 
-// Runs every registered benchmark through the library (no command-line flags of its own): once each, wall time; or
-// `interleaved`, for single-threaded benchmarks: 9 repetitions of 0.1 s each, the repetitions of all benchmarks in
-// random order, the median of each benchmark's kept, in CPU time of the thread (a spell of load on a shared machine
-// then touches every benchmark alike, the ratios between them hold, and time the thread spends descheduled does not
-// count; on an idle machine CPU and wall time agree).
+// Runs every registered benchmark through the library (no command-line flags of its own): once each; or
+// `interleaved`: 9 repetitions of 0.1 s each, the repetitions of all benchmarks in random order, and the median of
+// each benchmark's kept (a spell of load on a shared machine then touches every benchmark alike, and the ratios
+// between them hold). Wall time either way.
 Collector run_registered(bool echo, bool interleaved = false) {
   char name[] = "deltatune-bench";
   char f1[] = "--benchmark_enable_random_interleaving=true", f2[] = "--benchmark_repetitions=9",
@@ -58,7 +57,7 @@ Collector run_registered(bool echo, bool interleaved = false) {
   char* bargv[] = {name, f1, f2, f3, f4, nullptr};
   int bargc = interleaved ? 5 : 1;
   benchmark::Initialize(&bargc, bargv);
-  Collector rep(echo, interleaved);
+  Collector rep(echo);
   benchmark::RunSpecifiedBenchmarks(&rep);
   benchmark::ClearRegisteredBenchmarks();
   return rep;
@@ -547,7 +546,7 @@ int run_bench(const BenchArgs& args) {
   const double steps = static_cast<double>(setup.trajectory.size());
   const double step_us = sim_ns / steps * 1e-3;
   const double rtf = setup.trajectory.duration() / (sim_ns * 1e-9);
-  // Aggregate real-time factor of a batch: scenario-seconds simulated per second of the thread's CPU time, on one core.
+  // Aggregate real-time factor of a batch: scenario-seconds simulated per wall second, on one core.
   const double scenario_seconds = setup.trajectory.duration() * static_cast<double>(all_scenarios.size());
   std::map<int, double> batch_rtf;
   std::map<int, double> candidates_rtf;
@@ -613,12 +612,12 @@ int run_bench(const BenchArgs& args) {
   } else {
     fmt::print("\nProblem {} under NPD-SMC (paper gains), {} x {} sub-steps per {} ms, one thread:\n", setup.problem.name,
                to_string(opt.integrator), opt.substeps, opt.period * 1e3);
-    fmt::print("  (each time: the thread's CPU time, median of 9 repetitions, all benchmarks' repetitions interleaved)\n");
+    fmt::print("  (each time: the median of 9 repetitions, all benchmarks' repetitions interleaved at random)\n");
     fmt::print("  full dynamics evaluation (FK, J, Jdot, M, C, G, solve for qddot): {:.1f} ns\n", dyn_ns);
     fmt::print("  control step (controller, sensors, integration, metrics, d(t)):    {:.3f} us\n", step_us);
-    fmt::print("  real-time factor (simulated s per CPU s of the thread):             {:.0f}\n", rtf);
+    fmt::print("  real-time factor (simulated s per wall s):                          {:.0f}\n", rtf);
     fmt::print("  the problem's {} scenarios at once (configs/tuned-paper-case1.yaml), aggregate real-time factor per core\n"
-               "  (scenario-seconds per CPU second), batch kernels on {}:\n", all_scenarios.size(), batch_target());
+               "  (scenario-seconds per wall second), batch kernels on {}:\n", all_scenarios.size(), batch_target());
     for (int w : widths)
       fmt::print("    W = {} ({}):{:>{}}{:.0f} ({:.2f}x W = 1)\n", w,
                  w == 1 ? std::string("simulate(), one scenario at a time") : fmt::format("{} lanes per run", batch_lanes(w)),
