@@ -466,6 +466,11 @@ TEST_CASE("Every instruction set's kernel gives simulate()'s runs: the dispatch 
     SimOptions traced = s.problem.sim;
     traced.record_trace = true;
     check_zoo(s, friction, ControllerType::npdsmc, test_gains(Switching::sat), traced, targets[i] + " friction everywhere");
+    // One lane with friction (its joints' tanh packed into one vector of the copy inside an evaluation), the
+    // problem's own friction scenario among nominal lanes.
+    const Scenario& own = s.problem.scenario("friction");
+    const std::vector<Scenario> one = {zoo[0], own, zoo[0], zoo[1], zoo[0], zoo[0]};
+    check_zoo(s, one, ControllerType::npdsmc, test_gains(Switching::sat), traced, targets[i] + " one friction lane");
   }
   detail::restrict_batch_kernel_target_for_test(-1);
   CHECK(std::string(batch_target()) == targets.front());

@@ -361,14 +361,34 @@ struct PlantLoad {
   M<D> w_on;
 };
 
+// When one lane alone needs tanh (on any of its joints): its three joints' tanh(qdot_j / v_c) as one vector of
+// libm_tanh-inl.h's copy, inline (three library calls would spill every live vector register around each of them);
+// false, doing nothing, otherwise. A joint outside the copy's domain calls the library.
+template <class D>
+HWY_INLINE bool PackedTanh(D d, const LaneData<D>& ld, const V<D>* qd, const M<D>* call, V<D>* th) {
+  const M<D> any = hn::Or(hn::Or(call[0], call[1]), call[2]);
+  if (hn::CountTrue(d, any) != 1) return false;
+  const size_t l = hwy::Num0BitsBelowLS1Bit_Nonzero64(Bits(d, any));
+  alignas(64) Lanes x[3], res = {};
+  for (int j = 0; j < 3; ++j) hn::Store(qd[j] / hn::Load(d, ld.coulomb_velocity), d, x[j]);
+  const V<D> packed = hn::IfThenElse(hn::FirstN(d, 1), hn::Set(d, x[0][l]),
+                                     hn::IfThenElse(hn::FirstN(d, 2), hn::Set(d, x[1][l]), hn::Set(d, x[2][l])));
+  const std::uint64_t in = Bits(d, libm_tanh::InDomain(d, packed));
+  hn::Store(libm_tanh::Tanh(d, packed), d, res);
+  for (int j = 0; j < 3; ++j)
+    if (!hn::AllFalse(d, call[j])) th[j] = ld.lanes.put(d, th[j], l, (in >> j & 1) ? res[j] : std::tanh(x[j][l]));
+  return true;
+}
+
 // tanh(qdot_j / v_c), the division simulate() makes, for the (joint, lane) pairs of call[j], into th[j].
 // libm_tanh-inl.h's copy of the C library's tanh costs about one library call per vector, whatever the number of
 // lanes it serves, and its latency sits on the step's critical path like a call's: it is used for a joint whose
-// tanh two or more lanes need (a Monte Carlo or falsify batch, where most plants have friction). One lane, lanes
-// outside the copy's domain, and processors where the copy is not the library's (checked once per process) call
-// the library, lane by lane. (Packing one lane's three joints into a vector measured no faster than three calls.)
+// tanh two or more lanes need (a Monte Carlo or falsify batch, where most plants have friction), and, with `pack`,
+// for the joints of a single lane packed into one vector. One lane otherwise, lanes outside the copy's domain, and
+// processors where the copy is not the library's (checked once per process) call the library, lane by lane.
 template <class D>
-HWY_INLINE void CoulombTanh(D d, const LaneData<D>& ld, const V<D>* qd, const M<D>* call, V<D>* th) {
+HWY_INLINE void CoulombTanh(D d, const LaneData<D>& ld, const V<D>* qd, const M<D>* call, V<D>* th, bool pack) {
+  if (pack && ld.vector_tanh && PackedTanh(d, ld, qd, call, th)) return;
   for (int j = 0; j < 3; ++j) {
     if (hn::AllFalse(d, call[j])) continue;
     const V<D> x = qd[j] / hn::Load(d, ld.coulomb_velocity);
@@ -383,8 +403,11 @@ HWY_INLINE void CoulombTanh(D d, const LaneData<D>& ld, const V<D>* qd, const M<
 }
 
 // PlantOde::friction and PlantOde::disturbance (simulator.cpp) on every lane (zero, unused, where a lane has none).
+// pack_tanh: a single friction lane's joints go through one vector of the tanh copy (PackedTanh); used inside an
+// evaluation's Terms, where library calls would spill the kinematics in flight (1 % of a step on the default
+// problem), not at the sample instant, where the library's lower latency sits on the chain.
 template <class D>
-HWY_INLINE PlantLoad<D> Load(D d, const LaneData<D>& ld, double t, const V<D>* qd) {
+HWY_INLINE PlantLoad<D> Load(D d, const LaneData<D>& ld, double t, const V<D>* qd, bool pack_tanh = false) {
   PlantLoad<D> pl;
   if (ld.any_friction) {
     // tanh(qdot / v_c) where a lane has Coulomb friction: glibc's tanh is exactly +-1 for |x| >= 19.5
@@ -399,7 +422,7 @@ HWY_INLINE PlantLoad<D> Load(D d, const LaneData<D>& ld, double t, const V<D>* q
                                   : hn::FirstN(d, 0);
       any_call = any_call || !hn::AllFalse(d, call[j]);
     }
-    if (any_call) CoulombTanh(d, ld, qd, call, th);
+    if (any_call) CoulombTanh(d, ld, qd, call, th, pack_tanh);
     for (int j = 0; j < 3; ++j) {
       V<D> f = hn::Load(d, ld.viscous[j]) * qd[j];
       if (ld.any_coulomb[j]) f = hn::IfThenElse(ld.coulomb_on[j], f + hn::Load(d, ld.coulomb[j]) * th[j], f);
@@ -943,7 +966,7 @@ class BatchRun {
     V<D>* qd = qd_;
     auto eval = [&](double te, const V<D>* qe, const V<D>* qde, Eval<D>& ev, V<D>& status, V<D>* acc) {
       PlantLoad<D> load;
-      Terms(d_, geo_, qe, qde, ev, [&] { load = Load(d_, ld_, te, qde); });
+      Terms(d_, geo_, qe, qde, ev, [&] { load = Load(d_, ld_, te, qde, true); });
       status = hn::IfThenElse(ok, ev.status, status);
       ok = hn::AndNot(failed_status(ev.status), ok);
       Assemble(d_, ld_, gravity_, ev);
