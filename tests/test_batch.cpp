@@ -1,5 +1,5 @@
-// Batched simulator (sim/batch.hpp): every lane equals simulate() of its scenario, bit for bit, whatever the lane
-// does (finishes, saturates, diverges, leaves the workspace), for every integrator, law and kernel width.
+// Batched simulator (sim/batch.hpp): every lane equals simulate() of its scenario and gains, bit for bit, whatever
+// the lane does (finishes, saturates, diverges, leaves the workspace), for every integrator, law and kernel width.
 #include <deltatune/sim/batch.hpp>
 #include <deltatune/sim/experiment.hpp>
 
@@ -282,13 +282,12 @@ TEST_CASE("Batch plans: consecutive runs in batches of at most the lane count, s
     }
 }
 
-TEST_CASE("A batch of several candidates' runs: every lane equals simulate() with its own gains, for each law",
-          "[sim][batch]") {
-  const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
-  const std::vector<Scenario> zoo = scenario_zoo(s.problem);
-  // Gain sets that differ in every constant of the law and in the shape of the gain functions: power laws inside
-  // their clamps' band (the library's pow), constant functions (alpha = 1), clamps that always bind, sgn and
-  // the boundary layer side by side in one batch.
+namespace {
+
+// Gain sets that differ in every constant of the law and in the shape of the gain functions: power laws inside
+// their clamps' band (the library's pow), constant functions (alpha = 1), clamps that always bind, other deltas
+// and clamp bounds, sgn and the boundary layer.
+std::vector<Gains> mixed_gain_sets() {
   std::vector<Gains> sets;
   sets.push_back(test_gains(Switching::sat));
   sets.push_back(test_gains(Switching::sgn));
@@ -312,10 +311,29 @@ TEST_CASE("A batch of several candidates' runs: every lane equals simulate() wit
   g.alpha_2 = 1.0;  // both constant
   g.K_d0 = 4;
   sets.push_back(g);
-  SimOptions opt = s.problem.sim;
-  opt.record_trace = true;
-  for (ControllerType type : {ControllerType::pd, ControllerType::npd, ControllerType::pdsmc, ControllerType::npdsmc}) {
-    // Each scenario of the zoo with each gain set in turn, so every batch mixes gain sets and plants.
+  g = test_gains(Switching::sat);  // other deltas and clamp bounds
+  g.delta_1 = 0.01;
+  g.delta_2 = 0.2;
+  g.K_pmin = 120;
+  g.K_pmax = 450;
+  g.K_dmin = 1.5;
+  g.K_dmax = 7;
+  sets.push_back(g);
+  g = test_gains(Switching::sgn);
+  g.delta_1 = 0.0005;
+  g.delta_2 = 0.02;
+  g.K_pmax = 300;
+  g.K_dmin = 2.5;
+  g.K_dmax = 5;
+  sets.push_back(g);
+  return sets;
+}
+
+// Each scenario of the zoo with each gain set in turn, so every batch mixes gain sets and plants, through
+// simulate() and simulate_batch at widths 4 and 8 for each law; every lane must equal its reference.
+void check_mixed_gains(const ProblemSetup& s, const std::vector<Scenario>& zoo, const std::vector<Gains>& sets,
+                       std::initializer_list<ControllerType> types, const SimOptions& opt, const std::string& what) {
+  for (ControllerType type : types) {
     std::vector<const Scenario*> scenarios;
     std::vector<const Gains*> gains;
     for (std::size_t i = 0; i < zoo.size(); ++i)
@@ -330,10 +348,33 @@ TEST_CASE("A batch of several candidates' runs: every lane equals simulate() wit
       const std::vector<SimResult> batch = simulate_batch(s.model, s.trajectory, type, gains, scenarios, opt, width);
       REQUIRE(batch.size() == ref.size());
       for (std::size_t i = 0; i < ref.size(); ++i)
-        require_same_run(batch[i], ref[i], fmt::format("{}, width {}, run {} ({}, gain set {})", to_string(type), width, i,
-                                                       scenarios[i]->name, (gains[i] - sets.data())));
+        require_same_run(batch[i], ref[i], fmt::format("{}: {}, width {}, run {} ({}, gain set {})", what, to_string(type),
+                                                       width, i, scenarios[i]->name, (gains[i] - sets.data())));
     }
   }
+}
+
+}  // namespace
+
+TEST_CASE("A batch of several candidates' runs: every lane equals simulate() with its own gains, for each law",
+          "[sim][batch]") {
+  const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
+  const std::vector<Scenario> zoo = scenario_zoo(s.problem);
+  const std::vector<Gains> sets = mixed_gain_sets();
+  SimOptions opt = s.problem.sim;
+  opt.record_trace = true;
+  check_mixed_gains(s, zoo, sets, {ControllerType::pd, ControllerType::npd, ControllerType::pdsmc, ControllerType::npdsmc},
+                    opt, "mixed gain sets");
+  // Every lane's gain functions constant (alpha = 1), with different constants: the kernel's all-constant path.
+  std::vector<Gains> constant;
+  for (int i = 0; i < 4; ++i) {
+    Gains g = test_gains(Switching::sat);
+    g.alpha_1 = g.alpha_2 = 1.0;
+    g.K_p0 = 160 + 50 * i;
+    g.K_d0 = 2.5 + 0.8 * i;
+    constant.push_back(g);
+  }
+  check_mixed_gains(s, zoo, constant, {ControllerType::npd, ControllerType::npdsmc}, opt, "constant gain functions");
   // Distinct gain sets give distinct runs (the lanes do use their own gains).
   const Scenario* nominal[] = {&zoo.front(), &zoo.front()};
   const Gains* two[] = {&sets[0], &sets[2]};
@@ -471,6 +512,9 @@ TEST_CASE("Every instruction set's kernel gives simulate()'s runs: the dispatch 
     const Scenario& own = s.problem.scenario("friction");
     const std::vector<Scenario> one = {zoo[0], own, zoo[0], zoo[1], zoo[0], zoo[0]};
     check_zoo(s, one, ControllerType::npdsmc, test_gains(Switching::sat), traced, targets[i] + " one friction lane");
+    // Lanes of different candidates side by side (the gains' masks compile differently on each target).
+    check_mixed_gains(s, zoo, mixed_gain_sets(), {ControllerType::npd, ControllerType::npdsmc}, traced,
+                      targets[i] + " mixed gain sets");
   }
   detail::restrict_batch_kernel_target_for_test(-1);
   CHECK(std::string(batch_target()) == targets.front());

@@ -148,7 +148,7 @@ class Search {
       cases[i] = case_at(t_, t_.set.values_at(us[i]), o_.seed);
       for (double u : us[i]) fp.add(u);
     }
-    // Every case has the target's gains: the batch goes through the batched simulator.
+    // The cases' runs go through the batched simulator together (each with the target's gains).
     std::vector<Scenario> scenarios(n);
     std::vector<detail::SimRun> sim_runs(n);
     for (std::size_t i = 0; i < n; ++i) {

@@ -6,7 +6,8 @@
 // own gains and its own status: a lane that diverges stops contributing and the others go on.
 //
 // The lanes compute exactly what simulate() computes (the same operations in the same order, no fused
-// multiply-add): every result equals simulate()'s for that scenario bit for bit; simulate() stays the reference.
+// multiply-add): every result equals simulate()'s for that scenario and gains bit for bit; simulate() stays the
+// reference.
 // The instruction set is chosen at run time (Google Highway): AVX-512 holds 8 doubles, AVX2 4, SSE4 2.
 
 #include <deltatune/sim/simulator.hpp>

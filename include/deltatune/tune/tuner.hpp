@@ -163,8 +163,9 @@ struct TuneOptions {
   /// The MPI ranks the batches are spread over (parallel/cluster.hpp); null = this process alone. Every rank calls
   /// tune() with the same arguments and returns the same summary; stops (time limit, `stop`) are rank 0's.
   const Cluster* cluster = nullptr;
-  /// Lanes of the batched simulator (sim/batch.hpp) for a candidate's scenario runs: 0 = the widest this machine
-  /// has, 1 = simulate() one scenario at a time (the reference; the result is the same bit for bit), 4 or 8.
+  /// Lanes of the batched simulator (sim/batch.hpp) for the candidates' scenario runs (a batch may hold several
+  /// candidates'): 0 = the widest this machine has, 1 = simulate() one scenario at a time (the reference; the
+  /// result is the same bit for bit), 4 or 8.
   int batch_width = 0;
 };
 
