@@ -5,11 +5,13 @@
 
 #include <catch2/catch.hpp>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <gnu/libc-version.h>
 #include <limits>
 #include <random>
+#include <tuple>
 #include <fmt/format.h>
 
 #include "../src/common/spread.hpp"
@@ -311,21 +313,13 @@ std::vector<Gains> mixed_gain_sets() {
   g.alpha_2 = 1.0;  // both constant
   g.K_d0 = 4;
   sets.push_back(g);
-  g = test_gains(Switching::sat);  // other deltas and clamp bounds
-  g.delta_1 = 0.01;
-  g.delta_2 = 0.2;
-  g.K_pmin = 120;
-  g.K_pmax = 450;
-  g.K_dmin = 1.5;
-  g.K_dmax = 7;
-  sets.push_back(g);
-  g = test_gains(Switching::sgn);
-  g.delta_1 = 0.0005;
-  g.delta_2 = 0.02;
-  g.K_pmax = 300;
-  g.K_dmin = 2.5;
-  g.K_dmax = 5;
-  sets.push_back(g);
+  // Other deltas and clamp bounds: delta_1, delta_2, K_pmin, K_pmax, K_dmin, K_dmax.
+  for (const auto& [sw, c] : {std::pair{Switching::sat, std::array{0.01, 0.2, 120.0, 450.0, 1.5, 7.0}},
+                              std::pair{Switching::sgn, std::array{0.0005, 0.02, 150.0, 300.0, 2.5, 5.0}}}) {
+    g = test_gains(sw);
+    std::tie(g.delta_1, g.delta_2, g.K_pmin, g.K_pmax, g.K_dmin, g.K_dmax) = std::tuple{c[0], c[1], c[2], c[3], c[4], c[5]};
+    sets.push_back(g);
+  }
   return sets;
 }
 
