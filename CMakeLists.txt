@@ -50,7 +50,7 @@ target_include_directories(deltatune_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRE
 set_target_properties(deltatune_core PROPERTIES EXPORT_NAME core)
 # Lets tests forbid Eigen heap allocation (Eigen::internal::set_is_malloc_allowed(false)) around a simulation.
 target_compile_definitions(deltatune_core PUBLIC EIGEN_RUNTIME_NO_MALLOC)
-target_link_libraries(deltatune_core PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json PRIVATE yaml-cpp NLopt::nlopt Ceres::ceres hwy::hwy)
+target_link_libraries(deltatune_core PUBLIC Eigen3::Eigen fmt::fmt PRIVATE yaml-cpp NLopt::nlopt Ceres::ceres hwy::hwy)
 # No fused multiply-add anywhere in the library: the batched simulator (src/sim/batch_kernel.cpp) must compute what
 # the scalar one computes, operation for operation, on every instruction set it is compiled for.
 target_compile_options(deltatune_core PRIVATE -ffp-contract=off)

@@ -9,7 +9,7 @@ set(DELTATUNE_FUZZ_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=unde
 # map shows which objects each target pulls in), without report/ and fit/'s Ceres-heavy identification, which no
 # reader needs and which take most of the compile time. Eigen on plain malloc as for DELTATUNE_SANITIZE.
 set(DELTATUNE_FUZZ_SOURCES ${PROJECT_SOURCE_DIR}/src/fit/log.cpp)
-foreach(module io robot trajectory control sim theorem tune parallel)
+foreach(module base io robot trajectory control sim theorem tune parallel)
   file(GLOB module_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/${module}/*.cpp)
   list(APPEND DELTATUNE_FUZZ_SOURCES ${module_sources})
 endforeach()
@@ -17,7 +17,7 @@ add_library(deltatune_fuzz_core STATIC ${DELTATUNE_FUZZ_SOURCES})
 target_include_directories(deltatune_fuzz_core PUBLIC ${PROJECT_SOURCE_DIR}/include PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_compile_definitions(deltatune_fuzz_core PUBLIC EIGEN_RUNTIME_NO_MALLOC EIGEN_MALLOC_ALREADY_ALIGNED=1)
 target_compile_options(deltatune_fuzz_core PUBLIC ${DELTATUNE_FUZZ_FLAGS} -fsanitize=fuzzer-no-link)
-target_link_libraries(deltatune_fuzz_core PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json yaml-cpp
+target_link_libraries(deltatune_fuzz_core PUBLIC Eigen3::Eigen fmt::fmt yaml-cpp
                       PRIVATE NLopt::nlopt hwy::hwy)
 # As the library itself (CMakeLists.txt): no contracted multiply-add, so the batched simulator matches the scalar one.
 target_compile_options(deltatune_fuzz_core PRIVATE -ffp-contract=off)

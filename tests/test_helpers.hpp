@@ -10,10 +10,12 @@
 
 #include <Eigen/Core>
 
+#include <cerrno>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -226,6 +228,15 @@ struct CliResult {
   }
 };
 
+/// Waits for a child process and returns its wait status: retried when a signal interrupts the wait, and a test
+/// failure (not a loop) when the wait itself fails.
+inline int wait_child(pid_t pid) {
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0)
+    if (errno != EINTR) throw std::runtime_error("test helper: waitpid failed: " + std::string(std::strerror(errno)));
+  return status;
+}
+
 /// Runs the built deltatune with the given arguments (no shell: arguments are passed as they are), capturing
 /// stdout and stderr through temporary files (no pipe deadlock on long outputs) and the exit code. A non-null
 /// path_value replaces PATH in the child's environment (built before the fork), e.g. to hide gnuplot.
@@ -265,9 +276,7 @@ inline CliResult run_program(std::vector<std::string> argv_s, const std::string&
     std::this_thread::sleep_for(std::chrono::seconds(interrupt_after_s));
     ::kill(pid, SIGINT);
   }
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0) {
-  }
+  const int status = wait_child(pid);
   CliResult r;
   if (WIFEXITED(status)) r.exit_code = WEXITSTATUS(status);
   else if (WIFSIGNALED(status)) r.exit_code = 128 + WTERMSIG(status);

@@ -657,8 +657,7 @@ TEST_CASE("Worker threads that cannot start give one clear error instead of a ha
       ::_exit(13);
     }
   }
-  int status = 0;
-  ::waitpid(pid, &status, 0);
+  const int status = deltatune::test::wait_child(pid);
   INFO("child status " << status << (WIFSIGNALED(status) ? " (killed by a signal: hung or crashed)" : ""));
   REQUIRE(WIFEXITED(status));
   CHECK(WEXITSTATUS(status) == 0);

@@ -13,14 +13,6 @@
 
 namespace deltatune {
 
-bool Cluster::built_with_mpi() {
-#ifdef DELTATUNE_HAVE_MPI
-  return true;
-#else
-  return false;
-#endif
-}
-
 bool Cluster::launched_by_mpi() {
   for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_RANK"})
     if (std::getenv(v)) return true;

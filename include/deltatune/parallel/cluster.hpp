@@ -31,8 +31,6 @@ class Cluster {
   int rank() const { return rank_; }
   int size() const { return size_; }
   bool leader() const { return rank_ == 0; }
-  /// Whether this build can run under MPI.
-  static bool built_with_mpi();
   /// True when the environment says this process was started by an MPI launcher.
   static bool launched_by_mpi();
 

@@ -4,7 +4,8 @@
 // T_s with zero-order hold, fixed-step integration sub-steps on the plant, sensors (encoder quantisation, delay),
 // torque saturation (of the sum of feedback and feedforward). The lumped disturbance d(t) of (3) is known exactly:
 //   d = tau - (M_n qddot + C_n qdot + G_n)  with qddot the plant's true acceleration under the applied tau.
-// One simulation = one SimWorkspace; a control step allocates nothing.
+// A simulation owns its model data (DeltaData), controller state and trace, all made before the first step; a control
+// step allocates nothing (tests/test_sim.cpp counts the allocations).
 
 #include <deltatune/control/controller.hpp>
 #include <deltatune/robot/delta_model.hpp>
