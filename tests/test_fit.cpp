@@ -1201,3 +1201,207 @@ TEST_CASE("A log with a dropped sample fits like the full log with the resample 
   CHECK(p.err_lines() == 1);
   CHECK(contains(p.err, "pause.csv:1001:1: a gap of 0.101 s (101 sample periods of 1 ms) before this line"));
 }
+
+// ------------------------------------------------------------------------------------------------------------------
+// Long logs
+
+namespace {
+
+// A log of n samples at the trace's period: the excitation trace played forwards and backwards in turn (so that q is
+// continuous where the passes meet), columns t, q, dq, tau as plain_log writes them.
+std::string long_log(const Trace& tr, std::size_t n) {
+  const std::size_t M = tr.t.size(), cycle = 2 * (M - 1);
+  const double h = tr.t[1] - tr.t[0];
+  std::string csv = "t,q1,q2,q3,dq1,dq2,dq3,tau1,tau2,tau3\n";
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::size_t c = k % cycle, u = c < M ? c : cycle - c;
+    csv += fmt::format("{:.6f},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}\n", static_cast<double>(k) * h,
+                       tr.q[u][0], tr.q[u][1], tr.q[u][2], tr.qdot[u][0], tr.qdot[u][1], tr.qdot[u][2], tr.tau[u][0],
+                       tr.tau[u][1], tr.tau[u][2]);
+  }
+  return csv;
+}
+
+}  // namespace
+
+TEST_CASE("The fit's memory grows by at most 200 B per sample of the log, so a 1 GiB log fits in 2 GB", "[fit]") {
+  if (!test::counting_heap_allocations()) {
+    WARN("heap bytes are not counted under AddressSanitizer: the Release suite runs this test");
+    return;
+  }
+  const Experiment& e = excitation_run();
+  TempDir dir;
+  FitOptions o;
+  o.coulomb_velocity = e.plant.coulomb_velocity;
+  o.max_identification_samples = 8000;  // both logs below are longer: the identification's part is the same
+  o.max_series_samples = 4000;
+  LogReadOptions lo;
+  lo.gear_ratio = e.setup->problem.robot.gear_ratio;
+  // Peak heap bytes (operator new: every std::vector of the reader and of the fit) of reading and fitting n samples.
+  struct Run {
+    std::size_t n = 0, bytes = 0;
+    long long peak = 0;
+  };
+  auto run = [&](std::size_t n) {
+    const std::string text = long_log(e.trace, n);
+    const std::string path = dir.write(fmt::format("long{}.csv", n), text);
+    Run r{n, text.size(), 0};
+    const long long base = test::heap_live_bytes();
+    test::heap_peak_bytes_reset();
+    {
+      const LogData log = read_log(path, lo);
+      const FitSummary s = fit_log(log, e.setup->model, o);
+      REQUIRE(s.samples == n);
+      CHECK(s.identification_stride == (n + 7999) / 8000);
+      CHECK(s.series.stride == (n + 3999) / 4000);
+    }
+    r.peak = test::heap_peak_bytes() - base;
+    return r;
+  };
+  const Run a = run(30000), b = run(90000);
+  const double per_sample = static_cast<double>(b.peak - a.peak) / static_cast<double>(b.n - a.n);
+  const double fixed = static_cast<double>(a.peak) - per_sample * static_cast<double>(a.n);
+  // At these logs' bytes per line, the samples of a 1 GiB log and the peak the same growth predicts for it.
+  const double line_bytes = static_cast<double>(b.bytes) / static_cast<double>(b.n);
+  const double gib_samples = 1073741824.0 / line_bytes;
+  INFO("peak " << a.peak << " B for " << a.n << " samples, " << b.peak << " B for " << b.n << ": " << per_sample
+               << " B per sample, fixed " << fixed << " B; " << line_bytes << " B per line: 1 GiB = " << gib_samples
+               << " samples, predicted peak " << (fixed + per_sample * gib_samples) / 1e9 << " GB");
+  // The log's own storage is t, q, dq, tau (80 B) and a line number (4 B) per sample: the counter sees at least that.
+  CHECK(per_sample >= 84.0);
+  CHECK(per_sample <= 200.0);
+  CHECK(fixed + per_sample * gib_samples < 2e9);
+}
+
+TEST_CASE("The block-wise filters give savgol_filter's numbers exactly; a long log is identified on a subsample it names",
+          "[fit]") {
+  const Experiment& e = excitation_run();
+  TempDir dir;
+  const std::string path = dir.write("trace.csv", trace_to_csv(e.trace));
+  LogReadOptions lo;
+  lo.gear_ratio = e.setup->problem.robot.gear_ratio;
+  const LogData log = read_log(path, lo);
+  const std::size_t N = log.size();
+  FitOptions o;
+  o.coulomb_velocity = e.plant.coulomb_velocity;
+  const FitSummary s = fit_log(log, e.setup->model, o);
+  REQUIRE(s.termination == FitSummary::Termination::success);
+  CHECK(s.identification_stride == 1);
+  CHECK(s.identification_samples == N);
+  CHECK(s.series.stride == 1);
+  // The whole-signal filters of savgol.hpp on the log's columns: the fit's matched torque and V_m are theirs, bit for bit.
+  std::vector<double> y(N);
+  std::vector<Vec3> qd(N), tau(N);
+  for (int j = 0; j < 3; ++j) {
+    for (std::size_t k = 0; k < N; ++k) y[k] = log.q[k][j];
+    const std::vector<double> d1 = savgol_filter(y, o.filter, 1, log.period);
+    for (std::size_t k = 0; k < N; ++k) y[k] = (*log.tau)[k][j];
+    const std::vector<double> m = savgol_matched_input(y, o.filter, o.torque_hold);
+    for (std::size_t k = 0; k < N; ++k) qd[k][j] = d1[k], tau[k][j] = m[k];
+  }
+  double vmax = 0;
+  for (const Vec3& v : qd) vmax = std::max(vmax, v.norm());
+  CHECK(s.V_m.value == vmax);
+  REQUIRE(s.series.tau_measured.size() == N);
+  std::size_t differ = 0;
+  for (std::size_t k = 0; k < N; ++k) differ += s.series.tau_measured[k] == tau[k] ? 0 : 1;
+  CHECK(differ == 0);
+
+  // Every 4th sample for the identification, every 10th in the series: the parameters stay within the 5% of the
+  // full-data test, the bounds that do not depend on them are the same, and the report says what was done.
+  o.max_identification_samples = (N + 3) / 4;
+  o.max_series_samples = (N + 9) / 10;
+  const FitSummary q = fit_log(log, e.setup->model, o);
+  INFO(param_table(q, e.truth) << q.FullReport());
+  REQUIRE(q.termination == FitSummary::Termination::success);
+  CHECK(q.identification_stride == 4);
+  CHECK(q.identification_samples == (N + 3) / 4);
+  CHECK(contains(q.FullReport(), fmt::format("on every 4th sample of the log, {} of {} samples 4 ms apart", (N + 3) / 4, N)));
+  for (int j = 0; j < kFitParams; ++j) CHECK(rel_err(q.parameters[j].value, e.truth[j]) < 0.05);
+  CHECK(q.mu.value == s.mu.value);
+  CHECK(q.K_c.value == s.K_c.value);
+  CHECK(q.V_m.value == s.V_m.value);
+  CHECK(q.series.stride == 10);
+  REQUIRE(q.series.t.size() == (N + 9) / 10);
+  for (std::size_t i = 0; i < q.series.t.size(); i += 97) CHECK(q.series.t[i] == log.t[10 * i]);
+  CHECK(q.series.d_norm.size() == q.series.t.size());
+}
+
+TEST_CASE("fit reports its progress pass by pass, and stops when the callback says so", "[fit]") {
+  const Experiment& e = excitation_run();
+  TempDir dir;
+  LogReadOptions lo;
+  lo.gear_ratio = e.setup->problem.robot.gear_ratio;
+  const LogData log = read_log(dir.write("trace.csv", trace_to_csv(e.trace)), lo);
+  FitOptions o;
+  o.coulomb_velocity = e.plant.coulomb_velocity;
+  std::vector<FitProgress> seen;
+  o.progress = [&](const FitProgress& p) {
+    seen.push_back(p);
+    return true;
+  };
+  (void)fit_log(log, e.setup->model, o);
+  // The stages in order, each pass counting up to the log's samples.
+  std::vector<std::string> stages;
+  for (const auto& p : seen)
+    if (stages.empty() || stages.back() != p.stage) stages.push_back(p.stage);
+  CHECK(stages == std::vector<std::string>{"speeds", "filters", "identification", "bounds"});
+  for (const char* st : {"speeds", "filters", "bounds"}) {
+    std::size_t last = 0;
+    for (const auto& p : seen)
+      if (p.stage == st) {
+        CHECK(p.done > last);
+        CHECK(p.total == log.size());
+        last = p.done;
+      }
+    CHECK(last == log.size());
+  }
+  // A callback that says stop: FitInterrupted naming the stage.
+  o.progress = [](const FitProgress& p) { return p.stage != "bounds"; };
+  try {
+    (void)fit_log(log, e.setup->model, o);
+    FAIL("no FitInterrupted");
+  } catch (const FitInterrupted& x) {
+    CHECK(contains(x.what(), "interrupted during the bounds"));
+  }
+}
+
+TEST_CASE("read_log streams the file: lines across its read blocks, CRLF and no final line break read as parse_log",
+          "[fit]") {
+  const Experiment& e = excitation_run();
+  TempDir dir;
+  // Comment lines of 60000 bytes put the header and the data across the reader's 1 MiB blocks.
+  std::string text;
+  for (int i = 0; i < 40; ++i) text += "# " + std::string(60000, 'c' + i % 3) + "\r\n";
+  std::string data = plain_log(e.trace);
+  for (std::size_t p = data.find('\n'); p != std::string::npos; p = data.find('\n', p + 2)) data.replace(p, 1, "\r\n");
+  text += data.substr(0, data.size() - 2);  // no line break after the last row
+  REQUIRE(text.size() > (std::size_t(2) << 20));
+  LogReadOptions lo;
+  lo.gear_ratio = e.setup->problem.robot.gear_ratio;
+  const LogData a = read_log(dir.write("blocks.csv", text), lo), b = parse_log(text, "blocks.csv", lo);
+  REQUIRE(a.size() == e.trace.t.size());
+  CHECK(a.header_line == 41);
+  CHECK(a.t == b.t);
+  CHECK(a.q == b.q);
+  CHECK(*a.tau == *b.tau);
+  CHECK(a.line == b.line);
+  CHECK(a.line.back() == 41 + static_cast<int>(e.trace.t.size()));
+  // A line over the limit in the second block is refused at its line, as parse_log refuses it.
+  const std::string bad = text + "\n" + std::string(70000, '7') + "\n";
+  const std::string bad_path = dir.write("long_line.csv", bad);
+  std::string from_file, from_text;
+  try {
+    (void)read_log(bad_path, lo);
+  } catch (const InputError& x) {
+    from_file = x.what();
+  }
+  try {
+    (void)parse_log(bad, bad_path, lo);
+  } catch (const InputError& x) {
+    from_text = x.what();
+  }
+  const int line = 42 + static_cast<int>(e.trace.t.size());
+  CHECK(contains(from_file, fmt::format("{}:{}: the line is longer than 65536 bytes", bad_path, line)));
+  CHECK(from_file == from_text);
+}

@@ -8,6 +8,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdlib>
+#include <malloc.h>
 #include <new>
 #include <random>
 
@@ -20,27 +21,38 @@ using namespace deltatune;
 // Counts every heap allocation of the process (the whole test binary), so a test can see whether the number of
 // allocations of a simulation grows with its length. AddressSanitizer replaces operator new itself, so under it
 // the counter is off and that test says so (the Release suite runs it).
+// It also keeps the bytes allocated through operator new and not yet freed, and their peak (malloc_usable_size of
+// each block), so a test can measure what a data structure costs per sample.
 static std::atomic<long> g_allocations{0};
+static std::atomic<long long> g_live_bytes{0}, g_peak_bytes{0};
 #if defined(__SANITIZE_ADDRESS__)
 constexpr bool kCountAllocations = false;
 #else
 constexpr bool kCountAllocations = true;
-void* operator new(std::size_t n) {
+static void* counted(void* p) {
+  if (!p) throw std::bad_alloc();
   ++g_allocations;
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
+  const long long live = g_live_bytes += static_cast<long long>(malloc_usable_size(p));
+  long long peak = g_peak_bytes.load();
+  while (live > peak && !g_peak_bytes.compare_exchange_weak(peak, live)) {
+  }
+  return p;
 }
-void* operator new[](std::size_t n) {
-  ++g_allocations;
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
+static void uncounted(void* p) {
+  if (p) g_live_bytes -= static_cast<long long>(malloc_usable_size(p));
+  std::free(p);
 }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void* operator new(std::size_t n) { return counted(std::malloc(n ? n : 1)); }
+void* operator new[](std::size_t n) { return counted(std::malloc(n ? n : 1)); }
+void operator delete(void* p) noexcept { uncounted(p); }
+void operator delete(void* p, std::size_t) noexcept { uncounted(p); }
+void operator delete[](void* p) noexcept { uncounted(p); }
+void operator delete[](void* p, std::size_t) noexcept { uncounted(p); }
 #endif
 long deltatune::test::heap_allocations() { return g_allocations.load(); }
+long long deltatune::test::heap_live_bytes() { return g_live_bytes.load(); }
+long long deltatune::test::heap_peak_bytes_reset() { return g_peak_bytes.exchange(g_live_bytes.load()); }
+long long deltatune::test::heap_peak_bytes() { return g_peak_bytes.load(); }
 bool deltatune::test::counting_heap_allocations() { return kCountAllocations; }
 
 namespace {

@@ -71,6 +71,8 @@ struct BenchArgs {
   bool tune = false;
   long tune_budget = 0;
   bool fit = false;
+  double fit_log_mib = 0;   // bench --fit --log-mib: write a log of this size instead of timing
+  std::string fit_log_out;  // ... to this path
   bool integrators = false;
   bool falsify = false;
   bool scale = false;
@@ -232,10 +234,9 @@ int run_falsify_bench(const BenchArgs& args) {
   return 0;
 }
 
-// `bench --fit`: read and fit a 60 s, 1 kHz log made by simulating the problem's path back and forth with the shipped
-// tuned gains on the fit's test plant: payload, friction and a 0.2 N m, 2 Hz sine (speed target: <= 5 s).
-int run_fit_bench(const BenchArgs& args) {
-  Problem pb = load_problem(resolve_data_path(args.problem));
+// The problem's path back and forth, repeated to at least `seconds`; its duration in *duration.
+std::vector<SegmentSpec> fit_bench_loops(const Problem& problem, double seconds, double* duration) {
+  Problem pb = problem;
   const std::vector<SegmentSpec> there = pb.trajectory.segments;
   std::vector<SegmentSpec> loop = there;
   for (std::size_t i = there.size(); i-- > 0;) {  // the same segments in reverse, back to the start
@@ -244,20 +245,100 @@ int run_fit_bench(const BenchArgs& args) {
     loop.push_back(back);
   }
   pb.trajectory.segments.clear();
-  double duration = 0;
-  while (duration < 60.0) {
+  *duration = 0;
+  while (*duration < seconds) {
     pb.trajectory.segments.insert(pb.trajectory.segments.end(), loop.begin(), loop.end());
-    duration = Trajectory(DeltaModel(pb.robot), pb.trajectory, pb.sim.period).duration();
+    *duration = Trajectory(DeltaModel(pb.robot), pb.trajectory, pb.sim.period).duration();
   }
-  const ProblemSetup setup(pb);
-  const GainsFile gf = load_gains(resolve_data_path("configs/tuned-paper-case1.yaml"), pb.robot.gear_ratio);
+  return pb.trajectory.segments;
+}
+
+// The fit's test plant of `bench --fit`: payload, friction and a 0.2 N m sine at about 2 Hz.
+Scenario fit_bench_plant(double frequency) {
   Scenario sc;
   sc.plant.payload = 0.03;
   sc.plant.viscous = Vec3::Constant(0.01);
   sc.plant.coulomb = Vec3::Constant(0.05);
   sc.plant.disturbance.kind = DisturbanceKind::sine;  // as in the fit's test plant: the fit also detects and models it
   sc.plant.disturbance.amplitude = Vec3::Constant(0.2);
-  sc.plant.disturbance.frequency = 2.0;
+  sc.plant.disturbance.frequency = frequency;
+  return sc;
+}
+
+// `bench --fit --log-mib N --log-out PATH`: a log of at most N MiB (t, q1..q3, dq1..dq3, tau1..tau3, 1 kHz) for
+// measuring `fit` on long logs. A 60 s stretch of the bench's experiment is simulated twice in a row and its second
+// run (the closed loop in its periodic steady state) repeated; the sine's frequency is the one nearest 2 Hz with a
+// whole number of periods in the stretch, so the repeated log is seamless. Written in a stream: the generator's memory
+// does not grow with N.
+int write_fit_bench_log(const BenchArgs& args) {
+  if (!(args.fit_log_mib > 0) || args.fit_log_mib > 1024)
+    throw InputError(fmt::format("--log-mib {}: expected a size in (0, 1024] MiB (fit reads logs up to 1 GiB)", args.fit_log_mib));
+  if (args.fit_log_out.empty()) throw InputError("--log-mib needs --log-out PATH: where to write the log");
+  check_out_file(args.fit_log_out, "--log-out");
+  Problem pb = load_problem(resolve_data_path(args.problem));
+  double L = 0;
+  const std::vector<SegmentSpec> stretch = fit_bench_loops(pb, 60.0, &L);
+  pb.trajectory.segments = stretch;
+  pb.trajectory.segments.insert(pb.trajectory.segments.end(), stretch.begin(), stretch.end());
+  const ProblemSetup setup(pb);
+  const double h = pb.sim.period, f = std::max(1.0, std::round(2.0 * L)) / L;
+  if (std::abs(setup.trajectory.duration() - 2.0 * L) > 0.5 * h)
+    throw std::runtime_error(fmt::format("bench --fit: two stretches last {} s, not twice {} s: the log would not be periodic",
+                                         setup.trajectory.duration(), L));
+  const GainsFile gf = load_gains(resolve_data_path("configs/tuned-paper-case1.yaml"), pb.robot.gear_ratio);
+  SimOptions so = pb.sim;
+  so.record_trace = true;
+  const SimResult r = simulate(setup.model, setup.trajectory, ControllerType::npdsmc, gf.si, fit_bench_plant(f), so);
+  if (r.status != SimStatus::ok) throw std::runtime_error("bench --fit: the log simulation did not finish: " + r.message);
+  const Trace& tr = *r.trace;
+  std::size_t first = 0;
+  while (first < tr.t.size() && tr.t[first] < L - 0.5 * h) ++first;
+  const std::size_t M = static_cast<std::size_t>(std::llround(L / h));
+  if (first + M > tr.t.size()) throw std::runtime_error("bench --fit: the simulated trace is shorter than two stretches");
+  const std::string tmp = args.fit_log_out + ".part";
+  std::FILE* out = std::fopen(tmp.c_str(), "wb");
+  if (!out) throw InputError(fmt::format("--log-out {}: cannot write {}", args.fit_log_out, tmp));
+  const std::size_t limit = static_cast<std::size_t>(args.fit_log_mib * 1048576.0);
+  std::string buf = "t,q1,q2,q3,dq1,dq2,dq3,tau1,tau2,tau3\n";
+  std::size_t bytes = buf.size(), samples = 0;
+  std::string row;
+  bool ok = true;
+  while (ok) {
+    const std::size_t u = first + samples % M;
+    row.clear();
+    fmt::format_to(std::back_inserter(row), "{:.6f}", static_cast<double>(samples) * h);
+    for (const std::vector<Vec3>* v : {&tr.q, &tr.qdot, &tr.tau})
+      fmt::format_to(std::back_inserter(row), ",{:.9g},{:.9g},{:.9g}", (*v)[u][0], (*v)[u][1], (*v)[u][2]);
+    row += '\n';
+    if (bytes + row.size() > limit) break;
+    buf += row;
+    bytes += row.size();
+    ++samples;
+    if (buf.size() >= (std::size_t(1) << 20)) ok = std::fwrite(buf.data(), 1, buf.size(), out) == buf.size(), buf.clear();
+  }
+  ok = ok && std::fwrite(buf.data(), 1, buf.size(), out) == buf.size();
+  ok = std::fclose(out) == 0 && ok;
+  if (!ok || std::rename(tmp.c_str(), args.fit_log_out.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    throw InputError(fmt::format("--log-out {}: write error (disk full?)", args.fit_log_out));
+  }
+  fmt::print("Wrote {}: {} samples ({:.1f} s at {:g} kHz, {} bytes, {:.1f} MiB); the {:.3f} s stretch repeated, sine "
+             "{:.6f} Hz\n",
+             args.fit_log_out, samples, static_cast<double>(samples) * h, 1e-3 / h, bytes, static_cast<double>(bytes) / 1048576.0,
+             L, f);
+  return 0;
+}
+
+// `bench --fit`: read and fit a 60 s, 1 kHz log made by simulating the problem's path back and forth with the shipped
+// tuned gains on the fit's test plant: payload, friction and a 0.2 N m, 2 Hz sine (speed target: <= 5 s).
+int run_fit_bench(const BenchArgs& args) {
+  if (args.fit_log_mib != 0 || !args.fit_log_out.empty()) return write_fit_bench_log(args);
+  Problem pb = load_problem(resolve_data_path(args.problem));
+  double duration = 0;
+  pb.trajectory.segments = fit_bench_loops(pb, 60.0, &duration);
+  const ProblemSetup setup(pb);
+  const GainsFile gf = load_gains(resolve_data_path("configs/tuned-paper-case1.yaml"), pb.robot.gear_ratio);
+  const Scenario sc = fit_bench_plant(2.0);
   SimOptions so = pb.sim;
   so.record_trace = true;
   const SimResult r = simulate(setup.model, setup.trajectory, ControllerType::npdsmc, gf.si, sc, so);
@@ -651,6 +732,9 @@ const bool registered = register_command(90, [](CLI::App& app, Commands& cmds) {
   b->add_flag("--tune", a->tune, "Time the default tune on 1 and 2 threads, batched and scalar, instead");
   b->add_option("--tune-budget", a->tune_budget, "Budget for --tune (default: the config's)");
   b->add_flag("--fit", a->fit, "Time reading and fitting a 60 s, 1 kHz log instead");
+  b->add_option("--log-mib", a->fit_log_mib,
+                "With --fit: write a log of at most this many MiB (the 60 s experiment repeated) to --log-out instead");
+  b->add_option("--log-out", a->fit_log_out, "With --fit --log-mib: the log file to write");
   b->add_flag("--falsify", a->falsify, "Time a 2000-evaluation falsify of the shipped tuned gains on 1 and 2 threads instead");
   b->add_flag("--scale", a->scale,
               "Evaluations per second of the Monte Carlo tune on 1 rank (1 and 2 threads) and 2 MPI ranks instead "

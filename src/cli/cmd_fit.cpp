@@ -4,19 +4,23 @@
 //   deltatune fit LOG.csv --problem PROBLEM [--out bounds.yaml] [--identify PARAMS|none] [--quantile Q]
 //                 [--window N] [--order P] [--min-speed V] [--loss huber|cauchy|none] [--reference nominal|identified]
 //                 [--torque-hold zoh|sample] [--coulomb-velocity V] [--periodic auto|none|F,...] [--no-hf-correction]
-//                 [--window-s S] [--resample] [--outliers reject|exclude] [--json]
+//                 [--window-s S] [--resample] [--outliers reject|exclude] [--max-id-samples N] [--json]
 //
 // Warnings (a window too long for the motion, units that look mislabelled, a resampling, excluded glitches) go to
 // stderr, one line each, and into --json's "warnings" and the bounds file's provenance.
 //
 // Exit codes: 0 fitted (and written with --out), 1 the identification failed (nothing written), 2 bad input
-// (nothing written).
+// (nothing written), 130 interrupted by Ctrl-C (nothing written). On a terminal a progress line on stderr says
+// which pass over the log the fit is in.
 #include <deltatune/fit/fit.hpp>
 #include <deltatune/fit/log_repair.hpp>
 #include <deltatune/io/bounds_io.hpp>
 #include <deltatune/io/problem_io.hpp>
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -38,6 +42,7 @@ struct FitArgs {
       periodic = "auto", outliers = "reject";
   double quantile = 0.999, min_speed = FitOptions{}.min_speed, coulomb_velocity = 0, window_s = 0;
   int window = SavGolSpec{}.window, order = SavGolSpec{}.order;
+  long long max_id_samples = static_cast<long long>(FitOptions{}.max_identification_samples);
   bool no_hf = false, json = false, resample = false;
   CLI::Option* coulomb_opt = nullptr;
   CLI::Option* window_s_opt = nullptr;
@@ -82,7 +87,8 @@ json summary_json(const FitSummary& s, const FitArgs& a) {
                    {"loss", to_string(o.loss)}, {"hf_correction", o.torque_hf_correction}, {"periodic", a.periodic}}},
       {"identification", {{"run", s.identification_run}, {"solver", to_string(s.solver)},
                           {"solver_message", s.solver_message}, {"iterations", s.iterations},
-                          {"residuals", s.identification_rows}, {"residual_rms_Nm", jnum(s.residual_rms)},
+                          {"residuals", s.identification_rows}, {"samples", s.identification_samples},
+                          {"sample_stride", s.identification_stride}, {"residual_rms_Nm", jnum(s.residual_rms)},
                           {"sigma_Nm", jnum(s.sigma)}, {"loss_scale_Nm", jnum(s.loss_scale)},
                           {"condition_number", jnum(s.condition_number)}, {"parameters", params},
                           {"periodic_disturbance", periodic}}},
@@ -133,6 +139,25 @@ void screen_glitches(LogData& log, const FitArgs& a, const Problem& pb) {
       g.size() > go.max_glitches ? std::string("too many to be glitches: the channel is noisy or not a position/torque")
                                  : std::string("expected a sample consistent with its neighbours: fix the row, or pass "
                                                "--outliers exclude to replace it by its neighbours' value")));
+}
+
+// The fit's progress on a terminal: one line on stderr, overwritten, at most every 0.2 s; false (stop) once Ctrl-C
+// was pressed. Off a terminal it only watches for Ctrl-C.
+std::function<bool(const FitProgress&)> progress_line(bool tty) {
+  auto last = std::make_shared<std::chrono::steady_clock::time_point>();
+  return [tty, last](const FitProgress& p) {
+    if (stop_requested().load()) return false;
+    const auto now = std::chrono::steady_clock::now();
+    if (!tty || (now - *last < std::chrono::milliseconds(200) && p.done != p.total)) return true;
+    *last = now;
+    if (p.total > 0)
+      fmt::print(stderr, "\r\033[Kdeltatune fit: {} {} of {} samples ({:.0f}%)", p.stage, p.done, p.total,
+                 100.0 * static_cast<double>(p.done) / static_cast<double>(p.total));
+    else
+      fmt::print(stderr, "\r\033[Kdeltatune fit: {} (Ceres)...", p.stage);
+    std::fflush(stderr);
+    return true;
+  };
 }
 
 // Reads the log with the problem's physical ranges, resamples it (--resample) and screens it for glitches.
@@ -206,7 +231,21 @@ int run_fit(FitArgs& a) {
       throw InputError(fmt::format("--window-s {}: {} samples at the log's {:.6g} ms period: {}", a.window_s,
                                    o.filter.window, log.period * 1e3, err));
   }
-  const FitSummary s = fit_log(log, model, o);
+  if (a.max_id_samples < 0) throw InputError(fmt::format("--max-id-samples {}: expected >= 0 (0 = every sample)", a.max_id_samples));
+  o.max_identification_samples = static_cast<std::size_t>(a.max_id_samples);
+  const bool tty = ::isatty(2) != 0;
+  o.progress = progress_line(tty);
+  FitSummary s;
+  {
+    const StopOnSignals stop_on_signals;
+    try {
+      s = fit_log(log, model, o);
+    } catch (const FitInterrupted& e) {
+      fmt::print(stderr, "{}deltatune fit: interrupted: {}; nothing written\n", tty ? "\r\033[K" : "", e.what());
+      return 130;
+    }
+    if (tty) fmt::print(stderr, "\r\033[K");
+  }
   for (const auto& w : s.warnings) fmt::print(stderr, "deltatune fit: warning: {}\n", w);
   const auto write_report = [&] {
     if (report_dir.empty()) return;
@@ -274,6 +313,9 @@ const bool registered = register_command(40, [](CLI::App& app, Commands& cmds) {
                                  "v_c of the Coulomb model tanh(qdot / v_c) [rad/s] (default: the problem's plant value)");
   c->add_option("--periodic", a->periodic,
                 "Periodic disturbance modelled in the identification: auto (found in the residual) | none | list of Hz")
+      ->capture_default_str();
+  c->add_option("--max-id-samples", a->max_id_samples,
+                "A longer log is identified on every s-th sample, s = ceil(samples / this) (0 = every sample)")
       ->capture_default_str();
   c->add_flag("--no-hf-correction", a->no_hf, "Do not add the torque content above the filter cut-off to d(t)");
   c->add_flag("--json", a->json, "Print the summary as JSON");

@@ -331,63 +331,130 @@ PeriodicSearch detect_periodic(const Regressor& Y, const Eigen::VectorXd& y, con
 
 // ---- fit_log's stages ------------------------------------------------------------------------------------------
 
-// Step 1 of fit.hpp: the Savitzky-Golay estimates of q, qdot, qddot and the torque through the matched kernel.
-struct FilteredSignals {
-  std::vector<Vec3> q, qd, qdd, tau;  // [rad], [rad/s], [rad/s^2], [N m] (tau empty without torques)
+// Step 1 of fit.hpp: the Savitzky-Golay estimates of q, qdot, qddot and the torque through the matched kernel, for any
+// sample, from the log. The weights and the sums are savgol_filter's and savgol_matched_input's, term for term, so the
+// numbers are theirs; evaluated a block at a time, so that no filtered signal of the whole log is kept (a 1 GiB log
+// would need some 260 B per sample more for the four signals and the geometry).
+class SignalFilter {
+ public:
+  SignalFilter(const LogData& log, const FitOptions& opt)
+      : log_(log), n_(opt.filter.window), m_(opt.filter.window / 2), hold_(opt.torque_hold) {
+    for (int d = 0; d < 3; ++d) {
+      scale_[d] = 1.0 / std::pow(log.period, d);
+      for (int x0 = -m_; x0 <= m_; ++x0) w_[d].push_back(savgol_weights(opt.filter, d, x0));
+    }
+    if (log.tau)
+      for (int x0 = -m_; x0 <= m_; ++x0) K_.push_back(savgol_accel_kernel(opt.filter, x0));
+  }
+
+  // The d-th derivative of joint j's angle at sample k [rad/s^d].
+  double q(int d, std::size_t k, int j) const {
+    std::size_t first, x;
+    window(k, first, x);
+    const std::vector<double>& w = w_[d][x];
+    double s = 0;
+    for (int i = 0; i < n_; ++i) s += w[i] * log_.q[first + i][j];
+    return s * scale_[d];
+  }
+
+  // Joint j's torque at sample k through the kernel matched to the acceleration filter [N m].
+  double tau(std::size_t k, int j) const {
+    std::size_t first, x;
+    window(k, first, x);
+    const std::vector<double>& K = K_[x];
+    const std::vector<Vec3>& u = *log_.tau;
+    double s = 0;
+    for (int i = 0; i < n_ - 2; ++i) {
+      const double ub = hold_ == InputHold::zoh ? 0.5 * (u[first + i][j] + u[first + i + 1][j]) : u[first + i + 1][j];
+      s += K[i] * ub;
+    }
+    return s;
+  }
+
+ private:
+  // The window of sample k (its first sample) and the evaluation point's index x0 + m: centred inside, the first or
+  // last full window, off-centre, near the ends.
+  void window(std::size_t k, std::size_t& first, std::size_t& x) const {
+    const std::size_t N = log_.size(), m = static_cast<std::size_t>(m_);
+    if (k < m) first = 0, x = k;
+    else if (k + m >= N) first = N - static_cast<std::size_t>(n_), x = 2 * m - (N - 1 - k);
+    else first = k - m, x = m;
+  }
+
+  const LogData& log_;
+  int n_, m_;
+  InputHold hold_;
+  double scale_[3] = {1, 1, 1};
+  std::vector<std::vector<double>> w_[3];  // per derivative, per evaluation point x0 + m
+  std::vector<std::vector<double>> K_;     // per evaluation point x0 + m
 };
 
-FilteredSignals filter_signals(const LogData& log, const FitOptions& opt) {
+// A block of consecutive samples k0, k0 + 1, ... with their filtered signals and geometry.
+struct SampleBlock {
+  std::size_t k0 = 0, size = 0;
+  std::vector<Vec3> q, qd, qdd, tau;  // [rad], [rad/s], [rad/s^2], [N m] (tau empty without torques)
+  std::vector<SampleGeometry> geo;    // empty unless asked for
+};
+
+constexpr std::size_t kBlockSamples = 8192;
+
+// Reports progress; throws FitInterrupted when the callback asks to stop.
+void report_progress(const FitOptions& opt, const char* stage, std::size_t done, std::size_t total) {
+  if (opt.progress && !opt.progress(FitProgress{stage, done, total}))
+    throw FitInterrupted(fmt::format("the fit was interrupted during the {} ({} of {} samples)", stage, done, total));
+}
+
+// Geometry of sample k of the block (J and Jdot depend on the lengths only, not on the masses being identified).
+// Throws InputError naming the log's line when the sample is outside the workspace or singular.
+void sample_geometry(const LogData& log, const DeltaModel& model, SampleBlock& b, std::size_t n, DeltaData& data) {
+  const std::size_t k = b.k0 + n;
+  const KinStatus st = compute_kinematics(model, data, b.q[n], b.qd[n]);
+  if (st == KinStatus::unreachable || st == KinStatus::parallel_singular) {
+    const Vec3& r = log.q[k];
+    throw InputError(fmt::format("{}:{}: q = ({:.6g}, {:.6g}, {:.6g}) rad (joint side) is {} for the problem's "
+                                 "robot: check the units line and the problem file",
+                                 log.path, log.line[k], r[0], r[1], r[2],
+                                 st == KinStatus::unreachable ? "outside the workspace" : "at a parallel singularity"));
+  }
+  const Mat3 Jt = data.J.transpose();
+  b.geo[n].JtJ = Jt * data.J;
+  b.geo[n].JtJdot = Jt * data.Jdot;
+  b.geo[n].Jtez = Jt.col(2);
+}
+
+// One pass over the log: body(block) for consecutive blocks. velocity_only: only qd is evaluated; model non-null: the
+// geometry too.
+template <class Body>
+void for_each_block(const LogData& log, const SignalFilter& sf, const DeltaModel* model, bool velocity_only,
+                    const char* stage, const FitOptions& opt, Body&& body) {
   const std::size_t N = log.size();
-  const double h = log.period;
-  FilteredSignals f;
-  f.q.resize(N);
-  f.qd.resize(N);
-  f.qdd.resize(N);
-  std::vector<double> y(N);
-  for (int j = 0; j < 3; ++j) {
-    for (std::size_t k = 0; k < N; ++k) y[k] = log.q[k][j];
-    const auto a = savgol_filter(y, opt.filter, 0, h), b = savgol_filter(y, opt.filter, 1, h),
-               c = savgol_filter(y, opt.filter, 2, h);
-    for (std::size_t k = 0; k < N; ++k) f.q[k][j] = a[k], f.qd[k][j] = b[k], f.qdd[k][j] = c[k];
-  }
-  if (log.tau) {
-    f.tau.resize(N);
-    for (int j = 0; j < 3; ++j) {
-      for (std::size_t k = 0; k < N; ++k) y[k] = (*log.tau)[k][j];
-      const auto a = savgol_matched_input(y, opt.filter, opt.torque_hold);
-      for (std::size_t k = 0; k < N; ++k) f.tau[k][j] = a[k];
-    }
-  }
-  return f;
-}
-
-// RMS of (logged dq - filtered qdot) [rad/s]: how well the filter's velocity matches a measured one.
-double velocity_check_rms(const std::vector<Vec3>& logged, const std::vector<Vec3>& filtered) {
-  double s2 = 0;
-  for (std::size_t k = 0; k < logged.size(); ++k) s2 += (logged[k] - filtered[k]).squaredNorm();
-  return std::sqrt(s2 / (3.0 * static_cast<double>(logged.size())));
-}
-
-// Geometry per sample (J and Jdot depend on the lengths only, not on the masses being identified). Throws InputError
-// naming the log's line when a sample is outside the workspace or singular.
-std::vector<SampleGeometry> sample_geometry(const LogData& log, const DeltaModel& model, const FilteredSignals& f) {
-  std::vector<SampleGeometry> geo(log.size());
+  SampleBlock b;
   DeltaData data;
-  for (std::size_t k = 0; k < log.size(); ++k) {
-    const KinStatus st = compute_kinematics(model, data, f.q[k], f.qd[k]);
-    if (st == KinStatus::unreachable || st == KinStatus::parallel_singular) {
-      const Vec3& r = log.q[k];
-      throw InputError(fmt::format("{}:{}: q = ({:.6g}, {:.6g}, {:.6g}) rad (joint side) is {} for the problem's "
-                                   "robot: check the units line and the problem file",
-                                   log.path, log.line[k], r[0], r[1], r[2],
-                                   st == KinStatus::unreachable ? "outside the workspace" : "at a parallel singularity"));
+  for (b.k0 = 0; b.k0 < N; b.k0 += kBlockSamples) {
+    b.size = std::min(kBlockSamples, N - b.k0);
+    b.qd.resize(b.size);
+    if (!velocity_only) {
+      b.q.resize(b.size);
+      b.qdd.resize(b.size);
+      if (log.tau) b.tau.resize(b.size);
     }
-    const Mat3 Jt = data.J.transpose();
-    geo[k].JtJ = Jt * data.J;
-    geo[k].JtJdot = Jt * data.Jdot;
-    geo[k].Jtez = Jt.col(2);
+    for (std::size_t n = 0; n < b.size; ++n) {
+      const std::size_t k = b.k0 + n;
+      for (int j = 0; j < 3; ++j) {
+        b.qd[n][j] = sf.q(1, k, j);
+        if (velocity_only) continue;
+        b.q[n][j] = sf.q(0, k, j);
+        b.qdd[n][j] = sf.q(2, k, j);
+        if (log.tau) b.tau[n][j] = sf.tau(k, j);
+      }
+    }
+    if (model) {
+      b.geo.resize(b.size);
+      for (std::size_t n = 0; n < b.size; ++n) sample_geometry(log, *model, b, n, data);
+    }
+    body(static_cast<const SampleBlock&>(b));
+    report_progress(opt, stage, b.k0 + b.size, N);
   }
-  return geo;
 }
 
 // The nine parameters at their nominal values, not requested.
@@ -403,40 +470,51 @@ void init_parameters(FitSummary& S, const double (&nominal_theta)[kFitParams]) {
   }
 }
 
-// The linear regression tau_i = Y_i theta of (R1), one row per (sample k, joint i) with |qdot_i| >= min_speed.
+// The linear regression tau_i = Y_i theta of (R1), one row per (sample k, joint i) with |qdot_i| >= min_speed, on
+// every stride-th sample of the log (FitOptions::max_identification_samples). RowRef::k and t index that subsample.
 struct Regression {
   Regressor Y;
   Eigen::VectorXd y;
   std::vector<RowRef> rows;
+  std::size_t stride = 1;
+  std::vector<double> t;   // [s] of the subsample's samples
+  double period = 0;       // [s] between them
+  std::vector<double> y_rows, Y_rows;  // while building: y, and Y row by row
 };
 
-Regression build_regression(const FilteredSignals& f, const std::vector<SampleGeometry>& geo, double g, const FitOptions& opt) {
-  const std::size_t N = f.q.size();
-  Eigen::Index rows = 0;
-  for (std::size_t k = 0; k < N; ++k)
-    for (int i = 0; i < 3; ++i) rows += std::abs(f.qd[k][i]) >= opt.min_speed ? 1 : 0;
-  Regression R;
-  R.Y.resize(rows, kFitParams);
-  R.y.resize(rows);
-  R.Y.setZero();
-  R.rows.reserve(static_cast<std::size_t>(rows));
-  Eigen::Index r = 0;
-  for (std::size_t k = 0; k < N; ++k) {
+// Appends the rows of the block's samples that the subsample takes.
+void add_regression_rows(const LogData& log, const SampleBlock& b, double g, const FitOptions& opt, Regression& R) {
+  for (std::size_t n = 0; n < b.size; ++n) {
+    const std::size_t k = b.k0 + n;
+    if (k % R.stride != 0) continue;
+    const std::size_t s = R.t.size();
+    R.t.push_back(log.t[k]);
     // (R1): tau_i = Y_i theta.
-    const Vec3 mcol = geo[k].JtJ * f.qdd[k] + geo[k].JtJdot * f.qd[k] + g * geo[k].Jtez;
+    const SampleGeometry& geo = b.geo[n];
+    const Vec3 mcol = geo.JtJ * b.qdd[n] + geo.JtJdot * b.qd[n] + g * geo.Jtez;
     for (int i = 0; i < 3; ++i) {
-      if (std::abs(f.qd[k][i]) < opt.min_speed) continue;
-      R.Y(r, 0) = f.qdd[k][i];
-      R.Y(r, 1) = mcol[i];
-      R.Y(r, 2) = -std::cos(f.q[k][i]);
-      R.Y(r, 3 + i) = f.qd[k][i];
-      R.Y(r, 6 + i) = std::tanh(f.qd[k][i] / opt.coulomb_velocity);
-      R.y[r] = f.tau[k][i];
-      R.rows.push_back({k, i});
-      ++r;
+      if (std::abs(b.qd[n][i]) < opt.min_speed) continue;
+      double row[kFitParams] = {};
+      row[0] = b.qdd[n][i];
+      row[1] = mcol[i];
+      row[2] = -std::cos(b.q[n][i]);
+      row[3 + i] = b.qd[n][i];
+      row[6 + i] = std::tanh(b.qd[n][i] / opt.coulomb_velocity);
+      R.Y_rows.insert(R.Y_rows.end(), std::begin(row), std::end(row));
+      R.y_rows.push_back(b.tau[n][i]);
+      R.rows.push_back({s, i});
     }
   }
-  return R;
+}
+
+// The regressor and the right-hand side from the rows built (row-major: the rows are copied as they are).
+void finish_regression(const LogData& log, Regression& R) {
+  const auto rows = static_cast<Eigen::Index>(R.y_rows.size());
+  R.Y = Eigen::Map<const Regressor>(R.Y_rows.data(), rows, kFitParams);
+  R.y = Eigen::Map<const Eigen::VectorXd>(R.y_rows.data(), rows);
+  std::vector<double>().swap(R.Y_rows);
+  std::vector<double>().swap(R.y_rows);
+  R.period = log.period * static_cast<double>(R.stride);
 }
 
 // Solver options: the requested parameters free, physical bounds, the robust loss.
@@ -530,8 +608,9 @@ void select_periodic(const Regression& R, const LinearFitOptions& lo, const LogD
     freqs = opt.periodic_frequencies;
     shares.assign(freqs.size(), std::numeric_limits<double>::quiet_NaN());
   } else if (opt.periodic == FitOptions::Periodic::automatic) {
-    const PeriodicSearch ps =
-        detect_periodic(R.Y, R.y, lo.free, R.rows, log.t, log.size(), h, savgol_cutoff_hz(opt.filter, h), opt);
+    // On a subsample (stride > 1) only frequencies below its Nyquist frequency can be told apart from their aliases.
+    const double f_max = std::min(savgol_cutoff_hz(opt.filter, h), 0.5 / R.period);
+    const PeriodicSearch ps = detect_periodic(R.Y, R.y, lo.free, R.rows, R.t, R.t.size(), R.period, f_max, opt);
     freqs = ps.frequencies;
     shares = ps.shares;
     S.notes.insert(S.notes.end(), ps.notes.begin(), ps.notes.end());
@@ -623,12 +702,12 @@ void note_large_residual(const FitOptions& opt, FitSummary& S) {
 }
 
 // Step 2 of fit.hpp: identification of (R1) with Ceres, on a log with torques and a non-empty --identify.
-void identify(const LogData& log, const FilteredSignals& f, const std::vector<SampleGeometry>& geo, double g,
-              const std::vector<bool>& requested, const double (&nominal_theta)[kFitParams], const FitOptions& opt,
-              FitSummary& S) {
+void identify(const LogData& log, Regression& R, const std::vector<bool>& requested,
+              const double (&nominal_theta)[kFitParams], const FitOptions& opt, FitSummary& S) {
   S.identification_run = true;
-  Regression R = build_regression(f, geo, g, opt);
   S.identification_rows = R.rows.size();
+  S.identification_stride = R.stride;
+  S.identification_samples = R.t.size();
   LinearFitOptions lo = solver_options(requested, nominal_theta, opt);
   hold_unexcited(R.Y, lo, S, opt);
   if (std::none_of(lo.free.begin(), lo.free.end(), [](bool b) { return b; })) {
@@ -637,7 +716,7 @@ void identify(const LogData& log, const FilteredSignals& f, const std::vector<Sa
   }
   std::vector<double> freqs, shares;
   select_periodic(R, lo, log, opt, S, freqs, shares);
-  add_periodic_columns(freqs, R.rows, log.t, opt.torque_limit, R.Y, lo);
+  add_periodic_columns(freqs, R.rows, R.t, opt.torque_limit, R.Y, lo);
 
   // Solve; inside, a parameter whose relative standard error is above max_relative_se is held at nominal and the
   // rest re-solved, worst first, so no estimate is given a precision the log does not support.
@@ -702,68 +781,87 @@ struct BoundsScan {
 };
 
 // Evaluates (3), ||C||, ||C|| / ||qdot||, ||qdot|| (and with the identified reference the eigenvalues of M and
-// ||G||) per sample with the reference model; fills S.series.
-BoundsScan scan_bounds(const LogData& log, const FilteredSignals& f, const std::vector<SampleGeometry>& geo, double g,
-                       bool hf, const FitOptions& opt, FitSummary& S) {
+// ||G||) per sample with the reference model, in one pass over the log; fills S.series (every stride-th sample).
+BoundsScan scan_bounds(const LogData& log, const SignalFilter& sf, const DeltaModel& model, bool hf, const FitOptions& opt,
+                       FitSummary& S) {
   const std::size_t N = log.size();
+  const double g = model.gravity();
   const LumpedParams& ref = S.reference_model;
   BoundsScan b;
   if (S.has_torque) b.dn.reserve(N);
   FitSeries& ser = S.series;
-  ser.t = log.t;
-  ser.c_norm.reserve(N);
-  ser.qdot_norm.reserve(N);
+  ser.stride = opt.max_series_samples > 0 && N > opt.max_series_samples
+                   ? (N + opt.max_series_samples - 1) / opt.max_series_samples
+                   : 1;
+  const std::size_t kept = (N + ser.stride - 1) / ser.stride;
+  ser.t.reserve(kept);
+  ser.c_norm.reserve(kept);
+  ser.qdot_norm.reserve(kept);
   if (S.has_torque) {
-    ser.tau_measured = f.tau;
-    ser.tau_model.reserve(N);
+    ser.tau_measured.reserve(kept);
+    ser.tau_model.reserve(kept);
+    if (ser.stride > 1) ser.d_norm.reserve(kept);
   }
   Vec3 fv = Vec3::Zero(), fc = Vec3::Zero();
   for (int i = 0; i < 3; ++i) fv[i] = S.parameters[3 + i].value, fc[i] = S.parameters[6 + i].value;
   Mat3 M, C, Mi, Ci;
   Vec3 G, Gi;
-  for (std::size_t k = 0; k < N; ++k) {
-    lumped_dynamics(ref, g, geo[k], f.q[k], M, C, G);
-    const double cn = spectral_norm(C), vn = f.qd[k].norm();
-    ser.c_norm.push_back(cn);
-    ser.qdot_norm.push_back(vn);
-    if (cn > b.mu) b.mu = cn, b.k_mu = k;
-    // C is linear in qdot, so ||C(q, qdot)|| / ||qdot|| = ||C(q, qdot / ||qdot||)|| (P2): defined for any qdot != 0.
-    if (vn > 0 && cn / vn > b.kc) b.kc = cn / vn, b.k_kc = k;
-    if (vn > b.vm) b.vm = vn, b.k_vm = k;
-    if (opt.reference == ReferenceModel::identified) {
-      Eigen::SelfAdjointEigenSolver<Mat3> es(M, Eigen::EigenvaluesOnly);
-      b.b1 = std::min(b.b1, es.eigenvalues()[0]);
-      b.b2 = std::max(b.b2, es.eigenvalues()[2]);
-      b.kg = std::max(b.kg, G.norm());
+  for_each_block(log, sf, &model, false, "bounds", opt, [&](const SampleBlock& blk) {
+    for (std::size_t n = 0; n < blk.size; ++n) {
+      const std::size_t k = blk.k0 + n;
+      const bool keep = k % ser.stride == 0;
+      const SampleGeometry& geo = blk.geo[n];
+      const Vec3 &q = blk.q[n], &qd = blk.qd[n], &qdd = blk.qdd[n];
+      lumped_dynamics(ref, g, geo, q, M, C, G);
+      const double cn = spectral_norm(C), vn = qd.norm();
+      if (keep) {
+        ser.t.push_back(log.t[k]);
+        ser.c_norm.push_back(cn);
+        ser.qdot_norm.push_back(vn);
+      }
+      if (cn > b.mu) b.mu = cn, b.k_mu = k;
+      // C is linear in qdot, so ||C(q, qdot)|| / ||qdot|| = ||C(q, qdot / ||qdot||)|| (P2): defined for any qdot != 0.
+      if (vn > 0 && cn / vn > b.kc) b.kc = cn / vn, b.k_kc = k;
+      if (vn > b.vm) b.vm = vn, b.k_vm = k;
+      if (opt.reference == ReferenceModel::identified) {
+        Eigen::SelfAdjointEigenSolver<Mat3> es(M, Eigen::EigenvaluesOnly);
+        b.b1 = std::min(b.b1, es.eigenvalues()[0]);
+        b.b2 = std::max(b.b2, es.eigenvalues()[2]);
+        b.kg = std::max(b.kg, G.norm());
+      }
+      if (!S.has_torque) continue;
+      const Vec3& tau = blk.tau[n];
+      lumped_dynamics(S.identified_model, g, geo, q, Mi, Ci, Gi);
+      Vec3 d = tau - M * qdd - C * qd - G;  // (3) with the filtered signals
+      if (hf) {
+        // Torque content above the filter's cut-off, through the identified inertia (fit.hpp, step 3).
+        const Vec3 tau_hf = (*log.tau)[k] - tau;
+        d += tau_hf - M * Mi.llt().solve(tau_hf);
+      }
+      b.dn.push_back(d.norm());
+      if (b.dn.back() >= b.dn[b.k_d]) b.k_d = k;
+      if (!keep) continue;
+      // What the identification fits: (R1) with the identified model, friction and periodic terms.
+      Vec3 model_tau = Mi * qdd + Ci * qd + Gi;
+      for (int i = 0; i < 3; ++i) model_tau[i] += fv[i] * qd[i] + fc[i] * std::tanh(qd[i] / opt.coulomb_velocity);
+      for (const auto& pc : S.periodic) {
+        const double w = 2.0 * M_PI * pc.frequency * log.t[k];
+        model_tau += pc.sin_coef * std::sin(w) + pc.cos_coef * std::cos(w);
+      }
+      ser.tau_measured.push_back(tau);
+      ser.tau_model.push_back(model_tau);
+      if (ser.stride > 1) ser.d_norm.push_back(b.dn.back());
     }
-    if (!S.has_torque) continue;
-    lumped_dynamics(S.identified_model, g, geo[k], f.q[k], Mi, Ci, Gi);
-    Vec3 d = f.tau[k] - M * f.qdd[k] - C * f.qd[k] - G;  // (3) with the filtered signals
-    if (hf) {
-      // Torque content above the filter's cut-off, through the identified inertia (fit.hpp, step 3).
-      const Vec3 tau_hf = (*log.tau)[k] - f.tau[k];
-      d += tau_hf - M * Mi.llt().solve(tau_hf);
-    }
-    b.dn.push_back(d.norm());
-    if (b.dn.back() >= b.dn[b.k_d]) b.k_d = k;
-    // What the identification fits: (R1) with the identified model, friction and periodic terms.
-    Vec3 model_tau = Mi * f.qdd[k] + Ci * f.qd[k] + Gi;
-    for (int i = 0; i < 3; ++i) model_tau[i] += fv[i] * f.qd[k][i] + fc[i] * std::tanh(f.qd[k][i] / opt.coulomb_velocity);
-    for (const auto& pc : S.periodic) {
-      const double w = 2.0 * M_PI * pc.frequency * log.t[k];
-      model_tau += pc.sin_coef * std::sin(w) + pc.cos_coef * std::cos(w);
-    }
-    ser.tau_model.push_back(model_tau);
-  }
+  });
   return b;
 }
 
 // l_d (max of ||d(t)||), its Q-quantile and an approximate upper confidence value of that quantile, and the note.
-void set_disturbance_bound(const LogData& log, const BoundsScan& b, const std::string& along, const FitOptions& opt,
+void set_disturbance_bound(const LogData& log, BoundsScan& b, const std::string& along, const FitOptions& opt,
                            FitSummary& S) {
   const std::size_t N = log.size();
-  S.series.d_norm = b.dn;
-  std::vector<double> sorted = b.dn;
+  if (S.series.stride == 1) S.series.d_norm = b.dn;
+  std::vector<double> sorted = std::move(b.dn);
   std::sort(sorted.begin(), sorted.end());
   const double Q = opt.quantile;
   S.l_d_quantile = nearest_rank(sorted, Q);
@@ -823,11 +921,11 @@ void note_bounds(bool hf, double h, const FitOptions& opt, FitSummary& S) {
 }
 
 // Step 3 of fit.hpp: the bounds along the log with the reference model.
-void compute_bounds(const LogData& log, const FilteredSignals& f, const std::vector<SampleGeometry>& geo, double g,
-                    const FitOptions& opt, FitSummary& S) {
+void compute_bounds(const LogData& log, const SignalFilter& sf, const DeltaModel& model, const FitOptions& opt,
+                    FitSummary& S) {
   const bool hf = decide_hf_correction(opt, S);
   S.hf_correction_applied = hf;
-  const BoundsScan b = scan_bounds(log, f, geo, g, hf, opt, S);
+  BoundsScan b = scan_bounds(log, sf, model, hf, opt, S);
   const std::string model_name =
       opt.reference == ReferenceModel::nominal ? std::string("the problem's nominal model") : std::string("the identified model");
   const std::string along =
@@ -846,14 +944,57 @@ void compute_bounds(const LogData& log, const FilteredSignals& f, const std::vec
   note_bounds(hf, log.period, opt, S);
 }
 
-// The window's share of the log's motion (FitOptions::max_window_share): warns when the filters span too much of it.
-void check_window(const LogData& log, const FilteredSignals& f, const FitOptions& opt, FitSummary& S) {
+// What the passes over the log before the identification gather for the checks.
+struct LogScan {
+  double vmax = 0;                           // max ||qdot|| [rad/s]
+  std::size_t moving = 0;                    // samples with ||qdot|| above 5% of vmax
+  double dq_s2 = 0, dq_num = 0, dq_den = 0;  // logged dq against the filtered qdot
+  double tau_num = 0, tau_den = 0;           // filtered torque against the nominal model's inverse dynamics
+};
+
+// The first pass (qdot only): the largest speed, against which check_window counts the samples that move.
+double max_speed(const LogData& log, const SignalFilter& sf, const FitOptions& opt) {
   double vmax = 0;
-  for (const Vec3& v : f.qd) vmax = std::max(vmax, v.norm());
-  if (!(vmax > 0)) return;  // no motion at all: the identification says what is not excited
-  std::size_t moving = 0;
-  for (const Vec3& v : f.qd) moving += v.norm() > 0.05 * vmax ? 1 : 0;
-  S.motion_time = static_cast<double>(moving) * log.period;
+  for_each_block(log, sf, nullptr, true, "speeds", opt, [&](const SampleBlock& b) {
+    for (std::size_t n = 0; n < b.size; ++n) vmax = std::max(vmax, b.qd[n].norm());
+  });
+  return vmax;
+}
+
+// The second pass: the geometry of every sample (InputError outside the workspace), the checks' sums, and the
+// identification's rows when R is given.
+void scan_log(const LogData& log, const SignalFilter& sf, const DeltaModel& model, const FitOptions& opt,
+              const FitSummary& S, LogScan& c, Regression* R) {
+  const LumpedParams nom = S.nominal_model;
+  const double g = model.gravity();
+  Mat3 M, C;
+  Vec3 G;
+  for_each_block(log, sf, &model, false, "filters", opt, [&](const SampleBlock& b) {
+    for (std::size_t n = 0; n < b.size; ++n) {
+      const std::size_t k = b.k0 + n;
+      const Vec3& qd = b.qd[n];
+      c.moving += qd.norm() > 0.05 * c.vmax ? 1 : 0;
+      if (S.has_velocity) {
+        const Vec3& logged = (*log.qdot)[k];
+        c.dq_s2 += (logged - qd).squaredNorm();
+        c.dq_num += logged.dot(qd);
+        c.dq_den += qd.squaredNorm();
+      }
+      if (S.has_torque) {
+        lumped_dynamics(nom, g, b.geo[n], b.q[n], M, C, G);
+        const Vec3 tn = M * b.qdd[n] + C * qd + G;
+        c.tau_num += b.tau[n].dot(tn);
+        c.tau_den += tn.squaredNorm();
+      }
+    }
+    if (R) add_regression_rows(log, b, g, opt, *R);
+  });
+}
+
+// The window's share of the log's motion (FitOptions::max_window_share): warns when the filters span too much of it.
+void check_window(const LogData& log, const LogScan& c, const FitOptions& opt, FitSummary& S) {
+  if (!(c.vmax > 0)) return;  // no motion at all: the identification says what is not excited
+  S.motion_time = static_cast<double>(c.moving) * log.period;
   const double window_s = opt.filter.window * log.period;
   S.window_share = window_s / S.motion_time;  // motion_time >= one period: the sample at vmax moves
   if (S.window_share <= opt.max_window_share) return;
@@ -870,20 +1011,9 @@ void check_window(const LogData& log, const FilteredSignals& f, const FitOptions
 
 // Units sanity (torques): the filtered torque against the nominal model's inverse dynamics M qddot + C qdot + G along
 // the log. A factor near r_g or 1 / r_g is a motor/joint-side mix-up, a negative one a sign convention.
-void check_torque_units(const LogData& log, const FilteredSignals& f, const std::vector<SampleGeometry>& geo,
-                        const DeltaModel& model, FitSummary& S) {
-  const LumpedParams nom = S.nominal_model;
-  double num = 0, den = 0;
-  Mat3 M, C;
-  Vec3 G;
-  for (std::size_t k = 0; k < log.size(); ++k) {
-    lumped_dynamics(nom, model.gravity(), geo[k], f.q[k], M, C, G);
-    const Vec3 tn = M * f.qdd[k] + C * f.qd[k] + G;
-    num += f.tau[k].dot(tn);
-    den += tn.squaredNorm();
-  }
-  if (!(den > 0)) return;
-  const double s = num / den;
+void check_torque_units(const LogData& log, const LogScan& c, const DeltaModel& model, FitSummary& S) {
+  if (!(c.tau_den > 0)) return;
+  const double s = c.tau_num / c.tau_den;
   S.torque_scale = s;
   if (s >= 0.5 && s <= 2.0) return;
   const double rg = model.params().gear_ratio;
@@ -900,11 +1030,9 @@ void check_torque_units(const LogData& log, const FilteredSignals& f, const std:
 
 // Units sanity (velocities): the logged dq against the filtered derivative of q. A factor of 1000 (per ms against
 // per s), 57.3 (deg against rad) or r_g names the unit the column looks like.
-void check_velocity_units(const LogData& log, const FilteredSignals& f, const DeltaModel& model, FitSummary& S) {
-  double num = 0, den = 0;
-  for (std::size_t k = 0; k < log.size(); ++k) num += (*log.qdot)[k].dot(f.qd[k]), den += f.qd[k].squaredNorm();
-  if (!(den > 0)) return;
-  const double s = num / den;
+void check_velocity_units(const LogData& log, const LogScan& c, const DeltaModel& model, FitSummary& S) {
+  if (!(c.dq_den > 0)) return;
+  const double s = c.dq_num / c.dq_den;
   S.velocity_scale = s;
   if (s >= 0.8 && s <= 1.25) return;
   const std::string suspect = log.units.suspect_speed_unit(s, model.params().gear_ratio);
@@ -944,16 +1072,22 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
   FitSummary S;
   S.options = opt;
   describe_log(log, model, S);
-  const double g = model.gravity();
 
-  // 1. Filters and geometry.
+  // 1. Filters and geometry, in passes over the log: the checks, and the identification's rows.
   auto t0 = Clock::now();
-  const FilteredSignals f = filter_signals(log, opt);
-  if (S.has_velocity) S.velocity_check_rms = velocity_check_rms(*log.qdot, f.qd);
-  const std::vector<SampleGeometry> geo = sample_geometry(log, model, f);
-  check_window(log, f, opt, S);
-  if (S.has_velocity) check_velocity_units(log, f, model, S);
-  if (S.has_torque) check_torque_units(log, f, geo, model, S);
+  const SignalFilter sf(log, opt);
+  LogScan c;
+  c.vmax = max_speed(log, sf, opt);
+  const bool identifying = S.has_torque && !opt.identify.empty();
+  Regression R;
+  const std::size_t cap = opt.max_identification_samples;
+  R.stride = cap > 0 && N > cap ? (N + cap - 1) / cap : 1;
+  scan_log(log, sf, model, opt, S, c, identifying ? &R : nullptr);
+  if (identifying) finish_regression(log, R);
+  if (S.has_velocity) S.velocity_check_rms = std::sqrt(c.dq_s2 / (3.0 * static_cast<double>(N)));
+  check_window(log, c, opt, S);
+  if (S.has_velocity) check_velocity_units(log, c, model, S);
+  if (S.has_torque) check_torque_units(log, c, model, S);
   S.time_filter = seconds_since(t0);
 
   // 2. Identification.
@@ -974,13 +1108,15 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
     if (!opt.identify.empty())
       S.notes.push_back("No identification: it needs the torque columns tau1, tau2, tau3; the nominal model is kept.");
   } else if (!opt.identify.empty()) {
-    identify(log, f, geo, g, requested, nominal_theta, opt, S);
+    report_progress(opt, "identification", 0, 0);
+    identify(log, R, requested, nominal_theta, opt, S);
   }
+  R = Regression();  // its memory is the bounds' pass's
   S.time_identify = seconds_since(t0);
 
   // 3. Bounds along the log with the reference model.
   t0 = Clock::now();
-  compute_bounds(log, f, geo, g, opt, S);
+  compute_bounds(log, sf, model, opt, S);
   S.time_bounds = seconds_since(t0);
   S.time_total = seconds_since(t_total);
   if (S.message.empty())
@@ -1005,6 +1141,12 @@ std::string FitSummary::FullReport() const {
                      identification_rows, to_string(options.loss),
                      options.loss != RobustLoss::none ? fmt::format(" (scale {:.3g} N m)", loss_scale) : std::string(),
                      to_string(solver), iterations, condition_number);
+    if (identification_stride > 1)
+      s += fmt::format("  on every {}th sample of the log, {} of {} samples {:.4g} ms apart over the whole log: the log has more "
+                       "than {} samples (--max-id-samples), and Ceres needs about 0.7 KB per sample; periodic disturbances "
+                       "are searched below their Nyquist frequency {:.4g} Hz\n",
+                       identification_stride, identification_samples, samples, 1e3 * period * identification_stride,
+                       options.max_identification_samples, 0.5 / (period * identification_stride));
     s += fmt::format("  Coulomb friction fitted as f_c tanh(qdot / {:.3g} rad/s); residual RMS {:.4g} N m, sigma {:.4g} N m\n",
                      options.coulomb_velocity, residual_rms, sigma);
   } else {

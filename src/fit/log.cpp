@@ -7,6 +7,7 @@
 #include <charconv>
 #include <cmath>
 #include <fmt/format.h>
+#include <filesystem>
 #include <fstream>
 #include <stdexcept>
 
@@ -356,39 +357,86 @@ double cell_number(std::string_view c, char sep, const std::string& path, int li
   return v;
 }
 
-// Iterates over the lines of a text, enforcing the line-length limit and refusing NUL bytes.
+// Iterates over the lines of a text held in memory or of a stream read in blocks (a file is never held whole: a
+// 1 GiB log costs its samples, not its text), enforcing the line-length limit and refusing NUL bytes.
 class LineReader {
  public:
   LineReader(const std::string& text, const std::string& path, std::size_t max_len)
-      : text_(text), path_(path), max_(max_len) {
-    if (text_.size() >= 2 && ((text_[0] == '\xFF' && text_[1] == '\xFE') || (text_[0] == '\xFE' && text_[1] == '\xFF')))
-      throw InputError(fmt::format("{}:1:1: the file is UTF-16 encoded: expected a UTF-8 or ASCII text log", path_));
-    if (text_.compare(0, 3, "\xEF\xBB\xBF") == 0) p_ = 3;  // UTF-8 byte order mark
+      : path_(path), max_(max_len), data_(text), bytes_hint_(text.size()) {
+    check_start();
+  }
+  /// max_bytes: a longer stream is refused; size_hint: its expected length [bytes] (0: unknown), for reserve_hint.
+  LineReader(std::istream& in, const std::string& path, std::size_t max_len, std::size_t max_bytes, std::size_t size_hint)
+      : path_(path), max_(max_len), in_(&in), max_bytes_(max_bytes), bytes_hint_(size_hint) {
+    fill();
+    check_start();
   }
   // The next line without its line break; false at the end.
   bool next(std::string_view& line) {
-    if (p_ > text_.size() || (p_ == text_.size() && lineno_ > 0)) return false;
-    std::size_t e = text_.find('\n', p_);
-    if (e == std::string::npos) e = text_.size();
+    std::size_t e = data_.find('\n', p_);
+    while (e == std::string_view::npos && fill()) e = data_.find('\n', p_);
+    if (p_ > data_.size() || (p_ == data_.size() && lineno_ > 0)) return false;
+    if (e == std::string_view::npos) e = data_.size();
     ++lineno_;
-    if (e - p_ > max_)
-      throw InputError(fmt::format("{}:{}: the line is longer than {} bytes (a binary file, or no line breaks?): expected "
-                                   "a CSV text log, one sample per line",
-                                   path_, lineno_, max_));
-    line = std::string_view(text_.data() + p_, e - p_);
+    if (e - p_ > max_) throw too_long();
+    line = data_.substr(p_, e - p_);
     const std::size_t nul = line.find('\0');
     if (nul != std::string_view::npos)
       throw InputError(fmt::format("{}:{}:{}: a NUL byte (a binary file?): expected a CSV text log", path_, lineno_, nul + 1));
     if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    consumed_ += e + 1 - p_;
     p_ = e + 1;
     return true;
   }
   int lineno() const { return lineno_; }
+  /// The number of lines like the ones read so far that the whole input holds (0 when its size is unknown).
+  std::size_t lines_expected() const {
+    return consumed_ > 0 && bytes_hint_ > 0 ? static_cast<std::size_t>(static_cast<double>(lineno_) * bytes_hint_ / consumed_) : 0;
+  }
 
  private:
-  const std::string& text_;
+  void check_start() {
+    if (data_.size() >= 2 && ((data_[0] == '\xFF' && data_[1] == '\xFE') || (data_[0] == '\xFE' && data_[1] == '\xFF')))
+      throw InputError(fmt::format("{}:1:1: the file is UTF-16 encoded: expected a UTF-8 or ASCII text log", path_));
+    if (data_.compare(0, 3, "\xEF\xBB\xBF") == 0) p_ = 3;  // UTF-8 byte order mark
+  }
+  InputError too_long() const {
+    return InputError(fmt::format("{}:{}: the line is longer than {} bytes (a binary file, or no line breaks?): expected "
+                                  "a CSV text log, one sample per line",
+                                  path_, lineno_, max_));
+  }
+  // Appends the next block of the stream to the unread part; false at its end (or for a text in memory).
+  bool fill() {
+    if (!in_ || !*in_) return false;
+    // Only the line being looked for is kept: a line already longer than the limit is refused before reading on.
+    if (data_.size() - std::min(p_, data_.size()) > max_) {
+      ++lineno_;
+      throw too_long();
+    }
+    const std::size_t drop = std::min(p_, buf_.size());
+    buf_.erase(0, drop);
+    p_ -= drop;
+    const std::size_t old = buf_.size(), block = std::size_t(1) << 20;
+    buf_.resize(old + block);
+    in_->read(&buf_[old], static_cast<std::streamsize>(block));
+    const auto n = static_cast<std::size_t>(in_->gcount());
+    buf_.resize(old + n);
+    data_ = buf_;
+    if (in_->bad()) throw InputError(fmt::format("{}: read error", path_));
+    read_ += n;
+    if (read_ > max_bytes_)
+      throw InputError(fmt::format("{}: the file is larger than {} MiB: expected a CSV text log, one sample per line, of at "
+                                   "most that size",
+                                   path_, max_bytes_ >> 20));
+    return n > 0;
+  }
+
   const std::string& path_;
-  std::size_t max_, p_ = 0;
+  std::size_t max_;
+  std::istream* in_ = nullptr;
+  std::string buf_;          // the stream's unread bytes
+  std::string_view data_;    // the text, or buf_
+  std::size_t p_ = 0, max_bytes_ = 0, read_ = 0, consumed_ = 0, bytes_hint_ = 0;
   int lineno_ = 0;
 };
 
@@ -474,14 +522,24 @@ LogUnits combine_units(const UnitClaims& c, int units_line, int header_line, dou
   return u;
 }
 
-}  // namespace
+// Reserves the sample vectors for the rows the input is expected to hold, so that they do not grow by doubling (a
+// 1 GiB log would briefly need twice its samples' memory); an estimate from the first rows' length, 5% over.
+void reserve_rows(const LineReader& lines, LogData& log, std::vector<Vec3>& tau, std::vector<Vec3>& dq,
+                  std::vector<Vec3>& qd, bool have_tau, bool have_dq, bool have_qd) {
+  const std::size_t n = lines.lines_expected() + lines.lines_expected() / 20 + 16;
+  log.t.reserve(n);
+  log.q.reserve(n);
+  log.line.reserve(n);
+  if (have_tau) tau.reserve(n);
+  if (have_dq) dq.reserve(n);
+  if (have_qd) qd.reserve(n);
+}
 
-LogData parse_log(const std::string& text, const std::string& path, const LogReadOptions& opt) {
+LogData parse_lines(LineReader& lines, const std::string& path, const LogReadOptions& opt) {
   if (!(opt.gear_ratio > 0)) throw std::invalid_argument(fmt::format("log options: gear_ratio = {}: expected > 0", opt.gear_ratio));
   const double rg = opt.gear_ratio;
   LogData log;
   log.path = path;
-  LineReader lines(text, path, opt.max_line_length);
   UnitClaims claims;
   int units_line = 0;
   ColumnMap m;
@@ -555,6 +613,7 @@ LogData parse_log(const std::string& text, const std::string& path, const LogRea
       }
     };
     Vec3 raw;
+    if (log.t.size() == 1024) reserve_rows(lines, log, tau, dq, qd, have_tau, have_dq, have_qd);
     log.t.push_back(t);
     log.q.push_back(vec(m.q, log.units.q_scale, opt.max_abs_q, "q", "rad", 'q', &raw));
     max_raw_q = std::max(max_raw_q, raw.cwiseAbs().maxCoeff());
@@ -587,9 +646,27 @@ LogData parse_log(const std::string& text, const std::string& path, const LogRea
   return log;
 }
 
+}  // namespace
+
+LogData parse_log(const std::string& text, const std::string& path, const LogReadOptions& options) {
+  LineReader lines(text, path, options.max_line_length);
+  return parse_lines(lines, path, options);
+}
+
 LogData read_log(const std::string& path, const LogReadOptions& options) {
-  const std::string text = read_text_file(path, options.max_line_length, options.max_file_size, "a CSV text log, one sample per line");
-  return parse_log(text, path, options);
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw InputError(fmt::format("{}: is a folder, expected a CSV text log, one sample per line", path));
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(fmt::format("{}: cannot open the file for reading", path));
+  // A regular file's size is known before reading (it sizes the sample vectors); a device or pipe is counted as read.
+  const std::uintmax_t size = std::filesystem::is_regular_file(path, ec) ? std::filesystem::file_size(path, ec) : 0;
+  if (!ec && size > options.max_file_size)
+    throw InputError(fmt::format("{}: the file is larger than {} MiB: expected a CSV text log, one sample per line, of at "
+                                 "most that size",
+                                 path, options.max_file_size >> 20));
+  LineReader lines(in, path, options.max_line_length, options.max_file_size, ec ? 0 : static_cast<std::size_t>(size));
+  return parse_lines(lines, path, options);
 }
 
 }  // namespace deltatune

@@ -884,7 +884,7 @@ Document fit_report(const FitReportInput& in) {
     Section& ts = doc.add_section("Measured and model torque");
     ts.paragraph(fmt::format("Logged torque through the filter matched to the acceleration (what the identification fits) and the "
                              "identified model (R1) with friction and any modelled periodic disturbance, per joint. Residual RMS {:.4g} N m. {}",
-                             s.residual_rms, stride_text(k, s.period)));
+                             s.residual_rms, stride_text(k * static_cast<int>(fs.stride), s.period)));
     Figure f;
     f.name = "fit_torque";
     f.title = "Measured and model torque, " + logname;
@@ -912,7 +912,8 @@ Document fit_report(const FitReportInput& in) {
   if (!fs.d_norm.empty()) {
     Section& ds = doc.add_section("Lumped disturbance d(t)");
     const double dmax = *std::max_element(fs.d_norm.begin(), fs.d_norm.end());
-    ds.paragraph(fmt::format("Histogram of ||d(t)|| over the {} samples of the log, d from (3) with the {} model; l_d is its maximum.", N,
+    ds.paragraph(fmt::format("Histogram of ||d(t)|| over the {} samples of the log{}, d from (3) with the {} model; l_d is its maximum.", N,
+                             fs.stride > 1 ? fmt::format(" (every {}th of its {}; l_d and its quantile use them all)", fs.stride, s.samples) : "",
                              to_string(s.options.reference)));
     const int bins = 40;
     const double top = std::max(dmax, s.l_d ? s.l_d->value : 0.0) * 1.05 + 1e-12;

@@ -33,7 +33,10 @@
 #include <deltatune/robot/delta_model.hpp>
 
 #include <array>
+#include <cstddef>
+#include <functional>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -54,6 +57,17 @@ enum class ReferenceModel {
   identified  ///< the identified masses: the file then also carries beta_1, beta_2, K_G observed along the log
 };
 const char* to_string(ReferenceModel r);
+
+/// Where a long fit is (FitOptions::progress).
+struct FitProgress {
+  std::string stage;                ///< "speeds", "filters", "identification" or "bounds", in this order
+  std::size_t done = 0, total = 0;  ///< samples of this stage's pass over the log done, of total (0 of 0: no count)
+};
+
+/// Thrown by fit_log when FitOptions::progress asked it to stop.
+struct FitInterrupted : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
 
 struct FitOptions {
   SavGolSpec filter;                       ///< window [samples] and polynomial order of every filter
@@ -114,6 +128,20 @@ struct FitOptions {
   /// while reported identified to +-4%). In (0, 1).
   double max_window_share = 0.08;
 
+  /// Long logs. The filters, the geometry and the bounds are evaluated a block of samples at a time in passes over
+  /// the log (nothing per sample is kept but the log itself and ||d(t)||). The identification holds its regressor
+  /// and a Ceres problem, about 0.7 KB per sample: on a log of more samples than this it uses every s-th sample,
+  /// s = ceil(samples / max_identification_samples), spread over the whole log (FitSummary::identification_stride).
+  /// The default 200000 (200 s at 1 kHz) keeps every log of the tests and of `bench --fit` (60 s) on all its samples
+  /// and the identification's memory near 150 MB. 0 = every sample, whatever the length.
+  std::size_t max_identification_samples = 200000;
+  /// FitSummary::series keeps every s-th sample, s = ceil(samples / max_series_samples) (80 B per kept sample;
+  /// the report plots at most a few hundred points). 0 = every sample.
+  std::size_t max_series_samples = 200000;
+  /// Called after every block of samples of each pass over the log and at the identification (on the calling
+  /// thread); returning false stops the fit: fit_log throws FitInterrupted. Empty = no reports.
+  std::function<bool(const FitProgress&)> progress;
+
   /// Returns false and names the field in *error when an option is out of range.
   bool IsValid(std::string* error) const;
 };
@@ -152,6 +180,7 @@ struct FitBound {
 
 /// Series along the log as fit_log evaluated them (the fit report plots these).
 struct FitSeries {
+  std::size_t stride = 1;          ///< entry i is the log's sample i x stride (FitOptions::max_series_samples)
   std::vector<double> t;           ///< [s]
   std::vector<Vec3> tau_measured;  ///< logged torque through the matched kernel [N m]; empty without torques
   std::vector<Vec3> tau_model;     ///< identified (R1) with friction and the modelled periodic terms [N m]; same
@@ -192,6 +221,9 @@ struct FitSummary {
   double loss_scale = 0;          ///< [N m]
   double condition_number = 0;    ///< of the column-scaled regressor of the identified parameters [-]
   std::size_t identification_rows = 0;  ///< residuals used (rows with |qdot_i| >= min_speed)
+  /// The identification used every identification_stride-th sample of the log, identification_samples of them
+  /// (FitOptions::max_identification_samples); stride 1 = all.
+  std::size_t identification_stride = 1, identification_samples = 0;
   std::vector<PeriodicComponent> periodic;  ///< modelled periodic disturbance components (nuisance parameters)
   LumpedParams nominal_model;    ///< the problem's
   LumpedParams identified_model; ///< identified values, nominal where not identified
