@@ -1205,6 +1205,15 @@ TEST_CASE("A log with a dropped sample fits like the full log with the resample 
 // ------------------------------------------------------------------------------------------------------------------
 // Long logs
 
+namespace deltatune::test {
+// Bytes allocated through operator new and not yet freed, and their peak since the last reset (the reset returns the
+// old peak and starts the new one at the live bytes), counted in test_sim.cpp beside heap_allocations(). Eigen's
+// dynamic matrices use malloc directly: not counted.
+long long heap_live_bytes();
+long long heap_peak_bytes_reset();
+long long heap_peak_bytes();
+}  // namespace deltatune::test
+
 namespace {
 
 // A log of n samples at the trace's period: the excitation trace played forwards and backwards in turn (so that q is

@@ -210,11 +210,6 @@ class TempDir {
 /// are counted at all (not under AddressSanitizer, which replaces operator new itself).
 long heap_allocations();
 bool counting_heap_allocations();
-/// Bytes allocated through operator new and not yet freed; their peak since the last reset (the reset returns the old
-/// peak and starts the new one at the live bytes). Eigen's dynamic matrices use malloc directly: not counted.
-long long heap_live_bytes();
-long long heap_peak_bytes_reset();
-long long heap_peak_bytes();
 
 struct CliResult {
   int exit_code = -1;  ///< the process's exit status; 128 + signal number when it was killed by a signal

@@ -49,6 +49,11 @@ void operator delete(void* p, std::size_t) noexcept { uncounted(p); }
 void operator delete[](void* p) noexcept { uncounted(p); }
 void operator delete[](void* p, std::size_t) noexcept { uncounted(p); }
 #endif
+namespace deltatune::test {
+long long heap_live_bytes();  // declared where they are used (tests/test_fit.cpp)
+long long heap_peak_bytes_reset();
+long long heap_peak_bytes();
+}  // namespace deltatune::test
 long deltatune::test::heap_allocations() { return g_allocations.load(); }
 long long deltatune::test::heap_live_bytes() { return g_live_bytes.load(); }
 long long deltatune::test::heap_peak_bytes_reset() { return g_peak_bytes.exchange(g_live_bytes.load()); }
