@@ -281,10 +281,11 @@ int write_fit_bench_log(const BenchArgs& args) {
   pb.trajectory.segments = stretch;
   pb.trajectory.segments.insert(pb.trajectory.segments.end(), stretch.begin(), stretch.end());
   const ProblemSetup setup(pb);
-  const double h = pb.sim.period, f = std::max(1.0, std::round(2.0 * L)) / L;
-  if (std::abs(setup.trajectory.duration() - 2.0 * L) > 0.5 * h)
-    throw std::runtime_error(fmt::format("bench --fit: two stretches last {} s, not twice {} s: the log would not be periodic",
-                                         setup.trajectory.duration(), L));
+  // The trajectory's final hold comes once, at the end: the second stretch starts one stretch's motion, P, in.
+  const double h = pb.sim.period, L1 = L;
+  L = setup.trajectory.duration() - L1;
+  if (!(L > 0.5 * L1)) throw std::runtime_error(fmt::format("bench --fit: two stretches last {} s, one {} s", L + L1, L1));
+  const double f = std::max(1.0, std::round(2.0 * L)) / L;
   const GainsFile gf = load_gains(resolve_data_path("configs/tuned-paper-case1.yaml"), pb.robot.gear_ratio);
   SimOptions so = pb.sim;
   so.record_trace = true;
