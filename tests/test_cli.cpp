@@ -12,9 +12,11 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "test_helpers.hpp"
@@ -490,9 +492,11 @@ TEST_CASE("The shipped paper reading puts NPD-SMC first and near Table 2, with T
   }
 }
 
-TEST_CASE("A file output on a full device exits 2 with one line naming the path and writes nothing", "[cli]") {
-  // /dev/full refuses every write (ENOSPC): the write must be checked, not reported as "Wrote /dev/full".
-  TempDir dir;
+TEST_CASE("A file output on a full device exits 4 with one line naming the path and writes nothing", "[cli]") {
+  // /dev/full refuses every write (ENOSPC): the write must be checked, not reported as "Wrote /dev/full", and it
+  // is not bad input (exit 2) but an output the system refused (exit 4).
+  TempDir dir, tmp;
+  const ScopedEnv tmpdir("TMPDIR", tmp.path());  // tune's copy of its gains goes there, not into dir
   const std::string gains = data_path(kGains);
   const CliResult sim = run_cli({"simulate", data_path(kProblem), "--out", dir.file("sim")});
   REQUIRE(sim.exit_code == 0);
@@ -506,9 +510,9 @@ TEST_CASE("A file output on a full device exits 2 with one line naming the path 
   for (const auto& args : cases) {
     const CliResult r = run_cli(args, dir.path());
     INFO(args[0] << "\n" << r.describe());
-    CHECK(r.exit_code == 2);
+    CHECK(r.exit_code == 4);
     CHECK(r.err_lines() == 1);
-    CHECK_THAT(r.err, Contains("/dev/full: cannot write: ") && !Contains("internal error"));
+    CHECK_THAT(r.err, Contains("/dev/full: cannot write: No space left on device") && !Contains("internal error"));
     CHECK_THAT(r.out, !Contains("Wrote"));
     // Nothing beside the simulation's folder: no gains file (tune writes it with the history or not at all), no
     // temporary, no out/ folder.
@@ -617,9 +621,28 @@ TEST_CASE("A given --budget of 0 or above 10^6 is refused before any work", "[cl
   }
 }
 
-TEST_CASE("tune --out /dev/full exits 2 with one line naming the path and writes nothing", "[cli][tune]") {
-  TempDir dir;
-  // Constraints and margins off, so the start point is feasible and tune has a gains file to write.
+/// Sets an environment variable for the scope (the children run_cli starts inherit it), then puts it back.
+class ScopedEnv {
+ public:
+  ScopedEnv(const char* name, const std::string& value) : name_(name) {
+    if (const char* old = std::getenv(name)) old_ = old;
+    ::setenv(name, value.c_str(), 1);
+  }
+  ~ScopedEnv() {
+    if (old_) ::setenv(name_, old_->c_str(), 1);
+    else ::unsetenv(name_);
+  }
+  ScopedEnv(const ScopedEnv&) = delete;
+  ScopedEnv& operator=(const ScopedEnv&) = delete;
+
+ private:
+  const char* name_;
+  std::optional<std::string> old_;
+};
+
+/// A tune config whose start point is feasible at once (constraints and margins off): tune has gains to write
+/// after a budget of 1.
+std::string feasible_start_config(const TempDir& dir) {
   std::string config = read_text(data_path("configs/tune-default.yaml"));
   config = replace_once(config, "start: paper-npdsmc.yaml", "start: " + data_path(kGains));
   config = replace_once(config, "  mode: theorem", "  mode: off");
@@ -629,7 +652,34 @@ TEST_CASE("tune --out /dev/full exits 2 with one line naming the path and writes
   REQUIRE(m != std::string::npos);
   const std::size_t stop = config.find('\n', config.find("extra_delay:", m));
   config = config.substr(0, m) + "  margins: off" + config.substr(stop);
-  const std::string cfg = dir.write("c.yaml", config);
+  return dir.write("c.yaml", config);
+}
+
+/// The tuned gains as tune prints them ("K_p0 60, K_d0 3, ..." after "Tuned gains"), by name.
+std::map<std::string, double> printed_gains(const std::string& out) {
+  std::map<std::string, double> g;
+  const std::size_t a = out.find("Tuned gains (SI, joint side):");
+  if (a == std::string::npos) return g;
+  const std::size_t b = out.find("\n\n", a);
+  std::istringstream in(out.substr(a, b - a));
+  std::string line;
+  std::getline(in, line);
+  for (std::string l; std::getline(in, l);) {
+    std::istringstream items(l);
+    for (std::string item; std::getline(items, item, ',');) {
+      std::istringstream kv(item);
+      std::string name;
+      double v = 0;
+      if (kv >> name >> v) g[name] = v;
+    }
+  }
+  return g;
+}
+
+TEST_CASE("tune --out on a full device prints the gains first, saves them in $TMPDIR and exits 4", "[cli][tune]") {
+  TempDir dir, tmp;
+  const ScopedEnv tmpdir("TMPDIR", tmp.path());
+  const std::string cfg = feasible_start_config(dir);
   const CliResult ok = run_cli({"tune", data_path(kProblem), "--config", cfg, "--budget", "1", "--quiet", "--out",
                                 dir.file("g.yaml")}, dir.path());
   INFO(ok.describe());
@@ -640,9 +690,133 @@ TEST_CASE("tune --out /dev/full exits 2 with one line naming the path and writes
   const CliResult r = run_cli({"tune", data_path(kProblem), "--config", cfg, "--budget", "1", "--quiet", "--out", "/dev/full"},
                               dir.path());
   INFO(r.describe());
-  CHECK(r.exit_code == 2);
+  CHECK(r.exit_code == 4);
   CHECK(r.err_lines() == 1);
-  CHECK_THAT(r.err, Contains("/dev/full: cannot write: ") && !Contains("internal error"));
+  CHECK_THAT(r.err, Contains("/dev/full: cannot write: No space left on device; the tuned gains are printed above on standard "
+                             "output and saved to " + tmp.path() + "/deltatune-tune-paper-case1-npdsmc-") &&
+                        !Contains("internal error"));
   CHECK_THAT(r.out, !Contains("Wrote"));
   CHECK(dir.entries() == std::vector<std::string>{"c.yaml"});
+  // The copy is a gains file holding the printed gains (the console prints 5 significant digits).
+  const std::size_t at = r.err.find("saved to ");
+  REQUIRE(at != std::string::npos);
+  const std::string copy = r.err.substr(at + 9, r.err.find('\n') - at - 9);
+  const GainsFile gf = load_gains(copy, 12.0);
+  const std::map<std::string, double> printed = printed_gains(r.out);
+  REQUIRE(printed.size() == 13);
+  for (int i = 0; i < 12; ++i) {
+    INFO(kGainNames[i]);
+    REQUIRE(printed.count(kGainNames[i]) == 1);
+    CHECK(std::stod(fmt::format("{:.5g}", gain_value(gf.si, i))) == printed.at(kGainNames[i]));
+  }
+  // The same gains the run with a writable --out wrote.
+  CHECK(printed == printed_gains(ok.out));
+}
+
+TEST_CASE("tune --out in a folder that refuses the file: exit 4 after the gains, or 2 up front without the right", "[cli][tune]") {
+  TempDir dir, tmp;
+  const ScopedEnv tmpdir("TMPDIR", tmp.path());
+  const std::string cfg = feasible_start_config(dir);
+  // sysfs refuses new files even to root (EACCES), though access() grants root the folder: the write itself fails.
+  const std::string out = "/sys/deltatune-test-gains.yaml";
+  const CliResult r = run_cli({"tune", data_path(kProblem), "--config", cfg, "--budget", "1", "--quiet", "--out", out}, dir.path());
+  INFO(r.describe());
+  CHECK(r.err_lines() == 1);
+  if (::geteuid() == 0) {
+    CHECK(r.exit_code == 4);
+    CHECK_THAT(r.err, Contains(out + ": cannot write: Permission denied; the tuned gains are printed above") &&
+                          Contains("saved to " + tmp.path()));
+    CHECK(printed_gains(r.out).size() == 13);
+    CHECK(tmp.entries().size() == 1);
+  } else {
+    CHECK(r.exit_code == 2);  // check_out_file sees the folder is not writable before the search
+    CHECK_THAT(r.err, Contains("--out " + out + ": the folder /sys does not exist or is not writable"));
+  }
+  std::error_code ec;
+  CHECK(!std::filesystem::exists(out, ec));
+}
+
+TEST_CASE("tune --json --out on a full device states the write error and the saved copy in its JSON, exit 4", "[cli][tune]") {
+  TempDir dir, tmp;
+  const ScopedEnv tmpdir("TMPDIR", tmp.path());
+  const std::string cfg = feasible_start_config(dir);
+  const CliResult r = run_cli({"tune", data_path(kProblem), "--config", cfg, "--budget", "1", "--json", "--out", "/dev/full"},
+                              dir.path());
+  INFO(r.describe());
+  CHECK(r.exit_code == 4);
+  CHECK(r.err_lines() == 1);
+  const json j = json::parse(r.out);
+  CHECK(j["gains_file"] == "");
+  CHECK(j["write_error"] == "/dev/full: cannot write: No space left on device");
+  const std::string copy = j["gains_fallback_file"];
+  CHECK_THAT(r.err, Contains("in the JSON on standard output (gains_si) and saved to " + copy));
+  const GainsFile gf = load_gains(copy, 12.0);
+  for (int i = 0; i < 12; ++i) CHECK(gain_value(gf.si, i) == j["gains_si"][kGainNames[i]].get<double>());
+}
+
+TEST_CASE("--seed takes a whole number 0 to 2^64-1 as written: -1 is refused, not wrapped", "[cli]") {
+  const std::string problem = data_path(kProblem);
+  for (const std::vector<std::string>& args : {std::vector<std::string>{"tune", problem, "--seed", "-1"},
+                                              std::vector<std::string>{"falsify", problem, "--seed", "-1"},
+                                              std::vector<std::string>{"compare", problem, "--tuned", "--seed", "-1"},
+                                              std::vector<std::string>{"tune", problem, "--seed", "18446744073709551616"},
+                                              std::vector<std::string>{"tune", problem, "--seed", "1e3"}}) {
+    INFO(args[0]);
+    check_bad_input(run_cli(args), {"--seed " + args.back() + ": expected a whole number from 0 to 18446744073709551615"});
+  }
+  // The largest seed is taken and printed as written.
+  TempDir dir;
+  const CliResult r = run_cli({"tune", problem, "--budget", "1", "--quiet", "--seed", "18446744073709551615", "--out", dir.file("g.yaml")});
+  INFO(r.describe());
+  CHECK((r.exit_code == 0 || r.exit_code == 1));
+  CHECK_THAT(r.out, Contains("seed 18446744073709551615,"));
+}
+
+TEST_CASE("--out - is refused where the summary is on standard output; export --out - is standard output", "[cli]") {
+  TempDir dir;
+  const std::string problem = data_path(kProblem), gains = data_path(kGains);
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"tune", problem, "--out", "-"}, std::vector<std::string>{"tune", problem, "--history", "-"},
+        std::vector<std::string>{"certify", problem, "--gains", gains, "--out", "-"},
+        std::vector<std::string>{"bounds", problem, "--gains", gains, "--out", "-"},
+        std::vector<std::string>{"falsify", problem, "--out", "-"}, std::vector<std::string>{"simulate", problem, "--out", "-"}}) {
+    INFO(args[0] << " " << args[args.size() - 2]);
+    const CliResult r = run_cli(args, dir.path());
+    check_bad_input(r, {args[args.size() - 2] + " -: "});
+    CHECK(dir.entries().empty());  // no file named "-"
+  }
+  const CliResult to_stdout = run_cli({"export", gains, "--out", "-"}, dir.path());
+  const CliResult plain = run_cli({"export", gains}, dir.path());
+  INFO(to_stdout.describe());
+  CHECK(to_stdout.exit_code == 0);
+  CHECK(!to_stdout.out.empty());
+  CHECK(to_stdout.out == plain.out);
+  CHECK(dir.entries().empty());
+}
+
+TEST_CASE("Absurd robot constants are bad input on every command: model never says ok on an infinite inertia", "[cli]") {
+  TempDir dir;
+  const std::string text = read_text(data_path(kProblem));
+  for (const auto& [from, to, key] :
+       {std::tuple<std::string, std::string, std::string>{"  gear_ratio: 12 ", "  gear_ratio: 1e308 ", "robot.gear_ratio"},
+        std::tuple<std::string, std::string, std::string>{"  plate_mass: 0.042 ", "  plate_mass: 1e300 ", "robot.plate_mass"}}) {
+    const std::string path = dir.write("big.yaml", replace_once(text, from, to));
+    for (const std::vector<std::string>& args : {std::vector<std::string>{"model", path, "--q", "0.1,0.1,0.1"},
+                                                std::vector<std::string>{"simulate", path},
+                                                std::vector<std::string>{"certify", path, "--gains", data_path(kGains)}}) {
+      INFO(args[0] << " " << key);
+      const CliResult r = run_cli(args);
+      check_bad_input(r, {path + ":", key + ": ", "above the limit of"});
+      CHECK_THAT(r.err, !Contains("diverged") && !Contains("a_max"));
+    }
+  }
+}
+
+TEST_CASE("A tab in a problem file's indentation is named on the command line", "[cli]") {
+  TempDir dir;
+  const std::string text = read_text(data_path(kProblem));
+  const std::string broken = replace_once(text, "\n  gear_ratio: 12", "\n\tgear_ratio: 12");
+  const int line = 1 + static_cast<int>(std::count(broken.begin(), broken.begin() + static_cast<long>(broken.find("\tgear_ratio")), '\n'));
+  const std::string path = dir.write("tab.yaml", broken);
+  check_bad_input(run_cli({"simulate", path}), {fmt::format("{}:{}: a tab in the indentation; YAML indents with spaces", path, line)});
 }

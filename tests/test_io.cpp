@@ -43,6 +43,17 @@ std::string input_error(F f) {
   return "";
 }
 
+// The message of the OutputError thrown by f (a write the system refused), or "" when none was thrown.
+template <class F>
+std::string output_error(F f) {
+  try {
+    f();
+  } catch (const OutputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
 struct BrokenCase {
   const char* what;  // section name
   std::string from, to;
@@ -372,8 +383,9 @@ TEST_CASE("write_files_atomic writes all the files or none, and a full device is
   auto names = dir.entries();
   std::sort(names.begin(), names.end());
   CHECK(names == std::vector<std::string>{"a.txt", "b.txt"});
-  // A device is written in place (no temporary in /dev, no rename over it); /dev/full refuses the write.
-  msg = input_error([&] { write_file_atomic("/dev/full", "x"); });
+  // A device is written in place (no temporary in /dev, no rename over it); /dev/full refuses the write (ENOSPC):
+  // the system's refusal, not bad input.
+  msg = output_error([&] { write_file_atomic("/dev/full", "x"); });
   CHECK(msg == "/dev/full: cannot write: No space left on device");
   write_file_atomic("/dev/null", "discarded\n");
   std::error_code ec;
@@ -830,4 +842,113 @@ TEST_CASE("An alias chain that would expand past 2^20 nodes is refused, not walk
   const std::string path = dir.write("bomb.yaml", text);
   CHECK(input_error([&] { (void)load_problem(path); }) ==
         path + ": more than 1048576 YAML nodes (aliases counted at each use): expected a deltatune file");
+}
+
+TEST_CASE("A write the system refuses is an OutputError with its reason; a path that leads nowhere stays an InputError",
+          "[io]") {
+  TempDir dir;
+  // sysfs takes no new files, even from root (EACCES): a folder that looks writable but refuses the file.
+  const std::string refused = "/sys/deltatune-test-output.yaml";
+  std::string msg = output_error([&] { write_files_atomic({{dir.file("a.txt"), "one\n"}, {refused, "x"}}); });
+  CHECK(msg == refused + ": cannot write: Permission denied");
+  CHECK(dir.entries().empty());  // the first file of the output is not left behind either
+  std::error_code ec;
+  CHECK(!std::filesystem::exists(refused, ec));
+  msg = output_error([&] { write_file_atomic("/dev/full", std::string(1 << 20, 'x')); });
+  CHECK(msg == "/dev/full: cannot write: No space left on device");
+  // A missing folder is the path's fault: InputError, as before.
+  CHECK_THAT(input_error([&] { write_file_atomic(dir.file("no/such/folder/x.txt"), "x"); }),
+             StartsWith(dir.file("no/such/folder/x.txt") + ": cannot write: No such file or directory"));
+}
+
+TEST_CASE("Robot constants above their physical limits are refused at their line, naming the limit", "[io]") {
+  TempDir dir;
+  const std::string text = read_text(data_path(kProblem));
+  struct Case {
+    std::string from, to, key, limit;  // the key's line is where `key`'s last part is written in the broken text
+  };
+  const std::vector<Case> cases = {
+      {"  gear_ratio: 12 ", "  gear_ratio: 1e308 ", "robot.gear_ratio", "above the limit of 10000"},
+      {"  plate_mass: 0.042 ", "  plate_mass: 1e300 ", "robot.plate_mass", "above the limit of 10000 kg"},
+      {"  forearm_length: 0.380 ", "  forearm_length: 1e200 ", "robot.forearm_length", "above the limit of 100 m"},
+      {"  motor_inertia: 1.7e-6 ", "  motor_inertia: 1e30 ", "robot.motor_inertia", "above the limit of 10000 kg m^2"},
+      {"  gravity: 9.81 ", "  gravity: 1e9 ", "robot.gravity", "above the limit of 1000 m/s^2"},
+      {"  torque_limit: 3.4 ", "  torque_limit: 3.4\n  plate_mass_scale: 1e300\n  #", "plant.plate_mass_scale", "above the limit of 1000"},
+  };
+  for (const Case& c : cases) {
+    const std::string broken = replace_once(text, c.from, c.to);
+    const std::size_t at = broken.find("  " + c.key.substr(c.key.find('.') + 1) + ": 1e");
+    REQUIRE(at != std::string::npos);
+    const int line = 1 + static_cast<int>(std::count(broken.begin(), broken.begin() + static_cast<long>(at), '\n'));
+    const std::string path = dir.write("big.yaml", broken);
+    const std::string msg = input_error([&] { load_problem(path); });
+    INFO(c.to);
+    CHECK_THAT(msg, StartsWith(fmt::format("{}:{}: {}: ", path, line, c.key)) && Contains(c.limit));
+  }
+  // Every shipped problem is far inside the limits.
+  for (const char* f : {"problems/paper-case1.yaml", "problems/paper-case2.yaml", "problems/pick-place-cycle.yaml",
+                        "problems/pick-place-csv.yaml", "problems/fit-excitation.yaml", "problems/paper-case1-monte-carlo.yaml"})
+    CHECK_NOTHROW(load_problem(data_path(f)));
+}
+
+TEST_CASE("A tab in a YAML file's indentation is named at its line", "[io]") {
+  TempDir dir;
+  const std::string text = read_text(data_path(kProblem));
+  const std::string broken = replace_once(text, "\n  plate_mass: 0.042", "\n\tplate_mass: 0.042");
+  const std::size_t at = broken.find("\tplate_mass");
+  const int line = 1 + static_cast<int>(std::count(broken.begin(), broken.begin() + static_cast<long>(at), '\n'));
+  const std::string path = dir.write("tab.yaml", broken);
+  CHECK(input_error([&] { load_problem(path); }) == fmt::format("{}:{}: a tab in the indentation; YAML indents with spaces", path, line));
+  // After spaces too; a tab inside a value or a comment is not indentation.
+  const std::string after = replace_once(text, "\n  plate_mass: 0.042", "\n  \tplate_mass: 0.042");
+  CHECK_THAT(input_error([&] { load_problem(dir.write("tab2.yaml", after)); }), Contains(fmt::format(":{}: a tab in the indentation", line)));
+  const std::string inside = replace_once(text, "plate_mass: 0.042 ", "plate_mass:\t0.042\t");
+  CHECK_NOTHROW(load_problem(dir.write("ok.yaml", inside)));
+}
+
+TEST_CASE("robot.from naming a device or pipe says what it is, not that there is no file", "[io]") {
+  TempDir dir;
+  const std::string text = read_text(data_path(kProblem));
+  const std::size_t a = text.find("\nrobot:\n"), b = text.find("\ncontrol:\n");
+  REQUIRE((a != std::string::npos && b != std::string::npos));
+  for (const char* dev : {"/dev/null", "/dev/stdin"}) {
+    const std::string path = dir.write("dev.yaml", text.substr(0, a) + fmt::format("\nrobot: {{from: {}}}\n", dev) + text.substr(b));
+    const std::string msg = input_error([&] { load_problem(path); });
+    INFO(dev);
+    CHECK_THAT(msg, Contains("robot.from: ") && Contains(", not a regular file: expected a problem file") && !Contains("no file"));
+  }
+  CHECK_THAT(input_error([&] { load_problem(dir.write("n.yaml", text.substr(0, a) + "\nrobot: {from: /dev/null}\n" + text.substr(b))); }),
+             Contains("/dev/null is a character device"));
+}
+
+TEST_CASE("A jump in a file trajectory's samples is named at its file line, with no advice about a_max or v_max", "[io]") {
+  TempDir dir;
+  std::string problem = read_text(data_path("problems/pick-place-csv.yaml"));
+  problem = replace_once(problem, "robot: {from: paper-case1.yaml}", "robot: {from: " + data_path("problems/paper-case1.yaml") + "}");
+  const std::string csv = read_text(data_path("problems/pick-place-cycle-planner.csv"));
+  // Line 100 of the file (a sample in mid-motion) moved by 5 mm in x: the spline through it needs a torque spike there.
+  std::vector<std::string> lines;
+  std::istringstream in(csv);
+  for (std::string l; std::getline(in, l);) lines.push_back(l);
+  REQUIRE(lines.size() > 120);
+  const int jump_line = 100;
+  std::string& row = lines[jump_line - 1];
+  const std::size_t c1 = row.find(','), c2 = row.find(',', c1 + 1);
+  row = row.substr(0, c1 + 1) + fmt::format("{:.3f}", std::stod(row.substr(c1 + 1, c2 - c1 - 1)) + 5.0) + row.substr(c2);
+  std::string jumped;
+  for (const auto& l : lines) jumped += l + "\n";
+  dir.write("pick-place-cycle-planner.csv", jumped);
+  const std::string path = dir.write("p.yaml", problem);
+  const std::string msg = input_error([&] { load_problem(path); });
+  INFO(msg);
+  const std::string tag = "pick-place-cycle-planner.csv line ";
+  const std::size_t at = msg.find(tag);
+  REQUIRE(at != std::string::npos);
+  const int named = std::stoi(msg.substr(at + tag.size()));
+  CHECK(std::abs(named - jump_line) <= 1);  // the nearest sample to the first over-limit instant
+  CHECK_THAT(msg, Contains("above plant.torque_limit 3.4 N m") && Contains("smooth or slow them there") && !Contains("a_max") &&
+                      !Contains("v_max"));
+  // The unmodified file loads: the spike is the jump's.
+  dir.write("pick-place-cycle-planner.csv", csv);
+  CHECK_NOTHROW(load_problem(path));
 }

@@ -660,3 +660,55 @@ TEST_CASE("certify --report: the console's summary table of (15)-(17) has the re
   }
   CHECK(rows == 3);
 }
+
+TEST_CASE("--report into a non-empty folder deltatune did not make is refused unless --force; its own report is rewritten",
+          "[report]") {
+  TempDir empty, dir;
+  const std::string out = dir.file("mine");
+  fs::create_directories(out);
+  const std::string own = "my own notes, not a report\n";
+  write_text(out + "/index.html", own);
+  write_text(out + "/metrics.csv", own);
+  const std::string problem = data_path("problems/paper-case1.yaml");
+  for (const char* cmd : {"compare", "simulate"}) {
+    const auto r = run_cli_with_path({cmd, problem, "--report", out}, empty.path());
+    INFO(r.describe());
+    CHECK(r.exit_code == 2);
+    CHECK(r.err_lines() == 1);
+    CHECK(r.err.find("--report " + out + ": the folder is not empty and holds no earlier deltatune report (.deltatune-report)") !=
+          std::string::npos);
+    CHECK(r.err.find("add --force") != std::string::npos);
+    CHECK(r.out.find("RMSE") == std::string::npos);  // refused before any work
+  }
+  // The user's files are untouched and nothing was added.
+  CHECK(read_text(out + "/index.html") == own);
+  CHECK(read_text(out + "/metrics.csv") == own);
+  CHECK(dir.entries("mine").size() == 2);
+  // --force writes into it, marks it, and replaces the files of the same names.
+  const auto forced = run_cli_with_path({"compare", problem, "--report", out, "--force"}, empty.path());
+  INFO(forced.describe());
+  REQUIRE(forced.exit_code == 0);
+  CHECK(fs::is_regular_file(out + "/.deltatune-report"));
+  CHECK(read_text(out + "/index.html") != own);
+  CHECK(read_csv(out + "/metrics.csv").rows.size() == 3);
+  // Now deltatune's: a second report needs no --force and rewrites it.
+  write_text(out + "/metrics.csv", own);
+  const auto again = run_cli_with_path({"compare", problem, "--report", out}, empty.path());
+  INFO(again.describe());
+  CHECK(again.exit_code == 0);
+  CHECK(read_csv(out + "/metrics.csv").rows.size() == 3);
+  // An empty folder (or a new one) needs no --force either, and is marked.
+  const std::string fresh = dir.file("fresh");
+  fs::create_directories(fresh);
+  const auto r = run_cli_with_path({"compare", problem, "--report", fresh}, empty.path());
+  CHECK(r.exit_code == 0);
+  CHECK(fs::is_regular_file(fresh + "/.deltatune-report"));
+}
+
+TEST_CASE("The shipped report folders carry deltatune's mark, so --report may regenerate them", "[report]") {
+  for (const char* d : {"reports/paper-case1-compare", "reports/pick-place-cycle-workspace"}) {
+    INFO(d);
+    CHECK(fs::is_regular_file(data_path(std::string(d) + "/.deltatune-report")));
+    CHECK_FALSE(report::is_foreign_folder(data_path(d)));
+  }
+}

@@ -1,5 +1,7 @@
 // tune: known optimum through the objective interface, feasibility handling, determinism, interruption, bad input.
 #include <deltatune/io/problem_io.hpp>
+#include <deltatune/robot/delta_model.hpp>
+#include <deltatune/trajectory/trajectory.hpp>
 #include <deltatune/io/tune_config_io.hpp>
 #include <deltatune/theorem/certificate.hpp>
 #include <deltatune/tune/tuner.hpp>
@@ -9,6 +11,7 @@
 #include <chrono>
 #include <csignal>
 #include <fcntl.h>
+#include <fmt/format.h>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sys/resource.h>
@@ -690,4 +693,32 @@ TEST_CASE("algorithm.time_limit stops a long tune at an evaluation boundary with
     CHECK(s.wall_s >= 1.0);       // it ran up to the limit
     CHECK(s.feasible);            // constraints off: the best so far is kept and returned
   }
+}
+
+TEST_CASE("tune --bounds with V_m below the reference's peak joint speed is refused before the search, as certify does",
+          "[tune][cli]") {
+  TempDir dir;
+  const std::string problem = data_path("problems/paper-case1.yaml");
+  // The peak joint speed of the reference, recomputed from the sampled trajectory itself.
+  const Problem pb = load_problem(problem);
+  const DeltaModel model(pb.robot);
+  const Trajectory traj(model, pb.trajectory, pb.sim.period);
+  double peak = 0;
+  for (const TrajectorySample& s : traj.samples()) peak = std::max(peak, s.qdot.norm());
+  REQUIRE(peak > 1.0);
+  const std::string bounds = dir.write("b.yaml", fmt::format("kind: deltatune-bounds\nbounds:\n  V_m: {{value: {:.6g}, unit: rad/s}}\n",
+                                                             0.5 * peak));
+  const auto r = run_cli({"tune", problem, "--bounds", bounds, "--budget", "1000", "--quiet", "--out", dir.file("g.yaml")});
+  INFO(r.describe());
+  CHECK(r.exit_code == 2);
+  CHECK(r.err_lines() == 1);
+  const std::string expected = fmt::format("{}: bounds.V_m.value {:.6g}: expected V_m >= {:.6g} rad/s, the peak joint speed", bounds,
+                                           0.5 * peak, peak);
+  CHECK_THAT(r.err, Catch::Contains(expected) && !Catch::Contains("phase margin"));
+  CHECK_THAT(r.out, !Catch::Contains("evaluations"));  // no search ran
+  CHECK(dir.entries() == std::vector<std::string>{"b.yaml"});
+  // certify refuses the same file with the same figure.
+  const auto c = run_cli({"certify", problem, "--gains", data_path("configs/paper-npdsmc.yaml"), "--ld", "0.6", "--bounds", bounds});
+  CHECK(c.exit_code == 2);
+  CHECK_THAT(c.err, Catch::Contains(expected));
 }

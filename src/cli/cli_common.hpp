@@ -2,12 +2,15 @@
 #include <cmath>
 // Small helpers shared by the subcommands: option validation and default data paths.
 
+#include <deltatune/io/bounds_io.hpp>
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/sim/simulator.hpp>
 #include <deltatune/tune/tuner.hpp>
 
 #include <CLI/CLI.hpp>
 #include <atomic>
+#include <charconv>
+#include <cstdint>
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <vector>
@@ -72,6 +75,35 @@ inline CLI::Option* add_budget_option(CLI::App* app, long& budget, const std::st
       help);
 }
 
+/// --seed of tune, falsify and compare --tuned: a whole number 0 to 2^64 - 1 exactly as written. (CLI11 would
+/// read -1 into an unsigned seed as 2^64 - 1 without a word.) Checked as the option is parsed (InputError).
+inline CLI::Option* add_seed_option(CLI::App* app, std::uint64_t& seed, const std::string& help) {
+  return app
+      ->add_option_function<std::string>(
+          "--seed",
+          [&seed](const std::string& text) {
+            std::uint64_t v = 0;
+            const char* end = text.data() + text.size();
+            const auto [ptr, ec] = std::from_chars(text.data(), end, v);  // no sign accepted for an unsigned type
+            if (text.empty() || ec != std::errc() || ptr != end)
+              throw InputError(fmt::format("--seed {}: expected a whole number from 0 to {}", text,
+                                           std::numeric_limits<std::uint64_t>::max()));
+            seed = v;
+          },
+          help)
+      ->default_str(std::to_string(seed));
+}
+
+/// Assumption 1 (||qdot|| <= V_m) must hold along the reference itself, so a V_m below max ||qdot_d|| is not a
+/// bound of this motion: certify would pass (15) by algebra only, and tune would search for gains no bound
+/// certifies. `who` names where V_m came from ("--vm 2", "FILE: bounds.V_m.value 2"). InputError.
+inline void check_v_m_covers_reference(const TheoremBounds& b, const std::string& who) {
+  if (b.V_m.raw >= b.max_qdot_d) return;
+  throw InputError(fmt::format("{}: expected V_m >= {:.6g} rad/s, the peak joint speed ||qdot_d|| of the reference (Assumption 1 "
+                               "must hold along it), and <= {:g} rad/s",
+                               who, b.max_qdot_d, kMaxBoundValue));
+}
+
 // Margin targets from --pm, --gm, --ms, --extra-delay: out of range names the option that set the key.
 inline void check_margin_options(const MarginTargets& t) {
   std::string err;
@@ -101,9 +133,14 @@ inline std::string safe_file_name(const std::string& name) {
 /// The one up-front check of a file output (--out FILE of tune, fit, certify and bounds; tune --history): the
 /// file's folder must already exist and be writable, and the path must not name a folder. Nothing is created, so
 /// a typo in the folder is bad input (exit 2) rather than a new folder. Empty path: no output, nothing to check.
-inline void check_out_file(const std::string& path, const char* opt) {
+/// "-" is refused (these commands print their summary on standard output; /dev/stdout sends the file there too),
+/// except where `dash_is_stdout` says the output itself goes there (export).
+inline void check_out_file(const std::string& path, const char* opt, bool dash_is_stdout = false) {
   namespace fs = std::filesystem;
-  if (path.empty()) return;
+  if (path.empty() || (dash_is_stdout && path == "-")) return;
+  if (path == "-")
+    throw InputError(fmt::format("{} -: this command prints its summary on standard output: name a file (or /dev/stdout "
+                                 "to send the file there too)", opt));
   const fs::path p(path);
   const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
   std::error_code ec;
@@ -116,6 +153,7 @@ inline void check_out_file(const std::string& path, const char* opt) {
 /// missing (as --report DIR is), then checked for writing, before any work is done.
 inline void check_out_dir(const std::string& dir, const char* opt = "--out") {
   namespace fs = std::filesystem;
+  if (dir == "-") throw InputError(fmt::format("{} -: expected a folder (the output is several files)", opt));
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec || !fs::is_directory(dir, ec) || ::access(dir.c_str(), W_OK | X_OK) != 0)

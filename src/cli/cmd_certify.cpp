@@ -93,12 +93,9 @@ double checked_option_bound(const char* opt, double v, const char* unit) {
 /// Assumption 1 (||qdot|| <= V_m) must hold along the reference itself, so a given V_m below max ||qdot_d|| is not a
 /// bound of this motion (it would make (15) hold by algebra only). Names --vm or the bounds file's key.
 void check_v_m_covers_reference(const TheoremBounds& b, const TheoremArgs& a, const std::optional<BoundsFile>& bf) {
-  if (b.V_m.raw >= b.max_qdot_d) return;
   const std::string who = a.vm_opt && a.vm_opt->count() > 0 ? fmt::format("--vm {}", a.vm)
                                                              : fmt::format("{}: bounds.V_m.value {}", bf ? bf->path : "", b.V_m.raw);
-  throw InputError(fmt::format("{}: expected V_m >= {:.6g} rad/s, the peak joint speed ||qdot_d|| of the reference (Assumption 1 "
-                               "must hold along it), and <= {:g} rad/s",
-                               who, b.max_qdot_d, kMaxBoundValue));
+  deltatune::check_v_m_covers_reference(b, who);
 }
 
 /// Estimates the bounds, then applies --bounds, --vm and --ld (in that order: explicit options win).
@@ -790,7 +787,7 @@ const bool registered = register_command(30, [](CLI::App& app, Commands& cmds) {
   cmds.push_back({bnd, [ab] { return run_bounds(*ab); }});
 
   auto ac = std::make_shared<TheoremArgs>();
-  auto* cer = app.add_subcommand("certify", "Check a gain set against the theorem (15)-(17); exit 0 holds, 1 fails, 2 bad input");
+  auto* cer = app.add_subcommand("certify", "Check a gain set against the theorem (15)-(17); exit 0 holds, 1 fails, 2 bad input, 4 --out not written");
   add_common(cer, *ac);
   cer->add_option("--gains", ac->gains, "Gains file (YAML, any units: block)")->required();
   cer->add_option("--controller", ac->controller, "npdsmc | pdsmc | npd | pd (default: the gains file's controller)");

@@ -181,7 +181,7 @@ int run_export(const ExportArgs& a) {
     throw InputError(fmt::format("--controller-name '{}': expected an identifier (letters, digits, _; not starting with a digit)", a.name));
   if (a.format != "ros2" && a.format != "json" && a.format != "header")
     throw InputError(fmt::format("--format {}: expected ros2, json or header", a.format));
-  check_out_file(a.out, "--out");
+  check_out_file(a.out, "--out", true);
   if (a.ld && !(*a.ld >= 0 && *a.ld <= 1e6)) throw InputError(fmt::format("--ld {}: expected 0 to 1e6 N m", *a.ld));
   if (a.ld && a.problem.empty()) throw InputError("--ld: needs --problem (the certificate is checked on a problem)");
   // Gains files in motor-side units need the problem's gear ratio.
@@ -197,7 +197,7 @@ int run_export(const ExportArgs& a) {
   const std::string text = a.format == "ros2" ? ros2_yaml(a.name, gf, type, p)
                            : a.format == "json" ? json_text(gf, type, p)
                                                 : header_text(a.name, gf, type, p);
-  if (a.out.empty()) {
+  if (a.out.empty() || a.out == "-") {
     fmt::print("{}", text);
   } else {
     write_file_atomic(a.out, text);
@@ -213,7 +213,7 @@ const bool registered = register_command(85, [](CLI::App& app, Commands& cmds) {
   e->add_option("--format", a->format, "ros2 | json | header")->required();
   a->name = "npdsmc_controller";
   e->add_option("--controller-name", a->name, "The ros2 node / C++ namespace name")->capture_default_str();
-  e->add_option("--out", a->out, "Output file (default: standard output)");
+  e->add_option("--out", a->out, "Output file (default, or -: standard output)");
   e->add_option("--problem", a->problem, "Problem file: adds the loop (period, delay, torque limit), the certificate and the margins");
   e->add_option("--ld", a->ld, "l_d [N m] for (15) with --problem (default: simulated, 1.2 x max ||d(t)||, as certify --simulate)");
   cmds.push_back({e, [a] { return run_export(*a); }});

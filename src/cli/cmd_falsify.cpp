@@ -201,7 +201,7 @@ const bool registered = register_command(35, [](CLI::App& app, Commands& cmds) {
   f->add_option("--gains", a->gains, "Gains file (YAML)")->required();
   f->add_option("--controller", a->controller, "npdsmc | npd | pdsmc | pd (default: the gains file's controller)");
   f->add_option("--budget", a->budget, "Evaluations (one simulation each)")->capture_default_str();
-  f->add_option("--seed", a->seed, "Random seed of the search and of the noise family (printed and stored)")->capture_default_str();
+  add_seed_option(f, a->seed, "Random seed of the search and of the noise family (printed and stored)");
   f->add_option("--threads", a->threads, "Worker threads (random batches and the discrete sweep)")->capture_default_str();
   f->add_option("--method", a->method, "nlopt (global CRS2-LM, discrete sweep, local Nelder-Mead) | random")->capture_default_str();
   f->add_option("--out", a->out, "Write the worst case as a `scenarios:` entry (YAML)");

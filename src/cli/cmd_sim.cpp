@@ -481,7 +481,7 @@ const bool registered = register_command(10, [](CLI::App& app, Commands& cmds) {
   cmp->add_option("--config", a->config, "With --tuned: tuning config (default configs/tune-default.yaml)");
   add_budget_option(cmp, a->budget, "With --tuned: evaluations per law (default: the config's)");
   cmp->add_option("--threads", a->threads, "With --tuned: worker threads")->capture_default_str();
-  cmp->add_option("--seed", a->seed, "With --tuned: random seed")->capture_default_str();
+  add_seed_option(cmp, a->seed, "With --tuned: random seed");
   add_report_option(cmp, a->report_cmp);
   cmds.push_back({cmp, [a] {
                     if (a->readings) {

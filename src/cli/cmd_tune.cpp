@@ -78,6 +78,39 @@ json margins_json(const MarginAnalysis& m, bool enforced) {
           {"failures", m.failures}};
 }
 
+/// Where the gains went when the gains file (or the --history that goes with it) could not be written.
+struct TuneWrite {
+  bool ok = true;
+  std::string error;     ///< the writer's "PATH: cannot write: REASON"
+  std::string fallback;  ///< a copy of the gains file in $TMPDIR, empty when none was due or it failed too
+};
+
+/// A copy of the gains in $TMPDIR (or /tmp) when the gains file could not be written, so a long search is not
+/// lost; the file name carries the process id. Returns its path, or empty when that write failed too.
+std::string save_fallback_gains(const std::string& problem_name, const std::string& law, const Gains& g,
+                                ControllerType controller, const std::string& note, const Feedforward& ff) {
+  std::error_code ec;
+  const fs::path dir = fs::temp_directory_path(ec);
+  if (ec) return {};
+  const std::string path = (dir / fmt::format("deltatune-tune-{}-{}-{}.yaml", safe_file_name(problem_name), law, ::getpid())).string();
+  try {
+    write_file_atomic(path, gains_to_yaml(g, controller, note, ff, path));
+  } catch (const std::exception&) {
+    return {};
+  }
+  return path;
+}
+
+/// The one line of a failed write: the writer's reason and where the gains are instead. `printed` says where on
+/// standard output they were printed.
+std::string lost_write_line(const TuneWrite& w, bool gains_due, const char* printed, bool report) {
+  const std::string where = !gains_due ? "no gains file was due (no feasible gain set)"
+                            : fmt::format("the tuned gains are {}{}", printed,
+                                          w.fallback.empty() ? " (no copy could be saved in $TMPDIR either)"
+                                                             : fmt::format(" and saved to {}", w.fallback));
+  return fmt::format("{}; {}{}", w.error, where, report ? "; the --report was not written" : "");
+}
+
 }  // namespace
 
 namespace {
@@ -151,6 +184,9 @@ TuneRun run_tune(const ProblemSetup& setup, const TuneRequest& req) {
   if (!req.bounds_path.empty()) {
     const BoundsFile bf = load_bounds(req.bounds_path);
     apply_bounds_file(run.bounds, bf);
+    // certify's own up-front check: with V_m below the reference's speed no gain set can be certified, so the
+    // search would spend its whole budget before saying so.
+    if (bf.get("V_m")) check_v_m_covers_reference(run.bounds, fmt::format("{}: bounds.V_m.value {}", bf.path, run.bounds.V_m.raw));
   }
   if (run.cfg.l_d) run.fixed_l_d = *run.cfg.l_d;
   else if (run.bounds.l_d) run.fixed_l_d = run.bounds.l_d->value;
@@ -280,6 +316,36 @@ TuneRun run_tune_rounds(ProblemSetup& setup, TuneRequest req, const TuneArgs& a,
   return run;
 }
 
+/// The text result of tune on standard output: bounds, evaluations, tables, the tuned gains and their
+/// certificate (everything but the lines about the files written).
+void print_tune_result(const TuneRun& run, const std::vector<report::FalsifyRound>& rounds) {
+  const TuneSummary& s = run.summary;
+  fmt::print("Bounds: beta_2 {:.4g} kg m^2, K_c {:.4g} kg m^2/rad, K_G {:.4g} N m, V_m {:.4g} rad/s, mu {:.4g} N m s/rad "
+             "({}); l_d {:.4g} N m ({})\n",
+             run.bounds.beta_2.value, run.bounds.K_c.value, run.bounds.K_G.value, run.bounds.V_m.value, run.bounds.mu.value,
+             run.bounds.mu.source, s.best_result.l_d_used, s.l_d_source);
+  fmt::print("{} evaluations{} in {:.2f} s ({:.0f} per s), termination: {}\n", s.evaluations,
+             run.cfg.margins ? fmt::format(" ({} not simulated: margins failed by far)", s.skipped) : "", s.wall_s,
+             s.wall_s > 0 ? s.evaluations / s.wall_s : 0.0, to_string(s.termination));
+  fmt::print("  {}\n", s.message);
+  // Tables from the report module: a --report shows the same cells (one builder for both).
+  if (!rounds.empty()) fmt::print("\n{}", report::falsify_rounds_table(rounds).to_text());
+  fmt::print("\n{}", report::tune_scenario_table(s).to_text());
+  if (run.cfg.feedforward.kind != FeedforwardKind::none)
+    fmt::print("\nFeedforward under the tuned feedback: {}\n", run.cfg.feedforward.describe());
+  fmt::print("\nTuned gains (SI, joint side):");
+  for (int i = 0; i <= kPhiIndex; ++i) fmt::print("{}{} {:.5g}", i % 6 == 0 ? "\n  " : ", ", tunable_name(i), gain_value(s.best, i));
+  fmt::print(" ({})", s.best.switching == Switching::sat ? "sat(s/phi)" : "sgn(s): phi unused");
+  fmt::print("\n\nCertificate of the result (certify's own code, l_d {:.4g} N m {}):\n", s.best_result.l_d_used, s.l_d_source);
+  fmt::print("{}", report::certificate_lines_table(run.certificate).to_text());
+  fmt::print("  Assumption 1 (max ||qdot|| {:.4g} <= V_m {:.4g} rad/s): {}; Assumption 2 (max ||d|| {:.4g} <= l_d {:.4g} N m): {}\n",
+             run.evidence.max_qdot_norm, run.bounds.V_m.value, run.evidence.assumption_1 ? "holds" : "FAILS",
+             run.evidence.max_d_norm, run.bounds.l_d->value,
+             run.evidence.assumption_2.value_or(false) ? "holds" : "FAILS");
+  if (s.margins) fmt::print("  Margins (sampled loop, T {:.3g} ms): {}\n", 1e3 * s.margins->loop.period,
+                            margins_line(*s.margins, run.cfg.margins.has_value()));
+}
+
 int cmd_tune(const TuneArgs& a) {
   // From the start: a Ctrl-C (or mpirun's SIGTERM) during the set-up stops the search at its first check.
   const StopOnSignals stop_on_signals;
@@ -341,23 +407,39 @@ int cmd_tune(const TuneArgs& a) {
   const bool interrupted = s.termination == TuneTermination::interrupted;
 
   // Outputs: gains only when a feasible set exists (or when constraints are off).
-  // The gains file and --history are one output: neither is written unless both can be.
-  bool wrote = false;
+  // The gains file and --history are one output: neither is written unless both can be. The result is printed
+  // before they are written, so a full disk or a refused file never loses a long search's gains.
   std::vector<std::pair<std::string, std::string>> files;
+  std::string note;
   if (s.feasible) {
-    const std::string note = fmt::format(
+    note = fmt::format(
         "tuned by deltatune tune on {} (seed {}, {} evaluations, {} thread(s), l_d {:.4g} N m {}, termination {})",
         setup.problem.name, s.seed, s.evaluations, s.threads, run.summary.best_result.l_d_used, s.l_d_source,
         to_string(s.termination)) +
         (rounds.empty() ? "" : fmt::format("; round {} of counterexample-guided tuning, {}", rounds.size(),
                                            falsified ? "still falsified" : "no counterexample in the last falsify"));
     files.emplace_back(out, gains_to_yaml(s.best, run.cfg.controller, note, run.cfg.feedforward, out));
-    wrote = true;
   }
   if (!a.history.empty()) files.emplace_back(a.history, history_csv(s, run.cfg));
-  write_files_atomic(files);
+  const auto write_outputs = [&] {
+    TuneWrite w;
+    try {
+      write_files_atomic(files);
+    } catch (const OutputError& e) {
+      w.ok = false;
+      w.error = e.what();
+      if (s.feasible)
+        w.fallback = save_fallback_gains(setup.problem.name, to_string(run.cfg.controller), s.best, run.cfg.controller, note,
+                                         run.cfg.feedforward);
+    }
+    return w;
+  };
+  TuneWrite written;
 
   if (a.json) {
+    // One JSON document that states where the gains are: the files are written first, then it is printed.
+    written = write_outputs();
+    const bool wrote = s.feasible && written.ok;
     json j{{"problem", setup.problem.name}, {"controller", to_string(run.cfg.controller)}, {"seed", s.seed},
            {"threads", s.threads}, {"evaluations", s.evaluations}, {"skipped", s.skipped}, {"wall_s", s.wall_s},
            {"evaluations_per_s", s.wall_s > 0 ? s.evaluations / s.wall_s : 0.0}, {"termination", to_string(s.termination)},
@@ -367,6 +449,10 @@ int cmd_tune(const TuneArgs& a) {
            {"evidence_holds", run.evidence.holds()},
            {"margins", s.margins ? margins_json(*s.margins, run.cfg.margins.has_value()) : json(nullptr)},
            {"scenarios", json::array()}, {"falsify_rounds", json::array()}};
+    if (!written.ok) {
+      j["write_error"] = written.error;
+      j["gains_fallback_file"] = written.fallback;
+    }
     for (const report::FalsifyRound& r : rounds)
       j["falsify_rounds"].push_back({{"round", r.round}, {"feasible", r.feasible}, {"nominal_rmse", r.nominal_rmse},
                                      {"tune_evaluations", r.tune_evaluations}, {"falsify_evaluations", r.falsify_evaluations},
@@ -379,36 +465,19 @@ int cmd_tune(const TuneArgs& a) {
                                 {"after", metrics_json(af.metrics)}, {"after_status", to_string(af.status)}});
     }
     fmt::print("{}\n", j.dump(2));
+    std::fflush(stdout);
+    if (!written.ok) throw OutputError(lost_write_line(written, s.feasible, "in the JSON on standard output (gains_si)", !report_dir.empty()));
   } else {
-    fmt::print("Bounds: beta_2 {:.4g} kg m^2, K_c {:.4g} kg m^2/rad, K_G {:.4g} N m, V_m {:.4g} rad/s, mu {:.4g} N m s/rad "
-               "({}); l_d {:.4g} N m ({})\n",
-               run.bounds.beta_2.value, run.bounds.K_c.value, run.bounds.K_G.value, run.bounds.V_m.value, run.bounds.mu.value,
-               run.bounds.mu.source, s.best_result.l_d_used, s.l_d_source);
-    fmt::print("{} evaluations{} in {:.2f} s ({:.0f} per s), termination: {}\n", s.evaluations,
-               run.cfg.margins ? fmt::format(" ({} not simulated: margins failed by far)", s.skipped) : "", s.wall_s,
-               s.wall_s > 0 ? s.evaluations / s.wall_s : 0.0, to_string(s.termination));
-    fmt::print("  {}\n", s.message);
-    // Tables from the report module: a --report shows the same cells (one builder for both).
-    if (!rounds.empty()) fmt::print("\n{}", report::falsify_rounds_table(rounds).to_text());
-    fmt::print("\n{}", report::tune_scenario_table(s).to_text());
-    if (run.cfg.feedforward.kind != FeedforwardKind::none)
-      fmt::print("\nFeedforward under the tuned feedback: {}\n", run.cfg.feedforward.describe());
-    fmt::print("\nTuned gains (SI, joint side):");
-    for (int i = 0; i <= kPhiIndex; ++i) fmt::print("{}{} {:.5g}", i % 6 == 0 ? "\n  " : ", ", tunable_name(i), gain_value(s.best, i));
-    fmt::print(" ({})", s.best.switching == Switching::sat ? "sat(s/phi)" : "sgn(s): phi unused");
-    fmt::print("\n\nCertificate of the result (certify's own code, l_d {:.4g} N m {}):\n", s.best_result.l_d_used, s.l_d_source);
-    fmt::print("{}", report::certificate_lines_table(run.certificate).to_text());
-    fmt::print("  Assumption 1 (max ||qdot|| {:.4g} <= V_m {:.4g} rad/s): {}; Assumption 2 (max ||d|| {:.4g} <= l_d {:.4g} N m): {}\n",
-               run.evidence.max_qdot_norm, run.bounds.V_m.value, run.evidence.assumption_1 ? "holds" : "FAILS",
-               run.evidence.max_d_norm, run.bounds.l_d->value,
-               run.evidence.assumption_2.value_or(false) ? "holds" : "FAILS");
-    if (s.margins) fmt::print("  Margins (sampled loop, T {:.3g} ms): {}\n", 1e3 * s.margins->loop.period,
-                              margins_line(*s.margins, run.cfg.margins.has_value()));
-    if (wrote) fmt::print("\nWrote {} (SI gains; `deltatune certify {} --gains {} --ld {:.6g}` re-checks it)\n", out, a.problem, out,
-                          s.best_result.l_d_used);
-    else fmt::print("\nNo gains file written: {}\n", s.feasible ? "" : "no feasible gain set found; tightest: " + s.tightest);
+    print_tune_result(run, rounds);
+    if (!s.feasible) fmt::print("\nNo gains file written: no feasible gain set found; tightest: {}\n", s.tightest);
+    std::fflush(stdout);
+    written = write_outputs();
+    if (!written.ok) throw OutputError(lost_write_line(written, s.feasible, "printed above on standard output", !report_dir.empty()));
+    if (s.feasible) fmt::print("\nWrote {} (SI gains; `deltatune certify {} --gains {} --ld {:.6g}` re-checks it)\n", out, a.problem, out,
+                               s.best_result.l_d_used);
     if (!a.history.empty()) fmt::print("Wrote history {} ({} rows)\n", a.history, s.history.size());
   }
+  const bool wrote = s.feasible;
   if (!report_dir.empty()) {
     report::TuneReportInput in;
     in.command_line = command_text({"deltatune tune", a.problem, a.config.empty() ? "" : "--config " + a.config,
@@ -448,7 +517,7 @@ const bool registered = register_command(20, [](CLI::App& app, Commands& cmds) {
   t->add_option("--controller", a->controller, "npdsmc | npd | pdsmc | pd (default: the config's)");
   add_budget_option(t, a->budget, "Evaluations (each simulates every scenario); default: the config's");
   t->add_option("--threads", a->threads, "Worker threads")->capture_default_str();
-  t->add_option("--seed", a->seed, "Random seed (printed and stored in the gains file)")->capture_default_str();
+  add_seed_option(t, a->seed, "Random seed (printed and stored in the gains file)");
   t->add_option("--pm", a->pm_deg, "Phase margin target [deg] (default: the config's constraints.margins.pm_deg)");
   t->add_option("--gm", a->gm_db, "Gain margin target [dB] (default: the config's constraints.margins.gm_db)");
   t->add_option("--ms", a->ms, "Peak sensitivity target [-] (default: the config's constraints.margins.ms)");

@@ -1,6 +1,7 @@
 // deltatune command line: parse, call the library, print, map to an exit code.
 // Each subcommand lives in its own cmd_*.cpp and registers itself (register_command).
-// Exit codes: 0 success, 1 a check failed (a certificate, an assumption), 2 bad input, 3 internal error.
+// Exit codes: 0 success, 1 a check failed (a certificate, an assumption), 2 bad input, 3 internal error,
+// 4 an output could not be written (a full disk, no permission on the file, an I/O error).
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -132,6 +133,8 @@ int run_main(int argc, char** argv) {
   using namespace deltatune;
   CLI::App app{"deltatune: tune, certify and fit NPD-SMC gains for Delta parallel robots"};
   app.require_subcommand(1);
+  app.footer("Exit codes: 0 success, 1 a check failed, 2 bad input, 3 internal error, 4 an output could not be written "
+             "(full disk, no permission, I/O error), 130 interrupted");
   auto& reg = registry();
   std::stable_sort(reg.begin(), reg.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
   Commands cmds;
@@ -170,6 +173,9 @@ int run_main(int argc, char** argv) {
   } catch (const std::invalid_argument& e) {
     std::cerr << "deltatune: " << one_line(e.what()) << "\n";
     return 2;
+  } catch (const OutputError& e) {  // the input was fine: the system refused a write (only rank 0 writes)
+    std::cerr << "deltatune: " << one_line(e.what()) << "\n";
+    return 4;
   } catch (const std::exception& e) {
     std::cerr << "deltatune: internal error: " << one_line(e.what()) << "\n";
     g_internal_error = true;

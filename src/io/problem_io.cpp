@@ -1,5 +1,6 @@
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/io/bounds_io.hpp>
+#include <deltatune/io/text_file.hpp>
 #include <deltatune/io/trajectory_csv.hpp>
 
 #include <yaml-cpp/yaml.h>
@@ -35,6 +36,39 @@ std::string relative_to(const std::string& file, const std::string& written) {
   return wp.is_absolute() ? wp.lexically_normal().string() : (fs::path(file).parent_path() / wp).lexically_normal().string();
 }
 
+// Upper limits of the robot's constants and the plant's mass keys (problems/README.md): far above any Delta robot
+// (the largest carry tens of kg on arms of a metre or two, with gear ratios below 200), and low enough that the
+// model's inertia I_b = motor_inertia gear_ratio^2 + ..., its masses and its gravity torques stay finite numbers
+// (gear_ratio 1e308 makes I_b infinite; the simulator then reports nonsense at t = 0).
+constexpr double kMaxRobotLength = 100.0;    // m
+constexpr double kMaxRobotMass = 1e4;        // kg
+constexpr double kMaxRobotInertia = 1e4;     // kg m^2
+constexpr double kMaxGearRatio = 1e4;        // -
+constexpr double kMaxGravity = 1e3;          // m/s^2 (100 g)
+constexpr double kMaxPlantScale = 1e3;       // - (a plant's factor on a robot mass or inertia)
+
+// v at most `max`: the key's line when this block writes it, else the block's (a value inherited from `from:`).
+void check_at_most(const Reader& r, const YAML::Node& n, const char* key, const std::string& p, double v, double max,
+                   const char* unit) {
+  if (v <= max) return;
+  r.fail(n[key].IsDefined() ? n[key] : n, Reader::join(p, key),
+         fmt::format("{:g}{} is above the limit of {:g}{} (far above any Delta robot; keeps the model finite)", v, unit, max, unit));
+}
+
+void check_robot_limits(const Reader& r, const YAML::Node& n, const DeltaParams& d) {
+  const std::string p = "robot";
+  for (const auto& [key, v] : {std::pair<const char*, double>{"base_radius", d.base_radius}, {"plate_radius", d.plate_radius},
+                               {"upper_arm_length", d.upper_arm_length}, {"forearm_length", d.forearm_length}})
+    check_at_most(r, n, key, p, v, kMaxRobotLength, " m");
+  for (const auto& [key, v] : {std::pair<const char*, double>{"plate_mass", d.plate_mass}, {"upper_arm_mass", d.upper_arm_mass},
+                               {"forearm_mass", d.forearm_mass}, {"elbow_mass", d.elbow_mass}, {"payload", d.payload}})
+    check_at_most(r, n, key, p, v, kMaxRobotMass, " kg");
+  if (d.upper_arm_inertia) check_at_most(r, n, "upper_arm_inertia", p, *d.upper_arm_inertia, kMaxRobotInertia, " kg m^2");
+  check_at_most(r, n, "motor_inertia", p, d.motor_inertia, kMaxRobotInertia, " kg m^2");
+  check_at_most(r, n, "gear_ratio", p, d.gear_ratio, kMaxGearRatio, "");
+  check_at_most(r, n, "gravity", p, d.gravity, kMaxGravity, " m/s^2");
+}
+
 // The keys of `robot:` over `base` (a robot included with `from:`), or all required ones without a base.
 DeltaParams read_robot_keys(const Reader& r, const YAML::Node& n, const std::optional<DeltaParams>& base) {
   const std::string p = "robot";
@@ -62,6 +96,7 @@ DeltaParams read_robot_keys(const Reader& r, const YAML::Node& n, const std::opt
   d.gear_ratio = r.positive(n, "gear_ratio", p, def(&DeltaParams::gear_ratio), "a ratio");
   d.payload = r.non_negative(n, "payload", p, base ? base->payload : 0.0, "a mass [kg]");
   d.gravity = r.non_negative(n, "gravity", p, base ? base->gravity : 9.81, "an acceleration [m/s^2]");
+  check_robot_limits(r, n, d);
   std::string err;
   if (!d.is_valid(&err)) r.fail(n, "robot", err);
   return d;
@@ -77,6 +112,8 @@ DeltaParams read_robot(const Reader& r, const YAML::Node& n, std::vector<std::st
     const std::string target = relative_to(r.file(), written);
     std::error_code ec;
     if (fs::is_directory(target, ec)) r.fail(from, "robot.from", fmt::format("{} is a folder: expected a problem file", target));
+    if (const std::string kind = special_file_kind(target); !kind.empty())
+      r.fail(from, "robot.from", fmt::format("{} is {}, not a regular file: expected a problem file", target, kind));
     if (!fs::is_regular_file(target, ec))
       r.fail(from, "robot.from", fmt::format("no file at {} (paths are relative to this file's folder)", target));
     const std::string canonical = fs::weakly_canonical(target, ec).string();
@@ -111,6 +148,11 @@ PlantSpec read_plant(const Reader& r, const YAML::Node& n, const std::string& p,
   s.coulomb = r.vec3(n, "coulomb", p, base.coulomb, true);
   s.coulomb_velocity = r.positive(n, "coulomb_velocity", p, base.coulomb_velocity, "a speed [rad/s]");
   s.torque_limit = r.positive(n, "torque_limit", p, base.torque_limit, "a torque [N m]");
+  check_at_most(r, n, "payload", p, s.payload, kMaxRobotMass, " kg");
+  for (const auto& [key, v] : {std::pair<const char*, double>{"plate_mass_scale", s.plate_mass_scale},
+                               {"arm_mass_scale", s.arm_mass_scale}, {"forearm_mass_scale", s.forearm_mass_scale},
+                               {"motor_inertia_scale", s.motor_inertia_scale}})
+    check_at_most(r, n, key, p, v, kMaxPlantScale, "");
   // Ranges here only keep the casts exact; validate_plant below checks the domain (delay_steps 0..15).
   s.encoder_counts = r.int_in(n, "encoder_counts", p, base.encoder_counts, 0);
   s.delay_steps = r.int_in(n, "delay_steps", p, base.delay_steps, 0);
@@ -249,11 +291,15 @@ void check_nominal_torque(const DeltaModel& model, const Trajectory& traj, doubl
     if (compute_dynamics(model, d, s.q, s.qdot) != KinStatus::ok) continue;  // the trajectory check reports those
     const Vec3 tau = inverse_dynamics(d, s.qdot, s.qddot);
     Eigen::Index j = 0;
-    if (tau.cwiseAbs().maxCoeff(&j) > limit)
-      throw std::invalid_argument(fmt::format(
-          "trajectory at t = {:.3f} s, x = ({:.4f}, {:.4f}, {:.4f}) m: the nominal model needs |tau| = {:.3g} N m at joint {} to follow it, "
-          "above plant.torque_limit {:.3g} N m (lower a_max or v_max, or set trajectory.torque_check: false to study it)",
-          static_cast<double>(k) * traj.period(), s.x.x(), s.x.y(), s.x.z(), std::abs(tau[j]), j + 1, limit));
+    if (!(tau.cwiseAbs().maxCoeff(&j) > limit)) continue;
+    // A file's samples have no v_max or a_max: the advice is to smooth or slow the samples at the line named.
+    const std::string advice = traj.tabulated()
+                                   ? "a jump or too fast a stretch in the file's samples near that line: smooth or slow them there"
+                                   : "lower a_max or v_max";
+    throw std::invalid_argument(fmt::format(
+        "{}: the nominal model needs |tau| = {:.3g} N m at joint {} to follow it, above plant.torque_limit {:.3g} N m ({}, or set "
+        "trajectory.torque_check: false to study it)",
+        traj.where(static_cast<double>(k) * traj.period(), s.x), std::abs(tau[j]), j + 1, limit, advice));
   }
 }
 
@@ -487,8 +533,12 @@ std::string gains_to_yaml(const Gains& g, std::optional<ControllerType> controll
 
 namespace {
 
+// A path that leads nowhere (a missing folder, a file where a folder should be) is bad input; any other refusal
+// (ENOSPC, EDQUOT, EACCES, EPERM, EROFS, EIO, ...) is the system's, on a path that was fine: an OutputError.
 [[noreturn]] void throw_write_error(const std::string& path, int err) {
-  throw InputError(fmt::format("{}: cannot write: {}", path, std::strerror(err)));
+  const std::string msg = fmt::format("{}: cannot write: {}", path, std::strerror(err));
+  if (err == ENOENT || err == ENOTDIR || err == EISDIR || err == ENAMETOOLONG || err == ELOOP) throw InputError(msg);
+  throw OutputError(msg);
 }
 
 /// Writes all of content to fd; false with errno set on a short or failed write.

@@ -238,9 +238,27 @@ inline void reject_second_document(const std::string& path, const std::string& t
                                document_start_line(text, first.line, second.line)));
 }
 
-/// Parses a whole YAML input file: exactly one document, no duplicate keys; any top-level type.
+/// The 1-based line of the first line whose indentation holds a tab (blank and comment lines aside), 0 if none.
+/// YAML forbids tabs there; yaml-cpp's own message for them ("end of map not found", ...) does not say so.
+inline int first_tab_indented_line(const std::string& text) {
+  int line = 1;
+  for (std::size_t i = 0; i < text.size(); ++line) {
+    std::size_t nl = text.find('\n', i);
+    if (nl == std::string::npos) nl = text.size();
+    const std::size_t first = text.find_first_not_of(" \t", i);
+    const bool content = first < nl && text[first] != '#' && text[first] != '\r';
+    if (content && text.find('\t', i) < first) return line;
+    i = nl + 1;
+  }
+  return 0;
+}
+
+/// Parses a whole YAML input file: exactly one document, no duplicate keys; any top-level type. A tab in the
+/// indentation is named as such, at its line.
 inline YAML::Node parse_yaml_file(const std::string& path) {
   const std::string text = read_input_text(path);
+  if (const int tab = first_tab_indented_line(text); tab > 0)
+    throw InputError(fmt::format("{}:{}: a tab in the indentation; YAML indents with spaces", path, tab));
   YAML::Node root;
   try {
     root = YAML::Load(text);

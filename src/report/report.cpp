@@ -118,6 +118,12 @@ void check_report_dir(const std::string& dir) {
     throw std::invalid_argument(fmt::format("{}: cannot create or write to this folder (not writable)", dir));
 }
 
+bool is_foreign_folder(const std::string& dir) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec) || fs::is_empty(dir, ec)) return false;
+  return !fs::exists(fs::path(dir) / kReportMarker, ec);
+}
+
 // ---------------------------------------------------------------------------------------------------------------
 // Rendering
 
@@ -331,11 +337,15 @@ ReportSummary write_report(const Document& doc, const std::string& dir, const Re
   auto write = [&](const std::string& name, const std::string& text) {
     try {
       write_file_atomic((fs::path(dir) / name).string(), text);
+    } catch (const OutputError&) {
+      throw;  // a full disk or a refused file: not bad input
     } catch (const std::exception& e) {
       throw std::runtime_error(e.what());
     }
     sum.files.push_back(name);
   };
+  // First, so that even a report cut short by a full disk is known as deltatune's the next time.
+  write(kReportMarker, "This folder was written by deltatune --report: a later --report into it may overwrite its files.\n");
 
   std::vector<const Figure*> figs;
   for (const auto& sec : doc.sections)

@@ -23,6 +23,13 @@ class InputError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// An output the system would not take (a full disk, no permission on the file, an I/O error): the input was
+/// fine, so this is not an InputError. The message is one line, "PATH: cannot write: REASON". CLI exit code 4.
+class OutputError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 /// A joint-space box [lo, hi] per joint [rad], for the theorem's bounds region.
 struct JointBox {
   Vec3 lo = Vec3::Zero(), hi = Vec3::Zero();
@@ -85,8 +92,9 @@ std::string gains_to_yaml(const Gains& si, std::optional<ControllerType> control
 
 /// Writes content to path through a temporary file in the same folder and a rename, so a reader never
 /// sees a half-written file; every write, the close and the rename are checked. An existing device or FIFO
-/// (/dev/null, /dev/stdout) is written in place. Throws InputError "PATH: cannot write: REASON" when it cannot be
-/// written, leaving no temporary behind.
+/// (/dev/null, /dev/stdout) is written in place. Throws OutputError "PATH: cannot write: REASON" when the system
+/// refuses a write (ENOSPC, EACCES, EIO, ...), leaving no temporary behind; a path that leads nowhere (a folder,
+/// a missing folder, a file where a folder should be) is an InputError.
 void write_file_atomic(const std::string& path, const std::string& content);
 /// Several files (path, content) as one output: all are written to temporaries first and renamed only when every
 /// one was written, so a failure in one leaves none of them written.

@@ -83,11 +83,19 @@ struct ReportSummary {
   std::string console_line() const;
 };
 
+/// The file write_report puts in every report folder first: a folder holding it was made by deltatune, and a later
+/// report may overwrite it.
+inline constexpr const char* kReportMarker = ".deltatune-report";
+
 /// Creates dir (and parents) if needed and checks that it is a writable folder; throws std::invalid_argument with
 /// "DIR: cannot create or write to this folder (reason)" otherwise. Call it before the expensive work.
 void check_report_dir(const std::string& dir);
 
-/// Writes every figure's CSV and script, every named table's CSV, draws the figures with gnuplot when it is
+/// True when dir exists, holds entries, and has no kReportMarker: a folder of the user's that a report would
+/// overwrite files in (index.html, metrics.csv, ...).
+bool is_foreign_folder(const std::string& dir);
+
+/// Writes kReportMarker, every figure's CSV and script, every named table's CSV, draws the figures with gnuplot when it is
 /// found, then index.html and report.md (which show each figure that was drawn and say why one was not).
 /// Throws std::invalid_argument for an invalid figure (a programming error) and std::runtime_error naming the
 /// file when a file cannot be written. A missing or failing gnuplot is reported in the summary, not thrown.

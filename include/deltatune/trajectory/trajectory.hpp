@@ -110,13 +110,18 @@ class Trajectory {
   /// table, through forward kinematics.
   void cartesian(double t, Vec3& x, Vec3& xdot, Vec3& xddot) const;
 
+  /// Where time t [s] falls, for messages: "trajectory.file F line N at t = ..., x = (...) m" for a tabulated path
+  /// (the nearest sample's line), else the segment or rest.
+  std::string where(double t, const Vec3& x) const;
+  /// True for a path given as samples (trajectory.file): v_max and a_max do not apply to it.
+  bool tabulated() const { return table_spec_.has_value(); }
+
  private:
   void build_segments(const TrajectorySpec& spec);
   void build_blended(const TrajectorySpec& spec);
   void build_table(const TrajectorySpec& spec);
   void add_rest(const Vec3& p, double duration);
   void sample(const DeltaModel& model, const TrajectorySpec& spec);
-  std::string where(double t, const Vec3& x) const;  ///< the segment or file line at time t, for messages
   /// The desired joint state of a joint-space table at time t (rests included).
   void joint_table(double t, Vec3& q, Vec3& qdot, Vec3& qddot) const;
 
