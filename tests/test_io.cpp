@@ -20,6 +20,8 @@
 #include <string>
 #include <vector>
 
+#include <sys/stat.h>
+
 #include "test_helpers.hpp"
 
 using namespace deltatune;
@@ -911,14 +913,16 @@ TEST_CASE("robot.from naming a device or pipe says what it is, not that there is
   const std::string text = read_text(data_path(kProblem));
   const std::size_t a = text.find("\nrobot:\n"), b = text.find("\ncontrol:\n");
   REQUIRE((a != std::string::npos && b != std::string::npos));
-  for (const char* dev : {"/dev/null", "/dev/stdin"}) {
+  // A pipe as `/dev/stdin` is when the problem comes through `|`, and a character device as /dev/null (or a terminal).
+  const std::string fifo = dir.file("pipe");
+  REQUIRE(::mkfifo(fifo.c_str(), 0600) == 0);
+  for (const auto& [dev, kind] : {std::pair<std::string, std::string>{"/dev/null", "a character device"}, {fifo, "a pipe (FIFO)"}}) {
     const std::string path = dir.write("dev.yaml", text.substr(0, a) + fmt::format("\nrobot: {{from: {}}}\n", dev) + text.substr(b));
     const std::string msg = input_error([&] { load_problem(path); });
     INFO(dev);
-    CHECK_THAT(msg, Contains("robot.from: ") && Contains(", not a regular file: expected a problem file") && !Contains("no file"));
+    CHECK_THAT(msg, Contains(fmt::format("robot.from: {} is {}, not a regular file: expected a problem file", dev, kind)) &&
+                        !Contains("no file"));
   }
-  CHECK_THAT(input_error([&] { load_problem(dir.write("n.yaml", text.substr(0, a) + "\nrobot: {from: /dev/null}\n" + text.substr(b))); }),
-             Contains("/dev/null is a character device"));
 }
 
 TEST_CASE("A jump in a file trajectory's samples is named at its file line, with no advice about a_max or v_max", "[io]") {
