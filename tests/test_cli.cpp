@@ -31,6 +31,26 @@ namespace {
 const std::string kProblem = "problems/paper-case1.yaml";
 const std::string kGains = "configs/paper-npdsmc.yaml";
 
+/// Sets an environment variable for the scope (the children run_cli starts inherit it), then puts it back.
+class ScopedEnv {
+ public:
+  ScopedEnv(const char* name, const std::string& value) : name_(name) {
+    if (const char* old = std::getenv(name)) old_ = old;
+    ::setenv(name, value.c_str(), 1);
+  }
+  ~ScopedEnv() {
+    if (old_) ::setenv(name_, old_->c_str(), 1);
+    else ::unsetenv(name_);
+  }
+  ScopedEnv(const ScopedEnv&) = delete;
+  ScopedEnv& operator=(const ScopedEnv&) = delete;
+
+ private:
+  const char* name_;
+  std::optional<std::string> old_;
+};
+
+
 // Checks the bad-input contract on one failed run: exit code 2, one line on stderr containing every needle,
 // nothing on stdout.
 void check_bad_input(const CliResult& r, const std::vector<std::string>& needles) {
@@ -620,25 +640,6 @@ TEST_CASE("A given --budget of 0 or above 10^6 is refused before any work", "[cl
     CHECK(dir.entries().empty());
   }
 }
-
-/// Sets an environment variable for the scope (the children run_cli starts inherit it), then puts it back.
-class ScopedEnv {
- public:
-  ScopedEnv(const char* name, const std::string& value) : name_(name) {
-    if (const char* old = std::getenv(name)) old_ = old;
-    ::setenv(name, value.c_str(), 1);
-  }
-  ~ScopedEnv() {
-    if (old_) ::setenv(name_, old_->c_str(), 1);
-    else ::unsetenv(name_);
-  }
-  ScopedEnv(const ScopedEnv&) = delete;
-  ScopedEnv& operator=(const ScopedEnv&) = delete;
-
- private:
-  const char* name_;
-  std::optional<std::string> old_;
-};
 
 /// A tune config whose start point is feasible at once (constraints and margins off): tune has gains to write
 /// after a budget of 1.

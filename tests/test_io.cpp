@@ -949,7 +949,7 @@ TEST_CASE("A jump in a file trajectory's samples is named at its file line, with
   const std::size_t at = msg.find(tag);
   REQUIRE(at != std::string::npos);
   const int named = std::stoi(msg.substr(at + tag.size()));
-  CHECK(std::abs(named - jump_line) <= 1);  // the nearest sample to the first over-limit instant
+  CHECK(std::abs(named - jump_line) <= 1);  // the sample needing the most torque is at the jump
   CHECK_THAT(msg, Contains("above plant.torque_limit 3.4 N m") && Contains("smooth or slow them there") && !Contains("a_max") &&
                       !Contains("v_max"));
   // The unmodified file loads: the spike is the jump's.

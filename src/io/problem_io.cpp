@@ -284,23 +284,29 @@ PaperResults read_paper_results(const Reader& r, const YAML::Node& n) {
 }
 
 // The nominal inverse-dynamics torque along the desired trajectory against the torque limit (joint side).
+// The message names the sample that needs the most torque: for a file trajectory that is the line of a jump in its
+// samples (the interpolation already rises a few samples before it).
 void check_nominal_torque(const DeltaModel& model, const Trajectory& traj, double limit) {
   DeltaData d;
+  double worst = limit;
+  std::size_t worst_k = 0;
+  Eigen::Index worst_j = -1;
   for (std::size_t k = 0; k < traj.size(); ++k) {
     const TrajectorySample& s = traj[k];
     if (compute_dynamics(model, d, s.q, s.qdot) != KinStatus::ok) continue;  // the trajectory check reports those
     const Vec3 tau = inverse_dynamics(d, s.qdot, s.qddot);
     Eigen::Index j = 0;
-    if (!(tau.cwiseAbs().maxCoeff(&j) > limit)) continue;
-    // A file's samples have no v_max or a_max: the advice is to smooth or slow the samples at the line named.
-    const std::string advice = traj.tabulated()
-                                   ? "a jump or too fast a stretch in the file's samples near that line: smooth or slow them there"
-                                   : "lower a_max or v_max";
-    throw std::invalid_argument(fmt::format(
-        "{}: the nominal model needs |tau| = {:.3g} N m at joint {} to follow it, above plant.torque_limit {:.3g} N m ({}, or set "
-        "trajectory.torque_check: false to study it)",
-        traj.where(static_cast<double>(k) * traj.period(), s.x), std::abs(tau[j]), j + 1, limit, advice));
+    if (const double m = tau.cwiseAbs().maxCoeff(&j); m > worst) worst = m, worst_k = k, worst_j = j;
   }
+  if (worst_j < 0) return;
+  // A file's samples have no v_max or a_max: the advice is to smooth or slow the samples at the line named.
+  const std::string advice = traj.tabulated()
+                                 ? "a jump or too fast a stretch in the file's samples near that line: smooth or slow them there"
+                                 : "lower a_max or v_max";
+  throw std::invalid_argument(fmt::format(
+      "{}: the nominal model needs |tau| = {:.3g} N m at joint {} to follow it, above plant.torque_limit {:.3g} N m ({}, or set "
+      "trajectory.torque_check: false to study it)",
+      traj.where(static_cast<double>(worst_k) * traj.period(), traj[worst_k].x), worst, worst_j + 1, limit, advice));
 }
 
 }  // namespace
