@@ -780,14 +780,15 @@ TEST_CASE("--out - is refused where the summary is on standard output; export --
        {std::vector<std::string>{"tune", problem, "--out", "-"}, std::vector<std::string>{"tune", problem, "--history", "-"},
         std::vector<std::string>{"certify", problem, "--gains", gains, "--out", "-"},
         std::vector<std::string>{"bounds", problem, "--gains", gains, "--out", "-"},
-        std::vector<std::string>{"falsify", problem, "--out", "-"}, std::vector<std::string>{"simulate", problem, "--out", "-"}}) {
+        std::vector<std::string>{"falsify", problem, "--gains", gains, "--out", "-"},
+        std::vector<std::string>{"simulate", problem, "--out", "-"}}) {
     INFO(args[0] << " " << args[args.size() - 2]);
     const CliResult r = run_cli(args, dir.path());
     check_bad_input(r, {args[args.size() - 2] + " -: "});
     CHECK(dir.entries().empty());  // no file named "-"
   }
-  const CliResult to_stdout = run_cli({"export", gains, "--out", "-"}, dir.path());
-  const CliResult plain = run_cli({"export", gains}, dir.path());
+  const CliResult to_stdout = run_cli({"export", gains, "--format", "json", "--out", "-"}, dir.path());
+  const CliResult plain = run_cli({"export", gains, "--format", "json"}, dir.path());
   INFO(to_stdout.describe());
   CHECK(to_stdout.exit_code == 0);
   CHECK(!to_stdout.out.empty());
