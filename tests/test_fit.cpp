@@ -6,6 +6,7 @@
 // run: the plant's parameters (plant_params + DeltaModel), the trace's exact d(t) of (3), and the nominal model's
 // C(q, qdot) evaluated on the trace's true states.
 #include <deltatune/fit/fit.hpp>
+#include <deltatune/fit/log_checks.hpp>
 #include <deltatune/fit/log_repair.hpp>
 #include <deltatune/fit/savgol.hpp>
 #include <deltatune/io/bounds_io.hpp>
@@ -1200,4 +1201,94 @@ TEST_CASE("A log with a dropped sample fits like the full log with the resample 
   CHECK(p.exit_code == 2);
   CHECK(p.err_lines() == 1);
   CHECK(contains(p.err, "pause.csv:1001:1: a gap of 0.101 s (101 sample periods of 1 ms) before this line"));
+}
+
+// ------------------------------------------------------------------------------------------------------------------
+// No guessed units, and torques that agree with the model joint by joint
+
+namespace {
+
+// A log of a run written in other units: t_written = t_offset + t_factor t, q and dq (per second) times q_factor,
+// tau in N m joint side; every number printed exactly (shortest round trip).
+std::string log_in_units(const Trace& tr, double t_factor, double t_offset, double q_factor, bool with_dq) {
+  std::string csv = with_dq ? "t,q1,q2,q3,dq1,dq2,dq3,tau1,tau2,tau3\n" : "t,q1,q2,q3,tau1,tau2,tau3\n";
+  for (std::size_t k = 0; k < tr.t.size(); ++k) {
+    const Vec3 q = tr.q[k] * q_factor, v = tr.qdot[k] * q_factor;
+    csv += fmt::format("{},{},{},{}", t_offset + tr.t[k] * t_factor, q[0], q[1], q[2]);
+    if (with_dq) csv += fmt::format(",{},{},{}", v[0], v[1], v[2]);
+    csv += fmt::format(",{},{},{}\n", tr.tau[k][0], tr.tau[k][1], tr.tau[k][2]);
+  }
+  return csv;
+}
+
+// The InputError message of parsing text, "" when it parses.
+std::string log_error(const std::string& text, const LogReadOptions& lo) {
+  try {
+    (void)parse_log(text, "u.csv", lo);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// The InputError message of fitting a log, "" when it fits.
+std::string fit_error(const LogData& log, const Experiment& e, const FitOptions& o) {
+  try {
+    (void)fit_log(log, e.setup->model, o);
+  } catch (const InputError& err) {
+    return err.what();
+  }
+  return "";
+}
+
+// The plain log with the torque columns (7, 8, 9) of each data row rewritten: tau_i' = sign[i] tau_{order[i]}.
+std::string rewired_log(const std::string& plain, const std::array<int, 3>& order, const Vec3& sign) {
+  std::vector<std::string> lines = csv_lines(plain);
+  for (std::size_t i = 1; i < lines.size(); ++i) {
+    const std::string row = lines[i];
+    for (int j = 0; j < 3; ++j)
+      lines[i] = set_cell(lines[i], 7 + j, fmt::format("{}", sign[j] * cell_value(row, 7 + order[j])));
+  }
+  return join_lines(lines);
+}
+
+}  // namespace
+
+TEST_CASE("Log consistency statistics on correct, noisy, flipped and permuted logs", "[.measure]") {
+  const Experiment& e = excitation_run();
+  const double rg = e.setup->problem.robot.gear_ratio;
+  LogReadOptions lo;
+  lo.gear_ratio = rg;
+  FitOptions o;
+  o.coulomb_velocity = e.plant.coulomb_velocity;
+  const Experiment noisy = run_experiment(test_plant(true, 4096));
+  const Trace enc = encoder_log(noisy.trace, 4096, rg, noisy.trace.t[1] - noisy.trace.t[0]);
+  struct Case {
+    std::string what, text;
+  } cases[] = {{"correct", plain_log(e.trace)},
+               {"encoder 4096", plain_log(enc)},
+               {"flip 1", rewired_log(plain_log(e.trace), {0, 1, 2}, Vec3(-1, 1, 1))},
+               {"flip 2", rewired_log(plain_log(e.trace), {0, 1, 2}, Vec3(1, -1, 1))},
+               {"flip 3", rewired_log(plain_log(e.trace), {0, 1, 2}, Vec3(1, 1, -1))},
+               {"swap 12", rewired_log(plain_log(e.trace), {1, 0, 2}, Vec3(1, 1, 1))},
+               {"swap 13", rewired_log(plain_log(e.trace), {2, 1, 0}, Vec3(1, 1, 1))},
+               {"swap 23", rewired_log(plain_log(e.trace), {0, 2, 1}, Vec3(1, 1, 1))}};
+  for (const auto& c : cases) {
+    const LogData log = parse_log(c.text, "m.csv", lo);
+    // The same filtered signals as fit_log.
+    std::vector<double> y(log.size());
+    std::vector<Vec3> q(log.size()), qd(log.size()), qdd(log.size()), tau(log.size());
+    for (int j = 0; j < 3; ++j) {
+      for (std::size_t k = 0; k < log.size(); ++k) y[k] = log.q[k][j];
+      const auto a = savgol_filter(y, o.filter, 0, log.period), b = savgol_filter(y, o.filter, 1, log.period),
+                 cc = savgol_filter(y, o.filter, 2, log.period);
+      for (std::size_t k = 0; k < log.size(); ++k) y[k] = (*log.tau)[k][j];
+      const auto t = savgol_matched_input(y, o.filter, o.torque_hold);
+      for (std::size_t k = 0; k < log.size(); ++k) q[k][j] = a[k], qd[k][j] = b[k], qdd[k][j] = cc[k], tau[k][j] = t[k];
+    }
+    const LogConsistency m = measure_log_consistency(e.setup->model, q, qd, qdd, tau);
+    WARN(fmt::format("{}: similarity {:.3f} {:.3f} {:.3f}; residual as logged {:.4f}, best {:.4f} order {}{}{} signs {} {} {}",
+                     c.what, m.similarity[0], m.similarity[1], m.similarity[2], m.residual_as_logged, m.residual_best,
+                     m.best_order[0], m.best_order[1], m.best_order[2], m.best_sign[0], m.best_sign[1], m.best_sign[2]));
+  }
 }

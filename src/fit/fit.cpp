@@ -1,4 +1,5 @@
 #include <deltatune/fit/fit.hpp>
+#include <deltatune/fit/log_checks.hpp>
 #include <deltatune/io/problem_io.hpp>
 
 #include <yaml-cpp/yaml.h>
@@ -954,6 +955,7 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
   check_window(log, f, opt, S);
   if (S.has_velocity) check_velocity_units(log, f, model, S);
   if (S.has_torque) check_torque_units(log, f, geo, model, S);
+  if (S.has_torque) check_log_consistency(log, model, f.q, f.qd, f.qdd, f.tau);
   S.time_filter = seconds_since(t0);
 
   // 2. Identification.

@@ -37,11 +37,14 @@ std::string unit_key(std::string_view s) {
   return o;
 }
 
-// The factor to SI of a time unit (s, ms), 0 if unknown; canonical name in *name.
+// The factor to SI of a time unit (s, ms, us, ns), 0 if unknown; canonical name in *name.
 double time_scale(std::string_view u, std::string* name) {
   const std::string k = unit_key(u);
   if (k == "s" || k == "sec") return *name = "s", 1.0;
   if (k == "ms") return *name = "ms", 1e-3;
+  // Micro: "us", or U+00B5 MICRO SIGN / U+03BC GREEK SMALL LETTER MU in UTF-8.
+  if (k == "us" || k == "\xC2\xB5s" || k == "\xCE\xBCs") return *name = "us", 1e-6;
+  if (k == "ns") return *name = "ns", 1e-9;
   return 0.0;
 }
 
@@ -80,7 +83,7 @@ LogUnits LogUnits::from_names(const std::string& t, const std::string& q, const 
                               const std::string& dq) {
   LogUnits u;
   if ((u.t_scale = time_scale(t, &u.t)) == 0)
-    throw std::invalid_argument(fmt::format("unknown unit '{}' for t: expected s or ms", t));
+    throw std::invalid_argument(fmt::format("unknown unit '{}' for t: expected s, ms, us or ns", t));
   if ((u.q_scale = angle_scale(q, rg, &u.q)) == 0)
     throw std::invalid_argument(fmt::format("unknown unit '{}' for q: expected rad, deg, motor_rad or motor_deg", q));
   if ((u.tau_scale = torque_scale(tau, rg, &u.tau)) == 0)
@@ -92,7 +95,7 @@ LogUnits LogUnits::from_names(const std::string& t, const std::string& q, const 
   } else if ((u.dq_scale = speed_scale(dq, rg, &u.dq)) == 0) {
     throw std::invalid_argument(
         fmt::format("unknown unit '{}' for dq: expected ANGLE/TIME with ANGLE rad, deg, motor_rad or motor_deg and TIME "
-                    "s or ms (for example rad/s)",
+                    "s, ms, us or ns (for example rad/s)",
                     dq));
   }
   return u;
@@ -111,7 +114,7 @@ std::string LogUnits::closest_unit(double scale, double rg, char kind) {
   if (kind == 't') names = {"Nm", "motor_Nm"};
   else
     for (const char* a : {"rad", "deg", "motor_rad", "motor_deg"})
-      for (const char* t : {"s", "ms"}) names.push_back(fmt::format("{}/{}", a, t));
+      for (const char* t : {"s", "ms", "us", "ns"}) names.push_back(fmt::format("{}/{}", a, t));
   std::string best;
   double best_err = std::log(1.25);  // within 25%: a unit mix-up is a factor 12, 57.3 or 1000, not a modelling error
   for (const auto& n : names) {
@@ -408,28 +411,83 @@ Vec3 row_vec(const std::vector<std::string_view>& cells, const std::array<int, 3
   return v;
 }
 
-// What a range error suggests: the unit that would bring the value in range, or the units line in general.
-std::string range_hint(double value_si, double limit, const LogUnits& u, char kind, double rg) {
-  const std::string generic = "check the units (# units: ... or NAME [UNIT] in the header)";
-  // Candidate units and the value each would give.
+// Candidate units of a quantity (kind 'q' angle, 't' torque, 'd' speed), most plausible first: a motor-side angle
+// before degrees (a motor encoder with r_g is the usual source of an out-of-range angle), and for speeds q's angle
+// unit and t's time unit before the others.
+std::vector<std::string> candidate_units(char kind, const LogUnits& u) {
   std::vector<std::string> alts;
-  if (kind == 'q') alts = {"rad", "deg", "motor_rad", "motor_deg"};
-  else if (kind == 't') alts = {"Nm", "motor_Nm"};
-  else
-    for (const char* a : {"rad", "deg", "motor_rad", "motor_deg"})
-      for (const char* t : {"s", "ms"}) alts.push_back(fmt::format("{}/{}", a, t));
+  if (kind == 'q') return {"motor_rad", "deg", "motor_deg", "rad"};
+  if (kind == 't') return {"Nm", "motor_Nm"};
+  for (const char* a : {"rad", "deg", "motor_rad", "motor_deg"})
+    for (const char* t : {"s", "ms", "us", "ns"}) alts.push_back(fmt::format("{}/{}", a, t));
+  const auto rank = [&](const std::string& n) {
+    const std::size_t slash = n.find('/');
+    return (n.compare(0, slash, u.q) == 0 ? 0 : 2) + (n.compare(slash + 1, std::string::npos, u.t) == 0 ? 0 : 1);
+  };
+  std::stable_sort(alts.begin(), alts.end(), [&](const std::string& a, const std::string& b) { return rank(a) < rank(b); });
+  return alts;
+}
+
+// The smallest largest-value a reading may give and still be a log a fit can use: a joint that never leaves
+// +-0.05 rad (3 deg) of horizontal, or never moves faster than 0.3 rad/s (FitOptions::min_speed, below which no
+// sample is identified), is not an experiment; such a reading is not offered as the unit.
+double min_plausible(char kind) { return kind == 'q' ? 0.05 : kind == 'd' ? 0.3 : 0.0; }
+
+// What a range error suggests: every unit that would bring the log's largest value into range (and not make the
+// motion implausibly small), with the exact line to add, and when several do, how to tell them apart; else the
+// units line in general. first_raw: the quantity's value on the first data row as written (NaN: not known).
+std::string range_hint(double value_si, double limit, const LogUnits& u, char kind, double rg,
+                       double first_raw = std::nan("")) {
+  const std::string generic = "check the units (# units: ... or NAME [UNIT] in the header)";
   const double cur = kind == 'q' ? u.q_scale : kind == 't' ? u.tau_scale : u.dq_scale;
   const std::string& cur_name = kind == 'q' ? u.q : kind == 't' ? u.tau : u.dq;
-  for (const auto& a : alts) {
+  const char* key = kind == 'q' ? "q" : kind == 't' ? "tau" : "dq";
+  const char* si = kind == 'q' ? "rad" : kind == 't' ? "N m" : "rad/s";
+  std::vector<std::pair<std::string, double>> fit;  // unit, its largest |value| [SI]
+  std::vector<double> scales;
+  for (const auto& a : candidate_units(kind, u)) {
     std::string n;
     const double s = kind == 'q' ? angle_scale(a, rg, &n) : kind == 't' ? torque_scale(a, rg, &n) : speed_scale(a, rg, &n);
-    if (n == cur_name || std::abs(value_si / cur * s) > limit) continue;
-    const char* key = kind == 'q' ? "q" : kind == 't' ? "tau" : "dq";
-    return fmt::format("read as {} it would be in range: if that is its unit, state {}={} ({})", n, key, n,
-                       kind == 'd' && u.dq_default ? fmt::format("without a dq unit, dq is read in the log's {}", u.dq)
-                                                   : generic);
+    const double v = std::abs(value_si / cur * s);
+    if (n == cur_name || v > limit || v < min_plausible(kind)) continue;
+    fit.emplace_back(n, v);
+    scales.push_back(s);
   }
-  return generic;
+  if (fit.empty()) return generic;
+  const std::string cell = fmt::format("{}1", key);
+  const std::string dq_note = kind == 'd' && u.dq_default
+                                  ? fmt::format("; without a dq unit, dq is read in the log's {}", u.dq)
+                                  : kind == 'q' ? std::string("; qd, and dq without a unit, follow q") : std::string();
+  if (fit.size() == 1)
+    return fmt::format("read as {0} it would be in range: if that is its unit, state {1}={0} (add the line "
+                       "'# units: {1}={0}' before the header, or write the header cell {2} [{0}]; the largest |{1}| is "
+                       "then {3:.4g} {4}){5}",
+                       fit[0].first, key, cell, fit[0].second, si, dq_note);
+  if (fit.size() > 3) fit.resize(3);
+  std::string names, values, states;
+  for (std::size_t i = 0; i < fit.size(); ++i) {
+    const char* sep = i == 0 ? "" : i + 1 == fit.size() ? " or " : ", ";
+    names += sep + fit[i].first;
+    values += fmt::format("{}{:.4g}", sep, fit[i].second);
+    states += fmt::format("{}'# units: {}={}'", sep, key, fit[i].first);
+  }
+  std::string tell;
+  if (kind == 'q' && std::isfinite(first_raw)) {
+    std::string reads;
+    for (std::size_t i = 0; i < fit.size(); ++i)
+      reads += fmt::format("{}{:.4g} rad as {}", i == 0 ? "" : i + 1 == fit.size() ? " or " : ", ",
+                           first_raw * scales[i], fit[i].first);
+    tell = fmt::format("the first sample's {} = {:.6g} is {}: compare it with the robot's joint angle when the log began",
+                       cell, first_raw, reads);
+  } else if (kind == 'd') {
+    tell = "the right one makes dq the derivative of q (fit reports that factor, expected 1)";
+  } else {
+    tell = "compare a pose of the log with the robot's";
+  }
+  return fmt::format("read as {} it would be in range (the largest |{}| {} {}): the range alone cannot tell which, so "
+                     "state its unit with one of the lines {} before the header (or the header cell {} [UNIT]); to tell "
+                     "them apart, {}{}",
+                     names, key, values, si, states, cell, tell, dq_note);
 }
 
 // The sampling of a log: median period, largest relative deviation from it, and where.
@@ -448,6 +506,95 @@ void measure_sampling(LogData& log) {
       log.jitter_line = log.line[k + 1];
     }
   }
+}
+
+// A row with more cells than the header, in a ','-separated file whose cells look like the halves of numbers
+// ("0,25" for 0.25): a decimal comma, which only ';' or tab separated files may use.
+std::string decimal_comma_hint(std::string_view line, char sep, std::size_t cells, std::size_t ncols) {
+  if (sep != ',' || cells <= ncols) return "";
+  for (std::size_t i = 1; i + 1 < line.size(); ++i)
+    if (line[i] == ',' && std::isdigit(static_cast<unsigned char>(line[i - 1])) &&
+        std::isdigit(static_cast<unsigned char>(line[i + 1])) && line.find('.') == std::string_view::npos)
+      return " (a decimal comma? with ',' as the separator numbers need a decimal point, 0.25 not 0,25; or separate the "
+             "cells with ';' or tabs, then decimal commas are read)";
+  return "";
+}
+
+// A time column without a unit must have a servo log's sample period: outside [min_period, max_period] read as
+// seconds it is in ms, us or ns (ROS's %time is ns since the epoch), or not a servo log. Never guessed: the message
+// names the units that fit and the line to add.
+void check_period(const LogData& log, const LogReadOptions& opt, bool t_stated) {
+  const double lo = opt.min_period, hi = opt.max_period;
+  if (t_stated || (log.period >= lo && log.period <= hi) || !(hi > 0)) return;
+  const double raw = log.period / log.units.t_scale;
+  std::vector<std::pair<std::string, double>> fit;  // unit, period in it [s]
+  for (const char* u : {"s", "ms", "us", "ns"}) {
+    std::string n;
+    const double p = raw * time_scale(u, &n);
+    if (p >= lo && p <= hi) fit.emplace_back(n, p);
+  }
+  const std::string where = fmt::format("{}:{}:{}: t has no unit, and read as seconds its median sample period is {:.6g} s, "
+                                        "outside the [{:.3g} ms, {:.3g} ms] of a servo log",
+                                        log.path, log.header_line, log.columns.t + 1, log.period, lo * 1e3, hi * 1e3);
+  const std::string cell = log.header[static_cast<std::size_t>(log.columns.t)];
+  // A unitless dq is q's unit per t's unit, so stating t changes how dq is read.
+  const std::string dq_note = log.qdot && log.units.dq_default
+                                  ? "; dq1..dq3 without a unit are then read per that unit: add dq=rad/s to the line if "
+                                    "they are per second"
+                                  : "";
+  if (fit.empty())
+    throw InputError(fmt::format("{}: state its unit (s, ms, us or ns) with the line '# units: t=UNIT' before the header, "
+                                 "or the header cell {} [UNIT]; no unit gives a period in that range",
+                                 where, cell));
+  if (fit.size() == 1)
+    throw InputError(fmt::format("{}: read in {} it is {:.6g} ms ({:.6g} Hz), so t looks like {}: add the line "
+                                 "'# units: t={}' before the header, or write the header cell {} [{}]{}",
+                                 where, fit[0].first, fit[0].second * 1e3, 1.0 / fit[0].second, fit[0].first,
+                                 fit[0].first, cell, fit[0].first, dq_note));
+  std::string alts, lines;
+  for (std::size_t i = 0; i < fit.size(); ++i) {
+    const char* sep = i == 0 ? "" : i + 1 == fit.size() ? " or " : ", ";
+    alts += fmt::format("{}in {} {:.6g} ms ({:.4g} s of log)", sep, fit[i].first, fit[i].second * 1e3,
+                        log.duration() * fit[i].second / log.period);
+    lines += fmt::format("{}'# units: t={}'", sep, fit[i].first);
+  }
+  throw InputError(fmt::format("{}: the period is {}: tell them apart by the controller's sample rate or the "
+                               "experiment's duration, and add the line {} before the header (or the header cell {} [UNIT]){}",
+                               where, alts, lines, cell, dq_note));
+}
+
+// The sample and joint of a series' largest |value| (s[k][j] for k < n).
+template <class Series>
+std::pair<std::size_t, int> largest(const Series& s, std::size_t n) {
+  std::pair<std::size_t, int> at{0, 0};
+  double best = -1;
+  for (std::size_t k = 0; k < n; ++k)
+    for (int j = 0; j < 3; ++j)
+      if (std::abs(s[k][j]) > best) best = std::abs(s[k][j]), at = {k, j};
+  return at;
+}
+
+// The physical range of one quantity over the whole log (limit 0: no check), so that the hint sees the largest
+// value rather than the first row out of range.
+template <class Series>
+void check_range(const LogData& log, const Series& s, const std::array<int, 3>& cols, double limit, char kind,
+                 const char* what, const char* unit, double rg, double first_raw) {
+  if (!(limit > 0) || log.size() == 0) return;
+  const auto [k, j] = largest(s, log.size());
+  const double v = s[k][j];
+  if (std::abs(v) <= limit) return;
+  throw InputError(fmt::format("{}:{}:{}: {} = {} {} (SI joint side) is outside the physical range |{}| <= {} {}: {}",
+                               log.path, log.line[k], cols[j] + 1, log.header[static_cast<std::size_t>(cols[j])], v, unit,
+                               what, limit, unit, range_hint(std::abs(v), limit, log.units, kind, rg, first_raw)));
+}
+
+// Every range check, in the order in which units depend on each other: q (qd and a unitless dq follow it), tau, dq.
+void check_ranges(const LogData& log, const LogReadOptions& opt) {
+  const double rg = opt.gear_ratio;
+  check_range(log, log.q, log.columns.q, opt.max_abs_q, 'q', "q", "rad", rg, log.q[0][0] / log.units.q_scale);
+  if (log.q_desired) check_range(log, *log.q_desired, log.columns.qd, opt.max_abs_q, 'q', "qd", "rad", rg, std::nan(""));
+  if (log.tau) check_range(log, *log.tau, log.columns.tau, opt.max_abs_tau, 't', "tau", "N m", rg, std::nan(""));
+  if (log.qdot) check_range(log, *log.qdot, log.columns.dq, opt.max_abs_qdot, 'd', "dq", "rad/s", rg, std::nan(""));
 }
 
 // Warns when angles labelled in degrees all lie within +-pi: radians mislabelled (the fit would read a motion 57 times
@@ -476,7 +623,11 @@ LogUnits combine_units(const UnitClaims& c, int units_line, int header_line, dou
 
 }  // namespace
 
-LogData parse_log(const std::string& text, const std::string& path, const LogReadOptions& opt) {
+LogData parse_log(const std::string& text, const std::string& path, const LogReadOptions& options) {
+  // The physical ranges are checked over the whole log once it is read (check_ranges): the hint then sees the
+  // largest value of each quantity, and the quantities in the order their units depend on each other.
+  LogReadOptions opt = options;
+  opt.max_abs_q = opt.max_abs_tau = opt.max_abs_qdot = 0;
   if (!(opt.gear_ratio > 0)) throw std::invalid_argument(fmt::format("log options: gear_ratio = {}: expected > 0", opt.gear_ratio));
   const double rg = opt.gear_ratio;
   LogData log;
@@ -534,8 +685,9 @@ LogData parse_log(const std::string& text, const std::string& path, const LogRea
     if (log.t.empty()) log.units = combine_units(claims, units_line, log.header_line, rg);
     split_cells(line, log.separator, path, lineno, cells);
     if (cells.size() != ncols)
-      throw InputError(fmt::format("{}:{}:{}: expected {} cells as in the header (line {}), found {}", path, lineno,
-                                   std::min(cells.size(), ncols) + 1, ncols, log.header_line, cells.size()));
+      throw InputError(fmt::format("{}:{}:{}: expected {} cells as in the header (line {}), found {}{}", path, lineno,
+                                   std::min(cells.size(), ncols) + 1, ncols, log.header_line, cells.size(),
+                                   decimal_comma_hint(line, log.separator, cells.size(), ncols)));
     const double t = log.units.t_scale * cell_number(cells[m.t], log.separator, path, lineno, m.t, log.header[m.t]);
     if (!log.t.empty() && !(t > log.t.back()))
       throw InputError(fmt::format("{}:{}:{}: t = {:.9g} s is not after the previous sample's t = {:.9g} s (line {}): time must "
@@ -576,6 +728,8 @@ LogData parse_log(const std::string& text, const std::string& path, const LogRea
 
   // Sampling: the filters assume a uniform period; report the jitter and reject a log far from uniform.
   measure_sampling(log);
+  check_period(log, options, !claims.t.unit.empty());
+  check_ranges(log, options);
   if (log.jitter > opt.max_jitter) {
     const std::size_t k = static_cast<std::size_t>(
         std::find(log.line.begin(), log.line.end(), log.jitter_line) - log.line.begin());

@@ -62,11 +62,11 @@ struct UnitTable {
 const UnitTable& table_for(char kind, bool joint) {
   constexpr double kDeg = M_PI / 180.0;
   static const UnitTable time{"t", {{"s", 1.0}, {"ms", 1e-3}}};
-  static const UnitTable length{"x", {{"m", 1.0}, {"mm", 1e-3}}};
+  static const UnitTable length{"x", {{"m", 1.0}, {"mm", 1e-3}, {"in", 0.0254}}};
   static const UnitTable angle{"q", {{"rad", 1.0}, {"deg", kDeg}}};
-  static const UnitTable speed{"v", {{"m/s", 1.0}, {"mm/s", 1e-3}}};
+  static const UnitTable speed{"v", {{"m/s", 1.0}, {"mm/s", 1e-3}, {"in/s", 0.0254}}};
   static const UnitTable rate{"v", {{"rad/s", 1.0}, {"deg/s", kDeg}}};
-  static const UnitTable accel{"a", {{"m/s^2", 1.0}, {"mm/s^2", 1e-3}}};
+  static const UnitTable accel{"a", {{"m/s^2", 1.0}, {"mm/s^2", 1e-3}, {"in/s^2", 0.0254}}};
   static const UnitTable angular_accel{"a", {{"rad/s^2", 1.0}, {"deg/s^2", kDeg}}};
   switch (kind) {
     case 't': return time;
@@ -170,6 +170,41 @@ double parse_number(std::string_view cell, const std::string& path, int line, co
   return v;
 }
 
+// A row with more fields than the header in a ','-separated file, with digits on both sides of a comma: a decimal
+// comma, which only ';' or tab separated files may use.
+std::string decimal_comma_hint(std::string_view line, char sep, std::size_t fields, std::size_t n_fields) {
+  if (sep != ',' || fields <= n_fields || line.find('.') != std::string_view::npos) return "";
+  for (std::size_t i = 1; i + 1 < line.size(); ++i)
+    if (line[i] == ',' && std::isdigit(static_cast<unsigned char>(line[i - 1])) &&
+        std::isdigit(static_cast<unsigned char>(line[i + 1])))
+      return " (a decimal comma? with ',' as the separator numbers need a decimal point, 0.25 not 0,25; or separate the "
+             "fields with ';' or tabs)";
+  return "";
+}
+
+// A Delta joint angle is within +-pi rad; a larger one was written in degrees (or motor side) without saying so.
+// Refused with the line to add, never converted on a guess.
+void check_joint_range(const TabulatedPath& tp, bool q_stated) {
+  double worst = 0;
+  std::size_t wk = 0;
+  int wj = 0;
+  for (std::size_t k = 0; k < tp.p.size(); ++k)
+    for (int j = 0; j < 3; ++j)
+      if (std::abs(tp.p[k][j]) > worst) worst = std::abs(tp.p[k][j]), wk = k, wj = j;
+  if (worst <= M_PI) return;
+  const double as_deg = worst * M_PI / 180.0;
+  const std::string hint =
+      !q_stated && as_deg <= M_PI
+          ? fmt::format("read in degrees it would be {:.4g} rad: if that is its unit, add the line '# units: q=deg' before "
+                        "the header (or write the header cell q{} [deg]; velocities and accelerations without a unit "
+                        "follow q)",
+                        as_deg, wj + 1)
+          : std::string("state the unit of q (# units: q=rad or q=deg); motor-side angles must be divided by the gear "
+                        "ratio r_g first");
+  throw InputError(fmt::format("{}:{}: column q{}: |q| = {:.6g} rad is outside a joint angle's range |q| <= pi rad: {}",
+                               tp.file, tp.lines[wk], wj + 1, worst, hint));
+}
+
 }  // namespace
 
 TabulatedPath parse_trajectory_csv(const std::string& text, const std::string& path, const std::string& space) {
@@ -242,7 +277,8 @@ TabulatedPath parse_trajectory_csv(const std::string& text, const std::string& p
     if (tp.t.size() >= kMaxRows) throw InputError(fmt::format("{}:{}: more than {} rows", path, line, kMaxRows));
     const auto cells = split(l, sep);
     if (cells.size() != n_fields)
-      throw InputError(fmt::format("{}:{}: {} field(s): expected {} as in the header", path, line, cells.size(), n_fields));
+      throw InputError(fmt::format("{}:{}: {} field(s): expected {} as in the header{}", path, line, cells.size(), n_fields,
+                                   decimal_comma_hint(l, sep, cells.size(), n_fields)));
     std::array<double, 10> v{};
     for (std::size_t w = 0; w < wanted.size(); ++w)
       if (where[w] >= 0)
@@ -261,6 +297,7 @@ TabulatedPath parse_trajectory_csv(const std::string& text, const std::string& p
   if (tp.t.size() < (tp.v.empty() ? 4u : 2u))
     throw InputError(fmt::format("{}:{}: {} row(s): a trajectory needs at least {} rows{}", path, line, tp.t.size(), tp.v.empty() ? 4 : 2,
                                  tp.v.empty() ? " (2 with velocity columns)" : ""));
+  if (joint) check_joint_range(tp, header_scale[1] > 0 || header_scale[2] > 0 || header_scale[3] > 0 || units.given.count('p'));
   return tp;
 }
 

@@ -9,6 +9,23 @@
 namespace deltatune {
 
 namespace {
+
+// A Cartesian table whose points are all unreachable in m but all reachable at the scale of mm or inches was
+// written in that unit without saying so: the hint names the units line to add (never applied silently).
+std::string length_unit_hint(const DeltaModel& model, const TabulatedPath& tp) {
+  const std::pair<const char*, double> units[] = {{"mm", 1e-3}, {"in", 0.0254}};
+  for (const auto& [name, scale] : units) {
+    bool all = true;
+    Vec3 q;
+    for (const Vec3& p : tp.p)
+      if (!(all = inverse_kinematics(model, Vec3(scale * p), q) == KinStatus::ok)) break;
+    if (all)
+      return fmt::format("; read in {0} (x {1:g}) every point of {2} is reachable: if that is its unit, add the line "
+                         "'# units: x={0}' before its header (velocities and accelerations without a unit follow x)",
+                         name, scale, tp.file);
+  }
+  return "";
+}
 constexpr int kArcTableSize = 4097;  // theta resolution pi/4096: arc-length interpolation error ~1e-9 m
 
 Vec3 ellipse_point(const PathPiece& p, double th) { return p.centre + std::cos(th) * p.axis_a + std::sin(th) * p.axis_b; }
@@ -299,7 +316,8 @@ void Trajectory::sample(const DeltaModel& model, const TrajectorySpec& spec) {
     } else {
       cartesian(tk, smp.x, smp.xdot, smp.xddot);
       if (inverse_kinematics(model, smp.x, smp.q) != KinStatus::ok)
-        throw std::invalid_argument(where(tk, smp.x) + ": point is unreachable for this robot");
+        throw std::invalid_argument(where(tk, smp.x) + ": point is unreachable for this robot" +
+                                    (table_spec_ ? length_unit_hint(model, *table_spec_) : std::string()));
     }
     const KinStatus st = compute_kinematics(model, data, smp.q, Vec3::Zero());
     if (st != KinStatus::ok) throw std::invalid_argument(where(tk, smp.x) + ": " + to_string(st));

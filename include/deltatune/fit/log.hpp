@@ -12,7 +12,8 @@
 // '#' lines are comments; one of them may state units instead, converted exactly to SI joint side with the gear
 // ratio r_g:
 //   # units: q=deg, tau=motor_Nm
-//   t   s | ms
+//   t   s | ms | us | ns                     (us also as µs; a t column without a unit must have a median
+//                                              period in [10 us, 100 ms] read as seconds, else it is refused)
 //   q   rad | deg | motor_rad | motor_deg      (also applies to qd)
 //   dq  ANGLE/TIME, for example rad/s, deg/s   (default: q's unit per t's unit, e.g. deg/ms with q=deg, t=ms)
 //   tau Nm | motor_Nm                          (tau_joint = r_g tau_motor)
@@ -63,6 +64,9 @@ struct LogReadOptions {
   double gear_ratio = 12.0;        ///< r_g [-] of the problem's robot, > 0 (motor-side units)
   std::size_t min_samples = 3;     ///< fewer data rows is an error (set to the filter window) [samples]
   double max_jitter = 0.2;         ///< max |dt_k - T| / T with T the median period [-], >= 0
+  /// A t column without a unit whose median period T read as seconds is outside [min_period, max_period] is
+  /// refused, naming the units (ms, us, ns) that fit: servo logs are sampled at 10 Hz to 100 kHz [s]; max 0: no check.
+  double min_period = 1e-5, max_period = 0.1;
   double max_abs_q = 3.14159265358979323846;  ///< |q_i| above this [rad] is not a Delta joint angle (units?)
   double max_abs_tau = 0.0;        ///< |tau_i| above this [N m] is rejected; 0 = no check
   double max_abs_qdot = 0.0;       ///< |dq_i| above this [rad/s] is rejected; 0 = no check
