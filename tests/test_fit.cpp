@@ -11,6 +11,7 @@
 #include <deltatune/fit/savgol.hpp>
 #include <deltatune/io/bounds_io.hpp>
 #include <deltatune/io/problem_io.hpp>
+#include <deltatune/io/trajectory_csv.hpp>
 #include <deltatune/sim/experiment.hpp>
 
 #include <algorithm>
@@ -1290,5 +1291,167 @@ TEST_CASE("Log consistency statistics on correct, noisy, flipped and permuted lo
     WARN(fmt::format("{}: similarity {:.3f} {:.3f} {:.3f}; residual as logged {:.4f}, best {:.4f} order {}{}{} signs {} {} {}",
                      c.what, m.similarity[0], m.similarity[1], m.similarity[2], m.residual_as_logged, m.residual_best,
                      m.best_order[0], m.best_order[1], m.best_order[2], m.best_sign[0], m.best_sign[1], m.best_sign[2]));
+  }  // The identification's residual share (max_residual_share) on logs that are right.
+  TempDir dir;
+  FitOptions none = o;
+  none.periodic = FitOptions::Periodic::none;
+  const Experiment sgn = run_experiment(test_plant(true, 0), true);
+  const Experiment quiet = run_experiment(test_plant(false, 0));
+  struct Fit {
+    const char* what;
+    FitSummary s;
+  } fits[] = {{"correct", fit_trace(e.trace, e, dir, o)},
+              {"no sine", fit_trace(quiet.trace, quiet, dir, o)},
+              {"encoder 4096", fit_trace(enc, noisy, dir, o)},
+              {"paper sgn gains", fit_trace(sgn.trace, sgn, dir, o)},
+              {"periodic none", fit_trace(e.trace, e, dir, none)}};
+  for (const auto& f : fits)
+    WARN(fmt::format("{}: residual {:.4g} N m of torque RMS {:.4g} N m = {:.4f}", f.what, f.s.residual_rms, f.s.torque_rms,
+                     f.s.residual_rms / f.s.torque_rms));
+}
+
+TEST_CASE("A time column in ms, us or ns without a unit is refused naming it; stating it gives the SI fit", "[fit][units]") {
+  const Experiment& e = excitation_run();
+  LogReadOptions lo;
+  lo.gear_ratio = e.setup->problem.robot.gear_ratio;
+  FitOptions o;
+  o.coulomb_velocity = e.plant.coulomb_velocity;
+  const FitSummary ref = fit_log(parse_log(log_in_units(e.trace, 1.0, 0.0, 1.0, false), "si.csv", lo), e.setup->model, o);
+  REQUIRE(ref.l_d);
+  struct Case {
+    const char* unit;
+    double factor, offset, tol;
+  } cases[] = {{"ms", 1e3, 0.0, 1e-9},
+               {"us", 1e6, 0.0, 1e-9},
+               // ROS's %time: ns since the epoch. At 1.7e18 a double resolves 256 ns, 2.6e-4 of the 1 ms period:
+               // the median period, and V_m with it, moves by that much.
+               {"ns", 1e9, 1.7e18, 1e-3}};
+  for (const auto& c : cases)
+    for (bool with_dq : {false, true}) {
+      INFO(c.unit << (with_dq ? " with dq" : " without dq"));
+      const std::string text = log_in_units(e.trace, c.factor, c.offset, 1.0, with_dq);
+      const std::string err = log_error(text, lo);
+      INFO(err);
+      CHECK(contains(err, "u.csv:1:1: t has no unit"));
+      CHECK(contains(err, fmt::format("read in {} it is 1 ms", c.unit)));
+      CHECK(contains(err, fmt::format("add the line '# units: t={}'", c.unit)));
+      CHECK(contains(err, "dq=rad/s") == with_dq);
+      CHECK(err.find('\n') == std::string::npos);
+      // The advice, followed: the line it names (and dq=rad/s for the velocities, which are per second).
+      const std::string line = fmt::format("# units: t={}{}\n", c.unit, with_dq ? ", dq=rad/s" : "");
+      const LogData log = parse_log(line + text, "u.csv", lo);
+      const FitSummary s = fit_log(log, e.setup->model, o);
+      REQUIRE(s.l_d);
+      CHECK(s.V_m.value == Approx(ref.V_m.value).epsilon(c.tol));
+      CHECK(s.l_d->value == Approx(ref.l_d->value).epsilon(c.tol));
+      CHECK(s.warnings.empty());
+    }
+  // A period that no unit makes a servo's is refused too, asking for the unit.
+  const std::string slow = log_in_units(e.trace, 1e3, 0.0, 1.0, false);
+  // A unit stated is taken as written, even with a 1 s period: the check is for unitless columns only.
+  CHECK(log_error("# units: t=s\n" + slow, lo).empty());
+  // No unit gives a servo's period: 1 s per sample read as s, and 1000 s, 1e6 s read in ms ... none fits.
+  const std::string err = log_error(log_in_units(e.trace, 1e6, 0.0, 1.0, false), lo);
+  CHECK(contains(err, "read in us it is 1 ms"));
+  CHECK(contains(log_error(log_in_units(e.trace, 1e15, 0.0, 1.0, false), lo), "no unit gives a period in that range"));
+}
+
+TEST_CASE("Joint angles logged motor side or in degrees without a unit are refused naming every unit that fits", "[fit][units]") {
+  const Experiment& e = excitation_run();
+  const double rg = e.setup->problem.robot.gear_ratio, d = 180.0 / M_PI;
+  LogReadOptions lo;
+  lo.gear_ratio = rg;
+  FitOptions o;
+  o.coulomb_velocity = e.plant.coulomb_velocity;
+  const FitSummary ref = fit_log(parse_log(log_in_units(e.trace, 1.0, 0.0, 1.0, true), "si.csv", lo), e.setup->model, o);
+  REQUIRE(ref.l_d);
+  // The truth: the largest |q| of the run, and each unit's factor; a unit is "in range" when the run's largest
+  // angle read in it is within [0.05, pi] rad (log.cpp: min_plausible), recounted here from the trace.
+  double qmax = 0;
+  for (const Vec3& q : e.trace.q) qmax = std::max(qmax, q.cwiseAbs().maxCoeff());
+  const std::pair<const char*, double> units[] = {{"motor_rad", rg}, {"deg", d}, {"motor_deg", rg * d}};
+  for (const auto& [unit, factor] : units)
+    for (bool with_dq : {false, true}) {
+      INFO(unit << (with_dq ? " with dq" : " without dq"));
+      const std::string text = log_in_units(e.trace, 1.0, 0.0, factor, with_dq);
+      const std::string err = log_error(text, lo);
+      INFO(err);
+      CHECK(contains(err, "is outside the physical range |q| <= 3.14159 rad"));
+      CHECK(contains(err, fmt::format("'# units: q={}'", unit)));
+      CHECK(err.find('\n') == std::string::npos);
+      // Every other unit the message offers must also fit the largest angle, and every one that fits is offered.
+      for (const auto& [other, f2] : units) {
+        const double read = qmax * factor / f2;
+        const bool fits = read <= M_PI && read >= 0.05;
+        CHECK(contains(err, fmt::format("'# units: q={}'", other)) == fits);
+      }
+      const FitSummary s = fit_log(parse_log(fmt::format("# units: q={}\n", unit) + text, "u.csv", lo), e.setup->model, o);
+      REQUIRE(s.l_d);
+      CHECK(s.V_m.value == Approx(ref.V_m.value).epsilon(1e-9));
+      CHECK(s.l_d->value == Approx(ref.l_d->value).epsilon(1e-9));
+      CHECK(s.warnings.empty());
+    }
+  // Motor-side radians: motor_rad is named first, and when deg fits as well the message says how to tell them
+  // apart (the first sample read in each).
+  const std::string err = log_error(log_in_units(e.trace, 1.0, 0.0, rg, false), lo);
+  INFO(err);
+  CHECK(contains(err, "read as motor_rad"));
+  if (contains(err, "'# units: q=deg'")) {
+    CHECK(contains(err, "the range alone cannot tell which"));
+    CHECK(contains(err, fmt::format("{:.4g} rad as motor_rad", e.trace.q[0][0])));
+    CHECK(contains(err, fmt::format("{:.4g} rad as deg", e.trace.q[0][0] * rg / d)));
   }
+}
+
+TEST_CASE("A decimal comma in a ','-separated log or trajectory is named", "[fit][units]") {
+  CHECK_THROWS_WITH(parse_log("t,q1,q2,q3\n0,0,5,0,6,0,7\n", "dc.csv", LogReadOptions{}),
+                    Catch::Contains("dc.csv:2:5: expected 4 cells") && Catch::Contains("a decimal comma?"));
+  CHECK_THROWS_WITH(parse_trajectory_csv("t,x,y,z\n0,0,0,-0,4\n", "dc.csv", "cartesian"),
+                    Catch::Contains("dc.csv:2:") && Catch::Contains("a decimal comma?"));
+  // An extra cell that is not a decimal comma gets no such hint.
+  CHECK_THROWS_WITH(parse_log("t,q1,q2,q3\n0,0.5,0.6,0.7,1\n", "x.csv", LogReadOptions{}),
+                    !Catch::Contains("decimal comma"));
+}
+
+TEST_CASE("A flipped torque sign or permuted joints are refused naming the joint, a correct or noisy log is not",
+          "[fit][units]") {
+  const Experiment& e = excitation_run();
+  const double rg = e.setup->problem.robot.gear_ratio;
+  LogReadOptions lo;
+  lo.gear_ratio = rg;
+  FitOptions o;
+  o.coulomb_velocity = e.plant.coulomb_velocity;
+  const std::string plain = plain_log(e.trace);
+  CHECK(fit_error(parse_log(plain, "ok.csv", lo), e, o).empty());
+  const Experiment noisy = run_experiment(test_plant(true, 4096));
+  const Trace enc = encoder_log(noisy.trace, 4096, rg, noisy.trace.t[1] - noisy.trace.t[0]);
+  CHECK(fit_error(parse_log(plain_log(enc), "enc.csv", lo), noisy, o).empty());
+  for (int j = 0; j < 3; ++j) {
+    Vec3 sign = Vec3::Ones();
+    sign[j] = -1;
+    const std::string err = fit_error(parse_log(rewired_log(plain, {0, 1, 2}, sign), "flip.csv", lo), e, o);
+    INFO(err);
+    CHECK(contains(err, fmt::format("flip.csv:1:{}: joint {}'s torque tau{} runs against", 8 + j, j + 1, j + 1)));
+    CHECK(contains(err, fmt::format("negate tau{}", j + 1)));
+  }
+  const std::array<std::array<int, 3>, 3> swaps = {{{1, 0, 2}, {2, 1, 0}, {0, 2, 1}}};
+  for (const auto& P : swaps) {
+    const std::string err = fit_error(parse_log(rewired_log(plain, P, Vec3::Ones()), "perm.csv", lo), e, o);
+    INFO(err);
+    int a = -1, b = -1;
+    for (int i = 0; i < 3; ++i)
+      if (P[i] != i) (a < 0 ? a : b) = i;
+    CHECK(contains(err, fmt::format("the torques of joints {} and {} match", a + 1, b + 1)));
+    CHECK(contains(err, fmt::format("tau{} -> tau{}", b + 1, a + 1)));
+  }
+  // Through the CLI: exit 2, one line, no bounds file.
+  TempDir dir;
+  const std::string out = (std::filesystem::path(dir.path()) / "b.yaml").string();
+  const auto r = test::run_cli({"fit", dir.write("f.csv", rewired_log(plain, {0, 1, 2}, Vec3(1, -1, 1))), "--problem",
+                                test::data_path(kExcitationProblem), "--out", out});
+  INFO(r.describe());
+  CHECK(r.exit_code == 2);
+  CHECK(r.err_lines() == 1);
+  CHECK(contains(r.err, "joint 2's torque"));
+  CHECK(!std::filesystem::exists(out));
 }

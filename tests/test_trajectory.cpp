@@ -1,9 +1,15 @@
 // Trajectory (docs/design.md §6): time scaling against its closed forms, sampled derivatives against finite
 // differences, the joint-side mapping against FK, path geometry against known arc lengths, and feasibility errors.
 
+#include <deltatune/io/problem_io.hpp>
+#include <deltatune/io/trajectory_csv.hpp>
 #include <deltatune/trajectory/trajectory.hpp>
 
 #include <cmath>
+#include <filesystem>
+#include <fmt/format.h>
+#include <fstream>
+#include <sstream>
 #include <vector>
 
 #include "test_helpers.hpp"
@@ -403,4 +409,118 @@ TEST_CASE("A dwell adds a rest of the stated length after its segment", "[trajec
   with_dwell.cartesian(t_end0 + 0.05, x, xd, xdd);
   CHECK_MATRIX_NEAR(x, spec.segments[0].to, 1e-15);
   CHECK(xd == Vec3::Zero());
+}
+
+// ------------------------------------------------------------------------------------------------------------------
+// No guessed units in trajectory files and `model --q`
+
+namespace {
+
+// problems/pick-place-csv.yaml and its planner CSV (mm, 4 ms) copied to dir, the CSV's header replaced and its
+// numbers (positions only) multiplied by factor.
+std::string pick_place_copy(const test::TempDir& dir, const std::string& header, double factor) {
+  std::ifstream yf(test::data_path("problems/pick-place-csv.yaml")), cf(test::data_path("problems/pick-place-cycle-planner.csv"));
+  std::stringstream ys, out;
+  ys << yf.rdbuf();
+  bool header_done = false;
+  for (std::string line; std::getline(cf, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    if (!header_done) {
+      out << header << "\n";
+      header_done = true;
+      continue;
+    }
+    std::stringstream cs(line);
+    std::string cell;
+    std::vector<double> v;
+    while (std::getline(cs, cell, ',')) v.push_back(std::stod(cell));
+    out << fmt::format("{},{},{},{}\n", v[0], v[1] * factor, v[2] * factor, v[3] * factor);
+  }
+  dir.write("pick-place-cycle-planner.csv", out.str());
+  std::ifstream rf(test::data_path("problems/paper-case1.yaml"));  // its robot: {from: paper-case1.yaml}
+  std::stringstream rs;
+  rs << rf.rdbuf();
+  dir.write("paper-case1.yaml", rs.str());
+  return dir.write("p.yaml", ys.str());
+}
+
+bool contains(const std::string& s, const std::string& sub) { return s.find(sub) != std::string::npos; }
+
+std::string load_error(const std::string& path) {
+  try {
+    (void)load_problem(path);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST_CASE("A Cartesian trajectory CSV in mm or inches without a unit names the units line that makes it reachable",
+          "[trajectory][units]") {
+  test::TempDir dir;
+  // The shipped file states mm in its header; without it the numbers are read as m and are unreachable.
+  const std::string mm = load_error(pick_place_copy(dir, "t[ms],x,y,z", 1.0));
+  INFO(mm);
+  CHECK(contains(mm, "point is unreachable for this robot"));
+  CHECK(contains(mm, "read in mm (x 0.001) every point of"));
+  CHECK(contains(mm, "'# units: x=mm'"));
+  CHECK(mm.find('\n') == std::string::npos);
+  // Following the advice loads, with the same path as the shipped file.
+  const std::string fixed = pick_place_copy(dir, "# units: x=mm\nt[ms],x,y,z", 1.0);
+  CHECK(load_error(fixed).empty());
+  const Problem ref = load_problem(test::data_path("problems/pick-place-csv.yaml"));
+  const Problem got = load_problem(fixed);
+  REQUIRE(got.trajectory.table);
+  REQUIRE(ref.trajectory.table);
+  CHECK((got.trajectory.table->p[7] - ref.trajectory.table->p[7]).norm() < 1e-15);
+  // Inches: the mm values / 25.4.
+  const std::string in = load_error(pick_place_copy(dir, "t[ms],x,y,z", 1.0 / 25.4));
+  INFO(in);
+  CHECK(contains(in, "'# units: x=in'"));
+  const Problem inch = load_problem(pick_place_copy(dir, "t[ms],x[in],y[in],z[in]", 1.0 / 25.4));
+  REQUIRE(inch.trajectory.table);
+  CHECK((inch.trajectory.table->p[7] - ref.trajectory.table->p[7]).norm() < 1e-12);
+}
+
+TEST_CASE("A joint-space trajectory CSV in degrees without a unit is refused with the line to add", "[trajectory][units]") {
+  // Joint angles of a small motion in degrees (38 deg = 0.66 rad); read as rad 38 is no joint angle.
+  std::string rows;
+  for (int k = 0; k < 20; ++k)
+    rows += fmt::format("{},{},{},{}\n", 0.01 * k, 20 + k, 30 + 0.5 * k, 25 - 0.2 * k);
+  const std::string err = [&] {
+    try {
+      (void)parse_trajectory_csv("t,q1,q2,q3\n" + rows, "j.csv", "joint");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  }();
+  INFO(err);
+  CHECK(contains(err, "j.csv:21: column q1: |q| = 39 rad is outside a joint angle's range |q| <= pi rad"));
+  CHECK(contains(err, "add the line '# units: q=deg'"));
+  const TabulatedPath tp = parse_trajectory_csv("# units: q=deg\nt,q1,q2,q3\n" + rows, "j.csv", "joint");
+  CHECK(tp.p[19][0] == Approx(39.0 * M_PI / 180.0).epsilon(1e-15));
+  // Stated in radians and still out of range: refused, without offering degrees.
+  CHECK_THROWS_WITH(parse_trajectory_csv("# units: q=rad\nt,q1,q2,q3\n" + rows, "j.csv", "joint"),
+                    Contains("outside a joint angle's range") && !Contains("q=deg'"));
+}
+
+TEST_CASE("model --q refuses angles outside the robot's joint range, naming the value and the range", "[trajectory][units]") {
+  const std::string problem = test::data_path("problems/paper-case1.yaml");
+  const auto r = test::run_cli({"model", problem, "--q", "100,0.7,0.8"});
+  INFO(r.describe());
+  CHECK(r.exit_code == 2);
+  CHECK(r.err_lines() == 1);
+  CHECK(contains(r.err, "--q: q1 = 100 rad is outside a joint angle's range [-pi, pi] rad"));
+  CHECK(contains(r.out, "\"status\"") == false);
+  // In range: evaluated (the paper's start pose from inverse kinematics, a joint angle of the robot).
+  const Problem pb = load_problem(problem);
+  Vec3 q;
+  REQUIRE(inverse_kinematics(DeltaModel(pb.robot), pb.trajectory.start, q) == KinStatus::ok);
+  const auto ok = test::run_cli({"model", problem, "--q", fmt::format("{},{},{}", q[0], q[1], q[2])});
+  INFO(ok.describe());
+  CHECK(ok.exit_code == 0);
+  CHECK(contains(ok.out, "\"status\": \"ok\""));
 }

@@ -30,6 +30,7 @@ const char* to_string(FitParameter::Status s) {
     case FitParameter::Status::not_excited: return "not_excited";
     case FitParameter::Status::not_requested: return "not_requested";
     case FitParameter::Status::no_torque: return "no_torque";
+    case FitParameter::Status::unreliable: return "unreliable";
   }
   return "?";
 }
@@ -64,6 +65,7 @@ bool FitOptions::IsValid(std::string* error) const {
   if (!(torque_limit > 0)) return fail(fmt::format("torque_limit = {} N m: expected > 0", torque_limit));
   if (!(min_speed >= 0) || !std::isfinite(min_speed)) return fail(fmt::format("min_speed = {} rad/s: expected >= 0", min_speed));
   if (!(hf_max_relative_se > 0)) return fail(fmt::format("hf_max_relative_se = {}: expected > 0", hf_max_relative_se));
+  if (!(max_residual_share > 0)) return fail(fmt::format("max_residual_share = {}: expected > 0", max_residual_share));
   if (periodic == Periodic::given) {
     if (periodic_frequencies.empty()) return fail("periodic: no frequency given (expected auto, none or a list of Hz)");
     for (std::size_t a = 0; a < periodic_frequencies.size(); ++a) {
@@ -623,6 +625,19 @@ void note_large_residual(const FitOptions& opt, FitSummary& S) {
           : ""));
 }
 
+// A residual above FitOptions::max_residual_share of the torque RMS: no solved parameter is labelled identified.
+void distrust_on_residual(const FitOptions& opt, FitSummary& S) {
+  if (!(S.residual_rms > opt.max_residual_share * S.torque_rms)) return;
+  for (FitParameter& P : S.parameters) {
+    if (P.status != FitParameter::Status::identified) continue;
+    P.status = FitParameter::Status::unreliable;
+    P.note += fmt::format("{}the residual RMS {:.3g} N m is {:.0f}% of the torque RMS (above {:.0f}%): the standard error "
+                          "does not bound this estimate's error",
+                          P.note.empty() ? "" : "; ", S.residual_rms, 100 * S.residual_rms / S.torque_rms,
+                          100 * opt.max_residual_share);
+  }
+}
+
 // Step 2 of fit.hpp: identification of (R1) with Ceres, on a log with torques and a non-empty --identify.
 void identify(const LogData& log, const FilteredSignals& f, const std::vector<SampleGeometry>& geo, double g,
               const std::vector<bool>& requested, const double (&nominal_theta)[kFitParams], const FitOptions& opt,
@@ -672,6 +687,7 @@ void identify(const LogData& log, const FilteredSignals& f, const std::vector<Sa
   S.identified_model = {S.parameters[0].value, S.parameters[1].value, S.parameters[2].value};
   S.torque_rms = std::sqrt(R.y.squaredNorm() / static_cast<double>(R.y.size()));
   note_large_residual(opt, S);
+  distrust_on_residual(opt, S);
   if (opt.reference == ReferenceModel::identified) S.reference_model = S.identified_model;
 }
 

@@ -85,6 +85,11 @@ struct FitOptions {
   /// their relative error onto the high-frequency torque, so at 5% (1 sigma) it is known to about 10%, the accuracy
   /// l_d aims at (tests/test_fit.cpp checks it).
   double hf_max_relative_se = 0.05;
+  /// Parameters solved with a residual RMS above this share of the fitted torques' RMS are labelled unreliable, not
+  /// identified [-], > 0: their standard errors treat the residual as noise, but a residual that large is torque
+  /// the model misses (a flipped or swapped torque column, an unmodelled disturbance), which biases them beyond
+  /// those errors. Measured on the test plant (tests/test_fit.cpp): see log_checks.hpp.
+  double max_residual_share = 0.1;
 
   /// A periodic external disturbance (the test plant of tests/test_fit.cpp has a sine) correlates with the motion over a finite
   /// log and biases (R1)'s parameters. Its components w_i(t) = a_i sin(2 pi f t) + b_i cos(2 pi f t), per joint, can
@@ -124,7 +129,9 @@ struct FitParameter {
   double nominal = 0;                 ///< the problem's value (friction: 0, the model has none)
   double value = 0;                   ///< estimate, or nominal when not identified
   std::optional<double> std_error;    ///< sigma-scaled standard error; nullopt when not estimated
-  enum class Status { identified, at_bound, not_excited, not_requested, no_torque } status = Status::not_requested;
+  /// unreliable: solved, but the identification's residual is too large for its standard error to mean anything
+  /// (FitOptions::max_residual_share): the model misses torque, so the estimate may be off by far more.
+  enum class Status { identified, at_bound, not_excited, not_requested, no_torque, unreliable } status = Status::not_requested;
   std::string note;                   ///< why it is not excited, which bound ...
 };
 const char* to_string(FitParameter::Status s);
