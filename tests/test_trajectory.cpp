@@ -488,7 +488,7 @@ TEST_CASE("A joint-space trajectory CSV in degrees without a unit is refused wit
   // Joint angles of a small motion in degrees (38 deg = 0.66 rad); read as rad 38 is no joint angle.
   std::string rows;
   for (int k = 0; k < 20; ++k)
-    rows += fmt::format("{},{},{},{}\n", 0.01 * k, 20 + k, 30 + 0.5 * k, 25 - 0.2 * k);
+    rows += fmt::format("{},{},{},{}\n", 0.01 * k, 20 + k, 30 + 0.25 * k, 25 - 0.2 * k);
   const std::string err = [&] {
     try {
       (void)parse_trajectory_csv("t,q1,q2,q3\n" + rows, "j.csv", "joint");
