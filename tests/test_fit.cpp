@@ -968,7 +968,7 @@ TEST_CASE("A log whose header lacks a required column lists the columns it has",
   CHECK_THROWS_WITH(parse_log(rewrite_log(plain, "t,q1[rad],q2[deg],q3,dq1,dq2,dq3,tau1,tau2,tau3", ','), "mix.csv", LogReadOptions{}),
                     Catch::Contains("mix.csv:1:3: header column 'q2[deg]' says deg, header column 'q1[rad]' (line 1) says rad"));
   CHECK_THROWS_WITH(parse_log(rewrite_log(plain, "t[h],q1,q2,q3,dq1,dq2,dq3,tau1,tau2,tau3", ','), "hour.csv", LogReadOptions{}),
-                    Catch::Contains("hour.csv:1:1: unknown unit 'h' for t: expected s or ms"));
+                    Catch::Contains("hour.csv:1:1: unknown unit 'h' for t: expected s, ms, us or ns"));
   CHECK_THROWS_WITH(parse_log("\"t,q1,q2,q3\n0,0,0,0\n", "quote.csv", LogReadOptions{}),
                     Catch::Contains("quote.csv:1:1: a quote opened here is not closed"));
 }

@@ -464,12 +464,13 @@ std::string range_hint(double value_si, double limit, const LogUnits& u, char ki
                        "then {3:.4g} {4}){5}",
                        fit[0].first, key, cell, fit[0].second, si, dq_note);
   if (fit.size() > 3) fit.resize(3);
-  std::string names, values, states;
+  std::string names, values, states, picks;
   for (std::size_t i = 0; i < fit.size(); ++i) {
     const char* sep = i == 0 ? "" : i + 1 == fit.size() ? " or " : ", ";
     names += sep + fit[i].first;
     values += fmt::format("{}{:.4g}", sep, fit[i].second);
     states += fmt::format("{}'# units: {}={}'", sep, key, fit[i].first);
+    picks += fmt::format("{}{}={}", sep, key, fit[i].first);
   }
   std::string tell;
   if (kind == 'q' && std::isfinite(first_raw)) {
@@ -485,9 +486,9 @@ std::string range_hint(double value_si, double limit, const LogUnits& u, char ki
     tell = "compare a pose of the log with the robot's";
   }
   return fmt::format("read as {} it would be in range (the largest |{}| {} {}): the range alone cannot tell which, so "
-                     "state its unit with one of the lines {} before the header (or the header cell {} [UNIT]); to tell "
+                     "state {} with one of the lines {} before the header (or the header cell {} [UNIT]); to tell "
                      "them apart, {}{}",
-                     names, key, values, si, states, cell, tell, dq_note);
+                     names, key, values, si, picks, states, cell, tell, dq_note);
 }
 
 // The sampling of a log: median period, largest relative deviation from it, and where.
