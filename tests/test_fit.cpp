@@ -1255,7 +1255,9 @@ std::string rewired_log(const std::string& plain, const std::array<int, 3>& orde
 
 }  // namespace
 
-TEST_CASE("Log consistency statistics on correct, noisy, flipped and permuted logs", "[.measure]") {
+// The measurements behind LogCheckOptions and FitOptions::max_residual_share, asserted with margin: the statistics
+// of right logs and of wrong ones must stay on their side of the thresholds.
+TEST_CASE("Log consistency statistics separate correct and noisy logs from flipped and permuted ones", "[fit][units]") {
   const Experiment& e = excitation_run();
   const double rg = e.setup->problem.robot.gear_ratio;
   LogReadOptions lo;
@@ -1288,9 +1290,18 @@ TEST_CASE("Log consistency statistics on correct, noisy, flipped and permuted lo
       for (std::size_t k = 0; k < log.size(); ++k) q[k][j] = a[k], qd[k][j] = b[k], qdd[k][j] = cc[k], tau[k][j] = t[k];
     }
     const LogConsistency m = measure_log_consistency(e.setup->model, q, qd, qdd, tau);
-    WARN(fmt::format("{}: similarity {:.3f} {:.3f} {:.3f}; residual as logged {:.4f}, best {:.4f} order {}{}{} signs {} {} {}",
+    INFO(fmt::format("{}: similarity {:.3f} {:.3f} {:.3f}; residual as logged {:.4f}, best {:.4f} order {}{}{} signs {} {} {}",
                      c.what, m.similarity[0], m.similarity[1], m.similarity[2], m.residual_as_logged, m.residual_best,
                      m.best_order[0], m.best_order[1], m.best_order[2], m.best_sign[0], m.best_sign[1], m.best_sign[2]));
+    // Measured: right logs 0.88-0.92 per joint with the best order as logged; a flipped joint -0.88..-0.92; a
+    // transposition leaves 0.22-0.25 of the residual as logged in the right order.
+    const bool right = c.what == "correct" || c.what == "encoder 4096";
+    const bool flip = c.what.rfind("flip", 0) == 0;
+    for (int j = 0; j < 3; ++j)
+      if (right || (flip && j != c.what.back() - '1')) CHECK(m.similarity[j] > 0.5);
+    if (flip) CHECK(m.similarity[c.what.back() - '1'] < -0.5);
+    if (right) CHECK(m.residual_best == m.residual_as_logged);
+    else CHECK(m.residual_best < 0.3 * m.residual_as_logged);
   }  // The identification's residual share (max_residual_share) on logs that are right.
   TempDir dir;
   FitOptions none = o;
@@ -1298,8 +1309,14 @@ TEST_CASE("Log consistency statistics on correct, noisy, flipped and permuted lo
   const Experiment sgn = run_experiment(test_plant(true, 0), true);
   const Experiment quiet = run_experiment(test_plant(false, 0));
   const auto share = [&](const char* what, const FitSummary& f) {
-    WARN(fmt::format("{}: residual {:.4g} N m of torque RMS {:.4g} N m = {:.4f}", what, f.residual_rms, f.torque_rms,
+    INFO(fmt::format("{}: residual {:.4g} N m of torque RMS {:.4g} N m = {:.4f}", what, f.residual_rms, f.torque_rms,
                      f.residual_rms / f.torque_rms));
+    // Measured: 0.0016-0.0185 on right logs, 0.23 with the sine left unmodelled (parameters 100-360% off).
+    const bool biased = std::string(what) == "periodic none";
+    if (biased) CHECK(f.residual_rms > 2 * o.max_residual_share * f.torque_rms);
+    else CHECK(f.residual_rms < 0.5 * o.max_residual_share * f.torque_rms);
+    for (const auto& P : f.parameters)
+      if (biased) CHECK(P.status != FitParameter::Status::identified);
   };
   share("correct", fit_trace(e.trace, e, dir, o));
   share("no sine", fit_trace(quiet.trace, quiet, dir, o));

@@ -88,7 +88,9 @@ struct FitOptions {
   /// Parameters solved with a residual RMS above this share of the fitted torques' RMS are labelled unreliable, not
   /// identified [-], > 0: their standard errors treat the residual as noise, but a residual that large is torque
   /// the model misses (a flipped or swapped torque column, an unmodelled disturbance), which biases them beyond
-  /// those errors. Measured on the test plant (tests/test_fit.cpp): see log_checks.hpp.
+  /// those errors. Measured on the test plant (tests/test_fit.cpp): 0.2-1.9% on right logs (noise-free, encoder
+  /// 4096, the paper's sgn gains), 23% with the sine left unmodelled (parameters 100-360% off), over 100% with a
+  /// flipped torque column.
   double max_residual_share = 0.1;
 
   /// A periodic external disturbance (the test plant of tests/test_fit.cpp has a sine) correlates with the motion over a finite

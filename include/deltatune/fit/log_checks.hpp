@@ -8,8 +8,11 @@
 // give confidently wrong parameters, so they are refused:
 //   - a joint's torque sign flipped (a motor wired the other way): its torque anti-correlates with the prediction;
 //   - the q and tau columns in different joint orders: a permutation of the tau columns fits clearly better.
-// Thresholds (measured on the test plant of tests/test_fit.cpp, problems/fit-excitation.yaml: payload, per-joint
-// friction, 0.2 N m sine; see LogCheckOptions) and the statistics are reported in LogConsistency.
+// Thresholds, from the test plant of tests/test_fit.cpp (problems/fit-excitation.yaml: payload 30 g, per-joint
+// friction, a 0.2 N m sine; noise-free and with a 4096-count encoder), which asserts these separations:
+//   similarity per joint     right logs 0.88 .. 0.92          a flipped joint -0.88 .. -0.92    threshold 0
+//   best residual / logged   right logs 1 (as logged is best)  a transposition 0.22 .. 0.25     threshold 0.5
+// Both thresholds sit at about the geometric middle, with a factor 2 or more to either side.
 
 #include <deltatune/fit/log.hpp>
 #include <deltatune/robot/delta_model.hpp>
@@ -22,7 +25,7 @@ namespace deltatune {
 struct LogCheckOptions {
   /// A joint whose cosine similarity sum_k tau_i tau_pred_i / (||tau_i|| ||tau_pred_i||) is below this is refused as
   /// sign-flipped [-], in [-1, 1]. Gravity makes both series mostly one-signed, so a right joint is near +1 and a
-  /// flipped one near -1; 0 is the midpoint, far from both (values measured: see log_checks.cpp).
+  /// flipped one near -1; 0 is the midpoint, far from both (measured values above).
   double min_similarity = 0.0;
   /// The tau columns are refused as permuted when another joint order's relative residual
   /// sum ||tau_P - tau_pred||^2 / sum ||tau||^2 is below this share of the residual as logged [-], in (0, 1).
