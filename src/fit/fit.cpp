@@ -1,4 +1,5 @@
 #include <deltatune/fit/fit.hpp>
+#include <deltatune/fit/log_checks.hpp>
 #include <deltatune/io/problem_io.hpp>
 
 #include <yaml-cpp/yaml.h>
@@ -29,6 +30,7 @@ const char* to_string(FitParameter::Status s) {
     case FitParameter::Status::not_excited: return "not_excited";
     case FitParameter::Status::not_requested: return "not_requested";
     case FitParameter::Status::no_torque: return "no_torque";
+    case FitParameter::Status::unreliable: return "unreliable";
   }
   return "?";
 }
@@ -63,6 +65,7 @@ bool FitOptions::IsValid(std::string* error) const {
   if (!(torque_limit > 0)) return fail(fmt::format("torque_limit = {} N m: expected > 0", torque_limit));
   if (!(min_speed >= 0) || !std::isfinite(min_speed)) return fail(fmt::format("min_speed = {} rad/s: expected >= 0", min_speed));
   if (!(hf_max_relative_se > 0)) return fail(fmt::format("hf_max_relative_se = {}: expected > 0", hf_max_relative_se));
+  if (!(max_residual_share > 0)) return fail(fmt::format("max_residual_share = {}: expected > 0", max_residual_share));
   if (periodic == Periodic::given) {
     if (periodic_frequencies.empty()) return fail("periodic: no frequency given (expected auto, none or a list of Hz)");
     for (std::size_t a = 0; a < periodic_frequencies.size(); ++a) {
@@ -701,6 +704,19 @@ void note_large_residual(const FitOptions& opt, FitSummary& S) {
           : ""));
 }
 
+// A residual above FitOptions::max_residual_share of the torque RMS: no solved parameter is labelled identified.
+void distrust_on_residual(const FitOptions& opt, FitSummary& S) {
+  if (!(S.residual_rms > opt.max_residual_share * S.torque_rms)) return;
+  for (FitParameter& P : S.parameters) {
+    if (P.status != FitParameter::Status::identified) continue;
+    P.status = FitParameter::Status::unreliable;
+    P.note += fmt::format("{}the residual RMS {:.3g} N m is {:.0f}% of the torque RMS (above {:.0f}%): the standard error "
+                          "does not bound this estimate's error",
+                          P.note.empty() ? "" : "; ", S.residual_rms, 100 * S.residual_rms / S.torque_rms,
+                          100 * opt.max_residual_share);
+  }
+}
+
 // Step 2 of fit.hpp: identification of (R1) with Ceres, on a log with torques and a non-empty --identify.
 void identify(const LogData& log, Regression& R, const std::vector<bool>& requested,
               const double (&nominal_theta)[kFitParams], const FitOptions& opt, FitSummary& S) {
@@ -750,6 +766,7 @@ void identify(const LogData& log, Regression& R, const std::vector<bool>& reques
   S.identified_model = {S.parameters[0].value, S.parameters[1].value, S.parameters[2].value};
   S.torque_rms = std::sqrt(R.y.squaredNorm() / static_cast<double>(R.y.size()));
   note_large_residual(opt, S);
+  distrust_on_residual(opt, S);
   if (opt.reference == ReferenceModel::identified) S.reference_model = S.identified_model;
 }
 
@@ -950,6 +967,10 @@ struct LogScan {
   std::size_t moving = 0;                    // samples with ||qdot|| above 5% of vmax
   double dq_s2 = 0, dq_num = 0, dq_den = 0;  // logged dq against the filtered qdot
   double tau_num = 0, tau_den = 0;           // filtered torque against the nominal model's inverse dynamics
+  // The filtered signals of every check_stride-th sample, for the wiring checks (log_checks.hpp): all samples of a
+  // log up to max_identification_samples, the same bound on the number kept for a longer one.
+  std::size_t check_stride = 1;
+  std::vector<Vec3> q, qd, qdd, tau;
 };
 
 // The first pass (qdot only): the largest speed, against which check_window counts the samples that move.
@@ -974,6 +995,12 @@ void scan_log(const LogData& log, const SignalFilter& sf, const DeltaModel& mode
       const std::size_t k = b.k0 + n;
       const Vec3& qd = b.qd[n];
       c.moving += qd.norm() > 0.05 * c.vmax ? 1 : 0;
+      if (S.has_torque && k % c.check_stride == 0) {
+        c.q.push_back(b.q[n]);
+        c.qd.push_back(qd);
+        c.qdd.push_back(b.qdd[n]);
+        c.tau.push_back(b.tau[n]);
+      }
       if (S.has_velocity) {
         const Vec3& logged = (*log.qdot)[k];
         c.dq_s2 += (logged - qd).squaredNorm();
@@ -1078,6 +1105,8 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
   const SignalFilter sf(log, opt);
   LogScan c;
   c.vmax = max_speed(log, sf, opt);
+  const std::size_t check_cap = opt.max_identification_samples > 0 ? opt.max_identification_samples : N;
+  c.check_stride = N > check_cap ? (N + check_cap - 1) / check_cap : 1;
   const bool identifying = S.has_torque && !opt.identify.empty();
   Regression R;
   const std::size_t cap = opt.max_identification_samples;
@@ -1088,6 +1117,7 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
   check_window(log, c, opt, S);
   if (S.has_velocity) check_velocity_units(log, c, model, S);
   if (S.has_torque) check_torque_units(log, c, model, S);
+  if (S.has_torque) check_log_consistency(log, model, c.q, c.qd, c.qdd, c.tau);
   S.time_filter = seconds_since(t0);
 
   // 2. Identification.
