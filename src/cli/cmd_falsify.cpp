@@ -1,4 +1,5 @@
 // `falsify`: search the problem's uncertainty set for the plant on which a gain set breaks the specification.
+#include <deltatune/base/escape.hpp>
 #include <deltatune/falsify/falsifier.hpp>
 #include <deltatune/falsify/sample_statistics.hpp>
 #include <deltatune/report/falsify_report.hpp>
@@ -132,11 +133,12 @@ int cmd_falsify(const FalsifyArgs& a) {
   if (!cli_cluster().leader()) return 0;  // an MPI worker: rank 0 prints and writes
 
   if (!a.out.empty()) {
+    // The paths are input text inside YAML comments: one line each (a line break would add keys to the file).
     const std::string header = fmt::format(
         "# deltatune falsify {} --gains {} --budget {} --seed {} --method {}\n"
         "# The worst case of {} evaluations ({}): rho {:+.6f}, binding clause {}. Paste the entry below into the\n"
         "# problem's `scenarios:` list (its plant keys are written over the problem's `plant:`).\n",
-        a.problem, a.gains, a.budget, a.seed, to_string(method), r.evaluations, to_string(r.termination), r.worst.rho,
+        yaml_comment(a.problem), yaml_comment(a.gains), a.budget, a.seed, to_string(method), r.evaluations, to_string(r.termination), r.worst.rho,
         r.worst.binding);
     write_file_atomic(a.out, scenario_yaml(target, r, fmt::format("falsified_seed{}", a.seed), header));
   }

@@ -1,4 +1,5 @@
 #include <deltatune/io/problem_io.hpp>
+#include <deltatune/base/escape.hpp>
 #include <deltatune/io/bounds_io.hpp>
 #include <deltatune/io/trajectory_csv.hpp>
 
@@ -454,11 +455,7 @@ std::string gains_to_yaml(const Gains& g, std::optional<ControllerType> controll
                           const Feedforward& ff, const std::string& out_path) {
   std::string s;
   if (controller) s += fmt::format("controller: {}\n", to_string(*controller));
-  if (!note.empty()) {
-    std::string esc;
-    for (char c : note) esc += (c == '"' ? std::string("\\\"") : (c == '\n' ? std::string(" ") : std::string(1, c)));
-    s += fmt::format("note: \"{}\"\n", esc);
-  }
+  if (!note.empty()) s += fmt::format("note: {}\n", yaml_quoted(note));
   s += "units:\n  position: joint_rad     # errors in joint-side rad\n  velocity: joint_rad_s   # velocity errors in joint-side "
        "rad/s\n  torque: joint_Nm        # joint-side N m\n";
   s += "gains:\n";
@@ -480,7 +477,8 @@ std::string gains_to_yaml(const Gains& g, std::optional<ControllerType> controll
         if (!ec && !rel.empty()) model = rel.string();
       }
     }
-    s += fmt::format("feedforward_model: \"{}\"   # nominal, or a bounds file from `fit --out` (relative to this file)\n", model);
+    s += fmt::format("feedforward_model: {}   # nominal, or a bounds file from `fit --out` (relative to this file)\n",
+                     yaml_quoted(model));
   }
   return s;
 }

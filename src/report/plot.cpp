@@ -1,5 +1,7 @@
 #include <deltatune/report/plot.hpp>
 
+#include <deltatune/base/escape.hpp>
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -39,7 +41,8 @@ int DataTable::column(const std::string& name) const {
 
 std::string DataTable::to_csv() const {
   std::string s;
-  for (std::size_t i = 0; i < columns.size(); ++i) s += (i ? "," : "") + columns[i];
+  // The header stays one line (printable_label) whatever the names: the scripts skip exactly one line of it.
+  for (std::size_t i = 0; i < columns.size(); ++i) s += (i ? "," : "") + csv_field(printable_label(columns[i]));
   s += '\n';
   s.reserve(s.size() + rows.size() * columns.size() * 14);
   for (const auto& r : rows) {
@@ -64,16 +67,8 @@ bool valid_name(const std::string& n) {
   return true;
 }
 
-/// A gnuplot double-quoted string literal (backslash and quote escaped; a newline stays a line break).
-std::string q(const std::string& s) {
-  std::string o = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') o += '\\';
-    if (c == '\n') o += "\\n";  // gnuplot's newline escape inside double quotes
-    else o += c;
-  }
-  return o + "\"";
-}
+/// Every text of a script (titles, labels, file names, colours) as a gnuplot string that expands nothing.
+std::string q(const std::string& s) { return gnuplot_string(s); }
 
 std::string num(double v) { return fmt::format("{:.9g}", v); }
 
@@ -131,11 +126,13 @@ std::string gnuplot_script(const Figure& f) {
   const int n = static_cast<int>(f.panels.size());
   const int h = f.height_px > 0 ? f.height_px : 480 + 280 * (n - 1);
   std::string s;
-  s += fmt::format("# deltatune figure '{}': {}\n", f.name, f.title);
+  // The comments carry the title and column names as one line each (gnuplot_comment): raw, a line break or a
+  // final backslash in them would start or splice in a command.
+  s += fmt::format("# deltatune figure '{}': {}\n", f.name, gnuplot_comment(f.title));
   s += fmt::format("# Data: {}.csv, columns (1-based): ", f.name);
-  for (std::size_t i = 0; i < f.data.columns.size(); ++i) s += fmt::format("{}{}={}", i ? ", " : "", i + 1, f.data.columns[i]);
+  for (std::size_t i = 0; i < f.data.columns.size(); ++i) s += fmt::format("{}{}={}", i ? ", " : "", i + 1, gnuplot_comment(f.data.columns[i]));
   s += fmt::format("\n# Redraw in this folder: gnuplot {}.gp  (writes {}.png)\n", f.name, f.name);
-  s += fmt::format("if (!exists(\"outfile\")) outfile = {}\n", q(f.name + ".png"));
+  s += fmt::format("if (!exists('outfile')) outfile = {}\n", q(f.name + ".png"));
   s += fmt::format(
       "if (strstrt(GPVAL_TERMINALS, \"pngcairo\") > 0) {{\n"
       "  set terminal pngcairo size {},{} noenhanced font \"Sans,10\"\n"

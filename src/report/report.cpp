@@ -1,5 +1,6 @@
 #include <deltatune/report/report.hpp>
 
+#include <deltatune/base/escape.hpp>
 #include <deltatune/io/problem_io.hpp>
 
 #include <fmt/format.h>
@@ -30,13 +31,6 @@ std::string trim(const std::string& s) {
   return s.substr(a, b - a + 1);
 }
 
-std::string csv_cell(const std::string& s) {
-  if (s.find_first_of(",\"\n") == std::string::npos) return s;
-  std::string o = "\"";
-  for (char c : s) o += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return o + "\"";
-}
-
 }  // namespace
 
 std::string TextTable::to_text() const {
@@ -56,13 +50,13 @@ std::string TextTable::to_csv() const {
   // (Appending in steps: GCC 12 warns falsely (-Wrestrict) on `const char* + std::string` here.)
   for (std::size_t i = 0; i < columns.size(); ++i) {
     if (i) out += ',';
-    out += csv_cell(trim(columns[i].header));
+    out += csv_field(trim(columns[i].header));
   }
   out += "\n";
   for (const auto& r : rows) {
     for (std::size_t i = 0; i < r.size(); ++i) {
       if (i) out += ',';
-      out += csv_cell(trim(r[i]));
+      out += csv_field(trim(r[i]));
     }
     out += "\n";
   }
@@ -123,21 +117,6 @@ void check_report_dir(const std::string& dir) {
 
 namespace {
 
-std::string html_escape(const std::string& s) {
-  std::string o;
-  o.reserve(s.size());
-  for (char c : s) {
-    switch (c) {
-      case '&': o += "&amp;"; break;
-      case '<': o += "&lt;"; break;
-      case '>': o += "&gt;"; break;
-      case '"': o += "&quot;"; break;
-      default: o += c;
-    }
-  }
-  return o;
-}
-
 /// Escaped HTML text in which `code` spans (backtick pairs) become <code> elements, as in the Markdown version.
 std::string html_inline(const std::string& s) {
   std::string o;
@@ -154,26 +133,22 @@ std::string html_inline(const std::string& s) {
   }
 }
 
-std::string md_cell(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    if (c == '|') o += "\\|";
-    else if (c == '\n') o += ' ';
-    else o += c;
-  }
-  return o;
-}
-
-/// Markdown text with the characters that would start emphasis escaped (underscores are common here: K_pmin,
-/// l_d; "*" likewise). Backticks stay: the texts use them for commands on purpose.
+/// Markdown text in which `code` spans (backtick pairs) stay code spans, as in the HTML version; the text around
+/// them and in them is escaped (markdown_text, markdown_code), so no input text becomes markup or raw HTML.
 std::string md_text(const std::string& s) {
   std::string o;
-  for (char c : s) {
-    if (c == '_' || c == '*') o += '\\';
-    o += c;
+  std::size_t pos = 0;
+  for (;;) {
+    const auto a = s.find('`', pos);
+    const auto b = a == std::string::npos ? a : s.find('`', a + 1);
+    if (b == std::string::npos) return o + markdown_text(s.substr(pos));
+    o += markdown_text(s.substr(pos, a - pos)) + markdown_code(s.substr(a + 1, b - a - 1));
+    pos = b + 1;
   }
-  return o;
 }
+
+/// A table cell: markdown_text escapes '|' and shows line breaks as spaces.
+std::string md_cell(const std::string& s) { return markdown_text(s); }
 
 const FigureState* state_of(const std::vector<FigureState>& st, const std::string& name) {
   for (const auto& f : st)
@@ -269,7 +244,7 @@ std::string to_html(const Document& doc, const std::vector<FigureState>& figures
 std::string to_markdown(const Document& doc, const std::vector<FigureState>& figures, const std::string& plot_note) {
   std::string m;
   m += "# " + md_text(doc.title) + "\n\n";
-  if (!doc.command.empty()) m += "Made by `" + doc.command + "`\n\n";
+  if (!doc.command.empty()) m += "Made by " + markdown_code(doc.command) + "\n\n";
   if (!plot_note.empty()) m += "> " + md_text(plot_note) + "\n\n";
   int fig_no = 0;
   for (const auto& sec : doc.sections) {
@@ -281,7 +256,7 @@ std::string to_markdown(const Document& doc, const std::vector<FigureState>& fig
         for (const auto& it : l->items) m += "- " + md_text(it) + "\n";
         m += "\n";
       } else if (const auto* pr = std::get_if<Preformatted>(&b)) {
-        m += "```text\n" + pr->text + (pr->text.empty() || pr->text.back() != '\n' ? "\n" : "") + "```\n\n";
+        m += markdown_code_block(pr->text) + "\n";
       } else if (const auto* t = std::get_if<TextTable>(&b)) {
         if (!t->caption.empty()) m += "**" + md_text(t->caption) + "**\n\n";
         m += "|";
