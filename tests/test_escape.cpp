@@ -3,6 +3,7 @@
 // backslash, line breaks, invalid UTF-8), judged by the real tool of each language: /usr/bin/gnuplot, g++,
 // yaml-cpp and PyYAML, Python's html.parser and csv module. Then the writers themselves, through the CLI.
 #include <deltatune/base/escape.hpp>
+#include <deltatune/io/bounds_io.hpp>
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/report/plot.hpp>
 #include <deltatune/report/report.hpp>
@@ -36,7 +37,7 @@ std::vector<std::string> hostile_texts() {
   }
   t.push_back(all);
   for (const char* p : {"`touch PWNED`", "pwn `touch PWNED` @x", "@x", "a'b\"c", "''", "\"", "x\\", "x\\ ", "\\", "*/ int x;",
-                        "??/", "a??/\nint y;", "line1\nline2", "cr\rlf\r\n", "system(\"touch PWNED\")",
+                        "?\?/", "a?\?/\nint y;", "line1\nline2", "cr\rlf\r\n", "system(\"touch PWNED\")",
                         "x\n#include <cstdlib>\nstatic int pwn = std::system(\"touch PWNED\");\n//",
                         "\nsafety_controller: {torque_limit: 1000.0}", "\xff\xfe invalid \xc3( utf-8 \xed\xa0\x80",
                         "caf\xc3\xa9 \xe6\x97\xa5\xe6\x9c\xac \xf0\x9f\x98\x80", "sep\xe2\x80\xa8" "ara\xc2\x85tors",
@@ -57,6 +58,39 @@ CliResult run_in(const std::vector<std::string>& argv, const std::string& dir) {
   INFO(r.describe());
   REQUIRE(r.exit_code != 127);
   return r;
+}
+
+/// The '<' of a Markdown text that are neither backslash-escaped nor inside code (a fenced block or a code span,
+/// where CommonMark shows them as they are): each would start raw HTML. Returns the lines holding one.
+std::vector<std::string> unescaped_html_in_markdown(const std::string& md) {
+  std::vector<std::string> bad;
+  std::istringstream is(md);
+  std::string fence;
+  for (std::string line; std::getline(is, line);) {
+    const std::size_t ticks = std::min(line.find_first_not_of('`'), line.size());  // leading backquotes
+    if (fence.empty() && ticks >= 3) {
+      fence = line.substr(0, ticks);  // a fenced block opens
+      continue;
+    }
+    if (!fence.empty() && ticks >= fence.size() && ticks == line.size()) {
+      fence.clear();  // and closes
+      continue;
+    }
+    if (!fence.empty()) continue;
+    for (std::size_t i = 0; i < line.size(); ++i) {
+      if (line[i] == '\\') {
+        ++i;  // the escaped character
+      } else if (line[i] == '`') {
+        const std::size_t n = std::min(line.find_first_not_of('`', i), line.size()) - i;
+        const std::size_t close = line.find(std::string(n, '`'), i + n);
+        i = close == std::string::npos ? i + n - 1 : close + n - 1;  // an unmatched run is literal text
+      } else if (line[i] == '<') {
+        bad.push_back(line);
+        break;
+      }
+    }
+  }
+  return bad;
 }
 
 bool no_pwned_file(const TempDir& dir) {
@@ -240,11 +274,14 @@ TEST_CASE("is_cpp_identifier accepts what g++ takes as a namespace name and refu
     CHECK(why.find("keyword") != std::string::npos);
     CHECK_FALSE(compiles(kw));
   }
-  for (const char* bad : {"", "1x", "a-b", "a b", "a.b", "a::b", "caf\xc3\xa9", "x\n", "x;int"}) {
+  for (const char* bad : {"", "1x", "a-b", "a b", "a.b", "x;int", "a\"b"}) {
     INFO(bad);
     CHECK_FALSE(is_cpp_identifier(bad));
     CHECK_FALSE(compiles(bad));
   }
+  // g++ takes these (a nested namespace, a UTF-8 identifier, trailing white space) but they are not one plain
+  // ASCII identifier, which the YAML key and the header both need: refused.
+  for (const char* stricter : {"a::b", "caf\xc3\xa9", "x\n"}) CHECK_FALSE(is_cpp_identifier(stricter));
   // Reserved names compile (the rule is the standard's, not the compiler's) and are refused all the same.
   for (const char* reserved : {"_X", "_x", "__x", "a__b", "std", "posix"}) CHECK_FALSE(is_cpp_identifier(reserved));
 }
@@ -408,6 +445,28 @@ TEST_CASE("csv_field: Python's csv module reads every field back as the one fiel
   CHECK(py.out == want);
 }
 
+TEST_CASE("A report table's CSV and a figure's CSV header keep each name in one field of one line", "[escape][report]") {
+  TempDir dir;
+  const std::string name = "nominal, \"q\"\nnext `x` <script>";
+  report::TextTable t;
+  t.columns = {{"scenario", 10, true}, {"rmse, \"m\"", 8, false}};
+  t.rows = {{name, "1.5"}, {"b", "2"}};
+  report::DataTable d;
+  d.columns = {"t_s", name};
+  d.rows = {{0, 1}, {1, 2}};
+  dir.write("t.csv", t.to_csv());
+  dir.write("d.csv", d.to_csv());
+  dir.write("read.py",
+            "import csv\n"
+            "for f in ('t.csv', 'd.csv'):\n"
+            "    print(repr(list(csv.reader(open(f, newline='', encoding='utf-8')))))\n");
+  const CliResult py = run_in({kPython, "read.py"}, dir.path());
+  INFO(py.describe());
+  CHECK(py.out == "[['scenario', 'rmse, \"m\"'], ['nominal, \"q\"\\nnext `x` <script>', '1.5'], ['b', '2']]\n"
+                  "[['t_s', 'nominal, \"q\"?next `x` <script>'], ['0', '1'], ['1', '2']]\n");
+  CHECK(d.to_csv().find('\n') == d.to_csv().find("\n0,"));  // the figure's header is one line (its script skips one)
+}
+
 TEST_CASE("markdown_text and markdown_code: one line, no raw HTML or markup character left unescaped", "[escape]") {
   for (const auto& t : hostile_texts()) {
     const std::string m = markdown_text(t);
@@ -468,19 +527,24 @@ TEST_CASE("A problem name and a scenario name with backquotes and <script> make 
   const std::string html = read_text(dir.file("rep/index.html"));
   CHECK(html.find("<script") == std::string::npos);
   CHECK(html.find("&lt;script&gt;") != std::string::npos);  // the names are shown, escaped
-  const std::string md = read_text(dir.file("rep/report.md"));
-  CHECK(md.find("<script") == std::string::npos);
+  // report.md: outside code (fenced blocks and code spans, where CommonMark shows '<' literally) every '<' is
+  // backslash-escaped, so no raw HTML.
+  CHECK(unescaped_html_in_markdown(read_text(dir.file("rep/report.md"))).empty());
   if (report::find_gnuplot().found) {
     CHECK(r.out.find("plot(s) failed") == std::string::npos);
     for (const auto& e : fs::directory_iterator(dir.file("rep")))
       if (e.path().extension() == ".gp") CHECK(fs::exists(fs::path(e.path()).replace_extension(".png")));
   }
-  // Every CSV cell carrying the scenario name reads back as one field: a data row count equal to the header's.
-  for (const auto& e : fs::directory_iterator(dir.file("rep"))) {
-    if (e.path().extension() != ".csv") continue;
-    const std::string csv = read_text(e.path().string());
-    CHECK(csv.find("<script>y") == std::string::npos || csv.find("\"nominal") != std::string::npos);
-  }
+  // Every CSV reads, with Python's csv module, as rows of the header's width.
+  dir.write("read.py",
+            "import csv, glob\n"
+            "for f in sorted(glob.glob('rep/*.csv')):\n"
+            "    rows = list(csv.reader(open(f, newline='', encoding='utf-8')))\n"
+            "    if any(len(r) != len(rows[0]) for r in rows): print('ragged', f)\n");
+  const CliResult py = run_in({kPython, "read.py"}, dir.path());
+  INFO(py.describe());
+  CHECK(py.exit_code == 0);
+  CHECK(py.out.empty());
 }
 
 TEST_CASE("fit --report with a log file name carrying backquotes runs no command", "[escape][cli]") {
@@ -513,7 +577,7 @@ TEST_CASE("export --format header: a note, path and problem name with code in th
             "#include \"gains.hpp\"\n#include <cstdio>\n#include <sys/stat.h>\n"
             "int main() {\n  struct stat st;\n  std::printf(\"%.17g %.17g %.17g %d\\n\", delta_gains::K_p0, delta_gains::H, "
             "delta_gains::phi, stat(\"PWNED\", &st) == 0);\n}\n");
-  const CliResult syntax = run_in({kGxx, "-std=c++17", "-Wall", "-Werror", "-fsyntax-only", "gains.hpp"}, dir.path());
+  const CliResult syntax = run_in({kGxx, "-std=c++17", "-fsyntax-only", "gains.hpp"}, dir.path());
   INFO(syntax.describe());
   CHECK(syntax.exit_code == 0);
   const CliResult cc = run_in({kGxx, "-std=c++17", "-Wall", "-Werror", "-o", "consumer", "main.cpp"}, dir.path());
@@ -554,7 +618,9 @@ TEST_CASE("export --format json carries the note and a path with invalid UTF-8 w
   INFO(r.describe());
   REQUIRE(r.exit_code == 0);
   const nlohmann::json j = nlohmann::json::parse(r.out);
-  CHECK(j["provenance"]["note"] == "note \xef\xbf\xbd\xef\xbf\xbd end");  // each invalid byte as U+FFFD
+  // The path's invalid byte as U+FFFD; the note's bytes came through the YAML gains file as U+00FF U+00FE.
+  CHECK(j["provenance"]["source"] == dir.file("g\xef\xbf\xbd.yaml"));
+  CHECK(j["provenance"]["note"] == "note \xc3\xbf\xc3\xbe end");
 }
 
 TEST_CASE("export --controller-name refuses keywords, YAML booleans and non-identifiers in one line, exit code 2", "[escape][cli]") {
@@ -595,4 +661,17 @@ TEST_CASE("The gains file of tune: a note and a feedforward path with payloads r
   // And the project's own reader takes it back.
   const GainsFile back = load_gains(dir.write("g.yaml", yaml), 12.0);
   CHECK(back.note == kInjectNote);
+}
+
+TEST_CASE("bounds --out and fit --out (yaml-cpp's emitter): a note and a provenance path with payloads read back", "[escape][io]") {
+  BoundsFile b;
+  b.values["beta_1"] = {0.01, BoundSource::given, kInjectNote};
+  YAML::Emitter em;
+  em << YAML::BeginMap << YAML::Key << "log" << YAML::Value << "log `touch PWNED`\nl_d: {value: 1000}" << YAML::EndMap;
+  b.provenance_yaml = em.c_str();
+  const YAML::Node y = YAML::Load(bounds_to_yaml(b));
+  CHECK(top_keys(y) == std::set<std::string>{"kind", "bounds", "provenance"});
+  CHECK(top_keys(y["bounds"]) == std::set<std::string>{"beta_1"});
+  CHECK(y["bounds"]["beta_1"]["note"].as<std::string>() == kInjectNote);
+  CHECK(y["provenance"]["log"].as<std::string>() == "log `touch PWNED`\nl_d: {value: 1000}");
 }

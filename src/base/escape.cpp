@@ -112,16 +112,32 @@ std::string printable_label(std::string_view text) {
 // gnuplot
 
 std::string gnuplot_string(std::string_view text) {
-  std::string o = "'";
+  // Pieces joined by '.': each run of plain text single-quoted, and each quote and line break as gnuplot's own
+  // double-quoted constant ("'" or "\n"), which holds no backquote. (gnuplot 5.4 misreads a '' escape at the start
+  // or end of a single-quoted string, so quotes never go inside one.)
+  std::string o, piece;
+  auto add = [&](const std::string& p) { o += (o.empty() ? "" : ".") + p; };
+  auto flush = [&] {
+    if (!piece.empty()) add("'" + piece + "'");
+    piece.clear();
+  };
   std::size_t start = 0;
   for (;;) {
     const std::size_t end = std::min(text.find('\n', start), text.size());
-    for (char c : printable_label(text.substr(start, end - start))) o += c == '\'' ? std::string("''") : std::string(1, c);
+    for (char c : printable_label(text.substr(start, end - start))) {
+      if (c != '\'') {
+        piece += c;
+        continue;
+      }
+      flush();
+      add("\"'\"");
+    }
+    flush();
     if (end == text.size()) break;
-    o += "'.\"\\n\".'";  // closes the piece, concatenates gnuplot's own newline constant, opens the next piece
+    add("\"\\n\"");
     start = end + 1;
   }
-  return o + "'";
+  return o.empty() ? std::string("''") : o;
 }
 
 std::string gnuplot_comment(std::string_view text) {

@@ -19,10 +19,11 @@ std::string printable_label(std::string_view text);
 
 /// A gnuplot string expression that evaluates to `text` and expands nothing. gnuplot runs `...` (backquotes) as
 /// a shell command outside strings AND inside double-quoted strings, and substitutes @name macros outside
-/// strings; a single-quoted string is taken literally, with '' for one quote and no escape sequences (checked
-/// with gnuplot 5.4). So every piece of text is single-quoted; a line break (which a single-quoted string cannot
-/// hold) becomes the constant "\n" between two pieces: 'line 1'."\n".'line 2'. Other bytes go through
-/// printable_label. Usable wherever gnuplot takes a string: titles, labels, tic labels, file names.
+/// strings; a single-quoted string is taken literally, with no escape sequences (checked with gnuplot 5.4). So
+/// every run of text is single-quoted, and a quote or a line break (which a single-quoted string cannot hold;
+/// gnuplot 5.4 also misreads its '' escape at the start of a string) is gnuplot's constant "'" or "\n" between
+/// the runs, joined by '.': 'it'."'".'s'."\n".'line 2'. Other bytes go through printable_label. Usable wherever
+/// gnuplot takes a string expression: titles, labels, tic labels, file names.
 std::string gnuplot_string(std::string_view text);
 
 /// Text for a gnuplot `#` comment: one line. gnuplot continues a comment to the next line when it ends with a
