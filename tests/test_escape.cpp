@@ -274,14 +274,14 @@ TEST_CASE("is_cpp_identifier accepts what g++ takes as a namespace name and refu
     CHECK(why.find("keyword") != std::string::npos);
     CHECK_FALSE(compiles(kw));
   }
-  for (const char* bad : {"", "1x", "a-b", "a b", "a.b", "x;int", "a\"b"}) {
+  for (const char* bad : {"1x", "a-b", "a b", "a.b", "x;int", "a\"b"}) {
     INFO(bad);
     CHECK_FALSE(is_cpp_identifier(bad));
     CHECK_FALSE(compiles(bad));
   }
-  // g++ takes these (a nested namespace, a UTF-8 identifier, trailing white space) but they are not one plain
-  // ASCII identifier, which the YAML key and the header both need: refused.
-  for (const char* stricter : {"a::b", "caf\xc3\xa9", "x\n"}) CHECK_FALSE(is_cpp_identifier(stricter));
+  // g++ takes these (an unnamed namespace, a nested one, a UTF-8 identifier, trailing white space), but they are
+  // not one plain ASCII identifier, which the YAML key and the header both need: refused.
+  for (const char* stricter : {"", "a::b", "caf\xc3\xa9", "x\n"}) CHECK_FALSE(is_cpp_identifier(stricter));
   // Reserved names compile (the rule is the standard's, not the compiler's) and are refused all the same.
   for (const char* reserved : {"_X", "_x", "__x", "a__b", "std", "posix"}) CHECK_FALSE(is_cpp_identifier(reserved));
 }
