@@ -472,7 +472,7 @@ TEST_CASE("markdown_text and markdown_code: one line, no raw HTML or markup char
     const std::string m = markdown_text(t);
     CHECK(m.find_first_of("\n\r") == std::string::npos);
     for (std::size_t i = 0; i < m.size(); ++i)
-      if (std::string("`*_[]<>&|").find(m[i]) != std::string::npos) {
+      if (std::string("`*_[]<>&").find(m[i]) != std::string::npos) {
         // each special character is preceded by an odd number of backslashes (an escape, not an escaped '\')
         std::size_t k = 0;
         while (k < i && m[i - 1 - k] == '\\') ++k;

@@ -176,12 +176,13 @@ TEST_CASE("A gnuplot script reads its CSV, skips the header and draws every seri
   std::string err;
   REQUIRE(report::is_valid(f, &err));
   const std::string gp = report::gnuplot_script(f);
-  CHECK(gp.find("plot \"demo.csv\" skip 1 using 1:2") != std::string::npos);
-  CHECK(gp.find("title \"NPD\"") != std::string::npos);
-  CHECK(gp.find("lc rgb \"#2ca02c\"") == std::string::npos);       // NPD is blue, not NPD-SMC's green
+  // Every text single-quoted (gnuplot expands backquotes in double quotes); a quote is the constant "'".
+  CHECK(gp.find("plot 'demo.csv' skip 1 using 1:2") != std::string::npos);
+  CHECK(gp.find("title 'NPD'") != std::string::npos);
+  CHECK(gp.find("lc rgb '#2ca02c'") == std::string::npos);       // NPD is blue, not NPD-SMC's green
   CHECK(gp.find(report::series_color("NPD")) != std::string::npos);
-  CHECK(gp.find("set xlabel \"t [s]\"") != std::string::npos);
-  CHECK(gp.find("Demo \\\"quoted\\\"") != std::string::npos);
+  CHECK(gp.find("set xlabel 't [s]'") != std::string::npos);
+  CHECK(gp.find("'Demo \"quoted\"'") != std::string::npos);
   CHECK(gp.find("1.5 with lines") != std::string::npos);  // the reference line and its legend entry
   // Column out of range: invalid, named.
   f.panels[0].series[0].y = 5;

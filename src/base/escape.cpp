@@ -236,7 +236,7 @@ std::string markdown_text(std::string_view text) {
   for_each_piece(
       text,
       [&](std::string_view k) {
-        if (k.size() == 1 && std::string_view("\\`*_[]<>&|").find(k[0]) != std::string_view::npos) o += '\\';
+        if (k.size() == 1 && std::string_view("\\`*_[]<>&").find(k[0]) != std::string_view::npos) o += '\\';
         o += k;
       },
       [&](unsigned char c) { o += c == '\n' || c == '\r' || c == '\t' ? ' ' : '?'; });

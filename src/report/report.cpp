@@ -147,8 +147,17 @@ std::string md_text(const std::string& s) {
   }
 }
 
-/// A table cell: markdown_text escapes '|' and shows line breaks as spaces.
-std::string md_cell(const std::string& s) { return markdown_text(s); }
+/// A table cell: no raw HTML, entity or code span, no '|' (it would end the cell), one line. Emphasis characters
+/// stay (cells hold K_pmin, payload_30g: in a cell they are plain text to every renderer the reports target).
+std::string md_cell(const std::string& s) {
+  std::string o, one_line = s;
+  for (char& c : one_line) c = c == '\n' || c == '\r' ? ' ' : c;
+  for (char c : printable_label(one_line)) {
+    if (c == '|' || c == '<' || c == '>' || c == '&' || c == '`' || c == '\\') o += '\\';
+    o += c;
+  }
+  return o;
+}
 
 const FigureState* state_of(const std::vector<FigureState>& st, const std::string& name) {
   for (const auto& f : st)

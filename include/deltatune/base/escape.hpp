@@ -74,8 +74,8 @@ bool is_yaml_plain_key(std::string_view name, std::string* why = nullptr);
 std::string html_escape(std::string_view text);
 
 /// Markdown (CommonMark) inline text that shows as `text` and is no markup: the characters that start emphasis,
-/// links, raw HTML, entities, code spans or table cells (\ ` * _ [ ] < > & |) backslash-escaped, and line breaks
-/// (which could start a heading, list or HTML block) as spaces; other bytes via printable_label.
+/// links, raw HTML, entities or code spans (\ ` * _ [ ] < > &) backslash-escaped, and line breaks (which could
+/// start a heading, list or HTML block) as spaces; other bytes via printable_label. (In a table cell, '|' too.)
 std::string markdown_text(std::string_view text);
 
 /// A Markdown code span showing `text` literally: fenced by one backquote more than its longest run of them
