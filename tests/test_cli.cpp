@@ -755,7 +755,7 @@ TEST_CASE("tune --json --out on a full device states the write error and the sav
   for (int i = 0; i < 12; ++i) CHECK(gain_value(gf.si, i) == j["gains_si"][kGainNames[i]].get<double>());
 }
 
-TEST_CASE("--seed takes a whole number 0 to 2^64-1 as written: -1 is refused, not wrapped", "[cli]") {
+TEST_CASE("A seed (--seed) takes a whole number 0 to 2^64-1 as written: -1 is refused, not wrapped", "[cli]") {
   const std::string problem = data_path(kProblem);
   for (const std::vector<std::string>& args : {std::vector<std::string>{"tune", problem, "--seed", "-1"},
                                               std::vector<std::string>{"falsify", problem, "--seed", "-1"},
@@ -773,7 +773,7 @@ TEST_CASE("--seed takes a whole number 0 to 2^64-1 as written: -1 is refused, no
   CHECK_THAT(r.out, Contains("seed 18446744073709551615,"));
 }
 
-TEST_CASE("--out - is refused where the summary is on standard output; export --out - is standard output", "[cli]") {
+TEST_CASE("An output file named - (--out -) is refused where the summary is on standard output, export --out - is standard output", "[cli]") {
   TempDir dir;
   const std::string problem = data_path(kProblem), gains = data_path(kGains);
   for (const std::vector<std::string>& args :

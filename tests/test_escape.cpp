@@ -158,7 +158,7 @@ TEST_CASE("gnuplot_string: gnuplot prints back exactly the label of every text a
   CHECK(no_pwned_file(dir));
 }
 
-TEST_CASE("gnuplot_comment: one comment line whatever the text; the next line still runs", "[escape]") {
+TEST_CASE("gnuplot_comment: one comment line whatever the text, the next line still runs", "[escape]") {
   const report::Gnuplot gp = report::find_gnuplot();
   if (!gp.found) {
     WARN("gnuplot not installed: " << gp.reason);
@@ -588,7 +588,7 @@ TEST_CASE("export --format header: a note, path and problem name with code in th
   CHECK(no_pwned_file(dir));
 }
 
-TEST_CASE("export --format ros2: a note with a line break adds no key; yaml-cpp and PyYAML read the note back", "[escape][cli]") {
+TEST_CASE("export --format ros2: a note with a line break adds no key, yaml-cpp and PyYAML read the note back", "[escape][cli]") {
   TempDir dir;
   const std::string gains = gains_with_note(dir, kInjectNote);
   const CliResult r = run_cli({"export", gains, "--format", "ros2", "--controller-name", "delta_npdsmc", "--out", dir.file("p.yaml")});

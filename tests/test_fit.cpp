@@ -1284,7 +1284,7 @@ TEST_CASE("The fit's memory grows by at most 200 B per sample of the log, so a 1
   CHECK(fixed + per_sample * gib_samples < 2e9);
 }
 
-TEST_CASE("The block-wise filters give savgol_filter's numbers exactly; a long log is identified on a subsample it names",
+TEST_CASE("The block-wise filters give savgol_filter's numbers exactly, a long log is identified on a subsample it names",
           "[fit]") {
   const Experiment& e = excitation_run();
   TempDir dir;
@@ -1538,7 +1538,7 @@ TEST_CASE("Log consistency statistics separate correct and noisy logs from flipp
   share("periodic none", fit_trace(e.trace, e, dir, none));
 }
 
-TEST_CASE("A time column in ms, us or ns without a unit is refused naming it; stating it gives the SI fit", "[fit][units]") {
+TEST_CASE("A time column in ms, us or ns without a unit is refused naming it, stating it gives the SI fit", "[fit][units]") {
   const Experiment& e = excitation_run();
   LogReadOptions lo;
   lo.gear_ratio = e.setup->problem.robot.gear_ratio;

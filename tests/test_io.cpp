@@ -846,7 +846,7 @@ TEST_CASE("An alias chain that would expand past 2^20 nodes is refused, not walk
         path + ": more than 1048576 YAML nodes (aliases counted at each use): expected a deltatune file");
 }
 
-TEST_CASE("A write the system refuses is an OutputError with its reason; a path that leads nowhere stays an InputError",
+TEST_CASE("A write the system refuses is an OutputError with its reason, a path that leads nowhere stays an InputError",
           "[io]") {
   TempDir dir;
   // sysfs takes no new files, even from root (EACCES): a folder that looks writable but refuses the file.

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <regex>
 #include <set>
@@ -114,4 +115,27 @@ TEST_CASE("layers: the check sees a back-up arrow", "[layers]") {
   std::ofstream(root / "include" / "deltatune" / "sim" / "b.hpp") << "#  include \"../robot/x.hpp\"\n";
   const auto arrows = read_arrows(root, {"robot", "sim"});
   CHECK(arrows == std::set<Arrow>{{"robot", "sim"}, {"sim", "robot"}});
+}
+
+TEST_CASE("Every test name is one ctest entry that runs its test", "[layers]") {
+  // ctest runs each test case by passing its name to this binary: a ';' splits the name into two CMake list items
+  // (two entries, each matching no test, so nothing runs), and a leading '-' is read as an option of Catch's.
+  const fs::path root = DELTATUNE_SOURCE_DIR;
+  const std::regex test_case(R"re(TEST_CASE\(\s*"([^"]*)")re");
+  int names = 0;
+  for (const auto& e : fs::directory_iterator(root / "tests")) {
+    if (e.path().extension() != ".cpp") continue;
+    std::ifstream in(e.path());
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    for (std::sregex_iterator it(text.begin(), text.end(), test_case), end; it != end; ++it) {
+      const std::string name = (*it)[1];
+      ++names;
+      INFO(e.path().filename().string() << ": \"" << name << "\"");
+      CHECK(name.find(';') == std::string::npos);
+      CHECK(!name.empty());
+      CHECK(name.front() != '-');
+      CHECK(name.front() != ' ');
+    }
+  }
+  CHECK(names > 300);  // the names were found
 }

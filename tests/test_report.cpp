@@ -662,7 +662,7 @@ TEST_CASE("certify --report: the console's summary table of (15)-(17) has the re
   CHECK(rows == 3);
 }
 
-TEST_CASE("--report into a non-empty folder deltatune did not make is refused unless --force; its own report is rewritten",
+TEST_CASE("A report (--report) into a non-empty folder deltatune did not make is refused unless --force, its own report is rewritten",
           "[report]") {
   TempDir empty, dir;
   const std::string out = dir.file("mine");
