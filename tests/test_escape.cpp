@@ -60,6 +60,12 @@ CliResult run_in(const std::vector<std::string>& argv, const std::string& dir) {
   return r;
 }
 
+/// Runs a Python script (Debian's python3, with PyYAML) in dir: the second reader of what the writers make.
+CliResult run_python(const TempDir& dir, const std::string& script) {
+  dir.write("read.py", script);
+  return run_in({kPython, "read.py"}, dir.path());
+}
+
 /// The '<' of a Markdown text that are neither backslash-escaped nor inside code (a fenced block or a code span,
 /// where CommonMark shows them as they are): each would start raw HTML. Returns the lines holding one.
 std::vector<std::string> unescaped_html_in_markdown(const std::string& md) {
@@ -318,12 +324,11 @@ TEST_CASE("yaml_quoted reads back byte-equal (yaml-cpp and PyYAML) for every byt
     if (texts[i].find("caf\xc3\xa9") == 0 || texts[i].find("sep") == 0) CHECK(y[fmt::format("k{}", i)].as<std::string>() == texts[i]);
   // PyYAML (a YAML 1.1 reader, as ROS 2's launch files use) reads the same strings as yaml-cpp.
   dir.write("q.yaml", doc);
-  dir.write("read.py",
+  const CliResult py = run_python(dir,
             "import yaml, sys\n"
             "d = yaml.safe_load(open('q.yaml', encoding='utf-8'))\n"
             "for i in range(len(d)):\n"
             "    sys.stdout.write(d['k%d' % i].encode('utf-8', 'surrogatepass').hex() + '\\n')\n");
-  const CliResult py = run_in({kPython, "read.py"}, dir.path());
   INFO(py.describe());
   CHECK(py.exit_code == 0);
   CHECK(py.out == hexes);
@@ -339,11 +344,10 @@ TEST_CASE("yaml_comment keeps every text inside its comment line (yaml-cpp and P
   CHECK(y.size() == texts.size());
   for (std::size_t i = 0; i < texts.size(); ++i) CHECK(y[fmt::format("k{}", i)].as<std::size_t>() == i);
   dir.write("c.yaml", doc);
-  dir.write("read.py",
+  const CliResult py = run_python(dir,
             "import yaml\n"
             "d = yaml.safe_load(open('c.yaml', encoding='utf-8'))\n"
             "print(len(d), all(d['k%d' % i] == i for i in range(len(d))))\n");
-  const CliResult py = run_in({kPython, "read.py"}, dir.path());
   INFO(py.describe());
   CHECK(py.out == fmt::format("{} True\n", texts.size()));
 }
@@ -357,11 +361,10 @@ TEST_CASE("is_yaml_plain_key refuses every word PyYAML or yaml-cpp reads as a bo
   for (const auto& w : words) doc += w + ": 1\n";
   dir.write("k.yaml", doc);
   // PyYAML's resolver types each key: str means it reads back as the name.
-  dir.write("read.py",
+  const CliResult py = run_python(dir,
             "import yaml\n"
             "for k in yaml.safe_load(open('k.yaml')).keys():\n"
             "    print(type(k).__name__, k)\n");
-  const CliResult py = run_in({kPython, "read.py"}, dir.path());
   INFO(py.describe());
   REQUIRE(py.exit_code == 0);
   std::set<std::string> pyyaml_strings;
@@ -393,7 +396,7 @@ TEST_CASE("html_escape: Python's html.parser finds no tag in any escaped text an
   dir.write("e.html", "<html><body>\n" + body + "</body></html>\n");
   std::string want;
   for (const auto& t : texts) want += hex_of(t) + "\n";
-  dir.write("read.py",
+  const CliResult py = run_python(dir,
             "import html.parser, sys\n"
             "class P(html.parser.HTMLParser):\n"
             "    def __init__(s):\n"
@@ -410,7 +413,6 @@ TEST_CASE("html_escape: Python's html.parser finds no tag in any escaped text an
             "            sys.stdout.write(t.hex() if ok else 'ATTR-MISMATCH'); sys.stdout.write('\\n'); s.text = None\n"
             "p = P(); p.feed(open('e.html', encoding='latin-1').read()); p.close()\n"
             "sys.stderr.write(' '.join(sorted(set(p.tags))))\n");
-  const CliResult py = run_in({kPython, "read.py"}, dir.path());
   INFO(py.describe());
   CHECK(py.err == "body html p");  // no <script> or other tag from the texts
   // html.parser turns a NUL or CR into other characters; compare the rest byte for byte.
@@ -434,12 +436,11 @@ TEST_CASE("csv_field: Python's csv module reads every field back as the one fiel
     want += "3 " + hex_of(t) + "\n";
   }
   dir.write("f.csv", csv);
-  dir.write("read.py",
+  const CliResult py = run_python(dir,
             "import csv, sys\n"
             "for row in csv.reader(open('f.csv', newline='', encoding='latin-1')):\n"
             "    ok = row[0] == 'left' and row[-1] == 'right'\n"
             "    sys.stdout.write('%d %s\\n' % (len(row) if ok else -1, row[1].encode('latin-1').hex()))\n");
-  const CliResult py = run_in({kPython, "read.py"}, dir.path());
   INFO(py.describe());
   CHECK(py.exit_code == 0);
   CHECK(py.out == want);
@@ -456,11 +457,10 @@ TEST_CASE("A report table's CSV and a figure's CSV header keep each name in one 
   d.rows = {{0, 1}, {1, 2}};
   dir.write("t.csv", t.to_csv());
   dir.write("d.csv", d.to_csv());
-  dir.write("read.py",
+  const CliResult py = run_python(dir,
             "import csv\n"
             "for f in ('t.csv', 'd.csv'):\n"
             "    print(repr(list(csv.reader(open(f, newline='', encoding='utf-8')))))\n");
-  const CliResult py = run_in({kPython, "read.py"}, dir.path());
   INFO(py.describe());
   CHECK(py.out == "[['scenario', 'rmse, \"m\"'], ['nominal, \"q\"\\nnext `x` <script>', '1.5'], ['b', '2']]\n"
                   "[['t_s', 'nominal, \"q\"?next `x` <script>'], ['0', '1'], ['1', '2']]\n");
@@ -536,12 +536,11 @@ TEST_CASE("A problem name and a scenario name with backquotes and <script> make 
       if (e.path().extension() == ".gp") CHECK(fs::exists(fs::path(e.path()).replace_extension(".png")));
   }
   // Every CSV reads, with Python's csv module, as rows of the header's width.
-  dir.write("read.py",
+  const CliResult py = run_python(dir,
             "import csv, glob\n"
             "for f in sorted(glob.glob('rep/*.csv')):\n"
             "    rows = list(csv.reader(open(f, newline='', encoding='utf-8')))\n"
             "    if any(len(r) != len(rows[0]) for r in rows): print('ragged', f)\n");
-  const CliResult py = run_in({kPython, "read.py"}, dir.path());
   INFO(py.describe());
   CHECK(py.exit_code == 0);
   CHECK(py.out.empty());
@@ -601,12 +600,11 @@ TEST_CASE("export --format ros2: a note with a line break adds no key, yaml-cpp 
   CHECK(p["provenance"]["note"].as<std::string>() == kInjectNote);
   CHECK(p["provenance"]["source"].as<std::string>() == gains);
   CHECK(top_keys(p["provenance"]) == std::set<std::string>{"source", "seed", "note"});
-  dir.write("read.py",
+  const CliResult py = run_python(dir,
             "import yaml\n"
             "d = yaml.safe_load(open('p.yaml', encoding='utf-8'))\n"
             "print(sorted(d.keys()), sorted(d['delta_npdsmc'].keys()))\n"
             "print(d['delta_npdsmc']['ros__parameters']['provenance']['note'].encode().hex())\n");
-  const CliResult py = run_in({kPython, "read.py"}, dir.path());
   INFO(py.describe());
   CHECK(py.out == "['delta_npdsmc'] ['ros__parameters']\n" + hex_of(kInjectNote) + "\n");
 }
