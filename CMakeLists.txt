@@ -38,6 +38,10 @@ if(DELTATUNE_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
+# The developer-invariant checks of base/check.hpp: on in the sanitized and Debug builds, compiled out of Release.
+if(DELTATUNE_SANITIZE OR CMAKE_BUILD_TYPE STREQUAL "Debug")
+  add_compile_definitions(DELTATUNE_ENABLE_ASSERTS)
+endif()
 
 # The library: everything a test needs. The CLI only parses, calls and prints.
 # Library sources: every .cpp under src/ except the CLI (one folder per module, docs/design.md §2).
@@ -50,7 +54,7 @@ target_include_directories(deltatune_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRE
 set_target_properties(deltatune_core PROPERTIES EXPORT_NAME core)
 # Lets tests forbid Eigen heap allocation (Eigen::internal::set_is_malloc_allowed(false)) around a simulation.
 target_compile_definitions(deltatune_core PUBLIC EIGEN_RUNTIME_NO_MALLOC)
-target_link_libraries(deltatune_core PUBLIC Eigen3::Eigen fmt::fmt PRIVATE yaml-cpp NLopt::nlopt Ceres::ceres hwy::hwy)
+target_link_libraries(deltatune_core PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json PRIVATE yaml-cpp NLopt::nlopt Ceres::ceres hwy::hwy)
 # No fused multiply-add anywhere in the library: the batched simulator (src/sim/batch_kernel.cpp) must compute what
 # the scalar one computes, operation for operation, on every instruction set it is compiled for.
 target_compile_options(deltatune_core PRIVATE -ffp-contract=off)

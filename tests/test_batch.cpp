@@ -1,5 +1,6 @@
 // Batched simulator (sim/batch.hpp): every lane equals simulate() of its scenario and gains, bit for bit, whatever
 // the lane does (finishes, saturates, diverges, leaves the workspace), for every integrator, law and kernel width.
+#include <deltatune/io/problem_io.hpp>
 #include <deltatune/sim/batch.hpp>
 #include <deltatune/sim/experiment.hpp>
 
@@ -14,7 +15,7 @@
 #include <tuple>
 #include <fmt/format.h>
 
-#include "../src/common/spread.hpp"
+#include "../src/sim/spread_simulations.hpp"
 #include "../src/sim/batch_kernel.hpp"
 #include "../src/sim/disturbance_signal.hpp"
 #include "test_helpers.hpp"

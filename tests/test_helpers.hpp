@@ -9,6 +9,7 @@
 #include <deltatune/trajectory/trajectory.hpp>
 
 #include <Eigen/Core>
+#include <fmt/format.h>
 
 #include <cerrno>
 #include <chrono>

@@ -86,10 +86,8 @@ TEST_CASE("layers: every include runs from a higher floor to a lower one, as doc
     CHECK(floor.count(m) == 1);
   }
 
-  // Arrows that still run sideways or back up (each is work to remove, never to add to).
-  const std::set<Arrow> known = {
-      {"fit", "io"}, {"sim", "io"}, {"theorem", "common"}, {"theorem", "io"},
-  };
+  // Arrows that still run sideways or back up (each is work to remove, never to add to): none left.
+  const std::set<Arrow> known = {};
 
   std::set<Arrow> bad, found_known;
   for (const auto& a : read_arrows(root, modules)) {

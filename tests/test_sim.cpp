@@ -1,4 +1,5 @@
 // Simulator: allocation-free steps, integrator accuracy, the exact lumped disturbance (3), statuses.
+#include <deltatune/io/problem_io.hpp>
 #include <deltatune/sim/experiment.hpp>
 #include <deltatune/theorem/bounds.hpp>
 #include <deltatune/theorem/margins.hpp>

@@ -3,6 +3,7 @@
 // Small helpers shared by the subcommands: option validation and default data paths.
 
 #include <deltatune/io/bounds_io.hpp>
+#include <deltatune/io/json_io.hpp>
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/sim/simulator.hpp>
 #include <deltatune/tune/tuner.hpp>
@@ -160,7 +161,7 @@ inline void check_out_dir(const std::string& dir, const char* opt = "--out") {
     throw InputError(fmt::format("{} {}: cannot create or write to this folder", opt, dir));
 }
 
-using json = nlohmann::ordered_json;
+using json = Json;
 
 /// A parsed subcommand and what to run when it was given.
 struct Command {
@@ -198,29 +199,6 @@ inline std::string ranks_text() {
 }
 /// The cluster for a command that spreads its work: null when this process runs alone.
 inline const Cluster* spread_cluster() { return cli_cluster().size() > 1 ? &cli_cluster() : nullptr; }
-
-/// JSON of the common types, shared by every command's --json output.
-inline json vec_json(const Vec3& v) { return json::array({v[0], v[1], v[2]}); }
-/// A JSON number, or null for a non-finite value (JSON has no NaN; no NaN is ever printed as a result).
-inline json jnum(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
-inline json mat_json(const Mat3& m) {
-  json a = json::array();
-  for (int i = 0; i < 3; ++i) a.push_back({m(i, 0), m(i, 1), m(i, 2)});
-  return a;
-}
-inline json gains_json(const Gains& g) {
-  json j;
-  for (int i = 0; i < 12; ++i) j[kGainNames[i]] = gain_value(g, i);
-  j["switching"] = g.switching == Switching::sat ? "sat" : "sgn";
-  j["boundary_layer"] = g.phi;
-  return j;
-}
-inline json metrics_json(const Metrics& m) {
-  return json{{"rmse_x", m.rmse_x}, {"rmse_y", m.rmse_y}, {"rmse_z", m.rmse_z}, {"rmse", m.rmse},
-              {"max_error", m.max_error}, {"final_error", m.final_error}, {"rms_torque", m.rms_torque},
-              {"peak_torque", m.peak_torque}, {"chattering", m.chattering}, {"saturated_fraction", m.saturated_fraction},
-              {"max_qdot_norm", m.max_qdot_norm}, {"max_d_norm", m.max_d_norm}};
-}
 
 /// The paper's gain set for a controller (configs/paper-*.yaml).
 inline std::string default_gains_path(ControllerType c) {

@@ -1,6 +1,6 @@
 #include <deltatune/falsify/sample_statistics.hpp>
 
-#include "../common/spread.hpp"
+#include "../sim/spread_simulations.hpp"
 
 #include <cmath>
 #include <limits>

@@ -1,6 +1,6 @@
 #include <deltatune/fit/fit.hpp>
 #include <deltatune/fit/log_checks.hpp>
-#include <deltatune/io/problem_io.hpp>
+#include <deltatune/sim/problem.hpp>
 
 #include <yaml-cpp/yaml.h>
 

@@ -1,6 +1,6 @@
 #include <deltatune/fit/log.hpp>
-#include <deltatune/io/text_file.hpp>
-#include <deltatune/io/problem_io.hpp>
+#include <deltatune/base/text_file.hpp>
+#include <deltatune/sim/problem.hpp>
 
 #include <algorithm>
 #include <cctype>

@@ -1,5 +1,5 @@
 #include <deltatune/fit/log_checks.hpp>
-#include <deltatune/io/problem_io.hpp>
+#include <deltatune/sim/problem.hpp>
 
 #include <algorithm>
 #include <cmath>

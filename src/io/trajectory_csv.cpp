@@ -1,4 +1,4 @@
-#include <deltatune/io/text_file.hpp>
+#include <deltatune/base/text_file.hpp>
 #include <deltatune/io/trajectory_csv.hpp>
 #include <deltatune/io/problem_io.hpp>
 

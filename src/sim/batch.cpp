@@ -1,4 +1,5 @@
 #include <deltatune/sim/batch.hpp>
+#include <deltatune/base/check.hpp>
 
 #include "batch_kernel.hpp"
 
@@ -27,6 +28,8 @@ std::vector<SimResult> simulate_batch(const DeltaModel& nominal, const Trajector
     throw std::invalid_argument("simulate_batch: width must be 1, 4 or 8 (0: 8)");
   if (gains.size() != scenarios.size())
     throw std::invalid_argument("simulate_batch: one gain set per scenario expected");
+  DELTATUNE_DEMAND(std::abs(traj.period() - options.period) <= 1e-12 * options.period,
+                   "the trajectory was sampled at another period than the loop's (SimOptions::period)");
   std::vector<SimResult> out(scenarios.size());
   if (width == 1) {
     for (std::size_t i = 0; i < scenarios.size(); ++i)

@@ -1,4 +1,5 @@
 #include <deltatune/sim/simulator.hpp>
+#include <deltatune/base/check.hpp>
 
 #include "disturbance_signal.hpp"
 #include "run_record.hpp"
@@ -166,6 +167,8 @@ struct PlantOde {
 
 SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, ControllerType type, const Gains& g,
                    const Scenario& scenario, const SimOptions& opt) {
+  DELTATUNE_DEMAND(std::abs(traj.period() - opt.period) <= 1e-12 * opt.period,
+                   "the trajectory was sampled at another period than the loop's (SimOptions::period)");
   SimResult res;
   const PlantSpec& ps = scenario.plant;
   const DeltaModel plant(plant_params(nominal.params(), ps));

@@ -1,7 +1,8 @@
 // The inequalities (15)-(17) with their terms, margins and single-gain fixes (docs/design.md §8).
 #include <deltatune/theorem/certificate.hpp>
 
-#include "../common/spread.hpp"
+#include "../sim/spread_simulations.hpp"
+#include "evidence_codec.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,7 +1,7 @@
 // Sampled-data margins of the linearised loop (see margins.hpp for the loop and the figures).
 #include <deltatune/theorem/margins.hpp>
 
-#include "../common/spread.hpp"
+#include "../sim/spread_simulations.hpp"
 
 #include <algorithm>
 #include <array>

@@ -4,7 +4,7 @@
 
 #include <nlopt.hpp>
 
-#include "../common/spread.hpp"
+#include "../sim/spread_simulations.hpp"
 
 #include <algorithm>
 #include <chrono>

@@ -29,7 +29,7 @@
 #include <deltatune/fit/identify.hpp>
 #include <deltatune/fit/log.hpp>
 #include <deltatune/fit/savgol.hpp>
-#include <deltatune/io/bounds_io.hpp>
+#include <deltatune/theorem/bound_values.hpp>
 #include <deltatune/robot/delta_model.hpp>
 
 #include <array>

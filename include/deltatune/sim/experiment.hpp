@@ -2,7 +2,7 @@
 // Runs built from a problem: the nominal model and the sampled trajectory together, and the controller
 // comparison behind `compare` (the analogue of the paper's Tables 2 and 3).
 
-#include <deltatune/io/problem_io.hpp>
+#include <deltatune/sim/problem.hpp>
 #include <deltatune/sim/simulator.hpp>
 
 #include <memory>

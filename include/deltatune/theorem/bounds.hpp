@@ -27,8 +27,8 @@
 // its source, and divides beta_1. alpha_traj is not scaled: it is a property of the desired trajectory, known
 // exactly at the control samples.
 
-#include <deltatune/io/bounds_io.hpp>
-#include <deltatune/io/problem_io.hpp>
+#include <deltatune/theorem/bound_values.hpp>
+#include <deltatune/sim/problem.hpp>
 #include <deltatune/robot/delta_model.hpp>
 #include <deltatune/trajectory/trajectory.hpp>
 
@@ -62,7 +62,7 @@ struct BoundsOptions {
 /// One constant of the theorem with its provenance.
 struct BoundEstimate {
   double value = 0;         ///< the value the theorem uses: raw * safety (raw / safety for beta_1)
-  std::string unit;         ///< SI, joint side (bound_unit() of io/bounds_io.hpp)
+  std::string unit;         ///< SI, joint side (bound_unit() of theorem/bound_values.hpp)
   std::string source;       ///< "estimated" | "fitted" | "given"
   std::string method;       ///< how the number was obtained, e.g. "grid 8000 + LN_BOBYQA from 6 starts"
   long samples = 0;         ///< model (or trajectory) evaluations behind the number; 0 when given

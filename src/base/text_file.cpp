@@ -1,5 +1,5 @@
-#include <deltatune/io/text_file.hpp>
-#include <deltatune/io/problem_io.hpp>
+#include <deltatune/base/text_file.hpp>
+#include <deltatune/base/errors.hpp>
 
 #include <array>
 #include <filesystem>
