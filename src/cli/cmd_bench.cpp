@@ -387,12 +387,11 @@ int run_tune_bench(const BenchArgs& args) {
     for (int width : widths)
       benchmark::RegisterBenchmark(name(threads, width).c_str(), [&, threads, width](benchmark::State& st) {
         for (auto _ : st) {
-          TuneRequest req;
-          req.config_path = config;
-          req.budget = args.tune_budget;
-          req.threads = threads;
-          req.batch_width = width;
-          TuneRun r = run_tune(setup, req);
+          TuneJobOptions job = read_tune_job_options(setup, config);
+          job.budget = args.tune_budget;
+          job.threads = threads;
+          job.batch_width = width;
+          TuneJobResult r = run_tune_job_cli(setup, job);
           results[{threads, width}] = r.summary;
         }
       })->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();

@@ -75,22 +75,6 @@ void print_set(const FalsifyTarget& t) {
   fmt::print("Spec: {}; every run must complete\n", clauses);
 }
 
-json clauses_json(const std::vector<ClauseValue>& cs) {
-  json a = json::array();
-  for (const ClauseValue& c : cs)
-    a.push_back({{"clause", c.name}, {"unit", c.unit}, {"value", jnum(c.value)}, {"bound", c.bound}, {"rho", jnum(c.rho)}});
-  return a;
-}
-
-json result_json(const FalsifyTarget& t, const FalsifyResult& r) {
-  json point = json::object();
-  for (std::size_t i = 0; i < t.set.dims.size(); ++i) point[t.set.dims[i].name] = r.worst.values[i];
-  return {{"method", to_string(r.method)}, {"seed", r.seed}, {"threads", r.threads}, {"evaluations", r.evaluations},
-          {"wall_s", r.wall_s}, {"termination", to_string(r.termination)}, {"message", r.message},
-          {"counterexample", r.counterexample()}, {"worst_rho", jnum(r.worst.rho)}, {"binding", r.worst.binding},
-          {"worst_point", point}, {"worst_status", to_string(r.worst.run.status)}, {"clauses", clauses_json(r.worst.clauses)}};
-}
-
 int cmd_falsify(const FalsifyArgs& a) {
   // From the start: a Ctrl-C (or mpirun's SIGTERM) during the set-up stops the search at its first check.
   const StopOnSignals stop_on_signals;
@@ -144,13 +128,8 @@ int cmd_falsify(const FalsifyArgs& a) {
   }
 
   if (a.json) {
-    json j{{"problem", setup.problem.name}, {"problem_file", a.problem}, {"gains_file", a.gains}, {"controller", to_string(type)},
-           {"budget", a.budget}, {"result", result_json(target, r)}, {"out", a.out}};
-    if (baseline) j["random_baseline"] = result_json(target, *baseline);
-    if (samples)
-      j["sampled_plants"] = {{"count", samples->runs.size()}, {"meeting", samples->meeting}, {"fraction", samples->fraction},
-                             {"wilson_95", {samples->ci_lo, samples->ci_hi}}};
-    fmt::print("{}\n", j.dump(2));
+    const FalsifyJsonCommand c{setup.problem.name, a.problem, a.gains, a.out, type, a.budget};
+    fmt::print("{}", json_text(falsify_json(c, target, r, baseline ? &*baseline : nullptr, samples ? &*samples : nullptr)));
   } else {
     fmt::print("\n{} evaluations in {:.2f} s ({:.0f} per s), termination {}: {}\n", r.evaluations, r.wall_s,
                r.wall_s > 0 ? r.evaluations / r.wall_s : 0.0, to_string(r.termination), r.message);

@@ -49,65 +49,7 @@ struct FitArgs {
   ReportFlag report;  // fit --report [DIR]
 };
 
-json bound_json(const FitBound& b, const char* unit) { return json{{"value", jnum(b.value)}, {"unit", unit}, {"note", b.note}}; }
-
-json summary_json(const FitSummary& s, const FitArgs& a) {
-  json params = json::array();
-  for (const auto& p : s.parameters)
-    params.push_back({{"name", p.name}, {"unit", p.unit}, {"nominal", jnum(p.nominal)}, {"value", jnum(p.value)},
-                      {"std_error", p.std_error ? jnum(*p.std_error) : json(nullptr)}, {"status", to_string(p.status)},
-                      {"note", p.note}});
-  json periodic = json::array();
-  for (const auto& pc : s.periodic) {
-    json se = json::array();
-    for (const auto& v : pc.amplitude_se) se.push_back(v ? jnum(*v) : json(nullptr));
-    periodic.push_back({{"frequency_Hz", pc.frequency}, {"detected", pc.detected},
-                        {"residual_share", jnum(pc.residual_share)},
-                        {"amplitude_Nm", {pc.amplitude[0], pc.amplitude[1], pc.amplitude[2]}},
-                        {"amplitude_std_error_Nm", se}, {"phase_rad", {pc.phase[0], pc.phase[1], pc.phase[2]}}});
-  }
-  json bounds{{"mu", bound_json(s.mu, "N m s/rad")}, {"K_c", bound_json(s.K_c, "kg m^2/rad")}, {"V_m", bound_json(s.V_m, "rad/s")},
-              {"l_d", s.l_d ? bound_json(*s.l_d, "N m") : json(nullptr)}};
-  if (s.beta_1) bounds["beta_1"] = bound_json(*s.beta_1, "kg m^2");
-  if (s.beta_2) bounds["beta_2"] = bound_json(*s.beta_2, "kg m^2");
-  if (s.K_G) bounds["K_G"] = bound_json(*s.K_G, "N m");
-  const FitOptions& o = s.options;
-  return json{
-      {"schema", "deltatune-fit/1"},
-      {"termination", to_string(s.termination)},
-      {"message", s.message},
-      {"problem_file", a.problem},
-      {"log", {{"file", s.log_path}, {"samples", s.samples}, {"t_start_s", s.t_start}, {"t_end_s", s.t_end},
-               {"period_s", s.period}, {"jitter", s.jitter}, {"units", {{"t", s.units.t}, {"q", s.units.q}, {"tau", s.units.tau}}},
-               {"torques", s.has_torque}, {"velocities", s.has_velocity},
-               {"velocity_check_rms_rad_s", s.velocity_check_rms ? jnum(*s.velocity_check_rms) : json(nullptr)}}},
-      {"options", {{"window", o.filter.window}, {"order", o.filter.order}, {"torque_hold", a.torque_hold},
-                   {"identify", o.identify}, {"reference", to_string(o.reference)}, {"quantile", o.quantile},
-                   {"coulomb_velocity_rad_s", o.coulomb_velocity}, {"min_speed_rad_s", o.min_speed},
-                   {"loss", to_string(o.loss)}, {"hf_correction", o.torque_hf_correction}, {"periodic", a.periodic}}},
-      {"identification", {{"run", s.identification_run}, {"solver", to_string(s.solver)},
-                          {"solver_message", s.solver_message}, {"iterations", s.iterations},
-                          {"residuals", s.identification_rows}, {"samples", s.identification_samples},
-                          {"sample_stride", s.identification_stride}, {"residual_rms_Nm", jnum(s.residual_rms)},
-                          {"sigma_Nm", jnum(s.sigma)}, {"loss_scale_Nm", jnum(s.loss_scale)},
-                          {"condition_number", jnum(s.condition_number)}, {"parameters", params},
-                          {"periodic_disturbance", periodic}}},
-      {"reference_model", {{"I_b", s.reference_model.I_b}, {"m_nt", s.reference_model.m_nt}, {"k_b", s.reference_model.k_b}}},
-      {"bounds", bounds},
-      {"l_d_quantile", s.l_d_quantile ? json{{"q", o.quantile}, {"value", *s.l_d_quantile},
-                                             {"upper_95", s.l_d_quantile_upper ? json(*s.l_d_quantile_upper) : json(nullptr)}}
-                                      : json(nullptr)},
-      {"hf_correction_applied", s.hf_correction_applied},
-      {"notes", s.notes},
-      {"warnings", s.warnings},
-      {"checks", {{"motion_time_s", jnum(s.motion_time)}, {"window_motion_share", jnum(s.window_share)},
-                  {"torque_model_ratio", s.torque_scale ? jnum(*s.torque_scale) : json(nullptr)},
-                  {"velocity_derivative_ratio", s.velocity_scale ? jnum(*s.velocity_scale) : json(nullptr)}}},
-      {"out", a.out.empty() ? json(nullptr) : json(a.out)},
-      {"wall_time_s", {{"total", s.time_total}, {"filters", s.time_filter}, {"identification", s.time_identify},
-                       {"ceres_setup", s.time_ceres_setup}, {"ceres_solve", s.time_ceres_solve},
-                       {"covariance", s.time_covariance}, {"bounds", s.time_bounds}}}};
-}
+FitJsonCommand fit_json_command(const FitArgs& a) { return {a.problem, a.torque_hold, a.periodic, a.out}; }
 
 // The odd number of samples closest to a window of S seconds at period T (at least 3).
 int window_samples(double S, double T) {
@@ -262,14 +204,14 @@ int run_fit(FitArgs& a) {
   };
 
   if (s.termination != FitSummary::Termination::success) {
-    if (a.json) fmt::print("{}\n", summary_json(s, a).dump(2));
+    if (a.json) fmt::print("{}", json_text(fit_json(s, fit_json_command(a))));
     else fmt::print("{}{}\nNo bounds file written.\n", s.FullReport(), s.message);
     write_report();
     return 1;
   }
   if (!a.out.empty()) write_file_atomic(a.out, bounds_to_yaml(fit_bounds_file(s, a.problem)));
   if (a.json) {
-    fmt::print("{}\n", summary_json(s, a).dump(2));
+    fmt::print("{}", json_text(fit_json(s, fit_json_command(a))));
     write_report();
     return 0;
   }

@@ -41,22 +41,6 @@ struct TuneArgs {
   ReportFlag report;
 };
 
-std::string history_csv(const TuneSummary& s, const TuneConfig& cfg) {
-  std::string out = "eval,phase";
-  for (const FreeGain& f : cfg.free) out += fmt::format(",{}", tunable_name(f.index));
-  out += ",cost";
-  for (const auto& n : s.constraint_names) out += "," + n;
-  out += ",feasible,skipped,wall_s\n";
-  for (const Evaluation& e : s.history) {
-    out += fmt::format("{},{}", e.index, e.phase);
-    for (double v : e.values) out += fmt::format(",{:.10g}", v);
-    out += fmt::format(",{:.10g}", e.cost);
-    for (double c : e.constraints) out += fmt::format(",{:.6g}", c);
-    out += fmt::format(",{},{},{:.4f}\n", e.feasible ? 1 : 0, e.skipped ? 1 : 0, e.wall_s);
-  }
-  return out;
-}
-
 // One line on the sampled-data margins of the result: the worst case over J x the gain box.
 std::string margins_line(const MarginAnalysis& m, bool enforced) {
   const int d = m.loop.delay, x = m.targets.extra_delay;
@@ -65,17 +49,6 @@ std::string margins_line(const MarginAnalysis& m, bool enforced) {
                      m.worst_pm_deg, m.worst_gm_db, m.worst_ms, m.worst_delay_margin_periods, d, x,
                      m.worst_spectral_radius_extra < 1.0 ? "yes" : "NO", m.targets.pm_deg, m.targets.gm_db, m.targets.ms,
                      enforced ? (m.holds ? "met" : "MISSED") : "not enforced: constraints.margins off");
-}
-
-json margins_json(const MarginAnalysis& m, bool enforced) {
-  const json targets{{"pm_deg", m.targets.pm_deg}, {"gm_db", m.targets.gm_db}, {"ms", m.targets.ms},
-                     {"extra_delay", m.targets.extra_delay}};
-  return {{"enforced", enforced}, {"holds", m.holds}, {"targets", targets}, {"delay", m.loop.delay}, {"extra_delay", m.targets.extra_delay},
-          {"worst_pm_deg", jnum(m.worst_pm_deg)}, {"worst_gm_db", jnum(m.worst_gm_db)}, {"worst_ms", jnum(m.worst_ms)},
-          {"worst_delay_margin_periods", jnum(m.worst_delay_margin_periods)},
-          {"worst_spectral_radius", jnum(m.worst_spectral_radius)},
-          {"worst_spectral_radius_extra", jnum(m.worst_spectral_radius_extra)}, {"binding", m.binding},
-          {"failures", m.failures}};
 }
 
 /// Where the gains went when the gains file (or the --history that goes with it) could not be written.
@@ -113,92 +86,17 @@ std::string lost_write_line(const TuneWrite& w, bool gains_due, const char* prin
 
 }  // namespace
 
-namespace {
-
-// --pm, --gm, --ms, --extra-delay replace the config's margin targets; checked as certify checks its own.
-void apply_margin_overrides(const TuneRequest& r, TuneConfig& cfg) {
-  if (!r.pm_deg && !r.gm_db && !r.ms && !r.extra_delay) return;
-  MarginTargets t = cfg.margins.value_or(MarginTargets{});
-  if (r.pm_deg) t.pm_deg = *r.pm_deg;
-  if (r.gm_db) t.gm_db = *r.gm_db;
-  if (r.ms) t.ms = *r.ms;
-  if (r.extra_delay) t.extra_delay = *r.extra_delay;
-  check_margin_options(t);
-  cfg.margins = t;
-}
-
-}  // namespace
-
-TuneRun run_tune(const ProblemSetup& setup, const TuneRequest& req) {
-  const std::string& config_path = req.config_path;
-  const std::string& feedforward = req.feedforward;
-  const std::string& feedforward_model = req.feedforward_model;
-  check_tune_options(req.budget, req.threads);
-  TuneRun run;
-  run.cfg = load_tune_config(config_path, setup.problem.robot.gear_ratio);
-  if (req.controller) run.cfg.controller = *req.controller;
-  apply_margin_overrides(req, run.cfg);
-  if (req.start) {
-    run.cfg.start = *req.start;
-    run.cfg.start_source = "the previous round's tuned gains";
-  }
-  if (!run.cfg.scenarios.empty())
-    run.cfg.scenarios.insert(run.cfg.scenarios.end(), req.extra_scenarios.begin(), req.extra_scenarios.end());
-  // --feedforward and --feedforward-model override the config's (and its start file's) feedforward.
-  if (!feedforward.empty()) {
-    try {
-      run.cfg.feedforward.kind = parse_feedforward_kind(feedforward);
-    } catch (const std::invalid_argument& e) {
-      throw InputError(std::string("--feedforward: ") + e.what());
-    }
-  }
-  if (!feedforward_model.empty() && feedforward_model != "nominal") {
-    if (!fs::is_regular_file(feedforward_model))
-      throw InputError(fmt::format("--feedforward-model {}: no such file (expected nominal or a bounds file from `fit --out`)",
-                                   feedforward_model));
-    try {
-      run.cfg.feedforward.model = load_feedforward_model(feedforward_model);
-    } catch (const InputError& e) {
-      throw InputError(fmt::format("--feedforward-model: {}", e.what()));
-    }
-    run.cfg.feedforward.source = feedforward_model;
-  } else if (feedforward_model == "nominal") {
-    run.cfg.feedforward.model.reset();
-    run.cfg.feedforward.source = "nominal";
-  }
-  for (const auto& n : run.cfg.scenarios) {
-    try {
-      (void)setup.problem.scenario(n);
-    } catch (const InputError&) {
-      std::string list;
-      for (const auto& s : setup.problem.scenarios) list += (list.empty() ? "" : ", ") + s.name;
-      throw InputError(fmt::format("{}: objective.scenarios: no scenario named '{}' in {}: expected one of {}", config_path, n,
-                                   setup.problem.path, list));
-    }
-  }
-  try {
-    run.bounds = estimate_bounds(setup.model, setup.trajectory, run.cfg.bounds, setup.problem.joint_box);
-  } catch (const std::invalid_argument& e) {
-    throw InputError(fmt::format("{}: bounds: {}", config_path, e.what()));
-  }
-  if (!req.bounds_path.empty()) {
-    const BoundsFile bf = load_bounds(req.bounds_path);
-    apply_bounds_file(run.bounds, bf);
-    // certify's own up-front check: with V_m below the reference's speed no gain set can be certified, so the
-    // search would spend its whole budget before saying so.
-    if (bf.get("V_m")) check_v_m_covers_reference(run.bounds, fmt::format("{}: bounds.V_m.value {}", bf.path, run.bounds.V_m.raw));
-  }
-  if (run.cfg.l_d) run.fixed_l_d = *run.cfg.l_d;
-  else if (run.bounds.l_d) run.fixed_l_d = run.bounds.l_d->value;
-
-  TuneOptions o;
-  o.seed = req.seed;
-  o.threads = req.threads;
-  o.batch_width = req.batch_width;
-  if (req.budget > 0) o.budget = static_cast<int>(req.budget);
+TuneJobOptions read_tune_job_options(const ProblemSetup& setup, const std::string& config_path) {
+  TuneJobOptions o;
+  o.config = load_tune_config(config_path, setup.problem.robot.gear_ratio);
+  o.config_path = config_path;
   o.stop = &stop_requested();
   o.cluster = spread_cluster();
-  if (req.progress) {
+  return o;
+}
+
+TuneJobResult run_tune_job_cli(const ProblemSetup& setup, TuneJobOptions o, bool progress) {
+  if (progress) {
     auto last = std::make_shared<double>(-1.0);
     o.progress = [last](long evals, long total, double best, bool feasible, double wall) {
       if (wall - *last < 0.1 && evals < total) return;
@@ -208,31 +106,9 @@ TuneRun run_tune(const ProblemSetup& setup, const TuneRequest& req) {
                  feasible ? "feasible" : "(infeasible)", best, wall, eta);
     };
   }
-  {
-    const StopOnSignals stop_on_signals;
-    run.summary = tune(setup, run.cfg, run.bounds, run.fixed_l_d, o);
-  }
-  if (req.progress) fmt::print(stderr, "\n");
-
-  // Re-check the result with certify's own code, with the l_d the constraints used.
-  TheoremBounds b = run.bounds;
-  if (!b.l_d) {
-    BoundEstimate ld;
-    ld.value = ld.raw = run.summary.best_result.l_d_used;
-    ld.unit = "N m";
-    ld.source = "simulated";
-    ld.method = fmt::format("{} x max ||d(t)|| over the scenario runs of these gains", run.cfg.l_d_safety);
-    b.l_d = ld;
-  }
-  const Gains tg = theorem_gains(run.cfg.controller, run.summary.best);
-  run.certificate = check_theorem(tg, b, alpha_traj(setup.trajectory, tg.lambda));
-  std::vector<Scenario> scs;
-  if (run.cfg.scenarios.empty()) scs = setup.problem.scenarios;
-  else for (const auto& n : run.cfg.scenarios) scs.push_back(setup.problem.scenario(n));
-  SimOptions so = setup.problem.sim;
-  so.feedforward = run.cfg.feedforward;  // the evidence runs the loop that was tuned, feedforward included
-  if (req.with_evidence) run.evidence = collect_evidence(setup.model, setup.trajectory, run.cfg.controller, run.summary.best, scs, b, so);
-  run.bounds = b;
+  const StopOnSignals stop_on_signals;
+  TuneJobResult run = run_tune_job(setup, o);
+  if (progress) fmt::print(stderr, "\n");
   return run;
 }
 
@@ -252,14 +128,14 @@ bool same_tunables(const Gains& a, const Gains& b) {
 // the scenarios (setup's problem) and tune again from the last gains; stop when falsify finds nothing, after
 // a.falsify_rounds rounds, or on Ctrl-C. Returns the last round's run; *falsified says whether its gains were
 // still falsified.
-TuneRun run_tune_rounds(ProblemSetup& setup, TuneRequest req, const TuneArgs& a, std::vector<report::FalsifyRound>& rounds,
-                        bool* falsified) {
-  TuneRun run;
+TuneJobResult run_tune_rounds(ProblemSetup& setup, TuneJobOptions req, bool progress, const TuneArgs& a,
+                              std::vector<FalsifyRound>& rounds, bool* falsified) {
+  TuneJobResult run;
   *falsified = false;
   std::optional<Gains> previous;
   for (int k = 1; k <= a.falsify_rounds; ++k) {
-    run = run_tune(setup, req);
-    report::FalsifyRound fr;
+    run = run_tune_job_cli(setup, req, progress);
+    FalsifyRound fr;
     fr.round = k;
     fr.tune_evaluations = run.summary.evaluations;
     fr.feasible = run.summary.feasible;
@@ -287,7 +163,7 @@ TuneRun run_tune_rounds(ProblemSetup& setup, TuneRequest req, const TuneArgs& a,
     *falsified = r.counterexample();
     // A counterexample the set already holds, or gains the re-tune did not change, would only repeat the round:
     // the tune's constraints (or its objective's aggregation) keep it from the worst case.
-    const bool repeated = std::any_of(rounds.begin(), rounds.end(), [&](const report::FalsifyRound& p) { return p.point == fr.point; });
+    const bool repeated = std::any_of(rounds.begin(), rounds.end(), [&](const FalsifyRound& p) { return p.point == fr.point; });
     const bool unchanged = previous && same_tunables(*previous, run.summary.best);
     if (r.counterexample() && (repeated || unchanged))
       fr.note = fmt::format("{}: the rounds stop{}; feedforward, other margin targets or objective.aggregation max may reach it",
@@ -318,7 +194,7 @@ TuneRun run_tune_rounds(ProblemSetup& setup, TuneRequest req, const TuneArgs& a,
 
 /// The text result of tune on standard output: bounds, evaluations, tables, the tuned gains and their
 /// certificate (everything but the lines about the files written).
-void print_tune_result(const TuneRun& run, const std::vector<report::FalsifyRound>& rounds) {
+void print_tune_result(const TuneJobResult& run, const std::vector<FalsifyRound>& rounds) {
   const TuneSummary& s = run.summary;
   fmt::print("Bounds: beta_2 {:.4g} kg m^2, K_c {:.4g} kg m^2/rad, K_G {:.4g} N m, V_m {:.4g} rad/s, mu {:.4g} N m s/rad "
              "({}); l_d {:.4g} N m ({})\n",
@@ -346,31 +222,182 @@ void print_tune_result(const TuneRun& run, const std::vector<report::FalsifyRoun
                             margins_line(*s.margins, run.cfg.margins.has_value()));
 }
 
-int cmd_tune(const TuneArgs& a) {
-  // From the start: a Ctrl-C (or mpirun's SIGTERM) during the set-up stops the search at its first check.
-  const StopOnSignals stop_on_signals;
+// The default out/ folder is this command's own choice (and git-ignored, so absent in a fresh checkout): made
+// here, and removed again if the command ends (by an error or without a gains file) leaving it empty. A folder
+// the user names must already exist (check_out_file).
+struct RemoveIfEmpty {
+  fs::path dir;
+  ~RemoveIfEmpty() {
+    std::error_code ec;
+    if (!dir.empty() && fs::is_empty(dir, ec) && !ec) fs::remove(dir, ec);
+  }
+};
+
+// The command line's checks before any work.
+void check_tune_args(const TuneArgs& a) {
   check_tune_options(a.budget, a.threads);
   if (a.falsify_rounds < 0 || a.falsify_rounds > kMaxFalsifyRounds)
     throw InputError(fmt::format("--falsify-rounds {}: expected 0 (off) to {}", a.falsify_rounds, kMaxFalsifyRounds));
   if (a.falsify_rounds > 0) check_falsify_options(a.falsify_budget, a.threads, "--falsify-budget");
+}
+
+// The job's options: the config read, the command line's overrides of it (checked as the options they came from),
+// a bounds file read.
+TuneJobOptions tune_job_options(const ProblemSetup& setup, const TuneArgs& a, const std::string& config,
+                                const std::optional<ControllerType>& ctl) {
+  TuneJobOptions o = read_tune_job_options(setup, config);
+  o.controller = ctl;
+  o.budget = a.budget;
+  o.threads = a.threads;
+  o.seed = a.seed;
+  o.with_evidence = cli_cluster().leader();
+  o.pm_deg = a.pm_deg;
+  o.gm_db = a.gm_db;
+  o.ms = a.ms;
+  o.extra_delay = a.extra_delay;
+  if (a.pm_deg || a.gm_db || a.ms || a.extra_delay) check_margin_options(*o.effective_config().margins);
+  // --feedforward and --feedforward-model override the config's (and its start file's) feedforward.
+  if (!a.feedforward.empty()) {
+    try {
+      o.feedforward_kind = parse_feedforward_kind(a.feedforward);
+    } catch (const std::invalid_argument& e) {
+      throw InputError(std::string("--feedforward: ") + e.what());
+    }
+  }
+  if (a.feedforward_model == "nominal") {
+    o.feedforward_model = Feedforward{};
+  } else if (!a.feedforward_model.empty()) {
+    if (!fs::is_regular_file(a.feedforward_model))
+      throw InputError(fmt::format("--feedforward-model {}: no such file (expected nominal or a bounds file from `fit "
+                                   "--out`)", a.feedforward_model));
+    Feedforward ff;
+    try {
+      ff.model = load_feedforward_model(a.feedforward_model);
+    } catch (const InputError& e) {
+      throw InputError(fmt::format("--feedforward-model: {}", e.what()));
+    }
+    ff.source = a.feedforward_model;
+    o.feedforward_model = ff;
+  }
+  if (!a.bounds.empty()) o.bounds_file = load_bounds(a.bounds);
+  return o;
+}
+
+// The gains file's note: how the gains were tuned.
+std::string tuned_note(const std::string& problem, const TuneSummary& s, std::size_t rounds, bool falsified) {
+  return fmt::format("tuned by deltatune tune on {} (seed {}, {} evaluations, {} thread(s), l_d {:.4g} N m {}, "
+                     "termination {})",
+                     problem, s.seed, s.evaluations, s.threads, s.best_result.l_d_used, s.l_d_source,
+                     to_string(s.termination)) +
+         (rounds == 0 ? "" : fmt::format("; round {} of counterexample-guided tuning, {}", rounds,
+                                         falsified ? "still falsified" : "no counterexample in the last falsify"));
+}
+
+/// The gains file (when a feasible set exists) and --history: one output, neither written unless both can be.
+struct TuneOutputs {
+  std::vector<std::pair<std::string, std::string>> files;
+  std::string problem, note;
+  const TuneJobResult* run = nullptr;
+
+  TuneWrite write() const {
+    TuneWrite w;
+    try {
+      write_files_atomic(files);
+    } catch (const OutputError& e) {
+      w.ok = false;
+      w.error = e.what();
+      const TuneSummary& s = run->summary;
+      if (s.feasible)
+        w.fallback = save_fallback_gains(problem, to_string(run->cfg.controller), s.best, run->cfg.controller, note,
+                                         run->cfg.feedforward);
+    }
+    return w;
+  }
+};
+
+TuneOutputs tune_outputs(const std::string& problem, const TuneJobResult& run, const std::string& out,
+                         const std::string& history, std::size_t rounds, bool falsified) {
+  TuneOutputs o;
+  o.problem = problem;
+  o.run = &run;
+  const TuneSummary& s = run.summary;
+  if (s.feasible) {
+    o.note = tuned_note(problem, s, rounds, falsified);
+    o.files.emplace_back(out, gains_to_yaml(s.best, run.cfg.controller, o.note, run.cfg.feedforward, out));
+  }
+  if (!history.empty()) o.files.emplace_back(history, tune_history_csv(s, run.cfg));
+  return o;
+}
+
+// --json: one document that states where the gains are: the files are written first, then it is printed.
+void print_tune_json(const std::string& problem, const TuneJobResult& run, const std::vector<FalsifyRound>& rounds,
+                     const TuneOutputs& outputs, const std::string& out, bool report) {
+  const TuneWrite written = outputs.write();
+  TuneJsonFiles files;
+  files.gains_file = run.summary.feasible && written.ok ? out : "";
+  files.write_failed = !written.ok;
+  files.write_error = written.error;
+  files.fallback_file = written.fallback;
+  fmt::print("{}", json_text(tune_json(problem, run, rounds, files)));
+  std::fflush(stdout);
+  if (!written.ok)
+    throw OutputError(lost_write_line(written, run.summary.feasible, "in the JSON on standard output (gains_si)", report));
+}
+
+// The text result, then the files written (a failed write loses nothing: the gains are printed above).
+void print_tune_text(const TuneArgs& a, const TuneJobResult& run, const std::vector<FalsifyRound>& rounds,
+                     const TuneOutputs& outputs, const std::string& out, bool report) {
+  const TuneSummary& s = run.summary;
+  print_tune_result(run, rounds);
+  if (!s.feasible) fmt::print("\nNo gains file written: no feasible gain set found; tightest: {}\n", s.tightest);
+  std::fflush(stdout);
+  const TuneWrite written = outputs.write();
+  if (!written.ok) throw OutputError(lost_write_line(written, s.feasible, "printed above on standard output", report));
+  if (s.feasible)
+    fmt::print("\nWrote {} (SI gains; `deltatune certify {} --gains {} --ld {:.6g}` re-checks it)\n", out, a.problem,
+               out, s.best_result.l_d_used);
+  if (!a.history.empty()) fmt::print("Wrote history {} ({} rows)\n", a.history, s.history.size());
+}
+
+// --report: the report of the job's result.
+void write_tune_report(const TuneArgs& a, const ProblemSetup& setup, const TuneJobResult& run,
+                       const std::vector<FalsifyRound>& rounds, const std::string& config, const std::string& out,
+                       const std::string& report_dir) {
+  report::TuneReportInput in;
+  in.command_line = command_text({"deltatune tune", a.problem, a.config.empty() ? "" : "--config " + a.config,
+                                  a.bounds.empty() ? "" : "--bounds " + a.bounds,
+                                  a.controller.empty() ? "" : "--controller " + a.controller,
+                                  a.budget ? fmt::format("--budget {}", a.budget) : "",
+                                  a.threads != 1 ? fmt::format("--threads {}", a.threads) : "",
+                                  fmt::format("--seed {}", a.seed), "--report " + report_dir});
+  // The report's runs (before/after, delay sweep) use the tuned loop's feedforward too.
+  ProblemSetup with_ff = setup;
+  with_ff.problem.sim.feedforward = run.cfg.feedforward;
+  in.setup = &with_ff;
+  in.config = &run.cfg;
+  in.config_path = config;
+  in.summary = &run.summary;
+  in.bounds = &run.bounds;
+  in.certificate = &run.certificate;
+  in.evidence = &run.evidence;
+  in.gains_written = run.summary.feasible ? out : "";
+  in.rounds = rounds;
+  write_cli_report(report::tune_report(in), report_dir, a.json);
+}
+
+int cmd_tune(const TuneArgs& a) {
+  // From the start: a Ctrl-C (or mpirun's SIGTERM) during the set-up stops the search at its first check.
+  const StopOnSignals stop_on_signals;
+  check_tune_args(a);
   ProblemSetup setup(load_problem(a.problem));
   if (a.falsify_rounds > 0) (void)falsify_target(setup, ControllerType::npdsmc, Gains{}, Feedforward{});  // has a set and a spec
   const std::string config = a.config.empty() ? resolve_data_path("configs/tune-default.yaml") : a.config;
   std::optional<ControllerType> ctl;
   if (!a.controller.empty()) ctl = parse_controller_option(a.controller);
-  const std::string out =
-      a.out.empty() ? fmt::format("out/tune-{}-{}.yaml", safe_file_name(setup.problem.name), ctl ? to_string(*ctl) : "npdsmc")
-                    : a.out;
-  // The default out/ folder is this command's own choice (and git-ignored, so absent in a fresh checkout): make
-  // it, and remove it again if the command ends (by an error or without a gains file) leaving it empty. A folder
-  // the user names must already exist (check_out_file).
-  struct RemoveIfEmpty {
-    fs::path dir;
-    ~RemoveIfEmpty() {
-      std::error_code ec;
-      if (!dir.empty() && fs::is_empty(dir, ec) && !ec) fs::remove(dir, ec);
-    }
-  } created_out;
+  const std::string out = a.out.empty() ? fmt::format("out/tune-{}-{}.yaml", safe_file_name(setup.problem.name),
+                                                      ctl ? to_string(*ctl) : "npdsmc")
+                                        : a.out;
+  RemoveIfEmpty created_out;
   if (a.out.empty() && cli_cluster().leader()) {
     std::error_code ec;
     const fs::path dir = fs::path(out).parent_path();
@@ -384,122 +411,20 @@ int cmd_tune(const TuneArgs& a) {
   if (!a.json)
     fmt::print("Tuning {} for {} ({}), seed {}, {} thread(s){}, config {}\n", ctl ? display_name(*ctl) : "NPD-SMC",
                setup.problem.name, a.problem, a.seed, a.threads, ranks_text(), config);
-  TuneRequest req;
-  req.config_path = config;
-  req.bounds_path = a.bounds;
-  req.controller = ctl;
-  req.budget = a.budget;
-  req.threads = a.threads;
-  req.seed = a.seed;
-  req.progress = tty;
-  req.with_evidence = cli_cluster().leader();
-  req.feedforward = a.feedforward;
-  req.feedforward_model = a.feedforward_model;
-  req.pm_deg = a.pm_deg;
-  req.gm_db = a.gm_db;
-  req.ms = a.ms;
-  req.extra_delay = a.extra_delay;
-  std::vector<report::FalsifyRound> rounds;
+  const TuneJobOptions job = tune_job_options(setup, a, config, ctl);
+  std::vector<FalsifyRound> rounds;
   bool falsified = false;
-  const TuneRun run = a.falsify_rounds > 0 ? run_tune_rounds(setup, req, a, rounds, &falsified) : run_tune(setup, req);
+  const TuneJobResult run = a.falsify_rounds > 0 ? run_tune_rounds(setup, job, tty, a, rounds, &falsified)
+                                                 : run_tune_job_cli(setup, job, tty);
   if (!cli_cluster().leader()) return 0;  // an MPI worker: rank 0 prints and writes
   const TuneSummary& s = run.summary;
-  const bool interrupted = s.termination == TuneTermination::interrupted;
-
-  // Outputs: gains only when a feasible set exists (or when constraints are off).
-  // The gains file and --history are one output: neither is written unless both can be. The result is printed
-  // before they are written, so a full disk or a refused file never loses a long search's gains.
-  std::vector<std::pair<std::string, std::string>> files;
-  std::string note;
-  if (s.feasible) {
-    note = fmt::format(
-        "tuned by deltatune tune on {} (seed {}, {} evaluations, {} thread(s), l_d {:.4g} N m {}, termination {})",
-        setup.problem.name, s.seed, s.evaluations, s.threads, run.summary.best_result.l_d_used, s.l_d_source,
-        to_string(s.termination)) +
-        (rounds.empty() ? "" : fmt::format("; round {} of counterexample-guided tuning, {}", rounds.size(),
-                                           falsified ? "still falsified" : "no counterexample in the last falsify"));
-    files.emplace_back(out, gains_to_yaml(s.best, run.cfg.controller, note, run.cfg.feedforward, out));
-  }
-  if (!a.history.empty()) files.emplace_back(a.history, history_csv(s, run.cfg));
-  const auto write_outputs = [&] {
-    TuneWrite w;
-    try {
-      write_files_atomic(files);
-    } catch (const OutputError& e) {
-      w.ok = false;
-      w.error = e.what();
-      if (s.feasible)
-        w.fallback = save_fallback_gains(setup.problem.name, to_string(run.cfg.controller), s.best, run.cfg.controller, note,
-                                         run.cfg.feedforward);
-    }
-    return w;
-  };
-  TuneWrite written;
-
-  if (a.json) {
-    // One JSON document that states where the gains are: the files are written first, then it is printed.
-    written = write_outputs();
-    const bool wrote = s.feasible && written.ok;
-    json j{{"problem", setup.problem.name}, {"controller", to_string(run.cfg.controller)}, {"seed", s.seed},
-           {"threads", s.threads}, {"evaluations", s.evaluations}, {"skipped", s.skipped}, {"wall_s", s.wall_s},
-           {"evaluations_per_s", s.wall_s > 0 ? s.evaluations / s.wall_s : 0.0}, {"termination", to_string(s.termination)},
-           {"message", s.message}, {"feasible", s.feasible}, {"gains_file", wrote ? out : ""}, {"gains_si", gains_json(s.best)},
-           {"cost", s.best_result.cost}, {"start_cost", s.start_result.cost}, {"l_d", s.best_result.l_d_used},
-           {"l_d_source", s.l_d_source}, {"tightest", s.tightest}, {"certificate_holds", run.certificate.holds},
-           {"evidence_holds", run.evidence.holds()},
-           {"margins", s.margins ? margins_json(*s.margins, run.cfg.margins.has_value()) : json(nullptr)},
-           {"scenarios", json::array()}, {"falsify_rounds", json::array()}};
-    if (!written.ok) {
-      j["write_error"] = written.error;
-      j["gains_fallback_file"] = written.fallback;
-    }
-    for (const report::FalsifyRound& r : rounds)
-      j["falsify_rounds"].push_back({{"round", r.round}, {"feasible", r.feasible}, {"nominal_rmse", r.nominal_rmse},
-                                     {"tune_evaluations", r.tune_evaluations}, {"falsify_evaluations", r.falsify_evaluations},
-                                     {"worst_rho", jnum(r.worst_rho)}, {"binding", r.binding}, {"added", r.added}, {"point", r.point},
-                                     {"note", r.note}});
-    for (std::size_t i = 0; i < s.best_result.scenarios.size(); ++i) {
-      const auto& af = s.best_result.scenarios[i];
-      const auto& bf = s.start_result.scenarios[i];
-      j["scenarios"].push_back({{"name", af.scenario}, {"before", metrics_json(bf.metrics)}, {"before_status", to_string(bf.status)},
-                                {"after", metrics_json(af.metrics)}, {"after_status", to_string(af.status)}});
-    }
-    fmt::print("{}\n", j.dump(2));
-    std::fflush(stdout);
-    if (!written.ok) throw OutputError(lost_write_line(written, s.feasible, "in the JSON on standard output (gains_si)", !report_dir.empty()));
-  } else {
-    print_tune_result(run, rounds);
-    if (!s.feasible) fmt::print("\nNo gains file written: no feasible gain set found; tightest: {}\n", s.tightest);
-    std::fflush(stdout);
-    written = write_outputs();
-    if (!written.ok) throw OutputError(lost_write_line(written, s.feasible, "printed above on standard output", !report_dir.empty()));
-    if (s.feasible) fmt::print("\nWrote {} (SI gains; `deltatune certify {} --gains {} --ld {:.6g}` re-checks it)\n", out, a.problem, out,
-                               s.best_result.l_d_used);
-    if (!a.history.empty()) fmt::print("Wrote history {} ({} rows)\n", a.history, s.history.size());
-  }
-  const bool wrote = s.feasible;
-  if (!report_dir.empty()) {
-    report::TuneReportInput in;
-    in.command_line = command_text({"deltatune tune", a.problem, a.config.empty() ? "" : "--config " + a.config,
-                                    a.bounds.empty() ? "" : "--bounds " + a.bounds, a.controller.empty() ? "" : "--controller " + a.controller,
-                                    a.budget ? fmt::format("--budget {}", a.budget) : "",
-                                    a.threads != 1 ? fmt::format("--threads {}", a.threads) : "", fmt::format("--seed {}", a.seed),
-                                    "--report " + report_dir});
-    // The report's runs (before/after, delay sweep) use the tuned loop's feedforward too.
-    ProblemSetup with_ff = setup;
-    with_ff.problem.sim.feedforward = run.cfg.feedforward;
-    in.setup = &with_ff;
-    in.config = &run.cfg;
-    in.config_path = config;
-    in.summary = &s;
-    in.bounds = &run.bounds;
-    in.certificate = &run.certificate;
-    in.evidence = &run.evidence;
-    in.gains_written = wrote ? out : "";
-    in.rounds = rounds;
-    write_cli_report(report::tune_report(in), report_dir, a.json);
-  }
-  if (interrupted) return 130;
+  // The result is printed before the files are written (with --json, after: the document names them), so a full
+  // disk or a refused file never loses a long search's gains.
+  const TuneOutputs outputs = tune_outputs(setup.problem.name, run, out, a.history, rounds.size(), falsified);
+  if (a.json) print_tune_json(setup.problem.name, run, rounds, outputs, out, !report_dir.empty());
+  else print_tune_text(a, run, rounds, outputs, out, !report_dir.empty());
+  if (!report_dir.empty()) write_tune_report(a, setup, run, rounds, config, out, report_dir);
+  if (s.termination == TuneTermination::interrupted) return 130;
   // Enforced margins must also hold on certify's finer grid (the search checks the corners of the gain box).
   const bool margins_ok = !run.cfg.margins || !s.margins || s.margins->holds;
   return s.feasible && run.certificate.holds && run.evidence.holds() && margins_ok && !falsified ? 0 : 1;

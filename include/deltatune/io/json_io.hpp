@@ -4,12 +4,18 @@
 // suffix names another (`_mm`, `_deg`, `_db`); a non-finite number is written as null (JSON has no NaN).
 
 #include <deltatune/control/controller.hpp>
+#include <deltatune/falsify/falsifier.hpp>
+#include <deltatune/falsify/sample_statistics.hpp>
+#include <deltatune/fit/fit.hpp>
 #include <deltatune/robot/delta_model.hpp>
 #include <deltatune/sim/simulator.hpp>
+#include <deltatune/tune/tune_job.hpp>
+#include <deltatune/tune/tune_rounds.hpp>
 
 #include <nlohmann/json.hpp>
 
 #include <string>
+#include <vector>
 
 namespace deltatune {
 
@@ -30,5 +36,46 @@ Json metrics_json(const Metrics& m);
 // ---- certify, bounds, margins, export
 
 // ---- tune, fit, falsify
+/// tune's sampled-data margins of its result; `enforced`: the config's constraints.margins were on (else the
+/// targets are the defaults, shown and not enforced).
+Json tune_margins_json(const MarginAnalysis& m, bool enforced);
+/// One round of tune --falsify-rounds.
+Json falsify_round_json(const FalsifyRound& r);
+/// Where tune's gains went: the gains file written (empty when none), or the write's error and a fallback copy.
+struct TuneJsonFiles {
+  std::string gains_file;
+  bool write_failed = false;
+  std::string write_error;     ///< "PATH: cannot write: REASON"
+  std::string fallback_file;   ///< the copy in $TMPDIR, empty when it failed too
+};
+/// `tune --json`: the search's numbers, the tuned gains, their re-check and the scenarios before and after.
+Json tune_json(const std::string& problem, const TuneJobResult& run, const std::vector<FalsifyRound>& rounds,
+               const TuneJsonFiles& files);
+
+/// What `fit --json` states beside the summary: the command line's choices the summary does not hold.
+struct FitJsonCommand {
+  std::string problem_file;
+  std::string torque_hold;  ///< --torque-hold
+  std::string periodic;     ///< --periodic
+  std::string out;          ///< the bounds file written, empty when none
+};
+Json fit_bound_json(const FitBound& b, const char* unit);
+/// `fit --json` (schema deltatune-fit/1).
+Json fit_json(const FitSummary& s, const FitJsonCommand& command);
+
+/// The clauses of one falsify case: value, bound and robustness rho of each.
+Json falsify_clauses_json(const std::vector<ClauseValue>& cs);
+/// One falsify search: its numbers and its worst case, the point keyed by the set's dimension names.
+Json falsify_result_json(const FalsifyTarget& t, const FalsifyResult& r);
+/// What `falsify --json` states beside the result: the command line's inputs.
+struct FalsifyJsonCommand {
+  std::string problem, problem_file, gains_file, out;
+  ControllerType controller = ControllerType::npdsmc;
+  long budget = 0;
+};
+/// `falsify --json`; baseline (the random search at the same budget) and samples (the problem's sampled plants)
+/// may be null.
+Json falsify_json(const FalsifyJsonCommand& command, const FalsifyTarget& t, const FalsifyResult& r,
+                  const FalsifyResult* baseline, const SampleStatistics* samples);
 
 }  // namespace deltatune

@@ -29,6 +29,7 @@
 #include <deltatune/report/report.hpp>
 #include <deltatune/sim/experiment.hpp>
 #include <deltatune/theorem/certificate.hpp>
+#include <deltatune/tune/tune_rounds.hpp>
 #include <deltatune/tune/tuner.hpp>
 
 #include <string>
@@ -53,19 +54,6 @@ struct RunReportInput {
 /// `simulate` and `compare`. Throws std::invalid_argument when a run has no trace.
 Document run_report(const RunReportInput& in);
 
-/// One round of counterexample-guided tuning (tune --falsify-rounds): tune, then falsify the result.
-struct FalsifyRound {
-  int round = 0;
-  double nominal_rmse = 0;        ///< [m] the tuned gains on the first tuned scenario
-  long tune_evaluations = 0;
-  bool feasible = false;          ///< the tune found a feasible set (else the round ends the loop unfalsified)
-  long falsify_evaluations = 0;
-  double worst_rho = 0;           ///< falsify's lowest rho on the round's gains
-  std::string binding;            ///< its clause
-  std::string added;              ///< the scenario added for the next round; empty when none
-  std::string point;              ///< the worst point, dimension by dimension
-  std::string note;               ///< why the rounds stopped with a counterexample left, when they did
-};
 /// The rounds as one table (console and report).
 TextTable falsify_rounds_table(const std::vector<FalsifyRound>& rounds);
 

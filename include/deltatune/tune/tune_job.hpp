@@ -1,0 +1,77 @@
+#pragma once
+// The whole tune job around the search (what `tune`, `compare --tuned` and `bench --tune` run):
+//   1. the loaded config with the caller's overrides (law, margin targets, feedforward, start, extra scenarios);
+//   2. the bounds: estimate_bounds() over the config's region, values of a loaded bounds file overriding them;
+//   3. the search: tune() of tuner.hpp, given a TuneOptions built from these options, giving its TuneSummary;
+//   4. the re-check of the result with certify's own code: check_theorem() with the l_d the constraints used,
+//      and (with_evidence) collect_evidence() on the tuned scenarios with the tuned loop's feedforward.
+// TuneJobOptions holds the TuneOptions of step 3 (seed, threads, batch width, budget, progress, stop, cluster) and
+// what steps 1, 2 and 4 need; TuneJobResult holds step 3's TuneSummary and what steps 1, 2 and 4 give. The job
+// reads no file (io reads the config, the bounds file and the feedforward model) and prints nothing.
+
+#include <deltatune/theorem/bound_values.hpp>
+#include <deltatune/theorem/certificate.hpp>
+#include <deltatune/tune/tuner.hpp>
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace deltatune {
+
+struct TuneJobOptions {
+  TuneConfig config;                         ///< as read (load_tune_config); the overrides below apply to a copy
+  std::string config_path;                   ///< names the config in error messages
+  std::optional<BoundsFile> bounds_file;     ///< its values override the estimated bounds
+  std::optional<ControllerType> controller;  ///< nullopt: the config's
+  long budget = 0;                           ///< evaluations, 0: the config's; else 1..kMaxTuneBudget
+  int threads = 1;                           ///< 1..kMaxTuneThreads
+  int batch_width = 0;                       ///< TuneOptions::batch_width
+  std::uint64_t seed = 1;
+  /// Each replaces the config's constraints.margins target (and switches the margins on when they were off).
+  std::optional<double> pm_deg, gm_db, ms;
+  std::optional<int> extra_delay;
+  std::optional<FeedforwardKind> feedforward_kind;  ///< nullopt: the config's
+  /// Replaces the config's feedforward model and its source: model nullopt with source "nominal" for the nominal
+  /// model, or a model read from a bounds file with that file as source.
+  std::optional<Feedforward> feedforward_model;
+  /// Counterexample-guided rounds: the gains to start from (replacing the config's start point), and scenarios
+  /// of the problem that join the config's objective.scenarios when it lists any.
+  std::optional<Gains> start;
+  std::vector<std::string> extra_scenarios;
+  bool with_evidence = false;  ///< collect_evidence() on the result
+  /// TuneOptions::progress: called by the search (the CLI's progress line is one).
+  std::function<void(long evals, long budget, double best_cost, bool feasible, double wall_s)> progress;
+  const std::atomic<bool>* stop = nullptr;  ///< set (e.g. by SIGINT) to stop the search and keep the best so far
+  const Cluster* cluster = nullptr;         ///< TuneOptions::cluster
+
+  /// Budget and threads in range, and the margin targets after the overrides valid (*why names the key as
+  /// "margins.KEY = V: expected ..." or the option as "budget ..."/"threads ...").
+  bool IsValid(std::string* why) const;
+  /// The config with the overrides applied (what the search is given).
+  TuneConfig effective_config() const;
+};
+
+struct TuneJobResult {
+  TuneConfig cfg;                   ///< the config the search was given (effective_config())
+  TheoremBounds bounds;             ///< with the l_d the constraints used (simulated when none was given or fitted)
+  std::optional<double> fixed_l_d;  ///< given or fitted l_d, if any
+  TuneSummary summary;              ///< tune()'s
+  Certificate certificate;          ///< check_theorem on the result
+  SimulationEvidence evidence;      ///< collect_evidence on the result (when with_evidence)
+};
+
+/// Runs the job on `setup`. Throws InputError for options that fail IsValid (its text), for a scenario of the
+/// config the problem does not have, for bounds options estimate_bounds() refuses, and for a bounds file whose
+/// V_m is below the reference's peak joint speed (certify's check); a stop keeps the best so far.
+TuneJobResult run_tune_job(const ProblemSetup& setup, const TuneJobOptions& options);
+
+/// Assumption 1 (||qdot|| <= V_m) must hold along the reference itself, so a V_m below max ||qdot_d|| is not a
+/// bound of this motion: certify would pass (15) by algebra only, and tune would search for gains no bound
+/// certifies. `who` names where V_m came from ("--vm 2", "FILE: bounds.V_m.value 2"). InputError.
+void check_v_m_covers_reference(const TheoremBounds& b, const std::string& who);
+
+}  // namespace deltatune

@@ -1,0 +1,150 @@
+#include <deltatune/tune/tune_job.hpp>
+
+#include <deltatune/base/errors.hpp>
+
+#include <fmt/format.h>
+
+#include <stdexcept>
+
+namespace deltatune {
+
+namespace {
+
+// Every scenario the config names is one of the problem's.
+void check_scenario_names(const ProblemSetup& setup, const TuneConfig& cfg, const std::string& config_path) {
+  for (const auto& n : cfg.scenarios) {
+    try {
+      (void)setup.problem.scenario(n);
+    } catch (const InputError&) {
+      std::string list;
+      for (const auto& s : setup.problem.scenarios) list += (list.empty() ? "" : ", ") + s.name;
+      throw InputError(fmt::format("{}: objective.scenarios: no scenario named '{}' in {}: expected one of {}",
+                                   config_path, n, setup.problem.path, list));
+    }
+  }
+}
+
+// Step 2: estimated bounds, a bounds file's values overriding them.
+TheoremBounds job_bounds(const ProblemSetup& setup, const TuneJobOptions& o, const TuneConfig& cfg) {
+  TheoremBounds b;
+  try {
+    b = estimate_bounds(setup.model, setup.trajectory, cfg.bounds, setup.problem.joint_box);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(fmt::format("{}: bounds: {}", o.config_path, e.what()));
+  }
+  if (o.bounds_file) {
+    const BoundsFile& bf = *o.bounds_file;
+    apply_bounds_file(b, bf);
+    // certify's own up-front check: with V_m below the reference's speed no gain set can be certified, so the
+    // search would spend its whole budget before saying so.
+    if (bf.get("V_m")) check_v_m_covers_reference(b, fmt::format("{}: bounds.V_m.value {}", bf.path, b.V_m.raw));
+  }
+  return b;
+}
+
+// Step 3's options.
+TuneOptions search_options(const TuneJobOptions& o) {
+  TuneOptions t;
+  t.seed = o.seed;
+  t.threads = o.threads;
+  t.batch_width = o.batch_width;
+  if (o.budget > 0) t.budget = static_cast<int>(o.budget);
+  t.stop = o.stop;
+  t.cluster = o.cluster;
+  t.progress = o.progress;
+  return t;
+}
+
+// Step 4: the result re-checked with certify's code, with the l_d the constraints used.
+void recheck(const ProblemSetup& setup, const TuneJobOptions& o, TuneJobResult& run) {
+  TheoremBounds b = run.bounds;
+  if (!b.l_d) {
+    BoundEstimate ld;
+    ld.value = ld.raw = run.summary.best_result.l_d_used;
+    ld.unit = "N m";
+    ld.source = "simulated";
+    ld.method = fmt::format("{} x max ||d(t)|| over the scenario runs of these gains", run.cfg.l_d_safety);
+    b.l_d = ld;
+  }
+  const Gains tg = theorem_gains(run.cfg.controller, run.summary.best);
+  run.certificate = check_theorem(tg, b, alpha_traj(setup.trajectory, tg.lambda));
+  std::vector<Scenario> scs;
+  if (run.cfg.scenarios.empty())
+    scs = setup.problem.scenarios;
+  else
+    for (const auto& n : run.cfg.scenarios) scs.push_back(setup.problem.scenario(n));
+  SimOptions so = setup.problem.sim;
+  so.feedforward = run.cfg.feedforward;  // the evidence runs the loop that was tuned, feedforward included
+  if (o.with_evidence)
+    run.evidence = collect_evidence(setup.model, setup.trajectory, run.cfg.controller, run.summary.best, scs, b, so);
+  run.bounds = b;
+}
+
+}  // namespace
+
+void check_v_m_covers_reference(const TheoremBounds& b, const std::string& who) {
+  if (b.V_m.raw >= b.max_qdot_d) return;
+  throw InputError(
+      fmt::format("{}: expected V_m >= {:.6g} rad/s, the peak joint speed ||qdot_d|| of the reference "
+                  "(Assumption 1 must hold along it), and <= {:g} rad/s",
+                  who, b.max_qdot_d, kMaxBoundValue));
+}
+
+TuneConfig TuneJobOptions::effective_config() const {
+  TuneConfig c = config;
+  if (controller) c.controller = *controller;
+  if (pm_deg || gm_db || ms || extra_delay) {
+    MarginTargets t = c.margins.value_or(MarginTargets{});
+    if (pm_deg) t.pm_deg = *pm_deg;
+    if (gm_db) t.gm_db = *gm_db;
+    if (ms) t.ms = *ms;
+    if (extra_delay) t.extra_delay = *extra_delay;
+    c.margins = t;
+  }
+  if (start) {
+    c.start = *start;
+    c.start_source = "the previous round's tuned gains";
+  }
+  if (!c.scenarios.empty()) c.scenarios.insert(c.scenarios.end(), extra_scenarios.begin(), extra_scenarios.end());
+  if (feedforward_kind) c.feedforward.kind = *feedforward_kind;
+  if (feedforward_model) {
+    c.feedforward.model = feedforward_model->model;
+    c.feedforward.source = feedforward_model->source;
+  }
+  return c;
+}
+
+bool TuneJobOptions::IsValid(std::string* why) const {
+  const auto fail = [why](std::string text) {
+    if (why) *why = std::move(text);
+    return false;
+  };
+  if (budget != 0 && (budget < 1 || budget > kMaxTuneBudget))
+    return fail(fmt::format("budget {}: expected 1 to {} evaluations (or 0: the config's)", budget, kMaxTuneBudget));
+  if (threads < 1 || threads > kMaxTuneThreads)
+    return fail(fmt::format("threads {}: expected 1 to {}", threads, kMaxTuneThreads));
+  if (pm_deg || gm_db || ms || extra_delay) {
+    const std::optional<MarginTargets> m = effective_config().margins;
+    std::string err;
+    if (m && !m->is_valid(&err, "margins")) return fail(err);
+  }
+  return true;
+}
+
+TuneJobResult run_tune_job(const ProblemSetup& setup, const TuneJobOptions& o) {
+  std::string why;
+  if (!o.IsValid(&why)) throw InputError(why);
+  TuneJobResult run;
+  run.cfg = o.effective_config();
+  check_scenario_names(setup, run.cfg, o.config_path);
+  run.bounds = job_bounds(setup, o, run.cfg);
+  if (run.cfg.l_d)
+    run.fixed_l_d = *run.cfg.l_d;
+  else if (run.bounds.l_d)
+    run.fixed_l_d = run.bounds.l_d->value;
+  run.summary = tune(setup, run.cfg, run.bounds, run.fixed_l_d, search_options(o));
+  recheck(setup, o, run);
+  return run;
+}
+
+}  // namespace deltatune

@@ -1,0 +1,130 @@
+// The tune job (tune/tune_job.hpp) called from C++ without the command line, against the command line's own
+// results: the shipped gains file of the default tune, and a CLI run with the same seed and budget.
+#include <deltatune/io/problem_io.hpp>
+#include <deltatune/io/tune_config_io.hpp>
+#include <deltatune/tune/tune_job.hpp>
+
+#include <catch2/catch.hpp>
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "test_helpers.hpp"
+
+using namespace deltatune;
+using deltatune::test::data_path;
+
+namespace {
+
+TuneJobOptions default_job(const ProblemSetup& setup) {
+  TuneJobOptions o;
+  o.config_path = data_path("configs/tune-default.yaml");
+  o.config = load_tune_config(o.config_path, setup.problem.robot.gear_ratio);
+  return o;
+}
+
+}  // namespace
+
+TEST_CASE("tune job: the default tune from C++ gives the shipped tuned gains bit for bit", "[tune][tune_job]") {
+  const ProblemSetup setup(load_problem(data_path("problems/paper-case1.yaml")));
+  TuneJobOptions o = default_job(setup);
+  o.seed = 1;
+  o.with_evidence = true;
+  const TuneJobResult run = run_tune_job(setup, o);
+  // configs/tuned-paper-case1.yaml is `deltatune tune problems/paper-case1.yaml` (seed 1, 1 thread): its note
+  // records 3678 evaluations and termination converged, and its gains are written to round-trip precision.
+  const GainsFile shipped = load_gains(data_path("configs/tuned-paper-case1.yaml"), setup.problem.robot.gear_ratio);
+  CHECK(run.summary.feasible);
+  CHECK(run.summary.evaluations == 3678);
+  CHECK(run.summary.termination == TuneTermination::converged);
+  for (int i = 0; i <= kPhiIndex; ++i) {
+    INFO(tunable_name(i));
+    CHECK(gain_value(run.summary.best, i) == gain_value(shipped.si, i));
+  }
+  CHECK(run.summary.best.switching == shipped.si.switching);
+  CHECK(fmt::format("{:.4g}", run.summary.best_result.l_d_used) == "0.4157");
+  CHECK(run.certificate.holds);
+  CHECK(run.evidence.holds());
+  // The re-check used the simulated l_d the constraints used.
+  REQUIRE(run.bounds.l_d);
+  CHECK(run.bounds.l_d->value == run.summary.best_result.l_d_used);
+}
+
+TEST_CASE("tune job: the same seed and budget give the command line's result", "[tune][tune_job][cli]") {
+  const ProblemSetup setup(load_problem(data_path("problems/paper-case1.yaml")));
+  TuneJobOptions o = default_job(setup);
+  o.seed = 5;
+  o.budget = 40;
+  o.with_evidence = true;
+  const TuneJobResult run = run_tune_job(setup, o);
+
+  deltatune::test::TempDir tmp;
+  const auto r = deltatune::test::run_cli({"tune", data_path("problems/paper-case1.yaml"), "--seed", "5", "--budget",
+                                           "40", "--out", tmp.file("g.yaml"), "--quiet", "--json"});
+  INFO(r.describe());
+  REQUIRE((r.exit_code == 0 || r.exit_code == 1));
+  const auto j = nlohmann::json::parse(r.out);
+  CHECK(j["evaluations"].get<long>() == run.summary.evaluations);
+  CHECK(j["feasible"].get<bool>() == run.summary.feasible);
+  CHECK(j["cost"].get<double>() == run.summary.best_result.cost);
+  CHECK(j["start_cost"].get<double>() == run.summary.start_result.cost);
+  CHECK(j["l_d"].get<double>() == run.summary.best_result.l_d_used);
+  CHECK(j["certificate_holds"].get<bool>() == run.certificate.holds);
+  CHECK(j["evidence_holds"].get<bool>() == run.evidence.holds());
+  for (int i = 0; i < 12; ++i) {
+    INFO(kGainNames[i]);
+    CHECK(j["gains_si"][kGainNames[i]].get<double>() == gain_value(run.summary.best, i));
+  }
+  CHECK(j["gains_si"]["boundary_layer"].get<double>() == run.summary.best.phi);
+}
+
+TEST_CASE("tune job: overrides apply to a copy of the config, and IsValid names what is out of range",
+          "[tune][tune_job]") {
+  const ProblemSetup setup(load_problem(data_path("problems/paper-case1.yaml")));
+  TuneJobOptions o = default_job(setup);
+  std::string why;
+  CHECK(o.IsValid(&why));
+
+  o.config.margins.reset();  // margins off: a --pm switches them on with the default targets for the rest
+  o.pm_deg = 50.0;
+  o.controller = ControllerType::pdsmc;
+  o.extra_scenarios = {"extra"};
+  const TuneConfig c = o.effective_config();
+  REQUIRE(c.margins);
+  CHECK(c.margins->pm_deg == 50.0);
+  CHECK(c.margins->gm_db == MarginTargets{}.gm_db);
+  CHECK(c.controller == ControllerType::pdsmc);
+  CHECK(!o.config.margins);  // the loaded config is untouched
+  CHECK(c.scenarios == o.config.scenarios);  // the config lists none: every scenario of the problem, the extra too
+  o.config.scenarios = {"nominal"};
+  CHECK(o.effective_config().scenarios == std::vector<std::string>{"nominal", "extra"});
+
+  o.pm_deg = -5.0;
+  CHECK_FALSE(o.IsValid(&why));
+  CHECK_THAT(why, Catch::StartsWith("margins.pm_deg"));
+  CHECK_THROWS_AS(run_tune_job(setup, o), InputError);
+  o.pm_deg.reset();
+  o.threads = 0;
+  CHECK_FALSE(o.IsValid(&why));
+  CHECK_THAT(why, Catch::StartsWith("threads 0"));
+  o.threads = 1;
+  o.budget = kMaxTuneBudget + 1;
+  CHECK_FALSE(o.IsValid(&why));
+  CHECK_THAT(why, Catch::StartsWith("budget"));
+}
+
+TEST_CASE("tune job: a bounds file's V_m below the reference's peak speed is refused before the search",
+          "[tune][tune_job]") {
+  const ProblemSetup setup(load_problem(data_path("problems/paper-case1.yaml")));
+  TuneJobOptions o = default_job(setup);
+  BoundsFile bf;
+  bf.path = "in-memory.yaml";
+  bf.values["V_m"] = BoundValue{1e-3, BoundSource::given, ""};
+  o.bounds_file = bf;
+  o.budget = 1;
+  try {
+    (void)run_tune_job(setup, o);
+    FAIL("no InputError");
+  } catch (const InputError& e) {
+    CHECK_THAT(std::string(e.what()), Catch::StartsWith("in-memory.yaml: bounds.V_m.value 0.001: expected V_m >="));
+  }
+}
