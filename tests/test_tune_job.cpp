@@ -3,6 +3,7 @@
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/io/tune_config_io.hpp>
 #include <deltatune/tune/tune_job.hpp>
+#include <deltatune/tune/tune_rounds.hpp>
 
 #include <catch2/catch.hpp>
 #include <fmt/format.h>
@@ -126,5 +127,50 @@ TEST_CASE("tune job: a bounds file's V_m below the reference's peak speed is ref
     FAIL("no InputError");
   } catch (const InputError& e) {
     CHECK_THAT(std::string(e.what()), Catch::StartsWith("in-memory.yaml: bounds.V_m.value 0.001: expected V_m >="));
+  }
+}
+
+TEST_CASE("tune rounds job: counterexample-guided rounds from C++ give the command line's rounds and gains",
+          "[tune][tune_job][falsify][cli]") {
+  const std::string problem = data_path("tests/data/falsify-delay.yaml"), config = data_path("tests/data/tune-cegis.yaml");
+  ProblemSetup setup(load_problem(problem));
+  const std::size_t scenarios_before = setup.problem.scenarios.size();
+  TuneRoundsOptions o;
+  o.tune.config_path = config;
+  o.tune.config = load_tune_config(config, setup.problem.robot.gear_ratio);
+  o.rounds = 4;
+  o.falsify_budget = 40;
+  std::vector<int> seen;
+  o.on_round = [&](const FalsifyRound& fr, const TuneJobResult&) { seen.push_back(fr.round); };
+  const TuneRoundsResult res = run_tune_rounds(setup, o);
+
+  deltatune::test::TempDir tmp;
+  const auto r = deltatune::test::run_cli({"tune", problem, "--config", config, "--falsify-rounds", "4",
+                                           "--falsify-budget", "40", "--out", tmp.file("g.yaml"), "--json"});
+  INFO(r.describe());
+  const auto j = nlohmann::json::parse(r.out);
+  const auto& rounds = j["falsify_rounds"];
+  REQUIRE(rounds.size() == res.rounds.size());
+  REQUIRE(res.rounds.size() >= 2);  // the first round's gains break at the larger delay (test_falsify.cpp)
+  CHECK(seen.size() == res.rounds.size());
+  for (std::size_t k = 0; k < res.rounds.size(); ++k) {
+    const FalsifyRound& fr = res.rounds[k];
+    INFO("round " << fr.round);
+    CHECK(rounds[k]["round"].get<int>() == fr.round);
+    CHECK(rounds[k]["tune_evaluations"].get<long>() == fr.tune_evaluations);
+    CHECK(rounds[k]["falsify_evaluations"].get<long>() == fr.falsify_evaluations);
+    CHECK(rounds[k]["nominal_rmse"].get<double>() == fr.nominal_rmse);
+    CHECK(rounds[k]["worst_rho"].get<double>() == fr.worst_rho);
+    CHECK(rounds[k]["added"].get<std::string>() == fr.added);
+    CHECK(rounds[k]["point"].get<std::string>() == fr.point);
+    CHECK(fr.counterexample == (fr.worst_rho < 0));
+  }
+  CHECK(res.rounds.front().added == "falsified_round1");
+  CHECK(!res.falsified);
+  // One scenario added to the problem per round that added one.
+  CHECK(setup.problem.scenarios.size() == scenarios_before + res.rounds.size() - 1);
+  for (int i = 0; i < 12; ++i) {
+    INFO(kGainNames[i]);
+    CHECK(j["gains_si"][kGainNames[i]].get<double>() == gain_value(res.last.summary.best, i));
   }
 }

@@ -2,6 +2,7 @@
 #include <deltatune/io/bounds_io.hpp>
 #include <deltatune/io/tune_config_io.hpp>
 #include <deltatune/theorem/certificate.hpp>
+#include <deltatune/tune/tune_rounds.hpp>
 #include <deltatune/tune/tuner.hpp>
 
 #include <algorithm>
@@ -9,6 +10,7 @@
 #include <csignal>
 #include <filesystem>
 #include <fmt/format.h>
+#include <functional>
 #include <memory>
 #include <unistd.h>
 
@@ -95,17 +97,24 @@ TuneJobOptions read_tune_job_options(const ProblemSetup& setup, const std::strin
   return o;
 }
 
+namespace {
+
+// The progress line on stderr, at most every 0.1 s after the last one (at *last s, -1 before the first).
+std::function<void(long, long, double, bool, double)> progress_line(
+    std::shared_ptr<double> last = std::make_shared<double>(-1.0)) {
+  return [last](long evals, long total, double best, bool feasible, double wall) {
+    if (wall - *last < 0.1 && evals < total) return;
+    *last = wall;
+    const double eta = evals > 0 ? wall / static_cast<double>(evals) * static_cast<double>(total - evals) : 0.0;
+    fmt::print(stderr, "\r  tune: {:>5}/{} evaluations, best {} {:.4e} m, {:.1f} s, ETA {:.1f} s   ", evals, total,
+               feasible ? "feasible" : "(infeasible)", best, wall, eta);
+  };
+}
+
+}  // namespace
+
 TuneJobResult run_tune_job_cli(const ProblemSetup& setup, TuneJobOptions o, bool progress) {
-  if (progress) {
-    auto last = std::make_shared<double>(-1.0);
-    o.progress = [last](long evals, long total, double best, bool feasible, double wall) {
-      if (wall - *last < 0.1 && evals < total) return;
-      *last = wall;
-      const double eta = evals > 0 ? wall / static_cast<double>(evals) * static_cast<double>(total - evals) : 0.0;
-      fmt::print(stderr, "\r  tune: {:>5}/{} evaluations, best {} {:.4e} m, {:.1f} s, ETA {:.1f} s   ", evals, total,
-                 feasible ? "feasible" : "(infeasible)", best, wall, eta);
-    };
-  }
+  if (progress) o.progress = progress_line();
   const StopOnSignals stop_on_signals;
   TuneJobResult run = run_tune_job(setup, o);
   if (progress) fmt::print(stderr, "\n");
@@ -114,82 +123,35 @@ TuneJobResult run_tune_job_cli(const ProblemSetup& setup, TuneJobOptions o, bool
 
 namespace {
 
-/// The most counterexample-guided rounds (--falsify-rounds): each is a whole tune.
-constexpr int kMaxFalsifyRounds = 20;
-
-// Every tunable (the twelve gains and phi) equal.
-bool same_tunables(const Gains& a, const Gains& b) {
-  for (int i = 0; i <= kPhiIndex; ++i)
-    if (gain_value(a, i) != gain_value(b, i)) return false;
-  return true;
+// One round's line on standard output (tune --falsify-rounds).
+void print_round_line(const FalsifyRound& fr) {
+  if (!fr.falsified_run) {
+    fmt::print("Round {}: {}: the rounds stop here\n", fr.round, fr.feasible ? "interrupted" : "no feasible gain set");
+    return;
+  }
+  fmt::print("Round {}: nominal RMSE {:.4f} mm ({} evaluations); falsify ({} evaluations): lowest rho {:+.4f} ({}){}\n",
+             fr.round, 1e3 * fr.nominal_rmse, fr.tune_evaluations, fr.falsify_evaluations, fr.worst_rho, fr.binding,
+             !fr.added.empty()  ? fmt::format(" -> scenario {} added: {}", fr.added, fr.point)
+             : !fr.note.empty() ? " -> " + fr.note
+             : fr.counterexample ? " -> still falsified after the last round"
+                                 : " -> no counterexample");
 }
 
-// Counterexample-guided tuning: tune; falsify the result over the problem's uncertainty set; add the worst case to
-// the scenarios (setup's problem) and tune again from the last gains; stop when falsify finds nothing, after
-// a.falsify_rounds rounds, or on Ctrl-C. Returns the last round's run; *falsified says whether its gains were
-// still falsified.
-TuneJobResult run_tune_rounds(ProblemSetup& setup, TuneJobOptions req, bool progress, const TuneArgs& a,
-                              std::vector<FalsifyRound>& rounds, bool* falsified) {
-  TuneJobResult run;
-  *falsified = false;
-  std::optional<Gains> previous;
-  for (int k = 1; k <= a.falsify_rounds; ++k) {
-    run = run_tune_job_cli(setup, req, progress);
-    FalsifyRound fr;
-    fr.round = k;
-    fr.tune_evaluations = run.summary.evaluations;
-    fr.feasible = run.summary.feasible;
-    if (!run.summary.best_result.scenarios.empty()) fr.nominal_rmse = run.summary.best_result.scenarios.front().metrics.rmse;
-    if (!fr.feasible || run.summary.termination == TuneTermination::interrupted) {
-      rounds.push_back(fr);
-      if (!a.json) fmt::print("Round {}: {}: the rounds stop here\n", k, fr.feasible ? "interrupted" : "no feasible gain set");
-      break;
-    }
-    FalsifyOptions o;
-    o.budget = a.falsify_budget;
-    o.seed = a.seed;
-    o.threads = a.threads;
-    o.stop = &stop_requested();
-    o.cluster = spread_cluster();
-    const FalsifyTarget t = falsify_target(setup, run.cfg.controller, run.summary.best, run.cfg.feedforward);
-    const FalsifyResult r = [&] {
-      const StopOnSignals stop_on_signals;
-      return falsify(t, o);
-    }();
-    fr.falsify_evaluations = r.evaluations;
-    fr.worst_rho = r.worst.rho;
-    fr.binding = r.worst.binding;
-    fr.point = point_text(t.set, r.worst.values);
-    *falsified = r.counterexample();
-    // A counterexample the set already holds, or gains the re-tune did not change, would only repeat the round:
-    // the tune's constraints (or its objective's aggregation) keep it from the worst case.
-    const bool repeated = std::any_of(rounds.begin(), rounds.end(), [&](const FalsifyRound& p) { return p.point == fr.point; });
-    const bool unchanged = previous && same_tunables(*previous, run.summary.best);
-    if (r.counterexample() && (repeated || unchanged))
-      fr.note = fmt::format("{}: the rounds stop{}; feedforward, other margin targets or objective.aggregation max may reach it",
-                            unchanged ? "the re-tune returned the same gains" : "this worst case is already a scenario",
-                            run.summary.margins ? fmt::format(" (the result's worst PM {:.1f} deg against the target {:.0f} deg)",
-                                                              run.summary.margins->worst_pm_deg, run.summary.margins->targets.pm_deg)
-                                                : "");
-    previous = run.summary.best;
-    const bool stop = !r.counterexample() || k == a.falsify_rounds || r.termination == FalsifyTermination::interrupted ||
-                      !fr.note.empty();
-    if (!stop) {
-      fr.added = fmt::format("falsified_round{}", k);
-      setup.problem.scenarios.push_back(Scenario{fr.added, r.worst.plant});
-      req.extra_scenarios.push_back(fr.added);
-      req.start = run.summary.best;
-    }
-    rounds.push_back(fr);
-    if (!a.json)
-      fmt::print("Round {}: nominal RMSE {:.4f} mm ({} evaluations); falsify ({} evaluations): lowest rho {:+.4f} ({}){}\n", k,
-                 1e3 * fr.nominal_rmse, fr.tune_evaluations, fr.falsify_evaluations, fr.worst_rho, fr.binding,
-                 !fr.added.empty() ? fmt::format(" -> scenario {} added: {}", fr.added, fr.point)
-                 : !fr.note.empty() ? " -> " + fr.note
-                 : r.counterexample() ? " -> still falsified after the last round" : " -> no counterexample");
-    if (stop) break;
-  }
-  return run;
+// --falsify-rounds: the library's rounds (tune/tune_rounds.hpp), each round's line printed as it ends.
+TuneRoundsResult run_rounds_cli(ProblemSetup& setup, const TuneJobOptions& job, bool progress, const TuneArgs& a) {
+  TuneRoundsOptions o;
+  o.tune = job;
+  o.rounds = a.falsify_rounds;
+  o.falsify_budget = a.falsify_budget;
+  const auto last = std::make_shared<double>(-1.0);  // each round's tune starts a new progress line
+  if (progress) o.tune.progress = progress_line(last);
+  o.on_round = [&](const FalsifyRound& fr, const TuneJobResult&) {
+    *last = -1.0;
+    if (progress) fmt::print(stderr, "\n");
+    if (!a.json) print_round_line(fr);
+  };
+  const StopOnSignals stop_on_signals;
+  return run_tune_rounds(setup, o);
 }
 
 /// The text result of tune on standard output: bounds, evaluations, tables, the tuned gains and their
@@ -370,10 +332,7 @@ void write_tune_report(const TuneArgs& a, const ProblemSetup& setup, const TuneJ
                                   a.budget ? fmt::format("--budget {}", a.budget) : "",
                                   a.threads != 1 ? fmt::format("--threads {}", a.threads) : "",
                                   fmt::format("--seed {}", a.seed), "--report " + report_dir});
-  // The report's runs (before/after, delay sweep) use the tuned loop's feedforward too.
-  ProblemSetup with_ff = setup;
-  with_ff.problem.sim.feedforward = run.cfg.feedforward;
-  in.setup = &with_ff;
+  in.setup = &setup;
   in.config = &run.cfg;
   in.config_path = config;
   in.summary = &run.summary;
@@ -382,6 +341,7 @@ void write_tune_report(const TuneArgs& a, const ProblemSetup& setup, const TuneJ
   in.evidence = &run.evidence;
   in.gains_written = run.summary.feasible ? out : "";
   in.rounds = rounds;
+  in.runs = &*run.report_runs;  // the job's runs (before/after, delay sweep), with the tuned loop's feedforward
   write_cli_report(report::tune_report(in), report_dir, a.json);
 }
 
@@ -411,11 +371,19 @@ int cmd_tune(const TuneArgs& a) {
   if (!a.json)
     fmt::print("Tuning {} for {} ({}), seed {}, {} thread(s){}, config {}\n", ctl ? display_name(*ctl) : "NPD-SMC",
                setup.problem.name, a.problem, a.seed, a.threads, ranks_text(), config);
-  const TuneJobOptions job = tune_job_options(setup, a, config, ctl);
+  TuneJobOptions job = tune_job_options(setup, a, config, ctl);
+  job.with_report_runs = !report_dir.empty() && cli_cluster().leader();
   std::vector<FalsifyRound> rounds;
   bool falsified = false;
-  const TuneJobResult run = a.falsify_rounds > 0 ? run_tune_rounds(setup, job, tty, a, rounds, &falsified)
-                                                 : run_tune_job_cli(setup, job, tty);
+  TuneJobResult run;
+  if (a.falsify_rounds > 0) {
+    TuneRoundsResult rr = run_rounds_cli(setup, job, tty, a);
+    run = std::move(rr.last);
+    rounds = std::move(rr.rounds);
+    falsified = rr.falsified;
+  } else {
+    run = run_tune_job_cli(setup, job, tty);
+  }
   if (!cli_cluster().leader()) return 0;  // an MPI worker: rank 0 prints and writes
   const TuneSummary& s = run.summary;
   // The result is printed before the files are written (with --json, after: the document names them), so a full

@@ -379,4 +379,40 @@ std::string scenario_yaml(const FalsifyTarget& t, const FalsifyResult& r, const 
   return out;
 }
 
+FalsifyTarget falsify_target(const ProblemSetup& setup, ControllerType type, const Gains& gains_si,
+                             const Feedforward& ff) {
+  const Problem& pb = setup.problem;
+  if (pb.uncertainty.empty())
+    throw InputError(fmt::format("{}: uncertainty: the problem has no `uncertainty:` block: expected the ranges to "
+                                 "search (problems/README.md, \"uncertainty set and specification\")", pb.path));
+  if (pb.spec.empty())
+    throw InputError(fmt::format("{}: spec: the problem has no `spec:` block: expected the clauses to check "
+                                 "(problems/README.md, \"uncertainty set and specification\")", pb.path));
+  FalsifyTarget t;
+  t.setup = &setup;
+  t.controller = type;
+  t.gains = gains_si;
+  t.feedforward = ff;
+  t.base = pb.plant;
+  t.set = pb.uncertainty;
+  t.spec = pb.spec;
+  return t;
+}
+
+std::string dimension_value(const UncertainDimension& d, double v) {
+  if (d.param == UncertainParam::disturbance_family)
+    return fmt::format("{} {}", d.name, v == static_cast<double>(DisturbanceKind::sine)   ? "sine"
+                                        : v == static_cast<double>(DisturbanceKind::step) ? "step"
+                                                                                          : "noise");
+  if (d.is_discrete()) return fmt::format("{} {:.0f} {}", d.name, v, d.unit);
+  return fmt::format("{} {:.4g} {}", d.name, v, d.unit);
+}
+
+std::string point_text(const UncertaintySet& set, const std::vector<double>& values, const char* sep) {
+  std::string s;
+  for (std::size_t i = 0; i < set.dims.size() && i < values.size(); ++i)
+    if (set.acts(i, values)) s += (s.empty() ? "" : sep) + dimension_value(set.dims[i], values[i]);
+  return s;
+}
+
 }  // namespace deltatune

@@ -4,6 +4,8 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 namespace deltatune {
@@ -82,6 +84,30 @@ void recheck(const ProblemSetup& setup, const TuneJobOptions& o, TuneJobResult& 
 
 }  // namespace
 
+TuneReportRuns tune_report_runs(const ProblemSetup& setup, const TuneJobResult& run) {
+  const TuneConfig& cfg = run.cfg;
+  const TuneSummary& s = run.summary;
+  const Scenario& sc =
+      cfg.scenarios.empty() ? setup.problem.scenarios.front() : setup.problem.scenario(cfg.scenarios.front());
+  SimOptions so = setup.problem.sim;
+  so.feedforward = cfg.feedforward;
+  TuneReportRuns r;
+  r.scenario = sc.name;
+  if (s.margins) {
+    const MarginAnalysis& m = *s.margins;
+    std::vector<Scenario> tuned;
+    for (const auto& t : s.best_result.scenarios) tuned.push_back(setup.problem.scenario(t.scenario));
+    const int upto = std::min(
+        15, m.loop.delay +
+                std::max(m.targets.extra_delay, static_cast<int>(std::ceil(m.worst_delay_margin_periods))) + 1);
+    r.delay_sweep = delay_sweep(setup.model, setup.trajectory, cfg.controller, s.best, tuned, so, m, upto);
+  }
+  so.record_trace = true;
+  r.before = simulate(setup.model, setup.trajectory, cfg.controller, cfg.start, sc, so);
+  r.after = simulate(setup.model, setup.trajectory, cfg.controller, s.best, sc, so);
+  return r;
+}
+
 void check_v_m_covers_reference(const TheoremBounds& b, const std::string& who) {
   if (b.V_m.raw >= b.max_qdot_d) return;
   throw InputError(
@@ -144,6 +170,7 @@ TuneJobResult run_tune_job(const ProblemSetup& setup, const TuneJobOptions& o) {
     run.fixed_l_d = run.bounds.l_d->value;
   run.summary = tune(setup, run.cfg, run.bounds, run.fixed_l_d, search_options(o));
   recheck(setup, o, run);
+  if (o.with_report_runs) run.report_runs = tune_report_runs(setup, run);
   return run;
 }
 

@@ -43,6 +43,17 @@ struct FalsifyTarget {
   Spec spec;
 };
 
+/// The problem's uncertainty set and spec around a gain set; a problem without them is bad input naming the file
+/// (InputError).
+FalsifyTarget falsify_target(const ProblemSetup& setup, ControllerType type, const Gains& gains_si,
+                             const Feedforward& ff);
+
+/// One value of a dimension with its unit, e.g. "payload 0.0834 kg", "delay_steps 2 periods".
+std::string dimension_value(const UncertainDimension& d, double v);
+
+/// A point, one dimension per item; the ranges of a disturbance family that does not act are left out.
+std::string point_text(const UncertaintySet& set, const std::vector<double>& values, const char* sep = ", ");
+
 /// The most evaluations one falsify run may be given (--budget): each is one simulation.
 inline constexpr long kMaxFalsifyBudget = 1000000;
 

@@ -1,7 +1,7 @@
 #pragma once
 // The report of each command, as a Document ready for write_report. Builders only assemble tables and
-// figures from results the command already has (plus, for `tune`, the two traced runs of its before/after plot);
-// they print nothing.
+// figures from results the command already has (for `tune`, the job's traced runs: TuneReportRuns); they print
+// nothing.
 //
 // Figures (NAME.png with NAME.csv and NAME.gp beside it):
 //   simulate / compare: error_x, error_y, error_z  tracking error e = x_d - x per axis, one curve per controller
@@ -29,6 +29,7 @@
 #include <deltatune/report/report.hpp>
 #include <deltatune/sim/experiment.hpp>
 #include <deltatune/theorem/certificate.hpp>
+#include <deltatune/tune/tune_job.hpp>
 #include <deltatune/tune/tune_rounds.hpp>
 #include <deltatune/tune/tuner.hpp>
 
@@ -69,10 +70,10 @@ struct TuneReportInput {
   std::string gains_written;                      ///< the gains file written, empty when none
   int stride = 0;
   std::vector<FalsifyRound> rounds;               ///< tune --falsify-rounds: one per round; empty otherwise
+  const TuneReportRuns* runs = nullptr;           ///< the job's traced runs (TuneJobOptions::with_report_runs)
 };
 
-/// `tune`: simulates the start gains and the tuned gains once on the first tuned scenario (traced) for the
-/// before/after figure.
+/// `tune`: from the job's result and its runs (the before/after traces and the delay sweep); simulates nothing.
 Document tune_report(const TuneReportInput& in);
 
 struct CertifyReportInput {

@@ -11,6 +11,7 @@
 
 #include <deltatune/theorem/bound_values.hpp>
 #include <deltatune/theorem/certificate.hpp>
+#include <deltatune/theorem/margins.hpp>
 #include <deltatune/tune/tuner.hpp>
 
 #include <atomic>
@@ -43,6 +44,7 @@ struct TuneJobOptions {
   std::optional<Gains> start;
   std::vector<std::string> extra_scenarios;
   bool with_evidence = false;  ///< collect_evidence() on the result
+  bool with_report_runs = false;  ///< tune_report_runs() on the result (what a tune report draws)
   /// TuneOptions::progress: called by the search (the CLI's progress line is one).
   std::function<void(long evals, long budget, double best_cost, bool feasible, double wall_s)> progress;
   const std::atomic<bool>* stop = nullptr;  ///< set (e.g. by SIGINT) to stop the search and keep the best so far
@@ -55,6 +57,16 @@ struct TuneJobOptions {
   TuneConfig effective_config() const;
 };
 
+/// The runs a tune report draws, simulated by the job (TuneJobOptions::with_report_runs) so that the report
+/// simulates nothing: the start and the tuned gains on the first tuned scenario, traced; and, when the result has
+/// margins, the tuned gains' delay sweep over the tuned scenarios, from the plant's delay up to
+/// min(15, delay + max(extra_delay, ceil(worst delay margin)) + 1). Every run has the tuned loop's feedforward.
+struct TuneReportRuns {
+  std::string scenario;                  ///< the first tuned scenario
+  SimResult before, after;               ///< start and tuned gains on it, with traces
+  std::optional<DelaySweep> delay_sweep; ///< with margins
+};
+
 struct TuneJobResult {
   TuneConfig cfg;                   ///< the config the search was given (effective_config())
   TheoremBounds bounds;             ///< with the l_d the constraints used (simulated when none was given or fitted)
@@ -62,12 +74,16 @@ struct TuneJobResult {
   TuneSummary summary;              ///< tune()'s
   Certificate certificate;          ///< check_theorem on the result
   SimulationEvidence evidence;      ///< collect_evidence on the result (when with_evidence)
+  std::optional<TuneReportRuns> report_runs;  ///< when with_report_runs
 };
 
 /// Runs the job on `setup`. Throws InputError for options that fail IsValid (its text), for a scenario of the
 /// config the problem does not have, for bounds options estimate_bounds() refuses, and for a bounds file whose
 /// V_m is below the reference's peak joint speed (certify's check); a stop keeps the best so far.
 TuneJobResult run_tune_job(const ProblemSetup& setup, const TuneJobOptions& options);
+
+/// The runs of TuneReportRuns for a job's result on `setup`.
+TuneReportRuns tune_report_runs(const ProblemSetup& setup, const TuneJobResult& run);
 
 /// Assumption 1 (||qdot|| <= V_m) must hold along the reference itself, so a V_m below max ||qdot_d|| is not a
 /// bound of this motion: certify would pass (15) by algebra only, and tune would search for gains no bound
