@@ -132,7 +132,8 @@ TEST_CASE("tune job: a bounds file's V_m below the reference's peak speed is ref
 
 TEST_CASE("tune rounds job: counterexample-guided rounds from C++ give the command line's rounds and gains",
           "[tune][tune_job][falsify][cli]") {
-  const std::string problem = data_path("tests/data/falsify-delay.yaml"), config = data_path("tests/data/tune-cegis.yaml");
+  const std::string problem = data_path("tests/data/falsify-delay.yaml");
+  const std::string config = data_path("tests/data/tune-cegis.yaml");
   ProblemSetup setup(load_problem(problem));
   const std::size_t scenarios_before = setup.problem.scenarios.size();
   TuneRoundsOptions o;

@@ -129,7 +129,8 @@ int cmd_falsify(const FalsifyArgs& a) {
 
   if (a.json) {
     const FalsifyJsonCommand c{setup.problem.name, a.problem, a.gains, a.out, type, a.budget};
-    fmt::print("{}", json_text(falsify_json(c, target, r, baseline ? &*baseline : nullptr, samples ? &*samples : nullptr)));
+    const FalsifyResult* base = baseline ? &*baseline : nullptr;
+    fmt::print("{}", json_text(falsify_json(c, target, r, base, samples ? &*samples : nullptr)));
   } else {
     fmt::print("\n{} evaluations in {:.2f} s ({:.0f} per s), termination {}: {}\n", r.evaluations, r.wall_s,
                r.wall_s > 0 ? r.evaluations / r.wall_s : 0.0, to_string(r.termination), r.message);

@@ -303,7 +303,8 @@ void print_tune_json(const std::string& problem, const TuneJobResult& run, const
   fmt::print("{}", json_text(tune_json(problem, run, rounds, files)));
   std::fflush(stdout);
   if (!written.ok)
-    throw OutputError(lost_write_line(written, run.summary.feasible, "in the JSON on standard output (gains_si)", report));
+    throw OutputError(
+        lost_write_line(written, run.summary.feasible, "in the JSON on standard output (gains_si)", report));
 }
 
 // The text result, then the files written (a failed write loses nothing: the gains are printed above).

@@ -105,7 +105,8 @@ void read_objective(const Reader& r, const YAML::Node& ob, TuneConfig& c) {
   else if (ag == "max") c.aggregation = Aggregation::max;
   else if (ag == "cvar") c.aggregation = Aggregation::cvar;
   else if (ag == "quantile") c.aggregation = Aggregation::quantile;
-  else r.fail(ob["aggregation"], p + ".aggregation", fmt::format("unknown aggregation '{}': expected mean, max, cvar or quantile", ag));
+  else r.fail(ob["aggregation"], p + ".aggregation",
+              fmt::format("unknown aggregation '{}': expected mean, max, cvar or quantile", ag));
   c.cvar_fraction = r.positive(ob, "cvar_fraction", p, c.cvar_fraction, "a fraction");
   if (c.cvar_fraction > 1) r.fail(ob["cvar_fraction"], p + ".cvar_fraction", "expected a fraction in (0, 1]");
   c.quantile = r.positive(ob, "quantile", p, c.quantile, "a fraction");
@@ -136,7 +137,8 @@ void read_constraints(const Reader& r, const YAML::Node& cn, TuneConfig& c) {
     }
   }
   if (YAML::Node ld = cn["l_d"]; ld.IsDefined()) {
-    if (!(ld.IsScalar() && ld.Scalar() == "simulated")) c.l_d = r.non_negative(cn, "l_d", p, std::nullopt, "a torque [N m]");
+    if (!(ld.IsScalar() && ld.Scalar() == "simulated"))
+      c.l_d = r.non_negative(cn, "l_d", p, std::nullopt, "a torque [N m]");
   }
   c.l_d_safety = r.positive(cn, "l_d_safety", p, c.l_d_safety, "a factor");
   if (YAML::Node mg = cn["margins"]; mg.IsDefined()) c.margins = read_margins(r, mg, p + ".margins");
@@ -194,8 +196,8 @@ void fail_at_key(const Reader& r, const YAML::Node& root, const std::string& err
 TuneConfig load_tune_config(const std::string& path, double gear_ratio) {
   const YAML::Node root = load_yaml(path);
   const Reader r(path);
-  r.check_keys(root, "", {"controller", "start", "switching", "boundary_layer", "feedforward", "feedforward_model", "free",
-                          "objective", "constraints", "bounds", "algorithm"});
+  r.check_keys(root, "", {"controller", "start", "switching", "boundary_layer", "feedforward", "feedforward_model",
+                          "free", "objective", "constraints", "bounds", "algorithm"});
   TuneConfig c;
   read_law(r, root, path, gear_ratio, c);
   c.free = read_free(r, root);
