@@ -3,11 +3,15 @@
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/io/tune_config_io.hpp>
 #include <deltatune/tune/tune_job.hpp>
+#include <deltatune/report/reports.hpp>
 #include <deltatune/tune/tune_rounds.hpp>
 
 #include <catch2/catch.hpp>
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
+
+#include <stdexcept>
+#include <variant>
 
 #include "test_helpers.hpp"
 
@@ -174,4 +178,55 @@ TEST_CASE("tune rounds job: counterexample-guided rounds from C++ give the comma
     INFO(kGainNames[i]);
     CHECK(j["gains_si"][kGainNames[i]].get<double>() == gain_value(res.last.summary.best, i));
   }
+}
+
+namespace {
+
+const report::Figure* find_figure(const report::Document& doc, const std::string& name) {
+  for (const auto& sec : doc.sections)
+    for (const auto& b : sec.blocks)
+      if (const auto* f = std::get_if<report::Figure>(&b); f && f->name == name) return f;
+  return nullptr;
+}
+
+}  // namespace
+
+TEST_CASE("tune job: the report's runs are the search's own simulations, and the report draws them as given",
+          "[tune][tune_job][report]") {
+  const ProblemSetup setup(load_problem(data_path("problems/paper-case1.yaml")));
+  TuneJobOptions o = default_job(setup);
+  o.budget = 20;
+  o.with_report_runs = true;
+  const TuneJobResult run = run_tune_job(setup, o);
+  REQUIRE(run.report_runs);
+  const TuneReportRuns& rr = *run.report_runs;
+  // The first tuned scenario (the config lists none: the problem's first), simulated once more with a trace: the
+  // same numbers the search had for the start point and the best point on it.
+  CHECK(rr.scenario == setup.problem.scenarios.front().name);
+  REQUIRE(run.summary.start_result.scenarios.front().scenario == rr.scenario);
+  CHECK(rr.before.metrics.rmse == run.summary.start_result.scenarios.front().metrics.rmse);
+  CHECK(rr.after.metrics.rmse == run.summary.best_result.scenarios.front().metrics.rmse);
+  REQUIRE(rr.before.trace);
+  REQUIRE(rr.after.trace);
+  CHECK(rr.delay_sweep.has_value() == run.summary.margins.has_value());
+
+  report::TuneReportInput in;
+  in.setup = &setup;
+  in.config = &run.cfg;
+  in.summary = &run.summary;
+  in.bounds = &run.bounds;
+  in.certificate = &run.certificate;
+  in.stride = 7;
+  CHECK_THROWS_AS(report::tune_report(in), std::invalid_argument);  // no runs: the report simulates nothing itself
+  in.runs = &rr;
+  const report::Document doc = report::tune_report(in);
+  const report::Figure* err = find_figure(doc, "tune_error");
+  REQUIRE(err);
+  // Row i is sample 7 i of the traces: e = x_d - x in mm, recomputed here from the job's traces.
+  const Trace& after = *rr.after.trace;
+  const int col = err->data.column("after__tuned_gains__e_z_mm");
+  REQUIRE(err->data.rows.size() == (after.t.size() + 6) / 7);
+  for (std::size_t i = 0; i < err->data.rows.size(); i += 50)
+    CHECK(err->data.rows[i][col] == 1e3 * (after.x_d[7 * i][2] - after.x[7 * i][2]));
+  CHECK((find_figure(doc, "tune_delay_sweep") != nullptr) == rr.delay_sweep.has_value());
 }
