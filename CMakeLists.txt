@@ -38,8 +38,8 @@ if(DELTATUNE_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
-# The developer-invariant checks of base/check.hpp: on in the sanitized and Debug builds, compiled out of Release.
-if(DELTATUNE_SANITIZE OR CMAKE_BUILD_TYPE STREQUAL "Debug")
+# The developer-invariant checks of base/check.hpp: on in the sanitized, fuzzing and Debug builds, off in Release.
+if(DELTATUNE_SANITIZE OR DELTATUNE_FUZZ OR CMAKE_BUILD_TYPE STREQUAL "Debug")
   add_compile_definitions(DELTATUNE_ENABLE_ASSERTS)
 endif()
 
@@ -58,6 +58,15 @@ target_link_libraries(deltatune_core PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json
 # No fused multiply-add anywhere in the library: the batched simulator (src/sim/batch_kernel.cpp) must compute what
 # the scalar one computes, operation for operation, on every instruction set it is compiled for.
 target_compile_options(deltatune_core PRIVATE -ffp-contract=off)
+if(DELTATUNE_SANITIZE)
+  # The sanitized build looks for memory and undefined-behaviour errors, not speed, and CI compiles it from scratch:
+  # at -O1 (ASan's recommended level) the library compiles in about half the time, and the batch kernel for
+  # Highway's static target only (one instruction set instead of four: 18 s against 221 s for that file under the
+  # sanitizers). The Release build keeps every target and checks each one's bits against simulate().
+  target_compile_options(deltatune_core PRIVATE -O1)
+  set_property(SOURCE ${CMAKE_CURRENT_SOURCE_DIR}/src/sim/batch_kernel.cpp APPEND PROPERTY COMPILE_DEFINITIONS
+               HWY_COMPILE_ONLY_STATIC=1)
+endif()
 # batch_kernel.cpp includes itself once per Highway target (HWY_TARGET_INCLUDE "sim/batch_kernel.cpp").
 target_include_directories(deltatune_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 add_library(deltatune::core ALIAS deltatune_core)
@@ -78,7 +87,7 @@ target_link_libraries(deltatune PRIVATE deltatune::core CLI11::CLI11 nlohmann_js
 target_precompile_headers(deltatune PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp> <Eigen/Core> <fmt/format.h> <string> <vector>)
 if(DELTATUNE_SANITIZE)
   # The sanitized build checks the command line's behaviour, not its speed: its parse-and-print code at -O1
-  # compiles in about half the time (the library stays at -O3, where the tests' simulations run).
+  # compiles in about half the time.
   target_compile_options(deltatune PRIVATE -O1)
 endif()
 
