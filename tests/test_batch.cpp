@@ -11,6 +11,7 @@
 #include <cstring>
 #include <gnu/libc-version.h>
 #include <limits>
+#include <memory>
 #include <random>
 #include <tuple>
 #include <fmt/format.h>
@@ -474,6 +475,62 @@ TEST_CASE("The kernels' copy of the C library's tanh gives its bits on the whole
                           }) != targets.end();
   if (fma_target && std::string(gnu_get_libc_version()) == "2.36") CHECK(with_copy > 0);
   else WARN("no kernel here uses the copy (C library " << gnu_get_libc_version() << "): friction calls the library");
+}
+
+TEST_CASE("The kernels' torque clamp gives saturate()'s bits and flags on every instruction set, edge values included",
+          "[sim][batch]") {
+  const double inf = std::numeric_limits<double>::infinity(), nan = std::numeric_limits<double>::quiet_NaN();
+  std::vector<double> values = {0.0, -0.0, nan, -nan, inf, -inf, 1e300, -1e300, 5e-324, -5e-324};
+  std::vector<double> limits = {3.4, 0.6, 1e-300, 5e-324, inf, 1e300};
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-8.0, 8.0);
+  for (double lim : limits) {
+    for (double v : {lim, std::nextafter(lim, 0.0), std::nextafter(lim, inf)}) {
+      values.push_back(v);
+      values.push_back(-v);
+    }
+  }
+  for (int i = 0; i < 200; ++i) values.push_back(u(rng));
+  // Every value on every joint against every limit, the joints of one torque drawn from different values.
+  std::vector<double> tau, limit;
+  for (std::size_t i = 0; i < values.size(); ++i)
+    for (double lim : limits) {
+      tau.insert(tau.end(), {values[i], values[(i * 7 + 3) % values.size()], values[(i * 13 + 5) % values.size()]});
+      limit.push_back(lim);
+    }
+  const std::size_t n = limit.size();
+  const std::vector<std::string> targets = detail::batch_kernel_targets();
+  struct Restore {
+    ~Restore() { detail::restrict_batch_kernel_target_for_test(-1); }
+  } restore;
+  long clamped_runs = 0;
+  for (std::size_t t = 0; t < targets.size(); ++t) {
+    detail::restrict_batch_kernel_target_for_test(static_cast<int>(t));
+    INFO("kernel " << targets[t]);
+    std::vector<double> out(3 * n);
+    std::unique_ptr<bool[]> clamped(new bool[n]);
+    detail::batch_kernel_saturate_for_test(tau.data(), limit.data(), out.data(), clamped.get(), n);
+    long differ = 0, flags = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      Vec3 ref(tau[3 * i], tau[3 * i + 1], tau[3 * i + 2]);
+      const bool sat = saturate(ref, limit[i]);
+      differ += std::memcmp(ref.data(), &out[3 * i], 3 * sizeof(double)) != 0;
+      flags += sat != clamped[i];
+      clamped_runs += sat;
+    }
+    CHECK(differ == 0);
+    CHECK(flags == 0);
+  }
+  CHECK(clamped_runs > 0);
+  // saturate() itself against its formula, on values where the answer is known.
+  Vec3 a(4.0, -4.0, 3.4), b(-0.0, nan, -3.4);
+  CHECK(saturate(a, 3.4));
+  CHECK(a == Vec3(3.4, -3.4, 3.4));
+  CHECK(saturate(b, 3.4));
+  CHECK((std::signbit(b[0]) && b[0] == 0.0 && std::isnan(b[1]) && b[2] == -3.4));
+  Vec3 c(1.0, -2.0, std::nextafter(3.4, 0.0));
+  CHECK_FALSE(saturate(c, 3.4));
+  CHECK(c == Vec3(1.0, -2.0, std::nextafter(3.4, 0.0)));
 }
 
 TEST_CASE("Every instruction set's kernel gives simulate()'s runs: the dispatch picks each in turn", "[sim][batch]") {

@@ -244,3 +244,32 @@ TEST_CASE("margins: bad targets are named", "[margins]") {
   CHECK(e.find("m.ms") != std::string::npos);
   CHECK(MarginTargets{}.is_valid(&e, "m"));
 }
+
+TEST_CASE("margins: the delay's kind is carried into the loop and leaves every figure unchanged", "[margins]") {
+  PlantSpec p;
+  p.delay_steps = 2;
+  p.encoder_counts = 4096;
+  p.delay_kind = DelayKind::measurement;
+  const SampledLoop lm = sampled_loop_of(p, 1e-3);
+  CHECK(lm.delay_kind == DelayKind::measurement);
+  CHECK(lm.delay == 2);
+  CHECK(lm.backward_difference);
+  p.delay_kind = DelayKind::computation;
+  const SampledLoop lc = sampled_loop_of(p, 1e-3);
+  CHECK(lc.delay_kind == DelayKind::computation);
+  // Both kinds feed back z^-d (the measurement kind's extra error is a function of the reference alone), so the
+  // loop's figures agree exactly; and they are those of the augmented state matrix, built without the kind.
+  for (int d : {0, 1, 3}) {
+    SampledLoop a = loop(d, true), b = a;
+    a.delay_kind = DelayKind::computation;
+    b.delay_kind = DelayKind::measurement;
+    const LoopMargins ma = loop_margins(a, 0.0048, 40.0, 0.5, 1), mb = loop_margins(b, 0.0048, 40.0, 0.5, 1);
+    CHECK(ma.gm_db == mb.gm_db);
+    CHECK(ma.pm_deg == mb.pm_deg);
+    CHECK(ma.delay_margin_periods == mb.delay_margin_periods);
+    CHECK(ma.ms == mb.ms);
+    CHECK(ma.disk_alpha == mb.disk_alpha);
+    CHECK(ma.spectral_radius == mb.spectral_radius);
+    CHECK(mb.spectral_radius == Approx(eig_radius(augmented(loop(d, true), 0.0048, 40.0, 0.5))).epsilon(1e-9));
+  }
+}

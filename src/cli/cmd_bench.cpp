@@ -521,207 +521,259 @@ int run_integrator_bench(const BenchArgs& args) {
   return 0;
 }
 
-int run_bench(const BenchArgs& args) {
-  if (args.tune) return run_tune_bench(args);
-  if (args.fit) return run_fit_bench(args);
-  if (args.integrators) return run_integrator_bench(args);
-  if (args.falsify) return run_falsify_bench(args);
-  if (args.scale) return run_scale_bench(args);
-  const ProblemSetup setup(load_problem(resolve_data_path(args.problem)));
-  const GainsFile gf = load_gains(resolve_data_path("configs/paper-npdsmc.yaml"), setup.problem.robot.gear_ratio);
-  const Scenario& sc = setup.problem.scenarios.front();
-  const auto& samples = setup.trajectory.samples();
+// The default bench's inputs: every benchmark it registers runs later, all together (interleaved), on these.
+struct DefaultBench {
+  explicit DefaultBench(const BenchArgs& args)
+      : setup(load_problem(resolve_data_path(args.problem))),
+        paper(load_gains(resolve_data_path("configs/paper-npdsmc.yaml"), setup.problem.robot.gear_ratio)),
+        tuned(load_gains(resolve_data_path("configs/tuned-paper-case1.yaml"), setup.problem.robot.gear_ratio)),
+        sc(setup.problem.scenarios.front()), opt(setup.problem.sim) {
+    opt.record_trace = false;
+    for (const Scenario& s : setup.problem.scenarios) all_scenarios.push_back(&s);
+  }
+  const ProblemSetup setup;
+  const GainsFile paper;  // configs/paper-npdsmc.yaml
+  const GainsFile tuned;  // configs/tuned-paper-case1.yaml
+  const Scenario& sc;     // the problem's first scenario
+  SimOptions opt;         // the problem's, without a trace
+  std::vector<const Scenario*> all_scenarios;
+  static constexpr int kWidths[] = {1, 4, 8};
+  std::vector<Gains> candidates;
+  std::vector<const Scenario*> candidate_scenarios;
+  std::vector<const Gains*> candidate_gains;
+  std::vector<std::vector<const Scenario*>> full_of;
+  TheoremBounds bounds;
+  SampledLoop loop;
+};
 
+void register_dynamics_bench(const DefaultBench& b) {
+  const auto& samples = b.setup.trajectory.samples();
   benchmark::RegisterBenchmark("dynamics", [&](benchmark::State& st) {
     DeltaData d;
     std::size_t k = 0;
     const Vec3 tau(0.1, -0.2, 0.3);
     for (auto _ : st) {
       const TrajectorySample& s = samples[k];
-      compute_dynamics(setup.model, d, s.q, s.qdot);
+      compute_dynamics(b.setup.model, d, s.q, s.qdot);
       Vec3 qdd = forward_dynamics(d, s.qdot, tau);
       benchmark::DoNotOptimize(qdd);
       k = (k + 1) % samples.size();
     }
   })->Unit(benchmark::kNanosecond);
+}
 
-  SimOptions opt = setup.problem.sim;
-  opt.record_trace = false;
+void register_simulate_bench(const DefaultBench& b) {
   benchmark::RegisterBenchmark("simulate", [&](benchmark::State& st) {
     for (auto _ : st) {
-      SimResult r = simulate(setup.model, setup.trajectory, ControllerType::npdsmc, gf.si, sc, opt);
+      SimResult r = simulate(b.setup.model, b.setup.trajectory, ControllerType::npdsmc, b.paper.si, b.sc, b.opt);
       benchmark::DoNotOptimize(r.metrics.rmse);
     }
   })->Unit(benchmark::kNanosecond);
+}
 
-  // The problem's scenarios through the batched simulator: W = 1 is simulate() one scenario at a time, 4 and 8 the
-  // SIMD kernels (sim/batch.hpp), on the shipped tuned gains (the gains a tune evaluates look like these).
-  const GainsFile tuned_gains = load_gains(resolve_data_path("configs/tuned-paper-case1.yaml"), setup.problem.robot.gear_ratio);
-  std::vector<const Scenario*> all_scenarios;
-  for (const Scenario& s : setup.problem.scenarios) all_scenarios.push_back(&s);
-  const int widths[] = {1, 4, 8};
-  for (int w : widths) {
-    benchmark::RegisterBenchmark(fmt::format("batch/W={}", w).c_str(), [&, w](benchmark::State& st) {
+// The problem's scenarios through the batched simulator: W = 1 is simulate() one scenario at a time, 4 and 8 the
+// SIMD kernels (sim/batch.hpp), on the shipped tuned gains (the gains a tune evaluates look like these).
+void register_batch_benches(const DefaultBench& b) {
+  for (int w : DefaultBench::kWidths) {
+    benchmark::RegisterBenchmark(fmt::format("batch/W={}", w).c_str(), [&b, w](benchmark::State& st) {
       for (auto _ : st) {
-        std::vector<SimResult> r = simulate_batch(setup.model, setup.trajectory, ControllerType::npdsmc, tuned_gains.si,
-                                                  all_scenarios, opt, w);
+        std::vector<SimResult> r = simulate_batch(b.setup.model, b.setup.trajectory, ControllerType::npdsmc, b.tuned.si,
+                                                  b.all_scenarios, b.opt, w);
         benchmark::DoNotOptimize(r.front().metrics.rmse);
       }
     })->Unit(benchmark::kNanosecond);
   }
+}
 
-  // The problem's scenarios for four candidates at once, 24 runs, as a tune's sampling phase hands them to the
-  // batches (each lane its own gains, every lane in use): the shipped tuned gains with lambda 0, 3, 6 and 9 % higher.
-  std::vector<Gains> candidates(4, tuned_gains.si);
-  for (std::size_t c = 0; c < candidates.size(); ++c) candidates[c].lambda *= 1.0 + 0.03 * static_cast<double>(c);
-  std::vector<const Scenario*> candidate_scenarios;
-  std::vector<const Gains*> candidate_gains;
-  for (const Gains& g : candidates)
-    for (const Scenario* s : all_scenarios) {
-      candidate_scenarios.push_back(s);
-      candidate_gains.push_back(&g);
+// The problem's scenarios for four candidates at once, 24 runs, as a tune's sampling phase hands them to the
+// batches (each lane its own gains, every lane in use): the shipped tuned gains with lambda 0, 3, 6 and 9 % higher.
+void register_candidate_benches(DefaultBench& b) {
+  b.candidates.assign(4, b.tuned.si);
+  for (std::size_t c = 0; c < b.candidates.size(); ++c) b.candidates[c].lambda *= 1.0 + 0.03 * static_cast<double>(c);
+  for (const Gains& g : b.candidates)
+    for (const Scenario* s : b.all_scenarios) {
+      b.candidate_scenarios.push_back(s);
+      b.candidate_gains.push_back(&g);
     }
-  for (int w : widths) {
-    benchmark::RegisterBenchmark(fmt::format("batch/candidates/W={}", w).c_str(), [&, w](benchmark::State& st) {
+  for (int w : DefaultBench::kWidths) {
+    benchmark::RegisterBenchmark(fmt::format("batch/candidates/W={}", w).c_str(), [&b, w](benchmark::State& st) {
       for (auto _ : st) {
-        std::vector<SimResult> r = simulate_batch(setup.model, setup.trajectory, ControllerType::npdsmc, candidate_gains,
-                                                  candidate_scenarios, opt, w);
+        std::vector<SimResult> r = simulate_batch(b.setup.model, b.setup.trajectory, ControllerType::npdsmc, b.candidate_gains,
+                                                  b.candidate_scenarios, b.opt, w);
         benchmark::DoNotOptimize(r.front().metrics.rmse);
       }
     })->Unit(benchmark::kNanosecond);
   }
+}
 
-  // Each scenario alone in a full 8-lane batch (its own plant in every lane): which plant terms cost lanes.
-  std::vector<std::vector<const Scenario*>> full_of;
-  for (const Scenario& sc : setup.problem.scenarios) full_of.emplace_back(static_cast<std::size_t>(batch_lanes(8)), &sc);
-  for (std::size_t i = 0; i < full_of.size(); ++i)
-    benchmark::RegisterBenchmark(fmt::format("batch/full/{}", i).c_str(), [&, i](benchmark::State& st) {
+// Each scenario alone in a full 8-lane batch (its own plant in every lane): which plant terms cost lanes.
+void register_full_batch_benches(DefaultBench& b) {
+  for (const Scenario& sc : b.setup.problem.scenarios) b.full_of.emplace_back(static_cast<std::size_t>(batch_lanes(8)), &sc);
+  for (std::size_t i = 0; i < b.full_of.size(); ++i)
+    benchmark::RegisterBenchmark(fmt::format("batch/full/{}", i).c_str(), [&b, i](benchmark::State& st) {
       for (auto _ : st) {
-        std::vector<SimResult> r = simulate_batch(setup.model, setup.trajectory, ControllerType::npdsmc, tuned_gains.si,
-                                                  full_of[i], opt, 8);
+        std::vector<SimResult> r = simulate_batch(b.setup.model, b.setup.trajectory, ControllerType::npdsmc, b.tuned.si,
+                                                  b.full_of[i], b.opt, 8);
         benchmark::DoNotOptimize(r.front().metrics.rmse);
       }
     })->Unit(benchmark::kNanosecond);
+}
 
-  // The tuner's per-candidate margin check (corners of the J x k_p x k_d box, fast precision) and certify's
-  // (corners, a 5 x 5 x 5 grid and the operating point, full precision), on the shipped tuned gains.
-  const GainsFile robust = load_gains(resolve_data_path("configs/tuned-paper-case1.yaml"), setup.problem.robot.gear_ratio);
-  const TheoremBounds tb = estimate_bounds(setup.model, setup.trajectory, BoundsOptions{}, setup.problem.joint_box);
-  const SampledLoop loop = sampled_loop_of(sc.plant, setup.problem.sim.period);
+// The tuner's per-candidate margin check (corners of the J x k_p x k_d box, fast precision) and certify's
+// (corners, a 5 x 5 x 5 grid and the operating point, full precision), on the shipped tuned gains.
+void register_margin_benches(DefaultBench& b) {
+  b.bounds = estimate_bounds(b.setup.model, b.setup.trajectory, BoundsOptions{}, b.setup.problem.joint_box);
+  b.loop = sampled_loop_of(b.sc.plant, b.setup.problem.sim.period);
   for (const auto& [name, grid] : {std::pair{"margins/tuner (corners)", 2}, std::pair{"margins/certify (grid 5)", 5}}) {
     const int n = grid;
-    benchmark::RegisterBenchmark(name, [&, n](benchmark::State& st) {
+    benchmark::RegisterBenchmark(name, [&b, n](benchmark::State& st) {
       for (auto _ : st) {
-        MarginAnalysis m = analyse_margins(ControllerType::npdsmc, robust.si, tb.beta_1.value, tb.beta_2.value, loop,
-                                           MarginTargets{}, MarginSearch{n});
+        MarginAnalysis m = analyse_margins(ControllerType::npdsmc, b.tuned.si, b.bounds.beta_1.value, b.bounds.beta_2.value,
+                                           b.loop, MarginTargets{}, MarginSearch{n});
         benchmark::DoNotOptimize(m.worst_pm_deg);
       }
     })->Unit(benchmark::kMicrosecond);
   }
+}
 
-  const Collector rep = run_registered(!args.json, true);
-
-  const double dyn_ns = rep.ns_.at("dynamics");
-  const double margins_tuner_us = rep.ns_.at("margins/tuner (corners)");  // registered in microseconds
-  const double margins_certify_us = rep.ns_.at("margins/certify (grid 5)");
-  const double sim_ns = rep.ns_.at("simulate");
-  const double steps = static_cast<double>(setup.trajectory.size());
-  const double step_us = sim_ns / steps * 1e-3;
-  const double rtf = setup.trajectory.duration() / (sim_ns * 1e-9);
-  // Aggregate real-time factor of a batch: scenario-seconds simulated per wall second, on one core.
-  const double scenario_seconds = setup.trajectory.duration() * static_cast<double>(all_scenarios.size());
-  std::map<int, double> batch_rtf;
-  std::map<int, double> candidates_rtf;
-  for (int w : widths) {
-    batch_rtf[w] = scenario_seconds / (rep.ns_.at(fmt::format("batch/W={}", w)) * 1e-9);
-    candidates_rtf[w] = static_cast<double>(candidates.size()) * scenario_seconds /
-                        (rep.ns_.at(fmt::format("batch/candidates/W={}", w)) * 1e-9);
-  }
+// What the default bench reports, from the benchmarks' times.
+struct DefaultFigures {
+  double dyn_ns = 0, margins_tuner_us = 0, margins_certify_us = 0, step_us = 0, rtf = 0;
+  std::map<int, double> batch_rtf, candidates_rtf;
   std::vector<double> full_rtf;
-  for (std::size_t i = 0; i < full_of.size(); ++i)
-    full_rtf.push_back(setup.trajectory.duration() * static_cast<double>(full_of[i].size()) /
-                       (rep.ns_.at(fmt::format("batch/full/{}", i)) * 1e-9));
-
-  // Accuracy of the default integration (not timed): every RMSE against rk4 with 10x the sub-steps, for the
-  // shipped tuned NPD-SMC gains with their boundary layer and with sgn instead.
+  // Accuracy of the default integration (not timed): every RMSE against rk4 with 10x the sub-steps.
   struct Accuracy {
     const char* switching;
     double worst_rel = 0;
   };
   std::vector<Accuracy> acc;
-  const GainsFile tuned = load_gains(resolve_data_path("configs/tuned-paper-case1.yaml"), setup.problem.robot.gear_ratio);
+};
+
+DefaultFigures default_figures(const DefaultBench& b, const Collector& rep) {
+  DefaultFigures f;
+  const Trajectory& traj = b.setup.trajectory;
+  f.dyn_ns = rep.ns_.at("dynamics");
+  f.margins_tuner_us = rep.ns_.at("margins/tuner (corners)");  // registered in microseconds
+  f.margins_certify_us = rep.ns_.at("margins/certify (grid 5)");
+  const double sim_ns = rep.ns_.at("simulate");
+  const double steps = static_cast<double>(traj.size());
+  f.step_us = sim_ns / steps * 1e-3;
+  f.rtf = traj.duration() / (sim_ns * 1e-9);
+  // Aggregate real-time factor of a batch: scenario-seconds simulated per wall second, on one core.
+  const double scenario_seconds = traj.duration() * static_cast<double>(b.all_scenarios.size());
+  for (int w : DefaultBench::kWidths) {
+    f.batch_rtf[w] = scenario_seconds / (rep.ns_.at(fmt::format("batch/W={}", w)) * 1e-9);
+    f.candidates_rtf[w] = static_cast<double>(b.candidates.size()) * scenario_seconds /
+                          (rep.ns_.at(fmt::format("batch/candidates/W={}", w)) * 1e-9);
+  }
+  for (std::size_t i = 0; i < b.full_of.size(); ++i)
+    f.full_rtf.push_back(traj.duration() * static_cast<double>(b.full_of[i].size()) /
+                         (rep.ns_.at(fmt::format("batch/full/{}", i)) * 1e-9));
+  // For the shipped tuned NPD-SMC gains with their boundary layer and with sgn instead.
   for (Switching sw : {Switching::sat, Switching::sgn}) {
-    Gains g = tuned.si;
+    Gains g = b.tuned.si;
     g.switching = sw;
-    SimOptions fine = opt;
+    SimOptions fine = b.opt;
     fine.integrator = Integrator::rk4;
-    fine.substeps = 10 * opt.substeps;
-    Accuracy a{sw == Switching::sat ? "sat (boundary layer)" : "sgn"};
-    a.worst_rel = worst_rmse_difference(simulate(setup.model, setup.trajectory, ControllerType::npdsmc, g, sc, opt),
-                                        simulate(setup.model, setup.trajectory, ControllerType::npdsmc, g, sc, fine));
-    acc.push_back(a);
+    fine.substeps = 10 * b.opt.substeps;
+    DefaultFigures::Accuracy a{sw == Switching::sat ? "sat (boundary layer)" : "sgn"};
+    a.worst_rel = worst_rmse_difference(simulate(b.setup.model, traj, ControllerType::npdsmc, g, b.sc, b.opt),
+                                        simulate(b.setup.model, traj, ControllerType::npdsmc, g, b.sc, fine));
+    f.acc.push_back(a);
   }
-  if (args.json) {
-    nlohmann::ordered_json j{{"problem", setup.problem.name},
-                             {"integrator", to_string(opt.integrator)},
-                             {"substeps", opt.substeps},
-                             {"compute_disturbance", opt.compute_disturbance},
-                             {"dynamics_ns", dyn_ns},
-                             {"step_us", step_us},
-                             {"realtime_factor", rtf},
-                             {"batch_target", batch_target()},
-                             {"batch_vectorised_tanh", batch_vectorised_tanh()},
-                             {"batch_scenarios", all_scenarios.size()},
-                             {"batch_lanes_4", batch_lanes(4)},
-                             {"batch_lanes_8", batch_lanes(8)},
-                             {"batch_realtime_factor_1", batch_rtf[1]},
-                             {"batch_realtime_factor_4", batch_rtf[4]},
-                             {"batch_realtime_factor_8", batch_rtf[8]},
-                             {"batch_candidates", candidates.size()},
-                             {"batch_candidates_realtime_factor_1", candidates_rtf[1]},
-                             {"batch_candidates_realtime_factor_4", candidates_rtf[4]},
-                             {"batch_candidates_realtime_factor_8", candidates_rtf[8]},
-                             {"batch_realtime_factor_8_full", [&] {
-                                nlohmann::ordered_json f;
-                                for (std::size_t i = 0; i < full_rtf.size(); ++i) f[setup.problem.scenarios[i].name] = full_rtf[i];
-                                return f;
-                              }()},
-                             {"margins_tuner_us", margins_tuner_us},
-                             {"margins_certify_us", margins_certify_us},
-                             {"rmse_rel_error_sat", acc[0].worst_rel},
-                             {"rmse_rel_error_sgn", acc[1].worst_rel}};
-    fmt::print("{}\n", j.dump(2));
-  } else {
-    fmt::print("\nProblem {} under NPD-SMC (paper gains), {} x {} sub-steps per {} ms, one thread:\n", setup.problem.name,
-               to_string(opt.integrator), opt.substeps, opt.period * 1e3);
-    fmt::print("  (each time: the median of 9 repetitions, all benchmarks' repetitions interleaved at random)\n");
-    fmt::print("  full dynamics evaluation (FK, J, Jdot, M, C, G, solve for qddot): {:.1f} ns\n", dyn_ns);
-    fmt::print("  control step (controller, sensors, integration, metrics, d(t)):    {:.3f} us\n", step_us);
-    fmt::print("  real-time factor (simulated s per wall s):                          {:.0f}\n", rtf);
-    fmt::print("  the problem's {} scenarios at once (configs/tuned-paper-case1.yaml), aggregate real-time factor per core\n"
-               "  (scenario-seconds per wall second), batch kernels on {}:\n", all_scenarios.size(), batch_target());
-    for (int w : widths)
-      fmt::print("    W = {} ({}):{:>{}}{:.0f} ({:.2f}x W = 1)\n", w,
-                 w == 1 ? std::string("simulate(), one scenario at a time") : fmt::format("{} lanes per run", batch_lanes(w)),
-                 "", w == 1 ? 15 : 34, batch_rtf[w], batch_rtf[w] / batch_rtf[1]);
-    fmt::print("  the same for {} candidates at once ({} runs; each lane its own gains, as a tune's sampling phase packs\n"
-               "  them):\n", candidates.size(), candidate_scenarios.size());
-    for (int w : widths)
-      fmt::print("    W = {} ({}):{:>{}}{:.0f} ({:.2f}x W = 1)\n", w,
-                 w == 1 ? std::string("simulate(), one run at a time") : fmt::format("{} lanes per run", batch_lanes(w)),
-                 "", w == 1 ? 20 : 34, candidates_rtf[w], candidates_rtf[w] / candidates_rtf[1]);
-    fmt::print("  each scenario in all {} lanes (W = 8), aggregate real-time factor:\n   ", batch_lanes(8));
-    for (std::size_t i = 0; i < full_rtf.size(); ++i) fmt::print(" {} {:.0f}", setup.problem.scenarios[i].name, full_rtf[i]);
-    fmt::print("\n  Coulomb friction's tanh in the batch: {}\n",
-               batch_vectorised_tanh() ? "the kernel's vectorised copy of the C library's (checked at start-up)"
-                                       : "the C library's, lane by lane (the kernel's copy is not this library's)");
-    fmt::print("  margin analysis of one candidate, tuner (6 corners, fast):          {:.1f} us\n", margins_tuner_us);
-    fmt::print("  margin analysis, certify (corners, 5x5x5 grid, operating point):    {:.0f} us\n", margins_certify_us);
-    fmt::print("Accuracy of the default integration vs rk4 x {} (configs/tuned-paper-case1.yaml, scenario {}):\n",
-               10 * opt.substeps, sc.name);
-    for (const auto& a : acc) fmt::print("  worst relative RMSE difference, {}: {:.2e}\n", a.switching, a.worst_rel);
-  }
+  return f;
+}
+
+void print_default_json(const DefaultBench& b, const DefaultFigures& f) {
+  const SimOptions& opt = b.opt;
+  nlohmann::ordered_json j{{"problem", b.setup.problem.name},
+                           {"integrator", to_string(opt.integrator)},
+                           {"substeps", opt.substeps},
+                           {"compute_disturbance", opt.compute_disturbance},
+                           {"dynamics_ns", f.dyn_ns},
+                           {"step_us", f.step_us},
+                           {"realtime_factor", f.rtf},
+                           {"batch_target", batch_target()},
+                           {"batch_vectorised_tanh", batch_vectorised_tanh()},
+                           {"batch_scenarios", b.all_scenarios.size()},
+                           {"batch_lanes_4", batch_lanes(4)},
+                           {"batch_lanes_8", batch_lanes(8)},
+                           {"batch_realtime_factor_1", f.batch_rtf.at(1)},
+                           {"batch_realtime_factor_4", f.batch_rtf.at(4)},
+                           {"batch_realtime_factor_8", f.batch_rtf.at(8)},
+                           {"batch_candidates", b.candidates.size()},
+                           {"batch_candidates_realtime_factor_1", f.candidates_rtf.at(1)},
+                           {"batch_candidates_realtime_factor_4", f.candidates_rtf.at(4)},
+                           {"batch_candidates_realtime_factor_8", f.candidates_rtf.at(8)},
+                           {"batch_realtime_factor_8_full", [&] {
+                              nlohmann::ordered_json full;
+                              for (std::size_t i = 0; i < f.full_rtf.size(); ++i)
+                                full[b.setup.problem.scenarios[i].name] = f.full_rtf[i];
+                              return full;
+                            }()},
+                           {"margins_tuner_us", f.margins_tuner_us},
+                           {"margins_certify_us", f.margins_certify_us},
+                           {"rmse_rel_error_sat", f.acc[0].worst_rel},
+                           {"rmse_rel_error_sgn", f.acc[1].worst_rel}};
+  fmt::print("{}\n", j.dump(2));
+}
+
+void print_default_text(const DefaultBench& b, const DefaultFigures& f) {
+  const SimOptions& opt = b.opt;
+  fmt::print("\nProblem {} under NPD-SMC (paper gains), {} x {} sub-steps per {} ms, one thread:\n", b.setup.problem.name,
+             to_string(opt.integrator), opt.substeps, opt.period * 1e3);
+  fmt::print("  (each time: the median of 9 repetitions, all benchmarks' repetitions interleaved at random)\n");
+  fmt::print("  full dynamics evaluation (FK, J, Jdot, M, C, G, solve for qddot): {:.1f} ns\n", f.dyn_ns);
+  fmt::print("  control step (controller, sensors, integration, metrics, d(t)):    {:.3f} us\n", f.step_us);
+  fmt::print("  real-time factor (simulated s per wall s):                          {:.0f}\n", f.rtf);
+  fmt::print("  the problem's {} scenarios at once (configs/tuned-paper-case1.yaml), aggregate real-time factor per core\n"
+             "  (scenario-seconds per wall second), batch kernels on {}:\n", b.all_scenarios.size(), batch_target());
+  for (int w : DefaultBench::kWidths)
+    fmt::print("    W = {} ({}):{:>{}}{:.0f} ({:.2f}x W = 1)\n", w,
+               w == 1 ? std::string("simulate(), one scenario at a time") : fmt::format("{} lanes per run", batch_lanes(w)),
+               "", w == 1 ? 15 : 34, f.batch_rtf.at(w), f.batch_rtf.at(w) / f.batch_rtf.at(1));
+  fmt::print("  the same for {} candidates at once ({} runs; each lane its own gains, as a tune's sampling phase packs\n"
+             "  them):\n", b.candidates.size(), b.candidate_scenarios.size());
+  for (int w : DefaultBench::kWidths)
+    fmt::print("    W = {} ({}):{:>{}}{:.0f} ({:.2f}x W = 1)\n", w,
+               w == 1 ? std::string("simulate(), one run at a time") : fmt::format("{} lanes per run", batch_lanes(w)),
+               "", w == 1 ? 20 : 34, f.candidates_rtf.at(w), f.candidates_rtf.at(w) / f.candidates_rtf.at(1));
+  fmt::print("  each scenario in all {} lanes (W = 8), aggregate real-time factor:\n   ", batch_lanes(8));
+  for (std::size_t i = 0; i < f.full_rtf.size(); ++i) fmt::print(" {} {:.0f}", b.setup.problem.scenarios[i].name, f.full_rtf[i]);
+  fmt::print("\n  Coulomb friction's tanh in the batch: {}\n",
+             batch_vectorised_tanh() ? "the kernel's vectorised copy of the C library's (checked at start-up)"
+                                     : "the C library's, lane by lane (the kernel's copy is not this library's)");
+  fmt::print("  margin analysis of one candidate, tuner (6 corners, fast):          {:.1f} us\n", f.margins_tuner_us);
+  fmt::print("  margin analysis, certify (corners, 5x5x5 grid, operating point):    {:.0f} us\n", f.margins_certify_us);
+  fmt::print("Accuracy of the default integration vs rk4 x {} (configs/tuned-paper-case1.yaml, scenario {}):\n",
+             10 * opt.substeps, b.sc.name);
+  for (const auto& a : f.acc) fmt::print("  worst relative RMSE difference, {}: {:.2e}\n", a.switching, a.worst_rel);
+}
+
+// `bench` without a selector: the dynamics, the control step, the batch kernels and the margin analysis, timed
+// together (interleaved), then the default integration's accuracy.
+int run_default_bench(const BenchArgs& args) {
+  DefaultBench b(args);
+  register_dynamics_bench(b);
+  register_simulate_bench(b);
+  register_batch_benches(b);
+  register_candidate_benches(b);
+  register_full_batch_benches(b);
+  register_margin_benches(b);
+  const Collector rep = run_registered(!args.json, true);
+  const DefaultFigures f = default_figures(b, rep);
+  if (args.json) print_default_json(b, f);
+  else print_default_text(b, f);
   return 0;
+}
+
+int run_bench(const BenchArgs& args) {
+  if (args.tune) return run_tune_bench(args);
+  if (args.fit) return run_fit_bench(args);
+  if (args.integrators) return run_integrator_bench(args);
+  if (args.falsify) return run_falsify_bench(args);
+  if (args.scale) return run_scale_bench(args);
+  return run_default_bench(args);
 }
 
 namespace {

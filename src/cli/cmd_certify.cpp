@@ -29,9 +29,6 @@ namespace fs = std::filesystem;
 namespace deltatune {
 namespace {
 
-constexpr const char* kGainUnits[12] = {"N m/rad^alpha_1", "N m s^alpha_2/rad^alpha_2", "N m/rad", "N m/rad", "N m s/rad",
-                                        "N m s/rad", "1/s", "-", "-", "rad", "rad/s", "N m"};
-
 struct TheoremArgs {
   std::string problem, gains, bounds, region = "tube", out, controller;
   double tube_margin = 0.05, velocity_margin = 1.2, safety = 1.0, ld = 0, vm = 0, lambda = 0;
@@ -637,7 +634,7 @@ int run_certify(const TheoremArgs& a) {
     const int upto = std::max(loop.delay + cert.margins->targets.extra_delay,
                               loop.delay + static_cast<int>(std::ceil(cert.margins->worst_delay_margin_periods))) + 1;
     cert.delay_sweep = delay_sweep(setup.model, setup.trajectory, type, gf.si, setup.problem.scenarios, setup.problem.sim,
-                                   *cert.margins, std::min(15, upto), spread_cluster());
+                                   *cert.margins, std::min(kMaxDelaySteps, upto), spread_cluster());
   }
   // The sampled (Monte Carlo) plants against the problem's spec: the share that meets it, with its interval.
   std::optional<SampleStatistics> samples;

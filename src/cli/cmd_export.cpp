@@ -23,10 +23,6 @@ struct ExportArgs {
   std::optional<double> ld;  // none: simulated, as certify --simulate does
 };
 
-/// Units of the twelve gains (kGainNames order), SI joint side.
-constexpr const char* kGainUnits[12] = {"N m/rad^alpha_1", "N m s^alpha_2/rad^alpha_2", "N m/rad", "N m/rad", "N m s/rad", "N m s/rad",
-                                        "1/s", "-", "-", "rad", "rad/s", "N m"};
-
 /// What the problem says of these gains: the loop they were certified for and the verdicts.
 struct Provenance {
   std::string source, note, seed;  // the gains file, its note, the seed named in the note ("" when none)

@@ -1,4 +1,5 @@
 #include <deltatune/control/controller.hpp>
+#include <deltatune/base/name_table.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -7,22 +8,19 @@
 
 namespace deltatune {
 
-const char* to_string(ControllerType c) {
-  switch (c) {
-    case ControllerType::pd: return "pd";
-    case ControllerType::npd: return "npd";
-    case ControllerType::pdsmc: return "pdsmc";
-    case ControllerType::npdsmc: return "npdsmc";
-  }
-  return "?";
-}
+namespace {
+constexpr NameOf<ControllerType> kControllerNames[] = {{ControllerType::npdsmc, "npdsmc"},
+                                                       {ControllerType::npd, "npd"},
+                                                       {ControllerType::pdsmc, "pdsmc"},
+                                                       {ControllerType::pd, "pd"}};
+}  // namespace
+
+const char* to_string(ControllerType c) { return name_in(kControllerNames, c); }
 
 ControllerType parse_controller(std::string_view name) {
-  if (name == "pd") return ControllerType::pd;
-  if (name == "npd") return ControllerType::npd;
-  if (name == "pdsmc") return ControllerType::pdsmc;
-  if (name == "npdsmc") return ControllerType::npdsmc;
-  throw std::invalid_argument(fmt::format("unknown controller '{}': expected one of npdsmc, npd, pdsmc, pd", name));
+  if (const ControllerType* c = value_in(kControllerNames, name)) return *c;
+  throw std::invalid_argument(
+      fmt::format("unknown controller '{}': expected one of {}", name, names_in(kControllerNames, ", ", ", ")));
 }
 
 double& gain_ref(Gains& g, int i) {

@@ -1,4 +1,4 @@
-// RealtimeController (control/realtime.hpp): the law of control_torque with the simulator's clamp.
+// RealtimeController (control/realtime.hpp): the law of control_torque with the simulator's clamp, saturate().
 #include <deltatune/control/realtime.hpp>
 
 #include <cmath>
@@ -31,12 +31,7 @@ Vec3 RealtimeController::update(const Vec3& q_d, const Vec3& qd_d, const Vec3& q
   saturated_ = false;
   fault_ = !tau.allFinite();
   if (fault_) return Vec3::Zero();
-  for (int i = 0; i < 3; ++i) {
-    if (std::abs(tau[i]) >= torque_limit_) {  // the simulator's clamp (src/sim/simulator.cpp)
-      tau[i] = std::copysign(torque_limit_, tau[i]);
-      saturated_ = true;
-    }
-  }
+  saturated_ = saturate(tau, torque_limit_);  // the simulator's clamp
   return tau;
 }
 

@@ -1,5 +1,6 @@
 // The falsification search (docs/design.md §12): start, NLopt global phase, discrete sweep, NLopt local phase.
 #include <deltatune/falsify/falsifier.hpp>
+#include <deltatune/base/name_table.hpp>
 
 #include <nlopt.hpp>
 
@@ -15,12 +16,18 @@
 
 namespace deltatune {
 
-const char* to_string(FalsifyMethod m) { return m == FalsifyMethod::optimiser ? "nlopt" : "random"; }
+namespace {
+constexpr NameOf<FalsifyMethod> kFalsifyMethodNames[] = {{FalsifyMethod::optimiser, "nlopt"},
+                                                         {FalsifyMethod::random, "random"}};
+}  // namespace
+
+const char* to_string(FalsifyMethod m) { return name_in(kFalsifyMethodNames, m); }
 
 FalsifyMethod parse_falsify_method(const std::string& n) {
-  if (n == "nlopt" || n == "optimiser") return FalsifyMethod::optimiser;
-  if (n == "random") return FalsifyMethod::random;
-  throw std::invalid_argument(fmt::format("unknown method '{}': expected nlopt or random", n));
+  if (n == "optimiser") return FalsifyMethod::optimiser;  // the enumerator's own name, accepted too
+  if (const FalsifyMethod* m = value_in(kFalsifyMethodNames, n)) return *m;
+  throw std::invalid_argument(
+      fmt::format("unknown method '{}': expected {}", n, names_in(kFalsifyMethodNames, ", ", " or ")));
 }
 
 const char* to_string(FalsifyTermination t) {

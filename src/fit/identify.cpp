@@ -1,5 +1,6 @@
 // The only translation unit of `fit` that includes Ceres (STYLE: only the fit adapter includes ceres/ceres.h).
 #include <deltatune/fit/identify.hpp>
+#include <deltatune/base/name_table.hpp>
 
 #include <ceres/ceres.h>
 
@@ -13,20 +14,17 @@
 
 namespace deltatune {
 
-const char* to_string(RobustLoss l) {
-  switch (l) {
-    case RobustLoss::none: return "none";
-    case RobustLoss::huber: return "huber";
-    case RobustLoss::cauchy: return "cauchy";
-  }
-  return "?";
-}
+namespace {
+constexpr NameOf<RobustLoss> kRobustLossNames[] = {
+    {RobustLoss::none, "none"}, {RobustLoss::huber, "huber"}, {RobustLoss::cauchy, "cauchy"}};
+}  // namespace
+
+const char* to_string(RobustLoss l) { return name_in(kRobustLossNames, l); }
 
 RobustLoss parse_robust_loss(const std::string& n) {
-  if (n == "none") return RobustLoss::none;
-  if (n == "huber") return RobustLoss::huber;
-  if (n == "cauchy") return RobustLoss::cauchy;
-  throw std::invalid_argument(fmt::format("unknown robust loss '{}': expected one of none, huber, cauchy", n));
+  if (const RobustLoss* l = value_in(kRobustLossNames, n)) return *l;
+  throw std::invalid_argument(
+      fmt::format("unknown robust loss '{}': expected one of {}", n, names_in(kRobustLossNames, ", ", ", ")));
 }
 
 const char* to_string(SolveTermination t) {

@@ -24,6 +24,7 @@ struct McKey {
 };
 
 
+const std::string kDelayStepsWhat = fmt::format("whole numbers of periods in 0..{}", kMaxDelaySteps);
 const McKey kPlantKeys[] = {
     {"payload", McParam::payload, 0, 1e3, false, false, "masses in 0..1000 kg"},
     {"plate_mass_scale", McParam::plate_mass_scale, 0, 1e6, true, false, "factors > 0"},
@@ -33,7 +34,7 @@ const McKey kPlantKeys[] = {
     {"viscous", McParam::viscous, 0, 1e12, false, false, "viscous coefficients >= 0 N m s/rad"},
     {"coulomb", McParam::coulomb, 0, 1e12, false, false, "Coulomb torques >= 0 N m"},
     {"torque_limit", McParam::torque_limit, 0, 1e12, true, false, "torques > 0 N m"},
-    {"delay_steps", McParam::delay_steps, 0, 15, false, true, "whole numbers of periods in 0..15"},
+    {"delay_steps", McParam::delay_steps, 0, kMaxDelaySteps, false, true, kDelayStepsWhat.c_str()},
     {"encoder_counts", McParam::encoder_counts, 0, 1e9, false, true, "whole counts in 0..1e9"},
     {"initial_error", McParam::initial_error, -0.5, 0.5, false, false, "angles within +-0.5 rad"},
 };

@@ -154,7 +154,7 @@ PlantSpec read_plant(const Reader& r, const YAML::Node& n, const std::string& p,
                                {"arm_mass_scale", s.arm_mass_scale}, {"forearm_mass_scale", s.forearm_mass_scale},
                                {"motor_inertia_scale", s.motor_inertia_scale}})
     check_at_most(r, n, key, p, v, kMaxPlantScale, "");
-  // Ranges here only keep the casts exact; validate_plant below checks the domain (delay_steps 0..15).
+  // Ranges here only keep the casts exact; validate_plant below checks the domain (delay_steps 0..kMaxDelaySteps).
   s.encoder_counts = r.int_in(n, "encoder_counts", p, base.encoder_counts, 0);
   s.delay_steps = r.int_in(n, "delay_steps", p, base.delay_steps, 0);
   s.initial_error = r.vec3(n, "initial_error", p, base.initial_error, true);
@@ -496,9 +496,7 @@ std::string gains_to_yaml(const Gains& g, std::optional<ControllerType> controll
   s += "units:\n  position: joint_rad     # errors in joint-side rad\n  velocity: joint_rad_s   # velocity errors in joint-side "
        "rad/s\n  torque: joint_Nm        # joint-side N m\n";
   s += "gains:\n";
-  const char* units[12] = {"N m/rad^alpha_1", "N m s^alpha_2/rad^alpha_2", "N m/rad", "N m/rad", "N m s/rad", "N m s/rad",
-                           "1/s", "-", "-", "rad", "rad/s", "N m"};
-  for (int i = 0; i < 12; ++i) s += fmt::format("  {}: {:.17g}   # {}\n", kGainNames[i], gain_value(g, i), units[i]);
+  for (int i = 0; i < 12; ++i) s += fmt::format("  {}: {:.17g}   # {}\n", kGainNames[i], gain_value(g, i), kGainUnits[i]);
   s += fmt::format("switching: {}\n", g.switching == Switching::sat ? "sat" : "sgn");
   s += fmt::format("boundary_layer: {:.17g}   # phi [rad/s]\n", g.phi);
   if (ff.enabled()) {

@@ -105,9 +105,11 @@ UncertaintySet read_uncertainty(const Reader& r, const YAML::Node& n) {
   add_range(r, n, "coulomb", p, UncertainParam::coulomb, "N m", {0, kHuge, "Coulomb torques >= 0 N m"}, set);
   if (const YAML::Node c = n["delay_steps"]; c.IsDefined()) {
     UncertainDimension d{UncertainParam::delay_steps, "delay_steps", "periods", 0, 0, {}};
-    read_range(r, n, "delay_steps", p, {0, 15, "whole numbers of periods in 0..15"}, d);
+    const std::string what = fmt::format("whole numbers of periods in 0..{}", kMaxDelaySteps);
+    read_range(r, n, "delay_steps", p, {0, kMaxDelaySteps, what.c_str()}, d);
     if (d.lo != std::floor(d.lo) || d.hi != std::floor(d.hi))
-      r.fail(c, p + ".delay_steps", fmt::format("expected an integer range [lo, hi] in 0..15, got [{}, {}]", d.lo, d.hi));
+      r.fail(c, p + ".delay_steps",
+             fmt::format("expected an integer range [lo, hi] in 0..{}, got [{}, {}]", kMaxDelaySteps, d.lo, d.hi));
     set.dims.push_back(d);
   }
   if (const YAML::Node c = n["encoder_counts"]; c.IsDefined()) {

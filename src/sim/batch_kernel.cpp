@@ -13,11 +13,19 @@
 //
 // Lanes whose run has ended (diverged, singular, left the workspace) are recorded at once, then ride along on the
 // reference state so that they stay finite and cheap; unused lanes of a partial batch do the same from the start.
+//
+// Its parts, each compiled per target with this file (Highway's -inl.h convention: included only here):
+//   batch_simd-inl.h      lane arrays, 3-vector arithmetic in Eigen's order, sin/cos, one lane in or out
+//   batch_geometry-inl.h  the shared geometry and dynamics_terms on every lane
+//   batch_plant-inl.h     each lane's plant: masses, friction, w(t), M^-1, h, qddot (PlantOde of simulator.cpp)
+//   batch_law-inl.h       each lane's gains, the law (10) with (13)-(14), and saturate()
+//   batch_sensor-inl.h    each lane's delay line, encoder and reference sample
+// and here the run itself: BatchRun, its stages named as simulate()'s (measure, control, saturate, plant at the
+// sample, accumulate, record, integrate).
 #include "batch_kernel.hpp"
 #include "disturbance_signal.hpp"
 #include "run_record.hpp"
 
-#include <deltatune/robot/sincos.hpp>
 #include <deltatune/sim/feedforward.hpp>
 
 #include <algorithm>
@@ -37,522 +45,19 @@
 #include <hwy/foreach_target.h>  // must come before highway.h
 #include <hwy/highway.h>
 
-#include "libm_tanh-inl.h"  // per target, like this file
+// Per target, like this file: its parts, in the order they build on each other.
+#include "libm_tanh-inl.h"
+#include "batch_simd-inl.h"
+#include "batch_geometry-inl.h"
+#include "batch_plant-inl.h"
+#include "batch_law-inl.h"
+#include "batch_sensor-inl.h"
 
 HWY_BEFORE_NAMESPACE();
 namespace deltatune::detail::HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
 
 namespace {
-
-constexpr int L = kMaxBatchLanes;
-using Lanes = double[L];  // one value per lane, aligned for whole-register loads
-
-// ---- small helpers over three lanes-vectors (a Vec3 per lane)
-
-template <class D>
-using V = hn::Vec<D>;
-template <class D>
-using M = hn::Mask<D>;
-
-// Row i of a plain 3x3 matrix times a 3-vector, as Eigen 3.4 evaluates `Mat3 * Vec3` here (SSE2, two doubles per
-// packet): rows 0 and 1 as one packet, accumulated in order, (m_i0 v0 + m_i1 v1) + m_i2 v2; row 2, the tail, as a
-// coefficient redux that splits in halves, m_20 v0 + (m_21 v1 + m_22 v2). tests/test_batch.cpp holds both to it.
-template <class D>
-HWY_INLINE V<D> MatRow(int i, V<D> m0, V<D> m1, V<D> m2, const V<D>* v) {
-  return i < 2 ? (m0 * v[0] + m1 * v[1]) + m2 * v[2] : m0 * v[0] + (m1 * v[1] + m2 * v[2]);
-}
-template <class D>
-HWY_INLINE V<D> Dot(const V<D>* a, const V<D>* b) {
-  return (a[0] * b[0] + a[1] * b[1]) + a[2] * b[2];  // Eigen's order for a 3-vector: (a0 b0 + a1 b1) + a2 b2
-}
-template <class D>
-HWY_INLINE void Cross(const V<D>* a, const V<D>* b, V<D>* out) {
-  out[0] = a[1] * b[2] - a[2] * b[1];
-  out[1] = a[2] * b[0] - a[0] * b[2];
-  out[2] = a[0] * b[1] - a[1] * b[0];
-}
-// std::max(a, b) lane by lane: (a < b) ? b : a.
-template <class D>
-HWY_INLINE V<D> StdMax(V<D> a, V<D> b) {
-  return hn::IfThenElse(a < b, b, a);
-}
-// std::clamp(v, lo, hi): v < lo ? lo : (hi < v ? hi : v).
-template <class D>
-HWY_INLINE V<D> StdClamp(V<D> v, V<D> lo, V<D> hi) {
-  return hn::IfThenElse(v < lo, lo, hn::IfThenElse(hi < v, hi, v));
-}
-template <class D>
-HWY_INLINE std::uint64_t Bits(D d, M<D> m) {
-  std::uint8_t b[8] = {};
-  hn::StoreMaskBits(d, m, b);
-  return b[0];
-}
-
-// robot/sincos.hpp's sin_cos on every lane: the same reduction, polynomials and quadrant signs, as selects.
-template <class D>
-HWY_INLINE void SinCos(D d, V<D> x, V<D>& s, V<D>& c) {
-  using namespace sin_cos_constants;
-  const V<D> ax = hn::Abs(x);
-  const M<D> big = ax > hn::Set(d, kPio4);
-  const V<D> fn = (x * hn::Set(d, kInvPio2) + hn::Set(d, kShift)) - hn::Set(d, kShift);
-  const V<D> y = hn::IfThenElse(big, (x - fn * hn::Set(d, kPio2Hi)) - fn * hn::Set(d, kPio2Lo), x);
-  const V<D> fq = hn::IfThenElseZero(big, fn);
-  const V<D> n = fq - hn::Set(d, 4.0) * hn::Floor(fq * hn::Set(d, 0.25));  // static_cast<int>(fn) & 3, exactly
-  const V<D> z = y * y, w = z * z;
-  const V<D> rs = (hn::Set(d, S2) + z * (hn::Set(d, S3) + z * hn::Set(d, S4))) + z * w * (hn::Set(d, S5) + z * hn::Set(d, S6));
-  const V<D> ks = y + z * y * (hn::Set(d, S1) + z * rs);
-  const V<D> rc = z * (hn::Set(d, C1) + z * (hn::Set(d, C2) + z * hn::Set(d, C3))) +
-                  w * w * (hn::Set(d, C4) + z * (hn::Set(d, C5) + z * hn::Set(d, C6)));
-  const V<D> one = hn::Set(d, 1.0);
-  const V<D> hz = hn::Set(d, 0.5) * z, one_minus_hz = one - hz;
-  const V<D> kc = one_minus_hz + (((one - one_minus_hz) - hz) + z * rc);
-  const M<D> n0 = n == hn::Zero(d), n1 = n == one, n2 = n == hn::Set(d, 2.0);
-  s = hn::IfThenElse(n0, ks, hn::IfThenElse(n1, kc, hn::IfThenElse(n2, hn::Neg(ks), hn::Neg(kc))));
-  c = hn::IfThenElse(n0, kc, hn::IfThenElse(n1, hn::Neg(ks), hn::IfThenElse(n2, hn::Neg(kc), ks)));
-  const M<D> tiny = ax < hn::Set(d, kTiny);
-  s = hn::IfThenElse(tiny, x, s);
-  c = hn::IfThenElse(tiny, one, c);
-  const M<D> in_range = ax < hn::Set(d, kReduceLimit);
-  if (HWY_UNLIKELY(!hn::AllTrue(d, in_range))) {  // beyond the reduction's range, NaN, inf: the library's
-    alignas(64) Lanes xs, ss, cs;
-    hn::Store(x, d, xs);
-    hn::Store(s, d, ss);
-    hn::Store(c, d, cs);
-    for (size_t l = 0; l < hn::Lanes(d); ++l)
-      if (!(std::abs(xs[l]) < kReduceLimit)) {
-        ss[l] = std::sin(xs[l]);
-        cs[l] = std::cos(xs[l]);
-      }
-    s = hn::Load(d, ss);
-    c = hn::Load(d, cs);
-  }
-}
-
-// ---- the geometry all lanes share and the masses each lane has
-
-template <class D>
-struct Geometry {
-  V<D> Rr, LA, LB2, par_tol, ser_tol, tiny_nn;
-  V<D> ux[3], uy[3];
-  Geometry(D d, const DeltaModel& m) {
-    const double LA_ = m.L_A(), LB_ = m.L_B();
-    Rr = hn::Set(d, m.R() - m.r());
-    LA = hn::Set(d, LA_);
-    LB2 = hn::Set(d, LB_ * LB_);
-    par_tol = hn::Set(d, DeltaModel::kParallelSingularTol * (LB_ * LB_ * LB_));
-    ser_tol = hn::Set(d, DeltaModel::kSerialSingularTol * (LA_ * LB_));
-    tiny_nn = hn::Set(d, 1e-24);
-    for (int i = 0; i < 3; ++i) {
-      ux[i] = hn::Set(d, m.u(i).x());
-      uy[i] = hn::Set(d, m.u(i).y());
-    }
-  }
-};
-
-// KinStatus as a lane value (its enumerator), so that statuses can be selected like numbers.
-constexpr double kOk = static_cast<double>(KinStatus::ok), kUnreachable = static_cast<double>(KinStatus::unreachable),
-                 kSerial = static_cast<double>(KinStatus::serial_singular),
-                 kParallel = static_cast<double>(KinStatus::parallel_singular);
-KinStatus status_of(double code) { return static_cast<KinStatus>(static_cast<int>(code)); }
-
-// DynamicsTerms of delta_model.hpp plus the plant's M^-1 and h, for every lane (PlantOde::Eval of simulator.cpp).
-template <class D>
-struct Eval {
-  V<D> x[3], JtJ[6], JJq[3], Jtez[3], cq[3];  // JtJ: 00 01 02 11 12 22
-  V<D> Minv[6], h[3];
-  V<D> status;
-};
-constexpr int kSym[3][3] = {{0, 1, 2}, {1, 3, 4}, {2, 4, 5}};
-
-// dynamics_terms (delta_model.cpp) on every lane.
-// `between` runs once the joints' sin/cos are issued: work that does not depend on the terms (the plant's friction
-// and w(t)) placed there overlaps with the rest of the chain; placed before, its library calls delay the chain's start
-// (measured: 17 ns less per 8-lane step with a friction lane; later in Terms is slower again).
-template <class D, class Between = void (*)()>
-HWY_INLINE void Terms(D d, const Geometry<D>& g, const V<D>* q, const V<D>* qd, Eval<D>& e, Between between = [] {}) {
-  V<D> c[3][3], b[3][3], sq[3];
-  for (int i = 0; i < 3; ++i) {
-    SinCos(d, q[i], sq[i], e.cq[i]);
-    const V<D> radial = g.Rr + g.LA * e.cq[i], lever = g.LA * sq[i];
-    c[i][0] = radial * g.ux[i];
-    c[i][1] = radial * g.uy[i];
-    c[i][2] = hn::Neg(lever);
-    b[i][0] = hn::Neg(lever) * g.ux[i];
-    b[i][1] = hn::Neg(lever) * g.uy[i];
-    b[i][2] = hn::Neg(g.LA) * e.cq[i];
-  }
-  between();
-  // plate_from_centres
-  V<D> a[3], bb[3], n[3], bxn[3], nxa[3], dv[3];
-  for (int j = 0; j < 3; ++j) {
-    a[j] = c[1][j] - c[0][j];
-    bb[j] = c[2][j] - c[0][j];
-  }
-  Cross<D>(a, bb, n);
-  const V<D> nn = Dot<D>(n, n);
-  M<D> unreachable = hn::Not(nn > g.tiny_nn);
-  const V<D> inv_nn = hn::Set(d, 1.0) / nn;
-  const V<D> ha = hn::Set(d, 0.5) * Dot<D>(a, a), hb = hn::Set(d, 0.5) * Dot<D>(bb, bb);
-  Cross<D>(bb, n, bxn);
-  Cross<D>(n, a, nxa);
-  for (int j = 0; j < 3; ++j) dv[j] = (ha * bxn[j] + hb * nxa[j]) * inv_nn;
-  const V<D> rad = g.LB2 - Dot<D>(dv, dv);
-  unreachable = hn::Or(unreachable, rad < hn::Zero(d));
-  const V<D> t = hn::Sqrt(rad * inv_nn);
-  const V<D> tt = hn::IfThenElse(n[2] < hn::Zero(d), t, hn::Neg(t));
-  for (int j = 0; j < 3; ++j) e.x[j] = (c[0][j] + dv[j]) + tt * n[j];
-  // s_i = x - c_i, B = diag(s_i . b_i), adj(A) columns k_j, det A.
-  V<D> s[3][3], Bd[3], k[3][3];
-  for (int i = 0; i < 3; ++i) {
-    for (int j = 0; j < 3; ++j) s[i][j] = e.x[j] - c[i][j];
-    Bd[i] = Dot<D>(s[i], b[i]);
-  }
-  Cross<D>(s[1], s[2], k[0]);
-  Cross<D>(s[2], s[0], k[1]);
-  Cross<D>(s[0], s[1], k[2]);
-  const V<D> det = Dot<D>(s[0], k[0]);
-  const M<D> parallel = hn::AndNot(unreachable, hn::Abs(det) < g.par_tol);
-  const V<D> min_bd = hn::Min(hn::Min(hn::Abs(Bd[0]), hn::Abs(Bd[1])), hn::Abs(Bd[2]));
-  const M<D> serial = min_bd < g.ser_tol;
-  e.status = hn::IfThenElse(unreachable, hn::Set(d, kUnreachable),
-                            hn::IfThenElse(parallel, hn::Set(d, kParallel),
-                                           hn::IfThenElse(serial, hn::Set(d, kSerial), hn::Set(d, kOk))));
-  const V<D> inv_det = hn::Set(d, 1.0) / det;
-  V<D> J[3][3];  // J[r][j]
-  for (int j = 0; j < 3; ++j) {
-    const V<D> w = Bd[j] * inv_det;
-    for (int r = 0; r < 3; ++r) J[r][j] = k[j][r] * w;
-  }
-  V<D> xdot[3];
-  const V<D> bq0 = Bd[0] * qd[0], bq1 = Bd[1] * qd[1], bq2 = Bd[2] * qd[2];
-  for (int r = 0; r < 3; ++r) xdot[r] = ((k[0][r] * bq0 + k[1][r] * bq1) + k[2][r] * bq2) * inv_det;
-  V<D> rr[3];
-  for (int i = 0; i < 3; ++i) {
-    V<D> sdot[3];
-    for (int j = 0; j < 3; ++j) sdot[j] = xdot[j] - b[i][j] * qd[i];
-    const V<D> s_bdot = g.LA * (sq[i] * s[i][2] - e.cq[i] * (s[i][0] * g.ux[i] + s[i][1] * g.uy[i])) * qd[i];
-    rr[i] = (Dot<D>(sdot, b[i]) + s_bdot) * qd[i] - Dot<D>(sdot, xdot);
-  }
-  V<D> Jdq[3];
-  for (int r = 0; r < 3; ++r) Jdq[r] = ((k[0][r] * rr[0] + k[1][r] * rr[1]) + k[2][r] * rr[2]) * inv_det;
-  for (int i = 0; i < 3; ++i) {
-    const V<D> Ji[3] = {J[0][i], J[1][i], J[2][i]};
-    for (int j = i; j < 3; ++j) {
-      const V<D> Jj[3] = {J[0][j], J[1][j], J[2][j]};
-      e.JtJ[kSym[i][j]] = Dot<D>(Ji, Jj);
-    }
-    e.JJq[i] = Dot<D>(Ji, Jdq);
-    e.Jtez[i] = J[2][i];
-  }
-}
-
-// One mask per lane: lane l alone. A lane's new value goes in by a broadcast and a masked blend, all in registers:
-// writing it into a stored copy of the vector and loading that back would stall the load until the narrow store
-// reaches the cache (a failed store-to-load forward, tens of cycles on the run's critical path).
-template <class D>
-struct LaneSet {
-  M<D> at[L];
-  explicit LaneSet(D d) {
-    for (size_t l = 0; l < hn::Lanes(d); ++l) at[l] = hn::Iota(d, 0.0) == hn::Set(d, static_cast<double>(l));
-  }
-  // v with lane l replaced by x.
-  HWY_INLINE V<D> put(D d, V<D> v, size_t l, double x) const { return hn::IfThenElse(at[l], hn::Set(d, x), v); }
-};
-
-// Calls f(l, x_l) for every lane l of mask m, in increasing order.
-template <class D, class F>
-HWY_INLINE void ForLanes(D d, M<D> m, F f) {
-  for (std::uint64_t bits = Bits(d, m); bits != 0; bits &= bits - 1) f(hwy::Num0BitsBelowLS1Bit_Nonzero64(bits));
-}
-
-// f(x) lane by lane for the lanes of mask m (the others keep `others`): the C library's tanh and pow, as simulate()
-// calls them (their results depend on the library and the processor, so only the library can give the same bits).
-template <class D, class F>
-HWY_INLINE V<D> PerLane(D d, const LaneSet<D>& lanes, M<D> m, V<D> others, V<D> x, F f) {
-  alignas(64) Lanes a;
-  hn::Store(x, d, a);  // read back one lane at a time: a narrow load forwards from the wide store
-  V<D> out = others;
-  ForLanes(d, m, [&](size_t l) { out = lanes.put(d, out, l, f(l, a[l])); });
-  return out;
-}
-
-// Per-lane masses of the plant (plant_params), torque limits, friction and disturbance w(t) of (1).
-template <class D>
-struct LaneData {
-  alignas(64) Lanes I_b, m_nt, k_b, torque_limit;
-  alignas(64) Lanes viscous[3], coulomb[3], coulomb_velocity, tanh_one_speed;  // 19.6 v_c
-  alignas(64) Lanes w_start, w_amplitude[3];
-  V<D> noise_w[3];  // the noise kind's w, held per period
-  LaneSet<D> lanes;
-  M<D> friction, coulomb_on[3], disturbance, step, sine, noise_kind;
-  bool any_friction = false, any_coulomb[3] = {}, any_disturbance = false, any_sine = false;
-  bool vector_tanh = false;  // libm_tanh::Tanh is the C library's tanh here
-  const SineSignal* sine_of[L] = {};  // the sine lanes' sin(2 pi f (t - start) + phase) and their cursors
-  mutable std::size_t sine_cursor[L] = {};
-
-  LaneData(D d, const DeltaModel& nominal, const Scenario* const* scenarios) : lanes(d) {
-    alignas(64) Lanes has_f, has_c[3], has_w, is_step, is_sine, is_noise;
-    for (size_t l = 0; l < hn::Lanes(d); ++l) {
-      const PlantSpec& ps = scenarios[l]->plant;
-      const DeltaModel plant(plant_params(nominal.params(), ps));
-      I_b[l] = plant.I_b();
-      m_nt[l] = plant.m_nt();
-      k_b[l] = plant.arm_gravity_lever();
-      torque_limit[l] = ps.torque_limit;
-      for (int j = 0; j < 3; ++j) {
-        viscous[j][l] = ps.viscous[j];
-        coulomb[j][l] = ps.coulomb[j];
-        has_c[j][l] = ps.coulomb[j] != 0.0;
-        any_coulomb[j] = any_coulomb[j] || ps.coulomb[j] != 0.0;
-        w_amplitude[j][l] = ps.disturbance.amplitude[j];
-      }
-      coulomb_velocity[l] = ps.coulomb_velocity;
-      tanh_one_speed[l] = 19.6 * ps.coulomb_velocity;
-      has_f[l] = ps.viscous != Vec3::Zero() || ps.coulomb != Vec3::Zero();
-      const DisturbanceKind kind = ps.disturbance.kind;
-      has_w[l] = kind != DisturbanceKind::none;
-      is_step[l] = kind == DisturbanceKind::step;
-      is_sine[l] = kind == DisturbanceKind::sine;
-      is_noise[l] = kind == DisturbanceKind::noise;
-      w_start[l] = ps.disturbance.start;
-      any_friction = any_friction || has_f[l] != 0.0;
-      any_disturbance = any_disturbance || has_w[l] != 0.0;
-      any_sine = any_sine || is_sine[l] != 0.0;
-    }
-    for (int j = 0; j < 3; ++j) noise_w[j] = hn::Zero(d);
-    auto mask = [&](const Lanes& a) { return hn::Load(d, a) != hn::Zero(d); };
-    friction = mask(has_f);
-    vector_tanh = any_friction && libm_tanh::tanh_matches_library();
-    for (int j = 0; j < 3; ++j) coulomb_on[j] = mask(has_c[j]);
-    disturbance = mask(has_w);
-    step = mask(is_step);
-    sine = mask(is_sine);
-    noise_kind = mask(is_noise);
-  }
-};
-
-// assemble + symmetric_inverse (simulator.cpp) with the lanes' masses.
-template <class D>
-HWY_INLINE void Assemble(D d, const LaneData<D>& ld, V<D> gravity, Eval<D>& e) {
-  const V<D> Ib = hn::Load(d, ld.I_b), mnt = hn::Load(d, ld.m_nt), kb = hn::Load(d, ld.k_b);
-  V<D> Mm[6];
-  for (int i = 0; i < 6; ++i) Mm[i] = mnt * e.JtJ[i];
-  for (int i : {0, 3, 5}) Mm[i] = Mm[i] + Ib;
-  for (int i = 0; i < 3; ++i) e.h[i] = mnt * (e.JJq[i] + gravity * e.Jtez[i]) - kb * e.cq[i];
-  const V<D> M00 = Mm[0], M01 = Mm[1], M02 = Mm[2], M11 = Mm[3], M12 = Mm[4], M22 = Mm[5];
-  const V<D> c00 = M11 * M22 - M12 * M12, c01 = M02 * M12 - M01 * M22, c02 = M01 * M12 - M02 * M11;
-  const V<D> c11 = M00 * M22 - M02 * M02, c12 = M01 * M02 - M00 * M12, c22 = M00 * M11 - M01 * M01;
-  const V<D> inv_det = hn::Set(d, 1.0) / ((M00 * c00 + M01 * c01) + M02 * c02);
-  e.Minv[0] = c00 * inv_det;
-  e.Minv[1] = c01 * inv_det;
-  e.Minv[2] = c02 * inv_det;
-  e.Minv[3] = c11 * inv_det;
-  e.Minv[4] = c12 * inv_det;
-  e.Minv[5] = c22 * inv_det;
-}
-
-// The plant's torques besides the law's, friction(qd) and w(t) of (1), for every lane: they depend on the velocity
-// and the time only, not on the configuration, so they are computed inside Terms of the same state (its `between`)
-// or before the law: the C library calls they need then run while a long dependency chain is in flight.
-template <class D>
-struct PlantLoad {
-  V<D> friction[3], w[3];
-  M<D> w_on;
-};
-
-// When one lane alone needs tanh (on any of its joints): its three joints' tanh(qdot_j / v_c) as one vector of
-// libm_tanh-inl.h's copy, inline (three library calls would spill every live vector register around each of them);
-// false, doing nothing, otherwise. A joint outside the copy's domain calls the library.
-template <class D>
-HWY_INLINE bool PackedTanh(D d, const LaneData<D>& ld, const V<D>* qd, const M<D>* call, V<D>* th) {
-  const M<D> any = hn::Or(hn::Or(call[0], call[1]), call[2]);
-  if (hn::CountTrue(d, any) != 1) return false;
-  const size_t l = hwy::Num0BitsBelowLS1Bit_Nonzero64(Bits(d, any));
-  alignas(64) Lanes x[3], res = {};
-  for (int j = 0; j < 3; ++j) hn::Store(qd[j] / hn::Load(d, ld.coulomb_velocity), d, x[j]);
-  const V<D> packed = hn::IfThenElse(hn::FirstN(d, 1), hn::Set(d, x[0][l]),
-                                     hn::IfThenElse(hn::FirstN(d, 2), hn::Set(d, x[1][l]), hn::Set(d, x[2][l])));
-  const std::uint64_t in = Bits(d, libm_tanh::InDomain(d, packed));
-  hn::Store(libm_tanh::Tanh(d, packed), d, res);
-  for (int j = 0; j < 3; ++j)
-    if (!hn::AllFalse(d, call[j])) th[j] = ld.lanes.put(d, th[j], l, (in >> j & 1) ? res[j] : std::tanh(x[j][l]));
-  return true;
-}
-
-// tanh(qdot_j / v_c), the division simulate() makes, for the (joint, lane) pairs of call[j], into th[j].
-// libm_tanh-inl.h's copy of the C library's tanh costs about one library call per vector, whatever the number of
-// lanes it serves, and its latency sits on the step's critical path like a call's: it is used for a joint whose
-// tanh two or more lanes need (a Monte Carlo or falsify batch, where most plants have friction), and, with `pack`,
-// for the joints of a single lane packed into one vector. One lane otherwise, lanes outside the copy's domain, and
-// processors where the copy is not the library's (checked once per process) call the library, lane by lane.
-template <class D>
-HWY_INLINE void CoulombTanh(D d, const LaneData<D>& ld, const V<D>* qd, const M<D>* call, V<D>* th, bool pack) {
-  if (pack && ld.vector_tanh && PackedTanh(d, ld, qd, call, th)) return;
-  for (int j = 0; j < 3; ++j) {
-    if (hn::AllFalse(d, call[j])) continue;
-    const V<D> x = qd[j] / hn::Load(d, ld.coulomb_velocity);
-    M<D> rest = call[j];
-    if (ld.vector_tanh && hn::CountTrue(d, rest) >= 2) {
-      const M<D> vec = hn::And(rest, libm_tanh::InDomain(d, x));
-      th[j] = hn::IfThenElse(vec, libm_tanh::Tanh(d, x), th[j]);
-      rest = hn::AndNot(vec, rest);
-    }
-    if (!hn::AllFalse(d, rest)) th[j] = PerLane(d, ld.lanes, rest, th[j], x, [](size_t, double v) { return std::tanh(v); });
-  }
-}
-
-// PlantOde::friction and PlantOde::disturbance (simulator.cpp) on every lane (zero, unused, where a lane has none).
-// pack_tanh: a single friction lane's joints go through one vector of the tanh copy (PackedTanh); used inside an
-// evaluation's Terms, where library calls would spill the kinematics in flight (1 % of a step on the default
-// problem), not at the sample instant, where the library's lower latency sits on the chain.
-template <class D>
-HWY_INLINE PlantLoad<D> Load(D d, const LaneData<D>& ld, double t, const V<D>* qd, bool pack_tanh = false) {
-  PlantLoad<D> pl;
-  if (ld.any_friction) {
-    // tanh(qdot / v_c) where a lane has Coulomb friction: glibc's tanh is exactly +-1 for |x| >= 19.5
-    // (1 - 2 / (expm1(2|x|) + 2) is then within half an ulp of 1; tests/test_batch.cpp checks it), and
-    // |qdot| >= 19.6 v_c guarantees that, so those lanes skip it.
-    V<D> th[3];
-    M<D> call[3];
-    bool any_call = false;
-    for (int j = 0; j < 3; ++j) {
-      th[j] = hn::CopySign(hn::Set(d, 1.0), qd[j]);
-      call[j] = ld.any_coulomb[j] ? hn::AndNot(hn::Abs(qd[j]) >= hn::Load(d, ld.tanh_one_speed), ld.coulomb_on[j])
-                                  : hn::FirstN(d, 0);
-      any_call = any_call || !hn::AllFalse(d, call[j]);
-    }
-    if (any_call) CoulombTanh(d, ld, qd, call, th, pack_tanh);
-    for (int j = 0; j < 3; ++j) {
-      V<D> f = hn::Load(d, ld.viscous[j]) * qd[j];
-      if (ld.any_coulomb[j]) f = hn::IfThenElse(ld.coulomb_on[j], f + hn::Load(d, ld.coulomb[j]) * th[j], f);
-      pl.friction[j] = f;
-    }
-  }
-  if (ld.any_disturbance) {
-    const V<D> tv = hn::Set(d, t), start = hn::Load(d, ld.w_start);
-    pl.w_on = hn::AndNot(tv < start, ld.disturbance);
-    V<D> s = hn::Zero(d);
-    if (ld.any_sine)
-      ForLanes(d, ld.sine, [&](size_t l) { s = ld.lanes.put(d, s, l, ld.sine_of[l]->at(t, ld.sine_cursor[l])); });
-    for (int j = 0; j < 3; ++j) {
-      const V<D> a = hn::Load(d, ld.w_amplitude[j]);
-      pl.w[j] = hn::IfThenElse(ld.step, a, hn::IfThenElse(ld.sine, a * s, ld.noise_w[j]));
-    }
-  }
-  return pl;
-}
-
-// PlantOde::accel: qddot = M^-1 (tau - friction(qd) - w(t) - h) on every lane; friction and w subtracted only where a
-// lane has them, as simulate() does (w = 0 before its onset: subtracting it changes nothing).
-template <class D>
-HWY_INLINE void Accel(const LaneData<D>& ld, const Eval<D>& e, const PlantLoad<D>& pl, const V<D>* tau, V<D>* qdd) {
-  V<D> v[3];
-  for (int j = 0; j < 3; ++j) {
-    V<D> rhs = tau[j];
-    if (ld.any_friction) rhs = hn::IfThenElse(ld.friction, rhs - pl.friction[j], rhs);
-    if (ld.any_disturbance) rhs = hn::IfThenElse(pl.w_on, rhs - pl.w[j], rhs);
-    v[j] = rhs - e.h[j];
-  }
-  for (int i = 0; i < 3; ++i)
-    qdd[i] = MatRow<D>(i, e.Minv[kSym[i][0]], e.Minv[kSym[i][1]], e.Minv[kSym[i][2]], v);
-}
-
-// Each lane's gains (a batch may hold several candidates' runs): the law's constants and the two gain functions'
-// thresholds (GainSchedule), one value per lane.
-template <class D>
-struct LaneGains {
-  // One gain function of (13)-(14) per lane (GainSchedule::Piece).
-  struct Pieces {
-    GainSchedule::Piece piece[L];
-    alignas(64) Lanes delta, x_lo, x_hi, k_below, k_above;
-    M<D> constant;
-    bool all_constant = true, any_constant = false;
-  };
-  alignas(64) Lanes K_p0, K_d0, lambda, phi, H;
-  Pieces p, d;
-  M<D> sat;  // lanes whose switching is the boundary layer sat(s / phi); the others sgn(s)
-  bool any_sat = false, any_sgn = false;
-
-  LaneGains(D dd, const BatchJob& job) {  // the unused lanes of a partial batch on the first lane's gains
-    alignas(64) Lanes is_sat, p_const, d_const;
-    for (size_t l = 0; l < hn::Lanes(dd); ++l) {
-      const Gains& g = *job.gains[static_cast<int>(l) < job.lanes ? l : 0];
-      K_p0[l] = g.K_p0;
-      K_d0[l] = g.K_d0;
-      lambda[l] = g.lambda;
-      phi[l] = g.phi;
-      H[l] = g.H;
-      is_sat[l] = g.switching == Switching::sat ? 1.0 : 0.0;
-      any_sat = any_sat || g.switching == Switching::sat;
-      any_sgn = any_sgn || g.switching != Switching::sat;
-      const GainSchedule sched(g);
-      fill(p, l, sched.proportional(), p_const[l]);
-      fill(d, l, sched.derivative(), d_const[l]);
-    }
-    sat = hn::Load(dd, is_sat) != hn::Zero(dd);
-    p.constant = hn::Load(dd, p_const) != hn::Zero(dd);
-    d.constant = hn::Load(dd, d_const) != hn::Zero(dd);
-  }
-
- private:
-  static void fill(Pieces& ps, size_t l, const GainSchedule::Piece& piece, double& is_constant) {
-    ps.piece[l] = piece;
-    ps.delta[l] = piece.delta;
-    ps.x_lo[l] = piece.x_lo;
-    ps.x_hi[l] = piece.x_hi;
-    ps.k_below[l] = piece.k_below;
-    ps.k_above[l] = piece.k_above;
-    is_constant = piece.constant ? 1.0 : 0.0;
-    ps.all_constant = ps.all_constant && piece.constant;
-    ps.any_constant = ps.any_constant || piece.constant;
-  }
-};
-
-// (13)-(14) on every lane, each with its own gain function: GainSchedule::Piece::gain, the library's pow lane by lane
-// inside the clamps' band.
-template <class D>
-HWY_INLINE V<D> Gain(D d, const LaneSet<D>& lanes, const typename LaneGains<D>::Pieces& p, V<D> e) {
-  if (p.all_constant) return hn::Load(d, p.k_below);
-  V<D> x = hn::Abs(e);
-  const V<D> delta = hn::Load(d, p.delta);
-  x = hn::IfThenElse(x < delta, delta, x);
-  const M<D> below = x <= hn::Load(d, p.x_lo), above = x >= hn::Load(d, p.x_hi);
-  V<D> k = hn::IfThenElse(below, hn::Load(d, p.k_below), hn::Load(d, p.k_above));
-  M<D> band = hn::Not(hn::Or(below, above));
-  if (p.any_constant) {
-    k = hn::IfThenElse(p.constant, hn::Load(d, p.k_below), k);
-    band = hn::AndNot(p.constant, band);
-  }
-  if (hn::AllFalse(d, band)) return k;
-  return PerLane(d, lanes, band, k, x, [&](size_t l, double xl) {
-    const GainSchedule::Piece& q = p.piece[l];
-    return std::clamp(q.K0 * std::pow(xl, q.alpha - 1.0), q.kmin, q.kmax);
-  });
-}
-
-// control_torque (controller.cpp) on every lane, with each lane's gains.
-template <class D>
-HWY_INLINE void Law(D d, const LaneSet<D>& lanes, ControllerType type, const LaneGains<D>& g, const V<D>* e,
-                    const V<D>* ed, V<D>* tau) {
-  const bool nonlinear = (type == ControllerType::npd || type == ControllerType::npdsmc);
-  const bool smc = (type == ControllerType::pdsmc || type == ControllerType::npdsmc);
-  for (int i = 0; i < 3; ++i) {
-    const V<D> kp = nonlinear ? Gain<D>(d, lanes, g.p, e[i]) : hn::Load(d, g.K_p0);
-    const V<D> kd = nonlinear ? Gain<D>(d, lanes, g.d, ed[i]) : hn::Load(d, g.K_d0);
-    tau[i] = kp * e[i] + kd * ed[i];
-    if (smc) {
-      const V<D> s = ed[i] + hn::Load(d, g.lambda) * e[i];
-      V<D> sw = hn::Zero(d);
-      if (g.any_sat) sw = StdClamp<D>(s / hn::Load(d, g.phi), hn::Set(d, -1.0), hn::Set(d, 1.0));
-      if (g.any_sgn) {
-        const V<D> sgn = hn::IfThenElse(s > hn::Zero(d), hn::Set(d, 1.0), hn::IfThenElse(s < hn::Zero(d), hn::Set(d, -1.0), hn::Zero(d)));
-        sw = g.any_sat ? hn::IfThenElse(g.sat, sw, sgn) : sgn;
-      }
-      tau[i] = tau[i] + hn::Load(d, g.H) * sw;
-    }
-  }
-}
 
 // Per lane: the sums of run_record.hpp, one register each.
 template <class D>
@@ -585,128 +90,6 @@ struct Sums {
   }
 };
 
-template <class D>
-HWY_INLINE V<D> Lane3(D d, const Vec3 (&per_lane)[L], int j) {
-  alignas(64) Lanes a = {};
-  for (size_t l = 0; l < hn::Lanes(d); ++l) a[l] = per_lane[l][j];
-  return hn::Load(d, a);
-}
-template <class D>
-HWY_INLINE Vec3 LaneOf(D d, const V<D>* v, size_t l) {
-  alignas(64) Lanes a[3];
-  for (int j = 0; j < 3; ++j) hn::Store(v[j], d, a[j]);
-  return Vec3(a[0][l], a[1][l], a[2][l]);
-}
-
-// std::round (half away from zero) on every lane, exactly: x - trunc(x) is exact.
-template <class D>
-HWY_INLINE V<D> RoundHalfAway(D d, V<D> x) {
-  const V<D> t = hn::Trunc(x);
-  return hn::IfThenElse(hn::Abs(x - t) >= hn::Set(d, 0.5), t + hn::CopySign(hn::Set(d, 1.0), x), t);
-}
-
-// The sensors of simulator.cpp on every lane: each lane's delayed sample, encoder quantisation and the
-// backward-difference velocity where a lane has an encoder, and each lane's reference sample (its own delayed sample
-// for a computation delay). The delay line is written ahead instead of read behind: at step k lane l stores its
-// state in the slot step k + d_l will read, so that every step reads one aligned register per coordinate (a
-// gather would be several times slower). The lanes' reference samples are taken per distinct delay and blended.
-template <class D>
-struct Measurement {
-  alignas(64) double qh[16][3][L], qdh[16][3][L];
-  alignas(64) Lanes enc, qm_prev[3] = {};
-  std::size_t delay[L] = {};
-  M<D> has_encoder, now;  // lanes with an encoder; lanes without delay
-  bool any_delay = false, any_now = false;
-  // Distinct delays and their lanes (the write ahead is one masked store per group and coordinate).
-  int delay_groups = 0;
-  std::size_t group_delay[L] = {};
-  M<D> group_mask[L];
-  // Distinct reference delays (0 for the measurement kind) and the lanes that have each.
-  int ref_groups = 0;
-  std::size_t ref_delay[L] = {};
-  M<D> ref_mask[L];
-  Measurement(D d, const int* delays, const bool* computation, const double* enc_res) {
-    alignas(64) Lanes zero_delay;
-    for (size_t l = 0; l < hn::Lanes(d); ++l) {
-      delay[l] = static_cast<std::size_t>(delays[l]);
-      enc[l] = enc_res[l];
-      zero_delay[l] = delays[l] == 0 ? 1.0 : 0.0;
-      any_delay = any_delay || delays[l] > 0;
-    }
-    has_encoder = hn::Load(d, enc) > hn::Zero(d);
-    now = hn::Load(d, zero_delay) > hn::Zero(d);
-    any_now = !hn::AllFalse(d, now);
-    for (size_t l = 0; l < hn::Lanes(d); ++l) {
-      int gidx = 0;
-      while (gidx < delay_groups && group_delay[gidx] != delay[l]) ++gidx;
-      if (gidx < delay_groups) continue;
-      alignas(64) Lanes in_group;
-      for (size_t m = 0; m < hn::Lanes(d); ++m) in_group[m] = delay[m] == delay[l] ? 1.0 : 0.0;
-      group_delay[delay_groups] = delay[l];
-      group_mask[delay_groups++] = hn::Load(d, in_group) > hn::Zero(d);
-    }
-    for (size_t l = 0; l < hn::Lanes(d); ++l) {
-      const std::size_t rd = computation[l] ? delay[l] : 0;
-      int gidx = 0;
-      while (gidx < ref_groups && ref_delay[gidx] != rd) ++gidx;
-      alignas(64) Lanes in_group;
-      for (size_t m = 0; m < hn::Lanes(d); ++m) in_group[m] = (computation[m] ? delay[m] : 0) == rd ? 1.0 : 0.0;
-      if (gidx == ref_groups) {
-        ref_delay[ref_groups] = rd;
-        ref_mask[ref_groups++] = hn::Load(d, in_group) > hn::Zero(d);
-      }
-    }
-  }
-};
-
-template <class D>
-HWY_INLINE void Measure(D d, std::size_t k, double T, const Trajectory& traj, const V<D>* q,
-                        const V<D>* qd, Measurement<D>& mc, V<D>* e, V<D>* ed) {
-  if (mc.any_delay) {  // write ahead: slot (k + d_l) mod 16 of lane l; at k = 0 every slot up to d_l (kd = 0 until then)
-    for (int gi = 0; gi < mc.delay_groups; ++gi) {
-      const std::size_t dl = mc.group_delay[gi];
-      for (std::size_t s = k == 0 ? 0 : dl; s <= dl; ++s)
-        for (int j = 0; j < 3; ++j) {
-          hn::BlendedStore(q[j], mc.group_mask[gi], d, mc.qh[(k + s) % 16][j]);
-          hn::BlendedStore(qd[j], mc.group_mask[gi], d, mc.qdh[(k + s) % 16][j]);
-        }
-    }
-  }
-  // The reference of each lane: sample max(k - d, 0) for its group's delay d.
-  V<D> rq[3], rqd[3];
-  for (int gi = 0; gi < mc.ref_groups; ++gi) {
-    const std::size_t rd = mc.ref_delay[gi];
-    const TrajectorySample& r = traj[k >= rd ? k - rd : 0];
-    for (int j = 0; j < 3; ++j) {
-      rq[j] = gi == 0 ? hn::Set(d, r.q[j]) : hn::IfThenElse(mc.ref_mask[gi], hn::Set(d, r.q[j]), rq[j]);
-      rqd[j] = gi == 0 ? hn::Set(d, r.qdot[j]) : hn::IfThenElse(mc.ref_mask[gi], hn::Set(d, r.qdot[j]), rqd[j]);
-    }
-  }
-  const bool any_encoder = !hn::AllFalse(d, mc.has_encoder);
-  for (int j = 0; j < 3; ++j) {
-    V<D> qm = q[j], qdm = qd[j];
-    if (mc.any_delay) {
-      qm = hn::Load(d, mc.qh[k % 16][j]);
-      qdm = hn::Load(d, mc.qdh[k % 16][j]);
-      if (mc.any_now) {
-        qm = hn::IfThenElse(mc.now, q[j], qm);
-        qdm = hn::IfThenElse(mc.now, qd[j], qdm);
-      }
-    }
-    if (any_encoder) {  // every lane at full width, kept where a lane has an encoder: one vector division costs
-      // what one lane's does, and a lane's result put into its register costs more (measured: 38 ns less per step
-      // than lane by lane with one encoder lane in eight)
-      const V<D> enc = hn::Load(d, mc.enc);
-      const V<D> quantised = RoundHalfAway(d, qm / enc) * enc;
-      const V<D> velocity = k == 0 ? hn::Zero(d) : (quantised - hn::Load(d, mc.qm_prev[j])) / hn::Set(d, T);
-      qm = hn::IfThenElse(mc.has_encoder, quantised, qm);
-      qdm = hn::IfThenElse(mc.has_encoder, velocity, qdm);
-      hn::Store(qm, d, mc.qm_prev[j]);
-    }
-    e[j] = rq[j] - qm;
-    ed[j] = rqd[j] - qdm;
-  }
-}
 
 // One batch from start to end: simulate()'s loop (simulator.cpp) on every lane, stage by stage.
 template <class D>
@@ -857,13 +240,7 @@ class BatchRun {
       if (ff.timing == FeedforwardTiming::midpoint) tau_ff = 0.5 * (tau_ff + ff_next_);
       for (int j = 0; j < 3; ++j) tau[j] = tau[j] + hn::Set(d_, tau_ff[j]);
     }
-    const V<D> limit = hn::Load(d_, ld_.torque_limit);
-    sat = hn::Not(hn::Zero(d_) == hn::Zero(d_));  // all false
-    for (int j = 0; j < 3; ++j) {
-      const M<D> at_limit = hn::Abs(tau[j]) >= limit;
-      tau[j] = hn::IfThenElse(at_limit, hn::CopySign(limit, tau[j]), tau[j]);
-      sat = hn::Or(sat, at_limit);
-    }
+    sat = Saturate(d_, hn::Load(d_, ld_.torque_limit), tau);
     return true;
   }
 
@@ -1111,6 +488,26 @@ void TanhForTest(const double* x, double* out, std::size_t n) {
   }
 }
 
+void SaturateForTest(const double* tau, const double* limit, double* out, bool* clamped, std::size_t n) {
+  const hn::ScalableTag<double> d;
+  const size_t W = hn::Lanes(d);
+  for (std::size_t i = 0; i < n; i += W) {
+    const std::size_t m = std::min<std::size_t>(W, n - i);
+    alignas(64) Lanes t[3] = {}, lim = {}, res[3] = {};
+    for (size_t l = 0; l < m; ++l) {
+      for (int j = 0; j < 3; ++j) t[j][l] = tau[3 * (i + l) + j];
+      lim[l] = limit[i + l];
+    }
+    V<decltype(d)> v[3] = {hn::Load(d, t[0]), hn::Load(d, t[1]), hn::Load(d, t[2])};
+    const std::uint64_t bits = Bits(d, Saturate(d, hn::Load(d, lim), v));
+    for (int j = 0; j < 3; ++j) hn::Store(v[j], d, res[j]);
+    for (size_t l = 0; l < m; ++l) {
+      for (int j = 0; j < 3; ++j) out[3 * (i + l) + j] = res[j][l];
+      clamped[i + l] = (bits >> l & 1) != 0;
+    }
+  }
+}
+
 }  // namespace deltatune::detail::HWY_NAMESPACE
 HWY_AFTER_NAMESPACE();
 
@@ -1124,6 +521,7 @@ HWY_EXPORT(LanesWidth8);
 HWY_EXPORT(TargetHere);
 HWY_EXPORT(VectorTanhHere);
 HWY_EXPORT(TanhForTest);
+HWY_EXPORT(SaturateForTest);
 
 int batch_kernel_lanes(int width) {
   return width <= 4 ? HWY_DYNAMIC_DISPATCH(LanesWidth4)() : HWY_DYNAMIC_DISPATCH(LanesWidth8)();
@@ -1137,6 +535,10 @@ bool batch_kernel_vector_tanh() { return HWY_DYNAMIC_DISPATCH(VectorTanhHere)();
 
 void batch_kernel_tanh_for_test(const double* x, double* out, std::size_t n) {
   HWY_DYNAMIC_DISPATCH(TanhForTest)(x, out, n);
+}
+
+void batch_kernel_saturate_for_test(const double* tau, const double* limit, double* out, bool* clamped, std::size_t n) {
+  HWY_DYNAMIC_DISPATCH(SaturateForTest)(tau, limit, out, clamped, n);
 }
 
 std::vector<std::string> batch_kernel_targets() {
@@ -1158,3 +560,4 @@ void run_batch_kernel(const BatchJob& job, int width, SimResult* out) {
 
 }  // namespace deltatune::detail
 #endif
+

@@ -37,6 +37,9 @@ std::vector<std::string> batch_kernel_targets();
 bool batch_kernel_vector_tanh();
 /// Tests: the kernels' copy of the C library's tanh on x[0 .. n); NaN where an argument is outside its domain.
 void batch_kernel_tanh_for_test(const double* x, double* out, std::size_t n);
+/// Tests: the kernels' torque clamp (Saturate, batch_law-inl.h) on n torques tau[3i .. 3i + 3) with limits limit[i]:
+/// the clamped torques into out[3i .. 3i + 3), and whether any joint of torque i was clamped into clamped[i].
+void batch_kernel_saturate_for_test(const double* tau, const double* limit, double* out, bool* clamped, std::size_t n);
 /// Tests: restricts the kernels to batch_kernel_targets()[index], or lifts the restriction (index -1).
 void restrict_batch_kernel_target_for_test(int index);
 /// Runs job (job.lanes <= batch_kernel_lanes(width)) and writes one SimResult per lane into out[0 .. lanes).

@@ -1,4 +1,5 @@
 #include <deltatune/sim/feedforward.hpp>
+#include <deltatune/base/name_table.hpp>
 
 #include <cmath>
 #include <fmt/format.h>
@@ -6,20 +7,18 @@
 
 namespace deltatune {
 
-const char* to_string(FeedforwardKind k) {
-  switch (k) {
-    case FeedforwardKind::none: return "none";
-    case FeedforwardKind::gravity: return "gravity";
-    case FeedforwardKind::inverse_dynamics: return "inverse_dynamics";
-  }
-  return "?";
-}
+namespace {
+constexpr NameOf<FeedforwardKind> kFeedforwardNames[] = {{FeedforwardKind::none, "none"},
+                                                         {FeedforwardKind::gravity, "gravity"},
+                                                         {FeedforwardKind::inverse_dynamics, "inverse_dynamics"}};
+}  // namespace
+
+const char* to_string(FeedforwardKind k) { return name_in(kFeedforwardNames, k); }
 
 FeedforwardKind parse_feedforward_kind(const std::string& n) {
-  if (n == "none") return FeedforwardKind::none;
-  if (n == "gravity") return FeedforwardKind::gravity;
-  if (n == "inverse_dynamics") return FeedforwardKind::inverse_dynamics;
-  throw std::invalid_argument(fmt::format("unknown feedforward '{}': expected none, gravity or inverse_dynamics", n));
+  if (const FeedforwardKind* k = value_in(kFeedforwardNames, n)) return *k;
+  throw std::invalid_argument(
+      fmt::format("unknown feedforward '{}': expected {}", n, names_in(kFeedforwardNames, ", ", " or ")));
 }
 
 const char* to_string(FeedforwardTiming t) { return t == FeedforwardTiming::sample ? "sample" : "midpoint"; }

@@ -1,5 +1,6 @@
 #include <deltatune/sim/simulator.hpp>
 #include <deltatune/base/check.hpp>
+#include <deltatune/base/name_table.hpp>
 
 #include "disturbance_signal.hpp"
 #include "run_record.hpp"
@@ -12,22 +13,19 @@
 
 namespace deltatune {
 
-const char* to_string(Integrator i) {
-  switch (i) {
-    case Integrator::rk4: return "rk4";
-    case Integrator::rk2: return "rk2";
-    case Integrator::semi_implicit_euler: return "semi_implicit_euler";
-    case Integrator::verlet: return "verlet";
-  }
-  return "?";
-}
+namespace {
+constexpr NameOf<Integrator> kIntegratorNames[] = {{Integrator::verlet, "verlet"},
+                                                   {Integrator::rk2, "rk2"},
+                                                   {Integrator::rk4, "rk4"},
+                                                   {Integrator::semi_implicit_euler, "semi_implicit_euler"}};
+}  // namespace
+
+const char* to_string(Integrator i) { return name_in(kIntegratorNames, i); }
 
 Integrator parse_integrator(const std::string& n) {
-  if (n == "rk4") return Integrator::rk4;
-  if (n == "rk2") return Integrator::rk2;
-  if (n == "semi_implicit_euler") return Integrator::semi_implicit_euler;
-  if (n == "verlet") return Integrator::verlet;
-  throw std::invalid_argument(fmt::format("unknown integrator '{}': expected one of verlet, rk2, rk4, semi_implicit_euler", n));
+  if (const Integrator* i = value_in(kIntegratorNames, n)) return *i;
+  throw std::invalid_argument(
+      fmt::format("unknown integrator '{}': expected one of {}", n, names_in(kIntegratorNames, ", ", ", ")));
 }
 
 const char* to_string(DelayKind k) { return k == DelayKind::computation ? "computation" : "measurement"; }
@@ -67,6 +65,7 @@ DeltaParams plant_params(const DeltaParams& n, const PlantSpec& p) {
 }
 
 void validate_plant(const PlantSpec& p, const std::string& w) {
+  static const std::string kDelayStepsExpected = fmt::format("an integer in 0..{}", kMaxDelaySteps);
   auto need = [&](bool ok, const char* key, const char* expected, double v) {
     if (!ok) throw std::invalid_argument(fmt::format("{}.{} = {}: expected {}", w, key, v, expected));
   };
@@ -82,7 +81,7 @@ void validate_plant(const PlantSpec& p, const std::string& w) {
   need(p.coulomb_velocity > 0, "coulomb_velocity", "a speed > 0 rad/s", p.coulomb_velocity);
   need(p.torque_limit > 0, "torque_limit", "a torque > 0 N m", p.torque_limit);
   need(p.encoder_counts >= 0, "encoder_counts", "a count >= 0 (0 = ideal)", p.encoder_counts);
-  need(p.delay_steps >= 0 && p.delay_steps <= 15, "delay_steps", "an integer in 0..15", p.delay_steps);
+  need(p.delay_steps >= 0 && p.delay_steps <= kMaxDelaySteps, "delay_steps", kDelayStepsExpected.c_str(), p.delay_steps);
   for (int i = 0; i < 3; ++i)
     need(std::isfinite(p.initial_error[i]) && std::abs(p.initial_error[i]) <= 0.5, "initial_error", "angles within +-0.5 rad",
          p.initial_error[i]);
@@ -165,208 +164,270 @@ struct PlantOde {
 
 }  // namespace
 
-SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, ControllerType type, const Gains& g,
-                   const Scenario& scenario, const SimOptions& opt) {
-  DELTATUNE_DEMAND(std::abs(traj.period() - opt.period) <= 1e-12 * opt.period,
-                   "the trajectory was sampled at another period than the loop's (SimOptions::period)");
-  SimResult res;
-  const PlantSpec& ps = scenario.plant;
-  const DeltaModel plant(plant_params(nominal.params(), ps));
-  PlantOde::Eval cur, tmp;  // cur: plant terms at the current sample
-  const GainSchedule schedule(g);  // clamp thresholds of (13)-(14), once per run
+namespace {
 
-  const std::size_t N = traj.size();
-  const double T = opt.period;
-  const int nsub = std::max(1, opt.substeps);
-  const double h = T / nsub;
-  // The disturbance's time-only parts (disturbance_signal.hpp): the noise realisation, the sine's values.
-  std::shared_ptr<const detail::SineSignal> sine;
-  std::shared_ptr<const std::vector<Vec3>> noise_of;
-  if (ps.disturbance.kind == DisturbanceKind::sine) sine = detail::sine_signal(ps.disturbance, T, nsub, opt.integrator, N);
-  if (ps.disturbance.kind == DisturbanceKind::noise) noise_of = detail::noise_realisation(ps.disturbance, T, N);
-  PlantOde ode{plant, ps};
-  ode.sine = sine.get();
-  if (opt.record_trace) {
-    res.trace.emplace();
-    res.trace->reserve(N, opt.feedforward.enabled());
+// The delay line of the sensors: the current sample and the kMaxDelaySteps before it.
+constexpr std::size_t kDelayLine = kMaxDelaySteps + 1;
+
+// One run of the closed loop: simulate()'s state and its stages, named and ordered as the batch kernel's
+// (BatchRun in batch_kernel.cpp), so that this reference and the SIMD copy read side by side. Everything is made by
+// the constructor; a step allocates nothing.
+class SimRun {
+ public:
+  SimRun(const DeltaModel& nominal, const Trajectory& traj, ControllerType type, const Gains& g, const Scenario& scenario,
+         const SimOptions& opt)
+      : nominal_(nominal), traj_(traj), type_(type), g_(g), ps_(scenario.plant), opt_(opt),
+        plant_(plant_params(nominal.params(), ps_)), schedule_(g), N_(traj.size()), T_(opt.period),
+        nsub_(std::max(1, opt.substeps)), h_(T_ / nsub_), ode_{plant_, ps_},
+        enc_res_(ps_.encoder_counts > 0 ? 2.0 * M_PI / (ps_.encoder_counts * nominal.params().gear_ratio) : 0.0),
+        q_(traj[0].q + ps_.initial_error), max_qd2_allowed_(opt.max_joint_speed * opt.max_joint_speed),
+        ff_eval_(nominal, traj, opt.feedforward) {
+    // The disturbance's time-only parts (disturbance_signal.hpp): the noise realisation, the sine's values.
+    if (ps_.disturbance.kind == DisturbanceKind::sine)
+      sine_ = detail::sine_signal(ps_.disturbance, T_, nsub_, opt.integrator, N_);
+    if (ps_.disturbance.kind == DisturbanceKind::noise) noise_of_ = detail::noise_realisation(ps_.disturbance, T_, N_);
+    ode_.sine = sine_.get();
+    if (opt.record_trace) {
+      res_.trace.emplace();
+      res_.trace->reserve(N_, opt.feedforward.enabled());
+    }
   }
 
-
-  // Sensors.
-  const double enc_res = ps.encoder_counts > 0 ? 2.0 * M_PI / (ps.encoder_counts * nominal.params().gear_ratio) : 0.0;
-  std::array<Vec3, 16> q_hist, qd_hist;  // ring buffer for the measurement delay
-  Vec3 noise = Vec3::Zero();  // the noise kind's w, held per period
-
-  Vec3 q = traj[0].q + ps.initial_error, qd = Vec3::Zero();
-  Vec3 tau_prev = Vec3::Zero(), q_meas_prev = Vec3::Zero();
-  detail::RunSums sums;
-  const double max_qd2_allowed = opt.max_joint_speed * opt.max_joint_speed;
-  auto fail = [&](SimStatus st, double t, std::string msg) { detail::fail_run(res, st, t, std::move(msg)); };
-
-  // Feedforward (sim/feedforward.hpp): evaluated on the reference at the nominal geometry (the plant's too), for the
-  // period [kT, (k+1)T] the torque of step k is held over, whatever the feedback's delay. Midpoint timing averages
-  // the samples k and k+1; the k+1 evaluation is kept for the next step, so either timing costs one evaluation
-  // per step and nothing is allocated.
-  const Feedforward& ff = opt.feedforward;
-  detail::ReferenceFeedforward ff_eval(nominal, traj, ff);
-  auto ff_at = [&](std::size_t j, Vec3& out) { return ff_eval.at(j, out); };
-  Vec3 ff_next = Vec3::Zero();  // tau_ff at sample k (for step k); midpoint: evaluated by the previous step
-  if (ff.enabled() && N > 0 && !ff_at(0, ff_next)) {
-    fail(SimStatus::singular, 0.0, detail::feedforward_singular_message(0.0));
-    return res;
+  SimResult run() {
+    // Feedforward (sim/feedforward.hpp): evaluated on the reference at the nominal geometry (the plant's too), for
+    // the period [kT, (k+1)T] the torque of step k is held over, whatever the feedback's delay. Midpoint timing
+    // averages the samples k and k+1; the k+1 evaluation is kept for the next step, so either timing costs one
+    // evaluation per step and nothing is allocated.
+    if (opt_.feedforward.enabled() && N_ > 0 && !ff_eval_.at(0, ff_next_)) {
+      fail(SimStatus::singular, 0.0, detail::feedforward_singular_message(0.0));
+      return std::move(res_);
+    }
+    for (std::size_t k = 0; k < N_; ++k)
+      if (!step(k)) break;
+    sums_.finish(res_);
+    return std::move(res_);
   }
 
-  for (std::size_t k = 0; k < N; ++k) {
-    const double t = static_cast<double>(k) * T;
-    const TrajectorySample& des = traj[k];
-    if (noise_of) noise = (*noise_of)[k];
+ private:
+  void fail(SimStatus st, double t, std::string msg) { detail::fail_run(res_, st, t, std::move(msg)); }
 
-    // Measurement: delay, then quantisation; velocity by backward difference of quantised positions. With a
-    // computation delay the law works on sample kd as a whole (its reference too) and its torque acts now.
-    q_hist[k % 16] = q;
-    qd_hist[k % 16] = qd;
-    const std::size_t kd = k >= static_cast<std::size_t>(ps.delay_steps) ? k - ps.delay_steps : 0;
-    Vec3 q_meas = q_hist[kd % 16];
-    Vec3 qd_meas = qd_hist[kd % 16];
-    if (enc_res > 0.0) {
-      q_meas = (q_meas.array() / enc_res).round() * enc_res;
-      qd_meas = k == 0 ? Vec3::Zero() : Vec3((q_meas - q_meas_prev) / T);
-    }
-    q_meas_prev = q_meas;
-
-    const TrajectorySample& ref = ps.delay_kind == DelayKind::computation ? traj[kd] : des;
-    const Vec3 e = ref.q - q_meas, ed = ref.qdot - qd_meas;
-    Vec3 tau = control_torque(type, g, schedule, e, ed);
-    Vec3 tau_ff = Vec3::Zero();
-    if (ff.enabled()) {
-      tau_ff = ff_next;  // sample k
-      if (!ff_at(k + 1, ff_next)) {  // sample k + 1 (the last sample again at the end)
-        fail(SimStatus::singular, t, detail::feedforward_singular_message(t + T));
-        break;
-      }
-      if (ff.timing == FeedforwardTiming::midpoint) tau_ff = 0.5 * (tau_ff + ff_next);
-      tau += tau_ff;  // saturation below applies to the sum
-    }
+  // One control step; false when the run ends here.
+  bool step(std::size_t k) {
+    const double t = static_cast<double>(k) * T_;
+    const TrajectorySample& des = traj_[k];
+    if (noise_of_) noise_ = (*noise_of_)[k];
+    Vec3 e, ed, tau, tau_ff = Vec3::Zero(), qdd = Vec3::Zero();
     bool sat = false;
-    for (int i = 0; i < 3; ++i) {
-      if (std::abs(tau[i]) >= ps.torque_limit) {
-        tau[i] = std::copysign(ps.torque_limit, tau[i]);
-        sat = true;
+    if (!control(k, t, des, e, ed, tau, sat, tau_ff)) return false;
+    if (!plant_at_sample(k, t, tau, qdd)) return false;
+    const double qd2 = qd_.squaredNorm();
+    if (end_diverged(t, des, qd2, qdd)) return false;
+    Vec3 d;
+    accumulate(k, t, des, tau, sat, qd2, qdd, d);
+    if (res_.trace) record(t, des, e, ed, tau, tau_ff, d);
+    res_.end_time = t;
+    if (k + 1 == N_) return false;
+    return integrate(t, tau, qdd);
+  }
+
+  // Measurement: delay, then quantisation; velocity by backward difference of quantised positions. The errors
+  // against the reference: with a computation delay the law works on sample kd as a whole (its reference too).
+  void measure(std::size_t k, const TrajectorySample& des, Vec3& e, Vec3& ed) {
+    q_hist_[k % kDelayLine] = q_;
+    qd_hist_[k % kDelayLine] = qd_;
+    const std::size_t kd = k >= static_cast<std::size_t>(ps_.delay_steps) ? k - ps_.delay_steps : 0;
+    Vec3 q_meas = q_hist_[kd % kDelayLine];
+    Vec3 qd_meas = qd_hist_[kd % kDelayLine];
+    if (enc_res_ > 0.0) {
+      q_meas = (q_meas.array() / enc_res_).round() * enc_res_;
+      qd_meas = k == 0 ? Vec3::Zero() : Vec3((q_meas - q_meas_prev_) / T_);
+    }
+    q_meas_prev_ = q_meas;
+    const TrajectorySample& ref = ps_.delay_kind == DelayKind::computation ? traj_[kd] : des;
+    e = ref.q - q_meas;
+    ed = ref.qdot - qd_meas;
+  }
+
+  // Sensors, the law, the feedforward and the saturation (of their sum); false when the feedforward's reference is
+  // singular.
+  bool control(std::size_t k, double t, const TrajectorySample& des, Vec3& e, Vec3& ed, Vec3& tau, bool& sat,
+               Vec3& tau_ff) {
+    measure(k, des, e, ed);
+    tau = control_torque(type_, g_, schedule_, e, ed);
+    const Feedforward& ff = opt_.feedforward;
+    if (ff.enabled()) {
+      tau_ff = ff_next_;  // sample k
+      if (!ff_eval_.at(k + 1, ff_next_)) {  // sample k + 1 (the last sample again at the end)
+        fail(SimStatus::singular, t, detail::feedforward_singular_message(t + T_));
+        return false;
       }
+      if (ff.timing == FeedforwardTiming::midpoint) tau_ff = 0.5 * (tau_ff + ff_next_);
+      tau += tau_ff;
     }
+    sat = saturate(tau, ps_.torque_limit);
+    return true;
+  }
 
-    // Plant at the sample instant: position for the metrics and the first integration stage. The verlet
-    // integrator reuses the terms it evaluated at the end of the previous period (q exact, qdot predicted).
-    Vec3 qdd = Vec3::Zero();
-    const bool reuse = opt.integrator == Integrator::verlet && k > 0;
+  // The plant at the sample instant: position for the metrics and the first integration stage. The verlet
+  // integrator reuses the terms it evaluated at the end of the previous period (q exact, qdot predicted). False
+  // (the run ended) when the kinematics failed there or the robot is at a serial singularity.
+  bool plant_at_sample(std::size_t k, double t, const Vec3& tau, Vec3& qdd) {
+    const bool reuse = opt_.integrator == Integrator::verlet && k > 0;
     if (reuse) {
-      qdd = ode.accel(cur, t, qd, tau, noise);
-    } else if (!ode.eval(t, q, qd, tau, noise, cur, qdd)) {
-      fail(detail::plant_failure(cur.terms.status), t, detail::plant_at_message(cur.terms.status, t));
-      break;
+      qdd = ode_.accel(cur_, t, qd_, tau, noise_);
+    } else if (!ode_.eval(t, q_, qd_, tau, noise_, cur_, qdd)) {
+      fail(detail::plant_failure(cur_.terms.status), t, detail::plant_at_message(cur_.terms.status, t));
+      return false;
     }
-    if (cur.terms.status == KinStatus::serial_singular) {
+    if (cur_.terms.status == KinStatus::serial_singular) {
       fail(SimStatus::singular, t, detail::serial_message(t));
-      break;
+      return false;
     }
-    const double qd2 = qd.squaredNorm(), q_err = (des.q - q).cwiseAbs().maxCoeff();
-    if (!qdd.allFinite() || !q.allFinite() || !(qd2 <= max_qd2_allowed) || !(q_err <= opt.max_tracking_error)) {
+    return true;
+  }
+
+  // True (the run ended) when the state is not finite, too fast or too far from the reference.
+  bool end_diverged(double t, const TrajectorySample& des, double qd2, const Vec3& qdd) {
+    const double q_err = (des.q - q_).cwiseAbs().maxCoeff();
+    if (!qdd.allFinite() || !q_.allFinite() || !(qd2 <= max_qd2_allowed_) || !(q_err <= opt_.max_tracking_error)) {
       fail(SimStatus::diverged, t, detail::diverged_message(t, qd2, q_err));
-      break;
+      return true;
     }
+    return false;
+  }
 
-    const Vec3 ex = cur.terms.x - des.x;
-    sums.se_x += ex.x() * ex.x();
-    sums.se_y += ex.y() * ex.y();
-    sums.se_z += ex.z() * ex.z();
-    sums.last_ex2 = ex.squaredNorm();
-    sums.max_ex2 = std::max(sums.max_ex2, sums.last_ex2);
-    if (t >= opt.settle_time) sums.max_settled2 = std::max(sums.max_settled2, sums.last_ex2);
-    sums.sum_tau2 += tau.squaredNorm();
-    sums.peak_torque = std::max(sums.peak_torque, tau.cwiseAbs().maxCoeff());
-    if (k > 0) sums.sum_dtau += (tau - tau_prev).cwiseAbs().sum();
-    sums.n_sat += sat ? 1 : 0;
-    sums.max_qd2 = std::max(sums.max_qd2, qd2);
-    tau_prev = tau;
-    ++sums.n;
+  // The metrics' sums (run_record.hpp), and d(t) of (3) into d (zero unless SimOptions::compute_disturbance).
+  void accumulate(std::size_t k, double t, const TrajectorySample& des, const Vec3& tau, bool sat, double qd2,
+                  const Vec3& qdd, Vec3& d) {
+    detail::RunSums& s = sums_;
+    const Vec3 ex = cur_.terms.x - des.x;
+    s.se_x += ex.x() * ex.x();
+    s.se_y += ex.y() * ex.y();
+    s.se_z += ex.z() * ex.z();
+    s.last_ex2 = ex.squaredNorm();
+    s.max_ex2 = std::max(s.max_ex2, s.last_ex2);
+    if (t >= opt_.settle_time) s.max_settled2 = std::max(s.max_settled2, s.last_ex2);
+    s.sum_tau2 += tau.squaredNorm();
+    s.peak_torque = std::max(s.peak_torque, tau.cwiseAbs().maxCoeff());
+    if (k > 0) s.sum_dtau += (tau - tau_prev_).cwiseAbs().sum();
+    s.n_sat += sat ? 1 : 0;
+    s.max_qd2 = std::max(s.max_qd2, qd2);
+    tau_prev_ = tau;
+    ++s.n;
+    d = Vec3::Zero();
+    if (!opt_.compute_disturbance) return;
+    // (3): d = tau - (M_n qddot + C_n qdot + G_n), exact because qddot is the plant's true acceleration.
+    // Plant and nominal model share the geometry, so the plant's terms give M_n and h_n too.
+    d = tau - cur_.terms.torque(nominal_, qdd);
+    s.max_d2 = std::max(s.max_d2, d.squaredNorm());
+  }
 
-    Vec3 d = Vec3::Zero();
-    if (opt.compute_disturbance) {
-      // (3): d = tau - (M_n qddot + C_n qdot + G_n), exact because qddot is the plant's true acceleration.
-      // Plant and nominal model share the geometry, so the plant's terms give M_n and h_n too.
-      d = tau - cur.terms.torque(nominal, qdd);
-      sums.max_d2 = std::max(sums.max_d2, d.squaredNorm());
-    }
-    if (res.trace) {
-      Trace& tr = *res.trace;
-      tr.t.push_back(t);
-      tr.x_d.push_back(des.x);
-      tr.x.push_back(cur.terms.x);
-      tr.q_d.push_back(des.q);
-      tr.qdot_d.push_back(des.qdot);
-      tr.qddot_d.push_back(des.qddot);
-      tr.q.push_back(q);
-      tr.qdot.push_back(qd);
-      tr.tau.push_back(tau);
-      if (ff.enabled()) tr.tau_ff.push_back(tau_ff);
-      tr.d.push_back(d);
-      tr.s.push_back(ed + g.lambda * e);
-    }
-    res.end_time = t;
-    if (k + 1 == N) break;
+  void record(double t, const TrajectorySample& des, const Vec3& e, const Vec3& ed, const Vec3& tau,
+              const Vec3& tau_ff, const Vec3& d) {
+    Trace& tr = *res_.trace;
+    tr.t.push_back(t);
+    tr.x_d.push_back(des.x);
+    tr.x.push_back(cur_.terms.x);
+    tr.q_d.push_back(des.q);
+    tr.qdot_d.push_back(des.qdot);
+    tr.qddot_d.push_back(des.qddot);
+    tr.q.push_back(q_);
+    tr.qdot.push_back(qd_);
+    tr.tau.push_back(tau);
+    if (opt_.feedforward.enabled()) tr.tau_ff.push_back(tau_ff);
+    tr.d.push_back(d);
+    tr.s.push_back(ed + g_.lambda * e);
+  }
 
-    // Integrate over [t, t + T] with tau held (zero-order hold).
+  // Integrates over [t, t + T] with tau held (zero-order hold); false (the run ended) when the kinematics failed
+  // on the way.
+  bool integrate(double t, const Vec3& tau, const Vec3& qdd) {
+    const double h = h_;
+    Vec3& q = q_;
+    Vec3& qd = qd_;
     bool ok = true;
-    for (int jsub = 0; jsub < nsub && ok; ++jsub) {
+    for (int jsub = 0; jsub < nsub_ && ok; ++jsub) {
       const double ts = t + jsub * h;
       Vec3 a1 = qdd;
-      if (jsub > 0) a1 = ode.accel(cur, ts, qd, tau, noise);  // cur was evaluated at this sub-step's start
+      if (jsub > 0) a1 = ode_.accel(cur_, ts, qd, tau, noise_);  // cur was evaluated at this sub-step's start
       Vec3 a2 = Vec3::Zero(), a3 = Vec3::Zero(), a4 = Vec3::Zero();
-      switch (opt.integrator) {
+      switch (opt_.integrator) {
         case Integrator::semi_implicit_euler:
           qd += h * a1;
           q += h * qd;
-          if (jsub + 1 < nsub) ok = ode.eval(ts + h, q, qd, tau, noise, cur, a2);
+          if (jsub + 1 < nsub_) ok = ode_.eval(ts + h, q, qd, tau, noise_, cur_, a2);
           break;
         case Integrator::verlet: {
           // Velocity Verlet with a predicted velocity: q+ = q + h v + h^2/2 a, v* = v + h a,
           // v+ = v + h/2 (a + a(q+, v*)). One evaluation per step, second order; its terms start the next step.
           q += h * qd + 0.5 * h * h * a1;
           const Vec3 v_pred = qd + h * a1;
-          ok = ode.eval(ts + h, q, v_pred, tau, noise, cur, a2);
+          ok = ode_.eval(ts + h, q, v_pred, tau, noise_, cur_, a2);
           qd += 0.5 * h * (a1 + a2);
           break;
         }
         case Integrator::rk2:  // explicit midpoint
-          ok = ode.eval(ts + 0.5 * h, q + 0.5 * h * qd, qd + 0.5 * h * a1, tau, noise, tmp, a2);
+          ok = ode_.eval(ts + 0.5 * h, q + 0.5 * h * qd, qd + 0.5 * h * a1, tau, noise_, tmp_, a2);
           q += h * (qd + 0.5 * h * a1);
           qd += h * a2;
-          if (ok && jsub + 1 < nsub) ok = ode.eval(ts + h, q, qd, tau, noise, cur, a1);
+          if (ok && jsub + 1 < nsub_) ok = ode_.eval(ts + h, q, qd, tau, noise_, cur_, a1);
           break;
         case Integrator::rk4: {
           const Vec3 v1 = qd;
           const Vec3 v2 = qd + 0.5 * h * a1;
-          ok = ode.eval(ts + 0.5 * h, q + 0.5 * h * v1, v2, tau, noise, tmp, a2);
+          ok = ode_.eval(ts + 0.5 * h, q + 0.5 * h * v1, v2, tau, noise_, tmp_, a2);
           const Vec3 v3 = qd + 0.5 * h * a2;
-          ok = ok && ode.eval(ts + 0.5 * h, q + 0.5 * h * v2, v3, tau, noise, tmp, a3);
+          ok = ok && ode_.eval(ts + 0.5 * h, q + 0.5 * h * v2, v3, tau, noise_, tmp_, a3);
           const Vec3 v4 = qd + h * a3;
-          ok = ok && ode.eval(ts + h, q + h * v3, v4, tau, noise, tmp, a4);
+          ok = ok && ode_.eval(ts + h, q + h * v3, v4, tau, noise_, tmp_, a4);
           q += h / 6.0 * (v1 + 2.0 * v2 + 2.0 * v3 + v4);
           qd += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
-          if (ok && jsub + 1 < nsub) ok = ode.eval(ts + h, q, qd, tau, noise, cur, a1);
+          if (ok && jsub + 1 < nsub_) ok = ode_.eval(ts + h, q, qd, tau, noise_, cur_, a1);
           break;
         }
       }
     }
     if (!ok) {
-      const KinStatus st = (cur.terms.status != KinStatus::ok) ? cur.terms.status : tmp.terms.status;
-      fail(detail::plant_failure(st), t, detail::plant_between_message(st, t, T));
-      break;
+      const KinStatus st = (cur_.terms.status != KinStatus::ok) ? cur_.terms.status : tmp_.terms.status;
+      fail(detail::plant_failure(st), t, detail::plant_between_message(st, t, T_));
     }
+    return ok;
   }
 
-  sums.finish(res);
-  return res;
+  const DeltaModel& nominal_;
+  const Trajectory& traj_;
+  const ControllerType type_;
+  const Gains& g_;
+  const PlantSpec& ps_;
+  const SimOptions& opt_;
+  SimResult res_;
+  const DeltaModel plant_;
+  const GainSchedule schedule_;  // clamp thresholds of (13)-(14), once per run
+  const std::size_t N_;
+  const double T_;
+  const int nsub_;
+  const double h_;
+  std::shared_ptr<const detail::SineSignal> sine_;
+  std::shared_ptr<const std::vector<Vec3>> noise_of_;
+  PlantOde ode_;
+  PlantOde::Eval cur_, tmp_;  // cur: plant terms at the current sample
+  const double enc_res_;      // encoder resolution [rad], 0 for an ideal sensor
+  std::array<Vec3, kDelayLine> q_hist_, qd_hist_;  // ring buffer for the measurement delay
+  Vec3 noise_ = Vec3::Zero();  // the noise kind's w, held per period
+  Vec3 q_, qd_ = Vec3::Zero(), tau_prev_ = Vec3::Zero(), q_meas_prev_ = Vec3::Zero();
+  detail::RunSums sums_;
+  const double max_qd2_allowed_;
+  detail::ReferenceFeedforward ff_eval_;
+  Vec3 ff_next_ = Vec3::Zero();  // tau_ff at sample k (for step k); midpoint: evaluated by the previous step
+};
+
+}  // namespace
+
+SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, ControllerType type, const Gains& g,
+                   const Scenario& scenario, const SimOptions& opt) {
+  DELTATUNE_DEMAND(std::abs(traj.period() - opt.period) <= 1e-12 * opt.period,
+                   "the trajectory was sampled at another period than the loop's (SimOptions::period)");
+  return SimRun(nominal, traj, type, g, scenario, opt).run();
 }
 
 }  // namespace deltatune

@@ -1,6 +1,7 @@
 // Bound estimation for the theorem (15)-(17): dense sampling of the region, then local refinement with NLopt's
 // LN_BOBYQA (docs/design.md §8). NLopt is used here only as a local maximiser behind this file; no NLopt type leaves it.
 #include <deltatune/theorem/bounds.hpp>
+#include <deltatune/base/name_table.hpp>
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
@@ -13,12 +14,15 @@
 
 namespace deltatune {
 
-const char* to_string(Region r) { return r == Region::box ? "box" : "tube"; }
+namespace {
+constexpr NameOf<Region> kRegionNames[] = {{Region::tube, "tube"}, {Region::box, "box"}};
+}  // namespace
+
+const char* to_string(Region r) { return name_in(kRegionNames, r); }
 
 Region parse_region(std::string_view name) {
-  if (name == "tube") return Region::tube;
-  if (name == "box") return Region::box;
-  throw std::invalid_argument(fmt::format("unknown region '{}': expected tube or box", name));
+  if (const Region* r = value_in(kRegionNames, name)) return *r;
+  throw std::invalid_argument(fmt::format("unknown region '{}': expected {}", name, names_in(kRegionNames, ", ", " or ")));
 }
 
 bool BoundsOptions::is_valid(std::string* error) const {
@@ -360,11 +364,10 @@ double alpha_traj(const Trajectory& traj, double lambda, double* t_argmax) {
 
 double alpha_traj(const Trajectory& traj, double lambda) { return alpha_traj(traj, lambda, nullptr); }
 
-TheoremBounds estimate_bounds(const DeltaModel& model, const Trajectory& traj, const BoundsOptions& opt,
-                              const std::optional<JointBox>& box) {
-  std::string err;
-  if (!opt.is_valid(&err)) throw std::invalid_argument(err);
-  if (traj.size() == 0) throw std::invalid_argument("trajectory: no samples");
+namespace {
+
+// The region's variables: the box's three joint angles, or the tube's time along q_d and offsets from it.
+RegionMap region_map_of(const Trajectory& traj, const BoundsOptions& opt, const std::optional<JointBox>& box) {
   RegionMap rm;
   rm.traj = &traj;
   rm.tube = opt.region == Region::tube;
@@ -380,78 +383,112 @@ TheoremBounds estimate_bounds(const DeltaModel& model, const Trajectory& traj, c
     rm.has_t = traj.size() > 1;
     rm.has_delta = opt.tube_margin > 0.0;
   }
+  return rm;
+}
 
-  TheoremBounds b;
-  b.region = opt.region;
-  b.tube_margin = rm.tube ? opt.tube_margin : 0.0;
-  if (!rm.tube) b.box = box;
-  b.safety = opt.safety;
-  b.velocity_margin = opt.velocity_margin;
-
-  // ---- Sampling grid -------------------------------------------------------------------------------------------
-  // Each entry of `grid` is one point x of the region variables.
-  const int nq = rm.dim();
+// The sampling grid: each point is one x of the region variables.
+struct SampleGrid {
   std::vector<std::vector<double>> axes;  // per-variable grid values (box, or tube offsets)
   std::vector<double> knots;              // tube: sample times
-  std::string grid_text;
-  auto linspace = [](double a, double c, int n) {
-    std::vector<double> v(n);
-    for (int i = 0; i < n; ++i) v[i] = n == 1 ? 0.5 * (a + c) : a + (c - a) * i / (n - 1);
-    return v;
-  };
+  std::string text;
+};
+
+std::vector<double> linspace(double a, double c, int n) {
+  std::vector<double> v(n);
+  for (int i = 0; i < n; ++i) v[i] = n == 1 ? 0.5 * (a + c) : a + (c - a) * i / (n - 1);
+  return v;
+}
+
+SampleGrid sample_grid(const RegionMap& rm, const Trajectory& traj, const BoundsOptions& opt) {
+  SampleGrid g;
   if (!rm.tube) {
     const int n = std::max(2, static_cast<int>(std::floor(std::cbrt(static_cast<double>(opt.samples)) + 1e-9)));
-    for (int i = 0; i < 3; ++i) axes.push_back(linspace(rm.lo[i], rm.hi[i], n));
-    grid_text = fmt::format("box grid {}^3", n);
-  } else {
-    // Knots along q_d: a new knot when q_d has moved by half the margin (0.005 rad at least) in the inf-norm, so
-    // the offset boxes of consecutive knots overlap.
-    const double spacing = std::max(opt.tube_margin, 0.01) / 2.0;
-    std::vector<std::size_t> kk{0};
-    for (std::size_t k = 1; k < traj.size(); ++k)
-      if ((traj[k].q - traj[kk.back()].q).cwiseAbs().maxCoeff() >= spacing || k + 1 == traj.size()) kk.push_back(k);
-    if (traj.size() > 1 && kk.back() != traj.size() - 1) kk.push_back(traj.size() - 1);
-    int n_off = 1;
-    if (rm.has_delta) {
-      // Budget: at least 3 offsets per axis (corners and centre), then thin the knots if needed.
-      n_off = std::max(3, static_cast<int>(std::floor(std::cbrt(static_cast<double>(opt.samples) / kk.size()) + 1e-9)));
-      const std::size_t max_knots = std::max<std::size_t>(2, opt.samples / (n_off * n_off * n_off));
-      if (kk.size() > max_knots) {
-        std::vector<std::size_t> thin;
-        const double stride = static_cast<double>(kk.size() - 1) / static_cast<double>(max_knots - 1);
-        for (std::size_t j = 0; j < max_knots; ++j) thin.push_back(kk[static_cast<std::size_t>(std::lround(j * stride))]);
-        kk = thin;
-      }
-      for (int i = 0; i < 3; ++i) axes.push_back(linspace(-rm.margin, rm.margin, n_off));
-    }
-    for (std::size_t k : kk) knots.push_back(static_cast<double>(k) * traj.period());
-    if (!rm.has_t) knots.assign(1, 0.0);
-    grid_text = rm.has_delta ? fmt::format("tube grid {} knots x {}^3 offsets", knots.size(), n_off)
-                             : fmt::format("tube grid {} knots on q_d", knots.size());
+    for (int i = 0; i < 3; ++i) g.axes.push_back(linspace(rm.lo[i], rm.hi[i], n));
+    g.text = fmt::format("box grid {}^3", n);
+    return g;
   }
+  // Knots along q_d: a new knot when q_d has moved by half the margin (0.005 rad at least) in the inf-norm, so
+  // the offset boxes of consecutive knots overlap.
+  const double spacing = std::max(opt.tube_margin, 0.01) / 2.0;
+  std::vector<std::size_t> kk{0};
+  for (std::size_t k = 1; k < traj.size(); ++k)
+    if ((traj[k].q - traj[kk.back()].q).cwiseAbs().maxCoeff() >= spacing || k + 1 == traj.size()) kk.push_back(k);
+  if (traj.size() > 1 && kk.back() != traj.size() - 1) kk.push_back(traj.size() - 1);
+  int n_off = 1;
+  if (rm.has_delta) {
+    // Budget: at least 3 offsets per axis (corners and centre), then thin the knots if needed.
+    n_off = std::max(3, static_cast<int>(std::floor(std::cbrt(static_cast<double>(opt.samples) / kk.size()) + 1e-9)));
+    const std::size_t max_knots = std::max<std::size_t>(2, opt.samples / (n_off * n_off * n_off));
+    if (kk.size() > max_knots) {
+      std::vector<std::size_t> thin;
+      const double stride = static_cast<double>(kk.size() - 1) / static_cast<double>(max_knots - 1);
+      for (std::size_t j = 0; j < max_knots; ++j) thin.push_back(kk[static_cast<std::size_t>(std::lround(j * stride))]);
+      kk = thin;
+    }
+    for (int i = 0; i < 3; ++i) g.axes.push_back(linspace(-rm.margin, rm.margin, n_off));
+  }
+  for (std::size_t k : kk) g.knots.push_back(static_cast<double>(k) * traj.period());
+  if (!rm.has_t) g.knots.assign(1, 0.0);
+  g.text = rm.has_delta ? fmt::format("tube grid {} knots x {}^3 offsets", g.knots.size(), n_off)
+                        : fmt::format("tube grid {} knots on q_d", g.knots.size());
+  return g;
+}
 
-  const std::vector<Vec3> dirs = hemisphere(opt.directions);
-  const std::size_t top_cap = static_cast<std::size_t>(std::max(4 * opt.refine_starts, 8));
-  TopK top[4] = {TopK(top_cap), TopK(top_cap), TopK(top_cap), TopK(top_cap)};
+// Calls visit(x) for every point x of the grid, in the order of its axes (the box's, or knots then offsets).
+template <class F>
+void for_grid_points(const RegionMap& rm, const SampleGrid& g, F visit) {
+  std::vector<double> x(std::max(rm.dim(), 1));
+  if (!rm.tube) {
+    for (double a : g.axes[0])
+      for (double c : g.axes[1])
+        for (double e : g.axes[2]) {
+          x[0] = a, x[1] = c, x[2] = e;
+          visit(x.data());
+        }
+    return;
+  }
+  for (double t : g.knots) {
+    int o = 0;
+    if (rm.has_t) x[o++] = t;
+    if (!rm.has_delta) {
+      visit(x.data());
+      continue;
+    }
+    for (double a : g.axes[0])
+      for (double c : g.axes[1])
+        for (double e : g.axes[2]) {
+          x[o] = a, x[o + 1] = c, x[o + 2] = e;
+          visit(x.data());
+        }
+  }
+}
+
+// The grid pass: every point's four quantities ranked (closed-form eigenvalues), the best kept per quantity.
+struct GridScan {
+  TopK top[4];
+  long n_conf = 0;
+  Vec3 region_lo = Vec3::Constant(HUGE_VAL), region_hi = Vec3::Constant(-HUGE_VAL);
+  explicit GridScan(std::size_t cap) : top{TopK(cap), TopK(cap), TopK(cap), TopK(cap)} {}
+};
+
+void scan_grid(const DeltaModel& model, const RegionMap& rm, const SampleGrid& grid, const std::vector<Vec3>& dirs,
+               GridScan& s) {
+  const int nq = rm.dim();
   DeltaData d;
   Mat3 Cj[3];
-  long n_conf = 0;
-  b.region_lo = Vec3::Constant(HUGE_VAL);
-  b.region_hi = Vec3::Constant(-HUGE_VAL);
-
-  auto visit = [&](const double* x) {
+  for_grid_points(rm, grid, [&](const double* x) {
     const Vec3 q = rm.q_of(x);
     const KinStatus st = compute_dynamics(model, d, q, Vec3::Zero());
     if (st != KinStatus::ok) throw_singular(rm, st, q, rm.t_of(x));
-    ++n_conf;
-    b.region_lo = b.region_lo.cwiseMin(q);
-    b.region_hi = b.region_hi.cwiseMax(q);
+    ++s.n_conf;
+    s.region_lo = s.region_lo.cwiseMin(q);
+    s.region_hi = s.region_hi.cwiseMax(q);
     Eigen::SelfAdjointEigenSolver<Mat3> es;
     es.computeDirect(d.M, Eigen::EigenvaluesOnly);  // closed form: ranking only, winners are re-evaluated accurately
     const Vec3 ev = es.eigenvalues();
-    top[kBeta1].offer(-ev[0], x, nq, Vec3::UnitZ());
-    top[kBeta2].offer(ev[2], x, nq, Vec3::UnitZ());
-    top[kKG].offer(d.G.norm(), x, nq, Vec3::UnitZ());
+    s.top[kBeta1].offer(-ev[0], x, nq, Vec3::UnitZ());
+    s.top[kBeta2].offer(ev[2], x, nq, Vec3::UnitZ());
+    s.top[kKG].offer(d.G.norm(), x, nq, Vec3::UnitZ());
     // C(q, v) = sum_j v_j C(q, e_j): C is linear in qdot (Jdot is).
     for (int j = 0; j < 3; ++j) {
       compute_dynamics(model, d, q, Vec3::Unit(j));
@@ -465,77 +502,42 @@ TheoremBounds estimate_bounds(const DeltaModel& model, const Trajectory& traj, c
       const double s2 = es.eigenvalues()[2];
       if (s2 > best_c) best_c = s2, best_dir = v;
     }
-    top[kKc].offer(std::sqrt(std::max(0.0, best_c)), x, nq, best_dir);
-  };
+    s.top[kKc].offer(std::sqrt(std::max(0.0, best_c)), x, nq, best_dir);
+  });
+}
 
-  std::vector<double> x(std::max(nq, 1));
-  if (!rm.tube) {
-    for (double a : axes[0])
-      for (double c : axes[1])
-        for (double e : axes[2]) {
-          x[0] = a, x[1] = c, x[2] = e;
-          visit(x.data());
-        }
-  } else {
-    for (double t : knots) {
-      int o = 0;
-      if (rm.has_t) x[o++] = t;
-      if (!rm.has_delta) {
-        visit(x.data());
-        continue;
-      }
-      for (double a : axes[0])
-        for (double c : axes[1])
-          for (double e : axes[2]) {
-            x[o] = a, x[o + 1] = c, x[o + 2] = e;
-            visit(x.data());
-          }
+// One quantity's winner: the grid's best samples re-evaluated accurately, then refined locally from diverse seeds.
+struct Refined {
+  Best best;
+  long evals = 0;
+  std::string text;
+};
+
+Refined refine_quantity(const DeltaModel& model, const RegionMap& rm, int qi, const TopK& top,
+                        const BoundsOptions& opt, const std::vector<double>& lo, const std::vector<double>& hi) {
+  Refined r;
+  for (const Candidate& c : top.c) {
+    const Vec3 q = rm.q_of(c.x.data());
+    const double t = rm.t_of(c.x.data());
+    if (qi == kKc) {
+      r.best.offer(coriolis_norm(model, q, c.dir), q, t, c.dir);
+    } else {
+      const PointConstants pc = point_constants(model, q);
+      r.best.offer(qi == kBeta1 ? -pc.lambda_min_M : (qi == kBeta2 ? pc.lambda_max_M : pc.norm_G), q, t);
     }
   }
+  const auto seeds = diverse_seeds(top, opt.refine_starts, lo, hi);
+  r.evals = refine(model, rm, qi, seeds, opt, r.best);
+  const int nq = rm.dim();
+  r.text = seeds.empty() || (nq == 0 && qi != kKc)
+               ? std::string(" (no refinement)")
+               : fmt::format(" + {} from {} best ({} evaluations)", nq + (qi == kKc ? 2 : 0) >= 2 ? "LN_BOBYQA" : "LN_COBYLA",
+                             seeds.size(), r.evals);
+  return r;
+}
 
-  // ---- Accurate re-evaluation of the best samples, then local refinement ----------------------------------------
-  std::vector<double> lo, hi;
-  rm.bounds(lo, hi);
-  Best best[4];
-  long evals[4] = {0, 0, 0, 0};
-  std::string refine_text[4];
-  for (int qi = 0; qi < 4; ++qi) {
-    for (const Candidate& c : top[qi].c) {
-      const Vec3 q = rm.q_of(c.x.data());
-      const double t = rm.t_of(c.x.data());
-      if (qi == kKc) {
-        best[qi].offer(coriolis_norm(model, q, c.dir), q, t, c.dir);
-      } else {
-        const PointConstants pc = point_constants(model, q);
-        best[qi].offer(qi == kBeta1 ? -pc.lambda_min_M : (qi == kBeta2 ? pc.lambda_max_M : pc.norm_G), q, t);
-      }
-    }
-    const auto seeds = diverse_seeds(top[qi], opt.refine_starts, lo, hi);
-    evals[qi] = refine(model, rm, qi, seeds, opt, best[qi]);
-    refine_text[qi] = seeds.empty() || (nq == 0 && qi != kKc)
-                          ? std::string(" (no refinement)")
-                          : fmt::format(" + {} from {} best ({} evaluations)", nq + (qi == kKc ? 2 : 0) >= 2 ? "LN_BOBYQA" : "LN_COBYLA",
-                                        seeds.size(), evals[qi]);
-  }
-
-  auto fill = [&](BoundEstimate& e, const char* name, int qi, double raw, bool divide, const std::string& what) {
-    e = make_estimate(name, raw, opt.safety, divide);
-    const long grid_evals = qi == kKc ? n_conf * static_cast<long>(dirs.size()) : n_conf;
-    e.samples = grid_evals + evals[qi];
-    e.method = fmt::format("{}: {} ({} configurations{}){}", what, grid_text, n_conf,
-                           qi == kKc ? fmt::format(" x {} hemisphere directions", dirs.size()) : std::string(),
-                           refine_text[qi]);
-    e.has_argmax = true;
-    e.argmax_q = best[qi].q;
-    e.argmax_t = best[qi].t;
-    if (qi == kKc) e.argmax_qdot = best[qi].dir;
-  };
-  fill(b.beta_1, "beta_1", kBeta1, -best[kBeta1].value, true, "min lambda_min(M) over the region");
-  fill(b.beta_2, "beta_2", kBeta2, best[kBeta2].value, false, "max lambda_max(M) over the region");
-  fill(b.K_G, "K_G", kKG, best[kKG].value, false, "max ||G(q)|| over the region");
-  fill(b.K_c, "K_c", kKc, std::max(0.0, best[kKc].value), false, "max ||C(q, v)|| over the region and unit v");
-
-  // ---- Trajectory constants ----------------------------------------------------------------------------------
+// V_m of the trajectory: the velocity margin times the largest ||qdot_d|| of its samples.
+void velocity_bound(const Trajectory& traj, const BoundsOptions& opt, TheoremBounds& b) {
   std::size_t kv = 0;
   for (std::size_t k = 0; k < traj.size(); ++k)
     if (traj[k].qdot.norm() > traj[kv].qdot.norm()) kv = k;
@@ -548,7 +550,54 @@ TheoremBounds estimate_bounds(const DeltaModel& model, const Trajectory& traj, c
   b.V_m.argmax_q = traj[kv].q;
   b.V_m.argmax_qdot = traj[kv].qdot;
   b.V_m.argmax_t = static_cast<double>(kv) * traj.period();
+}
 
+}  // namespace
+
+TheoremBounds estimate_bounds(const DeltaModel& model, const Trajectory& traj, const BoundsOptions& opt,
+                              const std::optional<JointBox>& box) {
+  std::string err;
+  if (!opt.is_valid(&err)) throw std::invalid_argument(err);
+  if (traj.size() == 0) throw std::invalid_argument("trajectory: no samples");
+  const RegionMap rm = region_map_of(traj, opt, box);
+
+  TheoremBounds b;
+  b.region = opt.region;
+  b.tube_margin = rm.tube ? opt.tube_margin : 0.0;
+  if (!rm.tube) b.box = box;
+  b.safety = opt.safety;
+  b.velocity_margin = opt.velocity_margin;
+
+  const SampleGrid grid = sample_grid(rm, traj, opt);
+  const std::vector<Vec3> dirs = hemisphere(opt.directions);
+  GridScan scan(static_cast<std::size_t>(std::max(4 * opt.refine_starts, 8)));
+  scan_grid(model, rm, grid, dirs, scan);
+  b.region_lo = scan.region_lo;
+  b.region_hi = scan.region_hi;
+
+  std::vector<double> lo, hi;
+  rm.bounds(lo, hi);
+  Refined r[4];
+  for (int qi = 0; qi < 4; ++qi) r[qi] = refine_quantity(model, rm, qi, scan.top[qi], opt, lo, hi);
+
+  auto fill = [&](BoundEstimate& e, const char* name, int qi, double raw, bool divide, const std::string& what) {
+    e = make_estimate(name, raw, opt.safety, divide);
+    const long grid_evals = qi == kKc ? scan.n_conf * static_cast<long>(dirs.size()) : scan.n_conf;
+    e.samples = grid_evals + r[qi].evals;
+    e.method = fmt::format("{}: {} ({} configurations{}){}", what, grid.text, scan.n_conf,
+                           qi == kKc ? fmt::format(" x {} hemisphere directions", dirs.size()) : std::string(),
+                           r[qi].text);
+    e.has_argmax = true;
+    e.argmax_q = r[qi].best.q;
+    e.argmax_t = r[qi].best.t;
+    if (qi == kKc) e.argmax_qdot = r[qi].best.dir;
+  };
+  fill(b.beta_1, "beta_1", kBeta1, -r[kBeta1].best.value, true, "min lambda_min(M) over the region");
+  fill(b.beta_2, "beta_2", kBeta2, r[kBeta2].best.value, false, "max lambda_max(M) over the region");
+  fill(b.K_G, "K_G", kKG, r[kKG].best.value, false, "max ||G(q)|| over the region");
+  fill(b.K_c, "K_c", kKc, std::max(0.0, r[kKc].best.value), false, "max ||C(q, v)|| over the region and unit v");
+
+  velocity_bound(traj, opt, b);
   b.mu = make_estimate("mu", 0.0, opt.safety, false);
   rederive_mu(b, "");
   return b;

@@ -17,7 +17,8 @@ using cd = std::complex<double>;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kRadToDeg = 180.0 / M_PI;
 constexpr int kMaxPoints = 400;
-constexpr int kMaxDegree = 40;  // characteristic polynomial: delay (<= 15 + 15 extra) + 3
+constexpr int kMaxDegree = 40;  // characteristic polynomial: delay (<= kMaxDelaySteps + as many extra) + 3
+static_assert(2 * kMaxDelaySteps + 3 <= kMaxDegree);
 
 // How finely one analysis resolves the figures. Full: certify and reports. Fast: the tuner's per-candidate check
 // (fewer frequencies, parabolic peaks, looser root tolerances: figures to about 1e-6 relative).
@@ -367,6 +368,7 @@ SampledLoop sampled_loop_of(const PlantSpec& plant, double period) {
   l.period = period;
   l.delay = plant.delay_steps;
   l.backward_difference = plant.encoder_counts > 0;
+  l.delay_kind = plant.delay_kind;
   return l;
 }
 
@@ -378,7 +380,8 @@ bool MarginTargets::is_valid(std::string* error, const std::string& where) const
   if (!(pm_deg > 0 && pm_deg < 180)) return fail("pm_deg", "a phase margin in (0, 180) deg", pm_deg);
   if (!(gm_db >= 0 && std::isfinite(gm_db))) return fail("gm_db", "a gain margin >= 0 dB", gm_db);
   if (!(ms >= 1 && std::isfinite(ms))) return fail("ms", "a peak sensitivity >= 1", ms);
-  if (!(extra_delay >= 0 && extra_delay <= 15)) return fail("extra_delay", "an integer number of periods in 0..15", extra_delay);
+  if (!(extra_delay >= 0 && extra_delay <= kMaxDelaySteps))
+    return fail("extra_delay", fmt::format("an integer number of periods in 0..{}", kMaxDelaySteps), extra_delay);
   return true;
 }
 
@@ -552,7 +555,7 @@ DelaySweep delay_sweep(const DeltaModel& nominal, const Trajectory& traj, Contro
     swept[i].scenario = scenarios[i].name;
     swept[i].sampled = scenarios[i].sampled;
     swept[i].base_delay = scenarios[i].plant.delay_steps;
-    last_delay[i] = std::max(swept[i].base_delay, std::min(15, max_delay));
+    last_delay[i] = std::max(swept[i].base_delay, std::min(kMaxDelaySteps, max_delay));
     open.push_back(i);
   }
   fp.add(max_delay);

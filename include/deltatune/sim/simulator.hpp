@@ -39,6 +39,11 @@ struct Disturbance {
 enum class DelayKind { computation, measurement };
 const char* to_string(DelayKind k);
 
+/// The longest loop delay a plant may have [control periods]: PlantSpec::delay_steps, the uncertainty and Monte
+/// Carlo ranges, the margins' extra delay and the delay sweep all stop here. The simulator's delay lines hold
+/// kMaxDelaySteps + 1 samples (the current one and the kMaxDelaySteps before it).
+inline constexpr int kMaxDelaySteps = 15;
+
 /// How the actual robot differs from the nominal model (docs/design.md §7).
 struct PlantSpec {
   double payload = 0.0;            ///< extra plate mass [kg], >= 0
@@ -52,7 +57,7 @@ struct PlantSpec {
   Disturbance disturbance;
   double torque_limit = 3.4;       ///< joint-side saturation [N m], > 0 (docs/design.md §4: 0.29 N m peak x r_g 12)
   int encoder_counts = 0;          ///< motor-side counts per revolution, 0 = ideal position sensor
-  int delay_steps = 0;             ///< delay between a sample and its torque taking effect [periods], 0..15
+  int delay_steps = 0;             ///< delay between a sample and its torque taking effect [periods], 0..kMaxDelaySteps
   Vec3 initial_error = Vec3::Zero();///< q(0) - q_d(0) [rad], each |.| <= 0.5; the robot starts at rest
   DelayKind delay_kind = DelayKind::computation;
 };

@@ -33,13 +33,21 @@
 namespace deltatune {
 
 /// The sampled loop the margins are computed for (from the problem's control period and base plant).
+///
+/// The delay's kind does not change the margins, on purpose. A measurement delay compares q(k - d) with q_d(k)
+/// instead of q_d(k - d): its error is the computation kind's plus q_d(k) - q_d(k - d), a function of the reference
+/// alone. That term enters the loop as an input beside the reference; it moves the tracking error, not L(z), whose
+/// feedback path is z^-d for both kinds. So every figure here is the same for both (tests/test_margins.cpp), and
+/// `delay_kind` is carried for the reports and for a caller that judges tracking.
 struct SampledLoop {
   double period = 1e-3;            ///< T [s], > 0
-  int delay = 0;                   ///< periods between the sample and the torque taking effect, 0..15
+  int delay = 0;                   ///< periods between the sample and the torque taking effect, 0..kMaxDelaySteps
   bool backward_difference = false;///< velocity from (q_k - q_(k-1))/T (an encoder), else measured
+  DelayKind delay_kind = DelayKind::computation;  ///< the plant's; the margins do not depend on it (above)
 };
 
-/// The loop of a plant: its delay, and the backward difference when it has an encoder (the simulator's sensor).
+/// The loop of a plant: its delay and its kind, and the backward difference when it has an encoder (the simulator's
+/// sensor).
 SampledLoop sampled_loop_of(const PlantSpec& plant, double period);
 
 /// Targets (defaults after MATLAB looptune and servo practice): PM >= 45 deg, GM >= 7.6 dB, M_s <= 2, and stable
@@ -170,7 +178,7 @@ struct DelaySweep {
 
 class Cluster;  // parallel/cluster.hpp
 
-/// Runs the sweep up to `max_delay` (<= 15) or the first event of each scenario; with a cluster (every rank
+/// Runs the sweep up to `max_delay` (<= kMaxDelaySteps) or the first event of each scenario; with a cluster (every rank
 /// calling) the scenarios are shared out as collect_evidence does.
 DelaySweep delay_sweep(const DeltaModel& nominal, const Trajectory& traj, ControllerType type, const Gains& si,
                        const std::vector<Scenario>& scenarios, const SimOptions& options, const MarginAnalysis& margins,
