@@ -1,5 +1,6 @@
 // Simulator: allocation-free steps, integrator accuracy, the exact lumped disturbance (3), statuses.
 #include <deltatune/io/problem_io.hpp>
+#include <deltatune/sim/batch.hpp>
 #include <deltatune/sim/experiment.hpp>
 #include <deltatune/theorem/bounds.hpp>
 #include <deltatune/theorem/margins.hpp>
@@ -711,4 +712,45 @@ TEST_CASE("A simulation step with feedforward allocates nothing", "[sim][feedfor
   const SimResult r = simulate(model, traj, ControllerType::npdsmc, test_gains(Switching::sat), pb.scenarios.front(), opt);
   Eigen::internal::set_is_malloc_allowed(true);
   CHECK(r.status == SimStatus::ok);
+}
+
+TEST_CASE("The longest delay, kMaxDelaySteps: the law sees the state of kMaxDelaySteps periods before (a recount "
+          "from the trace), the batch agrees, one more period is refused", "[sim]") {
+  const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
+  const Gains g = pd_gains(8, 0.4);
+  const std::size_t d = static_cast<std::size_t>(kMaxDelaySteps);
+  for (DelayKind kind : {DelayKind::computation, DelayKind::measurement}) {
+    Scenario sc;
+    sc.plant.delay_steps = kMaxDelaySteps;
+    sc.plant.delay_kind = kind;
+    SimOptions o = s.problem.sim;
+    o.record_trace = true;
+    const SimResult r = simulate(s.model, s.trajectory, ControllerType::pd, g, sc, o);
+    const Trace& tr = *r.trace;
+    REQUIRE(tr.t.size() > 10 * d);
+    long differ = 0;
+    for (std::size_t k = 0; k < tr.t.size(); ++k) {
+      const std::size_t kd = k >= d ? k - d : 0;  // the state at kd is the one measured at k
+      const std::size_t kr = kind == DelayKind::computation ? kd : k;  // and the reference sample
+      const Vec3 e = tr.q_d[kr] - tr.q[kd], ed = tr.qdot_d[kr] - tr.qdot[kd];
+      const Vec3 s_k = ed + g.lambda * e;
+      differ += s_k != tr.s[k];
+    }
+    INFO("delay kind " << to_string(kind));
+    CHECK(differ == 0);
+    o.record_trace = false;
+    const SimResult one = simulate(s.model, s.trajectory, ControllerType::pd, g, sc, o);
+    const std::vector<const Scenario*> both{&sc, &sc};
+    const std::vector<SimResult> batch = simulate_batch(s.model, s.trajectory, ControllerType::pd, g, both, o, 8);
+    for (const SimResult& b : batch) {
+      CHECK(b.status == one.status);
+      CHECK(b.metrics.rmse == one.metrics.rmse);
+      CHECK(b.metrics.max_error == one.metrics.max_error);
+    }
+  }
+  PlantSpec p;
+  p.delay_steps = kMaxDelaySteps;
+  CHECK_NOTHROW(validate_plant(p, "plant"));
+  p.delay_steps = kMaxDelaySteps + 1;
+  CHECK_THROWS_WITH(validate_plant(p, "plant"), "plant.delay_steps = 16: expected an integer in 0..15");
 }

@@ -598,8 +598,8 @@ void register_candidate_benches(DefaultBench& b) {
   for (int w : DefaultBench::kWidths) {
     benchmark::RegisterBenchmark(fmt::format("batch/candidates/W={}", w).c_str(), [&b, w](benchmark::State& st) {
       for (auto _ : st) {
-        std::vector<SimResult> r = simulate_batch(b.setup.model, b.setup.trajectory, ControllerType::npdsmc, b.candidate_gains,
-                                                  b.candidate_scenarios, b.opt, w);
+        std::vector<SimResult> r = simulate_batch(b.setup.model, b.setup.trajectory, ControllerType::npdsmc,
+                                                  b.candidate_gains, b.candidate_scenarios, b.opt, w);
         benchmark::DoNotOptimize(r.front().metrics.rmse);
       }
     })->Unit(benchmark::kNanosecond);
@@ -608,7 +608,8 @@ void register_candidate_benches(DefaultBench& b) {
 
 // Each scenario alone in a full 8-lane batch (its own plant in every lane): which plant terms cost lanes.
 void register_full_batch_benches(DefaultBench& b) {
-  for (const Scenario& sc : b.setup.problem.scenarios) b.full_of.emplace_back(static_cast<std::size_t>(batch_lanes(8)), &sc);
+  for (const Scenario& sc : b.setup.problem.scenarios)
+    b.full_of.emplace_back(static_cast<std::size_t>(batch_lanes(8)), &sc);
   for (std::size_t i = 0; i < b.full_of.size(); ++i)
     benchmark::RegisterBenchmark(fmt::format("batch/full/{}", i).c_str(), [&b, i](benchmark::State& st) {
       for (auto _ : st) {
@@ -628,8 +629,8 @@ void register_margin_benches(DefaultBench& b) {
     const int n = grid;
     benchmark::RegisterBenchmark(name, [&b, n](benchmark::State& st) {
       for (auto _ : st) {
-        MarginAnalysis m = analyse_margins(ControllerType::npdsmc, b.tuned.si, b.bounds.beta_1.value, b.bounds.beta_2.value,
-                                           b.loop, MarginTargets{}, MarginSearch{n});
+        MarginAnalysis m = analyse_margins(ControllerType::npdsmc, b.tuned.si, b.bounds.beta_1.value,
+                                           b.bounds.beta_2.value, b.loop, MarginTargets{}, MarginSearch{n});
         benchmark::DoNotOptimize(m.worst_pm_deg);
       }
     })->Unit(benchmark::kMicrosecond);
@@ -739,7 +740,8 @@ void print_default_text(const DefaultBench& b, const DefaultFigures& f) {
                w == 1 ? std::string("simulate(), one run at a time") : fmt::format("{} lanes per run", batch_lanes(w)),
                "", w == 1 ? 20 : 34, f.candidates_rtf.at(w), f.candidates_rtf.at(w) / f.candidates_rtf.at(1));
   fmt::print("  each scenario in all {} lanes (W = 8), aggregate real-time factor:\n   ", batch_lanes(8));
-  for (std::size_t i = 0; i < f.full_rtf.size(); ++i) fmt::print(" {} {:.0f}", b.setup.problem.scenarios[i].name, f.full_rtf[i]);
+  for (std::size_t i = 0; i < f.full_rtf.size(); ++i)
+    fmt::print(" {} {:.0f}", b.setup.problem.scenarios[i].name, f.full_rtf[i]);
   fmt::print("\n  Coulomb friction's tanh in the batch: {}\n",
              batch_vectorised_tanh() ? "the kernel's vectorised copy of the C library's (checked at start-up)"
                                      : "the C library's, lane by lane (the kernel's copy is not this library's)");

@@ -8,7 +8,6 @@
 
 #include <yaml-cpp/yaml.h>
 
-#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <chrono>

@@ -496,7 +496,8 @@ std::string gains_to_yaml(const Gains& g, std::optional<ControllerType> controll
   s += "units:\n  position: joint_rad     # errors in joint-side rad\n  velocity: joint_rad_s   # velocity errors in joint-side "
        "rad/s\n  torque: joint_Nm        # joint-side N m\n";
   s += "gains:\n";
-  for (int i = 0; i < 12; ++i) s += fmt::format("  {}: {:.17g}   # {}\n", kGainNames[i], gain_value(g, i), kGainUnits[i]);
+  for (int i = 0; i < 12; ++i)
+    s += fmt::format("  {}: {:.17g}   # {}\n", kGainNames[i], gain_value(g, i), kGainUnits[i]);
   s += fmt::format("switching: {}\n", g.switching == Switching::sat ? "sat" : "sgn");
   s += fmt::format("boundary_layer: {:.17g}   # phi [rad/s]\n", g.phi);
   if (ff.enabled()) {

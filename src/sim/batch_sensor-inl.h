@@ -88,7 +88,8 @@ template <class D>
 HWY_INLINE void Measure(D d, std::size_t k, double T, const Trajectory& traj, const V<D>* q,
                         const V<D>* qd, Measurement<D>& mc, V<D>* e, V<D>* ed) {
   constexpr std::size_t kSlots = Measurement<D>::kSlots;
-  if (mc.any_delay) {  // write ahead: slot (k + d_l) mod kSlots of lane l; at k = 0 every slot up to d_l (kd = 0 until then)
+  // Write ahead: slot (k + d_l) mod kSlots of lane l; at k = 0 every slot up to d_l (kd = 0 until then).
+  if (mc.any_delay) {
     for (int gi = 0; gi < mc.delay_groups; ++gi) {
       const std::size_t dl = mc.group_delay[gi];
       for (std::size_t s = k == 0 ? 0 : dl; s <= dl; ++s)

@@ -81,7 +81,8 @@ void validate_plant(const PlantSpec& p, const std::string& w) {
   need(p.coulomb_velocity > 0, "coulomb_velocity", "a speed > 0 rad/s", p.coulomb_velocity);
   need(p.torque_limit > 0, "torque_limit", "a torque > 0 N m", p.torque_limit);
   need(p.encoder_counts >= 0, "encoder_counts", "a count >= 0 (0 = ideal)", p.encoder_counts);
-  need(p.delay_steps >= 0 && p.delay_steps <= kMaxDelaySteps, "delay_steps", kDelayStepsExpected.c_str(), p.delay_steps);
+  need(p.delay_steps >= 0 && p.delay_steps <= kMaxDelaySteps, "delay_steps", kDelayStepsExpected.c_str(),
+       p.delay_steps);
   for (int i = 0; i < 3; ++i)
     need(std::isfinite(p.initial_error[i]) && std::abs(p.initial_error[i]) <= 0.5, "initial_error", "angles within +-0.5 rad",
          p.initial_error[i]);
@@ -174,8 +175,8 @@ constexpr std::size_t kDelayLine = kMaxDelaySteps + 1;
 // the constructor; a step allocates nothing.
 class SimRun {
  public:
-  SimRun(const DeltaModel& nominal, const Trajectory& traj, ControllerType type, const Gains& g, const Scenario& scenario,
-         const SimOptions& opt)
+  SimRun(const DeltaModel& nominal, const Trajectory& traj, ControllerType type, const Gains& g,
+         const Scenario& scenario, const SimOptions& opt)
       : nominal_(nominal), traj_(traj), type_(type), g_(g), ps_(scenario.plant), opt_(opt),
         plant_(plant_params(nominal.params(), ps_)), schedule_(g), N_(traj.size()), T_(opt.period),
         nsub_(std::max(1, opt.substeps)), h_(T_ / nsub_), ode_{plant_, ps_},

@@ -22,7 +22,8 @@ const char* to_string(Region r) { return name_in(kRegionNames, r); }
 
 Region parse_region(std::string_view name) {
   if (const Region* r = value_in(kRegionNames, name)) return *r;
-  throw std::invalid_argument(fmt::format("unknown region '{}': expected {}", name, names_in(kRegionNames, ", ", " or ")));
+  throw std::invalid_argument(
+      fmt::format("unknown region '{}': expected {}", name, names_in(kRegionNames, ", ", " or ")));
 }
 
 bool BoundsOptions::is_valid(std::string* error) const {
