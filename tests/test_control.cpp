@@ -1,6 +1,7 @@
 // Controllers (docs/design.md §5): the gain functions (13)-(14), the structure of the four laws, sgn vs sat,
 // and the exact unit conversion of gains files to SI joint side.
 
+#include <deltatune/base/name_table.hpp>
 #include <deltatune/control/controller.hpp>
 
 #include <cmath>
@@ -443,4 +444,23 @@ TEST_CASE("A velocity unit converts the derivative channel and phi by s_v, and d
   }
   CHECK_THROWS_WITH(GainUnits::from_names("joint_deg", "joint_Nm", r_g, "joint_deg"), Contains("units.velocity") && Contains("'joint_deg'"));
   CHECK_THROWS_WITH(GainUnits::from_names("joint_deg", "joint_Nm", r_g, "rpm"), Contains("units.velocity") && Contains("rpm"));
+}
+
+TEST_CASE("Name tables: every enum's names read back to their values, and an unknown name lists them all", "[control]") {
+  for (ControllerType c : {ControllerType::pd, ControllerType::npd, ControllerType::pdsmc, ControllerType::npdsmc})
+    CHECK(parse_controller(to_string(c)) == c);
+  for (Switching s : {Switching::sgn, Switching::sat}) CHECK(parse_switching(to_string(s)) == s);
+  CHECK(std::string(to_string(ControllerType::npdsmc)) == "npdsmc");
+  CHECK(std::string(to_string(Switching::sat)) == "sat");
+  // The messages the hand-written parsers gave, byte for byte.
+  CHECK_THROWS_WITH(parse_controller("pid"), "unknown controller 'pid': expected one of npdsmc, npd, pdsmc, pd");
+  CHECK_THROWS_WITH(parse_switching("tanh"), "unknown switching 'tanh': expected sgn or sat");
+  // The table helpers themselves.
+  enum class Three { a, b, c };
+  constexpr NameOf<Three> kThree[] = {{Three::a, "a"}, {Three::b, "b"}, {Three::c, "c"}};
+  CHECK(names_in(kThree, ", ", " or ") == "a, b or c");
+  CHECK(names_in(kThree, ", ", ", ") == "a, b, c");
+  CHECK(value_in(kThree, "d") == nullptr);
+  CHECK(*value_in(kThree, "b") == Three::b);
+  CHECK(std::string(name_in(kThree, static_cast<Three>(7))) == "?");
 }

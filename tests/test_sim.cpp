@@ -754,3 +754,22 @@ TEST_CASE("The longest delay, kMaxDelaySteps: the law sees the state of kMaxDela
   p.delay_steps = kMaxDelaySteps + 1;
   CHECK_THROWS_WITH(validate_plant(p, "plant"), "plant.delay_steps = 16: expected an integer in 0..15");
 }
+
+TEST_CASE("Name tables of the simulator's enums: names read back, unknown names are listed as before", "[sim]") {
+  for (Integrator i : {Integrator::verlet, Integrator::rk2, Integrator::rk4, Integrator::semi_implicit_euler})
+    CHECK(parse_integrator(to_string(i)) == i);
+  for (DelayKind k : {DelayKind::computation, DelayKind::measurement}) CHECK(parse_delay_kind(to_string(k)) == k);
+  for (DisturbanceKind k : {DisturbanceKind::none, DisturbanceKind::step, DisturbanceKind::sine, DisturbanceKind::noise})
+    CHECK(parse_disturbance_kind(to_string(k)) == k);
+  for (FeedforwardKind k : {FeedforwardKind::none, FeedforwardKind::gravity, FeedforwardKind::inverse_dynamics})
+    CHECK(parse_feedforward_kind(to_string(k)) == k);
+  CHECK(std::string(to_string(Integrator::semi_implicit_euler)) == "semi_implicit_euler");
+  CHECK(std::string(to_string(DelayKind::measurement)) == "measurement");
+  CHECK(std::string(to_string(DisturbanceKind::noise)) == "noise");
+  CHECK_THROWS_WITH(parse_integrator("euler"),
+                    "unknown integrator 'euler': expected one of verlet, rk2, rk4, semi_implicit_euler");
+  CHECK_THROWS_WITH(parse_delay_kind("late"), "unknown delay kind 'late': expected computation or measurement");
+  CHECK_THROWS_WITH(parse_disturbance_kind("ramp"), "unknown kind 'ramp': expected none, step, sine or noise");
+  CHECK_THROWS_WITH(parse_feedforward_kind("full"),
+                    "unknown feedforward 'full': expected none, gravity or inverse_dynamics");
+}

@@ -13,7 +13,17 @@ constexpr NameOf<ControllerType> kControllerNames[] = {{ControllerType::npdsmc, 
                                                        {ControllerType::npd, "npd"},
                                                        {ControllerType::pdsmc, "pdsmc"},
                                                        {ControllerType::pd, "pd"}};
+
+constexpr NameOf<Switching> kSwitchingNames[] = {{Switching::sgn, "sgn"}, {Switching::sat, "sat"}};
 }  // namespace
+
+const char* to_string(Switching s) { return name_in(kSwitchingNames, s); }
+
+Switching parse_switching(std::string_view name) {
+  if (const Switching* s = value_in(kSwitchingNames, name)) return *s;
+  throw std::invalid_argument(
+      fmt::format("unknown switching '{}': expected {}", name, names_in(kSwitchingNames, ", ", " or ")));
+}
 
 const char* to_string(ControllerType c) { return name_in(kControllerNames, c); }
 

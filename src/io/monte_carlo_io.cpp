@@ -125,10 +125,14 @@ MonteCarloSpec read_monte_carlo(const Reader& r, const YAML::Node& n) {
     const std::string dp = p + ".disturbance";
     r.check_keys(d, dp, {"kind", "amplitude", "frequency", "phase", "start", "bandwidth"});
     const std::string kind = r.str(d, "kind", dp, std::nullopt);
-    if (kind == "step") mc.disturbance_kind = DisturbanceKind::step;
-    else if (kind == "sine") mc.disturbance_kind = DisturbanceKind::sine;
-    else if (kind == "noise") mc.disturbance_kind = DisturbanceKind::noise;
-    else r.fail(d["kind"], dp + ".kind", fmt::format("unknown kind '{}': expected step, sine or noise", kind));
+    DisturbanceKind k = DisturbanceKind::none;
+    try {
+      k = parse_disturbance_kind(kind);
+    } catch (const std::invalid_argument&) {  // named below with the kinds a sample may have
+    }
+    if (k == DisturbanceKind::none)  // unknown, or none: a sampled disturbance has a kind
+      r.fail(d["kind"], dp + ".kind", fmt::format("unknown kind '{}': expected step, sine or noise", kind));
+    mc.disturbance_kind = k;
     for (const McKey& key : kDisturbanceKeys)
       if (const YAML::Node e = d[key.key]; e.IsDefined())
         mc.entries.push_back({key.param, std::string("disturbance.") + key.key, read_distribution(r, e, dp + "." + key.key, key)});

@@ -160,19 +160,21 @@ PlantSpec read_plant(const Reader& r, const YAML::Node& n, const std::string& p,
   s.initial_error = r.vec3(n, "initial_error", p, base.initial_error, true);
   if (n["delay_kind"].IsDefined()) {
     const std::string kind = r.str(n, "delay_kind", p, std::nullopt);
-    if (kind == "computation") s.delay_kind = DelayKind::computation;
-    else if (kind == "measurement") s.delay_kind = DelayKind::measurement;
-    else r.fail(n["delay_kind"], p + ".delay_kind", fmt::format("unknown delay kind '{}': expected computation or measurement", kind));
+    try {
+      s.delay_kind = parse_delay_kind(kind);
+    } catch (const std::invalid_argument& e) {
+      r.fail(n["delay_kind"], p + ".delay_kind", e.what());
+    }
   }
   if (YAML::Node d = n["disturbance"]; d.IsDefined()) {
     const std::string dp = p + ".disturbance";
     r.check_keys(d, dp, {"kind", "amplitude", "start", "frequency", "phase", "bandwidth", "seed"});
     const std::string kind = r.str(d, "kind", dp, std::nullopt);
-    if (kind == "none") s.disturbance.kind = DisturbanceKind::none;
-    else if (kind == "step") s.disturbance.kind = DisturbanceKind::step;
-    else if (kind == "sine") s.disturbance.kind = DisturbanceKind::sine;
-    else if (kind == "noise") s.disturbance.kind = DisturbanceKind::noise;
-    else r.fail(d["kind"], dp + ".kind", fmt::format("unknown kind '{}': expected none, step, sine or noise", kind));
+    try {
+      s.disturbance.kind = parse_disturbance_kind(kind);
+    } catch (const std::invalid_argument& e) {
+      r.fail(d["kind"], dp + ".kind", e.what());
+    }
     s.disturbance.amplitude = r.vec3(d, "amplitude", dp, base.disturbance.amplitude, true);
     s.disturbance.start = r.non_negative(d, "start", dp, base.disturbance.start, "a time [s]");
     s.disturbance.frequency = r.positive(d, "frequency", dp, base.disturbance.frequency, "a frequency [Hz]");
@@ -468,9 +470,11 @@ GainsFile load_gains(const std::string& path, double gear_ratio) {
                             "delta_2", "H"});
   for (int i = 0; i < 12; ++i) gain_ref(gf.user, i) = r.num(g, kGainNames[i], "gains", std::nullopt);
   const std::string sw = r.str(root, "switching", "", std::string("sgn"));
-  if (sw == "sgn") gf.user.switching = Switching::sgn;
-  else if (sw == "sat") gf.user.switching = Switching::sat;
-  else r.fail(root["switching"], "switching", fmt::format("unknown switching '{}': expected sgn or sat", sw));
+  try {
+    gf.user.switching = parse_switching(sw);
+  } catch (const std::invalid_argument& e) {
+    r.fail(root["switching"], "switching", e.what());
+  }
   gf.user.phi = r.num(root, "boundary_layer", "", 0.0);
   std::string err;
   if (!gf.user.is_valid(&err)) {
@@ -498,7 +502,7 @@ std::string gains_to_yaml(const Gains& g, std::optional<ControllerType> controll
   s += "gains:\n";
   for (int i = 0; i < 12; ++i)
     s += fmt::format("  {}: {:.17g}   # {}\n", kGainNames[i], gain_value(g, i), kGainUnits[i]);
-  s += fmt::format("switching: {}\n", g.switching == Switching::sat ? "sat" : "sgn");
+  s += fmt::format("switching: {}\n", to_string(g.switching));
   s += fmt::format("boundary_layer: {:.17g}   # phi [rad/s]\n", g.phi);
   if (ff.enabled()) {
     s += fmt::format("feedforward: {}   # tau = tau_ff + (10), saturated as a sum\n", to_string(ff.kind));

@@ -60,9 +60,11 @@ TuneConfig load_tune_config(const std::string& path, double gear_ratio) {
     c.feedforward = io_detail::read_feedforward_keys(r, root, path);
   if (root["switching"].IsDefined()) {
     const std::string sw = r.str(root, "switching", "", std::nullopt);
-    if (sw == "sgn") c.start.switching = Switching::sgn;
-    else if (sw == "sat") c.start.switching = Switching::sat;
-    else r.fail(root["switching"], "switching", fmt::format("unknown switching '{}': expected sgn or sat", sw));
+    try {
+      c.start.switching = parse_switching(sw);
+    } catch (const std::invalid_argument& e) {
+      r.fail(root["switching"], "switching", e.what());
+    }
   }
   c.start.phi = r.num(root, "boundary_layer", "", c.start.phi);
   if (c.start.switching == Switching::sat && !(c.start.phi > 0))

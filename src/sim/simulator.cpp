@@ -28,7 +28,30 @@ Integrator parse_integrator(const std::string& n) {
       fmt::format("unknown integrator '{}': expected one of {}", n, names_in(kIntegratorNames, ", ", ", ")));
 }
 
-const char* to_string(DelayKind k) { return k == DelayKind::computation ? "computation" : "measurement"; }
+namespace {
+constexpr NameOf<DelayKind> kDelayKindNames[] = {{DelayKind::computation, "computation"},
+                                                 {DelayKind::measurement, "measurement"}};
+constexpr NameOf<DisturbanceKind> kDisturbanceKindNames[] = {{DisturbanceKind::none, "none"},
+                                                             {DisturbanceKind::step, "step"},
+                                                             {DisturbanceKind::sine, "sine"},
+                                                             {DisturbanceKind::noise, "noise"}};
+}  // namespace
+
+const char* to_string(DelayKind k) { return name_in(kDelayKindNames, k); }
+
+DelayKind parse_delay_kind(std::string_view n) {
+  if (const DelayKind* k = value_in(kDelayKindNames, n)) return *k;
+  throw std::invalid_argument(
+      fmt::format("unknown delay kind '{}': expected {}", n, names_in(kDelayKindNames, ", ", " or ")));
+}
+
+const char* to_string(DisturbanceKind k) { return name_in(kDisturbanceKindNames, k); }
+
+DisturbanceKind parse_disturbance_kind(std::string_view n) {
+  if (const DisturbanceKind* k = value_in(kDisturbanceKindNames, n)) return *k;
+  throw std::invalid_argument(
+      fmt::format("unknown kind '{}': expected {}", n, names_in(kDisturbanceKindNames, ", ", " or ")));
+}
 
 const char* to_string(SimStatus s) {
   switch (s) {

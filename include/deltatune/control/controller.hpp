@@ -20,6 +20,9 @@ namespace deltatune {
 
 enum class ControllerType { pd, npd, pdsmc, npdsmc };
 enum class Switching { sgn, sat };
+const char* to_string(Switching s);
+/// Parses "sgn", "sat"; throws std::invalid_argument listing the valid names.
+Switching parse_switching(std::string_view name);
 
 const char* to_string(ControllerType c);
 /// Parses "pd", "npd", "pdsmc", "npdsmc"; throws std::invalid_argument listing the valid names.

@@ -15,11 +15,15 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace deltatune {
 
 enum class DisturbanceKind { none, step, sine, noise };
+const char* to_string(DisturbanceKind k);
+/// Parses "none", "step", "sine", "noise"; throws std::invalid_argument listing the valid names.
+DisturbanceKind parse_disturbance_kind(std::string_view name);
 
 /// External joint disturbance w(t) of (1), joint side [N m].
 struct Disturbance {
@@ -38,6 +42,8 @@ struct Disturbance {
 /// stamp, which adds a phantom error qdot_d d T. Both put z^-d in the loop: the margins are the same.
 enum class DelayKind { computation, measurement };
 const char* to_string(DelayKind k);
+/// Parses "computation", "measurement"; throws std::invalid_argument listing the valid names.
+DelayKind parse_delay_kind(std::string_view name);
 
 /// The longest loop delay a plant may have [control periods]: PlantSpec::delay_steps, the uncertainty and Monte
 /// Carlo ranges, the margins' extra delay and the delay sweep all stop here. The simulator's delay lines hold
