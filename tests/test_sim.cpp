@@ -1,5 +1,6 @@
 // Simulator: allocation-free steps, integrator accuracy, the exact lumped disturbance (3), statuses.
 #include <deltatune/io/problem_io.hpp>
+#include <deltatune/sim/batch.hpp>
 #include <deltatune/sim/experiment.hpp>
 #include <deltatune/theorem/bounds.hpp>
 #include <deltatune/theorem/margins.hpp>
@@ -711,4 +712,64 @@ TEST_CASE("A simulation step with feedforward allocates nothing", "[sim][feedfor
   const SimResult r = simulate(model, traj, ControllerType::npdsmc, test_gains(Switching::sat), pb.scenarios.front(), opt);
   Eigen::internal::set_is_malloc_allowed(true);
   CHECK(r.status == SimStatus::ok);
+}
+
+TEST_CASE("The longest delay, kMaxDelaySteps: the law sees the state of kMaxDelaySteps periods before (a recount "
+          "from the trace), the batch agrees, one more period is refused", "[sim]") {
+  const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
+  const Gains g = pd_gains(8, 0.4);
+  const std::size_t d = static_cast<std::size_t>(kMaxDelaySteps);
+  for (DelayKind kind : {DelayKind::computation, DelayKind::measurement}) {
+    Scenario sc;
+    sc.plant.delay_steps = kMaxDelaySteps;
+    sc.plant.delay_kind = kind;
+    SimOptions o = s.problem.sim;
+    o.record_trace = true;
+    const SimResult r = simulate(s.model, s.trajectory, ControllerType::pd, g, sc, o);
+    const Trace& tr = *r.trace;
+    REQUIRE(tr.t.size() > 10 * d);
+    long differ = 0;
+    for (std::size_t k = 0; k < tr.t.size(); ++k) {
+      const std::size_t kd = k >= d ? k - d : 0;  // the state at kd is the one measured at k
+      const std::size_t kr = kind == DelayKind::computation ? kd : k;  // and the reference sample
+      const Vec3 e = tr.q_d[kr] - tr.q[kd], ed = tr.qdot_d[kr] - tr.qdot[kd];
+      const Vec3 s_k = ed + g.lambda * e;
+      differ += s_k != tr.s[k];
+    }
+    INFO("delay kind " << to_string(kind));
+    CHECK(differ == 0);
+    o.record_trace = false;
+    const SimResult one = simulate(s.model, s.trajectory, ControllerType::pd, g, sc, o);
+    const std::vector<const Scenario*> both{&sc, &sc};
+    const std::vector<SimResult> batch = simulate_batch(s.model, s.trajectory, ControllerType::pd, g, both, o, 8);
+    for (const SimResult& b : batch) {
+      CHECK(b.status == one.status);
+      CHECK(b.metrics.rmse == one.metrics.rmse);
+      CHECK(b.metrics.max_error == one.metrics.max_error);
+    }
+  }
+  PlantSpec p;
+  p.delay_steps = kMaxDelaySteps;
+  CHECK_NOTHROW(validate_plant(p, "plant"));
+  p.delay_steps = kMaxDelaySteps + 1;
+  CHECK_THROWS_WITH(validate_plant(p, "plant"), "plant.delay_steps = 16: expected an integer in 0..15");
+}
+
+TEST_CASE("Name tables of the simulator's enums: names read back, unknown names are listed as before", "[sim]") {
+  for (Integrator i : {Integrator::verlet, Integrator::rk2, Integrator::rk4, Integrator::semi_implicit_euler})
+    CHECK(parse_integrator(to_string(i)) == i);
+  for (DelayKind k : {DelayKind::computation, DelayKind::measurement}) CHECK(parse_delay_kind(to_string(k)) == k);
+  for (DisturbanceKind k : {DisturbanceKind::none, DisturbanceKind::step, DisturbanceKind::sine, DisturbanceKind::noise})
+    CHECK(parse_disturbance_kind(to_string(k)) == k);
+  for (FeedforwardKind k : {FeedforwardKind::none, FeedforwardKind::gravity, FeedforwardKind::inverse_dynamics})
+    CHECK(parse_feedforward_kind(to_string(k)) == k);
+  CHECK(std::string(to_string(Integrator::semi_implicit_euler)) == "semi_implicit_euler");
+  CHECK(std::string(to_string(DelayKind::measurement)) == "measurement");
+  CHECK(std::string(to_string(DisturbanceKind::noise)) == "noise");
+  CHECK_THROWS_WITH(parse_integrator("euler"),
+                    "unknown integrator 'euler': expected one of verlet, rk2, rk4, semi_implicit_euler");
+  CHECK_THROWS_WITH(parse_delay_kind("late"), "unknown delay kind 'late': expected computation or measurement");
+  CHECK_THROWS_WITH(parse_disturbance_kind("ramp"), "unknown kind 'ramp': expected none, step, sine or noise");
+  CHECK_THROWS_WITH(parse_feedforward_kind("full"),
+                    "unknown feedforward 'full': expected none, gravity or inverse_dynamics");
 }

@@ -1,4 +1,5 @@
 #include <deltatune/control/controller.hpp>
+#include <deltatune/base/name_table.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -7,22 +8,29 @@
 
 namespace deltatune {
 
-const char* to_string(ControllerType c) {
-  switch (c) {
-    case ControllerType::pd: return "pd";
-    case ControllerType::npd: return "npd";
-    case ControllerType::pdsmc: return "pdsmc";
-    case ControllerType::npdsmc: return "npdsmc";
-  }
-  return "?";
+namespace {
+constexpr NameOf<ControllerType> kControllerNames[] = {{ControllerType::npdsmc, "npdsmc"},
+                                                       {ControllerType::npd, "npd"},
+                                                       {ControllerType::pdsmc, "pdsmc"},
+                                                       {ControllerType::pd, "pd"}};
+
+constexpr NameOf<Switching> kSwitchingNames[] = {{Switching::sgn, "sgn"}, {Switching::sat, "sat"}};
+}  // namespace
+
+const char* to_string(Switching s) { return name_in(kSwitchingNames, s); }
+
+Switching parse_switching(std::string_view name) {
+  if (const Switching* s = value_in(kSwitchingNames, name)) return *s;
+  throw std::invalid_argument(
+      fmt::format("unknown switching '{}': expected {}", name, names_in(kSwitchingNames, ", ", " or ")));
 }
 
+const char* to_string(ControllerType c) { return name_in(kControllerNames, c); }
+
 ControllerType parse_controller(std::string_view name) {
-  if (name == "pd") return ControllerType::pd;
-  if (name == "npd") return ControllerType::npd;
-  if (name == "pdsmc") return ControllerType::pdsmc;
-  if (name == "npdsmc") return ControllerType::npdsmc;
-  throw std::invalid_argument(fmt::format("unknown controller '{}': expected one of npdsmc, npd, pdsmc, pd", name));
+  if (const ControllerType* c = value_in(kControllerNames, name)) return *c;
+  throw std::invalid_argument(
+      fmt::format("unknown controller '{}': expected one of {}", name, names_in(kControllerNames, ", ", ", ")));
 }
 
 double& gain_ref(Gains& g, int i) {

@@ -15,11 +15,15 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace deltatune {
 
 enum class DisturbanceKind { none, step, sine, noise };
+const char* to_string(DisturbanceKind k);
+/// Parses "none", "step", "sine", "noise"; throws std::invalid_argument listing the valid names.
+DisturbanceKind parse_disturbance_kind(std::string_view name);
 
 /// External joint disturbance w(t) of (1), joint side [N m].
 struct Disturbance {
@@ -38,6 +42,13 @@ struct Disturbance {
 /// stamp, which adds a phantom error qdot_d d T. Both put z^-d in the loop: the margins are the same.
 enum class DelayKind { computation, measurement };
 const char* to_string(DelayKind k);
+/// Parses "computation", "measurement"; throws std::invalid_argument listing the valid names.
+DelayKind parse_delay_kind(std::string_view name);
+
+/// The longest loop delay a plant may have [control periods]: PlantSpec::delay_steps, the uncertainty and Monte
+/// Carlo ranges, the margins' extra delay and the delay sweep all stop here. The simulator's delay lines hold
+/// kMaxDelaySteps + 1 samples (the current one and the kMaxDelaySteps before it).
+inline constexpr int kMaxDelaySteps = 15;
 
 /// How the actual robot differs from the nominal model (docs/design.md §7).
 struct PlantSpec {
@@ -52,7 +63,7 @@ struct PlantSpec {
   Disturbance disturbance;
   double torque_limit = 3.4;       ///< joint-side saturation [N m], > 0 (docs/design.md §4: 0.29 N m peak x r_g 12)
   int encoder_counts = 0;          ///< motor-side counts per revolution, 0 = ideal position sensor
-  int delay_steps = 0;             ///< delay between a sample and its torque taking effect [periods], 0..15
+  int delay_steps = 0;             ///< delay between a sample and its torque taking effect [periods], 0..kMaxDelaySteps
   Vec3 initial_error = Vec3::Zero();///< q(0) - q_d(0) [rad], each |.| <= 0.5; the robot starts at rest
   DelayKind delay_kind = DelayKind::computation;
 };
