@@ -1,11 +1,18 @@
 // The `bounds` and `certify` commands end to end (docs/design.md §8, §11): report contents, exit codes 0/1/2, the JSON
 // schema, --simulate catching a violated assumption, unit-independence of the verdict, and bad inputs (one-line
-// error naming the file and key, exit 2, nothing written).
+// error naming the file and key, exit 2, nothing written). The certify job called from C++ as a second front end
+// would (theorem/certify.hpp), and the verdict `certify` and `export --problem` agree on for every shipped gains file.
+
+#include <deltatune/io/problem_io.hpp>
+#include <deltatune/theorem/certify.hpp>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -432,4 +439,185 @@ TEST_CASE("certify explains sgn chatter only for gains that switch with sgn", "[
   CHECK_THAT(notes_sgn, Contains("sgn(s) chatters") && Contains("with sgn sampled at"));
   CHECK_THAT(notes_sat, !Contains("chatters") && !Contains("with sgn sampled at"));
   CHECK_THAT(notes_sat, Contains("sat(s / phi), phi = 5 rad/s"));
+}
+
+// ---- the certify job from C++ (theorem/certify.hpp)
+
+namespace {
+
+struct Loaded {
+  deltatune::ProblemSetup setup;
+  deltatune::GainsFile gains;
+};
+
+Loaded load(const std::string& problem, const std::string& gains) {
+  deltatune::ProblemSetup setup(deltatune::load_problem(data_path(problem)));
+  deltatune::GainsFile gf = deltatune::load_gains(data_path(gains), setup.problem.robot.gear_ratio);
+  return {std::move(setup), std::move(gf)};
+}
+
+// The shipped gains files (a tune config, configs/tune-*.yaml, is not one) and the problems each is checked on:
+// paper-case1 for every one, and paper-case2 for the set tuned on it.
+std::vector<std::pair<std::string, std::string>> shipped_pairs() {
+  std::vector<std::pair<std::string, std::string>> pairs;
+  for (const auto& e : std::filesystem::directory_iterator(data_path("configs"))) {
+    const std::string name = e.path().filename().string();
+    if (e.path().extension() != ".yaml" || name.rfind("tune-", 0) == 0) continue;
+    pairs.emplace_back("problems/paper-case1.yaml", "configs/" + name);
+    if (name.find("case2") != std::string::npos) pairs.emplace_back("problems/paper-case2.yaml", "configs/" + name);
+  }
+  std::sort(pairs.begin(), pairs.end());
+  return pairs;
+}
+
+}  // namespace
+
+TEST_CASE("certify job: the tuned set is certified with the l_d its gains file records, and says so", "[certify]") {
+  using namespace deltatune;
+  const Loaded in = load("problems/paper-case1.yaml", "configs/tuned-paper-case1.yaml");
+  const CertifyResult r = certify(in.setup, in.gains, CertifyOptions{});
+  REQUIRE(r.bounds.l_d);
+  CHECK(r.l_d_origin == LdOrigin::recorded);
+  CHECK(r.bounds.l_d->raw == 0.4157);  // the note: "l_d 0.4157 N m simulated"
+  CHECK(r.bounds.l_d->value == 0.4157);
+  CHECK(r.bounds.l_d->source == "recorded");
+  CHECK_THAT(r.l_d_text, Contains("0.4157") && Contains("simulated") && Contains("tuned-paper-case1.yaml"));
+  CHECK(r.holds);
+  CHECK(r.exit_code() == 0);
+  CHECK(r.certificate.holds);
+  REQUIRE(r.certificate.margins);
+  CHECK(r.certificate.margins->holds);
+  CHECK_FALSE(r.certificate.assumptions);  // no simulation unless asked
+  CHECK(r.controller == ControllerType::npdsmc);
+  CHECK_THAT(r.verdict, Catch::Matchers::StartsWith("CERTIFIED: (15), (16) and (17) hold"));
+  CHECK(r.feedforward_statement.empty());
+
+  // The same l_d given: the same certificate, named as given.
+  CertifyOptions given;
+  given.l_d = GivenBound{0.4157, "the caller"};
+  const CertifyResult g = certify(in.setup, in.gains, given);
+  CHECK(g.l_d_origin == LdOrigin::given);
+  CHECK(g.bounds.l_d->method == "given (the caller)");
+  CHECK(g.certificate.inequalities[0].margin == r.certificate.inequalities[0].margin);
+  // (15)'s right side is linear in l_d with slope 1; (16) and (17) do not see it.
+  CertifyOptions small;
+  small.l_d = GivenBound{0.05, "the caller"};
+  const CertifyResult s = certify(in.setup, in.gains, small);
+  CHECK(s.certificate.inequalities[0].rhs == Approx(r.certificate.inequalities[0].rhs - (0.4157 - 0.05)).epsilon(1e-12));
+  CHECK(s.certificate.inequalities[1].margin == r.certificate.inequalities[1].margin);
+  CHECK(s.certificate.inequalities[2].margin == r.certificate.inequalities[2].margin);
+}
+
+TEST_CASE("certify job: without an l_d (15) is not checked and the set is not certified", "[certify]") {
+  using namespace deltatune;
+  const Loaded tuned = load("problems/paper-case1.yaml", "configs/tuned-paper-case1.yaml");
+  CertifyOptions o;
+  o.use_recorded_l_d = false;
+  const CertifyResult r = certify(tuned.setup, tuned.gains, o);
+  CHECK(r.l_d_origin == LdOrigin::none);
+  CHECK_FALSE(r.bounds.l_d);
+  CHECK_FALSE(r.certificate.inequalities[0].checkable);
+  CHECK_FALSE(r.holds);
+  CHECK(r.exit_code() == 1);
+  CHECK_THAT(r.verdict, Contains("(15) not checkable without l_d"));
+  CHECK_THAT(r.l_d_text, Contains("unknown") && Contains("--ld"));
+
+  const Loaded paper = load("problems/paper-case1.yaml", "configs/paper-npdsmc.yaml");  // its note records no l_d
+  CHECK_FALSE(recorded_l_d(paper.gains));
+  const CertifyResult p = certify(paper.setup, paper.gains, CertifyOptions{});
+  CHECK(p.l_d_origin == LdOrigin::none);
+  CHECK_FALSE(p.holds);
+}
+
+TEST_CASE("certify job: a simulated l_d is 1.2 x the largest ||d(t)|| times the safety, from one function", "[certify]") {
+  using namespace deltatune;
+  SimulationEvidence ev;
+  ev.max_d_norm = 0.5;
+  ev.max_d_scenario = "windy";
+  const BoundEstimate e = simulated_l_d(ev, 2.0);
+  CHECK(e.raw == Approx(0.6));
+  CHECK(e.value == Approx(1.2));
+  CHECK(e.safety == 2.0);
+  CHECK(e.source == "simulated");
+  CHECK_THAT(e.method, Contains("windy"));
+
+  // --simulate without any other l_d: the job takes it from its first evidence run.
+  TempDir dir;
+  const std::string pb = dir.write("p.yaml", slow_problem());
+  ProblemSetup setup(load_problem(pb));
+  const GainsFile gf = load_gains(dir.write("g.yaml", good_gains()), 1.0);
+  CertifyOptions o;
+  o.simulate = true;
+  o.bounds.samples = 500;
+  const CertifyResult r = certify(setup, gf, o);
+  CHECK(r.l_d_origin == LdOrigin::simulated);
+  REQUIRE(r.certificate.assumptions);
+  // The step scenario's ||d|| = 0.3 sqrt(3) N m exactly (slow_problem), the largest of the two.
+  CHECK(r.certificate.assumptions->max_d_norm == Approx(0.3 * std::sqrt(3.0)).epsilon(1e-6));
+  CHECK(r.bounds.l_d->raw == Approx(1.2 * 0.3 * std::sqrt(3.0)).epsilon(1e-6));
+  CHECK(r.certificate.assumptions->assumption_2 == std::optional<bool>(true));
+  CHECK(r.traces.empty());  // traces only when asked
+}
+
+TEST_CASE("certify job: the options are checked, and the note's l_d is read as tune writes it", "[certify]") {
+  using namespace deltatune;
+  std::string why;
+  CertifyOptions o;
+  CHECK(o.IsValid(&why));
+  o.l_d = GivenBound{-1, "x"};
+  CHECK_FALSE(o.IsValid(&why));
+  CHECK_THAT(why, Contains("l_d"));
+  o.l_d.reset();
+  o.traces = true;
+  CHECK_FALSE(o.IsValid(&why));
+  CHECK_THAT(why, Contains("traces"));
+  o.traces = false;
+  o.bounds.safety = 0.5;
+  CHECK_FALSE(o.IsValid(&why));
+  CHECK_THAT(why, Contains("safety"));
+  const Loaded in = load("problems/paper-case1.yaml", "configs/tuned-paper-case1.yaml");
+  CHECK_THROWS_AS(certify(in.setup, in.gains, o), std::invalid_argument);
+
+  GainsFile gf;
+  gf.note = "tuned by deltatune tune on x (seed 1, 5 evaluations, 1 thread(s), l_d 1e-05 N m fitted, termination converged)";
+  REQUIRE(recorded_l_d(gf));
+  CHECK(recorded_l_d(gf)->value == 1e-05);
+  CHECK(recorded_l_d(gf)->source == "fitted");
+  gf.note = "hand-chosen gains, l_d unknown";
+  CHECK_FALSE(recorded_l_d(gf));
+}
+
+TEST_CASE("certify and export agree on the verdict of every shipped gains file", "[certify][cli]") {
+  using namespace deltatune;
+  const auto pairs = shipped_pairs();
+  REQUIRE(pairs.size() >= 12);
+  int certified = 0, recorded = 0;
+  for (const auto& [pb, g] : pairs) {
+    INFO(pb << " " << g);
+    // Library: the job as certify's defaults run it, against what the gains file records.
+    const Loaded in = load(pb, g);
+    const CertifyResult r = certify(in.setup, in.gains, CertifyOptions{});
+    CHECK((r.l_d_origin == LdOrigin::recorded) == recorded_l_d(in.gains).has_value());
+    if (r.l_d_origin != LdOrigin::recorded) CHECK_FALSE(r.holds);  // (15) unchecked: never certified
+    recorded += r.l_d_origin == LdOrigin::recorded;
+    certified += r.holds;
+    // The two commands.
+    const CliResult c = run_cli({"certify", data_path(pb), "--gains", data_path(g), "--json"});
+    const CliResult e = run_cli({"export", data_path(g), "--format", "json", "--problem", data_path(pb)});
+    INFO(c.describe() << "\n" << e.describe());
+    REQUIRE(c.exit_code <= 1);
+    REQUIRE(e.exit_code == 0);
+    const json cj = parse(c), ej = json::parse(e.out);
+    const json& cert = ej["provenance"]["certificate"];
+    CHECK(cj["holds"].get<bool>() == r.holds);
+    CHECK((c.exit_code == 0) == r.holds);
+    CHECK(cert["certified"].get<bool>() == r.holds);
+    CHECK(cert["verdict"] == cj["verdict"]);
+    CHECK(cert["holds"] == cj["algebra_holds"]);
+    CHECK(cj["l_d_origin"]["kind"] == to_string(r.l_d_origin));
+    CHECK(e.err_lines() == (r.holds ? 0 : 1));  // one line on stderr when not certified
+    if (!r.holds) CHECK_THAT(e.err, Contains("not certified"));
+  }
+  CHECK(recorded == 6);  // the five tuned-*.yaml on case 1 and tuned-paper-case2 on case 2
+  CHECK(certified >= 2);
 }

@@ -2,7 +2,7 @@
 // distributions' own), the problem file's block (bad keys exit 2 naming them), the quantile aggregation, the
 // Wilson interval, and certify --simulate's share of sampled plants meeting the spec.
 
-#include <deltatune/falsify/sample_statistics.hpp>
+#include <deltatune/sim/sample_statistics.hpp>
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/sim/monte_carlo.hpp>
 #include <deltatune/tune/tuner.hpp>

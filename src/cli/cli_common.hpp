@@ -95,16 +95,6 @@ inline CLI::Option* add_seed_option(CLI::App* app, std::uint64_t& seed, const st
       ->default_str(std::to_string(seed));
 }
 
-/// Assumption 1 (||qdot|| <= V_m) must hold along the reference itself, so a V_m below max ||qdot_d|| is not a
-/// bound of this motion: certify would pass (15) by algebra only, and tune would search for gains no bound
-/// certifies. `who` names where V_m came from ("--vm 2", "FILE: bounds.V_m.value 2"). InputError.
-inline void check_v_m_covers_reference(const TheoremBounds& b, const std::string& who) {
-  if (b.V_m.raw >= b.max_qdot_d) return;
-  throw InputError(fmt::format("{}: expected V_m >= {:.6g} rad/s, the peak joint speed ||qdot_d|| of the reference (Assumption 1 "
-                               "must hold along it), and <= {:g} rad/s",
-                               who, b.max_qdot_d, kMaxBoundValue));
-}
-
 // Margin targets from --pm, --gm, --ms, --extra-delay: out of range names the option that set the key.
 inline void check_margin_options(const MarginTargets& t) {
   std::string err;

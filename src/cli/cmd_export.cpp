@@ -1,12 +1,11 @@
 // `deltatune export GAINS --format ros2|json|header`: a gains file for a robot's controller, SI joint side, with
-// where it came from and, given the problem (--problem), the certificate's verdict and the sampled-data margins.
+// where it came from and, given the problem (--problem), the certify job's verdict (the one `certify` prints) and the
+// sampled-data margins.
 #include <deltatune/base/escape.hpp>
 #include <deltatune/control/realtime.hpp>
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/sim/experiment.hpp>
-#include <deltatune/theorem/bounds.hpp>
-#include <deltatune/theorem/certificate.hpp>
-#include <deltatune/theorem/margins.hpp>
+#include <deltatune/theorem/certify.hpp>
 
 #include <fmt/format.h>
 #include <optional>
@@ -20,35 +19,20 @@ namespace {
 
 struct ExportArgs {
   std::string gains, format, name, out, problem;
-  std::optional<double> ld;  // none: simulated, as certify --simulate does
+  std::optional<double> ld;  // none: the gains file's recorded l_d, as certify takes it
 };
 
-/// Units of the twelve gains (kGainNames order), SI joint side.
-constexpr const char* kGainUnits[12] = {"N m/rad^alpha_1", "N m s^alpha_2/rad^alpha_2", "N m/rad", "N m/rad", "N m s/rad", "N m s/rad",
-                                        "1/s", "-", "-", "rad", "rad/s", "N m"};
-
-/// What the problem says of these gains: the loop they were certified for and the verdicts.
-struct Provenance {
-  std::string source, note, seed;  // the gains file, its note, the seed named in the note ("" when none)
-  std::optional<std::string> problem, problem_file;
-  double period = 0, torque_limit = 0, l_d = 0;
-  int delay_steps = 0;
-  std::string delay_kind, l_d_source;
-  std::optional<Certificate> certificate;
-  std::optional<MarginAnalysis> margins;
-};
-
-// The simulated l_d of certify --simulate: 1.2 x max ||d(t)|| of (3) over the problem's scenarios.
-constexpr double kExportLdSafety = 1.2;
-
-Provenance provenance_of(const ExportArgs& a, const GainsFile& gf, ControllerType type) {
-  Provenance p;
+/// What the export says of the gains: where they came from and, with --problem, the loop they were checked for
+/// and the certify job's result on it, with certify's defaults (the l_d: --ld, else the one the gains file records,
+/// else none and (15) is not checked): `certify PROBLEM --gains GAINS` gives the same verdict.
+ExportProvenance provenance_of(const ExportArgs& a, const GainsFile& gf, ControllerType type) {
+  ExportProvenance p;
   p.source = a.gains;
   p.note = gf.note;
   std::smatch m;
   if (std::regex_search(gf.note, m, std::regex("seed (\\d+)"))) p.seed = m[1];
   if (a.problem.empty()) return p;
-  ProblemSetup setup(load_problem(a.problem));
+  const ProblemSetup setup(load_problem(a.problem));
   const Scenario& nominal = setup.problem.scenarios.front();
   p.problem = setup.problem.name;
   p.problem_file = a.problem;
@@ -56,33 +40,16 @@ Provenance provenance_of(const ExportArgs& a, const GainsFile& gf, ControllerTyp
   p.delay_steps = setup.problem.plant.delay_steps;
   p.delay_kind = to_string(setup.problem.plant.delay_kind);
   p.torque_limit = nominal.plant.torque_limit;
-  TheoremBounds b = estimate_bounds(setup.model, setup.trajectory, BoundsOptions{}, setup.problem.joint_box);
-  BoundEstimate ld;
-  ld.unit = "N m";
-  if (a.ld) {
-    ld.value = ld.raw = *a.ld;
-    ld.source = "given";
-  } else {
-    SimOptions so = setup.problem.sim;
-    so.feedforward = gf.feedforward;
-    const SimulationEvidence ev = collect_evidence(setup.model, setup.trajectory, type, gf.si, setup.problem.scenarios, b, so);
-    ld.value = ld.raw = kExportLdSafety * ev.max_d_norm;
-    ld.source = "simulated";
-  }
-  b.l_d = ld;
-  p.l_d = ld.value;
-  p.l_d_source = ld.source;
-  const Gains tg = theorem_gains(type, gf.si);
-  p.certificate = check_theorem(tg, b, alpha_traj(setup.trajectory, tg.lambda));
-  if (b.beta_1.value > 0 && b.beta_2.value >= b.beta_1.value)
-    p.margins = analyse_margins(type, gf.si, b.beta_1.value, b.beta_2.value, sampled_loop_of(setup.problem.plant, p.period),
-                                MarginTargets{}, MarginSearch{5});
+  CertifyOptions o;
+  o.controller = type;
+  if (a.ld) o.l_d = GivenBound{*a.ld, "--ld"};
+  p.certificate = certify(setup, gf, o);
   return p;
 }
 
 // One line each: what the export carries, for the comments of the YAML and the header (raw text here: each
 // writer makes them comment text of its own language, as the note, the paths and the problem name are input).
-std::vector<std::string> provenance_lines(const Provenance& p, ControllerType type) {
+std::vector<std::string> provenance_lines(const ExportProvenance& p, ControllerType type) {
   std::vector<std::string> l;
   l.push_back(fmt::format("source: {} ({} gains, SI joint side: rad, rad/s, N m)", p.source, display_name(type)));
   if (!p.note.empty()) l.push_back("note: " + p.note);
@@ -92,14 +59,22 @@ std::vector<std::string> provenance_lines(const Provenance& p, ControllerType ty
   }
   l.push_back(fmt::format("problem: {} ({}); loop: period {} s, delay {} tick(s) ({}), torque limit {} N m", *p.problem,
                           *p.problem_file, p.period, p.delay_steps, p.delay_kind, p.torque_limit));
-  const Certificate& c = *p.certificate;
-  l.push_back(fmt::format("certificate (15)-(17): {} with l_d {:.4g} N m ({}): margins {:+.4g} {}, {:+.4g} {}, {:+.4g} {}",
-                          c.holds ? "holds" : "FAILS", p.l_d, p.l_d_source, c.inequalities[0].margin, c.inequalities[0].unit,
-                          c.inequalities[1].margin, c.inequalities[1].unit, c.inequalities[2].margin, c.inequalities[2].unit));
-  if (p.margins)
+  const CertifyResult& r = *p.certificate;
+  const Certificate& c = r.certificate;
+  const auto& q = c.inequalities;
+  if (r.bounds.l_d)
+    l.push_back(fmt::format("certificate (15)-(17): {} with l_d {:.4g} N m ({}): margins {:+.4g} {}, {:+.4g} {}, {:+.4g} {}",
+                            c.holds ? "holds" : "FAILS", r.bounds.l_d->value, r.bounds.l_d->source, q[0].margin, q[0].unit,
+                            q[1].margin, q[1].unit, q[2].margin, q[2].unit));
+  else
+    l.push_back(fmt::format("certificate (15)-(17): NOT CHECKED: l_d unknown (give --ld; the gains file records none): "
+                            "margins (16) {:+.4g} {}, (17) {:+.4g} {}",
+                            q[1].margin, q[1].unit, q[2].margin, q[2].unit));
+  if (const auto& m = c.margins)
     l.push_back(fmt::format("sampled-data margins: worst PM {:.1f} deg, GM {:.2f} dB, M_s {:.3f}, delay margin {:.2f} periods: {}",
-                            p.margins->worst_pm_deg, p.margins->worst_gm_db, p.margins->worst_ms,
-                            p.margins->worst_delay_margin_periods, p.margins->holds ? "targets met" : "targets NOT met"));
+                            m->worst_pm_deg, m->worst_gm_db, m->worst_ms, m->worst_delay_margin_periods,
+                            m->holds ? "targets met" : "targets NOT met"));
+  l.push_back("verdict (as certify): " + r.verdict);
   return l;
 }
 
@@ -111,9 +86,9 @@ std::string num(double v) {
   const auto e = s.find('e');
   return e == std::string::npos ? s + ".0" : s.insert(e, ".0");
 }
-std::string ros2_yaml(const std::string& name, const GainsFile& gf, ControllerType type, const Provenance& p) {
+std::string ros2_yaml(const std::string& name, const GainsFile& gf, ControllerType type, const ExportProvenance& p) {
   std::string s = "# deltatune export: ros2_control-style parameters\n";
-  for (const auto& l : provenance_lines(p, type)) s += "# " + yaml_comment(l) + "\n";
+  for (const auto& l : p.lines) s += "# " + yaml_comment(l) + "\n";
   s += fmt::format("{}:\n  ros__parameters:\n", name);
   s += fmt::format("    controller: {}\n    switching: {}\n", to_string(type), gf.si.switching == Switching::sat ? "sat" : "sgn");
   s += "    gains:\n";
@@ -123,7 +98,7 @@ std::string ros2_yaml(const std::string& name, const GainsFile& gf, ControllerTy
   if (p.problem) {
     s += fmt::format("    period: {}   # s\n    delay_steps: {}   # ticks\n    torque_limit: {}   # N m, joint side\n", num(p.period),
                      p.delay_steps, num(p.torque_limit));
-    s += fmt::format("    certified: {}\n", p.certificate->holds && (!p.margins || p.margins->holds) ? "true" : "false");
+    s += fmt::format("    certified: {}\n", p.certificate->holds ? "true" : "false");
   }
   s += "    provenance:\n";
   s += fmt::format("      source: {}\n      seed: {}\n      note: {}\n", yaml_quoted(p.source), yaml_quoted(p.seed),
@@ -131,32 +106,9 @@ std::string ros2_yaml(const std::string& name, const GainsFile& gf, ControllerTy
   return s;
 }
 
-std::string json_text(const GainsFile& gf, ControllerType type, const Provenance& p) {
-  json g = json::object();
-  for (int i = 0; i < 12; ++i) g[kGainNames[i]] = gain_value(gf.si, i);
-  json j{{"format", "deltatune-gains/1"}, {"controller", to_string(type)},
-         {"switching", gf.si.switching == Switching::sat ? "sat" : "sgn"}, {"units", "SI joint side (rad, rad/s, N m)"},
-         {"gains", g}, {"boundary_layer", gf.si.phi}, {"feedforward", to_string(gf.feedforward.kind)}};
-  json prov{{"source", p.source}, {"note", p.note}, {"seed", p.seed}, {"lines", provenance_lines(p, type)}};
-  if (p.problem) {
-    j["loop"] = {{"period_s", p.period}, {"delay_steps", p.delay_steps}, {"delay_kind", p.delay_kind}, {"torque_limit_Nm", p.torque_limit}};
-    const Certificate& c = *p.certificate;
-    prov["problem"] = *p.problem;
-    prov["certificate"] = {{"holds", c.holds}, {"l_d", p.l_d}, {"l_d_source", p.l_d_source},
-                           {"margins", {c.inequalities[0].margin, c.inequalities[1].margin, c.inequalities[2].margin}}};
-    if (p.margins)
-      prov["margins"] = {{"worst_pm_deg", p.margins->worst_pm_deg}, {"worst_gm_db", p.margins->worst_gm_db},
-                         {"worst_ms", p.margins->worst_ms}, {"delay_margin_periods", p.margins->worst_delay_margin_periods},
-                         {"holds", p.margins->holds}};
-  }
-  j["provenance"] = prov;
-  // Invalid UTF-8 in the note or a path becomes U+FFFD (nlohmann's dump would throw on it).
-  return j.dump(2, ' ', false, json::error_handler_t::replace) + "\n";
-}
-
-std::string header_text(const std::string& name, const GainsFile& gf, ControllerType type, const Provenance& p) {
+std::string header_text(const std::string& name, const GainsFile& gf, ControllerType type, const ExportProvenance& p) {
   std::string s = "// Generated by deltatune export: do not edit. SI joint side (rad, rad/s, N m).\n";
-  for (const auto& l : provenance_lines(p, type)) s += "// " + cpp_comment(l) + "\n";
+  for (const auto& l : p.lines) s += "// " + cpp_comment(l) + "\n";
   s += fmt::format("#pragma once\n\nnamespace {} {{\n\n", name);
   s += fmt::format("inline constexpr const char* kController = \"{}\";\n", to_string(type));
   s += fmt::format("inline constexpr bool kSwitchingSat = {};  // sat(s / phi) when true, sgn(s) when false\n",
@@ -168,7 +120,7 @@ std::string header_text(const std::string& name, const GainsFile& gf, Controller
     s += fmt::format("inline constexpr int kDelaySteps = {};  // ticks\n", p.delay_steps);
     s += fmt::format("inline constexpr double kTorqueLimit = {};  // N m, joint side\n", num(p.torque_limit));
     s += fmt::format("inline constexpr bool kCertified = {};  // (15)-(17) and the margin targets on the problem above\n",
-                     p.certificate->holds && (!p.margins || p.margins->holds) ? "true" : "false");
+                     p.certificate->holds ? "true" : "false");
   }
   s += fmt::format("\n}}  // namespace {}\n", name);
   return s;
@@ -199,10 +151,14 @@ int run_export(const ExportArgs& a) {
   const ControllerType type = first.controller.value_or(ControllerType::npdsmc);
   const GainsFile gf = load_gains_for(a.gains, gear_ratio, type);
   (void)RealtimeController(type, gf.si);  // the gains the robot's loop will be built from are valid
-  const Provenance p = provenance_of(a, gf, type);
+  ExportProvenance p = provenance_of(a, gf, type);
+  p.lines = provenance_lines(p, type);
   const std::string text = a.format == "ros2" ? ros2_yaml(a.name, gf, type, p)
-                           : a.format == "json" ? json_text(gf, type, p)
+                           : a.format == "json" ? export_json_text(gf, type, p)
                                                 : header_text(a.name, gf, type, p);
+  if (p.certificate && !p.certificate->holds)
+    fmt::print(stderr, "{}: not certified on {}: {}\n", printable_label(a.gains), printable_label(a.problem),
+               p.certificate->verdict);
   if (a.out.empty() || a.out == "-") {
     fmt::print("{}", text);
   } else {
@@ -222,7 +178,7 @@ const bool registered = register_command(85, [](CLI::App& app, Commands& cmds) {
                                       "The ros2 node / C++ namespace name (default: npdsmc_controller)");
   e->add_option("--out", a->out, "Output file (default, or -: standard output)");
   e->add_option("--problem", a->problem, "Problem file: adds the loop (period, delay, torque limit), the certificate and the margins");
-  e->add_option("--ld", a->ld, "l_d [N m] for (15) with --problem (default: simulated, 1.2 x max ||d(t)||, as certify --simulate)");
+  e->add_option("--ld", a->ld, "l_d [N m] for (15) with --problem (default: the l_d the gains file records, as certify takes it)");
   cmds.push_back({e, [a] { return run_export(*a); }});
 });
 

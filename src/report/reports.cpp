@@ -2,7 +2,8 @@
 
 #include <deltatune/report/margin_figures.hpp>
 #include <deltatune/report/tables.hpp>
-#include <deltatune/sim/batch.hpp>
+
+#include "figure_helpers.hpp"
 
 #include <Eigen/Cholesky>
 #include <fmt/format.h>
@@ -19,108 +20,7 @@ namespace deltatune::report {
 
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr const char* kBeforeColor = "#7f7f7f";  // start gains in the tune report (the tuned law keeps its colour)
-
-/// A value of one traced run at control sample j.
-using Quantity = std::function<double(const Trace&, std::size_t j)>;
-
-struct Curve {
-  std::string label;   ///< legend title and column prefix
-  std::string color;
-  const Trace* trace;
-};
-
-/// Column-name-safe prefix of a label: "NPD-SMC" stays, spaces and odd characters become '_'.
-std::string col_prefix(const std::string& label) {
-  std::string s;
-  for (char c : label) s += (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_') ? c : '_';
-  return s;
-}
-
-/// The curve with the most samples (the time base of a table), or nullptr.
-const Trace* longest_trace(const std::vector<Curve>& curves) {
-  const Trace* longest = nullptr;
-  for (const auto& c : curves)
-    if (!longest || c.trace->t.size() > longest->t.size()) longest = c.trace;
-  return longest;
-}
-
-/// Wide time-series table: t_s, then for every curve every quantity (column "<label>_<suffix>"). Row i holds
-/// sample i * stride of the longest trace; a shorter trace (a run that ended early) leaves empty fields.
-/// Returns the column index of each (curve, quantity) through cols[c][q].
-DataTable time_table(const std::vector<Curve>& curves, const std::vector<std::pair<std::string, Quantity>>& qs, int stride,
-                     std::vector<std::vector<int>>& cols) {
-  DataTable t;
-  t.add_column("t_s");
-  const Trace* longest = longest_trace(curves);
-  cols.assign(curves.size(), {});
-  for (std::size_t c = 0; c < curves.size(); ++c)
-    for (const auto& q : qs) cols[c].push_back(t.add_column(col_prefix(curves[c].label) + "_" + q.first));
-  const std::size_t n = longest ? longest->t.size() : 0;
-  for (std::size_t j = 0; j < n; j += static_cast<std::size_t>(stride)) {
-    std::vector<double> row{longest->t[j]};
-    for (const auto& c : curves)
-      for (const auto& q : qs) row.push_back(j < c.trace->t.size() ? q.second(*c.trace, j) : kNaN);
-    t.rows.push_back(std::move(row));
-  }
-  return t;
-}
-
-/// Windowed table for fast-switching signals (torques, s): t_s (mean time of the window), then per curve and
-/// quantity three columns "<label>_<q>_mean", "_min", "_max" over consecutive windows of w samples of the longest
-/// trace. cols[c][q] is the mean column; min and max follow it.
-DataTable window_table(const std::vector<Curve>& curves, const std::vector<std::pair<std::string, Quantity>>& qs, int w,
-                       std::vector<std::vector<int>>& cols) {
-  DataTable t;
-  t.add_column("t_s");
-  const Trace* longest = longest_trace(curves);
-  cols.assign(curves.size(), {});
-  for (std::size_t c = 0; c < curves.size(); ++c)
-    for (const auto& q : qs) {
-      const std::string p = col_prefix(curves[c].label) + "_" + q.first;
-      cols[c].push_back(t.add_column(p + "_mean"));
-      t.add_column(p + "_min");
-      t.add_column(p + "_max");
-    }
-  const std::size_t n = longest ? longest->t.size() : 0;
-  const std::size_t ws = static_cast<std::size_t>(std::max(1, w));
-  for (std::size_t j0 = 0; j0 < n; j0 += ws) {
-    const std::size_t j1 = std::min(n, j0 + ws);
-    double tm = 0;
-    for (std::size_t j = j0; j < j1; ++j) tm += longest->t[j];
-    std::vector<double> row{tm / static_cast<double>(j1 - j0)};
-    for (const auto& c : curves)
-      for (const auto& q : qs) {
-        const std::size_t e = std::min(j1, c.trace->t.size());
-        if (e <= j0) {
-          row.insert(row.end(), {kNaN, kNaN, kNaN});
-          continue;
-        }
-        double sum = 0, lo = std::numeric_limits<double>::infinity(), hi = -lo;
-        for (std::size_t j = j0; j < e; ++j) {
-          const double v = q.second(*c.trace, j);
-          sum += v;
-          lo = std::min(lo, v);
-          hi = std::max(hi, v);
-        }
-        row.insert(row.end(), {sum / static_cast<double>(e - j0), lo, hi});
-      }
-    t.rows.push_back(std::move(row));
-  }
-  return t;
-}
-
-Series line(const std::string& title, const std::string& color, int x, int y, double width = 1.2, int dash = 0) {
-  Series s;
-  s.title = title;
-  s.color = color;
-  s.x = x;
-  s.y = y;
-  s.line_width = width;
-  s.dash = dash;
-  return s;
-}
 
 std::string axis_name(int a) { return std::string(1, "xyz"[a]); }
 
@@ -142,15 +42,6 @@ Figure error_figure(const std::vector<Curve>& curves, int axis, int stride, cons
   f.panels.push_back(p);
   f.height_px = 420;
   return f;
-}
-
-/// The envelope window for n samples at the control period: 6 ms (short enough to follow a smooth torque, long
-/// enough to summarise switching), longer when needed to keep at most 400 windows, and always an even number of
-/// samples: discrete-time chattering typically alternates sign every control step (period 2 samples), and an even
-/// window averages it out exactly instead of aliasing it into a zigzag.
-int envelope_window(std::size_t n, double period) {
-  int w = std::max({2, static_cast<int>(std::lround(0.006 / period)), static_cast<int>((n + 399) / 400)});
-  return w + (w % 2);
 }
 
 /// Three stacked panels (joints 1-3) of a fast-switching joint quantity: per curve a light min-max band over each
@@ -577,16 +468,6 @@ Document tune_report(const TuneReportInput& in) {
 // ---------------------------------------------------------------------------------------------------------------
 // certify
 
-namespace {
-
-/// Colours of scenarios (not controllers): a fixed order, so scenario k has one colour in every figure.
-std::string scenario_color(std::size_t k) {
-  static const char* const c[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"};
-  return c[k % 9];
-}
-
-}  // namespace
-
 Figure sampled_cdf_figure(const SampleStatistics& st, const Spec& spec, const std::string& name, const std::string& title) {
   std::vector<double> rmse, peak;
   for (const SampledOutcome& o : st.runs) {
@@ -626,209 +507,6 @@ Figure sampled_cdf_figure(const SampleStatistics& st, const Spec& spec, const st
   f.panels = {a, cdf_panel("peak joint torque", "peak |tau| [N m]", "peak torque", "#d62728", 2)};
   f.height_px = 640;
   return f;
-}
-
-Document certify_report(const CertifyReportInput& in) {
-  if (!in.setup || !in.certificate || !in.bounds) throw std::invalid_argument("certify_report: setup, certificate and bounds are required");
-  const ProblemSetup& setup = *in.setup;
-  const Certificate& cert = *in.certificate;
-  const TheoremBounds& b = *in.bounds;
-  const std::string law = display_name(in.controller);
-
-  Document doc;
-  doc.title = fmt::format("deltatune certify: {} gains {} for {}", law, in.gains_path, setup.problem.name);
-  doc.command = in.command_line;
-
-  Section& v = doc.add_section("Verdict");
-  v.paragraph(in.verdict.empty() ? std::string(cert.overall_holds() ? "CERTIFIED" : "NOT CERTIFIED") : in.verdict);
-  if (!in.notes.empty()) v.list(in.notes);
-
-  Section& iq = doc.add_section("Inequalities (15)-(17)");
-  {
-    iq.table(certify_inequalities_table(cert));
-    iq.table(certify_terms_table(cert));
-    std::vector<std::string> fixes;
-    for (const auto& q : cert.inequalities)
-      if (!q.holds && !q.suggestion.empty()) fixes.push_back(fmt::format("({}) fix: {}", q.id, q.suggestion));
-    if (!fixes.empty()) iq.list(fixes);
-  }
-  {
-    // Scaled margin (lhs - rhs) / (|lhs| + |rhs|), in [-1, 1]: the same scaling as tune's constraints c15-c17 (with the
-    // sign flipped), so one bar chart shows (16) at +99 % next to (15) at +20 % without one flattening the other.
-    Figure f;
-    f.name = "certify_margins";
-    f.title = fmt::format("Margins of the theorem's inequalities, {} gains, {}", law, setup.problem.name);
-    f.caption = "margin lhs - rhs of (15), (16), (17) scaled by |lhs| + |rhs| (as tune's constraints), in percent: above zero the "
-                "inequality holds (green), below it fails (red); grey: (15) without l_d, whose margin is then the l_d budget";
-    f.data.columns = {"index", "scaled_margin_pct", "holds_pct", "fails_pct", "unchecked_pct", "margin_si", "lhs_si", "rhs_si"};
-    Panel p;
-    bool any[3] = {false, false, false};
-    for (std::size_t i = 0; i < cert.inequalities.size(); ++i) {
-      const auto& q = cert.inequalities[i];
-      const double den = std::abs(q.lhs) + std::abs(q.rhs);
-      const double pct = den > 0 ? 100.0 * q.margin / den : 0.0;
-      const int kind = q.holds ? 0 : (q.checkable ? 1 : 2);
-      any[kind] = true;
-      f.data.rows.push_back({static_cast<double>(i + 1), pct, kind == 0 ? pct : kNaN, kind == 1 ? pct : kNaN, kind == 2 ? pct : kNaN,
-                             q.margin, q.lhs, q.rhs});
-      p.xtics.push_back({static_cast<double>(i + 1), fmt::format("({})\n{:+.4g} {}", q.id, q.margin, q.unit)});
-    }
-    p.ylabel = "(lhs - rhs) / (|lhs| + |rhs|) [%]";
-    p.y_min = -100;
-    p.y_max = 100;
-    const char* titles[3] = {"holds", "fails", "not checkable (l_d unknown)"};
-    const char* colors[3] = {"#2ca02c", kBoundColor, "#999999"};
-    for (int kind = 0; kind < 3; ++kind)
-      if (any[kind]) {
-        Series bar = line(titles[kind], colors[kind], 0, 2 + kind);
-        bar.style = SeriesStyle::boxes;
-        p.series.push_back(bar);
-      }
-    RefLine z;
-    z.title = "0 (boundary)";
-    p.lines.push_back(z);
-    p.key = "outside right top";
-    p.xlabel = "inequality and its margin lhs - rhs";
-    f.panels.push_back(p);
-    f.height_px = 460;
-    iq.figure(f);
-  }
-
-  if (cert.margins) {
-    const MarginAnalysis& m = *cert.margins;
-    Section& ms = doc.add_section("Sampled-data margins");
-    ms.paragraph(fmt::format(
-        "Linearised loop at T = {:.3g} ms, delay {} period(s), J in [{:.4g}, {:.4g}] kg m^2, incremental gains k_p in [{:.4g}, "
-        "{:.4g}] N m/rad and k_d in [{:.4g}, {:.4g}] N m s/rad. Worst over the box: GM {:.2f} dB, PM {:.1f} deg at {:.4g} rad/s, "
-        "delay margin {:.2f} periods, M_s {:.3f}, disk margin {:.3f}, spectral radius {:.4f} (with {} more period(s): {:.4f}). "
-        "Targets PM >= {:.3g} deg, GM >= {:.3g} dB, M_s <= {:.3g}: {}.",
-        1e3 * m.loop.period, m.loop.delay, m.J_lo, m.J_hi, m.kp_lo, m.kp_hi, m.kd_lo, m.kd_hi, m.worst_gm_db, m.worst_pm_deg,
-        m.worst_wc, m.worst_delay_margin_periods, m.worst_ms, m.worst_disk_alpha, m.worst_spectral_radius, m.targets.extra_delay,
-        m.worst_spectral_radius_extra, m.targets.pm_deg, m.targets.gm_db, m.targets.ms, m.holds ? "met" : "missed"));
-    if (!m.failures.empty()) ms.list(m.failures);
-    ms.figure(nyquist_figure(m, "certify_nyquist", fmt::format("Nyquist curve of the binding loop, {} gains, {}", law,
-                                                               setup.problem.name)));
-    if (cert.delay_sweep)
-      ms.figure(delay_sweep_figure(*cert.delay_sweep, "certify_delay_sweep",
-                                   fmt::format("Delay sweep, {} gains, {}", law, setup.problem.name)));
-  }
-
-  Section& bs = doc.add_section("Bounds");
-  {
-    TextTable t;
-    t.name = "certify_bounds";
-    t.caption = "The theorem's constants over the region, as certify used them";
-    t.columns = {{"bound", 0, true, ""}, {"value", 12}, {"unit", 0, true, "  "}, {"source", 0, true, "  "}, {"safety", 0, false, "  "},
-                 {"how", 0, true, "  "}};
-    for_each_bound(b, [&](const char* n, const BoundEstimate* e) {
-      if (e) t.rows.push_back({n, g6(e->value), e->unit, e->source, fmt::format("{:.3g}", e->safety), e->method});
-      else t.rows.push_back({n, "unknown", "N m", "-", "-", kUnknownLdHint});
-    });
-    t.rows.push_back({"alpha_traj", g6(cert.alpha_traj), "rad/s^2", "estimated", "1", "max ||qddot_d + lambda qdot_d|| over the trajectory"});
-    bs.table(t);
-  }
-
-  if (cert.assumptions) {
-    const SimulationEvidence& ev = *cert.assumptions;
-    Section& es = doc.add_section("Simulation evidence");
-    TextTable t;
-    t.name = "certify_evidence";
-    t.caption = "Assumptions 1 and 2 along every simulated scenario (d(t) from (3) exactly, V from (18))";
-    t.columns = {{"scenario", 0, true, ""}, {"status", 0, true, "  "}, {"max ||qdot|| [rad/s]", 0}, {"A1", 0, true, "  "},
-                 {"max ||d|| [N m]", 0}, {"A2", 0, true, "  "}, {"Vdot > 0 [%]", 0}, {"RMSE [m]", 0}, {"max ||q~||_inf [rad]", 0}};
-    for (const auto& e : ev.scenarios)
-      if (!e.sampled)  // the sampled (Monte Carlo) plants: the "Sampled plants" section
-      t.rows.push_back({e.scenario, to_string(e.status), g6(e.max_qdot_norm), e.assumption_1 ? "ok" : "FAIL", g6(e.max_d_norm),
-                        e.assumption_2 ? (*e.assumption_2 ? "ok" : "FAIL") : "?", fmt::format("{:.3g}", 100.0 * e.vdot_positive_fraction),
-                        fmt::format("{:.3g}", e.rmse_m), fmt::format("{:.3g}", e.max_q_tilde_inf)});
-    es.table(t);
-
-    // The traces behind the evidence: the same runs as collect_evidence (deterministic, so the same numbers).
-    SimOptions so = setup.problem.sim;
-    so.record_trace = true;
-    so.compute_disturbance = true;
-    std::vector<SimResult> runs;
-    std::vector<Curve> curves;
-    std::vector<const Scenario*> named;
-    for (const Scenario& sc : setup.problem.scenarios)
-      if (!sc.sampled) named.push_back(&sc);
-    runs = simulate_batch(setup.model, setup.trajectory, in.controller, in.gains_si, named, so);
-    std::size_t n = 0;
-    for (std::size_t i = 0; i < runs.size(); ++i) {
-      if (!runs[i].trace) continue;
-      curves.push_back({named[i]->name, scenario_color(i), &*runs[i].trace});
-      n = std::max(n, runs[i].trace->t.size());
-    }
-    const int w = envelope_window(n, so.period);
-    es.paragraph(fmt::format("Assumption 1 asks ||qdot(t)|| <= V_m = {} rad/s along the motion and Assumption 2 ||d(t)|| <= l_d{}. "
-                             "Both are shown as the maximum over consecutive {} ms windows (line, so no peak is skipped) with the "
-                             "window's min-max band.",
-                             g6(b.V_m.value), b.l_d ? " = " + g6(b.l_d->value) + " N m" : std::string(" (l_d unknown)"),
-                             w * so.period * 1e3));
-    // Both norms as window maxima (line) with the window's min-max band: the assumptions are about the maximum, and
-    // a plotting stride could step over a peak (the joint speed ripples at the control rate under sgn switching).
-    auto norm_figure = [&](const std::string& name, const std::string& title, const std::string& caption, const std::string& col,
-                           const std::string& ylabel, const std::function<double(const Trace&, std::size_t)>& get,
-                           const std::optional<RefLine>& bound) {
-      std::vector<std::vector<int>> cols;
-      Figure f;
-      f.name = name;
-      f.title = title;
-      f.caption = caption;
-      f.data = window_table(curves, {{col, get}}, w, cols);
-      Panel p;
-      p.xlabel = "t [s]";
-      p.ylabel = ylabel;
-      p.key = "outside right top";
-      for (std::size_t c = 0; c < curves.size(); ++c) {
-        Series band = line("", curves[c].color, 0, cols[c][0] + 1);
-        band.style = SeriesStyle::band;
-        band.y2 = cols[c][0] + 2;
-        p.series.push_back(band);
-      }
-      for (std::size_t c = 0; c < curves.size(); ++c) p.series.push_back(line(curves[c].label, curves[c].color, 0, cols[c][0] + 2, 1.3));
-      if (bound) p.lines.push_back(*bound);
-      f.panels.push_back(p);
-      f.height_px = 440;
-      return f;
-    };
-    RefLine vm;
-    vm.title = fmt::format("V_m = {:.4g} rad/s", b.V_m.value);
-    vm.color = kBoundColor;
-    vm.value = b.V_m.value;
-    es.figure(norm_figure("certify_qdot", fmt::format("Assumption 1: ||qdot(t)|| against V_m, {} gains, {}", law, setup.problem.name),
-                          "joint speed norm per scenario (window max and min-max band) and the bound V_m", "qdot_norm_radps",
-                          "||qdot|| [rad/s]", [](const Trace& tr, std::size_t i) { return tr.qdot[i].norm(); }, vm));
-    std::optional<RefLine> ld;
-    if (b.l_d) {
-      ld = RefLine{};
-      ld->title = fmt::format("l_d = {:.4g} N m", b.l_d->value);
-      ld->color = kBoundColor;
-      ld->value = b.l_d->value;
-    }
-    es.figure(norm_figure("certify_d", fmt::format("Assumption 2: ||d(t)|| against l_d, {} gains, {}", law, setup.problem.name),
-                          b.l_d ? "lumped disturbance norm per scenario (window max and min-max band) and the bound l_d"
-                                : "lumped disturbance norm per scenario (window max and min-max band); l_d is unknown, so no bound "
-                                  "is drawn",
-                          "d_norm_Nm", "||d|| [N m]", [](const Trace& tr, std::size_t i) { return tr.d[i].norm(); }, ld));
-  }
-  if (in.samples && !in.samples->runs.empty()) {
-    const SampleStatistics& st = *in.samples;
-    Section& ms = doc.add_section("Sampled plants (Monte Carlo)");
-    ms.paragraph(fmt::format("{} of {} sampled plants ({}) {}: {:.2f} %, {:.0f} % Wilson interval [{:.2f}, {:.2f}] % (problem's "
-                             "monte_carlo: count {}, seed {}).",
-                             st.meeting, st.runs.size(), st.has_spec ? "simulated once each" : "no spec: counting finished runs",
-                             st.has_spec ? "meet the problem's spec" : "finish", 100.0 * st.fraction, 100.0 * st.confidence,
-                             100.0 * st.ci_lo, 100.0 * st.ci_hi, setup.problem.monte_carlo.count, setup.problem.monte_carlo.seed));
-    ms.figure(sampled_cdf_figure(st, setup.problem.spec, "certify_sampled_cdf",
-                                 fmt::format("RMSE and peak torque over {} sampled plants, {} gains, {}", st.runs.size(), law,
-                                             setup.problem.name)));
-  }
-  doc.add_section("Files").list(
-      {"index.html and report.md: this report (the same content).",
-       "certify_inequalities.csv, certify_terms.csv, certify_bounds.csv (and certify_evidence.csv with --simulate): the tables.",
-       "NAME.png, NAME.csv, NAME.gp per figure: the image, its numbers and the gnuplot script that draws it."});
-  return doc;
 }
 
 // ---------------------------------------------------------------------------------------------------------------

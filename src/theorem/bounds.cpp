@@ -2,6 +2,8 @@
 // LN_BOBYQA (docs/design.md §8). NLopt is used here only as a local maximiser behind this file; no NLopt type leaves it.
 #include <deltatune/theorem/bounds.hpp>
 
+#include <deltatune/base/errors.hpp>
+
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 #include <nlopt.hpp>
@@ -588,6 +590,13 @@ void give_bound(TheoremBounds& b, const std::string& name, double raw_value, con
   set_safety_value(n, b.safety, name == "beta_1");
   *e = n;
   if (name == "K_c" || name == "V_m") rederive_mu(b, fmt::format("{} given by {}", name, key));
+}
+
+void check_v_m_covers_reference(const TheoremBounds& b, const std::string& who) {
+  if (b.V_m.raw >= b.max_qdot_d) return;
+  throw InputError(fmt::format("{}: expected V_m >= {:.6g} rad/s, the peak joint speed ||qdot_d|| of the reference (Assumption 1 "
+                               "must hold along it), and <= {:g} rad/s",
+                               who, b.max_qdot_d, kMaxBoundValue));
 }
 
 BoundsFile to_bounds_file(const TheoremBounds& b, const std::string& provenance_yaml) {

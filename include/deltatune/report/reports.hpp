@@ -24,11 +24,12 @@
 // falsify's figures: report/falsify_report.hpp.
 // Traces are plotted at every `stride`-th control sample (row k of a CSV is sample k * stride of the run).
 
-#include <deltatune/falsify/sample_statistics.hpp>
+#include <deltatune/sim/sample_statistics.hpp>
 #include <deltatune/fit/fit.hpp>
 #include <deltatune/report/report.hpp>
 #include <deltatune/sim/experiment.hpp>
 #include <deltatune/theorem/certificate.hpp>
+#include <deltatune/theorem/certify.hpp>
 #include <deltatune/tune/tuner.hpp>
 
 #include <string>
@@ -91,22 +92,16 @@ struct CertifyReportInput {
   std::string command_line;
   const ProblemSetup* setup = nullptr;
   std::string gains_path;
-  ControllerType controller = ControllerType::npdsmc;
-  Gains gains_si;                            ///< the law's SI gains (as simulated; the certificate has the theorem's)
-  const Certificate* certificate = nullptr;  ///< with assumptions when --simulate ran
-  const TheoremBounds* bounds = nullptr;
-  std::string verdict;                       ///< the console's VERDICT line text
-  std::vector<std::string> notes;            ///< the console's notes
-  int stride = 0;
-  const SampleStatistics* samples = nullptr; ///< the sampled (Monte Carlo) plants, when simulated; may be null
+  const CertifyResult* result = nullptr;  ///< the certify job's result, with its traces when it simulated
 };
 
 /// The distribution of RMSE and peak torque over sampled plants (empirical CDFs, two panels), with the spec's
 /// rmse bound marked when given.
 Figure sampled_cdf_figure(const SampleStatistics& st, const Spec& spec, const std::string& name, const std::string& title);
 
-/// `certify`: the margins as bars; with evidence (certificate->assumptions), every scenario is simulated once more
-/// exactly as collect_evidence does (traced, exact d(t)) for the ||qdot|| and ||d|| figures.
+/// `certify`: the verdict and notes, the margins as bars, the sampled-data margins and the delay sweep, the bounds;
+/// with evidence, the ||qdot|| and ||d|| figures from the job's traced runs (CertifyOptions::traces); nothing is
+/// simulated here.
 Document certify_report(const CertifyReportInput& in);
 
 struct FitReportInput {

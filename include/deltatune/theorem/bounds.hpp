@@ -118,6 +118,11 @@ void apply_bounds_file(TheoremBounds& b, const BoundsFile& f);
 /// is still estimated. Throws std::invalid_argument naming `key` for an unknown name or a negative/non-finite value.
 void give_bound(TheoremBounds& b, const std::string& name, double raw_value, const std::string& key);
 
+/// Assumption 1 (||qdot|| <= V_m) must hold along the reference itself, so a V_m below max ||qdot_d|| is not a
+/// bound of this motion: certify would pass (15) by algebra only, and tune would search for gains no bound
+/// certifies. `who` names where V_m came from ("--vm 2", "FILE: bounds.V_m.value 2"). Throws InputError.
+void check_v_m_covers_reference(const TheoremBounds& b, const std::string& who);
+
 /// max_k ||qddot_d(t_k) + lambda qdot_d(t_k)|| over the trajectory samples (9) [rad/s^2].
 double alpha_traj(const Trajectory& traj, double lambda);
 /// Same, also returning the time of the maximum [s].

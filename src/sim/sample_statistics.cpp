@@ -1,6 +1,8 @@
-#include <deltatune/falsify/sample_statistics.hpp>
+#include <deltatune/sim/sample_statistics.hpp>
 
-#include "../sim/spread_simulations.hpp"
+#include <deltatune/sim/monte_carlo.hpp>
+
+#include "spread_simulations.hpp"
 
 #include <cmath>
 #include <limits>
@@ -14,6 +16,12 @@ std::pair<double, double> wilson_interval(std::size_t k, std::size_t n, double z
   const double centre = (p + z2 / (2 * nn)) / (1 + z2 / nn);
   const double half = z / (1 + z2 / nn) * std::sqrt(p * (1 - p) / nn + z2 / (4 * nn * nn));
   return {std::max(0.0, centre - half), std::min(1.0, centre + half)};
+}
+
+double rmse_quantile(const SampleStatistics& st, double q) {
+  std::vector<double> v;
+  for (const SampledOutcome& o : st.runs) v.push_back(o.rmse);
+  return rank_quantile(std::move(v), q);
 }
 
 SampleStatistics sample_statistics(const ProblemSetup& setup, ControllerType type, const Gains& g, const Feedforward& ff,

@@ -1,0 +1,41 @@
+#pragma once
+// What `bounds` and `certify` share on the command line: their options, the certify job's options built from them
+// (option-named errors), and the printing of the bounds table.
+
+#include <deltatune/theorem/certify.hpp>
+
+#include <CLI/CLI.hpp>
+
+#include <optional>
+#include <string>
+
+#include "report_option.hpp"
+
+namespace deltatune {
+
+struct TheoremArgs {
+  std::string problem, gains, bounds, region = "tube", out, controller;
+  double tube_margin = 0.05, velocity_margin = 1.2, safety = 1.0, ld = 0, vm = 0, lambda = 0;
+  int samples = BoundsOptions{}.samples;
+  bool simulate = false, json = false;
+  std::string margins = "on";  // certify --margins on|off
+  MarginTargets targets;       // --pm, --gm, --ms, --extra-delay
+  CLI::Option *ld_opt = nullptr, *vm_opt = nullptr, *lambda_opt = nullptr;
+  ReportFlag report;  // certify --report [DIR]
+};
+
+/// The options both commands take: the problem, the region and its margins, samples, safety, --bounds, --ld,
+/// --vm and --json.
+void add_theorem_options(CLI::App* c, TheoremArgs& a);
+
+/// The certify job's options from the command line: each bad value names its option (InputError); --bounds is
+/// loaded here.
+CertifyOptions certify_options(const TheoremArgs& a);
+
+/// Printing helpers: never print a non-finite number.
+std::string num(double v, int prec = 6);
+
+/// The region line and the bounds table (with alpha_traj when a lambda is known) and the bounds' notes.
+void print_bounds(const TheoremBounds& b, std::optional<double> alpha, double alpha_t, std::optional<double> lambda);
+
+}  // namespace deltatune
