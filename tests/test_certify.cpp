@@ -503,7 +503,8 @@ TEST_CASE("certify job: the tuned set is certified with the l_d its gains file r
   CertifyOptions small;
   small.l_d = GivenBound{0.05, "the caller"};
   const CertifyResult s = certify(in.setup, in.gains, small);
-  CHECK(s.certificate.inequalities[0].rhs == Approx(r.certificate.inequalities[0].rhs - (0.4157 - 0.05)).epsilon(1e-12));
+  CHECK(s.certificate.inequalities[0].rhs ==
+        Approx(r.certificate.inequalities[0].rhs - (0.4157 - 0.05)).epsilon(1e-12));
   CHECK(s.certificate.inequalities[1].margin == r.certificate.inequalities[1].margin);
   CHECK(s.certificate.inequalities[2].margin == r.certificate.inequalities[2].margin);
 }
@@ -529,7 +530,8 @@ TEST_CASE("certify job: without an l_d (15) is not checked and the set is not ce
   CHECK_FALSE(p.holds);
 }
 
-TEST_CASE("certify job: a simulated l_d is 1.2 x the largest ||d(t)|| times the safety, from one function", "[certify]") {
+TEST_CASE("certify job: a simulated l_d is 1.2 x the largest ||d(t)|| times the safety, from one function",
+          "[certify]") {
   using namespace deltatune;
   SimulationEvidence ev;
   ev.max_d_norm = 0.5;
@@ -579,7 +581,8 @@ TEST_CASE("certify job: the options are checked, and the note's l_d is read as t
   CHECK_THROWS_AS(certify(in.setup, in.gains, o), std::invalid_argument);
 
   GainsFile gf;
-  gf.note = "tuned by deltatune tune on x (seed 1, 5 evaluations, 1 thread(s), l_d 1e-05 N m fitted, termination converged)";
+  gf.note =
+      "tuned by deltatune tune on x (seed 1, 5 evaluations, 1 thread(s), l_d 1e-05 N m fitted, termination converged)";
   REQUIRE(recorded_l_d(gf));
   CHECK(recorded_l_d(gf)->value == 1e-05);
   CHECK(recorded_l_d(gf)->source == "fitted");

@@ -3,16 +3,15 @@
 //
 // Exit codes: 0 everything holds, 1 an inequality or (with --simulate) an assumption fails, 2 bad input.
 // The --json schema is documented in include/deltatune/theorem/certificate.hpp.
-#include <deltatune/io/problem_io.hpp>
-#include <deltatune/sim/experiment.hpp>
-#include <deltatune/theorem/certify.hpp>
+#include <fmt/format.h>
 
 #include <cmath>
-#include <fmt/format.h>
-#include <memory>
-
+#include <deltatune/io/problem_io.hpp>
 #include <deltatune/report/reports.hpp>
 #include <deltatune/report/tables.hpp>
+#include <deltatune/sim/experiment.hpp>
+#include <deltatune/theorem/certify.hpp>
+#include <memory>
 
 #include "cli_common.hpp"
 #include "report_option.hpp"
@@ -22,16 +21,19 @@ namespace deltatune {
 namespace {
 
 void print_gains(const Gains& g, const GainsFile& gf, ControllerType type, const Gains& tg) {
-  fmt::print("Gains {} (controller {}, file units position {} / velocity {} / torque {}), converted to SI joint side:\n",
-             gf.path, to_string(type), gf.units.position, gf.units.velocity, gf.units.torque);
+  fmt::print(
+      "Gains {} (controller {}, file units position {} / velocity {} / torque {}), converted to SI joint side:\n",
+      gf.path, to_string(type), gf.units.position, gf.units.velocity, gf.units.torque);
   for (int i = 0; i < 12; ++i)
     fmt::print("  {:<8} {:>12} {:<26}{}", kGainNames[i], num(gain_value(g, i)), kGainUnits[i], i % 3 == 2 ? "\n" : "");
   fmt::print("  switching {}{}\n", g.switching == Switching::sat ? "sat" : "sgn",
              g.switching == Switching::sat ? fmt::format(", boundary layer phi = {} rad/s", num(g.phi)) : "");
   if (type != ControllerType::npdsmc)
-    fmt::print("  The theorem is stated for NPD-SMC; for {} it sees K_pmin = K_pmax = {} N m/rad, K_dmin = K_dmax = {} N m s/rad, "
-               "H = {} N m.\n",
-               to_string(type), num(tg.K_pmin), num(tg.K_dmin), num(tg.H));
+    fmt::print(
+        "  The theorem is stated for NPD-SMC; for {} it sees K_pmin = K_pmax = {} N m/rad, K_dmin = K_dmax = {} N m "
+        "s/rad, "
+        "H = {} N m.\n",
+        to_string(type), num(tg.K_pmin), num(tg.K_dmin), num(tg.H));
 }
 
 void print_inequality(const InequalityCheck& c) {
@@ -42,7 +44,8 @@ void print_inequality(const InequalityCheck& c) {
     fmt::print("     {:<6} {:<20} {:>14}\n", first ? "right" : "", name, num(v));
     first = false;
   }
-  fmt::print("     {:<6} {:<20} {:>14}{}\n", "", "= right side", num(c.rhs), c.checkable ? "" : "   (without l_d: unknown)");
+  fmt::print("     {:<6} {:<20} {:>14}{}\n", "", "= right side", num(c.rhs),
+             c.checkable ? "" : "   (without l_d: unknown)");
   const char* verdict = c.holds ? "HOLDS" : (c.checkable ? "FAILS" : "NOT CHECKABLE");
   fmt::print("     margin {} {} ({:+.3g} % of the right side)   {}\n", num(c.margin), c.unit, 100.0 * c.relative_margin,
              verdict);
@@ -50,29 +53,33 @@ void print_inequality(const InequalityCheck& c) {
     if (!c.suggestion.empty()) fmt::print("     fix:   {}\n", c.suggestion);
     for (std::size_t i = 1; i < c.changes.size(); ++i) {
       const GainChange& g = c.changes[i];
-      fmt::print("     or:    {} {} {} {} (now {} {}){}{}\n", g.gain, g.relation, num(g.threshold), g.unit, num(g.current),
-                 g.unit, g.valid_alone ? "" : " [not valid alone]", g.note.empty() ? "" : "; " + g.note);
+      fmt::print("     or:    {} {} {} {} (now {} {}){}{}\n", g.gain, g.relation, num(g.threshold), g.unit,
+                 num(g.current), g.unit, g.valid_alone ? "" : " [not valid alone]",
+                 g.note.empty() ? "" : "; " + g.note);
     }
   }
 }
 
 void print_samples(const SampleStatistics& st, const Problem& pb) {
-  fmt::print("Sampled plants (monte_carlo: count {}, seed {}): {} of {} {}: {:.2f} %, 95 % Wilson interval [{:.2f}, {:.2f}] %; "
-             "RMSE median {} m, 99th percentile {} m, worst {} m\n",
-             pb.monte_carlo.count, pb.monte_carlo.seed, st.meeting, st.runs.size(),
-             st.has_spec ? "meet the problem's spec" : "finish (the problem has no spec)", 100.0 * st.fraction, 100.0 * st.ci_lo,
-             100.0 * st.ci_hi, num(rmse_quantile(st, 0.5), 4), num(rmse_quantile(st, 0.99), 4),
-             num(rmse_quantile(st, 1.0), 4));
+  fmt::print(
+      "Sampled plants (monte_carlo: count {}, seed {}): {} of {} {}: {:.2f} %, 95 % Wilson interval [{:.2f}, {:.2f}] "
+      "%; "
+      "RMSE median {} m, 99th percentile {} m, worst {} m\n",
+      pb.monte_carlo.count, pb.monte_carlo.seed, st.meeting, st.runs.size(),
+      st.has_spec ? "meet the problem's spec" : "finish (the problem has no spec)", 100.0 * st.fraction,
+      100.0 * st.ci_lo, 100.0 * st.ci_hi, num(rmse_quantile(st, 0.5), 4), num(rmse_quantile(st, 0.99), 4),
+      num(rmse_quantile(st, 1.0), 4));
 }
 
 void print_evidence(const SimulationEvidence& ev, const TheoremBounds& b, const SimOptions& so) {
-  fmt::print("Simulation evidence: {} scenario(s), {:.3g} ms control period, {} x {} sub-steps; d(t) from (3) exactly, V from "
-             "(18), Vdot by central differences\n",
-             ev.scenarios.size(), 1e3 * so.period, to_string(so.integrator), so.substeps);
+  fmt::print(
+      "Simulation evidence: {} scenario(s), {:.3g} ms control period, {} x {} sub-steps; d(t) from (3) exactly, V from "
+      "(18), Vdot by central differences\n",
+      ev.scenarios.size(), 1e3 * so.period, to_string(so.integrator), so.substeps);
   const std::string ld = b.l_d ? num(b.l_d->value, 4) : std::string("?");
-  fmt::print("  {:<18} {:<9} {:>15} {:>4} {:>11} {:>4} {:>9} {:>10} {:>10} {:>12} {:>13} {:>14}\n", "scenario", "status",
-             "max|qdot| rad/s", "A1", "max|d| N m", "A2", "Vdot>0 %", "RMSE m", "final m", "RMS|q~| rad", "final|q~| rad",
-             "max|q~|inf rad");
+  fmt::print("  {:<18} {:<9} {:>15} {:>4} {:>11} {:>4} {:>9} {:>10} {:>10} {:>12} {:>13} {:>14}\n", "scenario",
+             "status", "max|qdot| rad/s", "A1", "max|d| N m", "A2", "Vdot>0 %", "RMSE m", "final m", "RMS|q~| rad",
+             "final|q~| rad", "max|q~|inf rad");
   std::size_t sampled = 0, sampled_held = 0;
   const ScenarioEvidence* worst_sampled = nullptr;
   for (const auto& s : ev.scenarios) {
@@ -85,16 +92,17 @@ void print_evidence(const SimulationEvidence& ev, const TheoremBounds& b, const 
     fmt::print("  {:<18} {:<9} {:>15} {:>4} {:>11} {:>4} {:>9} {:>10} {:>10} {:>12} {:>13} {:>14}\n", s.scenario,
                to_string(s.status), num(s.max_qdot_norm, 4), s.assumption_1 ? "ok" : "FAIL", num(s.max_d_norm, 4),
                s.assumption_2 ? (*s.assumption_2 ? "ok" : "FAIL") : "?", num(100.0 * s.vdot_positive_fraction, 3),
-               num(s.rmse_m, 3), num(s.final_error_m, 3), num(s.rms_joint_error_rad, 3), num(s.final_joint_error_rad, 3),
-               num(s.max_q_tilde_inf, 3) + (s.inside_region ? "" : "*"));
+               num(s.rmse_m, 3), num(s.final_error_m, 3), num(s.rms_joint_error_rad, 3),
+               num(s.final_joint_error_rad, 3), num(s.max_q_tilde_inf, 3) + (s.inside_region ? "" : "*"));
     if (s.status != SimStatus::ok) fmt::print("  {:<18} {}\n", "", s.message);
   }
   if (sampled > 0)
-    fmt::print("  {} sampled (Monte Carlo) scenarios: {} finished with Assumption 1{} holding; the largest RMSE {} m on {} "
-               "(each one is in --json)\n",
-               sampled, sampled_held, b.l_d ? " and 2" : "", num(worst_sampled->rmse_m, 3), worst_sampled->scenario);
-  fmt::print("  Assumption 1 (||qdot|| <= V_m = {} rad/s, {}): max {} rad/s on {} -> {}\n", num(b.V_m.value, 4), b.V_m.source,
-             num(ev.max_qdot_norm, 4), ev.max_qdot_scenario, ev.assumption_1 ? "holds" : "VIOLATED");
+    fmt::print(
+        "  {} sampled (Monte Carlo) scenarios: {} finished with Assumption 1{} holding; the largest RMSE {} m on {} "
+        "(each one is in --json)\n",
+        sampled, sampled_held, b.l_d ? " and 2" : "", num(worst_sampled->rmse_m, 3), worst_sampled->scenario);
+  fmt::print("  Assumption 1 (||qdot|| <= V_m = {} rad/s, {}): max {} rad/s on {} -> {}\n", num(b.V_m.value, 4),
+             b.V_m.source, num(ev.max_qdot_norm, 4), ev.max_qdot_scenario, ev.assumption_1 ? "holds" : "VIOLATED");
   fmt::print("  Assumption 2 (||d|| <= l_d = {} N m{}): max {} N m on {} -> {}\n", ld,
              b.l_d ? ", " + b.l_d->source : std::string(", unknown"), num(ev.max_d_norm, 4), ev.max_d_scenario,
              ev.assumption_2 ? (*ev.assumption_2 ? "holds" : "VIOLATED") : "not checkable (l_d unknown)");
@@ -112,20 +120,22 @@ std::string mnum(double v, int prec = 4) {
 }
 
 std::string loop_text(const SampledLoop& l, DelayKind kind) {
-  return fmt::format("T = {:.3g} ms, delay {} period(s) ({} kind), velocity {}", 1e3 * l.period, l.delay, to_string(kind),
-                     l.backward_difference ? "by backward difference (encoder)" : "measured");
+  return fmt::format("T = {:.3g} ms, delay {} period(s) ({} kind), velocity {}", 1e3 * l.period, l.delay,
+                     to_string(kind), l.backward_difference ? "by backward difference (encoder)" : "measured");
 }
 
 void print_margins(const MarginAnalysis& m, DelayKind kind) {
   const MarginTargets& t = m.targets;
   fmt::print("Sampled-data margins of the linearised loop: {}; J in [{}, {}] kg m^2 (beta_1, beta_2)\n",
              loop_text(m.loop, kind), num(m.J_lo, 4), num(m.J_hi, 4));
-  fmt::print("  incremental gains: k_p in [{}, {}] N m/rad (operating point {}), k_d in [{}, {}] N m s/rad (operating "
-             "point {}){}\n",
-             num(m.kp_lo, 4), num(m.kp_hi, 4), num(m.kp_op, 4), num(m.kd_lo, 4), num(m.kd_hi, 4), num(m.kd_op, 4),
-             m.relay ? "; sgn: H has no linear slope (relay, chattering predicted below)" : "");
+  fmt::print(
+      "  incremental gains: k_p in [{}, {}] N m/rad (operating point {}), k_d in [{}, {}] N m s/rad (operating "
+      "point {}){}\n",
+      num(m.kp_lo, 4), num(m.kp_hi, 4), num(m.kp_op, 4), num(m.kd_lo, 4), num(m.kd_hi, 4), num(m.kd_op, 4),
+      m.relay ? "; sgn: H has no linear slope (relay, chattering predicted below)" : "");
   fmt::print("  {:<12} {:>10} {:>9} {:>9} {:>8} {:>8} {:>9} {:>9} {:>9} {:>6} {:>6} {:>8} {:>8}\n", "loop", "J kg m^2",
-             "k_p", "k_d", "GM dB", "PM deg", "w_c rad/s", "DM ms", "DM per.", "M_s", "disk", "rho", "rho+" + std::to_string(t.extra_delay));
+             "k_p", "k_d", "GM dB", "PM deg", "w_c rad/s", "DM ms", "DM per.", "M_s", "disk", "rho",
+             "rho+" + std::to_string(t.extra_delay));
   auto row = [&](const std::string& name, const LoopMargins& l) {
     fmt::print("  {:<12} {:>10} {:>9} {:>9} {:>8} {:>8} {:>9} {:>9} {:>9} {:>6} {:>6} {:>8} {:>8}\n", name, num(l.J, 4),
                num(l.k_p, 4), num(l.k_d, 4), mnum(l.gm_db, 3), num(l.pm_deg, 3), num(l.wc, 4),
@@ -134,37 +144,43 @@ void print_margins(const MarginAnalysis& m, DelayKind kind) {
   };
   for (const LoopMargins& l : m.operating_point) row("operating", l);
   row("binding", m.where);
-  fmt::print("  {:<12} {:>10} {:>9} {:>9} {:>8} {:>8} {:>9} {:>9} {:>9} {:>6} {:>6} {:>8} {:>8}\n", "worst of box", "", "", "",
-             mnum(m.worst_gm_db, 3), num(m.worst_pm_deg, 3), num(m.worst_wc, 4), num(1e3 * m.worst_delay_margin_s, 3),
-             num(m.worst_delay_margin_periods, 3), num(m.worst_ms, 3), mnum(m.worst_disk_alpha, 3),
-             num(m.worst_spectral_radius, 4), num(m.worst_spectral_radius_extra, 4));
-  fmt::print("  (worst of box: each figure's worst over the J x k_p x k_d box, its corners and a grid; binding: the loop of "
-             "the figure with the least margin, {})\n", m.binding);
+  fmt::print("  {:<12} {:>10} {:>9} {:>9} {:>8} {:>8} {:>9} {:>9} {:>9} {:>6} {:>6} {:>8} {:>8}\n", "worst of box", "",
+             "", "", mnum(m.worst_gm_db, 3), num(m.worst_pm_deg, 3), num(m.worst_wc, 4),
+             num(1e3 * m.worst_delay_margin_s, 3), num(m.worst_delay_margin_periods, 3), num(m.worst_ms, 3),
+             mnum(m.worst_disk_alpha, 3), num(m.worst_spectral_radius, 4), num(m.worst_spectral_radius_extra, 4));
+  fmt::print(
+      "  (worst of box: each figure's worst over the J x k_p x k_d box, its corners and a grid; binding: the loop of "
+      "the figure with the least margin, {})\n",
+      m.binding);
   if (std::isfinite(m.where.disk_alpha) && m.where.disk_alpha < 2)
     fmt::print("  disk margin {} at the binding loop: gains x[{}, {}] or phase +-{} deg together, guaranteed\n",
                num(m.where.disk_alpha, 3), num(m.where.disk_gain_lo, 3), num(m.where.disk_gain_hi, 3),
                num(m.where.disk_phase_deg, 3));
   if (m.chatter) {
     if (m.chatter->predicted)
-      fmt::print("  sgn chattering predicted (describing function 4H/(pi a), J = {} kg m^2): {} Hz, |s| amplitude {} rad/s, "
-                 "|q~| {} rad, relay torque chattering index {} N m per step\n",
-                 num(std::sqrt(m.J_lo * m.J_hi), 4), num(m.chatter->frequency_hz, 4), num(m.chatter->amplitude_s, 3),
-                 num(m.chatter->amplitude_q, 3), num(m.chatter->torque_index, 3));
+      fmt::print(
+          "  sgn chattering predicted (describing function 4H/(pi a), J = {} kg m^2): {} Hz, |s| amplitude {} rad/s, "
+          "|q~| {} rad, relay torque chattering index {} N m per step\n",
+          num(std::sqrt(m.J_lo * m.J_hi), 4), num(m.chatter->frequency_hz, 4), num(m.chatter->amplitude_s, 3),
+          num(m.chatter->amplitude_q, 3), num(m.chatter->torque_index, 3));
     else
-      fmt::print("  sgn chattering: the relay loop never reaches -180 deg below the Nyquist frequency (no limit cycle "
-                 "predicted)\n");
+      fmt::print(
+          "  sgn chattering: the relay loop never reaches -180 deg below the Nyquist frequency (no limit cycle "
+          "predicted)\n");
   }
-  fmt::print("  targets: PM >= {} deg, GM >= {} dB, M_s <= {}, stable at delay {} + {}: {}\n", num(t.pm_deg), num(t.gm_db),
-             num(t.ms), m.loop.delay, t.extra_delay, m.holds ? "MET" : "MISSED");
+  fmt::print("  targets: PM >= {} deg, GM >= {} dB, M_s <= {}, stable at delay {} + {}: {}\n", num(t.pm_deg),
+             num(t.gm_db), num(t.ms), m.loop.delay, t.extra_delay, m.holds ? "MET" : "MISSED");
   for (const auto& f : m.failures) fmt::print("    missed: {}\n", f);
 }
 
 void print_delay_sweep(const DelaySweep& sw, const MarginAnalysis& m) {
-  fmt::print("Delay sweep (nonlinear simulation, each scenario's delay raised one period at a time; an event is RMSE "
-             "doubled, a step at the torque limit, or a run that does not finish):\n");
-  fmt::print("  predicted first unstable delay {} periods (worst-case delay margin {} periods beyond {}); required: no "
-             "event up to delay {}\n",
-             sw.predicted_first_unstable, num(m.worst_delay_margin_periods, 3), m.loop.delay, sw.required_delay);
+  fmt::print(
+      "Delay sweep (nonlinear simulation, each scenario's delay raised one period at a time; an event is RMSE "
+      "doubled, a step at the torque limit, or a run that does not finish):\n");
+  fmt::print(
+      "  predicted first unstable delay {} periods (worst-case delay margin {} periods beyond {}); required: no "
+      "event up to delay {}\n",
+      sw.predicted_first_unstable, num(m.worst_delay_margin_periods, 3), m.loop.delay, sw.required_delay);
   std::size_t sampled = 0, sampled_events = 0;
   for (const auto& s : sw.scenarios) {
     if (s.sampled) {
@@ -174,22 +190,25 @@ void print_delay_sweep(const DelaySweep& sw, const MarginAnalysis& m) {
     }
     std::string curve;
     for (std::size_t i = 0; i < s.delays.size(); ++i)
-      curve += fmt::format("{}d={}: {} mm", i ? ", " : "", s.delays[i],
-                           s.status[i] == SimStatus::ok ? num(1e3 * s.rmse[i], 3) : std::string(to_string(s.status[i])));
+      curve +=
+          fmt::format("{}d={}: {} mm", i ? ", " : "", s.delays[i],
+                      s.status[i] == SimStatus::ok ? num(1e3 * s.rmse[i], 3) : std::string(to_string(s.status[i])));
     fmt::print("  {:<18} {}  -> {}\n", s.scenario, curve,
                s.first_event_delay < 0 ? std::string("no event")
                                        : fmt::format("{} at delay {}", s.event, s.first_event_delay));
   }
   if (sampled > 0)
-    fmt::print("  {} sampled (Monte Carlo) scenarios: {} with an event at or below delay {} (each one is in --json)\n", sampled,
-               sampled_events, sw.required_delay);
-  fmt::print("  -> {}\n", sw.holds ? "every scenario holds up to the required delay" : "FAILS: an event at or below the required delay");
+    fmt::print("  {} sampled (Monte Carlo) scenarios: {} with an event at or below delay {} (each one is in --json)\n",
+               sampled, sampled_events, sw.required_delay);
+  fmt::print("  -> {}\n", sw.holds ? "every scenario holds up to the required delay"
+                                   : "FAILS: an event at or below the required delay");
 }
 
 /// The console certificate: gains, bounds, each inequality, the summary, margins, evidence, verdict and notes.
 void print_certificate(const CertifyResult& r, const ProblemSetup& setup, const TheoremArgs& a, const GainsFile& gf) {
   const Certificate& cert = r.certificate;
-  fmt::print("Certificate of the NPD-SMC stability theorem (15)-(17) for problem {} ({})\n", setup.problem.name, a.problem);
+  fmt::print("Certificate of the NPD-SMC stability theorem (15)-(17) for problem {} ({})\n", setup.problem.name,
+             a.problem);
   fmt::print("Trajectory {:.3f} s, {} samples at {:.3g} ms\n\n", setup.trajectory.duration(), setup.trajectory.size(),
              1e3 * setup.trajectory.period());
   print_gains(gf.si, gf, r.controller, r.theorem_gains);
@@ -223,12 +242,12 @@ void write_certify_report(const CertifyResult& r, const ProblemSetup& setup, con
                           const std::string& report_dir) {
   if (report_dir.empty()) return;
   report::CertifyReportInput in;
-  in.command_line = command_text({"deltatune certify", a.problem, "--gains " + a.gains, a.controller.empty() ? "" : "--controller " + a.controller,
-                                  a.bounds.empty() ? "" : "--bounds " + a.bounds,
-                                  a.ld_opt && a.ld_opt->count() ? fmt::format("--ld {}", a.ld) : "",
-                                  a.vm_opt && a.vm_opt->count() ? fmt::format("--vm {}", a.vm) : "", a.simulate ? "--simulate" : "",
-                                  a.margins == "off" ? "--margins off" : "",
-                                  "--report " + report_dir});
+  in.command_line = command_text(
+      {"deltatune certify", a.problem, "--gains " + a.gains, a.controller.empty() ? "" : "--controller " + a.controller,
+       a.bounds.empty() ? "" : "--bounds " + a.bounds,
+       a.ld_opt && a.ld_opt->count() ? fmt::format("--ld {}", a.ld) : "",
+       a.vm_opt && a.vm_opt->count() ? fmt::format("--vm {}", a.vm) : "", a.simulate ? "--simulate" : "",
+       a.margins == "off" ? "--margins off" : "", "--report " + report_dir});
   in.setup = &setup;
   in.gains_path = a.gains;
   in.result = &r;
@@ -241,8 +260,8 @@ int run_certify(const TheoremArgs& a) {
   const std::string report_dir = prepare_report_dir(a.report, setup.problem.name, "certify");
   const double rg = setup.problem.robot.gear_ratio;
   const GainsFile first = load_gains(a.gains, rg);
-  const ControllerType type = !a.controller.empty() ? parse_controller_option(a.controller)
-                                                    : first.controller.value_or(ControllerType::npdsmc);
+  const ControllerType type =
+      !a.controller.empty() ? parse_controller_option(a.controller) : first.controller.value_or(ControllerType::npdsmc);
   const GainsFile gf = load_gains_for(a.gains, rg, type);
   CertifyOptions o = certify_options(a);
   o.controller = type;
@@ -262,13 +281,16 @@ int run_certify(const TheoremArgs& a) {
 
 const bool registered = register_command(31, [](CLI::App& app, Commands& cmds) {
   auto ac = std::make_shared<TheoremArgs>();
-  auto* cer = app.add_subcommand("certify", "Check a gain set against the theorem (15)-(17); exit 0 holds, 1 fails, 2 bad input, 4 --out not written");
+  auto* cer = app.add_subcommand(
+      "certify",
+      "Check a gain set against the theorem (15)-(17); exit 0 holds, 1 fails, 2 bad input, 4 --out not written");
   add_theorem_options(cer, *ac);
   cer->add_option("--gains", ac->gains, "Gains file (YAML, any units: block)")->required();
   cer->add_option("--controller", ac->controller, "npdsmc | pdsmc | npd | pd (default: the gains file's controller)");
   cer->add_flag("--simulate", ac->simulate,
                 "Simulate every scenario: Assumptions 1, 2 and Vdot of (18) along the run, and the delay sweep");
-  cer->add_option("--margins", ac->margins, "on | off: the sampled-data margins are part of the verdict")->capture_default_str();
+  cer->add_option("--margins", ac->margins, "on | off: the sampled-data margins are part of the verdict")
+      ->capture_default_str();
   cer->add_option("--pm", ac->targets.pm_deg, "Phase margin target [deg]")->capture_default_str();
   cer->add_option("--gm", ac->targets.gm_db, "Gain margin target [dB]")->capture_default_str();
   cer->add_option("--ms", ac->targets.ms, "Peak sensitivity target [-]")->capture_default_str();

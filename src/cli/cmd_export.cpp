@@ -1,13 +1,13 @@
 // `deltatune export GAINS --format ros2|json|header`: a gains file for a robot's controller, SI joint side, with
 // where it came from and, given the problem (--problem), the certify job's verdict (the one `certify` prints) and the
 // sampled-data margins.
+#include <fmt/format.h>
+
 #include <deltatune/base/escape.hpp>
 #include <deltatune/control/realtime.hpp>
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/sim/experiment.hpp>
 #include <deltatune/theorem/certify.hpp>
-
-#include <fmt/format.h>
 #include <optional>
 #include <regex>
 
@@ -63,17 +63,20 @@ std::vector<std::string> provenance_lines(const ExportProvenance& p, ControllerT
   const Certificate& c = r.certificate;
   const auto& q = c.inequalities;
   if (r.bounds.l_d)
-    l.push_back(fmt::format("certificate (15)-(17): {} with l_d {:.4g} N m ({}): margins {:+.4g} {}, {:+.4g} {}, {:+.4g} {}",
-                            c.holds ? "holds" : "FAILS", r.bounds.l_d->value, r.bounds.l_d->source, q[0].margin, q[0].unit,
-                            q[1].margin, q[1].unit, q[2].margin, q[2].unit));
+    l.push_back(
+        fmt::format("certificate (15)-(17): {} with l_d {:.4g} N m ({}): margins {:+.4g} {}, {:+.4g} {}, {:+.4g} {}",
+                    c.holds ? "holds" : "FAILS", r.bounds.l_d->value, r.bounds.l_d->source, q[0].margin, q[0].unit,
+                    q[1].margin, q[1].unit, q[2].margin, q[2].unit));
   else
-    l.push_back(fmt::format("certificate (15)-(17): NOT CHECKED: l_d unknown (give --ld; the gains file records none): "
-                            "margins (16) {:+.4g} {}, (17) {:+.4g} {}",
-                            q[1].margin, q[1].unit, q[2].margin, q[2].unit));
+    l.push_back(
+        fmt::format("certificate (15)-(17): NOT CHECKED: l_d unknown (give --ld; the gains file records none): "
+                    "margins (16) {:+.4g} {}, (17) {:+.4g} {}",
+                    q[1].margin, q[1].unit, q[2].margin, q[2].unit));
   if (const auto& m = c.margins)
-    l.push_back(fmt::format("sampled-data margins: worst PM {:.1f} deg, GM {:.2f} dB, M_s {:.3f}, delay margin {:.2f} periods: {}",
-                            m->worst_pm_deg, m->worst_gm_db, m->worst_ms, m->worst_delay_margin_periods,
-                            m->holds ? "targets met" : "targets NOT met"));
+    l.push_back(fmt::format(
+        "sampled-data margins: worst PM {:.1f} deg, GM {:.2f} dB, M_s {:.3f}, delay margin {:.2f} periods: {}",
+        m->worst_pm_deg, m->worst_gm_db, m->worst_ms, m->worst_delay_margin_periods,
+        m->holds ? "targets met" : "targets NOT met"));
   l.push_back("verdict (as certify): " + r.verdict);
   return l;
 }
@@ -90,14 +93,16 @@ std::string ros2_yaml(const std::string& name, const GainsFile& gf, ControllerTy
   std::string s = "# deltatune export: ros2_control-style parameters\n";
   for (const auto& l : p.lines) s += "# " + yaml_comment(l) + "\n";
   s += fmt::format("{}:\n  ros__parameters:\n", name);
-  s += fmt::format("    controller: {}\n    switching: {}\n", to_string(type), gf.si.switching == Switching::sat ? "sat" : "sgn");
+  s += fmt::format("    controller: {}\n    switching: {}\n", to_string(type),
+                   gf.si.switching == Switching::sat ? "sat" : "sgn");
   s += "    gains:\n";
-  for (int i = 0; i < 12; ++i) s += fmt::format("      {}: {}   # {}\n", kGainNames[i], num(gain_value(gf.si, i)), kGainUnits[i]);
+  for (int i = 0; i < 12; ++i)
+    s += fmt::format("      {}: {}   # {}\n", kGainNames[i], num(gain_value(gf.si, i)), kGainUnits[i]);
   s += fmt::format("    boundary_layer: {}   # phi [rad/s]\n", num(gf.si.phi));
   s += fmt::format("    feedforward: {}\n", to_string(gf.feedforward.kind));
   if (p.problem) {
-    s += fmt::format("    period: {}   # s\n    delay_steps: {}   # ticks\n    torque_limit: {}   # N m, joint side\n", num(p.period),
-                     p.delay_steps, num(p.torque_limit));
+    s += fmt::format("    period: {}   # s\n    delay_steps: {}   # ticks\n    torque_limit: {}   # N m, joint side\n",
+                     num(p.period), p.delay_steps, num(p.torque_limit));
     s += fmt::format("    certified: {}\n", p.certificate->holds ? "true" : "false");
   }
   s += "    provenance:\n";
@@ -113,14 +118,17 @@ std::string header_text(const std::string& name, const GainsFile& gf, Controller
   s += fmt::format("inline constexpr const char* kController = \"{}\";\n", to_string(type));
   s += fmt::format("inline constexpr bool kSwitchingSat = {};  // sat(s / phi) when true, sgn(s) when false\n",
                    gf.si.switching == Switching::sat ? "true" : "false");
-  for (int i = 0; i < 12; ++i) s += fmt::format("inline constexpr double {} = {};  // {}\n", kGainNames[i], num(gain_value(gf.si, i)), kGainUnits[i]);
+  for (int i = 0; i < 12; ++i)
+    s += fmt::format("inline constexpr double {} = {};  // {}\n", kGainNames[i], num(gain_value(gf.si, i)),
+                     kGainUnits[i]);
   s += fmt::format("inline constexpr double phi = {};  // rad/s, the boundary layer\n", num(gf.si.phi));
   if (p.problem) {
     s += fmt::format("inline constexpr double kPeriod = {};  // s\n", num(p.period));
     s += fmt::format("inline constexpr int kDelaySteps = {};  // ticks\n", p.delay_steps);
     s += fmt::format("inline constexpr double kTorqueLimit = {};  // N m, joint side\n", num(p.torque_limit));
-    s += fmt::format("inline constexpr bool kCertified = {};  // (15)-(17) and the margin targets on the problem above\n",
-                     p.certificate->holds ? "true" : "false");
+    s += fmt::format(
+        "inline constexpr bool kCertified = {};  // (15)-(17) and the margin targets on the problem above\n",
+        p.certificate->holds ? "true" : "false");
   }
   s += fmt::format("\n}}  // namespace {}\n", name);
   return s;
@@ -131,8 +139,10 @@ std::string header_text(const std::string& name, const GainsFile& gf, Controller
 std::string checked_controller_name(const std::string& v) {
   std::string why;
   if (!is_cpp_identifier(v, &why) || !is_yaml_plain_key(v, &why))
-    throw InputError(fmt::format("--controller-name '{}': {} (the name is the ros2 node and the C++ namespace: letters, "
-                                 "digits and '_', not a keyword)", printable_label(v), why));
+    throw InputError(
+        fmt::format("--controller-name '{}': {} (the name is the ros2 node and the C++ namespace: letters, "
+                    "digits and '_', not a keyword)",
+                    printable_label(v), why));
   return v;
 }
 
@@ -146,14 +156,15 @@ int run_export(const ExportArgs& a) {
   const double gear_ratio = a.problem.empty() ? 1.0 : load_problem(a.problem).robot.gear_ratio;
   const GainsFile first = load_gains(a.gains, gear_ratio);
   const GainUnits& u = first.units;
-  if (a.problem.empty() && (u.position.rfind("motor", 0) == 0 || u.velocity.rfind("motor", 0) == 0 || u.torque.rfind("motor", 0) == 0))
+  if (a.problem.empty() &&
+      (u.position.rfind("motor", 0) == 0 || u.velocity.rfind("motor", 0) == 0 || u.torque.rfind("motor", 0) == 0))
     throw InputError(fmt::format("{}: units: motor-side units need the robot's gear ratio: give --problem", a.gains));
   const ControllerType type = first.controller.value_or(ControllerType::npdsmc);
   const GainsFile gf = load_gains_for(a.gains, gear_ratio, type);
   (void)RealtimeController(type, gf.si);  // the gains the robot's loop will be built from are valid
   ExportProvenance p = provenance_of(a, gf, type);
   p.lines = provenance_lines(p, type);
-  const std::string text = a.format == "ros2" ? ros2_yaml(a.name, gf, type, p)
+  const std::string text = a.format == "ros2"   ? ros2_yaml(a.name, gf, type, p)
                            : a.format == "json" ? export_json_text(gf, type, p)
                                                 : header_text(a.name, gf, type, p);
   if (p.certificate && !p.certificate->holds)
@@ -170,15 +181,19 @@ int run_export(const ExportArgs& a) {
 
 const bool registered = register_command(85, [](CLI::App& app, Commands& cmds) {
   auto a = std::make_shared<ExportArgs>();
-  auto* e = app.add_subcommand("export", "Write a gains file for a robot's controller: ros2_control parameters, JSON or a C++ header");
+  auto* e = app.add_subcommand(
+      "export", "Write a gains file for a robot's controller: ros2_control parameters, JSON or a C++ header");
   e->add_option("gains", a->gains, "Gains file")->required();
   e->add_option("--format", a->format, "ros2 | json | header")->required();
   a->name = "npdsmc_controller";
-  e->add_option_function<std::string>("--controller-name", [a](const std::string& v) { a->name = checked_controller_name(v); },
-                                      "The ros2 node / C++ namespace name (default: npdsmc_controller)");
+  e->add_option_function<std::string>(
+      "--controller-name", [a](const std::string& v) { a->name = checked_controller_name(v); },
+      "The ros2 node / C++ namespace name (default: npdsmc_controller)");
   e->add_option("--out", a->out, "Output file (default, or -: standard output)");
-  e->add_option("--problem", a->problem, "Problem file: adds the loop (period, delay, torque limit), the certificate and the margins");
-  e->add_option("--ld", a->ld, "l_d [N m] for (15) with --problem (default: the l_d the gains file records, as certify takes it)");
+  e->add_option("--problem", a->problem,
+                "Problem file: adds the loop (period, delay, torque limit), the certificate and the margins");
+  e->add_option("--ld", a->ld,
+                "l_d [N m] for (15) with --problem (default: the l_d the gains file records, as certify takes it)");
   cmds.push_back({e, [a] { return run_export(*a); }});
 });
 

@@ -1,10 +1,9 @@
 #include "theorem_cli.hpp"
 
-#include <deltatune/io/bounds_io.hpp>
-
 #include <fmt/format.h>
 
 #include <cmath>
+#include <deltatune/io/bounds_io.hpp>
 
 #include "cli_common.hpp"
 
@@ -39,7 +38,8 @@ BoundsOptions bounds_options(const TheoremArgs& a) {
 std::optional<GivenBound> given_bound(const CLI::Option* opt, const char* name, double v, const char* unit) {
   if (!opt || opt->count() == 0) return std::nullopt;
   if (!(std::isfinite(v) && v >= 0 && v <= kMaxBoundValue))
-    throw InputError(fmt::format("{} {}: expected a bound >= 0 and <= {:g} {} (SI, joint side)", name, v, kMaxBoundValue, unit));
+    throw InputError(
+        fmt::format("{} {}: expected a bound >= 0 and <= {:g} {} (SI, joint side)", name, v, kMaxBoundValue, unit));
   return GivenBound{v, name};
 }
 
@@ -59,11 +59,13 @@ std::string num(double v, int prec) {
 
 void add_theorem_options(CLI::App* c, TheoremArgs& a) {
   c->add_option("problem", a.problem, "Problem file (YAML)")->required();
-  c->add_option("--region", a.region, "tube (joint tube swept by q_d, widened) | box (problem's region.box)")->capture_default_str();
+  c->add_option("--region", a.region, "tube (joint tube swept by q_d, widened) | box (problem's region.box)")
+      ->capture_default_str();
   c->add_option("--tube-margin", a.tube_margin, "Tube half-width around q_d [rad]")->capture_default_str();
   c->add_option("--velocity-margin", a.velocity_margin, "V_m = margin x max ||qdot_d|| [-]")->capture_default_str();
   c->add_option("--samples", a.samples, "Configurations of the dense sampling stage")->capture_default_str();
-  c->add_option("--safety", a.safety, "Safety factor >= 1: multiplies every upper bound, divides beta_1")->capture_default_str();
+  c->add_option("--safety", a.safety, "Safety factor >= 1: multiplies every upper bound, divides beta_1")
+      ->capture_default_str();
   c->add_option("--bounds", a.bounds, "Bounds file (from `fit` or `bounds --out`): its values override the estimates");
   a.ld_opt = c->add_option("--ld", a.ld, "l_d, bound on the lumped disturbance ||d(t)|| (8) [N m]");
   a.vm_opt = c->add_option("--vm", a.vm, "V_m, bound on ||qdot|| (7) [rad/s] (instead of the trajectory estimate)");
@@ -78,7 +80,8 @@ CertifyOptions certify_options(const TheoremArgs& a) {
   o.V_m = given_bound(a.vm_opt, "--vm", a.vm, "rad/s");
   o.l_d = given_bound(a.ld_opt, "--ld", a.ld, "N m");
   if (!a.controller.empty()) o.controller = parse_controller_option(a.controller);
-  if (a.margins != "on" && a.margins != "off") throw InputError(fmt::format("--margins {}: expected on or off", a.margins));
+  if (a.margins != "on" && a.margins != "off")
+    throw InputError(fmt::format("--margins {}: expected on or off", a.margins));
   o.margins = a.margins == "on";
   if (o.margins) check_margin_options(a.targets);
   o.targets = a.targets;
@@ -90,13 +93,15 @@ CertifyOptions certify_options(const TheoremArgs& a) {
 
 void print_bounds(const TheoremBounds& b, std::optional<double> alpha, double alpha_t, std::optional<double> lambda) {
   fmt::print("Region: {}\n", region_text(b));
-  fmt::print("Bounds (SI, joint side). Safety factor {} multiplies every upper bound and divides beta_1; not alpha_traj.\n",
-             num(b.safety));
-  fmt::print("  {:<10} {:>13}  {:<11} {:<10} {:>6}  {}\n", "bound", "value", "unit", "source", "safety", "where found / how");
+  fmt::print(
+      "Bounds (SI, joint side). Safety factor {} multiplies every upper bound and divides beta_1; not alpha_traj.\n",
+      num(b.safety));
+  fmt::print("  {:<10} {:>13}  {:<11} {:<10} {:>6}  {}\n", "bound", "value", "unit", "source", "safety",
+             "where found / how");
   for_each_bound(b, [](const char* name, const BoundEstimate* e) {
     if (!e) {
-      fmt::print("  {:<10} {:>13}  {:<11} {:<10} {:>6}  not estimable from the model: {}\n", name, "unknown", "N m", "-", "-",
-                 kUnknownLdHint);
+      fmt::print("  {:<10} {:>13}  {:<11} {:<10} {:>6}  not estimable from the model: {}\n", name, "unknown", "N m",
+                 "-", "-", kUnknownLdHint);
       return;
     }
     std::string where;
@@ -104,16 +109,19 @@ void print_bounds(const TheoremBounds& b, std::optional<double> alpha, double al
       where = fmt::format("q = {}", qtext(e->argmax_q));
       if (e->argmax_t >= 0) where += fmt::format(", t = {:.3f} s", e->argmax_t);
     }
-    fmt::print("  {:<10} {:>13}  {:<11} {:<10} {:>6}  {}\n", name, num(e->value), e->unit, e->source, num(e->safety, 3), where);
-    fmt::print("  {:<10} {:>13}  {}{}\n", "", "", e->method, e->samples > 0 ? fmt::format(" [{} evaluations]", e->samples) : "");
+    fmt::print("  {:<10} {:>13}  {:<11} {:<10} {:>6}  {}\n", name, num(e->value), e->unit, e->source, num(e->safety, 3),
+               where);
+    fmt::print("  {:<10} {:>13}  {}{}\n", "", "", e->method,
+               e->samples > 0 ? fmt::format(" [{} evaluations]", e->samples) : "");
   });
   if (alpha)
-    fmt::print("  {:<10} {:>13}  {:<11} {:<10} {:>6}  max ||qddot_d + lambda qdot_d|| over the trajectory samples, "
-               "lambda = {} 1/s, t = {:.3f} s\n",
-               "alpha_traj", num(*alpha), "rad/s^2", "estimated", "1", num(*lambda), alpha_t);
+    fmt::print(
+        "  {:<10} {:>13}  {:<11} {:<10} {:>6}  max ||qddot_d + lambda qdot_d|| over the trajectory samples, "
+        "lambda = {} 1/s, t = {:.3f} s\n",
+        "alpha_traj", num(*alpha), "rad/s^2", "estimated", "1", num(*lambda), alpha_t);
   else
-    fmt::print("  {:<10} {:>13}  {:<11} {:<10} {:>6}  depends on lambda: give --gains FILE or --lambda VALUE\n", "alpha_traj",
-               "n/a", "rad/s^2", "-", "-");
+    fmt::print("  {:<10} {:>13}  {:<11} {:<10} {:>6}  depends on lambda: give --gains FILE or --lambda VALUE\n",
+               "alpha_traj", "n/a", "rad/s^2", "-", "-");
   for (const auto& n : b.notes) fmt::print("  note: {}\n", n);
 }
 

@@ -2,10 +2,8 @@
 // What `bounds` and `certify` share on the command line: their options, the certify job's options built from them
 // (option-named errors), and the printing of the bounds table.
 
-#include <deltatune/theorem/certify.hpp>
-
 #include <CLI/CLI.hpp>
-
+#include <deltatune/theorem/certify.hpp>
 #include <optional>
 #include <string>
 

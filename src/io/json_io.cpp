@@ -38,8 +38,12 @@ std::string g6(double v) { return std::isfinite(v) ? fmt::format("{:.6g}", v) : 
 }  // namespace
 
 Json bound_json(const BoundEstimate& e) {
-  return Json{{"value", jnum(e.value)},   {"unit", e.unit},     {"source", e.source},
-              {"method", e.method},       {"samples", e.samples}, {"safety", jnum(e.safety)},
+  return Json{{"value", jnum(e.value)},
+              {"unit", e.unit},
+              {"source", e.source},
+              {"method", e.method},
+              {"samples", e.samples},
+              {"safety", jnum(e.safety)},
               {"raw", jnum(e.raw)},
               {"argmax_q", e.has_argmax ? vec_json(e.argmax_q) : Json(nullptr)},
               {"argmax_t", e.has_argmax && e.argmax_t >= 0 ? Json(e.argmax_t) : Json(nullptr)}};
@@ -55,10 +59,15 @@ Json bounds_json(const TheoremBounds& b, std::optional<double> alpha, double alp
   j["mu"] = bound_json(b.mu);
   j["l_d"] = b.l_d ? bound_json(*b.l_d) : Json(nullptr);
   if (alpha)
-    j["alpha_traj"] = Json{{"value", jnum(*alpha)}, {"unit", "rad/s^2"}, {"source", "estimated"},
-                           {"method", fmt::format("max ||qddot_d + lambda qdot_d|| over the trajectory samples, lambda = {} 1/s",
-                                                  g6(*lambda))},
-                           {"lambda", jnum(*lambda)}, {"safety", 1.0}, {"argmax_t", alpha_t}};
+    j["alpha_traj"] =
+        Json{{"value", jnum(*alpha)},
+             {"unit", "rad/s^2"},
+             {"source", "estimated"},
+             {"method",
+              fmt::format("max ||qddot_d + lambda qdot_d|| over the trajectory samples, lambda = {} 1/s", g6(*lambda))},
+             {"lambda", jnum(*lambda)},
+             {"safety", 1.0},
+             {"argmax_t", alpha_t}};
   else
     j["alpha_traj"] = nullptr;
   return j;
@@ -78,13 +87,26 @@ Json inequality_json(const InequalityCheck& c) {
   for (const auto& [n, v] : c.terms) terms.push_back({{"name", n}, {"value", jnum(v)}});
   Json ch = Json::array();
   for (const auto& g : c.changes)
-    ch.push_back({{"gain", g.gain}, {"relation", g.relation}, {"threshold", jnum(g.threshold)}, {"current", jnum(g.current)},
-                  {"unit", g.unit}, {"relative_change", jnum(g.relative_change)}, {"valid_alone", g.valid_alone},
+    ch.push_back({{"gain", g.gain},
+                  {"relation", g.relation},
+                  {"threshold", jnum(g.threshold)},
+                  {"current", jnum(g.current)},
+                  {"unit", g.unit},
+                  {"relative_change", jnum(g.relative_change)},
+                  {"valid_alone", g.valid_alone},
                   {"note", g.note}});
-  return Json{{"id", c.id},       {"expression", c.expression}, {"unit", c.unit},
-              {"lhs_name", c.lhs_name}, {"lhs", jnum(c.lhs)}, {"rhs", jnum(c.rhs)},
-              {"terms", terms},   {"margin", jnum(c.margin)}, {"relative_margin", jnum(c.relative_margin)},
-              {"holds", c.holds}, {"checkable", c.checkable}, {"suggestion", c.suggestion},
+  return Json{{"id", c.id},
+              {"expression", c.expression},
+              {"unit", c.unit},
+              {"lhs_name", c.lhs_name},
+              {"lhs", jnum(c.lhs)},
+              {"rhs", jnum(c.rhs)},
+              {"terms", terms},
+              {"margin", jnum(c.margin)},
+              {"relative_margin", jnum(c.relative_margin)},
+              {"holds", c.holds},
+              {"checkable", c.checkable},
+              {"suggestion", c.suggestion},
               {"changes", ch}};
 }
 
@@ -124,26 +146,52 @@ Json evidence_json(const SimulationEvidence& ev) {
               {"max_d_norm", jnum(ev.max_d_norm)},
               {"max_d_scenario", ev.max_d_scenario},
               {"holds", ev.holds()},
-              {"units", {{"qdot", "rad/s"}, {"d", "N m"}, {"V", "J"}, {"vdot", "W"}, {"t", "s"}, {"error_m", "m"}, {"error_rad", "rad"}}}};
+              {"units",
+               {{"qdot", "rad/s"},
+                {"d", "N m"},
+                {"V", "J"},
+                {"vdot", "W"},
+                {"t", "s"},
+                {"error_m", "m"},
+                {"error_rad", "rad"}}}};
 }
 
 Json samples_json(const SampleStatistics& st, const Problem& pb) {
   Json runs = Json::array();
   for (const SampledOutcome& o : st.runs)
-    runs.push_back({{"scenario", o.scenario}, {"status", to_string(o.status)}, {"rmse", o.rmse}, {"peak_torque", o.peak_torque},
-                    {"rho", jnum(o.rho)}, {"binding", o.binding}});
-  return {{"count", pb.monte_carlo.count}, {"seed", pb.monte_carlo.seed}, {"spec", st.has_spec}, {"meeting", st.meeting},
-          {"fraction", st.fraction}, {"wilson_95", {st.ci_lo, st.ci_hi}}, {"rmse_median", rmse_quantile(st, 0.5)},
-          {"rmse_p99", rmse_quantile(st, 0.99)}, {"runs", runs}};
+    runs.push_back({{"scenario", o.scenario},
+                    {"status", to_string(o.status)},
+                    {"rmse", o.rmse},
+                    {"peak_torque", o.peak_torque},
+                    {"rho", jnum(o.rho)},
+                    {"binding", o.binding}});
+  return {{"count", pb.monte_carlo.count},
+          {"seed", pb.monte_carlo.seed},
+          {"spec", st.has_spec},
+          {"meeting", st.meeting},
+          {"fraction", st.fraction},
+          {"wilson_95", {st.ci_lo, st.ci_hi}},
+          {"rmse_median", rmse_quantile(st, 0.5)},
+          {"rmse_p99", rmse_quantile(st, 0.99)},
+          {"runs", runs}};
 }
 
 Json loop_json(const LoopMargins& l) {
-  return Json{{"J", jnum(l.J)}, {"k_p", jnum(l.k_p)}, {"k_d", jnum(l.k_d)}, {"gm_db", jnum(l.gm_db)},
-              {"gm_up_db", jnum(l.gm_up_db)}, {"gm_down_db", jnum(l.gm_down_db)}, {"pm_deg", jnum(l.pm_deg)},
-              {"wc", jnum(l.wc)}, {"delay_margin_s", jnum(l.delay_margin_s)},
-              {"delay_margin_periods", jnum(l.delay_margin_periods)}, {"ms", jnum(l.ms)},
-              {"disk_alpha", jnum(l.disk_alpha)}, {"disk_gain_range", {jnum(l.disk_gain_lo), jnum(l.disk_gain_hi)}},
-              {"disk_phase_deg", jnum(l.disk_phase_deg)}, {"spectral_radius", jnum(l.spectral_radius)},
+  return Json{{"J", jnum(l.J)},
+              {"k_p", jnum(l.k_p)},
+              {"k_d", jnum(l.k_d)},
+              {"gm_db", jnum(l.gm_db)},
+              {"gm_up_db", jnum(l.gm_up_db)},
+              {"gm_down_db", jnum(l.gm_down_db)},
+              {"pm_deg", jnum(l.pm_deg)},
+              {"wc", jnum(l.wc)},
+              {"delay_margin_s", jnum(l.delay_margin_s)},
+              {"delay_margin_periods", jnum(l.delay_margin_periods)},
+              {"ms", jnum(l.ms)},
+              {"disk_alpha", jnum(l.disk_alpha)},
+              {"disk_gain_range", {jnum(l.disk_gain_lo), jnum(l.disk_gain_hi)}},
+              {"disk_phase_deg", jnum(l.disk_phase_deg)},
+              {"spectral_radius", jnum(l.spectral_radius)},
               {"spectral_radius_extra", jnum(l.spectral_radius_extra)}};
 }
 
@@ -156,24 +204,40 @@ Json targets_json(const MarginTargets& t) {
 Json margins_json(const MarginAnalysis& m, DelayKind kind) {
   Json op = Json::array();
   for (const auto& l : m.operating_point) op.push_back(loop_json(l));
-  Json j{{"targets", targets_json(m.targets)},
-         {"loop", {{"period_s", m.loop.period}, {"delay_steps", m.loop.delay}, {"delay_kind", to_string(kind)},
-                   {"velocity", m.loop.backward_difference ? "backward_difference" : "measured"}}},
-         {"box", {{"J", {m.J_lo, m.J_hi}}, {"k_p", {jnum(m.kp_lo), jnum(m.kp_hi)}}, {"k_d", {jnum(m.kd_lo), jnum(m.kd_hi)}},
-                  {"k_p_operating", jnum(m.kp_op)}, {"k_d_operating", jnum(m.kd_op)}}},
-         {"operating_point", op},
-         {"worst", {{"gm_db", jnum(m.worst_gm_db)}, {"pm_deg", jnum(m.worst_pm_deg)}, {"wc", jnum(m.worst_wc)},
-                    {"delay_margin_s", jnum(m.worst_delay_margin_s)},
-                    {"delay_margin_periods", jnum(m.worst_delay_margin_periods)}, {"ms", jnum(m.worst_ms)},
-                    {"disk_alpha", jnum(m.worst_disk_alpha)}, {"spectral_radius", jnum(m.worst_spectral_radius)},
-                    {"spectral_radius_extra", jnum(m.worst_spectral_radius_extra)}, {"binding", m.binding},
-                    {"where", {{"J", jnum(m.where.J)}, {"k_p", jnum(m.where.k_p)}, {"k_d", jnum(m.where.k_d)}}}}},
-         {"holds", m.holds},
-         {"failures", m.failures},
-         {"units", {{"J", "kg m^2"}, {"k_p", "N m/rad"}, {"k_d", "N m s/rad"}, {"wc", "rad/s"}, {"delay_margin_s", "s"}}}};
+  Json j{
+      {"targets", targets_json(m.targets)},
+      {"loop",
+       {{"period_s", m.loop.period},
+        {"delay_steps", m.loop.delay},
+        {"delay_kind", to_string(kind)},
+        {"velocity", m.loop.backward_difference ? "backward_difference" : "measured"}}},
+      {"box",
+       {{"J", {m.J_lo, m.J_hi}},
+        {"k_p", {jnum(m.kp_lo), jnum(m.kp_hi)}},
+        {"k_d", {jnum(m.kd_lo), jnum(m.kd_hi)}},
+        {"k_p_operating", jnum(m.kp_op)},
+        {"k_d_operating", jnum(m.kd_op)}}},
+      {"operating_point", op},
+      {"worst",
+       {{"gm_db", jnum(m.worst_gm_db)},
+        {"pm_deg", jnum(m.worst_pm_deg)},
+        {"wc", jnum(m.worst_wc)},
+        {"delay_margin_s", jnum(m.worst_delay_margin_s)},
+        {"delay_margin_periods", jnum(m.worst_delay_margin_periods)},
+        {"ms", jnum(m.worst_ms)},
+        {"disk_alpha", jnum(m.worst_disk_alpha)},
+        {"spectral_radius", jnum(m.worst_spectral_radius)},
+        {"spectral_radius_extra", jnum(m.worst_spectral_radius_extra)},
+        {"binding", m.binding},
+        {"where", {{"J", jnum(m.where.J)}, {"k_p", jnum(m.where.k_p)}, {"k_d", jnum(m.where.k_d)}}}}},
+      {"holds", m.holds},
+      {"failures", m.failures},
+      {"units", {{"J", "kg m^2"}, {"k_p", "N m/rad"}, {"k_d", "N m s/rad"}, {"wc", "rad/s"}, {"delay_margin_s", "s"}}}};
   if (m.chatter)
-    j["chatter"] = {{"predicted", m.chatter->predicted}, {"frequency_hz", jnum(m.chatter->frequency_hz)},
-                    {"amplitude_s", jnum(m.chatter->amplitude_s)}, {"amplitude_q_rad", jnum(m.chatter->amplitude_q)},
+    j["chatter"] = {{"predicted", m.chatter->predicted},
+                    {"frequency_hz", jnum(m.chatter->frequency_hz)},
+                    {"amplitude_s", jnum(m.chatter->amplitude_s)},
+                    {"amplitude_q_rad", jnum(m.chatter->amplitude_q)},
                     {"torque_index", jnum(m.chatter->torque_index)}};
   else
     j["chatter"] = nullptr;
@@ -181,11 +245,18 @@ Json margins_json(const MarginAnalysis& m, DelayKind kind) {
 }
 
 Json margins_summary_json(const MarginAnalysis& m, bool enforced) {
-  return {{"enforced", enforced}, {"holds", m.holds}, {"targets", targets_json(m.targets)}, {"delay", m.loop.delay},
-          {"extra_delay", m.targets.extra_delay}, {"worst_pm_deg", jnum(m.worst_pm_deg)}, {"worst_gm_db", jnum(m.worst_gm_db)},
-          {"worst_ms", jnum(m.worst_ms)}, {"worst_delay_margin_periods", jnum(m.worst_delay_margin_periods)},
+  return {{"enforced", enforced},
+          {"holds", m.holds},
+          {"targets", targets_json(m.targets)},
+          {"delay", m.loop.delay},
+          {"extra_delay", m.targets.extra_delay},
+          {"worst_pm_deg", jnum(m.worst_pm_deg)},
+          {"worst_gm_db", jnum(m.worst_gm_db)},
+          {"worst_ms", jnum(m.worst_ms)},
+          {"worst_delay_margin_periods", jnum(m.worst_delay_margin_periods)},
           {"worst_spectral_radius", jnum(m.worst_spectral_radius)},
-          {"worst_spectral_radius_extra", jnum(m.worst_spectral_radius_extra)}, {"binding", m.binding},
+          {"worst_spectral_radius_extra", jnum(m.worst_spectral_radius_extra)},
+          {"binding", m.binding},
           {"failures", m.failures}};
 }
 
@@ -196,13 +267,19 @@ Json delay_sweep_json(const DelaySweep& sw) {
     for (auto x : s.status) st.push_back(to_string(x));
     Json rm = Json::array();
     for (double r : s.rmse) rm.push_back(jnum(r));
-    sc.push_back({{"scenario", s.scenario}, {"base_delay", s.base_delay}, {"delays", s.delays}, {"rmse_m", rm},
-                  {"saturated_fraction", s.saturated_fraction}, {"status", st},
+    sc.push_back({{"scenario", s.scenario},
+                  {"base_delay", s.base_delay},
+                  {"delays", s.delays},
+                  {"rmse_m", rm},
+                  {"saturated_fraction", s.saturated_fraction},
+                  {"status", st},
                   {"first_event_delay", s.first_event_delay < 0 ? Json(nullptr) : Json(s.first_event_delay)},
                   {"event", s.event}});
   }
-  return Json{{"scenarios", sc}, {"predicted_first_unstable", sw.predicted_first_unstable},
-              {"required_delay", sw.required_delay}, {"holds", sw.holds}};
+  return Json{{"scenarios", sc},
+              {"predicted_first_unstable", sw.predicted_first_unstable},
+              {"required_delay", sw.required_delay},
+              {"holds", sw.holds}};
 }
 
 Json certificate_json(const CertifyResult& r, const ProblemSetup& setup, const std::string& problem_file,
@@ -210,17 +287,18 @@ Json certificate_json(const CertifyResult& r, const ProblemSetup& setup, const s
   const Certificate& cert = r.certificate;
   const TheoremBounds& b = r.bounds;
   const Feedforward& ff = gf.feedforward;
-  Json j{{"schema", "deltatune-certificate/1"},
-         {"problem", setup.problem.name},
-         {"problem_file", problem_file},
-         {"gains_file", gf.path},
-         {"controller", to_string(r.controller)},
-         {"gains_units", {{"position", gf.units.position}, {"velocity", gf.units.velocity}, {"torque", gf.units.torque}}},
-         {"gains_si", gains_json(r.theorem_gains)},
-         {"bounds", bounds_json(b, cert.alpha_traj, r.alpha_t, r.theorem_gains.lambda)},
-         {"region", region_json(b)},
-         {"inequalities", Json::array()},
-         {"algebra_holds", cert.holds}};
+  Json j{
+      {"schema", "deltatune-certificate/1"},
+      {"problem", setup.problem.name},
+      {"problem_file", problem_file},
+      {"gains_file", gf.path},
+      {"controller", to_string(r.controller)},
+      {"gains_units", {{"position", gf.units.position}, {"velocity", gf.units.velocity}, {"torque", gf.units.torque}}},
+      {"gains_si", gains_json(r.theorem_gains)},
+      {"bounds", bounds_json(b, cert.alpha_traj, r.alpha_t, r.theorem_gains.lambda)},
+      {"region", region_json(b)},
+      {"inequalities", Json::array()},
+      {"algebra_holds", cert.holds}};
   for (const auto& c : cert.inequalities) j["inequalities"].push_back(inequality_json(c));
   if (cert.assumptions) j["assumptions"] = evidence_json(*cert.assumptions);
   j["margins"] = cert.margins ? margins_json(*cert.margins, setup.problem.plant.delay_kind) : Json(nullptr);
@@ -240,9 +318,14 @@ Json certificate_json(const CertifyResult& r, const ProblemSetup& setup, const s
 
 Json bounds_document_json(const TheoremBounds& b, const ProblemSetup& setup, const std::string& problem_file,
                           std::optional<double> alpha, double alpha_t, std::optional<double> lambda) {
-  return Json{{"schema", "deltatune-bounds/1"}, {"problem", setup.problem.name}, {"problem_file", problem_file},
-              {"region", region_json(b)}, {"safety", b.safety}, {"max_qdot_d", b.max_qdot_d},
-              {"bounds", bounds_json(b, alpha, alpha_t, lambda)}, {"notes", b.notes}};
+  return Json{{"schema", "deltatune-bounds/1"},
+              {"problem", setup.problem.name},
+              {"problem_file", problem_file},
+              {"region", region_json(b)},
+              {"safety", b.safety},
+              {"max_qdot_d", b.max_qdot_d},
+              {"bounds", bounds_json(b, alpha, alpha_t, lambda)},
+              {"notes", b.notes}};
 }
 
 namespace {
@@ -260,17 +343,27 @@ Json export_certificate_json(const CertifyResult& r) {
 std::string export_json_text(const GainsFile& gf, ControllerType type, const ExportProvenance& p) {
   Json g = Json::object();
   for (int i = 0; i < 12; ++i) g[kGainNames[i]] = gain_value(gf.si, i);
-  Json j{{"format", "deltatune-gains/1"}, {"controller", to_string(type)},
-         {"switching", gf.si.switching == Switching::sat ? "sat" : "sgn"}, {"units", "SI joint side (rad, rad/s, N m)"},
-         {"gains", g}, {"boundary_layer", gf.si.phi}, {"feedforward", to_string(gf.feedforward.kind)}};
+  Json j{{"format", "deltatune-gains/1"},
+         {"controller", to_string(type)},
+         {"switching", gf.si.switching == Switching::sat ? "sat" : "sgn"},
+         {"units", "SI joint side (rad, rad/s, N m)"},
+         {"gains", g},
+         {"boundary_layer", gf.si.phi},
+         {"feedforward", to_string(gf.feedforward.kind)}};
   Json prov{{"source", p.source}, {"note", p.note}, {"seed", p.seed}, {"lines", p.lines}};
   if (p.problem && p.certificate) {
-    j["loop"] = {{"period_s", p.period}, {"delay_steps", p.delay_steps}, {"delay_kind", p.delay_kind}, {"torque_limit_Nm", p.torque_limit}};
+    j["loop"] = {{"period_s", p.period},
+                 {"delay_steps", p.delay_steps},
+                 {"delay_kind", p.delay_kind},
+                 {"torque_limit_Nm", p.torque_limit}};
     prov["problem"] = *p.problem;
     prov["certificate"] = export_certificate_json(*p.certificate);
     if (const auto& m = p.certificate->certificate.margins)
-      prov["margins"] = {{"worst_pm_deg", m->worst_pm_deg}, {"worst_gm_db", m->worst_gm_db}, {"worst_ms", m->worst_ms},
-                         {"delay_margin_periods", m->worst_delay_margin_periods}, {"holds", m->holds}};
+      prov["margins"] = {{"worst_pm_deg", m->worst_pm_deg},
+                         {"worst_gm_db", m->worst_gm_db},
+                         {"worst_ms", m->worst_ms},
+                         {"delay_margin_periods", m->worst_delay_margin_periods},
+                         {"holds", m->holds}};
   }
   j["provenance"] = prov;
   // Invalid UTF-8 in the note or a path becomes U+FFFD (nlohmann's dump would throw on it).

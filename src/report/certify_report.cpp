@@ -1,19 +1,17 @@
 // `certify --report`: the certify job's result (theorem/certify.hpp) as a document. Nothing is simulated here: the
 // traces are the job's (CertifyOptions::traces).
-#include <deltatune/report/reports.hpp>
-
-#include <deltatune/report/margin_figures.hpp>
-#include <deltatune/report/tables.hpp>
-
-#include "figure_helpers.hpp"
-
 #include <fmt/format.h>
 
 #include <algorithm>
 #include <cmath>
+#include <deltatune/report/margin_figures.hpp>
+#include <deltatune/report/reports.hpp>
+#include <deltatune/report/tables.hpp>
 #include <functional>
 #include <optional>
 #include <stdexcept>
+
+#include "figure_helpers.hpp"
 
 namespace deltatune::report {
 
@@ -25,9 +23,12 @@ Figure margins_bar_figure(const Certificate& cert, const std::string& law, const
   Figure f;
   f.name = "certify_margins";
   f.title = fmt::format("Margins of the theorem's inequalities, {} gains, {}", law, problem);
-  f.caption = "margin lhs - rhs of (15), (16), (17) scaled by |lhs| + |rhs| (as tune's constraints), in percent: above zero the "
-              "inequality holds (green), below it fails (red); grey: (15) without l_d, whose margin is then the l_d budget";
-  f.data.columns = {"index", "scaled_margin_pct", "holds_pct", "fails_pct", "unchecked_pct", "margin_si", "lhs_si", "rhs_si"};
+  f.caption =
+      "margin lhs - rhs of (15), (16), (17) scaled by |lhs| + |rhs| (as tune's constraints), in percent: above zero "
+      "the "
+      "inequality holds (green), below it fails (red); grey: (15) without l_d, whose margin is then the l_d budget";
+  f.data.columns = {"index",         "scaled_margin_pct", "holds_pct", "fails_pct",
+                    "unchecked_pct", "margin_si",         "lhs_si",    "rhs_si"};
   Panel p;
   bool any[3] = {false, false, false};
   for (std::size_t i = 0; i < cert.inequalities.size(); ++i) {
@@ -36,8 +37,8 @@ Figure margins_bar_figure(const Certificate& cert, const std::string& law, const
     const double pct = den > 0 ? 100.0 * q.margin / den : 0.0;
     const int kind = q.holds ? 0 : (q.checkable ? 1 : 2);
     any[kind] = true;
-    f.data.rows.push_back({static_cast<double>(i + 1), pct, kind == 0 ? pct : kNaN, kind == 1 ? pct : kNaN, kind == 2 ? pct : kNaN,
-                           q.margin, q.lhs, q.rhs});
+    f.data.rows.push_back({static_cast<double>(i + 1), pct, kind == 0 ? pct : kNaN, kind == 1 ? pct : kNaN,
+                           kind == 2 ? pct : kNaN, q.margin, q.lhs, q.rhs});
     p.xtics.push_back({static_cast<double>(i + 1), fmt::format("({})\n{:+.4g} {}", q.id, q.margin, q.unit)});
   }
   p.ylabel = "(lhs - rhs) / (|lhs| + |rhs|) [%]";
@@ -76,18 +77,24 @@ void add_margins(Document& doc, const Certificate& cert, const std::string& law,
   if (!cert.margins) return;
   const MarginAnalysis& m = *cert.margins;
   Section& ms = doc.add_section("Sampled-data margins");
-  ms.paragraph(fmt::format(
-      "Linearised loop at T = {:.3g} ms, delay {} period(s), J in [{:.4g}, {:.4g}] kg m^2, incremental gains k_p in [{:.4g}, "
-      "{:.4g}] N m/rad and k_d in [{:.4g}, {:.4g}] N m s/rad. Worst over the box: GM {:.2f} dB, PM {:.1f} deg at {:.4g} rad/s, "
-      "delay margin {:.2f} periods, M_s {:.3f}, disk margin {:.3f}, spectral radius {:.4f} (with {} more period(s): {:.4f}). "
-      "Targets PM >= {:.3g} deg, GM >= {:.3g} dB, M_s <= {:.3g}: {}.",
-      1e3 * m.loop.period, m.loop.delay, m.J_lo, m.J_hi, m.kp_lo, m.kp_hi, m.kd_lo, m.kd_hi, m.worst_gm_db, m.worst_pm_deg,
-      m.worst_wc, m.worst_delay_margin_periods, m.worst_ms, m.worst_disk_alpha, m.worst_spectral_radius, m.targets.extra_delay,
-      m.worst_spectral_radius_extra, m.targets.pm_deg, m.targets.gm_db, m.targets.ms, m.holds ? "met" : "missed"));
+  ms.paragraph(
+      fmt::format("Linearised loop at T = {:.3g} ms, delay {} period(s), J in [{:.4g}, {:.4g}] kg m^2, incremental "
+                  "gains k_p in [{:.4g}, "
+                  "{:.4g}] N m/rad and k_d in [{:.4g}, {:.4g}] N m s/rad. Worst over the box: GM {:.2f} dB, PM {:.1f} "
+                  "deg at {:.4g} rad/s, "
+                  "delay margin {:.2f} periods, M_s {:.3f}, disk margin {:.3f}, spectral radius {:.4f} (with {} more "
+                  "period(s): {:.4f}). "
+                  "Targets PM >= {:.3g} deg, GM >= {:.3g} dB, M_s <= {:.3g}: {}.",
+                  1e3 * m.loop.period, m.loop.delay, m.J_lo, m.J_hi, m.kp_lo, m.kp_hi, m.kd_lo, m.kd_hi, m.worst_gm_db,
+                  m.worst_pm_deg, m.worst_wc, m.worst_delay_margin_periods, m.worst_ms, m.worst_disk_alpha,
+                  m.worst_spectral_radius, m.targets.extra_delay, m.worst_spectral_radius_extra, m.targets.pm_deg,
+                  m.targets.gm_db, m.targets.ms, m.holds ? "met" : "missed"));
   if (!m.failures.empty()) ms.list(m.failures);
-  ms.figure(nyquist_figure(m, "certify_nyquist", fmt::format("Nyquist curve of the binding loop, {} gains, {}", law, problem)));
+  ms.figure(nyquist_figure(m, "certify_nyquist",
+                           fmt::format("Nyquist curve of the binding loop, {} gains, {}", law, problem)));
   if (cert.delay_sweep)
-    ms.figure(delay_sweep_figure(*cert.delay_sweep, "certify_delay_sweep", fmt::format("Delay sweep, {} gains, {}", law, problem)));
+    ms.figure(delay_sweep_figure(*cert.delay_sweep, "certify_delay_sweep",
+                                 fmt::format("Delay sweep, {} gains, {}", law, problem)));
 }
 
 void add_bounds(Document& doc, const TheoremBounds& b, const Certificate& cert) {
@@ -95,13 +102,16 @@ void add_bounds(Document& doc, const TheoremBounds& b, const Certificate& cert) 
   TextTable t;
   t.name = "certify_bounds";
   t.caption = "The theorem's constants over the region, as certify used them";
-  t.columns = {{"bound", 0, true, ""}, {"value", 12}, {"unit", 0, true, "  "}, {"source", 0, true, "  "}, {"safety", 0, false, "  "},
-               {"how", 0, true, "  "}};
+  t.columns = {{"bound", 0, true, ""},     {"value", 12},         {"unit", 0, true, "  "}, {"source", 0, true, "  "},
+               {"safety", 0, false, "  "}, {"how", 0, true, "  "}};
   for_each_bound(b, [&](const char* n, const BoundEstimate* e) {
-    if (e) t.rows.push_back({n, g6(e->value), e->unit, e->source, fmt::format("{:.3g}", e->safety), e->method});
-    else t.rows.push_back({n, "unknown", "N m", "-", "-", kUnknownLdHint});
+    if (e)
+      t.rows.push_back({n, g6(e->value), e->unit, e->source, fmt::format("{:.3g}", e->safety), e->method});
+    else
+      t.rows.push_back({n, "unknown", "N m", "-", "-", kUnknownLdHint});
   });
-  t.rows.push_back({"alpha_traj", g6(cert.alpha_traj), "rad/s^2", "estimated", "1", "max ||qddot_d + lambda qdot_d|| over the trajectory"});
+  t.rows.push_back({"alpha_traj", g6(cert.alpha_traj), "rad/s^2", "estimated", "1",
+                    "max ||qddot_d + lambda qdot_d|| over the trajectory"});
   bs.table(t);
 }
 
@@ -109,13 +119,15 @@ TextTable evidence_table(const SimulationEvidence& ev) {
   TextTable t;
   t.name = "certify_evidence";
   t.caption = "Assumptions 1 and 2 along every simulated scenario (d(t) from (3) exactly, V from (18))";
-  t.columns = {{"scenario", 0, true, ""}, {"status", 0, true, "  "}, {"max ||qdot|| [rad/s]", 0}, {"A1", 0, true, "  "},
-               {"max ||d|| [N m]", 0}, {"A2", 0, true, "  "}, {"Vdot > 0 [%]", 0}, {"RMSE [m]", 0}, {"max ||q~||_inf [rad]", 0}};
+  t.columns = {{"scenario", 0, true, ""}, {"status", 0, true, "  "}, {"max ||qdot|| [rad/s]", 0},
+               {"A1", 0, true, "  "},     {"max ||d|| [N m]", 0},    {"A2", 0, true, "  "},
+               {"Vdot > 0 [%]", 0},       {"RMSE [m]", 0},           {"max ||q~||_inf [rad]", 0}};
   for (const auto& e : ev.scenarios)
     if (!e.sampled)  // the sampled (Monte Carlo) plants: the "Sampled plants" section
-      t.rows.push_back({e.scenario, to_string(e.status), g6(e.max_qdot_norm), e.assumption_1 ? "ok" : "FAIL", g6(e.max_d_norm),
-                        e.assumption_2 ? (*e.assumption_2 ? "ok" : "FAIL") : "?", fmt::format("{:.3g}", 100.0 * e.vdot_positive_fraction),
-                        fmt::format("{:.3g}", e.rmse_m), fmt::format("{:.3g}", e.max_q_tilde_inf)});
+      t.rows.push_back({e.scenario, to_string(e.status), g6(e.max_qdot_norm), e.assumption_1 ? "ok" : "FAIL",
+                        g6(e.max_d_norm), e.assumption_2 ? (*e.assumption_2 ? "ok" : "FAIL") : "?",
+                        fmt::format("{:.3g}", 100.0 * e.vdot_positive_fraction), fmt::format("{:.3g}", e.rmse_m),
+                        fmt::format("{:.3g}", e.max_q_tilde_inf)});
   return t;
 }
 
@@ -140,7 +152,8 @@ Figure norm_figure(const std::vector<Curve>& curves, int w, const std::string& n
     band.y2 = cols[c][0] + 2;
     p.series.push_back(band);
   }
-  for (std::size_t c = 0; c < curves.size(); ++c) p.series.push_back(line(curves[c].label, curves[c].color, 0, cols[c][0] + 2, 1.3));
+  for (std::size_t c = 0; c < curves.size(); ++c)
+    p.series.push_back(line(curves[c].label, curves[c].color, 0, cols[c][0] + 2, 1.3));
   if (bound) p.lines.push_back(*bound);
   f.panels.push_back(p);
   f.height_px = 440;
@@ -171,35 +184,38 @@ void add_evidence(Document& doc, const CertifyResult& r, const ProblemSetup& set
   }
   const double period = setup.problem.sim.period;
   const int w = envelope_window(n, period);
-  es.paragraph(fmt::format("Assumption 1 asks ||qdot(t)|| <= V_m = {} rad/s along the motion and Assumption 2 ||d(t)|| <= l_d{}. "
-                           "Both are shown as the maximum over consecutive {} ms windows (line, so no peak is skipped) with the "
-                           "window's min-max band.",
-                           g6(b.V_m.value), b.l_d ? " = " + g6(b.l_d->value) + " N m" : std::string(" (l_d unknown)"),
-                           w * period * 1e3));
-  es.figure(norm_figure(curves, w, "certify_qdot", fmt::format("Assumption 1: ||qdot(t)|| against V_m, {} gains, {}", law, pb),
-                        "joint speed norm per scenario (window max and min-max band) and the bound V_m", "qdot_norm_radps",
-                        "||qdot|| [rad/s]", [](const Trace& tr, std::size_t i) { return tr.qdot[i].norm(); },
-                        bound_line("V_m", b.V_m, "rad/s")));
-  es.figure(norm_figure(curves, w, "certify_d", fmt::format("Assumption 2: ||d(t)|| against l_d, {} gains, {}", law, pb),
-                        b.l_d ? "lumped disturbance norm per scenario (window max and min-max band) and the bound l_d"
-                              : "lumped disturbance norm per scenario (window max and min-max band); l_d is unknown, so no bound "
-                                "is drawn",
-                        "d_norm_Nm", "||d|| [N m]", [](const Trace& tr, std::size_t i) { return tr.d[i].norm(); },
-                        bound_line("l_d", b.l_d, "N m")));
+  es.paragraph(fmt::format(
+      "Assumption 1 asks ||qdot(t)|| <= V_m = {} rad/s along the motion and Assumption 2 ||d(t)|| <= l_d{}. "
+      "Both are shown as the maximum over consecutive {} ms windows (line, so no peak is skipped) with the "
+      "window's min-max band.",
+      g6(b.V_m.value), b.l_d ? " = " + g6(b.l_d->value) + " N m" : std::string(" (l_d unknown)"), w * period * 1e3));
+  es.figure(norm_figure(
+      curves, w, "certify_qdot", fmt::format("Assumption 1: ||qdot(t)|| against V_m, {} gains, {}", law, pb),
+      "joint speed norm per scenario (window max and min-max band) and the bound V_m", "qdot_norm_radps",
+      "||qdot|| [rad/s]", [](const Trace& tr, std::size_t i) { return tr.qdot[i].norm(); },
+      bound_line("V_m", b.V_m, "rad/s")));
+  es.figure(norm_figure(
+      curves, w, "certify_d", fmt::format("Assumption 2: ||d(t)|| against l_d, {} gains, {}", law, pb),
+      b.l_d ? "lumped disturbance norm per scenario (window max and min-max band) and the bound l_d"
+            : "lumped disturbance norm per scenario (window max and min-max band); l_d is unknown, so no bound "
+              "is drawn",
+      "d_norm_Nm", "||d|| [N m]", [](const Trace& tr, std::size_t i) { return tr.d[i].norm(); },
+      bound_line("l_d", b.l_d, "N m")));
 }
 
 void add_samples(Document& doc, const CertifyResult& r, const ProblemSetup& setup, const std::string& law) {
   if (!r.samples || r.samples->runs.empty()) return;
   const SampleStatistics& st = *r.samples;
   Section& ms = doc.add_section("Sampled plants (Monte Carlo)");
-  ms.paragraph(fmt::format("{} of {} sampled plants ({}) {}: {:.2f} %, {:.0f} % Wilson interval [{:.2f}, {:.2f}] % (problem's "
-                           "monte_carlo: count {}, seed {}).",
-                           st.meeting, st.runs.size(), st.has_spec ? "simulated once each" : "no spec: counting finished runs",
-                           st.has_spec ? "meet the problem's spec" : "finish", 100.0 * st.fraction, 100.0 * st.confidence,
-                           100.0 * st.ci_lo, 100.0 * st.ci_hi, setup.problem.monte_carlo.count, setup.problem.monte_carlo.seed));
+  ms.paragraph(
+      fmt::format("{} of {} sampled plants ({}) {}: {:.2f} %, {:.0f} % Wilson interval [{:.2f}, {:.2f}] % (problem's "
+                  "monte_carlo: count {}, seed {}).",
+                  st.meeting, st.runs.size(), st.has_spec ? "simulated once each" : "no spec: counting finished runs",
+                  st.has_spec ? "meet the problem's spec" : "finish", 100.0 * st.fraction, 100.0 * st.confidence,
+                  100.0 * st.ci_lo, 100.0 * st.ci_hi, setup.problem.monte_carlo.count, setup.problem.monte_carlo.seed));
   ms.figure(sampled_cdf_figure(st, setup.problem.spec, "certify_sampled_cdf",
-                               fmt::format("RMSE and peak torque over {} sampled plants, {} gains, {}", st.runs.size(), law,
-                                           setup.problem.name)));
+                               fmt::format("RMSE and peak torque over {} sampled plants, {} gains, {}", st.runs.size(),
+                                           law, setup.problem.name)));
 }
 
 }  // namespace
@@ -224,7 +240,8 @@ Document certify_report(const CertifyReportInput& in) {
   add_samples(doc, r, setup, law);
   doc.add_section("Files").list(
       {"index.html and report.md: this report (the same content).",
-       "certify_inequalities.csv, certify_terms.csv, certify_bounds.csv (and certify_evidence.csv with --simulate): the tables.",
+       "certify_inequalities.csv, certify_terms.csv, certify_bounds.csv (and certify_evidence.csv with --simulate): "
+       "the tables.",
        "NAME.png, NAME.csv, NAME.gp per figure: the image, its numbers and the gnuplot script that draws it."});
   return doc;
 }

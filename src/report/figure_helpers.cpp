@@ -25,8 +25,8 @@ const Trace* longest_trace(const std::vector<Curve>& curves) {
 
 }  // namespace
 
-DataTable time_table(const std::vector<Curve>& curves, const std::vector<std::pair<std::string, Quantity>>& qs, int stride,
-                     std::vector<std::vector<int>>& cols) {
+DataTable time_table(const std::vector<Curve>& curves, const std::vector<std::pair<std::string, Quantity>>& qs,
+                     int stride, std::vector<std::vector<int>>& cols) {
   DataTable t;
   t.add_column("t_s");
   const Trace* longest = longest_trace(curves);
@@ -101,7 +101,8 @@ int envelope_window(std::size_t n, double period) {
 }
 
 std::string scenario_color(std::size_t k) {
-  static const char* const c[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"};
+  static const char* const c[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b",
+                                  "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"};
   return c[k % 9];
 }
 

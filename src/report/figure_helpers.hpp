@@ -2,10 +2,9 @@
 // What the report documents share to draw traced runs: curves, the time-series and windowed tables behind their
 // figures, the line series, the envelope window and the scenarios' colours (private to src/report).
 
+#include <cstddef>
 #include <deltatune/report/plot.hpp>
 #include <deltatune/sim/simulator.hpp>
-
-#include <cstddef>
 #include <functional>
 #include <limits>
 #include <string>
@@ -20,7 +19,7 @@ inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 using Quantity = std::function<double(const Trace&, std::size_t j)>;
 
 struct Curve {
-  std::string label;   ///< legend title and column prefix
+  std::string label;  ///< legend title and column prefix
   std::string color;
   const Trace* trace;
 };
@@ -28,8 +27,8 @@ struct Curve {
 /// Wide time-series table: t_s, then for every curve every quantity (column "<label>_<suffix>"). Row i holds
 /// sample i * stride of the longest trace; a shorter trace (a run that ended early) leaves empty fields.
 /// Returns the column index of each (curve, quantity) through cols[c][q].
-DataTable time_table(const std::vector<Curve>& curves, const std::vector<std::pair<std::string, Quantity>>& qs, int stride,
-                     std::vector<std::vector<int>>& cols);
+DataTable time_table(const std::vector<Curve>& curves, const std::vector<std::pair<std::string, Quantity>>& qs,
+                     int stride, std::vector<std::vector<int>>& cols);
 
 /// Windowed table for fast-switching signals (torques, s): t_s (mean time of the window), then per curve and
 /// quantity three columns "<label>_<q>_mean", "_min", "_max" over consecutive windows of w samples of the longest

@@ -1,13 +1,11 @@
 // The certify job (theorem/certify.hpp): bounds, l_d, (15)-(17), margins, evidence and the verdict's text.
-#include <deltatune/theorem/certify.hpp>
-
-#include <deltatune/base/errors.hpp>
-#include <deltatune/sim/batch.hpp>
-
 #include <fmt/format.h>
 
 #include <algorithm>
 #include <cmath>
+#include <deltatune/base/errors.hpp>
+#include <deltatune/sim/batch.hpp>
+#include <deltatune/theorem/certify.hpp>
 #include <regex>
 #include <stdexcept>
 
@@ -45,22 +43,27 @@ BoundEstimate recorded_bound(const RecordedLd& r, const GainsFile& gf, double sa
   e.raw = r.value;
   e.safety = safety;
   e.value = r.value * safety;
-  e.method = fmt::format("recorded by the gains file {} (its note: l_d {} N m {}); give --ld or a fit's --bounds for an "
-                         "independent check",
-                         gf.path, num(r.value, 4), r.source);
+  e.method = fmt::format(
+      "recorded by the gains file {} (its note: l_d {} N m {}); give --ld or a fit's --bounds for an "
+      "independent check",
+      gf.path, num(r.value, 4), r.source);
   return e;
 }
 
 /// Where l_d came from, one line ("given by --ld", "unknown: ...").
 std::string l_d_text(LdOrigin o, const TheoremBounds& b, const CertifyOptions& opt, const GainsFile& gf) {
   switch (o) {
-    case LdOrigin::given: return fmt::format("given by {}", opt.l_d->by);
-    case LdOrigin::bounds_file: return fmt::format("the bounds file {} ({})", opt.bounds_file->path, b.l_d->source);
+    case LdOrigin::given:
+      return fmt::format("given by {}", opt.l_d->by);
+    case LdOrigin::bounds_file:
+      return fmt::format("the bounds file {} ({})", opt.bounds_file->path, b.l_d->source);
     case LdOrigin::recorded:
       return fmt::format("recorded by the gains file {} (its note: l_d {} N m {}, times the safety {})", gf.path,
                          num(b.l_d->raw, 4), recorded_l_d(gf)->source, num(b.l_d->safety));
-    case LdOrigin::simulated: return "simulated: " + b.l_d->method;
-    case LdOrigin::none: break;
+    case LdOrigin::simulated:
+      return "simulated: " + b.l_d->method;
+    case LdOrigin::none:
+      break;
   }
   return std::string("unknown: ") + kUnknownLdHint + ", or --simulate; (15) is not checked";
 }
@@ -74,11 +77,13 @@ std::vector<std::string> certify_notes(const CertifyResult& r, const SimOptions&
   notes.insert(notes.end(), r.bounds.notes.begin(), r.bounds.notes.end());
   const ControllerType type = r.controller;
   if (type != ControllerType::npdsmc)
-    notes.push_back(fmt::format("The theorem is stated for NPD-SMC (10); the {} gains were mapped to it as printed above.",
-                                to_string(type)));
+    notes.push_back(fmt::format(
+        "The theorem is stated for NPD-SMC (10); the {} gains were mapped to it as printed above.", to_string(type)));
   if (type == ControllerType::npd || type == ControllerType::pd)
-    notes.push_back(fmt::format("{} has no switching term (H = 0), so (15) can never hold: the H fix applies to the law "
-                                "with sgn (NPD-SMC or PD-SMC).", to_string(type)));
+    notes.push_back(
+        fmt::format("{} has no switching term (H = 0), so (15) can never hold: the H fix applies to the law "
+                    "with sgn (NPD-SMC or PD-SMC).",
+                    to_string(type)));
   if (r.certificate.assumptions) {
     double worst = 0;
     for (const auto& s : r.certificate.assumptions->scenarios) worst = std::max(worst, s.vdot_positive_fraction);
@@ -87,7 +92,8 @@ std::vector<std::string> certify_notes(const CertifyResult& r, const SimOptions&
         "Read it as evidence, not as pass/fail.",
         100.0 * worst,
         tg.H > 0 && tg.switching == Switching::sgn
-            ? fmt::format("with sgn sampled at {:.3g} ms, s chatters around 0 and V rises between switchings.", 1e3 * so.period)
+            ? fmt::format("with sgn sampled at {:.3g} ms, s chatters around 0 and V rises between switchings.",
+                          1e3 * so.period)
             : fmt::format("the loop is sampled at {:.3g} ms with a zero-order hold.", 1e3 * so.period)));
   }
   return notes;
@@ -98,12 +104,14 @@ std::string feedforward_statement(const Feedforward& ff, bool simulated) {
   if (!ff.enabled()) return {};
   return fmt::format(
       "Feedforward is on ({}). The theorem (15)-(17) is proved for tau = (10) alone; with feedforward tau = tau_ff + "
-      "(10), and tau_ff(t) is a torque the proof does not have: read into (1) as part of the disturbance, the loop with "
+      "(10), and tau_ff(t) is a torque the proof does not have: read into (1) as part of the disturbance, the loop "
+      "with "
       "feedforward is covered only if l_d bounds ||d(t) - tau_ff(t)||. The l_d used here does not include tau_ff: the "
       "verdict on (15)-(17) is about the feedback alone, not a certificate of the loop with feedforward. What carries "
       "over: the sampled-data margins (feedforward does not change the linearised loop){}.",
       ff.describe(),
-      simulated ? " and the simulation evidence above, which ran with the feedforward on" : "; run --simulate for evidence with it on");
+      simulated ? " and the simulation evidence above, which ran with the feedforward on"
+                : "; run --simulate for evidence with it on");
 }
 
 /// The simulations of --simulate: the evidence (after the simulated l_d when one is needed), the delay sweep, the
@@ -119,11 +127,13 @@ void simulate_evidence(const ProblemSetup& setup, const GainsFile& gf, const Cer
     r.l_d_origin = LdOrigin::simulated;
   }
   Certificate& cert = r.certificate;
-  cert.assumptions = collect_evidence(setup.model, setup.trajectory, type, r.gains_si, scenarios, r.bounds, so, opt.cluster);
+  cert.assumptions =
+      collect_evidence(setup.model, setup.trajectory, type, r.gains_si, scenarios, r.bounds, so, opt.cluster);
   if (cert.margins) {
     const int delay = cert.margins->loop.delay;
     const int upto = std::max(delay + cert.margins->targets.extra_delay,
-                              delay + static_cast<int>(std::ceil(cert.margins->worst_delay_margin_periods))) + 1;
+                              delay + static_cast<int>(std::ceil(cert.margins->worst_delay_margin_periods))) +
+                     1;
     cert.delay_sweep = delay_sweep(setup.model, setup.trajectory, type, r.gains_si, scenarios, so, *cert.margins,
                                    std::min(15, upto), opt.cluster);
   }
@@ -146,11 +156,16 @@ void simulate_evidence(const ProblemSetup& setup, const GainsFile& gf, const Cer
 
 const char* to_string(LdOrigin o) {
   switch (o) {
-    case LdOrigin::none: return "none";
-    case LdOrigin::given: return "given";
-    case LdOrigin::bounds_file: return "bounds_file";
-    case LdOrigin::recorded: return "recorded";
-    case LdOrigin::simulated: return "simulated";
+    case LdOrigin::none:
+      return "none";
+    case LdOrigin::given:
+      return "given";
+    case LdOrigin::bounds_file:
+      return "bounds_file";
+    case LdOrigin::recorded:
+      return "recorded";
+    case LdOrigin::simulated:
+      return "simulated";
   }
   return "?";
 }
@@ -162,9 +177,10 @@ BoundEstimate simulated_l_d(const SimulationEvidence& ev, double safety) {
   e.raw = kSimulatedLdFactor * ev.max_d_norm;
   e.safety = safety;
   e.value = e.raw * safety;
-  e.method = fmt::format("{} x max ||d(t)|| of (3) over the simulated scenarios ({} N m on {}), as tune does; Assumption 2 "
-                         "then holds by construction: give --ld or a fit's --bounds for an independent check",
-                         kSimulatedLdFactor, num(ev.max_d_norm, 4), ev.max_d_scenario);
+  e.method = fmt::format(
+      "{} x max ||d(t)|| of (3) over the simulated scenarios ({} N m on {}), as tune does; Assumption 2 "
+      "then holds by construction: give --ld or a fit's --bounds for an independent check",
+      kSimulatedLdFactor, num(ev.max_d_norm, 4), ev.max_d_scenario);
   return e;
 }
 
@@ -185,8 +201,10 @@ bool CertifyOptions::IsValid(std::string* why) const {
   };
   if (!bounds.is_valid(&err)) return fail(err);
   if (margins && !targets.is_valid(&err, "margins")) return fail(err);
-  if (!valid_given(l_d)) return fail(fmt::format("l_d = {}: expected a bound in [0, {:g}] N m", l_d->value, kMaxBoundValue));
-  if (!valid_given(V_m)) return fail(fmt::format("V_m = {}: expected a bound in [0, {:g}] rad/s", V_m->value, kMaxBoundValue));
+  if (!valid_given(l_d))
+    return fail(fmt::format("l_d = {}: expected a bound in [0, {:g}] N m", l_d->value, kMaxBoundValue));
+  if (!valid_given(V_m))
+    return fail(fmt::format("V_m = {}: expected a bound in [0, {:g}] rad/s", V_m->value, kMaxBoundValue));
   if (traces && !simulate) return fail("traces: needs simulate (the traces are the evidence's runs)");
   return true;
 }
@@ -200,7 +218,8 @@ TheoremBounds certify_bounds(const ProblemSetup& setup, const CertifyOptions& op
   } catch (const std::invalid_argument& e) {
     const std::string m = e.what();
     if (m.rfind("tube_margin:", 0) == 0)
-      throw InputError(fmt::format("{}: {} {}: {}", setup.problem.path, opt.tube_margin_key, opt.bounds.tube_margin, m.substr(13)));
+      throw InputError(
+          fmt::format("{}: {} {}: {}", setup.problem.path, opt.tube_margin_key, opt.bounds.tube_margin, m.substr(13)));
     throw InputError(fmt::format("{}: {}", setup.problem.path, m));
   }
   const BoundsFile* bf = opt.bounds_file ? &*opt.bounds_file : nullptr;
@@ -208,7 +227,8 @@ TheoremBounds certify_bounds(const ProblemSetup& setup, const CertifyOptions& op
   try {
     if (opt.V_m) give_bound(b, "V_m", opt.V_m->value, opt.V_m->by);
     if (opt.l_d) {
-      if (b.l_d && bf && bf->get("l_d")) b.notes.push_back(fmt::format("{} overrides l_d of {}", opt.l_d->by, bf->path));
+      if (b.l_d && bf && bf->get("l_d"))
+        b.notes.push_back(fmt::format("{} overrides l_d of {}", opt.l_d->by, bf->path));
       give_bound(b, "l_d", opt.l_d->value, opt.l_d->by);
     }
   } catch (const std::invalid_argument& e) {
@@ -228,8 +248,10 @@ CertifyResult certify(const ProblemSetup& setup, const GainsFile& gf, const Cert
   SimOptions so = setup.problem.sim;
   so.feedforward = gf.feedforward;  // the simulation evidence runs the loop the gains file describes
   r.bounds = certify_bounds(setup, opt);
-  if (opt.l_d) r.l_d_origin = LdOrigin::given;
-  else if (r.bounds.l_d) r.l_d_origin = LdOrigin::bounds_file;
+  if (opt.l_d)
+    r.l_d_origin = LdOrigin::given;
+  else if (r.bounds.l_d)
+    r.l_d_origin = LdOrigin::bounds_file;
   else if (const auto rec = opt.use_recorded_l_d ? recorded_l_d(gf) : std::nullopt) {
     r.bounds.l_d = recorded_bound(*rec, gf, r.bounds.safety);
     r.l_d_origin = LdOrigin::recorded;
@@ -280,8 +302,9 @@ std::string verdict_text(const Certificate& c, const TheoremBounds& b) {
     if (ev.assumption_2 && !*ev.assumption_2)
       v.push_back(fmt::format("Assumption 2 (max ||d|| = {} N m > l_d = {} N m on {})", num(ev.max_d_norm, 4),
                               num(b.l_d->value, 4), ev.max_d_scenario));
-    if (!ev.assumption_2) v.push_back(fmt::format("Assumption 2 is unchecked (l_d unknown; the simulation saw max ||d|| = {} N m)",
-                                                  num(ev.max_d_norm, 4)));
+    if (!ev.assumption_2)
+      v.push_back(fmt::format("Assumption 2 is unchecked (l_d unknown; the simulation saw max ||d|| = {} N m)",
+                              num(ev.max_d_norm, 4)));
     for (const auto& s : v) sim += (sim.empty() ? "" : ", ") + s;
   }
   std::string margins;
@@ -305,7 +328,8 @@ std::string verdict_text(const Certificate& c, const TheoremBounds& b) {
     why = "the algebra (15)-(17) holds, but the simulation violates " + sim +
           ": the theorem's assumptions do not hold along this motion";
   }
-  if (!margins.empty()) why += std::string(why.empty() ? "the algebra (15)-(17) holds, but " : "; ") + "margins: " + margins;
+  if (!margins.empty())
+    why += std::string(why.empty() ? "the algebra (15)-(17) holds, but " : "; ") + "margins: " + margins;
   return "NOT CERTIFIED: " + why + ".";
 }
 

@@ -20,7 +20,6 @@
 #include <deltatune/theorem/bounds.hpp>
 #include <deltatune/theorem/certificate.hpp>
 #include <deltatune/theorem/margins.hpp>
-
 #include <optional>
 #include <string>
 #include <vector>
@@ -30,8 +29,18 @@ namespace deltatune {
 class Cluster;  // parallel/cluster.hpp
 
 /// Units of the twelve gains (kGainNames order), SI joint side.
-inline constexpr const char* kGainUnits[12] = {"N m/rad^alpha_1", "N m s^alpha_2/rad^alpha_2", "N m/rad", "N m/rad",
-                                               "N m s/rad", "N m s/rad", "1/s", "-", "-", "rad", "rad/s", "N m"};
+inline constexpr const char* kGainUnits[12] = {"N m/rad^alpha_1",
+                                               "N m s^alpha_2/rad^alpha_2",
+                                               "N m/rad",
+                                               "N m/rad",
+                                               "N m s/rad",
+                                               "N m s/rad",
+                                               "1/s",
+                                               "-",
+                                               "-",
+                                               "rad",
+                                               "rad/s",
+                                               "N m"};
 
 /// A simulated l_d is this factor times the largest ||d(t)|| of (3) seen over the simulated scenarios [-].
 inline constexpr double kSimulatedLdFactor = 1.2;
@@ -59,15 +68,15 @@ struct GivenBound {
 };
 
 struct CertifyOptions {
-  BoundsOptions bounds;                    ///< region, tube and velocity margins, samples, safety
-  std::optional<BoundsFile> bounds_file;   ///< its values override the estimates (loaded by the caller)
-  std::optional<GivenBound> V_m, l_d;      ///< given bounds: override the estimates and the bounds file
-  bool use_recorded_l_d = true;            ///< take the gains file's recorded l_d when none is given
+  BoundsOptions bounds;                      ///< region, tube and velocity margins, samples, safety
+  std::optional<BoundsFile> bounds_file;     ///< its values override the estimates (loaded by the caller)
+  std::optional<GivenBound> V_m, l_d;        ///< given bounds: override the estimates and the bounds file
+  bool use_recorded_l_d = true;              ///< take the gains file's recorded l_d when none is given
   std::optional<ControllerType> controller;  ///< the law; default the gains file's, else NPD-SMC
-  bool margins = true;                     ///< the sampled-data margins are part of the verdict
+  bool margins = true;                       ///< the sampled-data margins are part of the verdict
   MarginTargets targets;
-  bool simulate = false;   ///< Assumptions 1 and 2 along every scenario, the delay sweep, the sampled plants
-  bool traces = false;     ///< with simulate: keep one traced run per named scenario (for a report's figures)
+  bool simulate = false;             ///< Assumptions 1 and 2 along every scenario, the delay sweep, the sampled plants
+  bool traces = false;               ///< with simulate: keep one traced run per named scenario (for a report's figures)
   const Cluster* cluster = nullptr;  ///< every rank calls certify; the simulations are shared out
   std::string tube_margin_key = "tube_margin";  ///< how an error names the tube margin (the CLI's "--tube-margin")
   /// False and *why ("l_d: ...", "margins.pm_deg = ...") when an option is out of its range.
@@ -85,16 +94,16 @@ struct CertifyResult {
   Gains gains_si;       ///< the law's SI gains (as simulated)
   Gains theorem_gains;  ///< what the theorem sees (theorem_gains(controller, gains_si))
   TheoremBounds bounds;
-  double alpha_t = 0;   ///< when alpha_traj (certificate.alpha_traj) is reached [s]
-  Certificate certificate;  ///< with margins, assumptions and delay sweep as the options asked
+  double alpha_t = 0;                       ///< when alpha_traj (certificate.alpha_traj) is reached [s]
+  Certificate certificate;                  ///< with margins, assumptions and delay sweep as the options asked
   std::optional<SampleStatistics> samples;  ///< with simulate, on a problem with sampled plants
   std::vector<ScenarioTrace> traces;        ///< with simulate and traces
   LdOrigin l_d_origin = LdOrigin::none;
-  std::string l_d_text;       ///< one line: where l_d came from ("given by --ld", "unknown: ...")
-  std::vector<std::string> notes;          ///< standard notes, the certificate's, the bounds', the law's, ...
-  std::string feedforward_statement;       ///< what the theorem covers with feedforward on; empty when off
-  std::string verdict;                     ///< "CERTIFIED: ..." or "NOT CERTIFIED: ..."
-  bool holds = false;                      ///< certificate.overall_holds()
+  std::string l_d_text;               ///< one line: where l_d came from ("given by --ld", "unknown: ...")
+  std::vector<std::string> notes;     ///< standard notes, the certificate's, the bounds', the law's, ...
+  std::string feedforward_statement;  ///< what the theorem covers with feedforward on; empty when off
+  std::string verdict;                ///< "CERTIFIED: ..." or "NOT CERTIFIED: ..."
+  bool holds = false;                 ///< certificate.overall_holds()
   int exit_code() const { return holds ? 0 : 1; }
 };
 
