@@ -1,0 +1,402 @@
+// `compare`: NPD vs PD-SMC vs NPD-SMC on one scenario (the paper's Tables 2 and 3), with the paper's gains, each
+// law tuned first (--tuned), or the paper's gains under each unit reading (--readings).
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <array>
+#include <deltatune/io/problem_io.hpp>
+#include <deltatune/report/reports.hpp>
+#include <deltatune/report/tables.hpp>
+#include <deltatune/sim/experiment.hpp>
+#include <memory>
+
+#include "cli_common.hpp"
+#include "report_option.hpp"
+#include "run_print.hpp"
+#include "tune_run.hpp"
+
+using namespace deltatune;
+
+namespace {
+
+// "; paper (SOURCE): +16.5% and +32.9%" from the problem's paper_results, or "" when it has no NPD, PD-SMC and
+// NPD-SMC entries.
+std::string paper_improvements(const Problem& pb) {
+  if (!pb.paper_results) return "";
+  const PaperResult* npd = pb.paper_results->find(ControllerType::npd);
+  const PaperResult* pdsmc = pb.paper_results->find(ControllerType::pdsmc);
+  const PaperResult* npdsmc = pb.paper_results->find(ControllerType::npdsmc);
+  if (!npd || !pdsmc || !npdsmc) return "";
+  return fmt::format("; paper ({}): {:+.1f}% and {:+.1f}%", pb.paper_results->source,
+                     improvement_percent(npdsmc->rmse, npd->rmse), improvement_percent(npdsmc->rmse, pdsmc->rmse));
+}
+
+// The laws of a readings table, in the paper's column order.
+constexpr ControllerType kPaperLaws[3] = {ControllerType::npd, ControllerType::pdsmc, ControllerType::npdsmc};
+
+// "NPD-SMC < NPD < PD-SMC": the laws sorted by RMSE, lowest first.
+std::string ranking(const std::array<double, 3>& rmse) {
+  std::array<int, 3> idx{0, 1, 2};
+  std::stable_sort(idx.begin(), idx.end(), [&](int a, int b) { return rmse[a] < rmse[b]; });
+  return fmt::format("{} < {} < {}", display_name(kPaperLaws[idx[0]]), display_name(kPaperLaws[idx[1]]),
+                     display_name(kPaperLaws[idx[2]]));
+}
+
+// One unit reading of the paper's gains: where they come from and how their numbers are read.
+struct Reading {
+  const char* name;
+  const char* files;   // where the gains come from
+  const char* suffix;  // configs/paper-LAW{suffix}.yaml
+  bool numbers_as_si;  // use the file's user numbers as SI joint side (joint_rad, joint_rad_s, joint_Nm)
+};
+constexpr Reading kReadings[] = {
+    {"all joint degrees", "configs/paper-*-degrees.yaml", "-degrees", false},
+    {"proportional per degree, derivative per rad/s", "configs/paper-*.yaml", "", false},
+    {"all SI", "configs/paper-*.yaml numbers as joint_rad, joint_rad_s, joint_Nm", "", true},
+};
+
+struct Row {
+  const Reading* reading;
+  std::vector<ControllerRun> runs;
+};
+
+// The three laws under each reading, on one scenario.
+std::vector<Row> run_readings(const ProblemSetup& setup, const Scenario& sc) {
+  const double rg = setup.problem.robot.gear_ratio;
+  SimOptions sim_opt = setup.problem.sim;
+  sim_opt.record_trace = false;
+  std::vector<Row> rows;
+  for (const Reading& rd : kReadings) {
+    std::vector<std::pair<ControllerType, GainsFile>> sets;
+    for (ControllerType t : kPaperLaws) {
+      GainsFile gf =
+          load_gains_for(resolve_data_path(fmt::format("configs/paper-{}{}.yaml", to_string(t), rd.suffix)), rg, t);
+      if (rd.numbers_as_si) {
+        gf.units = GainUnits{};  // joint_rad, joint_rad_s, joint_Nm: every scale 1
+        gf.si = to_si(gf.user, gf.units);
+      }
+      sets.emplace_back(t, std::move(gf));
+    }
+    rows.push_back({&rd, compare_controllers(setup, sc, sets, sim_opt)});
+  }
+  return rows;
+}
+
+// compare --readings: the paper's three gain sets under each unit reading, on the problem's nominal plant (or
+// --scenario), beside the paper's measured RMSE from the problem's `paper_results:`.
+int cmd_compare_readings(const std::string& problem_path, const std::string& scenario_name, bool as_json) {
+  if (!cli_cluster().leader()) return 0;  // a few runs: rank 0 alone
+  ProblemSetup setup(load_problem(problem_path));
+  const Scenario& sc = scenario_name.empty() ? setup.problem.scenarios.front() : setup.problem.scenario(scenario_name);
+  const std::vector<Row> rows = run_readings(setup, sc);
+  const std::optional<PaperResults>& paper = setup.problem.paper_results;
+  auto all_ok = [](const std::vector<ControllerRun>& runs) {
+    for (const auto& r : runs)
+      if (r.result.status != SimStatus::ok) return false;
+    return true;
+  };
+  auto rmse3 = [](const std::vector<ControllerRun>& runs) {
+    return std::array<double, 3>{runs[0].result.metrics.rmse, runs[1].result.metrics.rmse, runs[2].result.metrics.rmse};
+  };
+  const PaperResult* pres[3] = {nullptr, nullptr, nullptr};
+  if (paper)
+    for (int i = 0; i < 3; ++i) pres[i] = paper->find(kPaperLaws[i]);
+  const bool paper_complete = pres[0] && pres[1] && pres[2];
+
+  if (as_json) {
+    json j{{"problem", setup.problem.name},
+           {"problem_file", problem_path},
+           {"scenario", sc.name},
+           {"delay_steps", sc.plant.delay_steps},
+           {"delay_kind", to_string(sc.plant.delay_kind)},
+           {"units", {{"rmse", "m"}, {"peak_torque", "N m"}, {"chattering", "N m"}}},
+           {"readings", json::array()}};
+    for (const Row& row : rows) {
+      json r{{"name", row.reading->name}, {"gains", row.reading->files}, {"controllers", json::array()}};
+      for (const auto& run : row.runs) {
+        const Metrics& m = run.result.metrics;
+        r["controllers"].push_back({{"name", to_string(run.type)},
+                                    {"gains_file", run.gains_path},
+                                    {"status", to_string(run.result.status)},
+                                    {"rmse_x", m.rmse_x},
+                                    {"rmse_y", m.rmse_y},
+                                    {"rmse_z", m.rmse_z},
+                                    {"rmse", m.rmse},
+                                    {"peak_torque", m.peak_torque},
+                                    {"chattering", m.chattering}});
+      }
+      r["ranking"] = all_ok(row.runs) ? json(ranking(rmse3(row.runs))) : json(nullptr);
+      j["readings"].push_back(r);
+    }
+    if (paper) {
+      json pj{{"source", paper->source}, {"controllers", json::array()}};
+      for (const auto& [type, res] : paper->laws) {
+        json c{{"name", to_string(type)}, {"rmse", res.rmse}};
+        if (res.rmse_x) c["rmse_x"] = *res.rmse_x;
+        if (res.rmse_y) c["rmse_y"] = *res.rmse_y;
+        if (res.rmse_z) c["rmse_z"] = *res.rmse_z;
+        pj["controllers"].push_back(c);
+      }
+      pj["ranking"] = paper_complete ? json(ranking({pres[0]->rmse, pres[1]->rmse, pres[2]->rmse})) : json(nullptr);
+      j["paper_results"] = pj;
+    } else {
+      j["paper_results"] = nullptr;
+    }
+    fmt::print("{}\n", j.dump(2));
+    return 0;
+  }
+
+  fmt::print("Readings of the paper's gains, problem {} ({}), scenario {} (delay {} control periods, {})\n",
+             setup.problem.name, problem_path, sc.name, sc.plant.delay_steps, to_string(sc.plant.delay_kind));
+  for (const Row& row : rows) fmt::print("  {:<46} {}\n", row.reading->name, row.reading->files);
+  fmt::print("  {:<46} {}\n", "paper", paper ? paper->source : std::string("- (the problem has no paper_results:)"));
+  fmt::print("{:<46} {:>27}  {:>27}\n", "", "RMSE [mm]", "chattering [N m]");
+  fmt::print("{:<46} {:>9}{:>9}{:>9}  {:>9}{:>9}{:>9}  {}\n", "reading", "NPD", "PD-SMC", "NPD-SMC", "NPD", "PD-SMC",
+             "NPD-SMC", "ranking (lowest RMSE first)");
+  bool any_failed = false;
+  for (const Row& row : rows) {
+    std::string line = fmt::format("{:<46} ", row.reading->name);
+    for (const auto& run : row.runs) {
+      const bool ok = run.result.status == SimStatus::ok;
+      any_failed = any_failed || !ok;
+      line += fmt::format("{:>9}", fmt::format("{:.3f}{}", run.result.metrics.rmse * 1e3, ok ? "" : "*"));
+    }
+    line += "  ";
+    for (const auto& run : row.runs) line += fmt::format("{:>9.3f}", run.result.metrics.chattering);
+    line += "  " + (all_ok(row.runs) ? ranking(rmse3(row.runs)) : std::string("-"));
+    fmt::print("{}\n", line);
+  }
+  std::string pl = fmt::format("{:<46} ", "paper, measured");
+  for (const PaperResult* r : pres)
+    pl += fmt::format("{:>9}", r ? fmt::format("{:.3f}", r->rmse * 1e3) : std::string("-"));
+  pl += fmt::format("  {:>9}{:>9}{:>9}  {}", "-", "-", "-",
+                    paper_complete ? ranking({pres[0]->rmse, pres[1]->rmse, pres[2]->rmse}) : std::string("-"));
+  fmt::print("{}\n", pl);
+  if (any_failed)
+    fmt::print("* the run did not finish (diverged or left the model); its RMSE is up to the end of the run\n");
+  fmt::print("Chattering index: mean |delta tau| per control step. The paper does not report one.\n");
+  return 0;
+}
+
+int cmd_compare(const std::string& problem_path, const std::string& scenario_name, const std::string& npd_path,
+                const std::string& pdsmc_path, const std::string& npdsmc_path, bool as_json,
+                const ReportFlag& report_flag) {
+  if (!cli_cluster().leader()) return 0;  // a few runs: rank 0 alone
+  ProblemSetup setup(load_problem(problem_path));
+  const std::string report_dir = prepare_report_dir(report_flag, setup.problem.name, "compare");
+  const double rg = setup.problem.robot.gear_ratio;
+  std::vector<std::pair<ControllerType, GainsFile>> sets;
+  sets.emplace_back(
+      ControllerType::npd,
+      load_gains_for(npd_path.empty() ? default_gains_path(ControllerType::npd) : npd_path, rg, ControllerType::npd));
+  sets.emplace_back(ControllerType::pdsmc,
+                    load_gains_for(pdsmc_path.empty() ? default_gains_path(ControllerType::pdsmc) : pdsmc_path, rg,
+                                   ControllerType::pdsmc));
+  sets.emplace_back(ControllerType::npdsmc,
+                    load_gains_for(npdsmc_path.empty() ? default_gains_path(ControllerType::npdsmc) : npdsmc_path, rg,
+                                   ControllerType::npdsmc));
+  const Scenario& sc = scenario_name.empty() ? setup.problem.scenarios.front() : setup.problem.scenario(scenario_name);
+  SimOptions sim_opt = setup.problem.sim;
+  sim_opt.record_trace = !report_dir.empty();
+  const auto runs = compare_controllers(setup, sc, sets, sim_opt);
+  std::string result_line;  // the line under the table, also in the report
+  if (runs[0].result.status == SimStatus::ok && runs[1].result.status == SimStatus::ok &&
+      runs[2].result.status == SimStatus::ok) {
+    result_line =
+        fmt::format("NPD-SMC changes RMSE by {:+.1f}% vs NPD and {:+.1f}% vs PD-SMC (positive = NPD-SMC better{})",
+                    improvement_percent(runs[2].result.metrics.rmse, runs[0].result.metrics.rmse),
+                    improvement_percent(runs[2].result.metrics.rmse, runs[1].result.metrics.rmse),
+                    paper_improvements(setup.problem));
+  } else {
+    result_line = "At least one run did not finish, so no improvement percentages are given.";
+  }
+  auto write_report = [&] {
+    if (report_dir.empty()) return;
+    report::RunReportInput in;
+    in.command = "compare";
+    in.command_line =
+        command_text({"deltatune compare", problem_path, scenario_name.empty() ? "" : "--scenario " + scenario_name,
+                      npd_path.empty() ? "" : "--npd " + npd_path, pdsmc_path.empty() ? "" : "--pdsmc " + pdsmc_path,
+                      npdsmc_path.empty() ? "" : "--npdsmc " + npdsmc_path, "--report " + report_dir});
+    in.setup = &setup;
+    in.scenario = sc.name;
+    in.runs = runs;
+    for (const auto& r : runs)
+      in.notes.push_back(fmt::format("{} feedforward: {}", r.label, feedforward_line(r.feedforward)));
+    in.result_lines.push_back(result_line);
+    write_cli_report(report::run_report(in), report_dir, as_json);
+  };
+
+  if (as_json) {
+    json j{{"problem", setup.problem.name}, {"scenario", sc.name}, {"controllers", json::array()}};
+    for (const auto& r : runs) {
+      const Metrics& m = r.result.metrics;
+      j["controllers"].push_back({{"name", to_string(r.type)},
+                                  {"gains_file", r.gains_path},
+                                  {"feedforward", feedforward_json(r.feedforward)},
+                                  {"status", to_string(r.result.status)},
+                                  {"rmse_x", m.rmse_x},
+                                  {"rmse_y", m.rmse_y},
+                                  {"rmse_z", m.rmse_z},
+                                  {"rmse", m.rmse},
+                                  {"peak_torque", m.peak_torque},
+                                  {"rms_torque", m.rms_torque},
+                                  {"chattering", m.chattering}});
+    }
+    fmt::print("{}\n", j.dump(2));
+    write_report();
+    return 0;
+  }
+  fmt::print("Tracking performance, problem {} ({}), scenario {}\n", setup.problem.name, problem_path, sc.name);
+  fmt::print("Trajectory {:.3f} s, path {:.3f} m, peak speed {:.2f} m/s, a_max {} m/s^2; control {} ms, {} x {}\n",
+             setup.trajectory.duration(), setup.trajectory.path_length(), setup.trajectory.peak_speed(),
+             setup.problem.trajectory.a_max, setup.problem.sim.period * 1e3, to_string(setup.problem.sim.integrator),
+             setup.problem.sim.substeps);
+  for (const auto& r : runs)
+    fmt::print("  {:<8} gains {}; feedforward: {}\n", r.label, r.gains_path, feedforward_line(r.feedforward));
+  print_metrics_table(runs);
+  fmt::print("{}\n", result_line);
+  write_report();
+  return 0;
+}
+
+// compare --tuned: each law tuned with the same config, budget and seed, then run on the same scenario.
+int cmd_compare_tuned(const std::string& problem_path, const std::string& scenario_name, const std::string& config_in,
+                      long budget, int threads, std::uint64_t seed, bool as_json, const ReportFlag& report_flag) {
+  check_tune_options(budget, threads);
+  const ProblemSetup setup(load_problem(problem_path));
+  const std::string report_dir = prepare_report_dir(report_flag, setup.problem.name, "compare-tuned");
+  SimOptions sim_opt = setup.problem.sim;
+  sim_opt.record_trace = !report_dir.empty();
+  const std::string config = config_in.empty() ? resolve_data_path("configs/tune-default.yaml") : config_in;
+  const Scenario& sc = scenario_name.empty() ? setup.problem.scenarios.front() : setup.problem.scenario(scenario_name);
+  std::vector<ControllerRun> runs;
+  std::vector<TuneRun> tunes;
+  std::string result_line;  // the line under the table, also in the report
+  auto write_report = [&] {
+    if (report_dir.empty()) return;
+    report::RunReportInput in;
+    in.command = "compare --tuned";
+    in.command_line = command_text(
+        {"deltatune compare", problem_path, "--tuned", scenario_name.empty() ? "" : "--scenario " + scenario_name,
+         config_in.empty() ? "" : "--config " + config_in, budget ? fmt::format("--budget {}", budget) : "",
+         fmt::format("--seed {}", seed), "--report " + report_dir});
+    in.setup = &setup;
+    in.scenario = sc.name;
+    in.runs = runs;
+    for (std::size_t i = 0; i < runs.size(); ++i)
+      in.notes.push_back(fmt::format("{} tuned with config {}, seed {}: {} evaluations, {}, mean cost {:.4e} m",
+                                     runs[i].label, config, seed, tunes[i].summary.evaluations,
+                                     tunes[i].summary.feasible ? "feasible" : "NO feasible set found",
+                                     tunes[i].summary.best_result.cost));
+    if (!result_line.empty()) in.result_lines.push_back(result_line);
+    write_cli_report(report::run_report(in), report_dir, as_json);
+  };
+  for (ControllerType t : {ControllerType::npd, ControllerType::pdsmc, ControllerType::npdsmc}) {
+    if (!as_json) fmt::print(stderr, "tuning {} ...\n", display_name(t));
+    TuneRequest req;
+    req.config_path = config;
+    req.controller = t;
+    req.budget = budget;
+    req.threads = threads;
+    req.seed = seed;
+    TuneRun tr = run_tune(setup, req);
+    ControllerRun r{display_name(t), t, "(tuned)", tr.summary.best, {}, {}};
+    r.result = simulate(setup.model, setup.trajectory, t, tr.summary.best, sc, sim_opt);
+    runs.push_back(std::move(r));
+    tunes.push_back(std::move(tr));
+  }
+  if (!cli_cluster().leader()) return 0;  // an MPI worker: the tunes are done, rank 0 prints and writes
+  if (as_json) {
+    json j{{"problem", setup.problem.name},
+           {"scenario", sc.name},
+           {"tuned", true},
+           {"seed", seed},
+           {"controllers", json::array()}};
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      const Metrics& m = runs[i].result.metrics;
+      const TuneSummary& ts = tunes[i].summary;
+      j["controllers"].push_back({{"name", to_string(runs[i].type)},
+                                  {"status", to_string(runs[i].result.status)},
+                                  {"feasible", ts.feasible},
+                                  {"evaluations", ts.evaluations},
+                                  {"rmse_x", m.rmse_x},
+                                  {"rmse_y", m.rmse_y},
+                                  {"rmse_z", m.rmse_z},
+                                  {"rmse", m.rmse},
+                                  {"peak_torque", m.peak_torque},
+                                  {"rms_torque", m.rms_torque},
+                                  {"chattering", m.chattering},
+                                  {"gains_si", gains_json(ts.best)}});
+    }
+    fmt::print("{}\n", j.dump(2));
+    write_report();
+    return 0;
+  }
+  fmt::print("Tracking performance with TUNED gains, problem {} ({}), scenario {}\n", setup.problem.name, problem_path,
+             sc.name);
+  fmt::print(
+      "Each law tuned by `tune` with config {}, the same budget and seed {}, constraints as its structure allows:\n",
+      config, seed);
+  fmt::print(
+      "NPD-SMC (15)-(17); PD-SMC (15)-(17) with K_p = K_p0, K_d = K_d0; NPD (16)-(17) only (it has no H for (15)).\n");
+  for (std::size_t i = 0; i < runs.size(); ++i)
+    fmt::print("  {:<8} {} evaluations, {}, tuned over all {} scenarios (mean cost {:.4e} m)\n", runs[i].label,
+               tunes[i].summary.evaluations, tunes[i].summary.feasible ? "feasible" : "NO feasible set found",
+               setup.problem.scenarios.size(), tunes[i].summary.best_result.cost);
+  print_metrics_table(runs);
+  const double n = runs[2].result.metrics.rmse;
+  result_line = fmt::format(
+      "NPD-SMC changes RMSE by {:+.1f}% vs NPD and {:+.1f}% vs PD-SMC (positive = NPD-SMC better)",
+      improvement_percent(n, runs[0].result.metrics.rmse), improvement_percent(n, runs[1].result.metrics.rmse));
+  fmt::print("{}\n", result_line);
+  write_report();
+  return 0;
+}
+
+struct CompareArgs {
+  std::string problem, scenario, npd, pdsmc, npdsmc, config;
+  bool json = false, tuned = false, readings = false;
+  long budget = 0;
+  int threads = 1;
+  std::uint64_t seed = 1;
+  ReportFlag report;
+};
+
+const bool registered = register_command(11, [](CLI::App& app, Commands& cmds) {
+  auto a = std::make_shared<CompareArgs>();
+  auto* cmp = app.add_subcommand("compare", "NPD vs PD-SMC vs NPD-SMC with the paper's gains (Tables 2 and 3)");
+  cmp->add_option("problem", a->problem, "Problem file (YAML)")->required();
+  cmp->add_option("--scenario", a->scenario, "Scenario name (default: the first)");
+  cmp->add_option("--npd", a->npd, "NPD gains file (default configs/paper-npd.yaml)");
+  cmp->add_option("--pdsmc", a->pdsmc, "PD-SMC gains file (default configs/paper-pdsmc.yaml)");
+  cmp->add_option("--npdsmc", a->npdsmc, "NPD-SMC gains file (default configs/paper-npdsmc.yaml)");
+  cmp->add_flag("--json", a->json, "Print JSON");
+  cmp->add_flag("--tuned", a->tuned, "Tune each law first (same config, budget and seed) and compare the tuned gains");
+  cmp->add_flag(
+      "--readings", a->readings,
+      "Run the paper's gain sets under each unit reading (configs/paper-*-degrees.yaml, configs/paper-*.yaml, "
+      "the same numbers as SI) beside the problem's paper_results");
+  cmp->add_option("--config", a->config, "With --tuned: tuning config (default configs/tune-default.yaml)");
+  add_budget_option(cmp, a->budget, "With --tuned: evaluations per law (default: the config's)");
+  cmp->add_option("--threads", a->threads, "With --tuned: worker threads")->capture_default_str();
+  add_seed_option(cmp, a->seed, "With --tuned: random seed");
+  add_report_option(cmp, a->report);
+  cmds.push_back(
+      {cmp, [a] {
+         if (a->readings) {
+           if (a->tuned) throw InputError("--readings: cannot be combined with --tuned");
+           if (!a->npd.empty() || !a->pdsmc.empty() || !a->npdsmc.empty())
+             throw InputError(
+                 "--readings: runs the shipped configs/paper-*.yaml files; --npd, --pdsmc and --npdsmc do not apply");
+           if (a->report.given()) throw InputError("--readings: --report is not available with --readings");
+           return cmd_compare_readings(a->problem, a->scenario, a->json);
+         }
+         if (a->tuned)
+           return cmd_compare_tuned(a->problem, a->scenario, a->config, a->budget, a->threads, a->seed, a->json,
+                                    a->report);
+         return cmd_compare(a->problem, a->scenario, a->npd, a->pdsmc, a->npdsmc, a->json, a->report);
+       }});
+});
+
+}  // namespace

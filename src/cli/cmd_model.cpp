@@ -1,0 +1,90 @@
+// `model`: x, J, Jdot, M, C, G of the nominal model at one state (JSON, SI).
+#include <fmt/format.h>
+
+#include <cmath>
+#include <deltatune/io/problem_io.hpp>
+#include <memory>
+#include <sstream>
+
+#include "cli_common.hpp"
+
+using namespace deltatune;
+
+namespace {
+
+std::vector<double> parse_list3(const std::string& s, const char* opt) {
+  std::vector<double> v;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    try {
+      std::size_t pos = 0;
+      v.push_back(std::stod(item, &pos));
+      if (pos != item.size()) throw std::invalid_argument("");
+    } catch (const std::exception&) {
+      throw InputError(fmt::format("{}: expected three comma-separated numbers, got '{}'", opt, s));
+    }
+  }
+  if (v.size() != 3) throw InputError(fmt::format("{}: expected three comma-separated numbers, got '{}'", opt, s));
+  for (double x : v)
+    if (!std::isfinite(x)) throw InputError(fmt::format("{}: expected three finite numbers, got '{}'", opt, s));
+  return v;
+}
+
+// --q is in rad: an angle outside the problem's joint box (region.box), or outside +-pi without one, is not a joint
+// angle of the robot (degrees, or a motor-side angle?) and is refused rather than evaluated periodically.
+void check_model_q(const Vec3& q, const Problem& pb) {
+  for (int i = 0; i < 3; ++i) {
+    const double lo = pb.joint_box ? pb.joint_box->lo[i] : -M_PI, hi = pb.joint_box ? pb.joint_box->hi[i] : M_PI;
+    if (q[i] >= lo && q[i] <= hi) continue;
+    const std::string range = pb.joint_box
+                                  ? fmt::format("the joint box region.box of {}, [{:.6g}, {:.6g}] rad", pb.path, lo, hi)
+                                  : std::string("a joint angle's range [-pi, pi] rad");
+    const double deg = q[i] * M_PI / 180.0;
+    throw InputError(
+        fmt::format("--q: q{} = {:.6g} rad is outside {}: expected joint angles in rad, joint side{}", i + 1, q[i],
+                    range, deg >= lo && deg <= hi ? fmt::format(" (if it is in degrees, pass {:.6g})", deg) : ""));
+  }
+}
+
+int cmd_model(const std::string& problem_path, const std::string& q_s, const std::string& qd_s) {
+  const Problem pb = load_problem(problem_path);
+  const DeltaModel model(pb.robot);
+  const auto qv = parse_list3(q_s, "--q");
+  const auto qdv = qd_s.empty() ? std::vector<double>{0, 0, 0} : parse_list3(qd_s, "--qdot");
+  const Vec3 q(qv[0], qv[1], qv[2]), qd(qdv[0], qdv[1], qdv[2]);
+  check_model_q(q, pb);
+  DeltaData d;
+  const KinStatus st = compute_dynamics(model, d, q, qd);
+  if (st == KinStatus::unreachable || st == KinStatus::parallel_singular)
+    throw InputError(
+        fmt::format("--q: the model is not defined at q = ({}, {}, {}) rad: {}", q[0], q[1], q[2], to_string(st)));
+  json j{
+      {"q", vec_json(q)},
+      {"qdot", vec_json(qd)},
+      {"status", to_string(st)},
+      {"x", vec_json(d.x)},
+      {"J", mat_json(d.J)},
+      {"Jdot", mat_json(d.Jdot)},
+      {"M", mat_json(d.M)},
+      {"C", mat_json(d.C)},
+      {"G", vec_json(d.G)},
+      {"units", {{"x", "m"}, {"J", "m/rad"}, {"Jdot", "m/(rad s)"}, {"M", "kg m^2"}, {"C", "kg m^2/s"}, {"G", "N m"}}}};
+  fmt::print("{}\n", j.dump(2));
+  return 0;
+}
+
+struct ModelArgs {
+  std::string problem, q, qdot;
+};
+
+const bool registered = register_command(12, [](CLI::App& app, Commands& cmds) {
+  auto a = std::make_shared<ModelArgs>();
+  auto* mdl = app.add_subcommand("model", "Evaluate x, J, Jdot, M, C, G of the nominal model at a state (JSON, SI)");
+  mdl->add_option("problem", a->problem, "Problem file (YAML)")->required();
+  mdl->add_option("--q", a->q, "Joint angles a,b,c [rad]")->required();
+  mdl->add_option("--qdot", a->qdot, "Joint speeds a,b,c [rad/s] (default 0)");
+  cmds.push_back({mdl, [a] { return cmd_model(a->problem, a->q, a->qdot); }});
+});
+
+}  // namespace
