@@ -91,3 +91,26 @@ TEST_CASE("export refuses a bad format, name or l_d in one line with exit code 2
     CHECK(r.out.empty());
   }
 }
+
+TEST_CASE("export --problem writes certify's verdict: not certified without an l_d, said on stderr", "[cli]") {
+  const std::string pb = data_path("problems/paper-case1.yaml");
+  // The paper's set records no l_d: (15) is not checked, so neither command certifies it.
+  const CliResult e = run_cli({"export", data_path("configs/paper-npdsmc.yaml"), "--format", "ros2", "--problem", pb});
+  const CliResult c = run_cli({"certify", pb, "--gains", data_path("configs/paper-npdsmc.yaml")});
+  INFO(e.describe() << "\n" << c.describe());
+  REQUIRE(e.exit_code == 0);
+  CHECK(c.exit_code == 1);
+  CHECK(e.out.find("    certified: false\n") != std::string::npos);
+  CHECK(e.out.find("NOT CHECKED: l_d unknown") != std::string::npos);
+  CHECK(e.err_lines() == 1);
+  CHECK(e.err.find("not certified on") != std::string::npos);
+  CHECK(e.err.find("(15) not checkable without l_d") != std::string::npos);
+  CHECK(c.out.find("l_d source: unknown") != std::string::npos);
+  // The tuned set records its l_d: both certify it, and export says nothing on stderr.
+  const CliResult t = run_cli({"export", data_path(kTuned), "--format", "ros2", "--problem", pb});
+  INFO(t.describe());
+  REQUIRE(t.exit_code == 0);
+  CHECK(t.out.find("    certified: true\n") != std::string::npos);
+  CHECK(t.out.find("with l_d 0.4157 N m (recorded)") != std::string::npos);
+  CHECK(t.err.empty());
+}

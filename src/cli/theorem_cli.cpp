@@ -86,7 +86,7 @@ CertifyOptions certify_options(const TheoremArgs& a) {
   if (o.margins) check_margin_options(a.targets);
   o.targets = a.targets;
   o.simulate = a.simulate;
-  o.traces = a.simulate && a.report.given();
+  o.traces = a.simulate && a.report.given() && cli_cluster().leader();  // the report is written on rank 0
   o.cluster = spread_cluster();
   return o;
 }
