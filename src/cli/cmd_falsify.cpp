@@ -1,7 +1,7 @@
 // `falsify`: search the problem's uncertainty set for the plant on which a gain set breaks the specification.
 #include <deltatune/base/escape.hpp>
 #include <deltatune/falsify/falsifier.hpp>
-#include <deltatune/falsify/sample_statistics.hpp>
+#include <deltatune/sim/sample_statistics.hpp>
 #include <deltatune/report/falsify_report.hpp>
 
 #include <atomic>

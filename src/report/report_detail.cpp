@@ -197,4 +197,10 @@ std::string stride_text(int stride, double period) {
                                    ordinal(stride), stride * period * 1e3);
 }
 
+std::string scenario_color(std::size_t k) {
+  static const char* const c[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b",
+                                  "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"};
+  return c[k % 9];
+}
+
 }  // namespace deltatune::report

@@ -77,4 +77,7 @@ std::string ordinal(int k);
 /// Which control samples the curves show.
 std::string stride_text(int stride, double period);
 
+/// The colour of the k-th scenario of a report (one per scenario, the same in every figure).
+std::string scenario_color(std::size_t k);
+
 }  // namespace deltatune::report

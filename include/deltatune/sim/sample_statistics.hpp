@@ -36,6 +36,9 @@ struct SampleStatistics {
 /// Wilson's score interval for k successes in n > 0 trials at the two-sided normal quantile z (1.96: 95 %).
 std::pair<double, double> wilson_interval(std::size_t k, std::size_t n, double z = 1.959963984540054);
 
+/// The value of rank ceil(q n) of the sampled plants' RMSE [m] (rank_quantile of sim/monte_carlo.hpp).
+double rmse_quantile(const SampleStatistics& st, double q);
+
 /// Simulates every sampled scenario of the problem (Scenario::sampled) with the gains and the feedforward. With
 /// an empty spec a plant "meets" it when its run finishes. Empty `runs` when the problem has none. With a cluster
 /// (every rank calling) the plants are shared out as collect_evidence does.
