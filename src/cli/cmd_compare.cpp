@@ -271,7 +271,7 @@ int cmd_compare_tuned(const std::string& problem_path, const std::string& scenar
   const std::string config = config_in.empty() ? resolve_data_path("configs/tune-default.yaml") : config_in;
   const Scenario& sc = scenario_name.empty() ? setup.problem.scenarios.front() : setup.problem.scenario(scenario_name);
   std::vector<ControllerRun> runs;
-  std::vector<TuneRun> tunes;
+  std::vector<TuneJobResult> tunes;
   std::string result_line;  // the line under the table, also in the report
   auto write_report = [&] {
     if (report_dir.empty()) return;
@@ -294,13 +294,12 @@ int cmd_compare_tuned(const std::string& problem_path, const std::string& scenar
   };
   for (ControllerType t : {ControllerType::npd, ControllerType::pdsmc, ControllerType::npdsmc}) {
     if (!as_json) fmt::print(stderr, "tuning {} ...\n", display_name(t));
-    TuneRequest req;
-    req.config_path = config;
-    req.controller = t;
-    req.budget = budget;
-    req.threads = threads;
-    req.seed = seed;
-    TuneRun tr = run_tune(setup, req);
+    TuneJobOptions job = read_tune_job_options(setup, config);
+    job.controller = t;
+    job.budget = budget;
+    job.threads = threads;
+    job.seed = seed;
+    TuneJobResult tr = run_tune_job_cli(setup, job);
     ControllerRun r{display_name(t), t, "(tuned)", tr.summary.best, {}, {}};
     r.result = simulate(setup.model, setup.trajectory, t, tr.summary.best, sc, sim_opt);
     runs.push_back(std::move(r));

@@ -108,14 +108,6 @@ TuneReportRuns tune_report_runs(const ProblemSetup& setup, const TuneJobResult& 
   return r;
 }
 
-void check_v_m_covers_reference(const TheoremBounds& b, const std::string& who) {
-  if (b.V_m.raw >= b.max_qdot_d) return;
-  throw InputError(
-      fmt::format("{}: expected V_m >= {:.6g} rad/s, the peak joint speed ||qdot_d|| of the reference "
-                  "(Assumption 1 must hold along it), and <= {:g} rad/s",
-                  who, b.max_qdot_d, kMaxBoundValue));
-}
-
 TuneConfig TuneJobOptions::effective_config() const {
   TuneConfig c = config;
   if (controller) c.controller = *controller;

@@ -85,9 +85,5 @@ TuneJobResult run_tune_job(const ProblemSetup& setup, const TuneJobOptions& opti
 /// The runs of TuneReportRuns for a job's result on `setup`.
 TuneReportRuns tune_report_runs(const ProblemSetup& setup, const TuneJobResult& run);
 
-/// Assumption 1 (||qdot|| <= V_m) must hold along the reference itself, so a V_m below max ||qdot_d|| is not a
-/// bound of this motion: certify would pass (15) by algebra only, and tune would search for gains no bound
-/// certifies. `who` names where V_m came from ("--vm 2", "FILE: bounds.V_m.value 2"). InputError.
-void check_v_m_covers_reference(const TheoremBounds& b, const std::string& who);
 
 }  // namespace deltatune
