@@ -254,4 +254,64 @@ Json falsify_json(const FalsifyJsonCommand& c, const FalsifyTarget& t, const Fal
   return j;
 }
 
+// ---- margins (frequency response)
+
+Json margins_loop_json(const LoopMargins& l) {
+  return Json{{"J", jnum(l.J)},
+              {"k_p", jnum(l.k_p)},
+              {"k_d", jnum(l.k_d)},
+              {"pm_deg", jnum(l.pm_deg)},
+              {"wc_rad_s", jnum(l.wc)},
+              {"gm_db", jnum(l.gm_db)},
+              {"gm_up_db", jnum(l.gm_up_db)},
+              {"gm_down_db", jnum(l.gm_down_db)},
+              {"w_gm_rad_s", jnum(l.w_gm)},
+              {"delay_margin_s", jnum(l.delay_margin_s)},
+              {"delay_margin_periods", jnum(l.delay_margin_periods)},
+              {"ms", jnum(l.ms)},
+              {"w_ms_rad_s", jnum(l.w_ms)},
+              {"disk_alpha", jnum(l.disk_alpha)},
+              {"spectral_radius", jnum(l.spectral_radius)},
+              {"spectral_radius_extra", jnum(l.spectral_radius_extra)},
+              {"stable", l.stable()}};
+}
+
+Json margins_command_json(const MarginsJsonCommand& c, const MarginsJobResult& r) {
+  const MarginAnalysis& a = r.analysis;
+  Json op = Json::array(), worst = Json::array();
+  for (const LoopMargins& l : a.operating_point) op.push_back(margins_loop_json(l));
+  for (const WorstLoop& w : r.worst) {
+    Json j{{"role", w.role}};
+    j.update(margins_loop_json(w.loop));
+    worst.push_back(j);
+  }
+  const LoopMargins& shown = loop_to_show(a);
+  return Json{
+      {"schema", "deltatune-margins/1"},
+      {"problem", c.problem},
+      {"problem_file", c.problem_file},
+      {"gains_file", c.gains_file},
+      {"controller", to_string(c.controller)},
+      {"loop", {{"period_s", r.loop.period}, {"delay_steps", r.loop.delay},
+                {"velocity", r.loop.backward_difference ? "backward_difference" : "measured"}}},
+      {"box", {{"J", {jnum(a.J_lo), jnum(a.J_hi)}}, {"k_p", {jnum(a.kp_lo), jnum(a.kp_hi)}},
+               {"k_d", {jnum(a.kd_lo), jnum(a.kd_hi)}}, {"k_p_operating", jnum(a.kp_op)},
+               {"k_d_operating", jnum(a.kd_op)}}},
+      {"targets", {{"pm_deg", a.targets.pm_deg}, {"gm_db", a.targets.gm_db}, {"ms", a.targets.ms},
+                   {"extra_delay", a.targets.extra_delay}}},
+      {"operating_point", op},
+      {"worst_loops", worst},
+      {"shown_loop", {{"role", shown.stable() ? "binding" : "unstable"}, {"J", jnum(shown.J)},
+                      {"k_p", jnum(shown.k_p)}, {"k_d", jnum(shown.k_d)}}},
+      {"worst", {{"pm_deg", jnum(a.worst_pm_deg)}, {"wc_rad_s", jnum(a.worst_wc)}, {"gm_db", jnum(a.worst_gm_db)},
+                 {"ms", jnum(a.worst_ms)}, {"delay_margin_s", jnum(a.worst_delay_margin_s)},
+                 {"delay_margin_periods", jnum(a.worst_delay_margin_periods)},
+                 {"spectral_radius", jnum(a.worst_spectral_radius)},
+                 {"spectral_radius_extra", jnum(a.worst_spectral_radius_extra)}, {"binding", a.binding}}},
+      {"holds", a.holds},
+      {"failures", a.failures},
+      {"units", {{"J", "kg m^2"}, {"k_p", "N m/rad"}, {"k_d", "N m s/rad"}, {"pm_deg", "deg"}, {"gm_db", "dB"},
+                 {"delay_margin_s", "s"}, {"frequencies", "rad/s"}}}};
+}
+
 }  // namespace deltatune

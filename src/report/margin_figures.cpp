@@ -1,5 +1,7 @@
 #include <deltatune/report/margin_figures.hpp>
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <fmt/format.h>
 #include <limits>
@@ -11,44 +13,228 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 const char* const kColors[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"};
 }  // namespace
 
-Figure nyquist_figure(const MarginAnalysis& m, const std::string& name, const std::string& title) {
+std::vector<double> figure_frequencies(const SampledLoop& loop, int n) {
+  std::vector<double> w = log_frequencies(loop, 1e-3 * M_PI / loop.period, n);
+  if (loop.backward_difference) w.pop_back();
+  return w;
+}
+
+std::vector<WorstLoop> distinct_loops(const std::vector<WorstLoop>& loops) {
+  std::vector<WorstLoop> out;
+  for (const WorstLoop& l : loops) {
+    auto same = [&](const WorstLoop& o) {
+      return o.loop.J == l.loop.J && o.loop.k_p == l.loop.k_p && o.loop.k_d == l.loop.k_d;
+    };
+    const auto it = std::find_if(out.begin(), out.end(), same);
+    if (it == out.end()) out.push_back(l);
+    else it->role += "+" + l.role;
+  }
+  return out;
+}
+
+namespace {
+
+// A loop's first role as a column name: letters, digits and '_' ("worst M_s+worst PM" -> "worst_M_s"). The first
+// roles of distinct_loops differ when the roles given did.
+std::string role_column(const std::string& role) {
+  std::string c = role.substr(0, role.find('+'));
+  for (char& ch : c)
+    if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+  return c;
+}
+
+std::string loop_title(const WorstLoop& l) {
+  return fmt::format("{}: J {:.4g} kg m^2, k_p {:.4g} N m/rad, k_d {:.4g} N m s/rad", l.role, l.loop.J, l.loop.k_p,
+                     l.loop.k_d);
+}
+
+std::string rad_s(double w) { return fmt::format("{:.3g} rad/s", w); }
+
+// The view of a Nyquist figure: the points with |L| <= 4 of every curve, the unit circle and the M_s circle.
+struct View {
+  double x0 = -1.2, x1 = 1.2, y0 = -1.2, y1 = 1.2;
+  void add(double x, double y) {
+    x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
+  }
+};
+
+}  // namespace
+
+Figure nyquist_figure(const MarginAnalysis& m, const std::vector<WorstLoop>& loops, const std::string& name,
+                      const std::string& title) {
   Figure f;
   f.name = name;
   f.title = title;
-  const LoopMargins& l = m.where;
-  f.caption = fmt::format(
-      "Nyquist curve of the binding loop (J = {:.4g} kg m^2, k_p = {:.4g} N m/rad, k_d = {:.4g} N m s/rad, delay {} "
-      "period(s)): PM {:.1f} deg at w_c = {:.4g} rad/s, GM {:.2f} dB, M_s {:.3f}. It must pass outside the dashed circle "
-      "|1 + L| = 1/{:.3g} around -1 (the M_s target) and to the right of -1.",
-      l.J, l.k_p, l.k_d, m.loop.delay, l.pm_deg, l.wc, l.gm_db, l.ms, m.targets.ms);
-  f.data.columns = {"re_L", "im_L", "unit_x", "unit_y", "ms_x", "ms_y", "minus1_x", "minus1_y"};
-  const int n = 600;
-  const double w_hi = M_PI / m.loop.period, w_lo = 1e-3 * w_hi;
-  for (int i = 0; i <= n; ++i) {
-    const double w = w_lo * std::pow(w_hi / w_lo, static_cast<double>(i) / n);
-    const std::complex<double> L = loop_response(m.loop, l.J, l.k_p, l.k_d, w);
-    const bool shown = std::abs(L) <= 4.0;
-    const double th = 2.0 * M_PI * i / n, r = 1.0 / m.targets.ms;
-    f.data.rows.push_back({shown ? L.real() : kNaN, shown ? L.imag() : kNaN, std::cos(th), std::sin(th), -1.0 + r * std::cos(th),
-                           r * std::sin(th), i == 0 ? -1.0 : kNaN, i == 0 ? 0.0 : kNaN});
+  const std::vector<double> w = figure_frequencies(m.loop);
+  const int n = static_cast<int>(w.size());
+  f.data.columns = {"omega_rad_s"};
+  std::vector<FrequencyResponse> fr;
+  for (const WorstLoop& l : loops) {
+    fr.push_back(frequency_response(m.loop, l.loop.J, l.loop.k_p, l.loop.k_d, w));
+    f.data.add_column(role_column(l.role) + "_re_L");
+    f.data.add_column(role_column(l.role) + "_im_L");
+  }
+  for (const char* c : {"unit_circle_re", "unit_circle_im", "ms_circle_re", "ms_circle_im"}) f.data.add_column(c);
+  const double r = 1.0 / m.targets.ms;
+  View v;
+  v.add(-1.0 - r, 0.0);
+  for (int i = 0; i < n; ++i) {
+    std::vector<double> row{w[i]};
+    for (const FrequencyResponse& x : fr) {
+      row.push_back(x.L[i].real());
+      row.push_back(x.L[i].imag());
+      if (std::abs(x.L[i]) <= 4.0) v.add(x.L[i].real(), x.L[i].imag());
+    }
+    const double th = 2.0 * M_PI * i / (n - 1);
+    for (double c : {std::cos(th), std::sin(th), -1.0 + r * std::cos(th), r * std::sin(th)}) row.push_back(c);
+    f.data.rows.push_back(row);
   }
   Panel p;
   p.xlabel = "Re L [-]";
   p.ylabel = "Im L [-]";
   p.equal_scale = true;
   p.key = "outside right top";
-  Series curve{"L(exp(j w T)), 0 < w <= pi/T", "#1f77b4", 0, 1};
-  curve.line_width = 1.8;
-  Series unit{"unit circle", "#7f7f7f", 2, 3};
+  const double pad = 0.05 * std::max(v.x1 - v.x0, v.y1 - v.y0);
+  p.x_min = v.x0 - pad, p.x_max = v.x1 + pad, p.y_min = v.y0 - pad, p.y_max = v.y1 + pad;
+  for (std::size_t k = 0; k < loops.size(); ++k) {
+    Series c{loop_title(loops[k]), kColors[k % 8], 0, 1 + 2 * static_cast<int>(k)};
+    c.line_width = k == 0 ? 2.0 : 1.2;
+    p.series.push_back(c);
+  }
+  const int circles = 1 + 2 * static_cast<int>(loops.size());
+  Series unit{"unit circle", "#7f7f7f", circles, circles + 1};
   unit.dash = 2;
-  Series ms{fmt::format("|1 + L| = 1/{:.3g} (M_s target)", m.targets.ms), "#d62728", 4, 5};
+  Series ms{fmt::format("|1 + L| = 1/{:.3g} (M_s target)", m.targets.ms), "#d62728", circles + 2, circles + 3};
   ms.dash = 1;
-  Series minus1{"-1", "#000000", 6, 7};
-  minus1.style = SeriesStyle::points;
-  minus1.point_size = 1.5;
-  p.series = {curve, unit, ms, minus1};
+  p.series.push_back(unit);
+  p.series.push_back(ms);
+  p.marks.push_back({-1.0, 0.0, "-1", "#000000"});
+  if (!loops.empty()) {  // frequency marks on the first curve: each decade in view, and its gain crossover
+    const LoopMargins& l = loops.front().loop;
+    for (double d = std::pow(10.0, std::ceil(std::log10(w.front()))); d <= w.back(); d *= 10.0) {
+      const std::complex<double> L = loop_response(m.loop, l.J, l.k_p, l.k_d, d);
+      if (std::abs(L) <= 4.0) p.marks.push_back({L.real(), L.imag(), rad_s(d), kColors[0]});
+    }
+    if (l.pm_deg > -180.0) {
+      const std::complex<double> L = loop_response(m.loop, l.J, l.k_p, l.k_d, l.wc);
+      const std::string text = "w_c " + rad_s(l.wc) + fmt::format(", PM {:.1f} deg", l.pm_deg);
+      p.marks.push_back({L.real(), L.imag(), text, "#2ca02c"});
+    }
+  }
+  f.caption = fmt::format(
+      "Nyquist curves L(exp(j w T)), 0 < w <= pi/T, delay {} period(s); the first ({}) has its frequencies marked. "
+      "Each must pass outside the dashed circle |1 + L| = 1/{:.3g} around -1 (the M_s target) and to the right of "
+      "-1; a curve that encircles -1 is unstable.",
+      m.loop.delay, loops.empty() ? std::string("none") : loops.front().role, m.targets.ms);
   f.panels.push_back(p);
   f.height_px = 560;
+  return f;
+}
+
+Figure nyquist_figure(const MarginAnalysis& m, const std::string& name, const std::string& title) {
+  const LoopMargins& shown = loop_to_show(m);
+  std::vector<WorstLoop> loops{{shown.stable() ? "binding " + m.binding : "least stable", shown}};
+  if (!shown.stable()) loops.push_back({"binding " + m.binding, m.where});
+  Figure f = nyquist_figure(m, distinct_loops(loops), name, title);
+  const LoopMargins& l = shown;
+  f.caption += fmt::format(
+      " First loop: J = {:.4g} kg m^2, k_p = {:.4g} N m/rad, k_d = {:.4g} N m s/rad: PM {:.1f} deg at w_c = {:.4g} "
+      "rad/s, GM {:.2f} dB, M_s {:.3f}, spectral radius {:.4f}.",
+      l.J, l.k_p, l.k_d, l.pm_deg, l.wc, l.gm_db, l.ms, l.spectral_radius);
+  return f;
+}
+
+Figure bode_figure(const MarginAnalysis& m, const LoopMargins& l, const std::string& name, const std::string& title) {
+  Figure f;
+  f.name = name;
+  f.title = title;
+  const FrequencyResponse fr = frequency_response(m.loop, l.J, l.k_p, l.k_d, figure_frequencies(m.loop));
+  f.data.columns = {"omega_rad_s", "mag_db", "phase_deg", "re", "im"};
+  for (std::size_t i = 0; i < fr.omega.size(); ++i)
+    f.data.rows.push_back({fr.omega[i], fr.mag_db[i], fr.phase_deg[i], fr.L[i].real(), fr.L[i].imag()});
+  Panel mag;
+  mag.title = "|L(exp(j w T))|";
+  mag.xlabel = "omega [rad/s]";
+  mag.ylabel = "|L| [dB]";
+  mag.logscale_x = true;
+  mag.series = {Series{"|L|", kColors[0], 0, 1}};
+  mag.lines = {RefLine{"0 dB", "#7f7f7f", 0.0, false, 2}};
+  Panel ph = mag;
+  ph.title = "angle of L(exp(j w T))";
+  ph.ylabel = "angle L [deg]";
+  ph.series = {Series{"angle L (unwrapped)", kColors[0], 0, 2}};
+  ph.lines.clear();
+  if (l.pm_deg > -180.0) {
+    // The phase at w_c on the unwrapped curve, and the -180 deg line (mod 360) the PM is measured from.
+    const double a = std::arg(loop_response(m.loop, l.J, l.k_p, l.k_d, l.wc)) * 180.0 / M_PI;
+    std::size_t k = 0;
+    while (k + 1 < fr.omega.size() && fr.omega[k + 1] < l.wc) ++k;
+    const double phase = a + 360.0 * std::round((fr.phase_deg[k] - a) / 360.0), ref = phase - l.pm_deg;
+    ph.lines = {RefLine{fmt::format("{:.0f} deg", ref), "#7f7f7f", ref, false, 2},
+                RefLine{"w_c " + rad_s(l.wc), "#2ca02c", l.wc, true, 1}};
+    ph.marks.push_back({l.wc, phase, fmt::format("PM {:.1f} deg", l.pm_deg), "#2ca02c", true, l.wc, ref});
+    mag.marks.push_back({l.wc, 0.0, "w_c " + rad_s(l.wc), "#2ca02c"});
+  }
+  if (std::isfinite(l.gm_db) && l.w_gm > 0) {
+    const double at = -20.0 * std::log10(l.gm_factor);  // |L| at the phase crossover [dB]
+    mag.marks.push_back({l.w_gm, at, fmt::format("GM {:.2f} dB at {}", l.gm_db, rad_s(l.w_gm)), "#d62728", true, l.w_gm,
+                         0.0});
+    mag.lines.push_back(RefLine{"phase crossover " + rad_s(l.w_gm), "#d62728", l.w_gm, true, 1});
+  }
+  f.panels = {mag, ph};
+  f.height_px = 760;
+  f.caption = fmt::format(
+      "Bode plot of the loop J = {:.4g} kg m^2, k_p = {:.4g} N m/rad, k_d = {:.4g} N m s/rad, T = {:.3g} ms, delay {} "
+      "period(s): PM {:.1f} deg at w_c = {:.4g} rad/s (target >= {:.3g} deg), GM {} (target >= {:.3g} dB), spectral "
+      "radius {:.4f}.",
+      l.J, l.k_p, l.k_d, 1e3 * m.loop.period, m.loop.delay, l.pm_deg, l.wc, m.targets.pm_deg,
+      std::isfinite(l.gm_db) ? fmt::format("{:.2f} dB at {:.4g} rad/s", l.gm_db, l.w_gm) : std::string("infinite"),
+      m.targets.gm_db, l.spectral_radius);
+  return f;
+}
+
+Figure sensitivity_figure(const MarginAnalysis& m, const std::vector<WorstLoop>& loops, const std::string& name,
+                          const std::string& title) {
+  Figure f;
+  f.name = name;
+  f.title = title;
+  const std::vector<double> w = figure_frequencies(m.loop);
+  f.data.columns = {"omega_rad_s"};
+  std::vector<FrequencyResponse> fr;
+  for (const WorstLoop& l : loops) {
+    fr.push_back(frequency_response(m.loop, l.loop.J, l.loop.k_p, l.loop.k_d, w));
+    f.data.add_column(role_column(l.role) + "_S_db");
+  }
+  for (std::size_t i = 0; i < w.size(); ++i) {
+    std::vector<double> row{w[i]};
+    for (const FrequencyResponse& x : fr) row.push_back(x.sensitivity_db[i]);
+    f.data.rows.push_back(row);
+  }
+  Panel p;
+  p.xlabel = "omega [rad/s]";
+  p.ylabel = "|S| = |1/(1 + L)| [dB]";
+  p.logscale_x = true;
+  p.key = "outside right top";
+  for (std::size_t k = 0; k < loops.size(); ++k) {
+    Series c{loop_title(loops[k]), kColors[k % 8], 0, 1 + static_cast<int>(k)};
+    c.line_width = k == 0 ? 2.0 : 1.2;
+    p.series.push_back(c);
+  }
+  const double target_db = 20.0 * std::log10(m.targets.ms);
+  const std::string target = fmt::format("M_s target {:.3g} ({:.2f} dB)", m.targets.ms, target_db);
+  p.lines = {RefLine{target, "#d62728", target_db, false, 1}};
+  if (!loops.empty()) {
+    const LoopMargins& l = loops.front().loop;
+    const std::string text = fmt::format("M_s {:.3f} at {}", l.ms, rad_s(l.w_ms));
+    p.marks.push_back({l.w_ms, 20.0 * std::log10(l.ms), text, kColors[0]});
+  }
+  f.panels.push_back(p);
+  f.height_px = 480;
+  f.caption = fmt::format(
+      "Sensitivity |S(exp(j w T))| in dB; its peak is M_s (target <= {:.3g}, {:.2f} dB): the first loop ({}) has "
+      "M_s = {:.3f}.",
+      m.targets.ms, target_db, loops.empty() ? std::string("none") : loops.front().role,
+      loops.empty() ? 0.0 : loops.front().loop.ms);
   return f;
 }
 

@@ -95,6 +95,19 @@ std::string series_clause(const Figure& f, const Series& s, bool three_d, bool f
                      s.title.empty() ? std::string("notitle") : "title " + q(s.title));
 }
 
+// Each mark: its segment as an arrow without head, its point and text as a label (texts as gnuplot strings).
+std::string marks_script(const std::vector<Mark>& marks) {
+  std::string s;
+  for (const Mark& m : marks) {
+    if (m.segment)
+      s += fmt::format("set arrow from {}, {} to {}, {} nohead lw 2 lc rgb {} front\n", num(m.x0), num(m.y0), num(m.x),
+                       num(m.y), q(m.color));
+    s += fmt::format("set label {} at {}, {} point pt 7 ps 1 lc rgb {} offset 1, 0.6 tc rgb {} front\n", q(m.text),
+                     num(m.x), num(m.y), q(m.color), q(m.color));
+  }
+  return s;
+}
+
 }  // namespace
 
 bool is_valid(const Figure& f, std::string* error) {
@@ -112,6 +125,9 @@ bool is_valid(const Figure& f, std::string* error) {
       return fail(fmt::format("row {} has {} values, the header {} columns", r, f.data.rows[r].size(), nc));
   for (const auto& p : f.panels) {
     if (p.series.empty()) return fail(fmt::format("panel '{}' has no series", p.title));
+    for (const auto& m : p.marks)
+      if (!(std::isfinite(m.x) && std::isfinite(m.y) && std::isfinite(m.x0) && std::isfinite(m.y0)))
+        return fail(fmt::format("mark '{}' is not at a finite point", m.text));
     for (const auto& s : p.series) {
       const bool ok = s.x >= 0 && s.x < nc && s.y >= 0 && s.y < nc && (!p.three_d || (s.z >= 0 && s.z < nc)) &&
                       (s.style != SeriesStyle::band || (s.y2 >= 0 && s.y2 < nc && !p.three_d)) &&
@@ -151,6 +167,7 @@ std::string gnuplot_script(const Figure& f) {
     s += fmt::format("set xlabel {}{}\nset ylabel {}\n", q(p.xlabel), p.xtics.empty() ? "" : " offset 0,-1.2", q(p.ylabel));
     s += fmt::format("set key {} box opaque samplen 2\n", p.key);
     if (p.logscale_y) s += "set logscale y\n";
+    if (p.logscale_x) s += "set logscale x\n";
     const bool heat = std::any_of(p.series.begin(), p.series.end(), [](const Series& x) { return x.style == SeriesStyle::heatmap; });
     if (heat) {
       s += fmt::format("set palette rgbformulae 33,13,10\nset colorbox\nset cblabel {}\n", q(p.cblabel));
@@ -164,6 +181,8 @@ std::string gnuplot_script(const Figure& f) {
       for (std::size_t i = 0; i < p.xtics.size(); ++i) s += fmt::format("{}{} {}", i ? ", " : "", q(p.xtics[i].second), num(p.xtics[i].first));
       s += ")\nset xrange [" + num(p.xtics.front().first - 0.7) + ":" + num(p.xtics.back().first + 0.7) + "]\n";
       s += "set bmargin 6\n";  // room for two-line tic labels and the x label
+    } else if (p.x_min < p.x_max) {
+      s += fmt::format("set xrange [{}:{}]\n", num(p.x_min), num(p.x_max));
     } else {
       s += "set autoscale x\n";
     }
@@ -183,6 +202,7 @@ std::string gnuplot_script(const Figure& f) {
       if (l.vertical)
         s += fmt::format("set arrow from {}, graph 0 to {}, graph 1 nohead lw 1.5 {} lc rgb {}\n", num(l.value), num(l.value),
                          dash_type(l.dash), q(l.color));
+    s += marks_script(p.marks);
     s += "plot ";
     for (std::size_t i = 0; i < p.series.size(); ++i)
       s += (i ? ", \\\n     " : "") + series_clause(f, p.series[i], false, i == 0);
@@ -192,6 +212,7 @@ std::string gnuplot_script(const Figure& f) {
                        dash_type(l.dash), q(l.color), q(l.title));
     }
     s += "\n";
+    if (!p.marks.empty()) s += "unset label\n";  // the next panel starts without this one's labels
   }
   if (n > 1) s += "unset multiplot\n";
   s += "set output\n";

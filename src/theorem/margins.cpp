@@ -1,6 +1,8 @@
 // Sampled-data margins of the linearised loop (see margins.hpp for the loop and the figures).
 #include <deltatune/theorem/margins.hpp>
 
+#include <deltatune/base/check.hpp>
+
 #include "../sim/spread_simulations.hpp"
 
 #include <algorithm>
@@ -401,6 +403,47 @@ LoopMargins loop_margins(const SampledLoop& loop, double J, double k_p, double k
   return analyse_loop(loop, grid, J, k_p, k_d, extra_delay);
 }
 
+std::vector<WorstLoop> worst_loops(const MarginAnalysis& a) {
+  std::vector<WorstLoop> w;
+  if (!a.worst_radius_loop.stable()) w.push_back({"unstable", a.worst_radius_loop});
+  w.push_back({"pm", a.worst_pm_loop});
+  w.push_back({"gm", a.worst_gm_loop});
+  w.push_back({"ms", a.worst_ms_loop});
+  w.push_back({"delay_margin", a.worst_delay_margin_loop});
+  return w;
+}
+
+const LoopMargins& loop_to_show(const MarginAnalysis& a) {
+  return a.worst_radius_loop.stable() ? a.where : a.worst_radius_loop;
+}
+
+FrequencyResponse frequency_response(const SampledLoop& loop, double J, double k_p, double k_d,
+                                     const std::vector<double>& omegas) {
+  FrequencyResponse r;
+  r.omega = omegas;
+  double prev = 0;
+  for (std::size_t i = 0; i < omegas.size(); ++i) {
+    const cd L = loop_at(loop, J, k_p, k_d, omegas[i]);
+    const double arg = std::arg(L) * kRadToDeg;
+    double phase = arg > 0 ? arg - 360.0 : arg;  // (-360, 0] at the first frequency
+    if (i > 0) phase = prev + wrap_deg(arg - prev);
+    prev = phase;
+    r.L.push_back(L);
+    r.mag_db.push_back(20.0 * std::log10(std::abs(L)));
+    r.phase_deg.push_back(phase);
+    r.sensitivity_db.push_back(-20.0 * std::log10(std::abs(1.0 + L)));
+  }
+  return r;
+}
+
+std::vector<double> log_frequencies(const SampledLoop& loop, double w_lo, int n) {
+  DELTATUNE_DEMAND(n >= 2 && w_lo > 0 && w_lo < M_PI / loop.period, "log_frequencies: n >= 2, 0 < w_lo < pi/T");
+  const double w_hi = M_PI / loop.period;
+  std::vector<double> w(n);
+  for (int k = 0; k < n; ++k) w[k] = k + 1 == n ? w_hi : w_lo * std::pow(w_hi / w_lo, static_cast<double>(k) / (n - 1));
+  return w;
+}
+
 SlopeRange incremental_gain_range(double K0, double alpha, double delta, double kmin, double kmax) {
   SlopeRange r;
   const double raw = K0 * std::pow(delta, alpha - 1.0);
@@ -469,7 +512,12 @@ MarginAnalysis analyse_margins(ControllerType type, const Gains& g, double beta_
   a.worst_gm_db = a.worst_pm_deg = a.worst_delay_margin_s = a.worst_disk_alpha = kInf;
   a.worst_ms = a.worst_spectral_radius = a.worst_spectral_radius_extra = -kInf;
   double worst_score = -kInf;
+  bool first = true;
   auto consider = [&](const LoopMargins& m) {
+    if (first) {  // a figure that is infinite on every loop (no gain margin) is "worst" at the first loop
+      a.worst_pm_loop = a.worst_gm_loop = a.worst_ms_loop = a.worst_delay_margin_loop = a.worst_radius_loop = m;
+      first = false;
+    }
     const Scores s = scores(targets, m.pm_deg, m.gm_db, m.ms, m.spectral_radius, m.spectral_radius_extra);
     const std::pair<double, const char*> figs[] = {
         {s.gm, "gm"}, {s.pm, "pm"}, {s.ms, "ms"}, {s.stability, "stability"}, {s.extra, "extra_delay"}};
@@ -479,15 +527,28 @@ MarginAnalysis analyse_margins(ControllerType type, const Gains& g, double beta_
         a.where = m;
         a.binding = name;
       }
-    a.worst_gm_db = std::min(a.worst_gm_db, m.gm_db);
+    if (m.gm_db < a.worst_gm_db) {
+      a.worst_gm_db = m.gm_db;
+      a.worst_gm_loop = m;
+    }
     if (m.pm_deg < a.worst_pm_deg) {
       a.worst_pm_deg = m.pm_deg;
       a.worst_wc = m.wc;
+      a.worst_pm_loop = m;
     }
-    a.worst_delay_margin_s = std::min(a.worst_delay_margin_s, m.delay_margin_s);
-    a.worst_ms = std::max(a.worst_ms, m.ms);
+    if (m.delay_margin_s < a.worst_delay_margin_s) {
+      a.worst_delay_margin_s = m.delay_margin_s;
+      a.worst_delay_margin_loop = m;
+    }
+    if (m.ms > a.worst_ms) {
+      a.worst_ms = m.ms;
+      a.worst_ms_loop = m;
+    }
     a.worst_disk_alpha = std::min(a.worst_disk_alpha, m.disk_alpha);
-    a.worst_spectral_radius = std::max(a.worst_spectral_radius, m.spectral_radius);
+    if (m.spectral_radius > a.worst_spectral_radius) {
+      a.worst_spectral_radius = m.spectral_radius;
+      a.worst_radius_loop = m;
+    }
     a.worst_spectral_radius_extra = std::max(a.worst_spectral_radius_extra, m.spectral_radius_extra);
   };
   for (const LoopMargins& m : a.operating_point) consider(m);

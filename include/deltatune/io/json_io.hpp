@@ -9,6 +9,7 @@
 #include <deltatune/fit/fit.hpp>
 #include <deltatune/robot/delta_model.hpp>
 #include <deltatune/sim/simulator.hpp>
+#include <deltatune/theorem/margins_job.hpp>
 #include <deltatune/tune/tune_job.hpp>
 #include <deltatune/tune/tune_rounds.hpp>
 
@@ -77,5 +78,19 @@ struct FalsifyJsonCommand {
 /// may be null.
 Json falsify_json(const FalsifyJsonCommand& command, const FalsifyTarget& t, const FalsifyResult& r,
                   const FalsifyResult* baseline, const SampleStatistics* samples);
+
+// ---- margins (frequency response)
+
+/// One loop's margins, every frequency in rad/s (null for an infinite figure: no crossing below pi/T).
+Json margins_loop_json(const LoopMargins& l);
+/// What `margins --json` states beside the result: the command line's inputs.
+struct MarginsJsonCommand {
+  std::string problem, problem_file, gains_file;
+  ControllerType controller = ControllerType::npdsmc;
+};
+/// `margins --json` (schema deltatune-margins/1): the loop, the box, the targets, the operating point, the worst
+/// loop of each margin (the unstable loop first when there is one), the loop the figures draw, the worst figures
+/// and the verdict.
+Json margins_command_json(const MarginsJsonCommand& command, const MarginsJobResult& r);
 
 }  // namespace deltatune

@@ -1,18 +1,44 @@
 #pragma once
-// Figures of the sampled-data margins (docs/design.md §11) for the certify and tune reports: the Nyquist curve of
-// the binding loop with the -1 point, the unit circle and the M_s target circle; and the delay sweep, RMSE
-// against delay per scenario beside the predicted first unstable delay.
+// Figures of the sampled-data margins (docs/design.md §11) for the certify, tune and margins reports: the Nyquist
+// curve with the -1 point, the unit circle, the M_s target circle and frequency marks; the Bode plot of one loop
+// with its crossover, PM and GM marked; |S| with M_s and its target; and the delay sweep, RMSE against delay per
+// scenario beside the predicted first unstable delay. Every CSV starts with the column omega_rad_s (the delay
+// sweep's with delay_periods) and holds numbers only.
 
 #include <deltatune/report/plot.hpp>
 #include <deltatune/theorem/margins.hpp>
 
 #include <string>
+#include <vector>
 
 namespace deltatune::report {
 
-/// L(exp(j w T)) of the analysis' binding loop, from the gain crossover region out to the Nyquist frequency (|L| <= 4),
-/// with the unit circle, the circle |1 + L| = 1/M_s target around -1 the curve must stay outside, and the -1 point.
+/// The frequencies the margin figures draw [rad/s]: n log-spaced from 1e-3 pi/T to pi/T (log_frequencies); with
+/// the backward difference the last, where L = 0, is left out.
+std::vector<double> figure_frequencies(const SampledLoop& loop, int n = 601);
+
+/// The loops of `loops` with distinct (J, k_p, k_d), in order; the roles of a loop listed twice joined by '+'.
+std::vector<WorstLoop> distinct_loops(const std::vector<WorstLoop>& loops);
+
+/// L(exp(j w T)) of each loop (the first drawn boldest, with labelled frequencies: the decades in view and its
+/// w_c), the unit circle, the circle |1 + L| = 1/M_s target around -1 the curve must stay outside, and -1. The view
+/// holds the part of the curves with |L| <= 4; the CSV has every point: omega_rad_s, then ROLE_re_L and ROLE_im_L
+/// of each loop, then the circles' points (parameterised by the row).
+Figure nyquist_figure(const MarginAnalysis& m, const std::vector<WorstLoop>& loops, const std::string& name,
+                      const std::string& title);
+/// The Nyquist figure of the certify and tune reports: loop_to_show first (the least stable loop when one is
+/// unstable), then the binding loop when it is another.
 Figure nyquist_figure(const MarginAnalysis& m, const std::string& name, const std::string& title);
+
+/// Bode plot of one loop of the analysis: |L| [dB] and the unwrapped angle of L [deg] against omega [rad/s] on a log
+/// axis, in two panels, with w_c, the PM (a bar from the -180 deg line up to the phase at w_c) and the GM (a bar
+/// from 0 dB to |L| at the phase crossover) marked and labelled. CSV: omega_rad_s, mag_db, phase_deg, re, im.
+Figure bode_figure(const MarginAnalysis& m, const LoopMargins& l, const std::string& name, const std::string& title);
+
+/// |S| = |1/(1 + L)| [dB] of each loop against omega [rad/s] (log axis), the M_s target as a line and the first
+/// loop's peak M_s marked. CSV: omega_rad_s, then ROLE_S_db of each loop.
+Figure sensitivity_figure(const MarginAnalysis& m, const std::vector<WorstLoop>& loops, const std::string& name,
+                          const std::string& title);
 
 /// RMSE [mm] against delay [periods] per scenario of a sweep, with the required and the predicted delays marked.
 Figure delay_sweep_figure(const DelaySweep& sw, const std::string& name, const std::string& title);

@@ -55,6 +55,16 @@ struct RefLine {
   int dash = 1;
 };
 
+/// A labelled point in a panel's data coordinates (a crossover, a margin, a frequency on a Nyquist curve),
+/// optionally with a segment drawn to it from (x0, y0) (the PM and GM bars of a Bode plot). No legend entry.
+struct Mark {
+  double x = 0, y = 0;
+  std::string text;                ///< written beside the point
+  std::string color = "#000000";
+  bool segment = false;            ///< also a line from (x0, y0) to (x, y)
+  double x0 = 0, y0 = 0;
+};
+
 /// One plot area. Several panels of a figure are stacked vertically (gnuplot multiplot).
 struct Panel {
   std::string title;                       ///< panel title (a single-panel figure uses the figure title instead)
@@ -62,12 +72,15 @@ struct Panel {
   std::vector<Series> series;
   std::vector<RefLine> lines;
   std::vector<std::pair<double, std::string>> xtics;  ///< text labels at x positions (bar charts); empty = numeric
+  std::vector<Mark> marks;
   bool logscale_y = false;
+  bool logscale_x = false;
   bool three_d = false;                    ///< splot with x, y, z columns
   bool equal_scale = false;                ///< same scale on x and y (a path in a plane)
   std::string key = "top right";           ///< gnuplot `set key` position
   double box_width = 0;                    ///< boxes: width in x units (a histogram's bin); 0 = 0.6 of the spacing
   double y_min = 0, y_max = 0;             ///< fixed y range when y_min < y_max; else autoscaled
+  double x_min = 0, x_max = 0;             ///< fixed x range when x_min < x_max (and no xtics); else autoscaled
   std::string cblabel;                     ///< heatmap: the colour bar's label, with its unit
   double cb_min = 0, cb_max = 0;           ///< heatmap: fixed colour range when cb_min < cb_max
 };

@@ -113,6 +113,9 @@ struct MarginAnalysis {
   /// The loop of the binding figure (the one with the least margin relative to its target).
   LoopMargins where;
   std::string binding;                ///< "gm", "pm", "ms", "stability" or "extra_delay"
+  /// The loop where each worst figure was found (the first loop of the search with that value; the operating point
+  /// counts): the worst PM, GM, M_s, delay margin and the largest spectral radius.
+  LoopMargins worst_pm_loop, worst_gm_loop, worst_ms_loop, worst_delay_margin_loop, worst_radius_loop;
   std::optional<ChatterPrediction> chatter;
   bool holds = false;                 ///< every target met by the worst case, and stable
   std::vector<std::string> failures;  ///< one line per target missed
@@ -133,6 +136,40 @@ SlopeRange incremental_gain_range(double K0, double alpha, double delta, double 
 /// Runs the analysis for a law and its SI gains, with J in [beta_1, beta_2].
 MarginAnalysis analyse_margins(ControllerType type, const Gains& si, double beta_1, double beta_2,
                                const SampledLoop& loop, const MarginTargets& targets, const MarginSearch& search);
+
+/// One loop of an analysis with what it is the worst of: "unstable" (the largest spectral radius, when >= 1),
+/// "pm", "gm", "ms" or "delay_margin".
+struct WorstLoop {
+  std::string role;
+  LoopMargins loop;
+};
+
+/// The worst loop of each margin, the unstable loop first when there is one (spectral radius >= 1 at the plant's
+/// delay), then PM, GM, M_s and delay margin. A loop worst in several figures is listed once per figure.
+std::vector<WorstLoop> worst_loops(const MarginAnalysis& a);
+
+/// The loop the figures draw first: the least stable loop when one is unstable (spectral radius >= 1), else the
+/// binding loop `where`. (A loop that is unstable outright tells more than the figure that binds, e.g. an M_s.)
+const LoopMargins& loop_to_show(const MarginAnalysis& a);
+
+/// The frequency response of one loop on a grid of frequencies, for Bode, sensitivity and Nyquist views:
+///   L[i]              = loop_response(loop, J, k_p, k_d, omega[i])   (L(exp(j w T)), see the top of this file)
+///   mag_db[i]         = 20 log10 |L[i]| [dB] (-inf where L = 0: z = -1 with the backward difference)
+///   phase_deg[i]      = arg L[i] [deg], unwrapped along the grid (steps of at most 180 deg), phase_deg[0] in (-360, 0]
+///   sensitivity_db[i] = 20 log10 |1 / (1 + L[i])| [dB]
+/// So PM = 180 + phase_deg (mod 360) where mag_db crosses 0, GM = -mag_db where phase_deg crosses -180 (mod 360), and
+/// M_s = 10^(max sensitivity_db / 20), to the grid's resolution.
+struct FrequencyResponse {
+  std::vector<double> omega;  ///< [rad/s], as given
+  std::vector<std::complex<double>> L;
+  std::vector<double> mag_db, phase_deg, sensitivity_db;
+};
+/// omegas: increasing, in (0, pi/T]. The phase unwraps correctly when L turns less than 180 deg between neighbours.
+FrequencyResponse frequency_response(const SampledLoop& loop, double J, double k_p, double k_d,
+                                     const std::vector<double>& omegas);
+
+/// n >= 2 log-spaced frequencies from w_lo to the Nyquist frequency pi/T (the last exactly pi/T), 0 < w_lo < pi/T.
+std::vector<double> log_frequencies(const SampledLoop& loop, double w_lo, int n);
 
 /// Graded constraints for the tuner, each <= 0 when met and about [-1, 1] in scale:
 ///   (pm_target - pm) / pm_target, (gm_target - gm) / max(gm_target, 1), (ms - ms_target) / ms_target,
