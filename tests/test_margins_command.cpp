@@ -194,9 +194,13 @@ TEST_CASE("margins figures: Bode, |S| and Nyquist CSVs have an omega column and 
   std::vector<std::string> h;
   const auto rows = read_numeric_csv(bode.data.to_csv(), &h);
   CHECK(h == std::vector<std::string>{"omega_rad_s", "mag_db", "phase_deg", "re", "im"});
-  REQUIRE(rows.size() > 100);
-  for (const auto& row : rows) {
-    const std::complex<double> L = loop_response(a.loop, l.J, l.k_p, l.k_d, row[0]);
+  // The rows are the figure's frequencies (9 significant digits in the CSV) and L at each.
+  const std::vector<double> w = report::figure_frequencies(a.loop);
+  REQUIRE(rows.size() == w.size());
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const auto& row = rows[i];
+    CHECK(row[0] == Approx(w[i]).epsilon(1e-8));
+    const std::complex<double> L = loop_response(a.loop, l.J, l.k_p, l.k_d, w[i]);
     CHECK(row[3] == Approx(L.real()).epsilon(1e-8).margin(1e-12));
     CHECK(row[4] == Approx(L.imag()).epsilon(1e-8).margin(1e-12));
     CHECK(row[1] == Approx(20 * std::log10(std::abs(L))).epsilon(1e-8).margin(1e-9));

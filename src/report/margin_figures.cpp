@@ -44,11 +44,10 @@ std::string role_column(const std::string& role) {
 }
 
 std::string loop_title(const WorstLoop& l) {
-  return fmt::format("{}: J {:.4g} kg m^2, k_p {:.4g} N m/rad, k_d {:.4g} N m s/rad", l.role, l.loop.J, l.loop.k_p,
-                     l.loop.k_d);
+  return fmt::format("{}: J {:.4g}, k_p {:.4g}, k_d {:.4g}", l.role, l.loop.J, l.loop.k_p, l.loop.k_d);
 }
 
-std::string rad_s(double w) { return fmt::format("{:.3g} rad/s", w); }
+std::string rad_s(double w) { return fmt::format("{:.4g} rad/s", w); }
 
 // The view of a Nyquist figure: the points with |L| <= 4 of every curve, the unit circle and the M_s circle.
 struct View {
@@ -93,11 +92,11 @@ Figure nyquist_figure(const MarginAnalysis& m, const std::vector<WorstLoop>& loo
   p.xlabel = "Re L [-]";
   p.ylabel = "Im L [-]";
   p.equal_scale = true;
-  p.key = "outside right top";
+  p.key = "below";
   const double pad = 0.05 * std::max(v.x1 - v.x0, v.y1 - v.y0);
   p.x_min = v.x0 - pad, p.x_max = v.x1 + pad, p.y_min = v.y0 - pad, p.y_max = v.y1 + pad;
   for (std::size_t k = 0; k < loops.size(); ++k) {
-    Series c{loop_title(loops[k]), kColors[k % 8], 0, 1 + 2 * static_cast<int>(k)};
+    Series c{loop_title(loops[k]), kColors[k % 8], 1 + 2 * static_cast<int>(k), 2 + 2 * static_cast<int>(k)};
     c.line_width = k == 0 ? 2.0 : 1.2;
     p.series.push_back(c);
   }
@@ -124,7 +123,7 @@ Figure nyquist_figure(const MarginAnalysis& m, const std::vector<WorstLoop>& loo
   f.caption = fmt::format(
       "Nyquist curves L(exp(j w T)), 0 < w <= pi/T, delay {} period(s); the first ({}) has its frequencies marked. "
       "Each must pass outside the dashed circle |1 + L| = 1/{:.3g} around -1 (the M_s target) and to the right of "
-      "-1; a curve that encircles -1 is unstable.",
+      "-1; a curve that encircles -1 is unstable. Legend: J [kg m^2], k_p [N m/rad], k_d [N m s/rad].",
       m.loop.delay, loops.empty() ? std::string("none") : loops.front().role, m.targets.ms);
   f.panels.push_back(p);
   f.height_px = 560;
@@ -214,7 +213,7 @@ Figure sensitivity_figure(const MarginAnalysis& m, const std::vector<WorstLoop>&
   p.xlabel = "omega [rad/s]";
   p.ylabel = "|S| = |1/(1 + L)| [dB]";
   p.logscale_x = true;
-  p.key = "outside right top";
+  p.key = "below";
   for (std::size_t k = 0; k < loops.size(); ++k) {
     Series c{loop_title(loops[k]), kColors[k % 8], 0, 1 + static_cast<int>(k)};
     c.line_width = k == 0 ? 2.0 : 1.2;
@@ -232,7 +231,7 @@ Figure sensitivity_figure(const MarginAnalysis& m, const std::vector<WorstLoop>&
   f.height_px = 480;
   f.caption = fmt::format(
       "Sensitivity |S(exp(j w T))| in dB; its peak is M_s (target <= {:.3g}, {:.2f} dB): the first loop ({}) has "
-      "M_s = {:.3f}.",
+      "M_s = {:.3f}. Legend: J [kg m^2], k_p [N m/rad], k_d [N m s/rad].",
       m.targets.ms, target_db, loops.empty() ? std::string("none") : loops.front().role,
       loops.empty() ? 0.0 : loops.front().loop.ms);
   return f;
