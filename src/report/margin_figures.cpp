@@ -57,6 +57,26 @@ struct View {
   }
 };
 
+// The marks of a Nyquist figure: -1, the first curve's gain crossover, and the frequencies 1, 2 and 5 x 10^k in view
+// (|L| <= 4) that lie at least `gap` from every mark before them.
+std::vector<Mark> frequency_marks(const SampledLoop& lp, const LoopMargins& l, const std::vector<double>& w,
+                                  double gap) {
+  std::vector<Mark> marks{{-1.0, 0.0, "-1", "#000000"}};
+  if (l.pm_deg > -180.0) {
+    const std::complex<double> L = loop_response(lp, l.J, l.k_p, l.k_d, l.wc);
+    marks.push_back({L.real(), L.imag(), "w_c " + rad_s(l.wc) + fmt::format(", PM {:.1f} deg", l.pm_deg), "#2ca02c"});
+  }
+  for (double d = std::pow(10.0, std::floor(std::log10(w.front()))); d <= w.back(); d *= 10.0)
+    for (double f : {1.0, 2.0, 5.0}) {
+      if (f * d < w.front() || f * d > w.back()) continue;
+      const std::complex<double> L = loop_response(lp, l.J, l.k_p, l.k_d, f * d);
+      const bool apart = std::all_of(marks.begin(), marks.end(),
+                                     [&](const Mark& k) { return std::hypot(k.x - L.real(), k.y - L.imag()) >= gap; });
+      if (std::abs(L) <= 4.0 && apart) marks.push_back({L.real(), L.imag(), rad_s(f * d), kColors[0]});
+    }
+  return marks;
+}
+
 }  // namespace
 
 Figure nyquist_figure(const MarginAnalysis& m, const std::vector<WorstLoop>& loops, const std::string& name,
@@ -107,26 +127,16 @@ Figure nyquist_figure(const MarginAnalysis& m, const std::vector<WorstLoop>& loo
   ms.dash = 1;
   p.series.push_back(unit);
   p.series.push_back(ms);
-  p.marks.push_back({-1.0, 0.0, "-1", "#000000"});
-  if (!loops.empty()) {  // frequency marks on the first curve: each decade in view, and its gain crossover
-    const LoopMargins& l = loops.front().loop;
-    for (double d = std::pow(10.0, std::ceil(std::log10(w.front()))); d <= w.back(); d *= 10.0) {
-      const std::complex<double> L = loop_response(m.loop, l.J, l.k_p, l.k_d, d);
-      if (std::abs(L) <= 4.0) p.marks.push_back({L.real(), L.imag(), rad_s(d), kColors[0]});
-    }
-    if (l.pm_deg > -180.0) {
-      const std::complex<double> L = loop_response(m.loop, l.J, l.k_p, l.k_d, l.wc);
-      const std::string text = "w_c " + rad_s(l.wc) + fmt::format(", PM {:.1f} deg", l.pm_deg);
-      p.marks.push_back({L.real(), L.imag(), text, "#2ca02c"});
-    }
-  }
+  const double gap = 0.06 * std::max(v.x1 - v.x0, v.y1 - v.y0);
+  if (!loops.empty()) p.marks = frequency_marks(m.loop, loops.front().loop, w, gap);
+  else p.marks = {Mark{-1.0, 0.0, "-1", "#000000"}};
   f.caption = fmt::format(
       "Nyquist curves L(exp(j w T)), 0 < w <= pi/T, delay {} period(s); the first ({}) has its frequencies marked. "
       "Each must pass outside the dashed circle |1 + L| = 1/{:.3g} around -1 (the M_s target) and to the right of "
       "-1; a curve that encircles -1 is unstable. Legend: J [kg m^2], k_p [N m/rad], k_d [N m s/rad].",
       m.loop.delay, loops.empty() ? std::string("none") : loops.front().role, m.targets.ms);
   f.panels.push_back(p);
-  f.height_px = 560;
+  f.height_px = 640;
   return f;
 }
 
