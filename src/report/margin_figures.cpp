@@ -173,6 +173,7 @@ Figure bode_figure(const MarginAnalysis& m, const LoopMargins& l, const std::str
   ph.ylabel = "angle L [deg]";
   ph.series = {Series{"angle L (unwrapped)", kColors[0], 0, 2}};
   ph.lines.clear();
+  ph.key = "bottom left";
   if (l.pm_deg > -180.0) {
     // The phase at w_c on the unwrapped curve, and the -180 deg line (mod 360) the PM is measured from.
     const double a = std::arg(loop_response(m.loop, l.J, l.k_p, l.k_d, l.wc)) * 180.0 / M_PI;
@@ -186,8 +187,9 @@ Figure bode_figure(const MarginAnalysis& m, const LoopMargins& l, const std::str
   }
   if (std::isfinite(l.gm_db) && l.w_gm > 0) {
     const double at = -20.0 * std::log10(l.gm_factor);  // |L| at the phase crossover [dB]
-    mag.marks.push_back({l.w_gm, at, fmt::format("GM {:.2f} dB at {}", l.gm_db, rad_s(l.w_gm)), "#d62728", true, l.w_gm,
-                         0.0});
+    const std::string text = fmt::format("GM {:.2f} dB{} at {}", l.gm_db, l.gm_factor < 1 ? " (gain decrease)" : "",
+                                         rad_s(l.w_gm));
+    mag.marks.push_back({l.w_gm, at, text, "#d62728", true, l.w_gm, 0.0});
     mag.lines.push_back(RefLine{"phase crossover " + rad_s(l.w_gm), "#d62728", l.w_gm, true, 1});
   }
   f.panels = {mag, ph};
