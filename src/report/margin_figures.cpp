@@ -187,8 +187,8 @@ Figure bode_figure(const MarginAnalysis& m, const LoopMargins& l, const std::str
   }
   if (std::isfinite(l.gm_db) && l.w_gm > 0) {
     const double at = -20.0 * std::log10(l.gm_factor);  // |L| at the phase crossover [dB]
-    const std::string text = fmt::format("GM {:.2f} dB{} at {}", l.gm_db, l.gm_factor < 1 ? " (gain decrease)" : "",
-                                         rad_s(l.w_gm));
+    // The frequency is in the legend (the phase crossover's line): a label right of a point near pi/T is cut off.
+    const std::string text = fmt::format("GM {:.2f} dB{}", l.gm_db, l.gm_factor < 1 ? " (decrease)" : "");
     mag.marks.push_back({l.w_gm, at, text, "#d62728", true, l.w_gm, 0.0});
     mag.lines.push_back(RefLine{"phase crossover " + rad_s(l.w_gm), "#d62728", l.w_gm, true, 1});
   }
