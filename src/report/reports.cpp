@@ -27,10 +27,11 @@ int auto_stride(std::size_t n, std::size_t max_points) {
 // ---------------------------------------------------------------------------------------------------------------
 // simulate / compare
 
-Document run_report(const RunReportInput& in) {
-  if (!in.setup) throw std::invalid_argument("run_report: no problem setup");
-  const ProblemSetup& setup = *in.setup;
-  std::size_t n = 0;
+namespace {
+
+/// One curve per run (its trace, its law's colour); n is the longest trace's sample count.
+std::vector<Curve> run_curves(const RunReportInput& in, std::size_t& n) {
+  n = 0;
   std::vector<Curve> curves;
   for (std::size_t i = 0; i < in.runs.size(); ++i) {
     const auto& r = in.runs[i];
@@ -38,13 +39,10 @@ Document run_report(const RunReportInput& in) {
     n = std::max(n, r.result.trace->t.size());
     curves.push_back({r.label, series_color(r.label, static_cast<int>(i)), &*r.result.trace});
   }
-  const int k = in.stride > 0 ? in.stride : auto_stride(n);
-  const std::string where = fmt::format("{}, scenario {}", setup.problem.name, in.scenario);
+  return curves;
+}
 
-  Document doc;
-  doc.title = fmt::format("deltatune {}: {}", in.command, where);
-  doc.command = in.command_line;
-
+void runs_section(Document& doc, const RunReportInput& in, const ProblemSetup& setup) {
   Section& runs = doc.add_section("Runs");
   runs.paragraph(fmt::format("Problem {} ({}), scenario {}. {}", setup.problem.name, setup.problem.path, in.scenario,
                              trajectory_text(setup)));
@@ -54,116 +52,145 @@ Document run_report(const RunReportInput& in) {
                                 r.result.steps, r.result.end_time));
   items.insert(items.end(), in.notes.begin(), in.notes.end());
   runs.list(items);
+}
 
+void results_section(Document& doc, const RunReportInput& in) {
   Section& res = doc.add_section("Results");
   res.table(metrics_table(in.runs));
   std::vector<std::string> lines;
   if (in.runs.size() == 1) lines.push_back(metrics_line(in.runs.front().result.metrics));
   lines.insert(lines.end(), in.result_lines.begin(), in.result_lines.end());
   for (const auto& l : lines) res.paragraph(l);
+}
 
+void error_section(Document& doc, const std::vector<Curve>& curves, int k, const std::string& where, double period) {
   Section& err = doc.add_section("Tracking error");
   err.paragraph("Cartesian tracking error e = x_d - x of the end effector, one figure per axis as in the paper's Figs. 3-5 "
-                "(case 1) and 9-11 (case 2). " + stride_text(k, setup.problem.sim.period));
+                "(case 1) and 9-11 (case 2). " + stride_text(k, period));
   for (int a = 0; a < 3; ++a)
     err.figure(error_figure(curves, a, k, where, "error_" + axis_name(a),
                             fmt::format("e_{} in mm against time, one curve per controller", axis_name(a))));
+}
 
-  const int w = envelope_window(n, setup.problem.sim.period);
-  {
-    Section& tq = doc.add_section("Joint torques");
-    tq.paragraph(fmt::format("Joint-side torques tau_i (after the gearbox), as in the paper's Figs. 6-8; the plant saturates at "
-                             "+-{} N m. {}",
-                             setup.problem.scenario(in.scenario).plant.torque_limit, window_text(w, setup.problem.sim.period)));
-    tq.figure(envelope_figure("torques", "Joint torques, " + where,
-                              "tau_1, tau_2, tau_3 in N m against time, one colour per controller: window mean (line) and min-max (band)",
-                              curves, "tau", "N m", "Nm", [](const Trace& tr, std::size_t i) -> const Vec3& { return tr.tau[i]; }, w));
+void torque_section(Document& doc, const RunReportInput& in, const ProblemSetup& setup, const std::vector<Curve>& curves,
+                    int w, const std::string& where) {
+  Section& tq = doc.add_section("Joint torques");
+  tq.paragraph(fmt::format("Joint-side torques tau_i (after the gearbox), as in the paper's Figs. 6-8; the plant saturates at "
+                           "+-{} N m. {}",
+                           setup.problem.scenario(in.scenario).plant.torque_limit, window_text(w, setup.problem.sim.period)));
+  tq.figure(envelope_figure("torques", "Joint torques, " + where,
+                            "tau_1, tau_2, tau_3 in N m against time, one colour per controller: window mean (line) and min-max (band)",
+                            curves, "tau", "N m", "Nm", [](const Trace& tr, std::size_t i) -> const Vec3& { return tr.tau[i]; }, w));
+}
+
+/// The desired path's columns first ("desired_x_mm", ...), then each run's actual position; ca[c] holds run c's
+/// x, y, z column indices.
+std::pair<Figure, std::vector<std::vector<int>>> path_figure(const std::vector<Curve>& curves, int k,
+                                                             const std::string& name) {
+  const Trace* longest = curves.empty() ? nullptr : longest_trace(curves);
+  std::vector<std::pair<std::string, Quantity>> qs, qd;
+  for (int a = 0; a < 3; ++a) {
+    qs.push_back({axis_name(a) + "_mm", [a](const Trace& tr, std::size_t i) { return 1e3 * tr.x[i][a]; }});
+    qd.push_back({axis_name(a) + "_mm", [a](const Trace& tr, std::size_t i) { return 1e3 * tr.x_d[i][a]; }});
   }
+  std::vector<std::vector<int>> cd, ca;
+  DataTable t = time_table({{"desired", kDesiredColor, longest}}, qd, k, cd);
+  DataTable ta = time_table(curves, qs, k, ca);
+  for (std::size_t c = 1; c < ta.columns.size(); ++c) t.columns.push_back(ta.columns[c]);
+  for (std::size_t r = 0; r < t.rows.size(); ++r) t.rows[r].insert(t.rows[r].end(), ta.rows[r].begin() + 1, ta.rows[r].end());
+  for (auto& v : ca)
+    for (int& i : v) i += 3;
+  Figure f;
+  f.name = name;
+  f.data = std::move(t);
+  return {std::move(f), ca};
+}
 
-  {
-    Section& ps = doc.add_section("Path");
-    double worst = 0;
-    for (const auto& r : in.runs) worst = std::max(worst, r.result.metrics.max_error);
-    ps.paragraph(fmt::format("Desired path x_d (black, dashed) and the actual end-effector path x of each controller (largest "
-                             "error {:.3f} mm).{}",
-                             1e3 * worst,
-                             worst < 1e-3 ? " The errors are below a millimetre, so the curves lie on top of each other at this "
-                                            "scale: the error figures above show the difference."
-                                          : ""));
-    std::vector<Curve> with_desired;
-    const Trace* longest = curves.empty() ? nullptr : curves.front().trace;
-    for (const auto& c : curves)
-      if (c.trace->t.size() > longest->t.size()) longest = c.trace;
-    std::vector<std::pair<std::string, Quantity>> qs;
-    for (int a = 0; a < 3; ++a)
-      qs.push_back({axis_name(a) + "_mm", [a](const Trace& tr, std::size_t i) { return 1e3 * tr.x[i][a]; }});
-    std::vector<std::pair<std::string, Quantity>> qd;
-    for (int a = 0; a < 3; ++a)
-      qd.push_back({axis_name(a) + "_mm", [a](const Trace& tr, std::size_t i) { return 1e3 * tr.x_d[i][a]; }});
-    // Desired columns first ("desired_x_mm", ...), then each controller's actual position.
-    auto make = [&](const std::string& name) {
-      std::vector<std::vector<int>> cd, ca;
-      DataTable t = time_table({{"desired", kDesiredColor, longest}}, qd, k, cd);
-      DataTable ta = time_table(curves, qs, k, ca);
-      for (std::size_t c = 1; c < ta.columns.size(); ++c) t.columns.push_back(ta.columns[c]);
-      for (std::size_t r = 0; r < t.rows.size(); ++r) t.rows[r].insert(t.rows[r].end(), ta.rows[r].begin() + 1, ta.rows[r].end());
-      for (auto& v : ca)
-        for (int& i : v) i += 3;
-      Figure f;
-      f.name = name;
-      f.data = std::move(t);
-      return std::make_pair(std::move(f), ca);
-    };
-    {
-      auto [f, ca] = make("path_3d");
-      f.title = "End-effector path in 3D, " + where;
-      f.caption = "x, y, z in mm (world frame, z up), desired and actual";
-      Panel p;
-      p.three_d = true;
-      p.equal_scale = true;
-      p.xlabel = "x [mm]";
-      p.ylabel = "y [mm]";
-      p.zlabel = "z [mm]";
-      for (std::size_t c = 0; c < curves.size(); ++c) {
-        Series s = line(curves[c].label + " (actual)", curves[c].color, ca[c][0], ca[c][1], 1.5);
-        s.z = ca[c][2];
-        p.series.push_back(s);
-      }
-      Series d = line("desired", kDesiredColor, 1, 2, 1.5, 1);
-      d.z = 3;
-      p.series.push_back(d);
-      p.key = "top left";
-      f.panels.push_back(p);
-      f.height_px = 560;
-      ps.figure(f);
-    }
-    {
-      auto [f, ca] = make("path_xz");
-      f.title = "End-effector path in the x-z plane, " + where;
-      f.caption = "z against x in mm, equal scales, desired and actual";
-      Panel p;
-      p.equal_scale = true;
-      p.xlabel = "x [mm]";
-      p.ylabel = "z [mm]";
-      for (std::size_t c = 0; c < curves.size(); ++c)
-        p.series.push_back(line(curves[c].label + " (actual)", curves[c].color, ca[c][0], ca[c][2], 1.5));
-      p.series.push_back(line("desired", kDesiredColor, 1, 3, 1.5, 1));
-      p.key = "outside right top";
-      f.panels.push_back(p);
-      f.height_px = 460;
-      ps.figure(f);
-    }
+Figure path_3d_figure(const std::vector<Curve>& curves, int k, const std::string& where) {
+  auto [f, ca] = path_figure(curves, k, "path_3d");
+  f.title = "End-effector path in 3D, " + where;
+  f.caption = "x, y, z in mm (world frame, z up), desired and actual";
+  Panel p;
+  p.three_d = true;
+  p.equal_scale = true;
+  p.xlabel = "x [mm]";
+  p.ylabel = "y [mm]";
+  p.zlabel = "z [mm]";
+  for (std::size_t c = 0; c < curves.size(); ++c) {
+    Series s = line(curves[c].label + " (actual)", curves[c].color, ca[c][0], ca[c][1], 1.5);
+    s.z = ca[c][2];
+    p.series.push_back(s);
   }
+  Series d = line("desired", kDesiredColor, 1, 2, 1.5, 1);
+  d.z = 3;
+  p.series.push_back(d);
+  p.key = "top left";
+  f.panels.push_back(p);
+  f.height_px = 560;
+  return f;
+}
 
-  {
-    Section& ss = doc.add_section("Sliding variable");
-    ss.paragraph("s = q~' + lambda q~ per joint (the argument of the switching term of (10)), with each controller's own lambda. " +
-                 window_text(w, setup.problem.sim.period));
-    ss.figure(envelope_figure("sliding", "Sliding variable s, " + where,
-                              "s_1, s_2, s_3 in rad/s against time, one colour per controller: window mean (line) and min-max (band)",
-                              curves, "s", "rad/s", "radps", [](const Trace& tr, std::size_t i) -> const Vec3& { return tr.s[i]; }, w));
-  }
+Figure path_xz_figure(const std::vector<Curve>& curves, int k, const std::string& where) {
+  auto [f, ca] = path_figure(curves, k, "path_xz");
+  f.title = "End-effector path in the x-z plane, " + where;
+  f.caption = "z against x in mm, equal scales, desired and actual";
+  Panel p;
+  p.equal_scale = true;
+  p.xlabel = "x [mm]";
+  p.ylabel = "z [mm]";
+  for (std::size_t c = 0; c < curves.size(); ++c)
+    p.series.push_back(line(curves[c].label + " (actual)", curves[c].color, ca[c][0], ca[c][2], 1.5));
+  p.series.push_back(line("desired", kDesiredColor, 1, 3, 1.5, 1));
+  p.key = "outside right top";
+  f.panels.push_back(p);
+  f.height_px = 460;
+  return f;
+}
 
+void path_section(Document& doc, const RunReportInput& in, const std::vector<Curve>& curves, int k, const std::string& where) {
+  Section& ps = doc.add_section("Path");
+  double worst = 0;
+  for (const auto& r : in.runs) worst = std::max(worst, r.result.metrics.max_error);
+  ps.paragraph(fmt::format("Desired path x_d (black, dashed) and the actual end-effector path x of each controller (largest "
+                           "error {:.3f} mm).{}",
+                           1e3 * worst,
+                           worst < 1e-3 ? " The errors are below a millimetre, so the curves lie on top of each other at this "
+                                          "scale: the error figures above show the difference."
+                                        : ""));
+  ps.figure(path_3d_figure(curves, k, where));
+  ps.figure(path_xz_figure(curves, k, where));
+}
+
+void sliding_section(Document& doc, const std::vector<Curve>& curves, int w, const std::string& where, double period) {
+  Section& ss = doc.add_section("Sliding variable");
+  ss.paragraph("s = q~' + lambda q~ per joint (the argument of the switching term of (10)), with each controller's own lambda. " +
+               window_text(w, period));
+  ss.figure(envelope_figure("sliding", "Sliding variable s, " + where,
+                            "s_1, s_2, s_3 in rad/s against time, one colour per controller: window mean (line) and min-max (band)",
+                            curves, "s", "rad/s", "radps", [](const Trace& tr, std::size_t i) -> const Vec3& { return tr.s[i]; }, w));
+}
+
+}  // namespace
+
+Document run_report(const RunReportInput& in) {
+  if (!in.setup) throw std::invalid_argument("run_report: no problem setup");
+  const ProblemSetup& setup = *in.setup;
+  std::size_t n = 0;
+  const std::vector<Curve> curves = run_curves(in, n);
+  const int k = in.stride > 0 ? in.stride : auto_stride(n);
+  const std::string where = fmt::format("{}, scenario {}", setup.problem.name, in.scenario);
+  const double period = setup.problem.sim.period;
+  const int w = envelope_window(n, period);
+
+  Document doc;
+  doc.title = fmt::format("deltatune {}: {}", in.command, where);
+  doc.command = in.command_line;
+  runs_section(doc, in, setup);
+  results_section(doc, in);
+  error_section(doc, curves, k, where, period);
+  torque_section(doc, in, setup, curves, w, where);
+  path_section(doc, in, curves, k, where);
+  sliding_section(doc, curves, w, where, period);
   doc.add_section("Files").list(
       {"index.html and report.md: this report (the same content).",
        "metrics.csv: the table above.",
