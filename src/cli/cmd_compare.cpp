@@ -104,44 +104,14 @@ int cmd_compare_readings(const std::string& problem_path, const std::string& sce
   const bool paper_complete = pres[0] && pres[1] && pres[2];
 
   if (as_json) {
-    json j{{"problem", setup.problem.name},
-           {"problem_file", problem_path},
-           {"scenario", sc.name},
-           {"delay_steps", sc.plant.delay_steps},
-           {"delay_kind", to_string(sc.plant.delay_kind)},
-           {"units", {{"rmse", "m"}, {"peak_torque", "N m"}, {"chattering", "N m"}}},
-           {"readings", json::array()}};
-    for (const Row& row : rows) {
-      json r{{"name", row.reading->name}, {"gains", row.reading->files}, {"controllers", json::array()}};
-      for (const auto& run : row.runs) {
-        const Metrics& m = run.result.metrics;
-        r["controllers"].push_back({{"name", to_string(run.type)},
-                                    {"gains_file", run.gains_path},
-                                    {"status", to_string(run.result.status)},
-                                    {"rmse_x", m.rmse_x},
-                                    {"rmse_y", m.rmse_y},
-                                    {"rmse_z", m.rmse_z},
-                                    {"rmse", m.rmse},
-                                    {"peak_torque", m.peak_torque},
-                                    {"chattering", m.chattering}});
-      }
-      r["ranking"] = all_ok(row.runs) ? json(ranking(rmse3(row.runs))) : json(nullptr);
-      j["readings"].push_back(r);
-    }
-    if (paper) {
-      json pj{{"source", paper->source}, {"controllers", json::array()}};
-      for (const auto& [type, res] : paper->laws) {
-        json c{{"name", to_string(type)}, {"rmse", res.rmse}};
-        if (res.rmse_x) c["rmse_x"] = *res.rmse_x;
-        if (res.rmse_y) c["rmse_y"] = *res.rmse_y;
-        if (res.rmse_z) c["rmse_z"] = *res.rmse_z;
-        pj["controllers"].push_back(c);
-      }
-      pj["ranking"] = paper_complete ? json(ranking({pres[0]->rmse, pres[1]->rmse, pres[2]->rmse})) : json(nullptr);
-      j["paper_results"] = pj;
-    } else {
-      j["paper_results"] = nullptr;
-    }
+    std::vector<CompareReadingJson> rj;
+    for (const Row& row : rows)
+      rj.push_back({row.reading->name, row.reading->files, row.runs,
+                    all_ok(row.runs) ? std::optional<std::string>(ranking(rmse3(row.runs))) : std::nullopt});
+    const std::optional<std::string> paper_ranking =
+        paper_complete ? std::optional<std::string>(ranking({pres[0]->rmse, pres[1]->rmse, pres[2]->rmse}))
+                       : std::nullopt;
+    const json j = compare_readings_json(setup.problem.name, problem_path, sc, rj, paper, paper_ranking);
     fmt::print("{}\n", j.dump(2));
     return 0;
   }
@@ -228,21 +198,7 @@ int cmd_compare(const std::string& problem_path, const std::string& scenario_nam
   };
 
   if (as_json) {
-    json j{{"problem", setup.problem.name}, {"scenario", sc.name}, {"controllers", json::array()}};
-    for (const auto& r : runs) {
-      const Metrics& m = r.result.metrics;
-      j["controllers"].push_back({{"name", to_string(r.type)},
-                                  {"gains_file", r.gains_path},
-                                  {"feedforward", feedforward_json(r.feedforward)},
-                                  {"status", to_string(r.result.status)},
-                                  {"rmse_x", m.rmse_x},
-                                  {"rmse_y", m.rmse_y},
-                                  {"rmse_z", m.rmse_z},
-                                  {"rmse", m.rmse},
-                                  {"peak_torque", m.peak_torque},
-                                  {"rms_torque", m.rms_torque},
-                                  {"chattering", m.chattering}});
-    }
+    const json j = compare_json(setup.problem.name, sc.name, runs);
     fmt::print("{}\n", j.dump(2));
     write_report();
     return 0;
@@ -307,27 +263,9 @@ int cmd_compare_tuned(const std::string& problem_path, const std::string& scenar
   }
   if (!cli_cluster().leader()) return 0;  // an MPI worker: the tunes are done, rank 0 prints and writes
   if (as_json) {
-    json j{{"problem", setup.problem.name},
-           {"scenario", sc.name},
-           {"tuned", true},
-           {"seed", seed},
-           {"controllers", json::array()}};
-    for (std::size_t i = 0; i < runs.size(); ++i) {
-      const Metrics& m = runs[i].result.metrics;
-      const TuneSummary& ts = tunes[i].summary;
-      j["controllers"].push_back({{"name", to_string(runs[i].type)},
-                                  {"status", to_string(runs[i].result.status)},
-                                  {"feasible", ts.feasible},
-                                  {"evaluations", ts.evaluations},
-                                  {"rmse_x", m.rmse_x},
-                                  {"rmse_y", m.rmse_y},
-                                  {"rmse_z", m.rmse_z},
-                                  {"rmse", m.rmse},
-                                  {"peak_torque", m.peak_torque},
-                                  {"rms_torque", m.rms_torque},
-                                  {"chattering", m.chattering},
-                                  {"gains_si", gains_json(ts.best)}});
-    }
+    std::vector<TuneSummary> summaries;
+    for (const TuneJobResult& tr : tunes) summaries.push_back(tr.summary);
+    const json j = compare_tuned_json(setup.problem.name, sc.name, seed, runs, summaries);
     fmt::print("{}\n", j.dump(2));
     write_report();
     return 0;

@@ -59,17 +59,7 @@ int cmd_model(const std::string& problem_path, const std::string& q_s, const std
   if (st == KinStatus::unreachable || st == KinStatus::parallel_singular)
     throw InputError(
         fmt::format("--q: the model is not defined at q = ({}, {}, {}) rad: {}", q[0], q[1], q[2], to_string(st)));
-  json j{
-      {"q", vec_json(q)},
-      {"qdot", vec_json(qd)},
-      {"status", to_string(st)},
-      {"x", vec_json(d.x)},
-      {"J", mat_json(d.J)},
-      {"Jdot", mat_json(d.Jdot)},
-      {"M", mat_json(d.M)},
-      {"C", mat_json(d.C)},
-      {"G", vec_json(d.G)},
-      {"units", {{"x", "m"}, {"J", "m/rad"}, {"Jdot", "m/(rad s)"}, {"M", "kg m^2"}, {"C", "kg m^2/s"}, {"G", "N m"}}}};
+  const json j = model_json(q, qd, st, d);
   fmt::print("{}\n", j.dump(2));
   return 0;
 }

@@ -32,22 +32,8 @@ int cmd_simulate(const std::string& problem_path, const std::string& gains_path_
   if (!out_dir.empty()) check_out_dir(out_dir);
   const SimResult res = simulate(setup.model, setup.trajectory, type, gf.si, sc, opt);
 
-  json summary{{"problem", setup.problem.name},
-               {"problem_file", problem_path},
-               {"controller", to_string(type)},
-               {"gains_file", gains_path},
-               {"gains_si", gains_json(gf.si)},
-               {"feedforward", feedforward_json(gf.feedforward)},
-               {"scenario", sc.name},
-               {"disturbance_seed", sc.plant.disturbance.seed},
-               {"period_s", opt.period},
-               {"substeps", opt.substeps},
-               {"integrator", to_string(opt.integrator)},
-               {"status", to_string(res.status)},
-               {"message", res.message},
-               {"end_time_s", res.end_time},
-               {"duration_s", setup.trajectory.duration()},
-               {"metrics", metrics_json(res.metrics)}};
+  const json summary = simulate_json({setup.problem.name, problem_path, gains_path, type}, sc, gf.si,
+                                     gf.feedforward, opt, res, setup.trajectory.duration());
   if (!out_dir.empty()) {
     write_file_atomic((fs::path(out_dir) / "trace.csv").string(), trace_to_csv(*res.trace));
     write_file_atomic((fs::path(out_dir) / "summary.json").string(), summary.dump(2) + "\n");

@@ -25,8 +25,6 @@ struct WorkspaceArgs {
   ReportFlag report;
 };
 
-json cond_json(double c) { return std::isfinite(c) ? json(c) : json(nullptr); }
-
 struct TrajectoryExtent {
   double z_lo = 0, z_hi = 0, z_mean = 0, radius = 0, max_cond = 0;
 };
@@ -80,27 +78,8 @@ int run_workspace(const WorkspaceArgs& a) {
                       te.z_hi, te.radius, te.max_cond);
 
   if (a.json) {
-    json lv = json::array();
-    for (const WorkspaceLevel& l : levels)
-      lv.push_back({{"z", l.z}, {"axis_condition", cond_json(l.axis_condition)}, {"reach_radius", l.reach_radius},
-                    {"good_radius", l.good_radius}});
-    json grid = json::array();
-    for (int iy = 0; iy < slice.n; ++iy) {
-      json row = json::array();
-      for (int ix = 0; ix < slice.n; ++ix)
-        row.push_back(cond_json(slice.cond[static_cast<std::size_t>(iy) * static_cast<std::size_t>(slice.n) + static_cast<std::size_t>(ix)]));
-      grid.push_back(std::move(row));
-    }
-    const json j{{"problem", setup.problem.name},
-                 {"max_condition", kmax},
-                 {"units", {{"length", "m"}, {"area", "m^2"}, {"condition", "-"}}},
-                 {"axis", {{"reach", {axis.reach_lo, axis.reach_hi}}, {"good", {axis.good_lo, axis.good_hi}}}},
-                 {"levels", lv},
-                 {"slice",
-                  {{"z", z}, {"step", slice.step}, {"x0", slice.x(0)}, {"n", slice.n}, {"reachable_area", slice.reachable_area},
-                   {"good_area", slice.good_area}, {"reach_radius", at_z.reach_radius}, {"good_radius", at_z.good_radius},
-                   {"cond", grid}}},
-                 {"trajectory", {{"z_min", te.z_lo}, {"z_max", te.z_hi}, {"max_radius", te.radius}, {"max_condition", te.max_cond}}}};
+    const json j = workspace_json(setup.problem.name, kmax, axis, levels, z, slice, at_z,
+                                  {te.z_lo, te.z_hi, te.radius, te.max_cond});
     fmt::print("{}\n", j.dump(2));
   } else {
     fmt::print("{}", text);

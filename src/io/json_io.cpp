@@ -1,5 +1,7 @@
 #include <deltatune/io/json_io.hpp>
 
+#include <deltatune/base/check.hpp>
+
 #include <fmt/format.h>
 
 #include <cmath>
@@ -631,6 +633,175 @@ Json margins_command_json(const MarginsJsonCommand& c, const MarginsJobResult& r
       {"failures", a.failures},
       {"units", {{"J", "kg m^2"}, {"k_p", "N m/rad"}, {"k_d", "N m s/rad"}, {"pm_deg", "deg"}, {"gm_db", "dB"},
                  {"delay_margin_s", "s"}, {"frequencies", "rad/s"}}}};
+}
+
+// ---- simulate, compare, model, workspace
+
+Json feedforward_json(const Feedforward& ff) {
+  Json j{{"kind", to_string(ff.kind)}, {"model", ff.source}, {"timing", to_string(ff.timing)}};
+  if (ff.model) {
+    const FeedforwardModel& m = *ff.model;
+    j["parameters"] = {{"I_b", m.I_b},
+                       {"m_nt", m.m_nt},
+                       {"k_b", m.k_b},
+                       {"viscous", {m.viscous[0], m.viscous[1], m.viscous[2]}},
+                       {"coulomb", {m.coulomb[0], m.coulomb[1], m.coulomb[2]}},
+                       {"coulomb_velocity", m.coulomb_velocity}};
+    j["units"] = {{"I_b", "kg m^2"},        {"m_nt", "kg"},     {"k_b", "N m"},
+                  {"viscous", "N m s/rad"}, {"coulomb", "N m"}, {"coulomb_velocity", "rad/s"}};
+  }
+  return j;
+}
+
+Json simulate_json(const SimulateJsonCommand& command, const Scenario& scenario, const Gains& si,
+                   const Feedforward& ff, const SimOptions& options, const SimResult& result, double duration) {
+  return Json{{"problem", command.problem},
+              {"problem_file", command.problem_file},
+              {"controller", to_string(command.controller)},
+              {"gains_file", command.gains_file},
+              {"gains_si", gains_json(si)},
+              {"feedforward", feedforward_json(ff)},
+              {"scenario", scenario.name},
+              {"disturbance_seed", scenario.plant.disturbance.seed},
+              {"period_s", options.period},
+              {"substeps", options.substeps},
+              {"integrator", to_string(options.integrator)},
+              {"status", to_string(result.status)},
+              {"message", result.message},
+              {"end_time_s", result.end_time},
+              {"duration_s", duration},
+              {"metrics", metrics_json(result.metrics)}};
+}
+
+Json compare_json(const std::string& problem, const std::string& scenario, const std::vector<ControllerRun>& runs) {
+  Json j{{"problem", problem}, {"scenario", scenario}, {"controllers", Json::array()}};
+  for (const auto& r : runs) {
+    const Metrics& m = r.result.metrics;
+    j["controllers"].push_back({{"name", to_string(r.type)},
+                                {"gains_file", r.gains_path},
+                                {"feedforward", feedforward_json(r.feedforward)},
+                                {"status", to_string(r.result.status)},
+                                {"rmse_x", m.rmse_x},
+                                {"rmse_y", m.rmse_y},
+                                {"rmse_z", m.rmse_z},
+                                {"rmse", m.rmse},
+                                {"peak_torque", m.peak_torque},
+                                {"rms_torque", m.rms_torque},
+                                {"chattering", m.chattering}});
+  }
+  return j;
+}
+
+Json compare_tuned_json(const std::string& problem, const std::string& scenario, std::uint64_t seed,
+                        const std::vector<ControllerRun>& runs, const std::vector<TuneSummary>& tunes) {
+  DELTATUNE_DEMAND(runs.size() == tunes.size(), "one tune summary per run");
+  Json j{{"problem", problem}, {"scenario", scenario}, {"tuned", true}, {"seed", seed}, {"controllers", Json::array()}};
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    const Metrics& m = runs[i].result.metrics;
+    const TuneSummary& ts = tunes[i];
+    j["controllers"].push_back({{"name", to_string(runs[i].type)},
+                                {"status", to_string(runs[i].result.status)},
+                                {"feasible", ts.feasible},
+                                {"evaluations", ts.evaluations},
+                                {"rmse_x", m.rmse_x},
+                                {"rmse_y", m.rmse_y},
+                                {"rmse_z", m.rmse_z},
+                                {"rmse", m.rmse},
+                                {"peak_torque", m.peak_torque},
+                                {"rms_torque", m.rms_torque},
+                                {"chattering", m.chattering},
+                                {"gains_si", gains_json(ts.best)}});
+  }
+  return j;
+}
+
+namespace {
+Json optional_text_json(const std::optional<std::string>& s) { return s ? Json(*s) : Json(nullptr); }
+
+Json paper_results_json(const PaperResults& paper, const std::optional<std::string>& ranking) {
+  Json pj{{"source", paper.source}, {"controllers", Json::array()}};
+  for (const auto& [type, res] : paper.laws) {
+    Json c{{"name", to_string(type)}, {"rmse", res.rmse}};
+    if (res.rmse_x) c["rmse_x"] = *res.rmse_x;
+    if (res.rmse_y) c["rmse_y"] = *res.rmse_y;
+    if (res.rmse_z) c["rmse_z"] = *res.rmse_z;
+    pj["controllers"].push_back(c);
+  }
+  pj["ranking"] = optional_text_json(ranking);
+  return pj;
+}
+}  // namespace
+
+Json compare_readings_json(const std::string& problem, const std::string& problem_file, const Scenario& scenario,
+                           const std::vector<CompareReadingJson>& readings, const std::optional<PaperResults>& paper,
+                           const std::optional<std::string>& paper_ranking) {
+  Json j{{"problem", problem},
+         {"problem_file", problem_file},
+         {"scenario", scenario.name},
+         {"delay_steps", scenario.plant.delay_steps},
+         {"delay_kind", to_string(scenario.plant.delay_kind)},
+         {"units", {{"rmse", "m"}, {"peak_torque", "N m"}, {"chattering", "N m"}}},
+         {"readings", Json::array()}};
+  for (const CompareReadingJson& row : readings) {
+    Json r{{"name", row.name}, {"gains", row.gains}, {"controllers", Json::array()}};
+    for (const auto& run : row.runs) {
+      const Metrics& m = run.result.metrics;
+      r["controllers"].push_back({{"name", to_string(run.type)},
+                                  {"gains_file", run.gains_path},
+                                  {"status", to_string(run.result.status)},
+                                  {"rmse_x", m.rmse_x},
+                                  {"rmse_y", m.rmse_y},
+                                  {"rmse_z", m.rmse_z},
+                                  {"rmse", m.rmse},
+                                  {"peak_torque", m.peak_torque},
+                                  {"chattering", m.chattering}});
+    }
+    r["ranking"] = optional_text_json(row.ranking);
+    j["readings"].push_back(r);
+  }
+  j["paper_results"] = paper ? paper_results_json(*paper, paper_ranking) : Json(nullptr);
+  return j;
+}
+
+Json model_json(const Vec3& q, const Vec3& qdot, KinStatus status, const DeltaData& d) {
+  return Json{
+      {"q", vec_json(q)},
+      {"qdot", vec_json(qdot)},
+      {"status", to_string(status)},
+      {"x", vec_json(d.x)},
+      {"J", mat_json(d.J)},
+      {"Jdot", mat_json(d.Jdot)},
+      {"M", mat_json(d.M)},
+      {"C", mat_json(d.C)},
+      {"G", vec_json(d.G)},
+      {"units", {{"x", "m"}, {"J", "m/rad"}, {"Jdot", "m/(rad s)"}, {"M", "kg m^2"}, {"C", "kg m^2/s"}, {"G", "N m"}}}};
+}
+
+Json workspace_json(const std::string& problem, double max_condition, const WorkspaceAxis& axis,
+                    const std::vector<WorkspaceLevel>& levels, double z, const WorkspaceSlice& slice,
+                    const WorkspaceLevel& at_z, const WorkspaceTrajectoryJson& trajectory) {
+  Json lv = Json::array();
+  for (const WorkspaceLevel& l : levels)
+    lv.push_back({{"z", l.z}, {"axis_condition", jnum(l.axis_condition)}, {"reach_radius", l.reach_radius},
+                  {"good_radius", l.good_radius}});
+  Json grid = Json::array();
+  const auto n = static_cast<std::size_t>(slice.n);
+  for (std::size_t iy = 0; iy < n; ++iy) {
+    Json row = Json::array();
+    for (std::size_t ix = 0; ix < n; ++ix) row.push_back(jnum(slice.cond[iy * n + ix]));
+    grid.push_back(std::move(row));
+  }
+  return Json{{"problem", problem},
+              {"max_condition", max_condition},
+              {"units", {{"length", "m"}, {"area", "m^2"}, {"condition", "-"}}},
+              {"axis", {{"reach", {axis.reach_lo, axis.reach_hi}}, {"good", {axis.good_lo, axis.good_hi}}}},
+              {"levels", lv},
+              {"slice",
+               {{"z", z}, {"step", slice.step}, {"x0", slice.x(0)}, {"n", slice.n},
+                {"reachable_area", slice.reachable_area}, {"good_area", slice.good_area},
+                {"reach_radius", at_z.reach_radius}, {"good_radius", at_z.good_radius}, {"cond", grid}}},
+              {"trajectory", {{"z_min", trajectory.z_min}, {"z_max", trajectory.z_max},
+                              {"max_radius", trajectory.max_radius}, {"max_condition", trajectory.max_condition}}}};
 }
 
 }  // namespace deltatune

@@ -7,6 +7,9 @@
 #include <deltatune/falsify/falsifier.hpp>
 #include <deltatune/fit/fit.hpp>
 #include <deltatune/robot/delta_model.hpp>
+#include <deltatune/robot/workspace.hpp>
+#include <deltatune/sim/experiment.hpp>
+#include <deltatune/sim/problem.hpp>
 #include <deltatune/sim/sample_statistics.hpp>
 #include <deltatune/sim/simulator.hpp>
 #include <deltatune/theorem/certify.hpp>
@@ -125,5 +128,50 @@ struct MarginsJsonCommand {
 /// loop of each margin (the unstable loop first when there is one), the loop the figures draw, the worst figures
 /// and the verdict.
 Json margins_command_json(const MarginsJsonCommand& command, const MarginsJobResult& r);
+
+// ---- simulate, compare, model, workspace
+
+/// The feedforward of a run: kind, model ("nominal" or the bounds file), timing, and its parameters (with units)
+/// when it has a model.
+Json feedforward_json(const Feedforward& ff);
+/// What `simulate --json` (and summary.json) states beside the run: the command line's inputs.
+struct SimulateJsonCommand {
+  std::string problem, problem_file, gains_file;
+  ControllerType controller = ControllerType::npdsmc;
+};
+/// `simulate --json` and summary.json: the inputs, the gains in SI, the sim options, status and metrics of one run
+/// of `duration` s.
+Json simulate_json(const SimulateJsonCommand& command, const Scenario& scenario, const Gains& si,
+                   const Feedforward& ff, const SimOptions& options, const SimResult& result, double duration);
+
+/// `compare --json`: the metrics of each law's run (with the paper's or the given gains).
+Json compare_json(const std::string& problem, const std::string& scenario, const std::vector<ControllerRun>& runs);
+/// `compare --tuned --json`: each law's run with its tuned gains, and how its tune went (tunes[i] for runs[i]).
+Json compare_tuned_json(const std::string& problem, const std::string& scenario, std::uint64_t seed,
+                        const std::vector<ControllerRun>& runs, const std::vector<TuneSummary>& tunes);
+/// One unit reading of the paper's gains in `compare --readings --json`; ranking is null when a run did not finish.
+struct CompareReadingJson {
+  std::string name, gains;
+  std::vector<ControllerRun> runs;
+  std::optional<std::string> ranking;
+};
+/// `compare --readings --json`: the readings, and the problem's paper_results (null when it has none) with their
+/// ranking (paper_ranking, null when a law is missing).
+Json compare_readings_json(const std::string& problem, const std::string& problem_file, const Scenario& scenario,
+                           const std::vector<CompareReadingJson>& readings, const std::optional<PaperResults>& paper,
+                           const std::optional<std::string>& paper_ranking);
+
+/// `model`: x, J, Jdot, M, C, G of the model at (q, qdot), with their units.
+Json model_json(const Vec3& q, const Vec3& qdot, KinStatus status, const DeltaData& d);
+
+/// Where the trajectory of a problem goes, in `workspace --json`.
+struct WorkspaceTrajectoryJson {
+  double z_min = 0, z_max = 0, max_radius = 0, max_condition = 0;
+};
+/// `workspace --json`: the axis range, the reach per height, the slice at z (its cond J grid, null where
+/// unreachable; at_z its reach radii) and the trajectory's extent.
+Json workspace_json(const std::string& problem, double max_condition, const WorkspaceAxis& axis,
+                    const std::vector<WorkspaceLevel>& levels, double z, const WorkspaceSlice& slice,
+                    const WorkspaceLevel& at_z, const WorkspaceTrajectoryJson& trajectory);
 
 }  // namespace deltatune
