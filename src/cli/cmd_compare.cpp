@@ -7,7 +7,7 @@
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/report/reports.hpp>
 #include <deltatune/report/tables.hpp>
-#include <deltatune/sim/experiment.hpp>
+#include <deltatune/sim/compare.hpp>
 #include <memory>
 
 #include "cli_common.hpp"
@@ -61,13 +61,12 @@ struct Row {
 };
 
 // The three laws under each reading, on one scenario.
-std::vector<Row> run_readings(const ProblemSetup& setup, const Scenario& sc) {
+std::vector<Row> run_readings(const ProblemSetup& setup, const std::string& scenario) {
   const double rg = setup.problem.robot.gear_ratio;
-  SimOptions sim_opt = setup.problem.sim;
-  sim_opt.record_trace = false;
   std::vector<Row> rows;
   for (const Reading& rd : kReadings) {
-    std::vector<std::pair<ControllerType, GainsFile>> sets;
+    CompareOptions opt;
+    opt.scenario = scenario;
     for (ControllerType t : kPaperLaws) {
       GainsFile gf =
           load_gains_for(resolve_data_path(fmt::format("configs/paper-{}{}.yaml", to_string(t), rd.suffix)), rg, t);
@@ -75,9 +74,9 @@ std::vector<Row> run_readings(const ProblemSetup& setup, const Scenario& sc) {
         gf.units = GainUnits{};  // joint_rad, joint_rad_s, joint_Nm: every scale 1
         gf.si = to_si(gf.user, gf.units);
       }
-      sets.emplace_back(t, std::move(gf));
+      opt.sets.emplace_back(t, std::move(gf));
     }
-    rows.push_back({&rd, compare_controllers(setup, sc, sets, sim_opt)});
+    rows.push_back({&rd, run_compare(setup, opt).runs});
   }
   return rows;
 }
@@ -88,7 +87,7 @@ int cmd_compare_readings(const std::string& problem_path, const std::string& sce
   if (!cli_cluster().leader()) return 0;  // a few runs: rank 0 alone
   ProblemSetup setup(load_problem(problem_path));
   const Scenario& sc = scenario_name.empty() ? setup.problem.scenarios.front() : setup.problem.scenario(scenario_name);
-  const std::vector<Row> rows = run_readings(setup, sc);
+  const std::vector<Row> rows = run_readings(setup, sc.name);
   const std::optional<PaperResults>& paper = setup.problem.paper_results;
   auto all_ok = [](const std::vector<ControllerRun>& runs) {
     for (const auto& r : runs)
@@ -155,28 +154,21 @@ int cmd_compare(const std::string& problem_path, const std::string& scenario_nam
   ProblemSetup setup(load_problem(problem_path));
   const std::string report_dir = prepare_report_dir(report_flag, setup.problem.name, "compare");
   const double rg = setup.problem.robot.gear_ratio;
-  std::vector<std::pair<ControllerType, GainsFile>> sets;
-  sets.emplace_back(
-      ControllerType::npd,
-      load_gains_for(npd_path.empty() ? default_gains_path(ControllerType::npd) : npd_path, rg, ControllerType::npd));
-  sets.emplace_back(ControllerType::pdsmc,
-                    load_gains_for(pdsmc_path.empty() ? default_gains_path(ControllerType::pdsmc) : pdsmc_path, rg,
-                                   ControllerType::pdsmc));
-  sets.emplace_back(ControllerType::npdsmc,
-                    load_gains_for(npdsmc_path.empty() ? default_gains_path(ControllerType::npdsmc) : npdsmc_path, rg,
-                                   ControllerType::npdsmc));
+  CompareOptions opt;
+  opt.scenario = scenario_name;
+  opt.record_trace = !report_dir.empty();
+  for (const auto& [type, path] : {std::pair{ControllerType::npd, npd_path},
+                                   std::pair{ControllerType::pdsmc, pdsmc_path},
+                                   std::pair{ControllerType::npdsmc, npdsmc_path}})
+    opt.sets.emplace_back(type, load_gains_for(path.empty() ? default_gains_path(type) : path, rg, type));
   const Scenario& sc = scenario_name.empty() ? setup.problem.scenarios.front() : setup.problem.scenario(scenario_name);
-  SimOptions sim_opt = setup.problem.sim;
-  sim_opt.record_trace = !report_dir.empty();
-  const auto runs = compare_controllers(setup, sc, sets, sim_opt);
+  const CompareResult cr = run_compare(setup, opt);
+  const std::vector<ControllerRun>& runs = cr.runs;
   std::string result_line;  // the line under the table, also in the report
-  if (runs[0].result.status == SimStatus::ok && runs[1].result.status == SimStatus::ok &&
-      runs[2].result.status == SimStatus::ok) {
+  if (cr.all_finished) {
     result_line =
         fmt::format("NPD-SMC changes RMSE by {:+.1f}% vs NPD and {:+.1f}% vs PD-SMC (positive = NPD-SMC better{})",
-                    improvement_percent(runs[2].result.metrics.rmse, runs[0].result.metrics.rmse),
-                    improvement_percent(runs[2].result.metrics.rmse, runs[1].result.metrics.rmse),
-                    paper_improvements(setup.problem));
+                    cr.improvement_vs_npd, cr.improvement_vs_pdsmc, paper_improvements(setup.problem));
   } else {
     result_line = "At least one run did not finish, so no improvement percentages are given.";
   }
