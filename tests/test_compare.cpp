@@ -30,7 +30,7 @@ TEST_CASE("compare job: the paper's gains on case 1 give the CLI's RMSE values",
   CHECK(r.improvement_vs_pdsmc == Approx(100.0 * (cli_rmse[1] - cli_rmse[2]) / cli_rmse[1]).epsilon(1e-9));
 }
 
-TEST_CASE("compare job: no gains is not a valid job; a set not NPD, PD-SMC, NPD-SMC has no improvements",
+TEST_CASE("compare job: no gains is not a valid job, and a set not NPD, PD-SMC, NPD-SMC has no improvements",
           "[compare]") {
   CompareOptions opt;
   std::string why;
