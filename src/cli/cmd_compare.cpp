@@ -7,7 +7,7 @@
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/report/reports.hpp>
 #include <deltatune/report/tables.hpp>
-#include <deltatune/sim/experiment.hpp>
+#include <deltatune/sim/compare.hpp>
 #include <memory>
 
 #include "cli_common.hpp"
@@ -61,13 +61,12 @@ struct Row {
 };
 
 // The three laws under each reading, on one scenario.
-std::vector<Row> run_readings(const ProblemSetup& setup, const Scenario& sc) {
+std::vector<Row> run_readings(const ProblemSetup& setup, const std::string& scenario) {
   const double rg = setup.problem.robot.gear_ratio;
-  SimOptions sim_opt = setup.problem.sim;
-  sim_opt.record_trace = false;
   std::vector<Row> rows;
   for (const Reading& rd : kReadings) {
-    std::vector<std::pair<ControllerType, GainsFile>> sets;
+    CompareOptions opt;
+    opt.scenario = scenario;
     for (ControllerType t : kPaperLaws) {
       GainsFile gf =
           load_gains_for(resolve_data_path(fmt::format("configs/paper-{}{}.yaml", to_string(t), rd.suffix)), rg, t);
@@ -75,9 +74,9 @@ std::vector<Row> run_readings(const ProblemSetup& setup, const Scenario& sc) {
         gf.units = GainUnits{};  // joint_rad, joint_rad_s, joint_Nm: every scale 1
         gf.si = to_si(gf.user, gf.units);
       }
-      sets.emplace_back(t, std::move(gf));
+      opt.sets.emplace_back(t, std::move(gf));
     }
-    rows.push_back({&rd, compare_controllers(setup, sc, sets, sim_opt)});
+    rows.push_back({&rd, run_compare(setup, opt).runs});
   }
   return rows;
 }
@@ -88,7 +87,7 @@ int cmd_compare_readings(const std::string& problem_path, const std::string& sce
   if (!cli_cluster().leader()) return 0;  // a few runs: rank 0 alone
   ProblemSetup setup(load_problem(problem_path));
   const Scenario& sc = scenario_name.empty() ? setup.problem.scenarios.front() : setup.problem.scenario(scenario_name);
-  const std::vector<Row> rows = run_readings(setup, sc);
+  const std::vector<Row> rows = run_readings(setup, sc.name);
   const std::optional<PaperResults>& paper = setup.problem.paper_results;
   auto all_ok = [](const std::vector<ControllerRun>& runs) {
     for (const auto& r : runs)
@@ -104,44 +103,14 @@ int cmd_compare_readings(const std::string& problem_path, const std::string& sce
   const bool paper_complete = pres[0] && pres[1] && pres[2];
 
   if (as_json) {
-    json j{{"problem", setup.problem.name},
-           {"problem_file", problem_path},
-           {"scenario", sc.name},
-           {"delay_steps", sc.plant.delay_steps},
-           {"delay_kind", to_string(sc.plant.delay_kind)},
-           {"units", {{"rmse", "m"}, {"peak_torque", "N m"}, {"chattering", "N m"}}},
-           {"readings", json::array()}};
-    for (const Row& row : rows) {
-      json r{{"name", row.reading->name}, {"gains", row.reading->files}, {"controllers", json::array()}};
-      for (const auto& run : row.runs) {
-        const Metrics& m = run.result.metrics;
-        r["controllers"].push_back({{"name", to_string(run.type)},
-                                    {"gains_file", run.gains_path},
-                                    {"status", to_string(run.result.status)},
-                                    {"rmse_x", m.rmse_x},
-                                    {"rmse_y", m.rmse_y},
-                                    {"rmse_z", m.rmse_z},
-                                    {"rmse", m.rmse},
-                                    {"peak_torque", m.peak_torque},
-                                    {"chattering", m.chattering}});
-      }
-      r["ranking"] = all_ok(row.runs) ? json(ranking(rmse3(row.runs))) : json(nullptr);
-      j["readings"].push_back(r);
-    }
-    if (paper) {
-      json pj{{"source", paper->source}, {"controllers", json::array()}};
-      for (const auto& [type, res] : paper->laws) {
-        json c{{"name", to_string(type)}, {"rmse", res.rmse}};
-        if (res.rmse_x) c["rmse_x"] = *res.rmse_x;
-        if (res.rmse_y) c["rmse_y"] = *res.rmse_y;
-        if (res.rmse_z) c["rmse_z"] = *res.rmse_z;
-        pj["controllers"].push_back(c);
-      }
-      pj["ranking"] = paper_complete ? json(ranking({pres[0]->rmse, pres[1]->rmse, pres[2]->rmse})) : json(nullptr);
-      j["paper_results"] = pj;
-    } else {
-      j["paper_results"] = nullptr;
-    }
+    std::vector<CompareReadingJson> rj;
+    for (const Row& row : rows)
+      rj.push_back({row.reading->name, row.reading->files, row.runs,
+                    all_ok(row.runs) ? std::optional<std::string>(ranking(rmse3(row.runs))) : std::nullopt});
+    const std::optional<std::string> paper_ranking =
+        paper_complete ? std::optional<std::string>(ranking({pres[0]->rmse, pres[1]->rmse, pres[2]->rmse}))
+                       : std::nullopt;
+    const json j = compare_readings_json(setup.problem.name, problem_path, sc, rj, paper, paper_ranking);
     fmt::print("{}\n", j.dump(2));
     return 0;
   }
@@ -185,28 +154,21 @@ int cmd_compare(const std::string& problem_path, const std::string& scenario_nam
   ProblemSetup setup(load_problem(problem_path));
   const std::string report_dir = prepare_report_dir(report_flag, setup.problem.name, "compare");
   const double rg = setup.problem.robot.gear_ratio;
-  std::vector<std::pair<ControllerType, GainsFile>> sets;
-  sets.emplace_back(
-      ControllerType::npd,
-      load_gains_for(npd_path.empty() ? default_gains_path(ControllerType::npd) : npd_path, rg, ControllerType::npd));
-  sets.emplace_back(ControllerType::pdsmc,
-                    load_gains_for(pdsmc_path.empty() ? default_gains_path(ControllerType::pdsmc) : pdsmc_path, rg,
-                                   ControllerType::pdsmc));
-  sets.emplace_back(ControllerType::npdsmc,
-                    load_gains_for(npdsmc_path.empty() ? default_gains_path(ControllerType::npdsmc) : npdsmc_path, rg,
-                                   ControllerType::npdsmc));
+  CompareOptions opt;
+  opt.scenario = scenario_name;
+  opt.record_trace = !report_dir.empty();
+  for (const auto& [type, path] : {std::pair{ControllerType::npd, npd_path},
+                                   std::pair{ControllerType::pdsmc, pdsmc_path},
+                                   std::pair{ControllerType::npdsmc, npdsmc_path}})
+    opt.sets.emplace_back(type, load_gains_for(path.empty() ? default_gains_path(type) : path, rg, type));
   const Scenario& sc = scenario_name.empty() ? setup.problem.scenarios.front() : setup.problem.scenario(scenario_name);
-  SimOptions sim_opt = setup.problem.sim;
-  sim_opt.record_trace = !report_dir.empty();
-  const auto runs = compare_controllers(setup, sc, sets, sim_opt);
+  const CompareResult cr = run_compare(setup, opt);
+  const std::vector<ControllerRun>& runs = cr.runs;
   std::string result_line;  // the line under the table, also in the report
-  if (runs[0].result.status == SimStatus::ok && runs[1].result.status == SimStatus::ok &&
-      runs[2].result.status == SimStatus::ok) {
+  if (cr.all_finished) {
     result_line =
         fmt::format("NPD-SMC changes RMSE by {:+.1f}% vs NPD and {:+.1f}% vs PD-SMC (positive = NPD-SMC better{})",
-                    improvement_percent(runs[2].result.metrics.rmse, runs[0].result.metrics.rmse),
-                    improvement_percent(runs[2].result.metrics.rmse, runs[1].result.metrics.rmse),
-                    paper_improvements(setup.problem));
+                    cr.improvement_vs_npd, cr.improvement_vs_pdsmc, paper_improvements(setup.problem));
   } else {
     result_line = "At least one run did not finish, so no improvement percentages are given.";
   }
@@ -228,21 +190,7 @@ int cmd_compare(const std::string& problem_path, const std::string& scenario_nam
   };
 
   if (as_json) {
-    json j{{"problem", setup.problem.name}, {"scenario", sc.name}, {"controllers", json::array()}};
-    for (const auto& r : runs) {
-      const Metrics& m = r.result.metrics;
-      j["controllers"].push_back({{"name", to_string(r.type)},
-                                  {"gains_file", r.gains_path},
-                                  {"feedforward", feedforward_json(r.feedforward)},
-                                  {"status", to_string(r.result.status)},
-                                  {"rmse_x", m.rmse_x},
-                                  {"rmse_y", m.rmse_y},
-                                  {"rmse_z", m.rmse_z},
-                                  {"rmse", m.rmse},
-                                  {"peak_torque", m.peak_torque},
-                                  {"rms_torque", m.rms_torque},
-                                  {"chattering", m.chattering}});
-    }
+    const json j = compare_json(setup.problem.name, sc.name, runs);
     fmt::print("{}\n", j.dump(2));
     write_report();
     return 0;
@@ -307,27 +255,9 @@ int cmd_compare_tuned(const std::string& problem_path, const std::string& scenar
   }
   if (!cli_cluster().leader()) return 0;  // an MPI worker: the tunes are done, rank 0 prints and writes
   if (as_json) {
-    json j{{"problem", setup.problem.name},
-           {"scenario", sc.name},
-           {"tuned", true},
-           {"seed", seed},
-           {"controllers", json::array()}};
-    for (std::size_t i = 0; i < runs.size(); ++i) {
-      const Metrics& m = runs[i].result.metrics;
-      const TuneSummary& ts = tunes[i].summary;
-      j["controllers"].push_back({{"name", to_string(runs[i].type)},
-                                  {"status", to_string(runs[i].result.status)},
-                                  {"feasible", ts.feasible},
-                                  {"evaluations", ts.evaluations},
-                                  {"rmse_x", m.rmse_x},
-                                  {"rmse_y", m.rmse_y},
-                                  {"rmse_z", m.rmse_z},
-                                  {"rmse", m.rmse},
-                                  {"peak_torque", m.peak_torque},
-                                  {"rms_torque", m.rms_torque},
-                                  {"chattering", m.chattering},
-                                  {"gains_si", gains_json(ts.best)}});
-    }
+    std::vector<TuneSummary> summaries;
+    for (const TuneJobResult& tr : tunes) summaries.push_back(tr.summary);
+    const json j = compare_tuned_json(setup.problem.name, sc.name, seed, runs, summaries);
     fmt::print("{}\n", j.dump(2));
     write_report();
     return 0;
