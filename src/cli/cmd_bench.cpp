@@ -1,4 +1,7 @@
-// `deltatune bench`: throughput figures measured with Google Benchmark, one run, one thread.
+// `deltatune bench`: throughput figures measured with Google Benchmark, one run, one thread. The figures' structs and
+// the measuring code that needs no timing library are in bench/bench.hpp, the JSON writers in io/json_io.hpp.
+#include <deltatune/bench/bench.hpp>
+#include <deltatune/io/json_io.hpp>
 #include <deltatune/sim/batch.hpp>
 #include <deltatune/sim/experiment.hpp>
 #include <deltatune/theorem/bounds.hpp>
@@ -148,17 +151,16 @@ int run_scale_bench(const BenchArgs& args) {
   const std::string config = resolve_data_path("configs/tune-monte-carlo.yaml");
   const ProblemSetup setup(load_problem(problem));
   const TempFolder tmp("deltatune-scale");
-  struct Row {
-    int ranks = 1, threads = 1;
-    double wall_s = 0, evals_per_s = 0;
-    long evaluations = 0;
-    nlohmann::json gains;
-  };
-  std::vector<Row> rows(3);
-  rows[0].ranks = 1, rows[0].threads = 1;
-  rows[1].ranks = 1, rows[1].threads = 2;
-  rows[2].ranks = 2, rows[2].threads = 1;
-  for (Row& r : rows) {
+  ScaleBenchResult res;
+  res.problem = setup.problem.name;
+  res.scenarios = setup.problem.scenarios.size();
+  res.budget = budget;
+  res.runs.resize(3);
+  res.runs[0].ranks = 1, res.runs[0].threads = 1;
+  res.runs[1].ranks = 1, res.runs[1].threads = 2;
+  res.runs[2].ranks = 2, res.runs[2].threads = 1;
+  std::vector<nlohmann::json> gains;  // of each run, as its JSON states them
+  for (ScaleBenchRun& r : res.runs) {
     std::vector<std::string> cmd;
     if (r.ranks > 1) {
       cmd = {DELTATUNE_MPIEXEC, "--oversubscribe", "-np", std::to_string(r.ranks)};
@@ -176,22 +178,20 @@ int run_scale_bench(const BenchArgs& args) {
     r.wall_s = j["wall_s"].get<double>();
     r.evaluations = j["evaluations"].get<long>();
     r.evals_per_s = r.evaluations / std::max(r.wall_s, 1e-9);
-    r.gains = j["gains_si"];
+    gains.push_back(j["gains_si"]);
   }
+  const std::vector<ScaleBenchRun>& rows = res.runs;
   const double base = rows.front().evals_per_s;
   bool same = true;
-  for (const Row& r : rows) same = same && r.gains == rows.front().gains && r.evaluations == rows.front().evaluations;
+  for (std::size_t i = 0; i < rows.size(); ++i)
+    same = same && gains[i] == gains.front() && rows[i].evaluations == rows.front().evaluations;
+  res.same_gains = same;
   if (args.json) {
-    nlohmann::ordered_json j{{"problem", setup.problem.name}, {"scenarios", setup.problem.scenarios.size()}, {"budget", budget},
-                             {"same_gains", same}, {"runs", nlohmann::ordered_json::array()}};
-    for (const Row& r : rows)
-      j["runs"].push_back({{"ranks", r.ranks}, {"threads", r.threads}, {"evaluations", r.evaluations}, {"wall_s", r.wall_s},
-                           {"evaluations_per_s", r.evals_per_s}, {"speedup", r.evals_per_s / base}});
-    fmt::print("{}\n", j.dump(2));
+    fmt::print("{}", json_text(bench_scale_json(res)));
   } else {
     fmt::print("Monte Carlo tune of {} ({} scenarios per evaluation, configs/tune-monte-carlo.yaml, seed 1), {} evaluations:\n",
                setup.problem.name, setup.problem.scenarios.size(), budget);
-    for (const Row& r : rows)
+    for (const ScaleBenchRun& r : rows)
       fmt::print("  {} rank(s) x {} thread(s): {:.2f} s, {:.2f} evaluations/s, speed-up {:.2f}x (efficiency {:.0f} %)\n", r.ranks,
                  r.threads, r.wall_s, r.evals_per_s, r.evals_per_s / base, 100.0 * r.evals_per_s / base / (r.ranks * r.threads));
     fmt::print("  same gains from every run: {}\n", same ? "yes" : "NO");
@@ -221,119 +221,40 @@ int run_falsify_bench(const BenchArgs& args) {
   }
   const Collector rep = run_registered(!args.json);
   auto mean_s = [&](int threads) { return rep.ns_.at(fmt::format("falsify/2000 evaluations/{} thread(s)", threads)) * 1e-3; };
-  const double s1 = mean_s(1), s2 = mean_s(2);
+  const FalsifyBenchResult res{setup.problem.name, 2000, t.set.dims.size(), mean_s(1), mean_s(2), last[1].worst.rho,
+                               last[1].worst.binding};
   if (args.json) {
-    nlohmann::ordered_json j{{"problem", setup.problem.name}, {"evaluations", 2000}, {"wall_s_1_thread", s1},
-                             {"wall_s_2_threads", s2}, {"worst_rho", last[1].worst.rho}, {"binding", last[1].worst.binding}};
-    fmt::print("{}\n", j.dump(2));
+    fmt::print("{}", json_text(bench_falsify_json(res)));
   } else {
-    fmt::print("\nfalsify of configs/tuned-paper-case1.yaml on {} ({} dimensions), 2000 evaluations, mean of 3: {:.3f} s on 1 "
+    fmt::print("\nfalsify of configs/tuned-paper-case1.yaml on {} ({} dimensions), {} evaluations, mean of 3: {:.3f} s on 1 "
                "thread, {:.3f} s on 2 (target <= 30 s); lowest rho {:+.4f} ({})\n",
-               setup.problem.name, t.set.dims.size(), s1, s2, last[1].worst.rho, last[1].worst.binding);
+               res.problem, res.dimensions, res.evaluations, res.wall_s_1_thread, res.wall_s_2_threads, res.worst_rho,
+               res.binding);
   }
   return 0;
 }
 
-// The problem's path back and forth, repeated to at least `seconds`; its duration in *duration.
-std::vector<SegmentSpec> fit_bench_loops(const Problem& problem, double seconds, double* duration) {
-  Problem pb = problem;
-  const std::vector<SegmentSpec> there = pb.trajectory.segments;
-  std::vector<SegmentSpec> loop = there;
-  for (std::size_t i = there.size(); i-- > 0;) {  // the same segments in reverse, back to the start
-    SegmentSpec back = there[i];
-    back.to = i == 0 ? pb.trajectory.start : there[i - 1].to;
-    loop.push_back(back);
-  }
-  pb.trajectory.segments.clear();
-  *duration = 0;
-  while (*duration < seconds) {
-    pb.trajectory.segments.insert(pb.trajectory.segments.end(), loop.begin(), loop.end());
-    *duration = Trajectory(DeltaModel(pb.robot), pb.trajectory, pb.sim.period).duration();
-  }
-  return pb.trajectory.segments;
-}
-
-// The fit's test plant of `bench --fit`: payload, friction and a 0.2 N m sine at about 2 Hz.
-Scenario fit_bench_plant(double frequency) {
-  Scenario sc;
-  sc.plant.payload = 0.03;
-  sc.plant.viscous = Vec3::Constant(0.01);
-  sc.plant.coulomb = Vec3::Constant(0.05);
-  sc.plant.disturbance.kind = DisturbanceKind::sine;  // as in the fit's test plant: the fit also detects and models it
-  sc.plant.disturbance.amplitude = Vec3::Constant(0.2);
-  sc.plant.disturbance.frequency = frequency;
-  return sc;
-}
-
-// `bench --fit --log-mib N --log-out PATH`: a log of at most N MiB (t, q1..q3, dq1..dq3, tau1..tau3, 1 kHz) for
-// measuring `fit` on long logs. A 60 s stretch of the bench's experiment is simulated twice in a row and its second
-// run (the closed loop in its periodic steady state) repeated; the sine's frequency is the one nearest 2 Hz with a
-// whole number of periods in the stretch, so the repeated log is seamless. Written in a stream: the generator's memory
-// does not grow with N.
-int write_fit_bench_log(const BenchArgs& args) {
+// `bench --fit --log-mib N --log-out PATH`: a log of at most N MiB for measuring `fit` on long logs
+// (bench/bench.hpp's write_fit_bench_log).
+int run_fit_log_bench(const BenchArgs& args) {
   if (!(args.fit_log_mib > 0) || args.fit_log_mib > 1024)
     throw InputError(fmt::format("--log-mib {}: expected a size in (0, 1024] MiB (fit reads logs up to 1 GiB)", args.fit_log_mib));
   if (args.fit_log_out.empty()) throw InputError("--log-mib needs --log-out PATH: where to write the log");
   check_out_file(args.fit_log_out, "--log-out");
-  Problem pb = load_problem(resolve_data_path(args.problem));
-  double L = 0;
-  const std::vector<SegmentSpec> stretch = fit_bench_loops(pb, 60.0, &L);
-  pb.trajectory.segments = stretch;
-  pb.trajectory.segments.insert(pb.trajectory.segments.end(), stretch.begin(), stretch.end());
-  const ProblemSetup setup(pb);
-  // The trajectory's final hold comes once, at the end: the second stretch starts one stretch's motion, P, in.
-  const double h = pb.sim.period, L1 = L;
-  L = setup.trajectory.duration() - L1;
-  if (!(L > 0.5 * L1)) throw std::runtime_error(fmt::format("bench --fit: two stretches last {} s, one {} s", L + L1, L1));
-  const double f = std::max(1.0, std::round(2.0 * L)) / L;
+  const Problem pb = load_problem(resolve_data_path(args.problem));
   const GainsFile gf = load_gains(resolve_data_path("configs/tuned-paper-case1.yaml"), pb.robot.gear_ratio);
-  SimOptions so = pb.sim;
-  so.record_trace = true;
-  const SimResult r = simulate(setup.model, setup.trajectory, ControllerType::npdsmc, gf.si, fit_bench_plant(f), so);
-  if (r.status != SimStatus::ok) throw std::runtime_error("bench --fit: the log simulation did not finish: " + r.message);
-  const Trace& tr = *r.trace;
-  std::size_t first = 0;
-  while (first < tr.t.size() && tr.t[first] < L - 0.5 * h) ++first;
-  const std::size_t M = static_cast<std::size_t>(std::llround(L / h));
-  if (first + M > tr.t.size()) throw std::runtime_error("bench --fit: the simulated trace is shorter than two stretches");
-  const std::string tmp = args.fit_log_out + ".part";
-  std::FILE* out = std::fopen(tmp.c_str(), "wb");
-  if (!out) throw InputError(fmt::format("--log-out {}: cannot write {}", args.fit_log_out, tmp));
-  const std::size_t limit = static_cast<std::size_t>(args.fit_log_mib * 1048576.0);
-  std::string buf = "t,q1,q2,q3,dq1,dq2,dq3,tau1,tau2,tau3\n";
-  std::size_t bytes = buf.size(), samples = 0;
-  std::string row;
-  bool ok = true;
-  while (ok) {
-    const std::size_t u = first + samples % M;
-    row.clear();
-    fmt::format_to(std::back_inserter(row), "{:.6f}", static_cast<double>(samples) * h);
-    for (const std::vector<Vec3>* v : {&tr.q, &tr.qdot, &tr.tau})
-      fmt::format_to(std::back_inserter(row), ",{:.9g},{:.9g},{:.9g}", (*v)[u][0], (*v)[u][1], (*v)[u][2]);
-    row += '\n';
-    if (bytes + row.size() > limit) break;
-    buf += row;
-    bytes += row.size();
-    ++samples;
-    if (buf.size() >= (std::size_t(1) << 20)) ok = std::fwrite(buf.data(), 1, buf.size(), out) == buf.size(), buf.clear();
-  }
-  ok = ok && std::fwrite(buf.data(), 1, buf.size(), out) == buf.size();
-  ok = std::fclose(out) == 0 && ok;
-  if (!ok || std::rename(tmp.c_str(), args.fit_log_out.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw InputError(fmt::format("--log-out {}: write error (disk full?)", args.fit_log_out));
-  }
+  const FitBenchLog w = write_fit_bench_log(pb, gf.si, args.fit_log_mib, args.fit_log_out);
   fmt::print("Wrote {}: {} samples ({:.1f} s at {:g} kHz, {} bytes, {:.1f} MiB); the {:.3f} s stretch repeated, sine "
              "{:.6f} Hz\n",
-             args.fit_log_out, samples, static_cast<double>(samples) * h, 1e-3 / h, bytes, static_cast<double>(bytes) / 1048576.0,
-             L, f);
+             args.fit_log_out, w.samples, w.seconds, w.rate_khz, w.bytes, static_cast<double>(w.bytes) / 1048576.0,
+             w.stretch_s, w.sine_hz);
   return 0;
 }
 
 // `bench --fit`: read and fit a 60 s, 1 kHz log made by simulating the problem's path back and forth with the shipped
 // tuned gains on the fit's test plant: payload, friction and a 0.2 N m, 2 Hz sine (speed target: <= 5 s).
 int run_fit_bench(const BenchArgs& args) {
-  if (args.fit_log_mib != 0 || !args.fit_log_out.empty()) return write_fit_bench_log(args);
+  if (args.fit_log_mib != 0 || !args.fit_log_out.empty()) return run_fit_log_bench(args);
   Problem pb = load_problem(resolve_data_path(args.problem));
   double duration = 0;
   pb.trajectory.segments = fit_bench_loops(pb, 60.0, &duration);
@@ -357,16 +278,16 @@ int run_fit_bench(const BenchArgs& args) {
   })->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
   const Collector rep = run_registered(!args.json);
   std::filesystem::remove(path);
-  const double ms = rep.ns_.at("fit/read+fit 60s log");
+  FitBenchResult res{r.trace->t.back(), r.trace->t.size(), rep.ns_.at("fit/read+fit 60s log") * 1e-3, {}};
+  for (const auto& c : last.periodic) res.periodic_frequencies.push_back(c.frequency);
   if (args.json) {
-    nlohmann::ordered_json j{{"log_seconds", r.trace->t.back()}, {"samples", r.trace->t.size()}, {"fit_wall_s", ms * 1e-3},
-                             {"periodic_components", last.periodic.size()}};
-    fmt::print("{}\n", j.dump(2));
+    fmt::print("{}", json_text(bench_fit_json(res)));
   } else {
+    const auto& fq = res.periodic_frequencies;
     fmt::print("\nFit of a {:.1f} s log ({} samples at 1 kHz, payload + friction + 2 Hz sine plant): {:.3f} s wall per read + "
                "fit (mean of 3); {} periodic disturbance component(s) found{}\n",
-               r.trace->t.back(), r.trace->t.size(), ms * 1e-3, last.periodic.size(),
-               last.periodic.empty() ? std::string() : fmt::format(", the first at {:.4f} Hz", last.periodic[0].frequency));
+               res.log_seconds, res.samples, res.fit_wall_s, fq.size(),
+               fq.empty() ? std::string() : fmt::format(", the first at {:.4f} Hz", fq[0]));
   }
   return 0;
 }
@@ -395,11 +316,14 @@ int run_tune_bench(const BenchArgs& args) {
           results[{threads, width}] = r.summary;
         }
       })->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
-  const Collector rep = run_registered(!args.json);
-  auto eps = [&](int threads, int width) {
-    const TuneSummary& t = results[{threads, width}];
-    return t.evaluations / std::max(t.wall_s, 1e-9);
-  };
+  run_registered(!args.json);
+  TuneBenchResult res{setup.problem.name, setup.problem.scenarios.size(), batch_target(), batch_lanes(), {}};
+  for (int threads : threads_list)
+    for (int width : widths) {
+      const TuneSummary& t = results[{threads, width}];
+      res.runs.push_back({threads, width, t.evaluations, t.wall_s});
+    }
+  auto eps = [&](int threads, int width) { return res.run(threads, width).evals_per_s(); };
   // The same search: every evaluation count, best cost and best gain equal, whatever the threads and the lanes.
   const TuneSummary& ref = results[{1, 1}];
   bool same = true;
@@ -408,49 +332,27 @@ int run_tune_bench(const BenchArgs& args) {
     for (int i = 0; i <= kPhiIndex; ++i) same = same && gain_value(t.best, i) == gain_value(ref.best, i);
   }
   const TuneSummary& best = results[{2, 0}];
+  res.same_result = same;
+  res.feasible = best.feasible;
+  res.best_cost_m = best.best_result.cost;
   if (args.json) {
-    nlohmann::ordered_json j{{"problem", setup.problem.name}, {"batch_target", batch_target()}, {"batch_lanes", batch_lanes()}};
-    for (int threads : threads_list)
-      for (int width : widths) {
-        const TuneSummary& t = results[{threads, width}];
-        const std::string key = fmt::format("{}_{}", width == 1 ? "scalar" : "batched", threads);
-        j["evaluations_" + key] = t.evaluations;
-        j["wall_s_" + key] = t.wall_s;
-        j["evals_per_s_" + key] = eps(threads, width);
-      }
-    j["speedup_batched_1_thread"] = eps(1, 0) / eps(1, 1);
-    j["speedup_batched_2_threads"] = eps(2, 0) / eps(2, 1);
-    j["speedup_2_threads_scalar"] = eps(2, 1) / eps(1, 1);
-    j["speedup_2_threads_batched"] = eps(2, 0) / eps(1, 0);
-    j["same_result"] = same;
-    j["feasible"] = best.feasible;
-    j["best_cost_m"] = best.best_result.cost;
-    fmt::print("{}\n", j.dump(2));
+    fmt::print("{}", json_text(bench_tune_json(res)));
   } else {
     fmt::print("\nDefault tune of {} (configs/tune-default.yaml, {} scenarios per evaluation), batched simulator on {} "
                "({} lanes) against simulate() one scenario at a time:\n",
-               setup.problem.name, setup.problem.scenarios.size(), batch_target(), batch_lanes());
+               res.problem, res.scenarios, res.batch_target, res.batch_lanes);
     for (int threads : threads_list)
       for (int width : widths) {
-        const TuneSummary& t = results[{threads, width}];
+        const TuneBenchRun& t = res.run(threads, width);
         fmt::print("  {} thread{}, {:<8} {} evaluations in {:.2f} s wall ({:.0f} evaluations/s)\n", threads,
                    threads == 1 ? " " : "s", width == 1 ? "scalar:" : "batched:", t.evaluations, t.wall_s, eps(threads, width));
       }
     fmt::print("  batched against scalar: {:.2f}x on 1 thread, {:.2f}x on 2 threads; 2 threads against 1: {:.2f}x scalar, "
                "{:.2f}x batched\n", eps(1, 0) / eps(1, 1), eps(2, 0) / eps(2, 1), eps(2, 1) / eps(1, 1), eps(2, 0) / eps(1, 0));
-    fmt::print("  same result on all four: {}; best cost {:.4e} m ({})\n", same ? "yes" : "NO", best.best_result.cost,
-               best.feasible ? "feasible" : "infeasible");
+    fmt::print("  same result on all four: {}; best cost {:.4e} m ({})\n", same ? "yes" : "NO", res.best_cost_m,
+               res.feasible ? "feasible" : "infeasible");
   }
   return 0;
-}
-
-// Worst relative difference of RMSE_x, RMSE_y, RMSE_z and RMSE between two runs [-].
-double worst_rmse_difference(const SimResult& a, const SimResult& ref) {
-  const double p[4][2] = {{a.metrics.rmse_x, ref.metrics.rmse_x}, {a.metrics.rmse_y, ref.metrics.rmse_y},
-                          {a.metrics.rmse_z, ref.metrics.rmse_z}, {a.metrics.rmse, ref.metrics.rmse}};
-  double w = 0;
-  for (const auto& q : p) w = std::max(w, std::abs(q[0] - q[1]) / q[1]);
-  return w;
 }
 
 // `bench --integrators`: the evidence behind the default integrator. For each candidate with one sub-step, the time
@@ -480,36 +382,20 @@ int run_integrator_bench(const BenchArgs& args) {
   const Collector rep = run_registered(!args.json);
   const double steps = static_cast<double>(setup.trajectory.size());
   const SimOptions reference = options(Integrator::rk4, 10);
-  struct Row {
-    Integrator integrator;
-    double step_us = 0;
-    std::vector<double> diff;  // per scenario
-  };
-  std::vector<Row> rows;
-  for (Integrator i : candidates) {
-    Row r{i, rep.ns_.at(to_string(i)) / steps * 1e-3, {}};
-    for (const Scenario& sc : setup.problem.scenarios)
-      r.diff.push_back(worst_rmse_difference(
-          simulate(setup.model, setup.trajectory, ControllerType::npdsmc, tuned.si, sc, options(i, 1)),
-          simulate(setup.model, setup.trajectory, ControllerType::npdsmc, tuned.si, sc, reference)));
-    rows.push_back(r);
-  }
-  const auto& scenarios = setup.problem.scenarios;
+  IntegratorBenchResult res{setup.problem.name, base.period, {}, {}};
+  for (const Scenario& sc : setup.problem.scenarios) res.scenarios.push_back(sc.name);
+  for (Integrator i : candidates)
+    res.rows.push_back({i, rep.ns_.at(to_string(i)) / steps * 1e-3,
+                        accuracy_per_scenario(setup, tuned.si, options(i, 1), reference)});
+  const std::vector<IntegratorBenchRow>& rows = res.rows;
   if (args.json) {
-    nlohmann::ordered_json j{{"problem", setup.problem.name}, {"reference", "rk4 x 10"}, {"integrators", nlohmann::ordered_json::array()}};
-    for (const auto& r : rows) {
-      nlohmann::ordered_json d;
-      for (std::size_t k = 0; k < scenarios.size(); ++k) d[scenarios[k].name] = r.diff[k];
-      j["integrators"].push_back({{"integrator", to_string(r.integrator)}, {"substeps", 1}, {"step_us", r.step_us},
-                                  {"cost_vs_verlet", r.step_us / rows.front().step_us}, {"worst_rmse_rel_error", d}});
-    }
-    fmt::print("{}\n", j.dump(2));
+    fmt::print("{}", json_text(bench_integrators_json(res)));
   } else {
     fmt::print("\nIntegrators on {} (configs/tuned-paper-case1.yaml, NPD-SMC, boundary layer), one sub-step per {} ms.\n"
                "Worst relative difference of RMSE_x, RMSE_y, RMSE_z, RMSE against rk4 x 10, per scenario:\n",
-               setup.problem.name, base.period * 1e3);
+               res.problem, res.period * 1e3);
     std::string head = fmt::format("  {:<20} {:>9} {:>7}", "integrator", "step [us]", "cost");
-    for (const auto& sc : scenarios) head += fmt::format(" {:>16}", sc.name);
+    for (const auto& name : res.scenarios) head += fmt::format(" {:>16}", name);
     fmt::print("{}\n", head);
     for (const auto& r : rows) {
       std::string line = fmt::format("  {:<20} {:>9.3f} {:>6.2f}x", to_string(r.integrator), r.step_us, r.step_us / rows.front().step_us);
@@ -637,20 +523,14 @@ void register_margin_benches(DefaultBench& b) {
 }
 
 // What the default bench reports, from the benchmarks' times.
-struct DefaultFigures {
-  double dyn_ns = 0, margins_tuner_us = 0, margins_certify_us = 0, step_us = 0, rtf = 0;
-  std::map<int, double> batch_rtf, candidates_rtf;
-  std::vector<double> full_rtf;
-  // Accuracy of the default integration (not timed): every RMSE against rk4 with 10x the sub-steps.
-  struct Accuracy {
-    const char* switching;
-    double worst_rel = 0;
-  };
-  std::vector<Accuracy> acc;
-};
-
-DefaultFigures default_figures(const DefaultBench& b, const Collector& rep) {
-  DefaultFigures f;
+DefaultBenchResult default_figures(const DefaultBench& b, const Collector& rep) {
+  DefaultBenchResult f;
+  f.problem = b.setup.problem.name;
+  f.first_scenario = b.sc.name;
+  f.opt = b.opt;
+  for (const Scenario& s : b.setup.problem.scenarios) f.scenarios.push_back(s.name);
+  f.candidates = b.candidates.size();
+  f.candidate_runs = b.candidate_scenarios.size();
   const Trajectory& traj = b.setup.trajectory;
   f.dyn_ns = rep.ns_.at("dynamics");
   f.margins_tuner_us = rep.ns_.at("margins/tuner (corners)");  // registered in microseconds
@@ -676,7 +556,7 @@ DefaultFigures default_figures(const DefaultBench& b, const Collector& rep) {
     SimOptions fine = b.opt;
     fine.integrator = Integrator::rk4;
     fine.substeps = 10 * b.opt.substeps;
-    DefaultFigures::Accuracy a{sw == Switching::sat ? "sat (boundary layer)" : "sgn"};
+    DefaultBenchResult::Accuracy a{sw == Switching::sat ? "sat (boundary layer)" : "sgn"};
     a.worst_rel = worst_rmse_difference(simulate(b.setup.model, traj, ControllerType::npdsmc, g, b.sc, b.opt),
                                         simulate(b.setup.model, traj, ControllerType::npdsmc, g, b.sc, fine));
     f.acc.push_back(a);
@@ -684,70 +564,36 @@ DefaultFigures default_figures(const DefaultBench& b, const Collector& rep) {
   return f;
 }
 
-void print_default_json(const DefaultBench& b, const DefaultFigures& f) {
-  const SimOptions& opt = b.opt;
-  nlohmann::ordered_json j{{"problem", b.setup.problem.name},
-                           {"integrator", to_string(opt.integrator)},
-                           {"substeps", opt.substeps},
-                           {"compute_disturbance", opt.compute_disturbance},
-                           {"dynamics_ns", f.dyn_ns},
-                           {"step_us", f.step_us},
-                           {"realtime_factor", f.rtf},
-                           {"batch_target", batch_target()},
-                           {"batch_vectorised_tanh", batch_vectorised_tanh()},
-                           {"batch_scenarios", b.all_scenarios.size()},
-                           {"batch_lanes_4", batch_lanes(4)},
-                           {"batch_lanes_8", batch_lanes(8)},
-                           {"batch_realtime_factor_1", f.batch_rtf.at(1)},
-                           {"batch_realtime_factor_4", f.batch_rtf.at(4)},
-                           {"batch_realtime_factor_8", f.batch_rtf.at(8)},
-                           {"batch_candidates", b.candidates.size()},
-                           {"batch_candidates_realtime_factor_1", f.candidates_rtf.at(1)},
-                           {"batch_candidates_realtime_factor_4", f.candidates_rtf.at(4)},
-                           {"batch_candidates_realtime_factor_8", f.candidates_rtf.at(8)},
-                           {"batch_realtime_factor_8_full", [&] {
-                              nlohmann::ordered_json full;
-                              for (std::size_t i = 0; i < f.full_rtf.size(); ++i)
-                                full[b.setup.problem.scenarios[i].name] = f.full_rtf[i];
-                              return full;
-                            }()},
-                           {"margins_tuner_us", f.margins_tuner_us},
-                           {"margins_certify_us", f.margins_certify_us},
-                           {"rmse_rel_error_sat", f.acc[0].worst_rel},
-                           {"rmse_rel_error_sgn", f.acc[1].worst_rel}};
-  fmt::print("{}\n", j.dump(2));
-}
-
-void print_default_text(const DefaultBench& b, const DefaultFigures& f) {
-  const SimOptions& opt = b.opt;
-  fmt::print("\nProblem {} under NPD-SMC (paper gains), {} x {} sub-steps per {} ms, one thread:\n", b.setup.problem.name,
+void print_default_text(const DefaultBenchResult& f) {
+  const SimOptions& opt = f.opt;
+  fmt::print("\nProblem {} under NPD-SMC (paper gains), {} x {} sub-steps per {} ms, one thread:\n", f.problem,
              to_string(opt.integrator), opt.substeps, opt.period * 1e3);
   fmt::print("  (each time: the median of 9 repetitions, all benchmarks' repetitions interleaved at random)\n");
   fmt::print("  full dynamics evaluation (FK, J, Jdot, M, C, G, solve for qddot): {:.1f} ns\n", f.dyn_ns);
   fmt::print("  control step (controller, sensors, integration, metrics, d(t)):    {:.3f} us\n", f.step_us);
   fmt::print("  real-time factor (simulated s per wall s):                          {:.0f}\n", f.rtf);
   fmt::print("  the problem's {} scenarios at once (configs/tuned-paper-case1.yaml), aggregate real-time factor per core\n"
-             "  (scenario-seconds per wall second), batch kernels on {}:\n", b.all_scenarios.size(), batch_target());
+             "  (scenario-seconds per wall second), batch kernels on {}:\n", f.scenarios.size(), batch_target());
   for (int w : DefaultBench::kWidths)
     fmt::print("    W = {} ({}):{:>{}}{:.0f} ({:.2f}x W = 1)\n", w,
                w == 1 ? std::string("simulate(), one scenario at a time") : fmt::format("{} lanes per run", batch_lanes(w)),
                "", w == 1 ? 15 : 34, f.batch_rtf.at(w), f.batch_rtf.at(w) / f.batch_rtf.at(1));
   fmt::print("  the same for {} candidates at once ({} runs; each lane its own gains, as a tune's sampling phase packs\n"
-             "  them):\n", b.candidates.size(), b.candidate_scenarios.size());
+             "  them):\n", f.candidates, f.candidate_runs);
   for (int w : DefaultBench::kWidths)
     fmt::print("    W = {} ({}):{:>{}}{:.0f} ({:.2f}x W = 1)\n", w,
                w == 1 ? std::string("simulate(), one run at a time") : fmt::format("{} lanes per run", batch_lanes(w)),
                "", w == 1 ? 20 : 34, f.candidates_rtf.at(w), f.candidates_rtf.at(w) / f.candidates_rtf.at(1));
   fmt::print("  each scenario in all {} lanes (W = 8), aggregate real-time factor:\n   ", batch_lanes(8));
   for (std::size_t i = 0; i < f.full_rtf.size(); ++i)
-    fmt::print(" {} {:.0f}", b.setup.problem.scenarios[i].name, f.full_rtf[i]);
+    fmt::print(" {} {:.0f}", f.scenarios[i], f.full_rtf[i]);
   fmt::print("\n  Coulomb friction's tanh in the batch: {}\n",
              batch_vectorised_tanh() ? "the kernel's vectorised copy of the C library's (checked at start-up)"
                                      : "the C library's, lane by lane (the kernel's copy is not this library's)");
   fmt::print("  margin analysis of one candidate, tuner (6 corners, fast):          {:.1f} us\n", f.margins_tuner_us);
   fmt::print("  margin analysis, certify (corners, 5x5x5 grid, operating point):    {:.0f} us\n", f.margins_certify_us);
   fmt::print("Accuracy of the default integration vs rk4 x {} (configs/tuned-paper-case1.yaml, scenario {}):\n",
-             10 * opt.substeps, b.sc.name);
+             10 * opt.substeps, f.first_scenario);
   for (const auto& a : f.acc) fmt::print("  worst relative RMSE difference, {}: {:.2e}\n", a.switching, a.worst_rel);
 }
 
@@ -762,9 +608,9 @@ int run_default_bench(const BenchArgs& args) {
   register_full_batch_benches(b);
   register_margin_benches(b);
   const Collector rep = run_registered(!args.json, true);
-  const DefaultFigures f = default_figures(b, rep);
-  if (args.json) print_default_json(b, f);
-  else print_default_text(b, f);
+  const DefaultBenchResult f = default_figures(b, rep);
+  if (args.json) fmt::print("{}", json_text(bench_default_json(f)));
+  else print_default_text(f);
   return 0;
 }
 

@@ -1,5 +1,8 @@
 #include <deltatune/io/json_io.hpp>
 
+#include <deltatune/bench/bench.hpp>
+#include <deltatune/sim/batch.hpp>
+
 #include <fmt/format.h>
 
 #include <cmath>
@@ -631,6 +634,89 @@ Json margins_command_json(const MarginsJsonCommand& c, const MarginsJobResult& r
       {"failures", a.failures},
       {"units", {{"J", "kg m^2"}, {"k_p", "N m/rad"}, {"k_d", "N m s/rad"}, {"pm_deg", "deg"}, {"gm_db", "dB"},
                  {"delay_margin_s", "s"}, {"frequencies", "rad/s"}}}};
+}
+
+// ---- bench
+
+Json bench_scale_json(const ScaleBenchResult& r) {
+  Json j{{"problem", r.problem}, {"scenarios", r.scenarios}, {"budget", r.budget}, {"same_gains", r.same_gains},
+         {"runs", Json::array()}};
+  const double base = r.runs.front().evals_per_s;
+  for (const ScaleBenchRun& u : r.runs)
+    j["runs"].push_back({{"ranks", u.ranks}, {"threads", u.threads}, {"evaluations", u.evaluations},
+                         {"wall_s", u.wall_s}, {"evaluations_per_s", u.evals_per_s},
+                         {"speedup", u.evals_per_s / base}});
+  return j;
+}
+
+Json bench_falsify_json(const FalsifyBenchResult& r) {
+  return Json{{"problem", r.problem},         {"evaluations", r.evaluations},
+              {"wall_s_1_thread", r.wall_s_1_thread}, {"wall_s_2_threads", r.wall_s_2_threads},
+              {"worst_rho", r.worst_rho},     {"binding", r.binding}};
+}
+
+Json bench_fit_json(const FitBenchResult& r) {
+  return Json{{"log_seconds", r.log_seconds}, {"samples", r.samples}, {"fit_wall_s", r.fit_wall_s},
+              {"periodic_components", r.periodic_frequencies.size()}};
+}
+
+Json bench_tune_json(const TuneBenchResult& r) {
+  Json j{{"problem", r.problem}, {"batch_target", r.batch_target}, {"batch_lanes", r.batch_lanes}};
+  for (const TuneBenchRun& u : r.runs) {
+    const std::string key = fmt::format("{}_{}", u.width == 1 ? "scalar" : "batched", u.threads);
+    j["evaluations_" + key] = u.evaluations;
+    j["wall_s_" + key] = u.wall_s;
+    j["evals_per_s_" + key] = u.evals_per_s();
+  }
+  auto eps = [&](int threads, int width) { return r.run(threads, width).evals_per_s(); };
+  j["speedup_batched_1_thread"] = eps(1, 0) / eps(1, 1);
+  j["speedup_batched_2_threads"] = eps(2, 0) / eps(2, 1);
+  j["speedup_2_threads_scalar"] = eps(2, 1) / eps(1, 1);
+  j["speedup_2_threads_batched"] = eps(2, 0) / eps(1, 0);
+  j["same_result"] = r.same_result;
+  j["feasible"] = r.feasible;
+  j["best_cost_m"] = r.best_cost_m;
+  return j;
+}
+
+Json bench_integrators_json(const IntegratorBenchResult& r) {
+  Json j{{"problem", r.problem}, {"reference", "rk4 x 10"}, {"integrators", Json::array()}};
+  for (const IntegratorBenchRow& row : r.rows) {
+    Json d;
+    for (std::size_t k = 0; k < r.scenarios.size(); ++k) d[r.scenarios[k]] = row.diff[k];
+    j["integrators"].push_back({{"integrator", to_string(row.integrator)}, {"substeps", 1}, {"step_us", row.step_us},
+                                {"cost_vs_verlet", row.step_us / r.rows.front().step_us}, {"worst_rmse_rel_error", d}});
+  }
+  return j;
+}
+
+Json bench_default_json(const DefaultBenchResult& r) {
+  Json full;
+  for (std::size_t i = 0; i < r.full_rtf.size(); ++i) full[r.scenarios[i]] = r.full_rtf[i];
+  return Json{{"problem", r.problem},
+              {"integrator", to_string(r.opt.integrator)},
+              {"substeps", r.opt.substeps},
+              {"compute_disturbance", r.opt.compute_disturbance},
+              {"dynamics_ns", r.dyn_ns},
+              {"step_us", r.step_us},
+              {"realtime_factor", r.rtf},
+              {"batch_target", batch_target()},
+              {"batch_vectorised_tanh", batch_vectorised_tanh()},
+              {"batch_scenarios", r.scenarios.size()},
+              {"batch_lanes_4", batch_lanes(4)},
+              {"batch_lanes_8", batch_lanes(8)},
+              {"batch_realtime_factor_1", r.batch_rtf.at(1)},
+              {"batch_realtime_factor_4", r.batch_rtf.at(4)},
+              {"batch_realtime_factor_8", r.batch_rtf.at(8)},
+              {"batch_candidates", r.candidates},
+              {"batch_candidates_realtime_factor_1", r.candidates_rtf.at(1)},
+              {"batch_candidates_realtime_factor_4", r.candidates_rtf.at(4)},
+              {"batch_candidates_realtime_factor_8", r.candidates_rtf.at(8)},
+              {"batch_realtime_factor_8_full", full},
+              {"margins_tuner_us", r.margins_tuner_us},
+              {"margins_certify_us", r.margins_certify_us},
+              {"rmse_rel_error_sat", r.acc[0].worst_rel},
+              {"rmse_rel_error_sgn", r.acc[1].worst_rel}};
 }
 
 }  // namespace deltatune

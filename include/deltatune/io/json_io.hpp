@@ -126,4 +126,27 @@ struct MarginsJsonCommand {
 /// and the verdict.
 Json margins_command_json(const MarginsJsonCommand& command, const MarginsJobResult& r);
 
+// ---- bench
+
+// The figures of bench/bench.hpp (declared here only: the command line's files need not see that header).
+struct ScaleBenchResult;
+struct FalsifyBenchResult;
+struct FitBenchResult;
+struct TuneBenchResult;
+struct IntegratorBenchResult;
+struct DefaultBenchResult;
+
+/// `bench --scale --json`: the runs with their speed-up against the first.
+Json bench_scale_json(const ScaleBenchResult& r);
+/// `bench --falsify --json`.
+Json bench_falsify_json(const FalsifyBenchResult& r);
+/// `bench --fit --json`.
+Json bench_fit_json(const FitBenchResult& r);
+/// `bench --tune --json`: evaluations, wall time and evaluations/s of each run, keyed `<scalar|batched>_<threads>`.
+Json bench_tune_json(const TuneBenchResult& r);
+/// `bench --integrators --json`.
+Json bench_integrators_json(const IntegratorBenchResult& r);
+/// `bench --json`.
+Json bench_default_json(const DefaultBenchResult& r);
+
 }  // namespace deltatune
