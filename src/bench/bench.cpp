@@ -33,6 +33,23 @@ std::vector<double> accuracy_per_scenario(const ProblemSetup& setup, const Gains
   return diff;
 }
 
+std::vector<DefaultBenchResult::Accuracy> default_accuracy(const ProblemSetup& setup, const Gains& g,
+                                                           const Scenario& sc, const SimOptions& opt) {
+  std::vector<DefaultBenchResult::Accuracy> acc;
+  for (Switching sw : {Switching::sat, Switching::sgn}) {
+    Gains gs = g;
+    gs.switching = sw;
+    SimOptions fine = opt;
+    fine.integrator = Integrator::rk4;
+    fine.substeps = 10 * opt.substeps;
+    DefaultBenchResult::Accuracy a{sw == Switching::sat ? "sat (boundary layer)" : "sgn"};
+    a.worst_rel = worst_rmse_difference(simulate(setup.model, setup.trajectory, ControllerType::npdsmc, gs, sc, opt),
+                                        simulate(setup.model, setup.trajectory, ControllerType::npdsmc, gs, sc, fine));
+    acc.push_back(a);
+  }
+  return acc;
+}
+
 std::vector<SegmentSpec> fit_bench_loops(const Problem& problem, double seconds, double* duration) {
   Problem pb = problem;
   const std::vector<SegmentSpec> there = pb.trajectory.segments;

@@ -549,18 +549,7 @@ DefaultBenchResult default_figures(const DefaultBench& b, const Collector& rep) 
   for (std::size_t i = 0; i < b.full_of.size(); ++i)
     f.full_rtf.push_back(traj.duration() * static_cast<double>(b.full_of[i].size()) /
                          (rep.ns_.at(fmt::format("batch/full/{}", i)) * 1e-9));
-  // For the shipped tuned NPD-SMC gains with their boundary layer and with sgn instead.
-  for (Switching sw : {Switching::sat, Switching::sgn}) {
-    Gains g = b.tuned.si;
-    g.switching = sw;
-    SimOptions fine = b.opt;
-    fine.integrator = Integrator::rk4;
-    fine.substeps = 10 * b.opt.substeps;
-    DefaultBenchResult::Accuracy a{sw == Switching::sat ? "sat (boundary layer)" : "sgn"};
-    a.worst_rel = worst_rmse_difference(simulate(b.setup.model, traj, ControllerType::npdsmc, g, b.sc, b.opt),
-                                        simulate(b.setup.model, traj, ControllerType::npdsmc, g, b.sc, fine));
-    f.acc.push_back(a);
-  }
+  f.acc = default_accuracy(b.setup, b.tuned.si, b.sc, b.opt);  // for the shipped tuned NPD-SMC gains
   return f;
 }
 

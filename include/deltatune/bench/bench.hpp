@@ -114,6 +114,11 @@ double worst_rmse_difference(const SimResult& a, const SimResult& ref);
 std::vector<double> accuracy_per_scenario(const ProblemSetup& setup, const Gains& g, const SimOptions& options,
                                           const SimOptions& reference);
 
+/// The default bench's accuracy figures: NPD-SMC with gains g (switching set to sat, then to sgn) on scenario sc,
+/// worst_rmse_difference of `opt` against rk4 with 10x opt's sub-steps.
+std::vector<DefaultBenchResult::Accuracy> default_accuracy(const ProblemSetup& setup, const Gains& g,
+                                                           const Scenario& sc, const SimOptions& opt);
+
 /// The problem's path back and forth (the segments in reverse back to the start), repeated until it lasts at least
 /// `seconds`; its duration in *duration.
 std::vector<SegmentSpec> fit_bench_loops(const Problem& problem, double seconds, double* duration);
