@@ -1,5 +1,5 @@
 #pragma once
-// `--report [DIR]` for simulate, compare, tune, fit and certify: the option, the default folder, the
+// `--report [DIR]` for simulate, compare, tune, fit, certify, margins and falsify: the option, the default folder, the
 // up-front folder check (bad folder: one line naming the option, exit 2) and the console line after writing.
 //
 // DIR is optional: `--report` alone writes into reports/PROBLEM-COMMAND/ (PROBLEM is the problem file's `name:`, made safe by safe_file_name).

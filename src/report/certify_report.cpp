@@ -91,7 +91,7 @@ void add_margins(Document& doc, const Certificate& cert, const std::string& law,
                   m.targets.gm_db, m.targets.ms, m.holds ? "met" : "missed"));
   if (!m.failures.empty()) ms.list(m.failures);
   ms.figure(nyquist_figure(m, "certify_nyquist",
-                           fmt::format("Nyquist curve of the binding loop, {} gains, {}", law, problem)));
+                           fmt::format("Nyquist curve of the least stable loop (unstable first, else binding), {} gains, {}", law, problem)));
   if (cert.delay_sweep)
     ms.figure(delay_sweep_figure(*cert.delay_sweep, "certify_delay_sweep",
                                  fmt::format("Delay sweep, {} gains, {}", law, problem)));

@@ -56,7 +56,7 @@ void add_run_section(Document& doc, const TuneReportInput& in, const std::string
           cfg.feedforward.describe() + ".");
     run.figure(nyquist_figure(
         m, "tune_nyquist",
-        fmt::format("Nyquist curve of the tuned {} loop at its binding case, {}", law, setup.problem.name)));
+        fmt::format("Nyquist curve of the tuned {} loop, least stable case (unstable first, else binding), {}", law, setup.problem.name)));
     // The nonlinear check beside it: the tuned gains with each scenario's delay raised one period at a time.
     if (in.runs->delay_sweep)
       run.figure(delay_sweep_figure(*in.runs->delay_sweep, "tune_delay_sweep",
