@@ -45,3 +45,9 @@ else()
            COMMAND sh -c "echo 'install test skipped: the sanitized library would need the sanitizer flags in the consumer'; exit 77")
   set_tests_properties("install: skipped in the sanitized build" PROPERTIES SKIP_RETURN_CODE 77)
 endif()
+# The documentation: every relative link and repository path of README.md and docs/*.md exists, the README stays
+# under 400 lines (scripts/check-docs); and the check itself sees a broken link, a missing path and a long README.
+add_test(NAME "docs: every link and path of README.md and docs/ exists, the README under 400 lines"
+         COMMAND python3 ${PROJECT_SOURCE_DIR}/scripts/check-docs ${PROJECT_SOURCE_DIR})
+add_test(NAME "docs: check-docs sees a broken link, a missing path and a README of 400 lines"
+         COMMAND sh -c "d=$(mktemp -d) && mkdir $d/docs && printf '# T\\n[x](docs/none.md) [y](#none)\\n`configs/none.yaml`\\n' > $d/README.md && seq 400 >> $d/README.md && out=$(python3 '${PROJECT_SOURCE_DIR}/scripts/check-docs' $d); r=$?; rm -rf $d; echo \"$out\"; test $r = 1 && echo \"$out\" | grep -q 'docs/none.md: no such file' && echo \"$out\" | grep -q 'no heading with that id' && echo \"$out\" | grep -q 'mentions configs/none.yaml' && echo \"$out\" | grep -q '403 lines: expected fewer than 400'")

@@ -594,7 +594,7 @@ TEST_CASE("export --format ros2: a note with a line break adds no key, yaml-cpp 
   INFO(r.describe());
   REQUIRE(r.exit_code == 0);
   const YAML::Node y = YAML::LoadFile(dir.file("p.yaml"));
-  CHECK(top_keys(y) == std::set<std::string>{"delta_npdsmc"});
+  CHECK(top_keys(y) == std::set<std::string>{"controller_manager", "delta_npdsmc"});
   CHECK(top_keys(y["delta_npdsmc"]) == std::set<std::string>{"ros__parameters"});
   const YAML::Node p = y["delta_npdsmc"]["ros__parameters"];
   CHECK(p["provenance"]["note"].as<std::string>() == kInjectNote);
@@ -606,7 +606,7 @@ TEST_CASE("export --format ros2: a note with a line break adds no key, yaml-cpp 
             "print(sorted(d.keys()), sorted(d['delta_npdsmc'].keys()))\n"
             "print(d['delta_npdsmc']['ros__parameters']['provenance']['note'].encode().hex())\n");
   INFO(py.describe());
-  CHECK(py.out == "['delta_npdsmc'] ['ros__parameters']\n" + hex_of(kInjectNote) + "\n");
+  CHECK(py.out == "['controller_manager', 'delta_npdsmc'] ['ros__parameters']\n" + hex_of(kInjectNote) + "\n");
 }
 
 TEST_CASE("export --format json carries the note and a path with invalid UTF-8 without failing", "[escape][cli]") {

@@ -133,6 +133,92 @@ TEST_CASE("The not-a-knot spline reproduces a cubic and the quintic Hermite curv
   CHECK_THROWS_WITH(SampledPath::cubic({0, 1, 1, 2}, std::vector<Vec3>(4, Vec3::Zero())), Contains("increase strictly"));
 }
 
+TEST_CASE("The clamped spline reproduces a cubic given its end slopes, at uneven times", "[paths]") {
+  const std::vector<double> t = uneven_times(7);
+  std::vector<Vec3> p;
+  for (double ti : t) p.push_back(cubic_p(ti));
+  // Both ends clamped, and one end of each kind.
+  for (const SplineEnds& ends : {SplineEnds{cubic_v(t.front()), cubic_v(t.back())}, SplineEnds{cubic_v(t.front()), std::nullopt},
+                                 SplineEnds{std::nullopt, cubic_v(t.back())}}) {
+    const SampledPath s = SampledPath::cubic(t, p, ends);
+    for (int k = 0; k <= 100; ++k) {
+      const double tt = static_cast<double>(k) / 100.0;
+      Vec3 x, xd, xdd;
+      s.eval(tt, x, xd, xdd);
+      INFO("t = " << tt);
+      CHECK((x - cubic_p(tt)).norm() < 1e-12);
+      CHECK((xd - cubic_v(tt)).norm() < 1e-10);
+      CHECK((xdd - cubic_a(tt)).norm() < 1e-9);
+    }
+  }
+}
+
+namespace {
+
+// The minimum-jerk path from a to b in T (a planner's rest-to-rest move): p = a + (b - a) (10 u^3 - 15 u^4 + 6 u^5),
+// u = t / T; its velocity (b - a) 30 u^2 (1 - u)^2 / T is zero at both ends, as are its acceleration.
+Vec3 min_jerk(const Vec3& a, const Vec3& b, double T, double t, Vec3* v) {
+  const double u = t / T;
+  if (v) *v = (b - a) * (30.0 * u * u * (1 - u) * (1 - u) / T);
+  return a + (b - a) * (u * u * u * (10 - 15 * u + 6 * u * u));
+}
+
+}  // namespace
+
+TEST_CASE("A minimum-jerk CSV ends at rest: it loads with hold_end and its spline's end velocity is zero", "[paths]") {
+  const Vec3 a(0, 0, -0.37), b(0.1, 0.05, -0.40);
+  const double T = 0.6, h = 0.004;  // every 4 ms, as a planner exports
+  TempDir tmp;
+  struct Variant {
+    const char* name;
+    bool mm;  // in mm rounded to 1 um (the data's resolution), else m at full precision
+  };
+  for (const Variant& f : {Variant{"mm-1um", true}, Variant{"m-exact", false}}) {
+    INFO(f.name);
+    std::string csv = f.mm ? "t[ms],x[mm],y[mm],z[mm]\n" : "t,x,y,z\n";
+    const int n = static_cast<int>(std::lround(T / h));
+    for (int i = 0; i <= n; ++i) {
+      const Vec3 x = min_jerk(a, b, T, i * h, nullptr);
+      csv += f.mm ? fmt::format("{},{:.3f},{:.3f},{:.3f}\n", i * 4, 1e3 * x.x(), 1e3 * x.y(), 1e3 * x.z())
+                  : fmt::format("{:.17g},{:.17g},{:.17g},{:.17g}\n", i * h, x.x(), x.y(), x.z());
+    }
+    const std::string file = tmp.write(std::string(f.name) + ".csv", csv);
+    // The not-a-knot spline's end slopes are not zero (the issue: 1.1e-05 m/s refused by hold_end) ...
+    const TabulatedPath tp = read_trajectory_csv(file, "cartesian");
+    if (f.mm)
+      CHECK(tp.resolution == Approx(1e-6).epsilon(1e-9));  // 0.001 mm
+    else
+      CHECK(tp.resolution < 1e-15);  // 17 significant digits
+    const SampledPath nak = SampledPath::cubic(tp.t, tp.p);
+    Vec3 x, xd, xdd;
+    nak.eval(tp.t.back(), x, xd, xdd);
+    INFO("not-a-knot end speed " << xd.norm() << " m/s, resolved "
+                                 << SampledPath::end_speed_resolution(tp.t, tp.p, true, tp.resolution) << " m/s");
+    CHECK(xd.norm() > 1e-6);
+    CHECK(xd.norm() < SampledPath::end_speed_resolution(tp.t, tp.p, true, tp.resolution));
+    // ... so both ends are clamped at rest: the problem loads with rests on both sides.
+    const std::string prob = tmp.write(std::string(f.name) + ".yaml",
+                                       case1_with_trajectory(fmt::format("  file: {}\n  hold_start: 0.1\n  hold_end: 0.2\n", file)));
+    const ProblemSetup s(load_problem(prob));
+    const Trajectory& tr = s.trajectory;
+    const double period = tr.period();
+    // The velocity at every sample against the closed form: within the resolution near the ends (zero at them,
+    // continuous into the rests), within the spline's accuracy elsewhere.
+    double worst_end = 0, worst = 0;
+    for (std::size_t k = 0; k < tr.size(); ++k) {
+      const double tt = static_cast<double>(k) * period - 0.1;
+      Vec3 v = Vec3::Zero();
+      if (tt > 0 && tt < T) min_jerk(a, b, T, tt, &v);
+      const double e = (tr[k].xdot - v).norm();
+      worst = std::max(worst, e);
+      if (tt < 0.02 || tt > T - 0.02) worst_end = std::max(worst_end, e);
+    }
+    INFO("worst velocity error " << worst << " m/s, within 20 ms of an end " << worst_end << " m/s");
+    CHECK(worst_end < (f.mm ? 2e-4 : 1e-6));
+    CHECK(worst < (f.mm ? 5e-4 : 1e-5));
+  }
+}
+
 TEST_CASE("A CSV exported from a segment path reproduces its q_d, qdot_d, qddot_d and its simulation RMSE", "[paths]") {
   const ProblemSetup seg(load_problem(data_path("problems/paper-case1.yaml")));
   const double rmse_seg = nominal_rmse(seg);

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# A SLURM batch job: the Monte Carlo tune spread over MPI ranks (README, "Running on a cluster").
+# A SLURM batch job: the Monte Carlo tune spread over MPI ranks (docs/mpi.md).
 #   sbatch scripts/cluster/tune-monte-carlo.sbatch              (from the repository root, after scripts/bootstrap)
 # Every node needs the same build (the same deltatune binary, Open MPI) and the repository on a shared file system:
 # the ranks read the same problem and config, and only rank 0 writes the result.

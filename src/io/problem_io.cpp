@@ -75,7 +75,7 @@ DeltaParams read_robot_keys(const Reader& r, const YAML::Node& n, const std::opt
   const std::string p = "robot";
   r.check_keys(n, p, {"from", "base_radius", "plate_radius", "upper_arm_length", "forearm_length", "plate_mass",
                       "upper_arm_mass", "forearm_mass", "elbow_mass", "forearm_split", "upper_arm_inertia", "motor_inertia",
-                      "gear_ratio", "payload", "gravity"});
+                      "gear_ratio", "payload", "gravity", "joint_names"});
   // Without a base every geometric and mass key is required; with one, a key not written keeps the base's value.
   auto def = [&](double DeltaParams::*field) -> std::optional<double> {
     if (base) return (*base).*field;
@@ -103,11 +103,29 @@ DeltaParams read_robot_keys(const Reader& r, const YAML::Node& n, const std::opt
   return d;
 }
 
+// `robot.joint_names`: the three joints' names on the robot's controller (export --format ros2), or `base`'s.
+std::vector<std::string> read_joint_names(const Reader& r, const YAML::Node& n, std::vector<std::string> base) {
+  const YAML::Node j = n["joint_names"];
+  if (!j.IsDefined()) return base;
+  if (!j.IsSequence() || j.size() != 3) r.fail(j, "robot.joint_names", "expected a list of 3 names, joint 1 first");
+  std::vector<std::string> names;
+  for (const YAML::Node& e : j) {
+    if (!e.IsScalar() || e.Scalar().empty()) r.fail(e, "robot.joint_names", "expected a non-empty name");
+    names.push_back(e.Scalar());
+  }
+  return names;
+}
+
+struct RobotBlock {
+  DeltaParams params;
+  std::vector<std::string> joint_names;  ///< empty when not given
+};
+
 // `robot:`, following `from: FILE` (the robot block of another problem file, relative to this file's folder) and
 // applying this block's keys over it. `chain` holds the files being read, outermost first: a cycle is refused.
-DeltaParams read_robot(const Reader& r, const YAML::Node& n, std::vector<std::string>& chain) {
+RobotBlock read_robot(const Reader& r, const YAML::Node& n, std::vector<std::string>& chain) {
   r.require_map(n, "robot");
-  std::optional<DeltaParams> base;
+  std::optional<RobotBlock> base;
   if (const YAML::Node from = n["from"]; from.IsDefined()) {
     const std::string written = r.str(n, "from", "robot", std::nullopt);
     const std::string target = relative_to(r.file(), written);
@@ -131,7 +149,10 @@ DeltaParams read_robot(const Reader& r, const YAML::Node& n, std::vector<std::st
     base = read_robot(ro, ro.child(other, "robot", "", true), chain);
     chain.pop_back();
   }
-  return read_robot_keys(r, n, base);
+  RobotBlock b;
+  b.params = read_robot_keys(r, n, base ? std::optional<DeltaParams>(base->params) : std::nullopt);
+  b.joint_names = read_joint_names(r, n, base ? base->joint_names : std::vector<std::string>{});
+  return b;
 }
 
 // Reads plant keys over `base` (scenarios override only what they name).
@@ -324,7 +345,9 @@ Problem load_problem(const std::string& path) {
   pb.name = r.str(root, "name", "", std::nullopt);
   std::error_code ec;
   std::vector<std::string> chain{fs::weakly_canonical(path, ec).string()};
-  pb.robot = read_robot(r, r.child(root, "robot", "", true), chain);
+  RobotBlock robot = read_robot(r, r.child(root, "robot", "", true), chain);
+  pb.robot = robot.params;
+  pb.joint_names = std::move(robot.joint_names);
 
   if (YAML::Node c = root["control"]; c.IsDefined()) {
     r.check_keys(c, "control", {"period", "substeps", "integrator"});

@@ -170,6 +170,23 @@ double parse_number(std::string_view cell, const std::string& path, int line, co
   return v;
 }
 
+// The step of a number as written, in its own unit: 10^(exponent - digits after the decimal mark); `-370.125` 0.001,
+// `1.5e-3` 1e-4, `42` 1.
+double written_step(std::string_view cell) {
+  if (cell.size() >= 2 && cell.front() == '"' && cell.back() == '"') cell = cell.substr(1, cell.size() - 2);
+  const std::size_t e = cell.find_first_of("eE");
+  int exponent = 0;
+  if (e != std::string_view::npos) {
+    std::string_view x = cell.substr(e + 1);
+    if (!x.empty() && x.front() == '+') x.remove_prefix(1);
+    std::from_chars(x.data(), x.data() + x.size(), exponent);
+  }
+  const std::string_view mantissa = cell.substr(0, e);
+  const std::size_t dot = mantissa.find_first_of(".,");
+  const int decimals = dot == std::string_view::npos ? 0 : static_cast<int>(mantissa.size() - dot - 1);
+  return std::pow(10.0, exponent - decimals);
+}
+
 // A row with more fields than the header in a ','-separated file, with digits on both sides of a comma: a decimal
 // comma, which only ';' or tab separated files may use.
 std::string decimal_comma_hint(std::string_view line, char sep, std::size_t fields, std::size_t n_fields) {
@@ -284,6 +301,10 @@ TabulatedPath parse_trajectory_csv(const std::string& text, const std::string& p
       if (where[w] >= 0)
         v[w] = parse_number(cells[static_cast<std::size_t>(where[w])], path, line, wanted[w].name) *
                col_scale[w];
+    for (std::size_t w = 1; w < 4; ++w) {
+      const double step = written_step(cells[static_cast<std::size_t>(where[w])]) * col_scale[w];
+      tp.resolution = tp.t.empty() && w == 1 ? step : std::min(tp.resolution, step);
+    }
     if (!tp.t.empty() && !(v[0] > tp.t.back()))
       throw InputError(fmt::format("{}:{}: column t: {} s does not come after the previous row's {} s: expected strictly increasing times",
                                    path, line, v[0], tp.t.back()));

@@ -2,27 +2,38 @@
 
 #include <Eigen/SparseCore>
 #include <Eigen/SparseLU>
+#include <deltatune/base/check.hpp>
+
 #include <algorithm>
+#include <array>
+#include <cmath>
 #include <stdexcept>
 
 namespace deltatune {
 
 namespace {
 
-// Moments M_i = p''(t_i) of the not-a-knot cubic spline: the tridiagonal continuity rows
-// h_{i-1} M_{i-1} + 2 (h_{i-1} + h_i) M_i + h_i M_{i+1} = 6 (d_i - d_{i-1}), d_i = (p_{i+1} - p_i) / h_i,
-// and at both ends a continuous third derivative: h_1 M_0 - (h_0 + h_1) M_1 + h_0 M_2 = 0 (mirrored at the end).
-std::vector<Vec3> not_a_knot_moments(const std::vector<double>& t, const std::vector<Vec3>& p) {
+// Moments M_i = p''(t_i) of the cubic spline: the tridiagonal continuity rows
+// h_{i-1} M_{i-1} + 2 (h_{i-1} + h_i) M_i + h_i M_{i+1} = 6 (d_i - d_{i-1}), d_i = (p_{i+1} - p_i) / h_i;
+// at a not-a-knot end a continuous third derivative, h_1 M_0 - (h_0 + h_1) M_1 + h_0 M_2 = 0 (mirrored at the end);
+// at a clamped end p'(t_0) = v_0: 2 h_0 M_0 + h_0 M_1 = 6 (d_0 - v_0), and h M_{n-2} + 2 h M_{n-1} = 6 (v_n - d_{n-2}).
+std::vector<Vec3> spline_moments(const std::vector<double>& t, const std::vector<Vec3>& p, const SplineEnds& ends) {
   const int n = static_cast<int>(t.size());
-  if (n < 4) throw std::invalid_argument("a not-a-knot spline needs at least 4 samples");
+  if (n < 4) throw std::invalid_argument("a cubic spline through samples needs at least 4 of them");
   std::vector<double> h(n - 1);
   for (int i = 0; i + 1 < n; ++i) h[i] = t[i + 1] - t[i];
   std::vector<Eigen::Triplet<double>> a;
   a.reserve(3 * n);
   Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(n, 3);
-  a.emplace_back(0, 0, h[1]);
-  a.emplace_back(0, 1, -(h[0] + h[1]));
-  a.emplace_back(0, 2, h[0]);
+  if (ends.begin_slope) {
+    a.emplace_back(0, 0, 2.0 * h[0]);
+    a.emplace_back(0, 1, h[0]);
+    rhs.row(0) = (6.0 * ((p[1] - p[0]) / h[0] - *ends.begin_slope)).transpose();
+  } else {
+    a.emplace_back(0, 0, h[1]);
+    a.emplace_back(0, 1, -(h[0] + h[1]));
+    a.emplace_back(0, 2, h[0]);
+  }
   for (int i = 1; i + 1 < n; ++i) {
     a.emplace_back(i, i - 1, h[i - 1]);
     a.emplace_back(i, i, 2.0 * (h[i - 1] + h[i]));
@@ -30,9 +41,15 @@ std::vector<Vec3> not_a_knot_moments(const std::vector<double>& t, const std::ve
     const Vec3 d = 6.0 * ((p[i + 1] - p[i]) / h[i] - (p[i] - p[i - 1]) / h[i - 1]);
     rhs.row(i) = d.transpose();
   }
-  a.emplace_back(n - 1, n - 3, h[n - 2]);
-  a.emplace_back(n - 1, n - 2, -(h[n - 3] + h[n - 2]));
-  a.emplace_back(n - 1, n - 1, h[n - 3]);
+  if (ends.end_slope) {
+    a.emplace_back(n - 1, n - 2, h[n - 2]);
+    a.emplace_back(n - 1, n - 1, 2.0 * h[n - 2]);
+    rhs.row(n - 1) = (6.0 * (*ends.end_slope - (p[n - 1] - p[n - 2]) / h[n - 2])).transpose();
+  } else {
+    a.emplace_back(n - 1, n - 3, h[n - 2]);
+    a.emplace_back(n - 1, n - 2, -(h[n - 3] + h[n - 2]));
+    a.emplace_back(n - 1, n - 1, h[n - 3]);
+  }
   Eigen::SparseMatrix<double> A(n, n);
   A.setFromTriplets(a.begin(), a.end());
   Eigen::SparseLU<Eigen::SparseMatrix<double>> lu;
@@ -73,11 +90,31 @@ std::vector<Vec3> SampledPath::knot_accelerations(const std::vector<double>& t, 
   return a;
 }
 
-SampledPath SampledPath::cubic(std::vector<double> t, std::vector<Vec3> p) {
+double SampledPath::end_speed_resolution(const std::vector<double>& t, const std::vector<Vec3>& p, bool at_end,
+                                         double r) {
+  const std::size_t n = t.size();
+  DELTATUNE_DEMAND(n >= 2 && p.size() == n, "end_speed_resolution: at least 2 samples, one position each");
+  const auto at = [&](std::size_t k) { return at_end ? n - 1 - k : k; };  // k-th sample from the end in question
+  const double h = std::abs(t[at(1)] - t[at(0)]);
+  if (n < 5) return r / h;
+  // Divided differences p[t_k..t_{k+j}] of the five end samples, in place.
+  std::array<Vec3, 5> d;
+  std::array<double, 5> tk;
+  for (std::size_t k = 0; k < 5; ++k) {
+    d[k] = p[at(k)];
+    tk[k] = t[at(k)];
+  }
+  for (std::size_t j = 1; j < 5; ++j)
+    for (std::size_t k = 4; k >= j; --k) d[k] = (d[k] - d[k - 1]) / (tk[k] - tk[k - j]);
+  const double fourth = 24.0 * h * h * h * h * d[4].norm();
+  return (r + 0.5 * fourth) / h;
+}
+
+SampledPath SampledPath::cubic(std::vector<double> t, std::vector<Vec3> p, const SplineEnds& ends) {
   if (t.size() != p.size()) throw std::invalid_argument("one position per sample time expected");
   check_times(t);
   SampledPath s;
-  s.m_ = not_a_knot_moments(t, p);
+  s.m_ = spline_moments(t, p, ends);
   s.t_ = std::move(t);
   s.p_ = std::move(p);
   return s;

@@ -2,6 +2,7 @@
 
 #include <Eigen/LU>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <fmt/format.h>
 #include <stdexcept>
@@ -235,6 +236,28 @@ void Trajectory::build_blended(const TrajectorySpec& spec) {
   add_rest(cur, spec.hold_end);
 }
 
+namespace {
+
+// The cubic spline through a planner's positions: not-a-knot, except at an end where the samples are at rest, whose
+// not-a-knot slope the samples cannot tell from zero (SampledPath::end_speed_resolution, returned in resolved):
+// there it is clamped to zero, so that a rest can follow without a jump in velocity.
+SampledPath cubic_at_rest(const TabulatedPath& tp, std::array<double, 2>& resolved) {
+  SampledPath s = SampledPath::cubic(tp.t, tp.p);
+  SplineEnds ends;
+  for (const bool at_end : {false, true}) {
+    Vec3 p, v, a;
+    s.eval(at_end ? s.t_end() : s.t_begin(), p, v, a);
+    const double r = SampledPath::end_speed_resolution(tp.t, tp.p, at_end, tp.resolution);
+    resolved[at_end ? 1 : 0] = r;
+    if (v.norm() > r || v.norm() == 0.0) continue;
+    (at_end ? ends.end_slope : ends.begin_slope) = Vec3::Zero();
+  }
+  if (ends.begin_slope || ends.end_slope) s = SampledPath::cubic(tp.t, tp.p, ends);
+  return s;
+}
+
+}  // namespace
+
 // Samples of a planner: C2 interpolation (docs/design.md §6), rests before and after only where it is at rest.
 void Trajectory::build_table(const TrajectorySpec& spec) {
   const TabulatedPath& tp = *spec.table;
@@ -242,22 +265,25 @@ void Trajectory::build_table(const TrajectorySpec& spec) {
   if (tp.v.empty() && n < 4)
     throw std::invalid_argument(fmt::format("{}: {} sample(s): a path of positions needs at least 4 rows (2 with velocities)", tp.file, n));
   if (n < 2) throw std::invalid_argument(fmt::format("{}: {} sample(s): a path needs at least 2 rows", tp.file, n));
+  std::array<double, 2> resolved{0.0, 0.0};  // the end speeds the samples cannot tell from zero
   try {
-    table_ = tp.v.empty() ? SampledPath::cubic(tp.t, tp.p) : SampledPath::quintic(tp.t, tp.p, tp.v, tp.a);
+    table_ = tp.v.empty() ? cubic_at_rest(tp, resolved) : SampledPath::quintic(tp.t, tp.p, tp.v, tp.a);
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(fmt::format("{}: {}", tp.file, e.what()));
   }
   const char* unit = tp.joint_space ? "rad/s" : "m/s";
-  auto check_rest = [&](double t, const char* key, double hold, int line) {
+  auto check_rest = [&](double t, const char* key, double hold, int line, double resolves) {
     Vec3 p, v, a;
     table_->eval(t, p, v, a);
     if (hold > 0.0 && v.norm() > 1e-6)
-      throw std::invalid_argument(fmt::format("trajectory.{}: {} line {} moves at {:.4g} {}: a rest there would jump in velocity; "
+      throw std::invalid_argument(fmt::format("trajectory.{}: {} line {} moves at {:.4g} {}{}: a rest there would jump in velocity; "
                                               "set {}: 0 or make the path start and end at rest",
-                                              key, tp.file, line, v.norm(), unit, key));
+                                              key, tp.file, line, v.norm(), unit,
+                                              resolves > 0.0 ? fmt::format(" (its samples resolve {:.2g} {})", resolves, unit) : "",
+                                              key));
   };
-  check_rest(tp.t.front(), "hold_start", spec.hold_start, tp.lines.front());
-  check_rest(tp.t.back(), "hold_end", spec.hold_end, tp.lines.back());
+  check_rest(tp.t.front(), "hold_start", spec.hold_start, tp.lines.front(), resolved[0]);
+  check_rest(tp.t.back(), "hold_end", spec.hold_end, tp.lines.back(), resolved[1]);
   table_spec_ = tp;
   table_t0_ = tp.t.front();
   hold_start_ = spec.hold_start;

@@ -1,5 +1,5 @@
 # The tuned gains shipped before the default plant had a delay (tuned for zero delay, no margin constraints):
-# kept to show what fragile gains do on a real loop (README, "Robust gains").
+# kept to show what fragile gains do on a real loop (docs/results.md, "Robust gains").
 controller: npdsmc
 note: "tuned by deltatune tune on paper-case1 (seed 1, 1318 evaluations, 1 thread(s), l_d 0.4157 N m simulated, termination converged)"
 units:

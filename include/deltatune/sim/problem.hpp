@@ -41,6 +41,7 @@ struct Problem {
   std::string name;          ///< from the file's `name:` key
   std::string path;          ///< file it was read from
   DeltaParams robot;
+  std::vector<std::string> joint_names;  ///< optional `robot.joint_names`: the robot controller's 3 joints (export)
   PlantSpec plant;           ///< the base plant; scenarios override its keys
   std::vector<Scenario> scenarios;  ///< at least one; the first is the nominal scenario; sampled ones last
   MonteCarloSpec monte_carlo;       ///< optional `monte_carlo:` (count 0 when absent); its scenarios are in `scenarios`

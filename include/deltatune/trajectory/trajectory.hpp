@@ -35,6 +35,9 @@ struct TabulatedPath {
   std::vector<double> t;             ///< strictly increasing
   std::vector<Vec3> p, v, a;         ///< v and a empty when not given (a may be empty while v is not)
   std::vector<int> lines;            ///< file line of each sample
+  /// The positions' resolution [m or rad]: the finest step any position cell is written to (`-370.125` in mm:
+  /// 1 µm); 0 for exact values. It sets when the samples are at rest at an end (see Trajectory).
+  double resolution = 0.0;
 };
 
 struct TrajectorySpec {
