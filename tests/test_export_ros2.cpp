@@ -88,7 +88,7 @@ TEST_CASE("export --format ros2 names the controller's type and its joints, as r
 TEST_CASE("Bad joint names are refused in one line: --joints needs 3, robot.joint_names a list of 3", "[export][cli]") {
   TempDir dir;
   const std::string tuned = data_path("configs/tuned-paper-case1.yaml");
-  for (const std::string& bad : {"a,b", "a,,c", "a,b,c,d"}) {
+  for (const char* bad : {"a,b", "a,,c", "a,b,c,d"}) {
     const CliResult r = run_cli({"export", tuned, "--format", "ros2", "--joints", bad});
     INFO(r.describe());
     CHECK(r.exit_code == 2);
@@ -98,7 +98,7 @@ TEST_CASE("Bad joint names are refused in one line: --joints needs 3, robot.join
   const std::string text = read_text(data_path("problems/paper-case1.yaml"));
   const std::size_t at = text.find("\nrobot:\n");
   REQUIRE(at != std::string::npos);
-  for (const std::string& bad : {"[a, b]", "a", "[a, '', c]", "[a, [b], c]"}) {
+  for (const std::string bad : {"[a, b]", "a", "[a, '', c]", "[a, [b], c]"}) {
     const std::string pb = dir.write("bad.yaml", text.substr(0, at + 8) + "  joint_names: " + bad + "\n" + text.substr(at + 8));
     const CliResult r = run_cli({"export", tuned, "--format", "ros2", "--problem", pb});
     INFO(bad << "\n" << r.describe());
