@@ -213,9 +213,11 @@ TEST_CASE("A minimum-jerk CSV ends at rest: it loads with hold_end and its splin
       worst = std::max(worst, e);
       if (tt < 0.02 || tt > T - 0.02) worst_end = std::max(worst_end, e);
     }
+    // Rounded to r = 1 um every h = 4 ms, any interpolant's velocity carries noise of order r / h = 2.5e-4 m/s
+    // (measured: 3.6e-4 m/s at most, 3.2e-4 near the ends); exact samples leave the spline's own error.
     INFO("worst velocity error " << worst << " m/s, within 20 ms of an end " << worst_end << " m/s");
-    CHECK(worst_end < (f.mm ? 2e-4 : 1e-6));
-    CHECK(worst < (f.mm ? 5e-4 : 1e-5));
+    CHECK(worst_end < (f.mm ? 2 * 1e-6 / h : 1e-6));
+    CHECK(worst < (f.mm ? 2 * 1e-6 / h : 1e-5));
   }
 }
 
