@@ -85,7 +85,8 @@ TEST_CASE("export --format ros2 names the controller's type and its joints, as r
   }
 }
 
-TEST_CASE("Bad joint names are refused in one line: --joints needs 3, robot.joint_names a list of 3", "[export][cli]") {
+TEST_CASE("Bad joint names are refused in one line: --joints needs 3 and the ros2 format, robot.joint_names a list of 3",
+          "[export][cli]") {
   TempDir dir;
   const std::string tuned = data_path("configs/tuned-paper-case1.yaml");
   for (const char* bad : {"a,b", "a,,c", "a,b,c,d"}) {
@@ -94,6 +95,13 @@ TEST_CASE("Bad joint names are refused in one line: --joints needs 3, robot.join
     CHECK(r.exit_code == 2);
     CHECK(r.err_lines() == 1);
     CHECK_THAT(r.err, Contains("--joints") && Contains("3 non-empty names"));
+  }
+  for (const char* format : {"json", "header"}) {  // the options of the ros2 file are not silently dropped
+    const CliResult r = run_cli({"export", tuned, "--format", format, "--joints", "a,b,c"});
+    INFO(r.describe());
+    CHECK(r.exit_code == 2);
+    CHECK(r.err_lines() == 1);
+    CHECK_THAT(r.err, Contains("for --format ros2 only"));
   }
   const std::string text = read_text(data_path("problems/paper-case1.yaml"));
   const std::size_t at = text.find("\nrobot:\n");

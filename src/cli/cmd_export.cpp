@@ -129,6 +129,8 @@ int run_export(const ExportArgs& a) {
   if (a.format != "ros2" && a.format != "json" && a.format != "header")
     throw InputError(fmt::format("--format {}: expected ros2, json or header", a.format));
   check_out_file(a.out, "--out", true);
+  if (a.format != "ros2" && (!a.joints.empty() || !a.ros2_type.empty()))
+    throw InputError(fmt::format("--joints and --controller-type: for --format ros2 only, not {}", a.format));
   if (a.ld && !(*a.ld >= 0 && *a.ld <= 1e6)) throw InputError(fmt::format("--ld {}: expected 0 to 1e6 N m", *a.ld));
   if (a.ld && a.problem.empty()) throw InputError("--ld: needs --problem (the certificate is checked on a problem)");
   // Gains files in motor-side units need the problem's gear ratio.
