@@ -114,3 +114,72 @@ target_compile_definitions(deltatune PRIVATE DELTATUNE_SOURCE_DIR="${CMAKE_CURRE
 if(MPI_CXX_FOUND)
   target_compile_definitions(deltatune PRIVATE DELTATUNE_MPIEXEC="${MPIEXEC_EXECUTABLE}")  # bench --scale starts it
 endif()
+
+# ---- Python module (python/, docs/python.md) ------------------------------------------------------------------------
+# `import deltatune`: the library's jobs from Python, built with pybind11 when it is found (Debian pybind11-dev,
+# python3-dev), off cleanly otherwise and in the sanitized and fuzzing builds (an instrumented module would need the
+# sanitizer runtime preloaded into python3). From the build tree: PYTHONPATH=build/python python3 -c 'import deltatune'.
+option(DELTATUNE_PYTHON "Build the Python module (pybind11) when pybind11 and the Python headers are found" ON)
+set(DELTATUNE_PYTHON_BUILT OFF)
+if(DELTATUNE_PYTHON AND NOT DELTATUNE_SANITIZE AND NOT DELTATUNE_FUZZ)
+  # Debian's interpreter by default (the one python3-numpy and python3-pytest are for), not the first python3 on PATH
+  # (a pyenv or virtualenv one may lack numpy): -DPython3_EXECUTABLE=... picks another.
+  if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3)
+  endif()
+  set(PYBIND11_FINDPYTHON ON)
+  find_package(Python3 COMPONENTS Interpreter Development.Module QUIET)
+  if(Python3_FOUND)
+    find_package(pybind11 CONFIG QUIET)
+  endif()
+  if(Python3_FOUND AND pybind11_FOUND)
+    set(DELTATUNE_PYTHON_BUILT ON)
+  endif()
+endif()
+if(DELTATUNE_PYTHON_BUILT)
+  # The static library goes into a shared module: position-independent code, with calls between the library's own
+  # functions still bound (and inlined) at compile time as in the executable (-fno-semantic-interposition).
+  set_target_properties(deltatune_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  target_compile_options(deltatune_core PRIVATE -fno-semantic-interposition)
+  pybind11_add_module(deltatune_python MODULE NO_EXTRAS ${CMAKE_CURRENT_SOURCE_DIR}/python/deltatune_py.cpp)
+  target_link_libraries(deltatune_python PRIVATE deltatune::core)
+  target_compile_definitions(deltatune_python PRIVATE DELTATUNE_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+  # The package folder build/python/deltatune: the compiled _deltatune and __init__.py.
+  set(DELTATUNE_PYTHON_PACKAGE_DIR ${CMAKE_CURRENT_BINARY_DIR}/python/deltatune)
+  set_target_properties(deltatune_python PROPERTIES OUTPUT_NAME _deltatune
+                        LIBRARY_OUTPUT_DIRECTORY ${DELTATUNE_PYTHON_PACKAGE_DIR})
+  configure_file(${CMAKE_CURRENT_SOURCE_DIR}/python/deltatune/__init__.py ${DELTATUNE_PYTHON_PACKAGE_DIR}/__init__.py
+                 COPYONLY)
+  # `cmake --install build --prefix P` puts the package in P/lib/python3.X/site-packages (PYTHONPATH names it).
+  set(DELTATUNE_PYTHON_INSTALL_DIR
+      "${CMAKE_INSTALL_LIBDIR}/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/site-packages"
+      CACHE STRING "Where `cmake --install` puts the deltatune Python package, relative to the prefix")
+  install(TARGETS deltatune_python LIBRARY DESTINATION ${DELTATUNE_PYTHON_INSTALL_DIR}/deltatune)
+  install(FILES python/deltatune/__init__.py DESTINATION ${DELTATUNE_PYTHON_INSTALL_DIR}/deltatune)
+  message(STATUS "deltatune: Python module on (${Python3_EXECUTABLE}, pybind11 ${pybind11_VERSION})")
+  if(DELTATUNE_TESTS)
+    # tests/python (pytest) against the command line of this build, and the examples with a headless matplotlib.
+    set(DELTATUNE_PYTHON_ENV "PYTHONPATH=${CMAKE_CURRENT_BINARY_DIR}/python" "DELTATUNE_CLI=$<TARGET_FILE:deltatune>"
+        "DELTATUNE_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}" "MPLBACKEND=Agg" "PYTHONDONTWRITEBYTECODE=1")
+    add_test(NAME "python: pytest tests/python (the module against the command line)"
+             COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests/python)
+    foreach(example gain_study fit_feedforward)
+      add_test(NAME "python: examples/python/${example}.py runs as written"
+               COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/examples/python/${example}.py
+               WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+    endforeach()
+    set_tests_properties("python: pytest tests/python (the module against the command line)"
+                         "python: examples/python/gain_study.py runs as written"
+                         "python: examples/python/fit_feedforward.py runs as written"
+                         PROPERTIES ENVIRONMENT "${DELTATUNE_PYTHON_ENV}" TIMEOUT 300)
+  endif()
+else()
+  message(STATUS "deltatune: Python module off (DELTATUNE_PYTHON=OFF, a sanitized or fuzzing build, or no pybind11 / "
+                 "Python headers found): the Python tests are skipped")
+  if(DELTATUNE_TESTS)
+    add_test(NAME "python: skipped (built without the Python module)"
+             COMMAND sh -c "echo 'Python tests skipped: this build has no Python module (see the deltatune: Python module line of cmake)'; exit 77")
+    set_tests_properties("python: skipped (built without the Python module)" PROPERTIES SKIP_RETURN_CODE 77)
+  endif()
+endif()
+# ---- end of the Python module ---------------------------------------------------------------------------------------

@@ -245,16 +245,6 @@ TuneJobOptions tune_job_options(const ProblemSetup& setup, const TuneArgs& a, co
   return o;
 }
 
-// The gains file's note: how the gains were tuned.
-std::string tuned_note(const std::string& problem, const TuneSummary& s, std::size_t rounds, bool falsified) {
-  return fmt::format("tuned by deltatune tune on {} (seed {}, {} evaluations, {} thread(s), l_d {:.4g} N m {}, "
-                     "termination {})",
-                     problem, s.seed, s.evaluations, s.threads, s.best_result.l_d_used, s.l_d_source,
-                     to_string(s.termination)) +
-         (rounds == 0 ? "" : fmt::format("; round {} of counterexample-guided tuning, {}", rounds,
-                                         falsified ? "still falsified" : "no counterexample in the last falsify"));
-}
-
 /// The gains file (when a feasible set exists) and --history: one output, neither written unless both can be.
 struct TuneOutputs {
   std::vector<std::pair<std::string, std::string>> files;
@@ -284,7 +274,7 @@ TuneOutputs tune_outputs(const std::string& problem, const TuneJobResult& run, c
   o.run = &run;
   const TuneSummary& s = run.summary;
   if (s.feasible) {
-    o.note = tuned_note(problem, s, rounds, falsified);
+    o.note = tuned_gains_note(problem, s, rounds, falsified);
     o.files.emplace_back(out, gains_to_yaml(s.best, run.cfg.controller, o.note, run.cfg.feedforward, out));
   }
   if (!history.empty()) o.files.emplace_back(history, tune_history_csv(s, run.cfg));

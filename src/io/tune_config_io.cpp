@@ -227,4 +227,13 @@ std::string tune_history_csv(const TuneSummary& s, const TuneConfig& cfg) {
   return out;
 }
 
+std::string tuned_gains_note(const std::string& problem, const TuneSummary& s, std::size_t rounds, bool falsified) {
+  return fmt::format("tuned by deltatune tune on {} (seed {}, {} evaluations, {} thread(s), l_d {:.4g} N m {}, "
+                     "termination {})",
+                     problem, s.seed, s.evaluations, s.threads, s.best_result.l_d_used, s.l_d_source,
+                     to_string(s.termination)) +
+         (rounds == 0 ? "" : fmt::format("; round {} of counterexample-guided tuning, {}", rounds,
+                                         falsified ? "still falsified" : "no counterexample in the last falsify"));
+}
+
 }  // namespace deltatune
