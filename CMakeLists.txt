@@ -178,7 +178,7 @@ else()
                  "Python headers found): the Python tests are skipped")
   if(DELTATUNE_TESTS)
     add_test(NAME "python: skipped (built without the Python module)"
-             COMMAND sh -c "echo 'Python tests skipped: this build has no Python module (see the deltatune: Python module line of cmake)'; exit 77")
+             COMMAND sh -c "echo 'Python tests skipped: this build has no Python module (see cmake)'; exit 77")
     set_tests_properties("python: skipped (built without the Python module)" PROPERTIES SKIP_RETURN_CODE 77)
   endif()
 endif()

@@ -153,7 +153,8 @@ void bind_problem(py::module_& m) {
       .def_property_readonly("gear_ratio", [](const PyProblem& p) { return p.pb().robot.gear_ratio; })
       .def_property_readonly("torque_limit", [](const PyProblem& p) { return p.pb().plant.torque_limit; },
                              "Joint-side drive limit [N m].")
-      .def("__repr__", [](const PyProblem& p) { return fmt::format("<deltatune.Problem {} ({})>", p.pb().name, p.pb().path); });
+      .def("__repr__",
+           [](const PyProblem& p) { return fmt::format("<deltatune.Problem {} ({})>", p.pb().name, p.pb().path); });
 }
 
 // ---- Gains
@@ -203,7 +204,8 @@ void bind_gains(py::module_& m) {
       .def_property(
           "switching", [](const GainsFile& g) { return std::string(to_string(g.si.switching)); },
           [](GainsFile& g, const std::string& s) { g.si.switching = parse_switching(s); })
-      .def_property_readonly("feedforward", [](const GainsFile& g) { return std::string(to_string(g.feedforward.kind)); })
+      .def_property_readonly("feedforward",
+                             [](const GainsFile& g) { return std::string(to_string(g.feedforward.kind)); })
       .def_property_readonly("feedforward_model", [](const GainsFile& g) { return g.feedforward.source; });
   static std::vector<std::string> docs;  // the properties' doc strings, alive as long as the module
   docs.reserve(kPhiIndex + 1);
@@ -213,7 +215,8 @@ void bind_gains(py::module_& m) {
         tunable_name(index), [index](const GainsFile& g) { return gain_value(g.si, index); },
         [index](GainsFile& g, double v) { gain_ref(g.si, index) = v; }, docs.back().c_str());
   }
-  c.def("to_dict", [](const GainsFile& g) { return to_python(gains_json(g.si)); }, "The SI gains as tune --json has them.");
+  c.def("to_dict", [](const GainsFile& g) { return to_python(gains_json(g.si)); },
+        "The SI gains as tune --json has them.");
   c.def("__repr__", [](const GainsFile& g) {
     std::string s = "<deltatune.Gains";
     for (int i = 0; i < 12; ++i) s += fmt::format(" {}={:g}", kGainNames[i], gain_value(g.si, i));
@@ -319,7 +322,8 @@ void bind_run(py::module_& m) {
 #undef DELTATUNE_METRIC
   for (const char* col : {"t", "x_d", "x", "q_d", "qdot_d", "qddot_d", "q", "qdot", "tau", "d", "s", "tau_ff"})
     c.def_property_readonly(col, [col](const PyRun& r) -> py::object {
-      if (!r.arrays.contains(col)) throw py::attribute_error(fmt::format("{}: the run has no trace (trace=False)", col));
+      if (!r.arrays.contains(col))
+        throw py::attribute_error(fmt::format("{}: the run has no trace (trace=False)", col));
       return r.arrays[col];
     });
   c.def("__repr__", [](const PyRun& r) {
@@ -536,7 +540,8 @@ void bind_tune(py::module_& m) {
   py::class_<PyTuneResult>(m, "TuneResult", "A tune job's result: the best gains, the history, the re-check.")
       .def_property_readonly("gains", &tuned_gains, "The best gain set (feasible if any), with the gains file's note.")
       .def_property_readonly("feasible", [](const PyTuneResult& r) { return r.s().feasible; })
-      .def_property_readonly("termination", [](const PyTuneResult& r) { return std::string(to_string(r.s().termination)); })
+      .def_property_readonly("termination",
+                             [](const PyTuneResult& r) { return std::string(to_string(r.s().termination)); })
       .def_property_readonly("interrupted", [](const PyTuneResult& r) { return r.keyboard_interrupt; },
                              "Ctrl-C stopped the search (termination 'interrupted'; the best so far is kept).")
       .def_property_readonly("evaluations", [](const PyTuneResult& r) { return r.s().evaluations; })
@@ -566,10 +571,12 @@ void bind_tune(py::module_& m) {
 
 // A dict of arrays as a log's text: t (n,), q (n, 3) [rad], optional tau (n, 3) [N m], dq (n, 3) [rad/s] and
 // qd (n, 3) [rad], SI joint side; the log reader then checks it as it checks a file.
+using LogArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
 std::string log_text(const py::dict& d) {
-  const auto col = [&](const char* k, int w) -> std::optional<py::array_t<double, py::array::c_style | py::array::forcecast>> {
+  const auto col = [&](const char* k, int w) -> std::optional<LogArray> {
     if (!d.contains(k)) return std::nullopt;
-    auto a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(d[k]);
+    auto a = LogArray::ensure(d[k]);
     if (!a || (w == 1 ? a.ndim() != 1 : (a.ndim() != 2 || a.shape(1) != 3)))
       throw InputError(fmt::format("log[\"{}\"]: expected an array of shape {}", k, w == 1 ? "(n,)" : "(n, 3)"));
     return a;
@@ -578,8 +585,7 @@ std::string log_text(const py::dict& d) {
   if (!t || !q) throw InputError("log: expected the arrays t (n,) and q (n, 3), with tau, dq, qd (n, 3) optional");
   const py::ssize_t n = t->shape(0);
   std::string out = "t,q1,q2,q3";
-  const std::pair<const char*, const std::optional<py::array_t<double, py::array::c_style | py::array::forcecast>>*>
-      extra[] = {{"tau", &tau}, {"dq", &dq}, {"qd", &qd}};
+  const std::pair<const char*, const std::optional<LogArray>*> extra[] = {{"tau", &tau}, {"dq", &dq}, {"qd", &qd}};
   for (const auto& [name, a] : extra) {
     if (!*a) continue;
     for (int i = 1; i <= 3; ++i) out += fmt::format(",{}{}", name, i);

@@ -7,6 +7,8 @@ import os
 import subprocess
 import sys
 import textwrap
+import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -208,6 +210,19 @@ def test_ctrl_c_during_tune_keeps_the_best():
     assert termination == "interrupted" and interrupted == "True"
     assert 0 < int(evals) < 1000000 and int(rows) == int(evals)
     assert kept == "True"
+
+
+def test_jobs_release_the_gil(problem):
+    # Python keeps running beside a tune in another thread: the job holds the GIL only inside its callback.
+    done = threading.Event()
+    worker = threading.Thread(target=lambda: (dt.tune(problem, budget=300, seed=1), done.set()))
+    ticks = 0
+    worker.start()
+    while not done.is_set():
+        ticks += 1
+        time.sleep(0.001)
+    worker.join()
+    assert ticks > 20  # with the GIL held throughout, the loop would not run until the tune ends
 
 
 def test_progress_exception_stops_and_propagates(problem):
