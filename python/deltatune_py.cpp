@@ -691,12 +691,18 @@ py::object falsify_py(const PyProblem& p, const GainsFile& g, long budget, std::
                       const py::object& progress) {
   if (budget < 1 || budget > kMaxFalsifyBudget)
     throw InputError(fmt::format("budget {}: expected 1 to {} evaluations", budget, kMaxFalsifyBudget));
+  if (threads < 1 || threads > kMaxTuneThreads)
+    throw InputError(fmt::format("threads {}: expected 1 to {}", threads, kMaxTuneThreads));
   const ControllerType type = controller_of(controller, g);
   FalsifyOptions o;
   o.budget = budget;
   o.seed = seed;
   o.threads = threads;
-  o.method = parse_falsify_method(method);
+  try {
+    o.method = parse_falsify_method(method);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(std::string("method: ") + e.what());
+  }
   Interrupt irq;
   o.stop = &irq.stop;
   o.progress = [&irq, &progress](long evals, long total, double worst, double wall) {

@@ -189,6 +189,14 @@ def test_input_errors_carry_the_cli_message(problem, gains, tmp_path):
         dt.tune(problem, budget=0)
     with pytest.raises(dt.InputError, match="controller"):
         dt.simulate(problem, gains, controller="pid")
+    with pytest.raises(dt.InputError, match="^method: unknown method 'x'"):
+        dt.falsify(problem, gains, budget=10, method="x")
+    with pytest.raises(dt.InputError, match="^threads 0: expected 1 to 256"):
+        dt.falsify(problem, gains, budget=10, threads=0)
+    with pytest.raises(dt.InputError, match="l_d = -1: expected a bound"):
+        dt.certify(problem, gains, ld=-1)
+    with pytest.raises(dt.InputError, match=r"^vm 0.1: expected V_m >= "):
+        dt.certify(problem, gains, vm=0.1)
 
 
 def test_ctrl_c_during_tune_keeps_the_best():
