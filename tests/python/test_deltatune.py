@@ -220,6 +220,22 @@ def test_ctrl_c_during_tune_keeps_the_best():
     assert kept == "True"
 
 
+def test_ctrl_c_during_falsify_keeps_the_worst_so_far():
+    script = textwrap.dedent("""
+        import os, signal, threading
+        import deltatune as dt
+        pb = dt.Problem.load("problems/paper-case1.yaml")
+        g = dt.Gains.load("configs/tuned-paper-case1.yaml", pb)
+        threading.Timer(1.0, os.kill, (os.getpid(), signal.SIGINT)).start()
+        r = dt.falsify(pb, g, budget=1000000, seed=1)["result"]
+        print(r["termination"], r["evaluations"], r["worst_rho"] is not None)
+    """)
+    p = subprocess.run([sys.executable, "-c", script], cwd=SOURCE, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    termination, evals, worst = p.stdout.split()
+    assert termination == "interrupted" and 0 < int(evals) < 1000000 and worst == "True"
+
+
 def test_jobs_release_the_gil(problem):
     # Python keeps running beside a tune in another thread: the job holds the GIL only inside its callback.
     done = threading.Event()
