@@ -46,7 +46,7 @@ endif()
 # The library: everything a test needs. The CLI only parses, calls and prints.
 # Library sources: every .cpp under src/ except the CLI (one folder per module, docs/design.md §2).
 file(GLOB_RECURSE DELTATUNE_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-list(FILTER DELTATUNE_CORE_SOURCES EXCLUDE REGEX "/src/cli/")
+list(FILTER DELTATUNE_CORE_SOURCES EXCLUDE REGEX "/src/(cli|timing)/")
 file(GLOB DELTATUNE_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/*.cpp)
 add_library(deltatune_core ${DELTATUNE_CORE_SOURCES})
 target_include_directories(deltatune_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
@@ -81,8 +81,14 @@ endif()
 # Precompiled headers: Eigen, fmt and the standard library dominate the compile time of every file (2-core machines).
 target_precompile_headers(deltatune_core PRIVATE <Eigen/Core> <Eigen/LU> <fmt/format.h> <string> <vector> <optional>)
 
+# The timed runs of `deltatune bench` (src/timing/), a library of its own: only it links Google Benchmark, so the core
+# library and its users (the Python module, an installed package) do not.
+file(GLOB DELTATUNE_TIMING_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/timing/*.cpp)
+add_library(deltatune_timing STATIC ${DELTATUNE_TIMING_SOURCES})
+target_link_libraries(deltatune_timing PUBLIC deltatune::core PRIVATE benchmark::benchmark)
+
 add_executable(deltatune ${DELTATUNE_CLI_SOURCES})
-target_link_libraries(deltatune PRIVATE deltatune::core CLI11::CLI11 nlohmann_json::nlohmann_json benchmark::benchmark)
+target_link_libraries(deltatune PRIVATE deltatune::core deltatune_timing CLI11::CLI11 nlohmann_json::nlohmann_json)
 # CLI11 and nlohmann/json are header-only and heavy: every subcommand file includes them (through cli_common.hpp).
 target_precompile_headers(deltatune PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp> <Eigen/Core> <fmt/format.h> <string> <vector>)
 if(DELTATUNE_SANITIZE)

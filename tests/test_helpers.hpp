@@ -5,6 +5,7 @@
 
 #include <catch2/catch.hpp>
 
+#include <deltatune/base/process.hpp>
 #include <deltatune/control/controller.hpp>
 #include <deltatune/trajectory/trajectory.hpp>
 
@@ -229,14 +230,9 @@ struct CliResult {
   }
 };
 
-/// Waits for a child process and returns its wait status: retried when a signal interrupts the wait, and a test
-/// failure (not a loop) when the wait itself fails.
-inline int wait_child(pid_t pid) {
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0)
-    if (errno != EINTR) throw std::runtime_error("test helper: waitpid failed: " + std::string(std::strerror(errno)));
-  return status;
-}
+/// Waits for a child process and returns its wait status (base/process.hpp: retried when a signal interrupts the
+/// wait, a test failure, not a loop, when the wait itself fails).
+inline int wait_child(pid_t pid) { return deltatune::wait_status(pid); }
 
 /// Runs the built deltatune with the given arguments (no shell: arguments are passed as they are), capturing
 /// stdout and stderr through temporary files (no pipe deadlock on long outputs) and the exit code. A non-null
@@ -247,40 +243,17 @@ inline CliResult run_program(std::vector<std::string> argv_s, const std::string&
                              int interrupt_after_s = 0) {
   TempDir io;
   const std::string out_path = io.file("stdout"), err_path = io.file("stderr");
-  std::vector<char*> argv;
-  for (auto& a : argv_s) argv.push_back(a.data());
-  argv.push_back(nullptr);
   std::vector<std::string> env_s;
   for (char** e = environ; *e; ++e)
     if (!path_value || std::string(*e).rfind("PATH=", 0) != 0) env_s.emplace_back(*e);
   if (path_value) env_s.push_back("PATH=" + *path_value);
-  std::vector<char*> envp;
-  for (auto& e : env_s) envp.push_back(e.data());
-  envp.push_back(nullptr);
-
-  std::fflush(nullptr);
-  const pid_t pid = ::fork();
-  if (pid < 0) throw std::runtime_error("test helper: fork failed");
-  if (pid == 0) {
-    const int fo = ::open(out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
-    const int fe = ::open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
-    if (fo < 0 || fe < 0) ::_exit(126);
-    ::dup2(fo, STDOUT_FILENO);
-    ::dup2(fe, STDERR_FILENO);
-    ::close(fo);
-    ::close(fe);
-    if (!cwd.empty() && ::chdir(cwd.c_str()) != 0) ::_exit(126);
-    ::execve(argv[0], argv.data(), envp.data());
-    ::_exit(127);  // exec failed
-  }
+  const pid_t pid = deltatune::start_process(std::move(argv_s), out_path, err_path, cwd, &env_s);
   if (interrupt_after_s > 0) {
     std::this_thread::sleep_for(std::chrono::seconds(interrupt_after_s));
     ::kill(pid, SIGINT);
   }
-  const int status = wait_child(pid);
   CliResult r;
-  if (WIFEXITED(status)) r.exit_code = WEXITSTATUS(status);
-  else if (WIFSIGNALED(status)) r.exit_code = 128 + WTERMSIG(status);
+  r.exit_code = deltatune::exit_code_of(wait_child(pid));
   r.out = read_text(out_path);
   r.err = read_text(err_path);
   return r;

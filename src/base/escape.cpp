@@ -108,6 +108,16 @@ std::string printable_label(std::string_view text) {
   return o;
 }
 
+std::string terminal_line(std::string_view text) {
+  std::string s;
+  for (const char c : text) {
+    const auto u = static_cast<unsigned char>(c);
+    if (u < 0x20 || u == 0x7f) s += fmt::format("\\x{:02x}", u);
+    else s += c;
+  }
+  return s;
+}
+
 // ---------------------------------------------------------------------------------------------------------------
 // gnuplot
 

@@ -1,7 +1,8 @@
 #pragma once
-#include <cmath>
 // Small helpers shared by the subcommands: option validation and default data paths.
 
+#include <deltatune/base/output_path.hpp>
+#include <deltatune/base/stop_signal.hpp>
 #include <deltatune/io/bounds_io.hpp>
 #include <deltatune/io/json_io.hpp>
 #include <deltatune/io/problem_io.hpp>
@@ -21,7 +22,6 @@
 #include <fmt/format.h>
 #include <limits>
 #include <string>
-#include <unistd.h>
 
 namespace deltatune {
 
@@ -40,18 +40,6 @@ inline ControllerType parse_controller_option(const std::string& name) {
   } catch (const std::invalid_argument& e) {
     throw InputError(std::string("--controller: ") + e.what());
   }
-}
-
-/// Loads gains for a given law; a fixed-gain law (pd, pdsmc) needs alpha_1 = alpha_2 = 1 so that K_p0 and
-/// K_d0 have the units of linear gains (N m/rad, N m s/rad) after conversion.
-inline GainsFile load_gains_for(const std::string& path, double gear_ratio, ControllerType type) {
-  GainsFile gf = load_gains(path, gear_ratio);
-  const bool fixed = type == ControllerType::pd || type == ControllerType::pdsmc;
-  if (fixed && (gf.user.alpha_1 != 1.0 || gf.user.alpha_2 != 1.0))
-    throw InputError(fmt::format("{}: gains.alpha_1/alpha_2: controller {} uses K_p0 and K_d0 as fixed linear gains, so the "
-                                 "file must have alpha_1 = alpha_2 = 1 (it has {} and {})",
-                                 path, to_string(type), gf.user.alpha_1, gf.user.alpha_2));
-  return gf;
 }
 
 /// --budget and --threads of tune and compare --tuned, checked before anything is printed. budget 0 is the
@@ -106,53 +94,14 @@ inline void check_margin_options(const MarginTargets& t) {
   throw InputError(fmt::format("{}: {}", opt, err.substr(err.find('=') + 2)));
 }
 
-/// A problem's `name:` made safe as one component of a default file or folder name (out/tune-NAME-LAW.yaml,
-/// reports/NAME-COMMAND/): every character outside [A-Za-z0-9._-] (path separators included) becomes '_', and a
-/// run of dots becomes '_' too, so the result never contains ".." nor leaves the folder it is put in.
-inline std::string safe_file_name(const std::string& name) {
-  std::string s;
-  for (std::size_t i = 0; i < name.size(); ++i) {
-    const char c = name[i];
-    const bool ok = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '.' || c == '_' ||
-                    c == '-';
-    if (c == '.' && ((i + 1 < name.size() && name[i + 1] == '.') || (i > 0 && name[i - 1] == '.'))) s += '_';
-    else s += ok ? c : '_';
-  }
-  if (s.empty() || s == ".") s = "_";
-  return s;
-}
-
-/// The one up-front check of a file output (--out FILE of tune, fit, certify and bounds; tune --history): the
-/// file's folder must already exist and be writable, and the path must not name a folder. Nothing is created, so
-/// a typo in the folder is bad input (exit 2) rather than a new folder. Empty path: no output, nothing to check.
-/// "-" is refused (these commands print their summary on standard output; /dev/stdout sends the file there too),
-/// except where `dash_is_stdout` says the output itself goes there (export).
-inline void check_out_file(const std::string& path, const char* opt, bool dash_is_stdout = false) {
-  namespace fs = std::filesystem;
-  if (path.empty() || (dash_is_stdout && path == "-")) return;
-  if (path == "-")
-    throw InputError(fmt::format("{} -: this command prints its summary on standard output: name a file (or /dev/stdout "
-                                 "to send the file there too)", opt));
-  const fs::path p(path);
-  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec) || ::access(dir.c_str(), W_OK | X_OK) != 0)
-    throw InputError(fmt::format("{} {}: the folder {} does not exist or is not writable", opt, path, dir.string()));
-  if (fs::is_directory(p, ec)) throw InputError(fmt::format("{} {}: is a folder, expected a file path", opt, path));
-}
-
-/// A folder output (simulate --out DIR): unlike a file output the folder is the output, so it is created if
-/// missing (as --report DIR is), then checked for writing, before any work is done.
-inline void check_out_dir(const std::string& dir, const char* opt = "--out") {
-  namespace fs = std::filesystem;
-  if (dir == "-") throw InputError(fmt::format("{} -: expected a folder (the output is several files)", opt));
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec || !fs::is_directory(dir, ec) || ::access(dir.c_str(), W_OK | X_OK) != 0)
-    throw InputError(fmt::format("{} {}: cannot create or write to this folder", opt, dir));
-}
-
 using json = Json;
+
+/// A job's "key value: expected ..." (IsValid's *why) as the option's error: "--key value: expected ...", with the
+/// key's '_' written '-' ("level_step 1: ..." -> "--level-step 1: ...").
+inline std::string option_error(std::string why) {
+  for (std::size_t i = 0; i < why.size() && why[i] != ' '; ++i) why[i] = why[i] == '_' ? '-' : why[i];
+  return "--" + why;
+}
 
 /// A parsed subcommand and what to run when it was given.
 struct Command {
@@ -167,23 +116,6 @@ bool register_command(int order, CommandSetup setup);
 /// The MPI job this process runs in (one process without mpirun). Only tune and falsify spread their work over it;
 /// under mpirun every other subcommand runs on rank 0 alone. Only rank 0 prints and writes files.
 const Cluster& cli_cluster();
-/// Set by Ctrl-C (SIGINT) or SIGTERM while a StopOnSignals lives: a long search stops and keeps its best result.
-/// SIGTERM counts too: it is what mpirun sends every rank when Ctrl-C reaches it, and what a batch system sends
-/// at a job's time limit.
-std::atomic<bool>& stop_requested();
-/// Routes SIGINT and SIGTERM to stop_requested() (which, once set, stays set for the process: one command per
-/// process); the destructor puts the previous handlers back. Nested objects restore each other in turn.
-class StopOnSignals {
- public:
-  StopOnSignals();
-  ~StopOnSignals();
-  StopOnSignals(const StopOnSignals&) = delete;
-  StopOnSignals& operator=(const StopOnSignals&) = delete;
-
- private:
-  void (*previous_int_)(int);
-  void (*previous_term_)(int);
-};
 /// " x N MPI ranks" under mpirun with N > 1 ranks, else empty: for the header lines beside the thread count.
 inline std::string ranks_text() {
   return cli_cluster().size() > 1 ? fmt::format(" x {} MPI ranks", cli_cluster().size()) : std::string();

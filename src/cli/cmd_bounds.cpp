@@ -2,7 +2,6 @@
 //
 // Exit codes: 0 the bounds were estimated, 2 bad input, 4 --out not written.
 #include <fmt/format.h>
-#include <yaml-cpp/yaml.h>
 
 #include <cmath>
 #include <deltatune/io/bounds_io.hpp>
@@ -16,21 +15,6 @@
 
 namespace deltatune {
 namespace {
-
-/// `bounds --out`: the raw values as a bounds file, with where they came from.
-void write_bounds_file(const TheoremArgs& a, const TheoremBounds& b, int samples) {
-  YAML::Emitter em;
-  em << YAML::BeginMap << YAML::Key << "command" << YAML::Value << "deltatune bounds";
-  em << YAML::Key << "problem" << YAML::Value << a.problem;
-  em << YAML::Key << "region" << YAML::Value << to_string(b.region);
-  if (b.region == Region::tube) em << YAML::Key << "tube_margin_rad" << YAML::Value << b.tube_margin;
-  em << YAML::Key << "velocity_margin" << YAML::Value << b.velocity_margin;
-  em << YAML::Key << "samples" << YAML::Value << samples;
-  em << YAML::Key << "values" << YAML::Value << "raw, before any safety factor";
-  if (a.safety != 1.0) em << YAML::Key << "safety_not_applied" << YAML::Value << a.safety;
-  em << YAML::EndMap;
-  write_file_atomic(a.out, bounds_to_yaml(to_bounds_file(b, em.c_str())));
-}
 
 int run_bounds(const TheoremArgs& a) {
   check_out_file(a.out, "--out");
@@ -48,7 +32,7 @@ int run_bounds(const TheoremArgs& a) {
   double alpha_t = 0;
   if (lambda) alpha = alpha_traj(setup.trajectory, *lambda, &alpha_t);
 
-  if (!a.out.empty()) write_bounds_file(a, b, o.bounds.samples);
+  if (!a.out.empty()) write_file_atomic(a.out, estimated_bounds_yaml(b, a.problem, o.bounds.samples, a.safety));
   if (a.json) {
     fmt::print("{}", json_text(bounds_document_json(b, setup, a.problem, alpha, alpha_t, lambda)));
     return 0;

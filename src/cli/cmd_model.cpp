@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <deltatune/io/problem_io.hpp>
+#include <deltatune/sim/model_job.hpp>
 #include <memory>
 #include <sstream>
 
@@ -33,33 +34,13 @@ std::vector<double> parse_list3(const std::string& s, const char* opt) {
 
 // --q is in rad: an angle outside the problem's joint box (region.box), or outside +-pi without one, is not a joint
 // angle of the robot (degrees, or a motor-side angle?) and is refused rather than evaluated periodically.
-void check_model_q(const Vec3& q, const Problem& pb) {
-  for (int i = 0; i < 3; ++i) {
-    const double lo = pb.joint_box ? pb.joint_box->lo[i] : -M_PI, hi = pb.joint_box ? pb.joint_box->hi[i] : M_PI;
-    if (q[i] >= lo && q[i] <= hi) continue;
-    const std::string range = pb.joint_box
-                                  ? fmt::format("the joint box region.box of {}, [{:.6g}, {:.6g}] rad", pb.path, lo, hi)
-                                  : std::string("a joint angle's range [-pi, pi] rad");
-    const double deg = q[i] * M_PI / 180.0;
-    throw InputError(
-        fmt::format("--q: q{} = {:.6g} rad is outside {}: expected joint angles in rad, joint side{}", i + 1, q[i],
-                    range, deg >= lo && deg <= hi ? fmt::format(" (if it is in degrees, pass {:.6g})", deg) : ""));
-  }
-}
-
 int cmd_model(const std::string& problem_path, const std::string& q_s, const std::string& qd_s) {
   const Problem pb = load_problem(problem_path);
-  const DeltaModel model(pb.robot);
   const auto qv = parse_list3(q_s, "--q");
   const auto qdv = qd_s.empty() ? std::vector<double>{0, 0, 0} : parse_list3(qd_s, "--qdot");
   const Vec3 q(qv[0], qv[1], qv[2]), qd(qdv[0], qdv[1], qdv[2]);
-  check_model_q(q, pb);
-  DeltaData d;
-  const KinStatus st = compute_dynamics(model, d, q, qd);
-  if (st == KinStatus::unreachable || st == KinStatus::parallel_singular)
-    throw InputError(
-        fmt::format("--q: the model is not defined at q = ({}, {}, {}) rad: {}", q[0], q[1], q[2], to_string(st)));
-  const json j = model_json(q, qd, st, d);
+  const ModelAt m = model_at(pb, q, qd);
+  const json j = model_json(q, qd, m.status, m.data);
   fmt::print("{}\n", j.dump(2));
   return 0;
 }

@@ -10,7 +10,6 @@
 
 #include "cli_common.hpp"
 #include "report_option.hpp"
-#include "run_print.hpp"
 
 namespace fs = std::filesystem;
 using namespace deltatune;
@@ -41,15 +40,8 @@ int cmd_simulate(const std::string& problem_path, const std::string& gains_path_
   if (as_json) {
     fmt::print("{}\n", summary.dump(2));
   } else {
-    fmt::print("Problem {} ({}), scenario {}, controller {}, gains {}\n", setup.problem.name, problem_path, sc.name,
-               display_name(type), gains_path);
-    fmt::print("Control period {} ms, {} x {} sub-steps, trajectory {:.3f} s, path {:.3f} m, peak speed {:.2f} m/s\n",
-               opt.period * 1e3, to_string(opt.integrator), opt.substeps, setup.trajectory.duration(),
-               setup.trajectory.path_length(), setup.trajectory.peak_speed());
-    fmt::print("Feedforward: {}\n", feedforward_line(gf.feedforward));
-    std::vector<ControllerRun> runs{{display_name(type), type, gains_path, gf.si, res, gf.feedforward}};
-    print_metrics_table(runs);
-    fmt::print("{}\n", report::metrics_line(res.metrics));
+    fmt::print("{}", report::simulate_text(setup, problem_path, {display_name(type), type, gains_path, gf.si, res,
+                                                                 gf.feedforward}, sc, opt));
     if (!out_dir.empty()) fmt::print("Wrote {}/trace.csv and {}/summary.json\n", out_dir, out_dir);
   }
   if (!report_dir.empty()) {
@@ -63,7 +55,7 @@ int cmd_simulate(const std::string& problem_path, const std::string& gains_path_
     in.scenario = sc.name;
     in.runs.push_back({display_name(type), type, gains_path, gf.si, res, gf.feedforward});
     in.notes.push_back(fmt::format("Disturbance seed {}", sc.plant.disturbance.seed));
-    in.notes.push_back("Feedforward: " + feedforward_line(gf.feedforward));
+    in.notes.push_back("Feedforward: " + report::feedforward_line(gf.feedforward));
     write_cli_report(report::run_report(in), report_dir, as_json);
   }
   // A run that does not finish is a failed check (exit 1; its status is in summary.json); a run that finishes

@@ -5,13 +5,15 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
-#include <csignal>
 #include <fcntl.h>
 #include <fmt/format.h>
 #include <iostream>
 #include <string>
 #include <unistd.h>
 #include <vector>
+
+#include <deltatune/base/escape.hpp>
+#include <deltatune/base/spelling.hpp>
 
 #include "cli_common.hpp"
 
@@ -39,66 +41,25 @@ void silence_worker() {
   ::dup2(fd, STDERR_FILENO);
   ::close(fd);
 }
-/// An error message as one printable line: control bytes (a newline, a bell, ESC from a key or value of an input
-/// file, say) become \\xNN, so a message always stays on one line and cannot drive the terminal.
-std::string one_line(const std::string& msg) {
-  std::string s;
-  for (const char c : msg) {
-    const auto u = static_cast<unsigned char>(c);
-    if (u < 0x20 || u == 0x7f) s += fmt::format("\\x{:02x}", u);
-    else s += c;
-  }
-  return s;
-}
-
-/// Edit distance (insertions, deletions, substitutions) between a and b.
-std::size_t edit_distance(const std::string& a, const std::string& b) {
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t diag = row[0];
-    row[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t up = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      diag = up;
-    }
-  }
-  return row[b.size()];
-}
-
 /// The first argument when it is neither an option nor a subcommand: the message names it, lists the subcommands
 /// and suggests the nearest one (at most 2 edits away). Empty when the first argument is fine.
 std::string unknown_subcommand(const CLI::App& app, int argc, char** argv) {
   if (argc < 2 || argv[1][0] == '-') return {};
   const std::string given = argv[1];
-  std::string list, nearest;
-  std::size_t best = 3;
+  std::vector<std::string> names;
   for (const CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; })) {
     if (sub->check_name(given)) return {};
-    list += (list.empty() ? "" : ", ") + sub->get_name();
-    const std::size_t d = edit_distance(given, sub->get_name());
-    if (d < best) best = d, nearest = sub->get_name();
+    names.push_back(sub->get_name());
   }
+  std::string list;
+  for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
+  const std::string nearest = nearest_name(given, names);
   return fmt::format("unknown subcommand '{}': expected one of {}{}", given, list,
                      nearest.empty() ? "" : fmt::format(" (did you mean '{}'?)", nearest));
 }
 }  // namespace
 const Cluster& cli_cluster() { return g_cluster ? *g_cluster : g_alone; }
 
-std::atomic<bool>& stop_requested() {
-  static std::atomic<bool> flag{false};
-  return flag;
-}
-extern "C" void deltatune_on_stop_signal(int) { stop_requested().store(true); }
-StopOnSignals::StopOnSignals() {
-  previous_int_ = std::signal(SIGINT, deltatune_on_stop_signal);
-  previous_term_ = std::signal(SIGTERM, deltatune_on_stop_signal);
-}
-StopOnSignals::~StopOnSignals() {
-  std::signal(SIGINT, previous_int_);
-  std::signal(SIGTERM, previous_term_);
-}
 bool register_command(int order, CommandSetup setup) {
   registry().emplace_back(order, std::move(setup));
   return true;
@@ -115,7 +76,7 @@ int main(int argc, char** argv) {
   try {
     cluster = Cluster::join(&argc, &argv);
   } catch (const std::exception& e) {
-    std::cerr << "deltatune: " << one_line(e.what()) << "\n";
+    std::cerr << "deltatune: " << terminal_line(e.what()) << "\n";
     return 2;
   }
   g_cluster = cluster.get();
@@ -141,7 +102,7 @@ int run_main(int argc, char** argv) {
   for (auto& [order, setup] : reg) setup(app, cmds);
 
   if (const std::string bad = unknown_subcommand(app, argc, argv); !bad.empty()) {
-    std::cerr << "deltatune: " << one_line(bad) << "\n";
+    std::cerr << "deltatune: " << terminal_line(bad) << "\n";
     return 2;
   }
   try {
@@ -151,10 +112,10 @@ int run_main(int argc, char** argv) {
   } catch (const CLI::CallForAllHelp& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    std::cerr << "deltatune: " << one_line(e.what()) << "\n";
+    std::cerr << "deltatune: " << terminal_line(e.what()) << "\n";
     return 2;
   } catch (const InputError& e) {  // an option's own check (add_budget_option)
-    std::cerr << "deltatune: " << one_line(e.what()) << "\n";
+    std::cerr << "deltatune: " << terminal_line(e.what()) << "\n";
     return 2;
   }
   try {
@@ -168,16 +129,16 @@ int run_main(int argc, char** argv) {
       return c.run();
     }
   } catch (const InputError& e) {
-    std::cerr << "deltatune: " << one_line(e.what()) << "\n";
+    std::cerr << "deltatune: " << terminal_line(e.what()) << "\n";
     return 2;
   } catch (const std::invalid_argument& e) {
-    std::cerr << "deltatune: " << one_line(e.what()) << "\n";
+    std::cerr << "deltatune: " << terminal_line(e.what()) << "\n";
     return 2;
   } catch (const OutputError& e) {  // the input was fine: the system refused a write (only rank 0 writes)
-    std::cerr << "deltatune: " << one_line(e.what()) << "\n";
+    std::cerr << "deltatune: " << terminal_line(e.what()) << "\n";
     return 4;
   } catch (const std::exception& e) {
-    std::cerr << "deltatune: internal error: " << one_line(e.what()) << "\n";
+    std::cerr << "deltatune: internal error: " << terminal_line(e.what()) << "\n";
     g_internal_error = true;
     return 3;
   }

@@ -7,6 +7,7 @@
 // `--report=DIR`.
 
 #include <deltatune/report/report.hpp>
+#include <deltatune/report/report_folder.hpp>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -37,35 +38,13 @@ inline void add_report_option(CLI::App* app, ReportFlag& f) {
                 "replaced)");
 }
 
-/// The report folder (the given DIR or reports/PROBLEM-COMMAND), created and checked for writing before the
-/// command does its work; empty when --report was not given. Throws InputError "--report DIR: ...".
+/// The report folder (report/report_folder.hpp), checked before the command does its work; empty when --report was
+/// not given. Throws InputError "--report DIR: ...".
 inline std::string prepare_report_dir(const ReportFlag& f, const std::string& problem_name, const std::string& command) {
-  if (!f.given()) return {};
-  const std::string dir = f.dir.empty() ? fmt::format("reports/{}-{}", safe_file_name(problem_name), command) : f.dir;
-  // A folder of the user's (files, no earlier report's marker) would have its index.html, metrics.csv, ... replaced.
-  if (report::is_foreign_folder(dir) && !f.force)
-    throw InputError(fmt::format("--report {}: the folder is not empty and holds no earlier deltatune report ({}): name a new "
-                                 "or empty folder, or add --force to write into it",
-                                 dir, report::kReportMarker));
-  try {
-    report::check_report_dir(dir);
-  } catch (const std::invalid_argument& e) {
-    throw InputError(fmt::format("--report {}", e.what()));
-  }
-  return dir;
+  return f.given() ? report::prepare_report_folder(f.dir, f.force, problem_name, command) : std::string();
 }
 
-/// A command line for the report's header: the non-empty fragments ("deltatune compare", "--scenario x", ...)
-/// joined by spaces.
-inline std::string command_text(const std::vector<std::string>& fragments) {
-  std::string s;
-  for (const auto& w : fragments) {
-    if (w.empty()) continue;
-    if (!s.empty()) s += ' ';
-    s += w;
-  }
-  return s;
-}
+using report::command_text;
 
 /// Writes the report and prints one line (to stderr when stdout carries JSON). A file the system refuses (a full
 /// disk, no permission) is an OutputError (exit 4); any other file that cannot be written is a bad --report folder

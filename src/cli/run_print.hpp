@@ -1,5 +1,6 @@
 #pragma once
-// What `simulate` and `compare` share on the console: the feedforward line of a run and the metrics table.
+// What `simulate` and `compare` share on the console: the feedforward line of a run and the metrics table
+// (report/tables.hpp).
 
 #include <fmt/format.h>
 
@@ -12,11 +13,7 @@
 
 namespace deltatune {
 
-// "none (feedback (10) only)", or what fed forward and from which model (one line).
-inline std::string feedforward_line(const Feedforward& ff) {
-  if (!ff.enabled()) return "none (feedback (10) only)";
-  return ff.describe() + fmt::format(", {} timing; tau = tau_ff + (10), saturated as a sum", to_string(ff.timing));
-}
+using report::feedforward_line;
 
 // The table is built by the report module, so that a report shows exactly these cells (one builder for the console and
 // the report).

@@ -156,4 +156,18 @@ std::string bounds_to_yaml(const BoundsFile& b) {
   return std::string(em.c_str()) + "\n";
 }
 
+std::string estimated_bounds_yaml(const TheoremBounds& b, const std::string& problem, int samples, double safety) {
+  YAML::Emitter em;
+  em << YAML::BeginMap << YAML::Key << "command" << YAML::Value << "deltatune bounds";
+  em << YAML::Key << "problem" << YAML::Value << problem;
+  em << YAML::Key << "region" << YAML::Value << to_string(b.region);
+  if (b.region == Region::tube) em << YAML::Key << "tube_margin_rad" << YAML::Value << b.tube_margin;
+  em << YAML::Key << "velocity_margin" << YAML::Value << b.velocity_margin;
+  em << YAML::Key << "samples" << YAML::Value << samples;
+  em << YAML::Key << "values" << YAML::Value << "raw, before any safety factor";
+  if (safety != 1.0) em << YAML::Key << "safety_not_applied" << YAML::Value << safety;
+  em << YAML::EndMap;
+  return bounds_to_yaml(to_bounds_file(b, em.c_str()));
+}
+
 }  // namespace deltatune

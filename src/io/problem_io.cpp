@@ -492,6 +492,16 @@ GainsFile load_gains(const std::string& path, double gear_ratio) {
   return gf;
 }
 
+GainsFile load_gains_for(const std::string& path, double gear_ratio, ControllerType type) {
+  GainsFile gf = load_gains(path, gear_ratio);
+  const bool fixed = type == ControllerType::pd || type == ControllerType::pdsmc;
+  if (fixed && (gf.user.alpha_1 != 1.0 || gf.user.alpha_2 != 1.0))
+    throw InputError(fmt::format("{}: gains.alpha_1/alpha_2: controller {} uses K_p0 and K_d0 as fixed linear gains, so the "
+                                 "file must have alpha_1 = alpha_2 = 1 (it has {} and {})",
+                                 path, to_string(type), gf.user.alpha_1, gf.user.alpha_2));
+  return gf;
+}
+
 std::string gains_to_yaml(const Gains& g, std::optional<ControllerType> controller, const std::string& note,
                           const Feedforward& ff, const std::string& out_path) {
   std::string s;

@@ -105,4 +105,23 @@ TextTable certify_terms_table(const Certificate& cert) {
   return terms;
 }
 
+std::string feedforward_line(const Feedforward& ff) {
+  if (!ff.enabled()) return "none (feedback (10) only)";
+  return ff.describe() + fmt::format(", {} timing; tau = tau_ff + (10), saturated as a sum", to_string(ff.timing));
+}
+
+std::string simulate_text(const ProblemSetup& setup, const std::string& problem_file, const ControllerRun& run,
+                          const Scenario& sc, const SimOptions& opt) {
+  const Trajectory& tr = setup.trajectory;
+  std::string s = fmt::format("Problem {} ({}), scenario {}, controller {}, gains {}\n", setup.problem.name,
+                              problem_file, sc.name, display_name(run.type), run.gains_path);
+  s += fmt::format("Control period {} ms, {} x {} sub-steps, trajectory {:.3f} s, path {:.3f} m, peak speed {:.2f} m/s\n",
+                   opt.period * 1e3, to_string(opt.integrator), opt.substeps, tr.duration(), tr.path_length(),
+                   tr.peak_speed());
+  s += fmt::format("Feedforward: {}\n", feedforward_line(run.feedforward));
+  s += metrics_table({run}).to_text();
+  s += metrics_line(run.result.metrics) + "\n";
+  return s;
+}
+
 }  // namespace deltatune::report

@@ -101,4 +101,26 @@ Document workspace_report(const WorkspaceInput& in) {
   return d;
 }
 
+std::string workspace_text(const WorkspaceJobResult& r, const std::string& problem_name,
+                           const std::string& problem_file, double step, bool z_given) {
+  const double kmax = r.max_condition;
+  const WorkspaceAxis& axis = r.axis;
+  std::string text = fmt::format("Workspace of the robot of {} ({}): elbow-out inverse kinematics, cond J (2-norm) <= "
+                                 "{:g} (trajectory.max_condition)\n", problem_name, problem_file, kmax);
+  if (axis.reach_lo <= axis.reach_hi)
+    text += fmt::format("On the axis (x = y = 0): reachable for z in [{:.4f}, {:.4f}] m; cond J <= {:g} for z in "
+                        "[{:.4f}, {:.4f}] m\n", axis.reach_lo, axis.reach_hi, kmax, axis.good_lo, axis.good_hi);
+  else
+    text += "On the axis (x = y = 0): no reachable height\n";
+  text += workspace_levels_table(r.levels, kmax).to_text();
+  text += fmt::format("Slice z = {:.4f} m ({}): reachable {:.4f} m^2, cond J <= {:g} on {:.4f} m^2 (grid {:.1f} mm); "
+                      "every point within {:.4f} m of the axis is reachable, within {:.4f} m has cond J <= {:g}\n",
+                      r.z, z_given ? "--z" : "the trajectory's mean height", r.slice.reachable_area, kmax,
+                      r.slice.good_area, 1e3 * step, r.at_z.reach_radius, r.at_z.good_radius, kmax);
+  const TrajectoryExtent& te = r.trajectory;
+  text += fmt::format("Trajectory: z from {:.4f} to {:.4f} m, at most {:.4f} m from the axis, max cond J {:.3g} along "
+                      "it\n", te.z_lo, te.z_hi, te.radius, te.max_cond);
+  return text;
+}
+
 }  // namespace deltatune::report

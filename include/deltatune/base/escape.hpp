@@ -14,6 +14,11 @@ namespace deltatune {
 /// kept, every other byte replaced by '?'. A line break is a byte like any other here (replaced).
 std::string printable_label(std::string_view text);
 
+/// `text` as one line on a terminal (an error message): every control byte (below 0x20, and 0x7f: a line break, a
+/// bell, ESC from a key or value of an input file) becomes \\xNN, so the message stays on one line and cannot
+/// drive the terminal.
+std::string terminal_line(std::string_view text);
+
 // ---------------------------------------------------------------------------------------------------------------
 // gnuplot 5
 

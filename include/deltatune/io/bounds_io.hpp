@@ -13,6 +13,7 @@
 //   provenance: {...}            # free mapping: log file, samples, options, identified parameters ...
 // Units are checked on reading: a value given with another unit than the one below is rejected.
 
+#include <deltatune/theorem/bounds.hpp>
 #include <deltatune/sim/feedforward.hpp>
 #include <deltatune/theorem/bound_values.hpp>
 
@@ -36,5 +37,10 @@ FeedforwardModel load_feedforward_model(const std::string& path);
 
 /// YAML text of a bounds file; provenance_yaml (already YAML, e.g. from YAML::Emitter) is nested under provenance.
 std::string bounds_to_yaml(const BoundsFile& b);
+
+/// `bounds --out`: the YAML text of estimated bounds (raw values, before any safety factor) with a provenance that
+/// names the command, the problem file, the region, the velocity margin, the samples and a safety factor given but
+/// not applied (when not 1).
+std::string estimated_bounds_yaml(const TheoremBounds& b, const std::string& problem, int samples, double safety);
 
 }  // namespace deltatune

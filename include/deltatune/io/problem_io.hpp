@@ -17,6 +17,9 @@ Problem load_problem(const std::string& path);
 /// Reads a gains file; gear_ratio is the problem robot's (for motor-side units). Throws InputError, also for a
 /// feedforward_model bounds file that cannot be read as a model (naming the gains file's line and that file's).
 GainsFile load_gains(const std::string& path, double gear_ratio);
+/// load_gains for a given law: a fixed-gain law (pd, pdsmc) needs alpha_1 = alpha_2 = 1 so that K_p0 and K_d0 have
+/// the units of linear gains (N m/rad, N m s/rad) after conversion (InputError naming the file otherwise).
+GainsFile load_gains_for(const std::string& path, double gear_ratio, ControllerType type);
 
 /// Gains file text (SI units) in exactly the format of configs/: load_gains reads it back unchanged. With a
 /// feedforward (kind not none) it writes `feedforward:` and `feedforward_model:`; a model file's path is written

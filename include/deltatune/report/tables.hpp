@@ -26,6 +26,13 @@ TextTable metrics_table(const std::vector<ControllerRun>& runs);
 /// `simulate`'s line under the table: RMS torque, saturated share, max ||qdot||, max ||d||.
 std::string metrics_line(const Metrics& m);
 
+/// "none (feedback (10) only)", or what fed forward and from which model (one line).
+std::string feedforward_line(const Feedforward& ff);
+
+/// `simulate`'s console text: the run's header lines, the metrics table and the metrics line.
+std::string simulate_text(const ProblemSetup& setup, const std::string& problem_file, const ControllerRun& run,
+                          const Scenario& sc, const SimOptions& opt);
+
 /// `tune`: per scenario, RMSE with the start gains and the tuned gains, peak torque and chattering after, status.
 TextTable tune_scenario_table(const TuneSummary& s);
 

@@ -4,6 +4,7 @@
 
 #include <deltatune/report/report.hpp>
 #include <deltatune/robot/workspace.hpp>
+#include <deltatune/sim/workspace_job.hpp>
 #include <deltatune/trajectory/trajectory.hpp>
 
 #include <string>
@@ -25,5 +26,10 @@ struct WorkspaceInput {
 TextTable workspace_levels_table(const std::vector<WorkspaceLevel>& levels, double max_condition);
 
 Document workspace_report(const WorkspaceInput& in);
+
+/// The console text of `workspace`: the axis range, the reach table, the slice and the trajectory's extent.
+/// `z_given`: the slice's height came from --z (else the trajectory's mean height).
+std::string workspace_text(const WorkspaceJobResult& r, const std::string& problem_name,
+                           const std::string& problem_file, double step, bool z_given);
 
 }  // namespace deltatune::report
