@@ -2,7 +2,8 @@ find_package(Catch2 2 REQUIRED)
 # Every tests/test_*.cpp joins the one test binary (tests mirror modules: test_robot, test_sim, ...).
 file(GLOB DELTATUNE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(deltatune_tests ${DELTATUNE_TEST_SOURCES})
-target_link_libraries(deltatune_tests PRIVATE deltatune::core deltatune_timing Catch2::Catch2 yaml-cpp nlohmann_json::nlohmann_json)
+target_link_libraries(deltatune_tests PRIVATE deltatune::core deltatune_timing Catch2::Catch2 yaml-cpp
+                      nlohmann_json::nlohmann_json)
 add_dependencies(deltatune_tests deltatune)
 target_precompile_headers(deltatune_tests PRIVATE <catch2/catch.hpp> <Eigen/Core> <fmt/format.h> <string> <vector>)
 # The tests' own code is checks and set-up, the simulations run in the library (-O3): -O1 halves the compile time of

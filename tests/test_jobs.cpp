@@ -123,8 +123,9 @@ TEST_CASE("falsify job: the command line's search, baseline-free, to the last di
   CHECK(why.rfind("budget 0: expected 1 to", 0) == 0);
 
   auto j = parse_out(test::run_cli({"falsify", problem, "--gains", gains, "--budget", "40", "--seed", "3", "--json"}));
-  auto mine = falsify_json({setup.problem.name, problem, gains, "", type, 40}, target, r.result, nullptr,
-                           r.samples ? &*r.samples : nullptr);
+  auto mine = nlohmann::json::parse(falsify_json({setup.problem.name, problem, gains, "", type, 40}, target, r.result,
+                                                 nullptr, r.samples ? &*r.samples : nullptr)
+                                        .dump());
   j["result"].erase("wall_s");
   mine["result"].erase("wall_s");
   CHECK(j.dump() == mine.dump());

@@ -123,7 +123,8 @@ int run_main(int argc, char** argv) {
       if (!c.app->parsed()) continue;
       if (cli_cluster().size() > 1 && !spreads_work(c.app->get_name())) {
         if (!cli_cluster().leader()) return 0;
-        std::cerr << "deltatune: " << c.app->get_name() << " does not spread its work over MPI ranks: rank 0 runs it alone\n";
+        std::cerr << "deltatune: " << c.app->get_name()
+                  << " does not spread its work over MPI ranks: rank 0 runs it alone\n";
         g_cluster = nullptr;
       }
       return c.run();
