@@ -1,6 +1,6 @@
 #pragma once
-// What `falsify` and `tune --falsify-rounds` share on the command line: the option checks (the target and the
-// one-line description of a point are falsify/falsifier.hpp's).
+// tune --falsify-rounds' check of --falsify-budget and --threads (`falsify` itself checks its options with
+// FalsifyJobOptions::IsValid, falsify/falsify_job.hpp, which states the same ranges).
 #include <deltatune/falsify/falsifier.hpp>
 
 #include <fmt/format.h>
