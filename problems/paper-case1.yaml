@@ -91,7 +91,12 @@ uncertainty:
   initial_error: [-0.005, 0.005]  # [rad] per joint: homing error at the start (0.3 deg)
 
 # What every plant of the set must give: an RMSE within twice the paper's best measured on case 1 (NPD-SMC, 0.50 mm,
-# Table 2), and no more than 2 mm error once the start transient is over.
+# Table 2), and no more than 2 mm error once the start transient is over. Kept as a user of this robot would demand
+# it, not loosened to what feedback alone reaches (docs/design.md §8, "The default problem's spec, kept"): the
+# shipped configs/tuned-paper-case1.yaml meets it on every named scenario but not over the whole set, where the
+# margin targets (PM 45 deg) bind; the set tuned with inverse-dynamics feedforward
+# (configs/tuned-paper-case1-ff.yaml) meets it. The verdict's spec part says which (certify --simulate
+# --falsify-budget N, and tune).
 spec:
   rmse: 0.001                     # [m] RMSE (34) over the run
   max_error: 0.002                # [m] after the first 0.1 s (the initial error's transient)

@@ -111,7 +111,8 @@ TEST_CASE("certify --json has the documented top-level keys and consistent inequ
   CHECK(r.exit_code == 1);
   CHECK_FALSE(j["holds"].get<bool>());
   CHECK_FALSE(j["algebra_holds"].get<bool>());
-  CHECK_THAT(j["verdict"].get<std::string>(), Contains("NOT CERTIFIED"));
+  CHECK_THAT(j["verdict_text"].get<std::string>(), Contains("NOT CERTIFIED"));
+  CHECK(j["verdict"]["parts"]["theorem"]["status"] == "fails");
   CHECK_FALSE(j["inequalities"][0]["holds"].get<bool>());
   CHECK(j["inequalities"][0]["checkable"].get<bool>());
   CHECK(j["inequalities"][0]["margin"].get<double>() < 0);
@@ -325,7 +326,7 @@ TEST_CASE("The shipped paper gain sets get a certificate on both paper cases", "
       CHECK_FALSE(j["inequalities"][0]["holds"].get<bool>());  // (15): H = 2 N m is below the right side
       CHECK(j["inequalities"][1]["holds"].get<bool>());         // (16) and (17) hold with wide margins
       CHECK(j["inequalities"][2]["holds"].get<bool>());
-      CHECK_THAT(j["verdict"].get<std::string>(), Contains("(15) fails by"));
+      CHECK_THAT(j["verdict_text"].get<std::string>(), Contains("(15) fails by"));
     }
   }
 }
@@ -615,11 +616,13 @@ TEST_CASE("certify and export agree on the verdict of every shipped gains file",
     CHECK(cj["holds"].get<bool>() == r.holds);
     CHECK((c.exit_code == 0) == r.holds);
     CHECK(cert["certified"].get<bool>() == r.holds);
-    CHECK(cert["verdict"] == cj["verdict"]);
+    CHECK(cert["verdict_text"] == cj["verdict_text"]);
+    CHECK(ej["verdict"] == cj["verdict"]);  // one verdict object, the same schema and values
+    CHECK(cj["verdict"]["holds"].get<bool>() == r.holds);
     CHECK(cert["holds"] == cj["algebra_holds"]);
     CHECK(cj["l_d_origin"]["kind"] == to_string(r.l_d_origin));
-    CHECK(e.err_lines() == (r.holds ? 0 : 1));  // one line on stderr when not certified
-    if (!r.holds) CHECK_THAT(e.err, Contains("not certified"));
+    CHECK(e.err_lines() == 6);  // the verdict: a header, four parts and the overall line
+    CHECK_THAT(e.err, Contains(r.holds ? "(certified)" : "(not certified)"));
   }
   CHECK(recorded == 6);  // the five tuned-*.yaml on case 1 and tuned-paper-case2 on case 2
   CHECK(certified >= 2);

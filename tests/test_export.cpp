@@ -102,15 +102,36 @@ TEST_CASE("export --problem writes certify's verdict: not certified without an l
   CHECK(c.exit_code == 1);
   CHECK(e.out.find("    certified: false\n") != std::string::npos);
   CHECK(e.out.find("NOT CHECKED: l_d unknown") != std::string::npos);
-  CHECK(e.err_lines() == 1);
-  CHECK(e.err.find("not certified on") != std::string::npos);
+  // The verdict on stderr: a header, one line per part and the overall line, as certify prints them.
+  CHECK(e.err_lines() == 6);
+  CHECK(e.err.find("(not certified)") != std::string::npos);
+  CHECK(e.err.find("theorem     not checked  l_d is unknown") != std::string::npos);
   CHECK(e.err.find("(15) not checkable without l_d") != std::string::npos);
+  CHECK(e.err.find("simulation  not checked") != std::string::npos);
+  CHECK(e.err.find("(checked by --simulate)") != std::string::npos);
   CHECK(c.out.find("l_d source: unknown") != std::string::npos);
-  // The tuned set records its l_d: both certify it, and export says nothing on stderr.
-  const CliResult t = run_cli({"export", data_path(kTuned), "--format", "ros2", "--problem", pb});
+  for (const char* part : {"theorem     not checked", "simulation  not checked", "VERDICT: NOT CERTIFIED"}) {
+    INFO(part);
+    CHECK(c.out.find(part) != std::string::npos);   // certify's console has the same lines
+    CHECK(e.out.find(std::string("# verdict: ") + part) != std::string::npos);  // and export's comments
+  }
+  // --require-certified: the same file, exit 1.
+  const CliResult rq = run_cli({"export", data_path("configs/paper-npdsmc.yaml"), "--format", "ros2", "--problem", pb,
+                                "--require-certified"});
+  CHECK(rq.exit_code == 1);
+  CHECK(rq.out == e.out);
+  // The tuned set records its l_d: both certify it, and export says so on stderr.
+  const CliResult t = run_cli({"export", data_path(kTuned), "--format", "ros2", "--problem", pb,
+                               "--require-certified"});
   INFO(t.describe());
   REQUIRE(t.exit_code == 0);
   CHECK(t.out.find("    certified: true\n") != std::string::npos);
   CHECK(t.out.find("with l_d 0.4157 N m (recorded)") != std::string::npos);
-  CHECK(t.err.empty());
+  CHECK(t.err.find("(certified)") != std::string::npos);
+  CHECK(t.err.find("theorem     holds") != std::string::npos);
+  CHECK(t.err.find("by construction") != std::string::npos);  // the recorded l_d was simulated by tune
+  // Without --problem there is no verdict to require.
+  const CliResult np = run_cli({"export", data_path(kTuned), "--format", "ros2", "--require-certified"});
+  CHECK(np.exit_code == 2);
+  CHECK(np.err_lines() == 1);
 }

@@ -696,13 +696,13 @@ TEST_CASE("certify states what the theorem covers with feedforward on (a note, t
   bool in_notes = false;
   for (const auto& n : j["notes"]) in_notes = in_notes || n.get<std::string>() == statement;
   CHECK(in_notes);
-  CHECK_THAT(j["verdict"].get<std::string>(), Contains("feedforward is on"));
+  CHECK_THAT(j["verdict_text"].get<std::string>(), Contains("feedforward is on"));
   // Without feedforward: no statement, the verdict as before.
   const CliResult p = run_cli({"certify", data_path(kProblem), "--gains", data_path(kGains), "--json"});
   const nlohmann::json jp = nlohmann::json::parse(p.out);
   CHECK(jp["feedforward"]["kind"] == "none");
   CHECK(jp["feedforward"]["statement"].is_null());
-  CHECK_THAT(jp["verdict"].get<std::string>(), !Contains("feedforward"));
+  CHECK_THAT(jp["verdict_text"].get<std::string>(), !Contains("feedforward"));
 }
 
 namespace {

@@ -75,6 +75,10 @@ TEST_CASE("layers: every include runs from a higher floor to a lower one, as doc
   const fs::path root = DELTATUNE_SOURCE_DIR;
   const auto floor = read_layers(root / "docs" / "design.md");
   REQUIRE(floor.size() >= 10);  // the table was found and read
+  // The verdict stands on falsify (its spec part searches the set) and under tune (which judges its start gains).
+  REQUIRE(floor.count("verdict") == 1);
+  CHECK(floor.at("falsify") < floor.at("verdict"));
+  CHECK(floor.at("verdict") < floor.at("tune"));
 
   // Every folder under src/ and include/deltatune/ is a module of the table.
   std::set<std::string> modules;

@@ -1,7 +1,8 @@
 // `certify`: a gain set checked against the theorem (15)-(17) on a problem (docs/design.md §8, §11). Parsing,
 // the certify job (theorem/certify.hpp), printing and exit codes only.
 //
-// Exit codes: 0 everything holds, 1 an inequality or (with --simulate) an assumption fails, 2 bad input.
+// Exit codes: 0 the verdict holds, 1 it fails (an inequality, a margin, with --simulate an assumption or the spec),
+// 2 bad input.
 // The --json schema is documented in include/deltatune/theorem/certificate.hpp.
 #include <fmt/format.h>
 
@@ -9,8 +10,10 @@
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/report/reports.hpp>
 #include <deltatune/report/tables.hpp>
+#include <deltatune/report/verdict_lines.hpp>
 #include <deltatune/sim/experiment.hpp>
 #include <deltatune/theorem/certify.hpp>
+#include <deltatune/verdict/verdict.hpp>
 #include <memory>
 
 #include "cli_common.hpp"
@@ -205,7 +208,8 @@ void print_delay_sweep(const DelaySweep& sw, const MarginAnalysis& m) {
 }
 
 /// The console certificate: gains, bounds, each inequality, the summary, margins, evidence, verdict and notes.
-void print_certificate(const CertifyResult& r, const ProblemSetup& setup, const TheoremArgs& a, const GainsFile& gf) {
+void print_certificate(const VerdictResult& v, const ProblemSetup& setup, const TheoremArgs& a, const GainsFile& gf) {
+  const CertifyResult& r = v.certify;
   const Certificate& cert = r.certificate;
   fmt::print("Certificate of the NPD-SMC stability theorem (15)-(17) for problem {} ({})\n", setup.problem.name,
              a.problem);
@@ -233,7 +237,10 @@ void print_certificate(const CertifyResult& r, const ProblemSetup& setup, const 
     fmt::print("\n");
     print_delay_sweep(*cert.delay_sweep, *cert.margins);
   }
-  fmt::print("\nVERDICT: {}\n", r.verdict);
+  fmt::print("\nVerdict, part by part:\n");
+  const std::vector<std::string> lines = report::verdict_lines(v);
+  for (std::size_t i = 0; i + 1 < lines.size(); ++i) fmt::print("  {}\n", lines[i]);
+  fmt::print("{}\n", lines.back());
   fmt::print("Notes:\n");
   for (const auto& n : r.notes) fmt::print("  - {}\n", n);
 }
@@ -256,6 +263,11 @@ void write_certify_report(const CertifyResult& r, const ProblemSetup& setup, con
 
 int run_certify(const TheoremArgs& a) {
   check_out_file(a.out, "--out");
+  if (a.falsify_budget < 0 || a.falsify_budget > kMaxFalsifyBudget)
+    throw InputError(fmt::format("--falsify-budget {}: expected 0 to {} evaluations", a.falsify_budget,
+                                 kMaxFalsifyBudget));
+  if (a.falsify_budget > 0 && !a.simulate)
+    throw InputError("--falsify-budget: needs --simulate (the search checks the spec part, which is simulated)");
   const ProblemSetup setup(load_problem(a.problem));
   const std::string report_dir = prepare_report_dir(a.report, setup.problem.name, "certify");
   const double rg = setup.problem.robot.gear_ratio;
@@ -265,18 +277,23 @@ int run_certify(const TheoremArgs& a) {
   const GainsFile gf = load_gains_for(a.gains, rg, type);
   CertifyOptions o = certify_options(a);
   o.controller = type;
-  const CertifyResult r = certify(setup, gf, o);
+  VerdictOptions vo;
+  vo.certify = o;
+  vo.falsify_budget = a.falsify_budget;
+  vo.stop = &stop_requested();
+  const VerdictResult v = judge(setup, gf, vo);
+  const CertifyResult& r = v.certify;
   if (!cli_cluster().leader()) return 0;  // an MPI worker: rank 0 prints and writes
-  const Json j = certificate_json(r, setup, a.problem, gf);
+  const Json j = certificate_json(v, setup, a.problem, gf);
   if (!a.out.empty()) write_file_atomic(a.out, j.dump(2) + "\n");
   if (a.json) {
     fmt::print("{}\n", j.dump(2));
   } else {
-    print_certificate(r, setup, a, gf);
+    print_certificate(v, setup, a, gf);
     if (!a.out.empty()) fmt::print("Wrote {} (JSON certificate)\n", a.out);
   }
   write_certify_report(r, setup, a, report_dir);
-  return r.exit_code();
+  return v.exit_code();
 }
 
 const bool registered = register_command(31, [](CLI::App& app, Commands& cmds) {
@@ -288,7 +305,12 @@ const bool registered = register_command(31, [](CLI::App& app, Commands& cmds) {
   cer->add_option("--gains", ac->gains, "Gains file (YAML, any units: block)")->required();
   cer->add_option("--controller", ac->controller, "npdsmc | pdsmc | npd | pd (default: the gains file's controller)");
   cer->add_flag("--simulate", ac->simulate,
-                "Simulate every scenario: Assumptions 1, 2 and Vdot of (18) along the run, and the delay sweep");
+                "Simulate every scenario: Assumptions 1, 2 and Vdot of (18) along the run, the delay sweep, and the "
+                "problem's spec on its named scenarios and Monte Carlo plants");
+  cer->add_option("--falsify-budget", ac->falsify_budget,
+                  "With --simulate: search the problem's uncertainty set for the spec's worst case with this many "
+                  "simulations (0: not searched)")
+      ->capture_default_str();
   cer->add_option("--margins", ac->margins, "on | off: the sampled-data margins are part of the verdict")
       ->capture_default_str();
   cer->add_option("--pm", ac->targets.pm_deg, "Phase margin target [deg]")->capture_default_str();

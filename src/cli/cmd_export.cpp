@@ -7,7 +7,9 @@
 #include <deltatune/control/realtime.hpp>
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/sim/experiment.hpp>
+#include <deltatune/report/verdict_lines.hpp>
 #include <deltatune/theorem/certify.hpp>
+#include <deltatune/verdict/verdict.hpp>
 #include <optional>
 #include <regex>
 
@@ -20,6 +22,7 @@ namespace {
 struct ExportArgs {
   std::string gains, format, name, out, problem;
   std::optional<double> ld;  // none: the gains file's recorded l_d, as certify takes it
+  bool require_certified = false;  // a verdict that does not hold exits 1
 };
 
 /// What the export says of the gains: where they came from and, with --problem, the loop they were checked for
@@ -43,7 +46,9 @@ ExportProvenance provenance_of(const ExportArgs& a, const GainsFile& gf, Control
   CertifyOptions o;
   o.controller = type;
   if (a.ld) o.l_d = GivenBound{*a.ld, "--ld"};
-  p.certificate = certify(setup, gf, o);
+  VerdictOptions vo;
+  vo.certify = o;
+  p.verdict = judge(setup, gf, vo);
   return p;
 }
 
@@ -59,7 +64,7 @@ std::vector<std::string> provenance_lines(const ExportProvenance& p, ControllerT
   }
   l.push_back(fmt::format("problem: {} ({}); loop: period {} s, delay {} tick(s) ({}), torque limit {} N m", *p.problem,
                           *p.problem_file, p.period, p.delay_steps, p.delay_kind, p.torque_limit));
-  const CertifyResult& r = *p.certificate;
+  const CertifyResult& r = p.verdict->certify;
   const Certificate& c = r.certificate;
   const auto& q = c.inequalities;
   if (r.bounds.l_d)
@@ -77,7 +82,7 @@ std::vector<std::string> provenance_lines(const ExportProvenance& p, ControllerT
         "sampled-data margins: worst PM {:.1f} deg, GM {:.2f} dB, M_s {:.3f}, delay margin {:.2f} periods: {}",
         m->worst_pm_deg, m->worst_gm_db, m->worst_ms, m->worst_delay_margin_periods,
         m->holds ? "targets met" : "targets NOT met"));
-  l.push_back("verdict (as certify): " + r.verdict);
+  for (const std::string& v : report::verdict_lines(*p.verdict)) l.push_back("verdict: " + v);
   return l;
 }
 
@@ -103,7 +108,7 @@ std::string ros2_yaml(const std::string& name, const GainsFile& gf, ControllerTy
   if (p.problem) {
     s += fmt::format("    period: {}   # s\n    delay_steps: {}   # ticks\n    torque_limit: {}   # N m, joint side\n",
                      num(p.period), p.delay_steps, num(p.torque_limit));
-    s += fmt::format("    certified: {}\n", p.certificate->holds ? "true" : "false");
+    s += fmt::format("    certified: {}\n", p.verdict->verdict.holds ? "true" : "false");
   }
   s += "    provenance:\n";
   s += fmt::format("      source: {}\n      seed: {}\n      note: {}\n", yaml_quoted(p.source), yaml_quoted(p.seed),
@@ -128,7 +133,7 @@ std::string header_text(const std::string& name, const GainsFile& gf, Controller
     s += fmt::format("inline constexpr double kTorqueLimit = {};  // N m, joint side\n", num(p.torque_limit));
     s += fmt::format(
         "inline constexpr bool kCertified = {};  // (15)-(17) and the margin targets on the problem above\n",
-        p.certificate->holds ? "true" : "false");
+        p.verdict->verdict.holds ? "true" : "false");
   }
   s += fmt::format("\n}}  // namespace {}\n", name);
   return s;
@@ -152,6 +157,8 @@ int run_export(const ExportArgs& a) {
   check_out_file(a.out, "--out", true);
   if (a.ld && !(*a.ld >= 0 && *a.ld <= 1e6)) throw InputError(fmt::format("--ld {}: expected 0 to 1e6 N m", *a.ld));
   if (a.ld && a.problem.empty()) throw InputError("--ld: needs --problem (the certificate is checked on a problem)");
+  if (a.require_certified && a.problem.empty())
+    throw InputError("--require-certified: needs --problem (the verdict is on a problem)");
   // Gains files in motor-side units need the problem's gear ratio.
   const double gear_ratio = a.problem.empty() ? 1.0 : load_problem(a.problem).robot.gear_ratio;
   const GainsFile first = load_gains(a.gains, gear_ratio);
@@ -167,16 +174,18 @@ int run_export(const ExportArgs& a) {
   const std::string text = a.format == "ros2"   ? ros2_yaml(a.name, gf, type, p)
                            : a.format == "json" ? export_json_text(gf, type, p)
                                                 : header_text(a.name, gf, type, p);
-  if (p.certificate && !p.certificate->holds)
-    fmt::print(stderr, "{}: not certified on {}: {}\n", printable_label(a.gains), printable_label(a.problem),
-               p.certificate->verdict);
+  if (p.verdict) {  // on stderr: standard output may be the exported file
+    fmt::print(stderr, "Verdict on {} ({}):\n", printable_label(a.problem),
+               p.verdict->verdict.holds ? "certified" : "not certified");
+    for (const std::string& v : report::verdict_lines(*p.verdict)) fmt::print(stderr, "  {}\n", printable_label(v));
+  }
   if (a.out.empty() || a.out == "-") {
     fmt::print("{}", text);
   } else {
     write_file_atomic(a.out, text);
     fmt::print(stderr, "Wrote {} ({} format)\n", a.out, a.format);
   }
-  return 0;
+  return a.require_certified && !p.verdict->verdict.holds ? 1 : 0;
 }
 
 const bool registered = register_command(85, [](CLI::App& app, Commands& cmds) {
@@ -194,6 +203,8 @@ const bool registered = register_command(85, [](CLI::App& app, Commands& cmds) {
                 "Problem file: adds the loop (period, delay, torque limit), the certificate and the margins");
   e->add_option("--ld", a->ld,
                 "l_d [N m] for (15) with --problem (default: the l_d the gains file records, as certify takes it)");
+  e->add_flag("--require-certified", a->require_certified,
+              "With --problem: exit 1 when the verdict does not hold (the file is still written)");
   cmds.push_back({e, [a] { return run_export(*a); }});
 });
 

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <csignal>
 #include <filesystem>
 #include <fmt/format.h>
@@ -16,6 +17,7 @@
 
 #include <deltatune/report/reports.hpp>
 #include <deltatune/report/tables.hpp>
+#include <deltatune/report/verdict_lines.hpp>
 
 #include "cli_common.hpp"
 #include "falsify_run.hpp"
@@ -106,8 +108,10 @@ std::function<void(long, long, double, bool, double)> progress_line(
     if (wall - *last < 0.1 && evals < total) return;
     *last = wall;
     const double eta = evals > 0 ? wall / static_cast<double>(evals) * static_cast<double>(total - evals) : 0.0;
-    fmt::print(stderr, "\r  tune: {:>5}/{} evaluations, best {} {:.4e} m, {:.1f} s, ETA {:.1f} s   ", evals, total,
-               feasible ? "feasible" : "(infeasible)", best, wall, eta);
+    // An infeasible best's cost carries the constraints' penalty, not an RMSE: only a feasible one is shown.
+    fmt::print(stderr, "\r  tune: {:>5}/{} evaluations, {}, {:.1f} s, ETA {:.1f} s   ", evals, total,
+               feasible ? fmt::format("best feasible {:.4e} m", best) : std::string("no feasible gain set yet"), wall,
+               eta);
   };
 }
 
@@ -154,6 +158,38 @@ TuneRoundsResult run_rounds_cli(ProblemSetup& setup, const TuneJobOptions& job, 
   return run_tune_rounds(setup, o);
 }
 
+/// The margin targets the result sits on (within 0.5 deg, 0.1 dB, 0.02), e.g. "PM 45.0 deg at its target 45".
+std::string binding_margins(const MarginAnalysis& m) {
+  const MarginTargets& t = m.targets;
+  std::vector<std::string> v;
+  if (std::abs(m.worst_pm_deg - t.pm_deg) < 0.5)
+    v.push_back(fmt::format("PM {:.1f} deg at its target {:g}", m.worst_pm_deg, t.pm_deg));
+  if (std::abs(m.worst_gm_db - t.gm_db) < 0.1)
+    v.push_back(fmt::format("GM {:.2f} dB at its target {:g}", m.worst_gm_db, t.gm_db));
+  if (std::abs(m.worst_ms - t.ms) < 0.02) v.push_back(fmt::format("M_s {:.3f} at its target {:g}", m.worst_ms, t.ms));
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
+  return s;
+}
+
+// The tuned gains' verdict, and when the spec fails with the margins binding, one line on why and what meets it.
+void print_tune_verdict(const TuneJobResult& run) {
+  const VerdictResult& v = *run.verdict;
+  fmt::print("\nVerdict of the tuned gains (as `certify --simulate` on the gains file):\n");
+  const std::vector<std::string> lines = report::verdict_lines(v);
+  for (std::size_t i = 0; i + 1 < lines.size(); ++i) fmt::print("  {}\n", lines[i]);
+  fmt::print("{}\n", lines.back());
+  const auto& m = run.summary.margins;
+  const std::string binding = m ? binding_margins(*m) : "";
+  if (v.verdict.spec.status != PartStatus::fails || binding.empty()) return;
+  const auto& ff = v.spec.with_feedforward;
+  fmt::print("The spec fails where the margins bind ({}): more feedback gain would break them{}\n", binding,
+             ff ? fmt::format("; the same gains with inverse-dynamics feedforward {} it (lowest rho {:+.4f} over "
+                              "the same search): tune --feedforward inverse_dynamics",
+                              ff->worst.rho >= 0 ? "meet" : "still miss", ff->worst.rho)
+                : std::string("; feedforward or looser margin targets may meet it"));
+}
+
 /// The text result of tune on standard output: bounds, evaluations, tables, the tuned gains and their
 /// certificate (everything but the lines about the files written).
 void print_tune_result(const TuneJobResult& run, const std::vector<FalsifyRound>& rounds) {
@@ -169,6 +205,9 @@ void print_tune_result(const TuneJobResult& run, const std::vector<FalsifyRound>
   // Tables from the report module: a --report shows the same cells (one builder for both).
   if (!rounds.empty()) fmt::print("\n{}", report::falsify_rounds_table(rounds).to_text());
   fmt::print("\n{}", report::tune_scenario_table(s).to_text());
+  if (run.start_verdict && run.verdict)
+    fmt::print("  start ({}: {}); tuned: {}\n", run.cfg.start_source, run.start_verdict->verdict.short_text(),
+               run.verdict->verdict.short_text());
   if (run.cfg.feedforward.kind != FeedforwardKind::none)
     fmt::print("\nFeedforward under the tuned feedback: {}\n", run.cfg.feedforward.describe());
   fmt::print("\nTuned gains (SI, joint side):");
@@ -182,6 +221,7 @@ void print_tune_result(const TuneJobResult& run, const std::vector<FalsifyRound>
              run.evidence.assumption_2.value_or(false) ? "holds" : "FAILS");
   if (s.margins) fmt::print("  Margins (sampled loop, T {:.3g} ms): {}\n", 1e3 * s.margins->loop.period,
                             margins_line(*s.margins, run.cfg.margins.has_value()));
+  if (run.verdict) print_tune_verdict(run);
 }
 
 // The default out/ folder is this command's own choice (and git-ignored, so absent in a fresh checkout): made
@@ -200,7 +240,9 @@ void check_tune_args(const TuneArgs& a) {
   check_tune_options(a.budget, a.threads);
   if (a.falsify_rounds < 0 || a.falsify_rounds > kMaxFalsifyRounds)
     throw InputError(fmt::format("--falsify-rounds {}: expected 0 (off) to {}", a.falsify_rounds, kMaxFalsifyRounds));
-  if (a.falsify_rounds > 0) check_falsify_options(a.falsify_budget, a.threads, "--falsify-budget");
+  // 0 without rounds: the verdict does not search the uncertainty set.
+  if (a.falsify_rounds > 0 || a.falsify_budget != 0)
+    check_falsify_options(a.falsify_budget, a.threads, "--falsify-budget");
 }
 
 // The job's options: the config read, the command line's overrides of it (checked as the options they came from),
@@ -213,6 +255,8 @@ TuneJobOptions tune_job_options(const ProblemSetup& setup, const TuneArgs& a, co
   o.threads = a.threads;
   o.seed = a.seed;
   o.with_evidence = cli_cluster().leader();
+  o.with_verdicts = true;  // every rank: the verdicts' simulations are shared out
+  o.verdict_falsify_budget = a.falsify_budget;
   o.pm_deg = a.pm_deg;
   o.gm_db = a.gm_db;
   o.ms = a.ms;
@@ -247,10 +291,8 @@ TuneJobOptions tune_job_options(const ProblemSetup& setup, const TuneArgs& a, co
 
 // The gains file's note: how the gains were tuned.
 std::string tuned_note(const std::string& problem, const TuneSummary& s, std::size_t rounds, bool falsified) {
-  return fmt::format("tuned by deltatune tune on {} (seed {}, {} evaluations, {} thread(s), l_d {:.4g} N m {}, "
-                     "termination {})",
-                     problem, s.seed, s.evaluations, s.threads, s.best_result.l_d_used, s.l_d_source,
-                     to_string(s.termination)) +
+  return fmt::format("tuned by deltatune tune on {} (seed {}, {} evaluations, {} thread(s), {}, termination {})",
+                     problem, s.seed, s.evaluations, s.threads, tuned_l_d_note(s), to_string(s.termination)) +
          (rounds == 0 ? "" : fmt::format("; round {} of counterexample-guided tuning, {}", rounds,
                                          falsified ? "still falsified" : "no counterexample in the last falsify"));
 }
@@ -420,7 +462,9 @@ const bool registered = register_command(20, [](CLI::App& app, Commands& cmds) {
   t->add_option("--falsify-rounds", a->falsify_rounds,
                 "Counterexample-guided rounds: falsify each result over the problem's uncertainty set, add the worst case "
                 "as a scenario, tune again from the last gains (0 = off)")->capture_default_str();
-  t->add_option("--falsify-budget", a->falsify_budget, "Evaluations of each round's falsify")->capture_default_str();
+  t->add_option("--falsify-budget", a->falsify_budget,
+                "Evaluations of each round's falsify, and of the verdict's search of the uncertainty set")
+      ->capture_default_str();
   t->add_option("--out", a->out, "Gains file to write (default out/tune-PROBLEM-CONTROLLER.yaml)");
   t->add_option("--history", a->history, "CSV with one row per evaluation");
   t->add_flag("--json", a->json, "Print a JSON summary");

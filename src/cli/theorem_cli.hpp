@@ -15,6 +15,7 @@ struct TheoremArgs {
   std::string problem, gains, bounds, region = "tube", out, controller;
   double tube_margin = 0.05, velocity_margin = 1.2, safety = 1.0, ld = 0, vm = 0, lambda = 0;
   int samples = BoundsOptions{}.samples;
+  long falsify_budget = 0;  // certify --falsify-budget: the spec part's search of the uncertainty set
   bool simulate = false, json = false;
   std::string margins = "on";  // certify --margins on|off
   MarginTargets targets;       // --pm, --gm, --ms, --extra-delay

@@ -286,8 +286,9 @@ Json delay_sweep_json(const DelaySweep& sw) {
               {"holds", sw.holds}};
 }
 
-Json certificate_json(const CertifyResult& r, const ProblemSetup& setup, const std::string& problem_file,
+Json certificate_json(const VerdictResult& v, const ProblemSetup& setup, const std::string& problem_file,
                       const GainsFile& gf) {
+  const CertifyResult& r = v.certify;
   const Certificate& cert = r.certificate;
   const TheoremBounds& b = r.bounds;
   const Feedforward& ff = gf.feedforward;
@@ -308,8 +309,9 @@ Json certificate_json(const CertifyResult& r, const ProblemSetup& setup, const s
   j["margins"] = cert.margins ? margins_json(*cert.margins, setup.problem.plant.delay_kind) : Json(nullptr);
   j["delay_sweep"] = cert.delay_sweep ? delay_sweep_json(*cert.delay_sweep) : Json(nullptr);
   j["sampled_plants"] = r.samples ? samples_json(*r.samples, setup.problem) : Json(nullptr);
-  j["holds"] = r.holds;
-  j["verdict"] = r.verdict;
+  j["holds"] = v.verdict.holds;
+  j["verdict"] = verdict_json(v.verdict);
+  j["verdict_text"] = verdict_line(v);
   j["l_d_origin"] = {{"kind", to_string(r.l_d_origin)}, {"text", r.l_d_text}};
   j["notes"] = r.notes;
   j["feedforward"] = {{"kind", to_string(ff.kind)},
@@ -333,14 +335,15 @@ Json bounds_document_json(const TheoremBounds& b, const ProblemSetup& setup, con
 }
 
 namespace {
-Json export_certificate_json(const CertifyResult& r) {
+Json export_certificate_json(const VerdictResult& v) {
+  const CertifyResult& r = v.certify;
   const Certificate& c = r.certificate;
   return {{"holds", c.holds},
           {"l_d", r.bounds.l_d ? Json(r.bounds.l_d->value) : Json(nullptr)},
           {"l_d_source", r.bounds.l_d ? Json(r.bounds.l_d->source) : Json(nullptr)},
           {"margins", {c.inequalities[0].margin, c.inequalities[1].margin, c.inequalities[2].margin}},
-          {"certified", r.holds},
-          {"verdict", r.verdict}};
+          {"certified", v.verdict.holds},
+          {"verdict_text", verdict_line(v)}};
 }
 }  // namespace
 
@@ -355,14 +358,14 @@ std::string export_json_text(const GainsFile& gf, ControllerType type, const Exp
          {"boundary_layer", gf.si.phi},
          {"feedforward", to_string(gf.feedforward.kind)}};
   Json prov{{"source", p.source}, {"note", p.note}, {"seed", p.seed}, {"lines", p.lines}};
-  if (p.problem && p.certificate) {
+  if (p.problem && p.verdict) {
     j["loop"] = {{"period_s", p.period},
                  {"delay_steps", p.delay_steps},
                  {"delay_kind", p.delay_kind},
                  {"torque_limit_Nm", p.torque_limit}};
     prov["problem"] = *p.problem;
-    prov["certificate"] = export_certificate_json(*p.certificate);
-    if (const auto& m = p.certificate->certificate.margins)
+    prov["certificate"] = export_certificate_json(*p.verdict);
+    if (const auto& m = p.verdict->certify.certificate.margins)
       prov["margins"] = {{"worst_pm_deg", m->worst_pm_deg},
                          {"worst_gm_db", m->worst_gm_db},
                          {"worst_ms", m->worst_ms},
@@ -370,8 +373,33 @@ std::string export_json_text(const GainsFile& gf, ControllerType type, const Exp
                          {"holds", m->holds}};
   }
   j["provenance"] = prov;
+  if (p.verdict) j["verdict"] = verdict_json(p.verdict->verdict);
   // Invalid UTF-8 in the note or a path becomes U+FFFD (nlohmann's dump would throw on it).
   return json_text(j);
+}
+
+// ---- verdict
+
+namespace {
+Json verdict_part_json(const VerdictPart& p) {
+  Json numbers = Json::array();
+  for (const VerdictNumber& n : p.numbers)
+    numbers.push_back({{"name", n.name}, {"value", jnum(n.value)}, {"unit", n.unit}, {"source", n.source}});
+  return {{"status", to_string(p.status)},
+          {"why", p.why},
+          {"check_with", p.check_with.empty() ? Json(nullptr) : Json(p.check_with)},
+          {"misses", p.misses},
+          {"numbers", numbers}};
+}
+}  // namespace
+
+Json verdict_json(const Verdict& v) {
+  return {{"holds", v.holds},
+          {"parts",
+           {{"theorem", verdict_part_json(v.theorem)},
+            {"margins", verdict_part_json(v.margins)},
+            {"simulation", verdict_part_json(v.simulation)},
+            {"spec", verdict_part_json(v.spec)}}}};
 }
 
 // ---- tune, fit, falsify
@@ -420,6 +448,8 @@ Json tune_json(const std::string& problem, const TuneJobResult& run, const std::
     j["gains_fallback_file"] = files.fallback_file;
   }
   for (const FalsifyRound& r : rounds) j["falsify_rounds"].push_back(falsify_round_json(r));
+  if (run.start_verdict) j["start_verdict"] = verdict_json(run.start_verdict->verdict);
+  if (run.verdict) j["verdict"] = verdict_json(run.verdict->verdict);
   for (std::size_t i = 0; i < s.best_result.scenarios.size(); ++i) {
     const auto& af = s.best_result.scenarios[i];
     const auto& bf = s.start_result.scenarios[i];

@@ -82,7 +82,50 @@ void recheck(const ProblemSetup& setup, const TuneJobOptions& o, TuneJobResult& 
   run.bounds = b;
 }
 
+// Step 5's options: the config's bounds and margin targets, simulated, the job's seed and threads.
+VerdictOptions verdict_options(const TuneJobOptions& o, const TuneConfig& cfg) {
+  VerdictOptions v;
+  v.certify.bounds = cfg.bounds;
+  v.certify.bounds_file = o.bounds_file;
+  v.certify.targets = cfg.margins.value_or(MarginTargets{});
+  v.certify.controller = cfg.controller;
+  v.certify.simulate = true;
+  v.certify.cluster = o.cluster;
+  v.seed = o.seed;
+  v.threads = o.threads;
+  v.stop = o.stop;
+  v.simulate_option = "certify --simulate";
+  v.budget_option = "--falsify-budget N";
+  return v;
+}
+
+GainsFile in_memory_gains(const TuneConfig& cfg, const Gains& g, std::string path, std::string note) {
+  GainsFile gf;
+  gf.path = std::move(path);
+  gf.controller = cfg.controller;
+  gf.user = gf.si = g;
+  gf.note = std::move(note);
+  gf.feedforward = cfg.feedforward;
+  return gf;
+}
+
+// Step 5.
+void verdicts(const ProblemSetup& setup, const TuneJobOptions& o, TuneJobResult& run) {
+  VerdictOptions v = verdict_options(o, run.cfg);
+  if (run.cfg.l_d) v.certify.l_d = GivenBound{*run.cfg.l_d, "the config's constraints.l_d"};
+  run.start_verdict = judge(setup, in_memory_gains(run.cfg, run.cfg.start, run.cfg.start_source, ""), v);
+  v.certify.l_d.reset();
+  v.falsify_budget = o.verdict_falsify_budget;
+  run.verdict = judge(setup, in_memory_gains(run.cfg, run.summary.best, "the tuned gains",
+                                             tuned_l_d_note(run.summary)),
+                      v);
+}
+
 }  // namespace
+
+std::string tuned_l_d_note(const TuneSummary& s) {
+  return fmt::format("l_d {:.4g} N m {}", s.best_result.l_d_used, s.l_d_source);
+}
 
 TuneReportRuns tune_report_runs(const ProblemSetup& setup, const TuneJobResult& run) {
   const TuneConfig& cfg = run.cfg;
@@ -162,6 +205,7 @@ TuneJobResult run_tune_job(const ProblemSetup& setup, const TuneJobOptions& o) {
     run.fixed_l_d = run.bounds.l_d->value;
   run.summary = tune(setup, run.cfg, run.bounds, run.fixed_l_d, search_options(o));
   recheck(setup, o, run);
+  if (o.with_verdicts) verdicts(setup, o, run);
   if (o.with_report_runs) run.report_runs = tune_report_runs(setup, run);
   return run;
 }

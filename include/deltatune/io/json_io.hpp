@@ -16,6 +16,7 @@
 #include <deltatune/theorem/margins_job.hpp>
 #include <deltatune/tune/tune_job.hpp>
 #include <deltatune/tune/tune_rounds.hpp>
+#include <deltatune/verdict/verdict.hpp>
 
 #include <nlohmann/json.hpp>
 
@@ -55,8 +56,9 @@ Json margins_json(const MarginAnalysis& m, DelayKind kind);
 /// targets are the defaults, shown and not enforced), holds and the worst figures.
 Json margins_summary_json(const MarginAnalysis& m, bool enforced);
 Json delay_sweep_json(const DelaySweep& sw);
-/// `certify --json` (deltatune-certificate/1, theorem/certificate.hpp): the job's result on its problem and gains.
-Json certificate_json(const CertifyResult& r, const ProblemSetup& setup, const std::string& problem_file,
+/// `certify --json` (deltatune-certificate/1, theorem/certificate.hpp): the job's result on its problem and gains,
+/// "holds" and "verdict" (verdict_json) the verdict's, "verdict_text" its one line (verdict_line).
+Json certificate_json(const VerdictResult& v, const ProblemSetup& setup, const std::string& problem_file,
                       const GainsFile& gains);
 /// `bounds --json` (deltatune-bounds/1).
 Json bounds_document_json(const TheoremBounds& b, const ProblemSetup& setup, const std::string& problem_file,
@@ -69,11 +71,17 @@ struct ExportProvenance {
   double period = 0, torque_limit = 0;
   int delay_steps = 0;
   std::string delay_kind;
-  std::optional<CertifyResult> certificate;  ///< with a problem: the certify job's result
+  std::optional<VerdictResult> verdict;      ///< with a problem: the verdict (judge(), certify's defaults)
   std::vector<std::string> lines;            ///< one line each, the comments of the YAML and the header
 };
 /// `export --format json` (deltatune-gains/1), as text (json_text).
 std::string export_json_text(const GainsFile& gf, ControllerType type, const ExportProvenance& p);
+
+// ---- verdict
+/// The one verdict, the same in every document that has one (certify, tune, export):
+/// {"holds": bool, "parts": {"theorem"|"margins"|"simulation"|"spec": {"status": "holds"|"fails"|"not_checked",
+///  "why", "check_with" (null when all checked), "misses": [..], "numbers": [{"name", "value", "unit", "source"}]}}}.
+Json verdict_json(const Verdict& v);
 
 // ---- tune, fit, falsify
 /// One round of tune --falsify-rounds.

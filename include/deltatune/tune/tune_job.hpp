@@ -4,7 +4,11 @@
 //   2. the bounds: estimate_bounds() over the config's region, values of a loaded bounds file overriding them;
 //   3. the search: tune() of tuner.hpp, given a TuneOptions built from these options, giving its TuneSummary;
 //   4. the re-check of the result with certify's own code: check_theorem() with the l_d the constraints used,
-//      and (with_evidence) collect_evidence() on the tuned scenarios with the tuned loop's feedforward.
+//      and (with_evidence) collect_evidence() on the tuned scenarios with the tuned loop's feedforward;
+//   5. (with_verdicts) the verdict (verdict/verdict.hpp) of the start gains and of the result, simulated, with the
+//      config's bounds and margin targets: the start's l_d the config's fixed one or simulated, the result's the one
+//      its gains file records (so `certify --simulate` on the written file says the same); the result's spec part
+//      searches the uncertainty set with verdict_falsify_budget, the start's does not search it.
 // TuneJobOptions holds the TuneOptions of step 3 (seed, threads, batch width, budget, progress, stop, cluster) and
 // what steps 1, 2 and 4 need; TuneJobResult holds step 3's TuneSummary and what steps 1, 2 and 4 give. The job
 // reads no file (io reads the config, the bounds file and the feedforward model) and prints nothing.
@@ -13,6 +17,7 @@
 #include <deltatune/theorem/certificate.hpp>
 #include <deltatune/theorem/margins.hpp>
 #include <deltatune/tune/tuner.hpp>
+#include <deltatune/verdict/verdict.hpp>
 
 #include <atomic>
 #include <cstdint>
@@ -45,6 +50,8 @@ struct TuneJobOptions {
   std::vector<std::string> extra_scenarios;
   bool with_evidence = false;  ///< collect_evidence() on the result
   bool with_report_runs = false;  ///< tune_report_runs() on the result (what a tune report draws)
+  bool with_verdicts = false;     ///< step 5
+  long verdict_falsify_budget = 0;  ///< step 5: the result's search of the uncertainty set (0: none)
   /// TuneOptions::progress: called by the search (the CLI's progress line is one).
   std::function<void(long evals, long budget, double best_cost, bool feasible, double wall_s)> progress;
   const std::atomic<bool>* stop = nullptr;  ///< set (e.g. by SIGINT) to stop the search and keep the best so far
@@ -75,7 +82,11 @@ struct TuneJobResult {
   Certificate certificate;          ///< check_theorem on the result
   SimulationEvidence evidence;      ///< collect_evidence on the result (when with_evidence)
   std::optional<TuneReportRuns> report_runs;  ///< when with_report_runs
+  std::optional<VerdictResult> start_verdict, verdict;  ///< when with_verdicts (step 5)
 };
+
+/// The l_d a tuned gains file records in its note: "l_d X N m SOURCE" (recorded_l_d of theorem/certify.hpp reads it).
+std::string tuned_l_d_note(const TuneSummary& s);
 
 /// Runs the job on `setup`. Throws InputError for options that fail IsValid (its text), for a scenario of the
 /// config the problem does not have, for bounds options estimate_bounds() refuses, and for a bounds file whose

@@ -1,0 +1,176 @@
+// The one verdict (verdict/verdict.hpp): each part against an independent recount (the certificate's terms from
+// the certify JSON, the margin figures against their targets, the spec's share recounted from its runs), and the
+// same verdict JSON from certify, export and tune (its start gains and its result).
+
+#include <deltatune/io/json_io.hpp>
+#include <deltatune/io/problem_io.hpp>
+#include <deltatune/verdict/verdict.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <string>
+
+#include "test_helpers.hpp"
+
+using deltatune::test::CliResult;
+using deltatune::test::data_path;
+using deltatune::test::read_text;
+using deltatune::test::run_cli;
+using deltatune::test::TempDir;
+using Catch::Matchers::Contains;
+using json = nlohmann::json;
+
+namespace {
+
+struct Loaded {
+  deltatune::ProblemSetup setup;
+  deltatune::GainsFile gains;
+};
+
+Loaded load(const std::string& problem, const std::string& gains) {
+  deltatune::ProblemSetup setup(deltatune::load_problem(data_path(problem)));
+  deltatune::GainsFile gf = deltatune::load_gains(data_path(gains), setup.problem.robot.gear_ratio);
+  return {std::move(setup), std::move(gf)};
+}
+
+const json* number(const json& part, const std::string& name) {
+  for (const json& n : part["numbers"])
+    if (n["name"] == name) return &n;
+  return nullptr;
+}
+
+json parse(const CliResult& r) {
+  INFO(r.describe());
+  json j;
+  REQUIRE_NOTHROW(j = json::parse(r.out));
+  return j;
+}
+
+}  // namespace
+
+TEST_CASE("verdict: the theorem and margins parts against the certificate's own terms and figures", "[verdict]") {
+  using namespace deltatune;
+  for (const char* g : {"configs/tuned-paper-case1.yaml", "configs/paper-npdsmc.yaml"}) {
+    INFO(g);
+    const Loaded in = load("problems/paper-case1.yaml", g);
+    const VerdictResult v = judge(in.setup, in.gains, VerdictOptions{});
+    const json c = json::parse(certificate_json(v, in.setup, "p.yaml", in.gains).dump());
+    const json& parts = c["verdict"]["parts"];
+    // (15)-(17) recomputed from the JSON's terms: right side = sum of the terms, margin = left - right.
+    bool all_hold = true, all_checkable = true;
+    for (const json& q : c["inequalities"]) {
+      double rhs = 0;
+      for (const json& t : q["terms"]) rhs += t[1].get<double>();
+      const bool checkable = q["checkable"].get<bool>();
+      all_checkable = all_checkable && checkable;
+      if (!checkable) continue;
+      CHECK(rhs == Approx(q["rhs"].get<double>()).epsilon(1e-12));
+      const double margin = q["lhs"].get<double>() - rhs;
+      CHECK(margin == Approx(q["margin"].get<double>()).epsilon(1e-9).margin(1e-12));
+      all_hold = all_hold && margin > 0;
+      const json* n = number(parts["theorem"], "margin_" + q["id"].get<std::string>());
+      REQUIRE(n);
+      CHECK((*n)["value"].get<double>() == q["margin"].get<double>());
+    }
+    const std::string theorem = parts["theorem"]["status"];
+    CHECK(theorem == (!all_hold ? "fails" : all_checkable ? "holds" : "not_checked"));
+    if (theorem == "not_checked") {
+      CHECK_THAT(parts["theorem"]["check_with"].get<std::string>(), Contains("--ld"));
+      CHECK_FALSE(number(parts["theorem"], "l_d"));
+    } else {
+      // The l_d used and where it came from: recorded by tune, simulated, so by construction.
+      const json* ld = number(parts["theorem"], "l_d");
+      REQUIRE(ld);
+      CHECK((*ld)["value"].get<double>() == c["bounds"]["l_d"]["value"].get<double>());
+      CHECK_THAT((*ld)["source"].get<std::string>(), Contains("recorded") && Contains("by construction"));
+    }
+    // The margins part: the worst figures against the targets, recounted.
+    const json& m = c["margins"];
+    const json& w = m["worst"];
+    const json& t = m["targets"];
+    const bool met = w["pm_deg"].get<double>() >= t["pm_deg"].get<double>() &&
+                     w["gm_db"].get<double>() >= t["gm_db"].get<double>() &&
+                     w["ms"].get<double>() <= t["ms"].get<double>() && w["spectral_radius"].get<double>() < 1 &&
+                     w["spectral_radius_extra"].get<double>() < 1;
+    CHECK(parts["margins"]["status"] == (met ? "holds" : "fails"));
+    CHECK((*number(parts["margins"], "worst_pm_deg"))["value"] == w["pm_deg"]);
+    CHECK(parts["margins"]["misses"].size() == m["failures"].size());
+    // Not simulated: the simulation and spec parts name the option that checks them.
+    for (const char* p : {"simulation", "spec"}) {
+      CHECK(parts[p]["status"] == "not_checked");
+      CHECK_THAT(parts[p]["check_with"].get<std::string>(), Contains("--simulate"));
+    }
+    CHECK(c["verdict"]["holds"].get<bool>() == (theorem == "holds" && met));
+    CHECK(c["holds"] == c["verdict"]["holds"]);
+    CHECK_THAT(c["verdict_text"].get<std::string>(), Contains("Not checked: ") && Contains("simulation (--simulate)"));
+  }
+}
+
+TEST_CASE("verdict: the spec part's share and named runs, recounted", "[verdict]") {
+  using namespace deltatune;
+  const Loaded in = load("problems/paper-case1-monte-carlo.yaml", "configs/tuned-paper-case1.yaml");
+  VerdictOptions o;
+  o.certify.simulate = true;
+  const VerdictResult v = judge(in.setup, in.gains, o);
+  REQUIRE(v.spec.has_spec);
+  REQUIRE(v.spec.samples);
+  const SampleStatistics& st = *v.spec.samples;
+  REQUIRE_FALSE(st.runs.empty());
+  std::size_t meeting = 0;
+  for (const SampledOutcome& r : st.runs) meeting += r.rho >= 0 ? 1 : 0;
+  CHECK(meeting == st.meeting);
+  const json j = json::parse(verdict_json(v.verdict).dump());
+  const json& spec = j["parts"]["spec"];
+  const json* share = number(spec, "sampled_share");
+  REQUIRE(share);
+  CHECK((*share)["value"].get<double>() == Approx(double(meeting) / double(st.runs.size())));
+  // The named scenarios: every one simulated against the spec, the lowest rho reported; rho recomputed for the
+  // nominal one from its run.
+  std::size_t named = 0;
+  for (const Scenario& sc : in.setup.problem.scenarios) named += sc.sampled ? 0 : 1;
+  REQUIRE(v.spec.named.size() == named);
+  SimOptions so = in.setup.problem.sim;
+  so.settle_time = in.setup.problem.spec.settle_time;
+  const SimResult run = simulate(in.setup.model, in.setup.trajectory, ControllerType::npdsmc, in.gains.si,
+                                 in.setup.problem.scenarios.front(), so);
+  const double rho = robustness(evaluate_spec(in.setup.problem.spec, run, in.setup.trajectory.duration()));
+  CHECK(v.spec.named.front().rho == rho);
+  // The RMSE clause by hand: (bound - value) / bound.
+  CHECK(rho <= (in.setup.problem.spec.rmse.value() - run.metrics.rmse) / in.setup.problem.spec.rmse.value() + 1e-12);
+  double lowest = v.spec.named.front().rho;
+  for (const SpecRun& r : v.spec.named) lowest = std::min(lowest, r.rho);
+  CHECK((*number(spec, "named_lowest_rho"))["value"].get<double>() == lowest);
+  const bool fails = lowest < 0 || meeting < st.runs.size();
+  CHECK(spec["status"] == (fails ? "fails" : "holds"));
+  // No search was asked for: the spec part says what would search the set.
+  CHECK_THAT(spec["check_with"].get<std::string>(), Contains("--falsify-budget"));
+  CHECK(j["parts"]["simulation"]["status"] != "not_checked");
+}
+
+TEST_CASE("verdict: tune's start and result verdicts are certify's on the same gains", "[verdict][cli]") {
+  TempDir dir;
+  // The start: the shipped tuned gains without their note (no recorded l_d: simulated, as tune does for a start).
+  std::string start = read_text(data_path("configs/tuned-paper-case1.yaml"));
+  const auto a = start.find("note:");
+  start.erase(a, start.find('\n', a) + 1 - a);
+  const std::string start_file = dir.file("start.yaml");
+  deltatune::test::write_text(start_file, start);
+  std::string cfg = read_text(data_path("configs/tune-default.yaml"));
+  cfg = deltatune::test::replace_once(cfg, "start: paper-npdsmc.yaml", "start: " + start_file);
+  cfg = deltatune::test::replace_once(cfg, "boundary_layer: 1.0 ", "boundary_layer: 7.5408052710005533 ");
+  const std::string cfg_file = dir.file("cfg.yaml");
+  deltatune::test::write_text(cfg_file, cfg);
+  const std::string pb = data_path("problems/paper-case1.yaml"), out = dir.file("tuned.yaml");
+  const CliResult t = run_cli({"tune", pb, "--config", cfg_file, "--budget", "12", "--falsify-budget", "8", "--json",
+                               "--quiet", "--out", out});
+  const json tj = parse(t);
+  REQUIRE(tj["feasible"].get<bool>());
+  const CliResult cs = run_cli({"certify", pb, "--gains", start_file, "--simulate", "--json"});
+  const CliResult cr = run_cli({"certify", pb, "--gains", out, "--simulate", "--falsify-budget", "8", "--json"});
+  const json sj = parse(cs), rj = parse(cr);
+  CHECK(tj["start_verdict"] == sj["verdict"]);
+  CHECK(tj["verdict"] == rj["verdict"]);
+  CHECK(tj["verdict"]["parts"]["spec"]["status"] != "not_checked");
+  CHECK(cr.exit_code == (rj["verdict"]["holds"].get<bool>() ? 0 : 1));
+}
