@@ -61,7 +61,7 @@ TEST_CASE("verdict: the theorem and margins parts against the certificate's own 
     bool all_hold = true, all_checkable = true;
     for (const json& q : c["inequalities"]) {
       double rhs = 0;
-      for (const json& t : q["terms"]) rhs += t[1].get<double>();
+      for (const json& t : q["terms"]) rhs += t["value"].get<double>();
       const bool checkable = q["checkable"].get<bool>();
       all_checkable = all_checkable && checkable;
       if (!checkable) continue;

@@ -245,8 +245,9 @@ void print_certificate(const VerdictResult& v, const ProblemSetup& setup, const 
   for (const auto& n : r.notes) fmt::print("  - {}\n", n);
 }
 
-void write_certify_report(const CertifyResult& r, const ProblemSetup& setup, const TheoremArgs& a,
+void write_certify_report(const VerdictResult& v, const ProblemSetup& setup, const TheoremArgs& a,
                           const std::string& report_dir) {
+  const CertifyResult& r = v.certify;
   if (report_dir.empty()) return;
   report::CertifyReportInput in;
   in.command_line = command_text(
@@ -254,10 +255,12 @@ void write_certify_report(const CertifyResult& r, const ProblemSetup& setup, con
        a.bounds.empty() ? "" : "--bounds " + a.bounds,
        a.ld_opt && a.ld_opt->count() ? fmt::format("--ld {}", a.ld) : "",
        a.vm_opt && a.vm_opt->count() ? fmt::format("--vm {}", a.vm) : "", a.simulate ? "--simulate" : "",
+       a.falsify_budget > 0 ? fmt::format("--falsify-budget {}", a.falsify_budget) : "",
        a.margins == "off" ? "--margins off" : "", "--report " + report_dir});
   in.setup = &setup;
   in.gains_path = a.gains;
   in.result = &r;
+  in.verdict = &v;
   write_cli_report(report::certify_report(in), report_dir, a.json);
 }
 
@@ -292,7 +295,7 @@ int run_certify(const TheoremArgs& a) {
     print_certificate(v, setup, a, gf);
     if (!a.out.empty()) fmt::print("Wrote {} (JSON certificate)\n", a.out);
   }
-  write_certify_report(r, setup, a, report_dir);
+  write_certify_report(v, setup, a, report_dir);
   return v.exit_code();
 }
 

@@ -359,8 +359,8 @@ void print_tune_text(const TuneArgs& a, const TuneJobResult& run, const std::vec
   const TuneWrite written = outputs.write();
   if (!written.ok) throw OutputError(lost_write_line(written, s.feasible, "printed above on standard output", report));
   if (s.feasible)
-    fmt::print("\nWrote {} (SI gains; `deltatune certify {} --gains {} --ld {:.6g}` re-checks it)\n", out, a.problem,
-               out, s.best_result.l_d_used);
+    fmt::print("\nWrote {} (SI gains; `deltatune certify {} --gains {} --simulate{}` gives the verdict above)\n", out,
+               a.problem, out, a.falsify_budget > 0 ? fmt::format(" --falsify-budget {}", a.falsify_budget) : "");
   if (!a.history.empty()) fmt::print("Wrote history {} ({} rows)\n", a.history, s.history.size());
 }
 
@@ -384,6 +384,8 @@ void write_tune_report(const TuneArgs& a, const ProblemSetup& setup, const TuneJ
   in.evidence = &run.evidence;
   in.gains_written = run.summary.feasible ? out : "";
   in.rounds = rounds;
+  in.start_verdict = run.start_verdict ? &*run.start_verdict : nullptr;
+  in.verdict = run.verdict ? &*run.verdict : nullptr;
   in.runs = &*run.report_runs;  // the job's runs (before/after, delay sweep), with the tuned loop's feedforward
   write_cli_report(report::tune_report(in), report_dir, a.json);
 }

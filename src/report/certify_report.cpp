@@ -7,6 +7,7 @@
 #include <deltatune/report/margin_figures.hpp>
 #include <deltatune/report/reports.hpp>
 #include <deltatune/report/tables.hpp>
+#include <deltatune/report/verdict_lines.hpp>
 #include <functional>
 #include <optional>
 #include <stdexcept>
@@ -231,7 +232,14 @@ Document certify_report(const CertifyReportInput& in) {
   doc.title = fmt::format("deltatune certify: {} gains {} for {}", law, in.gains_path, setup.problem.name);
   doc.command = in.command_line;
   Section& v = doc.add_section("Verdict");
-  v.paragraph(r.verdict.empty() ? std::string(r.holds ? "CERTIFIED" : "NOT CERTIFIED") : r.verdict);
+  if (in.verdict) {
+    std::vector<std::string> lines = verdict_lines(*in.verdict);
+    v.paragraph(lines.back());
+    lines.pop_back();
+    v.list(lines);
+  } else {
+    v.paragraph(r.verdict.empty() ? std::string(r.holds ? "CERTIFIED" : "NOT CERTIFIED") : r.verdict);
+  }
   if (!r.notes.empty()) v.list(r.notes);
   add_inequalities(doc, cert, law, setup.problem.name);
   add_margins(doc, cert, law, setup.problem.name);

@@ -3,6 +3,7 @@
 
 #include <deltatune/report/margin_figures.hpp>
 #include <deltatune/report/tables.hpp>
+#include <deltatune/report/verdict_lines.hpp>
 
 #include <fmt/format.h>
 
@@ -230,6 +231,16 @@ Document tune_report(const TuneReportInput& in) {
   add_run_section(doc, in, law);
   if (!in.rounds.empty()) add_rounds_section(doc, in);
   add_results_section(doc, in);
+  if (in.verdict) {
+    Section& vs = doc.add_section("Verdict");
+    if (in.start_verdict)
+      vs.paragraph(fmt::format("Start gains ({}): {}; tuned gains: {}.", in.config->start_source,
+                               in.start_verdict->verdict.short_text(), in.verdict->verdict.short_text()));
+    std::vector<std::string> lines = verdict_lines(*in.verdict);
+    vs.paragraph(lines.back());
+    lines.pop_back();
+    vs.list(lines);
+  }
   Section& prog = doc.add_section("Search progress");
   prog.figure(cost_figure(*in.summary, where, law));
   if (!in.summary->constraint_names.empty()) prog.figure(constraints_figure(*in.summary, where));

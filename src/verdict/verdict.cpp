@@ -293,7 +293,8 @@ const char* to_string(PartStatus s) {
 
 std::vector<std::string> Verdict::misses() const {
   std::vector<std::string> v;
-  for (const VerdictPart* p : {&theorem, &margins, &simulation, &spec}) v.insert(v.end(), p->misses.begin(), p->misses.end());
+  for (const VerdictPart* p : {&theorem, &margins, &simulation, &spec})
+    v.insert(v.end(), p->misses.begin(), p->misses.end());
   return v;
 }
 

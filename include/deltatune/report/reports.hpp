@@ -33,6 +33,7 @@
 #include <deltatune/tune/tune_job.hpp>
 #include <deltatune/tune/tune_rounds.hpp>
 #include <deltatune/tune/tuner.hpp>
+#include <deltatune/verdict/verdict.hpp>
 
 #include <string>
 #include <vector>
@@ -72,6 +73,8 @@ struct TuneReportInput {
   int stride = 0;
   std::vector<FalsifyRound> rounds;               ///< tune --falsify-rounds: one per round; empty otherwise
   const TuneReportRuns* runs = nullptr;           ///< the job's traced runs (TuneJobOptions::with_report_runs)
+  const VerdictResult* start_verdict = nullptr;   ///< the job's verdicts (TuneJobOptions::with_verdicts), may be null
+  const VerdictResult* verdict = nullptr;
 };
 
 /// `tune`: from the job's result and its runs (the before/after traces and the delay sweep); simulates nothing.
@@ -82,6 +85,7 @@ struct CertifyReportInput {
   const ProblemSetup* setup = nullptr;
   std::string gains_path;
   const CertifyResult* result = nullptr;  ///< the certify job's result, with its traces when it simulated
+  const VerdictResult* verdict = nullptr;  ///< the verdict on it (judge()); when given, the report's verdict
 };
 
 /// The distribution of RMSE and peak torque over sampled plants (empirical CDFs, two panels), with the spec's
