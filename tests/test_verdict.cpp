@@ -174,3 +174,31 @@ TEST_CASE("verdict: tune's start and result verdicts are certify's on the same g
   CHECK(tj["verdict"]["parts"]["spec"]["status"] != "not_checked");
   CHECK(cr.exit_code == (rj["verdict"]["holds"].get<bool>() ? 0 : 1));
 }
+
+TEST_CASE("verdict: the default tune explains its start and says why its spec fails and what meets it",
+          "[verdict][cli]") {
+  TempDir dir;
+  const std::string out = dir.file("tuned.yaml");
+  const CliResult t = run_cli({"tune", data_path("problems/paper-case1.yaml"), "--out", out, "--quiet"});
+  INFO(t.describe());
+  REQUIRE(t.exit_code == 0);
+  CHECK(read_text(out) == read_text(data_path("configs/tuned-paper-case1.yaml")));
+  // The start gains' verdict beside the result: the paper's set misses (15) and the margins.
+  CHECK_THAT(t.out, Contains("start (") && Contains(": misses (15), PM 35.8 deg, GM 5.0 dB, M_s 2.59); tuned: "));
+  // The result's spec part ends the output: it fails over the uncertainty set where PM binds, and the same gains
+  // with feedforward meet it (both measured over the same search).
+  CHECK_THAT(t.out, Contains("  spec        FAILS        misses the spec: 6 of 6 named scenarios meet it"));
+  CHECK_THAT(t.out, Contains("The spec fails where the margins bind (PM 45.0 deg at its target 45)"));
+  CHECK_THAT(t.out, Contains("inverse-dynamics feedforward meet it"));
+  // certify with the same search says the same, and exits 1 on it.
+  const CliResult c = run_cli({"certify", data_path("problems/paper-case1.yaml"), "--gains", out, "--simulate",
+                               "--falsify-budget", "500"});
+  CHECK(c.exit_code == 1);
+  CHECK_THAT(c.out, Contains("but the spec fails (spec rho -0.255; see the spec line)"));
+  // The search needs the simulation.
+  const CliResult bad = run_cli({"certify", data_path("problems/paper-case1.yaml"), "--gains", out,
+                                 "--falsify-budget", "5"});
+  CHECK(bad.exit_code == 2);
+  CHECK(bad.err_lines() == 1);
+  CHECK_THAT(bad.err, Contains("--falsify-budget: needs --simulate"));
+}

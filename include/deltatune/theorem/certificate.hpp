@@ -27,10 +27,12 @@
 //                   relative_change, valid_alone, note}]} ],
 //   algebra_holds, assumptions (only with --simulate: {scenarios [...], assumption_1_holds, assumption_2_holds
 //   (null when l_d unknown), all_finished, inside_region, max_qdot_norm, max_d_norm, holds}), margins, delay_sweep,
-//   sampled_plants, holds, verdict, l_d_origin {kind (none | given | bounds_file | recorded | simulated), text},
-//   notes, feedforward. The job behind it: theorem/certify.hpp.
-// Exit code 0 needs algebra_holds and, with --simulate, assumptions.holds (every run finished, Assumptions 1 and 2
-// held). The Vdot > 0 fraction and inside_region are evidence to read, not pass/fail: with sgn at 1 ms, Vdot > 0
+//   sampled_plants, holds (the verdict's), verdict (verdict/verdict.hpp: {holds, parts {theorem, margins,
+//   simulation, spec}}, io/json_io.hpp verdict_json), verdict_text, l_d_origin {kind (none | given | bounds_file |
+//   recorded | simulated), text}, notes, feedforward. The job behind it: verdict/verdict.hpp around
+//   theorem/certify.hpp.
+// Exit code 0 needs the verdict to hold: algebra_holds, the margins and, with --simulate, assumptions.holds (every
+// run finished, Assumptions 1 and 2 held), the delay sweep and the spec part. The Vdot > 0 fraction and inside_region are evidence to read, not pass/fail: with sgn at 1 ms, Vdot > 0
 // on many steps is expected (chattering) even when the theorem's conditions hold.
 
 #include <deltatune/control/controller.hpp>
