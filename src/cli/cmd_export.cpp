@@ -8,7 +8,9 @@
 #include <deltatune/io/export_ros2.hpp>
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/sim/experiment.hpp>
+#include <deltatune/report/verdict_lines.hpp>
 #include <deltatune/theorem/certify.hpp>
+#include <deltatune/verdict/verdict.hpp>
 #include <optional>
 #include <regex>
 
@@ -21,6 +23,7 @@ namespace {
 struct ExportArgs {
   std::string gains, format, name, out, problem, ros2_type, joints;
   std::optional<double> ld;  // none: the gains file's recorded l_d, as certify takes it
+  bool require_certified = false;  // a verdict that does not hold exits 1
 };
 
 /// What the export says of the gains: where they came from and, with --problem, the loop they were checked for
@@ -44,7 +47,9 @@ ExportProvenance provenance_of(const ExportArgs& a, const GainsFile& gf, Control
   CertifyOptions o;
   o.controller = type;
   if (a.ld) o.l_d = GivenBound{*a.ld, "--ld"};
-  p.certificate = certify(setup, gf, o);
+  VerdictOptions vo;
+  vo.certify = o;
+  p.verdict = judge(setup, gf, vo);
   return p;
 }
 
@@ -60,7 +65,7 @@ std::vector<std::string> provenance_lines(const ExportProvenance& p, ControllerT
   }
   l.push_back(fmt::format("problem: {} ({}); loop: period {} s, delay {} tick(s) ({}), torque limit {} N m", *p.problem,
                           *p.problem_file, p.period, p.delay_steps, p.delay_kind, p.torque_limit));
-  const CertifyResult& r = *p.certificate;
+  const CertifyResult& r = p.verdict->certify;
   const Certificate& c = r.certificate;
   const auto& q = c.inequalities;
   if (r.bounds.l_d)
@@ -78,7 +83,7 @@ std::vector<std::string> provenance_lines(const ExportProvenance& p, ControllerT
         "sampled-data margins: worst PM {:.1f} deg, GM {:.2f} dB, M_s {:.3f}, delay margin {:.2f} periods: {}",
         m->worst_pm_deg, m->worst_gm_db, m->worst_ms, m->worst_delay_margin_periods,
         m->holds ? "targets met" : "targets NOT met"));
-  l.push_back("verdict (as certify): " + r.verdict);
+  for (const std::string& v : report::verdict_lines(*p.verdict)) l.push_back("verdict: " + v);
   return l;
 }
 
@@ -107,7 +112,7 @@ std::string header_text(const std::string& name, const GainsFile& gf, Controller
     s += fmt::format("inline constexpr double kTorqueLimit = {};  // N m, joint side\n", num(p.torque_limit));
     s += fmt::format(
         "inline constexpr bool kCertified = {};  // (15)-(17) and the margin targets on the problem above\n",
-        p.certificate->holds ? "true" : "false");
+        p.verdict->verdict.holds ? "true" : "false");
   }
   s += fmt::format("\n}}  // namespace {}\n", name);
   return s;
@@ -133,6 +138,8 @@ int run_export(const ExportArgs& a) {
     throw InputError(fmt::format("--joints and --controller-type: for --format ros2 only, not {}", a.format));
   if (a.ld && !(*a.ld >= 0 && *a.ld <= 1e6)) throw InputError(fmt::format("--ld {}: expected 0 to 1e6 N m", *a.ld));
   if (a.ld && a.problem.empty()) throw InputError("--ld: needs --problem (the certificate is checked on a problem)");
+  if (a.require_certified && a.problem.empty())
+    throw InputError("--require-certified: needs --problem (the verdict is on a problem)");
   // Gains files in motor-side units need the problem's gear ratio.
   const double gear_ratio = a.problem.empty() ? 1.0 : load_problem(a.problem).robot.gear_ratio;
   const GainsFile first = load_gains(a.gains, gear_ratio);
@@ -149,16 +156,18 @@ int run_export(const ExportArgs& a) {
       a.format == "ros2"   ? ros2_parameters_yaml(ros2_names(a.name, a.ros2_type, a.joints, a.problem), gf, type, p)
       : a.format == "json" ? export_json_text(gf, type, p)
                            : header_text(a.name, gf, type, p);
-  if (p.certificate && !p.certificate->holds)
-    fmt::print(stderr, "{}: not certified on {}: {}\n", printable_label(a.gains), printable_label(a.problem),
-               p.certificate->verdict);
+  if (p.verdict) {  // on stderr: standard output may be the exported file
+    fmt::print(stderr, "Verdict on {} ({}):\n", printable_label(a.problem),
+               p.verdict->verdict.holds ? "certified" : "not certified");
+    for (const std::string& v : report::verdict_lines(*p.verdict)) fmt::print(stderr, "  {}\n", printable_label(v));
+  }
   if (a.out.empty() || a.out == "-") {
     fmt::print("{}", text);
   } else {
     write_file_atomic(a.out, text);
     fmt::print(stderr, "Wrote {} ({} format)\n", a.out, a.format);
   }
-  return 0;
+  return a.require_certified && !p.verdict->verdict.holds ? 1 : 0;
 }
 
 const bool registered = register_command(85, [](CLI::App& app, Commands& cmds) {
@@ -180,6 +189,8 @@ const bool registered = register_command(85, [](CLI::App& app, Commands& cmds) {
                 "ros2: the controller's pluginlib class (default: deltatune_controllers/<Law>Controller)");
   e->add_option("--joints", a->joints,
                 "ros2: the 3 joint names, joint 1 first: a,b,c (default: the problem's robot.joint_names)");
+  e->add_flag("--require-certified", a->require_certified,
+              "With --problem: exit 1 when the verdict does not hold (the file is still written)");
   cmds.push_back({e, [a] { return run_export(*a); }});
 });
 

@@ -100,7 +100,7 @@ std::string ros2_parameters_yaml(const Ros2Names& names, const GainsFile& gf, Co
   if (p.problem) {
     s += fmt::format("    period: {}   # s\n    delay_steps: {}   # ticks\n    torque_limit: {}   # N m, joint side\n",
                      export_number(p.period), p.delay_steps, export_number(p.torque_limit));
-    s += fmt::format("    certified: {}\n", p.certificate->holds ? "true" : "false");
+    s += fmt::format("    certified: {}\n", p.verdict->verdict.holds ? "true" : "false");
   }
   s += "    provenance:\n";
   s += fmt::format("      source: {}\n      seed: {}\n      note: {}\n", yaml_quoted(p.source), yaml_quoted(p.seed),

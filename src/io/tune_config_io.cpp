@@ -1,4 +1,5 @@
 #include <deltatune/io/tune_config_io.hpp>
+#include <deltatune/tune/tune_job.hpp>
 
 #include <filesystem>
 
@@ -228,10 +229,8 @@ std::string tune_history_csv(const TuneSummary& s, const TuneConfig& cfg) {
 }
 
 std::string tuned_gains_note(const std::string& problem, const TuneSummary& s, std::size_t rounds, bool falsified) {
-  return fmt::format("tuned by deltatune tune on {} (seed {}, {} evaluations, {} thread(s), l_d {:.4g} N m {}, "
-                     "termination {})",
-                     problem, s.seed, s.evaluations, s.threads, s.best_result.l_d_used, s.l_d_source,
-                     to_string(s.termination)) +
+  return fmt::format("tuned by deltatune tune on {} (seed {}, {} evaluations, {} thread(s), {}, termination {})",
+                     problem, s.seed, s.evaluations, s.threads, tuned_l_d_note(s), to_string(s.termination)) +
          (rounds == 0 ? "" : fmt::format("; round {} of counterexample-guided tuning, {}", rounds,
                                          falsified ? "still falsified" : "no counterexample in the last falsify"));
 }
