@@ -9,7 +9,9 @@
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/report/reports.hpp>
 #include <deltatune/report/tables.hpp>
+#include <deltatune/sim/effective_law.hpp>
 #include <deltatune/sim/experiment.hpp>
+#include <deltatune/theorem/advice.hpp>
 #include <deltatune/theorem/certify.hpp>
 #include <memory>
 
@@ -267,12 +269,20 @@ int run_certify(const TheoremArgs& a) {
   o.controller = type;
   const CertifyResult r = certify(setup, gf, o);
   if (!cli_cluster().leader()) return 0;  // an MPI worker: rank 0 prints and writes
-  const Json j = certificate_json(r, setup, a.problem, gf);
+  const EffectiveLaw law = effective_law(setup, r.controller, r.gains_si, gf.feedforward);
+  Json j = certificate_json(r, setup, a.problem, gf);
+  j["effective_law"] = effective_law_json(law);
+  const std::vector<MarginAdvice> advice = margin_advice(r.certificate.margins, r.controller, r.gains_si, MarginSearch{});
+  const TheoremAdvice theorem = theorem_advice(setup, r.theorem_gains, r.certificate, r.bounds);
+  j["advice"] = advice_json(advice, theorem);
   if (!a.out.empty()) write_file_atomic(a.out, j.dump(2) + "\n");
   if (a.json) {
     fmt::print("{}\n", j.dump(2));
   } else {
     print_certificate(r, setup, a, gf);
+    for (const std::string& l : effective_law_lines(law)) fmt::print("{}\n", l);
+    for (const auto& l : theorem_advice_lines(theorem)) fmt::print("{}\n", l);
+    for (const auto& l : margin_advice_lines(r.certificate.margins, advice)) fmt::print("{}\n", l);
     if (!a.out.empty()) fmt::print("Wrote {} (JSON certificate)\n", a.out);
   }
   write_certify_report(r, setup, a, report_dir);

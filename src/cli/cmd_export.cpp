@@ -6,6 +6,7 @@
 #include <deltatune/base/escape.hpp>
 #include <deltatune/control/realtime.hpp>
 #include <deltatune/io/problem_io.hpp>
+#include <deltatune/sim/effective_law.hpp>
 #include <deltatune/sim/experiment.hpp>
 #include <deltatune/theorem/certify.hpp>
 #include <optional>
@@ -44,6 +45,7 @@ ExportProvenance provenance_of(const ExportArgs& a, const GainsFile& gf, Control
   o.controller = type;
   if (a.ld) o.l_d = GivenBound{*a.ld, "--ld"};
   p.certificate = certify(setup, gf, o);
+  p.effective_law = effective_law(setup, type, gf.si, gf.feedforward);
   return p;
 }
 
@@ -78,6 +80,7 @@ std::vector<std::string> provenance_lines(const ExportProvenance& p, ControllerT
         m->worst_pm_deg, m->worst_gm_db, m->worst_ms, m->worst_delay_margin_periods,
         m->holds ? "targets met" : "targets NOT met"));
   l.push_back("verdict (as certify): " + r.verdict);
+  for (const std::string& e : effective_law_lines(*p.effective_law)) l.push_back(e);
   return l;
 }
 

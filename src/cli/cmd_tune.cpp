@@ -35,6 +35,7 @@ struct TuneArgs {
   int threads = 1;
   std::uint64_t seed = 1;
   std::optional<double> pm_deg, gm_db, ms;  // margin targets replacing the config's
+  std::optional<double> vm, ld;             // given V_m [rad/s] and l_d [N m], as certify's --vm and --ld
   std::optional<int> extra_delay;
   int falsify_rounds = 0;      // counterexample-guided rounds; 0 = off
   long falsify_budget = 500;   // evaluations of each round's falsify
@@ -242,6 +243,8 @@ TuneJobOptions tune_job_options(const ProblemSetup& setup, const TuneArgs& a, co
     o.feedforward_model = ff;
   }
   if (!a.bounds.empty()) o.bounds_file = load_bounds(a.bounds);
+  if (a.vm) o.V_m = GivenBound{*a.vm, "--vm"};
+  if (a.ld) o.l_d = GivenBound{*a.ld, "--ld"};
   return o;
 }
 
@@ -300,7 +303,10 @@ void print_tune_json(const std::string& problem, const TuneJobResult& run, const
   files.write_failed = !written.ok;
   files.write_error = written.error;
   files.fallback_file = written.fallback;
-  fmt::print("{}", json_text(tune_json(problem, run, rounds, files)));
+  Json j = tune_json(problem, run, rounds, files);
+  if (run.effective_law) j["effective_law"] = effective_law_json(*run.effective_law);
+  j["advice"] = advice_json(run.margin_advice, run.theorem_advice);
+  fmt::print("{}", json_text(j));
   std::fflush(stdout);
   if (!written.ok)
     throw OutputError(
@@ -312,6 +318,11 @@ void print_tune_text(const TuneArgs& a, const TuneJobResult& run, const std::vec
                      const TuneOutputs& outputs, const std::string& out, bool report) {
   const TuneSummary& s = run.summary;
   print_tune_result(run, rounds);
+  if (run.effective_law)
+    for (const std::string& l : effective_law_lines(*run.effective_law)) fmt::print("{}\n", l);
+  for (const auto& l : theorem_advice_lines(run.theorem_advice)) fmt::print("{}\n", l);
+  for (const auto& l : margin_advice_lines(run.cfg.margins ? s.margins : std::nullopt, run.margin_advice))
+    fmt::print("{}\n", l);
   if (!s.feasible) fmt::print("\nNo gains file written: no feasible gain set found; tightest: {}\n", s.tightest);
   std::fflush(stdout);
   const TuneWrite written = outputs.write();
@@ -329,6 +340,7 @@ void write_tune_report(const TuneArgs& a, const ProblemSetup& setup, const TuneJ
   report::TuneReportInput in;
   in.command_line = command_text({"deltatune tune", a.problem, a.config.empty() ? "" : "--config " + a.config,
                                   a.bounds.empty() ? "" : "--bounds " + a.bounds,
+                                  a.vm ? fmt::format("--vm {}", *a.vm) : "", a.ld ? fmt::format("--ld {}", *a.ld) : "",
                                   a.controller.empty() ? "" : "--controller " + a.controller,
                                   a.budget ? fmt::format("--budget {}", a.budget) : "",
                                   a.threads != 1 ? fmt::format("--threads {}", a.threads) : "",
@@ -405,6 +417,10 @@ const bool registered = register_command(20, [](CLI::App& app, Commands& cmds) {
   t->add_option("problem", a->problem, "Problem file (YAML)")->required();
   t->add_option("--config", a->config, "Tuning config (default configs/tune-default.yaml)");
   t->add_option("--bounds", a->bounds, "Bounds file (from `fit` or `bounds --out`): fitted/given values override estimates");
+  t->add_option("--vm", a->vm, "V_m, bound on ||qdot|| (7) [rad/s]: overrides the estimate and the bounds file");
+  t->add_option("--ld", a->ld,
+                "l_d, bound on the lumped disturbance ||d(t)|| (8) [N m]: overrides the config's, the bounds file's and "
+                "the simulated one");
   t->add_option("--feedforward", a->feedforward, "none | gravity | inverse_dynamics under the tuned feedback (default: the config's)");
   t->add_option("--feedforward-model", a->feedforward_model,
                 "nominal | a bounds file from `fit --out`: the model the feedforward evaluates (default: the config's)");

@@ -369,6 +369,7 @@ std::string export_json_text(const GainsFile& gf, ControllerType type, const Exp
                          {"delay_margin_periods", m->worst_delay_margin_periods},
                          {"holds", m->holds}};
   }
+  if (p.effective_law) prov["effective_law"] = effective_law_json(*p.effective_law);
   j["provenance"] = prov;
   // Invalid UTF-8 in the note or a path becomes U+FFFD (nlohmann's dump would throw on it).
   return json_text(j);
@@ -887,6 +888,65 @@ Json bench_default_json(const DefaultBenchResult& r) {
               {"margins_certify_us", r.margins_certify_us},
               {"rmse_rel_error_sat", r.acc[0].worst_rel},
               {"rmse_rel_error_sgn", r.acc[1].worst_rel}};
+}
+
+// ---- effective law, advice
+
+namespace {
+Json gain_use_json(const GainFunctionUse& u) {
+  Json share = Json::object();
+  for (int i = 0; i < 4; ++i) share[to_string(static_cast<GainRegion>(i))] = jnum(u.share[i]);
+  return Json{{"share", share},
+              {"clamped", jnum(u.clamped)},
+              {"constant", u.constant ? jnum(*u.constant) : Json(nullptr)},
+              {"lo", jnum(u.lo)},
+              {"hi", jnum(u.hi)}};
+}
+}  // namespace
+
+Json effective_law_json(const EffectiveLaw& l) {
+  Json j{{"kind", to_string(l.kind)}, {"runs", l.scenarios}, {"control_steps", l.counts.steps},
+         {"k_p", gain_use_json(l.kp)}, {"k_d", gain_use_json(l.kd)}, {"switching", l.switching}};
+  j["boundary_layer"] = l.boundary_layer ? Json{{"phi", jnum(l.phi)},
+                                                {"s_inside", jnum(l.s_inside)},
+                                                {"max_abs_s", jnum(l.counts.max_abs_s)}}
+                                         : Json(nullptr);
+  j["saturated"] = jnum(l.saturated);
+  j["effective"] = l.k_p ? Json{{"k_p", jnum(*l.k_p)},
+                                {"k_d", jnum(*l.k_d)},
+                                {"k_p_formula", l.k_p_formula},
+                                {"k_d_formula", l.k_d_formula}}
+                         : Json(nullptr);
+  j["inert"] = l.inert;
+  return j;
+}
+
+Json advice_json(const std::vector<MarginAdvice>& margins, const TheoremAdvice& t) {
+  Json m = Json::array();
+  for (const MarginAdvice& v : margins)
+    m.push_back({{"kind", v.kind == MarginAdviceKind::gain_scales ? "gain_scales" : "boundary_layer"},
+                 {"kp_scale", jnum(v.kp_scale)},
+                 {"kd_scale", jnum(v.kd_scale)},
+                 {"phi_scale", jnum(v.phi_scale)},
+                 {"change", v.change},
+                 {"gains_si", gains_json(v.gains)},
+                 {"worst_pm_deg", jnum(v.check.worst_pm_deg)},
+                 {"worst_gm_db", jnum(v.check.worst_gm_db)},
+                 {"worst_ms", jnum(v.check.worst_ms)},
+                 {"worst_delay_margin_periods", jnum(v.check.worst_delay_margin_periods)},
+                 {"holds", v.check.holds}});
+  Json knobs = Json::array();
+  for (const TheoremKnob& k : t.knobs)
+    knobs.push_back({{"knob", k.knob},
+                     {"margins", {jnum(k.margins[0]), jnum(k.margins[1]), jnum(k.margins[2])}},
+                     {"text", k.text}});
+  return {{"margins", m},
+          {"theorem",
+           {{"dominant", t.dominant},
+            {"h_above_limit", t.h_above_limit},
+            {"h_limit_text", t.h_limit_text},
+            {"knobs", knobs},
+            {"a_max_meeting_15", t.a_max_meeting_15 ? jnum(*t.a_max_meeting_15) : Json(nullptr)}}}};
 }
 
 }  // namespace deltatune

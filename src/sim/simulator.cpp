@@ -1,4 +1,5 @@
 #include <deltatune/sim/simulator.hpp>
+#include <deltatune/sim/effective_law.hpp>
 #include <deltatune/base/check.hpp>
 #include <deltatune/base/name_table.hpp>
 
@@ -199,9 +200,9 @@ constexpr std::size_t kDelayLine = kMaxDelaySteps + 1;
 class SimRun {
  public:
   SimRun(const DeltaModel& nominal, const Trajectory& traj, ControllerType type, const Gains& g,
-         const Scenario& scenario, const SimOptions& opt)
+         const Scenario& scenario, const SimOptions& opt, LawCounts* law = nullptr)
       : nominal_(nominal), traj_(traj), type_(type), g_(g), ps_(scenario.plant), opt_(opt),
-        plant_(plant_params(nominal.params(), ps_)), schedule_(g), N_(traj.size()), T_(opt.period),
+        plant_(plant_params(nominal.params(), ps_)), schedule_(g), law_(law), N_(traj.size()), T_(opt.period),
         nsub_(std::max(1, opt.substeps)), h_(T_ / nsub_), ode_{plant_, ps_},
         enc_res_(ps_.encoder_counts > 0 ? 2.0 * M_PI / (ps_.encoder_counts * nominal.params().gear_ratio) : 0.0),
         q_(traj[0].q + ps_.initial_error), max_qd2_allowed_(opt.max_joint_speed * opt.max_joint_speed),
@@ -247,7 +248,7 @@ class SimRun {
     const double qd2 = qd_.squaredNorm();
     if (end_diverged(t, des, qd2, qdd)) return false;
     Vec3 d;
-    accumulate(k, t, des, tau, sat, qd2, qdd, d);
+    accumulate(k, t, des, e, ed, tau, sat, qd2, qdd, d);
     if (res_.trace) record(t, des, e, ed, tau, tau_ff, d);
     res_.end_time = t;
     if (k + 1 == N_) return false;
@@ -320,9 +321,11 @@ class SimRun {
     return false;
   }
 
-  // The metrics' sums (run_record.hpp), and d(t) of (3) into d (zero unless SimOptions::compute_disturbance).
-  void accumulate(std::size_t k, double t, const TrajectorySample& des, const Vec3& tau, bool sat, double qd2,
-                  const Vec3& qdd, Vec3& d) {
+  // The metrics' sums (run_record.hpp), the law's tally (control/law_tally.hpp) and d(t) of (3) into d (zero
+  // unless SimOptions::compute_disturbance).
+  void accumulate(std::size_t k, double t, const TrajectorySample& des, const Vec3& e, const Vec3& ed,
+                  const Vec3& tau, bool sat, double qd2, const Vec3& qdd, Vec3& d) {
+    if (law_) law_counter_.add(*law_, e, ed, sat);
     detail::RunSums& s = sums_;
     const Vec3 ex = cur_.terms.x - des.x;
     s.se_x += ex.x() * ex.x();
@@ -427,6 +430,8 @@ class SimRun {
   SimResult res_;
   const DeltaModel plant_;
   const GainSchedule schedule_;  // clamp thresholds of (13)-(14), once per run
+  const LawCounter law_counter_{g_, schedule_};
+  LawCounts* const law_;  // the law's tally, when asked for (simulate_tallied)
   const std::size_t N_;
   const double T_;
   const int nsub_;
@@ -452,6 +457,13 @@ SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, Controller
   DELTATUNE_DEMAND(std::abs(traj.period() - opt.period) <= 1e-12 * opt.period,
                    "the trajectory was sampled at another period than the loop's (SimOptions::period)");
   return SimRun(nominal, traj, type, g, scenario, opt).run();
+}
+
+SimResult simulate_tallied(const DeltaModel& nominal, const Trajectory& traj, ControllerType type, const Gains& g,
+                           const Scenario& scenario, const SimOptions& opt, LawCounts& law) {
+  DELTATUNE_DEMAND(std::abs(traj.period() - opt.period) <= 1e-12 * opt.period,
+                   "the trajectory was sampled at another period than the loop's (SimOptions::period)");
+  return SimRun(nominal, traj, type, g, scenario, opt, &law).run();
 }
 
 }  // namespace deltatune

@@ -26,7 +26,9 @@ void check_scenario_names(const ProblemSetup& setup, const TuneConfig& cfg, cons
   }
 }
 
-// Step 2: estimated bounds, a bounds file's values overriding them.
+// Step 2: estimated bounds, a bounds file's values overriding them, then the given V_m and l_d. A V_m below the
+// reference's peak speed is refused here, certify's own up-front check: no gain set could be certified with it, so
+// the search would spend its whole budget before saying so.
 TheoremBounds job_bounds(const ProblemSetup& setup, const TuneJobOptions& o, const TuneConfig& cfg) {
   TheoremBounds b;
   try {
@@ -34,13 +36,18 @@ TheoremBounds job_bounds(const ProblemSetup& setup, const TuneJobOptions& o, con
   } catch (const std::invalid_argument& e) {
     throw InputError(fmt::format("{}: bounds: {}", o.config_path, e.what()));
   }
-  if (o.bounds_file) {
-    const BoundsFile& bf = *o.bounds_file;
-    apply_bounds_file(b, bf);
-    // certify's own up-front check: with V_m below the reference's speed no gain set can be certified, so the
-    // search would spend its whole budget before saying so.
-    if (bf.get("V_m")) check_v_m_covers_reference(b, fmt::format("{}: bounds.V_m.value {}", bf.path, b.V_m.raw));
+  const BoundsFile* bf = o.bounds_file ? &*o.bounds_file : nullptr;
+  if (bf) apply_bounds_file(b, *bf);
+  try {
+    if (o.V_m) give_bound(b, "V_m", o.V_m->value, o.V_m->by);
+    if (o.l_d) give_bound(b, "l_d", o.l_d->value, o.l_d->by);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(e.what());
   }
+  if (o.V_m)
+    check_v_m_covers_reference(b, fmt::format("{} {}", o.V_m->by, o.V_m->value));
+  else if (bf && bf->get("V_m"))
+    check_v_m_covers_reference(b, fmt::format("{}: bounds.V_m.value {}", bf->path, b.V_m.raw));
   return b;
 }
 
@@ -77,8 +84,13 @@ void recheck(const ProblemSetup& setup, const TuneJobOptions& o, TuneJobResult& 
     for (const auto& n : run.cfg.scenarios) scs.push_back(setup.problem.scenario(n));
   SimOptions so = setup.problem.sim;
   so.feedforward = run.cfg.feedforward;  // the evidence runs the loop that was tuned, feedforward included
-  if (o.with_evidence)
+  if (o.with_evidence) {
     run.evidence = collect_evidence(setup.model, setup.trajectory, run.cfg.controller, run.summary.best, scs, b, so);
+    run.effective_law = effective_law(setup, run.cfg.controller, run.summary.best, so.feedforward, run.cfg.scenarios);
+    if (run.cfg.margins)  // enforced: the advice meets the targets the search was given
+      run.margin_advice = margin_advice(run.summary.margins, run.cfg.controller, run.summary.best, MarginSearch{});
+    if (!run.certificate.holds) run.theorem_advice = theorem_advice(setup, tg, run.certificate, b);
+  }
   run.bounds = b;
 }
 
@@ -141,6 +153,10 @@ bool TuneJobOptions::IsValid(std::string* why) const {
     return fail(fmt::format("budget {}: expected 1 to {} evaluations (or 0: the config's)", budget, kMaxTuneBudget));
   if (threads < 1 || threads > kMaxTuneThreads)
     return fail(fmt::format("threads {}: expected 1 to {}", threads, kMaxTuneThreads));
+  for (const auto* g : {&V_m, &l_d})
+    if (*g && !(std::isfinite((*g)->value) && (*g)->value >= 0 && (*g)->value <= kMaxBoundValue))
+      return fail(fmt::format("{} {}: expected a bound >= 0 and <= {:g} {} (SI, joint side)", (*g)->by, (*g)->value,
+                              kMaxBoundValue, g == &V_m ? "rad/s" : "N m"));
   if (pm_deg || gm_db || ms || extra_delay) {
     const std::optional<MarginTargets> m = effective_config().margins;
     std::string err;
@@ -156,6 +172,7 @@ TuneJobResult run_tune_job(const ProblemSetup& setup, const TuneJobOptions& o) {
   run.cfg = o.effective_config();
   check_scenario_names(setup, run.cfg, o.config_path);
   run.bounds = job_bounds(setup, o, run.cfg);
+  if (o.l_d) run.cfg.l_d = run.bounds.l_d->value;  // a given l_d replaces the config's (source "given")
   if (run.cfg.l_d)
     run.fixed_l_d = *run.cfg.l_d;
   else if (run.bounds.l_d)

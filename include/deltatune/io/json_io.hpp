@@ -8,10 +8,12 @@
 #include <deltatune/fit/fit.hpp>
 #include <deltatune/robot/delta_model.hpp>
 #include <deltatune/robot/workspace.hpp>
+#include <deltatune/sim/effective_law.hpp>
 #include <deltatune/sim/experiment.hpp>
 #include <deltatune/sim/problem.hpp>
 #include <deltatune/sim/sample_statistics.hpp>
 #include <deltatune/sim/simulator.hpp>
+#include <deltatune/theorem/advice.hpp>
 #include <deltatune/theorem/certify.hpp>
 #include <deltatune/theorem/margins_job.hpp>
 #include <deltatune/tune/tune_job.hpp>
@@ -70,6 +72,7 @@ struct ExportProvenance {
   int delay_steps = 0;
   std::string delay_kind;
   std::optional<CertifyResult> certificate;  ///< with a problem: the certify job's result
+  std::optional<EffectiveLaw> effective_law; ///< with a problem: what the gains act as along its runs
   std::vector<std::string> lines;            ///< one line each, the comments of the YAML and the header
 };
 /// `export --format json` (deltatune-gains/1), as text (json_text).
@@ -196,5 +199,16 @@ Json bench_tune_json(const TuneBenchResult& r);
 Json bench_integrators_json(const IntegratorBenchResult& r);
 /// `bench --json`.
 Json bench_default_json(const DefaultBenchResult& r);
+
+// ---- effective law, advice
+/// What the gains act as along the runs (sim/effective_law.hpp): {kind, runs, control_steps, k_p and k_d (each
+/// {share: {at_min, at_max, floor, power}, clamped, constant, lo, hi}), switching, boundary_layer {phi,
+/// s_inside, max_abs_s} (null without sat), saturated, effective {k_p, k_d, k_p_formula, k_d_formula} (null when a
+/// gain function varies), inert}.
+Json effective_law_json(const EffectiveLaw& law);
+/// The advice (theorem/advice.hpp): {margins: [{kind, kp_scale, kd_scale, phi_scale, change, gains_si, worst_pm_deg,
+/// worst_gm_db, worst_ms, worst_delay_margin_periods, holds}], theorem: {dominant: [text], h_above_limit,
+/// h_limit_text, knobs: [{knob, margins: [(15), (16), (17)], text}], a_max_meeting_15 (null when none)}}.
+Json advice_json(const std::vector<MarginAdvice>& margins, const TheoremAdvice& theorem);
 
 }  // namespace deltatune

@@ -4,13 +4,17 @@
 //   2. the bounds: estimate_bounds() over the config's region, values of a loaded bounds file overriding them;
 //   3. the search: tune() of tuner.hpp, given a TuneOptions built from these options, giving its TuneSummary;
 //   4. the re-check of the result with certify's own code: check_theorem() with the l_d the constraints used,
-//      and (with_evidence) collect_evidence() on the tuned scenarios with the tuned loop's feedforward.
+//      and (with_evidence) collect_evidence() and effective_law() on the tuned scenarios with the tuned loop's
+//      feedforward.
 // TuneJobOptions holds the TuneOptions of step 3 (seed, threads, batch width, budget, progress, stop, cluster) and
 // what steps 1, 2 and 4 need; TuneJobResult holds step 3's TuneSummary and what steps 1, 2 and 4 give. The job
 // reads no file (io reads the config, the bounds file and the feedforward model) and prints nothing.
 
+#include <deltatune/sim/effective_law.hpp>
+#include <deltatune/theorem/advice.hpp>
 #include <deltatune/theorem/bound_values.hpp>
 #include <deltatune/theorem/certificate.hpp>
+#include <deltatune/theorem/certify.hpp>
 #include <deltatune/theorem/margins.hpp>
 #include <deltatune/tune/tuner.hpp>
 
@@ -27,6 +31,9 @@ struct TuneJobOptions {
   TuneConfig config;                         ///< as read (load_tune_config); the overrides below apply to a copy
   std::string config_path;                   ///< names the config in error messages
   std::optional<BoundsFile> bounds_file;     ///< its values override the estimated bounds
+  /// Given bounds (the CLI's --vm, --ld), as certify takes them: they override the estimates and the bounds file;
+  /// a given l_d also replaces the config's constraints l_d (the search then simulates no l_d).
+  std::optional<GivenBound> V_m, l_d;
   std::optional<ControllerType> controller;  ///< nullopt: the config's
   long budget = 0;                           ///< evaluations, 0: the config's; else 1..kMaxTuneBudget
   int threads = 1;                           ///< 1..kMaxTuneThreads
@@ -50,8 +57,9 @@ struct TuneJobOptions {
   const std::atomic<bool>* stop = nullptr;  ///< set (e.g. by SIGINT) to stop the search and keep the best so far
   const Cluster* cluster = nullptr;         ///< TuneOptions::cluster
 
-  /// Budget and threads in range, and the margin targets after the overrides valid (*why names the key as
-  /// "margins.KEY = V: expected ..." or the option as "budget ..."/"threads ...").
+  /// Budget and threads in range, the given V_m and l_d in [0, kMaxBoundValue], and the margin targets after the
+  /// overrides valid (*why names the key as "margins.KEY = V: expected ..." or the option as "budget ...",
+  /// "threads ...", "--vm ...").
   bool IsValid(std::string* why) const;
   /// The config with the overrides applied (what the search is given).
   TuneConfig effective_config() const;
@@ -74,12 +82,18 @@ struct TuneJobResult {
   TuneSummary summary;              ///< tune()'s
   Certificate certificate;          ///< check_theorem on the result
   SimulationEvidence evidence;      ///< collect_evidence on the result (when with_evidence)
+  std::optional<EffectiveLaw> effective_law;  ///< what the result acts as along the tuned scenarios (with_evidence)
+  /// With with_evidence, when the result misses: the gain changes that meet the margins, and (15)-(17)'s dominant
+  /// terms and knobs (theorem/advice.hpp).
+  std::vector<MarginAdvice> margin_advice;
+  TheoremAdvice theorem_advice;
   std::optional<TuneReportRuns> report_runs;  ///< when with_report_runs
 };
 
 /// Runs the job on `setup`. Throws InputError for options that fail IsValid (its text), for a scenario of the
-/// config the problem does not have, for bounds options estimate_bounds() refuses, and for a bounds file whose
-/// V_m is below the reference's peak joint speed (certify's check); a stop keeps the best so far.
+/// config the problem does not have, for bounds options estimate_bounds() refuses, and for a V_m (a bounds file's
+/// or a given one) below the reference's peak joint speed (certify's check, before any search); a stop keeps the
+/// best so far.
 TuneJobResult run_tune_job(const ProblemSetup& setup, const TuneJobOptions& options);
 
 /// The runs of TuneReportRuns for a job's result on `setup`.
