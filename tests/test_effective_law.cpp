@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 #include <string>
 
 #include "test_helpers.hpp"
@@ -225,27 +226,44 @@ TEST_CASE("fit -> tune -> certify on a log with a payload the model does not kno
   replace("global: lhs", "global: none");
   replace("budget: 4000", "budget: 30");
   const std::string config = dir.write("tune.yaml", cfg), tuned = dir.file("tuned.yaml");
+  // A V_m below the reference's own peak speed is refused before any search, in one line with the values.
   const ProblemSetup setup(load_problem(problem));
   const double peak = estimate_bounds(setup.model, setup.trajectory, BoundsOptions{}, setup.problem.joint_box).max_qdot_d;
-  const double fitted_vm = load_bounds(bounds).get("V_m")->value;
-  std::vector<std::string> vm;  // --vm when the fit's V_m does not cover the reference's own peak speed
-  if (fitted_vm < peak) {
-    // Refused before any search, in one line with the values.
-    r = test::run_cli({"tune", problem, "--config", config, "--bounds", bounds, "--out", tuned, "--quiet"});
-    CHECK(r.exit_code == 2);
-    CHECK(r.err_lines() == 1);
-    CHECK_THAT(r.err, Catch::Contains(fmt::format("bounds.V_m.value {}: expected V_m >=", fitted_vm)));
-    CHECK_THAT(r.out, !Catch::Contains("evaluations"));
-    vm = {"--vm", fmt::format("{}", 1.05 * peak)};
+  r = test::run_cli({"tune", problem, "--config", config, "--bounds", bounds, "--vm", "1", "--out", tuned, "--quiet"});
+  CHECK(r.exit_code == 2);
+  CHECK(r.err == fmt::format("deltatune: --vm 1: expected V_m >= {:.6g} rad/s, the peak joint speed ||qdot_d|| of the "
+                             "reference (Assumption 1 must hold along it), and <= 1e+06 rad/s\n",
+                             peak));
+  CHECK_THAT(r.out, !Catch::Contains("evaluations"));
+  // The log's own peak speed, unfiltered (the trace's dq1..dq3 columns).
+  double log_peak = 0;
+  {
+    std::istringstream in(test::read_text(dir.file("run") + "/trace.csv"));
+    std::string line;
+    std::getline(in, line);
+    while (std::getline(in, line)) {
+      std::vector<double> v;
+      std::istringstream row(line);
+      for (std::string cell; std::getline(row, cell, ',');) v.push_back(std::stod(cell));
+      REQUIRE(v.size() == 28);
+      log_peak = std::max(log_peak, Vec3(v[16], v[17], v[18]).norm());
+    }
   }
+  const BoundsFile fitted = load_bounds(bounds);
+  CHECK(fitted.get("V_m")->value >= peak);  // fit's V_m covers the reference's own peak
+  // fit's V_m is to cover the log's unfiltered peak with a margin; until it does, --vm gives 5 % above that peak.
+  // fit's l_d is the log's own maximum ||d||, which the run that made the log meets only to rounding: --ld gives
+  // 10 % above it (a given l_d replaces the file's, as in certify).
+  std::vector<std::string> given = {"--ld", fmt::format("{}", 1.1 * fitted.get("l_d")->value)};
+  if (fitted.get("V_m")->value < log_peak) given.insert(given.end(), {"--vm", fmt::format("{}", 1.05 * log_peak)});
   std::vector<std::string> tune = {"tune", problem, "--config", config, "--bounds", bounds, "--out", tuned, "--quiet"};
-  tune.insert(tune.end(), vm.begin(), vm.end());
+  tune.insert(tune.end(), given.begin(), given.end());
   r = test::run_cli(tune);
   INFO(r.out << r.err);
   CHECK(r.exit_code == 0);
   CHECK_THAT(r.out, Catch::Contains("Effective law along 2 run(s) (nominal, payload_30g;"));
   std::vector<std::string> certify = {"certify", problem, "--gains", tuned, "--bounds", bounds};
-  certify.insert(certify.end(), vm.begin(), vm.end());
+  certify.insert(certify.end(), given.begin(), given.end());
   r = test::run_cli(certify);
   INFO(r.out << r.err);
   CHECK(r.exit_code == 0);
