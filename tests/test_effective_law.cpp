@@ -132,7 +132,7 @@ TEST_CASE("effective law: the shipped tuned set acts as a linear PD with k_p = K
   CHECK_THAT(lines[2], Catch::Contains("inert along these runs: K_p0, K_pmin, alpha_1, delta_1"));
 }
 
-TEST_CASE("effective law: sgn switching on constant gains is PD-SMC; PD and NPD leave the switching inert",
+TEST_CASE("effective law: sgn switching on constant gains is PD-SMC, and PD and NPD leave the switching inert",
           "[effective_law]") {
   const Gains g = test::moderate_gains(Switching::sgn);
   LawCounts c;
