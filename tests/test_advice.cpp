@@ -68,7 +68,7 @@ TEST_CASE("advice: the gain changes suggested for missed margins meet them when 
   CHECK(margin_advice_lines(ok, {}).empty());
 }
 
-TEST_CASE("advice: a failing (15) names its dominant term, and the a_max it suggests meets (15) on bounds estimated anew",
+TEST_CASE("advice: a failing (15) names its dominant term, and the a_max it suggests meets (15) on new bounds",
           "[advice][theorem]") {
   const Case c;
   const GainsFile gf = load_gains(data_path("configs/tuned-paper-case1.yaml"), c.setup.problem.robot.gear_ratio);
@@ -84,8 +84,9 @@ TEST_CASE("advice: a failing (15) names its dominant term, and the a_max it sugg
   // The dominant term, recounted from the certificate's own terms.
   const auto top = *std::max_element(c15.terms.begin(), c15.terms.end(),
                                      [](const auto& x, const auto& y) { return x.second < y.second; });
-  CHECK_THAT(adv.dominant.front(), Catch::StartsWith(fmt::format("(15) short by {:.4g} N m: dominant term {} = {:.4g} N m",
-                                                                 -c15.margin, top.first, top.second)));
+  CHECK_THAT(adv.dominant.front(),
+             Catch::StartsWith(fmt::format("(15) short by {:.4g} N m: dominant term {} = {:.4g} N m", -c15.margin,
+                                           top.first, top.second)));
   CHECK_FALSE(adv.h_above_limit);  // (15) asks less than the 3.4 N m limit here
   REQUIRE(adv.a_max_meeting_15);
   const double a_max = *adv.a_max_meeting_15;

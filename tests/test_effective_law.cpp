@@ -127,7 +127,8 @@ TEST_CASE("effective law: the shipped tuned set acts as a linear PD with k_p = K
   for (int i = 0; i < 3; ++i) CHECK(tau[i] == Approx(*law.k_p * e[i] + *law.k_d * ed[i]).epsilon(1e-12));
   const std::vector<std::string> lines = effective_law_lines(law);
   REQUIRE(lines.size() == 3);
-  CHECK_THAT(lines[1], Catch::StartsWith("  k_p on a clamp 100.0% (K_pmin 0.0%, K_pmax 100.0%; floor 0.0%, power 0.0%)"));
+  CHECK_THAT(lines[1],
+             Catch::StartsWith("  k_p on a clamp 100.0% (K_pmin 0.0%, K_pmax 100.0%; floor 0.0%, power 0.0%)"));
   CHECK_THAT(lines[2], Catch::StartsWith("  acts as a linear PD: k_p = K_pmax + H lambda/phi = "));
   CHECK_THAT(lines[2], Catch::Contains("inert along these runs: K_p0, K_pmin, alpha_1, delta_1"));
 }
@@ -161,7 +162,8 @@ TEST_CASE("effective law: sgn switching on constant gains is PD-SMC, and PD and 
 
 TEST_CASE("effective law: certify --json and export --problem say what the shipped set acts as",
           "[effective_law][cli]") {
-  const std::string problem = data_path("problems/paper-case1.yaml"), gains = data_path("configs/tuned-paper-case1.yaml");
+  const std::string problem = data_path("problems/paper-case1.yaml");
+  const std::string gains = data_path("configs/tuned-paper-case1.yaml");
   const test::CliResult c = test::run_cli({"certify", problem, "--gains", gains, "--json"});
   const auto j = nlohmann::json::parse(c.out);
   CHECK(j["effective_law"]["kind"] == "linear_pd");
@@ -228,7 +230,8 @@ TEST_CASE("fit -> tune -> certify on a log with a payload the model does not kno
   const std::string config = dir.write("tune.yaml", cfg), tuned = dir.file("tuned.yaml");
   // A V_m below the reference's own peak speed is refused before any search, in one line with the values.
   const ProblemSetup setup(load_problem(problem));
-  const double peak = estimate_bounds(setup.model, setup.trajectory, BoundsOptions{}, setup.problem.joint_box).max_qdot_d;
+  const double peak =
+      estimate_bounds(setup.model, setup.trajectory, BoundsOptions{}, setup.problem.joint_box).max_qdot_d;
   r = test::run_cli({"tune", problem, "--config", config, "--bounds", bounds, "--vm", "1", "--out", tuned, "--quiet"});
   CHECK(r.exit_code == 2);
   CHECK(r.err == fmt::format("deltatune: --vm 1: expected V_m >= {:.6g} rad/s, the peak joint speed ||qdot_d|| of the "

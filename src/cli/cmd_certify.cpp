@@ -272,7 +272,7 @@ int run_certify(const TheoremArgs& a) {
   const EffectiveLaw law = effective_law(setup, r.controller, r.gains_si, gf.feedforward);
   Json j = certificate_json(r, setup, a.problem, gf);
   j["effective_law"] = effective_law_json(law);
-  const std::vector<MarginAdvice> advice = margin_advice(r.certificate.margins, r.controller, r.gains_si, MarginSearch{});
+  const auto advice = margin_advice(r.certificate.margins, r.controller, r.gains_si, MarginSearch{});
   const TheoremAdvice theorem = theorem_advice(setup, r.theorem_gains, r.certificate, r.bounds);
   j["advice"] = advice_json(advice, theorem);
   if (!a.out.empty()) write_file_atomic(a.out, j.dump(2) + "\n");

@@ -419,8 +419,8 @@ const bool registered = register_command(20, [](CLI::App& app, Commands& cmds) {
   t->add_option("--bounds", a->bounds, "Bounds file (from `fit` or `bounds --out`): fitted/given values override estimates");
   t->add_option("--vm", a->vm, "V_m, bound on ||qdot|| (7) [rad/s]: overrides the estimate and the bounds file");
   t->add_option("--ld", a->ld,
-                "l_d, bound on the lumped disturbance ||d(t)|| (8) [N m]: overrides the config's, the bounds file's and "
-                "the simulated one");
+                "l_d, bound on the lumped disturbance ||d(t)|| (8) [N m]: overrides the config's, the bounds "
+                "file's and the simulated one");
   t->add_option("--feedforward", a->feedforward, "none | gravity | inverse_dynamics under the tuned feedback (default: the config's)");
   t->add_option("--feedforward-model", a->feedforward_model,
                 "nominal | a bounds file from `fit --out`: the model the feedforward evaluates (default: the config's)");

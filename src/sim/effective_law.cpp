@@ -200,7 +200,8 @@ std::vector<std::string> effective_law_lines(const EffectiveLaw& l) {
   if (l.boundary_layer)
     shares += fmt::format("; |s| inside phi = {:.4g} rad/s {} (max |s| {:.4g} rad/s)", l.phi, pct(l.s_inside),
                           c.max_abs_s);
-  lines.push_back(fmt::format("Effective law along {} run(s) ({}; {} control steps):", l.scenarios.size(), runs, c.steps));
+  lines.push_back(
+      fmt::format("Effective law along {} run(s) ({}; {} control steps):", l.scenarios.size(), runs, c.steps));
   lines.push_back(fmt::format("  {}; torque limit on {} of steps", shares, pct(l.saturated)));
   std::string inert;
   for (const auto& p : l.inert) inert += (inert.empty() ? "" : ", ") + p;
