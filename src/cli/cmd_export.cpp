@@ -7,6 +7,7 @@
 #include <deltatune/control/realtime.hpp>
 #include <deltatune/io/export_ros2.hpp>
 #include <deltatune/io/problem_io.hpp>
+#include <deltatune/sim/effective_law.hpp>
 #include <deltatune/sim/experiment.hpp>
 #include <deltatune/report/verdict_lines.hpp>
 #include <deltatune/theorem/certify.hpp>
@@ -50,6 +51,7 @@ ExportProvenance provenance_of(const ExportArgs& a, const GainsFile& gf, Control
   VerdictOptions vo;
   vo.certify = o;
   p.verdict = judge(setup, gf, vo);
+  p.effective_law = effective_law(setup, type, gf.si, gf.feedforward);
   return p;
 }
 
@@ -84,6 +86,7 @@ std::vector<std::string> provenance_lines(const ExportProvenance& p, ControllerT
         m->worst_pm_deg, m->worst_gm_db, m->worst_ms, m->worst_delay_margin_periods,
         m->holds ? "targets met" : "targets NOT met"));
   for (const std::string& v : report::verdict_lines(*p.verdict)) l.push_back("verdict: " + v);
+  for (const std::string& e : effective_law_lines(*p.effective_law)) l.push_back(e);
   return l;
 }
 
