@@ -24,6 +24,7 @@
 #include <deltatune/sim/experiment.hpp>
 #include <deltatune/sim/sample_statistics.hpp>
 #include <deltatune/theorem/certify.hpp>
+#include <deltatune/verdict/verdict.hpp>
 #include <deltatune/theorem/margins_job.hpp>
 #include <deltatune/tune/tune_job.hpp>
 
@@ -358,7 +359,7 @@ MarginTargets targets_of(std::optional<double> pm, std::optional<double> gm, std
 py::object certify_py(const PyProblem& p, const GainsFile& g, const std::optional<std::string>& controller,
                       std::optional<double> ld, std::optional<double> vm, const std::optional<std::string>& bounds,
                       bool simulate, bool margins, std::optional<double> pm, std::optional<double> gm,
-                      std::optional<double> ms, std::optional<int> extra_delay) {
+                      std::optional<double> ms, std::optional<int> extra_delay, long falsify_budget) {
   CertifyOptions o;
   o.controller = controller_of(controller, g);
   if (bounds) o.bounds_file = load_bounds(*bounds);
@@ -367,10 +368,13 @@ py::object certify_py(const PyProblem& p, const GainsFile& g, const std::optiona
   o.margins = margins;
   o.targets = targets_of(pm, gm, ms, extra_delay);
   o.simulate = simulate;
-  std::optional<CertifyResult> r;
+  VerdictOptions vo;  // as `certify` builds them
+  vo.certify = o;
+  vo.falsify_budget = falsify_budget;
+  std::optional<VerdictResult> r;
   {
     py::gil_scoped_release nogil;
-    r = certify(*p.setup, g, o);
+    r = judge(*p.setup, g, vo);
   }
   return to_python(certificate_json(*r, *p.setup, p.pb().path, g));
 }
@@ -415,8 +419,8 @@ void bind_theorem(py::module_& m) {
   m.def("certify", &certify_py, py::arg("problem"), py::arg("gains"), py::arg("controller") = py::none(),
         py::arg("ld") = py::none(), py::arg("vm") = py::none(), py::arg("bounds") = py::none(),
         py::arg("simulate") = false, py::arg("margins") = true, py::arg("pm") = py::none(), py::arg("gm") = py::none(),
-        py::arg("ms") = py::none(), py::arg("extra_delay") = py::none(),
-        "The certificate (deltatune-certificate/1), the document `certify --json` prints.");
+        py::arg("ms") = py::none(), py::arg("extra_delay") = py::none(), py::arg("falsify_budget") = 0,
+        "The certificate (deltatune-certificate/1) with its verdict, the document `certify --json` prints.");
   m.def("margins", &margins_py, py::arg("problem"), py::arg("gains"), py::arg("controller") = py::none(),
         py::arg("bounds") = py::none(), py::arg("pm") = py::none(), py::arg("gm") = py::none(),
         py::arg("ms") = py::none(), py::arg("extra_delay") = py::none(), py::arg("points") = 400,

@@ -11,9 +11,7 @@
 #include <deltatune/report/reports.hpp>
 #include <deltatune/report/tables.hpp>
 #include <deltatune/report/verdict_lines.hpp>
-#include <deltatune/sim/effective_law.hpp>
 #include <deltatune/sim/experiment.hpp>
-#include <deltatune/theorem/advice.hpp>
 #include <deltatune/theorem/certify.hpp>
 #include <deltatune/verdict/verdict.hpp>
 #include <memory>
@@ -289,20 +287,15 @@ int run_certify(const TheoremArgs& a) {
   const VerdictResult v = judge(setup, gf, vo);
   const CertifyResult& r = v.certify;
   if (!cli_cluster().leader()) return 0;  // an MPI worker: rank 0 prints and writes
-  const EffectiveLaw law = effective_law(setup, r.controller, r.gains_si, gf.feedforward);
-  Json j = certificate_json(v, setup, a.problem, gf);
-  j["effective_law"] = effective_law_json(law);
-  const auto advice = margin_advice(r.certificate.margins, r.controller, r.gains_si, MarginSearch{});
-  const TheoremAdvice theorem = theorem_advice(setup, r.theorem_gains, r.certificate, r.bounds);
-  j["advice"] = advice_json(advice, theorem);
+  const Json j = certificate_json(v, setup, a.problem, gf);
   if (!a.out.empty()) write_file_atomic(a.out, j.dump(2) + "\n");
   if (a.json) {
     fmt::print("{}\n", j.dump(2));
   } else {
     print_certificate(v, setup, a, gf);
-    for (const std::string& l : effective_law_lines(law)) fmt::print("{}\n", l);
-    for (const auto& l : theorem_advice_lines(theorem)) fmt::print("{}\n", l);
-    for (const auto& l : margin_advice_lines(r.certificate.margins, advice)) fmt::print("{}\n", l);
+    for (const std::string& l : effective_law_lines(*v.effective_law)) fmt::print("{}\n", l);
+    for (const auto& l : theorem_advice_lines(*v.theorem_advice)) fmt::print("{}\n", l);
+    for (const auto& l : margin_advice_lines(r.certificate.margins, v.margin_advice)) fmt::print("{}\n", l);
     if (!a.out.empty()) fmt::print("Wrote {} (JSON certificate)\n", a.out);
   }
   write_certify_report(v, setup, a, report_dir);

@@ -7,7 +7,6 @@
 #include <deltatune/control/realtime.hpp>
 #include <deltatune/io/export_ros2.hpp>
 #include <deltatune/io/problem_io.hpp>
-#include <deltatune/sim/effective_law.hpp>
 #include <deltatune/sim/experiment.hpp>
 #include <deltatune/report/verdict_lines.hpp>
 #include <deltatune/theorem/certify.hpp>
@@ -51,7 +50,7 @@ ExportProvenance provenance_of(const ExportArgs& a, const GainsFile& gf, Control
   VerdictOptions vo;
   vo.certify = o;
   p.verdict = judge(setup, gf, vo);
-  p.effective_law = effective_law(setup, type, gf.si, gf.feedforward);
+  p.effective_law = p.verdict->effective_law;
   return p;
 }
 

@@ -319,6 +319,8 @@ Json certificate_json(const VerdictResult& v, const ProblemSetup& setup, const s
                       {"theorem_scope", ff.enabled() ? "tau = (10) alone: the loop with feedforward is not covered"
                                                      : "tau = (10): the loop that runs"},
                       {"statement", ff.enabled() ? Json(r.feedforward_statement) : Json(nullptr)}};
+  if (v.effective_law) j["effective_law"] = effective_law_json(*v.effective_law);
+  if (v.theorem_advice) j["advice"] = advice_json(v.margin_advice, *v.theorem_advice);
   return j;
 }
 

@@ -108,6 +108,7 @@ VerdictOptions verdict_options(const TuneJobOptions& o, const TuneConfig& cfg) {
   v.stop = o.stop;
   v.simulate_option = "certify --simulate";
   v.budget_option = "--falsify-budget N";
+  v.explain = false;  // the job explains its result itself (effective_law, margin_advice, theorem_advice)
   return v;
 }
 

@@ -330,6 +330,12 @@ VerdictResult judge(const ProblemSetup& setup, const GainsFile& gf, const Verdic
   r.certify = certify(setup, gf, o.certify);
   r.spec = spec_evidence(setup, gf, r.certify, o);
   r.verdict = assemble_verdict(r.certify, r.spec, o);
+  if (o.explain) {
+    const CertifyResult& c = r.certify;
+    r.effective_law = effective_law(setup, c.controller, c.gains_si, gf.feedforward);
+    r.margin_advice = margin_advice(c.certificate.margins, c.controller, c.gains_si, MarginSearch{});
+    r.theorem_advice = theorem_advice(setup, c.theorem_gains, c.certificate, c.bounds);
+  }
   return r;
 }
 

@@ -22,7 +22,9 @@
 // with_feedforward); the spec part's `why` names the figure.
 
 #include <deltatune/falsify/falsifier.hpp>
+#include <deltatune/sim/effective_law.hpp>
 #include <deltatune/sim/sample_statistics.hpp>
+#include <deltatune/theorem/advice.hpp>
 #include <deltatune/theorem/certify.hpp>
 
 #include <atomic>
@@ -87,6 +89,9 @@ struct VerdictOptions {
   const std::atomic<bool>* stop = nullptr;
   /// How the output names the options that check a part: the simulation and the spec, and the search's budget.
   std::string simulate_option = "--simulate", budget_option = "--falsify-budget N";
+  /// Also what the gains act as along the problem's named scenarios (sim/effective_law.hpp) and the advice that
+  /// meets what failed (theorem/advice.hpp); off where the caller computes them itself (the tune job).
+  bool explain = true;
   bool IsValid(std::string* why) const;  ///< certify's options valid, budget in 0..kMaxFalsifyBudget
 };
 
@@ -94,6 +99,9 @@ struct VerdictResult {
   CertifyResult certify;  ///< the certify job's result the theorem, margins and simulation parts read
   SpecEvidence spec;
   Verdict verdict;
+  std::optional<EffectiveLaw> effective_law;  ///< with explain
+  std::vector<MarginAdvice> margin_advice;    ///< with explain: the gain changes that meet the missed margins
+  std::optional<TheoremAdvice> theorem_advice;  ///< with explain: (15)-(17)'s dominant terms and their knobs
   int exit_code() const { return verdict.holds ? 0 : 1; }
 };
 
