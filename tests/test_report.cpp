@@ -140,17 +140,34 @@ TEST_CASE("A data table writes its header and rows as CSV, a NaN as an empty fie
   CHECK_THROWS_AS(t.column("nope"), std::invalid_argument);
 }
 
-TEST_CASE("The metrics table prints exactly the console layout compare has always used", "[report]") {
+TEST_CASE("The metrics table prints tracking errors in mm and torques in N m, its CSV numbers only", "[report]") {
   const ProblemSetup setup(load_problem(data_path("problems/paper-case1.yaml")));
   const auto runs = paper_runs(setup);
-  std::string expected = fmt::format("{:<9} {:>12} {:>12} {:>12} {:>12} {:>12} {:>11} {:>10}  {}\n", "", "RMSE_x [m]", "RMSE_y [m]",
-                                     "RMSE_z [m]", "RMSE [m]", "max err [m]", "peak [N m]", "chat [N m]", "status");
+  std::string expected = fmt::format("{:<9} {:>12} {:>12} {:>12} {:>12} {:>12} {:>11} {:>10}  {}\n", "", "RMSE_x [mm]",
+                                     "RMSE_y [mm]", "RMSE_z [mm]", "RMSE [mm]", "max err [mm]", "peak [N m]", "chat [N m]",
+                                     "status");
+  std::string csv = "run,rmse_x_mm,rmse_y_mm,rmse_z_mm,rmse_mm,max_error_mm,peak_torque_Nm,chattering_Nm,status\n";
   for (const auto& r : runs) {
     const Metrics& m = r.result.metrics;
-    expected += fmt::format("{:<9} {:>12.4e} {:>12.4e} {:>12.4e} {:>12.4e} {:>12.4e} {:>11.3f} {:>10.4f}  {}\n", r.label, m.rmse_x,
-                            m.rmse_y, m.rmse_z, m.rmse, m.max_error, m.peak_torque, m.chattering, "ok");
+    expected += fmt::format("{:<9} {:>12.4f} {:>12.4f} {:>12.4f} {:>12.4f} {:>12.4f} {:>11.3f} {:>10.4f}  {}\n", r.label,
+                            1e3 * m.rmse_x, 1e3 * m.rmse_y, 1e3 * m.rmse_z, 1e3 * m.rmse, 1e3 * m.max_error, m.peak_torque,
+                            m.chattering, "ok");
+    auto n = [](double v, const char* f) { return fmt::format("{:.9g}", std::stod(fmt::format(fmt::runtime(f), v))); };
+    csv += fmt::format("{},{},{},{},{},{},{},{},ok\n", r.label, n(1e3 * m.rmse_x, "{:.4f}"), n(1e3 * m.rmse_y, "{:.4f}"),
+                       n(1e3 * m.rmse_z, "{:.4f}"), n(1e3 * m.rmse, "{:.4f}"), n(1e3 * m.max_error, "{:.4f}"),
+                       n(m.peak_torque, "{:.3f}"), n(m.chattering, "{:.4f}"));
   }
   CHECK(report::metrics_table(runs).to_text() == expected);
+  CHECK(report::metrics_table(runs).to_csv() == csv);
+}
+
+TEST_CASE("A text table pads every column but the last to its widest cell", "[report]") {
+  report::TextTable t;
+  t.columns = {{"scenario", 6, true, ""}, {"v", 4}, {"note", 0, true, "  "}};
+  t.rows = {{"a-very-long-scenario-name", "1.5", "x"}, {"b", "22.25", "y"}};
+  CHECK(t.to_text() == "scenario                      v  note\n"
+                       "a-very-long-scenario-name   1.5  x\n"
+                       "b                         22.25  y\n");
 }
 
 TEST_CASE("A gnuplot script reads its CSV, skips the header and draws every series with its title and colour", "[report]") {
@@ -442,13 +459,12 @@ TEST_CASE("tune --report: the console's scenario table and certificate lines are
       ++inequalities;
       continue;
     }
-    // "nominal   2.9815e-03 m  1.0546e-04 m   0.707 N m  0.0074 N m  ok": 12 words per scenario row
+    // "nominal   2.9815  0.1055   0.707  0.0074  ok" (RMSE in mm, torques in N m): 6 words per scenario row
     std::istringstream is(line);
     std::vector<std::string> w;
     for (std::string c; is >> c;) w.push_back(c);
-    if (w.size() != 12 || w[2] != "m" || w[4] != "m") continue;
-    const std::string row = fmt::format("| {} | {} {} | {} {} | {} {} {} | {} {} {} | {} |", w[0], w[1], w[2], w[3], w[4], w[5], w[6],
-                                        w[7], w[8], w[9], w[10], w[11]);
+    if (w.size() != 6 || w[5] != "ok") continue;
+    const std::string row = fmt::format("| {} | {} | {} | {} | {} | {} |", w[0], w[1], w[2], w[3], w[4], w[5]);
     INFO(row);
     CHECK(md.find(row + "\n") != std::string::npos);
     ++scenarios;

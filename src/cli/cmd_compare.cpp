@@ -147,45 +147,89 @@ int cmd_compare_readings(const std::string& problem_path, const std::string& sce
   return 0;
 }
 
-int cmd_compare(const std::string& problem_path, const std::string& scenario_name, const std::string& npd_path,
-                const std::string& pdsmc_path, const std::string& npdsmc_path, bool as_json,
-                const ReportFlag& report_flag) {
+struct CompareArgs {
+  std::string problem, scenario, npd, pdsmc, npdsmc, config;
+  std::vector<std::string> gains, labels;  ///< --gains FILE and --label NAME, repeated
+  bool json = false, tuned = false, readings = false;
+  long budget = 0;
+  int threads = 1;
+  std::uint64_t seed = 1;
+  ReportFlag report;
+};
+
+// The gain sets to compare: --gains files (each file's law, default NPD-SMC, labels from the files or --label), else
+// the three laws with --npd/--pdsmc/--npdsmc or the paper's sets.
+void compare_sets(const CompareArgs& a, double rg, CompareOptions& opt) {
+  if (a.gains.empty()) {
+    if (!a.labels.empty()) throw InputError("--label: names a --gains file; give --gains FILE for each label");
+    for (const auto& [type, path] : {std::pair{ControllerType::npd, a.npd}, std::pair{ControllerType::pdsmc, a.pdsmc},
+                                     std::pair{ControllerType::npdsmc, a.npdsmc}})
+      opt.sets.emplace_back(type, load_gains_for(path.empty() ? default_gains_path(type) : path, rg, type));
+    return;
+  }
+  if (!a.npd.empty() || !a.pdsmc.empty() || !a.npdsmc.empty())
+    throw InputError("--gains: cannot be combined with --npd, --pdsmc or --npdsmc (each --gains file states its law)");
+  if (!a.labels.empty() && a.labels.size() != a.gains.size())
+    throw InputError(fmt::format("--label: {} labels for {} --gains files, expected one per file", a.labels.size(),
+                                 a.gains.size()));
+  for (const std::string& path : a.gains) {
+    GainsFile gf = load_gains(path, rg);
+    const ControllerType t = gf.controller.value_or(ControllerType::npdsmc);
+    opt.sets.emplace_back(t, std::move(gf));
+  }
+  opt.labels = a.labels.empty() ? gains_labels(opt.sets) : a.labels;
+  for (std::size_t i = 0; i < opt.labels.size(); ++i)
+    for (std::size_t k = 0; k < i; ++k)
+      if (opt.labels[i].empty() || opt.labels[k] == opt.labels[i])
+        throw InputError(fmt::format("--label '{}': expected distinct, non-empty labels", opt.labels[i]));
+}
+
+// The line under the table: NPD-SMC against the other two for the paper's laws, else each set against the first.
+std::string compare_result_line(const CompareResult& cr, const Problem& pb) {
+  if (!cr.all_finished) return "At least one run did not finish, so no improvement percentages are given.";
+  if (cr.paper_laws)
+    return fmt::format("NPD-SMC changes RMSE by {:+.1f}% vs NPD and {:+.1f}% vs PD-SMC (positive = NPD-SMC better{})",
+                       cr.improvement_vs_npd, cr.improvement_vs_pdsmc, paper_improvements(pb));
+  if (cr.runs.size() < 2) return "";
+  std::string l;
+  for (std::size_t i = 1; i < cr.runs.size(); ++i)
+    l += fmt::format("{}{} changes RMSE by {:+.1f}%", l.empty() ? "" : "; ", cr.runs[i].label, cr.improvement_vs_first[i]);
+  return l + fmt::format(" vs {} (positive = lower RMSE)", cr.runs[0].label);
+}
+
+int cmd_compare(const CompareArgs& a) {
   if (!cli_cluster().leader()) return 0;  // a few runs: rank 0 alone
+  const std::string& problem_path = a.problem;
+  const std::string& scenario_name = a.scenario;
+  const bool as_json = a.json;
   ProblemSetup setup(load_problem(problem_path));
-  const std::string report_dir = prepare_report_dir(report_flag, setup.problem.name, "compare");
-  const double rg = setup.problem.robot.gear_ratio;
+  const std::string report_dir = prepare_report_dir(a.report, setup.problem.name, "compare");
   CompareOptions opt;
   opt.scenario = scenario_name;
   opt.record_trace = !report_dir.empty();
-  for (const auto& [type, path] : {std::pair{ControllerType::npd, npd_path},
-                                   std::pair{ControllerType::pdsmc, pdsmc_path},
-                                   std::pair{ControllerType::npdsmc, npdsmc_path}})
-    opt.sets.emplace_back(type, load_gains_for(path.empty() ? default_gains_path(type) : path, rg, type));
+  compare_sets(a, setup.problem.robot.gear_ratio, opt);
   const Scenario& sc = scenario_name.empty() ? setup.problem.scenarios.front() : setup.problem.scenario(scenario_name);
   const CompareResult cr = run_compare(setup, opt);
   const std::vector<ControllerRun>& runs = cr.runs;
-  std::string result_line;  // the line under the table, also in the report
-  if (cr.all_finished) {
-    result_line =
-        fmt::format("NPD-SMC changes RMSE by {:+.1f}% vs NPD and {:+.1f}% vs PD-SMC (positive = NPD-SMC better{})",
-                    cr.improvement_vs_npd, cr.improvement_vs_pdsmc, paper_improvements(setup.problem));
-  } else {
-    result_line = "At least one run did not finish, so no improvement percentages are given.";
-  }
+  const std::string result_line = compare_result_line(cr, setup.problem);  // also in the report
   auto write_report = [&] {
     if (report_dir.empty()) return;
     report::RunReportInput in;
     in.command = "compare";
-    in.command_line =
-        command_text({"deltatune compare", problem_path, scenario_name.empty() ? "" : "--scenario " + scenario_name,
-                      npd_path.empty() ? "" : "--npd " + npd_path, pdsmc_path.empty() ? "" : "--pdsmc " + pdsmc_path,
-                      npdsmc_path.empty() ? "" : "--npdsmc " + npdsmc_path, "--report " + report_dir});
+    std::vector<std::string> words{"deltatune compare", problem_path,
+                                   scenario_name.empty() ? "" : "--scenario " + scenario_name,
+                                   a.npd.empty() ? "" : "--npd " + a.npd, a.pdsmc.empty() ? "" : "--pdsmc " + a.pdsmc,
+                                   a.npdsmc.empty() ? "" : "--npdsmc " + a.npdsmc};
+    for (const auto& g : a.gains) words.push_back("--gains " + g);
+    for (const auto& l : a.labels) words.push_back("--label " + l);
+    words.push_back("--report " + report_dir);
+    in.command_line = command_text(words);
     in.setup = &setup;
     in.scenario = sc.name;
     in.runs = runs;
     for (const auto& r : runs)
       in.notes.push_back(fmt::format("{} feedforward: {}", r.label, feedforward_line(r.feedforward)));
-    in.result_lines.push_back(result_line);
+    if (!result_line.empty()) in.result_lines.push_back(result_line);
     write_cli_report(report::run_report(in), report_dir, as_json);
   };
 
@@ -196,14 +240,16 @@ int cmd_compare(const std::string& problem_path, const std::string& scenario_nam
     return 0;
   }
   fmt::print("Tracking performance, problem {} ({}), scenario {}\n", setup.problem.name, problem_path, sc.name);
-  fmt::print("Trajectory {:.3f} s, path {:.3f} m, peak speed {:.2f} m/s, a_max {} m/s^2; control {} ms, {} x {}\n",
+  fmt::print("Trajectory {:.3f} s, path {:.3f} m, peak speed {:.2f} m/s, a_max {:.4g} m/s^2; control {:.4g} ms, {} x {}\n",
              setup.trajectory.duration(), setup.trajectory.path_length(), setup.trajectory.peak_speed(),
              setup.problem.trajectory.a_max, setup.problem.sim.period * 1e3, to_string(setup.problem.sim.integrator),
              setup.problem.sim.substeps);
+  std::size_t width = 8;  // the labels aligned whatever their lengths
+  for (const auto& r : runs) width = std::max(width, r.label.size());
   for (const auto& r : runs)
-    fmt::print("  {:<8} gains {}; feedforward: {}\n", r.label, r.gains_path, feedforward_line(r.feedforward));
+    fmt::print("  {:<{}} gains {}; feedforward: {}\n", r.label, width, r.gains_path, feedforward_line(r.feedforward));
   print_metrics_table(runs);
-  fmt::print("{}\n", result_line);
+  if (!result_line.empty()) fmt::print("{}\n", result_line);
   write_report();
   return 0;
 }
@@ -283,15 +329,6 @@ int cmd_compare_tuned(const std::string& problem_path, const std::string& scenar
   return 0;
 }
 
-struct CompareArgs {
-  std::string problem, scenario, npd, pdsmc, npdsmc, config;
-  bool json = false, tuned = false, readings = false;
-  long budget = 0;
-  int threads = 1;
-  std::uint64_t seed = 1;
-  ReportFlag report;
-};
-
 const bool registered = register_command(11, [](CLI::App& app, Commands& cmds) {
   auto a = std::make_shared<CompareArgs>();
   auto* cmp = app.add_subcommand("compare", "NPD vs PD-SMC vs NPD-SMC with the paper's gains (Tables 2 and 3)");
@@ -300,6 +337,12 @@ const bool registered = register_command(11, [](CLI::App& app, Commands& cmds) {
   cmp->add_option("--npd", a->npd, "NPD gains file (default configs/paper-npd.yaml)");
   cmp->add_option("--pdsmc", a->pdsmc, "PD-SMC gains file (default configs/paper-pdsmc.yaml)");
   cmp->add_option("--npdsmc", a->npdsmc, "NPD-SMC gains file (default configs/paper-npdsmc.yaml)");
+  cmp->add_option("--gains", a->gains,
+                  "Gains file to compare, repeated (any laws, also two sets of one law; each file's controller:, "
+                  "default NPD-SMC); replaces --npd/--pdsmc/--npdsmc");
+  cmp->add_option("--label", a->labels,
+                  "Label of each --gains set, repeated in the same order (default: the law, or the file name when "
+                  "two sets share a law)");
   cmp->add_flag("--json", a->json, "Print JSON");
   cmp->add_flag("--tuned", a->tuned, "Tune each law first (same config, budget and seed) and compare the tuned gains");
   cmp->add_flag(
@@ -315,16 +358,19 @@ const bool registered = register_command(11, [](CLI::App& app, Commands& cmds) {
       {cmp, [a] {
          if (a->readings) {
            if (a->tuned) throw InputError("--readings: cannot be combined with --tuned");
-           if (!a->npd.empty() || !a->pdsmc.empty() || !a->npdsmc.empty())
+           if (!a->npd.empty() || !a->pdsmc.empty() || !a->npdsmc.empty() || !a->gains.empty())
              throw InputError(
-                 "--readings: runs the shipped configs/paper-*.yaml files; --npd, --pdsmc and --npdsmc do not apply");
+                 "--readings: runs the shipped configs/paper-*.yaml files; --npd, --pdsmc, --npdsmc and --gains do not "
+                 "apply");
            if (a->report.given()) throw InputError("--readings: --report is not available with --readings");
            return cmd_compare_readings(a->problem, a->scenario, a->json);
          }
+         if (a->tuned && (!a->gains.empty() || !a->labels.empty()))
+           throw InputError("--tuned: tunes each law itself; --gains and --label do not apply");
          if (a->tuned)
            return cmd_compare_tuned(a->problem, a->scenario, a->config, a->budget, a->threads, a->seed, a->json,
                                     a->report);
-         return cmd_compare(a->problem, a->scenario, a->npd, a->pdsmc, a->npdsmc, a->json, a->report);
+         return cmd_compare(*a);
        }});
 });
 

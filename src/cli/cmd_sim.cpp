@@ -67,15 +67,13 @@ int cmd_simulate(const std::string& problem_path, const std::string& gains_path_
     write_cli_report(report::run_report(in), report_dir, as_json);
   }
   // A run that does not finish is a failed check (exit 1; its status is in summary.json); a run that finishes
-  // with more than kSaturationWarning of its steps at the torque limit gets a warning on stderr.
-  constexpr double kSaturationWarning = 0.05;
+  // with more than 5 % of its steps at the torque limit gets a warning on stderr (the report lists it too).
   if (res.status != SimStatus::ok) {
     fmt::print(stderr, "deltatune simulate: the run did not finish: {} ({})\n", to_string(res.status), res.message);
     return 1;
   }
-  if (res.metrics.saturated_fraction > kSaturationWarning)
-    fmt::print(stderr, "deltatune simulate: warning: {:.1f} % of the control steps have a joint at the torque limit\n",
-               100.0 * res.metrics.saturated_fraction);
+  if (const std::string w = report::saturation_warning(res.metrics); !w.empty())
+    fmt::print(stderr, "deltatune simulate: warning: {}\n", w);
   return 0;
 }
 

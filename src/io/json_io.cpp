@@ -680,6 +680,7 @@ Json compare_json(const std::string& problem, const std::string& scenario, const
   for (const auto& r : runs) {
     const Metrics& m = r.result.metrics;
     j["controllers"].push_back({{"name", to_string(r.type)},
+                                {"label", r.label},
                                 {"gains_file", r.gains_path},
                                 {"feedforward", feedforward_json(r.feedforward)},
                                 {"status", to_string(r.result.status)},

@@ -17,6 +17,8 @@ namespace deltatune::report {
 
 namespace {
 
+constexpr double kMinBarPct = 3.0;  ///< the least drawn height of a bar [%]
+
 // Scaled margin (lhs - rhs) / (|lhs| + |rhs|), in [-1, 1]: the same scaling as tune's constraints c15-c17 (with the
 // sign flipped), so one bar chart shows (16) at +99 % next to (15) at +20 % without one flattening the other.
 Figure margins_bar_figure(const Certificate& cert, const std::string& law, const std::string& problem) {
@@ -26,7 +28,9 @@ Figure margins_bar_figure(const Certificate& cert, const std::string& law, const
   f.caption =
       "margin lhs - rhs of (15), (16), (17) scaled by |lhs| + |rhs| (as tune's constraints), in percent: above zero "
       "the "
-      "inequality holds (green), below it fails (red); grey: (15) without l_d, whose margin is then the l_d budget";
+      "inequality holds (green), below it fails (red); grey: (15) without l_d, whose margin is then the l_d budget. A bar "
+      "is drawn at least 3 % tall, so a small failure stays visible (the true value is in scaled_margin_pct and under "
+      "each bar)";
   f.data.columns = {"index",         "scaled_margin_pct", "holds_pct", "fails_pct",
                     "unchecked_pct", "margin_si",         "lhs_si",    "rhs_si"};
   Panel p;
@@ -37,8 +41,12 @@ Figure margins_bar_figure(const Certificate& cert, const std::string& law, const
     const double pct = den > 0 ? 100.0 * q.margin / den : 0.0;
     const int kind = q.holds ? 0 : (q.checkable ? 1 : 2);
     any[kind] = true;
-    f.data.rows.push_back({static_cast<double>(i + 1), pct, kind == 0 ? pct : kNaN, kind == 1 ? pct : kNaN,
-                           kind == 2 ? pct : kNaN, q.margin, q.lhs, q.rhs});
+    // The drawn height: at least kMinBarPct, on the side of the verdict (a failing margin of -0.01 % is a red bar).
+    const double drawn = (kind == 0 ? 1.0 : -1.0) * std::max(std::abs(pct), kMinBarPct);
+    f.data.rows.push_back({static_cast<double>(i + 1), pct, kind == 0 ? drawn : kNaN, kind == 1 ? drawn : kNaN,
+                           kind == 2 ? drawn : kNaN, q.margin, q.lhs, q.rhs});
+    if (kind != 0)
+      p.marks.push_back({static_cast<double>(i + 1), drawn, kind == 1 ? "FAILS" : "?", kind == 1 ? kBoundColor : "#555555"});
     p.xtics.push_back({static_cast<double>(i + 1), fmt::format("({})\n{:+.4g} {}", q.id, q.margin, q.unit)});
   }
   p.ylabel = "(lhs - rhs) / (|lhs| + |rhs|) [%]";
@@ -73,7 +81,8 @@ void add_inequalities(Document& doc, const Certificate& cert, const std::string&
   iq.figure(margins_bar_figure(cert, law, problem));
 }
 
-void add_margins(Document& doc, const Certificate& cert, const std::string& law, const std::string& problem) {
+void add_margins(Document& doc, const Certificate& cert, const std::string& law, const Problem& pb) {
+  const std::string& problem = pb.name;
   if (!cert.margins) return;
   const MarginAnalysis& m = *cert.margins;
   Section& ms = doc.add_section("Sampled-data margins");
@@ -94,7 +103,8 @@ void add_margins(Document& doc, const Certificate& cert, const std::string& law,
                            fmt::format("Nyquist curve of the least stable loop (unstable first, else binding), {} gains, {}", law, problem)));
   if (cert.delay_sweep)
     ms.figure(delay_sweep_figure(*cert.delay_sweep, "certify_delay_sweep",
-                                 fmt::format("Delay sweep, {} gains, {}", law, problem)));
+                                 fmt::format("Delay sweep, {} gains, {}", law, problem),
+                                 sweep_colors(pb, *cert.delay_sweep)));
 }
 
 void add_bounds(Document& doc, const TheoremBounds& b, const Certificate& cert) {
@@ -102,8 +112,8 @@ void add_bounds(Document& doc, const TheoremBounds& b, const Certificate& cert) 
   TextTable t;
   t.name = "certify_bounds";
   t.caption = "The theorem's constants over the region, as certify used them";
-  t.columns = {{"bound", 0, true, ""},     {"value", 12},         {"unit", 0, true, "  "}, {"source", 0, true, "  "},
-               {"safety", 0, false, "  "}, {"how", 0, true, "  "}};
+  t.columns = {{"bound", 0, true, ""},     {"value", 12, false, " ", "value_si"}, {"unit", 0, true, "  "},
+               {"source", 0, true, "  "}, {"safety", 0, false, "  ", "safety"},    {"how", 0, true, "  "}};
   for_each_bound(b, [&](const char* n, const BoundEstimate* e) {
     if (e)
       t.rows.push_back({n, g6(e->value), e->unit, e->source, fmt::format("{:.3g}", e->safety), e->method});
@@ -119,14 +129,20 @@ TextTable evidence_table(const SimulationEvidence& ev) {
   TextTable t;
   t.name = "certify_evidence";
   t.caption = "Assumptions 1 and 2 along every simulated scenario (d(t) from (3) exactly, V from (18))";
-  t.columns = {{"scenario", 0, true, ""}, {"status", 0, true, "  "}, {"max ||qdot|| [rad/s]", 0},
-               {"A1", 0, true, "  "},     {"max ||d|| [N m]", 0},    {"A2", 0, true, "  "},
-               {"Vdot > 0 [%]", 0},       {"RMSE [m]", 0},           {"max ||q~||_inf [rad]", 0}};
+  t.columns = {{"scenario", 0, true, ""},
+               {"status", 0, true, "  "},
+               {"max ||qdot|| [rad/s]", 0, false, " ", "max_qdot_norm_rad_s"},
+               {"A1", 0, true, "  "},
+               {"max ||d|| [N m]", 0, false, " ", "max_d_norm_Nm"},
+               {"A2", 0, true, "  "},
+               {"Vdot > 0 [%]", 0, false, " ", "vdot_positive_pct"},
+               {"RMSE [mm]", 0, false, " ", "rmse_mm"},
+               {"max ||q~||_inf [rad]", 0, false, " ", "max_q_tilde_inf_rad"}};
   for (const auto& e : ev.scenarios)
     if (!e.sampled)  // the sampled (Monte Carlo) plants: the "Sampled plants" section
       t.rows.push_back({e.scenario, to_string(e.status), g6(e.max_qdot_norm), e.assumption_1 ? "ok" : "FAIL",
                         g6(e.max_d_norm), e.assumption_2 ? (*e.assumption_2 ? "ok" : "FAIL") : "?",
-                        fmt::format("{:.3g}", 100.0 * e.vdot_positive_fraction), fmt::format("{:.3g}", e.rmse_m),
+                        fmt::format("{:.3g}", 100.0 * e.vdot_positive_fraction), fmt::format("{:.4f}", 1e3 * e.rmse_m),
                         fmt::format("{:.3g}", e.max_q_tilde_inf)});
   return t;
 }
@@ -178,15 +194,18 @@ void add_evidence(Document& doc, const CertifyResult& r, const ProblemSetup& set
   // The traces behind the evidence: the job's traced runs of the named scenarios.
   std::vector<Curve> curves;
   std::size_t n = 0;
+  std::vector<std::string> names;
+  for (const auto& t : r.traces) names.push_back(t.scenario);
+  const std::vector<std::string> colors = scenario_colors(setup.problem, names);
   for (std::size_t i = 0; i < r.traces.size(); ++i) {
-    curves.push_back({r.traces[i].scenario, scenario_color(i), &r.traces[i].trace});
+    curves.push_back({r.traces[i].scenario, colors[i], &r.traces[i].trace});
     n = std::max(n, r.traces[i].trace.t.size());
   }
   const double period = setup.problem.sim.period;
   const int w = envelope_window(n, period);
   es.paragraph(fmt::format(
       "Assumption 1 asks ||qdot(t)|| <= V_m = {} rad/s along the motion and Assumption 2 ||d(t)|| <= l_d{}. "
-      "Both are shown as the maximum over consecutive {} ms windows (line, so no peak is skipped) with the "
+      "Both are shown as the maximum over consecutive {:.4g} ms windows (line, so no peak is skipped) with the "
       "window's min-max band.",
       g6(b.V_m.value), b.l_d ? " = " + g6(b.l_d->value) + " N m" : std::string(" (l_d unknown)"), w * period * 1e3));
   es.figure(norm_figure(
@@ -234,7 +253,7 @@ Document certify_report(const CertifyReportInput& in) {
   v.paragraph(r.verdict.empty() ? std::string(r.holds ? "CERTIFIED" : "NOT CERTIFIED") : r.verdict);
   if (!r.notes.empty()) v.list(r.notes);
   add_inequalities(doc, cert, law, setup.problem.name);
-  add_margins(doc, cert, law, setup.problem.name);
+  add_margins(doc, cert, law, setup.problem);
   add_bounds(doc, r.bounds, cert);
   add_evidence(doc, r, setup, law);
   add_samples(doc, r, setup, law);

@@ -102,6 +102,18 @@ Figure error_figure(const FalsifyReportInput& in) {
       p.lines.push_back(s);
     }
   }
+  // The y range holds the data and the bound with headroom, so the bound line never sits on the frame.
+  double top = 0;
+  for (const auto& row : f.data.rows)
+    for (std::size_t c = 1; c < row.size(); ++c)
+      if (std::isfinite(row[c])) top = std::max(top, row[c]);
+  for (const RefLine& l : p.lines)
+    if (!l.vertical) top = std::max(top, l.value);
+  if (top > 0) {
+    p.y_min = 0;
+    p.y_max = 1.12 * top;
+  }
+  p.key = "outside right top";
   f.panels.push_back(p);
   f.height_px = 420;
   return f;
@@ -126,11 +138,16 @@ Figure torque_figure(const FalsifyReportInput& in) {
   const double lim = in.result->worst.plant.torque_limit;
   for (double s : {lim, -lim}) {
     RefLine l;
-    l.title = s > 0 ? fmt::format("torque limit +-{:.3g} N m", lim) : "";
+    l.title = s > 0 ? fmt::format("torque limit +-{:.4g} N m", lim) : "";
     l.value = s;
-    l.color = "#7f7f7f";
+    l.color = "#d62728";
     p.lines.push_back(l);
   }
+  if (std::isfinite(lim) && lim > 0) {
+    p.y_min = -1.12 * lim;
+    p.y_max = 1.12 * lim;
+  }
+  p.key = "outside right top";
   f.panels.push_back(p);
   f.height_px = 420;
   return f;
@@ -140,7 +157,9 @@ TextTable clause_table(const std::vector<ClauseValue>& clauses) {
   TextTable t;
   t.name = "falsify_clauses";
   t.caption = "The worst case's clauses: rho = (bound - value) / bound, violated below 0.";
-  t.columns = {{"clause", 26, true, "  "}, {"value", 12}, {"bound", 12}, {"unit", 6, true}, {"rho", 9}, {"", 10, true}};
+  t.columns = {{"clause", 26, true, "  "},          {"value", 12, false, " ", "value"},
+               {"bound", 12, false, " ", "bound"},         {"unit", 6, true},
+               {"rho", 9, false, " ", "rho"},              {"", 10, true, " ", "verdict"}};
   for (const ClauseValue& c : clauses)
     t.rows.push_back({c.name, fmt::format("{:.5g}", c.value), fmt::format("{:.5g}", c.bound), c.unit, fmt::format("{:+.4f}", c.rho),
                       c.rho < 0 ? "VIOLATED" : "holds"});
@@ -172,8 +191,18 @@ Document falsify_report(const FalsifyReportInput& in) {
   for (std::size_t i = 0; i < in.target->set.dims.size(); ++i) {
     const UncertainDimension& dim = in.target->set.dims[i];
     if (!in.target->set.acts(i, r.worst.values)) continue;
-    items.push_back(fmt::format("{} = {:.6g} {} (range {})", dim.name, r.worst.values[i], dim.unit,
-                                dim.choices.empty() ? fmt::format("[{:.6g}, {:.6g}]", dim.lo, dim.hi) : "a set"));
+    // The value as the console writes it (dimension_value: "disturbance.family step", "payload 0.0834 kg").
+    std::string range;
+    if (dim.choices.empty()) {
+      range = fmt::format("[{:.6g}, {:.6g}]", dim.lo, dim.hi);
+    } else {
+      for (double c : dim.choices) {
+        const std::string v = dimension_value(dim, c);
+        range += (range.empty() ? "one of {" : ", ") + v.substr(std::min(v.size(), dim.name.size() + 1));
+      }
+      range += "}";
+    }
+    items.push_back(fmt::format("{} (range {})", dimension_value(dim, r.worst.values[i]), range));
   }
   w.list(items);
   w.paragraph(fmt::format("Run status on the worst case: {}{}.", to_string(in.worst.status),

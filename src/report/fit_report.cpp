@@ -36,8 +36,10 @@ void add_parameters_section(Document& doc, const FitSummary& s) {
   TextTable t;
   t.name = "fit_parameters";
   t.caption = "Identified parameters of (R1): nominal value, estimate and standard error";
-  t.columns = {{"parameter", 0, true, ""}, {"unit", 0, true, "  "},   {"nominal", 12},        {"value", 12},
-               {"std error", 12},          {"status", 0, true, "  "}, {"note", 0, true, "  "}};
+  t.columns = {{"parameter", 0, true, ""},   {"unit", 0, true, "  "},
+               {"nominal", 12, false, " ", "nominal_si"}, {"value", 12, false, " ", "value_si"},
+               {"std error", 12, false, " ", "std_error_si"}, {"status", 0, true, "  "},
+               {"note", 0, true, "  "}};
   for (const auto& p : s.parameters)
     t.rows.push_back({p.name, p.unit, g6(p.nominal), g6(p.value), p.std_error ? g6(*p.std_error) : std::string("-"),
                       to_string(p.status), p.note});
@@ -45,7 +47,8 @@ void add_parameters_section(Document& doc, const FitSummary& s) {
   TextTable bt;
   bt.name = "fit_bounds";
   bt.caption = "Bounds along the log (SI, joint side)";
-  bt.columns = {{"bound", 0, true, ""}, {"value", 12}, {"unit", 0, true, "  "}, {"how", 0, true, "  "}};
+  bt.columns = {{"bound", 0, true, ""}, {"value", 12, false, " ", "value_si"}, {"unit", 0, true, "  "},
+                {"how", 0, true, "  "}};
   bt.rows.push_back({"mu", g6(s.mu.value), "N m s/rad", s.mu.note});
   bt.rows.push_back({"K_c", g6(s.K_c.value), "kg m^2/rad", s.K_c.note});
   bt.rows.push_back({"V_m", g6(s.V_m.value), "rad/s", s.V_m.note});
@@ -192,6 +195,7 @@ Document fit_report(const FitReportInput& in) {
   doc.title =
       fmt::format("deltatune fit: {} with {}", std::filesystem::path(s.log_path).filename().string(), in.problem_name);
   doc.command = in.command_line;
+  doc.warnings = s.warnings;  // what `fit` printed on stderr, one line each
   add_fit_section(doc, in);
   add_parameters_section(doc, s);
   if (!s.series.tau_measured.empty()) add_torque_section(doc, in);

@@ -249,20 +249,22 @@ Figure sensitivity_figure(const MarginAnalysis& m, const std::vector<WorstLoop>&
   return f;
 }
 
-Figure delay_sweep_figure(const DelaySweep& sw, const std::string& name, const std::string& title) {
+Figure delay_sweep_figure(const DelaySweep& sw, const std::string& name, const std::string& title,
+                          const std::vector<std::string>& colors) {
   Figure f;
   f.name = name;
   f.title = title;
   f.caption = fmt::format(
       "Nonlinear simulation with each scenario's delay raised one period at a time until an event (RMSE doubled, a step at "
-      "the torque limit, or a run that does not finish: plotted at its penalty of 1 m or more). Required: no event up to "
-      "delay {}; the linear analysis predicts instability from delay {}.",
+      "the torque limit, or a run that does not finish: plotted at its penalty of 1 m or more), marked with a cross and "
+      "its name. Required: no event up to delay {}; the linear analysis predicts instability from delay {}.",
       sw.required_delay, sw.predicted_first_unstable);
   f.data.columns = {"delay_periods"};
-  int d_max = 0;
+  int d_max = std::max(sw.required_delay, sw.predicted_first_unstable);
   for (const auto& s : sw.scenarios)
     for (int d : s.delays) d_max = std::max(d_max, d);
   for (const auto& s : sw.scenarios) f.data.add_column(s.scenario + "_rmse_mm");
+  Panel p;
   for (int d = 0; d <= d_max; ++d) {
     std::vector<double> row{static_cast<double>(d)};
     for (const auto& s : sw.scenarios) {
@@ -270,23 +272,33 @@ Figure delay_sweep_figure(const DelaySweep& sw, const std::string& name, const s
       for (std::size_t i = 0; i < s.delays.size(); ++i)
         if (s.delays[i] == d) v = 1e3 * s.rmse[i];
       row.push_back(v);
+      if (d == s.first_event_delay && std::isfinite(v) && v > 0)
+        p.marks.push_back({static_cast<double>(d), v, s.event.empty() ? std::string("event") : s.event, kColors[3]});
     }
     f.data.rows.push_back(row);
   }
-  Panel p;
   p.xlabel = "delay [control periods]";
   p.ylabel = "RMSE [mm]";
   p.logscale_y = true;
+  p.x_integer = true;
+  p.x_min = -0.5;  // the lines at delay 0 and at d_max stay inside the frame
+  p.x_max = d_max + 0.5;
   p.key = "outside right top";
   for (std::size_t i = 0; i < sw.scenarios.size(); ++i) {
-    Series s{sw.scenarios[i].scenario, kColors[i % 8], 0, static_cast<int>(i) + 1};
+    Series s{sw.scenarios[i].scenario, i < colors.size() ? colors[i] : kColors[i % 8], 0, static_cast<int>(i) + 1};
     s.style = SeriesStyle::lines;
     p.series.push_back(s);
+    Series pts = s;
+    pts.title.clear();
+    pts.style = SeriesStyle::points;
+    pts.point_size = 0.8;
+    p.series.push_back(pts);
   }
   RefLine req{fmt::format("required: delay {}", sw.required_delay), "#2ca02c", static_cast<double>(sw.required_delay), true, 1};
   RefLine pred{fmt::format("predicted unstable: delay {}", sw.predicted_first_unstable), "#d62728",
                static_cast<double>(sw.predicted_first_unstable), true, 2};
-  p.lines = {req, pred};
+  p.lines = {req};
+  if (sw.predicted_first_unstable >= 0) p.lines.push_back(pred);
   f.panels.push_back(p);
   f.height_px = 460;
   return f;

@@ -32,10 +32,20 @@ TextTable margins_loops_table(const MarginsJobResult& r) {
   TextTable t;
   t.name = "margins_loops";
   t.caption = "The operating point at both inertia extremes and the worst loop of each margin over the gain box";
-  t.columns = {{"loop", 12, true, "  "},   {"J kg m^2", 10}, {"k_p N m/rad", 12}, {"k_d N m s/rad", 14},
-               {"PM deg", 8},              {"w_c rad/s", 10}, {"GM dB", 8},       {"w_GM rad/s", 11},
-               {"M_s", 7},                 {"DM ms", 8},      {"DM periods", 11}, {"rho", 8},
-               {fmt::format("rho+{}", a.targets.extra_delay), 8}};
+  t.columns = {{"loop", 12, true, "  "},
+               {"J kg m^2", 10, false, " ", "J_kgm2"},
+               {"k_p N m/rad", 12, false, " ", "kp_Nm_per_rad"},
+               {"k_d N m s/rad", 14, false, " ", "kd_Nms_per_rad"},
+               {"PM deg", 8, false, " ", "pm_deg"},
+               {"w_c rad/s", 10, false, " ", "wc_rad_s"},
+               {"GM dB", 8, false, " ", "gm_db"},
+               {"w_GM rad/s", 11, false, " ", "w_gm_rad_s"},
+               {"M_s", 7, false, " ", "ms"},
+               {"DM ms", 8, false, " ", "delay_margin_ms"},
+               {"DM periods", 11, false, " ", "delay_margin_periods"},
+               {"rho", 8, false, " ", "spectral_radius"},
+               {fmt::format("rho+{}", a.targets.extra_delay), 8, false, " ",
+                fmt::format("spectral_radius_delay_plus_{}", a.targets.extra_delay)}};
   auto row = [&](const std::string& name, const LoopMargins& l) {
     t.rows.push_back({name, cell(l.J, 4), cell(l.k_p, 4), cell(l.k_d, 4), cell(l.pm_deg, 3), cell(l.wc, 4),
                       cell(l.gm_db, 3), cell(l.w_gm, 4), cell(l.ms, 3), cell(1e3 * l.delay_margin_s, 3),

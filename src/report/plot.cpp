@@ -88,7 +88,7 @@ std::string series_clause(const Figure& f, const Series& s, bool three_d, bool f
     case SeriesStyle::steps: with = fmt::format("steps lw {} {}", s.line_width, dash_type(s.dash)); break;
     case SeriesStyle::points: with = fmt::format("points pt 7 ps {}", s.point_size); break;
     case SeriesStyle::boxes: with = "boxes"; break;
-    case SeriesStyle::band: with = "filledcurves fs transparent solid 0.22 noborder"; break;
+    case SeriesStyle::band: with = "filledcurves fs transparent solid 0.2 noborder"; break;
     case SeriesStyle::heatmap: break;  // returned above
   }
   return fmt::format("{} skip 1 using {} with {} lc rgb {} {}", src, use, with, q(s.color),
@@ -186,11 +186,18 @@ std::string gnuplot_script(const Figure& f) {
     } else {
       s += "set autoscale x\n";
     }
+    if (p.x_integer && p.xtics.empty()) {
+      // A tic every k >= 1 units (about ten tics when the range is fixed), labelled without decimals.
+      const double span = p.x_min < p.x_max ? p.x_max - p.x_min : 10.0;
+      s += fmt::format("set xtics {}\nset mxtics 1\nset format x \"%.0f\"\n", std::max(1.0, std::ceil(span / 10.0)));
+    } else {
+      s += "set format x \"% h\"\n";
+    }
     if (p.three_d) {
       s += fmt::format("set zlabel {} rotate parallel\n", q(p.zlabel));
       s += "set view 62, 32\nset ticslevel 0\n";
-      // Equal scales on x and y only: a Delta path is usually much flatter in z than wide, and equal xyz shrinks it.
-      if (p.equal_scale) s += "set view equal xy\n";
+      // Equal scales on x, y and z: a path's true shape (a stretched z axis makes a flat path look steep).
+      if (p.equal_scale) s += "set view equal xyz\n";
       s += "splot ";
       for (std::size_t i = 0; i < p.series.size(); ++i)
         s += (i ? ", \\\n      " : "") + series_clause(f, p.series[i], true, i == 0);

@@ -5,6 +5,9 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <stdexcept>
 #include <unistd.h>
@@ -33,11 +36,29 @@ std::string trim(const std::string& s) {
 
 }  // namespace
 
+/// The leading number of a cell ("+3.4 %" -> "3.4", "1.2e-03 m" -> "0.0012"), or "" when it starts with none.
+std::string leading_number(const std::string& cell) {
+  const std::string t = trim(cell);
+  if (t.empty()) return {};
+  char* end = nullptr;
+  const double v = std::strtod(t.c_str(), &end);
+  if (end == t.c_str() || !std::isfinite(v)) return {};
+  return fmt::format("{:.9g}", v);
+}
+
 std::string TextTable::to_text() const {
   std::string out;
+  std::vector<int> w(columns.size());
+  for (std::size_t i = 0; i < columns.size(); ++i) {
+    w[i] = columns[i].width;
+    if (i + 1 == columns.size()) break;  // the last column is not padded
+    if (show_header) w[i] = std::max(w[i], static_cast<int>(columns[i].header.size()));
+    for (const auto& r : rows)
+      if (i < r.size()) w[i] = std::max(w[i], static_cast<int>(r[i].size()));
+  }
   auto line = [&](auto cell) {
     std::string l;
-    for (std::size_t i = 0; i < columns.size(); ++i) l += columns[i].sep + pad(cell(i), columns[i].width, columns[i].left);
+    for (std::size_t i = 0; i < columns.size(); ++i) l += columns[i].sep + pad(cell(i), w[i], columns[i].left);
     out += l + "\n";
   };
   if (show_header) line([&](std::size_t i) { return columns[i].header; });
@@ -50,13 +71,14 @@ std::string TextTable::to_csv() const {
   // (Appending in steps: GCC 12 warns falsely (-Wrestrict) on `const char* + std::string` here.)
   for (std::size_t i = 0; i < columns.size(); ++i) {
     if (i) out += ',';
-    out += csv_field(trim(columns[i].header));
+    out += csv_field(columns[i].csv.empty() ? trim(columns[i].header) : columns[i].csv);
   }
   out += "\n";
   for (const auto& r : rows) {
     for (std::size_t i = 0; i < r.size(); ++i) {
       if (i) out += ',';
-      out += csv_field(trim(r[i]));
+      const bool value = i < columns.size() && !columns[i].csv.empty() && !columns[i].left;
+      out += value ? leading_number(r[i]) : csv_field(trim(r[i]));
     }
     out += "\n";
   }
@@ -203,6 +225,11 @@ std::string to_html(const Document& doc, const std::vector<FigureState>& figures
   h += "<h1>" + html_escape(doc.title) + "</h1>\n";
   if (!doc.command.empty()) h += "<p>Made by <code>" + html_escape(doc.command) + "</code></p>\n";
   if (!plot_note.empty()) h += "<p class=\"note\">" + html_inline(plot_note) + "</p>\n";
+  if (!doc.warnings.empty()) {
+    h += "<div class=\"note\" id=\"warnings\"><b>Warnings</b> (as the command printed them):\n<ul>\n";
+    for (const auto& w : doc.warnings) h += "<li>" + html_inline(w) + "</li>\n";
+    h += "</ul></div>\n";
+  }
   if (doc.sections.size() > 1) {
     h += "<p>Contents: ";
     for (std::size_t i = 0; i < doc.sections.size(); ++i)
@@ -261,6 +288,11 @@ std::string to_markdown(const Document& doc, const std::vector<FigureState>& fig
   m += "# " + md_text(doc.title) + "\n\n";
   if (!doc.command.empty()) m += "Made by " + markdown_code(doc.command) + "\n\n";
   if (!plot_note.empty()) m += "> " + md_text(plot_note) + "\n\n";
+  if (!doc.warnings.empty()) {
+    m += "**Warnings** (as the command printed them):\n\n";
+    for (const auto& w : doc.warnings) m += "- " + md_text(w) + "\n";
+    m += "\n";
+  }
   int fig_no = 0;
   for (const auto& sec : doc.sections) {
     m += "## " + md_text(sec.heading) + "\n\n";

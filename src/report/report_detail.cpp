@@ -7,6 +7,7 @@
 #include <cctype>
 #include <cmath>
 #include <limits>
+#include <tuple>
 
 namespace deltatune::report {
 
@@ -140,7 +141,7 @@ int envelope_window(std::size_t n, double period) {
 Figure envelope_figure(const std::string& name, const std::string& title, const std::string& caption,
                        const std::vector<Curve>& curves, const std::string& symbol, const std::string& unit,
                        const std::string& unit_tag, const std::function<const Vec3&(const Trace&, std::size_t)>& get,
-                       int w) {
+                       int w, double limit) {
   std::vector<std::pair<std::string, Quantity>> qs;
   for (int j = 0; j < 3; ++j)
     qs.push_back({fmt::format("{}{}_{}", symbol, j + 1, unit_tag),
@@ -161,28 +162,69 @@ Figure envelope_figure(const std::string& name, const std::string& title, const 
       band.style = SeriesStyle::band;
       band.y2 = cols[c][j] + 2;
       p.series.push_back(band);
+      // The band's edges as thin lines: two overlapping bands stay apart, and the per-step chattering's reach
+      // (the window's min and max) reads off the axis.
+      for (int e = 1; e <= 2; ++e) p.series.push_back(line("", curves[c].color, 0, cols[c][j] + e, 0.5));
     }
-    for (std::size_t c = 0; c < curves.size(); ++c)
-      p.series.push_back(line(curves[c].label, curves[c].color, 0, cols[c][j], 1.5));
+    std::vector<int> shown;
+    for (std::size_t c = 0; c < curves.size(); ++c) {
+      p.series.push_back(line(curves[c].label, curves[c].color, 0, cols[c][j], 1.2));
+      shown.insert(shown.end(), {cols[c][j] + 1, cols[c][j] + 2});
+    }
+    p.key = "outside right top";
+    if (limit > 0 && std::isfinite(limit)) {
+      p.lines = limit_lines(limit, "torque limit", unit);
+      std::tie(p.y_min, p.y_max) = padded_range(f.data, shown, {limit, -limit});
+    }
     f.panels.push_back(p);
   }
   return f;
 }
 
+std::vector<RefLine> limit_lines(double limit, const std::string& what, const std::string& unit) {
+  RefLine hi{fmt::format("{} +-{:.4g} {}", what, limit, unit), kBoundColor, limit, false, 1};
+  RefLine lo{"", kBoundColor, -limit, false, 1};
+  return {hi, lo};
+}
+
+std::pair<double, double> padded_range(const DataTable& t, const std::vector<int>& cols, const std::vector<double>& also) {
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  auto take = [&](double v) {
+    if (!std::isfinite(v)) return;
+    lo = std::min(lo, v);
+    hi = std::max(hi, v);
+  };
+  for (const auto& r : t.rows)
+    for (int c : cols)
+      if (c >= 0 && c < static_cast<int>(r.size())) take(r[static_cast<std::size_t>(c)]);
+  for (double v : also) take(v);
+  if (!(lo <= hi)) return {0.0, 0.0};
+  const double pad = 0.08 * std::max(hi - lo, 1e-9 + 1e-3 * std::max(std::abs(lo), std::abs(hi)));
+  return {lo - pad, hi + pad};
+}
+
 std::string window_text(int w, double period) {
   return fmt::format(
-      "Each curve is the mean over consecutive {} ms windows ({} control samples); the light band around it spans "
+      "Each curve is the mean over consecutive {:.4g} ms windows ({} control samples); the light band around it spans "
       "the minimum to the maximum in the window, so switching (chattering) shows as a wide band. The raw "
       "samples are in trace.csv of `deltatune simulate --out DIR`.",
       w * period * 1e3, w);
 }
 
 std::string trajectory_text(const ProblemSetup& s) {
+  // A tabulated path (trajectory.file) is not planned under a_max: report its own measured peak instead.
+  std::string accel;
+  if (s.trajectory.tabulated()) {
+    double peak = 0;
+    for (const auto& smp : s.trajectory.samples()) peak = std::max(peak, smp.xddot.norm());
+    accel = fmt::format("measured peak acceleration {:.3g} m/s^2 (a sampled path: a_max does not apply)", peak);
+  } else {
+    accel = fmt::format("a_max {:.4g} m/s^2", s.problem.trajectory.a_max);
+  }
   return fmt::format(
-      "Trajectory {:.3f} s, path {:.3f} m, peak speed {:.2f} m/s, a_max {} m/s^2; control period {} ms, {} x {} "
-      "sub-steps.",
-      s.trajectory.duration(), s.trajectory.path_length(), s.trajectory.peak_speed(), s.problem.trajectory.a_max,
-      s.problem.sim.period * 1e3, to_string(s.problem.sim.integrator), s.problem.sim.substeps);
+      "Trajectory {:.3f} s, path {:.3f} m, peak speed {:.2f} m/s, {}; control period {:.4g} ms, {} x {} sub-steps.",
+      s.trajectory.duration(), s.trajectory.path_length(), s.trajectory.peak_speed(), accel, s.problem.sim.period * 1e3,
+      to_string(s.problem.sim.integrator), s.problem.sim.substeps);
 }
 
 std::string ordinal(int k) {
@@ -192,8 +234,8 @@ std::string ordinal(int k) {
 }
 
 std::string stride_text(int stride, double period) {
-  return stride == 1 ? fmt::format("Curves show every control sample ({} ms).", period * 1e3)
-                     : fmt::format("Curves show every {} control sample ({} ms apart; the metrics use every sample).",
+  return stride == 1 ? fmt::format("Curves show every control sample ({:.4g} ms).", period * 1e3)
+                     : fmt::format("Curves show every {} control sample ({:.4g} ms apart; the metrics use every sample).",
                                    ordinal(stride), stride * period * 1e3);
 }
 
@@ -201,6 +243,42 @@ std::string scenario_color(std::size_t k) {
   static const char* const c[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b",
                                   "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"};
   return c[k % 9];
+}
+
+std::vector<std::string> scenario_colors(const Problem& problem, const std::vector<std::string>& names) {
+  std::vector<std::string> out;
+  std::size_t extra = problem.scenarios.size();
+  for (const auto& n : names) {
+    std::size_t k = extra;
+    for (std::size_t i = 0; i < problem.scenarios.size(); ++i)
+      if (problem.scenarios[i].name == n) k = i;
+    if (k == extra) ++extra;
+    out.push_back(scenario_color(k));
+  }
+  return out;
+}
+
+std::vector<std::string> sweep_colors(const Problem& problem, const DelaySweep& sweep) {
+  std::vector<std::string> names;
+  for (const auto& s : sweep.scenarios) names.push_back(s.scenario);
+  return scenario_colors(problem, names);
+}
+
+std::pair<int, int> path_plane(const Trace& tr) {
+  double span[3] = {0, 0, 0};
+  for (int a = 0; a < 3; ++a) {
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    for (const Vec3& p : tr.x_d) {
+      lo = std::min(lo, p[a]);
+      hi = std::max(hi, p[a]);
+    }
+    span[a] = tr.x_d.empty() ? 0.0 : hi - lo;
+  }
+  // Drop the axis of least spread (ties: keep x-z, the paper's view, by dropping y first).
+  int drop = 1;
+  for (int a : {0, 2})
+    if (span[a] < span[drop]) drop = a;
+  return drop == 0 ? std::pair{1, 2} : drop == 1 ? std::pair{0, 2} : std::pair{0, 1};
 }
 
 }  // namespace deltatune::report

@@ -5,6 +5,7 @@
 #include <deltatune/report/plot.hpp>
 #include <deltatune/report/report.hpp>
 #include <deltatune/sim/experiment.hpp>
+#include <deltatune/theorem/margins.hpp>
 
 #include <functional>
 #include <limits>
@@ -62,11 +63,19 @@ Figure error_figure(const std::vector<Curve>& curves, int axis, int stride, cons
 int envelope_window(std::size_t n, double period);
 
 /// Three stacked panels (joints 1-3) of a fast-switching joint quantity: per curve a light min-max band over each
-/// window and the window mean as a line.
+/// window and the window mean as a line. limit > 0 draws +-limit (the torque limit) in every panel and keeps it in
+/// the y range; the legend sits outside the plot, so it hides no data.
 Figure envelope_figure(const std::string& name, const std::string& title, const std::string& caption,
                        const std::vector<Curve>& curves, const std::string& symbol, const std::string& unit,
                        const std::string& unit_tag, const std::function<const Vec3&(const Trace&, std::size_t)>& get,
-                       int w);
+                       int w, double limit = 0);
+
+/// The reference lines +limit and -limit (one legend entry, "torque limit +-L N m"), in the bound colour.
+std::vector<RefLine> limit_lines(double limit, const std::string& what, const std::string& unit);
+
+/// A y range [lo, hi] holding every finite value of the given columns and the values `also` (a bound drawn as a
+/// line), with 8 % headroom, so no line sits on the border. lo = hi = 0 when there is nothing finite.
+std::pair<double, double> padded_range(const DataTable& t, const std::vector<int>& cols, const std::vector<double>& also);
 
 /// What an envelope figure's curves show.
 std::string window_text(int w, double period);
@@ -79,5 +88,15 @@ std::string stride_text(int stride, double period);
 
 /// The colour of the k-th scenario of a report (one per scenario, the same in every figure).
 std::string scenario_color(std::size_t k);
+/// Colours by scenario name: scenario k of the problem gets scenario_color(k), so every figure of a report (evidence
+/// traces, delay sweep) draws one scenario in one colour. A name not in the problem gets the next free colour.
+std::vector<std::string> scenario_colors(const Problem& problem, const std::vector<std::string>& names);
+
+/// scenario_colors of a delay sweep's scenarios.
+std::vector<std::string> sweep_colors(const Problem& problem, const DelaySweep& sweep);
+
+/// The two axes (0 x, 1 y, 2 z) along which the points spread most, in increasing order: the plane a path lies in
+/// (a circle at constant z gives x-y).
+std::pair<int, int> path_plane(const Trace& tr);
 
 }  // namespace deltatune::report

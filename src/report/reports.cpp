@@ -33,11 +33,16 @@ namespace {
 std::vector<Curve> run_curves(const RunReportInput& in, std::size_t& n) {
   n = 0;
   std::vector<Curve> curves;
+  std::vector<std::string> used;
   for (std::size_t i = 0; i < in.runs.size(); ++i) {
     const auto& r = in.runs[i];
     if (!r.result.trace) throw std::invalid_argument(fmt::format("run_report: run '{}' has no trace (record_trace off)", r.label));
     n = std::max(n, r.result.trace->t.size());
-    curves.push_back({r.label, series_color(r.label, static_cast<int>(i)), &*r.result.trace});
+    // The law's colour for the first set of each law, then the palette's others (two NPD-SMC sets: green, brown).
+    std::string c = series_color(display_name(r.type));
+    if (std::find(used.begin(), used.end(), c) != used.end()) c = series_color(r.label, static_cast<int>(i));
+    used.push_back(c);
+    curves.push_back({r.label, c, &*r.result.trace});
   }
   return curves;
 }
@@ -47,9 +52,12 @@ void runs_section(Document& doc, const RunReportInput& in, const ProblemSetup& s
   runs.paragraph(fmt::format("Problem {} ({}), scenario {}. {}", setup.problem.name, setup.problem.path, in.scenario,
                              trajectory_text(setup)));
   std::vector<std::string> items;
-  for (const auto& r : in.runs)
+  for (std::size_t i = 0; i < in.runs.size(); ++i) {
+    const auto& r = in.runs[i];
     items.push_back(fmt::format("{}: controller {}, gains {}; {} control steps, {:.3f} s", r.label, to_string(r.type), r.gains_path,
                                 r.result.steps, r.result.end_time));
+    if (i < in.verdicts.size() && !in.verdicts[i].empty()) items.push_back(fmt::format("{} verdict: {}", r.label, in.verdicts[i]));
+  }
   items.insert(items.end(), in.notes.begin(), in.notes.end());
   runs.list(items);
 }
@@ -80,7 +88,8 @@ void torque_section(Document& doc, const RunReportInput& in, const ProblemSetup&
                            setup.problem.scenario(in.scenario).plant.torque_limit, window_text(w, setup.problem.sim.period)));
   tq.figure(envelope_figure("torques", "Joint torques, " + where,
                             "tau_1, tau_2, tau_3 in N m against time, one colour per controller: window mean (line) and min-max (band)",
-                            curves, "tau", "N m", "Nm", [](const Trace& tr, std::size_t i) -> const Vec3& { return tr.tau[i]; }, w));
+                            curves, "tau", "N m", "Nm", [](const Trace& tr, std::size_t i) -> const Vec3& { return tr.tau[i]; }, w,
+                            setup.problem.scenario(in.scenario).plant.torque_limit));
 }
 
 /// The desired path's columns first ("desired_x_mm", ...), then each run's actual position; ca[c] holds run c's
@@ -130,17 +139,23 @@ Figure path_3d_figure(const std::vector<Curve>& curves, int k, const std::string
   return f;
 }
 
-Figure path_xz_figure(const std::vector<Curve>& curves, int k, const std::string& where) {
-  auto [f, ca] = path_figure(curves, k, "path_xz");
-  f.title = "End-effector path in the x-z plane, " + where;
-  f.caption = "z against x in mm, equal scales, desired and actual";
+// The path in the plane of its two widest axes (path_plane): the x-z plane for a path in a vertical plane, x-y for a
+// circle at constant z. The figure's name says the plane: path_xy, path_xz or path_yz.
+Figure path_plane_figure(const std::vector<Curve>& curves, int k, const std::string& where) {
+  const Trace* longest = longest_trace(curves);
+  const auto [a, b] = longest ? path_plane(*longest) : std::pair{0, 2};
+  const std::string an = axis_name(a), bn = axis_name(b);
+  auto [f, ca] = path_figure(curves, k, "path_" + an + bn);
+  f.title = fmt::format("End-effector path in the {}-{} plane, {}", an, bn, where);
+  f.caption = fmt::format("{} against {} in mm, equal scales, desired and actual (the plane in which the desired path "
+                          "spreads most)", bn, an);
   Panel p;
   p.equal_scale = true;
-  p.xlabel = "x [mm]";
-  p.ylabel = "z [mm]";
+  p.xlabel = an + " [mm]";
+  p.ylabel = bn + " [mm]";
   for (std::size_t c = 0; c < curves.size(); ++c)
-    p.series.push_back(line(curves[c].label + " (actual)", curves[c].color, ca[c][0], ca[c][2], 1.5));
-  p.series.push_back(line("desired", kDesiredColor, 1, 3, 1.5, 1));
+    p.series.push_back(line(curves[c].label + " (actual)", curves[c].color, ca[c][a], ca[c][b], 1.5));
+  p.series.push_back(line("desired", kDesiredColor, 1 + a, 1 + b, 1.5, 1));
   p.key = "outside right top";
   f.panels.push_back(p);
   f.height_px = 460;
@@ -158,7 +173,7 @@ void path_section(Document& doc, const RunReportInput& in, const std::vector<Cur
                                           "scale: the error figures above show the difference."
                                         : ""));
   ps.figure(path_3d_figure(curves, k, where));
-  ps.figure(path_xz_figure(curves, k, where));
+  ps.figure(path_plane_figure(curves, k, where));
 }
 
 void sliding_section(Document& doc, const std::vector<Curve>& curves, int w, const std::string& where, double period) {
@@ -185,6 +200,10 @@ Document run_report(const RunReportInput& in) {
   Document doc;
   doc.title = fmt::format("deltatune {}: {}", in.command, where);
   doc.command = in.command_line;
+  if (in.command == "simulate")  // the warning simulate prints for its one run
+    for (const auto& r : in.runs)
+      if (r.result.status == SimStatus::ok && !saturation_warning(r.result.metrics).empty())
+        doc.warnings.push_back(saturation_warning(r.result.metrics));
   runs_section(doc, in, setup);
   results_section(doc, in);
   error_section(doc, curves, k, where, period);
@@ -208,8 +227,13 @@ TextTable falsify_rounds_table(const std::vector<FalsifyRound>& rounds) {
   t.name = "tune_falsify_rounds";
   t.caption = "Counterexample-guided rounds: tune, falsify the result over the problem's uncertainty set, add the worst "
               "case to the scenarios, tune again from the last gains";
-  t.columns = {{"round", 5, false, "  "}, {"nominal RMSE [mm]", 17}, {"tune evals", 10}, {"falsify evals", 13},
-               {"lowest rho", 10}, {"clause", 22, true, "  "}, {"scenario added", 0, true, "  "}};
+  t.columns = {{"round", 5, false, "  ", "round"},
+               {"nominal RMSE [mm]", 17, false, " ", "nominal_rmse_mm"},
+               {"tune evals", 10, false, " ", "tune_evaluations"},
+               {"falsify evals", 13, false, " ", "falsify_evaluations"},
+               {"lowest rho", 10, false, " ", "lowest_rho"},
+               {"clause", 22, true, "  "},
+               {"scenario added", 0, true, "  "}};
   for (const FalsifyRound& r : rounds)
     t.rows.push_back({fmt::format("{}", r.round), r.feasible ? fmt::format("{:.4f}", 1e3 * r.nominal_rmse) : "infeasible",
                       fmt::format("{}", r.tune_evaluations), fmt::format("{}", r.falsify_evaluations),

@@ -15,16 +15,28 @@ TextTable metrics_table(const std::vector<ControllerRun>& runs) {
   TextTable t;
   t.name = "metrics";
   t.caption = "Tracking metrics (34)-(35) of the end-effector position, peak torque and chattering (mean |delta tau| per step)";
-  t.columns = {{"", 9, true, ""},           {"RMSE_x [m]", 12},  {"RMSE_y [m]", 12}, {"RMSE_z [m]", 12},
-               {"RMSE [m]", 12},            {"max err [m]", 12}, {"peak [N m]", 11}, {"chat [N m]", 10},
+  t.columns = {{"", 9, true, "", "run"},
+               {"RMSE_x [mm]", 12, false, " ", "rmse_x_mm"},
+               {"RMSE_y [mm]", 12, false, " ", "rmse_y_mm"},
+               {"RMSE_z [mm]", 12, false, " ", "rmse_z_mm"},
+               {"RMSE [mm]", 12, false, " ", "rmse_mm"},
+               {"max err [mm]", 12, false, " ", "max_error_mm"},
+               {"peak [N m]", 11, false, " ", "peak_torque_Nm"},
+               {"chat [N m]", 10, false, " ", "chattering_Nm"},
                {"status", 0, true, "  "}};
+  auto mm = [](double v) { return fmt::format("{:.4f}", 1e3 * v); };
   for (const auto& r : runs) {
     const Metrics& m = r.result.metrics;
-    t.rows.push_back({r.label, fmt::format("{:.4e}", m.rmse_x), fmt::format("{:.4e}", m.rmse_y), fmt::format("{:.4e}", m.rmse_z),
-                      fmt::format("{:.4e}", m.rmse), fmt::format("{:.4e}", m.max_error), fmt::format("{:.3f}", m.peak_torque),
-                      fmt::format("{:.4f}", m.chattering), sim_status_text(r.result)});
+    t.rows.push_back({r.label, mm(m.rmse_x), mm(m.rmse_y), mm(m.rmse_z), mm(m.rmse), mm(m.max_error),
+                      fmt::format("{:.3f}", m.peak_torque), fmt::format("{:.4f}", m.chattering), sim_status_text(r.result)});
   }
   return t;
+}
+
+std::string saturation_warning(const Metrics& m) {
+  constexpr double kSaturationWarning = 0.05;
+  if (!(m.saturated_fraction > kSaturationWarning)) return {};
+  return fmt::format("{:.1f} % of the control steps have a joint at the torque limit", 100.0 * m.saturated_fraction);
 }
 
 std::string metrics_line(const Metrics& m) {
@@ -37,8 +49,13 @@ TextTable tune_scenario_table(const TuneSummary& s) {
   t.name = "tune_scenarios";
   t.caption = "Per scenario: tracking RMSE with the start gains (before) and the tuned gains (after); sampled (Monte "
               "Carlo) scenarios as their median, 99th percentile and worst value of each column";
-  t.columns = {{"scenario", 18, true, ""}, {"RMSE before", 13}, {"RMSE after", 13}, {"peak after", 11}, {"chat after", 11},
+  t.columns = {{"scenario", 18, true, ""},
+               {"RMSE before [mm]", 16, false, " ", "rmse_before_mm"},
+               {"RMSE after [mm]", 15, false, " ", "rmse_after_mm"},
+               {"peak after [N m]", 16, false, " ", "peak_torque_after_Nm"},
+               {"chat after [N m]", 16, false, " ", "chattering_after_Nm"},
                {"status after", 0, true, "  "}};
+  auto mm = [](double v) { return fmt::format("{:.4f}", 1e3 * v); };
   std::vector<double> before, after, peak, chat;
   std::size_t sampled_ok = 0;
   for (std::size_t i = 0; i < s.best_result.scenarios.size(); ++i) {
@@ -52,16 +69,16 @@ TextTable tune_scenario_table(const TuneSummary& s) {
       sampled_ok += af.status == SimStatus::ok ? 1 : 0;
       continue;
     }
-    t.rows.push_back({af.scenario, bf ? fmt::format("{:.4e} m", bf->metrics.rmse) : std::string("-"),
-                      fmt::format("{:.4e} m", af.metrics.rmse), fmt::format("{:.3f} N m", af.metrics.peak_torque),
-                      fmt::format("{:.4f} N m", af.metrics.chattering), to_string(af.status)});
+    t.rows.push_back({af.scenario, bf ? mm(bf->metrics.rmse) : std::string("-"), mm(af.metrics.rmse),
+                      fmt::format("{:.3f}", af.metrics.peak_torque), fmt::format("{:.4f}", af.metrics.chattering),
+                      to_string(af.status)});
   }
   if (!after.empty()) {
     const std::size_t n = after.size();
     for (const auto& [label, q] : {std::pair<const char*, double>{"median", 0.5}, {"p99", 0.99}, {"worst", 1.0}})
-      t.rows.push_back({fmt::format("mc x{} {}", n, label), before.empty() ? std::string("-") : fmt::format("{:.4e} m", rank_quantile(before, q)),
-                        fmt::format("{:.4e} m", rank_quantile(after, q)), fmt::format("{:.3f} N m", rank_quantile(peak, q)),
-                        fmt::format("{:.4f} N m", rank_quantile(chat, q)), fmt::format("{} of {} ok", sampled_ok, n)});
+      t.rows.push_back({fmt::format("mc x{} {}", n, label), before.empty() ? std::string("-") : mm(rank_quantile(before, q)),
+                        mm(rank_quantile(after, q)), fmt::format("{:.3f}", rank_quantile(peak, q)),
+                        fmt::format("{:.4f}", rank_quantile(chat, q)), fmt::format("{} of {} ok", sampled_ok, n)});
   }
   return t;
 }
@@ -72,8 +89,10 @@ TextTable certificate_lines_table(const Certificate& c) {
   t.name = "certificate";
   t.caption = "Certificate of the result: the theorem's inequalities (15)-(17), lhs > rhs";
   t.show_header = false;
-  t.columns = {{"inequality", 0, true, "  "}, {"left side", 16, true, " "}, {"lhs", 10, false, " "}, {"rhs", 10, false, " > "},
-               {"margin", 10, false, "   margin "}, {"unit", 0, true, " "}, {"verdict", 0, true, "  "}};
+  t.columns = {{"inequality", 0, true, "  "},          {"left side", 16, true, " "},
+               {"lhs", 10, false, " ", "lhs_si"},         {"rhs", 10, false, " > ", "rhs_si"},
+               {"margin", 10, false, "   margin ", "margin_si"}, {"unit", 0, true, " "},
+               {"verdict", 0, true, "  "}};
   for (const auto& q : c.inequalities)
     t.rows.push_back({"(" + q.id + ")", q.lhs_name, fmt::format("{:.4g}", q.lhs), fmt::format("{:.4g}", q.rhs),
                       fmt::format("{:+.4g}", q.margin), q.unit, q.holds ? "holds" : "FAILS"});
@@ -86,11 +105,13 @@ TextTable certify_inequalities_table(const Certificate& cert) {
   TextTable t;
   t.name = "certify_inequalities";
   t.caption = "Each inequality with its two sides (SI, joint side) and the margin lhs - rhs";
-  t.columns = {{"inequality", 10, true, "  "}, {"left side", 16, true, "  "}, {"lhs", 12}, {"rhs", 12},
-               {"margin", 12}, {"unit", 13, true, "  "}, {"margin / rhs", 12}, {"verdict", 13, true, "  "}, {"expression", 0, true, "  "}};
+  t.columns = {{"inequality", 10, true, "  "}, {"left side", 16, true, "  "},  {"lhs", 12, false, " ", "lhs_si"},
+               {"rhs", 12, false, " ", "rhs_si"},  {"margin", 12, false, " ", "margin_si"}, {"unit", 13, true, "  "},
+               {"margin/rhs [%]", 14, false, " ", "relative_margin_pct"}, {"verdict", 13, true, "  "},
+               {"expression", 0, true, "  "}};
   for (const auto& q : cert.inequalities)
     t.rows.push_back({"(" + q.id + ")", q.lhs_name, g6(q.lhs), g6(q.rhs), g6(q.margin), q.unit,
-                      fmt::format("{:+.3g} %", 100.0 * q.relative_margin), q.holds ? "HOLDS" : (q.checkable ? "FAILS" : "NOT CHECKABLE"),
+                      fmt::format("{:+.3g}", 100.0 * q.relative_margin), q.holds ? "HOLDS" : (q.checkable ? "FAILS" : "NOT CHECKABLE"),
                       q.expression});
   return t;
 }
@@ -99,7 +120,7 @@ TextTable certify_terms_table(const Certificate& cert) {
   TextTable terms;
   terms.name = "certify_terms";
   terms.caption = "Right-side terms, in the paper's order (their sum is rhs)";
-  terms.columns = {{"inequality", 0, true, ""}, {"term", 0, true, "  "}, {"value", 12}};
+  terms.columns = {{"inequality", 0, true, ""}, {"term", 0, true, "  "}, {"value", 12, false, " ", "value_si"}};
   for (const auto& q : cert.inequalities)
     for (const auto& [name, val] : q.terms) terms.rows.push_back({"(" + q.id + ")", name, g6(val)});
   return terms;

@@ -60,7 +60,8 @@ void add_run_section(Document& doc, const TuneReportInput& in, const std::string
     // The nonlinear check beside it: the tuned gains with each scenario's delay raised one period at a time.
     if (in.runs->delay_sweep)
       run.figure(delay_sweep_figure(*in.runs->delay_sweep, "tune_delay_sweep",
-                                    fmt::format("Delay sweep of the tuned {} gains, {}", law, setup.problem.name)));
+                                    fmt::format("Delay sweep of the tuned {} gains, {}", law, setup.problem.name),
+                                    sweep_colors(setup.problem, *in.runs->delay_sweep)));
   }
 }
 
@@ -86,7 +87,8 @@ void add_results_section(Document& doc, const TuneReportInput& in) {
     TextTable g;
     g.name = "tune_gains";
     g.caption = "Gains, SI joint side: the start point and the result";
-    g.columns = {{"gain", 8, true, ""}, {"start", 12}, {"tuned", 12}, {"range", 0, true, "  "}};
+    g.columns = {{"gain", 8, true, ""}, {"start", 12, false, " ", "start_si"}, {"tuned", 12, false, " ", "tuned_si"},
+                 {"range", 0, true, "  "}};
     for (int i = 0; i <= kPhiIndex; ++i) {
       std::string range = "fixed";
       for (const FreeGain& fg : cfg.free)
@@ -155,24 +157,34 @@ Figure constraints_figure(const TuneSummary& s, const std::string& where) {
       row.push_back(i < e.constraints.size() ? -e.constraints[i] : kNaN);
     t.rows.push_back(std::move(row));
   }
-  Panel p;
-  p.xlabel = "evaluation [-]";
-  p.ylabel = "scaled margin -c [-] (> 0 holds)";
-  p.key = "outside right top";
-  for (std::size_t i = 0; i < s.constraint_names.size(); ++i) {
-    // Distinct colours per constraint (these are not controllers, so the controller palette does not apply).
-    static const char* const cc[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2",
-                                     "#17becf", "#bcbd22", "#d62728", "#7f7f7f", "#aec7e8", "#ffbb78"};
-    Series sr = line(s.constraint_names[i], cc[i % 12], 0, static_cast<int>(i) + 1);
-    sr.style = SeriesStyle::points;
-    p.series.push_back(sr);
+  // Three panels of at most a few series each: the theorem's inequalities, the other constraints on the gains, the
+  // sampled-data margins. Each constraint keeps one colour.
+  static const char* const cc[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2",
+                                   "#17becf", "#bcbd22", "#d62728", "#7f7f7f", "#aec7e8", "#ffbb78"};
+  const char* groups[3] = {"theorem (15)-(17)", "gain orderings, saturation, Assumption 1", "sampled-data margins"};
+  auto group_of = [](const std::string& nme) {
+    if (nme == "c15" || nme == "c16" || nme == "c17") return 0;
+    if (nme == "order_p" || nme == "order_d" || nme == "saturation" || nme == "assumption_1") return 1;
+    return 2;
+  };
+  for (int g = 0; g < 3; ++g) {
+    Panel p;
+    p.title = groups[g];
+    p.xlabel = "evaluation [-]";
+    p.ylabel = "-c [-] (> 0 holds)";
+    p.key = "outside right top";
+    for (std::size_t i = 0; i < s.constraint_names.size(); ++i) {
+      if (group_of(s.constraint_names[i]) != g) continue;
+      Series sr = line(s.constraint_names[i], cc[i % 12], 0, static_cast<int>(i) + 1);
+      sr.style = SeriesStyle::points;
+      sr.point_size = 0.5;
+      p.series.push_back(sr);
+    }
+    if (p.series.empty()) continue;
+    p.lines.push_back(RefLine{"0 (boundary)", "#000000", 0.0, false, 1});
+    f.panels.push_back(p);
   }
-  RefLine z;
-  z.title = "0 (boundary)";
-  z.value = 0;
-  p.lines.push_back(z);
-  f.panels.push_back(p);
-  f.height_px = 440;
+  f.height_px = 260 + 240 * static_cast<int>(f.panels.size());
   return f;
 }
 
@@ -189,9 +201,9 @@ void add_before_after_section(Document& doc, const TuneReportInput& in, const st
   std::size_t n = std::max(before.trace->t.size(), after.trace->t.size());
   const int k = in.stride > 0 ? in.stride : auto_stride(n);
   ba.paragraph(
-      fmt::format("Scenario {}: tracking error with the start gains ({}, RMSE {:.4e} m, {}) and the tuned gains (RMSE "
-                  "{:.4e} m, {}). {}",
-                  in.runs->scenario, cfg.start_source, before.metrics.rmse, sim_status_text(before), after.metrics.rmse,
+      fmt::format("Scenario {}: tracking error with the start gains ({}, RMSE {:.4f} mm, {}) and the tuned gains (RMSE "
+                  "{:.4f} mm, {}). {}",
+                  in.runs->scenario, cfg.start_source, 1e3 * before.metrics.rmse, sim_status_text(before), 1e3 * after.metrics.rmse,
                   sim_status_text(after), stride_text(k, setup.problem.sim.period)));
   {
     std::vector<std::vector<int>> cols;

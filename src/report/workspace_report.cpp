@@ -15,7 +15,10 @@ TextTable workspace_levels_table(const std::vector<WorkspaceLevel>& levels, doub
   t.name = "workspace-levels";
   t.caption = fmt::format("Per height: cond J at the axis point, and the radius of the largest disc around the axis that is "
                           "reachable, and that keeps cond J <= {:g} (72 directions, 0.1 mm)", max_condition);
-  t.columns = {{"z [m]", 9, false, "  "}, {"cond J on axis", 15}, {"reach radius [m]", 17}, {fmt::format("cond<={:g} radius [m]", max_condition), 20}};
+  t.columns = {{"z [m]", 9, false, "  ", "z_m"},
+               {"cond J on axis", 15, false, " ", "axis_condition"},
+               {"reach radius [m]", 17, false, " ", "reach_radius_m"},
+               {fmt::format("cond<={:g} radius [m]", max_condition), 20, false, " ", "good_radius_m"}};
   for (const WorkspaceLevel& l : levels)
     t.rows.push_back({fmt::format("{:.3f}", l.z), cond_text(l.axis_condition), fmt::format("{:.4f}", l.reach_radius),
                       fmt::format("{:.4f}", l.good_radius)});

@@ -2,6 +2,11 @@
 
 #include <deltatune/base/check.hpp>
 
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <filesystem>
+
 namespace deltatune {
 
 bool CompareOptions::IsValid(std::string* why) const {
@@ -9,7 +14,36 @@ bool CompareOptions::IsValid(std::string* why) const {
     if (why) *why = "CompareOptions::sets: expected at least one law with its gains";
     return false;
   }
+  if (!labels.empty() && labels.size() != sets.size()) {
+    if (why) *why = fmt::format("CompareOptions::labels: {} labels for {} sets, expected one per set", labels.size(), sets.size());
+    return false;
+  }
+  for (std::size_t i = 0; i < labels.size(); ++i) {
+    if (labels[i].empty()) {
+      if (why) *why = fmt::format("CompareOptions::labels[{}]: empty, expected a name", i);
+      return false;
+    }
+    for (std::size_t k = 0; k < i; ++k)
+      if (labels[k] == labels[i]) {
+        if (why) *why = fmt::format("CompareOptions::labels: '{}' twice, expected distinct labels", labels[i]);
+        return false;
+      }
+  }
   return true;
+}
+
+std::vector<std::string> gains_labels(const std::vector<std::pair<ControllerType, GainsFile>>& sets) {
+  std::vector<std::string> out;
+  for (const auto& [type, gf] : sets) {
+    int same_law = 0;
+    for (const auto& other : sets) same_law += other.first == type ? 1 : 0;
+    std::string l = same_law == 1 ? display_name(type) : std::filesystem::path(gf.path).stem().string();
+    if (l.empty()) l = display_name(type);
+    const std::string base = l;
+    for (int k = 2; std::find(out.begin(), out.end(), l) != out.end(); ++k) l = fmt::format("{} ({})", base, k);
+    out.push_back(l);
+  }
+  return out;
 }
 
 CompareResult run_compare(const ProblemSetup& setup, const CompareOptions& options) {
@@ -22,6 +56,7 @@ CompareResult run_compare(const ProblemSetup& setup, const CompareOptions& optio
   CompareResult r;
   r.scenario = sc.name;
   r.runs = compare_controllers(setup, sc, options.sets, sim_opt);
+  for (std::size_t i = 0; i < options.labels.size(); ++i) r.runs[i].label = options.labels[i];
   r.all_finished = true;
   for (const ControllerRun& run : r.runs) r.all_finished = r.all_finished && run.result.status == SimStatus::ok;
   r.paper_laws = r.runs.size() == 3 && r.runs[0].type == ControllerType::npd &&
@@ -31,6 +66,9 @@ CompareResult run_compare(const ProblemSetup& setup, const CompareOptions& optio
     r.improvement_vs_npd = improvement_percent(n, r.runs[0].result.metrics.rmse);
     r.improvement_vs_pdsmc = improvement_percent(n, r.runs[1].result.metrics.rmse);
   }
+  if (r.all_finished)
+    for (const ControllerRun& run : r.runs)
+      r.improvement_vs_first.push_back(improvement_percent(run.result.metrics.rmse, r.runs[0].result.metrics.rmse));
   return r;
 }
 

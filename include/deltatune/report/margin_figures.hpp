@@ -40,7 +40,10 @@ Figure bode_figure(const MarginAnalysis& m, const LoopMargins& l, const std::str
 Figure sensitivity_figure(const MarginAnalysis& m, const std::vector<WorstLoop>& loops, const std::string& name,
                           const std::string& title);
 
-/// RMSE [mm] against delay [periods] per scenario of a sweep, with the required and the predicted delays marked.
-Figure delay_sweep_figure(const DelaySweep& sw, const std::string& name, const std::string& title);
+/// RMSE [mm] against delay [periods] per scenario of a sweep (lines with a point per simulated delay, integer tics),
+/// with the required and the predicted-unstable delays as vertical lines inside the x range and each scenario's first
+/// event marked and named. colors[i] draws scenario i (the report's scenario colours); empty = a fixed palette.
+Figure delay_sweep_figure(const DelaySweep& sw, const std::string& name, const std::string& title,
+                          const std::vector<std::string>& colors = {});
 
 }  // namespace deltatune::report

@@ -76,7 +76,8 @@ struct Panel {
   bool logscale_y = false;
   bool logscale_x = false;
   bool three_d = false;                    ///< splot with x, y, z columns
-  bool equal_scale = false;                ///< same scale on x and y (a path in a plane)
+  bool equal_scale = false;                ///< same scale on x and y (a path in a plane); 3D: on x, y and z
+  bool x_integer = false;                  ///< integer x tics only (a count: delay periods), at least 1 apart
   std::string key = "top right";           ///< gnuplot `set key` position
   double box_width = 0;                    ///< boxes: width in x units (a histogram's bin); 0 = 0.6 of the spacing
   double y_min = 0, y_max = 0;             ///< fixed y range when y_min < y_max; else autoscaled

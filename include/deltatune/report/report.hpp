@@ -9,6 +9,7 @@
 #include <deltatune/report/plot.hpp>
 
 #include <string>
+#include <utility>
 #include <variant>
 #include <vector>
 
@@ -18,10 +19,17 @@ namespace deltatune::report {
 /// column's width (right-aligned unless `left`), preceded by the column's separator; width 0 = no padding.
 struct TextTable {
   struct Column {
+    // A constructor rather than an aggregate: {"RMSE [mm]", 12} and {"rmse", 12, false, " ", "rmse_mm"} both work.
+    Column(std::string header_ = {}, int width_ = 0, bool left_ = false, std::string sep_ = " ", std::string csv_ = {})
+        : header(std::move(header_)), width(width_), left(left_), sep(std::move(sep_)), csv(std::move(csv_)) {}
     std::string header;
     int width = 0;
     bool left = false;
     std::string sep = " ";  ///< printed before the cell (the first column's is usually the indent)
+    /// The CSV header, for a value column with its unit ("rmse_mm", "peak_torque_Nm"); empty = the console header.
+    /// A right-aligned column with a csv name is a value column: its CSV cells are numbers only, the cell's leading
+    /// number ("+3.4" -> 3.4), empty when it has none ("-", "unknown", "infeasible").
+    std::string csv;
   };
   std::string name;     ///< file stem of its CSV in a report (empty: no CSV)
   std::string caption;  ///< shown above the table in a report
@@ -29,9 +37,11 @@ struct TextTable {
   std::vector<std::vector<std::string>> rows;  ///< each row has columns.size() cells
   bool show_header = true;                     ///< print the header line on the console
 
-  /// The console text, one line per row (and the header first when show_header), each ending with '\n'.
+  /// The console text, one line per row (and the header first when show_header), each ending with '\n'. Every
+  /// column but the last is at least as wide as its widest cell, so long names keep the columns aligned.
   std::string to_text() const;
-  /// CSV of the cells (header first, every cell trimmed, quoted when it contains a comma or quote).
+  /// CSV of the cells (header first, every cell trimmed, quoted when it contains a comma or quote); value columns
+  /// (Column::csv) as plain numbers, so pandas and spreadsheets read them as floats.
   std::string to_csv() const;
 };
 
@@ -60,6 +70,9 @@ struct Section {
 struct Document {
   std::string title;
   std::string command;  ///< the command line that made the report (shown at the top)
+  /// The warnings the command printed (stderr, "deltatune CMD: warning: ..."), the same text, shown at the top under
+  /// "Warnings" so a report read later carries them.
+  std::vector<std::string> warnings;
   std::vector<Section> sections;
   Section& add_section(std::string heading);
 };

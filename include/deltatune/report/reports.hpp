@@ -51,6 +51,9 @@ struct RunReportInput {
   int stride = 0;                   ///< plot every stride-th sample; 0 = auto_stride of the longest trace
   std::vector<std::string> notes;   ///< extra lines for the "Runs" section (e.g. how the gains were tuned)
   std::vector<std::string> result_lines;  ///< lines the console printed under the metrics table (same text)
+  /// One verdict line per run (same order as runs; "" = none), shown under the run's item in "Runs": where a
+  /// certify verdict of each gain set goes when the command computes one.
+  std::vector<std::string> verdicts;
 };
 
 /// `simulate` and `compare`. Throws std::invalid_argument when a run has no trace.

@@ -23,6 +23,10 @@ std::string sim_status_text(const SimResult& r);
 /// [N m] (%.3f), chattering [N m] (%.4f) and the status.
 TextTable metrics_table(const std::vector<ControllerRun>& runs);
 
+/// `simulate`'s warning for a finished run with more than 5 % of its control steps at the torque limit (the text
+/// after "deltatune simulate: warning: "), or "" when there is none.
+std::string saturation_warning(const Metrics& m);
+
 /// `simulate`'s line under the table: RMS torque, saturated share, max ||qdot||, max ||d||.
 std::string metrics_line(const Metrics& m);
 
