@@ -152,10 +152,8 @@ TEST_CASE("The metrics table prints tracking errors in mm and torques in N m, it
     expected += fmt::format("{:<9} {:>12.4f} {:>12.4f} {:>12.4f} {:>12.4f} {:>12.4f} {:>11.3f} {:>10.4f}  {}\n", r.label,
                             1e3 * m.rmse_x, 1e3 * m.rmse_y, 1e3 * m.rmse_z, 1e3 * m.rmse, 1e3 * m.max_error, m.peak_torque,
                             m.chattering, "ok");
-    auto n = [](double v, const char* f) { return fmt::format("{:.9g}", std::stod(fmt::format(fmt::runtime(f), v))); };
-    csv += fmt::format("{},{},{},{},{},{},{},{},ok\n", r.label, n(1e3 * m.rmse_x, "{:.4f}"), n(1e3 * m.rmse_y, "{:.4f}"),
-                       n(1e3 * m.rmse_z, "{:.4f}"), n(1e3 * m.rmse, "{:.4f}"), n(1e3 * m.max_error, "{:.4f}"),
-                       n(m.peak_torque, "{:.3f}"), n(m.chattering, "{:.4f}"));
+    csv += fmt::format("{},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{:.3f},{:.4f},ok\n", r.label, 1e3 * m.rmse_x,
+                       1e3 * m.rmse_y, 1e3 * m.rmse_z, 1e3 * m.rmse, 1e3 * m.max_error, m.peak_torque, m.chattering);
   }
   CHECK(report::metrics_table(runs).to_text() == expected);
   CHECK(report::metrics_table(runs).to_csv() == csv);
@@ -450,10 +448,11 @@ TEST_CASE("tune --report: the console's scenario table and certificate lines are
   for (const auto& line : lines_of(r.out)) {
     std::smatch m;
     if (std::regex_match(line, m, cert)) {
-      std::string name = m[2];
+      std::string name = m[2], unit = m[6];
       name.erase(name.find_last_not_of(' ') + 1);
+      unit.erase(unit.find_last_not_of(' ') + 1);  // the unit column is as wide as the widest unit
       const std::string row = fmt::format("| ({}) | {} | {} | {} | {} | {} | {} |", m[1].str(), name, m[3].str(), m[4].str(), m[5].str(),
-                                          m[6].str(), m[7].str());
+                                          unit, m[7].str());
       INFO(row);
       CHECK(md.find(row + "\n") != std::string::npos);
       ++inequalities;

@@ -15,6 +15,7 @@
 #include <deltatune/theorem/certify.hpp>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include <cmath>
 #include <cstdlib>
@@ -143,7 +144,10 @@ TEST_CASE("A failing inequality's bar has a visible height and a FAILS label; th
   CHECK(rows[0][3] <= -3.0);       // the failing bar is drawn at least 3 % tall, downwards
   CHECK(rows[1][2] == Approx(100.0 * 2.0 / 4.0));  // a holding bar keeps its height
   const std::string gp = report::gnuplot_script(*f);
-  CHECK(gp.find("set label \"FAILS\" at 1, -3 ") != std::string::npos);
+  CHECK(gp.find("set label 'FAILS' at 1, -3 ") != std::string::npos);
+  // An absolute bar width: a relative one comes from a series' own point spacing, zero for a lone failing bar.
+  CHECK(gp.find("set boxwidth 0.6 absolute") != std::string::npos);
+  CHECK(gp.find("relative") == std::string::npos);
 }
 
 TEST_CASE("Torque plots draw +-torque limit at the problem's limit, inside the y range", "[report-figures]") {
@@ -266,8 +270,8 @@ TEST_CASE("A circle at constant z is shown in the x-y plane", "[report-figures]"
   CHECK_FALSE(fs::exists(dir.file("rep/path_xz.csv")));
   const std::string gp = read_text(dir.file("rep/path_xy.gp"));
   CHECK(gp.find("set size ratio -1") != std::string::npos);  // equal scales
-  CHECK(gp.find("set xlabel \"x [mm]\"") != std::string::npos);
-  CHECK(gp.find("set ylabel \"y [mm]\"") != std::string::npos);
+  CHECK(gp.find("set xlabel 'x [mm]'") != std::string::npos);
+  CHECK(gp.find("set ylabel 'y [mm]'") != std::string::npos);
   CHECK(read_text(dir.file("rep/path_3d.gp")).find("set view equal xyz") != std::string::npos);
 }
 
@@ -327,4 +331,43 @@ TEST_CASE("A report lists its command's warnings at the top, in HTML and Markdow
   CHECK(report::saturation_warning(m) == "12.3 % of the control steps have a joint at the torque limit");
   m.saturated_fraction = 0.05;
   CHECK(report::saturation_warning(m).empty());
+}
+
+TEST_CASE("compare --gains A --gains B runs two sets of one law side by side, labelled from the files or --label",
+          "[report-figures]") {
+  TempDir dir;
+  const std::string pb = data_path("problems/paper-case1.yaml");
+  const std::string a = data_path("configs/paper-npdsmc.yaml"), b = data_path("configs/tuned-paper-case1.yaml");
+  const auto r = run_cli({"compare", pb, "--gains", a, "--gains", b, "--report", dir.file("rep")});
+  INFO(r.describe());
+  REQUIRE(r.exit_code == 0);
+  // Both NPD-SMC: the labels are the file stems, the table has one row per set, the figures one curve per set.
+  CHECK(r.out.find("\npaper-npdsmc ") != std::string::npos);
+  CHECK(r.out.find("\ntuned-paper-case1 ") != std::string::npos);
+  CHECK(r.out.find("tuned-paper-case1 changes RMSE by") != std::string::npos);
+  const std::string err = read_text(dir.file("rep/error_x.csv"));
+  CHECK(err.rfind("t_s,paper-npdsmc_e_x_mm,tuned-paper-case1_e_x_mm\n", 0) == 0);
+  const std::string gp = read_text(dir.file("rep/error_x.gp"));
+  CHECK(gp.find("title 'paper-npdsmc'") != std::string::npos);
+  CHECK(gp.find("lc rgb '#2ca02c' title 'paper-npdsmc'") != std::string::npos);  // the first NPD-SMC set keeps the law's colour
+  const auto j = run_cli({"compare", pb, "--gains", a, "--gains", b, "--label", "paper", "--label", "tuned", "--json"});
+  INFO(j.describe());
+  REQUIRE(j.exit_code == 0);
+  const auto doc = nlohmann::json::parse(j.out);
+  REQUIRE(doc["controllers"].size() == 2);
+  CHECK(doc["controllers"][0]["label"] == "paper");
+  CHECK(doc["controllers"][1]["label"] == "tuned");
+  CHECK(doc["controllers"][0]["name"] == "npdsmc");
+  CHECK(doc["controllers"][1]["name"] == "npdsmc");
+  CHECK(doc["controllers"][0]["rmse"].get<double>() != doc["controllers"][1]["rmse"].get<double>());
+  for (const std::vector<std::string>& bad :
+       {std::vector<std::string>{"compare", pb, "--gains", a, "--npd", a},
+        std::vector<std::string>{"compare", pb, "--gains", a, "--gains", b, "--label", "one"},
+        std::vector<std::string>{"compare", pb, "--gains", a, "--gains", b, "--label", "x", "--label", "x"},
+        std::vector<std::string>{"compare", pb, "--label", "x"}}) {
+    const auto e = run_cli(bad);
+    INFO(e.describe());
+    CHECK(e.exit_code == 2);
+    CHECK(e.err_lines() == 1);
+  }
 }

@@ -50,6 +50,9 @@ Figure margins_bar_figure(const Certificate& cert, const std::string& law, const
     p.xtics.push_back({static_cast<double>(i + 1), fmt::format("({})\n{:+.4g} {}", q.id, q.margin, q.unit)});
   }
   p.ylabel = "(lhs - rhs) / (|lhs| + |rhs|) [%]";
+  // An absolute width: a relative one is taken from a series' own point spacing, and a series with one valid point
+  // (the one failing inequality) then gets a bar of zero width.
+  p.box_width = 0.6;
   p.y_min = -100;
   p.y_max = 100;
   const char* titles[3] = {"holds", "fails", "not checkable (l_d unknown)"};

@@ -36,14 +36,16 @@ std::string trim(const std::string& s) {
 
 }  // namespace
 
-/// The leading number of a cell ("+3.4 %" -> "3.4", "1.2e-03 m" -> "0.0012"), or "" when it starts with none.
+/// The leading number of a cell as printed, without a leading '+' ("+3.59e+03 %" -> "3.59e+03", "1.2e-03 m" ->
+/// "1.2e-03"), or "" when it starts with none or is not finite.
 std::string leading_number(const std::string& cell) {
   const std::string t = trim(cell);
   if (t.empty()) return {};
   char* end = nullptr;
   const double v = std::strtod(t.c_str(), &end);
   if (end == t.c_str() || !std::isfinite(v)) return {};
-  return fmt::format("{:.9g}", v);
+  const std::size_t n = static_cast<std::size_t>(end - t.c_str());
+  return t[0] == '+' ? t.substr(1, n - 1) : t.substr(0, n);
 }
 
 std::string TextTable::to_text() const {
