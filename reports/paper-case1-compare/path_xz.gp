@@ -1,7 +1,7 @@
 # deltatune figure 'path_xz': End-effector path in the x-z plane, paper-case1, scenario nominal
 # Data: path_xz.csv, columns (1-based): 1=t_s, 2=desired_x_mm, 3=desired_y_mm, 4=desired_z_mm, 5=NPD_x_mm, 6=NPD_y_mm, 7=NPD_z_mm, 8=PD-SMC_x_mm, 9=PD-SMC_y_mm, 10=PD-SMC_z_mm, 11=NPD-SMC_x_mm, 12=NPD-SMC_y_mm, 13=NPD-SMC_z_mm
 # Redraw in this folder: gnuplot path_xz.gp  (writes path_xz.png)
-if (!exists("outfile")) outfile = "path_xz.png"
+if (!exists('outfile')) outfile = 'path_xz.png'
 if (strstrt(GPVAL_TERMINALS, "pngcairo") > 0) {
   set terminal pngcairo size 900,460 noenhanced font "Sans,10"
 } else {
@@ -11,7 +11,7 @@ set output outfile
 set datafile separator comma
 set style fill solid 0.55 border -1
 
-set title "End-effector path in the x-z plane, paper-case1, scenario nominal"
+set title 'End-effector path in the x-z plane, paper-case1, scenario nominal'
 unset arrow
 unset logscale
 set size noratio
@@ -19,14 +19,16 @@ set xtics autofreq
 set grid
 unset bmargin
 set boxwidth 0.6 relative
-set xlabel "x [mm]"
-set ylabel "z [mm]"
+set xlabel 'x [mm]'
+set ylabel 'z [mm]'
 set key outside right top box opaque samplen 2
+unset colorbox
 set autoscale y
 set autoscale x
+set format x "% h"
 set size ratio -1
-plot "path_xz.csv" skip 1 using 5:7 with lines lw 1.5 dt 1 lc rgb "#1f77b4" title "NPD (actual)", \
-     '' skip 1 using 8:10 with lines lw 1.5 dt 1 lc rgb "#ff7f0e" title "PD-SMC (actual)", \
-     '' skip 1 using 11:13 with lines lw 1.5 dt 1 lc rgb "#2ca02c" title "NPD-SMC (actual)", \
-     '' skip 1 using 2:4 with lines lw 1.5 dt 2 lc rgb "#000000" title "desired"
+plot 'path_xz.csv' skip 1 using 5:7 with lines lw 1.5 dt 1 lc rgb '#1f77b4' title 'NPD (actual)', \
+     '' skip 1 using 8:10 with lines lw 1.5 dt 1 lc rgb '#ff7f0e' title 'PD-SMC (actual)', \
+     '' skip 1 using 11:13 with lines lw 1.5 dt 1 lc rgb '#2ca02c' title 'NPD-SMC (actual)', \
+     '' skip 1 using 2:4 with lines lw 1.5 dt 2 lc rgb '#000000' title 'desired'
 set output

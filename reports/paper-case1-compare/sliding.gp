@@ -1,7 +1,7 @@
 # deltatune figure 'sliding': Sliding variable s, paper-case1, scenario nominal
 # Data: sliding.csv, columns (1-based): 1=t_s, 2=NPD_s1_radps_mean, 3=NPD_s1_radps_min, 4=NPD_s1_radps_max, 5=NPD_s2_radps_mean, 6=NPD_s2_radps_min, 7=NPD_s2_radps_max, 8=NPD_s3_radps_mean, 9=NPD_s3_radps_min, 10=NPD_s3_radps_max, 11=PD-SMC_s1_radps_mean, 12=PD-SMC_s1_radps_min, 13=PD-SMC_s1_radps_max, 14=PD-SMC_s2_radps_mean, 15=PD-SMC_s2_radps_min, 16=PD-SMC_s2_radps_max, 17=PD-SMC_s3_radps_mean, 18=PD-SMC_s3_radps_min, 19=PD-SMC_s3_radps_max, 20=NPD-SMC_s1_radps_mean, 21=NPD-SMC_s1_radps_min, 22=NPD-SMC_s1_radps_max, 23=NPD-SMC_s2_radps_mean, 24=NPD-SMC_s2_radps_min, 25=NPD-SMC_s2_radps_max, 26=NPD-SMC_s3_radps_mean, 27=NPD-SMC_s3_radps_min, 28=NPD-SMC_s3_radps_max
 # Redraw in this folder: gnuplot sliding.gp  (writes sliding.png)
-if (!exists("outfile")) outfile = "sliding.png"
+if (!exists('outfile')) outfile = 'sliding.png'
 if (strstrt(GPVAL_TERMINALS, "pngcairo") > 0) {
   set terminal pngcairo size 900,1040 noenhanced font "Sans,10"
 } else {
@@ -10,9 +10,9 @@ if (strstrt(GPVAL_TERMINALS, "pngcairo") > 0) {
 set output outfile
 set datafile separator comma
 set style fill solid 0.55 border -1
-set multiplot layout 3,1 title "Sliding variable s, paper-case1, scenario nominal"
+set multiplot layout 3,1 title 'Sliding variable s, paper-case1, scenario nominal'
 
-set title "joint 1"
+set title 'joint 1'
 unset arrow
 unset logscale
 set size noratio
@@ -20,19 +20,27 @@ set xtics autofreq
 set grid
 unset bmargin
 set boxwidth 0.6 relative
-set xlabel "t [s]"
-set ylabel "s_1 [rad/s]"
-set key top right box opaque samplen 2
+set xlabel 't [s]'
+set ylabel 's_1 [rad/s]'
+set key outside right top box opaque samplen 2
+unset colorbox
 set autoscale y
 set autoscale x
-plot "sliding.csv" skip 1 using 1:3:4 with filledcurves fs transparent solid 0.22 noborder lc rgb "#1f77b4" notitle, \
-     '' skip 1 using 1:12:13 with filledcurves fs transparent solid 0.22 noborder lc rgb "#ff7f0e" notitle, \
-     '' skip 1 using 1:21:22 with filledcurves fs transparent solid 0.22 noborder lc rgb "#2ca02c" notitle, \
-     '' skip 1 using 1:2 with lines lw 1.5 dt 1 lc rgb "#1f77b4" title "NPD", \
-     '' skip 1 using 1:11 with lines lw 1.5 dt 1 lc rgb "#ff7f0e" title "PD-SMC", \
-     '' skip 1 using 1:20 with lines lw 1.5 dt 1 lc rgb "#2ca02c" title "NPD-SMC"
+set format x "% h"
+plot 'sliding.csv' skip 1 using 1:3:4 with filledcurves fs transparent solid 0.2 noborder lc rgb '#1f77b4' notitle, \
+     '' skip 1 using 1:3 with lines lw 0.5 dt 1 lc rgb '#1f77b4' notitle, \
+     '' skip 1 using 1:4 with lines lw 0.5 dt 1 lc rgb '#1f77b4' notitle, \
+     '' skip 1 using 1:12:13 with filledcurves fs transparent solid 0.2 noborder lc rgb '#ff7f0e' notitle, \
+     '' skip 1 using 1:12 with lines lw 0.5 dt 1 lc rgb '#ff7f0e' notitle, \
+     '' skip 1 using 1:13 with lines lw 0.5 dt 1 lc rgb '#ff7f0e' notitle, \
+     '' skip 1 using 1:21:22 with filledcurves fs transparent solid 0.2 noborder lc rgb '#2ca02c' notitle, \
+     '' skip 1 using 1:21 with lines lw 0.5 dt 1 lc rgb '#2ca02c' notitle, \
+     '' skip 1 using 1:22 with lines lw 0.5 dt 1 lc rgb '#2ca02c' notitle, \
+     '' skip 1 using 1:2 with lines lw 1.2 dt 1 lc rgb '#1f77b4' title 'NPD', \
+     '' skip 1 using 1:11 with lines lw 1.2 dt 1 lc rgb '#ff7f0e' title 'PD-SMC', \
+     '' skip 1 using 1:20 with lines lw 1.2 dt 1 lc rgb '#2ca02c' title 'NPD-SMC'
 
-set title "joint 2"
+set title 'joint 2'
 unset arrow
 unset logscale
 set size noratio
@@ -40,19 +48,27 @@ set xtics autofreq
 set grid
 unset bmargin
 set boxwidth 0.6 relative
-set xlabel "t [s]"
-set ylabel "s_2 [rad/s]"
-set key top right box opaque samplen 2
+set xlabel 't [s]'
+set ylabel 's_2 [rad/s]'
+set key outside right top box opaque samplen 2
+unset colorbox
 set autoscale y
 set autoscale x
-plot "sliding.csv" skip 1 using 1:6:7 with filledcurves fs transparent solid 0.22 noborder lc rgb "#1f77b4" notitle, \
-     '' skip 1 using 1:15:16 with filledcurves fs transparent solid 0.22 noborder lc rgb "#ff7f0e" notitle, \
-     '' skip 1 using 1:24:25 with filledcurves fs transparent solid 0.22 noborder lc rgb "#2ca02c" notitle, \
-     '' skip 1 using 1:5 with lines lw 1.5 dt 1 lc rgb "#1f77b4" title "NPD", \
-     '' skip 1 using 1:14 with lines lw 1.5 dt 1 lc rgb "#ff7f0e" title "PD-SMC", \
-     '' skip 1 using 1:23 with lines lw 1.5 dt 1 lc rgb "#2ca02c" title "NPD-SMC"
+set format x "% h"
+plot 'sliding.csv' skip 1 using 1:6:7 with filledcurves fs transparent solid 0.2 noborder lc rgb '#1f77b4' notitle, \
+     '' skip 1 using 1:6 with lines lw 0.5 dt 1 lc rgb '#1f77b4' notitle, \
+     '' skip 1 using 1:7 with lines lw 0.5 dt 1 lc rgb '#1f77b4' notitle, \
+     '' skip 1 using 1:15:16 with filledcurves fs transparent solid 0.2 noborder lc rgb '#ff7f0e' notitle, \
+     '' skip 1 using 1:15 with lines lw 0.5 dt 1 lc rgb '#ff7f0e' notitle, \
+     '' skip 1 using 1:16 with lines lw 0.5 dt 1 lc rgb '#ff7f0e' notitle, \
+     '' skip 1 using 1:24:25 with filledcurves fs transparent solid 0.2 noborder lc rgb '#2ca02c' notitle, \
+     '' skip 1 using 1:24 with lines lw 0.5 dt 1 lc rgb '#2ca02c' notitle, \
+     '' skip 1 using 1:25 with lines lw 0.5 dt 1 lc rgb '#2ca02c' notitle, \
+     '' skip 1 using 1:5 with lines lw 1.2 dt 1 lc rgb '#1f77b4' title 'NPD', \
+     '' skip 1 using 1:14 with lines lw 1.2 dt 1 lc rgb '#ff7f0e' title 'PD-SMC', \
+     '' skip 1 using 1:23 with lines lw 1.2 dt 1 lc rgb '#2ca02c' title 'NPD-SMC'
 
-set title "joint 3"
+set title 'joint 3'
 unset arrow
 unset logscale
 set size noratio
@@ -60,16 +76,24 @@ set xtics autofreq
 set grid
 unset bmargin
 set boxwidth 0.6 relative
-set xlabel "t [s]"
-set ylabel "s_3 [rad/s]"
-set key top right box opaque samplen 2
+set xlabel 't [s]'
+set ylabel 's_3 [rad/s]'
+set key outside right top box opaque samplen 2
+unset colorbox
 set autoscale y
 set autoscale x
-plot "sliding.csv" skip 1 using 1:9:10 with filledcurves fs transparent solid 0.22 noborder lc rgb "#1f77b4" notitle, \
-     '' skip 1 using 1:18:19 with filledcurves fs transparent solid 0.22 noborder lc rgb "#ff7f0e" notitle, \
-     '' skip 1 using 1:27:28 with filledcurves fs transparent solid 0.22 noborder lc rgb "#2ca02c" notitle, \
-     '' skip 1 using 1:8 with lines lw 1.5 dt 1 lc rgb "#1f77b4" title "NPD", \
-     '' skip 1 using 1:17 with lines lw 1.5 dt 1 lc rgb "#ff7f0e" title "PD-SMC", \
-     '' skip 1 using 1:26 with lines lw 1.5 dt 1 lc rgb "#2ca02c" title "NPD-SMC"
+set format x "% h"
+plot 'sliding.csv' skip 1 using 1:9:10 with filledcurves fs transparent solid 0.2 noborder lc rgb '#1f77b4' notitle, \
+     '' skip 1 using 1:9 with lines lw 0.5 dt 1 lc rgb '#1f77b4' notitle, \
+     '' skip 1 using 1:10 with lines lw 0.5 dt 1 lc rgb '#1f77b4' notitle, \
+     '' skip 1 using 1:18:19 with filledcurves fs transparent solid 0.2 noborder lc rgb '#ff7f0e' notitle, \
+     '' skip 1 using 1:18 with lines lw 0.5 dt 1 lc rgb '#ff7f0e' notitle, \
+     '' skip 1 using 1:19 with lines lw 0.5 dt 1 lc rgb '#ff7f0e' notitle, \
+     '' skip 1 using 1:27:28 with filledcurves fs transparent solid 0.2 noborder lc rgb '#2ca02c' notitle, \
+     '' skip 1 using 1:27 with lines lw 0.5 dt 1 lc rgb '#2ca02c' notitle, \
+     '' skip 1 using 1:28 with lines lw 0.5 dt 1 lc rgb '#2ca02c' notitle, \
+     '' skip 1 using 1:8 with lines lw 1.2 dt 1 lc rgb '#1f77b4' title 'NPD', \
+     '' skip 1 using 1:17 with lines lw 1.2 dt 1 lc rgb '#ff7f0e' title 'PD-SMC', \
+     '' skip 1 using 1:26 with lines lw 1.2 dt 1 lc rgb '#2ca02c' title 'NPD-SMC'
 unset multiplot
 set output

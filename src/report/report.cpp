@@ -210,7 +210,7 @@ constexpr const char* kCss =
     "h1{font-size:1.6em}h2{border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:1.8em}"
     "table{border-collapse:collapse;font-family:monospace;font-size:.9em;margin:.5em 0}"
     "th,td{border:1px solid #ccc;padding:2px 8px;text-align:right;white-space:nowrap}"
-    "th.l,td.l{text-align:left}thead th{background:#f0f0f0}"
+    "th.l,td.l{text-align:left;white-space:normal}thead th{background:#f0f0f0}"  // text cells wrap, numbers do not
     "figure{margin:1.2em 0}img{max-width:100%;height:auto;border:1px solid #ddd}"
     "figcaption{font-size:.9em;color:#444;margin-top:.3em}"
     ".note{background:#fff4e0;border-left:4px solid #e89a00;padding:.5em 1em}"
