@@ -117,7 +117,7 @@ int check_numeric_csvs(const std::string& dir) {
 
 }  // namespace
 
-TEST_CASE("A failing inequality's bar has a visible height and a FAILS label; the true margin stays in the CSV",
+TEST_CASE("A failing inequality's bar has a visible height and a FAILS label, the true margin stays in the CSV",
           "[report-figures]") {
   const ProblemSetup setup(load_problem(data_path("problems/paper-case1.yaml")));
   CertifyResult r;

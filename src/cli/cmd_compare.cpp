@@ -193,7 +193,8 @@ std::string compare_result_line(const CompareResult& cr, const Problem& pb) {
   if (cr.runs.size() < 2) return "";
   std::string l;
   for (std::size_t i = 1; i < cr.runs.size(); ++i)
-    l += fmt::format("{}{} changes RMSE by {:+.1f}%", l.empty() ? "" : "; ", cr.runs[i].label, cr.improvement_vs_first[i]);
+    l += fmt::format("{}{} changes RMSE by {:+.1f}%", l.empty() ? "" : "; ", cr.runs[i].label,
+                     cr.improvement_vs_first[i]);
   return l + fmt::format(" vs {} (positive = lower RMSE)", cr.runs[0].label);
 }
 
@@ -240,7 +241,8 @@ int cmd_compare(const CompareArgs& a) {
     return 0;
   }
   fmt::print("Tracking performance, problem {} ({}), scenario {}\n", setup.problem.name, problem_path, sc.name);
-  fmt::print("Trajectory {:.3f} s, path {:.3f} m, peak speed {:.2f} m/s, a_max {:.4g} m/s^2; control {:.4g} ms, {} x {}\n",
+  fmt::print("Trajectory {:.3f} s, path {:.3f} m, peak speed {:.2f} m/s, a_max {:.4g} m/s^2; control {:.4g} ms, "
+             "{} x {}\n",
              setup.trajectory.duration(), setup.trajectory.path_length(), setup.trajectory.peak_speed(),
              setup.problem.trajectory.a_max, setup.problem.sim.period * 1e3, to_string(setup.problem.sim.integrator),
              setup.problem.sim.substeps);

@@ -28,7 +28,8 @@ Figure margins_bar_figure(const Certificate& cert, const std::string& law, const
   f.caption =
       "margin lhs - rhs of (15), (16), (17) scaled by |lhs| + |rhs| (as tune's constraints), in percent: above zero "
       "the "
-      "inequality holds (green), below it fails (red); grey: (15) without l_d, whose margin is then the l_d budget. A bar "
+      "inequality holds (green), below it fails (red); grey: (15) without l_d, whose margin is then the l_d budget. "
+      "A bar "
       "is drawn at least 3 % tall, so a small failure stays visible (the true value is in scaled_margin_pct and under "
       "each bar)";
   f.data.columns = {"index",         "scaled_margin_pct", "holds_pct", "fails_pct",
@@ -46,7 +47,8 @@ Figure margins_bar_figure(const Certificate& cert, const std::string& law, const
     f.data.rows.push_back({static_cast<double>(i + 1), pct, kind == 0 ? drawn : kNaN, kind == 1 ? drawn : kNaN,
                            kind == 2 ? drawn : kNaN, q.margin, q.lhs, q.rhs});
     if (kind != 0)
-      p.marks.push_back({static_cast<double>(i + 1), drawn, kind == 1 ? "FAILS" : "?", kind == 1 ? kBoundColor : "#555555"});
+      p.marks.push_back(
+          {static_cast<double>(i + 1), drawn, kind == 1 ? "FAILS" : "?", kind == 1 ? kBoundColor : "#555555"});
     p.xtics.push_back({static_cast<double>(i + 1), fmt::format("({})\n{:+.4g} {}", q.id, q.margin, q.unit)});
   }
   p.ylabel = "(lhs - rhs) / (|lhs| + |rhs|) [%]";

@@ -256,7 +256,7 @@ Figure delay_sweep_figure(const DelaySweep& sw, const std::string& name, const s
   f.title = title;
   f.caption = fmt::format(
       "Nonlinear simulation with each scenario's delay raised one period at a time until an event (RMSE doubled, a step at "
-      "the torque limit, or a run that does not finish: plotted at its penalty of 1 m or more), marked with a cross and "
+      "the torque limit, or a run that does not finish: plotted at its penalty of 1 m or more), marked with a dot and "
       "its name. Required: no event up to delay {}; the linear analysis predicts instability from delay {}.",
       sw.required_delay, sw.predicted_first_unstable);
   f.data.columns = {"delay_periods"};

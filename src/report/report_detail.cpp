@@ -187,7 +187,8 @@ std::vector<RefLine> limit_lines(double limit, const std::string& what, const st
   return {hi, lo};
 }
 
-std::pair<double, double> padded_range(const DataTable& t, const std::vector<int>& cols, const std::vector<double>& also) {
+std::pair<double, double> padded_range(const DataTable& t, const std::vector<int>& cols,
+                                       const std::vector<double>& also) {
   double lo = std::numeric_limits<double>::infinity(), hi = -lo;
   auto take = [&](double v) {
     if (!std::isfinite(v)) return;

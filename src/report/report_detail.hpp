@@ -75,7 +75,8 @@ std::vector<RefLine> limit_lines(double limit, const std::string& what, const st
 
 /// A y range [lo, hi] holding every finite value of the given columns and the values `also` (a bound drawn as a
 /// line), with 8 % headroom, so no line sits on the border. lo = hi = 0 when there is nothing finite.
-std::pair<double, double> padded_range(const DataTable& t, const std::vector<int>& cols, const std::vector<double>& also);
+std::pair<double, double> padded_range(const DataTable& t, const std::vector<int>& cols,
+                                       const std::vector<double>& also);
 
 /// What an envelope figure's curves show.
 std::string window_text(int w, double period);

@@ -56,7 +56,8 @@ void runs_section(Document& doc, const RunReportInput& in, const ProblemSetup& s
     const auto& r = in.runs[i];
     items.push_back(fmt::format("{}: controller {}, gains {}; {} control steps, {:.3f} s", r.label, to_string(r.type), r.gains_path,
                                 r.result.steps, r.result.end_time));
-    if (i < in.verdicts.size() && !in.verdicts[i].empty()) items.push_back(fmt::format("{} verdict: {}", r.label, in.verdicts[i]));
+    if (i < in.verdicts.size() && !in.verdicts[i].empty())
+      items.push_back(fmt::format("{} verdict: {}", r.label, in.verdicts[i]));
   }
   items.insert(items.end(), in.notes.begin(), in.notes.end());
   runs.list(items);
