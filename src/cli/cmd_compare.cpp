@@ -8,6 +8,7 @@
 #include <deltatune/report/reports.hpp>
 #include <deltatune/report/tables.hpp>
 #include <deltatune/sim/compare.hpp>
+#include <deltatune/tune/compare_tuned.hpp>
 #include <memory>
 
 #include "cli_common.hpp"
@@ -262,12 +263,20 @@ int cmd_compare_tuned(const std::string& problem_path, const std::string& scenar
   check_tune_options(budget, threads);
   const ProblemSetup setup(load_problem(problem_path));
   const std::string report_dir = prepare_report_dir(report_flag, setup.problem.name, "compare-tuned");
-  SimOptions sim_opt = setup.problem.sim;
-  sim_opt.record_trace = !report_dir.empty();
   const std::string config = config_in.empty() ? resolve_data_path("configs/tune-default.yaml") : config_in;
   const Scenario& sc = scenario_name.empty() ? setup.problem.scenarios.front() : setup.problem.scenario(scenario_name);
-  std::vector<ControllerRun> runs;
-  std::vector<TuneJobResult> tunes;
+  CompareTunedOptions opt;
+  opt.job = read_tune_job_options(setup, config);
+  opt.job.budget = budget;
+  opt.job.threads = threads;
+  opt.job.seed = seed;
+  opt.scenario = sc.name;
+  opt.record_trace = !report_dir.empty();
+  if (!as_json) opt.on_tune_start = [](ControllerType t) { fmt::print(stderr, "tuning {} ...\n", display_name(t)); };
+  opt.tune = [](const ProblemSetup& s, const TuneJobOptions& o) { return run_tune_job_cli(s, o); };
+  const CompareTunedResult ct = run_compare_tuned(setup, opt);
+  const std::vector<ControllerRun>& runs = ct.runs;
+  const std::vector<TuneJobResult>& tunes = ct.tunes;
   std::string result_line;  // the line under the table, also in the report
   auto write_report = [&] {
     if (report_dir.empty()) return;
@@ -288,19 +297,6 @@ int cmd_compare_tuned(const std::string& problem_path, const std::string& scenar
     if (!result_line.empty()) in.result_lines.push_back(result_line);
     write_cli_report(report::run_report(in), report_dir, as_json);
   };
-  for (ControllerType t : {ControllerType::npd, ControllerType::pdsmc, ControllerType::npdsmc}) {
-    if (!as_json) fmt::print(stderr, "tuning {} ...\n", display_name(t));
-    TuneJobOptions job = read_tune_job_options(setup, config);
-    job.controller = t;
-    job.budget = budget;
-    job.threads = threads;
-    job.seed = seed;
-    TuneJobResult tr = run_tune_job_cli(setup, job);
-    ControllerRun r{display_name(t), t, "(tuned)", tr.summary.best, {}, {}};
-    r.result = simulate(setup.model, setup.trajectory, t, tr.summary.best, sc, sim_opt);
-    runs.push_back(std::move(r));
-    tunes.push_back(std::move(tr));
-  }
   if (!cli_cluster().leader()) return 0;  // an MPI worker: the tunes are done, rank 0 prints and writes
   if (as_json) {
     std::vector<TuneSummary> summaries;
@@ -322,10 +318,9 @@ int cmd_compare_tuned(const std::string& problem_path, const std::string& scenar
                tunes[i].summary.evaluations, tunes[i].summary.feasible ? "feasible" : "NO feasible set found",
                setup.problem.scenarios.size(), tunes[i].summary.best_result.cost);
   print_metrics_table(runs);
-  const double n = runs[2].result.metrics.rmse;
-  result_line = fmt::format(
-      "NPD-SMC changes RMSE by {:+.1f}% vs NPD and {:+.1f}% vs PD-SMC (positive = NPD-SMC better)",
-      improvement_percent(n, runs[0].result.metrics.rmse), improvement_percent(n, runs[1].result.metrics.rmse));
+  result_line =
+      fmt::format("NPD-SMC changes RMSE by {:+.1f}% vs NPD and {:+.1f}% vs PD-SMC (positive = NPD-SMC better)",
+                  ct.improvement_vs_npd, ct.improvement_vs_pdsmc);
   fmt::print("{}\n", result_line);
   write_report();
   return 0;
