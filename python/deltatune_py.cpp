@@ -25,6 +25,7 @@
 #include <deltatune/sim/sample_statistics.hpp>
 #include <deltatune/theorem/certify.hpp>
 #include <deltatune/verdict/verdict.hpp>
+#include <deltatune/fit/fit_job.hpp>
 #include <deltatune/theorem/margins_job.hpp>
 #include <deltatune/tune/tune_job.hpp>
 
@@ -631,18 +632,19 @@ FitOptions fit_options(const PyProblem& p, const std::string& identify, double q
 }
 
 PyFitResult fit_py(const py::object& log, const PyProblem& p, const std::string& identify, double quantile, int window,
-                   int order, const std::string& loss, const std::string& torque_hold, const std::string& periodic) {
-  FitOptions o = fit_options(p, identify, quantile, window, order, loss, torque_hold, periodic);
-  LogReadOptions lo;  // the command line's physical ranges
-  lo.gear_ratio = p.pb().robot.gear_ratio;
-  lo.min_samples = static_cast<std::size_t>(window);
-  lo.max_abs_tau = 2.0 * p.pb().plant.torque_limit;
-  lo.max_abs_qdot = p.pb().sim.max_joint_speed;
+                   int order, const std::string& loss, const std::string& torque_hold, const std::string& periodic,
+                   double safety, bool resample, bool exclude_glitches) {
+  FitJobOptions jo;  // as `fit` builds them: the job reads the log with the problem's ranges and puts V_m's margin on
+  jo.fit = fit_options(p, identify, quantile, window, order, loss, torque_hold, periodic);
+  jo.safety = safety;
+  jo.resample = resample;
+  jo.exclude_glitches = exclude_glitches;
   const bool is_dict = py::isinstance<py::dict>(log);
-  const std::string text = is_dict ? log_text(log.cast<py::dict>()) : std::string();
-  const std::string path = is_dict ? std::string("log") : py::str(log).cast<std::string>();
+  if (is_dict) jo.log_text = log_text(log.cast<py::dict>());
+  jo.log = is_dict ? std::string("log") : py::str(log).cast<std::string>();
+  if (std::string err; !jo.IsValid(&err)) throw InputError(err);
   Interrupt irq;
-  o.progress = [&irq](const FitProgress&) {
+  jo.fit.progress = [&irq](const FitProgress&) {
     irq.check(py::object());  // no callback: the signal check only
     return !irq.stop.load();
   };
@@ -650,9 +652,8 @@ PyFitResult fit_py(const py::object& log, const PyProblem& p, const std::string&
   PyFitResult r{{}, p.pb().path, {p.pb().path, torque_hold, periodic, ""}};
   {
     py::gil_scoped_release nogil;
-    const LogData data = is_dict ? parse_log(text, path, lo) : read_log(path, lo);
     try {
-      r.summary = fit_log(data, DeltaModel(p.pb().robot), o);
+      r.summary = run_fit_job(*p.setup, jo);
     } catch (const FitInterrupted&) {
       interrupted = true;
     }
@@ -683,7 +684,8 @@ void bind_fit(py::module_& m) {
   const FitOptions d;
   m.def("fit", &fit_py, py::arg("log"), py::arg("problem"), py::arg("identify") = "all", py::arg("quantile") = 0.999,
         py::arg("window") = d.filter.window, py::arg("order") = d.filter.order, py::arg("loss") = "huber",
-        py::arg("torque_hold") = "zoh", py::arg("periodic") = "auto",
+        py::arg("torque_hold") = "zoh", py::arg("periodic") = "auto", py::arg("safety") = kFitVmSafety,
+        py::arg("resample") = false, py::arg("exclude_glitches") = false,
         "Fits a log: a CSV path (as `fit` reads it) or a dict of SI arrays t (n,), q, and optionally tau, dq, qd "
         "(n, 3). Ctrl-C raises KeyboardInterrupt.");
 }

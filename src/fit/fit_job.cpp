@@ -68,7 +68,7 @@ LogData read_fit_log(const FitJobOptions& o, const ProblemSetup& setup) {
   lo.max_abs_tau = 2.0 * pb.plant.torque_limit;
   lo.max_abs_qdot = pb.sim.max_joint_speed;
   if (o.resample) lo.max_jitter = std::numeric_limits<double>::infinity();
-  LogData log = read_log(o.log, lo);
+  LogData log = o.log_text ? parse_log(*o.log_text, o.log, lo) : read_log(o.log, lo);
   if (o.resample && log.jitter > 1e-6) log = resample_log(log, o.fit.torque_hold);
   screen_glitches(log, o, pb, setup.model);
   return log;

@@ -324,4 +324,4 @@ def test_readme_example_runs_and_prints_the_cli_numbers(tmp_path):
     table = cli("simulate", PROBLEM, "--gains", str(tmp_path / "cli.yaml"))[0]
     row = next(line for line in table.splitlines() if line.startswith("NPD-SMC")).split()
     rmse, max_err, peak = row[4], row[5], row[6]
-    assert second == f"RMSE {rmse} m, max error {max_err} m, peak torque {peak} N m"
+    assert second == f"RMSE {rmse} mm, max error {max_err} mm, peak torque {peak} N m"

@@ -21,7 +21,8 @@ namespace deltatune {
 inline constexpr double kFitVmSafety = 1.2;
 
 struct FitJobOptions {
-  std::string log;                 ///< the log file (fit/log.hpp's format)
+  std::string log;                 ///< the log file (fit/log.hpp's format), or the name messages give log_text
+  std::optional<std::string> log_text;  ///< the log's content, when it is not read from the file `log`
   FitOptions fit;                  ///< the fit's options, torque_limit and coulomb_velocity included
   std::optional<double> window_s;  ///< the filter window [s], rounded to an odd number of samples at the log's period
   bool resample = false;           ///< a log with dropped samples or jitter onto its median period
