@@ -202,3 +202,30 @@ TEST_CASE("verdict: the default tune explains its start and says why its spec fa
   CHECK(bad.err_lines() == 1);
   CHECK_THAT(bad.err, Contains("--falsify-budget: needs --simulate"));
 }
+
+TEST_CASE("verdict: compare gives each gain set certify's verdict, on every shipped set of one law", "[verdict][cli]") {
+  const std::string pb = data_path("problems/paper-case1.yaml");
+  const std::vector<std::string> files{"configs/tuned-paper-case1.yaml", "configs/paper-npdsmc.yaml",
+                                       "configs/tuned-paper-case2.yaml"};
+  std::vector<std::string> args{"compare", pb, "--json"};
+  for (const auto& f : files) {
+    args.push_back("--gains");
+    args.push_back(data_path(f));
+  }
+  const CliResult c = run_cli(args);
+  REQUIRE(c.exit_code == 0);
+  const json cj = parse(c);
+  REQUIRE(cj["controllers"].size() == files.size());
+  bool some_hold = false, some_fail = false;
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    const CliResult r = run_cli({"certify", pb, "--gains", data_path(files[i]), "--json"});
+    const json rj = parse(r);
+    INFO(files[i]);
+    CHECK(cj["controllers"][i]["verdict"] == rj["verdict"]);  // the same object, part by part
+    CHECK(cj["controllers"][i]["verdict_text"] == rj["verdict_text"]);
+    CHECK(r.exit_code == (rj["verdict"]["holds"].get<bool>() ? 0 : 1));
+    (rj["verdict"]["holds"].get<bool>() ? some_hold : some_fail) = true;
+  }
+  CHECK(some_hold);  // the shipped tuned set holds on its problem, the paper's set misses the margins
+  CHECK(some_fail);
+}

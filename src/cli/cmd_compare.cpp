@@ -4,11 +4,13 @@
 
 #include <algorithm>
 #include <array>
+#include <deltatune/base/escape.hpp>
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/report/reports.hpp>
 #include <deltatune/report/tables.hpp>
 #include <deltatune/sim/compare.hpp>
 #include <deltatune/tune/compare_tuned.hpp>
+#include <deltatune/verdict/verdict.hpp>
 #include <memory>
 
 #include "cli_common.hpp"
@@ -151,8 +153,8 @@ int cmd_compare_readings(const std::string& problem_path, const std::string& sce
 struct CompareArgs {
   std::string problem, scenario, npd, pdsmc, npdsmc, config;
   std::vector<std::string> gains, labels;  ///< --gains FILE and --label NAME, repeated
-  bool json = false, tuned = false, readings = false;
-  long budget = 0;
+  bool json = false, tuned = false, readings = false, simulate = false;
+  long budget = 0, falsify_budget = 0;
   int threads = 1;
   std::uint64_t seed = 1;
   ReportFlag report;
@@ -213,6 +215,12 @@ int cmd_compare(const CompareArgs& a) {
   const Scenario& sc = scenario_name.empty() ? setup.problem.scenarios.front() : setup.problem.scenario(scenario_name);
   const CompareResult cr = run_compare(setup, opt);
   const std::vector<ControllerRun>& runs = cr.runs;
+  VerdictOptions vo;  // as certify: the theorem and the margins; --simulate and --falsify-budget add the rest
+  vo.explain = false;
+  vo.certify.simulate = a.simulate;
+  vo.falsify_budget = a.falsify_budget;
+  if (std::string why; !vo.IsValid(&why)) throw InputError("compare: " + why);
+  const std::vector<VerdictResult> verdicts = judge_each(setup, opt.sets, vo);
   const std::string result_line = compare_result_line(cr, setup.problem);  // also in the report
   auto write_report = [&] {
     if (report_dir.empty()) return;
@@ -232,11 +240,12 @@ int cmd_compare(const CompareArgs& a) {
     for (const auto& r : runs)
       in.notes.push_back(fmt::format("{} feedforward: {}", r.label, feedforward_line(r.feedforward)));
     if (!result_line.empty()) in.result_lines.push_back(result_line);
+    for (const VerdictResult& v : verdicts) in.verdicts.push_back(verdict_line(v));
     write_cli_report(report::run_report(in), report_dir, as_json);
   };
 
   if (as_json) {
-    const json j = compare_json(setup.problem.name, sc.name, runs);
+    const json j = compare_json(setup.problem.name, sc.name, runs, &verdicts);
     fmt::print("{}\n", j.dump(2));
     write_report();
     return 0;
@@ -253,6 +262,8 @@ int cmd_compare(const CompareArgs& a) {
     fmt::print("  {:<{}} gains {}; feedforward: {}\n", r.label, width, r.gains_path, feedforward_line(r.feedforward));
   print_metrics_table(runs);
   if (!result_line.empty()) fmt::print("{}\n", result_line);
+  for (std::size_t i = 0; i < runs.size(); ++i)
+    fmt::print("  {:<{}} verdict: {}\n", runs[i].label, width, printable_label(verdict_line(verdicts[i])));
   write_report();
   return 0;
 }
@@ -341,6 +352,10 @@ const bool registered = register_command(11, [](CLI::App& app, Commands& cmds) {
                   "Label of each --gains set, repeated in the same order (default: the law, or the file name when "
                   "two sets share a law)");
   cmp->add_flag("--json", a->json, "Print JSON");
+  cmp->add_flag("--simulate", a->simulate,
+                "Each set's verdict as certify --simulate gives it (the assumptions, the delay sweep and the spec)");
+  cmp->add_option("--falsify-budget", a->falsify_budget,
+                  "With --simulate: evaluations of each set's search of the uncertainty set (the spec part)");
   cmp->add_flag("--tuned", a->tuned, "Tune each law first (same config, budget and seed) and compare the tuned gains");
   cmp->add_flag(
       "--readings", a->readings,

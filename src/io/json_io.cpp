@@ -708,9 +708,12 @@ Json simulate_json(const SimulateJsonCommand& command, const Scenario& scenario,
               {"metrics", metrics_json(result.metrics)}};
 }
 
-Json compare_json(const std::string& problem, const std::string& scenario, const std::vector<ControllerRun>& runs) {
+Json compare_json(const std::string& problem, const std::string& scenario, const std::vector<ControllerRun>& runs,
+                  const std::vector<VerdictResult>* verdicts) {
+  DELTATUNE_DEMAND(!verdicts || verdicts->size() == runs.size(), "one verdict per run");
   Json j{{"problem", problem}, {"scenario", scenario}, {"controllers", Json::array()}};
-  for (const auto& r : runs) {
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    const ControllerRun& r = runs[i];
     const Metrics& m = r.result.metrics;
     j["controllers"].push_back({{"name", to_string(r.type)},
                                 {"label", r.label},
@@ -724,6 +727,10 @@ Json compare_json(const std::string& problem, const std::string& scenario, const
                                 {"peak_torque", m.peak_torque},
                                 {"rms_torque", m.rms_torque},
                                 {"chattering", m.chattering}});
+    if (verdicts) {
+      j["controllers"].back()["verdict"] = verdict_json((*verdicts)[i].verdict);
+      j["controllers"].back()["verdict_text"] = verdict_line((*verdicts)[i]);
+    }
   }
   return j;
 }

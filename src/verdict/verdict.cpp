@@ -359,4 +359,16 @@ std::string verdict_line(const VerdictResult& r) {
   return s;
 }
 
+std::vector<VerdictResult> judge_each(const ProblemSetup& setup,
+                                      const std::vector<std::pair<ControllerType, GainsFile>>& sets,
+                                      const VerdictOptions& options) {
+  std::vector<VerdictResult> out;
+  for (const auto& [type, gf] : sets) {
+    VerdictOptions o = options;
+    o.certify.controller = type;
+    out.push_back(judge(setup, gf, o));
+  }
+  return out;
+}
+
 }  // namespace deltatune

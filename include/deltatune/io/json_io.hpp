@@ -156,7 +156,9 @@ Json simulate_json(const SimulateJsonCommand& command, const Scenario& scenario,
                    const Feedforward& ff, const SimOptions& options, const SimResult& result, double duration);
 
 /// `compare --json`: the metrics of each law's run (with the paper's or the given gains).
-Json compare_json(const std::string& problem, const std::string& scenario, const std::vector<ControllerRun>& runs);
+/// With `verdicts` (one per run, judge_each()): each controller's "verdict" (verdict_json) and "verdict_text".
+Json compare_json(const std::string& problem, const std::string& scenario, const std::vector<ControllerRun>& runs,
+                  const std::vector<VerdictResult>* verdicts = nullptr);
 /// `compare --tuned --json`: each law's run with its tuned gains, and how its tune went (tunes[i] for runs[i]).
 Json compare_tuned_json(const std::string& problem, const std::string& scenario, std::uint64_t seed,
                         const std::vector<ControllerRun>& runs, const std::vector<TuneSummary>& tunes);

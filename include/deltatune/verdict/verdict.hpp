@@ -116,4 +116,9 @@ Verdict assemble_verdict(const CertifyResult& r, const SpecEvidence& spec, const
 /// what checks them.
 std::string verdict_line(const VerdictResult& r);
 
+/// The verdict of each gain set on one problem (`compare`): judge() with `options`, the law of each set its own.
+std::vector<VerdictResult> judge_each(const ProblemSetup& setup,
+                                      const std::vector<std::pair<ControllerType, GainsFile>>& sets,
+                                      const VerdictOptions& options);
+
 }  // namespace deltatune
