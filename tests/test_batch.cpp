@@ -40,12 +40,31 @@ std::vector<Scenario> scenario_zoo(const Problem& pb) {
     z.push_back(s);
   };
   add("friction", [](PlantSpec& p) { p.viscous = Vec3(0.02, 0.01, 0.03); p.coulomb = Vec3(0.05, 0.0, 0.08); });
-  add("step", [](PlantSpec& p) { p.disturbance.kind = DisturbanceKind::step; p.disturbance.amplitude = Vec3(0.3, -0.2, 0.1); p.disturbance.start = 0.1; });
-  add("sine", [](PlantSpec& p) { p.disturbance.kind = DisturbanceKind::sine; p.disturbance.amplitude = Vec3::Constant(0.2); p.disturbance.frequency = 3; p.disturbance.phase = 0.4; });
-  add("noise", [](PlantSpec& p) { p.disturbance.kind = DisturbanceKind::noise; p.disturbance.amplitude = Vec3::Constant(0.1); p.disturbance.seed = 7; });
+  add("step", [](PlantSpec& p) {
+    p.disturbance.kind = DisturbanceKind::step;
+    p.disturbance.amplitude = Vec3(0.3, -0.2, 0.1);
+    p.disturbance.start = 0.1;
+  });
+  add("sine", [](PlantSpec& p) {
+    p.disturbance.kind = DisturbanceKind::sine;
+    p.disturbance.amplitude = Vec3::Constant(0.2);
+    p.disturbance.frequency = 3;
+    p.disturbance.phase = 0.4;
+  });
+  add("noise", [](PlantSpec& p) {
+    p.disturbance.kind = DisturbanceKind::noise;
+    p.disturbance.amplitude = Vec3::Constant(0.1);
+    p.disturbance.seed = 7;
+  });
   add("encoder", [](PlantSpec& p) { p.encoder_counts = 2048; });
   add("delay 3 measurement", [](PlantSpec& p) { p.delay_steps = 3; p.delay_kind = DelayKind::measurement; });
-  add("masses", [](PlantSpec& p) { p.payload = 0.2; p.plate_mass_scale = 1.3; p.arm_mass_scale = 0.8; p.forearm_mass_scale = 1.2; p.motor_inertia_scale = 1.5; });
+  add("masses", [](PlantSpec& p) {
+    p.payload = 0.2;
+    p.plate_mass_scale = 1.3;
+    p.arm_mass_scale = 0.8;
+    p.forearm_mass_scale = 1.2;
+    p.motor_inertia_scale = 1.5;
+  });
   add("saturating", [](PlantSpec& p) { p.torque_limit = 0.6; });
   add("diverging", [](PlantSpec& p) { p.delay_steps = 12; p.torque_limit = 50; });
   add("far start", [](PlantSpec& p) { p.initial_error = Vec3(0.5, 0.5, 0.5); p.delay_steps = 0; });
@@ -77,10 +96,20 @@ void require_same_run(const SimResult& lane, const SimResult& ref, const std::st
   REQUIRE(same_bits(lane.end_time, ref.end_time));
   const Metrics& a = lane.metrics;
   const Metrics& b = ref.metrics;
-  const double pa[] = {a.rmse_x, a.rmse_y, a.rmse_z, a.rmse, a.max_error, a.max_settled_error, a.rms_torque, a.peak_torque,
-                       a.chattering, a.saturated_fraction, a.max_qdot_norm, a.max_d_norm, a.final_error};
-  const double pb[] = {b.rmse_x, b.rmse_y, b.rmse_z, b.rmse, b.max_error, b.max_settled_error, b.rms_torque, b.peak_torque,
-                       b.chattering, b.saturated_fraction, b.max_qdot_norm, b.max_d_norm, b.final_error};
+  const double pa[] = {a.rmse_x,        a.rmse_y,
+                       a.rmse_z,        a.rmse,
+                       a.max_error,     a.max_settled_error,
+                       a.rms_torque,    a.peak_torque,
+                       a.chattering,    a.saturated_fraction,
+                       a.max_qdot_norm, a.max_d_norm,
+                       a.final_error};
+  const double pb[] = {b.rmse_x,        b.rmse_y,
+                       b.rmse_z,        b.rmse,
+                       b.max_error,     b.max_settled_error,
+                       b.rms_torque,    b.peak_torque,
+                       b.chattering,    b.saturated_fraction,
+                       b.max_qdot_norm, b.max_d_norm,
+                       b.final_error};
   for (std::size_t i = 0; i < std::size(pa); ++i) {
     INFO("metric " << i << ": " << fmt::format("{:.17g} vs {:.17g}", pa[i], pb[i]));
     REQUIRE(same_bits(pa[i], pb[i]));
@@ -91,8 +120,17 @@ void require_same_run(const SimResult& lane, const SimResult& ref, const std::st
   const Trace& y = *ref.trace;
   INFO("worst relative position difference " << worst_position_difference(x, y));
   REQUIRE(x.t == y.t);
-  for (auto [u, v] : {std::pair{&x.x_d, &y.x_d}, {&x.x, &y.x}, {&x.q_d, &y.q_d}, {&x.qdot_d, &y.qdot_d}, {&x.qddot_d, &y.qddot_d},
-                      {&x.q, &y.q}, {&x.qdot, &y.qdot}, {&x.tau, &y.tau}, {&x.d, &y.d}, {&x.s, &y.s}, {&x.tau_ff, &y.tau_ff}}) {
+  for (auto [u, v] : {std::pair{&x.x_d, &y.x_d},
+                      {&x.x, &y.x},
+                      {&x.q_d, &y.q_d},
+                      {&x.qdot_d, &y.qdot_d},
+                      {&x.qddot_d, &y.qddot_d},
+                      {&x.q, &y.q},
+                      {&x.qdot, &y.qdot},
+                      {&x.tau, &y.tau},
+                      {&x.d, &y.d},
+                      {&x.s, &y.s},
+                      {&x.tau_ff, &y.tau_ff}}) {
     REQUIRE(u->size() == v->size());
     std::size_t first_difference = u->size();  // one check per column: the first sample that differs in any bit
     for (std::size_t k = 0; k < u->size() && first_difference == u->size(); ++k)
@@ -130,8 +168,9 @@ Outcomes check_zoo(const ProblemSetup& s, const std::vector<Scenario>& zoo, Cont
 
 }  // namespace
 
-TEST_CASE("Every lane of a batch equals simulate() bit for bit, trace included, for every integrator and sub-step count",
-          "[sim][batch]") {
+TEST_CASE(
+    "Every lane of a batch equals simulate() bit for bit, trace included, for every integrator and sub-step count",
+    "[sim][batch]") {
   const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
   const std::vector<Scenario> zoo = scenario_zoo(s.problem);
   INFO("batch kernels run " << batch_target() << " with " << batch_lanes(8) << " lanes");
@@ -159,7 +198,8 @@ TEST_CASE("Every lane equals simulate() for each law, sgn and boundary layer, wi
     for (Switching sw : {Switching::sgn, Switching::sat}) {
       SimOptions opt = s.problem.sim;
       opt.record_trace = type == ControllerType::npdsmc;
-      check_zoo(s, zoo, type, test_gains(sw), opt, fmt::format("{} {}", to_string(type), sw == Switching::sat ? "sat" : "sgn"));
+      check_zoo(s, zoo, type, test_gains(sw), opt,
+                fmt::format("{} {}", to_string(type), sw == Switching::sat ? "sat" : "sgn"));
     }
   SimOptions ff = s.problem.sim;
   ff.feedforward.kind = FeedforwardKind::inverse_dynamics;
@@ -178,7 +218,8 @@ TEST_CASE("Every lane equals simulate() for each law, sgn and boundary layer, wi
     }
   SimOptions traced = s.problem.sim;
   traced.record_trace = true;
-  check_zoo(s, sensors, ControllerType::npdsmc, test_gains(Switching::sat), traced, "encoders and friction on most lanes");
+  check_zoo(s, sensors, ControllerType::npdsmc, test_gains(Switching::sat), traced,
+            "encoders and friction on most lanes");
   SimOptions no_d = s.problem.sim;
   no_d.compute_disturbance = false;
   check_zoo(s, zoo, ControllerType::npdsmc, test_gains(Switching::sgn), no_d, "without d(t)");
@@ -190,7 +231,8 @@ TEST_CASE("A batch of any size gives the same runs: one scenario, a partial batc
   SimOptions opt = s.problem.sim;
   std::vector<const Scenario*> all;
   for (const Scenario& sc : zoo) all.push_back(&sc);
-  const std::vector<SimResult> ref = simulate_batch(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), all, opt, 1);
+  const std::vector<SimResult> ref =
+      simulate_batch(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), all, opt, 1);
   for (std::size_t n : {std::size_t{1}, std::size_t{3}, all.size()}) {
     const std::vector<const Scenario*> some(all.end() - n, all.end());
     const auto b = simulate_batch(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), some, opt);
@@ -198,8 +240,9 @@ TEST_CASE("A batch of any size gives the same runs: one scenario, a partial batc
     for (std::size_t i = 0; i < n; ++i) require_same_run(b[i], ref[all.size() - n + i], fmt::format("{} scenarios", n));
   }
   CHECK(simulate_batch(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), {}, opt).empty());
-  CHECK_THROWS_WITH(simulate_batch(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), all, opt, 3),
-                    Catch::Contains("width must be 1, 4 or 8"));
+  CHECK_THROWS_WITH(
+      simulate_batch(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), all, opt, 3),
+      Catch::Contains("width must be 1, 4 or 8"));
 }
 
 TEST_CASE("The batch kernels report their lanes and instruction set", "[sim][batch]") {
@@ -319,7 +362,8 @@ std::vector<Gains> mixed_gain_sets() {
   for (const auto& [sw, c] : {std::pair{Switching::sat, std::array{0.01, 0.2, 120.0, 450.0, 1.5, 7.0}},
                               std::pair{Switching::sgn, std::array{0.0005, 0.02, 150.0, 300.0, 2.5, 5.0}}}) {
     g = test_gains(sw);
-    std::tie(g.delta_1, g.delta_2, g.K_pmin, g.K_pmax, g.K_dmin, g.K_dmax) = std::tuple{c[0], c[1], c[2], c[3], c[4], c[5]};
+    std::tie(g.delta_1, g.delta_2, g.K_pmin, g.K_pmax, g.K_dmin, g.K_dmax) =
+        std::tuple{c[0], c[1], c[2], c[3], c[4], c[5]};
     sets.push_back(g);
   }
   return sets;
@@ -344,8 +388,9 @@ void check_mixed_gains(const ProblemSetup& s, const std::vector<Scenario>& zoo, 
       const std::vector<SimResult> batch = simulate_batch(s.model, s.trajectory, type, gains, scenarios, opt, width);
       REQUIRE(batch.size() == ref.size());
       for (std::size_t i = 0; i < ref.size(); ++i)
-        require_same_run(batch[i], ref[i], fmt::format("{}: {}, width {}, run {} ({}, gain set {})", what, to_string(type),
-                                                       width, i, scenarios[i]->name, (gains[i] - sets.data())));
+        require_same_run(batch[i], ref[i],
+                         fmt::format("{}: {}, width {}, run {} ({}, gain set {})", what, to_string(type), width, i,
+                                     scenarios[i]->name, (gains[i] - sets.data())));
     }
   }
 }
@@ -359,8 +404,9 @@ TEST_CASE("A batch of several candidates' runs: every lane equals simulate() wit
   const std::vector<Gains> sets = mixed_gain_sets();
   SimOptions opt = s.problem.sim;
   opt.record_trace = true;
-  check_mixed_gains(s, zoo, sets, {ControllerType::pd, ControllerType::npd, ControllerType::pdsmc, ControllerType::npdsmc},
-                    opt, "mixed gain sets");
+  check_mixed_gains(s, zoo, sets,
+                    {ControllerType::pd, ControllerType::npd, ControllerType::pdsmc, ControllerType::npdsmc}, opt,
+                    "mixed gain sets");
   // Every lane's gain functions constant (alpha = 1), with different constants: the kernel's all-constant path.
   std::vector<Gains> constant;
   for (int i = 0; i < 4; ++i) {
@@ -422,7 +468,8 @@ TEST_CASE("The C library's tanh is exactly +-1 from |x| = 19.5 on (the batch ski
   // 1 - 2 / (expm1(2|x|) + 2) is within half an ulp of 1 for |x| > 18.7; 19.5 leaves a margin. Every double of
   // [19.5, 19.5 + 2e-10], a dense random sample up to 50, and the large and infinite values.
   long not_one = 0, n = 0;
-  for (double x = 19.5; x < 19.5 + 2e-10; x = std::nextafter(x, 100.0), ++n) not_one += std::tanh(x) != 1.0 || std::tanh(-x) != -1.0;
+  for (double x = 19.5; x < 19.5 + 2e-10; x = std::nextafter(x, 100.0), ++n)
+    not_one += std::tanh(x) != 1.0 || std::tanh(-x) != -1.0;
   std::mt19937_64 rng(17);
   std::uniform_real_distribution<double> u(19.5, 50.0);
   for (int i = 0; i < 200000; ++i, ++n) {
@@ -558,7 +605,8 @@ TEST_CASE("Every instruction set's kernel gives simulate()'s runs: the dispatch 
     for (Scenario& sc : friction) sc.plant.coulomb = Vec3(0.05, 0.02, 0.08);
     SimOptions traced = s.problem.sim;
     traced.record_trace = true;
-    check_zoo(s, friction, ControllerType::npdsmc, test_gains(Switching::sat), traced, targets[i] + " friction everywhere");
+    check_zoo(s, friction, ControllerType::npdsmc, test_gains(Switching::sat), traced,
+              targets[i] + " friction everywhere");
     // One lane with friction (its joints' tanh packed into one vector of the copy inside an evaluation), the
     // problem's own friction scenario among nominal lanes.
     const Scenario& own = s.problem.scenario("friction");

@@ -48,7 +48,8 @@ std::string slow_problem() {
          "plant: {torque_limit: 20}\n"
          "trajectory:\n  start: [0.0, 0.0, -0.37]\n  v_max: 1.0\n  a_max: 0.5\n  hold_end: 0.3\n"
          "  segments:\n    - {type: line, to: [0.02, 0.0, -0.38]}\n"
-         "scenarios:\n  - name: nominal\n  - name: step\n    plant: {disturbance: {kind: step, amplitude: 0.3, start: 0.1}}\n";
+         "scenarios:\n  - name: nominal\n  - name: step\n    plant: {disturbance: {kind: step, amplitude: 0.3, start: "
+         "0.1}}\n";
 }
 
 // SI gains that meet (15)-(17) on the slow problem with l_d up to ~1 N m and V_m = 5 rad/s (margins ~1 N m, ~98,
@@ -82,12 +83,32 @@ void expect_input_error(const std::vector<std::string>& args, const std::vector<
 }  // namespace
 
 TEST_CASE("certify reports every term, bound source and a verdict, and exits 1 without l_d", "[certify]") {
-  const CliResult r = run_cli({"certify", data_path("problems/paper-case1.yaml"), "--gains", data_path("configs/paper-npdsmc.yaml")});
+  const CliResult r =
+      run_cli({"certify", data_path("problems/paper-case1.yaml"), "--gains", data_path("configs/paper-npdsmc.yaml")});
   INFO(r.describe());
   CHECK(r.exit_code == 1);
-  for (const char* s : {"(15)", "(16)", "(17)", "alpha_traj beta_2", "K_c V_m^2", "lambda beta_2 V_m", "K_G", "2 lambda mu",
-                        "2 lambda^2 mu", "lambda K_dmax", "2 mu", "margin", "HOLDS", "NOT CHECKABLE", "VERDICT: NOT CERTIFIED",
-                        "estimated", "kg m^2/rad", "N m s/rad", "rad/s^2", "K_pmin", "68.7549 N m/rad", "continuous time",
+  for (const char* s : {"(15)",
+                        "(16)",
+                        "(17)",
+                        "alpha_traj beta_2",
+                        "K_c V_m^2",
+                        "lambda beta_2 V_m",
+                        "K_G",
+                        "2 lambda mu",
+                        "2 lambda^2 mu",
+                        "lambda K_dmax",
+                        "2 mu",
+                        "margin",
+                        "HOLDS",
+                        "NOT CHECKABLE",
+                        "VERDICT: NOT CERTIFIED",
+                        "estimated",
+                        "kg m^2/rad",
+                        "N m s/rad",
+                        "rad/s^2",
+                        "K_pmin",
+                        "68.7549 N m/rad",
+                        "continuous time",
                         "||qdot|| <= V_m"})
     CHECK_THAT(r.out, Contains(s));
   CHECK(r.out.find("nan") == std::string::npos);
@@ -98,8 +119,9 @@ TEST_CASE("certify reports every term, bound source and a verdict, and exits 1 w
 TEST_CASE("certify --json has the documented top-level keys and consistent inequality entries", "[certify]") {
   TempDir dir;
   const std::string out = dir.file("cert.json");
-  const CliResult r = run_cli({"certify", data_path("problems/paper-case1.yaml"), "--gains", data_path("configs/paper-npdsmc.yaml"),
-                               "--ld", "0.4", "--simulate", "--json", "--out", out});
+  const CliResult r =
+      run_cli({"certify", data_path("problems/paper-case1.yaml"), "--gains", data_path("configs/paper-npdsmc.yaml"),
+               "--ld", "0.4", "--simulate", "--json", "--out", out});
   const json j = parse(r);
   CHECK(r.exit_code == (j["holds"].get<bool>() ? 0 : 1));
   for (const char* k : {"inequalities", "bounds", "gains_si", "assumptions", "holds", "verdict", "notes", "region"})
@@ -121,7 +143,8 @@ TEST_CASE("certify --json has the documented top-level keys and consistent inequ
   CHECK(j["assumptions"]["assumption_1_holds"].get<bool>());
   CHECK_FALSE(j["assumptions"]["assumption_2_holds"].get<bool>());
   {
-    // (15) recomputed from the reported bounds and gains: H < alpha_traj beta_2 + K_c V_m^2 + lambda beta_2 V_m + K_G + l_d.
+    // (15) recomputed from the reported bounds and gains: H < alpha_traj beta_2 + K_c V_m^2 + lambda beta_2 V_m + K_G +
+    // l_d.
     const json& bd = j["bounds"];
     auto v = [&](const char* k) { return bd[k]["value"].get<double>(); };
     const double H = j["gains_si"]["H"].get<double>(), lam = j["gains_si"]["lambda"].get<double>();
@@ -219,12 +242,13 @@ TEST_CASE("Gains written in joint degrees and the same gains in SI get the same 
   // The SI copy, written by hand from the docs/design.md §5 conversion with s_e = 180/pi (joint degrees), s_o = 1.
   const double s = 180.0 / M_PI;
   const std::string si = dir.write(
-      "si.yaml", fmt::format("controller: npdsmc\nunits: {{position: joint_rad, torque: joint_Nm}}\n"
-                             "gains: {{K_p0: {:.17g}, K_d0: {:.17g}, K_pmin: {:.17g}, K_pmax: {:.17g}, K_dmin: {:.17g}, "
-                             "K_dmax: {:.17g}, lambda: 0.5, alpha_1: 0.4, alpha_2: 0.6, delta_1: {:.17g}, delta_2: {:.17g}, "
-                             "H: 2.0}}\n",
-                             2.2 * std::pow(s, 0.4), 0.5 * std::pow(s, 0.6), 1.2 * s, 3.0 * s, 0.3 * s, 0.7 * s, 0.2 / s,
-                             0.7 / s));
+      "si.yaml",
+      fmt::format("controller: npdsmc\nunits: {{position: joint_rad, torque: joint_Nm}}\n"
+                  "gains: {{K_p0: {:.17g}, K_d0: {:.17g}, K_pmin: {:.17g}, K_pmax: {:.17g}, K_dmin: {:.17g}, "
+                  "K_dmax: {:.17g}, lambda: 0.5, alpha_1: 0.4, alpha_2: 0.6, delta_1: {:.17g}, delta_2: {:.17g}, "
+                  "H: 2.0}}\n",
+                  2.2 * std::pow(s, 0.4), 0.5 * std::pow(s, 0.6), 1.2 * s, 3.0 * s, 0.3 * s, 0.7 * s, 0.2 / s,
+                  0.7 / s));
   for (const char* ld : {"0", "0.4"}) {
     const json a = parse(run_cli({"certify", pb, "--gains", deg, "--ld", ld, "--json"}));
     const json b = parse(run_cli({"certify", pb, "--gains", si, "--ld", ld, "--json"}));
@@ -246,20 +270,23 @@ TEST_CASE("bounds prints every constant with unit, source and method, and --out 
   const CliResult r = run_cli({"bounds", pb, "--gains", data_path("configs/paper-npdsmc.yaml"), "--out", out});
   INFO(r.describe());
   CHECK(r.exit_code == 0);
-  for (const char* s : {"beta_1", "beta_2", "K_c", "K_G", "V_m", "mu", "l_d", "alpha_traj", "kg m^2", "LN_BOBYQA", "estimated",
-                        "q = ("})
+  for (const char* s : {"beta_1", "beta_2", "K_c", "K_G", "V_m", "mu", "l_d", "alpha_traj", "kg m^2", "LN_BOBYQA",
+                        "estimated", "q = ("})
     CHECK_THAT(r.out, Contains(s));
   REQUIRE(std::filesystem::exists(out));
   CHECK_THAT(read_text(out), Contains("kind: deltatune-bounds"));
   // certify with the written file and the same estimates: identical verdict and margins.
-  const json a = parse(run_cli({"certify", pb, "--gains", data_path("configs/paper-npdsmc.yaml"), "--ld", "0", "--json"}));
-  const json b = parse(run_cli({"certify", pb, "--gains", data_path("configs/paper-npdsmc.yaml"), "--ld", "0", "--bounds", out,
-                                "--json"}));
+  const json a =
+      parse(run_cli({"certify", pb, "--gains", data_path("configs/paper-npdsmc.yaml"), "--ld", "0", "--json"}));
+  const json b = parse(run_cli(
+      {"certify", pb, "--gains", data_path("configs/paper-npdsmc.yaml"), "--ld", "0", "--bounds", out, "--json"}));
   for (int i = 0; i < 3; ++i)  // the file stores 17 significant digits
-    CHECK(a["inequalities"][i]["margin"].get<double>() == Approx(b["inequalities"][i]["margin"].get<double>()).epsilon(1e-12));
+    CHECK(a["inequalities"][i]["margin"].get<double>() ==
+          Approx(b["inequalities"][i]["margin"].get<double>()).epsilon(1e-12));
   // A single-point path: V_m = alpha_traj = 0 through the command line too.
-  const std::string still = dir.write(
-      "still.yaml", "name: still\n" + robot_block() + "trajectory:\n  start: [0.0, 0.0, -0.4]\n  v_max: 1\n  a_max: 1\n  segments: []\n");
+  const std::string still =
+      dir.write("still.yaml", "name: still\n" + robot_block() +
+                                  "trajectory:\n  start: [0.0, 0.0, -0.4]\n  v_max: 1\n  a_max: 1\n  segments: []\n");
   const json sj = parse(run_cli({"bounds", still, "--lambda", "3", "--json"}));
   CHECK(sj["bounds"]["V_m"]["value"].get<double>() == 0.0);
   CHECK(sj["bounds"]["alpha_traj"]["value"].get<double>() == 0.0);
@@ -275,13 +302,16 @@ TEST_CASE("Bad inputs to bounds and certify: one-line error naming file and key,
   const std::string bout = dir.file("never.yaml");
 
   SECTION("a bounds file with a missing value") {
-    const std::string bf = dir.write("b.yaml", "kind: deltatune-bounds\nbounds:\n  mu: {unit: \"N m s/rad\", source: fitted}\n");
+    const std::string bf =
+        dir.write("b.yaml", "kind: deltatune-bounds\nbounds:\n  mu: {unit: \"N m s/rad\", source: fitted}\n");
     expect_input_error({"certify", pb, "--gains", gains, "--bounds", bf, "--out", out}, {bf, "bounds.mu.value"}, out);
     expect_input_error({"bounds", pb, "--bounds", bf, "--out", bout}, {bf, "bounds.mu.value"}, bout);
   }
   SECTION("a bounds file with a negative value") {
-    const std::string bf = dir.write("b.yaml", "kind: deltatune-bounds\nbounds:\n  l_d: {value: -0.2, unit: \"N m\"}\n");
-    expect_input_error({"certify", pb, "--gains", gains, "--bounds", bf, "--out", out}, {bf, "bounds.l_d.value", ">= 0"}, out);
+    const std::string bf =
+        dir.write("b.yaml", "kind: deltatune-bounds\nbounds:\n  l_d: {value: -0.2, unit: \"N m\"}\n");
+    expect_input_error({"certify", pb, "--gains", gains, "--bounds", bf, "--out", out},
+                       {bf, "bounds.l_d.value", ">= 0"}, out);
   }
   SECTION("lambda <= 0") {
     const std::string text = read_text(gains);
@@ -298,10 +328,12 @@ TEST_CASE("Bad inputs to bounds and certify: one-line error naming file and key,
   SECTION("a region that contains a singularity") {
     // A joint box from -1.5 to 1.5 rad holds folded and stretched arms: singular or outside the workspace.
     const std::string p = dir.write("box.yaml", read_text(pb) + "region:\n  box: {lo: -1.5, hi: 1.5}\n");
-    expect_input_error({"certify", p, "--gains", gains, "--region", "box", "--out", out}, {p, "region.box", "q = ("}, out);
+    expect_input_error({"certify", p, "--gains", gains, "--region", "box", "--out", out}, {p, "region.box", "q = ("},
+                       out);
     expect_input_error({"bounds", p, "--region", "box", "--out", bout}, {p, "region.box"}, bout);
     // The tube widened to 1 rad reaches them too; the key is the option that set it.
-    expect_input_error({"certify", pb, "--gains", gains, "--tube-margin", "1", "--out", out}, {pb, "--tube-margin"}, out);
+    expect_input_error({"certify", pb, "--gains", gains, "--tube-margin", "1", "--out", out}, {pb, "--tube-margin"},
+                       out);
     // --region box without a box in the problem.
     expect_input_error({"bounds", pb, "--region", "box"}, {pb, "region.box"});
   }
@@ -334,7 +366,8 @@ TEST_CASE("The shipped paper gain sets get a certificate on both paper cases", "
 TEST_CASE("certify: the margins are part of the verdict, --margins off drops them, and bad targets name their option",
           "[certify]") {
   // The previous release's zero-delay gains: (15)-(17) hold, but the loop is unstable at the default plant's delay.
-  const std::string pb = data_path("problems/paper-case1.yaml"), g = data_path("tests/data/tuned-paper-case1-zero-delay.yaml");
+  const std::string pb = data_path("problems/paper-case1.yaml"),
+                    g = data_path("tests/data/tuned-paper-case1-zero-delay.yaml");
   const CliResult on = run_cli({"certify", pb, "--gains", g, "--ld", "0.4157", "--json"});
   INFO(on.describe());
   CHECK(on.exit_code == 1);
@@ -379,15 +412,18 @@ TEST_CASE("certify refuses a V_m below the reference's own peak joint speed, fro
   REQUIRE(peak > 0);
   check_refused(run_cli({"certify", problem, "--gains", gains, "--ld", "0.6", "--vm", "0"}),
                 {"--vm 0: expected V_m >= ", " rad/s, the peak joint speed"});
-  check_refused(run_cli({"certify", problem, "--gains", gains, "--ld", "0.6", "--vm", fmt::format("{:.17g}", 0.99 * peak)}),
-                {"--vm ", "expected V_m >= "});
+  check_refused(
+      run_cli({"certify", problem, "--gains", gains, "--ld", "0.6", "--vm", fmt::format("{:.17g}", 0.99 * peak)}),
+      {"--vm ", "expected V_m >= "});
   check_refused(run_cli({"certify", problem, "--gains", gains, "--ld", "0.6", "--vm", "2e6"}),
                 {"--vm 2000000: expected a bound >= 0 and <= 1e+06 rad/s"});
-  const std::string bounds = dir.write("b.yaml", "kind: deltatune-bounds\nbounds:\n  V_m: {value: 1.0e-9, unit: rad/s}\n");
+  const std::string bounds =
+      dir.write("b.yaml", "kind: deltatune-bounds\nbounds:\n  V_m: {value: 1.0e-9, unit: rad/s}\n");
   check_refused(run_cli({"certify", problem, "--gains", gains, "--ld", "0.6", "--bounds", bounds}),
                 {bounds + ": bounds.V_m.value 1e-09: expected V_m >= "});
   // Just above the peak the certificate is computed (holding or not: exit 0 or 1).
-  const CliResult ok = run_cli({"certify", problem, "--gains", gains, "--ld", "0.6", "--vm", fmt::format("{:.17g}", 1.01 * peak)});
+  const CliResult ok =
+      run_cli({"certify", problem, "--gains", gains, "--ld", "0.6", "--vm", fmt::format("{:.17g}", 1.01 * peak)});
   INFO(ok.describe());
   CHECK((ok.exit_code == 0 || ok.exit_code == 1));
 }
@@ -405,9 +441,10 @@ TEST_CASE("certify prints its suggested fixes in the gains file's own units", "[
   const std::string problem = dir.write("p.yaml", slow_problem());
   // good_gains with H far too small, written per motor-side N m (the SI values over r_g = 12).
   const std::string gains = dir.write(
-      "g.yaml", "controller: npdsmc\nunits: {position: joint_rad, torque: motor_Nm}\n"
-                "gains: {K_p0: 16.5, K_d0: 0.25, K_pmin: 8.5, K_pmax: 25, K_dmin: 0.5, K_dmax: 0.5, lambda: 0.5, alpha_1: 1, "
-                "alpha_2: 1, delta_1: 0.01, delta_2: 0.01, H: 0.01}\n");
+      "g.yaml",
+      "controller: npdsmc\nunits: {position: joint_rad, torque: motor_Nm}\n"
+      "gains: {K_p0: 16.5, K_d0: 0.25, K_pmin: 8.5, K_pmax: 25, K_dmin: 0.5, K_dmax: 0.5, lambda: 0.5, alpha_1: 1, "
+      "alpha_2: 1, delta_1: 0.01, delta_2: 0.01, H: 0.01}\n");
   const std::vector<std::string> args{"certify", problem, "--gains", gains, "--ld", "0.6", "--margins", "off"};
   std::vector<std::string> json_args = args;
   json_args.push_back("--json");

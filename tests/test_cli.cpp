@@ -116,7 +116,8 @@ TEST_CASE("compare and model reject a bad problem file the same way", "[cli]") {
 
 TEST_CASE("simulate rejects K_pmin > K_pmax in the gains file naming the file and key", "[cli]") {
   TempDir dir;
-  const std::string gains = dir.write("gains.yaml", replace_once(read_text(data_path(kGains)), "  K_pmin: 1.2", "  K_pmin: 5.0"));
+  const std::string gains =
+      dir.write("gains.yaml", replace_once(read_text(data_path(kGains)), "  K_pmin: 1.2", "  K_pmin: 5.0"));
   const CliResult r = run_cli({"simulate", data_path(kProblem), "--gains", gains, "--out", dir.file("out")});
   check_bad_input(r, {gains, "gains.K_pmin", "K_pmax"});
   CHECK(dir.entries("out").empty());
@@ -159,7 +160,8 @@ TEST_CASE("model rejects malformed --q and --qdot naming the option", "[cli]") {
   check_bad_input(run_cli({"model", data_path(kProblem), "--q", "0.5,x,0.5"}), {"--q"});
   check_bad_input(run_cli({"model", data_path(kProblem), "--q", "0.5,0.5,0.5", "--qdot", "1,2,3,4"}), {"--qdot"});
   // Non-finite values parse as numbers but are not joint states: named as such, not "unreachable" or a null.
-  check_bad_input(run_cli({"model", data_path(kProblem), "--q", "0.5,0.5,0.5", "--qdot", "inf,0,0"}), {"--qdot", "finite"});
+  check_bad_input(run_cli({"model", data_path(kProblem), "--q", "0.5,0.5,0.5", "--qdot", "inf,0,0"}),
+                  {"--qdot", "finite"});
   check_bad_input(run_cli({"model", data_path(kProblem), "--q", "nan,0.5,0.5"}), {"--q", "finite"});
   check_bad_input(run_cli({"model", data_path(kProblem), "--q", "0.5,-inf,0.5"}), {"--q", "finite"});
   // An unknown option is a command-line error: exit code 2 as well.
@@ -176,8 +178,10 @@ TEST_CASE("tune and compare --tuned reject a --budget past INT_MAX naming the op
   TempDir dir;
   const std::string out = dir.file("g.yaml");
   // 2^32 - 1 would have been narrowed to -1 and reported against algorithm.budget.
-  check_bad_input(run_cli({"tune", data_path(kProblem), "--budget", "4294967295", "--out", out}), {"--budget 4294967295"});
-  check_bad_input(run_cli({"compare", data_path(kProblem), "--tuned", "--budget", "4294967295"}), {"--budget 4294967295"});
+  check_bad_input(run_cli({"tune", data_path(kProblem), "--budget", "4294967295", "--out", out}),
+                  {"--budget 4294967295"});
+  check_bad_input(run_cli({"compare", data_path(kProblem), "--tuned", "--budget", "4294967295"}),
+                  {"--budget 4294967295"});
   CHECK(dir.entries().empty());
 }
 
@@ -231,8 +235,8 @@ TEST_CASE("simulate --out writes trace.csv with the documented columns and summa
   std::getline(ss, header_line);
   const std::vector<std::string> header = split(header_line, ',');
   const std::set<std::string> have(header.begin(), header.end());
-  for (const char* col : {"t", "xd", "yd", "zd", "x", "y", "z", "q1", "q2", "q3", "qd1", "qd2", "qd3", "dq1", "dq2", "dq3",
-                          "tau1", "tau2", "tau3", "d1", "d2", "d3"}) {
+  for (const char* col : {"t",   "xd",  "yd",  "zd",  "x",   "y",    "z",    "q1",   "q2", "q3", "qd1",
+                          "qd2", "qd3", "dq1", "dq2", "dq3", "tau1", "tau2", "tau3", "d1", "d2", "d3"}) {
     INFO("column " << col << " in header: " << header_line);
     CHECK(have.count(col) == 1);
   }
@@ -400,7 +404,8 @@ TEST_CASE("compare --readings runs each reading of the paper's gains, equal to c
   // Each reading against `compare` on gains files written independently of --readings (runs are deterministic).
   std::map<std::string, double> expected[3];
   expected[0] = compare_rmse({"compare", pb, "--json", "--npd", data_path("configs/paper-npd-degrees.yaml"), "--pdsmc",
-                              data_path("configs/paper-pdsmc-degrees.yaml"), "--npdsmc", data_path("configs/paper-npdsmc-degrees.yaml")});
+                              data_path("configs/paper-pdsmc-degrees.yaml"), "--npdsmc",
+                              data_path("configs/paper-npdsmc-degrees.yaml")});
   expected[1] = compare_rmse({"compare", pb, "--json"});  // the shipped defaults: configs/paper-*.yaml
   TempDir dir;
   std::vector<std::string> si_args{"compare", pb, "--json"};
@@ -474,7 +479,8 @@ TEST_CASE("compare --readings prints '-' for the paper when the problem has no p
 TEST_CASE("compare --readings refuses options it does not use, with exit code 2 and one line", "[cli]") {
   const std::string pb = data_path(kProblem);
   check_bad_input(run_cli({"compare", pb, "--readings", "--tuned"}), {"--readings", "--tuned"});
-  check_bad_input(run_cli({"compare", pb, "--readings", "--npd", data_path("configs/paper-npd.yaml")}), {"--readings", "--npd"});
+  check_bad_input(run_cli({"compare", pb, "--readings", "--npd", data_path("configs/paper-npd.yaml")}),
+                  {"--readings", "--npd"});
 }
 
 TEST_CASE("The shipped paper reading puts NPD-SMC first and near Table 2, with Table 2's ranking at one period of "
@@ -483,10 +489,11 @@ TEST_CASE("The shipped paper reading puts NPD-SMC first and near Table 2, with T
   // on the shipped plant's delay.
   TempDir dir;
   const std::string text = read_text(data_path(kProblem));
-  const std::string pb = dir.write("p.yaml", replace_once(text, "\n  - name: nominal\n",
-                                                          "\n  - name: delay0\n    plant: {delay_steps: 0}\n"
-                                                          "  - name: delay1\n    plant: {delay_steps: 1, delay_kind: computation}\n"
-                                                          "  - name: nominal\n"));
+  const std::string pb =
+      dir.write("p.yaml", replace_once(text, "\n  - name: nominal\n",
+                                       "\n  - name: delay0\n    plant: {delay_steps: 0}\n"
+                                       "  - name: delay1\n    plant: {delay_steps: 1, delay_kind: computation}\n"
+                                       "  - name: nominal\n"));
   const double table2_npdsmc = 5.0485e-4;  // m, Table 2
   for (const char* sc : {"delay0", "delay1"}) {
     INFO("scenario " << sc);
@@ -546,8 +553,8 @@ TEST_CASE("A problem name with path parts cannot move the default outputs out of
   namespace fs = std::filesystem;
   TempDir dir;
   const std::string text = deltatune::test::read_text(data_path(kProblem));
-  const std::string problem =
-      dir.write("escape.yaml", deltatune::test::replace_once(text, "name: paper-case1", "name: \"../../../../ESCAPED\""));
+  const std::string problem = dir.write(
+      "escape.yaml", deltatune::test::replace_once(text, "name: paper-case1", "name: \"../../../../ESCAPED\""));
   const fs::path work = fs::path(dir.path()) / "w1" / "w2" / "work";
   fs::create_directories(work);
   // The default gains file out/tune-NAME-npdsmc.yaml and the default report folder reports/NAME-tune/.
@@ -576,7 +583,8 @@ TEST_CASE("A problem name with path parts cannot move the default outputs out of
 
 TEST_CASE("A failed tune removes the empty default out folder it created", "[cli]") {
   TempDir dir;
-  const CliResult r = run_cli({"tune", data_path(kProblem), "--budget", "2", "--history", dir.file("no-such/h.csv")}, dir.path());
+  const CliResult r =
+      run_cli({"tune", data_path(kProblem), "--budget", "2", "--history", dir.file("no-such/h.csv")}, dir.path());
   check_bad_input(r, {"--history", "does not exist"});
   CHECK(dir.entries().empty());
 }
@@ -586,7 +594,8 @@ TEST_CASE("simulate exits 1 when the run does not finish and warns when it sits 
   const std::string pb = data_path("problems/paper-case1.yaml");
   // The previous release's zero-delay gains: at delay 2 the loop diverges, at delay 1 it saturates on most steps.
   const std::string fragile = data_path("tests/data/tuned-paper-case1-zero-delay.yaml");
-  const CliResult div = run_cli({"simulate", pb, "--gains", fragile, "--scenario", "one_more_delay", "--out", dir.file("d")});
+  const CliResult div =
+      run_cli({"simulate", pb, "--gains", fragile, "--scenario", "one_more_delay", "--out", dir.file("d")});
   INFO(div.describe());
   CHECK(div.exit_code == 1);
   CHECK_THAT(div.err, Contains("did not finish: diverged"));
@@ -688,14 +697,16 @@ TEST_CASE("tune --out on a full device prints the gains first, saves them in $TM
   REQUIRE((ok.exit_code == 0 || ok.exit_code == 1));
   REQUIRE(std::filesystem::is_regular_file(dir.file("g.yaml")));
   std::filesystem::remove(dir.file("g.yaml"));
-  const CliResult r = run_cli({"tune", data_path(kProblem), "--config", cfg, "--budget", "1", "--quiet", "--out", "/dev/full"},
-                              dir.path());
+  const CliResult r = run_cli(
+      {"tune", data_path(kProblem), "--config", cfg, "--budget", "1", "--quiet", "--out", "/dev/full"}, dir.path());
   INFO(r.describe());
   CHECK(r.exit_code == 4);
   CHECK(r.err_lines() == 1);
-  CHECK_THAT(r.err, Contains("/dev/full: cannot write: No space left on device; the tuned gains are printed above on standard "
-                             "output and saved to " + tmp.path() + "/deltatune-tune-paper-case1-npdsmc-") &&
-                        !Contains("internal error"));
+  CHECK_THAT(r.err,
+             Contains("/dev/full: cannot write: No space left on device; the tuned gains are printed above on standard "
+                      "output and saved to " +
+                      tmp.path() + "/deltatune-tune-paper-case1-npdsmc-") &&
+                 !Contains("internal error"));
   CHECK_THAT(r.out, !Contains("Wrote"));
   CHECK(dir.entries() == std::vector<std::string>{"c.yaml"});
   // The copy is a gains file holding the printed gains (the console prints 5 significant digits).
@@ -714,13 +725,15 @@ TEST_CASE("tune --out on a full device prints the gains first, saves them in $TM
   CHECK(printed == printed_gains(ok.out));
 }
 
-TEST_CASE("tune --out in a folder that refuses the file: exit 4 after the gains, or 2 up front without the right", "[cli][tune]") {
+TEST_CASE("tune --out in a folder that refuses the file: exit 4 after the gains, or 2 up front without the right",
+          "[cli][tune]") {
   TempDir dir, tmp;
   const ScopedEnv tmpdir("TMPDIR", tmp.path());
   const std::string cfg = feasible_start_config(dir);
   // sysfs refuses new files even to root (EACCES), though access() grants root the folder: the write itself fails.
   const std::string out = "/sys/deltatune-test-gains.yaml";
-  const CliResult r = run_cli({"tune", data_path(kProblem), "--config", cfg, "--budget", "1", "--quiet", "--out", out}, dir.path());
+  const CliResult r =
+      run_cli({"tune", data_path(kProblem), "--config", cfg, "--budget", "1", "--quiet", "--out", out}, dir.path());
   INFO(r.describe());
   CHECK(r.err_lines() == 1);
   if (::geteuid() == 0) {
@@ -737,12 +750,13 @@ TEST_CASE("tune --out in a folder that refuses the file: exit 4 after the gains,
   CHECK(!std::filesystem::exists(out, ec));
 }
 
-TEST_CASE("tune --json --out on a full device states the write error and the saved copy in its JSON, exit 4", "[cli][tune]") {
+TEST_CASE("tune --json --out on a full device states the write error and the saved copy in its JSON, exit 4",
+          "[cli][tune]") {
   TempDir dir, tmp;
   const ScopedEnv tmpdir("TMPDIR", tmp.path());
   const std::string cfg = feasible_start_config(dir);
-  const CliResult r = run_cli({"tune", data_path(kProblem), "--config", cfg, "--budget", "1", "--json", "--out", "/dev/full"},
-                              dir.path());
+  const CliResult r = run_cli(
+      {"tune", data_path(kProblem), "--config", cfg, "--budget", "1", "--json", "--out", "/dev/full"}, dir.path());
   INFO(r.describe());
   CHECK(r.exit_code == 4);
   CHECK(r.err_lines() == 1);
@@ -757,27 +771,34 @@ TEST_CASE("tune --json --out on a full device states the write error and the sav
 
 TEST_CASE("A seed (--seed) takes a whole number 0 to 2^64-1 as written: -1 is refused, not wrapped", "[cli]") {
   const std::string problem = data_path(kProblem);
-  for (const std::vector<std::string>& args : {std::vector<std::string>{"tune", problem, "--seed", "-1"},
-                                              std::vector<std::string>{"falsify", problem, "--seed", "-1"},
-                                              std::vector<std::string>{"compare", problem, "--tuned", "--seed", "-1"},
-                                              std::vector<std::string>{"tune", problem, "--seed", "18446744073709551616"},
-                                              std::vector<std::string>{"tune", problem, "--seed", "1e3"}}) {
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"tune", problem, "--seed", "-1"},
+        std::vector<std::string>{"falsify", problem, "--seed", "-1"},
+        std::vector<std::string>{"compare", problem, "--tuned", "--seed", "-1"},
+        std::vector<std::string>{"tune", problem, "--seed", "18446744073709551616"},
+        std::vector<std::string>{"tune", problem, "--seed", "1e3"}}) {
     INFO(args[0]);
-    check_bad_input(run_cli(args), {"--seed " + args.back() + ": expected a whole number from 0 to 18446744073709551615"});
+    check_bad_input(run_cli(args),
+                    {"--seed " + args.back() + ": expected a whole number from 0 to 18446744073709551615"});
   }
   // The largest seed is taken and printed as written.
   TempDir dir;
-  const CliResult r = run_cli({"tune", problem, "--budget", "1", "--quiet", "--seed", "18446744073709551615", "--out", dir.file("g.yaml")});
+  const CliResult r = run_cli(
+      {"tune", problem, "--budget", "1", "--quiet", "--seed", "18446744073709551615", "--out", dir.file("g.yaml")});
   INFO(r.describe());
   CHECK((r.exit_code == 0 || r.exit_code == 1));
   CHECK_THAT(r.out, Contains("seed 18446744073709551615,"));
 }
 
-TEST_CASE("An output file named - (--out -) is refused where the summary is on standard output, export --out - is standard output", "[cli]") {
+TEST_CASE(
+    "An output file named - (--out -) is refused where the summary is on standard output, export --out - is standard "
+    "output",
+    "[cli]") {
   TempDir dir;
   const std::string problem = data_path(kProblem), gains = data_path(kGains);
   for (const std::vector<std::string>& args :
-       {std::vector<std::string>{"tune", problem, "--out", "-"}, std::vector<std::string>{"tune", problem, "--history", "-"},
+       {std::vector<std::string>{"tune", problem, "--out", "-"},
+        std::vector<std::string>{"tune", problem, "--history", "-"},
         std::vector<std::string>{"certify", problem, "--gains", gains, "--out", "-"},
         std::vector<std::string>{"bounds", problem, "--gains", gains, "--out", "-"},
         std::vector<std::string>{"falsify", problem, "--gains", gains, "--out", "-"},
@@ -796,16 +817,18 @@ TEST_CASE("An output file named - (--out -) is refused where the summary is on s
   CHECK(dir.entries().empty());
 }
 
-TEST_CASE("Absurd robot constants are bad input on every command: model never says ok on an infinite inertia", "[cli]") {
+TEST_CASE("Absurd robot constants are bad input on every command: model never says ok on an infinite inertia",
+          "[cli]") {
   TempDir dir;
   const std::string text = read_text(data_path(kProblem));
-  for (const auto& [from, to, key] :
-       {std::tuple<std::string, std::string, std::string>{"  gear_ratio: 12 ", "  gear_ratio: 1e308 ", "robot.gear_ratio"},
-        std::tuple<std::string, std::string, std::string>{"  plate_mass: 0.042 ", "  plate_mass: 1e300 ", "robot.plate_mass"}}) {
+  for (const auto& [from, to, key] : {std::tuple<std::string, std::string, std::string>{
+                                          "  gear_ratio: 12 ", "  gear_ratio: 1e308 ", "robot.gear_ratio"},
+                                      std::tuple<std::string, std::string, std::string>{
+                                          "  plate_mass: 0.042 ", "  plate_mass: 1e300 ", "robot.plate_mass"}}) {
     const std::string path = dir.write("big.yaml", replace_once(text, from, to));
-    for (const std::vector<std::string>& args : {std::vector<std::string>{"model", path, "--q", "0.1,0.1,0.1"},
-                                                std::vector<std::string>{"simulate", path},
-                                                std::vector<std::string>{"certify", path, "--gains", data_path(kGains)}}) {
+    for (const std::vector<std::string>& args :
+         {std::vector<std::string>{"model", path, "--q", "0.1,0.1,0.1"}, std::vector<std::string>{"simulate", path},
+          std::vector<std::string>{"certify", path, "--gains", data_path(kGains)}}) {
       INFO(args[0] << " " << key);
       const CliResult r = run_cli(args);
       check_bad_input(r, {path + ":", key + ": ", "above the limit of"});
@@ -818,7 +841,9 @@ TEST_CASE("A tab in a problem file's indentation is named on the command line", 
   TempDir dir;
   const std::string text = read_text(data_path(kProblem));
   const std::string broken = replace_once(text, "\n  gear_ratio: 12", "\n\tgear_ratio: 12");
-  const int line = 1 + static_cast<int>(std::count(broken.begin(), broken.begin() + static_cast<long>(broken.find("\tgear_ratio")), '\n'));
+  const int line = 1 + static_cast<int>(std::count(
+                           broken.begin(), broken.begin() + static_cast<long>(broken.find("\tgear_ratio")), '\n'));
   const std::string path = dir.write("tab.yaml", broken);
-  check_bad_input(run_cli({"simulate", path}), {fmt::format("{}:{}: a tab in the indentation; YAML indents with spaces", path, line)});
+  check_bad_input(run_cli({"simulate", path}),
+                  {fmt::format("{}:{}: a tab in the indentation; YAML indents with spaces", path, line)});
 }

@@ -114,7 +114,8 @@ TEST_CASE("NPD-SMC torque saturates at K_pmax for large errors", "[control]") {
         Approx(100.0 * std::sqrt(0.04) * 0.04 + g.H).epsilon(kRel));
   // And with the paper's alpha_1 < 1 large errors get K_pmin instead.
   const Gains p = test_gains();
-  CHECK(control_torque(ControllerType::npdsmc, p, Vec3(1.0, 0, 0), zero)[0] == Approx(p.K_pmin * 1.0 + p.H).epsilon(kRel));
+  CHECK(control_torque(ControllerType::npdsmc, p, Vec3(1.0, 0, 0), zero)[0] ==
+        Approx(p.K_pmin * 1.0 + p.H).epsilon(kRel));
 }
 
 TEST_CASE("sgn switches between -1, 0 and 1 while sat is linear inside the boundary layer", "[control]") {
@@ -152,8 +153,10 @@ TEST_CASE("PD, PD-SMC, NPD and NPD-SMC have the structure of docs/design.md §5,
     const Vec3 npdsmc = control_torque(ControllerType::npdsmc, g, e, ed);
     for (int i = 0; i < 3; ++i) {
       // By hand, per joint, from the formulas (13), (14), (10):
-      const double Kp = std::clamp(g.K_p0 * std::pow(std::max(std::abs(e[i]), g.delta_1), g.alpha_1 - 1), g.K_pmin, g.K_pmax);
-      const double Kd = std::clamp(g.K_d0 * std::pow(std::max(std::abs(ed[i]), g.delta_2), g.alpha_2 - 1), g.K_dmin, g.K_dmax);
+      const double Kp =
+          std::clamp(g.K_p0 * std::pow(std::max(std::abs(e[i]), g.delta_1), g.alpha_1 - 1), g.K_pmin, g.K_pmax);
+      const double Kd =
+          std::clamp(g.K_d0 * std::pow(std::max(std::abs(ed[i]), g.delta_2), g.alpha_2 - 1), g.K_dmin, g.K_dmax);
       const double sw = g.H * sgn(ed[i] + g.lambda * e[i]);
       CHECK(pd[i] == Approx(g.K_p0 * e[i] + g.K_d0 * ed[i]).epsilon(kRel).margin(1e-15));
       CHECK(pdsmc[i] == Approx(g.K_p0 * e[i] + g.K_d0 * ed[i] + sw).epsilon(kRel).margin(1e-15));
@@ -173,7 +176,8 @@ TEST_CASE("PD, PD-SMC, NPD and NPD-SMC have the structure of docs/design.md §5,
   CHECK(control_torque(ControllerType::npd, h2, e, ed) == control_torque(ControllerType::npd, g, e, ed));
   // Joints are independent: changing joint 2's error does not change joints 1 and 3.
   const Vec3 e2(0.03, 0.5, 0.11);
-  const Vec3 a = control_torque(ControllerType::npdsmc, g, e, ed), b = control_torque(ControllerType::npdsmc, g, e2, ed);
+  const Vec3 a = control_torque(ControllerType::npdsmc, g, e, ed),
+             b = control_torque(ControllerType::npdsmc, g, e2, ed);
   CHECK(a[0] == b[0]);
   CHECK(a[2] == b[2]);
   CHECK(a[1] != b[1]);
@@ -269,7 +273,8 @@ TEST_CASE("The SI law gives the same torque as the user-unit law for random erro
             const double eu = c.s_e * e[i], edu = c.s_e * ed[i];
             const double kp_raw = u.K_p0 * std::pow(std::max(std::abs(eu), u.delta_1), u.alpha_1 - 1);
             const double Kp = std::clamp(kp_raw, u.K_pmin, u.K_pmax);
-            const double Kd = std::clamp(u.K_d0 * std::pow(std::max(std::abs(edu), u.delta_2), u.alpha_2 - 1), u.K_dmin, u.K_dmax);
+            const double Kd =
+                std::clamp(u.K_d0 * std::pow(std::max(std::abs(edu), u.delta_2), u.alpha_2 - 1), u.K_dmin, u.K_dmax);
             const double su = edu + u.lambda * eu;
             const double swu = sw == Switching::sat ? std::clamp(su / u.phi, -1.0, 1.0) : sgn(su);
             double tau_u = Kp * eu + Kd * edu;
@@ -329,7 +334,8 @@ TEST_CASE("Unit conversion of gains is exact for the documented formulas and rej
   CHECK(g.lambda == 0.5);
   CHECK(g.alpha_1 == 0.4);
   CHECK(g.alpha_2 == 0.6);
-  CHECK_THROWS_WITH(GainUnits::from_names("joint_grad", "joint_Nm", 12.0), Contains("units.position") && Contains("joint_grad"));
+  CHECK_THROWS_WITH(GainUnits::from_names("joint_grad", "joint_Nm", 12.0),
+                    Contains("units.position") && Contains("joint_grad"));
   CHECK_THROWS_WITH(GainUnits::from_names("joint_rad", "kgf_m", 12.0), Contains("units.torque") && Contains("kgf_m"));
 }
 
@@ -357,7 +363,8 @@ TEST_CASE("With a separate velocity unit the SI law gives the user-unit law's to
     double scale;
   };
   const Unit positions[] = {{"joint_rad", 1.0}, {"joint_deg", deg}, {"motor_rad", r_g}, {"motor_deg", r_g * deg}};
-  const Unit velocities[] = {{"joint_rad_s", 1.0}, {"joint_deg_s", deg}, {"motor_rad_s", r_g}, {"motor_deg_s", r_g * deg}};
+  const Unit velocities[] = {
+      {"joint_rad_s", 1.0}, {"joint_deg_s", deg}, {"motor_rad_s", r_g}, {"motor_deg_s", r_g * deg}};
   const Unit torques[] = {{"joint_Nm", 1.0}, {"motor_Nm", r_g}};
   for (Switching sw : {Switching::sgn, Switching::sat}) {
     Gains u = user;
@@ -385,7 +392,8 @@ TEST_CASE("With a separate velocity unit the SI law gives the user-unit law's to
             const Vec3 tau_si = control_torque(ControllerType::npdsmc, si, e, ed);
             for (int i = 0; i < 3; ++i) {
               const double eu = p.scale * e[i], edu = v.scale * ed[i];
-              const double Kp = std::clamp(u.K_p0 * std::pow(std::max(std::abs(eu), u.delta_1), u.alpha_1 - 1), u.K_pmin, u.K_pmax);
+              const double Kp =
+                  std::clamp(u.K_p0 * std::pow(std::max(std::abs(eu), u.delta_1), u.alpha_1 - 1), u.K_pmin, u.K_pmax);
               const double kd_raw = u.K_d0 * std::pow(std::max(std::abs(edu), u.delta_2), u.alpha_2 - 1);
               const double Kd = std::clamp(kd_raw, u.K_dmin, u.K_dmax);
               const double su = edu + u.lambda * v.scale * e[i];
@@ -408,8 +416,9 @@ TEST_CASE("With a separate velocity unit the SI law gives the user-unit law's to
   }
 }
 
-TEST_CASE("A velocity unit converts the derivative channel and phi by s_v, and defaults to the position unit per second",
-          "[control]") {
+TEST_CASE(
+    "A velocity unit converts the derivative channel and phi by s_v, and defaults to the position unit per second",
+    "[control]") {
   const Gains u = paper_numbers();
   const double deg = 180.0 / M_PI, r_g = 12.0;
   // The paper files' reading: proportional channel per joint degree, derivative channel per joint rad/s.
@@ -442,11 +451,14 @@ TEST_CASE("A velocity unit converts the derivative channel and phi by s_v, and d
     CHECK(d.velocity == std::string(pos) + "_s");
     CHECK(d.velocity_scale == d.position_scale);
   }
-  CHECK_THROWS_WITH(GainUnits::from_names("joint_deg", "joint_Nm", r_g, "joint_deg"), Contains("units.velocity") && Contains("'joint_deg'"));
-  CHECK_THROWS_WITH(GainUnits::from_names("joint_deg", "joint_Nm", r_g, "rpm"), Contains("units.velocity") && Contains("rpm"));
+  CHECK_THROWS_WITH(GainUnits::from_names("joint_deg", "joint_Nm", r_g, "joint_deg"),
+                    Contains("units.velocity") && Contains("'joint_deg'"));
+  CHECK_THROWS_WITH(GainUnits::from_names("joint_deg", "joint_Nm", r_g, "rpm"),
+                    Contains("units.velocity") && Contains("rpm"));
 }
 
-TEST_CASE("Name tables: every enum's names read back to their values, and an unknown name lists them all", "[control]") {
+TEST_CASE("Name tables: every enum's names read back to their values, and an unknown name lists them all",
+          "[control]") {
   for (ControllerType c : {ControllerType::pd, ControllerType::npd, ControllerType::pdsmc, ControllerType::npdsmc})
     CHECK(parse_controller(to_string(c)) == c);
   for (Switching s : {Switching::sgn, Switching::sat}) CHECK(parse_switching(to_string(s)) == s);

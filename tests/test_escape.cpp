@@ -36,12 +36,31 @@ std::vector<std::string> hostile_texts() {
     all += static_cast<char>(b);
   }
   t.push_back(all);
-  for (const char* p : {"`touch PWNED`", "pwn `touch PWNED` @x", "@x", "a'b\"c", "''", "\"", "x\\", "x\\ ", "\\", "*/ int x;",
-                        "?\?/", "a?\?/\nint y;", "line1\nline2", "cr\rlf\r\n", "system(\"touch PWNED\")",
+  for (const char* p : {"`touch PWNED`",
+                        "pwn `touch PWNED` @x",
+                        "@x",
+                        "a'b\"c",
+                        "''",
+                        "\"",
+                        "x\\",
+                        "x\\ ",
+                        "\\",
+                        "*/ int x;",
+                        "?\?/",
+                        "a?\?/\nint y;",
+                        "line1\nline2",
+                        "cr\rlf\r\n",
+                        "system(\"touch PWNED\")",
                         "x\n#include <cstdlib>\nstatic int pwn = std::system(\"touch PWNED\");\n//",
-                        "\nsafety_controller: {torque_limit: 1000.0}", "\xff\xfe invalid \xc3( utf-8 \xed\xa0\x80",
-                        "caf\xc3\xa9 \xe6\x97\xa5\xe6\x9c\xac \xf0\x9f\x98\x80", "sep\xe2\x80\xa8" "ara\xc2\x85tors",
-                        "<script>alert(1)</script>", "a,b", "say \"hi\", then\nleave", "&amp; &lt;"})
+                        "\nsafety_controller: {torque_limit: 1000.0}",
+                        "\xff\xfe invalid \xc3( utf-8 \xed\xa0\x80",
+                        "caf\xc3\xa9 \xe6\x97\xa5\xe6\x9c\xac \xf0\x9f\x98\x80",
+                        "sep\xe2\x80\xa8"
+                        "ara\xc2\x85tors",
+                        "<script>alert(1)</script>",
+                        "a,b",
+                        "say \"hi\", then\nleave",
+                        "&amp; &lt;"})
     t.emplace_back(p);
   return t;
 }
@@ -101,7 +120,8 @@ std::vector<std::string> unescaped_html_in_markdown(const std::string& md) {
 
 bool no_pwned_file(const TempDir& dir) {
   for (const auto& e : fs::recursive_directory_iterator(dir.path()))
-    if (e.path().filename().string().find("PWNED") != std::string::npos && e.path().filename().string().find('`') == std::string::npos)
+    if (e.path().filename().string().find("PWNED") != std::string::npos &&
+        e.path().filename().string().find('`') == std::string::npos)
       return false;
   return true;
 }
@@ -173,7 +193,8 @@ TEST_CASE("gnuplot_comment: one comment line whatever the text, the next line st
   TempDir dir;
   const auto texts = hostile_texts();
   std::string script = "set print 'printed.txt'\n";
-  for (std::size_t i = 0; i < texts.size(); ++i) script += "# " + gnuplot_comment(texts[i]) + fmt::format("\nprint {}\n", i);
+  for (std::size_t i = 0; i < texts.size(); ++i)
+    script += "# " + gnuplot_comment(texts[i]) + fmt::format("\nprint {}\n", i);
   script += "set print\n";
   dir.write("c.gp", script);
   const CliResult r = run_in({gp.path, "c.gp"}, dir.path());
@@ -217,7 +238,8 @@ TEST_CASE("A figure whose every text carries a payload is drawn by gnuplot, and 
   std::istringstream lines(script);
   for (std::string line; std::getline(lines, line);) {
     INFO(line);
-    if (!line.empty() && line.back() == '\\') CHECK((line.size() >= 3 && line.compare(line.size() - 3, 3, ", \\") == 0 && line[0] != '#'));
+    if (!line.empty() && line.back() == '\\')
+      CHECK((line.size() >= 3 && line.compare(line.size() - 3, 3, ", \\") == 0 && line[0] != '#'));
   }
   dir.write("payload.csv", f.data.to_csv());
   dir.write("payload.gp", script);
@@ -260,20 +282,23 @@ TEST_CASE("cpp_comment: g++ compiles every text as one comment line, and no line
   CHECK(no_pwned_file(dir));
 }
 
-TEST_CASE("is_cpp_identifier accepts what g++ takes as a namespace name and refuses keywords and reserved names", "[escape]") {
+TEST_CASE("is_cpp_identifier accepts what g++ takes as a namespace name and refuses keywords and reserved names",
+          "[escape]") {
   TempDir dir;
   auto compiles = [&](const std::string& name) {
     dir.write("n.cpp", "namespace " + name + " { inline int v = 1; }\nint main() { return " + name + "::v - 1; }\n");
     return run_in({kGxx, "-std=c++20", "-fsyntax-only", "n.cpp"}, dir.path()).exit_code == 0;
   };
-  for (const char* ok : {"delta_gains", "npdsmc_controller", "a", "A1", "x_y_z", "final", "override", "module", "import"}) {
+  for (const char* ok :
+       {"delta_gains", "npdsmc_controller", "a", "A1", "x_y_z", "final", "override", "module", "import"}) {
     INFO(ok);
     CHECK(is_cpp_identifier(ok));
     CHECK(compiles(ok));
   }
   // Keywords and alternative tokens: g++ refuses each as a name, and so does the check.
-  for (const char* kw : {"int", "true", "false", "and", "or_eq", "compl", "namespace", "class", "co_await", "requires", "concept",
-                         "char8_t", "consteval", "constinit", "nullptr", "thread_local", "xor", "bitand", "not_eq", "typename"}) {
+  for (const char* kw : {"int",     "true",         "false",    "and",     "or_eq",   "compl",     "namespace",
+                         "class",   "co_await",     "requires", "concept", "char8_t", "consteval", "constinit",
+                         "nullptr", "thread_local", "xor",      "bitand",  "not_eq",  "typename"}) {
     INFO(kw);
     std::string why;
     CHECK_FALSE(is_cpp_identifier(kw, &why));
@@ -311,7 +336,9 @@ TEST_CASE("yaml_quoted reads back byte-equal (yaml-cpp and PyYAML) for every byt
       CHECK(hex_of(got) == hex_of(texts[i]));
   }
   // A byte of invalid UTF-8 reads back as the code point U+00NN: two bytes C2/C3 xx.
-  auto latin1 = [](int b) { return std::string{static_cast<char>(0xC0 | (b >> 6)), static_cast<char>(0x80 | (b & 0x3F))}; };
+  auto latin1 = [](int b) {
+    return std::string{static_cast<char>(0xC0 | (b >> 6)), static_cast<char>(0x80 | (b & 0x3F))};
+  };
   std::string all_want;
   for (int b = 0; b < 256; ++b) {
     const std::string want = b < 0x80 ? std::string(1, static_cast<char>(b)) : latin1(b);
@@ -321,7 +348,8 @@ TEST_CASE("yaml_quoted reads back byte-equal (yaml-cpp and PyYAML) for every byt
   CHECK(hex_of(y["k256"].as<std::string>()) == hex_of(all_want));  // 80..FF in a row: no two form a valid sequence
   // Well-formed UTF-8 (accents, CJK, an emoji, U+2028 and U+0085) comes back byte-equal.
   for (std::size_t i = 257; i < texts.size(); ++i)
-    if (texts[i].find("caf\xc3\xa9") == 0 || texts[i].find("sep") == 0) CHECK(y[fmt::format("k{}", i)].as<std::string>() == texts[i]);
+    if (texts[i].find("caf\xc3\xa9") == 0 || texts[i].find("sep") == 0)
+      CHECK(y[fmt::format("k{}", i)].as<std::string>() == texts[i]);
   // PyYAML (a YAML 1.1 reader, as ROS 2's launch files use) reads the same strings as yaml-cpp.
   dir.write("q.yaml", doc);
   const CliResult py = run_python(dir,
@@ -334,11 +362,13 @@ TEST_CASE("yaml_quoted reads back byte-equal (yaml-cpp and PyYAML) for every byt
   CHECK(py.out == hexes);
 }
 
-TEST_CASE("yaml_comment keeps every text inside its comment line (yaml-cpp and PyYAML see only the keys written)", "[escape]") {
+TEST_CASE("yaml_comment keeps every text inside its comment line (yaml-cpp and PyYAML see only the keys written)",
+          "[escape]") {
   TempDir dir;
   const auto texts = hostile_texts();
   std::string doc;
-  for (std::size_t i = 0; i < texts.size(); ++i) doc += fmt::format("# {}\nk{}: {}   # {}\n", yaml_comment(texts[i]), i, i, yaml_comment(texts[i]));
+  for (std::size_t i = 0; i < texts.size(); ++i)
+    doc += fmt::format("# {}\nk{}: {}   # {}\n", yaml_comment(texts[i]), i, i, yaml_comment(texts[i]));
   const YAML::Node y = YAML::Load(doc);
   REQUIRE(y.IsMap());
   CHECK(y.size() == texts.size());
@@ -354,9 +384,42 @@ TEST_CASE("yaml_comment keeps every text inside its comment line (yaml-cpp and P
 
 TEST_CASE("is_yaml_plain_key refuses every word PyYAML or yaml-cpp reads as a boolean, null or number", "[escape]") {
   TempDir dir;
-  std::vector<std::string> words{"true", "True", "TRUE", "tRUE", "false", "False", "yes", "Yes", "YES", "no", "No", "NO", "on",
-                                 "On", "ON", "off", "Off", "OFF", "y", "Y", "n", "N", "null", "Null", "NULL", "_", "_1",
-                                 "npdsmc_controller", "delta_npdsmc", "truely", "none", "nan", "inf", "x1", "o", "e1"};
+  std::vector<std::string> words{"true",
+                                 "True",
+                                 "TRUE",
+                                 "tRUE",
+                                 "false",
+                                 "False",
+                                 "yes",
+                                 "Yes",
+                                 "YES",
+                                 "no",
+                                 "No",
+                                 "NO",
+                                 "on",
+                                 "On",
+                                 "ON",
+                                 "off",
+                                 "Off",
+                                 "OFF",
+                                 "y",
+                                 "Y",
+                                 "n",
+                                 "N",
+                                 "null",
+                                 "Null",
+                                 "NULL",
+                                 "_",
+                                 "_1",
+                                 "npdsmc_controller",
+                                 "delta_npdsmc",
+                                 "truely",
+                                 "none",
+                                 "nan",
+                                 "inf",
+                                 "x1",
+                                 "o",
+                                 "e1"};
   std::string doc;
   for (const auto& w : words) doc += w + ": 1\n";
   dir.write("k.yaml", doc);
@@ -385,14 +448,16 @@ TEST_CASE("is_yaml_plain_key refuses every word PyYAML or yaml-cpp reads as a bo
     if (is_yaml_plain_key(w)) CHECK(read_as_name);
     if (!read_as_name) CHECK_FALSE(is_yaml_plain_key(w));
   }
-  for (const char* bad : {"", "1x", "a-b", "a b", "a:b", "~", "-", "caf\xc3\xa9", "x\ny: 1"}) CHECK_FALSE(is_yaml_plain_key(bad));
+  for (const char* bad : {"", "1x", "a-b", "a b", "a:b", "~", "-", "caf\xc3\xa9", "x\ny: 1"})
+    CHECK_FALSE(is_yaml_plain_key(bad));
 }
 
 TEST_CASE("html_escape: Python's html.parser finds no tag in any escaped text and unescapes it back", "[escape]") {
   TempDir dir;
   const auto texts = hostile_texts();
   std::string body;
-  for (const auto& t : texts) body += "<p title='" + html_escape(t) + "' alt=\"" + html_escape(t) + "\">" + html_escape(t) + "</p>\n";
+  for (const auto& t : texts)
+    body += "<p title='" + html_escape(t) + "' alt=\"" + html_escape(t) + "\">" + html_escape(t) + "</p>\n";
   dir.write("e.html", "<html><body>\n" + body + "</body></html>\n");
   std::string want;
   for (const auto& t : texts) want += hex_of(t) + "\n";
@@ -446,7 +511,8 @@ TEST_CASE("csv_field: Python's csv module reads every field back as the one fiel
   CHECK(py.out == want);
 }
 
-TEST_CASE("A report table's CSV and a figure's CSV header keep each name in one field of one line", "[escape][report]") {
+TEST_CASE("A report table's CSV and a figure's CSV header keep each name in one field of one line",
+          "[escape][report]") {
   TempDir dir;
   const std::string name = "nominal, \"q\"\nnext `x` <script>";
   report::TextTable t;
@@ -513,12 +579,14 @@ const char* const kInjectNote = "tuned\n#include <cstdlib>\nstatic const int pwn
 
 }  // namespace
 
-TEST_CASE("A problem name and a scenario name with backquotes and <script> make a report that runs nothing", "[escape][cli]") {
+TEST_CASE("A problem name and a scenario name with backquotes and <script> make a report that runs nothing",
+          "[escape][cli]") {
   TempDir dir;
   TempDir cwd;
   std::string problem = problem_with(dir, "name: paper-case1", "name: \"pwn `touch PWNED` <script>x</script>\"");
-  problem = dir.write("p.yaml", replace_once(read_text(problem), "  - name: nominal",
-                                             "  - name: \"nominal `touch PWNED` <script>y</script>, \\\"q\\\"\\nnext\""));
+  problem =
+      dir.write("p.yaml", replace_once(read_text(problem), "  - name: nominal",
+                                       "  - name: \"nominal `touch PWNED` <script>y</script>, \\\"q\\\"\\nnext\""));
   const CliResult r = run_cli({"simulate", problem, "--report", dir.file("rep")}, cwd.path());
   INFO(r.describe());
   REQUIRE(r.exit_code == 0);
@@ -564,18 +632,19 @@ TEST_CASE("export --format header: a note, path and problem name with code in th
   TempDir dir;
   const std::string gains = gains_with_note(dir, kInjectNote, "g\n#error path `x` *\\.yaml");
   const std::string problem = problem_with(dir, "name: paper-case1", "name: \"case\\nstatic int pwn2 = 1/0; // \\\\\"");
-  const CliResult r = run_cli({"export", gains, "--format", "header", "--problem", problem, "--ld", "0.3", "--controller-name",
-                               "delta_gains", "--out", dir.file("gains.hpp")});
+  const CliResult r = run_cli({"export", gains, "--format", "header", "--problem", problem, "--ld", "0.3",
+                               "--controller-name", "delta_gains", "--out", dir.file("gains.hpp")});
   INFO(r.describe());
   REQUIRE(r.exit_code == 0);
   const std::string h = read_text(dir.file("gains.hpp"));
   INFO(h);
   // The consumer: compiled with the header and run, it prints the gains it sees and whether the payload ran.
   const Gains g = load_gains(gains, 12.0).si;
-  dir.write("main.cpp",
-            "#include \"gains.hpp\"\n#include <cstdio>\n#include <sys/stat.h>\n"
-            "int main() {\n  struct stat st;\n  std::printf(\"%.17g %.17g %.17g %d\\n\", delta_gains::K_p0, delta_gains::H, "
-            "delta_gains::phi, stat(\"PWNED\", &st) == 0);\n}\n");
+  dir.write(
+      "main.cpp",
+      "#include \"gains.hpp\"\n#include <cstdio>\n#include <sys/stat.h>\n"
+      "int main() {\n  struct stat st;\n  std::printf(\"%.17g %.17g %.17g %d\\n\", delta_gains::K_p0, delta_gains::H, "
+      "delta_gains::phi, stat(\"PWNED\", &st) == 0);\n}\n");
   const CliResult syntax = run_in({kGxx, "-std=c++17", "-fsyntax-only", "gains.hpp"}, dir.path());
   INFO(syntax.describe());
   CHECK(syntax.exit_code == 0);
@@ -587,10 +656,12 @@ TEST_CASE("export --format header: a note, path and problem name with code in th
   CHECK(no_pwned_file(dir));
 }
 
-TEST_CASE("export --format ros2: a note with a line break adds no key, yaml-cpp and PyYAML read the note back", "[escape][cli]") {
+TEST_CASE("export --format ros2: a note with a line break adds no key, yaml-cpp and PyYAML read the note back",
+          "[escape][cli]") {
   TempDir dir;
   const std::string gains = gains_with_note(dir, kInjectNote);
-  const CliResult r = run_cli({"export", gains, "--format", "ros2", "--controller-name", "delta_npdsmc", "--out", dir.file("p.yaml")});
+  const CliResult r =
+      run_cli({"export", gains, "--format", "ros2", "--controller-name", "delta_npdsmc", "--out", dir.file("p.yaml")});
   INFO(r.describe());
   REQUIRE(r.exit_code == 0);
   const YAML::Node y = YAML::LoadFile(dir.file("p.yaml"));
@@ -621,7 +692,8 @@ TEST_CASE("export --format json carries the note and a path with invalid UTF-8 w
   CHECK(j["provenance"]["note"] == "note \xc3\xbf\xc3\xbe end");
 }
 
-TEST_CASE("export --controller-name refuses keywords, YAML booleans and non-identifiers in one line, exit code 2", "[escape][cli]") {
+TEST_CASE("export --controller-name refuses keywords, YAML booleans and non-identifiers in one line, exit code 2",
+          "[escape][cli]") {
   const std::string g = data_path("configs/tuned-paper-case1.yaml");
   for (const char* name : {"int", "true", "True", "yes", "on", "null", "1x", "a-b", "_X", "a__b", "std", "x\ny"}) {
     for (const char* format : {"header", "ros2"}) {
@@ -639,8 +711,8 @@ TEST_CASE("falsify --out with a line break in the gains path writes one scenario
   TempDir dir;
   const std::string gains = dir.file("g\nscenarios:\n  - name: injected\n#.yaml");
   fs::copy_file(data_path("configs/tuned-paper-case1.yaml"), gains);
-  const CliResult r = run_cli({"falsify", data_path("tests/data/falsify-delay.yaml"), "--gains", gains, "--budget", "12",
-                               "--method", "random", "--quiet", "--out", dir.file("w.yaml")});
+  const CliResult r = run_cli({"falsify", data_path("tests/data/falsify-delay.yaml"), "--gains", gains, "--budget",
+                               "12", "--method", "random", "--quiet", "--out", dir.file("w.yaml")});
   INFO(r.describe());
   REQUIRE((r.exit_code == 0 || r.exit_code == 1));
   const YAML::Node y = YAML::LoadFile(dir.file("w.yaml"));
@@ -661,7 +733,8 @@ TEST_CASE("The gains file of tune: a note and a feedforward path with payloads r
   CHECK(back.note == kInjectNote);
 }
 
-TEST_CASE("bounds --out and fit --out (yaml-cpp's emitter): a note and a provenance path with payloads read back", "[escape][io]") {
+TEST_CASE("bounds --out and fit --out (yaml-cpp's emitter): a note and a provenance path with payloads read back",
+          "[escape][io]") {
   BoundsFile b;
   b.values["beta_1"] = {0.01, BoundSource::given, kInjectNote};
   YAML::Emitter em;

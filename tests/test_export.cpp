@@ -66,7 +66,8 @@ TEST_CASE("export --format header gives constexpr SI values that parse back exac
 
 TEST_CASE("export --problem adds the loop, the certificate's verdict and the margins", "[cli]") {
   TempDir dir;
-  const nlohmann::json j = nlohmann::json::parse(export_to(dir, "json", {"--problem", data_path("problems/paper-case1.yaml")}));
+  const nlohmann::json j =
+      nlohmann::json::parse(export_to(dir, "json", {"--problem", data_path("problems/paper-case1.yaml")}));
   CHECK(j["loop"]["period_s"].get<double>() == 0.001);
   CHECK(j["loop"]["delay_steps"].get<int>() == 1);
   CHECK(j["loop"]["torque_limit_Nm"].get<double>() == 3.4);

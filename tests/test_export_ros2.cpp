@@ -31,11 +31,13 @@ std::vector<std::string> joints_of(const YAML::Node& y, const std::string& node)
 
 // Names YAML would read as something else, or that would end a plain scalar, a flow or a line: each must come back
 // as the same string.
-const std::vector<std::string> kHardNames = {"on", "1e3", "a: b # c", "j\"1\\", "- x", "[j]", "{k: v}", "l1\nl2", "*ref"};
+const std::vector<std::string> kHardNames = {"on",  "1e3",    "a: b # c", "j\"1\\", "- x",
+                                             "[j]", "{k: v}", "l1\nl2",   "*ref"};
 
 }  // namespace
 
-TEST_CASE("export --format ros2 names the controller's type and its joints, as ros2_control reads them", "[export][cli]") {
+TEST_CASE("export --format ros2 names the controller's type and its joints, as ros2_control reads them",
+          "[export][cli]") {
   TempDir dir;
   const std::string tuned = data_path("configs/tuned-paper-case1.yaml");
   SECTION("defaults: the law's type, joint1..3, no update rate without a problem") {
@@ -51,8 +53,9 @@ TEST_CASE("export --format ros2 names the controller's type and its joints, as r
     CHECK_THAT(r.out, Contains("default names: give --joints or robot.joint_names"));
   }
   SECTION("--joints and --controller-type, with a problem: its rate 1 / control.period") {
-    const CliResult r = run_cli({"export", tuned, "--format", "ros2", "--problem", data_path("problems/paper-case1.yaml"),
-                                 "--joints", "j\"1\\,a: b # c,- x", "--controller-type", "my_pkg/My \"Law\"", "--ld", "0.4157"});
+    const CliResult r =
+        run_cli({"export", tuned, "--format", "ros2", "--problem", data_path("problems/paper-case1.yaml"), "--joints",
+                 "j\"1\\,a: b # c,- x", "--controller-type", "my_pkg/My \"Law\"", "--ld", "0.4157"});
     INFO(r.describe());
     REQUIRE(r.exit_code == 0);
     const YAML::Node y = YAML::Load(r.out);
@@ -70,23 +73,27 @@ TEST_CASE("export --format ros2 names the controller's type and its joints, as r
       const std::string text = read_text(data_path("problems/paper-case1.yaml"));
       const std::size_t at = text.find("\nrobot:\n");
       REQUIRE(at != std::string::npos);
-      const std::string pb = dir.write("p" + std::to_string(start) + ".yaml",
-                                       text.substr(0, at + 8) + "  joint_names: [" + names + "]\n" + text.substr(at + 8));
+      const std::string pb =
+          dir.write("p" + std::to_string(start) + ".yaml",
+                    text.substr(0, at + 8) + "  joint_names: [" + names + "]\n" + text.substr(at + 8));
       CHECK(load_problem(pb).joint_names ==
-            std::vector<std::string>(kHardNames.begin() + static_cast<long>(start), kHardNames.begin() + static_cast<long>(start) + 3));
+            std::vector<std::string>(kHardNames.begin() + static_cast<long>(start),
+                                     kHardNames.begin() + static_cast<long>(start) + 3));
       const CliResult r = run_cli({"export", tuned, "--format", "ros2", "--problem", pb, "--ld", "0.4157"});
       INFO(r.describe());
       REQUIRE(r.exit_code == 0);
       const YAML::Node y = YAML::Load(r.out);
       CHECK(keys_of(y) == std::set<std::string>{"controller_manager", "npdsmc_controller"});
       CHECK(joints_of(y, "npdsmc_controller") ==
-            std::vector<std::string>(kHardNames.begin() + static_cast<long>(start), kHardNames.begin() + static_cast<long>(start) + 3));
+            std::vector<std::string>(kHardNames.begin() + static_cast<long>(start),
+                                     kHardNames.begin() + static_cast<long>(start) + 3));
     }
   }
 }
 
-TEST_CASE("Bad joint names are refused in one line: --joints needs 3 and the ros2 format, robot.joint_names a list of 3",
-          "[export][cli]") {
+TEST_CASE(
+    "Bad joint names are refused in one line: --joints needs 3 and the ros2 format, robot.joint_names a list of 3",
+    "[export][cli]") {
   TempDir dir;
   const std::string tuned = data_path("configs/tuned-paper-case1.yaml");
   for (const char* bad : {"a,b", "a,,c", "a,b,c,d"}) {
@@ -107,7 +114,8 @@ TEST_CASE("Bad joint names are refused in one line: --joints needs 3 and the ros
   const std::size_t at = text.find("\nrobot:\n");
   REQUIRE(at != std::string::npos);
   for (const std::string bad : {"[a, b]", "a", "[a, '', c]", "[a, [b], c]"}) {
-    const std::string pb = dir.write("bad.yaml", text.substr(0, at + 8) + "  joint_names: " + bad + "\n" + text.substr(at + 8));
+    const std::string pb =
+        dir.write("bad.yaml", text.substr(0, at + 8) + "  joint_names: " + bad + "\n" + text.substr(at + 8));
     const CliResult r = run_cli({"export", tuned, "--format", "ros2", "--problem", pb});
     INFO(bad << "\n" << r.describe());
     CHECK(r.exit_code == 2);

@@ -69,16 +69,23 @@ TEST_CASE("an uncertain dimension maps the unit cube onto its range, integers an
   for (int i = 0; i < s.count(); ++i) CHECK(s.value_at(s.coordinate_of(s.value_of(i))) == s.value_of(i));  // round trip
 }
 
-TEST_CASE("a point of the set becomes the plant it names, and a disturbance family acts only when chosen", "[falsify]") {
+TEST_CASE("a point of the set becomes the plant it names, and a disturbance family acts only when chosen",
+          "[falsify]") {
   UncertaintySet set;
-  set.dims = {range_dim(UncertainParam::payload, "payload", 0, 1), range_dim(UncertainParam::viscous, "viscous", 0, 1),
-              range_dim(UncertainParam::delay_steps, "delay_steps", 0, 4),
-              UncertainDimension{UncertainParam::disturbance_family, "disturbance", "", 0, 0,
-                                 {static_cast<double>(DisturbanceKind::sine), static_cast<double>(DisturbanceKind::noise)}},
-              range_dim(UncertainParam::sine_amplitude, "disturbance.sine.amplitude", 0, 1),
-              range_dim(UncertainParam::sine_phase, "disturbance.sine.phase", 0, 6),
-              range_dim(UncertainParam::noise_amplitude, "disturbance.noise.amplitude", 0, 1),
-              range_dim(UncertainParam::initial_error_2, "initial_error[2]", -0.1, 0.1)};
+  set.dims = {
+      range_dim(UncertainParam::payload, "payload", 0, 1),
+      range_dim(UncertainParam::viscous, "viscous", 0, 1),
+      range_dim(UncertainParam::delay_steps, "delay_steps", 0, 4),
+      UncertainDimension{UncertainParam::disturbance_family,
+                         "disturbance",
+                         "",
+                         0,
+                         0,
+                         {static_cast<double>(DisturbanceKind::sine), static_cast<double>(DisturbanceKind::noise)}},
+      range_dim(UncertainParam::sine_amplitude, "disturbance.sine.amplitude", 0, 1),
+      range_dim(UncertainParam::sine_phase, "disturbance.sine.phase", 0, 6),
+      range_dim(UncertainParam::noise_amplitude, "disturbance.noise.amplitude", 0, 1),
+      range_dim(UncertainParam::initial_error_2, "initial_error[2]", -0.1, 0.1)};
   PlantSpec base;
   base.torque_limit = 2.5;
   const std::vector<double> sine{0.2, 0.03, 3, static_cast<double>(DisturbanceKind::sine), 0.4, 1.5, 0.7, -0.01};
@@ -132,7 +139,8 @@ TEST_CASE("the spec's robustness is (bound - value) / bound per clause and a run
   CHECK(binding == "completes");
 }
 
-TEST_CASE("the simulator starts at q_d(0) + initial_error and counts max_settled_error from settle_time", "[falsify][sim]") {
+TEST_CASE("the simulator starts at q_d(0) + initial_error and counts max_settled_error from settle_time",
+          "[falsify][sim]") {
   const ProblemSetup setup(load_problem(data_path(kCase1)));
   const GainsFile gf = load_gains(data_path(kTuned), setup.problem.robot.gear_ratio);
   Scenario sc = setup.problem.scenarios.front();
@@ -203,7 +211,10 @@ TEST_CASE("falsify finds the one violating payload region a sweep predicts", "[f
   CHECK(r.evaluations <= 60);
 }
 
-TEST_CASE("the zero-delay gains are falsified by a delay of 0 to 2 periods while the robust shipped gains survive their own set", "[falsify]") {
+TEST_CASE(
+    "the zero-delay gains are falsified by a delay of 0 to 2 periods while the robust shipped gains survive their own "
+    "set",
+    "[falsify]") {
   const ProblemSetup setup(load_problem(data_path(kCase1)));
   FalsifyOptions o;
   o.budget = 100;
@@ -221,7 +232,8 @@ TEST_CASE("the zero-delay gains are falsified by a delay of 0 to 2 periods while
   {
     // The shipped gains were tuned on the computation delay, one more period and a 30 g payload.
     FalsifyTarget t = target_for(setup, kTuned);
-    t.set.dims = {range_dim(UncertainParam::delay_steps, "delay_steps", 1, 2), range_dim(UncertainParam::payload, "payload", 0, 0.03)};
+    t.set.dims = {range_dim(UncertainParam::delay_steps, "delay_steps", 1, 2),
+                  range_dim(UncertainParam::payload, "payload", 0, 0.03)};
     t.spec = spec;
     const FalsifyResult r = falsify(t, o);
     CHECK_FALSE(r.counterexample());
@@ -273,8 +285,8 @@ TEST_CASE("the same seed gives the same worst case for any thread count", "[fals
 TEST_CASE("falsify --out writes the worst case as a scenario that reproduces it exactly", "[falsify][cli]") {
   TempDir dir;
   const std::string out = dir.file("worst.yaml");
-  const CliResult r = run_cli({"falsify", data_path(kCase1), "--gains", data_path(kTuned), "--budget", "120", "--seed", "3",
-                               "--out", out, "--json"});
+  const CliResult r = run_cli({"falsify", data_path(kCase1), "--gains", data_path(kTuned), "--budget", "120", "--seed",
+                               "3", "--out", out, "--json"});
   INFO(r.describe());
   REQUIRE(r.exit_code == 1);  // the shipped set and spec falsify the shipped gains (README)
   const json j = json::parse(r.out);
@@ -295,11 +307,13 @@ TEST_CASE("falsify --out writes the worst case as a scenario that reproduces it 
   const GainsFile gf = load_gains(data_path(kTuned), setup.problem.robot.gear_ratio);
   SimOptions o = setup.problem.sim;
   o.settle_time = setup.problem.spec.settle_time;
-  const SimResult run = simulate(setup.model, setup.trajectory, ControllerType::npdsmc, gf.si, setup.problem.scenarios[0], o);
+  const SimResult run =
+      simulate(setup.model, setup.trajectory, ControllerType::npdsmc, gf.si, setup.problem.scenarios[0], o);
   CHECK(robustness(evaluate_spec(setup.problem.spec, run, setup.trajectory.duration())) == rho);
 }
 
-TEST_CASE("falsify rejects a bad uncertainty or spec key with exit code 2 naming it, and writes nothing", "[falsify][cli]") {
+TEST_CASE("falsify rejects a bad uncertainty or spec key with exit code 2 naming it, and writes nothing",
+          "[falsify][cli]") {
   const std::string text = read_text(data_path(kCase1));
   struct Case {
     const char* what;
@@ -315,7 +329,8 @@ TEST_CASE("falsify rejects a bad uncertainty or spec key with exit code 2 naming
       {"repeated count", "encoder_counts: [0, 4096]", "encoder_counts: [4096, 4096]", "uncertainty.encoder_counts[1]"},
       {"zero frequency", "frequency: [0.5, 10.0]", "frequency: [0.0, 10.0]", "uncertainty.disturbance.sine.frequency"},
       {"unknown family", "    step: {amplitude", "    stair: {amplitude", "uncertainty.disturbance.stair"},
-      {"initial error too big", "initial_error: [-0.005, 0.005]", "initial_error: [-0.005, 0.9]", "uncertainty.initial_error"},
+      {"initial error too big", "initial_error: [-0.005, 0.005]", "initial_error: [-0.005, 0.9]",
+       "uncertainty.initial_error"},
       {"zero bound", "rmse: 0.001 ", "rmse: 0 ", "spec.rmse"},
       {"fraction above 1", "max_saturated_fraction: 0.01", "max_saturated_fraction: 2", "spec.max_saturated_fraction"},
       {"settle after the end", "settle_time: 0.1 ", "settle_time: 9.0 ", "spec.settle_time"},
@@ -336,7 +351,8 @@ TEST_CASE("falsify rejects a bad uncertainty or spec key with exit code 2 naming
     }
   }
   SECTION("a problem without an uncertainty block") {
-    const CliResult r = run_cli({"falsify", data_path("problems/paper-case1-literal.yaml"), "--gains", data_path(kTuned)});
+    const CliResult r =
+        run_cli({"falsify", data_path("problems/paper-case1-literal.yaml"), "--gains", data_path(kTuned)});
     INFO(r.describe());
     CHECK(r.exit_code == 2);
     CHECK_THAT(r.err, Contains("uncertainty"));
@@ -355,7 +371,8 @@ TEST_CASE("falsify rejects a bad uncertainty or spec key with exit code 2 naming
     CHECK_THAT(c.err, Contains("--falsify-budget 0"));
   }
   SECTION("options out of range") {
-    for (const std::vector<std::string>& extra : {std::vector<std::string>{"--budget", "0"}, {"--threads", "0"}, {"--method", "grid"}}) {
+    for (const std::vector<std::string>& extra :
+         {std::vector<std::string>{"--budget", "0"}, {"--threads", "0"}, {"--method", "grid"}}) {
       std::vector<std::string> args{"falsify", data_path(kCase1), "--gains", data_path(kTuned)};
       args.insert(args.end(), extra.begin(), extra.end());
       const CliResult r = run_cli(args);
@@ -368,10 +385,11 @@ TEST_CASE("falsify rejects a bad uncertainty or spec key with exit code 2 naming
 
 TEST_CASE("tune --falsify-rounds ends with gains that falsify no longer breaks", "[falsify][tune][cli]") {
   TempDir dir;
-  const std::string problem = data_path("tests/data/falsify-delay.yaml"), config = data_path("tests/data/tune-cegis.yaml");
+  const std::string problem = data_path("tests/data/falsify-delay.yaml"),
+                    config = data_path("tests/data/tune-cegis.yaml");
   const std::string out = dir.file("gains.yaml");
-  const CliResult r = run_cli({"tune", problem, "--config", config, "--falsify-rounds", "4", "--falsify-budget", "40", "--out",
-                               out, "--json", "--report=" + dir.file("rep")});
+  const CliResult r = run_cli({"tune", problem, "--config", config, "--falsify-rounds", "4", "--falsify-budget", "40",
+                               "--out", out, "--json", "--report=" + dir.file("rep")});
   INFO(r.describe());
   const json j = json::parse(r.out);
   const json& rounds = j["falsify_rounds"];
@@ -401,8 +419,9 @@ TEST_CASE("Ctrl-C (SIGINT) stops falsify and writes the worst case found so far"
   TempDir tmp;
   const std::string out = tmp.file("worst.yaml");
   // Long enough for a few hundred evaluations (the shipped set is falsified within 120), far less than the budget.
-  const CliResult r = run_cli({"falsify", data_path(kCase1), "--gains", data_path(kTuned), "--budget", "1000000", "--out", out,
-                               "--quiet"}, "", nullptr, kInterruptWaitSeconds >= 20 ? 8 : 3);
+  const CliResult r = run_cli(
+      {"falsify", data_path(kCase1), "--gains", data_path(kTuned), "--budget", "1000000", "--out", out, "--quiet"}, "",
+      nullptr, kInterruptWaitSeconds >= 20 ? 8 : 3);
   INFO(r.describe());
   CHECK(r.exit_code == 1);  // a counterexample was found before the interruption
   const std::string text = read_text(out);
@@ -412,10 +431,12 @@ TEST_CASE("Ctrl-C (SIGINT) stops falsify and writes the worst case found so far"
     CHECK(e.path().filename().string().find(".tmp.") == std::string::npos);
 }
 
-TEST_CASE("falsify --report draws rho against evaluations for the optimiser and the random baseline", "[falsify][cli][report]") {
+TEST_CASE("falsify --report draws rho against evaluations for the optimiser and the random baseline",
+          "[falsify][cli][report]") {
   TempDir dir;
   const std::string rep = dir.file("rep");
-  const CliResult r = run_cli({"falsify", data_path(kCase1), "--gains", data_path(kTuned), "--budget", "80", "--report=" + rep});
+  const CliResult r =
+      run_cli({"falsify", data_path(kCase1), "--gains", data_path(kTuned), "--budget", "80", "--report=" + rep});
   INFO(r.describe());
   CHECK(r.exit_code == 1);
   CHECK_THAT(r.out, Contains("Random baseline (same budget and seed)"));

@@ -1,10 +1,11 @@
-// `fit` (docs/design.md §10): Savitzky-Golay filters, the log reader, identification with Ceres and the bounds from logs.
+// `fit` (docs/design.md §10): Savitzky-Golay filters, the log reader, identification with Ceres and the bounds from
+// logs.
 //
 // Most tests run on logs that the library's own `simulate` makes with a plant that differs from the nominal model
-// (payload 30 g, viscous and Coulomb friction, sine disturbance: the test plant below), written with trace_to_csv to a temp file
-// and read back, exactly as `deltatune simulate --out` then `deltatune fit` would. The truth is taken from the same
-// run: the plant's parameters (plant_params + DeltaModel), the trace's exact d(t) of (3), and the nominal model's
-// C(q, qdot) evaluated on the trace's true states.
+// (payload 30 g, viscous and Coulomb friction, sine disturbance: the test plant below), written with trace_to_csv to a
+// temp file and read back, exactly as `deltatune simulate --out` then `deltatune fit` would. The truth is taken from
+// the same run: the plant's parameters (plant_params + DeltaModel), the trace's exact d(t) of (3), and the nominal
+// model's C(q, qdot) evaluated on the trace's true states.
 #include <deltatune/fit/fit.hpp>
 #include <deltatune/fit/log_checks.hpp>
 #include <deltatune/fit/log_repair.hpp>
@@ -72,15 +73,17 @@ Experiment run_experiment(const PlantSpec& plant, bool paper_gains = false, bool
   sc.plant = e.plant;
   SimOptions so = pb.sim;
   so.record_trace = true;
-  const Gains g = load_gains(test::data_path(paper_gains ? "configs/paper-npdsmc.yaml" : "configs/fit-excitation-gains.yaml"),
-                             pb.robot.gear_ratio)
-                      .si;
+  const Gains g =
+      load_gains(test::data_path(paper_gains ? "configs/paper-npdsmc.yaml" : "configs/fit-excitation-gains.yaml"),
+                 pb.robot.gear_ratio)
+          .si;
   const SimResult r = simulate(e.setup->model, e.setup->trajectory, ControllerType::npdsmc, g, sc, so);
   REQUIRE(r.status == SimStatus::ok);
   e.trace = *r.trace;
   const DeltaModel actual(plant_params(e.setup->model.params(), e.plant));
-  const double truth[kFitParams] = {actual.I_b(), actual.m_nt(), actual.arm_gravity_lever(), plant.viscous[0], plant.viscous[1],
-                                    plant.viscous[2], plant.coulomb[0], plant.coulomb[1], plant.coulomb[2]};
+  const double truth[kFitParams] = {actual.I_b(),     actual.m_nt(),    actual.arm_gravity_lever(),
+                                    plant.viscous[0], plant.viscous[1], plant.viscous[2],
+                                    plant.coulomb[0], plant.coulomb[1], plant.coulomb[2]};
   std::copy(std::begin(truth), std::end(truth), e.truth);
   DeltaData d;
   for (std::size_t k = 0; k < e.trace.t.size(); ++k) {
@@ -99,7 +102,8 @@ Experiment run_experiment(const PlantSpec& plant, bool paper_gains = false, bool
 Trace encoder_log(Trace tr, int counts, double gear_ratio, double period) {
   const double res = 2.0 * M_PI / (counts * gear_ratio);
   for (auto& q : tr.q) q = (q.array() / res).round() * res;
-  for (std::size_t k = 0; k < tr.q.size(); ++k) tr.qdot[k] = k == 0 ? Vec3::Zero() : Vec3((tr.q[k] - tr.q[k - 1]) / period);
+  for (std::size_t k = 0; k < tr.q.size(); ++k)
+    tr.qdot[k] = k == 0 ? Vec3::Zero() : Vec3((tr.q[k] - tr.q[k - 1]) / period);
   return tr;
 }
 
@@ -231,14 +235,16 @@ TEST_CASE("Identification recovers known parameters from a log whose torques are
     REQUIRE(compute_dynamics(actual, d, q, qd) == KinStatus::ok);
     Vec3 tau = inverse_dynamics(d, qd, qdd);
     for (int i = 0; i < 3; ++i) tau[i] += fv[i] * qd[i] + fc[i] * std::tanh(qd[i] / vc);
-    csv += fmt::format("{:.6f},{:.12g},{:.12g},{:.12g},{:.12g},{:.12g},{:.12g}\n", t, q[0], q[1], q[2], tau[0], tau[1], tau[2]);
+    csv += fmt::format("{:.6f},{:.12g},{:.12g},{:.12g},{:.12g},{:.12g},{:.12g}\n", t, q[0], q[1], q[2], tau[0], tau[1],
+                       tau[2]);
   }
   LogData log = parse_log(csv, "synthetic.csv", LogReadOptions{});
   FitOptions o;
   o.torque_hold = InputHold::sample;  // the torques are samples of a smooth signal here, not held
   o.coulomb_velocity = vc;
   const FitSummary s = fit_log(log, nominal, o);
-  const double truth[kFitParams] = {actual.I_b(), actual.m_nt(), actual.arm_gravity_lever(), fv[0], fv[1], fv[2], fc[0], fc[1], fc[2]};
+  const double truth[kFitParams] = {actual.I_b(), actual.m_nt(), actual.arm_gravity_lever(), fv[0], fv[1], fv[2], fc[0],
+                                    fc[1],        fc[2]};
   INFO(param_table(s, truth) << s.FullReport());
   REQUIRE(s.identification_run);
   for (int j = 0; j < kFitParams; ++j) {
@@ -331,7 +337,8 @@ TEST_CASE("On a disturbance-free log fit finds no periodic disturbance and the p
   for (const auto& p : s.parameters) CHECK((p.std_error && *p.std_error < 0.01 * p.value));
 }
 
-TEST_CASE("With --periodic none the sine biases the parameters, the bounds do not move, and the report warns", "[fit]") {
+TEST_CASE("With --periodic none the sine biases the parameters, the bounds do not move, and the report warns",
+          "[fit]") {
   const Experiment e = run_experiment(test_plant(true, 0));
   TempDir dir;
   FitOptions none;
@@ -366,7 +373,8 @@ TEST_CASE("With encoder quantisation every fitted value is within 15%", "[fit]")
     const FitSummary s = fit_trace(log, e, dir);
     INFO((sine ? "with" : "without") << " the sine\n" << param_table(s, e.truth) << s.FullReport() << "true max||d|| "
                                      << e.max_d << " N m, max||C|| " << e.max_C);
-    for (int j = 0; j < kFitParams; ++j) CHECK(rel_err(s.parameters[j].value, e.truth[j]) < 0.15);  // 15% with an encoder
+    for (int j = 0; j < kFitParams; ++j)
+      CHECK(rel_err(s.parameters[j].value, e.truth[j]) < 0.15);  // 15% with an encoder
     REQUIRE(s.l_d);
     CHECK(rel_err(s.l_d->value, e.max_d) < 0.15);  // 15% with an encoder
     CHECK(rel_err(s.mu.value, e.max_C) < 0.15);
@@ -438,7 +446,8 @@ TEST_CASE("A log without torques still gives mu, K_c and V_m, and says that l_d 
   const FitSummary full = fit_trace(e.trace, e, dir);
   std::string csv = "t,q1,q2,q3\n";
   for (std::size_t k = 0; k < e.trace.t.size(); ++k)
-    csv += fmt::format("{:.6f},{:.9g},{:.9g},{:.9g}\n", e.trace.t[k], e.trace.q[k][0], e.trace.q[k][1], e.trace.q[k][2]);
+    csv +=
+        fmt::format("{:.6f},{:.9g},{:.9g},{:.9g}\n", e.trace.t[k], e.trace.q[k][0], e.trace.q[k][1], e.trace.q[k][2]);
   const std::string path = dir.write("no_tau.csv", csv);
   const LogData log = read_log(path, LogReadOptions{});
   const FitSummary s = fit_log(log, e.setup->model, FitOptions{});
@@ -513,7 +522,8 @@ TEST_CASE("A parameter the log does not excite is reported as such, not given a 
     REQUIRE(compute_dynamics(model, d, q, qd) == KinStatus::ok);
     Vec3 tau = inverse_dynamics(d, qd, qdd);
     for (int i = 0; i < 2; ++i) tau[i] += 0.01 * qd[i] + 0.05 * std::tanh(qd[i] / 0.05);
-    csv += fmt::format("{:.6f},{:.12g},{:.12g},{:.12g},{:.12g},{:.12g},{:.12g}\n", t, q[0], q[1], q[2], tau[0], tau[1], tau[2]);
+    csv += fmt::format("{:.6f},{:.12g},{:.12g},{:.12g},{:.12g},{:.12g},{:.12g}\n", t, q[0], q[1], q[2], tau[0], tau[1],
+                       tau[2]);
   }
   const LogData log = parse_log(csv, "joint3_still.csv", LogReadOptions{});
   FitOptions o;
@@ -561,7 +571,8 @@ TEST_CASE("Round trip: the bounds file of fit is read back with the same values,
   CHECK(contains(prov, "std_error"));
   CHECK(contains(prov, "coulomb_velocity_rad_s"));
 
-  const auto c = test::run_cli({"certify", problem, "--gains", test::data_path("configs/paper-npdsmc.yaml"), "--bounds", out, "--json"});
+  const auto c = test::run_cli(
+      {"certify", problem, "--gains", test::data_path("configs/paper-npdsmc.yaml"), "--bounds", out, "--json"});
   INFO(c.describe());
   REQUIRE((c.exit_code == 0 || c.exit_code == 1));  // the verdict does not matter here, only which values it used
   const auto cj = nlohmann::json::parse(c.out);
@@ -589,7 +600,8 @@ TEST_CASE("fit --reference identified writes every model constant of (15)-(17) f
   for (std::size_t k = 0; k < e.trace.t.size(); ++k) {
     Vec3 f;
     for (int i = 0; i < 3; ++i)
-      f[i] = e.plant.viscous[i] * e.trace.qdot[k][i] + e.plant.coulomb[i] * std::tanh(e.trace.qdot[k][i] / e.plant.coulomb_velocity);
+      f[i] = e.plant.viscous[i] * e.trace.qdot[k][i] +
+             e.plant.coulomb[i] * std::tanh(e.trace.qdot[k][i] / e.plant.coulomb_velocity);
     max_f = std::max(max_f, f.norm());
   }
   REQUIRE(s.l_d);
@@ -612,8 +624,8 @@ std::string small_log(std::size_t rows) {
   static const Experiment e = run_experiment(test_plant(false, 0));
   std::string csv = "t,q1,q2,q3,tau1,tau2,tau3\n";
   for (std::size_t k = 0; k < rows; ++k)
-    csv += fmt::format("{:.6f},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}\n", e.trace.t[k], e.trace.q[k][0], e.trace.q[k][1],
-                       e.trace.q[k][2], e.trace.tau[k][0], e.trace.tau[k][1], e.trace.tau[k][2]);
+    csv += fmt::format("{:.6f},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}\n", e.trace.t[k], e.trace.q[k][0],
+                       e.trace.q[k][1], e.trace.q[k][2], e.trace.tau[k][0], e.trace.tau[k][1], e.trace.tau[k][2]);
   return csv;
 }
 }  // namespace
@@ -621,7 +633,8 @@ std::string small_log(std::size_t rows) {
 TEST_CASE("Units lines are converted exactly with the gear ratio", "[fit]") {
   const double rg = 12.0;
   const std::string body =
-      "t,q1,q2,q3,dq1,dq2,dq3,tau1,tau2,tau3\n0,10,20,30,1,2,3,0.5,1,2\n0.001,11,21,31,1,2,3,0.5,1,2\n0.002,12,22,32,1,2,3,0.5,1,2\n";
+      "t,q1,q2,q3,dq1,dq2,dq3,tau1,tau2,tau3\n0,10,20,30,1,2,3,0.5,1,2\n0.001,11,21,31,1,2,3,0.5,1,2\n0.002,12,22,32,1,"
+      "2,3,0.5,1,2\n";
   LogReadOptions o;
   o.gear_ratio = rg;
   o.max_abs_q = 0;  // raw values here are not angles of this robot; only the conversion is tested
@@ -651,9 +664,11 @@ TEST_CASE("A log in degrees and motor-side torque fits to the same bounds as its
   for (std::size_t k = 0; k < e.trace.t.size(); ++k) {
     const Vec3& q = e.trace.q[k];
     const Vec3& tau = e.trace.tau[k];
-    si += fmt::format("{:.6f},{:.15g},{:.15g},{:.15g},{:.15g},{:.15g},{:.15g}\n", e.trace.t[k], q[0], q[1], q[2], tau[0], tau[1], tau[2]);
+    si += fmt::format("{:.6f},{:.15g},{:.15g},{:.15g},{:.15g},{:.15g},{:.15g}\n", e.trace.t[k], q[0], q[1], q[2],
+                      tau[0], tau[1], tau[2]);
     const Vec3 qd = q * 180.0 / M_PI, tm = tau / rg;
-    user += fmt::format("{:.6f},{:.15g},{:.15g},{:.15g},{:.15g},{:.15g},{:.15g}\n", e.trace.t[k], qd[0], qd[1], qd[2], tm[0], tm[1], tm[2]);
+    user += fmt::format("{:.6f},{:.15g},{:.15g},{:.15g},{:.15g},{:.15g},{:.15g}\n", e.trace.t[k], qd[0], qd[1], qd[2],
+                        tm[0], tm[1], tm[2]);
   }
   LogReadOptions lo;
   lo.gear_ratio = rg;
@@ -791,7 +806,8 @@ TEST_CASE("Bad logs are errors naming the file, line and column, exit code 2 and
 TEST_CASE("The fit report prints every number with its unit, and no NaN", "[fit]") {
   TempDir dir;
   const std::string log = dir.write("ok.csv", small_log(600));
-  const auto r = test::run_cli({"fit", log, "--problem", test::data_path("problems/paper-case1.yaml"), "--out", dir.file("b.yaml")});
+  const auto r = test::run_cli(
+      {"fit", log, "--problem", test::data_path("problems/paper-case1.yaml"), "--out", dir.file("b.yaml")});
   INFO(r.describe());
   REQUIRE(r.exit_code == 0);
   for (const char* s : {"nan", "NaN", "inf"}) CHECK_FALSE(contains(r.out, s));
@@ -903,25 +919,34 @@ TEST_CASE("fit reads a log with a BOM, quotes, units in the header, any case and
   };
   const Variant variants[] = {
       {"UTF-8 byte order mark", "\xEF\xBB\xBF" + plain},
-      {"CRLF line ends", [&] {
+      {"CRLF line ends",
+       [&] {
          std::string c;
          for (char ch : plain) c += ch == '\n' ? std::string("\r\n") : std::string(1, ch);
          return c;
        }()},
       {"quoted header", rewrite_log(plain, R"("t","q1","q2","q3","dq1","dq2","dq3","tau1","tau2","tau3")", ',')},
-      {"name[unit] header", rewrite_log(plain, "t[s],q1[rad],q2[rad],q3[rad],dq1[rad/s],dq2[rad/s],dq3[rad/s],tau1[Nm],"
-                                               "tau2[Nm],tau3[Nm]", ',')},
+      {"name[unit] header", rewrite_log(plain,
+                                        "t[s],q1[rad],q2[rad],q3[rad],dq1[rad/s],dq2[rad/s],dq3[rad/s],tau1[Nm],"
+                                        "tau2[Nm],tau3[Nm]",
+                                        ',')},
       {"name (unit) header, N m spelled out",
-       rewrite_log(plain, "t (s),q1 (rad),q2 (rad),q3 (rad),dq1 (rad/s),dq2 (rad/s),dq3 (rad/s),tau1 (N m),tau2 (N m),"
-                          "tau3 (N m)", ',')},
+       rewrite_log(plain,
+                   "t (s),q1 (rad),q2 (rad),q3 (rad),dq1 (rad/s),dq2 (rad/s),dq3 (rad/s),tau1 (N m),tau2 (N m),"
+                   "tau3 (N m)",
+                   ',')},
       {"upper-case names", rewrite_log(plain, "T,Q1,Q2,Q3,DQ1,DQ2,DQ3,TAU1,TAU2,TAU3", ',')},
       {"semicolons", rewrite_log(plain, "t;q1;q2;q3;dq1;dq2;dq3;tau1;tau2;tau3", ';')},
       {"semicolons and decimal commas", rewrite_log(plain, "t;q1;q2;q3;dq1;dq2;dq3;tau1;tau2;tau3", ';', true)},
-      {"tabs, quoted, units", rewrite_log(plain, "\"t [s]\"\t\"Q1 [rad]\"\t\"Q2 [rad]\"\t\"Q3 [rad]\"\tdq1\tdq2\tdq3\t"
-                                                           "Tau1\tTau2\tTau3", '\t')},
+      {"tabs, quoted, units", rewrite_log(plain,
+                                          "\"t [s]\"\t\"Q1 [rad]\"\t\"Q2 [rad]\"\t\"Q3 [rad]\"\tdq1\tdq2\tdq3\t"
+                                          "Tau1\tTau2\tTau3",
+                                          '\t')},
       {"everything at once: BOM, quoted, upper case, units, semicolons",
-       rewrite_log(plain, R"("T[s]";"Q1[rad]";"Q2[rad]";"Q3[rad]";"DQ1[rad/s]";"DQ2[rad/s]";"DQ3[rad/s]";"TAU1[Nm]";"TAU2[Nm]";"TAU3[Nm]")",
-                   ';', false, "\xEF\xBB\xBF")},
+       rewrite_log(
+           plain,
+           R"("T[s]";"Q1[rad]";"Q2[rad]";"Q3[rad]";"DQ1[rad/s]";"DQ2[rad/s]";"DQ3[rad/s]";"TAU1[Nm]";"TAU2[Nm]";"TAU3[Nm]")",
+           ';', false, "\xEF\xBB\xBF")},
   };
   for (const auto& v : variants) {
     INFO(v.what);
@@ -931,12 +956,13 @@ TEST_CASE("fit reads a log with a BOM, quotes, units in the header, any case and
     check_same_fit(ref, s, 1e-9, 1e-9);  // the same numbers: the same fit
   }
   // Units in the header convert like a units line: t in ms, q in degrees, tau motor side (the numbers rewritten).
-  std::string conv = "t[ms],q1[deg],q2[deg],q3[deg],dq1[deg/s],dq2[deg/s],dq3[deg/s],tau1[motor_Nm],tau2[motor_Nm],tau3[motor_Nm]\n";
+  std::string conv =
+      "t[ms],q1[deg],q2[deg],q3[deg],dq1[deg/s],dq2[deg/s],dq3[deg/s],tau1[motor_Nm],tau2[motor_Nm],tau3[motor_Nm]\n";
   const double rg = lo.gear_ratio, d = 180.0 / M_PI;
   for (std::size_t k = 0; k < e.trace.t.size(); ++k) {
     const Vec3 &q = e.trace.q[k], &v = e.trace.qdot[k], &t = e.trace.tau[k];
-    conv += fmt::format("{},{},{},{},{},{},{},{},{},{}\n", e.trace.t[k] * 1e3, q[0] * d, q[1] * d, q[2] * d, v[0] * d, v[1] * d,
-                        v[2] * d, t[0] / rg, t[1] / rg, t[2] / rg);
+    conv += fmt::format("{},{},{},{},{},{},{},{},{},{}\n", e.trace.t[k] * 1e3, q[0] * d, q[1] * d, q[2] * d, v[0] * d,
+                        v[1] * d, v[2] * d, t[0] / rg, t[1] / rg, t[2] / rg);
   }
   const LogData cl = parse_log(conv, "units.csv", lo);
   CHECK(cl.units.t == "ms");
@@ -957,18 +983,24 @@ TEST_CASE("A log whose header lacks a required column lists the columns it has",
   INFO(r.describe());
   CHECK(r.exit_code == 2);
   CHECK(r.err_lines() == 1);
-  CHECK(contains(r.err, log + ":1: missing required column 't': the header has 10 columns: Time, q1, q2, q3, dq1, dq2, dq3, "
-                              "tau1, tau2, tau3"));
+  CHECK(contains(r.err,
+                 log + ":1: missing required column 't': the header has 10 columns: Time, q1, q2, q3, dq1, dq2, dq3, "
+                       "tau1, tau2, tau3"));
   // A column twice (names are case-insensitive) and a unit stated twice differently are errors at their cell.
-  CHECK_THROWS_WITH(parse_log(rewrite_log(plain, "t,q1,q2,Q1,dq1,dq2,dq3,tau1,tau2,tau3", ','), "dup.csv", LogReadOptions{}),
-                    Catch::Contains("dup.csv:1:4: column 'q1' appears twice"));
-  CHECK_THROWS_WITH(parse_log("# units: q=deg\n" + rewrite_log(plain, "t,q1[rad],q2,q3,dq1,dq2,dq3,tau1,tau2,tau3", ','), "two.csv",
-                              LogReadOptions{}),
-                    Catch::Contains("two.csv:2:2: header column 'q1[rad]' says rad, the units line (line 1) says deg"));
-  CHECK_THROWS_WITH(parse_log(rewrite_log(plain, "t,q1[rad],q2[deg],q3,dq1,dq2,dq3,tau1,tau2,tau3", ','), "mix.csv", LogReadOptions{}),
-                    Catch::Contains("mix.csv:1:3: header column 'q2[deg]' says deg, header column 'q1[rad]' (line 1) says rad"));
-  CHECK_THROWS_WITH(parse_log(rewrite_log(plain, "t[h],q1,q2,q3,dq1,dq2,dq3,tau1,tau2,tau3", ','), "hour.csv", LogReadOptions{}),
-                    Catch::Contains("hour.csv:1:1: unknown unit 'h' for t: expected s, ms, us or ns"));
+  CHECK_THROWS_WITH(
+      parse_log(rewrite_log(plain, "t,q1,q2,Q1,dq1,dq2,dq3,tau1,tau2,tau3", ','), "dup.csv", LogReadOptions{}),
+      Catch::Contains("dup.csv:1:4: column 'q1' appears twice"));
+  CHECK_THROWS_WITH(
+      parse_log("# units: q=deg\n" + rewrite_log(plain, "t,q1[rad],q2,q3,dq1,dq2,dq3,tau1,tau2,tau3", ','), "two.csv",
+                LogReadOptions{}),
+      Catch::Contains("two.csv:2:2: header column 'q1[rad]' says rad, the units line (line 1) says deg"));
+  CHECK_THROWS_WITH(
+      parse_log(rewrite_log(plain, "t,q1[rad],q2[deg],q3,dq1,dq2,dq3,tau1,tau2,tau3", ','), "mix.csv",
+                LogReadOptions{}),
+      Catch::Contains("mix.csv:1:3: header column 'q2[deg]' says deg, header column 'q1[rad]' (line 1) says rad"));
+  CHECK_THROWS_WITH(
+      parse_log(rewrite_log(plain, "t[h],q1,q2,q3,dq1,dq2,dq3,tau1,tau2,tau3", ','), "hour.csv", LogReadOptions{}),
+      Catch::Contains("hour.csv:1:1: unknown unit 'h' for t: expected s, ms, us or ns"));
   CHECK_THROWS_WITH(parse_log("\"t,q1,q2,q3\n0,0,0,0\n", "quote.csv", LogReadOptions{}),
                     Catch::Contains("quote.csv:1:1: a quote opened here is not closed"));
 }
@@ -976,22 +1008,26 @@ TEST_CASE("A log whose header lacks a required column lists the columns it has",
 TEST_CASE("A line without a line break is refused at its line, not read forever", "[fit]") {
   TempDir dir;
   const std::string huge = dir.write("noline.csv", "t,q1,q2,q3\n" + std::string(70000, '1'));
-  CHECK_THROWS_WITH(read_log(huge, LogReadOptions{}), Catch::Contains("noline.csv:2: the line is longer than 65536 bytes"));
+  CHECK_THROWS_WITH(read_log(huge, LogReadOptions{}),
+                    Catch::Contains("noline.csv:2: the line is longer than 65536 bytes"));
   CHECK_THROWS_WITH(parse_log("t,q1,q2,q3\n" + std::string(70000, '1'), "p.csv", LogReadOptions{}),
                     Catch::Contains("p.csv:2: the line is longer than 65536 bytes"));
   // A device that never ends a line: the first 64 KiB are enough to refuse it.
   const auto t0 = std::chrono::steady_clock::now();
-  CHECK_THROWS_WITH(read_log("/dev/zero", LogReadOptions{}), Catch::Contains("/dev/zero:1: the line is longer than 65536 bytes"));
+  CHECK_THROWS_WITH(read_log("/dev/zero", LogReadOptions{}),
+                    Catch::Contains("/dev/zero:1: the line is longer than 65536 bytes"));
   CHECK(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < 5.0);
   const auto r = test::run_cli({"fit", "/dev/zero", "--problem", test::data_path(kExcitationProblem)});
   CHECK(r.exit_code == 2);
   CHECK(r.err_lines() == 1);
   CHECK_THROWS_WITH(parse_log(std::string("t,q1,q2,q3\n0,0,\0,0\n", 19), "nul.csv", LogReadOptions{}),
                     Catch::Contains("nul.csv:2:5: a NUL byte"));
-  CHECK_THROWS_WITH(parse_log("\xFF\xFEt", "u16.csv", LogReadOptions{}), Catch::Contains("u16.csv:1:1: the file is UTF-16"));
+  CHECK_THROWS_WITH(parse_log("\xFF\xFEt", "u16.csv", LogReadOptions{}),
+                    Catch::Contains("u16.csv:1:1: the file is UTF-16"));
 }
 
-TEST_CASE("A 100 Hz log warns that the window spans too much of the motion, and a window given in seconds sets it", "[fit]") {
+TEST_CASE("A 100 Hz log warns that the window spans too much of the motion, and a window given in seconds sets it",
+          "[fit]") {
   const Experiment& e = excitation_run();
   TempDir dir;
   FitOptions o;
@@ -1006,7 +1042,8 @@ TEST_CASE("A 100 Hz log warns that the window spans too much of the motion, and 
   INFO(slow.FullReport());
   CHECK(slow.period == Approx(0.01).epsilon(1e-9));
   CHECK(slow.window_share > o.max_window_share);
-  CHECK(has_warning(slow.warnings, "100Hz.csv: the filter window of 25 samples (250 ms at the log's 10 ms period) spans"));
+  CHECK(has_warning(slow.warnings,
+                    "100Hz.csv: the filter window of 25 samples (250 ms at the log's 10 ms period) spans"));
   // The CLI prints it on stderr and in --json.
   const std::string path = dir.write("100Hz.csv", slow_text);
   const auto r = test::run_cli({"fit", path, "--problem", test::data_path(kExcitationProblem), "--json"});
@@ -1016,18 +1053,21 @@ TEST_CASE("A 100 Hz log warns that the window spans too much of the motion, and 
   const auto j = nlohmann::json::parse(r.out);
   REQUIRE(j["warnings"].is_array());
   bool in_json = false;
-  for (const auto& w : j["warnings"]) in_json = in_json || contains(w.get<std::string>(), "the filter window of 25 samples");
+  for (const auto& w : j["warnings"])
+    in_json = in_json || contains(w.get<std::string>(), "the filter window of 25 samples");
   CHECK(in_json);
   // --window-s: 25 ms at 1 kHz is the default window; 70 ms at 100 Hz is 7 samples.
   const std::string fast_path = dir.write("1kHz.csv", plain_log(e.trace));
   const auto a = test::run_cli({"fit", fast_path, "--problem", test::data_path(kExcitationProblem), "--json"});
-  const auto b = test::run_cli({"fit", fast_path, "--problem", test::data_path(kExcitationProblem), "--json", "--window-s", "0.025"});
+  const auto b = test::run_cli(
+      {"fit", fast_path, "--problem", test::data_path(kExcitationProblem), "--json", "--window-s", "0.025"});
   REQUIRE(a.exit_code == 0);
   REQUIRE(b.exit_code == 0);
   const auto ja = nlohmann::json::parse(a.out), jb = nlohmann::json::parse(b.out);
   CHECK(jb["options"]["window"] == 25);
   CHECK(jb["bounds"]["l_d"]["value"].get<double>() == ja["bounds"]["l_d"]["value"].get<double>());
-  const auto c = test::run_cli({"fit", path, "--problem", test::data_path(kExcitationProblem), "--json", "--window-s", "0.07"});
+  const auto c =
+      test::run_cli({"fit", path, "--problem", test::data_path(kExcitationProblem), "--json", "--window-s", "0.07"});
   INFO(c.describe());
   CHECK(nlohmann::json::parse(c.out)["options"]["window"] == 7);
   const auto bad = test::run_cli({"fit", path, "--problem", test::data_path(kExcitationProblem), "--window-s", "-1"});
@@ -1089,7 +1129,8 @@ TEST_CASE("One glitch sample is reported with its row: rejected by default, excl
   CHECK(find_glitches(parse_log(plain, "clean.csv", LogReadOptions{}), go).empty());
   const Experiment chatter = run_experiment(test_plant(false, 0), true);
   CHECK(find_glitches(parse_log(plain_log(chatter.trace), "chatter.csv", LogReadOptions{}), go).empty());
-  const Trace enc = encoder_log(excitation_run().trace, 4096, e.setup->problem.robot.gear_ratio, e.setup->problem.sim.period);
+  const Trace enc =
+      encoder_log(excitation_run().trace, 4096, e.setup->problem.robot.gear_ratio, e.setup->problem.sim.period);
   CHECK(find_glitches(parse_log(plain_log(enc), "encoder.csv", LogReadOptions{}), go).empty());
 }
 
@@ -1104,11 +1145,13 @@ TEST_CASE("Mislabelled units are warned about, naming the unit the data look lik
   CHECK(has_warning(deg.warnings, "deg.csv: q1..q3 are labelled deg but every value is within +-pi"));
   CHECK(has_warning(deg.warnings, "they look like rad"));
   CHECK(parse_log(plain, "rad.csv", LogReadOptions{}).warnings.empty());
-  const auto rd = test::run_cli({"fit", dir.write("deg.csv", "# units: q=deg, dq=rad/s\n" + plain), "--problem", problem});
+  const auto rd =
+      test::run_cli({"fit", dir.write("deg.csv", "# units: q=deg, dq=rad/s\n" + plain), "--problem", problem});
   INFO(rd.describe());
   CHECK(contains(rd.err, "they look like rad"));
   // Joint-side N m labelled motor_Nm: twelve times the torque. The CLI's range check refuses it, naming Nm ...
-  const auto rt = test::run_cli({"fit", dir.write("motor.csv", "# units: tau=motor_Nm\n" + plain), "--problem", problem});
+  const auto rt =
+      test::run_cli({"fit", dir.write("motor.csv", "# units: tau=motor_Nm\n" + plain), "--problem", problem});
   INFO(rt.describe());
   CHECK(rt.exit_code == 2);
   CHECK(rt.err_lines() == 1);
@@ -1158,7 +1201,8 @@ TEST_CASE("With t in ms, dq is read in the log's angle unit per ms unless its un
   CHECK(has_warning(u.warnings, "they look like rad/s"));
   // The CLI's speed range check refuses it first, with the same advice.
   TempDir dir;
-  const auto r = test::run_cli({"fit", dir.write("ms.csv", "# units: t=ms\n" + ms), "--problem", test::data_path(kExcitationProblem)});
+  const auto r = test::run_cli(
+      {"fit", dir.write("ms.csv", "# units: t=ms\n" + ms), "--problem", test::data_path(kExcitationProblem)});
   INFO(r.describe());
   CHECK(r.exit_code == 2);
   CHECK(contains(r.err, "state dq=rad/s"));
@@ -1181,7 +1225,8 @@ TEST_CASE("A log with a dropped sample fits like the full log with the resample 
   INFO(b.describe());
   REQUIRE(a.exit_code == 0);
   REQUIRE(b.exit_code == 0);
-  CHECK(contains(b.err, "resampled onto a uniform 1 ms grid: 2581 samples from 2580 (largest gap 2 ms, ending at line 1001"));
+  CHECK(contains(b.err,
+                 "resampled onto a uniform 1 ms grid: 2581 samples from 2580 (largest gap 2 ms, ending at line 1001"));
   const auto ja = nlohmann::json::parse(a.out), jb = nlohmann::json::parse(b.out);
   CHECK(jb["log"]["samples"] == ja["log"]["samples"]);
   for (const char* k : {"l_d", "mu", "K_c", "V_m"}) {
@@ -1226,9 +1271,9 @@ std::string long_log(const Trace& tr, std::size_t n) {
   std::string csv = "t,q1,q2,q3,dq1,dq2,dq3,tau1,tau2,tau3\n";
   for (std::size_t k = 0; k < n; ++k) {
     const std::size_t c = k % cycle, u = c < M ? c : cycle - c;
-    csv += fmt::format("{:.6f},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}\n", static_cast<double>(k) * h,
-                       tr.q[u][0], tr.q[u][1], tr.q[u][2], tr.qdot[u][0], tr.qdot[u][1], tr.qdot[u][2], tr.tau[u][0],
-                       tr.tau[u][1], tr.tau[u][2]);
+    csv += fmt::format("{:.6f},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}\n",
+                       static_cast<double>(k) * h, tr.q[u][0], tr.q[u][1], tr.q[u][2], tr.qdot[u][0], tr.qdot[u][1],
+                       tr.qdot[u][2], tr.tau[u][0], tr.tau[u][1], tr.tau[u][2]);
   }
   return csv;
 }
@@ -1284,8 +1329,9 @@ TEST_CASE("The fit's memory grows by at most 200 B per sample of the log, so a 1
   CHECK(fixed + per_sample * gib_samples < 2e9);
 }
 
-TEST_CASE("The block-wise filters give savgol_filter's numbers exactly, a long log is identified on a subsample it names",
-          "[fit]") {
+TEST_CASE(
+    "The block-wise filters give savgol_filter's numbers exactly, a long log is identified on a subsample it names",
+    "[fit]") {
   const Experiment& e = excitation_run();
   TempDir dir;
   const std::string path = dir.write("trace.csv", trace_to_csv(e.trace));
@@ -1300,7 +1346,8 @@ TEST_CASE("The block-wise filters give savgol_filter's numbers exactly, a long l
   CHECK(s.identification_stride == 1);
   CHECK(s.identification_samples == N);
   CHECK(s.series.stride == 1);
-  // The whole-signal filters of savgol.hpp on the log's columns: the fit's matched torque and V_m are theirs, bit for bit.
+  // The whole-signal filters of savgol.hpp on the log's columns: the fit's matched torque and V_m are theirs, bit for
+  // bit.
   std::vector<double> y(N);
   std::vector<Vec3> qd(N), tau(N);
   for (int j = 0; j < 3; ++j) {
@@ -1327,7 +1374,8 @@ TEST_CASE("The block-wise filters give savgol_filter's numbers exactly, a long l
   REQUIRE(q.termination == FitSummary::Termination::success);
   CHECK(q.identification_stride == 4);
   CHECK(q.identification_samples == (N + 3) / 4);
-  CHECK(contains(q.FullReport(), fmt::format("on every 4th sample of the log, {} of {} samples 4 ms apart", (N + 3) / 4, N)));
+  CHECK(contains(q.FullReport(),
+                 fmt::format("on every 4th sample of the log, {} of {} samples 4 ms apart", (N + 3) / 4, N)));
   for (int j = 0; j < kFitParams; ++j) CHECK(rel_err(q.parameters[j].value, e.truth[j]) < 0.05);
   CHECK(q.mu.value == s.mu.value);
   CHECK(q.K_c.value == s.K_c.value);
@@ -1503,9 +1551,10 @@ TEST_CASE("Log consistency statistics separate correct and noisy logs from flipp
       for (std::size_t k = 0; k < log.size(); ++k) q[k][j] = a[k], qd[k][j] = b[k], qdd[k][j] = cc[k], tau[k][j] = t[k];
     }
     const LogConsistency m = measure_log_consistency(e.setup->model, q, qd, qdd, tau);
-    INFO(fmt::format("{}: similarity {:.3f} {:.3f} {:.3f}; residual as logged {:.4f}, best {:.4f} order {}{}{} signs {} {} {}",
-                     c.what, m.similarity[0], m.similarity[1], m.similarity[2], m.residual_as_logged, m.residual_best,
-                     m.best_order[0], m.best_order[1], m.best_order[2], m.best_sign[0], m.best_sign[1], m.best_sign[2]));
+    INFO(fmt::format(
+        "{}: similarity {:.3f} {:.3f} {:.3f}; residual as logged {:.4f}, best {:.4f} order {}{}{} signs {} {} {}",
+        c.what, m.similarity[0], m.similarity[1], m.similarity[2], m.residual_as_logged, m.residual_best,
+        m.best_order[0], m.best_order[1], m.best_order[2], m.best_sign[0], m.best_sign[1], m.best_sign[2]));
     // Measured: right logs 0.88-0.92 per joint with the best order as logged; a flipped joint -0.88..-0.92; a
     // transposition leaves 0.22-0.25 of the residual as logged in the right order.
     const bool right = c.what == "correct" || c.what == "encoder 4096";
@@ -1538,13 +1587,15 @@ TEST_CASE("Log consistency statistics separate correct and noisy logs from flipp
   share("periodic none", fit_trace(e.trace, e, dir, none));
 }
 
-TEST_CASE("A time column in ms, us or ns without a unit is refused naming it, stating it gives the SI fit", "[fit][units]") {
+TEST_CASE("A time column in ms, us or ns without a unit is refused naming it, stating it gives the SI fit",
+          "[fit][units]") {
   const Experiment& e = excitation_run();
   LogReadOptions lo;
   lo.gear_ratio = e.setup->problem.robot.gear_ratio;
   FitOptions o;
   o.coulomb_velocity = e.plant.coulomb_velocity;
-  const FitSummary ref = fit_log(parse_log(log_in_units(e.trace, 1.0, 0.0, 1.0, false), "si.csv", lo), e.setup->model, o);
+  const FitSummary ref =
+      fit_log(parse_log(log_in_units(e.trace, 1.0, 0.0, 1.0, false), "si.csv", lo), e.setup->model, o);
   REQUIRE(ref.l_d);
   struct Case {
     const char* unit;
@@ -1584,14 +1635,16 @@ TEST_CASE("A time column in ms, us or ns without a unit is refused naming it, st
   CHECK(contains(log_error(log_in_units(e.trace, 1e15, 0.0, 1.0, false), lo), "no unit gives a period in that range"));
 }
 
-TEST_CASE("Joint angles logged motor side or in degrees without a unit are refused naming every unit that fits", "[fit][units]") {
+TEST_CASE("Joint angles logged motor side or in degrees without a unit are refused naming every unit that fits",
+          "[fit][units]") {
   const Experiment& e = excitation_run();
   const double rg = e.setup->problem.robot.gear_ratio, d = 180.0 / M_PI;
   LogReadOptions lo;
   lo.gear_ratio = rg;
   FitOptions o;
   o.coulomb_velocity = e.plant.coulomb_velocity;
-  const FitSummary ref = fit_log(parse_log(log_in_units(e.trace, 1.0, 0.0, 1.0, true), "si.csv", lo), e.setup->model, o);
+  const FitSummary ref =
+      fit_log(parse_log(log_in_units(e.trace, 1.0, 0.0, 1.0, true), "si.csv", lo), e.setup->model, o);
   REQUIRE(ref.l_d);
   // The truth: the largest |q| of the run, and each unit's factor; a unit is "in range" when the run's largest
   // angle read in it is within [0.05, pi] rad (log.cpp: min_plausible), recounted here from the trace.
@@ -1613,7 +1666,8 @@ TEST_CASE("Joint angles logged motor side or in degrees without a unit are refus
         const bool fits = read <= M_PI && read >= 0.05;
         CHECK(contains(err, fmt::format("'# units: q={}'", other)) == fits);
       }
-      const FitSummary s = fit_log(parse_log(fmt::format("# units: q={}\n", unit) + text, "u.csv", lo), e.setup->model, o);
+      const FitSummary s =
+          fit_log(parse_log(fmt::format("# units: q={}\n", unit) + text, "u.csv", lo), e.setup->model, o);
       REQUIRE(s.l_d);
       CHECK(s.V_m.value == Approx(ref.V_m.value).epsilon(1e-9));
       CHECK(s.l_d->value == Approx(ref.l_d->value).epsilon(1e-9));

@@ -239,8 +239,8 @@ inline int wait_child(pid_t pid) { return deltatune::wait_status(pid); }
 /// path_value replaces PATH in the child's environment (built before the fork), e.g. to hide gnuplot.
 /// interrupt_after_s > 0: the child gets SIGINT (as from Ctrl-C) that many seconds after it started.
 /// run_program runs any program (argv[0] a path) the same way: mpirun, for the MPI tests.
-inline CliResult run_program(std::vector<std::string> argv_s, const std::string& cwd = "", const std::string* path_value = nullptr,
-                             int interrupt_after_s = 0) {
+inline CliResult run_program(std::vector<std::string> argv_s, const std::string& cwd = "",
+                             const std::string* path_value = nullptr, int interrupt_after_s = 0) {
   TempDir io;
   const std::string out_path = io.file("stdout"), err_path = io.file("stderr");
   std::vector<std::string> env_s;

@@ -133,7 +133,8 @@ TEST_CASE("The shipped problems and gains files load to the values their comment
   for (const char* law : {"npd", "pdsmc", "npdsmc"}) {
     INFO(law);
     const GainsFile a = load_gains(data_path(std::string("configs/paper-") + law + ".yaml"), p1.robot.gear_ratio);
-    const GainsFile b = load_gains(data_path(std::string("configs/paper-") + law + "-degrees.yaml"), p1.robot.gear_ratio);
+    const GainsFile b =
+        load_gains(data_path(std::string("configs/paper-") + law + "-degrees.yaml"), p1.robot.gear_ratio);
     for (int i = 0; i < 12; ++i) CHECK(gain_value(a.user, i) == gain_value(b.user, i));
     CHECK(a.units.velocity == "joint_rad_s");
     CHECK(b.units.velocity == "joint_deg_s");
@@ -165,7 +166,8 @@ TEST_CASE("A broken problem file gives one InputError line naming the file, the 
       {"unknown key", "  forearm_length: 0.380", "  forearm_lenght: 0.380", "robot.forearm_lenght", true},
       {"unknown top-level key", "control:\n", "controls:\n", "controls", true},
       {"unknown segment key", "height: 0.04,", "heigth: 0.04,", "trajectory.segments[1].heigth", true},
-      {"unknown scenario plant key", "plant: {payload: 0.030}", "plant: {paylaod: 0.030}", "scenarios[1].plant.paylaod", true},
+      {"unknown scenario plant key", "plant: {payload: 0.030}", "plant: {paylaod: 0.030}", "scenarios[1].plant.paylaod",
+       true},
       {"wrongly typed number", "  plate_mass: 0.042", "  plate_mass: heavy", "robot.plate_mass", true},
       {"a list where a number is expected", "  gear_ratio: 12", "  gear_ratio: [12]", "robot.gear_ratio", true},
       {"a number where a list is expected", "start: [0.0, 0.0, -0.37]", "start: -0.37", "trajectory.start", true},
@@ -186,8 +188,10 @@ TEST_CASE("A broken problem file gives one InputError line naming the file, the 
       {"unknown law in paper_results", "  npdsmc: {rmse_x", "  npd_smc: {rmse_x", "paper_results.npd_smc", true},
       {"negative paper RMSE", "rmse: 5.0485e-4}", "rmse: -5.0485e-4}", "paper_results.npdsmc.rmse", true},
       {"paper RMSE not a number", "rmse: 5.0485e-4}", "rmse: small}", "paper_results.npdsmc.rmse", true},
-      {"unknown key in a paper result", "rmse: 5.0485e-4}", "rmse: 5.0485e-4, rmse_w: 1e-4}", "paper_results.npdsmc.rmse_w", true},
-      {"paper_results without source", "  source: \"Boudjedir", "  # source: \"Boudjedir", "paper_results.source", false},
+      {"unknown key in a paper result", "rmse: 5.0485e-4}", "rmse: 5.0485e-4, rmse_w: 1e-4}",
+       "paper_results.npdsmc.rmse_w", true},
+      {"paper_results without source", "  source: \"Boudjedir", "  # source: \"Boudjedir", "paper_results.source",
+       false},
   };
   TempDir dir;
   for (const auto& c : cases) {
@@ -205,19 +209,24 @@ TEST_CASE("A broken problem file gives one InputError line naming the file, the 
   }
 }
 
-TEST_CASE("An integer key out of its range is rejected naming the key and the value as written, never wrapped", "[io]") {
+TEST_CASE("An integer key out of its range is rejected naming the key and the value as written, never wrapped",
+          "[io]") {
   const std::string text = read_text(data_path(kProblem));
   const std::string enc = "plant: {encoder_counts: 4096,";
   const std::string seed = "bandwidth: 20, seed: 7}";
   const std::vector<BrokenCase> cases = {
       // 2^32 + 1 would run as 1 after a cast to int.
-      {"delay_steps past int", enc, "plant: {encoder_counts: 4096, delay_steps: 4294967297,", "scenarios[4].plant.delay_steps", true},
-      {"encoder_counts past int", enc, "plant: {encoder_counts: 4294967296,", "scenarios[4].plant.encoder_counts", true},
+      {"delay_steps past int", enc, "plant: {encoder_counts: 4096, delay_steps: 4294967297,",
+       "scenarios[4].plant.delay_steps", true},
+      {"encoder_counts past int", enc, "plant: {encoder_counts: 4294967296,", "scenarios[4].plant.encoder_counts",
+       true},
       {"negative encoder_counts", enc, "plant: {encoder_counts: -4096,", "scenarios[4].plant.encoder_counts", true},
       // -1 would become 2^64 - 1 as a uint64 seed.
       {"negative seed", seed, "bandwidth: 20, seed: -1}", "scenarios[4].plant.disturbance.seed", true},
-      {"seed past int64", seed, "bandwidth: 20, seed: 99999999999999999999}", "scenarios[4].plant.disturbance.seed", true},
-      {"seed past int64 in exponent form", seed, "bandwidth: 20, seed: 1e19}", "scenarios[4].plant.disturbance.seed", true},
+      {"seed past int64", seed, "bandwidth: 20, seed: 99999999999999999999}", "scenarios[4].plant.disturbance.seed",
+       true},
+      {"seed past int64 in exponent form", seed, "bandwidth: 20, seed: 1e19}", "scenarios[4].plant.disturbance.seed",
+       true},
       {"substeps past its range", "  substeps: ", "  substeps: 4294967297 #", "control.substeps", true},
   };
   TempDir dir;
@@ -237,7 +246,8 @@ TEST_CASE("An integer key out of its range is rejected naming the key and the va
   }
   SECTION("in range, an exact large seed and the exponent form still load") {
     const std::string path = dir.write("ok.yaml", replace_once(text, seed, "bandwidth: 20, seed: 9007199254740993}"));
-    CHECK(load_problem(path).scenario("noise_encoder").plant.disturbance.seed == 9007199254740993ull);  // 2^53 + 1: no double
+    CHECK(load_problem(path).scenario("noise_encoder").plant.disturbance.seed ==
+          9007199254740993ull);  // 2^53 + 1: no double
     const std::string path2 = dir.write("ok2.yaml", replace_once(text, enc, "plant: {encoder_counts: 4.096e3,"));
     CHECK(load_problem(path2).scenario("noise_encoder").plant.encoder_counts == 4096);
   }
@@ -247,15 +257,19 @@ TEST_CASE("A tune config integer out of range or a non-name in objective.scenari
   const std::string base = replace_once(read_text(data_path("configs/tune-default.yaml")), "start: paper-npdsmc.yaml",
                                         "start: " + data_path(kGains));
   const std::vector<BrokenCase> cases = {
-      {"budget past int", "budget: 4000 ", "budget: 3e9 ", "algorithm.budget: expected an integer in 1..1000000, got 3e9", true},
-      {"budget wrapping to 1", "budget: 4000 ", "budget: 4294967297 ", "algorithm.budget: expected an integer in 1..", true},
+      {"budget past int", "budget: 4000 ", "budget: 3e9 ",
+       "algorithm.budget: expected an integer in 1..1000000, got 3e9", true},
+      {"budget wrapping to 1", "budget: 4000 ", "budget: 4294967297 ", "algorithm.budget: expected an integer in 1..",
+       true},
       {"budget zero", "budget: 4000 ", "budget: 0 ", "algorithm.budget: expected an integer in 1..", true},
       {"batch past int", "batch: 32", "batch: 4294967328", "algorithm.batch: expected an integer in 1..", true},
-      {"samples past int", "  safety: 1.0", "  safety: 1.0\n  samples: 4294967304", "bounds.samples: expected an integer in ", false},
+      {"samples past int", "  safety: 1.0", "  safety: 1.0\n  samples: 4294967304",
+       "bounds.samples: expected an integer in ", false},
       {"a fraction for an integer", "batch: 32", "batch: 3.5", "algorithm.batch: expected an integer, got 3.5", true},
       {"a mapping in objective.scenarios", "scenarios: []", "scenarios: [nominal, {a: 1}]",
        "objective.scenarios[1]: expected a scenario name", true},
-      {"a list in objective.scenarios", "scenarios: []", "scenarios: [[nominal]]", "objective.scenarios[0]: expected a scenario name", true},
+      {"a list in objective.scenarios", "scenarios: []", "scenarios: [[nominal]]",
+       "objective.scenarios[0]: expected a scenario name", true},
   };
   TempDir dir;
   for (const auto& c : cases) {
@@ -325,7 +339,8 @@ TEST_CASE("A broken gains file gives one InputError line naming the file, the li
       {"unknown switching", "switching: sgn", "switching: tanh", "switching", true},
       {"unknown position unit", "  position: joint_deg", "  position: joint_grad", "units.position", true},
       {"unknown velocity unit", "  velocity: joint_rad_s", "  velocity: joint_rad_per_s", "units.velocity", true},
-      {"a position unit as the velocity unit", "  velocity: joint_rad_s", "  velocity: joint_rad", "units.velocity", true},
+      {"a position unit as the velocity unit", "  velocity: joint_rad_s", "  velocity: joint_rad", "units.velocity",
+       true},
       {"unknown torque unit", "  torque: joint_Nm", "  torque: kgf_m", "units.torque", true},
       {"unknown units key", "  velocity: joint_rad_s", "  speed: joint_rad_s", "units.speed", true},
       {"unknown top-level key", "boundary_layer: 0.0", "boundary_layr: 0.0", "boundary_layr", true},
@@ -539,7 +554,8 @@ TEST_CASE("Gains files: feedforward and feedforward_model load, default to none 
   TempDir dir;
   std::filesystem::create_directories(dir.file("fit"));
   dir.write("fit/bounds.yaml", fit_like_bounds(fm, 0.07));
-  const std::string text = replace_once(read_text(data_path(kFfGains)), "feedforward_model: nominal", "feedforward_model: fit/bounds.yaml");
+  const std::string text =
+      replace_once(read_text(data_path(kFfGains)), "feedforward_model: nominal", "feedforward_model: fit/bounds.yaml");
   const std::string path = dir.write("gains.yaml", text);
   const GainsFile g = load_gains(path, 12.0);
   REQUIRE(g.feedforward.model);
@@ -559,7 +575,8 @@ TEST_CASE("Gains files: feedforward and feedforward_model load, default to none 
   std::filesystem::create_directories(dir.file("out"));
   const std::string out = dir.file("out/tuned.yaml");
   write_file_atomic(out, gains_to_yaml(g.si, g.controller, g.note, g.feedforward, out));
-  CHECK_THAT(read_text(out), Contains("feedforward: inverse_dynamics") && Contains("feedforward_model: \"../fit/bounds.yaml\""));
+  CHECK_THAT(read_text(out),
+             Contains("feedforward: inverse_dynamics") && Contains("feedforward_model: \"../fit/bounds.yaml\""));
   const GainsFile back = load_gains(out, 12.0);
   CHECK(back.feedforward.kind == FeedforwardKind::inverse_dynamics);
   REQUIRE(back.feedforward.model);
@@ -569,7 +586,8 @@ TEST_CASE("Gains files: feedforward and feedforward_model load, default to none 
   CHECK_THAT(gains_to_yaml(plain.si, plain.controller, plain.note), !Contains("feedforward"));
 }
 
-TEST_CASE("A bounds file built from the nominal parameters feeds forward the nominal torque to rounding", "[io][feedforward]") {
+TEST_CASE("A bounds file built from the nominal parameters feeds forward the nominal torque to rounding",
+          "[io][feedforward]") {
   const ProblemSetup s(load_problem(data_path(kProblem)));
   const FeedforwardModel nom = FeedforwardModel::of(s.model);
   TempDir dir;
@@ -613,7 +631,8 @@ TEST_CASE("Bad feedforward keys give one InputError line naming the file, the li
   const std::string text = read_text(data_path(kFfGains));
   TempDir dir;
   // A bounds file without model parameters (as `bounds --out` writes), and ones with a wrong unit or value.
-  dir.write("no-model.yaml", "kind: deltatune-bounds\nbounds:\n  mu: {value: 0.01, unit: \"N m s/rad\", source: given}\n");
+  dir.write("no-model.yaml",
+            "kind: deltatune-bounds\nbounds:\n  mu: {value: 0.01, unit: \"N m s/rad\", source: given}\n");
   const DeltaModel nominal(load_problem(data_path(kProblem)).robot);
   const std::string good = fit_like_bounds(FeedforwardModel::of(nominal), 0.05);
   dir.write("bad-unit.yaml", replace_once(good, "unit: kg m^2, nominal", "unit: g cm^2, nominal"));
@@ -627,15 +646,18 @@ TEST_CASE("Bad feedforward keys give one InputError line naming the file, the li
     std::string also;          // and something from the bounds file, when it is about that file
   };
   const std::vector<Case> cases = {
-      {"unknown kind", "feedforward: inverse_dynamics", "feedforward: inverse", "feedforward", "none, gravity or inverse_dynamics"},
-      {"misspelt key", "feedforward: inverse_dynamics", "feed_forward: inverse_dynamics", "feed_forward", "unknown key"},
-      {"missing model file", "feedforward_model: nominal", "feedforward_model: nowhere.yaml", "feedforward_model", "nowhere.yaml"},
-      {"model without parameters", "feedforward_model: nominal", "feedforward_model: no-model.yaml", "feedforward_model",
-       "provenance.identification.parameters"},
+      {"unknown kind", "feedforward: inverse_dynamics", "feedforward: inverse", "feedforward",
+       "none, gravity or inverse_dynamics"},
+      {"misspelt key", "feedforward: inverse_dynamics", "feed_forward: inverse_dynamics", "feed_forward",
+       "unknown key"},
+      {"missing model file", "feedforward_model: nominal", "feedforward_model: nowhere.yaml", "feedforward_model",
+       "nowhere.yaml"},
+      {"model without parameters", "feedforward_model: nominal", "feedforward_model: no-model.yaml",
+       "feedforward_model", "provenance.identification.parameters"},
       {"model with a wrong unit", "feedforward_model: nominal", "feedforward_model: bad-unit.yaml", "feedforward_model",
        "provenance.identification.parameters.I_b.unit"},
-      {"model with a negative mass", "feedforward_model: nominal", "feedforward_model: negative.yaml", "feedforward_model",
-       "provenance.identification.parameters.m_nt.value"},
+      {"model with a negative mass", "feedforward_model: nominal", "feedforward_model: negative.yaml",
+       "feedforward_model", "provenance.identification.parameters.m_nt.value"},
       {"model not a string", "feedforward_model: nominal", "feedforward_model: [a, b]", "feedforward_model", ""},
   };
   for (const auto& c : cases) {
@@ -683,7 +705,8 @@ TEST_CASE("simulate prints and stores which model fed forward", "[io][feedforwar
 
 TEST_CASE("certify states what the theorem covers with feedforward on (a note, the verdict and a JSON field)",
           "[io][feedforward][cli]") {
-  const CliResult r = run_cli({"certify", data_path(kProblem), "--gains", data_path(kFfGains), "--controller", "pd", "--json"});
+  const CliResult r =
+      run_cli({"certify", data_path(kProblem), "--gains", data_path(kFfGains), "--controller", "pd", "--json"});
   INFO(r.describe());
   REQUIRE((r.exit_code == 0 || r.exit_code == 1));  // 1: not certified (a PD has no H for (15))
   const nlohmann::json j = nlohmann::json::parse(r.out);
@@ -772,7 +795,8 @@ TEST_CASE("A second YAML document is an error at its '---' line", "[io]") {
       INFO(second);
       const std::string path = dir.write(std::string(in.name) + "-two.yaml", in.text + second);
       CHECK(input_error([&] { in.load(path); }) ==
-            fmt::format("{}:{}: a second YAML document ('---'): expected one document per file", path, next_line(in.text)));
+            fmt::format("{}:{}: a second YAML document ('---'): expected one document per file", path,
+                        next_line(in.text)));
     }
   }
 }
@@ -790,7 +814,8 @@ TEST_CASE("A bounds file value outside the physical range names the key and the 
   for (const std::string bad : {"beta_1: {value: 0", "V_m: {value: 2.0e6", "K_G: {value: 1.0e308"}) {
     const std::string name = bad.substr(0, bad.find(':'));
     const std::string unit = bound_unit(name);
-    const std::string path = dir.write("b.yaml", "kind: deltatune-bounds\nbounds:\n  " + bad + ", unit: " + unit + "}\n");
+    const std::string path =
+        dir.write("b.yaml", "kind: deltatune-bounds\nbounds:\n  " + bad + ", unit: " + unit + "}\n");
     const std::string err = input_error([&] { (void)load_bounds(path); });
     INFO(err);
     CHECK_THAT(err, StartsWith(path + ":3: bounds." + name + ".value: expected a bound "));
@@ -807,8 +832,10 @@ TEST_CASE("A tune config budget above 10^6 evaluations is refused naming the key
   const std::string text = replace_once(read_text(data_path("configs/tune-default.yaml")), "start: paper-npdsmc.yaml",
                                         "start: " + data_path(kGains));
   REQUIRE(text.find("  budget:") != std::string::npos);
-  const std::string line = text.substr(text.find("  budget:"), text.find('\n', text.find("  budget:")) - text.find("  budget:"));
-  const int n = static_cast<int>(std::count(text.begin(), text.begin() + static_cast<long>(text.find("  budget:")), '\n')) + 1;
+  const std::string line =
+      text.substr(text.find("  budget:"), text.find('\n', text.find("  budget:")) - text.find("  budget:"));
+  const int n =
+      static_cast<int>(std::count(text.begin(), text.begin() + static_cast<long>(text.find("  budget:")), '\n')) + 1;
   for (const std::string v : {"1000001", "100000000"}) {
     const std::string path = dir.write("c.yaml", replace_once(text, line, "  budget: " + v));
     CHECK(input_error([&] { (void)load_tune_config(path, 12.0); }) ==
@@ -875,7 +902,8 @@ TEST_CASE("Robot constants above their physical limits are refused at their line
       {"  forearm_length: 0.380 ", "  forearm_length: 1e200 ", "robot.forearm_length", "above the limit of 100 m"},
       {"  motor_inertia: 1.7e-6 ", "  motor_inertia: 1e30 ", "robot.motor_inertia", "above the limit of 10000 kg m^2"},
       {"  gravity: 9.81 ", "  gravity: 1e9 ", "robot.gravity", "above the limit of 1000 m/s^2"},
-      {"  torque_limit: 3.4 ", "  torque_limit: 3.4\n  plate_mass_scale: 1e300\n  #", "plant.plate_mass_scale", "above the limit of 1000"},
+      {"  torque_limit: 3.4 ", "  torque_limit: 3.4\n  plate_mass_scale: 1e300\n  #", "plant.plate_mass_scale",
+       "above the limit of 1000"},
   };
   for (const Case& c : cases) {
     const std::string broken = replace_once(text, c.from, c.to);
@@ -888,8 +916,9 @@ TEST_CASE("Robot constants above their physical limits are refused at their line
     CHECK_THAT(msg, StartsWith(fmt::format("{}:{}: {}: ", path, line, c.key)) && Contains(c.limit));
   }
   // Every shipped problem is far inside the limits.
-  for (const char* f : {"problems/paper-case1.yaml", "problems/paper-case2.yaml", "problems/pick-place-cycle.yaml",
-                        "problems/pick-place-csv.yaml", "problems/fit-excitation.yaml", "problems/paper-case1-monte-carlo.yaml"})
+  for (const char* f :
+       {"problems/paper-case1.yaml", "problems/paper-case2.yaml", "problems/pick-place-cycle.yaml",
+        "problems/pick-place-csv.yaml", "problems/fit-excitation.yaml", "problems/paper-case1-monte-carlo.yaml"})
     CHECK_NOTHROW(load_problem(data_path(f)));
 }
 
@@ -900,10 +929,12 @@ TEST_CASE("A tab in a YAML file's indentation is named at its line", "[io]") {
   const std::size_t at = broken.find("\tplate_mass");
   const int line = 1 + static_cast<int>(std::count(broken.begin(), broken.begin() + static_cast<long>(at), '\n'));
   const std::string path = dir.write("tab.yaml", broken);
-  CHECK(input_error([&] { load_problem(path); }) == fmt::format("{}:{}: a tab in the indentation; YAML indents with spaces", path, line));
+  CHECK(input_error([&] { load_problem(path); }) ==
+        fmt::format("{}:{}: a tab in the indentation; YAML indents with spaces", path, line));
   // After spaces too; a tab inside a value or a comment is not indentation.
   const std::string after = replace_once(text, "\n  plate_mass: 0.042", "\n  \tplate_mass: 0.042");
-  CHECK_THAT(input_error([&] { load_problem(dir.write("tab2.yaml", after)); }), Contains(fmt::format(":{}: a tab in the indentation", line)));
+  CHECK_THAT(input_error([&] { load_problem(dir.write("tab2.yaml", after)); }),
+             Contains(fmt::format(":{}: a tab in the indentation", line)));
   const std::string inside = replace_once(text, "plate_mass: 0.042 ", "plate_mass:\t0.042\t");
   CHECK_NOTHROW(load_problem(dir.write("ok.yaml", inside)));
 }
@@ -916,19 +947,24 @@ TEST_CASE("robot.from naming a device or pipe says what it is, not that there is
   // A pipe as `/dev/stdin` is when the problem comes through `|`, and a character device as /dev/null (or a terminal).
   const std::string fifo = dir.file("pipe");
   REQUIRE(::mkfifo(fifo.c_str(), 0600) == 0);
-  for (const auto& [dev, kind] : {std::pair<std::string, std::string>{"/dev/null", "a character device"}, {fifo, "a pipe (FIFO)"}}) {
-    const std::string path = dir.write("dev.yaml", text.substr(0, a) + fmt::format("\nrobot: {{from: {}}}\n", dev) + text.substr(b));
+  for (const auto& [dev, kind] :
+       {std::pair<std::string, std::string>{"/dev/null", "a character device"}, {fifo, "a pipe (FIFO)"}}) {
+    const std::string path =
+        dir.write("dev.yaml", text.substr(0, a) + fmt::format("\nrobot: {{from: {}}}\n", dev) + text.substr(b));
     const std::string msg = input_error([&] { load_problem(path); });
     INFO(dev);
-    CHECK_THAT(msg, Contains(fmt::format("robot.from: {} is {}, not a regular file: expected a problem file", dev, kind)) &&
-                        !Contains("no file"));
+    CHECK_THAT(msg,
+               Contains(fmt::format("robot.from: {} is {}, not a regular file: expected a problem file", dev, kind)) &&
+                   !Contains("no file"));
   }
 }
 
-TEST_CASE("A jump in a file trajectory's samples is named at its file line, with no advice about a_max or v_max", "[io]") {
+TEST_CASE("A jump in a file trajectory's samples is named at its file line, with no advice about a_max or v_max",
+          "[io]") {
   TempDir dir;
   std::string problem = read_text(data_path("problems/pick-place-csv.yaml"));
-  problem = replace_once(problem, "robot: {from: paper-case1.yaml}", "robot: {from: " + data_path("problems/paper-case1.yaml") + "}");
+  problem = replace_once(problem, "robot: {from: paper-case1.yaml}",
+                         "robot: {from: " + data_path("problems/paper-case1.yaml") + "}");
   const std::string csv = read_text(data_path("problems/pick-place-cycle-planner.csv"));
   // Line 100 of the file (a sample in mid-motion) moved by 5 mm in x: the spline through it needs a torque spike there.
   std::vector<std::string> lines;
@@ -938,7 +974,8 @@ TEST_CASE("A jump in a file trajectory's samples is named at its file line, with
   const int jump_line = 100;
   std::string& row = lines[jump_line - 1];
   const std::size_t c1 = row.find(','), c2 = row.find(',', c1 + 1);
-  row = row.substr(0, c1 + 1) + fmt::format("{:.3f}", std::stod(row.substr(c1 + 1, c2 - c1 - 1)) + 5.0) + row.substr(c2);
+  row =
+      row.substr(0, c1 + 1) + fmt::format("{:.3f}", std::stod(row.substr(c1 + 1, c2 - c1 - 1)) + 5.0) + row.substr(c2);
   std::string jumped;
   for (const auto& l : lines) jumped += l + "\n";
   dir.write("pick-place-cycle-planner.csv", jumped);
@@ -950,8 +987,8 @@ TEST_CASE("A jump in a file trajectory's samples is named at its file line, with
   REQUIRE(at != std::string::npos);
   const int named = std::stoi(msg.substr(at + tag.size()));
   CHECK(std::abs(named - jump_line) <= 1);  // the sample needing the most torque is at the jump
-  CHECK_THAT(msg, Contains("above plant.torque_limit 3.4 N m") && Contains("smooth or slow them there") && !Contains("a_max") &&
-                      !Contains("v_max"));
+  CHECK_THAT(msg, Contains("above plant.torque_limit 3.4 N m") && Contains("smooth or slow them there") &&
+                      !Contains("a_max") && !Contains("v_max"));
   // The unmodified file loads: the spike is the jump's.
   dir.write("pick-place-cycle-planner.csv", csv);
   CHECK_NOTHROW(load_problem(path));

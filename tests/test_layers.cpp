@@ -100,7 +100,8 @@ TEST_CASE("layers: every include runs from a higher floor to a lower one, as doc
     (known.count(a) ? found_known : bad).insert(a);
   }
   std::set<Arrow> gone;
-  std::set_difference(known.begin(), known.end(), found_known.begin(), found_known.end(), std::inserter(gone, gone.end()));
+  std::set_difference(known.begin(), known.end(), found_known.begin(), found_known.end(),
+                      std::inserter(gone, gone.end()));
   INFO("arrows to a floor not below their own:\n" << list(bad));
   CHECK(bad.empty());
   INFO("listed as known but no longer there (delete them from the list):\n" << list(gone));

@@ -106,7 +106,8 @@ TEST_CASE("margins: scaling the gains by the reported gain margin puts a closed-
   int checked = 0;
   for (int d = 0; d <= 3; ++d)
     for (bool bd : {false, true})
-      for (auto [J, kp, kd] : {std::tuple{0.0048, 100.0, 1.5}, std::tuple{0.0075, 60.0, 0.8}, std::tuple{0.005, 200.0, 3.0}}) {
+      for (auto [J, kp, kd] :
+           {std::tuple{0.0048, 100.0, 1.5}, std::tuple{0.0075, 60.0, 0.8}, std::tuple{0.005, 200.0, 3.0}}) {
         const SampledLoop l = loop(d, bd);
         const LoopMargins m = loop_margins(l, J, kp, kd, 1);
         if (!std::isfinite(m.gm_factor) || !m.stable()) continue;
@@ -125,8 +126,8 @@ TEST_CASE("margins: the delay margin in periods gives the first unstable integer
           "[margins]") {
   int checked = 0;
   for (bool bd : {false, true})
-    for (auto [J, kp, kd] : {std::tuple{0.0048, 40.0, 0.5}, std::tuple{0.0075, 100.0, 1.2}, std::tuple{0.006, 10.0, 0.3},
-                             std::tuple{0.005, 150.0, 1.8}}) {
+    for (auto [J, kp, kd] : {std::tuple{0.0048, 40.0, 0.5}, std::tuple{0.0075, 100.0, 1.2},
+                             std::tuple{0.006, 10.0, 0.3}, std::tuple{0.005, 150.0, 1.8}}) {
       const SampledLoop l = loop(0, bd);
       const LoopMargins m = loop_margins(l, J, kp, kd, 0);
       if (!m.stable() || m.delay_margin_periods <= 0) continue;

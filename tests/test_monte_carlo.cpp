@@ -55,8 +55,10 @@ TEST_CASE("the same seed gives the same sampled plants, and plant i does not dep
   small.count = 10;
   const std::vector<Scenario> first = small.scenarios(a.plant);
   for (int i = 0; i < 10; ++i) {
-    CHECK(first[static_cast<std::size_t>(i)].plant.initial_error == a.scenarios[static_cast<std::size_t>(i) + 1].plant.initial_error);
-    CHECK(first[static_cast<std::size_t>(i)].plant.disturbance.phase == a.scenarios[static_cast<std::size_t>(i) + 1].plant.disturbance.phase);
+    CHECK(first[static_cast<std::size_t>(i)].plant.initial_error ==
+          a.scenarios[static_cast<std::size_t>(i) + 1].plant.initial_error);
+    CHECK(first[static_cast<std::size_t>(i)].plant.disturbance.phase ==
+          a.scenarios[static_cast<std::size_t>(i) + 1].plant.disturbance.phase);
   }
   MonteCarloSpec other = a.monte_carlo;
   other.seed = 2;
@@ -109,14 +111,18 @@ TEST_CASE("a bad monte_carlo key exits 2 naming it, and nothing is written", "[m
   };
   const std::vector<Case> cases = {
       {"unknown key", "  payload: {uniform:", "  paylod: {uniform:", "monte_carlo.paylod"},
-      {"unknown distribution", "payload: {uniform: [0.0, 0.05]}", "payload: {beta: [0.0, 0.05]}", "monte_carlo.payload.beta"},
-      {"two distributions", "payload: {uniform: [0.0, 0.05]}", "payload: {uniform: [0.0, 0.05], choice: [0]}", "monte_carlo.payload"},
-      {"untruncated normal for a mass", "payload: {uniform: [0.0, 0.05]}", "payload: {normal: [0.02, 0.01]}", "monte_carlo.payload"},
-      {"reversed uniform", "payload: {uniform: [0.0, 0.05]}", "payload: {uniform: [0.05, 0.0]}", "monte_carlo.payload.uniform"},
+      {"unknown distribution", "payload: {uniform: [0.0, 0.05]}", "payload: {beta: [0.0, 0.05]}",
+       "monte_carlo.payload.beta"},
+      {"two distributions", "payload: {uniform: [0.0, 0.05]}", "payload: {uniform: [0.0, 0.05], choice: [0]}",
+       "monte_carlo.payload"},
+      {"untruncated normal for a mass", "payload: {uniform: [0.0, 0.05]}", "payload: {normal: [0.02, 0.01]}",
+       "monte_carlo.payload"},
+      {"reversed uniform", "payload: {uniform: [0.0, 0.05]}", "payload: {uniform: [0.05, 0.0]}",
+       "monte_carlo.payload.uniform"},
       {"tiny truncation window", "truncate: [0.85, 1.15]}  # [-] 5 %", "truncate: [1.4, 1.5]}  # [-] 5 %",
        "monte_carlo.plate_mass_scale.truncate"},
-      {"zero sd", "normal: [1.0, 0.05], truncate: [0.85, 1.15]}  # [-] 5 %", "normal: [1.0, 0.0], truncate: [0.85, 1.15]}  # [-] 5 %",
-       "monte_carlo.plate_mass_scale.normal"},
+      {"zero sd", "normal: [1.0, 0.05], truncate: [0.85, 1.15]}  # [-] 5 %",
+       "normal: [1.0, 0.0], truncate: [0.85, 1.15]}  # [-] 5 %", "monte_carlo.plate_mass_scale.normal"},
       {"uniform for an integer key", "delay_steps: {choice: [1, 2], weights: [9, 1]}", "delay_steps: {uniform: [1, 2]}",
        "monte_carlo.delay_steps"},
       {"fractional delay", "delay_steps: {choice: [1, 2], weights: [9, 1]}", "delay_steps: {choice: [1, 2.5]}",
@@ -126,17 +132,20 @@ TEST_CASE("a bad monte_carlo key exits 2 naming it, and nothing is written", "[m
       {"count zero", "  count: 1000", "  count: 0", "monte_carlo.count"},
       {"count too large", "  count: 1000", "  count: 100001", "monte_carlo.count"},
       {"disturbance kind", "    kind: sine", "    kind: chirp", "monte_carlo.disturbance.kind"},
-      {"zero frequency", "frequency: {uniform: [0.5, 10.0]}", "frequency: {uniform: [0.0, 10.0]}", "monte_carlo.disturbance.frequency"},
+      {"zero frequency", "frequency: {uniform: [0.5, 10.0]}", "frequency: {uniform: [0.0, 10.0]}",
+       "monte_carlo.disturbance.frequency"},
   };
   TempDir dir;
   for (const auto& c : cases) {
     SECTION(c.what) {
       // A copy beside the one it includes the robot from.
-      const std::string problem = dir.write("broken.yaml", replace_once(replace_once(text, "from: paper-case1.yaml",
-                                                                                     "from: " + data_path("problems/paper-case1.yaml")),
-                                                                        c.from, c.to));
+      const std::string problem = dir.write(
+          "broken.yaml",
+          replace_once(replace_once(text, "from: paper-case1.yaml", "from: " + data_path("problems/paper-case1.yaml")),
+                       c.from, c.to));
       const std::string out = dir.file("c.json");
-      const CliResult r = run_cli({"certify", problem, "--gains", data_path("configs/tuned-paper-case1.yaml"), "--out", out});
+      const CliResult r =
+          run_cli({"certify", problem, "--gains", data_path("configs/tuned-paper-case1.yaml"), "--out", out});
       INFO(r.describe());
       CHECK(r.exit_code == 2);
       CHECK(r.err_lines() == 1);
@@ -177,7 +186,8 @@ TEST_CASE("Wilson's score interval matches the published values", "[monte_carlo]
   CHECK(hi1 == Approx(1.0));
 }
 
-TEST_CASE("certify --simulate reports the share of sampled plants meeting the spec, counted independently", "[monte_carlo][cli]") {
+TEST_CASE("certify --simulate reports the share of sampled plants meeting the spec, counted independently",
+          "[monte_carlo][cli]") {
   TempDir dir;
   // 40 plants keep the test quick.
   std::string text = read_text(data_path(kMc));

@@ -36,7 +36,8 @@ CliResult run_mpi(int ranks, const std::vector<std::string>& args, const std::ve
 // The shipped Monte Carlo problem with `count` sampled plants (the robot taken from the shipped file).
 std::string monte_carlo_problem(const TempDir& dir, int count) {
   std::string text = read_text(src("problems/paper-case1-monte-carlo.yaml"));
-  text = std::regex_replace(text, std::regex("robot: \\{from: paper-case1.yaml\\}"), "robot: {from: " + src("problems/paper-case1.yaml") + "}");
+  text = std::regex_replace(text, std::regex("robot: \\{from: paper-case1.yaml\\}"),
+                            "robot: {from: " + src("problems/paper-case1.yaml") + "}");
   text = std::regex_replace(text, std::regex("count: 1000"), "count: " + std::to_string(count));
   return dir.write("mc.yaml", text);
 }
@@ -56,7 +57,8 @@ void require_same_tune(const json& a, const json& b) {
   CHECK(a["feasible"] == b["feasible"]);
   CHECK(a["l_d"].get<double>() == b["l_d"].get<double>());
   REQUIRE(a["scenarios"].size() == b["scenarios"].size());
-  for (std::size_t i = 0; i < a["scenarios"].size(); ++i) CHECK(a["scenarios"][i]["after"] == b["scenarios"][i]["after"]);
+  for (std::size_t i = 0; i < a["scenarios"].size(); ++i)
+    CHECK(a["scenarios"][i]["after"] == b["scenarios"][i]["after"]);
 }
 
 }  // namespace
@@ -65,8 +67,19 @@ TEST_CASE("mpi: tune on 2 ranks gives the single-process gains and history to th
   TempDir dir;
   const std::string problem = monte_carlo_problem(dir, 40);
   auto args = [&](const std::string& tag) {
-    return std::vector<std::string>{"tune", problem, "--config", src("configs/tune-monte-carlo.yaml"), "--budget", "30",
-                                    "--seed", "5", "--json", "--out", dir.file(tag + ".yaml"), "--history", dir.file(tag + ".csv")};
+    return std::vector<std::string>{"tune",
+                                    problem,
+                                    "--config",
+                                    src("configs/tune-monte-carlo.yaml"),
+                                    "--budget",
+                                    "30",
+                                    "--seed",
+                                    "5",
+                                    "--json",
+                                    "--out",
+                                    dir.file(tag + ".yaml"),
+                                    "--history",
+                                    dir.file(tag + ".csv")};
   };
   const CliResult one = run_cli(args("one"));
   const CliResult two = run_mpi(2, args("two"));
@@ -87,8 +100,9 @@ TEST_CASE("mpi: tune on 2 ranks gives the single-process gains and history to th
 TEST_CASE("mpi: more ranks than scenario runs gives the same tune", "[.mpi]") {
   TempDir dir;
   const std::string problem = monte_carlo_problem(dir, 1);  // the nominal scenario and one sampled plant: 2 runs
-  const std::vector<std::string> args{"tune", problem, "--config", src("configs/tune-monte-carlo.yaml"), "--budget", "12",
-                                      "--seed", "2", "--json", "--out", dir.file("g.yaml")};
+  const std::vector<std::string> args{"tune",     problem, "--config",        src("configs/tune-monte-carlo.yaml"),
+                                      "--budget", "12",    "--seed",          "2",
+                                      "--json",   "--out", dir.file("g.yaml")};
   const CliResult one = run_cli(args);
   const CliResult three = run_mpi(3, args);
   INFO(one.describe() << "\n" << three.describe());
@@ -97,8 +111,11 @@ TEST_CASE("mpi: more ranks than scenario runs gives the same tune", "[.mpi]") {
 }
 
 TEST_CASE("mpi: falsify on 2 ranks finds the single-process worst case", "[.mpi]") {
-  const std::vector<std::string> args{"falsify", src("problems/paper-case1.yaml"), "--gains", src("configs/tuned-paper-case1.yaml"),
-                                      "--budget", "300", "--seed", "3", "--json"};
+  const std::vector<std::string> args{"falsify",  src("problems/paper-case1.yaml"),
+                                      "--gains",  src("configs/tuned-paper-case1.yaml"),
+                                      "--budget", "300",
+                                      "--seed",   "3",
+                                      "--json"};
   const CliResult one = run_cli(args);
   const CliResult two = run_mpi(2, args);
   INFO(one.describe() << "\n" << two.describe());
@@ -118,8 +135,8 @@ TEST_CASE("mpi: Ctrl-C on mpirun stops every rank and rank 0 keeps the best so f
   TempDir dir;
   const std::string problem = monte_carlo_problem(dir, 200);
   const CliResult r = run_mpi(2,
-                              {"tune", problem, "--config", src("configs/tune-monte-carlo.yaml"), "--budget", "100000", "--seed", "1",
-                               "--out", dir.file("best.yaml")},
+                              {"tune", problem, "--config", src("configs/tune-monte-carlo.yaml"), "--budget", "100000",
+                               "--seed", "1", "--out", dir.file("best.yaml")},
                               {"--mca", "odls_base_sigkill_timeout", "5"}, kInterruptWaitSeconds + 2);
   INFO(r.describe());
   CHECK(r.out.find("1 thread(s) x 2 MPI ranks") != std::string::npos);
@@ -136,7 +153,8 @@ TEST_CASE("mpi: Ctrl-C on mpirun stops every rank and rank 0 keeps the best so f
 
 TEST_CASE("mpi: certify --simulate on 2 ranks gives the single-process certificate", "[.mpi]") {
   TempDir dir;
-  const std::vector<std::string> args{"certify", monte_carlo_problem(dir, 25), "--gains", src("configs/tuned-paper-case1.yaml"),
+  const std::vector<std::string> args{"certify",    monte_carlo_problem(dir, 25),
+                                      "--gains",    src("configs/tuned-paper-case1.yaml"),
                                       "--simulate", "--json"};
   const CliResult one = run_cli(args);
   const CliResult two = run_mpi(2, args);
@@ -149,7 +167,8 @@ TEST_CASE("mpi: certify --simulate on 2 ranks gives the single-process certifica
 }
 
 TEST_CASE("mpi: compare --tuned on 2 ranks gives the single-process table", "[.mpi]") {
-  const std::vector<std::string> args{"compare", src("problems/paper-case1.yaml"), "--tuned", "--budget", "40", "--seed", "4", "--json"};
+  const std::vector<std::string> args{
+      "compare", src("problems/paper-case1.yaml"), "--tuned", "--budget", "40", "--seed", "4", "--json"};
   const CliResult one = run_cli(args);
   const CliResult two = run_mpi(2, args);
   INFO(one.describe() << "\n" << two.describe());

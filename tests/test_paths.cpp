@@ -49,10 +49,11 @@ std::string export_csv(const Trajectory& tr, int stride, bool with_derivatives) 
   std::string s = with_derivatives ? "t,x,y,z,vx,vy,vz,ax,ay,az\n" : "t,x,y,z\n";
   for (std::size_t k = 0; k < tr.size(); k += static_cast<std::size_t>(stride)) {
     const TrajectorySample& p = tr[k];
-    s += fmt::format("{:.17g},{:.17g},{:.17g},{:.17g}", static_cast<double>(k) * tr.period(), p.x.x(), p.x.y(), p.x.z());
+    s +=
+        fmt::format("{:.17g},{:.17g},{:.17g},{:.17g}", static_cast<double>(k) * tr.period(), p.x.x(), p.x.y(), p.x.z());
     if (with_derivatives)
-      s += fmt::format(",{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g}", p.xdot.x(), p.xdot.y(), p.xdot.z(), p.xddot.x(),
-                       p.xddot.y(), p.xddot.z());
+      s += fmt::format(",{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g}", p.xdot.x(), p.xdot.y(), p.xdot.z(),
+                       p.xddot.x(), p.xddot.y(), p.xddot.z());
     s += "\n";
   }
   return s;
@@ -70,14 +71,16 @@ std::string case1_with_trajectory(const std::string& block) {
 
 double nominal_rmse(const ProblemSetup& s) {
   const GainsFile gf = load_gains(data_path("configs/tuned-paper-case1.yaml"), s.problem.robot.gear_ratio);
-  const SimResult r = simulate(s.model, s.trajectory, ControllerType::npdsmc, gf.si, s.problem.scenarios.front(), s.problem.sim);
+  const SimResult r =
+      simulate(s.model, s.trajectory, ControllerType::npdsmc, gf.si, s.problem.scenarios.front(), s.problem.sim);
   REQUIRE(r.status == SimStatus::ok);
   return r.metrics.rmse;
 }
 
 }  // namespace
 
-TEST_CASE("The not-a-knot spline reproduces a cubic and the quintic Hermite curve a quintic, at uneven times", "[paths]") {
+TEST_CASE("The not-a-knot spline reproduces a cubic and the quintic Hermite curve a quintic, at uneven times",
+          "[paths]") {
   const std::vector<double> t = uneven_times(9);
   std::vector<Vec3> p, v, a;
   for (double ti : t) {
@@ -123,14 +126,16 @@ TEST_CASE("The not-a-knot spline reproduces a cubic and the quintic Hermite curv
   // As velocities: quintic_a's y (3.6 t^2) and z (-6 t) are a quadratic and a line.
   const auto a3 = SampledPath::knot_accelerations(t3, {quintic_a(0.0), quintic_a(0.3), quintic_a(1.0)});
   for (int i = 0; i < 3; ++i) {
-    CHECK(a3[static_cast<std::size_t>(i)].y() == Approx(7.2 * t3[static_cast<std::size_t>(i)]).margin(1e-12));  // d/dt 3.6 t^2
-    CHECK(a3[static_cast<std::size_t>(i)].z() == Approx(-6.0).margin(1e-12));                                    // d/dt -6 t
+    CHECK(a3[static_cast<std::size_t>(i)].y() ==
+          Approx(7.2 * t3[static_cast<std::size_t>(i)]).margin(1e-12));        // d/dt 3.6 t^2
+    CHECK(a3[static_cast<std::size_t>(i)].z() == Approx(-6.0).margin(1e-12));  // d/dt -6 t
   }
   const auto a2 = SampledPath::knot_accelerations({0.0, 0.5}, {Vec3(1, 2, 3), Vec3(2, 2, 2)});
   CHECK((a2[0] - Vec3(2, 0, -2)).norm() < 1e-12);
   CHECK((a2[1] - Vec3(2, 0, -2)).norm() < 1e-12);
   CHECK_THROWS_WITH(SampledPath::cubic({0, 1, 2}, {Vec3::Zero(), Vec3::Zero(), Vec3::Zero()}), Contains("at least 4"));
-  CHECK_THROWS_WITH(SampledPath::cubic({0, 1, 1, 2}, std::vector<Vec3>(4, Vec3::Zero())), Contains("increase strictly"));
+  CHECK_THROWS_WITH(SampledPath::cubic({0, 1, 1, 2}, std::vector<Vec3>(4, Vec3::Zero())),
+                    Contains("increase strictly"));
 }
 
 TEST_CASE("The clamped spline reproduces a cubic given its end slopes, at uneven times", "[paths]") {
@@ -138,8 +143,9 @@ TEST_CASE("The clamped spline reproduces a cubic given its end slopes, at uneven
   std::vector<Vec3> p;
   for (double ti : t) p.push_back(cubic_p(ti));
   // Both ends clamped, and one end of each kind.
-  for (const SplineEnds& ends : {SplineEnds{cubic_v(t.front()), cubic_v(t.back())}, SplineEnds{cubic_v(t.front()), std::nullopt},
-                                 SplineEnds{std::nullopt, cubic_v(t.back())}}) {
+  for (const SplineEnds& ends :
+       {SplineEnds{cubic_v(t.front()), cubic_v(t.back())}, SplineEnds{cubic_v(t.front()), std::nullopt},
+        SplineEnds{std::nullopt, cubic_v(t.back())}}) {
     const SampledPath s = SampledPath::cubic(t, p, ends);
     for (int k = 0; k <= 100; ++k) {
       const double tt = static_cast<double>(k) / 100.0;
@@ -197,8 +203,9 @@ TEST_CASE("A minimum-jerk CSV ends at rest: it loads with hold_end and its splin
     CHECK(xd.norm() > 1e-6);
     CHECK(xd.norm() < SampledPath::end_speed_resolution(tp.t, tp.p, true, tp.resolution));
     // ... so both ends are clamped at rest: the problem loads with rests on both sides.
-    const std::string prob = tmp.write(std::string(f.name) + ".yaml",
-                                       case1_with_trajectory(fmt::format("  file: {}\n  hold_start: 0.1\n  hold_end: 0.2\n", file)));
+    const std::string prob =
+        tmp.write(std::string(f.name) + ".yaml",
+                  case1_with_trajectory(fmt::format("  file: {}\n  hold_start: 0.1\n  hold_end: 0.2\n", file)));
     const ProblemSetup s(load_problem(prob));
     const Trajectory& tr = s.trajectory;
     const double period = tr.period();
@@ -235,8 +242,10 @@ TEST_CASE("A CSV exported from a segment path reproduces its q_d, qdot_d, qddot_
   // spline's slope and curvature differ from the exact ones only near the acceleration jumps of the bang-bang
   // profile (the paths have 6), which the spline cannot follow within one sample: measured 0.019 rad/s at most
   // (of a peak qdot_d near 7 rad/s) and 4.6 % RMS in qddot_d.
-  for (const Variant& v : {Variant{"pva", 1, true, 1e-12, 1e-9, 1e-9}, Variant{"positions", 1, false, 1e-12, 0.03, 0.08}}) {
-    const std::string csv = tmp.write(std::string(v.name) + ".csv", export_csv(seg.trajectory, v.stride, v.derivatives));
+  for (const Variant& v :
+       {Variant{"pva", 1, true, 1e-12, 1e-9, 1e-9}, Variant{"positions", 1, false, 1e-12, 0.03, 0.08}}) {
+    const std::string csv =
+        tmp.write(std::string(v.name) + ".csv", export_csv(seg.trajectory, v.stride, v.derivatives));
     const std::string prob = tmp.write(std::string(v.name) + ".yaml",
                                        case1_with_trajectory(fmt::format("  file: {}\n  space: cartesian\n", csv)));
     const ProblemSetup tab(load_problem(prob));
@@ -251,7 +260,8 @@ TEST_CASE("A CSV exported from a segment path reproduces its q_d, qdot_d, qddot_
       sum_ref += a.qddot.squaredNorm();
     }
     const double dd_rel = std::sqrt(sum_dd / sum_ref);
-    INFO("max |dq| " << max_q << " rad, max |dqdot| " << max_qd << " rad/s, RMS qddot error " << dd_rel << " of RMS qddot");
+    INFO("max |dq| " << max_q << " rad, max |dqdot| " << max_qd << " rad/s, RMS qddot error " << dd_rel
+                     << " of RMS qddot");
     CHECK(max_q < v.tol_q);
     CHECK(max_qd < v.tol_qd);
     CHECK(dd_rel < v.tol_qdd_rms);
@@ -261,19 +271,21 @@ TEST_CASE("A CSV exported from a segment path reproduces its q_d, qdot_d, qddot_
   }
 }
 
-TEST_CASE("A joint-space CSV gives the Cartesian path by forward kinematics, consistent with the segment path", "[paths]") {
+TEST_CASE("A joint-space CSV gives the Cartesian path by forward kinematics, consistent with the segment path",
+          "[paths]") {
   const ProblemSetup seg(load_problem(data_path("problems/paper-case1.yaml")));
   std::string s = "# units: q=deg, v=deg/s, a=deg/s^2, t=ms\nt;q1;q2;q3;dq1;dq2;dq3;ddq1;ddq2;ddq3\n";
   constexpr double kDeg = 180.0 / M_PI;
   for (std::size_t k = 0; k < seg.trajectory.size(); ++k) {
     const TrajectorySample& p = seg.trajectory[k];
-    s += fmt::format("{:.17g};{:.17g};{:.17g};{:.17g};{:.17g};{:.17g};{:.17g};{:.17g};{:.17g};{:.17g}\n", 1e3 * static_cast<double>(k) * 1e-3,
-                     kDeg * p.q[0], kDeg * p.q[1], kDeg * p.q[2], kDeg * p.qdot[0], kDeg * p.qdot[1], kDeg * p.qdot[2],
-                     kDeg * p.qddot[0], kDeg * p.qddot[1], kDeg * p.qddot[2]);
+    s += fmt::format("{:.17g};{:.17g};{:.17g};{:.17g};{:.17g};{:.17g};{:.17g};{:.17g};{:.17g};{:.17g}\n",
+                     1e3 * static_cast<double>(k) * 1e-3, kDeg * p.q[0], kDeg * p.q[1], kDeg * p.q[2], kDeg * p.qdot[0],
+                     kDeg * p.qdot[1], kDeg * p.qdot[2], kDeg * p.qddot[0], kDeg * p.qddot[1], kDeg * p.qddot[2]);
   }
   TempDir tmp;
   const std::string csv = tmp.write("joint.csv", s);
-  const ProblemSetup tab(load_problem(tmp.write("joint.yaml", case1_with_trajectory(fmt::format("  file: {}\n  space: joint\n", csv)))));
+  const ProblemSetup tab(
+      load_problem(tmp.write("joint.yaml", case1_with_trajectory(fmt::format("  file: {}\n  space: joint\n", csv)))));
   REQUIRE(tab.trajectory.size() == seg.trajectory.size());
   double max_x = 0, max_xd = 0, max_xdd = 0;
   for (std::size_t k = 1; k + 1 < seg.trajectory.size(); ++k) {
@@ -287,14 +299,16 @@ TEST_CASE("A joint-space CSV gives the Cartesian path by forward kinematics, con
   CHECK(max_xdd < 1e-5);
 }
 
-TEST_CASE("Trajectory CSV variants (BOM, quotes, header units, separators, case) read the same as the plain file", "[paths]") {
+TEST_CASE("Trajectory CSV variants (BOM, quotes, header units, separators, case) read the same as the plain file",
+          "[paths]") {
   const std::string plain = "t,x,y,z\n0,0,0,-0.37\n0.1,0.01,0,-0.37\n0.2,0.02,0.001,-0.375\n0.3,0.02,0.002,-0.38\n";
   const TabulatedPath ref = parse_trajectory_csv(plain, "plain.csv", "cartesian");
   const std::vector<std::string> variants = {
       "\xEF\xBB\xBFt,x,y,z\n0,0,0,-0.37\n0.1,0.01,0,-0.37\n0.2,0.02,0.001,-0.375\n0.3,0.02,0.002,-0.38\n",
       "\"T\";\"X\";\"Y\";\"Z\"\n0;0;0;-0.37\n0.1;0.01;0;-0.37\n0.2;0.02;0.001;-0.375\n0.3;0.02;0.002;-0.38\n",
       "t[ms]\tx[mm]\ty (mm)\tz[m]\n0\t0\t0\t-0.37\n100\t10\t0\t-0.37\n200\t20\t1\t-0.375\n300\t20\t2\t-0.38\n",
-      "# units: t=ms, x=mm\n# a comment\nextra,z,y,x,t\n1,-370,0,0,0\n2,-370,0,10,100\n3,-375,1,20,200\n4,-380,2,20,300\n",
+      "# units: t=ms, x=mm\n# a "
+      "comment\nextra,z,y,x,t\n1,-370,0,0,0\n2,-370,0,10,100\n3,-375,1,20,200\n4,-380,2,20,300\n",
   };
   for (const std::string& v : variants) {
     const TabulatedPath tp = parse_trajectory_csv(v, "v.csv", "cartesian");
@@ -307,18 +321,21 @@ TEST_CASE("Trajectory CSV variants (BOM, quotes, header units, separators, case)
   }
 }
 
-TEST_CASE("Velocity and acceleration columns are in the file's position unit per its time unit unless stated", "[paths]") {
+TEST_CASE("Velocity and acceleration columns are in the file's position unit per its time unit unless stated",
+          "[paths]") {
   // t in ms, x in mm: vx in mm/ms = m/s, ax in mm/ms^2 = 1000 m/s^2; with `v=mm/s, a=mm/s^2` as stated.
   const std::string rows = "0,0,0,-370,1,0,0,0.002,0,0\n1,1,0,-370,1,0,0,0.002,0,0\n";
-  const TabulatedPath per_file = parse_trajectory_csv("# units: t=ms, x=mm\nt,x,y,z,vx,vy,vz,ax,ay,az\n" + rows, "a.csv", "cartesian");
+  const TabulatedPath per_file =
+      parse_trajectory_csv("# units: t=ms, x=mm\nt,x,y,z,vx,vy,vz,ax,ay,az\n" + rows, "a.csv", "cartesian");
   REQUIRE(per_file.v.size() == 2);
   CHECK(per_file.v[0].x() == Approx(1.0));       // 1 mm/ms = 1 m/s
   CHECK(per_file.a[0].x() == Approx(2.0));       // 0.002 mm/ms^2 = 2 m/s^2
-  const TabulatedPath stated =
-      parse_trajectory_csv("# units: t=ms, x=mm, v=mm/s, a=mm/s^2\nt,x,y,z,vx,vy,vz,ax,ay,az\n" + rows, "b.csv", "cartesian");
+  const TabulatedPath stated = parse_trajectory_csv(
+      "# units: t=ms, x=mm, v=mm/s, a=mm/s^2\nt,x,y,z,vx,vy,vz,ax,ay,az\n" + rows, "b.csv", "cartesian");
   CHECK(stated.v[0].x() == Approx(1e-3));
   CHECK(stated.a[0].x() == Approx(2e-6));
-  const TabulatedPath header = parse_trajectory_csv("t[ms],x[mm],y[mm],z[mm],vx[m/s],vy,vz,ax,ay,az\n" + rows, "c.csv", "cartesian");
+  const TabulatedPath header =
+      parse_trajectory_csv("t[ms],x[mm],y[mm],z[mm],vx[m/s],vy,vz,ax,ay,az\n" + rows, "c.csv", "cartesian");
   CHECK(header.v[0].x() == Approx(1.0));         // stated in its cell
   CHECK(header.a[0].x() == Approx(2.0));         // mm/ms^2 from the positions' and time's header units
 }
@@ -332,7 +349,9 @@ TEST_CASE("A bad trajectory CSV exits 2 with one line naming the file, the line 
   };
   const std::string head = "t,x,y,z\n0,0,0,-0.37\n0.1,0.01,0,-0.37\n";
   const std::vector<Case> cases = {
-      {"unreachable", head + "0.2,0.5,0,-0.37\n0.3,0.02,0,-0.37\n0.4,0.02,0,-0.37\n", {"unreachable.csv line", "unreachable"}},
+      {"unreachable",
+       head + "0.2,0.5,0,-0.37\n0.3,0.02,0,-0.37\n0.4,0.02,0,-0.37\n",
+       {"unreachable.csv line", "unreachable"}},
       {"nan", head + "0.2,nan,0,-0.37\n0.3,0.02,0,-0.37\n", {"nan.csv:4:", "column x", "finite"}},
       {"text", head + "0.2,abc,0,-0.37\n0.3,0.02,0,-0.37\n", {"text.csv:4:", "column x", "'abc'"}},
       {"time", head + "0.1,0.02,0,-0.37\n0.3,0.02,0,-0.37\n", {"time.csv:4:", "column t", "strictly increasing"}},
@@ -346,7 +365,8 @@ TEST_CASE("A bad trajectory CSV exits 2 with one line naming the file, the line 
   for (const Case& c : cases) {
     const std::string csv = tmp.write(std::string(c.name) + ".csv", c.csv);
     const std::string hold = std::string(c.name) == "moving-end" ? "  hold_end: 0.1\n" : "";
-    const std::string prob = tmp.write(std::string(c.name) + ".yaml", case1_with_trajectory(fmt::format("  file: {}\n{}", csv, hold)));
+    const std::string prob =
+        tmp.write(std::string(c.name) + ".yaml", case1_with_trajectory(fmt::format("  file: {}\n{}", csv, hold)));
     const std::string out = tmp.file(std::string(c.name) + "-out");
     const auto r = run_cli({"simulate", prob, "--out", out});
     INFO(c.name << "\n" << r.describe());
@@ -375,7 +395,8 @@ TEST_CASE("A blended path keeps moving through its corners and respects v_max an
   spec.a_max = 20.0;
   spec.hold_end = 0.0;
   spec.blend_radius = 0.01;
-  for (const Vec3& p : {Vec3(-0.1, 0.0, -0.395), Vec3(0.1, 0.0, -0.395), Vec3(0.1, 0.05, -0.42), Vec3(0.0, 0.05, -0.43)}) {
+  for (const Vec3& p :
+       {Vec3(-0.1, 0.0, -0.395), Vec3(0.1, 0.0, -0.395), Vec3(0.1, 0.05, -0.42), Vec3(0.0, 0.05, -0.43)}) {
     SegmentSpec s;
     s.to = p;
     spec.segments.push_back(s);
@@ -460,7 +481,8 @@ TEST_CASE("robot: from another problem file takes its robot, with overrides, and
   REQUIRE(b != std::string::npos);
   auto with_robot = [&](const std::string& robot) { return text.substr(0, a + 1) + robot + text.substr(b); };
   // The same robot by reference: every parameter equal.
-  const Problem same = load_problem(tmp.write("same.yaml", with_robot(fmt::format("robot: {{from: {}}}\n", data_path("problems/paper-case1.yaml")))));
+  const Problem same = load_problem(
+      tmp.write("same.yaml", with_robot(fmt::format("robot: {{from: {}}}\n", data_path("problems/paper-case1.yaml")))));
   CHECK(same.robot.upper_arm_length == base.robot.upper_arm_length);
   CHECK(same.robot.forearm_length == base.robot.forearm_length);
   CHECK(same.robot.plate_mass == base.robot.plate_mass);
@@ -471,7 +493,8 @@ TEST_CASE("robot: from another problem file takes its robot, with overrides, and
   std::filesystem::create_directories(tmp.file("sub"));
   std::filesystem::copy_file(data_path("problems/paper-case1.yaml"), tmp.file("sub/base.yaml"));
   tmp.write("sub/mid.yaml", "robot: {from: base.yaml, payload: 0.05}\n");
-  const Problem over = load_problem(tmp.write("over.yaml", with_robot("robot:\n  from: sub/mid.yaml\n  plate_mass: 0.05\n")));
+  const Problem over =
+      load_problem(tmp.write("over.yaml", with_robot("robot:\n  from: sub/mid.yaml\n  plate_mass: 0.05\n")));
   CHECK(over.robot.payload == 0.05);
   CHECK(over.robot.plate_mass == 0.05);
   CHECK(over.robot.base_radius == base.robot.base_radius);
@@ -482,7 +505,8 @@ TEST_CASE("robot: from another problem file takes its robot, with overrides, and
       {"robot: {from: c1.yaml}\n", "include cycle"},
       {"robot: {from: nowhere.yaml}\n", "no file at"},
       {"robot: {from: sub}\n", "is a folder"},
-      {fmt::format("robot: {{from: {}, wheels: 4}}\n", data_path("problems/paper-case1.yaml")), "robot.wheels: unknown key"},
+      {fmt::format("robot: {{from: {}, wheels: 4}}\n", data_path("problems/paper-case1.yaml")),
+       "robot.wheels: unknown key"},
   };
   for (const auto& [robot, msg] : bad) {
     const auto r = run_cli({"simulate", tmp.write("bad.yaml", with_robot(robot))});
@@ -503,8 +527,10 @@ TEST_CASE("A path the nominal model cannot follow under the torque limit is refu
   INFO(r.describe());
   CHECK(r.exit_code == 2);
   CHECK(r.err_lines() == 1);
-  CHECK_THAT(r.err, Contains("the nominal model needs") && Contains("above plant.torque_limit 3.4 N m") && Contains("joint"));
-  const std::string off = deltatune::test::replace_once(fast, "  max_condition: 10\n", "  max_condition: 10\n  torque_check: false\n");
+  CHECK_THAT(r.err,
+             Contains("the nominal model needs") && Contains("above plant.torque_limit 3.4 N m") && Contains("joint"));
+  const std::string off =
+      deltatune::test::replace_once(fast, "  max_condition: 10\n", "  max_condition: 10\n  torque_check: false\n");
   CHECK_NOTHROW(load_problem(tmp.write("off.yaml", off)));
 }
 

@@ -29,7 +29,8 @@ Recorded record(int delay_steps) {
   sc.plant.encoder_counts = 0;
   SimOptions o = r.setup.problem.sim;
   o.record_trace = true;
-  r.run = simulate(r.setup.model, r.setup.trajectory, r.gains.controller.value_or(ControllerType::npdsmc), r.gains.si, sc, o);
+  r.run = simulate(r.setup.model, r.setup.trajectory, r.gains.controller.value_or(ControllerType::npdsmc), r.gains.si,
+                   sc, o);
   return r;
 }
 
@@ -68,7 +69,8 @@ TEST_CASE("RealtimeController::update is noexcept and allocates nothing per tick
   Vec3 sum = Vec3::Zero();
   const long before = heap_allocations();
   Eigen::internal::set_is_malloc_allowed(false);  // an Eigen heap allocation would abort here
-  for (std::size_t k = 0; k < tr.t.size(); ++k) sum += rt.update(tr.q_d[k], tr.qdot_d[k], tr.q[k], tr.qdot[k], tr.tau[k]);
+  for (std::size_t k = 0; k < tr.t.size(); ++k)
+    sum += rt.update(tr.q_d[k], tr.qdot_d[k], tr.q[k], tr.qdot[k], tr.tau[k]);
   Eigen::internal::set_is_malloc_allowed(true);
   const long after = heap_allocations();
   if (counting_heap_allocations()) CHECK(after == before);

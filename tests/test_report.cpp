@@ -66,7 +66,8 @@ Csv read_csv(const std::string& path) {
 std::vector<std::string> matches(const std::string& text, const std::string& re) {
   std::vector<std::string> out;
   const std::regex r(re);
-  for (auto it = std::sregex_iterator(text.begin(), text.end(), r); it != std::sregex_iterator(); ++it) out.push_back((*it)[1]);
+  for (auto it = std::sregex_iterator(text.begin(), text.end(), r); it != std::sregex_iterator(); ++it)
+    out.push_back((*it)[1]);
   return out;
 }
 
@@ -111,7 +112,8 @@ void check_self_contained(const std::string& dir) {
 bool gnuplot_available() { return report::find_gnuplot().found; }
 
 /// Runs the CLI with PATH replaced, for "gnuplot missing".
-CliResult run_cli_with_path(const std::vector<std::string>& args, const std::string& path_value, const std::string& cwd = "") {
+CliResult run_cli_with_path(const std::vector<std::string>& args, const std::string& path_value,
+                            const std::string& cwd = "") {
   return run_cli(args, cwd, &path_value);
 }
 
@@ -143,15 +145,15 @@ TEST_CASE("A data table writes its header and rows as CSV, a NaN as an empty fie
 TEST_CASE("The metrics table prints tracking errors in mm and torques in N m, its CSV numbers only", "[report]") {
   const ProblemSetup setup(load_problem(data_path("problems/paper-case1.yaml")));
   const auto runs = paper_runs(setup);
-  std::string expected = fmt::format("{:<9} {:>12} {:>12} {:>12} {:>12} {:>12} {:>11} {:>10}  {}\n", "", "RMSE_x [mm]",
-                                     "RMSE_y [mm]", "RMSE_z [mm]", "RMSE [mm]", "max err [mm]", "peak [N m]", "chat [N m]",
-                                     "status");
+  std::string expected =
+      fmt::format("{:<9} {:>12} {:>12} {:>12} {:>12} {:>12} {:>11} {:>10}  {}\n", "", "RMSE_x [mm]", "RMSE_y [mm]",
+                  "RMSE_z [mm]", "RMSE [mm]", "max err [mm]", "peak [N m]", "chat [N m]", "status");
   std::string csv = "run,rmse_x_mm,rmse_y_mm,rmse_z_mm,rmse_mm,max_error_mm,peak_torque_Nm,chattering_Nm,status\n";
   for (const auto& r : runs) {
     const Metrics& m = r.result.metrics;
-    expected += fmt::format("{:<9} {:>12.4f} {:>12.4f} {:>12.4f} {:>12.4f} {:>12.4f} {:>11.3f} {:>10.4f}  {}\n", r.label,
-                            1e3 * m.rmse_x, 1e3 * m.rmse_y, 1e3 * m.rmse_z, 1e3 * m.rmse, 1e3 * m.max_error, m.peak_torque,
-                            m.chattering, "ok");
+    expected += fmt::format("{:<9} {:>12.4f} {:>12.4f} {:>12.4f} {:>12.4f} {:>12.4f} {:>11.3f} {:>10.4f}  {}\n",
+                            r.label, 1e3 * m.rmse_x, 1e3 * m.rmse_y, 1e3 * m.rmse_z, 1e3 * m.rmse, 1e3 * m.max_error,
+                            m.peak_torque, m.chattering, "ok");
     csv += fmt::format("{},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{:.3f},{:.4f},ok\n", r.label, 1e3 * m.rmse_x,
                        1e3 * m.rmse_y, 1e3 * m.rmse_z, 1e3 * m.rmse, 1e3 * m.max_error, m.peak_torque, m.chattering);
   }
@@ -168,7 +170,8 @@ TEST_CASE("A text table pads every column but the last to its widest cell", "[re
                        "b                         22.25  y\n");
 }
 
-TEST_CASE("A gnuplot script reads its CSV, skips the header and draws every series with its title and colour", "[report]") {
+TEST_CASE("A gnuplot script reads its CSV, skips the header and draws every series with its title and colour",
+          "[report]") {
   report::Figure f;
   f.name = "demo";
   f.title = "Demo \"quoted\"";
@@ -204,12 +207,13 @@ TEST_CASE("A gnuplot script reads its CSV, skips the header and draws every seri
   CHECK_FALSE(report::is_valid(f, &err));
   CHECK(err.find("demo") != std::string::npos);
   // Each controller keeps one colour everywhere, and they differ.
-  const std::set<std::string> colors{report::series_color("NPD"), report::series_color("PD-SMC"), report::series_color("NPD-SMC"),
-                                     report::series_color("PD")};
+  const std::set<std::string> colors{report::series_color("NPD"), report::series_color("PD-SMC"),
+                                     report::series_color("NPD-SMC"), report::series_color("PD")};
   CHECK(colors.size() == 4);
 }
 
-TEST_CASE("A compare report writes tables, CSVs with the expected columns and rows, scripts and valid PNGs", "[report]") {
+TEST_CASE("A compare report writes tables, CSVs with the expected columns and rows, scripts and valid PNGs",
+          "[report]") {
   const ProblemSetup setup(load_problem(data_path("problems/paper-case1.yaml")));
   report::RunReportInput in;
   in.setup = &setup;
@@ -278,7 +282,8 @@ TEST_CASE("A compare report writes tables, CSVs with the expected columns and ro
   CHECK(check_images(dir.path()).size() == 7);
 }
 
-TEST_CASE("Without gnuplot a report keeps its tables, CSVs and scripts and says plots were skipped and why", "[report]") {
+TEST_CASE("Without gnuplot a report keeps its tables, CSVs and scripts and says plots were skipped and why",
+          "[report]") {
   const ProblemSetup setup(load_problem(data_path("problems/paper-case1.yaml")));
   report::RunReportInput in;
   in.setup = &setup;
@@ -293,7 +298,8 @@ TEST_CASE("Without gnuplot a report keeps its tables, CSVs and scripts and says 
   CHECK(sum.plot_note.find("plots skipped: gnuplot not found") != std::string::npos);
   CHECK(sum.console_line().find("plots skipped: gnuplot not found") != std::string::npos);
   for (const auto& e : dir.entries()) CHECK(fs::path(e).extension() != ".png");
-  for (const char* f : {"index.html", "report.md", "metrics.csv", "error_x.csv", "error_x.gp", "torques.csv", "sliding.csv"})
+  for (const char* f :
+       {"index.html", "report.md", "metrics.csv", "error_x.csv", "error_x.gp", "torques.csv", "sliding.csv"})
     CHECK(fs::exists(dir.file(f)));
   const std::string html = read_text(dir.file("index.html")), md = read_text(dir.file("report.md"));
   CHECK(html.find("<img") == std::string::npos);
@@ -306,8 +312,10 @@ TEST_CASE("Without gnuplot a report keeps its tables, CSVs and scripts and says 
 TEST_CASE("A gnuplot that fails on a figure is reported per figure and leaves no broken PNG", "[report]") {
   TempDir bin;
   // A stand-in that starts (--version) but fails on every script, as a broken installation would.
-  const std::string fake = bin.write("gnuplot", "#!/bin/sh\nif [ \"$1\" = \"--version\" ]; then echo 'gnuplot 0.0 (fake)'; exit 0; fi\n"
-                                                "echo 'line 1: fake error: unknown terminal' >&2\nexit 1\n");
+  const std::string fake =
+      bin.write("gnuplot",
+                "#!/bin/sh\nif [ \"$1\" = \"--version\" ]; then echo 'gnuplot 0.0 (fake)'; exit 0; fi\n"
+                "echo 'line 1: fake error: unknown terminal' >&2\nexit 1\n");
   ::chmod(fake.c_str(), 0755);
   const ProblemSetup setup(load_problem(data_path("problems/paper-case1.yaml")));
   report::RunReportInput in;
@@ -330,7 +338,8 @@ TEST_CASE("A gnuplot that fails on a figure is reported per figure and leaves no
   CHECK(read_text(dir.file("index.html")).find("not drawn: gnuplot exit code 1") != std::string::npos);
 }
 
-TEST_CASE("compare --report: the report's table is the console table, cell for cell, and the plots are valid", "[report]") {
+TEST_CASE("compare --report: the report's table is the console table, cell for cell, and the plots are valid",
+          "[report]") {
   TempDir dir;
   const std::string out = dir.file("cmp");
   const auto r = run_cli({"compare", data_path("problems/paper-case1.yaml"), "--report", out});
@@ -367,8 +376,8 @@ TEST_CASE("compare --report: the report's table is the console table, cell for c
 
 TEST_CASE("simulate --report: one curve per figure, CSV rows match the trace of --out", "[report]") {
   TempDir dir;
-  const auto r = run_cli({"simulate", data_path("problems/paper-case1.yaml"), "--controller", "npdsmc", "--out", dir.file("o"),
-                          "--report", dir.file("rep")});
+  const auto r = run_cli({"simulate", data_path("problems/paper-case1.yaml"), "--controller", "npdsmc", "--out",
+                          dir.file("o"), "--report", dir.file("rep")});
   INFO(r.describe());
   REQUIRE(r.exit_code == 0);
   const std::size_t n = lines_of(read_text(dir.file("o/trace.csv"))).size() - 1;
@@ -392,8 +401,8 @@ TEST_CASE("compare --report with gnuplot missing from PATH still writes tables a
   INFO(r.describe());
   REQUIRE(r.exit_code == 0);
   CHECK(r.out.find("plots skipped: gnuplot not found: no executable 'gnuplot' on PATH") != std::string::npos);
-  for (const char* f : {"index.html", "report.md", "metrics.csv", "error_x.csv", "error_y.csv", "error_z.csv", "torques.csv",
-                        "path_3d.csv", "path_xz.csv", "sliding.csv", "sliding.gp"})
+  for (const char* f : {"index.html", "report.md", "metrics.csv", "error_x.csv", "error_y.csv", "error_z.csv",
+                        "torques.csv", "path_3d.csv", "path_xz.csv", "sliding.csv", "sliding.gp"})
     CHECK(fs::exists(out + "/" + f));
   CHECK_FALSE(fs::exists(out + "/error_x.png"));
   CHECK(read_text(out + "/index.html").find("plots skipped") != std::string::npos);
@@ -409,37 +418,42 @@ TEST_CASE("A bare --report writes reports/PROBLEM-COMMAND under the working fold
   CHECK(fs::exists(cwd.file("reports/paper-case1-compare/report.md")));
 }
 
-TEST_CASE("tune --report: cost and constraint CSVs have one row per evaluation, and the before/after plot", "[report]") {
+TEST_CASE("tune --report: cost and constraint CSVs have one row per evaluation, and the before/after plot",
+          "[report]") {
   TempDir dir;
-  const auto r = run_cli({"tune", data_path("problems/paper-case1.yaml"), "--budget", "24", "--json", "--out", dir.file("g.yaml"),
-                          "--report", dir.file("rep")});
+  const auto r = run_cli({"tune", data_path("problems/paper-case1.yaml"), "--budget", "24", "--json", "--out",
+                          dir.file("g.yaml"), "--report", dir.file("rep")});
   INFO(r.describe());
   REQUIRE((r.exit_code == 0 || r.exit_code == 1));  // 1: no certified set in so few evaluations, still a report
   const auto j = nlohmann::json::parse(r.out);      // stdout stays pure JSON; the report line goes to stderr
   CHECK(r.err.find("Report: " + dir.file("rep") + "/index.html") != std::string::npos);
   const long evals = j["evaluations"].get<long>();
   const Csv cost = read_csv(dir.file("rep/tune_cost.csv"));
-  CHECK(cost.header == std::vector<std::string>{"eval", "cost_m", "feasible", "cost_feasible_m", "cost_infeasible_m", "best_feasible_m"});
+  CHECK(cost.header == std::vector<std::string>{"eval", "cost_m", "feasible", "cost_feasible_m", "cost_infeasible_m",
+                                                "best_feasible_m"});
   CHECK(static_cast<long>(cost.rows.size()) == evals);
   const Csv cons = read_csv(dir.file("rep/tune_constraints.csv"));
-  // eval + (15), (16), (17), two orderings, saturation, Assumption 1, and the margins: pm, gm, ms, stability, extra delay
+  // eval + (15), (16), (17), two orderings, saturation, Assumption 1, and the margins: pm, gm, ms, stability, extra
+  // delay
   CHECK(cons.header.size() == 13);
   CHECK(cons.header[1] == "margin_c15");
   CHECK(static_cast<long>(cons.rows.size()) == evals);
   const Csv err = read_csv(dir.file("rep/tune_error.csv"));
   CHECK(err.header.size() == 1 + 2 * 3);
   CHECK(err.header[1] == "before__start_gains__e_x_mm");
-  for (const char* f : {"tune_scenarios.csv", "tune_gains.csv", "certificate.csv"}) CHECK(fs::exists(dir.file("rep/") + f));
+  for (const char* f : {"tune_scenarios.csv", "tune_gains.csv", "certificate.csv"})
+    CHECK(fs::exists(dir.file("rep/") + f));
   CHECK(read_csv(dir.file("rep/tune_gains.csv")).rows.size() == 13);  // the twelve gains of (10), (13), (14) and phi
   check_self_contained(dir.file("rep"));
   // cost, constraints, error; and with the margins of the result its Nyquist curve and delay sweep
-  if (gnuplot_available()) CHECK(check_images(dir.file("rep")).size() == (j.contains("margins") && !j["margins"].is_null() ? 5 : 3));
+  if (gnuplot_available())
+    CHECK(check_images(dir.file("rep")).size() == (j.contains("margins") && !j["margins"].is_null() ? 5 : 3));
 }
 
 TEST_CASE("tune --report: the console's scenario table and certificate lines are the report's cells", "[report]") {
   TempDir dir;
-  const auto r = run_cli({"tune", data_path("problems/paper-case1.yaml"), "--budget", "16", "--quiet", "--out", dir.file("g.yaml"),
-                          "--report", dir.file("rep")});
+  const auto r = run_cli({"tune", data_path("problems/paper-case1.yaml"), "--budget", "16", "--quiet", "--out",
+                          dir.file("g.yaml"), "--report", dir.file("rep")});
   INFO(r.describe());
   REQUIRE((r.exit_code == 0 || r.exit_code == 1));
   const std::string md = read_text(dir.file("rep/report.md"));
@@ -451,8 +465,8 @@ TEST_CASE("tune --report: the console's scenario table and certificate lines are
       std::string name = m[2], unit = m[6];
       name.erase(name.find_last_not_of(' ') + 1);
       unit.erase(unit.find_last_not_of(' ') + 1);  // the unit column is as wide as the widest unit
-      const std::string row = fmt::format("| ({}) | {} | {} | {} | {} | {} | {} |", m[1].str(), name, m[3].str(), m[4].str(), m[5].str(),
-                                          unit, m[7].str());
+      const std::string row = fmt::format("| ({}) | {} | {} | {} | {} | {} | {} |", m[1].str(), name, m[3].str(),
+                                          m[4].str(), m[5].str(), unit, m[7].str());
       INFO(row);
       CHECK(md.find(row + "\n") != std::string::npos);
       ++inequalities;
@@ -472,14 +486,16 @@ TEST_CASE("tune --report: the console's scenario table and certificate lines are
   CHECK(inequalities == 3);
 }
 
-TEST_CASE("A --report naming something that is not a writable folder is bad input naming the option, exit 2", "[report]") {
+TEST_CASE("A --report naming something that is not a writable folder is bad input naming the option, exit 2",
+          "[report]") {
   TempDir dir;
   const std::string file = dir.write("a-file", "x");
   for (const std::string& bad : {file, file + "/sub"}) {
     for (const std::vector<std::string>& cmd :
          {std::vector<std::string>{"compare", data_path("problems/paper-case1.yaml")},
           std::vector<std::string>{"simulate", data_path("problems/paper-case1.yaml")},
-          std::vector<std::string>{"tune", data_path("problems/paper-case1.yaml"), "--budget", "2", "--out", dir.file("g.yaml")}}) {
+          std::vector<std::string>{"tune", data_path("problems/paper-case1.yaml"), "--budget", "2", "--out",
+                                   dir.file("g.yaml")}}) {
       auto args = cmd;
       args.push_back("--report");
       args.push_back(bad);
@@ -495,14 +511,14 @@ TEST_CASE("A --report naming something that is not a writable folder is bad inpu
 
 TEST_CASE("certify --report: the margins bar chart has one bar per inequality and the tables", "[report]") {
   TempDir dir;
-  const auto r = run_cli({"certify", data_path("problems/paper-case1.yaml"), "--gains", data_path("configs/paper-npdsmc.yaml"), "--ld",
-                          "0.3", "--report", dir.file("rep")});
+  const auto r = run_cli({"certify", data_path("problems/paper-case1.yaml"), "--gains",
+                          data_path("configs/paper-npdsmc.yaml"), "--ld", "0.3", "--report", dir.file("rep")});
   INFO(r.describe());
   REQUIRE((r.exit_code == 0 || r.exit_code == 1));  // the verdict does not matter here, the report does
   CHECK(r.out.find("Report: " + dir.file("rep") + "/index.html") != std::string::npos);
   const Csv m = read_csv(dir.file("rep/certify_margins.csv"));
-  CHECK(m.header == std::vector<std::string>{"index", "scaled_margin_pct", "holds_pct", "fails_pct", "unchecked_pct", "margin_si",
-                                             "lhs_si", "rhs_si"});
+  CHECK(m.header == std::vector<std::string>{"index", "scaled_margin_pct", "holds_pct", "fails_pct", "unchecked_pct",
+                                             "margin_si", "lhs_si", "rhs_si"});
   REQUIRE(m.rows.size() == 3);
   for (const auto& row : m.rows) {
     // scaled margin = 100 (lhs - rhs) / (|lhs| + |rhs|), in [-100, 100]; exactly one of holds/fails/unchecked is set
@@ -510,17 +526,20 @@ TEST_CASE("certify --report: the margins bar chart has one bar per inequality an
     CHECK(pct == Approx(100.0 * (lhs - rhs) / (std::abs(lhs) + std::abs(rhs))).epsilon(1e-6));  // 9 digits in the CSV
     CHECK(((row[2].empty() ? 0 : 1) + (row[3].empty() ? 0 : 1) + (row[4].empty() ? 0 : 1)) == 1);
   }
-  for (const char* f : {"certify_inequalities.csv", "certify_terms.csv", "certify_bounds.csv"}) CHECK(fs::exists(dir.file("rep/") + f));
+  for (const char* f : {"certify_inequalities.csv", "certify_terms.csv", "certify_bounds.csv"})
+    CHECK(fs::exists(dir.file("rep/") + f));
   CHECK_FALSE(fs::exists(dir.file("rep/certify_qdot.csv")));  // evidence figures only with --simulate
   check_self_contained(dir.file("rep"));
   if (gnuplot_available()) CHECK(check_images(dir.file("rep")).size() == 2);  // the margins bars and the Nyquist curve
 }
 
-TEST_CASE("certify --simulate --report: ||qdot|| and ||d|| per scenario, and the window maxima are the evidence's maxima",
-          "[report]") {
+TEST_CASE(
+    "certify --simulate --report: ||qdot|| and ||d|| per scenario, and the window maxima are the evidence's maxima",
+    "[report]") {
   TempDir dir;
-  const auto r = run_cli({"certify", data_path("problems/paper-case1.yaml"), "--gains", data_path("configs/paper-npdsmc.yaml"), "--ld",
-                          "0.3", "--simulate", "--json", "--report", dir.file("rep")});
+  const auto r =
+      run_cli({"certify", data_path("problems/paper-case1.yaml"), "--gains", data_path("configs/paper-npdsmc.yaml"),
+               "--ld", "0.3", "--simulate", "--json", "--report", dir.file("rep")});
   INFO(r.describe());
   REQUIRE((r.exit_code == 0 || r.exit_code == 1));
   const auto j = nlohmann::json::parse(r.out);
@@ -541,7 +560,8 @@ TEST_CASE("certify --simulate --report: ||qdot|| and ||d|| per scenario, and the
     CHECK(qmax == Approx(sc[s]["max_qdot_norm"].get<double>()).epsilon(1e-7).margin(1e-12));
   }
   CHECK(read_text(dir.file("rep/report.md")).find("l\\_d = 0.3 N m") != std::string::npos);  // the l_d line's legend
-  if (gnuplot_available()) CHECK(check_images(dir.file("rep")).size() == 5);  // margins bars, Nyquist, delay sweep, ||qdot||, ||d||
+  if (gnuplot_available())
+    CHECK(check_images(dir.file("rep")).size() == 5);  // margins bars, Nyquist, delay sweep, ||qdot||, ||d||
 }
 
 TEST_CASE("fit --report: model torque, d(t) histogram and ||C|| plot the fit's own series", "[report]") {
@@ -556,8 +576,8 @@ TEST_CASE("fit --report: model torque, d(t) histogram and ||C|| plot the fit's o
   const auto j = nlohmann::json::parse(r.out);
   const std::size_t n = j["log"]["samples"].get<std::size_t>();
   const Csv t = read_csv(dir.file("rep/fit_torque.csv"));
-  CHECK(t.header == std::vector<std::string>{"t_s", "tau1_measured_Nm", "tau1_model_Nm", "tau2_measured_Nm", "tau2_model_Nm",
-                                             "tau3_measured_Nm", "tau3_model_Nm"});
+  CHECK(t.header == std::vector<std::string>{"t_s", "tau1_measured_Nm", "tau1_model_Nm", "tau2_measured_Nm",
+                                             "tau2_model_Nm", "tau3_measured_Nm", "tau3_model_Nm"});
   CHECK(t.rows.size() == ceil_div(n, static_cast<std::size_t>(report::auto_stride(n))));
   const Csv h = read_csv(dir.file("rep/fit_d_histogram.csv"));
   CHECK(h.header == std::vector<std::string>{"bin_center_Nm", "samples", "bin_lo_Nm", "bin_hi_Nm"});
@@ -620,7 +640,8 @@ TEST_CASE("A run that ended early leaves empty CSV fields after its end and stil
   // As if PD-SMC had diverged half-way (a SimStatus::diverged run keeps the trace up to the failure).
   Trace& tr = *in.runs[1].result.trace;
   const std::size_t half = n / 2;
-  for (auto* v : {&tr.x_d, &tr.x, &tr.q_d, &tr.qdot_d, &tr.qddot_d, &tr.q, &tr.qdot, &tr.tau, &tr.d, &tr.s}) v->resize(half);
+  for (auto* v : {&tr.x_d, &tr.x, &tr.q_d, &tr.qdot_d, &tr.qddot_d, &tr.q, &tr.qdot, &tr.tau, &tr.d, &tr.s})
+    v->resize(half);
   tr.t.resize(half);
   in.runs[1].result.status = SimStatus::diverged;
   in.runs[1].result.message = "test: truncated";
@@ -641,8 +662,8 @@ TEST_CASE("A run that ended early leaves empty CSV fields after its end and stil
 
 TEST_CASE("certify --report: the console's summary table of (15)-(17) has the report's cells", "[report]") {
   TempDir dir;
-  const auto r = run_cli({"certify", data_path("problems/paper-case1.yaml"), "--gains", data_path("configs/tuned-paper-case1.yaml"),
-                          "--ld", "0.4157", "--report", dir.file("rep")});
+  const auto r = run_cli({"certify", data_path("problems/paper-case1.yaml"), "--gains",
+                          data_path("configs/tuned-paper-case1.yaml"), "--ld", "0.4157", "--report", dir.file("rep")});
   INFO(r.describe());
   REQUIRE(r.exit_code == 0);
   const std::string csv = read_text(dir.file("rep/certify_inequalities.csv"));
@@ -677,8 +698,10 @@ TEST_CASE("certify --report: the console's summary table of (15)-(17) has the re
   CHECK(rows == 3);
 }
 
-TEST_CASE("A report (--report) into a non-empty folder deltatune did not make is refused unless --force, its own report is rewritten",
-          "[report]") {
+TEST_CASE(
+    "A report (--report) into a non-empty folder deltatune did not make is refused unless --force, its own report is "
+    "rewritten",
+    "[report]") {
   TempDir empty, dir;
   const std::string out = dir.file("mine");
   fs::create_directories(out);
@@ -691,7 +714,8 @@ TEST_CASE("A report (--report) into a non-empty folder deltatune did not make is
     INFO(r.describe());
     CHECK(r.exit_code == 2);
     CHECK(r.err_lines() == 1);
-    CHECK(r.err.find("--report " + out + ": the folder is not empty and holds no earlier deltatune report (.deltatune-report)") !=
+    CHECK(r.err.find("--report " + out +
+                     ": the folder is not empty and holds no earlier deltatune report (.deltatune-report)") !=
           std::string::npos);
     CHECK(r.err.find("add --force") != std::string::npos);
     CHECK(r.out.find("RMSE") == std::string::npos);  // refused before any work

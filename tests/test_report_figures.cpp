@@ -122,7 +122,8 @@ TEST_CASE("A failing inequality's bar has a visible height and a FAILS label, th
   const ProblemSetup setup(load_problem(data_path("problems/paper-case1.yaml")));
   CertifyResult r;
   std::size_t k = 0;
-  for (const auto& [id, lhs, rhs] : {std::tuple{"15", 1.0, 1.0002}, std::tuple{"16", 3.0, 1.0}, std::tuple{"17", 2.0, 1.5}}) {
+  for (const auto& [id, lhs, rhs] :
+       {std::tuple{"15", 1.0, 1.0002}, std::tuple{"16", 3.0, 1.0}, std::tuple{"17", 2.0, 1.5}}) {
     InequalityCheck& q = r.certificate.inequalities[k++];
     q.id = id;
     q.lhs = lhs;
@@ -227,7 +228,8 @@ TEST_CASE("One colour per scenario across every figure of the certify report", "
   CHECK(pred);
 }
 
-TEST_CASE("The delay sweep marks each scenario's first event and keeps a far predicted delay in view", "[report-figures]") {
+TEST_CASE("The delay sweep marks each scenario's first event and keeps a far predicted delay in view",
+          "[report-figures]") {
   DelaySweep sw;
   sw.required_delay = 2;
   sw.predicted_first_unstable = 7;
@@ -293,9 +295,11 @@ TEST_CASE("Every CSV of the compare, certify and tune reports reads as numbers i
   }
   // The tables with units in their headers, not in their cells.
   const std::string metrics = read_text(dir.file("compare/metrics.csv"));
-  CHECK(metrics.rfind("run,rmse_x_mm,rmse_y_mm,rmse_z_mm,rmse_mm,max_error_mm,peak_torque_Nm,chattering_Nm,status\n", 0) == 0);
+  CHECK(metrics.rfind("run,rmse_x_mm,rmse_y_mm,rmse_z_mm,rmse_mm,max_error_mm,peak_torque_Nm,chattering_Nm,status\n",
+                      0) == 0);
   const std::string scen = read_text(dir.file("tune/tune_scenarios.csv"));
-  CHECK(scen.rfind("scenario,rmse_before_mm,rmse_after_mm,peak_torque_after_Nm,chattering_after_Nm,status after\n", 0) == 0);
+  CHECK(scen.rfind("scenario,rmse_before_mm,rmse_after_mm,peak_torque_after_Nm,chattering_after_Nm,status after\n",
+                   0) == 0);
   CHECK(scen.find(" m,") == std::string::npos);
   // One precision for the control period: "1 ms", never "1.0000000000000002 ms".
   const std::string md = read_text(dir.file("compare/report.md"));
@@ -349,7 +353,8 @@ TEST_CASE("compare --gains A --gains B runs two sets of one law side by side, la
   CHECK(err.rfind("t_s,paper-npdsmc_e_x_mm,tuned-paper-case1_e_x_mm\n", 0) == 0);
   const std::string gp = read_text(dir.file("rep/error_x.gp"));
   CHECK(gp.find("title 'paper-npdsmc'") != std::string::npos);
-  CHECK(gp.find("lc rgb '#2ca02c' title 'paper-npdsmc'") != std::string::npos);  // the first NPD-SMC set keeps the law's colour
+  CHECK(gp.find("lc rgb '#2ca02c' title 'paper-npdsmc'") !=
+        std::string::npos);  // the first NPD-SMC set keeps the law's colour
   const auto j = run_cli({"compare", pb, "--gains", a, "--gains", b, "--label", "paper", "--label", "tuned", "--json"});
   INFO(j.describe());
   REQUIRE(j.exit_code == 0);

@@ -126,8 +126,8 @@ TEST_CASE("FK(IK(x)) returns x over a workspace grid of the default robot", "[ro
         worst = std::max(worst, (fk(m, q) - x).norm());
         // Closure |P_i - E_i| = L_B from the definition, independently of FK.
         for (int i = 0; i < 3; ++i)
-          worst_closure = std::max(worst_closure,
-                                   std::abs((x + p.plate_radius * radial(i) - elbow(p, i, q[i])).norm() - p.forearm_length));
+          worst_closure = std::max(
+              worst_closure, std::abs((x + p.plate_radius * radial(i) - elbow(p, i, q[i])).norm() - p.forearm_length));
         ++n;
       }
   INFO(n << " points, worst |FK(IK(x)) - x| = " << worst << " m, worst closure error " << worst_closure << " m");
@@ -270,8 +270,9 @@ TEST_CASE("G equals the gradient of potential_energy", "[robot]") {
 
 TEST_CASE("Kinetic and potential energy equal the sums over the lumped bodies", "[robot]") {
   // Independent truth from the parameters (docs/design.md §4), not from the model's derived I_b, m_nt, k_b:
-  //   T = sum_i 1/2 (I_m r_g^2 + I_arm + (m_c + rho m_fb) L_A^2) qdot_i^2 + 1/2 (m_n + m_payload + 3 (1-rho) m_fb) |xdot|^2
-  //   U = g sum_i [ m_br z(arm centre_i) + (m_c + rho m_fb) z(E_i) ] + g (m_n + m_payload + 3 (1-rho) m_fb) z(plate)
+  //   T = sum_i 1/2 (I_m r_g^2 + I_arm + (m_c + rho m_fb) L_A^2) qdot_i^2 + 1/2 (m_n + m_payload + 3 (1-rho) m_fb)
+  //   |xdot|^2 U = g sum_i [ m_br z(arm centre_i) + (m_c + rho m_fb) z(E_i) ] + g (m_n + m_payload + 3 (1-rho) m_fb)
+  //   z(plate)
   // with xdot from a finite difference of FK along qdot and heights from the elbow formula.
   for (const auto& rc : robot_cases()) {
     SECTION(rc.name) {
@@ -280,7 +281,8 @@ TEST_CASE("Kinetic and potential energy equal the sums over the lumped bodies", 
       DeltaData d;
       const double rho = p.forearm_split, g = p.gravity, LA = p.upper_arm_length;
       const double I_arm = p.upper_arm_inertia.value_or(p.upper_arm_mass * LA * LA / 3.0);
-      const double I_joint = p.motor_inertia * p.gear_ratio * p.gear_ratio + I_arm + (p.elbow_mass + rho * p.forearm_mass) * LA * LA;
+      const double I_joint =
+          p.motor_inertia * p.gear_ratio * p.gear_ratio + I_arm + (p.elbow_mass + rho * p.forearm_mass) * LA * LA;
       const double m_plate = p.plate_mass + p.payload + 3.0 * (1.0 - rho) * p.forearm_mass;
       for (const State& s : random_states(m, 20, 15, rc.z_lo, rc.z_hi)) {
         REQUIRE(compute_dynamics(m, d, s.q, s.qdot) == KinStatus::ok);

@@ -72,8 +72,9 @@ TrajectorySpec short_path(double dx) { return test::short_line(dx); }
 
 // Allocations of a short and a long run of the same set-up: equal when a step allocates nothing. fresh: each run
 // makes its disturbance signals (sim/disturbance_signal.hpp) anew; otherwise it finds them made by a run before.
-std::pair<long, long> allocations_short_long(const DeltaModel& model, const Trajectory& short_traj, const Trajectory& long_traj,
-                                             const Scenario& sc, const SimOptions& opt, bool fresh) {
+std::pair<long, long> allocations_short_long(const DeltaModel& model, const Trajectory& short_traj,
+                                             const Trajectory& long_traj, const Scenario& sc, const SimOptions& opt,
+                                             bool fresh) {
   auto allocations = [&](const Trajectory& traj) {
     (void)simulate(model, traj, ControllerType::npdsmc, test_gains(Switching::sat), sc, opt);
     if (fresh) detail::clear_disturbance_signals();  // the memo's own tables stay grown: that is not per step
@@ -120,7 +121,8 @@ TEST_CASE("A simulation makes no Eigen heap allocation (EIGEN_RUNTIME_NO_MALLOC)
   const DeltaModel model(pb.robot);
   const Trajectory traj(model, pb.trajectory, pb.sim.period);
   Eigen::internal::set_is_malloc_allowed(false);  // an Eigen heap allocation now aborts the test
-  const SimResult r = simulate(model, traj, ControllerType::npdsmc, test_gains(Switching::sat), pb.scenarios.front(), pb.sim);
+  const SimResult r =
+      simulate(model, traj, ControllerType::npdsmc, test_gains(Switching::sat), pb.scenarios.front(), pb.sim);
   Eigen::internal::set_is_malloc_allowed(true);
   CHECK(r.status == SimStatus::ok);
 }
@@ -138,7 +140,8 @@ TEST_CASE("Default integration keeps every RMSE within 1% of a run with 10x fine
       // so two integrators' runs part ways there whatever their accuracy: such scenarios measure sensitivity, not
       // integration error, and are left out of this claim.
       if (sc.plant.encoder_counts > 0) continue;
-      const SimResult a = simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), sc, s.problem.sim);
+      const SimResult a =
+          simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), sc, s.problem.sim);
       const SimResult b = simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), sc, fine);
       INFO(name << " scenario " << sc.name);
       REQUIRE(a.status == SimStatus::ok);
@@ -154,8 +157,9 @@ TEST_CASE("Default integration keeps every RMSE within 1% of a run with 10x fine
   }
 }
 
-TEST_CASE("The semi-implicit Euler integrator is measurably less accurate than the default (the choice is evidence-based)",
-          "[sim]") {
+TEST_CASE(
+    "The semi-implicit Euler integrator is measurably less accurate than the default (the choice is evidence-based)",
+    "[sim]") {
   const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
   SimOptions fine = s.problem.sim, euler = s.problem.sim;
   fine.integrator = Integrator::rk4;
@@ -163,9 +167,13 @@ TEST_CASE("The semi-implicit Euler integrator is measurably less accurate than t
   euler.integrator = Integrator::semi_implicit_euler;
   euler.substeps = 1;
   const Scenario& sc = s.problem.scenarios.front();
-  const double ref = simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), sc, fine).metrics.rmse;
-  const double def = simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), sc, s.problem.sim).metrics.rmse;
-  const double eul = simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), sc, euler).metrics.rmse;
+  const double ref =
+      simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), sc, fine).metrics.rmse;
+  const double def =
+      simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), sc, s.problem.sim)
+          .metrics.rmse;
+  const double eul =
+      simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), sc, euler).metrics.rmse;
   CHECK(std::abs(def - ref) < 0.001 * ref);
   CHECK(std::abs(eul - ref) > 0.05 * ref);
 }
@@ -174,7 +182,8 @@ TEST_CASE("RMSE follows (34)-(35) and the trace holds the run", "[sim]") {
   const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
   SimOptions opt = s.problem.sim;
   opt.record_trace = true;
-  const SimResult r = simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), s.problem.scenarios.front(), opt);
+  const SimResult r = simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat),
+                               s.problem.scenarios.front(), opt);
   REQUIRE(r.status == SimStatus::ok);
   REQUIRE(r.trace);
   const Trace& tr = *r.trace;
@@ -199,14 +208,17 @@ TEST_CASE("RMSE follows (34)-(35) and the trace holds the run", "[sim]") {
   CHECK(r.metrics.rmse > 0);
 }
 
-TEST_CASE("The lumped disturbance d(t) of (3) is zero for the nominal plant, w(t) when only w differs, Delta m J^T (xddot + g e_z) for a payload",
-          "[sim]") {
+TEST_CASE(
+    "The lumped disturbance d(t) of (3) is zero for the nominal plant, w(t) when only w differs, Delta m J^T (xddot + "
+    "g e_z) for a payload",
+    "[sim]") {
   const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
   SimOptions opt = s.problem.sim;
   opt.record_trace = true;
   Scenario nominal;
   nominal.plant.torque_limit = 100;
-  const SimResult r0 = simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), nominal, opt);
+  const SimResult r0 =
+      simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), nominal, opt);
   REQUIRE(r0.status == SimStatus::ok);
   CHECK(r0.metrics.max_d_norm < 1e-9);  // roundoff only (torques ~1 N m)
 
@@ -221,17 +233,20 @@ TEST_CASE("The lumped disturbance d(t) of (3) is zero for the nominal plant, w(t
     CHECK((r1.trace->d[k] - w).norm() < 1e-9);
   }
 
-  // A payload changes M and G: d = Delta M qddot + Delta C qdot + Delta G, and its norm is of order the payload's weight torque.
+  // A payload changes M and G: d = Delta M qddot + Delta C qdot + Delta G, and its norm is of order the payload's
+  // weight torque.
   Scenario payload = nominal;
   payload.plant.payload = 0.03;
-  const SimResult r2 = simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), payload, opt);
+  const SimResult r2 =
+      simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), payload, opt);
   REQUIRE(r2.status == SimStatus::ok);
   CHECK(r2.metrics.max_d_norm > 0.03 * 9.81 * 0.05);  // > weight times a small lever (|J| ~ 0.1-0.2 m/rad)
 
-  // Closed form (docs/design.md §4, Codourey): M = I_b I + m_nt J^T J, C = m_nt J^T Jdot, G = -k_b cos q + m_nt g J^T e_z, and a
-  // payload changes only m_nt, by Delta m. So d = Delta m J^T (J qddot + Jdot qdot + g e_z) = Delta m J^T (xddot + g e_z)
-  // with xddot the plate's acceleration (gravity is (0, 0, -g), z up: docs/design.md §3). Here xddot comes from the traced
-  // motion alone, J from compute_kinematics at the traced joints: nothing of the simulator's dynamics is reused.
+  // Closed form (docs/design.md §4, Codourey): M = I_b I + m_nt J^T J, C = m_nt J^T Jdot, G = -k_b cos q + m_nt g J^T
+  // e_z, and a payload changes only m_nt, by Delta m. So d = Delta m J^T (J qddot + Jdot qdot + g e_z) = Delta m J^T
+  // (xddot + g e_z) with xddot the plate's acceleration (gravity is (0, 0, -g), z up: docs/design.md §3). Here xddot
+  // comes from the traced motion alone, J from compute_kinematics at the traced joints: nothing of the simulator's
+  // dynamics is reused.
   //
   // Difference scheme: the torque is held over each period [t_k, t_k + T], and the traced d_k uses the acceleration
   // just after t_k (under tau_k). A central difference across t_k would mix in the acceleration under tau_(k-1),
@@ -253,7 +268,8 @@ TEST_CASE("The lumped disturbance d(t) of (3) is zero for the nominal plant, w(t
   rk4.substeps = 4;
   const std::pair<const SimOptions*, double> runs[2] = {{&rk4, 1e-3}, {&opt, 0.02}};
   for (const auto& [o, rel_tol] : runs) {
-    const SimResult r3 = simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), payload, *o);
+    const SimResult r3 =
+        simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), payload, *o);
     REQUIRE(r3.status == SimStatus::ok);
     const Trace& tr = *r3.trace;
     REQUIRE(tr.t.size() == s.trajectory.size());
@@ -272,9 +288,9 @@ TEST_CASE("The lumped disturbance d(t) of (3) is zero for the nominal plant, w(t
       max_d = std::max(max_d, tr.d[k].norm());
       ++checked;
     }
-    INFO("integrator " << to_string(o->integrator) << " x " << o->substeps << ": worst |d - Delta m J^T (xddot + g e_z)| = "
-         << worst << " N m at t = " << tr.t[worst_k] << " s, d = " << tr.d[worst_k].transpose() << ", max ||d|| = " << max_d
-         << " N m");
+    INFO("integrator " << to_string(o->integrator) << " x " << o->substeps
+                       << ": worst |d - Delta m J^T (xddot + g e_z)| = " << worst << " N m at t = " << tr.t[worst_k]
+                       << " s, d = " << tr.d[worst_k].transpose() << ", max ||d|| = " << max_d << " N m");
     REQUIRE(checked == tr.t.size() - 1);
     CHECK(std::max(max_d, tr.d.back().norm()) == Approx(r3.metrics.max_d_norm).epsilon(1e-12));
     CHECK(max_d > 0.03 * 9.81 * 0.05);
@@ -303,7 +319,8 @@ TEST_CASE("Torque saturation caps every torque at the limit and reports the satu
   const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
   Scenario sc;
   sc.plant.torque_limit = 0.3;  // far below what the path needs
-  const SimResult r = simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), sc, s.problem.sim);
+  const SimResult r =
+      simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), sc, s.problem.sim);
   CHECK(r.metrics.peak_torque <= 0.3 + 1e-15);
   CHECK(r.metrics.saturated_fraction > 0.05);
 }
@@ -314,7 +331,8 @@ TEST_CASE("Seeded noise is reproducible and the seed matters", "[sim]") {
   const auto run = [&](std::uint64_t seed) {
     Scenario c = sc;
     c.plant.disturbance.seed = seed;
-    return simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), c, s.problem.sim).metrics.rmse;
+    return simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), c, s.problem.sim)
+        .metrics.rmse;
   };
   CHECK(run(7) == run(7));
   CHECK(run(7) != run(8));
@@ -419,7 +437,8 @@ TEST_CASE("The nonlinear loop agrees with the linear margins: unstable by the sp
       lp.delay = d;
       // Inside: a PD with margins at this delay. Outside: scaled until every inertia of [beta_1, beta_2] is unstable.
       const double kp = d == 1 ? 139 : 70, kd = d == 1 ? 1.5 : 0.9;
-      const MarginAnalysis in = analyse_margins(ControllerType::pd, pd_gains(kp, kd), J_lo, J_hi, lp, MarginTargets{}, {5});
+      const MarginAnalysis in =
+          analyse_margins(ControllerType::pd, pd_gains(kp, kd), J_lo, J_hi, lp, MarginTargets{}, {5});
       REQUIRE(in.worst_spectral_radius < 1.0);
       const SimResult ok = simulate(s.model, s.trajectory, ControllerType::pd, pd_gains(kp, kd), sc, s.problem.sim);
       CHECK(ok.status == SimStatus::ok);
@@ -428,7 +447,8 @@ TEST_CASE("The nonlinear loop agrees with the linear margins: unstable by the sp
       while (spectral_radius(lp, J_hi, f * kp, f * kd) < 1.0) f *= 1.1;
       f *= 1.1;
       REQUIRE(spectral_radius(lp, J_lo, f * kp, f * kd) > 1.0);
-      const SimResult bad = simulate(s.model, s.trajectory, ControllerType::pd, pd_gains(f * kp, f * kd), sc, s.problem.sim);
+      const SimResult bad =
+          simulate(s.model, s.trajectory, ControllerType::pd, pd_gains(f * kp, f * kd), sc, s.problem.sim);
       CHECK((bad.status != SimStatus::ok || bad.metrics.saturated_fraction > 0.05));
       ++checked;
     }
@@ -588,7 +608,8 @@ TEST_CASE("Gravity feedforward adds G^(q_d) only, and inverse dynamics with iden
     b.feedforward = inverse_dynamics_ff(with);
     const double ra = simulate(s.model, s.trajectory, ControllerType::pd, g, sc, a).metrics.rmse;
     const double rb = simulate(s.model, s.trajectory, ControllerType::pd, g, sc, b).metrics.rmse;
-    const double r_nominal = simulate(s.model, s.trajectory, ControllerType::pd, g, s.problem.scenarios.front(), a).metrics.rmse;
+    const double r_nominal =
+        simulate(s.model, s.trajectory, ControllerType::pd, g, s.problem.scenarios.front(), a).metrics.rmse;
     INFO("friction plant: frictionless model " << ra * 1e3 << " mm, model with friction " << rb * 1e3 << " mm");
     CHECK(rb < 0.2 * ra);
     CHECK(rb < 2.0 * r_nominal);
@@ -709,7 +730,8 @@ TEST_CASE("A simulation step with feedforward allocates nothing", "[sim][feedfor
   SimOptions opt = pb.sim;
   opt.feedforward = inverse_dynamics_ff(fm);
   Eigen::internal::set_is_malloc_allowed(false);
-  const SimResult r = simulate(model, traj, ControllerType::npdsmc, test_gains(Switching::sat), pb.scenarios.front(), opt);
+  const SimResult r =
+      simulate(model, traj, ControllerType::npdsmc, test_gains(Switching::sat), pb.scenarios.front(), opt);
   Eigen::internal::set_is_malloc_allowed(true);
   CHECK(r.status == SimStatus::ok);
 }
@@ -759,7 +781,8 @@ TEST_CASE("Name tables of the simulator's enums: names read back, unknown names 
   for (Integrator i : {Integrator::verlet, Integrator::rk2, Integrator::rk4, Integrator::semi_implicit_euler})
     CHECK(parse_integrator(to_string(i)) == i);
   for (DelayKind k : {DelayKind::computation, DelayKind::measurement}) CHECK(parse_delay_kind(to_string(k)) == k);
-  for (DisturbanceKind k : {DisturbanceKind::none, DisturbanceKind::step, DisturbanceKind::sine, DisturbanceKind::noise})
+  for (DisturbanceKind k :
+       {DisturbanceKind::none, DisturbanceKind::step, DisturbanceKind::sine, DisturbanceKind::noise})
     CHECK(parse_disturbance_kind(to_string(k)) == k);
   for (FeedforwardKind k : {FeedforwardKind::none, FeedforwardKind::gravity, FeedforwardKind::inverse_dynamics})
     CHECK(parse_feedforward_kind(to_string(k)) == k);

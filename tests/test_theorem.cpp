@@ -592,7 +592,8 @@ TEST_CASE("Simulation evidence: a decaying error has Vdot <= 0 everywhere, a gro
       tr.q.push_back(qd - e);
       tr.qdot.push_back(-rate * e);
       tr.d.push_back(Vec3(0.1, 0.0, 0.0) * (k == 200 ? 5.0 : 1.0));  // one 0.5 N m spike at t = 0.2 s
-      tr.x_d.push_back(Vec3::Zero()), tr.x.push_back(Vec3::Zero()), tr.tau.push_back(Vec3::Zero()), tr.s.push_back(Vec3::Zero());
+      tr.x_d.push_back(Vec3::Zero()), tr.x.push_back(Vec3::Zero()), tr.tau.push_back(Vec3::Zero()),
+          tr.s.push_back(Vec3::Zero());
     }
     return tr;
   };

@@ -419,7 +419,8 @@ namespace {
 // problems/pick-place-csv.yaml and its planner CSV (mm, 4 ms) copied to dir, the CSV's header replaced and its
 // numbers (positions only) multiplied by factor.
 std::string pick_place_copy(const test::TempDir& dir, const std::string& header, double factor) {
-  std::ifstream yf(test::data_path("problems/pick-place-csv.yaml")), cf(test::data_path("problems/pick-place-cycle-planner.csv"));
+  std::ifstream yf(test::data_path("problems/pick-place-csv.yaml")),
+      cf(test::data_path("problems/pick-place-cycle-planner.csv"));
   std::stringstream ys, out;
   ys << yf.rdbuf();
   bool header_done = false;
@@ -484,7 +485,8 @@ TEST_CASE("A Cartesian trajectory CSV in mm or inches without a unit names the u
   CHECK((inch.trajectory.table->p[7] - ref.trajectory.table->p[7]).norm() < 1e-12);
 }
 
-TEST_CASE("A joint-space trajectory CSV in degrees without a unit is refused with the line to add", "[trajectory][units]") {
+TEST_CASE("A joint-space trajectory CSV in degrees without a unit is refused with the line to add",
+          "[trajectory][units]") {
   // Joint angles of a small motion in degrees (38 deg = 0.66 rad); read as rad 38 is no joint angle.
   std::string rows;
   for (int k = 0; k < 20; ++k)
@@ -507,7 +509,8 @@ TEST_CASE("A joint-space trajectory CSV in degrees without a unit is refused wit
                     Contains("outside a joint angle's range") && !Contains("q=deg'"));
 }
 
-TEST_CASE("model --q refuses angles outside the robot's joint range, naming the value and the range", "[trajectory][units]") {
+TEST_CASE("model --q refuses angles outside the robot's joint range, naming the value and the range",
+          "[trajectory][units]") {
   const std::string problem = test::data_path("problems/paper-case1.yaml");
   const auto r = test::run_cli({"model", problem, "--q", "100,0.7,0.8"});
   INFO(r.describe());

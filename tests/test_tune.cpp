@@ -46,7 +46,9 @@ TuneConfig base_config() {
   return c;
 }
 
-FreeGain free_gain(const char* name, double lo, double hi, bool log = true) { return FreeGain{gain_index(name), lo, hi, log}; }
+FreeGain free_gain(const char* name, double lo, double hi, bool log = true) {
+  return FreeGain{gain_index(name), lo, hi, log};
+}
 
 }  // namespace
 
@@ -175,7 +177,8 @@ TEST_CASE("A box with no feasible gain set ends with a message naming the tighte
   CHECK_THAT(s.message, Catch::Contains("no feasible gain set"));
 }
 
-TEST_CASE("The same seed gives the same result, whatever the thread count, and another seed explores differently", "[tune]") {
+TEST_CASE("The same seed gives the same result, whatever the thread count, and another seed explores differently",
+          "[tune]") {
   TuneConfig cfg = base_config();
   cfg.scenarios = {"nominal", "friction", "sine_disturbance"};
   cfg.budget = 120;
@@ -233,12 +236,14 @@ TEST_CASE("Ctrl-C (SIGINT) stops tune and leaves a valid gains file with the bes
   const std::string tuned = data_path("configs/tuned-paper-case1.yaml");
   std::string text = deltatune::test::read_text(data_path("configs/tune-default.yaml"));
   text = deltatune::test::replace_once(text, "start: paper-npdsmc.yaml", "start: " + tuned);
-  text = deltatune::test::replace_once(text, "boundary_layer: 1.0", fmt::format("boundary_layer: {:.17g}", load_gains(tuned, 12.0).si.phi));
+  text = deltatune::test::replace_once(text, "boundary_layer: 1.0",
+                                       fmt::format("boundary_layer: {:.17g}", load_gains(tuned, 12.0).si.phi));
   const std::string config = tmp.write("tune.yaml", text);
   // Interrupted long before the budget ends.
-  const deltatune::test::CliResult r = deltatune::test::run_cli({"tune", data_path("problems/paper-case1.yaml"), "--config", config, "--budget",
-                                                "1000000", "--out", out, "--quiet"}, "", nullptr,
-                                               deltatune::test::kInterruptWaitSeconds);
+  const deltatune::test::CliResult r =
+      deltatune::test::run_cli({"tune", data_path("problems/paper-case1.yaml"), "--config", config, "--budget",
+                                "1000000", "--out", out, "--quiet"},
+                               "", nullptr, deltatune::test::kInterruptWaitSeconds);
   INFO(r.describe());
   CHECK(r.exit_code == 130);
   const GainsFile gf = load_gains(out, 12.0);  // throws (fails the test) if missing or malformed
@@ -260,18 +265,37 @@ TEST_CASE("tune rejects bad input with one line naming the file and key, exit 2,
     const char* expect;
   };
   const std::vector<Case> cases = {
-      {"range lower > upper", deltatune::test::replace_once(base_abs, "K_pmin:  {range: [10.0, 1000.0]", "K_pmin:  {range: [1000.0, 10.0]"), {}, "free.K_pmin.range"},
-      {"unknown gain", deltatune::test::replace_once(base_abs, "  K_p0:    {range", "  K_q0:    {range"), {}, "free.K_q0"},
-      {"unknown global algorithm", deltatune::test::replace_once(base_abs, "global: lhs ", "global: annealing "), {}, "algorithm.global"},
-      {"unknown local algorithm", deltatune::test::replace_once(base_abs, "local: cobyla ", "local: newton "), {}, "algorithm.local"},
-      {"budget < 1 in the config", deltatune::test::replace_once(base_abs, "budget: 4000 ", "budget: 0 "), {}, "algorithm.budget"},
+      {"range lower > upper",
+       deltatune::test::replace_once(base_abs, "K_pmin:  {range: [10.0, 1000.0]", "K_pmin:  {range: [1000.0, 10.0]"),
+       {},
+       "free.K_pmin.range"},
+      {"unknown gain",
+       deltatune::test::replace_once(base_abs, "  K_p0:    {range", "  K_q0:    {range"),
+       {},
+       "free.K_q0"},
+      {"unknown global algorithm",
+       deltatune::test::replace_once(base_abs, "global: lhs ", "global: annealing "),
+       {},
+       "algorithm.global"},
+      {"unknown local algorithm",
+       deltatune::test::replace_once(base_abs, "local: cobyla ", "local: newton "),
+       {},
+       "algorithm.local"},
+      {"budget < 1 in the config",
+       deltatune::test::replace_once(base_abs, "budget: 4000 ", "budget: 0 "),
+       {},
+       "algorithm.budget"},
       {"budget < 1 on the command line", base_abs, {"--budget", "-3"}, "--budget"},
-      {"unknown scenario", deltatune::test::replace_once(base_abs, "scenarios: []", "scenarios: [nominal, moonbase]"), {}, "objective.scenarios"},
+      {"unknown scenario",
+       deltatune::test::replace_once(base_abs, "scenarios: []", "scenarios: [nominal, moonbase]"),
+       {},
+       "objective.scenarios"},
   };
   for (const Case& c : cases) {
     const std::string cfg = tmp.write("cfg.yaml", c.config);
     const std::string out = tmp.file("never.yaml");
-    std::vector<std::string> args{"tune", data_path("problems/paper-case1.yaml"), "--config", cfg, "--out", out, "--quiet"};
+    std::vector<std::string> args{"tune",   data_path("problems/paper-case1.yaml"), "--config", cfg, "--out", out,
+                                  "--quiet"};
     args.insert(args.end(), c.extra.begin(), c.extra.end());
     const auto r = run_cli(args);
     INFO(c.what << "\n" << r.describe());
@@ -305,8 +329,10 @@ std::pair<double, double> numeric_slope_range(const Gains& g, bool proportional)
 
 }  // namespace
 
-TEST_CASE("With the margins on, the tuned gains meet the targets on a fine grid and stay stable with one more period of delay",
-          "[tune]") {
+TEST_CASE(
+    "With the margins on, the tuned gains meet the targets on a fine grid and stay stable with one more period of "
+    "delay",
+    "[tune]") {
   TuneConfig cfg = base_config();
   REQUIRE(cfg.margins);  // on by default, with the default targets
   CHECK(cfg.margins->pm_deg == 45.0);
@@ -332,10 +358,10 @@ TEST_CASE("With the margins on, the tuned gains meet the targets on a fine grid 
 
   // The result's own analysis on a finer grid than the tuner's corners (certify uses 5 points per axis).
   const SampledLoop loop = case1_loop();
-  const MarginAnalysis a = analyse_margins(ControllerType::npdsmc, s.best, b.beta_1.value, b.beta_2.value, loop, MarginTargets{},
-                                           MarginSearch{7});
-  INFO("PM " << a.worst_pm_deg << " deg, GM " << a.worst_gm_db << " dB, M_s " << a.worst_ms << ", rho " << a.worst_spectral_radius
-             << ", rho+1 " << a.worst_spectral_radius_extra << ", binding " << a.binding);
+  const MarginAnalysis a = analyse_margins(ControllerType::npdsmc, s.best, b.beta_1.value, b.beta_2.value, loop,
+                                           MarginTargets{}, MarginSearch{7});
+  INFO("PM " << a.worst_pm_deg << " deg, GM " << a.worst_gm_db << " dB, M_s " << a.worst_ms << ", rho "
+             << a.worst_spectral_radius << ", rho+1 " << a.worst_spectral_radius_extra << ", binding " << a.binding);
   CHECK(a.worst_pm_deg >= 45.0);
   CHECK(a.worst_gm_db >= 7.6);
   CHECK(a.worst_ms <= 2.0);
@@ -358,7 +384,8 @@ TEST_CASE("With the margins on, the tuned gains meet the targets on a fine grid 
   for (double J : {b.beta_1.value, b.beta_2.value})
     for (double kp : {p_lo + g.lambda * bl, p_hi + g.lambda * bl})
       for (double kd : {d_lo + bl, d_hi + bl}) worst = std::max(worst, spectral_radius(more, J, kp, kd));
-  INFO("derivative slope up to " << d_hi + bl << " N m s/rad, proportional up to " << p_hi + g.lambda * bl << " N m/rad");
+  INFO("derivative slope up to " << d_hi + bl << " N m s/rad, proportional up to " << p_hi + g.lambda * bl
+                                 << " N m/rad");
   CHECK(worst < 1.0);
   CHECK(worst > 0.0);
 }
@@ -379,7 +406,8 @@ TEST_CASE("A candidate unstable at the plant's delay is not simulated: the objec
   const TheoremBounds b = case1_bounds();
   const SampledLoop loop = case1_loop();
   auto unstable = [&](const Gains& g) {  // at the plant's own delay, for some J in [beta_1, beta_2]
-    return spectral_radius(loop, b.beta_1.value, g.K_p0, g.K_d0) >= 1.0 || spectral_radius(loop, b.beta_2.value, g.K_p0, g.K_d0) >= 1.0;
+    return spectral_radius(loop, b.beta_1.value, g.K_p0, g.K_d0) >= 1.0 ||
+           spectral_radius(loop, b.beta_2.value, g.K_p0, g.K_d0) >= 1.0;
   };
   std::vector<Gains> seen;  // every candidate the objective was asked about
   TuneOptions o;
@@ -453,18 +481,23 @@ TEST_CASE("constraints.margins: off drops the margin constraints, a mapping sets
   const std::string start = data_path("configs/paper-npdsmc.yaml");
   const std::string base_abs = deltatune::test::replace_once(base, "start: paper-npdsmc.yaml", "start: " + start);
   const double rg = case1().problem.robot.gear_ratio;
-  const std::string block = "  margins:                    # sampled-data margins of the linearised loop (`off` drops them); any law, any mode\n"
-                            "    pm_deg: 45.0              # phase margin >= 45 deg\n"
-                            "    gm_db: 7.6                # gain margin >= 7.6 dB (both ways)\n"
-                            "    ms: 2.0                   # peak sensitivity M_s <= 2\n"
-                            "    extra_delay: 1            # still stable with this many periods more delay than the plant has\n";
+  const std::string block =
+      "  margins:                    # sampled-data margins of the linearised loop (`off` drops them); any law, any "
+      "mode\n"
+      "    pm_deg: 45.0              # phase margin >= 45 deg\n"
+      "    gm_db: 7.6                # gain margin >= 7.6 dB (both ways)\n"
+      "    ms: 2.0                   # peak sensitivity M_s <= 2\n"
+      "    extra_delay: 1            # still stable with this many periods more delay than the plant has\n";
   REQUIRE(base_abs.find(block) != std::string::npos);  // the default file states the defaults
 
-  const TuneConfig off = load_tune_config(tmp.write("off.yaml", deltatune::test::replace_once(base_abs, block, "  margins: off\n")), rg);
+  const TuneConfig off =
+      load_tune_config(tmp.write("off.yaml", deltatune::test::replace_once(base_abs, block, "  margins: off\n")), rg);
   CHECK_FALSE(off.margins);
   CHECK(constraint_names(off).size() == 7);
   const TuneConfig some = load_tune_config(
-      tmp.write("some.yaml", deltatune::test::replace_once(base_abs, block, "  margins: {pm_deg: 60, extra_delay: 2}\n")), rg);
+      tmp.write("some.yaml",
+                deltatune::test::replace_once(base_abs, block, "  margins: {pm_deg: 60, extra_delay: 2}\n")),
+      rg);
   REQUIRE(some.margins);
   CHECK(some.margins->pm_deg == 60.0);
   CHECK(some.margins->gm_db == 7.6);  // unset keys keep the defaults
@@ -504,11 +537,13 @@ TEST_CASE("Bad margin targets in a config file exit 2 with one line naming the f
       {"ms: 2.0 ", "m_s: 2.0 ", "constraints.margins.m_s"},
       {nullptr, "  margins: on\n", "constraints.margins"},
   };
-  const std::string block = "  margins:                    # sampled-data margins of the linearised loop (`off` drops them); any law, any mode\n"
-                            "    pm_deg: 45.0              # phase margin >= 45 deg\n"
-                            "    gm_db: 7.6                # gain margin >= 7.6 dB (both ways)\n"
-                            "    ms: 2.0                   # peak sensitivity M_s <= 2\n"
-                            "    extra_delay: 1            # still stable with this many periods more delay than the plant has\n";
+  const std::string block =
+      "  margins:                    # sampled-data margins of the linearised loop (`off` drops them); any law, any "
+      "mode\n"
+      "    pm_deg: 45.0              # phase margin >= 45 deg\n"
+      "    gm_db: 7.6                # gain margin >= 7.6 dB (both ways)\n"
+      "    ms: 2.0                   # peak sensitivity M_s <= 2\n"
+      "    extra_delay: 1            # still stable with this many periods more delay than the plant has\n";
   for (const Case& c : cases) {
     const std::string text = deltatune::test::replace_once(base_abs, c.from ? c.from : block, c.to);
     const std::string cfg = tmp.write("cfg.yaml", text);
@@ -527,13 +562,15 @@ TEST_CASE("Bad margin targets in a config file exit 2 with one line naming the f
   }
 }
 
-TEST_CASE("tune --pm, --gm, --ms replace the config's targets: the result meets them, and bad values exit 2 naming the option",
-          "[tune][cli]") {
+TEST_CASE(
+    "tune --pm, --gm, --ms replace the config's targets: the result meets them, and bad values exit 2 naming the "
+    "option",
+    "[tune][cli]") {
   TempDir tmp;
   const std::string out = tmp.file("pm55.yaml");
   // PM >= 55 deg is well above what the default target leaves (45.0 deg at the optimum): the override must bite.
-  const auto r = run_cli({"tune", data_path("problems/paper-case1.yaml"), "--pm", "55", "--gm", "8", "--ms", "1.9", "--budget",
-                          "300", "--quiet", "--json", "--out", out});
+  const auto r = run_cli({"tune", data_path("problems/paper-case1.yaml"), "--pm", "55", "--gm", "8", "--ms", "1.9",
+                          "--budget", "300", "--quiet", "--json", "--out", out});
   INFO(r.describe());
   REQUIRE(r.exit_code == 0);
   const auto j = nlohmann::json::parse(r.out);
@@ -545,11 +582,12 @@ TEST_CASE("tune --pm, --gm, --ms replace the config's targets: the result meets 
   CHECK(j["margins"]["worst_ms"].get<double>() <= 1.9);
   // certify's own analysis agrees, with the same targets; with PM >= 70 deg the same gains miss.
   const std::string l_d = std::to_string(j["l_d"].get<double>());
-  const auto c = run_cli({"certify", data_path("problems/paper-case1.yaml"), "--gains", out, "--ld", l_d, "--pm", "55", "--gm", "8",
-                          "--ms", "1.9"});
+  const auto c = run_cli({"certify", data_path("problems/paper-case1.yaml"), "--gains", out, "--ld", l_d, "--pm", "55",
+                          "--gm", "8", "--ms", "1.9"});
   INFO(c.describe());
   CHECK(c.exit_code == 0);
-  const auto c75 = run_cli({"certify", data_path("problems/paper-case1.yaml"), "--gains", out, "--ld", l_d, "--pm", "70"});
+  const auto c75 =
+      run_cli({"certify", data_path("problems/paper-case1.yaml"), "--gains", out, "--ld", l_d, "--pm", "70"});
   CHECK(c75.exit_code == 1);
   CHECK_THAT(c75.out, Catch::Contains("missed: phase margin"));
 
@@ -565,7 +603,8 @@ TEST_CASE("tune --pm, --gm, --ms replace the config's targets: the result meets 
   }
 }
 
-TEST_CASE("phi is tuned and written to the gains file, and it is not searched with sgn switching or for NPD", "[tune]") {
+TEST_CASE("phi is tuned and written to the gains file, and it is not searched with sgn switching or for NPD",
+          "[tune]") {
   TuneConfig cfg = base_config();
   cfg.scenarios = {"nominal"};
   cfg.budget = 40;
@@ -705,19 +744,21 @@ TEST_CASE("tune --bounds with V_m below the reference's peak joint speed is refu
   double peak = 0;
   for (const TrajectorySample& s : traj.samples()) peak = std::max(peak, s.qdot.norm());
   REQUIRE(peak > 1.0);
-  const std::string bounds = dir.write("b.yaml", fmt::format("kind: deltatune-bounds\nbounds:\n  V_m: {{value: {:.6g}, unit: rad/s}}\n",
-                                                             0.5 * peak));
-  const auto r = run_cli({"tune", problem, "--bounds", bounds, "--budget", "1000", "--quiet", "--out", dir.file("g.yaml")});
+  const std::string bounds = dir.write(
+      "b.yaml", fmt::format("kind: deltatune-bounds\nbounds:\n  V_m: {{value: {:.6g}, unit: rad/s}}\n", 0.5 * peak));
+  const auto r =
+      run_cli({"tune", problem, "--bounds", bounds, "--budget", "1000", "--quiet", "--out", dir.file("g.yaml")});
   INFO(r.describe());
   CHECK(r.exit_code == 2);
   CHECK(r.err_lines() == 1);
-  const std::string expected = fmt::format("{}: bounds.V_m.value {:.6g}: expected V_m >= {:.6g} rad/s, the peak joint speed", bounds,
-                                           0.5 * peak, peak);
+  const std::string expected = fmt::format(
+      "{}: bounds.V_m.value {:.6g}: expected V_m >= {:.6g} rad/s, the peak joint speed", bounds, 0.5 * peak, peak);
   CHECK_THAT(r.err, Catch::Contains(expected) && !Catch::Contains("phase margin"));
   CHECK_THAT(r.out, !Catch::Contains("evaluations"));  // no search ran
   CHECK(dir.entries() == std::vector<std::string>{"b.yaml"});
   // certify refuses the same file with the same figure.
-  const auto c = run_cli({"certify", problem, "--gains", data_path("configs/paper-npdsmc.yaml"), "--ld", "0.6", "--bounds", bounds});
+  const auto c = run_cli(
+      {"certify", problem, "--gains", data_path("configs/paper-npdsmc.yaml"), "--ld", "0.6", "--bounds", bounds});
   CHECK(c.exit_code == 2);
   CHECK_THAT(c.err, Catch::Contains(expected));
 }

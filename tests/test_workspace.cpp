@@ -16,7 +16,8 @@ using deltatune::test::data_path;
 using deltatune::test::run_cli;
 using deltatune::test::TempDir;
 
-TEST_CASE("The reachable heights on the axis are those of the closed form |PO| in [L_B - L_A, L_A + L_B]", "[workspace]") {
+TEST_CASE("The reachable heights on the axis are those of the closed form |PO| in [L_B - L_A, L_A + L_B]",
+          "[workspace]") {
   // On the axis every arm sees its plate joint P at horizontal distance R - r from its motor axis O, in the
   // plane of its elbow circle: reachable iff L_B - L_A <= |PO| = sqrt((R - r)^2 + z^2) <= L_A + L_B.
   const DeltaModel model(load_problem(data_path("problems/paper-case1.yaml")).robot);
@@ -36,7 +37,8 @@ TEST_CASE("The reachable heights on the axis are those of the closed form |PO| i
   CHECK(std::isfinite(workspace_condition(model, Vec3(0, 0, z_lo + 1e-3))));
 }
 
-TEST_CASE("Inside the reach radius every point is reachable, and just outside it some direction is not", "[workspace]") {
+TEST_CASE("Inside the reach radius every point is reachable, and just outside it some direction is not",
+          "[workspace]") {
   const DeltaModel model(load_problem(data_path("problems/paper-case1.yaml")).robot);
   const double kmax = 10.0;
   const WorkspaceLevel l = workspace_level(model, -0.40, kmax);
@@ -77,15 +79,16 @@ TEST_CASE("workspace prints the axis range, the reach table and the slice, as JS
   CHECK(j["trajectory"]["max_condition"].get<double>() >= 1.0);
   CHECK(j["levels"].size() > 10);
   TempDir tmp;
-  const auto rep = run_cli({"workspace", data_path("problems/paper-case1.yaml"), "--z", "-0.45", "--step", "0.02", "--report", tmp.path()});
+  const auto rep = run_cli(
+      {"workspace", data_path("problems/paper-case1.yaml"), "--z", "-0.45", "--step", "0.02", "--report", tmp.path()});
   INFO(rep.describe());
   CHECK(rep.exit_code == 0);
   CHECK_THAT(rep.out, Contains("Slice z = -0.4500 m (--z)"));
   CHECK(std::filesystem::exists(tmp.file("workspace-slice.csv")));
   CHECK(std::filesystem::exists(tmp.file("workspace-levels.csv")));
   CHECK(std::filesystem::exists(tmp.file("index.html")));
-  for (const auto& [opt, value] : std::vector<std::pair<std::string, std::string>>{{"--step", "0"}, {"--step", "1"}, {"--z", "0.1"},
-                                                                                    {"--level-step", "0"}}) {
+  for (const auto& [opt, value] : std::vector<std::pair<std::string, std::string>>{
+           {"--step", "0"}, {"--step", "1"}, {"--z", "0.1"}, {"--level-step", "0"}}) {
     const auto b = run_cli({"workspace", data_path("problems/paper-case1.yaml"), opt, value});
     INFO(opt << " " << value << b.describe());
     CHECK(b.exit_code == 2);

@@ -69,7 +69,8 @@ void for_each_piece(std::string_view text, Keep keep, Other other) {
 
 bool is_plain_identifier(std::string_view s) {
   if (s.empty() || std::isdigit(static_cast<unsigned char>(s[0]))) return false;
-  return std::all_of(s.begin(), s.end(), [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; });
+  return std::all_of(s.begin(), s.end(),
+                     [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; });
 }
 
 std::string lower(std::string_view s) {
@@ -153,7 +154,8 @@ std::string gnuplot_string(std::string_view text) {
 std::string gnuplot_comment(std::string_view text) {
   std::string o;
   for_each_piece(
-      text, [&](std::string_view k) { o += k == "\\" ? hex_byte('\\') : std::string(k); }, [&](unsigned char c) { o += hex_byte(c); });
+      text, [&](std::string_view k) { o += k == "\\" ? hex_byte('\\') : std::string(k); },
+      [&](unsigned char c) { o += hex_byte(c); });
   return o;
 }
 

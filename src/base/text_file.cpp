@@ -20,9 +20,11 @@ std::string special_file_kind(const std::string& path) {
   return "not a regular file";
 }
 
-std::string read_text_file(const std::string& path, std::size_t max_line, std::size_t max_bytes, const std::string& expected) {
+std::string read_text_file(const std::string& path, std::size_t max_line, std::size_t max_bytes,
+                           const std::string& expected) {
   std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw InputError(fmt::format("{}: is a folder, expected {}", path, expected));
+  if (std::filesystem::is_directory(path, ec))
+    throw InputError(fmt::format("{}: is a folder, expected {}", path, expected));
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(fmt::format("{}: cannot open the file for reading", path));
   std::string text;
@@ -38,10 +40,12 @@ std::string read_text_file(const std::string& path, std::size_t max_line, std::s
     for (std::size_t i = old; i < text.size(); ++i)
       if (text[i] == '\n') line_start = i + 1, ++lineno;
     if (text.size() - line_start > max_line + 3)  // + a CR before the line break, or a byte-order mark
-      throw InputError(fmt::format("{}:{}: the line is longer than {} bytes (a binary file, or no line breaks?): expected {}", path,
-                                   lineno, max_line, expected));
+      throw InputError(
+          fmt::format("{}:{}: the line is longer than {} bytes (a binary file, or no line breaks?): expected {}", path,
+                      lineno, max_line, expected));
     if (text.size() > max_bytes)
-      throw InputError(fmt::format("{}: the file is larger than {} MiB: expected {} of at most that size", path, max_bytes >> 20, expected));
+      throw InputError(fmt::format("{}: the file is larger than {} MiB: expected {} of at most that size", path,
+                                   max_bytes >> 20, expected));
   }
   if (in.bad()) throw InputError(fmt::format("{}: read error", path));
   return text;

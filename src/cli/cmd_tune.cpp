@@ -1,4 +1,5 @@
-// `tune`: search gains with NLopt under the theorem's constraints and the sampled-data margins, and `compare --tuned`'s engine.
+// `tune`: search gains with NLopt under the theorem's constraints and the sampled-data margins, and `compare --tuned`'s
+// engine.
 #include <deltatune/io/bounds_io.hpp>
 #include <deltatune/io/tune_config_io.hpp>
 #include <deltatune/theorem/certificate.hpp>
@@ -49,11 +50,12 @@ struct TuneArgs {
 // One line on the sampled-data margins of the result: the worst case over J x the gain box.
 std::string margins_line(const MarginAnalysis& m, bool enforced) {
   const int d = m.loop.delay, x = m.targets.extra_delay;
-  return fmt::format("worst PM {:.1f} deg, GM {:.2f} dB, M_s {:.3f}, delay margin {:.2f} periods; stable at delay {} + {}: {} "
-                     "(targets PM >= {:.0f} deg, GM >= {:.1f} dB, M_s <= {:.2g}; {})",
-                     m.worst_pm_deg, m.worst_gm_db, m.worst_ms, m.worst_delay_margin_periods, d, x,
-                     m.worst_spectral_radius_extra < 1.0 ? "yes" : "NO", m.targets.pm_deg, m.targets.gm_db, m.targets.ms,
-                     enforced ? (m.holds ? "met" : "MISSED") : "not enforced: constraints.margins off");
+  return fmt::format(
+      "worst PM {:.1f} deg, GM {:.2f} dB, M_s {:.3f}, delay margin {:.2f} periods; stable at delay {} + {}: {} "
+      "(targets PM >= {:.0f} deg, GM >= {:.1f} dB, M_s <= {:.2g}; {})",
+      m.worst_pm_deg, m.worst_gm_db, m.worst_ms, m.worst_delay_margin_periods, d, x,
+      m.worst_spectral_radius_extra < 1.0 ? "yes" : "NO", m.targets.pm_deg, m.targets.gm_db, m.targets.ms,
+      enforced ? (m.holds ? "met" : "MISSED") : "not enforced: constraints.margins off");
 }
 
 /// Where the gains went when the gains file (or the --history that goes with it) could not be written.
@@ -70,7 +72,8 @@ std::string save_fallback_gains(const std::string& problem_name, const std::stri
   std::error_code ec;
   const fs::path dir = fs::temp_directory_path(ec);
   if (ec) return {};
-  const std::string path = (dir / fmt::format("deltatune-tune-{}-{}-{}.yaml", safe_file_name(problem_name), law, ::getpid())).string();
+  const std::string path =
+      (dir / fmt::format("deltatune-tune-{}-{}-{}.yaml", safe_file_name(problem_name), law, ::getpid())).string();
   try {
     write_file_atomic(path, gains_to_yaml(g, controller, note, ff, path));
   } catch (const std::exception&) {
@@ -195,10 +198,11 @@ void print_tune_verdict(const TuneJobResult& run) {
 /// certificate (everything but the lines about the files written).
 void print_tune_result(const TuneJobResult& run, const std::vector<FalsifyRound>& rounds) {
   const TuneSummary& s = run.summary;
-  fmt::print("Bounds: beta_2 {:.4g} kg m^2, K_c {:.4g} kg m^2/rad, K_G {:.4g} N m, V_m {:.4g} rad/s, mu {:.4g} N m s/rad "
-             "({}); l_d {:.4g} N m ({})\n",
-             run.bounds.beta_2.value, run.bounds.K_c.value, run.bounds.K_G.value, run.bounds.V_m.value, run.bounds.mu.value,
-             run.bounds.mu.source, s.best_result.l_d_used, s.l_d_source);
+  fmt::print(
+      "Bounds: beta_2 {:.4g} kg m^2, K_c {:.4g} kg m^2/rad, K_G {:.4g} N m, V_m {:.4g} rad/s, mu {:.4g} N m s/rad "
+      "({}); l_d {:.4g} N m ({})\n",
+      run.bounds.beta_2.value, run.bounds.K_c.value, run.bounds.K_G.value, run.bounds.V_m.value, run.bounds.mu.value,
+      run.bounds.mu.source, s.best_result.l_d_used, s.l_d_source);
   fmt::print("{} evaluations{} in {:.2f} s ({:.0f} per s), termination: {}\n", s.evaluations,
              run.cfg.margins ? fmt::format(" ({} not simulated: margins failed by far)", s.skipped) : "", s.wall_s,
              s.wall_s > 0 ? s.evaluations / s.wall_s : 0.0, to_string(s.termination));
@@ -212,14 +216,17 @@ void print_tune_result(const TuneJobResult& run, const std::vector<FalsifyRound>
   if (run.cfg.feedforward.kind != FeedforwardKind::none)
     fmt::print("\nFeedforward under the tuned feedback: {}\n", run.cfg.feedforward.describe());
   fmt::print("\nTuned gains (SI, joint side):");
-  for (int i = 0; i <= kPhiIndex; ++i) fmt::print("{}{} {:.5g}", i % 6 == 0 ? "\n  " : ", ", tunable_name(i), gain_value(s.best, i));
+  for (int i = 0; i <= kPhiIndex; ++i)
+    fmt::print("{}{} {:.5g}", i % 6 == 0 ? "\n  " : ", ", tunable_name(i), gain_value(s.best, i));
   fmt::print(" ({})", s.best.switching == Switching::sat ? "sat(s/phi)" : "sgn(s): phi unused");
-  fmt::print("\n\nCertificate of the result (certify's own code, l_d {:.4g} N m {}):\n", s.best_result.l_d_used, s.l_d_source);
+  fmt::print("\n\nCertificate of the result (certify's own code, l_d {:.4g} N m {}):\n", s.best_result.l_d_used,
+             s.l_d_source);
   fmt::print("{}", report::certificate_lines_table(run.certificate).to_text());
-  fmt::print("  Assumption 1 (max ||qdot|| {:.4g} <= V_m {:.4g} rad/s): {}; Assumption 2 (max ||d|| {:.4g} <= l_d {:.4g} N m): {}\n",
-             run.evidence.max_qdot_norm, run.bounds.V_m.value, run.evidence.assumption_1 ? "holds" : "FAILS",
-             run.evidence.max_d_norm, run.bounds.l_d->value,
-             run.evidence.assumption_2.value_or(false) ? "holds" : "FAILS");
+  fmt::print(
+      "  Assumption 1 (max ||qdot|| {:.4g} <= V_m {:.4g} rad/s): {}; Assumption 2 (max ||d|| {:.4g} <= l_d {:.4g} N "
+      "m): {}\n",
+      run.evidence.max_qdot_norm, run.bounds.V_m.value, run.evidence.assumption_1 ? "holds" : "FAILS",
+      run.evidence.max_d_norm, run.bounds.l_d->value, run.evidence.assumption_2.value_or(false) ? "holds" : "FAILS");
   if (s.margins) fmt::print("  Margins (sampled loop, T {:.3g} ms): {}\n", 1e3 * s.margins->loop.period,
                             margins_line(*s.margins, run.cfg.margins.has_value()));
   if (run.verdict) print_tune_verdict(run);
@@ -399,7 +406,8 @@ int cmd_tune(const TuneArgs& a) {
   const StopOnSignals stop_on_signals;
   check_tune_args(a);
   ProblemSetup setup(load_problem(a.problem));
-  if (a.falsify_rounds > 0) (void)falsify_target(setup, ControllerType::npdsmc, Gains{}, Feedforward{});  // has a set and a spec
+  if (a.falsify_rounds > 0)
+    (void)falsify_target(setup, ControllerType::npdsmc, Gains{}, Feedforward{});  // has a set and a spec
   const std::string config = a.config.empty() ? resolve_data_path("configs/tune-default.yaml") : a.config;
   std::optional<ControllerType> ctl;
   if (!a.controller.empty()) ctl = parse_controller_option(a.controller);
@@ -452,14 +460,17 @@ const bool registered = register_command(20, [](CLI::App& app, Commands& cmds) {
   auto* t = app.add_subcommand("tune", "Search NPD-SMC gains with NLopt under the theorem's constraints (15)-(17)");
   t->add_option("problem", a->problem, "Problem file (YAML)")->required();
   t->add_option("--config", a->config, "Tuning config (default configs/tune-default.yaml)");
-  t->add_option("--bounds", a->bounds, "Bounds file (from `fit` or `bounds --out`): fitted/given values override estimates");
+  t->add_option("--bounds", a->bounds,
+                "Bounds file (from `fit` or `bounds --out`): fitted/given values override estimates");
   t->add_option("--vm", a->vm, "V_m, bound on ||qdot|| (7) [rad/s]: overrides the estimate and the bounds file");
   t->add_option("--ld", a->ld,
                 "l_d, bound on the lumped disturbance ||d(t)|| (8) [N m]: overrides the config's, the bounds "
                 "file's and the simulated one");
-  t->add_option("--feedforward", a->feedforward, "none | gravity | inverse_dynamics under the tuned feedback (default: the config's)");
-  t->add_option("--feedforward-model", a->feedforward_model,
-                "nominal | a bounds file from `fit --out`: the model the feedforward evaluates (default: the config's)");
+  t->add_option("--feedforward", a->feedforward,
+                "none | gravity | inverse_dynamics under the tuned feedback (default: the config's)");
+  t->add_option(
+      "--feedforward-model", a->feedforward_model,
+      "nominal | a bounds file from `fit --out`: the model the feedforward evaluates (default: the config's)");
   t->add_option("--controller", a->controller, "npdsmc | npd | pdsmc | pd (default: the config's)");
   add_budget_option(t, a->budget, "Evaluations (each simulates every scenario); default: the config's");
   t->add_option("--threads", a->threads, "Worker threads")->capture_default_str();
@@ -468,10 +479,13 @@ const bool registered = register_command(20, [](CLI::App& app, Commands& cmds) {
   t->add_option("--gm", a->gm_db, "Gain margin target [dB] (default: the config's constraints.margins.gm_db)");
   t->add_option("--ms", a->ms, "Peak sensitivity target [-] (default: the config's constraints.margins.ms)");
   t->add_option("--extra-delay", a->extra_delay,
-                "Periods of delay beyond the plant's that must stay stable (default: the config's constraints.margins.extra_delay)");
-  t->add_option("--falsify-rounds", a->falsify_rounds,
-                "Counterexample-guided rounds: falsify each result over the problem's uncertainty set, add the worst case "
-                "as a scenario, tune again from the last gains (0 = off)")->capture_default_str();
+                "Periods of delay beyond the plant's that must stay stable (default: the config's "
+                "constraints.margins.extra_delay)");
+  t->add_option(
+       "--falsify-rounds", a->falsify_rounds,
+       "Counterexample-guided rounds: falsify each result over the problem's uncertainty set, add the worst case "
+       "as a scenario, tune again from the last gains (0 = off)")
+      ->capture_default_str();
   t->add_option("--falsify-budget", a->falsify_budget,
                 "Evaluations of each round's falsify, and of the verdict's search of the uncertainty set")
       ->capture_default_str();

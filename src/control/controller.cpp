@@ -56,7 +56,8 @@ bool Gains::is_valid(std::string* error) const {
     if (!std::isfinite(gain_value(*this, i))) return fail(fmt::format("{}: expected a finite number", kGainNames[i]));
   const char* nonneg[] = {"K_p0", "K_d0", "K_pmin", "K_pmax", "K_dmin", "K_dmax", "H"};
   for (const char* n : nonneg)
-    if (gain_value(*this, gain_index(n)) < 0) return fail(fmt::format("{} = {}: expected a gain >= 0", n, gain_value(*this, gain_index(n))));
+    if (gain_value(*this, gain_index(n)) < 0)
+      return fail(fmt::format("{} = {}: expected a gain >= 0", n, gain_value(*this, gain_index(n))));
   if (!(lambda > 0)) return fail(fmt::format("lambda = {}: expected lambda > 0 1/s", lambda));
   if (!(alpha_1 > 0)) return fail(fmt::format("alpha_1 = {}: expected an exponent > 0", alpha_1));
   if (!(alpha_2 > 0)) return fail(fmt::format("alpha_2 = {}: expected an exponent > 0", alpha_2));
@@ -88,16 +89,18 @@ GainUnits GainUnits::from_names(const std::string& position, const std::string& 
   u.position = position;
   u.torque = torque;
   if (!angle_scale(position, gear_ratio, &u.position_scale))
-    throw std::invalid_argument(
-        fmt::format("units.position: unknown unit '{}': expected joint_rad, joint_deg, motor_rad or motor_deg", position));
+    throw std::invalid_argument(fmt::format(
+        "units.position: unknown unit '{}': expected joint_rad, joint_deg, motor_rad or motor_deg", position));
   u.velocity = velocity.empty() ? position + "_s" : velocity;
   const bool per_s = u.velocity.size() > 2 && u.velocity.compare(u.velocity.size() - 2, 2, "_s") == 0;
   if (!per_s || !angle_scale(u.velocity.substr(0, u.velocity.size() - 2), gear_ratio, &u.velocity_scale))
-    throw std::invalid_argument(fmt::format(
-        "units.velocity: unknown unit '{}': expected joint_rad_s, joint_deg_s, motor_rad_s or motor_deg_s", u.velocity));
+    throw std::invalid_argument(
+        fmt::format("units.velocity: unknown unit '{}': expected joint_rad_s, joint_deg_s, motor_rad_s or motor_deg_s",
+                    u.velocity));
   if (torque == "joint_Nm") u.torque_scale = 1.0;
   else if (torque == "motor_Nm") u.torque_scale = gear_ratio;
-  else throw std::invalid_argument(fmt::format("units.torque: unknown unit '{}': expected joint_Nm or motor_Nm", torque));
+  else
+    throw std::invalid_argument(fmt::format("units.torque: unknown unit '{}': expected joint_Nm or motor_Nm", torque));
   return u;
 }
 
@@ -169,7 +172,8 @@ double GainSchedule::Piece::gain(double x) const {
 }
 
 GainSchedule::GainSchedule(const Gains& g)
-    : p_(make(g.K_p0, g.alpha_1, g.delta_1, g.K_pmin, g.K_pmax)), d_(make(g.K_d0, g.alpha_2, g.delta_2, g.K_dmin, g.K_dmax)) {}
+    : p_(make(g.K_p0, g.alpha_1, g.delta_1, g.K_pmin, g.K_pmax)),
+      d_(make(g.K_d0, g.alpha_2, g.delta_2, g.K_dmin, g.K_dmax)) {}
 
 Vec3 control_torque(ControllerType type, const Gains& g, const GainSchedule& sched, const Vec3& e, const Vec3& ed) {
   Vec3 tau;

@@ -18,7 +18,8 @@ const Gains& checked(const Gains& g) {
 RealtimeController::RealtimeController(ControllerType type, const Gains& gains_si, double torque_limit)
     : type_(type), gains_(checked(gains_si)), schedule_(gains_), torque_limit_(torque_limit) {
   if (!(torque_limit > 0))
-    throw std::invalid_argument(fmt::format("RealtimeController: torque_limit {}: expected a limit > 0 N m", torque_limit));
+    throw std::invalid_argument(
+        fmt::format("RealtimeController: torque_limit {}: expected a limit > 0 N m", torque_limit));
 }
 
 Vec3 RealtimeController::update(const Vec3& q_d, const Vec3& qd_d, const Vec3& q, const Vec3& qd) const noexcept {

@@ -68,7 +68,8 @@ SimOptions case_options(const FalsifyTarget& t, bool record_trace) {
 
 SimResult simulate_case(const FalsifyTarget& t, const FalsifyCase& c, bool record_trace) {
   const ProblemSetup& s = *t.setup;
-  return simulate(s.model, s.trajectory, t.controller, t.gains, Scenario{"falsify", c.plant}, case_options(t, record_trace));
+  return simulate(s.model, s.trajectory, t.controller, t.gains, Scenario{"falsify", c.plant},
+                  case_options(t, record_trace));
 }
 
 // The spec's clauses and rho of a simulated case.
@@ -79,7 +80,8 @@ void judge(const FalsifyTarget& t, FalsifyCase& c) {
 
 }  // namespace
 
-FalsifyCase evaluate_point(const FalsifyTarget& t, const std::vector<double>& values, std::uint64_t seed, bool record_trace) {
+FalsifyCase evaluate_point(const FalsifyTarget& t, const std::vector<double>& values, std::uint64_t seed,
+                           bool record_trace) {
   FalsifyCase c = case_at(t, values, seed);
   c.run = simulate_case(t, c, record_trace);
   judge(t, c);
@@ -165,7 +167,8 @@ class Search {
     const SimOptions options = case_options(t_, false);
     const detail::SimCall call{&t_.setup->model, &t_.setup->trajectory, t_.controller, &options};
     const auto runs = detail::spread_simulations<SimResult>(
-        o_.cluster, pool_, call, sim_runs, [](std::size_t, SimResult&& r) { return std::move(r); }, fp.value(), o_.stop);
+        o_.cluster, pool_, call, sim_runs, [](std::size_t, SimResult&& r) { return std::move(r); }, fp.value(),
+        o_.stop);
     if (!runs) {  // a stop request abandoned the batch
       interrupted_ = true;
       throw nlopt::forced_stop();
@@ -253,7 +256,8 @@ class Search {
     std::vector<double> x(n_, 0.5);
     const long before = evaluations();
     const nlopt::result r = run_nlopt(opt, all, std::vector<double>(n_, 0.5), "global", n_global, x);
-    out_.message += fmt::format("; global (CRS2-LM): {} evaluations, NLopt result {}", evaluations() - before, static_cast<int>(r));
+    out_.message +=
+        fmt::format("; global (CRS2-LM): {} evaluations, NLopt result {}", evaluations() - before, static_cast<int>(r));
   }
 
   void sweep_phase() {
@@ -270,7 +274,8 @@ class Search {
         for (int k = 0; k < d.count(); ++k) {
           std::vector<double> u = worst_u_;
           u[static_cast<std::size_t>(di)] = (k + 0.5) / d.count();
-          if (d.value_at(u[static_cast<std::size_t>(di)]) != d.value_at(worst_u_[static_cast<std::size_t>(di)])) us.push_back(u);
+          if (d.value_at(u[static_cast<std::size_t>(di)]) != d.value_at(worst_u_[static_cast<std::size_t>(di)]))
+            us.push_back(u);
         }
         const double w = out_.worst.rho;
         eval_batch(us, "sweep");
@@ -316,11 +321,13 @@ class Search {
 
 void check(const FalsifyTarget& t, const FalsifyOptions& o) {
   if (!t.setup) throw std::invalid_argument("falsify: no problem");
-  if (t.set.empty()) throw std::invalid_argument("uncertainty: the problem has no uncertainty set (an `uncertainty:` block)");
+  if (t.set.empty())
+    throw std::invalid_argument("uncertainty: the problem has no uncertainty set (an `uncertainty:` block)");
   if (t.spec.empty()) throw std::invalid_argument("spec: the problem has no specification (a `spec:` block)");
   if (o.budget < 1 || o.budget > kMaxFalsifyBudget)
     throw std::invalid_argument(fmt::format("--budget {}: expected 1 to {}", o.budget, kMaxFalsifyBudget));
-  if (o.threads < 1 || o.threads > 256) throw std::invalid_argument(fmt::format("--threads {}: expected 1 to 256", o.threads));
+  if (o.threads < 1 || o.threads > 256)
+    throw std::invalid_argument(fmt::format("--threads {}: expected 1 to 256", o.threads));
 }
 
 }  // namespace
@@ -336,10 +343,12 @@ std::string yaml_number(double v) { return fmt::format("{}", v); }
 
 }  // namespace
 
-std::string scenario_yaml(const FalsifyTarget& t, const FalsifyResult& r, const std::string& name, const std::string& header) {
+std::string scenario_yaml(const FalsifyTarget& t, const FalsifyResult& r, const std::string& name,
+                          const std::string& header) {
   std::string out = header;
   for (const ClauseValue& c : r.worst.clauses)
-    out += fmt::format("#   {:<24} value {:.6g} {}, bound {:.6g} {}, rho {:+.4f}\n", c.name, c.value, c.unit, c.bound, c.unit, c.rho);
+    out += fmt::format("#   {:<24} value {:.6g} {}, bound {:.6g} {}, rho {:+.4f}\n", c.name, c.value, c.unit, c.bound,
+                       c.unit, c.rho);
   out += "scenarios:\n";
   out += fmt::format("  - name: {}\n    plant:\n", name);
   const PlantSpec& p = r.worst.plant;
@@ -347,8 +356,12 @@ std::string scenario_yaml(const FalsifyTarget& t, const FalsifyResult& r, const 
   for (const UncertainDimension& d : t.set.dims) {
     switch (d.param) {
       case UncertainParam::payload: out += fmt::format("      payload: {}\n", yaml_number(p.payload)); break;
-      case UncertainParam::plate_mass_scale: out += fmt::format("      plate_mass_scale: {}\n", yaml_number(p.plate_mass_scale)); break;
-      case UncertainParam::arm_mass_scale: out += fmt::format("      arm_mass_scale: {}\n", yaml_number(p.arm_mass_scale)); break;
+      case UncertainParam::plate_mass_scale:
+        out += fmt::format("      plate_mass_scale: {}\n", yaml_number(p.plate_mass_scale));
+        break;
+      case UncertainParam::arm_mass_scale:
+        out += fmt::format("      arm_mass_scale: {}\n", yaml_number(p.arm_mass_scale));
+        break;
       case UncertainParam::motor_inertia_scale:
         out += fmt::format("      motor_inertia_scale: {}\n", yaml_number(p.motor_inertia_scale));
         break;
@@ -363,15 +376,16 @@ std::string scenario_yaml(const FalsifyTarget& t, const FalsifyResult& r, const 
     }
   }
   if (initial)
-    out += fmt::format("      initial_error: [{}, {}, {}]\n", yaml_number(p.initial_error[0]), yaml_number(p.initial_error[1]),
-                       yaml_number(p.initial_error[2]));
+    out += fmt::format("      initial_error: [{}, {}, {}]\n", yaml_number(p.initial_error[0]),
+                       yaml_number(p.initial_error[1]), yaml_number(p.initial_error[2]));
   if (disturbance) {
     const Disturbance& d = p.disturbance;
     switch (d.kind) {
       case DisturbanceKind::none: out += "      disturbance: {kind: none}\n"; break;
       case DisturbanceKind::sine:
         out += fmt::format("      disturbance: {{kind: sine, amplitude: {}, frequency: {}, phase: {}, start: {}}}\n",
-                           yaml_number(d.amplitude[0]), yaml_number(d.frequency), yaml_number(d.phase), yaml_number(d.start));
+                           yaml_number(d.amplitude[0]), yaml_number(d.frequency), yaml_number(d.phase),
+                           yaml_number(d.start));
         break;
       case DisturbanceKind::step:
         out += fmt::format("      disturbance: {{kind: step, amplitude: {}, start: {}}}\n", yaml_number(d.amplitude[0]),

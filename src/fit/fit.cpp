@@ -49,7 +49,8 @@ bool FitOptions::IsValid(std::string* error) const {
   std::set<std::string> seen;
   for (const auto& g : identify) {
     if (std::find(std::begin(kFitGroups), std::end(kFitGroups), g) == std::end(kFitGroups))
-      return fail(fmt::format("identify: unknown parameter '{}': expected a subset of I_b, m_nt, k_b, viscous, coulomb", g));
+      return fail(
+          fmt::format("identify: unknown parameter '{}': expected a subset of I_b, m_nt, k_b, viscous, coulomb", g));
     if (!seen.insert(g).second) return fail(fmt::format("identify: '{}' is listed twice", g));
   }
   if (!(quantile > 0 && quantile < 1)) return fail(fmt::format("quantile = {}: expected a value in (0, 1)", quantile));
@@ -63,7 +64,8 @@ bool FitOptions::IsValid(std::string* error) const {
   if (!(max_relative_se > 0)) return fail(fmt::format("max_relative_se = {}: expected > 0", max_relative_se));
   if (!(mass_bound_factor > 1)) return fail(fmt::format("mass_bound_factor = {}: expected > 1", mass_bound_factor));
   if (!(torque_limit > 0)) return fail(fmt::format("torque_limit = {} N m: expected > 0", torque_limit));
-  if (!(min_speed >= 0) || !std::isfinite(min_speed)) return fail(fmt::format("min_speed = {} rad/s: expected >= 0", min_speed));
+  if (!(min_speed >= 0) || !std::isfinite(min_speed))
+    return fail(fmt::format("min_speed = {} rad/s: expected >= 0", min_speed));
   if (!(hf_max_relative_se > 0)) return fail(fmt::format("hf_max_relative_se = {}: expected > 0", hf_max_relative_se));
   if (!(max_residual_share > 0)) return fail(fmt::format("max_residual_share = {}: expected > 0", max_residual_share));
   if (periodic == Periodic::given) {
@@ -112,8 +114,8 @@ std::vector<std::string> parse_identify_list(const std::string& list) {
   for (const std::string& item : comma_items(list)) {
     if (std::find(std::begin(kFitGroups), std::end(kFitGroups), item) == std::end(kFitGroups))
       throw std::invalid_argument(fmt::format(
-          "unknown parameter '{}' in '{}': expected all, none, or a comma list of I_b, m_nt, k_b, viscous, coulomb", item,
-          list));
+          "unknown parameter '{}' in '{}': expected all, none, or a comma list of I_b, m_nt, k_b, viscous, coulomb",
+          item, list));
     if (std::find(out.begin(), out.end(), item) != out.end())
       throw std::invalid_argument(fmt::format("'{}' is listed twice in '{}'", item, list));
     out.push_back(item);
@@ -301,9 +303,10 @@ void check_given_frequencies(const std::vector<double>& freqs, double T, double 
       throw std::invalid_argument(
           fmt::format("periodic (--periodic): {} Hz is not below the log's Nyquist frequency {:.6g} Hz", f, 0.5 / h));
     if (f * T < 1.0)
-      throw std::invalid_argument(fmt::format(
-          "periodic (--periodic): {} Hz has {:.3g} periods in the {:.4g} s log: expected at least one ({:.4g} Hz or more)",
-          f, f * T, T, 1.0 / T));
+      throw std::invalid_argument(
+          fmt::format("periodic (--periodic): {} Hz has {:.3g} periods in the {:.4g} s log: expected at least one "
+                      "({:.4g} Hz or more)",
+                      f, f * T, T, 1.0 / T));
     for (std::size_t b = 0; b < a; ++b)
       if (std::abs(f - freqs[b]) * T < 1.0)
         throw std::invalid_argument(fmt::format(
@@ -333,8 +336,8 @@ void select_periodic(const Regression& R, const LinearFitOptions& lo, const LogD
 
 // Six nuisance columns per periodic component, after the nine, free and bounded by twice the drive limit (a
 // disturbance amplitude beyond that would have stalled the robot).
-void add_periodic_columns(const std::vector<double>& freqs, const std::vector<RowRef>& rows, const std::vector<double>& t,
-                          double torque_limit, Regressor& Y, LinearFitOptions& lo) {
+void add_periodic_columns(const std::vector<double>& freqs, const std::vector<RowRef>& rows,
+                          const std::vector<double>& t, double torque_limit, Regressor& Y, LinearFitOptions& lo) {
   if (freqs.empty()) return;
   const Eigen::Index p_all = kFitParams + 6 * static_cast<Eigen::Index>(freqs.size());
   Y.conservativeResize(Eigen::NoChange, p_all);
@@ -421,10 +424,10 @@ void distrust_on_residual(const FitOptions& opt, FitSummary& S) {
   for (FitParameter& P : S.parameters) {
     if (P.status != FitParameter::Status::identified) continue;
     P.status = FitParameter::Status::unreliable;
-    P.note += fmt::format("{}the residual RMS {:.3g} N m is {:.0f}% of the torque RMS (above {:.0f}%): the standard error "
-                          "does not bound this estimate's error",
-                          P.note.empty() ? "" : "; ", S.residual_rms, 100 * S.residual_rms / S.torque_rms,
-                          100 * opt.max_residual_share);
+    P.note += fmt::format(
+        "{}the residual RMS {:.3g} N m is {:.0f}% of the torque RMS (above {:.0f}%): the standard error "
+        "does not bound this estimate's error",
+        P.note.empty() ? "" : "; ", S.residual_rms, 100 * S.residual_rms / S.torque_rms, 100 * opt.max_residual_share);
   }
 }
 
@@ -463,7 +466,8 @@ void identify(const LogData& log, Regression& R, const std::vector<bool>& reques
   S.residual_rms = fr.rms_residual;
   S.sigma = std::sqrt(fr.sigma2);
   S.loss_scale = fr.loss_scale;
-  if (fr.termination == SolveTermination::failure && std::none_of(fr.free.begin(), fr.free.end(), [](bool b) { return b; })) {
+  if (fr.termination == SolveTermination::failure &&
+      std::none_of(fr.free.begin(), fr.free.end(), [](bool b) { return b; })) {
     S.notes.push_back("No parameter was excited enough to identify: the nominal model is kept.");
     return;
   }
@@ -546,10 +550,12 @@ void check_window(const LogData& log, const LogScan& c, const FitOptions& opt, F
   S.window_share = window_s / S.motion_time;  // motion_time >= one period: the sample at vmax moves
   if (S.window_share <= opt.max_window_share) return;
   // The odd window that spans max_window_share of the motion.
-  const int w = std::max(opt.filter.order + 2 + (opt.filter.order % 2 == 0 ? 1 : 0),
-                         2 * static_cast<int>(std::floor((opt.max_window_share * S.motion_time / log.period - 1) / 2)) + 1);
+  const int w =
+      std::max(opt.filter.order + 2 + (opt.filter.order % 2 == 0 ? 1 : 0),
+               2 * static_cast<int>(std::floor((opt.max_window_share * S.motion_time / log.period - 1) / 2)) + 1);
   S.warnings.push_back(fmt::format(
-      "{}: the filter window of {} samples ({:.4g} ms at the log's {:.4g} ms period) spans {:.3g}% of the log's {:.4g} s of "
+      "{}: the filter window of {} samples ({:.4g} ms at the log's {:.4g} ms period) spans {:.3g}% of the log's {:.4g} "
+      "s of "
       "motion, more than {:.3g}%: the filters smooth the motion itself, so the parameters are biased beyond their "
       "standard errors; use a window of at most {} samples ({:.4g} ms, --window-s) or a log sampled faster",
       log.path, opt.filter.window, window_s * 1e3, log.period * 1e3, 100 * S.window_share, S.motion_time,
@@ -571,7 +577,8 @@ void check_torque_units(const LogData& log, const LogScan& c, const DeltaModel& 
       log.path, log.units.tau, s,
       s < 0 ? std::string("the torque sign convention is the opposite of the model's")
       : !suspect.empty() && suspect != log.units.tau
-          ? fmt::format("they look like {} (state tau={} in the units line, or tau1 [{}] in the header)", suspect, suspect, suspect)
+          ? fmt::format("they look like {} (state tau={} in the units line, or tau1 [{}] in the header)", suspect,
+                        suspect, suspect)
           : std::string("check the torque unit and the problem file")));
 }
 
@@ -583,12 +590,13 @@ void check_velocity_units(const LogData& log, const LogScan& c, const DeltaModel
   S.velocity_scale = s;
   if (s >= 0.8 && s <= 1.25) return;
   const std::string suspect = log.units.suspect_speed_unit(s, model.params().gear_ratio);
-  S.warnings.push_back(fmt::format(
-      "{}: the logged dq1..dq3 (read as {}{}) are {:.3g} times the derivative of q1..q3 (expected 1): {}", log.path,
-      log.units.dq, log.units.dq_default ? ", the log's angle unit per its time unit" : "", s,
-      !suspect.empty() && suspect != log.units.dq
-          ? fmt::format("they look like {} (state dq={} in the units line, or dq1 [{}] in the header)", suspect, suspect, suspect)
-          : std::string("check their unit and sign")));
+  S.warnings.push_back(
+      fmt::format("{}: the logged dq1..dq3 (read as {}{}) are {:.3g} times the derivative of q1..q3 (expected 1): {}",
+                  log.path, log.units.dq, log.units.dq_default ? ", the log's angle unit per its time unit" : "", s,
+                  !suspect.empty() && suspect != log.units.dq
+                      ? fmt::format("they look like {} (state dq={} in the units line, or dq1 [{}] in the header)",
+                                    suspect, suspect, suspect)
+                      : std::string("check their unit and sign")));
 }
 
 // What the summary says about the log itself.
@@ -677,33 +685,40 @@ FitSummary fit_log(const LogData& log, const DeltaModel& model, const FitOptions
 
 std::string FitSummary::FullReport() const {
   std::string s;
-  s += fmt::format("Log {}: {} samples, t = {:.4f} .. {:.4f} s, period {:.4g} ms (jitter {:.2g}%), units t={}, q={}, tau={}{}\n",
-                   log_path, samples, t_start, t_end, period * 1e3, 100 * jitter, units.t, units.q, units.tau,
-                   units.line ? fmt::format(" (line {})", units.line) : std::string(" (no units line: SI joint side)"));
+  s += fmt::format(
+      "Log {}: {} samples, t = {:.4f} .. {:.4f} s, period {:.4g} ms (jitter {:.2g}%), units t={}, q={}, tau={}{}\n",
+      log_path, samples, t_start, t_end, period * 1e3, 100 * jitter, units.t, units.q, units.tau,
+      units.line ? fmt::format(" (line {})", units.line) : std::string(" (no units line: SI joint side)"));
   s += fmt::format("  torques: {}; logged velocities: {}\n", has_torque ? "yes" : "no",
-                   velocity_check_rms ? fmt::format("yes, RMS |dq - qdot_SG| = {:.4g} rad/s", *velocity_check_rms) : std::string("no"));
-  s += fmt::format("Filters: Savitzky-Golay, window {} samples ({:.1f} ms), order {}, cut-off about {:.0f} Hz (Schafer 2011); "
-                   "torque through the kernel matched to qddot ({})\n",
-                   options.filter.window, options.filter.window * period * 1e3, options.filter.order,
-                   savgol_cutoff_hz(options.filter, period), options.torque_hold == InputHold::zoh ? "zero-order hold" : "samples");
+                   velocity_check_rms ? fmt::format("yes, RMS |dq - qdot_SG| = {:.4g} rad/s", *velocity_check_rms)
+                                      : std::string("no"));
+  s += fmt::format(
+      "Filters: Savitzky-Golay, window {} samples ({:.1f} ms), order {}, cut-off about {:.0f} Hz (Schafer 2011); "
+      "torque through the kernel matched to qddot ({})\n",
+      options.filter.window, options.filter.window * period * 1e3, options.filter.order,
+      savgol_cutoff_hz(options.filter, period), options.torque_hold == InputHold::zoh ? "zero-order hold" : "samples");
   if (identification_run) {
-    s += fmt::format("Identification (R1) with Ceres: {} residuals, {} loss{}, {} in {} iterations, condition number {:.3g}\n",
-                     identification_rows, to_string(options.loss),
-                     options.loss != RobustLoss::none ? fmt::format(" (scale {:.3g} N m)", loss_scale) : std::string(),
-                     to_string(solver), iterations, condition_number);
+    s += fmt::format(
+        "Identification (R1) with Ceres: {} residuals, {} loss{}, {} in {} iterations, condition number {:.3g}\n",
+        identification_rows, to_string(options.loss),
+        options.loss != RobustLoss::none ? fmt::format(" (scale {:.3g} N m)", loss_scale) : std::string(),
+        to_string(solver), iterations, condition_number);
     if (identification_stride > 1)
-      s += fmt::format("  on every {}th sample of the log, {} of {} samples {:.4g} ms apart over the whole log: the log has more "
-                       "than {} samples (--max-id-samples), and Ceres needs about 0.7 KB per sample; periodic disturbances "
-                       "are searched below their Nyquist frequency {:.4g} Hz\n",
-                       identification_stride, identification_samples, samples, 1e3 * period * identification_stride,
-                       options.max_identification_samples, 0.5 / (period * identification_stride));
-    s += fmt::format("  Coulomb friction fitted as f_c tanh(qdot / {:.3g} rad/s); residual RMS {:.4g} N m, sigma {:.4g} N m\n",
-                     options.coulomb_velocity, residual_rms, sigma);
+      s += fmt::format(
+          "  on every {}th sample of the log, {} of {} samples {:.4g} ms apart over the whole log: the log has more "
+          "than {} samples (--max-id-samples), and Ceres needs about 0.7 KB per sample; periodic disturbances "
+          "are searched below their Nyquist frequency {:.4g} Hz\n",
+          identification_stride, identification_samples, samples, 1e3 * period * identification_stride,
+          options.max_identification_samples, 0.5 / (period * identification_stride));
+    s += fmt::format(
+        "  Coulomb friction fitted as f_c tanh(qdot / {:.3g} rad/s); residual RMS {:.4g} N m, sigma {:.4g} N m\n",
+        options.coulomb_velocity, residual_rms, sigma);
   } else {
     s += "Identification: not run (" +
          std::string(!has_torque ? "the log has no torques" : "--identify none") + "): nominal model kept\n";
   }
-  s += fmt::format("  {:<10} {:<10} {:>12} {:>12} {:>11}  {}\n", "parameter", "unit", "nominal", "value", "std error", "status");
+  s += fmt::format("  {:<10} {:<10} {:>12} {:>12} {:>11}  {}\n", "parameter", "unit", "nominal", "value", "std error",
+                   "status");
   for (const auto& p : parameters) {
     const std::string se = p.std_error ? fmt::format("{:.3g}", *p.std_error) : std::string("-");
     std::string st = to_string(p.status);
@@ -714,8 +729,9 @@ std::string FitSummary::FullReport() const {
   for (const auto& pc : periodic) {
     s += fmt::format("  periodic disturbance {:.5g} Hz ({}{}): w_i = A_i sin(2 pi f t + phi_i)\n", pc.frequency,
                      pc.detected ? "found in the residual" : "given",
-                     std::isfinite(pc.residual_share) ? fmt::format(", explains {:.0f}% of the (R1) residual", 100 * pc.residual_share)
-                                                      : std::string());
+                     std::isfinite(pc.residual_share)
+                         ? fmt::format(", explains {:.0f}% of the (R1) residual", 100 * pc.residual_share)
+                         : std::string());
     for (int i = 0; i < 3; ++i)
       s += fmt::format("    joint {}: A = {:.4g} N m{}, phi = {:+.3f} rad\n", i + 1, pc.amplitude[i],
                        pc.amplitude_se[i] ? fmt::format(" (std error {:.2g})", *pc.amplitude_se[i]) : std::string(),
@@ -732,8 +748,9 @@ std::string FitSummary::FullReport() const {
   if (beta_2) s += fmt::format("  beta_2 = {:<12.5g} kg m^2      {}\n", beta_2->value, beta_2->note);
   if (K_G) s += fmt::format("  K_G    = {:<12.5g} N m         {}\n", K_G->value, K_G->note);
   for (const auto& n : notes) s += "Note: " + n + "\n";
-  s += fmt::format("Fit wall time {:.3f} s (filters and kinematics {:.3f} s, identification {:.3f} s, bounds {:.3f} s)\n",
-                   time_total, time_filter, time_identify, time_bounds);
+  s += fmt::format(
+      "Fit wall time {:.3f} s (filters and kinematics {:.3f} s, identification {:.3f} s, bounds {:.3f} s)\n",
+      time_total, time_filter, time_identify, time_bounds);
   return s;
 }
 
@@ -761,8 +778,9 @@ BoundsFile fit_bounds_file(const FitSummary& s, const std::string& problem) {
   e << YAML::Key << "time_span_s" << YAML::Value << (s.t_end - s.t_start);
   e << YAML::Key << "period_s" << YAML::Value << s.period;
   e << YAML::Key << "jitter" << YAML::Value << s.jitter;
-  e << YAML::Key << "units" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "t" << YAML::Value << s.units.t
-    << YAML::Key << "q" << YAML::Value << s.units.q << YAML::Key << "tau" << YAML::Value << s.units.tau << YAML::EndMap;
+  e << YAML::Key << "units" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "t" << YAML::Value
+    << s.units.t << YAML::Key << "q" << YAML::Value << s.units.q << YAML::Key << "tau" << YAML::Value << s.units.tau
+    << YAML::EndMap;
   e << YAML::Key << "torques" << YAML::Value << s.has_torque;
   e << YAML::EndMap;
   e << YAML::Key << "options" << YAML::Value << YAML::BeginMap;
@@ -779,7 +797,9 @@ BoundsFile fit_bounds_file(const FitSummary& s, const std::string& problem) {
   e << YAML::Key << "min_speed_rad_s" << YAML::Value << o.min_speed;
   e << YAML::Key << "hf_correction" << YAML::Value << s.hf_correction_applied;
   e << YAML::Key << "periodic" << YAML::Value
-    << (o.periodic == FitOptions::Periodic::automatic ? "auto" : o.periodic == FitOptions::Periodic::none ? "none" : "given");
+    << (o.periodic == FitOptions::Periodic::automatic ? "auto"
+        : o.periodic == FitOptions::Periodic::none    ? "none"
+                                                      : "given");
   if (o.periodic == FitOptions::Periodic::given)
     e << YAML::Key << "periodic_frequencies_Hz" << YAML::Value << YAML::Flow << o.periodic_frequencies;
   e << YAML::Key << "max_relative_se" << YAML::Value << o.max_relative_se;
@@ -802,7 +822,8 @@ BoundsFile fit_bounds_file(const FitSummary& s, const std::string& problem) {
     e << YAML::Key << p.name << YAML::Value << YAML::Flow << YAML::BeginMap;
     e << YAML::Key << "value" << YAML::Value << p.value << YAML::Key << "unit" << YAML::Value << p.unit;
     if (p.std_error) e << YAML::Key << "std_error" << YAML::Value << *p.std_error;
-    e << YAML::Key << "nominal" << YAML::Value << p.nominal << YAML::Key << "status" << YAML::Value << to_string(p.status);
+    e << YAML::Key << "nominal" << YAML::Value << p.nominal << YAML::Key << "status" << YAML::Value
+      << to_string(p.status);
     if (!p.note.empty()) e << YAML::Key << "note" << YAML::Value << p.note;
     e << YAML::EndMap;
   }
@@ -814,7 +835,8 @@ BoundsFile fit_bounds_file(const FitSummary& s, const std::string& problem) {
       e << YAML::Key << "detected" << YAML::Value << pc.detected;
       e << YAML::Key << "amplitude_Nm" << YAML::Value << YAML::Flow
         << std::vector<double>{pc.amplitude[0], pc.amplitude[1], pc.amplitude[2]};
-      e << YAML::Key << "phase_rad" << YAML::Value << YAML::Flow << std::vector<double>{pc.phase[0], pc.phase[1], pc.phase[2]};
+      e << YAML::Key << "phase_rad" << YAML::Value << YAML::Flow
+        << std::vector<double>{pc.phase[0], pc.phase[1], pc.phase[2]};
       e << YAML::EndMap;
     }
     e << YAML::EndSeq;

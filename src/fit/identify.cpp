@@ -87,7 +87,8 @@ class Solver {
   Solver(const Regressor& Y, const Eigen::VectorXd& y, const LinearFitOptions& o, double* theta)
       : o_(o), theta_(theta), p_(static_cast<int>(Y.cols())), problem_(problem_options()) {
     loss_ = new ceres::LossFunctionWrapper(nullptr, ceres::TAKE_OWNERSHIP);  // null inner loss = plain squares
-    for (Eigen::Index r = 0; r < Y.rows(); ++r) problem_.AddResidualBlock(new LinearResidual(Y.row(r).data(), p_, y[r]), loss_, theta_);
+    for (Eigen::Index r = 0; r < Y.rows(); ++r)
+      problem_.AddResidualBlock(new LinearResidual(Y.row(r).data(), p_, y[r]), loss_, theta_);
     for (int j = 0; j < p_; ++j) {
       problem_.SetParameterLowerBound(theta_, j, o.lower[j]);
       problem_.SetParameterUpperBound(theta_, j, o.upper[j]);
@@ -168,8 +169,8 @@ double seconds_since(Clock::time_point t0) { return std::chrono::duration<double
 
 LinearFitResult solve_linear_robust(const Regressor& Y, const Eigen::VectorXd& y, const LinearFitOptions& o) {
   const int p = static_cast<int>(Y.cols());
-  if (p < 1 || Y.rows() != y.size() || static_cast<int>(o.free.size()) != p || o.theta0.size() != p || o.lower.size() != p ||
-      o.upper.size() != p || (!o.nuisance.empty() && static_cast<int>(o.nuisance.size()) != p))
+  if (p < 1 || Y.rows() != y.size() || static_cast<int>(o.free.size()) != p || o.theta0.size() != p ||
+      o.lower.size() != p || o.upper.size() != p || (!o.nuisance.empty() && static_cast<int>(o.nuisance.size()) != p))
     throw std::invalid_argument("solve_linear_robust: inconsistent sizes");
   LinearFitResult res;
   res.theta = o.theta0;
@@ -180,7 +181,8 @@ LinearFitResult solve_linear_robust(const Regressor& Y, const Eigen::VectorXd& y
   auto n_free = [&] { return static_cast<int>(std::count(free.begin(), free.end(), true)); };
   if (n_free() == 0 || Y.rows() <= n_free()) {
     res.termination = SolveTermination::failure;
-    res.message = n_free() == 0 ? "no free parameter" : fmt::format("{} residuals for {} parameters", Y.rows(), n_free());
+    res.message =
+        n_free() == 0 ? "no free parameter" : fmt::format("{} residuals for {} parameters", Y.rows(), n_free());
     return res;
   }
   for (int j = 0; j < p; ++j) res.theta[j] = std::clamp(res.theta[j], o.lower[j], o.upper[j]);
@@ -227,15 +229,16 @@ LinearFitResult solve_linear_robust(const Regressor& Y, const Eigen::VectorXd& y
       if (!free[j] || (!o.nuisance.empty() && o.nuisance[j])) continue;
       const double se = std::sqrt(std::max(0.0, sigma2 * cov(j, j)));
       // An estimate of exactly 0 sits on its bound: its relative error is unbounded, it is the worst.
-      const double rel = std::abs(res.theta[j]) > 0 ? se / std::abs(res.theta[j]) : std::numeric_limits<double>::infinity();
+      const double rel =
+          std::abs(res.theta[j]) > 0 ? se / std::abs(res.theta[j]) : std::numeric_limits<double>::infinity();
       if (rel > worst_rel) worst_rel = rel, worst = j;
     }
     if (worst < 0) break;
     const double se = std::sqrt(std::max(0.0, sigma2 * cov(worst, worst)));
     res.held_reason[worst] =
         std::isfinite(worst_rel)
-            ? fmt::format("relative standard error {:.0f}% (estimate {:.3g} +- {:.2g}) is above {:.0f}%", 100 * worst_rel,
-                          res.theta[worst], se, 100 * o.max_relative_se)
+            ? fmt::format("relative standard error {:.0f}% (estimate {:.3g} +- {:.2g}) is above {:.0f}%",
+                          100 * worst_rel, res.theta[worst], se, 100 * o.max_relative_se)
             : fmt::format("estimate {:.3g} +- {:.2g} on its bound: not distinguishable from it", res.theta[worst], se);
     free[worst] = false;
     if (n_free() == 0) {
@@ -257,7 +260,8 @@ LinearFitResult solve_linear_robust(const Regressor& Y, const Eigen::VectorXd& y
   for (int j = 0; j < p; ++j) {
     if (!free[j]) continue;
     const double span = std::max(1.0, std::abs(o.upper[j] - o.lower[j]));
-    res.at_bound[j] = std::abs(res.theta[j] - o.lower[j]) <= 1e-10 * span || std::abs(res.theta[j] - o.upper[j]) <= 1e-10 * span;
+    res.at_bound[j] =
+        std::abs(res.theta[j] - o.lower[j]) <= 1e-10 * span || std::abs(res.theta[j] - o.upper[j]) <= 1e-10 * span;
     if (cov_ok) {
       const double var = res.sigma2 * cov(j, j);
       if (std::isfinite(var) && var >= 0) res.std_error[j] = std::sqrt(var);

@@ -94,10 +94,10 @@ LogUnits LogUnits::from_names(const std::string& t, const std::string& q, const 
     u.dq = u.q + "/" + u.t;
     u.dq_scale = u.q_scale / u.t_scale;
   } else if ((u.dq_scale = speed_scale(dq, rg, &u.dq)) == 0) {
-    throw std::invalid_argument(
-        fmt::format("unknown unit '{}' for dq: expected ANGLE/TIME with ANGLE rad, deg, motor_rad or motor_deg and TIME "
-                    "s, ms, us or ns (for example rad/s)",
-                    dq));
+    throw std::invalid_argument(fmt::format(
+        "unknown unit '{}' for dq: expected ANGLE/TIME with ANGLE rad, deg, motor_rad or motor_deg and TIME "
+        "s, ms, us or ns (for example rad/s)",
+        dq));
   }
   return u;
 }
@@ -194,7 +194,8 @@ bool parse_units_line(std::string_view line, const std::string& path, int lineno
 }
 
 // Splits a line into cells on sep; a cell may be quoted ("q1 [rad]"), its quotes removed. Cells are trimmed.
-void split_cells(std::string_view line, char sep, const std::string& path, int lineno, std::vector<std::string_view>& cells) {
+void split_cells(std::string_view line, char sep, const std::string& path, int lineno,
+                 std::vector<std::string_view>& cells) {
   cells.clear();
   std::size_t s = 0;
   while (true) {
@@ -203,10 +204,11 @@ void split_cells(std::string_view line, char sep, const std::string& path, int l
     if (c < line.size() && line[c] == '"') {
       const std::size_t close = line.find('"', c + 1);
       if (close == std::string_view::npos)
-        throw InputError(fmt::format("{}:{}:{}: a quote opened here is not closed: expected \"...\" around a cell", path,
-                                     lineno, c + 1));
+        throw InputError(fmt::format("{}:{}:{}: a quote opened here is not closed: expected \"...\" around a cell",
+                                     path, lineno, c + 1));
       std::size_t after = close + 1;
-      while (after < line.size() && line[after] != sep && (line[after] == ' ' || line[after] == '\t' || line[after] == '\r'))
+      while (after < line.size() && line[after] != sep &&
+             (line[after] == ' ' || line[after] == '\t' || line[after] == '\r'))
         ++after;
       if (after < line.size() && line[after] != sep)
         throw InputError(fmt::format("{}:{}:{}: text after a closing quote: expected the separator '{}'", path, lineno,
@@ -281,9 +283,10 @@ ColumnMap map_columns(const std::vector<std::string>& names, const std::vector<s
   auto need = [&](const std::string& name) {
     const int i = find_col(names, header, name, path, lineno);
     if (i < 0)
-      throw InputError(fmt::format("{}:{}: missing required column '{}': the header has {} column{}: {} (expected t, "
-                                   "q1, q2, q3, and tau1..tau3 for l_d and identification; names are case-insensitive)",
-                                   path, lineno, name, header.size(), header.size() == 1 ? "" : "s", header_list(header)));
+      throw InputError(
+          fmt::format("{}:{}: missing required column '{}': the header has {} column{}: {} (expected t, "
+                      "q1, q2, q3, and tau1..tau3 for l_d and identification; names are case-insensitive)",
+                      path, lineno, name, header.size(), header.size() == 1 ? "" : "s", header_list(header)));
     return i;
   };
   m.t = need("t");
@@ -291,12 +294,14 @@ ColumnMap map_columns(const std::vector<std::string>& names, const std::vector<s
   // Optional triples: all three or none.
   auto triple = [&](const char* stem, std::array<int, 3>& idx) {
     int found = 0;
-    for (int j = 0; j < 3; ++j) found += (idx[j] = find_col(names, header, fmt::format("{}{}", stem, j + 1), path, lineno)) >= 0;
+    for (int j = 0; j < 3; ++j)
+      found += (idx[j] = find_col(names, header, fmt::format("{}{}", stem, j + 1), path, lineno)) >= 0;
     if (found != 0 && found != 3)
       for (int j = 0; j < 3; ++j)
         if (idx[j] < 0)
-          throw InputError(fmt::format("{}:{}: missing column '{}{}': {}1..{}3 come as a set of three (the header has: {})",
-                                       path, lineno, stem, j + 1, stem, stem, header_list(header)));
+          throw InputError(
+              fmt::format("{}:{}: missing column '{}{}': {}1..{}3 come as a set of three (the header has: {})", path,
+                          lineno, stem, j + 1, stem, stem, header_list(header)));
   };
   triple("tau", m.tau);
   triple("dq", m.dq);
@@ -313,8 +318,10 @@ void merge_claim(const std::string& key, UnitClaim& have, const UnitClaim& c, co
   }
   const auto canon = [&](const std::string& u) {
     std::string n;
-    (void)(key == "t" ? time_scale(u, &n) : key == "q" ? angle_scale(u, rg, &n) : key == "tau" ? torque_scale(u, rg, &n)
-                                                                                                : speed_scale(u, rg, &n));
+    (void)(key == "t"     ? time_scale(u, &n)
+           : key == "q"   ? angle_scale(u, rg, &n)
+           : key == "tau" ? torque_scale(u, rg, &n)
+                          : speed_scale(u, rg, &n));
     return n;
   };
   const std::string a = canon(have.unit), b = canon(c.unit);
@@ -341,11 +348,13 @@ void header_units(const ColumnMap& m, const std::vector<std::string>& units, con
 }
 
 // Reads a number from a cell: an optional '+', a decimal comma when the separator is not ',', finite.
-double cell_number(std::string_view c, char sep, const std::string& path, int lineno, int col, const std::string& name) {
+double cell_number(std::string_view c, char sep, const std::string& path, int lineno, int col,
+                   const std::string& name) {
   const std::string_view raw = c;
   if (!c.empty() && c.front() == '+') c.remove_prefix(1);
   char buf[64];
-  if (sep != ',' && c.size() < sizeof(buf) && std::count(c.begin(), c.end(), ',') == 1 && c.find('.') == std::string_view::npos) {
+  if (sep != ',' && c.size() < sizeof(buf) && std::count(c.begin(), c.end(), ',') == 1 &&
+      c.find('.') == std::string_view::npos) {
     std::copy(c.begin(), c.end(), buf);
     *std::find(buf, buf + c.size(), ',') = '.';
     c = std::string_view(buf, c.size());
@@ -369,7 +378,8 @@ class LineReader {
     check_start();
   }
   /// max_bytes: a longer stream is refused; size_hint: its expected length [bytes] (0: unknown), for reserve_hint.
-  LineReader(std::istream& in, const std::string& path, std::size_t max_len, std::size_t max_bytes, std::size_t size_hint)
+  LineReader(std::istream& in, const std::string& path, std::size_t max_len, std::size_t max_bytes,
+             std::size_t size_hint)
       : path_(path), max_(max_len), in_(&in), max_bytes_(max_bytes), bytes_hint_(size_hint) {
     fill();
     check_start();
@@ -385,7 +395,8 @@ class LineReader {
     line = data_.substr(p_, e - p_);
     const std::size_t nul = line.find('\0');
     if (nul != std::string_view::npos)
-      throw InputError(fmt::format("{}:{}:{}: a NUL byte (a binary file?): expected a CSV text log", path_, lineno_, nul + 1));
+      throw InputError(
+          fmt::format("{}:{}:{}: a NUL byte (a binary file?): expected a CSV text log", path_, lineno_, nul + 1));
     if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
     consumed_ += e + 1 - p_;
     p_ = e + 1;
@@ -394,7 +405,9 @@ class LineReader {
   int lineno() const { return lineno_; }
   /// The number of lines like the ones read so far that the whole input holds (0 when its size is unknown).
   std::size_t lines_expected() const {
-    return consumed_ > 0 && bytes_hint_ > 0 ? static_cast<std::size_t>(static_cast<double>(lineno_) * bytes_hint_ / consumed_) : 0;
+    return consumed_ > 0 && bytes_hint_ > 0
+               ? static_cast<std::size_t>(static_cast<double>(lineno_) * bytes_hint_ / consumed_)
+               : 0;
   }
 
  private:
@@ -404,9 +417,10 @@ class LineReader {
     if (data_.compare(0, 3, "\xEF\xBB\xBF") == 0) p_ = 3;  // UTF-8 byte order mark
   }
   InputError too_long() const {
-    return InputError(fmt::format("{}:{}: the line is longer than {} bytes (a binary file, or no line breaks?): expected "
-                                  "a CSV text log, one sample per line",
-                                  path_, lineno_, max_));
+    return InputError(
+        fmt::format("{}:{}: the line is longer than {} bytes (a binary file, or no line breaks?): expected "
+                    "a CSV text log, one sample per line",
+                    path_, lineno_, max_));
   }
   // Appends the next block of the stream to the unread part; false at its end (or for a text in memory).
   bool fill() {
@@ -428,9 +442,10 @@ class LineReader {
     if (in_->bad()) throw InputError(fmt::format("{}: read error", path_));
     read_ += n;
     if (read_ > max_bytes_)
-      throw InputError(fmt::format("{}: the file is larger than {} MiB: expected a CSV text log, one sample per line, of at "
-                                   "most that size",
-                                   path_, max_bytes_ >> 20));
+      throw InputError(
+          fmt::format("{}: the file is larger than {} MiB: expected a CSV text log, one sample per line, of at "
+                      "most that size",
+                      path_, max_bytes_ >> 20));
     return n > 0;
   }
 
@@ -453,8 +468,9 @@ Vec3 row_vec(const std::vector<std::string_view>& cells, const std::array<int, 3
     if (raw) (*raw)[j] = x;
     v[j] = scale * x;
     if (limit > 0 && std::abs(v[j]) > limit)
-      throw InputError(fmt::format("{}:{}:{}: {} = {} {} (SI joint side) is outside the physical range |{}| <= {} {}: {}",
-                                   log.path, lineno, idx[j] + 1, log.header[idx[j]], v[j], unit, what, limit, unit, hint));
+      throw InputError(
+          fmt::format("{}:{}:{}: {} = {} {} (SI joint side) is outside the physical range |{}| <= {} {}: {}", log.path,
+                      lineno, idx[j] + 1, log.header[idx[j]], v[j], unit, what, limit, unit, hint));
   }
   return v;
 }
@@ -472,7 +488,8 @@ std::vector<std::string> candidate_units(char kind, const LogUnits& u) {
     const std::size_t slash = n.find('/');
     return (n.compare(0, slash, u.q) == 0 ? 0 : 2) + (n.compare(slash + 1, std::string::npos, u.t) == 0 ? 0 : 1);
   };
-  std::stable_sort(alts.begin(), alts.end(), [&](const std::string& a, const std::string& b) { return rank(a) < rank(b); });
+  std::stable_sort(alts.begin(), alts.end(),
+                   [&](const std::string& a, const std::string& b) { return rank(a) < rank(b); });
   return alts;
 }
 
@@ -495,7 +512,9 @@ std::string range_hint(double value_si, double limit, const LogUnits& u, char ki
   std::vector<double> scales;
   for (const auto& a : candidate_units(kind, u)) {
     std::string n;
-    const double s = kind == 'q' ? angle_scale(a, rg, &n) : kind == 't' ? torque_scale(a, rg, &n) : speed_scale(a, rg, &n);
+    const double s = kind == 'q'   ? angle_scale(a, rg, &n)
+                     : kind == 't' ? torque_scale(a, rg, &n)
+                                   : speed_scale(a, rg, &n);
     const double v = std::abs(value_si / cur * s);
     if (n == cur_name || v > limit || v < min_plausible(kind)) continue;
     fit.emplace_back(n, v);
@@ -526,8 +545,9 @@ std::string range_hint(double value_si, double limit, const LogUnits& u, char ki
     for (std::size_t i = 0; i < fit.size(); ++i)
       reads += fmt::format("{}{:.4g} rad as {}", i == 0 ? "" : i + 1 == fit.size() ? " or " : ", ",
                            first_raw * scales[i], fit[i].first);
-    tell = fmt::format("the first sample's {} = {:.6g} is {}: compare it with the robot's joint angle when the log began",
-                       cell, first_raw, reads);
+    tell =
+        fmt::format("the first sample's {} = {:.6g} is {}: compare it with the robot's joint angle when the log began",
+                    cell, first_raw, reads);
   } else if (kind == 'd') {
     tell = "the right one makes dq the derivative of q (fit reports that factor, expected 1)";
   } else {
@@ -564,7 +584,8 @@ std::string decimal_comma_hint(std::string_view line, char sep, std::size_t cell
   for (std::size_t i = 1; i + 1 < line.size(); ++i)
     if (line[i] == ',' && std::isdigit(static_cast<unsigned char>(line[i - 1])) &&
         std::isdigit(static_cast<unsigned char>(line[i + 1])) && line.find('.') == std::string_view::npos)
-      return " (a decimal comma? with ',' as the separator numbers need a decimal point, 0.25 not 0,25; or separate the "
+      return " (a decimal comma? with ',' as the separator numbers need a decimal point, 0.25 not 0,25; or separate "
+             "the "
              "cells with ';' or tabs, then decimal commas are read)";
   return "";
 }
@@ -582,19 +603,22 @@ void check_period(const LogData& log, const LogReadOptions& opt, bool t_stated) 
     const double p = raw * time_scale(u, &n);
     if (p >= lo && p <= hi) fit.emplace_back(n, p);
   }
-  const std::string where = fmt::format("{}:{}:{}: t has no unit, and read as seconds its median sample period is {:.6g} s, "
-                                        "outside the [{:.3g} ms, {:.3g} ms] of a servo log",
-                                        log.path, log.header_line, log.columns.t + 1, log.period, lo * 1e3, hi * 1e3);
+  const std::string where = fmt::format(
+      "{}:{}:{}: t has no unit, and read as seconds its median sample period is {:.6g} s, "
+      "outside the [{:.3g} ms, {:.3g} ms] of a servo log",
+      log.path, log.header_line, log.columns.t + 1, log.period, lo * 1e3, hi * 1e3);
   const std::string cell = log.header[static_cast<std::size_t>(log.columns.t)];
   // A unitless dq is q's unit per t's unit, so stating t changes how dq is read.
-  const std::string dq_note = log.qdot && log.units.dq_default
-                                  ? "; dq1..dq3 without a unit are then read per that unit: add dq=rad/s to the line if "
-                                    "they are per second"
-                                  : "";
+  const std::string dq_note =
+      log.qdot && log.units.dq_default
+          ? "; dq1..dq3 without a unit are then read per that unit: add dq=rad/s to the line if "
+            "they are per second"
+          : "";
   if (fit.empty())
-    throw InputError(fmt::format("{}: state its unit (s, ms, us or ns) with the line '# units: t=UNIT' before the header, "
-                                 "or the header cell {} [UNIT]; no unit gives a period in that range",
-                                 where, cell));
+    throw InputError(
+        fmt::format("{}: state its unit (s, ms, us or ns) with the line '# units: t=UNIT' before the header, "
+                    "or the header cell {} [UNIT]; no unit gives a period in that range",
+                    where, cell));
   if (fit.size() == 1)
     throw InputError(fmt::format("{}: read in {} it is {:.6g} ms ({:.6g} Hz), so t looks like {}: add the line "
                                  "'# units: t={}' before the header, or write the header cell {} [{}]{}",
@@ -607,9 +631,10 @@ void check_period(const LogData& log, const LogReadOptions& opt, bool t_stated) 
                         log.duration() * fit[i].second / log.period);
     lines += fmt::format("{}'# units: t={}'", sep, fit[i].first);
   }
-  throw InputError(fmt::format("{}: the period is {}: tell them apart by the controller's sample rate or the "
-                               "experiment's duration, and add the line {} before the header (or the header cell {} [UNIT]){}",
-                               where, alts, lines, cell, dq_note));
+  throw InputError(
+      fmt::format("{}: the period is {}: tell them apart by the controller's sample rate or the "
+                  "experiment's duration, and add the line {} before the header (or the header cell {} [UNIT]){}",
+                  where, alts, lines, cell, dq_note));
 }
 
 // The sample and joint of a series' largest |value| (s[k][j] for k < n).
@@ -633,15 +658,17 @@ void check_range(const LogData& log, const Series& s, const std::array<int, 3>& 
   const double v = s[k][j];
   if (std::abs(v) <= limit) return;
   throw InputError(fmt::format("{}:{}:{}: {} = {} {} (SI joint side) is outside the physical range |{}| <= {} {}: {}",
-                               log.path, log.line[k], cols[j] + 1, log.header[static_cast<std::size_t>(cols[j])], v, unit,
-                               what, limit, unit, range_hint(std::abs(v), limit, log.units, kind, rg, first_raw)));
+                               log.path, log.line[k], cols[j] + 1, log.header[static_cast<std::size_t>(cols[j])], v,
+                               unit, what, limit, unit,
+                               range_hint(std::abs(v), limit, log.units, kind, rg, first_raw)));
 }
 
 // Every range check, in the order in which units depend on each other: q (qd and a unitless dq follow it), tau, dq.
 void check_ranges(const LogData& log, const LogReadOptions& opt) {
   const double rg = opt.gear_ratio;
   check_range(log, log.q, log.columns.q, opt.max_abs_q, 'q', "q", "rad", rg, log.q[0][0] / log.units.q_scale);
-  if (log.q_desired) check_range(log, *log.q_desired, log.columns.qd, opt.max_abs_q, 'q', "qd", "rad", rg, std::nan(""));
+  if (log.q_desired)
+    check_range(log, *log.q_desired, log.columns.qd, opt.max_abs_q, 'q', "qd", "rad", rg, std::nan(""));
   if (log.tau) check_range(log, *log.tau, log.columns.tau, opt.max_abs_tau, 't', "tau", "N m", rg, std::nan(""));
   if (log.qdot) check_range(log, *log.qdot, log.columns.dq, opt.max_abs_qdot, 'd', "dq", "rad/s", rg, std::nan(""));
 }
@@ -652,10 +679,11 @@ void check_degree_label(LogData& log, double max_raw_q) {
   if (log.units.q != "deg" && log.units.q != "motor_deg") return;
   if (!(max_raw_q > 0) || max_raw_q > M_PI) return;
   const std::string suspect = log.units.q == "deg" ? "rad" : "motor_rad";
-  log.warnings.push_back(fmt::format(
-      "{}: q1..q3 are labelled {} but every value is within +-pi (largest |q| = {:.4g}): they look like {} (read as {}, "
-      "the largest joint angle is {:.3g} rad, a motion too small for a fit)",
-      log.path, log.units.q, max_raw_q, suspect, log.units.q, max_raw_q * log.units.q_scale));
+  log.warnings.push_back(
+      fmt::format("{}: q1..q3 are labelled {} but every value is within +-pi (largest |q| = {:.4g}): they look like {} "
+                  "(read as {}, "
+                  "the largest joint angle is {:.3g} rad, a motion too small for a fit)",
+                  log.path, log.units.q, max_raw_q, suspect, log.units.q, max_raw_q * log.units.q_scale));
 }
 
 // The units of the log from what the header and the units line state (SI joint side where nothing is stated). A
@@ -683,12 +711,25 @@ void reserve_rows(const LineReader& lines, LogData& log, std::vector<Vec3>& tau,
   if (have_qd) qd.reserve(n);
 }
 
+// A log far from a uniform period: the filters assume one (the jitter measured by measure_sampling).
+void check_jitter(const LogData& log, const std::string& path, int t_column, double max_jitter) {
+  if (!(log.jitter > max_jitter)) return;
+  const std::size_t k =
+      static_cast<std::size_t>(std::find(log.line.begin(), log.line.end(), log.jitter_line) - log.line.begin());
+  throw InputError(
+      fmt::format("{}:{}:{}: sample period {:.6g} s against the median {:.6g} s ({:.0f}% jitter, more than the "
+                  "{:.0f}% the Savitzky-Golay filters tolerate): resample the log uniformly (--resample)",
+                  path, log.jitter_line, t_column, log.t[k] - log.t[k - 1], log.period, 100.0 * log.jitter,
+                  100.0 * max_jitter));
+}
+
 LogData parse_lines(LineReader& lines, const std::string& path, const LogReadOptions& options) {
   // The physical ranges are checked over the whole log once it is read (check_ranges): the hint then sees the
   // largest value of each quantity, and the quantities in the order their units depend on each other.
   LogReadOptions opt = options;
   opt.max_abs_q = opt.max_abs_tau = opt.max_abs_qdot = 0;
-  if (!(opt.gear_ratio > 0)) throw std::invalid_argument(fmt::format("log options: gear_ratio = {}: expected > 0", opt.gear_ratio));
+  if (!(opt.gear_ratio > 0))
+    throw std::invalid_argument(fmt::format("log options: gear_ratio = {}: expected > 0", opt.gear_ratio));
   const double rg = opt.gear_ratio;
   LogData log;
   log.path = path;
@@ -710,8 +751,9 @@ LogData parse_lines(LineReader& lines, const std::string& path, const LogReadOpt
       UnitClaims u;
       if (parse_units_line(line, path, lineno, rg, u)) {
         if (units_line != 0)
-          throw InputError(fmt::format("{}:{}:1: a second units line (the first is line {}): state all units in one line",
-                                       path, lineno, units_line));
+          throw InputError(
+              fmt::format("{}:{}:1: a second units line (the first is line {}): state all units in one line", path,
+                          lineno, units_line));
         if (!log.t.empty())
           throw InputError(fmt::format("{}:{}:1: the units line must come before the first data row (line {})", path,
                                        lineno, log.line.front()));
@@ -749,20 +791,22 @@ LogData parse_lines(LineReader& lines, const std::string& path, const LogReadOpt
                                    decimal_comma_hint(line, log.separator, cells.size(), ncols)));
     const double t = log.units.t_scale * cell_number(cells[m.t], log.separator, path, lineno, m.t, log.header[m.t]);
     if (!log.t.empty() && !(t > log.t.back()))
-      throw InputError(fmt::format("{}:{}:{}: t = {:.9g} s is not after the previous sample's t = {:.9g} s (line {}): time must "
-                                   "increase strictly",
-                                   path, lineno, m.t + 1, t, log.t.back(), log.line.back()));
-    auto vec = [&](const std::array<int, 3>& idx, double scale, double limit, const char* what, const char* unit, char kind,
-                   Vec3* raw) {
+      throw InputError(
+          fmt::format("{}:{}:{}: t = {:.9g} s is not after the previous sample's t = {:.9g} s (line {}): time must "
+                      "increase strictly",
+                      path, lineno, m.t + 1, t, log.t.back(), log.line.back()));
+    auto vec = [&](const std::array<int, 3>& idx, double scale, double limit, const char* what, const char* unit,
+                   char kind, Vec3* raw) {
       try {
         return row_vec(cells, idx, scale, limit, what, unit, "", log.separator, log, lineno, raw);
       } catch (const InputError&) {
         // Again, with the hint (built only on the error path).
         Vec3 v;
-        for (int j = 0; j < 3; ++j) v[j] = scale * cell_number(cells[idx[j]], log.separator, path, lineno, idx[j], log.header[idx[j]]);
+        for (int j = 0; j < 3; ++j)
+          v[j] = scale * cell_number(cells[idx[j]], log.separator, path, lineno, idx[j], log.header[idx[j]]);
         const double worst = v.cwiseAbs().maxCoeff();
-        return row_vec(cells, idx, scale, limit, what, unit, range_hint(worst, limit, log.units, kind, rg), log.separator,
-                       log, lineno, raw);
+        return row_vec(cells, idx, scale, limit, what, unit, range_hint(worst, limit, log.units, kind, rg),
+                       log.separator, log, lineno, raw);
       }
     };
     Vec3 raw;
@@ -776,11 +820,12 @@ LogData parse_lines(LineReader& lines, const std::string& path, const LogReadOpt
     log.line.push_back(lineno);
     last_data_line = lineno;
   }
-  if (log.header_line == 0) throw InputError(fmt::format("{}: no header row: expected a CSV header with t, q1, q2, q3", path));
+  if (log.header_line == 0)
+    throw InputError(fmt::format("{}: no header row: expected a CSV header with t, q1, q2, q3", path));
   if (log.t.size() < std::max<std::size_t>(opt.min_samples, 2))
-    throw InputError(fmt::format("{}:{}:1: the log has {} samples, fewer than the {} the filter window needs (--window)",
-                                 path, log.t.empty() ? log.header_line : last_data_line, log.t.size(),
-                                 std::max<std::size_t>(opt.min_samples, 2)));
+    throw InputError(fmt::format(
+        "{}:{}:1: the log has {} samples, fewer than the {} the filter window needs (--window)", path,
+        log.t.empty() ? log.header_line : last_data_line, log.t.size(), std::max<std::size_t>(opt.min_samples, 2)));
   if (have_tau) log.tau = std::move(tau);
   if (have_dq) log.qdot = std::move(dq);
   if (have_qd) log.q_desired = std::move(qd);
@@ -790,14 +835,7 @@ LogData parse_lines(LineReader& lines, const std::string& path, const LogReadOpt
   measure_sampling(log);
   check_period(log, options, !claims.t.unit.empty());
   check_ranges(log, options);
-  if (log.jitter > opt.max_jitter) {
-    const std::size_t k = static_cast<std::size_t>(
-        std::find(log.line.begin(), log.line.end(), log.jitter_line) - log.line.begin());
-    throw InputError(fmt::format("{}:{}:{}: sample period {:.6g} s against the median {:.6g} s ({:.0f}% jitter, more than the "
-                                 "{:.0f}% the Savitzky-Golay filters tolerate): resample the log uniformly (--resample)",
-                                 path, log.jitter_line, m.t + 1, log.t[k] - log.t[k - 1], log.period,
-                                 100.0 * log.jitter, 100.0 * opt.max_jitter));
-  }
+  check_jitter(log, path, m.t + 1, opt.max_jitter);
   return log;
 }
 
@@ -817,9 +855,10 @@ LogData read_log(const std::string& path, const LogReadOptions& options) {
   // A regular file's size is known before reading (it sizes the sample vectors); a device or pipe is counted as read.
   const std::uintmax_t size = std::filesystem::is_regular_file(path, ec) ? std::filesystem::file_size(path, ec) : 0;
   if (!ec && size > options.max_file_size)
-    throw InputError(fmt::format("{}: the file is larger than {} MiB: expected a CSV text log, one sample per line, of at "
-                                 "most that size",
-                                 path, options.max_file_size >> 20));
+    throw InputError(
+        fmt::format("{}: the file is larger than {} MiB: expected a CSV text log, one sample per line, of at "
+                    "most that size",
+                    path, options.max_file_size >> 20));
   LineReader lines(in, path, options.max_line_length, options.max_file_size, ec ? 0 : static_cast<std::size_t>(size));
   return parse_lines(lines, path, options);
 }

@@ -44,8 +44,8 @@ struct BoundsScan {
 
 // Evaluates (3), ||C||, ||C|| / ||qdot||, ||qdot|| (and with the identified reference the eigenvalues of M and
 // ||G||) per sample with the reference model, in one pass over the log; fills S.series (every stride-th sample).
-BoundsScan scan_bounds(const LogData& log, const SignalFilter& sf, const DeltaModel& model, bool hf, const FitOptions& opt,
-                       FitSummary& S) {
+BoundsScan scan_bounds(const LogData& log, const SignalFilter& sf, const DeltaModel& model, bool hf,
+                       const FitOptions& opt, FitSummary& S) {
   const std::size_t N = log.size();
   const double g = model.gravity();
   const LumpedParams& ref = S.reference_model;
@@ -157,14 +157,15 @@ void note_bounds(bool hf, double h, const FitOptions& opt, FitSummary& S) {
       "trajectory's tube.");
   if (S.hf_inertia_relative_se)
     S.notes.push_back(
-        hf ? fmt::format("The high-frequency term of d(t) uses the identified inertia (largest relative standard error of "
-                         "I_b, m_nt: {:.2g}%, limit {:.2g}%).",
-                         100 * *S.hf_inertia_relative_se, 100 * opt.hf_max_relative_se)
-           : std::isfinite(*S.hf_inertia_relative_se)
-                 ? fmt::format("The high-frequency term of d(t) is not applied: the identified inertia is not known well "
-                               "enough (largest relative standard error of I_b, m_nt: {:.2g}%, limit {:.2g}%).",
-                               100 * *S.hf_inertia_relative_se, 100 * opt.hf_max_relative_se)
-                 : std::string("The high-frequency term of d(t) is not applied: I_b or m_nt was not identified."));
+        hf ? fmt::format(
+                 "The high-frequency term of d(t) uses the identified inertia (largest relative standard error of "
+                 "I_b, m_nt: {:.2g}%, limit {:.2g}%).",
+                 100 * *S.hf_inertia_relative_se, 100 * opt.hf_max_relative_se)
+        : std::isfinite(*S.hf_inertia_relative_se)
+            ? fmt::format("The high-frequency term of d(t) is not applied: the identified inertia is not known well "
+                          "enough (largest relative standard error of I_b, m_nt: {:.2g}%, limit {:.2g}%).",
+                          100 * *S.hf_inertia_relative_se, 100 * opt.hf_max_relative_se)
+            : std::string("The high-frequency term of d(t) is not applied: I_b or m_nt was not identified."));
   if (S.has_torque)
     S.notes.push_back(
         hf ? fmt::format("d(t) is computed from filtered signals (cut-off about {:.0f} Hz); the torque content above "
@@ -190,12 +191,13 @@ void compute_bounds(const LogData& log, const SignalFilter& sf, const DeltaModel
   const bool hf = decide_hf_correction(opt, S);
   S.hf_correction_applied = hf;
   BoundsScan b = scan_bounds(log, sf, model, hf, opt, S);
-  const std::string model_name =
-      opt.reference == ReferenceModel::nominal ? std::string("the problem's nominal model") : std::string("the identified model");
+  const std::string model_name = opt.reference == ReferenceModel::nominal ? std::string("the problem's nominal model")
+                                                                          : std::string("the identified model");
   const std::string along =
       fmt::format("{} samples of {}, {}", log.size(), std::filesystem::path(log.path).filename().string(), model_name);
   S.mu = {b.mu, fmt::format("max ||C(q, qdot)|| along the log (at t = {:.4f} s; {})", log.t[b.k_mu], along)};
-  S.K_c = {b.kc, fmt::format("max ||C(q, qdot)|| / ||qdot|| along the log (at t = {:.4f} s; {})", log.t[b.k_kc], along)};
+  S.K_c = {b.kc,
+           fmt::format("max ||C(q, qdot)|| / ||qdot|| along the log (at t = {:.4f} s; {})", log.t[b.k_kc], along)};
   S.V_m = {b.vm, fmt::format("max ||qdot|| along the log (at t = {:.4f} s), Savitzky-Golay window {}, order {}",
                              log.t[b.k_vm], opt.filter.window, opt.filter.order)};
   if (opt.reference == ReferenceModel::identified) {

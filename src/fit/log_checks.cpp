@@ -56,7 +56,8 @@ void refuse_permuted(const LogData& log, const LogConsistency& c, const LogCheck
       swaps += fmt::format("{}{} -> tau{}", swaps.empty() ? "" : ", ", column_name(log, c.best_order[i]), i + 1);
       joints += fmt::format("{}{}", joints.empty() ? "" : " and ", i + 1);
     }
-  const int first = std::min({c.best_order[0] != 0 ? 0 : 3, c.best_order[1] != 1 ? 1 : 3, c.best_order[2] != 2 ? 2 : 3});
+  const int first =
+      std::min({c.best_order[0] != 0 ? 0 : 3, c.best_order[1] != 1 ? 1 : 3, c.best_order[2] != 2 ? 2 : 3});
   throw InputError(fmt::format(
       "{}:{}:{}: the torques of joints {} match the nominal model far better with the tau columns reordered ({}: "
       "relative residual {:.3g} against {:.3g} as logged, below the {:.3g} share that counts as clearly better): the q "
@@ -68,8 +69,9 @@ void refuse_permuted(const LogData& log, const LogConsistency& c, const LogCheck
 
 }  // namespace
 
-LogConsistency measure_log_consistency(const DeltaModel& model, const std::vector<Vec3>& q, const std::vector<Vec3>& qdot,
-                                       const std::vector<Vec3>& qddot, const std::vector<Vec3>& tau) {
+LogConsistency measure_log_consistency(const DeltaModel& model, const std::vector<Vec3>& q,
+                                       const std::vector<Vec3>& qdot, const std::vector<Vec3>& qddot,
+                                       const std::vector<Vec3>& tau) {
   const std::vector<Vec3> pred = predicted_torque(model, q, qdot, qddot);
   LogConsistency c;
   for (int i = 0; i < 3; ++i) {

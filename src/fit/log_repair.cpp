@@ -49,7 +49,8 @@ std::vector<Vec3> interpolate(const std::vector<double>& t, const std::vector<Ve
     if (how == 'h') out[k] = y[i];
     else if (how == 'l') out[k] = y[i] + (y[i + 1] - y[i]) * ((grid[k] - t[i]) / (t[i + 1] - t[i]));
     else
-      for (int j = 0; j < 3; ++j) out[k][j] = hermite(grid[k], t[i], t[i + 1], y[i][j], y[i + 1][j], m[i][j], m[i + 1][j]);
+      for (int j = 0; j < 3; ++j)
+        out[k][j] = hermite(grid[k], t[i], t[i + 1], y[i][j], y[i + 1][j], m[i][j], m[i + 1][j]);
   }
   return out;
 }
@@ -89,8 +90,8 @@ double predict(const std::vector<double>& x, std::size_t k, bool torque, double*
 }
 
 // The glitches of one channel (x in SI), largest first, each replaced by its prediction before the next search.
-void channel_glitches(std::vector<double> x, bool torque, double floor, const GlitchOptions& o, std::vector<LogGlitch>& out,
-                      std::size_t max_total) {
+void channel_glitches(std::vector<double> x, bool torque, double floor, const GlitchOptions& o,
+                      std::vector<LogGlitch>& out, std::size_t max_total) {
   const std::size_t N = x.size();
   std::vector<double> r(N), a(N), e(N);
   for (std::size_t k = 0; k < N; ++k) e[k] = predict(x, k, torque, &r[k]), a[k] = std::abs(r[k]);
@@ -154,11 +155,12 @@ LogData resample_log(const LogData& log, InputHold torque_hold) {
   out.period = T;
   out.jitter = 0;
   out.jitter_line = 0;
-  out.warnings.push_back(fmt::format(
-      "{}: resampled onto a uniform {:.6g} ms grid: {} samples from {} (largest gap {:.6g} ms, ending at line {}; jitter "
-      "was {:.3g}%); positions cubic, torques {}",
-      log.path, T * 1e3, M, N, largest_gap * 1e3, gap_line, 100 * log.jitter,
-      torque_hold == InputHold::zoh ? "held (zoh)" : "linear"));
+  out.warnings.push_back(
+      fmt::format("{}: resampled onto a uniform {:.6g} ms grid: {} samples from {} (largest gap {:.6g} ms, ending at "
+                  "line {}; jitter "
+                  "was {:.3g}%); positions cubic, torques {}",
+                  log.path, T * 1e3, M, N, largest_gap * 1e3, gap_line, 100 * log.jitter,
+                  torque_hold == InputHold::zoh ? "held (zoh)" : "linear"));
   return out;
 }
 
@@ -197,15 +199,17 @@ std::vector<LogGlitch> find_glitches(const LogData& log, const GlitchOptions& o)
 
 std::string describe_glitch(const LogData& log, const LogGlitch& g) {
   const char* unit = g.torque ? "N m" : "rad";
-  return fmt::format("{}:{}:{}: {} = {:.6g} {} (SI joint side) is a glitch: {:.3g} {} off the {:.6g} {} its neighbours "
-                     "give (threshold {:.3g} {})",
-                     log.path, g.line, g.column, g.name, g.value, unit, std::abs(g.value - g.expected), unit, g.expected,
-                     unit, g.threshold, unit);
+  return fmt::format(
+      "{}:{}:{}: {} = {:.6g} {} (SI joint side) is a glitch: {:.3g} {} off the {:.6g} {} its neighbours "
+      "give (threshold {:.3g} {})",
+      log.path, g.line, g.column, g.name, g.value, unit, std::abs(g.value - g.expected), unit, g.expected, unit,
+      g.threshold, unit);
 }
 
 void exclude_glitches(LogData& log, const std::vector<LogGlitch>& glitches) {
   for (const auto& g : glitches) {
-    const int j = static_cast<int>(std::find(log.columns.q.begin(), log.columns.q.end(), g.column - 1) - log.columns.q.begin());
+    const int j =
+        static_cast<int>(std::find(log.columns.q.begin(), log.columns.q.end(), g.column - 1) - log.columns.q.begin());
     if (g.torque) {
       const int jt = static_cast<int>(std::find(log.columns.tau.begin(), log.columns.tau.end(), g.column - 1) -
                                       log.columns.tau.begin());

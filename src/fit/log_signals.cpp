@@ -8,14 +8,14 @@
 namespace deltatune::fit_detail {
 
 // M, C, G of docs/design.md §4 from the geometry and lumped parameters.
-void lumped_dynamics(const LumpedParams& p, double g, const SampleGeometry& s, const Vec3& q, Mat3& M, Mat3& C, Vec3& G) {
+void lumped_dynamics(const LumpedParams& p, double g, const SampleGeometry& s, const Vec3& q, Mat3& M, Mat3& C,
+                     Vec3& G) {
   M = p.m_nt * s.JtJ;
   M.diagonal().array() += p.I_b;
   C = p.m_nt * s.JtJdot;
   for (int i = 0; i < 3; ++i) G[i] = -p.k_b * std::cos(q[i]);
   G += p.m_nt * g * s.Jtez;
 }
-
 
 // Q-quantile by nearest rank of sorted values.
 double nearest_rank(const std::vector<double>& sorted, double Q) {

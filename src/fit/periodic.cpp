@@ -26,8 +26,9 @@ Eigen::VectorXd ls_residual(const Eigen::MatrixXd& X, const Eigen::VectorXd& y) 
 struct Candidate {
   double explained = 0, separability = 0;
 };
-Candidate evaluate_component(double f, const std::vector<RowRef>& rows, const std::vector<double>& t, const Eigen::MatrixXd& Xs,
-                             const Eigen::LDLT<Eigen::MatrixXd>& XtX, const Eigen::VectorXd& r) {
+Candidate evaluate_component(double f, const std::vector<RowRef>& rows, const std::vector<double>& t,
+                             const Eigen::MatrixXd& Xs, const Eigen::LDLT<Eigen::MatrixXd>& XtX,
+                             const Eigen::VectorXd& r) {
   const double w = 2.0 * M_PI * f;
   Eigen::MatrixXd B = Eigen::MatrixXd::Zero(6, Xs.cols());
   Eigen::Matrix<double, 6, 6> D = Eigen::Matrix<double, 6, 6>::Zero();
@@ -59,7 +60,8 @@ Candidate evaluate_component(double f, const std::vector<RowRef>& rows, const st
 
 // The six columns of one periodic component at f [Hz]: sin and cos of 2 pi f t on joint i's rows (columns 2 i and
 // 2 i + 1), zero on the other joints' rows.
-void periodic_columns(double f, const std::vector<RowRef>& rows, const std::vector<double>& t, Regressor& Y, Eigen::Index col) {
+void periodic_columns(double f, const std::vector<RowRef>& rows, const std::vector<double>& t, Regressor& Y,
+                      Eigen::Index col) {
   const double w = 2.0 * M_PI * f;
   for (std::size_t r = 0; r < rows.size(); ++r) {
     const Eigen::Index row = static_cast<Eigen::Index>(r);
@@ -120,7 +122,8 @@ PeriodicSearch detect_periodic(const Regressor& Y, const Eigen::VectorXd& y, con
     if (best == 0) break;
     const Eigen::LDLT<Eigen::MatrixXd> XtX(X.transpose() * X);
     auto score = [&](double f) { return evaluate_component(f, rows, t, X, XtX, r).explained; };
-    double lo = std::max(f_min, (static_cast<double>(best) - 1.0) * df), hi = std::min(f_max, (static_cast<double>(best) + 1.0) * df);
+    double lo = std::max(f_min, (static_cast<double>(best) - 1.0) * df),
+           hi = std::min(f_max, (static_cast<double>(best) + 1.0) * df);
     const double g = 0.5 * (std::sqrt(5.0) - 1.0);
     double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo), s1 = score(x1), s2 = score(x2);
     for (int it = 0; it < 40 && hi - lo > 1e-6 * df; ++it) {

@@ -12,11 +12,13 @@ bool SavGolSpec::IsValid(std::string* error, int max_deriv) const {
     if (error) *error = std::move(msg);
     return false;
   };
-  if (window < 3 || window % 2 == 0) return fail(fmt::format("window = {}: expected an odd number of samples >= 3", window));
+  if (window < 3 || window % 2 == 0)
+    return fail(fmt::format("window = {}: expected an odd number of samples >= 3", window));
   // Order 8 keeps the normal equations well conditioned with the scaled abscissa used below.
   if (order < 1 || order > 8) return fail(fmt::format("order = {}: expected a polynomial order in 1..8", order));
   if (order < max_deriv)
-    return fail(fmt::format("order = {}: the {}-th derivative needs a polynomial order >= {}", order, max_deriv, max_deriv));
+    return fail(
+        fmt::format("order = {}: the {}-th derivative needs a polynomial order >= {}", order, max_deriv, max_deriv));
   if (window < order + 2)
     return fail(fmt::format("window = {}: expected >= order + 2 = {} samples so that the fit is over-determined",
                             window, order + 2));
@@ -27,7 +29,8 @@ std::vector<double> savgol_weights(const SavGolSpec& spec, int deriv, int x0) {
   std::string err;
   if (!spec.IsValid(&err, deriv)) throw std::invalid_argument("Savitzky-Golay " + err);
   const int n = spec.window, m = n / 2, p = spec.order;
-  if (x0 < -m || x0 > m) throw std::invalid_argument(fmt::format("Savitzky-Golay: x0 = {} outside the window [-{}, {}]", x0, m, m));
+  if (x0 < -m || x0 > m)
+    throw std::invalid_argument(fmt::format("Savitzky-Golay: x0 = {} outside the window [-{}, {}]", x0, m, m));
   // Abscissa scaled to [-1, 1] (z = x / m) for conditioning; d^k/dx^k = m^-k d^k/dz^k.
   Eigen::MatrixXd V(n, p + 1);
   for (int i = 0; i < n; ++i) {
@@ -53,7 +56,8 @@ std::vector<double> savgol_filter(const std::vector<double>& y, const SavGolSpec
   const std::size_t N = y.size();
   if (N < static_cast<std::size_t>(n))
     throw std::invalid_argument(fmt::format("Savitzky-Golay: {} samples, fewer than the window of {}", N, n));
-  if (!(period_s > 0)) throw std::invalid_argument(fmt::format("Savitzky-Golay: period = {} s: expected > 0", period_s));
+  if (!(period_s > 0))
+    throw std::invalid_argument(fmt::format("Savitzky-Golay: period = {} s: expected > 0", period_s));
   const double scale = 1.0 / std::pow(period_s, deriv);
   std::vector<double> out(N);
   const std::vector<double> wc = savgol_weights(spec, deriv, 0);

@@ -25,7 +25,8 @@ BoundsFile load_bounds(const std::string& path) {
   if (!root["kind"].IsDefined() || !root["kind"].IsScalar() || root["kind"].Scalar() != "deltatune-bounds")
     fail(root["kind"].IsDefined() ? root["kind"] : root, "kind", "expected 'kind: deltatune-bounds'");
   const YAML::Node b = root["bounds"];
-  if (!b.IsDefined() || !b.IsMap() || b.size() == 0) fail(b.IsDefined() ? b : root, "bounds", "expected a non-empty mapping of bounds");
+  if (!b.IsDefined() || !b.IsMap() || b.size() == 0)
+    fail(b.IsDefined() ? b : root, "bounds", "expected a non-empty mapping of bounds");
   BoundsFile bf;
   bf.path = path;
   for (const auto& kv : b) {
@@ -50,7 +51,8 @@ BoundsFile load_bounds(const std::string& path) {
     }
     if (!std::isfinite(v.value)) fail(val, key + ".value", "expected a finite number");
     // kMaxBoundValue: far above any Delta robot's constants in SI, and low enough that the products of (15)-(17)
-    // (at most three factors) stay finite. beta_1 bounds the mass matrix's eigenvalues from below: M is positive definite.
+    // (at most three factors) stay finite. beta_1 bounds the mass matrix's eigenvalues from below: M is positive
+    // definite.
     const bool positive = name == "beta_1";
     if (!(v.value >= 0 && v.value <= kMaxBoundValue) || (positive && v.value == 0))
       fail(val, key + ".value", fmt::format("expected a bound {} {} and <= {:g} {} (SI, joint side), got {}",
@@ -61,7 +63,8 @@ BoundsFile load_bounds(const std::string& path) {
     if (src == "estimated") v.source = BoundSource::estimated;
     else if (src == "fitted") v.source = BoundSource::fitted;
     else if (src == "given") v.source = BoundSource::given;
-    else fail(e["source"], key + ".source", fmt::format("unknown source '{}': expected estimated, fitted or given", src));
+    else
+      fail(e["source"], key + ".source", fmt::format("unknown source '{}': expected estimated, fitted or given", src));
     if (e["note"].IsDefined()) v.note = e["note"].Scalar();
     bf.values[name] = v;
   }
@@ -83,7 +86,8 @@ FeedforwardModel load_feedforward_model(const std::string& path) {
   // A missing key of a const node is an invalid node, whose IsMap() throws: ask IsDefined() first.
   auto is_map = [](const YAML::Node& n) { return n.IsDefined() && n.IsMap(); };
   const YAML::Node prov = root["provenance"];
-  const YAML::Node params = is_map(prov) && is_map(prov["identification"]) ? prov["identification"]["parameters"] : YAML::Node(YAML::NodeType::Undefined);
+  const YAML::Node params = is_map(prov) && is_map(prov["identification"]) ? prov["identification"]["parameters"]
+                                                                           : YAML::Node(YAML::NodeType::Undefined);
   if (!is_map(params))
     fail(prov.IsDefined() ? prov : root, "provenance.identification.parameters",
          "no model parameters in this bounds file: feedforward needs a file written by `deltatune fit --out`");
@@ -95,17 +99,20 @@ FeedforwardModel load_feedforward_model(const std::string& path) {
       if (required) fail(params, pp + name, "missing required parameter");
       return std::nullopt;
     }
-    if (!e.IsMap() || !e["value"].IsDefined()) fail(e, pp + name, fmt::format("expected {{value, unit}} with unit '{}'", unit));
+    if (!e.IsMap() || !e["value"].IsDefined())
+      fail(e, pp + name, fmt::format("expected {{value, unit}} with unit '{}'", unit));
     if (e["unit"].IsDefined() && (!e["unit"].IsScalar() || e["unit"].Scalar() != unit))
       fail(e["unit"], pp + name + ".unit",
-           fmt::format("expected '{}' (SI, joint side), got '{}'", unit, e["unit"].IsScalar() ? e["unit"].Scalar() : "?"));
+           fmt::format("expected '{}' (SI, joint side), got '{}'", unit,
+                       e["unit"].IsScalar() ? e["unit"].Scalar() : "?"));
     double v = 0;
     try {
       v = e["value"].as<double>();
     } catch (const YAML::Exception&) {
       fail(e["value"], pp + name + ".value", "expected a number");
     }
-    if (!std::isfinite(v) || v < 0) fail(e["value"], pp + name + ".value", fmt::format("expected a finite value >= 0 {}, got {}", unit, v));
+    if (!std::isfinite(v) || v < 0)
+      fail(e["value"], pp + name + ".value", fmt::format("expected a finite value >= 0 {}, got {}", unit, v));
     return v;
   };
   FeedforwardModel m;
@@ -129,7 +136,8 @@ FeedforwardModel load_feedforward_model(const std::string& path) {
       fail(vc, "provenance.options.coulomb_velocity_rad_s", "expected a speed [rad/s]");
     }
     if (!(std::isfinite(m.coulomb_velocity) && m.coulomb_velocity > 0))
-      fail(vc, "provenance.options.coulomb_velocity_rad_s", fmt::format("expected a speed > 0 rad/s, got {}", m.coulomb_velocity));
+      fail(vc, "provenance.options.coulomb_velocity_rad_s",
+           fmt::format("expected a speed > 0 rad/s, got {}", m.coulomb_velocity));
   }
   return m;
 }

@@ -29,10 +29,18 @@ Json gains_json(const Gains& g) {
   return j;
 }
 Json metrics_json(const Metrics& m) {
-  return Json{{"rmse_x", m.rmse_x}, {"rmse_y", m.rmse_y}, {"rmse_z", m.rmse_z}, {"rmse", m.rmse},
-              {"max_error", m.max_error}, {"final_error", m.final_error}, {"rms_torque", m.rms_torque},
-              {"peak_torque", m.peak_torque}, {"chattering", m.chattering}, {"saturated_fraction", m.saturated_fraction},
-              {"max_qdot_norm", m.max_qdot_norm}, {"max_d_norm", m.max_d_norm}};
+  return Json{{"rmse_x", m.rmse_x},
+              {"rmse_y", m.rmse_y},
+              {"rmse_z", m.rmse_z},
+              {"rmse", m.rmse},
+              {"max_error", m.max_error},
+              {"final_error", m.final_error},
+              {"rms_torque", m.rms_torque},
+              {"peak_torque", m.peak_torque},
+              {"chattering", m.chattering},
+              {"saturated_fraction", m.saturated_fraction},
+              {"max_qdot_norm", m.max_qdot_norm},
+              {"max_d_norm", m.max_d_norm}};
 }
 
 // ---- certify, bounds, margins, export

@@ -53,12 +53,17 @@ std::pair<double, double> pair_of(const Reader& r, const YAML::Node& n, const st
 
 Distribution read_distribution(const Reader& r, const YAML::Node& n, const std::string& k, const McKey& key) {
   r.check_keys(n, k, {"uniform", "normal", "truncate", "choice", "weights"});
-  const int kinds = (n["uniform"].IsDefined() ? 1 : 0) + (n["normal"].IsDefined() ? 1 : 0) + (n["choice"].IsDefined() ? 1 : 0);
+  const int kinds =
+      (n["uniform"].IsDefined() ? 1 : 0) + (n["normal"].IsDefined() ? 1 : 0) + (n["choice"].IsDefined() ? 1 : 0);
   if (kinds != 1)
-    r.fail(n, k, "expected exactly one distribution: {uniform: [lo, hi]}, {normal: [mean, sd], truncate: [lo, hi]} or {choice: [...]}");
+    r.fail(n, k,
+           "expected exactly one distribution: {uniform: [lo, hi]}, {normal: [mean, sd], truncate: [lo, hi]} or "
+           "{choice: [...]}");
   Distribution d;
-  if (n["truncate"].IsDefined() && !n["normal"].IsDefined()) r.fail(n["truncate"], k + ".truncate", "applies to normal only");
-  if (n["weights"].IsDefined() && !n["choice"].IsDefined()) r.fail(n["weights"], k + ".weights", "applies to choice only");
+  if (n["truncate"].IsDefined() && !n["normal"].IsDefined())
+    r.fail(n["truncate"], k + ".truncate", "applies to normal only");
+  if (n["weights"].IsDefined() && !n["choice"].IsDefined())
+    r.fail(n["weights"], k + ".weights", "applies to choice only");
   if (key.integer && !n["choice"].IsDefined())
     r.fail(n, k, fmt::format("expected {{choice: [...]}} of {} (an integer key)", key.what));
   if (const YAML::Node u = n["uniform"]; u.IsDefined()) {
@@ -71,21 +76,25 @@ Distribution read_distribution(const Reader& r, const YAML::Node& n, const std::
     if (!(d.b > 0)) r.fail(m, k + ".normal", fmt::format("expected a standard deviation > 0, got {}", d.b));
     if (const YAML::Node t = n["truncate"]; t.IsDefined()) {
       const auto w = pair_of(r, t, k + ".truncate", "expected [lo, hi]");
-      if (!(w.first < w.second)) r.fail(t, k + ".truncate", fmt::format("expected lo < hi, got [{}, {}]", w.first, w.second));
+      if (!(w.first < w.second))
+        r.fail(t, k + ".truncate", fmt::format("expected lo < hi, got [{}, {}]", w.first, w.second));
       const double mass = normal_mass(d.a, d.b, w.first, w.second);
       if (!(mass >= kMinTruncatedMass))
-        r.fail(t, k + ".truncate", fmt::format("keeps {:.2g} of the normal's probability: expected at least {}", mass, kMinTruncatedMass));
+        r.fail(t, k + ".truncate",
+               fmt::format("keeps {:.2g} of the normal's probability: expected at least {}", mass, kMinTruncatedMass));
       d.truncate = w;
     }
   } else {
     const YAML::Node c = n["choice"];
     d.kind = DistributionKind::choice;
-    if (!c.IsSequence() || c.size() == 0 || c.size() > 1000) r.fail(c, k + ".choice", "expected a list of 1 to 1000 values");
+    if (!c.IsSequence() || c.size() == 0 || c.size() > 1000)
+      r.fail(c, k + ".choice", "expected a list of 1 to 1000 values");
     std::set<double> seen;
     for (std::size_t i = 0; i < c.size(); ++i) {
       const std::string ki = fmt::format("{}.choice[{}]", k, i);
       const double v = r.number(c[i], ki);
-      if (key.integer && v != std::floor(v)) r.fail(c[i], ki, fmt::format("expected a whole number, got {}", c[i].Scalar()));
+      if (key.integer && v != std::floor(v))
+        r.fail(c[i], ki, fmt::format("expected a whole number, got {}", c[i].Scalar()));
       if (!seen.insert(v).second) r.fail(c[i], ki, fmt::format("{} is listed twice", v));
       d.choices.push_back(v);
     }
@@ -112,8 +121,10 @@ Distribution read_distribution(const Reader& r, const YAML::Node& n, const std::
 
 MonteCarloSpec read_monte_carlo(const Reader& r, const YAML::Node& n) {
   const std::string p = "monte_carlo";
-  r.check_keys(n, p, {"count", "seed", "payload", "plate_mass_scale", "arm_mass_scale", "forearm_mass_scale", "motor_inertia_scale",
-                      "viscous", "coulomb", "torque_limit", "delay_steps", "encoder_counts", "initial_error", "disturbance"});
+  r.check_keys(
+      n, p,
+      {"count", "seed", "payload", "plate_mass_scale", "arm_mass_scale", "forearm_mass_scale", "motor_inertia_scale",
+       "viscous", "coulomb", "torque_limit", "delay_steps", "encoder_counts", "initial_error", "disturbance"});
   MonteCarloSpec mc;
   if (!n["count"].IsDefined()) r.fail(n, p + ".count", "missing required key");
   mc.count = r.int_in(n, "count", p, 0, 1, kMaxMonteCarloCount);
@@ -135,9 +146,11 @@ MonteCarloSpec read_monte_carlo(const Reader& r, const YAML::Node& n) {
     mc.disturbance_kind = k;
     for (const McKey& key : kDisturbanceKeys)
       if (const YAML::Node e = d[key.key]; e.IsDefined())
-        mc.entries.push_back({key.param, std::string("disturbance.") + key.key, read_distribution(r, e, dp + "." + key.key, key)});
+        mc.entries.push_back(
+            {key.param, std::string("disturbance.") + key.key, read_distribution(r, e, dp + "." + key.key, key)});
   }
-  std::stable_sort(mc.entries.begin(), mc.entries.end(), [](const McEntry& a, const McEntry& b) { return a.param < b.param; });
+  std::stable_sort(mc.entries.begin(), mc.entries.end(),
+                   [](const McEntry& a, const McEntry& b) { return a.param < b.param; });
   return mc;
 }
 

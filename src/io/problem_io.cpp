@@ -34,7 +34,8 @@ namespace fs = std::filesystem;
 // A path written in a file, relative to that file's folder unless absolute.
 std::string relative_to(const std::string& file, const std::string& written) {
   const fs::path wp(written);
-  return wp.is_absolute() ? wp.lexically_normal().string() : (fs::path(file).parent_path() / wp).lexically_normal().string();
+  return wp.is_absolute() ? wp.lexically_normal().string()
+                          : (fs::path(file).parent_path() / wp).lexically_normal().string();
 }
 
 // Upper limits of the robot's constants and the plant's mass keys (problems/README.md): far above any Delta robot
@@ -53,18 +54,25 @@ void check_at_most(const Reader& r, const YAML::Node& n, const char* key, const 
                    const char* unit) {
   if (v <= max) return;
   r.fail(n[key].IsDefined() ? n[key] : n, Reader::join(p, key),
-         fmt::format("{:g}{} is above the limit of {:g}{} (far above any Delta robot; keeps the model finite)", v, unit, max, unit));
+         fmt::format("{:g}{} is above the limit of {:g}{} (far above any Delta robot; keeps the model finite)", v, unit,
+                     max, unit));
 }
 
 void check_robot_limits(const Reader& r, const YAML::Node& n, const DeltaParams& d) {
   const std::string p = "robot";
-  for (const auto& [key, v] : {std::pair<const char*, double>{"base_radius", d.base_radius}, {"plate_radius", d.plate_radius},
-                               {"upper_arm_length", d.upper_arm_length}, {"forearm_length", d.forearm_length}})
+  for (const auto& [key, v] : {std::pair<const char*, double>{"base_radius", d.base_radius},
+                               {"plate_radius", d.plate_radius},
+                               {"upper_arm_length", d.upper_arm_length},
+                               {"forearm_length", d.forearm_length}})
     check_at_most(r, n, key, p, v, kMaxRobotLength, " m");
-  for (const auto& [key, v] : {std::pair<const char*, double>{"plate_mass", d.plate_mass}, {"upper_arm_mass", d.upper_arm_mass},
-                               {"forearm_mass", d.forearm_mass}, {"elbow_mass", d.elbow_mass}, {"payload", d.payload}})
+  for (const auto& [key, v] : {std::pair<const char*, double>{"plate_mass", d.plate_mass},
+                               {"upper_arm_mass", d.upper_arm_mass},
+                               {"forearm_mass", d.forearm_mass},
+                               {"elbow_mass", d.elbow_mass},
+                               {"payload", d.payload}})
     check_at_most(r, n, key, p, v, kMaxRobotMass, " kg");
-  if (d.upper_arm_inertia) check_at_most(r, n, "upper_arm_inertia", p, *d.upper_arm_inertia, kMaxRobotInertia, " kg m^2");
+  if (d.upper_arm_inertia)
+    check_at_most(r, n, "upper_arm_inertia", p, *d.upper_arm_inertia, kMaxRobotInertia, " kg m^2");
   check_at_most(r, n, "motor_inertia", p, d.motor_inertia, kMaxRobotInertia, " kg m^2");
   check_at_most(r, n, "gear_ratio", p, d.gear_ratio, kMaxGearRatio, "");
   check_at_most(r, n, "gravity", p, d.gravity, kMaxGravity, " m/s^2");
@@ -73,9 +81,10 @@ void check_robot_limits(const Reader& r, const YAML::Node& n, const DeltaParams&
 // The keys of `robot:` over `base` (a robot included with `from:`), or all required ones without a base.
 DeltaParams read_robot_keys(const Reader& r, const YAML::Node& n, const std::optional<DeltaParams>& base) {
   const std::string p = "robot";
-  r.check_keys(n, p, {"from", "base_radius", "plate_radius", "upper_arm_length", "forearm_length", "plate_mass",
-                      "upper_arm_mass", "forearm_mass", "elbow_mass", "forearm_split", "upper_arm_inertia", "motor_inertia",
-                      "gear_ratio", "payload", "gravity", "joint_names"});
+  r.check_keys(n, p,
+               {"from", "base_radius", "plate_radius", "upper_arm_length", "forearm_length", "plate_mass",
+                "upper_arm_mass", "forearm_mass", "elbow_mass", "forearm_split", "upper_arm_inertia", "motor_inertia",
+                "gear_ratio", "payload", "gravity", "joint_names"});
   // Without a base every geometric and mass key is required; with one, a key not written keeps the base's value.
   auto def = [&](double DeltaParams::*field) -> std::optional<double> {
     if (base) return (*base).*field;
@@ -130,7 +139,8 @@ RobotBlock read_robot(const Reader& r, const YAML::Node& n, std::vector<std::str
     const std::string written = r.str(n, "from", "robot", std::nullopt);
     const std::string target = relative_to(r.file(), written);
     std::error_code ec;
-    if (fs::is_directory(target, ec)) r.fail(from, "robot.from", fmt::format("{} is a folder: expected a problem file", target));
+    if (fs::is_directory(target, ec))
+      r.fail(from, "robot.from", fmt::format("{} is a folder: expected a problem file", target));
     if (const std::string kind = special_file_kind(target); !kind.empty())
       r.fail(from, "robot.from", fmt::format("{} is {}, not a regular file: expected a problem file", target, kind));
     if (!fs::is_regular_file(target, ec))
@@ -157,9 +167,10 @@ RobotBlock read_robot(const Reader& r, const YAML::Node& n, std::vector<std::str
 
 // Reads plant keys over `base` (scenarios override only what they name).
 PlantSpec read_plant(const Reader& r, const YAML::Node& n, const std::string& p, PlantSpec base) {
-  r.check_keys(n, p, {"payload", "plate_mass_scale", "arm_mass_scale", "forearm_mass_scale", "motor_inertia_scale", "viscous",
-                      "coulomb", "coulomb_velocity", "disturbance", "torque_limit", "encoder_counts", "delay_steps",
-                      "delay_kind", "initial_error"});
+  r.check_keys(n, p,
+               {"payload", "plate_mass_scale", "arm_mass_scale", "forearm_mass_scale", "motor_inertia_scale", "viscous",
+                "coulomb", "coulomb_velocity", "disturbance", "torque_limit", "encoder_counts", "delay_steps",
+                "delay_kind", "initial_error"});
   PlantSpec s = base;
   s.payload = r.non_negative(n, "payload", p, base.payload, "a mass [kg]");
   s.plate_mass_scale = r.positive(n, "plate_mass_scale", p, base.plate_mass_scale, "a factor");
@@ -201,8 +212,8 @@ PlantSpec read_plant(const Reader& r, const YAML::Node& n, const std::string& p,
     s.disturbance.frequency = r.positive(d, "frequency", dp, base.disturbance.frequency, "a frequency [Hz]");
     s.disturbance.phase = r.num(d, "phase", dp, base.disturbance.phase);
     s.disturbance.bandwidth = r.positive(d, "bandwidth", dp, base.disturbance.bandwidth, "a frequency [Hz]");
-    s.disturbance.seed = static_cast<std::uint64_t>(r.integer(d, "seed", dp, static_cast<std::int64_t>(base.disturbance.seed), 0,
-                                                              std::numeric_limits<std::int64_t>::max()));
+    s.disturbance.seed = static_cast<std::uint64_t>(r.integer(
+        d, "seed", dp, static_cast<std::int64_t>(base.disturbance.seed), 0, std::numeric_limits<std::int64_t>::max()));
   }
   try {
     validate_plant(s, p);
@@ -248,7 +259,9 @@ TrajectorySpec read_trajectory(const Reader& r, const YAML::Node& n) {
   const std::string p = "trajectory";
   r.require_map(n, p);
   if (n["file"].IsDefined()) return read_tabulated_trajectory(r, n);
-  r.check_keys(n, p, {"start", "segments", "v_max", "a_max", "profile", "hold_start", "hold_end", "max_condition", "blend_radius", "torque_check"});
+  r.check_keys(n, p,
+               {"start", "segments", "v_max", "a_max", "profile", "hold_start", "hold_end", "max_condition",
+                "blend_radius", "torque_check"});
   TrajectorySpec t;
   t.start = r.vec3(n, "start", p, std::nullopt, false);
   t.blend_radius = r.non_negative(n, "blend_radius", p, 0.0, "a length [m]");
@@ -257,7 +270,8 @@ TrajectorySpec read_trajectory(const Reader& r, const YAML::Node& n) {
   const std::string prof = r.str(n, "profile", p, std::string("parabolic"));
   if (prof == "parabolic") t.profile = TimeProfile::parabolic;
   else if (prof == "trapezoidal") t.profile = TimeProfile::trapezoidal;
-  else r.fail(n["profile"], p + ".profile", fmt::format("unknown profile '{}': expected parabolic or trapezoidal", prof));
+  else
+    r.fail(n["profile"], p + ".profile", fmt::format("unknown profile '{}': expected parabolic or trapezoidal", prof));
   t.hold_start = r.non_negative(n, "hold_start", p, 0.0, "a time [s]");
   t.hold_end = r.non_negative(n, "hold_end", p, 0.2, "a time [s]");
   t.max_condition = r.positive(n, "max_condition", p, 10.0, "a condition number");
@@ -324,11 +338,12 @@ void check_nominal_torque(const DeltaModel& model, const Trajectory& traj, doubl
   }
   if (worst_j < 0) return;
   // A file's samples have no v_max or a_max: the advice is to smooth or slow the samples at the line named.
-  const std::string advice = traj.tabulated()
-                                 ? "a jump or too fast a stretch in the file's samples near that line: smooth or slow them there"
-                                 : "lower a_max or v_max";
+  const std::string advice =
+      traj.tabulated() ? "a jump or too fast a stretch in the file's samples near that line: smooth or slow them there"
+                       : "lower a_max or v_max";
   throw std::invalid_argument(fmt::format(
-      "{}: the nominal model needs |tau| = {:.3g} N m at joint {} to follow it, above plant.torque_limit {:.3g} N m ({}, or set "
+      "{}: the nominal model needs |tau| = {:.3g} N m at joint {} to follow it, above plant.torque_limit {:.3g} N m "
+      "({}, or set "
       "trajectory.torque_check: false to study it)",
       traj.where(static_cast<double>(worst_k) * traj.period(), traj[worst_k].x), worst, worst_j + 1, limit, advice));
 }
@@ -338,8 +353,9 @@ void check_nominal_torque(const DeltaModel& model, const Trajectory& traj, doubl
 Problem load_problem(const std::string& path) {
   const YAML::Node root = load_yaml(path);
   const Reader r(path);
-  r.check_keys(root, "", {"name", "description", "robot", "control", "simulation", "plant", "trajectory", "scenarios", "region",
-                          "paper_results", "uncertainty", "spec", "monte_carlo"});
+  r.check_keys(root, "",
+               {"name", "description", "robot", "control", "simulation", "plant", "trajectory", "scenarios", "region",
+                "paper_results", "uncertainty", "spec", "monte_carlo"});
   Problem pb;
   pb.path = path;
   pb.name = r.str(root, "name", "", std::nullopt);
@@ -363,7 +379,8 @@ Problem load_problem(const std::string& path) {
   if (YAML::Node s = root["simulation"]; s.IsDefined()) {
     r.check_keys(s, "simulation", {"max_joint_speed", "max_tracking_error"});
     pb.sim.max_joint_speed = r.positive(s, "max_joint_speed", "simulation", pb.sim.max_joint_speed, "a speed [rad/s]");
-    pb.sim.max_tracking_error = r.positive(s, "max_tracking_error", "simulation", pb.sim.max_tracking_error, "an angle [rad]");
+    pb.sim.max_tracking_error =
+        r.positive(s, "max_tracking_error", "simulation", pb.sim.max_tracking_error, "an angle [rad]");
   }
   if (YAML::Node pl = root["plant"]; pl.IsDefined()) pb.plant = read_plant(r, pl, "plant", PlantSpec{});
 
@@ -377,7 +394,8 @@ Problem load_problem(const std::string& path) {
       r.check_keys(sc[i], sp, {"name", "plant"});
       Scenario s;
       s.name = r.str(sc[i], "name", sp, std::nullopt);
-      if (!seen.insert(s.name).second) r.fail(sc[i]["name"], sp + ".name", fmt::format("duplicate scenario name '{}'", s.name));
+      if (!seen.insert(s.name).second)
+        r.fail(sc[i]["name"], sp + ".name", fmt::format("duplicate scenario name '{}'", s.name));
       s.plant = sc[i]["plant"].IsDefined() ? read_plant(r, sc[i]["plant"], sp + ".plant", pb.plant) : pb.plant;
       pb.scenarios.push_back(s);
     }
@@ -392,7 +410,8 @@ Problem load_problem(const std::string& path) {
     for (const Scenario& s : pb.scenarios) names.insert(s.name);
     for (Scenario& s : pb.monte_carlo.scenarios(pb.plant)) {
       if (names.count(s.name))
-        r.fail(mc, "monte_carlo", fmt::format("the sampled scenario name '{}' is already a scenario's: rename that one", s.name));
+        r.fail(mc, "monte_carlo",
+               fmt::format("the sampled scenario name '{}' is already a scenario's: rename that one", s.name));
       pb.scenarios.push_back(std::move(s));
     }
   }
@@ -421,8 +440,9 @@ Problem load_problem(const std::string& path) {
     const Trajectory traj(model, pb.trajectory, pb.sim.period);
     if (pb.trajectory.torque_check) check_nominal_torque(model, traj, pb.plant.torque_limit);
     if (pb.spec.max_error && !(pb.spec.settle_time < traj.duration()))
-      r.fail(root["spec"]["settle_time"], "spec.settle_time",
-             fmt::format("{} s is not before the end of the trajectory ({:.4g} s)", pb.spec.settle_time, traj.duration()));
+      r.fail(
+          root["spec"]["settle_time"], "spec.settle_time",
+          fmt::format("{} s is not before the end of the trajectory ({:.4g} s)", pb.spec.settle_time, traj.duration()));
   } catch (const std::invalid_argument& e) {
     r.fail_msg(e.what());
   }
@@ -437,7 +457,9 @@ Feedforward io_detail::read_feedforward_keys(const Reader& r, const YAML::Node& 
     r.fail(root["feedforward"], "feedforward", e.what());
   }
   const std::string model = r.str(root, "feedforward_model", "", std::string("nominal"));
-  if (model.empty()) r.fail(root["feedforward_model"], "feedforward_model", "expected nominal or the path of a bounds file from `fit --out`");
+  if (model.empty())
+    r.fail(root["feedforward_model"], "feedforward_model",
+           "expected nominal or the path of a bounds file from `fit --out`");
   if (model != "nominal") {
     const std::string resolved = relative_to(path, model);
     std::error_code ec;
@@ -447,7 +469,8 @@ Feedforward io_detail::read_feedforward_keys(const Reader& r, const YAML::Node& 
     try {
       ff.model = load_feedforward_model(resolved);
     } catch (const InputError& e) {
-      r.fail(root["feedforward_model"], "feedforward_model", fmt::format("cannot use {} as the model: {}", resolved, e.what()));
+      r.fail(root["feedforward_model"], "feedforward_model",
+             fmt::format("cannot use {} as the model: {}", resolved, e.what()));
     }
     ff.source = resolved;
   }
@@ -484,13 +507,15 @@ GainsFile load_gains(const std::string& path, double gear_ratio) {
     const std::string msg = e.what();
     for (const char* k : {"position", "velocity", "torque"}) {
       const std::string key = std::string("units.") + k;
-      if (msg.rfind(key + ": ", 0) == 0) r.fail(u.IsDefined() && u[k].IsDefined() ? u[k] : u, key, msg.substr(key.size() + 2));
+      if (msg.rfind(key + ": ", 0) == 0)
+        r.fail(u.IsDefined() && u[k].IsDefined() ? u[k] : u, key, msg.substr(key.size() + 2));
     }
     r.fail(u, "units", msg);
   }
   const YAML::Node g = r.child(root, "gains", "", true);
-  r.check_keys(g, "gains", {"K_p0", "K_d0", "K_pmin", "K_pmax", "K_dmin", "K_dmax", "lambda", "alpha_1", "alpha_2", "delta_1",
-                            "delta_2", "H"});
+  r.check_keys(g, "gains",
+               {"K_p0", "K_d0", "K_pmin", "K_pmax", "K_dmin", "K_dmax", "lambda", "alpha_1", "alpha_2", "delta_1",
+                "delta_2", "H"});
   for (int i = 0; i < 12; ++i) gain_ref(gf.user, i) = r.num(g, kGainNames[i], "gains", std::nullopt);
   const std::string sw = r.str(root, "switching", "", std::string("sgn"));
   try {
@@ -507,8 +532,9 @@ GainsFile load_gains(const std::string& path, double gear_ratio) {
   }
   if (gf.controller && (*gf.controller == ControllerType::pd || *gf.controller == ControllerType::pdsmc) &&
       (gf.user.alpha_1 != 1.0 || gf.user.alpha_2 != 1.0))
-    r.fail(g, "gains.alpha_1", fmt::format("controller {} uses K_p0, K_d0 as fixed linear gains: alpha_1 and alpha_2 must be 1",
-                                            to_string(*gf.controller)));
+    r.fail(g, "gains.alpha_1",
+           fmt::format("controller {} uses K_p0, K_d0 as fixed linear gains: alpha_1 and alpha_2 must be 1",
+                       to_string(*gf.controller)));
   gf.si = to_si(gf.user, gf.units);
 
   gf.feedforward = io_detail::read_feedforward_keys(r, root, path);
@@ -519,9 +545,10 @@ GainsFile load_gains_for(const std::string& path, double gear_ratio, ControllerT
   GainsFile gf = load_gains(path, gear_ratio);
   const bool fixed = type == ControllerType::pd || type == ControllerType::pdsmc;
   if (fixed && (gf.user.alpha_1 != 1.0 || gf.user.alpha_2 != 1.0))
-    throw InputError(fmt::format("{}: gains.alpha_1/alpha_2: controller {} uses K_p0 and K_d0 as fixed linear gains, so the "
-                                 "file must have alpha_1 = alpha_2 = 1 (it has {} and {})",
-                                 path, to_string(type), gf.user.alpha_1, gf.user.alpha_2));
+    throw InputError(
+        fmt::format("{}: gains.alpha_1/alpha_2: controller {} uses K_p0 and K_d0 as fixed linear gains, so the "
+                    "file must have alpha_1 = alpha_2 = 1 (it has {} and {})",
+                    path, to_string(type), gf.user.alpha_1, gf.user.alpha_2));
   return gf;
 }
 
@@ -530,7 +557,8 @@ std::string gains_to_yaml(const Gains& g, std::optional<ControllerType> controll
   std::string s;
   if (controller) s += fmt::format("controller: {}\n", to_string(*controller));
   if (!note.empty()) s += fmt::format("note: {}\n", yaml_quoted(note));
-  s += "units:\n  position: joint_rad     # errors in joint-side rad\n  velocity: joint_rad_s   # velocity errors in joint-side "
+  s += "units:\n  position: joint_rad     # errors in joint-side rad\n  velocity: joint_rad_s   # velocity errors in "
+       "joint-side "
        "rad/s\n  torque: joint_Nm        # joint-side N m\n";
   s += "gains:\n";
   for (int i = 0; i < 12; ++i)
@@ -558,8 +586,9 @@ std::string gains_to_yaml(const Gains& g, std::optional<ControllerType> controll
 
 std::string trace_to_csv(const Trace& tr) {
   const bool ff = !tr.tau_ff.empty();  // feedforward runs add its part of tau as the last three columns
-  std::string s = std::string("t,xd,yd,zd,x,y,z,q1,q2,q3,qd1,qd2,qd3,dqd1,dqd2,dqd3,dq1,dq2,dq3,tau1,tau2,tau3,d1,d2,d3,s1,s2,s3") +
-                  (ff ? ",tauff1,tauff2,tauff3\n" : "\n");
+  std::string s =
+      std::string("t,xd,yd,zd,x,y,z,q1,q2,q3,qd1,qd2,qd3,dqd1,dqd2,dqd3,dq1,dq2,dq3,tau1,tau2,tau3,d1,d2,d3,s1,s2,s3") +
+      (ff ? ",tauff1,tauff2,tauff3\n" : "\n");
   s.reserve(tr.t.size() * 400);
   auto v3 = [&](const Vec3& v) { s += fmt::format(",{:.9g},{:.9g},{:.9g}", v[0], v[1], v[2]); };
   for (std::size_t k = 0; k < tr.t.size(); ++k) {

@@ -96,7 +96,8 @@ struct Column {
 };
 std::vector<Column> columns_of(bool joint) {
   std::vector<Column> c{{'t', -1, "t"}};
-  const std::array<std::string, 3> p = joint ? std::array<std::string, 3>{"q1", "q2", "q3"} : std::array<std::string, 3>{"x", "y", "z"};
+  const std::array<std::string, 3> p =
+      joint ? std::array<std::string, 3>{"q1", "q2", "q3"} : std::array<std::string, 3>{"x", "y", "z"};
   for (int i = 0; i < 3; ++i) c.push_back({'p', i, p[i]});
   for (int i = 0; i < 3; ++i) c.push_back({'v', i, joint ? "d" + p[i] : "v" + p[i]});
   for (int i = 0; i < 3; ++i) c.push_back({'a', i, joint ? "dd" + p[i] : "a" + p[i]});
@@ -119,12 +120,18 @@ bool parse_units_comment(std::string_view body, bool joint, const std::string& p
       throw InputError(fmt::format("{}:{}: units: '{}': expected NAME=UNIT", path, line, item));
     const std::string name = lower(trim(item.substr(0, eq)));
     const std::string unit = lower(trim(item.substr(eq + 1)));
-    const char kind = name == "t" ? 't' : (name == (joint ? "q" : "x")) ? 'p' : name == "v" ? 'v' : name == "a" ? 'a' : '?';
+    const char kind = name == "t"                     ? 't'
+                      : (name == (joint ? "q" : "x")) ? 'p'
+                      : name == "v"                   ? 'v'
+                      : name == "a"                   ? 'a'
+                                                      : '?';
     if (kind == '?')
-      throw InputError(fmt::format("{}:{}: units: unknown name '{}': expected t, {}, v or a", path, line, name, joint ? "q" : "x"));
+      throw InputError(
+          fmt::format("{}:{}: units: unknown name '{}': expected t, {}, v or a", path, line, name, joint ? "q" : "x"));
     const UnitTable& tb = table_for(kind, joint);
     const auto f = unit_scale(tb, unit);
-    if (!f) throw InputError(fmt::format("{}:{}: units: {}={}: expected one of {}", path, line, name, unit, unit_list(tb)));
+    if (!f)
+      throw InputError(fmt::format("{}:{}: units: {}={}: expected one of {}", path, line, name, unit, unit_list(tb)));
     u.scale[kind] = *f;
     u.given[kind] = true;
   }
@@ -145,7 +152,8 @@ std::pair<std::string, std::string> header_cell(std::string_view cell) {
 
 // To SI per column: the header cell's unit, else the units line's, else SI for t and positions, and for
 // velocities (accelerations) the position unit per time unit (squared) of the file, as in fit's logs.
-std::vector<double> column_scales(const std::vector<Column>& wanted, const std::vector<double>& header, const Units& u) {
+std::vector<double> column_scales(const std::vector<Column>& wanted, const std::vector<double>& header,
+                                  const Units& u) {
   std::vector<double> sc(wanted.size());
   for (std::size_t w = 0; w < wanted.size(); ++w) {
     const char k = wanted[w].kind;
@@ -166,7 +174,8 @@ double parse_number(std::string_view cell, const std::string& path, int line, co
   const auto [ptr, ec] = std::from_chars(cell.data(), cell.data() + cell.size(), v);
   if (cell.empty() || ec != std::errc() || ptr != cell.data() + cell.size())
     throw InputError(fmt::format("{}:{}: column {}: expected a number, got '{}'", path, line, column, cell));
-  if (!std::isfinite(v)) throw InputError(fmt::format("{}:{}: column {}: expected a finite number, got '{}'", path, line, column, cell));
+  if (!std::isfinite(v))
+    throw InputError(fmt::format("{}:{}: column {}: expected a finite number, got '{}'", path, line, column, cell));
   return v;
 }
 
@@ -194,7 +203,8 @@ std::string decimal_comma_hint(std::string_view line, char sep, std::size_t fiel
   for (std::size_t i = 1; i + 1 < line.size(); ++i)
     if (line[i] == ',' && std::isdigit(static_cast<unsigned char>(line[i - 1])) &&
         std::isdigit(static_cast<unsigned char>(line[i + 1])))
-      return " (a decimal comma? with ',' as the separator numbers need a decimal point, 0.25 not 0,25; or separate the "
+      return " (a decimal comma? with ',' as the separator numbers need a decimal point, 0.25 not 0,25; or separate "
+             "the "
              "fields with ';' or tabs)";
   return "";
 }
@@ -212,12 +222,14 @@ void check_joint_range(const TabulatedPath& tp, bool q_stated) {
   const double as_deg = worst * M_PI / 180.0;
   const std::string hint =
       !q_stated && as_deg <= M_PI
-          ? fmt::format("read in degrees it would be {:.4g} rad: if that is its unit, add the line '# units: q=deg' before "
-                        "the header (or write the header cell q{} [deg]; velocities and accelerations without a unit "
-                        "follow q)",
-                        as_deg, wj + 1)
-          : std::string("state the unit of q (# units: q=rad or q=deg); motor-side angles must be divided by the gear "
-                        "ratio r_g first");
+          ? fmt::format(
+                "read in degrees it would be {:.4g} rad: if that is its unit, add the line '# units: q=deg' before "
+                "the header (or write the header cell q{} [deg]; velocities and accelerations without a unit "
+                "follow q)",
+                as_deg, wj + 1)
+          : std::string(
+                "state the unit of q (# units: q=rad or q=deg); motor-side angles must be divided by the gear "
+                "ratio r_g first");
   throw InputError(fmt::format("{}:{}: column q{}: |q| = {:.6g} rad is outside a joint angle's range |q| <= pi rad: {}",
                                tp.file, tp.lines[wk], wj + 1, worst, hint));
 }
@@ -268,7 +280,9 @@ TabulatedPath parse_trajectory_csv(const std::string& text, const std::string& p
           if (unit.empty()) continue;
           const UnitTable& tb = table_for(wanted[w].kind, joint);
           const auto f = unit_scale(tb, unit);
-          if (!f) throw InputError(fmt::format("{}:{}: column {}: unit '{}': expected one of {}", path, line, name, unit, unit_list(tb)));
+          if (!f)
+            throw InputError(
+                fmt::format("{}:{}: column {}: unit '{}': expected one of {}", path, line, name, unit, unit_list(tb)));
           header_scale[w] = *f;
         }
       }
@@ -276,14 +290,15 @@ TabulatedPath parse_trajectory_csv(const std::string& text, const std::string& p
       for (const auto& c : cells) found += (found.empty() ? "" : ", ") + std::string(c);
       for (std::size_t w = 0; w < 4; ++w)
         if (where[w] < 0)
-          throw InputError(fmt::format("{}:{}: missing column '{}': a {} trajectory needs {}, {}, {}, {}; the header has {}", path, line,
-                                       wanted[w].name, space, wanted[0].name, wanted[1].name, wanted[2].name, wanted[3].name, found));
+          throw InputError(fmt::format(
+              "{}:{}: missing column '{}': a {} trajectory needs {}, {}, {}, {}; the header has {}", path, line,
+              wanted[w].name, space, wanted[0].name, wanted[1].name, wanted[2].name, wanted[3].name, found));
       // Velocities and accelerations come in threes, accelerations only with velocities.
       for (std::size_t group : {4u, 7u}) {
         const int got = (where[group] >= 0) + (where[group + 1] >= 0) + (where[group + 2] >= 0);
         if (got != 0 && got != 3)
-          throw InputError(fmt::format("{}:{}: columns {}, {}, {}: give all three or none", path, line, wanted[group].name,
-                                       wanted[group + 1].name, wanted[group + 2].name));
+          throw InputError(fmt::format("{}:{}: columns {}, {}, {}: give all three or none", path, line,
+                                       wanted[group].name, wanted[group + 1].name, wanted[group + 2].name));
       }
       if (where[7] >= 0 && where[4] < 0)
         throw InputError(fmt::format("{}:{}: acceleration columns need the velocity columns too", path, line));
@@ -294,8 +309,8 @@ TabulatedPath parse_trajectory_csv(const std::string& text, const std::string& p
     if (tp.t.size() >= kMaxRows) throw InputError(fmt::format("{}:{}: more than {} rows", path, line, kMaxRows));
     const auto cells = split(l, sep);
     if (cells.size() != n_fields)
-      throw InputError(fmt::format("{}:{}: {} field(s): expected {} as in the header{}", path, line, cells.size(), n_fields,
-                                   decimal_comma_hint(l, sep, cells.size(), n_fields)));
+      throw InputError(fmt::format("{}:{}: {} field(s): expected {} as in the header{}", path, line, cells.size(),
+                                   n_fields, decimal_comma_hint(l, sep, cells.size(), n_fields)));
     std::array<double, 10> v{};
     for (std::size_t w = 0; w < wanted.size(); ++w)
       if (where[w] >= 0)
@@ -306,25 +321,30 @@ TabulatedPath parse_trajectory_csv(const std::string& text, const std::string& p
       tp.resolution = tp.t.empty() && w == 1 ? step : std::min(tp.resolution, step);
     }
     if (!tp.t.empty() && !(v[0] > tp.t.back()))
-      throw InputError(fmt::format("{}:{}: column t: {} s does not come after the previous row's {} s: expected strictly increasing times",
-                                   path, line, v[0], tp.t.back()));
+      throw InputError(fmt::format(
+          "{}:{}: column t: {} s does not come after the previous row's {} s: expected strictly increasing times", path,
+          line, v[0], tp.t.back()));
     tp.t.push_back(v[0]);
     tp.p.emplace_back(v[1], v[2], v[3]);
     if (where[4] >= 0) tp.v.emplace_back(v[4], v[5], v[6]);
     if (where[7] >= 0) tp.a.emplace_back(v[7], v[8], v[9]);
     tp.lines.push_back(line);
   }
-  if (!have_header) throw InputError(fmt::format("{}: no header line: expected {} columns", path, joint ? "t, q1, q2, q3" : "t, x, y, z"));
+  if (!have_header)
+    throw InputError(
+        fmt::format("{}: no header line: expected {} columns", path, joint ? "t, q1, q2, q3" : "t, x, y, z"));
   if (tp.t.size() < (tp.v.empty() ? 4u : 2u))
-    throw InputError(fmt::format("{}:{}: {} row(s): a trajectory needs at least {} rows{}", path, line, tp.t.size(), tp.v.empty() ? 4 : 2,
-                                 tp.v.empty() ? " (2 with velocity columns)" : ""));
-  if (joint) check_joint_range(tp, header_scale[1] > 0 || header_scale[2] > 0 || header_scale[3] > 0 || units.given.count('p'));
+    throw InputError(fmt::format("{}:{}: {} row(s): a trajectory needs at least {} rows{}", path, line, tp.t.size(),
+                                 tp.v.empty() ? 4 : 2, tp.v.empty() ? " (2 with velocity columns)" : ""));
+  if (joint)
+    check_joint_range(tp, header_scale[1] > 0 || header_scale[2] > 0 || header_scale[3] > 0 || units.given.count('p'));
   return tp;
 }
 
 TabulatedPath read_trajectory_csv(const std::string& path, const std::string& space) {
   // A file larger than kMaxRows lines cannot be valid anyway: 512 MiB is far above that.
-  const std::string text = read_text_file(path, kMaxLine, std::size_t{512} << 20, "a trajectory CSV, one sample per line");
+  const std::string text =
+      read_text_file(path, kMaxLine, std::size_t{512} << 20, "a trajectory CSV, one sample per line");
   return parse_trajectory_csv(text, path, space);
 }
 

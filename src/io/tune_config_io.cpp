@@ -27,7 +27,8 @@ std::optional<MarginTargets> read_margins(const Reader& r, const YAML::Node& mg,
     // err: "<p>.<key> = <value>: expected ..."; point at that key's line.
     const std::string key = err.substr(0, err.find(' '));
     const YAML::Node at = mg[key.substr(p.size() + 1)];
-    r.fail(at, key, fmt::format("{}, got {}", err.substr(err.find(": ") + 2), at.IsDefined() ? at.Scalar() : std::string("?")));
+    r.fail(at, key,
+           fmt::format("{}, got {}", err.substr(err.find(": ") + 2), at.IsDefined() ? at.Scalar() : std::string("?")));
   }
   return t;
 }
@@ -77,8 +78,9 @@ std::vector<FreeGain> read_free(const Reader& r, const YAML::Node& root) {
     const std::string key = "free." + name;
     const int idx = gain_index(name);
     if (idx < 0)
-      r.fail(kv.first, key, "unknown gain: expected one of K_p0, K_d0, K_pmin, K_pmax, K_dmin, K_dmax, lambda, alpha_1, "
-                            "alpha_2, delta_1, delta_2, H, phi");
+      r.fail(kv.first, key,
+             "unknown gain: expected one of K_p0, K_d0, K_pmin, K_pmax, K_dmin, K_dmax, lambda, alpha_1, "
+             "alpha_2, delta_1, delta_2, H, phi");
     r.check_keys(kv.second, key, {"range", "scale"});
     const YAML::Node rg = r.child(kv.second, "range", key, true);
     if (!rg.IsSequence() || rg.size() != 2) r.fail(rg, key + ".range", "expected [lower, upper] in SI units");
@@ -86,7 +88,8 @@ std::vector<FreeGain> read_free(const Reader& r, const YAML::Node& root) {
     f.index = idx;
     f.lo = r.number(rg[0], key + ".range[0]");
     f.hi = r.number(rg[1], key + ".range[1]");
-    if (!(f.lo < f.hi)) r.fail(rg, key + ".range", fmt::format("lower {} > upper {}: expected lower < upper", f.lo, f.hi));
+    if (!(f.lo < f.hi))
+      r.fail(rg, key + ".range", fmt::format("lower {} > upper {}: expected lower < upper", f.lo, f.hi));
     const std::string scale = r.str(kv.second, "scale", key, std::string("log"));
     if (scale == "log") f.log_scale = true;
     else if (scale == "linear") f.log_scale = false;

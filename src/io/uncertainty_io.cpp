@@ -71,7 +71,8 @@ void read_disturbance_families(const Reader& r, const YAML::Node& n, Uncertainty
     for (const char* k : {"amplitude", "frequency"})
       if (!s[k].IsDefined()) r.fail(s, Reader::join(sp, k), "missing required key");
     add_range(r, s, "amplitude", sp, UncertainParam::sine_amplitude, "N m", {-kHuge, kHuge, "torques [N m]"}, set);
-    add_range(r, s, "frequency", sp, UncertainParam::sine_frequency, "Hz", {1e-9, 1e6, "frequencies > 0 Hz (at most 1 MHz)"}, set);
+    add_range(r, s, "frequency", sp, UncertainParam::sine_frequency, "Hz",
+              {1e-9, 1e6, "frequencies > 0 Hz (at most 1 MHz)"}, set);
     add_range(r, s, "phase", sp, UncertainParam::sine_phase, "rad", {-kHuge, kHuge, "angles [rad]"}, set);
   }
   if (const YAML::Node s = n["step"]; s.IsDefined()) {
@@ -85,8 +86,10 @@ void read_disturbance_families(const Reader& r, const YAML::Node& n, Uncertainty
     const std::string sp = p + ".noise";
     r.check_keys(s, sp, {"amplitude", "bandwidth"});
     if (!s["amplitude"].IsDefined()) r.fail(s, sp + ".amplitude", "missing required key");
-    add_range(r, s, "amplitude", sp, UncertainParam::noise_amplitude, "N m", {0, kHuge, "standard deviations >= 0 N m"}, set);
-    add_range(r, s, "bandwidth", sp, UncertainParam::noise_bandwidth, "Hz", {1e-9, 1e6, "frequencies > 0 Hz (at most 1 MHz)"}, set);
+    add_range(r, s, "amplitude", sp, UncertainParam::noise_amplitude, "N m", {0, kHuge, "standard deviations >= 0 N m"},
+              set);
+    add_range(r, s, "bandwidth", sp, UncertainParam::noise_bandwidth, "Hz",
+              {1e-9, 1e6, "frequencies > 0 Hz (at most 1 MHz)"}, set);
   }
 }
 
@@ -94,14 +97,16 @@ void read_disturbance_families(const Reader& r, const YAML::Node& n, Uncertainty
 
 UncertaintySet read_uncertainty(const Reader& r, const YAML::Node& n) {
   const std::string p = "uncertainty";
-  r.check_keys(n, p, {"payload", "plate_mass_scale", "arm_mass_scale", "motor_inertia_scale", "viscous", "coulomb", "delay_steps",
-                      "encoder_counts", "disturbance", "initial_error"});
+  r.check_keys(n, p,
+               {"payload", "plate_mass_scale", "arm_mass_scale", "motor_inertia_scale", "viscous", "coulomb",
+                "delay_steps", "encoder_counts", "disturbance", "initial_error"});
   UncertaintySet set;
   add_range(r, n, "payload", p, UncertainParam::payload, "kg", {0, 1e3, "masses in 0..1000 kg"}, set);
   add_range(r, n, "plate_mass_scale", p, UncertainParam::plate_mass_scale, "-", {1e-6, 1e6, "factors > 0"}, set);
   add_range(r, n, "arm_mass_scale", p, UncertainParam::arm_mass_scale, "-", {1e-6, 1e6, "factors > 0"}, set);
   add_range(r, n, "motor_inertia_scale", p, UncertainParam::motor_inertia_scale, "-", {1e-6, 1e6, "factors > 0"}, set);
-  add_range(r, n, "viscous", p, UncertainParam::viscous, "N m s/rad", {0, kHuge, "viscous coefficients >= 0 N m s/rad"}, set);
+  add_range(r, n, "viscous", p, UncertainParam::viscous, "N m s/rad", {0, kHuge, "viscous coefficients >= 0 N m s/rad"},
+            set);
   add_range(r, n, "coulomb", p, UncertainParam::coulomb, "N m", {0, kHuge, "Coulomb torques >= 0 N m"}, set);
   if (const YAML::Node c = n["delay_steps"]; c.IsDefined()) {
     UncertainDimension d{UncertainParam::delay_steps, "delay_steps", "periods", 0, 0, {}};
@@ -121,7 +126,8 @@ UncertaintySet read_uncertainty(const Reader& r, const YAML::Node& n) {
     for (std::size_t i = 0; i < c.size(); ++i) {
       const std::string ki = fmt::format("{}[{}]", k, i);
       const double v = r.number(c[i], ki);
-      if (v != std::floor(v) || v < 0 || v > 1e9) r.fail(c[i], ki, fmt::format("expected a whole count in 0..1e9, got {}", c[i].Scalar()));
+      if (v != std::floor(v) || v < 0 || v > 1e9)
+        r.fail(c[i], ki, fmt::format("expected a whole count in 0..1e9, got {}", c[i].Scalar()));
       if (!seen.insert(v).second) r.fail(c[i], ki, fmt::format("{} is listed twice", v));
       d.choices.push_back(v);
     }
@@ -131,9 +137,11 @@ UncertaintySet read_uncertainty(const Reader& r, const YAML::Node& n) {
   if (n["initial_error"].IsDefined()) {
     UncertainDimension d{UncertainParam::initial_error_1, "initial_error", "rad", 0, 0, {}};
     read_range(r, n, "initial_error", p, {-0.5, 0.5, "angles within +-0.5 rad (each joint independently)"}, d);
-    for (UncertainParam q : {UncertainParam::initial_error_1, UncertainParam::initial_error_2, UncertainParam::initial_error_3}) {
+    for (UncertainParam q :
+         {UncertainParam::initial_error_1, UncertainParam::initial_error_2, UncertainParam::initial_error_3}) {
       d.param = q;
-      d.name = fmt::format("initial_error[{}]", static_cast<int>(q) - static_cast<int>(UncertainParam::initial_error_1) + 1);
+      d.name =
+          fmt::format("initial_error[{}]", static_cast<int>(q) - static_cast<int>(UncertainParam::initial_error_1) + 1);
       set.dims.push_back(d);
     }
   }
@@ -153,7 +161,9 @@ Spec read_spec(const Reader& r, const YAML::Node& n) {
   if (n["rmse"].IsDefined()) s.rmse = r.positive(n, "rmse", p, std::nullopt, "a distance [m]");
   if (n["max_saturated_fraction"].IsDefined()) {
     const double f = r.positive(n, "max_saturated_fraction", p, std::nullopt, "a fraction of the control steps");
-    if (f > 1) r.fail(n["max_saturated_fraction"], p + ".max_saturated_fraction", fmt::format("expected a fraction in (0, 1], got {}", f));
+    if (f > 1)
+      r.fail(n["max_saturated_fraction"], p + ".max_saturated_fraction",
+             fmt::format("expected a fraction in (0, 1], got {}", f));
     s.max_saturated_fraction = f;
   }
   if (const YAML::Node a = n["assumption_2"]; a.IsDefined()) {
@@ -167,10 +177,12 @@ Spec read_spec(const Reader& r, const YAML::Node& n) {
     } else {
       const std::string written = r.str(a, "bounds", ap, std::nullopt);
       const fs::path wp(written);
-      const std::string file = wp.is_absolute() ? written : (fs::path(r.file()).parent_path() / wp).lexically_normal().string();
+      const std::string file =
+          wp.is_absolute() ? written : (fs::path(r.file()).parent_path() / wp).lexically_normal().string();
       std::error_code ec;
       if (!fs::is_regular_file(file, ec))
-        r.fail(a["bounds"], ap + ".bounds", fmt::format("no bounds file at {} (paths are relative to this file's folder)", file));
+        r.fail(a["bounds"], ap + ".bounds",
+               fmt::format("no bounds file at {} (paths are relative to this file's folder)", file));
       BoundsFile bf;
       try {
         bf = load_bounds(file);

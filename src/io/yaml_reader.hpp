@@ -77,13 +77,15 @@ class Reader {
   double positive(const YAML::Node& map, const char* key, const std::string& prefix, std::optional<double> def,
                   const char* what) const {
     const double v = num(map, key, prefix, def);
-    if (!(v > 0)) fail(map[key].IsDefined() ? map[key] : map, join(prefix, key), fmt::format("{} must be > 0, got {}", what, v));
+    if (!(v > 0))
+      fail(map[key].IsDefined() ? map[key] : map, join(prefix, key), fmt::format("{} must be > 0, got {}", what, v));
     return v;
   }
   double non_negative(const YAML::Node& map, const char* key, const std::string& prefix, std::optional<double> def,
                       const char* what) const {
     const double v = num(map, key, prefix, def);
-    if (!(v >= 0)) fail(map[key].IsDefined() ? map[key] : map, join(prefix, key), fmt::format("{} must be >= 0, got {}", what, v));
+    if (!(v >= 0))
+      fail(map[key].IsDefined() ? map[key] : map, join(prefix, key), fmt::format("{} must be >= 0, got {}", what, v));
     return v;
   }
   // A whole number in [lo, hi] (check before any cast to a narrower or unsigned type). Digit strings are read
@@ -119,7 +121,8 @@ class Reader {
              int lo = std::numeric_limits<int>::min(), int hi = std::numeric_limits<int>::max()) const {
     return static_cast<int>(integer(map, key, prefix, def, lo, hi));
   }
-  std::string str(const YAML::Node& map, const char* key, const std::string& prefix, std::optional<std::string> def) const {
+  std::string str(const YAML::Node& map, const char* key, const std::string& prefix,
+                  std::optional<std::string> def) const {
     YAML::Node c = child(map, key, prefix, !def.has_value());
     if (!c.IsDefined()) return *def;
     if (!c.IsScalar()) fail(c, join(prefix, key), "expected a string");
@@ -135,7 +138,8 @@ class Reader {
       const double v = number(c, k);
       return Vec3::Constant(v);
     }
-    if (!c.IsSequence() || c.size() != 3) fail(c, k, allow_scalar ? "expected a number or a list of 3 numbers" : "expected a list of 3 numbers");
+    if (!c.IsSequence() || c.size() != 3)
+      fail(c, k, allow_scalar ? "expected a number or a list of 3 numbers" : "expected a list of 3 numbers");
     Vec3 v;
     for (int i = 0; i < 3; ++i) v[i] = number(c[i], fmt::format("{}[{}]", k, i));
     return v;
@@ -153,7 +157,8 @@ inline constexpr std::size_t kMaxYamlBytes = std::size_t{16} << 20;
 /// The text of an input file: a folder, an unreadable path or a file over kMaxYamlBytes is an InputError.
 inline std::string read_input_text(const std::string& path) {
   std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw InputError(fmt::format("{}: is a folder, expected a YAML file", path));
+  if (std::filesystem::is_directory(path, ec))
+    throw InputError(fmt::format("{}: is a folder, expected a YAML file", path));
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(fmt::format("{}: cannot open file for reading", path));
   std::string text;
@@ -174,17 +179,21 @@ inline constexpr std::size_t kMaxYamlNodes = std::size_t{1} << 20;
 /// InputError at its line, naming the dotted key and the line of the first. A key that is not a name (a list,
 /// a mapping, null) is an InputError too, so the readers can take every key as a string. `visited` counts nodes against
 /// kMaxYamlNodes.
-inline void reject_duplicate_keys(const Reader& r, const YAML::Node& n, const std::string& prefix, std::size_t& visited) {
+inline void reject_duplicate_keys(const Reader& r, const YAML::Node& n, const std::string& prefix,
+                                  std::size_t& visited) {
   if (++visited > kMaxYamlNodes)
-    r.fail_msg(fmt::format("more than {} YAML nodes (aliases counted at each use): expected a deltatune file", kMaxYamlNodes));
+    r.fail_msg(
+        fmt::format("more than {} YAML nodes (aliases counted at each use): expected a deltatune file", kMaxYamlNodes));
   if (n.IsSequence()) {
-    for (std::size_t i = 0; i < n.size(); ++i) reject_duplicate_keys(r, n[i], fmt::format("{}[{}]", prefix, i), visited);
+    for (std::size_t i = 0; i < n.size(); ++i)
+      reject_duplicate_keys(r, n[i], fmt::format("{}[{}]", prefix, i), visited);
     return;
   }
   if (!n.IsMap()) return;
   std::unordered_map<std::string, int> first_line;
   for (const auto& kv : n) {
-    if (!kv.first.IsScalar()) r.fail(kv.first, Reader::join(prefix, "?"), "expected a key name, got a list, mapping or null");
+    if (!kv.first.IsScalar())
+      r.fail(kv.first, Reader::join(prefix, "?"), "expected a key name, got a list, mapping or null");
     const std::string& k = kv.first.Scalar();
     const std::string key = Reader::join(prefix, k);
     const auto [it, fresh] = first_line.emplace(k, kv.first.Mark().line + 1);
@@ -233,7 +242,8 @@ inline void reject_second_document(const std::string& path, const std::string& t
   const YAML::Mark& first = docs.starts[0];
   const YAML::Mark& second = docs.starts[1];
   if (second.pos == first.pos)
-    throw InputError(fmt::format("{}:{}: malformed YAML: unexpected text where a document should start", path, second.line + 1));
+    throw InputError(
+        fmt::format("{}:{}: malformed YAML: unexpected text where a document should start", path, second.line + 1));
   throw InputError(fmt::format("{}:{}: a second YAML document ('---'): expected one document per file", path,
                                document_start_line(text, first.line, second.line)));
 }

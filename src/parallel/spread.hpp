@@ -70,7 +70,9 @@ void encode(std::string& out, const std::vector<T>& v);
 template <class T>
   requires(!std::is_trivially_copyable_v<T>)
 void decode(const std::string& in, std::size_t& pos, std::vector<T>& v);
-inline void encode(std::string& out, const std::optional<bool>& b) { encode(out, static_cast<std::int8_t>(b ? (*b ? 1 : 0) : -1)); }
+  inline void encode(std::string& out, const std::optional<bool>& b) {
+    encode(out, static_cast<std::int8_t>(b ? (*b ? 1 : 0) : -1));
+  }
 inline void decode(const std::string& in, std::size_t& pos, std::optional<bool>& b) {
   std::int8_t v = 0;
   decode(in, pos, v);
@@ -153,9 +155,10 @@ std::optional<std::vector<T>> spread(const Cluster* cluster, WorkerPool& pool, s
     decode(all[r], pos, their_n);
     decode(all[r], pos, their_abandoned);
     if (their_fp != fingerprint || their_n != n)
-      throw std::runtime_error(fmt::format("MPI rank {} computed a different batch from rank {} ({} runs against {}): the "
-                                           "ranks must read the same files with the same deltatune build",
-                                           r, rank, their_n, n));
+      throw std::runtime_error(
+          fmt::format("MPI rank {} computed a different batch from rank {} ({} runs against {}): the "
+                      "ranks must read the same files with the same deltatune build",
+                      r, rank, their_n, n));
     any_abandoned = any_abandoned || their_abandoned != 0;
     for (std::size_t i = r; i < n; i += size) decode(all[r], pos, results[i]);
   }

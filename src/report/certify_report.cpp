@@ -105,8 +105,10 @@ void add_margins(Document& doc, const Certificate& cert, const std::string& law,
                   m.worst_spectral_radius, m.targets.extra_delay, m.worst_spectral_radius_extra, m.targets.pm_deg,
                   m.targets.gm_db, m.targets.ms, m.holds ? "met" : "missed"));
   if (!m.failures.empty()) ms.list(m.failures);
-  ms.figure(nyquist_figure(m, "certify_nyquist",
-                           fmt::format("Nyquist curve of the least stable loop (unstable first, else binding), {} gains, {}", law, problem)));
+  ms.figure(
+      nyquist_figure(m, "certify_nyquist",
+                     fmt::format("Nyquist curve of the least stable loop (unstable first, else binding), {} gains, {}",
+                                 law, problem)));
   if (cert.delay_sweep)
     ms.figure(delay_sweep_figure(*cert.delay_sweep, "certify_delay_sweep",
                                  fmt::format("Delay sweep, {} gains, {}", law, problem),

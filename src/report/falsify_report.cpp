@@ -33,7 +33,8 @@ Figure rho_figure(const FalsifyResult& r, const FalsifyResult* base) {
   f.title = "Robustness found against evaluations";
   f.caption = fmt::format(
       "The lowest robustness rho = min over clauses of (bound - value) / bound after each evaluation: below 0 the "
-      "specification is violated. {}", base ? "Optimiser and uniform random sampling at the same budget and seed." : "");
+      "specification is violated. {}",
+      base ? "Optimiser and uniform random sampling at the same budget and seed." : "");
   const std::vector<double> a = r.worst_so_far();
   const std::vector<double> b = base ? base->worst_so_far() : std::vector<double>{};
   f.data.add_column("evaluation");
@@ -49,8 +50,8 @@ Figure rho_figure(const FalsifyResult& r, const FalsifyResult* base) {
   Panel p;
   p.xlabel = "evaluations";
   p.ylabel = "lowest rho so far [-]";
-  p.series.push_back(curve(r.method == FalsifyMethod::optimiser ? "optimiser (NLopt)" : "random", kOptimiserColor, 0, ca,
-                           SeriesStyle::steps));
+  p.series.push_back(curve(r.method == FalsifyMethod::optimiser ? "optimiser (NLopt)" : "random", kOptimiserColor, 0,
+                           ca, SeriesStyle::steps));
   if (base) p.series.push_back(curve("random baseline", kRandomColor, 0, cb, SeriesStyle::steps));
   RefLine zero;
   zero.title = "rho = 0 (violation below)";
@@ -161,8 +162,8 @@ TextTable clause_table(const std::vector<ClauseValue>& clauses) {
                {"bound", 12, false, " ", "bound"},         {"unit", 6, true},
                {"rho", 9, false, " ", "rho"},              {"", 10, true, " ", "verdict"}};
   for (const ClauseValue& c : clauses)
-    t.rows.push_back({c.name, fmt::format("{:.5g}", c.value), fmt::format("{:.5g}", c.bound), c.unit, fmt::format("{:+.4f}", c.rho),
-                      c.rho < 0 ? "VIOLATED" : "holds"});
+    t.rows.push_back({c.name, fmt::format("{:.5g}", c.value), fmt::format("{:.5g}", c.bound), c.unit,
+                      fmt::format("{:+.4f}", c.rho), c.rho < 0 ? "VIOLATED" : "holds"});
   return t;
 }
 
@@ -178,13 +179,14 @@ Document falsify_report(const FalsifyReportInput& in) {
   d.title = fmt::format("deltatune falsify: {}", in.target->setup->problem.name);
   d.command = in.command_line;
   Section& s = d.add_section("Verdict");
-  s.paragraph(r.counterexample()
-                  ? fmt::format("COUNTEREXAMPLE: the gains {} violate the specification on a plant of the uncertainty set "
-                                "(rho {:+.4f}, clause {}), found in {} evaluations (seed {}).",
-                                in.gains_path, r.worst.rho, r.worst.binding, r.evaluations, r.seed)
-                  : fmt::format("No counterexample in {} evaluations (seed {}): the lowest robustness found is {:+.4f} "
-                                "({}). This is the outcome of a finite search, not a proof.",
-                                r.evaluations, r.seed, r.worst.rho, r.worst.binding));
+  s.paragraph(
+      r.counterexample()
+          ? fmt::format("COUNTEREXAMPLE: the gains {} violate the specification on a plant of the uncertainty set "
+                        "(rho {:+.4f}, clause {}), found in {} evaluations (seed {}).",
+                        in.gains_path, r.worst.rho, r.worst.binding, r.evaluations, r.seed)
+          : fmt::format("No counterexample in {} evaluations (seed {}): the lowest robustness found is {:+.4f} "
+                        "({}). This is the outcome of a finite search, not a proof.",
+                        r.evaluations, r.seed, r.worst.rho, r.worst.binding));
   s.table(clause_table(r.worst.clauses));
   Section& w = d.add_section("Worst case");
   std::vector<std::string> items;
@@ -212,12 +214,14 @@ Document falsify_report(const FalsifyReportInput& in) {
   w.figure(error_figure(in));
   w.figure(torque_figure(in));
   Section& sr = d.add_section("Search");
-  sr.paragraph(fmt::format("Method {}, {} evaluations in {:.2f} s on {} thread(s), termination {}: {}.", to_string(r.method),
-                           r.evaluations, r.wall_s, r.threads, to_string(r.termination), r.message));
+  sr.paragraph(fmt::format("Method {}, {} evaluations in {:.2f} s on {} thread(s), termination {}: {}.",
+                           to_string(r.method), r.evaluations, r.wall_s, r.threads, to_string(r.termination),
+                           r.message));
   if (in.baseline)
-    sr.paragraph(fmt::format("Random baseline at the same budget and seed: lowest rho {:+.4f} ({}) in {} evaluations; the "
-                             "optimiser's is {:+.4f}.", in.baseline->worst.rho, in.baseline->worst.binding,
-                             in.baseline->evaluations, r.worst.rho));
+    sr.paragraph(
+        fmt::format("Random baseline at the same budget and seed: lowest rho {:+.4f} ({}) in {} evaluations; the "
+                    "optimiser's is {:+.4f}.",
+                    in.baseline->worst.rho, in.baseline->worst.binding, in.baseline->evaluations, r.worst.rho));
   sr.figure(rho_figure(r, in.baseline));
   return d;
 }

@@ -255,7 +255,8 @@ Figure delay_sweep_figure(const DelaySweep& sw, const std::string& name, const s
   f.name = name;
   f.title = title;
   f.caption = fmt::format(
-      "Nonlinear simulation with each scenario's delay raised one period at a time until an event (RMSE doubled, a step at "
+      "Nonlinear simulation with each scenario's delay raised one period at a time until an event (RMSE doubled, a "
+      "step at "
       "the torque limit, or a run that does not finish: plotted at its penalty of 1 m or more), marked with a dot and "
       "its name. Required: no event up to delay {}; the linear analysis predicts instability from delay {}.",
       sw.required_delay, sw.predicted_first_unstable);
@@ -294,7 +295,8 @@ Figure delay_sweep_figure(const DelaySweep& sw, const std::string& name, const s
     pts.point_size = 0.8;
     p.series.push_back(pts);
   }
-  RefLine req{fmt::format("required: delay {}", sw.required_delay), "#2ca02c", static_cast<double>(sw.required_delay), true, 1};
+  RefLine req{fmt::format("required: delay {}", sw.required_delay), "#2ca02c", static_cast<double>(sw.required_delay),
+              true, 1};
   RefLine pred{fmt::format("predicted unstable: delay {}", sw.predicted_first_unstable), "#d62728",
                static_cast<double>(sw.predicted_first_unstable), true, 2};
   p.lines = {req};

@@ -77,8 +77,8 @@ const char* dash_type(int d) { return d == 1 ? "dt 2" : d == 2 ? "dt 3" : "dt 1"
 std::string series_clause(const Figure& f, const Series& s, bool three_d, bool first) {
   std::string src = first ? q(f.name + ".csv") : std::string("''");
   if (s.style == SeriesStyle::heatmap)
-    return fmt::format("{} skip 1 using {}:{}:{} with points pt 5 ps {} lc palette {}", src, s.x + 1, s.y + 1, s.z + 1, s.point_size,
-                       s.title.empty() ? std::string("notitle") : "title " + q(s.title));
+    return fmt::format("{} skip 1 using {}:{}:{} with points pt 5 ps {} lc palette {}", src, s.x + 1, s.y + 1, s.z + 1,
+                       s.point_size, s.title.empty() ? std::string("notitle") : "title " + q(s.title));
   std::string use = three_d ? fmt::format("{}:{}:{}", s.x + 1, s.y + 1, s.z + 1)
                   : s.style == SeriesStyle::band ? fmt::format("{}:{}:{}", s.x + 1, s.y + 1, s.y2 + 1)
                                                  : fmt::format("{}:{}", s.x + 1, s.y + 1);
@@ -146,7 +146,8 @@ std::string gnuplot_script(const Figure& f) {
   // final backslash in them would start or splice in a command.
   s += fmt::format("# deltatune figure '{}': {}\n", f.name, gnuplot_comment(f.title));
   s += fmt::format("# Data: {}.csv, columns (1-based): ", f.name);
-  for (std::size_t i = 0; i < f.data.columns.size(); ++i) s += fmt::format("{}{}={}", i ? ", " : "", i + 1, gnuplot_comment(f.data.columns[i]));
+  for (std::size_t i = 0; i < f.data.columns.size(); ++i)
+    s += fmt::format("{}{}={}", i ? ", " : "", i + 1, gnuplot_comment(f.data.columns[i]));
   s += fmt::format("\n# Redraw in this folder: gnuplot {}.gp  (writes {}.png)\n", f.name, f.name);
   s += fmt::format("if (!exists('outfile')) outfile = {}\n", q(f.name + ".png"));
   s += fmt::format(
@@ -162,23 +163,29 @@ std::string gnuplot_script(const Figure& f) {
     s += "\n";
     s += fmt::format("set title {}\n", q(n > 1 ? p.title : (p.title.empty() ? f.title : f.title + "\n" + p.title)));
     s += "unset arrow\nunset logscale\nset size noratio\nset xtics autofreq\nset grid\nunset bmargin\n";
-    s += p.box_width > 0 ? fmt::format("set boxwidth {} absolute\n", num(p.box_width)) : std::string("set boxwidth 0.6 relative\n");
+    s += p.box_width > 0 ? fmt::format("set boxwidth {} absolute\n", num(p.box_width))
+                         : std::string("set boxwidth 0.6 relative\n");
     // Two-line text tics (bar charts) need the x label moved down below them.
-    s += fmt::format("set xlabel {}{}\nset ylabel {}\n", q(p.xlabel), p.xtics.empty() ? "" : " offset 0,-1.2", q(p.ylabel));
+    s += fmt::format("set xlabel {}{}\nset ylabel {}\n", q(p.xlabel), p.xtics.empty() ? "" : " offset 0,-1.2",
+                     q(p.ylabel));
     s += fmt::format("set key {} box opaque samplen 2\n", p.key);
     if (p.logscale_y) s += "set logscale y\n";
     if (p.logscale_x) s += "set logscale x\n";
-    const bool heat = std::any_of(p.series.begin(), p.series.end(), [](const Series& x) { return x.style == SeriesStyle::heatmap; });
+    const bool heat =
+        std::any_of(p.series.begin(), p.series.end(), [](const Series& x) { return x.style == SeriesStyle::heatmap; });
     if (heat) {
       s += fmt::format("set palette rgbformulae 33,13,10\nset colorbox\nset cblabel {}\n", q(p.cblabel));
-      s += p.cb_min < p.cb_max ? fmt::format("set cbrange [{}:{}]\n", num(p.cb_min), num(p.cb_max)) : std::string("set autoscale cb\n");
+      s += p.cb_min < p.cb_max ? fmt::format("set cbrange [{}:{}]\n", num(p.cb_min), num(p.cb_max))
+                               : std::string("set autoscale cb\n");
     } else {
       s += "unset colorbox\n";
     }
-    s += p.y_min < p.y_max ? fmt::format("set yrange [{}:{}]\n", num(p.y_min), num(p.y_max)) : std::string("set autoscale y\n");
+    s += p.y_min < p.y_max ? fmt::format("set yrange [{}:{}]\n", num(p.y_min), num(p.y_max))
+                           : std::string("set autoscale y\n");
     if (!p.xtics.empty()) {
       s += "set xtics (";
-      for (std::size_t i = 0; i < p.xtics.size(); ++i) s += fmt::format("{}{} {}", i ? ", " : "", q(p.xtics[i].second), num(p.xtics[i].first));
+      for (std::size_t i = 0; i < p.xtics.size(); ++i)
+        s += fmt::format("{}{} {}", i ? ", " : "", q(p.xtics[i].second), num(p.xtics[i].first));
       s += ")\nset xrange [" + num(p.xtics.front().first - 0.7) + ":" + num(p.xtics.back().first + 0.7) + "]\n";
       s += "set bmargin 6\n";  // room for two-line tic labels and the x label
     } else if (p.x_min < p.x_max) {
@@ -207,8 +214,8 @@ std::string gnuplot_script(const Figure& f) {
     if (p.equal_scale) s += "set size ratio -1\n";
     for (const auto& l : p.lines)
       if (l.vertical)
-        s += fmt::format("set arrow from {}, graph 0 to {}, graph 1 nohead lw 1.5 {} lc rgb {}\n", num(l.value), num(l.value),
-                         dash_type(l.dash), q(l.color));
+        s += fmt::format("set arrow from {}, graph 0 to {}, graph 1 nohead lw 1.5 {} lc rgb {}\n", num(l.value),
+                         num(l.value), dash_type(l.dash), q(l.color));
     s += marks_script(p.marks);
     s += "plot ";
     for (std::size_t i = 0; i < p.series.size(); ++i)
@@ -343,8 +350,8 @@ Gnuplot find_gnuplot(const std::string& name) {
       start = e + 1;
     }
     if (g.path.empty()) {
-      g.reason = fmt::format("gnuplot not found: no executable '{}' on PATH (install Debian's gnuplot-nox, see scripts/bootstrap)",
-                             name);
+      g.reason = fmt::format(
+          "gnuplot not found: no executable '{}' on PATH (install Debian's gnuplot-nox, see scripts/bootstrap)", name);
       return g;
     }
   }

@@ -131,7 +131,8 @@ void check_report_dir(const std::string& dir) {
   if (dir.empty()) throw std::invalid_argument("(empty): expected a folder name");
   fs::create_directories(dir, ec);
   if (ec) throw std::invalid_argument(fmt::format("{}: cannot create or write to this folder ({})", dir, ec.message()));
-  if (!fs::is_directory(dir, ec)) throw std::invalid_argument(fmt::format("{}: cannot create or write to this folder (not a folder)", dir));
+  if (!fs::is_directory(dir, ec))
+    throw std::invalid_argument(fmt::format("{}: cannot create or write to this folder (not a folder)", dir));
   if (::access(dir.c_str(), W_OK | X_OK) != 0)
     throw std::invalid_argument(fmt::format("{}: cannot create or write to this folder (not writable)", dir));
 }
@@ -198,7 +199,8 @@ const FigureState* state_of(const std::vector<FigureState>& st, const std::strin
 std::string anchor(const std::string& heading) {
   std::string a;
   for (char c : heading) {
-    if (std::isalnum(static_cast<unsigned char>(c))) a += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    if (std::isalnum(static_cast<unsigned char>(c)))
+      a += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
     else if (!a.empty() && a.back() != '-') a += '-';
   }
   while (!a.empty() && a.back() == '-') a.pop_back();
@@ -254,7 +256,8 @@ std::string to_html(const Document& doc, const std::vector<FigureState>& figures
       } else if (const auto* t = std::get_if<TextTable>(&b)) {
         if (!t->caption.empty()) h += "<p class=\"caption\">" + html_escape(t->caption) + "</p>\n";
         h += "<table>\n<thead><tr>";
-        for (const auto& c : t->columns) h += fmt::format("<th{}>{}</th>", c.left ? " class=\"l\"" : "", html_escape(trim(c.header)));
+        for (const auto& c : t->columns)
+          h += fmt::format("<th{}>{}</th>", c.left ? " class=\"l\"" : "", html_escape(trim(c.header)));
         h += "</tr></thead>\n<tbody>\n";
         for (const auto& r : t->rows) {
           h += "<tr>";
@@ -268,15 +271,16 @@ std::string to_html(const Document& doc, const std::vector<FigureState>& figures
       } else if (const auto* f = std::get_if<Figure>(&b)) {
         ++fig_no;
         const FigureState* st = state_of(figures, f->name);
-        const std::string links = fmt::format("Data: <a href=\"{0}.csv\">{0}.csv</a>, gnuplot script: <a href=\"{0}.gp\">{0}.gp</a>.",
-                                              f->name);
+        const std::string links = fmt::format(
+            "Data: <a href=\"{0}.csv\">{0}.csv</a>, gnuplot script: <a href=\"{0}.gp\">{0}.gp</a>.", f->name);
         if (st && st->made) {
-          h += fmt::format("<figure id=\"fig-{}\">\n<img src=\"{}.png\" alt=\"{}\">\n", f->name, f->name, html_escape(f->title));
-          h += fmt::format("<figcaption><b>Figure {}.</b> {}. {}. {}</figcaption>\n</figure>\n", fig_no, html_escape(f->title),
-                           html_inline(f->caption), links);
+          h += fmt::format("<figure id=\"fig-{}\">\n<img src=\"{}.png\" alt=\"{}\">\n", f->name, f->name,
+                           html_escape(f->title));
+          h += fmt::format("<figcaption><b>Figure {}.</b> {}. {}. {}</figcaption>\n</figure>\n", fig_no,
+                           html_escape(f->title), html_inline(f->caption), links);
         } else {
-          h += fmt::format("<div class=\"note\" id=\"fig-{}\"><b>Figure {}</b> ({}) not drawn: {}. {}</div>\n", f->name, fig_no,
-                           html_escape(f->title), html_escape(st ? st->why_not : "unknown"), links);
+          h += fmt::format("<div class=\"note\" id=\"fig-{}\"><b>Figure {}</b> ({}) not drawn: {}. {}</div>\n", f->name,
+                           fig_no, html_escape(f->title), html_escape(st ? st->why_not : "unknown"), links);
         }
       }
     }
@@ -363,7 +367,8 @@ ReportSummary write_report(const Document& doc, const std::string& dir, const Re
     sum.files.push_back(name);
   };
   // First, so that even a report cut short by a full disk is known as deltatune's the next time.
-  write(kReportMarker, "This folder was written by deltatune --report: a later --report into it may overwrite its files.\n");
+  write(kReportMarker,
+        "This folder was written by deltatune --report: a later --report into it may overwrite its files.\n");
 
   std::vector<const Figure*> figs;
   for (const auto& sec : doc.sections)
@@ -418,8 +423,8 @@ ReportSummary write_report(const Document& doc, const std::string& dir, const Re
     sum.plot_note = fmt::format("{} of {} plots failed", sum.plot_errors.size(), figs.size());
     top = fmt::format("{} (made with {}); each figure says why.", sum.plot_note, gp.version);
   } else if (!figs.empty()) {
-    top = fmt::format("{} figures drawn with {}; the CSV data and the gnuplot script of each sit beside its PNG.", sum.plots_made,
-                      gp.version);
+    top = fmt::format("{} figures drawn with {}; the CSV data and the gnuplot script of each sit beside its PNG.",
+                      sum.plots_made, gp.version);
   }
   write("index.html", to_html(doc, states, top));
   write("report.md", to_markdown(doc, states, top));

@@ -235,9 +235,10 @@ std::string ordinal(int k) {
 }
 
 std::string stride_text(int stride, double period) {
-  return stride == 1 ? fmt::format("Curves show every control sample ({:.4g} ms).", period * 1e3)
-                     : fmt::format("Curves show every {} control sample ({:.4g} ms apart; the metrics use every sample).",
-                                   ordinal(stride), stride * period * 1e3);
+  return stride == 1
+             ? fmt::format("Curves show every control sample ({:.4g} ms).", period * 1e3)
+             : fmt::format("Curves show every {} control sample ({:.4g} ms apart; the metrics use every sample).",
+                           ordinal(stride), stride * period * 1e3);
 }
 
 std::string scenario_color(std::size_t k) {

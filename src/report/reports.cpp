@@ -36,7 +36,8 @@ std::vector<Curve> run_curves(const RunReportInput& in, std::size_t& n) {
   std::vector<std::string> used;
   for (std::size_t i = 0; i < in.runs.size(); ++i) {
     const auto& r = in.runs[i];
-    if (!r.result.trace) throw std::invalid_argument(fmt::format("run_report: run '{}' has no trace (record_trace off)", r.label));
+    if (!r.result.trace)
+      throw std::invalid_argument(fmt::format("run_report: run '{}' has no trace (record_trace off)", r.label));
     n = std::max(n, r.result.trace->t.size());
     // The law's colour for the first set of each law, then the palette's others (two NPD-SMC sets: green, brown).
     std::string c = series_color(display_name(r.type));
@@ -54,8 +55,8 @@ void runs_section(Document& doc, const RunReportInput& in, const ProblemSetup& s
   std::vector<std::string> items;
   for (std::size_t i = 0; i < in.runs.size(); ++i) {
     const auto& r = in.runs[i];
-    items.push_back(fmt::format("{}: controller {}, gains {}; {} control steps, {:.3f} s", r.label, to_string(r.type), r.gains_path,
-                                r.result.steps, r.result.end_time));
+    items.push_back(fmt::format("{}: controller {}, gains {}; {} control steps, {:.3f} s", r.label, to_string(r.type),
+                                r.gains_path, r.result.steps, r.result.end_time));
     if (i < in.verdicts.size() && !in.verdicts[i].empty())
       items.push_back(fmt::format("{} verdict: {}", r.label, in.verdicts[i]));
   }
@@ -74,23 +75,27 @@ void results_section(Document& doc, const RunReportInput& in) {
 
 void error_section(Document& doc, const std::vector<Curve>& curves, int k, const std::string& where, double period) {
   Section& err = doc.add_section("Tracking error");
-  err.paragraph("Cartesian tracking error e = x_d - x of the end effector, one figure per axis as in the paper's Figs. 3-5 "
-                "(case 1) and 9-11 (case 2). " + stride_text(k, period));
+  err.paragraph(
+      "Cartesian tracking error e = x_d - x of the end effector, one figure per axis as in the paper's Figs. 3-5 "
+      "(case 1) and 9-11 (case 2). " +
+      stride_text(k, period));
   for (int a = 0; a < 3; ++a)
     err.figure(error_figure(curves, a, k, where, "error_" + axis_name(a),
                             fmt::format("e_{} in mm against time, one curve per controller", axis_name(a))));
 }
 
-void torque_section(Document& doc, const RunReportInput& in, const ProblemSetup& setup, const std::vector<Curve>& curves,
-                    int w, const std::string& where) {
+void torque_section(Document& doc, const RunReportInput& in, const ProblemSetup& setup,
+                    const std::vector<Curve>& curves, int w, const std::string& where) {
   Section& tq = doc.add_section("Joint torques");
-  tq.paragraph(fmt::format("Joint-side torques tau_i (after the gearbox), as in the paper's Figs. 6-8; the plant saturates at "
-                           "+-{} N m. {}",
-                           setup.problem.scenario(in.scenario).plant.torque_limit, window_text(w, setup.problem.sim.period)));
-  tq.figure(envelope_figure("torques", "Joint torques, " + where,
-                            "tau_1, tau_2, tau_3 in N m against time, one colour per controller: window mean (line) and min-max (band)",
-                            curves, "tau", "N m", "Nm", [](const Trace& tr, std::size_t i) -> const Vec3& { return tr.tau[i]; }, w,
-                            setup.problem.scenario(in.scenario).plant.torque_limit));
+  tq.paragraph(
+      fmt::format("Joint-side torques tau_i (after the gearbox), as in the paper's Figs. 6-8; the plant saturates at "
+                  "+-{} N m. {}",
+                  setup.problem.scenario(in.scenario).plant.torque_limit, window_text(w, setup.problem.sim.period)));
+  tq.figure(envelope_figure(
+      "torques", "Joint torques, " + where,
+      "tau_1, tau_2, tau_3 in N m against time, one colour per controller: window mean (line) and min-max (band)",
+      curves, "tau", "N m", "Nm", [](const Trace& tr, std::size_t i) -> const Vec3& { return tr.tau[i]; }, w,
+      setup.problem.scenario(in.scenario).plant.torque_limit));
 }
 
 /// The desired path's columns first ("desired_x_mm", ...), then each run's actual position; ca[c] holds run c's
@@ -107,7 +112,8 @@ std::pair<Figure, std::vector<std::vector<int>>> path_figure(const std::vector<C
   DataTable t = time_table({{"desired", kDesiredColor, longest}}, qd, k, cd);
   DataTable ta = time_table(curves, qs, k, ca);
   for (std::size_t c = 1; c < ta.columns.size(); ++c) t.columns.push_back(ta.columns[c]);
-  for (std::size_t r = 0; r < t.rows.size(); ++r) t.rows[r].insert(t.rows[r].end(), ta.rows[r].begin() + 1, ta.rows[r].end());
+  for (std::size_t r = 0; r < t.rows.size(); ++r)
+    t.rows[r].insert(t.rows[r].end(), ta.rows[r].begin() + 1, ta.rows[r].end());
   for (auto& v : ca)
     for (int& i : v) i += 3;
   Figure f;
@@ -163,27 +169,32 @@ Figure path_plane_figure(const std::vector<Curve>& curves, int k, const std::str
   return f;
 }
 
-void path_section(Document& doc, const RunReportInput& in, const std::vector<Curve>& curves, int k, const std::string& where) {
+void path_section(Document& doc, const RunReportInput& in, const std::vector<Curve>& curves, int k,
+                  const std::string& where) {
   Section& ps = doc.add_section("Path");
   double worst = 0;
   for (const auto& r : in.runs) worst = std::max(worst, r.result.metrics.max_error);
-  ps.paragraph(fmt::format("Desired path x_d (black, dashed) and the actual end-effector path x of each controller (largest "
-                           "error {:.3f} mm).{}",
-                           1e3 * worst,
-                           worst < 1e-3 ? " The errors are below a millimetre, so the curves lie on top of each other at this "
-                                          "scale: the error figures above show the difference."
-                                        : ""));
+  ps.paragraph(
+      fmt::format("Desired path x_d (black, dashed) and the actual end-effector path x of each controller (largest "
+                  "error {:.3f} mm).{}",
+                  1e3 * worst,
+                  worst < 1e-3 ? " The errors are below a millimetre, so the curves lie on top of each other at this "
+                                 "scale: the error figures above show the difference."
+                               : ""));
   ps.figure(path_3d_figure(curves, k, where));
   ps.figure(path_plane_figure(curves, k, where));
 }
 
 void sliding_section(Document& doc, const std::vector<Curve>& curves, int w, const std::string& where, double period) {
   Section& ss = doc.add_section("Sliding variable");
-  ss.paragraph("s = q~' + lambda q~ per joint (the argument of the switching term of (10)), with each controller's own lambda. " +
-               window_text(w, period));
-  ss.figure(envelope_figure("sliding", "Sliding variable s, " + where,
-                            "s_1, s_2, s_3 in rad/s against time, one colour per controller: window mean (line) and min-max (band)",
-                            curves, "s", "rad/s", "radps", [](const Trace& tr, std::size_t i) -> const Vec3& { return tr.s[i]; }, w));
+  ss.paragraph(
+      "s = q~' + lambda q~ per joint (the argument of the switching term of (10)), with each controller's own "
+      "lambda. " +
+      window_text(w, period));
+  ss.figure(envelope_figure(
+      "sliding", "Sliding variable s, " + where,
+      "s_1, s_2, s_3 in rad/s against time, one colour per controller: window mean (line) and min-max (band)", curves,
+      "s", "rad/s", "radps", [](const Trace& tr, std::size_t i) -> const Vec3& { return tr.s[i]; }, w));
 }
 
 }  // namespace
@@ -212,9 +223,9 @@ Document run_report(const RunReportInput& in) {
   path_section(doc, in, curves, k, where);
   sliding_section(doc, curves, w, where, period);
   doc.add_section("Files").list(
-      {"index.html and report.md: this report (the same content).",
-       "metrics.csv: the table above.",
-       "NAME.png, NAME.csv, NAME.gp per figure: the image, the numbers behind it (first column t_s, then one column per "
+      {"index.html and report.md: this report (the same content).", "metrics.csv: the table above.",
+       "NAME.png, NAME.csv, NAME.gp per figure: the image, the numbers behind it (first column t_s, then one column "
+       "per "
        "controller and quantity, with units in the names: mm, N m, rad/s) and the gnuplot script that draws it "
        "(run `gnuplot NAME.gp` in this folder)."});
   return doc;
@@ -226,8 +237,9 @@ Document run_report(const RunReportInput& in) {
 TextTable falsify_rounds_table(const std::vector<FalsifyRound>& rounds) {
   TextTable t;
   t.name = "tune_falsify_rounds";
-  t.caption = "Counterexample-guided rounds: tune, falsify the result over the problem's uncertainty set, add the worst "
-              "case to the scenarios, tune again from the last gains";
+  t.caption =
+      "Counterexample-guided rounds: tune, falsify the result over the problem's uncertainty set, add the worst "
+      "case to the scenarios, tune again from the last gains";
   t.columns = {{"round", 5, false, "  ", "round"},
                {"nominal RMSE [mm]", 17, false, " ", "nominal_rmse_mm"},
                {"tune evals", 10, false, " ", "tune_evaluations"},
@@ -236,7 +248,8 @@ TextTable falsify_rounds_table(const std::vector<FalsifyRound>& rounds) {
                {"clause", 22, true, "  "},
                {"scenario added", 0, true, "  "}};
   for (const FalsifyRound& r : rounds)
-    t.rows.push_back({fmt::format("{}", r.round), r.feasible ? fmt::format("{:.4f}", 1e3 * r.nominal_rmse) : "infeasible",
+    t.rows.push_back({fmt::format("{}", r.round),
+                      r.feasible ? fmt::format("{:.4f}", 1e3 * r.nominal_rmse) : "infeasible",
                       fmt::format("{}", r.tune_evaluations), fmt::format("{}", r.falsify_evaluations),
                       r.feasible ? fmt::format("{:+.4f}", r.worst_rho) : "-", r.feasible ? r.binding : "-",
                       r.added.empty() ? "(none)" : r.added});
@@ -246,7 +259,8 @@ TextTable falsify_rounds_table(const std::vector<FalsifyRound>& rounds) {
 // ---------------------------------------------------------------------------------------------------------------
 // certify
 
-Figure sampled_cdf_figure(const SampleStatistics& st, const Spec& spec, const std::string& name, const std::string& title) {
+Figure sampled_cdf_figure(const SampleStatistics& st, const Spec& spec, const std::string& name,
+                          const std::string& title) {
   std::vector<double> rmse, peak;
   for (const SampledOutcome& o : st.runs) {
     rmse.push_back(1e3 * o.rmse);
@@ -257,11 +271,13 @@ Figure sampled_cdf_figure(const SampleStatistics& st, const Spec& spec, const st
   Figure f;
   f.name = name;
   f.title = title;
-  f.caption = "Empirical distribution over the sampled plants: the share of plants at or below each value (a run that did "
-              "not finish counts at its partial value).";
+  f.caption =
+      "Empirical distribution over the sampled plants: the share of plants at or below each value (a run that did "
+      "not finish counts at its partial value).";
   f.data.columns = {"share", "rmse_mm", "peak_torque_Nm"};
   const double n = static_cast<double>(rmse.size());
-  for (std::size_t i = 0; i < rmse.size(); ++i) f.data.rows.push_back({(static_cast<double>(i) + 1.0) / n, rmse[i], peak[i]});
+  for (std::size_t i = 0; i < rmse.size(); ++i)
+    f.data.rows.push_back({(static_cast<double>(i) + 1.0) / n, rmse[i], peak[i]});
   auto cdf_panel = [](const char* title, const char* xlabel, const char* curve, const char* color, int column) {
     Panel p;
     p.title = title;

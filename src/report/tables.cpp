@@ -14,7 +14,8 @@ TextTable metrics_table(const std::vector<ControllerRun>& runs) {
   // Widths and separators reproduce the console layout that `compare` has always printed.
   TextTable t;
   t.name = "metrics";
-  t.caption = "Tracking metrics (34)-(35) of the end-effector position, peak torque and chattering (mean |delta tau| per step)";
+  t.caption =
+      "Tracking metrics (34)-(35) of the end-effector position, peak torque and chattering (mean |delta tau| per step)";
   t.columns = {{"", 9, true, "", "run"},
                {"RMSE_x [mm]", 12, false, " ", "rmse_x_mm"},
                {"RMSE_y [mm]", 12, false, " ", "rmse_y_mm"},
@@ -28,7 +29,8 @@ TextTable metrics_table(const std::vector<ControllerRun>& runs) {
   for (const auto& r : runs) {
     const Metrics& m = r.result.metrics;
     t.rows.push_back({r.label, mm(m.rmse_x), mm(m.rmse_y), mm(m.rmse_z), mm(m.rmse), mm(m.max_error),
-                      fmt::format("{:.3f}", m.peak_torque), fmt::format("{:.4f}", m.chattering), sim_status_text(r.result)});
+                      fmt::format("{:.3f}", m.peak_torque), fmt::format("{:.4f}", m.chattering),
+                      sim_status_text(r.result)});
   }
   return t;
 }
@@ -40,8 +42,9 @@ std::string saturation_warning(const Metrics& m) {
 }
 
 std::string metrics_line(const Metrics& m) {
-  return fmt::format("RMS torque {:.3f} N m, saturated {:.1f}% of steps, max ||qdot|| {:.3f} rad/s, max ||d|| {:.3f} N m",
-                     m.rms_torque, 100.0 * m.saturated_fraction, m.max_qdot_norm, m.max_d_norm);
+  return fmt::format(
+      "RMS torque {:.3f} N m, saturated {:.1f}% of steps, max ||qdot|| {:.3f} rad/s, max ||d|| {:.3f} N m",
+      m.rms_torque, 100.0 * m.saturated_fraction, m.max_qdot_norm, m.max_d_norm);
 }
 
 TextTable tune_scenario_table(const TuneSummary& s) {
@@ -76,9 +79,10 @@ TextTable tune_scenario_table(const TuneSummary& s) {
   if (!after.empty()) {
     const std::size_t n = after.size();
     for (const auto& [label, q] : {std::pair<const char*, double>{"median", 0.5}, {"p99", 0.99}, {"worst", 1.0}})
-      t.rows.push_back({fmt::format("mc x{} {}", n, label), before.empty() ? std::string("-") : mm(rank_quantile(before, q)),
-                        mm(rank_quantile(after, q)), fmt::format("{:.3f}", rank_quantile(peak, q)),
-                        fmt::format("{:.4f}", rank_quantile(chat, q)), fmt::format("{} of {} ok", sampled_ok, n)});
+      t.rows.push_back({fmt::format("mc x{} {}", n, label),
+                        before.empty() ? std::string("-") : mm(rank_quantile(before, q)), mm(rank_quantile(after, q)),
+                        fmt::format("{:.3f}", rank_quantile(peak, q)), fmt::format("{:.4f}", rank_quantile(chat, q)),
+                        fmt::format("{} of {} ok", sampled_ok, n)});
   }
   return t;
 }
@@ -111,8 +115,8 @@ TextTable certify_inequalities_table(const Certificate& cert) {
                {"expression", 0, true, "  "}};
   for (const auto& q : cert.inequalities)
     t.rows.push_back({"(" + q.id + ")", q.lhs_name, g6(q.lhs), g6(q.rhs), g6(q.margin), q.unit,
-                      fmt::format("{:+.3g}", 100.0 * q.relative_margin), q.holds ? "HOLDS" : (q.checkable ? "FAILS" : "NOT CHECKABLE"),
-                      q.expression});
+                      fmt::format("{:+.3g}", 100.0 * q.relative_margin),
+                      q.holds ? "HOLDS" : (q.checkable ? "FAILS" : "NOT CHECKABLE"), q.expression});
   return t;
 }
 
@@ -136,9 +140,9 @@ std::string simulate_text(const ProblemSetup& setup, const std::string& problem_
   const Trajectory& tr = setup.trajectory;
   std::string s = fmt::format("Problem {} ({}), scenario {}, controller {}, gains {}\n", setup.problem.name,
                               problem_file, sc.name, display_name(run.type), run.gains_path);
-  s += fmt::format("Control period {} ms, {} x {} sub-steps, trajectory {:.3f} s, path {:.3f} m, peak speed {:.2f} m/s\n",
-                   opt.period * 1e3, to_string(opt.integrator), opt.substeps, tr.duration(), tr.path_length(),
-                   tr.peak_speed());
+  s += fmt::format(
+      "Control period {} ms, {} x {} sub-steps, trajectory {:.3f} s, path {:.3f} m, peak speed {:.2f} m/s\n",
+      opt.period * 1e3, to_string(opt.integrator), opt.substeps, tr.duration(), tr.path_length(), tr.peak_speed());
   s += fmt::format("Feedforward: {}\n", feedforward_line(run.feedforward));
   s += metrics_table({run}).to_text();
   s += metrics_line(run.result.metrics) + "\n";

@@ -57,7 +57,8 @@ void add_run_section(Document& doc, const TuneReportInput& in, const std::string
           cfg.feedforward.describe() + ".");
     run.figure(nyquist_figure(
         m, "tune_nyquist",
-        fmt::format("Nyquist curve of the tuned {} loop, least stable case (unstable first, else binding), {}", law, setup.problem.name)));
+        fmt::format("Nyquist curve of the tuned {} loop, least stable case (unstable first, else binding), {}", law,
+                    setup.problem.name)));
     // The nonlinear check beside it: the tuned gains with each scenario's delay raised one period at a time.
     if (in.runs->delay_sweep)
       run.figure(delay_sweep_figure(*in.runs->delay_sweep, "tune_delay_sweep",
@@ -204,8 +205,8 @@ void add_before_after_section(Document& doc, const TuneReportInput& in, const st
   ba.paragraph(
       fmt::format("Scenario {}: tracking error with the start gains ({}, RMSE {:.4f} mm, {}) and the tuned gains (RMSE "
                   "{:.4f} mm, {}). {}",
-                  in.runs->scenario, cfg.start_source, 1e3 * before.metrics.rmse, sim_status_text(before), 1e3 * after.metrics.rmse,
-                  sim_status_text(after), stride_text(k, setup.problem.sim.period)));
+                  in.runs->scenario, cfg.start_source, 1e3 * before.metrics.rmse, sim_status_text(before),
+                  1e3 * after.metrics.rmse, sim_status_text(after), stride_text(k, setup.problem.sim.period)));
   {
     std::vector<std::vector<int>> cols;
     Figure f;

@@ -13,8 +13,10 @@ std::string cond_text(double c) { return std::isfinite(c) ? fmt::format("{:.3g}"
 TextTable workspace_levels_table(const std::vector<WorkspaceLevel>& levels, double max_condition) {
   TextTable t;
   t.name = "workspace-levels";
-  t.caption = fmt::format("Per height: cond J at the axis point, and the radius of the largest disc around the axis that is "
-                          "reachable, and that keeps cond J <= {:g} (72 directions, 0.1 mm)", max_condition);
+  t.caption = fmt::format(
+      "Per height: cond J at the axis point, and the radius of the largest disc around the axis that is "
+      "reachable, and that keeps cond J <= {:g} (72 directions, 0.1 mm)",
+      max_condition);
   t.columns = {{"z [m]", 9, false, "  ", "z_m"},
                {"cond J on axis", 15, false, " ", "axis_condition"},
                {"reach radius [m]", 17, false, " ", "reach_radius_m"},
@@ -33,14 +35,16 @@ Figure slice_figure(const WorkspaceInput& in) {
   Figure f;
   f.name = "workspace-slice";
   f.title = fmt::format("cond J at z = {:.3f} m (blank: unreachable)", s.z);
-  f.caption = fmt::format("The 2-norm condition number of J on a {:.1f} mm grid at height z = {:.3f} m, clipped at {:g} "
-                          "(trajectory.max_condition, the feasibility limit); the trajectory's x, y in black.",
-                          1e3 * s.step, s.z, 2 * in.max_condition);
+  f.caption = fmt::format(
+      "The 2-norm condition number of J on a {:.1f} mm grid at height z = {:.3f} m, clipped at {:g} "
+      "(trajectory.max_condition, the feasibility limit); the trajectory's x, y in black.",
+      1e3 * s.step, s.z, 2 * in.max_condition);
   const int cx = f.data.add_column("x_m"), cy = f.data.add_column("y_m"), cc = f.data.add_column("cond_J");
   const int tx = f.data.add_column("trajectory_x_m"), ty = f.data.add_column("trajectory_y_m");
   for (int iy = 0; iy < s.n; ++iy)
     for (int ix = 0; ix < s.n; ++ix) {
-      const double c = s.cond[static_cast<std::size_t>(iy) * static_cast<std::size_t>(s.n) + static_cast<std::size_t>(ix)];
+      const double c =
+          s.cond[static_cast<std::size_t>(iy) * static_cast<std::size_t>(s.n) + static_cast<std::size_t>(ix)];
       if (!std::isfinite(c)) continue;
       f.data.rows.push_back({s.x(ix), s.x(iy), std::min(c, 2 * in.max_condition), nan, nan});
     }
@@ -57,7 +61,8 @@ Figure slice_figure(const WorkspaceInput& in) {
   heat.style = SeriesStyle::heatmap;
   heat.point_size = std::clamp(0.9 * 300.0 / std::max(1, s.n), 0.15, 2.0);
   p.series.push_back(heat);
-  if (in.trajectory) p.series.push_back(Series{"trajectory (x, y)", "#000000", tx, ty, -1, -1, SeriesStyle::lines, 2.0});
+  if (in.trajectory)
+    p.series.push_back(Series{"trajectory (x, y)", "#000000", tx, ty, -1, -1, SeriesStyle::lines, 2.0});
   f.panels.push_back(p);
   f.width_px = 820;
   f.height_px = 720;
@@ -68,15 +73,19 @@ Figure levels_figure(const WorkspaceInput& in) {
   Figure f;
   f.name = "workspace-levels";
   f.title = "How far the plate can go from the axis, per height";
-  f.caption = fmt::format("Radius of the largest centred disc that is reachable, and that keeps cond J <= {:g}; dashed: the "
-                          "trajectory's lowest and highest z.", in.max_condition);
-  const int z = f.data.add_column("z_m"), r = f.data.add_column("reach_radius_m"), g = f.data.add_column("good_radius_m");
+  f.caption = fmt::format(
+      "Radius of the largest centred disc that is reachable, and that keeps cond J <= {:g}; dashed: the "
+      "trajectory's lowest and highest z.",
+      in.max_condition);
+  const int z = f.data.add_column("z_m"), r = f.data.add_column("reach_radius_m"),
+            g = f.data.add_column("good_radius_m");
   for (const WorkspaceLevel& l : in.levels) f.data.rows.push_back({l.z, l.reach_radius, l.good_radius});
   Panel p;
   p.xlabel = "z [m]";
   p.ylabel = "radius [m]";
   p.series.push_back(Series{"reachable", "#1f77b4", z, r, -1, -1, SeriesStyle::lines, 2.0});
-  p.series.push_back(Series{fmt::format("cond J <= {:g}", in.max_condition), "#d62728", z, g, -1, -1, SeriesStyle::lines, 2.0});
+  p.series.push_back(
+      Series{fmt::format("cond J <= {:g}", in.max_condition), "#d62728", z, g, -1, -1, SeriesStyle::lines, 2.0});
   if (in.trajectory && in.trajectory->size() > 0) {
     double lo = 1e9, hi = -1e9;
     for (const TrajectorySample& s : in.trajectory->samples()) {

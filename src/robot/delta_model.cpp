@@ -81,7 +81,8 @@ bool DeltaParams::is_valid(std::string* error) const {
   if (!positive(upper_arm_mass)) return fail("upper_arm_mass", "a mass > 0 kg", upper_arm_mass);
   if (!non_negative(forearm_mass)) return fail("forearm_mass", "a mass >= 0 kg", forearm_mass);
   if (!non_negative(elbow_mass)) return fail("elbow_mass", "a mass >= 0 kg", elbow_mass);
-  if (!(forearm_split >= 0.0 && forearm_split <= 1.0)) return fail("forearm_split", "a fraction in [0, 1]", forearm_split);
+  if (!(forearm_split >= 0.0 && forearm_split <= 1.0))
+    return fail("forearm_split", "a fraction in [0, 1]", forearm_split);
   if (upper_arm_inertia && !non_negative(*upper_arm_inertia))
     return fail("upper_arm_inertia", "an inertia >= 0 kg m^2", *upper_arm_inertia);
   if (!non_negative(motor_inertia)) return fail("motor_inertia", "an inertia >= 0 kg m^2", motor_inertia);
@@ -200,7 +201,8 @@ KinStatus compute_dynamics(const DeltaModel& m, DeltaData& d, const Vec3& q, con
 KinStatus dynamics_terms(const DeltaModel& m, const Vec3& q, const Vec3& qd, DynamicsTerms& out) {
   const double LA = m.L_A(), LB = m.L_B();
   // Per arm, written out because u_i has no z component: the sphere centre of FK c_i = E_i - r u_i
-  // = (R - r + L_A cos q_i) u_i - L_A sin q_i e_z, and b_i = dE_i/dq_i = L_A (-sin q_i u_i - cos q_i e_z) (docs/design.md §4).
+  // = (R - r + L_A cos q_i) u_i - L_A sin q_i e_z, and b_i = dE_i/dq_i = L_A (-sin q_i u_i - cos q_i e_z)
+  // (docs/design.md §4).
   std::array<Vec3, 3> c, b;
   Vec3 cq, sq;
   for (int i = 0; i < 3; ++i) {
@@ -224,7 +226,8 @@ KinStatus dynamics_terms(const DeltaModel& m, const Vec3& q, const Vec3& qd, Dyn
   const double det = s[0].dot(k[0]);
   // The singularity tests of compute_kinematics (|det A| / L_B^3 and min |s_i^T b_i| / (L_A L_B) against their
   // tolerances) with the scales moved to the right-hand side: no divisions competing with 1 / det below.
-  if (std::abs(det) < DeltaModel::kParallelSingularTol * (LB * LB * LB)) return out.status = KinStatus::parallel_singular;
+  if (std::abs(det) < DeltaModel::kParallelSingularTol * (LB * LB * LB))
+    return out.status = KinStatus::parallel_singular;
   if (Bd.cwiseAbs().minCoeff() < DeltaModel::kSerialSingularTol * (LA * LB)) out.status = KinStatus::serial_singular;
   const double inv_det = 1.0 / det;
   // J = A^-1 B: column j is k_j s_j^T b_j / det.
@@ -232,8 +235,8 @@ KinStatus dynamics_terms(const DeltaModel& m, const Vec3& q, const Vec3& qd, Dyn
   for (int j = 0; j < 3; ++j) J.col(j) = k[j] * (Bd[j] * inv_det);
   // xdot = J qdot = adj(A) B qdot / det: the product with adj(A) does not wait for the division.
   const Vec3 xdot = (k[0] * (Bd[0] * qd[0]) + k[1] * (Bd[1] * qd[1]) + k[2] * (Bd[2] * qd[2])) * inv_det;
-  // Jdot qdot = A^-1 (Bdot qdot - Adot xdot), row i of the bracket: (sdot_i . b_i + s_i . bdot_i) qdot_i - sdot_i . xdot
-  // with sdot_i = xdot - b_i qdot_i and bdot_i = L_A (-cos q_i u_i + sin q_i e_z) qdot_i (docs/design.md §4).
+  // Jdot qdot = A^-1 (Bdot qdot - Adot xdot), row i of the bracket: (sdot_i . b_i + s_i . bdot_i) qdot_i - sdot_i .
+  // xdot with sdot_i = xdot - b_i qdot_i and bdot_i = L_A (-cos q_i u_i + sin q_i e_z) qdot_i (docs/design.md §4).
   Vec3 r;
   for (int i = 0; i < 3; ++i) {
     const Vec3 sdot = xdot - b[i] * qd[i];

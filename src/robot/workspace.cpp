@@ -41,7 +41,8 @@ double ray_radius(Ok ok, double r_max, double step, double resolution) {
 
 }  // namespace
 
-WorkspaceSlice workspace_slice(const DeltaModel& model, double z, double step, double max_condition, double half_width) {
+WorkspaceSlice workspace_slice(const DeltaModel& model, double z, double step, double max_condition,
+                               double half_width) {
   WorkspaceSlice s;
   s.z = z;
   s.step = step;
@@ -59,7 +60,8 @@ WorkspaceSlice workspace_slice(const DeltaModel& model, double z, double step, d
   return s;
 }
 
-WorkspaceLevel workspace_level(const DeltaModel& model, double z, double max_condition, int directions, double resolution) {
+WorkspaceLevel workspace_level(const DeltaModel& model, double z, double max_condition, int directions,
+                               double resolution) {
   WorkspaceLevel l;
   l.z = z;
   l.axis_condition = workspace_condition(model, Vec3(0, 0, z));
@@ -70,9 +72,11 @@ WorkspaceLevel workspace_level(const DeltaModel& model, double z, double max_con
     const double phi = 2.0 * M_PI * k / directions;
     const Vec3 u(std::cos(phi), std::sin(phi), 0.0);
     auto at = [&](double r) { return workspace_condition(model, Vec3(0, 0, z) + r * u); };
-    l.reach_radius = std::min(l.reach_radius, ray_radius([&](double r) { return std::isfinite(at(r)); }, r_max, step, resolution));
+    l.reach_radius =
+        std::min(l.reach_radius, ray_radius([&](double r) { return std::isfinite(at(r)); }, r_max, step, resolution));
     if (l.axis_condition <= max_condition)
-      l.good_radius = std::min(l.good_radius, ray_radius([&](double r) { return at(r) <= max_condition; }, r_max, step, resolution));
+      l.good_radius = std::min(l.good_radius,
+                               ray_radius([&](double r) { return at(r) <= max_condition; }, r_max, step, resolution));
   }
   if (!(l.axis_condition <= max_condition)) l.good_radius = 0.0;
   return l;

@@ -295,7 +295,8 @@ class BatchRun {
     s.sum_tau2 = s.sum_tau2 + Dot<D>(tau, tau);
     s.peak = StdMax<D>(s.peak, hn::Max(hn::Max(hn::Abs(tau[0]), hn::Abs(tau[1])), hn::Abs(tau[2])));
     if (k > 0)
-      s.sum_dtau = s.sum_dtau + ((hn::Abs(tau[0] - tau_prev_[0]) + hn::Abs(tau[1] - tau_prev_[1])) + hn::Abs(tau[2] - tau_prev_[2]));
+      s.sum_dtau = s.sum_dtau +
+                   ((hn::Abs(tau[0] - tau_prev_[0]) + hn::Abs(tau[1] - tau_prev_[1])) + hn::Abs(tau[2] - tau_prev_[2]));
     s.n_sat = s.n_sat + hn::IfThenElseZero(sat, hn::Set(d_, 1.0));
     s.max_qd2 = StdMax<D>(s.max_qd2, qd2);
     for (int j = 0; j < 3; ++j) tau_prev_[j] = tau[j];
@@ -303,7 +304,8 @@ class BatchRun {
     for (int j = 0; j < 3; ++j) dist[j] = hn::Zero(d_);
     if (!opt_.compute_disturbance) return;
     // (3) with the nominal masses: DynamicsTerms::torque.
-    const V<D> Ib = hn::Set(d_, nominal_.I_b()), mnt = hn::Set(d_, nominal_.m_nt()), kb = hn::Set(d_, nominal_.arm_gravity_lever());
+    const V<D> Ib = hn::Set(d_, nominal_.I_b()), mnt = hn::Set(d_, nominal_.m_nt()),
+               kb = hn::Set(d_, nominal_.arm_gravity_lever());
     for (int i = 0; i < 3; ++i) {
       const V<D> JtJq = MatRow<D>(i, cur_.JtJ[kSym[i][0]], cur_.JtJ[kSym[i][1]], cur_.JtJ[kSym[i][2]], qdd);
       const V<D> torque = (Ib * qdd[i] + mnt * ((JtJq + cur_.JJq[i]) + gravity_ * cur_.Jtez[i])) - kb * cur_.cq[i];

@@ -111,7 +111,8 @@ HWY_INLINE void Law(D d, const LaneSet<D>& lanes, ControllerType type, const Lan
       V<D> sw = hn::Zero(d);
       if (g.any_sat) sw = StdClamp<D>(s / hn::Load(d, g.phi), hn::Set(d, -1.0), hn::Set(d, 1.0));
       if (g.any_sgn) {
-        const V<D> sgn = hn::IfThenElse(s > hn::Zero(d), hn::Set(d, 1.0), hn::IfThenElse(s < hn::Zero(d), hn::Set(d, -1.0), hn::Zero(d)));
+        const V<D> sgn = hn::IfThenElse(s > hn::Zero(d), hn::Set(d, 1.0),
+                                        hn::IfThenElse(s < hn::Zero(d), hn::Set(d, -1.0), hn::Zero(d)));
         sw = g.any_sat ? hn::IfThenElse(g.sat, sw, sgn) : sgn;
       }
       tau[i] = tau[i] + hn::Load(d, g.H) * sw;

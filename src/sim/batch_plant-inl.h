@@ -146,7 +146,8 @@ HWY_INLINE void CoulombTanh(D d, const LaneData<D>& ld, const V<D>* qd, const M<
       th[j] = hn::IfThenElse(vec, libm_tanh::Tanh(d, x), th[j]);
       rest = hn::AndNot(vec, rest);
     }
-    if (!hn::AllFalse(d, rest)) th[j] = PerLane(d, ld.lanes, rest, th[j], x, [](size_t, double v) { return std::tanh(v); });
+    if (!hn::AllFalse(d, rest))
+      th[j] = PerLane(d, ld.lanes, rest, th[j], x, [](size_t, double v) { return std::tanh(v); });
   }
 }
 

@@ -78,7 +78,8 @@ HWY_INLINE void SinCos(D d, V<D> x, V<D>& s, V<D>& c) {
   const V<D> fq = hn::IfThenElseZero(big, fn);
   const V<D> n = fq - hn::Set(d, 4.0) * hn::Floor(fq * hn::Set(d, 0.25));  // static_cast<int>(fn) & 3, exactly
   const V<D> z = y * y, w = z * z;
-  const V<D> rs = (hn::Set(d, S2) + z * (hn::Set(d, S3) + z * hn::Set(d, S4))) + z * w * (hn::Set(d, S5) + z * hn::Set(d, S6));
+  const V<D> rs =
+      (hn::Set(d, S2) + z * (hn::Set(d, S3) + z * hn::Set(d, S4))) + z * w * (hn::Set(d, S5) + z * hn::Set(d, S6));
   const V<D> ks = y + z * y * (hn::Set(d, S1) + z * rs);
   const V<D> rc = z * (hn::Set(d, C1) + z * (hn::Set(d, C2) + z * hn::Set(d, C3))) +
                   w * w * (hn::Set(d, C4) + z * (hn::Set(d, C5) + z * hn::Set(d, C6)));

@@ -15,7 +15,9 @@ bool CompareOptions::IsValid(std::string* why) const {
     return false;
   }
   if (!labels.empty() && labels.size() != sets.size()) {
-    if (why) *why = fmt::format("CompareOptions::labels: {} labels for {} sets, expected one per set", labels.size(), sets.size());
+    if (why)
+      *why = fmt::format("CompareOptions::labels: {} labels for {} sets, expected one per set", labels.size(),
+                         sets.size());
     return false;
   }
   for (std::size_t i = 0; i < labels.size(); ++i) {

@@ -35,16 +35,16 @@ std::string Feedforward::describe() const {
   if (kind == FeedforwardKind::none) return "none";
   if (!model) return fmt::format("{} from the nominal model", to_string(kind));
   const FeedforwardModel& m = *model;
-  std::string s = fmt::format("{} from {} (I_b = {:.4g} kg m^2, m_nt = {:.4g} kg, k_b = {:.4g} N m", to_string(kind), source,
-                              m.I_b, m.m_nt, m.k_b);
+  std::string s = fmt::format("{} from {} (I_b = {:.4g} kg m^2, m_nt = {:.4g} kg, k_b = {:.4g} N m", to_string(kind),
+                              source, m.I_b, m.m_nt, m.k_b);
   if (kind == FeedforwardKind::inverse_dynamics && m.has_friction())
     s += fmt::format(", viscous [{:.3g}, {:.3g}, {:.3g}] N m s/rad, coulomb [{:.3g}, {:.3g}, {:.3g}] N m", m.viscous[0],
                      m.viscous[1], m.viscous[2], m.coulomb[0], m.coulomb[1], m.coulomb[2]);
   return s + ")";
 }
 
-Vec3 feedforward_torque(FeedforwardKind kind, const FeedforwardModel& m, double g, const DynamicsTerms& t, const Vec3& qd,
-                        const Vec3& qdd) {
+Vec3 feedforward_torque(FeedforwardKind kind, const FeedforwardModel& m, double g, const DynamicsTerms& t,
+                        const Vec3& qd, const Vec3& qdd) {
   switch (kind) {
     case FeedforwardKind::none: return Vec3::Zero();
     case FeedforwardKind::gravity: return m.m_nt * g * t.Jt_ez - m.k_b * t.cos_q;  // G^(q_d)

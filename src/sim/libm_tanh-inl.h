@@ -65,7 +65,8 @@ HWY_INLINE hn::Vec<D> Expm1(D d, hn::Vec<D> y) {
   const V k = hn::IfThenElseZero(reduce, hn::IfThenElse(near, k1, kg));
   const V hi = hn::IfThenElse(near, hn::IfThenElse(neg, y + hn::Set(d, kLn2Hi), y - hn::Set(d, kLn2Hi)),
                               hn::NegMulAdd(kg, hn::Set(d, kLn2Hi), y));  // y - k ln2_hi, fused
-  const V lo = hn::IfThenElse(near, hn::IfThenElse(neg, hn::Set(d, -kLn2Lo), hn::Set(d, kLn2Lo)), kg * hn::Set(d, kLn2Lo));
+  const V lo =
+      hn::IfThenElse(near, hn::IfThenElse(neg, hn::Set(d, -kLn2Lo), hn::Set(d, kLn2Lo)), kg * hn::Set(d, kLn2Lo));
   const V xr_reduced = hi - lo;
   const V x = hn::IfThenElse(reduce, xr_reduced, y);
   const V c = hn::IfThenElseZero(reduce, (hi - xr_reduced) - lo);

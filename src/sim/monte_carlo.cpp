@@ -21,13 +21,16 @@ std::uint64_t splitmix64(std::uint64_t x) {
 
 }  // namespace
 
-double normal_mass(double mean, double sd, double lo, double hi) { return phi((hi - mean) / sd) - phi((lo - mean) / sd); }
+double normal_mass(double mean, double sd, double lo, double hi) {
+  return phi((hi - mean) / sd) - phi((lo - mean) / sd);
+}
 
 double Distribution::draw(std::mt19937_64& rng) const {
   switch (kind) {
     case DistributionKind::uniform: return std::uniform_real_distribution<double>(a, b)(rng);
     case DistributionKind::choice:
-      if (!weights.empty()) return choices[std::discrete_distribution<std::size_t>(weights.begin(), weights.end())(rng)];
+      if (!weights.empty())
+        return choices[std::discrete_distribution<std::size_t>(weights.begin(), weights.end())(rng)];
       return choices[std::uniform_int_distribution<std::size_t>(0, choices.size() - 1)(rng)];
     case DistributionKind::normal: {
       std::normal_distribution<double> n(a, b);

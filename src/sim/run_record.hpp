@@ -85,7 +85,8 @@ inline std::string serial_message(double t) {
   return fmt::format("plant reached a serial singularity at t = {:.4f} s", t);
 }
 inline std::string diverged_message(double t, double qd2, double q_err) {
-  return fmt::format("diverged at t = {:.4f} s (|qdot| = {:.3g} rad/s, max |q~| = {:.3g} rad)", t, std::sqrt(qd2), q_err);
+  return fmt::format("diverged at t = {:.4f} s (|qdot| = {:.3g} rad/s, max |q~| = {:.3g} rad)", t, std::sqrt(qd2),
+                     q_err);
 }
 inline std::string plant_between_message(KinStatus st, double t, double T) {
   return fmt::format("plant reached a {} between t = {:.4f} s and {:.4f} s", to_string(st), t, t + T);

@@ -24,8 +24,8 @@ double rmse_quantile(const SampleStatistics& st, double q) {
   return rank_quantile(std::move(v), q);
 }
 
-SampleStatistics sample_statistics(const ProblemSetup& setup, ControllerType type, const Gains& g, const Feedforward& ff,
-                                   const Spec& spec, const Cluster* cluster) {
+SampleStatistics sample_statistics(const ProblemSetup& setup, ControllerType type, const Gains& g,
+                                   const Feedforward& ff, const Spec& spec, const Cluster* cluster) {
   SampleStatistics st;
   st.has_spec = !spec.empty();
   SimOptions o = setup.problem.sim;
@@ -46,7 +46,8 @@ SampleStatistics sample_statistics(const ProblemSetup& setup, ControllerType typ
   for (std::size_t i = 0; i < sampled.size(); ++i) {
     const Scenario& sc = *sampled[i];
     const SimResult& r = (*runs)[i];
-    SampledOutcome out{sc.name, r.status, r.metrics.rmse, r.metrics.peak_torque, std::numeric_limits<double>::infinity(), ""};
+    SampledOutcome out{
+        sc.name, r.status, r.metrics.rmse, r.metrics.peak_torque, std::numeric_limits<double>::infinity(), ""};
     if (st.has_spec) out.rho = robustness(evaluate_spec(spec, r, duration), &out.binding);
     const bool meets = st.has_spec ? out.rho >= 0 : r.status == SimStatus::ok;
     st.meeting += meets ? 1 : 0;

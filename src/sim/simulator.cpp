@@ -108,8 +108,8 @@ void validate_plant(const PlantSpec& p, const std::string& w) {
   need(p.delay_steps >= 0 && p.delay_steps <= kMaxDelaySteps, "delay_steps", kDelayStepsExpected.c_str(),
        p.delay_steps);
   for (int i = 0; i < 3; ++i)
-    need(std::isfinite(p.initial_error[i]) && std::abs(p.initial_error[i]) <= 0.5, "initial_error", "angles within +-0.5 rad",
-         p.initial_error[i]);
+    need(std::isfinite(p.initial_error[i]) && std::abs(p.initial_error[i]) <= 0.5, "initial_error",
+         "angles within +-0.5 rad", p.initial_error[i]);
   if (p.disturbance.kind == DisturbanceKind::sine) {
     need(p.disturbance.frequency > 0, "disturbance.frequency", "a frequency > 0 Hz", p.disturbance.frequency);
     need(std::isfinite(p.disturbance.phase), "disturbance.phase", "a finite angle [rad]", p.disturbance.phase);

@@ -68,8 +68,8 @@ struct SimRun {
 /// has its own gains; with AVX-512, a last batch of up to 4 runs goes to the 4-lane kernel), or, when that gives
 /// fewer batches than `workers`, into min(workers, runs) batches of near-equal sizes, so that every thread has one
 /// while runs last. [first, last) each.
-inline std::vector<std::pair<std::size_t, std::size_t>> plan_batches(const std::vector<SimRun>& runs, std::size_t workers,
-                                                                      std::size_t lanes) {
+inline std::vector<std::pair<std::size_t, std::size_t>> plan_batches(const std::vector<SimRun>& runs,
+                                                                     std::size_t workers, std::size_t lanes) {
   lanes = std::max<std::size_t>(lanes, 1);
   const std::size_t n = runs.size();
   std::vector<std::pair<std::size_t, std::size_t>> plan;

@@ -64,11 +64,13 @@ bool UncertaintySet::acts(std::size_t i, const std::vector<double>& v) const {
   const DisturbanceKind fam = family_of(dims.at(i).param);
   if (fam == DisturbanceKind::none) return true;
   for (std::size_t j = 0; j < dims.size() && j < v.size(); ++j)
-    if (dims[j].param == UncertainParam::disturbance_family) return static_cast<DisturbanceKind>(std::lround(v[j])) == fam;
+    if (dims[j].param == UncertainParam::disturbance_family)
+      return static_cast<DisturbanceKind>(std::lround(v[j])) == fam;
   return true;
 }
 
-PlantSpec UncertaintySet::plant_at(const PlantSpec& base, const std::vector<double>& v, std::uint64_t noise_seed) const {
+PlantSpec UncertaintySet::plant_at(const PlantSpec& base, const std::vector<double>& v,
+                                   std::uint64_t noise_seed) const {
   if (v.size() != dims.size())
     throw std::invalid_argument(fmt::format("uncertainty point has {} values: expected {}", v.size(), dims.size()));
   PlantSpec p = base;
@@ -101,7 +103,8 @@ PlantSpec UncertaintySet::plant_at(const PlantSpec& base, const std::vector<doub
     }
   }
   const int families = (has_sine ? 1 : 0) + (has_step ? 1 : 0) + (has_noise ? 1 : 0);
-  if (families == 1) family = has_sine ? DisturbanceKind::sine : has_step ? DisturbanceKind::step : DisturbanceKind::noise;
+  if (families == 1)
+    family = has_sine ? DisturbanceKind::sine : has_step ? DisturbanceKind::step : DisturbanceKind::noise;
   if (families > 0) {
     Disturbance d;
     d.kind = family;

@@ -1,5 +1,6 @@
 // Bound estimation for the theorem (15)-(17): dense sampling of the region, then local refinement with NLopt's
-// LN_BOBYQA (docs/design.md §8). NLopt is used here only as a local maximiser behind this file; no NLopt type leaves it.
+// LN_BOBYQA (docs/design.md §8). NLopt is used here only as a local maximiser behind this file; no NLopt type leaves
+// it.
 #include <deltatune/theorem/bounds.hpp>
 #include <deltatune/base/name_table.hpp>
 
@@ -38,7 +39,8 @@ bool BoundsOptions::is_valid(std::string* error) const {
   if (!(std::isfinite(velocity_margin) && velocity_margin >= 1.0 && velocity_margin <= 100.0))
     return fail(fmt::format("velocity_margin = {}: expected a factor in [1, 100] (V_m must cover max ||qdot_d||)",
                             velocity_margin));
-  if (samples < 8 || samples > 10'000'000) return fail(fmt::format("samples = {}: expected an integer in [8, 1e7]", samples));
+  if (samples < 8 || samples > 10'000'000)
+    return fail(fmt::format("samples = {}: expected an integer in [8, 1e7]", samples));
   if (directions < 3 || directions > 100'000)
     return fail(fmt::format("directions = {}: expected an integer in [3, 1e5]", directions));
   if (refine_starts < 0 || refine_starts > 1000)
@@ -48,7 +50,8 @@ bool BoundsOptions::is_valid(std::string* error) const {
   if (!(refine_xtol > 0.0 && refine_xtol <= 0.1))
     return fail(fmt::format("refine_xtol = {}: expected a tolerance in (0, 0.1]", refine_xtol));
   if (!(std::isfinite(safety) && safety >= 1.0 && safety <= 100.0))
-    return fail(fmt::format("safety = {}: expected a factor in [1, 100] (a factor < 1 would shrink the bounds)", safety));
+    return fail(
+        fmt::format("safety = {}: expected a factor in [1, 100] (a factor < 1 would shrink the bounds)", safety));
   return true;
 }
 
@@ -99,13 +102,15 @@ struct RegionMap {
 };
 
 [[noreturn]] void throw_singular(const RegionMap& rm, KinStatus st, const Vec3& q, double t) {
-  const std::string what = st == KinStatus::unreachable ? std::string("a configuration outside the workspace (no forward kinematics)")
-                                                        : fmt::format("a {}", to_string(st));
+  const std::string what = st == KinStatus::unreachable
+                               ? std::string("a configuration outside the workspace (no forward kinematics)")
+                               : fmt::format("a {}", to_string(st));
   const std::string at = fmt::format("q = ({:.4f}, {:.4f}, {:.4f}) rad", q[0], q[1], q[2]);
   if (rm.tube)
-    throw std::invalid_argument(fmt::format("tube_margin: the tube of {} rad around q_d contains {} at {} (t = {:.3f} s); "
-                                            "the theorem's constants are unbounded there: reduce the tube margin",
-                                            rm.margin, what, at, t));
+    throw std::invalid_argument(
+        fmt::format("tube_margin: the tube of {} rad around q_d contains {} at {} (t = {:.3f} s); "
+                    "the theorem's constants are unbounded there: reduce the tube margin",
+                    rm.margin, what, at, t));
   throw std::invalid_argument(fmt::format("region.box: the joint box contains {} at {}; the theorem's constants are "
                                           "unbounded there: shrink the box",
                                           what, at));
@@ -230,7 +235,8 @@ double refine_objective(unsigned n, const double* x, double* grad, void* p) {
 }
 
 // Picks up to n seeds from the top candidates, skipping ones within 5% of the variable ranges of a chosen seed.
-std::vector<const Candidate*> diverse_seeds(const TopK& top, int n, const std::vector<double>& lo, const std::vector<double>& hi) {
+std::vector<const Candidate*> diverse_seeds(const TopK& top, int n, const std::vector<double>& lo,
+                                            const std::vector<double>& hi) {
   std::vector<const Candidate*> out;
   for (const auto& c : top.c) {
     if (static_cast<int>(out.size()) >= n) break;
@@ -375,7 +381,8 @@ RegionMap region_map_of(const Trajectory& traj, const BoundsOptions& opt, const 
   rm.traj = &traj;
   rm.tube = opt.region == Region::tube;
   if (!rm.tube) {
-    if (!box) throw std::invalid_argument("region.box: --region box needs a `region: box: {lo, hi}` block in the problem file");
+    if (!box)
+      throw std::invalid_argument("region.box: --region box needs a `region: box: {lo, hi}` block in the problem file");
     for (int i = 0; i < 3; ++i)
       if (!(std::isfinite(box->lo[i]) && std::isfinite(box->hi[i]) && box->lo[i] < box->hi[i]))
         throw std::invalid_argument(fmt::format("region.box: expected finite lo < hi for joint {}", i + 1));
@@ -534,8 +541,8 @@ Refined refine_quantity(const DeltaModel& model, const RegionMap& rm, int qi, co
   const int nq = rm.dim();
   r.text = seeds.empty() || (nq == 0 && qi != kKc)
                ? std::string(" (no refinement)")
-               : fmt::format(" + {} from {} best ({} evaluations)", nq + (qi == kKc ? 2 : 0) >= 2 ? "LN_BOBYQA" : "LN_COBYLA",
-                             seeds.size(), r.evals);
+               : fmt::format(" + {} from {} best ({} evaluations)",
+                             nq + (qi == kKc ? 2 : 0) >= 2 ? "LN_BOBYQA" : "LN_COBYLA", seeds.size(), r.evals);
   return r;
 }
 
@@ -630,7 +637,8 @@ void apply_bounds_file(TheoremBounds& b, const BoundsFile& f) {
 void give_bound(TheoremBounds& b, const std::string& name, double raw_value, const std::string& key) {
   if (!bound_unit(name)) throw std::invalid_argument(fmt::format("{}: unknown bound '{}'", key, name));
   if (!(std::isfinite(raw_value) && raw_value >= 0.0))
-    throw std::invalid_argument(fmt::format("{}: expected a finite bound >= 0 {}, got {}", key, bound_unit(name), raw_value));
+    throw std::invalid_argument(
+        fmt::format("{}: expected a finite bound >= 0 {}, got {}", key, bound_unit(name), raw_value));
   BoundEstimate* e = member(b, name);
   BoundEstimate n;
   n.unit = bound_unit(name);
@@ -644,9 +652,10 @@ void give_bound(TheoremBounds& b, const std::string& name, double raw_value, con
 
 void check_v_m_covers_reference(const TheoremBounds& b, const std::string& who) {
   if (b.V_m.raw >= b.max_qdot_d) return;
-  throw InputError(fmt::format("{}: expected V_m >= {:.6g} rad/s, the peak joint speed ||qdot_d|| of the reference (Assumption 1 "
-                               "must hold along it), and <= {:g} rad/s",
-                               who, b.max_qdot_d, kMaxBoundValue));
+  throw InputError(
+      fmt::format("{}: expected V_m >= {:.6g} rad/s, the peak joint speed ||qdot_d|| of the reference (Assumption 1 "
+                  "must hold along it), and <= {:g} rad/s",
+                  who, b.max_qdot_d, kMaxBoundValue));
 }
 
 BoundsFile to_bounds_file(const TheoremBounds& b, const std::string& provenance_yaml) {
@@ -654,7 +663,8 @@ BoundsFile to_bounds_file(const TheoremBounds& b, const std::string& provenance_
   auto put = [&](const char* name, const BoundEstimate& e) {
     BoundValue v;
     v.value = e.raw;
-    v.source = e.source == "fitted" ? BoundSource::fitted : (e.source == "given" ? BoundSource::given : BoundSource::estimated);
+    v.source = e.source == "fitted" ? BoundSource::fitted
+                                    : (e.source == "given" ? BoundSource::given : BoundSource::estimated);
     v.note = e.method;
     if (e.has_argmax)
       v.note += fmt::format("; at q = ({:.5f}, {:.5f}, {:.5f}) rad", e.argmax_q[0], e.argmax_q[1], e.argmax_q[2]);

@@ -48,11 +48,13 @@ std::string change_text(const GainChange& c) {
 
 // (15) without l_d: how much l_d it tolerates, or the H it needs even with l_d = 0. Values SI divided by
 // torque_scale, in torque_unit (the SI text with 1 and "N m").
-std::string ld_unknown_suggestion(double margin, double rhs, double H, double torque_scale, const std::string& torque_unit) {
+std::string ld_unknown_suggestion(double margin, double rhs, double H, double torque_scale,
+                                  const std::string& torque_unit) {
   if (margin > 0)
     return fmt::format("l_d unknown: give --ld or a bounds file with l_d; (15) holds for any l_d < {:.6g} N m", margin);
-  return fmt::format("l_d unknown: give --ld or a bounds file with l_d; even with l_d = 0 it needs H > {:.6g} {} (now {:.6g} {})",
-                     rhs / torque_scale, torque_unit, H / torque_scale, torque_unit);
+  return fmt::format(
+      "l_d unknown: give --ld or a bounds file with l_d; even with l_d = 0 it needs H > {:.6g} {} (now {:.6g} {})",
+      rhs / torque_scale, torque_unit, H / torque_scale, torque_unit);
 }
 
 void finish(InequalityCheck& c) {
@@ -120,13 +122,15 @@ Certificate check_theorem(const Gains& g, const TheoremBounds& b, double alpha) 
   if (!c16.holds && lam > 0) {
     // Divided by lambda > 0: K_pmin > mu (1 + lambda) + K_dmax / 2.
     const double kp = mu * (1 + lam) + 0.5 * g.K_dmax;
-    c16.changes.push_back(change("K_pmin", ">", kp, g.K_pmin, kUnitKp, kp < g.K_pmax,
-                                 kp < g.K_pmax ? "" : fmt::format("also needs K_pmax >= K_pmin (now {:.6g} N m/rad)", g.K_pmax)));
+    c16.changes.push_back(
+        change("K_pmin", ">", kp, g.K_pmin, kUnitKp, kp < g.K_pmax,
+               kp < g.K_pmax ? "" : fmt::format("also needs K_pmax >= K_pmin (now {:.6g} N m/rad)", g.K_pmax)));
     const double kd = 2 * (g.K_pmin - mu * (1 + lam));
     if (kd > 0)
-      c16.changes.push_back(change("K_dmax", "<", kd, g.K_dmax, kUnitKd, kd > g.K_dmin,
-                                   kd > g.K_dmin ? "also relaxes (17)"
-                                                 : fmt::format("below K_dmin = {:.6g} N m s/rad: K_dmin must drop too", g.K_dmin)));
+      c16.changes.push_back(
+          change("K_dmax", "<", kd, g.K_dmax, kUnitKd, kd > g.K_dmin,
+                 kd > g.K_dmin ? "also relaxes (17)"
+                               : fmt::format("below K_dmin = {:.6g} N m s/rad: K_dmin must drop too", g.K_dmin)));
     if (mu > 0) {
       const double l = (g.K_pmin - mu - 0.5 * g.K_dmax) / mu;
       if (l > 0)
@@ -149,16 +153,18 @@ Certificate check_theorem(const Gains& g, const TheoremBounds& b, double alpha) 
     const double kdmin = mu * (1 + lam) + 0.5 * lam * g.K_dmax;
     c17.changes.push_back(change(
         "K_dmin", ">", kdmin, g.K_dmin, kUnitKd, kdmin < g.K_dmax,
-        kdmin < g.K_dmax ? ""
-                         : fmt::format("above K_dmax = {:.6g} N m s/rad; with K_dmin = K_dmax = k, (17) needs k (2 - lambda) > "
-                                       "2 mu (1 + lambda)",
-                                       g.K_dmax)));
+        kdmin < g.K_dmax
+            ? ""
+            : fmt::format("above K_dmax = {:.6g} N m s/rad; with K_dmin = K_dmax = k, (17) needs k (2 - lambda) > "
+                          "2 mu (1 + lambda)",
+                          g.K_dmax)));
     if (lam > 0) {
       const double kdmax = (2 * g.K_dmin - 2 * mu * (1 + lam)) / lam;
       if (kdmax > 0)
-        c17.changes.push_back(change("K_dmax", "<", kdmax, g.K_dmax, kUnitKd, kdmax > g.K_dmin,
-                                     kdmax > g.K_dmin ? "also relaxes (16)"
-                                                      : fmt::format("below K_dmin = {:.6g} N m s/rad: K_dmin must drop too", g.K_dmin)));
+        c17.changes.push_back(
+            change("K_dmax", "<", kdmax, g.K_dmax, kUnitKd, kdmax > g.K_dmin,
+                   kdmax > g.K_dmin ? "also relaxes (16)"
+                                    : fmt::format("below K_dmin = {:.6g} N m s/rad: K_dmin must drop too", g.K_dmin)));
     }
     const double den = 2 * mu + g.K_dmax;
     if (den > 0) {
@@ -172,8 +178,8 @@ Certificate check_theorem(const Gains& g, const TheoremBounds& b, double alpha) 
 
   cert.holds = c15.holds && c16.holds && c17.holds;
   if (g.switching == Switching::sat)
-    cert.notes.push_back(fmt::format("boundary layer phi = {:.6g} rad/s (Remark 5): the theorem then only gives |s| of order phi",
-                                     g.phi));
+    cert.notes.push_back(fmt::format(
+        "boundary layer phi = {:.6g} rad/s (Remark 5): the theorem then only gives |s| of order phi", g.phi));
   return cert;
 }
 
@@ -209,20 +215,23 @@ Gains theorem_gains(ControllerType type, const Gains& si) {
 std::vector<std::string> standard_notes(const Gains& si, double period_s) {
   std::vector<std::string> n;
   if (si.switching == Switching::sgn)
-    n.push_back(fmt::format(
-        "The theorem is for continuous time and sgn. The controller runs at {:.3g} ms with a zero-order hold, so sgn(s) "
-        "chatters and the guarantee only bounds the error near zero, not its exact convergence.",
-        1e3 * period_s));
+    n.push_back(
+        fmt::format("The theorem is for continuous time and sgn. The controller runs at {:.3g} ms with a zero-order "
+                    "hold, so sgn(s) "
+                    "chatters and the guarantee only bounds the error near zero, not its exact convergence.",
+                    1e3 * period_s));
   else
     n.push_back(fmt::format(
         "The theorem is for continuous time and sgn; these gains switch with sat(s / phi), phi = {:.6g} rad/s, which "
         "does not chatter but gives up exact convergence inside the boundary layer. The controller runs at {:.3g} ms "
         "with a zero-order hold, so the guarantee only bounds the error near zero.",
         si.phi, 1e3 * period_s));
-  n.push_back("The proof needs ||qdot|| <= V_m (Assumption 1) and ||d|| <= l_d (Assumption 2) along the whole motion, "
-              "and q inside the region the bounds were estimated over; --simulate checks all three along the simulated runs.");
-  n.push_back("(16) and (17) come from Young's inequality (28) with weight 1, which adds terms of different units: they hold "
-              "as SI numbers (seconds) and would change with the time unit.");
+  n.push_back(
+      "The proof needs ||qdot|| <= V_m (Assumption 1) and ||d|| <= l_d (Assumption 2) along the whole motion, "
+      "and q inside the region the bounds were estimated over; --simulate checks all three along the simulated runs.");
+  n.push_back(
+      "(16) and (17) come from Young's inequality (28) with weight 1, which adds terms of different units: they hold "
+      "as SI numbers (seconds) and would change with the time unit.");
   n.push_back("Region bounds are maxima found by dense sampling plus local refinement: lower estimates of the true "
               "extrema (use --safety for a margin).");
   return n;
@@ -296,7 +305,8 @@ ScenarioEvidence evidence_from_trace(const DeltaModel& nominal, const Gains& g, 
     se += qt.squaredNorm();
     ev.max_q_tilde_inf = std::max(ev.max_q_tilde_inf, qt.cwiseAbs().maxCoeff());
     if (b.region == Region::box && b.box)
-      ev.inside_region = ev.inside_region && (tr.q[k] - b.box->lo).minCoeff() >= 0 && (b.box->hi - tr.q[k]).minCoeff() >= 0;
+      ev.inside_region =
+          ev.inside_region && (tr.q[k] - b.box->lo).minCoeff() >= 0 && (b.box->hi - tr.q[k]).minCoeff() >= 0;
     const double qn = tr.qdot[k].norm(), dn = tr.d[k].norm();
     if (qn > ev.max_qdot_norm) ev.max_qdot_norm = qn, ev.t_max_qdot = tr.t[k];
     if (dn > ev.max_d_norm) ev.max_d_norm = dn, ev.t_max_d = tr.t[k];
@@ -356,7 +366,8 @@ SimulationEvidence collect_evidence(const DeltaModel& nominal, const Trajectory&
     all.assumption_1 = all.assumption_1 && ev.assumption_1;
     all.inside_region = all.inside_region && ev.inside_region;
     if (ev.assumption_2) all.assumption_2 = all.assumption_2.value_or(true) && *ev.assumption_2;
-    if (ev.max_qdot_norm >= all.max_qdot_norm) all.max_qdot_norm = ev.max_qdot_norm, all.max_qdot_scenario = ev.scenario;
+    if (ev.max_qdot_norm >= all.max_qdot_norm)
+      all.max_qdot_norm = ev.max_qdot_norm, all.max_qdot_scenario = ev.scenario;
     if (ev.max_d_norm >= all.max_d_norm) all.max_d_norm = ev.max_d_norm, all.max_d_scenario = ev.scenario;
     all.scenarios.push_back(std::move(ev));
   }

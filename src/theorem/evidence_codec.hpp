@@ -16,9 +16,9 @@ inline void encode(std::string& out, const ScenarioEvidence& e) {
   encode(out, e.status);
   encode(out, e.message);
   encode(out, e.steps);
-  for (double v : {e.max_qdot_norm, e.t_max_qdot, e.max_d_norm, e.t_max_d, e.vdot_positive_fraction, e.max_vdot, e.t_max_vdot,
-                   e.V_start, e.V_max, e.V_end, e.rmse_m, e.final_error_m, e.rms_joint_error_rad, e.final_joint_error_rad,
-                   e.max_q_tilde_inf})
+  for (double v : {e.max_qdot_norm, e.t_max_qdot, e.max_d_norm, e.t_max_d, e.vdot_positive_fraction, e.max_vdot,
+                   e.t_max_vdot, e.V_start, e.V_max, e.V_end, e.rmse_m, e.final_error_m, e.rms_joint_error_rad,
+                   e.final_joint_error_rad, e.max_q_tilde_inf})
     encode(out, v);
   encode(out, e.assumption_1);
   encode(out, e.assumption_2);

@@ -577,7 +577,8 @@ MarginAnalysis analyse_margins(ControllerType type, const Gains& g, double beta_
     a.failures.push_back(fmt::format("phase margin {:.1f} deg < {:.1f} deg", a.worst_pm_deg, targets.pm_deg));
   if (a.worst_gm_db < targets.gm_db)
     a.failures.push_back(fmt::format("gain margin {:.2f} dB < {:.2f} dB", a.worst_gm_db, targets.gm_db));
-  if (a.worst_ms > targets.ms) a.failures.push_back(fmt::format("peak sensitivity {:.3f} > {:.3f}", a.worst_ms, targets.ms));
+  if (a.worst_ms > targets.ms)
+    a.failures.push_back(fmt::format("peak sensitivity {:.3f} > {:.3f}", a.worst_ms, targets.ms));
   if (!(a.worst_spectral_radius < 1.0))
     a.failures.push_back(fmt::format("closed loop unstable at delay {} (spectral radius {:.4f})", loop.delay,
                                      a.worst_spectral_radius));
@@ -599,8 +600,10 @@ DelaySweep delay_sweep(const DeltaModel& nominal, const Trajectory& traj, Contro
   const int d0 = margins.loop.delay;
   sw.required_delay = d0 + margins.targets.extra_delay;
   const double dm = margins.worst_delay_margin_periods;
-  sw.predicted_first_unstable = margins.worst_spectral_radius >= 1.0 ? d0 : d0 + static_cast<int>(std::ceil(dm - 1e-12));
-  if (margins.worst_spectral_radius < 1.0 && dm == std::floor(dm)) sw.predicted_first_unstable = d0 + static_cast<int>(dm) + 1;
+  sw.predicted_first_unstable =
+      margins.worst_spectral_radius >= 1.0 ? d0 : d0 + static_cast<int>(std::ceil(dm - 1e-12));
+  if (margins.worst_spectral_radius < 1.0 && dm == std::floor(dm))
+    sw.predicted_first_unstable = d0 + static_cast<int>(dm) + 1;
   SimOptions o = options;
   o.record_trace = false;
   o.compute_disturbance = false;

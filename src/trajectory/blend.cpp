@@ -31,15 +31,17 @@ BlendedChain::BlendedChain(const std::vector<Vec3>& waypoints, double radius) {
     theta[k] = std::acos(std::clamp(u[k - 1].dot(u[k]), -1.0, 1.0));
     if (theta[k] < 1e-9) continue;  // straight on
     if (theta[k] > M_PI - 1e-6)
-      throw BlendError(index[k], "the path reverses there: a corner of 180 deg cannot be rounded (give the segment a dwell)");
+      throw BlendError(index[k],
+                       "the path reverses there: a corner of 180 deg cannot be rounded (give the segment a dwell)");
     d[k] = radius * std::tan(0.5 * theta[k]);
   }
   for (std::size_t k = 1; k + 1 < pts.size(); ++k) {
     const double room = 0.5 * std::min(len[k - 1], len[k]);
     if (d[k] > room * (1.0 + 1e-12))
-      throw BlendError(index[k], fmt::format("an arc of radius {:.4g} m turning {:.1f} deg needs {:.4g} m of each adjacent line, "
-                                             "and the shorter has {:.4g} m (half its length): use a radius of at most {:.4g} m",
-                                             radius, theta[k] * 180.0 / M_PI, d[k], room, room / std::tan(0.5 * theta[k])));
+      throw BlendError(index[k],
+                       fmt::format("an arc of radius {:.4g} m turning {:.1f} deg needs {:.4g} m of each adjacent line, "
+                                   "and the shorter has {:.4g} m (half its length): use a radius of at most {:.4g} m",
+                                   radius, theta[k] * 180.0 / M_PI, d[k], room, room / std::tan(0.5 * theta[k])));
   }
   double s = 0.0;
   for (std::size_t i = 0; i < n_lines; ++i) {
@@ -79,7 +81,8 @@ void BlendedChain::geometry(double sigma, Vec3& x, Vec3& dx, Vec3& ddx) const {
     return;
   }
   sigma = std::clamp(sigma, 0.0, length_);
-  const auto it = std::upper_bound(parts_.begin(), parts_.end(), sigma, [](double s, const ChainPart& p) { return s < p.s0; });
+  const auto it =
+      std::upper_bound(parts_.begin(), parts_.end(), sigma, [](double s, const ChainPart& p) { return s < p.s0; });
   const ChainPart& p = *std::prev(it == parts_.begin() ? std::next(it) : it);
   const double local = std::clamp(sigma - p.s0, 0.0, p.length);
   if (!p.arc) {
@@ -108,7 +111,8 @@ double accelerate(double u, double ds, double kappa, double a) {
 }  // namespace
 
 SpeedProfile::SpeedProfile(const BlendedChain& chain, double v_max, double a_max, double max_cell) {
-  if (!(v_max > 0.0) || !(a_max > 0.0) || !(max_cell > 0.0)) throw std::invalid_argument("speed profile: expected v_max, a_max > 0");
+  if (!(v_max > 0.0) || !(a_max > 0.0) || !(max_cell > 0.0))
+    throw std::invalid_argument("speed profile: expected v_max, a_max > 0");
   // Grid: every part cut into equal cells no longer than max_cell; a node at every part boundary.
   std::vector<double> kappa_cell, ulim;
   s_.push_back(0.0);
@@ -135,7 +139,8 @@ SpeedProfile::SpeedProfile(const BlendedChain& chain, double v_max, double a_max
   u[0] = 0.0;
   for (std::size_t i = 0; i + 1 < n; ++i)
     u[i + 1] = std::min(ulim[i + 1], accelerate(u[i], s_[i + 1] - s_[i], kappa_cell[i], a_max));
-  for (std::size_t i = n - 1; i-- > 0;) u[i] = std::min(u[i], accelerate(u[i + 1], s_[i + 1] - s_[i], kappa_cell[i], a_max));
+  for (std::size_t i = n - 1; i-- > 0;)
+    u[i] = std::min(u[i], accelerate(u[i + 1], s_[i + 1] - s_[i], kappa_cell[i], a_max));
   v_.resize(n);
   t_.resize(n);
   for (std::size_t i = 0; i < n; ++i) v_[i] = std::sqrt(std::max(0.0, u[i]));

@@ -54,7 +54,8 @@ std::vector<Vec3> spline_moments(const std::vector<double>& t, const std::vector
   A.setFromTriplets(a.begin(), a.end());
   Eigen::SparseLU<Eigen::SparseMatrix<double>> lu;
   lu.compute(A);
-  if (lu.info() != Eigen::Success) throw std::invalid_argument("the spline system is singular (repeated sample times?)");
+  if (lu.info() != Eigen::Success)
+    throw std::invalid_argument("the spline system is singular (repeated sample times?)");
   const Eigen::MatrixXd m = lu.solve(rhs);
   std::vector<Vec3> out(n);
   for (int i = 0; i < n; ++i) out[i] = m.row(i).transpose();
@@ -155,11 +156,14 @@ void SampledPath::eval(double t, Vec3& p, Vec3& v, Vec3& a) const {
   }
   // Quintic Hermite basis in u = (t - t_i) / h: H0, H1, H2 weigh p_i, h v_i, h^2 a_i; H5, H4, H3 the same at t_{i+1}.
   const double u = (t - t_[i]) / h, u2 = u * u, u3 = u2 * u, u4 = u3 * u, u5 = u4 * u;
-  const double H0 = 1 - 10 * u3 + 15 * u4 - 6 * u5, H1 = u - 6 * u3 + 8 * u4 - 3 * u5, H2 = 0.5 * (u2 - 3 * u3 + 3 * u4 - u5);
+  const double H0 = 1 - 10 * u3 + 15 * u4 - 6 * u5, H1 = u - 6 * u3 + 8 * u4 - 3 * u5,
+               H2 = 0.5 * (u2 - 3 * u3 + 3 * u4 - u5);
   const double H3 = 0.5 * (u3 - 2 * u4 + u5), H4 = -4 * u3 + 7 * u4 - 3 * u5, H5 = 1 - H0;
-  const double D0 = -30 * u2 + 60 * u3 - 30 * u4, D1 = 1 - 18 * u2 + 32 * u3 - 15 * u4, D2 = 0.5 * (2 * u - 9 * u2 + 12 * u3 - 5 * u4);
+  const double D0 = -30 * u2 + 60 * u3 - 30 * u4, D1 = 1 - 18 * u2 + 32 * u3 - 15 * u4,
+               D2 = 0.5 * (2 * u - 9 * u2 + 12 * u3 - 5 * u4);
   const double D3 = 0.5 * (3 * u2 - 8 * u3 + 5 * u4), D4 = -12 * u2 + 28 * u3 - 15 * u4, D5 = -D0;
-  const double S0 = -60 * u + 180 * u2 - 120 * u3, S1 = -36 * u + 96 * u2 - 60 * u3, S2 = 0.5 * (2 - 18 * u + 36 * u2 - 20 * u3);
+  const double S0 = -60 * u + 180 * u2 - 120 * u3, S1 = -36 * u + 96 * u2 - 60 * u3,
+               S2 = 0.5 * (2 - 18 * u + 36 * u2 - 20 * u3);
   const double S3 = 0.5 * (6 * u - 24 * u2 + 20 * u3), S4 = -24 * u + 84 * u2 - 60 * u3, S5 = -S0;
   const Vec3 &p0 = p_[i], &p1 = p_[i + 1];
   const Vec3 hv0 = h * v_[i], hv1 = h * v_[i + 1], ha0 = h * h * a_[i], ha1 = h * h * a_[i + 1];

@@ -29,7 +29,9 @@ std::string length_unit_hint(const DeltaModel& model, const TabulatedPath& tp) {
 }
 constexpr int kArcTableSize = 4097;  // theta resolution pi/4096: arc-length interpolation error ~1e-9 m
 
-Vec3 ellipse_point(const PathPiece& p, double th) { return p.centre + std::cos(th) * p.axis_a + std::sin(th) * p.axis_b; }
+Vec3 ellipse_point(const PathPiece& p, double th) {
+  return p.centre + std::cos(th) * p.axis_a + std::sin(th) * p.axis_b;
+}
 Vec3 ellipse_d1(const PathPiece& p, double th) { return -std::sin(th) * p.axis_a + std::cos(th) * p.axis_b; }
 Vec3 ellipse_d2(const PathPiece& p, double th) { return -std::cos(th) * p.axis_a - std::sin(th) * p.axis_b; }
 }  // namespace
@@ -100,9 +102,10 @@ void PathPiece::geometry(double sigma, Vec3& x, Vec3& dx, Vec3& ddx) const {
   // interpolation alone leaves ~5e-8 rad, which makes x, xdot and xddot inconsistent by ~1e-4 relative; the step
   // squares that error away. (Comparing with the linearly interpolated sigma itself would be a no-op.)
   const double tk = k * h;
-  const double s_th = arc_table[k] + (th - tk) / 6.0 *
-                                         (ellipse_d1(*this, tk).norm() + 4.0 * ellipse_d1(*this, 0.5 * (tk + th)).norm() +
-                                          ellipse_d1(*this, th).norm());
+  const double s_th =
+      arc_table[k] + (th - tk) / 6.0 *
+                         (ellipse_d1(*this, tk).norm() + 4.0 * ellipse_d1(*this, 0.5 * (tk + th)).norm() +
+                          ellipse_d1(*this, th).norm());
   th += (sigma - s_th) / std::max(ellipse_d1(*this, th).norm(), 1e-300);
   x = ellipse_point(*this, th);
   const Vec3 d1 = ellipse_d1(*this, th), d2 = ellipse_d2(*this, th);
@@ -152,7 +155,8 @@ void Trajectory::build_segments(const TrajectorySpec& spec) {
       if (!(sg.height > 0.0))
         throw std::invalid_argument(fmt::format("trajectory.segments[{}].height: expected a length > 0 m", i));
       if (!(L > 0.0))
-        throw std::invalid_argument(fmt::format("trajectory.segments[{}].to: a semi_ellipse needs distinct end points", i));
+        throw std::invalid_argument(
+            fmt::format("trajectory.segments[{}].to: a semi_ellipse needs distinct end points", i));
       pc.centre = 0.5 * (cur + sg.to);
       pc.axis_a = cur - pc.centre;
       const Vec3 chord = (sg.to - cur) / L;
@@ -165,12 +169,14 @@ void Trajectory::build_segments(const TrajectorySpec& spec) {
       const double h = M_PI / (kArcTableSize - 1);
       for (int k = 1; k < kArcTableSize; ++k) {  // Simpson on each cell
         const double a = (k - 1) * h, b = k * h;
-        const double fa = ellipse_d1(pc, a).norm(), fm = ellipse_d1(pc, 0.5 * (a + b)).norm(), fb = ellipse_d1(pc, b).norm();
+        const double fa = ellipse_d1(pc, a).norm(), fm = ellipse_d1(pc, 0.5 * (a + b)).norm(),
+                     fb = ellipse_d1(pc, b).norm();
         pc.arc_table[k] = pc.arc_table[k - 1] + h / 6.0 * (fa + 4.0 * fm + fb);
       }
       L = pc.arc_table.back();
     }
-    if (!(sg.dwell >= 0.0)) throw std::invalid_argument(fmt::format("trajectory.segments[{}].dwell: expected a time >= 0 s", i));
+    if (!(sg.dwell >= 0.0))
+      throw std::invalid_argument(fmt::format("trajectory.segments[{}].dwell: expected a time >= 0 s", i));
     pc.scaling = TimeScaling::make(L, spec.v_max, spec.a_max, spec.profile);
     length_ += L;
     if (L > 0.0) {
@@ -186,8 +192,9 @@ void Trajectory::build_segments(const TrajectorySpec& spec) {
 // Line segments as non-stop stretches: corners rounded with blend_radius, a stop only where a segment dwells.
 void Trajectory::build_blended(const TrajectorySpec& spec) {
   if (spec.profile != TimeProfile::parabolic)
-    throw std::invalid_argument("trajectory.profile: a blended path (blend_radius > 0) is time-optimal under v_max and a_max: "
-                                "leave profile out or set it to parabolic");
+    throw std::invalid_argument(
+        "trajectory.profile: a blended path (blend_radius > 0) is time-optimal under v_max and a_max: "
+        "leave profile out or set it to parabolic");
   Vec3 cur = spec.start;
   add_rest(cur, spec.hold_start);
   std::vector<Vec3> points{cur};
@@ -198,8 +205,8 @@ void Trajectory::build_blended(const TrajectorySpec& spec) {
         return BlendedChain(points, spec.blend_radius);
       } catch (const BlendError& e) {
         // Waypoint k of the stretch is the end of segment first + k - 1.
-        throw std::invalid_argument(fmt::format("trajectory.segments[{}].to: corner with segments[{}]: {}", first + e.corner - 1,
-                                                first + e.corner, e.what()));
+        throw std::invalid_argument(fmt::format("trajectory.segments[{}].to: corner with segments[{}]: {}",
+                                                first + e.corner - 1, first + e.corner, e.what()));
       }
     }();
     if (chain.length() > 0.0) {
@@ -224,8 +231,10 @@ void Trajectory::build_blended(const TrajectorySpec& spec) {
   for (std::size_t i = 0; i < spec.segments.size(); ++i) {
     const SegmentSpec& sg = spec.segments[i];
     if (sg.type != SegmentType::line)
-      throw std::invalid_argument(fmt::format("trajectory.segments[{}].type: a blended path (blend_radius > 0) takes line segments", i));
-    if (!(sg.dwell >= 0.0)) throw std::invalid_argument(fmt::format("trajectory.segments[{}].dwell: expected a time >= 0 s", i));
+      throw std::invalid_argument(
+          fmt::format("trajectory.segments[{}].type: a blended path (blend_radius > 0) takes line segments", i));
+    if (!(sg.dwell >= 0.0))
+      throw std::invalid_argument(fmt::format("trajectory.segments[{}].dwell: expected a time >= 0 s", i));
     points.push_back(sg.to);
     cur = sg.to;
     if (sg.dwell > 0.0 || i + 1 == spec.segments.size()) {
@@ -263,7 +272,8 @@ void Trajectory::build_table(const TrajectorySpec& spec) {
   const TabulatedPath& tp = *spec.table;
   const std::size_t n = tp.t.size();
   if (tp.v.empty() && n < 4)
-    throw std::invalid_argument(fmt::format("{}: {} sample(s): a path of positions needs at least 4 rows (2 with velocities)", tp.file, n));
+    throw std::invalid_argument(
+        fmt::format("{}: {} sample(s): a path of positions needs at least 4 rows (2 with velocities)", tp.file, n));
   if (n < 2) throw std::invalid_argument(fmt::format("{}: {} sample(s): a path needs at least 2 rows", tp.file, n));
   std::array<double, 2> resolved{0.0, 0.0};  // the end speeds the samples cannot tell from zero
   try {
@@ -276,11 +286,11 @@ void Trajectory::build_table(const TrajectorySpec& spec) {
     Vec3 p, v, a;
     table_->eval(t, p, v, a);
     if (hold > 0.0 && v.norm() > 1e-6)
-      throw std::invalid_argument(fmt::format("trajectory.{}: {} line {} moves at {:.4g} {}{}: a rest there would jump in velocity; "
-                                              "set {}: 0 or make the path start and end at rest",
-                                              key, tp.file, line, v.norm(), unit,
-                                              resolves > 0.0 ? fmt::format(" (its samples resolve {:.2g} {})", resolves, unit) : "",
-                                              key));
+      throw std::invalid_argument(
+          fmt::format("trajectory.{}: {} line {} moves at {:.4g} {}{}: a rest there would jump in velocity; "
+                      "set {}: 0 or make the path start and end at rest",
+                      key, tp.file, line, v.norm(), unit,
+                      resolves > 0.0 ? fmt::format(" (its samples resolve {:.2g} {})", resolves, unit) : "", key));
   };
   check_rest(tp.t.front(), "hold_start", spec.hold_start, tp.lines.front(), resolved[0]);
   check_rest(tp.t.back(), "hold_end", spec.hold_end, tp.lines.back(), resolved[1]);
@@ -310,7 +320,8 @@ std::string Trajectory::where(double t, const Vec3& x) const {
     if (i > 0 && (i == ts.size() || tt - ts[i - 1] < ts[i] - tt)) --i;
     return fmt::format("trajectory.file {} line {} {}", table_spec_->file, table_spec_->lines[i], at);
   }
-  const auto it = std::upper_bound(pieces_.begin(), pieces_.end(), t, [](double v, const PathPiece& p) { return v < p.t0; });
+  const auto it =
+      std::upper_bound(pieces_.begin(), pieces_.end(), t, [](double v, const PathPiece& p) { return v < p.t0; });
   const PathPiece& p = *std::prev(it == pieces_.begin() ? std::next(it) : it);
   if (p.segment < 0) return "trajectory (rest) " + at;
   if (p.chain) return fmt::format("trajectory.segments[{}..{}] (blended) {}", p.segment, p.last_segment, at);
@@ -318,16 +329,19 @@ std::string Trajectory::where(double t, const Vec3& x) const {
 }
 
 void Trajectory::sample(const DeltaModel& model, const TrajectorySpec& spec) {
-  if (pieces_.empty() && !table_) add_rest(spec.start, period_);  // a single point still gives a valid, resting trajectory
+  if (pieces_.empty() && !table_)
+    add_rest(spec.start, period_);  // a single point still gives a valid, resting trajectory
   const double count = std::floor(total_time_ / period_ + 1e-9) + 1.0;
   if (!(count <= kMaxSamples))
-    throw std::invalid_argument(fmt::format("trajectory: {:.4g} s at control.period {:.4g} s is {:.4g} samples, more than the limit of "
-                                            "{:.0f} (check the path length, v_max, a_max, hold_start, hold_end and control.period)",
-                                            total_time_, period_, count, kMaxSamples));
+    throw std::invalid_argument(
+        fmt::format("trajectory: {:.4g} s at control.period {:.4g} s is {:.4g} samples, more than the limit of "
+                    "{:.0f} (check the path length, v_max, a_max, hold_start, hold_end and control.period)",
+                    total_time_, period_, count, kMaxSamples));
   if (count < 2.0)
-    throw std::invalid_argument(fmt::format("control.period: {:.4g} s leaves {:.0f} sample(s) of a {:.4g} s trajectory: expected a "
-                                            "period shorter than half the trajectory",
-                                            period_, count, total_time_));
+    throw std::invalid_argument(
+        fmt::format("control.period: {:.4g} s leaves {:.0f} sample(s) of a {:.4g} s trajectory: expected a "
+                    "period shorter than half the trajectory",
+                    period_, count, total_time_));
   const auto n = static_cast<std::size_t>(count);
   samples_.resize(n);
   const bool joint = table_spec_ && table_spec_->joint_space;
@@ -351,7 +365,8 @@ void Trajectory::sample(const DeltaModel& model, const TrajectorySpec& spec) {
     max_cond_ = std::max(max_cond_, cond);
     if (!(cond <= spec.max_condition))
       throw std::invalid_argument(
-          where(tk, smp.x) + fmt::format(": cond(J) = {:.3g} exceeds trajectory.max_condition = {:.3g}", cond, spec.max_condition));
+          where(tk, smp.x) +
+          fmt::format(": cond(J) = {:.3g} exceeds trajectory.max_condition = {:.3g}", cond, spec.max_condition));
     if (joint) {
       // xdot = J qdot, xddot = J qddot + Jdot qdot (docs/design.md §6, the other way round).
       compute_kinematics(model, data, smp.q, smp.qdot);
@@ -390,7 +405,8 @@ void Trajectory::cartesian(double t, Vec3& x, Vec3& xdot, Vec3& xddot) const {
     return;
   }
   // The piece with t0 <= t (binary search: a long path has many pieces).
-  const auto it = std::upper_bound(pieces_.begin(), pieces_.end(), t, [](double v, const PathPiece& p) { return v < p.t0; });
+  const auto it =
+      std::upper_bound(pieces_.begin(), pieces_.end(), t, [](double v, const PathPiece& p) { return v < p.t0; });
   const PathPiece& p = *std::prev(it == pieces_.begin() ? std::next(it) : it);
   double s, sd, sdd;
   Vec3 dx, ddx;

@@ -56,7 +56,8 @@ bool TuneConfig::is_valid(std::string* error) const {
     const char* n = tunable_name(f.index);
     if (!(std::isfinite(f.lo) && std::isfinite(f.hi)) || !(f.lo < f.hi))
       return fail(fmt::format("free.{}: range [{}, {}]: expected lower < upper", n, f.lo, f.hi));
-    if (f.log_scale && !(f.lo > 0)) return fail(fmt::format("free.{}: log scale needs a lower bound > 0, got {}", n, f.lo));
+    if (f.log_scale && !(f.lo > 0))
+      return fail(fmt::format("free.{}: log scale needs a lower bound > 0, got {}", n, f.lo));
     for (std::size_t j = 0; j < i; ++j)
       if (free[j].index == f.index) return fail(fmt::format("free.{}: listed twice", n));
   }
@@ -77,7 +78,8 @@ bool TuneConfig::is_valid(std::string* error) const {
     return fail(fmt::format("algorithm.local: unknown algorithm '{}': expected one of {}", l, kLocalAlgorithms));
   if (budget < 1 || budget > kMaxTuneBudget)
     return fail(fmt::format("algorithm.budget: expected 1 to {} evaluations, got {}", kMaxTuneBudget, budget));
-  if (!(global_fraction >= 0 && global_fraction <= 1)) return fail("algorithm.global_fraction: expected a fraction in [0, 1]");
+  if (!(global_fraction >= 0 && global_fraction <= 1))
+    return fail("algorithm.global_fraction: expected a fraction in [0, 1]");
   if (!(time_limit >= 0)) return fail("algorithm.time_limit: expected a time >= 0 s");
   if (batch < 1) return fail("algorithm.batch: expected at least 1");
   return true;
@@ -98,7 +100,8 @@ double aggregate_scenarios(std::vector<double> v, const TuneConfig& cfg) {
     case Aggregation::cvar: {
       // Conditional value at risk: the mean of the worst ceil(fraction * n) scenarios.
       std::sort(v.begin(), v.end(), std::greater<>());
-      const std::size_t k = std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(cvar_fraction * v.size() - 1e-12)));
+      const std::size_t k =
+          std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(cvar_fraction * v.size() - 1e-12)));
       return std::accumulate(v.begin(), v.begin() + static_cast<long>(k), 0.0) / static_cast<double>(k);
     }
     case Aggregation::quantile: return rank_quantile(std::move(v), cfg.quantile);
@@ -147,8 +150,8 @@ class MarginCheck {
       : cfg_(cfg), loop_(sampled_loop_of(setup.problem.plant, setup.problem.sim.period)), J_lo_(bounds.beta_1.value),
         J_hi_(bounds.beta_2.value) {
     if (cfg.margins && !(J_lo_ > 0 && J_hi_ >= J_lo_))
-      throw std::invalid_argument(fmt::format("constraints.margins: need 0 < beta_1 <= beta_2, got beta_1 {} and beta_2 {} kg m^2",
-                                              J_lo_, J_hi_));
+      throw std::invalid_argument(fmt::format(
+          "constraints.margins: need 0 < beta_1 <= beta_2, got beta_1 {} and beta_2 {} kg m^2", J_lo_, J_hi_));
   }
   bool enabled() const { return cfg_.margins.has_value(); }
 
@@ -172,8 +175,16 @@ class Evaluator {
  public:
   Evaluator(const ProblemSetup& setup, const TuneConfig& cfg, const TheoremBounds& bounds,
             const std::optional<double>& fixed_l_d, const TuneOptions& o)
-      : setup_(setup), cfg_(cfg), bounds_(bounds), fixed_l_d_(fixed_l_d), pool_(std::max(1, o.threads)), cluster_(o.cluster),
-        stop_(o.stop), surrogate_(o.surrogate), margins_(setup, cfg, bounds), batch_width_(o.batch_width) {
+      : setup_(setup),
+        cfg_(cfg),
+        bounds_(bounds),
+        fixed_l_d_(fixed_l_d),
+        pool_(std::max(1, o.threads)),
+        cluster_(o.cluster),
+        stop_(o.stop),
+        surrogate_(o.surrogate),
+        margins_(setup, cfg, bounds),
+        batch_width_(o.batch_width) {
     if (cfg.scenarios.empty()) {
       for (const auto& s : setup.problem.scenarios) scenarios_.push_back(&s);
     } else {
@@ -196,7 +207,8 @@ class Evaluator {
     std::vector<MarginConstraints> mc(cands.size());
     if (margins_.enabled()) {
       auto m = detail::spread<MarginConstraints>(
-          cluster_, pool_, cands.size(), [&](std::size_t c) { return margins_.constraints(cands[c]); }, fp.value(), stop);
+          cluster_, pool_, cands.size(), [&](std::size_t c) { return margins_.constraints(cands[c]); }, fp.value(),
+          stop);
       if (!m) return std::nullopt;
       mc = std::move(*m);
     }
@@ -356,8 +368,10 @@ TuneConfig searched_config(const TuneConfig& in, const TuneOptions& o) {
   TuneConfig cfg = in;
   if (o.budget) cfg.budget = *o.budget;
   // Gains the law does not use are not searched.
-  cfg.free.erase(std::remove_if(cfg.free.begin(), cfg.free.end(), [&](const FreeGain& f) { return !law_uses(cfg.controller, cfg.start.switching, f.index); }),
-                 cfg.free.end());
+  cfg.free.erase(
+      std::remove_if(cfg.free.begin(), cfg.free.end(),
+                     [&](const FreeGain& f) { return !law_uses(cfg.controller, cfg.start.switching, f.index); }),
+      cfg.free.end());
   if (cfg.controller == ControllerType::pdsmc || cfg.controller == ControllerType::pd) {
     cfg.start.alpha_1 = cfg.start.alpha_2 = 1.0;  // fixed linear gains
     cfg.free.erase(std::remove_if(cfg.free.begin(), cfg.free.end(),
@@ -369,7 +383,8 @@ TuneConfig searched_config(const TuneConfig& in, const TuneOptions& o) {
   if (o.threads < 1 || o.threads > kMaxTuneThreads)
     throw std::invalid_argument(fmt::format("--threads {}: expected 1 to {}", o.threads, kMaxTuneThreads));
   if (o.batch_width != 0 && o.batch_width != 1 && o.batch_width != 4 && o.batch_width != 8)
-    throw std::invalid_argument(fmt::format("batch_width {}: expected 0 (the widest), 1 (scalar), 4 or 8", o.batch_width));
+    throw std::invalid_argument(
+        fmt::format("batch_width {}: expected 0 (the widest), 1 (scalar), 4 or 8", o.batch_width));
   return cfg;
 }
 
@@ -402,10 +417,16 @@ struct SearchOutcome {
 // runs the start point, the global phase and the local phase in that order.
 class Search {
  public:
-  Search(const ProblemSetup& setup, const TuneConfig& cfg, const TheoremBounds& bounds, const std::optional<double>& fixed_l_d,
-         const TuneOptions& o)
-      : cfg_(cfg), o_(o), t0_(Clock::now()), ev_(setup, cfg, bounds, fixed_l_d, o), sc_{cfg},
-        n_(cfg.free.size()), budget_(cfg.budget), rng_(o.seed) {}
+  Search(const ProblemSetup& setup, const TuneConfig& cfg, const TheoremBounds& bounds,
+         const std::optional<double>& fixed_l_d, const TuneOptions& o)
+      : cfg_(cfg),
+        o_(o),
+        t0_(Clock::now()),
+        ev_(setup, cfg, bounds, fixed_l_d, o),
+        sc_{cfg},
+        n_(cfg.free.size()),
+        budget_(cfg.budget),
+        rng_(o.seed) {}
 
   // Never throws for an optimiser failure: it ends the search and is told in the message.
   SearchOutcome run() && {
@@ -419,7 +440,8 @@ class Search {
     } catch (const std::exception& e) {
       // NLopt's roundoff-limited and other failures: keep the best so far, say what happened.
       out_.message += fmt::format("; optimiser stopped: {}", e.what());
-      if (out_.termination == TuneTermination::budget && evaluations() < budget_) out_.termination = TuneTermination::converged;
+      if (out_.termination == TuneTermination::budget && evaluations() < budget_)
+        out_.termination = TuneTermination::converged;
     }
     out_.wall_s = wall();
     return std::move(out_);
@@ -433,7 +455,9 @@ class Search {
   // cluster the interrupt and the time limit are rank 0's (its clock and its signal), told to every rank.
   bool check_stop() {
     enum : std::int64_t { go = 0, interrupted = 1, timed_out = 2 };
-    std::int64_t why = (o_.stop && o_.stop->load()) ? interrupted : (cfg_.time_limit > 0 && wall() > cfg_.time_limit) ? timed_out : go;
+    std::int64_t why = (o_.stop && o_.stop->load())                        ? interrupted
+                       : (cfg_.time_limit > 0 && wall() > cfg_.time_limit) ? timed_out
+                                                                           : go;
     if (o_.cluster) why = o_.cluster->from_leader(why);
     if (why == interrupted) {
       out_.termination = TuneTermination::interrupted;
@@ -518,7 +542,9 @@ class Search {
       std::iota(perm.begin(), perm.end(), 0);
       std::shuffle(perm.begin(), perm.end(), rng_);
       for (std::size_t i = 0; i < rows; ++i)
-        pts[i * n_ + j] = cfg_.global_algorithm == "lhs" ? (static_cast<double>(perm[i]) + U(rng_)) / static_cast<double>(n_global) : U(rng_);
+        pts[i * n_ + j] = cfg_.global_algorithm == "lhs"
+                              ? (static_cast<double>(perm[i]) + U(rng_)) / static_cast<double>(n_global)
+                              : U(rng_);
     }
     const long step = cfg_.time_limit > 0 ? std::min<long>(cfg_.batch, std::max(1, o_.threads)) : cfg_.batch;
     for (long i = 0; i < n_global; i += step) {
@@ -537,7 +563,8 @@ class Search {
 
   void nlopt_global_phase(long n_global) {
     nlopt::srand(o_.seed);
-    nlopt::opt opt(cfg_.global_algorithm == "isres" ? nlopt::GN_ISRES : nlopt::GN_ORIG_DIRECT, static_cast<unsigned>(n_));
+    nlopt::opt opt(cfg_.global_algorithm == "isres" ? nlopt::GN_ISRES : nlopt::GN_ORIG_DIRECT,
+                   static_cast<unsigned>(n_));
     opt.set_maxeval(static_cast<int>(n_global));
     const nlopt::result res = run_nlopt(opt, "global", false);
     out_.message = fmt::format("{} global phase: NLopt result {}", cfg_.global_algorithm, static_cast<int>(res));
@@ -569,7 +596,8 @@ class Search {
       opt.set_initial_step(std::vector<double>(n_, step));
       // BOBYQA and Nelder-Mead take bounds only: they minimise an exact penalty instead.
       const nlopt::result res = run_nlopt(opt, "local", alg != nlopt::LN_COBYLA, start);
-      out_.message += fmt::format("; {} local run {}: NLopt result {}", cfg_.local_algorithm, run + 1, static_cast<int>(res));
+      out_.message +=
+          fmt::format("; {} local run {}: NLopt result {}", cfg_.local_algorithm, run + 1, static_cast<int>(res));
       if (res == nlopt::MAXEVAL_REACHED || res == nlopt::MAXTIME_REACHED) return;
       out_.termination = TuneTermination::converged;
       if (out_.best_result.feasible && out_.best_result.cost < before * (1 - 1e-6)) {
@@ -587,7 +615,9 @@ class Search {
 
   // Runs an NLopt search on [0, 1]^n from the best point so far. The objective and the constraints of one x
   // come from one evaluation (NLopt asks for them separately): the last one is cached.
-  nlopt::result run_nlopt(nlopt::opt& opt, const char* phase, bool penalty) { return run_nlopt(opt, phase, penalty, best_x_); }
+  nlopt::result run_nlopt(nlopt::opt& opt, const char* phase, bool penalty) {
+    return run_nlopt(opt, phase, penalty, best_x_);
+  }
   nlopt::result run_nlopt(nlopt::opt& opt, const char* phase, bool penalty, std::vector<double> x) {
     struct Ctx {
       Search* search = nullptr;
@@ -639,14 +669,16 @@ class Search {
   SearchOutcome out_;
   bool have_best_ = false;
   std::vector<double> best_x_;
-  std::vector<std::pair<double, std::vector<double>>> global_feasible_;  // (cost, x) of the global phase's feasible samples
+  std::vector<std::pair<double, std::vector<double>>>
+      global_feasible_;  // (cost, x) of the global phase's feasible samples
 };
 
 // ---- re-check: the returned point with certify's code
 
 // check_theorem on the best gains with the l_d its constraints used; none when the theorem is off.
-std::optional<Certificate> recheck_theorem(const ProblemSetup& setup, const TuneConfig& cfg, const TheoremBounds& bounds,
-                                           const std::string& l_d_source, const Gains& best, const CandidateResult& best_result) {
+std::optional<Certificate> recheck_theorem(const ProblemSetup& setup, const TuneConfig& cfg,
+                                           const TheoremBounds& bounds, const std::string& l_d_source,
+                                           const Gains& best, const CandidateResult& best_result) {
   if (cfg.constraints != ConstraintMode::theorem) return std::nullopt;
   TheoremBounds b = bounds;
   BoundEstimate ld;
@@ -660,12 +692,12 @@ std::optional<Certificate> recheck_theorem(const ProblemSetup& setup, const Tune
 
 // The margins of the best gains with certify's grid (MarginSearch{}), against the configured targets or, when the
 // margins are off, the defaults (shown, not enforced).
-std::optional<MarginAnalysis> recheck_margins(const ProblemSetup& setup, const TuneConfig& cfg, const TheoremBounds& bounds,
-                                              const Gains& best) {
+std::optional<MarginAnalysis> recheck_margins(const ProblemSetup& setup, const TuneConfig& cfg,
+                                              const TheoremBounds& bounds, const Gains& best) {
   if (!(bounds.beta_1.value > 0 && bounds.beta_2.value >= bounds.beta_1.value)) return std::nullopt;
   return analyse_margins(cfg.controller, best, bounds.beta_1.value, bounds.beta_2.value,
-                         sampled_loop_of(setup.problem.plant, setup.problem.sim.period), cfg.margins.value_or(MarginTargets{}),
-                         MarginSearch{});
+                         sampled_loop_of(setup.problem.plant, setup.problem.sim.period),
+                         cfg.margins.value_or(MarginTargets{}), MarginSearch{});
 }
 
 // ---- summary
@@ -673,28 +705,33 @@ std::optional<MarginAnalysis> recheck_margins(const ProblemSetup& setup, const T
 // A margin constraint in its own units, recovered from its graded value (margin_constraints, margins.hpp).
 std::optional<std::string> describe_margin(const std::string& name, double c, const MarginTargets& t, int delay) {
   if (name == "pm") return fmt::format("phase margin {:.1f} deg < {:.1f} deg", t.pm_deg * (1.0 - c), t.pm_deg);
-  if (name == "gm") return fmt::format("gain margin {:.2f} dB < {:.2f} dB", t.gm_db - c * std::max(t.gm_db, 1.0), t.gm_db);
+  if (name == "gm")
+    return fmt::format("gain margin {:.2f} dB < {:.2f} dB", t.gm_db - c * std::max(t.gm_db, 1.0), t.gm_db);
   if (name == "ms") return fmt::format("peak sensitivity M_s {:.3f} > {:.3f}", t.ms * (1.0 + c), t.ms);
-  if (name == "stability") return fmt::format("unstable at the plant's delay {}: spectral radius {:.4f}", delay, c + 1.0 - 1e-9);
+  if (name == "stability")
+    return fmt::format("unstable at the plant's delay {}: spectral radius {:.4f}", delay, c + 1.0 - 1e-9);
   if (name == "extra_delay")
     return fmt::format("unstable at delay {} + {}: spectral radius {:.4f}", delay, t.extra_delay, c + 1.0 - 1e-9);
   return std::nullopt;
 }
 
 // One constraint of the returned point in its own units, e.g. "(16) 2 lambda K_pmin = ...: short by 3.2 N m/rad".
-std::string describe_constraint(std::size_t i, const TuneSummary& sum, const TuneConfig& cfg, const std::optional<Certificate>& cert,
-                                int delay) {
+std::string describe_constraint(std::size_t i, const TuneSummary& sum, const TuneConfig& cfg,
+                                const std::optional<Certificate>& cert, int delay) {
   const auto& c = sum.best_result.constraints;
   if (i < 3 && cert) {
     const InequalityCheck& q = cert->inequalities[i];
-    return fmt::format("({}) {} = {:.4g} vs {:.4g}: short by {:.4g} {}", q.id, q.lhs_name, q.lhs, q.rhs, -q.margin, q.unit);
+    return fmt::format("({}) {} = {:.4g} vs {:.4g}: short by {:.4g} {}", q.id, q.lhs_name, q.lhs, q.rhs, -q.margin,
+                       q.unit);
   }
   const std::string& nm = sum.constraint_names[i];
-  if (nm == "order_p") return fmt::format("K_pmin = {:.4g} > K_pmax = {:.4g} N m/rad", sum.best.K_pmin, sum.best.K_pmax);
-  if (nm == "order_d") return fmt::format("K_dmin = {:.4g} > K_dmax = {:.4g} N m s/rad", sum.best.K_dmin, sum.best.K_dmax);
+  if (nm == "order_p")
+    return fmt::format("K_pmin = {:.4g} > K_pmax = {:.4g} N m/rad", sum.best.K_pmin, sum.best.K_pmax);
+  if (nm == "order_d")
+    return fmt::format("K_dmin = {:.4g} > K_dmax = {:.4g} N m s/rad", sum.best.K_dmin, sum.best.K_dmax);
   if (nm == "saturation")
-    return fmt::format("torque at the limit in {:.1f}% of steps (allowed {:.1f}%)", 100.0 * (c[i] + cfg.max_saturated_fraction),
-                       100.0 * cfg.max_saturated_fraction);
+    return fmt::format("torque at the limit in {:.1f}% of steps (allowed {:.1f}%)",
+                       100.0 * (c[i] + cfg.max_saturated_fraction), 100.0 * cfg.max_saturated_fraction);
   if (nm == "assumption_1")
     return fmt::format("Assumption 1: max ||qdot|| = {:.4g} > V_m = {:.4g} rad/s", (c[i] + 1.0) * sum.bounds.V_m.value,
                        sum.bounds.V_m.value);
@@ -735,8 +772,9 @@ TuneSummary summarise(SearchOutcome out, const TuneConfig& cfg, const TheoremBou
   if (!c.empty()) sum.tightest = describe_constraint(worst, sum, cfg, cert, delay);
   sum.message = out.message;
   if (!sum.feasible)
-    sum.message += fmt::format("; no feasible gain set found in {} evaluations; tightest: {}; violated: {}", sum.evaluations,
-                               sum.tightest, violated.empty() ? "(a scenario run did not finish)" : violated);
+    sum.message +=
+        fmt::format("; no feasible gain set found in {} evaluations; tightest: {}; violated: {}", sum.evaluations,
+                    sum.tightest, violated.empty() ? "(a scenario run did not finish)" : violated);
   return sum;
 }
 

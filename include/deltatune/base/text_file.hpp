@@ -9,7 +9,8 @@
 namespace deltatune {
 
 /// `expected` completes the messages, e.g. "a CSV text log, one sample per line".
-std::string read_text_file(const std::string& path, std::size_t max_line, std::size_t max_bytes, const std::string& expected);
+std::string read_text_file(const std::string& path, std::size_t max_line, std::size_t max_bytes,
+                           const std::string& expected);
 
 /// What a path that exists but is not a regular file is, for messages ("a folder", "a character device", "a pipe
 /// (FIFO)", "a socket", "a block device"); empty for a regular file or a path that does not exist. Symbolic links

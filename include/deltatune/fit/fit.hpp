@@ -46,8 +46,8 @@ namespace deltatune {
 inline constexpr int kFitParams = 9;
 inline constexpr const char* kFitParamNames[kFitParams] = {"I_b",      "m_nt",     "k_b",      "viscous1", "viscous2",
                                                            "viscous3", "coulomb1", "coulomb2", "coulomb3"};
-inline constexpr const char* kFitParamUnits[kFitParams] = {"kg m^2",    "kg",        "N m",       "N m s/rad", "N m s/rad",
-                                                           "N m s/rad", "N m",       "N m",       "N m"};
+inline constexpr const char* kFitParamUnits[kFitParams] = {"kg m^2",    "kg",  "N m", "N m s/rad", "N m s/rad",
+                                                           "N m s/rad", "N m", "N m", "N m"};
 /// Groups a user selects with --identify (viscous and coulomb cover the three joints).
 inline constexpr const char* kFitGroups[5] = {"I_b", "m_nt", "k_b", "viscous", "coulomb"};
 
@@ -107,10 +107,10 @@ struct FitOptions {
   /// flipped torque column.
   double max_residual_share = 0.1;
 
-  /// A periodic external disturbance (the test plant of tests/test_fit.cpp has a sine) correlates with the motion over a finite
-  /// log and biases (R1)'s parameters. Its components w_i(t) = a_i sin(2 pi f t) + b_i cos(2 pi f t), per joint, can
-  /// be modelled in the identification as nuisance parameters (six per frequency; never held for their relative
-  /// error). They stay part of d(t) and l_d: they are disturbance, not model.
+  /// A periodic external disturbance (the test plant of tests/test_fit.cpp has a sine) correlates with the motion over
+  /// a finite log and biases (R1)'s parameters. Its components w_i(t) = a_i sin(2 pi f t) + b_i cos(2 pi f t), per
+  /// joint, can be modelled in the identification as nuisance parameters (six per frequency; never held for their
+  /// relative error). They stay part of d(t) and l_d: they are disturbance, not model.
   ///   automatic: found in the residual of (R1) (periodogram peak, refined by least squares over f), at most
   ///              max_periodic of them, each kept only if it explains at least periodic_min_share of the residual
   ///              sum of squares, can be told apart from the motion's own regressors, and has at least four periods
@@ -161,7 +161,14 @@ struct FitParameter {
   std::optional<double> std_error;    ///< sigma-scaled standard error; nullopt when not estimated
   /// unreliable: solved, but the identification's residual is too large for its standard error to mean anything
   /// (FitOptions::max_residual_share): the model misses torque, so the estimate may be off by far more.
-  enum class Status { identified, at_bound, not_excited, not_requested, no_torque, unreliable } status = Status::not_requested;
+  enum class Status {
+    identified,
+    at_bound,
+    not_excited,
+    not_requested,
+    no_torque,
+    unreliable
+  } status = Status::not_requested;
   std::string note;                   ///< why it is not excited, which bound ...
 };
 const char* to_string(FitParameter::Status s);
@@ -222,7 +229,8 @@ struct FitSummary {
   std::vector<FitParameter> parameters;  ///< kFitParams entries, in kFitParamNames order
   bool identification_run = false;
   SolveTermination solver = SolveTermination::failure;
-  std::string solver_message;  ///< the solver's reason for stopping (Ceres' message; JSON identification.solver_message)
+  std::string
+      solver_message;  ///< the solver's reason for stopping (Ceres' message; JSON identification.solver_message)
   int iterations = 0;
   double residual_rms = 0;        ///< RMS of the torque residual of (R1) [N m]
   double torque_rms = 0;          ///< RMS of the filtered torques the identification fits [N m]

@@ -51,7 +51,8 @@ LogConsistency check_log_consistency(const LogData& log, const DeltaModel& model
                                      const std::vector<Vec3>& tau, const LogCheckOptions& options = {});
 
 /// Measures only (no refusal), for tests and threshold studies.
-LogConsistency measure_log_consistency(const DeltaModel& model, const std::vector<Vec3>& q, const std::vector<Vec3>& qdot,
-                                       const std::vector<Vec3>& qddot, const std::vector<Vec3>& tau);
+LogConsistency measure_log_consistency(const DeltaModel& model, const std::vector<Vec3>& q,
+                                       const std::vector<Vec3>& qdot, const std::vector<Vec3>& qddot,
+                                       const std::vector<Vec3>& tau);
 
 }  // namespace deltatune

@@ -8,7 +8,8 @@
 namespace deltatune {
 
 /// Reads and validates a tuning config. gear_ratio is the problem robot's (for a start gains file in motor-side
-/// units). A relative `start:` path is resolved from the config file's folder. Throws InputError naming file, line, key.
+/// units). A relative `start:` path is resolved from the config file's folder. Throws InputError naming file, line,
+/// key.
 TuneConfig load_tune_config(const std::string& path, double gear_ratio);
 
 /// tune --history: one CSV row per evaluation, "eval,phase", the free gains by name (cfg.free order), "cost", the

@@ -108,10 +108,10 @@ void check_report_dir(const std::string& dir);
 /// overwrite files in (index.html, metrics.csv, ...).
 bool is_foreign_folder(const std::string& dir);
 
-/// Writes kReportMarker, every figure's CSV and script, every named table's CSV, draws the figures with gnuplot when it is
-/// found, then index.html and report.md (which show each figure that was drawn and say why one was not).
-/// Throws std::invalid_argument for an invalid figure (a programming error) and std::runtime_error naming the
-/// file when a file cannot be written. A missing or failing gnuplot is reported in the summary, not thrown.
+/// Writes kReportMarker, every figure's CSV and script, every named table's CSV, draws the figures with gnuplot when it
+/// is found, then index.html and report.md (which show each figure that was drawn and say why one was not). Throws
+/// std::invalid_argument for an invalid figure (a programming error) and std::runtime_error naming the file when a file
+/// cannot be written. A missing or failing gnuplot is reported in the summary, not thrown.
 ReportSummary write_report(const Document& doc, const std::string& dir, const ReportOptions& options);
 
 /// Figure name -> whether its PNG exists, used by the two renderers.

@@ -16,7 +16,8 @@
 //   certify:            certify_margins            margins of (15)-(17) relative to their right sides, as bars
 //                       certify_qdot, certify_d    (--simulate) ||qdot(t)|| against V_m and ||d(t)|| against l_d,
 //                                                  one curve per scenario
-//                       certify_sampled_cdf        (--simulate, a `monte_carlo:` problem) the distributions of RMSE and peak
+//                       certify_sampled_cdf        (--simulate, a `monte_carlo:` problem) the distributions of RMSE and
+//                       peak
 //                                                  torque over the sampled plants, with the spec's rmse bound
 //   fit:                fit_torque                 measured (filtered) and identified-model torque per joint
 //                       fit_d_histogram            histogram of ||d(t)|| with l_d (and its quantile) marked
@@ -93,7 +94,8 @@ struct CertifyReportInput {
 
 /// The distribution of RMSE and peak torque over sampled plants (empirical CDFs, two panels), with the spec's
 /// rmse bound marked when given.
-Figure sampled_cdf_figure(const SampleStatistics& st, const Spec& spec, const std::string& name, const std::string& title);
+Figure sampled_cdf_figure(const SampleStatistics& st, const Spec& spec, const std::string& name,
+                          const std::string& title);
 
 /// `certify`: the verdict and notes, the margins as bars, the sampled-data margins and the delay sweep, the bounds;
 /// with evidence, the ||qdot|| and ||d|| figures from the job's traced runs (CertifyOptions::traces); nothing is

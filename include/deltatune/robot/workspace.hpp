@@ -23,7 +23,8 @@ struct WorkspaceSlice {
 
 /// The slice at height z with the given grid step [m]; half_width by default the robot's horizontal reach
 /// R - r + L_A + L_B.
-WorkspaceSlice workspace_slice(const DeltaModel& model, double z, double step, double max_condition, double half_width = 0);
+WorkspaceSlice workspace_slice(const DeltaModel& model, double z, double step, double max_condition,
+                               double half_width = 0);
 
 /// At one height: how far from the axis the plate can go in every horizontal direction (the radius of the
 /// largest centred disc), reachable at all and with cond J <= max_condition; 0 when the axis point itself is not.

@@ -4,10 +4,10 @@
 //   tau(k) = sat( tau_ff(k) + tau_fb(k) ),   tau_fb(k) the law (10) on the (possibly delayed) measurement,
 //   tau_ff = M^(q_d) qddot_d + C^(q_d, qdot_d) qdot_d + G^(q_d) [+ friction^(qdot_d)]   (inverse_dynamics)
 //   tau_ff = G^(q_d)                                                                   (gravity)
-// with M^, C^, G^ Codourey's model (docs/design.md §4) in its lumped form (R1) of fit/fit.hpp: the robot's geometry with
-// the three lumped parameters I_b, m_nt, k_b (the nominal model's, or those `fit` identified) and, when identified,
-// viscous and Coulomb joint friction. The reference is known ahead, so the feedforward is evaluated for the period
-// its torque acts over, [kT, (k+1)T], whatever the computation delay of the feedback: see FeedforwardTiming.
+// with M^, C^, G^ Codourey's model (docs/design.md §4) in its lumped form (R1) of fit/fit.hpp: the robot's geometry
+// with the three lumped parameters I_b, m_nt, k_b (the nominal model's, or those `fit` identified) and, when
+// identified, viscous and Coulomb joint friction. The reference is known ahead, so the feedforward is evaluated for the
+// period its torque acts over, [kT, (k+1)T], whatever the computation delay of the feedback: see FeedforwardTiming.
 // Feedforward does not change the loop (its margins are those of the feedback alone); saturation applies to the sum.
 
 #include <deltatune/robot/delta_model.hpp>

@@ -42,7 +42,7 @@ double rmse_quantile(const SampleStatistics& st, double q);
 /// Simulates every sampled scenario of the problem (Scenario::sampled) with the gains and the feedforward. With
 /// an empty spec a plant "meets" it when its run finishes. Empty `runs` when the problem has none. With a cluster
 /// (every rank calling) the plants are shared out as collect_evidence does.
-SampleStatistics sample_statistics(const ProblemSetup& setup, ControllerType type, const Gains& gains_si, const Feedforward& ff,
-                                   const Spec& spec, const Cluster* cluster = nullptr);
+SampleStatistics sample_statistics(const ProblemSetup& setup, ControllerType type, const Gains& gains_si,
+                                   const Feedforward& ff, const Spec& spec, const Cluster* cluster = nullptr);
 
 }  // namespace deltatune

@@ -1,8 +1,9 @@
 #pragma once
 // Closed-loop simulation of the actual robot (nominal model plus deviations) under a model-free controller
-// (docs/design.md §7), optionally with model-based feedforward (sim/feedforward.hpp, SimOptions::feedforward): control period
-// T_s with zero-order hold, fixed-step integration sub-steps on the plant, sensors (encoder quantisation, delay),
-// torque saturation (of the sum of feedback and feedforward). The lumped disturbance d(t) of (3) is known exactly:
+// (docs/design.md §7), optionally with model-based feedforward (sim/feedforward.hpp, SimOptions::feedforward): control
+// period T_s with zero-order hold, fixed-step integration sub-steps on the plant, sensors (encoder quantisation,
+// delay), torque saturation (of the sum of feedback and feedforward). The lumped disturbance d(t) of (3) is known
+// exactly:
 //   d = tau - (M_n qddot + C_n qdot + G_n)  with qddot the plant's true acceleration under the applied tau.
 // A simulation owns its model data (DeltaData), controller state and trace, all made before the first step; a control
 // step allocates nothing (tests/test_sim.cpp counts the allocations).

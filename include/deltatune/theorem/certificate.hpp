@@ -1,7 +1,7 @@
 #pragma once
-// The theorem's three conditions on the gains (paper §3.2, docs/design.md §8), with every term, margins and the smallest
-// single-gain change that would make a failing one hold; and the simulation evidence behind Assumptions 1 and 2
-// and the Lyapunov function (18). All quantities SI, joint side; lambda, K_pmin, K_dmin, K_dmax and H from the gains.
+// The theorem's three conditions on the gains (paper §3.2, docs/design.md §8), with every term, margins and the
+// smallest single-gain change that would make a failing one hold; and the simulation evidence behind Assumptions 1 and
+// 2 and the Lyapunov function (18). All quantities SI, joint side; lambda, K_pmin, K_dmin, K_dmax and H from the gains.
 //
 //   (15)  H           > alpha_traj beta_2 + K_c V_m^2 + lambda beta_2 V_m + K_G + l_d
 //   (16)  2 lambda K_pmin > 2 lambda mu + 2 lambda^2 mu + lambda K_dmax
@@ -32,8 +32,9 @@
 //   recorded | simulated), text}, notes, feedforward. The job behind it: verdict/verdict.hpp around
 //   theorem/certify.hpp.
 // Exit code 0 needs the verdict to hold: algebra_holds, the margins and, with --simulate, assumptions.holds (every
-// run finished, Assumptions 1 and 2 held), the delay sweep and the spec part. The Vdot > 0 fraction and inside_region are evidence to read, not pass/fail: with sgn at 1 ms, Vdot > 0
-// on many steps is expected (chattering) even when the theorem's conditions hold.
+// run finished, Assumptions 1 and 2 held), the delay sweep and the spec part. The Vdot > 0 fraction and inside_region
+// are evidence to read, not pass/fail: with sgn at 1 ms, Vdot > 0 on many steps is expected (chattering) even when the
+// theorem's conditions hold.
 
 #include <deltatune/control/controller.hpp>
 #include <deltatune/sim/simulator.hpp>

@@ -1,8 +1,10 @@
 #pragma once
 // Gain tuning (docs/design.md §9): minimise the tracking error over a seeded scenario set by simulation, subject to the
-// theorem's inequalities (15)-(17) as graded constraints, with NLopt. Only src/tune/ and src/falsify/ include nlopt.hpp.
+// theorem's inequalities (15)-(17) as graded constraints, with NLopt. Only src/tune/ and src/falsify/ include
+// nlopt.hpp.
 //
-// Decision variables: any subset of the twelve gains and the boundary layer phi (kPhiIndex), each scaled to [0, 1] (log or linear). Objective:
+// Decision variables: any subset of the twelve gains and the boundary layer phi (kPhiIndex), each scaled to [0, 1] (log
+// or linear). Objective:
 //   J = agg_s RMSE_s + w_tau agg_s RMS_tau_s + w_chat agg_s chattering_s       (agg = mean, max, CVaR or quantile)
 // where a run that does not finish costs 1 m plus its unfinished fraction (finite, never NaN).
 // Constraints, each scaled to about [-1, 1] and feasible when <= 0:
