@@ -254,20 +254,16 @@ TEST_CASE("fit -> tune -> certify on a log with a payload the model does not kno
   }
   const BoundsFile fitted = load_bounds(bounds);
   CHECK(fitted.get("V_m")->value >= peak);  // fit's V_m covers the reference's own peak
-  // fit's V_m is to cover the log's unfiltered peak with a margin; until it does, --vm gives 5 % above that peak.
-  // fit's l_d is the log's own maximum ||d||, which the run that made the log meets only to rounding: --ld gives
-  // 10 % above it (a given l_d replaces the file's, as in certify).
-  std::vector<std::string> given = {"--ld", fmt::format("{}", 1.1 * fitted.get("l_d")->value)};
-  if (fitted.get("V_m")->value < log_peak) given.insert(given.end(), {"--vm", fmt::format("{}", 1.05 * log_peak)});
+  CHECK(fitted.get("V_m")->value >= 1.2 * log_peak * (1 - 1e-12));  // and the log's own unfiltered peak, by --safety
+  // The fitted bounds alone (V_m and l_d with fit's --safety margin): tune and certify take them as they come.
   std::vector<std::string> tune = {"tune", problem, "--config", config, "--bounds", bounds, "--out", tuned, "--quiet"};
-  tune.insert(tune.end(), given.begin(), given.end());
   r = test::run_cli(tune);
   INFO(r.out << r.err);
   CHECK(r.exit_code == 0);
   CHECK_THAT(r.out, Catch::Contains("Effective law along 2 run(s) (nominal, payload_30g;"));
-  std::vector<std::string> certify = {"certify", problem, "--gains", tuned, "--bounds", bounds};
-  certify.insert(certify.end(), given.begin(), given.end());
-  r = test::run_cli(certify);
+  // (15)-(17) and the margins with the fitted bounds. (--simulate would also run the problem's friction and
+  // disturbance scenarios, whose ||d|| the payload log never saw: Assumption 2 fails there, as it should.)
+  r = test::run_cli({"certify", problem, "--gains", tuned, "--bounds", bounds});
   INFO(r.out << r.err);
   CHECK(r.exit_code == 0);
 }

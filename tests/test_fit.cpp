@@ -7,6 +7,7 @@
 // the same run: the plant's parameters (plant_params + DeltaModel), the trace's exact d(t) of (3), and the nominal
 // model's C(q, qdot) evaluated on the trace's true states.
 #include <deltatune/fit/fit.hpp>
+#include <deltatune/fit/fit_job.hpp>
 #include <deltatune/fit/log_checks.hpp>
 #include <deltatune/fit/log_repair.hpp>
 #include <deltatune/fit/savgol.hpp>
@@ -1111,7 +1112,8 @@ TEST_CASE("One glitch sample is reported with its row: rejected by default, excl
   CHECK(contains(x.err, fmt::format("warning: {}:{}:3: q2 = ", path, glitch_line)));
   const auto j = nlohmann::json::parse(x.out);
   CHECK(contains(j["warnings"][0].get<std::string>(), "excluded"));
-  const double ld = j["bounds"]["l_d"]["value"].get<double>();
+  // The command's l_d carries fit --safety (default kFitVmSafety) over the log's max ||d||, which fit_log gives.
+  const double ld = j["bounds"]["l_d"]["value"].get<double>() / kFitVmSafety;
   CHECK(rel_err(ld, clean.l_d->value) < 0.02);
   CHECK(rel_err(ld, e.max_d) < 0.10);  // the fit's target against the run's true max ||d||
 

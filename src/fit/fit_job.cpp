@@ -106,6 +106,10 @@ FitSummary run_fit_job(const ProblemSetup& setup, const FitJobOptions& options) 
       "filtered: {}",
       options.safety, p.filtered, p.unfiltered, p.reference, s.V_m.note);
   s.V_m.value = options.safety * peak;
+  if (s.l_d) {  // the run that made the log reaches its max ||d||: a later run needs the margin as V_m does
+    s.l_d->note = fmt::format("{:g} x {:.5g} N m (fit --safety); {}", options.safety, s.l_d->value, s.l_d->note);
+    s.l_d->value *= options.safety;
+  }
   return s;
 }
 

@@ -202,8 +202,8 @@ void spec_findings(const SpecEvidence& s, VerdictPart& p, std::vector<std::strin
 VerdictPart spec_part(const CertifyResult& r, const SpecEvidence& s, const VerdictOptions& o) {
   VerdictPart p;
   if (!s.has_spec) {
-    p.why = "the problem has no spec:";
-    p.check_with = "a spec: (and an uncertainty:) in the problem";
+    p.why = "the problem states no spec (no `spec:` block)";
+    p.check_with = "a `spec:` block, and an `uncertainty:` set to search, in the problem file";
     return p;
   }
   if (!r.certificate.assumptions) {

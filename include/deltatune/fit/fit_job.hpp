@@ -9,6 +9,10 @@
 // with the unfiltered speed the logged dq (when logged) and the central differences (q_{k+1} - q_{k-1}) /
 // (t_{k+1} - t_{k-1}), qdot_d the problem's reference, and safety kFitVmSafety = 1.2 by default (the margin
 // certify's own estimate puts on the reference's peak, BoundsOptions::velocity_margin). V_m's note names each part.
+//
+// l_d. fit_log's l_d is the log's max ||d(t)||, which the run that made the log reaches exactly, so Assumption 2
+// would hold on that run by rounding alone; the job's l_d is safety * max ||d(t)|| (the factor certify puts on a
+// simulated l_d, kSimulatedLdFactor), its note naming the factor and the log's max.
 
 #include <deltatune/fit/fit.hpp>
 #include <deltatune/sim/experiment.hpp>
@@ -27,7 +31,7 @@ struct FitJobOptions {
   std::optional<double> window_s;  ///< the filter window [s], rounded to an odd number of samples at the log's period
   bool resample = false;           ///< a log with dropped samples or jitter onto its median period
   bool exclude_glitches = false;   ///< replace glitches by their neighbours (warned) instead of refusing the log
-  double safety = kFitVmSafety;    ///< V_m's factor, in [1, 100]
+  double safety = kFitVmSafety;    ///< V_m's and l_d's factor, in [1, 100]
   /// Every option in range; *why starts with the key ("safety 0.5: expected ...", "window_s ...", or FitOptions').
   bool IsValid(std::string* why) const;
 };
