@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "test_helpers.hpp"
+#include "test_loaded.hpp"
 
 using deltatune::test::CliResult;
 using deltatune::test::data_path;
@@ -483,16 +484,8 @@ TEST_CASE("certify explains sgn chatter only for gains that switch with sgn", "[
 
 namespace {
 
-struct Loaded {
-  deltatune::ProblemSetup setup;
-  deltatune::GainsFile gains;
-};
-
-Loaded load(const std::string& problem, const std::string& gains) {
-  deltatune::ProblemSetup setup(deltatune::load_problem(data_path(problem)));
-  deltatune::GainsFile gf = deltatune::load_gains(data_path(gains), setup.problem.robot.gear_ratio);
-  return {std::move(setup), std::move(gf)};
-}
+using deltatune::test::Loaded;
+using deltatune::test::load;
 
 // The shipped gains files (a tune config, configs/tune-*.yaml, is not one) and the problems each is checked on:
 // paper-case1 for every one, and paper-case2 for the set tuned on it.

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "test_helpers.hpp"
+#include "test_loaded.hpp"
 
 using deltatune::test::CliResult;
 using deltatune::test::data_path;
@@ -23,16 +24,8 @@ using json = nlohmann::json;
 
 namespace {
 
-struct Loaded {
-  deltatune::ProblemSetup setup;
-  deltatune::GainsFile gains;
-};
-
-Loaded load(const std::string& problem, const std::string& gains) {
-  deltatune::ProblemSetup setup(deltatune::load_problem(data_path(problem)));
-  deltatune::GainsFile gf = deltatune::load_gains(data_path(gains), setup.problem.robot.gear_ratio);
-  return {std::move(setup), std::move(gf)};
-}
+using deltatune::test::Loaded;
+using deltatune::test::load;
 
 const json* number(const json& part, const std::string& name) {
   for (const json& n : part["numbers"])
