@@ -11,6 +11,8 @@
 #include <memory>
 
 #include "cli_common.hpp"
+#include <deltatune/report/certify_text.hpp>
+
 #include "theorem_cli.hpp"
 
 namespace deltatune {
@@ -39,7 +41,7 @@ int run_bounds(const TheoremArgs& a) {
   }
   fmt::print("Theorem bounds for problem {} ({}), trajectory {:.3f} s, {} samples at {:.3g} ms\n", setup.problem.name,
              a.problem, setup.trajectory.duration(), setup.trajectory.size(), 1e3 * setup.trajectory.period());
-  print_bounds(b, alpha, alpha_t, lambda);
+  fmt::print("{}", report::bounds_text(b, alpha, alpha_t, lambda));
   if (!a.out.empty()) fmt::print("Wrote {} (raw values, before the safety factor)\n", a.out);
   return 0;
 }

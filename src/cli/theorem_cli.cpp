@@ -11,7 +11,6 @@ namespace deltatune {
 
 namespace {
 
-std::string qtext(const Vec3& q) { return fmt::format("({:.4f}, {:.4f}, {:.4f}) rad", q[0], q[1], q[2]); }
 
 BoundsOptions bounds_options(const TheoremArgs& a) {
   BoundsOptions o;
@@ -43,19 +42,9 @@ std::optional<GivenBound> given_bound(const CLI::Option* opt, const char* name, 
   return GivenBound{v, name};
 }
 
-std::string region_text(const TheoremBounds& b) {
-  if (b.region == Region::tube)
-    return fmt::format("tube around q_d(t), margin {} rad (inf-norm); joints span {} to {}", num(b.tube_margin),
-                       qtext(b.region_lo), qtext(b.region_hi));
-  return fmt::format("joint box region.box from {} to {}", qtext(b.box->lo), qtext(b.box->hi));
-}
 
 }  // namespace
 
-std::string num(double v, int prec) {
-  if (!std::isfinite(v)) return "(non-finite)";
-  return fmt::format("{:.{}g}", v, prec);
-}
 
 void add_theorem_options(CLI::App* c, TheoremArgs& a) {
   c->add_option("problem", a.problem, "Problem file (YAML)")->required();
@@ -91,38 +80,5 @@ CertifyOptions certify_options(const TheoremArgs& a) {
   return o;
 }
 
-void print_bounds(const TheoremBounds& b, std::optional<double> alpha, double alpha_t, std::optional<double> lambda) {
-  fmt::print("Region: {}\n", region_text(b));
-  fmt::print(
-      "Bounds (SI, joint side). Safety factor {} multiplies every upper bound and divides beta_1; not alpha_traj.\n",
-      num(b.safety));
-  fmt::print("  {:<10} {:>13}  {:<11} {:<10} {:>6}  {}\n", "bound", "value", "unit", "source", "safety",
-             "where found / how");
-  for_each_bound(b, [](const char* name, const BoundEstimate* e) {
-    if (!e) {
-      fmt::print("  {:<10} {:>13}  {:<11} {:<10} {:>6}  not estimable from the model: {}\n", name, "unknown", "N m",
-                 "-", "-", kUnknownLdHint);
-      return;
-    }
-    std::string where;
-    if (e->has_argmax) {
-      where = fmt::format("q = {}", qtext(e->argmax_q));
-      if (e->argmax_t >= 0) where += fmt::format(", t = {:.3f} s", e->argmax_t);
-    }
-    fmt::print("  {:<10} {:>13}  {:<11} {:<10} {:>6}  {}\n", name, num(e->value), e->unit, e->source, num(e->safety, 3),
-               where);
-    fmt::print("  {:<10} {:>13}  {}{}\n", "", "", e->method,
-               e->samples > 0 ? fmt::format(" [{} evaluations]", e->samples) : "");
-  });
-  if (alpha)
-    fmt::print(
-        "  {:<10} {:>13}  {:<11} {:<10} {:>6}  max ||qddot_d + lambda qdot_d|| over the trajectory samples, "
-        "lambda = {} 1/s, t = {:.3f} s\n",
-        "alpha_traj", num(*alpha), "rad/s^2", "estimated", "1", num(*lambda), alpha_t);
-  else
-    fmt::print("  {:<10} {:>13}  {:<11} {:<10} {:>6}  depends on lambda: give --gains FILE or --lambda VALUE\n",
-               "alpha_traj", "n/a", "rad/s^2", "-", "-");
-  for (const auto& n : b.notes) fmt::print("  note: {}\n", n);
-}
 
 }  // namespace deltatune

@@ -1,6 +1,6 @@
 #pragma once
 // What `bounds` and `certify` share on the command line: their options, the certify job's options built from them
-// (option-named errors), and the printing of the bounds table.
+// (option-named errors); their text is report/certify_text's.
 
 #include <CLI/CLI.hpp>
 #include <deltatune/theorem/certify.hpp>
@@ -31,10 +31,8 @@ void add_theorem_options(CLI::App* c, TheoremArgs& a);
 /// loaded here.
 CertifyOptions certify_options(const TheoremArgs& a);
 
-/// Printing helpers: never print a non-finite number.
-std::string num(double v, int prec = 6);
 
-/// The region line and the bounds table (with alpha_traj when a lambda is known) and the bounds' notes.
-void print_bounds(const TheoremBounds& b, std::optional<double> alpha, double alpha_t, std::optional<double> lambda);
+
+
 
 }  // namespace deltatune
