@@ -621,7 +621,7 @@ TEST_CASE("certify job: the options are checked, and the note's l_d is read as t
   CHECK_FALSE(recorded_l_d(gf));
 }
 
-TEST_CASE("certify and export agree on the verdict of every shipped gains file", "[certify][cli]") {
+TEST_CASE("certify and export and compare agree on the verdict of every shipped gains file", "[certify][cli]") {
   using namespace deltatune;
   const auto pairs = shipped_pairs();
   REQUIRE(pairs.size() >= 12);
@@ -653,6 +653,12 @@ TEST_CASE("certify and export agree on the verdict of every shipped gains file",
     CHECK(cj["l_d_origin"]["kind"] == to_string(r.l_d_origin));
     CHECK(e.err_lines() == 6);  // the verdict: a header, four parts and the overall line
     CHECK_THAT(e.err, Contains(r.holds ? "(certified)" : "(not certified)"));
+    // compare gives the set the same verdict (its law from the file, as certify takes it).
+    const CliResult m = run_cli({"compare", data_path(pb), "--gains", data_path(g), "--json"});
+    INFO(m.describe());
+    REQUIRE(m.exit_code == 0);
+    const json mj = parse(m);
+    CHECK(mj["controllers"][0]["verdict"] == cj["verdict"]);
   }
   CHECK(recorded == 6);  // the five tuned-*.yaml on case 1 and tuned-paper-case2 on case 2
   CHECK(certified >= 2);
