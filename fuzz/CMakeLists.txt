@@ -9,7 +9,7 @@ set(DELTATUNE_FUZZ_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=unde
 # map shows which objects each target pulls in), without report/ and fit/'s Ceres-heavy identification, which no
 # reader needs and which take most of the compile time. Eigen on plain malloc as for DELTATUNE_SANITIZE.
 set(DELTATUNE_FUZZ_SOURCES ${PROJECT_SOURCE_DIR}/src/fit/log.cpp)
-foreach(module base io robot trajectory control sim theorem tune parallel)
+foreach(module base io robot trajectory control sim theorem falsify verdict tune parallel)
   file(GLOB module_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/${module}/*.cpp)
   list(APPEND DELTATUNE_FUZZ_SOURCES ${module_sources})
 endforeach()
