@@ -716,6 +716,19 @@ Json simulate_json(const SimulateJsonCommand& command, const Scenario& scenario,
               {"metrics", metrics_json(result.metrics)}};
 }
 
+namespace {
+// The tracking figures of one compare row, in the compare documents' order: the RMSEs, the peak torque, the RMS
+// torque (when `rms_torque`) and the chattering index.
+void put_run_figures(Json& j, const Metrics& m, bool rms_torque) {
+  for (const auto& [k, v] : {std::pair<const char*, double>{"rmse_x", m.rmse_x}, {"rmse_y", m.rmse_y},
+                             {"rmse_z", m.rmse_z}, {"rmse", m.rmse}, {"peak_torque", m.peak_torque}})
+    j[k] = v;
+  if (rms_torque) j["rms_torque"] = m.rms_torque;
+  j["chattering"] = m.chattering;
+}
+
+}  // namespace
+
 Json compare_json(const std::string& problem, const std::string& scenario, const std::vector<ControllerRun>& runs,
                   const std::vector<VerdictResult>* verdicts) {
   DELTATUNE_DEMAND(!verdicts || verdicts->size() == runs.size(), "one verdict per run");
@@ -727,14 +740,8 @@ Json compare_json(const std::string& problem, const std::string& scenario, const
                                 {"label", r.label},
                                 {"gains_file", r.gains_path},
                                 {"feedforward", feedforward_json(r.feedforward)},
-                                {"status", to_string(r.result.status)},
-                                {"rmse_x", m.rmse_x},
-                                {"rmse_y", m.rmse_y},
-                                {"rmse_z", m.rmse_z},
-                                {"rmse", m.rmse},
-                                {"peak_torque", m.peak_torque},
-                                {"rms_torque", m.rms_torque},
-                                {"chattering", m.chattering}});
+                                {"status", to_string(r.result.status)}});
+    put_run_figures(j["controllers"].back(), m, true);
     if (verdicts) {
       j["controllers"].back()["verdict"] = verdict_json((*verdicts)[i].verdict);
       j["controllers"].back()["verdict_text"] = verdict_line((*verdicts)[i]);
@@ -753,15 +760,9 @@ Json compare_tuned_json(const std::string& problem, const std::string& scenario,
     j["controllers"].push_back({{"name", to_string(runs[i].type)},
                                 {"status", to_string(runs[i].result.status)},
                                 {"feasible", ts.feasible},
-                                {"evaluations", ts.evaluations},
-                                {"rmse_x", m.rmse_x},
-                                {"rmse_y", m.rmse_y},
-                                {"rmse_z", m.rmse_z},
-                                {"rmse", m.rmse},
-                                {"peak_torque", m.peak_torque},
-                                {"rms_torque", m.rms_torque},
-                                {"chattering", m.chattering},
-                                {"gains_si", gains_json(ts.best)}});
+                                {"evaluations", ts.evaluations}});
+    put_run_figures(j["controllers"].back(), m, true);
+    j["controllers"].back()["gains_si"] = gains_json(ts.best);
   }
   return j;
 }
@@ -799,13 +800,8 @@ Json compare_readings_json(const std::string& problem, const std::string& proble
       const Metrics& m = run.result.metrics;
       r["controllers"].push_back({{"name", to_string(run.type)},
                                   {"gains_file", run.gains_path},
-                                  {"status", to_string(run.result.status)},
-                                  {"rmse_x", m.rmse_x},
-                                  {"rmse_y", m.rmse_y},
-                                  {"rmse_z", m.rmse_z},
-                                  {"rmse", m.rmse},
-                                  {"peak_torque", m.peak_torque},
-                                  {"chattering", m.chattering}});
+                                  {"status", to_string(run.result.status)}});
+    put_run_figures(r["controllers"].back(), m, false);
     }
     r["ranking"] = optional_text_json(row.ranking);
     j["readings"].push_back(r);
