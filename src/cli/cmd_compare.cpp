@@ -219,7 +219,8 @@ int cmd_compare(const CompareArgs& a) {
   vo.explain = false;
   vo.certify.simulate = a.simulate;
   vo.falsify_budget = a.falsify_budget;
-  if (std::string why; !vo.IsValid(&why)) throw InputError("compare: " + why);
+  if (std::string why; !vo.IsValid(&why))  // name the option as the user wrote it
+    throw InputError(why.rfind("falsify_budget", 0) == 0 ? "--falsify-budget" + why.substr(14) : "compare: " + why);
   const std::vector<VerdictResult> verdicts = judge_each(setup, opt.sets, vo);
   const std::string result_line = compare_result_line(cr, setup.problem);  // also in the report
   auto write_report = [&] {
