@@ -198,7 +198,7 @@ TEST_CASE("A broken problem file gives one InputError line naming the file, the 
     SECTION(c.what) {
       const std::string broken = replace_once(text, c.from, c.to);
       const std::string path = dir.write("broken.yaml", broken);
-      const std::string msg = input_error([&] { load_problem(path); });
+      const std::string msg = input_error([&] { ProblemSetup{load_problem(path)}; });
       INFO("message: " << msg);
       REQUIRE_FALSE(msg.empty());
       CHECK(msg.find('\n') == std::string::npos);  // one line
@@ -233,7 +233,7 @@ TEST_CASE("An integer key out of its range is rejected naming the key and the va
   for (const auto& c : cases) {
     SECTION(c.what) {
       const std::string path = dir.write("broken.yaml", replace_once(text, c.from, c.to));
-      const std::string msg = input_error([&] { load_problem(path); });
+      const std::string msg = input_error([&] { ProblemSetup{load_problem(path)}; });
       INFO("message: " << msg);
       REQUIRE_FALSE(msg.empty());
       CHECK(msg.find('\n') == std::string::npos);
@@ -291,7 +291,7 @@ TEST_CASE("Malformed YAML names the file and the line where parsing failed", "[i
   TempDir dir;
   const std::string broken = replace_once(text, "start: [0.0, 0.0, -0.37]", "start: [0.0, 0.0, -0.37");
   const std::string path = dir.write("malformed.yaml", broken);
-  const std::string msg = input_error([&] { load_problem(path); });
+  const std::string msg = input_error([&] { ProblemSetup{load_problem(path)}; });
   INFO("message: " << msg);
   CHECK(msg.find('\n') == std::string::npos);
   CHECK_THAT(msg, Contains("malformed YAML"));
@@ -312,18 +312,35 @@ TEST_CASE("An unreachable or ill-conditioned point on the path names the segment
   SECTION("unreachable") {
     const std::string path =
         dir.write("p.yaml", replace_once(text, "to: [0.0, 0.0, -0.43]}", "to: [0.0, 0.0, -0.90]}"));
-    const std::string msg = input_error([&] { load_problem(path); });
+    const std::string msg = input_error([&] { ProblemSetup{load_problem(path)}; });
     INFO("message: " << msg);
     CHECK(msg.find('\n') == std::string::npos);
     CHECK_THAT(msg, StartsWith(path + ": trajectory.segments[2]") && Contains("unreachable"));
   }
   SECTION("cond J over trajectory.max_condition") {
     const std::string path = dir.write("p.yaml", replace_once(text, "  max_condition: 10", "  max_condition: 1.05"));
-    const std::string msg = input_error([&] { load_problem(path); });
+    const std::string msg = input_error([&] { ProblemSetup{load_problem(path)}; });
     INFO("message: " << msg);
     CHECK(msg.find('\n') == std::string::npos);
     CHECK_THAT(msg, StartsWith(path + ": trajectory.segments[") && Contains("trajectory.max_condition"));
   }
+}
+
+TEST_CASE("The set-up samples the trajectory once and checks it; the reader does not sample", "[io]") {
+  const std::string text = read_text(data_path("problems/paper-case1.yaml"));
+  TempDir dir;
+  // An unreachable path reads (the reader checks keys and ranges) and is refused by the set-up that samples it.
+  const std::string far = dir.write("far.yaml", replace_once(text, "to: [0.0, 0.0, -0.43]}", "to: [0.0, 0.0, -0.90]}"));
+  const Problem pb = load_problem(far);
+  const std::string msg = input_error([&] { ProblemSetup{pb}; });
+  CHECK_THAT(msg, StartsWith(far + ": trajectory.segments[2]") && Contains("unreachable"));
+  // The set-up's trajectory is sampled at the loop's period.
+  const ProblemSetup ok(load_problem(data_path("problems/paper-case1.yaml")));
+  CHECK(ok.trajectory.period() == ok.problem.sim.period);
+  // spec.settle_time at or after the trajectory's end is refused with both times.
+  const std::string late = dir.write("late.yaml", replace_once(text, "settle_time: 0.1 ", "settle_time: 100.0 "));
+  const std::string why = input_error([&] { ProblemSetup{load_problem(late)}; });
+  CHECK_THAT(why, StartsWith(late + ": spec.settle_time: 100 s is not before the end of the trajectory ("));
 }
 
 TEST_CASE("A broken gains file gives one InputError line naming the file, the line and the key", "[io]") {
@@ -495,7 +512,7 @@ TEST_CASE("paper-case1-literal moves the path because paper-case1's path crosses
   text = replace_once(text, "  max_condition: 10", "  max_condition: 1e9");
   TempDir dir;
   const std::string path = dir.write("literal-unshifted.yaml", text);
-  const std::string msg = input_error([&] { load_problem(path); });
+  const std::string msg = input_error([&] { ProblemSetup{load_problem(path)}; });
   INFO("message: " << msg);
   CHECK_THAT(msg, StartsWith(path + ": trajectory.segments[") && Contains("parallel singularity"));
 }
@@ -911,7 +928,7 @@ TEST_CASE("Robot constants above their physical limits are refused at their line
     REQUIRE(at != std::string::npos);
     const int line = 1 + static_cast<int>(std::count(broken.begin(), broken.begin() + static_cast<long>(at), '\n'));
     const std::string path = dir.write("big.yaml", broken);
-    const std::string msg = input_error([&] { load_problem(path); });
+    const std::string msg = input_error([&] { ProblemSetup{load_problem(path)}; });
     INFO(c.to);
     CHECK_THAT(msg, StartsWith(fmt::format("{}:{}: {}: ", path, line, c.key)) && Contains(c.limit));
   }
@@ -951,7 +968,7 @@ TEST_CASE("robot.from naming a device or pipe says what it is, not that there is
        {std::pair<std::string, std::string>{"/dev/null", "a character device"}, {fifo, "a pipe (FIFO)"}}) {
     const std::string path =
         dir.write("dev.yaml", text.substr(0, a) + fmt::format("\nrobot: {{from: {}}}\n", dev) + text.substr(b));
-    const std::string msg = input_error([&] { load_problem(path); });
+    const std::string msg = input_error([&] { ProblemSetup{load_problem(path)}; });
     INFO(dev);
     CHECK_THAT(msg,
                Contains(fmt::format("robot.from: {} is {}, not a regular file: expected a problem file", dev, kind)) &&
@@ -980,7 +997,7 @@ TEST_CASE("A jump in a file trajectory's samples is named at its file line, with
   for (const auto& l : lines) jumped += l + "\n";
   dir.write("pick-place-cycle-planner.csv", jumped);
   const std::string path = dir.write("p.yaml", problem);
-  const std::string msg = input_error([&] { load_problem(path); });
+  const std::string msg = input_error([&] { ProblemSetup{load_problem(path)}; });
   INFO(msg);
   const std::string tag = "pick-place-cycle-planner.csv line ";
   const std::size_t at = msg.find(tag);
@@ -991,5 +1008,5 @@ TEST_CASE("A jump in a file trajectory's samples is named at its file line, with
                       !Contains("a_max") && !Contains("v_max"));
   // The unmodified file loads: the spike is the jump's.
   dir.write("pick-place-cycle-planner.csv", csv);
-  CHECK_NOTHROW(load_problem(path));
+  CHECK_NOTHROW(ProblemSetup{load_problem(path)});
 }

@@ -6,6 +6,7 @@
 #include <deltatune/fit/fit_job.hpp>
 #include <deltatune/io/json_io.hpp>
 #include <deltatune/io/problem_io.hpp>
+#include <deltatune/sim/compare.hpp>
 #include <deltatune/sim/model_job.hpp>
 #include <deltatune/sim/workspace_job.hpp>
 #include <deltatune/timing/timing.hpp>
@@ -128,6 +129,55 @@ TEST_CASE("falsify job: the command line's search, baseline-free, to the last di
                                         .dump());
   j["result"].erase("wall_s");
   mine["result"].erase("wall_s");
+  CHECK(j.dump() == mine.dump());
+}
+
+TEST_CASE("readings job: the paper's gains under each unit reading, ranked by a recount, the command line's JSON",
+          "[jobs][compare]") {
+  const std::string problem = test::data_path("problems/paper-case1.yaml");
+  const ProblemSetup setup(load_problem(problem));
+  const double rg = setup.problem.robot.gear_ratio;
+  const std::vector<GainsReading> readings = paper_gains_readings(rg, [](const std::string& p) {
+    return test::data_path(p);
+  });
+  REQUIRE(readings.size() == 3);
+  // The third reading takes the second's numbers as SI; the second reads K_pmin in N m/deg (x 180/pi in SI) and
+  // K_dmin in N m s/rad (as written).
+  const GainsFile& per_degree = readings[1].sets[2].second;
+  const GainsFile& as_si = readings[2].sets[2].second;
+  CHECK(as_si.si.K_p0 == per_degree.user.K_p0);
+  CHECK(as_si.si.K_pmin == per_degree.user.K_pmin);
+  CHECK(per_degree.si.K_pmin == Approx(per_degree.user.K_pmin * 180.0 / M_PI).epsilon(1e-12));
+  CHECK(per_degree.si.K_dmin == per_degree.user.K_dmin);
+
+  const ReadingsResult rr = run_compare_readings(setup, "", readings);
+  REQUIRE(rr.rows.size() == 3);
+  CHECK(rr.scenario == setup.problem.scenarios.front().name);
+  for (std::size_t i = 0; i < rr.rows.size(); ++i) {
+    const ReadingRow& row = rr.rows[i];
+    REQUIRE(row.runs.size() == 3);
+    std::vector<std::pair<double, std::string>> by_rmse;  // the ranking recounted
+    for (const ControllerRun& run : row.runs) by_rmse.emplace_back(run.result.metrics.rmse, run.label);
+    std::stable_sort(by_rmse.begin(), by_rmse.end(),
+                     [](const auto& a, const auto& b) { return a.first < b.first; });
+    REQUIRE(row.ranking);
+    CHECK(*row.ranking == by_rmse[0].second + " < " + by_rmse[1].second + " < " + by_rmse[2].second);
+    // Each row is the plain compare job of that reading's sets.
+    CompareOptions co;
+    co.sets = readings[i].sets;
+    CHECK(run_compare(setup, co).runs[2].result.metrics.rmse == row.runs[2].result.metrics.rmse);
+  }
+  REQUIRE(rr.paper_ranking);
+  CHECK(rr.paper[2]->rmse == setup.problem.paper_results->find(ControllerType::npdsmc)->rmse);
+
+  auto j = parse_out(test::run_cli({"compare", problem, "--readings", "--json"}));
+  auto mine = nlohmann::json::parse(
+      compare_readings_json(setup.problem.name, problem, setup.problem.scenario(rr.scenario), rr,
+                            setup.problem.paper_results)
+          .dump());
+  for (auto* doc : {&j, &mine})
+    for (auto& r : (*doc)["readings"])
+      for (auto& c : r["controllers"]) c.erase("gains_file");  // the CLI resolves configs/ its own way
   CHECK(j.dump() == mine.dump());
 }
 

@@ -531,7 +531,7 @@ TEST_CASE("A path the nominal model cannot follow under the torque limit is refu
              Contains("the nominal model needs") && Contains("above plant.torque_limit 3.4 N m") && Contains("joint"));
   const std::string off =
       deltatune::test::replace_once(fast, "  max_condition: 10\n", "  max_condition: 10\n  torque_check: false\n");
-  CHECK_NOTHROW(load_problem(tmp.write("off.yaml", off)));
+  CHECK_NOTHROW(ProblemSetup{load_problem(tmp.write("off.yaml", off))});
 }
 
 TEST_CASE("Trajectories too long or too coarse for the memory or the period are refused before allocating",

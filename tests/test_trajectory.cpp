@@ -449,7 +449,7 @@ bool contains(const std::string& s, const std::string& sub) { return s.find(sub)
 
 std::string load_error(const std::string& path) {
   try {
-    (void)load_problem(path);
+    (void)ProblemSetup(load_problem(path));  // the set-up samples the trajectory and checks it
   } catch (const InputError& e) {
     return e.what();
   }

@@ -6,6 +6,7 @@
 #include <array>
 #include <deltatune/base/escape.hpp>
 #include <deltatune/io/problem_io.hpp>
+#include <deltatune/report/compare_text.hpp>
 #include <deltatune/report/reports.hpp>
 #include <deltatune/report/tables.hpp>
 #include <deltatune/sim/compare.hpp>
@@ -22,131 +23,19 @@ using namespace deltatune;
 
 namespace {
 
-// "; paper (SOURCE): +16.5% and +32.9%" from the problem's paper_results, or "" when it has no NPD, PD-SMC and
-// NPD-SMC entries.
-std::string paper_improvements(const Problem& pb) {
-  if (!pb.paper_results) return "";
-  const PaperResult* npd = pb.paper_results->find(ControllerType::npd);
-  const PaperResult* pdsmc = pb.paper_results->find(ControllerType::pdsmc);
-  const PaperResult* npdsmc = pb.paper_results->find(ControllerType::npdsmc);
-  if (!npd || !pdsmc || !npdsmc) return "";
-  return fmt::format("; paper ({}): {:+.1f}% and {:+.1f}%", pb.paper_results->source,
-                     improvement_percent(npdsmc->rmse, npd->rmse), improvement_percent(npdsmc->rmse, pdsmc->rmse));
-}
-
-// The laws of a readings table, in the paper's column order.
-constexpr ControllerType kPaperLaws[3] = {ControllerType::npd, ControllerType::pdsmc, ControllerType::npdsmc};
-
-// "NPD-SMC < NPD < PD-SMC": the laws sorted by RMSE, lowest first.
-std::string ranking(const std::array<double, 3>& rmse) {
-  std::array<int, 3> idx{0, 1, 2};
-  std::stable_sort(idx.begin(), idx.end(), [&](int a, int b) { return rmse[a] < rmse[b]; });
-  return fmt::format("{} < {} < {}", display_name(kPaperLaws[idx[0]]), display_name(kPaperLaws[idx[1]]),
-                     display_name(kPaperLaws[idx[2]]));
-}
-
-// One unit reading of the paper's gains: where they come from and how their numbers are read.
-struct Reading {
-  const char* name;
-  const char* files;   // where the gains come from
-  const char* suffix;  // configs/paper-LAW{suffix}.yaml
-  bool numbers_as_si;  // use the file's user numbers as SI joint side (joint_rad, joint_rad_s, joint_Nm)
-};
-constexpr Reading kReadings[] = {
-    {"all joint degrees", "configs/paper-*-degrees.yaml", "-degrees", false},
-    {"proportional per degree, derivative per rad/s", "configs/paper-*.yaml", "", false},
-    {"all SI", "configs/paper-*.yaml numbers as joint_rad, joint_rad_s, joint_Nm", "", true},
-};
-
-struct Row {
-  const Reading* reading;
-  std::vector<ControllerRun> runs;
-};
-
-// The three laws under each reading, on one scenario.
-std::vector<Row> run_readings(const ProblemSetup& setup, const std::string& scenario) {
-  const double rg = setup.problem.robot.gear_ratio;
-  std::vector<Row> rows;
-  for (const Reading& rd : kReadings) {
-    CompareOptions opt;
-    opt.scenario = scenario;
-    for (ControllerType t : kPaperLaws) {
-      GainsFile gf =
-          load_gains_for(resolve_data_path(fmt::format("configs/paper-{}{}.yaml", to_string(t), rd.suffix)), rg, t);
-      if (rd.numbers_as_si) {
-        gf.units = GainUnits{};  // joint_rad, joint_rad_s, joint_Nm: every scale 1
-        gf.si = to_si(gf.user, gf.units);
-      }
-      opt.sets.emplace_back(t, std::move(gf));
-    }
-    rows.push_back({&rd, run_compare(setup, opt).runs});
-  }
-  return rows;
-}
-
 // compare --readings: the paper's three gain sets under each unit reading, on the problem's nominal plant (or
 // --scenario), beside the paper's measured RMSE from the problem's `paper_results:`.
 int cmd_compare_readings(const std::string& problem_path, const std::string& scenario_name, bool as_json) {
   if (!cli_cluster().leader()) return 0;  // a few runs: rank 0 alone
-  ProblemSetup setup(load_problem(problem_path));
-  const Scenario& sc = scenario_name.empty() ? setup.problem.scenarios.front() : setup.problem.scenario(scenario_name);
-  const std::vector<Row> rows = run_readings(setup, sc.name);
-  const std::optional<PaperResults>& paper = setup.problem.paper_results;
-  auto all_ok = [](const std::vector<ControllerRun>& runs) {
-    for (const auto& r : runs)
-      if (r.result.status != SimStatus::ok) return false;
-    return true;
-  };
-  auto rmse3 = [](const std::vector<ControllerRun>& runs) {
-    return std::array<double, 3>{runs[0].result.metrics.rmse, runs[1].result.metrics.rmse, runs[2].result.metrics.rmse};
-  };
-  const PaperResult* pres[3] = {nullptr, nullptr, nullptr};
-  if (paper)
-    for (int i = 0; i < 3; ++i) pres[i] = paper->find(kPaperLaws[i]);
-  const bool paper_complete = pres[0] && pres[1] && pres[2];
-
-  if (as_json) {
-    std::vector<CompareReadingJson> rj;
-    for (const Row& row : rows)
-      rj.push_back({row.reading->name, row.reading->files, row.runs,
-                    all_ok(row.runs) ? std::optional<std::string>(ranking(rmse3(row.runs))) : std::nullopt});
-    const std::optional<std::string> paper_ranking =
-        paper_complete ? std::optional<std::string>(ranking({pres[0]->rmse, pres[1]->rmse, pres[2]->rmse}))
-                       : std::nullopt;
-    const json j = compare_readings_json(setup.problem.name, problem_path, sc, rj, paper, paper_ranking);
-    fmt::print("{}\n", j.dump(2));
-    return 0;
-  }
-
-  fmt::print("Readings of the paper's gains, problem {} ({}), scenario {} (delay {} control periods, {})\n",
-             setup.problem.name, problem_path, sc.name, sc.plant.delay_steps, to_string(sc.plant.delay_kind));
-  for (const Row& row : rows) fmt::print("  {:<46} {}\n", row.reading->name, row.reading->files);
-  fmt::print("  {:<46} {}\n", "paper", paper ? paper->source : std::string("- (the problem has no paper_results:)"));
-  fmt::print("{:<46} {:>27}  {:>27}\n", "", "RMSE [mm]", "chattering [N m]");
-  fmt::print("{:<46} {:>9}{:>9}{:>9}  {:>9}{:>9}{:>9}  {}\n", "reading", "NPD", "PD-SMC", "NPD-SMC", "NPD", "PD-SMC",
-             "NPD-SMC", "ranking (lowest RMSE first)");
-  bool any_failed = false;
-  for (const Row& row : rows) {
-    std::string line = fmt::format("{:<46} ", row.reading->name);
-    for (const auto& run : row.runs) {
-      const bool ok = run.result.status == SimStatus::ok;
-      any_failed = any_failed || !ok;
-      line += fmt::format("{:>9}", fmt::format("{:.3f}{}", run.result.metrics.rmse * 1e3, ok ? "" : "*"));
-    }
-    line += "  ";
-    for (const auto& run : row.runs) line += fmt::format("{:>9.3f}", run.result.metrics.chattering);
-    line += "  " + (all_ok(row.runs) ? ranking(rmse3(row.runs)) : std::string("-"));
-    fmt::print("{}\n", line);
-  }
-  std::string pl = fmt::format("{:<46} ", "paper, measured");
-  for (const PaperResult* r : pres)
-    pl += fmt::format("{:>9}", r ? fmt::format("{:.3f}", r->rmse * 1e3) : std::string("-"));
-  pl += fmt::format("  {:>9}{:>9}{:>9}  {}", "-", "-", "-",
-                    paper_complete ? ranking({pres[0]->rmse, pres[1]->rmse, pres[2]->rmse}) : std::string("-"));
-  fmt::print("{}\n", pl);
-  if (any_failed)
-    fmt::print("* the run did not finish (diverged or left the model); its RMSE is up to the end of the run\n");
-  fmt::print("Chattering index: mean |delta tau| per control step. The paper does not report one.\n");
+  const ProblemSetup setup(load_problem(problem_path));
+  const ReadingsResult rr = run_compare_readings(
+      setup, scenario_name, paper_gains_readings(setup.problem.robot.gear_ratio, resolve_data_path));
+  if (as_json)
+    fmt::print("{}", json_text(compare_readings_json(setup.problem.name, problem_path,
+                                                        setup.problem.scenario(rr.scenario), rr,
+                                                        setup.problem.paper_results)));
+  else
+    fmt::print("{}", report::readings_text(rr, setup, problem_path));
   return 0;
 }
 
@@ -187,20 +76,6 @@ void compare_sets(const CompareArgs& a, double rg, CompareOptions& opt) {
         throw InputError(fmt::format("--label '{}': expected distinct, non-empty labels", opt.labels[i]));
 }
 
-// The line under the table: NPD-SMC against the other two for the paper's laws, else each set against the first.
-std::string compare_result_line(const CompareResult& cr, const Problem& pb) {
-  if (!cr.all_finished) return "At least one run did not finish, so no improvement percentages are given.";
-  if (cr.paper_laws)
-    return fmt::format("NPD-SMC changes RMSE by {:+.1f}% vs NPD and {:+.1f}% vs PD-SMC (positive = NPD-SMC better{})",
-                       cr.improvement_vs_npd, cr.improvement_vs_pdsmc, paper_improvements(pb));
-  if (cr.runs.size() < 2) return "";
-  std::string l;
-  for (std::size_t i = 1; i < cr.runs.size(); ++i)
-    l += fmt::format("{}{} changes RMSE by {:+.1f}%", l.empty() ? "" : "; ", cr.runs[i].label,
-                     cr.improvement_vs_first[i]);
-  return l + fmt::format(" vs {} (positive = lower RMSE)", cr.runs[0].label);
-}
-
 int cmd_compare(const CompareArgs& a) {
   if (!cli_cluster().leader()) return 0;  // a few runs: rank 0 alone
   const std::string& problem_path = a.problem;
@@ -222,7 +97,7 @@ int cmd_compare(const CompareArgs& a) {
   if (std::string why; !vo.IsValid(&why))  // name the option as the user wrote it
     throw InputError(why.rfind("falsify_budget", 0) == 0 ? "--falsify-budget" + why.substr(14) : "compare: " + why);
   const std::vector<VerdictResult> verdicts = judge_each(setup, opt.sets, vo);
-  const std::string result_line = compare_result_line(cr, setup.problem);  // also in the report
+  const std::string result_line = report::compare_result_line(cr, setup.problem);  // also in the report
   auto write_report = [&] {
     if (report_dir.empty()) return;
     report::RunReportInput in;
@@ -246,25 +121,11 @@ int cmd_compare(const CompareArgs& a) {
   };
 
   if (as_json) {
-    const json j = compare_json(setup.problem.name, sc.name, runs, &verdicts);
-    fmt::print("{}\n", j.dump(2));
+    fmt::print("{}", json_text(compare_json(setup.problem.name, sc.name, runs, &verdicts)));
     write_report();
     return 0;
   }
-  fmt::print("Tracking performance, problem {} ({}), scenario {}\n", setup.problem.name, problem_path, sc.name);
-  fmt::print("Trajectory {:.3f} s, path {:.3f} m, peak speed {:.2f} m/s, a_max {:.4g} m/s^2; control {:.4g} ms, "
-             "{} x {}\n",
-             setup.trajectory.duration(), setup.trajectory.path_length(), setup.trajectory.peak_speed(),
-             setup.problem.trajectory.a_max, setup.problem.sim.period * 1e3, to_string(setup.problem.sim.integrator),
-             setup.problem.sim.substeps);
-  std::size_t width = 8;  // the labels aligned whatever their lengths
-  for (const auto& r : runs) width = std::max(width, r.label.size());
-  for (const auto& r : runs)
-    fmt::print("  {:<{}} gains {}; feedforward: {}\n", r.label, width, r.gains_path, feedforward_line(r.feedforward));
-  print_metrics_table(runs);
-  if (!result_line.empty()) fmt::print("{}\n", result_line);
-  for (std::size_t i = 0; i < runs.size(); ++i)
-    fmt::print("  {:<{}} verdict: {}\n", runs[i].label, width, printable_label(verdict_line(verdicts[i])));
+  fmt::print("{}", report::compare_text(cr, verdicts, setup, problem_path));
   write_report();
   return 0;
 }
@@ -289,7 +150,7 @@ int cmd_compare_tuned(const std::string& problem_path, const std::string& scenar
   const CompareTunedResult ct = run_compare_tuned(setup, opt);
   const std::vector<ControllerRun>& runs = ct.runs;
   const std::vector<TuneJobResult>& tunes = ct.tunes;
-  std::string result_line;  // the line under the table, also in the report
+  const std::string result_line = report::compare_tuned_result_line(ct);  // under the table, also in the report
   auto write_report = [&] {
     if (report_dir.empty()) return;
     report::RunReportInput in;
@@ -313,27 +174,11 @@ int cmd_compare_tuned(const std::string& problem_path, const std::string& scenar
   if (as_json) {
     std::vector<TuneSummary> summaries;
     for (const TuneJobResult& tr : tunes) summaries.push_back(tr.summary);
-    const json j = compare_tuned_json(setup.problem.name, sc.name, seed, runs, summaries);
-    fmt::print("{}\n", j.dump(2));
+    fmt::print("{}", json_text(compare_tuned_json(setup.problem.name, sc.name, seed, runs, summaries)));
     write_report();
     return 0;
   }
-  fmt::print("Tracking performance with TUNED gains, problem {} ({}), scenario {}\n", setup.problem.name, problem_path,
-             sc.name);
-  fmt::print(
-      "Each law tuned by `tune` with config {}, the same budget and seed {}, constraints as its structure allows:\n",
-      config, seed);
-  fmt::print(
-      "NPD-SMC (15)-(17); PD-SMC (15)-(17) with K_p = K_p0, K_d = K_d0; NPD (16)-(17) only (it has no H for (15)).\n");
-  for (std::size_t i = 0; i < runs.size(); ++i)
-    fmt::print("  {:<8} {} evaluations, {}, tuned over all {} scenarios (mean cost {:.4e} m)\n", runs[i].label,
-               tunes[i].summary.evaluations, tunes[i].summary.feasible ? "feasible" : "NO feasible set found",
-               setup.problem.scenarios.size(), tunes[i].summary.best_result.cost);
-  print_metrics_table(runs);
-  result_line =
-      fmt::format("NPD-SMC changes RMSE by {:+.1f}% vs NPD and {:+.1f}% vs PD-SMC (positive = NPD-SMC better)",
-                  ct.improvement_vs_npd, ct.improvement_vs_pdsmc);
-  fmt::print("{}\n", result_line);
+  fmt::print("{}", report::compare_tuned_text(ct, setup, problem_path, config, seed));
   write_report();
   return 0;
 }

@@ -785,8 +785,7 @@ Json paper_results_json(const PaperResults& paper, const std::optional<std::stri
 }  // namespace
 
 Json compare_readings_json(const std::string& problem, const std::string& problem_file, const Scenario& scenario,
-                           const std::vector<CompareReadingJson>& readings, const std::optional<PaperResults>& paper,
-                           const std::optional<std::string>& paper_ranking) {
+                           const ReadingsResult& readings, const std::optional<PaperResults>& paper) {
   Json j{{"problem", problem},
          {"problem_file", problem_file},
          {"scenario", scenario.name},
@@ -794,8 +793,8 @@ Json compare_readings_json(const std::string& problem, const std::string& proble
          {"delay_kind", to_string(scenario.plant.delay_kind)},
          {"units", {{"rmse", "m"}, {"peak_torque", "N m"}, {"chattering", "N m"}}},
          {"readings", Json::array()}};
-  for (const CompareReadingJson& row : readings) {
-    Json r{{"name", row.name}, {"gains", row.gains}, {"controllers", Json::array()}};
+  for (const ReadingRow& row : readings.rows) {
+    Json r{{"name", row.name}, {"gains", row.files}, {"controllers", Json::array()}};
     for (const auto& run : row.runs) {
       const Metrics& m = run.result.metrics;
       r["controllers"].push_back({{"name", to_string(run.type)},
@@ -806,7 +805,7 @@ Json compare_readings_json(const std::string& problem, const std::string& proble
     r["ranking"] = optional_text_json(row.ranking);
     j["readings"].push_back(r);
   }
-  j["paper_results"] = paper ? paper_results_json(*paper, paper_ranking) : Json(nullptr);
+  j["paper_results"] = paper ? paper_results_json(*paper, readings.paper_ranking) : Json(nullptr);
   return j;
 }
 

@@ -321,33 +321,6 @@ PaperResults read_paper_results(const Reader& r, const YAML::Node& n) {
   return pr;
 }
 
-// The nominal inverse-dynamics torque along the desired trajectory against the torque limit (joint side).
-// The message names the sample that needs the most torque: for a file trajectory that is the line of a jump in its
-// samples (the interpolation already rises a few samples before it).
-void check_nominal_torque(const DeltaModel& model, const Trajectory& traj, double limit) {
-  DeltaData d;
-  double worst = limit;
-  std::size_t worst_k = 0;
-  Eigen::Index worst_j = -1;
-  for (std::size_t k = 0; k < traj.size(); ++k) {
-    const TrajectorySample& s = traj[k];
-    if (compute_dynamics(model, d, s.q, s.qdot) != KinStatus::ok) continue;  // the trajectory check reports those
-    const Vec3 tau = inverse_dynamics(d, s.qdot, s.qddot);
-    Eigen::Index j = 0;
-    if (const double m = tau.cwiseAbs().maxCoeff(&j); m > worst) worst = m, worst_k = k, worst_j = j;
-  }
-  if (worst_j < 0) return;
-  // A file's samples have no v_max or a_max: the advice is to smooth or slow the samples at the line named.
-  const std::string advice =
-      traj.tabulated() ? "a jump or too fast a stretch in the file's samples near that line: smooth or slow them there"
-                       : "lower a_max or v_max";
-  throw std::invalid_argument(fmt::format(
-      "{}: the nominal model needs |tau| = {:.3g} N m at joint {} to follow it, above plant.torque_limit {:.3g} N m "
-      "({}, or set "
-      "trajectory.torque_check: false to study it)",
-      traj.where(static_cast<double>(worst_k) * traj.period(), traj[worst_k].x), worst, worst_j + 1, limit, advice));
-}
-
 }  // namespace
 
 Problem load_problem(const std::string& path) {
@@ -433,19 +406,6 @@ Problem load_problem(const std::string& path) {
   if (YAML::Node u = root["uncertainty"]; u.IsDefined()) pb.uncertainty = io_detail::read_uncertainty(r, u);
   if (YAML::Node sp = root["spec"]; sp.IsDefined()) pb.spec = io_detail::read_spec(r, sp);
 
-  // Feasibility of the path (every sample reachable, not singular, cond(J) under the limit), and the torque the
-  // nominal model needs to follow it (inverse dynamics M qddot + C qdot + G) under the plant's limit.
-  try {
-    const DeltaModel model(pb.robot);
-    const Trajectory traj(model, pb.trajectory, pb.sim.period);
-    if (pb.trajectory.torque_check) check_nominal_torque(model, traj, pb.plant.torque_limit);
-    if (pb.spec.max_error && !(pb.spec.settle_time < traj.duration()))
-      r.fail(
-          root["spec"]["settle_time"], "spec.settle_time",
-          fmt::format("{} s is not before the end of the trajectory ({:.4g} s)", pb.spec.settle_time, traj.duration()));
-  } catch (const std::invalid_argument& e) {
-    r.fail_msg(e.what());
-  }
   return pb;
 }
 
@@ -550,6 +510,36 @@ GainsFile load_gains_for(const std::string& path, double gear_ratio, ControllerT
                     "file must have alpha_1 = alpha_2 = 1 (it has {} and {})",
                     path, to_string(type), gf.user.alpha_1, gf.user.alpha_2));
   return gf;
+}
+
+std::vector<GainsReading> paper_gains_readings(double gear_ratio,
+                                               const std::function<std::string(const std::string&)>& resolve) {
+  struct Reading {
+    const char* name;
+    const char* files;   // where the gains come from
+    const char* suffix;  // configs/paper-LAW{suffix}.yaml
+    bool numbers_as_si;  // the file's user numbers as SI joint side
+  };
+  static constexpr Reading kReadings[] = {
+      {"all joint degrees", "configs/paper-*-degrees.yaml", "-degrees", false},
+      {"proportional per degree, derivative per rad/s", "configs/paper-*.yaml", "", false},
+      {"all SI", "configs/paper-*.yaml numbers as joint_rad, joint_rad_s, joint_Nm", "", true},
+  };
+  std::vector<GainsReading> out;
+  for (const Reading& rd : kReadings) {
+    GainsReading r{rd.name, rd.files, {}};
+    for (ControllerType t : kPaperLaws) {
+      GainsFile gf =
+          load_gains_for(resolve(fmt::format("configs/paper-{}{}.yaml", to_string(t), rd.suffix)), gear_ratio, t);
+      if (rd.numbers_as_si) {
+        gf.units = GainUnits{};  // joint_rad, joint_rad_s, joint_Nm: every scale 1
+        gf.si = to_si(gf.user, gf.units);
+      }
+      r.sets.emplace_back(t, std::move(gf));
+    }
+    out.push_back(std::move(r));
+  }
+  return out;
 }
 
 std::string gains_to_yaml(const Gains& g, std::optional<ControllerType> controller, const std::string& note,

@@ -74,4 +74,38 @@ CompareResult run_compare(const ProblemSetup& setup, const CompareOptions& optio
   return r;
 }
 
+std::string rmse_ranking(const std::array<double, 3>& rmse) {
+  std::array<int, 3> idx{0, 1, 2};
+  std::stable_sort(idx.begin(), idx.end(), [&](int a, int b) { return rmse[a] < rmse[b]; });
+  return fmt::format("{} < {} < {}", display_name(kPaperLaws[idx[0]]), display_name(kPaperLaws[idx[1]]),
+                     display_name(kPaperLaws[idx[2]]));
+}
+
+ReadingsResult run_compare_readings(const ProblemSetup& setup, const std::string& scenario,
+                                    const std::vector<GainsReading>& readings) {
+  ReadingsResult r;
+  for (const GainsReading& rd : readings) {
+    DELTATUNE_DEMAND(rd.sets.size() == 3 && rd.sets[0].first == kPaperLaws[0] && rd.sets[1].first == kPaperLaws[1] &&
+                         rd.sets[2].first == kPaperLaws[2],
+                     "run_compare_readings: each reading holds NPD, PD-SMC and NPD-SMC in this order");
+    CompareOptions opt;
+    opt.scenario = scenario;
+    opt.sets = rd.sets;
+    CompareResult cr = run_compare(setup, opt);
+    r.scenario = cr.scenario;
+    ReadingRow row{rd.name, rd.files, std::move(cr.runs), std::nullopt};
+    if (cr.all_finished)
+      row.ranking = rmse_ranking(
+          {row.runs[0].result.metrics.rmse, row.runs[1].result.metrics.rmse, row.runs[2].result.metrics.rmse});
+    r.any_unfinished = r.any_unfinished || !cr.all_finished;
+    r.rows.push_back(std::move(row));
+  }
+  if (const auto& paper = setup.problem.paper_results) {
+    for (int i = 0; i < 3; ++i) r.paper[i] = paper->find(kPaperLaws[i]);
+    if (r.paper[0] && r.paper[1] && r.paper[2])
+      r.paper_ranking = rmse_ranking({r.paper[0]->rmse, r.paper[1]->rmse, r.paper[2]->rmse});
+  }
+  return r;
+}
+
 }  // namespace deltatune

@@ -8,6 +8,7 @@
 #include <deltatune/fit/fit.hpp>
 #include <deltatune/robot/delta_model.hpp>
 #include <deltatune/robot/workspace.hpp>
+#include <deltatune/sim/compare.hpp>
 #include <deltatune/sim/effective_law.hpp>
 #include <deltatune/sim/experiment.hpp>
 #include <deltatune/sim/problem.hpp>
@@ -162,17 +163,10 @@ Json compare_json(const std::string& problem, const std::string& scenario, const
 /// `compare --tuned --json`: each law's run with its tuned gains, and how its tune went (tunes[i] for runs[i]).
 Json compare_tuned_json(const std::string& problem, const std::string& scenario, std::uint64_t seed,
                         const std::vector<ControllerRun>& runs, const std::vector<TuneSummary>& tunes);
-/// One unit reading of the paper's gains in `compare --readings --json`; ranking is null when a run did not finish.
-struct CompareReadingJson {
-  std::string name, gains;
-  std::vector<ControllerRun> runs;
-  std::optional<std::string> ranking;
-};
-/// `compare --readings --json`: the readings, and the problem's paper_results (null when it has none) with their
-/// ranking (paper_ranking, null when a law is missing).
+/// `compare --readings --json`: the readings (a ranking is null when a run did not finish), and the problem's
+/// paper_results (null when it has none) with their ranking (paper_ranking, null when a law is missing).
 Json compare_readings_json(const std::string& problem, const std::string& problem_file, const Scenario& scenario,
-                           const std::vector<CompareReadingJson>& readings, const std::optional<PaperResults>& paper,
-                           const std::optional<std::string>& paper_ranking);
+                           const ReadingsResult& readings, const std::optional<PaperResults>& paper);
 
 /// `model`: x, J, Jdot, M, C, G of the model at (q, qdot), with their units.
 Json model_json(const Vec3& q, const Vec3& qdot, KinStatus status, const DeltaData& d);

@@ -10,6 +10,8 @@
 
 #include <deltatune/sim/experiment.hpp>
 
+#include <array>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -45,5 +47,42 @@ std::vector<std::string> gains_labels(const std::vector<std::pair<ControllerType
 
 /// Runs the compare job; DELTATUNE_DEMAND(options.IsValid).
 CompareResult run_compare(const ProblemSetup& setup, const CompareOptions& options);
+
+/// The paper's laws in its tables' column order: NPD, PD-SMC, NPD-SMC.
+inline constexpr std::array<ControllerType, 3> kPaperLaws = {ControllerType::npd, ControllerType::pdsmc,
+                                                             ControllerType::npdsmc};
+
+/// "NPD-SMC < NPD < PD-SMC": the paper's laws sorted by rmse (one value per kPaperLaws entry), lowest first; ties
+/// keep the column order.
+std::string rmse_ranking(const std::array<double, 3>& rmse);
+
+/// One reading of the paper's gain units (`compare --readings`): its name, where its gains come from, and the
+/// three laws' gain sets read that way (kPaperLaws order).
+struct GainsReading {
+  std::string name;   ///< e.g. "all joint degrees"
+  std::string files;  ///< where the gains come from, in words
+  std::vector<std::pair<ControllerType, GainsFile>> sets;
+};
+
+struct ReadingRow {
+  std::string name, files;
+  std::vector<ControllerRun> runs;     ///< NPD, PD-SMC, NPD-SMC
+  std::optional<std::string> ranking;  ///< rmse_ranking of the runs; none when a run did not finish
+};
+
+/// The readings job: every reading's three laws on one scenario, beside the problem's published results.
+struct ReadingsResult {
+  std::string scenario;                ///< the scenario run
+  std::vector<ReadingRow> rows;        ///< one per reading, in order
+  bool any_unfinished = false;         ///< some run diverged or left the model
+  /// The problem's paper_results entry per law (kPaperLaws order), nullptr when absent; they point into the setup.
+  std::array<const PaperResult*, 3> paper{nullptr, nullptr, nullptr};
+  std::optional<std::string> paper_ranking;  ///< rmse_ranking of the paper's figures, when all three are given
+};
+
+/// Runs each reading's sets on `scenario` (empty: the problem's first) with run_compare; DELTATUNE_DEMAND that
+/// each reading has the three paper laws in order.
+ReadingsResult run_compare_readings(const ProblemSetup& setup, const std::string& scenario,
+                                    const std::vector<GainsReading>& readings);
 
 }  // namespace deltatune

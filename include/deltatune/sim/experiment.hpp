@@ -11,7 +11,11 @@
 
 namespace deltatune {
 
-/// What every simulation of one problem shares: the nominal model and the sampled trajectory (read-only).
+/// What every simulation of one problem shares: the nominal model and the sampled trajectory (read-only). The one
+/// place the trajectory is sampled (at the loop's period); the constructor checks what needs the samples and throws
+/// InputError naming the problem file: every sample reachable, not singular, cond(J) under the limit (the
+/// Trajectory's checks); the nominal model's inverse-dynamics torque M qddot + C qdot + G within the plant's torque
+/// limit at every sample (unless trajectory.torque_check is off); spec.settle_time before the trajectory's end.
 struct ProblemSetup {
   Problem problem;
   DeltaModel model;
