@@ -326,7 +326,7 @@ TEST_CASE("An unreachable or ill-conditioned point on the path names the segment
   }
 }
 
-TEST_CASE("The set-up samples the trajectory once and checks it; the reader does not sample", "[io]") {
+TEST_CASE("The set-up samples the trajectory once and checks it, the reader does not sample", "[io]") {
   const std::string text = read_text(data_path("problems/paper-case1.yaml"));
   TempDir dir;
   // An unreachable path reads (the reader checks keys and ranges) and is refused by the set-up that samples it.

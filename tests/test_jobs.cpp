@@ -1,15 +1,17 @@
-// The library jobs of fit, falsify, workspace and bench called from C++ without the command line (as a second front
-// end would), each checked against the command line's own --json output of the same run; fit's V_m against a
-// recount from the log and the reference.
+// The library jobs of fit, falsify, compare --readings, export, workspace and bench called from C++ without the
+// command line (as a second front end would), each checked against the command line's own output of the same run;
+// fit's V_m against a recount from the log and the reference.
 #include <algorithm>
 #include <deltatune/falsify/falsify_job.hpp>
 #include <deltatune/fit/fit_job.hpp>
+#include <deltatune/io/export_job.hpp>
 #include <deltatune/io/json_io.hpp>
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/sim/compare.hpp>
 #include <deltatune/sim/model_job.hpp>
 #include <deltatune/sim/workspace_job.hpp>
 #include <deltatune/timing/timing.hpp>
+#include <deltatune/verdict/verdict.hpp>
 #include <nlohmann/json.hpp>
 
 #include "test_helpers.hpp"
@@ -179,6 +181,54 @@ TEST_CASE("readings job: the paper's gains under each unit reading, ranked by a 
     for (auto& r : (*doc)["readings"])
       for (auto& c : r["controllers"]) c.erase("gains_file");  // the CLI resolves configs/ its own way
   CHECK(j.dump() == mine.dump());
+}
+
+TEST_CASE("export job: the command line's file in each format, certify's verdict, the problem's joints, refusals",
+          "[jobs][export]") {
+  const std::string problem = test::data_path("problems/paper-case1.yaml");
+  const std::string gains = test::data_path("configs/tuned-paper-case1.yaml");
+  ProblemSetup setup(load_problem(problem));
+  const GainsFile gf = load_gains_for(gains, setup.problem.robot.gear_ratio, ControllerType::npdsmc);
+  for (const char* format : {"ros2", "json", "header"}) {
+    ExportOptions o;
+    o.format = format;
+    const ExportResult r = run_export_job(gf, &setup, o);
+    const test::CliResult cli = test::run_cli({"export", gains, "--format", format, "--problem", problem});
+    INFO(format << ": " << cli.describe());
+    CHECK(cli.exit_code == 0);
+    CHECK(cli.out == r.text);
+    CHECK(r.certified() == judge(setup, gf, VerdictOptions{}).verdict.holds);
+  }
+  // Without a problem nothing is certified and the file says so.
+  ExportOptions header;
+  header.format = "header";
+  const ExportResult bare = run_export_job(gf, nullptr, header);
+  CHECK_FALSE(bare.certified());
+  CHECK(bare.text.find("kCertified") == std::string::npos);
+  // The joints come from the problem's robot.joint_names unless given.
+  setup.problem.joint_names = {"shoulder_a", "shoulder_b", "shoulder_c"};
+  ExportOptions ros2;
+  ros2.format = "ros2";
+  CHECK(run_export_job(gf, &setup, ros2).text.find("\"shoulder_b\"") != std::string::npos);
+  ros2.joints = "x,y,z";
+  const std::string given = run_export_job(gf, &setup, ros2).text;
+  CHECK(given.find("\"y\"") != std::string::npos);
+  CHECK(given.find("shoulder_b") == std::string::npos);
+  // Refusals, each naming the option and the value.
+  std::string why;
+  ExportOptions bad;
+  bad.format = "xml";
+  CHECK_FALSE(bad.IsValid(true, &why));
+  CHECK(why == "--format xml: expected ros2, json or header");
+  bad.format = "header";
+  bad.name = "class";
+  CHECK_FALSE(bad.IsValid(true, &why));
+  CHECK(why.rfind("--controller-name 'class': ", 0) == 0);
+  bad.name = "ok_name";
+  bad.ld = 0.3;
+  CHECK_FALSE(bad.IsValid(false, &why));
+  CHECK(why.rfind("--ld: needs --problem", 0) == 0);
+  CHECK_THROWS_AS(run_export_job(gf, nullptr, bad), InputError);
 }
 
 TEST_CASE("workspace job: the command line's JSON", "[jobs][workspace]") {

@@ -11,7 +11,6 @@
 #include <deltatune/report/certify_text.hpp>
 #include <deltatune/report/reports.hpp>
 #include <deltatune/report/tables.hpp>
-#include <deltatune/report/verdict_lines.hpp>
 #include <deltatune/sim/experiment.hpp>
 #include <deltatune/theorem/certify.hpp>
 #include <deltatune/verdict/verdict.hpp>

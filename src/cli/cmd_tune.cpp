@@ -19,7 +19,6 @@
 #include <deltatune/report/reports.hpp>
 #include <deltatune/report/tables.hpp>
 #include <deltatune/report/tune_text.hpp>
-#include <deltatune/report/verdict_lines.hpp>
 
 #include "cli_common.hpp"
 #include "falsify_run.hpp"
@@ -265,10 +264,7 @@ void print_tune_json(const std::string& problem, const TuneJobResult& run, const
   files.write_failed = !written.ok;
   files.write_error = written.error;
   files.fallback_file = written.fallback;
-  Json j = tune_json(problem, run, rounds, files);
-  if (run.effective_law) j["effective_law"] = effective_law_json(*run.effective_law);
-  j["advice"] = advice_json(run.margin_advice, run.theorem_advice);
-  fmt::print("{}", json_text(j));
+  fmt::print("{}", json_text(tune_json(problem, run, rounds, files)));
   std::fflush(stdout);
   if (!written.ok)
     throw OutputError(

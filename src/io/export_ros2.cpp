@@ -2,7 +2,6 @@
 
 #include <deltatune/base/errors.hpp>
 #include <deltatune/base/escape.hpp>
-#include <deltatune/io/problem_io.hpp>
 
 #include <cmath>
 #include <fmt/format.h>
@@ -37,16 +36,16 @@ std::vector<std::string> parse_joint_names(const std::string& option) {
 }
 
 Ros2Names ros2_names(const std::string& node, const std::string& type, const std::string& joints_option,
-                     const std::string& problem_file) {
+                     const Problem* problem) {
   Ros2Names n;
   n.node = node;
   n.type = type;
   if (!joints_option.empty()) {
     n.joints = parse_joint_names(joints_option);
     n.joints_source = "--joints";
-  } else if (!problem_file.empty()) {
-    n.joints = load_problem(problem_file).joint_names;
-    if (!n.joints.empty()) n.joints_source = "robot.joint_names of " + problem_file;
+  } else if (problem) {
+    n.joints = problem->joint_names;
+    if (!n.joints.empty()) n.joints_source = "robot.joint_names of " + problem->path;
   }
   return n;
 }

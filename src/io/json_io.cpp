@@ -470,6 +470,8 @@ Json tune_json(const std::string& problem, const TuneJobResult& run, const std::
                               {"after", metrics_json(af.metrics)},
                               {"after_status", to_string(af.status)}});
   }
+  if (run.effective_law) j["effective_law"] = effective_law_json(*run.effective_law);
+  j["advice"] = advice_json(run.margin_advice, run.theorem_advice);
   return j;
 }
 

@@ -7,7 +7,6 @@
 #include <deltatune/report/margin_figures.hpp>
 #include <deltatune/report/reports.hpp>
 #include <deltatune/report/tables.hpp>
-#include <deltatune/report/verdict_lines.hpp>
 #include <functional>
 #include <optional>
 #include <stdexcept>

@@ -3,7 +3,6 @@
 
 #include <deltatune/report/reports.hpp>
 #include <deltatune/report/tables.hpp>
-#include <deltatune/report/verdict_lines.hpp>
 #include <fmt/format.h>
 
 #include <cmath>

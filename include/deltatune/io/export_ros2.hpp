@@ -40,10 +40,10 @@ std::string default_ros2_type(ControllerType type);
 /// `--joints a,b,c`: three non-empty names separated by commas (a name cannot hold a comma); else InputError.
 std::vector<std::string> parse_joint_names(const std::string& option);
 
-/// The joints from --joints (`option`, may be empty), else from the problem file's robot.joint_names (when
-/// `problem_file` is given and has them), else none (the defaults).
+/// The joints from --joints (`option`, may be empty), else from the problem's robot.joint_names (when a problem
+/// is given and has them), else none (the defaults).
 Ros2Names ros2_names(const std::string& node, const std::string& type, const std::string& joints_option,
-                     const std::string& problem_file);
+                     const Problem* problem);
 
 /// The parameter file (see above). `p.lines` are its leading comments.
 std::string ros2_parameters_yaml(const Ros2Names& names, const GainsFile& gf, ControllerType type,

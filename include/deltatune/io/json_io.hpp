@@ -97,7 +97,8 @@ struct TuneJsonFiles {
   std::string write_error;     ///< "PATH: cannot write: REASON"
   std::string fallback_file;   ///< the copy in $TMPDIR, empty when it failed too
 };
-/// `tune --json`: the search's numbers, the tuned gains, their re-check and the scenarios before and after.
+/// `tune --json`: the search's numbers, the tuned gains, their re-check and the scenarios before and after, then
+/// the tuned gains' effective law (when counted) and the advice on them.
 Json tune_json(const std::string& problem, const TuneJobResult& run, const std::vector<FalsifyRound>& rounds,
                const TuneJsonFiles& files);
 

@@ -116,6 +116,11 @@ Verdict assemble_verdict(const CertifyResult& r, const SpecEvidence& spec, const
 /// what checks them.
 std::string verdict_line(const VerdictResult& r);
 
+/// The verdict as text, the same on every console (certify, tune, export) and in export's comments: five lines,
+/// "theorem     holds        WHY", margins, simulation, spec (a part not checked names what checks it), then
+/// "VERDICT: " + verdict_line(r).
+std::vector<std::string> verdict_lines(const VerdictResult& r);
+
 /// The verdict of each gain set on one problem (`compare`): judge() with `options`, the law of each set its own.
 std::vector<VerdictResult> judge_each(const ProblemSetup& setup,
                                       const std::vector<std::pair<ControllerType, GainsFile>>& sets,

@@ -1,11 +1,11 @@
-// The verdict as text (report/verdict_lines.hpp).
-#include <deltatune/report/verdict_lines.hpp>
+// The verdict as text, one line per part (verdict/verdict.hpp).
+#include <deltatune/verdict/verdict.hpp>
 
 #include <fmt/format.h>
 
 #include <utility>
 
-namespace deltatune::report {
+namespace deltatune {
 
 std::vector<std::string> verdict_lines(const VerdictResult& r) {
   const Verdict& v = r.verdict;
@@ -26,4 +26,4 @@ std::vector<std::string> verdict_lines(const VerdictResult& r) {
   return lines;
 }
 
-}  // namespace deltatune::report
+}  // namespace deltatune
