@@ -9,6 +9,7 @@
 
 #include <cstdlib>
 #include <regex>
+#include <sstream>
 
 using namespace deltatune;
 using namespace deltatune::test;
@@ -103,8 +104,17 @@ TEST_CASE("export --problem writes certify's verdict: not certified without an l
   CHECK(c.exit_code == 1);
   CHECK(e.out.find("    certified: false\n") != std::string::npos);
   CHECK(e.out.find("NOT CHECKED: l_d unknown") != std::string::npos);
-  // The verdict on stderr: a header, one line per part and the overall line, as certify prints them.
-  CHECK(e.err_lines() == 6);
+  // The verdict on stderr: a header, one line per part and the overall line, as certify prints them, then the
+  // advice certify prints for a set that is not certified (the paper's set misses the margins), line for line.
+  REQUIRE(e.err_lines() > 6);
+  std::istringstream err_lines(e.err);
+  int n = 0;
+  for (std::string line; std::getline(err_lines, line); ++n)
+    if (n >= 6) {
+      INFO(line);
+      CHECK(c.out.find(line + "\n") != std::string::npos);
+    }
+  CHECK(e.err.find("advice: scale (13) by") != std::string::npos);
   CHECK(e.err.find("(not certified)") != std::string::npos);
   CHECK(e.err.find("theorem     not checked  l_d is unknown") != std::string::npos);
   CHECK(e.err.find("(15) not checkable without l_d") != std::string::npos);

@@ -6,6 +6,7 @@
 #include <deltatune/base/escape.hpp>
 #include <deltatune/io/export_job.hpp>
 #include <deltatune/io/problem_io.hpp>
+#include <deltatune/theorem/advice.hpp>
 #include <deltatune/verdict/verdict.hpp>
 #include <optional>
 
@@ -41,6 +42,13 @@ int run_export(const ExportArgs& a) {
   if (const auto& v = r.provenance.verdict) {  // on stderr: standard output may be the exported file
     fmt::print(stderr, "Verdict on {} ({}):\n", printable_label(a.problem), r.certified() ? "certified" : "not certified");
     for (const std::string& line : verdict_lines(*v)) fmt::print(stderr, "  {}\n", printable_label(line));
+    if (!r.certified()) {  // what would make it hold, as certify prints it
+      if (v->theorem_advice)
+        for (const std::string& line : theorem_advice_lines(*v->theorem_advice))
+          fmt::print(stderr, "{}\n", printable_label(line));
+      for (const std::string& line : margin_advice_lines(v->certify.certificate.margins, v->margin_advice))
+        fmt::print(stderr, "{}\n", printable_label(line));
+    }
   }
   if (a.out.empty() || a.out == "-") {
     fmt::print("{}", r.text);
