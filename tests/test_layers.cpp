@@ -28,7 +28,7 @@ std::map<std::string, int> read_layers(const fs::path& design) {
   std::map<std::string, int> floor;
   std::string line;
   bool inside = false;
-  const std::regex row(R"(^\|\s*(\d+)\s*\|(.*)\|.*$)");
+  const std::regex row(R"(^\|\s*(\d+)\s*\|([^|]*)\|.*$)");  // the modules cell only
   const std::regex name("`([a-z_]+)`");
   while (std::getline(in, line)) {
     if (line.rfind("### ", 0) == 0 || line.rfind("## ", 0) == 0) inside = line == "### Layers";
@@ -39,6 +39,17 @@ std::map<std::string, int> read_layers(const fs::path& design) {
     for (std::sregex_iterator it(cells.begin(), cells.end(), name), end; it != end; ++it) floor[(*it)[1]] = f;
   }
   return floor;
+}
+
+// The modules of docs/design.md's module table: the rows "| `m` | responsible for | never |" of §2.
+std::set<std::string> read_module_rows(const fs::path& design) {
+  std::ifstream in(design);
+  REQUIRE(in.good());
+  std::set<std::string> out;
+  const std::regex row(R"(^\|\s*`([a-z_]+)`\s*\|.*\|.*\|\s*$)");
+  for (std::string line; std::getline(in, line);)
+    if (std::smatch m; std::regex_match(line, m, row)) out.insert(m[1]);
+  return out;
 }
 
 // Every arrow between modules made by an include in a module's own files.
@@ -85,9 +96,16 @@ TEST_CASE("layers: every include runs from a higher floor to a lower one, as doc
   for (const fs::path& dir : {root / "src", root / "include" / "deltatune"})
     for (const auto& e : fs::directory_iterator(dir))
       if (e.is_directory()) modules.insert(e.path().filename().string());
+  const std::set<std::string> described = read_module_rows(root / "docs" / "design.md");
   for (const auto& m : modules) {
     INFO("module " << m << " has no floor in docs/design.md's Layers table");
     CHECK(floor.count(m) == 1);
+    INFO("module " << m << " has no row in docs/design.md's module table (module | responsible for | never)");
+    CHECK(described.count(m) == 1);
+  }
+  for (const auto& [m, f] : floor) {  // and the tables name no module the tree lacks
+    INFO("docs/design.md's Layers table names " << m << ", which has no folder under src/ or include/deltatune/");
+    CHECK(modules.count(m) == 1);
   }
 
   // Arrows that still run sideways or back up (each is work to remove, never to add to): none left.
