@@ -149,11 +149,11 @@ void bind_problem(py::module_& m) {
       .def_property_readonly("name", [](const PyProblem& p) { return p.pb().name; })
       .def_property_readonly("path", [](const PyProblem& p) { return p.pb().path; })
       .def_property_readonly("scenarios", &scenario_names, "Scenario names, the nominal one first.")
-      .def_property_readonly("period", [](const PyProblem& p) { return p.pb().sim.period; }, "Control period [s].")
+      .def_property_readonly("period", [](const PyProblem& p) { return p.pb().period(); }, "Control period [s].")
       .def_property_readonly("duration", [](const PyProblem& p) { return p.setup->trajectory.duration(); },
                              "Trajectory duration [s].")
       .def_property_readonly("gear_ratio", [](const PyProblem& p) { return p.pb().robot.gear_ratio; })
-      .def_property_readonly("torque_limit", [](const PyProblem& p) { return p.pb().plant.torque_limit; },
+      .def_property_readonly("torque_limit", [](const PyProblem& p) { return p.pb().plant.loop.torque_limit; },
                              "Joint-side drive limit [N m].")
       .def("__repr__",
            [](const PyProblem& p) { return fmt::format("<deltatune.Problem {} ({})>", p.pb().name, p.pb().path); });
@@ -626,7 +626,7 @@ FitOptions fit_options(const PyProblem& p, const std::string& identify, double q
   o.torque_hold = torque_hold == "zoh" ? InputHold::zoh : InputHold::sample;
   o.quantile = quantile;
   o.coulomb_velocity = p.pb().plant.coulomb_velocity;
-  o.torque_limit = p.pb().plant.torque_limit;
+  o.torque_limit = p.pb().plant.loop.torque_limit;
   if (std::string err; !o.IsValid(&err)) throw InputError(err);
   return o;
 }

@@ -23,7 +23,7 @@ namespace {
 struct Case {
   ProblemSetup setup{load_problem(data_path("problems/paper-case1.yaml"))};
   TheoremBounds bounds = estimate_bounds(setup.model, setup.trajectory, BoundsOptions{}, setup.problem.joint_box);
-  SampledLoop loop = sampled_loop_of(setup.problem.plant, setup.problem.sim.period);
+  LoopOptions loop = setup.problem.plant.loop;
   MarginAnalysis analyse(ControllerType type, const Gains& g) const {
     return analyse_margins(type, g, bounds.beta_1.value, bounds.beta_2.value, loop, MarginTargets{}, MarginSearch{});
   }
@@ -96,7 +96,7 @@ TEST_CASE("advice: a failing (15) names its dominant term, and the a_max it sugg
   const auto margin_15_at = [&](double am) {
     TrajectorySpec spec = c.setup.problem.trajectory;
     spec.a_max = am;
-    const Trajectory traj(c.setup.model, spec, c.setup.problem.sim.period);
+    const Trajectory traj(c.setup.model, spec, c.setup.problem.period());
     TheoremBounds nb = estimate_bounds(c.setup.model, traj, BoundsOptions{}, c.setup.problem.joint_box);
     give_bound(nb, "l_d", 0.2, "test");
     return theorem_margins(g, nb, alpha_traj(traj, g.lambda))[0];
@@ -120,7 +120,7 @@ TEST_CASE("advice: an H needed at or above the torque limit is flagged", "[advic
   TheoremBounds b = c.bounds;
   give_bound(b, "l_d", 3.0, "test");  // (15)'s right side then exceeds the 3.4 N m drives
   const Certificate cert = check_theorem(g, b, alpha_traj(c.setup.trajectory, g.lambda));
-  REQUIRE(cert.inequalities[0].rhs >= c.setup.problem.plant.torque_limit);
+  REQUIRE(cert.inequalities[0].rhs >= c.setup.problem.plant.loop.torque_limit);
   const TheoremAdvice adv = theorem_advice(c.setup, g, cert, b);
   CHECK(adv.h_above_limit);
   CHECK_THAT(adv.h_limit_text, Catch::Contains("at or above the torque limit 3.4 N m"));

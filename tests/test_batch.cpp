@@ -56,8 +56,8 @@ std::vector<Scenario> scenario_zoo(const Problem& pb) {
     p.disturbance.amplitude = Vec3::Constant(0.1);
     p.disturbance.seed = 7;
   });
-  add("encoder", [](PlantSpec& p) { p.encoder_counts = 2048; });
-  add("delay 3 measurement", [](PlantSpec& p) { p.delay_steps = 3; p.delay_kind = DelayKind::measurement; });
+  add("encoder", [](PlantSpec& p) { p.loop.encoder_counts = 2048; });
+  add("delay 3 measurement", [](PlantSpec& p) { p.loop.delay_steps = 3; p.loop.delay_kind = DelayKind::measurement; });
   add("masses", [](PlantSpec& p) {
     p.payload = 0.2;
     p.plate_mass_scale = 1.3;
@@ -65,10 +65,10 @@ std::vector<Scenario> scenario_zoo(const Problem& pb) {
     p.forearm_mass_scale = 1.2;
     p.motor_inertia_scale = 1.5;
   });
-  add("saturating", [](PlantSpec& p) { p.torque_limit = 0.6; });
-  add("diverging", [](PlantSpec& p) { p.delay_steps = 12; p.torque_limit = 50; });
-  add("far start", [](PlantSpec& p) { p.initial_error = Vec3(0.5, 0.5, 0.5); p.delay_steps = 0; });
-  add("initial error", [](PlantSpec& p) { p.initial_error = Vec3(0.3, -0.25, 0.2); p.delay_steps = 0; });
+  add("saturating", [](PlantSpec& p) { p.loop.torque_limit = 0.6; });
+  add("diverging", [](PlantSpec& p) { p.loop.delay_steps = 12; p.loop.torque_limit = 50; });
+  add("far start", [](PlantSpec& p) { p.initial_error = Vec3(0.5, 0.5, 0.5); p.loop.delay_steps = 0; });
+  add("initial error", [](PlantSpec& p) { p.initial_error = Vec3(0.3, -0.25, 0.2); p.loop.delay_steps = 0; });
   return z;
 }
 
@@ -210,10 +210,10 @@ TEST_CASE("Every lane equals simulate() for each law, sgn and boundary layer, wi
   }
   // Most lanes with an encoder and with friction (the zoo has one encoder lane in a batch).
   std::vector<Scenario> sensors = zoo;
-  for (std::size_t i = 0; i < sensors.size(); i += 4) sensors[i].plant.encoder_counts = 0;
+  for (std::size_t i = 0; i < sensors.size(); i += 4) sensors[i].plant.loop.encoder_counts = 0;
   for (std::size_t i = 0; i < sensors.size(); ++i)
     if (i % 4 != 0) {
-      sensors[i].plant.encoder_counts = 1024 << (i % 3);
+      sensors[i].plant.loop.encoder_counts = 1024 << (i % 3);
       sensors[i].plant.coulomb = Vec3::Constant(0.04);
     }
   SimOptions traced = s.problem.sim;
@@ -266,8 +266,8 @@ TEST_CASE("Lanes that reach a serial or a parallel singularity end with simulate
     Scenario sc = s.problem.scenarios.front();
     sc.name = fmt::format("start {} {} {}, limit {}", e.x(), e.y(), e.z(), lim);
     sc.plant.initial_error = e;
-    sc.plant.torque_limit = lim;
-    sc.plant.delay_steps = 0;
+    sc.plant.loop.torque_limit = lim;
+    sc.plant.loop.delay_steps = 0;
     zoo.push_back(sc);
   }
   for (Integrator integ : {Integrator::verlet, Integrator::rk4}) {

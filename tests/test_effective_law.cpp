@@ -49,7 +49,7 @@ TEST_CASE("effective law: the simulator's tally equals a recount from the trace,
   for (int delay : {0, 1}) {
     Scenario sc;
     sc.plant = setup.problem.plant;
-    sc.plant.delay_steps = delay;
+    sc.plant.loop.delay_steps = delay;
     SimOptions so = setup.problem.sim;
     so.record_trace = true;
     LawCounts c;
@@ -71,7 +71,7 @@ TEST_CASE("effective law: the simulator's tally equals a recount from the trace,
         inside += std::abs(tr.s[k][i]) < g.phi ? 1 : 0;
         max_s = std::max(max_s, std::abs(tr.s[k][i]));
       }
-      sat_steps += tr.tau[k].cwiseAbs().maxCoeff() >= sc.plant.torque_limit ? 1 : 0;
+      sat_steps += tr.tau[k].cwiseAbs().maxCoeff() >= sc.plant.loop.torque_limit ? 1 : 0;
     }
     INFO("delay " << delay);
     CHECK(c.steps == tr.t.size());

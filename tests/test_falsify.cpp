@@ -87,17 +87,17 @@ TEST_CASE("a point of the set becomes the plant it names, and a disturbance fami
       range_dim(UncertainParam::noise_amplitude, "disturbance.noise.amplitude", 0, 1),
       range_dim(UncertainParam::initial_error_2, "initial_error[2]", -0.1, 0.1)};
   PlantSpec base;
-  base.torque_limit = 2.5;
+  base.loop.torque_limit = 2.5;
   const std::vector<double> sine{0.2, 0.03, 3, static_cast<double>(DisturbanceKind::sine), 0.4, 1.5, 0.7, -0.01};
   const PlantSpec p = set.plant_at(base, sine, 99);
   CHECK(p.payload == 0.2);
   CHECK(p.viscous == Vec3::Constant(0.03));
-  CHECK(p.delay_steps == 3);
+  CHECK(p.loop.delay_steps == 3);
   CHECK(p.disturbance.kind == DisturbanceKind::sine);
   CHECK(p.disturbance.amplitude == Vec3::Constant(0.4));
   CHECK(p.disturbance.phase == 1.5);
   CHECK(p.initial_error == Vec3(0, -0.01, 0));
-  CHECK(p.torque_limit == 2.5);  // not in the set: the base's
+  CHECK(p.loop.torque_limit == 2.5);  // not in the set: the base's
   CHECK(set.acts(4, sine));
   CHECK_FALSE(set.acts(6, sine));  // the noise amplitude does not act when the sine is chosen
   std::vector<double> noise = sine;
@@ -222,12 +222,12 @@ TEST_CASE(
   spec.rmse = 1e-3;
   {
     FalsifyTarget t = target_for(setup, kZeroDelay);
-    t.base.delay_steps = 0;
+    t.base.loop.delay_steps = 0;
     t.set.dims = {range_dim(UncertainParam::delay_steps, "delay_steps", 0, 2)};
     t.spec = spec;
     const FalsifyResult r = falsify(t, o);
     CHECK(r.counterexample());
-    CHECK(r.worst.plant.delay_steps >= 1);
+    CHECK(r.worst.plant.loop.delay_steps >= 1);
   }
   {
     // The shipped gains were tuned on the computation delay, one more period and a 30 g payload.

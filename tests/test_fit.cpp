@@ -48,7 +48,7 @@ const char* const kExcitationProblem = "problems/fit-excitation.yaml";
 PlantSpec test_plant(bool sine, int encoder_counts) {
   static const Problem pb = load_problem(test::data_path(kExcitationProblem));
   PlantSpec p = pb.scenario(sine ? "test_plant" : "test_plant_no_sine").plant;
-  p.encoder_counts = encoder_counts;
+  p.loop.encoder_counts = encoder_counts;
   return p;
 }
 
@@ -69,7 +69,7 @@ Experiment run_experiment(const PlantSpec& plant, bool paper_gains = false, bool
   Experiment e;
   e.setup = std::make_unique<ProblemSetup>(pb);
   e.plant = plant;
-  e.plant.torque_limit = pb.plant.torque_limit;
+  e.plant.loop.torque_limit = pb.plant.loop.torque_limit;
   Scenario sc;
   sc.plant = e.plant;
   SimOptions so = pb.sim;
@@ -370,7 +370,7 @@ TEST_CASE("With encoder quantisation every fitted value is within 15%", "[fit]")
   TempDir dir;
   for (const bool sine : {true, false}) {
     const Experiment e = run_experiment(test_plant(sine, 4096));
-    const Trace log = encoder_log(e.trace, 4096, e.setup->problem.robot.gear_ratio, e.setup->problem.sim.period);
+    const Trace log = encoder_log(e.trace, 4096, e.setup->problem.robot.gear_ratio, e.setup->problem.period());
     const FitSummary s = fit_trace(log, e, dir);
     INFO((sine ? "with" : "without") << " the sine\n" << param_table(s, e.truth) << s.FullReport() << "true max||d|| "
                                      << e.max_d << " N m, max||C|| " << e.max_C);
@@ -1126,13 +1126,13 @@ TEST_CASE("One glitch sample is reported with its row: rejected by default, excl
 
   // No glitch is found on clean logs: this one, the chattering paper gains', and an encoder log.
   GlitchOptions go;
-  go.max_accel_step = 2.0 * e.setup->problem.plant.torque_limit / e.setup->model.I_b();
-  go.torque_floor = 0.5 * e.setup->problem.plant.torque_limit;
+  go.max_accel_step = 2.0 * e.setup->problem.plant.loop.torque_limit / e.setup->model.I_b();
+  go.torque_floor = 0.5 * e.setup->problem.plant.loop.torque_limit;
   CHECK(find_glitches(parse_log(plain, "clean.csv", LogReadOptions{}), go).empty());
   const Experiment chatter = run_experiment(test_plant(false, 0), true);
   CHECK(find_glitches(parse_log(plain_log(chatter.trace), "chatter.csv", LogReadOptions{}), go).empty());
   const Trace enc =
-      encoder_log(excitation_run().trace, 4096, e.setup->problem.robot.gear_ratio, e.setup->problem.sim.period);
+      encoder_log(excitation_run().trace, 4096, e.setup->problem.robot.gear_ratio, e.setup->problem.period());
   CHECK(find_glitches(parse_log(plain_log(enc), "encoder.csv", LogReadOptions{}), go).empty());
 }
 

@@ -81,7 +81,7 @@ TEST_CASE("The shipped problems and gains files load to the values their comment
   CHECK(p1.robot.forearm_split == Approx(2.0 / 3.0).epsilon(1e-15));
   CHECK(p1.robot.motor_inertia == d.motor_inertia);
   CHECK(p1.robot.gear_ratio == d.gear_ratio);
-  CHECK(p1.sim.period == 1e-3);
+  CHECK(p1.period() == 1e-3);
   CHECK(p1.trajectory.a_max == 15.0);
   CHECK(p1.trajectory.v_max == 7.5);
   CHECK(p1.trajectory.start == Vec3(0, 0, -0.37));
@@ -249,7 +249,7 @@ TEST_CASE("An integer key out of its range is rejected naming the key and the va
     CHECK(load_problem(path).scenario("noise_encoder").plant.disturbance.seed ==
           9007199254740993ull);  // 2^53 + 1: no double
     const std::string path2 = dir.write("ok2.yaml", replace_once(text, enc, "plant: {encoder_counts: 4.096e3,"));
-    CHECK(load_problem(path2).scenario("noise_encoder").plant.encoder_counts == 4096);
+    CHECK(load_problem(path2).scenario("noise_encoder").plant.loop.encoder_counts == 4096);
   }
 }
 
@@ -477,7 +477,7 @@ TEST_CASE("paper-case1-literal moves the path because paper-case1's path crosses
   // The claims in the header of problems/paper-case1-literal.yaml, checked.
   const Problem lit = load_problem(data_path("problems/paper-case1-literal.yaml"));
   const DeltaModel model(lit.robot);
-  const Trajectory traj(model, lit.trajectory, lit.sim.period);
+  const Trajectory traj(model, lit.trajectory, lit.period());
   CHECK(traj.max_condition_seen() == Approx(19.5).margin(0.5));  // "max cond J = 19.5"
   CHECK(traj.max_condition_seen() <= lit.trajectory.max_condition);
   // The shifted path is paper-case1's path 20 mm lower: same start offset, same shape.

@@ -37,7 +37,7 @@ FitJobOptions fit_job_options(const Problem& pb, const std::string& log) {
   FitJobOptions o;
   o.log = log;
   o.fit.coulomb_velocity = pb.plant.coulomb_velocity;
-  o.fit.torque_limit = pb.plant.torque_limit;
+  o.fit.torque_limit = pb.plant.loop.torque_limit;
   return o;
 }
 

@@ -18,17 +18,17 @@ namespace {
 // The sampled loop as the simulator runs it, in regulation (q_d = 0): x = (q, qdot) advanced exactly under the
 // zero-order hold, u_k = -(k_p q_(k-d) + k_d v_(k-d)), v measured or (q_k - q_(k-1)) / T. State: the last d + 2
 // plant states, newest first.
-Eigen::MatrixXd augmented(const SampledLoop& lp, double J, double kp, double kd) {
+Eigen::MatrixXd augmented(const LoopOptions& lp, double J, double kp, double kd) {
   const double T = lp.period;
-  const int h = lp.delay + 2, n = 2 * h;
+  const int h = lp.delay_steps + 2, n = 2 * h;
   Eigen::Matrix2d A;
   A << 1, T, 0, 1;
   Eigen::Vector2d B(T * T / (2 * J), T / J);
   Eigen::MatrixXd M = Eigen::MatrixXd::Zero(n, n);
   M.block<2, 2>(0, 0) = A;
-  const int d = lp.delay;  // u_k reads block d (x_(k-d)) and, for the backward difference, block d + 1
+  const int d = lp.delay_steps;  // u_k reads block d (x_(k-d)) and, for the backward difference, block d + 1
   Eigen::RowVectorXd K = Eigen::RowVectorXd::Zero(n);
-  if (!lp.backward_difference) {
+  if (!lp.backward_difference()) {
     K(2 * d) = kp;
     K(2 * d + 1) = kd;
   } else {
@@ -45,11 +45,11 @@ double eig_radius(const Eigen::MatrixXd& M) {
   return es.eigenvalues().cwiseAbs().maxCoeff();
 }
 
-SampledLoop loop(int delay, bool bd = false, double T = 1e-3) {
-  SampledLoop l;
+LoopOptions loop(int delay, bool bd = false, double T = 1e-3) {
+  LoopOptions l;
   l.period = T;
-  l.delay = delay;
-  l.backward_difference = bd;
+  l.delay_steps = delay;
+  l.encoder_counts = bd ? 4096 : 0;  // an encoder: the velocity by backward difference
   return l;
 }
 
@@ -78,7 +78,7 @@ TEST_CASE("margins: the spectral radius equals the augmented state matrix's, for
     for (bool bd : {false, true})
       for (int r = 0; r < 6; ++r) {
         const double J = 0.004 + 0.004 * u(rng), kp = 10 + 400 * u(rng), kd = 0.1 + 4 * u(rng);
-        const SampledLoop l = loop(d, bd);
+        const LoopOptions l = loop(d, bd);
         CHECK(spectral_radius(l, J, kp, kd) == Approx(eig_radius(augmented(l, J, kp, kd))).epsilon(1e-9));
         ++checked;
       }
@@ -108,7 +108,7 @@ TEST_CASE("margins: scaling the gains by the reported gain margin puts a closed-
     for (bool bd : {false, true})
       for (auto [J, kp, kd] :
            {std::tuple{0.0048, 100.0, 1.5}, std::tuple{0.0075, 60.0, 0.8}, std::tuple{0.005, 200.0, 3.0}}) {
-        const SampledLoop l = loop(d, bd);
+        const LoopOptions l = loop(d, bd);
         const LoopMargins m = loop_margins(l, J, kp, kd, 1);
         if (!std::isfinite(m.gm_factor) || !m.stable()) continue;
         const double g = m.gm_factor;
@@ -128,7 +128,7 @@ TEST_CASE("margins: the delay margin in periods gives the first unstable integer
   for (bool bd : {false, true})
     for (auto [J, kp, kd] : {std::tuple{0.0048, 40.0, 0.5}, std::tuple{0.0075, 100.0, 1.2},
                              std::tuple{0.006, 10.0, 0.3}, std::tuple{0.005, 150.0, 1.8}}) {
-      const SampledLoop l = loop(0, bd);
+      const LoopOptions l = loop(0, bd);
       const LoopMargins m = loop_margins(l, J, kp, kd, 0);
       if (!m.stable() || m.delay_margin_periods <= 0) continue;
       const double frac = m.delay_margin_periods - std::floor(m.delay_margin_periods);
@@ -144,7 +144,7 @@ TEST_CASE("margins: the delay margin in periods gives the first unstable integer
 }
 
 TEST_CASE("margins: M_s and the disk margin against a dense frequency sweep, and the disk's guarantees", "[margins]") {
-  const SampledLoop l = loop(1);
+  const LoopOptions l = loop(1);
   const double J = 0.0048, kp = 120, kd = 1.4;
   const LoopMargins m = loop_margins(l, J, kp, kd, 1);
   double ms = 0, dk = 0;
@@ -246,22 +246,16 @@ TEST_CASE("margins: bad targets are named", "[margins]") {
   CHECK(MarginTargets{}.is_valid(&e, "m"));
 }
 
-TEST_CASE("margins: the delay's kind is carried into the loop and leaves every figure unchanged", "[margins]") {
-  PlantSpec p;
-  p.delay_steps = 2;
-  p.encoder_counts = 4096;
-  p.delay_kind = DelayKind::measurement;
-  const SampledLoop lm = sampled_loop_of(p, 1e-3);
-  CHECK(lm.delay_kind == DelayKind::measurement);
-  CHECK(lm.delay == 2);
-  CHECK(lm.backward_difference);
-  p.delay_kind = DelayKind::computation;
-  const SampledLoop lc = sampled_loop_of(p, 1e-3);
-  CHECK(lc.delay_kind == DelayKind::computation);
+TEST_CASE("margins: the delay's kind leaves every figure unchanged, and an encoder means the backward difference",
+          "[margins]") {
+  LoopOptions l;
+  CHECK_FALSE(l.backward_difference());  // an ideal sensor: measured velocity
+  l.encoder_counts = 1;
+  CHECK(l.backward_difference());
   // Both kinds feed back z^-d (the measurement kind's extra error is a function of the reference alone), so the
   // loop's figures agree exactly; and they are those of the augmented state matrix, built without the kind.
   for (int d : {0, 1, 3}) {
-    SampledLoop a = loop(d, true), b = a;
+    LoopOptions a = loop(d, true), b = a;
     a.delay_kind = DelayKind::computation;
     b.delay_kind = DelayKind::measurement;
     const LoopMargins ma = loop_margins(a, 0.0048, 40.0, 0.5, 1), mb = loop_margins(b, 0.0048, 40.0, 0.5, 1);

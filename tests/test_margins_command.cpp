@@ -23,20 +23,20 @@ using Catch::Matchers::Contains;
 
 namespace {
 
-SampledLoop loop(int delay, bool bd) {
-  SampledLoop l;
+LoopOptions loop(int delay, bool bd) {
+  LoopOptions l;
   l.period = 1e-3;
-  l.delay = delay;
-  l.backward_difference = bd;
+  l.delay_steps = delay;
+  l.encoder_counts = bd ? 4096 : 0;  // an encoder: the velocity by backward difference
   return l;
 }
 
 // The closed form of the header, written out here: measured velocity, and the backward difference.
-std::complex<double> closed_form(const SampledLoop& lp, double J, double kp, double kd, double w) {
+std::complex<double> closed_form(const LoopOptions& lp, double J, double kp, double kd, double w) {
   const double T = lp.period;
-  const std::complex<double> z = std::polar(1.0, w * T), zd = std::pow(z, -lp.delay);
+  const std::complex<double> z = std::polar(1.0, w * T), zd = std::pow(z, -lp.delay_steps);
   const std::complex<double> zm1 = z - 1.0;
-  if (!lp.backward_difference) return zd * (kp * T * T * (z + 1.0) + 2.0 * kd * T * zm1) / (2.0 * J * zm1 * zm1);
+  if (!lp.backward_difference()) return zd * (kp * T * T * (z + 1.0) + 2.0 * kd * T * zm1) / (2.0 * J * zm1 * zm1);
   return zd * T * (z + 1.0) * (kp * T * z + kd * (z - 1.0)) / (2.0 * J * z * (z - 1.0) * (z - 1.0));
 }
 
@@ -85,7 +85,7 @@ TEST_CASE("margins: the frequency response is the loop's transfer function at ea
           "[margins]") {
   for (const bool bd : {false, true})
     for (const int d : {0, 1, 3}) {
-      const SampledLoop l = loop(d, bd);
+      const LoopOptions l = loop(d, bd);
       const std::vector<double> w = log_frequencies(l, 0.1, 3000);
       REQUIRE(w.back() == M_PI / l.period);
       const FrequencyResponse r = frequency_response(l, 0.0048, 120, 1.4, w);
@@ -113,7 +113,7 @@ TEST_CASE("margins: PM, GM and M_s read off the frequency-response arrays agree 
   };
   for (const Case c :
        {Case{1, false, 0.0048, 120, 1.4}, Case{2, false, 0.0075, 300, 2.0}, Case{1, true, 0.0048, 80, 0.9}}) {
-    const SampledLoop l = loop(c.delay, c.bd);
+    const LoopOptions l = loop(c.delay, c.bd);
     const LoopMargins m = loop_margins(l, c.J, c.kp, c.kd, 1);
     std::vector<double> w = log_frequencies(l, 0.01, 200000);
     if (c.bd) w.pop_back();

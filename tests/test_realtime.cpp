@@ -25,8 +25,8 @@ Recorded record(int delay_steps) {
   Recorded r{ProblemSetup(load_problem(data_path("problems/paper-case1.yaml"))), {}, {}};
   r.gains = load_gains(data_path("configs/tuned-paper-case1.yaml"), r.setup.problem.robot.gear_ratio);
   Scenario sc = r.setup.problem.scenarios.front();
-  sc.plant.delay_steps = delay_steps;
-  sc.plant.encoder_counts = 0;
+  sc.plant.loop.delay_steps = delay_steps;
+  sc.plant.loop.encoder_counts = 0;
   SimOptions o = r.setup.problem.sim;
   o.record_trace = true;
   r.run = simulate(r.setup.model, r.setup.trajectory, r.gains.controller.value_or(ControllerType::npdsmc), r.gains.si,
@@ -43,7 +43,7 @@ TEST_CASE("RealtimeController gives the simulator's torque on every tick of a re
     REQUIRE(rec.run.status == SimStatus::ok);
     const Trace& tr = *rec.run.trace;
     const RealtimeController rt(rec.gains.controller.value_or(ControllerType::npdsmc), rec.gains.si,
-                                rec.setup.problem.scenarios.front().plant.torque_limit);
+                                rec.setup.problem.scenarios.front().plant.loop);
     long ticks = 0, saturated = 0;
     for (std::size_t k = static_cast<std::size_t>(delay); k < tr.t.size(); ++k) {
       // With a computation delay of d ticks, the torque acting at tick k was computed from tick k - d's samples.
@@ -62,7 +62,7 @@ TEST_CASE("RealtimeController gives the simulator's torque on every tick of a re
 TEST_CASE("RealtimeController::update is noexcept and allocates nothing per tick", "[control]") {
   const Recorded rec = record(1);
   const Trace& tr = *rec.run.trace;
-  const RealtimeController rt(ControllerType::npdsmc, rec.gains.si, 3.4);
+  const RealtimeController rt(ControllerType::npdsmc, rec.gains.si, rec.setup.problem.plant.loop);
   const Vec3 z = Vec3::Zero();
   STATIC_REQUIRE(noexcept(rt.update(z, z, z, z)));
   STATIC_REQUIRE(noexcept(rt.update(z, z, z, z, z)));
@@ -83,8 +83,13 @@ TEST_CASE("RealtimeController refuses invalid gains and limits, and answers a Na
   Gains bad = gf.si;
   bad.K_pmin = 2 * bad.K_pmax;
   CHECK_THROWS_WITH(RealtimeController(ControllerType::npdsmc, bad), Catch::Matchers::Contains("K_pmin"));
-  CHECK_THROWS_WITH(RealtimeController(ControllerType::npdsmc, gf.si, 0.0), Catch::Matchers::Contains("torque_limit"));
-  const RealtimeController rt(ControllerType::npdsmc, gf.si, 3.4);
+  LoopOptions no_torque;
+  no_torque.torque_limit = 0.0;
+  CHECK_THROWS_WITH(RealtimeController(ControllerType::npdsmc, gf.si, no_torque),
+                    "RealtimeController: loop.torque_limit = 0: expected a torque > 0 N m");
+  LoopOptions loop;
+  loop.torque_limit = 3.4;
+  const RealtimeController rt(ControllerType::npdsmc, gf.si, loop);
   const Vec3 nan_q(std::numeric_limits<double>::quiet_NaN(), 0, 0);
   const Vec3 tau = rt.update(Vec3::Zero(), Vec3::Zero(), nan_q, Vec3::Zero());
   CHECK(tau == Vec3::Zero());

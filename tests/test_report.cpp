@@ -600,7 +600,7 @@ TEST_CASE("fit --report: model torque, d(t) histogram and ||C|| plot the fit's o
   const LogData data = read_log(log, lo);
   FitOptions fo;
   fo.coulomb_velocity = pb.plant.coulomb_velocity;
-  fo.torque_limit = pb.plant.torque_limit;
+  fo.torque_limit = pb.plant.loop.torque_limit;
   const FitSummary s = fit_log(data, model, fo);
   const FitSeries& fs = s.series;
   REQUIRE(s.l_d);

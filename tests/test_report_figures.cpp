@@ -165,7 +165,7 @@ TEST_CASE("Torque plots draw +-torque limit at the problem's limit, inside the y
   const report::Document doc = report::run_report(in);
   const report::Figure* f = figure_of(doc, "torques");
   REQUIRE(f != nullptr);
-  const double lim = setup.problem.scenarios.front().plant.torque_limit;
+  const double lim = setup.problem.scenarios.front().plant.loop.torque_limit;
   REQUIRE(lim == Approx(3.4));  // independent of the code under test: paper-case1's documented limit
   REQUIRE(f->panels.size() == 3);
   for (const auto& p : f->panels) {

@@ -119,7 +119,7 @@ TEST_CASE("A simulation step allocates nothing: allocations do not grow with the
 TEST_CASE("A simulation makes no Eigen heap allocation (EIGEN_RUNTIME_NO_MALLOC)", "[sim]") {
   const Problem pb = load_problem(problem_path("paper-case1.yaml"));
   const DeltaModel model(pb.robot);
-  const Trajectory traj(model, pb.trajectory, pb.sim.period);
+  const Trajectory traj(model, pb.trajectory, pb.period());
   Eigen::internal::set_is_malloc_allowed(false);  // an Eigen heap allocation now aborts the test
   const SimResult r =
       simulate(model, traj, ControllerType::npdsmc, test_gains(Switching::sat), pb.scenarios.front(), pb.sim);
@@ -139,7 +139,7 @@ TEST_CASE("Default integration keeps every RMSE within 1% of a run with 10x fine
       // Encoder quantisation maps a 1e-9 rad difference of state to a whole count (2 pi / (4096 r_g) = 1.3e-4 rad),
       // so two integrators' runs part ways there whatever their accuracy: such scenarios measure sensitivity, not
       // integration error, and are left out of this claim.
-      if (sc.plant.encoder_counts > 0) continue;
+      if (sc.plant.loop.encoder_counts > 0) continue;
       const SimResult a =
           simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), sc, s.problem.sim);
       const SimResult b = simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), sc, fine);
@@ -216,7 +216,7 @@ TEST_CASE(
   SimOptions opt = s.problem.sim;
   opt.record_trace = true;
   Scenario nominal;
-  nominal.plant.torque_limit = 100;
+  nominal.plant.loop.torque_limit = 100;
   const SimResult r0 =
       simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), nominal, opt);
   REQUIRE(r0.status == SimStatus::ok);
@@ -274,7 +274,7 @@ TEST_CASE(
     const Trace& tr = *r3.trace;
     REQUIRE(tr.t.size() == s.trajectory.size());
     REQUIRE(tr.t.size() > 100);
-    const double T = o->period;
+    const double T = payload.plant.loop.period;
     double worst = 0, max_d = 0;
     std::size_t checked = 0, worst_k = 0;
     DeltaData d0, d1;
@@ -303,7 +303,7 @@ TEST_CASE("A diverging run ends early with a status and a finite penalty, never 
   Gains g = test_gains(Switching::sgn);
   g.K_dmin = g.K_dmax = g.K_d0 = 200;  // K_d T / M >> 2: the sampled derivative loop is unstable
   Scenario sc;
-  sc.plant.torque_limit = 1e6;
+  sc.plant.loop.torque_limit = 1e6;
   SimResult r;
   REQUIRE_NOTHROW(r = simulate(s.model, s.trajectory, ControllerType::npdsmc, g, sc, s.problem.sim));
   CHECK(r.status != SimStatus::ok);
@@ -318,7 +318,7 @@ TEST_CASE("A diverging run ends early with a status and a finite penalty, never 
 TEST_CASE("Torque saturation caps every torque at the limit and reports the saturated fraction", "[sim]") {
   const ProblemSetup s(load_problem(problem_path("paper-case1.yaml")));
   Scenario sc;
-  sc.plant.torque_limit = 0.3;  // far below what the path needs
+  sc.plant.loop.torque_limit = 0.3;  // far below what the path needs
   const SimResult r =
       simulate(s.model, s.trajectory, ControllerType::npdsmc, test_gains(Switching::sat), sc, s.problem.sim);
   CHECK(r.metrics.peak_torque <= 0.3 + 1e-15);
@@ -391,8 +391,8 @@ TEST_CASE("Delay kinds: the measurement kind chases a phantom error qdot_d d T o
   const Gains g = pd_gains(139, 1.5);  // PM 46 deg, GM 9.6 dB at delay 1: stable up to delay 3
   auto run = [&](int d, DelayKind kind) {
     Scenario sc;
-    sc.plant.delay_steps = d;
-    sc.plant.delay_kind = kind;
+    sc.plant.loop.delay_steps = d;
+    sc.plant.loop.delay_kind = kind;
     SimOptions o = s.problem.sim;
     o.record_trace = true;
     SimResult r = simulate(s.model, s.trajectory, ControllerType::pd, g, sc, o);
@@ -400,14 +400,14 @@ TEST_CASE("Delay kinds: the measurement kind chases a phantom error qdot_d d T o
     return r;
   };
   const SimResult r0 = run(0, DelayKind::computation);
-  const std::size_t k = static_cast<std::size_t>(0.45 / s.problem.sim.period);  // mid-cruise
+  const std::size_t k = static_cast<std::size_t>(0.45 / s.problem.period());  // mid-cruise
   REQUIRE(k < r0.trace->t.size());
   const Vec3 qdot_d = r0.trace->qdot_d[k];
   REQUIRE(qdot_d.cwiseAbs().maxCoeff() > 0.5);  // rad/s: the phantom error is well above the rounding
   const Vec3 e0 = r0.trace->q_d[k] - r0.trace->q[k];
   int checked = 0;
   for (int d : {1, 2}) {
-    const double T = s.problem.sim.period;
+    const double T = s.problem.period();
     const SimResult rc = run(d, DelayKind::computation), rm = run(d, DelayKind::measurement);
     const Vec3 ec = rc.trace->q_d[k] - rc.trace->q[k], em = rm.trace->q_d[k] - rm.trace->q[k];
     const Vec3 phantom = qdot_d * d * T;
@@ -430,11 +430,10 @@ TEST_CASE("The nonlinear loop agrees with the linear margins: unstable by the sp
   for (int d : {1, 2}) {
     for (DelayKind kind : {DelayKind::computation, DelayKind::measurement}) {
       Scenario sc;
-      sc.plant.delay_steps = d;
-      sc.plant.delay_kind = kind;
-      SampledLoop lp;
-      lp.period = s.problem.sim.period;
-      lp.delay = d;
+      sc.plant.loop.period = s.problem.period();
+      sc.plant.loop.delay_steps = d;
+      sc.plant.loop.delay_kind = kind;
+      const LoopOptions& lp = sc.plant.loop;  // the simulated loop is the analysed one
       // Inside: a PD with margins at this delay. Outside: scaled until every inertia of [beta_1, beta_2] is unstable.
       const double kp = d == 1 ? 139 : 70, kd = d == 1 ? 1.5 : 0.9;
       const MarginAnalysis in =
@@ -488,8 +487,8 @@ TEST_CASE("Feedforward from the exact plant model, no disturbance: the RMSE is b
   int checked = 0;
   for (int d : {1, 2}) {
     Scenario sc = s.problem.scenarios.front();
-    REQUIRE(sc.plant.delay_kind == DelayKind::computation);
-    sc.plant.delay_steps = d;
+    REQUIRE(sc.plant.loop.delay_kind == DelayKind::computation);
+    sc.plant.loop.delay_steps = d;
     SimOptions fb = s.problem.sim;
     fb.record_trace = true;
     SimOptions ff = fb;
@@ -628,7 +627,7 @@ TEST_CASE("Saturation applies to the sum of feedforward and feedback", "[sim][fe
   double ff_peak = 0;
   for (const Vec3& v : free_run.trace->tau_ff) ff_peak = std::max(ff_peak, v.cwiseAbs().maxCoeff());
   REQUIRE(ff_peak > 0.3);
-  sc.plant.torque_limit = 0.6 * ff_peak;
+  sc.plant.loop.torque_limit = 0.6 * ff_peak;
   // With no feedback, tau must be exactly sat(tau_ff) at every traced sample.
   const SimResult r = simulate(s.model, s.trajectory, ControllerType::pd, pd_gains(0, 0), sc, o);
   REQUIRE(r.trace);
@@ -637,16 +636,16 @@ TEST_CASE("Saturation applies to the sum of feedforward and feedback", "[sim][fe
   for (std::size_t k = 0; k < r.trace->t.size(); ++k)
     for (int i = 0; i < 3; ++i) {
       const double ff = r.trace->tau_ff[k][i];
-      const double expected = std::max(-sc.plant.torque_limit, std::min(ff, sc.plant.torque_limit));
+      const double expected = std::max(-sc.plant.loop.torque_limit, std::min(ff, sc.plant.loop.torque_limit));
       CHECK(r.trace->tau[k][i] == expected);
-      clipped += std::abs(ff) > sc.plant.torque_limit ? 1 : 0;
+      clipped += std::abs(ff) > sc.plant.loop.torque_limit ? 1 : 0;
     }
   CHECK(clipped > 0);
-  CHECK(r.metrics.peak_torque <= sc.plant.torque_limit);
+  CHECK(r.metrics.peak_torque <= sc.plant.loop.torque_limit);
   CHECK(r.metrics.saturated_fraction > 0.0);
   // With feedback too, every torque stays within the limit and the steps at the limit are counted.
   const SimResult rf = simulate(s.model, s.trajectory, ControllerType::pd, pd_gains(139, 1.5), sc, o);
-  CHECK(rf.metrics.peak_torque <= sc.plant.torque_limit);
+  CHECK(rf.metrics.peak_torque <= sc.plant.loop.torque_limit);
   CHECK(rf.metrics.saturated_fraction > 0.0);
 }
 
@@ -660,11 +659,11 @@ TEST_CASE("Delay kinds with feedforward: the feedforward is not delayed, and the
   pb.trajectory.a_max = 5.0;
   const ProblemSetup s(pb);
   const Gains g = pd_gains(139, 1.5);
-  const double T = s.problem.sim.period;
+  const double T = s.problem.period();
   auto run = [&](int d, DelayKind kind) {
     Scenario sc;
-    sc.plant.delay_steps = d;
-    sc.plant.delay_kind = kind;
+    sc.plant.loop.delay_steps = d;
+    sc.plant.loop.delay_kind = kind;
     SimOptions o = s.problem.sim;
     o.record_trace = true;
     o.feedforward = inverse_dynamics_ff();
@@ -726,7 +725,7 @@ TEST_CASE("A simulation step with feedforward allocates nothing", "[sim][feedfor
     }
   }
   // And no Eigen heap allocation.
-  const Trajectory traj(model, pb.trajectory, pb.sim.period);
+  const Trajectory traj(model, pb.trajectory, pb.period());
   SimOptions opt = pb.sim;
   opt.feedforward = inverse_dynamics_ff(fm);
   Eigen::internal::set_is_malloc_allowed(false);
@@ -743,8 +742,8 @@ TEST_CASE("The longest delay, kMaxDelaySteps: the law sees the state of kMaxDela
   const std::size_t d = static_cast<std::size_t>(kMaxDelaySteps);
   for (DelayKind kind : {DelayKind::computation, DelayKind::measurement}) {
     Scenario sc;
-    sc.plant.delay_steps = kMaxDelaySteps;
-    sc.plant.delay_kind = kind;
+    sc.plant.loop.delay_steps = kMaxDelaySteps;
+    sc.plant.loop.delay_kind = kind;
     SimOptions o = s.problem.sim;
     o.record_trace = true;
     const SimResult r = simulate(s.model, s.trajectory, ControllerType::pd, g, sc, o);
@@ -771,9 +770,9 @@ TEST_CASE("The longest delay, kMaxDelaySteps: the law sees the state of kMaxDela
     }
   }
   PlantSpec p;
-  p.delay_steps = kMaxDelaySteps;
+  p.loop.delay_steps = kMaxDelaySteps;
   CHECK_NOTHROW(validate_plant(p, "plant"));
-  p.delay_steps = kMaxDelaySteps + 1;
+  p.loop.delay_steps = kMaxDelaySteps + 1;
   CHECK_THROWS_WITH(validate_plant(p, "plant"), "plant.delay_steps = 16: expected an integer in 0..15");
 }
 

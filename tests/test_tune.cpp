@@ -311,7 +311,7 @@ TEST_CASE("tune rejects bad input with one line naming the file and key, exit 2,
 
 namespace {
 
-SampledLoop case1_loop() { return sampled_loop_of(case1().problem.plant, case1().problem.sim.period); }
+LoopOptions case1_loop() { return case1().problem.plant.loop; }
 
 // The range over e >= 0 of the incremental slope d(K(e) e)/de of a gain function, by central differences of the
 // law's own gain (kp_gain / kd_gain) on a dense log grid of errors: independent of margins.cpp's closed form.
@@ -357,7 +357,7 @@ TEST_CASE(
   for (double c : s.best_result.constraints) CHECK(c <= 0.0);
 
   // The result's own analysis on a finer grid than the tuner's corners (certify uses 5 points per axis).
-  const SampledLoop loop = case1_loop();
+  const LoopOptions loop = case1_loop();
   const MarginAnalysis a = analyse_margins(ControllerType::npdsmc, s.best, b.beta_1.value, b.beta_2.value, loop,
                                            MarginTargets{}, MarginSearch{7});
   INFO("PM " << a.worst_pm_deg << " deg, GM " << a.worst_gm_db << " dB, M_s " << a.worst_ms << ", rho "
@@ -378,8 +378,8 @@ TEST_CASE(
   const auto [p_lo, p_hi] = numeric_slope_range(g, true);
   const auto [d_lo, d_hi] = numeric_slope_range(g, false);
   const double bl = g.H / g.phi;
-  SampledLoop more = loop;
-  more.delay = loop.delay + 1;
+  LoopOptions more = loop;
+  more.delay_steps = loop.delay_steps + 1;
   double worst = 0;
   for (double J : {b.beta_1.value, b.beta_2.value})
     for (double kp : {p_lo + g.lambda * bl, p_hi + g.lambda * bl})
@@ -404,7 +404,7 @@ TEST_CASE("A candidate unstable at the plant's delay is not simulated: the objec
   cfg.global_fraction = 1.0;
   cfg.budget = 60;
   const TheoremBounds b = case1_bounds();
-  const SampledLoop loop = case1_loop();
+  const LoopOptions loop = case1_loop();
   auto unstable = [&](const Gains& g) {  // at the plant's own delay, for some J in [beta_1, beta_2]
     return spectral_radius(loop, b.beta_1.value, g.K_p0, g.K_d0) >= 1.0 ||
            spectral_radius(loop, b.beta_2.value, g.K_p0, g.K_d0) >= 1.0;
@@ -740,7 +740,7 @@ TEST_CASE("tune --bounds with V_m below the reference's peak joint speed is refu
   // The peak joint speed of the reference, recomputed from the sampled trajectory itself.
   const Problem pb = load_problem(problem);
   const DeltaModel model(pb.robot);
-  const Trajectory traj(model, pb.trajectory, pb.sim.period);
+  const Trajectory traj(model, pb.trajectory, pb.period());
   double peak = 0;
   for (const TrajectorySample& s : traj.samples()) peak = std::max(peak, s.qdot.norm());
   REQUIRE(peak > 1.0);

@@ -63,13 +63,14 @@ std::vector<SegmentSpec> fit_bench_loops(const Problem& problem, double seconds,
   *duration = 0;
   while (*duration < seconds) {
     pb.trajectory.segments.insert(pb.trajectory.segments.end(), loop.begin(), loop.end());
-    *duration = Trajectory(DeltaModel(pb.robot), pb.trajectory, pb.sim.period).duration();
+    *duration = Trajectory(DeltaModel(pb.robot), pb.trajectory, pb.period()).duration();
   }
   return pb.trajectory.segments;
 }
 
-Scenario fit_bench_plant(double frequency) {
+Scenario fit_bench_plant(double frequency, double period) {
   Scenario sc;
+  sc.plant.loop.period = period;
   sc.plant.payload = 0.03;
   sc.plant.viscous = Vec3::Constant(0.01);
   sc.plant.coulomb = Vec3::Constant(0.05);

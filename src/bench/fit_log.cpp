@@ -60,14 +60,14 @@ FitBenchLog write_fit_bench_log(Problem pb, const Gains& tuned, double mib, cons
   pb.trajectory.segments.insert(pb.trajectory.segments.end(), stretch.begin(), stretch.end());
   const ProblemSetup setup(pb);
   // The trajectory's final hold comes once, at the end: the second stretch starts one stretch's motion, P, in.
-  const double h = pb.sim.period, L1 = L;
+  const double h = pb.period(), L1 = L;
   L = setup.trajectory.duration() - L1;
   if (!(L > 0.5 * L1))
     throw std::runtime_error(fmt::format("bench --fit: two stretches last {} s, one {} s", L + L1, L1));
   const double f = std::max(1.0, std::round(2.0 * L)) / L;
   SimOptions so = pb.sim;
   so.record_trace = true;
-  const SimResult r = simulate(setup.model, setup.trajectory, ControllerType::npdsmc, tuned, fit_bench_plant(f), so);
+  const SimResult r = simulate(setup.model, setup.trajectory, ControllerType::npdsmc, tuned, fit_bench_plant(f, h), so);
   if (r.status != SimStatus::ok)
     throw std::runtime_error("bench --fit: the log simulation did not finish: " + r.message);
   const Trace& tr = *r.trace;

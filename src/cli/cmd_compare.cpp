@@ -119,7 +119,7 @@ int cmd_compare_readings(const std::string& problem_path, const std::string& sce
   }
 
   fmt::print("Readings of the paper's gains, problem {} ({}), scenario {} (delay {} control periods, {})\n",
-             setup.problem.name, problem_path, sc.name, sc.plant.delay_steps, to_string(sc.plant.delay_kind));
+             setup.problem.name, problem_path, sc.name, sc.plant.loop.delay_steps, to_string(sc.plant.loop.delay_kind));
   for (const Row& row : rows) fmt::print("  {:<46} {}\n", row.reading->name, row.reading->files);
   fmt::print("  {:<46} {}\n", "paper", paper ? paper->source : std::string("- (the problem has no paper_results:)"));
   fmt::print("{:<46} {:>27}  {:>27}\n", "", "RMSE [mm]", "chattering [N m]");
@@ -255,7 +255,7 @@ int cmd_compare(const CompareArgs& a) {
   fmt::print("Trajectory {:.3f} s, path {:.3f} m, peak speed {:.2f} m/s, a_max {:.4g} m/s^2; control {:.4g} ms, "
              "{} x {}\n",
              setup.trajectory.duration(), setup.trajectory.path_length(), setup.trajectory.peak_speed(),
-             setup.problem.trajectory.a_max, setup.problem.sim.period * 1e3, to_string(setup.problem.sim.integrator),
+             setup.problem.trajectory.a_max, setup.problem.period() * 1e3, to_string(setup.problem.sim.integrator),
              setup.problem.sim.substeps);
   std::size_t width = 8;  // the labels aligned whatever their lengths
   for (const auto& r : runs) width = std::max(width, r.label.size());

@@ -37,13 +37,9 @@ ExportProvenance provenance_of(const ExportArgs& a, const GainsFile& gf, Control
   if (std::regex_search(gf.note, m, std::regex("seed (\\d+)"))) p.seed = m[1];
   if (a.problem.empty()) return p;
   const ProblemSetup setup(load_problem(a.problem));
-  const Scenario& nominal = setup.problem.scenarios.front();
   p.problem = setup.problem.name;
   p.problem_file = a.problem;
-  p.period = setup.problem.sim.period;
-  p.delay_steps = setup.problem.plant.delay_steps;
-  p.delay_kind = to_string(setup.problem.plant.delay_kind);
-  p.torque_limit = nominal.plant.torque_limit;
+  p.loop = setup.problem.plant.loop;
   CertifyOptions o;
   o.controller = type;
   if (a.ld) o.l_d = GivenBound{*a.ld, "--ld"};
@@ -65,7 +61,8 @@ std::vector<std::string> provenance_lines(const ExportProvenance& p, ControllerT
     return l;
   }
   l.push_back(fmt::format("problem: {} ({}); loop: period {} s, delay {} tick(s) ({}), torque limit {} N m", *p.problem,
-                          *p.problem_file, p.period, p.delay_steps, p.delay_kind, p.torque_limit));
+                          *p.problem_file, p.loop.period, p.loop.delay_steps, to_string(p.loop.delay_kind),
+                          p.loop.torque_limit));
   const CertifyResult& r = p.verdict->certify;
   const Certificate& c = r.certificate;
   const auto& q = c.inequalities;
@@ -109,9 +106,9 @@ std::string header_text(const std::string& name, const GainsFile& gf, Controller
                      kGainUnits[i]);
   s += fmt::format("inline constexpr double phi = {};  // rad/s, the boundary layer\n", num(gf.si.phi));
   if (p.problem) {
-    s += fmt::format("inline constexpr double kPeriod = {};  // s\n", num(p.period));
-    s += fmt::format("inline constexpr int kDelaySteps = {};  // ticks\n", p.delay_steps);
-    s += fmt::format("inline constexpr double kTorqueLimit = {};  // N m, joint side\n", num(p.torque_limit));
+    s += fmt::format("inline constexpr double kPeriod = {};  // s\n", num(p.loop.period));
+    s += fmt::format("inline constexpr int kDelaySteps = {};  // ticks\n", p.loop.delay_steps);
+    s += fmt::format("inline constexpr double kTorqueLimit = {};  // N m, joint side\n", num(p.loop.torque_limit));
     s += fmt::format(
         "inline constexpr bool kCertified = {};  // (15)-(17) and the margin targets on the problem above\n",
         p.verdict->verdict.holds ? "true" : "false");
@@ -151,8 +148,9 @@ int run_export(const ExportArgs& a) {
     throw InputError(fmt::format("{}: units: motor-side units need the robot's gear ratio: give --problem", a.gains));
   const ControllerType type = first.controller.value_or(ControllerType::npdsmc);
   const GainsFile gf = load_gains_for(a.gains, gear_ratio, type);
-  (void)RealtimeController(type, gf.si);  // the gains the robot's loop will be built from are valid
   ExportProvenance p = provenance_of(a, gf, type);
+  // The robot's loop is built from these gains and, with a problem, its loop: both are valid.
+  (void)(p.problem ? RealtimeController(type, gf.si, p.loop) : RealtimeController(type, gf.si));
   p.lines = provenance_lines(p, type);
   const std::string text =
       a.format == "ros2"   ? ros2_parameters_yaml(ros2_names(a.name, a.ros2_type, a.joints, a.problem), gf, type, p)

@@ -106,7 +106,7 @@ FitJobOptions job_options(const FitArgs& a, const Problem& pb) {
   o.quantile = a.quantile;
   o.min_speed = a.min_speed;
   o.coulomb_velocity = a.coulomb_opt && a.coulomb_opt->count() > 0 ? a.coulomb_velocity : pb.plant.coulomb_velocity;
-  o.torque_limit = pb.plant.torque_limit;
+  o.torque_limit = pb.plant.loop.torque_limit;
   o.torque_hf_correction = !a.no_hf;
   if (a.max_id_samples < 0)
     throw InputError(fmt::format("--max-id-samples {}: expected >= 0 (0 = every sample)", a.max_id_samples));

@@ -39,8 +39,8 @@ void print_margins(const MarginsArgs& a, const ProblemSetup& setup, ControllerTy
   fmt::print("Sampled-data margins for problem {} ({}), gains {} ({})\n", setup.problem.name, a.problem, a.gains,
              to_string(type));
   fmt::print("Loop: T = {:.3g} ms, delay {} period(s), velocity {}; J in [{:.4g}, {:.4g}] kg m^2 (beta_1, beta_2)\n",
-             1e3 * r.loop.period, r.loop.delay,
-             r.loop.backward_difference ? "by backward difference (encoder)" : "measured",
+             1e3 * r.loop.period, r.loop.delay_steps,
+             r.loop.backward_difference() ? "by backward difference (encoder)" : "measured",
              r.beta_1, r.beta_2);
   fmt::print("Incremental gains: k_p in [{:.4g}, {:.4g}] N m/rad (operating point {:.4g}), k_d in [{:.4g}, {:.4g}] N m "
              "s/rad (operating point {:.4g}){}\n",
@@ -53,7 +53,7 @@ void print_margins(const MarginsArgs& a, const ProblemSetup& setup, ControllerTy
              mnum(1e3 * m.worst_delay_margin_s, 4), mnum(m.worst_delay_margin_periods, 4),
              mnum(m.worst_spectral_radius, 5), t.extra_delay, mnum(m.worst_spectral_radius_extra, 5));
   fmt::print("Targets: PM >= {:g} deg, GM >= {:g} dB, M_s <= {:g}, stable at delay {} + {}: {}\n", t.pm_deg, t.gm_db,
-             t.ms, r.loop.delay, t.extra_delay, m.holds ? "MET" : "MISSED");
+             t.ms, r.loop.delay_steps, t.extra_delay, m.holds ? "MET" : "MISSED");
   for (const auto& f : m.failures) fmt::print("  missed: {}\n", f);
 }
 

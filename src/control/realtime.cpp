@@ -1,8 +1,7 @@
 // RealtimeController (control/realtime.hpp): the law of control_torque with the simulator's clamp, saturate().
 #include <deltatune/control/realtime.hpp>
 
-#include <cmath>
-#include <fmt/format.h>
+#include <limits>
 #include <stdexcept>
 
 namespace deltatune {
@@ -13,14 +12,19 @@ const Gains& checked(const Gains& g) {
   if (!g.is_valid(&err)) throw std::invalid_argument("RealtimeController: " + err);
   return g;
 }
+double checked_limit(const LoopOptions& loop) {
+  std::string err;
+  if (!loop.IsValid(&err)) throw std::invalid_argument("RealtimeController: " + err);
+  return loop.torque_limit;
+}
 }  // namespace
 
-RealtimeController::RealtimeController(ControllerType type, const Gains& gains_si, double torque_limit)
-    : type_(type), gains_(checked(gains_si)), schedule_(gains_), torque_limit_(torque_limit) {
-  if (!(torque_limit > 0))
-    throw std::invalid_argument(
-        fmt::format("RealtimeController: torque_limit {}: expected a limit > 0 N m", torque_limit));
-}
+RealtimeController::RealtimeController(ControllerType type, const Gains& gains_si)
+    : type_(type), gains_(checked(gains_si)), schedule_(gains_),
+      torque_limit_(std::numeric_limits<double>::infinity()) {}
+
+RealtimeController::RealtimeController(ControllerType type, const Gains& gains_si, const LoopOptions& loop)
+    : type_(type), gains_(checked(gains_si)), schedule_(gains_), torque_limit_(checked_limit(loop)) {}
 
 Vec3 RealtimeController::update(const Vec3& q_d, const Vec3& qd_d, const Vec3& q, const Vec3& qd) const noexcept {
   return update(q_d, qd_d, q, qd, Vec3::Zero());

@@ -367,8 +367,10 @@ std::string scenario_yaml(const FalsifyTarget& t, const FalsifyResult& r, const 
         break;
       case UncertainParam::viscous: out += fmt::format("      viscous: {}\n", yaml_number(p.viscous[0])); break;
       case UncertainParam::coulomb: out += fmt::format("      coulomb: {}\n", yaml_number(p.coulomb[0])); break;
-      case UncertainParam::delay_steps: out += fmt::format("      delay_steps: {}\n", p.delay_steps); break;
-      case UncertainParam::encoder_counts: out += fmt::format("      encoder_counts: {}\n", p.encoder_counts); break;
+      case UncertainParam::delay_steps: out += fmt::format("      delay_steps: {}\n", p.loop.delay_steps); break;
+      case UncertainParam::encoder_counts:
+        out += fmt::format("      encoder_counts: {}\n", p.loop.encoder_counts);
+        break;
       case UncertainParam::initial_error_1:
       case UncertainParam::initial_error_2:
       case UncertainParam::initial_error_3: initial = true; break;

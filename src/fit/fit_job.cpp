@@ -33,10 +33,10 @@ int window_samples(double S, double T) {
 void screen_glitches(LogData& log, const FitJobOptions& o, const Problem& pb, const DeltaModel& model) {
   GlitchOptions go;
   // A reversal of the whole drive range on the arm inertia: the largest acceleration step the robot can make.
-  go.max_accel_step = 2.0 * pb.plant.torque_limit / model.I_b();
+  go.max_accel_step = 2.0 * pb.plant.loop.torque_limit / model.I_b();
   // A torque peak can be a single sample at a low sample rate: a spike below half the drive limit is not called a
   // glitch.
-  go.torque_floor = 0.5 * pb.plant.torque_limit;
+  go.torque_floor = 0.5 * pb.plant.loop.torque_limit;
   const std::vector<LogGlitch> g = find_glitches(log, go);
   if (g.empty()) return;
   if (o.exclude_glitches && g.size() <= go.max_glitches) {
@@ -65,7 +65,7 @@ LogData read_fit_log(const FitJobOptions& o, const ProblemSetup& setup) {
   lo.min_samples = o.window_s ? 5 : static_cast<std::size_t>(o.fit.filter.window);
   // A torque above twice the drive's peak is not physical: the usual cause is a units mistake (motor vs joint side
   // differ by r_g = 12).
-  lo.max_abs_tau = 2.0 * pb.plant.torque_limit;
+  lo.max_abs_tau = 2.0 * pb.plant.loop.torque_limit;
   lo.max_abs_qdot = pb.sim.max_joint_speed;
   if (o.resample) lo.max_jitter = std::numeric_limits<double>::infinity();
   LogData log = o.log_text ? parse_log(*o.log_text, o.log, lo) : read_log(o.log, lo);

@@ -65,7 +65,7 @@ std::string controller_manager_block(const Ros2Names& names, ControllerType type
   std::string s = "controller_manager:\n  ros__parameters:\n";
   if (p.problem)
     s += fmt::format("    update_rate: {}   # Hz, 1 / control.period of the problem\n",
-                     static_cast<long long>(std::llround(1.0 / p.period)));
+                     static_cast<long long>(std::llround(1.0 / p.loop.period)));
   const std::string plugin = names.type.empty() ? default_ros2_type(type) : names.type;
   s += fmt::format("    {}:\n      type: {}\n", names.node, yaml_quoted(plugin));
   return s;
@@ -99,7 +99,7 @@ std::string ros2_parameters_yaml(const Ros2Names& names, const GainsFile& gf, Co
   s += fmt::format("    feedforward: {}\n", to_string(gf.feedforward.kind));
   if (p.problem) {
     s += fmt::format("    period: {}   # s\n    delay_steps: {}   # ticks\n    torque_limit: {}   # N m, joint side\n",
-                     export_number(p.period), p.delay_steps, export_number(p.torque_limit));
+                     export_number(p.loop.period), p.loop.delay_steps, export_number(p.loop.torque_limit));
     s += fmt::format("    certified: {}\n", p.verdict->verdict.holds ? "true" : "false");
   }
   s += "    provenance:\n";

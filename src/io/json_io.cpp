@@ -213,16 +213,16 @@ Json targets_json(const MarginTargets& t) {
 }
 }  // namespace
 
-Json margins_json(const MarginAnalysis& m, DelayKind kind) {
+Json margins_json(const MarginAnalysis& m) {
   Json op = Json::array();
   for (const auto& l : m.operating_point) op.push_back(loop_json(l));
   Json j{
       {"targets", targets_json(m.targets)},
       {"loop",
        {{"period_s", m.loop.period},
-        {"delay_steps", m.loop.delay},
-        {"delay_kind", to_string(kind)},
-        {"velocity", m.loop.backward_difference ? "backward_difference" : "measured"}}},
+        {"delay_steps", m.loop.delay_steps},
+        {"delay_kind", to_string(m.loop.delay_kind)},
+        {"velocity", m.loop.backward_difference() ? "backward_difference" : "measured"}}},
       {"box",
        {{"J", {m.J_lo, m.J_hi}},
         {"k_p", {jnum(m.kp_lo), jnum(m.kp_hi)}},
@@ -260,7 +260,7 @@ Json margins_summary_json(const MarginAnalysis& m, bool enforced) {
   return {{"enforced", enforced},
           {"holds", m.holds},
           {"targets", targets_json(m.targets)},
-          {"delay", m.loop.delay},
+          {"delay", m.loop.delay_steps},
           {"extra_delay", m.targets.extra_delay},
           {"worst_pm_deg", jnum(m.worst_pm_deg)},
           {"worst_gm_db", jnum(m.worst_gm_db)},
@@ -314,7 +314,7 @@ Json certificate_json(const VerdictResult& v, const ProblemSetup& setup, const s
       {"algebra_holds", cert.holds}};
   for (const auto& c : cert.inequalities) j["inequalities"].push_back(inequality_json(c));
   if (cert.assumptions) j["assumptions"] = evidence_json(*cert.assumptions);
-  j["margins"] = cert.margins ? margins_json(*cert.margins, setup.problem.plant.delay_kind) : Json(nullptr);
+  j["margins"] = cert.margins ? margins_json(*cert.margins) : Json(nullptr);
   j["delay_sweep"] = cert.delay_sweep ? delay_sweep_json(*cert.delay_sweep) : Json(nullptr);
   j["sampled_plants"] = r.samples ? samples_json(*r.samples, setup.problem) : Json(nullptr);
   j["holds"] = v.verdict.holds;
@@ -369,10 +369,10 @@ std::string export_json_text(const GainsFile& gf, ControllerType type, const Exp
          {"feedforward", to_string(gf.feedforward.kind)}};
   Json prov{{"source", p.source}, {"note", p.note}, {"seed", p.seed}, {"lines", p.lines}};
   if (p.problem && p.verdict) {
-    j["loop"] = {{"period_s", p.period},
-                 {"delay_steps", p.delay_steps},
-                 {"delay_kind", p.delay_kind},
-                 {"torque_limit_Nm", p.torque_limit}};
+    j["loop"] = {{"period_s", p.loop.period},
+                 {"delay_steps", p.loop.delay_steps},
+                 {"delay_kind", to_string(p.loop.delay_kind)},
+                 {"torque_limit_Nm", p.loop.torque_limit}};
     prov["problem"] = *p.problem;
     prov["certificate"] = export_certificate_json(*p.verdict);
     if (const auto& m = p.verdict->certify.certificate.margins)
@@ -656,8 +656,8 @@ Json margins_command_json(const MarginsJsonCommand& c, const MarginsJobResult& r
       {"problem_file", c.problem_file},
       {"gains_file", c.gains_file},
       {"controller", to_string(c.controller)},
-      {"loop", {{"period_s", r.loop.period}, {"delay_steps", r.loop.delay},
-                {"velocity", r.loop.backward_difference ? "backward_difference" : "measured"}}},
+      {"loop", {{"period_s", r.loop.period}, {"delay_steps", r.loop.delay_steps},
+                {"velocity", r.loop.backward_difference() ? "backward_difference" : "measured"}}},
       {"box", {{"J", {jnum(a.J_lo), jnum(a.J_hi)}}, {"k_p", {jnum(a.kp_lo), jnum(a.kp_hi)}},
                {"k_d", {jnum(a.kd_lo), jnum(a.kd_hi)}}, {"k_p_operating", jnum(a.kp_op)},
                {"k_d_operating", jnum(a.kd_op)}}},
@@ -706,7 +706,7 @@ Json simulate_json(const SimulateJsonCommand& command, const Scenario& scenario,
               {"feedforward", feedforward_json(ff)},
               {"scenario", scenario.name},
               {"disturbance_seed", scenario.plant.disturbance.seed},
-              {"period_s", options.period},
+              {"period_s", scenario.plant.loop.period},
               {"substeps", options.substeps},
               {"integrator", to_string(options.integrator)},
               {"status", to_string(result.status)},
@@ -790,8 +790,8 @@ Json compare_readings_json(const std::string& problem, const std::string& proble
   Json j{{"problem", problem},
          {"problem_file", problem_file},
          {"scenario", scenario.name},
-         {"delay_steps", scenario.plant.delay_steps},
-         {"delay_kind", to_string(scenario.plant.delay_kind)},
+         {"delay_steps", scenario.plant.loop.delay_steps},
+         {"delay_kind", to_string(scenario.plant.loop.delay_kind)},
          {"units", {{"rmse", "m"}, {"peak_torque", "N m"}, {"chattering", "N m"}}},
          {"readings", Json::array()}};
   for (const CompareReadingJson& row : readings) {

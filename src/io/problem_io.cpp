@@ -180,20 +180,20 @@ PlantSpec read_plant(const Reader& r, const YAML::Node& n, const std::string& p,
   s.viscous = r.vec3(n, "viscous", p, base.viscous, true);
   s.coulomb = r.vec3(n, "coulomb", p, base.coulomb, true);
   s.coulomb_velocity = r.positive(n, "coulomb_velocity", p, base.coulomb_velocity, "a speed [rad/s]");
-  s.torque_limit = r.positive(n, "torque_limit", p, base.torque_limit, "a torque [N m]");
+  s.loop.torque_limit = r.positive(n, "torque_limit", p, base.loop.torque_limit, "a torque [N m]");
   check_at_most(r, n, "payload", p, s.payload, kMaxRobotMass, " kg");
   for (const auto& [key, v] : {std::pair<const char*, double>{"plate_mass_scale", s.plate_mass_scale},
                                {"arm_mass_scale", s.arm_mass_scale}, {"forearm_mass_scale", s.forearm_mass_scale},
                                {"motor_inertia_scale", s.motor_inertia_scale}})
     check_at_most(r, n, key, p, v, kMaxPlantScale, "");
   // Ranges here only keep the casts exact; validate_plant below checks the domain (delay_steps 0..kMaxDelaySteps).
-  s.encoder_counts = r.int_in(n, "encoder_counts", p, base.encoder_counts, 0);
-  s.delay_steps = r.int_in(n, "delay_steps", p, base.delay_steps, 0);
+  s.loop.encoder_counts = r.int_in(n, "encoder_counts", p, base.loop.encoder_counts, 0);
+  s.loop.delay_steps = r.int_in(n, "delay_steps", p, base.loop.delay_steps, 0);
   s.initial_error = r.vec3(n, "initial_error", p, base.initial_error, true);
   if (n["delay_kind"].IsDefined()) {
     const std::string kind = r.str(n, "delay_kind", p, std::nullopt);
     try {
-      s.delay_kind = parse_delay_kind(kind);
+      s.loop.delay_kind = parse_delay_kind(kind);
     } catch (const std::invalid_argument& e) {
       r.fail(n["delay_kind"], p + ".delay_kind", e.what());
     }
@@ -367,7 +367,7 @@ Problem load_problem(const std::string& path) {
 
   if (YAML::Node c = root["control"]; c.IsDefined()) {
     r.check_keys(c, "control", {"period", "substeps", "integrator"});
-    pb.sim.period = r.positive(c, "period", "control", 1e-3, "a period [s]");
+    pb.plant.loop.period = r.positive(c, "period", "control", 1e-3, "a period [s]");
     pb.sim.substeps = r.int_in(c, "substeps", "control", pb.sim.substeps, 1, 1000);
     const std::string integ = r.str(c, "integrator", "control", std::string(to_string(pb.sim.integrator)));
     try {
@@ -382,7 +382,9 @@ Problem load_problem(const std::string& path) {
     pb.sim.max_tracking_error =
         r.positive(s, "max_tracking_error", "simulation", pb.sim.max_tracking_error, "an angle [rad]");
   }
-  if (YAML::Node pl = root["plant"]; pl.IsDefined()) pb.plant = read_plant(r, pl, "plant", PlantSpec{});
+  // The base plant starts from the defaults with the control period read above; every scenario, uncertainty draw
+  // and Monte Carlo draw copies the base plant, so the period has this one owner.
+  if (YAML::Node pl = root["plant"]; pl.IsDefined()) pb.plant = read_plant(r, pl, "plant", pb.plant);
 
   pb.trajectory = read_trajectory(r, r.child(root, "trajectory", "", true));
 
@@ -437,8 +439,8 @@ Problem load_problem(const std::string& path) {
   // nominal model needs to follow it (inverse dynamics M qddot + C qdot + G) under the plant's limit.
   try {
     const DeltaModel model(pb.robot);
-    const Trajectory traj(model, pb.trajectory, pb.sim.period);
-    if (pb.trajectory.torque_check) check_nominal_torque(model, traj, pb.plant.torque_limit);
+    const Trajectory traj(model, pb.trajectory, pb.period());
+    if (pb.trajectory.torque_check) check_nominal_torque(model, traj, pb.plant.loop.torque_limit);
     if (pb.spec.max_error && !(pb.spec.settle_time < traj.duration()))
       r.fail(
           root["spec"]["settle_time"], "spec.settle_time",

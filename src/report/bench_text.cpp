@@ -20,7 +20,7 @@ std::string bench_default_text(const DefaultBenchResult& f) {
   const SimOptions& opt = f.opt;
   std::string s;
   s += fmt::format("\nProblem {} under NPD-SMC (paper gains), {} x {} sub-steps per {} ms, one thread:\n", f.problem,
-                   to_string(opt.integrator), opt.substeps, opt.period * 1e3);
+                   to_string(opt.integrator), opt.substeps, f.period * 1e3);
   s += "  (each time: the median of 9 repetitions, all benchmarks' repetitions interleaved at random)\n";
   s += fmt::format("  full dynamics evaluation (FK, J, Jdot, M, C, G, solve for qddot): {:.1f} ns\n", f.dyn_ns);
   s += fmt::format("  control step (controller, sensors, integration, metrics, d(t)):    {:.3f} us\n", f.step_us);

@@ -100,10 +100,10 @@ void add_margins(Document& doc, const Certificate& cert, const std::string& law,
                   "delay margin {:.2f} periods, M_s {:.3f}, disk margin {:.3f}, spectral radius {:.4f} (with {} more "
                   "period(s): {:.4f}). "
                   "Targets PM >= {:.3g} deg, GM >= {:.3g} dB, M_s <= {:.3g}: {}.",
-                  1e3 * m.loop.period, m.loop.delay, m.J_lo, m.J_hi, m.kp_lo, m.kp_hi, m.kd_lo, m.kd_hi, m.worst_gm_db,
-                  m.worst_pm_deg, m.worst_wc, m.worst_delay_margin_periods, m.worst_ms, m.worst_disk_alpha,
-                  m.worst_spectral_radius, m.targets.extra_delay, m.worst_spectral_radius_extra, m.targets.pm_deg,
-                  m.targets.gm_db, m.targets.ms, m.holds ? "met" : "missed"));
+                  1e3 * m.loop.period, m.loop.delay_steps, m.J_lo, m.J_hi, m.kp_lo, m.kp_hi, m.kd_lo, m.kd_hi,
+                  m.worst_gm_db, m.worst_pm_deg, m.worst_wc, m.worst_delay_margin_periods, m.worst_ms,
+                  m.worst_disk_alpha, m.worst_spectral_radius, m.targets.extra_delay, m.worst_spectral_radius_extra,
+                  m.targets.pm_deg, m.targets.gm_db, m.targets.ms, m.holds ? "met" : "missed"));
   if (!m.failures.empty()) ms.list(m.failures);
   ms.figure(
       nyquist_figure(m, "certify_nyquist",
@@ -209,7 +209,7 @@ void add_evidence(Document& doc, const CertifyResult& r, const ProblemSetup& set
     curves.push_back({r.traces[i].scenario, colors[i], &r.traces[i].trace});
     n = std::max(n, r.traces[i].trace.t.size());
   }
-  const double period = setup.problem.sim.period;
+  const double period = setup.problem.period();
   const int w = envelope_window(n, period);
   es.paragraph(fmt::format(
       "Assumption 1 asks ||qdot(t)|| <= V_m = {} rad/s along the motion and Assumption 2 ||d(t)|| <= l_d{}. "

@@ -108,11 +108,12 @@ void print_samples(std::string& out, const SampleStatistics& st, const Problem& 
       num(rmse_quantile(st, 1.0), 4));
 }
 
-void print_evidence(std::string& out, const SimulationEvidence& ev, const TheoremBounds& b, const SimOptions& so) {
+void print_evidence(std::string& out, const SimulationEvidence& ev, const TheoremBounds& b, const Problem& pb) {
+  const SimOptions& so = pb.sim;
   out += fmt::format(
       "Simulation evidence: {} scenario(s), {:.3g} ms control period, {} x {} sub-steps; d(t) from (3) exactly, V from "
       "(18), Vdot by central differences\n",
-      ev.scenarios.size(), 1e3 * so.period, to_string(so.integrator), so.substeps);
+      ev.scenarios.size(), 1e3 * pb.period(), to_string(so.integrator), so.substeps);
   const std::string ld = b.l_d ? num(b.l_d->value, 4) : std::string("?");
   out += fmt::format("  {:<18} {:<9} {:>15} {:>4} {:>11} {:>4} {:>9} {:>10} {:>10} {:>12} {:>13} {:>14}\n", "scenario",
              "status", "max|qdot| rad/s", "A1", "max|d| N m", "A2", "Vdot>0 %", "RMSE m", "final m", "RMS|q~| rad",
@@ -156,15 +157,16 @@ std::string mnum(double v, int prec = 4) {
   return num(v, prec);
 }
 
-std::string loop_text(const SampledLoop& l, DelayKind kind) {
-  return fmt::format("T = {:.3g} ms, delay {} period(s) ({} kind), velocity {}", 1e3 * l.period, l.delay,
-                     to_string(kind), l.backward_difference ? "by backward difference (encoder)" : "measured");
+std::string loop_text(const LoopOptions& l) {
+  return fmt::format("T = {:.3g} ms, delay {} period(s) ({} kind), velocity {}", 1e3 * l.period, l.delay_steps,
+                     to_string(l.delay_kind),
+                     l.backward_difference() ? "by backward difference (encoder)" : "measured");
 }
 
-void print_margins(std::string& out, const MarginAnalysis& m, DelayKind kind) {
+void print_margins(std::string& out, const MarginAnalysis& m) {
   const MarginTargets& t = m.targets;
   out += fmt::format("Sampled-data margins of the linearised loop: {}; J in [{}, {}] kg m^2 (beta_1, beta_2)\n",
-             loop_text(m.loop, kind), num(m.J_lo, 4), num(m.J_hi, 4));
+             loop_text(m.loop), num(m.J_lo, 4), num(m.J_hi, 4));
   out += fmt::format(
       "  incremental gains: k_p in [{}, {}] N m/rad (operating point {}), k_d in [{}, {}] N m s/rad (operating "
       "point {}){}\n",
@@ -206,7 +208,7 @@ void print_margins(std::string& out, const MarginAnalysis& m, DelayKind kind) {
           "predicted)\n");
   }
   out += fmt::format("  targets: PM >= {} deg, GM >= {} dB, M_s <= {}, stable at delay {} + {}: {}\n", num(t.pm_deg),
-             num(t.gm_db), num(t.ms), m.loop.delay, t.extra_delay, m.holds ? "MET" : "MISSED");
+             num(t.gm_db), num(t.ms), m.loop.delay_steps, t.extra_delay, m.holds ? "MET" : "MISSED");
   for (const auto& f : m.failures) out += fmt::format("    missed: {}\n", f);
 }
 
@@ -217,7 +219,7 @@ void print_delay_sweep(std::string& out, const DelaySweep& sw, const MarginAnaly
   out += fmt::format(
       "  predicted first unstable delay {} periods (worst-case delay margin {} periods beyond {}); required: no "
       "event up to delay {}\n",
-      sw.predicted_first_unstable, num(m.worst_delay_margin_periods, 3), m.loop.delay, sw.required_delay);
+      sw.predicted_first_unstable, num(m.worst_delay_margin_periods, 3), m.loop.delay_steps, sw.required_delay);
   std::size_t sampled = 0, sampled_events = 0;
   for (const auto& s : sw.scenarios) {
     if (s.sampled) {
@@ -261,11 +263,11 @@ void print_certificate(std::string& out, const VerdictResult& v, const ProblemSe
   out += fmt::format("\nSummary of (15)-(17):\n{}", certify_inequalities_table(cert).to_text());
   if (cert.margins) {
     out += fmt::format("\n");
-    print_margins(out, *cert.margins, setup.problem.plant.delay_kind);
+    print_margins(out, *cert.margins);
   }
   if (cert.assumptions) {
     out += fmt::format("\n");
-    print_evidence(out, *cert.assumptions, r.bounds, setup.problem.sim);
+    print_evidence(out, *cert.assumptions, r.bounds, setup.problem);
   }
   if (r.samples) print_samples(out, *r.samples, setup.problem);
   if (cert.delay_sweep) {

@@ -136,7 +136,7 @@ Figure torque_figure(const FalsifyReportInput& in) {
   p.ylabel = "tau [N m]";
   const char* colors[3] = {"#1f77b4", "#ff7f0e", "#2ca02c"};
   for (int i = 0; i < 3; ++i) p.series.push_back(curve(fmt::format("tau_{}", i + 1), colors[i], 0, i + 1));
-  const double lim = in.result->worst.plant.torque_limit;
+  const double lim = in.result->worst.plant.loop.torque_limit;
   for (double s : {lim, -lim}) {
     RefLine l;
     l.title = s > 0 ? fmt::format("torque limit +-{:.4g} N m", lim) : "";

@@ -13,9 +13,9 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 const char* const kColors[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"};
 }  // namespace
 
-std::vector<double> figure_frequencies(const SampledLoop& loop, int n) {
+std::vector<double> figure_frequencies(const LoopOptions& loop, int n) {
   std::vector<double> w = log_frequencies(loop, 1e-3 * M_PI / loop.period, n);
-  if (loop.backward_difference) w.pop_back();
+  if (loop.backward_difference()) w.pop_back();
   return w;
 }
 
@@ -59,7 +59,7 @@ struct View {
 
 // The marks of a Nyquist figure: -1, the first curve's gain crossover, and the frequencies 1, 2 and 5 x 10^k in view
 // (|L| <= 4) that lie at least `gap` from every mark before them.
-std::vector<Mark> frequency_marks(const SampledLoop& lp, const LoopMargins& l, const std::vector<double>& w,
+std::vector<Mark> frequency_marks(const LoopOptions& lp, const LoopMargins& l, const std::vector<double>& w,
                                   double gap) {
   std::vector<Mark> marks{{-1.0, 0.0, "-1", "#000000"}};
   if (l.pm_deg > -180.0) {
@@ -134,7 +134,7 @@ Figure nyquist_figure(const MarginAnalysis& m, const std::vector<WorstLoop>& loo
       "Nyquist curves L(exp(j w T)), 0 < w <= pi/T, delay {} period(s); the first ({}) has its frequencies marked. "
       "Each must pass outside the dashed circle |1 + L| = 1/{:.3g} around -1 (the M_s target) and to the right of "
       "-1; a curve that encircles -1 is unstable. Legend: J [kg m^2], k_p [N m/rad], k_d [N m s/rad].",
-      m.loop.delay, loops.empty() ? std::string("none") : loops.front().role, m.targets.ms);
+      m.loop.delay_steps, loops.empty() ? std::string("none") : loops.front().role, m.targets.ms);
   f.panels.push_back(p);
   f.height_px = 640;
   return f;
@@ -198,7 +198,7 @@ Figure bode_figure(const MarginAnalysis& m, const LoopMargins& l, const std::str
       "Bode plot of the loop J = {:.4g} kg m^2, k_p = {:.4g} N m/rad, k_d = {:.4g} N m s/rad, T = {:.3g} ms, delay {} "
       "period(s): PM {:.1f} deg at w_c = {:.4g} rad/s (target >= {:.3g} deg), GM {} (target >= {:.3g} dB), spectral "
       "radius {:.4f}.",
-      l.J, l.k_p, l.k_d, 1e3 * m.loop.period, m.loop.delay, l.pm_deg, l.wc, m.targets.pm_deg,
+      l.J, l.k_p, l.k_d, 1e3 * m.loop.period, m.loop.delay_steps, l.pm_deg, l.wc, m.targets.pm_deg,
       std::isfinite(l.gm_db) ? fmt::format("{:.2f} dB at {:.4g} rad/s", l.gm_db, l.w_gm) : std::string("infinite"),
       m.targets.gm_db, l.spectral_radius);
   return f;

@@ -71,8 +71,8 @@ Document margins_report(const MarginsReportInput& in) {
       "{:.4g}] kg m^2, k_p in [{:.4g}, {:.4g}] N m/rad, k_d in [{:.4g}, {:.4g}] N m s/rad. Worst over the box: PM "
       "{:.1f} deg (target >= {:.3g}), GM {} dB (target >= {:.3g}), M_s {:.3f} (target <= {:.3g}), delay margin {:.2f} "
       "periods, spectral radius {:.4f} (with {} more period(s): {:.4f}): {}.",
-      in.gains_path, to_string(in.controller), 1e3 * r.loop.period, r.loop.delay,
-      r.loop.backward_difference ? "by backward difference" : "measured", a.J_lo, a.J_hi, a.kp_lo, a.kp_hi, a.kd_lo,
+      in.gains_path, to_string(in.controller), 1e3 * r.loop.period, r.loop.delay_steps,
+      r.loop.backward_difference() ? "by backward difference" : "measured", a.J_lo, a.J_hi, a.kp_lo, a.kp_hi, a.kd_lo,
       a.kd_hi, a.worst_pm_deg, t.pm_deg, cell(a.worst_gm_db, 4), t.gm_db, a.worst_ms, t.ms,
       a.worst_delay_margin_periods, a.worst_spectral_radius, t.extra_delay, a.worst_spectral_radius_extra,
       a.holds ? "targets met" : "targets missed"));

@@ -224,7 +224,7 @@ std::string trajectory_text(const ProblemSetup& s) {
   }
   return fmt::format(
       "Trajectory {:.3f} s, path {:.3f} m, peak speed {:.2f} m/s, {}; control period {:.4g} ms, {} x {} sub-steps.",
-      s.trajectory.duration(), s.trajectory.path_length(), s.trajectory.peak_speed(), accel, s.problem.sim.period * 1e3,
+      s.trajectory.duration(), s.trajectory.path_length(), s.trajectory.peak_speed(), accel, s.problem.period() * 1e3,
       to_string(s.problem.sim.integrator), s.problem.sim.substeps);
 }
 

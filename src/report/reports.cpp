@@ -90,12 +90,12 @@ void torque_section(Document& doc, const RunReportInput& in, const ProblemSetup&
   tq.paragraph(
       fmt::format("Joint-side torques tau_i (after the gearbox), as in the paper's Figs. 6-8; the plant saturates at "
                   "+-{} N m. {}",
-                  setup.problem.scenario(in.scenario).plant.torque_limit, window_text(w, setup.problem.sim.period)));
+                  setup.problem.scenario(in.scenario).plant.loop.torque_limit, window_text(w, setup.problem.period())));
   tq.figure(envelope_figure(
       "torques", "Joint torques, " + where,
       "tau_1, tau_2, tau_3 in N m against time, one colour per controller: window mean (line) and min-max (band)",
       curves, "tau", "N m", "Nm", [](const Trace& tr, std::size_t i) -> const Vec3& { return tr.tau[i]; }, w,
-      setup.problem.scenario(in.scenario).plant.torque_limit));
+      setup.problem.scenario(in.scenario).plant.loop.torque_limit));
 }
 
 /// The desired path's columns first ("desired_x_mm", ...), then each run's actual position; ca[c] holds run c's
@@ -206,7 +206,7 @@ Document run_report(const RunReportInput& in) {
   const std::vector<Curve> curves = run_curves(in, n);
   const int k = in.stride > 0 ? in.stride : auto_stride(n);
   const std::string where = fmt::format("{}, scenario {}", setup.problem.name, in.scenario);
-  const double period = setup.problem.sim.period;
+  const double period = setup.problem.period();
   const int w = envelope_window(n, period);
 
   Document doc;

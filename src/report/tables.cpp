@@ -142,7 +142,8 @@ std::string simulate_text(const ProblemSetup& setup, const std::string& problem_
                               problem_file, sc.name, display_name(run.type), run.gains_path);
   s += fmt::format(
       "Control period {} ms, {} x {} sub-steps, trajectory {:.3f} s, path {:.3f} m, peak speed {:.2f} m/s\n",
-      opt.period * 1e3, to_string(opt.integrator), opt.substeps, tr.duration(), tr.path_length(), tr.peak_speed());
+      sc.plant.loop.period * 1e3, to_string(opt.integrator), opt.substeps, tr.duration(), tr.path_length(),
+      tr.peak_speed());
   s += fmt::format("Feedforward: {}\n", feedforward_line(run.feedforward));
   s += metrics_table({run}).to_text();
   s += metrics_line(run.result.metrics) + "\n";

@@ -44,8 +44,8 @@ void add_run_section(Document& doc, const TuneReportInput& in, const std::string
              "Sampled-data margins of the result (T {:.3g} ms, delay {} periods, J in [{:.4g}, {:.4g}] kg m^2, "
              "worst case over the gain box): PM {:.1f} deg, GM {:.2f} dB, M_s {:.3f}, delay margin {:.2f} periods, "
              "stable at delay {} + {}: {}. Targets PM >= {:.0f} deg, GM >= {:.1f} dB, M_s <= {:.2g}: {}.",
-             1e3 * m.loop.period, m.loop.delay, m.J_lo, m.J_hi, m.worst_pm_deg, m.worst_gm_db, m.worst_ms,
-             m.worst_delay_margin_periods, m.loop.delay, m.targets.extra_delay,
+             1e3 * m.loop.period, m.loop.delay_steps, m.J_lo, m.J_hi, m.worst_pm_deg, m.worst_gm_db, m.worst_ms,
+             m.worst_delay_margin_periods, m.loop.delay_steps, m.targets.extra_delay,
              m.worst_spectral_radius_extra < 1.0 ? "yes" : "no", m.targets.pm_deg, m.targets.gm_db, m.targets.ms,
              cfg.margins ? (m.holds ? "met" : "missed") : "not enforced (constraints.margins: off)"),
          fmt::format("{} of {} evaluations were not simulated: their margins failed by far.", s.skipped,
@@ -206,7 +206,7 @@ void add_before_after_section(Document& doc, const TuneReportInput& in, const st
       fmt::format("Scenario {}: tracking error with the start gains ({}, RMSE {:.4f} mm, {}) and the tuned gains (RMSE "
                   "{:.4f} mm, {}). {}",
                   in.runs->scenario, cfg.start_source, 1e3 * before.metrics.rmse, sim_status_text(before),
-                  1e3 * after.metrics.rmse, sim_status_text(after), stride_text(k, setup.problem.sim.period)));
+                  1e3 * after.metrics.rmse, sim_status_text(after), stride_text(k, setup.problem.period())));
   {
     std::vector<std::vector<int>> cols;
     Figure f;

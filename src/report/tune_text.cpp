@@ -14,7 +14,7 @@ namespace deltatune::report {
 
 // One line on the sampled-data margins of the result: the worst case over J x the gain box.
 static std::string margins_line(const MarginAnalysis& m, bool enforced) {
-  const int d = m.loop.delay, x = m.targets.extra_delay;
+  const int d = m.loop.delay_steps, x = m.targets.extra_delay;
   return fmt::format(
       "worst PM {:.1f} deg, GM {:.2f} dB, M_s {:.3f}, delay margin {:.2f} periods; stable at delay {} + {}: {} "
       "(targets PM >= {:.0f} deg, GM >= {:.1f} dB, M_s <= {:.2g}; {})",

@@ -28,8 +28,11 @@ std::vector<SimResult> simulate_batch(const DeltaModel& nominal, const Trajector
     throw std::invalid_argument("simulate_batch: width must be 1, 4 or 8 (0: 8)");
   if (gains.size() != scenarios.size())
     throw std::invalid_argument("simulate_batch: one gain set per scenario expected");
-  DELTATUNE_DEMAND(std::abs(traj.period() - options.period) <= 1e-12 * options.period,
-                   "the trajectory was sampled at another period than the loop's (SimOptions::period)");
+  for (const Scenario* s : scenarios) {
+    const double T = s->plant.loop.period;
+    DELTATUNE_DEMAND(std::abs(traj.period() - T) <= 1e-12 * T,
+                     "the trajectory was sampled at another period than the loop's (PlantSpec::loop.period)");
+  }
   std::vector<SimResult> out(scenarios.size());
   if (width == 1) {
     for (std::size_t i = 0; i < scenarios.size(); ++i)

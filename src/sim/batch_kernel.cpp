@@ -98,7 +98,7 @@ class BatchRun {
   BatchRun(D d, const BatchJob& job)
       : d_(d), W_(hn::Lanes(d)), job_(job), nominal_(*job.nominal), traj_(*job.trajectory), g_(d, job),
         opt_(*job.options), geo_(d, nominal_), gravity_(hn::Set(d, nominal_.gravity())),
-        N_(traj_.size()), T_(opt_.period), nsub_(std::max(1, opt_.substeps)), h_(T_ / nsub_),
+        N_(traj_.size()), T_(job.scenarios[0]->plant.loop.period), nsub_(std::max(1, opt_.substeps)), h_(T_ / nsub_),
         ld_(d, nominal_, lane_scenarios(job, lane_scenario_)), ff_(nominal_, traj_, opt_.feedforward), sums_(d) {
     start_lanes();
   }
@@ -134,9 +134,9 @@ class BatchRun {
       const bool used = static_cast<int>(l) < job_.lanes;
       const PlantSpec& ps = lane_scenario_[l]->plant;
       alive_[l] = used;
-      enc_res[l] = ps.encoder_counts > 0 ? 2.0 * M_PI / (ps.encoder_counts * nominal_.params().gear_ratio) : 0.0;
-      delay[l] = ps.delay_steps;
-      computation[l] = ps.delay_kind == DelayKind::computation;
+      enc_res[l] = ps.loop.encoder_resolution(nominal_.params().gear_ratio);
+      delay[l] = ps.loop.delay_steps;
+      computation[l] = ps.loop.delay_kind == DelayKind::computation;
       any_measurement_ = any_measurement_ || enc_res[l] > 0.0 || delay[l] > 0;
       // The disturbance's time-only parts, made once for every run of this scenario (disturbance_signal.hpp).
       if (ps.disturbance.kind == DisturbanceKind::sine) {

@@ -15,7 +15,8 @@ namespace deltatune::detail {
 inline constexpr int kMaxBatchLanes = 8;
 
 /// One batch: the shared law, trajectory and options, and up to the kernel's width of runs, each with its
-/// scenario and its gains.
+/// scenario and its gains. The scenarios' loops share the trajectory's period (simulate_batch checks it); each lane
+/// has its own delay, delay kind, encoder and torque limit.
 struct BatchJob {
   const DeltaModel* nominal = nullptr;
   const Trajectory* trajectory = nullptr;

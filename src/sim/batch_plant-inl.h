@@ -47,7 +47,7 @@ struct LaneData {
       I_b[l] = plant.I_b();
       m_nt[l] = plant.m_nt();
       k_b[l] = plant.arm_gravity_lever();
-      torque_limit[l] = ps.torque_limit;
+      torque_limit[l] = ps.loop.torque_limit;
       for (int j = 0; j < 3; ++j) {
         viscous[j][l] = ps.viscous[j];
         coulomb[j][l] = ps.coulomb[j];

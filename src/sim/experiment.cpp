@@ -3,7 +3,7 @@
 namespace deltatune {
 
 ProblemSetup::ProblemSetup(Problem p)
-    : problem(std::move(p)), model(problem.robot), trajectory(model, problem.trajectory, problem.sim.period) {}
+    : problem(std::move(p)), model(problem.robot), trajectory(model, problem.trajectory, problem.period()) {}
 
 const char* display_name(ControllerType c) {
   switch (c) {

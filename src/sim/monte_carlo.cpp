@@ -138,9 +138,9 @@ Scenario MonteCarloSpec::scenario(const PlantSpec& base, int i) const {
       case McParam::motor_inertia_scale: p.motor_inertia_scale = e.dist.draw(rng); break;
       case McParam::viscous: per_joint(p.viscous); break;
       case McParam::coulomb: per_joint(p.coulomb); break;
-      case McParam::torque_limit: p.torque_limit = e.dist.draw(rng); break;
-      case McParam::delay_steps: p.delay_steps = static_cast<int>(std::lround(e.dist.draw(rng))); break;
-      case McParam::encoder_counts: p.encoder_counts = static_cast<int>(std::lround(e.dist.draw(rng))); break;
+      case McParam::torque_limit: p.loop.torque_limit = e.dist.draw(rng); break;
+      case McParam::delay_steps: p.loop.delay_steps = static_cast<int>(std::lround(e.dist.draw(rng))); break;
+      case McParam::encoder_counts: p.loop.encoder_counts = static_cast<int>(std::lround(e.dist.draw(rng))); break;
       case McParam::initial_error: per_joint(p.initial_error); break;
       case McParam::disturbance_amplitude: p.disturbance.amplitude = Vec3::Constant(e.dist.draw(rng)); break;
       case McParam::disturbance_frequency: p.disturbance.frequency = e.dist.draw(rng); break;

@@ -30,21 +30,11 @@ Integrator parse_integrator(const std::string& n) {
 }
 
 namespace {
-constexpr NameOf<DelayKind> kDelayKindNames[] = {{DelayKind::computation, "computation"},
-                                                 {DelayKind::measurement, "measurement"}};
 constexpr NameOf<DisturbanceKind> kDisturbanceKindNames[] = {{DisturbanceKind::none, "none"},
                                                              {DisturbanceKind::step, "step"},
                                                              {DisturbanceKind::sine, "sine"},
                                                              {DisturbanceKind::noise, "noise"}};
 }  // namespace
-
-const char* to_string(DelayKind k) { return name_in(kDelayKindNames, k); }
-
-DelayKind parse_delay_kind(std::string_view n) {
-  if (const DelayKind* k = value_in(kDelayKindNames, n)) return *k;
-  throw std::invalid_argument(
-      fmt::format("unknown delay kind '{}': expected {}", n, names_in(kDelayKindNames, ", ", " or ")));
-}
 
 const char* to_string(DisturbanceKind k) { return name_in(kDisturbanceKindNames, k); }
 
@@ -89,7 +79,6 @@ DeltaParams plant_params(const DeltaParams& n, const PlantSpec& p) {
 }
 
 void validate_plant(const PlantSpec& p, const std::string& w) {
-  static const std::string kDelayStepsExpected = fmt::format("an integer in 0..{}", kMaxDelaySteps);
   auto need = [&](bool ok, const char* key, const char* expected, double v) {
     if (!ok) throw std::invalid_argument(fmt::format("{}.{} = {}: expected {}", w, key, v, expected));
   };
@@ -103,10 +92,8 @@ void validate_plant(const PlantSpec& p, const std::string& w) {
     need(p.coulomb[i] >= 0, "coulomb", "values >= 0 N m", p.coulomb[i]);
   }
   need(p.coulomb_velocity > 0, "coulomb_velocity", "a speed > 0 rad/s", p.coulomb_velocity);
-  need(p.torque_limit > 0, "torque_limit", "a torque > 0 N m", p.torque_limit);
-  need(p.encoder_counts >= 0, "encoder_counts", "a count >= 0 (0 = ideal)", p.encoder_counts);
-  need(p.delay_steps >= 0 && p.delay_steps <= kMaxDelaySteps, "delay_steps", kDelayStepsExpected.c_str(),
-       p.delay_steps);
+  // The loop's keys sit in the plant block (control.period is checked where it is read).
+  if (LoopOptions::Fault f; p.loop.first_fault(&f)) need(false, f.key, f.expected.c_str(), f.value);
   for (int i = 0; i < 3; ++i)
     need(std::isfinite(p.initial_error[i]) && std::abs(p.initial_error[i]) <= 0.5, "initial_error",
          "angles within +-0.5 rad", p.initial_error[i]);
@@ -202,9 +189,9 @@ class SimRun {
   SimRun(const DeltaModel& nominal, const Trajectory& traj, ControllerType type, const Gains& g,
          const Scenario& scenario, const SimOptions& opt, LawCounts* law = nullptr)
       : nominal_(nominal), traj_(traj), type_(type), g_(g), ps_(scenario.plant), opt_(opt),
-        plant_(plant_params(nominal.params(), ps_)), schedule_(g), law_(law), N_(traj.size()), T_(opt.period),
+        plant_(plant_params(nominal.params(), ps_)), schedule_(g), law_(law), N_(traj.size()), T_(ps_.loop.period),
         nsub_(std::max(1, opt.substeps)), h_(T_ / nsub_), ode_{plant_, ps_},
-        enc_res_(ps_.encoder_counts > 0 ? 2.0 * M_PI / (ps_.encoder_counts * nominal.params().gear_ratio) : 0.0),
+        enc_res_(ps_.loop.encoder_resolution(nominal.params().gear_ratio)),
         q_(traj[0].q + ps_.initial_error), max_qd2_allowed_(opt.max_joint_speed * opt.max_joint_speed),
         ff_eval_(nominal, traj, opt.feedforward) {
     // The disturbance's time-only parts (disturbance_signal.hpp): the noise realisation, the sine's values.
@@ -260,7 +247,7 @@ class SimRun {
   void measure(std::size_t k, const TrajectorySample& des, Vec3& e, Vec3& ed) {
     q_hist_[k % kDelayLine] = q_;
     qd_hist_[k % kDelayLine] = qd_;
-    const std::size_t kd = k >= static_cast<std::size_t>(ps_.delay_steps) ? k - ps_.delay_steps : 0;
+    const std::size_t kd = k >= static_cast<std::size_t>(ps_.loop.delay_steps) ? k - ps_.loop.delay_steps : 0;
     Vec3 q_meas = q_hist_[kd % kDelayLine];
     Vec3 qd_meas = qd_hist_[kd % kDelayLine];
     if (enc_res_ > 0.0) {
@@ -268,7 +255,7 @@ class SimRun {
       qd_meas = k == 0 ? Vec3::Zero() : Vec3((q_meas - q_meas_prev_) / T_);
     }
     q_meas_prev_ = q_meas;
-    const TrajectorySample& ref = ps_.delay_kind == DelayKind::computation ? traj_[kd] : des;
+    const TrajectorySample& ref = ps_.loop.delay_kind == DelayKind::computation ? traj_[kd] : des;
     e = ref.q - q_meas;
     ed = ref.qdot - qd_meas;
   }
@@ -289,7 +276,7 @@ class SimRun {
       if (ff.timing == FeedforwardTiming::midpoint) tau_ff = 0.5 * (tau_ff + ff_next_);
       tau += tau_ff;
     }
-    sat = saturate(tau, ps_.torque_limit);
+    sat = saturate(tau, ps_.loop.torque_limit);
     return true;
   }
 
@@ -454,15 +441,17 @@ class SimRun {
 
 SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, ControllerType type, const Gains& g,
                    const Scenario& scenario, const SimOptions& opt) {
-  DELTATUNE_DEMAND(std::abs(traj.period() - opt.period) <= 1e-12 * opt.period,
-                   "the trajectory was sampled at another period than the loop's (SimOptions::period)");
+  const double T = scenario.plant.loop.period;
+  DELTATUNE_DEMAND(std::abs(traj.period() - T) <= 1e-12 * T,
+                   "the trajectory was sampled at another period than the loop's (PlantSpec::loop.period)");
   return SimRun(nominal, traj, type, g, scenario, opt).run();
 }
 
 SimResult simulate_tallied(const DeltaModel& nominal, const Trajectory& traj, ControllerType type, const Gains& g,
                            const Scenario& scenario, const SimOptions& opt, LawCounts& law) {
-  DELTATUNE_DEMAND(std::abs(traj.period() - opt.period) <= 1e-12 * opt.period,
-                   "the trajectory was sampled at another period than the loop's (SimOptions::period)");
+  const double T = scenario.plant.loop.period;
+  DELTATUNE_DEMAND(std::abs(traj.period() - T) <= 1e-12 * T,
+                   "the trajectory was sampled at another period than the loop's (PlantSpec::loop.period)");
   return SimRun(nominal, traj, type, g, scenario, opt, &law).run();
 }
 

@@ -87,8 +87,8 @@ PlantSpec UncertaintySet::plant_at(const PlantSpec& base, const std::vector<doub
       case UncertainParam::motor_inertia_scale: p.motor_inertia_scale = x; break;
       case UncertainParam::viscous: p.viscous = Vec3::Constant(x); break;
       case UncertainParam::coulomb: p.coulomb = Vec3::Constant(x); break;
-      case UncertainParam::delay_steps: p.delay_steps = static_cast<int>(std::lround(x)); break;
-      case UncertainParam::encoder_counts: p.encoder_counts = static_cast<int>(std::lround(x)); break;
+      case UncertainParam::delay_steps: p.loop.delay_steps = static_cast<int>(std::lround(x)); break;
+      case UncertainParam::encoder_counts: p.loop.encoder_counts = static_cast<int>(std::lround(x)); break;
       case UncertainParam::disturbance_family: family = static_cast<DisturbanceKind>(std::lround(x)); break;
       case UncertainParam::sine_amplitude: sine_a = x; has_sine = true; break;
       case UncertainParam::sine_frequency: sine_f = x; has_sine = true; break;

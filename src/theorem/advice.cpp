@@ -131,7 +131,7 @@ std::string dominant_text(const InequalityCheck& c) {
 std::array<double, 3> margins_at_a_max(const ProblemSetup& setup, const Gains& g, const TheoremBounds& b, double f) {
   TrajectorySpec spec = setup.problem.trajectory;
   spec.a_max *= f;
-  const Trajectory traj(setup.model, spec, setup.problem.sim.period);
+  const Trajectory traj(setup.model, spec, setup.problem.period());
   TheoremBounds nb = b;
   if (b.V_m.source == "estimated" && b.max_qdot_d > 0) {
     double peak = 0;
@@ -170,7 +170,7 @@ TheoremAdvice theorem_advice(const ProblemSetup& setup, const Gains& g, const Ce
   for (const InequalityCheck& q : c.inequalities)
     if (q.checkable && !q.holds && !q.terms.empty()) adv.dominant.push_back(dominant_text(q));
   const InequalityCheck& c15 = c.inequalities[0];
-  const double limit = setup.problem.plant.torque_limit;
+  const double limit = setup.problem.plant.loop.torque_limit;
   if (!c15.holds && c15.rhs >= limit) {
     adv.h_above_limit = true;
     adv.h_limit_text = fmt::format("(15) needs H > {:.4g} N m, at or above the torque limit {:.4g} N m: no gain "

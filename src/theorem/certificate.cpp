@@ -350,7 +350,8 @@ SimulationEvidence collect_evidence(const DeltaModel& nominal, const Trajectory&
       cluster, pool, call, sim_runs,
       [&](std::size_t i, SimResult&& r) {
         const Scenario& sc = scenarios[i];
-        ScenarioEvidence ev = r.trace ? evidence_from_trace(nominal, tg, *r.trace, opt.period, b) : ScenarioEvidence{};
+        ScenarioEvidence ev =
+            r.trace ? evidence_from_trace(nominal, tg, *r.trace, sc.plant.loop.period, b) : ScenarioEvidence{};
         ev.scenario = sc.name;
         ev.sampled = sc.sampled;
         ev.status = r.status;

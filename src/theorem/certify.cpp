@@ -70,9 +70,9 @@ std::string l_d_text(LdOrigin o, const TheoremBounds& b, const CertifyOptions& o
 
 /// The notes every certificate prints after the standard ones: the certificate's and the bounds', the law's
 /// mapping to NPD-SMC, and the reading of Vdot > 0 when simulated.
-std::vector<std::string> certify_notes(const CertifyResult& r, const SimOptions& so) {
+std::vector<std::string> certify_notes(const CertifyResult& r, double period) {
   const Gains& tg = r.theorem_gains;
-  std::vector<std::string> notes = standard_notes(tg, so.period);
+  std::vector<std::string> notes = standard_notes(tg, period);
   notes.insert(notes.end(), r.certificate.notes.begin(), r.certificate.notes.end());
   notes.insert(notes.end(), r.bounds.notes.begin(), r.bounds.notes.end());
   const ControllerType type = r.controller;
@@ -93,8 +93,8 @@ std::vector<std::string> certify_notes(const CertifyResult& r, const SimOptions&
         100.0 * worst,
         tg.H > 0 && tg.switching == Switching::sgn
             ? fmt::format("with sgn sampled at {:.3g} ms, s chatters around 0 and V rises between switchings.",
-                          1e3 * so.period)
-            : fmt::format("the loop is sampled at {:.3g} ms with a zero-order hold.", 1e3 * so.period)));
+                          1e3 * period)
+            : fmt::format("the loop is sampled at {:.3g} ms with a zero-order hold.", 1e3 * period)));
   }
   return notes;
 }
@@ -130,7 +130,7 @@ void simulate_evidence(const ProblemSetup& setup, const GainsFile& gf, const Cer
   cert.assumptions =
       collect_evidence(setup.model, setup.trajectory, type, r.gains_si, scenarios, r.bounds, so, opt.cluster);
   if (cert.margins) {
-    const int delay = cert.margins->loop.delay;
+    const int delay = cert.margins->loop.delay_steps;
     const int upto = std::max(delay + cert.margins->targets.extra_delay,
                               delay + static_cast<int>(std::ceil(cert.margins->worst_delay_margin_periods))) +
                      1;
@@ -258,11 +258,10 @@ CertifyResult certify(const ProblemSetup& setup, const GainsFile& gf, const Cert
   }
   r.theorem_gains = theorem_gains(r.controller, r.gains_si);
   const double alpha = alpha_traj(setup.trajectory, r.theorem_gains.lambda, &r.alpha_t);
-  const SampledLoop loop = sampled_loop_of(setup.problem.plant, so.period);
   std::optional<MarginAnalysis> margins;
   if (opt.margins)
-    margins = analyse_margins(r.controller, r.gains_si, r.bounds.beta_1.value, r.bounds.beta_2.value, loop, opt.targets,
-                              MarginSearch{5});
+    margins = analyse_margins(r.controller, r.gains_si, r.bounds.beta_1.value, r.bounds.beta_2.value,
+                              setup.problem.plant.loop, opt.targets, MarginSearch{5});
   if (opt.simulate) {
     r.certificate.margins = margins;  // the delay sweep reads them
     simulate_evidence(setup, gf, opt, so, r);
@@ -274,7 +273,7 @@ CertifyResult certify(const ProblemSetup& setup, const GainsFile& gf, const Cert
   cert.delay_sweep = std::move(r.certificate.delay_sweep);
   r.certificate = std::move(cert);
   r.l_d_text = l_d_text(r.l_d_origin, r.bounds, opt, gf);
-  r.notes = certify_notes(r, so);
+  r.notes = certify_notes(r, setup.problem.period());
   r.feedforward_statement = feedforward_statement(gf.feedforward, opt.simulate);
   if (!r.feedforward_statement.empty()) r.notes.push_back(r.feedforward_statement);
   r.verdict = verdict_text(r.certificate, r.bounds) +

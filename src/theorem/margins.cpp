@@ -37,15 +37,15 @@ constexpr Precision kFast{120, 1e-10, false, 1e-9};
 // num / den without the inf/NaN handling of the library's complex division (den is never 0 on the grid).
 inline cd divide(cd num, cd den) { return num * std::conj(den) / std::norm(den); }
 
-cd loop_at_z(const SampledLoop& lp, double J, double kp, double kd, cd z, cd zd) {
+cd loop_at_z(const LoopOptions& lp, double J, double kp, double kd, cd z, cd zd) {
   const double T = lp.period;
   const cd zm1 = z - 1.0;
-  if (!lp.backward_difference) return divide(zd * (kp * T * T * (z + 1.0) + 2.0 * kd * T * zm1), 2.0 * J * zm1 * zm1);
+  if (!lp.backward_difference()) return divide(zd * (kp * T * T * (z + 1.0) + 2.0 * kd * T * zm1), 2.0 * J * zm1 * zm1);
   return divide(zd * T * (z + 1.0) * (kp * T * z + kd * zm1), 2.0 * J * z * zm1 * zm1);
 }
 
-cd loop_at(const SampledLoop& lp, double J, double kp, double kd, double w) {
-  return loop_at_z(lp, J, kp, kd, std::polar(1.0, w * lp.period), std::polar(1.0, -w * lp.period * lp.delay));
+cd loop_at(const LoopOptions& lp, double J, double kp, double kd, double w) {
+  return loop_at_z(lp, J, kp, kd, std::polar(1.0, w * lp.period), std::polar(1.0, -w * lp.period * lp.delay_steps));
 }
 
 // The frequency grid with z and z^-d on it, shared by every loop of one analysis.
@@ -57,20 +57,21 @@ struct FrequencyGrid {
   double period = 0;
   int delay = -1;
   FrequencyGrid() : prec(kFast), n(0) {}
-  FrequencyGrid(const SampledLoop& lp, const Precision& p) : prec(p), n(p.points), period(lp.period), delay(lp.delay) {
+  FrequencyGrid(const LoopOptions& lp, const Precision& p)
+      : prec(p), n(p.points), period(lp.period), delay(lp.delay_steps) {
     const double T = lp.period, w_hi = M_PI / T, w_lo = std::min(1e-2, 1e-4 * w_hi);
     for (int k = 0; k < n; ++k) {
       w[k] = k + 1 == n ? w_hi : w_lo * std::pow(w_hi / w_lo, static_cast<double>(k) / (n - 1));
       z[k] = std::polar(1.0, w[k] * T);
-      zd[k] = std::polar(1.0, -w[k] * T * lp.delay);
+      zd[k] = std::polar(1.0, -w[k] * T * lp.delay_steps);
     }
   }
 };
 
 // The tuner analyses thousands of candidates of one loop: its grid is built once per thread.
-const FrequencyGrid& fast_grid(const SampledLoop& lp) {
+const FrequencyGrid& fast_grid(const LoopOptions& lp) {
   thread_local FrequencyGrid cached;
-  if (cached.n == 0 || cached.period != lp.period || cached.delay != lp.delay) cached = FrequencyGrid(lp, kFast);
+  if (cached.n == 0 || cached.period != lp.period || cached.delay != lp.delay_steps) cached = FrequencyGrid(lp, kFast);
   return cached;
 }
 
@@ -155,15 +156,15 @@ double root_radius(const double* c, int n, double tol) {
 
 // The characteristic polynomial D + N of 1 + L = 0 (see the header for L = N / D), highest power first, into
 // c[0..degree]; returns the degree. No allocation.
-int char_poly(const SampledLoop& lp, double J, double kp, double kd, double* c) {
+int char_poly(const LoopOptions& lp, double J, double kp, double kd, double* c) {
   const double T = lp.period;
-  const int shift = lp.delay + (lp.backward_difference ? 1 : 0);  // D = 2 J z^shift (z - 1)^2
+  const int shift = lp.delay_steps + (lp.backward_difference() ? 1 : 0);  // D = 2 J z^shift (z - 1)^2
   const int n = shift + 2;
   for (int i = 0; i <= n; ++i) c[i] = 0.0;
   c[0] = 2.0 * J;
   c[1] = -4.0 * J;
   c[2] = 2.0 * J;
-  if (!lp.backward_difference) {  // N = (k_p T^2 + 2 k_d T) z + (k_p T^2 - 2 k_d T)
+  if (!lp.backward_difference()) {  // N = (k_p T^2 + 2 k_d T) z + (k_p T^2 - 2 k_d T)
     c[n - 1] += kp * T * T + 2.0 * kd * T;
     c[n] += kp * T * T - 2.0 * kd * T;
   } else {  // N = T (z + 1)(k_p T z + k_d (z - 1)) = T ((k_p T + k_d) z^2 + k_p T z - k_d)
@@ -174,7 +175,7 @@ int char_poly(const SampledLoop& lp, double J, double kp, double kd, double* c) 
   return n;
 }
 
-double radius_of(const SampledLoop& lp, double J, double kp, double kd, double tol) {
+double radius_of(const LoopOptions& lp, double J, double kp, double kd, double tol) {
   std::array<double, kMaxDegree + 1> c{};
   const int n = char_poly(lp, J, kp, kd, c.data());
   return root_radius(c.data(), n, tol);
@@ -187,7 +188,7 @@ double wrap_deg(double d) {
 }
 
 // The figures of one loop over the grid, with crossings refined by bisection.
-LoopMargins analyse_loop(const SampledLoop& lp, const FrequencyGrid& grid, double J, double kp, double kd, int extra) {
+LoopMargins analyse_loop(const LoopOptions& lp, const FrequencyGrid& grid, double J, double kp, double kd, int extra) {
   LoopMargins m;
   m.J = J;
   m.k_p = kp;
@@ -302,8 +303,8 @@ LoopMargins analyse_loop(const SampledLoop& lp, const FrequencyGrid& grid, doubl
   m.disk_phase_deg = 2.0 * std::atan(m.disk_alpha / 2.0) * kRadToDeg;
 
   m.spectral_radius = radius_of(lp, J, kp, kd, grid.prec.radius_tol);
-  SampledLoop more = lp;
-  more.delay = lp.delay + std::max(0, extra);
+  LoopOptions more = lp;
+  more.delay_steps = lp.delay_steps + std::max(0, extra);
   m.spectral_radius_extra = extra > 0 ? radius_of(more, J, kp, kd, grid.prec.radius_tol) : m.spectral_radius;
   return m;
 }
@@ -319,20 +320,20 @@ Scores scores(const MarginTargets& t, double pm, double gm, double ms, double rh
 }
 
 // The relay loop that sgn(s) sees with the linear PD part closed: G = z^-d (lambda P_q + P_v) / (1 + L).
-ChatterPrediction predict_chatter(const SampledLoop& lp, const FrequencyGrid& grid, double J, double kp, double kd,
+ChatterPrediction predict_chatter(const LoopOptions& lp, const FrequencyGrid& grid, double J, double kp, double kd,
                                   double lambda, double H) {
   ChatterPrediction c;
   const double T = lp.period;
   auto parts = [&](double w, cd* Pq, cd* Sig) {
     const cd z = std::polar(1.0, w * T), zm1 = z - 1.0;
     *Pq = T * T * (z + 1.0) / (2.0 * J * zm1 * zm1);
-    const cd Pv = lp.backward_difference ? cd(zm1 / (z * T)) * *Pq : cd(T / (J * zm1));
+    const cd Pv = lp.backward_difference() ? cd(zm1 / (z * T)) * *Pq : cd(T / (J * zm1));
     *Sig = lambda * *Pq + Pv;
   };
   auto G = [&](double w) {
     cd Pq, Sig;
     parts(w, &Pq, &Sig);
-    return std::polar(1.0, -w * T * lp.delay) * Sig / (1.0 + loop_at(lp, J, kp, kd, w));
+    return std::polar(1.0, -w * T * lp.delay_steps) * Sig / (1.0 + loop_at(lp, J, kp, kd, w));
   };
   auto report = [&](double w, cd g) {
     cd Pq, Sig;
@@ -365,15 +366,6 @@ ChatterPrediction predict_chatter(const SampledLoop& lp, const FrequencyGrid& gr
 
 }  // namespace
 
-SampledLoop sampled_loop_of(const PlantSpec& plant, double period) {
-  SampledLoop l;
-  l.period = period;
-  l.delay = plant.delay_steps;
-  l.backward_difference = plant.encoder_counts > 0;
-  l.delay_kind = plant.delay_kind;
-  return l;
-}
-
 bool MarginTargets::is_valid(std::string* error, const std::string& where) const {
   auto fail = [&](const std::string& key, const std::string& what, double v) {
     if (error) *error = fmt::format("{}.{} = {}: expected {}", where, key, v, what);
@@ -387,21 +379,21 @@ bool MarginTargets::is_valid(std::string* error, const std::string& where) const
   return true;
 }
 
-std::complex<double> loop_response(const SampledLoop& loop, double J, double k_p, double k_d, double w) {
+std::complex<double> loop_response(const LoopOptions& loop, double J, double k_p, double k_d, double w) {
   return loop_at(loop, J, k_p, k_d, w);
 }
 
-std::vector<double> characteristic_polynomial(const SampledLoop& lp, double J, double kp, double kd) {
+std::vector<double> characteristic_polynomial(const LoopOptions& lp, double J, double kp, double kd) {
   std::array<double, kMaxDegree + 1> c{};
   const int n = char_poly(lp, J, kp, kd, c.data());
   return {c.begin(), c.begin() + n + 1};
 }
 
-double spectral_radius(const SampledLoop& loop, double J, double k_p, double k_d) {
+double spectral_radius(const LoopOptions& loop, double J, double k_p, double k_d) {
   return radius_of(loop, J, k_p, k_d, kFull.radius_tol);
 }
 
-LoopMargins loop_margins(const SampledLoop& loop, double J, double k_p, double k_d, int extra_delay) {
+LoopMargins loop_margins(const LoopOptions& loop, double J, double k_p, double k_d, int extra_delay) {
   const FrequencyGrid grid(loop, kFull);
   return analyse_loop(loop, grid, J, k_p, k_d, extra_delay);
 }
@@ -420,7 +412,7 @@ const LoopMargins& loop_to_show(const MarginAnalysis& a) {
   return a.worst_radius_loop.stable() ? a.where : a.worst_radius_loop;
 }
 
-FrequencyResponse frequency_response(const SampledLoop& loop, double J, double k_p, double k_d,
+FrequencyResponse frequency_response(const LoopOptions& loop, double J, double k_p, double k_d,
                                      const std::vector<double>& omegas) {
   FrequencyResponse r;
   r.omega = omegas;
@@ -439,7 +431,7 @@ FrequencyResponse frequency_response(const SampledLoop& loop, double J, double k
   return r;
 }
 
-std::vector<double> log_frequencies(const SampledLoop& loop, double w_lo, int n) {
+std::vector<double> log_frequencies(const LoopOptions& loop, double w_lo, int n) {
   DELTATUNE_DEMAND(n >= 2 && w_lo > 0 && w_lo < M_PI / loop.period, "log_frequencies: n >= 2, 0 < w_lo < pi/T");
   const double w_hi = M_PI / loop.period;
   std::vector<double> w(n);
@@ -469,7 +461,7 @@ MarginConstraints margin_constraints(const MarginAnalysis& a) {
 }
 
 MarginAnalysis analyse_margins(ControllerType type, const Gains& g, double beta_1, double beta_2,
-                               const SampledLoop& loop, const MarginTargets& targets, const MarginSearch& search) {
+                               const LoopOptions& loop, const MarginTargets& targets, const MarginSearch& search) {
   MarginAnalysis a;
   a.loop = loop;
   a.targets = targets;
@@ -580,11 +572,11 @@ MarginAnalysis analyse_margins(ControllerType type, const Gains& g, double beta_
   if (a.worst_ms > targets.ms)
     a.failures.push_back(fmt::format("peak sensitivity {:.3f} > {:.3f}", a.worst_ms, targets.ms));
   if (!(a.worst_spectral_radius < 1.0))
-    a.failures.push_back(fmt::format("closed loop unstable at delay {} (spectral radius {:.4f})", loop.delay,
+    a.failures.push_back(fmt::format("closed loop unstable at delay {} (spectral radius {:.4f})", loop.delay_steps,
                                      a.worst_spectral_radius));
   if (!(a.worst_spectral_radius_extra < 1.0))
     a.failures.push_back(fmt::format("closed loop unstable at delay {} = {} + {} (spectral radius {:.4f})",
-                                     loop.delay + extra, loop.delay, extra, a.worst_spectral_radius_extra));
+                                     loop.delay_steps + extra, loop.delay_steps, extra, a.worst_spectral_radius_extra));
   a.holds = a.failures.empty();
   return a;
 }
@@ -597,7 +589,7 @@ DelaySweep delay_sweep(const DeltaModel& nominal, const Trajectory& traj, Contro
                        const std::vector<Scenario>& scenarios, const SimOptions& options, const MarginAnalysis& margins,
                        int max_delay, const Cluster* cluster) {
   DelaySweep sw;
-  const int d0 = margins.loop.delay;
+  const int d0 = margins.loop.delay_steps;
   sw.required_delay = d0 + margins.targets.extra_delay;
   const double dm = margins.worst_delay_margin_periods;
   sw.predicted_first_unstable =
@@ -618,7 +610,7 @@ DelaySweep delay_sweep(const DeltaModel& nominal, const Trajectory& traj, Contro
   for (std::size_t i = 0; i < scenarios.size(); ++i) {
     swept[i].scenario = scenarios[i].name;
     swept[i].sampled = scenarios[i].sampled;
-    swept[i].base_delay = scenarios[i].plant.delay_steps;
+    swept[i].base_delay = scenarios[i].plant.loop.delay_steps;
     last_delay[i] = std::max(swept[i].base_delay, std::min(kMaxDelaySteps, max_delay));
     open.push_back(i);
   }
@@ -628,7 +620,7 @@ DelaySweep delay_sweep(const DeltaModel& nominal, const Trajectory& traj, Contro
     at.reserve(open.size());
     for (std::size_t i : open) {
       at.push_back(scenarios[i]);
-      at.back().plant.delay_steps = swept[i].base_delay + round;
+      at.back().plant.loop.delay_steps = swept[i].base_delay + round;
     }
     std::vector<detail::SimRun> runs;
     for (const Scenario& sc : at) runs.push_back({&si, &sc});

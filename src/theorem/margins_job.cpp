@@ -13,7 +13,7 @@ MarginsJobResult run_margins_job(const ProblemSetup& setup, const MarginsJobOpti
   TheoremBounds b = estimate_bounds(setup.model, setup.trajectory, o.bounds, setup.problem.joint_box);
   if (o.bounds_file) apply_bounds_file(b, *o.bounds_file);
   MarginsJobResult r;
-  r.loop = sampled_loop_of(setup.problem.plant, setup.problem.sim.period);
+  r.loop = setup.problem.plant.loop;
   r.beta_1 = b.beta_1.value;
   r.beta_2 = b.beta_2.value;
   r.analysis = analyse_margins(o.type, o.si, r.beta_1, r.beta_2, r.loop, o.targets, o.search);

@@ -199,7 +199,7 @@ FitBenchResult time_fit_bench(const BenchInputs& in, const BenchOptions& o) {
   double duration = 0;
   pb.trajectory.segments = fit_bench_loops(pb, 60.0, &duration);
   const ProblemSetup setup(pb);
-  const Scenario sc = fit_bench_plant(2.0);
+  const Scenario sc = fit_bench_plant(2.0, pb.period());
   SimOptions so = pb.sim;
   so.record_trace = true;
   const SimResult r = simulate(setup.model, setup.trajectory, ControllerType::npdsmc, in.tuned.si, sc, so);
@@ -305,7 +305,7 @@ IntegratorBenchResult time_integrator_bench(const BenchInputs& in, const BenchOp
   const Collector rep = run_registered(o.echo);
   const double steps = static_cast<double>(setup.trajectory.size());
   const SimOptions reference = options(Integrator::rk4, 10);
-  IntegratorBenchResult res{setup.problem.name, base.period, {}, {}};
+  IntegratorBenchResult res{setup.problem.name, setup.problem.period(), {}, {}};
   for (const Scenario& sc : setup.problem.scenarios) res.scenarios.push_back(sc.name);
   for (Integrator i : candidates)
     res.rows.push_back(
@@ -338,7 +338,6 @@ struct DefaultBench {
   std::vector<const Gains*> candidate_gains;
   std::vector<std::vector<const Scenario*>> full_of;
   TheoremBounds bounds;
-  SampledLoop loop;
 };
 
 void register_dynamics_bench(const DefaultBench& b) {
@@ -419,13 +418,12 @@ void register_full_batch_benches(DefaultBench& b) {
 // (corners, a 5 x 5 x 5 grid and the operating point, full precision), on the shipped tuned gains.
 void register_margin_benches(DefaultBench& b) {
   b.bounds = estimate_bounds(b.setup.model, b.setup.trajectory, BoundsOptions{}, b.setup.problem.joint_box);
-  b.loop = sampled_loop_of(b.sc.plant, b.setup.problem.sim.period);
   for (const auto& [name, grid] : {std::pair{"margins/tuner (corners)", 2}, std::pair{"margins/certify (grid 5)", 5}}) {
     const int n = grid;
     benchmark::RegisterBenchmark(name, [&b, n](benchmark::State& st) {
       for (auto _ : st) {
         MarginAnalysis m = analyse_margins(ControllerType::npdsmc, b.tuned.si, b.bounds.beta_1.value,
-                                           b.bounds.beta_2.value, b.loop, MarginTargets{}, MarginSearch{n});
+                                           b.bounds.beta_2.value, b.sc.plant.loop, MarginTargets{}, MarginSearch{n});
         benchmark::DoNotOptimize(m.worst_pm_deg);
       }
     })->Unit(benchmark::kMicrosecond);
@@ -438,6 +436,7 @@ DefaultBenchResult default_figures(const DefaultBench& b, const Collector& rep) 
   f.problem = b.setup.problem.name;
   f.first_scenario = b.sc.name;
   f.opt = b.opt;
+  f.period = b.setup.problem.period();
   for (const Scenario& s : b.setup.problem.scenarios) f.scenarios.push_back(s.name);
   f.candidates = b.candidates.size();
   f.candidate_runs = b.candidate_scenarios.size();

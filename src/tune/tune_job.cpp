@@ -154,7 +154,7 @@ TuneReportRuns tune_report_runs(const ProblemSetup& setup, const TuneJobResult& 
     std::vector<Scenario> tuned;
     for (const auto& t : s.best_result.scenarios) tuned.push_back(setup.problem.scenario(t.scenario));
     const int upto = std::min(
-        15, m.loop.delay +
+        15, m.loop.delay_steps +
                 std::max(m.targets.extra_delay, static_cast<int>(std::ceil(m.worst_delay_margin_periods))) + 1);
     r.delay_sweep = delay_sweep(setup.model, setup.trajectory, cfg.controller, s.best, tuned, so, m, upto);
   }

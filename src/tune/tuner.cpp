@@ -143,12 +143,11 @@ double violation(const std::vector<double>& c) {
 }
 
 // The sampled-data margins of candidates, before they are simulated (theorem/margins.hpp): the loop of the problem's
-// plant and period, J over [beta_1, beta_2] of the bounds, the corners of the gain box (MarginSearch{2}).
+// base plant, J over [beta_1, beta_2] of the bounds, the corners of the gain box (MarginSearch{2}).
 class MarginCheck {
  public:
   MarginCheck(const ProblemSetup& setup, const TuneConfig& cfg, const TheoremBounds& bounds)
-      : cfg_(cfg), loop_(sampled_loop_of(setup.problem.plant, setup.problem.sim.period)), J_lo_(bounds.beta_1.value),
-        J_hi_(bounds.beta_2.value) {
+      : cfg_(cfg), loop_(setup.problem.plant.loop), J_lo_(bounds.beta_1.value), J_hi_(bounds.beta_2.value) {
     if (cfg.margins && !(J_lo_ > 0 && J_hi_ >= J_lo_))
       throw std::invalid_argument(fmt::format(
           "constraints.margins: need 0 < beta_1 <= beta_2, got beta_1 {} and beta_2 {} kg m^2", J_lo_, J_hi_));
@@ -165,7 +164,7 @@ class MarginCheck {
 
  private:
   const TuneConfig& cfg_;
-  SampledLoop loop_;
+  LoopOptions loop_;
   double J_lo_, J_hi_;
 };
 
@@ -695,8 +694,7 @@ std::optional<Certificate> recheck_theorem(const ProblemSetup& setup, const Tune
 std::optional<MarginAnalysis> recheck_margins(const ProblemSetup& setup, const TuneConfig& cfg,
                                               const TheoremBounds& bounds, const Gains& best) {
   if (!(bounds.beta_1.value > 0 && bounds.beta_2.value >= bounds.beta_1.value)) return std::nullopt;
-  return analyse_margins(cfg.controller, best, bounds.beta_1.value, bounds.beta_2.value,
-                         sampled_loop_of(setup.problem.plant, setup.problem.sim.period),
+  return analyse_margins(cfg.controller, best, bounds.beta_1.value, bounds.beta_2.value, setup.problem.plant.loop,
                          cfg.margins.value_or(MarginTargets{}), MarginSearch{});
 }
 
@@ -787,7 +785,8 @@ TuneSummary tune(const ProblemSetup& setup, const TuneConfig& cfg_in, const Theo
   const std::string source = l_d_source(cfg, fixed_l_d);
   const std::optional<Certificate> cert = recheck_theorem(setup, cfg, bounds, source, out.best, out.best_result);
   std::optional<MarginAnalysis> margins = recheck_margins(setup, cfg, bounds, out.best);
-  return summarise(std::move(out), cfg, bounds, o, source, cert, std::move(margins), setup.problem.plant.delay_steps);
+  return summarise(std::move(out), cfg, bounds, o, source, cert, std::move(margins),
+                   setup.problem.plant.loop.delay_steps);
 }
 
 }  // namespace deltatune

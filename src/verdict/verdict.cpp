@@ -81,9 +81,9 @@ std::vector<std::string> margin_misses(const MarginAnalysis& m) {
   if (m.worst_pm_deg < t.pm_deg) v.push_back(fmt::format("PM {:.1f} deg", m.worst_pm_deg));
   if (m.worst_gm_db < t.gm_db) v.push_back(fmt::format("GM {:.1f} dB", m.worst_gm_db));
   if (m.worst_ms > t.ms) v.push_back(fmt::format("M_s {:.2f}", m.worst_ms));
-  if (!(m.worst_spectral_radius < 1.0)) v.push_back(fmt::format("unstable at delay {}", m.loop.delay));
+  if (!(m.worst_spectral_radius < 1.0)) v.push_back(fmt::format("unstable at delay {}", m.loop.delay_steps));
   if (!(m.worst_spectral_radius_extra < 1.0))
-    v.push_back(fmt::format("unstable at delay {}", m.loop.delay + t.extra_delay));
+    v.push_back(fmt::format("unstable at delay {}", m.loop.delay_steps + t.extra_delay));
   return v;
 }
 
@@ -98,7 +98,7 @@ VerdictPart margins_part(const CertifyResult& r) {
   const MarginAnalysis& m = *mm;
   const MarginTargets& t = m.targets;
   const std::string src = fmt::format("worst over the J x k_p x k_d box of the loop sampled at {:.3g} ms, delay {}",
-                                      1e3 * m.loop.period, m.loop.delay);
+                                      1e3 * m.loop.period, m.loop.delay_steps);
   p.numbers = {{"worst_pm_deg", m.worst_pm_deg, "deg", src},
                {"worst_gm_db", m.worst_gm_db, "dB", src},
                {"worst_ms", m.worst_ms, "-", src},
@@ -110,7 +110,7 @@ VerdictPart margins_part(const CertifyResult& r) {
   p.misses = margin_misses(m);
   p.status = m.holds ? PartStatus::holds : PartStatus::fails;
   p.why = m.holds ? fmt::format("worst PM {:.1f} deg, GM {:.2f} dB, M_s {:.3f}, stable at delay {} + {}: targets met",
-                                m.worst_pm_deg, m.worst_gm_db, m.worst_ms, m.loop.delay, t.extra_delay)
+                                m.worst_pm_deg, m.worst_gm_db, m.worst_ms, m.loop.delay_steps, t.extra_delay)
                   : "missed: " + joined(m.failures);
   return p;
 }

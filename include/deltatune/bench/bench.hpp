@@ -92,6 +92,7 @@ struct IntegratorBenchResult {
 struct DefaultBenchResult {
   std::string problem, first_scenario;
   SimOptions opt;  ///< the problem's
+  double period = 0;  ///< the problem's control period [s]
   std::vector<std::string> scenarios;
   std::size_t candidates = 0, candidate_runs = 0;
   double dyn_ns = 0, margins_tuner_us = 0, margins_certify_us = 0, step_us = 0, rtf = 0;
@@ -124,8 +125,8 @@ std::vector<DefaultBenchResult::Accuracy> default_accuracy(const ProblemSetup& s
 std::vector<SegmentSpec> fit_bench_loops(const Problem& problem, double seconds, double* duration);
 
 /// The fit's test plant of `bench --fit`: payload 0.03 kg, viscous 0.01, Coulomb 0.05 and a 0.2 N m sine of
-/// `frequency` [Hz].
-Scenario fit_bench_plant(double frequency);
+/// `frequency` [Hz], in a loop of control period `period` [s] (the problem's) with LoopOptions' other defaults.
+Scenario fit_bench_plant(double frequency, double period);
 
 /// `bench --fit --log-mib`: a log of at most `mib` MiB (t, q1..q3, dq1..dq3, tau1..tau3, at the problem's period)
 /// for measuring `fit` on long logs, written to `path` through `path`.part. A 60 s stretch of the fit bench's

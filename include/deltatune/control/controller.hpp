@@ -49,23 +49,6 @@ struct Gains {
   bool is_valid(std::string* error) const;
 };
 
-/// The drives' torque limit, joint by joint:
-///   tau_i <- sgn(tau_i) limit  where |tau_i| >= limit,  tau_i unchanged otherwise
-/// (std::copysign, so the clamped torque keeps the sign of tau_i, also of a -0 limit crossing; a NaN is not clamped).
-/// Returns whether any joint was clamped. simulate() and RealtimeController apply it to the sum of the law's torque
-/// and the feedforward; the batched simulator's SIMD copy (Saturate in src/sim/batch_law-inl.h) computes the same
-/// bits (tests/test_batch.cpp compares them).
-inline bool saturate(Vec3& tau, double limit) {
-  bool clamped = false;
-  for (int i = 0; i < 3; ++i) {
-    if (std::abs(tau[i]) >= limit) {
-      tau[i] = std::copysign(limit, tau[i]);
-      clamped = true;
-    }
-  }
-  return clamped;
-}
-
 /// Names of the twelve tunable gains, in the order of Gains' members.
 inline constexpr const char* kGainNames[12] = {"K_p0", "K_d0", "K_pmin", "K_pmax", "K_dmin", "K_dmax",
                                                "lambda", "alpha_1", "alpha_2", "delta_1", "delta_2", "H"};

@@ -9,25 +9,27 @@
 // and takes a bounded time (a fixed number of operations per joint, at most two std::pow each).
 //
 // The discrete-time conventions the tune's margins and the certificate assumed, which the loop must match:
-//   - the tick period is the problem's `control.period` (1 ms for the shipped problems);
-//   - the measurement is `plant.delay_steps` ticks old when the torque is applied (1 for the shipped problems:
-//     the torque computed from the samples of tick k acts during tick k + 1), held constant over the tick;
+//   - the tick period is the loop's period, the problem's `control.period` (1 ms for the shipped problems);
+//   - the measurement is the loop's delay_steps (`plant.delay_steps`) ticks old when the torque is applied (1 for
+//     the shipped problems: the torque computed from the samples of tick k acts during tick k + 1), held constant
+//     over the tick;
 //   - qdot is the measured joint velocity (with an encoder, the backward difference of positions over one tick).
 // A loop that is slower, or whose delay is longer than the plant's delay plus the margin's extra delay, is not
 // the loop that was certified: re-run `deltatune certify` with its period and delay.
 
 #include <deltatune/control/controller.hpp>
-
-#include <limits>
+#include <deltatune/control/loop.hpp>
 
 namespace deltatune {
 
 class RealtimeController {
  public:
-  /// `gains_si` must be valid (Gains::is_valid): throws std::invalid_argument naming the gain otherwise, and for a
-  /// torque limit that is not positive. Builds the gain schedule once.
-  RealtimeController(ControllerType type, const Gains& gains_si,
-                     double torque_limit = std::numeric_limits<double>::infinity());
+  /// `gains_si` must be valid (Gains::is_valid): throws std::invalid_argument naming the gain otherwise. Builds the
+  /// gain schedule once. No torque limit: update() never clamps.
+  RealtimeController(ControllerType type, const Gains& gains_si);
+  /// The same in a loop: update() clamps at loop.torque_limit. `loop` must be valid (LoopOptions::IsValid): throws
+  /// std::invalid_argument naming the field otherwise.
+  RealtimeController(ControllerType type, const Gains& gains_si, const LoopOptions& loop);
 
   /// One tick: the torque [N m] for the reference (q_d [rad], qd_d [rad/s]) and the measurement (q, qd).
   Vec3 update(const Vec3& q_d, const Vec3& qd_d, const Vec3& q, const Vec3& qd) const noexcept;
@@ -41,7 +43,7 @@ class RealtimeController {
 
   ControllerType type() const noexcept { return type_; }
   const Gains& gains() const noexcept { return gains_; }
-  double torque_limit() const noexcept { return torque_limit_; }
+  double torque_limit() const noexcept { return torque_limit_; }  ///< [N m], +inf without a loop
 
  private:
   ControllerType type_;

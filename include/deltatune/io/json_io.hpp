@@ -53,7 +53,7 @@ Json evidence_json(const SimulationEvidence& ev);
 Json samples_json(const SampleStatistics& st, const Problem& pb);
 Json loop_json(const LoopMargins& l);
 /// The margins in full (certify's "margins"): targets, loop, box, operating point, worst, chatter.
-Json margins_json(const MarginAnalysis& m, DelayKind kind);
+Json margins_json(const MarginAnalysis& m);
 /// The margins in one level (tune's "margins"): enforced (the config's constraints.margins were on; else the
 /// targets are the defaults, shown and not enforced), holds and the worst figures.
 Json margins_summary_json(const MarginAnalysis& m, bool enforced);
@@ -70,9 +70,7 @@ Json bounds_document_json(const TheoremBounds& b, const ProblemSetup& setup, con
 struct ExportProvenance {
   std::string source, note, seed;  ///< the gains file, its note, the seed named in the note ("" when none)
   std::optional<std::string> problem, problem_file;
-  double period = 0, torque_limit = 0;
-  int delay_steps = 0;
-  std::string delay_kind;
+  LoopOptions loop;  ///< with a problem: its loop (the base plant's, the one the margins are for)
   std::optional<VerdictResult> verdict;      ///< with a problem: the verdict (judge(), certify's defaults)
   std::optional<EffectiveLaw> effective_law; ///< with a problem: what the gains act as along its runs
   std::vector<std::string> lines;            ///< one line each, the comments of the YAML and the header

@@ -15,7 +15,7 @@ namespace deltatune::report {
 
 /// The frequencies the margin figures draw [rad/s]: n log-spaced from 1e-3 pi/T to pi/T (log_frequencies); with
 /// the backward difference the last, where L = 0, is left out.
-std::vector<double> figure_frequencies(const SampledLoop& loop, int n = 601);
+std::vector<double> figure_frequencies(const LoopOptions& loop, int n = 601);
 
 /// The loops of `loops` with distinct (J, k_p, k_d), in order; the roles of a loop listed twice joined by '+'.
 std::vector<WorstLoop> distinct_loops(const std::vector<WorstLoop>& loops);

@@ -42,10 +42,10 @@ struct Problem {
   std::string path;          ///< file it was read from
   DeltaParams robot;
   std::vector<std::string> joint_names;  ///< optional `robot.joint_names`: the robot controller's 3 joints (export)
-  PlantSpec plant;           ///< the base plant; scenarios override its keys
+  PlantSpec plant;           ///< the base plant (its loop holds control.period); scenarios override its keys
   std::vector<Scenario> scenarios;  ///< at least one; the first is the nominal scenario; sampled ones last
   MonteCarloSpec monte_carlo;       ///< optional `monte_carlo:` (count 0 when absent); its scenarios are in `scenarios`
-  SimOptions sim;            ///< period, substeps, integrator from `control:` and `simulation:`
+  SimOptions sim;            ///< substeps, integrator from `control:`, and `simulation:`
   TrajectorySpec trajectory;
   std::optional<JointBox> joint_box;  ///< optional `region: box:` for `bounds --region box`
   std::optional<PaperResults> paper_results;  ///< optional `paper_results:`: published figures to compare against
@@ -53,6 +53,8 @@ struct Problem {
   Spec spec;                   ///< optional `spec:`: what `falsify` checks (empty when absent)
 
   const Scenario& scenario(const std::string& name) const;  ///< throws InputError listing valid names
+  /// The control period T_s [s] (`control.period`): plant.loop.period, which every scenario's plant shares.
+  double period() const { return plant.loop.period; }
 };
 
 struct GainsFile {

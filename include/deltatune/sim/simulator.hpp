@@ -1,14 +1,15 @@
 #pragma once
 // Closed-loop simulation of the actual robot (nominal model plus deviations) under a model-free controller
-// (docs/design.md §7), optionally with model-based feedforward (sim/feedforward.hpp, SimOptions::feedforward): control
-// period T_s with zero-order hold, fixed-step integration sub-steps on the plant, sensors (encoder quantisation,
-// delay), torque saturation (of the sum of feedback and feedforward). The lumped disturbance d(t) of (3) is known
-// exactly:
+// (docs/design.md §7), optionally with model-based feedforward (sim/feedforward.hpp, SimOptions::feedforward), in
+// the scenario plant's loop (PlantSpec::loop, control/loop.hpp: control period T_s with zero-order hold, sensors with
+// encoder quantisation and delay, torque saturation of the sum of feedback and feedforward), with fixed-step
+// integration sub-steps on the plant. The lumped disturbance d(t) of (3) is known exactly:
 //   d = tau - (M_n qddot + C_n qdot + G_n)  with qddot the plant's true acceleration under the applied tau.
 // A simulation owns its model data (DeltaData), controller state and trace, all made before the first step; a control
 // step allocates nothing (tests/test_sim.cpp counts the allocations).
 
 #include <deltatune/control/controller.hpp>
+#include <deltatune/control/loop.hpp>
 #include <deltatune/robot/delta_model.hpp>
 #include <deltatune/sim/feedforward.hpp>
 #include <deltatune/trajectory/trajectory.hpp>
@@ -37,20 +38,6 @@ struct Disturbance {
   std::uint64_t seed = 1;         ///< noise: random seed (printed and stored in every output)
 };
 
-/// What a delay of d periods means (docs/design.md §7, "Delay kinds"). computation: the law compares q(k - d) with
-/// the reference of that same sample, q_d(k - d), and its torque takes effect d periods later (a controller that
-/// knows when it sampled). measurement: the law compares q(k - d) with q_d(k), a late measurement without a time
-/// stamp, which adds a phantom error qdot_d d T. Both put z^-d in the loop: the margins are the same.
-enum class DelayKind { computation, measurement };
-const char* to_string(DelayKind k);
-/// Parses "computation", "measurement"; throws std::invalid_argument listing the valid names.
-DelayKind parse_delay_kind(std::string_view name);
-
-/// The longest loop delay a plant may have [control periods]: PlantSpec::delay_steps, the uncertainty and Monte
-/// Carlo ranges, the margins' extra delay and the delay sweep all stop here. The simulator's delay lines hold
-/// kMaxDelaySteps + 1 samples (the current one and the kMaxDelaySteps before it).
-inline constexpr int kMaxDelaySteps = 15;
-
 /// How the actual robot differs from the nominal model (docs/design.md §7).
 struct PlantSpec {
   double payload = 0.0;            ///< extra plate mass [kg], >= 0
@@ -62,11 +49,10 @@ struct PlantSpec {
   Vec3 coulomb = Vec3::Zero();     ///< Coulomb friction [N m], >= 0
   double coulomb_velocity = 0.05;  ///< Coulomb smoothing: tanh(qdot / v) [rad/s], > 0
   Disturbance disturbance;
-  double torque_limit = 3.4;       ///< joint-side saturation [N m], > 0 (docs/design.md §4: 0.29 N m peak x r_g 12)
-  int encoder_counts = 0;          ///< motor-side counts per revolution, 0 = ideal position sensor
-  int delay_steps = 0;             ///< delay between a sample and its torque taking effect [periods], 0..kMaxDelaySteps
+  /// The loop this plant runs in: its period (the problem's control.period), delay and its kind, torque limit and
+  /// encoder (control/loop.hpp).
+  LoopOptions loop;
   Vec3 initial_error = Vec3::Zero();///< q(0) - q_d(0) [rad], each |.| <= 0.5; the robot starts at rest
-  DelayKind delay_kind = DelayKind::computation;
 };
 
 struct Scenario {
@@ -82,7 +68,6 @@ const char* to_string(Integrator i);
 Integrator parse_integrator(const std::string& name);  ///< throws listing valid names
 
 struct SimOptions {
-  double period = 1e-3;                  ///< control period T_s [s], > 0
   int substeps = 1;                      ///< integration steps per control period, >= 1
   Integrator integrator = Integrator::rk4;
   double max_joint_speed = 200.0;        ///< |qdot| beyond this counts as divergence [rad/s]
@@ -136,7 +121,9 @@ DeltaParams plant_params(const DeltaParams& nominal, const PlantSpec& plant);
 /// Throws std::invalid_argument naming the key (prefixed by `where`) when a plant value is out of range.
 void validate_plant(const PlantSpec& plant, const std::string& where);
 
-/// Runs the closed loop along the whole trajectory. Never throws for a run that goes wrong: it returns a status.
+/// Runs the closed loop along the whole trajectory, in the loop of scenario.plant.loop. The trajectory must be sampled
+/// at that loop's period (a developer's error otherwise: DELTATUNE_DEMAND). Never throws for a run that goes wrong:
+/// it returns a status.
 SimResult simulate(const DeltaModel& nominal, const Trajectory& traj, ControllerType type, const Gains& gains_si,
                    const Scenario& scenario, const SimOptions& options);
 

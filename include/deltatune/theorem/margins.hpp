@@ -2,10 +2,10 @@
 // Sampled-data robustness margins of the linearised loop (docs/design.md §11).
 //
 // The theorem (15)-(17) is continuous-time; the controller runs every T behind a zero-order hold and its torque
-// takes effect `delay` periods after the sample it was computed from. Near the trajectory (small errors) the gain
-// functions are constant, sat(s/phi) = s/phi, and with the same gains on every joint the loop decouples along the
-// eigenvectors of M into three scalar loops of inertia J in [beta_1, beta_2]. One scalar loop, broken at the
-// plant input:
+// takes effect d = `delay_steps` periods after the sample it was computed from. Near the trajectory (small errors)
+// the gain functions are constant, sat(s/phi) = s/phi, and with the same gains on every joint the loop decouples
+// along the eigenvectors of M into three scalar loops of inertia J in [beta_1, beta_2]. One scalar loop, broken at
+// the plant input:
 //   plant under ZOH, exactly:  x = (q, qdot),  x+ = A x + B u,  A = [[1, T], [0, 1]],  B = [T^2/(2J), T/J]
 //   law:                       u_k = k_p e_(k-d) + k_d v_(k-d)   (v: measured velocity, or (q_k - q_(k-1))/T)
 //   loop:                      L(z) = z^-d [k_p  k_d] (zI - A)^-1 B,   z = exp(j w T), 0 < w <= pi/T
@@ -23,6 +23,7 @@
 // (largest root modulus of the characteristic polynomial, < 1 stable), also with `extra_delay` more periods.
 
 #include <deltatune/control/controller.hpp>
+#include <deltatune/control/loop.hpp>
 #include <deltatune/sim/simulator.hpp>
 
 #include <complex>
@@ -32,23 +33,15 @@
 
 namespace deltatune {
 
-/// The sampled loop the margins are computed for (from the problem's control period and base plant).
-///
-/// The delay's kind does not change the margins, on purpose. A measurement delay compares q(k - d) with q_d(k)
-/// instead of q_d(k - d): its error is the computation kind's plus q_d(k) - q_d(k - d), a function of the reference
-/// alone. That term enters the loop as an input beside the reference; it moves the tracking error, not L(z), whose
-/// feedback path is z^-d for both kinds. So every figure here is the same for both (tests/test_margins.cpp), and
-/// `delay_kind` is carried for the reports and for a caller that judges tracking.
-struct SampledLoop {
-  double period = 1e-3;            ///< T [s], > 0
-  int delay = 0;                   ///< periods between the sample and the torque taking effect, 0..kMaxDelaySteps
-  bool backward_difference = false;///< velocity from (q_k - q_(k-1))/T (an encoder), else measured
-  DelayKind delay_kind = DelayKind::computation;  ///< the plant's; the margins do not depend on it (above)
-};
-
-/// The loop of a plant: its delay and its kind, and the backward difference when it has an encoder (the simulator's
-/// sensor).
-SampledLoop sampled_loop_of(const PlantSpec& plant, double period);
+// The loop the margins are computed for is a LoopOptions (control/loop.hpp): its period T, its delay d =
+// delay_steps, and the backward difference when it has an encoder (backward_difference()); its torque limit does
+// not enter the linearised loop.
+//
+// The delay's kind does not change the margins, on purpose. A measurement delay compares q(k - d) with q_d(k)
+// instead of q_d(k - d): its error is the computation kind's plus q_d(k) - q_d(k - d), a function of the reference
+// alone. That term enters the loop as an input beside the reference; it moves the tracking error, not L(z), whose
+// feedback path is z^-d for both kinds. So every figure here is the same for both (tests/test_margins.cpp), and
+// `delay_kind` is carried for the reports and for a caller that judges tracking.
 
 /// Targets (defaults after MATLAB looptune and servo practice): PM >= 45 deg, GM >= 7.6 dB, M_s <= 2, and stable
 /// with `extra_delay` more periods of delay than the plant has.
@@ -84,15 +77,15 @@ struct LoopMargins {
 };
 
 /// Evaluates one loop. `extra_delay` >= 0 sets spectral_radius_extra. k_p, k_d >= 0, J > 0.
-LoopMargins loop_margins(const SampledLoop& loop, double J, double k_p, double k_d, int extra_delay);
+LoopMargins loop_margins(const LoopOptions& loop, double J, double k_p, double k_d, int extra_delay);
 
 /// L(exp(j w T)) of one loop, for plots and tests.
-std::complex<double> loop_response(const SampledLoop& loop, double J, double k_p, double k_d, double w);
+std::complex<double> loop_response(const LoopOptions& loop, double J, double k_p, double k_d, double w);
 
 /// Closed-loop characteristic polynomial of one loop (coefficients, highest power first) and its roots' largest
 /// modulus. For tests and reports.
-std::vector<double> characteristic_polynomial(const SampledLoop& loop, double J, double k_p, double k_d);
-double spectral_radius(const SampledLoop& loop, double J, double k_p, double k_d);
+std::vector<double> characteristic_polynomial(const LoopOptions& loop, double J, double k_p, double k_d);
+double spectral_radius(const LoopOptions& loop, double J, double k_p, double k_d);
 
 /// Relay (sgn) chattering predicted by the describing function N(a) = 4H/(pi a) (docs/design.md §11), from the
 /// loop that the relay on s = e' + lambda e sees with the linear PD part closed.
@@ -107,7 +100,7 @@ struct ChatterPrediction {
 /// The whole analysis of a gain set: the operating point at both inertia extremes, and the worst case over the
 /// J x K_p x K_d box (its corners and a grid in (k_p/J, k_d/J), on which L depends).
 struct MarginAnalysis {
-  SampledLoop loop;
+  LoopOptions loop;
   MarginTargets targets;
   double J_lo = 0, J_hi = 0;          ///< [kg m^2] (beta_1, beta_2)
   double kp_lo = 0, kp_hi = 0;        ///< linearised proportional slope range [N m/rad]
@@ -143,7 +136,7 @@ SlopeRange incremental_gain_range(double K0, double alpha, double delta, double 
 
 /// Runs the analysis for a law and its SI gains, with J in [beta_1, beta_2].
 MarginAnalysis analyse_margins(ControllerType type, const Gains& si, double beta_1, double beta_2,
-                               const SampledLoop& loop, const MarginTargets& targets, const MarginSearch& search);
+                               const LoopOptions& loop, const MarginTargets& targets, const MarginSearch& search);
 
 /// One loop of an analysis with what it is the worst of: "unstable" (the largest spectral radius, when >= 1),
 /// "pm", "gm", "ms" or "delay_margin".
@@ -173,11 +166,11 @@ struct FrequencyResponse {
   std::vector<double> mag_db, phase_deg, sensitivity_db;
 };
 /// omegas: increasing, in (0, pi/T]. The phase unwraps correctly when L turns less than 180 deg between neighbours.
-FrequencyResponse frequency_response(const SampledLoop& loop, double J, double k_p, double k_d,
+FrequencyResponse frequency_response(const LoopOptions& loop, double J, double k_p, double k_d,
                                      const std::vector<double>& omegas);
 
 /// n >= 2 log-spaced frequencies from w_lo to the Nyquist frequency pi/T (the last exactly pi/T), 0 < w_lo < pi/T.
-std::vector<double> log_frequencies(const SampledLoop& loop, double w_lo, int n);
+std::vector<double> log_frequencies(const LoopOptions& loop, double w_lo, int n);
 
 /// Graded constraints for the tuner, each <= 0 when met and about [-1, 1] in scale:
 ///   (pm_target - pm) / pm_target, (gm_target - gm) / max(gm_target, 1), (ms - ms_target) / ms_target,

@@ -24,7 +24,7 @@ struct MarginsJobOptions {
 };
 
 struct MarginsJobResult {
-  SampledLoop loop;                 ///< the problem's loop: sampled_loop_of(plant, period)
+  LoopOptions loop;                 ///< the problem's loop: the base plant's (PlantSpec::loop)
   double beta_1 = 0, beta_2 = 0;    ///< the inertia range used [kg m^2]
   MarginAnalysis analysis;          ///< analyse_margins(type, si, beta_1, beta_2, loop, targets, search)
   std::vector<WorstLoop> worst;     ///< worst_loops(analysis): the unstable loop first when there is one
