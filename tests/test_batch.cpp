@@ -20,8 +20,10 @@
 #include "../src/sim/batch_kernel.hpp"
 #include "../src/sim/disturbance_signal.hpp"
 #include "test_helpers.hpp"
+#include "test_same_run.hpp"
 
 using namespace deltatune;
+using deltatune::test::require_same_run;
 
 namespace {
 
@@ -57,7 +59,10 @@ std::vector<Scenario> scenario_zoo(const Problem& pb) {
     p.disturbance.seed = 7;
   });
   add("encoder", [](PlantSpec& p) { p.loop.encoder_counts = 2048; });
-  add("delay 3 measurement", [](PlantSpec& p) { p.loop.delay_steps = 3; p.loop.delay_kind = DelayKind::measurement; });
+  add("delay 3 measurement", [](PlantSpec& p) {
+    p.loop.delay_steps = 3;
+    p.loop.delay_kind = DelayKind::measurement;
+  });
   add("masses", [](PlantSpec& p) {
     p.payload = 0.2;
     p.plate_mass_scale = 1.3;
@@ -70,73 +75,6 @@ std::vector<Scenario> scenario_zoo(const Problem& pb) {
   add("far start", [](PlantSpec& p) { p.initial_error = Vec3(0.5, 0.5, 0.5); p.loop.delay_steps = 0; });
   add("initial error", [](PlantSpec& p) { p.initial_error = Vec3(0.3, -0.25, 0.2); p.loop.delay_steps = 0; });
   return z;
-}
-
-bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
-
-// Largest |a - b| / max(|b|, 1e-300) over the trace's joint and plate positions (0 when identical); -1 when the
-// traces differ in length.
-double worst_position_difference(const Trace& a, const Trace& b) {
-  if (a.q.size() != b.q.size() || a.x.size() != b.x.size()) return -1;
-  double w = 0;
-  for (std::size_t k = 0; k < a.q.size(); ++k)
-    for (int j = 0; j < 3; ++j) {
-      w = std::max(w, std::abs(a.q[k][j] - b.q[k][j]) / std::max(std::abs(b.q[k][j]), 1e-300));
-      w = std::max(w, std::abs(a.x[k][j] - b.x[k][j]) / std::max(std::abs(b.x[k][j]), 1e-300));
-    }
-  return w;
-}
-
-// Every field of two runs, exactly: status, message, steps, end time, every metric, every trace column.
-void require_same_run(const SimResult& lane, const SimResult& ref, const std::string& what) {
-  INFO(what << ": lane '" << lane.message << "' vs reference '" << ref.message << "'");
-  REQUIRE(lane.status == ref.status);
-  REQUIRE(lane.message == ref.message);
-  REQUIRE(lane.steps == ref.steps);
-  REQUIRE(same_bits(lane.end_time, ref.end_time));
-  const Metrics& a = lane.metrics;
-  const Metrics& b = ref.metrics;
-  const double pa[] = {a.rmse_x,        a.rmse_y,
-                       a.rmse_z,        a.rmse,
-                       a.max_error,     a.max_settled_error,
-                       a.rms_torque,    a.peak_torque,
-                       a.chattering,    a.saturated_fraction,
-                       a.max_qdot_norm, a.max_d_norm,
-                       a.final_error};
-  const double pb[] = {b.rmse_x,        b.rmse_y,
-                       b.rmse_z,        b.rmse,
-                       b.max_error,     b.max_settled_error,
-                       b.rms_torque,    b.peak_torque,
-                       b.chattering,    b.saturated_fraction,
-                       b.max_qdot_norm, b.max_d_norm,
-                       b.final_error};
-  for (std::size_t i = 0; i < std::size(pa); ++i) {
-    INFO("metric " << i << ": " << fmt::format("{:.17g} vs {:.17g}", pa[i], pb[i]));
-    REQUIRE(same_bits(pa[i], pb[i]));
-  }
-  REQUIRE(lane.trace.has_value() == ref.trace.has_value());
-  if (!ref.trace) return;
-  const Trace& x = *lane.trace;
-  const Trace& y = *ref.trace;
-  INFO("worst relative position difference " << worst_position_difference(x, y));
-  REQUIRE(x.t == y.t);
-  for (auto [u, v] : {std::pair{&x.x_d, &y.x_d},
-                      {&x.x, &y.x},
-                      {&x.q_d, &y.q_d},
-                      {&x.qdot_d, &y.qdot_d},
-                      {&x.qddot_d, &y.qddot_d},
-                      {&x.q, &y.q},
-                      {&x.qdot, &y.qdot},
-                      {&x.tau, &y.tau},
-                      {&x.d, &y.d},
-                      {&x.s, &y.s},
-                      {&x.tau_ff, &y.tau_ff}}) {
-    REQUIRE(u->size() == v->size());
-    std::size_t first_difference = u->size();  // one check per column: the first sample that differs in any bit
-    for (std::size_t k = 0; k < u->size() && first_difference == u->size(); ++k)
-      if (std::memcmp((*u)[k].data(), (*v)[k].data(), 3 * sizeof(double)) != 0) first_difference = k;
-    REQUIRE(first_difference == u->size());
-  }
 }
 
 struct Outcomes {
