@@ -153,9 +153,8 @@ TuneReportRuns tune_report_runs(const ProblemSetup& setup, const TuneJobResult& 
     const MarginAnalysis& m = *s.margins;
     std::vector<Scenario> tuned;
     for (const auto& t : s.best_result.scenarios) tuned.push_back(setup.problem.scenario(t.scenario));
-    const int upto = std::min(
-        15, m.loop.delay_steps +
-                std::max(m.targets.extra_delay, static_cast<int>(std::ceil(m.worst_delay_margin_periods))) + 1);
+    const int beyond = std::max(m.targets.extra_delay, static_cast<int>(std::ceil(m.worst_delay_margin_periods)));
+    const int upto = std::min(kMaxDelaySteps, m.loop.delay_steps + beyond + 1);
     r.delay_sweep = delay_sweep(setup.model, setup.trajectory, cfg.controller, s.best, tuned, so, m, upto);
   }
   so.record_trace = true;

@@ -75,7 +75,8 @@ struct TuneJobOptions {
 /// The runs a tune report draws, simulated by the job (TuneJobOptions::with_report_runs) so that the report
 /// simulates nothing: the start and the tuned gains on the first tuned scenario, traced; and, when the result has
 /// margins, the tuned gains' delay sweep over the tuned scenarios, from the plant's delay up to
-/// min(15, delay + max(extra_delay, ceil(worst delay margin)) + 1). Every run has the tuned loop's feedforward.
+/// min(kMaxDelaySteps, delay + max(extra_delay, ceil(worst delay margin)) + 1). Every run has the tuned loop's
+/// feedforward.
 struct TuneReportRuns {
   std::string scenario;                  ///< the first tuned scenario
   SimResult before, after;               ///< start and tuned gains on it, with traces
