@@ -32,6 +32,8 @@ std::vector<SimResult> simulate_batch(const DeltaModel& nominal, const Trajector
     const double T = s->plant.loop.period;
     DELTATUNE_DEMAND(std::abs(traj.period() - T) <= 1e-12 * T,
                      "the trajectory was sampled at another period than the loop's (PlantSpec::loop.period)");
+    DELTATUNE_DEMAND(T == scenarios.front()->plant.loop.period,
+                     "the runs of a batch share one loop period (the kernel steps every lane with the first's)");
   }
   std::vector<SimResult> out(scenarios.size());
   if (width == 1) {
