@@ -651,7 +651,8 @@ TEST_CASE("certify and export and compare agree on the verdict of every shipped 
     CHECK(cj["verdict"]["holds"].get<bool>() == r.holds);
     CHECK(cert["holds"] == cj["algebra_holds"]);
     CHECK(cj["l_d_origin"]["kind"] == to_string(r.l_d_origin));
-    CHECK(e.err_lines() == 6);  // the verdict: a header, four parts and the overall line
+    // The verdict: a header, four parts and the overall line; for a set not certified then certify's advice.
+    CHECK((r.holds ? e.err_lines() == 6 : e.err_lines() >= 6));
     CHECK_THAT(e.err, Contains(r.holds ? "(certified)" : "(not certified)"));
     // compare gives the set the same verdict (its law from the file, as certify takes it).
     const CliResult m = run_cli({"compare", data_path(pb), "--gains", data_path(g), "--json"});

@@ -42,13 +42,9 @@ ExportProvenance provenance_of(const GainsFile& gf, ControllerType type, const P
   std::smatch m;
   if (std::regex_search(gf.note, m, std::regex("seed (\\d+)"))) p.seed = m[1];
   if (!setup) return p;
-  const Scenario& nominal = setup->problem.scenarios.front();
   p.problem = setup->problem.name;
   p.problem_file = setup->problem.path;
-  p.period = setup->problem.sim.period;
-  p.delay_steps = setup->problem.plant.delay_steps;
-  p.delay_kind = to_string(setup->problem.plant.delay_kind);
-  p.torque_limit = nominal.plant.torque_limit;
+  p.loop = setup->problem.plant.loop;
   VerdictOptions vo;
   vo.certify.controller = type;
   if (o.ld) vo.certify.l_d = GivenBound{*o.ld, "--ld"};
@@ -68,7 +64,8 @@ std::vector<std::string> provenance_lines(const ExportProvenance& p, ControllerT
     return l;
   }
   l.push_back(fmt::format("problem: {} ({}); loop: period {} s, delay {} tick(s) ({}), torque limit {} N m", *p.problem,
-                          *p.problem_file, p.period, p.delay_steps, p.delay_kind, p.torque_limit));
+                          *p.problem_file, p.loop.period, p.loop.delay_steps, to_string(p.loop.delay_kind),
+                          p.loop.torque_limit));
   const CertifyResult& r = p.verdict->certify;
   const Certificate& c = r.certificate;
   const auto& q = c.inequalities;
@@ -111,9 +108,9 @@ std::string export_header_text(const std::string& name, const GainsFile& gf, Con
                      kGainUnits[i]);
   s += fmt::format("inline constexpr double phi = {};  // rad/s, the boundary layer\n", export_number(gf.si.phi));
   if (p.problem) {
-    s += fmt::format("inline constexpr double kPeriod = {};  // s\n", export_number(p.period));
-    s += fmt::format("inline constexpr int kDelaySteps = {};  // ticks\n", p.delay_steps);
-    s += fmt::format("inline constexpr double kTorqueLimit = {};  // N m, joint side\n", export_number(p.torque_limit));
+    s += fmt::format("inline constexpr double kPeriod = {};  // s\n", export_number(p.loop.period));
+    s += fmt::format("inline constexpr int kDelaySteps = {};  // ticks\n", p.loop.delay_steps);
+    s += fmt::format("inline constexpr double kTorqueLimit = {};  // N m, joint side\n", export_number(p.loop.torque_limit));
     s += fmt::format(
         "inline constexpr bool kCertified = {};  // (15)-(17) and the margin targets on the problem above\n",
         p.verdict->verdict.holds ? "true" : "false");
@@ -128,8 +125,9 @@ ExportResult run_export_job(const GainsFile& gf, const ProblemSetup* setup, cons
     throw InputError(fmt::format("{}: units: motor-side units need the robot's gear ratio: give --problem", gf.path));
   ExportResult r;
   r.controller = gf.controller.value_or(ControllerType::npdsmc);
-  (void)RealtimeController(r.controller, gf.si);  // the gains the robot's loop will be built from are valid
   r.provenance = provenance_of(gf, r.controller, setup, o);
+  // The robot's loop is built from these gains and, with a problem, its loop: both are valid.
+  (void)(setup ? RealtimeController(r.controller, gf.si, r.provenance.loop) : RealtimeController(r.controller, gf.si));
   r.provenance.lines = provenance_lines(r.provenance, r.controller);
   if (o.format == "ros2")
     r.text = ros2_parameters_yaml(ros2_names(o.name, o.ros2_type, o.joints, setup ? &setup->problem : nullptr), gf,

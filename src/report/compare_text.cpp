@@ -53,7 +53,7 @@ std::string compare_text(const CompareResult& cr, const std::vector<VerdictResul
                               cr.scenario);
   t += fmt::format("Trajectory {:.3f} s, path {:.3f} m, peak speed {:.2f} m/s, a_max {:.4g} m/s^2; control {:.4g} ms, "
                    "{} x {}\n",
-                   traj.duration(), traj.path_length(), traj.peak_speed(), pb.trajectory.a_max, pb.sim.period * 1e3,
+                   traj.duration(), traj.path_length(), traj.peak_speed(), pb.trajectory.a_max, pb.period() * 1e3,
                    to_string(pb.sim.integrator), pb.sim.substeps);
   const std::size_t width = label_width(cr.runs);
   for (const auto& r : cr.runs)
@@ -93,7 +93,7 @@ std::string readings_text(const ReadingsResult& rr, const ProblemSetup& setup, c
   const Scenario& sc = pb.scenario(rr.scenario);
   std::string t = fmt::format("Readings of the paper's gains, problem {} ({}), scenario {} (delay {} control periods, "
                               "{})\n",
-                              pb.name, problem_file, sc.name, sc.plant.delay_steps, to_string(sc.plant.delay_kind));
+                              pb.name, problem_file, sc.name, sc.plant.loop.delay_steps, to_string(sc.plant.loop.delay_kind));
   for (const ReadingRow& row : rr.rows) t += fmt::format("  {:<46} {}\n", row.name, row.files);
   t += fmt::format("  {:<46} {}\n", "paper",
                    pb.paper_results ? pb.paper_results->source : std::string("- (the problem has no paper_results:)"));

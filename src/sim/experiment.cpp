@@ -49,8 +49,8 @@ DeltaModel model_of(const Problem& pb) {
 // The trajectory sampled at the loop's period, then checked against the torque limit and the spec's settle time.
 Trajectory sampled_trajectory(const DeltaModel& model, const Problem& pb) {
   try {
-    Trajectory traj(model, pb.trajectory, pb.sim.period);
-    if (pb.trajectory.torque_check) check_nominal_torque(model, traj, pb.plant.torque_limit);
+    Trajectory traj(model, pb.trajectory, pb.period());
+    if (pb.trajectory.torque_check) check_nominal_torque(model, traj, pb.plant.loop.torque_limit);
     if (pb.spec.max_error && !(pb.spec.settle_time < traj.duration()))
       throw InputError(fmt::format("{}: spec.settle_time: {} s is not before the end of the trajectory ({:.4g} s)",
                                    pb.path, pb.spec.settle_time, traj.duration()));
