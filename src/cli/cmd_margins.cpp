@@ -55,6 +55,10 @@ void print_margins(const MarginsArgs& a, const ProblemSetup& setup, ControllerTy
   fmt::print("Targets: PM >= {:g} deg, GM >= {:g} dB, M_s <= {:g}, stable at delay {} + {}: {}\n", t.pm_deg, t.gm_db,
              t.ms, r.loop.delay, t.extra_delay, m.holds ? "MET" : "MISSED");
   for (const auto& f : m.failures) fmt::print("  missed: {}\n", f);
+  if (r.steps.n > 0) {
+    fmt::print("\n");
+    for (const std::string& line : report::step_response_lines(r.steps)) fmt::print("{}\n", line);
+  }
 }
 
 int run_margins(const MarginsArgs& a) {

@@ -650,7 +650,7 @@ Json margins_command_json(const MarginsJsonCommand& c, const MarginsJobResult& r
     worst.push_back(j);
   }
   const LoopMargins& shown = loop_to_show(a);
-  return Json{
+  Json j{
       {"schema", "deltatune-margins/1"},
       {"problem", c.problem},
       {"problem_file", c.problem_file},
@@ -676,6 +676,41 @@ Json margins_command_json(const MarginsJsonCommand& c, const MarginsJobResult& r
       {"failures", a.failures},
       {"units", {{"J", "kg m^2"}, {"k_p", "N m/rad"}, {"k_d", "N m s/rad"}, {"pm_deg", "deg"}, {"gm_db", "dB"},
                  {"delay_margin_s", "s"}, {"frequencies", "rad/s"}}}};
+  if (r.steps.n > 0) j["step_responses"] = step_responses_json(r.steps);
+  return j;
+}
+
+// ---- step responses
+
+Json step_summary_json(const StepSummary& s) {
+  return Json{{"final_value", jnum(s.final_value)},
+              {"peak", jnum(s.peak)},
+              {"peak_time_s", jnum(s.peak_time_s)},
+              {"overshoot_pct", jnum(s.overshoot_pct)},
+              {"settling_time_s", s.settled ? jnum(s.settling_time_s) : Json(nullptr)}};
+}
+
+Json step_responses_json(const StepResponses& s) {
+  Json linear = Json::array();
+  for (const LoopStepResponses& l : s.loops)
+    linear.push_back(Json{{"role", l.role},
+                          {"J", jnum(l.loop.J)},
+                          {"k_p", jnum(l.loop.k_p)},
+                          {"k_d", jnum(l.loop.k_d)},
+                          {"reference", step_summary_json(l.reference.summary)},
+                          {"disturbance", step_summary_json(l.disturbance.summary)}});
+  auto nonlinear = [](const NonlinearStep& n, const char* size_key) {
+    Json j{{size_key, jnum(n.size)}, {"status", to_string(n.status)}, {"message", n.message}};
+    j.update(step_summary_json(n.response.summary));
+    return j;
+  };
+  return Json{{"samples", s.n},
+              {"period_s", s.period},
+              {"linear", linear},
+              {"nonlinear", {{"joint", s.reference.joint + 1},
+                             {"reference", nonlinear(s.reference, "step_rad")},
+                             {"disturbance", nonlinear(s.disturbance, "step_Nm")}}},
+              {"units", {{"reference", "q / q_step [-]"}, {"disturbance", "rad per N m"}}}};
 }
 
 // ---- simulate, compare, model, workspace

@@ -249,6 +249,90 @@ Figure sensitivity_figure(const MarginAnalysis& m, const std::vector<WorstLoop>&
   return f;
 }
 
+Figure step_response_figure(const StepResponses& s, StepInput input, const std::string& name,
+                            const std::string& title, const std::string& law_note) {
+  const bool ref = input == StepInput::reference;
+  const double scale = ref ? 1.0 : 1e3;  // disturbance: rad -> mrad per N m
+  const std::string unit = ref ? "_q_per_step" : "_q_mrad_per_Nm";
+  const NonlinearStep& nl = ref ? s.reference : s.disturbance;
+  Figure f;
+  f.name = name;
+  f.title = title;
+  f.data.columns = {"t_s", "t_ms"};
+  std::vector<const StepResponse*> curves;
+  for (const LoopStepResponses& l : s.loops) {
+    curves.push_back(ref ? &l.reference : &l.disturbance);
+    f.data.add_column(role_column(l.role) + unit);
+  }
+  f.data.add_column(fmt::format("nonlinear_joint{}{}", nl.joint + 1, unit));
+  for (int k = 0; k < s.n; ++k) {
+    const double t = s.period * k;
+    std::vector<double> row{t, 1e3 * t};
+    for (const StepResponse* c : curves) row.push_back(scale * c->y[k]);
+    row.push_back(k < static_cast<int>(nl.response.y.size()) ? scale * nl.response.y[k] : kNaN);
+    f.data.rows.push_back(row);
+  }
+  Panel p;
+  p.xlabel = "t [ms]";
+  p.ylabel = ref ? "q / q_step [-]" : "q per N m [mrad/(N m)]";
+  p.key = "below";
+  p.x_min = 0;
+  p.x_max = 1e3 * s.period * std::max(1, s.n - 1);
+  for (std::size_t k = 0; k < s.loops.size(); ++k) {
+    const WorstLoop w{s.loops[k].role, s.loops[k].loop};
+    Series c{"linear " + loop_title(w), kColors[k % 8], 1, 2 + static_cast<int>(k)};
+    c.line_width = k == 0 ? 2.0 : 1.2;
+    if (!s.loops[k].loop.stable()) c.line_width = 0.8;
+    p.series.push_back(c);
+  }
+  const std::string size = ref ? fmt::format("{:.3g} mrad", 1e3 * nl.size) : fmt::format("{:.3g} N m", nl.size);
+  Series n{fmt::format("nonlinear simulation, joint {}, {} step{}", nl.joint + 1, size,
+                       nl.status == SimStatus::ok ? "" : std::string(" (") + to_string(nl.status) + ")"),
+           "#000000", 1, 2 + static_cast<int>(s.loops.size())};
+  n.dash = 1;
+  n.line_width = 1.6;
+  p.series.push_back(n);
+  // An unstable loop grows without bound: the view is that of the stable loops and the simulation.
+  double lo = 0, hi = 0;
+  bool unstable = false;
+  for (std::size_t k = 0; k <= curves.size(); ++k) {
+    const bool sim = k == curves.size();
+    if (!sim && !s.loops[k].loop.stable()) unstable = true;
+    if (!sim && !s.loops[k].loop.stable()) continue;
+    for (double y : sim ? nl.response.y : curves[k]->y)
+      if (std::isfinite(y)) lo = std::min(lo, scale * y), hi = std::max(hi, scale * y);
+  }
+  if (unstable && hi > lo) {
+    p.y_min = lo - 0.1 * (hi - lo);
+    p.y_max = hi + 0.1 * (hi - lo);
+  }
+  std::size_t first = 0;  // the first stable loop: its final value and settling time are drawn
+  while (first < s.loops.size() && !s.loops[first].loop.stable()) ++first;
+  if (first < curves.size()) {
+    const StepResponse* c = curves[first];
+    const StepSummary& m = c->summary;
+    p.lines = {RefLine{fmt::format("final value {:.4g}", scale * m.final_value), "#7f7f7f", scale * m.final_value,
+                       false, 2}};
+    if (m.settled) {
+      const double ts = m.settling_time_s;
+      const double yt = scale * c->y[static_cast<std::size_t>(std::lround(ts / s.period))];
+      p.marks.push_back({1e3 * ts, yt, fmt::format("settles {:.3g} ms (2 %)", 1e3 * ts), kColors[first % 8]});
+    }
+  }
+  f.panels.push_back(p);
+  f.height_px = 600;
+  f.caption = fmt::format(
+      "{} of the linearised sampled loop (T = {:.3g} ms, the margins' k_p and k_d at each loop) beside the nonlinear "
+      "simulation: the Delta at rest on the trajectory's first point, gravity fed forward, {} on joint {} (the "
+      "unperturbed run subtracted). The Delta's joints couple (M(q) is not diagonal); the linear loops bracket its "
+      "inertia by J in [beta_1, beta_2].{} {} Legend: J [kg m^2], k_p [N m/rad], k_d [N m s/rad].",
+      ref ? "Reference step response q / q_step" : "Response to a step torque at the plant input, q per N m",
+      1e3 * s.period, ref ? "an initial error of " + size : "a step torque of " + size, nl.joint + 1,
+      unstable ? " An unstable loop grows out of the view, which holds the stable loops and the simulation." : "",
+      law_note);
+  return f;
+}
+
 Figure delay_sweep_figure(const DelaySweep& sw, const std::string& name, const std::string& title,
                           const std::vector<std::string>& colors) {
   Figure f;

@@ -25,7 +25,89 @@ std::string role_text(const std::string& role) {
   return role;
 }
 
+// A time [ms] or "-" when the response did not settle within the horizon.
+std::string settle_ms(const StepSummary& s) { return s.settled ? fmt::format("{:.3g}", 1e3 * s.settling_time_s) : "-"; }
+
 }  // namespace
+
+TextTable step_responses_table(const StepResponses& s) {
+  TextTable t;
+  t.name = "margins_step_responses";
+  t.caption = fmt::format("Step responses over {:.4g} ms: the linear loops and the nonlinear simulation (joint {})",
+                          1e3 * s.period * s.n, s.reference.joint + 1);
+  t.columns = {{"loop", 12, true, "  "},
+               {"step final", 11, false, " ", "step_final"},
+               {"overshoot %", 12, false, " ", "step_overshoot_pct"},
+               {"settles ms", 11, false, " ", "step_settling_ms"},
+               {"dist. final mrad/N m", 21, false, " ", "disturbance_final_mrad_per_Nm"},
+               {"peak mrad/N m", 14, false, " ", "disturbance_peak_mrad_per_Nm"},
+               {"overshoot %", 12, false, " ", "disturbance_overshoot_pct"},
+               {"settles ms", 11, false, " ", "disturbance_settling_ms"}};
+  auto row = [&](const std::string& name, const StepSummary& r, const StepSummary& d) {
+    t.rows.push_back({name, cell(r.final_value, 4), fmt::format("{:.1f}", r.overshoot_pct), settle_ms(r),
+                      cell(1e3 * d.final_value, 4), cell(1e3 * d.peak, 4), fmt::format("{:.1f}", d.overshoot_pct),
+                      settle_ms(d)});
+  };
+  for (const LoopStepResponses& l : s.loops) {
+    if (l.loop.stable()) row(l.role, l.reference.summary, l.disturbance.summary);
+    else t.rows.push_back({l.role, "unstable", "-", "-", "-", "-", "-", "-"});
+  }
+  row("nonlinear", s.reference.response.summary, s.disturbance.response.summary);
+  return t;
+}
+
+std::vector<std::string> step_response_lines(const StepResponses& s) {
+  std::vector<std::string> out{
+      fmt::format("Step responses over {:.4g} ms (linear loops, 2 % settling; nonlinear: the simulator, joint {}):",
+                  1e3 * s.period * s.n, s.reference.joint + 1)};
+  auto ended = [](const NonlinearStep& n) {
+    return n.status == SimStatus::ok ? std::string() : fmt::format(" ({}: {})", to_string(n.status), n.message);
+  };
+  std::string r = "  reference step:", d = "  input disturbance:";
+  for (std::size_t i = 0; i < s.loops.size(); ++i) {
+    const StepSummary& a = s.loops[i].reference.summary;
+    const StepSummary& b = s.loops[i].disturbance.summary;
+    if (!s.loops[i].loop.stable()) {
+      const std::string u = fmt::format("{} {} loop grows (spectral radius {:.4f})", i ? ";" : "", s.loops[i].role,
+                                        s.loops[i].loop.spectral_radius);
+      r += u;
+      d += u;
+      continue;
+    }
+    const char* rf = i ? "; {} {:.1f} %, {} ms" : " {} overshoot {:.1f} %, settles in {} ms";
+    const char* df = i ? "; {} {}, peak {}, {} ms" : " {} final {} mrad/N m, peak {}, settles in {} ms";
+    r += fmt::format(fmt::runtime(rf), s.loops[i].role, a.overshoot_pct, settle_ms(a));
+    d += fmt::format(fmt::runtime(df), s.loops[i].role, cell(1e3 * b.final_value, 3), cell(1e3 * b.peak, 3),
+                     settle_ms(b));
+  }
+  const StepSummary& nr = s.reference.response.summary;
+  const StepSummary& nd = s.disturbance.response.summary;
+  r += fmt::format("; nonlinear ({:.3g} mrad step) {:.1f} %, {} ms{}", 1e3 * s.reference.size, nr.overshoot_pct,
+                   settle_ms(nr), ended(s.reference));
+  d += fmt::format("; nonlinear ({:.3g} N m) {}, peak {}, {} ms{}", s.disturbance.size,
+                   cell(1e3 * nd.final_value, 3), cell(1e3 * nd.peak, 3), settle_ms(nd), ended(s.disturbance));
+  out.push_back(r);
+  out.push_back(d);
+  return out;
+}
+
+std::string linearisation_note(ControllerType type, const Gains& g) {
+  if (type == ControllerType::pd) return "The law is a PD: linear but for the torque limit.";
+  std::string note;
+  if (type == ControllerType::npd || type == ControllerType::npdsmc)
+    note = fmt::format("K_p(e) and K_d(e') of (13)-(14) keep their slopes at zero only for |e| < delta_1 = {:.3g} rad "
+                       "and |e'| < delta_2 = {:.3g} rad/s, or beyond while a clamp binds.",
+                       g.delta_1, g.delta_2);
+  if (type == ControllerType::npd) return note;
+  if (!note.empty()) note += " ";
+  if (g.switching == Switching::sat && g.phi > 0)
+    return note + fmt::format("The sliding term H sat(s/phi) (H = {:.3g} N m) is linear, slopes lambda H/phi and H/phi "
+                              "in k_p and k_d, only while |s| < phi = {:.3g} rad/s.",
+                              g.H, g.phi);
+  return note + fmt::format("The sliding term H sgn(s) (H = {:.3g} N m) has no linear slope: the linear loops leave it "
+                            "out, and near zero it switches every period, so the nonlinear response differs there.",
+                            g.H);
+}
 
 TextTable margins_loops_table(const MarginsJobResult& r) {
   const MarginAnalysis& a = r.analysis;
@@ -56,6 +138,27 @@ TextTable margins_loops_table(const MarginsJobResult& r) {
   for (const WorstLoop& w : r.worst) row(role_text(w.role), w.loop);
   return t;
 }
+
+namespace {
+
+void step_section(Document& d, const StepResponses& s, const std::string& problem) {
+  Section& sec = d.add_section("Step responses");
+  sec.paragraph(fmt::format(
+      "The linearised loops' responses to a reference step and to a step torque at the plant input, simulated as the "
+      "sampled loop's recursion (ZOH, delay line, the margins' velocity measurement), beside the simulator's with the "
+      "nonlinear law: joint {} of the Delta at rest on the trajectory's first point, an initial error of {:.3g} mrad "
+      "(k_p q_step = 10 % of the torque limit) and a step torque of {:.3g} N m (10 % of the limit).",
+      s.reference.joint + 1, 1e3 * s.reference.size, s.disturbance.size));
+  sec.list(step_response_lines(s));
+  sec.table(step_responses_table(s));
+  const std::string note = linearisation_note(s.type, s.si);
+  sec.figure(step_response_figure(s, StepInput::reference, "margins_step",
+                                  fmt::format("Reference step response, {}", problem), note));
+  sec.figure(step_response_figure(s, StepInput::disturbance, "margins_disturbance",
+                                  fmt::format("Input-disturbance step response, {}", problem), note));
+}
+
+}  // namespace
 
 Document margins_report(const MarginsReportInput& in) {
   if (!in.result) throw std::invalid_argument("margins report: no result");
@@ -96,6 +199,7 @@ Document margins_report(const MarginsReportInput& in) {
   for (const WorstLoop& w : r.worst) loops.push_back({role_text(w.role), w.loop});
   f.figure(nyquist_figure(a, distinct_loops(loops), "margins_nyquist",
                           fmt::format("Nyquist curves, {}", in.problem_name)));
+  if (r.steps.n > 0) step_section(d, r.steps, in.problem_name);
   return d;
 }
 

@@ -18,6 +18,7 @@ MarginsJobResult run_margins_job(const ProblemSetup& setup, const MarginsJobOpti
   r.beta_2 = b.beta_2.value;
   r.analysis = analyse_margins(o.type, o.si, r.beta_1, r.beta_2, r.loop, o.targets, o.search);
   r.worst = worst_loops(r.analysis);
+  if (o.step_responses) r.steps = step_responses(setup, o.type, o.si, r.analysis);
   return r;
 }
 

@@ -7,6 +7,7 @@
 
 #include <deltatune/report/plot.hpp>
 #include <deltatune/theorem/margins.hpp>
+#include <deltatune/theorem/step_response.hpp>
 
 #include <string>
 #include <vector>
@@ -39,6 +40,14 @@ Figure bode_figure(const MarginAnalysis& m, const LoopMargins& l, const std::str
 /// loop's peak M_s marked. CSV: omega_rad_s, then ROLE_S_db of each loop.
 Figure sensitivity_figure(const MarginAnalysis& m, const std::vector<WorstLoop>& loops, const std::string& name,
                           const std::string& title);
+
+/// The step response (input reference) or input-disturbance response (disturbance) of each linear loop of `s`
+/// (the first drawn boldest, its 2 % settling time marked) with the nonlinear simulation's overlaid (black), against
+/// t [ms], with the final value of the first loop as a line. Reference: q / q_step [-]; disturbance: q [mrad] per
+/// N m. `law_note` (what of the law is not linear) ends the caption. CSV: t_s, t_ms, then ROLE_q_per_step (or
+/// ROLE_q_mrad_per_Nm) of each loop, then nonlinear_jointJ_... (empty cells where a run ended early).
+Figure step_response_figure(const StepResponses& s, StepInput input, const std::string& name,
+                            const std::string& title, const std::string& law_note);
 
 /// RMSE [mm] against delay [periods] per scenario of a sweep (lines with a point per simulated delay, integer tics),
 /// with the required and the predicted-unstable delays as vertical lines inside the x range and each scenario's first

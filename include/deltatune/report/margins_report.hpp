@@ -5,11 +5,15 @@
 //   margins_sensitivity  |S| [dB] of loop_to_show and of the worst-M_s loop, with M_s and its target
 //   margins_nyquist      loop_to_show (frequencies marked), the operating point and the worst loops, the unit
 //                        circle, the M_s target circle and -1
+//   margins_step         the reference step response of the operating point and of loop_to_show, linear, beside the
+//                        nonlinear simulation's (step_response.hpp)
+//   margins_disturbance  their responses to a step torque at the plant input, likewise
 
 #include <deltatune/report/report.hpp>
 #include <deltatune/theorem/margins_job.hpp>
 
 #include <string>
+#include <vector>
 
 namespace deltatune::report {
 
@@ -17,6 +21,18 @@ namespace deltatune::report {
 /// Columns: loop, J [kg m^2], k_p [N m/rad], k_d [N m s/rad], PM [deg], w_c [rad/s], GM [dB], w_GM [rad/s], M_s [-],
 /// DM [ms], DM [periods], rho [-], rho with the extra delay [-].
 TextTable margins_loops_table(const MarginsJobResult& r);
+
+/// One row per linear loop of the step responses and one for the nonlinear simulation. Columns: loop, the reference
+/// step's final value [-], overshoot [%], 2 % settling time [ms], and the disturbance step's final value and peak
+/// [mrad per N m], overshoot [%], settling time [ms].
+TextTable step_responses_table(const StepResponses& s);
+
+/// The console's lines on the step responses (each without '\n'): a heading, the reference step and the input
+/// disturbance, each for every linear loop and the nonlinear simulation.
+std::vector<std::string> step_response_lines(const StepResponses& s);
+
+/// What of a law the linear loops leave out, for the figures' captions (the sliding term, the gain functions).
+std::string linearisation_note(ControllerType type, const Gains& si);
 
 struct MarginsReportInput {
   std::string command_line;
