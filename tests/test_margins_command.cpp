@@ -68,6 +68,33 @@ std::vector<std::vector<double>> read_numeric_csv(const std::string& text, std::
   return rows;
 }
 
+// A table's CSV: the first column text, every other cell a float (checked); the cells as written.
+std::vector<std::vector<std::string>> read_numeric_csv_cells(const std::string& text,
+                                                             std::vector<std::string>* header) {
+  std::istringstream in(text);
+  std::string line;
+  std::getline(in, line);
+  header->clear();
+  std::stringstream hs(line);
+  for (std::string c; std::getline(hs, c, ',');) header->push_back(c);
+  std::vector<std::vector<std::string>> rows;
+  while (std::getline(in, line)) {
+    std::vector<std::string> row;
+    std::stringstream ls(line);
+    for (std::string c; std::getline(ls, c, ',');) {
+      if (!row.empty()) {
+        std::size_t used = 0;
+        std::stod(c, &used);  // throws on an empty or non-numeric cell
+        REQUIRE(used == c.size());
+      }
+      row.push_back(c);
+    }
+    REQUIRE(row.size() == header->size());
+    rows.push_back(row);
+  }
+  return rows;
+}
+
 const char* kFragile = "tests/data/tuned-paper-case1-zero-delay.yaml";
 
 MarginsJobResult fragile_job() {
@@ -288,4 +315,68 @@ TEST_CASE("margins command: the JSON is the library's numbers, certify agrees, t
   CHECK(bad.exit_code == 2);
   CHECK_THAT(bad.err, Contains("--pm"));
   CHECK(bad.err_lines() == 1);
+}
+
+TEST_CASE("margins report: the step responses' figures, CSVs of floats with both curves, the JSON summaries",
+          "[margins][cli][step]") {
+  const std::string pb = data_path("problems/paper-case1.yaml"), g = data_path("configs/tuned-paper-case1.yaml");
+  TempDir dir;
+  const CliResult cr = run_cli({"margins", pb, "--gains", g, "--json", "--report", dir.file("rep")});
+  INFO(cr.describe());
+  REQUIRE(cr.exit_code == 0);
+  const nlohmann::json j = nlohmann::json::parse(cr.out);
+  const nlohmann::json& sr = j["step_responses"];
+  const double kp = j["box"]["k_p_operating"].get<double>();
+  REQUIRE(sr["linear"].size() >= 2);
+  CHECK(sr["linear"][0]["role"] == "operating lo");
+  for (const auto& l : sr["linear"]) {
+    CHECK(l["reference"]["final_value"].get<double>() == Approx(1.0).epsilon(1e-4));
+    CHECK(l["disturbance"]["final_value"].get<double>() == Approx(1.0 / l["k_p"].get<double>()).epsilon(1e-4));
+    CHECK(l["reference"]["overshoot_pct"].get<double>() >= 0);
+    CHECK(l["reference"]["settling_time_s"].get<double>() > 0);
+  }
+  CHECK(sr["nonlinear"]["joint"] == 1);
+  CHECK(sr["nonlinear"]["reference"]["status"] == "ok");
+  CHECK(sr["nonlinear"]["disturbance"]["step_Nm"].get<double>() == Approx(0.34));
+  CHECK(sr["nonlinear"]["disturbance"]["final_value"].get<double>() == Approx(1.0 / kp).epsilon(0.02));
+
+  const int n = sr["samples"].get<int>();
+  for (const char* name : {"margins_step", "margins_disturbance"}) {
+    INFO(name);
+    const bool ref = std::string(name) == "margins_step";
+    const std::string unit = ref ? "_q_per_step" : "_q_mrad_per_Nm";
+    std::vector<std::string> h;
+    const auto rows = read_numeric_csv(read_text(dir.file(std::string("rep/") + name + ".csv")), &h);
+    REQUIRE(rows.size() == static_cast<std::size_t>(n));
+    REQUIRE(h.size() >= 5);
+    CHECK(h[0] == "t_s");
+    CHECK(h[1] == "t_ms");
+    CHECK(h[2] == "operating_lo" + unit);
+    CHECK(h.back() == "nonlinear_joint1" + unit);
+    const double final_value = ref ? 1.0 : 1e3 / kp;
+    for (std::size_t k = 0; k < rows.size(); ++k) {
+      CHECK(rows[k][0] == Approx(1e-3 * k).margin(1e-12));
+      CHECK(rows[k][1] == Approx(1e3 * rows[k][0]).margin(1e-9));
+    }
+    CHECK(rows.front()[2] == 0.0);  // from rest
+    CHECK(rows.back()[2] == Approx(final_value).epsilon(1e-4));
+    CHECK(rows.back().back() == Approx(final_value).epsilon(0.02));
+    // The script draws the first loop (column 3) and the simulation (the last column) against t [ms] (column 2).
+    const std::string gp = read_text(dir.file(std::string("rep/") + name + ".gp"));
+    CHECK_THAT(gp, Contains("using 2:3 with lines"));
+    CHECK_THAT(gp, Contains(fmt::format("using 2:{} with lines", h.size())));
+    CHECK_THAT(gp, Contains("'linear operating lo: J "));
+    CHECK_THAT(gp, Contains("'nonlinear simulation, joint 1, "));
+    CHECK_THAT(gp, Contains("t [ms]"));
+    if (report::find_gnuplot().found) CHECK(std::filesystem::exists(dir.file(std::string("rep/") + name + ".png")));
+  }
+  std::vector<std::string> h;
+  const auto table = read_numeric_csv_cells(read_text(dir.file("rep/margins_step_responses.csv")), &h);
+  CHECK(h.front() == "loop");
+  CHECK(table.back().front() == "nonlinear");
+
+  const CliResult text = run_cli({"margins", pb, "--gains", g});
+  CHECK_THAT(text.out, Contains("  reference step: operating lo overshoot "));
+  CHECK_THAT(text.out, Contains("  input disturbance: operating lo final "));
+  CHECK_THAT(text.out, Contains("nonlinear (2.26 mrad step)"));
 }

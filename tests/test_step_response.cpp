@@ -207,12 +207,18 @@ TEST_CASE("step: the simulator's small steps end where the linear loop's do", "[
   REQUIRE(s.disturbance.status == SimStatus::ok);
   CHECK(s.reference.size == Approx(0.1 * setup.problem.plant.torque_limit / kp));
   CHECK(s.disturbance.size == Approx(0.1 * setup.problem.plant.torque_limit));
-  WARN("nonlinear reference " << s.reference.response.summary.final_value << " overshoot "
-       << s.reference.response.summary.overshoot_pct << " settle " << s.reference.response.summary.settling_time_s
-       << "; linear lo " << s.loops[0].reference.summary.overshoot_pct << " " << s.loops[0].reference.summary.settling_time_s
-       << "; hi " << s.loops[1].reference.summary.overshoot_pct << " " << s.loops[1].reference.summary.settling_time_s);
-  WARN("nonlinear disturbance " << s.disturbance.response.summary.final_value * kp << " x 1/kp, overshoot "
-       << s.disturbance.response.summary.overshoot_pct << " settle " << s.disturbance.response.summary.settling_time_s
-       << "; linear lo " << s.loops[0].disturbance.summary.overshoot_pct << " " << s.loops[0].disturbance.summary.settling_time_s
-       << " n " << s.n);
+  // The simulator's joint 1 ends where a loop of slope k_p does, within 2 %: its static stiffness is k_p plus the
+  // slope of the gravity torque (fed forward at q_d, not at q) and the other joints' loops hold them, so the
+  // difference is of order |dG/dq| / k_p (0.1 % here); the reference step ends at its setpoint for any stiffness.
+  const StepSummary& nr = s.reference.response.summary;
+  const StepSummary& nd = s.disturbance.response.summary;
+  CHECK(nr.final_value == Approx(1.0).epsilon(0.02));
+  CHECK(nd.final_value == Approx(1.0 / kp).epsilon(0.02));
+  // And settles between the lightest and the heaviest loop (J in [beta_1, beta_2] brackets the Delta's inertia),
+  // within 10 % for the coupling of the joints.
+  const double t0 = s.loops[0].reference.summary.settling_time_s, t1 = s.loops[1].reference.summary.settling_time_s;
+  const double t_lo = std::min(t0, t1), t_hi = std::max(t0, t1);
+  REQUIRE(nr.settled);
+  CHECK(nr.settling_time_s >= 0.9 * t_lo);
+  CHECK(nr.settling_time_s <= 1.1 * t_hi);
 }

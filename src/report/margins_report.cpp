@@ -149,7 +149,6 @@ void step_section(Document& d, const StepResponses& s, const std::string& proble
       "nonlinear law: joint {} of the Delta at rest on the trajectory's first point, an initial error of {:.3g} mrad "
       "(k_p q_step = 10 % of the torque limit) and a step torque of {:.3g} N m (10 % of the limit).",
       s.reference.joint + 1, 1e3 * s.reference.size, s.disturbance.size));
-  sec.list(step_response_lines(s));
   sec.table(step_responses_table(s));
   const std::string note = linearisation_note(s.type, s.si);
   sec.figure(step_response_figure(s, StepInput::reference, "margins_step",
