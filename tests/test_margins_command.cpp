@@ -380,3 +380,57 @@ TEST_CASE("margins report: the step responses' figures, CSVs of floats with both
   CHECK_THAT(text.out, Contains("  input disturbance: operating lo final "));
   CHECK_THAT(text.out, Contains("nonlinear (2.26 mrad step)"));
 }
+
+TEST_CASE("delay sweep: events at one delay share one stacked label inside the frame", "[margins][report-figures]") {
+  DelaySweep sw;
+  sw.required_delay = 2;
+  sw.predicted_first_unstable = 4;
+  const std::vector<std::string> names{"nominal", "payload_30g", "friction", "noise_encoder", "early"};
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    DelaySweepScenario s;
+    s.scenario = names[i];
+    s.base_delay = 1;
+    const int last = i + 1 == names.size() ? 2 : 4;  // "early" has its event at delay 2, the others at 4
+    for (int d = 1; d <= last; ++d) {
+      s.delays.push_back(d);
+      s.rmse.push_back(1e-3 * (0.6 + 0.01 * i) * (d == last ? 2.5 : 1.0));
+    }
+    s.first_event_delay = last;
+    s.event = i == 3 ? "saturated" : "rmse doubled";
+    sw.scenarios.push_back(s);
+  }
+  const report::Figure f = report::delay_sweep_figure(sw, "sweep", "t");
+  const auto& marks = f.panels.front().marks;
+  REQUIRE(marks.size() == names.size());  // a dot at every event
+  std::vector<double> labelled;
+  for (const auto& m : marks)
+    if (!m.text.empty()) labelled.push_back(m.x);
+  std::sort(labelled.begin(), labelled.end());
+  CHECK(labelled == std::vector<double>{2.0, 4.0});  // one label per delay
+  for (const auto& m : marks) {
+    if (m.text.empty()) continue;
+    if (m.x == 2.0) {  // alone at its delay: the event's name, right of its point (left half of the frame)
+      CHECK(m.text == "rmse doubled");
+      CHECK_FALSE(m.text_left);
+      CHECK(m.text_lines == 1);
+      continue;
+    }
+    // Four events at delay 4: one line each, the highest RMSE first, standing on the highest point, ending left of
+    // it (the right half of the frame).
+    CHECK(m.text == "noise_encoder: saturated\nfriction: rmse doubled\npayload_30g: rmse doubled\n"
+                    "nominal: rmse doubled");
+    CHECK(m.text_lines == 4);
+    CHECK(m.text_left);
+    for (const auto& o : marks)
+      if (o.x == 4.0) CHECK(o.y <= m.y);
+  }
+  const std::string gp = report::gnuplot_script(f);
+  for (const std::string& n : {"noise_encoder: saturated", "friction: rmse doubled", "nominal: rmse doubled"}) {
+    const auto at = gp.find(n);
+    CHECK(at != std::string::npos);
+    CHECK(gp.find(n, at + 1) == std::string::npos);  // written once
+  }
+  CHECK_THAT(gp, Contains("right offset -1, 3.6"));  // the 4-line block raised 3 lines onto its point
+  CHECK_THAT(gp, Contains("'rmse doubled' at 2, 1.6"));
+  CHECK_THAT(gp, Contains("offset 1, 0.6"));
+}

@@ -333,6 +333,33 @@ Figure step_response_figure(const StepResponses& s, StepInput input, const std::
   return f;
 }
 
+namespace {
+
+// One scenario's first event in a delay sweep figure.
+struct SweepEvent {
+  double rmse_mm;
+  std::string scenario, event;
+};
+
+// The events at one delay: a dot at each, and one label standing on the highest that stacks their lines
+// "scenario: event" (the event alone when there is one), so that labels at one delay never overlap. In the right
+// half of the frame the label ends left of its point, inside the frame.
+void add_event_marks(Panel& p, int d, bool right_half, std::vector<SweepEvent> events) {
+  if (events.empty()) return;
+  std::stable_sort(events.begin(), events.end(), [](const auto& a, const auto& b) { return a.rmse_mm > b.rmse_mm; });
+  std::string text = events.size() == 1 ? events[0].event : "";
+  for (std::size_t i = 0; events.size() > 1 && i < events.size(); ++i)
+    text += (i ? "\n" : "") + events[i].scenario + ": " + events[i].event;
+  for (std::size_t i = 0; i < events.size(); ++i) {
+    Mark m{static_cast<double>(d), events[i].rmse_mm, i == 0 ? text : std::string(), kColors[3]};
+    m.text_left = right_half;
+    m.text_lines = i == 0 ? static_cast<int>(events.size()) : 1;
+    p.marks.push_back(m);
+  }
+}
+
+}  // namespace
+
 Figure delay_sweep_figure(const DelaySweep& sw, const std::string& name, const std::string& title,
                           const std::vector<std::string>& colors) {
   Figure f;
@@ -352,15 +379,17 @@ Figure delay_sweep_figure(const DelaySweep& sw, const std::string& name, const s
   Panel p;
   for (int d = 0; d <= d_max; ++d) {
     std::vector<double> row{static_cast<double>(d)};
+    std::vector<SweepEvent> events;
     for (const auto& s : sw.scenarios) {
       double v = kNaN;
       for (std::size_t i = 0; i < s.delays.size(); ++i)
         if (s.delays[i] == d) v = 1e3 * s.rmse[i];
       row.push_back(v);
       if (d == s.first_event_delay && std::isfinite(v) && v > 0)
-        p.marks.push_back({static_cast<double>(d), v, s.event.empty() ? std::string("event") : s.event, kColors[3]});
+        events.push_back({v, s.scenario, s.event.empty() ? std::string("event") : s.event});
     }
     f.data.rows.push_back(row);
+    add_event_marks(p, d, 2 * d > d_max, events);
   }
   p.xlabel = "delay [control periods]";
   p.ylabel = "RMSE [mm]";

@@ -102,8 +102,13 @@ std::string marks_script(const std::vector<Mark>& marks) {
     if (m.segment)
       s += fmt::format("set arrow from {}, {} to {}, {} nohead lw 2 lc rgb {} front\n", num(m.x0), num(m.y0), num(m.x),
                        num(m.y), q(m.color));
-    s += fmt::format("set label {} at {}, {} point pt 7 ps 1 lc rgb {} offset 1, 0.6 tc rgb {} front\n", q(m.text),
-                     num(m.x), num(m.y), q(m.color), q(m.color));
+    // gnuplot writes a label's first line at its position and the others below: a block of n lines is raised n - 1.
+    const std::string offset = m.text_left || m.text_lines > 1
+                                   ? fmt::format("{}offset {}, {}", m.text_left ? "right " : "", m.text_left ? -1 : 1,
+                                                 num(0.6 + std::max(0, m.text_lines - 1)))
+                                   : "offset 1, 0.6";
+    s += fmt::format("set label {} at {}, {} point pt 7 ps 1 lc rgb {} {} tc rgb {} front\n", q(m.text), num(m.x),
+                     num(m.y), q(m.color), offset, q(m.color));
   }
   return s;
 }

@@ -63,6 +63,8 @@ struct Mark {
   std::string color = "#000000";
   bool segment = false;            ///< also a line from (x0, y0) to (x, y)
   double x0 = 0, y0 = 0;
+  bool text_left = false;          ///< the text ends left of the point (right-aligned), else it starts right of it
+  int text_lines = 1;              ///< lines of the text ('\n'): the block is raised to stand on the point
 };
 
 /// One plot area. Several panels of a figure are stacked vertically (gnuplot multiplot).
