@@ -60,32 +60,40 @@ std::vector<std::string> step_response_lines(const StepResponses& s) {
   std::vector<std::string> out{
       fmt::format("Step responses over {:.4g} ms (linear loops, 2 % settling; nonlinear: the simulator, joint {}):",
                   1e3 * s.period * s.n, s.reference.joint + 1)};
+  // The first entry of a line names its figures, the others give the numbers in the same order.
+  auto settles = [](const StepSummary& m, bool first) {
+    return m.settled ? fmt::format("{}{:.3g} ms", first ? "settles in " : "", 1e3 * m.settling_time_s)
+                     : std::string("not settled");
+  };
+  auto reference = [&](const std::string& who, const StepSummary& m, bool first) {
+    return fmt::format("{} {}{:.1f} %, {}", who, first ? "overshoot " : "", m.overshoot_pct, settles(m, first));
+  };
+  auto disturbance = [&](const std::string& who, const StepSummary& m, bool first) {
+    return fmt::format("{} {}{}{}, peak {}, {}", who, m.settled ? (first ? "final " : "") : "ends at ",
+                       cell(1e3 * m.final_value, 3), first ? " mrad/N m" : "", cell(1e3 * m.peak, 3),
+                       settles(m, first));
+  };
   auto ended = [](const NonlinearStep& n) {
     return n.status == SimStatus::ok ? std::string() : fmt::format(" ({}: {})", to_string(n.status), n.message);
   };
   std::string r = "  reference step:", d = "  input disturbance:";
   for (std::size_t i = 0; i < s.loops.size(); ++i) {
-    const StepSummary& a = s.loops[i].reference.summary;
-    const StepSummary& b = s.loops[i].disturbance.summary;
-    if (!s.loops[i].loop.stable()) {
-      const std::string u = fmt::format("{} {} loop grows (spectral radius {:.4f})", i ? ";" : "", s.loops[i].role,
-                                        s.loops[i].loop.spectral_radius);
+    const LoopStepResponses& l = s.loops[i];
+    const std::string sep = i ? "; " : " ";
+    if (!l.loop.stable()) {
+      const std::string u = fmt::format("{}{} loop grows (spectral radius {:.4f})", sep, l.role,
+                                        l.loop.spectral_radius);
       r += u;
       d += u;
       continue;
     }
-    const char* rf = i ? "; {} {:.1f} %, {} ms" : " {} overshoot {:.1f} %, settles in {} ms";
-    const char* df = i ? "; {} {}, peak {}, {} ms" : " {} final {} mrad/N m, peak {}, settles in {} ms";
-    r += fmt::format(fmt::runtime(rf), s.loops[i].role, a.overshoot_pct, settle_ms(a));
-    d += fmt::format(fmt::runtime(df), s.loops[i].role, cell(1e3 * b.final_value, 3), cell(1e3 * b.peak, 3),
-                     settle_ms(b));
+    r += sep + reference(l.role, l.reference.summary, i == 0);
+    d += sep + disturbance(l.role, l.disturbance.summary, i == 0);
   }
-  const StepSummary& nr = s.reference.response.summary;
-  const StepSummary& nd = s.disturbance.response.summary;
-  r += fmt::format("; nonlinear ({:.3g} mrad step) {:.1f} %, {} ms{}", 1e3 * s.reference.size, nr.overshoot_pct,
-                   settle_ms(nr), ended(s.reference));
-  d += fmt::format("; nonlinear ({:.3g} N m) {}, peak {}, {} ms{}", s.disturbance.size,
-                   cell(1e3 * nd.final_value, 3), cell(1e3 * nd.peak, 3), settle_ms(nd), ended(s.disturbance));
+  r += "; " + reference(fmt::format("nonlinear ({:.3g} mrad step)", 1e3 * s.reference.size),
+                        s.reference.response.summary, false) + ended(s.reference);
+  d += "; " + disturbance(fmt::format("nonlinear ({:.3g} N m)", s.disturbance.size), s.disturbance.response.summary,
+                          false) + ended(s.disturbance);
   out.push_back(r);
   out.push_back(d);
   return out;
