@@ -51,7 +51,10 @@ Figure step_response_figure(const StepResponses& s, StepInput input, const std::
 
 /// RMSE [mm] against delay [periods] per scenario of a sweep (lines with a point per simulated delay, integer tics),
 /// with the required and the predicted-unstable delays as vertical lines inside the x range and each scenario's first
-/// event marked and named. colors[i] draws scenario i (the report's scenario colours); empty = a fixed palette.
+/// event marked with a dot. The events at one delay share one label ("scenario: event" a line, the highest RMSE
+/// first; the event alone when it is the only one) standing on the highest dot, ending left of it in the right half
+/// of the frame, so labels never overlap at one delay. colors[i] draws scenario i (the report's scenario colours);
+/// empty = a fixed palette.
 Figure delay_sweep_figure(const DelaySweep& sw, const std::string& name, const std::string& title,
                           const std::vector<std::string>& colors = {});
 
