@@ -86,6 +86,14 @@ double disturbance_step_size(double torque_limit) { return 0.1 * torque_limit; }
 
 namespace {
 
+// The problem's loop as the nonlinear runs need it: its period and the drives' limit (the one place they are read).
+struct ProblemLoop {
+  double period, torque_limit;
+};
+ProblemLoop problem_loop(const ProblemSetup& setup) {
+  return {setup.problem.sim.period, setup.problem.plant.torque_limit};
+}
+
 // One run at rest on the trajectory's first point (step_response.hpp): the recorded q of every sample it reached.
 SimResult rest_run(const ProblemSetup& setup, const Trajectory& rest, const NonlinearStepOptions& o, bool perturbed) {
   Scenario sc;
@@ -112,7 +120,7 @@ SimResult rest_run(const ProblemSetup& setup, const Trajectory& rest, const Nonl
 NonlinearStep nonlinear_step_response(const ProblemSetup& setup, const NonlinearStepOptions& o) {
   DELTATUNE_DEMAND(o.size > 0 && o.joint >= 0 && o.joint <= 2 && o.n >= 2,
                    "nonlinear_step_response: size > 0, joint 0..2, n >= 2");
-  const double T = setup.problem.sim.period;
+  const double T = problem_loop(setup).period;
   TrajectorySpec spec;
   spec.start = setup.trajectory[0].x;
   spec.hold_start = 0;
@@ -165,10 +173,10 @@ StepResponses step_responses(const ProblemSetup& setup, ControllerType type, con
   o.type = type;
   o.si = si;
   o.n = s.n;
-  o.size = reference_step_size(a.kp_op, setup.problem.plant.torque_limit);
+  o.size = reference_step_size(a.kp_op, problem_loop(setup).torque_limit);
   s.reference = nonlinear_step_response(setup, o);
   o.input = StepInput::disturbance;
-  o.size = disturbance_step_size(setup.problem.plant.torque_limit);
+  o.size = disturbance_step_size(problem_loop(setup).torque_limit);
   s.disturbance = nonlinear_step_response(setup, o);
   return s;
 }

@@ -20,7 +20,8 @@
 //
 // Summary figures of a response y over t_k = k T (step_summary): final value y(n-1); peak: the extreme of y on the
 // final value's side (max y when final >= 0); overshoot 100 (peak - final) / |final| [%] when the peak passes the
-// final value, else 0; settling time: the first t_k from which |y - final| <= 2 % |final| up to the horizon.
+// final value, else 0; settling time: the first t_k from which |y - final| <= 2 % |final| up to the horizon, when
+// that holds over the last tenth of the horizon at least (settled; else NaN: still moving, or growing).
 //
 // Nonlinear (nonlinear_step_response): the simulator (sim/simulator.hpp, no other physics) with the problem's robot,
 // base plant and control options, the gains' law, at rest on the trajectory's first point (a trajectory that rests
@@ -49,7 +50,7 @@ struct StepSummary {
   double peak_time_s = 0;      ///< where [s]
   double overshoot_pct = 0;    ///< [%], >= 0
   double settling_time_s = 0;  ///< 2 % band [s]; NaN when not settled within the horizon
-  bool settled = false;        ///< inside the 2 % band at the horizon's end (and the response finite)
+  bool settled = false;        ///< in the 2 % band over the last tenth of the horizon at least, and finite
 };
 /// The summary of y sampled every `period` seconds (y non-empty).
 StepSummary step_summary(const std::vector<double>& y, double period);
