@@ -7,6 +7,7 @@
 #include <deltatune/theorem/margins_job.hpp>
 #include <deltatune/theorem/step_response.hpp>
 
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -214,11 +215,31 @@ TEST_CASE("step: the simulator's small steps end where the linear loop's do", "[
   const StepSummary& nd = s.disturbance.response.summary;
   CHECK(nr.final_value == Approx(1.0).epsilon(0.02));
   CHECK(nd.final_value == Approx(1.0 / kp).epsilon(0.02));
-  // And settles between the lightest and the heaviest loop (J in [beta_1, beta_2] brackets the Delta's inertia),
-  // within 10 % for the coupling of the joints.
-  const double t0 = s.loops[0].reference.summary.settling_time_s, t1 = s.loops[1].reference.summary.settling_time_s;
-  const double t_lo = std::min(t0, t1), t_hi = std::max(t0, t1);
-  REQUIRE(nr.settled);
-  CHECK(nr.settling_time_s >= 0.9 * t_lo);
-  CHECK(nr.settling_time_s <= 1.1 * t_hi);
+  // The whole curve against the linearisation of the coupled robot at rest: M(q_0) = V diag(lambda) V^T with the same
+  // k_p, k_d on every joint decouples into scalar loops of inertia lambda_i (margins.hpp), and a step on joint 1 is
+  // seen on joint 1 as sum_i V_1i^2 y(lambda_i). It differs from the simulator by what the linearisation leaves
+  // out: K_d(e') between K_dmin and K_dmax (3 % apart), the gravity torque's slope, the velocity-squared terms
+  // (measured: 0.06 % of the final value for the reference step, 0.11 % for the disturbance; 1 % allowed).
+  DynamicsTerms terms;
+  REQUIRE(dynamics_terms(setup.model, setup.trajectory[0].q, Vec3::Zero(), terms) == KinStatus::ok);
+  Mat3 M;
+  Vec3 h;
+  terms.assemble(setup.model, M, h);
+  const Eigen::SelfAdjointEigenSolver<Mat3> eig(M);
+  for (StepInput input : {StepInput::reference, StepInput::disturbance}) {
+    std::vector<double> modal(s.n, 0.0);
+    for (int i = 0; i < 3; ++i) {
+      const double lambda = eig.eigenvalues()[i], w = eig.eigenvectors()(0, i) * eig.eigenvectors()(0, i);
+      CHECK(lambda >= r.beta_1 * (1 - 1e-9));  // the inertia range covers the robot at rest
+      CHECK(lambda <= r.beta_2 * (1 + 1e-9));
+      const StepResponse y = linear_step_response(r.loop, lambda, kp, r.analysis.kd_op, input, s.n);
+      for (int k = 0; k < s.n; ++k) modal[k] += w * y.y[k];
+    }
+    const StepResponse& sim = input == StepInput::reference ? s.reference.response : s.disturbance.response;
+    REQUIRE(sim.y.size() == modal.size());
+    double worst = 0;
+    for (int k = 0; k < s.n; ++k) worst = std::max(worst, std::abs(sim.y[k] - modal[k]));
+    INFO(to_string(input) << ": max |simulated - modal| " << worst << " of a final value " << modal.back());
+    CHECK(worst <= 0.01 * std::abs(modal.back()));
+  }
 }
