@@ -335,6 +335,16 @@ TEST_CASE("margins report: the step responses' figures, CSVs of floats with both
     CHECK(l["reference"]["overshoot_pct"].get<double>() >= 0);
     CHECK(l["reference"]["settling_time_s"].get<double>() > 0);
   }
+  const nlohmann::json& rest = sr["linear_at_rest"];
+  REQUIRE(rest.is_object());
+  double weights = 0;
+  for (int i = 0; i < 3; ++i) {
+    weights += rest["weights"][i].get<double>();
+    CHECK(rest["modes_J"][i].get<double>() >= j["box"]["J"][0].get<double>() * (1 - 1e-9));
+    CHECK(rest["modes_J"][i].get<double>() <= j["box"]["J"][1].get<double>() * (1 + 1e-9));
+  }
+  CHECK(weights == Approx(1.0).epsilon(1e-12));
+  CHECK(rest["disturbance"]["final_value"].get<double>() == Approx(1.0 / kp).epsilon(1e-4));
   CHECK(sr["nonlinear"]["joint"] == 1);
   CHECK(sr["nonlinear"]["reference"]["status"] == "ok");
   CHECK(sr["nonlinear"]["disturbance"]["step_Nm"].get<double>() == Approx(0.34));
@@ -352,6 +362,7 @@ TEST_CASE("margins report: the step responses' figures, CSVs of floats with both
     CHECK(h[0] == "t_s");
     CHECK(h[1] == "t_ms");
     CHECK(h[2] == "operating_lo" + unit);
+    CHECK(h[h.size() - 2] == "at_rest" + unit);
     CHECK(h.back() == "nonlinear_joint1" + unit);
     const double final_value = ref ? 1.0 : 1e3 / kp;
     for (std::size_t k = 0; k < rows.size(); ++k) {
@@ -367,6 +378,8 @@ TEST_CASE("margins report: the step responses' figures, CSVs of floats with both
     CHECK_THAT(gp, Contains(fmt::format("using 2:{} with lines", h.size())));
     CHECK_THAT(gp, Contains("'linear operating lo: J "));
     CHECK_THAT(gp, Contains("'nonlinear simulation, joint 1, "));
+    CHECK_THAT(gp, Contains("'linear, the Delta at rest: modes J "));
+    CHECK_THAT(gp, Contains(fmt::format("using 2:{} with lines", h.size() - 1)));
     CHECK_THAT(gp, Contains("t [ms]"));
     if (report::find_gnuplot().found) CHECK(std::filesystem::exists(dir.file(std::string("rep/") + name + ".png")));
   }

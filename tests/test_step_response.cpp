@@ -237,6 +237,11 @@ TEST_CASE("step: the simulator's small steps end where the linear loop's do", "[
     }
     const StepResponse& sim = input == StepInput::reference ? s.reference.response : s.disturbance.response;
     REQUIRE(sim.y.size() == modal.size());
+    // The job's own linearisation at rest (the curve the figure draws) is this sum.
+    REQUIRE(s.at_rest.ok);
+    const StepResponse& lib = input == StepInput::reference ? s.at_rest.reference : s.at_rest.disturbance;
+    REQUIRE(lib.y.size() == modal.size());
+    for (int k = 0; k < s.n; ++k) CHECK(lib.y[k] == Approx(modal[k]).margin(1e-12 * std::abs(modal.back())));
     double worst = 0;
     for (int k = 0; k < s.n; ++k) worst = std::max(worst, std::abs(sim.y[k] - modal[k]));
     INFO(to_string(input) << ": max |simulated - modal| " << worst << " of a final value " << modal.back());

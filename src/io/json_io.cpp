@@ -704,9 +704,16 @@ Json step_responses_json(const StepResponses& s) {
     j.update(step_summary_json(n.response.summary));
     return j;
   };
+  Json rest = nullptr;
+  if (s.at_rest.ok)
+    rest = Json{{"modes_J", {s.at_rest.inertia[0], s.at_rest.inertia[1], s.at_rest.inertia[2]}},
+                {"weights", {s.at_rest.weight[0], s.at_rest.weight[1], s.at_rest.weight[2]}},
+                {"reference", step_summary_json(s.at_rest.reference.summary)},
+                {"disturbance", step_summary_json(s.at_rest.disturbance.summary)}};
   return Json{{"samples", s.n},
               {"period_s", s.period},
               {"linear", linear},
+              {"linear_at_rest", rest},
               {"nonlinear", {{"joint", s.reference.joint + 1},
                              {"reference", nonlinear(s.reference, "step_rad")},
                              {"disturbance", nonlinear(s.disturbance, "step_Nm")}}},

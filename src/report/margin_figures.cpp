@@ -264,11 +264,14 @@ Figure step_response_figure(const StepResponses& s, StepInput input, const std::
     curves.push_back(ref ? &l.reference : &l.disturbance);
     f.data.add_column(role_column(l.role) + unit);
   }
+  const StepResponse* rest = !s.at_rest.ok ? nullptr : ref ? &s.at_rest.reference : &s.at_rest.disturbance;
+  if (rest) f.data.add_column("at_rest" + unit);
   f.data.add_column(fmt::format("nonlinear_joint{}{}", nl.joint + 1, unit));
   for (int k = 0; k < s.n; ++k) {
     const double t = s.period * k;
     std::vector<double> row{t, 1e3 * t};
     for (const StepResponse* c : curves) row.push_back(scale * c->y[k]);
+    if (rest) row.push_back(scale * rest->y[k]);
     row.push_back(k < static_cast<int>(nl.response.y.size()) ? scale * nl.response.y[k] : kNaN);
     f.data.rows.push_back(row);
   }
@@ -285,10 +288,18 @@ Figure step_response_figure(const StepResponses& s, StepInput input, const std::
     if (!s.loops[k].loop.stable()) c.line_width = 0.8;
     p.series.push_back(c);
   }
+  const int after = 2 + static_cast<int>(s.loops.size());  // the columns after the loops': at rest, nonlinear
+  if (rest) {
+    const Vec3& J = s.at_rest.inertia;
+    Series c{fmt::format("linear, the Delta at rest: modes J {:.4g}, {:.4g}, {:.4g}", J[0], J[1], J[2]), "#7f7f7f", 1,
+             after};
+    c.line_width = 3.0;
+    p.series.push_back(c);
+  }
   const std::string size = ref ? fmt::format("{:.3g} mrad", 1e3 * nl.size) : fmt::format("{:.3g} N m", nl.size);
   Series n{fmt::format("nonlinear simulation, joint {}, {} step{}", nl.joint + 1, size,
                        nl.status == SimStatus::ok ? "" : std::string(" (") + to_string(nl.status) + ")"),
-           "#000000", 1, 2 + static_cast<int>(s.loops.size())};
+           "#000000", 1, after + (rest ? 1 : 0)};
   n.dash = 1;
   n.line_width = 1.6;
   p.series.push_back(n);
@@ -324,8 +335,10 @@ Figure step_response_figure(const StepResponses& s, StepInput input, const std::
   f.caption = fmt::format(
       "{} of the linearised sampled loop (T = {:.3g} ms, the margins' k_p and k_d at each loop) beside the nonlinear "
       "simulation: the Delta at rest on the trajectory's first point, gravity fed forward, {} on joint {} (the "
-      "unperturbed run subtracted). The Delta's joints couple (M(q) is not diagonal); the linear loops bracket its "
-      "inertia by J in [beta_1, beta_2].{} {} Legend: J [kg m^2], k_p [N m/rad], k_d [N m s/rad].",
+      "unperturbed run subtracted). The Delta's joints couple (M(q) is not diagonal): the linear loops bracket its "
+      "inertia by J in [beta_1, beta_2], and the grey curve is the robot linearised at rest, the sum over the modes "
+      "of M(q_0) with the operating point's k_p and k_d, which the simulation follows where the law is linear.{} {} "
+      "Legend: J [kg m^2], k_p [N m/rad], k_d [N m s/rad].",
       ref ? "Reference step response q / q_step" : "Response to a step torque at the plant input, q per N m",
       1e3 * s.period, ref ? "an initial error of " + size : "a step torque of " + size, nl.joint + 1,
       unstable ? " An unstable loop grows out of the view, which holds the stable loops and the simulation." : "",

@@ -52,6 +52,7 @@ TextTable step_responses_table(const StepResponses& s) {
     if (l.loop.stable()) row(l.role, l.reference.summary, l.disturbance.summary);
     else t.rows.push_back({l.role, "unstable", "-", "-", "-", "-", "-", "-"});
   }
+  if (s.at_rest.ok) row("at rest", s.at_rest.reference.summary, s.at_rest.disturbance.summary);
   row("nonlinear", s.reference.response.summary, s.disturbance.response.summary);
   return t;
 }
@@ -89,6 +90,10 @@ std::vector<std::string> step_response_lines(const StepResponses& s) {
     }
     r += sep + reference(l.role, l.reference.summary, i == 0);
     d += sep + disturbance(l.role, l.disturbance.summary, i == 0);
+  }
+  if (s.at_rest.ok) {
+    r += "; " + reference("at rest", s.at_rest.reference.summary, false);
+    d += "; " + disturbance("at rest", s.at_rest.disturbance.summary, false);
   }
   r += "; " + reference(fmt::format("nonlinear ({:.3g} mrad step)", 1e3 * s.reference.size),
                         s.reference.response.summary, false) + ended(s.reference);

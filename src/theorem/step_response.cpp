@@ -3,6 +3,8 @@
 
 #include <deltatune/base/check.hpp>
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -144,6 +146,35 @@ NonlinearStep nonlinear_step_response(const ProblemSetup& setup, const Nonlinear
   return out;
 }
 
+RestLinearisation rest_linearisation(const ProblemSetup& setup, const SampledLoop& loop, double k_p, double k_d,
+                                     int joint, int n) {
+  DELTATUNE_DEMAND(joint >= 0 && joint <= 2 && n >= 1, "rest_linearisation: joint 0..2, n >= 1");
+  RestLinearisation r;
+  const DeltaModel plant(plant_params(setup.model.params(), setup.problem.plant));
+  DynamicsTerms terms;
+  if (dynamics_terms(plant, setup.trajectory[0].q, Vec3::Zero(), terms) != KinStatus::ok) return r;
+  Mat3 M;
+  Vec3 h;
+  terms.assemble(plant, M, h);
+  const Eigen::SelfAdjointEigenSolver<Mat3> eig(M);
+  if (eig.info() != Eigen::Success || !(eig.eigenvalues().minCoeff() > 0)) return r;
+  r.inertia = eig.eigenvalues();
+  for (int i = 0; i < 3; ++i) r.weight[i] = eig.eigenvectors()(joint, i) * eig.eigenvectors()(joint, i);
+  for (StepInput input : {StepInput::reference, StepInput::disturbance}) {
+    StepResponse& out = input == StepInput::reference ? r.reference : r.disturbance;
+    out.input = input;
+    out.period = loop.period;
+    out.y.assign(n, 0.0);
+    for (int i = 0; i < 3; ++i) {
+      const StepResponse y = linear_step_response(loop, r.inertia[i], k_p, k_d, input, n);
+      for (int k = 0; k < n; ++k) out.y[k] += r.weight[i] * y.y[k];
+    }
+    out.summary = step_summary(out.y, loop.period);
+  }
+  r.ok = true;
+  return r;
+}
+
 std::string shown_loop_role(const MarginAnalysis& a) {
   return loop_to_show(a).stable() ? "binding " + a.binding : "unstable";
 }
@@ -169,6 +200,7 @@ StepResponses step_responses(const ProblemSetup& setup, ControllerType type, con
   for (const auto& [role, l] : loops)
     s.loops.push_back({role, l, linear_step_response(a.loop, l.J, l.k_p, l.k_d, StepInput::reference, s.n),
                        linear_step_response(a.loop, l.J, l.k_p, l.k_d, StepInput::disturbance, s.n)});
+  s.at_rest = rest_linearisation(setup, a.loop, a.kp_op, a.kd_op, 0, s.n);
   NonlinearStepOptions o;
   o.type = type;
   o.si = si;

@@ -145,7 +145,8 @@ Json margins_command_json(const MarginsJsonCommand& command, const MarginsJobRes
 /// One response's summary: final_value, peak, peak_time_s, overshoot_pct, settling_time_s (null when not settled).
 Json step_summary_json(const StepSummary& s);
 /// The margins document's "step_responses": the samples and period, each linear loop's reference and disturbance
-/// summaries, and the nonlinear runs' (joint, step size, status) with theirs.
+/// summaries, the robot linearised at rest (its modes' J and weights; null when the pose has none), and the
+/// nonlinear runs' (joint, step size, status) with theirs.
 Json step_responses_json(const StepResponses& s);
 
 // ---- simulate, compare, model, workspace

@@ -22,13 +22,14 @@ namespace deltatune::report {
 /// DM [ms], DM [periods], rho [-], rho with the extra delay [-].
 TextTable margins_loops_table(const MarginsJobResult& r);
 
-/// One row per linear loop of the step responses and one for the nonlinear simulation. Columns: loop, the reference
+/// One row per linear loop of the step responses, one for the robot linearised at rest (when its pose has one) and
+/// one for the nonlinear simulation. Columns: loop, the reference
 /// step's final value [-], overshoot [%], 2 % settling time [ms], and the disturbance step's final value and peak
 /// [mrad per N m], overshoot [%], settling time [ms].
 TextTable step_responses_table(const StepResponses& s);
 
 /// The console's lines on the step responses (each without '\n'): a heading, the reference step and the input
-/// disturbance, each for every linear loop and the nonlinear simulation.
+/// disturbance, each for every linear loop, the robot linearised at rest and the nonlinear simulation.
 std::vector<std::string> step_response_lines(const StepResponses& s);
 
 /// What of a law the linear loops leave out, for the figures' captions (the sliding term, the gain functions).

@@ -95,11 +95,25 @@ struct LoopStepResponses {
   StepResponse reference, disturbance;
 };
 
+/// The robot linearised at rest on the trajectory's first point, seen on one joint: with the same k_p, k_d on every
+/// joint and M(q_0) = V diag(lambda) V^T (the plant's model), the loop decouples into scalar loops of inertia
+/// lambda_i, and a step on joint j is seen on joint j as  y(k) = sum_i V_ji^2 y_i(k)  (reference and disturbance
+/// alike: the modal input is V_ji and the joint reads V_ji of each mode). The gravity torque's slope is left out.
+struct RestLinearisation {
+  Vec3 inertia = Vec3::Zero();   ///< lambda_i [kg m^2], increasing
+  Vec3 weight = Vec3::Zero();    ///< V_ji^2 [-], summing to 1
+  StepResponse reference, disturbance;
+  bool ok = false;               ///< false when the pose's kinematics failed (then the responses are empty)
+};
+RestLinearisation rest_linearisation(const ProblemSetup& setup, const SampledLoop& loop, double k_p, double k_d,
+                                     int joint, int n);
+
 /// What the margins job draws: the linear loops the Bode figure and the operating point show, and the nonlinear runs.
 struct StepResponses {
   int n = 0;                                ///< samples of every response
   double period = 0;                        ///< T [s]
   std::vector<LoopStepResponses> loops;     ///< the operating point (J_lo, J_hi), then the shown loop when another
+  RestLinearisation at_rest;                ///< the robot at rest, operating-point gains, joint 1
   NonlinearStep reference, disturbance;     ///< on joint 1
   ControllerType type = ControllerType::npdsmc;  ///< the nonlinear runs' law
   Gains si;                                 ///< and its SI gains
@@ -115,7 +129,8 @@ double disturbance_step_size(double torque_limit);
 std::string shown_loop_role(const MarginAnalysis& a);
 
 /// The responses for an analysis: linear for the operating point at J_lo and J_hi and for loop_to_show (its role
-/// shown_loop_role) when it is another, nonlinear on joint 1 at the sizes above, all over step_horizon samples.
+/// shown_loop_role) when it is another, of the robot linearised at rest, and nonlinear, on joint 1 at the sizes
+/// above, all over step_horizon samples.
 StepResponses step_responses(const ProblemSetup& setup, ControllerType type, const Gains& si, const MarginAnalysis& a);
 
 }  // namespace deltatune
