@@ -19,11 +19,11 @@ using namespace deltatune::test;
 
 namespace {
 
-SampledLoop loop(int delay, bool bd) {
-  SampledLoop l;
+LoopOptions loop(int delay, bool bd) {
+  LoopOptions l;
   l.period = 1e-3;
-  l.delay = delay;
-  l.backward_difference = bd;
+  l.delay_steps = delay;
+  l.encoder_counts = bd ? 4096 : 0;  // an encoder: the velocity by backward difference
   return l;
 }
 
@@ -66,7 +66,7 @@ std::vector<double> numerator(double T, int s, double gain) {
 TEST_CASE("step: a PD loop's reference step ends at 1 and its disturbance step at 1/k_p per N m", "[step]") {
   for (int d : {0, 1, 2})
     for (bool bd : {false, true}) {
-      const SampledLoop lp = loop(d, bd);
+      const LoopOptions lp = loop(d, bd);
       INFO("delay " << d << ", backward difference " << bd);
       REQUIRE(spectral_radius(lp, kJ, kKp, kKd) < 1.0);
       const int n = step_horizon({spectral_radius(lp, kJ, kKp, kKd)});
@@ -84,7 +84,7 @@ TEST_CASE("step: a PD loop's reference step ends at 1 and its disturbance step a
 TEST_CASE("step: the disturbance response is the transfer function T^2 (z+1) z^s / P(z) expanded", "[step]") {
   for (int d : {0, 1, 3})
     for (bool bd : {false, true}) {
-      const SampledLoop lp = loop(d, bd);
+      const LoopOptions lp = loop(d, bd);
       INFO("delay " << d << ", backward difference " << bd);
       const int n = 300;
       const std::vector<double> P = characteristic_polynomial(lp, kJ, kKp, kKd);
@@ -101,7 +101,7 @@ TEST_CASE("step: the delay-0 reference step, its overshoot and final value, from
           "[step]") {
   // Measured velocity, no delay: Y/R = k_p T^2 (z + 1) / P(z), a ZOH second-order loop with a zero at -1.
   for (double kp : {50.0, 150.5, 600.0}) {
-    const SampledLoop lp = loop(0, false);
+    const LoopOptions lp = loop(0, false);
     INFO("k_p " << kp);
     const int n = 2000;
     const std::vector<double> truth = step_of(numerator(lp.period, 0, kp), characteristic_polynomial(lp, kJ, kp, kKd),
@@ -125,7 +125,7 @@ TEST_CASE("step: the delay-0 reference step, its overshoot and final value, from
 
 TEST_CASE("step: the response decays as the closed loop's spectral radius", "[step]") {
   for (int d : {0, 1, 2}) {
-    const SampledLoop lp = loop(d, false);
+    const LoopOptions lp = loop(d, false);
     const double rho = spectral_radius(lp, kJ, kKp, kKd);
     INFO("delay " << d << ", rho " << rho);
     const StepResponse r = linear_step_response(lp, kJ, kKp, kKd, StepInput::reference, 400);
@@ -206,8 +206,8 @@ TEST_CASE("step: the simulator's small steps end where the linear loop's do", "[
   }
   REQUIRE(s.reference.status == SimStatus::ok);
   REQUIRE(s.disturbance.status == SimStatus::ok);
-  CHECK(s.reference.size == Approx(0.1 * setup.problem.plant.torque_limit / kp));
-  CHECK(s.disturbance.size == Approx(0.1 * setup.problem.plant.torque_limit));
+  CHECK(s.reference.size == Approx(0.1 * setup.problem.plant.loop.torque_limit / kp));
+  CHECK(s.disturbance.size == Approx(0.1 * setup.problem.plant.loop.torque_limit));
   // The simulator's joint 1 ends where a loop of slope k_p does, within 2 %: its static stiffness is k_p plus the
   // slope of the gravity torque (fed forward at q_d, not at q) and the other joints' loops hold them, so the
   // difference is of order |dG/dq| / k_p (0.1 % here); the reference step ends at its setpoint for any stiffness.

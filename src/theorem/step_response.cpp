@@ -43,8 +43,8 @@ StepSummary step_summary(const std::vector<double>& y, double period) {
   return s;
 }
 
-StepResponse linear_step_response(const SampledLoop& loop, double J, double k_p, double k_d, StepInput input, int n) {
-  DELTATUNE_DEMAND(n >= 1 && J > 0 && k_p >= 0 && k_d >= 0 && loop.period > 0 && loop.delay >= 0,
+StepResponse linear_step_response(const LoopOptions& loop, double J, double k_p, double k_d, StepInput input, int n) {
+  DELTATUNE_DEMAND(n >= 1 && J > 0 && k_p >= 0 && k_d >= 0 && loop.period > 0 && loop.delay_steps >= 0,
                    "linear_step_response: n >= 1, J > 0, k_p, k_d >= 0, T > 0, d >= 0");
   const double T = loop.period, bq = T * T / (2.0 * J), bv = T / J;
   const double r = input == StepInput::reference ? 1.0 : 0.0, w = input == StepInput::disturbance ? 1.0 : 0.0;
@@ -58,9 +58,9 @@ StepResponse linear_step_response(const SampledLoop& loop, double J, double k_p,
     qs[k] = q;
     vs[k] = qd;
     out.y[k] = q;
-    const int kd = std::max(k - loop.delay, 0);
+    const int kd = std::max(k - loop.delay_steps, 0);
     const double qm = qs[kd];
-    const double vm = !loop.backward_difference ? vs[kd] : (k == 0 ? 0.0 : (qm - qm_prev) / T);
+    const double vm = !loop.backward_difference() ? vs[kd] : (k == 0 ? 0.0 : (qm - qm_prev) / T);
     qm_prev = qm;
     const double u = k_p * (r - qm) - k_d * vm + w;
     q += T * qd + bq * u;
@@ -93,7 +93,7 @@ struct ProblemLoop {
   double period, torque_limit;
 };
 ProblemLoop problem_loop(const ProblemSetup& setup) {
-  return {setup.problem.sim.period, setup.problem.plant.torque_limit};
+  return {setup.problem.period(), setup.problem.plant.loop.torque_limit};
 }
 
 // One run at rest on the trajectory's first point (step_response.hpp): the recorded q of every sample it reached.
@@ -146,7 +146,7 @@ NonlinearStep nonlinear_step_response(const ProblemSetup& setup, const Nonlinear
   return out;
 }
 
-RestLinearisation rest_linearisation(const ProblemSetup& setup, const SampledLoop& loop, double k_p, double k_d,
+RestLinearisation rest_linearisation(const ProblemSetup& setup, const LoopOptions& loop, double k_p, double k_d,
                                      int joint, int n) {
   DELTATUNE_DEMAND(joint >= 0 && joint <= 2 && n >= 1, "rest_linearisation: joint 0..2, n >= 1");
   RestLinearisation r;

@@ -64,7 +64,7 @@ struct StepResponse {
 };
 
 /// The linear loop's response over n >= 1 samples. J > 0, k_p, k_d >= 0.
-StepResponse linear_step_response(const SampledLoop& loop, double J, double k_p, double k_d, StepInput input, int n);
+StepResponse linear_step_response(const LoopOptions& loop, double J, double k_p, double k_d, StepInput input, int n);
 
 /// Samples that cover a few settling times of every stable loop: the n with rho^n <= 1e-6 (3.5 times the 2 %
 /// settling estimate ln 0.02 / ln rho) for the slowest stable loop, within [50, 20000]; 200 when none is stable.
@@ -105,7 +105,7 @@ struct RestLinearisation {
   StepResponse reference, disturbance;
   bool ok = false;               ///< false when the pose's kinematics failed (then the responses are empty)
 };
-RestLinearisation rest_linearisation(const ProblemSetup& setup, const SampledLoop& loop, double k_p, double k_d,
+RestLinearisation rest_linearisation(const ProblemSetup& setup, const LoopOptions& loop, double k_p, double k_d,
                                      int joint, int n);
 
 /// What the margins job draws: the linear loops the Bode figure and the operating point show, and the nonlinear runs.
