@@ -163,10 +163,10 @@ int cmd_compare_tuned(const std::string& problem_path, const std::string& scenar
     in.scenario = sc.name;
     in.runs = runs;
     for (std::size_t i = 0; i < runs.size(); ++i)
-      in.notes.push_back(fmt::format("{} tuned with config {}, seed {}: {} evaluations, {}, mean cost {:.4e} m",
+      in.notes.push_back(fmt::format("{} tuned with config {}, seed {}: {} evaluations, {}, mean cost {:.4f} mm",
                                      runs[i].label, config, seed, tunes[i].summary.evaluations,
                                      tunes[i].summary.feasible ? "feasible" : "NO feasible set found",
-                                     tunes[i].summary.best_result.cost));
+                                     1e3 * tunes[i].summary.best_result.cost));
     if (!result_line.empty()) in.result_lines.push_back(result_line);
     write_cli_report(report::run_report(in), report_dir, as_json);
   };

@@ -100,11 +100,11 @@ void print_samples(std::string& out, const SampleStatistics& st, const Problem& 
   out += fmt::format(
       "Sampled plants (monte_carlo: count {}, seed {}): {} of {} {}: {:.2f} %, 95 % Wilson interval [{:.2f}, {:.2f}] "
       "%; "
-      "RMSE median {} m, 99th percentile {} m, worst {} m\n",
+      "RMSE median {} mm, 99th percentile {} mm, worst {} mm\n",
       pb.monte_carlo.count, pb.monte_carlo.seed, st.meeting, st.runs.size(),
       st.has_spec ? "meet the problem's spec" : "finish (the problem has no spec)", 100.0 * st.fraction,
-      100.0 * st.ci_lo, 100.0 * st.ci_hi, num(rmse_quantile(st, 0.5), 4), num(rmse_quantile(st, 0.99), 4),
-      num(rmse_quantile(st, 1.0), 4));
+      100.0 * st.ci_lo, 100.0 * st.ci_hi, num(1e3 * rmse_quantile(st, 0.5), 4), num(1e3 * rmse_quantile(st, 0.99), 4),
+      num(1e3 * rmse_quantile(st, 1.0), 4));
 }
 
 void print_evidence(std::string& out, const SimulationEvidence& ev, const TheoremBounds& b, const Problem& pb) {
@@ -115,7 +115,7 @@ void print_evidence(std::string& out, const SimulationEvidence& ev, const Theore
       ev.scenarios.size(), 1e3 * pb.period(), to_string(so.integrator), so.substeps);
   const std::string ld = b.l_d ? num(b.l_d->value, 4) : std::string("?");
   out += fmt::format("  {:<18} {:<9} {:>15} {:>4} {:>11} {:>4} {:>9} {:>10} {:>10} {:>12} {:>13} {:>14}\n", "scenario",
-             "status", "max|qdot| rad/s", "A1", "max|d| N m", "A2", "Vdot>0 %", "RMSE m", "final m", "RMS|q~| rad",
+             "status", "max|qdot| rad/s", "A1", "max|d| N m", "A2", "Vdot>0 %", "RMSE mm", "final mm", "RMS|q~| rad",
              "final|q~| rad", "max|q~|inf rad");
   std::size_t sampled = 0, sampled_held = 0;
   const ScenarioEvidence* worst_sampled = nullptr;
@@ -129,15 +129,15 @@ void print_evidence(std::string& out, const SimulationEvidence& ev, const Theore
     out += fmt::format("  {:<18} {:<9} {:>15} {:>4} {:>11} {:>4} {:>9} {:>10} {:>10} {:>12} {:>13} {:>14}\n", s.scenario,
                to_string(s.status), num(s.max_qdot_norm, 4), s.assumption_1 ? "ok" : "FAIL", num(s.max_d_norm, 4),
                s.assumption_2 ? (*s.assumption_2 ? "ok" : "FAIL") : "?", num(100.0 * s.vdot_positive_fraction, 3),
-               num(s.rmse_m, 3), num(s.final_error_m, 3), num(s.rms_joint_error_rad, 3),
+               num(1e3 * s.rmse_m, 3), num(1e3 * s.final_error_m, 3), num(s.rms_joint_error_rad, 3),
                num(s.final_joint_error_rad, 3), num(s.max_q_tilde_inf, 3) + (s.inside_region ? "" : "*"));
     if (s.status != SimStatus::ok) out += fmt::format("  {:<18} {}\n", "", s.message);
   }
   if (sampled > 0)
     out += fmt::format(
-        "  {} sampled (Monte Carlo) scenarios: {} finished with Assumption 1{} holding; the largest RMSE {} m on {} "
+        "  {} sampled (Monte Carlo) scenarios: {} finished with Assumption 1{} holding; the largest RMSE {} mm on {} "
         "(each one is in --json)\n",
-        sampled, sampled_held, b.l_d ? " and 2" : "", num(worst_sampled->rmse_m, 3), worst_sampled->scenario);
+        sampled, sampled_held, b.l_d ? " and 2" : "", num(1e3 * worst_sampled->rmse_m, 3), worst_sampled->scenario);
   out += fmt::format("  Assumption 1 (||qdot|| <= V_m = {} rad/s, {}): max {} rad/s on {} -> {}\n", num(b.V_m.value, 4),
              b.V_m.source, num(ev.max_qdot_norm, 4), ev.max_qdot_scenario, ev.assumption_1 ? "holds" : "VIOLATED");
   out += fmt::format("  Assumption 2 (||d|| <= l_d = {} N m{}): max {} N m on {} -> {}\n", ld,

@@ -80,10 +80,10 @@ std::string compare_tuned_text(const CompareTunedResult& ct, const ProblemSetup&
       config, seed);
   t += "NPD-SMC (15)-(17); PD-SMC (15)-(17) with K_p = K_p0, K_d = K_d0; NPD (16)-(17) only (it has no H for (15)).\n";
   for (std::size_t i = 0; i < ct.runs.size(); ++i)
-    t += fmt::format("  {:<8} {} evaluations, {}, tuned over all {} scenarios (mean cost {:.4e} m)\n",
+    t += fmt::format("  {:<8} {} evaluations, {}, tuned over all {} scenarios (mean cost {:.4f} mm)\n",
                      ct.runs[i].label, ct.tunes[i].summary.evaluations,
                      ct.tunes[i].summary.feasible ? "feasible" : "NO feasible set found",
-                     setup.problem.scenarios.size(), ct.tunes[i].summary.best_result.cost);
+                     setup.problem.scenarios.size(), 1e3 * ct.tunes[i].summary.best_result.cost);
   t += metrics_table(ct.runs).to_text();
   return t + compare_tuned_result_line(ct) + "\n";
 }

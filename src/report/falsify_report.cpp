@@ -161,9 +161,12 @@ TextTable clause_table(const std::vector<ClauseValue>& clauses) {
   t.columns = {{"clause", 26, true, "  "},          {"value", 12, false, " ", "value"},
                {"bound", 12, false, " ", "bound"},         {"unit", 6, true},
                {"rho", 9, false, " ", "rho"},              {"", 10, true, " ", "verdict"}};
-  for (const ClauseValue& c : clauses)
-    t.rows.push_back({c.name, fmt::format("{:.5g}", c.value), fmt::format("{:.5g}", c.bound), c.unit,
-                      fmt::format("{:+.4f}", c.rho), c.rho < 0 ? "VIOLATED" : "holds"});
+  for (const ClauseValue& c : clauses) {
+    const bool length = c.unit == "m";  // tracking errors in mm, as every console table prints them
+    const double scale = length ? 1e3 : 1.0;
+    t.rows.push_back({c.name, fmt::format("{:.5g}", scale * c.value), fmt::format("{:.5g}", scale * c.bound),
+                      length ? "mm" : c.unit, fmt::format("{:+.4f}", c.rho), c.rho < 0 ? "VIOLATED" : "holds"});
+  }
   return t;
 }
 

@@ -25,8 +25,8 @@ std::string falsify_set_text(const FalsifyTarget& t) {
   const Spec& sp = t.spec;
   std::string clauses;
   auto add = [&](const std::string& c) { clauses += (clauses.empty() ? "" : "; ") + c; };
-  if (sp.max_error) add(fmt::format("max_error {:.4g} m after {:.4g} s", *sp.max_error, sp.settle_time));
-  if (sp.rmse) add(fmt::format("rmse {:.4g} m", *sp.rmse));
+  if (sp.max_error) add(fmt::format("max_error {:.4g} mm after {:.4g} s", 1e3 * *sp.max_error, sp.settle_time));
+  if (sp.rmse) add(fmt::format("rmse {:.4g} mm", 1e3 * *sp.rmse));
   if (sp.max_saturated_fraction) add(fmt::format("max_saturated_fraction {:.4g}", *sp.max_saturated_fraction));
   if (sp.l_d) add(fmt::format("assumption_2 ||d|| <= {:.4g} N m ({})", *sp.l_d, sp.l_d_source));
   s += fmt::format("Spec: {}; every run must complete\n", clauses);

@@ -185,7 +185,8 @@ void spec_findings(const SpecEvidence& s, VerdictPart& p, std::vector<std::strin
                                      st.runs.size(), st.ci_lo, st.ci_hi)});
     why.push_back(fmt::format("{} of {} sampled plants ({:.1f} %, 95 % interval [{:.1f}, {:.1f}] %)", st.meeting,
                               st.runs.size(), 100.0 * st.fraction, 100.0 * st.ci_lo, 100.0 * st.ci_hi));
-    if (st.meeting < st.runs.size()) p.misses.push_back(fmt::format("spec on {:.1f} % of plants", 100.0 * st.fraction));
+    if (st.meeting < st.runs.size())  // the share that misses it, not the share that meets it
+      p.misses.push_back(fmt::format("spec on {} of {} sampled plants", st.runs.size() - st.meeting, st.runs.size()));
   }
   if (s.search) {
     const FalsifyResult& f = *s.search;
