@@ -61,6 +61,7 @@ std::string TextTable::to_text() const {
   auto line = [&](auto cell) {
     std::string l;
     for (std::size_t i = 0; i < columns.size(); ++i) l += columns[i].sep + pad(cell(i), w[i], columns[i].left);
+    l.erase(l.find_last_not_of(' ') + 1);  // no trailing blanks (a left-aligned last column pads to its width)
     out += l + "\n";
   };
   if (show_header) line([&](std::size_t i) { return columns[i].header; });
