@@ -40,7 +40,8 @@ int run_export(const ExportArgs& a) {
   const ControllerType type = load_gains(a.gains, gear_ratio).controller.value_or(ControllerType::npdsmc);
   const ExportResult r = run_export_job(load_gains_for(a.gains, gear_ratio, type), setup ? &*setup : nullptr, o);
   if (const auto& v = r.provenance.verdict) {  // on stderr: standard output may be the exported file
-    fmt::print(stderr, "Verdict on {} ({}):\n", printable_label(a.problem), r.certified() ? "certified" : "not certified");
+    fmt::print(stderr, "Verdict on {} ({}):\n", printable_label(a.problem),
+               r.certified() ? "certified" : "not certified");
     for (const std::string& line : verdict_lines(*v)) fmt::print(stderr, "  {}\n", printable_label(line));
     if (!r.certified()) {  // what would make it hold, as certify prints it
       if (v->theorem_advice)

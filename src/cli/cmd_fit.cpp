@@ -214,9 +214,10 @@ const bool registered = register_command(40, [](CLI::App& app, Commands& cmds) {
   c->add_option("--max-id-samples", a->max_id_samples,
                 "A longer log is identified on every s-th sample, s = ceil(samples / this) (0 = every sample)")
       ->capture_default_str();
-  c->add_option("--safety", a->safety,
-                "V_m = this x the largest of the log's filtered and unfiltered peak speeds and the reference's; l_d = this x "
-                "the log's max ||d||; >= 1")
+  c->add_option(
+       "--safety", a->safety,
+       "V_m = this x the largest of the log's filtered and unfiltered peak speeds and the reference's; l_d = this x "
+       "the log's max ||d||; >= 1")
       ->capture_default_str();
   c->add_flag("--no-hf-correction", a->no_hf, "Do not add the torque content above the filter cut-off to d(t)");
   c->add_flag("--json", a->json, "Print the summary as JSON");

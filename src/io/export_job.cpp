@@ -110,7 +110,8 @@ std::string export_header_text(const std::string& name, const GainsFile& gf, Con
   if (p.problem) {
     s += fmt::format("inline constexpr double kPeriod = {};  // s\n", export_number(p.loop.period));
     s += fmt::format("inline constexpr int kDelaySteps = {};  // ticks\n", p.loop.delay_steps);
-    s += fmt::format("inline constexpr double kTorqueLimit = {};  // N m, joint side\n", export_number(p.loop.torque_limit));
+    s += fmt::format("inline constexpr double kTorqueLimit = {};  // N m, joint side\n",
+                     export_number(p.loop.torque_limit));
     s += fmt::format(
         "inline constexpr bool kCertified = {};  // (15)-(17) and the margin targets on the problem above\n",
         p.verdict->verdict.holds ? "true" : "false");

@@ -22,7 +22,8 @@ std::string region_text(const TheoremBounds& b) {
   return fmt::format("joint box region.box from {} to {}", qtext(b.box->lo), qtext(b.box->hi));
 }
 
-void print_bounds(std::string& out, const TheoremBounds& b, std::optional<double> alpha, double alpha_t, std::optional<double> lambda) {
+void print_bounds(std::string& out, const TheoremBounds& b, std::optional<double> alpha, double alpha_t,
+                  std::optional<double> lambda) {
   out += fmt::format("Region: {}\n", region_text(b));
   out += fmt::format(
       "Bounds (SI, joint side). Safety factor {} multiplies every upper bound and divides beta_1; not alpha_traj.\n",
@@ -31,8 +32,8 @@ void print_bounds(std::string& out, const TheoremBounds& b, std::optional<double
              "where found / how");
   for_each_bound(b, [&out](const char* name, const BoundEstimate* e) {
     if (!e) {
-      out += fmt::format("  {:<10} {:>13}  {:<11} {:<10} {:>6}  not estimable from the model: {}\n", name, "unknown", "N m",
-                 "-", "-", kUnknownLdHint);
+      out += fmt::format("  {:<10} {:>13}  {:<11} {:<10} {:>6}  not estimable from the model: {}\n", name, "unknown",
+                         "N m", "-", "-", kUnknownLdHint);
       return;
     }
     std::string where;
@@ -40,8 +41,8 @@ void print_bounds(std::string& out, const TheoremBounds& b, std::optional<double
       where = fmt::format("q = {}", qtext(e->argmax_q));
       if (e->argmax_t >= 0) where += fmt::format(", t = {:.3f} s", e->argmax_t);
     }
-    out += fmt::format("  {:<10} {:>13}  {:<11} {:<10} {:>6}  {}\n", name, num(e->value), e->unit, e->source, num(e->safety, 3),
-               where);
+    out += fmt::format("  {:<10} {:>13}  {:<11} {:<10} {:>6}  {}\n", name, num(e->value), e->unit, e->source,
+                       num(e->safety, 3), where);
     out += fmt::format("  {:<10} {:>13}  {}{}\n", "", "", e->method,
                e->samples > 0 ? fmt::format(" [{} evaluations]", e->samples) : "");
   });
@@ -61,7 +62,8 @@ void print_gains(std::string& out, const Gains& g, const GainsFile& gf, Controll
       "Gains {} (controller {}, file units position {} / velocity {} / torque {}), converted to SI joint side:\n",
       gf.path, to_string(type), gf.units.position, gf.units.velocity, gf.units.torque);
   for (int i = 0; i < 12; ++i)
-    out += fmt::format("  {:<8} {:>12} {:<26}{}", kGainNames[i], num(gain_value(g, i)), kGainUnits[i], i % 3 == 2 ? "\n" : "");
+    out += fmt::format("  {:<8} {:>12} {:<26}{}", kGainNames[i], num(gain_value(g, i)), kGainUnits[i],
+                       i % 3 == 2 ? "\n" : "");
   out += fmt::format("  switching {}{}\n", to_string(g.switching),
              g.switching == Switching::sat ? fmt::format(", boundary layer phi = {} rad/s", num(g.phi)) : "");
   if (type != ControllerType::npdsmc)
@@ -83,8 +85,8 @@ void print_inequality(std::string& out, const InequalityCheck& c) {
   out += fmt::format("     {:<6} {:<20} {:>14}{}\n", "", "= right side", num(c.rhs),
              c.checkable ? "" : "   (without l_d: unknown)");
   const char* verdict = c.holds ? "HOLDS" : (c.checkable ? "FAILS" : "NOT CHECKABLE");
-  out += fmt::format("     margin {} {} ({:+.3g} % of the right side)   {}\n", num(c.margin), c.unit, 100.0 * c.relative_margin,
-             verdict);
+  out += fmt::format("     margin {} {} ({:+.3g} % of the right side)   {}\n", num(c.margin), c.unit,
+                     100.0 * c.relative_margin, verdict);
   if (!c.holds) {
     if (!c.suggestion.empty()) out += fmt::format("     fix:   {}\n", c.suggestion);
     for (std::size_t i = 1; i < c.changes.size(); ++i) {
@@ -126,11 +128,12 @@ void print_evidence(std::string& out, const SimulationEvidence& ev, const Theore
       if (!worst_sampled || s.rmse_m > worst_sampled->rmse_m || s.status != SimStatus::ok) worst_sampled = &s;
       continue;
     }
-    out += fmt::format("  {:<18} {:<9} {:>15} {:>4} {:>11} {:>4} {:>9} {:>10} {:>10} {:>12} {:>13} {:>14}\n", s.scenario,
-               to_string(s.status), num(s.max_qdot_norm, 4), s.assumption_1 ? "ok" : "FAIL", num(s.max_d_norm, 4),
-               s.assumption_2 ? (*s.assumption_2 ? "ok" : "FAIL") : "?", num(100.0 * s.vdot_positive_fraction, 3),
-               num(1e3 * s.rmse_m, 3), num(1e3 * s.final_error_m, 3), num(s.rms_joint_error_rad, 3),
-               num(s.final_joint_error_rad, 3), num(s.max_q_tilde_inf, 3) + (s.inside_region ? "" : "*"));
+    out +=
+        fmt::format("  {:<18} {:<9} {:>15} {:>4} {:>11} {:>4} {:>9} {:>10} {:>10} {:>12} {:>13} {:>14}\n", s.scenario,
+                    to_string(s.status), num(s.max_qdot_norm, 4), s.assumption_1 ? "ok" : "FAIL", num(s.max_d_norm, 4),
+                    s.assumption_2 ? (*s.assumption_2 ? "ok" : "FAIL") : "?", num(100.0 * s.vdot_positive_fraction, 3),
+                    num(1e3 * s.rmse_m, 3), num(1e3 * s.final_error_m, 3), num(s.rms_joint_error_rad, 3),
+                    num(s.final_joint_error_rad, 3), num(s.max_q_tilde_inf, 3) + (s.inside_region ? "" : "*"));
     if (s.status != SimStatus::ok) out += fmt::format("  {:<18} {}\n", "", s.message);
   }
   if (sampled > 0)
@@ -143,11 +146,13 @@ void print_evidence(std::string& out, const SimulationEvidence& ev, const Theore
   out += fmt::format("  Assumption 2 (||d|| <= l_d = {} N m{}): max {} N m on {} -> {}\n", ld,
              b.l_d ? ", " + b.l_d->source : std::string(", unknown"), num(ev.max_d_norm, 4), ev.max_d_scenario,
              ev.assumption_2 ? (*ev.assumption_2 ? "holds" : "VIOLATED") : "not checkable (l_d unknown)");
-  if (!ev.all_finished) out += fmt::format("  At least one run did not finish (see status): the motion itself failed.\n");
+  if (!ev.all_finished)
+    out += fmt::format("  At least one run did not finish (see status): the motion itself failed.\n");
   if (!ev.inside_region)
-    out += fmt::format("  * q left the region the bounds were estimated over ({}): the bounds do not cover the whole motion.\n",
-               b.region == Region::tube ? fmt::format("tracking error above the tube margin {} rad", num(b.tube_margin))
-                                        : std::string("outside region.box"));
+    out += fmt::format(
+        "  * q left the region the bounds were estimated over ({}): the bounds do not cover the whole motion.\n",
+        b.region == Region::tube ? fmt::format("tracking error above the tube margin {} rad", num(b.tube_margin))
+                                 : std::string("outside region.box"));
 }
 
 // A margin figure: +-inf means "no such crossing below the Nyquist frequency".
@@ -171,21 +176,22 @@ void print_margins(std::string& out, const MarginAnalysis& m) {
       "point {}){}\n",
       num(m.kp_lo, 4), num(m.kp_hi, 4), num(m.kp_op, 4), num(m.kd_lo, 4), num(m.kd_hi, 4), num(m.kd_op, 4),
       m.relay ? "; sgn: H has no linear slope (relay, chattering predicted below)" : "");
-  out += fmt::format("  {:<12} {:>10} {:>9} {:>9} {:>8} {:>8} {:>9} {:>9} {:>9} {:>6} {:>6} {:>8} {:>8}\n", "loop", "J kg m^2",
-             "k_p", "k_d", "GM dB", "PM deg", "w_c rad/s", "DM ms", "DM per.", "M_s", "disk", "rho",
-             "rho+" + std::to_string(t.extra_delay));
+  out += fmt::format("  {:<12} {:>10} {:>9} {:>9} {:>8} {:>8} {:>9} {:>9} {:>9} {:>6} {:>6} {:>8} {:>8}\n", "loop",
+                     "J kg m^2", "k_p", "k_d", "GM dB", "PM deg", "w_c rad/s", "DM ms", "DM per.", "M_s", "disk", "rho",
+                     "rho+" + std::to_string(t.extra_delay));
   auto row = [&](const std::string& name, const LoopMargins& l) {
-    out += fmt::format("  {:<12} {:>10} {:>9} {:>9} {:>8} {:>8} {:>9} {:>9} {:>9} {:>6} {:>6} {:>8} {:>8}\n", name, num(l.J, 4),
-               num(l.k_p, 4), num(l.k_d, 4), mnum(l.gm_db, 3), num(l.pm_deg, 3), num(l.wc, 4),
-               num(1e3 * l.delay_margin_s, 3), num(l.delay_margin_periods, 3), num(l.ms, 3), mnum(l.disk_alpha, 3),
-               num(l.spectral_radius, 4), num(l.spectral_radius_extra, 4));
+    out += fmt::format("  {:<12} {:>10} {:>9} {:>9} {:>8} {:>8} {:>9} {:>9} {:>9} {:>6} {:>6} {:>8} {:>8}\n", name,
+                       num(l.J, 4), num(l.k_p, 4), num(l.k_d, 4), mnum(l.gm_db, 3), num(l.pm_deg, 3), num(l.wc, 4),
+                       num(1e3 * l.delay_margin_s, 3), num(l.delay_margin_periods, 3), num(l.ms, 3),
+                       mnum(l.disk_alpha, 3), num(l.spectral_radius, 4), num(l.spectral_radius_extra, 4));
   };
   for (const LoopMargins& l : m.operating_point) row("operating", l);
   row("binding", m.where);
-  out += fmt::format("  {:<12} {:>10} {:>9} {:>9} {:>8} {:>8} {:>9} {:>9} {:>9} {:>6} {:>6} {:>8} {:>8}\n", "worst of box", "",
-             "", "", mnum(m.worst_gm_db, 3), num(m.worst_pm_deg, 3), num(m.worst_wc, 4),
-             num(1e3 * m.worst_delay_margin_s, 3), num(m.worst_delay_margin_periods, 3), num(m.worst_ms, 3),
-             mnum(m.worst_disk_alpha, 3), num(m.worst_spectral_radius, 4), num(m.worst_spectral_radius_extra, 4));
+  out +=
+      fmt::format("  {:<12} {:>10} {:>9} {:>9} {:>8} {:>8} {:>9} {:>9} {:>9} {:>6} {:>6} {:>8} {:>8}\n", "worst of box",
+                  "", "", "", mnum(m.worst_gm_db, 3), num(m.worst_pm_deg, 3), num(m.worst_wc, 4),
+                  num(1e3 * m.worst_delay_margin_s, 3), num(m.worst_delay_margin_periods, 3), num(m.worst_ms, 3),
+                  mnum(m.worst_disk_alpha, 3), num(m.worst_spectral_radius, 4), num(m.worst_spectral_radius_extra, 4));
   out += fmt::format(
       "  (worst of box: each figure's worst over the J x k_p x k_d box, its corners and a grid; binding: the loop of "
       "the figure with the least margin, {})\n",
@@ -236,21 +242,22 @@ void print_delay_sweep(std::string& out, const DelaySweep& sw, const MarginAnaly
                                        : fmt::format("{} at delay {}", s.event, s.first_event_delay));
   }
   if (sampled > 0)
-    out += fmt::format("  {} sampled (Monte Carlo) scenarios: {} with an event at or below delay {} (each one is in --json)\n",
-               sampled, sampled_events, sw.required_delay);
+    out += fmt::format(
+        "  {} sampled (Monte Carlo) scenarios: {} with an event at or below delay {} (each one is in --json)\n",
+        sampled, sampled_events, sw.required_delay);
   out += fmt::format("  -> {}\n", sw.holds ? "every scenario holds up to the required delay"
                                    : "FAILS: an event at or below the required delay");
 }
 
 /// The console certificate: gains, bounds, each inequality, the summary, margins, evidence, verdict and notes.
-void print_certificate(std::string& out, const VerdictResult& v, const ProblemSetup& setup, const std::string& problem_file,
-                       const GainsFile& gf) {
+void print_certificate(std::string& out, const VerdictResult& v, const ProblemSetup& setup,
+                       const std::string& problem_file, const GainsFile& gf) {
   const CertifyResult& r = v.certify;
   const Certificate& cert = r.certificate;
   out += fmt::format("Certificate of the NPD-SMC stability theorem (15)-(17) for problem {} ({})\n", setup.problem.name,
              problem_file);
-  out += fmt::format("Trajectory {:.3f} s, {} samples at {:.3g} ms\n\n", setup.trajectory.duration(), setup.trajectory.size(),
-             1e3 * setup.trajectory.period());
+  out += fmt::format("Trajectory {:.3f} s, {} samples at {:.3g} ms\n\n", setup.trajectory.duration(),
+                     setup.trajectory.size(), 1e3 * setup.trajectory.period());
   print_gains(out, gf.si, gf, r.controller, r.theorem_gains);
   out += fmt::format("\n");
   print_bounds(out, r.bounds, cert.alpha_traj, r.alpha_t, r.theorem_gains.lambda);

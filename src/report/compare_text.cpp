@@ -91,9 +91,10 @@ std::string compare_tuned_text(const CompareTunedResult& ct, const ProblemSetup&
 std::string readings_text(const ReadingsResult& rr, const ProblemSetup& setup, const std::string& problem_file) {
   const Problem& pb = setup.problem;
   const Scenario& sc = pb.scenario(rr.scenario);
-  std::string t = fmt::format("Readings of the paper's gains, problem {} ({}), scenario {} (delay {} control periods, "
-                              "{})\n",
-                              pb.name, problem_file, sc.name, sc.plant.loop.delay_steps, to_string(sc.plant.loop.delay_kind));
+  std::string t = fmt::format(
+      "Readings of the paper's gains, problem {} ({}), scenario {} (delay {} control periods, "
+      "{})\n",
+      pb.name, problem_file, sc.name, sc.plant.loop.delay_steps, to_string(sc.plant.loop.delay_kind));
   for (const ReadingRow& row : rr.rows) t += fmt::format("  {:<46} {}\n", row.name, row.files);
   t += fmt::format("  {:<46} {}\n", "paper",
                    pb.paper_results ? pb.paper_results->source : std::string("- (the problem has no paper_results:)"));
