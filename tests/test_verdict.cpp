@@ -2,6 +2,8 @@
 // the certify JSON, the margin figures against their targets, the spec's share recounted from its runs), and the
 // same verdict JSON from certify, export and tune (its start gains and its result).
 
+#include <algorithm>
+#include <fmt/format.h>
 #include <deltatune/io/json_io.hpp>
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/verdict/verdict.hpp>
@@ -136,6 +138,10 @@ TEST_CASE("verdict: the spec part's share and named runs, recounted", "[verdict]
   CHECK((*number(spec, "named_lowest_rho"))["value"].get<double>() == lowest);
   const bool fails = lowest < 0 || meeting < st.runs.size();
   CHECK(spec["status"] == (fails ? "fails" : "holds"));
+  // A miss on sampled plants counts the plants that miss it (not the share that meets it).
+  const std::string missing = fmt::format("spec on {} of {} sampled plants", st.runs.size() - meeting, st.runs.size());
+  const auto& misses = v.verdict.spec.misses;
+  CHECK((meeting < st.runs.size()) == (std::find(misses.begin(), misses.end(), missing) != misses.end()));
   // No search was asked for: the spec part says what would search the set.
   CHECK_THAT(spec["check_with"].get<std::string>(), Contains("--falsify-budget"));
   CHECK(j["parts"]["simulation"]["status"] != "not_checked");
