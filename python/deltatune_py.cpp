@@ -17,6 +17,7 @@
 #include <deltatune/fit/identify.hpp>
 #include <deltatune/fit/log.hpp>
 #include <deltatune/io/bounds_io.hpp>
+#include <deltatune/io/export_job.hpp>
 #include <deltatune/io/json_io.hpp>
 #include <deltatune/io/problem_io.hpp>
 #include <deltatune/io/tune_config_io.hpp>
@@ -416,6 +417,29 @@ py::dict margins_py(const PyProblem& p, const GainsFile& g, const std::optional<
   return d;
 }
 
+// The export job: the file's text, with the verdict of the problem when one is given (export's own code path).
+py::dict export_py(const GainsFile& g, const std::string& format, const std::optional<PyProblem>& p,
+                   const std::string& name, const std::string& controller_type, const std::string& joints,
+                   std::optional<double> ld) {
+  ExportOptions o;
+  o.format = format;
+  o.name = name;
+  o.ros2_type = controller_type;
+  o.joints = joints;
+  o.ld = ld;
+  std::optional<ExportResult> r;
+  {
+    py::gil_scoped_release nogil;
+    r = run_export_job(g, p ? p->setup.get() : nullptr, o);
+  }
+  py::dict d;
+  d["text"] = r->text;
+  d["certified"] = r->certified();
+  d["verdict"] = r->provenance.verdict ? py::object(to_python(verdict_json(r->provenance.verdict->verdict)))
+                                       : py::object(py::none());
+  return d;
+}
+
 void bind_theorem(py::module_& m) {
   m.def("certify", &certify_py, py::arg("problem"), py::arg("gains"), py::arg("controller") = py::none(),
         py::arg("ld") = py::none(), py::arg("vm") = py::none(), py::arg("bounds") = py::none(),
@@ -427,6 +451,11 @@ void bind_theorem(py::module_& m) {
         py::arg("ms") = py::none(), py::arg("extra_delay") = py::none(), py::arg("points") = 400,
         "`margins --json`'s document, plus frequency_response: omega [rad/s] up to pi/T, the complex loop gain L, "
         "mag_db, phase_deg and sensitivity_db of the loop the figures draw.");
+  m.def("export", &export_py, py::arg("gains"), py::arg("format"), py::arg("problem") = py::none(),
+        py::arg("name") = "npdsmc_controller", py::arg("controller_type") = "", py::arg("joints") = "",
+        py::arg("ld") = py::none(),
+        "The export job: {'text': the file `deltatune export` writes (ros2, json or header), 'certified', 'verdict' "
+        "(with a problem: certify's verdict object, else None)}.");
 }
 
 // ---- tune

@@ -135,6 +135,19 @@ def test_certify_equals_cli(problem, gains):
     assert got == cli_json("certify", PROBLEM, "--gains", paper, "--margins", "off", expect=1)
 
 
+def test_export_equals_cli(problem, gains):
+    for fmt in ("ros2", "json", "header"):
+        e = dt.export(gains, fmt, problem)
+        assert e["text"] == cli("export", GAINS, "--format", fmt, "--problem", PROBLEM)[0]
+        assert e["certified"] is dt.certify(problem, gains)["verdict"]["holds"]
+        assert e["verdict"] == dt.certify(problem, gains)["verdict"]
+    bare = dt.export(gains, "header")
+    assert bare["verdict"] is None and bare["certified"] is False
+    assert bare["text"] == cli("export", GAINS, "--format", "header")[0]
+    with pytest.raises(dt.InputError, match="--format xml: expected ros2, json or header"):
+        dt.export(gains, "xml", problem)
+
+
 def test_margins_equal_cli_and_frequency_response(problem, gains):
     m = dt.margins(problem, gains)
     fr = m.pop("frequency_response")
