@@ -278,7 +278,9 @@ Figure step_response_figure(const StepResponses& s, StepInput input, const std::
   Panel p;
   p.xlabel = "t [ms]";
   p.ylabel = ref ? "q / q_step [-]" : "q per N m [mrad/(N m)]";
-  p.key = "below";
+  // Inside, low on the right: a stable response has settled at its final value (high) there; below the plot the
+  // key's box crossed the x label.
+  p.key = "right bottom";
   p.x_min = 0;
   p.x_max = 1e3 * s.period * std::max(1, s.n - 1);
   for (std::size_t k = 0; k < s.loops.size(); ++k) {
