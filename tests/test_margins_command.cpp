@@ -389,9 +389,10 @@ TEST_CASE("margins report: the step responses' figures, CSVs of floats with both
   CHECK(table.back().front() == "nonlinear");
 
   const CliResult text = run_cli({"margins", pb, "--gains", g});
-  CHECK_THAT(text.out, Contains("  reference step: operating lo overshoot "));
-  CHECK_THAT(text.out, Contains("  input disturbance: operating lo final "));
-  CHECK_THAT(text.out, Contains("nonlinear (2.26 mrad step)"));
+  CHECK_THAT(text.out, Contains("Step responses (linear loops and the simulator's joint 1: a "));
+  CHECK_THAT(text.out, Contains("a 2.26 mrad reference step, a 0.34 N m input disturbance"));
+  CHECK_THAT(text.out, Contains("\n  loop ") && Contains(" step final ") && Contains(" dist. final mrad/N m "));
+  CHECK_THAT(text.out, Contains("\n  operating lo ") && Contains("\n  nonlinear "));
 }
 
 TEST_CASE("delay sweep: events at one delay share one stacked label inside the frame", "[margins][report-figures]") {

@@ -3,6 +3,8 @@
 
 #include <cmath>
 #include <fmt/format.h>
+
+#include <sstream>
 #include <stdexcept>
 
 namespace deltatune::report {
@@ -58,49 +60,16 @@ TextTable step_responses_table(const StepResponses& s) {
 }
 
 std::vector<std::string> step_response_lines(const StepResponses& s) {
-  std::vector<std::string> out{
-      fmt::format("Step responses over {:.4g} ms (linear loops, 2 % settling; nonlinear: the simulator, joint {}):",
-                  1e3 * s.period * s.n, s.reference.joint + 1)};
-  // The first entry of a line names its figures, the others give the numbers in the same order.
-  auto settles = [](const StepSummary& m, bool first) {
-    return m.settled ? fmt::format("{}{:.3g} ms", first ? "settles in " : "", 1e3 * m.settling_time_s)
-                     : std::string("not settled");
-  };
-  auto reference = [&](const std::string& who, const StepSummary& m, bool first) {
-    return fmt::format("{} {}{:.1f} %, {}", who, first ? "overshoot " : "", m.overshoot_pct, settles(m, first));
-  };
-  auto disturbance = [&](const std::string& who, const StepSummary& m, bool first) {
-    return fmt::format("{} {}{}{}, peak {}, {}", who, m.settled ? (first ? "final " : "") : "ends at ",
-                       cell(1e3 * m.final_value, 3), first ? " mrad/N m" : "", cell(1e3 * m.peak, 3),
-                       settles(m, first));
-  };
-  auto ended = [](const NonlinearStep& n) {
-    return n.status == SimStatus::ok ? std::string() : fmt::format(" ({}: {})", to_string(n.status), n.message);
-  };
-  std::string r = "  reference step:", d = "  input disturbance:";
-  for (std::size_t i = 0; i < s.loops.size(); ++i) {
-    const LoopStepResponses& l = s.loops[i];
-    const std::string sep = i ? "; " : " ";
-    if (!l.loop.stable()) {
-      const std::string u = fmt::format("{}{} loop grows (spectral radius {:.4f})", sep, l.role,
-                                        l.loop.spectral_radius);
-      r += u;
-      d += u;
-      continue;
-    }
-    r += sep + reference(l.role, l.reference.summary, i == 0);
-    d += sep + disturbance(l.role, l.disturbance.summary, i == 0);
-  }
-  if (s.at_rest.ok) {
-    r += "; " + reference("at rest", s.at_rest.reference.summary, false);
-    d += "; " + disturbance("at rest", s.at_rest.disturbance.summary, false);
-  }
-  r += "; " + reference(fmt::format("nonlinear ({:.3g} mrad step)", 1e3 * s.reference.size),
-                        s.reference.response.summary, false) + ended(s.reference);
-  d += "; " + disturbance(fmt::format("nonlinear ({:.3g} N m)", s.disturbance.size), s.disturbance.response.summary,
-                          false) + ended(s.disturbance);
-  out.push_back(r);
-  out.push_back(d);
+  std::vector<std::string> out{fmt::format(
+      "Step responses (linear loops and the simulator's joint {}: a {:.3g} mrad reference step, a {:.3g} N m input "
+      "disturbance; 2 % settling):",
+      s.reference.joint + 1, 1e3 * s.reference.size, s.disturbance.size)};
+  std::istringstream table(step_responses_table(s).to_text());
+  for (std::string line; std::getline(table, line);) out.push_back(line);
+  for (const NonlinearStep* n : {&s.reference, &s.disturbance})
+    if (n->status != SimStatus::ok)
+      out.push_back(fmt::format("  the nonlinear {} run ended {}: {}", n == &s.reference ? "reference" : "disturbance",
+                                to_string(n->status), n->message));
   return out;
 }
 
