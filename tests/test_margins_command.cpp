@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "test_helpers.hpp"
+#include "test_loop_options.hpp"
 
 using namespace deltatune;
 using namespace deltatune::test;
@@ -23,13 +24,7 @@ using Catch::Matchers::Contains;
 
 namespace {
 
-LoopOptions loop(int delay, bool bd) {
-  LoopOptions l;
-  l.period = 1e-3;
-  l.delay_steps = delay;
-  l.encoder_counts = bd ? 4096 : 0;  // an encoder: the velocity by backward difference
-  return l;
-}
+using test::loop_1ms;
 
 // The closed form of the header, written out here: measured velocity, and the backward difference.
 std::complex<double> closed_form(const LoopOptions& lp, double J, double kp, double kd, double w) {
@@ -45,32 +40,10 @@ double interp_log(double w0, double w1, double y0, double y1) {  // where y cros
   return w0 * std::pow(w1 / w0, t);
 }
 
-std::vector<std::vector<double>> read_numeric_csv(const std::string& text, std::vector<std::string>* header) {
-  std::istringstream in(text);
-  std::string line;
-  std::getline(in, line);
-  header->clear();
-  std::stringstream hs(line);
-  for (std::string c; std::getline(hs, c, ',');) header->push_back(c);
-  std::vector<std::vector<double>> rows;
-  while (std::getline(in, line)) {
-    std::vector<double> row;
-    std::stringstream ls(line);
-    for (std::string c; std::getline(ls, c, ',');) {
-      std::size_t used = 0;
-      const double v = std::stod(c, &used);  // throws on an empty or non-numeric cell
-      REQUIRE(used == c.size());
-      row.push_back(v);
-    }
-    REQUIRE(row.size() == header->size());
-    rows.push_back(row);
-  }
-  return rows;
-}
-
-// A table's CSV: the first column text, every other cell a float (checked); the cells as written.
-std::vector<std::vector<std::string>> read_numeric_csv_cells(const std::string& text,
-                                                             std::vector<std::string>* header) {
+// A table's CSV: every cell after the first column a float (checked; the first one too when first_numeric), the
+// cells as written.
+std::vector<std::vector<std::string>> read_numeric_csv_cells(const std::string& text, std::vector<std::string>* header,
+                                                             bool first_numeric = false) {
   std::istringstream in(text);
   std::string line;
   std::getline(in, line);
@@ -82,7 +55,7 @@ std::vector<std::vector<std::string>> read_numeric_csv_cells(const std::string& 
     std::vector<std::string> row;
     std::stringstream ls(line);
     for (std::string c; std::getline(ls, c, ',');) {
-      if (!row.empty()) {
+      if (!row.empty() || first_numeric) {
         std::size_t used = 0;
         std::stod(c, &used);  // throws on an empty or non-numeric cell
         REQUIRE(used == c.size());
@@ -91,6 +64,16 @@ std::vector<std::vector<std::string>> read_numeric_csv_cells(const std::string& 
     }
     REQUIRE(row.size() == header->size());
     rows.push_back(row);
+  }
+  return rows;
+}
+
+// A CSV whose every cell is a float (checked), read as numbers.
+std::vector<std::vector<double>> read_numeric_csv(const std::string& text, std::vector<std::string>* header) {
+  std::vector<std::vector<double>> rows;
+  for (const auto& cells : read_numeric_csv_cells(text, header, true)) {
+    rows.emplace_back();
+    for (const std::string& c : cells) rows.back().push_back(std::stod(c));
   }
   return rows;
 }
@@ -112,7 +95,7 @@ TEST_CASE("margins: the frequency response is the loop's transfer function at ea
           "[margins]") {
   for (const bool bd : {false, true})
     for (const int d : {0, 1, 3}) {
-      const LoopOptions l = loop(d, bd);
+      const LoopOptions l = loop_1ms(d, bd);
       const std::vector<double> w = log_frequencies(l, 0.1, 3000);
       REQUIRE(w.back() == M_PI / l.period);
       const FrequencyResponse r = frequency_response(l, 0.0048, 120, 1.4, w);
@@ -140,7 +123,7 @@ TEST_CASE("margins: PM, GM and M_s read off the frequency-response arrays agree 
   };
   for (const Case c :
        {Case{1, false, 0.0048, 120, 1.4}, Case{2, false, 0.0075, 300, 2.0}, Case{1, true, 0.0048, 80, 0.9}}) {
-    const LoopOptions l = loop(c.delay, c.bd);
+    const LoopOptions l = loop_1ms(c.delay, c.bd);
     const LoopMargins m = loop_margins(l, c.J, c.kp, c.kd, 1);
     std::vector<double> w = log_frequencies(l, 0.01, 200000);
     if (c.bd) w.pop_back();
@@ -203,7 +186,7 @@ TEST_CASE("margins: the worst loop of each margin has that margin, and an unstab
   g.K_p0 = g.K_pmin = g.K_pmax = 60;
   g.K_d0 = g.K_dmin = g.K_dmax = 2;
   g.alpha_1 = g.alpha_2 = 1;
-  const MarginAnalysis s = analyse_margins(ControllerType::pd, g, 0.0048, 0.0075, loop(1, false), MarginTargets{}, {5});
+  const MarginAnalysis s = analyse_margins(ControllerType::pd, g, 0.0048, 0.0075, loop_1ms(1, false), MarginTargets{}, {5});
   REQUIRE(s.worst_spectral_radius < 1.0);
   CHECK(worst_loops(s).front().role == "pm");
   CHECK(loop_to_show(s).J == s.where.J);

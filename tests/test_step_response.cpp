@@ -13,19 +13,14 @@
 #include <vector>
 
 #include "test_helpers.hpp"
+#include "test_loop_options.hpp"
 
 using namespace deltatune;
 using namespace deltatune::test;
 
 namespace {
 
-LoopOptions loop(int delay, bool bd) {
-  LoopOptions l;
-  l.period = 1e-3;
-  l.delay_steps = delay;
-  l.encoder_counts = bd ? 4096 : 0;  // an encoder: the velocity by backward difference
-  return l;
-}
+using test::loop_1ms;
 
 // The paper-case1 operating point at J_lo (tuned gains): PM 45 deg, spectral radius 0.879 at delay 1.
 constexpr double kJ = 0.004763, kKp = 150.5, kKd = 1.674;
@@ -66,7 +61,7 @@ std::vector<double> numerator(double T, int s, double gain) {
 TEST_CASE("step: a PD loop's reference step ends at 1 and its disturbance step at 1/k_p per N m", "[step]") {
   for (int d : {0, 1, 2})
     for (bool bd : {false, true}) {
-      const LoopOptions lp = loop(d, bd);
+      const LoopOptions lp = loop_1ms(d, bd);
       INFO("delay " << d << ", backward difference " << bd);
       REQUIRE(spectral_radius(lp, kJ, kKp, kKd) < 1.0);
       const int n = step_horizon({spectral_radius(lp, kJ, kKp, kKd)});
@@ -84,7 +79,7 @@ TEST_CASE("step: a PD loop's reference step ends at 1 and its disturbance step a
 TEST_CASE("step: the disturbance response is the transfer function T^2 (z+1) z^s / P(z) expanded", "[step]") {
   for (int d : {0, 1, 3})
     for (bool bd : {false, true}) {
-      const LoopOptions lp = loop(d, bd);
+      const LoopOptions lp = loop_1ms(d, bd);
       INFO("delay " << d << ", backward difference " << bd);
       const int n = 300;
       const std::vector<double> P = characteristic_polynomial(lp, kJ, kKp, kKd);
@@ -101,7 +96,7 @@ TEST_CASE("step: the delay-0 reference step, its overshoot and final value, from
           "[step]") {
   // Measured velocity, no delay: Y/R = k_p T^2 (z + 1) / P(z), a ZOH second-order loop with a zero at -1.
   for (double kp : {50.0, 150.5, 600.0}) {
-    const LoopOptions lp = loop(0, false);
+    const LoopOptions lp = loop_1ms(0, false);
     INFO("k_p " << kp);
     const int n = 2000;
     const std::vector<double> truth = step_of(numerator(lp.period, 0, kp), characteristic_polynomial(lp, kJ, kp, kKd),
@@ -119,13 +114,13 @@ TEST_CASE("step: the delay-0 reference step, its overshoot and final value, from
   // numerator k_p only (derivative on the measurement), so the continuous closed form applies.
   const double kp = 2.0, kd = 0.062;  // w_n = 20 rad/s, w_n T = 0.02, zeta = 0.32
   const double zeta = kd / (2.0 * std::sqrt(kJ * kp));
-  const StepResponse r = linear_step_response(loop(0, false), kJ, kp, kd, StepInput::reference, 3000);
+  const StepResponse r = linear_step_response(loop_1ms(0, false), kJ, kp, kd, StepInput::reference, 3000);
   CHECK(r.summary.overshoot_pct == Approx(100.0 * std::exp(-M_PI * zeta / std::sqrt(1 - zeta * zeta))).epsilon(0.03));
 }
 
 TEST_CASE("step: the response decays as the closed loop's spectral radius", "[step]") {
   for (int d : {0, 1, 2}) {
-    const LoopOptions lp = loop(d, false);
+    const LoopOptions lp = loop_1ms(d, false);
     const double rho = spectral_radius(lp, kJ, kKp, kKd);
     INFO("delay " << d << ", rho " << rho);
     const StepResponse r = linear_step_response(lp, kJ, kKp, kKd, StepInput::reference, 400);
